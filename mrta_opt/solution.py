@@ -1,0 +1,125 @@
+"""A plan and its scores in the ``mrta-solution/1`` JSON form.
+
+The required fields are those of FORMATS.md; ``seed``, ``feasible``, ``gap`` and ``trace``
+are optional extensions that outside tools may ignore.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import Evaluation
+from mrta_opt.io import finite_or_none, read_json, write_json
+
+FORMAT = "mrta-solution/1"
+
+
+@dataclass(frozen=True)
+class Solution:
+    instance: str
+    solver: str
+    routes: Mapping[str, tuple[str, ...]]
+    objective: float
+    reward: float
+    activation_cost: float
+    distance_cost: float
+    runtime_s: float
+    optimal: bool = False
+    bound: float | None = None
+    feasible: bool | None = None
+    seed: int | None = None
+    trace: tuple[tuple[float, float], ...] = field(default=())
+
+    @property
+    def gap(self) -> float | None:
+        """Relative gap to the solver's own proven bound, when it gave one."""
+        if self.bound is None or not math.isfinite(self.bound):
+            return None
+        denom = max(abs(self.bound), 1e-9)
+        return max(0.0, (self.bound - self.objective) / denom)
+
+    @classmethod
+    def from_evaluation(cls, *, instance: str, solver: str, routes: Mapping[str, Sequence[str]],
+                        evaluation: Evaluation, runtime_s: float, optimal: bool = False,
+                        bound: float | None = None, seed: int | None = None,
+                        trace: Sequence[tuple[float, float]] = ()) -> "Solution":
+        return cls(instance=instance, solver=solver,
+                   routes={r: tuple(ts) for r, ts in routes.items()},
+                   objective=evaluation.objective, reward=evaluation.reward,
+                   activation_cost=evaluation.activation_cost,
+                   distance_cost=evaluation.distance_cost, runtime_s=float(runtime_s),
+                   optimal=bool(optimal), bound=finite_or_none(bound),
+                   feasible=evaluation.feasible, seed=seed,
+                   trace=tuple((float(t), float(v)) for t, v in trace))
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "format": FORMAT, "instance": self.instance, "solver": self.solver,
+            "routes": {r: list(ts) for r, ts in self.routes.items()},
+            "objective": self.objective, "reward": self.reward,
+            "activation_cost": self.activation_cost, "distance_cost": self.distance_cost,
+            "runtime_s": self.runtime_s, "optimal": self.optimal, "bound": finite_or_none(self.bound),
+        }
+        if self.feasible is not None:
+            d["feasible"] = self.feasible
+        if self.seed is not None:
+            d["seed"] = self.seed
+        if self.gap is not None:
+            d["gap"] = self.gap
+        if self.trace:
+            d["trace"] = [list(p) for p in self.trace]
+        return d
+
+    @classmethod
+    def from_dict(cls, data: Any) -> "Solution":
+        if not isinstance(data, dict):
+            raise InputError("", f"expected a JSON object, got {type(data).__name__}")
+        fmt = data.get("format")
+        if fmt != FORMAT:
+            raise InputError("format", f"expected {FORMAT!r}, got {fmt!r}" if fmt is not None
+                             else f"missing format tag (expected {FORMAT!r})")
+        routes = data.get("routes")
+        if not isinstance(routes, dict):
+            raise InputError("routes", "expected an object mapping robot id to a list of task ids")
+        parsed: dict[str, tuple[str, ...]] = {}
+        for rid, ts in routes.items():
+            if not isinstance(ts, list) or not all(isinstance(t, str) for t in ts):
+                raise InputError(f"routes.{rid}", "expected a list of task ids (strings)")
+            parsed[rid] = tuple(ts)
+
+        def num(key: str, default: float | None = 0.0) -> float | None:
+            v = data.get(key, default)
+            if v is None:
+                return None
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InputError(key, f"expected a finite number, got {v!r}")
+            return float(v)
+
+        seed = data.get("seed")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+            raise InputError("seed", "expected an integer")
+        trace = data.get("trace", [])
+        if not isinstance(trace, list) or not all(
+                isinstance(p, list) and len(p) == 2 and all(isinstance(x, (int, float)) for x in p)
+                for p in trace):
+            raise InputError("trace", "expected a list of [seconds, objective] pairs")
+        for key in ("instance", "solver"):
+            if not isinstance(data.get(key, ""), str):
+                raise InputError(key, "expected a string")
+        return cls(instance=data.get("instance", ""), solver=data.get("solver", ""), routes=parsed,
+                   objective=num("objective"), reward=num("reward"),
+                   activation_cost=num("activation_cost"), distance_cost=num("distance_cost"),
+                   runtime_s=num("runtime_s"), optimal=bool(data.get("optimal", False)),
+                   bound=num("bound", None), feasible=data.get("feasible"), seed=seed,
+                   trace=tuple((float(a), float(b)) for a, b in trace))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "Solution":
+        return cls.from_dict(read_json(path))
+
+    def dump(self, path: str | os.PathLike) -> None:
+        write_json(path, self.to_dict())

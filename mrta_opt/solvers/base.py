@@ -1,0 +1,111 @@
+"""The one solver contract: every solver is called the same way and returns :class:`SolveResult`.
+
+Solvers work on index routes (``routes[i]`` = task indices robot ``i`` visits, in order) and
+never print or compute a reported objective themselves beyond what their search needs; the
+runner (:func:`mrta_opt.solvers.run.solve`) re-scores everything with the evaluator.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Mapping, Protocol, Sequence, runtime_checkable
+
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import IndexRoutes, objective
+from mrta_opt.instance import Instance
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """What a solver returns.
+
+    ``routes``: one tuple of task indices per robot (length m). ``trace``: anytime
+    ``(seconds, objective)`` pairs, non-decreasing in both. ``bound``: a proven upper bound on
+    the optimum (None if the solver has none). ``optimal``: the solver proved optimality.
+    """
+
+    routes: tuple[tuple[int, ...], ...]
+    optimal: bool = False
+    bound: float | None = None
+    trace: tuple[tuple[float, float], ...] = ()
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+
+@runtime_checkable
+class Solver(Protocol):
+    name: ClassVar[str]
+    description: ClassVar[str]
+    #: Frozen dataclass of parameters; its defaults are the paper's values where it gives them.
+    params_type: ClassVar[type]
+    #: Whether ``solve`` uses ``initial``.
+    warm_start: ClassVar[bool]
+
+    def supports(self, instance: Instance) -> str | None:
+        """None when the solver can take ``instance``, else the reason it refuses."""
+
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
+              initial: IndexRoutes | None = None) -> SolveResult:
+        ...
+
+
+class Unsupported(InputError):
+    """A solver refuses an instance (e.g. too large for an exact method)."""
+
+
+def make_params(params_type: type, params: Any) -> Any:
+    """Build a frozen params dataclass from None, an instance of it, or a mapping of overrides."""
+    if params is None:
+        return params_type()
+    if isinstance(params, params_type):
+        return params
+    if not isinstance(params, Mapping):
+        raise InputError("params", f"expected a mapping or {params_type.__name__}")
+    known = {f.name: f for f in dataclasses.fields(params_type)}
+    for key in params:
+        if key not in known:
+            raise InputError(f"params.{key}", f"unknown parameter for {params_type.__name__} "
+                             f"(known: {', '.join(known)})")
+    try:
+        return params_type(**params)
+    except (TypeError, ValueError) as exc:
+        raise InputError("params", str(exc)) from None
+
+
+class Trace:
+    """Anytime trace recorder: keeps the best-so-far routes and their (time, objective) steps."""
+
+    def __init__(self, instance: Instance, start: float | None = None):
+        self.instance = instance
+        self.start = time.perf_counter() if start is None else start
+        self.best_value = float("-inf")
+        self.best_routes: tuple[tuple[int, ...], ...] = tuple(() for _ in range(instance.m))
+        self.points: list[tuple[float, float]] = []
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+    def offer(self, routes: IndexRoutes, value: float | None = None) -> bool:
+        """Record ``routes`` if better than the best so far; returns whether it was."""
+        v = objective(self.instance, routes) if value is None else float(value)
+        if v > self.best_value + 1e-9:
+            self.best_value = v
+            self.best_routes = tuple(tuple(int(j) for j in r) for r in routes)
+            self.points.append((self.elapsed(), v))
+            return True
+        return False
+
+    def result(self, **kw: Any) -> SolveResult:
+        return SolveResult(routes=self.best_routes, trace=tuple(self.points), **kw)
+
+
+def empty_routes(instance: Instance) -> tuple[tuple[int, ...], ...]:
+    return tuple(() for _ in range(instance.m))
+
+
+def normalise_routes(instance: Instance, routes: Sequence[Sequence[int]]) -> tuple[tuple[int, ...], ...]:
+    """Pad/convert to exactly m tuples of ints."""
+    out = [tuple(int(j) for j in r) for r in routes]
+    out += [()] * (instance.m - len(out))
+    return tuple(out[: instance.m])

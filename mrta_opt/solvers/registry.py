@@ -1,0 +1,76 @@
+"""Solver registry: built-ins by name, plus plugins from the ``mrta_opt.solvers`` entry point group.
+
+``learned/`` (and any user package) registers there; ``mrta_opt`` never imports it directly.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from importlib.metadata import entry_points
+
+from mrta_opt.errors import InputError
+from mrta_opt.solvers.base import Solver
+
+ENTRY_POINT_GROUP = "mrta_opt.solvers"
+
+#: name -> "module:Class" (imported lazily, so listing solvers stays cheap).
+BUILTIN: dict[str, str] = {
+    "milp": "mrta_opt.solvers.exact_milp:MilpSolver",
+    "cpsat": "mrta_opt.solvers.exact_cpsat:CpSatSolver",
+    "brute-force": "mrta_opt.solvers.brute_force:BruteForceSolver",
+    "ortools": "mrta_opt.solvers.ortools_routing:OrToolsSolver",
+    "pyvrp": "mrta_opt.solvers.pyvrp_solver:PyVrpSolver",
+    "greedy": "mrta_opt.solvers.greedy:GreedySolver",
+    "ga": "mrta_opt.solvers.ga:GaSolver",
+    "pso": "mrta_opt.solvers.pso:PsoSolver",
+    "auction": "mrta_opt.solvers.auction:AuctionSolver",
+    "cbba": "mrta_opt.solvers.cbba:CbbaSolver",
+}
+
+
+@dataclass(frozen=True)
+class SolverInfo:
+    name: str
+    target: str
+    builtin: bool
+
+
+def _catalogue() -> dict[str, SolverInfo]:
+    cat = {n: SolverInfo(n, t, True) for n, t in BUILTIN.items()}
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        cat.setdefault(ep.name, SolverInfo(ep.name, ep.value, False))
+    return cat
+
+
+def names() -> list[str]:
+    return list(_catalogue())
+
+
+def _load_class(target: str) -> type:
+    module, _, attr = target.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def get(name: str) -> Solver:
+    """A fresh solver object by registered name; raises InputError for unknown names."""
+    cat = _catalogue()
+    if name not in cat:
+        raise InputError("solver", f"unknown solver {name!r} (known: {', '.join(cat)})")
+    try:
+        cls = _load_class(cat[name].target)
+    except ImportError as exc:
+        raise InputError("solver", f"solver {name!r} is not available here: {exc}") from None
+    return cls()
+
+
+def describe() -> list[tuple[str, str]]:
+    """(name, one-line description) for every registered solver; unavailable ones say why."""
+    rows = []
+    for name, info in _catalogue().items():
+        try:
+            cls = _load_class(info.target)
+            rows.append((name, cls.description))
+        except ImportError as exc:
+            rows.append((name, f"(unavailable: {exc})"))
+    return rows

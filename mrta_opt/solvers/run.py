@@ -1,0 +1,38 @@
+"""Run any registered solver and score its plan with the evaluator."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import IndexRoutes, evaluate_indices
+from mrta_opt.instance import Instance
+from mrta_opt.solution import Solution
+from mrta_opt.solvers import registry
+from mrta_opt.solvers.base import Solver, SolveResult, Unsupported, normalise_routes
+
+#: Slack when comparing a solver's objective with its own bound.
+BOUND_TOL = 1e-6
+
+
+def solve(solver: str | Solver, instance: Instance, *, time_limit: float = 10.0, seed: int = 0,
+          params: Any = None, initial: IndexRoutes | None = None) -> tuple[Solution, SolveResult]:
+    """Solve ``instance``; the returned Solution's scores come from the evaluator alone."""
+    s = registry.get(solver) if isinstance(solver, str) else solver
+    if not (time_limit > 0):
+        raise InputError("time_limit", f"expected a positive number of seconds, got {time_limit}")
+    reason = s.supports(instance)
+    if reason is not None:
+        raise Unsupported("solver", f"{s.name} does not support {instance.name or 'this instance'}: {reason}")
+    t0 = time.perf_counter()
+    result = s.solve(instance, time_limit=float(time_limit), seed=int(seed), params=params,
+                     initial=initial if s.warm_start else None)
+    runtime = time.perf_counter() - t0
+    routes = normalise_routes(instance, result.routes)
+    ev = evaluate_indices(instance, routes)
+    named = {instance.robot_ids[i]: [instance.task_ids[j] for j in r] for i, r in enumerate(routes)}
+    sol = Solution.from_evaluation(instance=instance.name, solver=s.name, routes=named, evaluation=ev,
+                                   runtime_s=runtime, optimal=result.optimal and ev.feasible,
+                                   bound=result.bound, seed=seed, trace=result.trace)
+    return sol, result
