@@ -77,8 +77,12 @@ class Instance:
             "service_time": (n,),
         }
         for name, shape in shapes.items():
-            arr = np.asarray(getattr(self, name), dtype=float).reshape(shape) if np.size(
-                getattr(self, name)) == math.prod(shape) else None
+            given = np.shape(getattr(self, name))
+            # Same rank but other shape (e.g. a transposed [K, m] capacity) is an error, not a
+            # silent reshape; other ranks (flat lists) are reshaped when the size fits.
+            fits = np.size(getattr(self, name)) == math.prod(shape) and (
+                len(given) != len(shape) or tuple(given) == shape)
+            arr = np.asarray(getattr(self, name), dtype=float).reshape(shape) if fits else None
             if arr is None:
                 raise InputError(name, f"expected shape {shape}, got {np.shape(getattr(self, name))}")
             if not np.all(np.isfinite(arr)):

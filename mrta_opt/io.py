@@ -27,6 +27,8 @@ def read_json(path: str | os.PathLike) -> Any:
         raise InputError(str(p), "is a directory, expected a JSON file") from None
     except UnicodeDecodeError as exc:
         raise InputError(str(p), f"not UTF-8 text ({exc.reason})") from None
+    except OSError as exc:  # permissions, not-a-directory on the way, ...: still bad input
+        raise InputError(str(p), f"cannot read ({exc.strerror or exc})") from None
     return loads(text, source=str(p))
 
 
@@ -47,9 +49,14 @@ def dumps(obj: Any) -> str:
 def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
     """Write ``data`` to ``path`` so readers see either the old file or the whole new one."""
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
     mode = "wb" if isinstance(data, bytes) else "w"
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    if p.is_dir():
+        raise InputError(str(p), "is a directory, expected a file path")
+    try:  # an unusable output path is an argument error (one line, exit 2), not a crash
+        p.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    except OSError as exc:
+        raise InputError(str(p), f"cannot write here ({exc.strerror or exc})") from None
     try:
         with os.fdopen(fd, mode, **({} if mode == "wb" else {"encoding": "utf-8"})) as fh:
             fh.write(data)

@@ -1,0 +1,44 @@
+"""Simulator throughput: events per second on a 200-task, 40-robot scenario with a trivial policy.
+
+Run: ``.venv/bin/python -m pytest benchmarks/bench_simulator.py --benchmark-only``. The
+events/s figure is in each benchmark's ``extra_info`` (``--benchmark-json`` keeps it).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from mrta_opt.dynamic.policies import AuctionPolicy, NearestPolicy
+from mrta_opt.dynamic.scenario import random_scenario
+from mrta_opt.dynamic.simulator import simulate
+
+
+def scenario(n: int = 200, m: int = 40, seed: int = 0):
+    inst = random_scenario(np.random.default_rng(seed), n=n, m=m, k=3, interval=10.0)
+    # tasks trickle in too, so rounds are triggered by releases as well as by robots
+    release = np.sort(np.random.default_rng(seed + 1).uniform(0, 100, size=n)).round(2)
+    return inst.replace(release_time=release, service_time=np.full(n, 0.5))
+
+
+@pytest.mark.parametrize("policy", [NearestPolicy(tasks_per_robot=1), NearestPolicy(tasks_per_robot=5)],
+                         ids=["nearest-1", "nearest-5"])
+def test_events_per_second(benchmark, policy):
+    inst = scenario()
+    rec = benchmark(simulate, inst, policy, seed=0)
+    t0 = time.perf_counter()
+    simulate(inst, policy, seed=0)
+    wall = time.perf_counter() - t0
+    benchmark.extra_info.update(events=len(rec.events), rounds=rec.rounds,
+                                events_per_s_median=len(rec.events) / benchmark.stats.stats.median,
+                                policy_share=sum(rec.latencies) / wall)
+    assert rec.tasks_completed > 0
+
+
+def test_auction_round_latency(benchmark):
+    inst = scenario()
+    rec = benchmark.pedantic(simulate, args=(inst, AuctionPolicy()), kwargs={"seed": 0}, rounds=3)
+    benchmark.extra_info.update(events=len(rec.events), rounds=rec.rounds,
+                                latency_p50_ms=1e3 * rec.latency["p50"], latency_p95_ms=1e3 * rec.latency["p95"])

@@ -1,0 +1,128 @@
+"""Training configuration: one frozen dataclass, loadable from TOML; paper Table 1 values are
+the defaults (marked "Table 1"). Other fields are this implementation's choices."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+from mrta_opt.errors import InputError
+
+ENVS = ("static", "dynamic")
+CRITIC_MODES = ("bandit", "td")
+GLOBAL_REWARDS = ("eq13", "eq4")
+SEQUENCERS = ("auto", "pointer", "insertion")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run depends on (and what a checkpoint records)."""
+
+    #: "static" (Env A: one allocation round per episode) or "dynamic" (Env B: simulator rounds).
+    env: str = "static"
+    #: Generator family episodes are drawn from (mrta_opt.generate).
+    family: str = "paper-static"
+    #: Table 1: map_size 20 x 20.
+    map_size: float = 20.0
+    #: Inclusive ranges of task / robot counts per training episode; K resources.
+    n_tasks: tuple[int, int] = (30, 50)
+    n_robots: tuple[int, int] = (8, 10)
+    k: int = 3
+    #: Table 1: actor_lr, critic_lr, mix-T_lr (the SATM mixer); Adam.
+    actor_lr: float = 1e-4
+    critic_lr: float = 1e-4
+    mixer_lr: float = 1e-4
+    #: Individual Selection's own actor / critic learning rates (paper: same values).
+    selection_actor_lr: float = 1e-4
+    selection_critic_lr: float = 1e-4
+    optimizer: str = "adam"
+    #: Table 1: entropy coefficient α, soft update rate τ, batch size, buffer size, γ, hidden h.
+    alpha: float = 0.05
+    tau: float = 0.005
+    batch_size: int = 64
+    buffer_size: int = 1000
+    activation: str = "gelu"
+    gamma: float = 0.98
+    hidden: int = 128
+    #: Table 1: episode 1000 (maximum iteration number).
+    episodes: int = 1000
+    #: Replay size (transitions) of the Individual Selection layer (the paper gives none).
+    selection_buffer_size: int = 20000
+    #: Gradient steps per episode for each layer (the paper gives none).
+    updates_per_episode: int = 4
+    #: Global critic target: "bandit" (r, one-round episodes) or "td" (r + γ·V(next), targets).
+    critic_mode: str = "bandit"
+    #: Global layer reward: "eq13" (Σ r_j − c_i, the paper) or "eq4" (also minus distance cost).
+    global_reward: str = "eq13"
+    #: Global layer features include positions (off: the paper matches on attributes).
+    use_position: bool = False
+    #: Individual Selection may choose "stop" before its pool runs out.
+    allow_stop: bool = True
+    #: Sequence layer at evaluation: pointer network, cheapest insertion, or pointer if present.
+    sequencer: str = "auto"
+    #: Best-of-N sample count for sampling inference.
+    n_samples: int = 16
+    seed: int = 0
+    #: torch CPU threads for training (1 avoids oversubscription on small shared machines).
+    threads: int = 1
+    checkpoint_every: int = 100
+    #: Held-out evaluation every this many episodes (0: never) on eval_instances seeds.
+    eval_every: int = 100
+    eval_instances: int = 5
+
+    def __post_init__(self) -> None:
+        for name in ("n_tasks", "n_robots"):
+            v = tuple(getattr(self, name))
+            if len(v) != 2 or not all(isinstance(x, int) for x in v) or not 1 <= v[0] <= v[1]:
+                raise InputError(name, f"expected [low, high] integers with 1 <= low <= high, got {list(v)}")
+            object.__setattr__(self, name, v)
+        checks = {"env": ENVS, "critic_mode": CRITIC_MODES, "global_reward": GLOBAL_REWARDS,
+                  "sequencer": SEQUENCERS, "optimizer": ("adam",), "activation": ("gelu",)}
+        for name, allowed in checks.items():
+            if getattr(self, name) not in allowed:
+                raise InputError(name, f"expected one of {list(allowed)}, got {getattr(self, name)!r}")
+        for name in ("actor_lr", "critic_lr", "mixer_lr", "selection_actor_lr", "selection_critic_lr",
+                     "map_size"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InputError(name, f"expected a positive number, got {v!r}")
+        for name, lo, hi in (("alpha", 0.0, math.inf), ("tau", 0.0, 1.0), ("gamma", 0.0, 1.0)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and lo <= v <= hi):
+                raise InputError(name, f"expected a number in [{lo}, {hi}], got {v!r}")
+        for name, lo in (("k", 1), ("batch_size", 1), ("buffer_size", 1), ("hidden", 2), ("episodes", 0),
+                         ("selection_buffer_size", 1), ("updates_per_episode", 0), ("n_samples", 1),
+                         ("seed", 0), ("threads", 1), ("checkpoint_every", 1), ("eval_every", 0), ("eval_instances", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise InputError(name, f"expected an integer >= {lo}, got {v!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "config") -> "TrainConfig":
+        known = {f.name for f in dataclasses.fields(cls)}
+        for key in data:
+            if key not in known:
+                raise InputError(f"{source}.{key}", f"unknown setting (known: {', '.join(sorted(known))})")
+        return cls(**dict(data))
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> "TrainConfig":
+        p = Path(path)
+        try:
+            data = tomllib.loads(p.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise InputError(str(p), "no such file") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(str(p), f"malformed TOML: {exc}") from None
+        return cls.from_dict(data, source=p.name)
+
+    def replace(self, **changes: Any) -> "TrainConfig":
+        return dataclasses.replace(self, **changes)

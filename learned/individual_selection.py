@@ -1,0 +1,156 @@
+"""Individual Selection layer (paper §4.2, eq. 11–12): each robot picks tasks one at a time
+from its candidate pool, its state updated after every pick (A^{t+1} = A^t − demand).
+
+State of one selecting robot (a :class:`SelectionState`, batched over ``B`` robots):
+``remaining [B, K]`` (normalised like :mod:`learned.features`), ``cost [B]`` (normalised
+activation cost), ``active [B]`` (already paid c_i: deployed, or has picked a task),
+``pool [B, P, Ft]`` (task features of its pool, padded), ``available [B, P]`` (still in the
+pool and not padding). Actions are ``0..P-1`` (a pool slot) and ``P`` = stop.
+The robot stops when nothing left fits, the pool is empty, or it chooses "stop" (an
+extension the paper leaves open: without it a robot would have to take a pool whose
+rewards do not cover c_i). Reward (eq. 12): r_j per pick, minus c_i at the first pick.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import torch
+from torch import nn
+
+from learned.nets import Embedding, masked_logits
+
+FIT_TOL = 1e-6
+
+
+class SelectionState(NamedTuple):
+    remaining: torch.Tensor  # [B, K]
+    cost: torch.Tensor  # [B]
+    active: torch.Tensor  # [B] bool
+    pool: torch.Tensor  # [B, P, Ft]
+    available: torch.Tensor  # [B, P] bool
+
+
+def state_vector(s: SelectionState) -> torch.Tensor:
+    """Robot state A_i^t as a feature vector ``[B, K + 2]`` (same layout as robot features)."""
+    act = s.active.float()
+    return torch.cat([s.remaining, (s.cost * (1.0 - act)).unsqueeze(-1), act.unsqueeze(-1)], -1)
+
+
+def fitting(s: SelectionState) -> torch.Tensor:
+    """``[B, P]``: pool tasks still available whose demand fits the remaining resources."""
+    k = s.remaining.shape[-1]
+    return s.available & (s.pool[..., :k] <= s.remaining[:, None, :] + FIT_TOL).all(-1)
+
+
+def selection_mask(s: SelectionState, allow_stop: bool) -> torch.Tensor:
+    """``[B, P + 1]`` valid actions; stop is valid when allowed or when nothing fits."""
+    fit = fitting(s)
+    stop = ~fit.any(-1) if not allow_stop else torch.ones_like(fit[:, 0])
+    return torch.cat([fit, stop.unsqueeze(-1)], -1)
+
+
+def step(s: SelectionState, action: torch.Tensor) -> tuple[SelectionState, torch.Tensor, torch.Tensor]:
+    """Apply ``action [B]`` -> ``(next state, reward [B], done [B])``; a pure function.
+
+    Reward is eq. 12 in normalised units: the picked task's reward, minus the activation
+    cost at the robot's first pick; stop earns 0 and ends the selection."""
+    b, p = s.available.shape
+    k = s.remaining.shape[-1]
+    pick = action < p
+    slot = action.clamp(max=p - 1)
+    rows = torch.arange(b)
+    task = s.pool[rows, slot]  # [B, Ft]
+    pickf = pick.float()
+    reward = pickf * (task[:, k] - s.cost * (1.0 - s.active.float()))
+    available = s.available.clone()
+    available[rows[pick], slot[pick]] = False
+    nxt = SelectionState(remaining=s.remaining - pickf[:, None] * task[:, :k], cost=s.cost,
+                         active=s.active | pick, pool=s.pool, available=available)
+    done = ~pick | ~fitting(nxt).any(-1)
+    return nxt, reward, done
+
+
+class SelectionActor(nn.Module):
+    """π(T^t | e_i^t) = softmax_j(g_jᵀ e_i^t / √d) (eq. 11) plus a learned stop key."""
+
+    def __init__(self, state_dim: int, task_dim: int, hidden: int):
+        super().__init__()
+        self.f_e = Embedding(state_dim, hidden)
+        self.f_g = Embedding(task_dim, hidden)
+        self.stop = nn.Parameter(torch.zeros(hidden))
+        self.scale = 1.0 / math.sqrt(hidden)
+
+    def task_keys(self, pool: torch.Tensor) -> torch.Tensor:
+        """``pool [B, P, Ft] -> g [B, P + 1, d]`` (pool keys then the stop key); computed once per rollout."""
+        g = self.f_g(pool)
+        return torch.cat([g, self.stop.expand(g.shape[0], 1, -1)], 1)
+
+    def logits(self, s: SelectionState, keys: torch.Tensor, allow_stop: bool) -> torch.Tensor:
+        """Masked logits ``[B, P + 1]``."""
+        e = self.f_e(state_vector(s))
+        score = torch.einsum("bpd,bd->bp", keys, e) * self.scale
+        return masked_logits(score, selection_mask(s, allow_stop))
+
+    def forward(self, s: SelectionState, allow_stop: bool) -> torch.Tensor:
+        return self.logits(s, self.task_keys(s.pool), allow_stop)
+
+
+class SelectionCritic(nn.Module):
+    """Q(s, a) ``[B, P + 1]`` from its own embeddings. The robot embedding is combined with
+    the mean embedding of the still-fitting pool tasks: what is left to pick changes the
+    value of picking now, which eq. 11's dot product alone could not express."""
+
+    def __init__(self, state_dim: int, task_dim: int, hidden: int):
+        super().__init__()
+        self.f_e = Embedding(state_dim, hidden)
+        self.f_g = Embedding(task_dim, hidden)
+        self.mix = Embedding(2 * hidden + 1, hidden)
+        self.stop = nn.Linear(hidden, 1)
+        self.scale = 1.0 / math.sqrt(hidden)
+
+    def forward(self, s: SelectionState) -> torch.Tensor:
+        g = self.f_g(s.pool)  # [B, P, d]
+        fit = fitting(s).float()
+        count = fit.sum(-1, keepdim=True)
+        pooled = (g * fit.unsqueeze(-1)).sum(1) / count.clamp(min=1.0)
+        u = self.mix(torch.cat([self.f_e(state_vector(s)), pooled, count / 10.0], -1))
+        q = torch.einsum("bpd,bd->bp", g, u) * self.scale
+        return torch.cat([q, self.stop(u)], -1)
+
+
+def rollout(actor: SelectionActor, s: SelectionState, *, greedy: bool, allow_stop: bool,
+            generator: torch.Generator | None = None, record: bool = False
+            ) -> tuple[list[list[int]], list[dict[str, torch.Tensor]]]:
+    """Run every robot's selection to the end (robots are independent: pools are disjoint).
+
+    Returns the picked pool slots per robot in pick order, and (if ``record``) one
+    transition dict per step of every still-selecting robot, for the replay buffer."""
+    b, p = s.available.shape
+    picks: list[list[int]] = [[] for _ in range(b)]
+    transitions: list[dict[str, torch.Tensor]] = []
+    running = fitting(s).any(-1)
+    keys = actor.task_keys(s.pool)
+    while bool(running.any()):
+        logits = actor.logits(s, keys, allow_stop)
+        if greedy:
+            action = logits.argmax(-1)
+        else:
+            action = torch.multinomial(torch.softmax(logits, -1), 1, generator=generator).squeeze(-1)
+        action = torch.where(running, action, torch.full_like(action, p))  # finished rows: stop
+        nxt, reward, done = step(s, action)
+        for i in torch.nonzero(running).flatten().tolist():
+            a = int(action[i])
+            if a < p:
+                picks[i].append(a)
+            if record:
+                transitions.append({
+                    "remaining": s.remaining[i], "cost": s.cost[i], "active": s.active[i],
+                    "pool": s.pool[i], "available": s.available[i],
+                    "action": torch.tensor(a if a < p else -1), "reward": reward[i],
+                    "next_remaining": nxt.remaining[i], "next_active": nxt.active[i],
+                    "next_available": nxt.available[i], "done": done[i].float()})
+        running = running & ~done
+        s = nxt
+    return picks, transitions

@@ -1,0 +1,120 @@
+"""The learned policy as ``mrta_opt`` solvers (entry points ``three-layer`` and
+``three-layer+ls``): one static instance = one allocation round through the three layers.
+
+The default checkpoint is ``learned/checkpoints/paper-static.pt`` (made by ``mrta train
+--config learned/configs/paper-static.toml``); ``params.checkpoint`` picks another one.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib.util
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import IndexRoutes
+from mrta_opt.instance import Instance
+from mrta_opt.solvers.base import SolveResult, Trace, make_params
+
+CHECKPOINTS = Path(__file__).resolve().parent / "checkpoints"
+DEFAULT_CHECKPOINT = CHECKPOINTS / "paper-static.pt"
+
+
+@dataclass(frozen=True)
+class ThreeLayerParams:
+    #: "greedy" (argmax in every layer) or "sample" (best of n_samples + the greedy plan, by eq. 4).
+    mode: str = "greedy"
+    n_samples: int = 16
+    #: Checkpoint path; empty = the packaged paper-static checkpoint.
+    checkpoint: str = ""
+    #: Sequence layer: "auto" (pointer network if its checkpoint exists), "pointer", "insertion".
+    sequencer: str = "auto"
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("greedy", "sample"):
+            raise InputError("params.mode", f"expected 'greedy' or 'sample', got {self.mode!r}")
+        if isinstance(self.n_samples, bool) or not isinstance(self.n_samples, int) or self.n_samples < 1:
+            raise InputError("params.n_samples", f"expected an integer >= 1, got {self.n_samples!r}")
+        if self.sequencer not in ("auto", "pointer", "insertion"):
+            raise InputError("params.sequencer", f"expected auto, pointer or insertion, got {self.sequencer!r}")
+
+
+def load_policy(path: str | Path = DEFAULT_CHECKPOINT, *, sequencer: str = "auto"):
+    """A :class:`~learned.policy.ThreeLayerPolicy` from a checkpoint (cached per file version)."""
+    p = Path(path) if str(path) else DEFAULT_CHECKPOINT
+    if not p.is_file():
+        raise InputError("checkpoint", f"{p} not found; train one with `mrta train --config "
+                                       f"learned/configs/paper-static.toml --out runs/NAME` and copy its "
+                                       f"checkpoint.pt there (or pass params.checkpoint)")
+    return _load(str(p.resolve()), p.stat().st_mtime_ns, sequencer)
+
+
+@functools.lru_cache(maxsize=8)
+def _load(path: str, mtime: int, sequencer: str):
+    from learned import checkpoint
+    from learned.policy import ThreeLayerPolicy
+    from learned.sequencing import default_sequencer
+
+    cfg, nets, _ = checkpoint.load(path)
+    return ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=cfg.use_position,
+                            allow_stop=cfg.allow_stop, sequencer=default_sequencer(sequencer))
+
+
+class ThreeLayerSolver:
+    name: ClassVar[str] = "three-layer"
+    description: ClassVar[str] = "paper's three-layer RL policy (global allocation, selection, sequence)"
+    params_type: ClassVar[type] = ThreeLayerParams
+    warm_start: ClassVar[bool] = False
+
+    def supports(self, instance: Instance) -> str | None:
+        # supports() has no params: it can only judge the default checkpoint; solve() checks
+        # the one actually used (and raises a clear InputError when it is missing)
+        if not DEFAULT_CHECKPOINT.is_file():
+            return None
+        policy = load_policy(DEFAULT_CHECKPOINT)
+        if instance.k != policy.k:
+            return f"the checkpoint was trained for K = {policy.k} resources, instance has K = {instance.k}"
+        return None
+
+    def _plan(self, instance: Instance, seed: int, params: ThreeLayerParams, trace: Trace) -> dict[str, Any]:
+        policy = load_policy(params.checkpoint, sequencer=params.sequencer)
+        if instance.k != policy.k:
+            raise InputError("instance", f"K = {instance.k} resources, the checkpoint expects {policy.k}")
+        plan = policy.plan(instance, mode=params.mode, n_samples=params.n_samples, seed=seed)
+        trace.offer(plan.routes)
+        return {"mode": params.mode, "sequencer": type(policy.sequencer).__name__,
+                "policy_objective": plan.value}
+
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
+              initial: IndexRoutes | None = None) -> SolveResult:
+        p = make_params(ThreeLayerParams, params)
+        trace = Trace(instance)
+        info = self._plan(instance, seed, p, trace)
+        result = trace.result()
+        return SolveResult(routes=result.routes, trace=result.trace, info=info)
+
+
+class ThreeLayerLSSolver(ThreeLayerSolver):
+    name: ClassVar[str] = "three-layer+ls"
+    description: ClassVar[str] = "three-layer RL policy, then the toolkit's local search polish"
+
+    def supports(self, instance: Instance) -> str | None:
+        if importlib.util.find_spec("mrta_opt.solvers.local_search") is None:
+            return "mrta_opt.solvers.local_search is not available"
+        return super().supports(instance)
+
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
+              initial: IndexRoutes | None = None) -> SolveResult:
+        from mrta_opt.solvers.insertion import RouteKit
+        from mrta_opt.solvers.local_search import improve
+
+        p = make_params(ThreeLayerParams, params)
+        trace = Trace(instance)
+        info = self._plan(instance, seed, p, trace)
+        # the local search is deterministic; it stops at a local optimum or at the time limit
+        polished = improve(RouteKit(instance), trace.best_routes, deadline=trace.start + time_limit)
+        trace.offer(polished)
+        result = trace.result()
+        return SolveResult(routes=result.routes, trace=result.trace, info=info)

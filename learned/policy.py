@@ -1,0 +1,171 @@
+"""The three-layer policy at inference: Global Allocation → candidate pools → Individual
+Selection → Sequence layer → routes (paper Fig. 1). Batch-free CPU inference: one instance
+(or one dynamic snapshot) at a time; best-of-N sampling runs its N samples as one batch.
+
+Shapes: robot features ``[m, Fr]``, task features ``[n, Ft]`` (:mod:`learned.features`);
+an assignment is ``[n]`` robot indices (Global layer); a selection is, per robot, the task
+indices it keeps (Individual layer); routes are those lists in visiting order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import torch
+
+from mrta_opt.dynamic.snapshot import Allocation, Snapshot
+from mrta_opt.evaluator import objective
+from mrta_opt.instance import Instance
+from learned.features import Scale, instance_features, robot_features, task_features
+from learned.global_allocation import AllocationActor, greedy_decode
+from learned.individual_selection import SelectionActor, SelectionState, rollout
+from learned.sequencing import InsertionSequencer, Sequencer
+
+MODES = ("greedy", "sample")
+
+
+def pools_of(assign: np.ndarray, m: int) -> list[list[int]]:
+    """Candidate pools C_i = {j | k_j = i} from an assignment ``[n]``."""
+    pools: list[list[int]] = [[] for _ in range(m)]
+    for j, i in enumerate(np.asarray(assign).tolist()):
+        pools[int(i)].append(j)
+    return pools
+
+
+def selection_state(robots: torch.Tensor, tasks: torch.Tensor, pools: Sequence[Sequence[int]],
+                    k: int) -> SelectionState:
+    """One row per pool: ``robots [R, Fr]`` (row r's robot), ``tasks [n, Ft]`` -> state with
+    ``pool [R, P, K + 1]`` (demand and reward columns: selection matches on attributes)."""
+    r = len(pools)
+    p = max(1, max((len(x) for x in pools), default=0))
+    pool = torch.zeros(r, p, k + 1)
+    available = torch.zeros(r, p, dtype=torch.bool)
+    for row, idx in enumerate(pools):
+        if idx:
+            pool[row, :len(idx)] = tasks[list(idx), :k + 1]
+            available[row, :len(idx)] = True
+    return SelectionState(remaining=robots[:, :k].clone(), cost=robots[:, k].clone(),
+                          active=robots[:, k + 1] > 0.5, pool=pool, available=available)
+
+
+@dataclass
+class Plan:
+    """Selected task indices per robot (unordered, ``selected``) and the ordered ``routes``."""
+
+    selected: list[list[int]]
+    routes: list[list[int]] = field(default_factory=list)
+    value: float = float("-inf")
+
+
+class ThreeLayerPolicy:
+    """Inference wrapper around the trained actors and a :class:`Sequencer`."""
+
+    def __init__(self, actor: AllocationActor, selector: SelectionActor, *, k: int, use_position: bool,
+                 allow_stop: bool, sequencer: Sequencer | None = None, name: str = "three-layer"):
+        self.actor = actor.eval()
+        self.selector = selector.eval()
+        self.k = int(k)
+        self.use_position = bool(use_position)
+        self.allow_stop = bool(allow_stop)
+        self.sequencer = sequencer or InsertionSequencer()
+        self.name = name
+        self.seed = 0
+
+    # ------------------------------------------------------------ two upper layers
+    @torch.inference_mode()
+    def select(self, robots: np.ndarray, tasks: np.ndarray, *, mode: str = "greedy", n_samples: int = 16,
+               generator: torch.Generator | None = None) -> list[list[list[int]]]:
+        """Candidates, each a per-robot list of selected task indices. Greedy: one candidate
+        (:func:`~learned.global_allocation.greedy_decode` of π, then argmax selection).
+        Sample: the greedy one plus ``n_samples`` sampled from π in both layers (the paper
+        samples k from π, §4.1)."""
+        rb = torch.as_tensor(robots)
+        tb = torch.as_tensor(tasks)
+        m, n = len(rb), len(tb)
+        if n == 0 or m == 0:
+            return [[[] for _ in range(m)]]
+        logits = self.actor(rb[None], tb[None], torch.ones(1, m, dtype=torch.bool),
+                            torch.ones(1, n, dtype=torch.bool))[0]  # [n, m]
+        probs = torch.softmax(logits, -1)
+        assigns = [greedy_decode(probs, tb[:, :self.k], rb[:, :self.k])]
+        if mode == "sample":
+            sampled = torch.multinomial(probs, n_samples, replacement=True, generator=generator)  # [n, N]
+            assigns += list(sampled.T)
+        pools = [pools_of(a.numpy(), m) for a in assigns]
+        rows = [p for ps in pools for p in ps]
+        state = selection_state(rb.repeat(len(assigns), 1), tb, rows, self.k)
+        greedy = np.zeros(len(rows), dtype=bool)
+        greedy[:m] = True  # the first candidate is greedy in both layers
+        picks_g, _ = rollout(self.selector, state, greedy=True, allow_stop=self.allow_stop)
+        picks = picks_g
+        if mode == "sample":
+            picks_s, _ = rollout(self.selector, state, greedy=False, allow_stop=self.allow_stop,
+                                 generator=generator)
+            picks = [picks_g[r] if greedy[r] else picks_s[r] for r in range(len(rows))]
+        return [[[rows[c * m + i][s] for s in picks[c * m + i]] for i in range(m)]
+                for c in range(len(assigns))]
+
+    # ---------------------------------------------------------------- sequence layer
+    def order(self, start: np.ndarray, task_xy: np.ndarray, tasks: list[int], mode: str) -> list[int]:
+        if len(tasks) <= 1:
+            return list(tasks)
+        o = self.sequencer.order(start, task_xy[tasks], mode=mode)
+        return [tasks[x] for x in o]
+
+    def plan(self, inst: Instance, *, mode: str = "greedy", n_samples: int = 16, seed: int = 0) -> Plan:
+        """Routes for a static instance; best-of-N by the evaluator's eq. 4 when sampling."""
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}")
+        robots, tasks, _ = instance_features(inst, self.use_position)
+        gen = torch.Generator().manual_seed(int(seed))
+        best: Plan | None = None
+        for selected in self.select(robots, tasks, mode=mode, n_samples=n_samples, generator=gen):
+            routes = [self.order(inst.robot_pos[i], inst.task_pos, sel, "greedy") for i, sel in enumerate(selected)]
+            v = objective(inst, routes)
+            if best is None or v > best.value + 1e-9:  # ties keep the earlier (greedy) candidate
+                best = Plan(selected=selected, routes=routes, value=v)
+        assert best is not None
+        return best
+
+    # -------------------------------------------------------- dynamic policy adapter
+    def reset(self, seed: int) -> None:
+        self.seed = int(seed)
+
+    def allocate(self, snapshot: Snapshot) -> Allocation:
+        """One allocation round of a dynamic episode (mrta_opt.dynamic Policy contract):
+        allocable robots and open tasks go through the three layers; each robot's list is
+        ordered from its current position."""
+        robots_v, tasks_v = snapshot.robots, snapshot.tasks
+        if not robots_v or not tasks_v:
+            return {}
+        rf, tf = snapshot_features(snapshot, self.use_position)
+        selected = self.select(rf, tf, mode="greedy")[0]
+        txy = snapshot.task_positions()
+        out: dict[str, list[str]] = {}
+        for i, sel in enumerate(selected):
+            if sel:
+                r = robots_v[i]
+                order = self.order(np.asarray(r.position, float), txy, sel, "greedy")
+                out[r.id] = [tasks_v[j].id for j in order]
+        return out
+
+
+def snapshot_features(snapshot: Snapshot, use_position: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Features of a dynamic round: robots = allocable robots (remaining resources; a deployed
+    robot's activation cost is sunk), tasks = open tasks. Normalised by the allocable robots'
+    full capacities and the open tasks' rewards (what the snapshot shows)."""
+    rv, tv = snapshot.robots, snapshot.tasks
+    k = len(snapshot.resources)
+    cap = np.array([r.capacity for r in rv], float).reshape(-1, k)
+    rew = np.array([t.reward for t in tv], float)
+    act = np.array([r.activation_cost for r in rv], float)
+    scale = Scale.of(cap, rew, act, snapshot.width, snapshot.height)
+    robots = robot_features(np.array([r.remaining for r in rv], float).reshape(-1, k), act,
+                            np.array([r.deployed for r in rv], float),
+                            np.array([r.position for r in rv], float).reshape(-1, 2), scale, use_position)
+    tasks = task_features(np.array([t.demand for t in tv], float).reshape(-1, k), rew,
+                          snapshot.task_positions(), scale, use_position)
+    return robots, tasks

@@ -1,0 +1,163 @@
+"""Discrete soft actor-critic (Christodoulou 2019: expectations over actions computed exactly
+from π, no reparameterisation) for both allocation layers, plus replay and soft updates.
+
+Global Allocation (paper eq. 9–10):
+- actor loss  = −α·H(π) − SATM(Σ_a π(a)·Q(T, a)).  (Eq. 9 prints "−α·Σπ·log π", which
+  would *reward* low entropy; the SAC sign, −α·H, is used.)
+- critic loss = ½‖y − SATM(Q(T, k))‖², with y = r in "bandit" mode (static Env A: one
+  allocation round per episode, so there is no next state) and y = r + γ(1−done)·V'(next)
+  in "td" mode (dynamic Env B: several rounds), where V' is the target critic and target
+  mixer applied to Σ_a π(a|s')·(Q'(s', a) − α log π(a|s')).
+Individual Selection: a per-robot MDP (one pick per step), ordinary discrete SAC with a
+target critic: y = r + γ(1−done)·Σ_a π(a|s')(Q'(s', a) − α log π(a|s')).
+"""
+
+from __future__ import annotations
+
+from typing import Mapping, Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+from learned.global_allocation import SATM, AllocationActor, AllocationCritic, allocation_mask
+from learned.individual_selection import (SelectionActor, SelectionCritic, SelectionState,
+                                          selection_mask)
+from learned.nets import entropy
+
+Batch = dict[str, torch.Tensor]
+
+
+# --------------------------------------------------------------------------- replay
+def collate(items: Sequence[Mapping[str, torch.Tensor]]) -> Batch:
+    """Stack dicts of tensors, zero/False-padding every dim to the batch maximum, so
+    decisions with different n and m share a batch (padding is masked out downstream)."""
+    out: Batch = {}
+    for key in items[0]:
+        ts = [it[key] for it in items]
+        shape = [max(t.shape[d] for t in ts) for d in range(ts[0].dim())]
+        buf = torch.zeros([len(ts), *shape], dtype=ts[0].dtype)
+        for b, t in enumerate(ts):
+            buf[(b, *[slice(0, s) for s in t.shape])] = t
+        out[key] = buf
+    return out
+
+
+class ReplayBuffer:
+    """FIFO buffer of at most ``capacity`` items (dicts of tensors); uniform sampling."""
+
+    def __init__(self, capacity: int):
+        self.capacity = int(capacity)
+        self.items: list[dict[str, torch.Tensor]] = []
+        self.next = 0
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def add(self, item: Mapping[str, torch.Tensor]) -> None:
+        item = {k: v.detach().clone() for k, v in item.items()}
+        if len(self.items) < self.capacity:
+            self.items.append(item)
+        else:
+            self.items[self.next] = item
+        self.next = (self.next + 1) % self.capacity
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
+        idx = rng.integers(0, len(self.items), size=batch_size)
+        return collate([self.items[i] for i in idx])
+
+    def state_dict(self) -> dict:
+        return {"capacity": self.capacity, "next": self.next, "items": self.items}
+
+    def load_state_dict(self, state: Mapping) -> None:
+        self.capacity, self.next, self.items = int(state["capacity"]), int(state["next"]), list(state["items"])
+
+
+@torch.no_grad()
+def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
+    """θ' ← τ·θ + (1 − τ)·θ'."""
+    for t, s in zip(target.parameters(), source.parameters()):
+        t.mul_(1.0 - tau).add_(s, alpha=tau)
+
+
+# ------------------------------------------------------------------ global layer
+def global_soft_value(actor: AllocationActor, critic: AllocationCritic, mixer: SATM, robots, tasks,
+                      robot_mask, task_mask, alpha: float) -> torch.Tensor:
+    """SATM(Σ_a π(a|s)·(Q(s, a) − α log π(a|s))) ``[B]`` (the soft state value)."""
+    logp = torch.log_softmax(actor(robots, tasks, robot_mask, task_mask), -1)
+    q, ctx = critic(robots, tasks)
+    valid = allocation_mask(robot_mask, task_mask)
+    v = (logp.exp() * (q - alpha * logp)).masked_fill(~valid, 0.0).sum(-1)
+    return mixer(v, ctx, task_mask)
+
+
+def global_critic_loss(critic: AllocationCritic, mixer: SATM, batch: Batch, *, gamma: float = 0.98,
+                       alpha: float = 0.05, targets: tuple[AllocationActor, AllocationCritic, SATM] | None = None
+                       ) -> torch.Tensor:
+    """Eq. 10. ``targets`` = (actor, target critic, target mixer) switches on "td" mode."""
+    q, ctx = critic(batch["robots"], batch["tasks"])
+    q_k = q.gather(-1, batch["action"].unsqueeze(-1)).squeeze(-1)  # [B, N]
+    pred = mixer(q_k, ctx, batch["task_mask"])
+    y = batch["reward"]
+    if targets is not None:
+        actor, t_critic, t_mixer = targets
+        with torch.no_grad():
+            v = global_soft_value(actor, t_critic, t_mixer, batch["next_robots"], batch["next_tasks"],
+                                  batch["next_robot_mask"], batch["next_task_mask"], alpha)
+            # a next state with no open task or no allocable robot has value 0
+            live = batch["next_task_mask"].any(-1) & batch["next_robot_mask"].any(-1)
+            y = y + gamma * (1.0 - batch["done"]) * torch.where(live, v, torch.zeros_like(v))
+    return 0.5 * ((y - pred) ** 2).mean()
+
+
+def global_actor_loss(actor: AllocationActor, critic: AllocationCritic, mixer: SATM, batch: Batch, *,
+                      alpha: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Eq. 9 -> (loss, mean entropy per task). Critic values are held fixed; gradients
+    reach the actor through π (and SATM's input), never the critic's parameters."""
+    logits = actor(batch["robots"], batch["tasks"], batch["robot_mask"], batch["task_mask"])
+    logp = torch.log_softmax(logits, -1)
+    valid = allocation_mask(batch["robot_mask"], batch["task_mask"])
+    with torch.no_grad():
+        q, ctx = critic(batch["robots"], batch["tasks"])
+    expected_q = (logp.exp() * q).masked_fill(~valid, 0.0).sum(-1)  # [B, N]
+    h = entropy(logp, valid).masked_fill(~batch["task_mask"], 0.0)  # [B, N]
+    loss = (-alpha * h.sum(-1) - mixer(expected_q, ctx, batch["task_mask"])).mean()
+    return loss, h.sum() / batch["task_mask"].sum().clamp(min=1)
+
+
+# --------------------------------------------------------------- selection layer
+def _states(batch: Batch) -> tuple[SelectionState, SelectionState]:
+    now = SelectionState(batch["remaining"], batch["cost"], batch["active"], batch["pool"], batch["available"])
+    nxt = SelectionState(batch["next_remaining"], batch["cost"], batch["next_active"], batch["pool"],
+                         batch["next_available"])
+    return now, nxt
+
+
+def _actions(batch: Batch) -> torch.Tensor:
+    p = batch["available"].shape[1]
+    a = batch["action"]
+    return torch.where(a < 0, torch.full_like(a, p), a)  # -1 (stop) -> column P
+
+
+def selection_critic_loss(critic: SelectionCritic, target: SelectionCritic, actor: SelectionActor,
+                          batch: Batch, *, gamma: float, alpha: float, allow_stop: bool) -> torch.Tensor:
+    s, s2 = _states(batch)
+    q = critic(s).gather(-1, _actions(batch).unsqueeze(-1)).squeeze(-1)
+    with torch.no_grad():
+        mask2 = selection_mask(s2, allow_stop)
+        logp2 = torch.log_softmax(actor(s2, allow_stop), -1)
+        v2 = (logp2.exp() * (target(s2) - alpha * logp2)).masked_fill(~mask2, 0.0).sum(-1)
+        y = batch["reward"] + gamma * (1.0 - batch["done"]) * v2
+    return 0.5 * ((q - y) ** 2).mean()
+
+
+def selection_actor_loss(actor: SelectionActor, critic: SelectionCritic, batch: Batch, *, alpha: float,
+                         allow_stop: bool) -> tuple[torch.Tensor, torch.Tensor]:
+    s, _ = _states(batch)
+    mask = selection_mask(s, allow_stop)
+    logp = torch.log_softmax(actor(s, allow_stop), -1)
+    with torch.no_grad():
+        q = critic(s)
+    p = logp.exp()
+    loss = (p * (alpha * logp - q)).masked_fill(~mask, 0.0).sum(-1).mean()
+    return loss, entropy(logp, mask).mean()

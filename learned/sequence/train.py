@@ -1,0 +1,333 @@
+"""Train the Sequence Optimization pointer network with REINFORCE (Bello et al. 2016).
+
+Reads top to bottom like a CleanRL script: config → seeding → networks → loop → logging.
+
+    python -m learned.sequence.train --config learned/configs/sequence.toml \
+        --out runs/sequence/main --export learned/checkpoints/sequence.pt [--resume]
+
+Data: every step draws one size n uniform in [n_min, n_max] and ``batch`` instances of a robot
+start and n tasks uniform on the map (coordinates normalised by the map size, so uniform on
+[0, 1]²) — the subsets the upper layers hand to this layer. One n per batch keeps the batch
+free of padding (the network handles padded batches too; evaluation uses them).
+
+Baseline (``baseline``): ``"critic"`` is the paper's and Bello's learned critic, trained by MSE
+on the sampled length; ``"greedy"`` is the self-critical baseline (Rennie et al. 2017): the
+greedy decode of the current actor, one extra no-grad forward pass per step, and no critic is
+trained (``losses/critic`` stays empty). The committed run uses ``"greedy"``: with one n per
+batch drawn from 2..20 the critic's error stayed large (MSE ≈ 1 in unit-square lengths at
+n = 20 after 800 steps, i.e. ~25 % of the path) and the greedy validation length stopped
+improving, while the self-critical baseline is exact per instance and costs no extra network.
+
+Randomness: parameters come from ``seed`` (:func:`pointer.build`, forked RNG); data and
+action sampling use one ``torch.Generator`` seeded from ``seed + 1`` whose state is saved in
+the checkpoint, so a resumed run draws the same stream as an uninterrupted one. Nothing reads
+torch's global RNG. With a fixed thread count the run is deterministic on CPU.
+
+Outputs in ``out``: ``checkpoint.pt`` (actor, critic, both optimizers, step, generator state,
+config; resume with ``--resume``), ``scalars.csv`` (``charts/avg_length``, ``losses/actor``,
+``losses/critic``, ...), ``curve.png``. ``--export`` writes the actor-only inference file
+(:func:`pointer.save_policy`) plus a JSON sidecar with the command and config.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import io
+import json
+import math
+import sys
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from learned.sequence.pointer import (PointerConfig, build, check_state, config_from_dict,
+                                      path_length, save_policy)
+from mrta_opt.errors import InputError
+from mrta_opt.io import write_atomic
+
+TRAIN_FORMAT = "mrta-sequence-train/1"
+SCALARS = ["step", "n", "charts/avg_length", "charts/val_length_n20", "losses/actor",
+           "losses/critic", "charts/lr", "charts/grad_norm", "charts/elapsed_s"]
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Training settings. Paper values (Table 1) where it gives them; others from Bello et al."""
+
+    network: PointerConfig = field(default_factory=PointerConfig)
+    seed: int = 0
+    steps: int = 10000
+    """Optimizer steps (stops earlier if ``time_budget_s`` runs out)."""
+    time_budget_s: float = 0.0
+    """Wall-clock budget for this invocation (0 = none). Makes the stopping step machine-dependent;
+    the checkpoint and the export record the step actually reached."""
+    batch: int = 128
+    n_min: int = 2
+    n_max: int = 20
+    map_size: float = 20.0
+    """Table 1: 20 × 20 map; coordinates are divided by this."""
+    return_to_start: bool = False
+    """Closed tours (reward includes the leg back to the start)."""
+    baseline: str = "critic"
+    """``"critic"`` (paper, Bello) or ``"greedy"`` (self-critical greedy rollout)."""
+    actor_lr: float = 1e-4
+    """Table 1: actor_lr = 1e-4."""
+    critic_lr: float = 1e-4
+    """Table 1: critic_lr = 1e-4."""
+    lr_decay: float = 1.0
+    """Multiply both learning rates by this every ``lr_decay_every`` steps (Bello: 0.96 / 5000)."""
+    lr_decay_every: int = 5000
+    grad_clip: float = 1.0
+    threads: int = 1
+    log_every: int = 20
+    val_every: int = 200
+    val_instances: int = 256
+    checkpoint_every: int = 500
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.n_min <= self.n_max:
+            raise InputError("n_min", f"need 1 <= n_min <= n_max, got {self.n_min}, {self.n_max}")
+        if self.baseline not in ("critic", "greedy"):
+            raise InputError("baseline", f"expected 'critic' or 'greedy', got {self.baseline!r}")
+        for name in ("steps", "batch", "threads", "log_every", "val_every", "checkpoint_every",
+                     "lr_decay_every"):
+            if getattr(self, name) < 1:
+                raise InputError(name, f"must be >= 1, got {getattr(self, name)}")
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "TrainConfig":
+        data = dict(data)
+        net = config_from_dict(data.pop("network", {}), "network")
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise InputError("config", f"unknown training config fields {unknown}")
+        return cls(network=net, **data)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "TrainConfig":
+        with open(path, "rb") as fh:
+            return cls.from_dict(tomllib.load(fh))
+
+
+# Fields that may change between a run and its resumption without invalidating the state.
+RESUMABLE = {"steps", "time_budget_s", "log_every", "val_every", "checkpoint_every", "threads"}
+
+
+def sample_batch(gen: torch.Generator, batch: int, n: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """start: ``[batch, 2]``, locs: ``[batch, n, 2]``, uniform on the unit square."""
+    return torch.rand(batch, 2, generator=gen), torch.rand(batch, n, 2, generator=gen)
+
+
+def lr_at(base: float, cfg: TrainConfig, step: int) -> float:
+    return base * cfg.lr_decay ** (step // cfg.lr_decay_every)
+
+
+def save_training(path: Path, cfg: TrainConfig, step: int, actor, critic, actor_opt, critic_opt,
+                  gen: torch.Generator) -> None:
+    buf = io.BytesIO()
+    torch.save({"format": TRAIN_FORMAT, "config": cfg.to_dict(), "step": step,
+                "actor": actor.state_dict(), "critic": critic.state_dict(),
+                "actor_opt": actor_opt.state_dict(), "critic_opt": critic_opt.state_dict(),
+                "generator": gen.get_state()}, buf)
+    write_atomic(path, buf.getvalue())
+
+
+def load_training(path: Path, cfg: TrainConfig, actor, critic, actor_opt, critic_opt,
+                  gen: torch.Generator) -> int:
+    """Restore a training checkpoint into the given objects; return its step.
+
+    Raises InputError naming the field if the stored config differs from ``cfg`` in anything
+    but :data:`RESUMABLE`, or if a tensor's shape does not match.
+    """
+    data = torch.load(path, map_location="cpu", weights_only=True)
+    if not isinstance(data, dict) or data.get("format") != TRAIN_FORMAT:
+        raise InputError(str(path), f"not a {TRAIN_FORMAT} checkpoint")
+    stored, wanted = data["config"], cfg.to_dict()
+    diff = sorted(k for k in wanted if k not in RESUMABLE and stored.get(k) != wanted[k])
+    if diff:
+        raise InputError(str(path), "checkpoint config differs in " + ", ".join(
+            f"{k} (checkpoint {stored.get(k)!r}, config {wanted[k]!r})" for k in diff))
+    check_state(actor, data["actor"], f"{path}: actor")
+    check_state(critic, data["critic"], f"{path}: critic")
+    actor_opt.load_state_dict(data["actor_opt"])
+    critic_opt.load_state_dict(data["critic_opt"])
+    gen.set_state(data["generator"])
+    return int(data["step"])
+
+
+def plot_curve(csv_path: Path, png_path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with open(csv_path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    steps = [int(r["step"]) for r in rows]
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    val = [(int(r["step"]), float(r["charts/val_length_n20"])) for r in rows
+           if r["charts/val_length_n20"]]
+    axes[0].plot(steps, [float(r["charts/avg_length"]) / math.sqrt(max(int(r["n"]), 1))
+                         for r in rows], lw=0.6)
+    axes[0].set_title("sampled length / sqrt(n) (unit square)")
+    if val:
+        axes[1].plot(*zip(*val), marker=".")
+    axes[1].set_title("greedy length, fixed n=20 validation set")
+    critic = [(int(r["step"]), float(r["losses/critic"])) for r in rows if r["losses/critic"]]
+    if critic:
+        axes[2].plot(*zip(*critic), lw=0.6)
+        axes[2].set_yscale("log")
+        axes[2].set_title("losses/critic (MSE)")
+    else:
+        axes[2].plot(steps, [float(r["losses/actor"]) for r in rows], lw=0.6)
+        axes[2].set_title("losses/actor")
+    for ax in axes:
+        ax.set_xlabel("step")
+    # tight_layout costs seconds on this box; fixed margins do.
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.15, top=0.9, wspace=0.25)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    write_atomic(png_path, buf.getvalue())
+
+
+def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: str | Path | None = None,
+          command: str | None = None, progress: bool = True, plot: bool = True) -> dict:
+    """Run (or resume) training; return a summary dict (also stored next to ``export``).
+
+    ``plot=False`` skips ``curve.png`` (matplotlib is the slowest part of a tiny run).
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt_path, csv_path = out / "checkpoint.pt", out / "scalars.csv"
+    torch.set_num_threads(cfg.threads)
+
+    # Seeding: parameters from cfg.seed, data/actions from one generator (no global RNG).
+    actor, critic = build(cfg.network, cfg.seed)
+    actor_opt = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr)
+    critic_opt = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr)
+    gen = torch.Generator().manual_seed(cfg.seed + 1)
+    val_gen = torch.Generator().manual_seed(10_007 + cfg.seed)
+    val_start, val_locs = sample_batch(val_gen, cfg.val_instances, 20)
+
+    step = 0
+    if resume:
+        if not ckpt_path.is_file():
+            raise InputError(str(ckpt_path), "no checkpoint to resume from")
+        step = load_training(ckpt_path, cfg, actor, critic, actor_opt, critic_opt, gen)
+    elif csv_path.exists():
+        csv_path.unlink()
+    new_csv = not csv_path.exists()
+    fh = open(csv_path, "a", newline="")
+    writer = csv.DictWriter(fh, fieldnames=SCALARS)
+    if new_csv:
+        writer.writeheader()
+
+    closed = cfg.return_to_start
+    t0 = time.monotonic()
+    bar = tqdm(total=cfg.steps, initial=step, disable=not progress, desc="sequence", dynamic_ncols=True)
+    while step < cfg.steps:
+        if cfg.time_budget_s and time.monotonic() - t0 > cfg.time_budget_s:
+            break
+        for opt, base in ((actor_opt, cfg.actor_lr), (critic_opt, cfg.critic_lr)):
+            for group in opt.param_groups:
+                group["lr"] = lr_at(base, cfg, step)
+        n = int(torch.randint(cfg.n_min, cfg.n_max + 1, (1,), generator=gen))
+        start, locs = sample_batch(gen, cfg.batch, n)
+
+        actor.train()
+        actions, log_prob = actor(start, locs, decode="sample", generator=gen)
+        length = path_length(start, locs, actions, closed)
+
+        critic_loss = None
+        if cfg.baseline == "critic":
+            value = critic(start, locs)
+            critic_loss = torch.nn.functional.mse_loss(value, length.detach())
+            baseline = value.detach()
+        else:  # the critic is not trained in this mode (its CSV column stays empty)
+            with torch.no_grad():
+                actor.eval()
+                greedy, _ = actor(start, locs, decode="greedy")
+                baseline = path_length(start, locs, greedy, closed)
+        # Minimising E[(L - b) · log π] is REINFORCE for reward -L.
+        actor_loss = ((length.detach() - baseline) * log_prob).mean()
+
+        actor_opt.zero_grad()
+        actor_loss.backward()
+        grad_norm = torch.nn.utils.clip_grad_norm_(actor.parameters(), cfg.grad_clip)
+        actor_opt.step()
+        if critic_loss is not None:
+            critic_opt.zero_grad()
+            critic_loss.backward()
+            torch.nn.utils.clip_grad_norm_(critic.parameters(), cfg.grad_clip)
+            critic_opt.step()
+        step += 1
+        bar.update(1)
+
+        val = ""
+        if step % cfg.val_every == 0 or step == cfg.steps:
+            actor.eval()
+            with torch.inference_mode():
+                greedy, _ = actor(val_start, val_locs, decode="greedy")
+                val = float(path_length(val_start, val_locs, greedy, closed).mean()) * cfg.map_size
+            bar.set_postfix(val_n20=f"{val:.3f}")
+        if step % cfg.log_every == 0 or val != "":
+            writer.writerow({"step": step, "n": n,
+                             "charts/avg_length": f"{float(length.mean()) * cfg.map_size:.5f}",
+                             "charts/val_length_n20": "" if val == "" else f"{val:.5f}",
+                             "losses/actor": f"{actor_loss.item():.6g}",
+                             "losses/critic": "" if critic_loss is None else f"{critic_loss.item():.6g}",
+                             "charts/lr": f"{lr_at(cfg.actor_lr, cfg, step - 1):.3g}",
+                             "charts/grad_norm": f"{float(grad_norm):.4g}",
+                             "charts/elapsed_s": f"{time.monotonic() - t0:.1f}"})
+            fh.flush()
+        if step % cfg.checkpoint_every == 0:
+            save_training(ckpt_path, cfg, step, actor, critic, actor_opt, critic_opt, gen)
+    bar.close()
+    fh.close()
+    save_training(ckpt_path, cfg, step, actor, critic, actor_opt, critic_opt, gen)
+    if plot:
+        plot_curve(csv_path, out / "curve.png")
+
+    summary = {"command": command, "step": step, "wall_s_this_invocation": round(time.monotonic() - t0, 1),
+               "resumed": resume, "config": cfg.to_dict(), "run_dir": str(out)}
+    if export is not None:
+        export = Path(export)
+        save_policy(export, actor, map_size=cfg.map_size, return_to_start=cfg.return_to_start,
+                    extra={"step": step})
+        write_atomic(export.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m learned.sequence.train", description=__doc__.split("\n")[0])
+    parser.add_argument("--config", default="learned/configs/sequence.toml")
+    parser.add_argument("--out", default="runs/sequence/main", help="run directory (checkpoint, CSV, PNG)")
+    parser.add_argument("--export", default=None, help="write the inference policy file here")
+    parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--steps", type=int, default=None, help="override config steps")
+    parser.add_argument("--time-budget-s", type=float, default=None, help="override config time_budget_s")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    cfg = TrainConfig.load(args.config)
+    overrides = {k: v for k, v in (("steps", args.steps), ("time_budget_s", args.time_budget_s)) if v is not None}
+    cfg = dataclasses.replace(cfg, **overrides)
+    command = "python -m learned.sequence.train " + " ".join(sys.argv[1:] if argv is None else argv)
+    summary = train(cfg, args.out, resume=args.resume, export=args.export, command=command,
+                    progress=not args.no_progress)
+    print(json.dumps({k: summary[k] for k in ("step", "wall_s_this_invocation", "run_dir")}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,175 @@
+"""Where jobs run: in this process (``inline``), a local process pool (``local``, the default)
+or a Ray cluster (``ray``, the optional ``[cluster]`` extra).
+
+Each executor takes payloads and yields ``(payload, result)`` as jobs finish, in completion
+order; the runner (parent process) is the only writer of the store.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Iterable, Iterator
+
+from mrta_opt.bench.worker import Payload, run_payload
+from mrta_opt.errors import InputError
+
+Result = dict[str, Any]
+
+
+def _died(p: Payload, why: str, what: str = "worker process died") -> Result:
+    return {"index": p.index, "status": "error", "error": f"{what}: {why}"}
+
+
+class InlineExecutor:
+    """Runs jobs one by one in this process (debugging, and the runner-overhead baseline)."""
+
+    name = "inline"
+    workers = 1
+
+    def run(self, payloads: Iterable[Payload]) -> Iterator[tuple[Payload, Result]]:
+        for p in payloads:
+            yield p, run_payload(p)
+
+    def close(self) -> None:
+        pass
+
+
+class LocalExecutor:
+    """A spawn-context process pool; each worker parses the instance text and loads the solver
+    by name. A worker that dies (segfault, OOM kill) breaks the pool: the pool is rebuilt and
+    the jobs that were in flight are retried one at a time, so only the culprit is recorded as
+    an error."""
+
+    name = "local"
+
+    def __init__(self, workers: int | None = None):
+        self.workers = max(1, int(workers or os.cpu_count() or 1))
+        # spawn: solver libraries start threads (OR-Tools, HiGHS); forking after that is unsafe.
+        self._ctx = multiprocessing.get_context("spawn")
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx)
+        return self._pool
+
+    def run(self, payloads: Iterable[Payload]) -> Iterator[tuple[Payload, Result]]:
+        todo = iter(payloads)
+        retry: deque[Payload] = deque()  # could not be submitted: the pool broke meanwhile
+        suspects: deque[Payload] = deque()  # in flight when a worker died; rerun alone
+        pool = self._pool or self._new_pool()
+        inflight: dict[Any, Payload] = {}
+        window = 2 * self.workers
+        while True:
+            while not inflight and suspects:
+                p = suspects.popleft()
+                try:
+                    res = pool.submit(run_payload, p).result()
+                except BrokenProcessPool as exc:
+                    pool = self._new_pool()
+                    yield p, _died(p, str(exc) or "pool broken")
+                    continue
+                yield p, res
+            broken = False
+            while not suspects and len(inflight) < window:
+                p = retry.popleft() if retry else next(todo, None)
+                if p is None:
+                    break
+                try:
+                    inflight[pool.submit(run_payload, p)] = p
+                except BrokenProcessPool:
+                    retry.appendleft(p)
+                    broken = True
+                    break
+            if not inflight and not broken:
+                if not suspects:
+                    return
+                continue
+            if not broken:
+                done, _ = wait(inflight, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    p = inflight.pop(fut)
+                    try:
+                        res = fut.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        suspects.append(p)
+                        continue
+                    yield p, res
+            if broken:
+                suspects.extend(inflight.values())
+                inflight.clear()
+                pool = self._new_pool()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class RayExecutor:
+    """Ray tasks (one CPU each). Joins ``address`` when given, else uses the Ray instance this
+    process already started, else starts a local one with ``workers`` CPUs. Remote nodes need
+    the same mrta-opt (and solver packages) installed."""
+
+    name = "ray"
+
+    def __init__(self, workers: int | None = None, address: str | None = None):
+        try:
+            import ray
+        except ImportError:
+            raise InputError("--executor", "ray is not installed (pip install 'mrta-opt[cluster]')") from None
+        self._ray = ray
+        self._started = False
+        if not ray.is_initialized():
+            kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+            if address:
+                ray.init(address=address, **kw)
+            else:
+                ray.init(num_cpus=max(1, int(workers or os.cpu_count() or 1)), **kw)
+            self._started = True
+        self.workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        self._remote = ray.remote(num_cpus=1, max_retries=0)(run_payload)
+
+    def run(self, payloads: Iterable[Payload]) -> Iterator[tuple[Payload, Result]]:
+        ray = self._ray
+        todo = iter(payloads)
+        inflight: dict[Any, Payload] = {}
+        window = 2 * self.workers
+        exhausted = False
+        while True:
+            while not exhausted and len(inflight) < window:
+                p = next(todo, None)
+                if p is None:
+                    exhausted = True
+                    break
+                inflight[self._remote.remote(p)] = p
+            if not inflight:
+                return
+            done, _ = ray.wait(list(inflight), num_returns=1)
+            for ref in done:
+                p = inflight.pop(ref)
+                try:
+                    yield p, ray.get(ref)
+                except ray.exceptions.RayError as exc:  # worker crash or lost node: that job only
+                    yield p, _died(p, f"{type(exc).__name__}: {str(exc)[:1000]}", "ray task failed")
+
+    def close(self) -> None:
+        if self._started:
+            self._ray.shutdown()
+            self._started = False
+
+
+def make_executor(name: str, workers: int | None = None, address: str | None = None):
+    if name == "local":
+        return LocalExecutor(workers)
+    if name == "inline":
+        return InlineExecutor()
+    if name == "ray":
+        return RayExecutor(workers, address)
+    raise InputError("--executor", f"unknown executor {name!r} (known: local, inline, ray)")

@@ -1,0 +1,269 @@
+"""References, optimality gaps and integrity checks over a results store.
+
+Reference per instance (DESIGN.md "Gaps and latency"), first that applies:
+``certified``  both exact solvers (milp and cpsat) proved an optimum and agree;
+``proven``     some solver proved an optimum (only one exact solver ran or proved, or brute force);
+``best-known`` the best feasible objective over all stored runs and ``best_known.json``;
+``bound``      the tightest upper bound: a solver's proven bound or the relaxation bound
+               (:func:`mrta_opt.solvers.bound.upper_bound`, computed once and cached);
+``none``       nothing to compare with.
+Gap = (reference − value) / |reference|; every gap says which reference kind it used.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from mrta_opt.bench.store import Store
+from mrta_opt.io import read_json
+
+EXACT_SOLVERS = ("milp", "cpsat")
+#: Relative tolerance for "equal objectives" (agreement, beating an optimum, solved to reference).
+REL_TOL = 1e-6
+REFERENCE_KINDS = ("certified", "proven", "best-known", "bound", "none")
+
+
+def close(a: float, b: float, tol: float = REL_TOL) -> bool:
+    return abs(a - b) <= tol * max(1.0, abs(a), abs(b))
+
+
+def exceeds(a: float, b: float, tol: float = REL_TOL) -> bool:
+    """a > b beyond the relative tolerance."""
+    return a - b > tol * max(1.0, abs(b))
+
+
+def gap(reference: float, value: float) -> float:
+    """(reference − value) / |reference|, 0 when both are 0."""
+    diff = reference - value
+    if abs(diff) <= REL_TOL * max(1.0, abs(reference)):
+        return 0.0
+    return diff / max(abs(reference), 1e-9)
+
+
+@dataclass(frozen=True)
+class Reference:
+    sha256: str
+    name: str
+    kind: str
+    value: float | None
+    source: str
+    #: Tightest known upper bound for a best-known/bound reference (it bounds the true gap).
+    bound: float | None = None
+    disagreement: str | None = None
+    bound_source: str = ""
+
+
+def _best_known_file(path: str) -> dict[str, Any]:
+    """``best_known.json`` next to an instance file, {} when there is none."""
+    f = Path(path).parent / "best_known.json" if path else None
+    if f is None or not f.is_file():
+        return {}
+    data = read_json(f)
+    return data if isinstance(data, dict) else {}
+
+
+def _feasible_static(runs: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [r for r in runs if r["kind"] == "static" and r["status"] == "ok" and r["feasible"]]
+
+
+def references(store: Store, runs: Sequence[dict[str, Any]] | None = None, *,
+               bounds: bool = True, bound_budget_s: float = 60.0) -> dict[str, Reference]:
+    """The reference for every instance in the store. ``bounds``: compute (and cache) the
+    relaxation bound for instances without a proven optimum, within ``bound_budget_s``."""
+    runs = store.runs() if runs is None else runs
+    by_inst: dict[str, list[dict]] = defaultdict(list)
+    for r in _feasible_static(runs):
+        by_inst[r["instance_sha256"]].append(r)
+    files: dict[str, dict] = {}
+    out: dict[str, Reference] = {}
+    deadline = time.perf_counter() + bound_budget_s
+    for sha, info in store.instance_rows().items():
+        rs = by_inst.get(sha, [])
+        proofs = [r for r in rs if r["optimal"]]
+        disagreement = _disagreement(proofs)
+        exact = {s: [r for r in proofs if r["solver"] == s] for s in EXACT_SOLVERS}
+        ref: Reference | None = None
+        if disagreement is None and proofs:
+            best = max(proofs, key=lambda r: r["objective"])
+            kind = "certified" if all(exact.values()) else "proven"
+            src = "+".join(sorted({r["solver"] for r in proofs}))
+            ref = Reference(sha, info["name"], kind, best["objective"], f"optimum proved by {src}")
+        if ref is None:
+            folder = str(Path(info["path"]).parent)
+            if folder not in files:
+                files[folder] = _best_known_file(info["path"])
+            entry = files[folder].get(info["name"])
+            cands = [(r["objective"], f"run {r['solver']} seed {r['seed']}") for r in rs]
+            if isinstance(entry, dict) and isinstance(entry.get("objective"), (int, float)):
+                cands.append((float(entry["objective"]), f"best_known.json ({entry.get('source', '?')})"))
+            if cands:
+                value, src = max(cands, key=lambda c: c[0])
+                ref = Reference(sha, info["name"], "best-known", value, src, disagreement=disagreement)
+        bound, bound_src = None, ""
+        if ref is None or ref.kind == "best-known":
+            # the tightest upper bound known: solvers' own proven bounds, the relaxation bound
+            cands = [(r["bound"], f"bound proved by {r['solver']}") for r in rs if r["bound"] is not None]
+            if bounds:
+                rb = cached_bound(store, sha, allow_compute=time.perf_counter() < deadline)
+                if rb is not None:
+                    cands.append((rb, "relaxation upper bound"))
+            if cands:
+                bound, bound_src = min(cands, key=lambda c: c[0])
+        if ref is None:
+            ref = (Reference(sha, info["name"], "bound", bound, bound_src)
+                   if bound is not None else Reference(sha, info["name"], "none", None, "no feasible run"))
+        out[sha] = Reference(ref.sha256, ref.name, ref.kind, ref.value, ref.source, bound, ref.disagreement,
+                             bound_src)
+    return out
+
+
+def _disagreement(proofs: Sequence[dict[str, Any]]) -> str | None:
+    if not proofs:
+        return None
+    hi = max(proofs, key=lambda r: r["objective"])
+    lo = min(proofs, key=lambda r: r["objective"])
+    if close(hi["objective"], lo["objective"]):
+        return None
+    return (f"proven optima disagree: {hi['solver']} {hi['objective']:.9g} vs "
+            f"{lo['solver']} {lo['objective']:.9g}")
+
+
+def cached_bound(store: Store, sha256: str, *, allow_compute: bool = True) -> float | None:
+    """The relaxation upper bound from the ``bounds`` table, computing it on first use."""
+    row = store.bound(sha256)
+    if row is not None:
+        return row["value"]
+    if not allow_compute:
+        return None
+    try:
+        from mrta_opt.solvers.bound import upper_bound
+    except ImportError:  # the bound module is optional; without it there is simply no bound
+        return None
+    t0 = time.perf_counter()
+    try:
+        value = upper_bound(store.instance(sha256))
+        value = float(getattr(value, "value", value))
+        store.put_bound(sha256, value if math.isfinite(value) else None, "relaxation", time.perf_counter() - t0)
+        return value if math.isfinite(value) else None
+    except Exception as exc:  # a failing bound must not stop the report; it is recorded instead
+        store.put_bound(sha256, None, "relaxation", time.perf_counter() - t0, f"{type(exc).__name__}: {exc}")
+        return None
+
+
+def with_gaps(runs: Sequence[dict[str, Any]], refs: dict[str, Reference]) -> list[dict[str, Any]]:
+    """Each static run plus ``gap`` (None unless ok and feasible), ``ref_kind`` and ``ref_value``."""
+    out = []
+    for r in runs:
+        if r["kind"] != "static":
+            continue
+        ref = refs.get(r["instance_sha256"])
+        g = None
+        if ref is not None and ref.value is not None and r["status"] == "ok" and r["feasible"]:
+            g = gap(ref.value, r["objective"])
+        out.append({**r, "gap": g, "ref_kind": ref.kind if ref else "none",
+                    "ref_value": ref.value if ref else None})
+    return out
+
+
+def _pct(xs: Sequence[float], q: float) -> float | None:
+    return float(np.percentile(xs, q)) if len(xs) else None
+
+
+def gap_table(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per (solver, n): job counts, median/p95 gap over feasible runs, and the share of jobs
+    that ran (ok or error; refusals excluded) whose plan is within REL_TOL of the reference."""
+    groups: dict[tuple[str, int], list[dict]] = defaultdict(list)
+    for r in rows:
+        groups[(r["solver"], r["n"])].append(r)
+    table = []
+    for (solver, n), rs in sorted(groups.items()):
+        ran = [r for r in rs if r["status"] != "refused"]
+        gaps = [r["gap"] for r in rs if r["gap"] is not None]
+        kinds = defaultdict(int)
+        for r in ran:
+            kinds[r["ref_kind"]] += 1
+        table.append({
+            "solver": solver, "n": n, "jobs": len(rs), "refused": len(rs) - len(ran),
+            "errors": sum(r["status"] == "error" for r in rs),
+            "infeasible": sum(r["status"] == "ok" and not r["feasible"] for r in rs),
+            "median_gap": _pct(gaps, 50), "p95_gap": _pct(gaps, 95),
+            "solved": (sum(g is not None and g <= REL_TOL for g in (r["gap"] for r in ran)) / len(ran)
+                       if ran else None),
+            "ref_kinds": dict(kinds),
+        })
+    return table
+
+
+def solver_order(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Solvers best first: by median gap over all their feasible runs (no gap: last)."""
+    per: dict[str, list[float]] = defaultdict(list)
+    for r in rows:
+        per.setdefault(r["solver"], [])
+        if r["gap"] is not None:
+            per[r["solver"]].append(r["gap"])
+    return sorted(per, key=lambda s: (not per[s], float(np.median(per[s])) if per[s] else 0.0,
+                                      float(np.mean(per[s])) if per[s] else 0.0, s))
+
+
+def integrity_failures(store: Store, runs: Sequence[dict[str, Any]] | None = None,
+                       refs: dict[str, Reference] | None = None) -> list[str]:
+    """What must never happen: infeasible plans, re-check mismatches, proven optima that
+    disagree, and any run (or best_known.json entry) beating a proven optimum."""
+    runs = store.runs() if runs is None else runs
+    refs = references(store, runs, bounds=False) if refs is None else refs
+    out = []
+    for r in runs:
+        where = f"{r['instance_name']} / {r['solver']} / seed {r['seed']}"
+        if r["status"] == "ok" and r["feasible"] is False:
+            out.append(f"{where}: infeasible plan")
+        elif r["integrity"]:
+            out.append(f"{where}: {r['integrity']}")
+    feasible: dict[str, list[dict]] = defaultdict(list)
+    for r in _feasible_static(runs):
+        feasible[r["instance_sha256"]].append(r)
+    proofs = {sha: [r for r in rs if r["optimal"]] for sha, rs in feasible.items()}
+    proofs = {sha: ps for sha, ps in proofs.items() if ps}
+    for sha, ref in refs.items():
+        if ref.disagreement:
+            out.append(f"{ref.name}: {ref.disagreement}")
+        ps = proofs.get(sha)
+        if not ps or ref.disagreement:
+            continue
+        opt = max(p["objective"] for p in ps)
+        for r in feasible[sha]:
+            if exceeds(r["objective"], opt):
+                out.append(f"{ref.name}: {r['solver']} seed {r['seed']} objective {r['objective']:.9g} "
+                           f"beats the proven optimum {opt:.9g}")
+    for sha, rs in feasible.items():  # a proven upper bound caps every feasible plan
+        bounded = [r for r in rs if r["bound"] is not None]
+        if not bounded:
+            continue
+        tight = min(bounded, key=lambda r: r["bound"])
+        for r in rs:
+            if exceeds(r["objective"], tight["bound"]):
+                out.append(f"{r['instance_name']}: {r['solver']} seed {r['seed']} objective {r['objective']:.9g} "
+                           f"exceeds the bound {tight['bound']:.9g} proved by {tight['solver']}")
+    for r in runs:  # the static optimum bounds every episode's return (DESIGN.md, noise off)
+        ps = proofs.get(r["instance_sha256"])
+        ref = refs.get(r["instance_sha256"])
+        if r["kind"] == "dynamic" and r["status"] == "ok" and r["feasible"] and ps and ref and not ref.disagreement:
+            opt = max(p["objective"] for p in ps)
+            if exceeds(r["objective"], opt):
+                out.append(f"{r['instance_name']}: episode of {r['solver']} seed {r['seed']} returns "
+                           f"{r['objective']:.9g}, above the static optimum {opt:.9g}")
+    for sha, info in store.instance_rows().items():
+        if sha not in proofs or refs.get(sha) is None or refs[sha].disagreement:
+            continue
+        entry = _best_known_file(info["path"]).get(info["name"])
+        opt = max(p["objective"] for p in proofs[sha])
+        if isinstance(entry, dict) and isinstance(entry.get("objective"), (int, float)) \
+                and exceeds(float(entry["objective"]), opt):
+            out.append(f"{info['name']}: best_known.json {entry['objective']} beats the proven optimum {opt:.9g}")
+    return out

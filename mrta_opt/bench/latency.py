@@ -1,0 +1,49 @@
+"""Latency per solver and size: wall time per solve (p50/p95/max) and time-to-target, the
+time until a run's anytime trace comes within 1 % / 5 % of the instance's reference."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Any, Sequence
+
+import numpy as np
+
+#: Targets as relative gaps to the reference.
+TARGETS = (0.01, 0.05)
+
+
+def time_to_target(row: dict[str, Any], target: float) -> float | None:
+    """Seconds until the run's plan was within ``target`` of its reference, None if never.
+    A run with no trace point at the target but a final plan there counts at its runtime."""
+    ref = row.get("ref_value")
+    if ref is None or row["status"] != "ok" or not row["feasible"]:
+        return None
+    threshold = ref - target * abs(ref)
+    for t, v in row.get("trace") or []:
+        if v >= threshold - 1e-9 * max(1.0, abs(ref)):
+            return float(t)
+    if row["objective"] >= threshold - 1e-9 * max(1.0, abs(ref)):
+        return float(row["runtime"])
+    return None
+
+
+def latency_table(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per (solver, n) over runs that finished (ok): runtime percentiles and, per target, the
+    median time-to-target over the runs that reached it and the share that did."""
+    groups: dict[tuple[str, int], list[dict]] = defaultdict(list)
+    for r in rows:
+        if r["status"] == "ok" and r["runtime"] is not None:
+            groups[(r["solver"], r["n"])].append(r)
+    table = []
+    for (solver, n), rs in sorted(groups.items()):
+        times = np.array([r["runtime"] for r in rs], dtype=float)
+        entry: dict[str, Any] = {"solver": solver, "n": n, "runs": len(rs),
+                                 "p50": float(np.percentile(times, 50)), "p95": float(np.percentile(times, 95)),
+                                 "max": float(times.max())}
+        for target in TARGETS:
+            ttt = [x for x in (time_to_target(r, target) for r in rs) if x is not None]
+            pct = int(round(target * 100))
+            entry[f"ttt{pct}_median"] = float(np.median(ttt)) if ttt else None
+            entry[f"ttt{pct}_share"] = len(ttt) / len(rs)
+        table.append(entry)
+    return table

@@ -1,0 +1,306 @@
+"""``mrta report``: report.md, a self-contained index.html (figures embedded as data URIs) and
+the PNG figures, written into a temporary folder and renamed into place."""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import os
+import shutil
+import tempfile
+from collections import Counter
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from mrta_opt.bench import plots
+from mrta_opt.bench.gaps import Reference, gap, gap_table, integrity_failures, references, solver_order, with_gaps
+from mrta_opt.bench.latency import latency_table
+from mrta_opt.bench.store import Store
+from mrta_opt.errors import InputError
+
+
+@dataclass
+class ReportData:
+    db: str
+    runs: list[dict[str, Any]]
+    rows: list[dict[str, Any]]  # static runs with gaps
+    refs: dict[str, Reference]
+    gaps: list[dict[str, Any]]
+    latency: list[dict[str, Any]]
+    order: list[str]
+    failures: list[str]
+    episodes: list[dict[str, Any]]
+
+
+def collect(store: Store, *, bounds: bool = True) -> ReportData:
+    runs = store.runs()
+    refs = references(store, runs, bounds=bounds)
+    rows = with_gaps(runs, refs)
+    return ReportData(db=str(store.path), runs=runs, rows=rows, refs=refs, gaps=gap_table(rows),
+                      latency=latency_table(rows), order=solver_order(rows),
+                      failures=integrity_failures(store, runs, refs),
+                      episodes=[r for r in runs if r["kind"] == "dynamic"])
+
+
+# ---------------------------------------------------------------- tables
+def _f(x: Any, fmt: str = "{:.3g}") -> str:
+    if x is None:
+        return "–"
+    return fmt.format(x)
+
+
+def _pct(x: float | None) -> str:
+    return "–" if x is None else f"{100 * x:.2f}%"
+
+
+def ranking_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
+    head = ["rank", "solver", "median gap", "p95 gap", "solved to ref.", "feasible runs", "refused",
+            "errors", "infeasible", "median time (s)"]
+    out = []
+    for i, s in enumerate(data.order, 1):
+        rs = [r for r in data.rows if r["solver"] == s]
+        ran = [r for r in rs if r["status"] != "refused"]
+        g = sorted(r["gap"] for r in rs if r["gap"] is not None)
+        times = sorted(r["runtime"] for r in rs if r["status"] == "ok" and r["runtime"] is not None)
+        out.append([str(i), s, _pct(float(np.median(g)) if g else None),
+                    _pct(float(np.percentile(g, 95)) if g else None),
+                    _pct(sum(x <= 1e-6 for x in g) / len(ran) if ran else None), str(len(g)),
+                    str(len(rs) - len(ran)), str(sum(r["status"] == "error" for r in rs)),
+                    str(sum(r["status"] == "ok" and not r["feasible"] for r in rs)),
+                    _f(float(np.median(times)) if times else None)])
+    return head, out
+
+
+def gap_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
+    head = ["solver", "n", "jobs", "median gap", "p95 gap", "solved to ref.", "refused", "errors",
+            "infeasible", "reference kinds"]
+    rank = {s: i for i, s in enumerate(data.order)}
+    out = []
+    for e in sorted(data.gaps, key=lambda e: (e["n"], rank.get(e["solver"], 99))):
+        kinds = ", ".join(f"{k} {v}" for k, v in sorted(e["ref_kinds"].items()))
+        out.append([e["solver"], str(e["n"]), str(e["jobs"]), _pct(e["median_gap"]), _pct(e["p95_gap"]),
+                    _pct(e["solved"]), str(e["refused"]), str(e["errors"]), str(e["infeasible"]), kinds or "–"])
+    return head, out
+
+
+def latency_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
+    head = ["solver", "n", "runs", "p50 (s)", "p95 (s)", "max (s)", "to 5% (s, median)", "reached 5%",
+            "to 1% (s, median)", "reached 1%"]
+    rank = {s: i for i, s in enumerate(data.order)}
+    out = []
+    for e in sorted(data.latency, key=lambda e: (e["n"], rank.get(e["solver"], 99))):
+        out.append([e["solver"], str(e["n"]), str(e["runs"]), _f(e["p50"]), _f(e["p95"]), _f(e["max"]),
+                    _f(e["ttt5_median"]), _pct(e["ttt5_share"]), _f(e["ttt1_median"]), _pct(e["ttt1_share"])])
+    return head, out
+
+
+def episode_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
+    head = ["policy", "n", "episodes", "mean return", "median gap to static ref.", "tasks done",
+            "round latency p50 (s)", "p95 (s)", "max (s)"]
+    groups: dict[tuple[str, int], list[dict]] = {}
+    for r in data.episodes:
+        if r["status"] == "ok":
+            groups.setdefault((r["solver"], r["n"]), []).append(r)
+    out = []
+    for (pol, n), rs in sorted(groups.items()):
+        lat = [x for r in rs for x in (r["metrics"] or {}).get("round_latencies_s", [])]
+        done = [(r["metrics"] or {}).get("tasks_completed") for r in rs]
+        gaps, kinds = [], Counter()
+        for r in rs:
+            ref = data.refs.get(r["instance_sha256"])
+            if ref is not None and ref.value is not None and r["feasible"]:
+                gaps.append(gap(ref.value, r["objective"]))
+                kinds[ref.kind] += 1
+        gap_txt = (f"{_pct(float(np.median(gaps)))} ({', '.join(f'{k} {v}' for k, v in sorted(kinds.items()))})"
+                   if gaps else "–")
+        out.append([pol, str(n), str(len(rs)), _f(float(np.mean([r["objective"] for r in rs]))), gap_txt,
+                    _f(float(np.mean([d for d in done if d is not None])) if any(d is not None for d in done) else None),
+                    _f(float(np.percentile(lat, 50)) if lat else None),
+                    _f(float(np.percentile(lat, 95)) if lat else None), _f(max(lat) if lat else None)])
+    return head, out
+
+
+def reference_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
+    head = ["instance", "n", "m", "reference", "value", "source", "upper bound", "bound source",
+            "ref. gap to bound"]
+    sizes = {r["instance_sha256"]: (r["n"], r["m"]) for r in data.runs}
+    out = []
+    for ref in sorted(data.refs.values(), key=lambda r: (sizes.get(r.sha256, (0, 0)), r.name)):
+        n, m = sizes.get(ref.sha256, ("?", "?"))
+        bgap = gap(ref.bound, ref.value) if ref.bound is not None and ref.value is not None else None
+        out.append([ref.name, str(n), str(m), ref.kind + (" (disagreement)" if ref.disagreement else ""),
+                    _f(ref.value, "{:.6g}"), ref.source, _f(ref.bound, "{:.6g}"), ref.bound_source or "–",
+                    _pct(bgap)])
+    return head, out
+
+
+def reference_counts(data: ReportData) -> Counter:
+    return Counter(r.kind for r in data.refs.values())
+
+
+def md_table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def text_table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """Aligned plain-text table for the terminal."""
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)]
+    fmt = lambda r: "  ".join(c.ljust(w) for c, w in zip(r, widths))  # noqa: E731
+    return "\n".join([fmt(head), fmt(["-" * w for w in widths])] + [fmt(r) for r in rows])
+
+
+def _html_table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    h = "".join(f"<th>{html.escape(c)}</th>" for c in head)
+    b = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><thead><tr>{h}</tr></thead><tbody>{b}</tbody></table>"
+
+
+# ---------------------------------------------------------------- figures
+def showcase_instance(data: ReportData) -> str | None:
+    """The instance for anytime curves and route maps: the largest with a feasible plan from
+    all solvers but at most one."""
+    solvers: dict[str, set] = {}
+    size: dict[str, int] = {}
+    for r in data.rows:
+        if r["status"] == "ok" and r["feasible"]:
+            solvers.setdefault(r["instance_sha256"], set()).add(r["solver"])
+            size[r["instance_sha256"]] = r["n"]
+    if not solvers:
+        return None
+    most = max(len(v) for v in solvers.values())
+    # the largest instance that (nearly) every solver took: a solver refusing big instances
+    # should not pull the showcase down to the smallest size
+    return max(solvers, key=lambda s: (len(solvers[s]) >= most - 1, size[s], len(solvers[s]), s))
+
+
+def figures(store: Store, data: ReportData) -> dict[str, tuple[str, bytes]]:
+    """file name -> (caption, PNG bytes)."""
+    colours = plots.solver_colours(data.order)
+    out: dict[str, tuple[str, bytes]] = {}
+    if any(r["gap"] is not None for r in data.rows):
+        out["gap.png"] = ("Optimality gap by solver and size (lower is better)",
+                          plots.gap_plot(data.rows, data.order, colours))
+    if data.latency:
+        out["latency.png"] = ("Wall time per solve vs size (log scale)",
+                              plots.latency_plot(data.latency, data.order, colours))
+    sha = showcase_instance(data)
+    if sha is not None:
+        ref = data.refs.get(sha)
+        rs = [r for r in data.rows if r["instance_sha256"] == sha]
+        name = rs[0]["instance_name"]
+        out["anytime.png"] = (f"Anytime curves on {name}",
+                              plots.anytime_plot(rs, data.order, colours, name, ref.value if ref else None))
+        ok = [r for r in rs if r["status"] == "ok" and r["feasible"]]
+        out["routes.png"] = (f"Plans on {name}, one map per solver",
+                             plots.routes_plot(store.instance(sha), ok, data.order))
+    return out
+
+
+# ---------------------------------------------------------------- writing
+def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
+    figs = figures(store, data)
+    kinds = reference_counts(data)
+    kinds_line = ", ".join(f"{k}: {kinds[k]}" for k in ("certified", "proven", "best-known", "bound", "none")
+                           if kinds[k]) or "no instances"
+    n_status = Counter(r["status"] for r in data.runs)
+    when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    versions = sorted({json.dumps(r["versions"], sort_keys=True) for r in data.runs if r["versions"]})
+    sections: list[tuple[str, str, Any]] = []  # (heading, kind, payload)
+    sections.append(("Integrity", "list", data.failures or ["none: every plan feasible, exact solvers agree, "
+                                                            "no run beats a proven optimum"]))
+    sections.append(("Ranking (best first, by median gap)", "table", ranking_rows(data)))
+    sections.append(("Gap by solver and size", "table", gap_rows(data)))
+    sections.append(("Latency by solver and size", "table", latency_rows(data)))
+    if data.episodes:
+        sections.append(("Dynamic episodes", "table", episode_rows(data)))
+    sections.append(("References per instance", "table", reference_rows(data)))
+    intro = [f"Results store: `{data.db}`; generated {when}.",
+             f"{len(data.refs)} instances, {len(data.runs)} runs "
+             f"({', '.join(f'{k} {v}' for k, v in sorted(n_status.items()))}).",
+             f"Reference per instance: {kinds_line}. Gap = (reference − objective) / |reference|; "
+             "certified = both exact solvers proved the same optimum; proven = one solver proved it; "
+             "best-known = best feasible stored run or best_known.json; bound = relaxation upper bound.",
+             f"Integrity failures: **{len(data.failures)}**."]
+
+    md = [f"# {title}", ""] + [line + "  " for line in intro] + [""]
+    body = [f"<h1>{html.escape(title)}</h1>"] + [f"<p>{_md_inline(line)}</p>" for line in intro]
+    for heading, kind, payload in sections:
+        md += [f"## {heading}", ""]
+        body.append(f"<h2>{html.escape(heading)}</h2>")
+        if kind == "list":
+            md += [f"- {x}" for x in payload] + [""]
+            cls = "bad" if data.failures and heading == "Integrity" else "ok"
+            body.append(f'<ul class="{cls}">' + "".join(f"<li>{html.escape(x)}</li>" for x in payload) + "</ul>")
+        else:
+            md += [md_table(*payload), ""]
+            body.append(_html_table(*payload))
+    md += ["## Figures", ""]
+    body.append("<h2>Figures</h2>")
+    for fname, (caption, png) in figs.items():
+        md += [f"![{caption}]({fname})", ""]
+        uri = "data:image/png;base64," + base64.b64encode(png).decode()
+        body.append(f'<figure><img src="{uri}" alt="{html.escape(caption)}"><figcaption>'
+                    f"{html.escape(caption)}</figcaption></figure>")
+    md += ["## Package versions", ""] + [f"- `{v}`" for v in versions] + [""]
+    body.append("<h2>Package versions</h2><ul>" + "".join(f"<li><code>{html.escape(v)}</code></li>"
+                                                        for v in versions) + "</ul>")
+    page = ("<!doctype html><html><head><meta charset='utf-8'><title>" + html.escape(title) +
+            "</title><style>" + _CSS + "</style></head><body>" + "\n".join(body) + "</body></html>\n")
+    files: dict[str, bytes] = {"report.md": "\n".join(md).encode(), "index.html": page.encode()}
+    files.update({name: png for name, (_, png) in figs.items()})
+    return files
+
+
+def _md_inline(text: str) -> str:
+    out = html.escape(text)
+    parts = out.split("`")
+    out = "".join(f"<code>{p}</code>" if i % 2 else p for i, p in enumerate(parts))
+    parts = out.split("**")
+    return "".join(f"<strong>{p}</strong>" if i % 2 else p for i, p in enumerate(parts))
+
+
+_CSS = """body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
+table{border-collapse:collapse;margin:1em 0;font-size:14px}th,td{border:1px solid #ccc;padding:3px 8px;
+text-align:right}th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}
+ul.bad li{color:#b00}img{max-width:100%}figure{margin:1.5em 0}figcaption{color:#555;font-size:14px}"""
+
+
+def write_dir(out: Path, files: dict[str, bytes]) -> None:
+    """Write ``files`` into a temp folder beside ``out`` and swap it into place, so a reader
+    never sees a half-written report."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    try:
+        for name, data in files.items():
+            (tmp / name).write_bytes(data)
+        old = None
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
+            os.rmdir(old)
+            os.replace(out, old)
+        os.replace(tmp, out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def write_report(db: str | os.PathLike, out: str | os.PathLike, *, title: str = "mrta-opt benchmark report",
+                 bounds: bool = True) -> Path:
+    dbp = Path(db)
+    if not dbp.is_file():
+        raise InputError("--db", f"{dbp}: no such results store")
+    with Store(dbp) as store:
+        data = collect(store, bounds=bounds)
+        files = render(store, data, title)
+    out = Path(out)
+    write_dir(out, files)
+    return out

@@ -1,0 +1,160 @@
+"""The benchmark runner: skip stored jobs, run the rest on an executor, re-check every plan
+with the evaluator in the parent and store one row per job, one transaction each.
+
+Killing the runner at any point loses at most the jobs in flight; running it again with the
+same arguments runs exactly the jobs without a row.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+from mrta_opt.bench.jobs import InstanceRef, Job
+from mrta_opt.bench.store import Store
+from mrta_opt.bench.worker import Payload
+from mrta_opt.evaluator import evaluate_indices
+from mrta_opt.instance import Instance
+
+#: Relative tolerance for "the worker's objective equals the parent's re-evaluation".
+RECHECK_TOL = 1e-9
+#: Relative slack for "objective exceeds the solver's own bound".
+BOUND_TOL = 1e-6
+
+
+@dataclass
+class RunSummary:
+    total: int = 0
+    skipped: int = 0
+    ran: int = 0
+    ok: int = 0
+    refused: int = 0
+    errors: int = 0
+    infeasible: int = 0
+    integrity: list[str] = field(default_factory=list)
+    elapsed: float = 0.0
+
+    @property
+    def jobs_per_second(self) -> float:
+        return self.ran / self.elapsed if self.elapsed > 0 else math.nan
+
+    def line(self) -> str:
+        return (f"{self.total} jobs: {self.skipped} already stored, {self.ran} run in {self.elapsed:.1f}s "
+                f"({self.ok} ok, {self.refused} refused, {self.errors} errors, {self.infeasible} infeasible, "
+                f"{len(self.integrity)} integrity failures)")
+
+
+def progress_enabled() -> bool:
+    """A bar on an interactive terminal; quiet in CI and when stderr is a file or pipe."""
+    return sys.stderr.isatty() and not os.environ.get("CI")
+
+
+def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool | None = None) -> RunSummary:
+    t0 = time.perf_counter()
+    summary = RunSummary(total=len(jobs))
+    done = store.existing_keys()
+    todo: list[Job] = []
+    seen: set[tuple] = set()
+    for job in jobs:
+        if job.key in done or job.key in seen:
+            summary.skipped += 1
+            continue
+        seen.add(job.key)
+        todo.append(job)
+    for ref in {j.instance.sha256: j.instance for j in todo}.values():
+        store.add_instance(ref)
+    parsed: dict[str, Instance] = {}
+    payloads = (Payload(index=i, instance_sha256=j.instance.sha256, instance_text=j.instance.text,
+                        solver=j.solver, params=dict(j.params) if j.params else None, seed=j.seed,
+                        time_limit=j.time_limit, kind=j.kind) for i, j in enumerate(todo))
+    bar = None
+    if progress if progress is not None else progress_enabled():
+        from tqdm import tqdm
+        bar = tqdm(total=len(todo), unit="job", desc="mrta bench", dynamic_ncols=True)
+    try:
+        for payload, result in executor.run(payloads):
+            job = todo[payload.index]
+            sha = job.instance.sha256
+            if sha not in parsed:
+                parsed[sha] = job.instance.load()
+            row = result_row(job, parsed[sha], result)
+            store.insert_run(row)
+            summary.ran += 1
+            status = row["status"]
+            summary.ok += status == "ok"
+            summary.refused += status == "refused"
+            summary.errors += status == "error"
+            summary.infeasible += status == "ok" and row.get("feasible") is False
+            if row.get("integrity"):
+                summary.integrity.append(f"{job.instance.name}/{job.solver_name}/seed{job.seed}: {row['integrity']}")
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix_str(f"{job.solver_name} {job.instance.name}"[:40], refresh=False)
+    finally:
+        if bar is not None:
+            bar.close()
+    summary.elapsed = time.perf_counter() - t0
+    return summary
+
+
+def result_row(job: Job, inst: Instance, result: dict[str, Any]) -> dict[str, Any]:
+    """The store row for one finished job; re-scores an 'ok' plan with the evaluator."""
+    ref: InstanceRef = job.instance
+    row: dict[str, Any] = {
+        "kind": job.kind, "instance_sha256": ref.sha256, "instance_name": ref.name,
+        "instance_set": ref.set_name, "n": ref.n, "m": ref.m, "k": ref.k, "solver": job.solver_name,
+        "params": job.params_json, "seed": int(job.seed), "time_limit": float(job.time_limit),
+        "status": result["status"], "versions": result.get("versions"), "host": result.get("host"),
+        "error": result.get("error"),
+    }
+    if result["status"] != "ok":
+        return row
+    if job.kind == "dynamic":
+        from mrta_opt.bench.dynamic import episode_row
+        row.update(episode_row(inst, result))
+        return row
+    problems: list[str] = []
+    routes = result.get("routes") or []
+    try:
+        ev = evaluate_indices(inst, routes)
+    except (IndexError, TypeError, ValueError) as exc:
+        problems.append(f"routes unreadable: {exc}")
+        row.update(status="error", error=f"solver returned unreadable routes: {exc}", integrity="; ".join(problems))
+        return row
+    named = {inst.robot_ids[i]: [inst.task_ids[j] for j in r] for i, r in enumerate(routes)}
+    reported = result.get("objective")
+    if reported is not None and abs(reported - ev.objective) > RECHECK_TOL * max(1.0, abs(ev.objective)):
+        problems.append(f"worker objective {reported!r} != re-evaluated {ev.objective!r}")
+    optimal = bool(result.get("optimal")) and ev.feasible
+    bound = result.get("bound")
+    if bound is not None and ev.feasible and ev.objective > bound + BOUND_TOL * max(1.0, abs(bound)):
+        problems.append(f"objective {ev.objective:.9g} exceeds the solver's own bound {bound:.9g}")
+    if result.get("optimal") and not ev.feasible:
+        problems.append("claimed optimal but infeasible")
+    if not ev.feasible:
+        problems.append("infeasible: " + "; ".join(v.message for v in ev.violations[:3]))
+    row.update(objective=ev.objective, reward=ev.reward, activation_cost=ev.activation_cost,
+               distance_cost=ev.distance_cost, feasible=ev.feasible, optimal=optimal, bound=bound,
+               runtime=result.get("runtime"), trace=result.get("trace") or [], routes=named,
+               metrics=result.get("metrics"), integrity="; ".join(problems) or None)
+    return row
+
+
+def available_solvers() -> list[str]:
+    """Registered solvers that load here (``--solvers all``)."""
+    from mrta_opt.errors import InputError
+    from mrta_opt.solvers import registry
+
+    out = []
+    for name in registry.names():
+        try:
+            registry.get(name)
+        except InputError:
+            continue
+        out.append(name)
+    return out
+

@@ -1,0 +1,135 @@
+"""``mrta bench``: run every (instance, solver, seed) job into a SQLite results store (resumable)."""
+
+from __future__ import annotations
+
+import sys
+
+from mrta_opt.errors import InputError
+from mrta_opt.io import loads
+
+
+def register(sub) -> None:
+    p = sub.add_parser("bench", help="run solvers (or dynamic policies) on instance sets into a results DB")
+    p.add_argument("--instances", nargs="+", required=True, metavar="PATH",
+                   help="instance folders (manifest.json or *.json) and/or files")
+    p.add_argument("--solvers", default=None,
+                   help="comma-separated registered solver names (or module:Class of an unregistered "
+                        "solver), or 'all' (every available registered one)")
+    p.add_argument("--policies", default=None,
+                   help="dynamic runs: comma-separated policies (e.g. rolling:greedy,auction)")
+    p.add_argument("--seeds", type=int, default=1, help="number of seeds per job, 0..N-1 (default 1)")
+    p.add_argument("--seed-list", default=None, help="explicit comma-separated seeds (overrides --seeds)")
+    p.add_argument("--time-limit", type=float, default=5.0, help="seconds per solve (default 5)")
+    p.add_argument("--params", default=None,
+                   help='JSON object: solver name -> parameter overrides, e.g. {"ga": {"pop_size": 50}}')
+    p.add_argument("--db", default="results.sqlite", help="results store (default results.sqlite)")
+    p.add_argument("--executor", default="local", choices=("local", "ray", "inline"),
+                   help="local process pool (default), a Ray cluster, or this process")
+    p.add_argument("--workers", type=int, default=None, help="parallel jobs (default: CPU count)")
+    p.add_argument("--address", default=None, help="Ray cluster address to join (with --executor ray)")
+    p.add_argument("--retry-errors", action="store_true", help="rerun jobs whose solver raised")
+    p.add_argument("--check", action="store_true",
+                   help="exit 1 on an infeasible plan, exact solvers disagreeing, or a run beating a proven optimum")
+    p.add_argument("--report", default=None, metavar="DIR", help="also write the report to DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def parse_params(text: str | None) -> dict:
+    if not text:
+        return {}
+    params = loads(text, source="--params")
+    if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
+        raise InputError("--params", "expected a JSON object of solver name -> object of overrides")
+    return params
+
+
+def parse_seeds(args) -> list[int]:
+    if args.seed_list:
+        try:
+            return [int(s) for s in args.seed_list.split(",") if s.strip()]
+        except ValueError:
+            raise InputError("--seed-list", f"expected comma-separated integers, got {args.seed_list!r}") from None
+    if args.seeds < 1:
+        raise InputError("--seeds", f"expected at least 1, got {args.seeds}")
+    return list(range(args.seeds))
+
+
+def resolve_solvers(spec: str) -> list:
+    from mrta_opt.bench.runner import available_solvers
+    from mrta_opt.solvers import registry
+
+    if spec.strip() == "all":
+        names = available_solvers()
+        if not names:
+            raise InputError("--solvers", "no registered solver is available here")
+        return names
+    names = [s.strip() for s in spec.split(",") if s.strip()]
+    if not names:
+        raise InputError("--solvers", "expected at least one solver name")
+    out = []
+    for nm in names:
+        if ":" in nm:  # an unregistered solver class, module:Class (importable by the workers too)
+            out.append(_solver_object(nm))
+        else:
+            registry.get(nm)  # unknown or unavailable names fail now, not in every worker
+            out.append(nm)
+    return out
+
+
+def _solver_object(target: str):
+    import importlib
+
+    module, _, attr = target.partition(":")
+    try:
+        cls = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as exc:
+        raise InputError("--solvers", f"cannot load {target!r}: {exc}") from None
+    return cls()
+
+
+def run(args) -> int:
+    from mrta_opt.bench import jobs as jobs_mod
+    from mrta_opt.bench.executors import make_executor
+    from mrta_opt.bench.runner import run_jobs
+    from mrta_opt.bench.store import Store
+
+    if not (args.time_limit > 0):
+        raise InputError("--time-limit", f"expected a positive number of seconds, got {args.time_limit}")
+    if args.workers is not None and args.workers < 1:
+        raise InputError("--workers", f"expected at least 1, got {args.workers}")
+    if not args.solvers and not args.policies:
+        raise InputError("--solvers", "give --solvers and/or --policies")
+    seeds = parse_seeds(args)
+    params = parse_params(args.params)
+    refs = jobs_mod.load_instances(args.instances)
+    todo = []
+    if args.solvers:
+        todo += jobs_mod.make_jobs(refs, resolve_solvers(args.solvers), seeds, args.time_limit, params)
+    if args.policies:
+        from mrta_opt.bench.dynamic import make_episode_jobs
+        todo += make_episode_jobs(refs, [p.strip() for p in args.policies.split(",") if p.strip()],
+                                  seeds, args.time_limit, params)
+    with Store(args.db) as store:
+        if args.retry_errors:
+            store.delete_errors()
+        executor = make_executor(args.executor, args.workers, args.address)
+        try:
+            summary = run_jobs(todo, store, executor, progress=False if args.quiet else None)
+        finally:
+            executor.close()
+        print(f"mrta bench: {summary.line()} -> {args.db}")
+        for line in summary.integrity[:20]:
+            print(f"  integrity: {line}", file=sys.stderr)
+        code = 0
+        if args.check:
+            from mrta_opt.bench.gaps import integrity_failures
+            failures = integrity_failures(store)
+            for f in failures:
+                print(f"  CHECK FAILED: {f}", file=sys.stderr)
+            code = 1 if failures else 0
+    if args.report:
+        from mrta_opt.bench.report import write_report
+        out = write_report(args.db, args.report)
+        print(f"mrta bench: report -> {out}")
+    return code

@@ -1,0 +1,66 @@
+"""``mrta simulate``: run one dynamic episode of a policy on a scenario and write its record."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from mrta_opt.errors import InputError
+from mrta_opt.instance import Instance
+from mrta_opt.io import loads
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="run a dynamic episode (robots and tasks arriving over time)")
+    p.add_argument("scenario", help="mrta-instance/1 JSON file (arrival/release times, horizon, fleet limit)")
+    p.add_argument("--policy", default="auction",
+                   help="rolling:SOLVER (re-solve each round with a registered solver; rolling:SOLVER:K "
+                        "hands out only the first K tasks of each route) or a named online policy: "
+                        "auction, nearest, or a plugin (default auction)")
+    p.add_argument("--time-limit", type=float, default=1.0, help="seconds per round for rolling:SOLVER (default 1)")
+    p.add_argument("--params", default=None, help="JSON object of solver/policy parameter overrides")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--noise-std", type=float, default=0.0,
+                   help="relative std of actual resource consumption (default 0: exact demands)")
+    p.add_argument("--bound", action="store_true",
+                   help="also compute the static upper bound (arrival times ignored) and the gap")
+    p.add_argument("-o", "--output", default=None, help="write the episode record (mrta-episode/1 JSON) here")
+    p.add_argument("--events-jsonl", action="store_true",
+                   help="write the event log as <record>.events.jsonl beside the record instead of inline")
+    p.add_argument("--replay", default=None, metavar="RECORD",
+                   help="instead of simulating, replay RECORD's event log on the scenario and re-score it")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from mrta_opt.dynamic.record import EpisodeRecord, replay
+
+    inst = Instance.load(args.scenario)
+    if args.replay:
+        rec = EpisodeRecord.load(args.replay)
+        res = replay(inst, rec.events)
+        same = abs(res.return_ - rec.return_) <= 1e-6 * max(1.0, abs(rec.return_))
+        print(f"replayed {len(rec.events)} events: return {res.return_:.6g} (record says {rec.return_:.6g}: "
+              f"{'match' if same else 'MISMATCH'}); tasks {res.tasks_completed}, robots {res.robots_deployed}")
+        return 0 if same else 1
+    from dataclasses import replace
+
+    from mrta_opt.dynamic.registry import make_policy
+    from mrta_opt.dynamic.simulator import simulate
+
+    params = loads(args.params, source="--params") if args.params else None
+    if params is not None and not isinstance(params, dict):
+        raise InputError("--params", "expected a JSON object")
+    policy = make_policy(args.policy, time_limit=args.time_limit, params=params)
+    record = simulate(inst, policy, seed=args.seed, noise_std=args.noise_std, policy_name=args.policy)
+    if args.bound:
+        from mrta_opt.dynamic.bound import upper_bound
+
+        b = upper_bound(inst, time_limit=max(10.0, args.time_limit), seed=args.seed)
+        record = replace(record, bound=b.value)
+        gap = (b.value - record.return_) / max(abs(b.value), 1e-9)
+        print(f"upper bound {b.value:.6g} ({b.kind}, {b.source}); gap {100 * gap:.2f}%")
+    print(record.summary())
+    if args.output:
+        record.dump(args.output, jsonl=args.events_jsonl)
+        print(f"record -> {Path(args.output)}")
+    return 0

@@ -1,0 +1,148 @@
+"""An upper bound on any policy's episode return: the static problem with arrival times ignored.
+
+Why it bounds (DESIGN.md): each robot's completed tasks, in the order served, form a static
+route from its start that fits its capacity, and the robot paid at least that route's
+distance (it never serves a task it did not travel to) and its activation cost if it served
+anything. So the episode's return is at most eq. 4 of a feasible static plan, hence at most
+the static optimum — with all robots and tasks present at once, no fleet limit and no
+horizon (removing those only enlarges the feasible set). Valid with noise off; with
+``nint`` rounding up to rounding error (the triangle inequality can fail by < 1 per leg).
+
+Tried in order: exact solvers (``brute-force``, ``cpsat``, ``milp``) when they accept the instance — their
+proven optimum, else their proven bound — then ``mrta_opt.solvers.bound.upper_bound`` (the
+relaxation bound, where installed), and two cheap ones of this module — the smallest wins:
+``pooled-lp`` (:func:`aggregate_lp_bound`: an LP with the fleet's capacity pooled and
+activation costs kept) and ``trivial`` (every task that fits some robot alone, worth its
+reward minus distance_cost × its shortest possible incoming leg).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import CAPACITY_TOL, evaluate
+from mrta_opt.instance import Instance
+
+EXACT = ("brute-force", "cpsat", "milp")
+
+
+@dataclass(frozen=True)
+class Bound:
+    value: float
+    #: "optimum" (proven static optimum), "bound" (an exact solver's proven bound),
+    #: "relaxation" (mrta_opt.solvers.bound), "pooled-lp" or "trivial".
+    kind: str
+    source: str
+
+
+def static_relaxation(instance: Instance) -> Instance:
+    """The same instance with everything present at t = 0, no horizon and no fleet limit."""
+    return instance.replace(arrival_time=np.zeros(instance.m), release_time=np.zeros(instance.n),
+                            horizon=None, max_active_robots=None)
+
+
+def _shortest_incoming(instance: Instance) -> np.ndarray:
+    """``[n]`` shortest leg into each task: from some robot's start or from another task."""
+    tt = instance.task_task_dist + np.diag(np.full(instance.n, np.inf))
+    return np.minimum(instance.robot_task_dist.min(0), tt.min(0) if instance.n > 1 else np.inf)
+
+
+def trivial_bound(instance: Instance) -> float:
+    if instance.n == 0 or instance.m == 0:
+        return 0.0
+    fits_any = (instance.demand[:, None, :] <= instance.capacity[None, :, :] + CAPACITY_TOL).all(-1)
+    gain = instance.reward - instance.distance_cost * _shortest_incoming(instance)
+    return float(np.where(fits_any.any(1), np.maximum(gain, 0.0), 0.0).sum())
+
+
+def feasible_value(static: Instance) -> float:
+    """Eq. 4 of the online auction's plan for the static instance (a quick feasible value)."""
+    from mrta_opt.dynamic.policies import AuctionPolicy
+    from mrta_opt.dynamic.simulator import Simulator
+
+    snap = Simulator(static).reset()
+    if snap is None:
+        return 0.0
+    plan = AuctionPolicy().allocate(snap)
+    ev = evaluate(static, plan)
+    return max(0.0, ev.objective) if ev.feasible else 0.0
+
+
+def _credible(value: float, floor: float, source: str) -> bool:
+    if value >= floor - 1e-6 * max(1.0, abs(floor)):
+        return True
+    warnings.warn(f"{source} reported the upper bound {value:.6g} below a feasible value "
+                  f"{floor:.6g}; ignoring it", RuntimeWarning, stacklevel=3)
+    return False
+
+
+def aggregate_lp_bound(instance: Instance) -> float:
+    """LP over pooled capacity: max Σ v_j x_j − Σ c_i y_i, Σ_j d_jk x_j ≤ Σ_i a_ik y_i, x, y ∈ [0, 1].
+
+    ``v_j`` = r_j − distance_cost × (shortest possible incoming leg of j). Any plan maps to a
+    feasible point (x = served, y = used; each robot's load fits its own capacity, so the
+    pooled load fits the pooled capacity) with at least its value, so the LP optimum bounds.
+    """
+    from scipy.optimize import linprog
+
+    n, m = instance.n, instance.m
+    if n == 0 or m == 0:
+        return 0.0
+    fits_any = (instance.demand[:, None, :] <= instance.capacity[None, :, :] + CAPACITY_TOL).all(-1).any(1)
+    value = instance.reward - instance.distance_cost * _shortest_incoming(instance)
+    c = np.concatenate([-np.where(fits_any, value, 0.0), instance.activation_cost])
+    a_ub = np.hstack([instance.demand.T, -instance.capacity.T])
+    ub = np.concatenate([fits_any.astype(float), np.ones(m)])
+    res = linprog(c, A_ub=a_ub, b_ub=np.zeros(instance.k), bounds=list(zip(np.zeros(n + m), ub)),
+                  method="highs")
+    if res.status != 0:
+        return trivial_bound(instance)
+    # the LP optimum is exact up to solver tolerance; pad by it so the bound stays a bound
+    return float(-res.fun) + 1e-7 * max(1.0, float(np.abs(instance.reward).sum()))
+
+
+def upper_bound(instance: Instance, *, time_limit: float = 30.0, seed: int = 0,
+                exact: tuple[str, ...] = EXACT, exact_max_tasks: int = 20) -> Bound:
+    """The best bound available within ``time_limit`` seconds per exact solver tried.
+
+    Exact solvers are tried only up to ``exact_max_tasks`` tasks: above that they rarely
+    prove anything in a time a simulation run can afford.
+    """
+    from mrta_opt.solvers import registry
+    from mrta_opt.solvers.run import solve
+
+    static = static_relaxation(instance)
+    # a feasible static value: any bound below it is wrong and is discarded (with a warning)
+    floor = feasible_value(static)
+    best: Bound | None = None
+    for name in exact if instance.n <= exact_max_tasks else ():
+        if name not in registry.names():
+            continue
+        try:
+            solver = registry.get(name)
+        except InputError:  # registered but its module is not written/installed
+            continue
+        if solver.supports(static) is not None:
+            continue
+        sol, _ = solve(solver, static, time_limit=time_limit, seed=seed)
+        if sol.optimal and sol.objective >= floor - 1e-6 * max(1.0, abs(floor)):
+            return Bound(sol.objective, "optimum", name)
+        if sol.bound is not None and _credible(sol.bound, floor, name) and (
+                best is None or sol.bound < best.value):
+            best = Bound(float(sol.bound), "bound", name)
+    if importlib.util.find_spec("mrta_opt.solvers.bound") is not None:
+        from mrta_opt.solvers import bound as relaxation
+
+        value = relaxation.upper_bound(static)
+        value = float(getattr(value, "value", value))
+        if _credible(value, floor, "mrta_opt.solvers.bound") and best is None or value < best.value:
+            best = Bound(value, "relaxation", "mrta_opt.solvers.bound")
+    for value, kind in ((aggregate_lp_bound(static), "pooled-lp"), (trivial_bound(static), "trivial")):
+        if best is None or value < best.value:
+            best = Bound(value, kind, kind)
+    return best

@@ -1,0 +1,202 @@
+"""Gymnasium environment over the dynamic simulator: one step = one allocation round.
+
+``import mrta_opt.dynamic.gym_env`` registers ``mrta/Dynamic-v0``::
+
+    import gymnasium, mrta_opt.dynamic.gym_env
+    env = gymnasium.make("mrta/Dynamic-v0", max_robots=8, max_tasks=32)
+
+Observation (a dict, padded to ``max_robots`` robot slots and ``max_tasks`` task slots; slot i
+is the instance's robot i, slot j its task j):
+
+- ``robots`` ``[max_robots, 3 + K + 6]`` float32: x / width, y / height, remaining
+  resources / the fleet's largest capacity per resource (K values), activation cost / scale,
+  then flags allocable, standby, deployed, busy, present (arrived and not gone), idle.
+  Robots not arrived yet or gone are all zeros.
+- ``robot_mask`` ``[max_robots]`` int8: 1 where the robot is allocable this round.
+- ``tasks`` ``[max_tasks, 3 + K + 3]`` float32: x, y (normalised), demand / largest capacity
+  (K, clipped to 1), reward / scale, then flags open, held, done. Unreleased tasks are all zeros.
+- ``task_mask`` ``[max_tasks]`` int8: 1 where the task is open (released, nobody holds it).
+- ``time`` ``[1]`` float32: simulation time.
+
+``scale`` is the instance's largest reward or activation cost, so rewards and costs share
+a unit. Action: ``MultiDiscrete([max_robots + 1] * max_tasks)``: for task slot j, 0 = leave
+it, i = give it to robot slot i − 1 (the Global Allocation output of paper eq. 7 with a
+"none" choice). Entries for masked tasks or non-allocable robots are ignored (treated as 0);
+``info["action_mask"]`` ``[max_tasks, max_robots + 1]`` marks the choices that are open and
+fit the robot's remaining resources. Each robot's tasks are ordered by ``sequencer``
+(default: cheapest insertion). Reward = change of the episode return (eq. 4) during the
+step; the episode terminates when the simulator ends (``info["end_reason"]``).
+
+Instances come from ``instances`` (a fixed list; ``reset`` picks one with the env's seeded
+``np_random``), from ``generator(np_random) -> Instance``, or, with neither, from
+:func:`~mrta_opt.dynamic.scenario.random_scenario` sized to the padding;
+``reset(options={"instance": inst})`` plays a given one. The simulator's seed (consumption
+noise) is drawn from ``np_random`` too, so ``reset(seed=s)`` fixes the whole episode.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Sequence
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from mrta_opt.dynamic.policies import cheapest_insertion_order
+from mrta_opt.dynamic.scenario import random_scenario
+from mrta_opt.dynamic.simulator import BUSY, DONE, GONE, HELD, IDLE, OPEN, PENDING, STANDBY, Simulator
+from mrta_opt.dynamic.snapshot import Snapshot
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import CAPACITY_TOL
+from mrta_opt.instance import Instance
+
+ENV_ID = "mrta/Dynamic-v0"
+Sequencer = Callable[[Snapshot, Any, Sequence[Any]], list]
+
+
+class DynamicAllocationEnv(gymnasium.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(self, instances: Sequence[Instance] | None = None,
+                 generator: Callable[[np.random.Generator], Instance] | None = None, *,
+                 max_robots: int = 8, max_tasks: int = 32, num_resources: int | None = None,
+                 sequencer: Sequencer = cheapest_insertion_order, noise_std: float = 0.0,
+                 render_mode: str | None = None):
+        if instances is not None and generator is not None:
+            raise InputError("instances", "give either a fixed list of instances or a generator, not both")
+        if instances is not None:
+            instances = list(instances)
+            if not instances:
+                raise InputError("instances", "empty list")
+        elif generator is None:
+            # default: random scenarios that fill the padded maxima
+            n, m = max_tasks, max_robots
+            generator = lambda rng: random_scenario(rng, n=n, m=m, k=num_resources or 3)  # noqa: E731
+        self.instances, self.generator = instances, generator
+        self.max_robots, self.max_tasks = int(max_robots), int(max_tasks)
+        self.k = int(num_resources if num_resources is not None
+                     else instances[0].k if instances is not None else 3)
+        for inst in instances or ():
+            self._check(inst)
+        self.sequencer = sequencer
+        self.noise_std = float(noise_std)
+        self.render_mode = render_mode
+        k = self.k
+        self.observation_space = spaces.Dict({
+            "robots": spaces.Box(0.0, 1.0, (self.max_robots, 3 + k + 6), np.float32),
+            "robot_mask": spaces.MultiBinary(self.max_robots),
+            "tasks": spaces.Box(0.0, 1.0, (self.max_tasks, 2 + k + 4), np.float32),
+            "task_mask": spaces.MultiBinary(self.max_tasks),
+            "time": spaces.Box(0.0, np.finfo(np.float32).max, (1,), np.float32),
+        })
+        self.action_space = spaces.MultiDiscrete(np.full(self.max_tasks, self.max_robots + 1))
+        self.sim: Simulator | None = None
+        self.snapshot: Snapshot | None = None
+
+    def _check(self, inst: Instance) -> None:
+        if inst.k != self.k:
+            raise InputError("instance", f"{inst.name}: {inst.k} resources, the env has {self.k}")
+        if inst.m > self.max_robots or inst.n > self.max_tasks:
+            raise InputError("instance", f"{inst.name}: {inst.m} robots / {inst.n} tasks exceed "
+                             f"max_robots={self.max_robots} / max_tasks={self.max_tasks}")
+
+    # ------------------------------------------------------------------ API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if options and "instance" in options:
+            inst = options["instance"]
+        elif self.instances is not None:
+            inst = self.instances[int(self.np_random.integers(len(self.instances)))]
+        else:
+            inst = self.generator(self.np_random)
+        self._check(inst)
+        self.instance = inst
+        self._cap_scale = np.maximum(inst.capacity.max(0) if inst.m else np.ones(self.k), 1e-9)
+        self._scale = max(float(inst.reward.max(initial=0.0)),
+                          float(inst.activation_cost.max(initial=0.0)), 1e-9)
+        self.sim = Simulator(inst, seed=int(self.np_random.integers(2**31 - 1)), noise_std=self.noise_std)
+        self.snapshot = self.sim.reset()
+        return self._obs(), self._info()
+
+    def step(self, action):
+        if self.sim is None:
+            raise InputError("step", "call reset() first")
+        before = self.sim.episode_return
+        if self.snapshot is not None:
+            self.snapshot = self.sim.step(self._allocation(np.asarray(action)))
+        reward = float(self.sim.episode_return - before)
+        terminated = self.snapshot is None
+        return self._obs(), reward, terminated, False, self._info()
+
+    def action_masks(self) -> np.ndarray:
+        """``[max_tasks, max_robots + 1]`` bool: choice 0 always, robot slots that are allocable and fit."""
+        mask = np.zeros((self.max_tasks, self.max_robots + 1), bool)
+        mask[:, 0] = True
+        snap = self.snapshot
+        if snap is None:
+            return mask
+        inst = self.instance
+        for r in snap.robots:
+            rem = np.asarray(r.remaining)
+            ok = np.zeros(self.max_tasks, bool)
+            idx = [t.index for t in snap.tasks]
+            ok[idx] = (inst.demand[idx] <= rem + CAPACITY_TOL).all(1)
+            mask[:, r.index + 1] = ok
+        return mask
+
+    # -------------------------------------------------------------- helpers
+    def _allocation(self, action: np.ndarray) -> dict[str, list[str]]:
+        snap = self.snapshot
+        robots = {r.index: r for r in snap.robots}
+        tasks = {t.index: t for t in snap.tasks}
+        chosen: dict[int, list] = {}
+        for j, a in enumerate(action.reshape(-1)[: self.max_tasks].tolist()):
+            i = int(a) - 1
+            if j in tasks and i in robots:
+                chosen.setdefault(i, []).append(tasks[j])
+        return {robots[i].id: list(self.sequencer(snap, robots[i], ts)) for i, ts in sorted(chosen.items())}
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        sim, inst, k = self.sim, self.instance, self.k
+        robots = np.zeros((self.max_robots, 3 + k + 6), np.float32)
+        rmask = np.zeros(self.max_robots, np.int8)
+        allocable = {r.index for r in self.snapshot.robots} if self.snapshot is not None else set()
+        for i in range(inst.m):
+            st = sim.r_status[i]
+            if st in (PENDING, GONE):
+                continue
+            x, y = sim._position(i)
+            robots[i, 0], robots[i, 1] = x / inst.width, y / inst.height
+            robots[i, 2:2 + k] = np.asarray(sim.r_remaining[i]) / self._cap_scale
+            robots[i, 2 + k] = inst.activation_cost[i] / self._scale
+            robots[i, 3 + k:] = (i in allocable, st == STANDBY, sim.r_deployed[i], st == BUSY,
+                                 True, st == IDLE)
+            rmask[i] = i in allocable
+        tasks = np.zeros((self.max_tasks, 2 + k + 4), np.float32)
+        tmask = np.zeros(self.max_tasks, np.int8)
+        n = inst.n
+        status = np.asarray(sim.t_status[:n])
+        seen = status != 0  # released (open, held or done)
+        if n:
+            tasks[:n, 0] = inst.task_pos[:, 0] / inst.width
+            tasks[:n, 1] = inst.task_pos[:, 1] / inst.height
+            # a demand above every robot's capacity is unservable anyway: clip it to 1
+            tasks[:n, 2:2 + k] = np.minimum(inst.demand / self._cap_scale, 1.0)
+            tasks[:n, 2 + k] = inst.reward / self._scale
+            tasks[:n, 3 + k] = status == OPEN
+            tasks[:n, 4 + k] = status == HELD
+            tasks[:n, 5 + k] = status == DONE
+            tasks[:n][~seen] = 0.0
+            tmask[:n] = (status == OPEN) & (self.snapshot is not None)
+        return {"robots": robots, "robot_mask": rmask, "tasks": tasks, "task_mask": tmask,
+                "time": np.array([sim.time], np.float32)}
+
+    def _info(self) -> dict[str, Any]:
+        sim = self.sim
+        return {"time": sim.time, "round": sim.rounds, "episode_return": sim.episode_return,
+                "end_reason": sim.end_reason, "action_mask": self.action_masks(),
+                "instance": self.instance.name}
+
+
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="mrta_opt.dynamic.gym_env:DynamicAllocationEnv")

@@ -1,0 +1,272 @@
+"""Allocation policies for dynamic episodes: the contract and the built-in ones.
+
+A policy answers each round's :class:`~mrta_opt.dynamic.snapshot.Snapshot` with
+``{robot_id: [task_id, ...]}`` for some allocable robots (paper §4: sequential task queues
+that the robots then execute). Built-ins:
+
+- :class:`RollingResolve` — re-solve the residual static instance of every round with any
+  registered solver (``rolling:ortools``, ``rolling:pyvrp``, …).
+- :class:`AuctionPolicy` (``auction``) — the paper's Auction baseline as an online rule:
+  tasks by decreasing reward, each sold to the allocable robot whose cheapest insertion
+  earns the most, if positive; standby robots whose winnings do not cover their activation
+  cost are struck out and the auction rerun.
+- :class:`NearestPolicy` (``nearest``) — each allocable robot takes its nearest fitting
+  tasks; trivial and fast, for speed tests.
+- :class:`StaticPlanPolicy` — hands out a fixed static plan (for the consistency check).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Protocol, Sequence, runtime_checkable
+
+import numpy as np
+
+from mrta_opt.dynamic.residual import allocation_from_routes, residual_instance, routes_from_allocation
+from mrta_opt.dynamic.snapshot import Allocation, RobotView, Snapshot
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import CAPACITY_TOL
+from mrta_opt.solvers import registry
+from mrta_opt.solvers.base import Solver, normalise_routes
+
+
+@runtime_checkable
+class Policy(Protocol):
+    name: str
+
+    def reset(self, seed: int) -> None:
+        """Start a new episode (drop any memory of the last one)."""
+
+    def allocate(self, snapshot: Snapshot) -> Allocation:
+        """Lists for some of ``snapshot.robots``, using only ``snapshot.tasks``."""
+
+
+class RollingResolve:
+    """Solve each round's residual instance (:mod:`~mrta_opt.dynamic.residual`) with a static solver.
+
+    The solver gets ``time_limit`` seconds and seed ``seed + round``. With ``commit=None``
+    every robot is handed its whole planned route (the robot then executes it, K_i = 0);
+    with ``commit=k`` only the first k tasks of each route, the rest of the plan staying in
+    the pool to be re-planned when that robot is allocable again (classic rolling horizon:
+    more rounds, more reaction to arrivals). Solvers that accept a warm start get the
+    previous plan's uncommitted part restricted to the robots and tasks still available and
+    to what still fits; with ``commit=None`` that is nearly always empty.
+    """
+
+    def __init__(self, solver: str | Solver, time_limit: float = 1.0, params: Any = None,
+                 commit: int | None = None):
+        if commit is not None and (isinstance(commit, bool) or not isinstance(commit, int) or commit < 1):
+            raise InputError("commit", f"expected None or an integer >= 1, got {commit!r}")
+        self.solver = registry.get(solver) if isinstance(solver, str) else solver
+        self.time_limit = float(time_limit)
+        self.params = params
+        self.commit = commit
+        self.name = f"rolling:{self.solver.name}" + ("" if commit is None else f":{commit}")
+        self.reset(0)
+
+    def reset(self, seed: int) -> None:
+        self.seed = int(seed)
+        self._previous: dict[str, list[str]] = {}
+        self.last_solution = None
+        self.warm_starts = 0
+
+    def allocate(self, snapshot: Snapshot) -> Allocation:
+        from mrta_opt.solvers.run import solve
+
+        inst = residual_instance(snapshot)
+        initial = None
+        if self.solver.warm_start and self._previous:
+            routes = routes_from_allocation(inst, self._previous)
+            for i, r in enumerate(routes):
+                load = np.zeros(inst.k)
+                kept = []
+                for j in r:
+                    if np.all(load + inst.demand[j] <= inst.capacity[i] + CAPACITY_TOL):
+                        load += inst.demand[j]
+                        kept.append(j)
+                routes[i] = kept
+            initial = routes if any(routes) else None
+            self.warm_starts += initial is not None
+        sol, result = solve(self.solver, inst, time_limit=self.time_limit,
+                            seed=self.seed + snapshot.round, params=self.params, initial=initial)
+        self.last_solution = sol
+        plan = allocation_from_routes(inst, normalise_routes(inst, result.routes))
+        if self.commit is None:
+            self._previous = plan
+            return plan
+        self._previous = {r: ts[self.commit:] for r, ts in plan.items() if len(ts) > self.commit}
+        return {r: ts[: self.commit] for r, ts in plan.items()}
+
+
+class _Bidder:
+    """A robot's tentative list during one auction round."""
+
+    __slots__ = ("view", "remaining", "nodes", "tasks", "end", "won")
+
+    def __init__(self, view: RobotView, return_to_start: bool):
+        self.view = view
+        self.remaining = np.asarray(view.remaining, float)
+        self.nodes = [view.position]  # path so far: position, then chosen tasks' positions
+        self.tasks: list[str] = []
+        self.won = 0.0
+        # with return_to_start the path ends at the start (charged when the robot leaves)
+        self.end = view.start if return_to_start else None
+
+
+class AuctionPolicy:
+    """Online auction (paper's Auction baseline), one sale per task in decreasing reward order.
+
+    Each task goes to the robot whose cheapest insertion earns the most (reward − distance
+    cost), if positive. A single task rarely pays a standby robot's activation cost, so
+    activation is settled per bundle: after a pass, every standby robot whose won list is
+    worth less than its activation cost (reward − distance cost − c_i <= 0) is struck out and
+    the auction rerun without it, until every deploying robot pays for itself.
+    """
+
+    name = "auction"
+
+    def __init__(self, time_limit: float | None = None, params: Any = None):
+        del time_limit, params  # takes no budget: a single pass per bidder set
+
+    def reset(self, seed: int) -> None:
+        pass
+
+    def allocate(self, snapshot: Snapshot) -> Allocation:
+        robots = list(snapshot.robots)
+        while True:
+            bidders = self._auction(snapshot, robots)
+            losing = [b for b in bidders if b.tasks and not b.view.deployed
+                      and self._net(snapshot, b) <= 0]
+            if not losing:
+                return {b.view.id: b.tasks for b in bidders if b.tasks}
+            worst = min(losing, key=lambda b: (self._net(snapshot, b), b.view.index))
+            robots.remove(worst.view)
+
+    @staticmethod
+    def _net(snapshot: Snapshot, b: _Bidder) -> float:
+        """Value of the bidder's won list for eq. 4, activation cost included."""
+        leg = snapshot.leg
+        path = b.nodes + ([b.end] if b.end is not None else [])
+        dist = sum(leg(a, c) for a, c in zip(path, path[1:]))
+        if b.end is not None:
+            dist -= leg(b.view.position, b.end)  # the return from here was due anyway
+        return b.won - snapshot.distance_cost * dist - b.view.activation_cost
+
+    @staticmethod
+    def _auction(snapshot: Snapshot, robots: Sequence[RobotView]) -> list[_Bidder]:
+        dc, leg = snapshot.distance_cost, snapshot.leg
+        bidders = [_Bidder(r, snapshot.return_to_start) for r in robots]
+        for task in sorted(snapshot.tasks, key=lambda t: (-t.reward, t.index)):
+            demand = np.asarray(task.demand, float)
+            best = (0.0, None, 0)
+            for b in bidders:
+                if np.any(demand > b.remaining + CAPACITY_TOL):
+                    continue
+                cost, pos = _cheapest_insertion(b, task.position, leg)
+                profit = task.reward - dc * cost
+                if profit > best[0] + 1e-12:
+                    best = (profit, b, pos)
+            _, b, pos = best
+            if b is not None:
+                b.nodes.insert(pos + 1, task.position)
+                b.tasks.insert(pos, task.id)
+                b.remaining = b.remaining - demand
+                b.won += task.reward
+        return bidders
+
+
+def _cheapest_insertion(b: _Bidder, p, leg) -> tuple[float, int]:
+    """Least added path length of visiting ``p`` after node ``pos`` of the bidder's path."""
+    nodes = b.nodes
+    best, best_pos = float("inf"), 0
+    for pos in range(len(nodes)):
+        a = nodes[pos]
+        nxt = nodes[pos + 1] if pos + 1 < len(nodes) else b.end
+        delta = leg(a, p) + (leg(p, nxt) - leg(a, nxt) if nxt is not None else 0.0)
+        if delta < best - 1e-12:
+            best, best_pos = delta, pos
+    return best, best_pos
+
+
+class NearestPolicy:
+    """Each allocable robot chains its ``tasks_per_robot`` nearest fitting open tasks."""
+
+    name = "nearest"
+
+    def __init__(self, time_limit: float | None = None, params: Any = None, tasks_per_robot: int = 1):
+        del time_limit
+        self.tasks_per_robot = int((params or {}).get("tasks_per_robot", tasks_per_robot))
+
+    def reset(self, seed: int) -> None:
+        pass
+
+    def allocate(self, snapshot: Snapshot) -> Allocation:
+        if not snapshot.tasks:
+            return {}
+        pos = snapshot.task_positions()
+        dem = np.array([t.demand for t in snapshot.tasks], float)
+        free = np.ones(len(snapshot.tasks), bool)
+        out: dict[str, list[str]] = {}
+        for r in snapshot.robots:
+            here = np.asarray(r.position, float)
+            rem = np.asarray(r.remaining, float)
+            chosen: list[str] = []
+            for _ in range(self.tasks_per_robot):
+                ok = free & (dem <= rem + CAPACITY_TOL).all(1)
+                if not ok.any():
+                    break
+                d = np.where(ok, ((pos - here) ** 2).sum(1), np.inf)
+                j = int(d.argmin())
+                free[j] = False
+                rem = rem - dem[j]
+                here = pos[j]
+                chosen.append(snapshot.tasks[j].id)
+            if chosen:
+                out[r.id] = chosen
+        return out
+
+
+class StaticPlanPolicy:
+    """Gives each robot its list of a fixed plan the first time the robot is allocable."""
+
+    name = "static-plan"
+
+    def __init__(self, routes: Mapping[str, Sequence[str]]):
+        self.routes = {r: list(ts) for r, ts in routes.items()}
+        self.reset(0)
+
+    def reset(self, seed: int) -> None:
+        self._given: set[str] = set()
+
+    def allocate(self, snapshot: Snapshot) -> Allocation:
+        open_ids = {t.id for t in snapshot.tasks}
+        out = {}
+        for r in snapshot.robots:
+            if r.id in self._given or not self.routes.get(r.id):
+                continue
+            out[r.id] = [t for t in self.routes[r.id] if t in open_ids]
+            open_ids.difference_update(out[r.id])
+            self._given.add(r.id)
+        return {r: ts for r, ts in out.items() if ts}
+
+
+# ---------------------------------------------------------------- sequencers
+def cheapest_insertion_order(snapshot: Snapshot, robot: RobotView, tasks: Sequence) -> list[str]:
+    """Order ``tasks`` (TaskViews) for ``robot``: insert by decreasing reward at the cheapest place."""
+    b = _Bidder(robot, snapshot.return_to_start)
+    for t in sorted(tasks, key=lambda t: (-t.reward, t.index)):
+        _, pos = _cheapest_insertion(b, t.position, snapshot.leg)
+        b.nodes.insert(pos + 1, t.position)
+        b.tasks.insert(pos, t.id)
+    return b.tasks
+
+
+def nearest_neighbour_order(snapshot: Snapshot, robot: RobotView, tasks: Sequence) -> list[str]:
+    """Order ``tasks`` by repeatedly going to the nearest one not yet visited."""
+    left = list(tasks)
+    here, out = robot.position, []
+    while left:
+        t = min(left, key=lambda t: (snapshot.leg(here, t.position), t.index))
+        left.remove(t)
+        out.append(t.id)
+        here = t.position
+    return out

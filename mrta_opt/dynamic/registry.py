@@ -1,0 +1,68 @@
+"""Policy registry: ``rolling:SOLVER[:K]``, built-in online policies by name, and plugins.
+
+``rolling:SOLVER`` re-solves every round with a registered solver and hands out whole
+routes; ``rolling:SOLVER:K`` commits only the first K tasks of each route (rolling horizon).
+
+A plugin (e.g. ``learned/``) adds an entry point in the group ``mrta_opt.policies`` whose
+target is a factory ``factory(*, time_limit: float, params: Mapping | None) -> Policy``
+(a policy class with that constructor works as its own factory).
+"""
+
+from __future__ import annotations
+
+import importlib
+from importlib.metadata import entry_points
+from typing import Any, Callable
+
+from mrta_opt.errors import InputError
+
+ENTRY_POINT_GROUP = "mrta_opt.policies"
+ROLLING = "rolling:"
+
+#: name -> "module:factory", imported lazily.
+BUILTIN: dict[str, str] = {
+    "auction": "mrta_opt.dynamic.policies:AuctionPolicy",
+    "nearest": "mrta_opt.dynamic.policies:NearestPolicy",
+}
+
+
+def _catalogue() -> dict[str, str]:
+    cat = dict(BUILTIN)
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        cat.setdefault(ep.name, ep.value)
+    return cat
+
+
+def names() -> list[str]:
+    return [f"{ROLLING}SOLVER[:K]", *_catalogue()]
+
+
+def _load(target: str) -> Callable[..., Any]:
+    module, _, attr = target.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def make_policy(spec: str, *, time_limit: float = 1.0, params: Any = None):
+    """A fresh policy for ``spec`` (``rolling:<solver>`` or a registered name)."""
+    if not isinstance(spec, str) or not spec:
+        raise InputError("policy", "expected a policy name")
+    if not (time_limit > 0):
+        raise InputError("time_limit", f"expected a positive number of seconds, got {time_limit}")
+    if spec.startswith(ROLLING):
+        from mrta_opt.dynamic.policies import RollingResolve
+
+        solver, _, commit = spec[len(ROLLING):].partition(":")
+        if not solver:
+            raise InputError("policy", "rolling: needs a solver name, e.g. rolling:ortools")
+        if commit and not commit.isdigit():
+            raise InputError("policy", f"rolling:{solver}:K needs an integer K >= 1, got {commit!r}")
+        return RollingResolve(solver, time_limit=time_limit, params=params,
+                              commit=int(commit) if commit else None)
+    cat = _catalogue()
+    if spec not in cat:
+        raise InputError("policy", f"unknown policy {spec!r} (known: {', '.join(names())})")
+    try:
+        factory = _load(cat[spec])
+    except ImportError as exc:
+        raise InputError("policy", f"policy {spec!r} is not available here: {exc}") from None
+    return factory(time_limit=time_limit, params=params)

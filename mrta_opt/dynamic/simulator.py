@@ -1,0 +1,479 @@
+"""Event-driven simulator of dynamic episodes (paper §3–4, Fig. 2; DESIGN.md "Dynamic episodes").
+
+Semantics (every choice the paper leaves open is fixed here):
+
+- **Time** is continuous; events sit in a heap ordered by (time, insertion order). All events
+  at one time are processed before an allocation round is held at that time.
+- **Robots** arrive at ``arrival_time`` into a FIFO standby queue (ties by index). With
+  ``max_active_robots = M`` at most M robots are *active* (deployed and not gone); only the
+  first ``M - active`` queued robots are allocable (the queue's head), all of them when M is
+  None. A standby robot given a non-empty list is *deployed* and pays its activation cost
+  once. A deployed robot executing a list is *busy* (K_i = 0) and cannot be re-allocated.
+- **Tasks** are released at ``release_time``; only released tasks nobody holds (S_j = 0) are
+  offered to the policy.
+- **Motion**: straight lines at ``speed``. Leg lengths are the instance's legs (Euclidean,
+  TSPLIB-rounded when ``distance_rounding == "nint"``) and travel time = leg / speed. A leg's
+  distance is charged when the robot *departs* (so a robot still travelling at the horizon
+  has paid for its whole current leg and counts as being at its destination).
+- **Service**: on arrival the task takes ``service_time``; at its end the reward is earned
+  and the demand consumed. With ``noise_std > 0`` the actual consumption per resource is
+  ``demand * max(0, 1 + N(0, noise_std))`` (rng from the seed); off by default.
+- **Exhaustion** (paper eq. 3 exit rule): before departing for its next task a robot checks
+  the task's nominal demand against its remaining resources; if it does not fit (or, with
+  noise, the actual consumption exceeds what is left), the robot is *exhausted*: its
+  remaining resources are set to zero, it leaves, and its unexecuted tasks return to the
+  pool (Q_j = 0 ⇒ S_j = 0). Without noise this only happens to over-full lists.
+- **Finishing**: a robot that completes its list becomes allocable again (K_i: 0 → 1) if
+  some not-yet-done, unheld task (released or not) still fits its remaining resources;
+  otherwise it *retires* (leaves, freeing its active slot; it can never act again). A
+  standby robot that no unfinished task (held ones included) fits is dropped from the queue.
+- **Rounds** are held at t = 0 and after any trigger — robot arrival, task release, a robot
+  becoming allocable again, an exhaustion, a departure that frees an active slot while
+  robots wait — provided some robot is allocable and some task is open. No round is held
+  at or after the horizon.
+- **Return to start**: with ``return_to_start`` a robot's path is closed: the leg from its
+  last position back to its start is charged when it leaves (retires or is exhausted) or at
+  the episode's end. Idle robots wait where they finished, so each robot's concatenated
+  lists cost exactly what the evaluator charges the static closed route.
+- **End** (``end_reason``): ``all_tasks_done``; ``no_robots`` (every robot has left or was
+  dropped); ``no_progress`` (no pending event, no busy robot, and the last round gave no
+  work: nothing can change any more); ``horizon``.
+- **Return** (eq. 4 over the episode) = rewards − activation costs − distance_cost ×
+  distance travelled. Because every robot's completed tasks form a feasible static route
+  from its start whose cost is at most what the robot was charged, the static optimum of
+  the instance with arrival times ignored bounds the return of every policy (noise off;
+  with ``nint`` rounding the triangle inequality can fail by rounding, so the argument is
+  exact only for ``"none"``).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from mrta_opt.dynamic.record import EpisodeRecord
+from mrta_opt.dynamic.snapshot import Allocation, BusyView, RobotView, Snapshot, TaskView
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import CAPACITY_TOL
+from mrta_opt.instance import Instance
+
+# robot status
+PENDING, STANDBY, IDLE, BUSY, GONE = range(5)
+# task status
+UNRELEASED, OPEN, HELD, DONE = range(4)
+# event kinds (heap payloads)
+_ROBOT_ARRIVAL, _TASK_RELEASE, _ARRIVE, _COMPLETE = range(4)
+
+
+class AllocationError(InputError):
+    """A policy's allocation names a robot or task it may not (the round is not applied)."""
+
+
+class Simulator:
+    """One episode on ``instance``. Drive it with :meth:`reset` then :meth:`step` per round.
+
+    ``reset()`` returns the first round's :class:`Snapshot` (or None if the episode ends
+    before any round); ``step(allocation)`` applies a policy's answer and runs to the next
+    round. :attr:`events` is the JSON-ready event log; :meth:`metrics` the running totals.
+    """
+
+    def __init__(self, instance: Instance, *, seed: int = 0, noise_std: float = 0.0):
+        if not (math.isfinite(noise_std) and noise_std >= 0):
+            raise InputError("noise_std", f"expected a finite number >= 0, got {noise_std}")
+        self.instance = instance
+        self.seed = int(seed)
+        self.noise_std = float(noise_std)
+        self._rt = instance.robot_task_dist.tolist()
+        self._tt = instance.task_task_dist.tolist()
+        self._demand = instance.demand.tolist()
+        self._reward = instance.reward.tolist()
+        self._service = instance.service_time.tolist()
+        self._robot_xy = [tuple(p) for p in instance.robot_pos.tolist()]
+        self._task_xy_ = [tuple(p) for p in instance.task_pos.tolist()]
+        self._capacity = [tuple(c) for c in instance.capacity.tolist()]
+        # task views never change: build them once
+        self._task_views = tuple(
+            TaskView(id=tid, index=j, position=self._task_xy_[j], demand=tuple(self._demand[j]),
+                     reward=self._reward[j], service_time=self._service[j])
+            for j, tid in enumerate(instance.task_ids))
+        self.reset_state()
+
+    # ------------------------------------------------------------------ state
+    def reset_state(self) -> None:
+        inst = self.instance
+        m, n = inst.m, inst.n
+        self.rng = np.random.default_rng(self.seed)
+        self.time = 0.0
+        self.r_status = [PENDING] * m
+        self.r_node = [-1] * m  # -1 = at its start, else the task index it is at / heading to
+        self.r_remaining = [list(map(float, c)) for c in inst.capacity.tolist()]
+        self.r_queue: list[list[int]] = [[] for _ in range(m)]
+        self.r_deployed = [False] * m
+        self.r_returned = [False] * m
+        self.r_leg: list[tuple[float, float, int] | None] = [None] * m  # (depart t, arrive t, from node)
+        self.t_status = np.full(n, UNRELEASED, np.int8)
+        self.t_holder = [-1] * n
+        self.standby: list[int] = []
+        self.active = 0
+        self.gone = 0
+        self.reward = 0.0
+        self.activation = 0.0
+        self.distance = 0.0
+        self.tasks_done = 0
+        self.robots_deployed = 0
+        self.rounds = 0
+        self.latencies: list[float] = []
+        self.events: list[dict[str, Any]] = []
+        self.ended = False
+        self.end_reason: str | None = None
+        self._heap: list[tuple[float, int, int, int]] = []
+        self._seq = 0
+        self._pending_round = False
+        self._snapshot: Snapshot | None = None
+        for i, t in enumerate(inst.arrival_time.tolist()):
+            self._push(t, _ROBOT_ARRIVAL, i)
+        for j, t in enumerate(inst.release_time.tolist()):
+            self._push(t, _TASK_RELEASE, j)
+
+    def reset(self) -> Snapshot | None:
+        self.reset_state()
+        return self._advance()
+
+    @property
+    def episode_return(self) -> float:
+        return self.reward - self.activation - self.instance.distance_cost * self.distance
+
+    def metrics(self) -> dict[str, Any]:
+        return {"return": self.episode_return, "reward": self.reward,
+                "activation_cost": self.activation,
+                "distance_cost": self.instance.distance_cost * self.distance,
+                "distance": self.distance, "tasks_completed": self.tasks_done,
+                "robots_deployed": self.robots_deployed, "rounds": self.rounds}
+
+    def record(self, policy: str = "") -> EpisodeRecord:
+        """The :class:`~mrta_opt.dynamic.record.EpisodeRecord` of the (ended) episode."""
+        m = self.metrics()
+        return EpisodeRecord(
+            instance=self.instance.name, policy=policy, seed=self.seed, noise_std=self.noise_std,
+            return_=m["return"], reward=m["reward"], activation_cost=m["activation_cost"],
+            distance_cost=m["distance_cost"], distance=m["distance"],
+            tasks_completed=m["tasks_completed"], tasks_total=self.instance.n,
+            robots_deployed=m["robots_deployed"], robots_total=self.instance.m,
+            rounds=m["rounds"], end_reason=self.end_reason or "running", end_time=self.time,
+            latencies=tuple(self.latencies), events=tuple(self.events))
+
+    # ------------------------------------------------------------------- loop
+    def step(self, allocation: Allocation, *, latency_s: float | None = None) -> Snapshot | None:
+        """Apply ``allocation`` to the current round and run until the next round (or the end)."""
+        if self.ended or self._snapshot is None:
+            raise InputError("step", "the episode has ended (call reset())")
+        plan = self._validate(self._snapshot, allocation)
+        if latency_s is not None:
+            self.latencies.append(float(latency_s))
+            self.events[self._round_event]["latency_s"] = float(latency_s)
+        self._snapshot = None
+        for i, tasks in plan:
+            self._assign(i, tasks)
+        return self._advance()
+
+    def _advance(self) -> Snapshot | None:
+        inst = self.instance
+        heap = self._heap
+        while True:
+            if self._pending_round:
+                self._pending_round = False
+                snap = self._make_snapshot()
+                if snap is not None:
+                    self._snapshot = snap
+                    return snap
+            if self.tasks_done == inst.n:
+                return self._end("all_tasks_done")
+            if self.gone == inst.m:
+                return self._end("no_robots")
+            if not heap:
+                return self._end("no_progress")
+            t = heap[0][0]
+            if inst.horizon is not None and t > inst.horizon:
+                self.time = float(inst.horizon)
+                return self._end("horizon")
+            self.time = t
+            while heap and heap[0][0] == t:
+                _, _, kind, x = heapq.heappop(heap)
+                if kind == _ARRIVE:
+                    self._on_arrive(x)
+                elif kind == _COMPLETE:
+                    self._on_complete(x)
+                elif kind == _ROBOT_ARRIVAL:
+                    self.r_status[x] = STANDBY
+                    self.standby.append(x)
+                    self._log("robot_arrival", robot=inst.robot_ids[x])
+                    self._pending_round = True
+                else:
+                    self.t_status[x] = OPEN
+                    self._log("task_release", task=inst.task_ids[x])
+                    self._pending_round = True
+
+    def _end(self, reason: str) -> None:
+        inst = self.instance
+        if inst.return_to_start:
+            for i in range(inst.m):
+                if self.r_deployed[i] and not self.r_returned[i]:
+                    self._return_home(i)
+        self.ended = True
+        self.end_reason = reason
+        self._snapshot = None
+        self._log("end", reason=reason, **{"return": self.episode_return})
+        return None
+
+    # -------------------------------------------------------------- helpers
+    def _push(self, t: float, kind: int, x: int) -> None:
+        heapq.heappush(self._heap, (float(t), self._seq, kind, x))
+        self._seq += 1
+
+    def _log(self, type_: str, **fields: Any) -> None:
+        ev = {"time": self.time, "type": type_}
+        ev.update(fields)
+        self.events.append(ev)
+
+    def _fits(self, i: int, j: int) -> bool:
+        rem = self.r_remaining[i]
+        return all(d <= r + CAPACITY_TOL for d, r in zip(self._demand[j], rem))
+
+    def _useful(self, robots: Sequence[int], *, held: bool = False) -> np.ndarray:
+        """Whether some task not done and not held (or, with ``held``, merely not done;
+        released or not) fits each robot."""
+        free = self.t_status <= (HELD if held else OPEN)
+        if not free.any() or not len(robots):
+            return np.zeros(len(robots), bool)
+        dem = self.instance.demand[free]
+        rem = np.array([self.r_remaining[i] for i in robots], float)
+        return (dem[None, :, :] <= rem[:, None, :] + CAPACITY_TOL).all(-1).any(-1)
+
+    def _xy(self, i: int, node: int) -> tuple[float, float]:
+        return self._robot_xy[i] if node < 0 else self._task_xy_[node]
+
+    def _position(self, i: int) -> tuple[float, float]:
+        leg = self.r_leg[i]
+        here = self._xy(i, self.r_node[i])
+        if leg is None or self.time >= leg[1]:
+            return here
+        t0, t1, frm = leg
+        a = self._xy(i, frm)
+        f = (self.time - t0) / (t1 - t0)
+        return (a[0] + f * (here[0] - a[0]), a[1] + f * (here[1] - a[1]))
+
+    # ------------------------------------------------------------- rounds
+    def _make_snapshot(self) -> Snapshot | None:
+        inst = self.instance
+        if inst.horizon is not None and self.time >= inst.horizon:
+            return None
+        idle = [i for i in range(inst.m) if self.r_status[i] == IDLE]
+        if idle:
+            for i, ok in zip(idle, self._useful(idle)):
+                if not ok:
+                    self._log("retire", robot=inst.robot_ids[i])
+                    self._leave(i)
+            idle = [i for i in idle if self.r_status[i] == IDLE]
+        if self.standby:
+            # held tasks count here: an exhausted robot may give them back later
+            for i, ok in zip(list(self.standby), self._useful(self.standby, held=True)):
+                if not ok:
+                    self.standby.remove(i)
+                    self.r_status[i] = GONE
+                    self.gone += 1
+                    self._log("drop", robot=inst.robot_ids[i])
+        slots = len(self.standby) if inst.max_active_robots is None else max(
+            0, inst.max_active_robots - self.active)
+        head = self.standby[:slots]
+        open_tasks = np.flatnonzero(self.t_status == OPEN).tolist()
+        if not (idle or head) or not open_tasks:
+            return None
+        robots = tuple(
+            RobotView(id=inst.robot_ids[i], index=i, position=self._xy(i, self.r_node[i]),
+                      start=self._robot_xy[i], remaining=tuple(self.r_remaining[i]),
+                      capacity=self._capacity[i],
+                      activation_cost=float(inst.activation_cost[i]), deployed=self.r_deployed[i])
+            for i in sorted(idle) + head)
+        views = self._task_views
+        tasks = tuple(views[j] for j in open_tasks)
+        busy = tuple(
+            BusyView(id=inst.robot_ids[i], index=i, position=self._position(i),
+                     remaining=tuple(self.r_remaining[i]),
+                     tasks=tuple(inst.task_ids[j] for j in self.r_queue[i]))
+            for i in range(inst.m) if self.r_status[i] == BUSY)
+        snap = Snapshot(
+            round=self.rounds, time=self.time, robots=robots, tasks=tasks, busy=busy,
+            queued=len(self.standby) - len(head), resources=inst.resources, width=inst.width,
+            height=inst.height, distance_cost=inst.distance_cost,
+            distance_rounding=inst.distance_rounding, return_to_start=inst.return_to_start,
+            speed=inst.speed, horizon=inst.horizon, instance_name=inst.name)
+        self._round_event = len(self.events)
+        self._log("round", round=self.rounds, robots=[r.id for r in robots], tasks=len(tasks))
+        self.rounds += 1
+        return snap
+
+    def _validate(self, snap: Snapshot, allocation: Allocation) -> list[tuple[int, list[int]]]:
+        inst = self.instance
+        if not isinstance(allocation, Mapping):
+            raise AllocationError("allocation", f"expected a mapping robot id -> task ids, "
+                                  f"got {type(allocation).__name__}")
+        allocable = {r.id for r in snap.robots}
+        open_ids = {t.id for t in snap.tasks}
+        seen: dict[str, str] = {}
+        plan = []
+        for rid, tids in allocation.items():
+            if rid not in inst._robot_index:
+                raise AllocationError(f"allocation.{rid}", "unknown robot id")
+            if rid not in allocable:
+                status = self.r_status[inst.robot_index(rid)]
+                state = {PENDING: "not arrived yet", BUSY: "busy", GONE: "gone"}.get(
+                    status, "not allocable (queued behind the active-robot limit)")
+                raise AllocationError(f"allocation.{rid}", f"robot is {state} in round {snap.round}")
+            if isinstance(tids, (str, bytes)) or not isinstance(tids, Sequence):
+                raise AllocationError(f"allocation.{rid}", "expected a list of task ids")
+            idx = []
+            for pos, tid in enumerate(tids):
+                if not isinstance(tid, str) or tid not in inst._task_index:
+                    raise AllocationError(f"allocation.{rid}[{pos}]", f"unknown task id {tid!r}")
+                if tid in seen:
+                    raise AllocationError(f"allocation.{rid}[{pos}]",
+                                          f"task {tid!r} given twice (also to {seen[tid]})")
+                if tid not in open_ids:
+                    st = int(self.t_status[inst.task_index(tid)])
+                    why = {UNRELEASED: "not released yet", HELD: "already allocated",
+                           DONE: "already completed"}[st]
+                    raise AllocationError(f"allocation.{rid}[{pos}]", f"task {tid!r} is {why}")
+                seen[tid] = rid
+                idx.append(inst.task_index(tid))
+            if idx:
+                plan.append((inst.robot_index(rid), idx))
+        plan.sort()
+        return plan
+
+    # ------------------------------------------------------------ execution
+    def _assign(self, i: int, tasks: list[int]) -> None:
+        inst = self.instance
+        rid = inst.robot_ids[i]
+        self._log("assign", robot=rid, tasks=[inst.task_ids[j] for j in tasks])
+        if self.r_status[i] == STANDBY:
+            self.standby.remove(i)
+            self.r_deployed[i] = True
+            self.active += 1
+            self.robots_deployed += 1
+            cost = float(inst.activation_cost[i])
+            self.activation += cost
+            self._log("deploy", robot=rid, cost=cost)
+        self.r_status[i] = BUSY
+        for j in tasks:
+            self.t_status[j] = HELD
+            self.t_holder[j] = i
+        self.r_queue[i] = list(tasks)
+        self._start_next(i)
+
+    def _start_next(self, i: int) -> None:
+        queue = self.r_queue[i]
+        if not queue:
+            return self._finish(i)
+        j = queue[0]
+        if not self._fits(i, j):
+            return self._exhaust(i, j)
+        node = self.r_node[i]
+        leg = self._rt[i][j] if node < 0 else self._tt[node][j]
+        self.distance += leg
+        self._log("depart", robot=self.instance.robot_ids[i], task=self.instance.task_ids[j], distance=leg)
+        arrive = self.time + leg / self.instance.speed
+        self.r_leg[i] = (self.time, arrive, node)
+        self.r_node[i] = j
+        self._push(arrive, _ARRIVE, i)
+
+    def _on_arrive(self, i: int) -> None:
+        j = self.r_queue[i][0]
+        self.r_leg[i] = None
+        self._log("arrive", robot=self.instance.robot_ids[i], task=self.instance.task_ids[j])
+        if self._service[j] > 0:
+            self._push(self.time + self._service[j], _COMPLETE, i)
+        else:
+            self._on_complete(i)
+
+    def _on_complete(self, i: int) -> None:
+        inst = self.instance
+        j = self.r_queue[i][0]
+        demand = self._demand[j]
+        if self.noise_std > 0:
+            eps = self.rng.normal(0.0, self.noise_std, size=len(demand))
+            used = [d * max(0.0, 1.0 + float(e)) for d, e in zip(demand, eps)]
+            if any(u > r + CAPACITY_TOL for u, r in zip(used, self.r_remaining[i])):
+                return self._exhaust(i, j)
+        else:
+            used = demand
+        rem = self.r_remaining[i]
+        self.r_remaining[i] = [max(0.0, r - u) for r, u in zip(rem, used)]
+        self.r_queue[i].pop(0)
+        self.t_status[j] = DONE
+        self.tasks_done += 1
+        self.reward += self._reward[j]
+        self._log("complete", robot=inst.robot_ids[i], task=inst.task_ids[j], reward=self._reward[j],
+                  consumed=list(used))
+        self._start_next(i)
+
+    def _finish(self, i: int) -> None:
+        rid = self.instance.robot_ids[i]
+        if self._useful([i])[0]:
+            self.r_status[i] = IDLE
+            self._log("finish", robot=rid)
+            self._pending_round = True
+        else:
+            self._log("retire", robot=rid)
+            self._leave(i)
+
+    def _exhaust(self, i: int, j: int) -> None:
+        inst = self.instance
+        back = self.r_queue[i]
+        for t in back:
+            self.t_status[t] = OPEN
+            self.t_holder[t] = -1
+        self._log("exhausted", robot=inst.robot_ids[i], task=inst.task_ids[j],
+                  returned=[inst.task_ids[t] for t in back])
+        self.r_queue[i] = []
+        self.r_remaining[i] = [0.0] * inst.k
+        self._leave(i)
+        self._pending_round = True
+
+    def _leave(self, i: int) -> None:
+        self.r_status[i] = GONE
+        self.gone += 1
+        self.active -= 1
+        if self.instance.return_to_start and not self.r_returned[i]:
+            self._return_home(i)
+        if self.instance.max_active_robots is not None and self.standby:
+            self._pending_round = True  # a slot opened for the queue
+
+    def _return_home(self, i: int) -> None:
+        node = self.r_node[i]
+        leg = 0.0 if node < 0 else self._rt[i][node]
+        self.distance += leg
+        self.r_returned[i] = True
+        self._log("return", robot=self.instance.robot_ids[i], distance=leg)
+
+
+def simulate(instance: Instance, policy: Any, *, seed: int = 0, noise_std: float = 0.0,
+             policy_name: str | None = None) -> EpisodeRecord:
+    """Run one episode of ``policy`` on ``instance`` and return its record.
+
+    ``policy`` has ``allocate(snapshot) -> {robot_id: [task_id, ...]}`` and optionally
+    ``reset(seed)``; each round's decision latency is the wall time of ``allocate``.
+    """
+    sim = Simulator(instance, seed=seed, noise_std=noise_std)
+    reset = getattr(policy, "reset", None)
+    if reset is not None:
+        reset(seed)
+    snap = sim.reset()
+    while snap is not None:
+        t0 = time.perf_counter()
+        allocation = policy.allocate(snap)
+        snap = sim.step(allocation, latency_s=time.perf_counter() - t0)
+    return sim.record(policy_name or getattr(policy, "name", type(policy).__name__))

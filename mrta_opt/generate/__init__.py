@@ -1,0 +1,153 @@
+"""Instance generator: named families, deterministic per ``(family, n, m, k, seed)``.
+
+``generate(family, n=, m=, seed=)`` returns an :class:`~mrta_opt.instance.Instance`;
+``generate_set`` writes one JSON file per seed plus ``manifest.json`` (``mrta-manifest/1``),
+all atomically. Same arguments give byte-identical files.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+from typing import Any, Callable, Iterable, NamedTuple
+
+from mrta_opt.errors import InputError
+from mrta_opt.generate import basic, paper
+from mrta_opt.generate.common import check_sizes, family_rng, instance_name
+from mrta_opt.generate.options import as_dict, make_options
+from mrta_opt.instance import Instance
+from mrta_opt.io import dumps, read_json, write_atomic, write_json
+
+MANIFEST_FORMAT = "mrta-manifest/1"
+
+
+class Family(NamedTuple):
+    function: Callable[..., Instance]
+    description: str
+    n: int
+    m: int
+    k: int
+    options: type
+
+
+#: name -> (function, one-line description, default n, default m, default k, options dataclass)
+FAMILIES: dict[str, Family] = {
+    "uniform": Family(basic.uniform, "robots and tasks uniform on a 20x20 map", 20, 5, 3,
+                      basic.UniformOptions),
+    "clustered": Family(basic.clustered, "tasks in Gaussian clusters, robots uniform", 20, 5, 3,
+                        basic.ClusteredOptions),
+    "paper-static": Family(paper.paper_static, "paper Env A: heterogeneous fleet, all robots at t=0",
+                           40, 8, 3, paper.StaticOptions),
+    "paper-idealized": Family(paper.paper_idealized,
+                              "paper §5.1: 4 specialists + 1 generalist, 20 tasks, full service feasible",
+                              20, 5, 4, paper.IdealizedOptions),
+    "limited-robots": Family(paper.limited_robots,
+                             "paper §5.1: 6 robots, 50 tasks, demand ~3x fleet capacity", 50, 6, 3,
+                             paper.LimitedOptions),
+    "paper-dynamic": Family(paper.paper_dynamic,
+                            "paper Env B: 50 tasks, 2-3 robots join every 30 time units", 50, 15, 3,
+                            paper.DynamicOptions),
+}
+
+
+def _family(family: str) -> Family:
+    if family not in FAMILIES:
+        raise InputError("family", f"unknown family {family!r} (known: {', '.join(FAMILIES)})")
+    return FAMILIES[family]
+
+
+def _sizes(family: str, n: int | None, m: int | None, k: int | None) -> tuple[int, int, int]:
+    f = _family(family)
+    return (f.n if n is None else n, f.m if m is None else m, f.k if k is None else k)
+
+
+def generate(family: str, *, n: int | None = None, m: int | None = None, k: int | None = None,
+             seed: int, **options: Any) -> Instance:
+    """One instance of ``family``. ``n``/``m``/``k`` default to the family's sizes (k = 3
+    everywhere except paper-idealized, k = 4); ``options`` override the family's options
+    dataclass (unknown names raise InputError)."""
+    f = _family(family)
+    n, m, k = _sizes(family, n, m, k)
+    check_sizes(n, m, k, seed)
+    opts = make_options(f.options, options)
+    rng = family_rng(family, int(n), int(m), int(k), int(seed))
+    return f.function(rng, instance_name(family, n, m, k, seed), int(n), int(m), int(k), opts)
+
+
+def idealized_witness(*, n: int | None = None, m: int | None = None, k: int | None = None,
+                      seed: int, **options: Any) -> list[list[int]]:
+    """The constructed full-service plan of ``generate("paper-idealized", ...)`` (index routes)."""
+    n, m, k = _sizes("paper-idealized", n, m, k)
+    check_sizes(n, m, k, seed)
+    opts = make_options(paper.IdealizedOptions, options)
+    rng = family_rng("paper-idealized", n, m, k, seed)
+    return paper._idealized(rng, instance_name("paper-idealized", n, m, k, seed), n, m, k, opts)[1]
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-9"``, ``"3"`` or ``"0,2,5"`` (ranges and lists may mix: ``"0-2,7"``)."""
+    seeds: list[int] = []
+    for part in str(text).split(","):
+        part = part.strip()
+        lo, sep, hi = part.partition("-")
+        try:
+            a = int(lo)
+            b = int(hi) if sep else a
+        except ValueError:
+            raise InputError("--seeds", f"expected e.g. 0-9, 3 or 0,2,5; got {text!r}") from None
+        if a < 0 or b < a:
+            raise InputError("--seeds", f"bad range {part!r} (need 0 <= first <= last)")
+        if b - a > 100_000:
+            raise InputError("--seeds", f"range {part!r} is too long (at most 100000 seeds)")
+        seeds.extend(range(a, b + 1))
+    if len(set(seeds)) != len(seeds):
+        raise InputError("--seeds", f"repeated seeds in {text!r}")
+    return seeds
+
+
+def _sha256(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def generate_set(family: str, n: int | None, m: int | None, k: int | None, seeds: Iterable[int],
+                 out_dir: str | os.PathLike, **options: Any) -> dict[str, Any]:
+    """Write ``<name>.json`` for every seed and (re)write ``out_dir/manifest.json``.
+
+    An existing manifest in ``out_dir`` is extended, so a set may hold several sizes or
+    families (one generation call per entry of ``parameters``). Every instance is generated
+    before anything is written, so bad arguments leave the directory untouched.
+    """
+    f = _family(family)
+    n, m, k = _sizes(family, n, m, k)
+    seeds = list(seeds)
+    if not seeds:
+        raise InputError("seeds", "no seeds given")
+    instances = [generate(family, n=n, m=m, k=k, seed=s, **options) for s in seeds]
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError(str(out), "exists and is not a directory")
+    manifest_path = out / "manifest.json"
+    manifest = {"format": MANIFEST_FORMAT, "family": family, "parameters": [], "instances": []}
+    if manifest_path.exists():
+        old = read_json(manifest_path)
+        if not isinstance(old, dict) or old.get("format") != MANIFEST_FORMAT:
+            raise InputError(str(manifest_path), f"not an {MANIFEST_FORMAT} manifest")
+        manifest = old
+    call = {"family": family, "n": n, "m": m, "k": k, "seeds": seeds,
+            "options": as_dict(make_options(f.options, options))}
+    if call not in manifest["parameters"]:
+        manifest["parameters"].append(call)
+    families = sorted({p["family"] for p in manifest["parameters"]})
+    manifest["family"] = families[0] if len(families) == 1 else families
+    entries = {e["file"]: e for e in manifest["instances"]}
+    for seed, inst in zip(seeds, instances):
+        text = dumps(inst.to_dict())
+        file = f"{inst.name}.json"
+        write_atomic(out / file, text)
+        entries[file] = {"file": file, "sha256": _sha256(text), "name": inst.name, "family": family,
+                         "seed": seed, "n": inst.n, "m": inst.m, "k": inst.k}
+    manifest["instances"] = sorted(entries.values(),
+                                   key=lambda e: (e["family"], e["n"], e["m"], e["k"], e["seed"]))
+    write_json(manifest_path, manifest)
+    return manifest

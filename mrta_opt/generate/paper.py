@@ -1,0 +1,170 @@
+"""The paper's scenarios (§5): Env A (``paper-static``), the small idealized scenario
+(``paper-idealized``), the robot-limited scenario (``limited-robots``) and Env B
+(``paper-dynamic``). The paper publishes no instances, so these follow its text; every choice
+the text leaves open is named here.
+
+Shared shape: 20 x 20 map (Table 1), speed 1, open routes, distance_cost 1. Tasks mostly need
+one resource type (a dominant demand of 3–6 units, 0–2 of the others) and robots are rich in
+one type (robot i in resource ``i mod K``), so matching attributes matters — the effect the
+paper's Global Allocation layer targets. Rewards are ``U(low, high) + 0.8 * sum(demand)``
+(mean about 12), activation costs a few units: a typical 4–6 unit leg is well below a task's
+reward, so most tasks pay for themselves but remote cheap ones do not.
+
+Measured on the committed sets (PyVRP, 2–3 s, static view; instances/README.md): a good plan
+serves 0.85 of the tasks in paper-static, 1.00 in paper-idealized, 0.42 in limited-robots and
+0.96 in paper-dynamic (using 85 % of its robots).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mrta_opt.errors import InputError
+from mrta_opt.generate.common import (build, dominant_demand, positions, scaled_capacity,
+                                      specialist_weights)
+from mrta_opt.generate.options import nonneg, positive
+
+
+@dataclass(frozen=True)
+class StaticOptions:
+    #: Fleet capacity per resource as a fraction of total demand.
+    supply: float = 0.9
+    reward_low: float = 4.0
+    reward_high: float = 10.0
+    reward_per_unit: float = 0.8
+    activation_low: float = 3.0
+    activation_high: float = 8.0
+    #: Capacity weight of a robot's rich resource relative to its others (0.5–1.0).
+    rich: float = 2.5
+
+    def __post_init__(self) -> None:
+        positive(self, "supply", "rich")
+        nonneg(self, "reward_low", "reward_high", "reward_per_unit", "activation_low", "activation_high")
+
+
+def _heterogeneous(rng, name, n, m, k, o: StaticOptions, **extra):
+    demand, _ = dominant_demand(rng, n, k)
+    reward = rng.uniform(o.reward_low, o.reward_high, size=n) + o.reward_per_unit * demand.sum(1)
+    cap = scaled_capacity(specialist_weights(rng, m, k, rich=o.rich), demand, o.supply)
+    return build(name, robot_pos=positions(rng, m), capacity=cap,
+                 activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
+                 task_pos=positions(rng, n), demand=demand, reward=reward, **extra)
+
+
+def paper_static(rng, name, n, m, k, o: StaticOptions):
+    """Env A (§5.3): all robots present at t = 0; heterogeneous fleet, fleet capacity 0.9 of
+    total demand. Suggested sizes n = 30–50, m = 8–10 (default 40 / 8)."""
+    return _heterogeneous(rng, name, n, m, k, o)
+
+
+@dataclass(frozen=True)
+class LimitedOptions(StaticOptions):
+    #: Task-abundant: the fleet holds about a third of the total demand.
+    supply: float = 0.35
+    #: A wider reward spread, so choosing which tasks to serve matters.
+    reward_low: float = 2.0
+    reward_high: float = 14.0
+
+
+def limited_robots(rng, name, n, m, k, o: LimitedOptions):
+    """§5.1 (1) "Limited number of robots": 6 robots, 50 tasks whose total demand is about
+    three times the fleet's capacity; the question is which tasks to serve."""
+    return _heterogeneous(rng, name, n, m, k, o)
+
+
+@dataclass(frozen=True)
+class DynamicOptions(StaticOptions):
+    #: Enough robots overall; a good policy deploys fewer of them.
+    supply: float = 1.3
+    #: Deploying a robot costs more than in Env A, so the number of robots matters (Fig. 8).
+    activation_low: float = 8.0
+    activation_high: float = 14.0
+    #: Time between robot groups and the group sizes (paper: 2–3 robots every 30 steps).
+    interval: float = 30.0
+    group_min: int = 2
+    group_max: int = 3
+    #: Episode horizon (0: max(300, last arrival + 150)).
+    horizon: float = 0.0
+    #: Robots active at once (the paper's M); 0 means no limit.
+    max_active: int = 6
+    service_time: float = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        positive(self, "interval", "group_min", "group_max")
+        nonneg(self, "horizon", "max_active", "service_time")
+        if self.group_max < self.group_min:
+            raise InputError("options.group_max", f"expected >= group_min ({self.group_min})")
+
+
+def paper_dynamic(rng, name, n, m, k, o: DynamicOptions):
+    """Env B / §5.1 (2) "Limited number of tasks": 50 tasks released at t = 0; robots enter the
+    standby queue in groups of 2–3 every 30 time units (first group at t = 0) and at most
+    ``max_active`` (6) work at once. Robot order is arrival order."""
+    sizes: list[int] = []
+    while sum(sizes) < m:
+        sizes.append(int(rng.integers(o.group_min, o.group_max + 1)))
+    arrival = np.repeat(np.arange(len(sizes)) * o.interval, sizes)[:m]
+    horizon = o.horizon or max(300.0, float(arrival[-1]) + 150.0)
+    if horizon < arrival[-1]:
+        raise InputError("options.horizon", f"{horizon} is before the last robot arrives ({arrival[-1]})")
+    return _heterogeneous(rng, name, n, m, k, o, arrival_time=arrival, horizon=horizon,
+                          max_active_robots=o.max_active or None,
+                          service_time=np.full(n, o.service_time))
+
+
+@dataclass(frozen=True)
+class IdealizedOptions:
+    specialist_reward_low: float = 20.0
+    specialist_reward_high: float = 28.0
+    #: General tasks pay more: the lure that drains a greedy specialist (§5.1, Fig. 6).
+    general_reward_low: float = 32.0
+    general_reward_high: float = 40.0
+    #: Spare units a specialist has in its non-rich resources: enough for about one general
+    #: task, which then leaves one of its own tasks without room.
+    slack: float = 4.0
+
+    def __post_init__(self) -> None:
+        nonneg(self, "specialist_reward_low", "specialist_reward_high", "general_reward_low",
+               "general_reward_high", "slack")
+
+
+def _idealized(rng, name, n, m, k, o: IdealizedOptions):
+    if m != k + 1:
+        raise InputError("m", f"paper-idealized needs m = k + 1 (k specialists + 1 generalist), got m={m}, k={k}")
+    if n < m:
+        raise InputError("n", f"paper-idealized needs at least one task per robot (n >= {m}), got {n}")
+    n_general = n // m
+    owner = np.concatenate([np.arange(n - n_general) % k, np.full(n_general, k)])  # robot of each task
+    demand = rng.integers(0, 2, size=(n, k)).astype(float)  # specialist tasks: 0–1 off-type
+    spec = owner < k
+    demand[np.flatnonzero(spec), owner[spec]] = rng.integers(4, 8, size=int(spec.sum()))
+    demand[~spec] = rng.integers(3, 6, size=(n_general, k))  # broadly high demands
+    reward = np.where(spec, rng.uniform(o.specialist_reward_low, o.specialist_reward_high, size=n),
+                      rng.uniform(o.general_reward_low, o.general_reward_high, size=n))
+    cap = np.stack([demand[owner == i].sum(0) for i in range(m)])  # exactly covers the witness
+    for i in range(k):
+        off = np.arange(k) != i
+        cap[i, off] += o.slack
+    act = np.concatenate([rng.uniform(3.0, 6.0, size=k), rng.uniform(5.0, 8.0, size=1)])
+    order = rng.permutation(n)  # task ids must not reveal the partition
+    inst = build(name, robot_pos=positions(rng, m), capacity=cap, activation_cost=act,
+                 task_pos=positions(rng, n), demand=demand[order], reward=reward[order])
+    witness = [[int(j) for j in np.flatnonzero(owner[order] == i)] for i in range(m)]
+    return inst, witness
+
+
+def paper_idealized(rng, name, n, m, k, o: IdealizedOptions):
+    """§5.1 idealized scenario: 5 robots, 20 tasks, K = 4 resources. K = 4 because the text has
+    4 specialists "each rich in one resource type", i.e. one type per specialist, plus one
+    generalist for the "broadly high" tasks. Constructed so that serving every task is
+    feasible: tasks are first partitioned (n // 5 general tasks to the generalist, the rest
+    round-robin to specialists by type), then capacities set to the partition's summed demand
+    (plus ``slack`` in a specialist's off-type resources). Rewards (20–28, general tasks 32–40)
+    exceed typical insertion detours (< 15 on a 20 x 20 map), so serving all is meant to be
+    optimal: PyVRP (2 s) served all 20 tasks on seeds 0–9; with rewards 15–22 it left one
+    task on 2 of 10 seeds. Not proven optimal per instance.
+    :func:`mrta_opt.generate.idealized_witness` returns the constructed full-service plan."""
+    return _idealized(rng, name, n, m, k, o)[0]

@@ -1,0 +1,75 @@
+"""Sequential single-item auction baseline (paper §5.3 (4)).
+
+"Robots act as bidders, with bids defined as net profit from task execution. Tasks are ranked
+by reward and auctioned sequentially. Each task is allocated to the robot offering the highest
+marginal profit." Here: tasks go in order of reward (highest first; ties: lower index); every
+robot that still has room bids the marginal net profit of inserting the task at the cheapest
+place in its current route, ``reward - distance_cost * added length``, minus its activation
+cost when its route is still empty (so idle robots bid low, as the paper's net-profit bid
+implies). The highest bid wins (ties: lower robot index); a task without a positive bid stays
+unallocated. Deterministic; ``local_search`` (off by default, i.e. the paper's auction) polishes
+the result with the shared local search.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from mrta_opt.evaluator import IndexRoutes
+from mrta_opt.instance import Instance
+from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.insertion import EPS, RouteKit
+from mrta_opt.solvers.local_search import LocalSearch
+
+
+@dataclass(frozen=True)
+class AuctionParams:
+    #: Polish the auction's plan with the shared local search (off: the paper's auction).
+    local_search: bool = False
+
+
+class AuctionSolver:
+    name: ClassVar[str] = "auction"
+    description: ClassVar[str] = "sequential auction in reward order, bids = marginal net profit (paper §5.3)"
+    params_type: ClassVar[type] = AuctionParams
+    warm_start: ClassVar[bool] = False
+
+    def supports(self, instance: Instance) -> str | None:
+        return None
+
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
+              initial: IndexRoutes | None = None) -> SolveResult:
+        # Deterministic: `seed` is unused (every tie is broken by index).
+        p: AuctionParams = make_params(AuctionParams, params)
+        trace = Trace(instance)
+        deadline = trace.start + time_limit
+        kit = RouteKit(instance)
+        routes: list[list[int]] = [[] for _ in range(kit.m)]
+        loads = [[0.0] * kit.k for _ in range(kit.m)]
+        trace.offer(normalise_routes(instance, ()))
+        order = sorted(range(kit.n), key=lambda j: (-kit.reward[j], j))
+        awarded: list[tuple[int, int]] = []  # (task, robot or -1), in auction order
+        for j in order:
+            if time.perf_counter() > deadline:
+                break
+            best, win = EPS, None
+            for i in range(kit.m):
+                if not kit.fits_with(i, loads[i], j):
+                    continue
+                ins, pos = kit.best_insertion(i, routes[i], j)
+                bid = kit.reward[j] - kit.dc * ins - (kit.act[i] if not routes[i] else 0.0)
+                if bid > best:
+                    best, win = bid, (i, pos)
+            if win is None:
+                awarded.append((j, -1))
+                continue
+            i, pos = win
+            routes[i].insert(pos, j)
+            loads[i] = [x + y for x, y in zip(loads[i], kit.demand[j])]
+            awarded.append((j, i))
+        trace.offer(routes)
+        if p.local_search and time.perf_counter() < deadline:
+            trace.offer(LocalSearch(kit).run(routes, deadline=deadline))
+        return trace.result(info={"awarded": tuple(awarded)})

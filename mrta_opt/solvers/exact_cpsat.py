@@ -1,0 +1,229 @@
+"""Certified exact solver with OR-Tools CP-SAT: one circuit per robot.
+
+Robot i's graph has node 0 (its start, the depot) and one node per task it can carry. The
+circuit literal of arc 0→j is "j is i's first task", j→0 is "j is its last" (free for open
+paths, the return leg when ``return_to_start``), a task's self-loop is "i does not serve it"
+and the depot self-loop is "i is unused" (so the activation cost sits on its negation).
+Tasks are served at most once, capacity is a K-row knapsack per robot, and identical robots
+are ordered (see :mod:`mrta_opt.solvers.symmetry`).
+
+CP-SAT needs integer coefficients. When rewards, activation costs and distance_cost × legs
+are integers (VRPLIB ``nint`` data) the model is exact; otherwise they are scaled by
+``params.scale`` and rounded. The reported bound then adds the worst-case rounding error, so
+it stays an upper bound on the true float optimum; a warning is raised when that worst-case
+error exceeds ``precision_tol`` (relative to the total reward), i.e. when rounding could
+change which plan is optimal at the tolerance the toolkit compares objectives with.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from ortools.sat.python import cp_model
+
+from mrta_opt.evaluator import IndexRoutes
+from mrta_opt.instance import Instance
+from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.symmetry import can_serve, is_integral, pair_fits, robot_classes
+
+
+@dataclass(frozen=True)
+class CpSatParams:
+    #: Parallel search workers (this toolkit's reference machine has 2 cores).
+    num_workers: int = 2
+    #: Integer scale for float costs (ignored when the data are already integral).
+    scale: float = 1e6
+    #: Warn when the worst-case rounding error exceeds this fraction of the total reward.
+    precision_tol: float = 1e-6
+    #: Order identical robots (used ones first, by smallest task served).
+    symmetry_breaking: bool = True
+    #: CP-SAT linearization level (2 adds the circuit's LP relaxation with cuts).
+    linearization_level: int = 2
+    #: supports() refuses instances above these sizes (the model has m·n² arc literals).
+    max_tasks: int = 60
+    max_arcs: int = 40_000
+
+    def __post_init__(self) -> None:
+        if self.num_workers < 1:
+            raise ValueError("num_workers must be >= 1")
+        if not (self.scale >= 1):
+            raise ValueError("scale must be >= 1")
+
+
+class _Incumbents(cp_model.CpSolverSolutionCallback):
+    """Feeds every improving CP-SAT solution to the anytime trace."""
+
+    def __init__(self, extract, trace: Trace):
+        super().__init__()
+        self._extract = extract
+        self._trace = trace
+
+    def on_solution_callback(self) -> None:
+        self._trace.offer(self._extract(self.BooleanValue))
+
+
+def _scaled(values: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    ints = np.round(np.asarray(values, dtype=float) * scale)
+    return ints.astype(np.int64), np.abs(ints - values * scale)
+
+
+class CpSatSolver:
+    name: ClassVar[str] = "cpsat"
+    description: ClassVar[str] = "certified exact: OR-Tools CP-SAT, one circuit per robot"
+    params_type: ClassVar[type] = CpSatParams
+    warm_start: ClassVar[bool] = True
+
+    def supports(self, instance: Instance, params: CpSatParams | None = None) -> str | None:
+        p = params or CpSatParams()
+        arcs = instance.m * (instance.n + 1) ** 2
+        if instance.n > p.max_tasks:
+            return f"cpsat is an exact method limited to n <= {p.max_tasks} tasks (got n = {instance.n})"
+        if arcs > p.max_arcs:
+            return (f"cpsat model would have m·(n+1)² = {arcs} arc literals, above the limit "
+                    f"{p.max_arcs} (params.max_arcs)")
+        return None
+
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
+              initial: IndexRoutes | None = None) -> SolveResult:
+        t0 = time.perf_counter()
+        p = make_params(CpSatParams, params)
+        trace = Trace(instance, start=t0)
+        n, m = instance.n, instance.m
+        if n == 0 or m == 0:
+            trace.offer(tuple(() for _ in range(m)), 0.0)
+            return trace.result(optimal=True, bound=0.0, info={"status": "trivial"})
+
+        dc = instance.distance_cost
+        rt = dc * instance.robot_task_dist  # [m, n]
+        tt = dc * instance.task_task_dist   # [n, n]
+        back = rt if instance.return_to_start else np.zeros_like(rt)
+        data = (instance.reward, instance.activation_cost, rt, tt)
+        exact = all(is_integral(a) for a in data)
+        scale = 1.0 if exact else float(p.scale)
+        reward, err_r = _scaled(instance.reward, scale)
+        act, err_c = _scaled(instance.activation_cost, scale)
+        rt_i, err_rt = _scaled(rt, scale)
+        tt_i, err_tt = _scaled(tt, scale)
+        back_i, err_back = _scaled(back, scale)
+        # every task and every used depot has exactly one outgoing circuit arc
+        arc_err = max(err_rt.max(initial=0), err_tt.max(initial=0), err_back.max(initial=0))
+        rounding = float(err_r.sum() + err_c.sum() + (n + m) * arc_err)
+        if rounding / scale > p.precision_tol * max(1.0, float(instance.reward.sum())):
+            warnings.warn(f"cpsat: integer scaling by {scale:g} may change the objective by up to "
+                          f"{rounding / scale:.3g}; raise params.scale for a sharper optimum",
+                          RuntimeWarning, stacklevel=2)
+
+        serve = can_serve(instance)
+        pairs = pair_fits(instance)
+        dem_exact = is_integral(instance.demand) and is_integral(instance.capacity)
+        dscale = 1.0 if dem_exact else 1e6
+        demand = np.round(instance.demand * dscale).astype(np.int64)
+        capacity = np.floor(instance.capacity * dscale + 1e-6).astype(np.int64)
+
+        model = cp_model.CpModel()
+        v = {}          # (i, j) -> serves
+        u = []          # robot used
+        arcs = {}       # (i, a, b) -> literal, a/b = -1 for the depot
+        obj = []
+        for i in range(m):
+            ui = model.NewBoolVar(f"u{i}")
+            u.append(ui)
+            tasks = [j for j in range(n) if serve[i, j]]
+            node = {j: q + 1 for q, j in enumerate(tasks)}
+            circuit = [(0, 0, ui.Not())]
+            for j in tasks:
+                vij = model.NewBoolVar(f"v{i}_{j}")
+                v[i, j] = vij
+                model.AddImplication(vij, ui)
+                circuit.append((node[j], node[j], vij.Not()))
+                first = model.NewBoolVar(f"s{i}_{j}")
+                last = model.NewBoolVar(f"e{i}_{j}")
+                arcs[i, -1, j], arcs[i, j, -1] = first, last
+                circuit += [(0, node[j], first), (node[j], 0, last)]
+                obj += [reward[j] * vij, -rt_i[i, j] * first, -back_i[i, j] * last]
+                for b in tasks:
+                    if b != j and pairs[i, j, b]:
+                        lit = model.NewBoolVar(f"x{i}_{j}_{b}")
+                        arcs[i, j, b] = lit
+                        circuit.append((node[j], node[b], lit))
+                        obj.append(-tt_i[j, b] * lit)
+            model.AddCircuit(circuit)
+            obj.append(-act[i] * ui)
+            for kk in range(instance.k):
+                terms = [(int(demand[j, kk]), v[i, j]) for j in tasks if demand[j, kk] > 0]
+                if sum(c for c, _ in terms) > capacity[i, kk]:
+                    model.Add(sum(c * x for c, x in terms) <= int(capacity[i, kk]))
+        for j in range(n):
+            lits = [v[i, j] for i in range(m) if (i, j) in v]
+            if len(lits) > 1:
+                model.AddAtMostOne(lits)
+        if p.symmetry_breaking:
+            for cls in robot_classes(instance):
+                for prev, cur in zip(cls, cls[1:]):
+                    model.AddImplication(u[cur], u[prev])
+                    for j in range(n):
+                        if (cur, j) in v:
+                            earlier = [v[prev, q] for q in range(j) if (prev, q) in v]
+                            model.AddBoolOr(earlier + [v[cur, j].Not()])
+        model.Maximize(sum(obj))
+
+        if initial is not None:
+            self._hint(model, instance, normalise_routes(instance, initial), v, u, arcs)
+
+        def extract(value) -> list[list[int]]:
+            routes = []
+            for i in range(m):
+                route, cur = [], -1
+                while True:
+                    nxt = next((b for b in range(n) if (i, cur, b) in arcs and value(arcs[i, cur, b])
+                                and b not in route), None)
+                    if nxt is None:
+                        break
+                    route.append(nxt)
+                    cur = nxt
+                routes.append(route)
+            return routes
+
+        solver = cp_model.CpSolver()
+        solver.parameters.max_time_in_seconds = max(0.01, time_limit - (time.perf_counter() - t0))
+        solver.parameters.num_workers = p.num_workers
+        solver.parameters.random_seed = int(seed) % (2**31)
+        solver.parameters.linearization_level = p.linearization_level
+        solver.parameters.log_search_progress = False
+        status = solver.Solve(model, _Incumbents(extract, trace))
+        found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
+        if found:
+            trace.offer(extract(solver.BooleanValue))
+        else:
+            trace.offer(tuple(() for _ in range(m)), 0.0)
+        bound_int = solver.BestObjectiveBound()
+        bound = None
+        if math.isfinite(bound_int):
+            # integer objective: floor the bound before adding the rounding slack back
+            bound = (math.floor(bound_int + 1e-9) + rounding) / scale
+            bound = max(bound, trace.best_value)
+        info = {"status": solver.StatusName(status), "scale": scale, "exact_scaling": exact,
+                "rounding_error_bound": rounding / scale, "wall_time": solver.WallTime(),
+                "branches": solver.NumBranches()}
+        return trace.result(optimal=status == cp_model.OPTIMAL, bound=bound, info=info)
+
+    @staticmethod
+    def _hint(model, instance, routes, v, u, arcs) -> None:
+        used = {(i, j) for i, r in enumerate(routes) for j in r}
+        arc_on = set()
+        for i, r in enumerate(routes):
+            seq = [-1, *r, -1] if r else []
+            arc_on |= {(i, a, b) for a, b in zip(seq, seq[1:])}
+        if not all(a in arcs for a in arc_on) or not used <= set(v):
+            return  # the initial plan uses arcs this model excludes (e.g. capacity): no hint
+        for key, lit in v.items():
+            model.AddHint(lit, key in used)
+        for i, ui in enumerate(u):
+            model.AddHint(ui, bool(routes[i]))
+        for key, lit in arcs.items():
+            model.AddHint(lit, key in arc_on)

@@ -1,0 +1,350 @@
+"""Certified exact solver: a mixed-integer programme solved by HiGHS (via highspy).
+
+Three-index formulation, per robot i (only tasks that fit i alone, only arcs a→b whose two
+tasks fit i together):
+
+* ``y_ij`` i serves j, ``u_i`` i is used (pays c_i);
+* arcs ``x_i,s→j`` (first task), ``x_i,a→b``, ``x_i,j→t`` (last task; its cost is the return
+  leg when ``return_to_start``, else 0): open paths from the robot's start to a sink;
+* degree rows: in(j) = out(j) = y_ij, out(s) = u_i, y_ij ≤ u_i; Σ_i y_ij ≤ 1 (prize
+  collecting: tasks may stay unserved); K capacity rows Σ_j t_jk y_ij ≤ a_ik u_i;
+* subtours: single-commodity flow per robot (f = tasks still to visit): f_s→j ≤ Q_i x,
+  f_a→b ≤ (Q_i − 1) x, f ≥ x, conservation in − out = y_ij; Q_i is a knapsack bound on
+  how many tasks i can carry. Plus the 2-cycle cuts x_ab + x_ba ≤ y_a;
+* identical robots are ordered (see :mod:`mrta_opt.solvers.symmetry`).
+
+Objective eq. 4: Σ r_j y_ij − Σ c_i u_i − distance_cost · Σ d_ab x_ab, maximised.
+
+Second formulation, ``formulation="routes"`` (and the ``"auto"`` default when it fits
+``max_states``): set packing over enumerated routes. For every class of identical robots,
+:mod:`mrta_opt.solvers.route_enum` lists every capacity-feasible task subset with its
+shortest order (exact Held–Karp), dropping subsets that are beaten by one of their own
+one-task-smaller subsets; then ``max Σ v_S z_S`` s.t. each task in at most one chosen
+subset and at most |class| subsets per class. Its LP relaxation is far tighter than the arc
+model's and it has no robot symmetry at all; it is exact because every optimal plan is a
+packing of such subsets. Beyond ``max_states`` enumeration states the arc model is used.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import ClassVar
+
+import highspy
+import numpy as np
+
+from mrta_opt.evaluator import IndexRoutes
+from mrta_opt.instance import Instance
+from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.route_enum import TooManyStates, enumerate_columns
+from mrta_opt.solvers.symmetry import can_serve, max_tasks_per_robot, pair_fits, robot_classes
+
+
+@dataclass(frozen=True)
+class MilpParams:
+    #: HiGHS threads (the reference machine has 2 cores).
+    threads: int = 2
+    #: Relative / absolute MIP gap at which HiGHS stops and declares optimality.
+    mip_rel_gap: float = 1e-7
+    mip_abs_gap: float = 1e-6
+    #: Order identical robots (used ones first, by smallest task served).
+    symmetry_breaking: bool = True
+    #: Add the 2-cycle cuts x_ab + x_ba <= y_a.
+    two_cycle_cuts: bool = True
+    #: "auto" (routes when enumeration fits max_states, else arcs), "routes" or "arcs".
+    formulation: str = "auto"
+    #: Budget of (subset, last task) states for route enumeration, over all robot classes.
+    max_states: int = 3_000_000
+    #: supports() refuses instances above these sizes (the model has m·n² arc columns).
+    max_tasks: int = 60
+    max_arcs: int = 40_000
+
+    def __post_init__(self) -> None:
+        if self.threads < 1:
+            raise ValueError("threads must be >= 1")
+        if not (0 <= self.mip_rel_gap < 1 and self.mip_abs_gap >= 0):
+            raise ValueError("mip gaps must be >= 0 (relative < 1)")
+        if self.formulation not in ("auto", "routes", "arcs"):
+            raise ValueError("formulation must be 'auto', 'routes' or 'arcs'")
+
+
+class _Model:
+    """Columns and CSR rows collected in Python, passed to HiGHS in two calls."""
+
+    def __init__(self) -> None:
+        self.cost: list[float] = []
+        self.upper: list[float] = []
+        self.integer: list[int] = []
+        self.row_lo: list[float] = []
+        self.row_hi: list[float] = []
+        self.starts: list[int] = []
+        self.index: list[int] = []
+        self.value: list[float] = []
+
+    def col(self, cost: float, upper: float = 1.0, integer: bool = True) -> int:
+        self.cost.append(float(cost))
+        self.upper.append(float(upper))
+        if integer:
+            self.integer.append(len(self.cost) - 1)
+        return len(self.cost) - 1
+
+    def row(self, terms, lo: float, hi: float) -> None:
+        self.starts.append(len(self.index))
+        for c, v in terms:
+            self.index.append(c)
+            self.value.append(float(v))
+        self.row_lo.append(lo)
+        self.row_hi.append(hi)
+
+    def to_highs(self, h: highspy.Highs) -> None:
+        nc = len(self.cost)
+        h.addCols(nc, np.array(self.cost), np.zeros(nc), np.array(self.upper), 0,
+                  np.array([], dtype=np.int32), np.array([], dtype=np.int32), np.array([]))
+        if self.integer:
+            idx = np.array(self.integer, dtype=np.int32)
+            h.changeColsIntegrality(len(idx), idx,
+                                    np.array([highspy.HighsVarType.kInteger] * len(idx)))
+        h.addRows(len(self.row_lo), np.array(self.row_lo), np.array(self.row_hi), len(self.index),
+                  np.array(self.starts, dtype=np.int32), np.array(self.index, dtype=np.int32),
+                  np.array(self.value))
+        h.changeObjectiveSense(highspy.ObjSense.kMaximize)
+
+
+class MilpSolver:
+    name: ClassVar[str] = "milp"
+    description: ClassVar[str] = "certified exact: 3-index flow MILP solved by HiGHS"
+    params_type: ClassVar[type] = MilpParams
+    warm_start: ClassVar[bool] = True
+
+    def supports(self, instance: Instance, params: MilpParams | None = None) -> str | None:
+        p = params or MilpParams()
+        arcs = instance.m * (instance.n + 1) ** 2
+        if instance.n > p.max_tasks:
+            return f"milp is an exact method limited to n <= {p.max_tasks} tasks (got n = {instance.n})"
+        if arcs > p.max_arcs:
+            return (f"milp model would have m·(n+1)² = {arcs} arc columns, above the limit "
+                    f"{p.max_arcs} (params.max_arcs)")
+        return None
+
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
+              initial: IndexRoutes | None = None) -> SolveResult:
+        t0 = time.perf_counter()
+        p = make_params(MilpParams, params)
+        trace = Trace(instance, start=t0)
+        n, m = instance.n, instance.m
+        if n == 0 or m == 0:
+            trace.offer(tuple(() for _ in range(m)), 0.0)
+            return trace.result(optimal=True, bound=0.0, info={"status": "trivial"})
+
+        if p.formulation != "arcs":
+            try:
+                return self._solve_routes(instance, p, trace, time_limit, seed, initial)
+            except TooManyStates:
+                if p.formulation == "routes":
+                    raise
+        return self._solve_arcs(instance, p, trace, time_limit, seed, initial)
+
+    @staticmethod
+    def _highs(p: MilpParams, seed: int) -> highspy.Highs:
+        h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        h.setOptionValue("threads", int(p.threads))
+        h.setOptionValue("random_seed", int(seed) % (2**31))
+        h.setOptionValue("mip_rel_gap", float(p.mip_rel_gap))
+        h.setOptionValue("mip_abs_gap", float(p.mip_abs_gap))
+        return h
+
+    @staticmethod
+    def _run(h: highspy.Highs, trace: Trace, time_limit: float, start: np.ndarray | None):
+        """Run HiGHS within what is left of the time limit; (status, info, col values or None)."""
+        if start is not None:
+            sol = highspy.HighsSolution()
+            sol.col_value = list(start)
+            sol.value_valid = True
+            h.setSolution(sol)
+        h.setOptionValue("time_limit", max(0.01, time_limit - trace.elapsed()))
+        h.run()
+        status, info = h.getModelStatus(), h.getInfo()
+        values = np.asarray(h.getSolution().col_value) if info.primal_solution_status == 2 else None
+        return status, info, values
+
+    @staticmethod
+    def _finish(h, trace: Trace, status, info, routes, extra: dict) -> SolveResult:
+        if routes is not None:
+            trace.offer(routes)
+        else:
+            trace.offer(tuple(() for _ in range(trace.instance.m)), 0.0)
+        bound = float(info.mip_dual_bound)
+        bound = max(bound, trace.best_value) if math.isfinite(bound) else None
+        return trace.result(optimal=status == highspy.HighsModelStatus.kOptimal, bound=bound, info={
+            "status": h.modelStatusToString(status), "mip_gap": float(info.mip_gap),
+            "nodes": int(info.mip_node_count), **extra})
+
+    def _solve_routes(self, instance, p, trace, time_limit, seed, initial) -> SolveResult:
+        n, m = instance.n, instance.m
+        classes = robot_classes(instance)
+        budget = p.max_states
+        cols_of = []
+        for cls in classes:
+            cols = enumerate_columns(instance, cls[0], budget)
+            budget -= sum(len(lv[0]) for lv in cols.levels)
+            cols_of.append(cols)
+        mod = _Model()
+        col_ref = []  # model column -> (class number, column in class)
+        task_rows: list[list[tuple[int, int]]] = [[] for _ in range(n)]
+        for c, cols in enumerate(cols_of):
+            for q, (mask, value) in enumerate(zip(cols.masks, cols.value)):
+                idx = mod.col(value)
+                col_ref.append((c, q))
+                mask = int(mask)
+                while mask:
+                    j = (mask & -mask).bit_length() - 1
+                    task_rows[j].append((idx, 1))
+                    mask &= mask - 1
+        for c, cls in enumerate(classes):
+            members = [k for k, (cc, _) in enumerate(col_ref) if cc == c]
+            if len(members) > len(cls):
+                mod.row([(k, 1) for k in members], -math.inf, len(cls))
+        for rows in task_rows:
+            if len(rows) > 1:
+                mod.row(rows, -math.inf, 1)
+        extra = {"formulation": "routes", "columns": len(mod.cost), "rows": len(mod.row_lo)}
+        if not mod.cost:
+            trace.offer(tuple(() for _ in range(m)), 0.0)
+            return trace.result(optimal=True, bound=0.0, info={"status": "Optimal", **extra})
+        h = self._highs(p, seed)
+        mod.to_highs(h)
+        start = None
+        if initial is not None:
+            start = self._route_start(instance, normalise_routes(instance, initial), classes, cols_of,
+                                      col_ref, len(mod.cost))
+        status, info, values = self._run(h, trace, time_limit, start)
+        routes = None
+        if values is not None:
+            routes = [[] for _ in range(m)]
+            free = [list(cls) for cls in classes]
+            for k in np.flatnonzero(values > 0.5):
+                c, q = col_ref[k]
+                routes[free[c].pop(0)] = cols_of[c].order(q, n)
+        return self._finish(h, trace, status, info, routes, extra)
+
+    @staticmethod
+    def _route_start(instance, routes, classes, cols_of, col_ref, ncol) -> np.ndarray | None:
+        lookup = {(c, int(mask)): k for k, (c, q) in enumerate(col_ref)
+                  for mask in [cols_of[c].masks[q]]}
+        cls_of = {i: c for c, cls in enumerate(classes) for i in cls}
+        val = np.zeros(ncol)
+        for i, r in enumerate(routes):
+            if r:
+                k = lookup.get((cls_of[i], sum(1 << j for j in r)))
+                if k is None:
+                    return None  # a dominated or infeasible subset: no MIP start
+                val[k] += 1
+        return val
+
+    def _solve_arcs(self, instance, p, trace, time_limit, seed, initial) -> SolveResult:
+        n, m = instance.n, instance.m
+        dc = instance.distance_cost
+        rt, tt = instance.robot_task_dist, instance.task_task_dist
+        serve = can_serve(instance)
+        pairs = pair_fits(instance)
+        qmax = max_tasks_per_robot(instance)
+        mod = _Model()
+        y: dict[tuple[int, int], int] = {}
+        u: list[int] = []
+        x: dict[tuple[int, int, int], int] = {}   # -1 = start (as tail) / sink (as head)
+        f: dict[tuple[int, int, int], int] = {}
+        for i in range(m):
+            u.append(mod.col(-instance.activation_cost[i]))
+            tasks = [j for j in range(n) if serve[i, j]]
+            q = max(1, int(qmax[i]))
+            for j in tasks:
+                y[i, j] = mod.col(instance.reward[j])
+                x[i, -1, j] = mod.col(-dc * rt[i, j])
+                x[i, j, -1] = mod.col(-dc * rt[i, j] if instance.return_to_start else 0.0)
+                f[i, -1, j] = mod.col(0.0, upper=q, integer=False)
+            for a in tasks:
+                for b in tasks:
+                    if a != b and pairs[i, a, b] and q > 1:
+                        x[i, a, b] = mod.col(-dc * tt[a, b])
+                        f[i, a, b] = mod.col(0.0, upper=q - 1, integer=False)
+            mod.row([(x[i, -1, j], 1) for j in tasks] + [(u[i], -1)], 0, 0)
+            for j in tasks:
+                ins = [(x[i, a, j], 1) for a in [-1, *tasks] if (i, a, j) in x]
+                outs = [(x[i, j, b], 1) for b in [*tasks, -1] if (i, j, b) in x]
+                mod.row(ins + [(y[i, j], -1)], 0, 0)
+                mod.row(outs + [(y[i, j], -1)], 0, 0)
+                mod.row([(y[i, j], 1), (u[i], -1)], -math.inf, 0)
+                fin = [(f[i, a, j], 1) for a in [-1, *tasks] if (i, a, j) in f]
+                fout = [(f[i, j, b], -1) for b in tasks if (i, j, b) in f]
+                mod.row(fin + fout + [(y[i, j], -1)], 0, 0)
+            for (ii, a, b), fc in f.items():
+                if ii != i:
+                    continue
+                cap = q if a == -1 else q - 1
+                mod.row([(fc, 1), (x[i, a, b], -cap)], -math.inf, 0)
+                mod.row([(fc, 1), (x[i, a, b], -1)], 0, math.inf)
+                if p.two_cycle_cuts and a != -1 and a < b and (i, b, a) in x:
+                    mod.row([(x[i, a, b], 1), (x[i, b, a], 1), (y[i, a], -1)], -math.inf, 0)
+                    mod.row([(x[i, a, b], 1), (x[i, b, a], 1), (y[i, b], -1)], -math.inf, 0)
+            for kk in range(instance.k):
+                d = instance.demand[tasks, kk]
+                if d.sum() > instance.capacity[i, kk]:
+                    mod.row([(y[i, j], instance.demand[j, kk]) for j in tasks if instance.demand[j, kk] > 0]
+                            + [(u[i], -instance.capacity[i, kk])], -math.inf, 0)
+        for j in range(n):
+            cols = [(y[i, j], 1) for i in range(m) if (i, j) in y]
+            if len(cols) > 1:
+                mod.row(cols, -math.inf, 1)
+        if p.symmetry_breaking:
+            for cls in robot_classes(instance):
+                for prev, cur in zip(cls, cls[1:]):
+                    mod.row([(u[cur], 1), (u[prev], -1)], -math.inf, 0)
+                    for j in range(n):
+                        if (cur, j) in y:
+                            earlier = [(y[prev, q], -1) for q in range(j) if (prev, q) in y]
+                            mod.row([(y[cur, j], 1)] + earlier, -math.inf, 0)
+
+        h = self._highs(p, seed)
+        mod.to_highs(h)
+        start = None
+        if initial is not None:
+            start = self._start(instance, normalise_routes(instance, initial), len(mod.cost), y, u, x, f)
+        status, info, values = self._run(h, trace, time_limit, start)
+        routes = None if values is None else self._routes(instance, values, y, x)
+        return self._finish(h, trace, status, info, routes,
+                            {"formulation": "arcs", "columns": len(mod.cost), "rows": len(mod.row_lo)})
+
+    @staticmethod
+    def _routes(instance: Instance, val: np.ndarray, y, x) -> list[list[int]]:
+        routes = []
+        for i in range(instance.m):
+            route, cur = [], -1
+            while True:
+                nxt = next((b for b in range(instance.n)
+                            if (i, cur, b) in x and val[x[i, cur, b]] > 0.5 and b not in route), None)
+                if nxt is None:
+                    break
+                route.append(nxt)
+                cur = nxt
+            routes.append(route)
+        return routes
+
+    @staticmethod
+    def _start(instance, routes, ncol, y, u, x, f) -> np.ndarray | None:
+        val = np.zeros(ncol)
+        for i, r in enumerate(routes):
+            if not r:
+                continue
+            val[u[i]] = 1
+            seq = [-1, *r, -1]
+            for pos, (a, b) in enumerate(zip(seq, seq[1:])):
+                if (i, a, b) not in x:
+                    return None  # the initial plan uses an arc this model excludes
+                val[x[i, a, b]] = 1
+                if b != -1:
+                    val[y[i, b]] = 1
+                    val[f[i, a, b]] = len(r) - pos
+        return val

@@ -1,0 +1,153 @@
+"""Greedy cheapest-insertion baseline, then the shared local search.
+
+Each step takes the most valuable of two kinds of move over the unserved tasks:
+
+- a single insertion of a task into an active (non-empty) route at its cheapest position,
+  worth ``reward - distance_cost * added length``;
+- opening an idle robot with a *seed bundle*: the route grown from nothing by repeatedly adding
+  the unserved task of best marginal value while that value is positive, worth its total
+  value (activation cost included). A bundle is compared with single insertions by its value
+  per task, so activation costs do not block opening robots, and yet a good insertion into a
+  running route is preferred to a thin new one.
+
+The step is applied if it is worth more than 0 (ties: lower task, robot and position index);
+construction stops when none is. Starting from ``initial`` (warm start) it only adds to that
+plan. Insertion costs are cached per (robot, task) until the robot's route changes, and a
+bundle stays valid until one of the tasks it picked is taken, which keeps a step O(n·L).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from mrta_opt.evaluator import IndexRoutes
+from mrta_opt.instance import Instance
+from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.insertion import EPS, RouteKit
+from mrta_opt.solvers.local_search import LocalSearch
+
+
+@dataclass(frozen=True)
+class GreedyParams:
+    #: Polish the constructed plan with the shared local search.
+    local_search: bool = True
+    #: Allow opening idle robots with seed bundles (off: single insertions only).
+    bundles: bool = True
+
+
+def grow_bundle(kit: RouteKit, robot: int, route: list[int], load: list[float],
+                candidates: set[int]) -> tuple[list[int], float, list[int]]:
+    """Greedily extend ``route`` with ``candidates`` while a task adds positive value.
+
+    Returns (new route, summed marginal value of the added tasks, tasks in the order added).
+    """
+    route, load = list(route), list(load)
+    picked: list[int] = []
+    gain = 0.0
+    pool = sorted(candidates)
+    while True:
+        best, pick = EPS, None
+        for c in pool:
+            if c in picked or not kit.fits_with(robot, load, c):
+                continue
+            ins, pos = kit.best_insertion(robot, route, c)
+            g = kit.reward[c] - kit.dc * ins
+            if g > best:
+                best, pick = g, (c, pos)
+        if pick is None:
+            return route, gain, picked
+        c, pos = pick
+        route.insert(pos, c)
+        picked.append(c)
+        load = [x + y for x, y in zip(load, kit.demand[c])]
+        gain += best
+
+
+def greedy_construct(kit: RouteKit, routes: IndexRoutes, *, bundles: bool = True,
+                     deadline: float = float("inf")) -> list[list[int]]:
+    """The construction described in the module docstring."""
+    m = kit.m
+    routes = [list(r) for r in routes] + [[] for _ in range(m - len(routes))]
+    loads = [kit.load(r) for r in routes]
+    served = {j for r in routes for j in r}
+    unserved = set(range(kit.n)) - served
+    ins_cache: list[dict[int, tuple[float, int]]] = [{} for _ in range(m)]
+    bundle_cache: dict[int, tuple[list[int], float, set[int]]] = {}
+    while unserved and time.perf_counter() < deadline:
+        best_rate, move = EPS, None
+        todo = sorted(unserved)
+        for i in range(m):
+            if not routes[i]:
+                continue
+            cache = ins_cache[i]
+            for j in todo:
+                if not kit.fits_with(i, loads[i], j):
+                    continue
+                hit = cache.get(j)
+                if hit is None:
+                    hit = cache[j] = kit.best_insertion(i, routes[i], j)
+                g = kit.reward[j] - kit.dc * hit[0]
+                if g > best_rate:
+                    best_rate, move = g, ("insert", i, j, hit[1])
+        if bundles:
+            for i in range(m):
+                if routes[i]:
+                    continue
+                b = bundle_cache.get(i)
+                if b is None:
+                    route, gain, picked = grow_bundle(kit, i, [], [0.0] * kit.k, unserved)
+                    b = bundle_cache[i] = (route, gain - kit.act[i], set(picked))
+                route, value, picked = b
+                if route and value > EPS and value / len(route) > best_rate:
+                    best_rate, move = value / len(route), ("open", i, route)
+        if move is None:
+            break
+        if move[0] == "insert":
+            _, i, j, pos = move
+            routes[i].insert(pos, j)
+            taken = {j}
+        else:
+            _, i, route = move
+            routes[i] = list(route)
+            taken = set(route)
+        loads[i] = kit.load(routes[i])
+        ins_cache[i].clear()
+        unserved -= taken
+        bundle_cache.pop(i, None)
+        for r, (_, _, picked) in list(bundle_cache.items()):
+            if picked & taken:
+                del bundle_cache[r]
+    return routes
+
+
+class GreedySolver:
+    name: ClassVar[str] = "greedy"
+    description: ClassVar[str] = "cheapest insertion with seed bundles for idle robots, then local search"
+    params_type: ClassVar[type] = GreedyParams
+    warm_start: ClassVar[bool] = True
+
+    def supports(self, instance: Instance) -> str | None:
+        return None
+
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
+              initial: IndexRoutes | None = None) -> SolveResult:
+        # Deterministic: `seed` is unused (every tie is broken by index).
+        p: GreedyParams = make_params(GreedyParams, params)
+        trace = Trace(instance)
+        deadline = trace.start + time_limit
+        kit = RouteKit(instance)
+        start = normalise_routes(instance, initial or ())
+        trace.offer(normalise_routes(instance, ()))
+        if initial is not None and kit.feasible(start):
+            trace.offer(start)
+        else:
+            start = normalise_routes(instance, ())
+        routes = greedy_construct(kit, start, bundles=p.bundles, deadline=deadline)
+        trace.offer(routes)
+        constructed = sum(kit.value(i, r) for i, r in enumerate(routes))
+        if p.local_search and time.perf_counter() < deadline:
+            routes = LocalSearch(kit).run(routes, deadline=deadline)
+            trace.offer(routes)
+        return trace.result(info={"constructed_value": constructed})

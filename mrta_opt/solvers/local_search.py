@@ -1,0 +1,414 @@
+"""The shared local search: intra-route 2-opt / or-opt and inter-route moves, all capacity-safe.
+
+Neighbourhoods, scanned in this order on every pass until a pass changes nothing (or the
+deadline passes):
+
+1. ``polish`` — inside each changed route: the exact order for up to 4 tasks, else 2-opt and
+   or-opt (segments of 1–3, either direction);
+2. ``drop`` — unserve a task whose reward is below the distance it costs (or a whole route
+   whose value is negative);
+3. ``add`` — insert an unserved task at its cheapest place (an idle robot pays activation);
+4. ``relocate`` — move one task to its best place in another route;
+5. ``swap`` — exchange two tasks of different routes, or a served task with an unserved one,
+   each re-inserted at its best place;
+6. ``open`` — give an idle robot several tasks at once: its route is grown by greedy insertion
+   of unserved tasks and tasks taken from other routes, and kept if the total improves.
+   Activation costs trap one-task-at-a-time search (opening a robot for one task rarely pays,
+   for several it may), which is why this move exists;
+7. ``close`` — the reverse trap: empty one route into the other active routes (tasks that fit
+   nowhere profitably become unserved) and save its activation cost.
+
+Scans are first-improvement over tasks (each improving move is applied at once) and
+best-improvement over where a task goes. Every accepted move is re-scored exactly on the routes it touches and kept only when the total
+strictly improves (by more than ``EPS``), so the search never worsens a plan and stops.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+from mrta_opt.solvers.insertion import EPS, RouteKit
+
+
+# ------------------------------------------------------------------ intra-route
+def two_opt(kit: RouteKit, robot: int, route: Sequence[int]) -> list[int]:
+    """First-improvement 2-opt on the fixed-endpoint path of ``robot`` (open or closed)."""
+    path = [kit.start(robot), *route, kit.end(robot)]
+    d = kit.dist
+    last = len(path) - 2  # index of the last task
+    improved = True
+    while improved:
+        improved = False
+        for i in range(1, last):
+            a, b = path[i - 1], path[i]
+            dab = d[a][b]
+            for j in range(i + 1, last + 1):
+                c, e = path[j], path[j + 1]
+                if d[a][c] + d[b][e] - dab - d[c][e] < -EPS:
+                    path[i:j + 1] = path[i:j + 1][::-1]
+                    improved = True
+                    b = path[i]
+                    dab = d[a][b]
+    return path[1:-1]
+
+
+def or_opt(kit: RouteKit, robot: int, route: Sequence[int], max_segment: int = 3) -> list[int]:
+    """First-improvement or-opt: move a segment of 1..max_segment tasks elsewhere in the
+    route, forwards or reversed."""
+    path = [kit.start(robot), *route, kit.end(robot)]
+    d = kit.dist
+    improved = True
+    while improved:
+        improved = False
+        ntask = len(path) - 2
+        for s in range(1, min(max_segment, ntask - 1) + 1):
+            for i in range(1, ntask - s + 2):
+                p, q = path[i - 1], path[i + s]
+                f, l = path[i], path[i + s - 1]
+                gain = d[p][f] + d[l][q] - d[p][q]
+                if gain <= EPS:
+                    continue
+                rest = path[:i] + path[i + s:]
+                seg = path[i:i + s]
+                for k in range(len(rest) - 1):
+                    if k == i - 1:
+                        continue  # its old place
+                    x, y = rest[k], rest[k + 1]
+                    dxy = d[x][y]
+                    fwd = d[x][f] + d[l][y] - dxy
+                    rev = d[x][l] + d[f][y] - dxy
+                    if fwd - gain < -EPS and fwd <= rev:
+                        path = rest[:k + 1] + seg + rest[k + 1:]
+                        improved = True
+                        break
+                    if rev - gain < -EPS:
+                        path = rest[:k + 1] + seg[::-1] + rest[k + 1:]
+                        improved = True
+                        break
+                if improved:
+                    break
+            if improved:
+                break
+    return path[1:-1]
+
+
+#: Routes up to this many tasks are ordered exactly, by trying every permutation.
+EXACT_ORDER = 4
+
+
+def exact_order(kit: RouteKit, robot: int, route: Sequence[int]) -> list[int]:
+    """Shortest order of a short route (every permutation; ties keep the earlier one)."""
+    d = kit.dist
+    s, e = kit.start(robot), kit.end(robot)
+    best, best_len = list(route), kit.length(robot, route)
+    for perm in itertools.permutations(route):
+        total, prev = 0.0, s
+        for j in perm:
+            total += d[prev][j]
+            prev = j
+        total += d[prev][e]
+        if total < best_len - EPS:
+            best, best_len = list(perm), total
+    return best
+
+
+def polish_route(kit: RouteKit, robot: int, route: Sequence[int]) -> list[int]:
+    """Exact order for routes of up to ``EXACT_ORDER`` tasks, else 2-opt and or-opt
+    alternately until neither shortens the path."""
+    r = list(route)
+    if len(r) <= EXACT_ORDER:
+        return exact_order(kit, robot, r) if len(r) >= 2 else r
+    while True:
+        before = kit.length(robot, r)
+        r = or_opt(kit, robot, two_opt(kit, robot, r))
+        if kit.length(robot, r) > before - EPS:
+            return r
+
+
+# ------------------------------------------------------------------ inter-route
+@dataclass(frozen=True)
+class LocalSearchParams:
+    """Which neighbourhoods run and how long the search may go on."""
+
+    swap: bool = True
+    open_robot: bool = True
+    close_route: bool = True
+    #: Upper limit on full passes over all neighbourhoods (a pass with no change ends anyway).
+    max_passes: int = 1000
+
+
+class LocalSearch:
+    """Improve index routes of one instance to a local optimum of the moves above."""
+
+    def __init__(self, kit: RouteKit, params: LocalSearchParams = LocalSearchParams()):
+        self.kit = kit
+        self.params = params
+
+    # -- state
+    def _load_state(self, routes: Sequence[Sequence[int]]) -> None:
+        kit = self.kit
+        self.routes = [list(r) for r in routes] + [[] for _ in range(kit.m - len(routes))]
+        self.owner = [-1] * kit.n
+        for i, r in enumerate(self.routes):
+            for j in r:
+                self.owner[j] = i
+        self.loads = [kit.load(r) for r in self.routes]
+        self.vals = [kit.value(i, r) for i, r in enumerate(self.routes)]
+        self.dirty = set(range(kit.m))
+
+    def _commit(self, changes: dict[int, list[int]], polish: bool = True) -> bool:
+        """Apply new routes for some robots if the total strictly improves."""
+        kit = self.kit
+        if polish:
+            changes = {i: polish_route(kit, i, r) for i, r in changes.items()}
+        new_vals = {i: kit.value(i, r) for i, r in changes.items()}
+        if sum(new_vals.values()) <= sum(self.vals[i] for i in changes) + EPS:
+            return False
+        for i, r in changes.items():
+            for j in self.routes[i]:
+                if self.owner[j] == i:
+                    self.owner[j] = -1
+        for i, r in changes.items():
+            for j in r:
+                self.owner[j] = i
+            self.routes[i] = r
+            self.loads[i] = kit.load(r)
+            self.vals[i] = new_vals[i]
+            self.dirty.add(i)
+        return True
+
+    def _removal_delta(self, robot: int, route: Sequence[int], pos: int) -> float:
+        if len(route) == 1:
+            return -self.kit.value(robot, route)
+        j = route[pos]
+        return -self.kit.reward[j] + self.kit.dc * self.kit.removal_saving(robot, route, pos)
+
+    def _insert_delta(self, robot: int, route: Sequence[int], task: int) -> tuple[float, int]:
+        kit = self.kit
+        ins, pos = kit.best_insertion(robot, route, task)
+        delta = kit.reward[task] - kit.dc * ins
+        if not route:
+            delta -= kit.act[robot]
+        return delta, pos
+
+    # -- driver
+    def run(self, routes: Sequence[Sequence[int]], deadline: float | None = None) -> list[list[int]]:
+        """Local optimum reached from ``routes`` (or the best found when ``deadline``, a
+        ``time.perf_counter()`` value, passes)."""
+        self._load_state(routes)
+        self.deadline = float("inf") if deadline is None else deadline
+        moves = [self._drop, self._add, self._relocate]
+        if self.params.swap:
+            moves.append(self._swap)
+        if self.params.open_robot:
+            moves.append(self._open)
+        if self.params.close_route:
+            moves.append(self._close)
+        for _ in range(self.params.max_passes):
+            changed = self._polish()
+            for move in moves:
+                if self._late():
+                    break
+                changed |= move()
+            if not changed or self._late():
+                break
+        return [list(r) for r in self.routes]
+
+    def _late(self) -> bool:
+        return time.perf_counter() > self.deadline
+
+    def _polish(self) -> bool:
+        changed = False
+        for i in sorted(self.dirty):
+            r = self.routes[i]
+            if len(r) >= 2:
+                new = polish_route(self.kit, i, r)
+                if new != r:
+                    self.routes[i] = new
+                    self.vals[i] = self.kit.value(i, new)
+                    changed = True
+        self.dirty.clear()
+        return changed
+
+    # -- neighbourhoods (each returns whether it changed anything)
+    def _drop(self) -> bool:
+        changed = False
+        for i in range(self.kit.m):
+            r = self.routes[i]
+            if r and self.vals[i] < -EPS:
+                changed |= self._commit({i: []}, polish=False)
+                continue
+            pos = 0
+            while pos < len(self.routes[i]):
+                r = self.routes[i]
+                if self._removal_delta(i, r, pos) > EPS:
+                    if self._commit({i: r[:pos] + r[pos + 1:]}, polish=False):
+                        changed = True
+                        continue
+                pos += 1
+        return changed
+
+    def _add(self) -> bool:
+        kit = self.kit
+        changed = False
+        for j in range(kit.n):
+            if self.owner[j] >= 0:
+                continue
+            if self._late():
+                break
+            best, choice = EPS, None
+            for i in range(kit.m):
+                if not kit.fits_with(i, self.loads[i], j):
+                    continue
+                delta, pos = self._insert_delta(i, self.routes[i], j)
+                if delta > best:
+                    best, choice = delta, (i, pos)
+            if choice is not None:
+                i, pos = choice
+                r = self.routes[i]
+                changed |= self._commit({i: r[:pos] + [j] + r[pos:]}, polish=False)
+        return changed
+
+    def _relocate(self) -> bool:
+        kit = self.kit
+        changed = False
+        for j in range(kit.n):
+            a = self.owner[j]
+            if a < 0:
+                continue
+            if self._late():
+                break
+            ra = self.routes[a]
+            pa = ra.index(j)
+            rm = self._removal_delta(a, ra, pa)
+            best, choice = EPS, None
+            for b in range(kit.m):
+                if b == a or not kit.fits_with(b, self.loads[b], j):
+                    continue
+                delta, pos = self._insert_delta(b, self.routes[b], j)
+                if rm + delta > best:
+                    best, choice = rm + delta, (b, pos)
+            if choice is not None:
+                b, pos = choice
+                rb = self.routes[b]
+                changed |= self._commit({a: ra[:pa] + ra[pa + 1:], b: rb[:pos] + [j] + rb[pos:]},
+                                        polish=False)
+        return changed
+
+    def _fits_swap(self, robot: int, out: int, into: int) -> bool:
+        kit = self.kit
+        load, cap, dout, din = self.loads[robot], kit.cap[robot], kit.demand[out], kit.demand[into]
+        return all(load[k] - dout[k] + din[k] <= cap[k] for k in range(kit.k))
+
+    def _swap(self) -> bool:
+        kit = self.kit
+        changed = False
+        for j in range(kit.n):
+            a = self.owner[j]
+            if a < 0:
+                continue
+            if self._late():
+                break
+            for u in range(kit.n):
+                if self.owner[j] != a:
+                    break  # j has moved by an earlier swap
+                if u == j:
+                    continue
+                b = self.owner[u]
+                if b == a or (b >= 0 and u < j):
+                    continue  # same route, or a served pair already tried as (u, j)
+                if not self._fits_swap(a, j, u):
+                    continue
+                ra = self.routes[a]
+                ra_wo = [x for x in ra if x != j]
+                _, pos = kit.best_insertion(a, ra_wo, u)
+                new_a = ra_wo[:pos] + [u] + ra_wo[pos:]
+                changes = {a: new_a}
+                if b >= 0:
+                    if not self._fits_swap(b, u, j):
+                        continue
+                    rb_wo = [x for x in self.routes[b] if x != u]
+                    _, pos = kit.best_insertion(b, rb_wo, j)
+                    changes[b] = rb_wo[:pos] + [j] + rb_wo[pos:]
+                gain = sum(kit.value(i, r) for i, r in changes.items()) - sum(self.vals[i] for i in changes)
+                if gain > EPS:
+                    changed |= self._commit(changes, polish=False)
+        return changed
+
+    def _open(self) -> bool:
+        kit = self.kit
+        changed = False
+        for i in range(kit.m):
+            if self.routes[i] or self._late():
+                continue
+            new: list[int] = []
+            load = [0.0] * kit.k
+            touched: dict[int, list[int]] = {}
+            total = -kit.act[i]
+            while True:
+                best, pick = EPS, None
+                for c in range(kit.n):
+                    if c in new or not kit.fits_with(i, load, c):
+                        continue
+                    ins, pos = kit.best_insertion(i, new, c)
+                    g = kit.reward[c] - kit.dc * ins
+                    src = self.owner[c]
+                    if src >= 0:
+                        rs = touched.get(src, self.routes[src])
+                        if c not in rs:
+                            continue
+                        g += self._removal_delta(src, rs, rs.index(c))
+                    if g > best:
+                        best, pick = g, (c, pos, src)
+                if pick is None:
+                    break
+                c, pos, src = pick
+                new.insert(pos, c)
+                load = [x + y for x, y in zip(load, kit.demand[c])]
+                if src >= 0:
+                    touched[src] = [x for x in touched.get(src, self.routes[src]) if x != c]
+                total += best
+            if new and total > EPS:
+                touched[i] = new
+                changed |= self._commit(touched)
+        return changed
+
+    def _close(self) -> bool:
+        kit = self.kit
+        changed = False
+        for a in range(kit.m):
+            if not self.routes[a] or self._late():
+                continue
+            others = {b: list(self.routes[b]) for b in range(kit.m) if b != a and self.routes[b]}
+            if not others:
+                continue
+            loads = {b: list(self.loads[b]) for b in others}
+            total = -self.vals[a]
+            for j in self.routes[a]:
+                best, pick = 0.0, None
+                for b, rb in others.items():
+                    if not kit.fits_with(b, loads[b], j):
+                        continue
+                    ins, pos = kit.best_insertion(b, rb, j)
+                    g = kit.reward[j] - kit.dc * ins
+                    if g > best:
+                        best, pick = g, (b, pos)
+                if pick is not None:
+                    b, pos = pick
+                    others[b].insert(pos, j)
+                    loads[b] = [x + y for x, y in zip(loads[b], kit.demand[j])]
+                    total += best
+            if total > EPS:
+                changes = {b: r for b, r in others.items() if r != self.routes[b]}
+                changes[a] = []
+                changed |= self._commit(changes)
+        return changed
+
+
+def improve(kit: RouteKit, routes: Sequence[Sequence[int]], deadline: float | None = None,
+            params: LocalSearchParams = LocalSearchParams()) -> list[list[int]]:
+    """Convenience wrapper: ``LocalSearch(kit, params).run(routes, deadline)``."""
+    return LocalSearch(kit, params).run(routes, deadline)

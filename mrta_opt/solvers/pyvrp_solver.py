@@ -1,0 +1,204 @@
+"""PyVRP adapter: the instance as a prize-collecting, heterogeneous, multi-depot VRP with K load
+dimensions and fixed vehicle costs, solved by PyVRP's iterated local search.
+
+Model: one vehicle type per robot (``num_available=1``) starting at a depot at the robot's
+position — robots that are interchangeable (same start, capacity and activation cost) share one
+type with ``num_available`` = their number, which PyVRP searches much faster; open routes end at
+one dummy depot that every location reaches at zero distance (closed routes end at the start
+depot). Both depots are set for every type (PyVRP would default them to depot 0), and the full
+distance matrix is built here, so no edge is left to PyVRP's defaults. Tasks are optional clients whose prize is the reward; the activation
+cost is the vehicle type's fixed cost. PyVRP minimises distance + fixed costs + uncollected
+prizes, which is eq. 4 turned into a minimisation. Money terms are integers scaled by
+``scale`` (:mod:`mrta_opt.solvers.scaling`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from pyvrp import Client, Depot, Location, ProblemData, Route, Solution, VehicleType
+from pyvrp.IteratedLocalSearch import IteratedLocalSearchCallbacks, IteratedLocalSearchParams
+from pyvrp.PenaltyManager import PenaltyParams
+from pyvrp.solve import SolveParams, solve
+
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import IndexRoutes
+from mrta_opt.instance import Instance
+from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.scaling import MONEY_SCALE, ScaledInstance, drop_unprofitable, scale_instance
+
+#: Seconds kept back from the time limit for the exhaustive search on the last new best.
+_HEADROOM_SHARE, _HEADROOM_S = 0.03, 0.03
+#: PyVRP's default penalty bounds are per unit of excess load against unscaled distances.
+_PENALTY = PenaltyParams()
+
+
+@dataclass(frozen=True)
+class PyVrpParams:
+    """No paper values exist for these; the defaults are PyVRP's own where it has one."""
+
+    #: Largest factor for money and distance terms (a smaller power of ten is used when exact).
+    scale: float = MONEY_SCALE
+    #: Stop after this many iterations (a deterministic budget; None = time limit only).
+    max_iterations: int | None = None
+    #: Stop after this many iterations without a new best (deterministic; None = never).
+    no_improvement: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("max_iterations", "no_improvement"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+                raise ValueError(f"{name} must be a positive integer or None")
+
+
+class _Stop:
+    """Deadline plus optional iteration budgets; PyVRP calls it once per iteration."""
+
+    def __init__(self, deadline: float, max_iterations: int | None, no_improvement: int | None):
+        self.deadline, self.max_iterations, self.no_improvement = deadline, max_iterations, no_improvement
+        self.iterations, self.stale, self.best = 0, 0, None
+
+    def __call__(self, best_cost: int) -> bool:
+        self.iterations += 1
+        if self.best is None or best_cost < self.best:
+            self.best, self.stale = best_cost, 0
+        else:
+            self.stale += 1
+        return (time.perf_counter() >= self.deadline
+                or (self.max_iterations is not None and self.iterations > self.max_iterations)
+                or (self.no_improvement is not None and self.stale >= self.no_improvement))
+
+
+class _TraceCallbacks(IteratedLocalSearchCallbacks):
+    """Every new PyVRP best is re-scored in float by the evaluator."""
+
+    def __init__(self, instance: Instance, groups: list[list[int]], trace: Trace):
+        self.instance, self.groups, self.trace = instance, groups, trace
+
+    def offer(self, sol: Solution) -> None:
+        if sol.is_feasible():
+            self.trace.offer(drop_unprofitable(self.instance, routes_of(self.instance, self.groups, sol)))
+
+    def on_start(self, ils) -> None:
+        self.offer(ils.initial_solution)
+
+    def on_best(self, best: Solution) -> None:
+        self.offer(best)
+
+
+def robot_groups(instance: Instance, sc: ScaledInstance) -> list[list[int]]:
+    """Robots that are interchangeable in the integer model (same start, capacity, activation),
+    in first-index order. Each group becomes one vehicle type: PyVRP searches far faster over a
+    few types with several vehicles than over one type per vehicle (e.g. CVRPLIB's k trucks)."""
+    groups: dict[tuple, list[int]] = {}
+    for i in range(instance.m):
+        key = (tuple(instance.robot_pos[i]), tuple(sc.capacity[i]), int(sc.activation[i]),
+               tuple(sc.start_task[i]))
+        groups.setdefault(key, []).append(i)
+    return list(groups.values())
+
+
+def routes_of(instance: Instance, groups: list[list[int]], sol: Solution) -> list[list[int]]:
+    """Index routes (one per robot) of a PyVRP solution of :func:`problem_data`'s model."""
+    out: list[list[int]] = [[] for _ in range(instance.m)]
+    used = [0] * len(groups)
+    for route in sol.routes():
+        g = route.vehicle_type()
+        out[groups[g][used[g]]] = [act.idx for act in route if act.is_client()]
+        used[g] += 1
+    return out
+
+
+def problem_data(instance: Instance, scale: float = MONEY_SCALE):
+    """PyVRP ProblemData of ``instance``, its :class:`ScaledInstance` and the robot groups
+    (vehicle type ``g`` = robots ``groups[g]``).
+
+    Locations: one start per group ``0..G-1``, the dummy end ``G`` (open routes only), then tasks.
+    """
+    sc = scale_instance(instance, scale)
+    groups = robot_groups(instance, sc)
+    n, G = instance.n, len(groups)
+    first = [g[0] for g in groups]
+    closed = instance.return_to_start
+    nd = G if closed else G + 1
+    locs = [Location(float(x), float(y)) for x, y in instance.robot_pos[first]]
+    if not closed:
+        locs.append(Location(0.0, 0.0, name="end"))
+    locs += [Location(float(x), float(y)) for x, y in instance.task_pos]
+    size = nd + n
+    dist = np.zeros((size, size), dtype=np.int64)
+    dist[nd:, nd:] = sc.task_task
+    dist[:G, nd:] = sc.start_task[first]
+    dist[nd:, :G] = sc.start_task[first].T  # the return leg (only closed routes use it)
+    dist[:G, :G] = 0  # start -> start: never travelled (each vehicle type has its own start)
+    if not closed:
+        # Every arc into the dummy end is free; leaving it never happens, so make it dear.
+        dist[:, G] = 0
+        dist[G, :] = max(int(dist.max()), 1) * 10
+        dist[G, G] = 0
+    depots = [Depot(location=g) for g in range(nd)]
+    clients = [Client(location=nd + j, delivery=[int(x) for x in sc.demand[j]],
+                      prize=int(sc.reward[j]), required=False) for j in range(n)]
+    vehicles = [VehicleType(num_available=len(members), capacity=[int(x) for x in sc.capacity[members[0]]],
+                            start_depot=g, end_depot=g if closed else G,
+                            fixed_cost=int(sc.activation[members[0]]))
+                for g, members in enumerate(groups)]
+    data = ProblemData(locs, clients, depots, vehicles, [dist], [np.zeros_like(dist)])
+    return data, sc, groups
+
+
+class PyVrpSolver:
+    name: ClassVar[str] = "pyvrp"
+    description: ClassVar[str] = "PyVRP iterated local search: prize-collecting multi-depot VRP"
+    params_type: ClassVar[type] = PyVrpParams
+    warm_start: ClassVar[bool] = True
+    #: Same seed, same search trajectory; under a time limit alone the stopping point still
+    #: depends on machine speed, so ``max_iterations`` (or ``no_improvement``) is the budget
+    #: that makes equal runs bit-identical. Small instances converge far inside any limit.
+    deterministic: ClassVar[bool] = True
+
+    def supports(self, instance: Instance) -> str | None:
+        # Every static instance maps onto the model (arrival/release times are ignored, as for
+        # every static solver); there is nothing it cannot represent.
+        return None
+
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
+              initial: IndexRoutes | None = None) -> SolveResult:
+        p = make_params(PyVrpParams, params)
+        trace = Trace(instance)
+        t0 = trace.start
+        if instance.n == 0 or instance.m == 0:
+            trace.offer(normalise_routes(instance, ()))
+            return trace.result(info={"status": "empty"})
+        data, sc, groups = problem_data(instance, p.scale)
+        init = None
+        if initial is not None:
+            init = _pyvrp_solution(instance, data, groups, initial)
+        stop = _Stop(t0 + time_limit * (1 - _HEADROOM_SHARE) - _HEADROOM_S, p.max_iterations,
+                     p.no_improvement)
+        # Keep PyVRP's load penalties in proportion to the scaled distances.
+        f = sc.scale
+        penalty = PenaltyParams(min_penalty=_PENALTY.min_penalty * f, max_penalty=_PENALTY.max_penalty * f)
+        sp = SolveParams(ils=IteratedLocalSearchParams(callbacks=_TraceCallbacks(instance, groups, trace)),
+                         penalty=penalty)
+        res = solve(data, stop, seed=int(seed) % (2**32), collect_stats=False, display=False,
+                    params=sp, initial_solution=init)
+        if res.best.is_feasible():
+            trace.offer(drop_unprofitable(instance, routes_of(instance, groups, res.best)))
+        return trace.result(info={"iterations": res.num_iterations, "scale": sc.scale,
+                                  "money_error_bound": sc.money_error,
+                                  "pyvrp_cost": int(res.best.distance_cost() + res.best.fixed_vehicle_cost()
+                                                    + res.best.uncollected_prizes())})
+
+
+def _pyvrp_solution(instance: Instance, data: ProblemData, groups: list[list[int]],
+                    routes: IndexRoutes) -> Solution:
+    plan = normalise_routes(instance, routes)
+    flat = [j for r in plan for j in r]
+    if len(flat) != len(set(flat)) or any(not 0 <= j < instance.n for j in flat):
+        raise InputError("initial", "expected each task index in [0, n) at most once")
+    type_of = {i: g for g, members in enumerate(groups) for i in members}
+    return Solution(data, [Route(data, list(r), type_of[i]) for i, r in enumerate(plan) if r])

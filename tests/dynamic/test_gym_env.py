@@ -1,0 +1,84 @@
+"""The Gymnasium environment: checker, masked random rollouts, determinism, fixed instance lists."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import mrta_opt.dynamic.gym_env  # noqa: F401  (registers mrta/Dynamic-v0)
+from mrta_opt.dynamic.gym_env import ENV_ID, DynamicAllocationEnv
+from mrta_opt.dynamic.policies import nearest_neighbour_order
+from mrta_opt.dynamic.record import replay
+from mrta_opt.dynamic.scenario import staggered_arrivals
+from mrta_opt.errors import InputError
+
+
+def rollout(env, seed, rng):
+    obs, info = env.reset(seed=seed)
+    total, steps = 0.0, 0
+    while True:
+        mask = info["action_mask"]
+        assert mask.shape == (env.max_tasks, env.max_robots + 1) and mask[:, 0].all()
+        assert not mask[obs["task_mask"] == 0, 1:].any()  # only open tasks can be given
+        assert not mask[:, 1:][:, obs["robot_mask"] == 0].any()  # only to allocable robots
+        action = np.array([rng.choice(np.flatnonzero(row)) for row in mask])
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert env.observation_space.contains(obs)
+        total += reward
+        steps += 1
+        if terminated or truncated:
+            return total, steps, info
+
+
+def test_check_env_passes():
+    check_env(DynamicAllocationEnv(max_robots=5, max_tasks=12), skip_render_check=True)
+
+
+def test_make_by_id_and_random_masked_rollout_to_termination():
+    env = gymnasium.make(ENV_ID, max_robots=6, max_tasks=16)
+    rng = np.random.default_rng(0)
+    for seed in range(3):
+        total, steps, info = rollout(env.unwrapped, seed, rng)
+        assert steps >= 1 and info["end_reason"] in ("all_tasks_done", "no_robots", "no_progress", "horizon")
+        sim = env.unwrapped.sim
+        assert total == pytest.approx(info["episode_return"])  # rewards sum to the episode return
+        assert replay(env.unwrapped.instance, sim.events).return_ == pytest.approx(total)
+
+
+def test_reset_seed_is_deterministic_and_fixed_instances(make_instance):
+    insts = [staggered_arrivals(make_instance(10, 4, seed=s), interval=3.0) for s in range(3)]
+    env = DynamicAllocationEnv(instances=insts, max_robots=4, max_tasks=10, sequencer=nearest_neighbour_order)
+    a = rollout(env, 11, np.random.default_rng(5))
+    name_a = env.instance.name
+    b = rollout(env, 11, np.random.default_rng(5))
+    assert a[0] == b[0] and a[1] == b[1] and env.instance.name == name_a
+    names = set()
+    for s in range(12):
+        env.reset(seed=s)
+        names.add(env.instance.name)
+    assert names == {i.name for i in insts}
+
+
+def test_actions_on_masked_slots_are_ignored(make_instance):
+    inst = make_instance(6, 2, seed=0)
+    env = DynamicAllocationEnv(instances=[inst], max_robots=4, max_tasks=8)
+    env.reset(seed=0)
+    # every slot names robot slot 3 (empty): nothing is allocated, the episode cannot progress
+    obs, reward, terminated, _, info = env.step(np.full(8, 4))
+    assert terminated and reward == 0.0 and info["end_reason"] == "no_progress"
+    # give every open task to robot 0: it serves what fits in the order the sequencer chose
+    env.reset(seed=0)
+    obs, reward, terminated, _, info = env.step(np.ones(8, int))
+    assert info["episode_return"] == pytest.approx(reward)
+    assert env.sim.metrics()["robots_deployed"] == 1
+
+
+def test_instances_must_fit_the_padding(make_instance):
+    with pytest.raises(InputError, match="exceed"):
+        DynamicAllocationEnv(instances=[make_instance(10, 4)], max_robots=3, max_tasks=10)
+    with pytest.raises(InputError, match="resources"):
+        DynamicAllocationEnv(instances=[make_instance(5, 2, k=2)], num_resources=3)
+    with pytest.raises(InputError, match="either"):
+        DynamicAllocationEnv(instances=[make_instance(5, 2)], generator=lambda rng: None)

@@ -1,0 +1,91 @@
+"""ThreeLayerPolicy: determinism, greedy decoding, the fallback sequencer, the dynamic
+adapter and the solver plugin."""
+
+import itertools
+
+import numpy as np
+import pytest
+import torch
+
+from mrta_opt.dynamic.simulator import simulate
+from mrta_opt.errors import InputError
+from mrta_opt.generate import generate
+from mrta_opt.solvers.run import solve
+from learned import checkpoint
+from learned.config import TrainConfig
+from learned.global_allocation import greedy_decode
+from learned.plugin import ThreeLayerLSSolver, ThreeLayerSolver, load_policy
+from learned.sequencing import InsertionSequencer, Sequencer
+
+
+@pytest.fixture(scope="module")
+def ckpt(tmp_path_factory):
+    cfg = TrainConfig(hidden=16, allow_stop=False)
+    path = tmp_path_factory.mktemp("ckpt") / "tiny.pt"
+    checkpoint.save(path, cfg, checkpoint.build_networks(cfg, seed=0), episode=0)
+    return path
+
+
+def test_same_seed_same_plan(ckpt, make_instance):
+    policy = load_policy(ckpt, sequencer="insertion")
+    inst = make_instance(20, 4, seed=2)
+    a = policy.plan(inst, mode="sample", n_samples=6, seed=11)
+    b = policy.plan(inst, mode="sample", n_samples=6, seed=11)
+    assert a.routes == b.routes and a.value == b.value
+    g1, g2 = policy.plan(inst), policy.plan(inst)
+    assert g1.routes == g2.routes
+    assert a.value >= g1.value - 1e-9  # best-of-N includes the greedy candidate
+
+
+def test_greedy_decode_spreads_by_capacity_and_respects_mask():
+    probs = torch.tensor([[0.6, 0.4, 0.0]] * 4)  # every task prefers robot 0; robot 2 masked
+    demand = torch.ones(4, 1)
+    cap = torch.tensor([[2.0], [2.0], [9.0]])
+    out = greedy_decode(probs, demand, cap)
+    assert sorted(out.tolist()) == [0, 0, 1, 1]
+    full = greedy_decode(probs, demand, torch.tensor([[1.0], [1.0], [9.0]]))
+    assert 2 not in full.tolist()  # nothing fits: argmax, never the masked robot
+
+
+def test_insertion_sequencer_is_a_good_permutation():
+    seq = InsertionSequencer()
+    assert isinstance(seq, Sequencer)
+    rng = np.random.default_rng(0)
+    for p in (0, 1, 2, 5, 6):
+        start, pts = rng.uniform(0, 20, 2), rng.uniform(0, 20, (p, 2))
+        order = seq.order(start, pts)
+        assert sorted(order) == list(range(p))
+        if p >= 2:
+            length = lambda o: float(np.linalg.norm(np.diff(np.vstack([start, pts[list(o)]]), axis=0), axis=1).sum())  # noqa: E731
+            best = min(length(o) for o in itertools.permutations(range(p)))
+            assert length(order) <= 1.15 * best + 1e-9
+
+
+def test_dynamic_adapter_runs_an_episode(ckpt):
+    policy = load_policy(ckpt, sequencer="insertion")
+    inst = generate("paper-dynamic", n=12, m=5, seed=0)
+    rec = simulate(inst, policy, seed=0)
+    assert rec.rounds >= 1 and rec.tasks_completed > 0
+    assert rec.end_reason != "running"
+
+
+def test_plugin_solves_via_runner(ckpt, make_instance):
+    inst = make_instance(12, 3, seed=4)
+    sol, res = solve(ThreeLayerSolver(), inst, time_limit=5, seed=0, params={"checkpoint": str(ckpt)})
+    assert sol.feasible and sol.solver == "three-layer" and sol.objective == pytest.approx(res.info["policy_objective"])
+    sol_s, _ = solve(ThreeLayerSolver(), inst, time_limit=5, seed=0,
+                     params={"checkpoint": str(ckpt), "mode": "sample", "n_samples": 4})
+    assert sol_s.feasible and sol_s.objective >= sol.objective - 1e-9
+    sol_ls, _ = solve(ThreeLayerLSSolver(), inst, time_limit=5, seed=0, params={"checkpoint": str(ckpt)})
+    assert sol_ls.feasible and sol_ls.objective >= sol.objective - 1e-9
+
+
+def test_plugin_missing_checkpoint_is_a_clear_error(tmp_path, make_instance):
+    with pytest.raises(InputError, match="not found.*mrta train"):
+        solve(ThreeLayerSolver(), make_instance(5, 2), time_limit=1, seed=0,
+              params={"checkpoint": str(tmp_path / "missing.pt")})
+
+
+def test_plugin_refuses_other_k(ckpt, make_instance):
+    with pytest.raises(InputError, match="K = 2"):
+        solve(ThreeLayerSolver(), make_instance(5, 2, k=2), time_limit=1, seed=0, params={"checkpoint": str(ckpt)})

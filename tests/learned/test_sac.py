@@ -1,0 +1,126 @@
+"""Discrete SAC pieces: losses fall on a fixed batch, soft updates, replay buffer."""
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+from learned.global_allocation import SATM, AllocationActor, AllocationCritic
+from learned.individual_selection import SelectionActor, SelectionCritic
+from learned.sac import (ReplayBuffer, collate, global_actor_loss, global_critic_loss, selection_actor_loss,
+                         selection_critic_loss, soft_update)
+
+FR, FT, H = 5, 4, 16
+
+
+def global_batch(b=8, seed=0, terminal=True):
+    g = torch.Generator().manual_seed(seed)
+    items = []
+    for i in range(b):
+        m, n = 3 + i % 3, 4 + i % 4
+        item = {"robots": torch.rand(m, FR, generator=g), "robot_mask": torch.ones(m, dtype=torch.bool),
+                "tasks": torch.rand(n, FT, generator=g), "task_mask": torch.ones(n, dtype=torch.bool),
+                "action": torch.randint(0, m, (n,), generator=g), "reward": torch.rand((), generator=g) * 5,
+                "next_robots": torch.rand(m, FR, generator=g), "next_robot_mask": torch.ones(m, dtype=torch.bool),
+                "next_tasks": torch.rand(2, FT, generator=g), "next_task_mask": torch.ones(2, dtype=torch.bool),
+                "done": torch.tensor(1.0 if terminal else 0.0)}
+        items.append(item)
+    return collate(items)
+
+
+def selection_batch(b=16, p=5, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    avail = torch.rand(b, p, generator=g) > 0.3
+    action = torch.randint(-1, p, (b,), generator=g)
+    action = torch.where((action >= 0) & ~avail.gather(1, action.clamp(min=0)[:, None])[:, 0], -1, action)
+    nxt = avail.clone()
+    nxt[torch.arange(b)[action >= 0], action[action >= 0]] = False
+    return {"remaining": torch.rand(b, 3, generator=g), "cost": torch.rand(b, generator=g),
+            "active": torch.zeros(b, dtype=torch.bool), "pool": torch.rand(b, p, 4, generator=g) * 0.3,
+            "available": avail, "action": action, "reward": torch.rand(b, generator=g),
+            "next_remaining": torch.rand(b, 3, generator=g), "next_active": action >= 0,
+            "next_available": nxt, "done": (action < 0).float()}
+
+
+def train_steps(loss_fn, params, steps=15, lr=1e-3):
+    opt = torch.optim.Adam(params, lr=lr)
+    first = loss_fn().item()
+    for _ in range(steps):
+        opt.zero_grad()
+        loss_fn().backward()
+        opt.step()
+    return first, loss_fn().item()
+
+
+def test_global_critic_loss_decreases_bandit_and_td():
+    torch.manual_seed(0)
+    actor, critic, mixer = AllocationActor(FR, FT, H), AllocationCritic(FR, FT, H), SATM(H)
+    batch = global_batch()
+    before, after = train_steps(lambda: global_critic_loss(critic, mixer, batch),
+                                list(critic.parameters()) + list(mixer.parameters()))
+    assert after < before
+    batch = global_batch(terminal=False)
+    targets = (actor, copy.deepcopy(critic), copy.deepcopy(mixer))
+    td = lambda: global_critic_loss(critic, mixer, batch, gamma=0.98, alpha=0.05, targets=targets)  # noqa: E731
+    assert td().item() != pytest.approx(global_critic_loss(critic, mixer, batch).item())  # V(next) counts
+    before, after = train_steps(td, list(critic.parameters()) + list(mixer.parameters()))
+    assert after < before
+
+
+def test_global_actor_loss_decreases_and_leaves_critic_alone():
+    torch.manual_seed(0)
+    actor, critic, mixer = AllocationActor(FR, FT, H), AllocationCritic(FR, FT, H), SATM(H)
+    batch = global_batch()
+    critic_before = copy.deepcopy(critic.state_dict())
+    before, after = train_steps(lambda: global_actor_loss(actor, critic, mixer, batch, alpha=0.05)[0],
+                                actor.parameters())
+    assert after < before
+    assert all(torch.equal(critic_before[k], v) for k, v in critic.state_dict().items())
+    _, h = global_actor_loss(actor, critic, mixer, batch, alpha=0.05)
+    assert 0 < h.item() <= np.log(5) + 1e-6  # at most log(#robots) per task
+
+
+def test_selection_losses_decrease():
+    torch.manual_seed(0)
+    actor, critic = SelectionActor(5, 4, H), SelectionCritic(5, 4, H)
+    target = copy.deepcopy(critic)
+    batch = selection_batch()
+    before, after = train_steps(lambda: selection_critic_loss(critic, target, actor, batch, gamma=0.98, alpha=0.05,
+                                                              allow_stop=True), critic.parameters())
+    assert after < before
+    before, after = train_steps(lambda: selection_actor_loss(actor, critic, batch, alpha=0.05, allow_stop=True)[0],
+                                actor.parameters())
+    assert after < before
+
+
+def test_soft_update_moves_targets_by_tau():
+    torch.manual_seed(0)
+    src, tgt = AllocationCritic(FR, FT, H), AllocationCritic(FR, FT, H)
+    old = [p.clone() for p in tgt.parameters()]
+    soft_update(tgt, src, 0.005)
+    moved = 0
+    for o, t, s in zip(old, tgt.parameters(), src.parameters()):
+        assert torch.allclose(t, 0.995 * o + 0.005 * s, atol=1e-7)
+        moved += int(not torch.equal(t, o))
+    assert moved > 0
+
+
+def test_replay_buffer_capacity_and_fifo():
+    buf = ReplayBuffer(1000)
+    for i in range(1100):
+        buf.add({"x": torch.tensor([float(i)])})
+    assert len(buf) == 1000
+    values = sorted(float(it["x"]) for it in buf.items)
+    assert values[0] == 100.0 and values[-1] == 1099.0  # the oldest 100 were overwritten
+    batch = buf.sample(64, np.random.default_rng(0))
+    assert batch["x"].shape == (64, 1)
+    again = buf.sample(64, np.random.default_rng(0))
+    assert torch.equal(batch["x"], again["x"])
+
+
+def test_collate_pads_with_zeros_and_false():
+    out = collate([{"a": torch.ones(2, 3), "m": torch.ones(2, dtype=torch.bool)},
+                   {"a": torch.ones(4, 3), "m": torch.ones(4, dtype=torch.bool)}])
+    assert out["a"].shape == (2, 4, 3) and out["a"][0, 2:].abs().sum() == 0
+    assert out["m"].tolist() == [[True, True, False, False], [True] * 4]

@@ -1,0 +1,149 @@
+"""Sequence Optimization layer: masking, path lengths, training, resume, checkpoints, quality."""
+
+import csv
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from learned.sequence.pointer import (PointerConfig, PointerNetwork, SequencePolicy, build,  # noqa: E402
+                                      path_length, save_policy)
+from learned.sequence.train import TrainConfig, train  # noqa: E402
+from mrta_opt.errors import InputError  # noqa: E402
+
+pytestmark = pytest.mark.torch
+COMMITTED = Path(__file__).resolve().parents[2] / "learned" / "checkpoints" / "sequence.pt"
+TINY = TrainConfig(network=PointerConfig(hidden=16, critic_process=1), steps=4, batch=8, n_min=2,
+                   n_max=6, log_every=1, val_every=2, val_instances=4, checkpoint_every=2,
+                   actor_lr=1e-3, critic_lr=1e-3)
+
+
+def params(module):
+    return torch.cat([p.detach().flatten() for p in module.parameters()])
+
+
+@pytest.mark.parametrize("decode", ["greedy", "sample"])
+def test_padded_batch_decodes_permutations_of_real_tasks(decode):
+    actor, _ = build(PointerConfig(hidden=16), seed=1)
+    gen = torch.Generator().manual_seed(0)
+    lengths = torch.tensor([1, 5, 3, 7, 2])
+    start, locs = torch.rand(5, 2, generator=gen), torch.rand(5, 7, 2, generator=gen)
+    # Padding far away with attractive coordinates would be picked if it were not masked.
+    locs[torch.arange(7)[None] >= lengths[:, None]] = start.repeat_interleave(7 - lengths, 0)
+    with torch.no_grad():
+        actions, log_prob = actor(start, locs, lengths, decode=decode, generator=gen)
+    assert actions.shape == (5, 7) and log_prob.shape == (5,)
+    assert torch.isfinite(log_prob).all() and (log_prob <= 0).all()
+    for row, n in zip(actions.tolist(), lengths.tolist()):
+        assert sorted(row[:n]) == list(range(n))
+        assert row[n:] == [-1] * (7 - n)
+
+
+def test_sampled_log_prob_matches_probabilities():
+    # exp(log_prob) over all orders of 3 tasks must sum to 1 (masking renormalises properly).
+    actor, _ = build(PointerConfig(hidden=16), seed=2)
+    start, locs = torch.rand(1, 2), torch.rand(1, 3, 2)
+    gen = torch.Generator().manual_seed(0)
+    with torch.no_grad():
+        acts, logp = actor(start.expand(4000, 2), locs.expand(4000, 3, 2), generator=gen)
+    seen = {tuple(a): float(lp) for a, lp in zip(acts.tolist(), logp.exp())}
+    assert len(seen) == 6 and sum(seen.values()) == pytest.approx(1.0, abs=1e-5)
+
+
+def test_path_length_open_closed_and_padding():
+    start = torch.tensor([[0.0, 0.0]])
+    locs = torch.tensor([[[3.0, 0.0], [3.0, 4.0], [9.0, 9.0]]])
+    actions = torch.tensor([[0, 1, -1]])
+    assert float(path_length(start, locs, actions)) == pytest.approx(7.0)
+    assert float(path_length(start, locs, actions, closed=True)) == pytest.approx(12.0)
+
+
+def test_tiny_training_writes_outputs_and_is_deterministic(tmp_path):
+    rng_before = torch.get_rng_state()
+    a = train(TINY, tmp_path / "a", export=tmp_path / "a.pt", progress=False)
+    assert torch.equal(rng_before, torch.get_rng_state())  # global RNG untouched
+    train(TINY, tmp_path / "b", export=tmp_path / "b.pt", progress=False, plot=False)
+    train(dataclasses.replace(TINY, seed=1), tmp_path / "c", export=tmp_path / "c.pt", progress=False,
+          plot=False)
+    assert a["step"] == 4
+    for name in ("checkpoint.pt", "scalars.csv", "curve.png"):
+        assert (tmp_path / "a" / name).stat().st_size > 0
+    with open(tmp_path / "a" / "scalars.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [int(r["step"]) for r in rows] == [1, 2, 3, 4]
+    assert {"charts/avg_length", "losses/actor", "losses/critic"} <= set(rows[0])
+    pa, pb, pc = (SequencePolicy.load(tmp_path / f"{k}.pt") for k in "abc")
+    assert torch.equal(params(pa.network), params(pb.network))
+    assert not torch.equal(params(pa.network), params(pc.network))
+    start, tasks = np.array([3.0, 4.0]), np.random.default_rng(0).random((8, 2)) * 20
+    for mode in ("greedy", "sample"):
+        assert pa.order(start, tasks, mode=mode, seed=5) == pb.order(start, tasks, mode=mode, seed=5)
+    assert (tmp_path / "a.json").is_file()
+
+
+def test_resume_continues_exactly(tmp_path):
+    straight = train(dataclasses.replace(TINY, steps=6), tmp_path / "s", export=tmp_path / "s.pt",
+                     progress=False, plot=False)
+    train(TINY, tmp_path / "r", progress=False, plot=False)
+    resumed = train(dataclasses.replace(TINY, steps=6), tmp_path / "r", resume=True,
+                    export=tmp_path / "r.pt", progress=False, plot=False)
+    assert straight["step"] == resumed["step"] == 6
+    with open(tmp_path / "r" / "scalars.csv") as fh:
+        assert [int(r["step"]) for r in csv.DictReader(fh)] == [1, 2, 3, 4, 5, 6]
+    p_s, p_r = SequencePolicy.load(tmp_path / "s.pt"), SequencePolicy.load(tmp_path / "r.pt")
+    assert torch.equal(params(p_s.network), params(p_r.network))
+
+
+def test_mismatched_checkpoints_are_rejected(tmp_path):
+    train(TINY, tmp_path / "run", export=tmp_path / "p.pt", progress=False, plot=False)
+    with pytest.raises(InputError, match="hidden"):
+        SequencePolicy.load(tmp_path / "p.pt", expected=PointerConfig(hidden=32, critic_process=1))
+    bigger = dataclasses.replace(TINY, network=PointerConfig(hidden=32, critic_process=1), steps=6)
+    with pytest.raises(InputError, match="network"):
+        train(bigger, tmp_path / "run", resume=True, progress=False, plot=False)
+    # A file whose weights do not fit its own stated config names the offending tensor.
+    actor = PointerNetwork(PointerConfig(hidden=16))
+    save_policy(tmp_path / "bad.pt", actor, map_size=20.0, return_to_start=False)
+    data = torch.load(tmp_path / "bad.pt", weights_only=True)
+    data["actor"]["pointer.v"] = torch.zeros(17)
+    torch.save(data, tmp_path / "bad.pt")
+    with pytest.raises(InputError, match=r"pointer\.v has shape \(17,\)"):
+        SequencePolicy.load(tmp_path / "bad.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(InputError, match="junk.pt"):
+        SequencePolicy.load(tmp_path / "junk.pt")
+
+
+def test_order_edge_cases_and_best_of_n(tmp_path):
+    actor, _ = build(PointerConfig(hidden=16), seed=0)
+    policy = SequencePolicy(actor)
+    assert policy.order([1.0, 1.0], np.zeros((0, 2))) == []
+    assert policy.order([1.0, 1.0], [[2.0, 2.0]], mode="sample") == [0]
+    rng = np.random.default_rng(1)
+    start, tasks = rng.random(2) * 20, rng.random((9, 2)) * 20
+    greedy = policy.order(start, tasks)
+    best = policy.order(start, tasks, mode="sample", n_samples=16,
+                        generator=torch.Generator().manual_seed(3))
+    assert sorted(best) == list(range(9))
+    assert policy.length(start, tasks, best) <= policy.length(start, tasks, greedy)
+    with pytest.raises(InputError, match="mode"):
+        policy.order(start, tasks, mode="beam")
+
+
+@pytest.mark.skipif(not COMMITTED.is_file(), reason="no committed sequence checkpoint")
+def test_committed_checkpoint_beats_random_and_nearest_neighbour_is_close():
+    from learned.sequence.evaluate import instances, nearest_neighbour
+
+    policy = SequencePolicy.load(COMMITTED)
+    assert policy.network.config.hidden >= 128
+    starts, tasks = instances(10, 40, seed=7)
+    rng = np.random.default_rng(7)
+    learned = np.mean([policy.length(s, t, policy.order(s, t)) for s, t in zip(starts, tasks)])
+    rand = np.mean([policy.length(s, t, rng.permutation(10)) for s, t in zip(starts, tasks)])
+    nn = np.mean([policy.length(s, t, nearest_neighbour(s, t)) for s, t in zip(starts, tasks)])
+    assert learned < 0.7 * rand
+    # A trained pointer network should at least match the nearest-neighbour heuristic.
+    assert learned < 1.02 * nn

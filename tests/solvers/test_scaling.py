@@ -1,0 +1,77 @@
+"""Integer scaling for the VRP engines and the float re-check of their plans."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from mrta_opt.evaluator import route_value
+from mrta_opt.solvers.scaling import ScalingWarning, drop_unprofitable, scale_instance
+
+
+def test_money_terms_scaled_and_rounded(make_instance):
+    inst = make_instance(8, 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ScalingWarning)
+        sc = scale_instance(inst, 1000.0)
+    assert sc.scale == 1000.0
+    assert sc.start_task.dtype == np.int64 and sc.start_task.shape == (3, 8)
+    assert np.abs(sc.task_task / 1000.0 - inst.task_task_dist).max() <= 0.0005 + 1e-12
+    assert np.array_equal(sc.reward, np.rint(inst.reward * 1000).astype(np.int64))
+    assert np.array_equal(sc.activation, np.rint(inst.activation_cost * 1000).astype(np.int64))
+    assert sc.money_error < 1e-3 * inst.reward.sum()
+
+
+def test_exact_terms_use_the_smallest_exact_factor(make_instance):
+    inst = make_instance(6, 2).replace(distance_rounding="nint", reward=np.arange(6.0),
+                                       activation_cost=np.array([1.0, 2.0]))
+    sc = scale_instance(inst, 1000.0)
+    assert sc.scale == 1.0 and sc.money_error == 0.0
+    assert np.array_equal(sc.task_task, inst.task_task_dist.astype(np.int64))
+    assert scale_instance(inst, 1000.0, exact=False).scale == 1000.0
+
+
+def test_coarse_scale_warns(make_instance):
+    inst = make_instance(8, 3)
+    with pytest.warns(ScalingWarning, match="may change the best plan"):
+        scale_instance(inst, 1.0)
+
+
+def test_fractional_demands_get_their_own_factor(make_instance):
+    inst = make_instance(4, 2, k=2)
+    inst = inst.replace(demand=np.array([[0.5, 1], [0.25, 2], [1.0, 0], [0.0, 3]]),
+                        capacity=np.array([[1.5, 4], [0.75, 2]]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ScalingWarning)
+        sc = scale_instance(inst)
+    assert sc.demand_scale.tolist() == [100, 1]
+    assert sc.demand[:, 0].tolist() == [50, 25, 100, 0]
+    assert sc.capacity[:, 0].tolist() == [150, 75]
+
+
+def test_unrepresentable_demands_round_up_capacities_down(make_instance):
+    inst = make_instance(2, 1, k=1).replace(demand=np.array([[1 / 3], [2 / 3]]), capacity=np.array([[1.0]]))
+    with pytest.warns(ScalingWarning, match="rounded up"):
+        sc = scale_instance(inst)
+    f = int(sc.demand_scale[0])
+    assert sc.demand[:, 0].tolist() == [int(np.ceil(f / 3)), int(np.ceil(2 * f / 3))]
+    assert sc.capacity[0, 0] == f
+    # Conservative: the two tasks no longer fit together in integers (they do in floats).
+    assert sc.demand[:, 0].sum() > sc.capacity[0, 0]
+
+
+def test_drop_unprofitable_empties_only_losing_routes(make_instance):
+    inst = make_instance(6, 3)
+    reward = inst.reward.copy()
+    reward[3] = 0.0  # robot 1's only task is worthless: its route can only lose money
+    reward[[0, 1, 2]] = 100.0  # robot 0's route clearly pays
+    inst = inst.replace(reward=reward)
+    routes = [[0, 1, 2], [3], [4, 5]]
+    out = drop_unprofitable(inst, routes)
+    assert route_value(inst, 1, [3]) < 0
+    assert out[0] == (0, 1, 2) and out[1] == ()
+    assert out[2] == ((4, 5) if route_value(inst, 2, [4, 5]) >= 0 else ())
+    # Short input is padded to one route per robot.
+    assert drop_unprofitable(inst, [[0]]) == ((0,), (), ())
