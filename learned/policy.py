@@ -10,8 +10,7 @@ indices it keeps (Individual layer); routes are those lists in visiting order.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 import torch

@@ -7,8 +7,9 @@ Instances: robot start and n tasks uniform on the map (the training distribution
 from ``np.random.default_rng([seed, n])`` so every size has its own fixed set. Optima are
 cached (``--cache``) because n = 20 costs seconds per instance. Gap = length / optimum − 1,
 averaged over instances. Baselines: random order, nearest neighbour, nearest neighbour +
-2-opt. The policy rows: greedy decoding, and best of ``--samples`` sampled orders plus the
-greedy one (what ``SequencePolicy.order(mode="sample")`` returns).
+2-opt, and cheapest insertion + 2-opt (:class:`learned.sequencing.InsertionSequencer`, the
+three-layer policy's fallback when no pointer checkpoint exists). The policy rows: greedy decoding; best of ``--samples`` sampled orders plus the
+greedy one (what ``SequencePolicy.order(mode="sample")`` returns); greedy followed by 2-opt.
 """
 
 from __future__ import annotations
@@ -79,12 +80,13 @@ def optima(n: int, count: int, seed: int, closed: bool, cache: Path | None, map_
     return starts, tasks, opt
 
 
-def policy_rows(policy, starts, tasks, samples: int, seed: int):
-    """Per-instance greedy and best-of-``samples`` lengths, and greedy latency (ms) per call."""
+def policy_rows(policy, starts, tasks, samples: int, seed: int, closed: bool):
+    """Per-instance lengths of greedy, best-of-``samples`` and greedy + 2-opt, and the median
+    greedy latency (ms per call, one thread)."""
     import torch
 
     torch.set_num_threads(1)
-    greedy, best, ms = [], [], []
+    greedy, best, polished, ms = [], [], [], []
     for k, (s, t) in enumerate(zip(starts, tasks)):
         t0 = time.perf_counter()
         g = policy.order(s, t, mode="greedy")
@@ -95,7 +97,8 @@ def policy_rows(policy, starts, tasks, samples: int, seed: int):
                 raise AssertionError(f"policy returned a non-permutation {o}")
         greedy.append(policy.length(s, t, g))
         best.append(policy.length(s, t, b))
-    return np.array(greedy), np.array(best), float(np.median(ms))
+        polished.append(path_length(s, t, two_opt(s, t, g, closed), closed))
+    return np.array(greedy), np.array(best), np.array(polished), float(np.median(ms))
 
 
 def evaluate(checkpoint: str | Path | None, sizes: list[int], count: int, seed: int = 2024,
@@ -123,11 +126,18 @@ def evaluate(checkpoint: str | Path | None, sizes: list[int], count: int, seed: 
             "NN + 2-opt": [path_length(s, t, two_opt(s, t, nearest_neighbour(s, t), closed), closed)
                            for s, t in zip(starts, tasks)],
         }
+        if not closed:  # the three-layer policy's fallback sequencer (open paths only)
+            from learned.sequencing import InsertionSequencer
+
+            ins = InsertionSequencer()
+            methods["insertion + 2-opt"] = [path_length(s, t, ins.order(s, t), closed)
+                                            for s, t in zip(starts, tasks)]
         row = {"n": n, "instances": count, "closed": closed, "opt": float(opt.mean()), "hk_s": hk_s}
         if policy is not None:
-            g, b, ms = policy_rows(policy, starts, tasks, samples, seed)
+            g, b, p, ms = policy_rows(policy, starts, tasks, samples, seed, closed)
             methods["pointer greedy"] = g
             methods[f"pointer best-of-{samples}"] = b
+            methods["pointer greedy + 2-opt"] = p
             row["greedy_ms"] = ms
         for name, lengths in methods.items():
             gaps = np.asarray(lengths) / opt - 1

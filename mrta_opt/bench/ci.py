@@ -27,9 +27,11 @@ DEFAULT_SETS = ("tiny", "small")
 
 
 def find_instances(name: str) -> Path:
-    """``instances/NAME`` under the working directory, else the one next to the package
-    (a source checkout or editable install run from anywhere)."""
-    for base in (Path.cwd() / "instances", Path(__file__).resolve().parents[2] / "instances"):
+    """``instances/NAME`` under the working directory, else the one next to the package (a
+    source checkout or editable install run from anywhere), else package data
+    ``mrta_opt/data/instances/NAME`` (where a wheel would ship the tiny set)."""
+    pkg = Path(__file__).resolve().parents[1]
+    for base in (Path.cwd() / "instances", pkg.parent / "instances", pkg / "data" / "instances"):
         if (base / name).is_dir():
             return base / name
     raise InputError("--instances", f"no instances/{name} folder in {Path.cwd()} or next to the mrta_opt package")

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import time
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import TimeoutError as FuturesTimeout
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Iterable, Iterator
 
@@ -42,12 +44,15 @@ class LocalExecutor:
     """A spawn-context process pool; each worker parses the instance text and loads the solver
     by name. A worker that dies (segfault, OOM kill) breaks the pool: the pool is rebuilt and
     the jobs that were in flight are retried one at a time, so only the culprit is recorded as
-    an error."""
+    an error. A job still running ``hard_factor × time_limit + hard_slack`` seconds after it
+    started (a solver ignoring its budget) has its worker killed and is recorded as an error."""
 
     name = "local"
 
-    def __init__(self, workers: int | None = None):
+    def __init__(self, workers: int | None = None, *, hard_factor: float = 3.0, hard_slack: float = 30.0):
         self.workers = max(1, int(workers or os.cpu_count() or 1))
+        self.hard_factor = hard_factor
+        self.hard_slack = hard_slack
         # spawn: solver libraries start threads (OR-Tools, HiGHS); forking after that is unsafe.
         self._ctx = multiprocessing.get_context("spawn")
         self._pool: ProcessPoolExecutor | None = None
@@ -58,21 +63,40 @@ class LocalExecutor:
         self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx)
         return self._pool
 
+    def _kill_workers(self) -> None:
+        # A running call cannot be cancelled; killing the workers breaks the pool, which the
+        # run loop handles like any worker death (rebuild, rerun the others alone).
+        for proc in list((getattr(self._pool, "_processes", None) or {}).values()):
+            proc.kill()
+
+    def _limit(self, p: Payload) -> float:
+        return self.hard_factor * p.time_limit + self.hard_slack
+
+    def _timed_out(self, p: Payload) -> Result:
+        return _died(p, f"still running after {self._limit(p):g} s (time limit {p.time_limit:g} s); "
+                        "worker killed", "hard time limit exceeded")
+
     def run(self, payloads: Iterable[Payload]) -> Iterator[tuple[Payload, Result]]:
         todo = iter(payloads)
         retry: deque[Payload] = deque()  # could not be submitted: the pool broke meanwhile
         suspects: deque[Payload] = deque()  # in flight when a worker died; rerun alone
         pool = self._pool or self._new_pool()
         inflight: dict[Any, Payload] = {}
+        started: dict[Any, float] = {}
         window = 2 * self.workers
         while True:
             while not inflight and suspects:
                 p = suspects.popleft()
                 try:
-                    res = pool.submit(run_payload, p).result()
+                    res = pool.submit(run_payload, p).result(timeout=self._limit(p))
                 except BrokenProcessPool as exc:
                     pool = self._new_pool()
                     yield p, _died(p, str(exc) or "pool broken")
+                    continue
+                except FuturesTimeout:
+                    self._kill_workers()
+                    pool = self._new_pool()
+                    yield p, self._timed_out(p)
                     continue
                 yield p, res
             broken = False
@@ -91,9 +115,10 @@ class LocalExecutor:
                     return
                 continue
             if not broken:
-                done, _ = wait(inflight, return_when=FIRST_COMPLETED)
+                done, _ = wait(inflight, timeout=1.0, return_when=FIRST_COMPLETED)
                 for fut in done:
                     p = inflight.pop(fut)
+                    started.pop(fut, None)
                     try:
                         res = fut.result()
                     except BrokenProcessPool:
@@ -101,9 +126,24 @@ class LocalExecutor:
                         suspects.append(p)
                         continue
                     yield p, res
+                if not broken:
+                    now = time.monotonic()
+                    for fut in inflight:
+                        if fut not in started and fut.running():
+                            started[fut] = now
+                    over = [f for f in started if now - started[f] > self._limit(inflight[f])]
+                    if over:
+                        # "running" includes one call queued behind the busy workers, so only
+                        # the oldest is surely the culprit; the others rerun alone.
+                        hung = min(over, key=started.__getitem__)
+                        p = inflight.pop(hung)
+                        yield p, self._timed_out(p)
+                        self._kill_workers()
+                        broken = True
             if broken:
                 suspects.extend(inflight.values())
                 inflight.clear()
+                started.clear()
                 pool = self._new_pool()
 
     def close(self) -> None:

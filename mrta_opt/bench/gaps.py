@@ -102,9 +102,12 @@ def references(store: Store, runs: Sequence[dict[str, Any]] | None = None, *,
             entry = files[folder].get(info["name"])
             cands = [(r["objective"], f"run {r['solver']} seed {r['seed']}") for r in rs]
             if isinstance(entry, dict) and isinstance(entry.get("objective"), (int, float)):
-                cands.append((float(entry["objective"]), f"best_known.json ({entry.get('source', '?')})"))
+                # first, so that a run only matching the published value does not hide its source
+                cands.insert(0, (float(entry["objective"]), f"best_known.json ({entry.get('source', '?')})"))
             if cands:
-                value, src = max(cands, key=lambda c: c[0])
+                top = max(c[0] for c in cands)
+                value, src = next(c for c in cands if close(c[0], top))
+                value = top
                 ref = Reference(sha, info["name"], "best-known", value, src, disagreement=disagreement)
         bound, bound_src = None, ""
         if ref is None or ref.kind == "best-known":
@@ -169,6 +172,44 @@ def with_gaps(runs: Sequence[dict[str, Any]], refs: dict[str, Reference]) -> lis
             g = gap(ref.value, r["objective"])
         out.append({**r, "gap": g, "ref_kind": ref.kind if ref else "none",
                     "ref_value": ref.value if ref else None})
+    return out
+
+
+def published_distances(store: Store) -> dict[str, tuple[float, float]]:
+    """sha256 -> (optimal distance, its reward) for instances whose ``best_known.json`` entry
+    gives a published ``distance`` (CVRPLIB). On those instances the forced-service rewards
+    dwarf the distance, so the objective gap hides routing quality; the distance gap shows it."""
+    files: dict[str, dict] = {}
+    out = {}
+    for sha, info in store.instance_rows().items():
+        folder = str(Path(info["path"]).parent)
+        if folder not in files:
+            files[folder] = _best_known_file(info["path"])
+        entry = files[folder].get(info["name"])
+        if isinstance(entry, dict) and isinstance(entry.get("distance"), (int, float)) \
+                and isinstance(entry.get("objective"), (int, float)) and entry["distance"] > 0:
+            out[sha] = (float(entry["distance"]), float(entry["objective"]) + float(entry["distance"]))
+    return out
+
+
+def distance_gap_table(rows: Sequence[dict[str, Any]], published: dict[str, tuple[float, float]]
+                       ) -> list[dict[str, Any]]:
+    """Per (instance, solver): median over seeds of (distance − published) / published, for runs
+    that serve every task (same reward as the published solution); others count as 'partial'."""
+    groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
+    for r in rows:
+        if r["instance_sha256"] in published and r["status"] == "ok" and r["feasible"]:
+            groups[(r["instance_name"], r["solver"])].append(r)
+    out = []
+    for (name, solver), rs in sorted(groups.items()):
+        dist, reward = published[rs[0]["instance_sha256"]]
+        full = [r for r in rs if close(r["reward"], reward)]
+        # distance_cost / instance distance_cost factor; CVRPLIB imports use factor 1
+        gaps = [(r["distance_cost"] - dist) / dist for r in full]
+        out.append({"instance": name, "solver": solver, "published": dist, "runs": len(rs),
+                    "partial": len(rs) - len(full),
+                    "median_distance": float(np.median([r["distance_cost"] for r in full])) if full else None,
+                    "median_gap": float(np.median(gaps)) if gaps else None})
     return out
 
 
@@ -245,11 +286,15 @@ def integrity_failures(store: Store, runs: Sequence[dict[str, Any]] | None = Non
         bounded = [r for r in rs if r["bound"] is not None]
         if not bounded:
             continue
-        tight = min(bounded, key=lambda r: r["bound"])
-        for r in rs:
-            if exceeds(r["objective"], tight["bound"]):
-                out.append(f"{r['instance_name']}: {r['solver']} seed {r['seed']} objective {r['objective']:.9g} "
-                           f"exceeds the bound {tight['bound']:.9g} proved by {tight['solver']}")
+        for b in sorted({r["bound"] for r in bounded}):
+            above = [r for r in rs if exceeds(r["objective"], b)]
+            if not above:
+                break  # looser bounds are not beaten either
+            claim = next(r for r in bounded if r["bound"] == b)
+            best = max(above, key=lambda r: r["objective"])
+            out.append(f"{claim['instance_name']}: the bound {b:.9g} proved by {claim['solver']} seed "
+                       f"{claim['seed']} is below {len(above)} feasible plan(s), best {best['solver']} "
+                       f"{best['objective']:.9g}")
     for r in runs:  # the static optimum bounds every episode's return (DESIGN.md, noise off)
         ps = proofs.get(r["instance_sha256"])
         ref = refs.get(r["instance_sha256"])

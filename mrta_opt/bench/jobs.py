@@ -132,7 +132,8 @@ def _manifest_names(data: Any, where: Path) -> list[str]:
 def load_instances(paths: Sequence[str | os.PathLike]) -> list[InstanceRef]:
     refs = []
     for f, set_name in instance_files(paths):
-        refs.append(InstanceRef.from_instance(Instance.load(f), set_name=set_name, path=str(f)))
+        # absolute, so best_known.json beside it is found whatever the report's working directory
+        refs.append(InstanceRef.from_instance(Instance.load(f), set_name=set_name, path=str(f.resolve())))
     return refs
 
 

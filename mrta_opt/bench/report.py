@@ -18,7 +18,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from mrta_opt.bench import plots
-from mrta_opt.bench.gaps import Reference, gap, gap_table, integrity_failures, references, solver_order, with_gaps
+from mrta_opt.bench.gaps import (Reference, distance_gap_table, gap, gap_table, integrity_failures,
+                                 published_distances, references, solver_order, with_gaps)
 from mrta_opt.bench.latency import latency_table
 from mrta_opt.bench.store import Store
 from mrta_opt.errors import InputError
@@ -35,16 +36,35 @@ class ReportData:
     order: list[str]
     failures: list[str]
     episodes: list[dict[str, Any]]
+    distance_gaps: list[dict[str, Any]]
+
+
+def variant_labels(rows: list[dict[str, Any]]) -> None:
+    """Name each solver variant apart when a store holds one solver at several time limits
+    or parameter sets (``ga@1s``, ``ga{"pop_size":50}@5s``); a lone variant keeps the bare name."""
+    variants: dict[str, set] = {}
+    for r in rows:
+        variants.setdefault(r["solver"], set()).add((json.dumps(r["params"], sort_keys=True), r["time_limit"]))
+    for r in rows:
+        vs = variants[r["solver"]]
+        if len(vs) > 1:
+            params = json.dumps(r["params"], sort_keys=True, separators=(",", ":"))
+            multi_params = len({p for p, _ in vs}) > 1
+            multi_tl = len({t for _, t in vs}) > 1
+            r["solver"] = (r["solver"] + (params if multi_params else "")
+                           + (f"@{r['time_limit']:g}s" if multi_tl else ""))
 
 
 def collect(store: Store, *, bounds: bool = True) -> ReportData:
     runs = store.runs()
     refs = references(store, runs, bounds=bounds)
     rows = with_gaps(runs, refs)
+    variant_labels(rows)
     return ReportData(db=str(store.path), runs=runs, rows=rows, refs=refs, gaps=gap_table(rows),
                       latency=latency_table(rows), order=solver_order(rows),
                       failures=integrity_failures(store, runs, refs),
-                      episodes=[r for r in runs if r["kind"] == "dynamic"])
+                      episodes=[r for r in runs if r["kind"] == "dynamic"],
+                      distance_gaps=distance_gap_table(rows, published_distances(store)))
 
 
 # ---------------------------------------------------------------- tables
@@ -96,6 +116,16 @@ def latency_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
     for e in sorted(data.latency, key=lambda e: (e["n"], rank.get(e["solver"], 99))):
         out.append([e["solver"], str(e["n"]), str(e["runs"]), _f(e["p50"]), _f(e["p95"]), _f(e["max"]),
                     _f(e["ttt5_median"]), _pct(e["ttt5_share"]), _f(e["ttt1_median"]), _pct(e["ttt1_share"])])
+    return head, out
+
+
+def distance_gap_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
+    head = ["instance", "solver", "published optimum", "median distance", "median distance gap", "runs",
+            "runs not serving every task"]
+    rank = {s: i for i, s in enumerate(data.order)}
+    out = [[e["instance"], e["solver"], _f(e["published"], "{:.6g}"), _f(e["median_distance"], "{:.6g}"),
+            _pct(e["median_gap"]), str(e["runs"]), str(e["partial"])]
+           for e in sorted(data.distance_gaps, key=lambda e: (e["instance"], rank.get(e["solver"], 99)))]
     return head, out
 
 
@@ -215,9 +245,13 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
     sections: list[tuple[str, str, Any]] = []  # (heading, kind, payload)
     sections.append(("Integrity", "list", data.failures or ["none: every plan feasible, exact solvers agree, "
                                                             "no run beats a proven optimum"]))
-    sections.append(("Ranking (best first, by median gap)", "table", ranking_rows(data)))
+    sections.append(("Ranking (best first, by median gap over the instances each solver took)", "table",
+                     ranking_rows(data)))
     sections.append(("Gap by solver and size", "table", gap_rows(data)))
     sections.append(("Latency by solver and size", "table", latency_rows(data)))
+    if data.distance_gaps:
+        sections.append(("Distance gap to published optima (CVRPLIB; forced service, so the objective "
+                         "gap above is diluted by the rewards)", "table", distance_gap_rows(data)))
     if data.episodes:
         sections.append(("Dynamic episodes", "table", episode_rows(data)))
     sections.append(("References per instance", "table", reference_rows(data)))

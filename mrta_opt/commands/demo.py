@@ -16,6 +16,8 @@ def register(sub) -> None:
     p.add_argument("--time-limit", type=float, default=1.0, help="seconds per solve (default 1)")
     p.add_argument("--workers", type=int, default=None, help="parallel jobs (default: CPU count)")
     p.add_argument("--solvers", default=None, help=f"comma-separated (default: {','.join(DEMO_SOLVERS)})")
+    p.add_argument("--check", action="store_true",
+                   help="exit 1 on integrity failures (the CI comparison, python -m mrta_opt.bench.ci, always does)")
     p.set_defaults(func=run)
 
 
@@ -48,4 +50,4 @@ def run(args) -> int:
         for f in res.failures:
             print(f"  {f}")
     print(f"mrta demo: report {res.out / 'index.html'} (and report.md); results {out / 'results.sqlite'}")
-    return 1 if res.failures else 0
+    return 1 if res.failures and args.check else 0

@@ -122,29 +122,34 @@ class Decoder:
 
     def _repair(self, robot: int, route: list[int], load: list[float]) -> list[int]:
         kit = self.kit
-        cap, inv = kit.cap[robot], self._inv_cap[robot]
-        load = list(load)
+        cap, inv, demand = kit.cap[robot], self._inv_cap[robot], kit.demand
         over = [k for k in range(kit.k) if load[k] > cap[k]]
         while over:
             # Rank once per set of overloaded resources (dropping never overloads another
-            # one); nets are taken on the route as it was ranked, which keeps this O(L log L).
+            # one); nets are taken on the order as it was ranked, which keeps this O(L log L).
+            # One float orders both groups: negative nets (most negative first), then ratios.
             keys = []
             for j, net in zip(route, self._nets(robot, route)):
-                dem = kit.demand[j]
-                share = sum(dem[k] * inv[k] for k in over)
-                if share <= 0.0:
-                    continue  # dropping it frees nothing that is short
-                keys.append((0, net, j) if net < 0 else (1, net / share, j))
+                dj = demand[j]
+                share = 0.0
+                for k in over:
+                    share += dj[k] * inv[k]
+                if share > 0.0:  # else dropping it frees nothing that is short
+                    keys.append((net if net < 0.0 else net / share, j))
             keys.sort()
+            excess = [load[k] - cap[k] for k in over]
             dropped = set()
-            for _, _, j in keys:
+            for _, j in keys:
                 dropped.add(j)
-                dem = kit.demand[j]
-                for k in range(kit.k):
-                    load[k] -= dem[k]
-                if all(load[k] <= cap[k] for k in over):
+                dj = demand[j]
+                short = False
+                for x, k in enumerate(over):
+                    excess[x] -= dj[k]
+                    short |= excess[x] > 0.0
+                if not short:
                     break
             route = [j for j in route if j not in dropped]
+            load = kit.load(route)
             over = [k for k in range(kit.k) if load[k] > cap[k]]
         return route
 

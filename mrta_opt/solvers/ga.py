@@ -18,7 +18,6 @@ GA never returns less than it); an infeasible one is ignored.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import Any, ClassVar
 

@@ -5,7 +5,8 @@ Each step takes the most valuable of two kinds of move over the unserved tasks:
 - a single insertion of a task into an active (non-empty) route at its cheapest position,
   worth ``reward - distance_cost * added length``;
 - opening an idle robot with a *seed bundle*: the route grown from nothing by repeatedly adding
-  the unserved task of best marginal value while that value is positive, worth its total
+  the unserved task of best marginal value (the best prefix of that growth, so a chain of
+  tasks that pays only as a whole counts; see ``local_search.grow_route``), worth its total
   value (activation cost included). A bundle is compared with single insertions by its value
   per task, so activation costs do not block opening robots, and yet a good insertion into a
   running route is preferred to a thin new one.
@@ -13,7 +14,8 @@ Each step takes the most valuable of two kinds of move over the unserved tasks:
 The step is applied if it is worth more than 0 (ties: lower task, robot and position index);
 construction stops when none is. Starting from ``initial`` (warm start) it only adds to that
 plan. Insertion costs are cached per (robot, task) until the robot's route changes, and a
-bundle stays valid until one of the tasks it picked is taken, which keeps a step O(n·L).
+bundle stays valid until one of the tasks its growth picked is taken (the growth cannot change
+otherwise), which keeps a step O(n·L).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.solvers.insertion import EPS, RouteKit
-from mrta_opt.solvers.local_search import LocalSearch
+from mrta_opt.solvers.local_search import LocalSearch, grow_route
 
 
 @dataclass(frozen=True)
@@ -35,34 +37,6 @@ class GreedyParams:
     local_search: bool = True
     #: Allow opening idle robots with seed bundles (off: single insertions only).
     bundles: bool = True
-
-
-def grow_bundle(kit: RouteKit, robot: int, route: list[int], load: list[float],
-                candidates: set[int]) -> tuple[list[int], float, list[int]]:
-    """Greedily extend ``route`` with ``candidates`` while a task adds positive value.
-
-    Returns (new route, summed marginal value of the added tasks, tasks in the order added).
-    """
-    route, load = list(route), list(load)
-    picked: list[int] = []
-    gain = 0.0
-    pool = sorted(candidates)
-    while True:
-        best, pick = EPS, None
-        for c in pool:
-            if c in picked or not kit.fits_with(robot, load, c):
-                continue
-            ins, pos = kit.best_insertion(robot, route, c)
-            g = kit.reward[c] - kit.dc * ins
-            if g > best:
-                best, pick = g, (c, pos)
-        if pick is None:
-            return route, gain, picked
-        c, pos = pick
-        route.insert(pos, c)
-        picked.append(c)
-        load = [x + y for x, y in zip(load, kit.demand[c])]
-        gain += best
 
 
 def greedy_construct(kit: RouteKit, routes: IndexRoutes, *, bundles: bool = True,
@@ -97,8 +71,9 @@ def greedy_construct(kit: RouteKit, routes: IndexRoutes, *, bundles: bool = True
                     continue
                 b = bundle_cache.get(i)
                 if b is None:
-                    route, gain, picked = grow_bundle(kit, i, [], [0.0] * kit.k, unserved)
-                    b = bundle_cache[i] = (route, gain - kit.act[i], set(picked))
+                    explored: list[int] = []
+                    route, gain, _ = grow_route(kit, i, [], unserved, on_pick=explored.append)
+                    b = bundle_cache[i] = (route, gain - kit.act[i], set(explored))
                 route, value, picked = b
                 if route and value > EPS and value / len(route) > best_rate:
                     best_rate, move = value / len(route), ("open", i, route)
@@ -115,9 +90,10 @@ def greedy_construct(kit: RouteKit, routes: IndexRoutes, *, bundles: bool = True
         loads[i] = kit.load(routes[i])
         ins_cache[i].clear()
         unserved -= taken
+        # A bundle depends on the unserved tasks only through those its growth picked.
         bundle_cache.pop(i, None)
-        for r, (_, _, picked) in list(bundle_cache.items()):
-            if picked & taken:
+        for r, (_, _, explored) in list(bundle_cache.items()):
+            if explored & taken:
                 del bundle_cache[r]
     return routes
 

@@ -8,11 +8,14 @@ deadline passes):
 2. ``drop`` — unserve a task whose reward is below the distance it costs (or a whole route
    whose value is negative);
 3. ``add`` — insert an unserved task at its cheapest place (an idle robot pays activation);
+   ``grow`` — extend an active route by a chain of unserved tasks that pays only as a whole
+   (each may lose alone: e.g. a string of tasks leading away from the route);
 4. ``relocate`` — move one task to its best place in another route;
 5. ``swap`` — exchange two tasks of different routes, or a served task with an unserved one,
    each re-inserted at its best place;
 6. ``open`` — give an idle robot several tasks at once: its route is grown by greedy insertion
-   of unserved tasks and tasks taken from other routes, and kept if the total improves.
+   of unserved tasks and tasks taken from other routes (best prefix of the growth, see
+   :func:`grow_route`), and kept if the total improves.
    Activation costs trap one-task-at-a-time search (opening a robot for one task rarely pays,
    for several it may), which is why this move exists;
 7. ``close`` — the reverse trap: empty one route into the other active routes (tasks that fit
@@ -26,9 +29,10 @@ strictly improves (by more than ``EPS``), so the search never worsens a plan and
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Iterable, Sequence
 
 from mrta_opt.solvers.insertion import EPS, RouteKit
 
@@ -128,14 +132,71 @@ def polish_route(kit: RouteKit, robot: int, route: Sequence[int]) -> list[int]:
             return r
 
 
+def grow_route(kit: RouteKit, robot: int, route: Sequence[int], candidates: Iterable[int], *,
+               load: Sequence[float] | None = None,
+               extra_gain: Callable[[int], float | None] | None = None,
+               on_pick: Callable[[int], None] | None = None,
+               lookahead: int = 3) -> tuple[list[int], float, list[int]]:
+    """Grow ``route`` by repeatedly inserting the candidate of best marginal value
+    (``reward - distance_cost * added length`` plus ``extra_gain(c)``; None rules c out),
+    negative values included, so that chains of tasks that only pay together are found; it
+    stops at capacity or ``lookahead`` insertions past the best prefix so far.
+
+    Returns (route at the best prefix, its summed gain, tasks picked in that prefix, in
+    order); the empty prefix (gain 0) when nothing helps. ``on_pick(c)`` is told each pick.
+    """
+    route = list(route)
+    load = list(load) if load is not None else kit.load(route)
+    pool = sorted(set(candidates) - set(route))
+    picked: list[int] = []
+    total, best_total = 0.0, 0.0
+    best: tuple[list[int], list[int]] = (list(route), [])
+    since = 0
+    while pool:
+        bg, pick = -math.inf, None
+        for c in pool:
+            if not kit.fits_with(robot, load, c):
+                continue
+            extra = 0.0
+            if extra_gain is not None:
+                e = extra_gain(c)
+                if e is None:
+                    continue
+                extra = e
+            ins, pos = kit.best_insertion(robot, route, c)
+            g = kit.reward[c] - kit.dc * ins + extra
+            if g > bg:
+                bg, pick = g, (c, pos)
+        if pick is None:
+            break
+        c, pos = pick
+        route.insert(pos, c)
+        pool.remove(c)
+        picked.append(c)
+        load = [x + y for x, y in zip(load, kit.demand[c])]
+        if on_pick is not None:
+            on_pick(c)
+        total += bg
+        if total > best_total + EPS:
+            best_total, best, since = total, (list(route), list(picked)), 0
+        else:
+            since += 1
+            if since > lookahead:
+                break
+    return best[0], best_total, best[1]
+
+
 # ------------------------------------------------------------------ inter-route
 @dataclass(frozen=True)
 class LocalSearchParams:
     """Which neighbourhoods run and how long the search may go on."""
 
     swap: bool = True
+    grow: bool = True
     open_robot: bool = True
     close_route: bool = True
+    #: Growth moves go on this many insertions past the best prefix seen before giving up.
+    lookahead: int = 3
     #: Upper limit on full passes over all neighbourhoods (a pass with no change ends anyway).
     max_passes: int = 1000
 
@@ -200,7 +261,10 @@ class LocalSearch:
         ``time.perf_counter()`` value, passes)."""
         self._load_state(routes)
         self.deadline = float("inf") if deadline is None else deadline
-        moves = [self._drop, self._add, self._relocate]
+        moves = [self._drop, self._add]
+        if self.params.grow:
+            moves.append(self._grow)
+        moves.append(self._relocate)
         if self.params.swap:
             moves.append(self._swap)
         if self.params.open_robot:
@@ -344,36 +408,45 @@ class LocalSearch:
         for i in range(kit.m):
             if self.routes[i] or self._late():
                 continue
-            new: list[int] = []
-            load = [0.0] * kit.k
             touched: dict[int, list[int]] = {}
-            total = -kit.act[i]
-            while True:
-                best, pick = EPS, None
-                for c in range(kit.n):
-                    if c in new or not kit.fits_with(i, load, c):
-                        continue
-                    ins, pos = kit.best_insertion(i, new, c)
-                    g = kit.reward[c] - kit.dc * ins
-                    src = self.owner[c]
-                    if src >= 0:
-                        rs = touched.get(src, self.routes[src])
-                        if c not in rs:
-                            continue
-                        g += self._removal_delta(src, rs, rs.index(c))
-                    if g > best:
-                        best, pick = g, (c, pos, src)
-                if pick is None:
-                    break
-                c, pos, src = pick
-                new.insert(pos, c)
-                load = [x + y for x, y in zip(load, kit.demand[c])]
+
+            def steal_gain(c: int) -> float | None:
+                src = self.owner[c]
+                if src < 0:
+                    return 0.0
+                rs = touched.get(src, self.routes[src])
+                return self._removal_delta(src, rs, rs.index(c))
+
+            def steal(c: int) -> None:
+                src = self.owner[c]
                 if src >= 0:
                     touched[src] = [x for x in touched.get(src, self.routes[src]) if x != c]
-                total += best
-            if new and total > EPS:
-                touched[i] = new
-                changed |= self._commit(touched)
+
+            new, gain, picked = grow_route(kit, i, [], range(kit.n), extra_gain=steal_gain,
+                                           on_pick=steal, lookahead=self.params.lookahead)
+            if new and gain - kit.act[i] > EPS:
+                taken = set(picked)
+                changes = {src: [x for x in self.routes[src] if x not in taken]
+                           for src in {self.owner[c] for c in picked} if src >= 0}
+                changes[i] = new
+                changed |= self._commit(changes)
+        return changed
+
+    def _grow(self) -> bool:
+        """Extend active routes by chains of unserved tasks (each may lose alone, the chain
+        must win)."""
+        kit = self.kit
+        changed = False
+        for i in range(kit.m):
+            if not self.routes[i] or self._late():
+                continue
+            free = [j for j in range(kit.n) if self.owner[j] < 0]
+            if not free:
+                break
+            new, gain, _ = grow_route(kit, i, self.routes[i], free, load=self.loads[i],
+                                      lookahead=self.params.lookahead)
+            if gain > EPS:
+                changed |= self._commit({i: new})
         return changed
 
     def _close(self) -> bool:

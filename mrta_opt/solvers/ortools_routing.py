@@ -37,6 +37,8 @@ from mrta_opt.solvers.scaling import MONEY_SCALE, drop_unprofitable, scale_insta
 _HEADROOM_SHARE, _HEADROOM_S = 0.03, 0.05
 #: Share of the time limit each constructive start may take at most.
 _START_SHARE = 0.1
+#: First tasks tried (best single-task gain first) when growing a bundle for an idle robot.
+_BUNDLE_SEEDS = 5
 
 
 @dataclass(frozen=True)
@@ -255,6 +257,34 @@ def insertion_routes(instance: Instance, demand: np.ndarray | None = None,
             g[cand] = reward[cand] - extra.min(0)
         return g, pos
 
+    def grow(i: int, first: int) -> tuple[float, list[int]]:
+        """Robot i's cheapest-insertion route from ``first`` over unserved tasks: its most
+        valuable prefix (value after activation, tasks in route order)."""
+        route, order, used = [], [], np.zeros_like(load[i])
+        value = -float(instance.activation_cost[i])
+        free = ~served
+        best_prefix = (0.0, 0)
+        j = first
+        g, pos = gains(i, route, free, used)
+        while True:
+            route.insert(int(pos[j]), j)
+            order.append(j)
+            free[j] = False
+            used = used + demand[j]
+            value += float(g[j])
+            if value > best_prefix[0]:
+                best_prefix = (value, len(route))
+            g, pos = gains(i, route, free, used)
+            j = int(np.argmax(g))
+            # The first legs carry the trip's overhead (out and, closed, back), so they may lose
+            # money while the bundle as a whole pays; after them, stop at the first loss.
+            if g[j] == -np.inf or (not g[j] > 0 and len(route) >= 2):
+                break
+        # Insertion never reorders earlier tasks, so the route after k insertions is the
+        # final route restricted to the first k tasks inserted.
+        keep = set(order[:best_prefix[1]])
+        return best_prefix[0], [t for t in route if t in keep]
+
     table = {}  # open robot -> (gain[n], pos[n])
     while True:
         best = (0.0, -1, -1)
@@ -277,27 +307,12 @@ def insertion_routes(instance: Instance, demand: np.ndarray | None = None,
                 break
             if routes[i]:
                 continue
-            route, order, used = [], [], np.zeros_like(load[i])
-            value = -float(instance.activation_cost[i])
-            free = ~served
-            best_prefix = (0.0, 0)
-            while True:
-                g, pos = gains(i, route, free, used)
-                j = int(np.argmax(g))
-                if not g[j] > 0:
-                    break
-                route.insert(int(pos[j]), j)
-                order.append(j)
-                free[j] = False
-                used = used + demand[j]
-                value += float(g[j])
-                if value > best_prefix[0]:
-                    best_prefix = (value, len(route))
-            if best_prefix[0] > bundle[0] + 1e-12:
-                # Insertion never reorders earlier tasks, so the route after k insertions is
-                # the final route restricted to the first k tasks inserted.
-                keep = set(order[:best_prefix[1]])
-                bundle = (best_prefix[0], i, [t for t in route if t in keep])
+            g0, _ = gains(i, [], ~served, np.zeros_like(load[i]))
+            firsts = [int(f) for f in np.argsort(-g0)[:_BUNDLE_SEEDS] if g0[f] > -np.inf]
+            for first in firsts:
+                value, tasks = grow(i, first)
+                if value > bundle[0] + 1e-12:
+                    bundle = (value, i, tasks)
         if bundle[1] < 0:
             break
         _, i, tasks = bundle

@@ -115,3 +115,14 @@ class EmptyExact(GreedyTestSolver):
 
     def solve(self, instance, *, time_limit, seed, params=None, initial=None):
         return SolveResult(routes=empty_routes(instance), optimal=True)
+
+
+class HangingSolver(GreedyTestSolver):
+    """Ignores its time limit on instances with n = 7 (sleeps far beyond it)."""
+
+    name = "test-hang"
+
+    def solve(self, instance, *, time_limit, seed, params=None, initial=None):
+        if instance.n == 7:
+            time.sleep(600)
+        return super().solve(instance, time_limit=time_limit, seed=seed)

@@ -144,4 +144,4 @@ def test_solver_bounds_cap_every_plan(tmp_path, make_instance):
     assert not integrity_failures(db.st)
     db.add(0, "ga", 9.7)  # above cpsat's proven bound: impossible
     fails = integrity_failures(db.st)
-    assert len(fails) == 1 and "exceeds the bound 9.5 proved by cpsat" in fails[0]
+    assert len(fails) == 1 and "the bound 9.5 proved by cpsat seed 0 is below 1 feasible plan(s), best ga 9.7" in fails[0]

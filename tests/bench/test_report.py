@@ -73,3 +73,13 @@ def test_demo_runs_from_any_directory(tmp_path, monkeypatch, capsys):
         rows = st.runs()
     assert len(rows) == 2 * len({r["instance_sha256"] for r in rows}) >= 2
     assert all(r["status"] == "ok" and r["feasible"] for r in rows)
+
+
+def test_variant_labels_split_time_limits_and_params():
+    from mrta_opt.bench.report import variant_labels
+
+    rows = [{"solver": "ga", "params": {}, "time_limit": 1.0}, {"solver": "ga", "params": {}, "time_limit": 5.0},
+            {"solver": "pso", "params": {"w": 0.5}, "time_limit": 2.0}, {"solver": "pso", "params": {}, "time_limit": 2.0},
+            {"solver": "greedy", "params": {}, "time_limit": 1.0}]
+    variant_labels(rows)
+    assert [r["solver"] for r in rows] == ["ga@1s", "ga@5s", 'pso{"w":0.5}', "pso{}", "greedy"]

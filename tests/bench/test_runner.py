@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from bench_helpers import (CheatingSolver, CrashingSolver, DyingSolver, EmptyExact, GreedyTestSolver,
+from bench_helpers import (CheatingSolver, CrashingSolver, DyingSolver, EmptyExact, GreedyTestSolver, HangingSolver,
                            RefusingSolver)
 from mrta_opt.bench.executors import InlineExecutor, LocalExecutor
 from mrta_opt.bench.jobs import InstanceRef, instance_files, load_instances, make_jobs
@@ -139,3 +139,18 @@ def test_progress_bar_is_quiet_in_ci(monkeypatch):
     assert progress_enabled() is False
     monkeypatch.delenv("CI")
     assert progress_enabled() is True
+
+
+def test_a_solver_ignoring_its_time_limit_is_killed(tmp_path, refs):
+    jobs = make_jobs(refs, [HangingSolver()], [0], 0.5) + make_jobs(refs, [GreedyTestSolver()], [0], 0.5)
+    ex = LocalExecutor(workers=2, hard_factor=1.0, hard_slack=1.5)
+    try:
+        with Store(tmp_path / "r.sqlite") as st:
+            s = run_jobs(jobs, st, ex, progress=False)
+            rows = st.runs()
+    finally:
+        ex.close()
+    assert s.ran == 6 and len(rows) == 6
+    bad = [r for r in rows if r["status"] != "ok"]
+    assert [(r["solver"], r["n"]) for r in bad] == [("test-hang", 7)]
+    assert "hard time limit exceeded" in bad[0]["error"]

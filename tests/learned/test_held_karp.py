@@ -46,3 +46,20 @@ def test_edge_cases():
     assert held_karp([0.0, 0.0], [[3.0, 4.0]]) == (pytest.approx(5.0), [0])
     with pytest.raises(InputError, match="task_xy"):
         held_karp([0.0, 0.0], np.zeros((21, 2)))
+
+
+def test_baselines_are_permutations_and_never_beat_the_optimum():
+    from learned.sequence.evaluate import evaluate, markdown, nearest_neighbour, two_opt
+
+    rng = np.random.default_rng(5)
+    for closed in (False, True):
+        start, tasks = rng.random(2) * 20, rng.random((9, 2)) * 20
+        nn = nearest_neighbour(start, tasks)
+        polished = two_opt(start, tasks, nn, closed)
+        assert sorted(polished) == list(range(9))
+        assert path_length(start, tasks, polished, closed) <= path_length(start, tasks, nn, closed) + 1e-12
+        assert path_length(start, tasks, polished, closed) >= held_karp(start, tasks, closed)[0] - 1e-9
+    rows = evaluate(None, [4, 6], count=5, closed=False)
+    assert [r["n"] for r in rows] == [4, 6]
+    assert all(0 <= r["NN + 2-opt"] <= r["nearest neighbour"] for r in rows)
+    assert "| 6 | 5 |" in markdown(rows, "cmd")

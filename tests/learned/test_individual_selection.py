@@ -1,6 +1,5 @@
 """Individual Selection layer: masks, state updates, capacity never exceeded."""
 
-import numpy as np
 import torch
 
 from mrta_opt.evaluator import evaluate_indices

@@ -97,6 +97,16 @@ def test_resume_continues_exactly(tmp_path):
     assert torch.equal(params(p_s.network), params(p_r.network))
 
 
+def test_greedy_baseline_trains_actor_only(tmp_path):
+    cfg = dataclasses.replace(TINY, baseline="greedy", steps=2)
+    train(cfg, tmp_path / "g", export=tmp_path / "g.pt", progress=False, plot=False)
+    with open(tmp_path / "g" / "scalars.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["losses/critic"] for r in rows] == ["", ""] and all(r["losses/actor"] for r in rows)
+    fresh, _ = build(cfg.network, cfg.seed)
+    assert not torch.equal(params(fresh), params(SequencePolicy.load(tmp_path / "g.pt").network))
+
+
 def test_mismatched_checkpoints_are_rejected(tmp_path):
     train(TINY, tmp_path / "run", export=tmp_path / "p.pt", progress=False, plot=False)
     with pytest.raises(InputError, match="hidden"):
