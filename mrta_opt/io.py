@@ -62,6 +62,8 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+            # mkstemp makes 0600 files; give the result the permissions a plain open() would
+            os.fchmod(fh.fileno(), 0o666 & ~_umask())
         os.replace(tmp, p)
     except BaseException:
         try:
@@ -69,6 +71,12 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_json(path: str | os.PathLike, obj: Any) -> None:

@@ -50,7 +50,6 @@ class Decoder:
         self._fitness: dict[bytes, float] = {}
         self._packed: dict[tuple[int, bytes], tuple[tuple[int, ...], float]] = {}
         self.route_builds = 0  # cache misses, for diagnostics
-        self._inv_cap = [[1.0 / max(c, EPS) for c in row] for row in self.kit.cap]
 
     # ------------------------------------------------------------------ robots
     def robot_route(self, robot: int, tasks: Sequence[int]) -> tuple[tuple[int, ...], float]:
@@ -87,7 +86,7 @@ class Decoder:
         load = kit.load(route)
         if any(x > c for x, c in zip(load, kit.cap[robot])):
             # rank on a cheap nearest-neighbour order: the set is about to shrink anyway
-            route = self._repair(robot, self._nearest_neighbour(robot, route), load)
+            route = kit.drop_to_fit(robot, self._nearest_neighbour(robot, route), load)
         if self.polish and len(route) <= EXACT_ORDER:
             route = exact_order(kit, robot, route)  # at least as short as insertion + polish
         else:
@@ -113,50 +112,10 @@ class Decoder:
             route.append(here)
         return route
 
-    def _nets(self, robot: int, route: Sequence[int]) -> list[float]:
-        """reward - distance_cost * removal saving, for every task of ``route``."""
-        kit = self.kit
-        d, rw, dc = kit.dist, kit.reward, kit.dc
-        path = [kit.start(robot), *route, kit.end(robot)]
-        return [rw[b] - dc * (d[a][b] + d[b][c] - d[a][c]) for a, b, c in zip(path, path[1:], path[2:])]
-
-    def _repair(self, robot: int, route: list[int], load: list[float]) -> list[int]:
-        kit = self.kit
-        cap, inv, demand = kit.cap[robot], self._inv_cap[robot], kit.demand
-        over = [k for k in range(kit.k) if load[k] > cap[k]]
-        while over:
-            # Rank once per set of overloaded resources (dropping never overloads another
-            # one); nets are taken on the order as it was ranked, which keeps this O(L log L).
-            # One float orders both groups: negative nets (most negative first), then ratios.
-            keys = []
-            for j, net in zip(route, self._nets(robot, route)):
-                dj = demand[j]
-                share = 0.0
-                for k in over:
-                    share += dj[k] * inv[k]
-                if share > 0.0:  # else dropping it frees nothing that is short
-                    keys.append((net if net < 0.0 else net / share, j))
-            keys.sort()
-            excess = [load[k] - cap[k] for k in over]
-            dropped = set()
-            for _, j in keys:
-                dropped.add(j)
-                dj = demand[j]
-                short = False
-                for x, k in enumerate(over):
-                    excess[x] -= dj[k]
-                    short |= excess[x] > 0.0
-                if not short:
-                    break
-            route = [j for j in route if j not in dropped]
-            load = kit.load(route)
-            over = [k for k in range(kit.k) if load[k] > cap[k]]
-        return route
-
     def _prune(self, robot: int, route: list[int]) -> list[int]:
         route = list(route)
         while route:
-            nets = self._nets(robot, route)
+            nets = self.kit.nets(robot, route)
             worst = min(nets)
             if worst >= -EPS:
                 break

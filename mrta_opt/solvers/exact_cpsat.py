@@ -202,11 +202,13 @@ class CpSatSolver:
         else:
             trace.offer(tuple(() for _ in range(m)), 0.0)
         bound_int = solver.BestObjectiveBound()
-        bound = None
-        if math.isfinite(bound_int):
+        # without any solution CP-SAT's bound field may be unset (0): fall back to the trivial
+        # bound, total reward (every cost is >= 0)
+        bound = float(instance.reward.sum())
+        if found and math.isfinite(bound_int):
             # integer objective: floor the bound before adding the rounding slack back
-            bound = (math.floor(bound_int + 1e-9) + rounding) / scale
-            bound = max(bound, trace.best_value)
+            bound = min(bound, (math.floor(bound_int + 1e-9) + rounding) / scale)
+        bound = max(bound, trace.best_value)
         info = {"status": solver.StatusName(status), "scale": scale, "exact_scaling": exact,
                 "rounding_error_bound": rounding / scale, "wall_time": solver.WallTime(),
                 "branches": solver.NumBranches()}

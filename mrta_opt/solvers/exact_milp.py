@@ -177,7 +177,9 @@ class MilpSolver:
         else:
             trace.offer(tuple(() for _ in range(trace.instance.m)), 0.0)
         bound = float(info.mip_dual_bound)
-        bound = max(bound, trace.best_value) if math.isfinite(bound) else None
+        total = float(trace.instance.reward.sum())  # trivial bound: every cost is >= 0
+        bound = min(total, bound) if math.isfinite(bound) else total
+        bound = max(bound, trace.best_value)
         return trace.result(optimal=status == highspy.HighsModelStatus.kOptimal, bound=bound, info={
             "status": h.modelStatusToString(status), "mip_gap": float(info.mip_gap),
             "nodes": int(info.mip_node_count), **extra})
@@ -189,60 +191,112 @@ class MilpSolver:
         cols_of = []
         for cls in classes:
             cols = enumerate_columns(instance, cls[0], budget)
-            budget -= sum(len(lv[0]) for lv in cols.levels)
+            budget -= cols.states
             cols_of.append(cols)
-        mod = _Model()
-        col_ref = []  # model column -> (class number, column in class)
-        task_rows: list[list[tuple[int, int]]] = [[] for _ in range(n)]
-        for c, cols in enumerate(cols_of):
-            for q, (mask, value) in enumerate(zip(cols.masks, cols.value)):
-                idx = mod.col(value)
-                col_ref.append((c, q))
-                mask = int(mask)
-                while mask:
-                    j = (mask & -mask).bit_length() - 1
-                    task_rows[j].append((idx, 1))
-                    mask &= mask - 1
-        for c, cls in enumerate(classes):
-            members = [k for k, (cc, _) in enumerate(col_ref) if cc == c]
-            if len(members) > len(cls):
-                mod.row([(k, 1) for k in members], -math.inf, len(cls))
-        for rows in task_rows:
-            if len(rows) > 1:
-                mod.row(rows, -math.inf, 1)
-        extra = {"formulation": "routes", "columns": len(mod.cost), "rows": len(mod.row_lo)}
-        if not mod.cost:
-            trace.offer(tuple(() for _ in range(m)), 0.0)
-            return trace.result(optimal=True, bound=0.0, info={"status": "Optimal", **extra})
-        h = self._highs(p, seed)
-        mod.to_highs(h)
-        start = None
-        if initial is not None:
-            start = self._route_start(instance, normalise_routes(instance, initial), classes, cols_of,
-                                      col_ref, len(mod.cost))
-        status, info, values = self._run(h, trace, time_limit, start)
-        routes = None
-        if values is not None:
+        value = np.concatenate([c.value for c in cols_of])
+        masks = np.concatenate([c.masks for c in cols_of])
+        klass = np.concatenate([np.full(len(c.masks), q, dtype=np.int64) for q, c in enumerate(cols_of)])
+        local = np.concatenate([np.arange(len(c.masks)) for c in cols_of])
+        member = ((masks[:, None] >> np.arange(n)) & 1).astype(bool)
+        limit = np.array([len(cls) for cls in classes], dtype=float)
+        extra = {"formulation": "routes", "columns": int(len(value))}
+
+        def plan(selected) -> list[list[int]]:
             routes = [[] for _ in range(m)]
             free = [list(cls) for cls in classes]
-            for k in np.flatnonzero(values > 0.5):
-                c, q = col_ref[k]
-                routes[free[c].pop(0)] = cols_of[c].order(q, n)
-        return self._finish(h, trace, status, info, routes, extra)
+            for k in selected:
+                routes[free[klass[k]].pop(0)] = cols_of[klass[k]].order(int(local[k]), n)
+            return routes
+
+        if len(value) == 0:
+            trace.offer(tuple(() for _ in range(m)), 0.0)
+            return trace.result(optimal=True, bound=0.0, info={"status": "Optimal", **extra})
+        # 1. LP relaxation and its duals: for any packing x and duals pi, sigma >= 0,
+        #    value(x) <= dual_obj + sum of rc over x, which lets columns be fixed to 0 below
+        h = self._packing(p, seed, value, member, klass, limit, integer=False)
+        h.setOptionValue("time_limit", max(0.01, time_limit - trace.elapsed()))
+        h.run()
+        duals = np.asarray(h.getSolution().row_dual)
+        if len(duals) == n + len(limit) and duals.sum() < 0:
+            duals = -duals  # HiGHS's sign convention for a maximisation
+        duals = np.maximum(duals, 0.0) if len(duals) == n + len(limit) else np.zeros(n + len(limit))
+        pi, sigma = duals[:n], duals[n:]
+        rc = value - member @ pi - sigma[klass]
+        dual_obj = float(pi.sum() + sigma @ limit)
+        pos = float(np.sort(np.maximum(rc, 0.0))[-n:].sum())
+        lp_bound = dual_obj + pos if h.getModelStatus() == highspy.HighsModelStatus.kOptimal else math.inf
+        # 2. incumbent: greedy packings (by reduced cost, by value) and the initial plan
+        best_sel, best_val = [], 0.0
+        for order in (np.lexsort((-value, -rc)), np.argsort(-value, kind="stable")):
+            sel, val = self._greedy(order, masks, klass, value, limit)
+            if val > best_val:
+                best_sel, best_val = sel, val
+        if initial is not None:
+            trace.offer(normalise_routes(instance, initial))
+        trace.offer(plan(best_sel), best_val)
+        lb = max(best_val, trace.best_value)
+        # 3. keep only columns that can be in a plan at least as good as the incumbent
+        tol = 1e-7 * (1.0 + abs(lb))
+        keep = np.flatnonzero(rc >= lb - lp_bound - tol) if math.isfinite(lp_bound) else np.arange(len(value))
+        keep = np.union1d(keep, np.asarray(best_sel, dtype=np.int64))
+        extra["kept_columns"] = int(len(keep))
+        if lp_bound <= lb + max(p.mip_abs_gap, p.mip_rel_gap * abs(lb)):
+            return trace.result(optimal=True, bound=max(lb, min(lp_bound, dual_obj + pos)),
+                                info={"status": "Optimal", "mip_gap": 0.0, "nodes": 0, **extra})
+        h = self._packing(p, seed, value[keep], member[keep], klass[keep], limit, integer=True)
+        start = np.isin(keep, best_sel).astype(float)
+        status, info, values = self._run(h, trace, time_limit, start)
+        routes = None if values is None else plan(keep[np.flatnonzero(values > 0.5)])
+        if routes is not None:
+            trace.offer(routes)
+        # removed columns only appear in plans worse than lb, so the bound is over kept ones
+        bound = float(info.mip_dual_bound)
+        bound = min(lp_bound, max(bound, lb)) if math.isfinite(bound) else lp_bound
+        bound = max(min(bound, float(instance.reward.sum())), trace.best_value)
+        return trace.result(optimal=status == highspy.HighsModelStatus.kOptimal, bound=bound, info={
+            "status": h.modelStatusToString(status), "mip_gap": float(info.mip_gap),
+            "nodes": int(info.mip_node_count), **extra})
 
     @staticmethod
-    def _route_start(instance, routes, classes, cols_of, col_ref, ncol) -> np.ndarray | None:
-        lookup = {(c, int(mask)): k for k, (c, q) in enumerate(col_ref)
-                  for mask in [cols_of[c].masks[q]]}
-        cls_of = {i: c for c, cls in enumerate(classes) for i in cls}
-        val = np.zeros(ncol)
-        for i, r in enumerate(routes):
-            if r:
-                k = lookup.get((cls_of[i], sum(1 << j for j in r)))
-                if k is None:
-                    return None  # a dominated or infeasible subset: no MIP start
-                val[k] += 1
-        return val
+    def _greedy(order, masks, klass, value, limit) -> tuple[list[int], float]:
+        used, left, sel, total = 0, limit.copy(), [], 0.0
+        for k in order:
+            if value[k] <= 0:
+                continue
+            mk = int(masks[k])
+            if mk & used or left[klass[k]] < 1:
+                continue
+            used |= mk
+            left[klass[k]] -= 1
+            sel.append(int(k))
+            total += float(value[k])
+        return sel, total
+
+    def _packing(self, p, seed, value, member, klass, limit, *, integer: bool) -> highspy.Highs:
+        """Set packing: each task in at most one column, at most |class| columns per class."""
+        n = member.shape[1]
+        h = self._highs(p, seed)
+        # HiGHS presolve and MIP heuristics crawl on tens of thousands of set-packing columns,
+        # while the model has only n + classes rows: neither is needed
+        h.setOptionValue("presolve", "off")
+        nrow = n + len(limit)
+        empty_i, empty_f = np.array([], dtype=np.int32), np.array([], dtype=float)
+        h.addRows(nrow, np.full(nrow, -highspy.kHighsInf), np.concatenate([np.ones(n), limit]), 0,
+                  np.zeros(nrow, dtype=np.int32), empty_i, empty_f)
+        cols, tasks = np.nonzero(member)
+        c_all = np.concatenate([cols, np.arange(len(value))])
+        r_all = np.concatenate([tasks, n + klass])
+        order = np.argsort(c_all, kind="stable")
+        c_all, r_all = c_all[order], r_all[order]
+        starts = np.searchsorted(c_all, np.arange(len(value))).astype(np.int32)
+        upper = np.ones(len(value)) if integer else np.full(len(value), highspy.kHighsInf)
+        h.addCols(len(value), value.astype(float), np.zeros(len(value)), upper, len(r_all), starts,
+                  r_all.astype(np.int32), np.ones(len(r_all)))
+        if integer:
+            idx = np.arange(len(value), dtype=np.int32)
+            h.changeColsIntegrality(len(idx), idx, np.array([highspy.HighsVarType.kInteger] * len(idx)))
+        h.changeObjectiveSense(highspy.ObjSense.kMaximize)
+        return h
 
     def _solve_arcs(self, instance, p, trace, time_limit, seed, initial) -> SolveResult:
         n, m = instance.n, instance.m

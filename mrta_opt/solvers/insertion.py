@@ -49,6 +49,7 @@ class RouteKit:
         self.cap_np = instance.capacity + CAPACITY_TOL
         self.demand: list[list[float]] = instance.demand.tolist()
         self.cap: list[list[float]] = self.cap_np.tolist()
+        self.inv_cap: list[list[float]] = [[1.0 / max(c, EPS) for c in row] for row in self.cap]
 
     # ----------------------------------------------------------------- endpoints
     def start(self, robot: int) -> int:
@@ -111,6 +112,55 @@ class RouteKit:
             if not self.fits(i, r):
                 return False
         return True
+
+    def nets(self, robot: int, route: Sequence[int]) -> list[float]:
+        """``reward - distance_cost * removal saving`` of every task of ``route``: what each
+        task adds to the route's value where it stands."""
+        d, rw, dc = self.dist, self.reward, self.dc
+        path = [self.n + robot, *route, self.end(robot)]
+        return [rw[b] - dc * (d[a][b] + d[b][c] - d[a][c]) for a, b, c in zip(path, path[1:], path[2:])]
+
+    def drop_to_fit(self, robot: int, route: list[int], load: Sequence[float] | None = None,
+                    keep: int = -1) -> list[int]:
+        """``route`` without the tasks that must go for it to fit the robot's capacity.
+
+        Worst value per unit of overloaded resource goes first: tasks whose net (see
+        :meth:`nets`) is negative, most negative first, then the smallest ``net / share`` where
+        ``share`` sums the task's demand over the overloaded resources as fractions of
+        capacity (ties: lower task index). ``keep`` is never dropped. The ranking is made once
+        per set of overloaded resources (dropping never overloads another one), on the order
+        as it was then, which keeps this O(L log L).
+        """
+        cap, inv, demand = self.cap[robot], self.inv_cap[robot], self.demand
+        load = list(load) if load is not None else self.load(route)
+        over = [k for k in range(self.k) if load[k] > cap[k]]
+        while over:
+            keys = []  # one float orders both groups: negative nets, then ratios
+            for j, net in zip(route, self.nets(robot, route)):
+                dj = demand[j]
+                share = 0.0
+                for k in over:
+                    share += dj[k] * inv[k]
+                if share > 0.0 and j != keep:  # else dropping it frees nothing that is short
+                    keys.append((net if net < 0.0 else net / share, j))
+            keys.sort()
+            excess = [load[k] - cap[k] for k in over]
+            dropped = set()
+            for _, j in keys:
+                dropped.add(j)
+                dj = demand[j]
+                short = False
+                for x, k in enumerate(over):
+                    excess[x] -= dj[k]
+                    short |= excess[x] > 0.0
+                if not short:
+                    break
+            if not dropped:
+                raise ValueError(f"task {keep} alone exceeds robot {robot}'s capacity")
+            route = [j for j in route if j not in dropped]
+            load = self.load(route)
+            over = [k for k in range(self.k) if load[k] > cap[k]]
+        return route
 
     # --------------------------------------------------------------- insertion
     def best_insertion(self, robot: int, route: Sequence[int], task: int) -> tuple[float, int]:

@@ -13,17 +13,21 @@ deadline passes):
 4. ``relocate`` — move one task to its best place in another route;
 5. ``swap`` — exchange two tasks of different routes, or a served task with an unserved one,
    each re-inserted at its best place;
-6. ``open`` — give an idle robot several tasks at once: its route is grown by greedy insertion
+6. ``eject`` — relocate with ejection: move a task into a full route, drop from it what no
+   longer fits and re-home the dropped tasks elsewhere (capacity traps);
+7. ``reselect`` — re-choose a route's tasks from its own plus the unserved ones, the way the
+   decoder repairs capacity (a knapsack-style exchange of several tasks at once);
+8. ``open`` — give an idle robot several tasks at once: its route is grown by greedy insertion
    of unserved tasks and tasks taken from other routes (best prefix of the growth, see
    :func:`grow_route`), and kept if the total improves.
    Activation costs trap one-task-at-a-time search (opening a robot for one task rarely pays,
    for several it may), which is why this move exists;
-7. ``close`` — the reverse trap: empty one route into the other active routes (tasks that fit
+9. ``close`` — the reverse trap: empty one route into the other active routes (tasks that fit
    nowhere profitably become unserved) and save its activation cost.
 
 Scans are first-improvement over tasks (each improving move is applied at once) and
-best-improvement over where a task goes. Every accepted move is re-scored exactly on the routes it touches and kept only when the total
-strictly improves (by more than ``EPS``), so the search never worsens a plan and stops.
+best-improvement over where a task goes. Every accepted move is re-scored exactly on the
+routes it touches and kept only when the total strictly improves (by more than ``EPS``), so the search never worsens a plan and stops.
 """
 
 from __future__ import annotations
@@ -192,6 +196,10 @@ class LocalSearchParams:
     """Which neighbourhoods run and how long the search may go on."""
 
     swap: bool = True
+    eject: bool = True
+    #: ``eject`` tries each task in this many full routes (those where it inserts cheapest).
+    eject_targets: int = 4
+    reselect: bool = True
     grow: bool = True
     open_robot: bool = True
     close_route: bool = True
@@ -257,8 +265,11 @@ class LocalSearch:
 
     # -- driver
     def run(self, routes: Sequence[Sequence[int]], deadline: float | None = None) -> list[list[int]]:
-        """Local optimum reached from ``routes`` (or the best found when ``deadline``, a
-        ``time.perf_counter()`` value, passes)."""
+        """Local optimum reached from the feasible plan ``routes`` (or the best found when
+        ``deadline``, a ``time.perf_counter()`` value, passes). Raises ValueError for an
+        infeasible start."""
+        if not self.kit.feasible(routes):
+            raise ValueError("local search needs a feasible start (each task once, within capacity)")
         self._load_state(routes)
         self.deadline = float("inf") if deadline is None else deadline
         moves = [self._drop, self._add]
@@ -267,6 +278,10 @@ class LocalSearch:
         moves.append(self._relocate)
         if self.params.swap:
             moves.append(self._swap)
+        if self.params.eject:
+            moves.append(self._eject)
+        if self.params.reselect:
+            moves.append(self._reselect)
         if self.params.open_robot:
             moves.append(self._open)
         if self.params.close_route:
@@ -400,6 +415,93 @@ class LocalSearch:
                 gain = sum(kit.value(i, r) for i, r in changes.items()) - sum(self.vals[i] for i in changes)
                 if gain > EPS:
                     changed |= self._commit(changes, polish=False)
+        return changed
+
+    def _eject(self) -> bool:
+        """Relocate-with-ejection: put task j into a full route b, drop from b what no longer
+        fits (worst value per unit of overloaded resource first, see
+        :meth:`RouteKit.drop_to_fit`), re-home the dropped tasks in other active routes where
+        they gain, leave the rest unserved. Escapes the capacity traps a greedy start leaves
+        (a robot full in one resource with the wrong tasks)."""
+        kit = self.kit
+        changed = False
+        for j in range(kit.n):
+            if self._late():
+                break
+            dj = kit.demand[j]
+            a = self.owner[j]
+            targets = []
+            for b in range(kit.m):
+                rb = self.routes[b]
+                if b == a or not rb or kit.fits_with(b, self.loads[b], j):
+                    continue  # idle targets are `open`'s, roomy ones `relocate`'s and `add`'s
+                if any(x > c for x, c in zip(dj, kit.cap[b])):
+                    continue  # j alone is too big for b
+                targets.append((*kit.best_insertion(b, rb, j), b))
+            # only the routes where j is cheapest to insert: the move's cost is in the re-homing
+            for _, pos, b in sorted(targets)[:self.params.eject_targets]:
+                if self.owner[j] != a:
+                    break  # j has moved
+                rb = self.routes[b]
+                new_b = kit.drop_to_fit(b, rb[:pos] + [j] + rb[pos:], keep=j)
+                kept = set(new_b)
+                changes = {b: new_b}
+                if a >= 0:
+                    changes[a] = [x for x in self.routes[a] if x != j]
+                loads: dict[int, list[float]] = {}
+                ejected = sorted((x for x in rb if x not in kept), key=lambda x: (-kit.reward[x], x))
+                for e in ejected:
+                    best, pick = 0.0, None
+                    for c in range(kit.m):
+                        rc = changes.get(c, self.routes[c])
+                        if c == b or not rc:
+                            continue
+                        lc = loads.get(c)
+                        if lc is None:
+                            lc = kit.load(rc) if c in changes else self.loads[c]
+                        if not kit.fits_with(c, lc, e):
+                            continue
+                        ins, p = kit.best_insertion(c, rc, e)
+                        g = kit.reward[e] - kit.dc * ins
+                        if g > best:
+                            best, pick = g, (c, p)
+                    if pick is not None:
+                        c, p = pick
+                        rc = changes.get(c, self.routes[c])
+                        lc = loads.get(c) or (kit.load(rc) if c in changes else self.loads[c])
+                        changes[c] = rc[:p] + [e] + rc[p:]
+                        loads[c] = [x + y for x, y in zip(lc, kit.demand[e])]
+                gain = sum(kit.value(i, r) for i, r in changes.items()) - sum(self.vals[i] for i in changes)
+                if gain > EPS:
+                    changed |= self._commit(changes, polish=False)
+        return changed
+
+    def _reselect(self) -> bool:
+        """Re-choose an active route's tasks from its own and the unserved ones: insert every
+        unserved task that would gain on its own, then drop what breaks capacity (worst value
+        per overloaded resource first) and what loses money; keep the result if the route is
+        worth more. Dropped tasks become unserved (others may pick them up)."""
+        kit = self.kit
+        changed = False
+        for b in range(kit.m):
+            rb = self.routes[b]
+            if not rb or self._late():
+                continue
+            extra = [u for u in range(kit.n) if self.owner[u] < 0
+                     and kit.fits_with(b, [0.0] * kit.k, u)
+                     and kit.reward[u] - kit.dc * kit.best_insertion(b, rb, u)[0] > 0.0]
+            if not extra:
+                continue
+            new = kit.drop_to_fit(b, kit.cheapest_insertion(b, rb + extra))
+            new = polish_route(kit, b, new)
+            while new:
+                nets = kit.nets(b, new)
+                worst = min(nets)
+                if worst >= -EPS:
+                    break
+                new.pop(nets.index(worst))
+            if kit.value(b, new) > self.vals[b] + EPS:
+                changed |= self._commit({b: new})
         return changed
 
     def _open(self) -> bool:

@@ -56,7 +56,8 @@ class OrToolsParams:
     metaheuristic: str = "GUIDED_LOCAL_SEARCH"
     #: Enable the CP-based inactive-node / full-path LNS operators up to this many tasks.
     lns_max_tasks: int = 12
-    #: Time limit of each CP-based LNS sub-search, milliseconds (OR-Tools' default of 100 made tiny cases slow).
+    #: Time limit of each CP-based LNS sub-search in milliseconds (OR-Tools' default, 100,
+    #: spent most of a tiny case's budget on them).
     lns_time_limit_ms: int = 10
     #: Stop after this many solutions (a deterministic budget; None = time limit only).
     solution_limit: int | None = None
@@ -187,8 +188,8 @@ class OrToolsSolver:
         status = routing.status()
         if assignment is not None:
             trace.offer(drop_unprofitable(instance, _routes_from(routing, manager, assignment, m)))
-        return trace.result(info={"status": routing_enums_pb2.RoutingSearchStatus.Value.Name(status), "scale": sc.scale,
-                                  "money_error_bound": sc.money_error})
+        return trace.result(info={"status": routing_enums_pb2.RoutingSearchStatus.Value.Name(status),
+                                  "scale": sc.scale, "money_error_bound": sc.money_error})
 
 
 def _routes_from(routing, manager, assignment, m: int) -> list[list[int]]:
@@ -286,6 +287,7 @@ def insertion_routes(instance: Instance, demand: np.ndarray | None = None,
         return best_prefix[0], [t for t in route if t in keep]
 
     table = {}  # open robot -> (gain[n], pos[n])
+    bundles: dict[int, tuple[float, list[int]]] = {}  # idle robot -> its best bundle
     while True:
         best = (0.0, -1, -1)
         for i, (g, pos) in table.items():
@@ -303,16 +305,17 @@ def insertion_routes(instance: Instance, demand: np.ndarray | None = None,
             continue
         bundle = (0.0, -1, [])
         for i in range(m):
-            if deadline is not None and time.perf_counter() > deadline:
-                break
             if routes[i]:
                 continue
-            g0, _ = gains(i, [], ~served, np.zeros_like(load[i]))
-            firsts = [int(f) for f in np.argsort(-g0)[:_BUNDLE_SEEDS] if g0[f] > -np.inf]
-            for first in firsts:
-                value, tasks = grow(i, first)
-                if value > bundle[0] + 1e-12:
-                    bundle = (value, i, tasks)
+            # A robot's best bundle stays valid while none of its tasks is served elsewhere.
+            if i not in bundles or served[bundles[i][1]].any():
+                if deadline is not None and time.perf_counter() > deadline:
+                    continue
+                g0, _ = gains(i, [], ~served, np.zeros_like(load[i]))
+                firsts = [int(f) for f in np.argsort(-g0)[:_BUNDLE_SEEDS] if g0[f] > -np.inf]
+                bundles[i] = max((grow(i, f) for f in firsts), default=(0.0, []), key=lambda b: b[0])
+            if bundles[i][0] > bundle[0] + 1e-12:
+                bundle = (bundles[i][0], i, bundles[i][1])
         if bundle[1] < 0:
             break
         _, i, tasks = bundle

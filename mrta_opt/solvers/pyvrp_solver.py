@@ -2,14 +2,14 @@
 dimensions and fixed vehicle costs, solved by PyVRP's iterated local search.
 
 Model: one vehicle type per robot (``num_available=1``) starting at a depot at the robot's
-position — robots that are interchangeable (same start, capacity and activation cost) share one
-type with ``num_available`` = their number, which PyVRP searches much faster; open routes end at
-one dummy depot that every location reaches at zero distance (closed routes end at the start
-depot). Both depots are set for every type (PyVRP would default them to depot 0), and the full
-distance matrix is built here, so no edge is left to PyVRP's defaults. Tasks are optional clients whose prize is the reward; the activation
-cost is the vehicle type's fixed cost. PyVRP minimises distance + fixed costs + uncollected
-prizes, which is eq. 4 turned into a minimisation. Money terms are integers scaled by
-``scale`` (:mod:`mrta_opt.solvers.scaling`).
+position — interchangeable robots (same start, capacity and activation cost) share one type
+with ``num_available`` = their number (about 1.3x more iterations on CVRPLIB); open routes end
+at one dummy depot that every location reaches at zero distance (closed routes end at the
+start depot). Both depots are set for every type (PyVRP would default them to depot 0), and the full
+distance matrix is built here, so no edge is left to PyVRP's defaults. Tasks are optional
+clients whose prize is the reward; the activation cost is the vehicle type's fixed cost. PyVRP
+minimises distance + fixed costs + uncollected prizes, which is eq. 4 turned into a
+minimisation. Money terms are integers scaled by ``scale`` (:mod:`mrta_opt.solvers.scaling`).
 """
 
 from __future__ import annotations
@@ -91,8 +91,8 @@ class _TraceCallbacks(IteratedLocalSearchCallbacks):
 
 def robot_groups(instance: Instance, sc: ScaledInstance) -> list[list[int]]:
     """Robots that are interchangeable in the integer model (same start, capacity, activation),
-    in first-index order. Each group becomes one vehicle type: PyVRP searches far faster over a
-    few types with several vehicles than over one type per vehicle (e.g. CVRPLIB's k trucks)."""
+    in first-index order. Each group becomes one vehicle type: PyVRP ran about 1.3x more
+    iterations per second on CVRPLIB's k identical trucks as one type than as k types."""
     groups: dict[tuple, list[int]] = {}
     for i in range(instance.m):
         key = (tuple(instance.robot_pos[i]), tuple(sc.capacity[i]), int(sc.activation[i]),

@@ -29,6 +29,7 @@ class Columns:
     value: np.ndarray
     levels: tuple  # per level: (keys sorted, cost, prev_end) for reconstructing orders
     closing: np.ndarray  # [c] last task of the best order
+    states: int = 0  # enumeration work done
 
     def order(self, col: int, n: int) -> list[int]:
         mask, end = int(self.masks[col]), int(self.closing[col])
@@ -99,7 +100,7 @@ def enumerate_columns(instance: Instance, robot: int, max_states: int) -> Column
         masks, ends, cost, load = new_mask[o], k_idx[o].astype(np.int64), new_cost[o], new_load[o]
     if not all_masks:
         empty = np.zeros(0, dtype=np.int64)
-        return Columns(empty, np.zeros(0), tuple(levels), empty)
+        return Columns(empty, np.zeros(0), tuple(levels), empty, total)
     masks = np.concatenate(all_masks)
     length = np.concatenate(all_len)
     closing = np.concatenate(all_end)
@@ -121,4 +122,4 @@ def enumerate_columns(instance: Instance, robot: int, max_states: int) -> Column
         dominated = sub_val >= value[has] - 1e-12
         idx = np.flatnonzero(has)
         keep[idx[dominated]] = False
-    return Columns(masks[keep], value[keep], tuple(levels), closing[keep])
+    return Columns(masks[keep], value[keep], tuple(levels), closing[keep], total)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -115,3 +116,45 @@ def test_local_search_reaches_a_local_optimum_and_respects_a_deadline(make_insta
     assert time.perf_counter() - t0 < 1.0
     assert evaluate_indices(inst, late).feasible
     assert objective(inst, late) >= 0.0
+
+
+def test_reselect_trades_one_big_task_for_two_small_ones():
+    # A0 (capacity 2) serves X (demand 2, reward 10); Y and Z (demand 1, reward 8 each) sit
+    # next to it unserved. No single add, swap or relocation pays; re-choosing the route does.
+    inst = Instance(
+        name="knapsack", resources=("r",), width=10.0, height=10.0, robot_ids=("A0",),
+        robot_pos=np.array([[0.0, 0.0]]), capacity=np.array([[2.0]]), activation_cost=np.array([1.0]),
+        task_ids=("X", "Y", "Z"), task_pos=np.array([[1.0, 0.0], [1.0, 0.5], [1.0, 1.0]]),
+        demand=np.array([[2.0], [1.0], [1.0]]), reward=np.array([10.0, 8.0, 8.0]))
+    kit = RouteKit(inst)
+    start = [[0]]
+    stalled = LocalSearch(kit, LocalSearchParams(reselect=False)).run(start)
+    assert stalled == start
+    out = improve(kit, start)
+    assert sorted(out[0]) == [1, 2]
+    assert evaluate_indices(inst, out).feasible
+
+
+def test_eject_moves_a_task_into_a_full_route_and_rehomes_the_ejected_one():
+    # A0 (capacity 1) serves T1 (value 6); unserved T2 would give A0 only 4 (swap: -2); A1
+    # could take T1 for +5 but A0 would lose 6 (relocate: -1). Ejecting T1 for T2 and
+    # re-homing T1 on A1 gains 4 - 6 + 5 = 3.
+    inst = Instance(
+        name="eject", resources=("r",), width=10.0, height=10.0, robot_ids=("A0", "A1"),
+        robot_pos=np.array([[0.0, 0.0], [5.0, 0.0]]), capacity=np.array([[1.0], [2.0]]),
+        activation_cost=np.array([1.0, 1.0]), task_ids=("T1", "T2", "T3"),
+        task_pos=np.array([[2.0, 0.0], [0.0, 1.0], [6.0, 0.0]]), demand=np.ones((3, 1)),
+        reward=np.array([9.0, 6.0, 5.0]))
+    kit = RouteKit(inst)
+    start = [[0], [2]]
+    stalled = LocalSearch(kit, LocalSearchParams(eject=False)).run(start)
+    assert stalled == start
+    out = improve(kit, start)
+    assert out[0] == [1] and sorted(out[1]) == [0, 2]
+    assert objective(inst, out) == pytest.approx(objective(inst, start) + 3.0)
+
+
+def test_infeasible_start_is_refused():
+    kit = RouteKit(cluster_instance())
+    with pytest.raises(ValueError):
+        improve(kit, [[0, 1], [1]])  # task 1 twice

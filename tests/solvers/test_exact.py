@@ -1,0 +1,213 @@
+"""Exact solvers: milp (both formulations) = cpsat = brute-force on tiny instances, CVRPLIB optima,
+time limits, bounds, refusals, edge cases."""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mrta_opt.evaluator import evaluate_indices, objective
+from mrta_opt.solvers import registry
+from mrta_opt.solvers.brute_force import BruteForceSolver
+from mrta_opt.solvers.exact_cpsat import CpSatSolver
+from mrta_opt.solvers.exact_milp import MilpSolver
+from mrta_opt.solvers.run import solve
+from tests.conftest import random_instance
+from tests.solvers.cvrp_helper import cvrp_instance
+
+REL = 1e-6
+
+
+def _value(inst, res) -> float:
+    ev = evaluate_indices(inst, res.routes)
+    assert ev.feasible, ev.violations
+    return ev.objective
+
+
+def _all_exact(inst, time_limit=30.0) -> dict[str, float]:
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        runs = {"brute-force": (BruteForceSolver(), None), "cpsat": (CpSatSolver(), None),
+                "milp-routes": (MilpSolver(), {"formulation": "routes"}),
+                "milp-arcs": (MilpSolver(), {"formulation": "arcs"})}
+        for name, (solver, params) in runs.items():
+            res = solver.solve(inst, time_limit=time_limit, seed=0, params=params)
+            assert res.optimal, (name, res.info)
+            value = _value(inst, res)
+            assert res.bound is not None and res.bound >= value - 1e-6 * max(1, abs(value)), name
+            out[name] = value
+    return out
+
+
+CASES = [  # n, m, k, seed, return_to_start, identical_robots
+    (5, 1, 1, 0, False, False), (6, 2, 2, 1, True, False), (7, 3, 3, 2, False, True),
+    (8, 3, 3, 3, True, True), (8, 2, 1, 4, False, False), (7, 4, 2, 5, False, True),
+    (8, 3, 3, 6, False, False), (6, 3, 3, 7, True, False),
+]
+
+
+@pytest.mark.parametrize("n,m,k,seed,rts,ident", CASES)
+def test_exact_solvers_agree(n, m, k, seed, rts, ident):
+    inst = random_instance(n, m, k=k, seed=seed, return_to_start=rts, identical_robots=ident)
+    values = _all_exact(inst)
+    ref = values["brute-force"]
+    for name, v in values.items():
+        assert v == pytest.approx(ref, rel=REL, abs=1e-6), (name, values)
+
+
+def test_agree_with_nint_rounding_and_zero_rewards():
+    inst = random_instance(7, 3, seed=11, identical_robots=True)
+    reward = inst.reward.copy()
+    reward[[0, 3]] = 0.0
+    inst = inst.replace(distance_rounding="nint", reward=np.round(reward))
+    values = _all_exact(inst)
+    assert len({round(v, 6) for v in values.values()}) == 1, values
+
+
+@settings(max_examples=15, deadline=None)
+@given(n=st.integers(0, 7), m=st.integers(1, 3), k=st.integers(1, 3), seed=st.integers(0, 10_000),
+       rts=st.booleans(), ident=st.booleans())
+def test_property_exact_equals_brute_force(n, m, k, seed, rts, ident):
+    inst = random_instance(n, m, k=k, seed=seed, return_to_start=rts, identical_robots=ident)
+    ref = _value(inst, BruteForceSolver().solve(inst, time_limit=10, seed=0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for solver in (MilpSolver(), CpSatSolver()):
+            res = solver.solve(inst, time_limit=20, seed=seed)
+            assert res.optimal
+            assert _value(inst, res) == pytest.approx(ref, rel=REL, abs=1e-6)
+
+
+def test_brute_force_matches_naive_enumeration():
+    import itertools
+    inst = random_instance(5, 2, k=2, seed=3, return_to_start=True)
+    best = 0.0
+    for assign in itertools.product(range(3), repeat=5):
+        groups = [[j for j in range(5) if assign[j] == i] for i in range(2)]
+        if any(inst.demand[g].sum(0).max(initial=0) > 0 and not np.all(
+                inst.demand[g].sum(0) <= inst.capacity[i]) for i, g in enumerate(groups)):
+            continue
+        total = sum(max(objective(inst, [[]] * i + [list(p)]) for p in itertools.permutations(g))
+                    for i, g in enumerate(groups) if g)
+        best = max(best, total)
+    res = BruteForceSolver().solve(inst, time_limit=5, seed=0)
+    assert _value(inst, res) == pytest.approx(best, rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("solver", [MilpSolver(), CpSatSolver(), BruteForceSolver()], ids=lambda s: s.name)
+def test_empty_and_trivial(solver):
+    inst = random_instance(0, 3, seed=0)
+    res = solver.solve(inst, time_limit=5, seed=0)
+    assert res.optimal and res.routes == ((), (), ()) and res.bound == 0.0
+    # every task too big for every robot: nothing can be served
+    inst = random_instance(4, 2, k=1, seed=0)
+    inst = inst.replace(demand=np.full((4, 1), 100.0))
+    res = solver.solve(inst, time_limit=5, seed=0)
+    assert res.optimal and all(len(r) == 0 for r in res.routes)
+
+
+def test_supports_refuses_large_instances():
+    big = random_instance(61, 2, seed=0)
+    assert "n <= 60" in MilpSolver().supports(big)
+    assert "n <= 60" in CpSatSolver().supports(big)
+    assert "n <= 8" in BruteForceSolver().supports(random_instance(9, 2, seed=0))
+    assert BruteForceSolver().supports(random_instance(8, 2, seed=0)) is None
+    wide = random_instance(40, 30, seed=0)
+    assert "max_arcs" in MilpSolver().supports(wide)
+    with pytest.raises(Exception, match="does not support"):
+        solve("brute-force", random_instance(9, 2, seed=0), time_limit=1)
+
+
+@pytest.mark.parametrize("name,params", [("cpsat", None), ("milp", {"formulation": "arcs"})])
+def test_time_limit_honoured_with_valid_bound(name, params):
+    inst = random_instance(20, 5, seed=0)
+    limit = 1.0
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sol, res = solve(name, inst, time_limit=limit, seed=0, params=params)
+    assert time.perf_counter() - t0 <= limit * 1.1 + 0.5 + 1.0  # + model building in Python
+    assert sol.feasible
+    assert res.bound is not None and res.bound >= sol.objective - 1e-6
+    # the bound is an upper bound on the optimum that milp proves
+    ref, _ = solve("milp", inst, time_limit=30, seed=0)
+    assert ref.optimal
+    assert res.bound >= ref.objective - 1e-6 * abs(ref.objective)
+
+
+def test_registry_and_runner():
+    inst = random_instance(8, 3, seed=2)
+    values = []
+    for name in ("milp", "cpsat", "brute-force"):
+        sol, _ = solve(registry.get(name), inst, time_limit=20, seed=1)
+        assert sol.optimal and sol.feasible
+        values.append(sol.objective)
+    assert max(values) - min(values) <= 1e-6 * max(1, abs(values[0]))
+
+
+def test_warm_start_accepted_and_never_worse():
+    inst = random_instance(14, 3, seed=8)
+    opt, _ = solve("milp", inst, time_limit=30, seed=0)
+    idx = [[inst.task_index(t) for t in opt.routes[r]] for r in inst.robot_ids]
+    for name, params in (("cpsat", None), ("milp", {"formulation": "arcs"}), ("milp", None)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            sol, _ = solve(name, inst, time_limit=5, seed=0, params=params, initial=idx)
+        assert sol.objective >= opt.objective - 1e-6
+
+
+def test_deterministic_for_a_seed():
+    inst = random_instance(10, 3, seed=4)
+    a = MilpSolver().solve(inst, time_limit=10, seed=3).routes
+    b = MilpSolver().solve(inst, time_limit=10, seed=3).routes
+    assert a == b
+
+
+def test_cpsat_scaling_warns_and_bound_stays_valid():
+    inst = random_instance(7, 2, seed=9)
+    ref = _value(inst, BruteForceSolver().solve(inst, time_limit=5, seed=0))
+    with pytest.warns(RuntimeWarning, match="scaling"):
+        res = CpSatSolver().solve(inst, time_limit=10, seed=0, params={"scale": 1.0})
+    assert res.bound >= ref  # conservative despite rounding every cost to an integer
+    assert _value(inst, res) <= ref + 1e-9
+
+
+def test_cpsat_exact_on_integer_data_without_warning():
+    inst, _ = cvrp_instance(CVRP_DIR / "P-n16-k8.vrp")
+    small = inst.replace(task_ids=inst.task_ids[:7], task_pos=inst.task_pos[:7], demand=inst.demand[:7],
+                         reward=inst.reward[:7], release_time=inst.release_time[:7],
+                         service_time=inst.service_time[:7])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        res = CpSatSolver().solve(small, time_limit=20, seed=0)
+    assert res.info["exact_scaling"] and res.optimal
+    assert res.bound == pytest.approx(_value(small, res), abs=1e-9)
+
+
+from tests.conftest import CVRPLIB as CVRP_DIR  # noqa: E402
+
+
+def test_cvrplib_p_n16_k8_reproduced_by_milp():
+    inst, cost = cvrp_instance(CVRP_DIR / "P-n16-k8.vrp")
+    sol, res = solve("milp", inst, time_limit=20, seed=0)
+    assert res.optimal and sol.feasible
+    ev = evaluate_indices(inst, res.routes)
+    assert ev.tasks_served == inst.n
+    assert ev.distance == cost == 450
+    assert sol.objective == pytest.approx(inst.n * inst.reward[0] - cost, abs=1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["P-n16-k8", "P-n22-k8", "E-n22-k4"])
+def test_cvrplib_reproduced_by_both_slow(name):
+    inst, cost = cvrp_instance(CVRP_DIR / f"{name}.vrp")
+    for solver in ("milp", "cpsat"):
+        sol, res = solve(solver, inst, time_limit=300, seed=0)
+        assert res.optimal, (solver, res.info)
+        assert evaluate_indices(inst, res.routes).distance == cost
