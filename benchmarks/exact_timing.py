@@ -47,18 +47,18 @@ def run_one(solver: str, inst, time_limit: float, params=None) -> dict:
             "info": {k: v for k, v in res.info.items() if isinstance(v, (int, float, str, bool))}}
 
 
-def part_b(log, time_limit: float, seeds: int) -> None:
+def part_b(log, time_limit: float, seeds: int, solvers) -> None:
     for n, m in SIZES:
         for seed in range(seeds):
             inst = generate("uniform", n=n, m=m, seed=seed)
-            for solver in SOLVERS:
+            for solver in solvers:
                 log({"part": "b", "size": f"n={n} m={m}", "seed": seed, **run_one(solver, inst, time_limit)})
 
 
-def part_a(log, time_limit: float) -> None:
+def part_a(log, time_limit: float, solvers) -> None:
     for name in CVRP_NAMES:
         inst, cost = cvrp_instance(CVRPLIB / f"{name}.vrp")
-        for solver in SOLVERS:
+        for solver in solvers:
             log({"part": "a", "published": cost, **run_one(solver, inst, time_limit)})
 
 
@@ -111,6 +111,7 @@ def main() -> None:
     ap.add_argument("--time-limit-b", type=float, default=120.0)
     ap.add_argument("--time-limit-sym", type=float, default=60.0)
     ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--solvers", default="milp,cpsat")
     ap.add_argument("--report", help="only print the tables of an existing log")
     args = ap.parse_args()
     if args.report:
@@ -124,7 +125,9 @@ def main() -> None:
             fh.write(json.dumps(row) + "\n")
 
     for part in args.parts.split(","):
-        {"a": lambda: part_a(log, args.time_limit_a), "b": lambda: part_b(log, args.time_limit_b, args.seeds),
+        solvers = args.solvers.split(",")
+        {"a": lambda: part_a(log, args.time_limit_a, solvers),
+         "b": lambda: part_b(log, args.time_limit_b, args.seeds, solvers),
          "sym": lambda: part_sym(log, args.time_limit_sym)}[part]()
     print(report(rows))
 

@@ -17,11 +17,11 @@ from typing import Any, Mapping
 import numpy as np
 
 from mrta_opt.errors import InputError
+from mrta_opt.fields import document as _document, number as _number, optional as _optional, require as _require
 from mrta_opt.io import finite_or_none, read_json, write_json
 
 FORMAT = "mrta-instance/1"
 ROUNDINGS = ("none", "nint")
-
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
@@ -236,19 +236,6 @@ def _validate_arrays(inst: Instance) -> None:
                              f"{pos[i].tolist()} is off the map [0, {inst.width}] x [0, {inst.height}]")
 
 
-def _number(x: Any, where: str, *, nonneg: bool = False, positive: bool = False) -> float:
-    if isinstance(x, bool) or not isinstance(x, (int, float)):
-        raise InputError(where, f"expected a number, got {type(x).__name__} {x!r}"[:200])
-    v = float(x)
-    if not math.isfinite(v):
-        raise InputError(where, "NaN or infinity is not allowed")
-    if nonneg and v < 0:
-        raise InputError(where, f"negative value {v}")
-    if positive and v <= 0:
-        raise InputError(where, f"expected a positive number, got {v}")
-    return v
-
-
 def _vector(x: Any, where: str, length: int, *, nonneg: bool) -> list[float]:
     if not isinstance(x, list):
         raise InputError(where, f"expected a list of {length} numbers, got {type(x).__name__}")
@@ -257,25 +244,8 @@ def _vector(x: Any, where: str, length: int, *, nonneg: bool) -> list[float]:
     return [_number(v, f"{where}[{i}]", nonneg=nonneg) for i, v in enumerate(x)]
 
 
-def _require(obj: Mapping, key: str, where: str) -> Any:
-    if key not in obj:
-        raise InputError(f"{where}{key}" if where else key, "missing field")
-    return obj[key]
-
-
-def _optional(obj: Mapping, key: str, default: Any) -> Any:
-    v = obj.get(key, default)
-    return default if v is None else v
-
-
 def _parse(data: Any) -> Instance:
-    if not isinstance(data, dict):
-        raise InputError("", f"expected a JSON object, got {type(data).__name__}")
-    fmt = data.get("format")
-    if fmt is None:
-        raise InputError("format", f"missing format tag (expected {FORMAT!r})")
-    if fmt != FORMAT:
-        raise InputError("format", f"expected {FORMAT!r}, got {fmt!r}")
+    data = _document(data, FORMAT)
     name = _optional(data, "name", "")
     if not isinstance(name, str):
         raise InputError("name", "expected a string")

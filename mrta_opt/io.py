@@ -16,11 +16,26 @@ def _reject_constant(name: str) -> float:
     raise InputError("", f"non-standard JSON number {name!r} (NaN/Infinity are not allowed)")
 
 
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    # json keeps the last of repeated keys silently: a plan listing a robot twice would lose a route
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise InputError("", f"repeated key {key!r} in one JSON object")
+        out[key] = value
+    return out
+
+
 def read_json(path: str | os.PathLike) -> Any:
     """Parse a JSON file; NaN/Infinity literals and malformed text raise :class:`InputError`."""
+    return loads(read_text(path), source=str(path))
+
+
+def read_text(path: str | os.PathLike) -> str:
+    """A UTF-8 file's text; a missing, unreadable or binary file raises :class:`InputError`."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        return p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError(str(p), "no such file") from None
     except IsADirectoryError:
@@ -29,12 +44,11 @@ def read_json(path: str | os.PathLike) -> Any:
         raise InputError(str(p), f"not UTF-8 text ({exc.reason})") from None
     except OSError as exc:  # permissions, not-a-directory on the way, ...: still bad input
         raise InputError(str(p), f"cannot read ({exc.strerror or exc})") from None
-    return loads(text, source=str(p))
 
 
 def loads(text: str, source: str = "<json>") -> Any:
     try:
-        return json.loads(text, parse_constant=_reject_constant)
+        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
     except json.JSONDecodeError as exc:
         raise InputError(source, f"malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
     except InputError as exc:

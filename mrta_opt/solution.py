@@ -11,6 +11,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
+from mrta_opt import fields
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import Evaluation
 from mrta_opt.io import finite_or_none, read_json, write_json
@@ -76,12 +77,7 @@ class Solution:
 
     @classmethod
     def from_dict(cls, data: Any) -> "Solution":
-        if not isinstance(data, dict):
-            raise InputError("", f"expected a JSON object, got {type(data).__name__}")
-        fmt = data.get("format")
-        if fmt != FORMAT:
-            raise InputError("format", f"expected {FORMAT!r}, got {fmt!r}" if fmt is not None
-                             else f"missing format tag (expected {FORMAT!r})")
+        data = fields.document(data, FORMAT)
         routes = data.get("routes")
         if not isinstance(routes, dict):
             raise InputError("routes", "expected an object mapping robot id to a list of task ids")
@@ -93,20 +89,18 @@ class Solution:
 
         def num(key: str, default: float | None = 0.0) -> float | None:
             v = data.get(key, default)
-            if v is None:
-                return None
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise InputError(key, f"expected a finite number, got {v!r}")
-            return float(v)
+            return None if v is None else fields.number(v, key)
 
         seed = data.get("seed")
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
-            raise InputError("seed", "expected an integer")
+        seed = None if seed is None else fields.integer(seed, "seed")
         trace = data.get("trace", [])
         if not isinstance(trace, list) or not all(
-                isinstance(p, list) and len(p) == 2 and all(isinstance(x, (int, float)) for x in p)
-                for p in trace):
-            raise InputError("trace", "expected a list of [seconds, objective] pairs")
+                isinstance(p, list) and len(p) == 2 and all(fields.is_number(x) for x in p) for p in trace):
+            raise InputError("trace", "expected a list of [seconds, objective] pairs of finite numbers")
+        if not isinstance(data.get("optimal", False), bool):
+            raise InputError("optimal", "expected true or false")
+        if not isinstance(data.get("feasible"), (bool, type(None))):
+            raise InputError("feasible", "expected true, false or null")
         for key in ("instance", "solver"):
             if not isinstance(data.get(key, ""), str):
                 raise InputError(key, "expected a string")

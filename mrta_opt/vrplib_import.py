@@ -147,6 +147,8 @@ def import_set(paths: list[str | os.PathLike], out_dir: str | os.PathLike) -> di
     texts, best, entries = {}, {}, []
     for path in paths:  # everything is read and checked before anything is written
         inst = import_vrplib(path)
+        if f"{inst.name}.json" in texts:  # one output file per name: a second would overwrite the first
+            raise InputError(str(path), f"instance name {inst.name!r} repeats an earlier file's")
         sol = Path(path).with_suffix(".sol")
         if sol.is_file():
             routes, cost = read_vrplib_solution(sol)

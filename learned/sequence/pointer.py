@@ -138,13 +138,15 @@ class PointerNetwork(nn.Module):
         self.pointer = Attention(h)
 
     def forward(self, start: torch.Tensor, locs: torch.Tensor, lengths: torch.Tensor | None = None,
-                *, decode: str = "sample", generator: torch.Generator | None = None):
+                *, decode: str = "sample", generator: torch.Generator | None = None,
+                return_entropy: bool = False):
         """Decode one order per row.
 
         start: ``[B, 2]``, locs: ``[B, N, 2]`` (normalised), lengths: ``[B]`` number of real tasks
         (padding after them) or None (all N real). decode: ``"sample"`` or ``"greedy"``.
         Returns ``actions: [B, N]`` (task indices; ``-1`` after a row's last task) and
-        ``log_prob: [B]`` (sum over the row's real steps).
+        ``log_prob: [B]`` (sum over the row's real steps); with ``return_entropy`` also
+        ``entropy: [B]``, the summed entropy of the per-step choice distributions.
         """
         batch, n, _ = locs.shape
         valid = valid_mask(lengths, batch, n)
@@ -154,7 +156,7 @@ class PointerNetwork(nn.Module):
         x = self.embed(start)  # e_0 (eq. 15)
         avail = valid.clone()
         rows = torch.arange(batch)
-        actions, log_probs = [], []
+        actions, log_probs, entropies = [], [], []
         for _ in range(n):
             done = ~avail.any(dim=1)
             # Rows already finished decode a dummy index 0 so softmax never sees all -inf.
@@ -174,11 +176,17 @@ class PointerNetwork(nn.Module):
             else:
                 raise InputError("decode", f"expected 'sample' or 'greedy', got {decode!r}")
             log_probs.append(logp[rows, a].masked_fill(done, 0.0))
+            if return_entropy:
+                # masked entries: p = 0 and log p := 0, so neither value nor gradient is NaN
+                entropies.append(-(logp.exp() * logp.masked_fill(~live, 0.0)).sum(-1))
             actions.append(a.masked_fill(done, -1))
             avail = avail.clone()
             avail[rows, a] = False
             x = e[rows, a]
-        return torch.stack(actions, 1), torch.stack(log_probs, 1).sum(1)
+        actions, log_prob = torch.stack(actions, 1), torch.stack(log_probs, 1).sum(1)
+        if return_entropy:
+            return actions, log_prob, torch.stack(entropies, 1).sum(1)
+        return actions, log_prob
 
 
 class Critic(nn.Module):

@@ -53,7 +53,7 @@ from mrta_opt.io import write_atomic
 
 TRAIN_FORMAT = "mrta-sequence-train/1"
 SCALARS = ["step", "n", "charts/avg_length", "charts/val_length_n20", "losses/actor",
-           "losses/critic", "charts/lr", "charts/grad_norm", "charts/elapsed_s"]
+           "losses/critic", "charts/entropy", "charts/lr", "charts/grad_norm", "charts/elapsed_s"]
 
 
 @dataclass(frozen=True)
@@ -83,6 +83,9 @@ class TrainConfig:
     lr_decay: float = 1.0
     """Multiply both learning rates by this every ``lr_decay_every`` steps (Bello: 0.96 / 5000)."""
     lr_decay_every: int = 5000
+    entropy_coef: float = 0.0
+    """Weight of an entropy bonus (summed over decoding steps) in the actor loss; keeps the
+    policy from collapsing onto one order before it is good (0 = plain REINFORCE)."""
     grad_clip: float = 1.0
     threads: int = 1
     log_every: int = 20
@@ -119,8 +122,10 @@ class TrainConfig:
             return cls.from_dict(tomllib.load(fh))
 
 
-# Fields that may change between a run and its resumption without invalidating the state.
-RESUMABLE = {"steps", "time_budget_s", "log_every", "val_every", "checkpoint_every", "threads"}
+# Fields that may change between a run and its resumption without invalidating the state
+# (changing entropy_coef turns the resumption into fine-tuning; the CSV keeps the history).
+RESUMABLE = {"steps", "time_budget_s", "log_every", "val_every", "checkpoint_every", "threads",
+             "entropy_coef"}  # a loss weight: changing it on resume is fine-tuning
 
 
 def sample_batch(gen: torch.Generator, batch: int, n: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -246,7 +251,8 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
         start, locs = sample_batch(gen, cfg.batch, n)
 
         actor.train()
-        actions, log_prob = actor(start, locs, decode="sample", generator=gen)
+        actions, log_prob, entropy = actor(start, locs, decode="sample", generator=gen,
+                                           return_entropy=True)
         length = path_length(start, locs, actions, closed)
 
         critic_loss = None
@@ -261,6 +267,8 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
                 baseline = path_length(start, locs, greedy, closed)
         # Minimising E[(L - b) · log π] is REINFORCE for reward -L.
         actor_loss = ((length.detach() - baseline) * log_prob).mean()
+        if cfg.entropy_coef:
+            actor_loss = actor_loss - cfg.entropy_coef * entropy.mean()
 
         actor_opt.zero_grad()
         actor_loss.backward()
@@ -287,6 +295,7 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
                              "charts/val_length_n20": "" if val == "" else f"{val:.5f}",
                              "losses/actor": f"{actor_loss.item():.6g}",
                              "losses/critic": "" if critic_loss is None else f"{critic_loss.item():.6g}",
+                             "charts/entropy": f"{entropy.mean().item():.4g}",
                              "charts/lr": f"{lr_at(cfg.actor_lr, cfg, step - 1):.3g}",
                              "charts/grad_norm": f"{float(grad_norm):.4g}",
                              "charts/elapsed_s": f"{time.monotonic() - t0:.1f}"})

@@ -306,10 +306,28 @@ text-align:right}th{background:#f2f2f2}td:first-child,th:first-child{text-align:
 ul.bad li{color:#b00}img{max-width:100%}figure{margin:1.5em 0}figcaption{color:#555;font-size:14px}"""
 
 
+def check_report_dir(out: Path) -> None:
+    """InputError unless ``out`` is free, an empty folder or an earlier report."""
+    if out.exists() and not out.is_dir():
+        raise InputError(str(out), "exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()) and not (out / "report.md").is_file():
+        raise InputError(str(out), "is a folder that holds no earlier report (no report.md); "
+                         "choose a new or empty folder")
+
+
 def write_dir(out: Path, files: dict[str, bytes]) -> None:
     """Write ``files`` into a temp folder beside ``out`` and swap it into place, so a reader
-    never sees a half-written report."""
-    out.parent.mkdir(parents=True, exist_ok=True)
+    never sees a half-written report.
+
+    Only an empty folder or an earlier report (one holding ``report.md``) is replaced: the
+    swap deletes what stood at ``out``, so a mistyped ``--out`` must not take a file or
+    someone's folder with it.
+    """
+    check_report_dir(out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(str(out), f"cannot write here ({exc.strerror or exc})") from None
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
     try:
         for name, data in files.items():
@@ -330,6 +348,7 @@ def write_dir(out: Path, files: dict[str, bytes]) -> None:
 def write_report(db: str | os.PathLike, out: str | os.PathLike, *, title: str = "mrta-opt benchmark report",
                  bounds: bool = True) -> Path:
     dbp = Path(db)
+    check_report_dir(Path(out))  # before the (slow) bounds, not after
     if not dbp.is_file():
         raise InputError("--db", f"{dbp}: no such results store")
     with Store(dbp) as store:

@@ -45,14 +45,40 @@ def parse_params(text: str | None) -> dict:
 
 
 def parse_seeds(args) -> list[int]:
-    if args.seed_list:
+    if args.seed_list is not None:
         try:
-            return [int(s) for s in args.seed_list.split(",") if s.strip()]
+            seeds = [int(s) for s in args.seed_list.split(",") if s.strip()]
         except ValueError:
             raise InputError("--seed-list", f"expected comma-separated integers, got {args.seed_list!r}") from None
+        if not seeds or min(seeds) < 0:
+            raise InputError("--seed-list", f"expected integers >= 0, got {args.seed_list!r}")
+        if len(set(seeds)) != len(seeds):
+            raise InputError("--seed-list", f"repeated seeds in {args.seed_list!r}")
+        return seeds
     if args.seeds < 1:
         raise InputError("--seeds", f"expected at least 1, got {args.seeds}")
     return list(range(args.seeds))
+
+
+def check_params(params: dict, solvers: list, policies: list[str]) -> None:
+    """Every --params entry names a solver or policy of this run, and a solver's overrides
+    build its params dataclass: caught here rather than as one stored error per job."""
+    from mrta_opt.solvers import registry
+    from mrta_opt.solvers.base import make_params
+
+    by_name = {s if isinstance(s, str) else s.name: s for s in solvers}
+    for name, overrides in params.items():
+        if name in policies:
+            continue  # make_episode_jobs builds each policy once with its overrides
+        if name not in by_name:
+            raise InputError("--params", f"{name!r} is not among --solvers/--policies")
+        s = by_name[name]
+        solver = registry.get(s) if isinstance(s, str) else s
+        try:
+            make_params(solver.params_type, overrides)
+        except InputError as exc:
+            raise InputError(f"params.{name}" + (exc.field[len("params"):] if exc.field.startswith("params")
+                                                 else ""), exc.problem) from None
 
 
 def resolve_solvers(spec: str) -> list:
@@ -103,13 +129,15 @@ def run(args) -> int:
     seeds = parse_seeds(args)
     params = parse_params(args.params)
     refs = jobs_mod.load_instances(args.instances)
+    solvers = resolve_solvers(args.solvers) if args.solvers else []
+    policies = [p.strip() for p in args.policies.split(",") if p.strip()] if args.policies else []
+    check_params(params, solvers, policies)
     todo = []
-    if args.solvers:
-        todo += jobs_mod.make_jobs(refs, resolve_solvers(args.solvers), seeds, args.time_limit, params)
-    if args.policies:
+    if solvers:
+        todo += jobs_mod.make_jobs(refs, solvers, seeds, args.time_limit, params)
+    if policies:
         from mrta_opt.bench.dynamic import make_episode_jobs
-        todo += make_episode_jobs(refs, [p.strip() for p in args.policies.split(",") if p.strip()],
-                                  seeds, args.time_limit, params)
+        todo += make_episode_jobs(refs, policies, seeds, args.time_limit, params)
     with Store(args.db) as store:
         if args.retry_errors:
             store.delete_errors()

@@ -25,6 +25,7 @@ from mrta_opt.dynamic.residual import allocation_from_routes, residual_instance,
 from mrta_opt.dynamic.snapshot import Allocation, RobotView, Snapshot
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import CAPACITY_TOL
+from mrta_opt.fields import integer
 from mrta_opt.solvers import registry
 from mrta_opt.solvers.base import Solver, normalise_routes
 
@@ -54,8 +55,8 @@ class RollingResolve:
 
     def __init__(self, solver: str | Solver, time_limit: float = 1.0, params: Any = None,
                  commit: int | None = None):
-        if commit is not None and (isinstance(commit, bool) or not isinstance(commit, int) or commit < 1):
-            raise InputError("commit", f"expected None or an integer >= 1, got {commit!r}")
+        if commit is not None:
+            integer(commit, "commit", low=1)
         self.solver = registry.get(solver) if isinstance(solver, str) else solver
         self.time_limit = float(time_limit)
         self.params = params
@@ -125,7 +126,9 @@ class AuctionPolicy:
     name = "auction"
 
     def __init__(self, time_limit: float | None = None, params: Any = None):
-        del time_limit, params  # takes no budget: a single pass per bidder set
+        del time_limit  # takes no budget: a single pass per bidder set
+        if params:
+            raise InputError(f"params.{next(iter(params))}", "the auction policy takes no parameters")
 
     def reset(self, seed: int) -> None:
         pass
@@ -194,7 +197,12 @@ class NearestPolicy:
 
     def __init__(self, time_limit: float | None = None, params: Any = None, tasks_per_robot: int = 1):
         del time_limit
-        self.tasks_per_robot = int((params or {}).get("tasks_per_robot", tasks_per_robot))
+        params = dict(params or {})
+        unknown = set(params) - {"tasks_per_robot"}
+        if unknown:
+            raise InputError(f"params.{sorted(unknown)[0]}", "unknown parameter for nearest (known: tasks_per_robot)")
+        self.tasks_per_robot = integer(params.get("tasks_per_robot", tasks_per_robot),
+                                       "params.tasks_per_robot", low=1)
 
     def reset(self, seed: int) -> None:
         pass

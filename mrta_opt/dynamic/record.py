@@ -22,8 +22,9 @@ import numpy as np
 
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import CAPACITY_TOL
+from mrta_opt.fields import document
 from mrta_opt.instance import Instance
-from mrta_opt.io import dumps, finite_or_none, read_json, write_atomic
+from mrta_opt.io import dumps, finite_or_none, loads, read_json, read_text, write_atomic
 
 FORMAT = "mrta-episode/1"
 #: Slack on event times (floating sums of leg times).
@@ -92,8 +93,7 @@ class EpisodeRecord:
 
     @classmethod
     def from_dict(cls, data: Any, *, base: str | os.PathLike | None = None) -> "EpisodeRecord":
-        if not isinstance(data, dict) or data.get("format") != FORMAT:
-            raise InputError("format", f"expected an {FORMAT!r} record")
+        data = document(data, FORMAT)
         if "events" in data:
             evs = data["events"]
         elif "events_path" in data:
@@ -151,18 +151,11 @@ def write_jsonl(path: str | os.PathLike, events: Iterable[dict[str, Any]]) -> No
 
 def read_jsonl(path: str | os.PathLike) -> list[dict[str, Any]]:
     p = Path(path)
-    try:
-        lines = p.read_text(encoding="utf-8").splitlines()
-    except FileNotFoundError:
-        raise InputError(str(p), "no such file") from None
     out = []
-    for no, line in enumerate(lines, 1):
+    for no, line in enumerate(read_text(p).splitlines(), 1):
         if not line.strip():
             continue
-        try:
-            ev = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise InputError(f"{p}:{no}", f"malformed JSON: {exc.msg}") from None
+        ev = loads(line, source=f"{p}:{no}")  # same rules as any JSON file: no NaN, no repeated keys
         if not isinstance(ev, dict):
             raise InputError(f"{p}:{no}", "expected a JSON object per line")
         out.append(ev)

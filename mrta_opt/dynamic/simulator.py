@@ -57,6 +57,7 @@ import numpy as np
 
 from mrta_opt.dynamic.record import EpisodeRecord
 from mrta_opt.dynamic.snapshot import Allocation, BusyView, RobotView, Snapshot, TaskView
+from mrta_opt import fields
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import CAPACITY_TOL
 from mrta_opt.instance import Instance
@@ -85,7 +86,7 @@ class Simulator:
         if not (math.isfinite(noise_std) and noise_std >= 0):
             raise InputError("noise_std", f"expected a finite number >= 0, got {noise_std}")
         self.instance = instance
-        self.seed = int(seed)
+        self.seed = fields.seed(seed)
         self.noise_std = float(noise_std)
         self._rt = instance.robot_task_dist.tolist()
         self._tt = instance.task_task_dist.tolist()

@@ -11,7 +11,7 @@ import zlib
 
 import numpy as np
 
-from mrta_opt.errors import InputError
+from mrta_opt.fields import integer
 from mrta_opt.instance import Instance
 
 #: Paper Table 1: the scenario map is 20 x 20.
@@ -32,10 +32,7 @@ def family_rng(family: str, n: int, m: int, k: int, seed: int) -> np.random.Gene
 def check_sizes(n: int, m: int, k: int, seed: int) -> None:
     for name, value, lo, hi in (("n", n, 0, MAX_TASKS), ("m", m, 1, MAX_ROBOTS),
                                 ("k", k, 1, MAX_RESOURCES), ("seed", seed, 0, 2**63 - 1)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise InputError(name, f"expected an integer, got {type(value).__name__} {value!r}")
-        if not lo <= value <= hi:
-            raise InputError(name, f"expected an integer in [{lo}, {hi}], got {value}")
+        integer(value, name, low=lo, high=hi)
 
 
 def scaled_capacity(weights: np.ndarray, demand: np.ndarray, supply: float) -> np.ndarray:

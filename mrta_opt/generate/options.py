@@ -3,29 +3,20 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any, Mapping
 
 from mrta_opt.errors import InputError
-
-
-def _value(obj: Any, name: str) -> float:
-    v = getattr(obj, name)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise InputError(f"options.{name}", f"expected a finite number, got {v!r}")
-    return v
+from mrta_opt.fields import number
 
 
 def positive(obj: Any, *names: str) -> None:
     for name in names:
-        if _value(obj, name) <= 0:
-            raise InputError(f"options.{name}", f"expected a positive number, got {getattr(obj, name)}")
+        number(getattr(obj, name), f"options.{name}", positive=True)
 
 
 def nonneg(obj: Any, *names: str) -> None:
     for name in names:
-        if _value(obj, name) < 0:
-            raise InputError(f"options.{name}", f"expected a number >= 0, got {getattr(obj, name)}")
+        number(getattr(obj, name), f"options.{name}", nonneg=True)
 
 
 def make_options(options_type: type, overrides: Mapping[str, Any]) -> Any:

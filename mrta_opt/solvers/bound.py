@@ -84,7 +84,7 @@ def lp_relaxation(instance: Instance) -> RelaxationBound:
     ]
     obj = (cp.sum(y @ instance.reward) - instance.activation_cost @ u - dc * cp.sum(length))
     prob = cp.Problem(cp.Maximize(obj), cons)
-    prob.solve(solver=cp.HIGHS)
+    prob.solve(solver=cp.HIGHS, output_flag=False)
     if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or prob.value is None:
         # the empty plan is always feasible, so the LP is feasible and bounded; anything else
         # is a solver failure, and the only safe bound left is the total reward

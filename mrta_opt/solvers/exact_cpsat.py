@@ -29,7 +29,8 @@ from ortools.sat.python import cp_model
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
-from mrta_opt.solvers.symmetry import can_serve, is_integral, pair_fits, robot_classes
+from mrta_opt.solvers.symmetry import (can_serve, canonical_order, is_integral, pair_fits,
+                                       robot_classes)
 
 
 @dataclass(frozen=True)
@@ -173,7 +174,10 @@ class CpSatSolver:
         model.Maximize(sum(obj))
 
         if initial is not None:
-            self._hint(model, instance, normalise_routes(instance, initial), v, u, arcs)
+            start = normalise_routes(instance, initial)
+            if p.symmetry_breaking:
+                start = canonical_order(instance, start)
+            self._hint(model, instance, start, v, u, arcs)
 
         def extract(value) -> list[list[int]]:
             routes = []

@@ -23,6 +23,10 @@ one-task-smaller subsets; then ``max Σ v_S z_S`` s.t. each task in at most one 
 subset and at most |class| subsets per class. Its LP relaxation is far tighter than the arc
 model's and it has no robot symmetry at all; it is exact because every optimal plan is a
 packing of such subsets. Beyond ``max_states`` enumeration states the arc model is used.
+The route LP is solved by column generation (pricing in numpy); an incumbent from greedy
+packing (or a short MIP over the best reduced-cost columns) then fixes every column whose
+reduced cost shows it cannot be in a better plan, and HiGHS solves the MIP on the rest.
+Both formulations are built directly on highspy (addRows/addCols).
 """
 
 from __future__ import annotations
@@ -35,11 +39,12 @@ from typing import ClassVar
 import highspy
 import numpy as np
 
-from mrta_opt.evaluator import IndexRoutes
+from mrta_opt.evaluator import IndexRoutes, evaluate_indices
 from mrta_opt.instance import Instance
-from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.base import SolveResult, Trace, Unsupported, make_params, normalise_routes
 from mrta_opt.solvers.route_enum import TooManyStates, enumerate_columns
-from mrta_opt.solvers.symmetry import can_serve, max_tasks_per_robot, pair_fits, robot_classes
+from mrta_opt.solvers.symmetry import (can_serve, canonical_order, max_tasks_per_robot, pair_fits,
+                                       robot_classes)
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,11 @@ class MilpParams:
     formulation: str = "auto"
     #: Budget of (subset, last task) states for route enumeration, over all robot classes.
     max_states: int = 3_000_000
+    #: Columns added per round when the route LP is solved by column generation.
+    lp_batch: int = 2000
+    #: When more columns survive reduced-cost fixing, first solve a MIP over this many
+    #: best-reduced-cost columns (a quarter of the remaining time) for a better incumbent.
+    restricted_columns: int = 5000
     #: supports() refuses instances above these sizes (the model has m·n² arc columns).
     max_tasks: int = 60
     max_arcs: int = 40_000
@@ -141,14 +151,17 @@ class MilpSolver:
         if p.formulation != "arcs":
             try:
                 return self._solve_routes(instance, p, trace, time_limit, seed, initial)
-            except TooManyStates:
+            except TooManyStates as exc:
                 if p.formulation == "routes":
-                    raise
+                    raise Unsupported("params.formulation", f"route enumeration too large: {exc}") from None
         return self._solve_arcs(instance, p, trace, time_limit, seed, initial)
 
     @staticmethod
-    def _highs(p: MilpParams, seed: int) -> highspy.Highs:
-        h = highspy.Highs()
+    def _highs(p: MilpParams, seed: int):
+        # the public highspy.Highs constructor calls a HiGHS method (enableCallbacks) before any
+        # option can be set, which prints the licence banner to stdout; solvers never print,
+        # and no callbacks are used here, so build the core object and silence it first
+        h = highspy._core._Highs()
         h.setOptionValue("output_flag", False)
         h.setOptionValue("threads", int(p.threads))
         h.setOptionValue("random_seed", int(seed) % (2**31))
@@ -211,20 +224,37 @@ class MilpSolver:
         if len(value) == 0:
             trace.offer(tuple(() for _ in range(m)), 0.0)
             return trace.result(optimal=True, bound=0.0, info={"status": "Optimal", **extra})
-        # 1. LP relaxation and its duals: for any packing x and duals pi, sigma >= 0,
-        #    value(x) <= dual_obj + sum of rc over x, which lets columns be fixed to 0 below
-        h = self._packing(p, seed, value, member, klass, limit, integer=False)
-        h.setOptionValue("time_limit", max(0.01, time_limit - trace.elapsed()))
-        h.run()
-        duals = np.asarray(h.getSolution().row_dual)
-        if len(duals) == n + len(limit) and duals.sum() < 0:
-            duals = -duals  # HiGHS's sign convention for a maximisation
-        duals = np.maximum(duals, 0.0) if len(duals) == n + len(limit) else np.zeros(n + len(limit))
-        pi, sigma = duals[:n], duals[n:]
-        rc = value - member @ pi - sigma[klass]
+        # 1. LP relaxation and its duals, by column generation over the enumerated columns
+        #    (HiGHS's simplex is slow on 10^5 columns; pricing them in numpy is not). For any
+        #    packing x and duals pi, sigma >= 0: value(x) <= dual_obj + sum of rc over x, so
+        #    dual_obj + (the n largest positive rc) is a valid bound at every iteration, and
+        #    columns with very negative rc can be fixed to 0 below.
+        nrow = n + len(limit)
+        active = np.argsort(-value, kind="stable")[:p.lp_batch]
+        while True:
+            h = self._packing(p, seed, value[active], member[active], klass[active], limit, integer=False)
+            h.setOptionValue("time_limit", max(0.01, time_limit - trace.elapsed()))
+            h.run()
+            duals = np.asarray(h.getSolution().row_dual)
+            if len(duals) != nrow:
+                duals = np.zeros(nrow)
+            elif duals.sum() < 0:
+                duals = -duals  # HiGHS's sign convention for a maximisation
+            duals = np.maximum(duals, 0.0)
+            pi, sigma = duals[:n], duals[n:]
+            rc = value - member @ pi - sigma[klass]
+            if h.getModelStatus() != highspy.HighsModelStatus.kOptimal or trace.elapsed() >= time_limit:
+                break
+            rc_new = rc.copy()
+            rc_new[active] = -np.inf
+            new = np.flatnonzero(rc_new > 1e-9)
+            if len(new) == 0:
+                break
+            new = new[np.argsort(-rc_new[new], kind="stable")[:p.lp_batch]]
+            active = np.concatenate([active, new])
         dual_obj = float(pi.sum() + sigma @ limit)
         pos = float(np.sort(np.maximum(rc, 0.0))[-n:].sum())
-        lp_bound = dual_obj + pos if h.getModelStatus() == highspy.HighsModelStatus.kOptimal else math.inf
+        lp_bound = dual_obj + pos
         # 2. incumbent: greedy packings (by reduced cost, by value) and the initial plan
         best_sel, best_val = [], 0.0
         for order in (np.lexsort((-value, -rc)), np.argsort(-value, kind="stable")):
@@ -232,16 +262,33 @@ class MilpSolver:
             if val > best_val:
                 best_sel, best_val = sel, val
         if initial is not None:
-            trace.offer(normalise_routes(instance, initial))
+            init = normalise_routes(instance, initial)
+            if evaluate_indices(instance, init).feasible:
+                trace.offer(init)
         trace.offer(plan(best_sel), best_val)
         lb = max(best_val, trace.best_value)
-        # 3. keep only columns that can be in a plan at least as good as the incumbent
         tol = 1e-7 * (1.0 + abs(lb))
-        keep = np.flatnonzero(rc >= lb - lp_bound - tol) if math.isfinite(lp_bound) else np.arange(len(value))
+        keep = np.flatnonzero(rc >= lb - lp_bound - tol)
+        if len(keep) > p.restricted_columns:
+            # greedy was too weak to fix many columns: a short MIP over the columns of best
+            # reduced cost usually finds a near-optimal plan, which then fixes most of the rest
+            top = np.union1d(np.argsort(-rc, kind="stable")[:p.restricted_columns],
+                             np.asarray(best_sel, dtype=np.int64))
+            hr = self._packing(p, seed, value[top], member[top], klass[top], limit, integer=True)
+            budget = trace.start + min(time_limit, trace.elapsed() + 0.25 * (time_limit - trace.elapsed()))
+            _, _, vals = self._run(hr, trace, budget - trace.start, np.isin(top, best_sel).astype(float))
+            if vals is not None:
+                sel = top[np.flatnonzero(vals > 0.5)]
+                if value[sel].sum() > best_val:
+                    best_sel, best_val = [int(k) for k in sel], float(value[sel].sum())
+                    trace.offer(plan(best_sel), best_val)
+            lb = max(best_val, trace.best_value)
+            keep = np.flatnonzero(rc >= lb - lp_bound - tol)
+        # 3. keep only columns that can be in a plan at least as good as the incumbent
         keep = np.union1d(keep, np.asarray(best_sel, dtype=np.int64))
         extra["kept_columns"] = int(len(keep))
         if lp_bound <= lb + max(p.mip_abs_gap, p.mip_rel_gap * abs(lb)):
-            return trace.result(optimal=True, bound=max(lb, min(lp_bound, dual_obj + pos)),
+            return trace.result(optimal=True, bound=max(lb, lp_bound),
                                 info={"status": "Optimal", "mip_gap": 0.0, "nodes": 0, **extra})
         h = self._packing(p, seed, value[keep], member[keep], klass[keep], limit, integer=True)
         start = np.isin(keep, best_sel).astype(float)
@@ -365,7 +412,10 @@ class MilpSolver:
         mod.to_highs(h)
         start = None
         if initial is not None:
-            start = self._start(instance, normalise_routes(instance, initial), len(mod.cost), y, u, x, f)
+            init = normalise_routes(instance, initial)
+            if p.symmetry_breaking:
+                init = canonical_order(instance, init)
+            start = self._start(instance, init, len(mod.cost), y, u, x, f)
         status, info, values = self._run(h, trace, time_limit, start)
         routes = None if values is None else self._routes(instance, values, y, x)
         return self._finish(h, trace, status, info, routes,

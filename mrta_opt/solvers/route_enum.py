@@ -78,6 +78,8 @@ def enumerate_columns(instance: Instance, robot: int, max_states: int) -> Column
         all_len.append(closed[sel])
         all_end.append(ends[sel])
         # extend every state by every task not yet in it that still fits
+        if len(masks) * n > 8 * max_states:  # the candidate arrays alone would be too large
+            raise TooManyStates(f"robot {robot}: {len(masks)} states x {n} tasks to extend")
         s_idx, k_idx = np.nonzero(((masks[:, None] >> np.arange(n)) & 1) == 0)
         if len(s_idx) == 0:
             break

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from mrta_opt import fields
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import IndexRoutes, evaluate_indices
 from mrta_opt.instance import Instance
@@ -22,11 +23,12 @@ def solve(solver: str | Solver, instance: Instance, *, time_limit: float = 10.0,
     s = registry.get(solver) if isinstance(solver, str) else solver
     if not (time_limit > 0):
         raise InputError("time_limit", f"expected a positive number of seconds, got {time_limit}")
+    seed = fields.seed(seed)
     reason = s.supports(instance)
     if reason is not None:
         raise Unsupported("solver", f"{s.name} does not support {instance.name or 'this instance'}: {reason}")
     t0 = time.perf_counter()
-    result = s.solve(instance, time_limit=float(time_limit), seed=int(seed), params=params,
+    result = s.solve(instance, time_limit=float(time_limit), seed=seed, params=params,
                      initial=initial if s.warm_start else None)
     runtime = time.perf_counter() - t0
     routes = normalise_routes(instance, result.routes)

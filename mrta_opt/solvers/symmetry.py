@@ -51,3 +51,14 @@ def max_tasks_per_robot(instance: Instance) -> np.ndarray:
 def is_integral(values: np.ndarray, tol: float = 1e-9) -> bool:
     v = np.asarray(values, dtype=float)
     return bool(np.all(np.abs(v - np.round(v)) <= tol * np.maximum(1.0, np.abs(v))))
+
+
+def canonical_order(instance: Instance, routes) -> list[list[int]]:
+    """Permute routes within identical-robot classes into the order the solvers impose
+    (used robots first, by smallest task served), so a warm start satisfies it."""
+    out = [list(r) for r in routes]
+    for cls in robot_classes(instance):
+        group = sorted((out[i] for i in cls), key=lambda r: (not r, min(r) if r else 0))
+        for i, r in zip(cls, group):
+            out[i] = r
+    return out

@@ -97,14 +97,27 @@ def test_resume_continues_exactly(tmp_path):
     assert torch.equal(params(p_s.network), params(p_r.network))
 
 
-def test_greedy_baseline_trains_actor_only(tmp_path):
-    cfg = dataclasses.replace(TINY, baseline="greedy", steps=2)
+def test_greedy_baseline_with_entropy_bonus_trains_actor_only(tmp_path):
+    # entropy_coef > 0 on batches of different n: masked entries must not turn gradients NaN.
+    cfg = dataclasses.replace(TINY, baseline="greedy", steps=2, entropy_coef=0.05)
     train(cfg, tmp_path / "g", export=tmp_path / "g.pt", progress=False, plot=False)
     with open(tmp_path / "g" / "scalars.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["losses/critic"] for r in rows] == ["", ""] and all(r["losses/actor"] for r in rows)
+    assert all(float(r["charts/entropy"]) > 0 for r in rows)
     fresh, _ = build(cfg.network, cfg.seed)
-    assert not torch.equal(params(fresh), params(SequencePolicy.load(tmp_path / "g.pt").network))
+    trained = params(SequencePolicy.load(tmp_path / "g.pt").network)
+    assert torch.isfinite(trained).all() and not torch.equal(params(fresh), trained)
+
+
+def test_entropy_is_that_of_the_masked_choices():
+    # With a uniform pointer (all logits equal) the summed entropy is log(n!) for n real tasks.
+    actor, _ = build(PointerConfig(hidden=8, n_glimpses=0), seed=0)
+    with torch.no_grad():
+        actor.pointer.v.zero_()
+        _, _, ent = actor(torch.rand(2, 2), torch.rand(2, 4, 2), torch.tensor([4, 2]),
+                          return_entropy=True)
+    assert ent.tolist() == pytest.approx([np.log(24.0), np.log(2.0)], abs=1e-5)
 
 
 def test_mismatched_checkpoints_are_rejected(tmp_path):

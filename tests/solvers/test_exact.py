@@ -152,13 +152,13 @@ def test_registry_and_runner():
 
 
 def test_warm_start_accepted_and_never_worse():
-    inst = random_instance(14, 3, seed=8)
+    inst = random_instance(12, 3, seed=8)
     opt, _ = solve("milp", inst, time_limit=30, seed=0)
     idx = [[inst.task_index(t) for t in opt.routes[r]] for r in inst.robot_ids]
     for name, params in (("cpsat", None), ("milp", {"formulation": "arcs"}), ("milp", None)):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            sol, _ = solve(name, inst, time_limit=5, seed=0, params=params, initial=idx)
+            sol, _ = solve(name, inst, time_limit=2, seed=0, params=params, initial=idx)
         assert sol.objective >= opt.objective - 1e-6
 
 
@@ -211,3 +211,23 @@ def test_cvrplib_reproduced_by_both_slow(name):
         sol, res = solve(solver, inst, time_limit=300, seed=0)
         assert res.optimal, (solver, res.info)
         assert evaluate_indices(inst, res.routes).distance == cost
+
+
+def test_route_enumeration_budget_falls_back_to_arcs():
+    from mrta_opt.solvers.base import Unsupported
+    inst = random_instance(8, 2, seed=12)
+    ref = _value(inst, BruteForceSolver().solve(inst, time_limit=5, seed=0))
+    res = MilpSolver().solve(inst, time_limit=20, seed=0, params={"max_states": 10})
+    assert res.info["formulation"] == "arcs" and res.optimal
+    assert _value(inst, res) == pytest.approx(ref, rel=REL, abs=1e-6)
+    with pytest.raises(Unsupported, match="enumeration"):
+        MilpSolver().solve(inst, time_limit=5, seed=0, params={"formulation": "routes", "max_states": 10})
+
+
+def test_infeasible_initial_plan_is_ignored():
+    inst = random_instance(8, 2, k=1, seed=13)
+    ref = _value(inst, BruteForceSolver().solve(inst, time_limit=5, seed=0))
+    bad = [list(range(8)), []]  # over capacity
+    for params in (None, {"formulation": "arcs"}):
+        res = MilpSolver().solve(inst, time_limit=10, seed=0, params=params, initial=bad)
+        assert _value(inst, res) == pytest.approx(ref, rel=REL, abs=1e-6)

@@ -1,0 +1,79 @@
+"""Checks of single input fields, shared by every parser (instance, solution, family options,
+policy and solver parameters): each raises :class:`InputError` naming the field.
+
+JSON gives ``true`` as a Python bool, which is an int: every check here refuses bools where a
+number is meant, so ``"reward": true`` is an error rather than a reward of 1.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from typing import Any, Mapping
+
+from mrta_opt.errors import InputError
+
+
+def is_number(x: Any) -> bool:
+    """A finite int or float (not a bool)."""
+    return not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def number(x: Any, where: str, *, nonneg: bool = False, positive: bool = False) -> float:
+    """``x`` as a finite float; ``nonneg``/``positive`` add the sign requirement."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        raise InputError(where, f"expected a number, got {type(x).__name__} {x!r}"[:200])
+    v = float(x)
+    if not math.isfinite(v):
+        raise InputError(where, "NaN or infinity is not allowed")
+    if nonneg and v < 0:
+        raise InputError(where, f"negative value {v}")
+    if positive and v <= 0:
+        raise InputError(where, f"expected a positive number, got {v}")
+    return v
+
+
+def integer(x: Any, where: str, *, low: int | None = None, high: int | None = None) -> int:
+    """``x`` as an int (Python or numpy integer, not a bool) within ``[low, high]``."""
+    try:
+        value = None if isinstance(x, bool) else operator.index(x)
+    except TypeError:
+        value = None
+    if value is None:
+        raise InputError(where, f"expected an integer, got {type(x).__name__} {x!r}"[:200])
+    if (low is not None and value < low) or (high is not None and value > high):
+        want = (f"in [{low}, {high}]" if low is not None and high is not None
+                else f">= {low}" if low is not None else f"<= {high}")
+        raise InputError(where, f"expected an integer {want}, got {value}")
+    return value
+
+
+def seed(x: Any, where: str = "seed") -> int:
+    """A seed for ``np.random.default_rng``, which takes only integers >= 0 (a negative one
+    would otherwise surface as a traceback deep inside a solver)."""
+    return integer(x, where, low=0)
+
+
+def require(obj: Mapping, key: str, where: str) -> Any:
+    """``obj[key]``; ``where`` is the path prefix of ``obj`` (``"robots[2]."``, or ``""``)."""
+    if key not in obj:
+        raise InputError(f"{where}{key}" if where else key, "missing field")
+    return obj[key]
+
+
+def optional(obj: Mapping, key: str, default: Any) -> Any:
+    """``obj[key]``, with ``default`` for a missing key or ``null``."""
+    v = obj.get(key, default)
+    return default if v is None else v
+
+
+def document(data: Any, fmt: str) -> dict:
+    """``data`` if it is a JSON object tagged ``"format": fmt`` (every file format starts so)."""
+    if not isinstance(data, dict):
+        raise InputError("", f"expected a JSON object ({fmt}), got {type(data).__name__}")
+    tag = data.get("format")
+    if tag is None:
+        raise InputError("format", f"missing format tag (expected {fmt!r})")
+    if tag != fmt:
+        raise InputError("format", f"expected {fmt!r}, got {tag!r}")
+    return data
