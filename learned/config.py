@@ -60,8 +60,9 @@ class TrainConfig:
     global_reward: str = "eq13"
     #: Global layer features include positions (off: the paper matches on attributes).
     use_position: bool = False
-    #: Individual Selection may choose "stop" before its pool runs out.
-    allow_stop: bool = True
+    #: Individual Selection may choose "stop" before its pool runs out (an extension; the
+    #: paper's robot picks until nothing fits or its pool is empty, §4.2).
+    allow_stop: bool = False
     #: Sequence layer at evaluation: pointer network, cheapest insertion, or pointer if present.
     sequencer: str = "auto"
     #: Best-of-N sample count for sampling inference.

@@ -118,3 +118,15 @@ class ThreeLayerLSSolver(ThreeLayerSolver):
         trace.offer(polished)
         result = trace.result()
         return SolveResult(routes=result.routes, trace=result.trace, info=info)
+
+
+DYNAMIC_CHECKPOINT = CHECKPOINTS / "paper-dynamic.pt"
+
+
+def dynamic_policy(*, time_limit: float = 1.0, params: Any = None):
+    """Factory for the simulator's policy registry (entry point ``three-layer`` in the
+    ``mrta_opt.policies`` group): the three layers on each allocation round, from the
+    ``paper-dynamic`` checkpoint unless ``params.checkpoint`` names another. The policy needs no
+    time budget (one forward pass per round); ``time_limit`` is accepted for the contract."""
+    p = make_params(ThreeLayerParams, params)
+    return load_policy(p.checkpoint or DYNAMIC_CHECKPOINT, sequencer=p.sequencer)

@@ -9,6 +9,7 @@ indices it keeps (Individual layer); routes are those lists in visiting order.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -24,6 +25,23 @@ from learned.individual_selection import SelectionActor, SelectionState, rollout
 from learned.sequencing import InsertionSequencer, Sequencer
 
 MODES = ("greedy", "sample")
+
+
+@contextlib.contextmanager
+def torch_threads(n: int | None):
+    """Run with ``n`` torch threads (None: leave as is), restoring the previous count.
+
+    Small networks, one instance at a time: one thread is fastest, and on a busy machine
+    several threads mostly wait for each other (measured here: 8 ms vs ~200 ms a round)."""
+    if n is None:
+        yield
+        return
+    old = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
 
 
 def pools_of(assign: np.ndarray, m: int) -> list[list[int]]:
@@ -63,7 +81,8 @@ class ThreeLayerPolicy:
     """Inference wrapper around the trained actors and a :class:`Sequencer`."""
 
     def __init__(self, actor: AllocationActor, selector: SelectionActor, *, k: int, use_position: bool,
-                 allow_stop: bool, sequencer: Sequencer | None = None, name: str = "three-layer"):
+                 allow_stop: bool, sequencer: Sequencer | None = None, name: str = "three-layer",
+                 threads: int | None = 1):
         self.actor = actor.eval()
         self.selector = selector.eval()
         self.k = int(k)
@@ -71,6 +90,7 @@ class ThreeLayerPolicy:
         self.allow_stop = bool(allow_stop)
         self.sequencer = sequencer or InsertionSequencer()
         self.name = name
+        self.threads = threads
         self.seed = 0
 
     # ------------------------------------------------------------ two upper layers
@@ -114,6 +134,22 @@ class ThreeLayerPolicy:
         o = self.sequencer.order(start, task_xy[tasks], mode=mode)
         return [tasks[x] for x in o]
 
+    def order_all(self, starts: np.ndarray, task_xy: np.ndarray, selected: list[list[int]]) -> list[list[int]]:
+        """Every robot's route. A sequencer may offer ``order_many(starts [R, 2], [task_xy_r])``
+        (one batched call, e.g. a pointer network decoding all robots at once); otherwise
+        one ``order`` call per robot with two or more tasks."""
+        many = getattr(self.sequencer, "order_many", None)
+        todo = [i for i, sel in enumerate(selected) if len(sel) > 1]
+        routes = [list(sel) for sel in selected]
+        if many is not None and todo:
+            orders = many(np.asarray(starts)[todo], [task_xy[selected[i]] for i in todo])
+            for i, o in zip(todo, orders):
+                routes[i] = [selected[i][x] for x in o]
+            return routes
+        for i in todo:
+            routes[i] = self.order(starts[i], task_xy, selected[i], "greedy")
+        return routes
+
     def plan(self, inst: Instance, *, mode: str = "greedy", n_samples: int = 16, seed: int = 0) -> Plan:
         """Routes for a static instance; best-of-N by the evaluator's eq. 4 when sampling."""
         if mode not in MODES:
@@ -121,8 +157,10 @@ class ThreeLayerPolicy:
         robots, tasks, _ = instance_features(inst, self.use_position)
         gen = torch.Generator().manual_seed(int(seed))
         best: Plan | None = None
-        for selected in self.select(robots, tasks, mode=mode, n_samples=n_samples, generator=gen):
-            routes = [self.order(inst.robot_pos[i], inst.task_pos, sel, "greedy") for i, sel in enumerate(selected)]
+        with torch_threads(self.threads):
+            candidates = self.select(robots, tasks, mode=mode, n_samples=n_samples, generator=gen)
+        for selected in candidates:
+            routes = self.order_all(inst.robot_pos, inst.task_pos, selected)
             v = objective(inst, routes)
             if best is None or v > best.value + 1e-9:  # ties keep the earlier (greedy) candidate
                 best = Plan(selected=selected, routes=routes, value=v)
@@ -141,15 +179,11 @@ class ThreeLayerPolicy:
         if not robots_v or not tasks_v:
             return {}
         rf, tf = snapshot_features(snapshot, self.use_position)
-        selected = self.select(rf, tf, mode="greedy")[0]
-        txy = snapshot.task_positions()
-        out: dict[str, list[str]] = {}
-        for i, sel in enumerate(selected):
-            if sel:
-                r = robots_v[i]
-                order = self.order(np.asarray(r.position, float), txy, sel, "greedy")
-                out[r.id] = [tasks_v[j].id for j in order]
-        return out
+        with torch_threads(self.threads):
+            selected = self.select(rf, tf, mode="greedy")[0]
+        starts = np.array([r.position for r in robots_v], float).reshape(-1, 2)
+        routes = self.order_all(starts, snapshot.task_positions(), selected)
+        return {robots_v[i].id: [tasks_v[j].id for j in route] for i, route in enumerate(routes) if route}
 
 
 def snapshot_features(snapshot: Snapshot, use_position: bool) -> tuple[np.ndarray, np.ndarray]:

@@ -23,7 +23,11 @@ POINTER_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "sequence
 class Sequencer(Protocol):
     def order(self, start_xy: np.ndarray, task_xy: np.ndarray, mode: str = "greedy",
               n_samples: int = 16) -> list[int]:
-        """``start_xy [2]``, ``task_xy [p, 2]`` -> a permutation of ``range(p)``."""
+        """``start_xy [2]``, ``task_xy [p, 2]`` -> a permutation of ``range(p)``.
+
+        A sequencer may also offer ``order_many(starts [R, 2], task_xys: list of [p_r, 2])
+        -> list of permutations`` (greedy, one batched call for all robots of a round);
+        :class:`learned.policy.ThreeLayerPolicy` uses it when present."""
 
 
 def _path_len(start: np.ndarray, pts: np.ndarray, order: list[int]) -> float:

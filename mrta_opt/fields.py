@@ -77,3 +77,35 @@ def document(data: Any, fmt: str) -> dict:
     if tag != fmt:
         raise InputError("format", f"expected {fmt!r}, got {tag!r}")
     return data
+
+
+def typed(value: Any, annotation: Any, where: str) -> Any:
+    """``value`` checked against a dataclass field's annotation, for overrides read from JSON.
+
+    Plain ``int``/``float``/``bool``/``str`` (optionally ``| None``) are checked; a whole float
+    (``2.0``) counts as an int, an int as a float. Other annotations pass ``value`` through,
+    for the dataclass's own ``__post_init__`` to judge.
+    """
+    text = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", str(annotation))
+    parts = [p.strip() for p in text.split("|")]
+    kinds = [p for p in parts if p != "None"]
+    if value is None and "None" in parts:
+        return None
+    if len(kinds) != 1 or kinds[0] not in ("int", "float", "bool", "str"):
+        return value
+    kind = kinds[0]
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise InputError(where, f"expected true or false, got {value!r}"[:200])
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise InputError(where, f"expected a string, got {value!r}"[:200])
+        return value
+    if kind == "int":
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        return integer(value, where)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
+        raise InputError(where, f"expected a number, got {type(value).__name__} {value!r}"[:200])
+    return value  # as given: an int stays an int in manifests and params records

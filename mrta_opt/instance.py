@@ -244,6 +244,13 @@ def _vector(x: Any, where: str, length: int, *, nonneg: bool) -> list[float]:
     return [_number(v, f"{where}[{i}]", nonneg=nonneg) for i, v in enumerate(x)]
 
 
+def _id(item: Mapping, where: str) -> str:
+    x = _require(item, "id", where)
+    if not isinstance(x, str) or not x:
+        raise InputError(f"{where}id", "expected a non-empty string")
+    return x
+
+
 def _parse(data: Any) -> Instance:
     data = _document(data, FORMAT)
     name = _optional(data, "name", "")
@@ -284,10 +291,7 @@ def _parse(data: Any) -> Instance:
     r_ids, r_pos, cap, act, arr = [], [], [], [], []
     for i, r in enumerate(robots):
         w = f"robots[{i}]."
-        rid = _require(r, "id", w)
-        if not isinstance(rid, str) or not rid:
-            raise InputError(f"{w}id", "expected a non-empty string")
-        r_ids.append(rid)
+        r_ids.append(_id(r, w))
         r_pos.append(_vector(_require(r, "position", w), f"{w}position", 2, nonneg=False))
         cap.append(_vector(_require(r, "capacity", w), f"{w}capacity", k, nonneg=True))
         act.append(_number(_optional(r, "activation_cost", 0.0), f"{w}activation_cost", nonneg=True))
@@ -295,10 +299,7 @@ def _parse(data: Any) -> Instance:
     t_ids, t_pos, dem, rew, rel, svc = [], [], [], [], [], []
     for j, t in enumerate(tasks):
         w = f"tasks[{j}]."
-        tid = _require(t, "id", w)
-        if not isinstance(tid, str) or not tid:
-            raise InputError(f"{w}id", "expected a non-empty string")
-        t_ids.append(tid)
+        t_ids.append(_id(t, w))
         t_pos.append(_vector(_require(t, "position", w), f"{w}position", 2, nonneg=False))
         dem.append(_vector(_require(t, "demand", w), f"{w}demand", k, nonneg=True))
         rew.append(_number(_require(t, "reward", w), f"{w}reward", nonneg=True))

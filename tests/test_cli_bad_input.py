@@ -122,3 +122,55 @@ def test_vrplib_set_with_a_repeated_instance_name(capsys, tmp_path, cvrplib_dir)
     out = tmp_path / "set"
     bad(capsys, "import-vrplib", vrp, vrp, "--out-dir", out, words=(vrp.stem,))
     assert not out.exists()
+
+
+@pytest.mark.parametrize("solver, params, field", [
+    ("ga", {"population": 2.5}, "params.population"),
+    ("pso", {"swarm": 2.5}, "params.swarm"),
+    ("ga", {"local_search": "yes"}, "params.local_search"),
+    ("greedy", {"bundles": "x"}, "params.bundles"),
+    ("pyvrp", {"scale": "x"}, "params.scale"),
+    ("ortools", {"first_solution": 3}, "params.first_solution"),
+])
+def test_solver_parameter_types_are_checked(capsys, solver, params, field):
+    bad(capsys, "solve", TINY, "--solver", solver, "--time-limit", "0.3", "--params", json.dumps(params),
+        words=(field,))
+
+
+def test_whole_floats_still_count_as_integers():
+    from mrta_opt.solvers.base import make_params
+    from mrta_opt.solvers.ga import GaParams
+
+    assert make_params(GaParams, {"population": 20.0}).population == 20
+
+
+def test_event_log_lines_follow_the_json_rules(tmp_path):
+    from mrta_opt.dynamic.record import read_jsonl
+
+    log = tmp_path / "e.jsonl"
+    log.write_text('{"t": 0, "type": "round"}\n{"t": NaN, "type": "round"}\n')
+    with pytest.raises(InputError, match="e.jsonl:2"):
+        read_jsonl(log)
+    with pytest.raises(InputError, match="directory"):
+        read_jsonl(tmp_path)
+
+
+@pytest.mark.parametrize("family, low, high", [
+    ("uniform", "reward_low", "reward_high"),
+    ("clustered", "activation_low", "activation_high"),
+    ("paper-static", "reward_low", "reward_high"),
+    ("paper-idealized", "general_reward_low", "general_reward_high"),
+])
+def test_generator_ranges_must_be_ordered(capsys, tmp_path, family, low, high):
+    out = tmp_path / "set"
+    bad(capsys, "generate", "--family", family, "--option", f"{low}=10", "--option", f"{high}=1",
+        "--out", out, words=(f"options.{low}",))
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("target", ["os:getcwd", "collections:OrderedDict", "json:JSONDecodeError"])
+def test_bench_refuses_a_module_class_that_is_not_a_solver(capsys, tmp_path, target):
+    db = tmp_path / "b.sqlite"
+    bad(capsys, "bench", "--instances", TINY, "--solvers", target, "--executor", "inline", "--quiet",
+        "--db", db, words=("--solvers", target))
+    assert not db.exists()

@@ -111,7 +111,14 @@ def _solver_object(target: str):
         cls = getattr(importlib.import_module(module), attr)
     except (ImportError, AttributeError) as exc:
         raise InputError("--solvers", f"cannot load {target!r}: {exc}") from None
-    return cls()
+    try:
+        solver = cls()
+    except TypeError as exc:  # not a class, or one that needs arguments
+        raise InputError("--solvers", f"{target!r} is not a solver class ({exc})") from None
+    if not (isinstance(getattr(solver, "name", None), str) and callable(getattr(solver, "solve", None))
+            and callable(getattr(solver, "supports", None))):
+        raise InputError("--solvers", f"{target!r} is not a solver (needs name, supports() and solve())")
+    return solver
 
 
 def run(args) -> int:

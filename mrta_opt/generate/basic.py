@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mrta_opt.generate.common import MAP_SIZE, build, positions, scaled_capacity, uniform_demand
-from mrta_opt.generate.options import positive, nonneg
+from mrta_opt.generate.options import nonneg, ordered, positive
 
 
 @dataclass(frozen=True)
@@ -35,6 +35,7 @@ class UniformOptions:
     def __post_init__(self) -> None:
         positive(self, "supply", "demand_max")
         nonneg(self, "reward_low", "reward_high", "reward_per_unit", "activation_low", "activation_high")
+        ordered(self, ("reward_low", "reward_high"), ("activation_low", "activation_high"))
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ import dataclasses
 from typing import Any, Mapping
 
 from mrta_opt.errors import InputError
-from mrta_opt.fields import number
+from mrta_opt.fields import number, typed
 
 
 def positive(obj: Any, *names: str) -> None:
@@ -19,21 +19,21 @@ def nonneg(obj: Any, *names: str) -> None:
         number(getattr(obj, name), f"options.{name}", nonneg=True)
 
 
+def ordered(obj: Any, *pairs: tuple[str, str]) -> None:
+    """Each ``(low, high)`` pair of range bounds has ``low <= high`` (the error names ``low``,
+    the field most often mistyped first); numpy would otherwise fail deep in the generator."""
+    for low, high in pairs:
+        if getattr(obj, low) > getattr(obj, high):
+            raise InputError(f"options.{low}", f"expected <= {high} ({getattr(obj, high)}), got {getattr(obj, low)}")
+
+
 def make_options(options_type: type, overrides: Mapping[str, Any]) -> Any:
     """``options_type(**overrides)``; unknown names and wrong types raise InputError."""
     fields = {f.name: f for f in dataclasses.fields(options_type)}
     for key in overrides:
         if key not in fields:
             raise InputError(f"options.{key}", f"unknown option (known: {', '.join(fields) or 'none'})")
-    values = {}
-    for key, v in overrides.items():
-        if fields[key].type in ("int", int) and not (isinstance(v, int) and not isinstance(v, bool)):
-            if isinstance(v, float) and v.is_integer():
-                v = int(v)
-            else:
-                raise InputError(f"options.{key}", f"expected an integer, got {v!r}")
-        values[key] = v
-    return options_type(**values)
+    return options_type(**{key: typed(v, fields[key].type, f"options.{key}") for key, v in overrides.items()})
 
 
 def as_dict(options: Any) -> dict[str, Any]:

@@ -24,7 +24,7 @@ import numpy as np
 from mrta_opt.errors import InputError
 from mrta_opt.generate.common import (build, dominant_demand, positions, scaled_capacity,
                                       specialist_weights)
-from mrta_opt.generate.options import nonneg, positive
+from mrta_opt.generate.options import nonneg, ordered, positive
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,7 @@ class StaticOptions:
     def __post_init__(self) -> None:
         positive(self, "supply", "rich")
         nonneg(self, "reward_low", "reward_high", "reward_per_unit", "activation_low", "activation_high")
+        ordered(self, ("reward_low", "reward_high"), ("activation_low", "activation_high"))
 
 
 def _heterogeneous(rng, name, n, m, k, o: StaticOptions, **extra):
@@ -129,6 +130,8 @@ class IdealizedOptions:
     def __post_init__(self) -> None:
         nonneg(self, "specialist_reward_low", "specialist_reward_high", "general_reward_low",
                "general_reward_high", "slack")
+        ordered(self, ("specialist_reward_low", "specialist_reward_high"),
+                ("general_reward_low", "general_reward_high"))
 
 
 def _idealized(rng, name, n, m, k, o: IdealizedOptions):

@@ -14,6 +14,7 @@ from typing import Any, ClassVar, Mapping, Protocol, Sequence, runtime_checkable
 
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import IndexRoutes, objective
+from mrta_opt.fields import typed
 from mrta_opt.instance import Instance
 
 
@@ -67,8 +68,9 @@ def make_params(params_type: type, params: Any) -> Any:
         if key not in known:
             raise InputError(f"params.{key}", f"unknown parameter for {params_type.__name__} "
                              f"(known: {', '.join(known)})")
+    values = {key: typed(v, known[key].type, f"params.{key}") for key, v in params.items()}
     try:
-        return params_type(**params)
+        return params_type(**values)
     except (TypeError, ValueError) as exc:
         raise InputError("params", str(exc)) from None
 

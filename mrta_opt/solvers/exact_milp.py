@@ -62,6 +62,8 @@ class MilpParams:
     formulation: str = "auto"
     #: Budget of (subset, last task) states for route enumeration, over all robot classes.
     max_states: int = 3_000_000
+    #: Share of the time limit route enumeration may use before "auto" switches to arcs.
+    enumeration_time_share: float = 0.3
     #: Columns added per round when the route LP is solved by column generation.
     lp_batch: int = 2000
     #: When more columns survive reduced-cost fixing, first solve a MIP over this many
@@ -201,9 +203,10 @@ class MilpSolver:
         n, m = instance.n, instance.m
         classes = robot_classes(instance)
         budget = p.max_states
+        deadline = trace.start + p.enumeration_time_share * time_limit
         cols_of = []
         for cls in classes:
-            cols = enumerate_columns(instance, cls[0], budget)
+            cols = enumerate_columns(instance, cls[0], budget, deadline)
             budget -= cols.states
             cols_of.append(cols)
         value = np.concatenate([c.value for c in cols_of])
@@ -269,7 +272,8 @@ class MilpSolver:
         lb = max(best_val, trace.best_value)
         tol = 1e-7 * (1.0 + abs(lb))
         keep = np.flatnonzero(rc >= lb - lp_bound - tol)
-        if len(keep) > p.restricted_columns:
+        out_of_time = trace.elapsed() >= time_limit
+        if len(keep) > p.restricted_columns and not out_of_time:
             # greedy was too weak to fix many columns: a short MIP over the columns of best
             # reduced cost usually finds a near-optimal plan, which then fixes most of the rest
             top = np.union1d(np.argsort(-rc, kind="stable")[:p.restricted_columns],
@@ -290,6 +294,10 @@ class MilpSolver:
         if lp_bound <= lb + max(p.mip_abs_gap, p.mip_rel_gap * abs(lb)):
             return trace.result(optimal=True, bound=max(lb, lp_bound),
                                 info={"status": "Optimal", "mip_gap": 0.0, "nodes": 0, **extra})
+        if trace.elapsed() >= time_limit:
+            bound = max(min(lp_bound, float(instance.reward.sum())), trace.best_value)
+            return trace.result(optimal=False, bound=bound,
+                                info={"status": "Time limit reached", "nodes": 0, **extra})
         h = self._packing(p, seed, value[keep], member[keep], klass[keep], limit, integer=True)
         start = np.isin(keep, best_sel).astype(float)
         status, info, values = self._run(h, trace, time_limit, start)

@@ -26,6 +26,17 @@ EPS = 1e-9
 SMALL_INSERTION = 20
 
 
+def node_distances(instance: Instance) -> np.ndarray:
+    """``[n + m + 1, n + m + 1]`` leg lengths between the nodes described above (the sink row
+    and column are 0; task -> start entries are the return legs, used by closed paths only)."""
+    n, m = instance.n, instance.m
+    d = np.zeros((n + m + 1, n + m + 1))
+    d[:n, :n] = instance.task_task_dist
+    d[n:n + m, :n] = instance.robot_task_dist
+    d[:n, n:n + m] = instance.robot_task_dist.T
+    return d
+
+
 class RouteKit:
     """Distances, rewards and capacities of one instance in the form the heuristics use."""
 
@@ -33,11 +44,7 @@ class RouteKit:
         n, m = instance.n, instance.m
         self.instance = instance
         self.n, self.m, self.k = n, m, instance.k
-        size = n + m + 1
-        d = np.zeros((size, size))
-        d[:n, :n] = instance.task_task_dist
-        d[n:n + m, :n] = instance.robot_task_dist
-        d[:n, n:n + m] = instance.robot_task_dist.T
+        d = node_distances(instance)
         self.dist_np = d
         self.dist: list[list[float]] = d.tolist()
         self.sink = n + m

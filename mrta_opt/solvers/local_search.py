@@ -338,18 +338,26 @@ class LocalSearch:
                 continue
             if self._late():
                 break
-            best, choice = EPS, None
-            for i in range(kit.m):
-                if not kit.fits_with(i, self.loads[i], j):
-                    continue
-                delta, pos = self._insert_delta(i, self.routes[i], j)
-                if delta > best:
-                    best, choice = delta, (i, pos)
+            choice = self._best_insertion(j)
             if choice is not None:
                 i, pos = choice
                 r = self.routes[i]
                 changed |= self._commit({i: r[:pos] + [j] + r[pos:]}, polish=False)
         return changed
+
+    def _best_insertion(self, j: int, gain: float = 0.0, skip: int = -1) -> tuple[int, int] | None:
+        """(robot, position) of the insertion of task ``j`` whose value change plus ``gain``
+        (what removing ``j`` from its route saves, for a relocation) is largest and above EPS;
+        None if none is. Robot ``skip`` is not tried."""
+        kit = self.kit
+        best, choice = EPS, None
+        for i in range(kit.m):
+            if i == skip or not kit.fits_with(i, self.loads[i], j):
+                continue
+            delta, pos = self._insert_delta(i, self.routes[i], j)
+            if gain + delta > best:
+                best, choice = gain + delta, (i, pos)
+        return choice
 
     def _relocate(self) -> bool:
         kit = self.kit
@@ -362,14 +370,7 @@ class LocalSearch:
                 break
             ra = self.routes[a]
             pa = ra.index(j)
-            rm = self._removal_delta(a, ra, pa)
-            best, choice = EPS, None
-            for b in range(kit.m):
-                if b == a or not kit.fits_with(b, self.loads[b], j):
-                    continue
-                delta, pos = self._insert_delta(b, self.routes[b], j)
-                if rm + delta > best:
-                    best, choice = rm + delta, (b, pos)
+            choice = self._best_insertion(j, gain=self._removal_delta(a, ra, pa), skip=a)
             if choice is not None:
                 b, pos = choice
                 rb = self.routes[b]

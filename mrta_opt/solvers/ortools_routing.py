@@ -31,6 +31,7 @@ from mrta_opt.errors import InputError
 from mrta_opt.evaluator import CAPACITY_TOL, IndexRoutes, objective
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.insertion import node_distances
 from mrta_opt.solvers.scaling import MONEY_SCALE, drop_unprofitable, scale_instance
 
 #: Share of the time limit (plus a fixed part, seconds) kept back for model build and read-out.
@@ -233,11 +234,7 @@ def insertion_routes(instance: Instance, demand: np.ndarray | None = None,
     capacity = instance.capacity + CAPACITY_TOL if capacity is None else capacity
     dc = instance.distance_cost
     # Node ids: tasks 0..n-1, robot starts n..n+m-1, dummy end n+m (open routes).
-    c = np.zeros((n + m + 1, n + m + 1))
-    c[:n, :n] = dc * instance.task_task_dist
-    c[n:n + m, :n] = dc * instance.robot_task_dist
-    if instance.return_to_start:
-        c[:n, n:n + m] = dc * instance.robot_task_dist.T
+    c = dc * node_distances(instance)
     reward = instance.reward
     served = np.zeros(n, dtype=bool)
     routes: list[list[int]] = [[] for _ in range(m)]

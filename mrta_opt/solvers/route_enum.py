@@ -9,6 +9,7 @@ it (``max_states``) and fall back to the arc formulation beyond.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,8 +47,12 @@ class Columns:
         return seq[::-1]
 
 
-def enumerate_columns(instance: Instance, robot: int, max_states: int) -> Columns:
-    """Every capacity-feasible subset of ``robot`` with a positive, non-dominated value."""
+def enumerate_columns(instance: Instance, robot: int, max_states: int,
+                      deadline: float | None = None) -> Columns:
+    """Every capacity-feasible subset of ``robot`` with a positive, non-dominated value.
+
+    Raises :class:`TooManyStates` beyond ``max_states`` states or past ``deadline``
+    (a ``time.perf_counter()`` value)."""
     n = instance.n
     cap = instance.capacity[robot] + CAPACITY_TOL
     dem = instance.demand
@@ -61,6 +66,7 @@ def enumerate_columns(instance: Instance, robot: int, max_states: int) -> Column
     prev = np.full(len(ends), -1, dtype=np.int64)
     levels = []
     total = len(ends)
+    rate = 0.0
     all_masks, all_len, all_end = [], [], []
     while len(masks):
         key = masks * n + ends
@@ -77,6 +83,11 @@ def enumerate_columns(instance: Instance, robot: int, max_states: int) -> Column
         all_masks.append(masks[sel])
         all_len.append(closed[sel])
         all_end.append(ends[sel])
+        now = time.perf_counter()
+        # predict this level's cost from the last one (seconds per candidate pair)
+        if deadline is not None and now + rate * len(masks) * n > deadline:
+            raise TooManyStates(f"robot {robot}: enumeration would overrun its time share")
+        level_start, pairs = now, len(masks) * n
         # extend every state by every task not yet in it that still fits
         if len(masks) * n > 8 * max_states:  # the candidate arrays alone would be too large
             raise TooManyStates(f"robot {robot}: {len(masks)} states x {n} tasks to extend")
@@ -99,6 +110,7 @@ def enumerate_columns(instance: Instance, robot: int, max_states: int) -> Column
         if total > max_states:
             raise TooManyStates(f"robot {robot}: more than {max_states} (subset, last task) states")
         prev = ends[s_idx[o]]
+        rate = max(rate, (time.perf_counter() - level_start) / max(pairs, 1))
         masks, ends, cost, load = new_mask[o], k_idx[o].astype(np.int64), new_cost[o], new_load[o]
     if not all_masks:
         empty = np.zeros(0, dtype=np.int64)

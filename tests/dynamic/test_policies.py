@@ -85,10 +85,7 @@ def test_rolling_resolve_with_a_stand_in_solver_and_warm_start(make_instance):
 
 @pytest.mark.parametrize("name", ["greedy", "ortools", "pyvrp", "ga", "auction"])
 def test_rolling_resolve_with_registered_solvers(make_instance, name):
-    try:
-        registry.get(name)
-    except InputError as exc:
-        pytest.skip(str(exc))
+    registry.get(name)  # built-ins with required dependencies: unavailable is a failure, not a skip
     inst = staggered_arrivals(make_instance(12, 4, seed=1), interval=3.0, batch=(2, 2))
     rec = simulate(inst, make_policy(f"rolling:{name}", time_limit=0.3), seed=0)
     assert rec.tasks_completed > 0 and rec.return_ > 0

@@ -152,10 +152,7 @@ def _random_plan(inst, seed):
 def _solver_plan(inst, name):
     from mrta_opt.solvers.run import solve
 
-    try:
-        solver = registry.get(name)
-    except InputError as exc:
-        pytest.skip(str(exc))
+    solver = registry.get(name)  # a built-in: unavailable is a failure, not a skip
     sol, _ = solve(solver, inst, time_limit=0.5, seed=0)
     return [[inst.task_index(t) for t in sol.routes.get(r, ())] for r in inst.robot_ids]
 
@@ -225,10 +222,7 @@ def test_cheap_bounds_are_bounds(make_instance, seed):
     from mrta_opt.dynamic.bound import aggregate_lp_bound, trivial_bound
     from mrta_opt.solvers.run import solve
 
-    try:
-        exact = registry.get("brute-force")
-    except InputError as exc:
-        pytest.skip(str(exc))
+    exact = registry.get("brute-force")
     inst = make_instance(6, 2, seed=seed, return_to_start=bool(seed % 2))
     sol, _ = solve(exact, inst, time_limit=10.0)
     assert sol.optimal

@@ -89,3 +89,35 @@ def test_plugin_missing_checkpoint_is_a_clear_error(tmp_path, make_instance):
 def test_plugin_refuses_other_k(ckpt, make_instance):
     with pytest.raises(InputError, match="K = 2"):
         solve(ThreeLayerSolver(), make_instance(5, 2, k=2), time_limit=1, seed=0, params={"checkpoint": str(ckpt)})
+
+
+def test_batched_sequencer_hook_is_used(ckpt, make_instance):
+    class Reverse:
+        calls = 0
+
+        def order(self, start_xy, task_xy, mode="greedy", n_samples=16):
+            raise AssertionError("order_many should be used")
+
+        def order_many(self, starts, task_xys):
+            Reverse.calls += 1
+            assert len(starts) == len(task_xys) and all(len(t) > 1 for t in task_xys)
+            return [list(range(len(t)))[::-1] for t in task_xys]
+
+    policy = load_policy(ckpt, sequencer="insertion")
+    inst = make_instance(20, 4, seed=5)
+    selected = policy.plan(inst).selected
+    saved = policy.sequencer
+    try:
+        policy.sequencer = Reverse()
+        plan = policy.plan(inst)
+    finally:
+        policy.sequencer = saved
+    assert Reverse.calls == 1 and plan.selected == selected
+    assert plan.routes == [list(s) if len(s) < 2 else list(s)[::-1] for s in selected]
+
+
+def test_inference_thread_count_is_restored(ckpt, make_instance):
+    policy = load_policy(ckpt, sequencer="insertion")
+    torch.set_num_threads(2)
+    policy.plan(make_instance(10, 3, seed=1))
+    assert torch.get_num_threads() == 2

@@ -38,6 +38,8 @@ def _solver(name: str):
     try:
         return registry.get(name)
     except InputError as exc:  # the registry's "not available here: ..." (an ImportError)
+        if name in registry.BUILTIN:  # their dependencies are required ones: a broken import is a failure
+            raise
         pytest.skip(f"{name} unavailable: {exc}")
 
 

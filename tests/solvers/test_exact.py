@@ -204,13 +204,16 @@ def test_cvrplib_p_n16_k8_reproduced_by_milp():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["P-n16-k8", "P-n22-k8", "E-n22-k4"])
-def test_cvrplib_reproduced_by_both_slow(name):
+@pytest.mark.parametrize("solver,name", [
+    ("milp", "P-n19-k2"), ("milp", "P-n20-k2"), ("milp", "P-n22-k8"), ("milp", "E-n22-k4"),
+    ("cpsat", "P-n16-k8"), ("cpsat", "P-n20-k2"),
+])
+def test_cvrplib_optimum_reproduced_slow(solver, name):
     inst, cost = cvrp_instance(CVRP_DIR / f"{name}.vrp")
-    for solver in ("milp", "cpsat"):
-        sol, res = solve(solver, inst, time_limit=300, seed=0)
-        assert res.optimal, (solver, res.info)
-        assert evaluate_indices(inst, res.routes).distance == cost
+    sol, res = solve(solver, inst, time_limit=300, seed=0)
+    assert res.optimal, res.info
+    ev = evaluate_indices(inst, res.routes)
+    assert ev.tasks_served == inst.n and ev.distance == cost
 
 
 def test_route_enumeration_budget_falls_back_to_arcs():

@@ -14,18 +14,7 @@ from mrta_opt.instance import Instance
 from mrta_opt.solvers.decoder import Decoder
 from mrta_opt.solvers.insertion import RouteKit
 from mrta_opt.solvers.local_search import LocalSearch, LocalSearchParams, improve, polish_route
-
-
-def cluster_instance() -> Instance:
-    """Robot A0 at the origin with two tasks next to it; idle robot A1 (activation 6) next to a
-    cluster of three tasks worth 3 each. One or two tasks cost A1 more than they earn and the
-    cluster is too far for A0, but the three together pay for A1 (9 - 6 - 1.5 > 0)."""
-    return Instance(
-        name="cluster", resources=("r",), width=40.0, height=40.0, robot_ids=("A0", "A1"),
-        robot_pos=np.array([[0.0, 0.0], [30.0, 30.0]]), capacity=np.array([[10.0], [10.0]]),
-        activation_cost=np.array([1.0, 6.0]), task_ids=("L0", "L1", "C0", "C1", "C2"),
-        task_pos=np.array([[1.0, 0.0], [2.0, 0.0], [30.0, 30.5], [30.5, 30.0], [30.5, 30.5]]),
-        demand=np.ones((5, 1)), reward=np.array([5.0, 5.0, 3.0, 3.0, 3.0]))
+from tests.solvers.instances import cluster_instance
 
 
 def test_open_robot_move_escapes_the_activation_trap():

@@ -13,19 +13,10 @@ from mrta_opt.solvers.ga import GaSolver
 from mrta_opt.solvers.greedy import GreedySolver
 from mrta_opt.solvers.pso import PsoSolver
 from mrta_opt.solvers.run import solve
+from tests.solvers.instances import cluster_instance
 
 SHORT_GA = {"generations": 40}
 SHORT_PSO = {"iterations": 40}
-
-
-def cluster_instance() -> Instance:
-    """Idle robot A1 next to three tasks that pay for its activation only together."""
-    return Instance(
-        name="cluster", resources=("r",), width=40.0, height=40.0, robot_ids=("A0", "A1"),
-        robot_pos=np.array([[0.0, 0.0], [30.0, 30.0]]), capacity=np.array([[10.0], [10.0]]),
-        activation_cost=np.array([1.0, 6.0]), task_ids=("L0", "L1", "C0", "C1", "C2"),
-        task_pos=np.array([[1.0, 0.0], [2.0, 0.0], [30.0, 30.5], [30.5, 30.0], [30.5, 30.5]]),
-        demand=np.ones((5, 1)), reward=np.array([5.0, 5.0, 3.0, 3.0, 3.0]))
 
 
 # ------------------------------------------------------------------- greedy

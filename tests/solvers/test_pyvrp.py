@@ -3,16 +3,14 @@ CVRPLIB optima, and faithful to open/closed routes and K-dimensional capacity.""
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
 from mrta_opt.evaluator import evaluate_indices, objective
 from mrta_opt.instance import Instance
-from mrta_opt.solvers.brute_force import BruteForceSolver
 from mrta_opt.solvers.pyvrp_solver import PyVrpSolver
 from mrta_opt.vrplib_import import import_vrplib, read_vrplib_solution
+from tests.solvers.routing_checks import brute_force_hits, check_degenerate, check_time_limit, check_warm_start_kept
 
 SOLVER = PyVrpSolver()
 
@@ -75,37 +73,20 @@ def test_same_seed_same_routes(make_instance):
 
 
 def test_time_limit_honoured(make_instance):
-    inst = make_instance(60, 10, seed=9)
-    t0 = time.perf_counter()
-    res = SOLVER.solve(inst, time_limit=1.0, seed=0)
-    assert time.perf_counter() - t0 <= 1.0 * 1.1 + 0.5
-    assert evaluate_indices(inst, res.routes).feasible
+    check_time_limit(SOLVER, make_instance)
 
 
 def test_matches_brute_force_on_tiny_instances(make_instance):
-    hits = total = 0
-    for seed in range(10):
-        inst = make_instance(5 + seed % 3, 2 + seed % 2, seed=100 + seed, return_to_start=seed % 2 == 1)
-        opt = objective(inst, BruteForceSolver().solve(inst, time_limit=10, seed=0).routes)
-        got = objective(inst, SOLVER.solve(inst, time_limit=0.2, seed=0).routes)
-        assert got <= opt + 1e-6
-        hits += got >= opt - 1e-6
-        total += 1
-    assert hits >= 9, f"optimum found on {hits}/{total} tiny instances"
+    hits = brute_force_hits(SOLVER, make_instance, time_limit=0.2)
+    assert hits >= 9, f"optimum found on {hits}/10 tiny instances"
 
 
 def test_warm_start_is_never_lost(make_instance):
-    inst = make_instance(30, 5, seed=11)
-    start = SOLVER.solve(inst, time_limit=0.5, seed=0).routes
-    res = SOLVER.solve(inst, time_limit=0.2, seed=3, initial=start)
-    assert objective(inst, res.routes) >= objective(inst, start) - 1e-9
+    check_warm_start_kept(SOLVER, make_instance, time_limit=0.2)
 
 
 def test_degenerate_instances(make_instance):
-    inst = make_instance(5, 2, k=0)
-    assert evaluate_indices(inst, SOLVER.solve(inst, time_limit=0.2, seed=0).routes).feasible
-    empty = make_instance(0, 2)
-    assert SOLVER.solve(empty, time_limit=0.2, seed=0).routes == ((), ())
+    check_degenerate(SOLVER, make_instance)
 
 
 @pytest.mark.parametrize("name,limit", [("P-n16-k8", 1.0), ("A-n32-k5", 3.0)])

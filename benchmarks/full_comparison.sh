@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The full comparison behind reports/full/: every solver on the committed static sets.
+# Resumable (the store skips finished jobs); rebuild the report alone with
+#   mrta report --db reports/full/results.sqlite --out reports/full
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DB=${DB:-reports/full/results.sqlite}
+MRTA=${MRTA:-.venv/bin/mrta}
+CV="instances/cvrplib/A-n32-k5.json instances/cvrplib/P-n50-k7.json instances/cvrplib/E-n51-k5.json instances/cvrplib/A-n80-k10.json"
+# mid-size sets and the four larger CVRPLIB instances: heuristics at 1 / 5 / 30 s
+for tl in 1 5 30; do
+  $MRTA bench --quiet --instances instances/mid $CV --solvers pyvrp,ga,pso,auction,cbba,greedy --seeds 3 --time-limit $tl --db $DB
+  # OR-Tools routing takes no seed: one run per instance and limit
+  $MRTA bench --quiet --instances instances/mid $CV --solvers ortools --seeds 1 --time-limit $tl --db $DB
+done
+# tiny + small + the small CVRPLIB instances: every solver, exact ones with room to prove
+SMALLCV=$(ls instances/cvrplib/*.json | grep -v -e A-n32 -e P-n50 -e E-n51 -e A-n80 -e best_known -e manifest)
+$MRTA bench --quiet --instances instances/tiny instances/small --solvers all --seeds 1 --time-limit 10 --db $DB
+$MRTA bench --quiet --instances $SMALLCV --solvers milp,cpsat,pyvrp,ortools,ga,pso,auction,cbba,greedy --seeds 1 --time-limit 30 --db $DB
+# exact solvers on mid + CVRPLIB for proven bounds (they refuse what is too large)
+$MRTA bench --quiet --instances instances/mid $CV --solvers milp,cpsat --seeds 1 --time-limit 30 --db $DB
+$MRTA report --db $DB --out reports/full
