@@ -57,9 +57,7 @@ def test_solution_fields_are_type_checked(extra, field):
     assert exc.value.field == field
 
 
-def test_report_never_replaces_a_file_or_a_foreign_folder(capsys, tmp_path, make_instance):
-    from mrta_opt.bench.jobs import InstanceRef  # noqa: F401  (bench importable)
-
+def test_report_never_replaces_a_file_or_a_foreign_folder(capsys, tmp_path):
     db = tmp_path / "r.sqlite"
     assert main(["bench", "--instances", str(TINY), "--solvers", "greedy", "--time-limit", "0.2",
                  "--executor", "inline", "--quiet", "--db", str(db)]) == 0
@@ -174,3 +172,18 @@ def test_bench_refuses_a_module_class_that_is_not_a_solver(capsys, tmp_path, tar
     bad(capsys, "bench", "--instances", TINY, "--solvers", target, "--executor", "inline", "--quiet",
         "--db", db, words=("--solvers", target))
     assert not db.exists()
+
+
+@pytest.mark.parametrize("key, value", [("return", "abc"), ("seed", True), ("rounds", 1.5),
+                                        ("end_time", "3"), ("instance", 7)])
+def test_episode_record_fields_are_named(key, value):
+    from mrta_opt.dynamic.record import EpisodeRecord
+
+    good = {"format": "mrta-episode/1", "instance": "x", "policy": "auction", "seed": 0, "noise_std": 0.0,
+            "return": 1.0, "reward": 2.0, "activation_cost": 1.0, "distance_cost": 0.0, "distance": 0.0,
+            "tasks_completed": 1, "tasks_total": 1, "robots_deployed": 1, "robots_total": 1, "rounds": 1,
+            "end_reason": "done", "end_time": 3.0}
+    assert EpisodeRecord.from_dict(good).return_ == 1.0
+    with pytest.raises(InputError) as exc:
+        EpisodeRecord.from_dict({**good, key: value})
+    assert exc.value.field == key

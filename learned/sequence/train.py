@@ -184,10 +184,10 @@ def plot_curve(csv_path: Path, png_path: Path) -> None:
            if r["charts/val_length_n20"]]
     axes[0].plot(steps, [float(r["charts/avg_length"]) / math.sqrt(max(int(r["n"]), 1))
                          for r in rows], lw=0.6)
-    axes[0].set_title("sampled length / sqrt(n) (unit square)")
+    axes[0].set_title("sampled length / sqrt(n) (map units)")
     if val:
         axes[1].plot(*zip(*val), marker=".")
-    axes[1].set_title("greedy length, fixed n=20 validation set")
+    axes[1].set_title("greedy length, fixed n=20 validation set (map units)")
     critic = [(int(r["step"]), float(r["losses/critic"])) for r in rows if r["losses/critic"]]
     if critic:
         axes[2].plot(*zip(*critic), lw=0.6)

@@ -22,7 +22,8 @@ import numpy as np
 
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import CAPACITY_TOL
-from mrta_opt.fields import document
+from mrta_opt.fields import document, integer, number, require
+from mrta_opt.fields import seed as check_seed
 from mrta_opt.instance import Instance
 from mrta_opt.io import dumps, finite_or_none, loads, read_json, read_text, write_atomic
 
@@ -103,22 +104,28 @@ class EpisodeRecord:
             evs = []
         if not isinstance(evs, list) or not all(isinstance(e, dict) for e in evs):
             raise InputError("events", "expected a list of event objects")
-        try:
-            return cls(instance=data["instance"], policy=data["policy"], seed=int(data["seed"]),
-                       noise_std=float(data["noise_std"]), return_=float(data["return"]),
-                       reward=float(data["reward"]), activation_cost=float(data["activation_cost"]),
-                       distance_cost=float(data["distance_cost"]), distance=float(data["distance"]),
-                       tasks_completed=int(data["tasks_completed"]), tasks_total=int(data["tasks_total"]),
-                       robots_deployed=int(data["robots_deployed"]),
-                       robots_total=int(data["robots_total"]), rounds=int(data["rounds"]),
-                       end_reason=str(data["end_reason"]), end_time=float(data["end_time"]),
-                       latencies=tuple(float(x) for x in data.get("round_latencies_s", [])),
-                       events=tuple(evs),
-                       bound=None if data.get("bound") is None else float(data["bound"]))
-        except KeyError as exc:
-            raise InputError(str(exc.args[0]), "missing field") from None
-        except (TypeError, ValueError) as exc:
-            raise InputError("record", str(exc)) from None
+        num = lambda key: number(require(data, key, ""), key)  # noqa: E731
+        count = lambda key: integer(require(data, key, ""), key, low=0)  # noqa: E731
+
+        def text(key: str) -> str:
+            v = require(data, key, "")
+            if not isinstance(v, str):
+                raise InputError(key, f"expected a string, got {v!r}"[:200])
+            return v
+
+        lat = data.get("round_latencies_s", [])
+        if not isinstance(lat, list):
+            raise InputError("round_latencies_s", "expected a list of seconds")
+        return cls(instance=text("instance"), policy=text("policy"), seed=check_seed(require(data, "seed", "")),
+                   noise_std=num("noise_std"), return_=num("return"), reward=num("reward"),
+                   activation_cost=num("activation_cost"), distance_cost=num("distance_cost"),
+                   distance=num("distance"), tasks_completed=count("tasks_completed"),
+                   tasks_total=count("tasks_total"), robots_deployed=count("robots_deployed"),
+                   robots_total=count("robots_total"), rounds=count("rounds"),
+                   end_reason=text("end_reason"), end_time=num("end_time"),
+                   latencies=tuple(number(x, f"round_latencies_s[{i}]", nonneg=True) for i, x in enumerate(lat)),
+                   events=tuple(evs),
+                   bound=None if data.get("bound") is None else number(data["bound"], "bound"))
 
     def dump(self, path: str | os.PathLike, *, jsonl: bool = False) -> None:
         """Write the record atomically; with ``jsonl`` the log goes to ``<stem>.events.jsonl`` beside it."""

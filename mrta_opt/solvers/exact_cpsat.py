@@ -48,8 +48,14 @@ class CpSatParams:
     #: supports() refuses instances above these sizes (the model has m·n² arc literals).
     max_tasks: int = 60
     max_arcs: int = 40_000
+    #: Reproducible mode: a budget in CP-SAT's deterministic time units with its portfolio
+    #: interleaved deterministically (``interleave_search``); the wall-clock time limit stays
+    #: as a cap (if the cap binds first, the run is no longer reproducible). None = wall clock.
+    deterministic_time: float | None = None
 
     def __post_init__(self) -> None:
+        if self.deterministic_time is not None and not self.deterministic_time > 0:
+            raise ValueError("deterministic_time must be > 0 or null")
         if self.num_workers < 1:
             raise ValueError("num_workers must be >= 1")
         if not (self.scale >= 1):
@@ -78,6 +84,10 @@ class CpSatSolver:
     description: ClassVar[str] = "certified exact: OR-Tools CP-SAT, one circuit per robot"
     params_type: ClassVar[type] = CpSatParams
     warm_start: ClassVar[bool] = True
+    #: CP-SAT's parallel portfolio under a wall-clock limit is not reproducible (which
+    #: incumbent, even which of several optima, depends on thread timing); set
+    #: ``params.deterministic_time`` for reproducible runs.
+    deterministic: ClassVar[bool] = False
 
     def supports(self, instance: Instance, params: CpSatParams | None = None) -> str | None:
         p = params or CpSatParams()
@@ -198,6 +208,9 @@ class CpSatSolver:
         solver.parameters.num_workers = p.num_workers
         solver.parameters.random_seed = int(seed) % (2**31)
         solver.parameters.linearization_level = p.linearization_level
+        if p.deterministic_time is not None:
+            solver.parameters.interleave_search = True
+            solver.parameters.max_deterministic_time = float(p.deterministic_time)
         solver.parameters.log_search_progress = False
         status = solver.Solve(model, _Incumbents(extract, trace))
         found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)

@@ -26,6 +26,8 @@ LIMIT = 0.5
 SLACK = lambda limit: limit * 1.1 + 0.5  # noqa: E731
 #: Short settings for the repeated (determinism) runs; default params run on the tiny cases.
 SHORT = {"ga": {"generations": 30}, "pso": {"iterations": 30}}
+#: Budgets under which solvers that are not reproducible under a wall clock must be.
+DETERMINISTIC_BUDGET = {"ortools": {"solution_limit": 100}, "cpsat": {"deterministic_time": 0.3}}
 TINY = {"tiny-open": dict(n=6, m=2, seed=1), "tiny-closed": dict(n=7, m=2, seed=2, return_to_start=True)}
 SMALL = {"small-open": dict(n=12, m=3, seed=3), "small-closed": dict(n=16, m=4, seed=4, return_to_start=True)}
 MEDIUM = dict(n=40, m=6, seed=5)
@@ -112,9 +114,17 @@ def test_feasible_timely_traced_and_deterministic(make_instance, name, case):
     _check_common(inst, *first, LIMIT)
     cls = type(_solver(name))
     if not getattr(cls, "deterministic", True):
-        pytest.skip(f"{name} declares deterministic = False: feasibility and timing checked only")
-    second = _run(name, inst, "short-again", params=params)
-    _check_common(inst, *second, LIMIT)
+        if name not in DETERMINISTIC_BUDGET:
+            pytest.skip(f"{name} declares deterministic = False and has no deterministic budget: "
+                        "feasibility and timing checked only")
+        # reproducible only under its deterministic budget (the wall-clock cap must not bind)
+        params, limit = DETERMINISTIC_BUDGET[name], 30.0
+        first = _run(name, inst, "budget", params=params, limit=limit)
+        _check_common(inst, *first, limit)
+    else:
+        limit = LIMIT
+    second = _run(name, inst, "again", params=params, limit=limit)
+    _check_common(inst, *second, limit)
     assert first[1].routes == second[1].routes, "same seed gave different routes"
 
 
