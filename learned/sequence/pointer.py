@@ -19,7 +19,9 @@ Architecture (Vinyals et al. 2015; Bello et al. 2016, with the paper's change to
   keeps decoding a dummy choice with log-probability 0 and action ``-1``.
 
 All coordinates the network sees are normalised by the map size (``[0, 1]`` on the paper's
-20 × 20 map); :class:`SequencePolicy` does the normalisation.
+20 × 20 map); :class:`SequencePolicy` does the normalisation. Its single-instance greedy order
+runs the recurrent loops in numpy with the same weights (a test checks it matches the batched
+torch decoder), because torch's per-op overhead dominates at batch 1.
 """
 
 from __future__ import annotations

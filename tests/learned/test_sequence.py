@@ -140,6 +140,20 @@ def test_mismatched_checkpoints_are_rejected(tmp_path):
         SequencePolicy.load(tmp_path / "junk.pt")
 
 
+@pytest.mark.parametrize("config", [PointerConfig(hidden=16), PointerConfig(hidden=16, n_glimpses=2,
+                                                                           tanh_clip=0.0)])
+def test_single_instance_greedy_matches_batched_decoder(config):
+    actor, _ = build(config, seed=3)
+    policy = SequencePolicy(actor)
+    rng = np.random.default_rng(4)
+    for n in (2, 3, 7, 20):
+        start, tasks = rng.random(2) * 20, rng.random((n, 2)) * 20
+        with torch.no_grad():
+            batched, _ = actor(torch.tensor(start, dtype=torch.float32)[None] / 20,
+                               torch.tensor(tasks, dtype=torch.float32)[None] / 20, decode="greedy")
+        assert policy.order(start, tasks) == batched[0].tolist()
+
+
 def test_order_edge_cases_and_best_of_n(tmp_path):
     actor, _ = build(PointerConfig(hidden=16), seed=0)
     policy = SequencePolicy(actor)
