@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
 # The full comparison behind reports/full/: every solver on the committed static sets.
-# Resumable (the store skips finished jobs); rebuild the report alone with
-#   mrta report --db reports/full/results.sqlite --out reports/full
+# Resumable (the store skips finished jobs); the reports alone are the last loop below.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DB=${DB:-reports/full/results.sqlite}
@@ -16,7 +15,16 @@ done
 # tiny + small + the small CVRPLIB instances: every solver, exact ones with room to prove
 SMALLCV=$(ls instances/cvrplib/*.json | grep -v -e A-n32 -e P-n50 -e E-n51 -e A-n80 -e best_known -e manifest)
 $MRTA bench --quiet --instances instances/tiny instances/small --solvers all --seeds 1 --time-limit 10 --db $DB
-$MRTA bench --quiet --instances $SMALLCV --solvers milp,cpsat,pyvrp,ortools,ga,pso,auction,cbba,greedy --seeds 1 --time-limit 30 --db $DB
+$MRTA bench --quiet --instances instances/paper-static --solvers milp,cpsat,pyvrp,ortools,ga,pso,auction,cbba,greedy --seeds 1 --time-limit 10 --db $DB
+$MRTA bench --quiet --instances $SMALLCV --solvers milp,cpsat,pyvrp,ortools,ga,pso,auction,cbba,greedy --seeds 1 --time-limit 20 --db $DB
 # exact solvers on mid + CVRPLIB for proven bounds (they refuse what is too large)
-$MRTA bench --quiet --instances instances/mid $CV --solvers milp,cpsat --seeds 1 --time-limit 30 --db $DB
-$MRTA report --db $DB --out reports/full
+$MRTA bench --quiet --instances instances/mid $CV --solvers milp,cpsat --seeds 1 --time-limit 20 --db $DB
+$MRTA bench --quiet --instances instances/paper-static --solvers three-layer,three-layer+ls --seeds 1 --time-limit 10 --db $DB
+$MRTA bench --quiet --instances instances/paper-static --solvers three-layer --params '{"three-layer": {"sequencer": "insertion"}}' --seeds 1 --time-limit 10 --db $DB
+$MRTA bench --quiet --instances instances/paper-static --solvers three-layer --params '{"three-layer": {"mode": "sample", "n_samples": 16}}' --seeds 1 --time-limit 10 --db $DB
+$MRTA bench --quiet --instances instances/paper-dynamic --policies three-layer,auction,rolling:greedy --seeds 1 --time-limit 1 --db $DB
+# one report over everything, and one per instance set (a ranking is only fair within a set)
+$MRTA report --db $DB --out reports/full/report --title "mrta-opt: all committed sets"
+for set in tiny small mid cvrplib paper-static paper-dynamic; do
+  $MRTA report --db $DB --set $set --out reports/full/$set --title "mrta-opt: instances/$set"
+done

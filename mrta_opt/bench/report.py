@@ -55,9 +55,16 @@ def variant_labels(rows: list[dict[str, Any]]) -> None:
                            + (f"@{r['time_limit']:g}s" if multi_tl else ""))
 
 
-def collect(store: Store, *, bounds: bool = True) -> ReportData:
-    runs = store.runs()
-    refs = references(store, runs, bounds=bounds)
+def collect(store: Store, *, bounds: bool = True, sets: Sequence[str] | None = None) -> ReportData:
+    """Everything a report shows; ``sets`` limits it to runs on those instance sets (the
+    references still use every stored run, so a best-known value is the best anywhere)."""
+    all_runs = store.runs()
+    runs = all_runs if not sets else [r for r in all_runs if r["instance_set"] in sets]
+    if sets and not runs:
+        raise InputError("--set", f"no runs on instance set(s) {', '.join(sets)} in {store.path}")
+    refs = references(store, all_runs, bounds=bounds)
+    shas = {r["instance_sha256"] for r in runs}
+    refs = {sha: ref for sha, ref in refs.items() if sha in shas}
     rows = with_gaps(runs, refs)
     variant_labels(rows)
     return ReportData(db=str(store.path), runs=runs, rows=rows, refs=refs, gaps=gap_table(rows),
@@ -337,6 +344,7 @@ def write_dir(out: Path, files: dict[str, bytes]) -> None:
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
             os.rmdir(old)
             os.replace(out, old)
+        os.chmod(tmp, 0o755)  # mkdtemp makes it private; a report is for reading
         os.replace(tmp, out)
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
@@ -346,13 +354,13 @@ def write_dir(out: Path, files: dict[str, bytes]) -> None:
 
 
 def write_report(db: str | os.PathLike, out: str | os.PathLike, *, title: str = "mrta-opt benchmark report",
-                 bounds: bool = True) -> Path:
+                 bounds: bool = True, sets: Sequence[str] | None = None) -> Path:
     dbp = Path(db)
     check_report_dir(Path(out))  # before the (slow) bounds, not after
     if not dbp.is_file():
         raise InputError("--db", f"{dbp}: no such results store")
     with Store(dbp) as store:
-        data = collect(store, bounds=bounds)
+        data = collect(store, bounds=bounds, sets=sets)
         files = render(store, data, title)
     out = Path(out)
     write_dir(out, files)

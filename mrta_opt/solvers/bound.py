@@ -20,6 +20,10 @@ optimum; a tiny relative slack covers LP solver tolerances.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+
 import time
 from dataclasses import dataclass
 
@@ -84,7 +88,8 @@ def lp_relaxation(instance: Instance) -> RelaxationBound:
     ]
     obj = (cp.sum(y @ instance.reward) - instance.activation_cost @ u - dc * cp.sum(length))
     prob = cp.Problem(cp.Maximize(obj), cons)
-    prob.solve(solver=cp.HIGHS, output_flag=False)
+    with _stdout_silenced():
+        prob.solve(solver=cp.HIGHS, output_flag=False)
     if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or prob.value is None:
         # the empty plan is always feasible, so the LP is feasible and bounded; anything else
         # is a solver failure, and the only safe bound left is the total reward
@@ -101,3 +106,19 @@ def lp_relaxation(instance: Instance) -> RelaxationBound:
 def upper_bound(instance: Instance) -> float:
     """A valid upper bound on the static optimum of ``instance`` (eq. 4)."""
     return lp_relaxation(instance).value
+
+
+@contextlib.contextmanager
+def _stdout_silenced():
+    """cvxpy's HiGHS interface prints HiGHS's banner to file descriptor 1 once per process even
+    with ``output_flag=False``; solvers never print, so point fd 1 at /dev/null meanwhile."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
