@@ -22,7 +22,7 @@ $MRTA bench --quiet --instances instances/mid $CV --solvers milp,cpsat --seeds 1
 $MRTA bench --quiet --instances instances/paper-static --solvers three-layer,three-layer+ls --seeds 1 --time-limit 10 --db $DB
 $MRTA bench --quiet --instances instances/paper-static --solvers three-layer --params '{"three-layer": {"sequencer": "insertion"}}' --seeds 1 --time-limit 10 --db $DB
 $MRTA bench --quiet --instances instances/paper-static --solvers three-layer --params '{"three-layer": {"mode": "sample", "n_samples": 16}}' --seeds 1 --time-limit 10 --db $DB
-$MRTA bench --quiet --instances instances/paper-dynamic --policies three-layer,auction,rolling:greedy --seeds 1 --time-limit 1 --db $DB
+$MRTA bench --quiet --instances instances/paper-dynamic --policies three-layer,auction,rolling:greedy,rolling:pyvrp,rolling:ortools,rolling:ga --seeds 1 --time-limit 1 --db $DB
 # one report over everything, and one per instance set (a ranking is only fair within a set)
 $MRTA report --db $DB --out reports/full/report --title "mrta-opt: all committed sets"
 for set in tiny small mid cvrplib paper-static paper-dynamic; do

@@ -66,6 +66,8 @@ def episode_row(inst: Instance, result: dict[str, Any]) -> dict[str, Any]:
         value = result.get("objective")
         reward, act, dist = metrics.get("reward"), metrics.get("activation_cost"), metrics.get("distance_cost")
         problems.append(f"event log breaks the rules: {exc}")
+    # keep the log with the row: the report's timeline is drawn from it
+    metrics = {**metrics, "events": list(result.get("events") or [])}
     return {"objective": value, "reward": reward, "activation_cost": act, "distance_cost": dist,
             "feasible": feasible, "optimal": False, "bound": None, "runtime": result.get("runtime"),
             "trace": [], "routes": None, "metrics": metrics, "integrity": "; ".join(problems) or None}

@@ -156,3 +156,46 @@ def routes_plot(inst: Instance, runs: Sequence[dict[str, Any]], order: Sequence[
     fig.suptitle(f"Plans on {inst.name} (n={inst.n}, m={inst.m}); squares = robots, dot size = reward")
     return _png(fig)
 
+
+
+def timeline_plot(episodes: Sequence[tuple[str, Sequence[dict[str, Any]]]], instance_name: str) -> bytes:
+    """Robots' activity over one episode per policy: a bar from deployment to retirement
+    (or the episode's end), a dot per completed task, a cross where a robot ran out of
+    resources. ``episodes``: (policy, event log) pairs (mrta_opt.dynamic.record events)."""
+    fig, axes = plt.subplots(len(episodes), 1, figsize=(10, 1.2 + 2.2 * len(episodes)), squeeze=False,
+                             sharex=True)
+    for ax, (policy, events) in zip(axes[:, 0], episodes):
+        end = max((float(e.get("time", 0.0)) for e in events), default=0.0)
+        start: dict[str, float] = {}
+        stop: dict[str, float] = {}
+        done: dict[str, list[float]] = {}
+        exhausted: dict[str, float] = {}
+        for e in events:
+            rid, t = e.get("robot"), float(e.get("time", 0.0))
+            if rid is None:
+                continue
+            if e["type"] == "deploy":
+                start.setdefault(rid, t)
+            elif e["type"] == "complete":
+                done.setdefault(rid, []).append(t)
+            elif e["type"] in ("retire", "exhausted") and rid in start:
+                stop.setdefault(rid, t)
+                if e["type"] == "exhausted":
+                    exhausted[rid] = t
+        robots = sorted(start, key=lambda r: (start[r], r))
+        for y, rid in enumerate(robots):
+            t0 = start[rid]
+            ax.barh(y, stop.get(rid, end) - t0, left=t0, height=0.5, color="#9ecae1")
+            ax.plot(done.get(rid, []), [y] * len(done.get(rid, [])), "o", ms=3, color="#08519c")
+            if rid in exhausted:
+                ax.plot([exhausted[rid]], [y], "x", color="#cb181d")
+        ax.set_yticks(range(len(robots)), robots, fontsize=7)
+        n_done = sum(len(v) for v in done.values())
+        ax.set_title(f"{policy}: {len(robots)} robots deployed, {n_done} tasks completed", fontsize=9)
+        ax.set_ylabel("robot")
+        ax.grid(axis="x", alpha=0.3)
+    axes[-1, 0].set_xlabel("simulated time (time units)")
+    fig.suptitle(f"Robot activity on {instance_name} (bar: deployed; dot: task completed; x: exhausted)",
+                 fontsize=10)
+    fig.tight_layout()
+    return _png(fig)

@@ -237,6 +237,15 @@ def figures(store: Store, data: ReportData) -> dict[str, tuple[str, bytes]]:
         ok = [r for r in rs if r["status"] == "ok" and r["feasible"]]
         out["routes.png"] = (f"Plans on {name}, one map per solver",
                              plots.routes_plot(store.instance(sha), ok, data.order))
+    logged = [r for r in data.episodes if r["status"] == "ok" and (r["metrics"] or {}).get("events")]
+    if logged:
+        first = min(logged, key=lambda r: r["instance_name"])["instance_sha256"]
+        eps = sorted((r for r in logged if r["instance_sha256"] == first), key=lambda r: (r["solver"], r["seed"]))
+        seen: dict[str, list] = {}
+        for r in eps:
+            seen.setdefault(r["solver"], r["metrics"]["events"])  # one episode per policy
+        out["timeline.png"] = (f"Robots' activity in one episode per policy on {eps[0]['instance_name']}",
+                               plots.timeline_plot(list(seen.items()), eps[0]["instance_name"]))
     return out
 
 

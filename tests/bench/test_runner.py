@@ -118,6 +118,12 @@ def test_dynamic_episodes_are_replayed_and_stored(tmp_path, make_instance):
         fails = [f for f in integrity_failures(st) if "above the static optimum" in f]
         positive = [r for r in eps if r["objective"] > 1e-6]
         assert positive and len(fails) == len(positive)
+        # the event log is kept with the row, and the report draws the robots' timeline from it
+        assert all(any(e["type"] == "deploy" for e in r["metrics"]["events"]) for r in positive)
+        from mrta_opt.bench.report import collect, figures
+
+        figs = figures(st, collect(st, bounds=False))
+        assert figs["timeline.png"][1].startswith(b"\x89PNG")
 
 
 def test_cli_check_fails_on_an_infeasible_plan(tmp_path, make_instance, capsys):
