@@ -111,3 +111,14 @@ def normalise_routes(instance: Instance, routes: Sequence[Sequence[int]]) -> tup
     out = [tuple(int(j) for j in r) for r in routes]
     out += [()] * (instance.m - len(out))
     return tuple(out[: instance.m])
+
+
+def exact_size_refusal(name: str, instance: Instance, max_tasks: int, max_arcs: int) -> str | None:
+    """The shared size guard of the arc-based exact solvers (their models have m·(n+1)² arcs)."""
+    arcs = instance.m * (instance.n + 1) ** 2
+    if instance.n > max_tasks:
+        return f"{name} is an exact method limited to n <= {max_tasks} tasks (got n = {instance.n})"
+    if arcs > max_arcs:
+        return (f"{name} model would have m·(n+1)² = {arcs} arc variables, above the limit "
+                f"{max_arcs} (params.max_arcs)")
+    return None

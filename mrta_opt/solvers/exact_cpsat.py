@@ -28,7 +28,7 @@ from ortools.sat.python import cp_model
 
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
-from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.base import SolveResult, Trace, exact_size_refusal, make_params, normalise_routes
 from mrta_opt.solvers.symmetry import (can_serve, canonical_order, is_integral, pair_fits,
                                        robot_classes)
 
@@ -91,13 +91,7 @@ class CpSatSolver:
 
     def supports(self, instance: Instance, params: CpSatParams | None = None) -> str | None:
         p = params or CpSatParams()
-        arcs = instance.m * (instance.n + 1) ** 2
-        if instance.n > p.max_tasks:
-            return f"cpsat is an exact method limited to n <= {p.max_tasks} tasks (got n = {instance.n})"
-        if arcs > p.max_arcs:
-            return (f"cpsat model would have m·(n+1)² = {arcs} arc literals, above the limit "
-                    f"{p.max_arcs} (params.max_arcs)")
-        return None
+        return exact_size_refusal("cpsat", instance, p.max_tasks, p.max_arcs)
 
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
               initial: IndexRoutes | None = None) -> SolveResult:

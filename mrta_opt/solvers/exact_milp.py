@@ -41,7 +41,8 @@ import numpy as np
 
 from mrta_opt.evaluator import IndexRoutes, evaluate_indices
 from mrta_opt.instance import Instance
-from mrta_opt.solvers.base import SolveResult, Trace, Unsupported, make_params, normalise_routes
+from mrta_opt.solvers.base import (SolveResult, Trace, Unsupported, exact_size_refusal, make_params,
+                                   normalise_routes)
 from mrta_opt.solvers.route_enum import TooManyStates, enumerate_columns
 from mrta_opt.solvers.symmetry import (can_serve, canonical_order, max_tasks_per_robot, pair_fits,
                                        robot_classes)
@@ -126,19 +127,14 @@ class _Model:
 
 class MilpSolver:
     name: ClassVar[str] = "milp"
-    description: ClassVar[str] = "certified exact: 3-index flow MILP solved by HiGHS"
+    description: ClassVar[str] = ("certified exact MILP on HiGHS: task-set packing per robot class, "
+                                   "per-robot arc-flow model when the sets are too many")
     params_type: ClassVar[type] = MilpParams
     warm_start: ClassVar[bool] = True
 
     def supports(self, instance: Instance, params: MilpParams | None = None) -> str | None:
         p = params or MilpParams()
-        arcs = instance.m * (instance.n + 1) ** 2
-        if instance.n > p.max_tasks:
-            return f"milp is an exact method limited to n <= {p.max_tasks} tasks (got n = {instance.n})"
-        if arcs > p.max_arcs:
-            return (f"milp model would have m·(n+1)² = {arcs} arc columns, above the limit "
-                    f"{p.max_arcs} (params.max_arcs)")
-        return None
+        return exact_size_refusal("milp", instance, p.max_tasks, p.max_arcs)
 
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
               initial: IndexRoutes | None = None) -> SolveResult:
