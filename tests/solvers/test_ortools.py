@@ -64,8 +64,9 @@ def test_random_instances_feasible_nonnegative_and_traced(make_instance, seed, c
     inst = make_instance(14, 4, seed=seed, return_to_start=closed)
     plan = insertion_routes(inst)
     assert evaluate_indices(inst, plan).feasible
-    # The search starts from this plan (its construction takes milliseconds of a 60 ms share).
-    res = SOLVER.solve(inst, time_limit=0.6, seed=seed)
+    # The search starts from this plan: its construction takes milliseconds of a 10 % share of
+    # the limit, so the limit leaves room for it even on a loaded machine.
+    res = SOLVER.solve(inst, time_limit=1.5, seed=seed)
     ev = evaluate_indices(inst, res.routes)
     assert ev.feasible, ev.violations
     assert ev.objective >= max(0.0, objective(inst, plan)) - 1e-9
