@@ -3,7 +3,7 @@
 mismatch fails with one clear :class:`CheckpointError` instead of a torch traceback.
 
 Layout (``mrta-three-layer/1``): ``{"format", "config": TrainConfig.to_dict(), "dims":
-{"k", "robot_dim", "task_dim", "state_dim"}, "episode", "networks": {name: state_dict}}``.
+{"k", "robot_dim", "task_dim", "state_dim"[, "key_dim"]}, "episode", "networks": {name: state_dict}}``.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from mrta_opt.io import write_atomic
 from learned.config import TrainConfig
 from learned.features import robot_dim, task_dim
 from learned.global_allocation import SATM, AllocationActor, AllocationCritic
-from learned.individual_selection import SelectionActor, SelectionCritic
+from learned.individual_selection import SelectionActor, SelectionCritic, key_dim
 
 FORMAT = "mrta-three-layer/1"
 NETWORKS = ("actor", "critic", "mixer", "critic_target", "mixer_target", "selector", "selection_critic",
@@ -34,8 +34,11 @@ class CheckpointError(InputError):
 
 
 def dims(cfg: TrainConfig) -> dict[str, int]:
-    return {"k": cfg.k, "robot_dim": robot_dim(cfg.k, cfg.use_position),
-            "task_dim": task_dim(cfg.k, cfg.use_position), "state_dim": robot_dim(cfg.k, False)}
+    d = {"k": cfg.k, "robot_dim": robot_dim(cfg.k, cfg.use_position),
+         "task_dim": task_dim(cfg.k, cfg.use_position), "state_dim": robot_dim(cfg.k, False)}
+    if cfg.selection_distance:  # (absent from files written before the variant existed)
+        d["key_dim"] = key_dim(cfg.k, True)
+    return d
 
 
 def build_networks(cfg: TrainConfig, seed: int | None = None) -> dict[str, nn.Module]:
@@ -58,8 +61,8 @@ def _fresh(cfg: TrainConfig) -> dict[str, nn.Module]:
         "actor": AllocationActor(d["robot_dim"], d["task_dim"], cfg.hidden),
         "critic": AllocationCritic(d["robot_dim"], d["task_dim"], cfg.hidden),
         "mixer": SATM(cfg.hidden),
-        "selector": SelectionActor(d["state_dim"], cfg.k + 1, cfg.hidden),
-        "selection_critic": SelectionCritic(d["state_dim"], cfg.k + 1, cfg.hidden),
+        "selector": SelectionActor(d["state_dim"], d.get("key_dim", cfg.k + 1), cfg.hidden),
+        "selection_critic": SelectionCritic(d["state_dim"], d.get("key_dim", cfg.k + 1), cfg.hidden),
     }
 
 
@@ -106,13 +109,13 @@ def check_state(module: nn.Module, state: Mapping[str, torch.Tensor], where: str
 def load(path: str | Path, expected: TrainConfig | None = None
          ) -> tuple[TrainConfig, dict[str, nn.Module], int]:
     """``(config, networks, episode)``. With ``expected``, the checkpoint's network shape
-    (k, hidden, use_position) must equal it."""
+    (k, hidden, use_position, selection_distance) must equal it."""
     data = read(path)
     cfg = TrainConfig.from_dict(data["config"], source=f"{path}:config")
     if data["dims"] != dims(cfg):
         raise CheckpointError(f"{path}:dims", f"{data['dims']} does not match its config ({dims(cfg)})")
     if expected is not None:
-        for key in ("k", "hidden", "use_position"):
+        for key in ("k", "hidden", "use_position", "selection_distance"):
             if getattr(expected, key) != getattr(cfg, key):
                 raise CheckpointError(f"{path}:config.{key}", f"checkpoint has {getattr(cfg, key)!r}, "
                                                               f"expected {getattr(expected, key)!r}")

@@ -63,6 +63,10 @@ class TrainConfig:
     #: Individual Selection may choose "stop" before its pool runs out (an extension; the
     #: paper's robot picks until nothing fits or its pool is empty, §4.2).
     allow_stop: bool = False
+    #: Individual Selection sees the leg from the robot's current position to each pool task
+    #: and each pick is charged that leg's distance cost (an extension: eq. 12 has no
+    #: distance term; see learned.individual_selection).
+    selection_distance: bool = False
     #: Sequence layer at evaluation: pointer network, cheapest insertion, or pointer if present.
     sequencer: str = "auto"
     #: Best-of-N sample count for sampling inference.

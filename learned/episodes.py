@@ -20,7 +20,7 @@ from mrta_opt.generate import generate
 from mrta_opt.instance import Instance
 from learned.config import TrainConfig
 from learned.features import instance_features, robot_dim, task_dim
-from learned.policy import snapshot_features
+from learned.policy import Space, snapshot_features, snapshot_space
 
 #: Training instances use seeds >= this; evaluation uses seeds 0, 1, ...
 TRAIN_SEED_BASE = 1_000_000
@@ -49,6 +49,8 @@ class Decision:
     value_scale: float
     robot_ids: tuple[str, ...] = ()
     task_ids: tuple[str, ...] = ()
+    #: positions for a distance-aware Individual Selection (not stored in the replay buffer)
+    space: Space | None = None
 
     def item(self, prefix: str = "") -> dict[str, torch.Tensor]:
         """Buffer fields: robots, robot_mask, tasks, task_mask (all rows real, all robots allocable)."""
@@ -58,14 +60,15 @@ class Decision:
 
 def static_decision(inst: Instance, cfg: TrainConfig) -> Decision:
     robots, tasks, scale = instance_features(inst, cfg.use_position)
-    return Decision(torch.as_tensor(robots), torch.as_tensor(tasks), scale.value, inst.robot_ids, inst.task_ids)
+    return Decision(torch.as_tensor(robots), torch.as_tensor(tasks), scale.value, inst.robot_ids, inst.task_ids,
+                    Space.of(inst.robot_pos, inst.task_pos, inst.distance_cost, scale))
 
 
 def snapshot_decision(snap: Snapshot, cfg: TrainConfig) -> Decision:
     robots, tasks = snapshot_features(snap, cfg.use_position)
     value = max([t.reward for t in snap.tasks] + [r.activation_cost for r in snap.robots] + [1e-12])
     return Decision(torch.as_tensor(robots), torch.as_tensor(tasks), float(value),
-                    tuple(r.id for r in snap.robots), tuple(t.id for t in snap.tasks))
+                    tuple(r.id for r in snap.robots), tuple(t.id for t in snap.tasks), snapshot_space(snap))
 
 
 def empty_item(cfg: TrainConfig, prefix: str = "next_") -> dict[str, torch.Tensor]:

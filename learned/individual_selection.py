@@ -9,6 +9,14 @@ pool and not padding). Actions are ``0..P-1`` (a pool slot) and ``P`` = stop.
 The robot stops when nothing left fits, the pool is empty, or it chooses "stop" (an
 extension the paper leaves open: without it a robot would have to take a pool whose
 rewards do not cover c_i). Reward (eq. 12): r_j per pick, minus c_i at the first pick.
+
+Distance-aware variant (``selection_distance`` in the training config; NOT the paper, whose
+eq. 12 has no distance term): the state also holds the robot's current position
+``position [B, 2]`` (its start, then its last pick; map-normalised) and the weight
+``dist_weight [B]`` (distance cost × map size / value scale), the pool carries each task's
+map-normalised position in two extra columns, the task keys see the leg from the current
+position (length and cost) instead of those coordinates, and each pick is charged its leg's
+distance cost. The Sequence layer still orders the selected set afterwards.
 """
 
 from __future__ import annotations
@@ -28,8 +36,31 @@ class SelectionState(NamedTuple):
     remaining: torch.Tensor  # [B, K]
     cost: torch.Tensor  # [B]
     active: torch.Tensor  # [B] bool
-    pool: torch.Tensor  # [B, P, Ft]
+    pool: torch.Tensor  # [B, P, Ft]: demand [K], reward (+ x, y in the distance-aware variant)
     available: torch.Tensor  # [B, P] bool
+    position: torch.Tensor | None = None  # [B, 2] current position (distance-aware variant)
+    dist_weight: torch.Tensor | None = None  # [B] distance cost per map unit / value scale
+
+
+def key_dim(k: int, distance: bool) -> int:
+    """Input width of the task keys: demand [K], reward (+ leg length, leg cost)."""
+    return k + 1 + (2 if distance else 0)
+
+
+def legs(s: SelectionState) -> torch.Tensor:
+    """``[B, P]`` map-normalised distance from each robot's current position to its pool tasks."""
+    k = s.remaining.shape[-1]
+    return torch.linalg.vector_norm(s.pool[..., k + 1:k + 3] - s.position[:, None, :], dim=-1)
+
+
+def key_inputs(s: SelectionState) -> torch.Tensor:
+    """``[B, P, key_dim]``: the pool's attributes, plus (distance-aware) the leg from the
+    current position and its cost (relative features, so they change after every pick)."""
+    k = s.remaining.shape[-1]
+    if s.position is None:
+        return s.pool[..., :k + 1]
+    leg = legs(s)
+    return torch.cat([s.pool[..., :k + 1], leg.unsqueeze(-1), (leg * s.dist_weight[:, None]).unsqueeze(-1)], -1)
 
 
 def state_vector(s: SelectionState) -> torch.Tensor:
@@ -55,7 +86,8 @@ def step(s: SelectionState, action: torch.Tensor) -> tuple[SelectionState, torch
     """Apply ``action [B]`` -> ``(next state, reward [B], done [B])``; a pure function.
 
     Reward is eq. 12 in normalised units: the picked task's reward, minus the activation
-    cost at the robot's first pick; stop earns 0 and ends the selection."""
+    cost at the robot's first pick (distance-aware variant: minus the leg's distance cost
+    too, and the robot moves to the picked task); stop earns 0 and ends the selection."""
     b, p = s.available.shape
     k = s.remaining.shape[-1]
     pick = action < p
@@ -64,10 +96,15 @@ def step(s: SelectionState, action: torch.Tensor) -> tuple[SelectionState, torch
     task = s.pool[rows, slot]  # [B, Ft]
     pickf = pick.float()
     reward = pickf * (task[:, k] - s.cost * (1.0 - s.active.float()))
+    position = s.position
+    if position is not None:
+        reward = reward - pickf * s.dist_weight * legs(s)[rows, slot]
+        position = torch.where(pick[:, None], task[:, k + 1:k + 3], position)
     available = s.available.clone()
     available[rows[pick], slot[pick]] = False
     nxt = SelectionState(remaining=s.remaining - pickf[:, None] * task[:, :k], cost=s.cost,
-                         active=s.active | pick, pool=s.pool, available=available)
+                         active=s.active | pick, pool=s.pool, available=available,
+                         position=position, dist_weight=s.dist_weight)
     done = ~pick | ~fitting(nxt).any(-1)
     return nxt, reward, done
 
@@ -82,19 +119,22 @@ class SelectionActor(nn.Module):
         self.stop = nn.Parameter(torch.zeros(hidden))
         self.scale = 1.0 / math.sqrt(hidden)
 
-    def task_keys(self, pool: torch.Tensor) -> torch.Tensor:
-        """``pool [B, P, Ft] -> g [B, P + 1, d]`` (pool keys then the stop key); computed once per rollout."""
-        g = self.f_g(pool)
+    def task_keys(self, s: SelectionState) -> torch.Tensor:
+        """``g [B, P + 1, d]`` (pool keys then the stop key). Attribute keys do not change
+        during a rollout and are computed once; distance-aware keys after every pick."""
+        g = self.f_g(key_inputs(s))
         return torch.cat([g, self.stop.expand(g.shape[0], 1, -1)], 1)
 
-    def logits(self, s: SelectionState, keys: torch.Tensor, allow_stop: bool) -> torch.Tensor:
-        """Masked logits ``[B, P + 1]``."""
+    def logits(self, s: SelectionState, keys: torch.Tensor | None, allow_stop: bool) -> torch.Tensor:
+        """Masked logits ``[B, P + 1]`` (``keys`` None: computed from ``s``)."""
+        if keys is None:
+            keys = self.task_keys(s)
         e = self.f_e(state_vector(s))
         score = torch.einsum("bpd,bd->bp", keys, e) * self.scale
         return masked_logits(score, selection_mask(s, allow_stop))
 
     def forward(self, s: SelectionState, allow_stop: bool) -> torch.Tensor:
-        return self.logits(s, self.task_keys(s.pool), allow_stop)
+        return self.logits(s, None, allow_stop)
 
 
 class SelectionCritic(nn.Module):
@@ -111,7 +151,7 @@ class SelectionCritic(nn.Module):
         self.scale = 1.0 / math.sqrt(hidden)
 
     def forward(self, s: SelectionState) -> torch.Tensor:
-        g = self.f_g(s.pool)  # [B, P, d]
+        g = self.f_g(key_inputs(s))  # [B, P, d]
         fit = fitting(s).float()
         count = fit.sum(-1, keepdim=True)
         pooled = (g * fit.unsqueeze(-1)).sum(1) / count.clamp(min=1.0)
@@ -131,7 +171,8 @@ def rollout(actor: SelectionActor, s: SelectionState, *, greedy: bool, allow_sto
     picks: list[list[int]] = [[] for _ in range(b)]
     transitions: list[dict[str, torch.Tensor]] = []
     running = fitting(s).any(-1)
-    keys = actor.task_keys(s.pool)
+    spatial = s.position is not None
+    keys = None if spatial else actor.task_keys(s)
     while bool(running.any()):
         logits = actor.logits(s, keys, allow_stop)
         if greedy:
@@ -150,7 +191,9 @@ def rollout(actor: SelectionActor, s: SelectionState, *, greedy: bool, allow_sto
                     "pool": s.pool[i], "available": s.available[i],
                     "action": torch.tensor(a if a < p else -1), "reward": reward[i],
                     "next_remaining": nxt.remaining[i], "next_active": nxt.active[i],
-                    "next_available": nxt.available[i], "done": done[i].float()})
+                    "next_available": nxt.available[i], "done": done[i].float(),
+                    **({"position": s.position[i], "next_position": nxt.position[i],
+                        "dist_weight": s.dist_weight[i]} if spatial else {})})
         running = running & ~done
         s = nxt
     return picks, transitions

@@ -59,7 +59,8 @@ def _load(path: str, mtime: int, sequencer: str):
 
     cfg, nets, _ = checkpoint.load(path)
     return ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=cfg.use_position,
-                            allow_stop=cfg.allow_stop, sequencer=default_sequencer(sequencer))
+                            allow_stop=cfg.allow_stop, sequencer=default_sequencer(sequencer),
+                            selection_distance=cfg.selection_distance)
 
 
 class ThreeLayerSolver:

@@ -52,20 +52,51 @@ def pools_of(assign: np.ndarray, m: int) -> list[list[int]]:
     return pools
 
 
+@dataclass(frozen=True)
+class Space:
+    """What the distance-aware Individual Selection needs besides features: map-normalised
+    ``robot_xy [m, 2]`` (current positions) and ``task_xy [n, 2]``, and ``dist_weight`` (distance
+    cost per normalised map unit, in the features' value units)."""
+
+    robot_xy: torch.Tensor
+    task_xy: torch.Tensor
+    dist_weight: float
+
+    @classmethod
+    def of(cls, robot_xy: np.ndarray, task_xy: np.ndarray, distance_cost: float, scale: Scale) -> "Space":
+        return cls(torch.as_tensor(np.asarray(robot_xy, float).reshape(-1, 2) / scale.size, dtype=torch.float32),
+                   torch.as_tensor(np.asarray(task_xy, float).reshape(-1, 2) / scale.size, dtype=torch.float32),
+                   float(distance_cost) * scale.size / scale.value)
+
+
 def selection_state(robots: torch.Tensor, tasks: torch.Tensor, pools: Sequence[Sequence[int]],
-                    k: int) -> SelectionState:
+                    k: int, space: Space | None = None, robot_rows: Sequence[int] | None = None
+                    ) -> SelectionState:
     """One row per pool: ``robots [R, Fr]`` (row r's robot), ``tasks [n, Ft]`` -> state with
-    ``pool [R, P, K + 1]`` (demand and reward columns: selection matches on attributes)."""
+    ``pool [R, P, K + 1]`` (demand and reward columns: selection matches on attributes).
+
+    With ``space`` (distance-aware variant) the pool also carries the tasks' positions
+    (``[R, P, K + 3]``) and the state the robots' positions; ``robot_rows [R]`` says which
+    robot of ``space.robot_xy`` each row is (default: row r is robot r)."""
     r = len(pools)
     p = max(1, max((len(x) for x in pools), default=0))
-    pool = torch.zeros(r, p, k + 1)
+    width = k + 1 + (2 if space is not None else 0)
+    pool = torch.zeros(r, p, width)
     available = torch.zeros(r, p, dtype=torch.bool)
     for row, idx in enumerate(pools):
         if idx:
-            pool[row, :len(idx)] = tasks[list(idx), :k + 1]
+            pool[row, :len(idx), :k + 1] = tasks[list(idx), :k + 1]
+            if space is not None:
+                pool[row, :len(idx), k + 1:] = space.task_xy[list(idx)]
             available[row, :len(idx)] = True
+    position = weight = None
+    if space is not None:
+        rows = list(range(r)) if robot_rows is None else list(robot_rows)
+        position = space.robot_xy[rows].clone()
+        weight = torch.full((r,), space.dist_weight)
     return SelectionState(remaining=robots[:, :k].clone(), cost=robots[:, k].clone(),
-                          active=robots[:, k + 1] > 0.5, pool=pool, available=available)
+                          active=robots[:, k + 1] > 0.5, pool=pool, available=available,
+                          position=position, dist_weight=weight)
 
 
 @dataclass
@@ -82,12 +113,13 @@ class ThreeLayerPolicy:
 
     def __init__(self, actor: AllocationActor, selector: SelectionActor, *, k: int, use_position: bool,
                  allow_stop: bool, sequencer: Sequencer | None = None, name: str = "three-layer",
-                 threads: int | None = 1):
+                 threads: int | None = 1, selection_distance: bool = False):
         self.actor = actor.eval()
         self.selector = selector.eval()
         self.k = int(k)
         self.use_position = bool(use_position)
         self.allow_stop = bool(allow_stop)
+        self.selection_distance = bool(selection_distance)
         self.sequencer = sequencer or InsertionSequencer()
         self.name = name
         self.threads = threads
@@ -96,11 +128,13 @@ class ThreeLayerPolicy:
     # ------------------------------------------------------------ two upper layers
     @torch.inference_mode()
     def select(self, robots: np.ndarray, tasks: np.ndarray, *, mode: str = "greedy", n_samples: int = 16,
-               generator: torch.Generator | None = None) -> list[list[list[int]]]:
+               generator: torch.Generator | None = None, space: Space | None = None) -> list[list[list[int]]]:
         """Candidates, each a per-robot list of selected task indices. Greedy: one candidate
         (:func:`~learned.global_allocation.greedy_decode` of π, then argmax selection).
         Sample: the greedy one plus ``n_samples`` sampled from π in both layers (the paper
-        samples k from π, §4.1)."""
+        samples k from π, §4.1). ``space`` is required by a distance-aware selection layer."""
+        if self.selection_distance and space is None:
+            raise ValueError("this policy's Individual Selection is distance-aware: pass space=")
         rb = torch.as_tensor(robots)
         tb = torch.as_tensor(tasks)
         m, n = len(rb), len(tb)
@@ -115,7 +149,9 @@ class ThreeLayerPolicy:
             assigns += list(sampled.T)
         pools = [pools_of(a.numpy(), m) for a in assigns]
         rows = [p for ps in pools for p in ps]
-        state = selection_state(rb.repeat(len(assigns), 1), tb, rows, self.k)
+        state = selection_state(rb.repeat(len(assigns), 1), tb, rows, self.k,
+                                space if self.selection_distance else None,
+                                [r % m for r in range(len(rows))])
         greedy = np.zeros(len(rows), dtype=bool)
         greedy[:m] = True  # the first candidate is greedy in both layers
         picks_g, _ = rollout(self.selector, state, greedy=True, allow_stop=self.allow_stop)
@@ -154,11 +190,13 @@ class ThreeLayerPolicy:
         """Routes for a static instance; best-of-N by the evaluator's eq. 4 when sampling."""
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}")
-        robots, tasks, _ = instance_features(inst, self.use_position)
+        robots, tasks, scale = instance_features(inst, self.use_position)
+        space = Space.of(inst.robot_pos, inst.task_pos, inst.distance_cost, scale)
         gen = torch.Generator().manual_seed(int(seed))
         best: Plan | None = None
         with torch_threads(self.threads):
-            candidates = self.select(robots, tasks, mode=mode, n_samples=n_samples, generator=gen)
+            candidates = self.select(robots, tasks, mode=mode, n_samples=n_samples, generator=gen,
+                                     space=space)
         for selected in candidates:
             routes = self.order_all(inst.robot_pos, inst.task_pos, selected)
             v = objective(inst, routes)
@@ -179,23 +217,38 @@ class ThreeLayerPolicy:
         if not robots_v or not tasks_v:
             return {}
         rf, tf = snapshot_features(snapshot, self.use_position)
-        with torch_threads(self.threads):
-            selected = self.select(rf, tf, mode="greedy")[0]
         starts = np.array([r.position for r in robots_v], float).reshape(-1, 2)
+        space = snapshot_space(snapshot)
+        with torch_threads(self.threads):
+            selected = self.select(rf, tf, mode="greedy", space=space)[0]
         routes = self.order_all(starts, snapshot.task_positions(), selected)
         return {robots_v[i].id: [tasks_v[j].id for j in route] for i, route in enumerate(routes) if route}
 
 
+def snapshot_scale(snapshot: Snapshot) -> Scale:
+    """Normalisers of a dynamic round: the allocable robots' full capacities and activation
+    costs, the open tasks' rewards, the map (what the snapshot shows)."""
+    k = len(snapshot.resources)
+    cap = np.array([r.capacity for r in snapshot.robots], float).reshape(-1, k)
+    rew = np.array([t.reward for t in snapshot.tasks], float)
+    act = np.array([r.activation_cost for r in snapshot.robots], float)
+    return Scale.of(cap, rew, act, snapshot.width, snapshot.height)
+
+
+def snapshot_space(snapshot: Snapshot) -> Space:
+    """Positions of a dynamic round for the distance-aware selection (robots where they are now)."""
+    return Space.of(np.array([r.position for r in snapshot.robots], float), snapshot.task_positions(),
+                    snapshot.distance_cost, snapshot_scale(snapshot))
+
+
 def snapshot_features(snapshot: Snapshot, use_position: bool) -> tuple[np.ndarray, np.ndarray]:
     """Features of a dynamic round: robots = allocable robots (remaining resources; a deployed
-    robot's activation cost is sunk), tasks = open tasks. Normalised by the allocable robots'
-    full capacities and the open tasks' rewards (what the snapshot shows)."""
+    robot's activation cost is sunk), tasks = open tasks. Normalised by :func:`snapshot_scale`."""
     rv, tv = snapshot.robots, snapshot.tasks
     k = len(snapshot.resources)
-    cap = np.array([r.capacity for r in rv], float).reshape(-1, k)
     rew = np.array([t.reward for t in tv], float)
     act = np.array([r.activation_cost for r in rv], float)
-    scale = Scale.of(cap, rew, act, snapshot.width, snapshot.height)
+    scale = snapshot_scale(snapshot)
     robots = robot_features(np.array([r.remaining for r in rv], float).reshape(-1, k), act,
                             np.array([r.deployed for r in rv], float),
                             np.array([r.position for r in rv], float).reshape(-1, 2), scale, use_position)

@@ -127,9 +127,11 @@ def global_actor_loss(actor: AllocationActor, critic: AllocationCritic, mixer: S
 
 # --------------------------------------------------------------- selection layer
 def _states(batch: Batch) -> tuple[SelectionState, SelectionState]:
-    now = SelectionState(batch["remaining"], batch["cost"], batch["active"], batch["pool"], batch["available"])
+    w = batch.get("dist_weight")  # distance-aware variant only
+    now = SelectionState(batch["remaining"], batch["cost"], batch["active"], batch["pool"], batch["available"],
+                         batch.get("position"), w)
     nxt = SelectionState(batch["next_remaining"], batch["cost"], batch["next_active"], batch["pool"],
-                         batch["next_available"])
+                         batch["next_available"], batch.get("next_position"), w)
     return now, nxt
 
 

@@ -58,7 +58,7 @@ def act(nets, d: Decision, cfg: TrainConfig, gen: torch.Generator) -> tuple[torc
                            torch.ones(1, n, dtype=torch.bool))[0]
     assign = torch.multinomial(torch.softmax(logits, -1), 1, generator=gen).squeeze(-1)
     pools = pools_of(assign.numpy(), m)
-    state = selection_state(d.robots, d.tasks, pools, cfg.k)
+    state = selection_state(d.robots, d.tasks, pools, cfg.k, d.space if cfg.selection_distance else None)
     picks, trans = rollout(nets["selector"], state, greedy=False, allow_stop=cfg.allow_stop, generator=gen,
                            record=True)
     return assign, [[pools[i][s] for s in picks[i]] for i in range(m)], trans
@@ -103,9 +103,12 @@ def update(nets, opts, gbuf: ReplayBuffer, sbuf: ReplayBuffer, cfg: TrainConfig,
     return out
 
 
-def round_reward(d: Decision, selected: list[list[int]], trans: list) -> float:
-    """Eq. 13 in normalised units: Σ over robots of (Σ r_j − c_i) = Σ of the selection rewards."""
-    return float(sum(float(t["reward"]) for t in trans))
+def round_reward(d: Decision, selected: list[list[int]], k: int) -> float:
+    """Eq. 13 in normalised units: Σ over robots that selected tasks of (Σ r_j − c_i) (c_i is
+    0 in the features of a robot already deployed). Equals the sum of the eq.-12 selection
+    rewards; the distance-aware selection's leg charges are not part of it."""
+    return float(sum(float(d.tasks[sel, k].sum()) - float(d.robots[i, k])
+                     for i, sel in enumerate(selected) if sel))
 
 
 def static_episode(nets, cfg, rng, gen, gbuf, sbuf, sequencer) -> dict[str, float]:
@@ -114,7 +117,7 @@ def static_episode(nets, cfg, rng, gen, gbuf, sbuf, sequencer) -> dict[str, floa
     assign, selected, trans = act(nets, d, cfg, gen)
     routes = [sequencer_order(sequencer, inst.robot_pos[i], inst.task_pos, sel) for i, sel in enumerate(selected)]
     ev = evaluate_indices(inst, routes)
-    reward = round_reward(d, selected, trans)
+    reward = round_reward(d, selected, cfg.k)
     if cfg.global_reward == "eq4":
         reward -= ev.distance_cost / d.value_scale
     gbuf.add({**d.item(), "action": assign, "reward": torch.tensor(reward), **empty_item(cfg),
@@ -146,7 +149,7 @@ def dynamic_episode(nets, cfg, rng, gen, gbuf, sbuf, sequencer) -> dict[str, flo
                 alloc[snap.robots[i].id] = [snap.tasks[j].id for j in order]
                 pts = np.vstack([start[None], txy[order]])
                 dist += float(np.sqrt(((pts[1:] - pts[:-1]) ** 2).sum(-1)).sum())
-        reward = round_reward(d, selected, trans)
+        reward = round_reward(d, selected, cfg.k)
         if cfg.global_reward == "eq4":
             reward -= snap.distance_cost * dist / d.value_scale
         total += reward * d.value_scale
@@ -168,7 +171,8 @@ def sequencer_order(sequencer, start, task_xy, sel: list[int]) -> list[int]:
 
 def make_policy(nets, cfg: TrainConfig) -> ThreeLayerPolicy:
     return ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=cfg.use_position,
-                            allow_stop=cfg.allow_stop, sequencer=InsertionSequencer())
+                            allow_stop=cfg.allow_stop, sequencer=InsertionSequencer(),
+                            selection_distance=cfg.selection_distance)
 
 
 def run_eval(nets, cfg: TrainConfig, instances) -> dict[str, float]:

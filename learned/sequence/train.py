@@ -46,14 +46,17 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from learned.sequence.pointer import (PointerConfig, build, check_state, config_from_dict,
-                                      path_length, save_policy)
+from learned.sequence.pointer import (PointerConfig, SequencePolicy, build, check_state,
+                                      config_from_dict, path_length, save_policy)
 from mrta_opt.errors import InputError
 from mrta_opt.io import write_atomic
 
 TRAIN_FORMAT = "mrta-sequence-train/1"
 SCALARS = ["step", "n", "charts/avg_length", "charts/val_length_n20", "losses/actor",
            "losses/critic", "charts/entropy", "charts/lr", "charts/grad_norm", "charts/elapsed_s"]
+
+
+BASELINES = ("critic", "greedy", "samples")
 
 
 @dataclass(frozen=True)
@@ -75,7 +78,11 @@ class TrainConfig:
     return_to_start: bool = False
     """Closed tours (reward includes the leg back to the start)."""
     baseline: str = "critic"
-    """``"critic"`` (paper, Bello) or ``"greedy"`` (self-critical greedy rollout)."""
+    """``"critic"`` (paper, Bello), ``"greedy"`` (self-critical greedy rollout) or ``"samples"``
+    (``samples`` rollouts per instance, each baselined by the mean of the others)."""
+    samples: int = 8
+    """Rollouts per instance with ``baseline = "samples"`` (the batch then holds
+    ``batch × samples`` rollouts of ``batch`` instances)."""
     actor_lr: float = 1e-4
     """Table 1: actor_lr = 1e-4."""
     critic_lr: float = 1e-4
@@ -96,8 +103,10 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if not 1 <= self.n_min <= self.n_max:
             raise InputError("n_min", f"need 1 <= n_min <= n_max, got {self.n_min}, {self.n_max}")
-        if self.baseline not in ("critic", "greedy"):
-            raise InputError("baseline", f"expected 'critic' or 'greedy', got {self.baseline!r}")
+        if self.baseline not in BASELINES:
+            raise InputError("baseline", f"expected one of {BASELINES}, got {self.baseline!r}")
+        if self.baseline == "samples" and self.samples < 2:
+            raise InputError("samples", f"the leave-one-out baseline needs >= 2 samples, got {self.samples}")
         for name in ("steps", "batch", "threads", "log_every", "val_every", "checkpoint_every",
                      "lr_decay_every"):
             if getattr(self, name) < 1:
@@ -206,9 +215,22 @@ def plot_curve(csv_path: Path, png_path: Path) -> None:
     write_atomic(png_path, buf.getvalue())
 
 
+def load_init(path: str | Path, actor) -> int:
+    """Copy actor weights from an exported policy file (:func:`pointer.save_policy`) into
+    ``actor`` (fine-tuning start); the network configs must match. Returns the step it had."""
+    policy = SequencePolicy.load(path, expected=actor.config)
+    actor.load_state_dict(policy.network.state_dict())
+    data = torch.load(path, map_location="cpu", weights_only=True)
+    return int(data.get("step", 0))
+
+
 def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: str | Path | None = None,
-          command: str | None = None, progress: bool = True, plot: bool = True) -> dict:
+          command: str | None = None, progress: bool = True, plot: bool = True,
+          init: str | Path | None = None) -> dict:
     """Run (or resume) training; return a summary dict (also stored next to ``export``).
+
+    ``init``: start the actor from this exported policy instead of the seed's random weights
+    (a fresh run otherwise: new optimizer state, step 0; ignored with ``resume``).
 
     ``plot=False`` skips ``curve.png`` (matplotlib is the slowest part of a tiny run).
     """
@@ -226,6 +248,9 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
     val_start, val_locs = sample_batch(val_gen, cfg.val_instances, 20)
 
     step = 0
+    init_step = None
+    if init is not None and not resume:
+        init_step = load_init(init, actor)
     if resume:
         if not ckpt_path.is_file():
             raise InputError(str(ckpt_path), "no checkpoint to resume from")
@@ -249,6 +274,9 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
                 group["lr"] = lr_at(base, cfg, step)
         n = int(torch.randint(cfg.n_min, cfg.n_max + 1, (1,), generator=gen))
         start, locs = sample_batch(gen, cfg.batch, n)
+        if cfg.baseline == "samples":  # rows i*S .. i*S+S-1 are instance i
+            start = start.repeat_interleave(cfg.samples, 0)
+            locs = locs.repeat_interleave(cfg.samples, 0)
 
         actor.train()
         actions, log_prob, entropy = actor(start, locs, decode="sample", generator=gen,
@@ -260,6 +288,9 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
             value = critic(start, locs)
             critic_loss = torch.nn.functional.mse_loss(value, length.detach())
             baseline = value.detach()
+        elif cfg.baseline == "samples":  # leave-one-out mean (Kool et al. 2019), no critic
+            per = length.detach().view(cfg.batch, cfg.samples)
+            baseline = ((per.sum(1, keepdim=True) - per) / (cfg.samples - 1)).reshape(-1)
         else:  # the critic is not trained in this mode (its CSV column stays empty)
             with torch.no_grad():
                 actor.eval()
@@ -310,6 +341,8 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
 
     summary = {"command": command, "step": step, "wall_s_this_invocation": round(time.monotonic() - t0, 1),
                "resumed": resume, "config": cfg.to_dict(), "run_dir": str(out)}
+    if init_step is not None:
+        summary["init"] = {"policy": str(init), "step": init_step}
     if export is not None:
         export = Path(export)
         save_policy(export, actor, map_size=cfg.map_size, return_to_start=cfg.return_to_start,
@@ -324,6 +357,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="runs/sequence/main", help="run directory (checkpoint, CSV, PNG)")
     parser.add_argument("--export", default=None, help="write the inference policy file here")
     parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--init", default=None, help="start the actor from this exported policy (fine-tuning)")
     parser.add_argument("--steps", type=int, default=None, help="override config steps")
     parser.add_argument("--time-budget-s", type=float, default=None, help="override config time_budget_s")
     parser.add_argument("--no-progress", action="store_true")
@@ -333,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg = dataclasses.replace(cfg, **overrides)
     command = "python -m learned.sequence.train " + " ".join(sys.argv[1:] if argv is None else argv)
     summary = train(cfg, args.out, resume=args.resume, export=args.export, command=command,
-                    progress=not args.no_progress)
+                    progress=not args.no_progress, init=args.init)
     print(json.dumps({k: summary[k] for k in ("step", "wall_s_this_invocation", "run_dir")}))
     return 0
 
