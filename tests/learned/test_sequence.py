@@ -184,3 +184,24 @@ def test_committed_checkpoint_beats_random_order():
     learned = np.mean([policy.length(s, t, policy.order(s, t)) for s, t in zip(starts, tasks)])
     rand = np.mean([policy.length(s, t, rng.permutation(10)) for s, t in zip(starts, tasks)])
     assert learned < 0.7 * rand
+
+
+def test_leave_one_out_baseline_and_fine_tuning_start(tmp_path):
+    cfg = dataclasses.replace(TINY, baseline="samples", samples=4, steps=2)
+    train(cfg, tmp_path / "s", export=tmp_path / "s.pt", progress=False, plot=False)
+    with open(tmp_path / "s" / "scalars.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["losses/critic"] for r in rows] == ["", ""] and all(r["losses/actor"] for r in rows)
+    first = params(SequencePolicy.load(tmp_path / "s.pt").network)
+    # --init: a fresh run (step 0) starting from those weights, not from the seed's
+    summary = train(dataclasses.replace(cfg, steps=1, seed=7), tmp_path / "f", export=tmp_path / "f.pt",
+                    progress=False, plot=False, init=tmp_path / "s.pt")
+    assert summary["step"] == 1 and summary["init"]["step"] == 2
+    tuned = params(SequencePolicy.load(tmp_path / "f.pt").network)
+    seeded, _ = build(cfg.network, 7)
+    assert (tuned - first).abs().max() < (tuned - params(seeded)).abs().max()
+    with pytest.raises(InputError, match="samples"):
+        dataclasses.replace(cfg, samples=1)
+    with pytest.raises(InputError):  # another network shape cannot be a starting point
+        train(dataclasses.replace(cfg, network=PointerConfig(hidden=8, critic_process=1)), tmp_path / "g",
+              progress=False, plot=False, init=tmp_path / "s.pt")
