@@ -359,6 +359,29 @@ class SequencePolicy:
             x = dec_x[1 + a]
         return order
 
+    @torch.inference_mode()
+    def order_many(self, starts, task_xys) -> list[list[int]]:
+        """Greedy orders for several robots at once (one allocation round): the batched torch
+        decoder (``network(decode="greedy")``) over all robots with two or more tasks, padded,
+        instead of one single-instance decode per robot.
+
+        starts: ``[R, 2]``, task_xys: R arrays ``[p_r, 2]`` (map units)."""
+        xys = [np.asarray(t, np.float32).reshape(-1, 2) for t in task_xys]
+        out = [list(range(len(t))) for t in xys]
+        todo = [r for r, t in enumerate(xys) if len(t) > 1]
+        if not todo:
+            return out
+        n = max(len(xys[r]) for r in todo)
+        locs = np.zeros((len(todo), n, 2), np.float32)
+        for i, r in enumerate(todo):
+            locs[i, :len(xys[r])] = xys[r]
+        lengths = torch.tensor([len(xys[r]) for r in todo])
+        start = torch.as_tensor(np.asarray(starts, np.float32).reshape(-1, 2)[todo]) / self.map_size
+        actions, _ = self.network(start, torch.from_numpy(locs) / self.map_size, lengths, decode="greedy")
+        for i, r in enumerate(todo):
+            out[r] = actions[i, :len(xys[r])].tolist()
+        return out
+
     def length(self, start_xy, task_xy, order) -> float:
         """True (un-normalised) length of ``order`` for this policy's open/closed setting."""
         pts = np.vstack([np.asarray(start_xy, float)[None], np.asarray(task_xy, float)[list(order)]])

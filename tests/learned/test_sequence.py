@@ -154,6 +154,19 @@ def test_single_instance_greedy_matches_batched_decoder(config):
         assert policy.order(start, tasks) == batched[0].tolist()
 
 
+@pytest.mark.parametrize("config", [PointerConfig(hidden=16), PointerConfig(hidden=16, n_glimpses=1,
+                                                                           tanh_clip=10.0)])
+def test_one_round_batched_over_robots_matches_per_robot_orders(config):
+    actor, _ = build(config, seed=5)
+    policy = SequencePolicy(actor)
+    rng = np.random.default_rng(6)
+    for _ in range(20):  # robots with 0, 1 or many tasks side by side (padding in the batch)
+        r = int(rng.integers(1, 8))
+        starts = rng.random((r, 2)) * 20
+        xys = [rng.random((int(rng.integers(0, 9)), 2)) * 20 for _ in range(r)]
+        assert policy.order_many(starts, xys) == [policy.order(starts[i], xys[i]) for i in range(r)]
+
+
 def test_order_edge_cases_and_best_of_n(tmp_path):
     actor, _ = build(PointerConfig(hidden=16), seed=0)
     policy = SequencePolicy(actor)
