@@ -57,10 +57,16 @@ def _load(path: str, mtime: int, sequencer: str):
     from learned.policy import ThreeLayerPolicy
     from learned.sequencing import default_sequencer
 
+    from mrta_opt.generate import generate
+
     cfg, nets, _ = checkpoint.load(path)
-    return ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=cfg.use_position,
-                            allow_stop=cfg.allow_stop, sequencer=default_sequencer(sequencer),
-                            selection_distance=cfg.selection_distance)
+    policy = ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=cfg.use_position,
+                              allow_stop=cfg.allow_stop, sequencer=default_sequencer(sequencer),
+                              selection_distance=cfg.selection_distance)
+    # Warm-up: torch's first forward through each module costs ~0.5 s (lazy kernel set-up);
+    # pay it here, with the load, so the first solve is timed like every later one.
+    policy.plan(generate("uniform", n=8, m=3, k=cfg.k, seed=0))
+    return policy
 
 
 class ThreeLayerSolver:
@@ -68,19 +74,21 @@ class ThreeLayerSolver:
     description: ClassVar[str] = "paper's three-layer RL policy (global allocation, selection, sequence)"
     params_type: ClassVar[type] = ThreeLayerParams
     warm_start: ClassVar[bool] = False
+    #: checkpoint used when params.checkpoint is empty
+    default_checkpoint: ClassVar[Path] = DEFAULT_CHECKPOINT
 
     def supports(self, instance: Instance) -> str | None:
         # supports() has no params: it can only judge the default checkpoint; solve() checks
         # the one actually used (and raises a clear InputError when it is missing)
-        if not DEFAULT_CHECKPOINT.is_file():
+        if not self.default_checkpoint.is_file():
             return None
-        policy = load_policy(DEFAULT_CHECKPOINT)
+        policy = load_policy(self.default_checkpoint)
         if instance.k != policy.k:
             return f"the checkpoint was trained for K = {policy.k} resources, instance has K = {instance.k}"
         return None
 
     def _plan(self, instance: Instance, seed: int, params: ThreeLayerParams, trace: Trace) -> dict[str, Any]:
-        policy = load_policy(params.checkpoint, sequencer=params.sequencer)
+        policy = load_policy(params.checkpoint or self.default_checkpoint, sequencer=params.sequencer)
         if instance.k != policy.k:
             raise InputError("instance", f"K = {instance.k} resources, the checkpoint expects {policy.k}")
         plan = policy.plan(instance, mode=params.mode, n_samples=params.n_samples, seed=seed)
@@ -100,6 +108,9 @@ class ThreeLayerSolver:
 class ThreeLayerLSSolver(ThreeLayerSolver):
     name: ClassVar[str] = "three-layer+ls"
     description: ClassVar[str] = "three-layer RL policy, then the toolkit's local search polish"
+    #: the polish stops at a local optimum or at the time limit: runs repeat exactly only when
+    #: the local optimum comes first (the contract test gives it a non-binding limit)
+    deterministic: ClassVar[bool] = False
 
     def supports(self, instance: Instance) -> str | None:
         if importlib.util.find_spec("mrta_opt.solvers.local_search") is None:
@@ -131,3 +142,27 @@ def dynamic_policy(*, time_limit: float = 1.0, params: Any = None):
     time budget (one forward pass per round); ``time_limit`` is accepted for the contract."""
     p = make_params(ThreeLayerParams, params)
     return load_policy(p.checkpoint or DYNAMIC_CHECKPOINT, sequencer=p.sequencer)
+
+
+# ---------------------------------------------------------------- the distance-aware variant
+DISTANCE_CHECKPOINT = CHECKPOINTS / "paper-static-distance.pt"
+DYNAMIC_DISTANCE_CHECKPOINT = CHECKPOINTS / "paper-dynamic-distance.pt"
+
+
+class ThreeLayerDistanceSolver(ThreeLayerSolver):
+    """The same three layers trained with learned/configs/paper-static-distance.toml: the
+    Global layer also sees positions and is rewarded with eq. 4, and Individual Selection
+    sees and pays each leg (learned.individual_selection). Not the paper's setting, so it is
+    reported under its own name next to ``three-layer``."""
+
+    name: ClassVar[str] = "three-layer-distance"
+    description: ClassVar[str] = ("three-layer RL policy, variant: positions in the global layer, "
+                                  "distance-aware selection (not the paper's setting)")
+    default_checkpoint: ClassVar[Path] = DISTANCE_CHECKPOINT
+
+
+def dynamic_distance_policy(*, time_limit: float = 1.0, params: Any = None):
+    """Simulator policy ``three-layer-distance``: :func:`dynamic_policy` with the
+    ``paper-dynamic-distance`` checkpoint (learned/configs/paper-dynamic-distance.toml)."""
+    p = make_params(ThreeLayerParams, params)
+    return load_policy(p.checkpoint or DYNAMIC_DISTANCE_CHECKPOINT, sequencer=p.sequencer)

@@ -121,3 +121,19 @@ def test_inference_thread_count_is_restored(ckpt, make_instance):
     torch.set_num_threads(2)
     policy.plan(make_instance(10, 3, seed=1))
     assert torch.get_num_threads() == 2
+
+
+def test_distance_variant_is_registered_with_its_own_checkpoints(make_instance):
+    from mrta_opt.dynamic.registry import make_policy
+    from mrta_opt.solvers import registry
+    from learned.plugin import DISTANCE_CHECKPOINT, DYNAMIC_DISTANCE_CHECKPOINT, ThreeLayerDistanceSolver
+
+    assert isinstance(registry.get("three-layer-distance"), ThreeLayerDistanceSolver)
+    inst = make_instance(14, 3, seed=2)
+    sol, res = solve("three-layer-distance", inst, time_limit=5, seed=0)
+    assert sol.feasible and sol.objective == pytest.approx(res.info["policy_objective"])
+    assert load_policy(DISTANCE_CHECKPOINT).selection_distance
+    pol = make_policy("three-layer-distance", time_limit=1.0)
+    assert pol.selection_distance and pol is load_policy(DYNAMIC_DISTANCE_CHECKPOINT)
+    rec = simulate(generate("paper-dynamic", n=12, m=5, seed=0), pol, seed=0)
+    assert rec.rounds >= 1 and rec.end_reason != "running"
