@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Re-run the learned policy's rows of the full comparison (reports/full/) after new
+# checkpoints: the store's job key is (instance, solver, params, seed, time limit), which
+# does not name the checkpoint, so the old three-layer* rows are deleted first. Then the
+# paper-static and paper-dynamic reports are rebuilt. About 5 minutes on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DB=${DB:-reports/full/results.sqlite}
+MRTA=${MRTA:-.venv/bin/mrta}
+PY=${PY:-.venv/bin/python}
+$PY - "$DB" <<'PY'
+import sqlite3, sys
+con = sqlite3.connect(sys.argv[1])
+with con:
+    n = con.execute("DELETE FROM runs WHERE solver LIKE 'three-layer%'").rowcount
+print(f"deleted {n} old three-layer rows")
+PY
+$MRTA bench --quiet --instances instances/paper-static --solvers three-layer,three-layer+ls,three-layer-distance --seeds 1 --time-limit 10 --db $DB
+$MRTA bench --quiet --instances instances/paper-static --solvers three-layer --params '{"three-layer": {"sequencer": "insertion"}}' --seeds 1 --time-limit 10 --db $DB
+$MRTA bench --quiet --instances instances/paper-static --solvers three-layer,three-layer-distance --params '{"three-layer": {"mode": "sample", "n_samples": 16}, "three-layer-distance": {"mode": "sample", "n_samples": 16}}' --seeds 1 --time-limit 10 --db $DB
+$MRTA bench --quiet --instances instances/paper-dynamic --policies three-layer,three-layer-distance --seeds 1 --time-limit 1 --db $DB
+$MRTA report --db $DB --out reports/full/report --title "mrta-opt: all committed sets"
+for set in paper-static paper-dynamic; do
+  $MRTA report --db $DB --set $set --out reports/full/$set --title "mrta-opt: instances/$set"
+done
