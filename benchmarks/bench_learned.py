@@ -4,8 +4,8 @@
 
     .venv/bin/python -m pytest benchmarks/bench_learned.py --benchmark-json=learned.json
 
-Uses learned/checkpoints/paper-static.pt when present (else an untrained network of the
-same shape; ``extra_info["checkpoint"]`` says which). The Sequence layer is the one the
+Runs with learned/checkpoints/paper-static.pt and paper-static-distance.pt when present
+(else an untrained network of the paper's shape; ``extra_info["checkpoint"]`` says which). The Sequence layer is the one the
 plugin would use (``extra_info["sequencer"]``); ``global_layer`` times the Global
 Allocation forward + decode alone.
 """
@@ -28,11 +28,12 @@ N, M = 50, 10
 SEEDS = (0, 1, 2)
 
 
-@pytest.fixture(scope="module")
-def policy():
+@pytest.fixture(scope="module", params=["paper-static", "paper-static-distance"])
+def policy(request):
     torch.set_num_threads(1)
-    if DEFAULT_CHECKPOINT.is_file():
-        return load_policy(DEFAULT_CHECKPOINT), str(DEFAULT_CHECKPOINT.name)
+    path = DEFAULT_CHECKPOINT.with_name(f"{request.param}.pt")
+    if path.is_file():
+        return load_policy(path), str(path.name)
     cfg = TrainConfig(allow_stop=False)
     nets = checkpoint.build_networks(cfg, seed=0)
     return ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=cfg.use_position,
