@@ -220,7 +220,7 @@ def plot(out: Path, rows: list[dict[str, Any]], evals: list[dict[str, Any]], tit
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     for ax, key, label in ((axes[0], "charts/episode_return", "episode return (eq. 4)"),
-                           (axes[1], "charts/global_reward", "global reward (eq. 13)"),
+                           (axes[1], "charts/global_reward", "global reward (eq. 13, or eq. 4 if so configured)"),
                            (axes[2], "losses/global_critic", "global critic loss")):
         s = series(rows, key)
         if len(s):
