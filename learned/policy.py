@@ -194,14 +194,14 @@ class ThreeLayerPolicy:
         space = Space.of(inst.robot_pos, inst.task_pos, inst.distance_cost, scale)
         gen = torch.Generator().manual_seed(int(seed))
         best: Plan | None = None
-        with torch_threads(self.threads):
+        with torch_threads(self.threads):  # the Sequence layer's decodes too
             candidates = self.select(robots, tasks, mode=mode, n_samples=n_samples, generator=gen,
                                      space=space)
-        for selected in candidates:
-            routes = self.order_all(inst.robot_pos, inst.task_pos, selected)
-            v = objective(inst, routes)
-            if best is None or v > best.value + 1e-9:  # ties keep the earlier (greedy) candidate
-                best = Plan(selected=selected, routes=routes, value=v)
+            for selected in candidates:
+                routes = self.order_all(inst.robot_pos, inst.task_pos, selected)
+                v = objective(inst, routes)
+                if best is None or v > best.value + 1e-9:  # ties keep the earlier (greedy) candidate
+                    best = Plan(selected=selected, routes=routes, value=v)
         assert best is not None
         return best
 
@@ -221,7 +221,7 @@ class ThreeLayerPolicy:
         space = snapshot_space(snapshot)
         with torch_threads(self.threads):
             selected = self.select(rf, tf, mode="greedy", space=space)[0]
-        routes = self.order_all(starts, snapshot.task_positions(), selected)
+            routes = self.order_all(starts, snapshot.task_positions(), selected)
         return {robots_v[i].id: [tasks_v[j].id for j in route] for i, route in enumerate(routes) if route}
 
 

@@ -123,6 +123,26 @@ def test_inference_thread_count_is_restored(ckpt, make_instance):
     assert torch.get_num_threads() == 2
 
 
+def test_sequence_layer_runs_under_the_policy_thread_count(ckpt, make_instance):
+    seen = []
+
+    class Probe(InsertionSequencer):
+        def order(self, start_xy, task_xy, mode="greedy", n_samples=16):
+            seen.append(torch.get_num_threads())
+            return super().order(start_xy, task_xy, mode=mode, n_samples=n_samples)
+
+    policy = load_policy(ckpt, sequencer="insertion")
+    old = policy.sequencer
+    policy.sequencer = Probe()
+    try:
+        torch.set_num_threads(2)
+        policy.plan(make_instance(16, 3, seed=2))
+        simulate(generate("paper-dynamic", n=12, m=4, seed=0), policy, seed=0)
+    finally:
+        policy.sequencer = old
+    assert seen and set(seen) == {1} and torch.get_num_threads() == 2
+
+
 def test_distance_variant_is_registered_with_its_own_checkpoints(make_instance):
     from mrta_opt.dynamic.registry import make_policy
     from mrta_opt.solvers import registry
