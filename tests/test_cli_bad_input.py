@@ -12,23 +12,10 @@ from mrta_opt.cli import main
 from mrta_opt.errors import InputError
 from mrta_opt.io import loads
 from mrta_opt.solution import Solution
+from tests.cli_checks import expect_bad_input as bad
 
 DATA = Path(__file__).parent / "data"
 TINY = DATA / "tiny.json"
-
-
-def bad(capsys, *args, words=()) -> None:
-    capsys.readouterr()
-    try:
-        code = main([str(a) for a in args])
-    except SystemExit as exc:
-        code = exc.code
-    err = capsys.readouterr().err
-    assert code == 2, err
-    lines = err.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("mrta: error: "), err
-    for w in words:
-        assert w in lines[0], lines[0]
 
 
 def test_negative_seed_is_bad_input(capsys, tmp_path):

@@ -16,6 +16,7 @@ import pytest
 from mrta_opt.cli import main
 from mrta_opt.errors import InputError
 from mrta_opt.solvers import registry
+from tests.cli_checks import expect_bad_input as main_bad_input
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).parent / "data"
@@ -32,21 +33,6 @@ def assert_bad_input(proc: subprocess.CompletedProcess, *words: str) -> None:
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("mrta: error: "), proc.stderr
-    for w in words:
-        assert w in lines[0]
-
-
-def main_bad_input(capsys, *args, words=()) -> None:
-    """In-process: ``main`` returns (or argparse exits with) 2 and prints one stderr line."""
-    capsys.readouterr()
-    try:
-        code = main([str(a) for a in args])
-    except SystemExit as exc:
-        code = exc.code
-    err = capsys.readouterr().err
-    assert code == 2, err
-    lines = err.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("mrta: error: "), err
     for w in words:
         assert w in lines[0]
 
