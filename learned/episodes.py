@@ -49,7 +49,8 @@ class Decision:
     value_scale: float
     robot_ids: tuple[str, ...] = ()
     task_ids: tuple[str, ...] = ()
-    #: positions for a distance-aware Individual Selection (not stored in the replay buffer)
+    #: positions for a distance-aware Individual Selection (None otherwise; not stored in the
+    #: replay buffer)
     space: Space | None = None
 
     def item(self, prefix: str = "") -> dict[str, torch.Tensor]:
@@ -60,15 +61,17 @@ class Decision:
 
 def static_decision(inst: Instance, cfg: TrainConfig) -> Decision:
     robots, tasks, scale = instance_features(inst, cfg.use_position)
+    space = Space.of(inst.robot_pos, inst.task_pos, inst.distance_cost, scale) if cfg.selection_distance else None
     return Decision(torch.as_tensor(robots), torch.as_tensor(tasks), scale.value, inst.robot_ids, inst.task_ids,
-                    Space.of(inst.robot_pos, inst.task_pos, inst.distance_cost, scale))
+                    space)
 
 
 def snapshot_decision(snap: Snapshot, cfg: TrainConfig) -> Decision:
     robots, tasks = snapshot_features(snap, cfg.use_position)
     value = max([t.reward for t in snap.tasks] + [r.activation_cost for r in snap.robots] + [1e-12])
     return Decision(torch.as_tensor(robots), torch.as_tensor(tasks), float(value),
-                    tuple(r.id for r in snap.robots), tuple(t.id for t in snap.tasks), snapshot_space(snap))
+                    tuple(r.id for r in snap.robots), tuple(t.id for t in snap.tasks),
+                    snapshot_space(snap) if cfg.selection_distance else None)
 
 
 def empty_item(cfg: TrainConfig, prefix: str = "next_") -> dict[str, torch.Tensor]:

@@ -132,8 +132,11 @@ class ThreeLayerPolicy:
         """Candidates, each a per-robot list of selected task indices. Greedy: one candidate
         (:func:`~learned.global_allocation.greedy_decode` of π, then argmax selection).
         Sample: the greedy one plus ``n_samples`` sampled from π in both layers (the paper
-        samples k from π, §4.1). ``space`` is required by a distance-aware selection layer."""
-        if self.selection_distance and space is None:
+        samples k from π, §4.1). ``space`` is required by a distance-aware selection layer
+        and ignored otherwise."""
+        if not self.selection_distance:
+            space = None
+        elif space is None:
             raise ValueError("this policy's Individual Selection is distance-aware: pass space=")
         rb = torch.as_tensor(robots)
         tb = torch.as_tensor(tasks)
@@ -149,8 +152,7 @@ class ThreeLayerPolicy:
             assigns += list(sampled.T)
         pools = [pools_of(a.numpy(), m) for a in assigns]
         rows = [p for ps in pools for p in ps]
-        state = selection_state(rb.repeat(len(assigns), 1), tb, rows, self.k,
-                                space if self.selection_distance else None,
+        state = selection_state(rb.repeat(len(assigns), 1), tb, rows, self.k, space,
                                 [r % m for r in range(len(rows))])
         greedy = np.zeros(len(rows), dtype=bool)
         greedy[:m] = True  # the first candidate is greedy in both layers
@@ -191,7 +193,8 @@ class ThreeLayerPolicy:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}")
         robots, tasks, scale = instance_features(inst, self.use_position)
-        space = Space.of(inst.robot_pos, inst.task_pos, inst.distance_cost, scale)
+        space = (Space.of(inst.robot_pos, inst.task_pos, inst.distance_cost, scale)
+                 if self.selection_distance else None)
         gen = torch.Generator().manual_seed(int(seed))
         best: Plan | None = None
         with torch_threads(self.threads):  # the Sequence layer's decodes too
@@ -218,7 +221,7 @@ class ThreeLayerPolicy:
             return {}
         rf, tf = snapshot_features(snapshot, self.use_position)
         starts = np.array([r.position for r in robots_v], float).reshape(-1, 2)
-        space = snapshot_space(snapshot)
+        space = snapshot_space(snapshot) if self.selection_distance else None
         with torch_threads(self.threads):
             selected = self.select(rf, tf, mode="greedy", space=space)[0]
             routes = self.order_all(starts, snapshot.task_positions(), selected)

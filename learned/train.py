@@ -58,7 +58,7 @@ def act(nets, d: Decision, cfg: TrainConfig, gen: torch.Generator) -> tuple[torc
                            torch.ones(1, n, dtype=torch.bool))[0]
     assign = torch.multinomial(torch.softmax(logits, -1), 1, generator=gen).squeeze(-1)
     pools = pools_of(assign.numpy(), m)
-    state = selection_state(d.robots, d.tasks, pools, cfg.k, d.space if cfg.selection_distance else None)
+    state = selection_state(d.robots, d.tasks, pools, cfg.k, d.space)
     picks, trans = rollout(nets["selector"], state, greedy=False, allow_stop=cfg.allow_stop, generator=gen,
                            record=True)
     return assign, [[pools[i][s] for s in picks[i]] for i in range(m)], trans

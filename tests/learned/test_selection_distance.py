@@ -110,7 +110,7 @@ def test_policy_needs_positions_and_plans_are_feasible(make_instance):
             assert ev.feasible, ev.violations
             assert abs(ev.objective - plan.value) < 1e-6
     rec = simulate(generate("paper-dynamic", n=12, m=4, seed=1), policy, seed=0)
-    assert rec.tasks_completed >= 0 and math.isfinite(rec.return_)
+    assert rec.rounds >= 1 and rec.end_reason != "running" and math.isfinite(rec.return_)
 
 
 def test_checkpoint_records_the_variant(tmp_path):
