@@ -19,10 +19,8 @@ $MRTA bench --quiet --instances instances/paper-static --solvers milp,cpsat,pyvr
 $MRTA bench --quiet --instances $SMALLCV --solvers milp,cpsat,pyvrp,ortools,ga,pso,auction,cbba,greedy --seeds 1 --time-limit 20 --db $DB
 # exact solvers on mid + CVRPLIB for proven bounds (they refuse what is too large)
 $MRTA bench --quiet --instances instances/mid $CV --solvers milp,cpsat --seeds 1 --time-limit 20 --db $DB
-$MRTA bench --quiet --instances instances/paper-static --solvers three-layer,three-layer+ls,three-layer-distance --seeds 1 --time-limit 10 --db $DB
-$MRTA bench --quiet --instances instances/paper-static --solvers three-layer --params '{"three-layer": {"sequencer": "insertion"}}' --seeds 1 --time-limit 10 --db $DB
-$MRTA bench --quiet --instances instances/paper-static --solvers three-layer,three-layer-distance --params '{"three-layer": {"mode": "sample", "n_samples": 16}, "three-layer-distance": {"mode": "sample", "n_samples": 16}}' --seeds 1 --time-limit 10 --db $DB
-$MRTA bench --quiet --instances instances/paper-dynamic --policies three-layer,three-layer-distance,auction,rolling:greedy,rolling:pyvrp,rolling:ortools,rolling:ga --seeds 1 --time-limit 1 --db $DB
+source benchmarks/learned_jobs.sh  # the learned policy (also rerun alone by learned_rows.sh)
+$MRTA bench --quiet --instances instances/paper-dynamic --policies auction,rolling:greedy,rolling:pyvrp,rolling:ortools,rolling:ga --seeds 1 --time-limit 1 --db $DB
 # one report over everything, and one per instance set (a ranking is only fair within a set)
 $MRTA report --db $DB --out reports/full/report --title "mrta-opt: all committed sets"
 for set in tiny small mid cvrplib paper-static paper-dynamic; do

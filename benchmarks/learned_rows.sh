@@ -15,10 +15,7 @@ with con:
     n = con.execute("DELETE FROM runs WHERE solver LIKE 'three-layer%'").rowcount
 print(f"deleted {n} old three-layer rows")
 PY
-$MRTA bench --quiet --instances instances/paper-static --solvers three-layer,three-layer+ls,three-layer-distance --seeds 1 --time-limit 10 --db $DB
-$MRTA bench --quiet --instances instances/paper-static --solvers three-layer --params '{"three-layer": {"sequencer": "insertion"}}' --seeds 1 --time-limit 10 --db $DB
-$MRTA bench --quiet --instances instances/paper-static --solvers three-layer,three-layer-distance --params '{"three-layer": {"mode": "sample", "n_samples": 16}, "three-layer-distance": {"mode": "sample", "n_samples": 16}}' --seeds 1 --time-limit 10 --db $DB
-$MRTA bench --quiet --instances instances/paper-dynamic --policies three-layer,three-layer-distance --seeds 1 --time-limit 1 --db $DB
+source benchmarks/learned_jobs.sh
 $MRTA report --db $DB --out reports/full/report --title "mrta-opt: all committed sets"
 for set in paper-static paper-dynamic; do
   $MRTA report --db $DB --set $set --out reports/full/$set --title "mrta-opt: instances/$set"
