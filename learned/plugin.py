@@ -17,9 +17,20 @@ from mrta_opt.errors import InputError
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params
+from mrta_opt.solvers.registry import missing_requirement
 
 CHECKPOINTS = Path(__file__).resolve().parent / "checkpoints"
 DEFAULT_CHECKPOINT = CHECKPOINTS / "paper-static.pt"
+#: What the policy imports only when it runs, and what to install when it is missing: the
+#: registries read both (``requires``/``requires_hint``), so without torch ``mrta solvers`` says
+#: so, ``--solvers all`` skips these solvers and naming one is a one-line error.
+REQUIRES = ("torch",)
+LEARNED_EXTRA = "needs the learned extra (pip install -c constraints.txt -e '.[learned]')"
+
+
+def _require_torch(field: str) -> None:
+    if missing_requirement(ThreeLayerSolver) is not None:
+        raise InputError(field, LEARNED_EXTRA)
 
 
 @dataclass(frozen=True)
@@ -43,6 +54,7 @@ class ThreeLayerParams:
 
 def load_policy(path: str | Path = DEFAULT_CHECKPOINT, *, sequencer: str = "auto"):
     """A :class:`~learned.policy.ThreeLayerPolicy` from a checkpoint (cached per file version)."""
+    _require_torch("three-layer")
     p = Path(path) if str(path) else DEFAULT_CHECKPOINT
     if not p.is_file():
         raise InputError("checkpoint", f"{p} not found; train one with `mrta train --config "
@@ -76,8 +88,13 @@ class ThreeLayerSolver:
     warm_start: ClassVar[bool] = False
     #: checkpoint used when params.checkpoint is empty
     default_checkpoint: ClassVar[Path] = DEFAULT_CHECKPOINT
+    requires: ClassVar[tuple[str, ...]] = REQUIRES
+    requires_hint: ClassVar[str] = LEARNED_EXTRA
 
     def supports(self, instance: Instance) -> str | None:
+        missing = missing_requirement(self)
+        if missing is not None:
+            return missing
         # supports() has no params: it can only judge the default checkpoint; solve() checks
         # the one actually used (and raises a clear InputError when it is missing)
         if not self.default_checkpoint.is_file():
@@ -140,6 +157,7 @@ def dynamic_policy(*, time_limit: float = 1.0, params: Any = None):
     ``mrta_opt.policies`` group): the three layers on each allocation round, from the
     ``paper-dynamic`` checkpoint unless ``params.checkpoint`` names another. The policy needs no
     time budget (one forward pass per round); ``time_limit`` is accepted for the contract."""
+    _require_torch("policy")
     p = make_params(ThreeLayerParams, params)
     return load_policy(p.checkpoint or DYNAMIC_CHECKPOINT, sequencer=p.sequencer)
 
@@ -164,5 +182,10 @@ class ThreeLayerDistanceSolver(ThreeLayerSolver):
 def dynamic_distance_policy(*, time_limit: float = 1.0, params: Any = None):
     """Simulator policy ``three-layer-distance``: :func:`dynamic_policy` with the
     ``paper-dynamic-distance`` checkpoint (learned/configs/paper-dynamic-distance.toml)."""
+    _require_torch("policy")
     p = make_params(ThreeLayerParams, params)
     return load_policy(p.checkpoint or DYNAMIC_DISTANCE_CHECKPOINT, sequencer=p.sequencer)
+
+
+for _factory in (dynamic_policy, dynamic_distance_policy):  # read by mrta_opt.dynamic.registry
+    _factory.requires, _factory.requires_hint = REQUIRES, LEARNED_EXTRA

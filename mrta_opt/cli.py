@@ -15,14 +15,32 @@ COMMANDS = ("demo", "solvers", "solve", "evaluate", "generate", "import_vrplib",
             "simulate", "train")
 
 
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Every option's real default in its help (None and off switches say nothing); the
+    description and the example epilog keep their line breaks."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default is None or action.default is False or isinstance(action.default, list) and not action.default:
+            return action.help
+        return super()._get_help_string(action)
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str) -> None:  # one line, exit 2 (argparse's own code)
         self.exit(2, f"mrta: error: {message}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="mrta", description="Multi-robot task allocation toolkit.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    from mrta_opt import __version__
+
+    parser = _Parser(prog="mrta", description="Multi-robot task allocation toolkit. "
+                                              "`mrta COMMAND --help` describes each command.")
+    parser.add_argument("--version", action="version", version=f"mrta-opt {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
     for name in COMMANDS:
         module = f"mrta_opt.commands.{name}"
         if importlib.util.find_spec(module) is not None:
@@ -31,12 +49,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
         return int(args.func(args) or 0)
     except InputError as exc:
         print(f"mrta: error: {exc}", file=sys.stderr)
+        return 2
+    except ImportError as exc:  # a missing optional package: one line, not a traceback
+        print(f"mrta: error: {exc} (a package this needs is not installed here; the learned solvers "
+              f"need the learned extra: pip install -c constraints.txt -e '.[learned]')", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("mrta: interrupted", file=sys.stderr)

@@ -5,7 +5,9 @@ routes; ``rolling:SOLVER:K`` commits only the first K tasks of each route (rolli
 
 A plugin (e.g. ``learned/``) adds an entry point in the group ``mrta_opt.policies`` whose
 target is a factory ``factory(*, time_limit: float, params: Mapping | None) -> Policy``
-(a policy class with that constructor works as its own factory).
+(a policy class with that constructor works as its own factory). Like a solver class, a
+factory may name the modules it needs in ``requires`` and what to install in ``requires_hint``
+(:func:`mrta_opt.solvers.registry.missing_requirement`).
 """
 
 from __future__ import annotations
@@ -65,4 +67,9 @@ def make_policy(spec: str, *, time_limit: float = 1.0, params: Any = None):
         factory = _load(cat[spec])
     except ImportError as exc:
         raise InputError("policy", f"policy {spec!r} is not available here: {exc}") from None
+    from mrta_opt.solvers.registry import missing_requirement
+
+    missing = missing_requirement(factory)
+    if missing is not None:
+        raise InputError("policy", f"policy {spec!r} {missing}")
     return factory(time_limit=time_limit, params=params)

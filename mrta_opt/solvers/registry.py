@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 
@@ -47,6 +48,23 @@ def names() -> list[str]:
     return list(_catalogue())
 
 
+def missing_requirement(obj: object) -> str | None:
+    """Why ``obj`` (a solver class or a policy factory) cannot run here, or None.
+
+    A plugin declares the modules it imports only when it runs in ``requires`` (e.g.
+    ``("torch",)``) and what to install in ``requires_hint``; listing and loading the plugin
+    stays cheap, and a missing module becomes that one line instead of a traceback later.
+    """
+    for module in getattr(obj, "requires", ()) or ():
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except (ImportError, ValueError):  # a parent package missing, or a module without a spec
+            found = False
+        if not found:
+            return getattr(obj, "requires_hint", None) or f"needs the module {module!r}, which is not installed"
+    return None
+
+
 def _load_class(target: str) -> type:
     module, _, attr = target.partition(":")
     return getattr(importlib.import_module(module), attr)
@@ -61,6 +79,9 @@ def get(name: str) -> Solver:
         cls = _load_class(cat[name].target)
     except ImportError as exc:
         raise InputError("solver", f"solver {name!r} is not available here: {exc}") from None
+    missing = missing_requirement(cls)
+    if missing is not None:
+        raise InputError("solver", f"solver {name!r} {missing}")
     return cls()
 
 
@@ -70,7 +91,8 @@ def describe() -> list[tuple[str, str]]:
     for name, info in _catalogue().items():
         try:
             cls = _load_class(info.target)
-            rows.append((name, cls.description))
+            missing = missing_requirement(cls)
+            rows.append((name, cls.description if missing is None else f"{cls.description} [{missing}]"))
         except ImportError as exc:
             rows.append((name, f"(unavailable: {exc})"))
     return rows
