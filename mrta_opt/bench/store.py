@@ -45,6 +45,9 @@ CREATE TABLE IF NOT EXISTS bounds (
     instance_sha256 TEXT PRIMARY KEY, value REAL, method TEXT, runtime REAL, error TEXT,
     created_at TEXT NOT NULL
 );
+CREATE TABLE IF NOT EXISTS sweeps (
+    id INTEGER PRIMARY KEY, started_at TEXT NOT NULL, finished_at TEXT, conditions TEXT NOT NULL
+);
 """
 
 #: Columns of ``runs`` a caller may set (id and created_at are the store's).
@@ -124,6 +127,16 @@ class Store:
         cur = self.conn.execute("DELETE FROM runs WHERE status = 'error'")
         return cur.rowcount
 
+    def begin_sweep(self, conditions: Mapping[str, Any]) -> int:
+        """Record the conditions of a sweep about to store runs (mrta_opt.bench.conditions);
+        its runs are the rows created until :meth:`end_sweep`."""
+        cur = self.conn.execute("INSERT INTO sweeps (started_at, conditions) VALUES (?, ?)",
+                                (_now(), json.dumps(conditions, allow_nan=False, default=str)))
+        return int(cur.lastrowid)
+
+    def end_sweep(self, sweep_id: int) -> None:
+        self.conn.execute("UPDATE sweeps SET finished_at = ? WHERE id = ?", (_now(), sweep_id))
+
     def put_bound(self, sha256: str, value: float | None, method: str, runtime: float,
                   error: str | None = None) -> None:
         self.conn.execute("INSERT OR REPLACE INTO bounds VALUES (?,?,?,?,?,?)",
@@ -151,6 +164,11 @@ class Store:
                     d[c] = bool(d[c])
             out.append(d)
         return out
+
+    def sweeps(self) -> list[dict[str, Any]]:
+        """Every recorded sweep, oldest first (``conditions`` decoded)."""
+        cur = self.conn.execute("SELECT * FROM sweeps ORDER BY id")
+        return [{**dict(r), "conditions": json.loads(r["conditions"])} for r in cur]
 
     def instance_rows(self) -> dict[str, dict[str, Any]]:
         cur = self.conn.execute("SELECT sha256, name, set_name, path, n, m, k FROM instances")
