@@ -259,8 +259,10 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     versions = sorted({json.dumps(r["versions"], sort_keys=True) for r in data.runs if r["versions"]})
     sections: list[tuple[str, str, Any]] = []  # (heading, kind, payload)
-    sections.append(("Integrity", "list", data.failures or ["none: every plan feasible, exact solvers agree, "
-                                                            "no run beats a proven optimum"]))
+    from mrta_opt.bench.failures import error_lines  # solver errors: one line per distinct error
+    sections.append(("Integrity", "list", data.failures + error_lines(data.runs)
+                     or ["none: every plan feasible, exact solvers agree, no run beats a proven optimum, "
+                         "no solver raised"]))
     sections.append(("Ranking (best first, by median gap over the instances each solver took)", "table",
                      ranking_rows(data)))
     sections.append(("Gap by solver and size", "table", gap_rows(data)))
@@ -286,7 +288,7 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
         body.append(f"<h2>{html.escape(heading)}</h2>")
         if kind == "list":
             md += [f"- {x}" for x in payload] + [""]
-            cls = "bad" if data.failures and heading == "Integrity" else "ok"
+            cls = "bad" if heading == "Integrity" and (data.failures or error_lines(data.runs)) else "ok"
             body.append(f'<ul class="{cls}">' + "".join(f"<li>{html.escape(x)}</li>" for x in payload) + "</ul>")
         else:
             md += [md_table(*payload), ""]

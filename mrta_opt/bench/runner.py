@@ -12,7 +12,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from mrta_opt.bench.jobs import InstanceRef, Job
 from mrta_opt.bench.store import Store
@@ -53,7 +53,10 @@ def progress_enabled() -> bool:
     return sys.stderr.isatty() and not os.environ.get("CI")
 
 
-def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool | None = None) -> RunSummary:
+def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool | None = None,
+             on_job: Callable[[str, Job], None] | None = None) -> RunSummary:
+    """``on_job(status, job)`` is called after each stored row (e.g. a
+    :class:`~mrta_opt.bench.progress.Heartbeat` off a terminal)."""
     t0 = time.perf_counter()
     summary = RunSummary(total=len(jobs))
     done = store.existing_keys()
@@ -91,6 +94,8 @@ def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool
             summary.infeasible += status == "ok" and row.get("feasible") is False
             if row.get("integrity"):
                 summary.integrity.append(f"{job.instance.name}/{job.solver_name}/seed{job.seed}: {row['integrity']}")
+            if on_job is not None:
+                on_job(status, job)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix_str(f"{job.solver_name} {job.instance.name}"[:40], refresh=False)

@@ -1,0 +1,72 @@
+"""What failed in a sweep, said in a few lines: stored solver errors grouped by (solver,
+headline), for ``mrta bench`` (printed after the run, and ``--check`` fails on them) and for
+the report's Integrity section.
+
+A worker stores the last 4000 characters of the traceback; its headline is the exception line
+(``ValueError: ...``), not ``Traceback (most recent call last):``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping
+
+#: Instances named in one group's line; the rest are counted.
+SHOWN_INSTANCES = 3
+
+
+def headline(error: str | None) -> str:
+    """The one line that says what went wrong: a traceback's exception line, else the first line."""
+    lines = [ln.strip() for ln in (error or "").splitlines() if ln.strip()]
+    if not lines:
+        return "(no message)"
+    if lines[0].startswith("Traceback (most recent call last)") or lines[-1].split(":", 1)[0].endswith(
+            ("Error", "Exception", "Interrupt", "Exit")):
+        return lines[-1]
+    return lines[0]
+
+
+@dataclass(frozen=True)
+class ErrorGroup:
+    solver: str
+    headline: str
+    instances: tuple[str, ...]  # in the order first seen, one entry per failed run
+
+    def line(self) -> str:
+        names = list(dict.fromkeys(self.instances))
+        shown = ", ".join(names[:SHOWN_INSTANCES]) + (f" and {len(names) - SHOWN_INSTANCES} more"
+                                                      if len(names) > SHOWN_INSTANCES else "")
+        runs = len(self.instances)
+        return f"{self.solver} on {shown} ({runs} run{'s' * (runs != 1)}): {self.headline}"
+
+
+def error_groups(runs: Iterable[Mapping[str, Any]]) -> list[ErrorGroup]:
+    """Runs with status 'error' grouped by (solver, headline), most frequent first."""
+    groups: dict[tuple[str, str], list[str]] = {}
+    for r in runs:
+        if r.get("status") != "error":
+            continue
+        groups.setdefault((str(r["solver"]), headline(r.get("error"))), []).append(str(r["instance_name"]))
+    out = [ErrorGroup(solver, head, tuple(names)) for (solver, head), names in groups.items()]
+    return sorted(out, key=lambda g: -len(g.instances))
+
+
+def error_lines(runs: Iterable[Mapping[str, Any]]) -> list[str]:
+    """One line per distinct error (the report's Integrity section lists these)."""
+    return [f"solver error: {g.line()}" for g in error_groups(runs)]
+
+
+def stored_errors(store: Any, keys: Iterable[tuple] | None = None) -> list[dict[str, Any]]:
+    """Error rows of ``store`` (a :class:`~mrta_opt.bench.store.Store`), limited to the job keys
+    ``keys`` (:attr:`~mrta_opt.bench.jobs.Job.key`) when given: the errors of one ``mrta bench``
+    invocation, whether its jobs ran now or failed in an earlier run and were skipped."""
+    wanted = None if keys is None else set(keys)
+    cur = store.conn.execute("SELECT kind, instance_sha256, solver, params, seed, time_limit, instance_name, "
+                             "status, error FROM runs WHERE status = 'error' ORDER BY id")
+    out = []
+    for row in cur:
+        row = tuple(row)
+        if wanted is None or row[:6] in wanted:
+            out.append({"solver": row[2], "instance_name": row[6], "seed": row[4], "status": row[7],
+                        "error": row[8]})
+    return out
