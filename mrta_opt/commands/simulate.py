@@ -27,21 +27,26 @@ def register(sub) -> None:
     p.add_argument("--events-jsonl", action="store_true",
                    help="write the event log as <record>.events.jsonl beside the record instead of inline")
     p.add_argument("--replay", default=None, metavar="RECORD",
-                   help="instead of simulating, replay RECORD's event log on the scenario and re-score it")
+                   help="instead of simulating, re-simulate RECORD's logged allocations on the scenario "
+                        "and compare every event and total with the record: exit 0 when all match, "
+                        "1 on a mismatch (the first differing event and field is printed)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from mrta_opt.dynamic.record import EpisodeRecord, replay
+    from mrta_opt.dynamic.record import EpisodeRecord, ReplayMismatch, replay_record
 
     inst = Instance.load(args.scenario)
     if args.replay:
         rec = EpisodeRecord.load(args.replay)
-        res = replay(inst, rec.events)
-        same = abs(res.return_ - rec.return_) <= 1e-6 * max(1.0, abs(rec.return_))
-        print(f"replayed {len(rec.events)} events: return {res.return_:.6g} (record says {rec.return_:.6g}: "
-              f"{'match' if same else 'MISMATCH'}); tasks {res.tasks_completed}, robots {res.robots_deployed}")
-        return 0 if same else 1
+        try:
+            res = replay_record(inst, rec)
+        except ReplayMismatch as exc:
+            print(f"replayed {len(rec.events)} events: MISMATCH at {exc}")
+            return 1
+        print(f"replayed {len(rec.events)} events: every event and total matches the re-simulation; "
+              f"return {res.return_:.6g}, tasks {res.tasks_completed}, robots {res.robots_deployed}")
+        return 0
     from dataclasses import replace
 
     from mrta_opt.dynamic.registry import make_policy

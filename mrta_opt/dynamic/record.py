@@ -2,11 +2,12 @@
 
 An :class:`EpisodeRecord` holds the episode's scores (eq. 4 over the episode), its
 per-round decision latencies and its event log: one JSON object per event with ``time``,
-``type`` and, where they apply, ``robot`` and ``task``. :func:`replay` re-runs the log
-against the instance — checking that every step is one the simulator's rules allow
-(deployment after arrival, departures in list order with enough nominal resources, legs
-and service taking their time) — and re-scores it from the instance alone: rewards,
-activation costs and leg lengths come from the instance, never from the log's numbers.
+``type`` and, where they apply, ``robot`` and ``task``. :func:`replay` re-simulates the
+log's allocations (each round's ``assign`` events) on the instance through the simulator
+itself — so capacities, exhaustion, travel and service times, the horizon and the
+active-robot limit are checked by the same rules that made the episode — and requires the
+log to equal the re-simulated one, every event and every field; :func:`replay_record` also
+checks every total of a record. Scores come from the re-simulation, never from the log.
 """
 
 from __future__ import annotations
@@ -21,15 +22,12 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from mrta_opt.errors import InputError
-from mrta_opt.evaluator import CAPACITY_TOL
-from mrta_opt.fields import document, integer, number, require
+from mrta_opt.fields import document, integer, is_number, number, require
 from mrta_opt.fields import seed as check_seed
 from mrta_opt.instance import Instance
 from mrta_opt.io import dumps, finite_or_none, loads, read_json, read_text, write_atomic
 
 FORMAT = "mrta-episode/1"
-#: Slack on event times (floating sums of leg times).
-TIME_TOL = 1e-6
 
 
 def latency_stats(latencies: Sequence[float]) -> dict[str, float | None]:
@@ -169,6 +167,17 @@ def read_jsonl(path: str | os.PathLike) -> list[dict[str, Any]]:
     return out
 
 
+#: Tolerance when comparing a logged number with the re-simulated one (relative and absolute):
+#: far below any meaningful edit, far above the rounding of a JSON round trip.
+REPLAY_TOL = 1e-9
+
+
+class ReplayMismatch(InputError):
+    """A record does not reproduce: an event or total differs from re-simulating its allocations.
+
+    ``field`` names the first difference (``events[17].reward``, ``tasks_completed``)."""
+
+
 @dataclass
 class ReplayResult:
     return_: float
@@ -179,130 +188,153 @@ class ReplayResult:
     tasks_completed: int
     robots_deployed: int
     rounds: int
+    end_reason: str = ""
+    end_time: float = 0.0
+    events: tuple[dict[str, Any], ...] = field(default=(), repr=False)
+    latencies: tuple[float, ...] = ()
 
 
-def replay(instance: Instance, events: Iterable[dict[str, Any]]) -> ReplayResult:
-    """Check ``events`` against the simulator's rules on ``instance`` and re-score them.
+def _short(x: Any) -> str:
+    return repr(x)[:60]
 
-    Raises :class:`InputError` naming the first event that breaks a rule.
-    """
-    inst = instance
-    m, n = inst.m, inst.n
-    arrived = [False] * m
-    deployed = [False] * m
-    gone = [False] * m
-    node = [-1] * m
-    queue: list[list[int]] = [[] for _ in range(m)]
-    remaining = inst.capacity.astype(float).copy()
-    leg_end = [math.nan] * m
-    at_task = [-1] * m
-    released = [False] * n
-    done = [False] * n
-    held = [-1] * n
-    reward = act = dist = 0.0
-    completed = robots = rounds = 0
-    last_t = -math.inf
 
-    def robot(ev: dict, where: str) -> int:
-        rid = ev.get("robot")
-        if rid not in inst._robot_index:
-            raise InputError(where, f"unknown robot {rid!r}")
-        return inst.robot_index(rid)
+def _first_diff(logged: Any, resim: Any, where: str) -> tuple[str, str] | None:
+    """The first place where the logged value differs from the re-simulated one, as
+    ``(field path, problem)``; None when they agree (numbers within :data:`REPLAY_TOL`)."""
+    def says() -> str:
+        return f"record says {_short(logged)}, re-simulation gives {_short(resim)}"
 
-    def task(tid: Any, where: str) -> int:
-        if tid not in inst._task_index:
-            raise InputError(where, f"unknown task {tid!r}")
-        return inst.task_index(tid)
+    if isinstance(resim, dict):
+        if not isinstance(logged, dict):
+            return where, says()
+        for key, value in resim.items():
+            if key not in logged:
+                return f"{where}.{key}", f"missing from the record (re-simulation gives {_short(value)})"
+            d = _first_diff(logged[key], value, f"{where}.{key}")
+            if d is not None:
+                return d
+        for key in logged:
+            if key not in resim:
+                return f"{where}.{key}", f"not in the re-simulated event (record says {_short(logged[key])})"
+        return None
+    if isinstance(resim, (list, tuple)):
+        if not isinstance(logged, (list, tuple)):
+            return where, says()
+        for i, (a, b) in enumerate(zip(logged, resim)):
+            d = _first_diff(a, b, f"{where}[{i}]")
+            if d is not None:
+                return d
+        if len(logged) != len(resim):
+            return where, f"record has {len(logged)} values, re-simulation {len(resim)}"
+        return None
+    if isinstance(resim, bool) or isinstance(logged, bool):
+        return None if type(logged) is type(resim) and logged == resim else (where, says())
+    if isinstance(resim, (int, float)):
+        if not isinstance(logged, (int, float)) or not math.isclose(
+                float(logged), float(resim), rel_tol=REPLAY_TOL, abs_tol=REPLAY_TOL):
+            return where, says()
+        return None
+    return None if logged == resim else (where, says())
 
+
+def _first_event_diff(logged: Sequence[Any], resim: Sequence[dict[str, Any]],
+                      *, complete: bool) -> tuple[str, str] | None:
+    """First difference between the logged events and the re-simulated ones; with
+    ``complete`` the re-simulation has ended, so a length difference counts too."""
+    for k, (a, b) in enumerate(zip(logged, resim)):
+        d = _first_diff(a, b, f"events[{k}]")
+        if d is not None:
+            return d
+    if complete and len(logged) > len(resim):
+        return (f"events[{len(resim)}]", f"the re-simulated episode has ended before this event "
+                f"(record has {len(logged)} events, re-simulation {len(resim)})")
+    if len(logged) < len(resim):
+        return (f"events[{len(logged)}]", f"missing from the record (re-simulation gives a "
+                f"{resim[len(logged)].get('type')!r} event)")
+    return None
+
+
+def _rounds(events: Sequence[Any]) -> list[tuple[int, dict[str, Any], dict[str, int], float | None]]:
+    """Each logged allocation round: (index of its ``round`` event, the allocation its
+    ``assign`` events give, robot id -> index of its ``assign`` event, its logged latency)."""
+    rounds: list[tuple[int, dict[str, Any], dict[str, int], float | None]] = []
     for k, ev in enumerate(events):
-        where = f"events[{k}]"
-        t = ev.get("time")
-        typ = ev.get("type")
-        if isinstance(t, bool) or not isinstance(t, (int, float)) or t < last_t - TIME_TOL:
-            raise InputError(f"{where}.time", f"expected a non-decreasing time, got {t!r}")
-        last_t = float(t)
-        if typ == "robot_arrival":
-            i = robot(ev, where)
-            if abs(t - inst.arrival_time[i]) > TIME_TOL:
-                raise InputError(where, f"robot arrives at {t}, instance says {inst.arrival_time[i]}")
-            arrived[i] = True
-        elif typ == "task_release":
-            j = task(ev.get("task"), where)
-            if abs(t - inst.release_time[j]) > TIME_TOL:
-                raise InputError(where, f"task released at {t}, instance says {inst.release_time[j]}")
-            released[j] = True
-        elif typ == "round":
-            rounds += 1
-        elif typ == "assign":
-            i = robot(ev, where)
-            if not arrived[i] or gone[i] or queue[i]:
-                raise InputError(where, "robot is not allocable")
-            js = [task(x, f"{where}.tasks") for x in ev.get("tasks", [])]
-            for j in js:
-                if not released[j] or done[j] or held[j] >= 0:
-                    raise InputError(where, f"task {inst.task_ids[j]!r} is not open")
-                held[j] = i
-            queue[i] = js
-        elif typ == "deploy":
-            i = robot(ev, where)
-            if deployed[i] or not arrived[i]:
-                raise InputError(where, "robot deployed twice or before it arrived")
-            deployed[i] = True
-            robots += 1
-            act += float(inst.activation_cost[i])
-        elif typ == "depart":
-            i = robot(ev, where)
-            j = task(ev.get("task"), where)
-            if not deployed[i] or not queue[i] or queue[i][0] != j:
-                raise InputError(where, "departure is not to the robot's next task")
-            if np.any(inst.demand[j] > remaining[i] + CAPACITY_TOL):
-                raise InputError(where, "robot departs for a task its remaining resources cannot cover")
-            leg = float(inst.robot_task_dist[i, j] if node[i] < 0 else inst.task_task_dist[node[i], j])
-            dist += leg
-            node[i] = j
-            leg_end[i] = float(t) + leg / inst.speed
-        elif typ == "arrive":
-            i = robot(ev, where)
-            j = task(ev.get("task"), where)
-            if node[i] != j or abs(t - leg_end[i]) > TIME_TOL * max(1.0, abs(t)):
-                raise InputError(where, "arrival does not match the departure and the leg's travel time")
-            at_task[i] = j
-        elif typ == "complete":
-            i = robot(ev, where)
-            j = task(ev.get("task"), where)
-            if at_task[i] != j or done[j] or held[j] != i:
-                raise InputError(where, "completion of a task the robot is not at or does not hold")
-            if t + TIME_TOL < leg_end[i] + inst.service_time[j]:
-                raise InputError(where, "completed before its service time elapsed")
-            used = np.asarray(ev.get("consumed", inst.demand[j]), float)
-            if used.shape != (inst.k,) or np.any(used < 0) or np.any(used > remaining[i] + CAPACITY_TOL):
-                raise InputError(f"{where}.consumed", "consumption is negative or exceeds what is left")
-            remaining[i] = np.maximum(0.0, remaining[i] - used)
-            done[j] = True
-            queue[i].pop(0)
-            at_task[i] = -1
-            completed += 1
-            reward += float(inst.reward[j])
-        elif typ == "exhausted":
-            i = robot(ev, where)
-            for j in queue[i]:
-                held[j] = -1
-            queue[i] = []
-            remaining[i] = 0.0
-            gone[i] = True
-        elif typ in ("retire", "drop"):
-            gone[robot(ev, where)] = True
-        elif typ == "return":
-            i = robot(ev, where)
-            dist += 0.0 if node[i] < 0 else float(inst.robot_task_dist[i, node[i]])
-            node[i] = -1
-        elif typ in ("finish", "end"):
-            pass
-        else:
-            raise InputError(f"{where}.type", f"unknown event type {typ!r}")
-    if inst.return_to_start and any(deployed[i] and node[i] >= 0 for i in range(m)):
-        raise InputError("events", "return_to_start: a deployed robot never returned to its start")
-    dc = inst.distance_cost * dist
-    return ReplayResult(return_=reward - act - dc, reward=reward, activation_cost=act, distance=dist,
-                        distance_cost=dc, tasks_completed=completed, robots_deployed=robots,
-                        rounds=rounds)
+        typ = ev.get("type") if isinstance(ev, dict) else None
+        if typ == "round":
+            lat = ev.get("latency_s")
+            rounds.append((k, {}, {}, float(lat) if is_number(lat) and lat >= 0 else None))
+        elif typ == "assign" and rounds:
+            rid = ev.get("robot")
+            _, alloc, where, _ = rounds[-1]
+            # a second assign of one robot in a round, or one that is no string, is never
+            # applied: the comparison of the logs names it
+            if isinstance(rid, str) and rid not in alloc:
+                alloc[rid] = ev.get("tasks")
+                where[rid] = k
+    return rounds
+
+
+def replay(instance: Instance, events: Sequence[dict[str, Any]], *, seed: int = 0,
+           noise_std: float = 0.0) -> ReplayResult:
+    """Re-simulate the log's allocations on ``instance`` and check the log against the result.
+
+    Every round's allocation (its ``assign`` events) is handed to a fresh
+    :class:`~mrta_opt.dynamic.simulator.Simulator` (same ``seed`` and ``noise_std`` as the
+    episode, the logged decision latencies), so capacities, exhaustion, travel and service
+    times, the horizon and the active-robot limit are the simulator's own rules; the log must
+    then equal the re-simulated one event by event and field by field. Raises
+    :class:`ReplayMismatch` naming the first differing event and field (or the assignment the
+    simulator refuses). The scores returned come from the re-simulation alone.
+    """
+    from mrta_opt.dynamic.simulator import AllocationError, Simulator
+
+    logged = list(events)
+    sim = Simulator(instance, seed=seed, noise_std=noise_std)
+    snap = sim.reset()
+    for k_round, alloc, where, latency in _rounds(logged):
+        if snap is None:
+            break  # the log holds more rounds than the episode: the comparison below names it
+        try:
+            snap = sim.step(alloc, latency_s=latency)
+        except AllocationError as exc:
+            d = _first_event_diff(logged, sim.events, complete=False)
+            if d is not None:  # the log went astray before this round
+                raise ReplayMismatch(*d) from None
+            rid = next((r for r in where if exc.field == f"allocation.{r}"
+                        or exc.field.startswith(f"allocation.{r}[")), None)
+            at = f"events[{where[rid]}]" if rid is not None else f"events[{k_round}]"
+            raise ReplayMismatch(at, f"the simulator refuses this assignment ({exc})") from None
+    d = _first_event_diff(logged, sim.events, complete=sim.ended)
+    if d is not None:
+        raise ReplayMismatch(*d)
+    if not sim.ended:  # every logged round applied, yet the episode goes on: log cut short
+        raise ReplayMismatch(f"events[{len(logged)}]", "missing from the record: the re-simulated "
+                             "episode holds another allocation round here")
+    m = sim.metrics()
+    return ReplayResult(return_=m["return"], reward=m["reward"], activation_cost=m["activation_cost"],
+                        distance=m["distance"], distance_cost=m["distance_cost"],
+                        tasks_completed=m["tasks_completed"], robots_deployed=m["robots_deployed"],
+                        rounds=m["rounds"], end_reason=sim.end_reason or "", end_time=sim.time,
+                        events=tuple(sim.events), latencies=tuple(sim.latencies))
+
+
+def replay_record(instance: Instance, record: EpisodeRecord) -> ReplayResult:
+    """:func:`replay` of ``record``'s log with its seed and noise, then every total of the
+    record checked against the re-simulation (:class:`ReplayMismatch` names the first that differs)."""
+    res = replay(instance, record.events, seed=record.seed, noise_std=record.noise_std)
+    totals = (
+        ("return", record.return_, res.return_), ("reward", record.reward, res.reward),
+        ("activation_cost", record.activation_cost, res.activation_cost),
+        ("distance_cost", record.distance_cost, res.distance_cost), ("distance", record.distance, res.distance),
+        ("tasks_completed", record.tasks_completed, res.tasks_completed),
+        ("tasks_total", record.tasks_total, instance.n),
+        ("robots_deployed", record.robots_deployed, res.robots_deployed),
+        ("robots_total", record.robots_total, instance.m), ("rounds", record.rounds, res.rounds),
+        ("end_reason", record.end_reason, res.end_reason), ("end_time", record.end_time, res.end_time),
+        ("round_latencies_s", list(record.latencies), list(res.latencies)),
+    )
+    for name, logged, resim in totals:
+        d = _first_diff(logged, resim, name)
+        if d is not None:
+            raise ReplayMismatch(*d)
+    return res

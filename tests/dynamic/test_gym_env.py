@@ -44,7 +44,8 @@ def test_make_by_id_and_random_masked_rollout_to_termination():
         assert steps >= 1 and info["end_reason"] in ("all_tasks_done", "no_robots", "no_progress", "horizon")
         sim = env.unwrapped.sim
         assert total == pytest.approx(info["episode_return"])  # rewards sum to the episode return
-        assert replay(env.unwrapped.instance, sim.events).return_ == pytest.approx(total)
+        assert replay(env.unwrapped.instance, sim.events, seed=sim.seed,
+                      noise_std=sim.noise_std).return_ == pytest.approx(total)
 
 
 def test_reset_seed_is_deterministic_and_fixed_instances(make_instance):

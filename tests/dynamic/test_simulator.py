@@ -186,7 +186,7 @@ def test_deterministic_per_seed_with_noise(make_instance):
     c = simulate(inst, NearestPolicy(tasks_per_robot=3), seed=8, noise_std=0.3)
     consumed = lambda r: [e["consumed"] for e in r.events if e["type"] == "complete"]  # noqa: E731
     assert consumed(a) != consumed(c)
-    assert replay(inst, a.events).return_ == pytest.approx(a.return_)
+    assert replay(inst, a.events, seed=7, noise_std=0.3).return_ == pytest.approx(a.return_)
 
 
 def test_noise_can_exhaust_a_robot_mid_list(make_scenario):
@@ -264,7 +264,7 @@ def test_random_scenarios_replay_and_stay_below_the_bound(make_instance, seed):
     for noise in (0.0, 0.3):
         for pol in (_RandomPolicy(seed), NearestPolicy(tasks_per_robot=1 + seed % 3)):
             rec = simulate(inst, pol, seed=seed, noise_std=noise)
-            res = replay(inst, rec.events)
+            res = replay(inst, rec.events, seed=seed, noise_std=noise)
             assert res.return_ == pytest.approx(rec.return_, abs=1e-9)
             assert rec.tasks_completed == len({e["task"] for e in rec.events if e["type"] == "complete"})
             if noise == 0.0 and inst.distance_rounding == "none":
