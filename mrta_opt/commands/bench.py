@@ -4,12 +4,26 @@ from __future__ import annotations
 
 import sys
 
+from mrta_opt.commands import options
 from mrta_opt.errors import InputError
 from mrta_opt.io import loads
 
+EXAMPLES = """examples:
+  mrta bench --instances instances/tiny --solvers greedy,ortools --n-seeds 3 --time-limit 2 --db r.sqlite
+  mrta bench --instances instances/small --solvers all --time-limit 5 --check -o reports/small
+  mrta bench --instances instances/small --solvers ga --params '{"ga": {"population": 100}}' --seeds 0-4
+  mrta bench --instances instances/paper-dynamic --policies auction,rolling:greedy --time-limit 1
+
+Every (instance, solver, params, seed, time limit) job is stored once: rerunning the same
+command runs only the jobs without a row (resume after Ctrl-C). Before the sweep it prints the
+job count and a worst-case time; off a terminal, a progress line every ~30 s."""
+
 
 def register(sub) -> None:
-    p = sub.add_parser("bench", help="run solvers (or dynamic policies) on instance sets into a results DB")
+    p = sub.add_parser("bench", help="run solvers (or dynamic policies) on instance sets into a results DB",
+                       description="Run every (instance, solver, seed) job into a SQLite results store "
+                                   "(resumable), then print a summary and every distinct error.",
+                       epilog=EXAMPLES)
     p.add_argument("--instances", nargs="+", required=True, metavar="PATH",
                    help="instance folders (manifest.json or *.json) and/or files")
     p.add_argument("--solvers", default=None,
@@ -17,21 +31,25 @@ def register(sub) -> None:
                         "solver), or 'all' (every available registered one)")
     p.add_argument("--policies", default=None,
                    help="dynamic runs: comma-separated policies (e.g. rolling:greedy,auction)")
-    p.add_argument("--seeds", type=int, default=1, help="number of seeds per job, 0..N-1 (default 1)")
-    p.add_argument("--seed-list", default=None, help="explicit comma-separated seeds (overrides --seeds)")
-    p.add_argument("--time-limit", type=float, default=5.0, help="seconds per solve (default 5)")
+    options.add_seeds(p, default="0", legacy_list=True)
+    p.set_defaults(_seeds_note=True)  # --seeds N meant 0..N-1 here before it meant seed N
+    p.add_argument("--time-limit", type=float, default=5.0,
+                   help="seconds per solve (dynamic episodes: per allocation round)")
     p.add_argument("--params", default=None,
-                   help='JSON object: solver name -> parameter overrides, e.g. {"ga": {"pop_size": 50}}')
-    p.add_argument("--db", default="results.sqlite", help="results store (default results.sqlite)")
+                   help='JSON object: solver name -> parameter overrides, e.g. {"ga": {"population": 100}} '
+                        "(fields: mrta solvers --params NAME)")
+    p.add_argument("--db", default="results.sqlite", help="results store")
     p.add_argument("--executor", default="local", choices=("local", "ray", "inline"),
-                   help="local process pool (default), a Ray cluster, or this process")
+                   help="local process pool, a Ray cluster, or this process")
     p.add_argument("--workers", type=int, default=None, help="parallel jobs (default: CPU count)")
     p.add_argument("--address", default=None, help="Ray cluster address to join (with --executor ray)")
     p.add_argument("--retry-errors", action="store_true", help="rerun jobs whose solver raised")
     p.add_argument("--check", action="store_true",
-                   help="exit 1 on an infeasible plan, exact solvers disagreeing, or a run beating a proven optimum")
-    p.add_argument("--report", default=None, metavar="DIR", help="also write the report to DIR")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+                   help="exit 1 on a solver error, an infeasible plan, exact solvers disagreeing, or a run "
+                        "beating a proven optimum")
+    p.add_argument("-o", "--out", "--report", dest="report", default=None, metavar="DIR",
+                   help="also write the report (as mrta report --out DIR) to DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
     p.set_defaults(func=run)
 
 
@@ -45,19 +63,7 @@ def parse_params(text: str | None) -> dict:
 
 
 def parse_seeds(args) -> list[int]:
-    if args.seed_list is not None:
-        try:
-            seeds = [int(s) for s in args.seed_list.split(",") if s.strip()]
-        except ValueError:
-            raise InputError("--seed-list", f"expected comma-separated integers, got {args.seed_list!r}") from None
-        if not seeds or min(seeds) < 0:
-            raise InputError("--seed-list", f"expected integers >= 0, got {args.seed_list!r}")
-        if len(set(seeds)) != len(seeds):
-            raise InputError("--seed-list", f"repeated seeds in {args.seed_list!r}")
-        return seeds
-    if args.seeds < 1:
-        raise InputError("--seeds", f"expected at least 1, got {args.seeds}")
-    return list(range(args.seeds))
+    return options.seeds(args, prog="mrta bench")
 
 
 def check_params(params: dict, solvers: list, policies: list[str]) -> None:
@@ -89,6 +95,12 @@ def resolve_solvers(spec: str) -> list:
         names = available_solvers()
         if not names:
             raise InputError("--solvers", "no registered solver is available here")
+        for name in registry.names():
+            if name not in names:
+                try:
+                    registry.get(name)
+                except InputError as exc:
+                    print(f"mrta bench: skipping {name}: {exc.problem}", file=sys.stderr)
         return names
     names = [s.strip() for s in spec.split(",") if s.strip()]
     if not names:
@@ -124,7 +136,9 @@ def _solver_object(target: str):
 def run(args) -> int:
     from mrta_opt.bench import jobs as jobs_mod
     from mrta_opt.bench.executors import make_executor
-    from mrta_opt.bench.runner import run_jobs
+    from mrta_opt.bench.failures import error_groups, stored_errors
+    from mrta_opt.bench.progress import Heartbeat, plan_line
+    from mrta_opt.bench.runner import progress_enabled, run_jobs
     from mrta_opt.bench.store import Store
 
     if not (args.time_limit > 0):
@@ -145,24 +159,46 @@ def run(args) -> int:
     if policies:
         from mrta_opt.bench.dynamic import make_episode_jobs
         todo += make_episode_jobs(refs, policies, seeds, args.time_limit, params)
+    if args.report:  # a report folder that would swallow the store is refused before the sweep
+        from mrta_opt.bench.report import check_report_dir
+        check_report_dir(args.report, args.db)
     with Store(args.db) as store:
         if args.retry_errors:
-            store.delete_errors()
+            store.delete_errors(j.key for j in todo)  # this run's jobs only
         executor = make_executor(args.executor, args.workers, args.address)
         try:
-            summary = run_jobs(todo, store, executor, progress=False if args.quiet else None)
+            keys = {j.key for j in todo}
+            stored = len(keys & store.existing_keys())
+            dynamic = len({j.key for j in todo if j.kind == "dynamic"} - store.existing_keys())
+            plan = plan_line(total=len(keys), stored=stored, time_limit=args.time_limit,
+                             workers=getattr(executor, "workers", 1), dynamic=dynamic)
+            print(f"mrta bench: {plan}", file=sys.stderr)
+            beat = None if args.quiet or progress_enabled() else Heartbeat(len(keys) - stored)
+            summary = run_jobs(todo, store, executor, progress=False if args.quiet else None, on_job=beat)
         finally:
             executor.close()
         print(f"mrta bench: {summary.line()} -> {args.db}")
         for line in summary.integrity[:20]:
             print(f"  integrity: {line}", file=sys.stderr)
+        # every distinct error of this command's jobs, run now or stored by an earlier run
+        groups = error_groups(stored_errors(store, keys))
+        if groups:
+            runs = sum(len(g.instances) for g in groups)
+            print(f"mrta bench: {runs} job{'s' * (runs != 1)} raised an error ({len(groups)} distinct; full "
+                  f"tracebacks in the store's runs.error; --retry-errors reruns them):", file=sys.stderr)
+            for g in groups[:20]:
+                print(f"  error: {g.line()}", file=sys.stderr)
+            if len(groups) > 20:
+                print(f"  ... and {len(groups) - 20} more", file=sys.stderr)
         code = 0
         if args.check:
             from mrta_opt.bench.gaps import integrity_failures
             failures = integrity_failures(store)
             for f in failures:
                 print(f"  CHECK FAILED: {f}", file=sys.stderr)
-            code = 1 if failures else 0
+            if groups:
+                print(f"  CHECK FAILED: {len(groups)} distinct solver error(s), listed above", file=sys.stderr)
+            code = 1 if failures or groups else 0
     if args.report:
         from mrta_opt.bench.report import write_report
         out = write_report(args.db, args.report)

@@ -15,9 +15,36 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
-    from mrta_opt.bench.report import write_report
+def plan(db: str, *, bounds: bool, sets: list[str] | None) -> str:
+    """What the report is about to compute, from a few cheap queries on the store."""
+    from mrta_opt.bench.store import Store
 
+    with Store(db) as store:
+        where, args = ("WHERE instance_set IN (%s)" % ",".join("?" * len(sets)), sets) if sets else ("", [])
+        runs, insts = store.conn.execute(f"SELECT COUNT(*), COUNT(DISTINCT instance_sha256) FROM runs {where}",
+                                         args).fetchone()
+        unproven = store.conn.execute(
+            "SELECT COUNT(DISTINCT instance_sha256) FROM runs WHERE instance_sha256 NOT IN "
+            "(SELECT instance_sha256 FROM runs WHERE optimal = 1) AND instance_sha256 NOT IN "
+            "(SELECT instance_sha256 FROM bounds)").fetchone()[0]
+    what = f"{runs} runs on {insts} instances"
+    if bounds and unproven:
+        what += (f"; relaxation bounds for {unproven} instances without a proven optimum or a cached bound "
+                 f"(up to 60 s, cached in the store; --no-bounds skips)")
+    return what + "; references, gaps, latency, figures"
+
+
+def run(args) -> int:
+    import sys
+    from pathlib import Path
+
+    from mrta_opt.bench.report import check_report_dir, write_report
+    from mrta_opt.errors import InputError
+
+    check_report_dir(Path(args.out))
+    if not Path(args.db).is_file():
+        raise InputError("--db", f"{args.db}: no such results store")
+    print(f"mrta report: computing {plan(args.db, bounds=not args.no_bounds, sets=args.set)}", file=sys.stderr)
     out = write_report(args.db, args.out, title=args.title, bounds=not args.no_bounds, sets=args.set)
     print(f"mrta report: {out / 'index.html'} ({out / 'report.md'})")
     return 0

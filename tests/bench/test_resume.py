@@ -29,7 +29,7 @@ def test_sigkill_then_resume(tmp_path, make_instance):
         make_instance(4 + i % 3, 2, seed=i).dump(d / f"i{i}.json")
     db = tmp_path / "r.sqlite"
     cmd = [sys.executable, "-m", "mrta_opt", "bench", "--instances", str(d), "--solvers",
-           "bench_helpers:SlowSolver", "--seeds", "2", "--time-limit", "2", "--db", str(db),
+           "bench_helpers:SlowSolver", "--n-seeds", "2", "--time-limit", "2", "--db", str(db),
            "--workers", "1"]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -90,7 +90,7 @@ def test_cli_bench_with_unregistered_solver_class(tmp_path, make_instance, capsy
         make_instance(4, 2, seed=i).dump(d / f"i{i}.json")
     db = tmp_path / "r.sqlite"
     argv = ["bench", "--instances", str(d), "--solvers", "bench_helpers:GreedyTestSolver",
-            "--seeds", "2", "--time-limit", "1", "--db", str(db), "--executor", "inline", "--check"]
+            "--n-seeds", "2", "--time-limit", "1", "--db", str(db), "--executor", "inline", "--check"]
     assert main(argv) == 0
     assert "4 jobs: 0 already stored, 4 run" in capsys.readouterr().out
     assert main(argv) == 0
