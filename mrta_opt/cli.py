@@ -60,6 +60,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mrta: error: {exc} (a package this needs is not installed here; the learned solvers "
               f"need the learned extra: pip install -c constraints.txt -e '.[learned]')", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `mrta ... | head`: the reader is gone, nothing left to say
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except KeyboardInterrupt:
         print("mrta: interrupted", file=sys.stderr)
         return 130

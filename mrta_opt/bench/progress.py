@@ -1,6 +1,7 @@
 """What a sweep says while it runs: the job count and a time estimate before it starts, and,
 when stderr is not a terminal (CI, a log file, ``nohup``), a progress line every
-``every_s`` seconds or every tenth of the jobs instead of a progress bar."""
+``every_s`` seconds or every tenth of the jobs (at most one per ``min_gap_s``) instead of a
+progress bar."""
 
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ from typing import Any, Callable, TextIO
 
 #: Seconds between progress lines off a terminal.
 EVERY_S = 30.0
+#: A tenth of the jobs done prints a line early, but not sooner than this after the last one.
+MIN_GAP_S = 5.0
 
 
 def plan_line(*, total: int, stored: int, time_limit: float, workers: int, dynamic: int = 0) -> str:
@@ -42,13 +45,16 @@ def _duration(seconds: float) -> str:
 
 class Heartbeat:
     """Called once per finished job; prints ``mrta bench: 45/90 jobs done (2 errors), 3 min
-    elapsed, ~3 min left`` every ``every_s`` seconds or every ``every_jobs`` jobs."""
+    elapsed, ~3 min left`` when ``every_s`` seconds have passed since the last line, or
+    ``every_jobs`` jobs and at least ``min_gap_s`` seconds. The last job prints nothing (the
+    run's summary line follows)."""
 
     def __init__(self, total: int, *, every_s: float = EVERY_S, every_jobs: int | None = None,
-                 prefix: str = "mrta bench", stream: TextIO | None = None,
+                 min_gap_s: float = MIN_GAP_S, prefix: str = "mrta bench", stream: TextIO | None = None,
                  clock: Callable[[], float] = time.monotonic):
         self.total = total
         self.every_s = every_s
+        self.min_gap_s = min_gap_s
         self.every_jobs = every_jobs if every_jobs is not None else max(1, total // 10)
         self.prefix = prefix
         self.stream = stream
@@ -60,12 +66,14 @@ class Heartbeat:
         self.done += 1
         self.errors += status == "error"
         now = self.clock()
-        if self.done < self.total and now - self.last < self.every_s and self.done - self.last_done < self.every_jobs:
+        since = now - self.last
+        if self.done >= self.total or not (since >= self.every_s or (
+                self.done - self.last_done >= self.every_jobs and since >= self.min_gap_s)):
             return
         self.last, self.last_done = now, self.done
         elapsed = now - self.start
         left = elapsed / self.done * (self.total - self.done)
         errs = f" ({self.errors} error{'s' * (self.errors != 1)})" if self.errors else ""
-        tail = f", ~{_duration(left)} left" if self.done < self.total else ""
-        print(f"{self.prefix}: {self.done}/{self.total} jobs done{errs}, {_duration(elapsed)} elapsed{tail}",
+        print(f"{self.prefix}: {self.done}/{self.total} jobs done{errs}, {_duration(elapsed)} elapsed, "
+              f"~{_duration(left)} left",
               file=self.stream or sys.stderr, flush=True)
