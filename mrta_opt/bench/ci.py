@@ -57,13 +57,13 @@ def run_comparison(instance_dirs: Sequence[Path], solvers: Sequence[str], *, tim
         f"{time_limit:g} s on {ex.workers} workers: at most ~{len(jobs) * time_limit / ex.workers:.0f} s "
         f"of solver time ({', '.join(solvers)})")
     if fresh:
-        for suffix in ("", "-wal", "-shm"):
+        for suffix in ("", "-journal", "-wal", "-shm"):
             Path(str(db) + suffix).unlink(missing_ok=True)
     try:
         with Store(db) as store:
             summary = run_jobs(jobs, store, ex)
             data = collect(store, bounds=bounds)
-            write_dir(out, render(store, data, title))
+            write_dir(out, render(store, data, title), db)
     finally:
         ex.close()
     return Comparison(summary=summary, failures=data.failures, ranking=text_table(*ranking_rows(data)),

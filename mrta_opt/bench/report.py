@@ -324,39 +324,75 @@ text-align:right}th{background:#f2f2f2}td:first-child,th:first-child{text-align:
 ul.bad li{color:#b00}img{max-width:100%}figure{margin:1.5em 0}figcaption{color:#555;font-size:14px}"""
 
 
-def check_report_dir(out: Path) -> None:
-    """InputError unless ``out`` is free, an empty folder or an earlier report."""
-    if out.exists() and not out.is_dir():
+#: What the report writer puts in its folder: only a folder holding nothing else is replaced.
+REPORT_FILES = ("report.md", "index.html", "*.png")
+
+
+def report_target(out: str | os.PathLike) -> Path:
+    """The folder a report at ``out`` is written to: ``out`` made absolute, or where it points
+    when it is a symbolic link (the link itself is left as it is)."""
+    path = Path(os.path.abspath(out))
+    return path.resolve() if path.is_symlink() else path
+
+
+def check_report_dir(out: str | os.PathLike, db: str | os.PathLike | None = None,
+                     extra: Sequence[str] = ()) -> None:
+    """InputError unless ``out`` is free, an empty folder or a folder holding nothing but
+    report files (``REPORT_FILES``, or a name in ``extra``) including ``report.md``; always
+    when the results store ``db`` lies inside ``out``."""
+    import fnmatch
+
+    target = report_target(out)
+    if db is not None:
+        store = Path(os.path.abspath(db)).resolve()
+        if store == target or target in store.parents:
+            raise InputError(str(out), f"holds the results store {db}: the report would replace it; "
+                             "choose another --out")
+    if target.exists() and not target.is_dir():
         raise InputError(str(out), "exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not (out / "report.md").is_file():
+    if not target.is_dir():
+        return
+    entries = list(target.iterdir())
+    if not entries:
+        return
+    if not (target / "report.md").is_file():
         raise InputError(str(out), "is a folder that holds no earlier report (no report.md); "
+                         "choose a new or empty folder")
+    foreign = sorted(e.name for e in entries
+                     if e.is_symlink() or not e.is_file()
+                     or not (e.name in extra or any(fnmatch.fnmatchcase(e.name, pat) for pat in REPORT_FILES)))
+    if foreign:
+        raise InputError(str(out), f"holds files the report does not write ({', '.join(foreign[:3])}"
+                         f"{', ...' if len(foreign) > 3 else ''}), which replacing it would delete; "
                          "choose a new or empty folder")
 
 
-def write_dir(out: Path, files: dict[str, bytes]) -> None:
+def write_dir(out: Path, files: dict[str, bytes], db: str | os.PathLike | None = None) -> None:
     """Write ``files`` into a temp folder beside ``out`` and swap it into place, so a reader
     never sees a half-written report.
 
-    Only an empty folder or an earlier report (one holding ``report.md``) is replaced: the
-    swap deletes what stood at ``out``, so a mistyped ``--out`` must not take a file or
-    someone's folder with it.
+    Only an empty folder or an earlier report (``report.md`` and nothing but report files) is
+    replaced: the swap deletes what stood at ``out``, so a mistyped ``--out`` must not take a
+    file, the results store or someone's folder with it. A symbolic link at ``out`` stays and
+    the report replaces the folder it points to.
     """
-    check_report_dir(out)
+    check_report_dir(out, db, extra=list(files))
+    target = report_target(out)
     try:
-        out.parent.mkdir(parents=True, exist_ok=True)
+        target.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(str(out), f"cannot write here ({exc.strerror or exc})") from None
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
     try:
         for name, data in files.items():
             (tmp / name).write_bytes(data)
         old = None
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
+        if target.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))
             os.rmdir(old)
-            os.replace(out, old)
+            os.replace(target, old)
         os.chmod(tmp, 0o755)  # mkdtemp makes it private; a report is for reading
-        os.replace(tmp, out)
+        os.replace(tmp, target)
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
     except BaseException:
@@ -366,13 +402,30 @@ def write_dir(out: Path, files: dict[str, bytes]) -> None:
 
 def write_report(db: str | os.PathLike, out: str | os.PathLike, *, title: str = "mrta-opt benchmark report",
                  bounds: bool = True, sets: Sequence[str] | None = None) -> Path:
+    """Read the store read-only (it must be an mrta-opt store of this schema) and write the
+    report; relaxation bounds computed on the way are then cached in the store when it is
+    writable, and simply not cached when it is not."""
     dbp = Path(db)
-    check_report_dir(Path(out))  # before the (slow) bounds, not after
+    check_report_dir(Path(out), dbp)  # before the (slow) bounds, not after
     if not dbp.is_file():
         raise InputError("--db", f"{dbp}: no such results store")
-    with Store(dbp) as store:
+    with Store(dbp, readonly=True) as store:
         data = collect(store, bounds=bounds, sets=sets)
         files = render(store, data, title)
+        pending = list(store.pending_bounds.values())
     out = Path(out)
-    write_dir(out, files)
+    write_dir(out, files, dbp)
+    if pending:
+        _cache_bounds(dbp, pending)
     return out
+
+
+def _cache_bounds(db: Path, rows: list[tuple]) -> None:
+    import sqlite3
+
+    try:
+        with Store(db) as store:
+            for row in rows:
+                store.put_bound(*row[:5])
+    except (InputError, sqlite3.Error, OSError):
+        pass  # a read-only or busy store: the next report computes them again

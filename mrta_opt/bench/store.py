@@ -1,16 +1,25 @@
 """SQLite results store: one row per job, never two (UNIQUE job key), written one transaction
 per row by the runner's parent process only.
 
-WAL mode with ``synchronous=NORMAL``: a committed row survives the writer being killed
-(SIGKILL), and an interrupted transaction leaves nothing behind, which is what makes a killed
-``mrta bench`` resumable. Static runs and dynamic episodes share the ``runs`` table
-(``kind`` = 'static' | 'dynamic'; episode metrics go in ``metrics`` JSON).
+A rollback journal (``journal_mode=DELETE``, ``synchronous=FULL``): every committed row is in
+the ``.sqlite`` file itself as soon as its transaction ends, so a store copied or committed
+after the writer was killed (SIGKILL) holds every finished row, and an interrupted transaction
+leaves nothing behind, which is what makes a killed ``mrta bench`` resumable. (In WAL mode the
+rows of a killed writer lived only in ``-wal``, which a plain copy leaves behind.) Static runs
+and dynamic episodes share the ``runs`` table (``kind`` = 'static' | 'dynamic'; episode
+metrics go in ``metrics`` JSON).
+
+Every open runs ``PRAGMA quick_check`` and requires this schema's ``meta.schema_version``
+(a new, empty file gets it): a corrupt file, another tool's database or a store of another
+schema version is refused with one line rather than written to. ``readonly=True`` (reports)
+opens the file with SQLite's ``mode=ro``: nothing is created, converted or added.
 """
 
 from __future__ import annotations
 
 import json
 import sqlite3
+import urllib.parse
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Iterable, Mapping
@@ -63,31 +72,88 @@ def _now() -> str:
 
 
 class Store:
-    """The results database at ``path`` (created on first use)."""
+    """The results database at ``path`` (created on first use unless ``readonly``)."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, *, readonly: bool = False):
         self.path = Path(path)
+        self.readonly = readonly
+        #: Bounds computed while reading a read-only store (see :meth:`put_bound`).
+        self.pending_bounds: dict[str, tuple] = {}
         if self.path.is_dir():
             raise InputError("--db", f"{self.path}: is a directory, expected a results store file")
+        if readonly and not self.path.is_file():
+            raise InputError("--db", f"{self.path}: no such results store")
         try:  # a wrong --db (not SQLite, unwritable) is an argument error, not a crash
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            # isolation_level=None: we issue BEGIN/COMMIT ourselves, one transaction per row.
-            self.conn = sqlite3.connect(str(self.path), isolation_level=None, timeout=30.0)
+            if readonly:
+                uri = f"file:{urllib.parse.quote(str(self.path.resolve()))}?mode=ro"
+                self.conn = sqlite3.connect(uri, uri=True, isolation_level=None, timeout=30.0)
+            else:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                # isolation_level=None: we issue BEGIN/COMMIT ourselves, one transaction per row.
+                self.conn = sqlite3.connect(str(self.path), isolation_level=None, timeout=30.0)
         except (OSError, sqlite3.Error) as exc:
             raise InputError("--db", f"{self.path}: cannot open ({exc})") from None
         try:
             self.conn.row_factory = sqlite3.Row
-            self.conn.execute("PRAGMA journal_mode=WAL")
-            self.conn.execute("PRAGMA synchronous=NORMAL")
-            self.conn.execute("PRAGMA foreign_keys=ON")
-            self.conn.executescript(_SCHEMA)
-            self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
-        except sqlite3.OperationalError:  # e.g. locked: a real failure, not bad input
+            self._check_intact()
+            tables = self._tables()
+            if readonly or tables:  # an existing database must be a store of this schema
+                self._check_schema(tables)
+            if not readonly:
+                try:  # a store made in WAL mode (before) moves to the rollback journal
+                    self.conn.execute("PRAGMA journal_mode=DELETE")
+                except sqlite3.OperationalError:  # another connection holds it in WAL: stays WAL
+                    pass
+                self.conn.execute("PRAGMA synchronous=FULL")
+                self.conn.execute("PRAGMA foreign_keys=ON")
+                self.conn.executescript(_SCHEMA)
+                self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
+                                  (str(SCHEMA_VERSION),))
+        except InputError:
             self.conn.close()
+            raise
+        except sqlite3.OperationalError as exc:
+            self.conn.close()
+            if readonly or "locked" not in str(exc):  # locked: a real failure, not bad input
+                raise InputError("--db", f"{self.path}: cannot read ({exc})") from None
             raise
         except sqlite3.DatabaseError as exc:
             self.conn.close()
             raise InputError("--db", f"{self.path}: not a results store ({exc})") from None
+
+    def _check_intact(self) -> None:
+        """``PRAGMA quick_check``: a store damaged in the middle is refused, not written to."""
+        try:
+            problems = [r[0] for r in self.conn.execute("PRAGMA quick_check(3)")]
+        except sqlite3.DatabaseError as exc:
+            if not getattr(exc, "sqlite_errorname", "").startswith("SQLITE_CORRUPT"):
+                raise  # not a database at all, locked, I/O: handled by the caller
+            problems = [str(exc)]
+        if problems != ["ok"]:
+            raise InputError("--db", f"{self.path}: corrupt results store (quick_check: "
+                             f"{'; '.join(problems)[:200]}); restore it from a copy")
+
+    def _tables(self) -> set[str]:
+        return {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+
+    def _check_schema(self, tables: set[str]) -> None:
+        version = None
+        if "meta" in tables:
+            try:
+                row = self.conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+            except sqlite3.OperationalError:  # another tool's table called meta
+                row = None
+            version = None if row is None else str(row[0])
+        if version is None:
+            raise InputError("--db", f"{self.path}: not an mrta-opt results store (no schema_version "
+                             "in a meta table)")
+        if version != str(SCHEMA_VERSION):
+            raise InputError("--db", f"{self.path}: results store schema_version {version!r}; this "
+                             f"mrta-opt reads schema_version {SCHEMA_VERSION!r}"[:300])
+        missing = {"instances", "runs", "bounds"} - tables
+        if missing:
+            raise InputError("--db", f"{self.path}: not an mrta-opt results store (no table "
+                             f"{', '.join(sorted(missing))})")
 
     def close(self) -> None:
         self.conn.close()
@@ -122,25 +188,30 @@ class Store:
             raise
         return cur.rowcount == 1
 
-    def delete_errors(self) -> int:
-        """Drop rows whose solver raised, so the next run retries them."""
-        cur = self.conn.execute("DELETE FROM runs WHERE status = 'error'")
-        return cur.rowcount
-
-    def begin_sweep(self, conditions: Mapping[str, Any]) -> int:
-        """Record the conditions of a sweep about to store runs (mrta_opt.bench.conditions);
-        its runs are the rows created until :meth:`end_sweep`."""
-        cur = self.conn.execute("INSERT INTO sweeps (started_at, conditions) VALUES (?, ?)",
-                                (_now(), json.dumps(conditions, allow_nan=False, default=str)))
-        return int(cur.lastrowid)
-
-    def end_sweep(self, sweep_id: int) -> None:
-        self.conn.execute("UPDATE sweeps SET finished_at = ? WHERE id = ?", (_now(), sweep_id))
+    def delete_errors(self, keys: Iterable[tuple]) -> int:
+        """Drop the error rows of these job keys (this run's jobs), so the run retries them;
+        failures recorded by other runs (other solvers, seeds, sets) stay."""
+        sql = ("DELETE FROM runs WHERE status = 'error' AND kind = ? AND instance_sha256 = ? "
+               "AND solver = ? AND params = ? AND seed = ? AND time_limit = ?")
+        deleted = 0
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            for key in set(keys):
+                deleted += self.conn.execute(sql, tuple(key)).rowcount
+            self.conn.execute("COMMIT")
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
+        return deleted
 
     def put_bound(self, sha256: str, value: float | None, method: str, runtime: float,
                   error: str | None = None) -> None:
-        self.conn.execute("INSERT OR REPLACE INTO bounds VALUES (?,?,?,?,?,?)",
-                          (sha256, value, method, runtime, error, _now()))
+        """Cache a relaxation bound; a read-only store keeps it in ``pending_bounds``."""
+        row = (sha256, value, method, runtime, error, _now())
+        if self.readonly:
+            self.pending_bounds[sha256] = row
+            return
+        self.conn.execute("INSERT OR REPLACE INTO bounds VALUES (?,?,?,?,?,?)", row)
 
     # ------------------------------------------------------------ reading
     def existing_keys(self) -> set[tuple]:
@@ -165,8 +236,21 @@ class Store:
             out.append(d)
         return out
 
+    def begin_sweep(self, conditions: Mapping[str, Any]) -> int:
+        """Record the conditions of a sweep about to store runs (mrta_opt.bench.conditions);
+        its runs are the rows created until :meth:`end_sweep`."""
+        cur = self.conn.execute("INSERT INTO sweeps (started_at, conditions) VALUES (?, ?)",
+                                (_now(), json.dumps(conditions, allow_nan=False, default=str)))
+        return int(cur.lastrowid)
+
+    def end_sweep(self, sweep_id: int) -> None:
+        self.conn.execute("UPDATE sweeps SET finished_at = ? WHERE id = ?", (_now(), sweep_id))
+
     def sweeps(self) -> list[dict[str, Any]]:
-        """Every recorded sweep, oldest first (``conditions`` decoded)."""
+        """Every recorded sweep, oldest first (``conditions`` decoded); none in a store
+        written before sweeps were recorded."""
+        if "sweeps" not in self._tables():  # an older store opened read-only
+            return []
         cur = self.conn.execute("SELECT * FROM sweeps ORDER BY id")
         return [{**dict(r), "conditions": json.loads(r["conditions"])} for r in cur]
 
@@ -181,5 +265,14 @@ class Store:
         return Instance.from_dict(json.loads(row[0]))
 
     def bound(self, sha256: str) -> dict[str, Any] | None:
+        if sha256 in self.pending_bounds:
+            cols = ("instance_sha256", "value", "method", "runtime", "error", "created_at")
+            return dict(zip(cols, self.pending_bounds[sha256]))
         row = self.conn.execute("SELECT * FROM bounds WHERE instance_sha256 = ?", (sha256,)).fetchone()
         return dict(row) if row else None
+
+    def has_run(self, key: tuple) -> bool:
+        """Whether a row with this job key is stored (by this or any other run)."""
+        return self.conn.execute(
+            "SELECT 1 FROM runs WHERE kind = ? AND instance_sha256 = ? AND solver = ? AND params = ? "
+            "AND seed = ? AND time_limit = ? LIMIT 1", tuple(key)).fetchone() is not None
