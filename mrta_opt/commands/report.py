@@ -19,7 +19,7 @@ def plan(db: str, *, bounds: bool, sets: list[str] | None) -> str:
     """What the report is about to compute, from a few cheap queries on the store."""
     from mrta_opt.bench.store import Store
 
-    with Store(db) as store:
+    with Store(db, readonly=True) as store:  # a report never writes to the store it reads
         where, args = ("WHERE instance_set IN (%s)" % ",".join("?" * len(sets)), sets) if sets else ("", [])
         runs, insts = store.conn.execute(f"SELECT COUNT(*), COUNT(DISTINCT instance_sha256) FROM runs {where}",
                                          args).fetchone()
@@ -41,7 +41,7 @@ def run(args) -> int:
     from mrta_opt.bench.report import check_report_dir, write_report
     from mrta_opt.errors import InputError
 
-    check_report_dir(Path(args.out))
+    check_report_dir(Path(args.out), args.db)  # a folder holding the store is never replaced
     if not Path(args.db).is_file():
         raise InputError("--db", f"{args.db}: no such results store")
     print(f"mrta report: computing {plan(args.db, bounds=not args.no_bounds, sets=args.set)}", file=sys.stderr)
