@@ -15,9 +15,23 @@ COMMANDS = ("demo", "solvers", "solve", "evaluate", "generate", "import_vrplib",
             "simulate", "train")
 
 
-class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    """Every option's real default in its help (None and off switches say nothing); the
-    description and the example epilog keep their line breaks."""
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's real default in its help (None and off switches say nothing). In the
+    description and the example epilog, paragraphs are wrapped but indented lines (examples,
+    lists) and ``examples:`` headings are kept as written."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        import textwrap
+
+        out = []
+        for para in text.strip("\n").split("\n\n"):
+            lines = para.splitlines()
+            if any(ln.startswith("  ") or ln.endswith(":") for ln in lines):
+                out.append("\n".join(indent + ln for ln in lines))
+            else:
+                out.append(textwrap.fill(" ".join(para.split()), width, initial_indent=indent,
+                                         subsequent_indent=indent))
+        return "\n\n".join(out)
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         if action.default is None or action.default is False or isinstance(action.default, list) and not action.default:

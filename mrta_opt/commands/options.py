@@ -57,3 +57,15 @@ def add_out(p: argparse.ArgumentParser, *, dest: str = "output", required: bool 
             help: str, legacy: tuple[str, ...] = ()) -> None:
     """``-o/--out PATH`` (plus any older spelling in ``legacy``, e.g. ``--output``)."""
     p.add_argument("-o", "--out", *legacy, dest=dest, required=required, default=default, metavar="PATH", help=help)
+
+
+def load_instance(path: str, *, what: str = "instance"):
+    """:meth:`Instance.load`, with a hint for a VRPLIB file given where JSON is expected."""
+    from pathlib import Path
+
+    from mrta_opt.instance import Instance
+
+    if Path(path).suffix.lower() in (".vrp", ".sol"):
+        raise InputError(what, f"{path} is a VRPLIB file, not mrta-instance/1 JSON; convert it first: "
+                               f"mrta import-vrplib {path} -o {Path(path).stem}.json")
+    return Instance.load(path)

@@ -3,10 +3,19 @@
 from __future__ import annotations
 
 
+EXAMPLES = """examples:
+  mrta report --db results.sqlite -o reports/small
+  mrta report --db reports/full/results.sqlite -o /tmp/mid --set mid --no-bounds"""
+
+
 def register(sub) -> None:
-    p = sub.add_parser("report", help="write a gap/latency report (md, html, png) from a results DB")
-    p.add_argument("--db", default="results.sqlite", help="results store (default results.sqlite)")
-    p.add_argument("--out", required=True, help="report folder (replaced atomically)")
+    p = sub.add_parser("report", help="write a gap/latency report (md, html, png) from a results DB",
+                       description="Write report.md, a self-contained index.html and the figures from a results "
+                                   "store: integrity checks, ranking, gaps to certified/proven/best-known "
+                                   "references, latency, dynamic episodes. The folder is replaced atomically.",
+                       epilog=EXAMPLES)
+    p.add_argument("--db", default="results.sqlite", help="results store")
+    p.add_argument("-o", "--out", required=True, metavar="DIR", help="report folder (replaced atomically)")
     p.add_argument("--title", default="mrta-opt benchmark report")
     p.add_argument("--no-bounds", action="store_true",
                    help="do not compute relaxation bounds for instances without a proven optimum")

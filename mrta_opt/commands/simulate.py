@@ -9,21 +9,31 @@ from mrta_opt.instance import Instance
 from mrta_opt.io import loads
 
 
+EXAMPLES = """examples:
+  mrta simulate instances/paper-dynamic/paper-dynamic-n50-m15-k3-s0.json --policy auction -o record.json
+  mrta simulate scenario.json --policy rolling:ortools:2 --time-limit 1 --bound
+  mrta simulate scenario.json --replay record.json      # re-simulate a record and compare"""
+
+
 def register(sub) -> None:
-    p = sub.add_parser("simulate", help="run a dynamic episode (robots and tasks arriving over time)")
+    p = sub.add_parser("simulate", help="run a dynamic episode (robots and tasks arriving over time)",
+                       description="Run one dynamic episode (robots and tasks arriving over time, one allocation "
+                                   "round per event) of a policy on a scenario, print its return, and write "
+                                   "the mrta-episode/1 record.", epilog=EXAMPLES)
     p.add_argument("scenario", help="mrta-instance/1 JSON file (arrival/release times, horizon, fleet limit)")
     p.add_argument("--policy", default="auction",
                    help="rolling:SOLVER (re-solve each round with a registered solver; rolling:SOLVER:K "
                         "hands out only the first K tasks of each route) or a named online policy: "
-                        "auction, nearest, or a plugin (default auction)")
-    p.add_argument("--time-limit", type=float, default=1.0, help="seconds per round for rolling:SOLVER (default 1)")
+                        "auction, nearest, or a plugin")
+    p.add_argument("--time-limit", type=float, default=1.0, help="seconds per round for rolling:SOLVER")
     p.add_argument("--params", default=None, help="JSON object of solver/policy parameter overrides")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="the episode's seed (consumption noise, policies)")
     p.add_argument("--noise-std", type=float, default=0.0,
-                   help="relative std of actual resource consumption (default 0: exact demands)")
+                   help="relative std of actual resource consumption (0: exact demands)")
     p.add_argument("--bound", action="store_true",
                    help="also compute the static upper bound (arrival times ignored) and the gap")
-    p.add_argument("-o", "--output", default=None, help="write the episode record (mrta-episode/1 JSON) here")
+    p.add_argument("-o", "--out", "--output", dest="output", default=None, metavar="PATH",
+                   help="write the episode record (mrta-episode/1 JSON) here")
     p.add_argument("--events-jsonl", action="store_true",
                    help="write the event log as <record>.events.jsonl beside the record instead of inline")
     p.add_argument("--replay", default=None, metavar="RECORD",
@@ -36,7 +46,9 @@ def register(sub) -> None:
 def run(args) -> int:
     from mrta_opt.dynamic.record import EpisodeRecord, ReplayMismatch, replay_record
 
-    inst = Instance.load(args.scenario)
+    from mrta_opt.commands.options import load_instance
+
+    inst = load_instance(args.scenario, what="scenario")
     if args.replay:
         rec = EpisodeRecord.load(args.replay)
         try:

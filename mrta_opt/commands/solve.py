@@ -8,19 +8,32 @@ from mrta_opt.io import dumps, loads
 from mrta_opt.solvers.run import solve
 
 
+EXAMPLES = """examples:
+  mrta solve instances/tiny/uniform-n6-m2-k3-s0.json --solver cpsat -o sol.json
+  mrta solve inst.json --solver ga --time-limit 5 --seed 3 --params '{"population": 100}'
+  mrta solve inst.json --solver greedy > sol.json      # no -o: the solution JSON on stdout"""
+
+
 def register(sub) -> None:
-    p = sub.add_parser("solve", help="solve an instance with a registered solver")
+    p = sub.add_parser("solve", help="solve an instance with a registered solver",
+                       description="Run one registered solver (see `mrta solvers`) on one mrta-instance/1 file "
+                                   "and write its mrta-solution/1, scored by the evaluator; exit 1 if the "
+                                   "plan is infeasible.", epilog=EXAMPLES)
     p.add_argument("instance", help="mrta-instance/1 JSON file")
     p.add_argument("--solver", required=True, help="registered solver name (see `mrta solvers`)")
-    p.add_argument("--time-limit", type=float, default=10.0, help="seconds (default 10)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--params", default=None, help="JSON object of solver parameter overrides")
-    p.add_argument("-o", "--output", default=None, help="write the solution here (default: stdout)")
+    p.add_argument("--time-limit", type=float, default=10.0, help="seconds")
+    p.add_argument("--seed", type=int, default=0, help="the run's seed (solvers with randomness)")
+    p.add_argument("--params", default=None,
+                   help="JSON object of solver parameter overrides (fields: mrta solvers --params NAME)")
+    p.add_argument("-o", "--out", "--output", dest="output", default=None, metavar="PATH",
+                   help="write the solution here (default: stdout)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    inst = Instance.load(args.instance)
+    from mrta_opt.commands.options import load_instance
+
+    inst = load_instance(args.instance)
     params = loads(args.params, source="--params") if args.params else None
     if params is not None and not isinstance(params, dict):
         raise InputError("--params", "expected a JSON object")
