@@ -9,10 +9,18 @@ import sys
 from mrta_opt.errors import InputError
 
 
+EXAMPLES = """examples:
+  mrta train --config learned/configs/paper-static.toml -o runs/static
+  mrta train --config learned/configs/paper-static.toml -o runs/static --resume --episodes 2000"""
+
+
 def register(sub) -> None:
-    p = sub.add_parser("train", help="train the three-layer RL policy (needs torch)")
+    p = sub.add_parser("train", help="train the three-layer RL policy (needs torch)",
+                       description="Train the learned policy from a TOML config (needs the learned extra: pip "
+                                   "install -c constraints.txt -e '.[learned]'); writes checkpoint.pt, "
+                                   "metrics.csv and curve.png, resumable from resume.pt.", epilog=EXAMPLES)
     p.add_argument("--config", required=True, help="TOML training config (e.g. learned/configs/paper-static.toml)")
-    p.add_argument("--out", required=True, help="run directory (checkpoint, metrics.csv, curve.png)")
+    p.add_argument("-o", "--out", required=True, metavar="DIR", help="run directory (checkpoint, metrics.csv, curve.png)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its resume.pt")
     p.add_argument("--episodes", type=int, default=None, help="override the config's episode count")
     p.add_argument("--seed", type=int, default=None, help="override the config's seed")
