@@ -22,7 +22,7 @@ def register(sub) -> None:
     p.add_argument("--config", required=True, help="TOML training config (e.g. learned/configs/paper-static.toml)")
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="run directory (checkpoint, metrics.csv, curve.png)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its resume.pt")
-    p.add_argument("--episodes", type=int, default=None, help="override the config's episode count")
+    p.add_argument("--episodes", type=int, default=None, help="override the config's episode count (nco: its step count)")
     p.add_argument("--seed", type=int, default=None, help="override the config's seed")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -32,6 +32,8 @@ def run(args) -> int:
     if importlib.util.find_spec("torch") is None:
         raise InputError("train", "needs torch; install the learned extra: "
                                   "pip install -c constraints.txt -e '.[learned]'")
+    if _method(args.config) == "nco":
+        return _train_nco(args)
     from learned.config import TrainConfig  # lazy: mrta_opt itself never imports torch
     from learned.train import train
 
@@ -45,4 +47,33 @@ def run(args) -> int:
     tail = f", held-out greedy objective {ev['eval/objective_greedy']:.2f}" if ev else ""
     print(f"trained {res['episodes'] - res['started_at']} episodes ({res['started_at']} -> {res['episodes']}) "
           f"in {res['wall_s']:.0f}s{tail} -> {args.out}/checkpoint.pt")
+    return 0
+
+
+def _method(path: str) -> str | None:
+    """The config's ``method`` (``nco``), or None for the three-layer configs."""
+    import tomllib
+    from pathlib import Path
+
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(str(path), "no such file") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(str(path), f"malformed TOML: {exc}") from None
+    method = data.get("method")
+    return method if isinstance(method, str) else None
+
+
+def _train_nco(args) -> int:
+    from learned.nco.config import NcoConfig
+    from learned.nco.train import train
+
+    cfg = NcoConfig.from_toml(args.config)
+    overrides = {k: v for k, v in (("steps", args.episodes), ("seed", args.seed)) if v is not None}
+    if overrides:
+        cfg = NcoConfig.from_dict({**cfg.to_dict(), **overrides}, source="--episodes/--seed")
+    res = train(cfg, args.out, resume=args.resume, progress=not args.quiet)
+    print(f"trained {res['steps'] - res['started_at']} steps ({res['started_at']} -> {res['steps']}), "
+          f"{res['instances']} instances in {res['wall_s']:.0f}s -> {args.out}/checkpoint.pt")
     return 0

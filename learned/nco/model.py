@@ -1,0 +1,107 @@
+"""The ``nco`` network: an attention encoder over task and robot nodes and a robot × task
+pointer decoder (torch).
+
+Encoder: one linear embedding per node type (tasks, robots: the type embedding), then
+``layers`` transformer layers of multi-head self-attention over all nodes together, so every
+layer carries task↔task self-attention and robot↔task cross-attention (and robot↔robot).
+
+Decoder, one step per construction move: for every robot a query from its own embedding,
+the embedding of the node it stands at (its start or its last task), the graph embedding and
+its state (remaining capacity per resource, whether it is deployed); a masked multi-head
+glimpse over the tasks it can still take; then single-head compatibilities with every task
+and with an "end" key, plus learned weights on the move's own terms (the task's reward, the
+leg's distance cost, the activation cost a first task triggers, the return leg's change on
+closed routes), clipped with C·tanh(·/C). One softmax over robots × (tasks ∪ {end}) picks
+the move (a 2-D pointer, as 2D-Ptr does for heterogeneous fleets).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+from learned.nco.features import K_MAX, ROBOT_DIM, TASK_DIM
+
+#: logit clipping C (Kool et al. 2019)
+CLIP = 10.0
+#: number of move terms with a learned weight: reward, leg cost, activation, return change
+N_TERMS = 4
+
+
+class Encoder(nn.Module):
+    def __init__(self, dim: int = 128, layers: int = 3, heads: int = 8, ff: int = 512):
+        super().__init__()
+        self.task_in = nn.Linear(TASK_DIM, dim)
+        self.robot_in = nn.Linear(ROBOT_DIM, dim)
+        layer = nn.TransformerEncoderLayer(dim, heads, ff, dropout=0.0, activation="relu",
+                                           batch_first=True, norm_first=False)
+        self.layers = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
+
+    def forward(self, task: torch.Tensor, robot: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``task [B, n, TASK_DIM]``, ``robot [B, m, ROBOT_DIM]`` → ``h_t [B, n, d]``, ``h_r [B, m, d]``."""
+        n = task.shape[1]
+        h = self.layers(torch.cat([self.task_in(task), self.robot_in(robot)], dim=1))
+        return h[:, :n], h[:, n:]
+
+
+class Decoder(nn.Module):
+    def __init__(self, dim: int = 128, heads: int = 8):
+        super().__init__()
+        self.dim, self.heads = dim, heads
+        self.q_robot = nn.Linear(dim, dim, bias=False)
+        self.q_node = nn.Linear(dim, dim, bias=False)
+        self.q_graph = nn.Linear(dim, dim, bias=False)
+        self.q_state = nn.Linear(K_MAX + 1, dim)
+        self.k_glimpse = nn.Linear(dim, dim, bias=False)
+        self.v_glimpse = nn.Linear(dim, dim, bias=False)
+        self.out = nn.Linear(dim, dim, bias=False)
+        self.k_logit = nn.Linear(dim, dim, bias=False)
+        self.k_end = nn.Parameter(torch.zeros(dim))
+        self.b_end = nn.Parameter(torch.zeros(()))
+        # initial weights make the untrained policy lean toward the best immediate move
+        self.terms = nn.Parameter(torch.tensor([2.0, -2.0, -2.0, -2.0]))
+
+    def precompute(self, h_t: torch.Tensor, h_r: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Per-instance projections, computed once per encoding."""
+        nodes = torch.cat([h_t, h_r], dim=1)  # node index: tasks 0..n-1, robot starts n..n+m-1
+        graph = nodes.mean(dim=1)
+        return {"q_robot": self.q_robot(h_r) + self.q_graph(graph)[:, None, :],
+                "q_node": self.q_node(nodes), "k_glimpse": self.k_glimpse(h_t),
+                "v_glimpse": self.v_glimpse(h_t), "k_logit": self.k_logit(h_t)}
+
+    def logits(self, pre: dict[str, torch.Tensor], cur: torch.Tensor, state: torch.Tensor,
+               fit: torch.Tensor, terms: torch.Tensor, open_end: torch.Tensor) -> torch.Tensor:
+        """Logits ``[R, m, n + 1]`` (last column: end) for R rollouts whose ``pre`` rows are
+        already gathered per rollout. ``cur [R, m]`` node index each robot stands at,
+        ``state [R, m, K_MAX + 1]``, ``fit [R, m, n]`` feasible moves, ``terms [R, m, n,
+        N_TERMS]``, ``open_end [R, m]`` robots that may still end. Masked entries are -inf."""
+        r, m = cur.shape
+        d, h = self.dim, self.heads
+        node_q = pre["q_node"].gather(1, cur[:, :, None].expand(-1, -1, d))
+        q = pre["q_robot"] + node_q + self.q_state(state)                       # [R, m, d]
+        qh = q.view(r, m, h, d // h)
+        kh = pre["k_glimpse"].view(r, -1, h, d // h)
+        score = torch.einsum("rmhc,rnhc->rmhn", qh, kh) / math.sqrt(d // h)
+        any_fit = fit.any(-1, keepdim=True)                                     # rows with no move: attend to all
+        gmask = (fit | ~any_fit)[:, :, None, :]
+        score = score.masked_fill(~gmask, float("-inf"))
+        att = torch.softmax(score, dim=-1)
+        vh = pre["v_glimpse"].view(r, -1, h, d // h)
+        glimpse = self.out(torch.einsum("rmhn,rnhc->rmhc", att, vh).reshape(r, m, d))
+        u_task = torch.einsum("rmd,rnd->rmn", glimpse, pre["k_logit"]) / math.sqrt(d)
+        u_task = u_task + (terms * self.terms).sum(-1)
+        u_end = (glimpse @ self.k_end) / math.sqrt(d) + self.b_end
+        u = CLIP * torch.tanh(torch.cat([u_task, u_end[:, :, None]], dim=-1) / CLIP)
+        mask = torch.cat([fit, open_end[:, :, None]], dim=-1)
+        return u.masked_fill(~mask, float("-inf"))
+
+
+class NcoModel(nn.Module):
+    def __init__(self, dim: int = 128, layers: int = 3, heads: int = 8, ff: int = 512):
+        super().__init__()
+        if dim % heads:
+            raise ValueError("dim must be a multiple of heads")
+        self.encoder = Encoder(dim, layers, heads, ff)
+        self.decoder = Decoder(dim, heads)

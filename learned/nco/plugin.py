@@ -1,0 +1,168 @@
+"""``nco`` as ``mrta_opt`` solvers (entry points ``nco`` and ``nco+ls``) and as the simulator
+policy ``nco`` (re-encodes the residual instance of every round).
+
+Inference modes, all judged by the one evaluator (the best plan wins):
+- greedy (default): one argmax rollout;
+- ``augment = 8``: the 8 dihedral isometries of the positions, one greedy rollout each (POMO);
+- ``starts = S``: per isometry, S greedy rollouts from the S most likely distinct first moves;
+- ``samples = N``: per isometry, N sampled rollouts besides the greedy ones (seeded).
+The packaged checkpoint is ``learned/checkpoints/nco.pt``; ``params.checkpoint`` picks another.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import IndexRoutes, objective
+from mrta_opt.instance import Instance
+from mrta_opt.solvers.base import SolveResult, Trace, make_params
+
+CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "nco.pt"
+#: bounds on the inference params (rollouts per solve stay below a few thousand)
+MAX_AUGMENT, MAX_STARTS, MAX_SAMPLES = 8, 64, 1024
+
+
+@dataclass(frozen=True)
+class NcoParams:
+    #: dihedral isometries of the positions decoded (1 = none, 8 = all; POMO's ×8 augmentation)
+    augment: int = 1
+    #: greedy rollouts per isometry from the most likely distinct first moves (POMO multi-start)
+    starts: int = 1
+    #: sampled rollouts per isometry, besides the greedy ones (seeded by the solve's seed)
+    samples: int = 0
+    #: checkpoint path; empty = the packaged learned/checkpoints/nco.pt
+    checkpoint: str = ""
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in (("augment", 1, MAX_AUGMENT), ("starts", 1, MAX_STARTS), ("samples", 0, MAX_SAMPLES)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise InputError(f"params.{name}", f"expected an integer in [{lo}, {hi}], got {v!r}")
+        if not isinstance(self.checkpoint, str):
+            raise InputError("params.checkpoint", "expected a path (string)")
+
+
+def load(path: str | Path = ""):
+    """``(model, decoder weights)`` of a checkpoint, cached per file version."""
+    p = Path(path) if str(path) else CHECKPOINT
+    if not p.is_file():
+        raise InputError("params.checkpoint", f"{p} not found; train one with `mrta train --config "
+                                              f"learned/configs/nco.toml --out runs/nco`")
+    return _load(str(p.resolve()), p.stat().st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=4)
+def _load(path: str, mtime: int):
+    from learned.nco import checkpoint
+    from learned.nco.infer import DecoderWeights, decode, encode_many
+    from mrta_opt.generate import generate
+
+    _, model, _ = checkpoint.load(path)
+    weights = DecoderWeights.of(model)
+    # warm-up: torch's first forward pays one-off set-up; pay it at load, not in the first solve
+    inst = generate("uniform", n=8, m=3, seed=0)
+    enc, pre = encode_many(model, inst, [0])
+    decode(enc, pre, weights, which=np.zeros(1, int), sample=np.zeros(1, bool))
+    return model, weights
+
+
+def plan(instance: Instance, params: NcoParams, seed: int, deadline: float | None = None,
+         deployed: np.ndarray | None = None) -> tuple[list[list[int]], dict[str, Any]]:
+    """The best plan (by the evaluator) over the rollouts ``params`` asks for."""
+    from learned.nco.infer import decode, encode_many
+
+    model, weights = load(params.checkpoint)
+    transforms = list(range(params.augment))
+    enc, pre = encode_many(model, instance, transforms, deployed=deployed)
+    A = len(transforms)
+    which = [np.arange(A)]
+    first = [np.full(A, -1)]
+    sample = [np.zeros(A, bool)]
+    if params.starts > 1:
+        starts = _first_moves(enc, pre, weights, params.starts)
+        which.append(np.repeat(np.arange(A), params.starts - 1))
+        first.append(starts[:, 1:].reshape(-1))
+        sample.append(np.zeros(A * (params.starts - 1), bool))
+    best, best_value, rollouts = None, -np.inf, 0
+    rng = np.random.default_rng(seed)
+    groups = [(np.concatenate(which), np.concatenate(sample), np.concatenate(first))]
+    if params.samples:
+        per = np.repeat(np.arange(A), params.samples)
+        for chunk in np.array_split(per, max(1, len(per) // 64)):  # deadline checked between chunks
+            groups.append((chunk, np.ones(len(chunk), bool), np.full(len(chunk), -1)))
+    for gi, (w_idx, s, f) in enumerate(groups):
+        if gi > 0 and deadline is not None and time.perf_counter() >= deadline:
+            break
+        for routes in decode(enc, pre, weights, which=w_idx, sample=s, first=f, rng=rng):
+            rollouts += 1
+            v = objective(instance, routes)
+            if v > best_value + 1e-9:
+                best, best_value = routes, v
+    return best, {"rollouts": rollouts, "policy_objective": float(best_value)}
+
+
+def _first_moves(enc, pre, weights, count: int) -> np.ndarray:
+    """``[A, count]`` the most likely distinct first moves per isometry (greedy step 0 logits)."""
+    from learned.nco.infer import first_logits
+
+    logits = first_logits(enc, pre, weights)                                     # [A, m*(n+1)]
+    order = np.argsort(-logits, axis=-1, kind="stable")[:, :count]
+    legal = np.isfinite(np.take_along_axis(logits, order, -1))
+    return np.where(legal, order, -1)
+
+
+class NcoSolver:
+    name: ClassVar[str] = "nco"
+    description: ClassVar[str] = ("neural construction policy: attention encoder, robot x task pointer "
+                                  "decoder, POMO-trained (learned/nco)")
+    params_type: ClassVar[type] = NcoParams
+    warm_start: ClassVar[bool] = False
+    deterministic: ClassVar[bool] = True
+
+    def supports(self, instance: Instance) -> str | None:
+        from learned.nco.features import supports
+        return supports(instance)
+
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
+              initial: IndexRoutes | None = None) -> SolveResult:
+        p = make_params(NcoParams, params)
+        trace = Trace(instance)
+        routes, info = plan(instance, p, seed, deadline=trace.start + time_limit)
+        trace.offer(routes)
+        info = {**info, "augment": p.augment, "starts": p.starts, "samples": p.samples}
+        self._polish(instance, trace, time_limit)
+        result = trace.result()
+        return SolveResult(routes=result.routes, trace=result.trace, info=info)
+
+    def _polish(self, instance: Instance, trace: Trace, time_limit: float) -> None:
+        return None
+
+
+class NcoLSSolver(NcoSolver):
+    name: ClassVar[str] = "nco+ls"
+    description: ClassVar[str] = "nco policy, then the toolkit's local search polish"
+    #: the polish stops at a local optimum or at the time limit
+    deterministic: ClassVar[bool] = False
+
+    def _polish(self, instance: Instance, trace: Trace, time_limit: float) -> None:
+        from mrta_opt.solvers.insertion import RouteKit
+        from mrta_opt.solvers.local_search import improve
+
+        trace.offer(improve(RouteKit(instance), trace.best_routes, deadline=trace.start + time_limit))
+
+
+def dynamic_policy(*, time_limit: float = 1.0, params: Any = None):
+    """Simulator policy ``nco``: every round, the residual instance is encoded afresh and
+    decoded by the nco policy (rolling re-solve with the ``nco`` solver)."""
+    from mrta_opt.dynamic.policies import RollingResolve
+
+    policy = RollingResolve(NcoSolver(), time_limit=time_limit, params=make_params(NcoParams, params))
+    policy.name = "nco"
+    return policy

@@ -1,0 +1,245 @@
+"""``nco`` training: REINFORCE with a POMO shared baseline.
+
+Every step draws a batch of instances of one size (family, n, m, K and open/closed routes drawn
+per step; seeds from 10**6 up, disjoint from every committed set and from the validation
+seeds), optionally applies a random dihedral isometry per instance, builds ``rollouts``
+plans per instance with distinct first moves, and takes one Adam step on
+``-(R_i - mean_i R) · log π(plan_i)`` (R = eq. 4 / V, computed in torch; the first move's
+log-probability is included, an approximation for the without-replacement first draws).
+
+A step's randomness depends only on ``(seed, step)``, so a resumed run continues exactly as an
+uninterrupted one would. The run directory holds ``resume.pt`` (model + optimizer + step),
+``last.pt``, ``checkpoint.pt`` (the best on validation so far), ``metrics.csv``,
+``validation.csv``, ``curve.png`` and ``config.toml``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import objective
+from mrta_opt.generate import generate
+from mrta_opt.instance import Instance
+from mrta_opt.io import write_atomic, write_json
+from learned.nco import checkpoint
+from learned.nco.config import NcoConfig
+from learned.nco.features import encode
+from learned.nco.rollout import make_batch, rollout
+
+TRAIN_SEED0 = 10**6
+#: validation instances (seeds 100-102: disjoint from training and from the committed seeds 0-9)
+VALIDATION = (("paper-static", 40, 8), ("uniform", 50, 10), ("clustered", 50, 10), ("limited-robots", 50, 6))
+VALIDATION_SEED0 = 100
+METRICS = ("step", "instances", "wall_s", "family", "n", "m", "k", "closed", "batch", "value", "loss",
+           "instances_per_s")
+
+
+def validation_set(seeds: int = 3) -> list[Instance]:
+    return [generate(f, n=n, m=m, seed=VALIDATION_SEED0 + s) for f, n, m in VALIDATION for s in range(seeds)]
+
+
+def _reference(out: Path, insts: list[Instance]) -> list[float]:
+    """The ``greedy`` solver's objective on the validation set (cached in the run directory)."""
+    path = out / "validation_reference.json"
+    if path.is_file():
+        ref = json.loads(path.read_text())
+        if ref.get("names") == [i.name for i in insts]:
+            return ref["greedy"]
+    from mrta_opt.solvers.run import solve
+    vals = [float(solve("greedy", i, time_limit=30.0, seed=0)[0].objective) for i in insts]
+    write_json(path, {"names": [i.name for i in insts], "greedy": vals})
+    return vals
+
+
+def draw(cfg: NcoConfig, step: int) -> tuple[list[Instance], dict[str, Any]]:
+    """The instances of training step ``step`` (deterministic in (seed, step))."""
+    rng = np.random.default_rng([cfg.seed, step])
+    family = cfg.families[int(rng.integers(len(cfg.families)))]
+    n = int(rng.integers(cfg.n_tasks[0], cfg.n_tasks[1] + 1))
+    ratio = float(rng.uniform(2.5, 8.0))
+    m = int(np.clip(round(n / ratio), cfg.n_robots[0], cfg.n_robots[1]))
+    k = int(cfg.k_values[int(rng.integers(len(cfg.k_values)))])
+    closed = bool(rng.random() < cfg.closed_share)
+    batch = int(np.clip(cfg.batch_cells // (cfg.rollouts * n * m), 1, cfg.max_batch))
+    base = TRAIN_SEED0 + (cfg.seed * 10**7 + step) * cfg.max_batch
+    insts = [generate(family, n=n, m=m, k=k, seed=base + i) for i in range(batch)]
+    if closed:
+        insts = [i.replace(return_to_start=True) for i in insts]
+    return insts, {"family": family, "n": n, "m": m, "k": k, "closed": int(closed), "batch": batch,
+                   "transforms": rng.integers(8, size=batch).tolist() if cfg.augment else [0] * batch}
+
+
+def greedy_objectives(model, insts: list[Instance]) -> list[float]:
+    """Objective (by the evaluator) of the model's greedy plan for each instance."""
+    vals = []
+    with torch.no_grad():
+        for inst in insts:
+            out = rollout(model, make_batch([encode(inst)]), 1, greedy=True, distinct_first=False)
+            vals.append(objective(inst, out.routes(0, 0, inst.m)))
+    return vals
+
+
+def _append_csv(path: Path, fields: tuple[str, ...], row: dict[str, Any]) -> None:
+    new = not path.is_file()
+    with path.open("a", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=fields)
+        if new:
+            w.writeheader()
+        w.writerow({k: row.get(k, "") for k in fields})
+
+
+def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
+          max_wall_s: float | None = None, log=print) -> dict[str, Any]:
+    """Train (or continue) the run in ``out``; returns a summary."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(cfg.threads)
+    model = checkpoint.build(cfg, seed=cfg.seed)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    step, wall, seen, best = 0, 0.0, 0, float("-inf")
+    if resume:
+        state = _read_resume(out / "resume.pt", cfg)
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        step, wall, seen, best = state["step"], state["wall_s"], state["instances"], state["best"]
+    elif (out / "resume.pt").exists():
+        raise InputError("--out", f"{out} already holds a run (resume.pt); pass --resume or another --out")
+    (out / "config.toml").write_text(_toml(cfg))
+    val = validation_set(cfg.validation_seeds)
+    ref = _reference(out, val)
+    t0 = time.perf_counter() - wall
+    start = step
+    bar = _bar(progress, cfg.steps, step)
+    while step < cfg.steps:
+        if max_wall_s is not None and time.perf_counter() - t0 - wall >= max_wall_s and step > start:
+            break
+        insts, info = draw(cfg, step)
+        batch = make_batch([encode(i, transform=t) for i, t in zip(insts, info["transforms"])])
+        gen = torch.Generator().manual_seed(int(cfg.seed) * 1_000_003 + step)
+        model.train()
+        ts = time.perf_counter()
+        res = rollout(model, batch, cfg.rollouts, generator=gen)
+        adv = res.value - res.value.mean(dim=1, keepdim=True)
+        loss = -(adv.detach() * res.logp).mean()
+        opt.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+        opt.step()
+        step += 1
+        seen += len(insts)
+        dt = time.perf_counter() - ts
+        _append_csv(out / "metrics.csv", METRICS, {
+            **info, "step": step, "instances": seen, "wall_s": round(time.perf_counter() - t0, 2),
+            "value": round(float(res.value.mean()), 5), "loss": round(float(loss.detach()), 6),
+            "instances_per_s": round(len(insts) / dt, 2)})
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(n=info["n"], m=info["m"], value=f"{float(res.value.mean()):.3f}")
+        if step % cfg.eval_every == 0 or step == cfg.steps:
+            model.eval()
+            vals = greedy_objectives(model, val)
+            gaps = [100.0 * (r - v) / abs(r) if r else 0.0 for v, r in zip(vals, ref)]
+            score = float(np.mean(vals) / np.mean(np.abs(ref)))
+            _append_csv(out / "validation.csv", ("step", "instances", "wall_s", "objective", "greedy_solver",
+                                                  "gap_to_greedy_pct", "median_gap_pct"),
+                        {"step": step, "instances": seen, "wall_s": round(time.perf_counter() - t0, 1),
+                         "objective": round(float(np.mean(vals)), 3), "greedy_solver": round(float(np.mean(ref)), 3),
+                         "gap_to_greedy_pct": round(float(np.mean(gaps)), 3),
+                         "median_gap_pct": round(float(np.median(gaps)), 3)})
+            if score > best:
+                best = score
+                checkpoint.save(out / "checkpoint.pt", cfg, model, step,
+                                {"validation": {"step": step, "objective": float(np.mean(vals)),
+                                                "gap_to_greedy_pct": float(np.mean(gaps))}})
+            _curve(out)
+            log(f"step {step}: validation objective {np.mean(vals):.2f} (greedy solver {np.mean(ref):.2f}, "
+                f"mean gap {np.mean(gaps):+.2f} %), {seen} instances, {time.perf_counter() - t0:.0f} s")
+        if step % cfg.checkpoint_every == 0 or step == cfg.steps:
+            _save_resume(out, cfg, model, opt, step, time.perf_counter() - t0, seen, best)
+    _save_resume(out, cfg, model, opt, step, time.perf_counter() - t0, seen, best)
+    if bar is not None:
+        bar.close()
+    return {"steps": step, "started_at": start, "instances": seen, "wall_s": time.perf_counter() - t0,
+            "best_validation": best}
+
+
+def _save_resume(out: Path, cfg: NcoConfig, model, opt, step: int, wall: float, seen: int, best: float) -> None:
+    buf = io.BytesIO()
+    torch.save({"format": checkpoint.FORMAT + "+resume", "config": cfg.to_dict(), "step": step,
+                "wall_s": float(wall), "instances": seen, "best": float(best), "model": model.state_dict(),
+                "optimizer": opt.state_dict()}, buf)
+    write_atomic(out / "resume.pt", buf.getvalue())
+    checkpoint.save(out / "last.pt", cfg, model, step)
+
+
+def _read_resume(path: Path, cfg: NcoConfig) -> dict[str, Any]:
+    if not path.is_file():
+        raise InputError("--resume", f"{path} not found")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 -- any unreadable file is one line
+        raise InputError(str(path), f"not a readable resume file ({type(exc).__name__})") from None
+    if not isinstance(state, dict) or state.get("format") != checkpoint.FORMAT + "+resume":
+        raise InputError(str(path), "not an nco resume file")
+    saved = NcoConfig.from_dict(state.get("config", {}), source=f"{path}:config")
+    for key in ("dim", "layers", "heads", "ff"):
+        if getattr(saved, key) != getattr(cfg, key):
+            raise InputError(f"{path}:config.{key}", f"run has {getattr(saved, key)}, config says {getattr(cfg, key)}")
+    # shapes and finiteness checked through the checkpoint loader's rules
+    probe = checkpoint.build(cfg)
+    for key, t in probe.state_dict().items():
+        v = state.get("model", {}).get(key)
+        if not isinstance(v, torch.Tensor) or tuple(v.shape) != tuple(t.shape):
+            raise InputError(f"{path}:model.{key}", "missing or of the wrong shape")
+    return state
+
+
+def _toml(cfg: NcoConfig) -> str:
+    lines = []
+    for k, v in cfg.to_dict().items():
+        lines.append(f"{k} = {json.dumps(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def _bar(progress: bool, total: int, start: int):
+    if not progress:
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, initial=start, unit="step", dynamic_ncols=True)
+
+
+def _curve(out: Path) -> None:
+    """``curve.png``: training value and the validation gap to the greedy solver, against instances seen."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader((out / "metrics.csv").open()))
+    vrows = list(csv.DictReader((out / "validation.csv").open())) if (out / "validation.csv").is_file() else []
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
+    x = np.array([float(r["instances"]) for r in rows])
+    y = np.array([float(r["value"]) for r in rows])
+    w = max(1, len(y) // 50)
+    if len(y) >= w:
+        a.plot(x[w - 1:], np.convolve(y, np.ones(w) / w, mode="valid"))
+    a.set(xlabel="training instances seen", ylabel="mean rollout value (eq. 4 / V)",
+          title="nco training: sampled rollouts (moving mean)")
+    if vrows:
+        b.plot([float(r["instances"]) for r in vrows], [float(r["gap_to_greedy_pct"]) for r in vrows], marker=".")
+        b.axhline(0.0, color="grey", lw=0.8)
+    b.set(xlabel="training instances seen", ylabel="gap to the greedy solver (%)",
+          title="nco validation: greedy decode on the held-out instances")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    write_atomic(out / "curve.png", buf.getvalue())

@@ -1,0 +1,190 @@
+"""nco: the torch reward is eq. 4, the numpy decoder is the torch decoder, masks hold every
+resource, training runs / resumes / repeats, checkpoints and params are checked."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import evaluate_indices, objective
+from mrta_opt.generate import generate
+from learned.nco import checkpoint
+from learned.nco.config import NcoConfig
+from learned.nco.features import DIHEDRAL, encode, supports
+from learned.nco.infer import DecoderWeights, decode, encode_many
+from learned.nco.plugin import NcoParams, NcoSolver, plan
+from learned.nco.rollout import make_batch, rollout
+
+SMALL = NcoConfig(dim=32, layers=2, heads=4, ff=64)
+
+
+def cases():
+    yield generate("paper-static", n=14, m=4, seed=1)
+    yield generate("uniform", n=12, m=3, k=1, seed=2).replace(return_to_start=True)
+    yield generate("clustered", n=15, m=5, k=2, seed=3).replace(distance_rounding="nint", distance_cost=1.7)
+    yield generate("limited-robots", n=16, m=3, seed=4)
+
+
+@pytest.mark.parametrize("inst", list(cases()), ids=lambda i: i.name)
+def test_torch_reward_is_the_evaluators_objective(inst):
+    model = checkpoint.build(SMALL, seed=0)
+    enc = encode(inst)
+    out = rollout(model, make_batch([enc, enc]), 6, generator=torch.Generator().manual_seed(0))
+    for b in range(2):
+        for i in range(6):
+            routes = out.routes(b, i, inst.m)
+            ev = evaluate_indices(inst, routes)
+            assert ev.feasible, ev.violations  # capacity in every resource, each task once
+            assert out.value[b, i].item() * enc.value_scale == pytest.approx(ev.objective, rel=1e-4, abs=1e-3)
+
+
+@pytest.mark.parametrize("inst", list(cases()), ids=lambda i: i.name)
+def test_numpy_decoder_matches_torch_greedy(inst):
+    model = checkpoint.build(SMALL, seed=1).eval()
+    with torch.no_grad():
+        ref = rollout(model, make_batch([encode(inst)]), 1, greedy=True, distinct_first=False).routes(0, 0, inst.m)
+    enc, pre = encode_many(model, inst, [0])
+    got = decode(enc, pre, DecoderWeights.of(model), which=np.zeros(1, int), sample=np.zeros(1, bool))[0]
+    assert got == ref
+
+
+def test_distinct_first_moves_are_distinct():
+    inst = generate("uniform", n=10, m=3, seed=5)
+    model = checkpoint.build(SMALL, seed=2)
+    out = rollout(model, make_batch([encode(inst)]), 8, generator=torch.Generator().manual_seed(1))
+    first = list(zip(out.robot[0, 0].tolist(), out.task[0, 0].tolist()))
+    assert len(set(first)) == 8
+
+
+def test_isometries_keep_distances_and_change_positions():
+    inst = generate("uniform", n=9, m=3, seed=6)
+    base = encode(inst)
+    seen = set()
+    for t in range(len(DIHEDRAL)):
+        e = encode(inst, transform=t)
+        np.testing.assert_array_equal(e.leg_tt, base.leg_tt)
+        pos = e.task[:, :2]
+        d = np.sqrt(((pos[:, None] - pos[None]) ** 2).sum(-1))
+        np.testing.assert_allclose(d, np.sqrt(((base.task[:, None, :2] - base.task[None, :, :2]) ** 2).sum(-1)),
+                                   atol=1e-5)
+        seen.add(pos.round(5).tobytes())
+    assert len(seen) == 8
+
+
+def test_features_refuse_too_many_resources():
+    inst = generate("uniform", n=5, m=2, k=5, seed=0)
+    assert "K <= 4" in supports(inst)
+
+
+def test_config_is_checked():
+    with pytest.raises(InputError, match="dim"):
+        NcoConfig(dim=10**6)
+    with pytest.raises(InputError, match="families"):
+        NcoConfig(families=("nope",))
+    with pytest.raises(InputError, match="unknown setting"):
+        NcoConfig.from_dict({"method": "nco", "hiden": 3})
+
+
+def _save_tiny(tmp_path, name="c.pt", seed=0):
+    path = tmp_path / name
+    checkpoint.save(path, SMALL, checkpoint.build(SMALL, seed=seed), 1)
+    return path
+
+
+def test_checkpoint_loader_refuses_bad_files(tmp_path):
+    (tmp_path / "empty.pt").write_bytes(b"")
+    with pytest.raises(checkpoint.CheckpointError, match="empty"):
+        checkpoint.load(tmp_path / "empty.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(checkpoint.CheckpointError, match="readable"):
+        checkpoint.load(tmp_path / "junk.pt")
+    good = _save_tiny(tmp_path)
+    data = torch.load(good, weights_only=True)
+    data["config"]["dim"] = 200000  # would allocate gigabytes: refused before building
+    torch.save(data, tmp_path / "huge.pt")
+    with pytest.raises(InputError, match="dim"):
+        checkpoint.load(tmp_path / "huge.pt")
+    data = torch.load(good, weights_only=True)
+    key = next(iter(data["model"]))
+    data["model"][key] = data["model"][key] * float("nan")
+    torch.save(data, tmp_path / "nan.pt")
+    with pytest.raises(checkpoint.CheckpointError, match="NaN"):
+        checkpoint.load(tmp_path / "nan.pt")
+    data = torch.load(good, weights_only=True)
+    data["model"][key] = "x"
+    torch.save(data, tmp_path / "type.pt")
+    with pytest.raises(checkpoint.CheckpointError, match="tensor"):
+        checkpoint.load(tmp_path / "type.pt")
+
+
+def test_solver_modes_are_feasible_deterministic_and_best_of(tmp_path):
+    ck = str(_save_tiny(tmp_path))
+    inst = generate("paper-static", n=18, m=5, seed=7)
+    greedy, _ = plan(inst, NcoParams(checkpoint=ck), seed=0)
+    best, info = plan(inst, NcoParams(checkpoint=ck, augment=8, starts=4, samples=8), seed=0)
+    again, _ = plan(inst, NcoParams(checkpoint=ck, augment=8, starts=4, samples=8), seed=0)
+    assert info["rollouts"] == 8 * 4 + 8 * 8
+    assert best == again
+    assert evaluate_indices(inst, best).feasible
+    assert objective(inst, best) >= objective(inst, greedy) - 1e-9  # the greedy rollout is among them
+    res = NcoSolver().solve(inst, time_limit=30.0, seed=0, params={"checkpoint": ck})
+    assert [list(r) for r in res.routes] == greedy or objective(inst, res.routes) == pytest.approx(objective(inst, greedy))
+
+
+@pytest.mark.parametrize("field,value", [("augment", 9), ("starts", 0), ("samples", 10**6), ("augment", True)])
+def test_params_are_bounded(field, value):
+    with pytest.raises(InputError, match=f"params.{field}"):
+        NcoParams(**{field: value})
+
+
+TINY = """method = "nco"
+dim = 16
+layers = 1
+heads = 2
+ff = 32
+n_tasks = [6, 9]
+n_robots = [2, 3]
+batch_cells = 1024
+max_batch = 4
+rollouts = 4
+steps = {steps}
+eval_every = 2
+checkpoint_every = 1
+validation_seeds = 1
+"""
+
+
+def test_train_resume_and_repeat(tmp_path):
+    from learned.nco.train import train
+
+    cfg = NcoConfig.from_dict(dict(__import__("tomllib").loads(TINY.format(steps=4))))
+    a = train(cfg, tmp_path / "a", progress=False, log=lambda *_: None)
+    assert a["steps"] == 4
+    cfg2 = cfg.__class__.from_dict({**cfg.to_dict(), "steps": 2})
+    train(cfg2, tmp_path / "b", progress=False, log=lambda *_: None)
+    train(cfg, tmp_path / "b", resume=True, progress=False, log=lambda *_: None)  # 2 -> 4
+    sa = torch.load(tmp_path / "a" / "last.pt", weights_only=True)["model"]
+    sb = torch.load(tmp_path / "b" / "last.pt", weights_only=True)["model"]
+    for k in sa:
+        assert torch.equal(sa[k], sb[k]), k  # resumed == uninterrupted
+    rows = (tmp_path / "a" / "metrics.csv").read_text().splitlines()
+    assert len(rows) == 1 + 4
+    assert (tmp_path / "a" / "validation.csv").is_file() and (tmp_path / "a" / "curve.png").is_file()
+    checkpoint.load(tmp_path / "a" / "checkpoint.pt")
+    with pytest.raises(InputError, match="already holds a run"):
+        train(cfg, tmp_path / "a", progress=False, log=lambda *_: None)
+
+
+def test_train_command_refuses_a_bad_resume_file(tmp_path, capsys):
+    from mrta_opt.cli import main
+
+    cfg = tmp_path / "nco.toml"
+    cfg.write_text(TINY.format(steps=2))
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "resume.pt").write_bytes(b"garbage")
+    assert main(["train", "--config", str(cfg), "--out", str(run), "--resume", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "resume" in err[0]
