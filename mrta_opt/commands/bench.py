@@ -100,7 +100,7 @@ def resolve_solvers(spec: str) -> list:
                 try:
                     registry.get(name)
                 except InputError as exc:
-                    print(f"mrta bench: skipping {name}: {exc.problem}", file=sys.stderr)
+                    print(f"mrta bench: --solvers all skips {exc.problem}", file=sys.stderr)
         return names
     names = [s.strip() for s in spec.split(",") if s.strip()]
     if not names:
