@@ -13,3 +13,7 @@ from mrta_opt.solution import Solution
 
 __all__ = ["Evaluation", "InputError", "Instance", "Solution", "evaluate"]
 __version__ = "0.1.0"
+
+from mrta_opt import gym_register as _gym_register  # noqa: E402  (registers mrta/Dynamic-v0, lazily)
+
+_gym_register.install()

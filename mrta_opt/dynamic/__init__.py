@@ -1,6 +1,7 @@
 """Dynamic episodes (paper §4, Fig. 2): simulator, policies, rolling re-solve, records, gym env.
 
-``import mrta_opt.dynamic.gym_env`` registers the Gymnasium environment ``mrta/Dynamic-v0``.
+``import mrta_opt`` registers the Gymnasium environment ``mrta/Dynamic-v0``
+(:mod:`mrta_opt.gym_register`; the env itself is :mod:`mrta_opt.dynamic.gym_env`).
 """
 
 from mrta_opt.dynamic.policies import AuctionPolicy, NearestPolicy, Policy, RollingResolve, StaticPlanPolicy

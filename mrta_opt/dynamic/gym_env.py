@@ -1,9 +1,10 @@
 """Gymnasium environment over the dynamic simulator: one step = one allocation round.
 
-``import mrta_opt.dynamic.gym_env`` registers ``mrta/Dynamic-v0``::
+``import mrta_opt`` registers ``mrta/Dynamic-v0`` (as does importing this module, or
+``gymnasium.make("mrta_opt:mrta/Dynamic-v0")``)::
 
-    import gymnasium, mrta_opt.dynamic.gym_env
-    env = gymnasium.make("mrta/Dynamic-v0", max_robots=8, max_tasks=32)
+    import gymnasium, mrta_opt
+    env = gymnasium.make("mrta/Dynamic-v0", max_robots=8, max_tasks=32, render_mode="rgb_array")
 
 Observation (a dict, padded to ``max_robots`` robot slots and ``max_tasks`` task slots; slot i
 is the instance's robot i, slot j its task j):
@@ -32,6 +33,10 @@ Instances come from ``instances`` (a fixed list; ``reset`` picks one with the en
 :func:`~mrta_opt.dynamic.scenario.random_scenario` sized to the padding;
 ``reset(options={"instance": inst})`` plays a given one. The simulator's seed (consumption
 noise) is drawn from ``np_random`` too, so ``reset(seed=s)`` fixes the whole episode.
+
+``render_mode="rgb_array"``: :meth:`render` returns the current map as a ``[H, W, 3]`` uint8
+frame (:func:`mrta_opt.dynamic.render.frame`: tasks by status, robots and the paths of the
+tasks they hold, clock and return).
 """
 
 from __future__ import annotations
@@ -55,7 +60,7 @@ Sequencer = Callable[[Snapshot, Any, Sequence[Any]], list]
 
 
 class DynamicAllocationEnv(gymnasium.Env):
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(self, instances: Sequence[Instance] | None = None,
                  generator: Callable[[np.random.Generator], Instance] | None = None, *,
@@ -80,6 +85,9 @@ class DynamicAllocationEnv(gymnasium.Env):
             self._check(inst)
         self.sequencer = sequencer
         self.noise_std = float(noise_std)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InputError("render_mode", f"expected None or one of {self.metadata['render_modes']}, "
+                                            f"got {render_mode!r}")
         self.render_mode = render_mode
         k = self.k
         self.observation_space = spaces.Dict({
@@ -127,6 +135,16 @@ class DynamicAllocationEnv(gymnasium.Env):
         reward = float(self.sim.episode_return - before)
         terminated = self.snapshot is None
         return self._obs(), reward, terminated, False, self._info()
+
+    def render(self) -> np.ndarray | None:
+        """The current state as an RGB frame (``render_mode="rgb_array"``); None otherwise."""
+        if self.render_mode != "rgb_array":
+            return None
+        if self.sim is None:
+            raise InputError("render", "call reset() first")
+        from mrta_opt.dynamic.render import frame
+
+        return frame(self.sim)
 
     def action_masks(self) -> np.ndarray:
         """``[max_tasks, max_robots + 1]`` bool: choice 0 always, robot slots that are allocable and fit."""

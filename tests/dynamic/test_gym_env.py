@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import gymnasium
 import numpy as np
 import pytest
@@ -83,3 +87,52 @@ def test_instances_must_fit_the_padding(make_instance):
         DynamicAllocationEnv(instances=[make_instance(5, 2, k=2)], num_resources=3)
     with pytest.raises(InputError, match="either"):
         DynamicAllocationEnv(instances=[make_instance(5, 2)], generator=lambda rng: None)
+
+
+# ------------------------------------------------ registration on `import mrta_opt`, rendering
+def _python(code: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          cwd=Path(__file__).resolve().parents[2])
+
+
+def test_import_mrta_opt_registers_the_env_without_importing_gymnasium_or_the_simulator():
+    proc = _python(
+        "import sys, mrta_opt\n"
+        "assert 'gymnasium' not in sys.modules, 'mrta_opt imported gymnasium'\n"
+        "import gymnasium\n"
+        "assert 'mrta/Dynamic-v0' in gymnasium.registry\n"
+        "assert 'mrta_opt.dynamic.simulator' not in sys.modules, 'registration imported the simulator'\n"
+        "env = gymnasium.make('mrta/Dynamic-v0', max_robots=3, max_tasks=6)\n"
+        "env.reset(seed=0)\n"
+        "print(type(env.unwrapped).__name__)\n")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "DynamicAllocationEnv"
+    # gymnasium first, then mrta_opt: registered at once
+    proc = _python("import gymnasium, mrta_opt\nassert 'mrta/Dynamic-v0' in gymnasium.registry\n")
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_import_mrta_opt_without_gymnasium_still_works():
+    proc = _python("import sys\nsys.modules['gymnasium'] = None\nimport mrta_opt\n"
+                   "from mrta_opt import Instance, evaluate\n"
+                   "try:\n    import gymnasium\nexcept ImportError:\n    print('no gymnasium')\n")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "no gymnasium"
+
+
+def test_rgb_array_render_returns_frames_that_follow_the_episode(make_instance):
+    insts = [staggered_arrivals(make_instance(8, 3, seed=1), interval=2.0)]
+    env = gymnasium.make(ENV_ID, instances=insts, max_robots=3, max_tasks=8, render_mode="rgb_array")
+    obs, info = env.reset(seed=0)
+    first = env.render()
+    assert isinstance(first, np.ndarray) and first.dtype == np.uint8 and first.ndim == 3 and first.shape[2] == 3
+    assert first.shape[0] >= 200 and first.shape[1] >= 200 and first.std() > 0  # a picture, not a blank
+    env.step(np.ones(8, int))  # robot slot 0 takes every open task: the map changes
+    assert env.render().shape == first.shape and not np.array_equal(env.render(), first)
+    assert DynamicAllocationEnv(max_robots=3, max_tasks=6).render() is None  # no render_mode: nothing
+    with pytest.raises(InputError, match="render_mode"):
+        DynamicAllocationEnv(max_robots=3, max_tasks=6, render_mode="human")
+
+
+def test_check_env_with_render():
+    check_env(gymnasium.make(ENV_ID, max_robots=4, max_tasks=8, render_mode="rgb_array").unwrapped)
