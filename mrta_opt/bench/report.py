@@ -324,8 +324,22 @@ text-align:right}th{background:#f2f2f2}td:first-child,th:first-child{text-align:
 ul.bad li{color:#b00}img{max-width:100%}figure{margin:1.5em 0}figcaption{color:#555;font-size:14px}"""
 
 
-#: What the report writer puts in its folder: only a folder holding nothing else is replaced.
-REPORT_FILES = ("report.md", "index.html", "*.png")
+#: Always written by the report writer; every other file it writes is linked from report.md
+#: (figures, their PDFs, table CSV/LaTeX), which is how an earlier report's files are told
+#: from someone else's.
+REPORT_FILES = ("report.md", "index.html")
+
+
+def _linked_files(report_md: Path) -> set[str]:
+    """Plain file names that ``report_md`` links to (``](name)``)."""
+    import re
+
+    try:
+        with open(report_md, "rb") as fh:
+            text = fh.read(64 * 2**20).decode("utf-8", errors="replace")
+    except OSError:
+        return set()
+    return {t for t in re.findall(r"\]\(([^)\s]+)\)", text) if "/" not in t and "\\" not in t}
 
 
 def report_target(out: str | os.PathLike) -> Path:
@@ -337,11 +351,9 @@ def report_target(out: str | os.PathLike) -> Path:
 
 def check_report_dir(out: str | os.PathLike, db: str | os.PathLike | None = None,
                      extra: Sequence[str] = ()) -> None:
-    """InputError unless ``out`` is free, an empty folder or a folder holding nothing but
-    report files (``REPORT_FILES``, or a name in ``extra``) including ``report.md``; always
-    when the results store ``db`` lies inside ``out``."""
-    import fnmatch
-
+    """InputError unless ``out`` is free, an empty folder or an earlier report: ``report.md``
+    and nothing but regular files it links to, ``REPORT_FILES`` or names in ``extra`` (what
+    is about to be written); always when the results store ``db`` lies inside ``out``."""
     target = report_target(out)
     if db is not None:
         store = Path(os.path.abspath(db)).resolve()
@@ -358,9 +370,8 @@ def check_report_dir(out: str | os.PathLike, db: str | os.PathLike | None = None
     if not (target / "report.md").is_file():
         raise InputError(str(out), "is a folder that holds no earlier report (no report.md); "
                          "choose a new or empty folder")
-    foreign = sorted(e.name for e in entries
-                     if e.is_symlink() or not e.is_file()
-                     or not (e.name in extra or any(fnmatch.fnmatchcase(e.name, pat) for pat in REPORT_FILES)))
+    known = set(REPORT_FILES) | set(extra) | _linked_files(target / "report.md")
+    foreign = sorted(e.name for e in entries if e.is_symlink() or not e.is_file() or e.name not in known)
     if foreign:
         raise InputError(str(out), f"holds files the report does not write ({', '.join(foreign[:3])}"
                          f"{', ...' if len(foreign) > 3 else ''}), which replacing it would delete; "
