@@ -35,6 +35,8 @@ class RunSummary:
     refused: int = 0
     errors: int = 0
     infeasible: int = 0
+    #: Jobs run here whose row another run on the same store had stored first (theirs stands).
+    not_stored: int = 0
     integrity: list[str] = field(default_factory=list)
     elapsed: float = 0.0
 
@@ -45,7 +47,9 @@ class RunSummary:
     def line(self) -> str:
         return (f"{self.total} jobs: {self.skipped} already stored, {self.ran} run in {self.elapsed:.1f}s "
                 f"({self.ok} ok, {self.refused} refused, {self.errors} errors, {self.infeasible} infeasible, "
-                f"{len(self.integrity)} integrity failures)")
+                f"{len(self.integrity)} integrity failures)"
+                + (f"; {self.not_stored} results not stored: another run on this store stored those jobs first"
+                   if self.not_stored else ""))
 
 
 def progress_enabled() -> bool:
@@ -71,22 +75,33 @@ def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool
     for ref in {j.instance.sha256: j.instance for j in todo}.values():
         store.add_instance(ref)
     parsed: dict[str, Instance] = {}
-    payloads = (Payload(index=i, instance_sha256=j.instance.sha256, instance_text=j.instance.text,
-                        solver=j.solver, params=dict(j.params) if j.params else None, seed=j.seed,
-                        time_limit=j.time_limit, kind=j.kind) for i, j in enumerate(todo))
+    def payloads():  # consumed as workers free up: skips jobs another run has stored meanwhile
+        for i, j in enumerate(todo):
+            if store.has_run(j.key):
+                summary.skipped += 1
+                continue
+            yield Payload(index=i, instance_sha256=j.instance.sha256, instance_text=j.instance.text,
+                          solver=j.solver, params=dict(j.params) if j.params else None, seed=j.seed,
+                          time_limit=j.time_limit, kind=j.kind)
+
     bar = None
     if progress if progress is not None else progress_enabled():
         from tqdm import tqdm
         bar = tqdm(total=len(todo), unit="job", desc="mrta bench", dynamic_ncols=True)
     try:
-        for payload, result in executor.run(payloads):
+        for payload, result in executor.run(payloads()):
             job = todo[payload.index]
             sha = job.instance.sha256
             if sha not in parsed:
                 parsed[sha] = job.instance.load()
             row = result_row(job, parsed[sha], result)
-            store.insert_run(row)
+            stored = store.insert_run(row)
             summary.ran += 1
+            if not stored:  # another bench on this store stored this job first: its row stands
+                summary.not_stored += 1
+                if bar is not None:
+                    bar.update(1)
+                continue
             status = row["status"]
             summary.ok += status == "ok"
             summary.refused += status == "refused"
