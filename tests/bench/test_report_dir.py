@@ -70,8 +70,8 @@ def test_report_out_symlink_stays_a_link_and_leaves_no_old_link(tmp_path, store,
     link = tmp_path / "reports" / "latest"
     assert main(["report", "--db", str(store), "--out", str(real), "--no-bounds"]) == 0
     os.symlink(real.name, link)
-    (real / "report.md").write_text("old")
+    (real / "report.md").write_text((real / "report.md").read_text() + "\nan old line\n")
     assert main(["report", "--db", str(store), "--out", str(link), "--no-bounds"]) == 0
     assert link.is_symlink() and os.readlink(link) == real.name
-    assert (real / "report.md").read_text().startswith("#")  # replaced through the link
+    assert "an old line" not in (real / "report.md").read_text()  # replaced through the link
     assert sorted(p.name for p in link.parent.iterdir()) == ["2026-12-15", "latest"]  # no .old link left

@@ -160,3 +160,37 @@ def test_a_solver_ignoring_its_time_limit_is_killed(tmp_path, refs):
     bad = [r for r in rows if r["status"] != "ok"]
     assert [(r["solver"], r["n"]) for r in bad] == [("test-hang", 7)]
     assert "hard time limit exceeded" in bad[0]["error"]
+
+
+class _RivalExecutor(InlineExecutor):
+    """Inline, while a second bench on the same store (another connection) stores the first
+    job's row while this run is solving it, and the third job's before this run reaches it."""
+
+    def __init__(self, db, jobs):
+        self.db, self.jobs = db, jobs
+
+    def _rival_stores(self, job):
+        from mrta_opt.bench.runner import result_row
+        with Store(self.db) as other:
+            other.add_instance(job.instance)
+            other.insert_run(result_row(job, job.instance.load(), {"status": "error", "error": "rival"}))
+
+    def run(self, payloads):
+        self._rival_stores(self.jobs[2])
+        for p, res in super().run(payloads):
+            if p.index == 0:
+                self._rival_stores(self.jobs[0])
+            yield p, res
+
+
+def test_rows_another_bench_stored_first_are_reported_and_its_done_jobs_skipped(tmp_path, refs):
+    jobs = make_jobs(refs, [GreedyTestSolver()], [0], 1.0)
+    db = tmp_path / "r.sqlite"
+    with Store(db) as st:
+        s = run_jobs(jobs, st, _RivalExecutor(db, jobs), progress=False)
+        rows = st.runs()
+    assert (s.total, s.skipped, s.ran, s.not_stored, s.ok) == (3, 1, 2, 1, 1)
+    assert "1 results not stored: another run on this store stored those jobs first" in s.line()
+    # one row per job; the rival's rows stand, this run's row for job 0 was not silently counted
+    assert sorted((r["instance_name"], r["error"]) for r in rows) == sorted(
+        [(jobs[0].instance.name, "rival"), (jobs[1].instance.name, None), (jobs[2].instance.name, "rival")])
