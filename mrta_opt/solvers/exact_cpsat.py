@@ -13,11 +13,17 @@ are integers (VRPLIB ``nint`` data) the model is exact; otherwise they are scale
 it stays an upper bound on the true float optimum; a warning is raised when that worst-case
 error exceeds ``precision_tol`` (relative to the total reward), i.e. when rounding could
 change which plan is optimal at the tolerance the toolkit compares objectives with.
+
+Budget: the search is hinted with the greedy solver's plan (or ``initial``, when better),
+which is also the first incumbent, so the result is never worse than greedy; CP-SAT gets what
+is left of the time limit after the model is built, and a timer calls ``StopSearch`` at the
+hard stop (``HARD_FACTOR`` × limit + ``HARD_SLACK``) should it overrun.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 import time
 import warnings
 from dataclasses import dataclass
@@ -26,11 +32,16 @@ from typing import ClassVar
 import numpy as np
 from ortools.sat.python import cp_model
 
-from mrta_opt.evaluator import IndexRoutes
+from mrta_opt.evaluator import IndexRoutes, evaluate_indices
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, exact_size_refusal, make_params, normalise_routes
+from mrta_opt.solvers.greedy import greedy_plan
 from mrta_opt.solvers.symmetry import (can_serve, canonical_order, is_integral, pair_fits,
                                        robot_classes)
+
+#: A timer stops the search this × the time limit + HARD_SLACK seconds after the solve started.
+HARD_FACTOR = 1.05
+HARD_SLACK = 0.25
 
 
 @dataclass(frozen=True)
@@ -52,12 +63,14 @@ class CpSatParams:
     #: interleaved deterministically (``interleave_search``); the wall-clock time limit stays
     #: as a cap (if the cap binds first, the run is no longer reproducible). None = wall clock.
     deterministic_time: float | None = None
+    #: Hint (and start from) the greedy solver's plan: never return less than greedy.
+    greedy_start: bool = True
 
     def __post_init__(self) -> None:
         if self.deterministic_time is not None and not self.deterministic_time > 0:
             raise ValueError("deterministic_time must be > 0 or null")
-        if self.num_workers < 1:
-            raise ValueError("num_workers must be >= 1")
+        if not 1 <= self.num_workers <= 1024:
+            raise ValueError("num_workers must lie in [1, 1024]")
         if not (self.scale >= 1):
             raise ValueError("scale must be >= 1")
 
@@ -102,6 +115,13 @@ class CpSatSolver:
         if n == 0 or m == 0:
             trace.offer(tuple(() for _ in range(m)), 0.0)
             return trace.result(optimal=True, bound=0.0, info={"status": "trivial"})
+        trace.offer(tuple(() for _ in range(m)), 0.0)
+        if initial is not None:
+            init = normalise_routes(instance, initial)
+            if evaluate_indices(instance, init).feasible:
+                trace.offer(init)
+        if p.greedy_start:
+            trace.offer(greedy_plan(instance, t0 + time_limit))  # what greedy would return
 
         dc = instance.distance_cost
         rt = dc * instance.robot_task_dist  # [m, n]
@@ -177,8 +197,8 @@ class CpSatSolver:
                             model.AddBoolOr(earlier + [v[cur, j].Not()])
         model.Maximize(sum(obj))
 
-        if initial is not None:
-            start = normalise_routes(instance, initial)
+        if any(trace.best_routes):  # greedy or initial, whichever is better
+            start = trace.best_routes
             if p.symmetry_breaking:
                 start = canonical_order(instance, start)
             self._hint(model, instance, start, v, u, arcs)
@@ -206,12 +226,17 @@ class CpSatSolver:
             solver.parameters.interleave_search = True
             solver.parameters.max_deterministic_time = float(p.deterministic_time)
         solver.parameters.log_search_progress = False
-        status = solver.Solve(model, _Incumbents(extract, trace))
+        watchdog = threading.Timer(max(0.0, t0 + HARD_FACTOR * time_limit + HARD_SLACK - time.perf_counter()),
+                                   solver.StopSearch)
+        watchdog.daemon = True
+        watchdog.start()
+        try:
+            status = solver.Solve(model, _Incumbents(extract, trace))
+        finally:
+            watchdog.cancel()
         found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
         if found:
             trace.offer(extract(solver.BooleanValue))
-        else:
-            trace.offer(tuple(() for _ in range(m)), 0.0)
         bound_int = solver.BestObjectiveBound()
         # without any solution CP-SAT's bound field may be unset (0): fall back to the trivial
         # bound, total reward (every cost is >= 0)

@@ -27,11 +27,21 @@ The route LP is solved by column generation (pricing in numpy); an incumbent fro
 packing (or a short MIP over the best reduced-cost columns) then fixes every column whose
 reduced cost shows it cannot be in a better plan, and HiGHS solves the MIP on the rest.
 Both formulations are built directly on highspy (addRows/addCols).
+
+Budget: both start from the greedy solver's plan (HiGHS ``setSolution``), so the result is
+never worse than greedy, and stop at the time limit. HiGHS checks its ``time_limit`` only at
+some points of its presolve (probing, on the arc model, ran 20–40 s past a 2 s limit on a
+loaded machine), so with little time left probing or the whole presolve is switched off, a
+MIP-interrupt callback stops HiGHS once the hard stop (``HARD_FACTOR`` × limit +
+``HARD_SLACK``) has passed, and HiGHS runs in a thread that is abandoned (still
+interrupted at its next check) if it has not returned by then: the run returns its
+incumbent.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass
 from typing import ClassVar
@@ -43,9 +53,18 @@ from mrta_opt.evaluator import IndexRoutes, evaluate_indices
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import (SolveResult, Trace, Unsupported, exact_size_refusal, make_params,
                                    normalise_routes)
+from mrta_opt.solvers.greedy import greedy_plan
 from mrta_opt.solvers.route_enum import TooManyStates, enumerate_columns
 from mrta_opt.solvers.symmetry import (can_serve, canonical_order, max_tasks_per_robot, pair_fits,
                                        robot_classes)
+
+#: HiGHS presolve rules ``presolve_rule_off`` switches off when little time is left: probing
+#: (bit 15) and dual-fixing probing (bit 20), the rules that check the time limit least often.
+PROBING_RULES = (1 << 15) | (1 << 20)
+#: The hard stop, after which a HiGHS run that has not returned is abandoned: this × the
+#: time limit + HARD_SLACK seconds after the solve started (the promise is ≤ 1.1 × + 0.5 s).
+HARD_FACTOR = 1.05
+HARD_SLACK = 0.25
 
 
 @dataclass(frozen=True)
@@ -73,14 +92,26 @@ class MilpParams:
     #: supports() refuses instances above these sizes (the model has m·n² arc columns).
     max_tasks: int = 60
     max_arcs: int = 40_000
+    #: Start from the greedy solver's plan (never return less than greedy).
+    greedy_start: bool = True
+    #: With fewer seconds than this left for a HiGHS run, its presolve skips probing; with
+    #: fewer than ``presolve_min_time``, HiGHS runs without presolve.
+    probing_min_time: float = 60.0
+    presolve_min_time: float = 15.0
 
     def __post_init__(self) -> None:
-        if self.threads < 1:
-            raise ValueError("threads must be >= 1")
+        if not 1 <= self.threads <= 1024:
+            raise ValueError("threads must lie in [1, 1024]")
+        if not (0 <= self.presolve_min_time <= self.probing_min_time < math.inf):
+            raise ValueError("0 <= presolve_min_time <= probing_min_time (finite) required")
         if not (0 <= self.mip_rel_gap < 1 and self.mip_abs_gap >= 0):
             raise ValueError("mip gaps must be >= 0 (relative < 1)")
         if self.formulation not in ("auto", "routes", "arcs"):
             raise ValueError("formulation must be 'auto', 'routes' or 'arcs'")
+
+
+#: info["status"] of a run whose HiGHS call was abandoned at the hard stop.
+ABANDONED = "HiGHS abandoned at the hard time limit"
 
 
 class _Model:
@@ -145,6 +176,13 @@ class MilpSolver:
         if n == 0 or m == 0:
             trace.offer(tuple(() for _ in range(m)), 0.0)
             return trace.result(optimal=True, bound=0.0, info={"status": "trivial"})
+        trace.offer(tuple(() for _ in range(m)), 0.0)
+        if initial is not None:
+            init = normalise_routes(instance, initial)
+            if evaluate_indices(instance, init).feasible:
+                trace.offer(init)
+        if p.greedy_start:
+            trace.offer(greedy_plan(instance, t0 + time_limit))  # what greedy would return
 
         if p.formulation != "arcs":
             try:
@@ -168,15 +206,44 @@ class MilpSolver:
         return h
 
     @staticmethod
-    def _run(h: highspy.Highs, trace: Trace, time_limit: float, start: np.ndarray | None):
-        """Run HiGHS within what is left of the time limit; (status, info, col values or None)."""
+    def _execute(h, trace: Trace, time_limit: float, p: MilpParams) -> bool:
+        """``h.run()`` within what is left of the time limit; False if it was abandoned at the
+        hard stop (then ``h`` must not be touched again: HiGHS may still be running)."""
+        left = time_limit - trace.elapsed()
+        if left < p.presolve_min_time:
+            h.setOptionValue("presolve", "off")
+        elif left < p.probing_min_time:
+            h.setOptionValue("presolve_rule_off", PROBING_RULES)
+        h.setOptionValue("time_limit", max(0.01, left))
+        hard = trace.start + HARD_FACTOR * time_limit + HARD_SLACK
+        stop = threading.Event()
+
+        def interrupt(kind, message, data_out, data_in, user_data) -> None:
+            if data_in is not None and (stop.is_set() or time.perf_counter() > hard):
+                data_in.user_interrupt = True
+
+        h.setCallback(interrupt, None)
+        h.startCallback(highspy.cb.HighsCallbackType.kCallbackMipInterrupt)
+        # the thread keeps h (and the callback) alive if it is abandoned
+        worker = threading.Thread(target=h.run, name="mrta-milp-highs", daemon=True)
+        worker.start()
+        worker.join(max(0.0, hard - time.perf_counter()))
+        if worker.is_alive():
+            stop.set()  # HiGHS stops at its next interrupt check; its result is not waited for
+            return False
+        return True
+
+    @classmethod
+    def _run(cls, h, trace: Trace, time_limit: float, start: np.ndarray | None, p: MilpParams):
+        """Run HiGHS within what is left of the time limit; (status, info, col values or None).
+        status is None when the run was abandoned at the hard stop."""
         if start is not None:
             sol = highspy.HighsSolution()
             sol.col_value = list(start)
             sol.value_valid = True
             h.setSolution(sol)
-        h.setOptionValue("time_limit", max(0.01, time_limit - trace.elapsed()))
-        h.run()
+        if not cls._execute(h, trace, time_limit, p):
+            return None, None, None
         status, info = h.getModelStatus(), h.getInfo()
         values = np.asarray(h.getSolution().col_value) if info.primal_solution_status == 2 else None
         return status, info, values
@@ -187,8 +254,11 @@ class MilpSolver:
             trace.offer(routes)
         else:
             trace.offer(tuple(() for _ in range(trace.instance.m)), 0.0)
-        bound = float(info.mip_dual_bound)
         total = float(trace.instance.reward.sum())  # trivial bound: every cost is >= 0
+        if status is None:
+            return trace.result(optimal=False, bound=max(total, trace.best_value),
+                                info={"status": ABANDONED, "nodes": 0, **extra})
+        bound = float(info.mip_dual_bound)
         bound = min(total, bound) if math.isfinite(bound) else total
         bound = max(bound, trace.best_value)
         return trace.result(optimal=status == highspy.HighsModelStatus.kOptimal, bound=bound, info={
@@ -232,9 +302,8 @@ class MilpSolver:
         active = np.argsort(-value, kind="stable")[:p.lp_batch]
         while True:
             h = self._packing(p, seed, value[active], member[active], klass[active], limit, integer=False)
-            h.setOptionValue("time_limit", max(0.01, time_limit - trace.elapsed()))
-            h.run()
-            duals = np.asarray(h.getSolution().row_dual)
+            finished = self._execute(h, trace, time_limit, p)
+            duals = np.asarray(h.getSolution().row_dual) if finished else np.zeros(0)
             if len(duals) != nrow:
                 duals = np.zeros(nrow)
             elif duals.sum() < 0:
@@ -242,7 +311,8 @@ class MilpSolver:
             duals = np.maximum(duals, 0.0)
             pi, sigma = duals[:n], duals[n:]
             rc = value - member @ pi - sigma[klass]
-            if h.getModelStatus() != highspy.HighsModelStatus.kOptimal or trace.elapsed() >= time_limit:
+            if not finished or h.getModelStatus() != highspy.HighsModelStatus.kOptimal \
+                    or trace.elapsed() >= time_limit:
                 break
             rc_new = rc.copy()
             rc_new[active] = -np.inf
@@ -260,10 +330,10 @@ class MilpSolver:
             sel, val = self._greedy(order, masks, klass, value, limit)
             if val > best_val:
                 best_sel, best_val = sel, val
-        if initial is not None:
-            init = normalise_routes(instance, initial)
-            if evaluate_indices(instance, init).feasible:
-                trace.offer(init)
+        # the incumbent from solve() (greedy, initial) as columns, when each of its routes is one
+        known = self._as_columns(trace.best_routes, classes, masks, klass)
+        if known is not None and value[known].sum() > best_val:
+            best_sel, best_val = known, float(value[known].sum())
         trace.offer(plan(best_sel), best_val)
         lb = max(best_val, trace.best_value)
         tol = 1e-7 * (1.0 + abs(lb))
@@ -276,7 +346,7 @@ class MilpSolver:
                              np.asarray(best_sel, dtype=np.int64))
             hr = self._packing(p, seed, value[top], member[top], klass[top], limit, integer=True)
             budget = trace.start + min(time_limit, trace.elapsed() + 0.25 * (time_limit - trace.elapsed()))
-            _, _, vals = self._run(hr, trace, budget - trace.start, np.isin(top, best_sel).astype(float))
+            _, _, vals = self._run(hr, trace, budget - trace.start, np.isin(top, best_sel).astype(float), p)
             if vals is not None:
                 sel = top[np.flatnonzero(vals > 0.5)]
                 if value[sel].sum() > best_val:
@@ -296,7 +366,10 @@ class MilpSolver:
                                 info={"status": "Time limit reached", "nodes": 0, **extra})
         h = self._packing(p, seed, value[keep], member[keep], klass[keep], limit, integer=True)
         start = np.isin(keep, best_sel).astype(float)
-        status, info, values = self._run(h, trace, time_limit, start)
+        status, info, values = self._run(h, trace, time_limit, start, p)
+        if status is None:
+            bound = max(min(lp_bound, float(instance.reward.sum())), trace.best_value)
+            return trace.result(optimal=False, bound=bound, info={"status": ABANDONED, "nodes": 0, **extra})
         routes = None if values is None else plan(keep[np.flatnonzero(values > 0.5)])
         if routes is not None:
             trace.offer(routes)
@@ -307,6 +380,22 @@ class MilpSolver:
         return trace.result(optimal=status == highspy.HighsModelStatus.kOptimal, bound=bound, info={
             "status": h.modelStatusToString(status), "mip_gap": float(info.mip_gap),
             "nodes": int(info.mip_node_count), **extra})
+
+    @staticmethod
+    def _as_columns(routes, classes, masks, klass) -> list[int] | None:
+        """The column of each non-empty route (same task set, same robot class), or None
+        when one of them is not a column (e.g. a subset dropped as dominated)."""
+        of_robot = {i: q for q, cls in enumerate(classes) for i in cls}
+        sel = []
+        for i, r in enumerate(routes):
+            if not r:
+                continue
+            mk = sum(1 << int(j) for j in r)
+            hit = np.flatnonzero((masks == mk) & (klass == of_robot[i]))
+            if len(hit) == 0:
+                return None
+            sel.append(int(hit[0]))
+        return sel
 
     @staticmethod
     def _greedy(order, masks, klass, value, limit) -> tuple[list[int], float]:
@@ -412,18 +501,20 @@ class MilpSolver:
                             earlier = [(y[prev, q], -1) for q in range(j) if (prev, q) in y]
                             mod.row([(y[cur, j], 1)] + earlier, -math.inf, 0)
 
+        extra = {"formulation": "arcs", "columns": len(mod.cost), "rows": len(mod.row_lo)}
+        if trace.elapsed() >= time_limit:  # building the model used up the budget
+            return self._finish(None, trace, None, None, None, extra)
         h = self._highs(p, seed)
         mod.to_highs(h)
         start = None
-        if initial is not None:
-            init = normalise_routes(instance, initial)
+        if any(trace.best_routes):  # the incumbent from solve(): greedy or initial
+            init = trace.best_routes
             if p.symmetry_breaking:
                 init = canonical_order(instance, init)
             start = self._start(instance, init, len(mod.cost), y, u, x, f)
-        status, info, values = self._run(h, trace, time_limit, start)
+        status, info, values = self._run(h, trace, time_limit, start, p)
         routes = None if values is None else self._routes(instance, values, y, x)
-        return self._finish(h, trace, status, info, routes,
-                            {"formulation": "arcs", "columns": len(mod.cost), "rows": len(mod.row_lo)})
+        return self._finish(h, trace, status, info, routes, extra)
 
     @staticmethod
     def _routes(instance: Instance, val: np.ndarray, y, x) -> list[list[int]]:

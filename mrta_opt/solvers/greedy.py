@@ -98,6 +98,17 @@ def greedy_construct(kit: RouteKit, routes: IndexRoutes, *, bundles: bool = True
     return routes
 
 
+def greedy_plan(instance: Instance, deadline: float) -> list[list[int]]:
+    """The greedy solver's plan at default params, stopped at ``deadline`` (a
+    ``time.perf_counter()`` value): the incumbent the exact solvers start from, so they never
+    return less than greedy. Deterministic whenever the deadline does not bind."""
+    kit = RouteKit(instance)
+    routes = greedy_construct(kit, normalise_routes(instance, ()), deadline=deadline)
+    if time.perf_counter() < deadline:
+        routes = LocalSearch(kit).run(routes, deadline=deadline)
+    return routes
+
+
 class GreedySolver:
     name: ClassVar[str] = "greedy"
     description: ClassVar[str] = "cheapest insertion with seed bundles for idle robots, then local search"

@@ -52,7 +52,7 @@ def enumerate_columns(instance: Instance, robot: int, max_states: int,
     """Every capacity-feasible subset of ``robot`` with a positive, non-dominated value.
 
     Raises :class:`TooManyStates` beyond ``max_states`` states or past ``deadline``
-    (a ``time.perf_counter()`` value)."""
+    (a ``time.perf_counter()`` value; checked per level and per task of the domination pass)."""
     n = instance.n
     cap = instance.capacity[robot] + CAPACITY_TOL
     dem = instance.demand
@@ -127,6 +127,8 @@ def enumerate_columns(instance: Instance, robot: int, max_states: int,
     sorted_idx = np.argsort(masks)
     sorted_masks = masks[sorted_idx]
     for j in range(n):
+        if deadline is not None and time.perf_counter() > deadline:
+            raise TooManyStates(f"robot {robot}: the domination pass overran its time share")
         has = member[:, j] & keep
         sub = masks[has] ^ (np.int64(1) << j)
         pos = np.searchsorted(sorted_masks, sub)

@@ -234,3 +234,114 @@ def test_infeasible_initial_plan_is_ignored():
     for params in (None, {"formulation": "arcs"}):
         res = MilpSolver().solve(inst, time_limit=10, seed=0, params=params, initial=bad)
         assert _value(inst, res) == pytest.approx(ref, rel=REL, abs=1e-6)
+
+
+# --- budgets (issue 15 item 7, issue 12 item 4) -----------------------------------------------
+
+def _greedy_value(inst) -> float:
+    from mrta_opt.solvers.greedy import GreedySolver
+    return _value(inst, GreedySolver().solve(inst, time_limit=60, seed=0))
+
+
+@pytest.mark.parametrize("name,params,limit", [
+    ("milp", {"max_states": 10}, 0.5),            # arc fallback, far from proving in 0.5 s
+    ("milp", None, 0.2),
+    ("cpsat", {"deterministic_time": 1e-3}, 30),  # a deterministic budget: CP-SAT stops at once
+])
+def test_exact_run_out_of_budget_is_never_worse_than_greedy(name, params, limit):
+    inst = random_instance(40, 8, seed=21)
+    greedy = _greedy_value(inst)
+    assert greedy > 0
+    res = registry.get(name).solve(inst, time_limit=limit, seed=0, params=params)
+    if params:
+        assert not res.optimal, res.info  # the budget is far too small for a proof
+    assert _value(inst, res) >= greedy - 1e-9
+    assert res.bound >= _value(inst, res)
+
+
+class _StuckHighs:
+    """A real HiGHS object whose run() blocks (as HiGHS presolve did, far past its limit)."""
+
+    def __init__(self, real, release):
+        self._real, self._release = real, release
+        self.options: dict = {}
+        self.interrupt = None
+
+    def __getattr__(self, attr):
+        return getattr(self._real, attr)
+
+    def setOptionValue(self, key, value):
+        self.options[key] = value
+        return self._real.setOptionValue(key, value)
+
+    def setCallback(self, fn, data):
+        self.interrupt = fn
+        return self._real.setCallback(fn, data)
+
+    def run(self):
+        self._release.wait(timeout=30)
+        return self._real.run()
+
+
+def test_milp_abandons_highs_stuck_past_its_limit(monkeypatch):
+    import threading
+
+    from mrta_opt.solvers import exact_milp
+    release = threading.Event()
+    made = []
+    real_highs = exact_milp.MilpSolver._highs
+
+    def stuck(p, seed):
+        made.append(_StuckHighs(real_highs(p, seed), release))
+        return made[-1]
+
+    monkeypatch.setattr(exact_milp.MilpSolver, "_highs", staticmethod(stuck))
+    inst = random_instance(12, 3, seed=8)
+    try:
+        res = MilpSolver().solve(inst, time_limit=0.3, seed=0, params={"formulation": "arcs"})
+        assert res.info["status"] == exact_milp.ABANDONED and not res.optimal
+        assert _value(inst, res) >= _greedy_value(inst) - 1e-9  # the incumbent comes back
+        assert res.bound >= float(inst.reward.sum()) - 1e-9     # only the trivial bound is known
+        h = made[-1]
+        assert h.options["presolve"] == "off"  # 0.3 s left: no presolve at all
+        # the callback asks HiGHS to stop at its next check
+        data_in = type("In", (), {"user_interrupt": False})()
+        h.interrupt(None, "", None, data_in, None)
+        assert data_in.user_interrupt is True
+    finally:
+        release.set()
+
+
+def test_milp_switches_probing_off_when_the_budget_is_short():
+    from mrta_opt.solvers import exact_milp
+    inst = random_instance(8, 2, seed=3)
+    p = exact_milp.MilpParams(probing_min_time=100.0, presolve_min_time=0.0)
+    h = exact_milp.MilpSolver._highs(p, 0)
+    from mrta_opt.solvers.base import Trace
+    assert exact_milp.MilpSolver._execute(h, Trace(inst), 50.0, p)  # 50 s left < 100 s
+    assert h.getOptionValue("presolve_rule_off")[1] == exact_milp.PROBING_RULES
+    assert h.getOptionValue("presolve")[1] == "choose"
+    with pytest.raises(Exception, match="presolve_min_time"):
+        MilpSolver().solve(inst, time_limit=1, seed=0, params={"presolve_min_time": 100.0,
+                                                               "probing_min_time": 10.0})
+
+
+def test_route_enumeration_domination_pass_is_timed(monkeypatch):
+    from mrta_opt.solvers import route_enum
+    inst = random_instance(12, 2, seed=5)
+    clock = [0.0]
+    monkeypatch.setattr(route_enum.time, "perf_counter", lambda: clock[0])
+    real_np = route_enum.np
+
+    class Np:  # numpy, except that the domination pass's searchsorted takes an hour
+        def __getattr__(self, attr):
+            return getattr(real_np, attr)
+
+        @staticmethod
+        def searchsorted(*a, **kw):
+            clock[0] += 3600.0
+            return real_np.searchsorted(*a, **kw)
+
+    monkeypatch.setattr(route_enum, "np", Np())
+    with pytest.raises(route_enum.TooManyStates, match="domination"):
+        route_enum.enumerate_columns(inst, 0, 10**6, deadline=10.0)
