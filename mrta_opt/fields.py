@@ -7,9 +7,10 @@ number is meant, so ``"reward": true`` is an error rather than a reward of 1.
 
 from __future__ import annotations
 
+import difflib
 import math
 import operator
-from typing import Any, Mapping
+from typing import Any, Collection, Mapping
 
 from mrta_opt.errors import InputError
 
@@ -109,3 +110,29 @@ def typed(value: Any, annotation: Any, where: str) -> Any:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
         raise InputError(where, f"expected a number, got {type(value).__name__} {value!r}"[:200])
     return value  # as given: an int stays an int in manifests and params records
+
+
+#: Keys starting with one of these are extensions (FORMATS.md, "Unknown fields"): readers
+#: ignore them and never validate them; any other key a format does not define is an error.
+EXTENSION_PREFIXES = ("x-", "x_")
+
+
+def known_keys(obj: Mapping, allowed: Collection[str], where: str) -> None:
+    """Refuse a key of ``obj`` that is neither one of ``allowed`` nor an extension
+    (:data:`EXTENSION_PREFIXES`), so a misspelt optional field (``"activation_cst"``) is an
+    error instead of silently taking its default. ``where`` as for :func:`require`."""
+    unknown = [k for k in obj if k not in allowed
+               and not (isinstance(k, str) and k.startswith(EXTENSION_PREFIXES))]
+    if not unknown:
+        return
+    name = lambda k: str(k)[:60] if str(k).isprintable() else repr(str(k))[:60]  # noqa: E731  one line
+    first = name(unknown[0])
+    more = ""
+    if len(unknown) > 1:
+        shown = ", ".join(name(k) for k in unknown[1:4]) + (", ..." if len(unknown) > 4 else "")
+        more = f" (also unknown: {shown})"
+    hint = difflib.get_close_matches(str(unknown[0])[:100], sorted(allowed), n=1)
+    hint_s = f"; did you mean {hint[0]!r}?" if hint else ""
+    prefixes = " or ".join(repr(p) for p in EXTENSION_PREFIXES)
+    raise InputError(f"{where}{first}", f"unknown field{more}{hint_s} (extensions must start with "
+                     f"{prefixes}; see FORMATS.md)")

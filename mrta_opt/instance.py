@@ -17,11 +17,24 @@ from typing import Any, Mapping
 import numpy as np
 
 from mrta_opt.errors import InputError
-from mrta_opt.fields import document as _document, number as _number, optional as _optional, require as _require
+from mrta_opt.fields import document as _document, known_keys as _known_keys, number as _number
+from mrta_opt.fields import optional as _optional, require as _require
 from mrta_opt.io import finite_or_none, read_json, write_json
 
 FORMAT = "mrta-instance/1"
 ROUNDINGS = ("none", "nint")
+#: The fields FORMATS.md defines, per object; any other key (bar ``x-``/``x_`` extensions) is an error.
+FIELDS = ("format", "name", "resources", "map", "distance_cost", "distance_rounding", "return_to_start",
+          "speed", "horizon", "max_active_robots", "robots", "tasks")
+MAP_FIELDS = ("width", "height")
+ROBOT_FIELDS = ("id", "position", "capacity", "activation_cost", "arrival_time")
+TASK_FIELDS = ("id", "position", "demand", "reward", "release_time", "service_time")
+#: Largest magnitude of any number in an instance (FORMATS.md, "Magnitudes"): money, map size
+#: and positions, capacities and demands, times. Far beyond any real instance, and small enough
+#: that everything derived from it (legs, route values, travel times) stays a finite float.
+MAX_MAGNITUDE = 1e12
+#: Smallest speed, so that travel time = leg / speed stays finite.
+MIN_SPEED = 1e-12
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
@@ -234,6 +247,31 @@ def _validate_arrays(inst: Instance) -> None:
             i = int(off[0])
             raise InputError(f"{what}[{i}].position",
                              f"{pos[i].tolist()} is off the map [0, {inst.width}] x [0, {inst.height}]")
+    _check_magnitudes(inst)
+
+
+def _check_magnitudes(inst: Instance) -> None:
+    """Every number within :data:`MAX_MAGNITUDE` (and the speed at least :data:`MIN_SPEED`):
+    finite values such as a reward of 1e308 would overflow later, in sums or integer scaling."""
+    limit = f"beyond the limit of {MAX_MAGNITUDE:g} on magnitudes (FORMATS.md)"
+    for name, value in (("map.width", inst.width), ("map.height", inst.height),
+                        ("distance_cost", inst.distance_cost), ("speed", inst.speed),
+                        ("horizon", inst.horizon)):
+        if value is not None and abs(value) > MAX_MAGNITUDE:
+            raise InputError(name, f"{value:g} is {limit}")
+    if inst.speed < MIN_SPEED:
+        raise InputError("speed", f"{inst.speed:g} is below the smallest speed {MIN_SPEED:g} (FORMATS.md)")
+    arrays = (("robots", "position", inst.robot_pos), ("robots", "capacity", inst.capacity),
+              ("robots", "activation_cost", inst.activation_cost), ("robots", "arrival_time", inst.arrival_time),
+              ("tasks", "position", inst.task_pos), ("tasks", "demand", inst.demand),
+              ("tasks", "reward", inst.reward), ("tasks", "release_time", inst.release_time),
+              ("tasks", "service_time", inst.service_time))
+    for what, name, arr in arrays:
+        big = np.argwhere(np.abs(arr) > MAX_MAGNITUDE)
+        if len(big):
+            at = tuple(int(x) for x in big[0])
+            inner = f"[{at[1]}]" if len(at) > 1 else ""
+            raise InputError(f"{what}[{at[0]}].{name}{inner}", f"{float(arr[at]):g} is {limit}")
 
 
 def _vector(x: Any, where: str, length: int, *, nonneg: bool) -> list[float]:
@@ -253,6 +291,7 @@ def _id(item: Mapping, where: str) -> str:
 
 def _parse(data: Any) -> Instance:
     data = _document(data, FORMAT)
+    _known_keys(data, FIELDS, "")
     name = _optional(data, "name", "")
     if not isinstance(name, str):
         raise InputError("name", "expected a string")
@@ -263,6 +302,7 @@ def _parse(data: Any) -> Instance:
     mp = _require(data, "map", "")
     if not isinstance(mp, dict):
         raise InputError("map", "expected an object with width and height")
+    _known_keys(mp, MAP_FIELDS, "map.")
     width = _number(_require(mp, "width", "map."), "map.width", positive=True)
     height = _number(_require(mp, "height", "map."), "map.height", positive=True)
     rounding = _optional(data, "distance_rounding", "none")
@@ -284,6 +324,7 @@ def _parse(data: Any) -> Instance:
         for i, it in enumerate(items):
             if not isinstance(it, dict):
                 raise InputError(f"{key}[{i}]", "expected an object")
+            _known_keys(it, ROBOT_FIELDS if key == "robots" else TASK_FIELDS, f"{key}[{i}].")
         return items
 
     robots = rows("robots")

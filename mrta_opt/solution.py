@@ -17,6 +17,10 @@ from mrta_opt.evaluator import Evaluation
 from mrta_opt.io import finite_or_none, read_json, write_json
 
 FORMAT = "mrta-solution/1"
+#: The fields FORMATS.md defines (``gap`` is written when there is a bound, and is derived from
+#: it on reading); any other key (bar ``x-``/``x_`` extensions) is an error.
+FIELDS = ("format", "instance", "solver", "routes", "objective", "reward", "activation_cost",
+          "distance_cost", "runtime_s", "optimal", "bound", "feasible", "seed", "gap", "trace")
 
 
 @dataclass(frozen=True)
@@ -78,6 +82,7 @@ class Solution:
     @classmethod
     def from_dict(cls, data: Any) -> "Solution":
         data = fields.document(data, FORMAT)
+        fields.known_keys(data, FIELDS, "")
         routes = data.get("routes")
         if not isinstance(routes, dict):
             raise InputError("routes", "expected an object mapping robot id to a list of task ids")
@@ -97,6 +102,8 @@ class Solution:
         if not isinstance(trace, list) or not all(
                 isinstance(p, list) and len(p) == 2 and all(fields.is_number(x) for x in p) for p in trace):
             raise InputError("trace", "expected a list of [seconds, objective] pairs of finite numbers")
+        if data.get("gap") is not None:
+            fields.number(data["gap"], "gap")  # derived from bound and objective; checked, not kept
         if not isinstance(data.get("optimal", False), bool):
             raise InputError("optimal", "expected true or false")
         if not isinstance(data.get("feasible"), (bool, type(None))):

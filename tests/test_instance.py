@@ -186,6 +186,111 @@ def test_arrays_are_read_only():
         inst.reward[0] = 99.0
 
 
+# ------------------------------------------------------ unknown fields, extensions
+@pytest.mark.parametrize("where, key, hint", [
+    ((), "distance_cst", "distance_cost"), (("map",), "widht", "width"),
+    (("robots", 1), "activation_cst", "activation_cost"), (("tasks", 2), "rewrd", "reward"),
+    (("tasks", 0), "priority", None),
+])
+def test_unknown_fields_are_errors_naming_them(tiny, where, key, hint):
+    # issue 15 item 15: a misspelt optional field silently took its default ("optimal" at cost 0)
+    obj = tiny
+    for step in where:
+        obj = obj[step]
+    obj[key] = 1.0
+    err = _error(tiny)
+    path = "".join(f"[{w}]" if isinstance(w, int) else ("." if i else "") + w for i, w in enumerate(where))
+    assert err.field == (f"{path}.{key}" if path else key) and "unknown field" in str(err)
+    assert (f"did you mean {hint!r}" in str(err)) == (hint is not None) and "x-" in str(err)
+    assert "\n" not in str(err)
+
+
+def test_several_unknown_fields_are_all_named(tiny):
+    tiny["robots"][0].update({"activation_cst": 3.0, "arival_time": 1.0, "colour": "red"})
+    err = _error(tiny)
+    assert err.field == "robots[0].activation_cst" and "arival_time" in str(err) and "colour" in str(err)
+
+
+def test_extensions_are_ignored_and_not_validated(tiny):
+    plain = Instance.from_dict(json.loads(json.dumps(tiny)))
+    tiny["x-generator"] = {"tool": "elsewhere", "version": [1, "b", None]}
+    tiny["map"]["x_units"] = "m"
+    tiny["robots"][0]["x-colour"] = -1
+    tiny["tasks"][3]["x_priority"] = "high"
+    inst = Instance.from_dict(tiny)
+    assert dumps(inst.to_dict()) == dumps(plain.to_dict())  # extensions are not kept on writing
+
+
+def test_misspelt_activation_cost_is_refused_by_solve(tmp_path, tiny, capsys):
+    from tests.cli_checks import expect_bad_input
+
+    tiny["robots"][0]["activation_cst"] = tiny["robots"][0].pop("activation_cost")
+    path = tmp_path / "typo.json"
+    path.write_text(json.dumps(tiny))
+    out = tmp_path / "sol.json"
+    expect_bad_input(capsys, "solve", "--solver", "greedy", path, "-o", out,
+                     words=("robots[0].activation_cst", "unknown field", "activation_cost"))
+    assert not out.exists()
+
+
+def test_formats_md_documents_every_field_the_parser_takes():
+    from mrta_opt import fields
+    from mrta_opt.instance import FIELDS, MAP_FIELDS, MAX_MAGNITUDE, MIN_SPEED, ROBOT_FIELDS, TASK_FIELDS
+    from mrta_opt.solution import FIELDS as SOLUTION_FIELDS
+
+    text = (Path(__file__).parent.parent / "FORMATS.md").read_text()
+    for key in FIELDS + MAP_FIELDS + ROBOT_FIELDS + TASK_FIELDS + SOLUTION_FIELDS:
+        assert f"`{key}`" in text or f'"{key}"' in text, key
+    for prefix in fields.EXTENSION_PREFIXES:
+        assert f"`{prefix}`" in text, prefix
+    assert f"{MAX_MAGNITUDE:g}" in text and f"{MIN_SPEED:g}" in text
+
+
+# --------------------------------------------------------------------- magnitudes
+@pytest.mark.parametrize("mutate, field", [
+    (lambda d: [t.__setitem__("reward", 1e308) for t in d["tasks"]], "tasks[0].reward"),
+    (lambda d: d["robots"][0].__setitem__("capacity", [1e30, 1]), "robots[0].capacity[0]"),
+    (lambda d: (d.__setitem__("map", {"width": 1e308, "height": 1e308}),
+                d["robots"][0].__setitem__("position", [1e308, 1e308])), "map.width"),
+    (lambda d: d["tasks"][2].__setitem__("demand", [0, 2e12]), "tasks[2].demand[1]"),
+    (lambda d: d["robots"][1].__setitem__("activation_cost", 1e13), "robots[1].activation_cost"),
+    (lambda d: d.__setitem__("distance_cost", 1e13), "distance_cost"),
+    (lambda d: d.__setitem__("speed", 1e-300), "speed"),
+    (lambda d: d.__setitem__("horizon", 1e300), "horizon"),
+    (lambda d: d["tasks"][1].__setitem__("release_time", 1e13), "tasks[1].release_time"),
+])
+def test_magnitudes_beyond_the_limit_are_refused(tiny, mutate, field):
+    # issue 15 item 16: finite values that overflow later (in sums, or OR-Tools' int64 cast)
+    mutate(tiny)
+    err = _error(tiny)
+    assert err.field == field and "FORMATS.md" in str(err) and "\n" not in str(err)
+
+
+def test_values_at_the_limit_are_accepted(tiny):
+    from mrta_opt.instance import MAX_MAGNITUDE
+
+    tiny["map"] = {"width": MAX_MAGNITUDE, "height": MAX_MAGNITUDE}
+    tiny["robots"][1]["position"] = [MAX_MAGNITUDE, MAX_MAGNITUDE]
+    tiny["robots"][1]["capacity"] = [MAX_MAGNITUDE, 2]
+    tiny["tasks"][0]["reward"] = MAX_MAGNITUDE
+    assert Instance.from_dict(tiny).robot_task_dist[1, 0] > MAX_MAGNITUDE  # legs may exceed it
+
+
+def test_capacity_1e30_is_one_line_exit_2_not_an_ortools_abort(tmp_path, tiny):
+    # ran OR-Tools into SIGABRT (exit 134) through a wrapped int64 cast; a subprocess, so that
+    # the abort, were it to come back, fails this test instead of killing the test run
+    import subprocess
+    import sys
+
+    tiny["robots"][0]["capacity"] = [1e30, 1e30]
+    path = tmp_path / "cap.json"
+    path.write_text(json.dumps(tiny))
+    proc = subprocess.run([sys.executable, "-m", "mrta_opt", "solve", "--solver", "ortools", "--time-limit",
+                           "1", str(path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr[-500:]
+    assert proc.stderr.count("\n") == 1 and "robots[0].capacity[0]" in proc.stderr
+
+
 # --------------------------------------------------------------------- round trip
 _num = st.floats(min_value=0.0, max_value=1e6, allow_nan=False, allow_infinity=False)
 

@@ -18,6 +18,7 @@ from typing import Sequence
 
 import numpy as np
 
+from mrta_opt.errors import InputError
 from mrta_opt.evaluator import route_value
 from mrta_opt.instance import Instance
 
@@ -29,6 +30,9 @@ MONEY_TOL = 1e-3
 MAX_DEMAND_SCALE = 10**6
 #: Largest magnitude allowed for one scaled term (PyVRP's MAX_VALUE is 2**44; sums stay in int64).
 MAX_INT = 2**40
+#: What the engines' int64 arithmetic holds: a term, a plan's summed terms, or a demand sum
+#: beyond it is refused (:class:`InputError`) instead of wrapping round in the cast.
+INT64_MAX = 2**63 - 1
 _EPS = 1e-9
 
 
@@ -60,12 +64,23 @@ class ScaledInstance:
         return float(value) / self.scale
 
 
-def _round_money(x: np.ndarray, scale: float) -> tuple[np.ndarray, float]:
+def _int64(y: np.ndarray, field, scale: float) -> np.ndarray:
+    """``y`` (already rounded) as int64; :class:`InputError` naming ``field(index)`` for a value
+    that does not fit (the cast would wrap it round: OR-Tools then aborts the process)."""
+    big = np.argwhere(~(np.abs(y) <= INT64_MAX))  # NaN and inf too
+    if len(big):
+        at = tuple(int(x) for x in big[0])
+        raise InputError(field(at), f"scaled by {scale:g} for the integer engine it is {float(y[at]):.3g}, "
+                         f"beyond int64 ({INT64_MAX:.3g}); use a smaller scale or smaller values")
+    return y.astype(np.int64)
+
+
+def _round_money(x: np.ndarray, scale: float, field) -> tuple[np.ndarray, float]:
     """Rounded scaled values and the largest absolute rounding error in original units."""
     y = np.asarray(x, dtype=float) * scale
     r = np.rint(y)
-    err = float(np.abs(r - y).max(initial=0.0)) / scale
-    return r.astype(np.int64), err
+    err = float(np.abs(r - y).max(initial=0.0)) / scale if np.isfinite(r).all() else math.inf
+    return _int64(r, field, scale), err
 
 
 def _dimension_scale(values: np.ndarray) -> int:
@@ -107,11 +122,20 @@ def scale_instance(instance: Instance, scale: float = MONEY_SCALE, tol: float = 
     if exact:
         scale = _exact_scale([dc * instance.robot_task_dist, dc * instance.task_task_dist,
                               instance.activation_cost, instance.reward], scale)
-    start_task, e_st = _round_money(dc * instance.robot_task_dist, scale)
-    task_task, e_tt = _round_money(dc * instance.task_task_dist, scale)
-    activation, e_act = _round_money(instance.activation_cost, scale)
+    start_task, e_st = _round_money(dc * instance.robot_task_dist, scale,
+                                    lambda a: f"distance_cost x leg robots[{a[0]}] - tasks[{a[1]}]")
+    task_task, e_tt = _round_money(dc * instance.task_task_dist, scale,
+                                   lambda a: f"distance_cost x leg tasks[{a[0]}] - tasks[{a[1]}]")
+    activation, e_act = _round_money(instance.activation_cost, scale,
+                                     lambda a: f"robots[{a[0]}].activation_cost")
     reward_s = np.asarray(instance.reward) * scale
-    reward = np.rint(reward_s).astype(np.int64)
+    reward = _int64(np.rint(reward_s), lambda a: f"tasks[{a[0]}].reward", scale)
+    # every plan's integer objective must fit too: at most n + m legs, every reward and activation
+    worst = ((n + m) * float(max(np.abs(start_task).max(initial=0), np.abs(task_task).max(initial=0)))
+             + float(np.abs(reward).sum(dtype=float)) + float(np.abs(activation).sum(dtype=float)))
+    if worst > INT64_MAX:
+        raise InputError("instance", f"scaled by {scale:g} for the integer engine a plan's terms could sum "
+                         f"to {worst:.3g}, beyond int64 ({INT64_MAX:.3g}); use a smaller scale or smaller values")
     # A plan has at most n + m legs, each rounded independently, plus its rewards and activations.
     money_error = ((n + m) * max(e_st, e_tt)
                    + float(np.abs(reward - reward_s).sum()) / scale + m * e_act)
@@ -136,6 +160,12 @@ def scale_instance(instance: Instance, scale: float = MONEY_SCALE, tol: float = 
         dscale[kk] = f
         dd = np.ceil(d * f - _EPS * np.maximum(1.0, d * f))
         cc = np.floor(c * f + _EPS * np.maximum(1.0, c * f))
+        res = instance.resources[kk]
+        dd = _int64(dd, lambda a: f"tasks[{a[0]}].demand[{kk}]", f)
+        cc = _int64(cc, lambda a: f"robots[{a[0]}].capacity[{kk}]", f)
+        if float(dd.sum(dtype=float)) > INT64_MAX:
+            raise InputError(f"resources[{kk}]", f"{res!r}: the demands scaled by {f} sum past int64 "
+                             f"({INT64_MAX:.3g}); use smaller values")
         if np.any(np.abs(dd - d * f) > _EPS * np.maximum(1.0, d * f)) or np.any(
                 np.abs(cc - c * f) > _EPS * np.maximum(1.0, c * f)):
             lossy.append(instance.resources[kk])

@@ -75,3 +75,44 @@ def test_drop_unprofitable_empties_only_losing_routes(make_instance):
     assert out[2] == ((4, 5) if route_value(inst, 2, [4, 5]) >= 0 else ())
     # Short input is padded to one route per robot.
     assert drop_unprofitable(inst, [[0]]) == ((0,), (), ())
+
+
+def _far(make_instance):
+    """Valid (every number within the instance limit), yet a leg costs 1e12 x 1.4e12."""
+    inst = make_instance(5, 2)
+    return inst.replace(width=1e12, height=1e12, distance_cost=1e12,
+                        robot_pos=inst.robot_pos * 1e12 / max(inst.width, inst.height),
+                        task_pos=inst.task_pos * 1e12 / max(inst.width, inst.height))
+
+
+def test_terms_beyond_int64_are_refused_not_wrapped(make_instance):
+    # issue 15 item 16: the int64 cast wrapped such terms round (OR-Tools then aborted with
+    # SIGABRT, PyVRP ran past its limit); now one InputError naming the term
+    from mrta_opt.errors import InputError
+
+    with pytest.raises(InputError, match=r"^distance_cost x leg robots\[0\] - tasks\[0\]: .*beyond int64"):
+        scale_instance(_far(make_instance))
+    inst = make_instance(5, 2).replace(reward=np.full(5, 1e12), distance_rounding="nint")
+    with pytest.raises(InputError, match=r"^tasks\[0\]\.reward: scaled by 1e\+08"):
+        scale_instance(inst, 1e8, exact=False)
+    # each reward fits, their sum over a plan does not
+    many = make_instance(12, 2).replace(reward=np.full(12, 1e12))
+    with pytest.raises(InputError, match="^instance: .*could sum"):
+        scale_instance(many, 1e6, exact=False)
+    # capacities scaled by 10**6 (a demand of 1e-7 is never integral): each fits, the demands' sum not
+    big = make_instance(12, 2)
+    demand = np.full((12, big.k), 1e12)
+    demand[0] = 1e-7
+    cap = np.full((2, big.k), 1e12)
+    with pytest.raises(InputError, match=r"^resources\[0\]: .*sum past int64"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", ScalingWarning)
+        scale_instance(big.replace(demand=demand, capacity=cap, reward=np.ones(12)))
+
+
+@pytest.mark.parametrize("solver", ["ortools", "pyvrp"])
+def test_integer_engines_refuse_an_instance_that_does_not_fit(make_instance, solver):
+    from mrta_opt.errors import InputError
+    from mrta_opt.solvers.run import solve
+
+    with pytest.raises(InputError, match="beyond int64"):
+        solve(solver, _far(make_instance), time_limit=2.0, seed=0)
