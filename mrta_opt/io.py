@@ -1,10 +1,12 @@
-"""JSON reading with one-line errors, and atomic writes (temp file + rename)."""
+"""JSON reading with one-line errors and a size cap (:mod:`mrta_opt.limits`), and atomic
+writes (temp file + rename; into an existing device, FIFO or other non-regular file, in place)."""
 
 from __future__ import annotations
 
 import json
 import math
 import os
+import stat
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -32,10 +34,22 @@ def read_json(path: str | os.PathLike) -> Any:
 
 
 def read_text(path: str | os.PathLike) -> str:
-    """A UTF-8 file's text; a missing, unreadable or binary file raises :class:`InputError`."""
+    """A UTF-8 file's text; a missing, unreadable, binary or over-large file (more than
+    :func:`mrta_opt.limits.max_input_bytes`) raises :class:`InputError`."""
+    from mrta_opt.limits import ENV_MAX_INPUT_BYTES, max_input_bytes, size_text
+
     p = Path(path)
+    cap = max_input_bytes()
+    too_big = f"larger than the input limit of {size_text(cap)} (set {ENV_MAX_INPUT_BYTES} to raise it)"
     try:
-        return p.read_text(encoding="utf-8")
+        with open(p, "rb") as fh:
+            st = os.fstat(fh.fileno())
+            if stat.S_ISREG(st.st_mode) and st.st_size > cap:
+                raise InputError(str(p), too_big)
+            data = fh.read(cap + 1)  # a device or pipe (/dev/zero) says nothing of its size
+        if len(data) > cap:
+            raise InputError(str(p), too_big)
+        return data.decode("utf-8")
     except FileNotFoundError:
         raise InputError(str(p), "no such file") from None
     except IsADirectoryError:
@@ -46,13 +60,26 @@ def read_text(path: str | os.PathLike) -> str:
         raise InputError(str(p), f"cannot read ({exc.strerror or exc})") from None
 
 
+def _int(text: str) -> int:
+    # Python refuses int() of more than 4300 digits with a ValueError; any number that long is
+    # far outside every field's range anyway
+    if len(text.lstrip("-")) > 300:
+        raise InputError("", f"integer of {len(text.lstrip('-'))} digits is out of range")
+    return int(text)
+
+
 def loads(text: str, source: str = "<json>") -> Any:
     try:
-        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
+        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys,
+                          parse_int=_int)
     except json.JSONDecodeError as exc:
         raise InputError(source, f"malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
     except InputError as exc:
         raise InputError(source, exc.problem) from None
+    except RecursionError:
+        raise InputError(source, "JSON nested too deeply") from None
+    except ValueError as exc:  # e.g. a number the parser cannot convert
+        raise InputError(source, f"malformed JSON ({exc})"[:300]) from None
 
 
 def dumps(obj: Any) -> str:
@@ -61,11 +88,23 @@ def dumps(obj: Any) -> str:
 
 
 def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
-    """Write ``data`` to ``path`` so readers see either the old file or the whole new one."""
+    """Write ``data`` to ``path`` so readers see either the old file or the whole new one.
+
+    An existing non-regular file (``/dev/null``, ``/dev/stdout``, a FIFO, a terminal) is
+    written in place, as ``sort -o`` and ``tee`` do: renaming over it would replace the device
+    or pipe with a regular file (as root, even ``/dev/null``).
+    """
     p = Path(path)
     mode = "wb" if isinstance(data, bytes) else "w"
     if p.is_dir():
         raise InputError(str(p), "is a directory, expected a file path")
+    try:
+        st = os.stat(p)
+    except OSError:
+        st = None
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        _write_in_place(p, data.encode("utf-8") if isinstance(data, str) else data)
+        return
     try:  # an unusable output path is an argument error (one line, exit 2), not a crash
         p.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
@@ -85,6 +124,35 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+def _write_in_place(p: Path, data: bytes) -> None:
+    try:
+        with open(p, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+    except OSError as exc:  # /dev/full, a closed pipe, ...
+        raise InputError(str(p), f"cannot write ({exc.strerror or exc})") from None
+
+
+def refuse_overwrite(output: str | os.PathLike | None, inputs: dict[str, str | os.PathLike | None],
+                     flag: str = "-o") -> None:
+    """InputError when ``output`` is one of the ``inputs`` (name -> path) as a regular file:
+    writing the result there would destroy what was read."""
+    if output is None:
+        return
+    for name, inp in inputs.items():
+        if inp is None:
+            continue
+        same = False
+        # as given, and as spelt once missing folders are made (a/missing/../x is a/x)
+        for out in (output, os.path.normpath(os.path.abspath(output))):
+            try:
+                same = same or (os.path.samefile(out, inp) and stat.S_ISREG(os.stat(out).st_mode))
+            except OSError:  # either does not exist (yet): not the same file
+                pass
+        if same:
+            raise InputError(flag, f"{output} is the {name} file; write the output elsewhere")
 
 
 def _umask() -> int:

@@ -28,6 +28,7 @@ import numpy as np
 
 from mrta_opt.errors import InputError
 from mrta_opt.instance import Instance
+from mrta_opt.limits import check_size
 
 
 def _read(path: Path, what: str) -> Any:
@@ -35,6 +36,12 @@ def _read(path: Path, what: str) -> Any:
 
     if not path.is_file():
         raise InputError(str(path), "no such file")
+    from mrta_opt.limits import ENV_MAX_INPUT_BYTES, max_input_bytes, size_text
+
+    cap = max_input_bytes()
+    if path.stat().st_size > cap:
+        raise InputError(str(path), f"larger than the input limit of {size_text(cap)} "
+                         f"(set {ENV_MAX_INPUT_BYTES} to raise it)")
     try:
         return vrplib.read_instance(path, compute_edge_weights=False) if what == "instance" \
             else vrplib.read_solution(path)
@@ -90,6 +97,7 @@ def import_vrplib(path: str | os.PathLike, *, name: str | None = None) -> Instan
     # negative (distances are unchanged by a shift, so optima are too).
     coords = coords - np.minimum(coords.min(0), 0.0)
     k = _vehicles(name, data)
+    check_size(len(coords) - 1, k, 1)  # before the N x N leg matrix
     customers = [i for i in range(len(coords)) if i != depot]
     d = np.floor(np.sqrt(((coords[:, None] - coords[None]) ** 2).sum(-1)) + 0.5)
     reward = reward_bound(d, depot, k) + 1.0
@@ -134,6 +142,30 @@ def solution_plan(instance: Instance, routes: list[list[int]]) -> dict[str, list
     return {instance.robot_ids[r]: [instance.task_ids[j] for j in route] for r, route in enumerate(routes)}
 
 
+def _check_file_name(name: str, out: Path, source: str | os.PathLike) -> None:
+    """``{name}.json`` must be a plain file name inside ``out``: the NAME of a ``.vrp`` file
+    is its author's text, and ``../../x`` or ``/etc/x`` would write outside the folder."""
+    bad = None
+    if not name:
+        bad = "is empty"
+    elif "\0" in name or any(not ch.isprintable() for ch in name):
+        bad = "holds a NUL or control character"
+    elif "/" in name or "\\" in name or os.sep in name or (os.altsep and os.altsep in name):
+        bad = "holds a path separator"
+    elif ".." in name:
+        bad = "holds '..'"
+    elif os.path.isabs(name) or name.startswith("."):
+        bad = "is an absolute or hidden name"
+    if bad is None:
+        base = out.resolve()
+        target = (base / f"{name}.json").resolve()
+        if target.parent != base:
+            bad = "resolves outside the output folder"
+    if bad is not None:
+        raise InputError("NAME", f"{source}: instance name {name!r} {bad}; it names the output "
+                         "file, so it must be a plain file name"[:300])
+
+
 def import_set(paths: list[str | os.PathLike], out_dir: str | os.PathLike) -> dict[str, Any]:
     """Import several ``.vrp`` files into ``out_dir`` with ``manifest.json``; where a ``.sol``
     lies next to a file, ``best_known.json`` gets its objective and distance as scored by the
@@ -147,6 +179,7 @@ def import_set(paths: list[str | os.PathLike], out_dir: str | os.PathLike) -> di
     texts, best, entries = {}, {}, []
     for path in paths:  # everything is read and checked before anything is written
         inst = import_vrplib(path)
+        _check_file_name(inst.name, out, path)
         if f"{inst.name}.json" in texts:  # one output file per name: a second would overwrite the first
             raise InputError(str(path), f"instance name {inst.name!r} repeats an earlier file's")
         sol = Path(path).with_suffix(".sol")

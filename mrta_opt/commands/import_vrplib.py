@@ -3,7 +3,7 @@
 import sys
 
 from mrta_opt.errors import InputError
-from mrta_opt.io import dumps
+from mrta_opt.io import dumps, refuse_overwrite
 from mrta_opt.vrplib_import import import_set, import_vrplib
 
 
@@ -36,6 +36,7 @@ def run(args) -> int:
         return 0
     if len(args.files) != 1:
         raise InputError("files", "give one file (or use --out-dir for several)")
+    refuse_overwrite(args.output, {"input": args.files[0]})
     inst = import_vrplib(args.files[0], name=args.name)
     if args.output:
         inst.dump(args.output)

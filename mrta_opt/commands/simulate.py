@@ -6,7 +6,7 @@ from pathlib import Path
 
 from mrta_opt.errors import InputError
 from mrta_opt.instance import Instance
-from mrta_opt.io import loads
+from mrta_opt.io import loads, refuse_overwrite
 
 
 EXAMPLES = """examples:
@@ -48,7 +48,15 @@ def run(args) -> int:
 
     from mrta_opt.commands.options import load_instance
 
+    from mrta_opt.fields import time_limit
+
+    time_limit(args.time_limit, "--time-limit")
     inst = load_instance(args.scenario, what="scenario")
+    inputs = {"scenario": args.scenario, "--replay record": args.replay}
+    refuse_overwrite(args.output, inputs)
+    if args.output and args.events_jsonl:  # the event log goes beside the record
+        out = Path(args.output)
+        refuse_overwrite(out.with_name(out.stem + ".events.jsonl"), inputs, "--events-jsonl")
     if args.replay:
         rec = EpisodeRecord.load(args.replay)
         try:

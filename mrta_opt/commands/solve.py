@@ -4,7 +4,7 @@ import json
 
 from mrta_opt.errors import InputError
 from mrta_opt.instance import Instance
-from mrta_opt.io import dumps, loads
+from mrta_opt.io import dumps, loads, refuse_overwrite
 from mrta_opt.solvers.run import solve
 
 
@@ -33,7 +33,11 @@ def register(sub) -> None:
 def run(args) -> int:
     from mrta_opt.commands.options import load_instance
 
+    from mrta_opt.fields import time_limit
+
+    time_limit(args.time_limit, "--time-limit")
     inst = load_instance(args.instance)
+    refuse_overwrite(args.output, {"instance": args.instance})
     params = loads(args.params, source="--params") if args.params else None
     if params is not None and not isinstance(params, dict):
         raise InputError("--params", "expected a JSON object")
