@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import numbers
 import operator
 from typing import Any, Collection, Mapping
 
@@ -53,6 +54,24 @@ def seed(x: Any, where: str = "seed") -> int:
     """A seed for ``np.random.default_rng``, which takes only integers >= 0 (a negative one
     would otherwise surface as a traceback deep inside a solver)."""
     return integer(x, where, low=0)
+
+
+#: The longest time limit any command or solver accepts (a day): pyvrp never stops on an
+#: infinite one, OR-Tools overflows on huge ones, and the bench's hard kill limit scales with it.
+MAX_TIME_LIMIT = 86_400.0
+
+
+def time_limit(x: Any, where: str = "time_limit") -> float:
+    """A time limit in seconds: a finite number in (0, MAX_TIME_LIMIT] (not inf, NaN, 1e308)."""
+    if isinstance(x, bool) or not isinstance(x, numbers.Real):
+        raise InputError(where, f"expected a number of seconds, got {type(x).__name__} {x!r}"[:200])
+    try:
+        v = float(x)
+    except OverflowError:
+        v = math.inf
+    if not (0 < v <= MAX_TIME_LIMIT):  # also refuses NaN
+        raise InputError(where, f"expected a number of seconds in (0, {MAX_TIME_LIMIT:g}], got {x!r}"[:200])
+    return v
 
 
 def require(obj: Mapping, key: str, where: str) -> Any:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
+from mrta_opt import fields
 from mrta_opt.errors import InputError
 from mrta_opt.instance import Instance
 from mrta_opt.io import read_json
@@ -140,6 +141,7 @@ def load_instances(paths: Sequence[str | os.PathLike]) -> list[InstanceRef]:
 def make_jobs(instances: Iterable[InstanceRef], solvers: Sequence[Any], seeds: Sequence[int],
               time_limit: float, params: Mapping[str, Mapping[str, Any]] | None = None) -> list[Job]:
     """Every (instance, solver, seed) job; ``params`` maps solver name -> overrides."""
+    time_limit = fields.time_limit(time_limit, "--time-limit")
     params = params or {}
     jobs = []
     for ref in instances:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from mrta_opt import fields
 from mrta_opt.commands import options
 from mrta_opt.errors import InputError
 from mrta_opt.io import loads
@@ -141,8 +142,7 @@ def run(args) -> int:
     from mrta_opt.bench.runner import progress_enabled, run_jobs
     from mrta_opt.bench.store import Store
 
-    if not (args.time_limit > 0):
-        raise InputError("--time-limit", f"expected a positive number of seconds, got {args.time_limit}")
+    fields.time_limit(args.time_limit, "--time-limit")
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers", f"expected at least 1, got {args.workers}")
     if not args.solvers and not args.policies:

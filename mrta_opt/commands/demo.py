@@ -36,7 +36,9 @@ def run(args) -> int:
     from mrta_opt.bench.ci import find_instances, run_comparison
     from mrta_opt.bench.runner import available_solvers
     from mrta_opt.errors import InputError
+    from mrta_opt.fields import time_limit
 
+    time_limit(args.time_limit, "--time-limit")
     inst_dir = Path(args.instances) if args.instances else find_instances("tiny")
     have = set(available_solvers())
     wanted = [s.strip() for s in args.solvers.split(",")] if args.solvers else list(DEMO_SOLVERS)

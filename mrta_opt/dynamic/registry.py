@@ -16,6 +16,7 @@ import importlib
 from importlib.metadata import entry_points
 from typing import Any, Callable
 
+from mrta_opt import fields
 from mrta_opt.errors import InputError
 
 ENTRY_POINT_GROUP = "mrta_opt.policies"
@@ -48,8 +49,7 @@ def make_policy(spec: str, *, time_limit: float = 1.0, params: Any = None):
     """A fresh policy for ``spec`` (``rolling:<solver>`` or a registered name)."""
     if not isinstance(spec, str) or not spec:
         raise InputError("policy", "expected a policy name")
-    if not (time_limit > 0):
-        raise InputError("time_limit", f"expected a positive number of seconds, got {time_limit}")
+    time_limit = fields.time_limit(time_limit)
     if spec.startswith(ROLLING):
         from mrta_opt.dynamic.policies import RollingResolve
 

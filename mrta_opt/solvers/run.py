@@ -6,7 +6,6 @@ import time
 from typing import Any
 
 from mrta_opt import fields
-from mrta_opt.errors import InputError
 from mrta_opt.evaluator import IndexRoutes, evaluate_indices
 from mrta_opt.instance import Instance
 from mrta_opt.solution import Solution
@@ -21,8 +20,7 @@ def solve(solver: str | Solver, instance: Instance, *, time_limit: float = 10.0,
           params: Any = None, initial: IndexRoutes | None = None) -> tuple[Solution, SolveResult]:
     """Solve ``instance``; the returned Solution's scores come from the evaluator alone."""
     s = registry.get(solver) if isinstance(solver, str) else solver
-    if not (time_limit > 0):
-        raise InputError("time_limit", f"expected a positive number of seconds, got {time_limit}")
+    time_limit = fields.time_limit(time_limit)
     seed = fields.seed(seed)
     reason = s.supports(instance)
     if reason is not None:
