@@ -25,7 +25,10 @@ def number(x: Any, where: str, *, nonneg: bool = False, positive: bool = False) 
     """``x`` as a finite float; ``nonneg``/``positive`` add the sign requirement."""
     if isinstance(x, bool) or not isinstance(x, (int, float)):
         raise InputError(where, f"expected a number, got {type(x).__name__} {x!r}"[:200])
-    v = float(x)
+    try:
+        v = float(x)
+    except OverflowError:  # an int beyond any float (10**400)
+        raise InputError(where, f"number out of range (about 10^{int(abs(x).bit_length() * 0.30103)})") from None
     if not math.isfinite(v):
         raise InputError(where, "NaN or infinity is not allowed")
     if nonneg and v < 0:
@@ -126,6 +129,8 @@ def typed(value: Any, annotation: Any, where: str) -> Any:
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         return integer(value, where)
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 2**1023:  # beyond any float
+        raise InputError(where, f"number out of range (about 10^{int(abs(value).bit_length() * 0.30103)})")
     if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
         raise InputError(where, f"expected a number, got {type(value).__name__} {value!r}"[:200])
     return value  # as given: an int stays an int in manifests and params records

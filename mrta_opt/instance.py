@@ -20,6 +20,7 @@ from mrta_opt.errors import InputError
 from mrta_opt.fields import document as _document, known_keys as _known_keys, number as _number
 from mrta_opt.fields import optional as _optional, require as _require
 from mrta_opt.io import finite_or_none, read_json, write_json
+from mrta_opt.limits import check_size
 
 FORMAT = "mrta-instance/1"
 ROUNDINGS = ("none", "nint")
@@ -329,6 +330,7 @@ def _parse(data: Any) -> Instance:
 
     robots = rows("robots")
     tasks = rows("tasks")
+    check_size(len(tasks), len(robots), k)  # before any per-item work (mrta_opt/limits.py)
     r_ids, r_pos, cap, act, arr = [], [], [], [], []
     for i, r in enumerate(robots):
         w = f"robots[{i}]."
