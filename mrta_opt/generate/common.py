@@ -11,15 +11,15 @@ import zlib
 
 import numpy as np
 
+from mrta_opt import limits
 from mrta_opt.fields import integer
 from mrta_opt.instance import Instance
 
 #: Paper Table 1: the scenario map is 20 x 20.
 MAP_SIZE = 20.0
-#: Largest task count the generator accepts (a guard against typos like n=10000000).
-MAX_TASKS = 100_000
-MAX_ROBOTS = 10_000
-MAX_RESOURCES = 64
+#: Largest n, m, K the generator accepts: what an instance load accepts (mrta_opt/limits.py),
+#: so every generated file loads (and a typo like n=10000000 is caught).
+MAX_TASKS, MAX_ROBOTS, MAX_RESOURCES = limits.MAX_TASKS, limits.MAX_ROBOTS, limits.MAX_RESOURCES
 #: Decimals kept for generated reals (positions, rewards, costs): keeps the JSON short and stable.
 DECIMALS = 2
 
