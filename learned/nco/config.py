@@ -36,6 +36,9 @@ class NcoConfig:
     n_robots: tuple[int, int] = (4, 20)
     k_values: tuple[int, ...] = (3, 3, 3, 3, 2, 1)
     closed_share: float = 0.15
+    #: share of instances made to look like a dynamic round's residual instance: some robots
+    #: already deployed (activation cost 0, the deployed flag set, part of their capacity used)
+    residual_share: float = 0.0
     #: rollouts per instance (POMO shared baseline, distinct first moves)
     rollouts: int = 8
     #: size of one batch in robot-task cells: instances per batch = cells // (rollouts·n·m)
@@ -86,7 +89,7 @@ class NcoConfig:
         if not ks or any(isinstance(x, bool) or not isinstance(x, int) or not 1 <= x <= 4 for x in ks):
             raise InputError("k_values", f"expected a non-empty list of integers in [1, 4], got {list(ks)}")
         object.__setattr__(self, "k_values", ks)
-        for name, lo, hi in (("closed_share", 0.0, 1.0), ("lr", 1e-8, 1.0), ("grad_clip", 1e-6, 1e6)):
+        for name, lo, hi in (("closed_share", 0.0, 1.0), ("residual_share", 0.0, 1.0), ("lr", 1e-8, 1.0), ("grad_clip", 1e-6, 1e6)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
                 raise InputError(name, f"expected a number in [{lo}, {hi}], got {v!r}")

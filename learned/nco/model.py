@@ -64,37 +64,46 @@ class Decoder(nn.Module):
         self.terms = nn.Parameter(torch.tensor([2.0, -2.0, -2.0, -2.0]))
 
     def precompute(self, h_t: torch.Tensor, h_r: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Per-instance projections, computed once per encoding."""
+        """Per-instance projections, computed once per encoding (``[B, ...]``)."""
         nodes = torch.cat([h_t, h_r], dim=1)  # node index: tasks 0..n-1, robot starts n..n+m-1
         graph = nodes.mean(dim=1)
         return {"q_robot": self.q_robot(h_r) + self.q_graph(graph)[:, None, :],
                 "q_node": self.q_node(nodes), "k_glimpse": self.k_glimpse(h_t),
                 "v_glimpse": self.v_glimpse(h_t), "k_logit": self.k_logit(h_t)}
 
-    def logits(self, pre: dict[str, torch.Tensor], cur: torch.Tensor, state: torch.Tensor,
+    def prepare(self, pre: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """The projections laid out for :meth:`logits` (keys transposed once, not every step)."""
+        b, n, d = pre["k_glimpse"].shape
+        h = self.heads
+        return {"q_robot": pre["q_robot"], "q_node": pre["q_node"],
+                "k_t": pre["k_glimpse"].view(b, n, h, d // h).permute(0, 2, 3, 1).contiguous(),  # [B, H, dh, n]
+                "v": pre["v_glimpse"].view(b, n, h, d // h).transpose(1, 2).contiguous(),        # [B, H, n, dh]
+                "kl_t": pre["k_logit"].transpose(1, 2).contiguous()}                             # [B, d, n]
+
+    def logits(self, lay: dict[str, torch.Tensor], cur: torch.Tensor, state: torch.Tensor,
                fit: torch.Tensor, terms: torch.Tensor, open_end: torch.Tensor) -> torch.Tensor:
-        """Logits ``[R, m, n + 1]`` (last column: end) for R rollouts whose ``pre`` rows are
-        already gathered per rollout. ``cur [R, m]`` node index each robot stands at,
-        ``state [R, m, K_MAX + 1]``, ``fit [R, m, n]`` feasible moves, ``terms [R, m, n,
-        N_TERMS]``, ``open_end [R, m]`` robots that may still end. Masked entries are -inf."""
-        r, m = cur.shape
+        """Logits ``[B, N, m, n + 1]`` (last column: end) for N rollouts of each of B instances
+        (``lay`` from :meth:`prepare`). ``cur [B, N, m]`` node index each robot stands at,
+        ``state [B, N, m, K_MAX + 1]``, ``fit [B, N, m, n]`` feasible moves, ``terms [B, N, m,
+        n, N_TERMS]``, ``open_end [B, N, m]`` robots that may still end. Masked entries are -inf.
+        The N·m robot queries of an instance are one batch of rows against its keys."""
+        b, N, m = cur.shape
+        n = fit.shape[-1]
         d, h = self.dim, self.heads
-        node_q = pre["q_node"].gather(1, cur[:, :, None].expand(-1, -1, d))
-        q = pre["q_robot"] + node_q + self.q_state(state)                       # [R, m, d]
-        qh = q.view(r, m, h, d // h)
-        kh = pre["k_glimpse"].view(r, -1, h, d // h)
-        score = torch.einsum("rmhc,rnhc->rmhn", qh, kh) / math.sqrt(d // h)
-        any_fit = fit.any(-1, keepdim=True)                                     # rows with no move: attend to all
-        gmask = (fit | ~any_fit)[:, :, None, :]
-        score = score.masked_fill(~gmask, float("-inf"))
-        att = torch.softmax(score, dim=-1)
-        vh = pre["v_glimpse"].view(r, -1, h, d // h)
-        glimpse = self.out(torch.einsum("rmhn,rnhc->rmhc", att, vh).reshape(r, m, d))
-        u_task = torch.einsum("rmd,rnd->rmn", glimpse, pre["k_logit"]) / math.sqrt(d)
+        rows = N * m
+        node_q = lay["q_node"].gather(1, cur.reshape(b, rows, 1).expand(-1, -1, d)).view(b, N, m, d)
+        q = lay["q_robot"][:, None] + node_q + self.q_state(state)                     # [B, N, m, d]
+        qh = q.reshape(b, rows, h, d // h).transpose(1, 2)                              # [B, H, rows, dh]
+        score = (qh @ lay["k_t"]) / math.sqrt(d // h)                                  # [B, H, rows, n]
+        f = fit.reshape(b, 1, rows, n)
+        gmask = f | ~f.any(-1, keepdim=True)                                          # rows with no move: attend to all
+        att = torch.softmax(score.masked_fill(~gmask, float("-inf")), dim=-1)
+        glimpse = self.out((att @ lay["v"]).transpose(1, 2).reshape(b, rows, d))        # [B, rows, d]
+        u_task = (glimpse @ lay["kl_t"]).view(b, N, m, n) / math.sqrt(d)
         u_task = u_task + (terms * self.terms).sum(-1)
-        u_end = (glimpse @ self.k_end) / math.sqrt(d) + self.b_end
-        u = CLIP * torch.tanh(torch.cat([u_task, u_end[:, :, None]], dim=-1) / CLIP)
-        mask = torch.cat([fit, open_end[:, :, None]], dim=-1)
+        u_end = ((glimpse @ self.k_end) / math.sqrt(d) + self.b_end).view(b, N, m)
+        u = CLIP * torch.tanh(torch.cat([u_task, u_end[..., None]], dim=-1) / CLIP)
+        mask = torch.cat([fit, open_end[..., None]], dim=-1)
         return u.masked_fill(~mask, float("-inf"))
 
 

@@ -158,11 +158,34 @@ class NcoLSSolver(NcoSolver):
         trace.offer(improve(RouteKit(instance), trace.best_routes, deadline=trace.start + time_limit))
 
 
-def dynamic_policy(*, time_limit: float = 1.0, params: Any = None):
-    """Simulator policy ``nco``: every round, the residual instance is encoded afresh and
-    decoded by the nco policy (rolling re-solve with the ``nco`` solver)."""
-    from mrta_opt.dynamic.policies import RollingResolve
+class NcoPolicy:
+    """Simulator policy ``nco``: every round the residual instance (allocable robots at their
+    positions with what they have left, unheld released tasks) is encoded afresh, with the
+    deployed flag of each robot, and decoded; every robot gets its whole planned route."""
 
-    policy = RollingResolve(NcoSolver(), time_limit=time_limit, params=make_params(NcoParams, params))
-    policy.name = "nco"
-    return policy
+    name = "nco"
+
+    def __init__(self, params: NcoParams):
+        self.params = params
+        load(params.checkpoint)  # load and warm up now, so no round pays for it
+        self.reset(0)
+
+    def reset(self, seed: int) -> None:
+        self.seed = int(seed)
+
+    def allocate(self, snapshot):
+        from mrta_opt.dynamic.residual import allocation_from_routes, residual_instance
+
+        inst = residual_instance(snapshot)
+        if inst.n == 0 or inst.m == 0:
+            return {}
+        deployed = np.array([bool(r.deployed) for r in snapshot.robots], dtype=float)
+        routes, _ = plan(inst, self.params, self.seed + snapshot.round, deployed=deployed)
+        return allocation_from_routes(inst, routes)
+
+
+def dynamic_policy(*, time_limit: float = 1.0, params: Any = None):
+    """Factory of the simulator's policy registry (entry point ``nco``); the policy needs no
+    time budget (one encoding and one decode per round), ``time_limit`` is accepted for the
+    contract."""
+    return NcoPolicy(make_params(NcoParams, params))

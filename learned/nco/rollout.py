@@ -77,9 +77,8 @@ def rollout(model: NcoModel, batch: Batch, n_rollouts: int, *, greedy: bool = Fa
     N = n_rollouts
     R = bsz * N
     h_t, h_r = model.encoder(batch.task, batch.robot)
-    pre = model.decoder.precompute(h_t, h_r)
+    lay = model.decoder.prepare(model.decoder.precompute(h_t, h_r))
     inst = torch.arange(bsz).repeat_interleave(N)
-    pre = {k: v[inst] for k, v in pre.items()}
     demand, capacity = batch.demand[inst], batch.capacity[inst]
     reward, activation = batch.reward[inst], batch.activation[inst]
     legs, leg_rt, closed = batch.legs[inst], batch.leg_rt[inst], batch.closed[inst]
@@ -110,7 +109,8 @@ def rollout(model: NcoModel, batch: Batch, n_rollouts: int, *, greedy: bool = Fa
         terms = torch.stack([reward[:, None, :].expand(-1, m, -1), leg, act[:, :, None].expand(-1, -1, n),
                              closed_f * (leg_rt - ret_cur[:, :, None])], dim=-1)
         state = torch.cat([remaining, used.float()[:, :, None]], dim=-1)
-        u = model.decoder.logits(pre, cur, state, fit, terms, ~ended)
+        u = model.decoder.logits(lay, cur.view(bsz, N, m), state.view(bsz, N, m, -1), fit.view(bsz, N, m, n),
+                                 terms.view(bsz, N, m, n, -1), (~ended).view(bsz, N, m))
         flat = u.reshape(R, m * (n + 1))
         flat = torch.where(done[:, None], torch.zeros_like(flat), flat)          # dummy row for done rollouts
         lp_all = torch.log_softmax(flat, dim=-1)

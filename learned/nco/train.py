@@ -74,8 +74,23 @@ def draw(cfg: NcoConfig, step: int) -> tuple[list[Instance], dict[str, Any]]:
     insts = [generate(family, n=n, m=m, k=k, seed=base + i) for i in range(batch)]
     if closed:
         insts = [i.replace(return_to_start=True) for i in insts]
+    transforms = rng.integers(8, size=batch).tolist() if cfg.augment else [0] * batch
+    deployed = [None] * batch
+    if cfg.residual_share > 0:  # drawn after everything above, so residual_share = 0 runs are unchanged
+        for b in range(batch):
+            if rng.random() < cfg.residual_share:
+                insts[b], deployed[b] = _as_residual(insts[b], rng)
     return insts, {"family": family, "n": n, "m": m, "k": k, "closed": int(closed), "batch": batch,
-                   "transforms": rng.integers(8, size=batch).tolist() if cfg.augment else [0] * batch}
+                   "transforms": transforms, "deployed": deployed}
+
+
+def _as_residual(inst: Instance, rng: np.random.Generator) -> tuple[Instance, np.ndarray]:
+    """A dynamic round's look: about a third of the robots deployed, having paid their
+    activation cost and used part of their capacity."""
+    dep = rng.random(inst.m) < 0.35
+    left = np.where(dep[:, None], rng.uniform(0.2, 1.0, size=(inst.m, 1)), 1.0)
+    return inst.replace(activation_cost=np.where(dep, 0.0, inst.activation_cost),
+                        capacity=inst.capacity * left), dep.astype(float)
 
 
 def greedy_objectives(model, insts: list[Instance]) -> list[float]:
@@ -86,6 +101,14 @@ def greedy_objectives(model, insts: list[Instance]) -> list[float]:
             out = rollout(model, make_batch([encode(inst)]), 1, greedy=True, distinct_first=False)
             vals.append(objective(inst, out.routes(0, 0, inst.m)))
     return vals
+
+
+def _truncate_csv(path: Path, step: int) -> None:
+    if not path.is_file():
+        return
+    lines = path.read_text().splitlines()
+    keep = lines[:1] + [ln for ln in lines[1:] if ln and int(ln.split(",", 1)[0]) <= step]
+    write_atomic(path, "\n".join(keep) + "\n")
 
 
 def _append_csv(path: Path, fields: tuple[str, ...], row: dict[str, Any]) -> None:
@@ -111,6 +134,8 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         step, wall, seen, best = state["step"], state["wall_s"], state["instances"], state["best"]
+        for name in ("metrics.csv", "validation.csv"):  # rows logged after the resume point are redone
+            _truncate_csv(out / name, step)
     elif (out / "resume.pt").exists():
         raise InputError("--out", f"{out} already holds a run (resume.pt); pass --resume or another --out")
     (out / "config.toml").write_text(_toml(cfg))
@@ -123,7 +148,8 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
         if max_wall_s is not None and time.perf_counter() - t0 - wall >= max_wall_s and step > start:
             break
         insts, info = draw(cfg, step)
-        batch = make_batch([encode(i, transform=t) for i, t in zip(insts, info["transforms"])])
+        batch = make_batch([encode(i, transform=t, deployed=d)
+                            for i, t, d in zip(insts, info["transforms"], info["deployed"])])
         gen = torch.Generator().manual_seed(int(cfg.seed) * 1_000_003 + step)
         model.train()
         ts = time.perf_counter()

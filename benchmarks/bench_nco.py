@@ -1,0 +1,76 @@
+"""Latency of the ``nco`` policy and its training throughput (pytest-benchmark).
+
+    .venv/bin/python -m pytest benchmarks/bench_nco.py --benchmark-json=nco.json
+
+Latency: one solve (encoder in torch on one thread + the numpy decoder + the evaluator's
+choice of the best rollout) with learned/checkpoints/nco.pt, on ``paper-static`` n = 40,
+m = 8 (greedy and ×8) and on uniform n = 100, m = 20. Targets (issue 10): greedy <= 10 ms at
+n = 40, m = 8; ×8 <= 50 ms. Training: instances per second of one training step at the
+sizes of learned/configs/nco.toml (mean over a fixed list of steps).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from mrta_opt.generate import generate  # noqa: E402
+from learned.nco import plugin  # noqa: E402
+from learned.nco.config import NcoConfig  # noqa: E402
+from learned.nco.features import encode  # noqa: E402
+from learned.nco.rollout import make_batch, rollout  # noqa: E402
+from learned.nco.train import draw  # noqa: E402
+from learned.nco import checkpoint  # noqa: E402
+
+CASES = {"n40-m8": ("paper-static", 40, 8), "n100-m20": ("uniform", 100, 20)}
+MODES = {"greedy": plugin.NcoParams(), "x8": plugin.NcoParams(augment=8)}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _one_thread():
+    old = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(old)
+
+
+@pytest.mark.parametrize("mode", list(MODES))
+@pytest.mark.parametrize("case", list(CASES))
+def test_nco_solve_latency(benchmark, case, mode):
+    if not plugin.CHECKPOINT.is_file():
+        pytest.skip("learned/checkpoints/nco.pt not committed")
+    fam, n, m = CASES[case]
+    insts = [generate(fam, n=n, m=m, seed=s) for s in range(3)]
+    plugin.load("")  # load + warm-up outside the timing
+    state = {"i": 0}
+
+    def one():
+        inst = insts[state["i"] % len(insts)]
+        state["i"] += 1
+        return plugin.plan(inst, MODES[mode], seed=0)
+
+    benchmark.extra_info.update({"case": case, "mode": mode})
+    benchmark.pedantic(one, rounds=15, iterations=1, warmup_rounds=3)
+
+
+def test_nco_training_throughput(benchmark):
+    cfg = NcoConfig()
+    model = checkpoint.build(cfg, seed=0)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    steps = [draw(cfg, s) for s in range(6)]
+    state = {"i": 0, "instances": 0}
+
+    def step():
+        insts, info = steps[state["i"] % len(steps)]
+        state["i"] += 1
+        state["instances"] += len(insts)
+        res = rollout(model, make_batch([encode(i, transform=t) for i, t in zip(insts, info["transforms"])]),
+                      cfg.rollouts, generator=torch.Generator().manual_seed(0))
+        loss = -((res.value - res.value.mean(1, keepdim=True)).detach() * res.logp).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+    benchmark.pedantic(step, rounds=6, iterations=1)
+    benchmark.extra_info["instances_per_s"] = state["instances"] / (benchmark.stats.stats.mean * state["i"])
