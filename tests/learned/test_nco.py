@@ -188,3 +188,27 @@ def test_train_command_refuses_a_bad_resume_file(tmp_path, capsys):
     assert main(["train", "--config", str(cfg), "--out", str(run), "--resume", "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "resume" in err[0]
+
+
+def test_simulator_policy_runs_an_episode_and_repeats(tmp_path):
+    from mrta_opt.dynamic.registry import make_policy
+    from mrta_opt.dynamic.simulator import simulate
+
+    ck = str(_save_tiny(tmp_path))
+    inst = generate("paper-dynamic", n=12, m=5, seed=3)
+    runs = [simulate(inst, make_policy("nco", params={"checkpoint": ck}), seed=1, policy_name="nco") for _ in range(2)]
+    assert runs[0].return_ == runs[1].return_ and runs[0].tasks_completed == runs[1].tasks_completed
+    assert runs[0].tasks_completed > 0
+
+
+def test_cli_solves_with_nco(tmp_path, capsys):
+    from mrta_opt.cli import main
+
+    ck = str(_save_tiny(tmp_path))
+    inst = generate("uniform", n=10, m=3, seed=8)
+    inst.dump(tmp_path / "i.json")
+    assert main(["solve", "--solver", "nco", "--params", f'{{"checkpoint": "{ck}", "augment": 8}}',
+                 str(tmp_path / "i.json"), "-o", str(tmp_path / "s.json")]) == 0
+    assert main(["evaluate", str(tmp_path / "i.json"), str(tmp_path / "s.json")]) == 0
+    assert main(["solve", "--solver", "nco", "--params", '{"augment": 99}', str(tmp_path / "i.json")]) == 2
+    assert "params.augment" in capsys.readouterr().err
