@@ -34,6 +34,11 @@ from mrta_opt.solvers.scaling import MONEY_SCALE, ScaledInstance, drop_unprofita
 _HEADROOM_SHARE, _HEADROOM_S = 0.03, 0.03
 #: PyVRP's default penalty bounds are per unit of excess load against unscaled distances.
 _PENALTY = PenaltyParams()
+#: Money terms (legs, rewards, activation costs) up to this size are the range PyVRP's default
+#: penalties suit (CVRPLIB's largest, A-n80-k10, is 9302); beyond it the penalties grow in
+#: proportion. Without that, money ×1e10 gave penalties too small for PyVRP ever to reach a
+#: feasible solution, and the empty plan came back silently.
+MONEY_RANGE = 1e4
 
 
 @dataclass(frozen=True)
@@ -87,6 +92,14 @@ class _TraceCallbacks(IteratedLocalSearchCallbacks):
 
     def on_best(self, best: Solution) -> None:
         self.offer(best)
+
+
+def money_factor(instance: Instance) -> float:
+    """How far the instance's largest money term lies beyond :data:`MONEY_RANGE` (at least 1)."""
+    legs = max(float(instance.robot_task_dist.max(initial=0.0)), float(instance.task_task_dist.max(initial=0.0)))
+    biggest = max(float(instance.reward.max(initial=0.0)), float(instance.activation_cost.max(initial=0.0)),
+                  instance.distance_cost * legs)
+    return max(1.0, biggest / MONEY_RANGE)
 
 
 def robot_groups(instance: Instance, sc: ScaledInstance) -> list[list[int]]:
@@ -180,7 +193,7 @@ class PyVrpSolver:
         stop = _Stop(t0 + time_limit * (1 - _HEADROOM_SHARE) - _HEADROOM_S, p.max_iterations,
                      p.no_improvement)
         # Keep PyVRP's load penalties in proportion to the scaled distances.
-        f = sc.scale
+        f = sc.scale * money_factor(instance)
         penalty = PenaltyParams(min_penalty=_PENALTY.min_penalty * f, max_penalty=_PENALTY.max_penalty * f)
         sp = SolveParams(ils=IteratedLocalSearchParams(callbacks=_TraceCallbacks(instance, groups, trace)),
                          penalty=penalty)
@@ -189,6 +202,7 @@ class PyVrpSolver:
         if res.best.is_feasible():
             trace.offer(drop_unprofitable(instance, routes_of(instance, groups, res.best)))
         return trace.result(info={"iterations": res.num_iterations, "scale": sc.scale,
+                                  "penalty_factor": f, "pyvrp_feasible": bool(res.best.is_feasible()),
                                   "money_error_bound": sc.money_error,
                                   "pyvrp_cost": int(res.best.distance_cost() + res.best.fixed_vehicle_cost()
                                                     + res.best.uncollected_prizes())})

@@ -70,3 +70,19 @@ def test_cvrplib_near_optimum(cvrplib_dir, name, limit):
     ev = evaluate_indices(inst, SOLVER.solve(inst, time_limit=limit, seed=0).routes)
     assert ev.feasible and ev.tasks_served == inst.n
     assert ev.distance <= best * 1.005
+
+
+@pytest.mark.parametrize("factor", [1e6, 1e10])
+def test_money_scaled_up_finds_the_same_plan_not_the_empty_one(make_instance, factor):
+    # every money term ×factor: the same best plan, worth ×factor (it used to come back empty,
+    # silently, once the terms outgrew PyVRP's default load penalties)
+    inst = make_instance(12, 3, seed=4)
+    big = inst.replace(reward=inst.reward * factor, activation_cost=inst.activation_cost * factor,
+                       distance_cost=inst.distance_cost * factor)
+    budget = {"max_iterations": 300}
+    small = SOLVER.solve(inst, time_limit=30, seed=0, params=budget)
+    res = SOLVER.solve(big, time_limit=30, seed=0, params=budget)
+    ev_small, ev = evaluate_indices(inst, small.routes), evaluate_indices(big, res.routes)
+    assert ev_small.objective > 0 and any(res.routes)
+    assert ev.feasible and ev.objective == pytest.approx(factor * ev_small.objective, rel=1e-6)
+    assert res.info["pyvrp_feasible"] and res.info["penalty_factor"] > 1.0
