@@ -23,7 +23,7 @@ LIMITS = (1.0, 5.0, 30.0)
 
 
 def main(db: str) -> None:
-    store = Store(db)
+    store = Store(db, readonly=True)
     published = published_distances(store)
     runs = [r for r in store.runs("static") if r["status"] == "ok" and r["feasible"]]
     best: dict[str, float] = defaultdict(lambda: float("-inf"))
