@@ -44,8 +44,11 @@ class NcoConfig:
     #: size of one batch in robot-task cells: instances per batch = cells // (rollouts·n·m)
     batch_cells: int = 65536
     max_batch: int = 64
-    #: Adam learning rate, gradient-norm clip
-    lr: float = 1e-4
+    #: Adam learning rate, gradient-norm clip; the decoder's few scalar weights (the move
+    #: terms and the end bias) learn at ``scalar_lr`` (at the network's rate they would need
+    #: ~10^4 steps to move by one)
+    lr: float = 2e-4
+    scalar_lr: float = 3e-3
     grad_clip: float = 1.0
     #: ×8 dihedral augmentation of positions in training (one random isometry per instance)
     augment: bool = True
@@ -89,7 +92,7 @@ class NcoConfig:
         if not ks or any(isinstance(x, bool) or not isinstance(x, int) or not 1 <= x <= 4 for x in ks):
             raise InputError("k_values", f"expected a non-empty list of integers in [1, 4], got {list(ks)}")
         object.__setattr__(self, "k_values", ks)
-        for name, lo, hi in (("closed_share", 0.0, 1.0), ("residual_share", 0.0, 1.0), ("lr", 1e-8, 1.0), ("grad_clip", 1e-6, 1e6)):
+        for name, lo, hi in (("closed_share", 0.0, 1.0), ("residual_share", 0.0, 1.0), ("lr", 1e-8, 1.0), ("scalar_lr", 1e-8, 1.0), ("grad_clip", 1e-6, 1e6)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
                 raise InputError(name, f"expected a number in [{lo}, {hi}], got {v!r}")

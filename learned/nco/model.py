@@ -59,8 +59,9 @@ class Decoder(nn.Module):
         self.out = nn.Linear(dim, dim, bias=False)
         self.k_logit = nn.Linear(dim, dim, bias=False)
         self.k_end = nn.Parameter(torch.zeros(dim))
-        self.b_end = nn.Parameter(torch.zeros(()))
-        # initial weights make the untrained policy lean toward the best immediate move
+        self.b_end = nn.Parameter(torch.tensor(-1.0))
+        # initial weights make the untrained policy lean toward the best immediate move and
+        # away from ending a robot early (m end moves compete with n task moves every step)
         self.terms = nn.Parameter(torch.tensor([2.0, -2.0, -2.0, -2.0]))
 
     def precompute(self, h_t: torch.Tensor, h_r: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -114,3 +115,11 @@ class NcoModel(nn.Module):
             raise ValueError("dim must be a multiple of heads")
         self.encoder = Encoder(dim, layers, heads, ff)
         self.decoder = Decoder(dim, heads)
+
+
+def param_groups(model: NcoModel, lr: float, scalar_lr: float) -> list[dict]:
+    """Adam groups: the decoder's scalar weights apart from the rest."""
+    scalars = [model.decoder.terms, model.decoder.b_end]
+    ids = {id(p) for p in scalars}
+    return [{"params": [p for p in model.parameters() if id(p) not in ids], "lr": lr},
+            {"params": scalars, "lr": scalar_lr}]

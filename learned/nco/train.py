@@ -33,6 +33,7 @@ from mrta_opt.io import write_atomic, write_json
 from learned.nco import checkpoint
 from learned.nco.config import NcoConfig
 from learned.nco.features import encode
+from learned.nco.model import param_groups
 from learned.nco.rollout import make_batch, rollout
 
 TRAIN_SEED0 = 10**6
@@ -127,7 +128,7 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
     model = checkpoint.build(cfg, seed=cfg.seed)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    opt = torch.optim.Adam(param_groups(model, cfg.lr, cfg.scalar_lr))
     step, wall, seen, best = 0, 0.0, 0, float("-inf")
     if resume:
         state = _read_resume(out / "resume.pt", cfg)
