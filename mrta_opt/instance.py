@@ -328,9 +328,10 @@ def _parse(data: Any) -> Instance:
             _known_keys(it, ROBOT_FIELDS if key == "robots" else TASK_FIELDS, f"{key}[{i}].")
         return items
 
+    count = lambda key: len(data[key]) if isinstance(data.get(key), list) else 0  # noqa: E731
+    check_size(count("tasks"), count("robots"), k)  # before any per-item work (mrta_opt/limits.py)
     robots = rows("robots")
     tasks = rows("tasks")
-    check_size(len(tasks), len(robots), k)  # before any per-item work (mrta_opt/limits.py)
     r_ids, r_pos, cap, act, arr = [], [], [], [], []
     for i, r in enumerate(robots):
         w = f"robots[{i}]."
