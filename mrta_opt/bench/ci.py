@@ -18,7 +18,7 @@ from typing import Sequence
 
 from mrta_opt.bench.executors import make_executor
 from mrta_opt.bench.jobs import load_instances, make_jobs
-from mrta_opt.bench.report import collect, gap_rows, ranking_rows, render, text_table, write_dir
+from mrta_opt.bench.report import collect, gap_text, ranking_text, render, write_dir
 from mrta_opt.bench.runner import RunSummary, available_solvers, run_jobs
 from mrta_opt.bench.store import Store
 from mrta_opt.errors import InputError
@@ -66,8 +66,8 @@ def run_comparison(instance_dirs: Sequence[Path], solvers: Sequence[str], *, tim
             write_dir(out, render(store, data, title), db)
     finally:
         ex.close()
-    return Comparison(summary=summary, failures=data.failures, ranking=text_table(*ranking_rows(data)),
-                      gaps=text_table(*gap_rows(data)), out=out)
+    return Comparison(summary=summary, failures=data.failures, ranking=ranking_text(data),
+                      gaps=gap_text(data), out=out)
 
 
 def main(argv: list[str] | None = None) -> int:

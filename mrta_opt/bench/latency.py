@@ -47,3 +47,28 @@ def latency_table(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             entry[f"ttt{pct}_share"] = len(ttt) / len(rs)
         table.append(entry)
     return table
+
+
+def decision_points(rows: Sequence[dict[str, Any]], *, value: str = "gap", time: str = "runtime"
+                    ) -> list[dict[str, Any]]:
+    """Per solver: median ``value`` (a gap) against median ``time`` (seconds to decide) over its
+    runs that have both, for the quality-versus-latency figure; ``runs`` counts them."""
+    groups: dict[str, list[dict]] = defaultdict(list)
+    for r in rows:
+        if r.get(value) is not None and r.get(time) is not None:
+            groups[r["solver"]].append(r)
+    return [{"solver": s, "median_gap": float(np.median([r[value] for r in rs])),
+             "median_time": float(np.median([r[time] for r in rs])), "runs": len(rs)}
+            for s, rs in sorted(groups.items())]
+
+
+def pareto_front(points: Sequence[tuple[float, float]]) -> list[int]:
+    """Indices of the (time, gap) points no other point beats on both (less or equal time and
+    gap, less on one), by increasing time; of identical points only the first."""
+    order = sorted(range(len(points)), key=lambda i: (points[i][0], points[i][1], i))
+    front, best = [], float("inf")
+    for i in order:
+        if points[i][1] < best:
+            front.append(i)
+            best = points[i][1]
+    return front

@@ -1,211 +1,78 @@
-"""``mrta report``: report.md, a self-contained index.html (figures embedded as data URIs) and
-the PNG figures, written into a temporary folder and renamed into place."""
+"""``mrta report``: report.md, a self-contained index.html (figures embedded as data URIs),
+every figure as PNG and PDF and every table as CSV and LaTeX beside them, written into a
+temporary folder and renamed into place.
+
+A report opens with the conditions the runs were made under and the integrity checks, then
+gives one section per instance set: rankings, gaps, spreads and latencies are computed within
+a set (a rank on tiny instances says nothing about one on CVRPLIB), each with its
+quality-versus-latency figure. References per instance and package versions close it.
+"""
 
 from __future__ import annotations
 
 import base64
 import html
-import json
 import os
 import shutil
 import tempfile
 from collections import Counter
-from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Sequence
 
-import numpy as np
-
-from mrta_opt.bench import plots
-from mrta_opt.bench.gaps import (Reference, distance_gap_table, gap, gap_table, integrity_failures,
-                                 published_distances, references, solver_order, with_gaps)
-from mrta_opt.bench.latency import latency_table
+from mrta_opt.bench import plots, tables
+from mrta_opt.bench.labels import variant_labels  # noqa: F401  (re-exported: the report's labels)
+from mrta_opt.bench.sections import (ReportData, SetData, collect, conditions_table, distance_gap_table_of,
+                                     distance_ranking_table, episode_table, gap_by_size_table,
+                                     latency_table_of, packages_table, quality_points, quality_table,
+                                     ranking_table, reference_table)
 from mrta_opt.bench.store import Store
+from mrta_opt.bench.tables import Table
 from mrta_opt.errors import InputError
 
-
-@dataclass
-class ReportData:
-    db: str
-    runs: list[dict[str, Any]]
-    rows: list[dict[str, Any]]  # static runs with gaps
-    refs: dict[str, Reference]
-    gaps: list[dict[str, Any]]
-    latency: list[dict[str, Any]]
-    order: list[str]
-    failures: list[str]
-    episodes: list[dict[str, Any]]
-    distance_gaps: list[dict[str, Any]]
-
-
-def variant_labels(rows: list[dict[str, Any]]) -> None:
-    """Name each solver variant apart when a store holds one solver at several time limits
-    or parameter sets (``ga@1s``, ``ga{"pop_size":50}@5s``); a lone variant keeps the bare name."""
-    variants: dict[str, set] = {}
-    for r in rows:
-        variants.setdefault(r["solver"], set()).add((json.dumps(r["params"], sort_keys=True), r["time_limit"]))
-    for r in rows:
-        vs = variants[r["solver"]]
-        if len(vs) > 1:
-            params = json.dumps(r["params"], sort_keys=True, separators=(",", ":"))
-            multi_params = len({p for p, _ in vs}) > 1
-            multi_tl = len({t for _, t in vs}) > 1
-            r["solver"] = (r["solver"] + (params if multi_params else "")
-                           + (f"@{r['time_limit']:g}s" if multi_tl else ""))
-
-
-def collect(store: Store, *, bounds: bool = True, sets: Sequence[str] | None = None) -> ReportData:
-    """Everything a report shows; ``sets`` limits it to runs on those instance sets (the
-    references still use every stored run, so a best-known value is the best anywhere)."""
-    all_runs = store.runs()
-    runs = all_runs if not sets else [r for r in all_runs if r["instance_set"] in sets]
-    if sets and not runs:
-        raise InputError("--set", f"no runs on instance set(s) {', '.join(sets)} in {store.path}")
-    refs = references(store, all_runs, bounds=bounds)
-    shas = {r["instance_sha256"] for r in runs}
-    refs = {sha: ref for sha, ref in refs.items() if sha in shas}
-    rows = with_gaps(runs, refs)
-    variant_labels(rows)
-    return ReportData(db=str(store.path), runs=runs, rows=rows, refs=refs, gaps=gap_table(rows),
-                      latency=latency_table(rows), order=solver_order(rows),
-                      failures=integrity_failures(store, runs, refs),
-                      episodes=[r for r in runs if r["kind"] == "dynamic"],
-                      distance_gaps=distance_gap_table(rows, published_distances(store)))
+__all__ = ["ReportData", "SetData", "collect", "render", "write_report", "ranking_text", "gap_text",
+           "variant_labels", "write_dir"]
 
 
 # ---------------------------------------------------------------- tables
-def _f(x: Any, fmt: str = "{:.3g}") -> str:
-    if x is None:
-        return "–"
-    return fmt.format(x)
-
-
-def _pct(x: float | None) -> str:
-    return "–" if x is None else f"{100 * x:.2f}%"
-
-
-def ranking_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
-    head = ["rank", "solver", "median gap", "p95 gap", "solved to ref.", "feasible runs", "refused",
-            "errors", "infeasible", "median time (s)"]
+def set_tables(s: SetData, data: ReportData) -> list[Table]:
+    """A set's tables in the order its section shows them."""
     out = []
-    for i, s in enumerate(data.order, 1):
-        rs = [r for r in data.rows if r["solver"] == s]
-        ran = [r for r in rs if r["status"] != "refused"]
-        g = sorted(r["gap"] for r in rs if r["gap"] is not None)
-        times = sorted(r["runtime"] for r in rs if r["status"] == "ok" and r["runtime"] is not None)
-        out.append([str(i), s, _pct(float(np.median(g)) if g else None),
-                    _pct(float(np.percentile(g, 95)) if g else None),
-                    _pct(sum(x <= 1e-6 for x in g) / len(ran) if ran else None), str(len(g)),
-                    str(len(rs) - len(ran)), str(sum(r["status"] == "error" for r in rs)),
-                    str(sum(r["status"] == "ok" and not r["feasible"] for r in rs)),
-                    _f(float(np.median(times)) if times else None)])
-    return head, out
+    if s.rows:
+        out.append(ranking_table(s))
+        if s.distance_gaps:
+            out.append(distance_ranking_table(s))
+    if s.rows or s.episodes:
+        out.append(quality_table(s, data.refs))
+    if s.rows:
+        out += [gap_by_size_table(s), latency_table_of(s)]
+        if s.distance_gaps:
+            out.append(distance_gap_table_of(s))
+    if s.episodes:
+        out.append(episode_table(s, data.refs))
+    return out
 
 
-def gap_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
-    head = ["solver", "n", "jobs", "median gap", "p95 gap", "solved to ref.", "refused", "errors",
-            "infeasible", "reference kinds"]
-    rank = {s: i for i, s in enumerate(data.order)}
-    out = []
-    for e in sorted(data.gaps, key=lambda e: (e["n"], rank.get(e["solver"], 99))):
-        kinds = ", ".join(f"{k} {v}" for k, v in sorted(e["ref_kinds"].items()))
-        out.append([e["solver"], str(e["n"]), str(e["jobs"]), _pct(e["median_gap"]), _pct(e["p95_gap"]),
-                    _pct(e["solved"]), str(e["refused"]), str(e["errors"]), str(e["infeasible"]), kinds or "–"])
-    return head, out
+def ranking_text(data: ReportData) -> str:
+    """The rankings as aligned text for the terminal, one per set."""
+    return "\n\n".join(f"{s.short}:\n{tables.text(ranking_table(s))}" for s in data.sets if s.rows)
 
 
-def latency_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
-    head = ["solver", "n", "runs", "p50 (s)", "p95 (s)", "max (s)", "to 5% (s, median)", "reached 5%",
-            "to 1% (s, median)", "reached 1%"]
-    rank = {s: i for i, s in enumerate(data.order)}
-    out = []
-    for e in sorted(data.latency, key=lambda e: (e["n"], rank.get(e["solver"], 99))):
-        out.append([e["solver"], str(e["n"]), str(e["runs"]), _f(e["p50"]), _f(e["p95"]), _f(e["max"]),
-                    _f(e["ttt5_median"]), _pct(e["ttt5_share"]), _f(e["ttt1_median"]), _pct(e["ttt1_share"])])
-    return head, out
-
-
-def distance_gap_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
-    head = ["instance", "solver", "published optimum", "median distance", "median distance gap", "runs",
-            "runs not serving every task"]
-    rank = {s: i for i, s in enumerate(data.order)}
-    out = [[e["instance"], e["solver"], _f(e["published"], "{:.6g}"), _f(e["median_distance"], "{:.6g}"),
-            _pct(e["median_gap"]), str(e["runs"]), str(e["partial"])]
-           for e in sorted(data.distance_gaps, key=lambda e: (e["instance"], rank.get(e["solver"], 99)))]
-    return head, out
-
-
-def episode_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
-    head = ["policy", "n", "episodes", "mean return", "median gap to static ref.", "tasks done",
-            "round latency p50 (s)", "p95 (s)", "max (s)"]
-    groups: dict[tuple[str, int], list[dict]] = {}
-    for r in data.episodes:
-        if r["status"] == "ok":
-            groups.setdefault((r["solver"], r["n"]), []).append(r)
-    out = []
-    for (pol, n), rs in sorted(groups.items()):
-        lat = [x for r in rs for x in (r["metrics"] or {}).get("round_latencies_s", [])]
-        done = [(r["metrics"] or {}).get("tasks_completed") for r in rs]
-        gaps, kinds = [], Counter()
-        for r in rs:
-            ref = data.refs.get(r["instance_sha256"])
-            if ref is not None and ref.value is not None and r["feasible"]:
-                gaps.append(gap(ref.value, r["objective"]))
-                kinds[ref.kind] += 1
-        gap_txt = (f"{_pct(float(np.median(gaps)))} ({', '.join(f'{k} {v}' for k, v in sorted(kinds.items()))})"
-                   if gaps else "–")
-        out.append([pol, str(n), str(len(rs)), _f(float(np.mean([r["objective"] for r in rs]))), gap_txt,
-                    _f(float(np.mean([d for d in done if d is not None])) if any(d is not None for d in done) else None),
-                    _f(float(np.percentile(lat, 50)) if lat else None),
-                    _f(float(np.percentile(lat, 95)) if lat else None), _f(max(lat) if lat else None)])
-    return head, out
-
-
-def reference_rows(data: ReportData) -> tuple[list[str], list[list[str]]]:
-    head = ["instance", "n", "m", "reference", "value", "source", "upper bound", "bound source",
-            "ref. gap to bound"]
-    sizes = {r["instance_sha256"]: (r["n"], r["m"]) for r in data.runs}
-    out = []
-    for ref in sorted(data.refs.values(), key=lambda r: (sizes.get(r.sha256, (0, 0)), r.name)):
-        n, m = sizes.get(ref.sha256, ("?", "?"))
-        bgap = gap(ref.bound, ref.value) if ref.bound is not None and ref.value is not None else None
-        out.append([ref.name, str(n), str(m), ref.kind + (" (disagreement)" if ref.disagreement else ""),
-                    _f(ref.value, "{:.6g}"), ref.source, _f(ref.bound, "{:.6g}"), ref.bound_source or "–",
-                    _pct(bgap)])
-    return head, out
+def gap_text(data: ReportData) -> str:
+    return "\n\n".join(f"{s.short}:\n{tables.text(gap_by_size_table(s))}" for s in data.sets if s.rows)
 
 
 def reference_counts(data: ReportData) -> Counter:
     return Counter(r.kind for r in data.refs.values())
 
 
-def md_table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
-def text_table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """Aligned plain-text table for the terminal."""
-    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)]
-    fmt = lambda r: "  ".join(c.ljust(w) for c, w in zip(r, widths))  # noqa: E731
-    return "\n".join([fmt(head), fmt(["-" * w for w in widths])] + [fmt(r) for r in rows])
-
-
-def _html_table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    h = "".join(f"<th>{html.escape(c)}</th>" for c in head)
-    b = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table><thead><tr>{h}</tr></thead><tbody>{b}</tbody></table>"
-
-
 # ---------------------------------------------------------------- figures
-def showcase_instance(data: ReportData) -> str | None:
+def showcase_instance(s: SetData) -> str | None:
     """The instance for anytime curves and route maps: the largest with a feasible plan from
     all solvers but at most one."""
     solvers: dict[str, set] = {}
     size: dict[str, int] = {}
-    for r in data.rows:
+    for r in s.rows:
         if r["status"] == "ok" and r["feasible"]:
             solvers.setdefault(r["instance_sha256"], set()).add(r["solver"])
             size[r["instance_sha256"]] = r["n"]
@@ -214,99 +81,210 @@ def showcase_instance(data: ReportData) -> str | None:
     most = max(len(v) for v in solvers.values())
     # the largest instance that (nearly) every solver took: a solver refusing big instances
     # should not pull the showcase down to the smallest size
-    return max(solvers, key=lambda s: (len(solvers[s]) >= most - 1, size[s], len(solvers[s]), s))
+    return max(solvers, key=lambda x: (len(solvers[x]) >= most - 1, size[x], len(solvers[x]), x))
 
 
-def figures(store: Store, data: ReportData) -> dict[str, tuple[str, bytes]]:
-    """file name -> (caption, PNG bytes)."""
-    colours = plots.solver_colours(data.order)
-    out: dict[str, tuple[str, bytes]] = {}
-    if any(r["gap"] is not None for r in data.rows):
-        out["gap.png"] = ("Optimality gap by solver and size (lower is better)",
-                          plots.gap_plot(data.rows, data.order, colours))
-    if data.latency:
-        out["latency.png"] = ("Wall time per solve vs size (log scale)",
-                              plots.latency_plot(data.latency, data.order, colours))
-    sha = showcase_instance(data)
+def best_variants(s: SetData) -> list[str]:
+    """The best-ranked variant of each registered solver (one route map each, not one per
+    time limit)."""
+    seen: set[str] = set()
+    out = []
+    for label in s.order:
+        base = s.base_of.get(label, label)
+        if base not in seen:
+            seen.add(base)
+            out.append(label)
+    return out
+
+
+#: (file stem, caption, {"png": bytes, "pdf": bytes})
+Figure = tuple[str, str, dict[str, bytes]]
+
+
+def set_figures(store: Store, data: ReportData, s: SetData) -> list[Figure]:
+    labels = s.order + sorted({r["solver"] for r in s.episodes} - set(s.order))
+    styles = plots.solver_styles(labels, s.base_of)
+    groups = plots.facets(s.order, s.time_limit_of)
+    out: list[Figure] = []
+    pts, front, what, when = quality_points(s, data.refs)
+    if pts:
+        out.append((f"{s.slug}-quality-latency",
+                    f"Quality against decision time on {s.short}: one point per solver, the Pareto front dashed",
+                    plots.encode(plots.quality_latency_figure(pts, styles, s.base_of, front, xlabel=when, ylabel=what,
+                                                              title=f"Quality vs decision time on {s.short}"))))
+    if s.quality == "dgap" and any(r["dgap"] is not None for r in s.rows):
+        out.append((f"{s.slug}-distance-gap", f"Distance gap to the published optimum on {s.short}, per solver "
+                    "and instance (runs serving every task; lower is better)",
+                    plots.encode(plots.gap_figure(s.rows, s.order, styles, groups, value="dgap",
+                                                  what="distance gap to published optimum",
+                                                  by="instance_name", by_label="instance"))))
+    elif any(r["gap"] is not None for r in s.rows):
+        out.append((f"{s.slug}-gap", f"Optimality gap by solver and size on {s.short} (lower is better)",
+                    plots.encode(plots.gap_figure(s.rows, s.order, styles, groups))))
+    if s.latency:
+        out.append((f"{s.slug}-latency", f"Wall time per solve against task count on {s.short} (log scale)",
+                    plots.encode(plots.latency_figure(s.latency, styles, groups))))
+    sha = showcase_instance(s)
     if sha is not None:
         ref = data.refs.get(sha)
-        rs = [r for r in data.rows if r["instance_sha256"] == sha]
+        rs = [r for r in s.rows if r["instance_sha256"] == sha]
         name = rs[0]["instance_name"]
-        out["anytime.png"] = (f"Anytime curves on {name}",
-                              plots.anytime_plot(rs, data.order, colours, name, ref.value if ref else None))
+        out.append((f"{s.slug}-anytime", f"Anytime curves on {name}",
+                    plots.encode(plots.anytime_figure(rs, styles, groups, name, ref.value if ref else None))))
         ok = [r for r in rs if r["status"] == "ok" and r["feasible"]]
-        out["routes.png"] = (f"Plans on {name}, one map per solver",
-                             plots.routes_plot(store.instance(sha), ok, data.order))
-    logged = [r for r in data.episodes if r["status"] == "ok" and (r["metrics"] or {}).get("events")]
+        out.append((f"{s.slug}-routes", f"Plans on {name}, one map per solver (its best-ranked variant)",
+                    plots.encode(plots.routes_figure(store.instance(sha), ok, best_variants(s)))))
+    logged = [r for r in s.episodes if r["status"] == "ok" and (r["metrics"] or {}).get("events")]
     if logged:
         first = min(logged, key=lambda r: r["instance_name"])["instance_sha256"]
         eps = sorted((r for r in logged if r["instance_sha256"] == first), key=lambda r: (r["solver"], r["seed"]))
         seen: dict[str, list] = {}
         for r in eps:
             seen.setdefault(r["solver"], r["metrics"]["events"])  # one episode per policy
-        out["timeline.png"] = (f"Robots' activity in one episode per policy on {eps[0]['instance_name']}",
-                               plots.timeline_plot(list(seen.items()), eps[0]["instance_name"]))
+        out.append((f"{s.slug}-timeline", f"Robots' activity in one episode per policy on {eps[0]['instance_name']}",
+                    plots.encode(plots.timeline_figure(list(seen.items()), eps[0]["instance_name"]))))
     return out
 
 
 # ---------------------------------------------------------------- writing
+class _Page:
+    """Markdown and HTML written side by side, with a table of contents."""
+
+    def __init__(self) -> None:
+        self.md: list[str] = []
+        self.body: list[str] = []
+        self.toc: list[tuple[int, str, str]] = []  # (level, anchor, text)
+
+    def heading(self, level: int, text: str, anchor: str) -> None:
+        self.toc.append((level, anchor, text))
+        self.md += [f'<a id="{anchor}"></a>', "", f"{'#' * level} {text}", ""]
+        self.body.append(f'<h{level} id="{anchor}">{_md_inline(text)}</h{level}>')
+
+    def para(self, text: str) -> None:
+        self.md += [text, ""]
+        self.body.append(f"<p>{_md_inline(text)}</p>")
+
+    def items(self, items: Sequence[str], bad: bool = False) -> None:
+        self.md += [f"- {x}" for x in items] + [""]
+        cls = "bad" if bad else "ok"
+        self.body.append(f'<ul class="{cls}">' + "".join(f"<li>{_md_inline(x)}</li>" for x in items) + "</ul>")
+
+    def table(self, t: Table, caption: bool = True) -> None:
+        files = f"[CSV]({t.key}.csv), [LaTeX]({t.key}.tex)"
+        if caption:
+            self.md += [f"*{t.title}* ({files})", ""]
+            self.body.append(f'<p class="cap">{html.escape(t.title)} (<a href="{t.key}.csv">CSV</a>, '
+                             f'<a href="{t.key}.tex">LaTeX</a>)</p>')
+        self.md += [tables.markdown(t), ""]
+        self.body.append(f'<div class="scroll">{tables.html_table(t)}</div>')
+
+    def figure(self, stem: str, caption: str, enc: dict[str, bytes]) -> None:
+        self.md += [f"![{caption}]({stem}.png)", "", f"*{caption}* ([PDF]({stem}.pdf))", ""]
+        uri = "data:image/png;base64," + base64.b64encode(enc["png"]).decode()
+        self.body.append(f'<figure><img src="{uri}" alt="{html.escape(caption)}"><figcaption>'
+                         f'{html.escape(caption)} (<a href="{stem}.pdf">PDF</a>)</figcaption></figure>')
+
+    def contents(self) -> tuple[list[str], str]:
+        md = ["## Contents", ""]
+        h = ['<nav><h2>Contents</h2><ul>']
+        for level, anchor, text in self.toc:
+            if level > 3:
+                continue
+            md.append(f"{'  ' * (level - 2)}- [{text.replace('`', '')}](#{anchor})")
+        md.append("")
+        prev = 2
+        for level, anchor, text in self.toc:
+            if level > 3:
+                continue
+            if level > prev:
+                h.append("<ul>")
+            elif level < prev:
+                h.append("</ul>")
+            prev = level
+            h.append(f'<li><a href="#{anchor}">{_md_inline(text)}</a></li>')
+        h.append("</ul>" * (prev - 1) + "</nav>")
+        return md, "".join(h)
+
+
 def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
-    figs = figures(store, data)
+    from mrta_opt.bench.failures import error_lines  # solver errors: one line per distinct error
+
     kinds = reference_counts(data)
     kinds_line = ", ".join(f"{k}: {kinds[k]}" for k in ("certified", "proven", "best-known", "bound", "none")
                            if kinds[k]) or "no instances"
     n_status = Counter(r["status"] for r in data.runs)
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    versions = sorted({json.dumps(r["versions"], sort_keys=True) for r in data.runs if r["versions"]})
-    sections: list[tuple[str, str, Any]] = []  # (heading, kind, payload)
-    from mrta_opt.bench.failures import error_lines  # solver errors: one line per distinct error
-    sections.append(("Integrity", "list", data.failures + error_lines(data.runs)
-                     or ["none: every plan feasible, exact solvers agree, no run beats a proven optimum, "
-                         "no solver raised"]))
-    sections.append(("Ranking (best first, by median gap over the instances each solver took)", "table",
-                     ranking_rows(data)))
-    sections.append(("Gap by solver and size", "table", gap_rows(data)))
-    sections.append(("Latency by solver and size", "table", latency_rows(data)))
-    if data.distance_gaps:
-        sections.append(("Distance gap to published optima (CVRPLIB; forced service, so the objective "
-                         "gap above is diluted by the rewards)", "table", distance_gap_rows(data)))
-    if data.episodes:
-        sections.append(("Dynamic episodes", "table", episode_rows(data)))
-    sections.append(("References per instance", "table", reference_rows(data)))
+    errors = error_lines(data.runs)
     intro = [f"Results store: `{data.db}`; generated {when}.",
-             f"{len(data.refs)} instances, {len(data.runs)} runs "
+             f"{len(data.refs)} instances in {len(data.sets)} set(s), {len(data.runs)} runs "
              f"({', '.join(f'{k} {v}' for k, v in sorted(n_status.items()))}).",
              f"Reference per instance: {kinds_line}. Gap = (reference − objective) / |reference|; "
              "certified = both exact solvers proved the same optimum; proven = one solver proved it; "
              "best-known = best feasible stored run or best_known.json; bound = relaxation upper bound.",
-             f"Integrity failures: **{len(data.failures)}**."]
+             "Each instance set has its own section: ranks, gaps and spreads are computed within the set. "
+             "Spread across seeds: the 95 % Student-t interval of the per-seed mean gap, where a solver ran "
+             "several seeds.",
+             f"Integrity failures: **{len(data.failures)}**; solver errors: **{len(errors)}**."]
+    page = _Page()
+    all_tables: list[Table] = []
+    figures: list[Figure] = []
 
-    md = [f"# {title}", ""] + [line + "  " for line in intro] + [""]
-    body = [f"<h1>{html.escape(title)}</h1>"] + [f"<p>{_md_inline(line)}</p>" for line in intro]
-    for heading, kind, payload in sections:
-        md += [f"## {heading}", ""]
-        body.append(f"<h2>{html.escape(heading)}</h2>")
-        if kind == "list":
-            md += [f"- {x}" for x in payload] + [""]
-            cls = "bad" if heading == "Integrity" and (data.failures or error_lines(data.runs)) else "ok"
-            body.append(f'<ul class="{cls}">' + "".join(f"<li>{html.escape(x)}</li>" for x in payload) + "</ul>")
-        else:
-            md += [md_table(*payload), ""]
-            body.append(_html_table(*payload))
-    md += ["## Figures", ""]
-    body.append("<h2>Figures</h2>")
-    for fname, (caption, png) in figs.items():
-        md += [f"![{caption}]({fname})", ""]
-        uri = "data:image/png;base64," + base64.b64encode(png).decode()
-        body.append(f'<figure><img src="{uri}" alt="{html.escape(caption)}"><figcaption>'
-                    f"{html.escape(caption)}</figcaption></figure>")
-    md += ["## Package versions", ""] + [f"- `{v}`" for v in versions] + [""]
-    body.append("<h2>Package versions</h2><ul>" + "".join(f"<li><code>{html.escape(v)}</code></li>"
-                                                        for v in versions) + "</ul>")
-    page = ("<!doctype html><html><head><meta charset='utf-8'><title>" + html.escape(title) +
-            "</title><style>" + _CSS + "</style></head><body>" + "\n".join(body) + "</body></html>\n")
-    files: dict[str, bytes] = {"report.md": "\n".join(md).encode(), "index.html": page.encode()}
-    files.update({name: png for name, (_, png) in figs.items()})
+    cond = conditions_table(data)
+    all_tables.append(cond)
+    page.heading(2, "Conditions", "conditions")
+    page.table(cond)
+
+    page.heading(2, "Integrity", "integrity")
+    # the integrity failures, then (E1's hook) each distinct solver error in one line
+    page.items(data.failures + errors or ["none: every plan feasible, exact solvers agree, no run beats a "
+                                          "proven optimum, no solver raised"], bad=bool(data.failures or errors))
+
+    for s in data.sets:
+        page.heading(2, s.title, f"set-{s.slug}")
+        n_inst = len(s.instances)
+        within = "this part of the set (its instances ran other jobs than the rest)" if s.part[1] > 1 else "this set"
+        page.para(f"{n_inst} instances, {len(s.rows)} static runs, {len(s.episodes)} episodes; "
+                  f"{len(s.order) or len({r['solver'] for r in s.episodes})} solver variants ranked within {within}.")
+        ts = set_tables(s, data)
+        figs = set_figures(store, data, s)
+        all_tables += ts
+        figures += figs
+        qvl = [f for f in figs if f[0].endswith("-quality-latency")]
+        for t in ts:
+            page.heading(3, t.title.split(": ")[0], t.key)
+            page.table(t)
+            if t.key.endswith("-quality-latency") and qvl:
+                page.figure(*qvl[0])
+        rest = [f for f in figs if f not in qvl]
+        if rest:
+            page.heading(3, f"Figures on {s.short}", f"{s.slug}-figures")
+            for f in rest:
+                page.figure(*f)
+
+    refs = reference_table(data)
+    pkgs = packages_table(data)
+    all_tables += [refs, pkgs]
+    page.heading(2, "References per instance", "references")
+    page.table(refs)
+    page.heading(2, "Package versions", "packages")
+    page.table(pkgs)
+    page.heading(2, "Files", "files")
+    page.para("Every table above as CSV (raw numbers: percentages in %, an interval as mean and half-width "
+              "columns, an empty cell where there is no value) and LaTeX (booktabs); every figure as PNG and PDF:")
+    page.items([f"`{t.key}.csv`, `{t.key}.tex`: {t.title}" for t in all_tables]
+               + [f"`{stem}.png`, `{stem}.pdf`: {cap}" for stem, cap, _ in figures])
+
+    toc_md, toc_html = page.contents()
+    md = [f"# {title}", ""] + [line + "  " for line in intro] + [""] + toc_md + page.md
+    body = ([f"<h1>{html.escape(title)}</h1>"] + [f"<p>{_md_inline(line)}</p>" for line in intro]
+            + [toc_html] + page.body)
+    doc = ("<!doctype html><html><head><meta charset='utf-8'><title>" + html.escape(title) +
+           "</title><style>" + _CSS + "</style></head><body>" + "\n".join(body) + "</body></html>\n")
+    files: dict[str, bytes] = {"report.md": "\n".join(md).encode(), "index.html": doc.encode()}
+    files.update(tables.write_tables(all_tables))
+    for stem, _, enc in figures:
+        for ext, blob in enc.items():
+            files[f"{stem}.{ext}"] = blob
     return files
 
 
@@ -318,9 +296,12 @@ def _md_inline(text: str) -> str:
     return "".join(f"<strong>{p}</strong>" if i % 2 else p for i, p in enumerate(parts))
 
 
-_CSS = """body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
-table{border-collapse:collapse;margin:1em 0;font-size:14px}th,td{border:1px solid #ccc;padding:3px 8px;
+_CSS = """body{font-family:system-ui,sans-serif;max-width:1300px;margin:2em auto;padding:0 1em;color:#222}
+table{border-collapse:collapse;margin:.5em 0 1.2em;font-size:13px}th,td{border:1px solid #ccc;padding:3px 8px;
 text-align:right}th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}
+div.scroll{overflow-x:auto}h2{border-bottom:1px solid #ddd;padding-bottom:.2em;margin-top:2em}
+p.cap{color:#555;font-size:14px;margin-bottom:0}nav{background:#f7f7f7;padding:.5em 1.5em;border:1px solid #e3e3e3}
+nav h2{border:0;margin:.3em 0}nav ul{margin:.2em 0}
 ul.bad li{color:#b00}img{max-width:100%}figure{margin:1.5em 0}figcaption{color:#555;font-size:14px}"""
 
 

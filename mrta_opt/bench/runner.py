@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
+from mrta_opt.bench.conditions import sweep_conditions
 from mrta_opt.bench.jobs import InstanceRef, Job
 from mrta_opt.bench.store import Store
 from mrta_opt.bench.worker import Payload
@@ -37,6 +38,8 @@ class RunSummary:
     infeasible: int = 0
     #: Jobs run here whose row another run on the same store had stored first (theirs stands).
     not_stored: int = 0
+    #: Jobs left to another live run on the same store that had claimed them (it is running them).
+    claimed: int = 0
     integrity: list[str] = field(default_factory=list)
     elapsed: float = 0.0
 
@@ -49,7 +52,9 @@ class RunSummary:
                 f"({self.ok} ok, {self.refused} refused, {self.errors} errors, {self.infeasible} infeasible, "
                 f"{len(self.integrity)} integrity failures)"
                 + (f"; {self.not_stored} results not stored: another run on this store stored those jobs first"
-                   if self.not_stored else ""))
+                   if self.not_stored else "")
+                + (f"; {self.claimed} jobs left to another run on this store that is running them"
+                   if self.claimed else ""))
 
 
 def progress_enabled() -> bool:
@@ -75,10 +80,14 @@ def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool
     for ref in {j.instance.sha256: j.instance for j in todo}.values():
         store.add_instance(ref)
     parsed: dict[str, Instance] = {}
-    def payloads():  # consumed as workers free up: skips jobs another run has stored meanwhile
+
+    def payloads():  # consumed as workers free up: skips jobs another run has stored or is running
         for i, j in enumerate(todo):
             if store.has_run(j.key):
                 summary.skipped += 1
+                continue
+            if not store.claim(j.key, lease_s=3 * j.time_limit + 60):  # the executors' hard limit, and more
+                summary.claimed += 1
                 continue
             yield Payload(index=i, instance_sha256=j.instance.sha256, instance_text=j.instance.text,
                           solver=j.solver, params=dict(j.params) if j.params else None, seed=j.seed,
@@ -88,6 +97,8 @@ def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool
     if progress if progress is not None else progress_enabled():
         from tqdm import tqdm
         bar = tqdm(total=len(todo), unit="job", desc="mrta bench", dynamic_ncols=True)
+    # the machine, threads, packages and workers these rows ran under (the report's Conditions)
+    sweep = store.begin_sweep(sweep_conditions(todo, executor)) if todo else None
     try:
         for payload, result in executor.run(payloads()):
             job = todo[payload.index]
@@ -115,6 +126,9 @@ def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool
                 bar.update(1)
                 bar.set_postfix_str(f"{job.solver_name} {job.instance.name}"[:40], refresh=False)
     finally:
+        if sweep is not None:
+            store.end_sweep(sweep)
+        store.release_claims()
         if bar is not None:
             bar.close()
     summary.elapsed = time.perf_counter() - t0

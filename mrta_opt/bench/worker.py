@@ -20,7 +20,7 @@ from mrta_opt.solvers.base import Unsupported, normalise_routes
 from mrta_opt.solvers.run import solve
 
 #: Packages whose versions every row records.
-VERSIONED_PACKAGES = ("mrta-opt", "numpy", "highspy", "ortools", "pyvrp", "cvxpy")
+VERSIONED_PACKAGES = ("mrta-opt", "numpy", "highspy", "ortools", "pyvrp", "cvxpy", "torch")
 
 
 @dataclass(frozen=True)
