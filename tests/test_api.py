@@ -24,8 +24,10 @@ def test_readme_python_api_runs(tmp_path):
     assert len(blocks) == 2  # the five-line path, and the Gymnasium env
     shutil.copytree(ROOT / "instances" / "tiny", tmp_path / "instances" / "tiny")
     outs = []
-    for i, code in enumerate(blocks):
-        proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
+    for i, code in enumerate(blocks):  # as a script file, as a user would paste it (no __main__ guard)
+        script = tmp_path / f"block{i}.py"
+        script.write_text(code)
+        proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True,
                               timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
         assert proc.returncode == 0, (i, proc.stderr)
         outs.append(proc.stdout.splitlines())

@@ -20,12 +20,15 @@ from mrta_opt.instance import Instance
 def run_bench(instances: Iterable[str | os.PathLike | Instance], solvers: Sequence[Any], *, seeds: Iterable[int] = (0,),
           time_limit: float = 5.0, db: str | os.PathLike = "results.sqlite",
           params: Mapping[str, Mapping[str, Any]] | None = None, workers: int | None = None,
-          executor: str = "local", progress: bool = False) -> RunSummary:
+          executor: str = "inline", progress: bool = False) -> RunSummary:
     """Run every (instance, solver, seed) job that ``db`` has no row for and store its row.
 
     ``instances``: folders (``manifest.json`` or ``*.json``), files, or :class:`Instance`
     objects (set name ``python``); ``solvers``: registered names or Solver objects;
-    ``params``: solver name -> overrides. Read the rows with
+    ``params``: solver name -> overrides. ``executor``: ``"inline"`` (this process, the
+    default: works in a pasted snippet or a notebook), ``"local"`` (a pool of ``workers``
+    processes; they are spawned, so a script must call this under ``if __name__ ==
+    "__main__":``) or ``"ray"``. Read the rows with
     :meth:`mrta_opt.bench.store.Store.runs`, or write the report with
     :func:`mrta_opt.bench.report.write_report`."""
     from mrta_opt.bench.executors import make_executor
