@@ -18,7 +18,10 @@ opens the file with SQLite's ``mode=ro``: nothing is created, converted or added
 from __future__ import annotations
 
 import json
+import os
+import socket
 import sqlite3
+import time
 import urllib.parse
 from datetime import datetime, timezone
 from pathlib import Path
@@ -57,6 +60,11 @@ CREATE TABLE IF NOT EXISTS bounds (
 CREATE TABLE IF NOT EXISTS sweeps (
     id INTEGER PRIMARY KEY, started_at TEXT NOT NULL, finished_at TEXT, conditions TEXT NOT NULL
 );
+CREATE TABLE IF NOT EXISTS claims (
+    kind TEXT NOT NULL, instance_sha256 TEXT NOT NULL, solver TEXT NOT NULL, params TEXT NOT NULL,
+    seed INTEGER NOT NULL, time_limit REAL NOT NULL, owner TEXT NOT NULL, claimed_at REAL NOT NULL,
+    PRIMARY KEY (kind, instance_sha256, solver, params, seed, time_limit)
+);
 """
 
 #: Columns of ``runs`` a caller may set (id and created_at are the store's).
@@ -69,6 +77,21 @@ _JSON_COLUMNS = ("params", "trace", "routes", "metrics", "versions")
 
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="microseconds")
+
+
+def _alive(owner: str) -> bool:
+    """Whether the ``host:pid`` owning a claim may still run: a process on another host is
+    taken to (its claim lapses with its lease); on this host, whether the pid exists."""
+    host, _, pid = owner.rpartition(":")
+    if host != socket.gethostname() or not pid.isdigit():
+        return True
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 class Store:
@@ -203,6 +226,37 @@ class Store:
             self.conn.execute("ROLLBACK")
             raise
         return deleted
+
+    # Two benches on one store: each job being run is claimed (host:pid), and the other run
+    # skips it while that process lives and the claim is younger than its lease.
+    _KEY_WHERE = "kind = ? AND instance_sha256 = ? AND solver = ? AND params = ? AND seed = ? AND time_limit = ?"
+
+    @property
+    def owner(self) -> str:
+        return f"{socket.gethostname()}:{os.getpid()}"
+
+    def claim(self, key: tuple, lease_s: float) -> bool:
+        """Claim job ``key`` for this process; False while another live run holds a claim on
+        it younger than ``lease_s`` seconds (a killed run's claims lapse at once on this host)."""
+        now = time.time()
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            row = self.conn.execute(f"SELECT owner, claimed_at FROM claims WHERE {self._KEY_WHERE}",
+                                    tuple(key)).fetchone()
+            if row is not None and row[0] != self.owner and now - row[1] < lease_s and _alive(row[0]):
+                self.conn.execute("ROLLBACK")
+                return False
+            self.conn.execute("INSERT OR REPLACE INTO claims VALUES (?,?,?,?,?,?,?,?)",
+                              (*key, self.owner, now))
+            self.conn.execute("COMMIT")
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
+        return True
+
+    def release_claims(self) -> None:
+        """Drop this process's claims (at the end of a run)."""
+        self.conn.execute("DELETE FROM claims WHERE owner = ?", (self.owner,))
 
     def put_bound(self, sha256: str, value: float | None, method: str, runtime: float,
                   error: str | None = None) -> None:

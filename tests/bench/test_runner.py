@@ -1,4 +1,6 @@
 import json
+import os
+import time
 
 import pytest
 
@@ -195,3 +197,26 @@ def test_rows_another_bench_stored_first_are_reported_and_its_done_jobs_skipped(
     # one row per job; the rival's rows stand, this run's row for job 0 was not silently counted
     assert sorted((r["instance_name"], r["error"]) for r in rows) == sorted(
         [(jobs[0].instance.name, "rival"), (jobs[1].instance.name, None), (jobs[2].instance.name, "rival")])
+
+
+def test_jobs_another_live_run_claimed_are_left_to_it_and_a_dead_runs_claims_lapse(tmp_path, refs):
+    import socket
+    import subprocess
+    import sys
+
+    jobs = make_jobs(refs, [GreedyTestSolver()], [0], 1.0)
+    db = tmp_path / "r.sqlite"
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    with Store(db) as st:
+        host = socket.gethostname()
+        for job, pid in ((jobs[0], os.getppid()), (jobs[1], dead.pid)):  # a live run's, a killed run's
+            st.conn.execute("INSERT INTO claims VALUES (?,?,?,?,?,?,?,?)", (*job.key, f"{host}:{pid}", time.time()))
+        s = run_jobs(jobs, st, InlineExecutor(), progress=False)
+        assert (s.ran, s.claimed) == (2, 1)
+        assert "1 jobs left to another run on this store that is running them" in s.line()
+        assert {r["instance_name"] for r in st.runs()} == {jobs[1].instance.name, jobs[2].instance.name}
+        assert [tuple(r) for r in st.conn.execute("SELECT owner FROM claims")] == [(f"{host}:{os.getppid()}",)]
+        # a claim older than its lease lapses even for a live owner
+        st.conn.execute("UPDATE claims SET claimed_at = 0")
+        assert run_jobs(jobs, st, InlineExecutor(), progress=False).ran == 1
