@@ -1,7 +1,11 @@
 """Simulator throughput: events per second on a 200-task, 40-robot scenario with a trivial policy.
 
 Run: ``.venv/bin/python -m pytest benchmarks/bench_simulator.py --benchmark-only``. The
-events/s figure is in each benchmark's ``extra_info`` (``--benchmark-json`` keeps it).
+events/s figure is in each benchmark's ``extra_info`` (``--benchmark-json`` keeps it):
+``test_events_per_second`` times whole episodes with the nearest policy deciding
+(``events_per_s_median``, and ``sim_events_per_s`` with the policy's own time taken out);
+``test_simulator_events_per_second`` replays that policy's recorded answers, so it times the
+simulator alone (the same episode, event for event).
 """
 
 from __future__ import annotations
@@ -33,8 +37,43 @@ def test_events_per_second(benchmark, policy):
     wall = time.perf_counter() - t0
     benchmark.extra_info.update(events=len(rec.events), rounds=rec.rounds,
                                 events_per_s_median=len(rec.events) / benchmark.stats.stats.median,
+                                sim_events_per_s=len(rec.events) / (wall - sum(rec.latencies)),
                                 policy_share=sum(rec.latencies) / wall)
     assert rec.tasks_completed > 0
+
+
+class Replay:
+    """Answers round k with the k-th recorded allocation."""
+
+    name = "replay"
+
+    def __init__(self, allocations):
+        self.allocations = allocations
+
+    def reset(self, seed):
+        self.k = 0
+
+    def allocate(self, snapshot):
+        self.k += 1
+        return self.allocations[self.k - 1]
+
+
+@pytest.mark.parametrize("tasks_per_robot", [1, 5], ids=["nearest-1", "nearest-5"])
+def test_simulator_events_per_second(benchmark, tasks_per_robot):
+    inst, policy, answers = scenario(), NearestPolicy(tasks_per_robot=tasks_per_robot), []
+
+    class Recorder:
+        name = "nearest"
+
+        def allocate(self, snapshot):
+            answers.append(policy.allocate(snapshot))
+            return answers[-1]
+
+    ref = simulate(inst, Recorder(), seed=0)
+    rec = benchmark(simulate, inst, Replay(answers), seed=0)
+    assert [e for e in rec.events if e["type"] != "round"] == [e for e in ref.events if e["type"] != "round"]
+    benchmark.extra_info.update(events=len(rec.events), rounds=rec.rounds,
+                                events_per_s_median=len(rec.events) / benchmark.stats.stats.median)
 
 
 def test_auction_round_latency(benchmark):

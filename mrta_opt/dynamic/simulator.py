@@ -48,9 +48,12 @@ Semantics (every choice the paper leaves open is fixed here):
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import math
 import time
+from bisect import bisect_left, insort
+from operator import itemgetter, le
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -68,6 +71,34 @@ PENDING, STANDBY, IDLE, BUSY, GONE = range(5)
 UNRELEASED, OPEN, HELD, DONE = range(4)
 # event kinds (heap payloads)
 _ROBOT_ARRIVAL, _TASK_RELEASE, _ARRIVE, _COMPLETE = range(4)
+#: Largest m x n for which each robot keeps a pruned list of the tasks that may fit it.
+PRUNE_LIMIT = 4_000_000
+
+
+def _fast_record(cls):
+    """``cls(**fields)`` for the frozen view records, about three times faster.
+
+    A frozen dataclass's generated ``__init__`` sets each field through
+    ``object.__setattr__``; building the round's views that way was the simulator's largest
+    per-round cost. The records made here are the same (equal, same hash and repr, still
+    frozen); callers pass every field by keyword. A class with slots, a ``__post_init__`` or
+    a field outside ``__init__`` keeps its own constructor.
+    """
+    fs = dataclasses.fields(cls)
+    if hasattr(cls, "__slots__") or hasattr(cls, "__post_init__") or not all(f.init for f in fs):
+        return cls
+    new, set_dict = object.__new__, object.__setattr__
+
+    def make(**values: Any):
+        obj = new(cls)
+        set_dict(obj, "__dict__", values)
+        return obj
+
+    return make
+
+
+_new_robot_view, _new_task_view, _new_busy_view, _new_snapshot = map(
+    _fast_record, (RobotView, TaskView, BusyView, Snapshot))
 
 
 class AllocationError(InputError):
@@ -88,18 +119,20 @@ class Simulator:
         self.instance = instance
         self.seed = fields.seed(seed)
         self.noise_std = float(noise_std)
-        self._rt = instance.robot_task_dist.tolist()
-        self._tt = instance.task_task_dist.tolist()
+        # leg lengths are read one at a time, at departures: no n x n list per episode
+        self._rt = instance.robot_task_dist
+        self._tt = instance.task_task_dist
         self._demand = instance.demand.tolist()
         self._reward = instance.reward.tolist()
         self._service = instance.service_time.tolist()
         self._robot_xy = [tuple(p) for p in instance.robot_pos.tolist()]
         self._task_xy_ = [tuple(p) for p in instance.task_pos.tolist()]
         self._capacity = [tuple(c) for c in instance.capacity.tolist()]
+        self._activation = instance.activation_cost.tolist()
         # task views never change: build them once
         self._task_views = tuple(
-            TaskView(id=tid, index=j, position=self._task_xy_[j], demand=tuple(self._demand[j]),
-                     reward=self._reward[j], service_time=self._service[j])
+            _new_task_view(id=tid, index=j, position=self._task_xy_[j], demand=tuple(self._demand[j]),
+                           reward=self._reward[j], service_time=self._service[j])
             for j, tid in enumerate(instance.task_ids))
         self.reset_state()
 
@@ -110,13 +143,28 @@ class Simulator:
         self.rng = np.random.default_rng(self.seed)
         self.time = 0.0
         self.r_status = [PENDING] * m
+        self._idle: set[int] = set()  # robots whose r_status is IDLE
+        self._busy: list[int] = []  # ... and BUSY, ascending
+        self._robot_views: list[RobotView | None] = [None] * m  # see _robot_view
         self.r_node = [-1] * m  # -1 = at its start, else the task index it is at / heading to
         self.r_remaining = [list(map(float, c)) for c in inst.capacity.tolist()]
         self.r_queue: list[list[int]] = [[] for _ in range(m)]
+        # the views' tuples, rebuilt only when r_remaining[i] / r_queue[i] change
+        self._remaining_t = [tuple(r) for r in self.r_remaining]
+        self._queue_ids: list[tuple[str, ...]] = [()] * m
         self.r_deployed = [False] * m
         self.r_returned = [False] * m
         self.r_leg: list[tuple[float, float, int] | None] = [None] * m  # (depart t, arrive t, from node)
-        self.t_status = np.full(n, UNRELEASED, np.int8)
+        # task status as a plain list (read it as an array through :attr:`t_status`), and the
+        # open tasks (released, unheld) in ascending order, kept in step with every change
+        self._ts = [UNRELEASED] * n
+        self._open: list[int] = []
+        # per robot, the tasks that may still fit it (None: all); see _useful. Pruned lists
+        # hold up to m x n indices: beyond PRUNE_LIMIT the scans run over all tasks instead.
+        self._candidates: list[list[int] | None] = [None] * m
+        self._prune = m * n <= PRUNE_LIMIT
+        # per robot, the last task found to fit it (-1: none or its resources changed since)
+        self._witness = [-1] * m
         self.t_holder = [-1] * n
         self.standby: list[int] = []
         self.active = 0
@@ -135,14 +183,21 @@ class Simulator:
         self._seq = 0
         self._pending_round = False
         self._snapshot: Snapshot | None = None
-        for i, t in enumerate(inst.arrival_time.tolist()):
-            self._push(t, _ROBOT_ARRIVAL, i)
-        for j, t in enumerate(inst.release_time.tolist()):
-            self._push(t, _TASK_RELEASE, j)
+        # the initial events, heapified at once (pops follow the (time, seq) order all the same)
+        heap = self._heap
+        heap.extend((float(t), i, _ROBOT_ARRIVAL, i) for i, t in enumerate(inst.arrival_time.tolist()))
+        heap.extend((float(t), m + j, _TASK_RELEASE, j) for j, t in enumerate(inst.release_time.tolist()))
+        heapq.heapify(heap)
+        self._seq = m + n
 
     def reset(self) -> Snapshot | None:
         self.reset_state()
         return self._advance()
+
+    @property
+    def t_status(self) -> np.ndarray:
+        """Status of every task (UNRELEASED, OPEN, HELD, DONE) as a fresh int8 array."""
+        return np.array(self._ts, np.int8)
 
     @property
     def episode_return(self) -> float:
@@ -214,7 +269,8 @@ class Simulator:
                     self._log("robot_arrival", robot=inst.robot_ids[x])
                     self._pending_round = True
                 else:
-                    self.t_status[x] = OPEN
+                    self._ts[x] = OPEN
+                    insort(self._open, x)
                     self._log("task_release", task=inst.task_ids[x])
                     self._pending_round = True
 
@@ -236,23 +292,50 @@ class Simulator:
         self._seq += 1
 
     def _log(self, type_: str, **fields: Any) -> None:
-        ev = {"time": self.time, "type": type_}
-        ev.update(fields)
-        self.events.append(ev)
+        self.events.append({"time": self.time, "type": type_, **fields})
 
     def _fits(self, i: int, j: int) -> bool:
-        rem = self.r_remaining[i]
-        return all(d <= r + CAPACITY_TOL for d, r in zip(self._demand[j], rem))
+        return all(map(le, self._demand[j], [r + CAPACITY_TOL for r in self.r_remaining[i]]))
 
-    def _useful(self, robots: Sequence[int], *, held: bool = False) -> np.ndarray:
+    def _useful(self, robots: Sequence[int], *, held: bool = False) -> list[bool]:
         """Whether some task not done and not held (or, with ``held``, merely not done;
-        released or not) fits each robot."""
-        free = self.t_status <= (HELD if held else OPEN)
-        if not free.any() or not len(robots):
-            return np.zeros(len(robots), bool)
-        dem = self.instance.demand[free]
-        rem = np.array([self.r_remaining[i] for i in robots], float)
-        return (dem[None, :, :] <= rem[:, None, :] + CAPACITY_TOL).all(-1).any(-1)
+        released or not) fits each robot.
+
+        Each robot keeps the ascending list of tasks that may still fit it, pruned as it is
+        scanned: a done task never comes back, and a task that does not fit the robot's
+        remaining resources never will, since those only shrink (consumption is never
+        negative; an exhausted robot has left). Held tasks stay (an exhaustion may give them
+        back). The scan stops at the first task of the pool that fits; that task is the robot's
+        witness, checked first next time (it still fits while the robot's resources stay).
+        """
+        ts, demand, cands, witness = self._ts, self._demand, self._candidates, self._witness
+        top = HELD if held else OPEN
+        out = []
+        for i in robots:
+            w = witness[i]
+            if w >= 0 and ts[w] <= top:
+                out.append(True)
+                continue
+            limit = [r + CAPACITY_TOL for r in self.r_remaining[i]]
+            cand = cands[i]
+            if cand is None:
+                cand = range(len(ts))
+            keep: list[int] = []
+            found = dropped = False
+            for p, j in enumerate(cand):
+                st = ts[j]
+                if st == DONE or not all(map(le, demand[j], limit)):
+                    dropped = True
+                    continue
+                if st <= top:
+                    found = True
+                    witness[i] = j
+                    break
+                keep.append(j)
+            if dropped and self._prune:
+                cands[i] = keep + list(cand[p:]) if found else keep
+            out.append(found)
+        return out
 
     def _xy(self, i: int, node: int) -> tuple[float, float]:
         return self._robot_xy[i] if node < 0 else self._task_xy_[node]
@@ -272,7 +355,8 @@ class Simulator:
         inst = self.instance
         if inst.horizon is not None and self.time >= inst.horizon:
             return None
-        idle = [i for i in range(inst.m) if self.r_status[i] == IDLE]
+        idle = sorted(self._idle)
+        busy_robots = self._busy  # retiring idle robots and dropping standby ones leave it be
         if idle:
             for i, ok in zip(idle, self._useful(idle)):
                 if not ok:
@@ -290,23 +374,17 @@ class Simulator:
         slots = len(self.standby) if inst.max_active_robots is None else max(
             0, inst.max_active_robots - self.active)
         head = self.standby[:slots]
-        open_tasks = np.flatnonzero(self.t_status == OPEN).tolist()
-        if not (idle or head) or not open_tasks:
+        if not (idle or head) or not self._open:
             return None
-        robots = tuple(
-            RobotView(id=inst.robot_ids[i], index=i, position=self._xy(i, self.r_node[i]),
-                      start=self._robot_xy[i], remaining=tuple(self.r_remaining[i]),
-                      capacity=self._capacity[i],
-                      activation_cost=float(inst.activation_cost[i]), deployed=self.r_deployed[i])
-            for i in sorted(idle) + head)
+        rids, cache = inst.robot_ids, self._robot_views
+        robots = tuple([cache[i] or self._robot_view(i) for i in idle + head])
         views = self._task_views
-        tasks = tuple(views[j] for j in open_tasks)
-        busy = tuple(
-            BusyView(id=inst.robot_ids[i], index=i, position=self._position(i),
-                     remaining=tuple(self.r_remaining[i]),
-                     tasks=tuple(inst.task_ids[j] for j in self.r_queue[i]))
-            for i in range(inst.m) if self.r_status[i] == BUSY)
-        snap = Snapshot(
+        tasks = itemgetter(*self._open)(views) if len(self._open) > 1 else (views[self._open[0]],)
+        busy = tuple([
+            _new_busy_view(id=rids[i], index=i, position=self._position(i),
+                           remaining=self._remaining_t[i], tasks=self._queue_ids[i])
+            for i in busy_robots])
+        snap = _new_snapshot(
             round=self.rounds, time=self.time, robots=robots, tasks=tasks, busy=busy,
             queued=len(self.standby) - len(head), resources=inst.resources, width=inst.width,
             height=inst.height, distance_cost=inst.distance_cost,
@@ -317,13 +395,25 @@ class Simulator:
         self.rounds += 1
         return snap
 
+    def _robot_view(self, i: int) -> RobotView:
+        """Robot i's view as an allocable robot, kept until it is next assigned: a standby or
+        idle robot does not move, consume or deploy."""
+        node = self.r_node[i]
+        view = self._robot_views[i] = _new_robot_view(
+            id=self.instance.robot_ids[i], index=i,
+            position=self._robot_xy[i] if node < 0 else self._task_xy_[node], start=self._robot_xy[i],
+            remaining=self._remaining_t[i], capacity=self._capacity[i],
+            activation_cost=self._activation[i], deployed=self.r_deployed[i])
+        return view
+
     def _validate(self, snap: Snapshot, allocation: Allocation) -> list[tuple[int, list[int]]]:
         inst = self.instance
-        if not isinstance(allocation, Mapping):
+        if type(allocation) is not dict and not isinstance(allocation, Mapping):
             raise AllocationError("allocation", f"expected a mapping robot id -> task ids, "
                                   f"got {type(allocation).__name__}")
         allocable = {r.id for r in snap.robots}
-        open_ids = {t.id for t in snap.tasks}
+        # the state has not moved since the snapshot: its open tasks are exactly the OPEN ones
+        task_index, ts = inst._task_index, self._ts
         seen: dict[str, str] = {}
         plan = []
         for rid, tids in allocation.items():
@@ -334,22 +424,23 @@ class Simulator:
                 state = {PENDING: "not arrived yet", BUSY: "busy", GONE: "gone"}.get(
                     status, "not allocable (queued behind the active-robot limit)")
                 raise AllocationError(f"allocation.{rid}", f"robot is {state} in round {snap.round}")
-            if isinstance(tids, (str, bytes)) or not isinstance(tids, Sequence):
+            if type(tids) is not list and type(tids) is not tuple and (
+                    isinstance(tids, (str, bytes)) or not isinstance(tids, Sequence)):
                 raise AllocationError(f"allocation.{rid}", "expected a list of task ids")
             idx = []
             for pos, tid in enumerate(tids):
-                if not isinstance(tid, str) or tid not in inst._task_index:
+                if not isinstance(tid, str) or tid not in task_index:
                     raise AllocationError(f"allocation.{rid}[{pos}]", f"unknown task id {tid!r}")
                 if tid in seen:
                     raise AllocationError(f"allocation.{rid}[{pos}]",
                                           f"task {tid!r} given twice (also to {seen[tid]})")
-                if tid not in open_ids:
-                    st = int(self.t_status[inst.task_index(tid)])
+                j = task_index[tid]
+                if ts[j] != OPEN:
                     why = {UNRELEASED: "not released yet", HELD: "already allocated",
-                           DONE: "already completed"}[st]
+                           DONE: "already completed"}[ts[j]]
                     raise AllocationError(f"allocation.{rid}[{pos}]", f"task {tid!r} is {why}")
                 seen[tid] = rid
-                idx.append(inst.task_index(tid))
+                idx.append(j)
             if idx:
                 plan.append((inst.robot_index(rid), idx))
         plan.sort()
@@ -359,18 +450,24 @@ class Simulator:
     def _assign(self, i: int, tasks: list[int]) -> None:
         inst = self.instance
         rid = inst.robot_ids[i]
-        self._log("assign", robot=rid, tasks=[inst.task_ids[j] for j in tasks])
+        ids = self._queue_ids[i] = itemgetter(*tasks)(inst.task_ids) if len(tasks) > 1 else (inst.task_ids[tasks[0]],)
+        self._log("assign", robot=rid, tasks=list(ids))
         if self.r_status[i] == STANDBY:
             self.standby.remove(i)
             self.r_deployed[i] = True
             self.active += 1
             self.robots_deployed += 1
-            cost = float(inst.activation_cost[i])
+            cost = self._activation[i]
             self.activation += cost
             self._log("deploy", robot=rid, cost=cost)
         self.r_status[i] = BUSY
+        self._robot_views[i] = None
+        self._idle.discard(i)
+        insort(self._busy, i)  # it was standby or idle
+        open_ = self._open
         for j in tasks:
-            self.t_status[j] = HELD
+            self._ts[j] = HELD
+            del open_[bisect_left(open_, j)]  # validated: j is open
             self.t_holder[j] = i
         self.r_queue[i] = list(tasks)
         self._start_next(i)
@@ -383,7 +480,7 @@ class Simulator:
         if not self._fits(i, j):
             return self._exhaust(i, j)
         node = self.r_node[i]
-        leg = self._rt[i][j] if node < 0 else self._tt[node][j]
+        leg = float(self._rt[i, j] if node < 0 else self._tt[node, j])
         self.distance += leg
         self._log("depart", robot=self.instance.robot_ids[i], task=self.instance.task_ids[j], distance=leg)
         arrive = self.time + leg / self.instance.speed
@@ -412,9 +509,12 @@ class Simulator:
         else:
             used = demand
         rem = self.r_remaining[i]
-        self.r_remaining[i] = [max(0.0, r - u) for r, u in zip(rem, used)]
+        self.r_remaining[i] = rem = [max(0.0, r - u) for r, u in zip(rem, used)]
+        self._witness[i] = -1
+        self._remaining_t[i] = tuple(rem)
         self.r_queue[i].pop(0)
-        self.t_status[j] = DONE
+        self._queue_ids[i] = self._queue_ids[i][1:]
+        self._ts[j] = DONE
         self.tasks_done += 1
         self.reward += self._reward[j]
         self._log("complete", robot=inst.robot_ids[i], task=inst.task_ids[j], reward=self._reward[j],
@@ -425,6 +525,8 @@ class Simulator:
         rid = self.instance.robot_ids[i]
         if self._useful([i])[0]:
             self.r_status[i] = IDLE
+            self._unbusy(i)
+            self._idle.add(i)
             self._log("finish", robot=rid)
             self._pending_round = True
         else:
@@ -435,17 +537,23 @@ class Simulator:
         inst = self.instance
         back = self.r_queue[i]
         for t in back:
-            self.t_status[t] = OPEN
+            self._ts[t] = OPEN
+            insort(self._open, t)
             self.t_holder[t] = -1
         self._log("exhausted", robot=inst.robot_ids[i], task=inst.task_ids[j],
                   returned=[inst.task_ids[t] for t in back])
         self.r_queue[i] = []
+        self._queue_ids[i] = ()
         self.r_remaining[i] = [0.0] * inst.k
+        self._witness[i] = -1
+        self._remaining_t[i] = tuple(self.r_remaining[i])
         self._leave(i)
         self._pending_round = True
 
     def _leave(self, i: int) -> None:
         self.r_status[i] = GONE
+        self._idle.discard(i)
+        self._unbusy(i)
         self.gone += 1
         self.active -= 1
         if self.instance.return_to_start and not self.r_returned[i]:
@@ -453,9 +561,15 @@ class Simulator:
         if self.instance.max_active_robots is not None and self.standby:
             self._pending_round = True  # a slot opened for the queue
 
+    def _unbusy(self, i: int) -> None:
+        busy = self._busy
+        k = bisect_left(busy, i)
+        if k < len(busy) and busy[k] == i:
+            del busy[k]
+
     def _return_home(self, i: int) -> None:
         node = self.r_node[i]
-        leg = 0.0 if node < 0 else self._rt[i][node]
+        leg = 0.0 if node < 0 else float(self._rt[i, node])
         self.distance += leg
         self.r_returned[i] = True
         self._log("return", robot=self.instance.robot_ids[i], distance=leg)

@@ -278,3 +278,107 @@ def test_episode_ends_when_every_robot_has_left():
     inst = scenario([(0, 0, [1], 0.0, 0.0)], [(1, 0, [1], 5.0, 0.0), (2, 0, [1], 5.0, 50.0)])
     rec = simulate(inst, StaticPlanPolicy({"A0": ["T0"]}))
     assert rec.end_reason == "no_robots" and rec.end_time == pytest.approx(1.0)
+
+
+# ------------------------------------------------- behaviour kept through the speed-ups
+class Overfill:
+    """Hands each allocable robot the next six open tasks, fitting or not (forces exhaustion)."""
+
+    name = "overfill"
+
+    def reset(self, seed):
+        pass
+
+    def allocate(self, snap):
+        out, left = {}, [t.id for t in snap.tasks]
+        for r in snap.robots:
+            if left:
+                out[r.id], left = left[:6], left[6:]
+        return out
+
+
+def _golden_cases():
+    from mrta_opt.dynamic.policies import AuctionPolicy
+    from mrta_opt.dynamic.scenario import random_scenario
+    from mrta_opt.generate import generate
+
+    dyn = generate("paper-dynamic", n=30, m=9, seed=0)
+    rnd = random_scenario(np.random.default_rng(1), n=30, m=8, max_active_robots=3)
+    rnd = rnd.replace(release_time=np.sort(np.random.default_rng(8).uniform(0, 60, size=30)).round(2),
+                      service_time=np.full(30, 1.0), horizon=90.0)
+    return {
+        "dynamic-auction": (dyn, AuctionPolicy(), 0, 0.0),
+        "dynamic-nearest2-noise": (dyn, NearestPolicy(tasks_per_robot=2), 1, 0.2),
+        "dynamic-overfill-closed": (dyn.replace(return_to_start=True), Overfill(), 2, 0.1),
+        "releases-nearest2": (rnd, NearestPolicy(tasks_per_robot=2), 0, 0.0),
+        "releases-auction-nint": (rnd.replace(distance_rounding="nint"), AuctionPolicy(), 0, 0.0),
+        "releases-overfill-noise": (rnd, Overfill(), 3, 0.5),
+        "queue-drop-nearest4": (generate("paper-dynamic", n=20, m=12, seed=1), NearestPolicy(tasks_per_robot=4), 0, 0.0),
+    }
+
+
+#: sha256 (first 16 hex digits) of each episode's scores and event log (decision latencies
+#: left out), recorded with the simulator before its speed-up (commit 0005bc7): retirements,
+#: exhaustions, returns home, a dropped standby robot, noise, nint legs, horizon and queue ends.
+GOLDEN = {
+    "dynamic-auction": "a5a90c4a5a2c2bbd",
+    "dynamic-nearest2-noise": "0b1d14c2f1c03297",
+    "dynamic-overfill-closed": "9bc1c24806268de6",
+    "releases-nearest2": "c99bd527959ce96b",
+    "releases-auction-nint": "4546df53549d350c",
+    "releases-overfill-noise": "aad2253abb55165c",
+    "queue-drop-nearest4": "0eb8bc7abea701a5",
+}
+SCORES = ("return_", "reward", "activation_cost", "distance_cost", "distance", "tasks_completed",
+          "robots_deployed", "rounds", "end_reason", "end_time")
+
+
+def _digest(rec) -> str:
+    import hashlib
+    import json
+
+    events = [{k: v for k, v in e.items() if k != "latency_s"} for e in rec.events]
+    body = {"scores": {k: getattr(rec, k) for k in SCORES}, "events": events}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
+
+
+@pytest.mark.parametrize("case", list(GOLDEN))
+def test_episodes_match_the_recorded_ones(case):
+    inst, policy, seed, noise = _golden_cases()[case]
+    assert _digest(simulate(inst, policy, seed=seed, noise_std=noise)) == GOLDEN[case]
+
+
+def test_unpruned_fit_scans_give_the_same_episodes(monkeypatch):
+    import mrta_opt.dynamic.simulator as simulator
+
+    monkeypatch.setattr(simulator, "PRUNE_LIMIT", 0)  # as for very large m x n
+    for case in ("dynamic-nearest2-noise", "queue-drop-nearest4"):
+        inst, policy, seed, noise = _golden_cases()[case]
+        assert _digest(simulate(inst, policy, seed=seed, noise_std=noise)) == GOLDEN[case]
+
+
+def test_views_are_ordinary_frozen_records():
+    import dataclasses
+
+    inst, policy, _, _ = _golden_cases()["releases-nearest2"]
+    sim = Simulator(inst)
+    snap, seen = sim.reset(), 0
+    while snap is not None and seen < 30:
+        for rec in (snap, *snap.robots, *snap.tasks, *snap.busy):
+            names = [f.name for f in dataclasses.fields(rec)]
+            assert set(vars(rec)) == set(names)  # every field set, nothing else
+            twin = type(rec)(**{n: getattr(rec, n) for n in names})  # the regular constructor
+            assert rec == twin and hash(rec) == hash(twin) and repr(rec) == repr(twin)
+            with pytest.raises(dataclasses.FrozenInstanceError):
+                setattr(rec, names[0], None)
+        seen += len(snap.busy)
+        snap = sim.step(policy.allocate(snap))
+
+
+def test_task_status_array_follows_the_episode(make_scenario):
+    inst = make_scenario([(0, 0, [5], 1.0, 0.0)], [(1, 0, [1], 5.0, 0.0), (2, 0, [1], 5.0, 9.0)])
+    sim = Simulator(inst)
+    snap = sim.reset()
+    assert sim.t_status.dtype == np.int8 and sim.t_status.tolist() == [1, 0]  # open, unreleased
+    sim.step({"A0": ["T0"]})
+    assert sim.t_status.tolist() == [3, 1]  # done; released at t = 9
