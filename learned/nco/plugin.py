@@ -25,6 +25,10 @@ from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params
 
 CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "nco.pt"
+#: what the policy imports only when it runs (read by the solver and policy registries, so a
+#: bare install lists nco as needing the learned extra and naming it is a one-line error)
+REQUIRES = ("torch",)
+LEARNED_EXTRA = "needs the learned extra (pip install -c constraints.txt -e '.[learned]')"
 #: bounds on the inference params (rollouts per solve stay below a few thousand)
 MAX_AUGMENT, MAX_STARTS, MAX_SAMPLES = 8, 64, 1024
 
@@ -125,6 +129,8 @@ class NcoSolver:
     params_type: ClassVar[type] = NcoParams
     warm_start: ClassVar[bool] = False
     deterministic: ClassVar[bool] = True
+    requires: ClassVar[tuple[str, ...]] = REQUIRES
+    requires_hint: ClassVar[str] = LEARNED_EXTRA
 
     def supports(self, instance: Instance) -> str | None:
         from learned.nco.features import supports
@@ -189,3 +195,6 @@ def dynamic_policy(*, time_limit: float = 1.0, params: Any = None):
     time budget (one encoding and one decode per round), ``time_limit`` is accepted for the
     contract."""
     return NcoPolicy(make_params(NcoParams, params))
+
+
+dynamic_policy.requires, dynamic_policy.requires_hint = REQUIRES, LEARNED_EXTRA  # type: ignore[attr-defined]
