@@ -325,3 +325,18 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
         save_all(start)
     return {"episodes": cfg.episodes, "started_at": start, "wall_s": wall,
             "last_eval": evals[-1] if evals else None}
+
+
+def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
+              command: str) -> str:
+    """``mrta train`` for the three-layer configs (entry point ``three-layer`` of the
+    ``mrta_opt.trainers`` group); returns the summary line."""
+    cfg = TrainConfig.from_toml(config)
+    overrides = {k: v for k, v in (("episodes", steps), ("seed", seed)) if v is not None}
+    if overrides:
+        cfg = TrainConfig.from_dict({**cfg.to_dict(), **overrides}, source="--episodes/--seed")
+    res = train(cfg, out, resume=resume, progress=progress, command=command)
+    ev = res["last_eval"]
+    tail = f", held-out greedy objective {ev['eval/objective_greedy']:.2f}" if ev else ""
+    return (f"trained {res['episodes'] - res['started_at']} episodes ({res['started_at']} -> {res['episodes']}) "
+            f"in {res['wall_s']:.0f}s{tail} -> {out}/checkpoint.pt")

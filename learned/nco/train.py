@@ -270,3 +270,16 @@ def _curve(out: Path) -> None:
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
     write_atomic(out / "curve.png", buf.getvalue())
+
+
+def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
+              command: str) -> str:
+    """``mrta train`` for ``method = "nco"`` configs (entry point ``nco`` of the
+    ``mrta_opt.trainers`` group); ``--episodes`` sets the step count. Returns the summary line."""
+    cfg = NcoConfig.from_toml(config)
+    overrides = {k: v for k, v in (("steps", steps), ("seed", seed)) if v is not None}
+    if overrides:
+        cfg = NcoConfig.from_dict({**cfg.to_dict(), **overrides}, source="--episodes/--seed")
+    res = train(cfg, out, resume=resume, progress=progress)
+    return (f"trained {res['steps'] - res['started_at']} steps ({res['started_at']} -> {res['steps']}), "
+            f"{res['instances']} instances in {res['wall_s']:.0f}s -> {out}/checkpoint.pt")

@@ -28,30 +28,34 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+#: entry-point group through which packages offer trainers (``learned`` registers
+#: ``three-layer`` and ``nco``); a config's ``method`` names one, three-layer by default
+TRAINERS = "mrta_opt.trainers"
+
+
 def run(args) -> int:
+    from importlib.metadata import entry_points
+
     if importlib.util.find_spec("torch") is None:
         raise InputError("train", "needs torch; install the learned extra: "
                                   "pip install -c constraints.txt -e '.[learned]'")
-    if _method(args.config) == "nco":
-        return _train_nco(args)
-    from learned.config import TrainConfig  # lazy: mrta_opt itself never imports torch
-    from learned.train import train
-
-    cfg = TrainConfig.from_toml(args.config)
-    overrides = {k: v for k, v in (("episodes", args.episodes), ("seed", args.seed)) if v is not None}
-    if overrides:
-        cfg = TrainConfig.from_dict({**cfg.to_dict(), **overrides}, source="--episodes/--seed")
+    method = _method(args.config) or "three-layer"
+    found = {ep.name: ep for ep in entry_points(group=TRAINERS)}
+    if method not in found:
+        known = ", ".join(sorted(found)) or "none: install the learned extra (pip install -c constraints.txt -e '.[learned]')"
+        raise InputError(f"{args.config}:method", f"no trainer {method!r} (known: {known})")
+    try:
+        trainer = found[method].load()
+    except ImportError as exc:
+        raise InputError("train", f"trainer {method!r} cannot be loaded ({exc})") from None
     command = "mrta " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else "mrta train"
-    res = train(cfg, args.out, resume=args.resume, progress=not args.quiet, command=command)
-    ev = res["last_eval"]
-    tail = f", held-out greedy objective {ev['eval/objective_greedy']:.2f}" if ev else ""
-    print(f"trained {res['episodes'] - res['started_at']} episodes ({res['started_at']} -> {res['episodes']}) "
-          f"in {res['wall_s']:.0f}s{tail} -> {args.out}/checkpoint.pt")
+    print(trainer(config=args.config, out=args.out, resume=args.resume, steps=args.episodes, seed=args.seed,
+                  progress=not args.quiet, command=command))
     return 0
 
 
 def _method(path: str) -> str | None:
-    """The config's ``method`` (``nco``), or None for the three-layer configs."""
+    """The config's ``method`` (e.g. ``nco``), or None for the three-layer configs."""
     import tomllib
     from pathlib import Path
 
@@ -63,17 +67,3 @@ def _method(path: str) -> str | None:
         raise InputError(str(path), f"malformed TOML: {exc}") from None
     method = data.get("method")
     return method if isinstance(method, str) else None
-
-
-def _train_nco(args) -> int:
-    from learned.nco.config import NcoConfig
-    from learned.nco.train import train
-
-    cfg = NcoConfig.from_toml(args.config)
-    overrides = {k: v for k, v in (("steps", args.episodes), ("seed", args.seed)) if v is not None}
-    if overrides:
-        cfg = NcoConfig.from_dict({**cfg.to_dict(), **overrides}, source="--episodes/--seed")
-    res = train(cfg, args.out, resume=args.resume, progress=not args.quiet)
-    print(f"trained {res['steps'] - res['started_at']} steps ({res['started_at']} -> {res['steps']}), "
-          f"{res['instances']} instances in {res['wall_s']:.0f}s -> {args.out}/checkpoint.pt")
-    return 0
