@@ -102,8 +102,10 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
         st = os.stat(p)
     except OSError:
         st = None
-    if st is not None and not stat.S_ISREG(st.st_mode):
-        _write_in_place(p, data.encode("utf-8") if isinstance(data, str) else data)
+    if st is not None and (not stat.S_ISREG(st.st_mode) or _names_a_descriptor(p)):
+        # appending to a descriptor keeps what a shell's `>>` (or an earlier write) put there
+        _write_in_place(p, data.encode("utf-8") if isinstance(data, str) else data,
+                        append=stat.S_ISREG(st.st_mode))
         return
     try:  # an unusable output path is an argument error (one line, exit 2), not a crash
         p.parent.mkdir(parents=True, exist_ok=True)
@@ -126,9 +128,23 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
         raise
 
 
-def _write_in_place(p: Path, data: bytes) -> None:
+def _names_a_descriptor(p: Path) -> bool:
+    """Whether ``p`` reaches an open file descriptor (``/dev/stdout``, ``/dev/fd/1``,
+    ``/proc/self/fd/1``): renaming over it would replace the link in ``/dev``, not write the
+    file the descriptor is open on, even when that is a regular file (``> out.json``)."""
+    q = os.path.abspath(p)
+    for _ in range(40):
+        if os.path.realpath(os.path.dirname(q)).startswith("/proc/"):
+            return True
+        if not os.path.islink(q):
+            return False
+        q = os.path.join(os.path.dirname(q), os.readlink(q))
+    return False
+
+
+def _write_in_place(p: Path, data: bytes, *, append: bool = False) -> None:
     try:
-        with open(p, "wb") as fh:
+        with open(p, "ab" if append else "wb") as fh:
             fh.write(data)
             fh.flush()
     except OSError as exc:  # /dev/full, a closed pipe, ...

@@ -66,6 +66,21 @@ def test_output_to_dev_stdout_goes_to_stdout(tmp_path):
     assert proc.stdout == "to stdout\n" and link.is_symlink()
 
 
+def test_output_to_a_descriptor_on_a_regular_file_writes_that_file(tmp_path):
+    # `mrta solve ... -o /dev/stdout > out.json`: the link leads to fd 1 of the process, a
+    # regular file; renaming over the link would replace the link and leave out.json empty
+    link = tmp_path / "fd1"
+    link.symlink_to("/proc/self/fd/1")
+    out = tmp_path / "out.json"
+    out.write_text("kept\n")
+    code = f"from mrta_opt.io import write_atomic; write_atomic({str(link)!r}, 'appended\\n')"
+    with open(out, "a") as fh:  # as a shell's >> opens it
+        proc = subprocess.run([sys.executable, "-c", code], stdout=fh, stderr=subprocess.PIPE, text=True,
+                              timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_text() == "kept\nappended\n" and link.is_symlink()
+
+
 # ---------------------------------------------------------------- 4: -o naming the input
 def test_output_naming_the_input_is_refused(tmp_path, capsys):
     inst = tmp_path / "inst.json"
