@@ -90,9 +90,10 @@ def dumps(obj: Any) -> str:
 def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
     """Write ``data`` to ``path`` so readers see either the old file or the whole new one.
 
-    An existing non-regular file (``/dev/null``, ``/dev/stdout``, a FIFO, a terminal) is
-    written in place, as ``sort -o`` and ``tee`` do: renaming over it would replace the device
-    or pipe with a regular file (as root, even ``/dev/null``).
+    An existing non-regular file (``/dev/null``, a FIFO, a terminal) is written in place, as
+    ``sort -o`` and ``tee`` do, and ``/dev/stdout`` (``/dev/fd/N``) is written through this
+    process's descriptor: renaming over them would replace the device, pipe or ``/dev`` link
+    with a regular file (as root, even ``/dev/null``).
     """
     p = Path(path)
     mode = "wb" if isinstance(data, bytes) else "w"
@@ -102,10 +103,12 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
         st = os.stat(p)
     except OSError:
         st = None
-    if st is not None and (not stat.S_ISREG(st.st_mode) or _names_a_descriptor(p)):
-        # appending to a descriptor keeps what a shell's `>>` (or an earlier write) put there
-        _write_in_place(p, data.encode("utf-8") if isinstance(data, str) else data,
-                        append=stat.S_ISREG(st.st_mode))
+    fd = _descriptor(p)
+    if fd is not None:  # /dev/stdout and the like: this process's own descriptor, shared offset
+        _write_fd(p, fd, data.encode("utf-8") if isinstance(data, str) else data)
+        return
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        _write_in_place(p, data.encode("utf-8") if isinstance(data, str) else data)
         return
     try:  # an unusable output path is an argument error (one line, exit 2), not a crash
         p.parent.mkdir(parents=True, exist_ok=True)
@@ -128,23 +131,44 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
         raise
 
 
-def _names_a_descriptor(p: Path) -> bool:
-    """Whether ``p`` reaches an open file descriptor (``/dev/stdout``, ``/dev/fd/1``,
-    ``/proc/self/fd/1``): renaming over it would replace the link in ``/dev``, not write the
-    file the descriptor is open on, even when that is a regular file (``> out.json``)."""
+def _descriptor(p: Path) -> int | None:
+    """The number of this process's open descriptor that ``p`` leads to (``/dev/stdout``,
+    ``/dev/fd/1``, ``/proc/self/fd/1``), else None. Renaming over such a path would replace
+    the link in ``/dev``, and a fresh open would not share the descriptor's offset (so
+    ``-o /dev/stdout > out.json`` would lose the output under later prints)."""
+    own = (f"/proc/{os.getpid()}/fd", "/proc/self/fd", "/proc/thread-self/fd")
     q = os.path.abspath(p)
     for _ in range(40):
-        if os.path.realpath(os.path.dirname(q)).startswith("/proc/"):
-            return True
+        folder, name = os.path.split(q)
+        real = os.path.realpath(folder)
+        if name.isdigit() and (real in own or real.startswith(f"/proc/{os.getpid()}/task/")):
+            return int(name)
         if not os.path.islink(q):
-            return False
-        q = os.path.join(os.path.dirname(q), os.readlink(q))
-    return False
+            return None
+        q = os.path.join(folder, os.readlink(q))
+    return None
 
 
-def _write_in_place(p: Path, data: bytes, *, append: bool = False) -> None:
+def _write_fd(p: Path, fd: int, data: bytes) -> None:
+    import sys
+
+    for stream in (sys.stdout, sys.stderr):  # what was printed before comes first
+        try:
+            if stream is not None and stream.fileno() == fd:
+                stream.flush()
+        except (OSError, ValueError, AttributeError):
+            pass
     try:
-        with open(p, "ab" if append else "wb") as fh:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+    except OSError as exc:  # /dev/full, a closed pipe, a closed descriptor
+        raise InputError(str(p), f"cannot write ({exc.strerror or exc})") from None
+
+
+def _write_in_place(p: Path, data: bytes) -> None:
+    try:
+        with open(p, "wb") as fh:
             fh.write(data)
             fh.flush()
     except OSError as exc:  # /dev/full, a closed pipe, ...
