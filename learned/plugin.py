@@ -33,6 +33,10 @@ def _require_torch(field: str) -> None:
         raise InputError(field, LEARNED_EXTRA)
 
 
+#: Upper bound of params.n_samples (n_samples = 10^6 ran 56 s on a 1 s limit).
+MAX_SAMPLES = 10_000
+
+
 @dataclass(frozen=True)
 class ThreeLayerParams:
     #: "greedy" (argmax in every layer) or "sample" (best of n_samples + the greedy plan, by eq. 4).
@@ -46,8 +50,9 @@ class ThreeLayerParams:
     def __post_init__(self) -> None:
         if self.mode not in ("greedy", "sample"):
             raise InputError("params.mode", f"expected 'greedy' or 'sample', got {self.mode!r}")
-        if isinstance(self.n_samples, bool) or not isinstance(self.n_samples, int) or self.n_samples < 1:
-            raise InputError("params.n_samples", f"expected an integer >= 1, got {self.n_samples!r}")
+        if isinstance(self.n_samples, bool) or not isinstance(self.n_samples, int) \
+                or not 1 <= self.n_samples <= MAX_SAMPLES:
+            raise InputError("params.n_samples", f"expected an integer in [1, {MAX_SAMPLES}], got {self.n_samples!r}")
         if self.sequencer not in ("auto", "pointer", "insertion"):
             raise InputError("params.sequencer", f"expected auto, pointer or insertion, got {self.sequencer!r}")
 
@@ -104,11 +109,13 @@ class ThreeLayerSolver:
             return f"the checkpoint was trained for K = {policy.k} resources, instance has K = {instance.k}"
         return None
 
-    def _plan(self, instance: Instance, seed: int, params: ThreeLayerParams, trace: Trace) -> dict[str, Any]:
+    def _plan(self, instance: Instance, seed: int, params: ThreeLayerParams, trace: Trace,
+              time_limit: float) -> dict[str, Any]:
         policy = load_policy(params.checkpoint or self.default_checkpoint, sequencer=params.sequencer)
         if instance.k != policy.k:
             raise InputError("instance", f"K = {instance.k} resources, the checkpoint expects {policy.k}")
-        plan = policy.plan(instance, mode=params.mode, n_samples=params.n_samples, seed=seed)
+        plan = policy.plan(instance, mode=params.mode, n_samples=params.n_samples, seed=seed,
+                           deadline=trace.start + time_limit)
         trace.offer(plan.routes)
         return {"mode": params.mode, "sequencer": type(policy.sequencer).__name__,
                 "policy_objective": plan.value}
@@ -117,7 +124,7 @@ class ThreeLayerSolver:
               initial: IndexRoutes | None = None) -> SolveResult:
         p = make_params(ThreeLayerParams, params)
         trace = Trace(instance)
-        info = self._plan(instance, seed, p, trace)
+        info = self._plan(instance, seed, p, trace, time_limit)
         result = trace.result()
         return SolveResult(routes=result.routes, trace=result.trace, info=info)
 
@@ -141,7 +148,7 @@ class ThreeLayerLSSolver(ThreeLayerSolver):
 
         p = make_params(ThreeLayerParams, params)
         trace = Trace(instance)
-        info = self._plan(instance, seed, p, trace)
+        info = self._plan(instance, seed, p, trace, time_limit)
         # the local search is deterministic; it stops at a local optimum or at the time limit
         polished = improve(RouteKit(instance), trace.best_routes, deadline=trace.start + time_limit)
         trace.offer(polished)

@@ -10,6 +10,7 @@ indices it keeps (Individual layer); routes are those lists in visiting order.
 from __future__ import annotations
 
 import contextlib
+import time
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -25,6 +26,9 @@ from learned.individual_selection import SelectionActor, SelectionState, rollout
 from learned.sequencing import InsertionSequencer, Sequencer
 
 MODES = ("greedy", "sample")
+#: Best-of-N sampling draws its samples in batches of at most this many (bounded memory, and
+#: the deadline is checked between batches); N up to this is one batch, as it always was.
+SAMPLE_BATCH = 64
 
 
 @contextlib.contextmanager
@@ -188,8 +192,12 @@ class ThreeLayerPolicy:
             routes[i] = self.order(starts[i], task_xy, selected[i], "greedy")
         return routes
 
-    def plan(self, inst: Instance, *, mode: str = "greedy", n_samples: int = 16, seed: int = 0) -> Plan:
-        """Routes for a static instance; best-of-N by the evaluator's eq. 4 when sampling."""
+    def plan(self, inst: Instance, *, mode: str = "greedy", n_samples: int = 16, seed: int = 0,
+             deadline: float | None = None) -> Plan:
+        """Routes for a static instance; best-of-N by the evaluator's eq. 4 when sampling.
+        Past ``deadline`` (a ``time.perf_counter()`` value) no further batch of samples is
+        drawn and no further candidate ordered: the best so far is returned (the greedy
+        candidate, the first, always is)."""
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}")
         robots, tasks, scale = instance_features(inst, self.use_position)
@@ -197,14 +205,23 @@ class ThreeLayerPolicy:
                  if self.selection_distance else None)
         gen = torch.Generator().manual_seed(int(seed))
         best: Plan | None = None
+        late = lambda: deadline is not None and time.perf_counter() > deadline  # noqa: E731
         with torch_threads(self.threads):  # the Sequence layer's decodes too
-            candidates = self.select(robots, tasks, mode=mode, n_samples=n_samples, generator=gen,
-                                     space=space)
-            for selected in candidates:
-                routes = self.order_all(inst.robot_pos, inst.task_pos, selected)
-                v = objective(inst, routes)
-                if best is None or v > best.value + 1e-9:  # ties keep the earlier (greedy) candidate
-                    best = Plan(selected=selected, routes=routes, value=v)
+            drawn = 0
+            while best is None or (mode == "sample" and drawn < n_samples and not late()):
+                batch = min(SAMPLE_BATCH, n_samples - drawn) if mode == "sample" else 0
+                candidates = self.select(robots, tasks, mode=mode, n_samples=batch, generator=gen,
+                                         space=space)
+                if best is not None:
+                    candidates = candidates[1:]  # each batch repeats the greedy candidate
+                drawn += batch
+                for selected in candidates:
+                    if best is not None and late():
+                        break
+                    routes = self.order_all(inst.robot_pos, inst.task_pos, selected)
+                    v = objective(inst, routes)
+                    if best is None or v > best.value + 1e-9:  # ties keep the earlier (greedy) candidate
+                        best = Plan(selected=selected, routes=routes, value=v)
         assert best is not None
         return best
 

@@ -71,6 +71,8 @@ def make_params(params_type: type, params: Any) -> Any:
     values = {key: typed(v, known[key].type, f"params.{key}") for key, v in params.items()}
     try:
         return params_type(**values)
+    except InputError:  # __post_init__ named the field itself (params.FIELD)
+        raise
     except (TypeError, ValueError) as exc:
         raise InputError("params", str(exc)) from None
 

@@ -35,6 +35,8 @@ from mrta_opt.solvers.local_search import EXACT_ORDER, exact_order, polish_route
 
 #: Decoded (robot, task set) routes and vector fitnesses kept before the caches are cleared.
 CACHE_LIMIT = 200_000
+#: fitness_many works on chunks of rows whose one-hot masks (rows × m × n bools) fit this.
+ONEHOT_BYTES = 64 * 2**20
 
 
 class Decoder:
@@ -167,6 +169,13 @@ class Decoder:
         out = np.full(size, -np.inf)
         if m == 0 or self.kit.n == 0:
             out[:] = 0.0
+            return out
+        rows = max(1, ONEHOT_BYTES // (m * self.kit.n))  # the one-hot masks below are [rows, m, n]
+        if size > rows:
+            for lo in range(0, size, rows):
+                if deadline is not None and time.perf_counter() > deadline:
+                    break
+                out[lo:lo + rows] = self.fitness_many(pop[lo:lo + rows], deadline)
             return out
         onehot = pop[:, None, :] == np.arange(1, m + 1, dtype=np.int16)[None, :, None]
         width = (self.kit.n + 7) // 8

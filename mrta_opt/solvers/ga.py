@@ -23,7 +23,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from mrta_opt.errors import InputError
 from mrta_opt.evaluator import IndexRoutes
+from mrta_opt.fields import integer
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.solvers.decoder import Decoder
@@ -31,6 +33,10 @@ from mrta_opt.solvers.local_search import LocalSearch
 
 #: Largest robot count the int16 gene type holds (with 0 = unallocated).
 MAX_ROBOTS = 32766
+#: Upper bounds of the size parameters (GA and PSO): the population is held as [size, n]
+#: arrays, so an unbounded one (population = 1e9) ran out of memory before the time limit.
+MAX_POPULATION = 10_000
+MAX_GENERATIONS = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -47,11 +53,12 @@ class GaParams:
     local_search: bool = False
 
     def __post_init__(self) -> None:
-        if self.generations < 0 or self.population < 2 or self.tournament < 1:
-            raise ValueError("generations >= 0, population >= 2 and tournament >= 1 required")
+        integer(self.generations, "params.generations", low=0, high=MAX_GENERATIONS)
+        integer(self.population, "params.population", low=2, high=MAX_POPULATION)
+        integer(self.tournament, "params.tournament", low=1, high=MAX_POPULATION)
         for name in ("mutation", "crossover", "elite"):
             if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must lie in [0, 1]")
+                raise InputError(f"params.{name}", f"must lie in [0, 1], got {getattr(self, name)!r}")
 
 
 class GaSolver:

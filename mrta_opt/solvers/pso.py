@@ -17,17 +17,20 @@ taught, so PSO never returns less than it); an infeasible one is ignored.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
+from mrta_opt.errors import InputError
 from mrta_opt.evaluator import IndexRoutes
+from mrta_opt.fields import integer
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.solvers.decoder import Decoder
-from mrta_opt.solvers.ga import MAX_ROBOTS, _evaluate
+from mrta_opt.solvers.ga import MAX_GENERATIONS, MAX_POPULATION, MAX_ROBOTS, _evaluate
 from mrta_opt.solvers.local_search import LocalSearch
 
 
@@ -45,8 +48,13 @@ class PsoParams:
     local_search: bool = False
 
     def __post_init__(self) -> None:
-        if self.iterations < 0 or self.swarm < 1 or not self.vmax > 0:
-            raise ValueError("iterations >= 0, swarm >= 1 and vmax > 0 required")
+        integer(self.iterations, "params.iterations", low=0, high=MAX_GENERATIONS)
+        integer(self.swarm, "params.swarm", low=1, high=MAX_POPULATION)
+        for name in ("w", "c1", "c2"):
+            if not math.isfinite(getattr(self, name)) or abs(getattr(self, name)) > 1e6:
+                raise InputError(f"params.{name}", f"must be a finite number in [-1e6, 1e6], got {getattr(self, name)!r}")
+        if not 0 < self.vmax <= 1e6:
+            raise InputError("params.vmax", f"must lie in (0, 1e6], got {self.vmax!r}")
 
 
 class PsoSolver:

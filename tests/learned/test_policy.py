@@ -157,3 +157,24 @@ def test_distance_variant_is_registered_with_its_own_checkpoints(make_instance):
     assert pol.selection_distance and pol is load_policy(DYNAMIC_DISTANCE_CHECKPOINT)
     rec = simulate(generate("paper-dynamic", n=12, m=5, seed=0), pol, seed=0)
     assert rec.rounds >= 1 and rec.end_reason != "running"
+
+
+def test_n_samples_is_bounded_and_sampling_stops_at_the_deadline(ckpt, make_instance):
+    # issue 15 item 10: n_samples = 10^6 ran 56 s on a 1 s limit
+    from learned import plugin, policy as policy_mod
+
+    with pytest.raises(InputError, match="params.n_samples"):
+        solve(ThreeLayerSolver(), make_instance(5, 2), time_limit=1, seed=0,
+              params={"checkpoint": str(ckpt), "mode": "sample", "n_samples": 10**6})
+    assert plugin.ThreeLayerParams(mode="sample", n_samples=plugin.MAX_SAMPLES).n_samples == plugin.MAX_SAMPLES
+    pol = load_policy(ckpt, sequencer="insertion")
+    inst = make_instance(20, 4, seed=2)
+    greedy = pol.plan(inst)
+    # past its deadline the policy draws no batch beyond the first and orders only the greedy candidate
+    late = pol.plan(inst, mode="sample", n_samples=plugin.MAX_SAMPLES, seed=3, deadline=0.0)
+    assert late.routes == greedy.routes
+    # more samples than one batch: several batches, still deterministic, never below greedy
+    n = 2 * policy_mod.SAMPLE_BATCH + 5
+    a = pol.plan(inst, mode="sample", n_samples=n, seed=3)
+    b = pol.plan(inst, mode="sample", n_samples=n, seed=3)
+    assert a.routes == b.routes and a.value >= greedy.value - 1e-9
