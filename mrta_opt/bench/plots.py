@@ -201,12 +201,15 @@ def latency_figure(table: Sequence[dict[str, Any]], styles: dict[str, dict[str, 
     return fig
 
 
-def _time_scale(ax, values: Sequence[float]) -> None:
-    """Log scale for times spanning a decade or more; plain numbers either way."""
-    if values and max(values) / max(min(values), 1e-9) >= 10:
-        ax.set_yscale("log")
-        ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+def _time_scale(ax, values: Sequence[float], axis: str = "y") -> bool:
+    """Log scale for times spanning a decade or more; plain numbers either way. True if log."""
+    log = bool(values) and max(values) / max(min(values), 1e-9) >= 10
+    a = ax.yaxis if axis == "y" else ax.xaxis
+    if log:
+        (ax.set_yscale if axis == "y" else ax.set_xscale)("log")
+        a.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    a.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    return log
 
 
 def latency_plot(table, order, colours) -> bytes:
@@ -219,6 +222,7 @@ def anytime_figure(rows: Sequence[dict[str, Any]], styles: dict[str, dict[str, A
     """Best objective so far vs time for each solver on one instance (lowest seed)."""
     fig, axes = _grid(len(groups))
     for ax, (title, labels) in zip(axes, groups):
+        times: list[float] = []
         for s in labels:
             rs = sorted((r for r in rows if r["solver"] == s and r["status"] == "ok" and r["feasible"]),
                         key=lambda r: r["seed"])
@@ -234,10 +238,14 @@ def anytime_figure(rows: Sequence[dict[str, Any]], styles: dict[str, dict[str, A
             st = styles[s]
             ax.step(ts, vs, where="post", color=st["color"], linestyle=st["linestyle"], label=s, lw=1.6)
             ax.plot(ts[0], vs[0], st["marker"], color=st["color"], ms=4)
+            times += ts
         if reference is not None:
             ax.axhline(reference, color="black", ls="--", lw=1, label="reference")
-        ax.set_xscale("log")
-        ax.set_xlabel("time since solve start (s, log scale)")
+            lo, hi = ax.get_ylim()
+            pad = 0.03 * max(abs(hi - lo), abs(reference), 1e-9)
+            ax.set_ylim(min(lo, reference - pad), max(hi, reference + pad))  # the reference in view
+        log = _time_scale(ax, times, axis="x")
+        ax.set_xlabel("time since solve start (s" + (", log scale)" if log else ")"))
         ax.set_ylabel("best objective so far (eq. 4)")
         ax.set_title(f"Anytime curves on {instance_name}" + (f": {title}" if title else ""), fontsize=10)
         ax.grid(alpha=0.3, which="both")
@@ -337,7 +345,8 @@ def routes_plot(inst: Instance, runs: Sequence[dict[str, Any]], order: Sequence[
     return _png(routes_figure(inst, runs, order))
 
 
-def routes_figure(inst: Instance, runs: Sequence[dict[str, Any]], order: Sequence[str]):
+def routes_figure(inst: Instance, runs: Sequence[dict[str, Any]], order: Sequence[str], *, value: str = "gap",
+                  what: str = "gap"):
     """One map per solver of its plan on ``inst`` (robots squares, tasks dots sized by reward)."""
     shown = []
     for s in order:
@@ -365,7 +374,7 @@ def routes_figure(inst: Instance, runs: Sequence[dict[str, Any]], order: Sequenc
             xy = np.array(path)
             ax.plot(xy[:, 0], xy[:, 1], "-", color=colour, lw=1.4, zorder=3)
             ax.scatter(inst.task_pos[tasks, 0], inst.task_pos[tasks, 1], s=rsize[tasks], color=colour, zorder=3)
-        gap_txt = f", gap {100 * run['gap']:.2f}%" if run.get("gap") is not None else ""
+        gap_txt = f", {what} {100 * run[value]:.2f}%" if run.get(value) is not None else ""
         ax.set_title(f"{s}: {run['objective']:.4g}{gap_txt}", fontsize=9)
         ax.set_aspect("equal", adjustable="datalim")
         ax.tick_params(labelsize=7)

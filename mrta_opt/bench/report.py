@@ -133,7 +133,8 @@ def set_figures(store: Store, data: ReportData, s: SetData) -> list[Figure]:
                     plots.encode(plots.anytime_figure(rs, styles, groups, name, ref.value if ref else None))))
         ok = [r for r in rs if r["status"] == "ok" and r["feasible"]]
         out.append((f"{s.slug}-routes", f"Plans on {name}, one map per solver (its best-ranked variant)",
-                    plots.encode(plots.routes_figure(store.instance(sha), ok, best_variants(s)))))
+                    plots.encode(plots.routes_figure(store.instance(sha), ok, best_variants(s), value=s.quality,
+                                                     what="distance gap" if s.quality == "dgap" else "gap"))))
     logged = [r for r in s.episodes if r["status"] == "ok" and (r["metrics"] or {}).get("events")]
     if logged:
         first = min(logged, key=lambda r: r["instance_name"])["instance_sha256"]

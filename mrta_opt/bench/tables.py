@@ -82,7 +82,8 @@ def csv_head(t: Table) -> list[str]:
         if k == "pct":
             out.append(f"{h} (%)")
         elif k == "ci":
-            out += [f"{h} (%)", f"{h} 95% CI half-width (%)"]
+            base = h.replace(" (95% CI)", "")
+            out += [f"{base} (%)", f"{base}, 95% CI half-width (%)"]
         else:
             out.append(h)
     return out

@@ -15,7 +15,7 @@ def _table():
 
 def test_csv_holds_raw_numbers_and_splits_intervals():
     rows = list(csv.reader(io.StringIO(csv_bytes(_table()).decode())))
-    assert rows[0] == ["rank", "solver", "median gap (%)", "spread (%)", "spread 95% CI half-width (%)", "time (s)"]
+    assert rows[0] == ["rank", "solver", "median gap (%)", "spread (%)", "spread, 95% CI half-width (%)", "time (s)"]
     assert rows[1] == ["1", "ga (1 s)", "1.23", "2.0", "0.5", "0.5"]
     assert float(rows[1][2]) == pytest.approx(1.23)
     assert rows[2] == ["2", "a&b_c", "", "", "", "12345.678"]  # full precision, empty = no value
