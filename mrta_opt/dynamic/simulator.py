@@ -163,7 +163,7 @@ class Simulator:
         # hold up to m x n indices: beyond PRUNE_LIMIT the scans run over all tasks instead.
         self._candidates: list[list[int] | None] = [None] * m
         self._prune = m * n <= PRUNE_LIMIT
-        # per robot, the last task found to fit it (-1: none or its resources changed since)
+        # per robot, the last task found to fit it (-1: none yet)
         self._witness = [-1] * m
         self.t_holder = [-1] * n
         self.standby: list[int] = []
@@ -305,18 +305,18 @@ class Simulator:
         scanned: a done task never comes back, and a task that does not fit the robot's
         remaining resources never will, since those only shrink (consumption is never
         negative; an exhausted robot has left). Held tasks stay (an exhaustion may give them
-        back). The scan stops at the first task of the pool that fits; that task is the robot's
-        witness, checked first next time (it still fits while the robot's resources stay).
+        back; they are kept unchecked while outside the pool). The scan stops at the first task of
+        the pool that fits; that task is the robot's witness, tried first next time.
         """
         ts, demand, cands, witness = self._ts, self._demand, self._candidates, self._witness
         top = HELD if held else OPEN
         out = []
         for i in robots:
+            limit = [r + CAPACITY_TOL for r in self.r_remaining[i]]
             w = witness[i]
-            if w >= 0 and ts[w] <= top:
+            if w >= 0 and ts[w] <= top and all(map(le, demand[w], limit)):
                 out.append(True)
                 continue
-            limit = [r + CAPACITY_TOL for r in self.r_remaining[i]]
             cand = cands[i]
             if cand is None:
                 cand = range(len(ts))
@@ -324,14 +324,16 @@ class Simulator:
             found = dropped = False
             for p, j in enumerate(cand):
                 st = ts[j]
-                if st == DONE or not all(map(le, demand[j], limit)):
+                if st == DONE:
                     dropped = True
-                    continue
-                if st <= top:
+                elif st > top:
+                    keep.append(j)
+                elif not all(map(le, demand[j], limit)):
+                    dropped = True
+                else:
                     found = True
                     witness[i] = j
                     break
-                keep.append(j)
             if dropped and self._prune:
                 cands[i] = keep + list(cand[p:]) if found else keep
             out.append(found)
@@ -510,7 +512,6 @@ class Simulator:
             used = demand
         rem = self.r_remaining[i]
         self.r_remaining[i] = rem = [max(0.0, r - u) for r, u in zip(rem, used)]
-        self._witness[i] = -1
         self._remaining_t[i] = tuple(rem)
         self.r_queue[i].pop(0)
         self._queue_ids[i] = self._queue_ids[i][1:]
@@ -545,7 +546,6 @@ class Simulator:
         self.r_queue[i] = []
         self._queue_ids[i] = ()
         self.r_remaining[i] = [0.0] * inst.k
-        self._witness[i] = -1
         self._remaining_t[i] = tuple(self.r_remaining[i])
         self._leave(i)
         self._pending_round = True
