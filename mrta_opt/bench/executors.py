@@ -155,11 +155,18 @@ class LocalExecutor:
 class RayExecutor:
     """Ray tasks (one CPU each). Joins ``address`` when given, else uses the Ray instance this
     process already started, else starts a local one with ``workers`` CPUs. Remote nodes need
-    the same mrta-opt (and solver packages) installed."""
+    the same mrta-opt (and solver packages) installed. The local executor's hard limit holds
+    here too: a task still running ``hard_factor × time_limit + hard_slack`` seconds after it
+    started is cancelled (``ray.cancel(force=True)`` kills its worker) and recorded as an error.
+    A task counts as started once it is among the ``workers`` oldest in flight (Ray runs them
+    in submission order as CPUs free up), so time queued behind busy workers is not charged."""
 
     name = "ray"
 
-    def __init__(self, workers: int | None = None, address: str | None = None):
+    def __init__(self, workers: int | None = None, address: str | None = None, *,
+                 hard_factor: float = 3.0, hard_slack: float = 30.0):
+        self.hard_factor = hard_factor
+        self.hard_slack = hard_slack
         try:
             import ray
         except ImportError:
@@ -176,10 +183,14 @@ class RayExecutor:
         self.workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
         self._remote = ray.remote(num_cpus=1, max_retries=0)(run_payload)
 
+    def _limit(self, p: Payload) -> float:
+        return self.hard_factor * p.time_limit + self.hard_slack
+
     def run(self, payloads: Iterable[Payload]) -> Iterator[tuple[Payload, Result]]:
         ray = self._ray
         todo = iter(payloads)
-        inflight: dict[Any, Payload] = {}
+        inflight: dict[Any, Payload] = {}  # in submission order
+        started: dict[Any, float] = {}
         window = 2 * self.workers
         exhausted = False
         while True:
@@ -191,13 +202,23 @@ class RayExecutor:
                 inflight[self._remote.remote(p)] = p
             if not inflight:
                 return
-            done, _ = ray.wait(list(inflight), num_returns=1)
+            done, _ = ray.wait(list(inflight), num_returns=1, timeout=1.0)
             for ref in done:
                 p = inflight.pop(ref)
+                started.pop(ref, None)
                 try:
                     yield p, ray.get(ref)
                 except ray.exceptions.RayError as exc:  # worker crash or lost node: that job only
                     yield p, _died(p, f"{type(exc).__name__}: {str(exc)[:1000]}", "ray task failed")
+            now = time.monotonic()
+            for ref in list(inflight)[:self.workers]:
+                started.setdefault(ref, now)
+            for ref in [r for r, t in started.items() if now - t > self._limit(inflight[r])]:
+                p = inflight.pop(ref)
+                del started[ref]
+                ray.cancel(ref, force=True)  # kills the worker process running it
+                yield p, _died(p, f"still running after {self._limit(p):g} s (time limit {p.time_limit:g} s); "
+                                  "ray task cancelled", "hard time limit exceeded")
 
     def close(self) -> None:
         if self._started:

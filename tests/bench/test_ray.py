@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from bench_helpers import CrashingSolver, GreedyTestSolver, RefusingSolver
+from bench_helpers import CrashingSolver, GreedyTestSolver, HangingSolver, RefusingSolver
 from mrta_opt.bench.executors import LocalExecutor, RayExecutor
 from mrta_opt.bench.jobs import InstanceRef, load_instances, make_jobs
 from mrta_opt.bench.runner import available_solvers, run_jobs
@@ -58,3 +58,18 @@ def test_ray_matches_local_pool(tmp_path, make_instance, local_ray):
     a, b = _results(tmp_path / "ray.sqlite"), _results(tmp_path / "local.sqlite")
     assert a == b and len(a) == len(jobs)
     assert sum(v[0] == "ok" for v in a.values()) == s.ok
+
+
+def test_ray_cancels_a_solver_ignoring_its_time_limit(tmp_path, make_instance, local_ray):
+    # issue 15 item 8: ray.wait had no timeout, so one hung solver hung the sweep forever
+    refs = [InstanceRef.from_instance(make_instance(n, 2, seed=s), set_name="t") for n, s in ((4, 0), (7, 2))]
+    jobs = make_jobs(refs, [HangingSolver(), GreedyTestSolver()], [0], 0.5)
+    rex = RayExecutor(hard_factor=1.0, hard_slack=2.0)
+    with Store(tmp_path / "ray.sqlite") as st:
+        s = run_jobs(jobs, st, rex, progress=False)
+        rows = st.runs()
+    rex.close()
+    assert s.ran == 4 and len(rows) == 4
+    bad = [r for r in rows if r["status"] != "ok"]
+    assert [(r["solver"], r["n"]) for r in bad] == [("test-hang", 7)]
+    assert "hard time limit exceeded" in bad[0]["error"]
