@@ -55,7 +55,9 @@ def test_family_shape(family):
     assert inst.name == f"{family}-n{f.n}-m{f.m}-k{f.k}-s1"
     assert inst.task_ids == tuple(f"T{j}" for j in range(inst.n))
     assert inst.robot_ids == tuple(f"A{i}" for i in range(inst.m))
-    assert (inst.width, inst.height, inst.speed, inst.distance_cost) == (20.0, 20.0, 1.0, 1.0)
+    # the Table 2 families set the distance cost as one of their calibrated knobs
+    assert inst.distance_cost == getattr(f.options(), "distance_cost", 1.0)
+    assert (inst.width, inst.height, inst.speed) == (20.0, 20.0, 1.0)
     assert not inst.return_to_start
     for pos in (inst.robot_pos, inst.task_pos):
         assert pos.min() >= 0 and pos.max() <= 20
@@ -100,6 +102,38 @@ def test_paper_dynamic_arrivals():
     assert inst.horizon >= inst.arrival_time.max() + 150 and inst.max_active_robots == 6
     assert not inst.release_time.any()
     assert generate("paper-dynamic", seed=2, max_active=0).max_active_robots is None
+
+
+def test_paper_table2_families_are_paper_static_and_dynamic_with_knobs():
+    a = generate("paper-table2", seed=0)
+    assert a.is_static and a.distance_cost == FAMILIES["paper-table2"].options().distance_cost
+    # with 12 robots for 20 tasks the per-robot floor (the largest single demand) lifts the
+    # fleet's capacity above the 0.9 share: capacity does not bind much here
+    assert np.all(a.capacity.sum(0) >= 0.9 * a.demand.sum(0) - 1)
+    assert np.all(a.capacity >= a.demand.max(0)) and len({tuple(c) for c in a.capacity.tolist()}) > 1
+    b = generate("paper-table2-dynamic", seed=2)
+    times, counts = np.unique(b.arrival_time, return_counts=True)
+    assert times[0] == 0 and not b.is_static and b.max_active_robots is not None
+    assert np.all((counts[:-1] >= 2) & (counts[:-1] <= 3))
+    # every knob reaches the instance: demand shape, distance cost, scales
+    c = generate("paper-table2", seed=0, dominant_low=5, dominant_high=5, off_high=0, distance_cost=0.5,
+                 reward_low=1.0, reward_high=1.0, reward_per_unit=0.0)
+    assert np.all(c.demand.max(1) == 5) and np.all(c.demand.sum(1) == 5)
+    assert c.distance_cost == 0.5 and np.all(c.reward == 1.0)
+    assert generate("paper-table2", seed=0).to_dict() == a.to_dict()  # same seed, same instance
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(dominant_low=4, dominant_high=3), "options.dominant_low"),
+    (dict(dominant_low=0), "options.dominant_low"),
+    (dict(distance_cost=-1.0), "options.distance_cost"),
+    (dict(off_high=-1), "options.off_high"),
+])
+def test_paper_table2_bad_knobs(kwargs, field):
+    for family in ("paper-table2", "paper-table2-dynamic"):
+        with pytest.raises(InputError) as info:
+            generate(family, seed=0, **kwargs)
+        assert info.value.field == field
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -205,7 +239,8 @@ def test_generate_set_bad_arguments_write_nothing(tmp_path):
 
 
 # ------------------------------------------------------------ committed instance sets
-SETS = ["tiny", "small", "mid", "paper-static", "paper-idealized", "limited-robots", "paper-dynamic"]
+SETS = ["tiny", "small", "mid", "paper-static", "paper-idealized", "limited-robots", "paper-dynamic",
+        "paper-table2", "paper-table2-dynamic"]
 
 
 @pytest.mark.parametrize("name", SETS + ["cvrplib"])
@@ -230,7 +265,7 @@ def test_committed_set_regenerates_byte_identically(name):
 def test_committed_sets_sizes():
     count = {n: len(json.loads((INSTANCES / n / "manifest.json").read_text())["instances"]) for n in SETS}
     assert count == {"tiny": 10, "small": 10, "mid": 8, "paper-static": 10, "paper-idealized": 10,
-                     "limited-robots": 10, "paper-dynamic": 10}
+                     "limited-robots": 10, "paper-dynamic": 10, "paper-table2": 10, "paper-table2-dynamic": 10}
     tiny = [Instance.load(p) for p in (INSTANCES / "tiny").glob("*-s*.json")]
     assert all(i.n <= 10 for i in tiny)
     total = sum(p.stat().st_size for p in INSTANCES.rglob("*") if p.is_file())

@@ -48,6 +48,12 @@ FAMILIES: dict[str, Family] = {
     "paper-dynamic": Family(paper.paper_dynamic,
                             "paper Env B: 50 tasks, 2-3 robots join every 30 time units", 50, 15, 3,
                             paper.DynamicOptions),
+    "paper-table2": Family(paper.paper_table2,
+                           "paper Env A calibrated to Table 2 (GA/PSO/auction return and dis cost)",
+                           20, 12, 3, paper.Table2Options),
+    "paper-table2-dynamic": Family(paper.paper_table2_dynamic,
+                                   "paper Env B calibrated to Table 2 (online auction return and dis cost)",
+                                   100, 15, 3, paper.Table2DynamicOptions),
 }
 
 

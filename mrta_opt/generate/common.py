@@ -76,7 +76,8 @@ def positions(rng: np.random.Generator, count: int, size: float = MAP_SIZE) -> n
 
 def build(name: str, *, robot_pos, capacity, activation_cost, task_pos, demand, reward,
           arrival_time=None, release_time=None, service_time=None, horizon=None,
-          max_active_robots=None, size: float = MAP_SIZE, return_to_start: bool = False) -> Instance:
+          max_active_robots=None, size: float = MAP_SIZE, return_to_start: bool = False,
+          distance_cost: float = 1.0) -> Instance:
     """Round every generated number (JSON stability) and assemble a validated Instance."""
     r = lambda a: None if a is None else np.round(np.asarray(a, dtype=float), DECIMALS)  # noqa: E731
     m, n, k = len(robot_pos), len(task_pos), capacity.shape[1]
@@ -90,7 +91,7 @@ def build(name: str, *, robot_pos, capacity, activation_cost, task_pos, demand, 
         demand=np.round(demand).reshape(n, k), reward=r(reward),
         arrival_time=r(arrival_time), release_time=r(release_time), service_time=r(service_time),
         horizon=None if horizon is None else float(horizon), max_active_robots=max_active_robots,
-        return_to_start=return_to_start)
+        return_to_start=return_to_start, distance_cost=float(distance_cost))
 
 
 def instance_name(family: str, n: int, m: int, k: int, seed: int) -> str:

@@ -1,7 +1,8 @@
 """The paper's scenarios (§5): Env A (``paper-static``), the small idealized scenario
 (``paper-idealized``), the robot-limited scenario (``limited-robots``) and Env B
-(``paper-dynamic``). The paper publishes no instances, so these follow its text; every choice
-the text leaves open is named here.
+(``paper-dynamic``), plus Env A and B calibrated to Table 2 (``paper-table2``,
+``paper-table2-dynamic``). The paper publishes no instances, so these follow its text; every
+choice the text leaves open is named here.
 
 Shared shape: 20 x 20 map (Table 1), speed 1, open routes, distance_cost 1. Tasks mostly need
 one resource type (a dominant demand of 3–6 units, 0–2 of the others) and robots are rich in
@@ -100,10 +101,8 @@ class DynamicOptions(StaticOptions):
             raise InputError("options.group_max", f"expected >= group_min ({self.group_min})")
 
 
-def paper_dynamic(rng, name, n, m, k, o: DynamicOptions):
-    """Env B / §5.1 (2) "Limited number of tasks": 50 tasks released at t = 0; robots enter the
-    standby queue in groups of 2–3 every 30 time units (first group at t = 0) and at most
-    ``max_active`` (6) work at once. Robot order is arrival order."""
+def _arrivals(rng, n, m, o: DynamicOptions) -> dict:
+    """Groups of ``group_min``–``group_max`` robots every ``interval`` (first group at t = 0)."""
     sizes: list[int] = []
     while sum(sizes) < m:
         sizes.append(int(rng.integers(o.group_min, o.group_max + 1)))
@@ -111,9 +110,102 @@ def paper_dynamic(rng, name, n, m, k, o: DynamicOptions):
     horizon = o.horizon or max(300.0, float(arrival[-1]) + 150.0)
     if horizon < arrival[-1]:
         raise InputError("options.horizon", f"{horizon} is before the last robot arrives ({arrival[-1]})")
-    return _heterogeneous(rng, name, n, m, k, o, arrival_time=arrival, horizon=horizon,
-                          max_active_robots=o.max_active or None,
-                          service_time=np.full(n, o.service_time))
+    return dict(arrival_time=arrival, horizon=horizon, max_active_robots=o.max_active or None,
+                service_time=np.full(n, o.service_time))
+
+
+def paper_dynamic(rng, name, n, m, k, o: DynamicOptions):
+    """Env B / §5.1 (2) "Limited number of tasks": 50 tasks released at t = 0; robots enter the
+    standby queue in groups of 2–3 every 30 time units (first group at t = 0) and at most
+    ``max_active`` (6) work at once. Robot order is arrival order."""
+    return _heterogeneous(rng, name, n, m, k, o, **_arrivals(rng, n, m, o))
+
+
+# ------------------------------------------------------------------ Table 2 calibration
+# The knobs below were chosen by benchmarks/calibrate_table2.py so that the project's GA, PSO
+# and auction (their §5.3 defaults, untouched) land near the paper's Table 2 figures; the
+# search and its residuals are in instances/README.md ("paper-table2").
+
+
+@dataclass(frozen=True)
+class _ScaleKnobs:
+    """The knobs paper-static keeps fixed: the cost of a unit of distance and the demand shape
+    (each task needs ``dominant_low``–``dominant_high`` units of one resource and
+    0–``off_high`` of each other one)."""
+
+    distance_cost: float = 1.0
+    dominant_low: int = 3
+    dominant_high: int = 6
+    off_high: int = 2
+
+    def _check_knobs(self) -> None:
+        nonneg(self, "distance_cost", "off_high")
+        positive(self, "dominant_low")
+        ordered(self, ("dominant_low", "dominant_high"))
+
+
+@dataclass(frozen=True)
+class Table2Options(StaticOptions, _ScaleKnobs):
+    """paper-static's knobs x 2.5 on every reward and cost (distance included), 20 tasks,
+    12 robots: GA, PSO and auction within 7.7 % of Table 2's return and dis cost (seeds 0–9)."""
+
+    supply: float = 0.9
+    reward_low: float = 10.0
+    reward_high: float = 25.0
+    reward_per_unit: float = 2.0
+    activation_low: float = 7.5
+    activation_high: float = 20.0
+    rich: float = 2.5
+    distance_cost: float = 2.5
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._check_knobs()
+
+
+@dataclass(frozen=True)
+class Table2DynamicOptions(DynamicOptions, _ScaleKnobs):
+    """Env A's ratios of reward, activation and distance cost (in a unit 0.7 / 2.5 of Env
+    A's), paper-dynamic's arrivals, 100 tasks, 15 robots, fleet capacity 1.1 of the demand:
+    the online auction within 1 % of Table 2's return and dis cost (seeds 0–9)."""
+
+    supply: float = 1.1
+    reward_low: float = 2.8
+    reward_high: float = 7.0
+    reward_per_unit: float = 0.56
+    activation_low: float = 2.1
+    activation_high: float = 5.6
+    rich: float = 2.5
+    distance_cost: float = 0.7
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._check_knobs()
+
+
+def _calibrated(rng, name, n, m, k, o, **extra):
+    """:func:`_heterogeneous` with the demand shape and the distance cost as knobs."""
+    demand, _ = dominant_demand(rng, n, k, high=(o.dominant_low, o.dominant_high), low=(0, o.off_high))
+    reward = rng.uniform(o.reward_low, o.reward_high, size=n) + o.reward_per_unit * demand.sum(1)
+    cap = scaled_capacity(specialist_weights(rng, m, k, rich=o.rich), demand, o.supply)
+    return build(name, robot_pos=positions(rng, m), capacity=cap,
+                 activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
+                 task_pos=positions(rng, n), demand=demand, reward=reward,
+                 distance_cost=o.distance_cost, **extra)
+
+
+def paper_table2(rng, name, n, m, k, o: Table2Options):
+    """Env A calibrated to Table 2: paper-static's shape (all robots at t = 0, specialist
+    fleet, dominant demands, 20 x 20 map) with its scales and sizes set so that GA, PSO and
+    auction at their §5.3 settings land near the paper's return and dis cost."""
+    return _calibrated(rng, name, n, m, k, o)
+
+
+def paper_table2_dynamic(rng, name, n, m, k, o: Table2DynamicOptions):
+    """Env B calibrated to Table 2: paper-dynamic's arrivals (groups every ``interval``, at
+    most ``max_active`` at once) with its scales and sizes set so that the online auction
+    lands near the paper's return and dis cost."""
+    return _calibrated(rng, name, n, m, k, o, **_arrivals(rng, n, m, o))
 
 
 @dataclass(frozen=True)
