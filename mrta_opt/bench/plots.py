@@ -101,6 +101,7 @@ def encode(fig) -> dict[str, bytes]:
         buf = io.BytesIO()
         fig.savefig(buf, format=fmt, dpi=100, metadata={"CreationDate": None} if fmt == "pdf" else None)
         out[fmt] = buf.getvalue()
+        fig.set_layout_engine("none")  # the layout is done: the PDF keeps the PNG's, at half the cost
     plt.close(fig)
     return out
 

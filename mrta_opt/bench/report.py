@@ -217,7 +217,7 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     errors = error_lines(data.runs)
     intro = [f"Results store: `{data.db}`; generated {when}.",
-             f"{len(data.refs)} instances in {len(data.sets)} set(s), {len(data.runs)} runs "
+             f"{len(data.refs)} instances in {len({s.name for s in data.sets})} set(s), {len(data.runs)} runs "
              f"({', '.join(f'{k} {v}' for k, v in sorted(n_status.items()))}).",
              f"Reference per instance: {kinds_line}. Gap = (reference − objective) / |reference|; "
              "certified = both exact solvers proved the same optimum; proven = one solver proved it; "
@@ -299,7 +299,7 @@ def _md_inline(text: str) -> str:
 
 _CSS = """body{font-family:system-ui,sans-serif;max-width:1300px;margin:2em auto;padding:0 1em;color:#222}
 table{border-collapse:collapse;margin:.5em 0 1.2em;font-size:13px}th,td{border:1px solid #ccc;padding:3px 8px;
-text-align:right}th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}
+text-align:right}th{background:#f2f2f2}td.l,th.l{text-align:left}
 div.scroll{overflow-x:auto}h2{border-bottom:1px solid #ddd;padding-bottom:.2em;margin-top:2em}
 p.cap{color:#555;font-size:14px;margin-bottom:0}nav{background:#f7f7f7;padding:.5em 1.5em;border:1px solid #e3e3e3}
 nav h2{border:0;margin:.3em 0}nav ul{margin:.2em 0}

@@ -62,8 +62,11 @@ def markdown(t: Table) -> str:
 
 
 def html_table(t: Table) -> str:
-    h = "".join(f"<th>{html.escape(c)}</th>" for c in t.head)
-    b = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in t.formatted())
+    """Text columns left-aligned (class ``l``), numbers right-aligned."""
+    cls = [' class="l"' if k == "str" else "" for k in t.kinds]
+    h = "".join(f"<th{c}>{html.escape(x)}</th>" for c, x in zip(cls, t.head))
+    b = "".join("<tr>" + "".join(f"<td{c}>{html.escape(x)}</td>" for c, x in zip(cls, r)) + "</tr>"
+                for r in t.formatted())
     return f"<table><thead><tr>{h}</tr></thead><tbody>{b}</tbody></table>"
 
 
