@@ -149,8 +149,10 @@ class Simulator:
         self.r_node = [-1] * m  # -1 = at its start, else the task index it is at / heading to
         self.r_remaining = [list(map(float, c)) for c in inst.capacity.tolist()]
         self.r_queue: list[list[int]] = [[] for _ in range(m)]
-        # the views' tuples, rebuilt only when r_remaining[i] / r_queue[i] change
+        # the views' tuples and the fit limits (remaining + CAPACITY_TOL), rebuilt only when
+        # r_remaining[i] / r_queue[i] change
         self._remaining_t = [tuple(r) for r in self.r_remaining]
+        self._limit = [[x + CAPACITY_TOL for x in r] for r in self.r_remaining]
         self._queue_ids: list[tuple[str, ...]] = [()] * m
         self.r_deployed = [False] * m
         self.r_returned = [False] * m
@@ -159,7 +161,8 @@ class Simulator:
         # open tasks (released, unheld) in ascending order, kept in step with every change
         self._ts = [UNRELEASED] * n
         self._open: list[int] = []
-        # per robot, the tasks that may still fit it (None: all); see _useful. Pruned lists
+        self._undone = list(range(n))  # tasks not done, ascending
+        # per robot, the tasks that may still fit it (None: all not done); see _useful. Pruned lists
         # hold up to m x n indices: beyond PRUNE_LIMIT the scans run over all tasks instead.
         self._candidates: list[list[int] | None] = [None] * m
         self._prune = m * n <= PRUNE_LIMIT
@@ -295,7 +298,7 @@ class Simulator:
         self.events.append({"time": self.time, "type": type_, **fields})
 
     def _fits(self, i: int, j: int) -> bool:
-        return all(map(le, self._demand[j], [r + CAPACITY_TOL for r in self.r_remaining[i]]))
+        return all(map(le, self._demand[j], self._limit[i]))
 
     def _useful(self, robots: Sequence[int], *, held: bool = False) -> list[bool]:
         """Whether some task not done and not held (or, with ``held``, merely not done;
@@ -308,18 +311,18 @@ class Simulator:
         back; they are kept unchecked while outside the pool). The scan stops at the first task of
         the pool that fits; that task is the robot's witness, tried first next time.
         """
-        ts, demand, cands, witness = self._ts, self._demand, self._candidates, self._witness
+        ts, demand, cands, witness, limits = self._ts, self._demand, self._candidates, self._witness, self._limit
         top = HELD if held else OPEN
         out = []
         for i in robots:
-            limit = [r + CAPACITY_TOL for r in self.r_remaining[i]]
+            limit = limits[i]
             w = witness[i]
             if w >= 0 and ts[w] <= top and all(map(le, demand[w], limit)):
                 out.append(True)
                 continue
             cand = cands[i]
             if cand is None:
-                cand = range(len(ts))
+                cand = self._undone
             keep: list[int] = []
             found = dropped = False
             for p, j in enumerate(cand):
@@ -382,10 +385,19 @@ class Simulator:
         robots = tuple([cache[i] or self._robot_view(i) for i in idle + head])
         views = self._task_views
         tasks = itemgetter(*self._open)(views) if len(self._open) > 1 else (views[self._open[0]],)
-        busy = tuple([
-            _new_busy_view(id=rids[i], index=i, position=self._position(i),
-                           remaining=self._remaining_t[i], tasks=self._queue_ids[i])
-            for i in busy_robots])
+        busy = []
+        now, legs, nodes, robot_xy, task_xy = self.time, self.r_leg, self.r_node, self._robot_xy, self._task_xy_
+        for i in busy_robots:  # _position, inlined
+            node, leg = nodes[i], legs[i]
+            here = robot_xy[i] if node < 0 else task_xy[node]
+            if leg is not None and now < leg[1]:
+                t0, t1, frm = leg
+                a = robot_xy[i] if frm < 0 else task_xy[frm]
+                f = (now - t0) / (t1 - t0)
+                here = (a[0] + f * (here[0] - a[0]), a[1] + f * (here[1] - a[1]))
+            busy.append(_new_busy_view(id=rids[i], index=i, position=here,
+                                       remaining=self._remaining_t[i], tasks=self._queue_ids[i]))
+        busy = tuple(busy)
         snap = _new_snapshot(
             round=self.rounds, time=self.time, robots=robots, tasks=tasks, busy=busy,
             queued=len(self.standby) - len(head), resources=inst.resources, width=inst.width,
@@ -513,9 +525,11 @@ class Simulator:
         rem = self.r_remaining[i]
         self.r_remaining[i] = rem = [max(0.0, r - u) for r, u in zip(rem, used)]
         self._remaining_t[i] = tuple(rem)
+        self._limit[i] = [x + CAPACITY_TOL for x in rem]
         self.r_queue[i].pop(0)
         self._queue_ids[i] = self._queue_ids[i][1:]
         self._ts[j] = DONE
+        del self._undone[bisect_left(self._undone, j)]
         self.tasks_done += 1
         self.reward += self._reward[j]
         self._log("complete", robot=inst.robot_ids[i], task=inst.task_ids[j], reward=self._reward[j],
@@ -547,6 +561,7 @@ class Simulator:
         self._queue_ids[i] = ()
         self.r_remaining[i] = [0.0] * inst.k
         self._remaining_t[i] = tuple(self.r_remaining[i])
+        self._limit[i] = [CAPACITY_TOL] * inst.k
         self._leave(i)
         self._pending_round = True
 
