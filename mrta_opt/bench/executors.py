@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import threading
 import time
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -16,10 +18,14 @@ from concurrent.futures import TimeoutError as FuturesTimeout
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Iterable, Iterator
 
-from mrta_opt.bench.worker import Payload, run_payload
+from mrta_opt.bench.worker import Payload, run_payload, watch_parent
 from mrta_opt.errors import InputError
 
 Result = dict[str, Any]
+
+
+def _terminate(signum, frame) -> None:
+    raise SystemExit(128 + signum)
 
 
 def _died(p: Payload, why: str, what: str = "worker process died") -> Result:
@@ -45,7 +51,10 @@ class LocalExecutor:
     by name. A worker that dies (segfault, OOM kill) breaks the pool: the pool is rebuilt and
     the jobs that were in flight are retried one at a time, so only the culprit is recorded as
     an error. A job still running ``hard_factor × time_limit + hard_slack`` seconds after it
-    started (a solver ignoring its budget) has its worker killed and is recorded as an error."""
+    started (a solver ignoring its budget) has its worker killed and is recorded as an error.
+    Workers exit when this process dies (:func:`~mrta_opt.bench.worker.watch_parent`); while
+    :meth:`run` runs in the main thread, SIGTERM ends it as ``SystemExit(143)``, and a run
+    that ends by an exception (or is abandoned) kills its workers first."""
 
     name = "local"
 
@@ -60,7 +69,8 @@ class LocalExecutor:
     def _new_pool(self) -> ProcessPoolExecutor:
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
-        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx)
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx,
+                                         initializer=watch_parent, initargs=(os.getpid(),))
         return self._pool
 
     def _kill_workers(self) -> None:
@@ -77,6 +87,21 @@ class LocalExecutor:
                         "worker killed", "hard time limit exceeded")
 
     def run(self, payloads: Iterable[Payload]) -> Iterator[tuple[Payload, Result]]:
+        main = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGTERM, _terminate) if main else None
+        try:
+            yield from self._run(payloads)
+        except BaseException:  # SIGTERM, Ctrl-C, an error in the caller, or the caller gave up
+            self._kill_workers()
+            if self._pool is not None:
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = None
+            raise
+        finally:
+            if main:
+                signal.signal(signal.SIGTERM, old)
+
+    def _run(self, payloads: Iterable[Payload]) -> Iterator[tuple[Payload, Result]]:
         todo = iter(payloads)
         retry: deque[Payload] = deque()  # could not be submitted: the pool broke meanwhile
         suspects: deque[Payload] = deque()  # in flight when a worker died; rerun alone

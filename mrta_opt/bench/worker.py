@@ -6,8 +6,13 @@ Everything here is picklable and importable on a fresh interpreter (spawn, Ray w
 
 from __future__ import annotations
 
+import ctypes
 import os
 import platform
+import signal
+import sys
+import threading
+import time
 import traceback
 from dataclasses import dataclass
 from functools import lru_cache
@@ -36,6 +41,32 @@ class Payload:
     seed: int
     time_limit: float
     kind: str = "static"
+
+
+#: prctl(2) option: the signal a process gets when its parent dies (Linux).
+PR_SET_PDEATHSIG = 1
+
+
+def watch_parent(parent_pid: int, interval: float = 1.0) -> None:
+    """Pool-worker initializer: the worker exits when the process that started it dies
+    (a SIGKILLed bench left its workers running for ever, re-parented to PID 1). On Linux the
+    kernel sends SIGKILL (``prctl(PR_SET_PDEATHSIG)``); everywhere a daemon thread checks every
+    ``interval`` seconds that the parent is still ``parent_pid``."""
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass  # the thread below still watches
+    if os.getppid() != parent_pid:  # it died before prctl took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(interval)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="mrta-watch-parent", daemon=True).start()
 
 
 @lru_cache(maxsize=1)
