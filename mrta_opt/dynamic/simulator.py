@@ -75,30 +75,28 @@ _ROBOT_ARRIVAL, _TASK_RELEASE, _ARRIVE, _COMPLETE = range(4)
 PRUNE_LIMIT = 4_000_000
 
 
-def _fast_record(cls):
-    """``cls(**fields)`` for the frozen view records, about three times faster.
-
-    A frozen dataclass's generated ``__init__`` sets each field through
-    ``object.__setattr__``; building the round's views that way was the simulator's largest
-    per-round cost. The records made here are the same (equal, same hash and repr, still
-    frozen); callers pass every field by keyword. A class with slots, a ``__post_init__`` or
-    a field outside ``__init__`` keeps its own constructor.
-    """
-    fs = dataclasses.fields(cls)
-    if hasattr(cls, "__slots__") or hasattr(cls, "__post_init__") or not all(f.init for f in fs):
-        return cls
-    new, set_dict = object.__new__, object.__setattr__
-
-    def make(**values: Any):
-        obj = new(cls)
-        set_dict(obj, "__dict__", values)
-        return obj
-
-    return make
+def _plain_record(cls) -> bool:
+    """A frozen dataclass whose instances are just their field dict (no slots, no
+    ``__post_init__``, every field an ``__init__`` argument)."""
+    return not (hasattr(cls, "__slots__") or hasattr(cls, "__post_init__")
+                or not all(f.init for f in dataclasses.fields(cls)))
 
 
-_new_robot_view, _new_task_view, _new_busy_view, _new_snapshot = map(
-    _fast_record, (RobotView, TaskView, BusyView, Snapshot))
+def _record(cls, values: dict[str, Any]):
+    """``cls(**values)`` for the view records, about three times faster: a frozen
+    dataclass's generated ``__init__`` sets each field through ``object.__setattr__``, and
+    building the round's views that way was the simulator's largest per-round cost. The
+    records are the same (equal, same hash and repr, still frozen); ``values`` holds every
+    field."""
+    obj = _new_object(cls)
+    _set_attribute(obj, "__dict__", values)
+    return obj
+
+
+_new_object, _set_attribute = object.__new__, object.__setattr__
+if not all(map(_plain_record, (RobotView, TaskView, BusyView, Snapshot))):
+    def _record(cls, values: dict[str, Any]):  # noqa: F811 (a record changed shape: the plain constructor)
+        return cls(**values)
 
 
 class AllocationError(InputError):
@@ -129,10 +127,16 @@ class Simulator:
         self._task_xy_ = [tuple(p) for p in instance.task_pos.tolist()]
         self._capacity = [tuple(c) for c in instance.capacity.tolist()]
         self._activation = instance.activation_cost.tolist()
+        # the scenario's rules, the same in every snapshot
+        self._rules = {"resources": instance.resources, "width": instance.width, "height": instance.height,
+                       "distance_cost": instance.distance_cost, "distance_rounding": instance.distance_rounding,
+                       "return_to_start": instance.return_to_start, "speed": instance.speed,
+                       "horizon": instance.horizon, "instance_name": instance.name}
         # task views never change: build them once
         self._task_views = tuple(
-            _new_task_view(id=tid, index=j, position=self._task_xy_[j], demand=tuple(self._demand[j]),
-                           reward=self._reward[j], service_time=self._service[j])
+            _record(TaskView, {"id": tid, "index": j, "position": self._task_xy_[j],
+                               "demand": tuple(self._demand[j]), "reward": self._reward[j],
+                               "service_time": self._service[j]})
             for j, tid in enumerate(instance.task_ids))
         self.reset_state()
 
@@ -395,15 +399,11 @@ class Simulator:
                 a = robot_xy[i] if frm < 0 else task_xy[frm]
                 f = (now - t0) / (t1 - t0)
                 here = (a[0] + f * (here[0] - a[0]), a[1] + f * (here[1] - a[1]))
-            busy.append(_new_busy_view(id=rids[i], index=i, position=here,
-                                       remaining=self._remaining_t[i], tasks=self._queue_ids[i]))
+            busy.append(_record(BusyView, {"id": rids[i], "index": i, "position": here,
+                                           "remaining": self._remaining_t[i], "tasks": self._queue_ids[i]}))
         busy = tuple(busy)
-        snap = _new_snapshot(
-            round=self.rounds, time=self.time, robots=robots, tasks=tasks, busy=busy,
-            queued=len(self.standby) - len(head), resources=inst.resources, width=inst.width,
-            height=inst.height, distance_cost=inst.distance_cost,
-            distance_rounding=inst.distance_rounding, return_to_start=inst.return_to_start,
-            speed=inst.speed, horizon=inst.horizon, instance_name=inst.name)
+        snap = _record(Snapshot, {"round": self.rounds, "time": self.time, "robots": robots, "tasks": tasks,
+                                  "busy": busy, "queued": len(self.standby) - len(head), **self._rules})
         self._round_event = len(self.events)
         self._log("round", round=self.rounds, robots=[r.id for r in robots], tasks=len(tasks))
         self.rounds += 1
@@ -413,11 +413,11 @@ class Simulator:
         """Robot i's view as an allocable robot, kept until it is next assigned: a standby or
         idle robot does not move, consume or deploy."""
         node = self.r_node[i]
-        view = self._robot_views[i] = _new_robot_view(
-            id=self.instance.robot_ids[i], index=i,
-            position=self._robot_xy[i] if node < 0 else self._task_xy_[node], start=self._robot_xy[i],
-            remaining=self._remaining_t[i], capacity=self._capacity[i],
-            activation_cost=self._activation[i], deployed=self.r_deployed[i])
+        view = self._robot_views[i] = _record(RobotView, {
+            "id": self.instance.robot_ids[i], "index": i,
+            "position": self._robot_xy[i] if node < 0 else self._task_xy_[node], "start": self._robot_xy[i],
+            "remaining": self._remaining_t[i], "capacity": self._capacity[i],
+            "activation_cost": self._activation[i], "deployed": self.r_deployed[i]})
         return view
 
     def _validate(self, snap: Snapshot, allocation: Allocation) -> list[tuple[int, list[int]]]:
