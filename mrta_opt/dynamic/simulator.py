@@ -278,7 +278,7 @@ class Simulator:
                 else:
                     self._ts[x] = OPEN
                     insort(self._open, x)
-                    self._log("task_release", task=inst.task_ids[x])
+                    self.events.append({"time": self.time, "type": "task_release", "task": inst.task_ids[x]})
                     self._pending_round = True
 
     def _end(self, reason: str) -> None:
@@ -299,6 +299,7 @@ class Simulator:
         self._seq += 1
 
     def _log(self, type_: str, **fields: Any) -> None:
+        # (the most frequent events are appended inline, in the same shape)
         self.events.append({"time": self.time, "type": type_, **fields})
 
     def _fits(self, i: int, j: int) -> bool:
@@ -405,7 +406,8 @@ class Simulator:
         snap = _record(Snapshot, {"round": self.rounds, "time": self.time, "robots": robots, "tasks": tasks,
                                   "busy": busy, "queued": len(self.standby) - len(head), **self._rules})
         self._round_event = len(self.events)
-        self._log("round", round=self.rounds, robots=[r.id for r in robots], tasks=len(tasks))
+        self.events.append({"time": self.time, "type": "round", "round": self.rounds,
+                            "robots": [r.id for r in robots], "tasks": len(tasks)})
         self.rounds += 1
         return snap
 
@@ -465,7 +467,7 @@ class Simulator:
         inst = self.instance
         rid = inst.robot_ids[i]
         ids = self._queue_ids[i] = itemgetter(*tasks)(inst.task_ids) if len(tasks) > 1 else (inst.task_ids[tasks[0]],)
-        self._log("assign", robot=rid, tasks=list(ids))
+        self.events.append({"time": self.time, "type": "assign", "robot": rid, "tasks": list(ids)})
         if self.r_status[i] == STANDBY:
             self.standby.remove(i)
             self.r_deployed[i] = True
@@ -496,7 +498,8 @@ class Simulator:
         node = self.r_node[i]
         leg = float(self._rt[i, j] if node < 0 else self._tt[node, j])
         self.distance += leg
-        self._log("depart", robot=self.instance.robot_ids[i], task=self.instance.task_ids[j], distance=leg)
+        self.events.append({"time": self.time, "type": "depart", "robot": self.instance.robot_ids[i],
+                            "task": self.instance.task_ids[j], "distance": leg})
         arrive = self.time + leg / self.instance.speed
         self.r_leg[i] = (self.time, arrive, node)
         self.r_node[i] = j
@@ -505,7 +508,8 @@ class Simulator:
     def _on_arrive(self, i: int) -> None:
         j = self.r_queue[i][0]
         self.r_leg[i] = None
-        self._log("arrive", robot=self.instance.robot_ids[i], task=self.instance.task_ids[j])
+        self.events.append({"time": self.time, "type": "arrive", "robot": self.instance.robot_ids[i],
+                            "task": self.instance.task_ids[j]})
         if self._service[j] > 0:
             self._push(self.time + self._service[j], _COMPLETE, i)
         else:
@@ -532,8 +536,8 @@ class Simulator:
         del self._undone[bisect_left(self._undone, j)]
         self.tasks_done += 1
         self.reward += self._reward[j]
-        self._log("complete", robot=inst.robot_ids[i], task=inst.task_ids[j], reward=self._reward[j],
-                  consumed=list(used))
+        self.events.append({"time": self.time, "type": "complete", "robot": inst.robot_ids[i],
+                            "task": inst.task_ids[j], "reward": self._reward[j], "consumed": list(used)})
         self._start_next(i)
 
     def _finish(self, i: int) -> None:
