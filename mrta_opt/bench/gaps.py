@@ -3,6 +3,14 @@
 Reference per instance (DESIGN.md "Gaps and latency"), first that applies:
 ``certified``  both exact solvers (milp and cpsat) proved an optimum and agree;
 ``proven``     some solver proved an optimum (only one exact solver ran or proved, or brute force);
+``colgen bound`` no proof: the column-generation upper bound (the LP over ng-routes of
+               :func:`mrta_opt.solvers.colgen.cg.colgen_bound`, or its Lagrangian bound when
+               stopped at ``colgen_limit_s``; a solver's proven bound instead when tighter),
+               computed once per instance and cached in the store's ``bounds`` table under
+               ``sha256 + ":colgen"``. A gap to it is an upper bound on the true gap. For a
+               dynamic scenario it bounds the static relaxation, hence every episode's return
+               (:mod:`mrta_opt.dynamic.bound`). Instances left when ``colgen_budget_s`` is spent
+               keep the next kind (and get it on the next report: the cache persists);
 ``best-known`` the best feasible objective over all stored runs and ``best_known.json``;
 ``bound``      the tightest upper bound: a solver's proven bound or the relaxation bound
                (:func:`mrta_opt.solvers.bound.upper_bound`, computed once and cached);
@@ -27,7 +35,9 @@ from mrta_opt.io import read_json
 EXACT_SOLVERS = ("milp", "cpsat")
 #: Relative tolerance for "equal objectives" (agreement, beating an optimum, solved to reference).
 REL_TOL = 1e-6
-REFERENCE_KINDS = ("certified", "proven", "best-known", "bound", "none")
+REFERENCE_KINDS = ("certified", "proven", "colgen bound", "best-known", "bound", "none")
+#: Key suffix of cached column-generation bounds in the ``bounds`` table.
+COLGEN_KEY = ":colgen"
 
 
 def close(a: float, b: float, tol: float = REL_TOL) -> bool:
@@ -74,9 +84,12 @@ def _feasible_static(runs: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def references(store: Store, runs: Sequence[dict[str, Any]] | None = None, *,
-               bounds: bool = True, bound_budget_s: float = 60.0) -> dict[str, Reference]:
+               bounds: bool = True, bound_budget_s: float = 60.0, colgen_budget_s: float = 900.0,
+               colgen_limit_s: float = 60.0) -> dict[str, Reference]:
     """The reference for every instance in the store. ``bounds``: compute (and cache) the
-    relaxation bound for instances without a proven optimum, within ``bound_budget_s``."""
+    relaxation bound (within ``bound_budget_s`` in all) and the column-generation bound
+    (``colgen_limit_s`` per instance, ``colgen_budget_s`` in all) for instances without a
+    proven optimum; cached ones are used either way."""
     runs = store.runs() if runs is None else runs
     by_inst: dict[str, list[dict]] = defaultdict(list)
     for r in _feasible_static(runs):
@@ -84,6 +97,7 @@ def references(store: Store, runs: Sequence[dict[str, Any]] | None = None, *,
     files: dict[str, dict] = {}
     out: dict[str, Reference] = {}
     deadline = time.perf_counter() + bound_budget_s
+    colgen_deadline = time.perf_counter() + colgen_budget_s
     for sha, info in store.instance_rows().items():
         rs = by_inst.get(sha, [])
         proofs = [r for r in rs if r["optimal"]]
@@ -119,6 +133,20 @@ def references(store: Store, runs: Sequence[dict[str, Any]] | None = None, *,
                     cands.append((rb, "relaxation upper bound"))
             if cands:
                 bound, bound_src = min(cands, key=lambda c: c[0])
+        if ref is None or ref.kind == "best-known":
+            left = colgen_deadline - time.perf_counter()
+            cg = cached_colgen_bound(store, sha, allow_compute=bounds and left > 0,
+                                     time_limit=min(colgen_limit_s, max(left, 0.0)))
+            if cg is not None:
+                value, how = cg
+                src = f"column-generation bound ({how})"
+                if bound is not None and bound < value:
+                    value, src = bound, f"{bound_src} (below the column-generation bound {cg[0]:.6g})"
+                if ref is not None:
+                    src += f"; best known {ref.value:.6g} ({ref.source})"
+                ref = Reference(sha, info["name"], "colgen bound", value, src, disagreement=disagreement)
+                if bound is None or value < bound:
+                    bound, bound_src = value, "column-generation bound"
         if ref is None:
             ref = (Reference(sha, info["name"], "bound", bound, bound_src)
                    if bound is not None else Reference(sha, info["name"], "none", None, "no feasible run"))
@@ -158,6 +186,31 @@ def cached_bound(store: Store, sha256: str, *, allow_compute: bool = True) -> fl
     except Exception as exc:  # a failing bound must not stop the report; it is recorded instead
         store.put_bound(sha256, None, "relaxation", time.perf_counter() - t0, f"{type(exc).__name__}: {exc}")
         return None
+
+
+def cached_colgen_bound(store: Store, sha256: str, *, allow_compute: bool = True,
+                        time_limit: float = 60.0) -> tuple[float, str] | None:
+    """(value, how) of the column-generation bound from the ``bounds`` table (key
+    ``sha256 + COLGEN_KEY``), computing it on first use within ``time_limit`` seconds."""
+    from mrta_opt.solvers.colgen.cg import colgen_bound
+
+    key = sha256 + COLGEN_KEY
+    row = store.bound(key)
+    if row is not None:
+        if row["value"] is None:
+            return None
+        state = "LP optimum" if row["method"] == "colgen" else "Lagrangian bound, column generation stopped"
+        return float(row["value"]), f"{state}, {row['runtime']:.0f} s"
+    if not allow_compute or time_limit <= 0:
+        return None
+    t0 = time.perf_counter()
+    try:
+        b = colgen_bound(store.instance(sha256), time_limit=time_limit)
+    except Exception as exc:  # a failing bound must not stop the report; it is recorded instead
+        store.put_bound(key, None, "colgen", time.perf_counter() - t0, f"{type(exc).__name__}: {exc}")
+        return None
+    store.put_bound(key, b.value, "colgen" if b.converged else "colgen-stopped", b.seconds)
+    return cached_colgen_bound(store, sha256, allow_compute=False)
 
 
 def with_gaps(runs: Sequence[dict[str, Any]], refs: dict[str, Reference]) -> list[dict[str, Any]]:
@@ -295,6 +348,15 @@ def integrity_failures(store: Store, runs: Sequence[dict[str, Any]] | None = Non
             out.append(f"{claim['instance_name']}: the bound {b:.9g} proved by {claim['solver']} seed "
                        f"{claim['seed']} is below {len(above)} feasible plan(s), best {best['solver']} "
                        f"{best['objective']:.9g}")
+    for sha, ref in refs.items():  # the column-generation bound caps every plan and episode
+        if ref.kind != "colgen bound" or ref.value is None:
+            continue
+        above = [r for r in runs if r["instance_sha256"] == sha and r["status"] == "ok" and r["feasible"]
+                 and exceeds(r["objective"], ref.value)]
+        if above:
+            best = max(above, key=lambda r: r["objective"])
+            out.append(f"{ref.name}: the upper bound {ref.value:.9g} ({ref.source}) is below {len(above)} "
+                       f"feasible plan(s) or episode(s), best {best['solver']} {best['objective']:.9g}")
     for r in runs:  # the static optimum bounds every episode's return (DESIGN.md, noise off)
         ps = proofs.get(r["instance_sha256"])
         ref = refs.get(r["instance_sha256"])

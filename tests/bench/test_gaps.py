@@ -104,13 +104,13 @@ def test_best_known_file_and_bound_fallback(tmp_path, make_instance, monkeypatch
     fake = types.ModuleType("mrta_opt.solvers.bound")
     fake.upper_bound = lambda inst: calls.append(inst.name) or 40.0
     monkeypatch.setitem(sys.modules, "mrta_opt.solvers.bound", fake)
-    refs = references(db.st)
+    refs = references(db.st, colgen_budget_s=0)  # no column-generation bound: the fallbacks
     r0, r1, r2 = (refs[r.sha256] for r in db.refs)
     assert (r0.kind, r0.value, r0.bound) == ("best-known", 12.0, 40.0) and "published" in r0.source
     assert (r1.kind, r1.value) == ("bound", 40.0)  # no feasible run: the relaxation bound
     assert (r2.kind, r2.value) == ("bound", 40.0)
     assert len(calls) == 3
-    references(db.st)
+    references(db.st, colgen_budget_s=0)
     assert len(calls) == 3  # cached in the bounds table
     assert db.st.bound(db.refs[1].sha256)["value"] == 40.0
     # a best_known.json entry above a proven optimum is an integrity failure
@@ -145,3 +145,34 @@ def test_solver_bounds_cap_every_plan(tmp_path, make_instance):
     db.add(0, "ga", 9.7)  # above cpsat's proven bound: impossible
     fails = integrity_failures(db.st)
     assert len(fails) == 1 and "the bound 9.5 proved by cpsat seed 0 is below 1 feasible plan(s), best ga 9.7" in fails[0]
+
+
+def test_colgen_bound_is_the_reference_without_a_proof(tmp_path, make_instance):
+    from mrta_opt.solvers.run import solve
+
+    db = DB(tmp_path / "r.sqlite", make_instance)
+    db.add(0, "milp", 10.0, optimal=True)
+    db.add(1, "greedy", 1.0)  # instances 1 (a feasible run) and 2 (none) have no proof
+    refs = references(db.st)
+    r0, r1, r2 = (refs[r.sha256] for r in db.refs)
+    assert r0.kind == "proven"
+    for r, inst_ref in ((r1, db.refs[1]), (r2, db.refs[2])):
+        opt = solve("brute-force", db.st.instance(inst_ref.sha256), time_limit=60)[0].objective
+        assert r.kind == "colgen bound" and r.value >= opt - 1e-9 and r.bound == r.value
+        assert "LP optimum" in r.source
+        assert db.st.bound(inst_ref.sha256 + ":colgen")["method"] == "colgen"  # cached
+    assert "best known 1" in r1.source
+    rows = {r["instance_name"]: r for r in with_gaps(db.st.runs(), refs)}
+    assert rows[r1.name]["ref_kind"] == "colgen bound"
+    assert rows[r1.name]["gap"] == pytest.approx((r1.value - 1.0) / abs(r1.value))
+    assert not integrity_failures(db.st, refs=refs)
+    # a plan above the bound is an integrity failure
+    db.add(1, "pso", r1.value + 1.0)
+    refs = references(db.st, bounds=False)  # cached bounds are used without computing
+    assert refs[r1.sha256].kind == "colgen bound"
+    fails = integrity_failures(db.st, refs=refs)
+    assert len(fails) == 1 and "below 1 feasible plan" in fails[0] and "pso" in fails[0]
+    # without bounds and nothing cached: best-known as before
+    db2 = DB(tmp_path / "r2.sqlite", make_instance)
+    db2.add(1, "greedy", 1.0)
+    assert references(db2.st, bounds=False)[db2.refs[1].sha256].kind == "best-known"

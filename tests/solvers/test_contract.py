@@ -28,7 +28,8 @@ SLACK = lambda limit: limit * 1.1 + 0.5  # noqa: E731
 SHORT = {"ga": {"generations": 30}, "pso": {"iterations": 30}}
 #: Budgets under which solvers that are not reproducible under a wall clock must be.
 DETERMINISTIC_BUDGET = {"ortools": {"solution_limit": 100}, "cpsat": {"deterministic_time": 0.3},
-                        "three-layer+ls": {}}  # its local search ends at a local optimum within 30 s
+                        "three-layer+ls": {},  # its local search ends at a local optimum within 30 s
+                        "bnp": {}}  # proves these optima well within 30 s, then stops
 TINY = {"tiny-open": dict(n=6, m=2, seed=1), "tiny-closed": dict(n=7, m=2, seed=2, return_to_start=True)}
 SMALL = {"small-open": dict(n=12, m=3, seed=3), "small-closed": dict(n=16, m=4, seed=4, return_to_start=True)}
 MEDIUM = dict(n=40, m=6, seed=5)

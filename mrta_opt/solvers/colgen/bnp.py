@@ -1,0 +1,188 @@
+"""``bnp``: certified exact branch-and-price over routes (HiGHS master, labelling pricing).
+
+The set-packing model of :mod:`mrta_opt.solvers.exact_milp` (one column per route of a class
+of identical robots, each task at most once, at most |class| routes per class), with the
+columns priced by :mod:`.cg` instead of enumerated, so it reaches instances whose task sets
+cannot be listed. Nodes are taken best bound first; each node's bound is its column
+generation's Lagrangian bound (valid even when a node is cut short), branching as in
+:mod:`.branching`. Incumbents: the warm start, ``greedy`` and, given time, ``pyvrp``
+(iteration budget, so runs repeat), integral node LPs, and a MIP over every elementary
+column generated so far (at the root, then every ``mip_every`` nodes). Optimal when the best
+open bound is within ``max(abs_gap, rel_gap·|incumbent|)`` of the incumbent; at the time limit
+it returns the incumbent, the best open bound and the gap (``info``).
+
+Ignored like the evaluator ignores them (a dynamic scenario is solved as its static
+relaxation): arrival/release/service times, speed, horizon, ``max_active_robots``.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from dataclasses import dataclass, replace
+from typing import ClassVar
+
+import numpy as np
+
+from mrta_opt.evaluator import IndexRoutes, evaluate_indices
+from mrta_opt.instance import Instance
+from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.colgen.branching import children, root
+from mrta_opt.solvers.colgen.cg import ColgenParams, Pool, seed_routes, solve_node, trivial_bound
+from mrta_opt.solvers.colgen.master import pack
+from mrta_opt.solvers.colgen.pricing import Pricer
+from mrta_opt.solvers.colgen.problem import classes_of, plan_of
+
+
+@dataclass(frozen=True)
+class BnpParams(ColgenParams):
+    #: Relative / absolute gap at which the incumbent is declared optimal (the project's
+    #: "equal objectives" tolerance is 1e-6 relative, so a proof here is one there too).
+    rel_gap: float = 1e-7
+    abs_gap: float = 1e-6
+    #: Run PyVRP for a warm start when the time limit gives it at least ``pyvrp_min_s``.
+    pyvrp: bool = True
+    #: PyVRP's iteration budget (deterministic), capped by ``pyvrp_share`` of the time limit.
+    pyvrp_iterations: int = 2000
+    pyvrp_share: float = 0.05
+    pyvrp_min_s: float = 0.5
+    #: MIP over the generated columns: after the root, then every this many nodes.
+    mip_every: int = 20
+    #: Share of the remaining time one such MIP may use.
+    mip_share: float = 0.1
+    #: supports() refuses more tasks than this.
+    max_tasks: int = 200
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not (0 <= self.rel_gap < 1 and self.abs_gap >= 0):
+            raise ValueError("gaps must be >= 0 (relative < 1)")
+        if self.pyvrp_iterations < 1 or self.mip_every < 1 or self.max_tasks < 1:
+            raise ValueError("pyvrp_iterations, mip_every and max_tasks must be >= 1")
+        if not (0 <= self.pyvrp_share < 1 and 0 < self.mip_share <= 1):
+            raise ValueError("pyvrp_share must be in [0, 1), mip_share in (0, 1]")
+
+
+class BnpSolver:
+    name: ClassVar[str] = "bnp"
+    description: ClassVar[str] = ("certified exact branch-and-price on HiGHS: route columns per robot class "
+                                  "priced by ng-route labelling")
+    params_type: ClassVar[type] = BnpParams
+    warm_start: ClassVar[bool] = True
+    #: Same seed, same search; a wall-clock stop before the proof depends on machine speed.
+    deterministic: ClassVar[bool] = False
+
+    def supports(self, instance: Instance, params: BnpParams | None = None) -> str | None:
+        p = params or BnpParams()
+        if instance.n > p.max_tasks:
+            return f"bnp is limited to n <= {p.max_tasks} tasks (got n = {instance.n}; params.max_tasks)"
+        return None
+
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
+              initial: IndexRoutes | None = None) -> SolveResult:
+        t0 = time.perf_counter()
+        p = make_params(BnpParams, params)
+        trace = Trace(instance, start=t0)
+        deadline = t0 + time_limit
+        n, m = instance.n, instance.m
+        if n == 0 or m == 0:
+            trace.offer(normalise_routes(instance, ()), 0.0)
+            return trace.result(optimal=True, bound=0.0, info={"status": "trivial", "nodes": 0})
+        self._incumbents(instance, p, trace, time_limit, seed, initial)
+        trace.offer(normalise_routes(instance, ()), 0.0)  # idle robots: worth 0, if nothing was better
+        classes = classes_of(instance)
+        counts = [c.count for c in classes]
+        pricer = Pricer(instance, classes, p.ng_size)
+        pool = Pool()
+        pool.add(seed_routes(instance, classes, trace.best_routes))
+        tol = lambda: max(p.abs_gap, p.rel_gap * abs(trace.best_value))  # noqa: E731
+        heap: list = []
+        tick = 0
+        heapq.heappush(heap, (-np.inf, tick, root(counts)))
+        unresolved: list[float] = []
+        nodes, root_bound, root_time, last_mip = 0, None, None, -1
+        status = "optimal"
+        while heap:
+            if time.perf_counter() >= deadline:
+                status = "time limit"
+                break
+            _, _, node = heapq.heappop(heap)
+            if node.bound <= trace.best_value + tol():
+                heap.clear()  # best bound first: every open node is at most this
+                break
+            res = solve_node(instance, classes, pricer, pool, node, p, deadline,
+                             prune_at=trace.best_value + tol(), seed=seed)
+            nodes += 1
+            if root_bound is None:
+                root_bound, root_time = min(res.bound, trivial_bound(instance, classes)), trace.elapsed()
+            if res.stopped in ("deadline", "lp"):
+                tick += 1
+                heapq.heappush(heap, (-res.bound, tick, replace(node, bound=res.bound)))
+                status = "time limit"
+                break
+            if res.stopped == "labels":
+                unresolved.append(res.bound)
+                status = "label limit"
+                continue
+            if res.bound <= trace.best_value + tol():
+                continue
+            lp = res.lp
+            chosen = [r for r, v in zip(res.master.routes, lp.x) if v > 0.5]
+            if (res.converged and lp.artificial <= 1e-9 and np.all(np.abs(lp.x - np.round(lp.x)) <= 1e-6)
+                    and all(r.elementary for r in chosen)):
+                trace.offer(plan_of(instance, classes, chosen))  # the node's optimum
+                continue
+            if res.converged and (nodes == 1 or nodes - last_mip >= p.mip_every):
+                last_mip = nodes
+                self._mip(instance, classes, pool, counts, p, trace, deadline, seed)
+                if res.bound <= trace.best_value + tol():
+                    continue
+            kids = children(node, res.master.routes, lp.x, n, res.bound) if res.converged else None
+            if kids is None:
+                unresolved.append(res.bound)
+                status = "unresolved node"
+                continue
+            for kid in kids:
+                tick += 1
+                heapq.heappush(heap, (-kid.bound, tick, kid))
+        open_bounds = [-b for b, _, _ in heap] + unresolved
+        best = trace.best_value
+        bound = max([best, *open_bounds]) if open_bounds else best
+        bound = min(bound, trivial_bound(instance, classes)) if open_bounds else bound
+        bound = max(bound, best)
+        optimal = not open_bounds and status == "optimal"
+        gap = (bound - best) / max(abs(best), 1e-9) if bound > best else 0.0
+        return trace.result(optimal=optimal, bound=float(bound), info={
+            "status": status if not optimal else "optimal", "nodes": nodes, "open_nodes": len(open_bounds),
+            "columns": len(pool.routes), "root_bound": root_bound, "root_seconds": root_time, "gap": gap})
+
+    @staticmethod
+    def _incumbents(instance, p: BnpParams, trace: Trace, time_limit: float, seed: int, initial) -> None:
+        from mrta_opt.solvers.greedy import GreedySolver
+
+        if initial is not None:
+            init = normalise_routes(instance, initial)
+            if evaluate_indices(instance, init).feasible:
+                trace.offer(init)
+        left = time_limit - trace.elapsed()
+        res = GreedySolver().solve(instance, time_limit=max(0.01, min(0.25 * time_limit, left)), seed=seed,
+                                   initial=trace.best_routes)
+        if evaluate_indices(instance, res.routes).feasible:
+            trace.offer(normalise_routes(instance, res.routes))
+        budget = min(p.pyvrp_share * time_limit, time_limit - trace.elapsed())
+        if p.pyvrp and budget >= p.pyvrp_min_s:
+            from mrta_opt.solvers.pyvrp_solver import PyVrpSolver
+
+            res = PyVrpSolver().solve(instance, time_limit=budget, seed=seed,
+                                      params={"max_iterations": p.pyvrp_iterations}, initial=trace.best_routes)
+            if evaluate_indices(instance, res.routes).feasible:
+                trace.offer(normalise_routes(instance, res.routes))
+
+    @staticmethod
+    def _mip(instance, classes, pool: Pool, counts, p: BnpParams, trace: Trace, deadline: float, seed: int) -> None:
+        left = deadline - time.perf_counter()
+        if left <= 0.05:
+            return
+        chosen, value, _ = pack(pool.routes, instance.n, counts, None, p.mip_share * left, seed=seed)
+        if chosen and value > trace.best_value:
+            trace.offer(plan_of(instance, classes, [pool.routes[q] for q in chosen]))

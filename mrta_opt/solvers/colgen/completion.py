@@ -1,0 +1,118 @@
+"""Completion bounds: how much a partial route can still gain; labels that cannot beat the
+pricing threshold are dropped. Two bounds, a label takes the smaller:
+
+* **walk DP.** For a weight vector over resources, every route of a class satisfies
+  ``Σ_j a_j ≤ 1`` with ``a_j = θ d_jk / Q_k + (1 − θ) / q_max`` (resource k's share of the
+  capacity mixed with the task-count share; any route fits both). Rounding ``B a_j`` down to
+  integer units keeps that true for ``B`` units, and every weight is ≥ 1 since
+  ``B ≥ q_max / (1 − θ)``. Over walks (revisits allowed) with at most ``u`` units left,
+  ``g[u, j]`` = the best gain after standing at j: the arc profits (prize of the next task
+  minus its leg) plus the end term. It bounds every ng-route completion (those are walks).
+  One programme per resource and one for the count alone.
+* **knapsack.** An elementary completion visits each task at most once and enters it by one
+  arc, so it gains at most ``Σ_{j∈S} v_j + max_j end_j`` with ``v_j`` the best arc profit into
+  j, over sets S that fit what is left of each resource (and of the task count): the
+  fractional knapsack of each resource alone bounds that.
+
+The second holds for elementary completions only, so the pricing maximises over the ng-routes
+that pass it; every elementary route does, so the result still bounds the elementary optimum
+(which is what the master's bound needs).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+THETA = 0.75
+UNITS_PER_TASK = 4  # B = UNITS_PER_TASK * q_max / (1 - THETA)
+
+
+class Completion:
+    def __init__(self, arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, demand: np.ndarray,
+                 cap: np.ndarray, qmax: int):
+        """``arc [n, n]`` profit of moving a -> b (prize of b included; -inf if not allowed),
+        ``end [n]`` profit of ending at a."""
+        n, k = demand.shape
+        self.qmax = max(1, int(qmax))
+        self.units = int(np.ceil(UNITS_PER_TASK * self.qmax / (1 - THETA)))
+        shares = [np.full(n, 0.0)]  # count only
+        self.scale = [np.zeros(k)]
+        for kk in range(k):
+            if cap[kk] > 0 and np.any(demand[allowed, kk] > 0):
+                s = np.zeros(k)
+                s[kk] = THETA / cap[kk]
+                self.scale.append(s)
+        self.scale = np.array(self.scale)  # [R, K]
+        count_share = np.where(self.scale.sum(1) > 0, 1 - THETA, 1.0)  # [R]
+        self.count_share = count_share
+        a = demand @ self.scale.T + count_share[None, :] / self.qmax  # [n, R]
+        w = np.floor(self.units * a + 1e-9).astype(np.int64)  # >= UNITS_PER_TASK
+        self.g = _dp(arc, end, allowed, w, self.units)  # [R, units + 1, n]
+        self.knap = _Knapsack(arc, end, allowed, demand, cap, self.qmax)
+
+    def remaining(self, load: np.ndarray, count) -> np.ndarray:
+        """``[L, R]`` units left for labels with ``load [L, K]`` and ``count`` tasks (scalar or [L])."""
+        count = np.broadcast_to(np.asarray(count, dtype=float), (len(load),))
+        used = load @ self.scale.T + count[:, None] * (self.count_share[None, :] / self.qmax)
+        rem = np.floor(self.units * (1.0 - used) + 1e-7).astype(np.int64)
+        return np.clip(rem, -1, self.units)
+
+    def bound(self, node: np.ndarray, load: np.ndarray, count) -> np.ndarray:
+        """``[L]`` best gain still possible from labels at ``node`` (-inf if over capacity)."""
+        rem = self.remaining(load, count)
+        r_idx = np.arange(self.g.shape[0])[None, :]
+        vals = self.g[r_idx, np.maximum(rem, 0), node[:, None]]  # [L, R]
+        vals = np.where(rem >= 0, vals, -np.inf)
+        return np.minimum(vals.min(1), self.knap.bound(load, count))
+
+
+class _Knapsack:
+    """Fractional knapsack per resource (and for the task count) over ``v_j`` = best arc profit
+    into j, for the capacity a label has left."""
+
+    def __init__(self, arc, end, allowed, demand, cap, qmax):
+        v = np.where(allowed, arc.max(0), -np.inf)
+        keep = np.flatnonzero(v > 0)
+        self.end = float(max(0.0, np.max(end[allowed]) if allowed.any() else 0.0))
+        self.cap = np.concatenate([cap, [float(qmax)]]).astype(float)
+        weights = np.hstack([demand, np.ones((len(demand), 1))])[keep]  # [n', K + 1]
+        self.tables = []
+        for r in range(len(self.cap)):
+            w = weights[:, r]
+            ratio = np.where(w > 0, v[keep] / np.maximum(w, 1e-300), np.inf)
+            order = np.argsort(-ratio, kind="stable")
+            cw = np.concatenate([[0.0], np.cumsum(w[order])])
+            cv = np.concatenate([[0.0], np.cumsum(v[keep][order])])
+            self.tables.append((cw, cv, ratio[order]))
+
+    def bound(self, load: np.ndarray, count) -> np.ndarray:
+        count = np.broadcast_to(np.asarray(count, dtype=float), (len(load),))
+        left = np.hstack([self.cap[None, :-1] - load, (self.cap[-1] - count)[:, None]])
+        out = np.full(len(load), np.inf)
+        for r, (cw, cv, ratio) in enumerate(self.tables):
+            c = np.maximum(left[:, r], 0.0) + 1e-9
+            i = np.searchsorted(cw, c, side="right")  # items 0..i-2 fit whole
+            whole = cv[i - 1]
+            part = np.where(i < len(cw), (c - cw[i - 1]) * ratio[np.minimum(i - 1, len(ratio) - 1)], 0.0) \
+                if len(ratio) else np.zeros(len(c))
+            part = np.where(np.isfinite(part), part, 0.0)
+            out = np.minimum(out, whole + np.maximum(part, 0.0))
+        return out + self.end
+
+
+def _dp(arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, w: np.ndarray, units: int) -> np.ndarray:
+    """``g [R, units + 1, n]`` for integer weights ``w [n, R] >= 1`` (all R programmes at once)."""
+    n, nr = w.shape
+    g = np.empty((nr, units + 1, n))
+    nxt = np.flatnonzero(allowed)
+    wn = w[nxt].T  # [R, n']
+    sub = arc[:, nxt]  # [n, n']
+    rr = np.arange(nr)[:, None]
+    if len(nxt) == 0:
+        g[:] = end[None, None, :]
+        return g
+    for u in range(units + 1):
+        ok = wn <= u  # [R, n']
+        prev = np.where(ok, g[rr, np.maximum(u - wn, 0), nxt[None, :]], -np.inf)  # [R, n']
+        g[:, u] = np.maximum(end[None, :], (sub[None, :, :] + prev[:, None, :]).max(2))
+    return g

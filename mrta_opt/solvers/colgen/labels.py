@@ -1,0 +1,284 @@
+"""Labelling algorithm for the most profitable ng-route of one robot class (the pricing problem).
+
+A label is a partial route from the class's start: its last task, profit so far (prizes minus
+legs, the route's constant included), load in each of the K resources, ng-memory
+(:mod:`.ng`) and number of tasks. Labels are extended level by level (level L = L tasks; at
+most ``q_max`` levels), all labels of a level at once in numpy. A new label is dropped when
+
+* its completion bound (:mod:`.completion`) shows no route through it beats the threshold
+  (the larger of ``floor`` and the ``max_columns``-th best route found so far), or
+* another label at the same task with no more tasks dominates it: profit ≥, load ≤ in every
+  resource, memory ⊆ (so every extension of it is also an extension of the other, at least
+  as profitable). Skipping a dominance check only keeps more labels, never loses a route.
+
+With ``beam`` set (heuristic pricing) only the ``beam`` most promising labels per task and
+level survive. Every label also ends a route (the end term adds the return leg of closed
+routes). The exact search (no beam, not stopped) proves ``upper``: no route of the class is
+worth more than ``max(best found, floor)``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mrta_opt.evaluator import CAPACITY_TOL
+from mrta_opt.solvers.colgen.completion import Completion
+from mrta_opt.solvers.colgen.ng import NgTables
+
+#: Candidate (label, task) pairs handled per numpy step.
+CHUNK_PAIRS = 1_500_000
+PRUNE_AT_BEST = True
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    best: float  # best route profit found (-inf: none)
+    upper: float | None  # proven bound on every route's profit; None if incomplete or heuristic
+    routes: list[tuple[tuple[int, ...], float]] = field(default_factory=list)  # best first
+    labels: int = 0
+    stopped: str = ""  # "", "deadline" or "labels"
+
+
+class _Top:
+    """The best ``k`` completed routes (profit, level, index)."""
+
+    def __init__(self, k: int):
+        self.k = max(1, k)
+        self.prof = np.zeros(0)
+        self.lvl = np.zeros(0, dtype=np.int64)
+        self.idx = np.zeros(0, dtype=np.int64)
+
+    def offer(self, prof: np.ndarray, lvl: int, above: float) -> None:
+        ok = np.flatnonzero(prof > above)
+        if len(ok) == 0:
+            return
+        self.prof = np.concatenate([self.prof, prof[ok]])
+        self.lvl = np.concatenate([self.lvl, np.full(len(ok), lvl, dtype=np.int64)])
+        self.idx = np.concatenate([self.idx, ok])
+        if len(self.prof) > self.k:
+            keep = np.argpartition(-self.prof, self.k - 1)[:self.k]
+            self.prof, self.lvl, self.idx = self.prof[keep], self.lvl[keep], self.idx[keep]
+
+    def kth(self) -> float:
+        return float(self.prof.min()) if len(self.prof) >= self.k else -np.inf
+
+
+class _Packer:
+    """Loads and memory in one int64 per label when demands are integers: fields of
+    ``bits(Q_k)`` bits per resource and 1 bit per memory position, each with a guard bit
+    above it, so "every field of b ≤ that of a" is ``((a | H) − b) & H == H``."""
+
+    def __init__(self, demand: np.ndarray, cap: np.ndarray, size: int):
+        self.ok = bool(np.all(demand == np.round(demand)) and np.all(cap >= 0))
+        widths = [int(np.floor(cap[kk] + CAPACITY_TOL)).bit_length() for kk in range(len(cap))]
+        self.shift = []
+        off = 0
+        guards = 0
+        for wdt in widths:
+            self.shift.append(off)
+            guards |= 1 << (off + wdt)
+            off += wdt + 1
+        self.mem_shift = off
+        for b in range(size):
+            guards |= 1 << (off + 2 * b + 1)
+        off += 2 * size
+        self.ok = self.ok and off <= 62
+        self.h = np.int64(guards) if self.ok else np.int64(0)
+        self.size = size
+
+    def pack(self, load: np.ndarray, mem: np.ndarray) -> np.ndarray:
+        out = np.zeros(len(load), dtype=np.int64)
+        for kk, sh in enumerate(self.shift):
+            out |= np.round(load[:, kk]).astype(np.int64) << sh
+        m = mem.astype(np.int64)
+        for b in range(self.size):
+            out |= ((m >> b) & 1) << (self.mem_shift + 2 * b)
+        return out
+
+
+#: Elements of one dominance comparison block (labels x dominators).
+BLOCK = 2_000_000
+
+
+def _le(pk_b, pk_a, h, load_b, load_a, mem_b, mem_a):
+    """[A, B] "label b has no more load and memory than label a" (packed or field by field)."""
+    if pk_a is not None:
+        return (((pk_a[:, None] | h) - pk_b[None, :]) & h) == h
+    ok = (mem_b[None, :] & ~mem_a[:, None]) == 0
+    for kk in range(load_a.shape[1]):
+        ok &= load_b[None, :, kk] <= load_a[:, None, kk] + CAPACITY_TOL
+    return ok
+
+
+def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h, deadline):
+    """Which new labels (sorted by task, then profit down) are dominated by a stored label or
+    by a new label before them at the same task."""
+    out = np.zeros(len(node), dtype=bool)
+    if len(node) == 0:
+        return out
+    bounds = np.flatnonzero(np.diff(node)) + 1
+    starts = np.concatenate([[0], bounds])
+    stops = np.concatenate([bounds, [len(node)]])
+    packed = pk is not None
+    for a0, a1 in zip(starts.tolist(), stops.tolist()):
+        j = node[a0]
+        s0, s1 = np.searchsorted(s_node, [j, j + 1])
+        rows = max(1, BLOCK // max(1, (s1 - s0) + (a1 - a0)))
+        for r0 in range(a0, a1, rows):
+            r1 = min(a1, r0 + rows)
+            pa = pk[r0:r1] if packed else None
+            la, ma = load[r0:r1], mem[r0:r1]
+            # stored labels with at least the smallest profit of the block
+            top = s0 + int(np.searchsorted(-s_prof[s0:s1], -prof[r1 - 1], side="right"))
+            if top > s0:
+                le = _le(s_pk[s0:top] if packed else None, pa, h, s_load[s0:top], la, s_mem[s0:top], ma)
+                le &= s_prof[None, s0:top] >= prof[r0:r1, None]
+                out[r0:r1] |= le.any(1)
+            if r1 - 1 > a0:  # new labels before each row (profit >= by the order)
+                le = _le(pk[a0:r1 - 1] if packed else None, pa, h, load[a0:r1 - 1], la, mem[a0:r1 - 1], ma)
+                le &= np.arange(a0, r1 - 1)[None, :] < np.arange(r0, r1)[:, None]
+                out[r0:r1] |= le.any(1)
+        if time.perf_counter() > deadline:
+            break
+    return out
+
+
+def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndarray,
+           demand: np.ndarray, cap: np.ndarray, qmax: int, ng: NgTables,
+           completion: Completion | None, *, floor: float, collect_above: float, max_columns: int,
+           beam: int | None = None, deadline: float = float("inf"),
+           max_labels: int = 3_000_000) -> SearchResult:
+    """The best routes of one class.
+
+    ``start [n]``: profit of the first move to task j (route constant, leg, prize of j);
+    ``arc [n, n]``: profit of a -> b (prize of b minus the leg); ``end [n]``: profit of ending
+    at a; -inf marks a forbidden move. Routes worth more than ``collect_above`` are returned
+    (the best ``max_columns``)."""
+    n, k = demand.shape
+    capt = cap + CAPACITY_TOL
+    first = np.flatnonzero(allowed & np.isfinite(start) & np.all(demand <= capt, axis=1))
+    node = first.astype(np.int64)
+    prof = start[first].astype(float)
+    load = demand[first].astype(float)
+    mem = np.ones(len(first), dtype=np.uint8)
+    parent = np.full(len(first), -1, dtype=np.int64)
+    levels: list[tuple[np.ndarray, np.ndarray]] = []
+    top = _Top(max_columns)
+    best = -np.inf
+    s_node = np.zeros(0, dtype=np.int64)
+    s_prof = np.zeros(0)
+    s_load = np.zeros((0, k))
+    s_mem = np.zeros(0, dtype=np.uint8)
+    packer = _Packer(demand, cap, ng.size)
+    s_pk = np.zeros(0, dtype=np.int64) if packer.ok else None
+    pk = None
+    created = 0
+    stopped = ""
+    arc_ok = np.isfinite(arc) & allowed[None, :]
+    fin_arc = np.where(arc_ok, arc, 0.0)
+    level = 1
+    while len(node):
+        pk = None
+        created += len(node)
+        if time.perf_counter() > deadline:
+            stopped = "deadline"
+            break
+        # 1. completion bound against the threshold
+        thresh = max(floor, best if PRUNE_AT_BEST else top.kth())
+        promise = None
+        if completion is not None:
+            promise = prof + completion.bound(node, load, level)
+            keep = promise >= thresh - 1e-9 * (1.0 + abs(thresh))
+            node, prof, load, mem, parent, promise = (node[keep], prof[keep], load[keep], mem[keep],
+                                                      parent[keep], promise[keep])
+        # 2. dominance: by stored labels of earlier levels and by labels of this level
+        if len(node):
+            order = np.lexsort((-prof, node))
+            node, prof, load, mem, parent = node[order], prof[order], load[order], mem[order], parent[order]
+            promise = promise[order] if promise is not None else None
+            pk = packer.pack(load, mem) if packer.ok else None
+            keep = ~_dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, packer.h, deadline)
+            node, prof, load, mem, parent = node[keep], prof[keep], load[keep], mem[keep], parent[keep]
+            pk = pk[keep] if pk is not None else None
+            promise = promise[keep] if promise is not None else None
+        # 3. routes ending here
+        if len(node):
+            routes = prof + end[node]
+            if len(routes):
+                best = max(best, float(routes.max()))
+            top.offer(routes, len(levels), collect_above)
+        # 4. heuristic: the most promising labels per task
+        if beam is not None and len(node):
+            key = promise if promise is not None else prof
+            order = np.lexsort((-key, node))
+            seg = np.searchsorted(node[order], node[order], side="left")
+            keep = order[np.arange(len(order)) - seg < beam]
+            keep.sort()
+            node, prof, load, mem, parent = node[keep], prof[keep], load[keep], mem[keep], parent[keep]
+            pk = pk[keep] if pk is not None else None
+            # the collected routes index the level before the beam: re-map them
+            remap = np.full(len(order), -1, dtype=np.int64)
+            remap[keep] = np.arange(len(keep))
+            here = top.lvl == len(levels)
+            top.idx[here] = remap[top.idx[here]]
+            gone = here & (top.idx < 0)
+            if gone.any():
+                top.prof, top.lvl, top.idx = top.prof[~gone], top.lvl[~gone], top.idx[~gone]
+        levels.append((node, parent))
+        if len(s_node) + len(node) > max_labels and beam is None:
+            stopped = "labels"
+            break
+        # store (sorted by node, profit down) for dominance of later levels
+        s_node = np.concatenate([s_node, node])
+        s_prof = np.concatenate([s_prof, prof])
+        s_load = np.concatenate([s_load, load])
+        s_mem = np.concatenate([s_mem, mem])
+        if packer.ok:
+            s_pk = np.concatenate([s_pk, pk if pk is not None else packer.pack(load, mem)])
+        order = np.lexsort((-s_prof, s_node))
+        s_node, s_prof, s_load, s_mem = s_node[order], s_prof[order], s_load[order], s_mem[order]
+        s_pk = s_pk[order] if packer.ok else None
+        if level >= qmax:
+            break
+        # 5. extend every label by every task it may visit next
+        nxt_node, nxt_prof, nxt_load, nxt_mem, nxt_par = [], [], [], [], []
+        per = max(1, CHUNK_PAIRS // max(1, n * k))
+        for c0 in range(0, len(node), per):
+            c = slice(c0, c0 + per)
+            nd, mm = node[c], mem[c]
+            ok = arc_ok[nd]
+            pos = ng.pos[nd]
+            seen = (pos >= 0) & (((mm[:, None] >> np.maximum(pos, 0).astype(np.uint8)) & 1) == 1)
+            ok &= ~seen
+            ok &= np.all(load[c][:, None, :] + demand[None, :, :] <= capt, axis=2)
+            li, j = np.nonzero(ok)
+            nxt_node.append(j.astype(np.int64))
+            nxt_prof.append(prof[c][li] + fin_arc[nd[li], j])
+            nxt_load.append(load[c][li] + demand[j])
+            nxt_mem.append(ng.trans[nd[li], j, mm[li]])
+            nxt_par.append(li + c0)
+            if time.perf_counter() > deadline:
+                break
+        if not nxt_node:
+            break
+        node = np.concatenate(nxt_node)
+        prof = np.concatenate(nxt_prof)
+        load = np.concatenate(nxt_load)
+        mem = np.concatenate(nxt_mem)
+        parent = np.concatenate(nxt_par)
+        level += 1
+    routes = []
+    for p, lv, ix in sorted(zip(top.prof.tolist(), top.lvl.tolist(), top.idx.tolist()), reverse=True):
+        seq = []
+        while lv >= 0 and ix >= 0:
+            nd, par = levels[lv]
+            seq.append(int(nd[ix]))
+            ix = int(par[ix])
+            lv -= 1
+        routes.append((tuple(seq[::-1]), float(p)))
+    complete = beam is None and not stopped
+    upper = max(best, floor) if complete else None
+    return SearchResult(best, upper, routes, created, stopped)

@@ -1,0 +1,43 @@
+"""ng-route relaxation (Baldacci, Mingozzi & Roberti 2011): each task j has a neighbourhood
+N(j) of its ``size`` nearest tasks (j first). A partial route remembers the visited tasks that
+are still in the neighbourhood of every task visited since, and may not revisit those; routes
+may revisit a task only after leaving its neighbourhood. Elementary routes are ng-routes, so
+pricing over ng-routes gives a valid (weaker) bound with far fewer labels than elementarity.
+
+The memory of a label at task j is a subset of N(j), stored as a ``size``-bit mask over N(j)'s
+positions (bit 0 = j itself); the tables below give, for every arc i -> j, whether j is in the
+memory at i and the memory at j after the move.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+MAX_SIZE = 8  # masks are uint8
+
+
+@dataclass(frozen=True)
+class NgTables:
+    size: int
+    neighbours: np.ndarray  # [n, size] task indices, row j starts with j
+    pos: np.ndarray  # [n, n] int8: position of task b in N(a), -1 if absent
+    trans: np.ndarray  # [n, n, 2**size] uint8: memory at b after a -> b, from memory at a
+
+
+def ng_tables(dist: np.ndarray, size: int) -> NgTables:
+    n = len(dist)
+    size = max(1, min(int(size), n, MAX_SIZE))
+    d = np.asarray(dist, dtype=float).copy()
+    np.fill_diagonal(d, -1.0)  # j first
+    neighbours = np.argsort(d, axis=1, kind="stable")[:, :size]
+    pos = np.full((n, n), -1, dtype=np.int8)
+    rows = np.repeat(np.arange(n), size)
+    pos[rows, neighbours.ravel()] = np.tile(np.arange(size, dtype=np.int8), n)
+    # q[a, b, s] = position in N(b) of the s-th neighbour of a (or -1)
+    q = pos[:, neighbours].transpose(1, 0, 2)  # pos[b, N[a, s]] -> [a, b, s]
+    contrib = np.where(q >= 0, np.left_shift(1, np.maximum(q, 0).astype(np.int64)), 0)
+    bits = ((np.arange(2 ** size)[:, None] >> np.arange(size)) & 1).astype(np.int64)  # [M, s]
+    trans = (contrib.reshape(n * n, size) @ bits.T).reshape(n, n, 2 ** size) | 1
+    return NgTables(size, neighbours, pos, trans.astype(np.uint8))

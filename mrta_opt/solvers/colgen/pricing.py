@@ -1,0 +1,130 @@
+"""Pricing: the reduced-profit data of each robot class under master duals and a node's branches.
+
+For multipliers y (task rows π, fleet row μ, branching rows), a route of class c is worth
+``value − y·column``: each visit of task j earns ``r_j − π_j`` (minus the duals of
+"class c visits j" rows), each leg costs ``distance_cost · d`` (plus the duals of "class c
+uses this arc" rows), and the route pays its activation cost and μ once. Those are exactly
+the arc profits the labelling algorithm (:mod:`.labels`) maximises; tasks and arcs a node
+forbids get −inf. Distances are the instance's own (``robot_task_dist``/``task_task_dist``,
+rounding included), and the end term is the return leg only when ``return_to_start``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from mrta_opt.instance import Instance
+from mrta_opt.solvers.colgen.completion import Completion
+from mrta_opt.solvers.colgen.labels import SearchResult, search
+from mrta_opt.solvers.colgen.master import Master
+from mrta_opt.solvers.colgen.ng import ng_tables
+from mrta_opt.solvers.colgen.problem import RobotClass, Route, make_route
+
+
+@dataclass(frozen=True)
+class ClassPricing:
+    start: np.ndarray
+    arc: np.ndarray
+    end: np.ndarray
+    allowed: np.ndarray
+
+
+@dataclass(frozen=True)
+class PricingOutcome:
+    routes: list[Route]  # improving routes (reduced cost above the class row's dual)
+    upper: np.ndarray | None  # [C] bounds on each class's best reduced profit (exact only)
+    best: np.ndarray  # [C] best reduced profit found
+    labels: int
+
+
+class Pricer:
+    def __init__(self, instance: Instance, classes: list[RobotClass], ng_size: int):
+        self.instance = instance
+        self.classes = classes
+        self.n = instance.n
+        self.ng = ng_tables(instance.task_task_dist, ng_size)
+        dc = instance.distance_cost
+        self.leg = dc * instance.task_task_dist
+        np.fill_diagonal(self.leg, np.inf)
+
+    def data(self, cls: RobotClass, y: np.ndarray, master: Master, node) -> ClassPricing:
+        inst, n, c = self.instance, self.n, cls.index
+        dc = inst.distance_cost
+        prize = inst.reward - y[:n]
+        allowed = cls.fits.copy()
+        arc_dual: dict[tuple[int, int], float] = {}
+        for q, row in enumerate(master.rows):
+            if row.klass != c:
+                continue
+            yq = float(y[master.extra0 + q])
+            if row.kind == "task":
+                prize = prize.copy()
+                prize[row.a] -= yq
+            else:
+                arc_dual[row.a, row.b] = arc_dual.get((row.a, row.b), 0.0) + yq
+        for cc, j in node.forbid_task:
+            if cc == c:
+                allowed[j] = False
+        const = -cls.activation - (float(y[master.fleet_row]) if master.fleet_row is not None else 0.0)
+        arc = prize[None, :] - self.leg
+        start = const + prize - dc * cls.start_dist
+        end = -dc * cls.start_dist if inst.return_to_start else np.zeros(n)
+        src, snk = n, n + 1
+        for (a, b), v in arc_dual.items():
+            if a == src:
+                start[b] -= v
+            elif b == snk:
+                end[a] -= v
+            else:
+                arc[a, b] -= v
+        for cc, a, b in node.forbid_arc:
+            if cc != c:
+                continue
+            if a == src:
+                start[b] = -np.inf
+            elif b == snk:
+                end[a] = -np.inf
+            else:
+                arc[a, b] = -np.inf
+        arc[:, ~allowed] = -np.inf
+        start = np.where(allowed, start, -np.inf)
+        return ClassPricing(start, arc, end, allowed)
+
+    def price(self, y: np.ndarray, master: Master, node, *, exact: bool, beam: int | None,
+              max_columns: int, deadline: float, max_labels: int, use_completion: bool = True,
+              tol: float = 1e-9) -> PricingOutcome | None:
+        """Price every class; None if an exact search was stopped (deadline or label limit)."""
+        inst = self.instance
+        sigma = y[self.n:self.n + len(self.classes)]
+        routes: list[Route] = []
+        upper = np.zeros(len(self.classes))
+        best = np.full(len(self.classes), -np.inf)
+        labels = 0
+        for cls in self.classes:
+            c = cls.index
+            if node.class_hi[c] == 0:
+                upper[c] = 0.0 if node.class_lo[c] == 0 else -np.inf
+                best[c] = -np.inf
+                continue
+            d = self.data(cls, y, master, node)
+            floor = min(0.0, float(sigma[c]))
+            collect = float(sigma[c]) + tol * (1.0 + abs(float(sigma[c])))
+            comp = (Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks)
+                    if use_completion else None)
+            res: SearchResult = search(
+                d.start, d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, self.ng, comp,
+                floor=floor if exact else collect, collect_above=collect, max_columns=max_columns,
+                beam=None if exact else beam, deadline=deadline, max_labels=max_labels)
+            labels += res.labels
+            if exact and res.upper is None:
+                return None
+            upper[c] = res.upper if exact else np.nan
+            best[c] = res.best
+            for tasks, _ in res.routes:
+                routes.append(make_route(inst, cls, tasks))
+            if time.perf_counter() > deadline and exact:
+                return None
+        return PricingOutcome(routes, upper if exact else None, best, labels)
