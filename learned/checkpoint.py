@@ -1,6 +1,9 @@
 """Checkpoints: plain state dicts plus the config dict, read back with
-``torch.load(weights_only=True)`` and validated (format, config, every tensor's shape) so a
-mismatch fails with one clear :class:`CheckpointError` instead of a torch traceback.
+``torch.load(weights_only=True)`` and validated (format, config, every entry's type, dtype,
+shape and finiteness) so a bad file fails with one clear :class:`CheckpointError` instead of a
+torch traceback. The shapes a config implies are taken from networks built on torch's ``meta``
+device (no memory), so a small file whose config claims ``hidden = 200000`` is refused before
+anything of that size is allocated.
 
 Layout (``mrta-three-layer/1``): ``{"format", "config": TrainConfig.to_dict(), "dims":
 {"k", "robot_dim", "task_dim", "state_dim"[, "key_dim"]}, "episode", "networks": {name: state_dict}}``.
@@ -10,7 +13,6 @@ from __future__ import annotations
 
 import copy
 import io
-import pickle
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -74,36 +76,63 @@ def save(path: str | Path, cfg: TrainConfig, nets: Mapping[str, nn.Module], epis
     write_atomic(path, buf.getvalue())
 
 
-def read(path: str | Path) -> dict[str, Any]:
-    """Load and check the top-level layout (no network built yet)."""
+def _why(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {lines[0][:160]}" if lines else type(exc).__name__
+
+
+def load_file(path: str | Path) -> Any:
+    """``torch.load(weights_only=True)`` of ``path``; any failure is one CheckpointError."""
     p = Path(path)
     if not p.is_file():
         raise CheckpointError(str(p), "checkpoint not found")
+    if p.stat().st_size == 0:
+        raise CheckpointError(str(p), "empty file (0 bytes), not a torch checkpoint")
     try:
-        data = torch.load(p, map_location="cpu", weights_only=True)
-    except (RuntimeError, EOFError, ValueError, OSError, pickle.UnpicklingError) as exc:
-        raise CheckpointError(str(p), f"not a readable torch checkpoint ({type(exc).__name__}: "
-                                      f"{str(exc).splitlines()[0][:160]})") from None
+        return torch.load(p, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types here; none of them should escape as a traceback
+        raise CheckpointError(str(p), f"not a readable torch checkpoint ({_why(exc)})") from None
+
+
+def read(path: str | Path) -> dict[str, Any]:
+    """Load and check the top-level layout (no network built yet)."""
+    p = Path(path)
+    data = load_file(p)
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         got = data.get("format") if isinstance(data, dict) else type(data).__name__
-        raise CheckpointError(str(p), f"expected format {FORMAT!r}, got {got!r}")
-    for key in ("config", "dims", "networks", "episode"):
+        raise CheckpointError(str(p), f"expected format {FORMAT!r}, got {got!r}"[:300])
+    for key, kind in (("config", dict), ("dims", dict), ("networks", dict), ("episode", int)):
         if key not in data:
             raise CheckpointError(f"{p}:{key}", "missing")
+        if not isinstance(data[key], kind) or isinstance(data[key], bool):
+            raise CheckpointError(f"{p}:{key}", f"expected {kind.__name__}, got {type(data[key]).__name__}")
+    if data["episode"] < 0:
+        raise CheckpointError(f"{p}:episode", f"expected an integer >= 0, got {data['episode']}")
     return data
 
 
-def check_state(module: nn.Module, state: Mapping[str, torch.Tensor], where: str) -> None:
-    """Same keys and shapes as ``module``'s, else CheckpointError naming the first difference."""
+def check_state(module: nn.Module, state: Any, where: str) -> None:
+    """Same keys, and per key a tensor of the same dtype and shape (finite, when floating) as
+    ``module``'s, else CheckpointError naming the first difference. ``module`` may live on the
+    ``meta`` device: only its shapes and dtypes are read."""
+    if not isinstance(state, Mapping):
+        raise CheckpointError(where, f"expected a state dict, got {type(state).__name__}")
     own = module.state_dict()
     missing = [k for k in own if k not in state]
     extra = [k for k in state if k not in own]
     if missing or extra:
-        raise CheckpointError(where, f"parameters differ: missing {missing[:3]}, unexpected {extra[:3]}")
+        raise CheckpointError(where, f"parameters differ: missing {missing[:3]}, unexpected {extra[:3]}"[:300])
     for key, t in own.items():
-        if tuple(state[key].shape) != tuple(t.shape):
-            raise CheckpointError(f"{where}.{key}", f"shape {tuple(state[key].shape)} in the checkpoint, "
+        v = state[key]
+        if not isinstance(v, torch.Tensor):
+            raise CheckpointError(f"{where}.{key}", f"expected a tensor, got {type(v).__name__}")
+        if v.dtype != t.dtype:
+            raise CheckpointError(f"{where}.{key}", f"dtype {v.dtype} in the checkpoint, {t.dtype} expected")
+        if tuple(v.shape) != tuple(t.shape):
+            raise CheckpointError(f"{where}.{key}", f"shape {tuple(v.shape)} in the checkpoint, "
                                                     f"{tuple(t.shape)} expected by the config")
+        if v.is_floating_point() and not bool(torch.isfinite(v).all()):
+            raise CheckpointError(f"{where}.{key}", "NaN or infinite weights")
 
 
 def load(path: str | Path, expected: TrainConfig | None = None
@@ -119,10 +148,13 @@ def load(path: str | Path, expected: TrainConfig | None = None
             if getattr(expected, key) != getattr(cfg, key):
                 raise CheckpointError(f"{path}:config.{key}", f"checkpoint has {getattr(cfg, key)!r}, "
                                                               f"expected {getattr(expected, key)!r}")
-    nets = build_networks(cfg)
+    with torch.device("meta"):  # the shapes the config implies, without allocating them
+        shapes = build_networks(cfg)
     for name in NETWORKS:
         if name not in data["networks"]:
             raise CheckpointError(f"{path}:networks.{name}", "missing")
-        check_state(nets[name], data["networks"][name], f"{path}:networks.{name}")
+        check_state(shapes[name], data["networks"][name], f"{path}:networks.{name}")
+    nets = build_networks(cfg)  # as large as the checked tensors already in memory
+    for name in NETWORKS:
         nets[name].load_state_dict(data["networks"][name])
     return cfg, nets, int(data["episode"])

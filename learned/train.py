@@ -244,6 +244,49 @@ def plot(out: Path, rows: list[dict[str, Any]], evals: list[dict[str, Any]], tit
     write_atomic(out, buf.getvalue())
 
 
+#: What resume.pt holds (written by train's save_all).
+RESUME_KEYS = ("config", "episode", "wall_s", "networks", "optimizers", "global_buffer", "selection_buffer",
+               "rng", "torch_rng")
+
+
+def _resume(path: Path, cfg: TrainConfig, nets, opts, gbuf, sbuf, rng, gen) -> tuple[int, float]:
+    """Restore a run from resume.pt; a file that is not one is a CheckpointError (one line)."""
+    state = checkpoint.load_file(path)
+    if not isinstance(state, dict):
+        raise checkpoint.CheckpointError(str(path), f"expected a resume state, got {type(state).__name__}")
+    missing = [k for k in RESUME_KEYS if k not in state]
+    if missing:
+        raise checkpoint.CheckpointError(f"{path}:{missing[0]}", "missing")
+    try:
+        saved = TrainConfig.from_dict(json.loads(state["config"]), source=f"{path}:config")
+    except (TypeError, ValueError) as exc:  # InputError included
+        raise checkpoint.CheckpointError(f"{path}:config", str(exc)[:300]) from None
+    if saved.replace(episodes=cfg.episodes) != cfg:
+        raise checkpoint.CheckpointError(str(path), "was written with a different config "
+                                         "(only `episodes` may change on resume)")
+    if not isinstance(state["networks"], dict) or set(state["networks"]) != set(nets):
+        raise checkpoint.CheckpointError(f"{path}:networks", f"expected the networks {sorted(nets)}")
+    for name, sd in state["networks"].items():
+        checkpoint.check_state(nets[name], sd, f"{path}:networks.{name}")
+    episode, wall = state["episode"], state["wall_s"]
+    if isinstance(episode, bool) or not isinstance(episode, int) or episode < 0:
+        raise checkpoint.CheckpointError(f"{path}:episode", f"expected an integer >= 0, got {episode!r}"[:200])
+    if isinstance(wall, bool) or not isinstance(wall, (int, float)) or not 0 <= wall < float("inf"):
+        raise checkpoint.CheckpointError(f"{path}:wall_s", f"expected seconds >= 0, got {wall!r}"[:200])
+    try:
+        for name, sd in state["networks"].items():
+            nets[name].load_state_dict(sd)
+        for name, sd in state["optimizers"].items():
+            opts[name].load_state_dict(sd)
+        gbuf.load_state_dict(state["global_buffer"])
+        sbuf.load_state_dict(state["selection_buffer"])
+        rng.bit_generator.state = json.loads(state["rng"])
+        gen.set_state(state["torch_rng"])
+    except Exception as exc:  # optimiser, buffer or RNG state of the wrong form
+        raise checkpoint.CheckpointError(str(path), f"cannot resume from it ({checkpoint._why(exc)})") from None
+    return episode, float(wall)
+
+
 def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
           command: str = "") -> dict[str, Any]:
     out = Path(out)
@@ -264,20 +307,7 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
     gbuf, sbuf = ReplayBuffer(cfg.buffer_size), ReplayBuffer(cfg.selection_buffer_size)
     start, wall0 = 0, 0.0
     if resume and (out / "resume.pt").is_file():
-        state = torch.load(out / "resume.pt", map_location="cpu", weights_only=True)
-        saved = TrainConfig.from_dict(json.loads(state["config"]))
-        if saved.replace(episodes=cfg.episodes) != cfg:
-            raise checkpoint.CheckpointError(str(out / "resume.pt"), "was written with a different config "
-                                             "(only `episodes` may change on resume)")
-        for name, sd in state["networks"].items():
-            nets[name].load_state_dict(sd)
-        for name, sd in state["optimizers"].items():
-            opts[name].load_state_dict(sd)
-        gbuf.load_state_dict(state["global_buffer"])
-        sbuf.load_state_dict(state["selection_buffer"])
-        rng.bit_generator.state = json.loads(state["rng"])
-        gen.set_state(state["torch_rng"])
-        start, wall0 = int(state["episode"]), float(state["wall_s"])
+        start, wall0 = _resume(out / "resume.pt", cfg, nets, opts, gbuf, sbuf, rng, gen)
     rows = read_csv(out / "metrics.csv", start) if start else []
     evals = read_csv(out / "eval.csv", start + 1) if start else []
     held_out = eval_instances(cfg) if cfg.eval_every else []

@@ -259,6 +259,12 @@ def check_state(module: nn.Module, state: dict, what: str) -> None:
         if not isinstance(got, torch.Tensor) or tuple(got.shape) != tuple(value.shape):
             shape = tuple(got.shape) if isinstance(got, torch.Tensor) else type(got).__name__
             raise InputError(what, f"{key} has shape {shape}, the config needs {tuple(value.shape)}")
+        if got.dtype != value.dtype:
+            raise InputError(what, f"{key} has dtype {got.dtype}, the network needs {value.dtype}")
+        if got.is_floating_point() and not bool(torch.isfinite(got).all()):
+            raise InputError(what, f"{key} holds NaN or infinite weights")
+    if own and next(iter(own.values())).is_meta:
+        return  # a shape check only (see SequencePolicy.load)
     module.load_state_dict(state)
 
 
@@ -267,7 +273,10 @@ def config_from_dict(data: dict, what: str) -> PointerConfig:
     unknown = sorted(set(data) - names)
     if unknown:
         raise InputError(what, f"unknown network config fields {unknown}")
-    return PointerConfig(**data)
+    try:
+        return PointerConfig(**data)
+    except TypeError as exc:  # a field of the wrong type ("hidden": "x")
+        raise InputError(what, f"network config: {exc}"[:300]) from None
 
 
 class SequencePolicy:
@@ -291,12 +300,18 @@ class SequencePolicy:
             raise InputError(str(path), f"not a readable torch checkpoint ({exc})") from None
         if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
             raise InputError(str(path), f"not a {CHECKPOINT_FORMAT} file")
+        for key, kind in (("network", dict), ("actor", dict), ("map_size", (int, float)),
+                          ("return_to_start", bool)):
+            if not isinstance(data.get(key), kind):
+                raise InputError(f"{path}:{key}", f"missing or of the wrong type ({type(data.get(key)).__name__})")
         config = config_from_dict(data["network"], str(path))
         if expected is not None and expected != config:
             diff = {f: (getattr(config, f), getattr(expected, f))
                     for f in config.__dataclass_fields__ if getattr(config, f) != getattr(expected, f)}
             raise InputError(str(path), f"network config differs from the expected one "
                                         f"(field: (checkpoint, expected)) {diff}")
+        with torch.device("meta"):  # the shapes the config implies, nothing allocated yet
+            check_state(PointerNetwork(config), data["actor"], str(path))
         network = PointerNetwork(config)
         check_state(network, data["actor"], str(path))
         return cls(network, map_size=data["map_size"], return_to_start=data["return_to_start"])
