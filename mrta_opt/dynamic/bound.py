@@ -9,22 +9,23 @@ horizon (removing those only enlarges the feasible set). Valid with noise off; w
 ``nint`` rounding up to rounding error (the triangle inequality can fail by < 1 per leg).
 
 Tried in order: exact solvers (``brute-force``, ``cpsat``, ``milp``) when they accept the instance — their
-proven optimum, else their proven bound — then ``mrta_opt.solvers.bound.upper_bound`` (the
-relaxation bound, where installed), and two cheap ones of this module — the smallest wins:
-``pooled-lp`` (:func:`aggregate_lp_bound`: an LP with the fleet's capacity pooled and
-activation costs kept) and ``trivial`` (every task that fits some robot alone, worth its
-reward minus distance_cost × its shortest possible incoming leg).
+proven optimum, else their proven bound — then the column-generation bound of the static
+relaxation (``colgen``: :func:`mrta_opt.solvers.colgen.cg.colgen_bound`, the LP over routes
+with robots at their arrival positions, timing ignored; its Lagrangian bound if stopped at
+the time limit), ``mrta_opt.solvers.bound.upper_bound`` (the relaxation bound), and two cheap
+ones of this module — the smallest wins: ``pooled-lp`` (:func:`aggregate_lp_bound`: an LP with
+the fleet's capacity pooled and activation costs kept) and ``trivial`` (every task that fits
+some robot alone, worth its reward minus distance_cost × its shortest possible incoming leg).
+A bound below a feasible static value is wrong; it is ignored with a warning.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from mrta_opt.errors import InputError
 from mrta_opt.evaluator import CAPACITY_TOL, evaluate
 from mrta_opt.instance import Instance
 
@@ -34,8 +35,8 @@ EXACT = ("brute-force", "cpsat", "milp")
 @dataclass(frozen=True)
 class Bound:
     value: float
-    #: "optimum" (proven static optimum), "bound" (an exact solver's proven bound),
-    #: "relaxation" (mrta_opt.solvers.bound), "pooled-lp" or "trivial".
+    #: "optimum" (proven static optimum), "bound" (an exact solver's proven bound), "colgen"
+    #: (column generation), "relaxation" (mrta_opt.solvers.bound), "pooled-lp" or "trivial".
     kind: str
     source: str
 
@@ -107,42 +108,42 @@ def aggregate_lp_bound(instance: Instance) -> float:
 
 
 def upper_bound(instance: Instance, *, time_limit: float = 30.0, seed: int = 0,
-                exact: tuple[str, ...] = EXACT, exact_max_tasks: int = 20) -> Bound:
-    """The best bound available within ``time_limit`` seconds per exact solver tried.
+                exact: tuple[str, ...] = EXACT, exact_max_tasks: int = 20, colgen: bool = True) -> Bound:
+    """The best bound available within ``time_limit`` seconds per exact solver tried (and for
+    the column generation, when ``colgen``).
 
     Exact solvers are tried only up to ``exact_max_tasks`` tasks: above that they rarely
     prove anything in a time a simulation run can afford.
     """
     from mrta_opt.solvers import registry
+    from mrta_opt.solvers.bound import upper_bound as relaxation_bound
+    from mrta_opt.solvers.colgen.cg import colgen_bound
     from mrta_opt.solvers.run import solve
 
     static = static_relaxation(instance)
     # a feasible static value: any bound below it is wrong and is discarded (with a warning)
     floor = feasible_value(static)
-    best: Bound | None = None
+    best = Bound(trivial_bound(static), "trivial", "trivial")  # always valid
+
+    def consider(value: float, kind: str, source: str) -> None:
+        nonlocal best
+        if _credible(value, floor, source) and value < best.value:
+            best = Bound(float(value), kind, source)
+
     for name in exact if instance.n <= exact_max_tasks else ():
-        if name not in registry.names():
-            continue
-        try:
-            solver = registry.get(name)
-        except InputError:  # registered but its module is not written/installed
-            continue
+        solver = registry.get(name)
         if solver.supports(static) is not None:
             continue
         sol, _ = solve(solver, static, time_limit=time_limit, seed=seed)
         if sol.optimal and sol.objective >= floor - 1e-6 * max(1.0, abs(floor)):
             return Bound(sol.objective, "optimum", name)
-        if sol.bound is not None and _credible(sol.bound, floor, name) and (
-                best is None or sol.bound < best.value):
-            best = Bound(float(sol.bound), "bound", name)
-    if importlib.util.find_spec("mrta_opt.solvers.bound") is not None:
-        from mrta_opt.solvers import bound as relaxation
-
-        value = relaxation.upper_bound(static)
-        value = float(getattr(value, "value", value))
-        if _credible(value, floor, "mrta_opt.solvers.bound") and best is None or value < best.value:
-            best = Bound(value, "relaxation", "mrta_opt.solvers.bound")
-    for value, kind in ((aggregate_lp_bound(static), "pooled-lp"), (trivial_bound(static), "trivial")):
-        if best is None or value < best.value:
-            best = Bound(value, kind, kind)
+        if sol.bound is not None:
+            consider(sol.bound, "bound", name)
+    if colgen:
+        cg = colgen_bound(static, time_limit=time_limit, seed=seed)
+        consider(cg.value, "colgen", "column generation" + ("" if cg.converged else
+                                                              " (stopped: Lagrangian bound)"))
+    value = relaxation_bound(static)
+    consider(float(getattr(value, "value", value)), "relaxation", "mrta_opt.solvers.bound")
+    consider(aggregate_lp_bound(static), "pooled-lp", "pooled-lp")
     return best
