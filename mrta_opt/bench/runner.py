@@ -25,6 +25,10 @@ from mrta_opt.instance import Instance
 RECHECK_TOL = 1e-9
 #: Relative slack for "objective exceeds the solver's own bound".
 BOUND_TOL = 1e-6
+#: A run whose solver took longer than this × its time limit + OVERRUN_SLACK seconds gets an
+#: integrity note (its result was not obtained within the budget it is compared at).
+OVERRUN_FACTOR = 1.1
+OVERRUN_SLACK = 0.5
 
 
 @dataclass
@@ -171,6 +175,10 @@ def result_row(job: Job, inst: Instance, result: dict[str, Any]) -> dict[str, An
         problems.append("claimed optimal but infeasible")
     if not ev.feasible:
         problems.append("infeasible: " + "; ".join(v.message for v in ev.violations[:3]))
+    runtime = result.get("runtime")
+    if isinstance(runtime, (int, float)) and runtime > OVERRUN_FACTOR * job.time_limit + OVERRUN_SLACK:
+        problems.append(f"runtime {runtime:.2f} s overran the time limit {job.time_limit:g} s "
+                        f"(more than {OVERRUN_FACTOR:g} × limit + {OVERRUN_SLACK:g} s)")
     row.update(objective=ev.objective, reward=ev.reward, activation_cost=ev.activation_cost,
                distance_cost=ev.distance_cost, feasible=ev.feasible, optimal=optimal, bound=bound,
                runtime=result.get("runtime"), trace=result.get("trace") or [], routes=named,

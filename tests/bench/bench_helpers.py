@@ -126,3 +126,13 @@ class HangingSolver(GreedyTestSolver):
         if instance.n == 7:
             time.sleep(600)
         return super().solve(instance, time_limit=time_limit, seed=seed)
+
+
+class OverrunSolver(GreedyTestSolver):
+    """Greedy, returned well past its time limit (a solver that overruns, but not forever)."""
+
+    name = "test-overrun"
+
+    def solve(self, instance, *, time_limit, seed, params=None, initial=None):
+        time.sleep(1.1 * time_limit + 0.8)
+        return super().solve(instance, time_limit=time_limit, seed=seed)

@@ -220,3 +220,16 @@ def test_jobs_another_live_run_claimed_are_left_to_it_and_a_dead_runs_claims_lap
         # a claim older than its lease lapses even for a live owner
         st.conn.execute("UPDATE claims SET claimed_at = 0")
         assert run_jobs(jobs, st, InlineExecutor(), progress=False).ran == 1
+
+
+def test_a_run_past_its_time_limit_gets_an_integrity_note(tmp_path, refs):
+    # issue 15 item 7: milp ran 45 s on a 2 s limit and the row looked like any other
+    from bench_helpers import OverrunSolver
+    jobs = make_jobs(refs[:1], [OverrunSolver(), GreedyTestSolver()], [0], 0.2)
+    with Store(tmp_path / "r.sqlite") as st:
+        s = run_jobs(jobs, st, InlineExecutor(), progress=False)
+        rows = {r["solver"]: r for r in st.runs()}
+    assert rows["test-overrun"]["status"] == "ok" and rows["test-overrun"]["feasible"]
+    assert "overran the time limit 0.2 s" in rows["test-overrun"]["integrity"]
+    assert rows["test-greedy"]["integrity"] is None
+    assert len(s.integrity) == 1 and "test-overrun" in s.integrity[0]
