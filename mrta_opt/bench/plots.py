@@ -302,9 +302,9 @@ def quality_latency_figure(points: Sequence[dict[str, Any]], styles: dict[str, d
 
 def _place_labels(ax, items: Sequence[tuple[float, float, str, bool]], limit: int | None = None,
                   fontsize: float = 7.5) -> None:
-    """Label points without overlapping each other or the markers: for each, the first of a
-    few offsets whose (estimated) text box is free; a label with no free spot is left out,
-    except the first ``limit`` (or all when None), which take their first choice."""
+    """Label points without overlapping each other or the markers: each label takes the free
+    spot nearest its point among a ring of offsets; with none free, the first ``limit`` labels
+    (all when None) take the spot overlapping least and the others are left out."""
     fig = ax.figure
     fig.canvas.draw()  # final limits and layout, so data -> pixel is right
     px = fig.dpi / 72.0
@@ -314,31 +314,33 @@ def _place_labels(ax, items: Sequence[tuple[float, float, str, bool]], limit: in
     for x, y, _, _ in items:
         X, Y = ax.transData.transform((x, y))
         taken.append((X - 6, Y - 6, X + 6, Y + 6))
-    offsets = ((7, 3), (7, -11), (-7, 3), (-7, -11), (7, 12), (7, -20), (-7, 12), (-7, -20), (0, 16), (0, -24))
+    offsets = [(dx, dy) for dy in (3, -11, 12, -20, 22, -30, 32, -40) for dx in (7, -7)] + [(0, 16), (0, -24)]
+
+    def overlap(box) -> float:
+        return sum(max(0.0, min(box[2], b[2]) - max(box[0], b[0])) * max(0.0, min(box[3], b[3]) - max(box[1], b[1]))
+                   for b in taken)
+
     for k, (x, y, text, on_front) in enumerate(items):
         X, Y = ax.transData.transform((x, y))
         w = len(text) * fontsize * px * 0.56
-        chosen = None
+        best = None
         for dx, dy in offsets:
             x0 = X + dx if dx >= 0 else X + dx - w
             box = (x0, Y + dy, x0 + w, Y + dy + h)
-            inside = frame.x0 <= box[0] and box[2] <= frame.x1 and frame.y0 <= box[1] and box[3] <= frame.y1
-            if inside and not any(box[0] < b[2] and b[0] < box[2] and box[1] < b[3] and b[1] < box[3]
-                                  for b in taken):
-                chosen = (dx, dy, box)
-                break
-        if chosen is None:
-            if limit is not None and k >= limit:
+            if not (frame.x0 <= box[0] and box[2] <= frame.x1 and frame.y0 <= box[1] and box[3] <= frame.y1):
                 continue
-            dx, dy = offsets[0]
-            x0 = X + dx
-            chosen = (dx, dy, (x0, Y + dy, x0 + w, Y + dy + h))
-        dx, dy, box = chosen
+            cost = overlap(box)
+            if best is None or cost < best[0]:
+                best = (cost, dx, dy, box)
+            if cost == 0:
+                break
+        if best is None or (best[0] > 0 and limit is not None and k >= limit):
+            continue
+        _, dx, dy, box = best
         taken.append(box)
         ax.annotate(text, (x, y), textcoords="offset pixels", xytext=(dx, dy), fontsize=fontsize,
                     ha="left" if dx >= 0 else "right", va="bottom",
                     color="black" if on_front else "#555555", fontweight="bold" if on_front else "normal")
-
 
 
 def routes_plot(inst: Instance, runs: Sequence[dict[str, Any]], order: Sequence[str]) -> bytes:
