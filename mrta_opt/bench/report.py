@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from mrta_opt.bench import plots, tables
+from mrta_opt.bench.gaps import REFERENCE_KINDS
 from mrta_opt.bench.labels import variant_labels  # noqa: F401  (re-exported: the report's labels)
 from mrta_opt.bench.sections import (ReportData, SetData, collect, conditions_table, distance_gap_table_of,
                                      distance_ranking_table, episode_table, gap_by_size_table,
@@ -211,8 +212,7 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
     from mrta_opt.bench.failures import error_lines  # solver errors: one line per distinct error
 
     kinds = reference_counts(data)
-    kinds_line = ", ".join(f"{k}: {kinds[k]}" for k in ("certified", "proven", "best-known", "bound", "none")
-                           if kinds[k]) or "no instances"
+    kinds_line = ", ".join(f"{k}: {kinds[k]}" for k in REFERENCE_KINDS if kinds[k]) or "no instances"
     n_status = Counter(r["status"] for r in data.runs)
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     errors = error_lines(data.runs)
@@ -221,6 +221,7 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
              f"({', '.join(f'{k} {v}' for k, v in sorted(n_status.items()))}).",
              f"Reference per instance: {kinds_line}. Gap = (reference − objective) / |reference|; "
              "certified = both exact solvers proved the same optimum; proven = one solver proved it; "
+             "colgen bound = no proof: the column-generation upper bound (so the gap bounds the true gap); "
              "best-known = best feasible stored run or best_known.json; bound = relaxation upper bound.",
              "Each instance set has its own section: ranks, gaps and spreads are computed within the set. "
              "Spread across seeds: the 95 % Student-t interval of the per-seed mean gap, where a solver ran "
