@@ -18,7 +18,8 @@ def register(sub) -> None:
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="report folder (replaced atomically)")
     p.add_argument("--title", default="mrta-opt benchmark report")
     p.add_argument("--no-bounds", action="store_true",
-                   help="do not compute relaxation bounds for instances without a proven optimum")
+                   help="do not compute relaxation or column-generation bounds for instances without a "
+                        "proven optimum (cached ones are still used)")
     p.add_argument("--set", action="append", default=None, metavar="NAME",
                    help="only runs on this instance set (repeatable), e.g. --set mid --set cvrplib")
     p.set_defaults(func=run)
@@ -38,8 +39,8 @@ def plan(db: str, *, bounds: bool, sets: list[str] | None) -> str:
             "(SELECT instance_sha256 FROM bounds)").fetchone()[0]
     what = f"{runs} runs on {insts} instances"
     if bounds and unproven:
-        what += (f"; relaxation bounds for {unproven} instances without a proven optimum or a cached bound "
-                 f"(up to 60 s, cached in the store; --no-bounds skips)")
+        what += (f"; relaxation and column-generation bounds for {unproven} instances without a proven optimum "
+                 f"or a cached bound (up to 60 s each, 15 min in all, cached in the store; --no-bounds skips)")
     return what + "; references, gaps, latency, figures"
 
 
