@@ -19,7 +19,7 @@ def register(sub) -> None:
     p.add_argument("--title", default="mrta-opt benchmark report")
     p.add_argument("--no-bounds", action="store_true",
                    help="do not compute relaxation or column-generation bounds for instances without a "
-                        "proven optimum (cached ones are still used)")
+                        "proven optimum (cached column-generation bounds are still used)")
     p.add_argument("--set", action="append", default=None, metavar="NAME",
                    help="only runs on this instance set (repeatable), e.g. --set mid --set cvrplib")
     p.set_defaults(func=run)
