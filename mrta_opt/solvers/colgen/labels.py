@@ -85,6 +85,7 @@ class _Packer:
         for b in range(size):
             guards |= 1 << (off + 2 * b + 1)
         off += 2 * size
+        self.bits = off
         self.ok = self.ok and off <= 62
         self.h = np.int64(guards) if self.ok else np.int64(0)
         self.size = size
@@ -146,6 +147,42 @@ def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h
     return out
 
 
+def _dominated_ranked(node, prof, pk, s_node, s_prof, s_pk, packer: _Packer, deadline):
+    """:func:`_dominated` with the profit order folded into the packed integer as one more
+    field (rank among the labels at the task, 1 = most profitable; a candidate carries its rank
+    − 1, so only strictly earlier labels can dominate it): one test per pair. None when the
+    fields do not fit in 62 bits."""
+    out = np.zeros(len(node), dtype=bool)
+    if len(node) == 0:
+        return out
+    rbits = (len(node) + len(s_node) + 1).bit_length()
+    shift = packer.bits
+    if shift + rbits + 1 > 62:
+        return None
+    h = np.int64(int(packer.h) | (1 << (shift + rbits)))
+    bounds = np.flatnonzero(np.diff(node)) + 1
+    for a0, a1 in zip(np.concatenate([[0], bounds]).tolist(), np.concatenate([bounds, [len(node)]]).tolist()):
+        j = node[a0]
+        s0, s1 = np.searchsorted(s_node, [j, j + 1])
+        uprof = np.concatenate([s_prof[s0:s1], prof[a0:a1]])
+        order = np.argsort(-uprof, kind="stable")  # stored labels first among equal profits
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(1, len(order) + 1)
+        dom = np.concatenate([s_pk[s0:s1], pk[a0:a1]])[order] | (np.arange(1, len(order) + 1, dtype=np.int64) << shift)
+        crank = rank[s1 - s0:]
+        cand = pk[a0:a1] | ((crank - 1) << shift)
+        corder = np.argsort(crank, kind="stable")
+        rows = max(1, BLOCK // max(1, len(order)))
+        for r0 in range(0, len(corder), rows):
+            rr = corder[r0:r0 + rows]
+            cols = dom[:int(crank[rr[-1]]) - 1]
+            if len(cols):
+                out[a0 + rr] = ((((cand[rr][:, None] | h) - cols[None, :]) & h) == h).any(1)
+        if time.perf_counter() > deadline:
+            break
+    return out
+
+
 def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndarray,
            demand: np.ndarray, cap: np.ndarray, qmax: int, ng: NgTables,
            completion: Completion | None, *, floor: float, collect_above: float, max_columns: int,
@@ -200,7 +237,11 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
             node, prof, load, mem, parent = node[order], prof[order], load[order], mem[order], parent[order]
             promise = promise[order] if promise is not None else None
             pk = packer.pack(load, mem) if packer.ok else None
-            keep = ~_dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, packer.h, deadline)
+            dom = (_dominated_ranked(node, prof, pk, s_node, s_prof, s_pk, packer, deadline)
+                   if pk is not None else None)
+            if dom is None:
+                dom = _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, packer.h, deadline)
+            keep = ~dom
             node, prof, load, mem, parent = node[keep], prof[keep], load[keep], mem[keep], parent[keep]
             pk = pk[keep] if pk is not None else None
             promise = promise[keep] if promise is not None else None

@@ -35,7 +35,7 @@ class ClassPricing:
 @dataclass(frozen=True)
 class PricingOutcome:
     routes: list[Route]  # improving routes (reduced cost above the class row's dual)
-    upper: np.ndarray | None  # [C] bounds on each class's best reduced profit (exact only)
+    upper: np.ndarray | None  # [C] bounds on each class's best reduced profit (exact, all classes)
     best: np.ndarray  # [C] best reduced profit found
     labels: int
 
@@ -49,6 +49,7 @@ class Pricer:
         dc = instance.distance_cost
         self.leg = dc * instance.task_task_dist
         np.fill_diagonal(self.leg, np.inf)
+        self.cost = np.zeros(len(classes))  # labels of each class's last exact search
 
     def data(self, cls: RobotClass, y: np.ndarray, master: Master, node) -> ClassPricing:
         inst, n, c = self.instance, self.n, cls.index
@@ -96,18 +97,17 @@ class Pricer:
     def price(self, y: np.ndarray, master: Master, node, *, exact: bool, beam: int | None,
               max_columns: int, deadline: float, max_labels: int, use_completion: bool = True,
               tol: float = 1e-9) -> PricingOutcome | None:
-        """Price every class; None if an exact search was stopped (deadline or label limit)."""
+        """Price every class (cheapest, by labels last time, first: a deadline then cuts the
+        dearest); None if an exact search was stopped (deadline or label limit)."""
         inst = self.instance
         sigma = y[self.n:self.n + len(self.classes)]
         routes: list[Route] = []
         upper = np.zeros(len(self.classes))
         best = np.full(len(self.classes), -np.inf)
         labels = 0
-        for cls in self.classes:
+        for cls in sorted(self.classes, key=lambda c: (self.cost[c.index], c.index)):
             c = cls.index
-            if node.class_hi[c] == 0:
-                upper[c] = 0.0 if node.class_lo[c] == 0 else -np.inf
-                best[c] = -np.inf
+            if node.class_hi[c] == 0:  # then class_lo[c] == 0 too: the class contributes nothing
                 continue
             d = self.data(cls, y, master, node)
             floor = min(0.0, float(sigma[c]))
@@ -119,6 +119,8 @@ class Pricer:
                 floor=floor if exact else collect, collect_above=collect, max_columns=max_columns,
                 beam=None if exact else beam, deadline=deadline, max_labels=max_labels)
             labels += res.labels
+            if exact:
+                self.cost[c] = res.labels
             if exact and res.upper is None:
                 return None
             upper[c] = res.upper if exact else np.nan
