@@ -170,16 +170,20 @@ class ThreeLayerPolicy:
                 for c in range(len(assigns))]
 
     # ---------------------------------------------------------------- sequence layer
-    def order(self, start: np.ndarray, task_xy: np.ndarray, tasks: list[int], mode: str) -> list[int]:
+    def order(self, start: np.ndarray, task_xy: np.ndarray, tasks: list[int], mode: str,
+              rounding: str = "none") -> list[int]:
         if len(tasks) <= 1:
             return list(tasks)
-        o = self.sequencer.order(start, task_xy[tasks], mode=mode)
+        kw = {"rounding": rounding} if getattr(self.sequencer, "uses_rounding", False) else {}
+        o = self.sequencer.order(start, task_xy[tasks], mode=mode, **kw)
         return [tasks[x] for x in o]
 
-    def order_all(self, starts: np.ndarray, task_xy: np.ndarray, selected: list[list[int]]) -> list[list[int]]:
+    def order_all(self, starts: np.ndarray, task_xy: np.ndarray, selected: list[list[int]],
+                  rounding: str = "none") -> list[list[int]]:
         """Every robot's route. A sequencer may offer ``order_many(starts [R, 2], [task_xy_r])``
         (one batched call, e.g. a pointer network decoding all robots at once); otherwise
-        one ``order`` call per robot with two or more tasks."""
+        one ``order`` call per robot with two or more tasks (legs rounded by ``rounding``
+        where the sequencer measures them)."""
         many = getattr(self.sequencer, "order_many", None)
         todo = [i for i, sel in enumerate(selected) if len(sel) > 1]
         routes = [list(sel) for sel in selected]
@@ -189,7 +193,7 @@ class ThreeLayerPolicy:
                 routes[i] = [selected[i][x] for x in o]
             return routes
         for i in todo:
-            routes[i] = self.order(starts[i], task_xy, selected[i], "greedy")
+            routes[i] = self.order(starts[i], task_xy, selected[i], "greedy", rounding)
         return routes
 
     def plan(self, inst: Instance, *, mode: str = "greedy", n_samples: int = 16, seed: int = 0,
@@ -218,7 +222,7 @@ class ThreeLayerPolicy:
                 for selected in candidates:
                     if best is not None and late():
                         break
-                    routes = self.order_all(inst.robot_pos, inst.task_pos, selected)
+                    routes = self.order_all(inst.robot_pos, inst.task_pos, selected, inst.distance_rounding)
                     v = objective(inst, routes)
                     if best is None or v > best.value + 1e-9:  # ties keep the earlier (greedy) candidate
                         best = Plan(selected=selected, routes=routes, value=v)
@@ -241,7 +245,7 @@ class ThreeLayerPolicy:
         space = snapshot_space(snapshot) if self.selection_distance else None
         with torch_threads(self.threads):
             selected = self.select(rf, tf, mode="greedy", space=space)[0]
-            routes = self.order_all(starts, snapshot.task_positions(), selected)
+            routes = self.order_all(starts, snapshot.task_positions(), selected, snapshot.distance_rounding)
         return {robots_v[i].id: [tasks_v[j].id for j in route] for i, route in enumerate(routes) if route}
 
 

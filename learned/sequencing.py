@@ -14,6 +14,9 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from mrta_opt.errors import InputError
+from mrta_opt.routes.distance import point_path
+from mrta_opt.routes.insertion import cheapest_order
+from mrta_opt.routes.two_opt import two_opt
 
 #: Where the Sequence layer's trained checkpoint lives.
 POINTER_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "sequence.pt"
@@ -25,60 +28,26 @@ class Sequencer(Protocol):
               n_samples: int = 16) -> list[int]:
         """``start_xy [2]``, ``task_xy [p, 2]`` -> a permutation of ``range(p)``.
 
+        A sequencer that measures legs may take ``rounding=`` (the instance's
+        ``distance_rounding``); the policy passes it to those that do (``uses_rounding``).
+
         A sequencer may also offer ``order_many(starts [R, 2], task_xys: list of [p_r, 2])
         -> list of permutations`` (greedy, one batched call for all robots of a round);
         :class:`learned.policy.ThreeLayerPolicy` uses it when present."""
 
 
-def _path_len(start: np.ndarray, pts: np.ndarray, order: list[int]) -> float:
-    seq = np.vstack([start[None], pts[order]])
-    return float(np.sqrt(((seq[1:] - seq[:-1]) ** 2).sum(-1)).sum())
-
-
 class InsertionSequencer:
-    """Cheapest insertion into an open path, then 2-opt until no improving move (deterministic;
-    ``mode`` and ``n_samples`` are accepted for the protocol and ignored)."""
+    """Cheapest insertion into an open path, then 2-opt until no improving move
+    (:mod:`mrta_opt.routes`; deterministic; ``mode`` and ``n_samples`` are accepted for the
+    protocol and ignored). Legs follow ``rounding``, the instance's ``distance_rounding``."""
 
     name = "insertion"
+    uses_rounding = True
 
     def order(self, start_xy: np.ndarray, task_xy: np.ndarray, mode: str = "greedy",
-              n_samples: int = 16) -> list[int]:
-        pts = np.asarray(task_xy, dtype=float).reshape(-1, 2)
-        start = np.asarray(start_xy, dtype=float).reshape(2)
-        p = len(pts)
-        if p <= 1:
-            return list(range(p))
-        allp = np.vstack([start[None], pts])  # node 0 = start
-        d = np.sqrt(((allp[:, None] - allp[None]) ** 2).sum(-1))
-        route = [1 + int(np.argmin(d[0, 1:]))]
-        left = [j for j in range(1, p + 1) if j != route[0]]
-        while left:
-            best = (np.inf, 0, 0)
-            for j in left:
-                prev = [0] + route
-                # insert j after prev[pos]; at the end there is no successor (open path)
-                for pos in range(len(route) + 1):
-                    a = prev[pos]
-                    delta = d[a, j] + (d[j, route[pos]] - d[a, route[pos]] if pos < len(route) else 0.0)
-                    if delta < best[0]:
-                        best = (delta, j, pos)
-            _, j, pos = best
-            route.insert(pos, j)
-            left.remove(j)
-        improved = True
-        while improved:  # 2-opt on the open path (segment reversal, tail end free)
-            improved = False
-            path = [0] + route
-            for i in range(len(path) - 1):
-                for k in range(i + 2, len(path)):
-                    a, b, c = path[i], path[i + 1], path[k]
-                    after = d[c, path[k + 1]] if k + 1 < len(path) else 0.0
-                    new = d[a, c] + (d[b, path[k + 1]] if k + 1 < len(path) else 0.0)
-                    if new < d[a, b] + after - 1e-12:
-                        path[i + 1:k + 1] = path[i + 1:k + 1][::-1]
-                        improved = True
-            route = path[1:]
-        return [j - 1 for j in route]
+              n_samples: int = 16, rounding: str = "none") -> list[int]:
+        d, start, end = point_path(task_xy, start_xy, None, rounding)
+        return two_opt(d, start, end, cheapest_order(d, start, end, range(start)))  # tasks: 0..start-1
 
 
 def default_sequencer(kind: str = "auto") -> Sequencer:

@@ -14,10 +14,9 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from mrta_opt.instance import Instance
+from mrta_opt.tolerances import CAPACITY_TOL
 
 IndexRoutes = Sequence[Sequence[int]]
-#: Capacity slack tolerated for float demands (absolute, per resource).
-CAPACITY_TOL = 1e-9
 
 
 @dataclass(frozen=True)

@@ -21,9 +21,9 @@ from mrta_opt.fields import document as _document, known_keys as _known_keys, nu
 from mrta_opt.fields import optional as _optional, require as _require
 from mrta_opt.io import finite_or_none, read_json, write_json
 from mrta_opt.limits import check_size
+from mrta_opt.routes.distance import ROUNDINGS, legs
 
 FORMAT = "mrta-instance/1"
-ROUNDINGS = ("none", "nint")
 #: The fields FORMATS.md defines, per object; any other key (bar ``x-``/``x_`` extensions) is an error.
 FIELDS = ("format", "name", "resources", "map", "distance_cost", "distance_rounding", "return_to_start",
           "speed", "horizon", "max_active_robots", "robots", "tasks")
@@ -127,21 +127,15 @@ class Instance:
                 and self.horizon is None and self.max_active_robots is None)
 
     # -------------------------------------------------------------- distances
-    def _legs(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        d = np.sqrt(((a[:, None, :] - b[None, :, :]) ** 2).sum(-1))
-        if self.distance_rounding == "nint":
-            d = np.floor(d + 0.5)  # TSPLIB nint
-        return _ro(d)
-
     @cached_property
     def robot_task_dist(self) -> np.ndarray:
         """``[m, n]`` leg length from robot start i to task j (also task j back to start i)."""
-        return self._legs(self.robot_pos, self.task_pos)
+        return _ro(legs(self.robot_pos, self.task_pos, self.distance_rounding))
 
     @cached_property
     def task_task_dist(self) -> np.ndarray:
         """``[n, n]`` leg length between tasks."""
-        return self._legs(self.task_pos, self.task_pos)
+        return _ro(legs(self.task_pos, self.task_pos, self.distance_rounding))
 
     # ------------------------------------------------------------ conversions
     def replace(self, **changes: Any) -> "Instance":

@@ -24,6 +24,8 @@ import numpy as np
 from learned.sequence.held_karp import held_karp, path_length
 from mrta_opt.errors import InputError
 from mrta_opt.io import write_atomic
+from mrta_opt.routes.distance import point_path
+from mrta_opt.routes.two_opt import two_opt as routes_two_opt
 
 
 def instances(n: int, count: int, seed: int, map_size: float = 20.0):
@@ -42,26 +44,10 @@ def nearest_neighbour(start, task) -> list[int]:
 
 
 def two_opt(start, task, order, closed: bool = False) -> list[int]:
-    """First-improvement 2-opt on the path start → order (→ start), start fixed."""
-    pts = np.vstack([np.asarray(start, float)[None], task])
-    path = [0] + [k + 1 for k in order] + ([0] if closed else [])
-    last = len(order)  # index of the last task in ``path``
-
-    def d(a, b):
-        return float(np.linalg.norm(pts[a] - pts[b]))
-
-    improved = True
-    while improved:
-        improved = False
-        for i in range(1, last):
-            for j in range(i + 1, last + 1):
-                delta = d(path[i - 1], path[j]) - d(path[i - 1], path[i])
-                if j + 1 < len(path):
-                    delta += d(path[i], path[j + 1]) - d(path[j], path[j + 1])
-                if delta < -1e-10:
-                    path[i:j + 1] = path[i:j + 1][::-1]
-                    improved = True
-    return [k - 1 for k in path[1:last + 1]]
+    """First-improvement 2-opt on the path start → order (→ start), start fixed
+    (:func:`mrta_opt.routes.two_opt.two_opt`)."""
+    d, s, e = point_path(task, start, start if closed else None)
+    return routes_two_opt(d, s, e, list(order))
 
 
 def optima(n: int, count: int, seed: int, closed: bool, cache: Path | None, map_size: float = 20.0):

@@ -24,7 +24,12 @@ import numpy as np
 from mrta_opt.dynamic.residual import allocation_from_routes, residual_instance, routes_from_allocation
 from mrta_opt.dynamic.snapshot import Allocation, RobotView, Snapshot
 from mrta_opt.errors import InputError
-from mrta_opt.evaluator import CAPACITY_TOL
+from mrta_opt.evaluator import fits
+from mrta_opt.routes.distance import point_path
+from mrta_opt.routes.insertion import best_position
+from mrta_opt.routes.kit import RouteKit
+from mrta_opt.solvers.auction import sell
+from mrta_opt.tolerances import CAPACITY_TOL
 from mrta_opt.fields import integer
 from mrta_opt.solvers import registry
 from mrta_opt.solvers.base import Solver, normalise_routes
@@ -77,12 +82,10 @@ class RollingResolve:
         initial = None
         if self.solver.warm_start and self._previous:
             routes = routes_from_allocation(inst, self._previous)
-            for i, r in enumerate(routes):
-                load = np.zeros(inst.k)
-                kept = []
+            for i, r in enumerate(routes):  # keep, in order, each task that still fits
+                kept: list[int] = []
                 for j in r:
-                    if np.all(load + inst.demand[j] <= inst.capacity[i] + CAPACITY_TOL):
-                        load += inst.demand[j]
+                    if fits(inst, i, [*kept, j]):
                         kept.append(j)
                 routes[i] = kept
             initial = routes if any(routes) else None
@@ -98,23 +101,10 @@ class RollingResolve:
         return {r: ts[: self.commit] for r, ts in plan.items()}
 
 
-class _Bidder:
-    """A robot's tentative list during one auction round."""
-
-    __slots__ = ("view", "remaining", "nodes", "tasks", "end", "won")
-
-    def __init__(self, view: RobotView, return_to_start: bool):
-        self.view = view
-        self.remaining = np.asarray(view.remaining, float)
-        self.nodes = [view.position]  # path so far: position, then chosen tasks' positions
-        self.tasks: list[str] = []
-        self.won = 0.0
-        # with return_to_start the path ends at the start (charged when the robot leaves)
-        self.end = view.start if return_to_start else None
-
-
 class AuctionPolicy:
-    """Online auction (paper's Auction baseline), one sale per task in decreasing reward order.
+    """Online auction (paper's Auction baseline): the static auction
+    (:func:`mrta_opt.solvers.auction.sell`) on each round's residual instance, one sale per task
+    in decreasing reward order, with closed routes ending at each robot's original start.
 
     Each task goes to the robot whose cheapest insertion earns the most (reward − distance
     cost), if positive. A single task rarely pays a standby robot's activation cost, so
@@ -134,60 +124,20 @@ class AuctionPolicy:
         pass
 
     def allocate(self, snapshot: Snapshot) -> Allocation:
-        robots = list(snapshot.robots)
+        inst = residual_instance(snapshot)
+        starts = np.array([r.start for r in snapshot.robots], float).reshape(-1, 2)
+        kit = RouteKit(inst, ends=starts if snapshot.return_to_start else None)
+        robots = list(range(inst.m))
         while True:
-            bidders = self._auction(snapshot, robots)
-            losing = [b for b in bidders if b.tasks and not b.view.deployed
-                      and self._net(snapshot, b) <= 0]
+            routes, _ = sell(kit, robots, charge_activation=False)
+            # with return_to_start the way back from where the robot stands was due anyway
+            back = [kit.dc * kit.dist[kit.start(i)][kit.end(i)] if kit.closed else 0.0 for i in range(inst.m)]
+            net = {i: kit.value(i, r) + back[i] for i, r in enumerate(routes)
+                   if r and not snapshot.robots[i].deployed}
+            losing = [i for i, v in net.items() if v <= 0]
             if not losing:
-                return {b.view.id: b.tasks for b in bidders if b.tasks}
-            worst = min(losing, key=lambda b: (self._net(snapshot, b), b.view.index))
-            robots.remove(worst.view)
-
-    @staticmethod
-    def _net(snapshot: Snapshot, b: _Bidder) -> float:
-        """Value of the bidder's won list for eq. 4, activation cost included."""
-        leg = snapshot.leg
-        path = b.nodes + ([b.end] if b.end is not None else [])
-        dist = sum(leg(a, c) for a, c in zip(path, path[1:]))
-        if b.end is not None:
-            dist -= leg(b.view.position, b.end)  # the return from here was due anyway
-        return b.won - snapshot.distance_cost * dist - b.view.activation_cost
-
-    @staticmethod
-    def _auction(snapshot: Snapshot, robots: Sequence[RobotView]) -> list[_Bidder]:
-        dc, leg = snapshot.distance_cost, snapshot.leg
-        bidders = [_Bidder(r, snapshot.return_to_start) for r in robots]
-        for task in sorted(snapshot.tasks, key=lambda t: (-t.reward, t.index)):
-            demand = np.asarray(task.demand, float)
-            best = (0.0, None, 0)
-            for b in bidders:
-                if np.any(demand > b.remaining + CAPACITY_TOL):
-                    continue
-                cost, pos = _cheapest_insertion(b, task.position, leg)
-                profit = task.reward - dc * cost
-                if profit > best[0] + 1e-12:
-                    best = (profit, b, pos)
-            _, b, pos = best
-            if b is not None:
-                b.nodes.insert(pos + 1, task.position)
-                b.tasks.insert(pos, task.id)
-                b.remaining = b.remaining - demand
-                b.won += task.reward
-        return bidders
-
-
-def _cheapest_insertion(b: _Bidder, p, leg) -> tuple[float, int]:
-    """Least added path length of visiting ``p`` after node ``pos`` of the bidder's path."""
-    nodes = b.nodes
-    best, best_pos = float("inf"), 0
-    for pos in range(len(nodes)):
-        a = nodes[pos]
-        nxt = nodes[pos + 1] if pos + 1 < len(nodes) else b.end
-        delta = leg(a, p) + (leg(p, nxt) - leg(a, nxt) if nxt is not None else 0.0)
-        if delta < best - 1e-12:
-            best, best_pos = delta, pos
-    return best, best_pos
+                return allocation_from_routes(inst, routes)
+            robots.remove(min(losing, key=lambda i: (net[i], snapshot.robots[i].index)))
 
 
 class NearestPolicy:
@@ -260,12 +210,13 @@ class StaticPlanPolicy:
 # ---------------------------------------------------------------- sequencers
 def cheapest_insertion_order(snapshot: Snapshot, robot: RobotView, tasks: Sequence) -> list[str]:
     """Order ``tasks`` (TaskViews) for ``robot``: insert by decreasing reward at the cheapest place."""
-    b = _Bidder(robot, snapshot.return_to_start)
-    for t in sorted(tasks, key=lambda t: (-t.reward, t.index)):
-        _, pos = _cheapest_insertion(b, t.position, snapshot.leg)
-        b.nodes.insert(pos + 1, t.position)
-        b.tasks.insert(pos, t.id)
-    return b.tasks
+    tasks = sorted(tasks, key=lambda t: (-t.reward, t.index))
+    d, start, end = point_path([t.position for t in tasks], robot.position,
+                               robot.start if snapshot.return_to_start else None, snapshot.distance_rounding)
+    route: list[int] = []
+    for j in range(len(tasks)):
+        route.insert(best_position(d, start, end, route, j)[1], j)
+    return [tasks[j].id for j in route]
 
 
 def nearest_neighbour_order(snapshot: Snapshot, robot: RobotView, tasks: Sequence) -> list[str]:

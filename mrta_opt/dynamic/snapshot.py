@@ -11,24 +11,15 @@ the instance's rounding rule, so policies and the simulator agree on every dista
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 import numpy as np
 
+from mrta_opt.routes.distance import leg
+
 #: A policy's answer: robot id -> ordered task ids (robots left out get nothing this round).
 Allocation = Mapping[str, Sequence[str]]
-
-
-def leg_length(a: Sequence[float], b: Sequence[float], rounding: str) -> float:
-    """Euclidean leg length, rounded to the nearest integer when ``rounding == "nint"``.
-
-    Same rule as :meth:`mrta_opt.instance.Instance._legs`, so the simulator's distance
-    accounting equals the evaluator's for a static plan.
-    """
-    d = math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2)
-    return math.floor(d + 0.5) if rounding == "nint" else d
 
 
 @dataclass(frozen=True)
@@ -100,7 +91,7 @@ class Snapshot:
     instance_name: str = ""
 
     def leg(self, a: Sequence[float], b: Sequence[float]) -> float:
-        return leg_length(a, b, self.distance_rounding)
+        return leg(a, b, self.distance_rounding)  # the instance's rule (mrta_opt.routes.distance)
 
     def robot(self, robot_id: str) -> RobotView:
         for r in self.robots:

@@ -8,26 +8,62 @@ place in its current route, ``reward - distance_cost * added length``, minus its
 cost when its route is still empty (so idle robots bid low, as the paper's net-profit bid
 implies). The highest bid wins (ties: lower robot index); a task without a positive bid stays
 unallocated. Deterministic; ``local_search`` (off by default, i.e. the paper's auction) polishes
-the result with the shared local search.
+the result with the shared local search. :func:`sell` is the auction itself; the online auction
+policy (:class:`mrta_opt.dynamic.policies.AuctionPolicy`) runs it on each round's residual
+instance.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Sequence
 
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
-from mrta_opt.solvers.insertion import EPS, RouteKit
-from mrta_opt.solvers.local_search import LocalSearch
+from mrta_opt.routes.kit import RouteKit
+from mrta_opt.routes.search.driver import LocalSearch
+from mrta_opt.tolerances import EPS
 
 
 @dataclass(frozen=True)
 class AuctionParams:
     #: Polish the auction's plan with the shared local search (off: the paper's auction).
     local_search: bool = False
+
+
+def sell(kit: RouteKit, robots: Sequence[int] | None = None, *, charge_activation: bool = True,
+         deadline: float = math.inf) -> tuple[list[list[int]], list[tuple[int, int]]]:
+    """One auction over all tasks, by decreasing reward (ties: lower index): each goes to the
+    bidder (``robots``; default all) whose cheapest insertion earns the most, less its activation
+    cost while its route is empty when ``charge_activation``; no bid above EPS, no sale (ties:
+    the lower robot index). Returns the routes (one per robot of the kit) and the (task, robot
+    or -1) awards in auction order; past ``deadline`` the remaining tasks are not sold."""
+    routes: list[list[int]] = [[] for _ in range(kit.m)]
+    loads = [[0.0] * kit.k for _ in range(kit.m)]
+    bidders = range(kit.m) if robots is None else sorted(robots)
+    awarded: list[tuple[int, int]] = []
+    for j in sorted(range(kit.n), key=lambda j: (-kit.reward[j], j)):
+        if time.perf_counter() > deadline:
+            break
+        best, win = EPS, None
+        for i in bidders:
+            if not kit.fits_with(i, loads[i], j):
+                continue
+            ins, pos = kit.best_insertion(i, routes[i], j)
+            bid = kit.reward[j] - kit.dc * ins - (kit.act[i] if charge_activation and not routes[i] else 0.0)
+            if bid > best:
+                best, win = bid, (i, pos)
+        if win is None:
+            awarded.append((j, -1))
+            continue
+        i, pos = win
+        routes[i].insert(pos, j)
+        loads[i] = [x + y for x, y in zip(loads[i], kit.demand[j])]
+        awarded.append((j, i))
+    return routes, awarded
 
 
 class AuctionSolver:
@@ -46,29 +82,8 @@ class AuctionSolver:
         trace = Trace(instance)
         deadline = trace.start + time_limit
         kit = RouteKit(instance)
-        routes: list[list[int]] = [[] for _ in range(kit.m)]
-        loads = [[0.0] * kit.k for _ in range(kit.m)]
         trace.offer(normalise_routes(instance, ()))
-        order = sorted(range(kit.n), key=lambda j: (-kit.reward[j], j))
-        awarded: list[tuple[int, int]] = []  # (task, robot or -1), in auction order
-        for j in order:
-            if time.perf_counter() > deadline:
-                break
-            best, win = EPS, None
-            for i in range(kit.m):
-                if not kit.fits_with(i, loads[i], j):
-                    continue
-                ins, pos = kit.best_insertion(i, routes[i], j)
-                bid = kit.reward[j] - kit.dc * ins - (kit.act[i] if not routes[i] else 0.0)
-                if bid > best:
-                    best, win = bid, (i, pos)
-            if win is None:
-                awarded.append((j, -1))
-                continue
-            i, pos = win
-            routes[i].insert(pos, j)
-            loads[i] = [x + y for x, y in zip(loads[i], kit.demand[j])]
-            awarded.append((j, i))
+        routes, awarded = sell(kit, deadline=deadline)
         trace.offer(routes)
         if p.local_search and time.perf_counter() < deadline:
             trace.offer(LocalSearch(kit).run(routes, deadline=deadline))

@@ -2,8 +2,9 @@
 
 Two dynamic programmes, both exact:
 
-1. per robot start, Held–Karp over task subsets gives the shortest path from the start
-   through every subset S (closed when ``return_to_start``), so each robot's best value
+1. per robot start, Held–Karp over task subsets (:mod:`mrta_opt.routes.held_karp`) gives the
+   shortest path from the start through every subset S (closed when ``return_to_start``), so
+   each robot's best value
    ``v_i(S) = r(S) − c_i − distance_cost · len_i(S)`` is known for every capacity-feasible S;
 2. a DP over robots combines disjoint subsets: ``best_i(M) = max_{T ⊆ M} best_{i−1}(M \\ T) + v_i(T)``.
    Subsets with ``v_i(T) <= 0`` are skipped: giving robot i nothing instead is never worse.
@@ -20,6 +21,7 @@ import numpy as np
 
 from mrta_opt.evaluator import CAPACITY_TOL, IndexRoutes
 from mrta_opt.instance import Instance
+from mrta_opt.routes import held_karp
 from mrta_opt.solvers.base import SolveResult, Trace, make_params
 
 
@@ -31,45 +33,6 @@ class BruteForceParams:
     def __post_init__(self) -> None:
         if not (isinstance(self.max_tasks, int) and 0 <= self.max_tasks <= 14):
             raise ValueError("max_tasks must be an integer in [0, 14]")
-
-
-def _held_karp(start_leg: np.ndarray, dist: np.ndarray, closed: bool):
-    """Shortest path from a start through every subset: (length [2^n], dp [2^n, n], parent)."""
-    n = len(start_leg)
-    size = 1 << n
-    dp = np.full((size, n), np.inf)
-    parent = np.full((size, n), -1, dtype=np.int64)
-    for j in range(n):
-        dp[1 << j, j] = start_leg[j]
-    bits = 1 << np.arange(n)
-    for mask in range(1, size):
-        row = dp[mask]
-        if not np.isfinite(row).any():
-            continue
-        # cand[j, k]: reach k next after ending at j
-        cand = row[:, None] + dist
-        best_prev = np.argmin(cand, axis=0)
-        best = cand[best_prev, np.arange(n)]
-        for k in np.flatnonzero((mask & bits) == 0):
-            nm = mask | (1 << int(k))
-            if best[k] < dp[nm, k]:
-                dp[nm, k] = best[k]
-                parent[nm, k] = best_prev[k]
-    end_cost = dp + (start_leg[None, :] if closed else 0.0)
-    length = end_cost.min(axis=1)
-    length[0] = 0.0
-    return length, end_cost, parent
-
-
-def _order(mask: int, end_cost: np.ndarray, parent: np.ndarray) -> list[int]:
-    j = int(np.argmin(end_cost[mask]))
-    seq = []
-    while mask:
-        seq.append(j)
-        pj = int(parent[mask, j])
-        mask ^= 1 << j
-        j = pj
-    return seq[::-1]
 
 
 class BruteForceSolver:
@@ -101,20 +64,18 @@ class BruteForceSolver:
         member = ((masks[:, None] >> np.arange(n)) & 1).astype(float)  # [2^n, n]
         reward = member @ instance.reward
         load = member @ instance.demand  # [2^n, K]
-        hk: dict[tuple, tuple] = {}
-        values, tours = [], []
+        tables: dict[tuple, np.ndarray] = {}
+        values = []
         for i in range(m):
             key = tuple(instance.robot_pos[i])
-            if key not in hk:
-                hk[key] = _held_karp(instance.robot_task_dist[i], instance.task_task_dist,
-                                     instance.return_to_start)
-            length, end_cost, parent = hk[key]
+            if key not in tables:
+                tables[key] = held_karp.table(instance.robot_task_dist[i], instance.task_task_dist)
+            length = held_karp.lengths(tables[key], instance.robot_task_dist[i], instance.return_to_start)
             ok = np.all(load <= instance.capacity[i] + CAPACITY_TOL, axis=1)
             v = reward - instance.activation_cost[i] - instance.distance_cost * length
             v = np.where(ok, v, -np.inf)
             v[0] = 0.0
             values.append(v)
-            tours.append((end_cost, parent))
         # DP over robots; choice[i][M] = subset robot i takes when tasks M are used by robots <= i
         best = np.full(size, -np.inf)
         best[0] = 0.0
@@ -137,7 +98,8 @@ class BruteForceSolver:
         for i in range(m - 1, -1, -1):
             t = int(choices[i][mask])
             if t:
-                routes[i] = _order(t, *tours[i])
+                routes[i] = held_karp.order(tables[tuple(instance.robot_pos[i])], instance.task_task_dist,
+                                            instance.robot_task_dist[i], t, instance.return_to_start)
             mask ^= t
         trace.offer(routes)
         return trace.result(optimal=True, bound=value, info={"method": "enumeration", "dp_value": value})

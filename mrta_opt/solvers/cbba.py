@@ -39,8 +39,8 @@ import numpy as np
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
-from mrta_opt.solvers.insertion import RouteKit
-from mrta_opt.solvers.local_search import LocalSearch
+from mrta_opt.routes.kit import RouteKit
+from mrta_opt.routes.search.driver import LocalSearch
 
 UPDATE, RESET, LEAVE = 1, 2, 0
 

@@ -30,8 +30,10 @@ from typing import Sequence
 import numpy as np
 
 from mrta_opt.instance import Instance
-from mrta_opt.solvers.insertion import EPS, RouteKit
-from mrta_opt.solvers.local_search import EXACT_ORDER, exact_order, polish_route
+from mrta_opt.routes.exact_order import exact_order
+from mrta_opt.routes.kit import RouteKit
+from mrta_opt.routes.polish import EXACT_ORDER
+from mrta_opt.tolerances import EPS
 
 #: Decoded (robot, task set) routes and vector fitnesses kept before the caches are cleared.
 CACHE_LIMIT = 200_000
@@ -90,15 +92,15 @@ class Decoder:
             # rank on a cheap nearest-neighbour order: the set is about to shrink anyway
             route = kit.drop_to_fit(robot, self._nearest_neighbour(robot, route), load)
         if self.polish and len(route) <= EXACT_ORDER:
-            route = exact_order(kit, robot, route)  # at least as short as insertion + polish
+            route = exact_order(*kit.path(robot), route)  # at least as short as insertion + polish
         else:
             route = kit.cheapest_insertion(robot, route)
             if self.polish:
-                route = polish_route(kit, robot, route)
+                route = kit.polish(robot, route)
         if self.prune and route:
-            pruned = self._prune(robot, route)
+            pruned = kit.prune(robot, route)
             if len(pruned) < len(route):
-                route = polish_route(kit, robot, pruned) if self.polish else pruned
+                route = kit.polish(robot, pruned) if self.polish else pruned
         value = kit.value(robot, route)
         if value <= 0.0:
             return (), 0.0
@@ -112,16 +114,6 @@ class Decoder:
             here = min(todo, key=row.__getitem__)
             todo.remove(here)
             route.append(here)
-        return route
-
-    def _prune(self, robot: int, route: list[int]) -> list[int]:
-        route = list(route)
-        while route:
-            nets = self.kit.nets(robot, route)
-            worst = min(nets)
-            if worst >= -EPS:
-                break
-            route.pop(nets.index(worst))
         return route
 
     # ----------------------------------------------------------------- vectors

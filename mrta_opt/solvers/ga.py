@@ -29,7 +29,7 @@ from mrta_opt.fields import integer
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.solvers.decoder import Decoder
-from mrta_opt.solvers.local_search import LocalSearch
+from mrta_opt.routes.search.driver import LocalSearch
 
 #: Largest robot count the int16 gene type holds (with 0 = unallocated).
 MAX_ROBOTS = 32766
@@ -85,7 +85,7 @@ class GaSolver:
             return trace.result(info={"generations": 0, "evaluations": 0})
 
         pop = rng.integers(0, m + 1, size=(size, n), dtype=np.int16)
-        if initial is not None and dec.kit.feasible(normalise_routes(instance, initial)):
+        if initial is not None:  # a feasible plan: the runner checked it (routes.validate)
             start = normalise_routes(instance, initial)
             dec.remember(start)  # so individual 0 scores what the plan is worth
             trace.offer(start)

@@ -6,7 +6,7 @@ Each step takes the most valuable of two kinds of move over the unserved tasks:
   worth ``reward - distance_cost * added length``;
 - opening an idle robot with a *seed bundle*: the route grown from nothing by repeatedly adding
   the unserved task of best marginal value (the best prefix of that growth, so a chain of
-  tasks that pays only as a whole counts; see ``local_search.grow_route``), worth its total
+  tasks that pays only as a whole counts; see ``mrta_opt.routes.grow``), worth its total
   value (activation cost included). A bundle is compared with single insertions by its value
   per task, so activation costs do not block opening robots, and yet a good insertion into a
   running route is preferred to a thin new one.
@@ -27,8 +27,10 @@ from typing import Any, ClassVar
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
-from mrta_opt.solvers.insertion import EPS, RouteKit
-from mrta_opt.solvers.local_search import LocalSearch, grow_route
+from mrta_opt.routes.grow import grow_route
+from mrta_opt.routes.kit import RouteKit
+from mrta_opt.routes.search.driver import LocalSearch
+from mrta_opt.tolerances import EPS
 
 
 @dataclass(frozen=True)
@@ -125,12 +127,9 @@ class GreedySolver:
         trace = Trace(instance)
         deadline = trace.start + time_limit
         kit = RouteKit(instance)
-        start = normalise_routes(instance, initial or ())
+        start = normalise_routes(instance, initial or ())  # feasible: checked by the runner
         trace.offer(normalise_routes(instance, ()))
-        if initial is not None and kit.feasible(start):
-            trace.offer(start)
-        else:
-            start = normalise_routes(instance, ())
+        trace.offer(start)
         routes = greedy_construct(kit, start, bundles=p.bundles, deadline=deadline)
         trace.offer(routes)
         constructed = sum(kit.value(i, r) for i, r in enumerate(routes))

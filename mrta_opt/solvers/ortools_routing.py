@@ -27,11 +27,11 @@ import numpy as np
 from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 from ortools.util.optional_boolean_pb2 import BOOL_TRUE
 
-from mrta_opt.errors import InputError
 from mrta_opt.evaluator import CAPACITY_TOL, IndexRoutes, objective
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
-from mrta_opt.solvers.insertion import node_distances
+from mrta_opt.routes.insertion import insertion_costs
+from mrta_opt.routes.kit import node_distances
 from mrta_opt.solvers.scaling import MONEY_SCALE, drop_unprofitable, scale_instance
 
 #: Share of the time limit (plus a fixed part, seconds) kept back for model build and read-out.
@@ -161,10 +161,8 @@ class OrToolsSolver:
         if p.insertion_start:
             starts.append(insertion_routes(instance, sc.demand, sc.capacity,
                                            deadline=t0 + _START_SHARE * time_limit))
-        if initial is not None:
-            given = _usable(instance, sc.demand, sc.capacity, initial)
-            if given is not None:
-                starts.append(given)
+        if initial is not None and _fits_scaled(sc.demand, sc.capacity, initial):
+            starts.append([list(r) for r in initial])
         if p.first_solution != "NONE":
             fp = pywrapcp.DefaultRoutingSearchParameters()
             fp.CopyFrom(sp)
@@ -204,17 +202,9 @@ def _routes_from(routing, manager, assignment, m: int) -> list[list[int]]:
     return out
 
 
-def _usable(instance: Instance, demand: np.ndarray, capacity: np.ndarray,
-            routes: IndexRoutes) -> list[list[int]] | None:
-    """``routes`` as lists if they are a feasible plan in the integer model, else None."""
-    plan = [list(map(int, r)) for r in normalise_routes(instance, routes)]
-    flat = [j for r in plan for j in r]
-    if len(flat) != len(set(flat)) or any(not 0 <= j < instance.n for j in flat):
-        raise InputError("initial", "expected each task index in [0, n) at most once")
-    for i, r in enumerate(plan):
-        if r and np.any(demand[r].sum(0) > capacity[i]):
-            return None
-    return plan
+def _fits_scaled(demand: np.ndarray, capacity: np.ndarray, routes: IndexRoutes) -> bool:
+    """Whether a (valid, see the runner) plan also fits the integer model's rounded-up demands."""
+    return not any(len(r) and np.any(demand[list(r)].sum(0) > capacity[i]) for i, r in enumerate(routes))
 
 
 # ----------------------------------------------------------------- constructive
@@ -243,16 +233,13 @@ def insertion_routes(instance: Instance, demand: np.ndarray | None = None,
     def gains(i: int, route: list[int], free: np.ndarray, used: np.ndarray):
         """Best insertion gain and position of every free task fitting robot i (else -inf)."""
         end = n + i if instance.return_to_start else n + m
-        seq = np.array([n + i] + route + [end])
-        prev, nxt = seq[:-1], seq[1:]
         ok = free & np.all(demand + used <= capacity[i], axis=1)
         g = np.full(n, -np.inf)
         pos = np.zeros(n, dtype=int)
         cand = np.flatnonzero(ok)
         if len(cand):
-            extra = c[np.ix_(prev, cand)] + c[np.ix_(cand, nxt)].T - c[prev, nxt][:, None]
-            pos[cand] = extra.argmin(0)
-            g[cand] = reward[cand] - extra.min(0)
+            cost, pos[cand] = insertion_costs(c, [n + i] + route + [end], cand)
+            g[cand] = reward[cand] - cost
         return g, pos
 
     def grow(i: int, first: int) -> tuple[float, list[int]]:

@@ -31,7 +31,7 @@ from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.solvers.decoder import Decoder
 from mrta_opt.solvers.ga import MAX_GENERATIONS, MAX_POPULATION, MAX_ROBOTS, _evaluate
-from mrta_opt.solvers.local_search import LocalSearch
+from mrta_opt.routes.search.driver import LocalSearch
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,7 @@ class PsoSolver:
 
         x = rng.uniform(0.0, top, size=(size, n))
         v = rng.uniform(-vmax, vmax, size=(size, n))
-        if initial is not None and dec.kit.feasible(normalise_routes(instance, initial)):
+        if initial is not None:  # a feasible plan: the runner checked it (routes.validate)
             start = normalise_routes(instance, initial)
             dec.remember(start)  # so particle 0 scores what the plan is worth
             trace.offer(start)

@@ -24,7 +24,6 @@ from pyvrp.IteratedLocalSearch import IteratedLocalSearchCallbacks, IteratedLoca
 from pyvrp.PenaltyManager import PenaltyParams
 from pyvrp.solve import SolveParams, solve
 
-from mrta_opt.errors import InputError
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
@@ -210,9 +209,6 @@ class PyVrpSolver:
 
 def _pyvrp_solution(instance: Instance, data: ProblemData, groups: list[list[int]],
                     routes: IndexRoutes) -> Solution:
-    plan = normalise_routes(instance, routes)
-    flat = [j for r in plan for j in r]
-    if len(flat) != len(set(flat)) or any(not 0 <= j < instance.n for j in flat):
-        raise InputError("initial", "expected each task index in [0, n) at most once")
+    plan = normalise_routes(instance, routes)  # a valid plan: checked by the runner
     type_of = {i: g for g, members in enumerate(groups) for i in members}
     return Solution(data, [Route(data, list(r), type_of[i]) for i, r in enumerate(plan) if r])

@@ -8,6 +8,7 @@ from typing import Any
 from mrta_opt import fields
 from mrta_opt.evaluator import IndexRoutes, evaluate_indices
 from mrta_opt.instance import Instance
+from mrta_opt.routes.validate import warm_start
 from mrta_opt.solution import Solution
 from mrta_opt.solvers import registry
 from mrta_opt.solvers.base import Solver, SolveResult, Unsupported, normalise_routes
@@ -25,9 +26,10 @@ def solve(solver: str | Solver, instance: Instance, *, time_limit: float = 10.0,
     reason = s.supports(instance)
     if reason is not None:
         raise Unsupported("solver", f"{s.name} does not support {instance.name or 'this instance'}: {reason}")
+    # the one warm-start rule: malformed is an InputError, over capacity is ignored
+    initial = warm_start(instance, initial) if initial is not None and s.warm_start else None
     t0 = time.perf_counter()
-    result = s.solve(instance, time_limit=float(time_limit), seed=seed, params=params,
-                     initial=initial if s.warm_start else None)
+    result = s.solve(instance, time_limit=float(time_limit), seed=seed, params=params, initial=initial)
     runtime = time.perf_counter() - t0
     routes = normalise_routes(instance, result.routes)
     ev = evaluate_indices(instance, routes)

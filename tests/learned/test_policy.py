@@ -127,9 +127,9 @@ def test_sequence_layer_runs_under_the_policy_thread_count(ckpt, make_instance):
     seen = []
 
     class Probe(InsertionSequencer):
-        def order(self, start_xy, task_xy, mode="greedy", n_samples=16):
+        def order(self, start_xy, task_xy, mode="greedy", n_samples=16, **kw):
             seen.append(torch.get_num_threads())
-            return super().order(start_xy, task_xy, mode=mode, n_samples=n_samples)
+            return super().order(start_xy, task_xy, mode=mode, n_samples=n_samples, **kw)
 
     policy = load_policy(ckpt, sequencer="insertion")
     old = policy.sequencer

@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 from mrta_opt.evaluator import evaluate_indices, objective
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.decoder import Decoder
-from mrta_opt.solvers.insertion import RouteKit
+from mrta_opt.routes.insertion import _cheapest_order_small
+from mrta_opt.routes.kit import RouteKit
 
 
 def line_instance(task_x, reward, demand, capacity, act=0.0, return_to_start=False) -> Instance:
@@ -112,5 +113,5 @@ def test_incremental_and_plain_cheapest_insertion_agree(make_instance, closed):
     inst = make_instance(40, 2, seed=3, return_to_start=closed)
     kit = RouteKit(inst)
     tasks = list(range(0, 40, 1))
-    plain = kit._cheapest_insertion_small(kit.dist, kit.start(1), kit.end(1), sorted(tasks))
+    plain = _cheapest_order_small(kit.dist, kit.start(1), kit.end(1), sorted(tasks))
     assert kit.cheapest_insertion(1, tasks) == plain  # 40 > SMALL_INSERTION: incremental path

@@ -12,8 +12,9 @@ from hypothesis import strategies as st
 from mrta_opt.evaluator import evaluate_indices, objective
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.decoder import Decoder
-from mrta_opt.solvers.insertion import RouteKit
-from mrta_opt.solvers.local_search import LocalSearch, LocalSearchParams, improve, polish_route
+from mrta_opt.routes.kit import RouteKit
+from mrta_opt.routes.search.driver import LocalSearch, improve
+from mrta_opt.routes.search.state import LocalSearchParams
 from tests.solvers.instances import cluster_instance
 
 
@@ -78,7 +79,7 @@ def test_polish_route_never_lengthens_and_keeps_the_tasks(seed, n, closed):
     inst = random_instance(n, 1, seed=seed, return_to_start=closed)
     kit = RouteKit(inst)
     route = list(np.random.default_rng(seed).permutation(n))
-    out = polish_route(kit, 0, route)
+    out = kit.polish(0, route)
     assert sorted(out) == sorted(route)
     assert kit.length(0, out) <= kit.length(0, route) + 1e-9
 
@@ -90,7 +91,7 @@ def test_polish_uncrosses_a_route():
         task_ids=("a", "b", "c", "d"), task_pos=np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0], [4.0, 0.0]]),
         demand=np.zeros((4, 1)), reward=np.full(4, 10.0))
     kit = RouteKit(inst)
-    assert polish_route(kit, 0, [0, 2, 1, 3]) == [0, 1, 2, 3]
+    assert kit.polish(0, [0, 2, 1, 3]) == [0, 1, 2, 3]
 
 
 def test_local_search_reaches_a_local_optimum_and_respects_a_deadline(make_instance):

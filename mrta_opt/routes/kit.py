@@ -1,0 +1,197 @@
+"""RouteKit: one instance's distances, rewards and capacities in the form the heuristics use.
+
+Nodes: tasks are ``0..n-1``, robot ``i``'s start is node ``n + i`` and node ``n + m`` is a
+"sink" at distance 0 from everything. A robot's path runs from its start node to its end node,
+which is the start again when ``return_to_start`` and the sink otherwise, so open and closed
+paths share the same fixed-endpoint code (:mod:`mrta_opt.routes.insertion`, ``two_opt``,
+``or_opt``). ``ends`` (closed routes only) puts robot ``i``'s end at another point, node
+``n + m + 1 + i``: a deployed robot of a dynamic episode returns to its original start.
+
+Distances are held as nested Python lists: the inner loops index single entries, where lists
+beat numpy scalars by a wide margin.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from mrta_opt.instance import Instance
+from mrta_opt.routes.distance import legs
+from mrta_opt.routes.exact_order import path_length
+from mrta_opt.routes.insertion import best_position, cheapest_order
+from mrta_opt.routes.polish import polish
+from mrta_opt.routes.validate import feasible
+from mrta_opt.tolerances import CAPACITY_TOL, EPS
+
+
+def node_distances(instance: Instance, ends: np.ndarray | None = None) -> np.ndarray:
+    """Leg lengths between the nodes described above (the sink row and column are 0; task ->
+    start entries are the return legs, used by closed paths only)."""
+    n, m = instance.n, instance.m
+    extra = 0 if ends is None else m
+    d = np.zeros((n + m + 1 + extra, n + m + 1 + extra))
+    d[:n, :n] = instance.task_task_dist
+    d[n:n + m, :n] = instance.robot_task_dist
+    d[:n, n:n + m] = instance.robot_task_dist.T
+    if ends is not None:
+        rounding = instance.distance_rounding
+        d[:n, n + m + 1:] = legs(instance.task_pos, ends, rounding)
+        d[np.arange(n, n + m), np.arange(n + m + 1, n + 2 * m + 1)] = [
+            legs(instance.robot_pos[i], ends[i], rounding)[0, 0] for i in range(m)]
+    return d
+
+
+class RouteKit:
+    """Distances, rewards and capacities of one instance in the form the heuristics use."""
+
+    def __init__(self, instance: Instance, ends: np.ndarray | None = None):
+        n, m = instance.n, instance.m
+        self.instance = instance
+        self.n, self.m, self.k = n, m, instance.k
+        self.closed = bool(instance.return_to_start)
+        d = node_distances(instance, ends if self.closed else None)
+        self.dist_np = d
+        self.dist: list[list[float]] = d.tolist()
+        self.sink = n + m
+        self._ends = ends is not None and self.closed
+        self.dc = float(instance.distance_cost)
+        self.reward: list[float] = instance.reward.tolist()
+        self.act: list[float] = instance.activation_cost.tolist()
+        self.demand_np = instance.demand
+        self.cap_np = instance.capacity + CAPACITY_TOL
+        self.demand: list[list[float]] = instance.demand.tolist()
+        self.cap: list[list[float]] = self.cap_np.tolist()
+        self.inv_cap: list[list[float]] = [[1.0 / max(c, EPS) for c in row] for row in self.cap]
+
+    # ----------------------------------------------------------------- endpoints
+    def start(self, robot: int) -> int:
+        return self.n + robot
+
+    def end(self, robot: int) -> int:
+        if not self.closed:
+            return self.sink
+        return self.n + self.m + 1 + robot if self._ends else self.n + robot
+
+    def path(self, robot: int) -> tuple[list[list[float]], int, int]:
+        """(distances, start node, end node) of ``robot``: the arguments of the path primitives."""
+        return self.dist, self.n + robot, self.end(robot)
+
+    # ------------------------------------------------------------------- costs
+    def length(self, robot: int, route: Sequence[int]) -> float:
+        return path_length(self.dist, self.n + robot, self.end(robot), route)
+
+    def value(self, robot: int, route: Sequence[int]) -> float:
+        """Eq. 4 contribution of one robot; 0 for an empty route."""
+        if not route:
+            return 0.0
+        rw = self.reward
+        return sum(rw[j] for j in route) - self.act[robot] - self.dc * self.length(robot, route)
+
+    def load(self, route: Sequence[int]) -> list[float]:
+        out = [0.0] * self.k
+        dem = self.demand
+        for j in route:
+            for kk, x in enumerate(dem[j]):
+                out[kk] += x
+        return out
+
+    def fits_with(self, robot: int, load: Sequence[float], task: int) -> bool:
+        """Whether ``task`` fits on top of ``load`` within robot ``robot``'s capacity."""
+        cap = self.cap[robot]
+        dem = self.demand[task]
+        for kk in range(self.k):
+            if load[kk] + dem[kk] > cap[kk]:
+                return False
+        return True
+
+    def fits(self, robot: int, route: Sequence[int]) -> bool:
+        cap = self.cap[robot]
+        return all(x <= c for x, c in zip(self.load(route), cap))
+
+    def feasible(self, routes: Sequence[Sequence[int]]) -> bool:
+        """Each task at most once and every route within capacity (:mod:`mrta_opt.routes.validate`)."""
+        return feasible(self.instance, routes)
+
+    def nets(self, robot: int, route: Sequence[int]) -> list[float]:
+        """``reward - distance_cost * removal saving`` of every task of ``route``: what each
+        task adds to the route's value where it stands."""
+        d, rw, dc = self.dist, self.reward, self.dc
+        path = [self.n + robot, *route, self.end(robot)]
+        return [rw[b] - dc * (d[a][b] + d[b][c] - d[a][c]) for a, b, c in zip(path, path[1:], path[2:])]
+
+    def prune(self, robot: int, route: Sequence[int]) -> list[int]:
+        """``route`` without the tasks whose reward is below the distance they add (the most
+        negative :meth:`nets` first, one at a time)."""
+        route = list(route)
+        while route:
+            nets = self.nets(robot, route)
+            worst = min(nets)
+            if worst >= -EPS:
+                break
+            route.pop(nets.index(worst))
+        return route
+
+    def drop_to_fit(self, robot: int, route: list[int], load: Sequence[float] | None = None,
+                    keep: int = -1) -> list[int]:
+        """``route`` without the tasks that must go for it to fit the robot's capacity.
+
+        Worst value per unit of overloaded resource goes first: tasks whose net (see
+        :meth:`nets`) is negative, most negative first, then the smallest ``net / share`` where
+        ``share`` sums the task's demand over the overloaded resources as fractions of
+        capacity (ties: lower task index). ``keep`` is never dropped. The ranking is made once
+        per set of overloaded resources (dropping never overloads another one), on the order
+        as it was then, which keeps this O(L log L).
+        """
+        cap, inv, demand = self.cap[robot], self.inv_cap[robot], self.demand
+        load = list(load) if load is not None else self.load(route)
+        over = [k for k in range(self.k) if load[k] > cap[k]]
+        while over:
+            keys = []  # one float orders both groups: negative nets, then ratios
+            for j, net in zip(route, self.nets(robot, route)):
+                dj = demand[j]
+                share = 0.0
+                for k in over:
+                    share += dj[k] * inv[k]
+                if share > 0.0 and j != keep:  # else dropping it frees nothing that is short
+                    keys.append((net if net < 0.0 else net / share, j))
+            keys.sort()
+            excess = [load[k] - cap[k] for k in over]
+            dropped = set()
+            for _, j in keys:
+                dropped.add(j)
+                dj = demand[j]
+                short = False
+                for x, k in enumerate(over):
+                    excess[x] -= dj[k]
+                    short |= excess[x] > 0.0
+                if not short:
+                    break
+            if not dropped:
+                raise ValueError(f"task {keep} alone exceeds robot {robot}'s capacity")
+            route = [j for j in route if j not in dropped]
+            load = self.load(route)
+            over = [k for k in range(self.k) if load[k] > cap[k]]
+        return route
+
+    # --------------------------------------------------------------- insertion
+    def best_insertion(self, robot: int, route: Sequence[int], task: int) -> tuple[float, int]:
+        """(added length, position) of the cheapest place for ``task`` in ``route``."""
+        return best_position(self.dist, self.n + robot, self.end(robot), route, task)
+
+    def removal_saving(self, robot: int, route: Sequence[int], pos: int) -> float:
+        """Length saved by removing ``route[pos]``."""
+        d = self.dist
+        prev = route[pos - 1] if pos > 0 else self.n + robot
+        nxt = route[pos + 1] if pos + 1 < len(route) else self.end(robot)
+        j = route[pos]
+        return d[prev][j] + d[j][nxt] - d[prev][nxt]
+
+    def polish(self, robot: int, route: Sequence[int]) -> list[int]:
+        """:func:`mrta_opt.routes.polish.polish` on ``robot``'s path."""
+        return polish(self.dist, self.n + robot, self.end(robot), route)
+
+    def cheapest_insertion(self, robot: int, tasks: Sequence[int]) -> list[int]:
+        """Order ``tasks`` for ``robot`` by global cheapest insertion (ties: lower task index)."""
+        return cheapest_order(self.dist, self.n + robot, self.end(robot), tasks)

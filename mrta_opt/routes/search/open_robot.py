@@ -1,0 +1,42 @@
+"""``open``: give an idle robot several tasks at once. Its route is grown by greedy insertion of
+unserved tasks and tasks taken from other routes (best prefix of the growth, see
+:func:`~mrta_opt.routes.grow.grow_route`) and kept if the total improves. Activation costs
+trap one-task-at-a-time search (opening a robot for one task rarely pays, for several it may),
+which is why this move exists."""
+
+from __future__ import annotations
+
+from mrta_opt.routes.grow import grow_route
+from mrta_opt.routes.search.state import SearchState
+from mrta_opt.tolerances import EPS
+
+
+def open_robot(s: SearchState) -> bool:
+    kit = s.kit
+    changed = False
+    for i in range(kit.m):
+        if s.routes[i] or s.late():
+            continue
+        touched: dict[int, list[int]] = {}
+
+        def steal_gain(c: int) -> float | None:
+            src = s.owner[c]
+            if src < 0:
+                return 0.0
+            rs = touched.get(src, s.routes[src])
+            return s.removal_delta(src, rs, rs.index(c))
+
+        def steal(c: int) -> None:
+            src = s.owner[c]
+            if src >= 0:
+                touched[src] = [x for x in touched.get(src, s.routes[src]) if x != c]
+
+        new, gain, picked = grow_route(kit, i, [], range(kit.n), extra_gain=steal_gain,
+                                       on_pick=steal, lookahead=s.params.lookahead)
+        if new and gain - kit.act[i] > EPS:
+            taken = set(picked)
+            changes = {src: [x for x in s.routes[src] if x not in taken]
+                       for src in {s.owner[c] for c in picked} if src >= 0}
+            changes[i] = new
+            changed |= s.commit(changes)
+    return changed
