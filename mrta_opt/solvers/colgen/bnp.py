@@ -7,7 +7,9 @@ cannot be listed. Nodes are taken best bound first; each node's bound is its col
 generation's Lagrangian bound (valid even when a node is cut short), branching as in
 :mod:`.branching`. Incumbents: the warm start, ``greedy`` and, given time, ``pyvrp``
 (iteration budget, so runs repeat), integral node LPs, and a MIP over every elementary
-column generated so far (at the root, then every ``mip_every`` nodes). Optimal when the best
+column generated so far (at the root, then every ``mip_every`` nodes). The branching candidate
+is chosen by strong branching on the restricted master (LP of each child over the columns at
+hand, no pricing; the largest product of the two losses). Optimal when the best
 open bound is within ``max(abs_gap, rel_gap·|incumbent|)`` of the incumbent; at the time limit
 it returns the incumbent, the best open bound and the gap (``info``).
 
@@ -27,9 +29,9 @@ import numpy as np
 from mrta_opt.evaluator import IndexRoutes, evaluate_indices
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
-from mrta_opt.solvers.colgen.branching import children, root
-from mrta_opt.solvers.colgen.cg import ColgenParams, Pool, seed_routes, solve_node, trivial_bound
-from mrta_opt.solvers.colgen.master import pack
+from mrta_opt.solvers.colgen.branching import candidates, root
+from mrta_opt.solvers.colgen.cg import ColgenParams, Pool, big_m, seed_routes, solve_node, trivial_bound
+from mrta_opt.solvers.colgen.master import Master, pack
 from mrta_opt.solvers.colgen.pricing import Pricer
 from mrta_opt.solvers.colgen.problem import classes_of, plan_of
 
@@ -50,6 +52,8 @@ class BnpParams(ColgenParams):
     mip_every: int = 20
     #: Share of the remaining time one such MIP may use.
     mip_share: float = 0.1
+    #: Strong branching: candidates per kind of branching (1 = the most fractional, no strong branching).
+    strong_candidates: int = 4
     #: supports() refuses more tasks than this.
     max_tasks: int = 200
 
@@ -57,8 +61,8 @@ class BnpParams(ColgenParams):
         super().__post_init__()
         if not (0 <= self.rel_gap < 1 and self.abs_gap >= 0):
             raise ValueError("gaps must be >= 0 (relative < 1)")
-        if self.pyvrp_iterations < 1 or self.mip_every < 1 or self.max_tasks < 1:
-            raise ValueError("pyvrp_iterations, mip_every and max_tasks must be >= 1")
+        if min(self.pyvrp_iterations, self.mip_every, self.max_tasks, self.strong_candidates) < 1:
+            raise ValueError("pyvrp_iterations, mip_every, strong_candidates and max_tasks must be >= 1")
         if not (0 <= self.pyvrp_share < 1 and 0 < self.mip_share <= 1):
             raise ValueError("pyvrp_share must be in [0, 1), mip_share in (0, 1]")
 
@@ -137,7 +141,9 @@ class BnpSolver:
                 self._mip(instance, classes, pool, counts, p, trace, deadline, seed)
                 if res.bound <= trace.best_value + tol():
                     continue
-            kids = children(node, res.master.routes, lp.x, n, res.bound) if res.converged else None
+            cands = (candidates(node, res.master.routes, lp.x, n, res.bound, p.strong_candidates)
+                     if res.converged else [])
+            kids = self._strong(instance, pool, cands, lp.value, seed, deadline) if cands else None
             if kids is None:
                 unresolved.append(res.bound)
                 status = "unresolved node"
@@ -177,6 +183,26 @@ class BnpSolver:
                                       params={"max_iterations": p.pyvrp_iterations}, initial=trace.best_routes)
             if evaluate_indices(instance, res.routes).feasible:
                 trace.offer(normalise_routes(instance, res.routes))
+
+    @staticmethod
+    def _strong(instance, pool: Pool, cands, lp_value: float, seed: int, deadline: float):
+        """The candidate whose two children lose most LP value over the columns at hand
+        (product of the losses): strong branching without pricing."""
+        if len(cands) == 1 or time.perf_counter() > deadline:
+            return cands[0]
+        n, big = instance.n, big_m(instance)
+        eps = 1e-6 * max(1.0, abs(lp_value))
+        best, pick = -1.0, cands[0]
+        for pair in cands:
+            loss = []
+            for kid in pair:
+                m = Master(n, list(kid.class_hi), list(kid.class_lo), None, list(kid.rows), big, seed)
+                m.add([r for r in pool.routes if kid.allows(r, n)])
+                sol = m.solve(max(0.01, deadline - time.perf_counter()))
+                loss.append(max(lp_value - sol.value, eps) if sol.optimal else eps)
+            if loss[0] * loss[1] > best:
+                best, pick = loss[0] * loss[1], pair
+        return pick
 
     @staticmethod
     def _mip(instance, classes, pool: Pool, counts, p: BnpParams, trace: Trace, deadline: float, seed: int) -> None:

@@ -11,8 +11,9 @@ so the pricing problem keeps its structure. In order of preference, on the LP so
    into a task b forbidden to c, a and b forbidden to the other classes).
 
 Integral class counts, assignments and arc flows over elementary routes determine the routes,
-so a node without a fractional quantity has an integral LP solution. The most fractional
-candidate (closest to 1/2) of the first non-empty kind is taken.
+so a node without a fractional quantity has an integral LP solution. Candidates are the most
+fractional quantities (closest to 1/2) of the first two kinds that have any; the solver picks
+one by strong branching on the restricted master (:func:`mrta_opt.solvers.colgen.bnp`).
 """
 
 from __future__ import annotations
@@ -52,17 +53,18 @@ def root(counts: list[int]) -> Node:
     return Node(tuple(0 for _ in counts), tuple(int(c) for c in counts))
 
 
-def _most_fractional(values: dict) -> tuple | None:
-    best, key = FRAC_TOL, None
-    for k, v in values.items():
-        f = abs(v - np.round(v))
-        if f > best + 1e-12 or (key is not None and abs(f - best) <= 1e-12 and k < key):
-            best, key = f, k
-    return key
+def _fractional(values: dict, limit: int) -> list:
+    """Keys of the ``limit`` most fractional values (closest to 1/2; ties: smallest key)."""
+    keys = [k for k, v in values.items() if abs(v - np.round(v)) > FRAC_TOL]
+    keys.sort(key=lambda k: (-abs(values[k] - np.round(values[k])), k))
+    return keys[:limit]
 
 
-def children(node: Node, routes: list[Route], x: np.ndarray, n: int, bound: float) -> list[Node] | None:
-    """The two children of ``node`` from LP values ``x`` of ``routes``; None if nothing is fractional."""
+def candidates(node: Node, routes: list[Route], x: np.ndarray, n: int, bound: float,
+               per_kind: int = 1) -> list[list[Node]]:
+    """Pairs of children of ``node`` from LP values ``x`` of ``routes``: the ``per_kind`` most
+    fractional quantities of the first kind (1, 2, 3 of the module docstring) that has one,
+    and of the next; [] if nothing is fractional."""
     nc = len(node.class_hi)
     count = defaultdict(float)
     assign = defaultdict(float)
@@ -76,25 +78,25 @@ def children(node: Node, routes: list[Route], x: np.ndarray, n: int, bound: floa
         for a, b in r.arcs(n):
             flow[r.klass, a, b] += v
     kw = dict(bound=bound, depth=node.depth + 1)
-    c = _most_fractional(count)
-    if c is not None:
+    out: list[list[Node]] = []
+    kinds = 0
+    for c in _fractional(count, per_kind):
         s = count[c]
         hi = list(node.class_hi)
         lo = list(node.class_lo)
         hi[c] = int(np.floor(s))
         lo[c] = int(np.ceil(s))
-        return [replace(node, class_hi=tuple(hi), label=f"class {c} <= {hi[c]}", **kw),
-                replace(node, class_lo=tuple(lo), label=f"class {c} >= {lo[c]}", **kw)]
-    key = _most_fractional(assign)
-    if key is not None:
-        c, j = key
+        out.append([replace(node, class_hi=tuple(hi), label=f"class {c} <= {hi[c]}", **kw),
+                    replace(node, class_lo=tuple(lo), label=f"class {c} >= {lo[c]}", **kw)])
+    kinds += bool(out)
+    before = len(out)
+    for c, j in _fractional(assign, per_kind if kinds < 2 else 0):
         others = {(cc, j) for cc in range(nc) if cc != c}
-        return [replace(node, forbid_task=node.forbid_task | {(c, j)}, label=f"class {c} not task {j}", **kw),
-                replace(node, forbid_task=node.forbid_task | others,
-                        rows=node.rows + (RowSpec("task", c, j),), label=f"class {c} serves task {j}", **kw)]
-    key = _most_fractional(flow)
-    if key is not None:
-        c, a, b = key
+        out.append([replace(node, forbid_task=node.forbid_task | {(c, j)}, label=f"class {c} not task {j}", **kw),
+                    replace(node, forbid_task=node.forbid_task | others,
+                            rows=node.rows + (RowSpec("task", c, j),), label=f"class {c} serves task {j}", **kw)])
+    kinds += len(out) > before
+    for c, a, b in _fractional(flow, per_kind if kinds < 2 else 0):
         src, snk = n, n + 1
         forbid = set()
         if a < n:
@@ -106,7 +108,7 @@ def children(node: Node, routes: list[Route], x: np.ndarray, n: int, bound: floa
         elif node.class_hi[c] == 1:
             forbid |= {(c, z, snk) for z in range(n) if z != a}
         tasks = {(cc, t) for t in (a, b) if t < n for cc in range(nc) if cc != c}
-        return [replace(node, forbid_arc=node.forbid_arc | {(c, a, b)}, label=f"class {c} not arc {a}-{b}", **kw),
-                replace(node, forbid_arc=node.forbid_arc | forbid, forbid_task=node.forbid_task | tasks,
-                        rows=node.rows + (RowSpec("arc", c, a, b),), label=f"class {c} uses arc {a}-{b}", **kw)]
-    return None
+        out.append([replace(node, forbid_arc=node.forbid_arc | {(c, a, b)}, label=f"class {c} not arc {a}-{b}", **kw),
+                    replace(node, forbid_arc=node.forbid_arc | forbid, forbid_task=node.forbid_task | tasks,
+                            rows=node.rows + (RowSpec("arc", c, a, b),), label=f"class {c} uses arc {a}-{b}", **kw)])
+    return out
