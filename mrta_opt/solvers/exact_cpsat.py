@@ -7,12 +7,14 @@ and the depot self-loop is "i is unused" (so the activation cost sits on its neg
 Tasks are served at most once, capacity is a K-row knapsack per robot, and identical robots
 are ordered (see :mod:`mrta_opt.solvers.symmetry`).
 
-CP-SAT needs integer coefficients. When rewards, activation costs and distance_cost × legs
-are integers (VRPLIB ``nint`` data) the model is exact; otherwise they are scaled by
-``params.scale`` and rounded. The reported bound then adds the worst-case rounding error, so
-it stays an upper bound on the true float optimum; a warning is raised when that worst-case
-error exceeds ``precision_tol`` (relative to the total reward), i.e. when rounding could
-change which plan is optimal at the tolerance the toolkit compares objectives with.
+CP-SAT needs integer coefficients: the instance goes through the toolkit's one integer scaling
+(:func:`mrta_opt.solvers.scaling.scale_instance`, as for OR-Tools and PyVRP). When rewards,
+activation costs and distance_cost × legs are integers (VRPLIB ``nint`` data) the model is
+exact; otherwise they are scaled by ``params.scale`` and rounded. The reported bound then adds
+the worst-case rounding error, so it stays an upper bound on the true float optimum; a
+:class:`~mrta_opt.solvers.scaling.ScalingWarning` is raised when that error exceeds
+``precision_tol`` (relative to the total reward). Fractional demands round up and capacities
+down, so every plan the model allows fits in floats too.
 
 Budget: the search is hinted with the greedy solver's plan (or ``initial``, when better),
 which is also the first incumbent, so the result is never worse than greedy; CP-SAT gets what
@@ -25,7 +27,6 @@ from __future__ import annotations
 import math
 import threading
 import time
-import warnings
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -36,8 +37,8 @@ from mrta_opt.evaluator import IndexRoutes, evaluate_indices
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, exact_size_refusal, make_params, normalise_routes
 from mrta_opt.solvers.greedy import greedy_plan
-from mrta_opt.solvers.symmetry import (can_serve, canonical_order, is_integral, pair_fits,
-                                       robot_classes)
+from mrta_opt.solvers.scaling import scale_instance
+from mrta_opt.solvers.symmetry import can_serve, canonical_order, pair_fits, robot_classes
 
 #: A timer stops the search this × the time limit + HARD_SLACK seconds after the solve started.
 HARD_FACTOR = 1.05
@@ -87,11 +88,6 @@ class _Incumbents(cp_model.CpSolverSolutionCallback):
         self._trace.offer(self._extract(self.BooleanValue))
 
 
-def _scaled(values: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
-    ints = np.round(np.asarray(values, dtype=float) * scale)
-    return ints.astype(np.int64), np.abs(ints - values * scale)
-
-
 class CpSatSolver:
     name: ClassVar[str] = "cpsat"
     description: ClassVar[str] = "certified exact: OR-Tools CP-SAT, one circuit per robot"
@@ -123,32 +119,13 @@ class CpSatSolver:
         if p.greedy_start:
             trace.offer(greedy_plan(instance, t0 + time_limit))  # what greedy would return
 
-        dc = instance.distance_cost
-        rt = dc * instance.robot_task_dist  # [m, n]
-        tt = dc * instance.task_task_dist   # [n, n]
-        back = rt if instance.return_to_start else np.zeros_like(rt)
-        data = (instance.reward, instance.activation_cost, rt, tt)
-        exact = all(is_integral(a) for a in data)
-        scale = 1.0 if exact else float(p.scale)
-        reward, err_r = _scaled(instance.reward, scale)
-        act, err_c = _scaled(instance.activation_cost, scale)
-        rt_i, err_rt = _scaled(rt, scale)
-        tt_i, err_tt = _scaled(tt, scale)
-        back_i, err_back = _scaled(back, scale)
-        # every task and every used depot has exactly one outgoing circuit arc
-        arc_err = max(err_rt.max(initial=0), err_tt.max(initial=0), err_back.max(initial=0))
-        rounding = float(err_r.sum() + err_c.sum() + (n + m) * arc_err)
-        if rounding / scale > p.precision_tol * max(1.0, float(instance.reward.sum())):
-            warnings.warn(f"cpsat: integer scaling by {scale:g} may change the objective by up to "
-                          f"{rounding / scale:.3g}; raise params.scale for a sharper optimum",
-                          RuntimeWarning, stacklevel=2)
-
+        sc = scale_instance(instance, p.scale, p.precision_tol)
+        scale, exact, rounding = sc.scale, sc.money_error == 0.0, sc.money_error * sc.scale
+        reward, act, rt_i, tt_i = sc.reward, sc.activation, sc.start_task, sc.task_task
+        back_i = rt_i if instance.return_to_start else np.zeros_like(rt_i)
+        demand, capacity = sc.demand, sc.capacity  # demands rounded up, capacities down
         serve = can_serve(instance)
         pairs = pair_fits(instance)
-        dem_exact = is_integral(instance.demand) and is_integral(instance.capacity)
-        dscale = 1.0 if dem_exact else 1e6
-        demand = np.round(instance.demand * dscale).astype(np.int64)
-        capacity = np.floor(instance.capacity * dscale + 1e-6).astype(np.int64)
 
         model = cp_model.CpModel()
         v = {}          # (i, j) -> serves

@@ -17,6 +17,7 @@ from mrta_opt.solvers.brute_force import BruteForceSolver
 from mrta_opt.solvers.exact_cpsat import CpSatSolver
 from mrta_opt.solvers.exact_milp import MilpSolver
 from mrta_opt.solvers.run import solve
+from mrta_opt.solvers.scaling import ScalingWarning
 from tests.conftest import random_instance
 from tests.solvers.cvrp_helper import cvrp_instance
 
@@ -172,7 +173,7 @@ def test_deterministic_for_a_seed():
 def test_cpsat_scaling_warns_and_bound_stays_valid():
     inst = random_instance(7, 2, seed=9)
     ref = _value(inst, BruteForceSolver().solve(inst, time_limit=5, seed=0))
-    with pytest.warns(RuntimeWarning, match="scaling"):
+    with pytest.warns(ScalingWarning, match="scaling"):
         res = CpSatSolver().solve(inst, time_limit=10, seed=0, params={"scale": 1.0})
     assert res.bound >= ref  # conservative despite rounding every cost to an integer
     assert _value(inst, res) <= ref + 1e-9
@@ -184,7 +185,7 @@ def test_cpsat_exact_on_integer_data_without_warning():
                          reward=inst.reward[:7], release_time=inst.release_time[:7],
                          service_time=inst.service_time[:7])
     with warnings.catch_warnings():
-        warnings.simplefilter("error", RuntimeWarning)
+        warnings.simplefilter("error", ScalingWarning)
         res = CpSatSolver().solve(small, time_limit=20, seed=0)
     assert res.info["exact_scaling"] and res.optimal
     assert res.bound == pytest.approx(_value(small, res), abs=1e-9)

@@ -116,3 +116,32 @@ def test_integer_engines_refuse_an_instance_that_does_not_fit(make_instance, sol
 
     with pytest.raises(InputError, match="beyond int64"):
         solve(solver, _far(make_instance), time_limit=2.0, seed=0)
+
+
+def _fits_only_after_rounding():
+    """One robot, capacity 1; three tasks of demand 0.3333334 (together 1.0000002 > 1, beyond the
+    evaluator's 1e-9 slack, but 0.999999 once rounded to the nearest 1e-6; any two fit), rich
+    enough that every solver wants all three."""
+    from mrta_opt.instance import Instance
+
+    return Instance(
+        name="fractional", resources=("r",), width=10.0, height=10.0, robot_ids=("A0",),
+        robot_pos=np.array([[0.0, 0.0]]), capacity=np.array([[1.0]]), activation_cost=np.array([1.0]),
+        task_ids=("a", "b", "c"), task_pos=np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]),
+        demand=np.full((3, 1), 0.3333334), reward=np.full(3, 10.0))
+
+
+@pytest.mark.parametrize("solver", ["cpsat", "ortools", "pyvrp"])
+def test_integer_adapters_never_pack_what_fits_only_after_rounding(solver):
+    from mrta_opt.solvers.run import solve
+
+    inst = _fits_only_after_rounding()
+    sc = scale_instance(inst)
+    assert sc.demand[:, 0].sum() > sc.capacity[0, 0]  # rounded up: the three do not fit
+    params = {"deterministic_time": 5.0} if solver == "cpsat" else None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ScalingWarning)  # lossy demands are expected here
+        sol, res = solve(solver, inst, time_limit=5, seed=0, params=params)
+    assert sol.feasible and sol.objective == pytest.approx(20.0 - 1.0 - 2.0)  # two tasks, path 2
+    if res.optimal:
+        assert res.bound >= sol.objective - 1e-9
