@@ -67,6 +67,14 @@ class BnpParams(ColgenParams):
             raise ValueError("pyvrp_share must be in [0, 1), mip_share in (0, 1]")
 
 
+def _integral(instance: Instance) -> bool:
+    """Whether every plan's value is an integer (integer rewards, activation costs, distance
+    cost and legs, e.g. CVRPLIB imports with nint distances)."""
+    isint = lambda a: bool(np.all(np.asarray(a) == np.round(a)))  # noqa: E731
+    return (isint(instance.reward) and isint(instance.activation_cost) and isint(instance.distance_cost)
+            and isint(instance.robot_task_dist) and isint(instance.task_task_dist))
+
+
 class BnpSolver:
     name: ClassVar[str] = "bnp"
     description: ClassVar[str] = ("certified exact branch-and-price on HiGHS: route columns per robot class "
@@ -100,6 +108,11 @@ class BnpSolver:
         pool = Pool()
         pool.add(seed_routes(instance, classes, trace.best_routes))
         tol = lambda: max(p.abs_gap, p.rel_gap * abs(trace.best_value))  # noqa: E731
+        integral = _integral(instance)
+        # with integral plan values a bound rounds down, and a node is done once it cannot hold a
+        # plan one unit better than the incumbent
+        cap = (lambda b: float(np.floor(b + 1e-9 * max(1.0, abs(b))))) if integral else (lambda b: b)  # noqa: E731
+        prune_at = lambda: trace.best_value + (1.0 - 1e-6 if integral else tol())  # noqa: E731
         heap: list = []
         tick = 0
         heapq.heappush(heap, (-np.inf, tick, root(counts)))
@@ -114,8 +127,8 @@ class BnpSolver:
             if node.bound <= trace.best_value + tol():
                 heap.clear()  # best bound first: every open node is at most this
                 break
-            res = solve_node(instance, classes, pricer, pool, node, p, deadline,
-                             prune_at=trace.best_value + tol(), seed=seed)
+            res = solve_node(instance, classes, pricer, pool, node, p, deadline, prune_at=prune_at(), seed=seed)
+            res.bound = cap(res.bound)
             nodes += 1
             if root_bound is None:
                 root_bound, root_time = min(res.bound, trivial_bound(instance, classes)), trace.elapsed()
@@ -155,7 +168,7 @@ class BnpSolver:
         best = trace.best_value
         bound = max([best, *open_bounds]) if open_bounds else best
         bound = min(bound, trivial_bound(instance, classes)) if open_bounds else bound
-        bound = max(bound, best)
+        bound = max(cap(bound), best)
         optimal = not open_bounds and status == "optimal"
         gap = (bound - best) / max(abs(best), 1e-9) if bound > best else 0.0
         return trace.result(optimal=optimal, bound=float(bound), info={
