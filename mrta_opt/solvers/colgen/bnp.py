@@ -222,6 +222,10 @@ class BnpSolver:
         left = deadline - time.perf_counter()
         if left <= 0.05:
             return
-        chosen, value, _ = pack(pool.routes, instance.n, counts, None, p.mip_share * left, seed=seed)
+        cls_of = {i: c.index for c in classes for i in c.robots}
+        index = {(r.klass, r.tasks): q for q, r in enumerate(pool.routes)}
+        start = [index.get((cls_of[i], tuple(r))) for i, r in enumerate(trace.best_routes) if r]
+        start = None if None in start else start  # the incumbent, when all its routes are columns
+        chosen, value, _ = pack(pool.routes, instance.n, counts, None, p.mip_share * left, start=start, seed=seed)
         if chosen and value > trace.best_value:
             trace.offer(plan_of(instance, classes, [pool.routes[q] for q in chosen]))
