@@ -119,6 +119,10 @@ def _pct(x: float | None) -> str:
     return "–" if x is None else f"{100 * x:.2f} %"
 
 
+def _num(x: float | None, digits: int = 4) -> str:
+    return "–" if x is None else f"{x:.{digits}f}"
+
+
 def _gap(bound: float, value: float | None) -> float | None:
     return None if value is None else (bound - value) / max(abs(value), 1e-9)
 
@@ -145,7 +149,7 @@ def table(cache: dict, root_limit: float, limit: float) -> str:
             per_set.setdefault(r["set"], []).append((g, r["seconds"], r["converged"]))
             lines.append(f"| {r['set']} | {r['instance']} | {r['n']} | {r['m']} | {r['bound']:.4f} | "
                          f"{'yes' if r['converged'] else 'no (Lagrangian)'} | "
-                         f"{'–' if best is None else f'{best:.4f}'} | {_pct(g)} | {r['seconds']:.1f} | "
+                         f"{_num(best)} | {_pct(g)} | {r['seconds']:.1f} | "
                          f"{r['exact_rounds']} |")
         lines += ["", "| set | instances | converged | median gap | max gap | median root time (s) | max (s) |",
                   "|---|---|---|---|---|---|---|"]
@@ -166,10 +170,9 @@ def table(cache: dict, root_limit: float, limit: float) -> str:
             g = _gap(r["bound"], r["objective"])
             per_set.setdefault(r["set"], []).append(r)
             lines.append(f"| {r['set']} | {r['instance']} | {r['n']} | {r['m']} | {'yes' if r['optimal'] else 'no'} | "
-                         f"{r['objective']:.4f} | {'–' if r['best_known'] is None else f'{r['best_known']:.4f}'} | "
+                         f"{r['objective']:.4f} | {_num(r['best_known'])} | "
                          f"{r['bound']:.4f} | {_pct(g)} | {r['wall']:.1f} | {r['nodes']} | "
-                         f"{'–' if r['root_bound'] is None else f'{r['root_bound']:.4f}'} | "
-                         f"{'–' if r['root_seconds'] is None else f'{r['root_seconds']:.1f}'} |")
+                         f"{_num(r['root_bound'])} | {_num(r['root_seconds'], 1)} |")
         lines += ["", "| set | instances | proved | median wall of the proved (s) | median wall, all (s) | "
                   "median gap left |", "|---|---|---|---|---|---|"]
         for s, rows in per_set.items():
