@@ -35,6 +35,7 @@ from ortools.sat.python import cp_model
 
 from mrta_opt.evaluator import IndexRoutes, evaluate_indices
 from mrta_opt.instance import Instance
+from mrta_opt.routes.arcs import follow_arcs
 from mrta_opt.solvers.base import SolveResult, Trace, exact_size_refusal, make_params, normalise_routes
 from mrta_opt.solvers.greedy import greedy_plan
 from mrta_opt.solvers.scaling import scale_instance
@@ -47,8 +48,8 @@ HARD_SLACK = 0.25
 
 @dataclass(frozen=True)
 class CpSatParams:
-    #: Parallel search workers (this toolkit's reference machine has 2 cores).
-    num_workers: int = 2
+    #: Parallel search workers (None: CP-SAT's own default, one per core).
+    num_workers: int | None = None
     #: Integer scale for float costs (ignored when the data are already integral).
     scale: float = 1e6
     #: Warn when the worst-case rounding error exceeds this fraction of the total reward.
@@ -70,7 +71,7 @@ class CpSatParams:
     def __post_init__(self) -> None:
         if self.deterministic_time is not None and not self.deterministic_time > 0:
             raise ValueError("deterministic_time must be > 0 or null")
-        if not 1 <= self.num_workers <= 1024:
+        if self.num_workers is not None and not 1 <= self.num_workers <= 1024:
             raise ValueError("num_workers must lie in [1, 1024]")
         if not (self.scale >= 1):
             raise ValueError("scale must be >= 1")
@@ -181,22 +182,12 @@ class CpSatSolver:
             self._hint(model, instance, start, v, u, arcs)
 
         def extract(value) -> list[list[int]]:
-            routes = []
-            for i in range(m):
-                route, cur = [], -1
-                while True:
-                    nxt = next((b for b in range(n) if (i, cur, b) in arcs and value(arcs[i, cur, b])
-                                and b not in route), None)
-                    if nxt is None:
-                        break
-                    route.append(nxt)
-                    cur = nxt
-                routes.append(route)
-            return routes
+            return follow_arcs(m, n, arcs, value)
 
         solver = cp_model.CpSolver()
         solver.parameters.max_time_in_seconds = max(0.01, time_limit - (time.perf_counter() - t0))
-        solver.parameters.num_workers = p.num_workers
+        if p.num_workers is not None:
+            solver.parameters.num_workers = p.num_workers
         solver.parameters.random_seed = int(seed) % (2**31)
         solver.parameters.linearization_level = p.linearization_level
         if p.deterministic_time is not None:

@@ -287,20 +287,20 @@ class _StuckHighs:
 def test_milp_abandons_highs_stuck_past_its_limit(monkeypatch):
     import threading
 
-    from mrta_opt.solvers import exact_milp
+    from mrta_opt.solvers import milp_highs
     release = threading.Event()
     made = []
-    real_highs = exact_milp.MilpSolver._highs
+    real_highs = milp_highs.highs
 
     def stuck(p, seed):
         made.append(_StuckHighs(real_highs(p, seed), release))
         return made[-1]
 
-    monkeypatch.setattr(exact_milp.MilpSolver, "_highs", staticmethod(stuck))
+    monkeypatch.setattr(milp_highs, "highs", stuck)
     inst = random_instance(12, 3, seed=8)
     try:
         res = MilpSolver().solve(inst, time_limit=0.3, seed=0, params={"formulation": "arcs"})
-        assert res.info["status"] == exact_milp.ABANDONED and not res.optimal
+        assert res.info["status"] == milp_highs.ABANDONED and not res.optimal
         assert _value(inst, res) >= _greedy_value(inst) - 1e-9  # the incumbent comes back
         assert res.bound >= float(inst.reward.sum()) - 1e-9     # only the trivial bound is known
         h = made[-1]
@@ -314,13 +314,13 @@ def test_milp_abandons_highs_stuck_past_its_limit(monkeypatch):
 
 
 def test_milp_switches_probing_off_when_the_budget_is_short():
-    from mrta_opt.solvers import exact_milp
+    from mrta_opt.solvers import exact_milp, milp_highs
     inst = random_instance(8, 2, seed=3)
     p = exact_milp.MilpParams(probing_min_time=100.0, presolve_min_time=0.0)
-    h = exact_milp.MilpSolver._highs(p, 0)
+    h = milp_highs.highs(p, 0)
     from mrta_opt.solvers.base import Trace
-    assert exact_milp.MilpSolver._execute(h, Trace(inst), 50.0, p)  # 50 s left < 100 s
-    assert h.getOptionValue("presolve_rule_off")[1] == exact_milp.PROBING_RULES
+    assert milp_highs.execute(h, Trace(inst), 50.0, p)  # 50 s left < 100 s
+    assert h.getOptionValue("presolve_rule_off")[1] == milp_highs.PROBING_RULES
     assert h.getOptionValue("presolve")[1] == "choose"
     with pytest.raises(Exception, match="presolve_min_time"):
         MilpSolver().solve(inst, time_limit=1, seed=0, params={"presolve_min_time": 100.0,

@@ -1,0 +1,144 @@
+"""HiGHS for the MILP models (:mod:`.milp_routes`, :mod:`.milp_arcs`): a silenced instance with
+the run's options, a run bounded by the time limit (presolve or probing off when time is short,
+a MIP-interrupt callback and an abandonable thread at the hard stop), and the result."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from typing import TYPE_CHECKING
+
+import highspy
+import numpy as np
+
+from mrta_opt.solvers.base import SolveResult, Trace
+
+if TYPE_CHECKING:
+    from mrta_opt.solvers.exact_milp import MilpParams
+
+#: HiGHS presolve rules ``presolve_rule_off`` switches off when little time is left: probing
+#: (bit 15) and dual-fixing probing (bit 20), the rules that check the time limit least often.
+PROBING_RULES = (1 << 15) | (1 << 20)
+#: The hard stop, after which a HiGHS run that has not returned is abandoned: this × the
+#: time limit + HARD_SLACK seconds after the solve started (the promise is ≤ 1.1 × + 0.5 s).
+HARD_FACTOR = 1.05
+HARD_SLACK = 0.25
+
+
+#: info["status"] of a run whose HiGHS call was abandoned at the hard stop.
+ABANDONED = "HiGHS abandoned at the hard time limit"
+
+
+class Model:
+    """Columns and CSR rows collected in Python, passed to HiGHS in two calls."""
+
+    def __init__(self) -> None:
+        self.cost: list[float] = []
+        self.upper: list[float] = []
+        self.integer: list[int] = []
+        self.row_lo: list[float] = []
+        self.row_hi: list[float] = []
+        self.starts: list[int] = []
+        self.index: list[int] = []
+        self.value: list[float] = []
+
+    def col(self, cost: float, upper: float = 1.0, integer: bool = True) -> int:
+        self.cost.append(float(cost))
+        self.upper.append(float(upper))
+        if integer:
+            self.integer.append(len(self.cost) - 1)
+        return len(self.cost) - 1
+
+    def row(self, terms, lo: float, hi: float) -> None:
+        self.starts.append(len(self.index))
+        for c, v in terms:
+            self.index.append(c)
+            self.value.append(float(v))
+        self.row_lo.append(lo)
+        self.row_hi.append(hi)
+
+    def to_highs(self, h: highspy.Highs) -> None:
+        nc = len(self.cost)
+        h.addCols(nc, np.array(self.cost), np.zeros(nc), np.array(self.upper), 0,
+                  np.array([], dtype=np.int32), np.array([], dtype=np.int32), np.array([]))
+        if self.integer:
+            idx = np.array(self.integer, dtype=np.int32)
+            h.changeColsIntegrality(len(idx), idx,
+                                    np.array([highspy.HighsVarType.kInteger] * len(idx)))
+        h.addRows(len(self.row_lo), np.array(self.row_lo), np.array(self.row_hi), len(self.index),
+                  np.array(self.starts, dtype=np.int32), np.array(self.index, dtype=np.int32),
+                  np.array(self.value))
+        h.changeObjectiveSense(highspy.ObjSense.kMaximize)
+
+
+
+def highs(p: MilpParams, seed: int):
+    # the public highspy.Highs constructor calls a HiGHS method (enableCallbacks) before any
+    # option can be set, which prints the licence banner to stdout; solvers never print,
+    # and no callbacks are used here, so build the core object and silence it first
+    h = highspy._core._Highs()
+    h.setOptionValue("output_flag", False)
+    if p.threads is not None:
+        h.setOptionValue("threads", int(p.threads))
+    h.setOptionValue("random_seed", int(seed) % (2**31))
+    h.setOptionValue("mip_rel_gap", float(p.mip_rel_gap))
+    h.setOptionValue("mip_abs_gap", float(p.mip_abs_gap))
+    return h
+
+def execute(h, trace: Trace, time_limit: float, p: MilpParams) -> bool:
+    """``h.run()`` within what is left of the time limit; False if it was abandoned at the
+    hard stop (then ``h`` must not be touched again: HiGHS may still be running)."""
+    left = time_limit - trace.elapsed()
+    if left < p.presolve_min_time:
+        h.setOptionValue("presolve", "off")
+    elif left < p.probing_min_time:
+        h.setOptionValue("presolve_rule_off", PROBING_RULES)
+    h.setOptionValue("time_limit", max(0.01, left))
+    hard = trace.start + HARD_FACTOR * time_limit + HARD_SLACK
+    stop = threading.Event()
+
+    def interrupt(kind, message, data_out, data_in, user_data) -> None:
+        if data_in is not None and (stop.is_set() or time.perf_counter() > hard):
+            data_in.user_interrupt = True
+
+    h.setCallback(interrupt, None)
+    h.startCallback(highspy.cb.HighsCallbackType.kCallbackMipInterrupt)
+    # the thread keeps h (and the callback) alive if it is abandoned
+    worker = threading.Thread(target=h.run, name="mrta-milp-highs", daemon=True)
+    worker.start()
+    worker.join(max(0.0, hard - time.perf_counter()))
+    if worker.is_alive():
+        stop.set()  # HiGHS stops at its next interrupt check; its result is not waited for
+        return False
+    return True
+
+def run(h, trace: Trace, time_limit: float, start: np.ndarray | None, p: MilpParams):
+    """Run HiGHS within what is left of the time limit; (status, info, col values or None).
+    status is None when the run was abandoned at the hard stop."""
+    if start is not None:
+        sol = highspy.HighsSolution()
+        sol.col_value = list(start)
+        sol.value_valid = True
+        h.setSolution(sol)
+    if not execute(h, trace, time_limit, p):
+        return None, None, None
+    status, info = h.getModelStatus(), h.getInfo()
+    values = np.asarray(h.getSolution().col_value) if info.primal_solution_status == 2 else None
+    return status, info, values
+
+def finish(h, trace: Trace, status, info, routes, extra: dict) -> SolveResult:
+    if routes is not None:
+        trace.offer(routes)
+    else:
+        trace.offer(tuple(() for _ in range(trace.instance.m)), 0.0)
+    total = float(trace.instance.reward.sum())  # trivial bound: every cost is >= 0
+    if status is None:
+        return trace.result(optimal=False, bound=max(total, trace.best_value),
+                            info={"status": ABANDONED, "nodes": 0, **extra})
+    bound = float(info.mip_dual_bound)
+    bound = min(total, bound) if math.isfinite(bound) else total
+    bound = max(bound, trace.best_value)
+    return trace.result(optimal=status == highspy.HighsModelStatus.kOptimal, bound=bound, info={
+        "status": h.modelStatusToString(status), "mip_gap": float(info.mip_gap),
+        "nodes": int(info.mip_node_count), **extra})
