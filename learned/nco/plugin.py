@@ -134,7 +134,13 @@ class NcoSolver:
 
     def supports(self, instance: Instance) -> str | None:
         from learned.nco.features import supports
-        return supports(instance)
+
+        why = supports(instance)
+        if why is None and CHECKPOINT.is_file():
+            # load (and warm up) the packaged policy here, before the solve's clock starts, as
+            # the three-layer plugin does; a params.checkpoint is loaded on its first solve
+            load("")
+        return why
 
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
               initial: IndexRoutes | None = None) -> SolveResult:
