@@ -85,7 +85,7 @@ def _feasible_static(runs: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def references(store: Store, runs: Sequence[dict[str, Any]] | None = None, *,
                bounds: bool = True, bound_budget_s: float = 60.0, colgen_budget_s: float = 900.0,
-               colgen_limit_s: float = 60.0) -> dict[str, Reference]:
+               colgen_limit_s: float = 120.0) -> dict[str, Reference]:
     """The reference for every instance in the store. ``bounds``: compute (and cache) the
     relaxation bound (within ``bound_budget_s`` in all) and the column-generation bound
     (``colgen_limit_s`` per instance, ``colgen_budget_s`` in all) for instances without a
@@ -191,11 +191,15 @@ def cached_bound(store: Store, sha256: str, *, allow_compute: bool = True) -> fl
 def cached_colgen_bound(store: Store, sha256: str, *, allow_compute: bool = True,
                         time_limit: float = 60.0) -> tuple[float, str] | None:
     """(value, how) of the column-generation bound from the ``bounds`` table (key
-    ``sha256 + COLGEN_KEY``), computing it on first use within ``time_limit`` seconds."""
+    ``sha256 + COLGEN_KEY``), computing it on first use within ``time_limit`` seconds (again
+    when it was stopped at a limit this call exceeds by half). A run that finished no exact
+    pricing has no bound to offer (None, recorded)."""
     from mrta_opt.solvers.colgen.cg import colgen_bound
 
     key = sha256 + COLGEN_KEY
     row = store.bound(key)
+    if row is not None and row["method"] == "colgen-stopped" and allow_compute and time_limit > 1.5 * row["runtime"]:
+        row = None  # stopped at a shorter limit than this call allows: try again
     if row is not None:
         if row["value"] is None:
             return None
@@ -208,6 +212,10 @@ def cached_colgen_bound(store: Store, sha256: str, *, allow_compute: bool = True
         b = colgen_bound(store.instance(sha256), time_limit=time_limit)
     except Exception as exc:  # a failing bound must not stop the report; it is recorded instead
         store.put_bound(key, None, "colgen", time.perf_counter() - t0, f"{type(exc).__name__}: {exc}")
+        return None
+    if not b.converged and b.exact_rounds == 0:  # no Lagrangian bound yet: only the trivial one
+        store.put_bound(key, None, "colgen-stopped", b.seconds,
+                        f"no exact pricing finished within {time_limit:g} s")
         return None
     store.put_bound(key, b.value, "colgen" if b.converged else "colgen-stopped", b.seconds)
     return cached_colgen_bound(store, sha256, allow_compute=False)

@@ -176,3 +176,15 @@ def test_colgen_bound_is_the_reference_without_a_proof(tmp_path, make_instance):
     db2 = DB(tmp_path / "r2.sqlite", make_instance)
     db2.add(1, "greedy", 1.0)
     assert references(db2.st, bounds=False)[db2.refs[1].sha256].kind == "best-known"
+
+
+def test_stopped_colgen_bound_is_used_then_recomputed_with_more_time(tmp_path, make_instance):
+    db = DB(tmp_path / "r.sqlite", make_instance)
+    db.add(1, "greedy", 1.0)
+    sha = db.refs[1].sha256
+    db.st.put_bound(sha + ":colgen", 99.0, "colgen-stopped", 1.0)  # a Lagrangian bound after 1 s
+    ref = references(db.st, bounds=False)[sha]
+    assert (ref.kind, ref.value) == ("colgen bound", 99.0) and "stopped" in ref.source
+    ref = references(db.st, colgen_limit_s=120.0)[sha]  # more time than it had: computed again
+    assert ref.kind == "colgen bound" and ref.value < 99.0 and "LP optimum" in ref.source
+    assert db.st.bound(sha + ":colgen")["method"] == "colgen"
