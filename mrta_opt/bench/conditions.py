@@ -167,7 +167,8 @@ def conditions_rows(runs: Sequence[dict[str, Any]], sweeps: Sequence[dict[str, A
                        for m in mach)])
     rows.append(["thread environment", _join(", ".join(f"{k}={v}" for k, v in sorted(m.get("thread_env", {}).items()))
                                              or "no thread variable set" for m in mach)])
-    rows.append(["solver threads", _join("; ".join(f"{s}: " + ", ".join(f"{k}={v}" for k, v in t.items())
+    rows.append(["solver threads", _join("; ".join(f"{s}: " + ", ".join(f"{k}={'library default' if v is None else v}"
+                                                                   for k, v in t.items())
                                                    for s, t in sorted((c.get("solver_threads") or {}).items()))
                                          or "no solver with a thread setting" for c in cond)])
     rows.append(["OS", _join(str(m.get("os")) for m in mach)])
