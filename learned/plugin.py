@@ -8,7 +8,6 @@ The default checkpoint is ``learned/checkpoints/paper-static.pt`` (made by ``mrt
 from __future__ import annotations
 
 import functools
-import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -89,22 +88,23 @@ def _load(path: str, mtime: int, sequencer: str):
 class ThreeLayerSolver:
     name: ClassVar[str] = "three-layer"
     description: ClassVar[str] = "paper's three-layer RL policy (global allocation, selection, sequence)"
-    params_type: ClassVar[type] = ThreeLayerParams
+    params_type: ClassVar[type[ThreeLayerParams]] = ThreeLayerParams
     warm_start: ClassVar[bool] = False
+    #: Greedy decoding (and sampling from ``seed``) repeats exactly.
+    deterministic: ClassVar[bool] = True
     #: checkpoint used when params.checkpoint is empty
     default_checkpoint: ClassVar[Path] = DEFAULT_CHECKPOINT
     requires: ClassVar[tuple[str, ...]] = REQUIRES
     requires_hint: ClassVar[str] = LEARNED_EXTRA
 
-    def supports(self, instance: Instance) -> str | None:
+    def supports(self, instance: Instance, params: ThreeLayerParams | None = None) -> str | None:
         missing = missing_requirement(self)
         if missing is not None:
             return missing
-        # supports() has no params: it can only judge the default checkpoint; solve() checks
-        # the one actually used (and raises a clear InputError when it is missing)
-        if not self.default_checkpoint.is_file():
-            return None
-        policy = load_policy(self.default_checkpoint)
+        path = Path((params.checkpoint if params is not None else "") or self.default_checkpoint)
+        if not path.is_file():
+            return None  # solve() raises the one-line InputError naming params.checkpoint
+        policy = load_policy(path)
         if instance.k != policy.k:
             return f"the checkpoint was trained for K = {policy.k} resources, instance has K = {instance.k}"
         return None
@@ -120,8 +120,8 @@ class ThreeLayerSolver:
         return {"mode": params.mode, "sequencer": type(policy.sequencer).__name__,
                 "policy_objective": plan.value}
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(self, instance: Instance, *, time_limit: float, seed: int,
+              params: ThreeLayerParams | None = None, initial: IndexRoutes | None = None) -> SolveResult:
         p = make_params(ThreeLayerParams, params)
         trace = Trace(instance)
         info = self._plan(instance, seed, p, trace, time_limit)
@@ -136,15 +136,10 @@ class ThreeLayerLSSolver(ThreeLayerSolver):
     #: the local optimum comes first (the contract test gives it a non-binding limit)
     deterministic: ClassVar[bool] = False
 
-    def supports(self, instance: Instance) -> str | None:
-        if importlib.util.find_spec("mrta_opt.solvers.local_search") is None:
-            return "mrta_opt.solvers.local_search is not available"
-        return super().supports(instance)
-
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
-        from mrta_opt.solvers.insertion import RouteKit
-        from mrta_opt.solvers.local_search import improve
+    def solve(self, instance: Instance, *, time_limit: float, seed: int,
+              params: ThreeLayerParams | None = None, initial: IndexRoutes | None = None) -> SolveResult:
+        from mrta_opt.routes.kit import RouteKit
+        from mrta_opt.routes.search.driver import improve
 
         p = make_params(ThreeLayerParams, params)
         trace = Trace(instance)

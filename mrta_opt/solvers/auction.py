@@ -69,15 +69,16 @@ def sell(kit: RouteKit, robots: Sequence[int] | None = None, *, charge_activatio
 class AuctionSolver:
     name: ClassVar[str] = "auction"
     description: ClassVar[str] = "sequential auction in reward order, bids = marginal net profit (paper §5.3)"
-    params_type: ClassVar[type] = AuctionParams
+    params_type: ClassVar[type[AuctionParams]] = AuctionParams
     warm_start: ClassVar[bool] = False
+    #: Deterministic: every tie is broken by index (``seed`` is unused).
+    deterministic: ClassVar[bool] = True
 
-    def supports(self, instance: Instance) -> str | None:
+    def supports(self, instance: Instance, params: AuctionParams | None = None) -> str | None:
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: AuctionParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
-        # Deterministic: `seed` is unused (every tie is broken by index).
         p: AuctionParams = make_params(AuctionParams, params)
         trace = Trace(instance)
         deadline = trace.start + time_limit

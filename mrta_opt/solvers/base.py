@@ -1,16 +1,20 @@
-"""The one solver contract: every solver is called the same way and returns :class:`SolveResult`.
+"""The one solver contract (v2): every solver is called the same way and returns :class:`SolveResult`.
 
 Solvers work on index routes (``routes[i]`` = task indices robot ``i`` visits, in order) and
 never print or compute a reported objective themselves beyond what their search needs; the
-runner (:func:`mrta_opt.solvers.run.solve`) re-scores everything with the evaluator.
+runner (:func:`mrta_opt.solvers.run.solve`) does the checking once: it builds the params
+(an instance of ``params_type``, from a mapping of overrides), asks ``supports(instance,
+params)``, validates a warm start (:func:`mrta_opt.routes.validate.warm_start`) and re-scores
+the plan with the evaluator. CONTRIBUTING.md says how to add a solver.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import time
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Mapping, Protocol, Sequence, runtime_checkable
+from typing import Any, ClassVar, Mapping, Protocol, Sequence, TypeVar, runtime_checkable
 
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import IndexRoutes, objective
@@ -34,28 +38,52 @@ class SolveResult:
     info: Mapping[str, Any] = field(default_factory=dict)
 
 
+P = TypeVar("P")
+
+
 @runtime_checkable
-class Solver(Protocol):
+class Solver(Protocol[P]):
+    """What a solver declares (class attributes) and offers (two methods)."""
+
     name: ClassVar[str]
     description: ClassVar[str]
-    #: Frozen dataclass of parameters; its defaults are the paper's values where it gives them.
-    params_type: ClassVar[type]
     #: Whether ``solve`` uses ``initial``.
     warm_start: ClassVar[bool]
+    #: Whether the same seed gives the same routes when the time limit does not bind (a solver
+    #: that stops only at the time limit is not; its deterministic budget, if any, is a param).
+    deterministic: ClassVar[bool]
 
-    def supports(self, instance: Instance) -> str | None:
-        """None when the solver can take ``instance``, else the reason it refuses."""
+    @property
+    def params_type(self) -> type[P]:
+        """Frozen dataclass of parameters; its defaults are the paper's values where it gives them."""
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
+    def supports(self, instance: Instance, params: P | None = None) -> str | None:
+        """None when the solver can take ``instance`` with ``params`` (None: the defaults),
+        else the reason it refuses."""
+
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: P | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
-        ...
+        """The plan within ``time_limit`` seconds; ``params`` is a ``params_type`` instance and
+        ``initial`` (warm-start solvers only) a feasible plan of ``instance``."""
 
 
 class Unsupported(InputError):
     """A solver refuses an instance (e.g. too large for an exact method)."""
 
 
-def make_params(params_type: type, params: Any) -> Any:
+def refusal(solver: Solver[P], instance: Instance, params: P) -> str | None:
+    """``solver.supports(instance, params)``; a plugin written for the first contract, whose
+    ``supports`` takes the instance only, is asked without the params."""
+    try:
+        accepted = inspect.signature(solver.supports).parameters.values()
+    except (TypeError, ValueError):  # no signature to read: assume the current contract
+        return solver.supports(instance, params)
+    if len(accepted) >= 2 or any(a.kind is a.VAR_POSITIONAL for a in accepted):
+        return solver.supports(instance, params)
+    return solver.supports(instance)  # type: ignore[call-arg]
+
+
+def make_params(params_type: type[P], params: P | Mapping[str, Any] | None) -> P:
     """Build a frozen params dataclass from None, an instance of it, or a mapping of overrides."""
     if params is None:
         return params_type()

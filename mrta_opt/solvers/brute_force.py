@@ -38,8 +38,10 @@ class BruteForceParams:
 class BruteForceSolver:
     name: ClassVar[str] = "brute-force"
     description: ClassVar[str] = "exhaustive exact enumeration (subset DP + Held-Karp), n <= 8"
-    params_type: ClassVar[type] = BruteForceParams
+    params_type: ClassVar[type[BruteForceParams]] = BruteForceParams
     warm_start: ClassVar[bool] = False
+    #: Deterministic: exhaustive, ties broken by index.
+    deterministic: ClassVar[bool] = True
 
     def supports(self, instance: Instance, params: BruteForceParams | None = None) -> str | None:
         p = params or BruteForceParams()
@@ -48,7 +50,7 @@ class BruteForceSolver:
                     f"(this instance has n = {instance.n}); use milp or cpsat")
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: BruteForceParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         p = make_params(BruteForceParams, params)
         reason = self.supports(instance, p)

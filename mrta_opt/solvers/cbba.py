@@ -115,15 +115,16 @@ def decide(i: int, k: int, zk: int, yk: float, zi: int, yi: float,
 class CbbaSolver:
     name: ClassVar[str] = "cbba"
     description: ClassVar[str] = "consensus-based bundle algorithm (Choi et al. 2009), synchronous rounds"
-    params_type: ClassVar[type] = CbbaParams
+    params_type: ClassVar[type[CbbaParams]] = CbbaParams
     warm_start: ClassVar[bool] = False
+    #: Deterministic: every tie is broken by robot index (``seed`` is unused).
+    deterministic: ClassVar[bool] = True
 
-    def supports(self, instance: Instance) -> str | None:
+    def supports(self, instance: Instance, params: CbbaParams | None = None) -> str | None:
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: CbbaParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
-        # Deterministic: `seed` is unused (every tie is broken by index).
         p: CbbaParams = make_params(CbbaParams, params)
         trace = Trace(instance)
         deadline = trace.start + time_limit

@@ -92,7 +92,7 @@ class _Incumbents(cp_model.CpSolverSolutionCallback):
 class CpSatSolver:
     name: ClassVar[str] = "cpsat"
     description: ClassVar[str] = "certified exact: OR-Tools CP-SAT, one circuit per robot"
-    params_type: ClassVar[type] = CpSatParams
+    params_type: ClassVar[type[CpSatParams]] = CpSatParams
     warm_start: ClassVar[bool] = True
     #: CP-SAT's parallel portfolio under a wall-clock limit is not reproducible (which
     #: incumbent, even which of several optima, depends on thread timing); set
@@ -103,7 +103,7 @@ class CpSatSolver:
         p = params or CpSatParams()
         return exact_size_refusal("cpsat", instance, p.max_tasks, p.max_arcs)
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: CpSatParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         t0 = time.perf_counter()
         p = make_params(CpSatParams, params)

@@ -78,14 +78,16 @@ class MilpSolver:
     name: ClassVar[str] = "milp"
     description: ClassVar[str] = ("certified exact MILP on HiGHS: task-set packing per robot class, "
                                    "per-robot arc-flow model when the sets are too many")
-    params_type: ClassVar[type] = MilpParams
+    params_type: ClassVar[type[MilpParams]] = MilpParams
     warm_start: ClassVar[bool] = True
+    #: HiGHS is deterministic for a seed: same routes whenever it ends before the limit.
+    deterministic: ClassVar[bool] = True
 
     def supports(self, instance: Instance, params: MilpParams | None = None) -> str | None:
         p = params or MilpParams()
         return exact_size_refusal("milp", instance, p.max_tasks, p.max_arcs)
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: MilpParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         t0 = time.perf_counter()
         p = make_params(MilpParams, params)

@@ -64,15 +64,17 @@ class GaParams:
 class GaSolver:
     name: ClassVar[str] = "ga"
     description: ClassVar[str] = "genetic algorithm on task->robot genes (paper §5.3 settings), shared decoder"
-    params_type: ClassVar[type] = GaParams
+    params_type: ClassVar[type[GaParams]] = GaParams
     warm_start: ClassVar[bool] = True
+    #: Same seed, same routes: ``generations`` is the budget (the time limit caps it).
+    deterministic: ClassVar[bool] = True
 
-    def supports(self, instance: Instance) -> str | None:
+    def supports(self, instance: Instance, params: GaParams | None = None) -> str | None:
         if instance.m > MAX_ROBOTS:
             return f"at most {MAX_ROBOTS} robots (int16 genes)"
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: GaParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         p: GaParams = make_params(GaParams, params)
         trace = Trace(instance)

@@ -114,15 +114,16 @@ def greedy_plan(instance: Instance, deadline: float) -> list[list[int]]:
 class GreedySolver:
     name: ClassVar[str] = "greedy"
     description: ClassVar[str] = "cheapest insertion with seed bundles for idle robots, then local search"
-    params_type: ClassVar[type] = GreedyParams
+    params_type: ClassVar[type[GreedyParams]] = GreedyParams
     warm_start: ClassVar[bool] = True
+    #: Deterministic: every tie is broken by index (``seed`` is unused).
+    deterministic: ClassVar[bool] = True
 
-    def supports(self, instance: Instance) -> str | None:
+    def supports(self, instance: Instance, params: GreedyParams | None = None) -> str | None:
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: GreedyParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
-        # Deterministic: `seed` is unused (every tie is broken by index).
         p: GreedyParams = make_params(GreedyParams, params)
         trace = Trace(instance)
         deadline = trace.start + time_limit

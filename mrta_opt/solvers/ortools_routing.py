@@ -76,7 +76,7 @@ class OrToolsParams:
 class OrToolsSolver:
     name: ClassVar[str] = "ortools"
     description: ClassVar[str] = "OR-Tools routing: prize-collecting multi-depot VRP, guided local search"
-    params_type: ClassVar[type] = OrToolsParams
+    params_type: ClassVar[type[OrToolsParams]] = OrToolsParams
     warm_start: ClassVar[bool] = True
     #: OR-Tools routing has no seed and its search is deterministic, but guided local search
     #: runs until the time limit, so where it stops (and the best plan found by then) depends
@@ -84,12 +84,12 @@ class OrToolsSolver:
     #: equal runs give equal routes (tested); under a time limit alone they need not.
     deterministic: ClassVar[bool] = False
 
-    def supports(self, instance: Instance) -> str | None:
+    def supports(self, instance: Instance, params: OrToolsParams | None = None) -> str | None:
         # Every static instance maps onto the model (arrival/release times are ignored, as for
         # every static solver); there is nothing it cannot represent.
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: OrToolsParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         # ``seed`` is unused: OR-Tools routing has no random seed (see ``deterministic``).
         p = make_params(OrToolsParams, params)

@@ -60,15 +60,17 @@ class PsoParams:
 class PsoSolver:
     name: ClassVar[str] = "pso"
     description: ClassVar[str] = "particle swarm over task->robot positions (paper §5.3 settings), shared decoder"
-    params_type: ClassVar[type] = PsoParams
+    params_type: ClassVar[type[PsoParams]] = PsoParams
     warm_start: ClassVar[bool] = True
+    #: Same seed, same routes: ``iterations`` is the budget (the time limit caps it).
+    deterministic: ClassVar[bool] = True
 
-    def supports(self, instance: Instance) -> str | None:
+    def supports(self, instance: Instance, params: PsoParams | None = None) -> str | None:
         if instance.m > MAX_ROBOTS:
             return f"at most {MAX_ROBOTS} robots (int16 allocations)"
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: PsoParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         p: PsoParams = make_params(PsoParams, params)
         trace = Trace(instance)

@@ -165,19 +165,19 @@ def problem_data(instance: Instance, scale: float = MONEY_SCALE):
 class PyVrpSolver:
     name: ClassVar[str] = "pyvrp"
     description: ClassVar[str] = "PyVRP iterated local search: prize-collecting multi-depot VRP"
-    params_type: ClassVar[type] = PyVrpParams
+    params_type: ClassVar[type[PyVrpParams]] = PyVrpParams
     warm_start: ClassVar[bool] = True
-    #: Same seed, same search trajectory; under a time limit alone the stopping point still
-    #: depends on machine speed, so ``max_iterations`` (or ``no_improvement``) is the budget
-    #: that makes equal runs bit-identical. Small instances converge far inside any limit.
-    deterministic: ClassVar[bool] = True
+    #: Same seed, same search trajectory; but at the defaults it stops only at the time limit,
+    #: where it stops depends on machine speed, so ``max_iterations`` (or ``no_improvement``)
+    #: is the budget that makes equal runs bit-identical (tested).
+    deterministic: ClassVar[bool] = False
 
-    def supports(self, instance: Instance) -> str | None:
+    def supports(self, instance: Instance, params: PyVrpParams | None = None) -> str | None:
         # Every static instance maps onto the model (arrival/release times are ignored, as for
         # every static solver); there is nothing it cannot represent.
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
+    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: PyVrpParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         p = make_params(PyVrpParams, params)
         trace = Trace(instance)

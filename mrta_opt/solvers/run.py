@@ -11,19 +11,20 @@ from mrta_opt.instance import Instance
 from mrta_opt.routes.validate import warm_start
 from mrta_opt.solution import Solution
 from mrta_opt.solvers import registry
-from mrta_opt.solvers.base import Solver, SolveResult, Unsupported, normalise_routes
-
-#: Slack when comparing a solver's objective with its own bound.
-BOUND_TOL = 1e-6
+from mrta_opt.solvers.base import Solver, SolveResult, Unsupported, make_params, normalise_routes, refusal
 
 
-def solve(solver: str | Solver, instance: Instance, *, time_limit: float = 10.0, seed: int = 0,
+def solve(solver: str | Solver[Any], instance: Instance, *, time_limit: float = 10.0, seed: int = 0,
           params: Any = None, initial: IndexRoutes | None = None) -> tuple[Solution, SolveResult]:
-    """Solve ``instance``; the returned Solution's scores come from the evaluator alone."""
+    """Solve ``instance``; the returned Solution's scores come from the evaluator alone.
+
+    ``params``: None, a mapping of overrides or a ``params_type`` instance; the solver gets
+    the instance, and ``supports`` sees it too (a ``max_tasks`` override counts at the gate)."""
     s = registry.get(solver) if isinstance(solver, str) else solver
     time_limit = fields.time_limit(time_limit)
     seed = fields.seed(seed)
-    reason = s.supports(instance)
+    params = make_params(s.params_type, params)
+    reason = refusal(s, instance, params)
     if reason is not None:
         raise Unsupported("solver", f"{s.name} does not support {instance.name or 'this instance'}: {reason}")
     # the one warm-start rule: malformed is an InputError, over capacity is ignored

@@ -1,8 +1,10 @@
 """The contract every registered solver keeps (built-ins and plugins alike).
 
 For each name in the registry, on tiny (n <= 8) and small (n <= 16) random instances:
-the plan is feasible by the evaluator; the same seed gives the same routes (unless the solver
-declares ``deterministic = False``); the time limit is honoured (runtime <= limit * 1.1 + 0.5 s);
+the contract's declarations are there (``deterministic``, a frozen ``params_type``,
+``supports(instance, params)``) and the params reach the size gate; the plan is feasible by the
+evaluator; the same seed gives the same routes (unless the solver declares ``deterministic =
+False``); the time limit is honoured (runtime <= limit * 1.1 + 0.5 s);
 nothing beats the optimum computed here by plain enumeration, and a claimed optimum or bound is
 consistent with it; the anytime trace is non-decreasing and ends at the reported objective.
 
@@ -12,6 +14,8 @@ Runs are shared between the tests through a module-level cache to keep the file 
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 import itertools
 import time
 
@@ -20,6 +24,7 @@ import pytest
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.solvers import registry
+from mrta_opt.solvers.base import Unsupported, make_params, refusal
 from mrta_opt.solvers.run import solve
 
 LIMIT = 0.5
@@ -28,6 +33,7 @@ SLACK = lambda limit: limit * 1.1 + 0.5  # noqa: E731
 SHORT = {"ga": {"generations": 30}, "pso": {"iterations": 30}}
 #: Budgets under which solvers that are not reproducible under a wall clock must be.
 DETERMINISTIC_BUDGET = {"ortools": {"solution_limit": 100}, "cpsat": {"deterministic_time": 0.3},
+                        "pyvrp": {"max_iterations": 200},
                         "three-layer+ls": {},  # its local search ends at a local optimum within 30 s
                         "bnp": {}}  # proves these optima well within 30 s, then stops
 TINY = {"tiny-open": dict(n=6, m=2, seed=1), "tiny-closed": dict(n=7, m=2, seed=2, return_to_start=True)}
@@ -52,7 +58,7 @@ def _run(name: str, instance, key: str, *, params=None, limit: float = LIMIT, se
     cache_key = (name, instance.name, key, seed, limit)
     if cache_key not in _runs:
         s = _solver(name)
-        reason = s.supports(instance)
+        reason = refusal(s, instance, make_params(s.params_type, params))
         if reason is not None:
             pytest.skip(f"{name} does not support {instance.name}: {reason}")
         t0 = time.perf_counter()
@@ -115,7 +121,7 @@ def test_feasible_timely_traced_and_deterministic(make_instance, name, case):
     first = _run(name, inst, "short", params=params)
     _check_common(inst, *first, LIMIT)
     cls = type(_solver(name))
-    if not getattr(cls, "deterministic", True):
+    if not cls.deterministic:
         if name not in DETERMINISTIC_BUDGET:
             pytest.skip(f"{name} declares deterministic = False and has no deterministic budget: "
                         "feasibility and timing checked only")
@@ -127,7 +133,29 @@ def test_feasible_timely_traced_and_deterministic(make_instance, name, case):
         limit = LIMIT
     second = _run(name, inst, "again", params=params, limit=limit)
     _check_common(inst, *second, limit)
+    if cls.deterministic and max(first[2], second[2]) >= 0.8 * LIMIT:
+        # a run used its budget: the clock, not the seed, may have decided; compare unbound runs
+        first, second = (_run(name, inst, key, params=params, limit=30.0) for key in ("unbound", "unbound-again"))
     assert first[1].routes == second[1].routes, "same seed gave different routes"
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_contract_declarations(name):
+    cls = type(_solver(name))
+    assert isinstance(cls.deterministic, bool) and isinstance(cls.warm_start, bool)  # declared, not assumed
+    assert dataclasses.is_dataclass(cls.params_type) and cls.params_type.__dataclass_params__.frozen
+    if name in registry.BUILTIN:  # plugins written for the first contract are still asked without params
+        assert list(inspect.signature(cls.supports).parameters)[1:] == ["instance", "params"]
+
+
+def test_supports_sees_the_params_at_the_gate(make_instance):
+    nine = make_instance(n=9, m=2, seed=0)
+    with pytest.raises(Unsupported, match="n <= 8"):
+        solve("brute-force", nine, time_limit=5)
+    sol, res = solve("brute-force", nine, time_limit=30, params={"max_tasks": 9})  # override honoured
+    assert res.optimal and sol.feasible
+    with pytest.raises(Unsupported, match="n <= 5"):
+        solve("milp", make_instance(n=8, m=2, seed=0), time_limit=5, params={"max_tasks": 5})
 
 
 @pytest.mark.parametrize("case", list(TINY))
