@@ -33,11 +33,11 @@ from typing import ClassVar
 import numpy as np
 from ortools.sat.python import cp_model
 
-from mrta_opt.evaluator import IndexRoutes, evaluate_indices
+from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.routes.arcs import follow_arcs
-from mrta_opt.solvers.base import SolveResult, Trace, exact_size_refusal, make_params, normalise_routes
-from mrta_opt.solvers.greedy import greedy_plan
+from mrta_opt.solvers.base import SolveResult, Trace, exact_size_refusal, make_params
+from mrta_opt.solvers.incumbent import open_exact
 from mrta_opt.solvers.scaling import scale_instance
 from mrta_opt.solvers.symmetry import can_serve, canonical_order, pair_fits, robot_classes
 
@@ -108,17 +108,10 @@ class CpSatSolver:
         t0 = time.perf_counter()
         p = make_params(CpSatParams, params)
         trace = Trace(instance, start=t0)
+        done = open_exact(trace, initial, p.greedy_start, time_limit)
+        if done is not None:
+            return done
         n, m = instance.n, instance.m
-        if n == 0 or m == 0:
-            trace.offer(tuple(() for _ in range(m)), 0.0)
-            return trace.result(optimal=True, bound=0.0, info={"status": "trivial"})
-        trace.offer(tuple(() for _ in range(m)), 0.0)
-        if initial is not None:
-            init = normalise_routes(instance, initial)
-            if evaluate_indices(instance, init).feasible:
-                trace.offer(init)
-        if p.greedy_start:
-            trace.offer(greedy_plan(instance, t0 + time_limit))  # what greedy would return
 
         sc = scale_instance(instance, p.scale, p.precision_tol)
         scale, exact, rounding = sc.scale, sc.money_error == 0.0, sc.money_error * sc.scale

@@ -21,11 +21,10 @@ import time
 from dataclasses import dataclass
 from typing import ClassVar
 
-from mrta_opt.evaluator import IndexRoutes, evaluate_indices
+from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
-from mrta_opt.solvers.base import (SolveResult, Trace, Unsupported, exact_size_refusal, make_params,
-                                   normalise_routes)
-from mrta_opt.solvers.greedy import greedy_plan
+from mrta_opt.solvers.base import SolveResult, Trace, Unsupported, exact_size_refusal, make_params
+from mrta_opt.solvers.incumbent import open_exact
 from mrta_opt.solvers.milp_arcs import solve_arcs
 from mrta_opt.solvers.milp_routes import solve_routes
 from mrta_opt.solvers.route_enum import TooManyStates
@@ -92,17 +91,9 @@ class MilpSolver:
         t0 = time.perf_counter()
         p = make_params(MilpParams, params)
         trace = Trace(instance, start=t0)
-        n, m = instance.n, instance.m
-        if n == 0 or m == 0:
-            trace.offer(tuple(() for _ in range(m)), 0.0)
-            return trace.result(optimal=True, bound=0.0, info={"status": "trivial"})
-        trace.offer(tuple(() for _ in range(m)), 0.0)
-        if initial is not None:
-            init = normalise_routes(instance, initial)
-            if evaluate_indices(instance, init).feasible:
-                trace.offer(init)
-        if p.greedy_start:
-            trace.offer(greedy_plan(instance, t0 + time_limit))  # what greedy would return
+        done = open_exact(trace, initial, p.greedy_start, time_limit)
+        if done is not None:
+            return done
 
         if p.formulation != "arcs":
             try:

@@ -231,9 +231,9 @@ def test_route_enumeration_budget_falls_back_to_arcs():
 def test_infeasible_initial_plan_is_ignored():
     inst = random_instance(8, 2, k=1, seed=13)
     ref = _value(inst, BruteForceSolver().solve(inst, time_limit=5, seed=0))
-    bad = [list(range(8)), []]  # over capacity
+    bad = [list(range(8)), []]  # over capacity: the runner does not hand it on
     for params in (None, {"formulation": "arcs"}):
-        res = MilpSolver().solve(inst, time_limit=10, seed=0, params=params, initial=bad)
+        _, res = solve("milp", inst, time_limit=10, seed=0, params=params, initial=bad)
         assert _value(inst, res) == pytest.approx(ref, rel=REL, abs=1e-6)
 
 
