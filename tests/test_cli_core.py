@@ -115,7 +115,7 @@ def test_bad_instance_leaves_no_solution_file(tmp_path):
     (["--solver", "no-such-solver"], ["unknown solver"]),
     (["--solver", "greedy", "--params", "{not json"], ["--params"]),
     (["--solver", "greedy", "--params", "[1]"], ["--params", "JSON object"]),
-    (["--solver", "greedy", "--time-limit", "0"], ["time_limit"]),
+    (["--solver", "greedy", "--time-limit", "0"], ["--time-limit"]),
     (["--solver", "greedy", "--time-limit", "abc"], ["--time-limit"]),
 ])
 def test_bad_solve_arguments(capsys, tmp_path, args, words):

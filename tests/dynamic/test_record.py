@@ -187,7 +187,7 @@ def test_cli_simulate_writes_a_record_and_replays(tmp_path, episode, capsys):
 @pytest.mark.parametrize("argv, msg", [
     (["--policy", "nope"], "unknown policy"),
     (["--policy", "rolling:nope"], "unknown solver"),
-    (["--policy", "rolling:greedy", "--time-limit", "-1"], "time_limit"),
+    (["--policy", "rolling:greedy", "--time-limit", "-1"], "--time-limit"),
     (["--noise-std", "-0.5"], "noise_std"),
     (["--params", "[1]"], "--params"),
 ])
