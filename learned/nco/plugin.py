@@ -132,14 +132,20 @@ class NcoSolver:
     requires: ClassVar[tuple[str, ...]] = REQUIRES
     requires_hint: ClassVar[str] = LEARNED_EXTRA
 
-    def supports(self, instance: Instance) -> str | None:
+    def supports(self, instance: Instance, params: NcoParams | None = None) -> str | None:
+        from mrta_opt.solvers.registry import missing_requirement
+
+        missing = missing_requirement(self)
+        if missing is not None:
+            return missing
         from learned.nco.features import supports
 
         why = supports(instance)
-        if why is None and CHECKPOINT.is_file():
-            # load (and warm up) the packaged policy here, before the solve's clock starts, as
-            # the three-layer plugin does; a params.checkpoint is loaded on its first solve
-            load("")
+        path = Path((params.checkpoint if params is not None else "") or CHECKPOINT)
+        if why is None and path.is_file():
+            # load (and warm up) the policy here, before the solve's clock starts, as the
+            # three-layer plugin does; a missing checkpoint is solve()'s one-line error
+            load(str(path))
         return why
 
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,

@@ -134,6 +134,8 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
         state = _read_resume(out / "resume.pt", cfg)
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
+        for group, lr in zip(opt.param_groups, (cfg.lr, cfg.scalar_lr)):  # the config's rates, not the saved ones
+            group["lr"] = lr
         step, wall, seen, best = state["step"], state["wall_s"], state["instances"], state["best"]
         for name in ("metrics.csv", "validation.csv"):  # rows logged after the resume point are redone
             _truncate_csv(out / name, step)
