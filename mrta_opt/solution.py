@@ -15,6 +15,7 @@ from mrta_opt import fields
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import Evaluation
 from mrta_opt.io import finite_or_none, read_json, write_json
+from mrta_opt.tolerances import gap
 
 FORMAT = "mrta-solution/1"
 #: The fields FORMATS.md defines (``gap`` is written when there is a bound, and is derived from
@@ -41,11 +42,10 @@ class Solution:
 
     @property
     def gap(self) -> float | None:
-        """Relative gap to the solver's own proven bound, when it gave one."""
+        """Gap to the solver's own proven bound (:func:`mrta_opt.tolerances.gap`), when it gave one."""
         if self.bound is None or not math.isfinite(self.bound):
             return None
-        denom = max(abs(self.bound), 1e-9)
-        return max(0.0, (self.bound - self.objective) / denom)
+        return gap(self.bound, self.objective)
 
     @classmethod
     def from_evaluation(cls, *, instance: str, solver: str, routes: Mapping[str, Sequence[str]],

@@ -15,9 +15,7 @@ from typing import Any, Mapping, Sequence
 from mrta_opt.bench.jobs import InstanceRef, Job
 from mrta_opt.errors import InputError
 from mrta_opt.instance import Instance
-
-#: Relative tolerance between the simulator's return and the replayed one.
-REPLAY_TOL = 1e-6
+from mrta_opt.tolerances import close
 
 
 def make_episode_jobs(instances: Sequence[InstanceRef], policies: Sequence[str], seeds: Sequence[int],
@@ -59,7 +57,7 @@ def episode_row(inst: Instance, result: dict[str, Any]) -> dict[str, Any]:
         value = rep.return_
         reward, act, dist = rep.reward, rep.activation_cost, rep.distance_cost
         reported = result.get("objective")
-        if reported is not None and abs(reported - value) > REPLAY_TOL * max(1.0, abs(value)):
+        if reported is not None and not close(reported, value):
             problems.append(f"simulator return {reported!r} != replayed {value!r}")
     except InputError as exc:
         feasible = False

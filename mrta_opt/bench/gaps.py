@@ -31,30 +31,12 @@ import numpy as np
 
 from mrta_opt.bench.store import Store
 from mrta_opt.io import read_json
+from mrta_opt.tolerances import REL_TOL, close, exceeds, gap  # noqa: F401 (the one definition; sections uses them from here)
 
 EXACT_SOLVERS = ("milp", "cpsat")
-#: Relative tolerance for "equal objectives" (agreement, beating an optimum, solved to reference).
-REL_TOL = 1e-6
 REFERENCE_KINDS = ("certified", "proven", "colgen bound", "best-known", "bound", "none")
 #: Key suffix of cached column-generation bounds in the ``bounds`` table.
 COLGEN_KEY = ":colgen"
-
-
-def close(a: float, b: float, tol: float = REL_TOL) -> bool:
-    return abs(a - b) <= tol * max(1.0, abs(a), abs(b))
-
-
-def exceeds(a: float, b: float, tol: float = REL_TOL) -> bool:
-    """a > b beyond the relative tolerance."""
-    return a - b > tol * max(1.0, abs(b))
-
-
-def gap(reference: float, value: float) -> float:
-    """(reference − value) / |reference|, 0 when both are 0."""
-    diff = reference - value
-    if abs(diff) <= REL_TOL * max(1.0, abs(reference)):
-        return 0.0
-    return diff / max(abs(reference), 1e-9)
 
 
 @dataclass(frozen=True)

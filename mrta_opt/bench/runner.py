@@ -20,11 +20,7 @@ from mrta_opt.bench.store import Store
 from mrta_opt.bench.worker import Payload
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.instance import Instance
-
-#: Relative tolerance for "the worker's objective equals the parent's re-evaluation".
-RECHECK_TOL = 1e-9
-#: Relative slack for "objective exceeds the solver's own bound".
-BOUND_TOL = 1e-6
+from mrta_opt.tolerances import RECHECK_TOL, close, exceeds
 #: A run whose solver took longer than this × its time limit + OVERRUN_SLACK seconds gets an
 #: integrity note (its result was not obtained within the budget it is compared at).
 OVERRUN_FACTOR = 1.1
@@ -165,11 +161,11 @@ def result_row(job: Job, inst: Instance, result: dict[str, Any]) -> dict[str, An
         return row
     named = {inst.robot_ids[i]: [inst.task_ids[j] for j in r] for i, r in enumerate(routes)}
     reported = result.get("objective")
-    if reported is not None and abs(reported - ev.objective) > RECHECK_TOL * max(1.0, abs(ev.objective)):
+    if reported is not None and not close(reported, ev.objective, RECHECK_TOL):
         problems.append(f"worker objective {reported!r} != re-evaluated {ev.objective!r}")
     optimal = bool(result.get("optimal")) and ev.feasible
     bound = result.get("bound")
-    if bound is not None and ev.feasible and ev.objective > bound + BOUND_TOL * max(1.0, abs(bound)):
+    if bound is not None and ev.feasible and exceeds(ev.objective, bound):
         problems.append(f"objective {ev.objective:.9g} exceeds the solver's own bound {bound:.9g}")
     if result.get("optimal") and not ev.feasible:
         problems.append("claimed optimal but infeasible")

@@ -26,6 +26,7 @@ from mrta_opt.fields import document, integer, is_number, number, require
 from mrta_opt.fields import seed as check_seed
 from mrta_opt.instance import Instance
 from mrta_opt.io import dumps, finite_or_none, loads, read_json, read_text, write_atomic
+from mrta_opt.tolerances import RECHECK_TOL, gap
 
 FORMAT = "mrta-episode/1"
 
@@ -63,10 +64,10 @@ class EpisodeRecord:
 
     @property
     def gap(self) -> float | None:
-        """(bound − return) / |bound| when a static upper bound is attached."""
+        """Gap of the return to a static upper bound (:func:`mrta_opt.tolerances.gap`), when attached."""
         if self.bound is None or not math.isfinite(self.bound):
             return None
-        return (self.bound - self.return_) / max(abs(self.bound), 1e-9)
+        return gap(self.bound, self.return_)
 
     @property
     def latency(self) -> dict[str, float | None]:
@@ -169,7 +170,6 @@ def read_jsonl(path: str | os.PathLike) -> list[dict[str, Any]]:
 
 #: Tolerance when comparing a logged number with the re-simulated one (relative and absolute):
 #: far below any meaningful edit, far above the rounding of a JSON round trip.
-REPLAY_TOL = 1e-9
 
 
 class ReplayMismatch(InputError):
@@ -200,7 +200,7 @@ def _short(x: Any) -> str:
 
 def _first_diff(logged: Any, resim: Any, where: str) -> tuple[str, str] | None:
     """The first place where the logged value differs from the re-simulated one, as
-    ``(field path, problem)``; None when they agree (numbers within :data:`REPLAY_TOL`)."""
+    ``(field path, problem)``; None when they agree (numbers within :data:`~mrta_opt.tolerances.RECHECK_TOL`)."""
     def says() -> str:
         return f"record says {_short(logged)}, re-simulation gives {_short(resim)}"
 
@@ -231,7 +231,7 @@ def _first_diff(logged: Any, resim: Any, where: str) -> tuple[str, str] | None:
         return None if type(logged) is type(resim) and logged == resim else (where, says())
     if isinstance(resim, (int, float)):
         if not isinstance(logged, (int, float)) or not math.isclose(
-                float(logged), float(resim), rel_tol=REPLAY_TOL, abs_tol=REPLAY_TOL):
+                float(logged), float(resim), rel_tol=RECHECK_TOL, abs_tol=RECHECK_TOL):
             return where, says()
         return None
     return None if logged == resim else (where, says())

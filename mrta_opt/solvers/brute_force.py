@@ -19,10 +19,11 @@ from typing import ClassVar
 
 import numpy as np
 
-from mrta_opt.evaluator import CAPACITY_TOL, IndexRoutes
+from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.routes import held_karp
 from mrta_opt.solvers.base import SolveResult, Trace, make_params
+from mrta_opt.tolerances import CAPACITY_TOL
 
 
 @dataclass(frozen=True)

@@ -27,11 +27,12 @@ import numpy as np
 from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 from ortools.util.optional_boolean_pb2 import BOOL_TRUE
 
-from mrta_opt.evaluator import CAPACITY_TOL, IndexRoutes, objective
+from mrta_opt.evaluator import IndexRoutes, objective
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.routes.insertion import insertion_costs
 from mrta_opt.routes.kit import node_distances
+from mrta_opt.tolerances import CAPACITY_TOL
 from mrta_opt.solvers.scaling import MONEY_SCALE, drop_unprofitable, scale_instance
 
 #: Share of the time limit (plus a fixed part, seconds) kept back for model build and read-out.

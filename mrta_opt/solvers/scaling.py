@@ -21,11 +21,10 @@ import numpy as np
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import route_value
 from mrta_opt.instance import Instance
+from mrta_opt.tolerances import INTEGRAL_TOL, MONEY_TOL
 
 #: Default factor for money and distance terms.
 MONEY_SCALE = 1000.0
-#: Warn when the worst-case objective error of any plan exceeds this share of the total reward.
-MONEY_TOL = 1e-3
 #: Largest per-dimension factor tried for fractional demands / capacities.
 MAX_DEMAND_SCALE = 10**6
 #: Largest magnitude allowed for one scaled term (PyVRP's MAX_VALUE is 2**44; sums stay in int64).
@@ -33,7 +32,6 @@ MAX_INT = 2**40
 #: What the engines' int64 arithmetic holds: a term, a plan's summed terms, or a demand sum
 #: beyond it is refused (:class:`InputError`) instead of wrapping round in the cast.
 INT64_MAX = 2**63 - 1
-_EPS = 1e-9
 
 
 class ScalingWarning(UserWarning):
@@ -88,7 +86,7 @@ def _dimension_scale(values: np.ndarray) -> int:
     f = 1
     while f < MAX_DEMAND_SCALE:
         y = values * f
-        if np.all(np.abs(y - np.rint(y)) <= _EPS * np.maximum(1.0, np.abs(y))):
+        if np.all(np.abs(y - np.rint(y)) <= INTEGRAL_TOL * np.maximum(1.0, np.abs(y))):
             return f
         f *= 10
     return f
@@ -101,7 +99,7 @@ def _exact_scale(values: list[np.ndarray], scale: float) -> float:
     """
     f = 1.0
     while f < scale:
-        if all(np.all(np.abs(v * f - np.rint(v * f)) <= _EPS * np.maximum(1.0, np.abs(v * f)))
+        if all(np.all(np.abs(v * f - np.rint(v * f)) <= INTEGRAL_TOL * np.maximum(1.0, np.abs(v * f)))
                for v in values):
             return f
         f *= 10.0
@@ -158,16 +156,16 @@ def scale_instance(instance: Instance, scale: float = MONEY_SCALE, tol: float = 
         d, c = instance.demand[:, kk], instance.capacity[:, kk]
         f = _dimension_scale(np.concatenate([d, c]))
         dscale[kk] = f
-        dd = np.ceil(d * f - _EPS * np.maximum(1.0, d * f))
-        cc = np.floor(c * f + _EPS * np.maximum(1.0, c * f))
+        dd = np.ceil(d * f - INTEGRAL_TOL * np.maximum(1.0, d * f))
+        cc = np.floor(c * f + INTEGRAL_TOL * np.maximum(1.0, c * f))
         res = instance.resources[kk]
         dd = _int64(dd, lambda a: f"tasks[{a[0]}].demand[{kk}]", f)
         cc = _int64(cc, lambda a: f"robots[{a[0]}].capacity[{kk}]", f)
         if float(dd.sum(dtype=float)) > INT64_MAX:
             raise InputError(f"resources[{kk}]", f"{res!r}: the demands scaled by {f} sum past int64 "
                              f"({INT64_MAX:.3g}); use smaller values")
-        if np.any(np.abs(dd - d * f) > _EPS * np.maximum(1.0, d * f)) or np.any(
-                np.abs(cc - c * f) > _EPS * np.maximum(1.0, c * f)):
+        if np.any(np.abs(dd - d * f) > INTEGRAL_TOL * np.maximum(1.0, d * f)) or np.any(
+                np.abs(cc - c * f) > INTEGRAL_TOL * np.maximum(1.0, c * f)):
             lossy.append(instance.resources[kk])
         demand[:, kk], capacity[:, kk] = dd, cc
     if lossy:
