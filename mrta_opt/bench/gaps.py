@@ -25,10 +25,12 @@ import time
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from mrta_opt.bench.labels import label_of
+from mrta_opt.bench.record import RunRecord
 from mrta_opt.bench.store import Store
 from mrta_opt.io import read_json
 from mrta_opt.tolerances import REL_TOL, close, exceeds, gap  # noqa: F401 (the one definition; sections uses them from here)
@@ -203,18 +205,18 @@ def cached_colgen_bound(store: Store, sha256: str, *, allow_compute: bool = True
     return cached_colgen_bound(store, sha256, allow_compute=False)
 
 
-def with_gaps(runs: Sequence[dict[str, Any]], refs: dict[str, Reference]) -> list[dict[str, Any]]:
-    """Each static run plus ``gap`` (None unless ok and feasible), ``ref_kind`` and ``ref_value``."""
+def with_gaps(runs: Sequence[Mapping[str, Any]], refs: dict[str, Reference]) -> list[RunRecord]:
+    """Each static run as a record with ``gap`` (None unless ok and feasible), ``ref_kind`` and
+    ``ref_value``."""
     out = []
-    for r in runs:
-        if r["kind"] != "static":
+    for r in map(RunRecord.of, runs):
+        if r.kind != "static":
             continue
-        ref = refs.get(r["instance_sha256"])
+        ref = refs.get(r.instance_sha256)
         g = None
-        if ref is not None and ref.value is not None and r["status"] == "ok" and r["feasible"]:
-            g = gap(ref.value, r["objective"])
-        out.append({**r, "gap": g, "ref_kind": ref.kind if ref else "none",
-                    "ref_value": ref.value if ref else None})
+        if ref is not None and ref.value is not None and r.status == "ok" and r.feasible:
+            g = gap(ref.value, r.objective)
+        out.append(r.with_(gap=g, ref_kind=ref.kind if ref else "none", ref_value=ref.value if ref else None))
     return out
 
 
@@ -242,7 +244,7 @@ def distance_gap_table(rows: Sequence[dict[str, Any]], published: dict[str, tupl
     groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
     for r in rows:
         if r["instance_sha256"] in published and r["status"] == "ok" and r["feasible"]:
-            groups[(r["instance_name"], r["solver"])].append(r)
+            groups[(r["instance_name"], label_of(r))].append(r)
     out = []
     for (name, solver), rs in sorted(groups.items()):
         dist, reward = published[rs[0]["instance_sha256"]]
@@ -265,7 +267,7 @@ def gap_table(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     that ran (ok or error; refusals excluded) whose plan is within REL_TOL of the reference."""
     groups: dict[tuple[str, int], list[dict]] = defaultdict(list)
     for r in rows:
-        groups[(r["solver"], r["n"])].append(r)
+        groups[(label_of(r), r["n"])].append(r)
     table = []
     for (solver, n), rs in sorted(groups.items()):
         ran = [r for r in rs if r["status"] != "refused"]
@@ -289,9 +291,9 @@ def solver_order(rows: Sequence[dict[str, Any]]) -> list[str]:
     """Solvers best first: by median gap over all their feasible runs (no gap: last)."""
     per: dict[str, list[float]] = defaultdict(list)
     for r in rows:
-        per.setdefault(r["solver"], [])
+        per.setdefault(label_of(r), [])
         if r["gap"] is not None:
-            per[r["solver"]].append(r["gap"])
+            per[label_of(r)].append(r["gap"])
     return sorted(per, key=lambda s: (not per[s], float(np.median(per[s])) if per[s] else 0.0,
                                       float(np.mean(per[s])) if per[s] else 0.0, s))
 

@@ -2,13 +2,22 @@
 ``ga (1 s)``, ``ga (pop size 50, 5 s)`` rather than ``three-layer{"mode":"sample","n_samples":16}``.
 
 A solver run with one parameter set and one time limit keeps its bare name; otherwise each
-variant names what sets it apart (its parameter overrides, its time limit, or both).
+variant names what sets it apart (its parameter overrides, its time limit, or both). The label
+is the run record's own ``label`` field; ``solver`` stays the registered name. Every table and
+figure groups runs by :func:`label_of`.
 """
 
 from __future__ import annotations
 
 import json
 from typing import Any, Iterable, Mapping
+
+from mrta_opt.bench.record import RunRecord
+
+
+def label_of(row: Mapping[str, Any]) -> str:
+    """What tables and figures call a run: its variant label, or its solver when unlabelled."""
+    return row.get("label") or row["solver"]
 
 
 def _value(v: Any) -> str:
@@ -53,15 +62,13 @@ def variant_label(solver: str, params: Mapping[str, Any] | None, time_limit: flo
     return f"{solver} ({', '.join(parts)})" if parts else solver
 
 
-def variant_labels(rows: Iterable[dict[str, Any]]) -> None:
-    """Rename ``row["solver"]`` in place to its variant label, keeping the registered name in
-    ``row["solver_base"]`` (solvers compared within one instance set get labels within it)."""
-    rows = list(rows)
+def variant_labels(rows: Iterable[Mapping[str, Any]]) -> list[RunRecord]:
+    """The rows as records with their variant ``label`` (solvers compared within one instance
+    set get labels within it); ``solver`` is left as it is."""
+    rows = [RunRecord.of(r) for r in rows]
     variants: dict[str, set] = {}
     for r in rows:
-        base = r.get("solver_base", r["solver"])
-        r["solver_base"] = base
-        variants.setdefault(base, set()).add((json.dumps(r["params"] or {}, sort_keys=True), r["time_limit"]))
+        variants.setdefault(r.solver, set()).add((json.dumps(r.params or {}, sort_keys=True), r.time_limit))
     labels: dict[tuple, str] = {}
     for base, vs in variants.items():
         multi_params = len({p for p, _ in vs}) > 1
@@ -77,5 +84,5 @@ def variant_labels(rows: Iterable[dict[str, Any]]) -> None:
             if len(keys) > 1:
                 for key in keys:
                     labels[key] = f"{lab} {key[1]}"
-    for r in rows:
-        r["solver"] = labels[(r["solver_base"], json.dumps(r["params"] or {}, sort_keys=True), r["time_limit"])]
+    return [r.with_(label=labels[(r.solver, json.dumps(r.params or {}, sort_keys=True), r.time_limit)])
+            for r in rows]

@@ -8,6 +8,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from mrta_opt.bench.labels import label_of
+
 #: Targets as relative gaps to the reference.
 TARGETS = (0.01, 0.05)
 
@@ -33,7 +35,7 @@ def latency_table(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     groups: dict[tuple[str, int], list[dict]] = defaultdict(list)
     for r in rows:
         if r["status"] == "ok" and r["runtime"] is not None:
-            groups[(r["solver"], r["n"])].append(r)
+            groups[(label_of(r), r["n"])].append(r)
     table = []
     for (solver, n), rs in sorted(groups.items()):
         times = np.array([r["runtime"] for r in rs], dtype=float)
@@ -56,7 +58,7 @@ def decision_points(rows: Sequence[dict[str, Any]], *, value: str = "gap", time:
     groups: dict[str, list[dict]] = defaultdict(list)
     for r in rows:
         if r.get(value) is not None and r.get(time) is not None:
-            groups[r["solver"]].append(r)
+            groups[label_of(r)].append(r)
     return [{"solver": s, "median_gap": float(np.median([r[value] for r in rs])),
              "median_time": float(np.median([r[time] for r in rs])), "runs": len(rs)}
             for s, rs in sorted(groups.items())]

@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
+from mrta_opt.bench.labels import label_of  # noqa: E402
 from mrta_opt.instance import Instance  # noqa: E402
 
 
@@ -122,7 +123,7 @@ def gap_figure(rows: Sequence[dict[str, Any]], order: Sequence[str], styles: dic
                what: str = "optimality gap to reference", by: str = "n", by_label: str = "tasks n"):
     """Per facet, left: the distribution of ``row[value]`` per solver (best on top); right: its
     median per ``by`` (task count, or instance)."""
-    per = {s: [100 * r[value] for r in rows if r["solver"] == s and r.get(value) is not None] for s in order}
+    per = {s: [100 * r[value] for r in rows if label_of(r) == s and r.get(value) is not None] for s in order}
     groups = [(t, [s for s in g if per.get(s)]) for t, g in groups]
     groups = [(t, g) for t, g in groups if g] or [("", [])]
     keys = sorted({r[by] for r in rows if r.get(value) is not None})
@@ -147,7 +148,7 @@ def gap_figure(rows: Sequence[dict[str, Any]], order: Sequence[str], styles: dic
         for i, s in enumerate(shown):
             med = []
             for k in keys:
-                v = [100 * r[value] for r in rows if r["solver"] == s and r[by] == k and r.get(value) is not None]
+                v = [100 * r[value] for r in rows if label_of(r) == s and r[by] == k and r.get(value) is not None]
                 med.append(float(np.median(v)) if v else np.nan)
             ax2.bar(x + (i - (len(shown) - 1) / 2) * width, med, width, color=styles[s]["color"],
                     hatch=styles[s].get("hatch", "") if hatch else None, edgecolor="white", linewidth=0.3, label=s)
@@ -225,7 +226,7 @@ def anytime_figure(rows: Sequence[dict[str, Any]], styles: dict[str, dict[str, A
     for ax, (title, labels) in zip(axes, groups):
         times: list[float] = []
         for s in labels:
-            rs = sorted((r for r in rows if r["solver"] == s and r["status"] == "ok" and r["feasible"]),
+            rs = sorted((r for r in rows if label_of(r) == s and r["status"] == "ok" and r["feasible"]),
                         key=lambda r: r["seed"])
             if not rs:
                 continue
@@ -353,7 +354,7 @@ def routes_figure(inst: Instance, runs: Sequence[dict[str, Any]], order: Sequenc
     """One map per solver of its plan on ``inst`` (robots squares, tasks dots sized by reward)."""
     shown = []
     for s in order:
-        mine = sorted((x for x in runs if x["solver"] == s and x["routes"] is not None), key=lambda x: x["seed"])
+        mine = sorted((x for x in runs if label_of(x) == s and x["routes"] is not None), key=lambda x: x["seed"])
         if mine:
             shown.append((s, mine[0]))
     cols = min(3, max(1, len(shown)))

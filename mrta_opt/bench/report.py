@@ -22,7 +22,7 @@ from typing import Any, Sequence
 
 from mrta_opt.bench import plots, tables
 from mrta_opt.bench.gaps import REFERENCE_KINDS
-from mrta_opt.bench.labels import variant_labels  # noqa: F401  (re-exported: the report's labels)
+from mrta_opt.bench.labels import label_of, variant_labels  # noqa: F401  (variant_labels re-exported)
 from mrta_opt.bench.sections import (ReportData, SetData, collect, conditions_table, distance_gap_table_of,
                                      distance_ranking_table, episode_table, gap_by_size_table,
                                      latency_table_of, packages_table, quality_points, quality_table,
@@ -103,7 +103,7 @@ Figure = tuple[str, str, dict[str, bytes]]
 
 
 def set_figures(store: Store, data: ReportData, s: SetData) -> list[Figure]:
-    labels = s.order + sorted({r["solver"] for r in s.episodes} - set(s.order))
+    labels = s.order + sorted({label_of(r) for r in s.episodes} - set(s.order))
     styles = plots.solver_styles(labels, s.base_of)
     groups = plots.facets(s.order, s.time_limit_of)
     out: list[Figure] = []
@@ -139,10 +139,10 @@ def set_figures(store: Store, data: ReportData, s: SetData) -> list[Figure]:
     logged = [r for r in s.episodes if r["status"] == "ok" and (r["metrics"] or {}).get("events")]
     if logged:
         first = min(logged, key=lambda r: r["instance_name"])["instance_sha256"]
-        eps = sorted((r for r in logged if r["instance_sha256"] == first), key=lambda r: (r["solver"], r["seed"]))
+        eps = sorted((r for r in logged if r["instance_sha256"] == first), key=lambda r: (label_of(r), r["seed"]))
         seen: dict[str, list] = {}
         for r in eps:
-            seen.setdefault(r["solver"], r["metrics"]["events"])  # one episode per policy
+            seen.setdefault(label_of(r), r["metrics"]["events"])  # one episode per policy
         out.append((f"{s.slug}-timeline", f"Robots' activity in one episode per policy on {eps[0]['instance_name']}",
                     plots.encode(plots.timeline_figure(list(seen.items()), eps[0]["instance_name"]))))
     return out

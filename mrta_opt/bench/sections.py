@@ -19,8 +19,9 @@ import numpy as np
 from mrta_opt.bench.conditions import conditions_rows, package_versions
 from mrta_opt.bench.gaps import (Reference, close, distance_gap_table, gap, gap_table, integrity_failures,
                                  published_distances, references, solver_order, with_gaps)
-from mrta_opt.bench.labels import variant_labels
+from mrta_opt.bench.labels import label_of, variant_labels
 from mrta_opt.bench.latency import decision_points, latency_table, pareto_front
+from mrta_opt.bench.record import RunRecord
 from mrta_opt.bench.spread import seed_spread
 from mrta_opt.bench.store import Store
 from mrta_opt.bench.tables import Table
@@ -33,8 +34,8 @@ class SetData:
 
     name: str
     slug: str
-    rows: list[dict[str, Any]]  # static runs with gaps, ``solver`` = variant label within the set
-    episodes: list[dict[str, Any]]  # dynamic runs (ok or not), labelled likewise
+    rows: list[RunRecord]  # static runs with gaps, ``label`` = variant label within the set
+    episodes: list[RunRecord]  # dynamic runs (ok or not), labelled likewise
     order: list[str]  # static labels, best first by median gap
     gaps: list[dict[str, Any]]
     latency: list[dict[str, Any]]
@@ -120,19 +121,15 @@ def instance_groups(runs: Sequence[dict[str, Any]]) -> list[list[dict[str, Any]]
 
 def set_data(name: str, runs: Sequence[dict[str, Any]], refs: dict[str, Reference],
              published: dict[str, tuple[float, float]], part: tuple[int, int] = (1, 1)) -> SetData:
-    rows = with_gaps([dict(r) for r in runs], refs)
-    episodes = [dict(r) for r in runs if r["kind"] == "dynamic"]
-    variant_labels(rows)
-    variant_labels(episodes)
-    for r in rows:
-        r["dgap"] = _dgap(r, published)
+    rows = [r.with_(dgap=_dgap(r, published)) for r in variant_labels(with_gaps(runs, refs))]
+    episodes = variant_labels(r for r in runs if r["kind"] == "dynamic")
     static_shas = {r["instance_sha256"] for r in rows}
     quality = "dgap" if static_shas and static_shas <= set(published) else "gap"
     return SetData(name=name, slug=slug(name) + (f"-{part[0]}" if part[1] > 1 else ""), rows=rows, episodes=episodes, order=solver_order(rows),
                    gaps=gap_table(rows), latency=latency_table(rows),
                    distance_gaps=distance_gap_table(rows, published), quality=quality,
-                   base_of={r["solver"]: r["solver_base"] for r in rows + episodes},
-                   time_limit_of={r["solver"]: r["time_limit"] for r in rows + episodes}, part=part,
+                   base_of={r.label: r.solver for r in rows + episodes},
+                   time_limit_of={r.label: r.time_limit for r in rows + episodes}, part=part,
                    instances=sorted({r["instance_name"] for r in runs}))
 
 
@@ -170,7 +167,7 @@ def _p95(xs: Sequence[float]) -> float | None:
 def _seeds(rows: Sequence[dict[str, Any]], label: str) -> int:
     per: dict[tuple, set] = defaultdict(set)
     for r in rows:
-        if r["solver"] == label:
+        if r["label"] == label:
             per[r["instance_sha256"]].add(r["seed"])
     return max((len(v) for v in per.values()), default=0)
 
@@ -178,7 +175,7 @@ def _seeds(rows: Sequence[dict[str, Any]], label: str) -> int:
 def ranking_table(s: SetData) -> Table:
     """Solvers best first by median gap over the set's instances each took; with several seeds,
     the mean gap over seeds and its 95 % t interval."""
-    spread = seed_spread(s.rows, key=lambda r: r["solver"])
+    spread = seed_spread(s.rows, key=label_of)
     show_spread = bool(spread)
     head = ["rank", "solver", "time limit (s)", "median gap", "p95 gap"]
     kinds = ["int", "str", "num", "pct", "pct"]
@@ -189,7 +186,7 @@ def ranking_table(s: SetData) -> Table:
     kinds += ["pct", "int", "int", "int", "int", "num"]
     out = []
     for i, label in enumerate(s.order, 1):
-        rs = [r for r in s.rows if r["solver"] == label]
+        rs = [r for r in s.rows if r["label"] == label]
         ran = [r for r in rs if r["status"] != "refused"]
         g = [r["gap"] for r in rs if r["gap"] is not None]
         times = [r["runtime"] for r in rs if r["status"] == "ok" and r["runtime"] is not None]
@@ -207,7 +204,7 @@ def ranking_table(s: SetData) -> Table:
 
 def gap_by_size_table(s: SetData) -> Table:
     rank = {x: i for i, x in enumerate(s.order)}
-    spread = seed_spread(s.rows, key=lambda r: (r["solver"], r["n"]))
+    spread = seed_spread(s.rows, key=lambda r: (label_of(r), r["n"]))
     head = ["solver", "n", "jobs", "median gap", "p95 gap"]
     kinds = ["str", "int", "int", "pct", "pct"]
     if spread:
@@ -253,15 +250,15 @@ def distance_gap_table_of(s: SetData) -> Table:
 
 def distance_ranking_table(s: SetData) -> Table:
     """Solvers by median distance gap over the runs that serve every task, with its spread."""
-    spread = seed_spread(s.rows, key=lambda r: r["solver"], value="dgap")
+    spread = seed_spread(s.rows, key=label_of, value="dgap")
     per: dict[str, list[float]] = defaultdict(list)
     partial: Counter = Counter()
     for r in s.rows:
         if r["status"] == "ok" and r["feasible"]:
             if r["dgap"] is not None:
-                per[r["solver"]].append(r["dgap"])
+                per[r["label"]].append(r["dgap"])
             else:
-                partial[r["solver"]] += 1
+                partial[r["label"]] += 1
     labels = sorted(set(per) | set(partial), key=lambda x: (not per[x], _median(per[x]) or 0.0, x))
     head = ["rank", "solver", "median distance gap", "p95 distance gap"]
     kinds = ["int", "str", "pct", "pct"]
@@ -298,14 +295,14 @@ def episode_table(s: SetData, refs: dict[str, Reference]) -> Table:
     groups: dict[tuple[str, int], list[dict]] = defaultdict(list)
     for r in s.episodes:
         if r["status"] == "ok":
-            groups[(r["solver"], r["n"])].append(r)
+            groups[(label_of(r), r["n"])].append(r)
     by_policy: dict[str, list[float]] = defaultdict(list)
     for r in s.episodes:
         g = episode_gap(r, refs)
         if g is not None:
-            by_policy[r["solver"]].append(g)
+            by_policy[label_of(r)].append(g)
     rank = {p: i for i, p in enumerate(sorted(by_policy, key=lambda p: (_median(by_policy[p]), p)))}
-    spread = seed_spread([{**r, "gap": episode_gap(r, refs)} for r in s.episodes], key=lambda r: r["solver"])
+    spread = seed_spread([{**r, "gap": episode_gap(r, refs)} for r in s.episodes], key=label_of)
     head = ["policy", "n", "episodes", "mean return", "median gap to static ref.", "reference kinds"]
     kinds = ["str", "int", "int", "num", "pct", "str"]
     if spread:

@@ -27,6 +27,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
+from mrta_opt.bench.record import RunRecord
 from mrta_opt.bench.jobs import InstanceRef
 from mrta_opt.errors import InputError
 from mrta_opt.instance import Instance
@@ -275,8 +276,8 @@ class Store:
     def count(self, where: str = "1", args: Iterable[Any] = ()) -> int:
         return self.conn.execute(f"SELECT COUNT(*) FROM runs WHERE {where}", tuple(args)).fetchone()[0]
 
-    def runs(self, kind: str | None = None) -> list[dict[str, Any]]:
-        """Every stored row (JSON columns decoded), oldest first."""
+    def runs(self, kind: str | None = None) -> list[RunRecord]:
+        """Every stored row (JSON columns decoded) as a frozen record, oldest first."""
         sql = "SELECT * FROM runs" + (" WHERE kind = ?" if kind else "") + " ORDER BY id"
         out = []
         for r in self.conn.execute(sql, (kind,) if kind else ()):
@@ -287,7 +288,7 @@ class Store:
             for c in ("feasible", "optimal"):
                 if d[c] is not None:
                     d[c] = bool(d[c])
-            out.append(d)
+            out.append(RunRecord.of(d))
         return out
 
     def begin_sweep(self, conditions: Mapping[str, Any]) -> int:

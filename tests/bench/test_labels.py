@@ -19,15 +19,14 @@ def test_variant_labels_name_only_what_differs():
                  ("three-layer", {"mode": "sample", "n_samples": 16}, 10.0),
                  ("three-layer", {"sequencer": "insertion"}, 10.0), ("three-layer", {}, 10.0),
                  ("pso", {"pop_size": 50}, 5.0), ("pso", {}, 1.0))
-    variant_labels(rows)
-    assert [r["solver"] for r in rows] == [
+    labelled = variant_labels(rows)
+    assert [r["label"] for r in labelled] == [
         "ga (1 s)", "ga (5 s)", "greedy", "three-layer (16 samples)", "three-layer (insertion sequencer)",
         "three-layer", "pso (pop size 50, 5 s)", "pso (1 s)"]
-    assert [r["solver_base"] for r in rows][:3] == ["ga", "ga", "greedy"]
-    assert not any("{" in r["solver"] for r in rows)
+    assert [r.solver for r in labelled] == [r["solver"] for r in rows]  # the registered name stays
+    assert not any("{" in r.label for r in labelled)
 
 
 def test_variant_labels_keep_alike_reading_variants_apart():
     rows = _rows(("x", {"a": "1"}, 1.0), ("x", {"a": 1}, 1.0))  # both read "a 1"
-    variant_labels(rows)
-    assert len({r["solver"] for r in rows}) == 2
+    assert len({r.label for r in variant_labels(rows)}) == 2
