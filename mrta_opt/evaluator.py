@@ -123,13 +123,13 @@ def evaluate(instance: Instance, routes: Mapping[str, Sequence[str]]) -> Evaluat
     seen: dict[str, str] = {}
     per_robot: list[RobotBreakdown] = []
     for rid, tids in routes.items():
-        if rid not in instance._robot_index:
+        if rid not in instance.robot_indices:
             violations.append(Violation("unknown_robot", f"routes.{rid}: unknown robot id", robot=rid))
             continue
         i = instance.robot_index(rid)
         idx: list[int] = []
         for pos, tid in enumerate(tids):
-            if tid not in instance._task_index:
+            if tid not in instance.task_indices:
                 violations.append(Violation("unknown_task", f"routes.{rid}[{pos}]: unknown task id {tid!r}",
                                             robot=rid, task=tid))
                 continue

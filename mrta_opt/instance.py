@@ -143,17 +143,21 @@ class Instance:
         return dataclasses.replace(self, **changes)
 
     def robot_index(self, robot_id: str) -> int:
-        return self._robot_index[robot_id]
+        """Index of robot ``robot_id`` (KeyError if it has none)."""
+        return self.robot_indices[robot_id]
 
     def task_index(self, task_id: str) -> int:
-        return self._task_index[task_id]
+        """Index of task ``task_id`` (KeyError if it has none)."""
+        return self.task_indices[task_id]
 
     @cached_property
-    def _robot_index(self) -> dict[str, int]:
+    def robot_indices(self) -> Mapping[str, int]:
+        """Robot id -> index (``rid in instance.robot_indices`` asks whether it is a robot)."""
         return {r: i for i, r in enumerate(self.robot_ids)}
 
     @cached_property
-    def _task_index(self) -> dict[str, int]:
+    def task_indices(self) -> Mapping[str, int]:
+        """Task id -> index."""
         return {t: j for j, t in enumerate(self.task_ids)}
 
     def to_dict(self) -> dict[str, Any]:

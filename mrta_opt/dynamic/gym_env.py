@@ -180,15 +180,14 @@ class DynamicAllocationEnv(gymnasium.Env):
         rmask = np.zeros(self.max_robots, np.int8)
         allocable = {r.index for r in self.snapshot.robots} if self.snapshot is not None else set()
         for i in range(inst.m):
-            st = sim.r_status[i]
-            if st in (PENDING, GONE):
+            r = sim.robot_state(i)
+            if r.status in (PENDING, GONE):
                 continue
-            x, y = sim._position(i)
-            robots[i, 0], robots[i, 1] = x / inst.width, y / inst.height
-            robots[i, 2:2 + k] = np.asarray(sim.r_remaining[i]) / self._cap_scale
+            robots[i, 0], robots[i, 1] = r.position[0] / inst.width, r.position[1] / inst.height
+            robots[i, 2:2 + k] = np.asarray(r.remaining) / self._cap_scale
             robots[i, 2 + k] = inst.activation_cost[i] / self._scale
-            robots[i, 3 + k:] = (i in allocable, st == STANDBY, sim.r_deployed[i], st == BUSY,
-                                 True, st == IDLE)
+            robots[i, 3 + k:] = (i in allocable, r.status == STANDBY, r.deployed, r.status == BUSY,
+                                 True, r.status == IDLE)
             rmask[i] = i in allocable
         tasks = np.zeros((self.max_tasks, 2 + k + 4), np.float32)
         tmask = np.zeros(self.max_tasks, np.int8)

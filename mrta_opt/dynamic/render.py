@@ -37,17 +37,18 @@ def frame(sim: Simulator, *, size: tuple[int, int] = SIZE) -> np.ndarray:
             ax.scatter(pos[sel, 0], pos[sel, 1], zorder=2, **style)
     colours = [f"C{i % 10}" for i in range(inst.m)]
     for i in range(inst.m):
-        if sim.r_status[i] == PENDING:
+        r = sim.robot_state(i)
+        if r.status == PENDING:
             continue
-        x, y = sim._position(i)
-        queue = list(sim.r_queue[i])
+        x, y = r.position
+        queue = list(r.queue)
         if queue:
             xs = [x] + [float(pos[j, 0]) for j in queue]
             ys = [y] + [float(pos[j, 1]) for j in queue]
             ax.plot(xs, ys, "-", color=colours[i], lw=1.2, alpha=0.8, zorder=1)
-        gone = sim.r_status[i] == GONE
+        gone = r.status == GONE
         ax.scatter([x], [y], marker="s", s=70, c=colours[i], edgecolors="k", alpha=0.3 if gone else 1.0, zorder=3,
-                   label=f"{inst.robot_ids[i]} ({_ROBOT_STATE.get(sim.r_status[i], '?')})")
+                   label=f"{inst.robot_ids[i]} ({_ROBOT_STATE.get(r.status, '?')})")
     ax.set_xlim(0, inst.width)
     ax.set_ylim(0, inst.height)
     ax.set_aspect("equal", adjustable="box")

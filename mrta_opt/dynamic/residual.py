@@ -50,7 +50,7 @@ def routes_from_allocation(residual: Instance, allocation: Allocation) -> list[l
     """The inverse, dropping robots and tasks the residual does not hold (for warm starts)."""
     out: list[list[int]] = [[] for _ in range(residual.m)]
     for rid, tids in allocation.items():
-        if rid in residual._robot_index:
+        if rid in residual.robot_indices:
             out[residual.robot_index(rid)] = [residual.task_index(t) for t in tids
-                                              if t in residual._task_index]
+                                              if t in residual.task_indices]
     return out

@@ -59,7 +59,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from mrta_opt.dynamic.record import EpisodeRecord
-from mrta_opt.dynamic.snapshot import Allocation, BusyView, RobotView, Snapshot, TaskView
+from mrta_opt.dynamic.snapshot import Allocation, BusyView, RobotState, RobotView, Snapshot, TaskView
 from mrta_opt import fields
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import CAPACITY_TOL
@@ -350,6 +350,12 @@ class Simulator:
     def _xy(self, i: int, node: int) -> tuple[float, float]:
         return self._robot_xy[i] if node < 0 else self._task_xy_[node]
 
+    def robot_state(self, i: int) -> RobotState:
+        """Robot ``i`` now, read-only: status, position (along its current leg), remaining
+        resources, whether it has deployed, its queued tasks."""
+        return RobotState(status=self.r_status[i], position=self._position(i), remaining=tuple(self.r_remaining[i]),
+                          deployed=bool(self.r_deployed[i]), queue=tuple(self.r_queue[i]))
+
     def _position(self, i: int) -> tuple[float, float]:
         leg = self.r_leg[i]
         here = self._xy(i, self.r_node[i])
@@ -429,11 +435,11 @@ class Simulator:
                                   f"got {type(allocation).__name__}")
         allocable = {r.id for r in snap.robots}
         # the state has not moved since the snapshot: its open tasks are exactly the OPEN ones
-        task_index, ts = inst._task_index, self._ts
+        task_index, ts = inst.task_indices, self._ts
         seen: dict[str, str] = {}
         plan = []
         for rid, tids in allocation.items():
-            if rid not in inst._robot_index:
+            if rid not in inst.robot_indices:
                 raise AllocationError(f"allocation.{rid}", "unknown robot id")
             if rid not in allocable:
                 status = self.r_status[inst.robot_index(rid)]

@@ -69,6 +69,20 @@ class BusyView:
 
 
 @dataclass(frozen=True)
+class RobotState:
+    """Any robot as an observer of the episode sees it now (:meth:`Simulator.robot_state`: the
+    Gymnasium env's observation, the renderer), not only an allocable one."""
+
+    #: The simulator's robot status code (PENDING, STANDBY, IDLE, BUSY, GONE).
+    status: int
+    position: tuple[float, float]
+    remaining: tuple[float, ...]
+    deployed: bool
+    #: Task indices still queued, in order.
+    queue: tuple[int, ...]
+
+
+@dataclass(frozen=True)
 class Snapshot:
     """The state at the start of allocation round ``round`` (time ``time``)."""
 

@@ -382,3 +382,22 @@ def test_task_status_array_follows_the_episode(make_scenario):
     assert sim.t_status.dtype == np.int8 and sim.t_status.tolist() == [1, 0]  # open, unreleased
     sim.step({"A0": ["T0"]})
     assert sim.t_status.tolist() == [3, 1]  # done; released at t = 9
+
+
+def test_robot_state_is_the_public_read_model(make_instance):
+    """What the gym env and the renderer read of a robot, through one public view."""
+    from mrta_opt.dynamic.policies import AuctionPolicy
+    from mrta_opt.dynamic.snapshot import RobotState
+
+    inst = make_instance(8, 3, seed=5)
+    sim = Simulator(inst)
+    snap = sim.reset()
+    assert not any(sim.robot_state(i).deployed for i in range(inst.m))
+    alloc = AuctionPolicy().allocate(snap)
+    sim.step(alloc)
+    states = [sim.robot_state(i) for i in range(inst.m)]
+    assert all(isinstance(s, RobotState) for s in states)
+    assert alloc and all(states[inst.robot_index(r)].deployed for r in alloc)
+    assert all(len(s.position) == 2 and len(s.remaining) == inst.k for s in states)
+    with pytest.raises(AttributeError):
+        states[0].status = 0  # frozen
