@@ -126,8 +126,8 @@ def main() -> None:
 
     for part in args.parts.split(","):
         solvers = args.solvers.split(",")
-        {"a": lambda: part_a(log, args.time_limit_a, solvers),
-         "b": lambda: part_b(log, args.time_limit_b, args.seeds, solvers),
+        {"a": lambda solvers=solvers: part_a(log, args.time_limit_a, solvers),
+         "b": lambda solvers=solvers: part_b(log, args.time_limit_b, args.seeds, solvers),
          "sym": lambda: part_sym(log, args.time_limit_sym)}[part]()
     print(report(rows))
 

@@ -10,7 +10,6 @@ or best_known.json reached (DESIGN.md: gap = (reference − value) / |reference|
 
 from __future__ import annotations
 
-import sqlite3
 import statistics
 import sys
 from collections import defaultdict

@@ -101,7 +101,8 @@ class TrainConfig:
                 raise InputError(name, f"expected a number in [{lo}, {hi}], got {v!r}")
         for name, lo in (("k", 1), ("batch_size", 1), ("buffer_size", 1), ("hidden", 2), ("episodes", 0),
                          ("selection_buffer_size", 1), ("updates_per_episode", 0), ("n_samples", 1),
-                         ("seed", 0), ("threads", 1), ("checkpoint_every", 1), ("eval_every", 0), ("eval_instances", 1)):
+                         ("seed", 0), ("threads", 1), ("checkpoint_every", 1), ("eval_every", 0),
+                         ("eval_instances", 1)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise InputError(name, f"expected an integer >= {lo}, got {v!r}")
@@ -111,7 +112,7 @@ class TrainConfig:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], source: str = "config") -> "TrainConfig":
+    def from_dict(cls, data: Mapping[str, Any], source: str = "config") -> TrainConfig:
         known = {f.name for f in dataclasses.fields(cls)}
         for key in data:
             if key not in known:
@@ -119,7 +120,7 @@ class TrainConfig:
         return cls(**dict(data))
 
     @classmethod
-    def from_toml(cls, path: str | Path) -> "TrainConfig":
+    def from_toml(cls, path: str | Path) -> TrainConfig:
         p = Path(path)
         try:
             data = tomllib.loads(p.read_text(encoding="utf-8"))
@@ -129,5 +130,5 @@ class TrainConfig:
             raise InputError(str(p), f"malformed TOML: {exc}") from None
         return cls.from_dict(data, source=p.name)
 
-    def replace(self, **changes: Any) -> "TrainConfig":
+    def replace(self, **changes: Any) -> TrainConfig:
         return dataclasses.replace(self, **changes)

@@ -33,14 +33,14 @@ class Scale:
 
     @classmethod
     def of(cls, capacity: np.ndarray, reward: np.ndarray, activation_cost: np.ndarray,
-           width: float, height: float) -> "Scale":
+           width: float, height: float) -> Scale:
         cap = np.asarray(capacity, dtype=float).reshape(-1, np.shape(capacity)[-1]).max(0, initial=0.0)
         value = max(float(np.max(reward, initial=0.0)), float(np.max(activation_cost, initial=0.0)))
         return cls(capacity=np.where(cap > 0, cap, 1.0), value=value if value > 0 else 1.0,
                    size=float(max(width, height)))
 
     @classmethod
-    def of_instance(cls, inst: Instance) -> "Scale":
+    def of_instance(cls, inst: Instance) -> Scale:
         return cls.of(inst.capacity, inst.reward, inst.activation_cost, inst.width, inst.height)
 
 

@@ -67,7 +67,7 @@ class Space:
     dist_weight: float
 
     @classmethod
-    def of(cls, robot_xy: np.ndarray, task_xy: np.ndarray, distance_cost: float, scale: Scale) -> "Space":
+    def of(cls, robot_xy: np.ndarray, task_xy: np.ndarray, distance_cost: float, scale: Scale) -> Space:
         return cls(torch.as_tensor(np.asarray(robot_xy, float).reshape(-1, 2) / scale.size, dtype=torch.float32),
                    torch.as_tensor(np.asarray(task_xy, float).reshape(-1, 2) / scale.size, dtype=torch.float32),
                    float(distance_cost) * scale.size / scale.value)

@@ -138,7 +138,7 @@ class Instance:
         return _ro(legs(self.task_pos, self.task_pos, self.distance_rounding))
 
     # ------------------------------------------------------------ conversions
-    def replace(self, **changes: Any) -> "Instance":
+    def replace(self, **changes: Any) -> Instance:
         """A copy with some fields changed, validated again."""
         return dataclasses.replace(self, **changes)
 
@@ -189,12 +189,12 @@ class Instance:
         }
 
     @classmethod
-    def from_dict(cls, data: Any) -> "Instance":
+    def from_dict(cls, data: Any) -> Instance:
         """Parse and validate ``mrta-instance/1``; raises :class:`InputError` naming the field."""
         return _parse(data)
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "Instance":
+    def load(cls, path: str | os.PathLike) -> Instance:
         return _parse(read_json(path))
 
     def dump(self, path: str | os.PathLike) -> None:
@@ -239,7 +239,8 @@ def _validate_arrays(inst: Instance) -> None:
         bad = np.argwhere(arr < 0)
         if len(bad):
             i = int(bad[0][0])
-            raise InputError(f"{what}[{i}].{name}", f"negative value {float(arr.flat[np.ravel_multi_index(tuple(bad[0]), arr.shape)])}")
+            value = float(arr.flat[np.ravel_multi_index(tuple(bad[0]), arr.shape)])
+            raise InputError(f"{what}[{i}].{name}", f"negative value {value}")
     for what, pos in (("robots", inst.robot_pos), ("tasks", inst.task_pos)):
         off = np.flatnonzero((pos[:, 0] < 0) | (pos[:, 0] > inst.width) | (pos[:, 1] < 0) | (pos[:, 1] > inst.height))
         if len(off):

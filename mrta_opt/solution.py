@@ -51,7 +51,7 @@ class Solution:
     def from_evaluation(cls, *, instance: str, solver: str, routes: Mapping[str, Sequence[str]],
                         evaluation: Evaluation, runtime_s: float, optimal: bool = False,
                         bound: float | None = None, seed: int | None = None,
-                        trace: Sequence[tuple[float, float]] = ()) -> "Solution":
+                        trace: Sequence[tuple[float, float]] = ()) -> Solution:
         return cls(instance=instance, solver=solver,
                    routes={r: tuple(ts) for r, ts in routes.items()},
                    objective=evaluation.objective, reward=evaluation.reward,
@@ -80,7 +80,7 @@ class Solution:
         return d
 
     @classmethod
-    def from_dict(cls, data: Any) -> "Solution":
+    def from_dict(cls, data: Any) -> Solution:
         data = fields.document(data, FORMAT)
         fields.known_keys(data, FIELDS, "")
         routes = data.get("routes")
@@ -119,7 +119,7 @@ class Solution:
                    trace=tuple((float(a), float(b)) for a, b in trace))
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "Solution":
+    def load(cls, path: str | os.PathLike) -> Solution:
         return cls.from_dict(read_json(path))
 
     def dump(self, path: str | os.PathLike) -> None:

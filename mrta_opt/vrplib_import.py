@@ -200,7 +200,8 @@ def import_set(paths: list[str | os.PathLike], out_dir: str | os.PathLike) -> di
     if best:
         write_json(out / "best_known.json", best)
     manifest = {"format": "mrta-manifest/1", "family": "cvrplib",
-                "parameters": [{"source": "VRPLIB import (mrta_opt.vrplib_import)", "files": [e["source"] for e in entries]}],
+                "parameters": [{"source": "VRPLIB import (mrta_opt.vrplib_import)",
+                                "files": [e["source"] for e in entries]}],
                 "instances": entries}
     write_json(out / "manifest.json", manifest)
     return manifest

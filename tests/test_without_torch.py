@@ -14,7 +14,6 @@ from pathlib import Path
 
 import pytest
 
-from mrta_opt.cli import main
 from mrta_opt.solvers import registry
 from tests.cli_checks import expect_bad_input as bad
 

@@ -8,8 +8,9 @@ from ``np.random.default_rng([seed, n])`` so every size has its own fixed set. O
 cached (``--cache``) because n = 20 costs seconds per instance. Gap = length / optimum − 1,
 averaged over instances. Baselines: random order, nearest neighbour, nearest neighbour +
 2-opt, and cheapest insertion + 2-opt (:class:`learned.sequencing.InsertionSequencer`, the
-three-layer policy's fallback when no pointer checkpoint exists). The policy rows: greedy decoding; best of ``--samples`` sampled orders plus the
-greedy one (what ``SequencePolicy.order(mode="sample")`` returns); greedy followed by 2-opt.
+three-layer policy's fallback when no pointer checkpoint exists). The policy rows: greedy
+decoding; best of ``--samples`` sampled orders plus the greedy one (what
+``SequencePolicy.order(mode="sample")`` returns); greedy followed by 2-opt.
 """
 
 from __future__ import annotations

@@ -289,7 +289,7 @@ class SequencePolicy:
         self.return_to_start = bool(return_to_start)
 
     @classmethod
-    def load(cls, path: str | Path, *, expected: PointerConfig | None = None) -> "SequencePolicy":
+    def load(cls, path: str | Path, *, expected: PointerConfig | None = None) -> SequencePolicy:
         """Read a policy file written by :func:`save_policy`; mismatches raise InputError."""
         path = Path(path)
         if not path.is_file():

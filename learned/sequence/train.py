@@ -116,7 +116,7 @@ class TrainConfig:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, data: dict) -> "TrainConfig":
+    def from_dict(cls, data: dict) -> TrainConfig:
         data = dict(data)
         net = config_from_dict(data.pop("network", {}), "network")
         names = {f.name for f in dataclasses.fields(cls)}
@@ -126,7 +126,7 @@ class TrainConfig:
         return cls(network=net, **data)
 
     @classmethod
-    def load(cls, path: str | Path) -> "TrainConfig":
+    def load(cls, path: str | Path) -> TrainConfig:
         with open(path, "rb") as fh:
             return cls.from_dict(tomllib.load(fh))
 

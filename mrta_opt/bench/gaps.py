@@ -63,11 +63,11 @@ def _best_known_file(path: str) -> dict[str, Any]:
     return data if isinstance(data, dict) else {}
 
 
-def _feasible_static(runs: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+def _feasible_static(runs: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
     return [r for r in runs if r["kind"] == "static" and r["status"] == "ok" and r["feasible"]]
 
 
-def references(store: Store, runs: Sequence[dict[str, Any]] | None = None, *,
+def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
                bounds: bool = True, bound_budget_s: float = 60.0, colgen_budget_s: float = 900.0,
                colgen_limit_s: float = 120.0) -> dict[str, Reference]:
     """The reference for every instance in the store. ``bounds``: compute (and cache) the
@@ -139,7 +139,7 @@ def references(store: Store, runs: Sequence[dict[str, Any]] | None = None, *,
     return out
 
 
-def _disagreement(proofs: Sequence[dict[str, Any]]) -> str | None:
+def _disagreement(proofs: Sequence[Mapping[str, Any]]) -> str | None:
     if not proofs:
         return None
     hi = max(proofs, key=lambda r: r["objective"])
@@ -237,7 +237,7 @@ def published_distances(store: Store) -> dict[str, tuple[float, float]]:
     return out
 
 
-def distance_gap_table(rows: Sequence[dict[str, Any]], published: dict[str, tuple[float, float]]
+def distance_gap_table(rows: Sequence[Mapping[str, Any]], published: dict[str, tuple[float, float]]
                        ) -> list[dict[str, Any]]:
     """Per (instance, solver): median over seeds of (distance − published) / published, for runs
     that serve every task (same reward as the published solution); others count as 'partial'."""
@@ -262,7 +262,7 @@ def _pct(xs: Sequence[float], q: float) -> float | None:
     return float(np.percentile(xs, q)) if len(xs) else None
 
 
-def gap_table(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+def gap_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per (solver, n): job counts, median/p95 gap over feasible runs, and the share of jobs
     that ran (ok or error; refusals excluded) whose plan is within REL_TOL of the reference."""
     groups: dict[tuple[str, int], list[dict]] = defaultdict(list)
@@ -287,7 +287,7 @@ def gap_table(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return table
 
 
-def solver_order(rows: Sequence[dict[str, Any]]) -> list[str]:
+def solver_order(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     """Solvers best first: by median gap over all their feasible runs (no gap: last)."""
     per: dict[str, list[float]] = defaultdict(list)
     for r in rows:
@@ -298,7 +298,7 @@ def solver_order(rows: Sequence[dict[str, Any]]) -> list[str]:
                                       float(np.mean(per[s])) if per[s] else 0.0, s))
 
 
-def integrity_failures(store: Store, runs: Sequence[dict[str, Any]] | None = None,
+def integrity_failures(store: Store, runs: Sequence[Mapping[str, Any]] | None = None,
                        refs: dict[str, Reference] | None = None) -> list[str]:
     """What must never happen: infeasible plans, re-check mismatches, proven optima that
     disagree, and any run (or best_known.json entry) beating a proven optimum."""
@@ -327,7 +327,7 @@ def integrity_failures(store: Store, runs: Sequence[dict[str, Any]] | None = Non
             if exceeds(r["objective"], opt):
                 out.append(f"{ref.name}: {r['solver']} seed {r['seed']} objective {r['objective']:.9g} "
                            f"beats the proven optimum {opt:.9g}")
-    for sha, rs in feasible.items():  # a proven upper bound caps every feasible plan
+    for rs in feasible.values():  # a proven upper bound caps every feasible plan
         bounded = [r for r in rs if r["bound"] is not None]
         if not bounded:
             continue

@@ -41,7 +41,7 @@ class InstanceRef:
     text: str = field(repr=False)
 
     @classmethod
-    def from_instance(cls, inst: Instance, *, set_name: str = "", path: str = "") -> "InstanceRef":
+    def from_instance(cls, inst: Instance, *, set_name: str = "", path: str = "") -> InstanceRef:
         text = canonical_json(inst.to_dict())
         return cls(sha256=hashlib.sha256(text.encode()).hexdigest(), name=inst.name or Path(path).stem,
                    set_name=set_name, path=path, n=inst.n, m=inst.m, k=inst.k, text=text)

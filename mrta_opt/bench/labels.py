@@ -65,9 +65,9 @@ def variant_label(solver: str, params: Mapping[str, Any] | None, time_limit: flo
 def variant_labels(rows: Iterable[Mapping[str, Any]]) -> list[RunRecord]:
     """The rows as records with their variant ``label`` (solvers compared within one instance
     set get labels within it); ``solver`` is left as it is."""
-    rows = [RunRecord.of(r) for r in rows]
+    records = [RunRecord.of(r) for r in rows]
     variants: dict[str, set] = {}
-    for r in rows:
+    for r in records:
         variants.setdefault(r.solver, set()).add((json.dumps(r.params or {}, sort_keys=True), r.time_limit))
     labels: dict[tuple, str] = {}
     for base, vs in variants.items():
@@ -85,4 +85,4 @@ def variant_labels(rows: Iterable[Mapping[str, Any]]) -> list[RunRecord]:
                 for key in keys:
                     labels[key] = f"{lab} {key[1]}"
     return [r.with_(label=labels[(r.solver, json.dumps(r.params or {}, sort_keys=True), r.time_limit)])
-            for r in rows]
+            for r in records]

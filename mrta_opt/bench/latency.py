@@ -4,7 +4,7 @@ time until a run's anytime trace comes within 1 % / 5 % of the instance's refere
 from __future__ import annotations
 
 from collections import defaultdict
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -14,7 +14,7 @@ from mrta_opt.bench.labels import label_of
 TARGETS = (0.01, 0.05)
 
 
-def time_to_target(row: dict[str, Any], target: float) -> float | None:
+def time_to_target(row: Mapping[str, Any], target: float) -> float | None:
     """Seconds until the run's plan was within ``target`` of its reference, None if never.
     A run with no trace point at the target but a final plan there counts at its runtime."""
     ref = row.get("ref_value")
@@ -29,10 +29,10 @@ def time_to_target(row: dict[str, Any], target: float) -> float | None:
     return None
 
 
-def latency_table(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+def latency_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per (solver, n) over runs that finished (ok): runtime percentiles and, per target, the
     median time-to-target over the runs that reached it and the share that did."""
-    groups: dict[tuple[str, int], list[dict]] = defaultdict(list)
+    groups: dict[tuple[str, int], list[Mapping[str, Any]]] = defaultdict(list)
     for r in rows:
         if r["status"] == "ok" and r["runtime"] is not None:
             groups[(label_of(r), r["n"])].append(r)
@@ -51,11 +51,11 @@ def latency_table(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return table
 
 
-def decision_points(rows: Sequence[dict[str, Any]], *, value: str = "gap", time: str = "runtime"
+def decision_points(rows: Sequence[Mapping[str, Any]], *, value: str = "gap", time: str = "runtime"
                     ) -> list[dict[str, Any]]:
     """Per solver: median ``value`` (a gap) against median ``time`` (seconds to decide) over its
     runs that have both, for the quality-versus-latency figure; ``runs`` counts them."""
-    groups: dict[str, list[dict]] = defaultdict(list)
+    groups: dict[str, list[Mapping[str, Any]]] = defaultdict(list)
     for r in rows:
         if r.get(value) is not None and r.get(time) is not None:
             groups[label_of(r)].append(r)

@@ -10,7 +10,7 @@ integers on every axis."""
 from __future__ import annotations
 
 import io
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import matplotlib
 
@@ -118,7 +118,7 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
-def gap_figure(rows: Sequence[dict[str, Any]], order: Sequence[str], styles: dict[str, dict[str, Any]],
+def gap_figure(rows: Sequence[Mapping[str, Any]], order: Sequence[str], styles: dict[str, dict[str, Any]],
                groups: Sequence[tuple[str, list[str]]], *, value: str = "gap",
                what: str = "optimality gap to reference", by: str = "n", by_label: str = "tasks n"):
     """Per facet, left: the distribution of ``row[value]`` per solver (best on top); right: its
@@ -177,7 +177,7 @@ def _grid(n: int, width: float = 6.2, height: float = 3.8):
     return fig, list(axes.flat)[:n]
 
 
-def latency_figure(table: Sequence[dict[str, Any]], styles: dict[str, dict[str, Any]],
+def latency_figure(table: Sequence[Mapping[str, Any]], styles: dict[str, dict[str, Any]],
                    groups: Sequence[tuple[str, list[str]]]):
     """Median wall time per solve vs task count (log scale), whiskers to p95; one axes per facet."""
     fig, axes = _grid(len(groups))
@@ -219,7 +219,7 @@ def latency_plot(table, order, colours) -> bytes:
     return _png(latency_figure(table, styles, facets(order)))
 
 
-def anytime_figure(rows: Sequence[dict[str, Any]], styles: dict[str, dict[str, Any]],
+def anytime_figure(rows: Sequence[Mapping[str, Any]], styles: dict[str, dict[str, Any]],
                    groups: Sequence[tuple[str, list[str]]], instance_name: str, reference: float | None):
     """Best objective so far vs time for each solver on one instance (lowest seed)."""
     fig, axes = _grid(len(groups))
@@ -260,7 +260,7 @@ def anytime_plot(rows, order, colours, instance_name, reference) -> bytes:
     return _png(anytime_figure(rows, styles, facets(order), instance_name, reference))
 
 
-def quality_latency_figure(points: Sequence[dict[str, Any]], styles: dict[str, dict[str, Any]],
+def quality_latency_figure(points: Sequence[Mapping[str, Any]], styles: dict[str, dict[str, Any]],
                            base_of: dict[str, str], front: Sequence[int], *, title: str,
                            xlabel: str = "median decision time (s, log scale)",
                            ylabel: str = "median gap to reference (%)"):
@@ -344,12 +344,12 @@ def _place_labels(ax, items: Sequence[tuple[float, float, str, bool]], limit: in
                     color="black" if on_front else "#555555", fontweight="bold" if on_front else "normal")
 
 
-def routes_plot(inst: Instance, runs: Sequence[dict[str, Any]], order: Sequence[str]) -> bytes:
+def routes_plot(inst: Instance, runs: Sequence[Mapping[str, Any]], order: Sequence[str]) -> bytes:
     """PNG of :func:`routes_figure`."""
     return _png(routes_figure(inst, runs, order))
 
 
-def routes_figure(inst: Instance, runs: Sequence[dict[str, Any]], order: Sequence[str], *, value: str = "gap",
+def routes_figure(inst: Instance, runs: Sequence[Mapping[str, Any]], order: Sequence[str], *, value: str = "gap",
                   what: str = "gap"):
     """One map per solver of its plan on ``inst`` (robots squares, tasks dots sized by reward)."""
     shown = []
@@ -391,12 +391,12 @@ def routes_figure(inst: Instance, runs: Sequence[dict[str, Any]], order: Sequenc
 
 
 
-def timeline_plot(episodes: Sequence[tuple[str, Sequence[dict[str, Any]]]], instance_name: str) -> bytes:
+def timeline_plot(episodes: Sequence[tuple[str, Sequence[Mapping[str, Any]]]], instance_name: str) -> bytes:
     """PNG of :func:`timeline_figure`."""
     return _png(timeline_figure(episodes, instance_name))
 
 
-def timeline_figure(episodes: Sequence[tuple[str, Sequence[dict[str, Any]]]], instance_name: str):
+def timeline_figure(episodes: Sequence[tuple[str, Sequence[Mapping[str, Any]]]], instance_name: str):
     """Robots' activity over one episode per policy: a bar from deployment to retirement
     (or the episode's end), a dot per completed task, a cross where a robot ran out of
     resources. ``episodes``: (policy, event log) pairs (mrta_opt.dynamic.record events)."""

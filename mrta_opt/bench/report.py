@@ -16,9 +16,9 @@ import os
 import shutil
 import tempfile
 from collections import Counter
-from datetime import datetime, timezone
+from datetime import datetime, UTC
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 from mrta_opt.bench import plots, tables
 from mrta_opt.bench.gaps import REFERENCE_KINDS
@@ -214,7 +214,7 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
     kinds = reference_counts(data)
     kinds_line = ", ".join(f"{k}: {kinds[k]}" for k in REFERENCE_KINDS if kinds[k]) or "no instances"
     n_status = Counter(r["status"] for r in data.runs)
-    when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    when = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     errors = error_lines(data.runs)
     intro = [f"Results store: `{data.db}`; generated {when}.",
              f"{len(data.refs)} instances in {len({s.name for s in data.sets})} set(s), {len(data.runs)} runs "

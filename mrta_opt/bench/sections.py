@@ -12,7 +12,7 @@ import json
 import re
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -86,7 +86,7 @@ def slug(name: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", name.lower()).strip("-") or "unnamed"
 
 
-def _dgap(row: dict[str, Any], published: dict[str, tuple[float, float]]) -> float | None:
+def _dgap(row: Mapping[str, Any], published: dict[str, tuple[float, float]]) -> float | None:
     """(distance − published) / published for a run serving what the published solution serves."""
     pub = published.get(row["instance_sha256"])
     if pub is None or row["status"] != "ok" or not row["feasible"] or row.get("distance_cost") is None:
@@ -95,7 +95,7 @@ def _dgap(row: dict[str, Any], published: dict[str, tuple[float, float]]) -> flo
     return (row["distance_cost"] - dist) / dist if close(row["reward"], reward) else None
 
 
-def _set_order(runs: Sequence[dict[str, Any]]) -> list[str]:
+def _set_order(runs: Sequence[Mapping[str, Any]]) -> list[str]:
     """Static sets first, smallest (median task count) first; then dynamic-only sets."""
     by: dict[str, list[dict]] = defaultdict(list)
     for r in runs:
@@ -104,7 +104,7 @@ def _set_order(runs: Sequence[dict[str, Any]]) -> list[str]:
                                      float(np.median([r["n"] for r in by[s]])), s))
 
 
-def instance_groups(runs: Sequence[dict[str, Any]]) -> list[list[dict[str, Any]]]:
+def instance_groups(runs: Sequence[Mapping[str, Any]]) -> list[list[dict[str, Any]]]:
     """The runs of one set split by the jobs their instance ran (solver, params, time limit;
     refusals and errors count as ran): a set whose larger instances ran heuristics at 1/5/30 s
     and whose smaller ones ran everything at 20 s is two comparisons, not one. Smallest first."""
@@ -119,13 +119,14 @@ def instance_groups(runs: Sequence[dict[str, Any]]) -> list[list[dict[str, Any]]
     return sorted(parts, key=lambda rs: (float(np.median([r["n"] for r in rs])), min(r["instance_name"] for r in rs)))
 
 
-def set_data(name: str, runs: Sequence[dict[str, Any]], refs: dict[str, Reference],
+def set_data(name: str, runs: Sequence[Mapping[str, Any]], refs: dict[str, Reference],
              published: dict[str, tuple[float, float]], part: tuple[int, int] = (1, 1)) -> SetData:
     rows = [r.with_(dgap=_dgap(r, published)) for r in variant_labels(with_gaps(runs, refs))]
     episodes = variant_labels(r for r in runs if r["kind"] == "dynamic")
     static_shas = {r["instance_sha256"] for r in rows}
     quality = "dgap" if static_shas and static_shas <= set(published) else "gap"
-    return SetData(name=name, slug=slug(name) + (f"-{part[0]}" if part[1] > 1 else ""), rows=rows, episodes=episodes, order=solver_order(rows),
+    return SetData(name=name, slug=slug(name) + (f"-{part[0]}" if part[1] > 1 else ""), rows=rows,
+                   episodes=episodes, order=solver_order(rows),
                    gaps=gap_table(rows), latency=latency_table(rows),
                    distance_gaps=distance_gap_table(rows, published), quality=quality,
                    base_of={r.label: r.solver for r in rows + episodes},
@@ -164,7 +165,7 @@ def _p95(xs: Sequence[float]) -> float | None:
     return float(np.percentile(xs, 95)) if len(xs) else None
 
 
-def _seeds(rows: Sequence[dict[str, Any]], label: str) -> int:
+def _seeds(rows: Sequence[Mapping[str, Any]], label: str) -> int:
     per: dict[tuple, set] = defaultdict(set)
     for r in rows:
         if r["label"] == label:
@@ -278,14 +279,14 @@ def distance_ranking_table(s: SetData) -> Table:
                  tuple(head), tuple(kinds), tuple(out))
 
 
-def episode_gap(r: dict[str, Any], refs: dict[str, Reference]) -> float | None:
+def episode_gap(r: Mapping[str, Any], refs: dict[str, Reference]) -> float | None:
     ref = refs.get(r["instance_sha256"])
     if ref is None or ref.value is None or r["status"] != "ok" or not r["feasible"]:
         return None
     return gap(ref.value, r["objective"])
 
 
-def episode_round_latency(r: dict[str, Any]) -> float | None:
+def episode_round_latency(r: Mapping[str, Any]) -> float | None:
     lat = (r.get("metrics") or {}).get("round_latencies_s") or []
     return float(np.median(lat)) if lat else None
 

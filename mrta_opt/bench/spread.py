@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 #: Two-sided 95 % Student-t quantiles t(0.975, df) for df = 1..30; beyond, the normal 1.96
 #: is within 4 % (df 30: 2.042).
@@ -34,7 +34,7 @@ def t_interval(values: Sequence[float]) -> tuple[float, float] | None:
     return mean, t975(k - 1) * sd / math.sqrt(k)
 
 
-def seed_spread(rows: Sequence[dict[str, Any]], key: Callable[[dict[str, Any]], Any],
+def seed_spread(rows: Sequence[Mapping[str, Any]], key: Callable[[Mapping[str, Any]], Any],
                 value: str = "gap") -> dict[Any, tuple[float, float, int]]:
     """key -> (mean over seeds, 95 % half-width, seeds) of the per-seed mean of ``row[value]``,
     for keys with at least two seeds. Only instances every seed of the key has a value on are
@@ -51,6 +51,8 @@ def seed_spread(rows: Sequence[dict[str, Any]], key: Callable[[dict[str, Any]], 
         if not common:
             continue
         means = [sum(v[i] for i in common) / len(common) for v in by_seed.values()]
-        mean, half = t_interval(means)
+        interval = t_interval(means)
+        assert interval is not None  # two seeds or more
+        mean, half = interval
         out[k] = (mean, half, len(means))
     return out

@@ -23,7 +23,7 @@ import socket
 import sqlite3
 import time
 import urllib.parse
-from datetime import datetime, timezone
+from datetime import datetime, UTC
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -77,7 +77,7 @@ _JSON_COLUMNS = ("params", "trace", "routes", "metrics", "versions")
 
 
 def _now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="microseconds")
+    return datetime.now(UTC).isoformat(timespec="microseconds")
 
 
 def _alive(owner: str) -> bool:
@@ -182,7 +182,7 @@ class Store:
     def close(self) -> None:
         self.conn.close()
 
-    def __enter__(self) -> "Store":
+    def __enter__(self) -> Store:
         return self
 
     def __exit__(self, *exc: Any) -> None:

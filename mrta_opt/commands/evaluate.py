@@ -3,7 +3,6 @@
 import sys
 
 from mrta_opt.evaluator import evaluate
-from mrta_opt.instance import Instance
 from mrta_opt.io import dumps
 from mrta_opt.solution import Solution
 
@@ -37,7 +36,8 @@ def run(args) -> int:
         print(dumps(ev.to_dict()), end="")
     else:
         print(f"objective {ev.objective:.6f}  reward {ev.reward:.6f}  activation {ev.activation_cost:.6f}  "
-              f"distance_cost {ev.distance_cost:.6f}  tasks {ev.tasks_served}/{inst.n}  robots {ev.robots_used}/{inst.m}")
+              f"distance_cost {ev.distance_cost:.6f}  tasks {ev.tasks_served}/{inst.n}  "
+              f"robots {ev.robots_used}/{inst.m}")
         for r in ev.per_robot:
             print(f"  {r.robot}: {len(r.tasks)} tasks, value {r.value:.6f}, distance {r.distance:.6f}")
         if abs(ev.objective - sol.objective) > 1e-6 * max(1.0, abs(ev.objective)):

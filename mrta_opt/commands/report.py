@@ -30,7 +30,7 @@ def plan(db: str, *, bounds: bool, sets: list[str] | None) -> str:
     from mrta_opt.bench.store import Store
 
     with Store(db, readonly=True) as store:  # a report never writes to the store it reads
-        where, args = ("WHERE instance_set IN (%s)" % ",".join("?" * len(sets)), sets) if sets else ("", [])
+        where, args = (f"WHERE instance_set IN ({','.join('?' * len(sets))})", sets) if sets else ("", [])
         runs, insts = store.conn.execute(f"SELECT COUNT(*), COUNT(DISTINCT instance_sha256) FROM runs {where}",
                                          args).fetchone()
         unproven = store.conn.execute(

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from mrta_opt.errors import InputError
-from mrta_opt.instance import Instance
 from mrta_opt.io import loads, refuse_overwrite
 
 

@@ -1,9 +1,7 @@
 """``mrta solve``: run one solver on one instance and write ``mrta-solution/1``."""
 
-import json
 
 from mrta_opt.errors import InputError
-from mrta_opt.instance import Instance
 from mrta_opt.io import dumps, loads, refuse_overwrite
 from mrta_opt.solvers.run import solve
 

@@ -20,9 +20,11 @@ def register(sub) -> None:
                                    "install -c constraints.txt -e '.[learned]'); writes checkpoint.pt, "
                                    "metrics.csv and curve.png, resumable from resume.pt.", epilog=EXAMPLES)
     p.add_argument("--config", required=True, help="TOML training config (e.g. learned/configs/paper-static.toml)")
-    p.add_argument("-o", "--out", required=True, metavar="DIR", help="run directory (checkpoint, metrics.csv, curve.png)")
+    p.add_argument("-o", "--out", required=True, metavar="DIR",
+                   help="run directory (checkpoint, metrics.csv, curve.png)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its resume.pt")
-    p.add_argument("--episodes", type=int, default=None, help="override the config's episode count (nco: its step count)")
+    p.add_argument("--episodes", type=int, default=None,
+                   help="override the config's episode count (nco: its step count)")
     p.add_argument("--seed", type=int, default=None, help="override the config's seed")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -42,7 +44,8 @@ def run(args) -> int:
     method = _method(args.config) or "three-layer"
     found = {ep.name: ep for ep in entry_points(group=TRAINERS)}
     if method not in found:
-        known = ", ".join(sorted(found)) or "none: install the learned extra (pip install -c constraints.txt -e '.[learned]')"
+        known = (", ".join(sorted(found))
+                 or "none: install the learned extra (pip install -c constraints.txt -e '.[learned]')")
         raise InputError(f"{args.config}:method", f"no trainer {method!r} (known: {known})")
     try:
         trainer = found[method].load()

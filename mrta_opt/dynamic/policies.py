@@ -17,7 +17,7 @@ that the robots then execute). Built-ins:
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Protocol, Sequence, runtime_checkable
+from typing import TYPE_CHECKING, Any, Mapping, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
@@ -33,6 +33,9 @@ from mrta_opt.tolerances import CAPACITY_TOL
 from mrta_opt.fields import integer
 from mrta_opt.solvers import registry
 from mrta_opt.solvers.base import Solver, normalise_routes
+
+if TYPE_CHECKING:
+    from mrta_opt.solution import Solution
 
 
 @runtime_checkable
@@ -72,7 +75,7 @@ class RollingResolve:
     def reset(self, seed: int) -> None:
         self.seed = int(seed)
         self._previous: dict[str, list[str]] = {}
-        self.last_solution = None
+        self.last_solution: Solution | None = None
         self.warm_starts = 0
 
     def allocate(self, snapshot: Snapshot) -> Allocation:

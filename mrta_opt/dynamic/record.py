@@ -92,7 +92,7 @@ class EpisodeRecord:
         return d
 
     @classmethod
-    def from_dict(cls, data: Any, *, base: str | os.PathLike | None = None) -> "EpisodeRecord":
+    def from_dict(cls, data: Any, *, base: str | os.PathLike | None = None) -> EpisodeRecord:
         data = document(data, FORMAT)
         if "events" in data:
             evs = data["events"]
@@ -137,7 +137,7 @@ class EpisodeRecord:
             write_atomic(p, dumps(self.to_dict()))
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "EpisodeRecord":
+    def load(cls, path: str | os.PathLike) -> EpisodeRecord:
         return cls.from_dict(read_json(path), base=Path(path).parent)
 
     def summary(self) -> str:

@@ -330,7 +330,7 @@ class Simulator:
                 cand = self._undone
             keep: list[int] = []
             found = dropped = False
-            for p, j in enumerate(cand):
+            for p, j in enumerate(cand):  # noqa: B007 (p is read after the break)
                 st = ts[j]
                 if st == DONE:
                     dropped = True

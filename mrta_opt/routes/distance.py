@@ -9,6 +9,7 @@ import math
 from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 ROUNDINGS = ("none", "nint")
 
@@ -19,7 +20,7 @@ def leg(a: Sequence[float], b: Sequence[float], rounding: str = "none") -> float
     return math.floor(d + 0.5) if rounding == "nint" else d
 
 
-def legs(a: np.ndarray, b: np.ndarray, rounding: str = "none") -> np.ndarray:
+def legs(a: ArrayLike, b: ArrayLike, rounding: str = "none") -> np.ndarray:
     """``[len(a), len(b)]`` leg lengths between the points ``a [p, 2]`` and ``b [q, 2]``."""
     a = np.asarray(a, dtype=float).reshape(-1, 2)
     b = np.asarray(b, dtype=float).reshape(-1, 2)
@@ -27,7 +28,7 @@ def legs(a: np.ndarray, b: np.ndarray, rounding: str = "none") -> np.ndarray:
     return np.floor(d + 0.5) if rounding == "nint" else d
 
 
-def point_path(points: np.ndarray, start: Sequence[float], end: Sequence[float] | None = None,
+def point_path(points: ArrayLike, start: ArrayLike, end: ArrayLike | None = None,
                rounding: str = "none") -> tuple[list[list[float]], int, int]:
     """Node distances for a path over ``points`` without an instance: nodes ``0..p-1`` are the
     points, ``p`` the start and ``p + 1`` the end (``end=None``: an open path, whose end is a

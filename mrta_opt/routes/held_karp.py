@@ -18,7 +18,7 @@ MAX_TASKS = 20
 
 
 def _popcount(x: np.ndarray) -> np.ndarray:
-    counts = np.zeros_like(x)
+    counts: np.ndarray = np.zeros_like(x)
     y = x.copy()
     while y.any():
         counts += y & 1
@@ -55,7 +55,7 @@ def table(start_leg: np.ndarray, dist: np.ndarray) -> np.ndarray:
                 # dp[i, S∖{j}] is +inf when i is not in S∖{j}, so such i never win the min.
                 if i != j:
                     np.take(dp[i], prev, out=tmp)
-                    tmp += dist[i, j]
+                    np.add(tmp, dist[i, j], out=tmp)
                     np.minimum(acc, tmp, out=acc)
             dp[j, with_j] = acc
     return dp

@@ -19,8 +19,8 @@ def or_opt(d: list[list[float]], start: int, end: int, route: Sequence[int],
         for s in range(1, min(max_segment, ntask - 1) + 1):
             for i in range(1, ntask - s + 2):
                 p, q = path[i - 1], path[i + s]
-                f, l = path[i], path[i + s - 1]
-                gain = d[p][f] + d[l][q] - d[p][q]
+                f, last = path[i], path[i + s - 1]
+                gain = d[p][f] + d[last][q] - d[p][q]
                 if gain <= EPS:
                     continue
                 rest = path[:i] + path[i + s:]
@@ -30,8 +30,8 @@ def or_opt(d: list[list[float]], start: int, end: int, route: Sequence[int],
                         continue  # its old place
                     x, y = rest[k], rest[k + 1]
                     dxy = d[x][y]
-                    fwd = d[x][f] + d[l][y] - dxy
-                    rev = d[x][l] + d[f][y] - dxy
+                    fwd = d[x][f] + d[last][y] - dxy
+                    rev = d[x][last] + d[f][y] - dxy
                     if fwd - gain < -EPS and fwd <= rev:
                         path = rest[:k + 1] + seg + rest[k + 1:]
                         improved = True

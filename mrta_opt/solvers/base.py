@@ -91,7 +91,7 @@ def make_params(params_type: type[P], params: P | Mapping[str, Any] | None) -> P
         return params
     if not isinstance(params, Mapping):
         raise InputError("params", f"expected a mapping or {params_type.__name__}")
-    known = {f.name: f for f in dataclasses.fields(params_type)}
+    known = {f.name: f for f in dataclasses.fields(params_type)}  # type: ignore[arg-type]  # a dataclass
     for key in params:
         if key not in known:
             raise InputError(f"params.{key}", f"unknown parameter for {params_type.__name__} "

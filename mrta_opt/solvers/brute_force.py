@@ -99,10 +99,10 @@ class BruteForceSolver:
         value = float(best[mask])
         routes: list[list[int]] = [[] for _ in range(m)]
         for i in range(m - 1, -1, -1):
-            t = int(choices[i][mask])
-            if t:
+            subset = int(choices[i][mask])
+            if subset:
                 routes[i] = held_karp.order(tables[tuple(instance.robot_pos[i])], instance.task_task_dist,
-                                            instance.robot_task_dist[i], t, instance.return_to_start)
-            mask ^= t
+                                            instance.robot_task_dist[i], subset, instance.return_to_start)
+            mask ^= subset
         trace.offer(routes)
         return trace.result(optimal=True, bound=value, info={"method": "enumeration", "dp_value": value})

@@ -52,7 +52,8 @@ def greedy_construct(kit: RouteKit, routes: IndexRoutes, *, bundles: bool = True
     ins_cache: list[dict[int, tuple[float, int]]] = [{} for _ in range(m)]
     bundle_cache: dict[int, tuple[list[int], float, set[int]]] = {}
     while unserved and time.perf_counter() < deadline:
-        best_rate, move = EPS, None
+        best_rate = EPS
+        move: tuple[Any, ...] | None = None
         todo = sorted(unserved)
         for i in range(m):
             if not routes[i]:
@@ -94,8 +95,8 @@ def greedy_construct(kit: RouteKit, routes: IndexRoutes, *, bundles: bool = True
         unserved -= taken
         # A bundle depends on the unserved tasks only through those its growth picked.
         bundle_cache.pop(i, None)
-        for r, (_, _, explored) in list(bundle_cache.items()):
-            if explored & taken:
+        for r, (_, _, seen) in list(bundle_cache.items()):
+            if seen & taken:
                 del bundle_cache[r]
     return routes
 

@@ -45,7 +45,7 @@ def solve_routes(instance, p, trace, time_limit, seed) -> SolveResult:
     extra = {"formulation": "routes", "columns": int(len(value))}
 
     def plan(selected) -> list[list[int]]:
-        routes = [[] for _ in range(m)]
+        routes: list[list[int]] = [[] for _ in range(m)]
         free = [list(cls) for cls in classes]
         for k in selected:
             routes[free[klass[k]].pop(0)] = cols_of[klass[k]].order(int(local[k]), n)
@@ -109,9 +109,9 @@ def solve_routes(instance, p, trace, time_limit, seed) -> SolveResult:
         budget = trace.start + min(time_limit, trace.elapsed() + 0.25 * (time_limit - trace.elapsed()))
         _, _, vals = hi.run(hr, trace, budget - trace.start, np.isin(top, best_sel).astype(float), p)
         if vals is not None:
-            sel = top[np.flatnonzero(vals > 0.5)]
-            if value[sel].sum() > best_val:
-                best_sel, best_val = [int(k) for k in sel], float(value[sel].sum())
+            chosen = top[np.flatnonzero(vals > 0.5)]
+            if value[chosen].sum() > best_val:
+                best_sel, best_val = [int(k) for k in chosen], float(value[chosen].sum())
                 trace.offer(plan(best_sel), best_val)
         lb = max(best_val, trace.best_value)
         keep = np.flatnonzero(rc >= lb - lp_bound - tol)

@@ -275,7 +275,7 @@ def insertion_routes(instance: Instance, demand: np.ndarray | None = None,
     bundles: dict[int, tuple[float, list[int]]] = {}  # idle robot -> its best bundle
     while True:
         best = (0.0, -1, -1)
-        for i, (g, pos) in table.items():
+        for i, (g, _) in table.items():
             j = int(np.argmax(g))
             if g[j] > best[0] + 1e-12:
                 best = (float(g[j]), i, j)

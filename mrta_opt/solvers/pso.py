@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
@@ -52,7 +52,8 @@ class PsoParams:
         integer(self.swarm, "params.swarm", low=1, high=MAX_POPULATION)
         for name in ("w", "c1", "c2"):
             if not math.isfinite(getattr(self, name)) or abs(getattr(self, name)) > 1e6:
-                raise InputError(f"params.{name}", f"must be a finite number in [-1e6, 1e6], got {getattr(self, name)!r}")
+                raise InputError(f"params.{name}",
+                                 f"must be a finite number in [-1e6, 1e6], got {getattr(self, name)!r}")
         if not 0 < self.vmax <= 1e6:
             raise InputError("params.vmax", f"must lie in (0, 1e6], got {self.vmax!r}")
 

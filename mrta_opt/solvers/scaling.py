@@ -159,8 +159,8 @@ def scale_instance(instance: Instance, scale: float = MONEY_SCALE, tol: float = 
         dd = np.ceil(d * f - INTEGRAL_TOL * np.maximum(1.0, d * f))
         cc = np.floor(c * f + INTEGRAL_TOL * np.maximum(1.0, c * f))
         res = instance.resources[kk]
-        dd = _int64(dd, lambda a: f"tasks[{a[0]}].demand[{kk}]", f)
-        cc = _int64(cc, lambda a: f"robots[{a[0]}].capacity[{kk}]", f)
+        dd = _int64(dd, lambda a, kk=kk: f"tasks[{a[0]}].demand[{kk}]", f)
+        cc = _int64(cc, lambda a, kk=kk: f"robots[{a[0]}].capacity[{kk}]", f)
         if float(dd.sum(dtype=float)) > INT64_MAX:
             raise InputError(f"resources[{kk}]", f"{res!r}: the demands scaled by {f} sum past int64 "
                              f"({INT64_MAX:.3g}); use smaller values")

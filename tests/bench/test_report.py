@@ -44,7 +44,7 @@ def test_report_files_ranking_and_self_contained_html(tmp_path, make_instance, c
     assert ranked[-1] == "test-empty"
     assert "| test-refuse | 6 | 1 |" in md  # the refused size shows up, not hidden
     for f in figs:  # every figure shown, and its PDF linked
-        assert f"![" in md and f"]({f}.png)" in md and f"({f}.pdf)" in md
+        assert "![" in md and f"]({f}.png)" in md and f"({f}.pdf)" in md
     page = (out / "index.html").read_text()
     assert page.count("data:image/png;base64,") == len(figs)
     assert not re.search(r"""src=["'](?!data:)""", page)  # nothing loaded from outside the file

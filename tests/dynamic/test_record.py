@@ -11,7 +11,6 @@ from mrta_opt.dynamic.policies import AuctionPolicy, NearestPolicy, StaticPlanPo
 from mrta_opt.dynamic.record import EpisodeRecord, ReplayMismatch, latency_stats, read_jsonl, replay, replay_record
 from mrta_opt.dynamic.scenario import staggered_arrivals
 from mrta_opt.dynamic.simulator import simulate
-from mrta_opt.errors import InputError
 
 from .conftest import scenario
 

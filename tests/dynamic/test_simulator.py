@@ -378,7 +378,7 @@ def test_views_are_ordinary_frozen_records():
 def test_task_status_array_follows_the_episode(make_scenario):
     inst = make_scenario([(0, 0, [5], 1.0, 0.0)], [(1, 0, [1], 5.0, 0.0), (2, 0, [1], 5.0, 9.0)])
     sim = Simulator(inst)
-    snap = sim.reset()
+    sim.reset()
     assert sim.t_status.dtype == np.int8 and sim.t_status.tolist() == [1, 0]  # open, unreleased
     sim.step({"A0": ["T0"]})
     assert sim.t_status.tolist() == [3, 1]  # done; released at t = 9

@@ -56,7 +56,8 @@ def test_insertion_sequencer_is_a_good_permutation():
         order = seq.order(start, pts)
         assert sorted(order) == list(range(p))
         if p >= 2:
-            length = lambda o: float(np.linalg.norm(np.diff(np.vstack([start, pts[list(o)]]), axis=0), axis=1).sum())  # noqa: E731
+            def length(o, start=start, pts=pts):
+                return float(np.linalg.norm(np.diff(np.vstack([start, pts[list(o)]]), axis=0), axis=1).sum())
             best = min(length(o) for o in itertools.permutations(range(p)))
             assert length(order) <= 1.15 * best + 1e-9
 

@@ -4,7 +4,6 @@ K = 1 with closed routes, warm starts, time-limited results and parameter checks
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 

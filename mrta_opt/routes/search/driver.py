@@ -34,9 +34,9 @@ from mrta_opt.routes.search.swap import swap
 class LocalSearch:
     """Improve index routes of one instance to a local optimum of the moves above."""
 
-    def __init__(self, kit: RouteKit, params: LocalSearchParams = LocalSearchParams()):
+    def __init__(self, kit: RouteKit, params: LocalSearchParams | None = None):
         self.kit = kit
-        self.params = params
+        self.params = params or LocalSearchParams()
 
     def run(self, routes: Sequence[Sequence[int]], deadline: float | None = None) -> list[list[int]]:
         """Local optimum reached from the feasible plan ``routes`` (or the best found when
@@ -61,6 +61,6 @@ class LocalSearch:
 
 
 def improve(kit: RouteKit, routes: Sequence[Sequence[int]], deadline: float | None = None,
-            params: LocalSearchParams = LocalSearchParams()) -> list[list[int]]:
+            params: LocalSearchParams | None = None) -> list[list[int]]:
     """Convenience wrapper: ``LocalSearch(kit, params).run(routes, deadline)``."""
     return LocalSearch(kit, params).run(routes, deadline)

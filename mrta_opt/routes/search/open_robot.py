@@ -6,9 +6,26 @@ which is why this move exists."""
 
 from __future__ import annotations
 
+from functools import partial
+
 from mrta_opt.routes.grow import grow_route
 from mrta_opt.routes.search.state import SearchState
 from mrta_opt.tolerances import EPS
+
+
+def _steal_gain(s: SearchState, touched: dict[int, list[int]], c: int) -> float | None:
+    """What taking task ``c`` from its route (as ``touched`` has left it) adds; 0 if unserved."""
+    src = s.owner[c]
+    if src < 0:
+        return 0.0
+    rs = touched.get(src, s.routes[src])
+    return s.removal_delta(src, rs, rs.index(c))
+
+
+def _steal(s: SearchState, touched: dict[int, list[int]], c: int) -> None:
+    src = s.owner[c]
+    if src >= 0:
+        touched[src] = [x for x in touched.get(src, s.routes[src]) if x != c]
 
 
 def open_robot(s: SearchState) -> bool:
@@ -18,21 +35,8 @@ def open_robot(s: SearchState) -> bool:
         if s.routes[i] or s.late():
             continue
         touched: dict[int, list[int]] = {}
-
-        def steal_gain(c: int) -> float | None:
-            src = s.owner[c]
-            if src < 0:
-                return 0.0
-            rs = touched.get(src, s.routes[src])
-            return s.removal_delta(src, rs, rs.index(c))
-
-        def steal(c: int) -> None:
-            src = s.owner[c]
-            if src >= 0:
-                touched[src] = [x for x in touched.get(src, s.routes[src]) if x != c]
-
-        new, gain, picked = grow_route(kit, i, [], range(kit.n), extra_gain=steal_gain,
-                                       on_pick=steal, lookahead=s.params.lookahead)
+        new, gain, picked = grow_route(kit, i, [], range(kit.n), extra_gain=partial(_steal_gain, s, touched),
+                                       on_pick=partial(_steal, s, touched), lookahead=s.params.lookahead)
         if new and gain - kit.act[i] > EPS:
             taken = set(picked)
             changes = {src: [x for x in s.routes[src] if x not in taken]

@@ -57,7 +57,7 @@ class SearchState:
         new_vals = {i: kit.value(i, r) for i, r in changes.items()}
         if sum(new_vals.values()) <= sum(self.vals[i] for i in changes) + EPS:
             return False
-        for i, r in changes.items():
+        for i in changes:
             for j in self.routes[i]:
                 if self.owner[j] == i:
                     self.owner[j] = -1

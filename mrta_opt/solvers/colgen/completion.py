@@ -35,7 +35,6 @@ class Completion:
         n, k = demand.shape
         self.qmax = max(1, int(qmax))
         self.units = int(np.ceil(UNITS_PER_TASK * self.qmax / (1 - THETA)))
-        shares = [np.full(n, 0.0)]  # count only
         self.scale = [np.zeros(k)]
         for kk in range(k):
             if cap[kk] > 0 and np.any(demand[allowed, kk] > 0):
