@@ -29,7 +29,8 @@ from mrta_opt.solvers.run import solve
 
 ROOT = Path(__file__).resolve().parent.parent
 STORE = ROOT / "reports" / "full" / "results.sqlite"
-MODES = {"greedy": {}, "x8": {"augment": 8}, "x8+starts8": {"augment": 8, "starts": 8}}
+MODES = {"greedy": ("nco", {}), "x8": ("nco", {"augment": 8}), "x8+starts8": ("nco", {"augment": 8, "starts": 8}),
+         "ls": ("nco+ls", {})}
 
 
 def best_known(names: list[str]) -> dict[str, float]:
@@ -59,9 +60,9 @@ def run_static(sets: dict[str, list[Instance]], ck: str, reference: dict[str, fl
     for set_name, insts in sets.items():
         for inst in insts:
             row = {"set": set_name, "n": inst.n, "m": inst.m, "best_known": reference.get(inst.name)}
-            for mode, params in MODES.items():
+            for mode, (solver, params) in MODES.items():
                 t = time.perf_counter()
-                sol, _ = solve("nco", inst, time_limit=60.0, seed=0, params={**params, "checkpoint": ck})
+                sol, _ = solve(solver, inst, time_limit=10.0, seed=0, params={**params, "checkpoint": ck})
                 row[mode] = sol.objective
                 row[f"{mode}_s"] = time.perf_counter() - t
                 if mode == "greedy":
@@ -106,21 +107,24 @@ def summarise(rows: dict, dyn: dict, cvrp: dict) -> str:
     lines = ["# nco: held-out evaluation", "",
              "Gap = (best known − objective) / |best known| in %, medians (and max) over the set's instances; "
              "negative = better than the best known. Latency: median wall time of one solve (one thread).", "",
-             "| set | instances | greedy gap | ×8 gap | ×8 + 8 starts gap | `greedy` solver gap | greedy ms | ×8 ms | ×8+starts ms |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| set | instances | nco greedy gap | ×8 gap | ×8 + 8 starts gap | `nco+ls` gap | `greedy` solver gap | nco greedy ms | ×8 ms | ×8+starts ms | `nco+ls` ms | `greedy` ms |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     sets: dict[str, list] = {}
     for r in rows.values():
         sets.setdefault(r["set"], []).append(r)
     for s, rs in sets.items():
-        def med(key):
+        def med(key, rs=rs):
             g = [gap(r[key], r["best_known"]) for r in rs if r["best_known"] is not None]
             return f"{statistics.median(g):.2f} ({max(g):.2f})" if g else "–"
-        ms = lambda key: f"{1e3 * statistics.median(r[key] for r in rs):.1f}"  # noqa: E731
-        lines.append(f"| {s} | {len(rs)} | {med('greedy')} | {med('x8')} | {med('x8+starts8')} | "
-                     f"{med('greedy_solver')} | {ms('greedy_s')} | {ms('x8_s')} | {ms('x8+starts8_s')} |")
+
+        def ms(key, rs=rs):
+            return f"{1e3 * statistics.median(r[key] for r in rs):.1f}"
+        lines.append(f"| {s} | {len(rs)} | {med('greedy')} | {med('x8')} | {med('x8+starts8')} | {med('ls')} | "
+                     f"{med('greedy_solver')} | {ms('greedy_s')} | {ms('x8_s')} | {ms('x8+starts8_s')} | {ms('ls_s')} | "
+                     f"{ms('greedy_solver_s')} |")
     if cvrp:
-        lines += ["", "## CVRPLIB: distance gap to the published optimum (greedy / ×8 / ×8 + 8 starts)", "",
-                  "| instance | served | greedy | ×8 | ×8+starts |", "|---|---|---|---|---|"]
+        lines += ["", "## CVRPLIB: distance gap to the published optimum", "",
+                  "| instance | served (greedy) | nco greedy | ×8 | ×8+starts | nco+ls |", "|---|---|---|---|---|---|"]
         for name, c in cvrp.items():
             lines.append(f"| {name} | {c['served']} | " + " | ".join(
                 f"{c[m]:.2f} %" if c[m] is not None else "not all served" for m in MODES) + " |")
@@ -158,8 +162,8 @@ def main() -> None:
     for inst in sets.get("cvrplib", []):
         ref = bk.get(inst.name, {}).get("distance")
         c = {"served": f"{rows[inst.name]['served']}/{inst.n}"}
-        for mode, params in MODES.items():
-            sol, _ = solve("nco", inst, time_limit=60.0, seed=0, params={**params, "checkpoint": args.checkpoint})
+        for mode, (solver, params) in MODES.items():
+            sol, _ = solve(solver, inst, time_limit=10.0, seed=0, params={**params, "checkpoint": args.checkpoint})
             ev = evaluate_indices(inst, [[inst.task_index(t) for t in sol.routes.get(r, [])] for r in inst.robot_ids])
             c[mode] = 100.0 * (ev.distance - ref) / ref if ref and ev.tasks_served == inst.n else None
         cvrp[inst.name] = c
