@@ -124,7 +124,10 @@ def _num(x: float | None, digits: int = 4) -> str:
 
 
 def _gap(bound: float, value: float | None) -> float | None:
-    return None if value is None else (bound - value) / max(abs(value), 1e-9)
+    if value is None:
+        return None
+    diff = bound - value
+    return 0.0 if abs(diff) <= 1e-9 * max(1.0, abs(value)) else diff / max(abs(value), 1e-9)
 
 
 def table(cache: dict, root_limit: float, limit: float) -> str:
@@ -132,32 +135,40 @@ def table(cache: dict, root_limit: float, limit: float) -> str:
              "Made by `benchmarks/bnp_table.py` (raw rows: `raw.jsonl`). Measured on a 2-core machine shared "
              "with other jobs (load average at each row's end in `raw.jsonl`; typically 3–7), so wall times are "
              "upper estimates of what an idle machine gives.", ""]
-    roots = [r for (part, _, lim), r in sorted(cache.items()) if part == "root" and lim == root_limit]
+    roots = sorted((r for (part, _, lim), r in cache.items() if part == "root" and lim == root_limit),
+                   key=lambda r: (r["set"] != "paper-static", r["set"], r["n"], r["instance"]))
     if roots:
         lines += [f"## Root bound (column generation over ng-routes, ng = 8; limit {root_limit:g} s)", "",
-                  "Gap = (bound − best known) / best known; best known = the best feasible run in "
-                  "`reports/full/results.sqlite` (or a proof by `bnp` below, where it proved more).", "",
-                  "| set | instance | n | m | bound | converged | best known | gap | root time (s) | exact rounds |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
-        proven = {r["instance"]: r["objective"] for (part, _, lim), r in cache.items()
-                  if part == "bnp" and r["optimal"]}
+                  "Gap = (bound − best) / best. *stored*: the best feasible run in `reports/full/results.sqlite` "
+                  "(the issue's best known); *with bnp*: the better of that and the plan of `bnp` below. Stopped "
+                  "at the limit, the bound is the best Lagrangian bound of an exact pricing round, or the trivial "
+                  "bound (all rewards) when none finished.", "",
+                  "| set | instance | n | m | bound | converged | best stored | gap | best with bnp | gap | "
+                  "root time (s) | exact rounds |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        found = {}  # best bnp plan (any limit): feasible, so a best known value too
+        for (part, _, lim), r in cache.items():
+            if part == "bnp":
+                found[r["instance"]] = max(r["objective"], found.get(r["instance"], -np.inf))
         per_set: dict[str, list] = {}
         for r in roots:
-            best = max(x for x in (r["best_known"], proven.get(r["instance"])) if x is not None) \
-                if r["best_known"] is not None or r["instance"] in proven else None
-            g = _gap(r["bound"], best)
-            per_set.setdefault(r["set"], []).append((g, r["seconds"], r["converged"]))
-            lines.append(f"| {r['set']} | {r['instance']} | {r['n']} | {r['m']} | {r['bound']:.4f} | "
-                         f"{'yes' if r['converged'] else 'no (Lagrangian)'} | "
-                         f"{_num(best)} | {_pct(g)} | {r['seconds']:.1f} | "
+            stored = r["best_known"]
+            best = max(x for x in (stored, found.get(r["instance"])) if x is not None) \
+                if stored is not None or r["instance"] in found else None
+            g0, g = _gap(r["bound"], stored), _gap(r["bound"], best)
+            per_set.setdefault(r["set"], []).append((g0, g, r["seconds"], r["converged"]))
+            state = "yes" if r["converged"] else "no (Lagrangian)" if r["exact_rounds"] else "no (trivial)"
+            lines.append(f"| {r['set']} | {r['instance']} | {r['n']} | {r['m']} | {r['bound']:.4f} | {state} | "
+                         f"{_num(stored)} | {_pct(g0)} | {_num(best)} | {_pct(g)} | {r['seconds']:.1f} | "
                          f"{r['exact_rounds']} |")
-        lines += ["", "| set | instances | converged | median gap | max gap | median root time (s) | max (s) |",
-                  "|---|---|---|---|---|---|---|"]
+        lines += ["", "| set | instances | converged | median gap (stored) | max | median gap (with bnp) | max | "
+                  "median root time (s) | max (s) |", "|---|---|---|---|---|---|---|---|---|"]
         for s, rows in per_set.items():
-            gaps = [g for g, _, _ in rows if g is not None]
-            secs = [t for _, t, _ in rows]
-            lines.append(f"| {s} | {len(rows)} | {sum(c for _, _, c in rows)} | "
-                         f"{_pct(float(np.median(gaps)) if gaps else None)} | {_pct(max(gaps) if gaps else None)} | "
+            g0 = [x[0] for x in rows if x[0] is not None]
+            g1 = [x[1] for x in rows if x[1] is not None]
+            secs = [x[2] for x in rows]
+            med = lambda v: _pct(float(np.median(v)) if v else None)  # noqa: E731
+            lines.append(f"| {s} | {len(rows)} | {sum(x[3] for x in rows)} | {med(g0)} | "
+                         f"{_pct(max(g0) if g0 else None)} | {med(g1)} | {_pct(max(g1) if g1 else None)} | "
                          f"{np.median(secs):.1f} | {max(secs):.1f} |")
         lines.append("")
     bnps = [r for (part, _, lim), r in sorted(cache.items()) if part == "bnp" and lim == limit]
