@@ -6,7 +6,6 @@ finiteness — so a bad file is one :class:`CheckpointError` line, never a torch
 from __future__ import annotations
 
 import io
-import pickle
 from pathlib import Path
 from typing import Any, Mapping
 

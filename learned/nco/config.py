@@ -67,7 +67,8 @@ class NcoConfig:
             raise InputError("method", f"expected {METHOD!r}, got {self.method!r}")
         for name, hi in (("dim", MAX_DIM), ("layers", MAX_LAYERS), ("heads", MAX_HEADS), ("ff", MAX_FF),
                          ("rollouts", 1024), ("batch_cells", 1 << 24), ("max_batch", 4096),
-                         ("steps", 10**9), ("eval_every", 10**9), ("checkpoint_every", 10**9), ("validation_seeds", 100),
+                         ("steps", 10**9), ("eval_every", 10**9), ("checkpoint_every", 10**9),
+                         ("validation_seeds", 100),
                          ("seed", 2**31 - 1), ("threads", 256)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not (0 <= v <= hi):
@@ -92,7 +93,8 @@ class NcoConfig:
         if not ks or any(isinstance(x, bool) or not isinstance(x, int) or not 1 <= x <= 4 for x in ks):
             raise InputError("k_values", f"expected a non-empty list of integers in [1, 4], got {list(ks)}")
         object.__setattr__(self, "k_values", ks)
-        for name, lo, hi in (("closed_share", 0.0, 1.0), ("residual_share", 0.0, 1.0), ("lr", 1e-8, 1.0), ("scalar_lr", 1e-8, 1.0), ("grad_clip", 1e-6, 1e6)):
+        for name, lo, hi in (("closed_share", 0.0, 1.0), ("residual_share", 0.0, 1.0), ("lr", 1e-8, 1.0),
+                             ("scalar_lr", 1e-8, 1.0), ("grad_clip", 1e-6, 1e6)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
                 raise InputError(name, f"expected a number in [{lo}, {hi}], got {v!r}")
@@ -103,7 +105,7 @@ class NcoConfig:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], source: str = "config") -> "NcoConfig":
+    def from_dict(cls, data: Mapping[str, Any], source: str = "config") -> NcoConfig:
         if not isinstance(data, Mapping):
             raise InputError(source, "expected a table of settings")
         known = {f.name for f in dataclasses.fields(cls)}
@@ -116,7 +118,7 @@ class NcoConfig:
             raise InputError(source, str(exc)) from None
 
     @classmethod
-    def from_toml(cls, path: str | Path) -> "NcoConfig":
+    def from_toml(cls, path: str | Path) -> NcoConfig:
         p = Path(path)
         try:
             data = tomllib.loads(p.read_text(encoding="utf-8"))

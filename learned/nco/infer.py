@@ -45,7 +45,7 @@ class DecoderWeights:
     heads: int
 
     @classmethod
-    def of(cls, model: NcoModel) -> "DecoderWeights":
+    def of(cls, model: NcoModel) -> DecoderWeights:
         dec = model.decoder
         f = lambda t: t.detach().double().numpy().copy()  # noqa: E731
         return cls(f(dec.q_state.weight), f(dec.q_state.bias), f(dec.out.weight), f(dec.k_end),

@@ -170,8 +170,8 @@ class NcoLSSolver(NcoSolver):
     deterministic: ClassVar[bool] = False
 
     def _polish(self, instance: Instance, trace: Trace, time_limit: float) -> None:
-        from mrta_opt.solvers.insertion import RouteKit
-        from mrta_opt.solvers.local_search import improve
+        from mrta_opt.routes.kit import RouteKit
+        from mrta_opt.routes.search.driver import improve
 
         trace.offer(improve(RouteKit(instance), trace.best_routes, deadline=trace.start + time_limit))
 

@@ -1,7 +1,6 @@
 """nco: the torch reward is eq. 4, the numpy decoder is the torch decoder, masks hold every
 resource, training runs / resumes / repeats, checkpoints and params are checked."""
 
-import math
 
 import numpy as np
 import pytest
