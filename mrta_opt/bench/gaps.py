@@ -106,7 +106,11 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
                 top = max(c[0] for c in cands)
                 value, src = next(c for c in cands if close(c[0], top))
                 value = top
-                ref = Reference(sha, info["name"], "best-known", value, src, disagreement=disagreement)
+                published = (isinstance(entry, dict) and "optimum" in str(entry.get("source", "")).lower()
+                             and close(float(entry["objective"]), top))
+                # a published optimum (CVRPLIB) is a proof from the literature: it outranks any bound
+                kind = "proven" if published else "best-known"
+                ref = Reference(sha, info["name"], kind, value, src, disagreement=disagreement)
         bound, bound_src = None, ""
         if ref is None or ref.kind == "best-known":
             # the tightest upper bound known: solvers' own proven bounds, the relaxation bound
@@ -126,9 +130,14 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
                 src = f"column-generation bound ({how})"
                 if bound is not None and bound < value:
                     value, src = bound, f"{bound_src} (below the column-generation bound {cg[0]:.6g})"
-                if ref is not None:
-                    src += f"; best known {ref.value:.6g} ({ref.source})"
-                ref = Reference(sha, info["name"], "colgen bound", value, src, disagreement=disagreement)
+                if ref is not None and close(ref.value, value):
+                    # the best known plan reaches the bound: it is optimal, and the bound proves it
+                    ref = Reference(sha, info["name"], "proven", ref.value,
+                                    f"{ref.source}, matching the {src}", disagreement=disagreement)
+                else:
+                    if ref is not None:
+                        src += f"; best known {ref.value:.6g} ({ref.source})"
+                    ref = Reference(sha, info["name"], "colgen bound", value, src, disagreement=disagreement)
                 if bound is None or value < bound:
                     bound, bound_src = value, "column-generation bound"
         if ref is None:

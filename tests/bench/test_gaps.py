@@ -188,3 +188,22 @@ def test_stopped_colgen_bound_is_used_then_recomputed_with_more_time(tmp_path, m
     ref = references(db.st, colgen_limit_s=120.0)[sha]  # more time than it had: computed again
     assert ref.kind == "colgen bound" and ref.value < 99.0 and "LP optimum" in ref.source
     assert db.st.bound(sha + ":colgen")["method"] == "colgen"
+
+
+def test_published_optimum_outranks_bounds_and_a_matched_bound_proves(tmp_path, make_instance):
+    from mrta_opt.solvers.run import solve
+
+    folder = tmp_path / "set"
+    db = DB(tmp_path / "r.sqlite", make_instance, folder=folder)
+    opt = [solve("brute-force", db.st.instance(r.sha256), time_limit=60)[0].objective for r in db.refs]
+    (folder / "best_known.json").write_text(json.dumps(
+        {db.refs[0].name: {"objective": opt[0], "source": "CVRPLIB published optimum"}}))
+    db.add(0, "greedy", opt[0] - 1.0)
+    db.add(1, "brute-force-copy", opt[1])  # the optimum found, but no run proved it
+    refs = references(db.st)
+    r0, r1 = refs[db.refs[0].sha256], refs[db.refs[1].sha256]
+    assert (r0.kind, r0.value) == ("proven", opt[0]) and "published optimum" in r0.source
+    # instance 1: the LP bound over routes is integral here and equals the best plan: a proof
+    assert (r1.kind, r1.value) == ("proven", pytest.approx(opt[1])) and "column-generation bound" in r1.source
+    db.add(1, "greedy", opt[1] - 2.0)  # a worse plan does not change it
+    assert references(db.st)[db.refs[1].sha256].kind == "proven"
