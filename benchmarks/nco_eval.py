@@ -5,7 +5,8 @@ and ``eval.json``.
     .venv/bin/python benchmarks/nco_eval.py [--checkpoint learned/checkpoints/nco.pt] [--quick]
 
 Best known = the best feasible objective any solver reached in ``reports/full/results.sqlite``
-(committed sets), or ``pyvrp`` at 10 s computed here (generated generalisation sets). Latency is
+(committed sets), else ``pyvrp`` at 10 s computed here (generated generalisation sets,
+limited-robots). Latency is
 the wall time of one solve on one thread, as measured in this loop (see the closing note for the
 machine's load); benchmarks/bench_nco.py measures it with pytest-benchmark.
 """
@@ -88,9 +89,8 @@ def run_dynamic(ck: str, seeds: int) -> dict:
     from mrta_opt.dynamic.simulator import simulate
 
     out = {}
-    for path in sorted((ROOT / "instances" / "paper-dynamic").glob("*.json"))[:seeds]:
-        if path.name == "manifest.json":
-            continue
+    paths = [p for p in sorted((ROOT / "instances" / "paper-dynamic").glob("*.json")) if p.name != "manifest.json"]
+    for path in paths[:seeds]:
         inst = Instance.load(path)
         rec = {}
         for name, params in (("nco", {"checkpoint": ck}), ("rolling:greedy", None)):
@@ -150,12 +150,12 @@ def main() -> None:
                                       ["paper-static", "mid", "small", "limited-robots", "cvrplib"])}
     reference = best_known([i.name for insts in sets.values() for i in insts])
     if not args.quick:
-        gen = generated()
-        for insts in gen.values():
-            for inst in insts:
+        sets.update(generated())
+    for insts in sets.values():  # no stored run (generated sets, sets the full comparison skips): pyvrp at 10 s
+        for inst in insts:
+            if inst.name not in reference:
                 sol, _ = solve("pyvrp", inst, time_limit=10.0, seed=0)
                 reference[inst.name] = sol.objective
-        sets.update(gen)
     rows = run_static(sets, args.checkpoint, reference)
     cvrp = {}
     bk = json.loads((ROOT / "instances" / "cvrplib" / "best_known.json").read_text()) if "cvrplib" in sets else {}
