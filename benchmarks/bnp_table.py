@@ -146,7 +146,7 @@ def table(cache: dict, root_limit: float, limit: float) -> str:
                   "| set | instance | n | m | bound | converged | best stored | gap | best with bnp | gap | "
                   "root time (s) | exact rounds |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         found = {}  # best bnp plan (any limit): feasible, so a best known value too
-        for (part, _, lim), r in cache.items():
+        for (part, _, _lim), r in cache.items():
             if part == "bnp":
                 found[r["instance"]] = max(r["objective"], found.get(r["instance"], -np.inf))
         per_set: dict[str, list] = {}
