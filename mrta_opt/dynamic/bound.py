@@ -56,9 +56,9 @@ def _shortest_incoming(instance: Instance) -> np.ndarray:
 def trivial_bound(instance: Instance) -> float:
     if instance.n == 0 or instance.m == 0:
         return 0.0
-    fits_any = (instance.demand[:, None, :] <= instance.capacity[None, :, :] + CAPACITY_TOL).all(-1)
+    fits_any = np.all(instance.demand[:, None, :] <= instance.capacity[None, :, :] + CAPACITY_TOL, axis=2)
     gain = instance.reward - instance.distance_cost * _shortest_incoming(instance)
-    return float(np.where(fits_any.any(1), np.maximum(gain, 0.0), 0.0).sum())
+    return float(np.where(np.any(fits_any, axis=1), np.maximum(gain, 0.0), 0.0).sum())
 
 
 def feasible_value(static: Instance) -> float:
@@ -94,7 +94,8 @@ def aggregate_lp_bound(instance: Instance) -> float:
     n, m = instance.n, instance.m
     if n == 0 or m == 0:
         return 0.0
-    fits_any = (instance.demand[:, None, :] <= instance.capacity[None, :, :] + CAPACITY_TOL).all(-1).any(1)
+    fits_any = np.any(np.all(instance.demand[:, None, :] <= instance.capacity[None, :, :] + CAPACITY_TOL, axis=2),
+                      axis=1)
     value = instance.reward - instance.distance_cost * _shortest_incoming(instance)
     c = np.concatenate([-np.where(fits_any, value, 0.0), instance.activation_cost])
     a_ub = np.hstack([instance.demand.T, -instance.capacity.T])

@@ -144,6 +144,9 @@ class BnpSolver:
             if res.bound <= trace.best_value + tol():
                 continue
             lp = res.lp
+            if lp is None:  # no LP solved (cannot happen once a node is not stopped): keep its bound
+                unresolved.append(res.bound)
+                continue
             chosen = [r for r, v in zip(res.master.routes, lp.x) if v > 0.5]
             if (res.converged and lp.artificial <= 1e-9 and np.all(np.abs(lp.x - np.round(lp.x)) <= 1e-6)
                     and all(r.elementary for r in chosen)):
@@ -192,8 +195,11 @@ class BnpSolver:
         if p.pyvrp and budget >= p.pyvrp_min_s:
             from mrta_opt.solvers.pyvrp_solver import PyVrpSolver
 
+            from mrta_opt.solvers.pyvrp_solver import PyVrpParams
+
             res = PyVrpSolver().solve(instance, time_limit=budget, seed=seed,
-                                      params={"max_iterations": p.pyvrp_iterations}, initial=trace.best_routes)
+                                      params=PyVrpParams(max_iterations=p.pyvrp_iterations),
+                                      initial=trace.best_routes)
             if evaluate_indices(instance, res.routes).feasible:
                 trace.offer(normalise_routes(instance, res.routes))
 
@@ -224,8 +230,9 @@ class BnpSolver:
             return
         cls_of = {i: c.index for c in classes for i in c.robots}
         index = {(r.klass, r.tasks): q for q, r in enumerate(pool.routes)}
-        start = [index.get((cls_of[i], tuple(r))) for i, r in enumerate(trace.best_routes) if r]
-        start = None if None in start else start  # the incumbent, when all its routes are columns
+        found = [index.get((cls_of[i], tuple(r))) for i, r in enumerate(trace.best_routes) if r]
+        known = [q for q in found if q is not None]
+        start = known if len(known) == len(found) else None  # the incumbent, when all its routes are columns
         chosen, value, _ = pack(pool.routes, instance.n, counts, None, p.mip_share * left, start=start, seed=seed)
         if chosen and value > trace.best_value:
             trace.offer(plan_of(instance, classes, [pool.routes[q] for q in chosen]))

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections import defaultdict
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -66,9 +67,9 @@ def candidates(node: Node, routes: list[Route], x: np.ndarray, n: int, bound: fl
     fractional quantities of the first kind (1, 2, 3 of the module docstring) that has one,
     and of the next; [] if nothing is fractional."""
     nc = len(node.class_hi)
-    count = defaultdict(float)
-    assign = defaultdict(float)
-    flow = defaultdict(float)
+    count: defaultdict[int, float] = defaultdict(float)
+    assign: defaultdict[tuple[int, int], float] = defaultdict(float)
+    flow: defaultdict[tuple[int, int, int], float] = defaultdict(float)
     for r, v in zip(routes, x):
         if v <= 1e-9:
             continue
@@ -77,7 +78,9 @@ def candidates(node: Node, routes: list[Route], x: np.ndarray, n: int, bound: fl
             assign[r.klass, j] += v
         for a, b in r.arcs(n):
             flow[r.klass, a, b] += v
-    kw = dict(bound=bound, depth=node.depth + 1)
+    def child(**changes: Any) -> Node:
+        return replace(node, bound=bound, depth=node.depth + 1, **changes)
+
     out: list[list[Node]] = []
     kinds = 0
     for c in _fractional(count, per_kind):
@@ -86,15 +89,15 @@ def candidates(node: Node, routes: list[Route], x: np.ndarray, n: int, bound: fl
         lo = list(node.class_lo)
         hi[c] = int(np.floor(s))
         lo[c] = int(np.ceil(s))
-        out.append([replace(node, class_hi=tuple(hi), label=f"class {c} <= {hi[c]}", **kw),
-                    replace(node, class_lo=tuple(lo), label=f"class {c} >= {lo[c]}", **kw)])
+        out.append([child(class_hi=tuple(hi), label=f"class {c} <= {hi[c]}"),
+                    child(class_lo=tuple(lo), label=f"class {c} >= {lo[c]}")])
     kinds += bool(out)
     before = len(out)
     for c, j in _fractional(assign, per_kind if kinds < 2 else 0):
         others = {(cc, j) for cc in range(nc) if cc != c}
-        out.append([replace(node, forbid_task=node.forbid_task | {(c, j)}, label=f"class {c} not task {j}", **kw),
-                    replace(node, forbid_task=node.forbid_task | others,
-                            rows=node.rows + (RowSpec("task", c, j),), label=f"class {c} serves task {j}", **kw)])
+        out.append([child(forbid_task=node.forbid_task | {(c, j)}, label=f"class {c} not task {j}"),
+                    child(forbid_task=node.forbid_task | others,
+                            rows=node.rows + (RowSpec("task", c, j),), label=f"class {c} serves task {j}")])
     kinds += len(out) > before
     for c, a, b in _fractional(flow, per_kind if kinds < 2 else 0):
         src, snk = n, n + 1
@@ -108,7 +111,7 @@ def candidates(node: Node, routes: list[Route], x: np.ndarray, n: int, bound: fl
         elif node.class_hi[c] == 1:
             forbid |= {(c, z, snk) for z in range(n) if z != a}
         tasks = {(cc, t) for t in (a, b) if t < n for cc in range(nc) if cc != c}
-        out.append([replace(node, forbid_arc=node.forbid_arc | {(c, a, b)}, label=f"class {c} not arc {a}-{b}", **kw),
-                    replace(node, forbid_arc=node.forbid_arc | forbid, forbid_task=node.forbid_task | tasks,
-                            rows=node.rows + (RowSpec("arc", c, a, b),), label=f"class {c} uses arc {a}-{b}", **kw)])
+        out.append([child(forbid_arc=node.forbid_arc | {(c, a, b)}, label=f"class {c} not arc {a}-{b}"),
+                    child(forbid_arc=node.forbid_arc | forbid, forbid_task=node.forbid_task | tasks,
+                            rows=node.rows + (RowSpec("arc", c, a, b),), label=f"class {c} uses arc {a}-{b}")])
     return out

@@ -143,18 +143,16 @@ def solve_node(instance: Instance, classes: list[RobotClass], pricer: Pricer, po
             res.stopped = "pruned"
             break
         y_lp = lp.duals
-        smoothed = centre is not None and p.smoothing > 0
         mc = p.columns_per_class
-        new: list[Route] = []
         # heuristic pricing at the smoothed duals
-        y = master.clip(p.smoothing * centre + (1 - p.smoothing) * y_lp) if smoothed else y_lp
-        out = pricer.price(y, master, node, exact=False, beam=p.beam, max_columns=mc,
-                           deadline=deadline, max_labels=p.max_labels)
-        new = improving(out.routes, y_lp)
+        y = master.clip(p.smoothing * centre + (1 - p.smoothing) * y_lp) if centre is not None else y_lp
+        heur = pricer.price(y, master, node, exact=False, beam=p.beam, max_columns=mc,
+                            deadline=deadline, max_labels=p.max_labels)
+        new = improving(heur.routes, y_lp) if heur is not None else []
         if not new:  # exact pricing at the LP duals: a Lagrangian bound, and the proof when empty
             out = pricer.price(y_lp, master, node, exact=True, beam=None, max_columns=mc, deadline=deadline,
                                max_labels=p.max_labels)
-            if out is None:
+            if out is None or out.upper is None:
                 res.stopped = "deadline" if time.perf_counter() > deadline else "labels"
                 break
             res.exact_rounds += 1

@@ -35,13 +35,13 @@ class Completion:
         n, k = demand.shape
         self.qmax = max(1, int(qmax))
         self.units = int(np.ceil(UNITS_PER_TASK * self.qmax / (1 - THETA)))
-        self.scale = [np.zeros(k)]
+        scales = [np.zeros(k)]  # count only
         for kk in range(k):
             if cap[kk] > 0 and np.any(demand[allowed, kk] > 0):
                 s = np.zeros(k)
                 s[kk] = THETA / cap[kk]
-                self.scale.append(s)
-        self.scale = np.array(self.scale)  # [R, K]
+                scales.append(s)
+        self.scale = np.array(scales)  # [R, K]
         count_share = np.where(self.scale.sum(1) > 0, 1 - THETA, 1.0)  # [R]
         self.count_share = count_share
         a = demand @ self.scale.T + count_share[None, :] / self.qmax  # [n, R]

@@ -277,11 +277,10 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         s_prof = np.concatenate([s_prof, prof])
         s_load = np.concatenate([s_load, load])
         s_mem = np.concatenate([s_mem, mem])
-        if packer.ok:
-            s_pk = np.concatenate([s_pk, pk if pk is not None else packer.pack(load, mem)])
         order = np.lexsort((-s_prof, s_node))
+        if s_pk is not None:
+            s_pk = np.concatenate([s_pk, pk if pk is not None else packer.pack(load, mem)])[order]
         s_node, s_prof, s_load, s_mem = s_node[order], s_prof[order], s_load[order], s_mem[order]
-        s_pk = s_pk[order] if packer.ok else None
         if level >= qmax:
             break
         # 5. extend every label by every task it may visit next

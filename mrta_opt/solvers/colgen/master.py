@@ -114,7 +114,9 @@ class Master:
     def add(self, routes: list[Route]) -> None:
         if not routes:
             return
-        starts, index, value = [], [], []
+        starts: list[int] = []
+        index: list[int] = []
+        value: list[float] = []
         for r in routes:
             idx, val = self.coefficients(r)
             starts.append(len(index))
@@ -156,7 +158,7 @@ class Master:
         """Upper bound from multipliers ``y`` and ``upper[c]`` ≥ the best reduced profit (prizes r − y
         over all rows but the class rows) of any route of class c."""
         total = float(y[:self.n].sum())
-        if self.fleet_row is not None:
+        if self.fleet_row is not None and self.fleet is not None:
             total += float(y[self.fleet_row]) * self.fleet
         extra = y[self.extra0:]
         total += float(extra.sum())  # rhs 1 on every branching row
@@ -181,7 +183,8 @@ def pack(routes: list[Route], n: int, counts: list[int], fleet: int | None, time
     hi = np.concatenate([np.ones(n), np.asarray(counts, dtype=float), [float(fleet)] if fleet is not None else []])
     h.addRows(nrow, np.full(nrow, -INF), hi, 0, np.zeros(nrow, dtype=np.int32), np.array([], dtype=np.int32),
               np.array([]))
-    starts, index = [], []
+    starts: list[int] = []
+    index: list[int] = []
     for q in keep:
         r = routes[q]
         starts.append(len(index))
