@@ -114,6 +114,14 @@ def test_params_doc_reads_comment_conventions():
     assert docs["c"].meaning == "Shared by c and d." and docs["d"].meaning == "(with c) Shared by c and d."
     assert docs["e"].meaning == "" and docs["e"].default == "False"
 
+    @dataclass(frozen=True)
+    class Q(P):
+        #: Own field.
+        f: int = 0
+
+    docs = {d.name: d for d in field_docs(Q)}  # inherited fields keep their base class's meaning
+    assert docs["a"].meaning == "First line and its second line." and docs["f"].meaning == "Own field."
+
 
 def test_evaluate_warns_when_the_solution_names_another_instance(tmp_path, capsys):
     assert main(["evaluate", str(TINY), str(DATA / "tiny_solution.json")]) == 0

@@ -73,7 +73,10 @@ def _type_name(t: object) -> str:
 
 
 def field_docs(params_type: type) -> list[FieldDoc]:
-    meanings = _meanings(params_type)
+    meanings: dict[str, str] = {}
+    for base in reversed(params_type.__mro__):  # inherited fields are documented in their own class
+        if dataclasses.is_dataclass(base):
+            meanings.update(_meanings(base))
     out = []
     for f in dataclasses.fields(params_type):
         if f.default is not dataclasses.MISSING:

@@ -44,9 +44,11 @@ class BnpParams(ColgenParams):
     abs_gap: float = 1e-6
     #: Run PyVRP for a warm start when the time limit gives it at least ``pyvrp_min_s``.
     pyvrp: bool = True
-    #: PyVRP's iteration budget (deterministic), capped by ``pyvrp_share`` of the time limit.
+    #: PyVRP's iteration budget (deterministic; same seed, same warm start).
     pyvrp_iterations: int = 2000
+    #: PyVRP's wall-clock cap: this share of the time limit.
     pyvrp_share: float = 0.05
+    #: Seconds that share must reach for PyVRP to run at all.
     pyvrp_min_s: float = 0.5
     #: MIP over the generated columns: after the root, then every this many nodes.
     mip_every: int = 20
