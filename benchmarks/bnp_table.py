@@ -116,7 +116,9 @@ def run_bnp(files: list[Path], limit: float, raw: Path, cache: dict) -> None:
 
 
 def _pct(x: float | None) -> str:
-    return "–" if x is None else f"{100 * x:.2f} %"
+    if x is None:
+        return "–"
+    return f"{100 * x:.2f} %" if x == 0 or abs(x) >= 1e-4 else f"{100 * x:.1e} %"
 
 
 def _num(x: float | None, digits: int = 4) -> str:
@@ -174,6 +176,9 @@ def table(cache: dict, root_limit: float, limit: float) -> str:
     bnps = [r for (part, _, lim), r in sorted(cache.items()) if part == "bnp" and lim == limit]
     if bnps:
         lines += [f"## Branch-and-price `bnp` (limit {limit:g} s, seed 0, warm start greedy + pyvrp)", "",
+                  "Gap = (bound − objective) / objective. On CVRPLIB the objective is n·R − distance (forced "
+                  "service through large rewards), so bound − objective is the distance still unproven, in "
+                  "distance units (the published optima are a few hundred).", "",
                   "| set | instance | n | m | proved | objective | best known | bound | gap | wall (s) | nodes | "
                   "root bound | root (s) |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         per_set = {}
@@ -192,6 +197,17 @@ def table(cache: dict, root_limit: float, limit: float) -> str:
             lines.append(f"| {s} | {len(rows)} | {len(ok)} | {np.median(ok):.1f} | "
                          if ok else f"| {s} | {len(rows)} | 0 | – | ")
             lines[-1] += f"{np.median([r['wall'] for r in rows]):.1f} | {_pct(float(np.median(gaps)))} |"
+        lines.append("")
+    longer = sorted((r for (part, _, lim), r in cache.items() if part == "bnp" and lim > limit),
+                    key=lambda r: (r["limit"], r["set"], r["n"], r["instance"]))
+    if longer:
+        lines += ["## Longer limits for the instances left open", "",
+                  "| limit (s) | instance | proved | objective | bound | gap | wall (s) | nodes |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for r in longer:
+            lines.append(f"| {r['limit']:g} | {r['instance']} | {'yes' if r['optimal'] else 'no'} | "
+                         f"{r['objective']:.4f} | {r['bound']:.4f} | {_pct(_gap(r['bound'], r['objective']))} | "
+                         f"{r['wall']:.1f} | {r['nodes']} |")
         lines.append("")
     return "\n".join(lines)
 
