@@ -121,14 +121,18 @@ class TrainConfig:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> TrainConfig:
-        p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise InputError(str(p), "no such file") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(str(p), f"malformed TOML: {exc}") from None
-        return cls.from_dict(data, source=p.name)
+        return cls.from_dict(read_toml(path), source=Path(path).name)
 
     def replace(self, **changes: Any) -> TrainConfig:
         return dataclasses.replace(self, **changes)
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """A TOML config file as a dict; a missing or malformed file is one InputError line."""
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(str(p), "no such file") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(str(p), f"malformed TOML: {exc}") from None

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
@@ -119,11 +118,6 @@ class NcoConfig:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> NcoConfig:
-        p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise InputError(str(p), "no such file") from None
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise InputError(str(p), f"malformed TOML: {exc}") from None
-        return cls.from_dict(data, source=p.name)
+        from learned.config import read_toml
+
+        return cls.from_dict(read_toml(path), source=Path(path).name)

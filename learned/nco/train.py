@@ -104,6 +104,10 @@ def greedy_objectives(model, insts: list[Instance]) -> list[float]:
     return vals
 
 
+def _rows(path: Path) -> list[dict[str, str]]:
+    return list(csv.DictReader(path.open())) if path.is_file() else []
+
+
 def _truncate_csv(path: Path, step: int) -> None:
     if not path.is_file():
         return
@@ -130,7 +134,21 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
     model = checkpoint.build(cfg, seed=cfg.seed)
     opt = torch.optim.Adam(param_groups(model, cfg.lr, cfg.scalar_lr))
     step, wall, seen, best = 0, 0.0, 0, float("-inf")
-    if resume:
+    if resume and not (out / "resume.pt").is_file() and (out / "last.pt").is_file():
+        # a warm restart from the last weights alone (what the repository keeps of a run: its
+        # resume.pt with Adam's moments is over the size budget); the optimizer starts afresh
+        _, last, data = checkpoint.load(out / "last.pt")
+        model.load_state_dict(last.state_dict())
+        step = data["step"]
+        rows = [r for r in _rows(out / "metrics.csv") if int(r["step"]) <= step]
+        wall, seen = (float(rows[-1]["wall_s"]), int(rows[-1]["instances"])) if rows else (0.0, 0)
+        vrows = [r for r in _rows(out / "validation.csv") if int(r["step"]) <= step]
+        ref = [abs(float(r["greedy_solver"])) for r in vrows]
+        best = max((float(r["objective"]) / g for r, g in zip(vrows, ref) if g), default=float("-inf"))
+        for name in ("metrics.csv", "validation.csv"):
+            _truncate_csv(out / name, step)
+        log(f"warm restart from {out / 'last.pt'} at step {step} (no resume.pt: fresh optimizer state)")
+    elif resume:
         state = _read_resume(out / "resume.pt", cfg)
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])

@@ -149,6 +149,10 @@ def set_figures(store: Store, data: ReportData, s: SetData) -> list[Figure]:
 
 
 # ---------------------------------------------------------------- writing
+#: bytes of PNG an index.html embeds before it links the remaining figures' files
+EMBED_BUDGET = 3 * 1024 * 1024
+
+
 class _Page:
     """Markdown and HTML written side by side, with a table of contents."""
 
@@ -156,6 +160,7 @@ class _Page:
         self.md: list[str] = []
         self.body: list[str] = []
         self.toc: list[tuple[int, str, str]] = []  # (level, anchor, text)
+        self.embedded = 0  # PNG bytes embedded in the HTML so far
 
     def heading(self, level: int, text: str, anchor: str) -> None:
         self.toc.append((level, anchor, text))
@@ -182,7 +187,11 @@ class _Page:
 
     def figure(self, stem: str, caption: str, enc: dict[str, bytes]) -> None:
         self.md += [f"![{caption}]({stem}.png)", "", f"*{caption}* ([PDF]({stem}.pdf))", ""]
-        uri = "data:image/png;base64," + base64.b64encode(enc["png"]).decode()
+        # figures are embedded (a self-contained page) until EMBED_BUDGET bytes; later ones link
+        # the PNG written beside the page, so a long all-sets report stays a few MiB
+        self.embedded += len(enc["png"])
+        uri = ("data:image/png;base64," + base64.b64encode(enc["png"]).decode()
+               if self.embedded <= EMBED_BUDGET else f"{stem}.png")
         self.body.append(f'<figure><img src="{uri}" alt="{html.escape(caption)}"><figcaption>'
                          f'{html.escape(caption)} (<a href="{stem}.pdf">PDF</a>)</figcaption></figure>')
 

@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.util
 from dataclasses import dataclass
@@ -38,10 +39,17 @@ class SolverInfo:
     builtin: bool
 
 
+@functools.lru_cache(maxsize=1)
+def _plugins() -> tuple[tuple[str, str], ...]:
+    """(name, target) of the installed entry points, read once per process (scanning the
+    installed distributions costs ~10 ms, and every solve looks its solver up)."""
+    return tuple((ep.name, ep.value) for ep in entry_points(group=ENTRY_POINT_GROUP))
+
+
 def _catalogue() -> dict[str, SolverInfo]:
     cat = {n: SolverInfo(n, t, True) for n, t in BUILTIN.items()}
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        cat.setdefault(ep.name, SolverInfo(ep.name, ep.value, False))
+    for name, target in _plugins():
+        cat.setdefault(name, SolverInfo(name, target, False))
     return cat
 
 

@@ -197,3 +197,16 @@ def test_demo_runs_from_any_directory(tmp_path, monkeypatch, capsys):
         rows = st.runs()
     assert len(rows) == 2 * len({r["instance_sha256"] for r in rows}) >= 2
     assert all(r["status"] == "ok" and r["feasible"] for r in rows)
+
+
+def test_figures_past_the_embedding_budget_link_their_png(tmp_path, monkeypatch):
+    from mrta_opt.bench import report
+
+    monkeypatch.setattr(report, "EMBED_BUDGET", 0)
+    page = report._Page()
+    page.figure("fig-a", "first", {"png": b"\x89PNG fake"})
+    assert 'src="fig-a.png"' in page.body[-1] and "data:image" not in page.body[-1]
+    monkeypatch.setattr(report, "EMBED_BUDGET", 10**6)
+    page = report._Page()
+    page.figure("fig-b", "second", {"png": b"\x89PNG fake"})
+    assert 'src="data:image/png;base64,' in page.body[-1]

@@ -211,3 +211,19 @@ def test_cli_solves_with_nco(tmp_path, capsys):
     assert main(["evaluate", str(tmp_path / "i.json"), str(tmp_path / "s.json")]) == 0
     assert main(["solve", "--solver", "nco", "--params", '{"augment": 99}', str(tmp_path / "i.json")]) == 2
     assert "params.augment" in capsys.readouterr().err
+
+
+def test_resume_from_last_weights_alone_is_a_warm_restart(tmp_path):
+    from learned.nco.train import train
+
+    cfg = NcoConfig.from_dict(dict(__import__("tomllib").loads(TINY.format(steps=2))))
+    train(cfg, tmp_path / "r", progress=False, log=lambda *_: None)
+    (tmp_path / "r" / "resume.pt").unlink()
+    before = torch.load(tmp_path / "r" / "last.pt", weights_only=True)["model"]
+    cfg4 = NcoConfig.from_dict({**cfg.to_dict(), "steps": 4})
+    res = train(cfg4, tmp_path / "r", resume=True, progress=False, log=lambda *_: None)
+    assert (res["started_at"], res["steps"]) == (2, 4)
+    rows = (tmp_path / "r" / "metrics.csv").read_text().splitlines()
+    assert [int(r.split(",")[0]) for r in rows[1:]] == [1, 2, 3, 4]
+    after = torch.load(tmp_path / "r" / "last.pt", weights_only=True)["model"]
+    assert any(not torch.equal(before[k], after[k]) for k in before)
