@@ -54,6 +54,16 @@ FAMILIES: dict[str, Family] = {
     "paper-table2-dynamic": Family(paper.paper_table2_dynamic,
                                    "paper Env B calibrated to Table 2 (online auction return and dis cost)",
                                    100, 15, 3, paper.Table2DynamicOptions),
+    # Fig. 10 targets: paper-static with its tasks / robots / both replaced (paper.ShiftOptions)
+    "paper-static-new-tasks": Family(paper.paper_static_shifted,
+                                     "paper Fig. 10 target: paper-static, tasks with larger demands, clustered",
+                                     40, 8, 3, paper.NewTasksOptions),
+    "paper-static-new-robots": Family(paper.paper_static_shifted,
+                                      "paper Fig. 10 target: paper-static, balanced robots holding less",
+                                      40, 8, 3, paper.NewRobotsOptions),
+    "paper-static-new-both": Family(paper.paper_static_shifted,
+                                    "paper Fig. 10 target: paper-static, tasks and robots both replaced",
+                                    40, 8, 3, paper.NewBothOptions),
 }
 
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mrta_opt.errors import InputError
-from mrta_opt.generate.common import (build, dominant_demand, positions, scaled_capacity,
+from mrta_opt.generate.common import (MAP_SIZE, build, dominant_demand, positions, scaled_capacity,
                                       specialist_weights)
 from mrta_opt.generate.options import nonneg, ordered, positive
 
@@ -263,3 +263,77 @@ def paper_idealized(rng, name, n, m, k, o: IdealizedOptions):
     task on 2 of 10 seeds. Not proven optimal per instance.
     :func:`mrta_opt.generate.idealized_witness` returns the constructed full-service plan."""
     return _idealized(rng, name, n, m, k, o)[0]
+
+
+# ------------------------------------------------------------ Fig. 10 target scenarios
+# §5.2: "for the new task set, each task's resource demand and position are adjusted; for new
+# robots, their appearance frequency and carried resources are modified". Env A has no
+# arrivals, so the robots' change here is their resources only (the Env B change of arrival
+# frequency is not modelled: Fig. 10 is run on Env A on this machine, see
+# learned/experiments/generalization.py).
+
+
+@dataclass(frozen=True)
+class ShiftOptions(StaticOptions):
+    """paper-static (the source scenario) with its tasks and/or its robots replaced.
+
+    Tasks: each task's dominant demand is ``dominant_low``–``dominant_high`` units (paper-static:
+    3–6) and ``0``–``off_high`` of each other resource (2), at positions in ``clusters``
+    Gaussian clusters of standard deviation ``spread`` (0 clusters: uniform, as paper-static).
+    Robots: the capacity weight of a robot's rich resource is ``rich`` (paper-static: 2.5,
+    specialists; 1.0: balanced generalists) and the fleet holds ``supply`` of the demand."""
+
+    dominant_low: int = 3
+    dominant_high: int = 6
+    off_high: int = 2
+    clusters: int = 0
+    spread: float = 2.5
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        nonneg(self, "off_high", "clusters", "spread")
+        positive(self, "dominant_low")
+        ordered(self, ("dominant_low", "dominant_high"))
+
+
+#: Fig. 10 "replaced tasks": larger dominant demands (4–8, up to 3 units off-type), clustered.
+NEW_TASKS = dict(dominant_low=4, dominant_high=8, off_high=3, clusters=4)
+#: Fig. 10 "replaced robots": balanced generalists (rich 1.0) holding 0.75 of the demand.
+NEW_ROBOTS = dict(rich=1.0, supply=0.75)
+
+
+@dataclass(frozen=True)
+class NewTasksOptions(ShiftOptions):
+    dominant_low: int = NEW_TASKS["dominant_low"]
+    dominant_high: int = NEW_TASKS["dominant_high"]
+    off_high: int = NEW_TASKS["off_high"]
+    clusters: int = NEW_TASKS["clusters"]
+
+
+@dataclass(frozen=True)
+class NewRobotsOptions(ShiftOptions):
+    rich: float = NEW_ROBOTS["rich"]
+    supply: float = NEW_ROBOTS["supply"]
+
+
+@dataclass(frozen=True)
+class NewBothOptions(NewTasksOptions):
+    rich: float = NEW_ROBOTS["rich"]
+    supply: float = NEW_ROBOTS["supply"]
+
+
+def paper_static_shifted(rng, name, n, m, k, o: ShiftOptions):
+    """paper-static with the Fig. 10 replacements its options name (see :class:`ShiftOptions`)."""
+    demand, _ = dominant_demand(rng, n, k, high=(o.dominant_low, o.dominant_high), low=(0, o.off_high))
+    reward = rng.uniform(o.reward_low, o.reward_high, size=n) + o.reward_per_unit * demand.sum(1)
+    cap = scaled_capacity(specialist_weights(rng, m, k, rich=o.rich), demand, o.supply)
+    robot_pos = positions(rng, m)
+    if o.clusters:
+        centres = rng.uniform(2.0, MAP_SIZE - 2.0, size=(o.clusters, 2))
+        task_pos = np.clip(centres[rng.integers(0, o.clusters, size=n)] + rng.normal(0.0, o.spread, size=(n, 2)),
+                           0.0, MAP_SIZE)
+    else:
+        task_pos = positions(rng, n)
+    return build(name, robot_pos=robot_pos, capacity=cap,
+                 activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
+                 task_pos=task_pos, demand=demand, reward=reward)

@@ -1,0 +1,101 @@
+"""Named budgets of the paper's experiments: how many training seeds per arm, episodes per run,
+curve points and held-out instances. ``tiny`` runs every experiment end to end in CI (small
+networks, small instances, a handful of episodes); ``full`` is what this repository's 2-core
+machine affords in about an hour (see reports/paper/README.md for the measured throughput it
+was sized from); ``paper`` is the paper's own budget (Table 1: 1000 episodes), documented and
+never run here.
+
+A budget is a frozen dataclass; :func:`get` returns one by name and ``replace`` changes a field
+(e.g. ``runs_dir``, where the training runs live).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from mrta_opt.errors import InputError
+
+#: Experiments that train (the training queue's order: Table 2's arms first, Env B last).
+EXPERIMENTS = ("table2-A", "table2-B", "fig6", "fig7", "fig9", "fig10", "fig8")
+
+
+@dataclass(frozen=True)
+class Budget:
+    name: str
+    #: Training seeds of every arm (>= 3 for ``full``).
+    seeds: tuple[int, ...]
+    #: Episodes of a from-scratch run, per experiment (missing: ``default_episodes``).
+    episodes: Mapping[str, int] = field(default_factory=dict)
+    default_episodes: int = 100
+    #: Fig. 10 few-shot fine-tuning: episodes on the target, started from the source checkpoint.
+    finetune_episodes: int = 50
+    #: Held-out evaluations per run (the curve): every ``episodes // curve_points`` episodes,
+    #: plus episode 0 (the untrained or, for fine-tuning, the source networks).
+    curve_points: int = 5
+    #: Held-out instances (seeds 0..N-1 of the family; training uses seeds >= 1e6).
+    eval_instances: int = 5
+    eval_instances_dynamic: int = 3
+    #: family -> (n, m): sizes of training and held-out instances where not the family's own.
+    sizes: Mapping[str, tuple[int, int]] = field(default_factory=dict)
+    #: TrainConfig fields set on every run (tiny: small networks and buffers).
+    overrides: Mapping[str, Any] = field(default_factory=dict)
+    #: Time limit (s) of the exact solver giving Fig. 6's optimum line, per instance.
+    optimum_time_limit: float = 60.0
+    #: Where the training runs live: ``<runs_dir>/<experiment>/<arm>/seed<k>/``.
+    runs_dir: str = "runs/paper"
+    #: Shown in the report: what the budget is for.
+    note: str = ""
+
+    def episodes_of(self, experiment: str) -> int:
+        return int(self.episodes.get(experiment, self.default_episodes))
+
+    def eval_every(self, episodes: int) -> int:
+        return max(1, episodes // max(1, self.curve_points))
+
+    def replace(self, **changes: Any) -> Budget:
+        return dataclasses.replace(self, **changes)
+
+    def describe(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["seeds"] = list(self.seeds)
+        d["episodes"] = {e: self.episodes_of(e) for e in EXPERIMENTS}
+        d["sizes"] = {k: list(v) for k, v in self.sizes.items()}
+        return d
+
+
+#: CI: every experiment end to end in well under two minutes on 2 cores.
+TINY = Budget(
+    name="tiny", seeds=(0, 1), default_episodes=3, finetune_episodes=2, curve_points=1, eval_instances=1,
+    eval_instances_dynamic=1,
+    sizes={"paper-table2": (6, 3), "paper-table2-dynamic": (6, 3), "paper-idealized": (10, 5),
+           "limited-robots": (8, 2), "paper-static": (8, 3), "paper-dynamic": (6, 3)},
+    overrides={"hidden": 8, "batch_size": 2, "buffer_size": 16, "selection_buffer_size": 64,
+               "updates_per_episode": 1},
+    optimum_time_limit=5.0,
+    note="CI smoke budget: 3 episodes, 2 seeds, 1 held-out instance, tiny networks and instances; "
+         "numbers mean nothing, the pipeline is what is tested")
+
+#: What 2 shared cores afford in about an hour with --jobs 2 (README: throughput measured).
+FULL = Budget(
+    name="full", seeds=(0, 1, 2),
+    episodes={"table2-A": 400, "table2-B": 60, "fig6": 400, "fig7": 400, "fig9": 300, "fig10": 300,
+              "fig8": 60},
+    default_episodes=300, finetune_episodes=150, curve_points=10, eval_instances=10, eval_instances_dynamic=3,
+    optimum_time_limit=60.0,
+    note="sized to finish in about an hour on 2 shared cores (--jobs 2); the paper trains 1000 episodes")
+
+#: The paper's budget (Table 1: 1000 episodes; seeds not stated). Not run here.
+PAPER = Budget(
+    name="paper", seeds=(0, 1, 2, 3, 4), default_episodes=1000, finetune_episodes=300, curve_points=20,
+    eval_instances=10, eval_instances_dynamic=10, optimum_time_limit=600.0,
+    note="the paper's Table 1 (1000 episodes); documented, not run on this machine")
+
+BUDGETS = {b.name: b for b in (TINY, FULL, PAPER)}
+
+
+def get(name: str) -> Budget:
+    if name not in BUDGETS:
+        raise InputError("--budget", f"unknown budget {name!r} (known: {', '.join(BUDGETS)})")
+    return BUDGETS[name]
