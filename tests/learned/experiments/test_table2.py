@@ -1,0 +1,137 @@
+"""Table 2 (learned.experiments.table2): the tiny run end to end, "not trained" rows, the
+learned path with a real checkpoint, and the claims' verdict rule on synthetic numbers."""
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from learned.experiments import table2
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """One tiny run: three-layer checkpoints present (the committed ones, as seed 0), the
+    other arms absent."""
+    out = tmp_path_factory.mktemp("table2")
+    runs = out / "runs"
+    for env, ckpt in (("A", "paper-static.pt"), ("B", "paper-dynamic.pt")):
+        d = runs / f"table2-{env}" / "three-layer" / "seed0"
+        d.mkdir(parents=True)
+        shutil.copy(ROOT / "learned" / "checkpoints" / ckpt, d / "checkpoint.pt")
+    data = table2.run("tiny", out, runs_dir=runs)
+    return out, data
+
+
+def rows_of(data, set_name):
+    st = next(s for s in data["sets"] if s["set"] == set_name)
+    return {r["method"]: r for r in st["rows"]}
+
+
+def test_tiny_run_writes_every_table_file(tiny):
+    out, data = tiny
+    for ext in ("md", "csv", "tex", "json"):
+        assert (out / f"table2.{ext}").stat().st_size > 0
+    md = (out / "table2.md").read_text()
+    assert "## Calibration" in md and "Env A" in md and "paper-dynamic" in md
+    assert [s["set"] for s in data["sets"]] == ["paper-table2", "paper-table2-dynamic", "paper-static",
+                                               "paper-dynamic"]
+    rows = rows_of(data, "paper-table2")
+    for m in ("ga", "pso", "auction", "cbba", "greedy", "ortools", "pyvrp"):
+        assert rows[m]["status"] == "ok" and rows[m]["runs"] == 2
+        # total return is the eq. 4 objective: return − dis cost, run by run
+        for v in rows[m]["values"]:
+            assert v["total"] == pytest.approx(v["return"] - v["dis"])
+    assert rows_of(data, "paper-table2-dynamic")["auction"]["status"] == "ok"
+    # the csv carries the paper's figure beside ours on the calibrated set
+    line = next(ln for ln in (out / "table2.csv").read_text().splitlines()
+                if ln.startswith("paper-table2,A,ga,ok") and ",total," in ln)
+    assert ",224.2,0.2," in line
+
+
+def test_missing_checkpoints_give_not_trained_rows(tiny):
+    _, data = tiny
+    a = rows_of(data, "paper-table2")
+    assert a["sac-flat"]["status"] == "not trained" and "values" not in a["sac-flat"]
+    assert a["two-stage"]["status"] == "not trained"
+    assert rows_of(data, "paper-table2-dynamic")["two-stage"]["status"] == "not trained"
+    md = (tiny[0] / "table2.md").read_text()
+    assert "| sac-flat (SAC) | 182.3 ± 20.3 | not trained |" in md
+
+
+def test_present_checkpoint_gives_learned_rows(tiny):
+    _, data = tiny
+    a = rows_of(data, "paper-table2")["three-layer"]
+    assert a["status"] == "ok" and a["runs"] == 2 and a["seeds"] == [0]
+    b = rows_of(data, "paper-table2-dynamic")["three-layer"]
+    assert b["status"] == "ok" and b["runs"] == 2
+    # the same checkpoints run zero-shot on the other family, labelled so
+    assert rows_of(data, "paper-static")["three-layer (Table 2 checkpoints)"]["status"] == "ok"
+
+
+def test_rerun_reuses_the_store(tiny, tmp_path):
+    out, data = tiny
+    again = table2.run("tiny", out, runs_dir=out / "runs")
+    assert rows_of(again, "paper-table2")["ga"]["total"] == rows_of(data, "paper-table2")["ga"]["total"]
+
+
+def test_verdict_rule():
+    assert table2.verdict(5.0, 1.0, 9.0, +1)[0] == "reproduced"
+    assert table2.verdict(5.0, -1.0, 11.0, +1)[0] == "partly"
+    assert table2.verdict(-5.0, -9.0, -1.0, +1)[0] == "refuted"
+    assert table2.verdict(-5.0, -11.0, 1.0, +1)[0] == "not reproduced"
+    assert table2.verdict(-5.0, -9.0, -1.0, -1)[0] == "reproduced"
+    assert table2.absolute_verdict(270.0, 263.5)[0] == "reproduced"
+    assert table2.absolute_verdict(210.0, 263.5)[0] == "partly"
+    assert table2.absolute_verdict(130.0, 263.5)[0] == "refuted"
+
+
+def _row(method, group, values):
+    return {"method": method, "group": group, "status": "ok", **table2.summarise(values), "values": values}
+
+
+def _vals(xs, seeds=(0,)):
+    return [{"instance": f"i{i}", "seed": s, "total": x + s, "return": x + 100, "dis": 100.0 - i, "gap": None,
+             "ref_kind": "none", "latency": 0.1} for s in seeds for i, x in enumerate(xs)]
+
+
+def test_claim_rows_on_synthetic_numbers(tmp_path):
+    base = [200.0, 210.0, 190.0, 220.0, 205.0, 195.0]
+    noise = [3.0, -4.0, 5.0, -2.0, 4.0, -5.0]
+    ours = _vals([b + 20 for b in base], seeds=(0, 1, 2))
+    a_rows = [_row("three-layer", "learned", ours),
+              _row("pso", "baseline", _vals(base)),  # ours clearly higher: reproduced
+              _row("ga", "baseline", _vals([b + 20 + n for b, n in zip(base, noise)])),  # a wash
+              _row("auction", "baseline", _vals([b + 40 for b in base])),  # clearly higher: refuted
+              {"method": "sac-flat", "group": "learned", "status": "not trained", "note": "no checkpoint"}]
+    b_rows = [_row("three-layer", "learned", _vals([480.0 + n for n in noise], seeds=(0, 1))),
+              _row("auction", "baseline", _vals([400.0] * 6)),
+              _row("two-stage", "learned", _vals([350.0] * 6, seeds=(0, 1)))]
+    data = {"budget": "synthetic", "sets": [
+        {"set": "paper-table2", "rows": a_rows}, {"set": "paper-table2-dynamic", "rows": b_rows}]}
+    (tmp_path / "table2.json").write_text(json.dumps(data))
+    rows = {r["claim"]: r for r in table2.claim_rows(tmp_path)}
+    assert all(set(r) == {"claim", "paper", "ours", "verdict", "reason"} for r in rows.values())
+    v = {c.split(" (")[0]: r["verdict"] for c, r in rows.items()}
+    assert v["Env A: three-layer beats pso in total return"] == "reproduced"
+    assert v["Env A: three-layer beats ga in total return"] == "partly"
+    assert v["Env A: three-layer beats auction in total return"] == "refuted"
+    assert v["Env A: three-layer beats sac-flat in total return"] == "not tested"
+    assert v["Env B: three-layer beats two-stage in total return"] == "reproduced"
+    assert v["Env B: three-layer beats auction in total return"] == "reproduced"
+    # 221 vs 263.5: within 25 %; 480.5 vs 484.7: within 10 %
+    absolute = [r for c, r in rows.items() if "total return (Table 2:" in c]
+    assert [r["verdict"] for r in absolute] == ["partly", "reproduced"]
+    assert "sac-flat: not trained" in rows["Env A: three-layer beats sac-flat in total return (Table 2)"]["reason"]
+    # equal dis costs (same synthetic values): no difference, not the paper's sign
+    dis = rows["Env B: two-stage has a higher dis cost than three-layer (Table 2)"]
+    assert dis["verdict"] == "not reproduced" and dis["paper"] == "439.4 vs 316.5"
+
+
+def test_bad_budget_is_an_input_error():
+    from mrta_opt.errors import InputError
+    with pytest.raises(InputError):
+        table2.settings_for(None)
