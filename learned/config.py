@@ -15,7 +15,10 @@ from mrta_opt.errors import InputError
 ENVS = ("static", "dynamic")
 CRITIC_MODES = ("bandit", "td")
 GLOBAL_REWARDS = ("eq13", "eq4")
-SEQUENCERS = ("auto", "pointer", "insertion")
+SEQUENCERS = ("auto", "pointer", "insertion", "none")
+GLOBAL_DECODES = ("argmax", "sample", "pack")  # learned.global_allocation.DECODES
+REWARD_SCALES = ("max_reward", "none")
+DYNAMIC_SCALES = ("episode", "round")
 
 
 @dataclass(frozen=True)
@@ -54,10 +57,31 @@ class TrainConfig:
     selection_buffer_size: int = 20000
     #: Gradient steps per episode for each layer (the paper gives none).
     updates_per_episode: int = 4
+    #: Episodes (instances) collected per training step, acted on together (one padded forward
+    #: pass of each layer; Env B: that many simulators in lockstep). Each step then takes
+    #: ``updates_per_episode`` gradient steps per layer with batches of ``batch_size × E``
+    #: (E = the step's episodes), so every collected episode is still replayed as
+    #: ``updates_per_episode × batch_size`` samples, in E times fewer, larger batches.
+    #: 1 = the original loop (one episode, then updates_per_episode steps of batch_size).
+    envs_per_step: int = 1
     #: Global critic target: "bandit" (r, one-round episodes) or "td" (r + γ·V(next), targets).
     critic_mode: str = "bandit"
     #: Global layer reward: "eq13" (Σ r_j − c_i, the paper) or "eq4" (also minus distance cost).
     global_reward: str = "eq13"
+    #: Units of every reward the critics learn (and α = 0.05 weighs entropy against):
+    #: "max_reward" divides them by the episode's value scale (the largest task reward or
+    #: robot activation cost, whichever is larger; features use it either way), "none" keeps
+    #: them unscaled (the paper's α on raw eq. 12/13 rewards).
+    reward_scale: str = "max_reward"
+    #: Global layer decode (learned.global_allocation.DECODES): "argmax" (the paper: sample
+    #: k ~ π in training, argmax of π at greedy inference), "sample" (greedy inference draws
+    #: from π too), "pack" (capacity-aware packing in training and inference; a variant).
+    #: Checkpoints written before this field load as "pack" (what they were evaluated with).
+    global_decode: str = "argmax"
+    #: Env B normalisers: "episode" (fixed for the episode at its first round: that round's
+    #: max capacity, max reward / activation cost, map size; what the policy can see) or
+    #: "round" (re-taken every round, the original; checkpoints without the field load so).
+    dynamic_scale: str = "episode"
     #: Global layer features include positions (off: the paper matches on attributes).
     use_position: bool = False
     #: Individual Selection may choose "stop" before its pool runs out (an extension; the
@@ -67,8 +91,14 @@ class TrainConfig:
     #: and each pick is charged that leg's distance cost (an extension: eq. 12 has no
     #: distance term; see learned.individual_selection).
     selection_distance: bool = False
-    #: Sequence layer at evaluation: pointer network, cheapest insertion, or pointer if present.
+    #: Sequence layer at evaluation: pointer network, cheapest insertion, pointer if present
+    #: ("auto"), or "none" (no Sequence layer: routes in pick order; training scores its eq.-4
+    #: reward in pick order too; the two-stage baseline and the Fig. 9 ablation).
     sequencer: str = "auto"
+    #: Global Allocation on (the paper). False: the Individual Selection alone, robots one after
+    #: another over the shared pool (ablation Fig. 6-8; learned.selection_only); only the
+    #: selection networks train. Checkpoints written before this field load as True.
+    global_layer: bool = True
     #: Best-of-N sample count for sampling inference.
     n_samples: int = 16
     seed: int = 0
@@ -86,7 +116,8 @@ class TrainConfig:
                 raise InputError(name, f"expected [low, high] integers with 1 <= low <= high, got {list(v)}")
             object.__setattr__(self, name, v)
         checks = {"env": ENVS, "critic_mode": CRITIC_MODES, "global_reward": GLOBAL_REWARDS,
-                  "sequencer": SEQUENCERS, "optimizer": ("adam",), "activation": ("gelu",)}
+                  "sequencer": SEQUENCERS, "reward_scale": REWARD_SCALES,
+                  "global_decode": GLOBAL_DECODES, "dynamic_scale": DYNAMIC_SCALES, "optimizer": ("adam",), "activation": ("gelu",)}
         for name, allowed in checks.items():
             if getattr(self, name) not in allowed:
                 raise InputError(name, f"expected one of {list(allowed)}, got {getattr(self, name)!r}")
@@ -95,12 +126,15 @@ class TrainConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(name, f"expected a positive number, got {v!r}")
+        for name in ("use_position", "allow_stop", "selection_distance", "global_layer"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(name, f"expected true or false, got {getattr(self, name)!r}")
         for name, lo, hi in (("alpha", 0.0, math.inf), ("tau", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and lo <= v <= hi):
                 raise InputError(name, f"expected a number in [{lo}, {hi}], got {v!r}")
         for name, lo in (("k", 1), ("batch_size", 1), ("buffer_size", 1), ("hidden", 2), ("episodes", 0),
-                         ("selection_buffer_size", 1), ("updates_per_episode", 0), ("n_samples", 1),
+                         ("selection_buffer_size", 1), ("updates_per_episode", 0), ("envs_per_step", 1), ("n_samples", 1),
                          ("seed", 0), ("threads", 1), ("checkpoint_every", 1), ("eval_every", 0),
                          ("eval_instances", 1)):
             v = getattr(self, name)

@@ -43,7 +43,9 @@ class ThreeLayerParams:
     n_samples: int = 16
     #: Checkpoint path; empty = the packaged paper-static checkpoint.
     checkpoint: str = ""
-    #: Sequence layer: "auto" (pointer network if its checkpoint exists), "pointer", "insertion".
+    #: Sequence layer: "auto" (the checkpoint config's ``sequencer``; where that is "auto" too,
+    #: the pointer network if its checkpoint exists, else insertion), "pointer", "insertion",
+    #: "none" (no Sequence layer: pick order).
     sequencer: str = "auto"
 
     def __post_init__(self) -> None:
@@ -52,8 +54,8 @@ class ThreeLayerParams:
         if isinstance(self.n_samples, bool) or not isinstance(self.n_samples, int) \
                 or not 1 <= self.n_samples <= MAX_SAMPLES:
             raise InputError("params.n_samples", f"expected an integer in [1, {MAX_SAMPLES}], got {self.n_samples!r}")
-        if self.sequencer not in ("auto", "pointer", "insertion"):
-            raise InputError("params.sequencer", f"expected auto, pointer or insertion, got {self.sequencer!r}")
+        if self.sequencer not in ("auto", "pointer", "insertion", "none"):
+            raise InputError("params.sequencer", f"expected auto, pointer, insertion or none, got {self.sequencer!r}")
 
 
 def load_policy(path: str | Path = DEFAULT_CHECKPOINT, *, sequencer: str = "auto"):
@@ -77,7 +79,8 @@ def _load(path: str, mtime: int, sequencer: str):
 
     cfg, nets, _ = checkpoint.load(path)
     policy = ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=cfg.use_position,
-                              allow_stop=cfg.allow_stop, sequencer=default_sequencer(sequencer),
+                              allow_stop=cfg.allow_stop,
+                              sequencer=default_sequencer(cfg.sequencer if sequencer == "auto" else sequencer),
                               selection_distance=cfg.selection_distance)
     # Warm-up: torch's first forward through each module costs ~0.5 s (lazy kernel set-up);
     # pay it here, with the load, so the first solve is timed like every later one.

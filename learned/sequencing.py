@@ -4,6 +4,9 @@
 §4.3 layer: an order for a robot's selected tasks. The pointer network in
 :mod:`learned.sequence` implements it; :class:`InsertionSequencer` (cheapest insertion
 followed by 2-opt, open path from the start) stands in when that checkpoint is absent.
+:class:`PickOrderSequencer` (``sequencer = "none"``) is no Sequence layer at all: tasks run
+in the order the upper layers picked them (paper Fig. 9 "directly executing the tasks
+assigned by the upper layer", and the two-stage baseline of §5.3 (5)).
 """
 
 from __future__ import annotations
@@ -50,11 +53,33 @@ class InsertionSequencer:
         return two_opt(d, start, end, cheapest_order(d, start, end, range(start)))  # tasks: 0..start-1
 
 
+class PickOrderSequencer:
+    """No Sequence layer: the identity order, i.e. the tasks in the order they were given
+    (the Individual Selection's pick order). Deterministic; ``mode``/``n_samples`` ignored."""
+
+    name = "none"
+    uses_rounding = False
+
+    def order(self, start_xy: np.ndarray, task_xy: np.ndarray, mode: str = "greedy",
+              n_samples: int = 16) -> list[int]:
+        return list(range(len(task_xy)))
+
+
+def training_sequencer(kind: str) -> Sequencer:
+    """The Sequence layer a training run scores its plans with (eq. 4 logging and the eq.-4
+    reward): pick order for ``"none"``, otherwise cheapest insertion (the pointer network
+    is an evaluation-time layer, too slow to run on every training episode)."""
+    return PickOrderSequencer() if kind == "none" else InsertionSequencer()
+
+
 def default_sequencer(kind: str = "auto") -> Sequencer:
-    """``"insertion"``, ``"pointer"`` (the trained §4.3 layer; InputError if its checkpoint
-    is missing) or ``"auto"`` (pointer when available, else insertion)."""
+    """``"insertion"``, ``"none"`` (pick order), ``"pointer"`` (the trained §4.3 layer;
+    InputError if its checkpoint is missing) or ``"auto"`` (pointer when available, else
+    insertion)."""
     if kind == "insertion":
         return InsertionSequencer()
+    if kind == "none":
+        return PickOrderSequencer()
     available = POINTER_CHECKPOINT.is_file() and (Path(__file__).parent / "sequence").is_dir()
     if kind == "auto" and not available:
         return InsertionSequencer()

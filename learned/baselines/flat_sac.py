@@ -1,0 +1,412 @@
+"""Flat discrete SAC, the paper's §5.3 (3) baseline ``sac-flat``: "the same basic reinforcement
+learning model as ours. The state vector integrates robot resources, positions, task
+requirements, locations, availability, and remaining resources. The action space has
+dimension M + 1, representing allocation to a specific robot or no allocation. Basic
+parameters match our method."
+
+Reading (this module's choices where the paper is silent):
+
+- **State**: one fixed-length vector for a fixed maximum of ``m_max`` robots and ``n_max``
+  tasks (config), padded with zero slots. Robot slot ``[K + 5]``: remaining resources / fleet
+  max capacity ``[K]``, activation cost still to pay / value scale, deployed flag, position /
+  map size ``[2]``, availability (1 = a real, allocable robot). Task slot ``[K + 4]``: demand /
+  fleet max capacity ``[K]``, reward / value scale, position / map size ``[2]``, availability
+  (1 = a real open task). The same normalisers as the three-layer features
+  (:mod:`learned.features` with positions on).
+- **Actor**: an MLP on the whole vector (eq. 5's embedding as the trunk, GELU, a linear head)
+  giving per task logits over ``M + 1`` actions: 0 = no allocation, ``i + 1`` = robot ``i``.
+  Masks: padding tasks can only take 0; a robot slot is valid for a task iff the robot is real
+  and the task alone fits its remaining resources (eq. 2); 0 is always valid.
+- **Critic**: an MLP on the same vector gives ``Q [n_max, M + 1]``; the per-task values of the
+  chosen actions are combined by the same SATM mixer as the three-layer Global layer
+  (:class:`learned.global_allocation.SATM`, its context an embedding of each task's slot),
+  since the paper says "the same basic RL model". Losses are eq. 9–10 with the exact
+  discrete-SAC expectation over π (:func:`critic_loss`, :func:`actor_loss`); "bandit"
+  (y = r, static: one decision per episode) or "td" (y = r + γ·V'(s'), target critic and
+  mixer with soft updates τ: dynamic rounds).
+- **Plan (repair rule)**: each robot takes the tasks allocated to it in decreasing reward
+  order (ties: task order) while they fit its remaining resources; the rest stay unallocated.
+  Each robot's kept tasks are then ordered by a Sequence layer (config ``sequencer``; the
+  configs use cheapest insertion + 2-opt, what the three-layer policy falls back to).
+- **Reward**: eq. 13 in normalised units (Σ kept r_j − c_i over the robots that keep a task,
+  divided by the value scale), as the three-layer ``paper-static``/``paper-dynamic``
+  configs; ``global_reward = "eq4"`` subtracts the sequenced routes' distance cost too.
+
+Inference (the ``sac-flat`` solver and policy) takes the argmax action per task.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+from mrta_opt.errors import InputError
+from mrta_opt.io import write_atomic
+from learned.config import TrainConfig
+from learned.global_allocation import SATM
+from learned.nets import Embedding, entropy, masked_logits
+
+Batch = dict[str, torch.Tensor]
+
+FORMAT = "mrta-sac-flat/1"
+NETWORKS = ("actor", "critic", "mixer", "critic_target", "mixer_target")
+#: A kept task must fit by at least this margin (stricter than the evaluator's tolerance).
+FIT_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class FlatConfig(TrainConfig):
+    """The three-layer :class:`~learned.config.TrainConfig` (same fields, same meanings, same
+    Table 1 defaults) plus the flat state's maxima and the acting batch. Fields of the
+    Individual Selection and the three-layer variants (``selection_*``, ``allow_stop``,
+    ``use_position``, ``selection_distance``, ``global_layer``, ``n_samples``) are not used:
+    the flat state always carries positions."""
+
+    #: ``mrta train`` dispatches on this (entry point ``sac-flat`` of ``mrta_opt.trainers``).
+    method: str = "sac-flat"
+    #: The flat state's fixed maxima: instances (rounds) with more tasks / robots are refused.
+    n_max: int = 50
+    m_max: int = 10
+    #: Episodes acted together: one forward pass of the actor for all of them.
+    envs: int = 8
+    #: The flat configs score plans with cheapest insertion (training and inference alike).
+    sequencer: str = "insertion"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.method != "sac-flat":
+            raise InputError("method", f"expected 'sac-flat', got {self.method!r}")
+        for name in ("n_max", "m_max", "envs"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise InputError(name, f"expected an integer >= 1, got {v!r}")
+        if self.n_tasks[1] > self.n_max or self.n_robots[1] > self.m_max:
+            raise InputError("n_max", f"training sizes n <= {self.n_tasks[1]}, m <= {self.n_robots[1]} exceed "
+                                      f"n_max = {self.n_max}, m_max = {self.m_max}")
+
+    @property
+    def robot_slot(self) -> int:
+        return self.k + 5
+
+    @property
+    def task_slot(self) -> int:
+        return self.k + 4
+
+    @property
+    def state_dim(self) -> int:
+        return self.m_max * self.robot_slot + self.n_max * self.task_slot
+
+
+# ------------------------------------------------------------------------- decisions
+@dataclass(frozen=True)
+class FlatDecision:
+    """One allocation decision in raw units plus the normalised features (from
+    :mod:`learned.features` with positions): ``robot_feat [m, K + 4]``, ``task_feat
+    [n, K + 3]``, ``remaining [m, K]``, ``demand [n, K]``, ``reward [n]``, ``start [m, 2]``,
+    ``task_xy [n, 2]``; ``value_scale`` (what rewards are divided by), ``distance_cost``."""
+
+    robot_feat: np.ndarray
+    task_feat: np.ndarray
+    remaining: np.ndarray
+    demand: np.ndarray
+    reward: np.ndarray
+    start: np.ndarray
+    task_xy: np.ndarray
+    value_scale: float
+    distance_cost: float
+    rounding: str = "none"
+
+    @property
+    def m(self) -> int:
+        return len(self.robot_feat)
+
+    @property
+    def n(self) -> int:
+        return len(self.task_feat)
+
+
+def instance_decision(inst) -> FlatDecision:
+    """The decision of a static instance at t = 0."""
+    from learned.features import instance_features
+
+    rf, tf, scale = instance_features(inst, True)
+    return FlatDecision(rf, tf, np.asarray(inst.capacity, float), np.asarray(inst.demand, float),
+                        np.asarray(inst.reward, float), np.asarray(inst.robot_pos, float),
+                        np.asarray(inst.task_pos, float), scale.value, float(inst.distance_cost),
+                        inst.distance_rounding)
+
+
+def snapshot_decision(snap, robot_feat: np.ndarray, task_feat: np.ndarray, value_scale: float) -> FlatDecision:
+    """The decision of one dynamic round, from the features the three-layer policy computes
+    for it (:func:`learned.policy.snapshot_features` with positions)."""
+    k = len(snap.resources)
+    return FlatDecision(robot_feat, task_feat, np.array([r.remaining for r in snap.robots], float).reshape(-1, k),
+                        np.array([t.demand for t in snap.tasks], float).reshape(-1, k),
+                        np.array([t.reward for t in snap.tasks], float),
+                        np.array([r.position for r in snap.robots], float).reshape(-1, 2),
+                        snap.task_positions(), float(value_scale), float(snap.distance_cost), snap.distance_rounding)
+
+
+def too_large(cfg: FlatConfig, n: int, m: int) -> str | None:
+    """Why a decision of ``n`` tasks and ``m`` robots does not fit the flat state, or None."""
+    if n > cfg.n_max or m > cfg.m_max:
+        return (f"sac-flat's state holds at most n_max = {cfg.n_max} tasks and m_max = {cfg.m_max} robots "
+                f"(checkpoint config); got n = {n}, m = {m}")
+    return None
+
+
+def flat_state(cfg: FlatConfig, d: FlatDecision) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(state [state_dim], valid [n_max, m_max + 1])`` of one decision (must fit the maxima)."""
+    reason = too_large(cfg, d.n, d.m)
+    if reason is not None:
+        raise InputError("instance", reason)
+    robots = np.zeros((cfg.m_max, cfg.robot_slot), np.float32)
+    tasks = np.zeros((cfg.n_max, cfg.task_slot), np.float32)
+    robots[:d.m, :-1], robots[:d.m, -1] = d.robot_feat, 1.0
+    tasks[:d.n, :-1], tasks[:d.n, -1] = d.task_feat, 1.0
+    valid = np.zeros((cfg.n_max, cfg.m_max + 1), bool)
+    valid[:, 0] = True
+    if d.n and d.m:
+        valid[:d.n, 1:d.m + 1] = (d.demand[:, None, :] <= d.remaining[None, :, :] + FIT_TOL).all(-1)
+    return torch.as_tensor(np.concatenate([robots.ravel(), tasks.ravel()])), torch.as_tensor(valid)
+
+
+def repair(d: FlatDecision, action: Sequence[int]) -> list[list[int]]:
+    """Per robot, the tasks it keeps: those allocated to it (``action[j] = i + 1``), in
+    decreasing reward order (ties: task order), each kept while it still fits."""
+    kept: list[list[int]] = [[] for _ in range(d.m)]
+    load = np.zeros_like(d.remaining)
+    order = sorted(range(d.n), key=lambda j: (-d.reward[j], j))
+    for j in order:
+        i = int(action[j]) - 1
+        if 0 <= i < d.m and (load[i] + d.demand[j] <= d.remaining[i] + FIT_TOL).all():
+            load[i] += d.demand[j]
+            kept[i].append(j)
+    return kept
+
+
+def sequence(sequencer, d: FlatDecision, kept: list[list[int]]) -> list[list[int]]:
+    """Each robot's kept tasks in the Sequence layer's order, from its start."""
+    kw = {"rounding": d.rounding} if getattr(sequencer, "uses_rounding", False) else {}
+    return [sel if len(sel) <= 1 else [sel[x] for x in sequencer.order(d.start[i], d.task_xy[sel], **kw)]
+            for i, sel in enumerate(kept)]
+
+
+def path_length(d: FlatDecision, routes: list[list[int]]) -> float:
+    """Summed open-path length of ``routes`` from the robots' starts (Euclidean, unrounded)."""
+    total = 0.0
+    for i, r in enumerate(routes):
+        if r:
+            pts = np.vstack([d.start[i][None], d.task_xy[r]])
+            total += float(np.sqrt(((pts[1:] - pts[:-1]) ** 2).sum(-1)).sum())
+    return total
+
+
+def reward_of(cfg: FlatConfig, d: FlatDecision, routes: list[list[int]]) -> float:
+    """Eq. 13 (or eq. 4) of one decision in normalised units."""
+    k = cfg.k
+    r = float(sum(float(d.task_feat[sel, k].sum()) - float(d.robot_feat[i, k]) for i, sel in enumerate(routes) if sel))
+    if cfg.global_reward == "eq4":
+        r -= d.distance_cost * path_length(d, routes) / d.value_scale
+    return r
+
+
+# -------------------------------------------------------------------------- networks
+class FlatActor(nn.Module):
+    """``state [B, D]``, ``valid [B, N, M + 1]`` -> masked logits ``[B, N, M + 1]``."""
+
+    def __init__(self, cfg: FlatConfig):
+        super().__init__()
+        self.n, self.a = cfg.n_max, cfg.m_max + 1
+        self.trunk = Embedding(cfg.state_dim, cfg.hidden)
+        self.head = nn.Linear(cfg.hidden, self.n * self.a)
+
+    def forward(self, state: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+        x = self.head(nn.functional.gelu(self.trunk(state))).view(-1, self.n, self.a)
+        return masked_logits(x, valid)
+
+
+class FlatCritic(nn.Module):
+    """``state [B, D]`` -> ``(Q [B, N, M + 1], task context [B, N, d])`` for the SATM mixer."""
+
+    def __init__(self, cfg: FlatConfig):
+        super().__init__()
+        self.n, self.a = cfg.n_max, cfg.m_max + 1
+        self.task_start, self.task_slot = cfg.m_max * cfg.robot_slot, cfg.task_slot
+        self.trunk = Embedding(cfg.state_dim, cfg.hidden)
+        self.head = nn.Linear(cfg.hidden, self.n * self.a)
+        self.context = Embedding(cfg.task_slot, cfg.hidden)
+
+    def forward(self, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        q = self.head(nn.functional.gelu(self.trunk(state))).view(-1, self.n, self.a)
+        return q, self.context(task_slots(state, self.task_start, self.task_slot))
+
+
+def task_slots(state: torch.Tensor, start: int, width: int) -> torch.Tensor:
+    """The task part of flat states ``[B, D]`` as ``[B, N, width]``."""
+    return state[:, start:].reshape(state.shape[0], -1, width)
+
+
+def task_mask(state: torch.Tensor, cfg: FlatConfig) -> torch.Tensor:
+    """``[B, N]``: real task slots (their availability flag)."""
+    return task_slots(state, cfg.m_max * cfg.robot_slot, cfg.task_slot)[..., -1] > 0.5
+
+
+def build_networks(cfg: FlatConfig, seed: int | None = None) -> dict[str, nn.Module]:
+    with torch.random.fork_rng():
+        if seed is not None:
+            torch.manual_seed(seed)
+        nets: dict[str, nn.Module] = {"actor": FlatActor(cfg), "critic": FlatCritic(cfg), "mixer": SATM(cfg.hidden)}
+    for name in ("critic", "mixer"):
+        target = type(nets[name])(cfg) if name == "critic" else SATM(cfg.hidden)
+        target.load_state_dict(nets[name].state_dict())
+        nets[f"{name}_target"] = target.requires_grad_(False)
+    return nets
+
+
+# ---------------------------------------------------------------------------- losses
+def soft_value(actor: FlatActor, critic: FlatCritic, mixer: SATM, state, valid, cfg: FlatConfig,
+               alpha: float) -> torch.Tensor:
+    """SATM(Σ_a π(a|s)·(Q(s, a) − α log π(a|s))) ``[B]``."""
+    logp = torch.log_softmax(actor(state, valid), -1)
+    q, ctx = critic(state)
+    v = (logp.exp() * (q - alpha * logp)).masked_fill(~valid, 0.0).sum(-1)
+    return mixer(v, ctx, task_mask(state, cfg))
+
+
+def critic_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig) -> torch.Tensor:
+    """Eq. 10: ½·mean (y − SATM(Q(s, a)))²; "td" mode bootstraps from the target networks."""
+    q, ctx = nets["critic"](batch["state"])
+    pred = nets["mixer"](q.gather(-1, batch["action"].unsqueeze(-1)).squeeze(-1), ctx, task_mask(batch["state"], cfg))
+    y = batch["reward"]
+    if cfg.critic_mode == "td":
+        with torch.no_grad():
+            v = soft_value(nets["actor"], nets["critic_target"], nets["mixer_target"], batch["next_state"],
+                           batch["next_valid"], cfg, cfg.alpha)
+            y = y + cfg.gamma * (1.0 - batch["done"]) * v
+    return 0.5 * ((y - pred) ** 2).mean()
+
+
+def actor_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig) -> tuple[torch.Tensor, torch.Tensor]:
+    """Eq. 9 (SAC sign): mean(−α·Σ_j H(π_j) − SATM(Σ_a π·Q)) -> (loss, mean entropy per real task).
+    The critic is held fixed; gradients reach the actor through π."""
+    state, valid = batch["state"], batch["valid"]
+    tm = task_mask(state, cfg)
+    logp = torch.log_softmax(nets["actor"](state, valid), -1)
+    with torch.no_grad():
+        q, ctx = nets["critic"](state)
+    expected = (logp.exp() * q).masked_fill(~valid, 0.0).sum(-1)
+    h = entropy(logp, valid).masked_fill(~tm, 0.0)
+    loss = (-cfg.alpha * h.sum(-1) - nets["mixer"](expected, ctx, tm)).mean()
+    return loss, h.sum() / tm.sum().clamp(min=1)
+
+
+# ------------------------------------------------------------------------ checkpoints
+def save(path: str | Path, cfg: FlatConfig, nets: Mapping[str, nn.Module], episode: int) -> None:
+    buf = io.BytesIO()
+    torch.save({"format": FORMAT, "config": cfg.to_dict(), "episode": int(episode),
+                "networks": {n: nets[n].state_dict() for n in NETWORKS}}, buf)
+    write_atomic(path, buf.getvalue())
+
+
+def load(path: str | Path) -> tuple[FlatConfig, dict[str, nn.Module], int]:
+    """``(config, networks, episode)``; a file that is not a sac-flat checkpoint, or whose
+    tensors do not match its config, is one CheckpointError line."""
+    from learned.checkpoint import CheckpointError, check_state, load_file
+
+    data = load_file(path)
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        got = data.get("format") if isinstance(data, dict) else type(data).__name__
+        raise CheckpointError(str(path), f"expected format {FORMAT!r} (a sac-flat checkpoint), got {got!r}"[:300])
+    for key, kind in (("config", dict), ("networks", dict), ("episode", int)):
+        if not isinstance(data.get(key), kind) or isinstance(data.get(key), bool):
+            raise CheckpointError(f"{path}:{key}", f"missing or not a {kind.__name__}")
+    try:
+        cfg = FlatConfig.from_dict(data["config"], source=f"{path}:config")
+    except InputError as exc:
+        raise CheckpointError(f"{path}:config", str(exc)[:300]) from None
+    with torch.device("meta"):  # shapes the config implies, nothing allocated
+        shapes = build_networks(cfg)
+    for name in NETWORKS:
+        if name not in data["networks"]:
+            raise CheckpointError(f"{path}:networks.{name}", "missing")
+        check_state(shapes[name], data["networks"][name], f"{path}:networks.{name}")
+    nets = build_networks(cfg)
+    for name in NETWORKS:
+        nets[name].load_state_dict(data["networks"][name])
+    return cfg, nets, int(data["episode"])
+
+
+# -------------------------------------------------------------------------- inference
+def round_decision(snap) -> FlatDecision:
+    """A dynamic round as a decision (features as the three-layer policy computes them)."""
+    from learned.policy import snapshot_features, snapshot_scale
+
+    rf, tf = snapshot_features(snap, True)
+    return snapshot_decision(snap, rf, tf, snapshot_scale(snap).value)
+
+
+@torch.no_grad()
+def act(actor: FlatActor, states: torch.Tensor, valid: torch.Tensor, *, greedy: bool,
+        generator: torch.Generator | None = None) -> torch.Tensor:
+    """Actions ``[B, N]`` for flat states ``[B, D]``: argmax per task, or sampled from π."""
+    logits = actor(states, valid)
+    if greedy:
+        return logits.argmax(-1)
+    b, n, a = logits.shape
+    probs = torch.softmax(logits, -1).view(b * n, a)
+    return torch.multinomial(probs, 1, generator=generator).view(b, n)
+
+
+class FlatPolicy:
+    """The trained flat actor at inference: argmax action per task, the repair rule, then
+    the Sequence layer. ``plan`` serves static instances (the ``sac-flat`` solver),
+    ``allocate`` dynamic rounds (the ``sac-flat`` simulator policy)."""
+
+    name = "sac-flat"
+
+    def __init__(self, actor: FlatActor, cfg: FlatConfig, sequencer=None):
+        from learned.sequencing import training_sequencer
+
+        self.actor = actor.eval()
+        self.cfg = cfg
+        self.k = cfg.k
+        self.sequencer = sequencer if sequencer is not None else training_sequencer(cfg.sequencer)
+
+    def routes(self, d: FlatDecision) -> list[list[int]]:
+        state, valid = flat_state(self.cfg, d)
+        action = act(self.actor, state[None], valid[None], greedy=True)[0]
+        return sequence(self.sequencer, d, repair(d, action.tolist()))
+
+    def plan(self, inst) -> list[list[int]]:
+        return self.routes(instance_decision(inst))
+
+    def reset(self, seed: int) -> None:
+        pass
+
+    def allocate(self, snapshot):
+        """One dynamic round. A round with more open tasks or allocable robots than the flat
+        state holds is cut to the ``n_max`` highest-reward tasks and the first ``m_max`` robots
+        (the rest wait for a later round)."""
+        from learned.policy import torch_threads
+
+        if not snapshot.robots or not snapshot.tasks:
+            return {}
+        snap = _fit(snapshot, self.cfg)
+        with torch_threads(1):
+            routes = self.routes(round_decision(snap))
+        return {snap.robots[i].id: [snap.tasks[j].id for j in r] for i, r in enumerate(routes) if r}
+
+
+def _fit(snapshot, cfg: FlatConfig):
+    if len(snapshot.tasks) <= cfg.n_max and len(snapshot.robots) <= cfg.m_max:
+        return snapshot
+    tasks = sorted(snapshot.tasks, key=lambda t: -t.reward)[:cfg.n_max]
+    return dataclasses.replace(snapshot, robots=snapshot.robots[:cfg.m_max], tasks=tuple(tasks))
