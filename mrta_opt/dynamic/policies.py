@@ -161,28 +161,49 @@ class NearestPolicy:
         pass
 
     def allocate(self, snapshot: Snapshot) -> Allocation:
-        if not snapshot.tasks:
+        tasks, robots = snapshot.tasks, snapshot.robots
+        if not tasks or not robots:
             return {}
-        pos = snapshot.task_positions()
-        dem = np.array([t.demand for t in snapshot.tasks], float)
-        free = np.ones(len(snapshot.tasks), bool)
+        arrays = snapshot.task_arrays()
+        pos, dem = arrays.position, arrays.demand
+        # every robot's first choice at once: its nearest fitting task (the first of the
+        # nearest, as argmin), taken if still free when its turn comes, else looked up again
+        # among the free tasks; then its next choices, from the last task chosen. The arrays
+        # are [robot, coordinate or resource, task]: numpy reduces the short middle axis along
+        # the tasks (over a short last axis it is slow), with the same sums, x² + y².
+        lim = np.array([r.remaining for r in robots], float).reshape(len(robots), -1) + CAPACITY_TOL
+        xy = np.array([r.position for r in robots], float).reshape(-1, 2)
+        far = np.where((dem.T <= lim[:, :, None]).all(1), ((pos.T - xy[:, :, None]) ** 2).sum(1), np.inf)
+        first = far.argmin(1).tolist()
+        free = [True] * len(tasks)
+        left = len(tasks)
         out: dict[str, list[str]] = {}
-        for r in snapshot.robots:
-            here = np.asarray(r.position, float)
-            rem = np.asarray(r.remaining, float)
-            chosen: list[str] = []
-            for _ in range(self.tasks_per_robot):
-                ok = free & (dem <= rem + CAPACITY_TOL).all(1)
-                if not ok.any():
-                    break
-                d = np.where(ok, ((pos - here) ** 2).sum(1), np.inf)
-                j = int(d.argmin())
-                free[j] = False
-                rem = rem - dem[j]
-                here = pos[j]
-                chosen.append(snapshot.tasks[j].id)
-            if chosen:
-                out[r.id] = chosen
+        for a, r in enumerate(robots):
+            j = first[a]
+            if not free[j]:
+                j = int(np.where(free, far[a], np.inf).argmin())
+            if far[a, j] == np.inf:
+                continue  # nothing free fits it
+            free[j] = False
+            left -= 1
+            chosen = [tasks[j].id]
+            if self.tasks_per_robot > 1:
+                rem = np.asarray(r.remaining, float) - dem[j]
+                cand = np.flatnonzero(np.isfinite(far[a]) & free)
+                while cand.size and len(chosen) < self.tasks_per_robot:
+                    cand = cand[(dem.T[:, cand] <= (rem + CAPACITY_TOL)[:, None]).all(0)]
+                    if not cand.size:
+                        break
+                    p = int(((pos.T[:, cand] - pos[j, :, None]) ** 2).sum(0).argmin())
+                    j = int(cand[p])
+                    free[j] = False
+                    left -= 1
+                    chosen.append(tasks[j].id)
+                    rem = rem - dem[j]
+                    cand = np.delete(cand, p)
+            out[r.id] = chosen
+            if not left:
+                break
         return out
 
 

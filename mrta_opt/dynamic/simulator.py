@@ -59,7 +59,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from mrta_opt.dynamic.record import EpisodeRecord
-from mrta_opt.dynamic.snapshot import Allocation, BusyView, RobotState, RobotView, Snapshot, TaskView
+from mrta_opt.dynamic.snapshot import Allocation, BusyView, RobotState, RobotView, Snapshot, TaskTable, TaskView
 from mrta_opt import fields
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import CAPACITY_TOL
@@ -138,6 +138,8 @@ class Simulator:
                                "demand": tuple(self._demand[j]), "reward": self._reward[j],
                                "service_time": self._service[j]})
             for j, tid in enumerate(instance.task_ids))
+        # ... and their arrays, which each snapshot's task_arrays() gathers from by index
+        self._task_table = TaskTable.of(instance.task_pos, instance.demand, instance.reward)
         self.reset_state()
 
     # ------------------------------------------------------------------ state
@@ -410,7 +412,8 @@ class Simulator:
                                            "remaining": self._remaining_t[i], "tasks": self._queue_ids[i]}))
         busy = tuple(busy)
         snap = _record(Snapshot, {"round": self.rounds, "time": self.time, "robots": robots, "tasks": tasks,
-                                  "busy": busy, "queued": len(self.standby) - len(head), **self._rules})
+                                  "busy": busy, "queued": len(self.standby) - len(head), **self._rules,
+                                  "source": TaskTable(self._task_table, tasks, tuple(self._open))})
         self._round_event = len(self.events)
         self.events.append({"time": self.time, "type": "round", "round": self.rounds,
                             "robots": [r.id for r in robots], "tasks": len(tasks)})
