@@ -37,6 +37,7 @@ calibration table.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -101,6 +102,9 @@ class Settings:
     colgen_budget: float = 1800.0
     #: paper-static / paper-dynamic rows from reports/full/results.sqlite
     reuse_full: bool = True
+    #: family -> (n, m): evaluate on generated instances of these sizes (seeds 0..instances-1)
+    #: instead of the committed sets (the tiny budget trains on small instances)
+    sizes: Mapping[str, tuple[int, int]] = field(default_factory=dict)
 
 
 PAPER_SETTINGS = Settings("paper")
@@ -108,20 +112,33 @@ TINY_SETTINGS = Settings(
     "tiny", instances=2, static_limit=0.3, quick_limit=2.0, meta_limit=5.0, meta_seeds=(0,),
     meta_params={"ga": {"generations": 20}, "pso": {"iterations": 20}}, round_limit=0.1,
     dynamic_policies=("auction", "rolling:greedy"),
-    static_solvers=("ga", "pso", "auction", "cbba", "greedy", "ortools", "pyvrp"), exact=(), colgen_limit=0.0,
-    colgen_budget=0.0, reuse_full=False)
+    static_solvers=("ga", "pso", "auction", "cbba", "greedy", "ortools", "pyvrp"), exact=("milp",),
+    exact_limit=2.0, colgen_limit=2.0, colgen_budget=10.0, reuse_full=False)
 
 
 def settings_for(budget: Any) -> Settings:
-    """``budget``: a name ("tiny" or anything else: the full table), a :class:`Settings`, or
-    an object with a ``name`` attribute (the experiment harness's budgets)."""
+    """``budget``: a name ("tiny", or any other: the full table), a :class:`Settings`, or a
+    budget of the experiment harness (:class:`learned.experiments.budget.Budget`: its name, and
+    for ``tiny`` its instance sizes)."""
     if isinstance(budget, Settings):
         return budget
     name = budget if isinstance(budget, str) else getattr(budget, "name", None)
     if not isinstance(name, str) or not name:
         from mrta_opt.errors import InputError
         raise InputError("budget", f"expected a budget name, got {budget!r}")
-    return TINY_SETTINGS if name == "tiny" else Settings(name)
+    if name != "tiny":
+        return Settings(name)
+    sizes = {k: tuple(v) for k, v in dict(getattr(budget, "sizes", None) or {}).items()
+             if k in {spec.name for spec in SETS}}
+    return dataclasses.replace(TINY_SETTINGS, sizes=sizes)
+
+
+def default_runs_dir(budget: Any, s: Settings) -> Path:
+    """Where the training queue put the checkpoints: the budget's ``runs_dir`` when it has
+    one, else ``runs/<budget name>``."""
+    d = getattr(budget, "runs_dir", None)
+    p = Path(d) if d else Path("runs") / s.name
+    return p if p.is_absolute() else ROOT / p
 
 
 # ---------------------------------------------------------------- sets and methods
@@ -234,7 +251,14 @@ def learned_methods(spec: SetSpec, s: Settings, runs_dir: Path) -> list[tuple[st
 
 # ---------------------------------------------------------------- running
 def _instances(spec: SetSpec, s: Settings):
-    from mrta_opt.bench.jobs import load_instances
+    """The set's instances: the committed files (first ``s.instances``), or generated ones
+    of ``s.sizes[spec.name]`` (seeds 0..instances-1)."""
+    from mrta_opt.bench.jobs import InstanceRef, load_instances
+    if spec.name in s.sizes:
+        from mrta_opt.generate import generate
+        n, m = s.sizes[spec.name]
+        return [InstanceRef.from_instance(generate(spec.name, n=n, m=m, seed=k), set_name=spec.name)
+                for k in range(s.instances or 10)]
     refs = load_instances([ROOT / "instances" / spec.name])
     return refs[: s.instances] if s.instances else refs
 
@@ -271,7 +295,7 @@ def run(budget: Any, out_dir: str | Path, jobs: int = 1, *, runs_dir: str | Path
         full_db: str | Path | None = None) -> dict[str, Any]:
     """Run what ``budget`` needs that the store lacks, then write the table files.
 
-    ``runs_dir``: where the training queue's checkpoints are (default ``runs/<budget name>``);
+    ``runs_dir``: where the training queue's checkpoints are (default :func:`default_runs_dir`);
     ``full_db``: the store reused for paper-static / paper-dynamic (default reports/full).
     Returns the table data (as written to ``table2.json``)."""
     from mrta_opt.bench.executors import make_executor
@@ -281,7 +305,7 @@ def run(budget: Any, out_dir: str | Path, jobs: int = 1, *, runs_dir: str | Path
     s = settings_for(budget)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    runs_dir = Path(runs_dir) if runs_dir is not None else ROOT / "runs" / s.name
+    runs_dir = Path(runs_dir) if runs_dir is not None else default_runs_dir(budget, s)
     full_db = Path(full_db) if full_db is not None else FULL_DB
     db = out / "table2.sqlite"
     plan: list[tuple[SetSpec, list, list[Method], list[tuple[str, list[Method], str]]]] = []
@@ -440,7 +464,9 @@ def _build(s: Settings, plan, store, full_db: Path | None, unavailable, db: Path
                                      f"(≤ {s.colgen_limit:g} s each)",
                              "runs": len(cg), "total": {**_stats(cg), "seed_std": None}})
         sets_out.append({"set": spec.name, "kind": spec.kind, "env": spec.env, "calibrated": spec.calibrated,
-                         "title": spec.title, "instances": sorted(names),
+                         "title": spec.title if spec.name not in s.sizes else
+                         f"{spec.name} (budget {s.name}: generated instances, n {s.sizes[spec.name][0]}, "
+                         f"m {s.sizes[spec.name][1]})", "instances": sorted(names),
                          "source": ("reports/full/results.sqlite (reused) + " if use_full else "") + _path_param(db),
                          "rows": rows})
     return {"format": "mrta-table2/1", "budget": s.name,
@@ -803,7 +829,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--claims", action="store_true", help="print the claim rows as JSON")
     a = ap.parse_args(argv)
-    run(a.budget, a.out, a.jobs, runs_dir=a.runs_dir)
+    budget: Any = a.budget
+    try:  # the experiment harness's named budgets (sizes, runs_dir), when present
+        from learned.experiments.budget import get
+        budget = get(a.budget)
+    except ImportError:
+        pass
+    run(budget, a.out, a.jobs, runs_dir=a.runs_dir)
     if a.claims:
         print(json.dumps(claim_rows(a.out), indent=1))
     return 0
