@@ -500,7 +500,8 @@ def _row(label, group, m: Method, rs, refs_map, spec, train_seed, why, note) -> 
 
 def _finish(label, group, vals, errors, whys, note) -> dict[str, Any]:
     if not vals:
-        status = "not available" if whys else ("failed" if errors else "not run")
+        status = ("not available" if whys else "refused" if errors and all(e.status == "refused" for e in errors)
+                  else "failed" if errors else "not run")
         why = whys[0] if whys else (errors[0].error or errors[0].status) if errors else "no stored runs"
         return {"method": label, "group": group, "status": status, "note": f"{note}; {why}".strip("; ")}
     row = {"method": label, "group": group, "status": "ok", "note": note, **summarise(vals), "values": vals}
@@ -706,19 +707,15 @@ def interval(diffs: Sequence[float], level: float = 0.95) -> tuple[float, float,
 
 
 def verdict(mean: float, low: float, high: float, paper_sign: int) -> tuple[str, str]:
-    """The rule for a claim "X − Y has sign ``paper_sign``" given the mean difference and its
-    95 % interval: reproduced (same sign, interval excludes 0), partly (same sign, interval
-    holds 0), refuted (opposite sign, interval excludes 0), not reproduced (opposite sign,
-    interval holds 0: neither shown nor refuted)."""
-    same = mean * paper_sign > 0
-    significant = low > 0 or high < 0
-    if same and significant:
-        return "reproduced", "the paper's sign, 95 % interval excludes 0"
-    if same:
-        return "partly", "the paper's sign, but the 95 % interval includes 0"
-    if significant:
-        return "refuted", "the opposite sign, 95 % interval excludes 0"
-    return "not reproduced", "the opposite sign (or no difference), 95 % interval includes 0"
+    """The rule for a claim "X − Y has sign ``paper_sign``" from the mean difference and its
+    95 % interval (the rule of claims.md): reproduced when the interval lies wholly on the
+    paper's side of 0, refuted when wholly on the other side, partly when it contains 0."""
+    side = "the paper's sign" if mean * paper_sign > 0 else "the opposite sign" if mean != 0 else "no difference"
+    if (low > 0 or high < 0) and mean * paper_sign > 0:
+        return "reproduced", "95 % interval wholly on the paper's side of 0"
+    if low > 0 or high < 0:
+        return "refuted", "95 % interval wholly on the other side of 0"
+    return "partly", f"95 % interval contains 0 (mean difference: {side})"
 
 
 def absolute_verdict(ours: float, paper: float) -> tuple[str, str]:
@@ -766,12 +763,12 @@ def compare_claim(data, claim: str, set_name: str, a: str, b: str, metric: str, 
     missing = [x for x, r in ((a, ra), (b, rb)) if r is None or r.get("status") != "ok"]
     if missing:
         why = "; ".join(f"{x}: {(_find(data, set_name, x) or {}).get('status', 'absent')}" for x in missing)
-        return {"claim": claim, "paper": paper_text, "ours": f"— (budget {budget})", "verdict": "not tested",
+        return {"claim": claim, "paper": paper_text, "ours": f"— (budget {budget})", "verdict": "not testable",
                 "reason": f"no runs to compare ({why})"}
     diffs = paired_diffs(ra["values"], rb["values"], metric,
                          pair_seeds=ra.get("group") == rb.get("group") == "learned")
     if not diffs:
-        return {"claim": claim, "paper": paper_text, "ours": f"— (budget {budget})", "verdict": "not tested",
+        return {"claim": claim, "paper": paper_text, "ours": f"— (budget {budget})", "verdict": "not testable",
                 "reason": "no common instances"}
     mean, lo, hi = interval(diffs)
     v, why = verdict(mean, lo, hi, paper_sign)
@@ -786,7 +783,7 @@ def absolute_claim(data, claim: str, set_name: str, env: str, method: str, metri
     paper_text = f"{paper[0]:g} ± {paper[1]:g}" if paper[1] is not None else f"{paper[0]:g}"
     r = _find(data, set_name, method)
     if r is None or r.get("status") != "ok":
-        return {"claim": claim, "paper": paper_text, "ours": f"— (budget {data['budget']})", "verdict": "not tested",
+        return {"claim": claim, "paper": paper_text, "ours": f"— (budget {data['budget']})", "verdict": "not testable",
                 "reason": f"{method}: {(r or {}).get('status', 'absent')}"}
     v, why = absolute_verdict(r[metric]["mean"], paper[0])
     return {"claim": claim, "paper": paper_text, "ours": f"{_ours(r, metric)}; budget {data['budget']}",

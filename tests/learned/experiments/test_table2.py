@@ -82,7 +82,7 @@ def test_verdict_rule():
     assert table2.verdict(5.0, 1.0, 9.0, +1)[0] == "reproduced"
     assert table2.verdict(5.0, -1.0, 11.0, +1)[0] == "partly"
     assert table2.verdict(-5.0, -9.0, -1.0, +1)[0] == "refuted"
-    assert table2.verdict(-5.0, -11.0, 1.0, +1)[0] == "not reproduced"
+    assert table2.verdict(-5.0, -11.0, 1.0, +1)[0] == "partly"
     assert table2.verdict(-5.0, -9.0, -1.0, -1)[0] == "reproduced"
     assert table2.absolute_verdict(270.0, 263.5)[0] == "reproduced"
     assert table2.absolute_verdict(210.0, 263.5)[0] == "partly"
@@ -119,7 +119,7 @@ def test_claim_rows_on_synthetic_numbers(tmp_path):
     assert v["Env A: three-layer beats pso in total return"] == "reproduced"
     assert v["Env A: three-layer beats ga in total return"] == "partly"
     assert v["Env A: three-layer beats auction in total return"] == "refuted"
-    assert v["Env A: three-layer beats sac-flat in total return"] == "not tested"
+    assert v["Env A: three-layer beats sac-flat in total return"] == "not testable"
     assert v["Env B: three-layer beats two-stage in total return"] == "reproduced"
     assert v["Env B: three-layer beats auction in total return"] == "reproduced"
     # 221 vs 263.5: within 25 %; 480.5 vs 484.7: within 10 %
@@ -128,7 +128,7 @@ def test_claim_rows_on_synthetic_numbers(tmp_path):
     assert "sac-flat: not trained" in rows["Env A: three-layer beats sac-flat in total return (Table 2)"]["reason"]
     # equal dis costs (same synthetic values): no difference, not the paper's sign
     dis = rows["Env B: two-stage has a higher dis cost than three-layer (Table 2)"]
-    assert dis["verdict"] == "not reproduced" and dis["paper"] == "439.4 vs 316.5"
+    assert dis["verdict"] == "partly" and dis["paper"] == "439.4 vs 316.5"
 
 
 def test_bad_budget_is_an_input_error():
