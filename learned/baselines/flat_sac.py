@@ -64,18 +64,17 @@ FIT_TOL = 1e-9
 @dataclass(frozen=True)
 class FlatConfig(TrainConfig):
     """The three-layer :class:`~learned.config.TrainConfig` (same fields, same meanings, same
-    Table 1 defaults) plus the flat state's maxima and the acting batch. Fields of the
+    Table 1 defaults; ``envs_per_step`` episodes acted together, ``reward_scale``) plus the
+    flat state's maxima. Fields of the
     Individual Selection and the three-layer variants (``selection_*``, ``allow_stop``,
-    ``use_position``, ``selection_distance``, ``global_layer``, ``n_samples``) are not used:
-    the flat state always carries positions."""
+    ``use_position``, ``selection_distance``, ``global_layer``, ``global_decode``,
+    ``n_samples``) are not used: the flat state always carries positions."""
 
     #: ``mrta train`` dispatches on this (entry point ``sac-flat`` of ``mrta_opt.trainers``).
     method: str = "sac-flat"
     #: The flat state's fixed maxima: instances (rounds) with more tasks / robots are refused.
     n_max: int = 50
     m_max: int = 10
-    #: Episodes acted together: one forward pass of the actor for all of them.
-    envs: int = 8
     #: The flat configs score plans with cheapest insertion (training and inference alike).
     sequencer: str = "insertion"
 
@@ -83,7 +82,7 @@ class FlatConfig(TrainConfig):
         super().__post_init__()
         if self.method != "sac-flat":
             raise InputError("method", f"expected 'sac-flat', got {self.method!r}")
-        for name in ("n_max", "m_max", "envs"):
+        for name in ("n_max", "m_max"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise InputError(name, f"expected an integer >= 1, got {v!r}")
@@ -210,12 +209,13 @@ def path_length(d: FlatDecision, routes: list[list[int]]) -> float:
 
 
 def reward_of(cfg: FlatConfig, d: FlatDecision, routes: list[list[int]]) -> float:
-    """Eq. 13 (or eq. 4) of one decision in normalised units."""
+    """Eq. 13 (or eq. 4) of one decision in the critic's units: divided by the value scale
+    (``reward_scale = "max_reward"``) or raw (``"none"``)."""
     k = cfg.k
     r = float(sum(float(d.task_feat[sel, k].sum()) - float(d.robot_feat[i, k]) for i, sel in enumerate(routes) if sel))
     if cfg.global_reward == "eq4":
         r -= d.distance_cost * path_length(d, routes) / d.value_scale
-    return r
+    return r if cfg.reward_scale == "max_reward" else r * d.value_scale
 
 
 # -------------------------------------------------------------------------- networks

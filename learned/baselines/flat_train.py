@@ -3,10 +3,12 @@ point ``sac-flat`` of ``mrta_opt.trainers``). The three-layer trainer's machiner
 the same instance stream (:func:`learned.episodes.sample_instance`), held-out seeds,
 replay (:class:`learned.sac.TensorBuffer`), soft updates, CSV columns, curve and run.json.
 
-Acting is batched: ``cfg.envs`` episodes run side by side and every decision step is one
-actor forward pass for all of them (static: one decision per episode; dynamic: the
-episodes' simulators advance in lockstep, one round each per step). After each batch,
-``updates_per_episode`` gradient steps per episode acted.
+Acting is batched as in the three-layer trainer: ``envs_per_step`` (E) episodes run side by
+side and every decision step is one actor forward pass for all of them (static: one decision
+per episode; dynamic: the episodes' simulators advance in lockstep, one round each per
+step). Each training step then takes ``updates_per_episode`` gradient steps with batches of
+``batch_size × E``, so every collected episode is replayed as ``updates_per_episode ×
+batch_size`` samples (E = 1: one episode, then ``updates_per_episode`` steps of ``batch_size``).
 
 Outputs in ``out``: ``metrics.csv``, ``eval.csv``, ``curve.png``, ``checkpoint.pt`` (the
 ``sac-flat`` solver and policy load it), ``resume.pt``, ``run.json``.
@@ -118,11 +120,13 @@ def dynamic_batch(nets, cfg, rng, gen, buf, sequencer, count: int) -> list[dict[
     return rows
 
 
-def update(nets, opts, buf, cfg, rng) -> dict[str, float]:
-    """One critic and one actor step on a sampled batch (none before the buffer holds one)."""
+def update(nets, opts, buf, cfg, rng, scale: int = 1) -> dict[str, float]:
+    """One critic and one actor step on a sampled batch of ``batch_size × scale`` (none before
+    the buffer holds ``batch_size`` transitions)."""
+    size = cfg.batch_size * scale
     if len(buf) < cfg.batch_size:
         return {}
-    batch = buf.sample(cfg.batch_size, rng)
+    batch = buf.sample(size, rng)
     loss = fs.critic_loss(nets, batch, cfg)
     opts["critic"].zero_grad()
     loss.backward()
@@ -238,15 +242,15 @@ def train(cfg: fs.FlatConfig, out: str | Path, *, resume: bool = False, progress
                 "config": cfg.to_dict()}
         write_atomic(out / "run.json", json.dumps(meta, indent=1) + "\n")
 
-    t0 = time.perf_counter() - wall
+    t0, wall_start = time.perf_counter() - wall, wall
     bar = tqdm(total=cfg.episodes, initial=start, disable=not progress, mininterval=5.0, file=sys.stderr)
     episode = start
     while episode < cfg.episodes:
-        count = min(cfg.envs, cfg.episodes - episode)
+        count = min(cfg.envs_per_step, cfg.episodes - episode)
         batch_rows = batch_fn(nets, cfg, rng, gen, buf, sequencer, count)
         losses: dict[str, list[float]] = {}
-        for _ in range(cfg.updates_per_episode * count):
-            for key, v in update(nets, opts, buf, cfg, rng).items():
+        for _ in range(cfg.updates_per_episode):
+            for key, v in update(nets, opts, buf, cfg, rng, count).items():
                 losses.setdefault(key, []).append(v)
         mean = {k: statistics.fmean(v) for k, v in losses.items()}
         wall = time.perf_counter() - t0
@@ -262,7 +266,8 @@ def train(cfg: fs.FlatConfig, out: str | Path, *, resume: bool = False, progress
     bar.close()
     if start >= cfg.episodes and not (out / "checkpoint.pt").is_file():
         save_all(start)
-    return {"episodes": cfg.episodes, "started_at": start, "wall_s": wall, "last_eval": evals[-1] if evals else None}
+    return {"episodes": cfg.episodes, "started_at": start, "wall_s": wall, "run_s": wall - wall_start,
+            "last_eval": evals[-1] if evals else None}
 
 
 def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
@@ -277,6 +282,6 @@ def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: i
     ev = res["last_eval"]
     tail = f", held-out greedy objective {ev['eval/objective_greedy']:.2f}" if ev else ""
     done = res["episodes"] - res["started_at"]
-    rate = f", {done / res['wall_s']:.2f} episodes/s" if done and res["wall_s"] > 0 else ""
+    rate = f", {done / res['run_s']:.2f} episodes/s" if done and res["run_s"] > 0 else ""
     return (f"trained sac-flat {done} episodes ({res['started_at']} -> {res['episodes']}) in {res['wall_s']:.0f}s"
             f"{rate}{tail} -> {out}/checkpoint.pt")

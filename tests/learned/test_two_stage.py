@@ -1,0 +1,113 @@
+"""The two-stage baseline (a three-layer configuration: positions in the Global layer,
+distance-aware sequential selection, no Sequence layer) and the pick-order sequencer."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mrta_opt.cli import main
+from mrta_opt.errors import InputError
+from mrta_opt.evaluator import evaluate_indices
+from mrta_opt.generate import generate
+from mrta_opt.solvers.base import Unsupported
+from mrta_opt.solvers.run import solve
+from learned.config import TrainConfig
+from learned.plugin import load_policy
+from learned.sequencing import (InsertionSequencer, PickOrderSequencer, default_sequencer,
+                                training_sequencer)
+
+CONFIGS = Path(__file__).resolve().parents[2] / "learned" / "configs"
+
+TINY = """
+episodes = 4
+n_tasks = [8, 10]
+n_robots = [3, 4]
+batch_size = 4
+buffer_size = 20
+selection_buffer_size = 200
+updates_per_episode = 2
+hidden = 16
+eval_every = 0
+checkpoint_every = 4
+global_reward = "eq4"
+use_position = true
+allow_stop = true
+selection_distance = true
+sequencer = "none"
+"""
+
+
+@pytest.fixture(scope="module")
+def two_stage_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("two_stage")
+    (d / "tiny.toml").write_text(TINY)
+    assert main(["train", "--config", str(d / "tiny.toml"), "-o", str(d / "run"), "--quiet"]) == 0
+    return d / "run" / "checkpoint.pt"
+
+
+def test_pick_order_sequencer_keeps_the_order():
+    xy = np.random.default_rng(0).uniform(0, 20, size=(7, 2))
+    assert PickOrderSequencer().order(np.zeros(2), xy) == list(range(7))
+    assert isinstance(default_sequencer("none"), PickOrderSequencer)
+    assert isinstance(training_sequencer("none"), PickOrderSequencer)
+    assert isinstance(training_sequencer("auto"), InsertionSequencer)
+    assert TrainConfig(sequencer="none").sequencer == "none"
+    with pytest.raises(InputError, match="sequencer"):
+        TrainConfig(sequencer="nearest")
+
+
+@pytest.mark.parametrize("name, env", [("two-stage", "static"), ("two-stage-dynamic", "dynamic")])
+def test_configs_are_the_two_stage_reading(name, env):
+    cfg = TrainConfig.from_toml(CONFIGS / f"{name}.toml")
+    paper = TrainConfig.from_toml(CONFIGS / ("paper-static.toml" if env == "static" else "paper-dynamic.toml"))
+    assert (cfg.env, cfg.use_position, cfg.selection_distance, cfg.allow_stop, cfg.sequencer, cfg.global_reward) \
+        == (env, True, True, True, "none", "eq4")
+    assert cfg.global_layer
+    # the same budget and Table 1 settings as the paper config of its environment
+    same = ("episodes", "updates_per_episode", "batch_size", "buffer_size", "alpha", "gamma", "hidden", "family")
+    assert all(getattr(cfg, f) == getattr(paper, f) for f in same)
+
+
+def test_solver_without_a_checkpoint_names_the_command(make_instance, monkeypatch, tmp_path):
+    from learned.baselines.plugin import TwoStageSolver
+
+    monkeypatch.setattr(TwoStageSolver, "default_checkpoint", tmp_path / "two-stage.pt")
+    with pytest.raises(Unsupported, match="mrta train --config learned/configs/two-stage.toml"):
+        solve("two-stage", make_instance(n=6, m=2, seed=0), time_limit=1.0)
+    from mrta_opt.dynamic.registry import make_policy
+
+    monkeypatch.setattr("learned.baselines.plugin.CHECKPOINTS", tmp_path)
+    with pytest.raises(InputError, match="two-stage-dynamic.toml"):
+        make_policy("two-stage")
+
+
+def test_routes_run_in_pick_order(two_stage_run, make_instance):
+    policy = load_policy(two_stage_run)  # sequencer "auto" follows the checkpoint's "none"
+    assert isinstance(policy.sequencer, PickOrderSequencer) and policy.selection_distance and policy.use_position
+    inst = make_instance(n=12, m=3, seed=3)
+    plan = policy.plan(inst)
+    assert plan.routes == plan.selected  # no reordering
+    sol, res = solve("two-stage", inst, time_limit=1.0, seed=0, params={"checkpoint": str(two_stage_run)})
+    assert [list(r) for r in res.routes] == plan.routes
+    assert res.info["sequencer"] == "PickOrderSequencer"
+    assert evaluate_indices(inst, res.routes).feasible and sol.objective == pytest.approx(plan.value)
+    _, reordered = solve("two-stage", inst, time_limit=1.0, seed=0,
+                         params={"checkpoint": str(two_stage_run), "sequencer": "insertion"})
+    assert sorted(map(sorted, reordered.routes)) == sorted(map(sorted, res.routes))  # same sets, maybe reordered
+
+
+def test_cli_solve_and_simulate(two_stage_run, tmp_path, make_instance):
+    inst = make_instance(n=10, m=3, seed=8)
+    inst.dump(tmp_path / "inst.json")
+    params = json.dumps({"checkpoint": str(two_stage_run)})
+    assert main(["solve", "--solver", "two-stage", "--params", params, str(tmp_path / "inst.json"),
+                 "-o", str(tmp_path / "sol.json")]) == 0
+    assert main(["evaluate", str(tmp_path / "inst.json"), str(tmp_path / "sol.json")]) == 0
+    from mrta_opt.dynamic.registry import make_policy
+    from mrta_opt.dynamic.simulator import simulate
+
+    rec = simulate(generate("paper-dynamic", n=12, m=4, k=3, seed=0),
+                   make_policy("two-stage", params={"checkpoint": str(two_stage_run)}), seed=0)
+    assert rec.rounds >= 1
