@@ -227,6 +227,18 @@ def checkpoints(runs_dir: Path, env: str, arm: str) -> list[tuple[int, Path]]:
     return sorted(out)
 
 
+def training_state(ckpt: Path) -> tuple[int, int] | None:
+    """(episodes done, episodes asked) from the training queue's ``run.json`` / ``spec.json``
+    beside a checkpoint; None when the folder has no such record (a checkpoint put there by
+    hand counts as final)."""
+    try:
+        done = int(json.loads((ckpt.parent / "run.json").read_text(encoding="utf-8"))["episodes_done"])
+        asked = int(json.loads((ckpt.parent / "spec.json").read_text(encoding="utf-8"))["config"]["episodes"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return done, asked
+
+
 def _path_param(p: Path) -> str:
     """A checkpoint as the ``checkpoint`` param: relative to the repository when inside it."""
     p = p.resolve()
@@ -237,16 +249,40 @@ def _path_param(p: Path) -> str:
 
 
 def learned_methods(spec: SetSpec, s: Settings, runs_dir: Path) -> list[tuple[str, list[Method], str]]:
-    """(arm, one Method per trained seed, note) for each learned arm of the set's env."""
+    """(arm, one Method per trained seed, note) for each learned arm of the set's env; a seed
+    still training (its run.json short of its spec.json's episodes) is left out, and said so."""
     out = []
     for arm in LEARNED_ARMS[spec.env]:
-        found = checkpoints(runs_dir, spec.env, arm)
-        note = "" if spec.calibrated else f"zero-shot: trained on paper-table2{'-dynamic' if spec.env == 'B' else ''}"
-        ms = [Method(arm, arm, {**LEARNED_PARAMS.get(arm, {}), "checkpoint": _path_param(p)},
-                     s.quick_limit if spec.kind == "static" else s.round_limit, (0,), "learned", "own",
-                     f"seed{seed}") for seed, p in found]
-        out.append((arm, ms, note))
+        ms, partial = [], []
+        for seed, p in checkpoints(runs_dir, spec.env, arm):
+            state = training_state(p)
+            if state is not None and state[0] < state[1]:
+                partial.append(f"seed{seed} still training ({state[0]} of {state[1]} episodes): not evaluated")
+                continue
+            ms.append(Method(arm, arm, {**LEARNED_PARAMS.get(arm, {}), "checkpoint": _path_param(p)},
+                             s.quick_limit if spec.kind == "static" else s.round_limit, (0,), "learned", "own",
+                             f"seed{seed}"))
+        notes = [] if spec.calibrated else [
+            f"zero-shot: trained on paper-table2{'-dynamic' if spec.env == 'B' else ''}"]
+        out.append((arm, ms, "; ".join(notes + partial)))
     return out
+
+
+def drop_stale(store, methods: Iterable[Method], kind: str) -> int:
+    """Delete stored runs of learned methods made before their checkpoint file was last
+    written (a retrained checkpoint at the same path is a new policy: rerun it)."""
+    from datetime import datetime, UTC
+    n = 0
+    for m in methods:
+        p = Path(m.params["checkpoint"])
+        p = p if p.is_absolute() else ROOT / p
+        if not p.is_file():
+            continue
+        written = datetime.fromtimestamp(p.stat().st_mtime, UTC).isoformat(timespec="microseconds")
+        cur = store.conn.execute("DELETE FROM runs WHERE kind = ? AND solver = ? AND params = ? AND created_at < ?",
+                                 (kind, m.solver, _canon(m.params), written))
+        n += cur.rowcount
+    return n
 
 
 # ---------------------------------------------------------------- running
@@ -332,6 +368,9 @@ def run(budget: Any, out_dir: str | Path, jobs: int = 1, *, runs_dir: str | Path
                         unavailable[(spec.name, m.label + "|" + _canon(m.params))] = checked[key]
                         continue
                     ok.append(m)
+                stale = drop_stale(store, [m for m in ok if m.group == "learned"], spec.kind)
+                if stale:
+                    _log(f"{spec.name}: {stale} runs of checkpoints rewritten since dropped")
                 js = _jobs(spec, refs, ok)
                 if js:
                     summary = run_jobs(js, store, ex, progress=False)
@@ -432,8 +471,9 @@ def _build(s: Settings, plan, store, full_db: Path | None, unavailable, db: Path
             rows.append(_row(m.label, m.group, m, rs, refs_map, spec, None, why, m.note))
         for arm, ms, note in learned:
             if not ms:
+                where = f"no finished checkpoint under {_path_param(runs_dir / f'table2-{spec.env}' / arm)}"
                 rows.append({"method": arm, "group": "learned", "status": "not trained",
-                             "note": f"no checkpoint under {_path_param(runs_dir / f'table2-{spec.env}' / arm)}"})
+                             "note": "; ".join(x for x in (where, note) if x)})
                 continue
             vals, errors, whys = [], [], []
             for m in ms:

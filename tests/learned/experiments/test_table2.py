@@ -22,6 +22,12 @@ def tiny(tmp_path_factory):
         d = runs / f"table2-{env}" / "three-layer" / "seed0"
         d.mkdir(parents=True)
         shutil.copy(ROOT / "learned" / "checkpoints" / ckpt, d / "checkpoint.pt")
+    # a run the training queue has not finished: its checkpoint is not evaluated
+    d = runs / "table2-A" / "two-stage" / "seed0"
+    d.mkdir(parents=True)
+    shutil.copy(ROOT / "learned" / "checkpoints" / "paper-static.pt", d / "checkpoint.pt")
+    (d / "run.json").write_text(json.dumps({"episodes_done": 1}))
+    (d / "spec.json").write_text(json.dumps({"config": {"episodes": 3}}))
     data = table2.run("tiny", out, runs_dir=runs)
     return out, data
 
@@ -57,6 +63,7 @@ def test_missing_checkpoints_give_not_trained_rows(tiny):
     a = rows_of(data, "paper-table2")
     assert a["sac-flat"]["status"] == "not trained" and "values" not in a["sac-flat"]
     assert a["two-stage"]["status"] == "not trained"
+    assert "seed0 still training (1 of 3 episodes)" in a["two-stage"]["note"]
     assert rows_of(data, "paper-table2-dynamic")["two-stage"]["status"] == "not trained"
     md = (tiny[0] / "table2.md").read_text()
     assert "| sac-flat (SAC) | 182.3 ± 20.3 | not trained |" in md
@@ -72,9 +79,25 @@ def test_present_checkpoint_gives_learned_rows(tiny):
     assert rows_of(data, "paper-static")["three-layer (Table 2 checkpoints)"]["status"] == "ok"
 
 
-def test_rerun_reuses_the_store(tiny, tmp_path):
+def test_rerun_reuses_the_store_and_reruns_rewritten_checkpoints(tiny):
+    import os
+    import sqlite3
     out, data = tiny
+
+    def created(solver):
+        con = sqlite3.connect(out / "table2.sqlite")
+        try:
+            return sorted(r[0] for r in con.execute(
+                "SELECT created_at FROM runs WHERE solver = ? AND instance_set = 'paper-table2'", (solver,)))
+        finally:
+            con.close()
+
+    ga, tl = created("ga"), created("three-layer")
+    ckpt = out / "runs" / "table2-A" / "three-layer" / "seed0" / "checkpoint.pt"
+    os.utime(ckpt)  # retrained in place: its stored runs are stale
     again = table2.run("tiny", out, runs_dir=out / "runs")
+    assert created("ga") == ga  # not rerun
+    assert len(created("three-layer")) == len(tl) and min(created("three-layer")) > max(tl)
     assert rows_of(again, "paper-table2")["ga"]["total"] == rows_of(data, "paper-table2")["ga"]["total"]
 
 
