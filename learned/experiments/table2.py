@@ -866,13 +866,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--claims", action="store_true", help="print the claim rows as JSON")
     a = ap.parse_args(argv)
+    import sys
+    from mrta_opt.errors import InputError
     budget: Any = a.budget
-    try:  # the experiment harness's named budgets (sizes, runs_dir), when present
-        from learned.experiments.budget import get
-        budget = get(a.budget)
-    except ImportError:
-        pass
-    run(budget, a.out, a.jobs, runs_dir=a.runs_dir)
+    try:
+        try:  # the experiment harness's named budgets (sizes, runs_dir), when present
+            from learned.experiments.budget import get
+        except ImportError:
+            pass
+        else:
+            budget = get(a.budget)
+        run(budget, a.out, a.jobs, runs_dir=a.runs_dir)
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     if a.claims:
         print(json.dumps(claim_rows(a.out), indent=1))
     return 0
