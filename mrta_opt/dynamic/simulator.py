@@ -48,7 +48,6 @@ Semantics (every choice the paper leaves open is fixed here):
 
 from __future__ import annotations
 
-import dataclasses
 import heapq
 import math
 import time
@@ -59,7 +58,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from mrta_opt.dynamic.record import EpisodeRecord
-from mrta_opt.dynamic.snapshot import Allocation, BusyView, RobotState, RobotView, Snapshot, TaskTable, TaskView
+from mrta_opt.dynamic.snapshot import Allocation, RobotState, RobotView, Snapshot, SnapshotSource, TaskView
+from mrta_opt.dynamic.snapshot import record as _record
 from mrta_opt import fields
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import CAPACITY_TOL
@@ -71,32 +71,6 @@ PENDING, STANDBY, IDLE, BUSY, GONE = range(5)
 UNRELEASED, OPEN, HELD, DONE = range(4)
 # event kinds (heap payloads)
 _ROBOT_ARRIVAL, _TASK_RELEASE, _ARRIVE, _COMPLETE = range(4)
-#: Largest m x n for which each robot keeps a pruned list of the tasks that may fit it.
-PRUNE_LIMIT = 4_000_000
-
-
-def _plain_record(cls) -> bool:
-    """A frozen dataclass whose instances are just their field dict (no slots, no
-    ``__post_init__``, every field an ``__init__`` argument)."""
-    return not (hasattr(cls, "__slots__") or hasattr(cls, "__post_init__")
-                or not all(f.init for f in dataclasses.fields(cls)))
-
-
-def _record(cls, values: dict[str, Any]):
-    """``cls(**values)`` for the view records, about three times faster: a frozen
-    dataclass's generated ``__init__`` sets each field through ``object.__setattr__``, and
-    building the round's views that way was the simulator's largest per-round cost. The
-    records are the same (equal, same hash and repr, still frozen); ``values`` holds every
-    field."""
-    obj = _new_object(cls)
-    _set_attribute(obj, "__dict__", values)
-    return obj
-
-
-_new_object, _set_attribute = object.__new__, object.__setattr__
-if not all(map(_plain_record, (RobotView, TaskView, BusyView, Snapshot))):
-    def _record(cls, values: dict[str, Any]):  # noqa: F811 (a record changed shape: the plain constructor)
-        return cls(**values)
 
 
 class AllocationError(InputError):
@@ -139,7 +113,9 @@ class Simulator:
                                "service_time": self._service[j]})
             for j, tid in enumerate(instance.task_ids))
         # ... and their arrays, which each snapshot's task_arrays() gathers from by index
-        self._task_table = TaskTable.of(instance.task_pos, instance.demand, instance.reward)
+        self._demand_t = np.array(instance.demand, float).T.copy()  # [K, n], for the fit scans
+        self._task_table = SnapshotSource.table_of(instance.task_pos, instance.demand, instance.reward)
+        self._places = (self._robot_xy, self._task_xy_)
         self.reset_state()
 
     # ------------------------------------------------------------------ state
@@ -167,11 +143,8 @@ class Simulator:
         # open tasks (released, unheld) in ascending order, kept in step with every change
         self._ts = [UNRELEASED] * n
         self._open: list[int] = []
-        self._undone = list(range(n))  # tasks not done, ascending
-        # per robot, the tasks that may still fit it (None: all not done); see _useful. Pruned lists
-        # hold up to m x n indices: beyond PRUNE_LIMIT the scans run over all tasks instead.
-        self._candidates: list[list[int] | None] = [None] * m
-        self._prune = m * n <= PRUNE_LIMIT
+        # ... and as an array, for the fit scans (_useful)
+        self._ts_array = np.zeros(n, np.int8)
         # per robot, the last task found to fit it (-1: none yet)
         self._witness = [-1] * m
         self.t_holder = [-1] * n
@@ -206,7 +179,7 @@ class Simulator:
     @property
     def t_status(self) -> np.ndarray:
         """Status of every task (UNRELEASED, OPEN, HELD, DONE) as a fresh int8 array."""
-        return np.array(self._ts, np.int8)
+        return self._ts_array.copy()
 
     @property
     def episode_return(self) -> float:
@@ -279,6 +252,7 @@ class Simulator:
                     self._pending_round = True
                 else:
                     self._ts[x] = OPEN
+                    self._ts_array[x] = OPEN
                     insort(self._open, x)
                     self.events.append({"time": self.time, "type": "task_release", "task": inst.task_ids[x]})
                     self._pending_round = True
@@ -311,14 +285,11 @@ class Simulator:
         """Whether some task not done and not held (or, with ``held``, merely not done;
         released or not) fits each robot.
 
-        Each robot keeps the ascending list of tasks that may still fit it, pruned as it is
-        scanned: a done task never comes back, and a task that does not fit the robot's
-        remaining resources never will, since those only shrink (consumption is never
-        negative; an exhausted robot has left). Held tasks stay (an exhaustion may give them
-        back; they are kept unchecked while outside the pool). The scan stops at the first task of
-        the pool that fits; that task is the robot's witness, tried first next time.
+        Each robot keeps a witness, the last task found to fit it, tried first (it usually
+        still answers: a robot's resources change only while it is busy). Otherwise one array
+        scan over all tasks (statuses and demands) finds the first that does, the new witness.
         """
-        ts, demand, cands, witness, limits = self._ts, self._demand, self._candidates, self._witness, self._limit
+        ts, demand, witness, limits = self._ts, self._demand, self._witness, self._limit
         top = HELD if held else OPEN
         out = []
         for i in robots:
@@ -327,25 +298,11 @@ class Simulator:
             if w >= 0 and ts[w] <= top and all(map(le, demand[w], limit)):
                 out.append(True)
                 continue
-            cand = cands[i]
-            if cand is None:
-                cand = self._undone
-            keep: list[int] = []
-            found = dropped = False
-            for p, j in enumerate(cand):  # noqa: B007 (p is read after the break)
-                st = ts[j]
-                if st == DONE:
-                    dropped = True
-                elif st > top:
-                    keep.append(j)
-                elif not all(map(le, demand[j], limit)):
-                    dropped = True
-                else:
-                    found = True
-                    witness[i] = j
-                    break
-            if dropped and self._prune:
-                cands[i] = keep + list(cand[p:]) if found else keep
+            ok = (self._ts_array <= top) & (self._demand_t <= np.array(limit)[:, None]).all(0)
+            j = int(ok.argmax())
+            found = bool(ok[j])
+            if found:
+                witness[i] = j
             out.append(found)
         return out
 
@@ -398,22 +355,13 @@ class Simulator:
         robots = tuple([cache[i] or self._robot_view(i) for i in idle + head])
         views = self._task_views
         tasks = itemgetter(*self._open)(views) if len(self._open) > 1 else (views[self._open[0]],)
-        busy = []
-        now, legs, nodes, robot_xy, task_xy = self.time, self.r_leg, self.r_node, self._robot_xy, self._task_xy_
-        for i in busy_robots:  # _position, inlined
-            node, leg = nodes[i], legs[i]
-            here = robot_xy[i] if node < 0 else task_xy[node]
-            if leg is not None and now < leg[1]:
-                t0, t1, frm = leg
-                a = robot_xy[i] if frm < 0 else task_xy[frm]
-                f = (now - t0) / (t1 - t0)
-                here = (a[0] + f * (here[0] - a[0]), a[1] + f * (here[1] - a[1]))
-            busy.append(_record(BusyView, {"id": rids[i], "index": i, "position": here,
-                                           "remaining": self._remaining_t[i], "tasks": self._queue_ids[i]}))
-        busy = tuple(busy)
+        # the busy robots as they are now; their views are made if the snapshot's busy is read
+        rids, nodes, legs, rem, qids = inst.robot_ids, self.r_node, self.r_leg, self._remaining_t, self._queue_ids
+        busy = [(rids[i], i, nodes[i], legs[i], rem[i], qids[i]) for i in busy_robots]
         snap = _record(Snapshot, {"round": self.rounds, "time": self.time, "robots": robots, "tasks": tasks,
-                                  "busy": busy, "queued": len(self.standby) - len(head), **self._rules,
-                                  "source": TaskTable(self._task_table, tasks, tuple(self._open))})
+                                  "queued": len(self.standby) - len(head), **self._rules,
+                                  "source": SnapshotSource(self._task_table, tasks, tuple(self._open),
+                                                           (self.time, busy, self._places))})
         self._round_event = len(self.events)
         self.events.append({"time": self.time, "type": "round", "round": self.rounds,
                             "robots": [r.id for r in robots], "tasks": len(tasks)})
@@ -436,6 +384,8 @@ class Simulator:
         if type(allocation) is not dict and not isinstance(allocation, Mapping):
             raise AllocationError("allocation", f"expected a mapping robot id -> task ids, "
                                   f"got {type(allocation).__name__}")
+        if not allocation:
+            return []
         allocable = {r.id for r in snap.robots}
         # the state has not moved since the snapshot: its open tasks are exactly the OPEN ones
         task_index, ts = inst.task_indices, self._ts
@@ -492,6 +442,7 @@ class Simulator:
         open_ = self._open
         for j in tasks:
             self._ts[j] = HELD
+            self._ts_array[j] = HELD
             del open_[bisect_left(open_, j)]  # validated: j is open
             self.t_holder[j] = i
         self.r_queue[i] = list(tasks)
@@ -542,7 +493,7 @@ class Simulator:
         self.r_queue[i].pop(0)
         self._queue_ids[i] = self._queue_ids[i][1:]
         self._ts[j] = DONE
-        del self._undone[bisect_left(self._undone, j)]
+        self._ts_array[j] = DONE
         self.tasks_done += 1
         self.reward += self._reward[j]
         self.events.append({"time": self.time, "type": "complete", "robot": inst.robot_ids[i],
@@ -566,6 +517,7 @@ class Simulator:
         back = self.r_queue[i]
         for t in back:
             self._ts[t] = OPEN
+            self._ts_array[t] = OPEN
             insort(self._open, t)
             self.t_holder[t] = -1
         self._log("exhausted", robot=inst.robot_ids[i], task=inst.task_ids[j],

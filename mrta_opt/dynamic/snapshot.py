@@ -14,8 +14,9 @@ from the records.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Mapping, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
@@ -107,27 +108,33 @@ class TaskArrays(NamedTuple):
                    reward=_frozen(np.array([t.reward for t in tasks], float)))
 
 
-class TaskTable:
-    """An instance's task arrays and one round's open-task indices: the simulator's
-    :attr:`Snapshot.source`, gathering :class:`TaskArrays` on first use.
+class SnapshotSource:
+    """What a simulator's snapshot reads its lazy parts from (:attr:`Snapshot.source`): the
+    instance's task table with the round's open tasks, gathered into :class:`TaskArrays` on the
+    first :meth:`Snapshot.task_arrays`, and the busy robots' state at the round, made into
+    :class:`BusyView` records on the first read of :attr:`Snapshot.busy` (most policies never
+    look at the busy robots, and their views cost more than the rest of a round's).
 
-    ``table`` is ``[2 + K + 1, n]``: the tasks' x, y, demands and reward as rows, so one
-    gather gives every column of the open tasks, each contiguous (``position.T`` and
-    ``demand.T`` are C-contiguous: reductions over the coordinates or the resources run
-    along the tasks).
+    ``table`` is ``[2 + K + 1, n]``: the tasks' x, y, demands and reward as rows, so one gather
+    gives every column of the open tasks, each contiguous (``position.T`` and ``demand.T`` are
+    C-contiguous: reductions over the coordinates or the resources run along the tasks).
+    ``busy`` holds ``(time, rows, places)``: per busy robot ``(id, index, node, leg, remaining,
+    task ids)`` as the simulator keeps them, and ``places = (robot starts, task positions)``.
     """
 
-    __slots__ = ("table", "tasks", "open", "_arrays")
+    __slots__ = ("table", "tasks", "open", "busy", "_arrays")
 
-    def __init__(self, table: np.ndarray, tasks: tuple[TaskView, ...], open_: tuple[int, ...]):
+    def __init__(self, table: np.ndarray, tasks: tuple[TaskView, ...], open_: tuple[int, ...],
+                 busy: tuple[float, list, tuple] | None = None):
         self.table = table
         #: The snapshot's ``tasks`` (a snapshot with other tasks reads its records instead).
         self.tasks = tasks
         self.open = open_
+        self.busy = busy
         self._arrays: TaskArrays | None = None
 
     @staticmethod
-    def of(position: np.ndarray, demand: np.ndarray, reward: np.ndarray) -> np.ndarray:
+    def table_of(position: np.ndarray, demand: np.ndarray, reward: np.ndarray) -> np.ndarray:
         """The ``table`` of an instance's tasks."""
         return _frozen(np.vstack([np.asarray(position, float).T, np.asarray(demand, float).T,
                                   np.asarray(reward, float)[None]]))
@@ -139,10 +146,46 @@ class TaskTable:
             self._arrays = TaskArrays(index, cols[:2].T, cols[2:-1].T, cols[-1])
         return self._arrays
 
+    def busy_views(self) -> tuple[BusyView, ...]:
+        assert self.busy is not None
+        now, rows, (robot_xy, task_xy) = self.busy
+        views = []
+        for rid, i, node, way, remaining, tasks in rows:
+            here = robot_xy[i] if node < 0 else task_xy[node]
+            if way is not None and now < way[1]:  # on its way: where along the leg
+                t0, t1, frm = way
+                a = robot_xy[i] if frm < 0 else task_xy[frm]
+                f = (now - t0) / (t1 - t0)
+                here = (a[0] + f * (here[0] - a[0]), a[1] + f * (here[1] - a[1]))
+            views.append(record(BusyView, {"id": rid, "index": i, "position": here, "remaining": remaining,
+                                           "tasks": tasks}))
+        return tuple(views)
+
 
 def _frozen(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
+
+
+def _plain_record(cls) -> bool:
+    """A frozen dataclass whose instances are just their field dict (no slots, no
+    ``__post_init__``, every field an ``__init__`` argument)."""
+    return not (hasattr(cls, "__slots__") or hasattr(cls, "__post_init__")
+                or not all(f.init for f in dataclasses.fields(cls)))
+
+
+def record(cls, values: dict[str, Any]):
+    """``cls(**values)`` for the view records, about three times faster: a frozen
+    dataclass's generated ``__init__`` sets each field through ``object.__setattr__``, and
+    building the round's views that way was the simulator's largest per-round cost. The
+    records are the same (equal, same hash and repr, still frozen); ``values`` holds every
+    field (a simulator's :class:`Snapshot` may leave out ``busy``: see :class:`SnapshotSource`)."""
+    obj = _new_object(cls)
+    _set_attribute(obj, "__dict__", values)
+    return obj
+
+
+_new_object, _set_attribute = object.__new__, object.__setattr__
 
 
 @dataclass(frozen=True)
@@ -170,6 +213,17 @@ class Snapshot:
     #: value (left out of equality, hash and repr).
     source: Any = field(default=None, compare=False, repr=False)
 
+    if not TYPE_CHECKING:  # (hidden from mypy, which would take every attribute as existing)
+        def __getattr__(self, name: str) -> Any:
+            # only reached for an attribute missing from the instance: a simulator's snapshot
+            # makes its busy views on their first read
+            src = self.__dict__.get("source")
+            if name == "busy" and src is not None and src.busy is not None:
+                busy = src.busy_views()
+                _set_attribute(self, "busy", busy)
+                return busy
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
     def leg(self, a: Sequence[float], b: Sequence[float]) -> float:
         return leg(a, b, self.distance_rounding)  # the instance's rule (mrta_opt.routes.distance)
 
@@ -190,3 +244,10 @@ class Snapshot:
         if src is not None and src.tasks is self.tasks:
             return src.arrays()
         return TaskArrays.of(self.tasks, len(self.resources))
+
+
+if not all(map(_plain_record, (RobotView, TaskView, BusyView, Snapshot))):
+    def record(cls, values: dict[str, Any]):  # noqa: F811 (a record changed shape: the plain constructor)
+        if cls is Snapshot and "busy" not in values:
+            values = {**values, "busy": values["source"].busy_views()}
+        return cls(**values)

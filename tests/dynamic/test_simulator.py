@@ -348,13 +348,43 @@ def test_episodes_match_the_recorded_ones(case):
     assert _digest(simulate(inst, policy, seed=seed, noise_std=noise)) == GOLDEN[case]
 
 
-def test_unpruned_fit_scans_give_the_same_episodes(monkeypatch):
-    import mrta_opt.dynamic.simulator as simulator
+def test_fit_scans_answer_their_definition():
+    """Whether a robot can still be useful (the retire and drop rule) against the rule's plain
+    reading, in every round of noisy episodes: through the robot's kept witness, a scan (no
+    witness), and a witness of any status (a task held, done or no longer fitting)."""
+    from mrta_opt.dynamic.simulator import DONE, OPEN
+    from mrta_opt.evaluator import CAPACITY_TOL
 
-    monkeypatch.setattr(simulator, "PRUNE_LIMIT", 0)  # as for very large m x n
-    for case in ("dynamic-nearest2-noise", "queue-drop-nearest4"):
+    rng = np.random.default_rng(0)
+    checked = {False: 0, True: 0}
+    for case in ("dynamic-nearest2-noise", "queue-drop-nearest4", "releases-overfill-noise"):
         inst, policy, seed, noise = _golden_cases()[case]
-        assert _digest(simulate(inst, policy, seed=seed, noise_std=noise)) == GOLDEN[case]
+        sim = Simulator(inst, seed=seed, noise_std=noise)
+        snap = sim.reset()
+        while snap is not None:
+            status = sim.t_status
+            for i in range(inst.m):
+                rem = np.array(sim.r_remaining[i])
+                kept = sim._witness[i]
+                for held in (False, True):
+                    allowed = status != DONE if held else status <= OPEN
+                    want = [bool((allowed & (inst.demand <= rem + CAPACITY_TOL).all(1)).any())]
+                    for witness in (kept, -1, int(rng.integers(inst.n))):
+                        sim._witness[i] = witness
+                        assert sim._useful([i], held=held) == want
+                    checked[want[0]] += 1
+                sim._witness[i] = kept
+            snap = sim.step(policy.allocate(snap))
+    assert min(checked.values()) >= 50  # both answers, many times
+    # the one task that fits A0 is held by A1 when A2's arrival opens a round
+    inst = scenario([(0, 0, [1], 0.0, 0.0), (0, 10, [9], 0.0, 0.0), (5, 5, [9], 0.0, 1.0)],
+                    [(10, 0, [1], 5.0, 0.0), (0, 1, [5], 5.0, 0.0)])
+    sim = Simulator(inst)
+    sim.reset()
+    assert sim.step({"A1": ["T0"]}).time == 1.0 and sim.t_status.tolist() == [2, 1]  # held, open
+    for witness in (-1, 0, 1):
+        sim._witness[0] = witness
+        assert sim._useful([0]) == [False] and sim._useful([0], held=True) == [True]
 
 
 def test_views_are_ordinary_frozen_records():
