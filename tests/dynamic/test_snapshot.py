@@ -97,3 +97,33 @@ def test_nearest_policy_is_its_plain_definition(tasks_per_robot, grid):
             assert policy.allocate(dataclasses.replace(snap, source=None)) == want
             checked += len(snap.robots) > 1 and len(want) > 0
     assert checked >= 10  # rounds where robots competed for the tasks
+
+
+def test_busy_views_are_the_robots_at_the_round_even_when_read_later():
+    import copy
+    import pickle
+
+    from mrta_opt.dynamic.simulator import BUSY
+    from mrta_opt.dynamic.snapshot import BusyView
+
+    inst, policy = _scenario(2), NearestPolicy(tasks_per_robot=3)
+    sim = Simulator(inst)
+    snap, kept, moving = sim.reset(), [], 0
+    while snap is not None:
+        want = []
+        for i in range(inst.m):
+            st = sim.robot_state(i)
+            if st.status == BUSY:
+                want.append(BusyView(id=inst.robot_ids[i], index=i, position=st.position, remaining=st.remaining,
+                                     tasks=tuple(inst.task_ids[j] for j in st.queue)))
+                moving += st.position not in {tuple(p) for p in inst.task_pos.tolist()}
+        twin = copy.copy(snap)  # copies made before the first read build the same views
+        kept.append((snap, tuple(want), twin, pickle.loads(pickle.dumps(snap))))
+        snap = sim.step(policy.allocate(snap))
+    assert moving > 0 and sum(len(w) for _, w, _, _ in kept) > 20  # robots caught along their legs
+    for snap, want, twin, thawed in kept:  # read after the episode moved on
+        assert "busy" not in vars(snap)
+        assert snap.busy == want and snap.busy is snap.busy
+        assert twin.busy == want and thawed.busy == want and twin == snap
+    with pytest.raises(AttributeError, match="no attribute 'bsuy'"):
+        kept[0][0].bsuy  # noqa: B018
