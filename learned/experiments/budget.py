@@ -34,6 +34,9 @@ class Budget:
     #: Held-out evaluations per run (the curve): every ``episodes // curve_points`` episodes,
     #: plus episode 0 (the untrained or, for fine-tuning, the source networks).
     curve_points: int = 5
+    #: Whether every run's curve starts with an episode-0 point (Fig. 10's runs always do: the
+    #: untrained reference and the zero-shot value); tiny leaves it out elsewhere to save time.
+    zero_point: bool = True
     #: Held-out instances (seeds 0..N-1 of the family; training uses seeds >= 1e6).
     eval_instances: int = 5
     eval_instances_dynamic: int = 3
@@ -67,7 +70,8 @@ class Budget:
 
 #: CI: every experiment end to end in well under two minutes on 2 cores.
 TINY = Budget(
-    name="tiny", seeds=(0, 1), default_episodes=3, finetune_episodes=2, curve_points=1, eval_instances=1,
+    name="tiny", seeds=(0, 1), default_episodes=3, finetune_episodes=2, curve_points=1, zero_point=False,
+    eval_instances=1,
     eval_instances_dynamic=1,
     sizes={"paper-table2": (6, 3), "paper-table2-dynamic": (6, 3), "paper-idealized": (10, 5),
            "limited-robots": (8, 2), "paper-static": (8, 3), "paper-dynamic": (6, 3)},

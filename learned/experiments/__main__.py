@@ -1,0 +1,176 @@
+"""``python -m learned.experiments {all,train,report} --budget NAME -o DIR [--jobs N] [--only LIST]
+[--runs DIR]``: the paper's experiments (Table 2's learned arms, Fig. 6–10) as one command.
+
+``train`` runs the training queue (resumable; runs in ``--runs``, default the budget's
+``runs_dir``, log in ``<runs>/queue.log``); ``report`` builds ``-o`` (figures, per-experiment
+CSV and markdown tables, README.md, claims.md) from whatever runs exist, partial runs
+reported as partial; ``all`` does both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from mrta_opt.errors import InputError
+from mrta_opt.io import write_atomic
+from learned.experiments import ablations, budget as B, claims as C, generalization, runs as R
+
+#: --only names, in queue order (Table 2's arms first, Env B's Fig. 8 last).
+NAMES = ("table2", "fig6", "fig7", "fig9", "fig10", "fig8")
+
+
+def queue(budget: B.Budget, only: tuple[str, ...]) -> list[R.Run]:
+    out: list[R.Run] = []
+    for name in only:
+        if name == "table2":
+            out += R.table2_runs(budget)
+        elif name == "fig10":
+            out += generalization.runs(budget)
+        else:
+            out += ablations.runs(budget, name)
+    return out
+
+
+def parse_only(text: str | None) -> tuple[str, ...]:
+    if not text:
+        return NAMES
+    names = [x.strip() for x in text.split(",") if x.strip()]
+    bad = [x for x in names if x not in NAMES]
+    if bad or not names:
+        raise InputError("--only", f"unknown experiment {bad[0] if bad else text!r} (known: {', '.join(NAMES)})")
+    return tuple(n for n in NAMES if n in names)
+
+
+def table2_claims(budget: B.Budget, out: Path, jobs: int) -> list[C.Claim]:
+    """Table 2 through learned/experiments/table2.py (``run`` then ``claim_rows``)."""
+    try:
+        from learned.experiments import table2
+    except ImportError as exc:
+        return [C.Claim("T2", "Table 2", "Table 2 comparison", "Table 2", reason=f"table2 module missing ({exc})")]
+    try:
+        table2.run(budget, out, jobs, runs_dir=budget.runs_dir)
+        rows = table2.claim_rows(out)
+    except Exception as exc:  # reported as a row: the rest of the report still gets built
+        return [C.Claim("T2", "Table 2", "Table 2 comparison", "Table 2",
+                        reason=f"table2 failed: {type(exc).__name__}: {str(exc)[:200]}")]
+    out = []
+    for i, r in enumerate(rows, 1):
+        c = C.from_dict(r)
+        c.id, c.figure = c.id or f"T2.{i}", c.figure or "Table 2"
+        out.append(c)
+    return out
+
+
+def build_report(budget: B.Budget, out: Path, only: tuple[str, ...], jobs: int, *, command: str,
+                 train_wall: float | None) -> list[C.Claim]:
+    out.mkdir(parents=True, exist_ok=True)
+    claims: list[C.Claim] = []
+    walls: dict[str, float] = {}
+    for name in only:
+        t0 = time.perf_counter()
+        if name == "table2":
+            claims += table2_claims(budget, out, jobs)
+        elif name == "fig10":
+            claims += generalization.report(budget, out)
+        else:
+            claims += ablations.report(name, budget, out)
+        walls[name] = time.perf_counter() - t0
+    rs = queue(budget, only)
+    status = {r.key: R.status(r, budget.runs_dir) for r in rs}
+    header = (f"Built by `{command}` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; budget "
+              f"**{budget.name}** ({budget.note}). Training runs: {sum(s == 'done' for s in status.values())} of "
+              f"{len(status)} done; details in README.md.")
+    C.write(out, claims, header=header)
+    write_readme(out, budget, only, rs, status, command=command, train_wall=train_wall, report_walls=walls)
+    return claims
+
+
+def _run_walls(rs: list[R.Run], runs_dir: str) -> dict[str, float]:
+    out = {}
+    for r in rs:
+        try:
+            out[r.key] = float(json.loads((r.out(runs_dir) / "run.json").read_text())["wall_s"])
+        except (OSError, ValueError, KeyError):
+            pass
+    return out
+
+
+def write_readme(out: Path, budget: B.Budget, only, rs: list[R.Run], status: dict[str, str], *, command: str,
+                 train_wall: float | None, report_walls: dict[str, float]) -> None:
+    walls = _run_walls(rs, budget.runs_dir)
+    lines = ["# The paper's experiments, reproduced on this machine", "",
+             f"Built by `{command}` (UTC {time.strftime('%Y-%m-%d %H:%M', time.gmtime())}).", "",
+             "Rebuild (resumable: finished runs and curve points are skipped):", "",
+             "```bash", f".venv/bin/python -m learned.experiments all --budget {budget.name} -o {out} --jobs 2", "```",
+             "", "`claims.md` has one row per claim with its verdict; each experiment's folder has its figure (PNG and "
+             "PDF), `curves.csv`, `final.csv`, `summary.csv` and `table.md`.", "",
+             "## Budget", "", f"**{budget.name}**: {budget.note}.", "",
+             "| experiment | episodes per run | paper |", "|---|---|---|"]
+    for e in B.EXPERIMENTS:
+        lines.append(f"| {e} | {budget.episodes_of(e)} | 1000 |")
+    lines += [f"| fig10 fine-tuning | {budget.finetune_episodes} | 200–300 |", "",
+              f"Training seeds per arm: {list(budget.seeds)}; held-out instances: seeds 0–"
+              f"{budget.eval_instances - 1} of each family (Env A), 0–{budget.eval_instances_dynamic - 1} (Env B); "
+              f"curve points every episodes/{budget.curve_points}; sizes: "
+              f"{dict(budget.sizes) or 'the families own'}; config overrides: {dict(budget.overrides) or 'none'}.", "",
+              "## Machine", "",
+              f"{platform.platform()}, Python {platform.python_version()}, {os.cpu_count()} CPU cores shared with "
+              "other work; torch 1 thread per run, runs in parallel processes (`--jobs`).", ""]
+    if train_wall is not None:
+        lines.append(f"Training queue wall time in this invocation: {train_wall:.0f} s.")
+    lines += ["Report build time per experiment (s): " + ", ".join(f"{k} {v:.0f}" for k, v in report_walls.items()),
+              "", "## Runs", "", "| run | status | training wall s |", "|---|---|---|"]
+    for r in rs:
+        w = walls.get(r.key)
+        lines.append(f"| {r.key} | {status[r.key]} | {'' if w is None else f'{w:.0f}'} |")
+    write_atomic(out / "README.md", "\n".join(lines) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m learned.experiments", description=__doc__.splitlines()[0])
+    ap.add_argument("action", choices=("all", "train", "report"))
+    ap.add_argument("--budget", default="tiny", help=f"one of {', '.join(B.BUDGETS)}")
+    ap.add_argument("-o", "--out", default="reports/paper", help="report folder")
+    ap.add_argument("--jobs", type=int, default=1, help="runs trained at once (processes, 1 torch thread each)")
+    ap.add_argument("--only", default=None, help=f"comma-separated subset of {','.join(NAMES)}")
+    ap.add_argument("--runs", default=None, help="training runs folder (default: the budget's runs_dir)")
+    args = ap.parse_args(argv)
+    try:
+        budget = B.get(args.budget)
+        if args.runs:
+            budget = budget.replace(runs_dir=args.runs)
+        only = parse_only(args.only)
+        if args.jobs < 1:
+            raise InputError("--jobs", f"expected an integer >= 1, got {args.jobs}")
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    command = "python -m learned.experiments " + " ".join(shlex.quote(a) for a in (argv if argv is not None
+                                                                                  else sys.argv[1:]))
+    train_wall = None
+    if args.action in ("all", "train"):
+        t0 = time.perf_counter()
+        res = R.run_queue(queue(budget, only), budget.runs_dir, jobs=args.jobs,
+                          log=Path(budget.runs_dir) / "queue.log", echo=lambda s: print(s, file=sys.stderr, flush=True))
+        train_wall = time.perf_counter() - t0
+        failed = [k for k, v in res.items() if not v.get("ok")]
+        print(f"training queue: {len(res)} runs, {len(failed)} failed, {train_wall:.0f} s", file=sys.stderr)
+    if args.action in ("all", "report"):
+        claims = build_report(budget, Path(args.out), only, args.jobs, command=command, train_wall=train_wall)
+        counts: dict[str, Any] = {}
+        for c in claims:
+            counts[c.verdict] = counts.get(c.verdict, 0) + 1
+        print(f"{args.out}/claims.md: {len(claims)} claims ({', '.join(f'{k} {v}' for k, v in counts.items())})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
