@@ -117,7 +117,8 @@ class TrainConfig:
             object.__setattr__(self, name, v)
         checks = {"env": ENVS, "critic_mode": CRITIC_MODES, "global_reward": GLOBAL_REWARDS,
                   "sequencer": SEQUENCERS, "reward_scale": REWARD_SCALES,
-                  "global_decode": GLOBAL_DECODES, "dynamic_scale": DYNAMIC_SCALES, "optimizer": ("adam",), "activation": ("gelu",)}
+                  "global_decode": GLOBAL_DECODES, "dynamic_scale": DYNAMIC_SCALES, "optimizer": ("adam",),
+                  "activation": ("gelu",)}
         for name, allowed in checks.items():
             if getattr(self, name) not in allowed:
                 raise InputError(name, f"expected one of {list(allowed)}, got {getattr(self, name)!r}")
@@ -134,7 +135,8 @@ class TrainConfig:
             if not (isinstance(v, (int, float)) and lo <= v <= hi):
                 raise InputError(name, f"expected a number in [{lo}, {hi}], got {v!r}")
         for name, lo in (("k", 1), ("batch_size", 1), ("buffer_size", 1), ("hidden", 2), ("episodes", 0),
-                         ("selection_buffer_size", 1), ("updates_per_episode", 0), ("envs_per_step", 1), ("n_samples", 1),
+                         ("selection_buffer_size", 1), ("updates_per_episode", 0), ("envs_per_step", 1),
+                         ("n_samples", 1),
                          ("seed", 0), ("threads", 1), ("checkpoint_every", 1), ("eval_every", 0),
                          ("eval_instances", 1)):
             v = getattr(self, name)

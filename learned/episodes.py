@@ -19,8 +19,8 @@ from mrta_opt.dynamic.snapshot import Snapshot
 from mrta_opt.generate import generate
 from mrta_opt.instance import Instance
 from learned.config import TrainConfig
-from learned.features import instance_features, robot_dim, task_dim
-from learned.policy import Space, snapshot_features, snapshot_space
+from learned.features import Scale, instance_features
+from learned.policy import Space, snapshot_features, snapshot_scale, snapshot_space
 
 #: Training instances use seeds >= this; evaluation uses seeds 0, 1, ...
 TRAIN_SEED_BASE = 1_000_000
@@ -66,17 +66,61 @@ def static_decision(inst: Instance, cfg: TrainConfig) -> Decision:
                     space)
 
 
-def snapshot_decision(snap: Snapshot, cfg: TrainConfig) -> Decision:
-    robots, tasks = snapshot_features(snap, cfg.use_position)
-    value = max([t.reward for t in snap.tasks] + [r.activation_cost for r in snap.robots] + [1e-12])
+def episode_scale(first: Snapshot, cfg: TrainConfig) -> Scale | None:
+    """The normalisers of a dynamic episode, taken at its first round (``dynamic_scale =
+    "episode"``), or None (``"round"``: every round its own, as originally)."""
+    return snapshot_scale(first) if cfg.dynamic_scale == "episode" else None
+
+
+def snapshot_decision(snap: Snapshot, cfg: TrainConfig, scale: Scale | None = None) -> Decision:
+    """One dynamic round; features, value scale and positions normalised by ``scale`` (the
+    episode's, :func:`episode_scale`) or, when None, by this round's own maxima."""
+    robots, tasks = snapshot_features(snap, cfg.use_position, scale)
+    if scale is None:
+        value = max([t.reward for t in snap.tasks] + [r.activation_cost for r in snap.robots] + [1e-12])
+    else:
+        value = scale.value
     return Decision(torch.as_tensor(robots), torch.as_tensor(tasks), float(value),
                     tuple(r.id for r in snap.robots), tuple(t.id for t in snap.tasks),
-                    snapshot_space(snap) if cfg.selection_distance else None)
+                    snapshot_space(snap, scale) if cfg.selection_distance else None)
 
 
-def empty_item(cfg: TrainConfig, prefix: str = "next_") -> dict[str, torch.Tensor]:
-    """Buffer fields of a terminal next state (one padding row each; masks all False)."""
-    return {f"{prefix}robots": torch.zeros(1, robot_dim(cfg.k, cfg.use_position)),
-            f"{prefix}robot_mask": torch.zeros(1, dtype=torch.bool),
-            f"{prefix}tasks": torch.zeros(1, task_dim(cfg.k, cfg.use_position)),
-            f"{prefix}task_mask": torch.zeros(1, dtype=torch.bool)}
+def reward_unit(cfg: TrainConfig, value_scale: float) -> float:
+    """Factor from normalised rewards (features' units) to the units the critics learn:
+    1 for ``reward_scale = "max_reward"``, the value scale for ``"none"`` (raw rewards)."""
+    return float(value_scale) if cfg.reward_scale == "none" else 1.0
+
+
+@dataclass(frozen=True)
+class Stacked:
+    """``E`` decisions zero/False-padded into one batch: ``robots [E, M, Fr]``, ``robot_mask``,
+    ``tasks [E, N, Ft]``, ``task_mask``, ``n [E]``, ``m [E]``, ``value_scale [E]``; positions for a
+    distance-aware selection (``robot_xy [E, M, 2]``, ``task_xy [E, N, 2]``, ``dist_weight [E]``)."""
+
+    robots: torch.Tensor
+    robot_mask: torch.Tensor
+    tasks: torch.Tensor
+    task_mask: torch.Tensor
+    n: torch.Tensor
+    m: torch.Tensor
+    value_scale: torch.Tensor
+    robot_xy: torch.Tensor | None = None
+    task_xy: torch.Tensor | None = None
+    dist_weight: torch.Tensor | None = None
+
+
+def _pad(ts: list[torch.Tensor]) -> torch.Tensor:
+    return torch.nn.utils.rnn.pad_sequence(ts, batch_first=True)
+
+
+def stack(decisions: list[Decision]) -> Stacked:
+    n = torch.tensor([len(d.tasks) for d in decisions])
+    m = torch.tensor([len(d.robots) for d in decisions])
+    xy: dict[str, torch.Tensor | None] = {"robot_xy": None, "task_xy": None, "dist_weight": None}
+    if decisions[0].space is not None:
+        xy = {"robot_xy": _pad([d.space.robot_xy for d in decisions]),
+              "task_xy": _pad([d.space.task_xy for d in decisions]),
+              "dist_weight": torch.tensor([d.space.dist_weight for d in decisions], dtype=torch.float32)}
+    return Stacked(robots=_pad([d.robots for d in decisions]), robot_mask=torch.arange(int(m.max()))[None] < m[:, None],
+                   tasks=_pad([d.tasks for d in decisions]), task_mask=torch.arange(int(n.max()))[None] < n[:, None],
+                   n=n, m=m, value_scale=torch.tensor([d.value_scale for d in decisions], dtype=torch.float32), **xy)

@@ -74,16 +74,24 @@ class SATM(nn.Module):
         self.weight = nn.Linear(hidden, 1)
         self.bias = nn.Sequential(nn.Linear(hidden, hidden), nn.GELU(), nn.Linear(hidden, 1))
 
-    def forward(self, q: torch.Tensor, context: torch.Tensor, task_mask: torch.Tensor) -> torch.Tensor:
-        """``q [B, N]``, ``context [B, N, d]``, ``task_mask [B, N]`` -> ``[B]``."""
+    def weights(self, context: torch.Tensor, task_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The per-task weight ``w [B, N]`` (>= 0) and bias ``b [B, N]``, from the context alone."""
         x = self.ctx(context)
         # a row with no real task would make attention NaN; it contributes 0 below anyway
         pad = torch.where(task_mask.any(-1, keepdim=True), ~task_mask, torch.zeros_like(task_mask))
         h, _ = self.attn(x, x, x, key_padding_mask=pad, need_weights=False)
         h = h + x
-        w = nn.functional.softplus(self.weight(h)).squeeze(-1)  # [B, N], >= 0
-        b = self.bias(h).squeeze(-1)
+        return nn.functional.softplus(self.weight(h)).squeeze(-1), self.bias(h).squeeze(-1)
+
+    @staticmethod
+    def mix(q: torch.Tensor, w: torch.Tensor, b: torch.Tensor, task_mask: torch.Tensor) -> torch.Tensor:
+        """Σ_j (w_j · q_j + b_j) over real tasks ``[B]``."""
         return (w * q + b).masked_fill(~task_mask, 0.0).sum(-1)
+
+    def forward(self, q: torch.Tensor, context: torch.Tensor, task_mask: torch.Tensor) -> torch.Tensor:
+        """``q [B, N]``, ``context [B, N, d]``, ``task_mask [B, N]`` -> ``[B]``."""
+        w, b = self.weights(context, task_mask)
+        return self.mix(q, w, b, task_mask)
 
 
 def greedy_decode(probs: torch.Tensor, demand: torch.Tensor, capacity: torch.Tensor) -> torch.Tensor:
@@ -110,3 +118,53 @@ def greedy_decode(probs: torch.Tensor, demand: torch.Tensor, capacity: torch.Ten
                 load[i] += dem[j]
                 break
     return torch.as_tensor(out)
+
+
+#: How the Global layer turns π into an assignment (``global_decode`` in the training config,
+#: ``decode`` in the solver params): "argmax" — the paper's decode: training samples k ~ π per
+#: task (§4.1), greedy inference takes argmax_i π(i | j) per task and best-of-N sampling draws
+#: from π; "sample" — training as "argmax", and greedy inference also draws one k ~ π per task
+#: (the stochastic policy exactly as trained, seeded); "pack" — capacity-aware packing (this
+#: implementation's variant): :func:`greedy_decode` at greedy inference, :func:`pack_sample`
+#: (the same packing, each task's robot drawn from π among the robots it still fits) in
+#: training and best-of-N sampling.
+DECODES = ("argmax", "sample", "pack")
+
+
+def pack_sample(probs: torch.Tensor, demand: torch.Tensor, capacity: torch.Tensor,
+                generator: torch.Generator | None = None) -> torch.Tensor:
+    """The stochastic form of :func:`greedy_decode`: tasks in the same order (decreasing top
+    probability), each drawn from π restricted to the robots whose pool still has room for it
+    (renormalised; from all of π when it fits none). ``probs [n, M]`` -> ``[n]``; the uniform
+    draws come from ``generator`` (``n`` of them, so the stream advances alike every call)."""
+    p = probs.detach().numpy().astype(np.float64)
+    dem = demand.detach().numpy().astype(np.float64)
+    cap = capacity.detach().numpy().astype(np.float64) + 1e-6
+    u = torch.rand(len(p), generator=generator, dtype=torch.float64).numpy()
+    load = np.zeros_like(cap)
+    out = np.zeros(len(p), dtype=np.int64)
+    for j in np.argsort(-p.max(-1, initial=0.0), kind="stable"):
+        room = (load + dem[j] <= cap).all(-1) & (p[j] > 0)
+        w = np.where(room, p[j], 0.0) if room.any() else p[j]
+        c = np.cumsum(w)
+        i = int(min(np.searchsorted(c, u[j] * c[-1], side="right"), len(c) - 1))
+        while w[i] <= 0 and i > 0:  # never a zero-weight robot (rounding at the top end)
+            i -= 1
+        out[j] = i
+        if room[i]:
+            load[i] += dem[j]
+    return torch.as_tensor(out)
+
+
+def decode(probs: torch.Tensor, mode: str, *, demand: torch.Tensor, capacity: torch.Tensor, sample: bool,
+           generator: torch.Generator | None = None) -> torch.Tensor:
+    """One assignment ``[n]`` from π ``probs [n, M]`` (one decision) under ``mode`` (one of
+    :data:`DECODES`). ``sample`` False is the greedy-inference decode, True a draw (training,
+    best-of-N candidates); ``demand [n, K]`` and ``capacity [M, K]`` are read by "pack" only."""
+    if mode not in DECODES:
+        raise ValueError(f"global decode must be one of {DECODES}, got {mode!r}")
+    if mode == "pack":
+        return pack_sample(probs, demand, capacity, generator) if sample else greedy_decode(probs, demand, capacity)
+    if mode == "argmax" and not sample:
+        return probs.argmax(-1)
+    return torch.multinomial(probs, 1, generator=generator).squeeze(-1)

@@ -160,16 +160,20 @@ class SelectionCritic(nn.Module):
         return torch.cat([q, self.stop(u)], -1)
 
 
-def rollout(actor: SelectionActor, s: SelectionState, *, greedy: bool, allow_stop: bool,
-            generator: torch.Generator | None = None, record: bool = False
-            ) -> tuple[list[list[int]], list[dict[str, torch.Tensor]]]:
-    """Run every robot's selection to the end (robots are independent: pools are disjoint).
+def run_selection(actor: SelectionActor, s: SelectionState, *, greedy: bool, allow_stop: bool,
+                  generator: torch.Generator | None = None, record: bool = False
+                  ) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor] | None]:
+    """Run every robot's selection to the end (robots are independent: pools are disjoint),
+    all rows of ``s`` in one batch per step.
 
-    Returns the picked pool slots per robot in pick order, and (if ``record``) one
-    transition dict per step of every still-selecting robot, for the replay buffer."""
+    Returns ``actions [T, B]`` (pool slot, ``P`` = stop), ``running [T, B]`` (the row was
+    still selecting at step t; finished rows hold ``P``) and, if ``record``, the transitions
+    as tensors: one row per (step, running robot), step-major then robot order, with ``row``
+    (the batch row), the state fields, ``action`` (−1 = stop), ``reward``, the next state and
+    ``done`` (the pool itself is ``s.pool[row]``)."""
     b, p = s.available.shape
-    picks: list[list[int]] = [[] for _ in range(b)]
-    transitions: list[dict[str, torch.Tensor]] = []
+    actions, runs = [], []
+    parts: list[dict[str, torch.Tensor]] = []
     running = fitting(s).any(-1)
     spatial = s.position is not None
     keys = None if spatial else actor.task_keys(s)
@@ -181,19 +185,49 @@ def rollout(actor: SelectionActor, s: SelectionState, *, greedy: bool, allow_sto
             action = torch.multinomial(torch.softmax(logits, -1), 1, generator=generator).squeeze(-1)
         action = torch.where(running, action, torch.full_like(action, p))  # finished rows: stop
         nxt, reward, done = step(s, action)
-        for i in torch.nonzero(running).flatten().tolist():
-            a = int(action[i])
-            if a < p:
-                picks[i].append(a)
-            if record:
-                transitions.append({
-                    "remaining": s.remaining[i], "cost": s.cost[i], "active": s.active[i],
-                    "pool": s.pool[i], "available": s.available[i],
-                    "action": torch.tensor(a if a < p else -1), "reward": reward[i],
-                    "next_remaining": nxt.remaining[i], "next_active": nxt.active[i],
-                    "next_available": nxt.available[i], "done": done[i].float(),
-                    **({"position": s.position[i], "next_position": nxt.position[i],
-                        "dist_weight": s.dist_weight[i]} if spatial else {})})
+        actions.append(action)
+        runs.append(running)
+        if record:
+            rows = torch.nonzero(running).flatten()
+            a = action[rows]
+            part = {"row": rows, "remaining": s.remaining[rows], "cost": s.cost[rows], "active": s.active[rows],
+                    "available": s.available[rows], "action": torch.where(a < p, a, torch.full_like(a, -1)),
+                    "reward": reward[rows], "next_remaining": nxt.remaining[rows], "next_active": nxt.active[rows],
+                    "next_available": nxt.available[rows], "done": done[rows].float()}
+            if spatial:
+                part.update(position=s.position[rows], next_position=nxt.position[rows],
+                            dist_weight=s.dist_weight[rows])
+            parts.append(part)
         running = running & ~done
         s = nxt
-    return picks, transitions
+    act_t = torch.stack(actions) if actions else torch.zeros(0, b, dtype=torch.long)
+    run_t = torch.stack(runs) if runs else torch.zeros(0, b, dtype=torch.bool)
+    trans = None
+    if record:
+        trans = ({k: torch.cat([q[k] for q in parts]) for k in parts[0]} if parts else {})
+    return act_t, run_t, trans
+
+
+def picks_of(actions: torch.Tensor, running: torch.Tensor, p: int) -> list[list[int]]:
+    """Picked pool slots per batch row, in pick order, from :func:`run_selection`'s output."""
+    out: list[list[int]] = [[] for _ in range(running.shape[1])]
+    picked = running & (actions < p)
+    for i, t in torch.nonzero(picked.T).tolist():  # row-major: each row's picks in step order
+        out[i].append(int(actions[t, i]))
+    return out
+
+
+def rollout(actor: SelectionActor, s: SelectionState, *, greedy: bool, allow_stop: bool,
+            generator: torch.Generator | None = None, record: bool = False
+            ) -> tuple[list[list[int]], list[dict[str, torch.Tensor]]]:
+    """:func:`run_selection` as lists: the picked pool slots per robot in pick order, and (if
+    ``record``) one transition dict per step of every still-selecting robot (with its pool)."""
+    p = s.available.shape[1]
+    actions, running, trans = run_selection(actor, s, greedy=greedy, allow_stop=allow_stop,
+                                            generator=generator, record=record)
+    transitions: list[dict[str, torch.Tensor]] = []
+    if trans:
+        rows = trans.pop("row")
+        trans["pool"] = s.pool[rows]
+        transitions = [{k: v[r] for k, v in trans.items()} for r in range(len(rows))]
+    return picks_of(actions, running, p), transitions

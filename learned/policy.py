@@ -103,6 +103,56 @@ def selection_state(robots: torch.Tensor, tasks: torch.Tensor, pools: Sequence[S
                           position=position, dist_weight=weight)
 
 
+@dataclass(frozen=True)
+class Pools:
+    """Candidate pools of ``E`` decisions as one selection batch (row ``e·M + i`` = robot i of
+    decision e): ``task [E·M, P]`` the task index in each pool slot (−1: padding; slots in
+    increasing task order, as :func:`pools_of`) and ``size [E·M]`` each pool's length."""
+
+    task: torch.Tensor
+    size: torch.Tensor
+
+
+def batch_pools(assign: torch.Tensor, task_mask: torch.Tensor, m: int) -> Pools:
+    """Pools of a batch of assignments ``assign [E, N]`` (robot index per task; padded tasks,
+    ``task_mask`` False, belong to no pool) over ``m`` robot slots per decision."""
+    e, n = assign.shape
+    dec, task = torch.nonzero(task_mask, as_tuple=True)  # decision-major, task order
+    row = dec * m + assign[dec, task]
+    row, order = torch.sort(row, stable=True)
+    task = task[order]
+    size = torch.bincount(row, minlength=e * m)
+    start = torch.cumsum(size, 0) - size
+    slot = torch.arange(len(row)) - start[row]
+    table = torch.full((e * m, max(1, int(size.max())) if len(row) else 1), -1, dtype=torch.long)
+    table[row, slot] = task
+    return Pools(table, size)
+
+
+def batch_selection_state(robots: torch.Tensor, tasks: torch.Tensor, pools: Pools, k: int,
+                          robot_xy: torch.Tensor | None = None, task_xy: torch.Tensor | None = None,
+                          dist_weight: torch.Tensor | None = None) -> SelectionState:
+    """:func:`selection_state` for ``E`` decisions at once: ``robots [E, M, Fr]``, ``tasks [E, N, Ft]``
+    -> one row per robot slot (``E·M`` rows; padded robots have empty pools). The
+    distance-aware variant also takes ``robot_xy [E, M, 2]``, ``task_xy [E, N, 2]`` and
+    ``dist_weight [E]``."""
+    e, m = robots.shape[:2]
+    real = pools.task >= 0
+    dec = torch.arange(e).repeat_interleave(m)[:, None].expand_as(pools.task)
+    idx = pools.task.clamp(min=0)
+    pool = tasks[dec, idx, :k + 1]
+    if robot_xy is not None:
+        pool = torch.cat([pool, task_xy[dec, idx]], -1)
+    pool = pool * real.unsqueeze(-1)
+    flat = robots.reshape(e * m, -1)
+    position = weight = None
+    if robot_xy is not None:
+        position = robot_xy.reshape(e * m, 2).clone()
+        weight = dist_weight.repeat_interleave(m)
+    return SelectionState(remaining=flat[:, :k].clone(), cost=flat[:, k].clone(), active=flat[:, k + 1] > 0.5,
+                          pool=pool, available=real, position=position, dist_weight=weight)
+
+
 @dataclass
 class Plan:
     """Selected task indices per robot (unordered, ``selected``) and the ordered ``routes``."""
@@ -251,7 +301,9 @@ class ThreeLayerPolicy:
 
 def snapshot_scale(snapshot: Snapshot) -> Scale:
     """Normalisers of a dynamic round: the allocable robots' full capacities and activation
-    costs, the open tasks' rewards, the map (what the snapshot shows)."""
+    costs, the open tasks' rewards, the map (what the snapshot shows). With
+    ``dynamic_scale = "episode"`` the first round's is kept for the whole episode (a snapshot
+    never shows the robots and tasks still to come, so that is as far as a policy can see)."""
     k = len(snapshot.resources)
     cap = np.array([r.capacity for r in snapshot.robots], float).reshape(-1, k)
     rew = np.array([t.reward for t in snapshot.tasks], float)
@@ -259,20 +311,23 @@ def snapshot_scale(snapshot: Snapshot) -> Scale:
     return Scale.of(cap, rew, act, snapshot.width, snapshot.height)
 
 
-def snapshot_space(snapshot: Snapshot) -> Space:
-    """Positions of a dynamic round for the distance-aware selection (robots where they are now)."""
+def snapshot_space(snapshot: Snapshot, scale: Scale | None = None) -> Space:
+    """Positions of a dynamic round for the distance-aware selection (robots where they are
+    now); ``scale`` None: this round's :func:`snapshot_scale`."""
     return Space.of(np.array([r.position for r in snapshot.robots], float), snapshot.task_positions(),
-                    snapshot.distance_cost, snapshot_scale(snapshot))
+                    snapshot.distance_cost, scale or snapshot_scale(snapshot))
 
 
-def snapshot_features(snapshot: Snapshot, use_position: bool) -> tuple[np.ndarray, np.ndarray]:
+def snapshot_features(snapshot: Snapshot, use_position: bool, scale: Scale | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
     """Features of a dynamic round: robots = allocable robots (remaining resources; a deployed
-    robot's activation cost is sunk), tasks = open tasks. Normalised by :func:`snapshot_scale`."""
+    robot's activation cost is sunk), tasks = open tasks. Normalised by ``scale`` (None: this
+    round's :func:`snapshot_scale`)."""
     rv, tv = snapshot.robots, snapshot.tasks
     k = len(snapshot.resources)
     rew = np.array([t.reward for t in tv], float)
     act = np.array([r.activation_cost for r in rv], float)
-    scale = snapshot_scale(snapshot)
+    scale = scale or snapshot_scale(snapshot)
     robots = robot_features(np.array([r.remaining for r in rv], float).reshape(-1, k), act,
                             np.array([r.deployed for r in rv], float),
                             np.array([r.position for r in rv], float).reshape(-1, 2), scale, use_position)

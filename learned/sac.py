@@ -3,7 +3,9 @@ from π, no reparameterisation) for both allocation layers, plus replay and soft
 
 Global Allocation (paper eq. 9–10):
 - actor loss  = −α·H(π) − SATM(Σ_a π(a)·Q(T, a)).  (Eq. 9 prints "−α·Σπ·log π", which
-  would *reward* low entropy; the SAC sign, −α·H, is used.)
+  would *reward* low entropy; the SAC sign, −α·H, is used.) SATM's weights come from the
+  context alone, so they are computed without gradient: the actor's gradient is the same,
+  and no backward pass runs through the mixer's attention (the mixer is the critic's).
 - critic loss = ½‖y − SATM(Q(T, k))‖², with y = r in "bandit" mode (static Env A: one
   allocation round per episode, so there is no next state) and y = r + γ(1−done)·V'(next)
   in "td" mode (dynamic Env B: several rounds), where V' is the target critic and target
@@ -43,34 +45,110 @@ def collate(items: Sequence[Mapping[str, torch.Tensor]]) -> Batch:
     return out
 
 
-class ReplayBuffer:
-    """FIFO buffer of at most ``capacity`` items (dicts of tensors); uniform sampling."""
+#: A field of a :class:`TensorBuffer`: its per-row shape (ints, or the name of a padded axis
+#: such as ``"N"``) and dtype.
+FieldSpec = tuple[tuple[int | str, ...], torch.dtype]
 
-    def __init__(self, capacity: int):
+
+class TensorBuffer:
+    """FIFO replay of at most ``capacity`` rows in preallocated tensors; uniform sampling.
+
+    ``spec`` names each field's per-row shape; a dim given as a string is a padded axis with
+    maximum ``axes[name]`` (e.g. ``"N"`` tasks). Rows are stored zero/False-padded to the
+    axis maxima with their true length per axis, and a sampled batch is cut to the largest
+    length among its rows, so it equals :func:`collate` of the same rows (the padding is
+    masked out downstream) at index-gather cost. ``sample`` draws the indices exactly as the
+    list buffer did (``rng.integers(0, len, size)``)."""
+
+    def __init__(self, capacity: int, spec: Mapping[str, FieldSpec], axes: Mapping[str, int]):
         self.capacity = int(capacity)
-        self.items: list[dict[str, torch.Tensor]] = []
+        self.spec = dict(spec)
+        self.axes = {a: int(v) for a, v in axes.items()}
+        self.data = {k: torch.zeros((self.capacity, *[self.axes[d] if isinstance(d, str) else d for d in shape]),
+                                    dtype=dtype) for k, (shape, dtype) in self.spec.items()}
+        self.lengths = {a: torch.zeros(self.capacity, dtype=torch.long) for a in self.axes}
+        self.size = 0
         self.next = 0
 
     def __len__(self) -> int:
-        return len(self.items)
+        return self.size
 
-    def add(self, item: Mapping[str, torch.Tensor]) -> None:
-        item = {k: v.detach().clone() for k, v in item.items()}
-        if len(self.items) < self.capacity:
-            self.items.append(item)
-        else:
-            self.items[self.next] = item
-        self.next = (self.next + 1) % self.capacity
+    def add_batch(self, rows: Mapping[str, torch.Tensor], lengths: Mapping[str, torch.Tensor | int]) -> None:
+        """Append ``B`` rows: ``rows[field]`` is ``[B, *shape]`` with each padded axis at most its
+        maximum (the rest is zero-padded here); ``lengths[axis]`` is each row's true length
+        ``[B]`` (or one int for all). Rows beyond the capacity overwrite the oldest."""
+        b = next(iter(rows.values())).shape[0]
+        if b == 0:
+            return
+        if b > self.capacity:  # only the newest `capacity` rows would survive
+            rows = {k: v[b - self.capacity:] for k, v in rows.items()}
+            lengths = {a: (v[b - self.capacity:] if isinstance(v, torch.Tensor) else v) for a, v in lengths.items()}
+            b = self.capacity
+        slots = (self.next + torch.arange(b)) % self.capacity
+        for key, (shape, _) in self.spec.items():
+            v = rows[key].detach()
+            dst = self.data[key]
+            if any(isinstance(d, str) for d in shape):
+                dst[slots] = 0
+                index = (slots, *[slice(0, n) for n in v.shape[1:]])
+                dst[index] = v.to(dst.dtype)
+            else:
+                dst[slots] = v.to(dst.dtype)
+        for a, v in lengths.items():
+            self.lengths[a][slots] = torch.as_tensor(v, dtype=torch.long).expand(b)
+        self.next = (self.next + b) % self.capacity
+        self.size = min(self.capacity, self.size + b)
+
+    def gather(self, idx: torch.Tensor) -> Batch:
+        """Rows ``idx`` as a batch, each padded axis cut to the largest length among them."""
+        cut = {a: max(1, int(v[idx].max())) for a, v in self.lengths.items()}
+        out: Batch = {}
+        for key, (shape, _) in self.spec.items():
+            t = self.data[key][idx]
+            for d, name in enumerate(shape):
+                if isinstance(name, str):
+                    t = t.narrow(d + 1, 0, cut[name])
+            out[key] = t
+        return out
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
-        idx = rng.integers(0, len(self.items), size=batch_size)
-        return collate([self.items[i] for i in idx])
+        idx = rng.integers(0, self.size, size=batch_size)
+        return self.gather(torch.as_tensor(idx, dtype=torch.long))
 
     def state_dict(self) -> dict:
-        return {"capacity": self.capacity, "next": self.next, "items": self.items}
+        """The filled rows only (resume files stay as small as the data)."""
+        n = self.size
+        return {"capacity": self.capacity, "next": self.next, "size": n,
+                "data": {k: v[:n].clone() for k, v in self.data.items()},
+                "lengths": {a: v[:n].clone() for a, v in self.lengths.items()}}
 
     def load_state_dict(self, state: Mapping) -> None:
-        self.capacity, self.next, self.items = int(state["capacity"]), int(state["next"]), list(state["items"])
+        if "items" in state:  # a list buffer's state (resume.pt written before this buffer)
+            return self._load_items(int(state["capacity"]), int(state["next"]), list(state["items"]))
+        if int(state["capacity"]) != self.capacity or set(state["data"]) != set(self.data):
+            raise ValueError(f"buffer of capacity {state['capacity']} with fields {sorted(state['data'])}, "
+                             f"expected {self.capacity} with {sorted(self.data)}")
+        n = int(state["size"])
+        for k, v in state["data"].items():
+            self.data[k].zero_()
+            self.data[k][:n] = v
+        for a, v in state["lengths"].items():
+            self.lengths[a].zero_()
+            self.lengths[a][:n] = v
+        self.size, self.next = n, int(state["next"])
+
+    def _load_items(self, capacity: int, nxt: int, items: list) -> None:
+        if capacity != self.capacity:
+            raise ValueError(f"buffer of capacity {capacity}, expected {self.capacity}")
+        self.size = self.next = 0
+        for item in items:
+            lengths = {}
+            for key, (shape, _) in self.spec.items():
+                for d, name in enumerate(shape):
+                    if isinstance(name, str):
+                        lengths[name] = max(lengths.get(name, 0), int(item[key].shape[d]))
+            self.add_batch({k: v.unsqueeze(0) for k, v in item.items() if k in self.spec}, lengths)
+        self.next = nxt
 
 
 @torch.no_grad()
@@ -117,11 +195,12 @@ def global_actor_loss(actor: AllocationActor, critic: AllocationCritic, mixer: S
     logits = actor(batch["robots"], batch["tasks"], batch["robot_mask"], batch["task_mask"])
     logp = torch.log_softmax(logits, -1)
     valid = allocation_mask(batch["robot_mask"], batch["task_mask"])
-    with torch.no_grad():
+    with torch.no_grad():  # SATM's weights depend on the (fixed) context only: no gradient through them
         q, ctx = critic(batch["robots"], batch["tasks"])
+        w, b = mixer.weights(ctx, batch["task_mask"])
     expected_q = (logp.exp() * q).masked_fill(~valid, 0.0).sum(-1)  # [B, N]
     h = entropy(logp, valid).masked_fill(~batch["task_mask"], 0.0)  # [B, N]
-    loss = (-alpha * h.sum(-1) - mixer(expected_q, ctx, batch["task_mask"])).mean()
+    loss = (-alpha * h.sum(-1) - mixer.mix(expected_q, w, b, batch["task_mask"])).mean()
     return loss, h.sum() / batch["task_mask"].sum().clamp(min=1)
 
 

@@ -21,6 +21,7 @@ import json
 import statistics
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,12 +34,14 @@ from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.io import write_atomic
 from learned import checkpoint
 from learned.config import TrainConfig
-from learned.episodes import (Decision, empty_item, eval_instances, sample_instance, snapshot_decision,
-                              static_decision)
+from learned.episodes import (Decision, Stacked, episode_scale, eval_instances, sample_instance,
+                              snapshot_decision, stack, static_decision)
 from learned.evaluate import evaluate_static
-from learned.individual_selection import rollout
-from learned.policy import ThreeLayerPolicy, pools_of, selection_state
-from learned.sac import (ReplayBuffer, global_actor_loss, global_critic_loss, selection_actor_loss,
+from learned.features import robot_dim, task_dim
+from learned.global_allocation import decode
+from learned.individual_selection import SelectionState, picks_of, run_selection
+from learned.policy import Pools, ThreeLayerPolicy, batch_pools, batch_selection_state
+from learned.sac import (TensorBuffer, global_actor_loss, global_critic_loss, selection_actor_loss,
                          selection_critic_loss, soft_update)
 from learned.sequencing import InsertionSequencer
 
@@ -49,27 +52,114 @@ METRICS = ("episode", "charts/episode_return", "charts/global_reward", "charts/d
 EVAL_METRICS = ("episode", "eval/objective_greedy", "eval/dis_cost_greedy", "eval/tasks_done_greedy")
 
 
+def buffers(cfg: TrainConfig) -> tuple[TensorBuffer, TensorBuffer]:
+    """The two replay buffers, preallocated at the config's largest sizes: N tasks, M robots
+    (``n_tasks[1]``, ``n_robots[1]``; next-state axes ``nN``, ``nM``) and pool length P (≤ N)."""
+    fr, ft = robot_dim(cfg.k, cfg.use_position), task_dim(cfg.k, cfg.use_position)
+    f32, b8, i64 = torch.float32, torch.bool, torch.long
+    g = {"robots": (("M", fr), f32), "robot_mask": (("M",), b8), "tasks": (("N", ft), f32),
+         "task_mask": (("N",), b8), "action": (("N",), i64), "reward": ((), f32),
+         "next_robots": (("nM", fr), f32), "next_robot_mask": (("nM",), b8), "next_tasks": (("nN", ft), f32),
+         "next_task_mask": (("nN",), b8), "done": ((), f32)}
+    n, m = cfg.n_tasks[1], cfg.n_robots[1]
+    width = cfg.k + 1 + (2 if cfg.selection_distance else 0)
+    sel = {"remaining": ((cfg.k,), f32), "cost": ((), f32), "active": ((), b8), "pool": (("P", width), f32),
+           "available": (("P",), b8), "action": ((), i64), "reward": ((), f32), "next_remaining": ((cfg.k,), f32),
+           "next_active": ((), b8), "next_available": (("P",), b8), "done": ((), f32)}
+    if cfg.selection_distance:
+        sel.update({"position": ((2,), f32), "next_position": ((2,), f32), "dist_weight": ((), f32)})
+    return (TensorBuffer(cfg.buffer_size, g, {"M": m, "N": n, "nM": m, "nN": n}),
+            TensorBuffer(cfg.selection_buffer_size, sel, {"P": n}))
+
+
+@dataclass
+class Acted:
+    """What acting on ``E`` stacked decisions produced: ``assign [E, N]`` (robot per task),
+    ``selected`` (per decision, per robot, task indices in pick order), ``reward [E]`` (eq. 13 in
+    the features' units: Σ over robots that selected tasks of (Σ r_j − c_i); the
+    distance-aware selection's leg charges are not part of it) and the Individual Selection
+    ``transitions`` (tensors, one row per pick or stop; ``row`` = robot slot e·M + i)."""
+
+    assign: torch.Tensor
+    selected: list[list[list[int]]]
+    reward: torch.Tensor
+    transitions: dict[str, torch.Tensor]
+    pool_size: torch.Tensor
+    pool: torch.Tensor
+
+
 @torch.no_grad()
-def act(nets, d: Decision, cfg: TrainConfig, gen: torch.Generator) -> tuple[torch.Tensor, list[list[int]], list]:
-    """Sample a global assignment ``[n]`` and each robot's selection; returns (assignment,
-    selected task indices per robot, Individual Selection transitions)."""
-    m, n = len(d.robots), len(d.tasks)
-    logits = nets["actor"](d.robots[None], d.tasks[None], torch.ones(1, m, dtype=torch.bool),
-                           torch.ones(1, n, dtype=torch.bool))[0]
-    assign = torch.multinomial(torch.softmax(logits, -1), 1, generator=gen).squeeze(-1)
-    pools = pools_of(assign.numpy(), m)
-    state = selection_state(d.robots, d.tasks, pools, cfg.k, d.space)
-    picks, trans = rollout(nets["selector"], state, greedy=False, allow_stop=cfg.allow_stop, generator=gen,
-                           record=True)
-    return assign, [[pools[i][s] for s in picks[i]] for i in range(m)], trans
+def allocate(nets, st: Stacked, cfg: TrainConfig, gen: torch.Generator) -> torch.Tensor:
+    """The Global Allocation step for ``E`` decisions at once: one padded forward pass of the
+    actor, then the training decode of π (k ~ π per task; "pack": :func:`pack_sample` per
+    decision) -> ``assign [E, N]`` (padded tasks get robot 0; they are in no pool)."""
+    logits = nets["actor"](st.robots, st.tasks, st.robot_mask, st.task_mask)  # [E, N, M]
+    probs = torch.softmax(logits, -1)
+    e, n, m = probs.shape
+    if cfg.global_decode != "pack":
+        out = torch.multinomial(probs.reshape(e * n, m), 1, generator=gen).view(e, n)
+        return out.masked_fill(~st.task_mask, 0)
+    out = torch.zeros(e, n, dtype=torch.long)
+    for b in range(e):
+        nb, mb = int(st.n[b]), int(st.m[b])
+        out[b, :nb] = decode(probs[b, :nb, :mb], "pack", demand=st.tasks[b, :nb, :cfg.k],
+                             capacity=st.robots[b, :mb, :cfg.k], sample=True, generator=gen)
+    return out
 
 
-def update(nets, opts, gbuf: ReplayBuffer, sbuf: ReplayBuffer, cfg: TrainConfig,
-           rng: np.random.Generator) -> dict[str, float]:
-    """One gradient step per layer (when its buffer holds a batch); returns the losses."""
+@torch.no_grad()
+def select(nets, st: Stacked, assign: torch.Tensor, cfg: TrainConfig, gen: torch.Generator
+           ) -> tuple[Pools, SelectionState, torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
+    """The Individual Selection step: every robot of every decision selects from its pool in
+    one batch (:func:`~learned.individual_selection.run_selection`, sampled, recorded)."""
+    m = st.robots.shape[1]
+    pools = batch_pools(assign, st.task_mask, m)
+    state = batch_selection_state(st.robots, st.tasks, pools, cfg.k, st.robot_xy, st.task_xy, st.dist_weight)
+    actions, running, trans = run_selection(nets["selector"], state, greedy=False, allow_stop=cfg.allow_stop,
+                                            generator=gen, record=True)
+    return pools, state, actions, running, trans or {}
+
+
+def act(nets, decisions: list[Decision], cfg: TrainConfig, gen: torch.Generator) -> tuple[Stacked, Acted]:
+    """Both allocation layers on ``E`` decisions: stack, :func:`allocate`, :func:`select`, and
+    the eq.-13 reward of each decision as one tensor expression."""
+    st = stack(decisions)
+    assign = allocate(nets, st, cfg, gen)
+    pools, state, actions, running, trans = select(nets, st, assign, cfg, gen)
+    e, m = st.robots.shape[:2]
+    p = state.available.shape[1]
+    picked = torch.zeros(e * m, p + 1, dtype=torch.bool)
+    t_idx, r_idx = torch.nonzero(running, as_tuple=True)
+    picked[r_idx, actions[t_idx, r_idx]] = True
+    picked = picked[:, :p]
+    per_robot = (state.pool[..., cfg.k] * picked).sum(-1) - state.cost * picked.any(-1)
+    reward = per_robot.view(e, m).sum(-1)
+    table = pools.task.tolist()
+    slots = picks_of(actions, running, p)
+    selected = [[[table[b * m + i][x] for x in slots[b * m + i]] for i in range(int(st.m[b]))] for b in range(e)]
+    return st, Acted(assign, selected, reward, trans, pools.size, state.pool)
+
+
+def add_selection(sbuf: TensorBuffer, acted: Acted, st: Stacked, cfg: TrainConfig) -> None:
+    """The Individual Selection transitions of one :func:`act` into the buffer (rewards in the
+    critics' units, see ``reward_scale``)."""
+    tr = dict(acted.transitions)
+    if not tr:
+        return
+    rows = tr.pop("row")
+    if cfg.reward_scale == "none":
+        tr["reward"] = tr["reward"] * st.value_scale[rows // st.robots.shape[1]]
+    tr["pool"] = acted.pool[rows]
+    sbuf.add_batch(tr, {"P": acted.pool_size[rows]})
+
+
+def update(nets, opts, gbuf: TensorBuffer, sbuf: TensorBuffer, cfg: TrainConfig,
+           rng: np.random.Generator, batch_size: int) -> dict[str, float]:
+    """One gradient step per layer on ``batch_size`` replayed samples (when its buffer holds
+    ``cfg.batch_size``); returns the losses."""
     out: dict[str, float] = {}
     if len(gbuf) >= cfg.batch_size:
-        batch = gbuf.sample(cfg.batch_size, rng)
+        batch = gbuf.sample(batch_size, rng)
         targets = (nets["actor"], nets["critic_target"], nets["mixer_target"]) if cfg.critic_mode == "td" else None
         loss = global_critic_loss(nets["critic"], nets["mixer"], batch, gamma=cfg.gamma, alpha=cfg.alpha,
                                   targets=targets)
@@ -86,7 +176,7 @@ def update(nets, opts, gbuf: ReplayBuffer, sbuf: ReplayBuffer, cfg: TrainConfig,
             soft_update(nets["critic_target"], nets["critic"], cfg.tau)
             soft_update(nets["mixer_target"], nets["mixer"], cfg.tau)
     if len(sbuf) >= cfg.batch_size:
-        batch = sbuf.sample(cfg.batch_size, rng)
+        batch = sbuf.sample(batch_size, rng)
         loss = selection_critic_loss(nets["selection_critic"], nets["selection_target"], nets["selector"], batch,
                                      gamma=cfg.gamma, alpha=cfg.alpha, allow_stop=cfg.allow_stop)
         opts["selection_critic"].zero_grad()
@@ -104,65 +194,127 @@ def update(nets, opts, gbuf: ReplayBuffer, sbuf: ReplayBuffer, cfg: TrainConfig,
 
 
 def round_reward(d: Decision, selected: list[list[int]], k: int) -> float:
-    """Eq. 13 in normalised units: Σ over robots that selected tasks of (Σ r_j − c_i) (c_i is
-    0 in the features of a robot already deployed). Equals the sum of the eq.-12 selection
-    rewards; the distance-aware selection's leg charges are not part of it."""
+    """Eq. 13 in normalised units for one decision, as a plain sum (the reference for
+    :func:`act`'s tensor expression): Σ over robots that selected tasks of (Σ r_j − c_i) (c_i
+    is 0 in the features of a robot already deployed)."""
     return float(sum(float(d.tasks[sel, k].sum()) - float(d.robots[i, k])
                      for i, sel in enumerate(selected) if sel))
 
 
-def static_episode(nets, cfg, rng, gen, gbuf, sbuf, sequencer) -> dict[str, float]:
-    inst = sample_instance(cfg, rng)
-    d = static_decision(inst, cfg)
-    assign, selected, trans = act(nets, d, cfg, gen)
-    routes = [sequencer_order(sequencer, inst.robot_pos[i], inst.task_pos, sel) for i, sel in enumerate(selected)]
-    ev = evaluate_indices(inst, routes)
-    reward = round_reward(d, selected, cfg.k)
-    if cfg.global_reward == "eq4":
-        reward -= ev.distance_cost / d.value_scale
-    gbuf.add({**d.item(), "action": assign, "reward": torch.tensor(reward), **empty_item(cfg),
-              "done": torch.tensor(1.0)})
-    for t in trans:
-        sbuf.add(t)
-    return {"charts/episode_return": ev.objective, "charts/global_reward": reward * d.value_scale,
-            "charts/dis_cost": ev.distance_cost, "charts/tasks_done": ev.tasks_served,
-            "charts/robots_used": ev.robots_used, "charts/rounds": 1}
+def _terminal(count: int, cfg: TrainConfig) -> dict[str, torch.Tensor]:
+    fr, ft = robot_dim(cfg.k, cfg.use_position), task_dim(cfg.k, cfg.use_position)
+    return {"next_robots": torch.zeros(count, 1, fr), "next_robot_mask": torch.zeros(count, 1, dtype=torch.bool),
+            "next_tasks": torch.zeros(count, 1, ft), "next_task_mask": torch.zeros(count, 1, dtype=torch.bool)}
 
 
-def dynamic_episode(nets, cfg, rng, gen, gbuf, sbuf, sequencer) -> dict[str, float]:
-    inst = sample_instance(cfg, rng)
-    sim = Simulator(inst, seed=int(rng.integers(0, 2**31)))
-    snap = sim.reset()
-    total, pending = 0.0, None
-    while snap is not None:
-        d = snapshot_decision(snap, cfg)
-        if pending is not None:  # the previous round's transition now has its next state
-            gbuf.add({**pending, **d.item("next_"), "done": torch.tensor(0.0)})
-        assign, selected, trans = act(nets, d, cfg, gen)
-        txy = snap.task_positions()
-        alloc = {}
-        dist = 0.0
-        for i, sel in enumerate(selected):
-            if sel:
-                start = np.asarray(snap.robots[i].position, float)
-                order = sequencer_order(sequencer, start, txy, sel)
-                alloc[snap.robots[i].id] = [snap.tasks[j].id for j in order]
-                pts = np.vstack([start[None], txy[order]])
-                dist += float(np.sqrt(((pts[1:] - pts[:-1]) ** 2).sum(-1)).sum())
-        reward = round_reward(d, selected, cfg.k)
+def critic_reward(raw: torch.Tensor, value_scale: torch.Tensor, cfg: TrainConfig) -> torch.Tensor:
+    """Rewards in the critics' units from raw (instance-unit) rewards (``reward_scale``)."""
+    return raw if cfg.reward_scale == "none" else raw / value_scale
+
+
+def static_step(nets, cfg: TrainConfig, rng, gen, gbuf: TensorBuffer, sbuf: TensorBuffer, sequencer,
+                count: int) -> list[dict[str, float]]:
+    """``count`` static episodes acted on together; returns one metrics row each."""
+    insts = [sample_instance(cfg, rng) for _ in range(count)]
+    ds = [static_decision(inst, cfg) for inst in insts]
+    st, acted = act(nets, ds, cfg, gen)
+    raw = acted.reward.double() * st.value_scale.double()
+    out = []
+    for b, inst in enumerate(insts):
+        routes = [sequencer_order(sequencer, inst.robot_pos[i], inst.task_pos, sel)
+                  for i, sel in enumerate(acted.selected[b])]
+        ev = evaluate_indices(inst, routes)
         if cfg.global_reward == "eq4":
-            reward -= snap.distance_cost * dist / d.value_scale
-        total += reward * d.value_scale
-        pending = {**d.item(), "action": assign, "reward": torch.tensor(reward)}
-        for t in trans:
-            sbuf.add(t)
-        snap = sim.step(alloc)
-    if pending is not None:
-        gbuf.add({**pending, **empty_item(cfg), "done": torch.tensor(1.0)})
-    m = sim.metrics()
-    return {"charts/episode_return": m["return"], "charts/global_reward": total,
-            "charts/dis_cost": m["distance_cost"], "charts/tasks_done": m["tasks_completed"],
-            "charts/robots_used": m["robots_deployed"], "charts/rounds": m["rounds"]}
+            raw[b] -= ev.distance_cost
+        out.append({"charts/episode_return": ev.objective, "charts/global_reward": float(raw[b]),
+                    "charts/dis_cost": ev.distance_cost, "charts/tasks_done": ev.tasks_served,
+                    "charts/robots_used": ev.robots_used, "charts/rounds": 1})
+    gbuf.add_batch({"robots": st.robots, "robot_mask": st.robot_mask, "tasks": st.tasks, "task_mask": st.task_mask,
+                    "action": acted.assign, "reward": critic_reward(raw, st.value_scale.double(), cfg).float(),
+                    **_terminal(count, cfg), "done": torch.ones(count)},
+                   {"M": st.m, "N": st.n, "nM": 1, "nN": 1})
+    add_selection(sbuf, acted, st, cfg)
+    return out
+
+
+def dynamic_step(nets, cfg: TrainConfig, rng, gen, gbuf: TensorBuffer, sbuf: TensorBuffer, sequencer,
+                 count: int) -> list[dict[str, float]]:
+    """``count`` simulator episodes in lockstep: each round, one :func:`act` for every episode
+    still running; a round's global transition is stored once its next state is known."""
+    insts = [sample_instance(cfg, rng) for _ in range(count)]
+    sims = [Simulator(inst, seed=int(rng.integers(0, 2**31))) for inst in insts]
+    snaps = [sim.reset() for sim in sims]
+    scales = [episode_scale(s, cfg) if s is not None else None for s in snaps]
+    totals = [0.0] * count
+    pending: dict[int, dict[str, torch.Tensor]] = {}
+    while any(s is not None for s in snaps):
+        live = [b for b in range(count) if snaps[b] is not None]
+        ds = [snapshot_decision(snaps[b], cfg, scales[b]) for b in live]
+        st, acted = act(nets, ds, cfg, gen)
+        waiting = [x for x, b in enumerate(live) if b in pending]
+        if waiting:  # the previous rounds' transitions now have their next states
+            _add_global(gbuf, [pending.pop(live[x]) for x in waiting], st, waiting, cfg)
+        raw = acted.reward.double() * st.value_scale.double()
+        allocs = []
+        for x, b in enumerate(live):
+            snap = snaps[b]
+            txy = snap.task_positions()
+            alloc, dist = {}, 0.0
+            for i, sel in enumerate(acted.selected[x]):
+                if sel:
+                    start = np.asarray(snap.robots[i].position, float)
+                    order = sequencer_order(sequencer, start, txy, sel)
+                    alloc[snap.robots[i].id] = [snap.tasks[j].id for j in order]
+                    pts = np.vstack([start[None], txy[order]])
+                    dist += float(np.sqrt(((pts[1:] - pts[:-1]) ** 2).sum(-1)).sum())
+            if cfg.global_reward == "eq4":
+                raw[x] -= snap.distance_cost * dist
+            totals[b] += float(raw[x])
+            allocs.append(alloc)
+        rewards = critic_reward(raw, st.value_scale.double(), cfg).float()
+        for x, b in enumerate(live):
+            nb, mb = int(st.n[x]), int(st.m[x])
+            pending[b] = {"robots": st.robots[x, :mb], "tasks": st.tasks[x, :nb], "action": acted.assign[x, :nb],
+                          "reward": rewards[x]}
+        add_selection(sbuf, acted, st, cfg)
+        ended = []
+        for x, b in enumerate(live):
+            snaps[b] = sims[b].step(allocs[x])
+            if snaps[b] is None:
+                ended.append(pending.pop(b))
+        if ended:
+            _add_global(gbuf, ended, None, [], cfg)
+    out = []
+    for b, sim in enumerate(sims):
+        m = sim.metrics()
+        out.append({"charts/episode_return": m["return"], "charts/global_reward": totals[b],
+                    "charts/dis_cost": m["distance_cost"], "charts/tasks_done": m["tasks_completed"],
+                    "charts/robots_used": m["robots_deployed"], "charts/rounds": m["rounds"]})
+    return out
+
+
+def _add_global(gbuf: TensorBuffer, items: list[dict[str, torch.Tensor]], nxt: Stacked | None,
+                rows: list[int], cfg: TrainConfig) -> None:
+    """Global transitions ``items`` (unpadded robots, tasks, action, reward) with next states
+    ``nxt`` rows ``rows`` (None: terminal)."""
+    pad = torch.nn.utils.rnn.pad_sequence
+    m = torch.tensor([len(it["robots"]) for it in items])
+    n = torch.tensor([len(it["tasks"]) for it in items])
+    data = {"robots": pad([it["robots"] for it in items], batch_first=True),
+            "robot_mask": torch.arange(int(m.max()))[None] < m[:, None],
+            "tasks": pad([it["tasks"] for it in items], batch_first=True),
+            "task_mask": torch.arange(int(n.max()))[None] < n[:, None],
+            "action": pad([it["action"] for it in items], batch_first=True),
+            "reward": torch.stack([it["reward"] for it in items])}
+    if nxt is None:
+        data.update(_terminal(len(items), cfg), done=torch.ones(len(items)))
+        lengths = {"M": m, "N": n, "nM": 1, "nN": 1}
+    else:
+        r = torch.tensor(rows)
+        data.update(next_robots=nxt.robots[r], next_robot_mask=nxt.robot_mask[r], next_tasks=nxt.tasks[r],
+                    next_task_mask=nxt.task_mask[r], done=torch.zeros(len(items)))
+        lengths = {"M": m, "N": n, "nM": nxt.m[r], "nN": nxt.n[r]}
+    gbuf.add_batch(data, lengths)
 
 
 def sequencer_order(sequencer, start, task_xy, sel: list[int]) -> list[int]:
@@ -244,6 +396,20 @@ def plot(out: Path, rows: list[dict[str, Any]], evals: list[dict[str, Any]], tit
     write_atomic(out, buf.getvalue())
 
 
+def steps(start: int, cfg: TrainConfig):
+    """``(first episode, episode count)`` of each training step from ``start``: at most
+    ``envs_per_step`` episodes, never across a checkpoint or evaluation boundary, so a run
+    resumed from a checkpoint takes the same steps as one never interrupted."""
+    ep = start
+    while ep < cfg.episodes:
+        end = min(ep + cfg.envs_per_step, cfg.episodes)
+        for every in (cfg.checkpoint_every, cfg.eval_every):
+            if every:
+                end = min(end, (ep // every + 1) * every)
+        yield ep, end - ep
+        ep = end
+
+
 #: What resume.pt holds (written by train's save_all).
 RESUME_KEYS = ("config", "episode", "wall_s", "networks", "optimizers", "global_buffer", "selection_buffer",
                "rng", "torch_rng")
@@ -304,7 +470,7 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
         "selector": torch.optim.Adam(nets["selector"].parameters(), lr=cfg.selection_actor_lr),
         "selection_critic": torch.optim.Adam(nets["selection_critic"].parameters(), lr=cfg.selection_critic_lr),
     }
-    gbuf, sbuf = ReplayBuffer(cfg.buffer_size), ReplayBuffer(cfg.selection_buffer_size)
+    gbuf, sbuf = buffers(cfg)
     start, wall0 = 0, 0.0
     if resume and (out / "resume.pt").is_file():
         start, wall0 = _resume(out / "resume.pt", cfg, nets, opts, gbuf, sbuf, rng, gen)
@@ -312,7 +478,7 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
     evals = read_csv(out / "eval.csv", start + 1) if start else []
     held_out = eval_instances(cfg) if cfg.eval_every else []
     sequencer = InsertionSequencer()  # training needs the Sequence layer only for logging eq. 4
-    episode_fn = dynamic_episode if cfg.env == "dynamic" else static_episode
+    step_fn = dynamic_step if cfg.env == "dynamic" else static_step
 
     def save_all(episode: int) -> None:
         checkpoint.save(out / "checkpoint.pt", cfg, nets, episode)
@@ -332,24 +498,24 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
     # --- the loop
     t0 = time.perf_counter() - wall0
     wall = wall0
-    bar = tqdm(range(start, cfg.episodes), initial=start, total=cfg.episodes, disable=not progress,
-               mininterval=5.0, file=sys.stderr)
-    for episode in bar:
-        row: dict[str, Any] = {"episode": episode}
-        row.update(episode_fn(nets, cfg, rng, gen, gbuf, sbuf, sequencer))
+    bar = tqdm(initial=start, total=cfg.episodes, disable=not progress, mininterval=5.0, file=sys.stderr)
+    for episode, count in steps(start, cfg):
+        stats = step_fn(nets, cfg, rng, gen, gbuf, sbuf, sequencer, count)
         losses: dict[str, list[float]] = {}
         for _ in range(cfg.updates_per_episode):
-            for key, v in update(nets, opts, gbuf, sbuf, cfg, rng).items():
+            for key, v in update(nets, opts, gbuf, sbuf, cfg, rng, cfg.batch_size * count).items():
                 losses.setdefault(key, []).append(v)
-        row.update({k: statistics.fmean(v) for k, v in losses.items()})
         wall = time.perf_counter() - t0
-        row["charts/wall_s"] = round(wall, 2)
-        rows.append(row)
-        if cfg.eval_every and ((episode + 1) % cfg.eval_every == 0 or episode + 1 == cfg.episodes):
-            evals.append({"episode": episode + 1, **run_eval(nets, cfg, held_out)})
+        done = episode + count
+        for x, st in enumerate(stats):  # one row per episode; the step's losses on each
+            rows.append({"episode": episode + x, **st, **{k: statistics.fmean(v) for k, v in losses.items()},
+                         "charts/wall_s": round(wall, 2)})
+        bar.update(count)
+        if cfg.eval_every and (done % cfg.eval_every == 0 or done == cfg.episodes):
+            evals.append({"episode": done, **run_eval(nets, cfg, held_out)})
             bar.set_postfix(eval=f"{evals[-1]['eval/objective_greedy']:.1f}")
-        if (episode + 1) % cfg.checkpoint_every == 0 or episode + 1 == cfg.episodes:
-            save_all(episode + 1)
+        if done % cfg.checkpoint_every == 0 or done == cfg.episodes:
+            save_all(done)
     bar.close()
     if start >= cfg.episodes and not (out / "checkpoint.pt").is_file():
         save_all(start)

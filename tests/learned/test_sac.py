@@ -8,7 +8,7 @@ import torch
 
 from learned.global_allocation import SATM, AllocationActor, AllocationCritic
 from learned.individual_selection import SelectionActor, SelectionCritic
-from learned.sac import (ReplayBuffer, collate, global_actor_loss, global_critic_loss, selection_actor_loss,
+from learned.sac import (TensorBuffer, collate, global_actor_loss, global_critic_loss, selection_actor_loss,
                          selection_critic_loss, soft_update)
 
 FR, FT, H = 5, 4, 16
@@ -106,17 +106,70 @@ def test_soft_update_moves_targets_by_tau():
     assert moved > 0
 
 
-def test_replay_buffer_capacity_and_fifo():
-    buf = ReplayBuffer(1000)
-    for i in range(1100):
-        buf.add({"x": torch.tensor([float(i)])})
+SPEC = {"x": ((1,), torch.float32), "seq": (("L", 2), torch.float32), "mask": (("L",), torch.bool),
+        "a": ((), torch.long)}
+
+
+def ragged_items(count, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    out = []
+    for i in range(count):
+        n = 1 + i % 4
+        out.append({"x": torch.tensor([float(i)]), "seq": torch.rand(n, 2, generator=g),
+                    "mask": torch.ones(n, dtype=torch.bool), "a": torch.tensor(i % 3)})
+    return out
+
+
+def add_items(buf, items):
+    for it in items:  # one at a time and in a batch must store alike
+        buf.add_batch({k: v.unsqueeze(0) for k, v in it.items()}, {"L": len(it["mask"])})
+
+
+def test_tensor_buffer_capacity_and_fifo():
+    buf = TensorBuffer(1000, {"x": ((1,), torch.float32)}, {})
+    buf.add_batch({"x": torch.arange(700.0)[:, None]}, {})
+    buf.add_batch({"x": torch.arange(700.0, 1100.0)[:, None]}, {})
     assert len(buf) == 1000
-    values = sorted(float(it["x"]) for it in buf.items)
+    values = sorted(buf.data["x"][:, 0].tolist())
     assert values[0] == 100.0 and values[-1] == 1099.0  # the oldest 100 were overwritten
     batch = buf.sample(64, np.random.default_rng(0))
     assert batch["x"].shape == (64, 1)
-    again = buf.sample(64, np.random.default_rng(0))
-    assert torch.equal(batch["x"], again["x"])
+    assert torch.equal(batch["x"], buf.sample(64, np.random.default_rng(0))["x"])
+
+
+def test_tensor_buffer_sample_equals_collate_of_the_same_rows():
+    items = ragged_items(30)
+    buf = TensorBuffer(20, SPEC, {"L": 4})
+    add_items(buf, items[:10])
+    padded = {k: collate([{k: it[k]} for it in items[10:]])[k] for k in SPEC}  # one batched add
+    buf.add_batch(padded, {"L": torch.tensor([len(it["mask"]) for it in items[10:]])})
+    # capacity 20: rows 0-9 were overwritten by rows 20-29; slot s holds the item numbered x
+    assert sorted(buf.data["x"][:, 0].tolist()) == list(range(10, 30))
+    by_slot = [items[int(x)] for x in buf.data["x"][:, 0].tolist()]
+    rng_a, rng_b = np.random.default_rng(3), np.random.default_rng(3)
+    for _ in range(5):
+        got = buf.sample(7, rng_a)
+        want = collate([by_slot[s] for s in rng_b.integers(0, 20, size=7)])  # the list buffer's draw
+        for k in SPEC:
+            assert got[k].shape == want[k].shape and torch.equal(got[k], want[k]), k
+
+
+def test_tensor_buffer_state_round_trip_and_list_buffer_state():
+    items = ragged_items(12)
+    buf = TensorBuffer(8, SPEC, {"L": 4})
+    add_items(buf, items)
+    other = TensorBuffer(8, SPEC, {"L": 4})
+    other.load_state_dict(buf.state_dict())
+    assert (len(other), other.next) == (len(buf), buf.next)
+    assert torch.equal(other.sample(16, np.random.default_rng(1))["seq"], buf.sample(16, np.random.default_rng(1))["seq"])
+    # the list buffer's state (resume.pt written before the tensor buffer): same rows, same order
+    old = TensorBuffer(8, SPEC, {"L": 4})
+    old.load_state_dict({"capacity": 8, "next": 4, "items": items[8:] + items[4:8]})
+    assert old.next == 4 and len(old) == 8
+    assert torch.equal(old.gather(torch.arange(8))["x"], torch.tensor([[8.0], [9.0], [10.0], [11.0],
+                                                                         [4.0], [5.0], [6.0], [7.0]]))
+    with pytest.raises(ValueError, match="capacity"):
+        TensorBuffer(9, SPEC, {"L": 4}).load_state_dict(buf.state_dict())
 
 
 def test_collate_pads_with_zeros_and_false():

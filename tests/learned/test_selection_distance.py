@@ -15,8 +15,8 @@ from learned.config import TrainConfig
 from learned.individual_selection import (SelectionActor, SelectionCritic, SelectionState, key_dim,
                                           key_inputs, rollout, step)
 from learned.policy import ThreeLayerPolicy, pools_of, selection_state
-from learned.sac import ReplayBuffer, selection_actor_loss, selection_critic_loss
-from learned.train import round_reward
+from learned.sac import selection_actor_loss, selection_critic_loss
+from learned.train import buffers, round_reward
 from learned.episodes import static_decision
 
 
@@ -64,9 +64,9 @@ def test_rollout_transitions_train_both_selection_networks():
                              SelectionCritic(3, key_dim(1, True), 16))
     picks, trans = rollout(actor, s, greedy=False, allow_stop=True, generator=g, record=True)
     assert trans and all("position" in t and "next_position" in t for t in trans)
-    buf = ReplayBuffer(100)
+    _, buf = buffers(TrainConfig(k=1, selection_distance=True, selection_buffer_size=100, n_tasks=(p, p)))
     for t in trans:
-        buf.add(t)
+        buf.add_batch({k: v.unsqueeze(0) for k, v in t.items()}, {"P": p})
     import numpy as np
     batch = buf.sample(8, np.random.default_rng(0))
     before = [q.detach().clone() for q in critic.parameters()]
