@@ -113,7 +113,6 @@ class Simulator:
                                "service_time": self._service[j]})
             for j, tid in enumerate(instance.task_ids))
         # ... and their arrays, which each snapshot's task_arrays() gathers from by index
-        self._demand_t = np.array(instance.demand, float).T.copy()  # [K, n], for the fit scans
         self._task_table = SnapshotSource.table_of(instance.task_pos, instance.demand, instance.reward)
         self._places = (self._robot_xy, self._task_xy_)
         self.reset_state()
@@ -139,12 +138,16 @@ class Simulator:
         self.r_deployed = [False] * m
         self.r_returned = [False] * m
         self.r_leg: list[tuple[float, float, int] | None] = [None] * m  # (depart t, arrive t, from node)
+        # per busy robot, what a snapshot keeps of it (id, index, node, leg, remaining, queued
+        # task ids): set at each departure and arrival, the only changes while it is busy
+        self._busy_rows: list[tuple | None] = [None] * m
         # task status as a plain list (read it as an array through :attr:`t_status`), and the
         # open tasks (released, unheld) in ascending order, kept in step with every change
         self._ts = [UNRELEASED] * n
         self._open: list[int] = []
-        # ... and as an array, for the fit scans (_useful)
-        self._ts_array = np.zeros(n, np.int8)
+        # ... and as the last row of the fit scans' table (_useful): [K demands + status, n]
+        self._scan = np.vstack([np.asarray(inst.demand, float).T, np.full((1, n), float(UNRELEASED))])
+        self._ts_array = self._scan[-1]
         # per robot, the last task found to fit it (-1: none yet)
         self._witness = [-1] * m
         self.t_holder = [-1] * n
@@ -179,7 +182,7 @@ class Simulator:
     @property
     def t_status(self) -> np.ndarray:
         """Status of every task (UNRELEASED, OPEN, HELD, DONE) as a fresh int8 array."""
-        return self._ts_array.copy()
+        return self._ts_array.astype(np.int8)
 
     @property
     def episode_return(self) -> float:
@@ -220,7 +223,7 @@ class Simulator:
 
     def _advance(self) -> Snapshot | None:
         inst = self.instance
-        heap = self._heap
+        heap, pop, horizon, n, m = self._heap, heapq.heappop, inst.horizon, inst.n, inst.m
         while True:
             if self._pending_round:
                 self._pending_round = False
@@ -228,19 +231,19 @@ class Simulator:
                 if snap is not None:
                     self._snapshot = snap
                     return snap
-            if self.tasks_done == inst.n:
+            if self.tasks_done == n:
                 return self._end("all_tasks_done")
-            if self.gone == inst.m:
+            if self.gone == m:
                 return self._end("no_robots")
             if not heap:
                 return self._end("no_progress")
             t = heap[0][0]
-            if inst.horizon is not None and t > inst.horizon:
-                self.time = float(inst.horizon)
+            if horizon is not None and t > horizon:
+                self.time = float(horizon)
                 return self._end("horizon")
             self.time = t
             while heap and heap[0][0] == t:
-                _, _, kind, x = heapq.heappop(heap)
+                _, _, kind, x = pop(heap)
                 if kind == _ARRIVE:
                     self._on_arrive(x)
                 elif kind == _COMPLETE:
@@ -248,13 +251,13 @@ class Simulator:
                 elif kind == _ROBOT_ARRIVAL:
                     self.r_status[x] = STANDBY
                     self.standby.append(x)
-                    self._log("robot_arrival", robot=inst.robot_ids[x])
+                    self.events.append({"time": t, "type": "robot_arrival", "robot": inst.robot_ids[x]})
                     self._pending_round = True
                 else:
                     self._ts[x] = OPEN
                     self._ts_array[x] = OPEN
                     insort(self._open, x)
-                    self.events.append({"time": self.time, "type": "task_release", "task": inst.task_ids[x]})
+                    self.events.append({"time": t, "type": "task_release", "task": inst.task_ids[x]})
                     self._pending_round = True
 
     def _end(self, reason: str) -> None:
@@ -283,27 +286,30 @@ class Simulator:
 
     def _useful(self, robots: Sequence[int], *, held: bool = False) -> list[bool]:
         """Whether some task not done and not held (or, with ``held``, merely not done;
-        released or not) fits each robot.
+        released or not) fits each robot."""
+        useless = self._useless(robots, HELD if held else OPEN)
+        return [i not in useless for i in robots]
+
+    def _useless(self, robots: Sequence[int], top: int) -> list[int]:
+        """The robots that no task of status ``top`` or below (OPEN: not done, not held; HELD:
+        not done) fits, in order.
 
         Each robot keeps a witness, the last task found to fit it, tried first (it usually
         still answers: a robot's resources change only while it is busy). Otherwise one array
-        scan over all tasks (statuses and demands) finds the first that does, the new witness.
+        scan over all tasks (demands and statuses) finds the first that does, the new witness.
         """
         ts, demand, witness, limits = self._ts, self._demand, self._witness, self._limit
-        top = HELD if held else OPEN
         out = []
         for i in robots:
-            limit = limits[i]
             w = witness[i]
-            if w >= 0 and ts[w] <= top and all(map(le, demand[w], limit)):
-                out.append(True)
+            if w >= 0 and ts[w] <= top and all(map(le, demand[w], limits[i])):
                 continue
-            ok = (self._ts_array <= top) & (self._demand_t <= np.array(limit)[:, None]).all(0)
+            ok = (self._scan <= np.array([*limits[i], top], float)[:, None]).all(0)
             j = int(ok.argmax())
-            found = bool(ok[j])
-            if found:
+            if ok[j]:
                 witness[i] = j
-            out.append(found)
+            else:
+                out.append(i)
         return out
 
     def _xy(self, i: int, node: int) -> tuple[float, float]:
@@ -328,45 +334,51 @@ class Simulator:
     # ------------------------------------------------------------- rounds
     def _make_snapshot(self) -> Snapshot | None:
         inst = self.instance
-        if inst.horizon is not None and self.time >= inst.horizon:
+        now = self.time
+        if inst.horizon is not None and now >= inst.horizon:
             return None
         idle = sorted(self._idle)
         busy_robots = self._busy  # retiring idle robots and dropping standby ones leave it be
         if idle:
-            for i, ok in zip(idle, self._useful(idle)):
-                if not ok:
+            retire = self._useless(idle, OPEN)
+            if retire:
+                for i in retire:
                     self._log("retire", robot=inst.robot_ids[i])
                     self._leave(i)
-            idle = [i for i in idle if self.r_status[i] == IDLE]
-        if self.standby:
+                idle = [i for i in idle if self.r_status[i] == IDLE]
+        standby = self.standby
+        if standby:
             # held tasks count here: an exhausted robot may give them back later
-            for i, ok in zip(list(self.standby), self._useful(self.standby, held=True)):
-                if not ok:
-                    self.standby.remove(i)
-                    self.r_status[i] = GONE
-                    self.gone += 1
-                    self._log("drop", robot=inst.robot_ids[i])
-        slots = len(self.standby) if inst.max_active_robots is None else max(
-            0, inst.max_active_robots - self.active)
-        head = self.standby[:slots]
-        if not (idle or head) or not self._open:
+            for i in self._useless(standby, HELD):
+                standby.remove(i)
+                self.r_status[i] = GONE
+                self.gone += 1
+                self._log("drop", robot=inst.robot_ids[i])
+        open_ = self._open
+        if not open_:
+            return None
+        if inst.max_active_robots is None:
+            head, queued = standby, 0
+        else:
+            slots = max(0, inst.max_active_robots - self.active)
+            head, queued = standby[:slots], max(0, len(standby) - slots)
+        if not (idle or head):
             return None
         rids, cache = inst.robot_ids, self._robot_views
-        robots = tuple([cache[i] or self._robot_view(i) for i in idle + head])
+        allocable = idle + head
+        robots = tuple([cache[i] or self._robot_view(i) for i in allocable])
         views = self._task_views
-        tasks = itemgetter(*self._open)(views) if len(self._open) > 1 else (views[self._open[0]],)
+        tasks = itemgetter(*open_)(views) if len(open_) > 1 else (views[open_[0]],)
         # the busy robots as they are now; their views are made if the snapshot's busy is read
-        rids, nodes, legs, rem, qids = inst.robot_ids, self.r_node, self.r_leg, self._remaining_t, self._queue_ids
-        busy = [(rids[i], i, nodes[i], legs[i], rem[i], qids[i]) for i in busy_robots]
-        snap = _record(Snapshot, {"round": self.rounds, "time": self.time, "robots": robots, "tasks": tasks,
-                                  "queued": len(self.standby) - len(head), **self._rules,
-                                  "source": SnapshotSource(self._task_table, tasks, tuple(self._open),
-                                                           (self.time, busy, self._places))})
+        busy = list(map(self._busy_rows.__getitem__, busy_robots))
+        values = self._rules.copy()
+        values.update(round=self.rounds, time=now, robots=robots, tasks=tasks, queued=queued,
+                      source=SnapshotSource(self._task_table, tasks, tuple(open_), (now, busy, self._places)))
         self._round_event = len(self.events)
-        self.events.append({"time": self.time, "type": "round", "round": self.rounds,
-                            "robots": [r.id for r in robots], "tasks": len(tasks)})
+        self.events.append({"time": now, "type": "round", "round": self.rounds,
+                            "robots": [rids[i] for i in allocable], "tasks": len(tasks)})
         self.rounds += 1
-        return snap
+        return _record(Snapshot, values)
 
     def _robot_view(self, i: int) -> RobotView:
         """Robot i's view as an allocable robot, kept until it is next assigned: a standby or
@@ -461,13 +473,15 @@ class Simulator:
         self.events.append({"time": self.time, "type": "depart", "robot": self.instance.robot_ids[i],
                             "task": self.instance.task_ids[j], "distance": leg})
         arrive = self.time + leg / self.instance.speed
-        self.r_leg[i] = (self.time, arrive, node)
+        self.r_leg[i] = leg_ = (self.time, arrive, node)
         self.r_node[i] = j
+        self._busy_rows[i] = (self.instance.robot_ids[i], i, j, leg_, self._remaining_t[i], self._queue_ids[i])
         self._push(arrive, _ARRIVE, i)
 
     def _on_arrive(self, i: int) -> None:
         j = self.r_queue[i][0]
         self.r_leg[i] = None
+        self._busy_rows[i] = (self.instance.robot_ids[i], i, j, None, self._remaining_t[i], self._queue_ids[i])
         self.events.append({"time": self.time, "type": "arrive", "robot": self.instance.robot_ids[i],
                             "task": self.instance.task_ids[j]})
         if self._service[j] > 0:
@@ -502,7 +516,7 @@ class Simulator:
 
     def _finish(self, i: int) -> None:
         rid = self.instance.robot_ids[i]
-        if self._useful([i])[0]:
+        if not self._useless((i,), OPEN):
             self.r_status[i] = IDLE
             self._unbusy(i)
             self._idle.add(i)

@@ -87,25 +87,39 @@ class RobotState:
 
 
 class TaskArrays(NamedTuple):
-    """The open tasks of a snapshot as read-only arrays, row r describing ``snapshot.tasks[r]``."""
+    """The open tasks of a snapshot as read-only arrays, task r being ``snapshot.tasks[r]``."""
 
     #: ``[n_open]`` the tasks' indices in the instance (``TaskView.index``).
     indices: np.ndarray
-    #: ``[n_open, 2]``.
-    position: np.ndarray
-    #: ``[n_open, K]``.
-    demand: np.ndarray
-    #: ``[n_open]``.
-    reward: np.ndarray
+    #: ``[2 + K + 1, n_open]``: x, y, the K demands and the reward, one row each. C-contiguous,
+    #: so reductions over the coordinates or the resources run along the tasks (numpy is slow
+    #: reducing a short last axis).
+    columns: np.ndarray
+
+    @property
+    def position(self) -> np.ndarray:
+        """``[n_open, 2]``."""
+        return self.columns[:2].T
+
+    @property
+    def demand(self) -> np.ndarray:
+        """``[n_open, K]``."""
+        return self.columns[2:-1].T
+
+    @property
+    def reward(self) -> np.ndarray:
+        """``[n_open]``."""
+        return self.columns[-1]
 
     @classmethod
     def of(cls, tasks: Sequence[TaskView], k: int) -> TaskArrays:
         """Built from the records (a snapshot made by hand)."""
-        return cls(indices=_frozen(np.array([t.index for t in tasks], np.intp)),
-                   position=_frozen(np.array([t.position for t in tasks], float).reshape(-1, 2)),
-                   demand=_frozen(np.array([t.demand for t in tasks], float).reshape(len(tasks), -1)
-                                  if tasks else np.zeros((0, k))),
-                   reward=_frozen(np.array([t.reward for t in tasks], float)))
+        cols = np.zeros((2 + k + 1, len(tasks)))
+        if tasks:
+            cols[:2] = np.array([t.position for t in tasks], float).T
+            cols[2:-1] = np.array([t.demand for t in tasks], float).reshape(len(tasks), k).T
+            cols[-1] = [t.reward for t in tasks]
+        return cls(_frozen(np.array([t.index for t in tasks], np.intp)), _frozen(cols))
 
 
 class SnapshotSource:
@@ -142,8 +156,7 @@ class SnapshotSource:
     def arrays(self) -> TaskArrays:
         if self._arrays is None:
             index = _frozen(np.fromiter(self.open, np.intp, len(self.open)))
-            cols = _frozen(self.table.take(index, axis=1))
-            self._arrays = TaskArrays(index, cols[:2].T, cols[2:-1].T, cols[-1])
+            self._arrays = TaskArrays(index, _frozen(self.table.take(index, axis=1)))
         return self._arrays
 
     def busy_views(self) -> tuple[BusyView, ...]:

@@ -42,14 +42,15 @@ def test_task_arrays_are_the_records_as_arrays():
         assert a.demand.tolist() == [list(t.demand) for t in snap.tasks]
         assert a.reward.tolist() == [t.reward for t in snap.tasks]
         assert a.demand.shape == (len(snap.tasks), inst.k)
-        for arr in a:
+        for arr in (a.indices, a.position, a.demand, a.reward):
             assert not arr.flags.writeable
             with pytest.raises(ValueError):
                 arr[...] = 0
         hand = dataclasses.replace(snap, source=None)  # a snapshot made by hand: from the records
         assert hand == snap and hash(hand) == hash(snap) and repr(hand) == repr(snap)
         b = hand.task_arrays()
-        assert all(np.array_equal(x, y) for x, y in zip(a, b)) and not b.position.flags.writeable
+        assert np.array_equal(a.indices, b.indices) and np.array_equal(a.columns, b.columns)
+        assert not b.position.flags.writeable and b.columns.flags.c_contiguous and a.columns.flags.c_contiguous
         positions = snap.task_positions()  # a fresh array, the caller's to change
         assert np.array_equal(positions, a.position) and positions.flags.writeable
 
