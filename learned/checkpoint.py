@@ -31,6 +31,12 @@ NETWORKS = ("actor", "critic", "mixer", "critic_target", "mixer_target", "select
             "selection_target")
 
 
+#: Config fields a checkpoint written before them lacks, read as what that checkpoint did:
+#: its policy was evaluated with the capacity-aware packing decode and per-round Env B
+#: normalisers, and it was trained one episode per step.
+LEGACY = {"global_decode": "pack", "dynamic_scale": "round", "envs_per_step": 1}
+
+
 class CheckpointError(InputError):
     """A checkpoint file that is missing, malformed, or does not match the networks."""
 
@@ -140,7 +146,7 @@ def load(path: str | Path, expected: TrainConfig | None = None
     """``(config, networks, episode)``. With ``expected``, the checkpoint's network shape
     (k, hidden, use_position, selection_distance) must equal it."""
     data = read(path)
-    cfg = TrainConfig.from_dict(data["config"], source=f"{path}:config")
+    cfg = TrainConfig.from_dict({**LEGACY, **data["config"]}, source=f"{path}:config")
     if data["dims"] != dims(cfg):
         raise CheckpointError(f"{path}:dims", f"{data['dims']} does not match its config ({dims(cfg)})")
     if expected is not None:

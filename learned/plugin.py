@@ -47,6 +47,11 @@ class ThreeLayerParams:
     #: the pointer network if its checkpoint exists, else insertion), "pointer", "insertion",
     #: "none" (no Sequence layer: pick order).
     sequencer: str = "auto"
+    #: Global layer decode: "auto" (the checkpoint config's ``global_decode``; checkpoints from
+    #: before the field: "pack"), "argmax" (the paper: argmax of π per task; with mode
+    #: "sample", best-of-N draws from π), "sample" (greedy draws one k ~ π per task, seeded),
+    #: "pack" (a variant: capacity-aware packing of π; sampled packing with mode "sample").
+    decode: str = "auto"
 
     def __post_init__(self) -> None:
         if self.mode not in ("greedy", "sample"):
@@ -56,9 +61,11 @@ class ThreeLayerParams:
             raise InputError("params.n_samples", f"expected an integer in [1, {MAX_SAMPLES}], got {self.n_samples!r}")
         if self.sequencer not in ("auto", "pointer", "insertion", "none"):
             raise InputError("params.sequencer", f"expected auto, pointer, insertion or none, got {self.sequencer!r}")
+        if self.decode not in ("auto", "argmax", "sample", "pack"):
+            raise InputError("params.decode", f"expected auto, argmax, sample or pack, got {self.decode!r}")
 
 
-def load_policy(path: str | Path = DEFAULT_CHECKPOINT, *, sequencer: str = "auto"):
+def load_policy(path: str | Path = DEFAULT_CHECKPOINT, *, sequencer: str = "auto", decode: str = "auto"):
     """A :class:`~learned.policy.ThreeLayerPolicy` from a checkpoint (cached per file version)."""
     _require_torch("three-layer")
     p = Path(path) if str(path) else DEFAULT_CHECKPOINT
@@ -66,11 +73,11 @@ def load_policy(path: str | Path = DEFAULT_CHECKPOINT, *, sequencer: str = "auto
         raise InputError("checkpoint", f"{p} not found; train one with `mrta train --config "
                                        f"learned/configs/paper-static.toml --out runs/NAME` and copy its "
                                        f"checkpoint.pt there (or pass params.checkpoint)")
-    return _load(str(p.resolve()), p.stat().st_mtime_ns, sequencer)
+    return _load(str(p.resolve()), p.stat().st_mtime_ns, sequencer, decode)
 
 
 @functools.lru_cache(maxsize=8)
-def _load(path: str, mtime: int, sequencer: str):
+def _load(path: str, mtime: int, sequencer: str, decode: str = "auto"):
     from learned import checkpoint
     from learned.policy import ThreeLayerPolicy
     from learned.sequencing import default_sequencer
@@ -81,7 +88,9 @@ def _load(path: str, mtime: int, sequencer: str):
     policy = ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=cfg.use_position,
                               allow_stop=cfg.allow_stop,
                               sequencer=default_sequencer(cfg.sequencer if sequencer == "auto" else sequencer),
-                              selection_distance=cfg.selection_distance)
+                              selection_distance=cfg.selection_distance,
+                              global_decode=cfg.global_decode if decode == "auto" else decode,
+                              dynamic_scale=cfg.dynamic_scale)
     # Warm-up: torch's first forward through each module costs ~0.5 s (lazy kernel set-up);
     # pay it here, with the load, so the first solve is timed like every later one.
     policy.plan(generate("uniform", n=8, m=3, k=cfg.k, seed=0))
@@ -114,13 +123,14 @@ class ThreeLayerSolver:
 
     def _plan(self, instance: Instance, seed: int, params: ThreeLayerParams, trace: Trace,
               time_limit: float) -> dict[str, Any]:
-        policy = load_policy(params.checkpoint or self.default_checkpoint, sequencer=params.sequencer)
+        policy = load_policy(params.checkpoint or self.default_checkpoint, sequencer=params.sequencer,
+                             decode=params.decode)
         if instance.k != policy.k:
             raise InputError("instance", f"K = {instance.k} resources, the checkpoint expects {policy.k}")
         plan = policy.plan(instance, mode=params.mode, n_samples=params.n_samples, seed=seed,
                            deadline=trace.start + time_limit)
         trace.offer(plan.routes)
-        return {"mode": params.mode, "sequencer": type(policy.sequencer).__name__,
+        return {"mode": params.mode, "sequencer": type(policy.sequencer).__name__, "decode": policy.global_decode,
                 "policy_objective": plan.value}
 
     def solve(self, instance: Instance, *, time_limit: float, seed: int,
@@ -164,7 +174,7 @@ def dynamic_policy(*, time_limit: float = 1.0, params: Any = None):
     time budget (one forward pass per round); ``time_limit`` is accepted for the contract."""
     _require_torch("policy")
     p = make_params(ThreeLayerParams, params)
-    return load_policy(p.checkpoint or DYNAMIC_CHECKPOINT, sequencer=p.sequencer)
+    return load_policy(p.checkpoint or DYNAMIC_CHECKPOINT, sequencer=p.sequencer, decode=p.decode)
 
 
 # ---------------------------------------------------------------- the distance-aware variant
@@ -189,7 +199,7 @@ def dynamic_distance_policy(*, time_limit: float = 1.0, params: Any = None):
     ``paper-dynamic-distance`` checkpoint (learned/configs/paper-dynamic-distance.toml)."""
     _require_torch("policy")
     p = make_params(ThreeLayerParams, params)
-    return load_policy(p.checkpoint or DYNAMIC_DISTANCE_CHECKPOINT, sequencer=p.sequencer)
+    return load_policy(p.checkpoint or DYNAMIC_DISTANCE_CHECKPOINT, sequencer=p.sequencer, decode=p.decode)
 
 
 for _factory in (dynamic_policy, dynamic_distance_policy):  # read by mrta_opt.dynamic.registry

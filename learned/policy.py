@@ -21,7 +21,7 @@ from mrta_opt.dynamic.snapshot import Allocation, Snapshot
 from mrta_opt.evaluator import objective
 from mrta_opt.instance import Instance
 from learned.features import Scale, instance_features, robot_features, task_features
-from learned.global_allocation import AllocationActor, greedy_decode
+from learned.global_allocation import DECODES, AllocationActor, decode, pack_sample
 from learned.individual_selection import SelectionActor, SelectionState, rollout
 from learned.sequencing import InsertionSequencer, Sequencer
 
@@ -167,13 +167,21 @@ class ThreeLayerPolicy:
 
     def __init__(self, actor: AllocationActor, selector: SelectionActor, *, k: int, use_position: bool,
                  allow_stop: bool, sequencer: Sequencer | None = None, name: str = "three-layer",
-                 threads: int | None = 1, selection_distance: bool = False):
+                 threads: int | None = 1, selection_distance: bool = False, global_decode: str = "argmax",
+                 dynamic_scale: str = "episode"):
         self.actor = actor.eval()
         self.selector = selector.eval()
         self.k = int(k)
         self.use_position = bool(use_position)
         self.allow_stop = bool(allow_stop)
         self.selection_distance = bool(selection_distance)
+        if global_decode not in DECODES:
+            raise ValueError(f"global_decode must be one of {DECODES}, got {global_decode!r}")
+        #: the Global layer's decode (learned.global_allocation.DECODES)
+        self.global_decode = global_decode
+        #: Env B normalisers: "episode" (the episode's first round's, kept) or "round"
+        self.dynamic_scale = dynamic_scale
+        self._episode: tuple[Scale, int] | None = None  # (scale, last round seen) in "episode" mode
         self.sequencer = sequencer or InsertionSequencer()
         self.name = name
         self.threads = threads
@@ -184,10 +192,10 @@ class ThreeLayerPolicy:
     def select(self, robots: np.ndarray, tasks: np.ndarray, *, mode: str = "greedy", n_samples: int = 16,
                generator: torch.Generator | None = None, space: Space | None = None) -> list[list[list[int]]]:
         """Candidates, each a per-robot list of selected task indices. Greedy: one candidate
-        (:func:`~learned.global_allocation.greedy_decode` of π, then argmax selection).
-        Sample: the greedy one plus ``n_samples`` sampled from π in both layers (the paper
-        samples k from π, §4.1). ``space`` is required by a distance-aware selection layer
-        and ignored otherwise."""
+        (the Global layer's decode of π, ``global_decode``: argmax per task, one draw, or the
+        capacity-aware packing; then argmax selection). Sample: the greedy one plus
+        ``n_samples`` drawn in both layers (from π, §4.1; "pack": :func:`pack_sample`).
+        ``space`` is required by a distance-aware selection layer and ignored otherwise."""
         if not self.selection_distance:
             space = None
         elif space is None:
@@ -200,8 +208,12 @@ class ThreeLayerPolicy:
         logits = self.actor(rb[None], tb[None], torch.ones(1, m, dtype=torch.bool),
                             torch.ones(1, n, dtype=torch.bool))[0]  # [n, m]
         probs = torch.softmax(logits, -1)
-        assigns = [greedy_decode(probs, tb[:, :self.k], rb[:, :self.k])]
-        if mode == "sample":
+        demand, capacity = tb[:, :self.k], rb[:, :self.k]
+        assigns = [decode(probs, self.global_decode, demand=demand, capacity=capacity, sample=False,
+                          generator=generator)]
+        if mode == "sample" and self.global_decode == "pack":
+            assigns += [pack_sample(probs, demand, capacity, generator) for _ in range(n_samples)]
+        elif mode == "sample":
             sampled = torch.multinomial(probs, n_samples, replacement=True, generator=generator)  # [n, N]
             assigns += list(sampled.T)
         pools = [pools_of(a.numpy(), m) for a in assigns]
@@ -282,19 +294,33 @@ class ThreeLayerPolicy:
     # -------------------------------------------------------- dynamic policy adapter
     def reset(self, seed: int) -> None:
         self.seed = int(seed)
+        self._episode = None
+
+    def round_scale(self, snapshot: Snapshot) -> Scale | None:
+        """The normalisers for this round: ``dynamic_scale = "episode"``: the episode's first
+        round's :func:`snapshot_scale`, kept until :meth:`reset` or a round number that does not
+        increase (a new episode); ``"round"``: None (each round its own)."""
+        if self.dynamic_scale != "episode":
+            return None
+        if self._episode is None or snapshot.round <= self._episode[1]:
+            self._episode = (snapshot_scale(snapshot), snapshot.round)
+        self._episode = (self._episode[0], snapshot.round)
+        return self._episode[0]
 
     def allocate(self, snapshot: Snapshot) -> Allocation:
         """One allocation round of a dynamic episode (mrta_opt.dynamic Policy contract):
         allocable robots and open tasks go through the three layers; each robot's list is
         ordered from its current position."""
         robots_v, tasks_v = snapshot.robots, snapshot.tasks
+        scale = self.round_scale(snapshot)  # before the early return: the first round sets it
         if not robots_v or not tasks_v:
             return {}
-        rf, tf = snapshot_features(snapshot, self.use_position)
+        rf, tf = snapshot_features(snapshot, self.use_position, scale)
         starts = np.array([r.position for r in robots_v], float).reshape(-1, 2)
-        space = snapshot_space(snapshot) if self.selection_distance else None
+        space = snapshot_space(snapshot, scale) if self.selection_distance else None
+        gen = torch.Generator().manual_seed(self.seed * 1_000_003 + snapshot.round)  # "sample" decode only
         with torch_threads(self.threads):
-            selected = self.select(rf, tf, mode="greedy", space=space)[0]
+            selected = self.select(rf, tf, mode="greedy", space=space, generator=gen)[0]
             routes = self.order_all(starts, snapshot.task_positions(), selected, snapshot.distance_rounding)
         return {robots_v[i].id: [tasks_v[j].id for j in route] for i, route in enumerate(routes) if route}
 

@@ -324,7 +324,8 @@ def sequencer_order(sequencer, start, task_xy, sel: list[int]) -> list[int]:
 def make_policy(nets, cfg: TrainConfig) -> ThreeLayerPolicy:
     return ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=cfg.use_position,
                             allow_stop=cfg.allow_stop, sequencer=InsertionSequencer(),
-                            selection_distance=cfg.selection_distance)
+                            selection_distance=cfg.selection_distance, global_decode=cfg.global_decode,
+                            dynamic_scale=cfg.dynamic_scale)
 
 
 def run_eval(nets, cfg: TrainConfig, instances) -> dict[str, float]:
