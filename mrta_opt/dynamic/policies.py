@@ -164,16 +164,17 @@ class NearestPolicy:
         tasks, robots = snapshot.tasks, snapshot.robots
         if not tasks or not robots:
             return {}
-        arrays = snapshot.task_arrays()
-        pos, dem = arrays.position, arrays.demand
+        cols = snapshot.task_arrays().columns
+        pos_t, dem_t = cols[:2], cols[2:-1]  # [2, n], [K, n]
         # every robot's first choice at once: its nearest fitting task (the first of the
-        # nearest, as argmin), taken if still free when its turn comes, else looked up again
-        # among the free tasks; then its next choices, from the last task chosen. The arrays
-        # are [robot, coordinate or resource, task]: numpy reduces the short middle axis along
-        # the tasks (over a short last axis it is slow), with the same sums, x² + y².
-        lim = np.array([r.remaining for r in robots], float).reshape(len(robots), -1) + CAPACITY_TOL
-        xy = np.array([r.position for r in robots], float).reshape(-1, 2)
-        far = np.where((dem.T <= lim[:, :, None]).all(1), ((pos.T - xy[:, :, None]) ** 2).sum(1), np.inf)
+        # nearest, as argmin), taken if still free when its turn comes (a task taken is set
+        # infinitely far for all), else looked up again; then its next choices, from the last
+        # task chosen. The arrays are [robot, coordinate or resource, task]: numpy reduces the
+        # short middle axis along the tasks (over a short last axis it is slow), with the same
+        # sums, x² + y².
+        lim = np.array([r.remaining for r in robots], float).reshape(len(robots), -1, 1) + CAPACITY_TOL
+        xy = np.array([r.position for r in robots], float).reshape(-1, 2, 1)
+        far = np.where((dem_t <= lim).all(1), ((pos_t - xy) ** 2).sum(1), np.inf)
         first = far.argmin(1).tolist()
         free = [True] * len(tasks)
         left = len(tasks)
@@ -181,26 +182,27 @@ class NearestPolicy:
         for a, r in enumerate(robots):
             j = first[a]
             if not free[j]:
-                j = int(np.where(free, far[a], np.inf).argmin())
+                j = int(far[a].argmin())
             if far[a, j] == np.inf:
                 continue  # nothing free fits it
             free[j] = False
+            far[:, j] = np.inf
             left -= 1
             chosen = [tasks[j].id]
             if self.tasks_per_robot > 1:
-                rem = np.asarray(r.remaining, float) - dem[j]
-                cand = np.flatnonzero(np.isfinite(far[a]) & free)
+                rem = np.asarray(r.remaining, float)[:, None] - dem_t[:, j, None]
+                cand = np.flatnonzero(far[a] < np.inf)  # free and fitting (what is left fits in fewer)
                 while cand.size and len(chosen) < self.tasks_per_robot:
-                    cand = cand[(dem.T[:, cand] <= (rem + CAPACITY_TOL)[:, None]).all(0)]
+                    cand = cand[(dem_t[:, cand] <= rem + CAPACITY_TOL).all(0)]
                     if not cand.size:
                         break
-                    p = int(((pos.T[:, cand] - pos[j, :, None]) ** 2).sum(0).argmin())
-                    j = int(cand[p])
+                    j = int(cand[((pos_t[:, cand] - pos_t[:, j, None]) ** 2).sum(0).argmin()])
                     free[j] = False
+                    far[:, j] = np.inf
                     left -= 1
                     chosen.append(tasks[j].id)
-                    rem = rem - dem[j]
-                    cand = np.delete(cand, p)
+                    rem = rem - dem_t[:, j, None]
+                    cand = cand[cand != j]
             out[r.id] = chosen
             if not left:
                 break
