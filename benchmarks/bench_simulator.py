@@ -3,9 +3,12 @@
 Run: ``.venv/bin/python -m pytest benchmarks/bench_simulator.py --benchmark-only``. The
 events/s figure is in each benchmark's ``extra_info`` (``--benchmark-json`` keeps it):
 ``test_events_per_second`` times whole episodes with the nearest policy deciding
-(``events_per_s_median``, and ``sim_events_per_s`` with the policy's own time taken out);
+(``events_per_s_median``; ``cpu_events_per_s`` over the process's CPU time, which moves less
+with the load of a shared machine; ``sim_events_per_s`` with the policy's own time taken out);
 ``test_simulator_events_per_second`` replays that policy's recorded answers, so it times the
-simulator alone (the same episode, event for event).
+simulator alone (the same episode, event for event). An event is one entry of the episode's
+event log (``EpisodeRecord.events``, round events included). ``simulator_speed.py`` sets
+checkouts side by side (before / after a change) on these episodes.
 """
 
 from __future__ import annotations
@@ -32,11 +35,12 @@ def scenario(n: int = 200, m: int = 40, seed: int = 0):
 def test_events_per_second(benchmark, policy):
     inst = scenario()
     rec = benchmark(simulate, inst, policy, seed=0)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     simulate(inst, policy, seed=0)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     benchmark.extra_info.update(events=len(rec.events), rounds=rec.rounds,
                                 events_per_s_median=len(rec.events) / benchmark.stats.stats.median,
+                                cpu_events_per_s=len(rec.events) / cpu,
                                 sim_events_per_s=len(rec.events) / (wall - sum(rec.latencies)),
                                 policy_share=sum(rec.latencies) / wall)
     assert rec.tasks_completed > 0
