@@ -455,7 +455,10 @@ def _resume(path: Path, cfg: TrainConfig, nets, opts, gbuf, sbuf, rng, gen) -> t
 
 
 def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
-          command: str = "") -> dict[str, Any]:
+          command: str = "", init: str | Path | None = None) -> dict[str, Any]:
+    """Train ``cfg`` into ``out``. ``init``: a checkpoint whose networks a fresh run starts from
+    (few-shot fine-tuning, learned.experiments.generalization; optimisers and buffers start
+    empty; ignored when the run resumes)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
@@ -475,6 +478,9 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
     start, wall0 = 0, 0.0
     if resume and (out / "resume.pt").is_file():
         start, wall0 = _resume(out / "resume.pt", cfg, nets, opts, gbuf, sbuf, rng, gen)
+    elif init is not None:  # warm start: the networks of another run (shapes checked against cfg)
+        for name, net in checkpoint.load(init, expected=cfg)[1].items():
+            nets[name].load_state_dict(net.state_dict())
     rows = read_csv(out / "metrics.csv", start) if start else []
     evals = read_csv(out / "eval.csv", start + 1) if start else []
     held_out = eval_instances(cfg) if cfg.eval_every else []
