@@ -295,14 +295,15 @@ class Simulator:
         not done) fits, in order.
 
         Each robot keeps a witness, the last task found to fit it, tried first (it usually
-        still answers: a robot's resources change only while it is busy). Otherwise one array
-        scan over all tasks (demands and statuses) finds the first that does, the new witness.
+        still answers: a robot's resources change only while it is busy, and then its witness
+        is checked again). Otherwise one array scan over all tasks (demands and statuses)
+        finds the first that does, the new witness.
         """
-        ts, demand, witness, limits = self._ts, self._demand, self._witness, self._limit
+        ts, witness, limits = self._ts, self._witness, self._limit
         out = []
         for i in robots:
             w = witness[i]
-            if w >= 0 and ts[w] <= top and all(map(le, demand[w], limits[i])):
+            if w >= 0 and ts[w] <= top:  # (a witness always fits: see _recheck_witness)
                 continue
             ok = (self._scan <= np.array([*limits[i], top], float)[:, None]).all(0)
             j = int(ok.argmax())
@@ -311,6 +312,12 @@ class Simulator:
             else:
                 out.append(i)
         return out
+
+    def _recheck_witness(self, i: int) -> None:
+        """Robot i's resources shrank: keep its witness only if the task still fits."""
+        w = self._witness[i]
+        if w >= 0 and not all(map(le, self._demand[w], self._limit[i])):
+            self._witness[i] = -1
 
     def _xy(self, i: int, node: int) -> tuple[float, float]:
         return self._robot_xy[i] if node < 0 else self._task_xy_[node]
@@ -504,6 +511,7 @@ class Simulator:
         self.r_remaining[i] = rem = [max(0.0, r - u) for r, u in zip(rem, used)]
         self._remaining_t[i] = tuple(rem)
         self._limit[i] = [x + CAPACITY_TOL for x in rem]
+        self._recheck_witness(i)
         self.r_queue[i].pop(0)
         self._queue_ids[i] = self._queue_ids[i][1:]
         self._ts[j] = DONE
@@ -541,6 +549,7 @@ class Simulator:
         self.r_remaining[i] = [0.0] * inst.k
         self._remaining_t[i] = tuple(self.r_remaining[i])
         self._limit[i] = [CAPACITY_TOL] * inst.k
+        self._recheck_witness(i)
         self._leave(i)
         self._pending_round = True
 

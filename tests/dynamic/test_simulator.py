@@ -350,8 +350,8 @@ def test_episodes_match_the_recorded_ones(case):
 
 def test_fit_scans_answer_their_definition():
     """Whether a robot can still be useful (the retire and drop rule) against the rule's plain
-    reading, in every round of noisy episodes: through the robot's kept witness, a scan (no
-    witness), and a witness of any status (a task held, done or no longer fitting)."""
+    reading, in every round of noisy episodes: through the robot's kept witness (which must
+    still fit it), a scan (no witness), and a fitting witness of any status."""
     from mrta_opt.dynamic.simulator import DONE, OPEN
     from mrta_opt.evaluator import CAPACITY_TOL
 
@@ -366,10 +366,13 @@ def test_fit_scans_answer_their_definition():
             for i in range(inst.m):
                 rem = np.array(sim.r_remaining[i])
                 kept = sim._witness[i]
+                fitting = np.flatnonzero((inst.demand <= rem + CAPACITY_TOL).all(1))
+                assert kept < 0 or kept in fitting  # a kept witness always fits
                 for held in (False, True):
                     allowed = status != DONE if held else status <= OPEN
-                    want = [bool((allowed & (inst.demand <= rem + CAPACITY_TOL).all(1)).any())]
-                    for witness in (kept, -1, int(rng.integers(inst.n))):
+                    want = [bool(allowed[fitting].any())]
+                    # the kept witness, none, and one of any status (held, done, open, unreleased)
+                    for witness in (kept, -1, int(rng.choice(fitting)) if fitting.size else -1):
                         sim._witness[i] = witness
                         assert sim._useful([i], held=held) == want
                     checked[want[0]] += 1
@@ -382,7 +385,7 @@ def test_fit_scans_answer_their_definition():
     sim = Simulator(inst)
     sim.reset()
     assert sim.step({"A1": ["T0"]}).time == 1.0 and sim.t_status.tolist() == [2, 1]  # held, open
-    for witness in (-1, 0, 1):
+    for witness in (-1, 0):  # none, or the held task
         sim._witness[0] = witness
         assert sim._useful([0]) == [False] and sim._useful([0], held=True) == [True]
 
