@@ -90,7 +90,7 @@ def _load(path: str, mtime: int, sequencer: str, decode: str = "auto"):
                               sequencer=default_sequencer(cfg.sequencer if sequencer == "auto" else sequencer),
                               selection_distance=cfg.selection_distance,
                               global_decode=cfg.global_decode if decode == "auto" else decode,
-                              dynamic_scale=cfg.dynamic_scale)
+                              dynamic_scale=cfg.dynamic_scale, global_layer=cfg.global_layer)
     # Warm-up: torch's first forward through each module costs ~0.5 s (lazy kernel set-up);
     # pay it here, with the load, so the first solve is timed like every later one.
     policy.plan(generate("uniform", n=8, m=3, k=cfg.k, seed=0))

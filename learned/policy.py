@@ -23,6 +23,7 @@ from mrta_opt.instance import Instance
 from learned.features import Scale, instance_features, robot_features, task_features
 from learned.global_allocation import DECODES, AllocationActor, decode, pack_sample
 from learned.individual_selection import SelectionActor, SelectionState, rollout
+from learned.selection_only import sequential_selection
 from learned.sequencing import InsertionSequencer, Sequencer
 
 MODES = ("greedy", "sample")
@@ -168,7 +169,7 @@ class ThreeLayerPolicy:
     def __init__(self, actor: AllocationActor, selector: SelectionActor, *, k: int, use_position: bool,
                  allow_stop: bool, sequencer: Sequencer | None = None, name: str = "three-layer",
                  threads: int | None = 1, selection_distance: bool = False, global_decode: str = "argmax",
-                 dynamic_scale: str = "episode"):
+                 dynamic_scale: str = "episode", global_layer: bool = True):
         self.actor = actor.eval()
         self.selector = selector.eval()
         self.k = int(k)
@@ -181,6 +182,9 @@ class ThreeLayerPolicy:
         self.global_decode = global_decode
         #: Env B normalisers: "episode" (the episode's first round's, kept) or "round"
         self.dynamic_scale = dynamic_scale
+        #: False: no Global layer, the Individual Selection alone over the shared pool
+        #: (ablation global_layer = false; learned.selection_only)
+        self.global_layer = bool(global_layer)
         self._episode: tuple[Scale, int] | None = None  # (scale, last round seen) in "episode" mode
         self.sequencer = sequencer or InsertionSequencer()
         self.name = name
@@ -195,7 +199,10 @@ class ThreeLayerPolicy:
         (the Global layer's decode of π, ``global_decode``: argmax per task, one draw, or the
         capacity-aware packing; then argmax selection). Sample: the greedy one plus
         ``n_samples`` drawn in both layers (from π, §4.1; "pack": :func:`pack_sample`).
-        ``space`` is required by a distance-aware selection layer and ignored otherwise."""
+        ``space`` is required by a distance-aware selection layer and ignored otherwise.
+        Without the Global layer (``global_layer`` False) the robots select in turn from the
+        shared pool (:func:`~learned.selection_only.sequential_selection`): the greedy
+        candidate, plus ``n_samples`` sampled ones."""
         if not self.selection_distance:
             space = None
         elif space is None:
@@ -205,6 +212,13 @@ class ThreeLayerPolicy:
         m, n = len(rb), len(tb)
         if n == 0 or m == 0:
             return [[[] for _ in range(m)]]
+        if not self.global_layer:
+            kw = {"allow_stop": self.allow_stop, "space": space}
+            out = sequential_selection(self.selector, rb, tb, self.k, greedy=True, **kw)
+            if mode == "sample":
+                out += sequential_selection(self.selector, rb, tb, self.k, copies=n_samples, greedy=False,
+                                            generator=generator, **kw)
+            return out
         logits = self.actor(rb[None], tb[None], torch.ones(1, m, dtype=torch.bool),
                             torch.ones(1, n, dtype=torch.bool))[0]  # [n, m]
         probs = torch.softmax(logits, -1)

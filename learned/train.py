@@ -43,7 +43,8 @@ from learned.individual_selection import SelectionState, picks_of, run_selection
 from learned.policy import Pools, ThreeLayerPolicy, batch_pools, batch_selection_state
 from learned.sac import (TensorBuffer, global_actor_loss, global_critic_loss, selection_actor_loss,
                          selection_critic_loss, soft_update)
-from learned.sequencing import InsertionSequencer
+from learned.selection_only import select_sequentially
+from learned.sequencing import training_sequencer
 
 METRICS = ("episode", "charts/episode_return", "charts/global_reward", "charts/dis_cost", "charts/tasks_done",
            "charts/robots_used", "charts/rounds", "charts/entropy", "charts/selection_entropy",
@@ -122,8 +123,16 @@ def select(nets, st: Stacked, assign: torch.Tensor, cfg: TrainConfig, gen: torch
 
 def act(nets, decisions: list[Decision], cfg: TrainConfig, gen: torch.Generator) -> tuple[Stacked, Acted]:
     """Both allocation layers on ``E`` decisions: stack, :func:`allocate`, :func:`select`, and
-    the eq.-13 reward of each decision as one tensor expression."""
+    the eq.-13 reward of each decision as one tensor expression. Without the Global layer
+    (``global_layer = false``) the robots select in turn from the shared pool instead
+    (:func:`~learned.selection_only.select_sequentially`; ``assign`` is then all zeros and
+    never stored)."""
     st = stack(decisions)
+    if not cfg.global_layer:
+        t = select_sequentially(nets["selector"], st, cfg.k, greedy=False, allow_stop=cfg.allow_stop, generator=gen,
+                                record=True)
+        return st, Acted(torch.zeros(st.task_mask.shape, dtype=torch.long), t.selected, t.reward, t.transitions,
+                         t.pool_size, t.pool)
     assign = allocate(nets, st, cfg, gen)
     pools, state, actions, running, trans = select(nets, st, assign, cfg, gen)
     e, m = st.robots.shape[:2]
@@ -229,10 +238,12 @@ def static_step(nets, cfg: TrainConfig, rng, gen, gbuf: TensorBuffer, sbuf: Tens
         out.append({"charts/episode_return": ev.objective, "charts/global_reward": float(raw[b]),
                     "charts/dis_cost": ev.distance_cost, "charts/tasks_done": ev.tasks_served,
                     "charts/robots_used": ev.robots_used, "charts/rounds": 1})
-    gbuf.add_batch({"robots": st.robots, "robot_mask": st.robot_mask, "tasks": st.tasks, "task_mask": st.task_mask,
-                    "action": acted.assign, "reward": critic_reward(raw, st.value_scale.double(), cfg).float(),
-                    **_terminal(count, cfg), "done": torch.ones(count)},
-                   {"M": st.m, "N": st.n, "nM": 1, "nN": 1})
+    if cfg.global_layer:  # (selection only: no Global transitions)
+        gbuf.add_batch({"robots": st.robots, "robot_mask": st.robot_mask, "tasks": st.tasks,
+                        "task_mask": st.task_mask, "action": acted.assign,
+                        "reward": critic_reward(raw, st.value_scale.double(), cfg).float(),
+                        **_terminal(count, cfg), "done": torch.ones(count)},
+                       {"M": st.m, "N": st.n, "nM": 1, "nN": 1})
     add_selection(sbuf, acted, st, cfg)
     return out
 
@@ -272,7 +283,7 @@ def dynamic_step(nets, cfg: TrainConfig, rng, gen, gbuf: TensorBuffer, sbuf: Ten
             totals[b] += float(raw[x])
             allocs.append(alloc)
         rewards = critic_reward(raw, st.value_scale.double(), cfg).float()
-        for x, b in enumerate(live):
+        for x, b in enumerate(live if cfg.global_layer else ()):  # (selection only: no Global transitions)
             nb, mb = int(st.n[x]), int(st.m[x])
             pending[b] = {"robots": st.robots[x, :mb], "tasks": st.tasks[x, :nb], "action": acted.assign[x, :nb],
                           "reward": rewards[x]}
@@ -280,7 +291,7 @@ def dynamic_step(nets, cfg: TrainConfig, rng, gen, gbuf: TensorBuffer, sbuf: Ten
         ended = []
         for x, b in enumerate(live):
             snaps[b] = sims[b].step(allocs[x])
-            if snaps[b] is None:
+            if snaps[b] is None and b in pending:
                 ended.append(pending.pop(b))
         if ended:
             _add_global(gbuf, ended, None, [], cfg)
@@ -323,9 +334,9 @@ def sequencer_order(sequencer, start, task_xy, sel: list[int]) -> list[int]:
 
 def make_policy(nets, cfg: TrainConfig) -> ThreeLayerPolicy:
     return ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=cfg.use_position,
-                            allow_stop=cfg.allow_stop, sequencer=InsertionSequencer(),
+                            allow_stop=cfg.allow_stop, sequencer=training_sequencer(cfg.sequencer),
                             selection_distance=cfg.selection_distance, global_decode=cfg.global_decode,
-                            dynamic_scale=cfg.dynamic_scale)
+                            dynamic_scale=cfg.dynamic_scale, global_layer=cfg.global_layer)
 
 
 def run_eval(nets, cfg: TrainConfig, instances) -> dict[str, float]:
@@ -484,7 +495,9 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
     rows = read_csv(out / "metrics.csv", start) if start else []
     evals = read_csv(out / "eval.csv", start + 1) if start else []
     held_out = eval_instances(cfg) if cfg.eval_every else []
-    sequencer = InsertionSequencer()  # training needs the Sequence layer only for logging eq. 4
+    # the Sequence layer scores eq. 4 (logged; the Global reward with global_reward = "eq4"):
+    # cheapest insertion, or pick order with sequencer = "none"
+    sequencer = training_sequencer(cfg.sequencer)
     step_fn = dynamic_step if cfg.env == "dynamic" else static_step
 
     def save_all(episode: int) -> None:

@@ -345,12 +345,14 @@ def load(path: str | Path) -> tuple[FlatConfig, dict[str, nn.Module], int]:
 
 
 # -------------------------------------------------------------------------- inference
-def round_decision(snap) -> FlatDecision:
-    """A dynamic round as a decision (features as the three-layer policy computes them)."""
+def round_decision(snap, scale=None) -> FlatDecision:
+    """A dynamic round as a decision, features as the three-layer policy computes them:
+    normalised by ``scale`` (the episode's, :func:`learned.episodes.episode_scale`, with
+    ``dynamic_scale = "episode"``) or, when None, by the round's own maxima."""
     from learned.policy import snapshot_features, snapshot_scale
 
-    rf, tf = snapshot_features(snap, True)
-    return snapshot_decision(snap, rf, tf, snapshot_scale(snap).value)
+    rf, tf = snapshot_features(snap, True, scale)
+    return snapshot_decision(snap, rf, tf, (scale or snapshot_scale(snap)).value)
 
 
 @torch.no_grad()
@@ -379,6 +381,7 @@ class FlatPolicy:
         self.cfg = cfg
         self.k = cfg.k
         self.sequencer = sequencer if sequencer is not None else training_sequencer(cfg.sequencer)
+        self.scale = None  # the episode's normalisers (dynamic_scale = "episode"), set at its first round
 
     def routes(self, d: FlatDecision) -> list[list[int]]:
         state, valid = flat_state(self.cfg, d)
@@ -389,7 +392,8 @@ class FlatPolicy:
         return self.routes(instance_decision(inst))
 
     def reset(self, seed: int) -> None:
-        pass
+        """A new episode: its normalisers are taken again at its first round."""
+        self.scale = None
 
     def allocate(self, snapshot):
         """One dynamic round. A round with more open tasks or allocable robots than the flat
@@ -399,9 +403,13 @@ class FlatPolicy:
 
         if not snapshot.robots or not snapshot.tasks:
             return {}
+        from learned.episodes import episode_scale
+
         snap = _fit(snapshot, self.cfg)
+        if self.scale is None:
+            self.scale = episode_scale(snap, self.cfg)  # None with dynamic_scale = "round"
         with torch_threads(1):
-            routes = self.routes(round_decision(snap))
+            routes = self.routes(round_decision(snap, self.scale))
         return {snap.robots[i].id: [snap.tasks[j].id for j in r] for i, r in enumerate(routes) if r}
 
 

@@ -31,7 +31,7 @@ from tqdm import tqdm
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.io import write_atomic
 from learned.baselines import flat_sac as fs
-from learned.episodes import eval_instances, sample_instance
+from learned.episodes import episode_scale, eval_instances, sample_instance
 from learned.sac import TensorBuffer, soft_update
 from learned.sequencing import training_sequencer
 from learned.train import plot, read_csv, write_csv
@@ -86,12 +86,13 @@ def dynamic_batch(nets, cfg, rng, gen, buf, sequencer, count: int) -> list[dict[
 
     sims = [Simulator(sample_instance(cfg, rng), seed=int(rng.integers(0, 2**31))) for _ in range(count)]
     snaps = [s.reset() for s in sims]
+    scales = [episode_scale(s, cfg) if s is not None else None for s in snaps]
     pending: list[dict | None] = [None] * count
     totals = [0.0] * count
     done: list[dict[str, torch.Tensor]] = []
     while any(s is not None for s in snaps):
         live = [e for e in range(count) if snaps[e] is not None]
-        decs = [fs.round_decision(snaps[e]) for e in live]
+        decs = [fs.round_decision(snaps[e], scales[e]) for e in live]
         states, valid = _stack(cfg, decs)
         for x, e in enumerate(live):
             if pending[e] is not None:

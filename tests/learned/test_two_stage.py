@@ -111,3 +111,13 @@ def test_cli_solve_and_simulate(two_stage_run, tmp_path, make_instance):
     rec = simulate(generate("paper-dynamic", n=12, m=4, k=3, seed=0),
                    make_policy("two-stage", params={"checkpoint": str(two_stage_run)}), seed=0)
     assert rec.rounds >= 1
+
+
+def test_training_scores_pick_order_when_there_is_no_sequence_layer():
+    from learned import checkpoint
+    from learned.train import make_policy
+
+    cfg = TrainConfig(hidden=16, sequencer="none", selection_distance=True, use_position=True)
+    nets = checkpoint.build_networks(cfg, seed=0)
+    assert isinstance(make_policy(nets, cfg).sequencer, PickOrderSequencer)
+    assert isinstance(make_policy(nets, cfg.replace(sequencer="auto")).sequencer, InsertionSequencer)
