@@ -58,11 +58,12 @@ class TrainConfig:
     #: Gradient steps per episode for each layer (the paper gives none).
     updates_per_episode: int = 4
     #: Episodes (instances) collected per training step, acted on together (one padded forward
-    #: pass of each layer; Env B: that many simulators in lockstep). Each step then takes
-    #: ``updates_per_episode`` gradient steps per layer with batches of ``batch_size × E``
-    #: (E = the step's episodes), so every collected episode is still replayed as
-    #: ``updates_per_episode × batch_size`` samples, in E times fewer, larger batches.
-    #: 1 = the original loop (one episode, then updates_per_episode steps of batch_size).
+    #: pass of each layer; Env B: that many simulators in lockstep). The step then takes
+    #: ``updates_per_episode × E`` gradient steps per layer of ``batch_size`` each (E = the
+    #: step's episodes): every episode is replayed as ``updates_per_episode × batch_size``
+    #: samples, as in the one-episode loop (fewer, larger batches were measured no cheaper per
+    #: sample on CPU: the update is compute-bound; see reports/learned/bench_train.json).
+    #: 1 = the original loop. Replayed samples per episode, not this, set the update cost.
     envs_per_step: int = 1
     #: Global critic target: "bandit" (r, one-round episodes) or "td" (r + γ·V(next), targets).
     critic_mode: str = "bandit"

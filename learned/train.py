@@ -163,12 +163,12 @@ def add_selection(sbuf: TensorBuffer, acted: Acted, st: Stacked, cfg: TrainConfi
 
 
 def update(nets, opts, gbuf: TensorBuffer, sbuf: TensorBuffer, cfg: TrainConfig,
-           rng: np.random.Generator, batch_size: int) -> dict[str, float]:
-    """One gradient step per layer on ``batch_size`` replayed samples (when its buffer holds
-    ``cfg.batch_size``); returns the losses."""
+           rng: np.random.Generator) -> dict[str, float]:
+    """One gradient step per layer on ``batch_size`` replayed samples (when its buffer holds a
+    batch); returns the losses."""
     out: dict[str, float] = {}
     if len(gbuf) >= cfg.batch_size:
-        batch = gbuf.sample(batch_size, rng)
+        batch = gbuf.sample(cfg.batch_size, rng)
         targets = (nets["actor"], nets["critic_target"], nets["mixer_target"]) if cfg.critic_mode == "td" else None
         loss = global_critic_loss(nets["critic"], nets["mixer"], batch, gamma=cfg.gamma, alpha=cfg.alpha,
                                   targets=targets)
@@ -185,7 +185,7 @@ def update(nets, opts, gbuf: TensorBuffer, sbuf: TensorBuffer, cfg: TrainConfig,
             soft_update(nets["critic_target"], nets["critic"], cfg.tau)
             soft_update(nets["mixer_target"], nets["mixer"], cfg.tau)
     if len(sbuf) >= cfg.batch_size:
-        batch = sbuf.sample(batch_size, rng)
+        batch = sbuf.sample(cfg.batch_size, rng)
         loss = selection_critic_loss(nets["selection_critic"], nets["selection_target"], nets["selector"], batch,
                                      gamma=cfg.gamma, alpha=cfg.alpha, allow_stop=cfg.allow_stop)
         opts["selection_critic"].zero_grad()
@@ -522,8 +522,8 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
     for episode, count in steps(start, cfg):
         stats = step_fn(nets, cfg, rng, gen, gbuf, sbuf, sequencer, count)
         losses: dict[str, list[float]] = {}
-        for _ in range(cfg.updates_per_episode):
-            for key, v in update(nets, opts, gbuf, sbuf, cfg, rng, cfg.batch_size * count).items():
+        for _ in range(cfg.updates_per_episode * count):  # the replay of `count` one-episode steps
+            for key, v in update(nets, opts, gbuf, sbuf, cfg, rng).items():
                 losses.setdefault(key, []).append(v)
         wall = time.perf_counter() - t0
         done = episode + count

@@ -2,9 +2,7 @@
 episodes; steps respect checkpoint boundaries; resume equals an uninterrupted run."""
 
 import csv
-import dataclasses
 
-import numpy as np
 import pytest
 import torch
 
@@ -107,23 +105,17 @@ def test_resume_equals_an_uninterrupted_run(tmp_path, env):
     assert metrics(tmp_path / "straight" / "metrics.csv") == metrics(tmp_path / "resumed" / "metrics.csv")
 
 
-def test_envs_per_step_scales_batches_not_samples_per_episode(monkeypatch):
+def test_envs_per_step_keeps_the_replay_of_one_episode_steps(monkeypatch):
     from learned import train as train_mod
 
     seen = []
     real = train_mod.update
-
-    def spy(nets, opts, gbuf, sbuf, cfg, rng, batch_size):
-        seen.append(batch_size)
-        return real(nets, opts, gbuf, sbuf, cfg, rng, batch_size)
-
-    monkeypatch.setattr(train_mod, "update", spy)
+    monkeypatch.setattr(train_mod, "update", lambda *a: seen.append(len(a[2])) or real(*a))
     cfg = TINY.replace(episodes=5, envs_per_step=4, checkpoint_every=100)
     import tempfile
 
     with tempfile.TemporaryDirectory() as d:
         train(cfg, d, progress=False)
-    # steps of 4 and 1 episodes: 2 updates each, batches of 4 x episodes -> 2 x 4 samples per episode
-    assert seen == [16, 16, 4, 4]
-    assert sum(seen) == cfg.updates_per_episode * cfg.batch_size * cfg.episodes
-    assert dataclasses.asdict(cfg)["envs_per_step"] == 4 and np.isfinite(sum(seen))
+    # steps of 4 and 1 episodes: updates_per_episode x episodes gradient steps after each
+    assert len(seen) == cfg.updates_per_episode * cfg.episodes
+    assert seen[:8] == [4] * 8 and seen[8:] == [5] * 2  # global buffer size when they ran
