@@ -6,9 +6,9 @@ replay (:class:`learned.sac.TensorBuffer`), soft updates, CSV columns, curve and
 Acting is batched as in the three-layer trainer: ``envs_per_step`` (E) episodes run side by
 side and every decision step is one actor forward pass for all of them (static: one decision
 per episode; dynamic: the episodes' simulators advance in lockstep, one round each per
-step). Each training step then takes ``updates_per_episode`` gradient steps with batches of
-``batch_size × E``, so every collected episode is replayed as ``updates_per_episode ×
-batch_size`` samples (E = 1: one episode, then ``updates_per_episode`` steps of ``batch_size``).
+step). Each training step then takes ``updates_per_episode × E`` gradient steps of
+``batch_size`` each, so every episode is replayed as ``updates_per_episode × batch_size``
+samples, as in the one-episode loop (the three-layer trainer's rule, ``envs_per_step``).
 
 Outputs in ``out``: ``metrics.csv``, ``eval.csv``, ``curve.png``, ``checkpoint.pt`` (the
 ``sac-flat`` solver and policy load it), ``resume.pt``, ``run.json``.
@@ -121,13 +121,11 @@ def dynamic_batch(nets, cfg, rng, gen, buf, sequencer, count: int) -> list[dict[
     return rows
 
 
-def update(nets, opts, buf, cfg, rng, scale: int = 1) -> dict[str, float]:
-    """One critic and one actor step on a sampled batch of ``batch_size × scale`` (none before
-    the buffer holds ``batch_size`` transitions)."""
-    size = cfg.batch_size * scale
+def update(nets, opts, buf, cfg, rng) -> dict[str, float]:
+    """One critic and one actor step on a sampled batch (none before the buffer holds one)."""
     if len(buf) < cfg.batch_size:
         return {}
-    batch = buf.sample(size, rng)
+    batch = buf.sample(cfg.batch_size, rng)
     loss = fs.critic_loss(nets, batch, cfg)
     opts["critic"].zero_grad()
     loss.backward()
@@ -250,8 +248,8 @@ def train(cfg: fs.FlatConfig, out: str | Path, *, resume: bool = False, progress
         count = min(cfg.envs_per_step, cfg.episodes - episode)
         batch_rows = batch_fn(nets, cfg, rng, gen, buf, sequencer, count)
         losses: dict[str, list[float]] = {}
-        for _ in range(cfg.updates_per_episode):
-            for key, v in update(nets, opts, buf, cfg, rng, count).items():
+        for _ in range(cfg.updates_per_episode * count):  # the replay of `count` one-episode steps
+            for key, v in update(nets, opts, buf, cfg, rng).items():
                 losses.setdefault(key, []).append(v)
         mean = {k: statistics.fmean(v) for k, v in losses.items()}
         wall = time.perf_counter() - t0
