@@ -38,7 +38,8 @@ MAX_SAMPLES = 10_000
 
 @dataclass(frozen=True)
 class ThreeLayerParams:
-    #: "greedy" (argmax in every layer) or "sample" (best of n_samples + the greedy plan, by eq. 4).
+    #: "greedy" (the Global layer's ``decode``, then argmax selection) or "sample" (best of
+    #: n_samples drawn in both layers + the greedy plan, by eq. 4).
     mode: str = "greedy"
     n_samples: int = 16
     #: Checkpoint path; empty = the packaged paper-static checkpoint.
