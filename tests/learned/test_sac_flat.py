@@ -17,25 +17,8 @@ from learned.baselines import flat_sac as fs
 from learned.baselines.flat_train import make_buffer, static_batch
 from learned.sequencing import InsertionSequencer
 
-TINY = """
-method = "sac-flat"
-env = "{env}"
-family = "{family}"
-episodes = {episodes}
-n_tasks = [8, 10]
-n_robots = [3, 4]
-n_max = 16
-m_max = 5
-envs_per_step = 4
-batch_size = 4
-buffer_size = 40
-updates_per_episode = 2
-hidden = 16
-eval_every = 4
-eval_instances = 1
-checkpoint_every = 4
-critic_mode = "{critic}"
-"""
+FLAT = {"method": "sac-flat", "n_max": 16, "m_max": 5, "envs_per_step": 4, "buffer_size": 40,
+        "selection_buffer_size": None}
 
 
 def tiny_cfg(**kw) -> fs.FlatConfig:
@@ -44,16 +27,12 @@ def tiny_cfg(**kw) -> fs.FlatConfig:
     return fs.FlatConfig(**{**base, **kw})
 
 
-def write_cfg(path, *, episodes=8, env="static", family="paper-static", critic="bandit"):
-    path.write_text(TINY.format(episodes=episodes, env=env, family=family, critic=critic))
-    return path
-
-
 @pytest.fixture(scope="module")
-def static_run(tmp_path_factory):
+def static_run(tmp_path_factory, tiny_config):
     """A tiny sac-flat training run through `mrta train` (shared by the solver tests)."""
     d = tmp_path_factory.mktemp("sac_flat")
-    assert main(["train", "--config", str(write_cfg(d / "tiny.toml")), "-o", str(d / "run"), "--quiet"]) == 0
+    cfg = tiny_config(d / "tiny.toml", episodes=8, **FLAT)
+    assert main(["train", "--config", str(cfg), "-o", str(d / "run"), "--quiet"]) == 0
     return d / "run"
 
 
@@ -152,7 +131,7 @@ def test_config_checks_sizes_and_method():
         fs.FlatConfig.from_dict({"n_maxx": 3})
 
 
-def test_tiny_train_writes_outputs_resumes_and_repeats(static_run, tmp_path, capsys):
+def test_tiny_train_writes_outputs_resumes_and_repeats(static_run, tmp_path, capsys, tiny_config):
     for name in ("checkpoint.pt", "resume.pt", "metrics.csv", "eval.csv", "curve.png", "run.json"):
         assert (static_run / name).is_file(), name
     cfg, nets, episode = fs.load(static_run / "checkpoint.pt")
@@ -160,8 +139,7 @@ def test_tiny_train_writes_outputs_resumes_and_repeats(static_run, tmp_path, cap
     rows = (static_run / "metrics.csv").read_text().splitlines()
     assert len(rows) == 9 and rows[-1].split(",")[8] != ""  # losses logged once updates ran
     assert json.loads((static_run / "run.json").read_text())["method"] == "sac-flat"
-    cfg_path = tmp_path / "tiny.toml"
-    write_cfg(cfg_path)
+    cfg_path = tiny_config(tmp_path / "tiny.toml", episodes=8, **FLAT)
     assert main(["train", "--config", str(cfg_path), "-o", str(tmp_path / "a"), "--quiet", "--episodes", "4"]) == 0
     assert main(["train", "--config", str(cfg_path), "-o", str(tmp_path / "a"), "--quiet", "--resume"]) == 0
     assert "(4 -> 8)" in capsys.readouterr().out
@@ -223,11 +201,11 @@ def test_cli_solve_with_the_trained_checkpoint(static_run, make_instance, tmp_pa
     assert main(["evaluate", str(tmp_path / "inst.json"), str(tmp_path / "sol.json")]) == 0
 
 
-def test_dynamic_train_and_policy(tmp_path):
+def test_dynamic_train_and_policy(tmp_path, tiny_config):
     from mrta_opt.dynamic.registry import make_policy
     from mrta_opt.dynamic.simulator import simulate
 
-    cfg = write_cfg(tmp_path / "dyn.toml", episodes=4, env="dynamic", family="paper-dynamic", critic="td")
+    cfg = tiny_config(tmp_path / "dyn.toml", env="dynamic", family="paper-dynamic", critic_mode="td", **FLAT)
     assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "run"), "--quiet"]) == 0
     rows = (tmp_path / "run" / "metrics.csv").read_text().splitlines()
     assert len(rows) == 5

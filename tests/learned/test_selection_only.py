@@ -89,35 +89,16 @@ def test_batched_turns_match_one_decision_at_a_time_and_record_transitions(selec
     assert np.isfinite(tr["reward"].numpy()).all()
 
 
-TINY = """
-env = "{env}"
-family = "{family}"
-episodes = 4
-n_tasks = [8, 10]
-n_robots = [3, 4]
-batch_size = 4
-buffer_size = 20
-selection_buffer_size = 200
-updates_per_episode = 2
-hidden = 16
-eval_every = 4
-eval_instances = 1
-checkpoint_every = 4
-critic_mode = "{critic}"
-global_layer = false
-"""
-
-
 @pytest.mark.parametrize("env, family, critic", [("static", "paper-static", "bandit"),
                                                  ("dynamic", "paper-dynamic", "td")])
-def test_training_without_the_global_layer_trains_only_selection(tmp_path, env, family, critic):
+def test_training_without_the_global_layer_trains_only_selection(tmp_path, tiny_config, env, family, critic):
     import csv
 
     from mrta_opt.cli import main
     from learned.plugin import load_policy
 
-    (tmp_path / "tiny.toml").write_text(TINY.format(env=env, family=family, critic=critic))
-    assert main(["train", "--config", str(tmp_path / "tiny.toml"), "-o", str(tmp_path / "run"), "--quiet"]) == 0
+    cfg_path = tiny_config(tmp_path / "tiny.toml", env=env, family=family, critic_mode=critic, global_layer=False)
+    assert main(["train", "--config", str(cfg_path), "-o", str(tmp_path / "run"), "--quiet"]) == 0
     cfg, nets, _ = checkpoint.load(tmp_path / "run" / "checkpoint.pt")
     assert cfg.global_layer is False
     fresh = checkpoint.build_networks(cfg, seed=cfg.seed)

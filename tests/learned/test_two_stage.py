@@ -20,30 +20,15 @@ from learned.sequencing import (InsertionSequencer, PickOrderSequencer, default_
 
 CONFIGS = Path(__file__).resolve().parents[2] / "learned" / "configs"
 
-TINY = """
-episodes = 4
-n_tasks = [8, 10]
-n_robots = [3, 4]
-batch_size = 4
-buffer_size = 20
-selection_buffer_size = 200
-updates_per_episode = 2
-hidden = 16
-eval_every = 0
-checkpoint_every = 4
-global_reward = "eq4"
-use_position = true
-allow_stop = true
-selection_distance = true
-sequencer = "none"
-"""
+TWO_STAGE = {"eval_every": 0, "global_reward": "eq4", "use_position": True, "allow_stop": True,
+             "selection_distance": True, "sequencer": "none"}
 
 
 @pytest.fixture(scope="module")
-def two_stage_run(tmp_path_factory):
+def two_stage_run(tmp_path_factory, tiny_config):
     d = tmp_path_factory.mktemp("two_stage")
-    (d / "tiny.toml").write_text(TINY)
-    assert main(["train", "--config", str(d / "tiny.toml"), "-o", str(d / "run"), "--quiet"]) == 0
+    cfg = tiny_config(d / "tiny.toml", **TWO_STAGE)
+    assert main(["train", "--config", str(cfg), "-o", str(d / "run"), "--quiet"]) == 0
     return d / "run" / "checkpoint.pt"
 
 
