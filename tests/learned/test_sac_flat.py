@@ -218,3 +218,19 @@ def test_dynamic_train_and_policy(tmp_path, tiny_config):
     assert simulate(big, policy, seed=0).rounds >= 1
     with pytest.raises(InputError, match="params.checkpoint"):
         make_policy("sac-flat", params={"checkpoint": str(tmp_path / "missing.pt")})
+
+
+@pytest.mark.parametrize("name, paper", [("sac-flat", "paper-static"), ("sac-flat-dynamic", "paper-dynamic")])
+def test_configs_share_the_three_layer_budget_and_settings(name, paper):
+    from pathlib import Path
+
+    from learned.config import TrainConfig, read_toml
+
+    configs = Path(__file__).resolve().parents[2] / "learned" / "configs"
+    cfg = fs.FlatConfig.from_dict(read_toml(configs / f"{name}.toml"))
+    ref = TrainConfig.from_toml(configs / f"{paper}.toml")
+    same = ("env", "family", "n_tasks", "n_robots", "k", "episodes", "updates_per_episode", "envs_per_step",
+            "batch_size", "buffer_size", "alpha", "tau", "gamma", "hidden", "actor_lr", "critic_lr", "mixer_lr",
+            "critic_mode", "global_reward", "reward_scale", "dynamic_scale", "seed")
+    assert {f: getattr(cfg, f) for f in same} == {f: getattr(ref, f) for f in same}
+    assert cfg.n_max >= cfg.n_tasks[1] and cfg.m_max >= cfg.n_robots[1]

@@ -51,7 +51,8 @@ def test_configs_are_the_two_stage_reading(name, env):
         == (env, True, True, True, "none", "eq4")
     assert cfg.global_layer
     # the same budget and Table 1 settings as the paper config of its environment
-    same = ("episodes", "updates_per_episode", "batch_size", "buffer_size", "alpha", "gamma", "hidden", "family")
+    same = ("episodes", "updates_per_episode", "envs_per_step", "batch_size", "buffer_size", "alpha", "gamma",
+            "hidden", "family", "reward_scale", "global_decode", "dynamic_scale", "critic_mode")
     assert all(getattr(cfg, f) == getattr(paper, f) for f in same)
 
 
