@@ -17,6 +17,8 @@ that the robots then execute). Built-ins:
 
 from __future__ import annotations
 
+from bisect import bisect_left
+from operator import le
 from typing import TYPE_CHECKING, Any, Mapping, Protocol, Sequence, runtime_checkable
 
 import numpy as np
@@ -143,6 +145,9 @@ class AuctionPolicy:
             robots.remove(min(losing, key=lambda i: (net[i], snapshot.robots[i].index)))
 
 
+_NONE = (None, None)
+
+
 class NearestPolicy:
     """Each allocable robot chains its ``tasks_per_robot`` nearest fitting open tasks."""
 
@@ -157,56 +162,140 @@ class NearestPolicy:
         self.tasks_per_robot = integer(params.get("tasks_per_robot", tasks_per_robot),
                                        "params.tasks_per_robot", low=1)
 
+        self._memo: tuple | None = None  # see allocate
+
+    #: Remembered robots are matched task by task only against this many added tasks at most.
+    _FEW = 8
+
     def reset(self, seed: int) -> None:
-        pass
+        self._memo = None
 
     def allocate(self, snapshot: Snapshot) -> Allocation:
+        """Robot by robot, in the snapshot's order: the nearest fitting task still free (the
+        lowest row of the nearest, as argmin over the rows), then from there the next, up to
+        ``tasks_per_robot``.
+
+        Between rounds of one simulator the policy remembers the robots it gave nothing: such a
+        robot, seen again with the same view (it was not assigned since, so it has not moved or
+        consumed), fitted none of the tasks free at its turn, and those are held now unless
+        given back; so only the tasks open now that were not open and left free then can fit
+        it, and it is matched against those alone (a few, task by task, with the same
+        arithmetic). The other robots are matched against all open tasks at once in arrays.
+        """
         tasks, robots = snapshot.tasks, snapshot.robots
         if not tasks or not robots:
             return {}
-        cols = snapshot.task_arrays().columns
-        pos_t, dem_t = cols[:2], cols[2:-1]  # [2, n], [K, n]
-        # every robot's first choice at once: its nearest fitting task (the first of the
-        # nearest, as argmin), taken if still free when its turn comes (a task taken is set
-        # infinitely far for all), else looked up again; then its next choices, from the last
-        # task chosen. The arrays are [robot, coordinate or resource, task]: numpy reduces the
-        # short middle axis along the tasks (over a short last axis it is slow), with the same
-        # sums, x² + y².
-        lim = np.array([r.remaining for r in robots], float).reshape(len(robots), -1, 1) + CAPACITY_TOL
-        xy = np.array([r.position for r in robots], float).reshape(-1, 2, 1)
-        far = np.where((dem_t <= lim).all(1), ((pos_t - xy) ** 2).sum(1), np.inf)
-        first = far.argmin(1).tolist()
+        src = snapshot.source
+        # the simulator's snapshots list the open tasks by ascending index (src.open)
+        opened: tuple[int, ...] | None = src.open if src is not None and src.tasks is tasks else None
+        memo = self._memo if opened is not None and self._memo is not None and self._memo[0] is src.table else None
+        now: set[int] = set(opened) if opened is not None else set()
+        added: list[int] = []  # rows that may fit a remembered robot
+        if memo is not None:
+            new = now - memo[1]
+            if len(new) <= self._FEW:
+                added = sorted(bisect_left(opened, j) for j in new)  # type: ignore[arg-type]
+            else:
+                memo = None
+        if memo is not None:
+            known = memo[2]
+            fresh = [a for a, r in enumerate(robots) if known.get(r.index, _NONE)[0] is not r]
+        else:
+            known, fresh = {}, list(range(len(robots)))
+        cols = snapshot.task_arrays().columns if fresh else None
+        if cols is not None:
+            pos_t, dem_t = cols[:2], cols[2:-1]  # [2, n], [K, n]
+            # every fresh robot's first choice at once: [robot, coordinate or resource, task]
+            # arrays, numpy reducing the short middle axis along the tasks (over a short last
+            # axis it is slow), with the same sums, x² + y²; a task taken is set infinitely far
+            sub = [robots[a] for a in fresh]
+            lim = np.array([r.remaining for r in sub], float).reshape(len(sub), -1, 1) + CAPACITY_TOL
+            xy = np.array([r.position for r in sub], float).reshape(-1, 2, 1)
+            far = np.where((dem_t <= lim).all(1), ((pos_t - xy) ** 2).sum(1), np.inf)
+            first = far.argmin(1).tolist()
+        row_of = dict(zip(fresh, range(len(fresh))))
         free = [True] * len(tasks)
-        left = len(tasks)
+        taken: list[int] = []
         out: dict[str, list[str]] = {}
         for a, r in enumerate(robots):
-            j = first[a]
-            if not free[j]:
-                j = int(far[a].argmin())
-            if far[a, j] == np.inf:
-                continue  # nothing free fits it
-            free[j] = False
-            far[:, j] = np.inf
-            left -= 1
-            chosen = [tasks[j].id]
-            if self.tasks_per_robot > 1:
-                rem = np.asarray(r.remaining, float)[:, None] - dem_t[:, j, None]
-                cand = np.flatnonzero(far[a] < np.inf)  # free and fitting (what is left fits in fewer)
-                while cand.size and len(chosen) < self.tasks_per_robot:
-                    cand = cand[(dem_t[:, cand] <= rem + CAPACITY_TOL).all(0)]
-                    if not cand.size:
+            f = row_of.get(a)
+            if f is None:  # remembered: only the added rows can fit it
+                lim = known[r.index][1]
+                for j in added:
+                    if free[j] and all(map(le, tasks[j].demand, lim)):
                         break
-                    j = int(cand[((pos_t[:, cand] - pos_t[:, j, None]) ** 2).sum(0).argmin()])
+                else:
+                    continue  # none fits it
+                chosen_rows = self._among(tasks, added, free, r)
+                if not chosen_rows:
+                    continue
+                for j in chosen_rows:
                     free[j] = False
-                    far[:, j] = np.inf
-                    left -= 1
-                    chosen.append(tasks[j].id)
-                    rem = rem - dem_t[:, j, None]
-                    cand = cand[cand != j]
-            out[r.id] = chosen
-            if not left:
+                    if cols is not None:
+                        far[:, j] = np.inf
+                taken += chosen_rows
+                out[r.id] = [tasks[j].id for j in chosen_rows]
+            else:
+                j = first[f]
+                if not free[j]:
+                    j = int(far[f].argmin())
+                if far[f, j] == np.inf:
+                    continue  # nothing free fits it
+                free[j] = False
+                far[:, j] = np.inf
+                taken.append(j)
+                chosen = [tasks[j].id]
+                if self.tasks_per_robot > 1:
+                    rem = np.asarray(r.remaining, float)[:, None] - dem_t[:, j, None]
+                    cand = np.flatnonzero(far[f] < np.inf)  # free and fitting (what is left fits in fewer)
+                    while cand.size and len(chosen) < self.tasks_per_robot:
+                        cand = cand[(dem_t[:, cand] <= rem + CAPACITY_TOL).all(0)]
+                        if not cand.size:
+                            break
+                        j = int(cand[((pos_t[:, cand] - pos_t[:, j, None]) ** 2).sum(0).argmin()])
+                        free[j] = False
+                        far[:, j] = np.inf
+                        taken.append(j)
+                        chosen.append(tasks[j].id)
+                        rem = rem - dem_t[:, j, None]
+                        cand = cand[cand != j]
+                out[r.id] = chosen
+            if len(taken) == len(tasks):
                 break
+        if opened is not None:
+            # for the next round: the tasks open and left free now, and the robots given nothing
+            now.difference_update([opened[j] for j in taken])
+            kept = {}
+            for r in robots:
+                if r.id not in out:
+                    e = known.get(r.index)
+                    kept[r.index] = e if e is not None and e[0] is r else (r, [v + CAPACITY_TOL for v in r.remaining])
+            self._memo = (src.table, now, kept)
         return out
+
+    def _among(self, tasks: Sequence, rows: list[int], free: list[bool], robot: RobotView) -> list[int]:
+        """The rows (of ``rows``, ascending) robot takes, as :meth:`allocate`'s arrays would: the
+        nearest fitting free one (the lowest of the nearest), then from each the next."""
+        (x, y), rem = robot.position, list(robot.remaining)
+        chosen: list[int] = []
+        cand = [j for j in rows if free[j]]
+        while cand and len(chosen) < self.tasks_per_robot:
+            lim = [v + CAPACITY_TOL for v in rem]
+            best, best_d2 = -1, 0.0
+            for j in cand:
+                t = tasks[j]
+                if all(map(le, t.demand, lim)):
+                    dx, dy = t.position[0] - x, t.position[1] - y
+                    d2 = dx * dx + dy * dy
+                    if best < 0 or d2 < best_d2:
+                        best, best_d2 = j, d2
+            if best < 0:
+                break
+            chosen.append(best)
+            cand.remove(best)
+            t = tasks[best]
+            (x, y), rem = t.position, [v - d for v, d in zip(rem, t.demand)]
+        return chosen
 
 
 class StaticPlanPolicy:

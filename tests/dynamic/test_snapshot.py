@@ -128,3 +128,33 @@ def test_busy_views_are_the_robots_at_the_round_even_when_read_later():
         assert twin.busy == want and thawed.busy == want and twin == snap
     with pytest.raises(AttributeError, match="no attribute 'bsuy'"):
         kept[0][0].bsuy  # noqa: B018
+
+
+def test_nearest_policy_memory_holds_across_interleaved_episodes_and_skipped_rounds():
+    """The policy remembers the robots it gave nothing between rounds of one simulator; that
+    must not leak across simulators, across rounds it did not decide, or across rounds a
+    robot spent queued behind the active-robot limit."""
+    rng = np.random.default_rng(5)
+    for tasks_per_robot in (1, 3):
+        policy = NearestPolicy(tasks_per_robot=tasks_per_robot)
+        sims = []
+        for seed in range(3):
+            inst = _scenario(seed, n=30, m=8, grid=seed == 1)
+            if seed == 2:
+                inst = inst.replace(max_active_robots=3)
+            sims.append(Simulator(inst))
+        snaps = [sim.reset() for sim in sims]
+        decided = 0
+        while any(s is not None for s in snaps):
+            k = int(rng.integers(len(sims)))  # the episodes advance in a random interleaving
+            if snaps[k] is None:
+                continue
+            want = _reference_nearest(snaps[k], tasks_per_robot)
+            if rng.random() < 0.3:  # a round the policy does not decide (someone else hands out tasks)
+                mine = want = dict(list(want.items())[:1])
+            else:
+                mine = policy.allocate(snaps[k])
+                decided += 1
+            assert mine == want
+            snaps[k] = sims[k].step(mine)
+        assert decided > 30
