@@ -103,6 +103,16 @@ def _run_walls(rs: list[R.Run], runs_dir: str) -> dict[str, float]:
     return out
 
 
+def _rates(rs: list[R.Run], runs_dir: str, walls: dict[str, float]) -> list[str]:
+    """Measured training throughput per experiment and arm (episodes / training wall s)."""
+    acc: dict[tuple[str, str], list[float]] = {}
+    for r in rs:
+        done, w = R.episodes_done(r.out(runs_dir)), walls.get(r.key)
+        if done and w:
+            acc.setdefault((r.experiment, f"{r.arm} ({r.config['family']}, {r.env})"), []).append(done / w)
+    return [f"| {e} | {a} | {sum(v) / len(v):.2f} | {len(v)} |" for (e, a), v in acc.items()]
+
+
 def write_readme(out: Path, budget: B.Budget, only, rs: list[R.Run], status: dict[str, str], *, command: str,
                  train_wall: float | None, report_walls: dict[str, float]) -> None:
     walls = _run_walls(rs, budget.runs_dir)
@@ -127,6 +137,10 @@ def write_readme(out: Path, budget: B.Budget, only, rs: list[R.Run], status: dic
     if train_wall is not None:
         lines.append(f"Training queue wall time in this invocation: {train_wall:.0f} s.")
     lines += ["Report build time per experiment (s): " + ", ".join(f"{k} {v:.0f}" for k, v in report_walls.items()),
+              "", "Training throughput measured in these runs (episodes per second of a run's own training wall "
+              "time, one torch thread, two runs at once beside other work on the 2 cores):", "",
+              "| experiment | arm (family, env) | episodes/s | runs |", "|---|---|---|---|",
+              *_rates(rs, budget.runs_dir, walls),
               "", "## Runs", "", "| run | status | training wall s |", "|---|---|---|"]
     for r in rs:
         w = walls.get(r.key)
