@@ -450,6 +450,12 @@ def _build(s: Settings, plan, store, full_db: Path | None, unavailable, db: Path
     from mrta_opt.bench.store import Store
 
     own_runs = store.runs()
+    if s.colgen_limit > 0:  # the cheap relaxation bound of every instance first (references()
+        # spends one budget on both, and the column generation would use it up)
+        from mrta_opt.bench.gaps import cached_bound
+        for _spec, refs, _, _ in plan:
+            for ref in refs:
+                cached_bound(store, ref.sha256)
     own_refs = references(store, own_runs, bounds=s.colgen_limit > 0, colgen_limit_s=s.colgen_limit,
                           colgen_budget_s=s.colgen_budget, bound_budget_s=60.0 if s.colgen_limit > 0 else 0.0)
     full_runs, full_refs = [], {}
@@ -554,12 +560,14 @@ def _reference_row(spec: SetSpec, shas, refs_map, runs) -> dict[str, Any]:
     """Per instance the reference value: a proven optimum (its plan's return and dis cost) or
     an upper bound (total return only)."""
     kinds = defaultdict(int)
+    sources: set[str] = set()
     total, ret, dis = [], [], []
     for sha in shas:
         ref = refs_map.get(sha)
         if ref is None or ref.value is None:
             continue
         kinds[ref.kind] += 1
+        sources.add(re.sub(r"[;(].*", "", ref.source).strip())
         total.append(ref.value)
         if ref.kind in ("certified", "proven"):
             best = [r for r in runs if r.instance_sha256 == sha and r.kind == "static" and r.status == "ok"
@@ -574,6 +582,9 @@ def _reference_row(spec: SetSpec, shas, refs_map, runs) -> dict[str, Any]:
              "upper bound" if set(kinds) <= {"colgen bound", "bound"} else "reference")
     row = {"method": label, "group": "exact", "status": "ok", "runs": len(total), "ref_kinds": dict(kinds),
            "note": ", ".join(f"{k}: {v}" for k, v in sorted(kinds.items()))
+           + f" ({'; '.join(sorted(sources))})"
+           + ("; no column-generation bound within its time limit on these (no exact pricing round finished)"
+              if "bound" in kinds else "")
            + ("; the static relaxation (arrivals ignored) bounds every episode" if spec.kind == "dynamic" else ""),
            "total": {**_stats(total), "seed_std": None}}
     if len(ret) == len(total):
@@ -678,8 +689,12 @@ def markdown(data) -> str:
                 L.append(f"| {r['method']} | — | {r['status']} | | | | | {r.get('note', '')} |")
                 continue
             lat = "—" if r.get("latency_s") is None else f"{r['latency_s']:.3g}"
+            gap = _fmt(r.get("gap"), pct=True)
+            n_gap = sum(1 for v in r.get("values", []) if v.get("gap") is not None)
+            if gap != "—" and n_gap < r.get("runs", 0):
+                gap += f" ({n_gap} of {r['runs']} runs have a reference)"
             L.append(f"| {r['method']} | {r.get('runs', '')} | {_fmt(r.get('total'))} | {_fmt(r.get('return'))} | "
-                     f"{_fmt(r.get('dis'))} | {_fmt(r.get('gap'), pct=True)} | {lat} | {r.get('note', '')} |")
+                     f"{_fmt(r.get('dis'))} | {gap} | {lat} | {r.get('note', '')} |")
         L.append("")
     return "\n".join(L)
 
