@@ -228,14 +228,19 @@ def checkpoints(runs_dir: Path, env: str, arm: str) -> list[tuple[int, Path]]:
 
 
 def training_state(ckpt: Path) -> tuple[int, int] | None:
-    """(episodes done, episodes asked) from the training queue's ``run.json`` / ``spec.json``
-    beside a checkpoint; None when the folder has no such record (a checkpoint put there by
-    hand counts as final)."""
+    """(episodes done, episodes asked) of the training queue's run beside a checkpoint: its
+    ``spec.json`` asks, its ``run.json`` says what is done (none yet: 0). None when the folder
+    has no ``spec.json`` (a checkpoint put there by hand counts as final)."""
+    try:
+        asked = int(json.loads((ckpt.parent / "spec.json").read_text(encoding="utf-8"))["config"]["episodes"])
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0, 1  # being written: not final
     try:
         done = int(json.loads((ckpt.parent / "run.json").read_text(encoding="utf-8"))["episodes_done"])
-        asked = int(json.loads((ckpt.parent / "spec.json").read_text(encoding="utf-8"))["config"]["episodes"])
     except (OSError, ValueError, KeyError, TypeError):
-        return None
+        done = 0
     return done, asked
 
 

@@ -28,6 +28,11 @@ def tiny(tmp_path_factory):
     shutil.copy(ROOT / "learned" / "checkpoints" / "paper-static.pt", d / "checkpoint.pt")
     (d / "run.json").write_text(json.dumps({"episodes_done": 1}))
     (d / "spec.json").write_text(json.dumps({"config": {"episodes": 3}}))
+    # ... nor one whose first chunk has not even recorded its progress yet
+    d = runs / "table2-B" / "two-stage" / "seed0"
+    d.mkdir(parents=True)
+    shutil.copy(ROOT / "learned" / "checkpoints" / "paper-dynamic.pt", d / "checkpoint.pt")
+    (d / "spec.json").write_text(json.dumps({"config": {"episodes": 3}}))
     data = table2.run("tiny", out, runs_dir=runs)
     return out, data
 
@@ -64,7 +69,8 @@ def test_missing_checkpoints_give_not_trained_rows(tiny):
     assert a["sac-flat"]["status"] == "not trained" and "values" not in a["sac-flat"]
     assert a["two-stage"]["status"] == "not trained"
     assert "seed0 still training (1 of 3 episodes)" in a["two-stage"]["note"]
-    assert rows_of(data, "paper-table2-dynamic")["two-stage"]["status"] == "not trained"
+    b = rows_of(data, "paper-table2-dynamic")["two-stage"]
+    assert b["status"] == "not trained" and "seed0 still training (0 of 3 episodes)" in b["note"]
     md = (tiny[0] / "table2.md").read_text()
     assert "| sac-flat (SAC) | 182.3 ± 20.3 | not trained |" in md
 
