@@ -107,3 +107,23 @@ def test_training_scores_pick_order_when_there_is_no_sequence_layer():
     nets = checkpoint.build_networks(cfg, seed=0)
     assert isinstance(make_policy(nets, cfg).sequencer, PickOrderSequencer)
     assert isinstance(make_policy(nets, cfg.replace(sequencer="auto")).sequencer, InsertionSequencer)
+
+
+# one episode of each committed config (~3-4 s each: mostly the held-out evaluation at the end)
+@pytest.mark.parametrize("name, kind", [("two-stage", "solver"), ("two-stage-dynamic", "policy"),
+                                        ("sac-flat", "solver"), ("sac-flat-dynamic", "policy")])
+def test_committed_baseline_configs_train_and_run(tmp_path, name, kind):
+    out = tmp_path / "run"
+    assert main(["train", "--config", str(CONFIGS / f"{name}.toml"), "-o", str(out), "--episodes", "1",
+                 "--quiet"]) == 0
+    params = {"checkpoint": str(out / "checkpoint.pt")}
+    method = name.removesuffix("-dynamic")
+    if kind == "solver":
+        inst = generate("paper-static", k=3, seed=0)
+        _, res = solve(method, inst, time_limit=5.0, seed=0, params=params)
+        assert evaluate_indices(inst, res.routes).feasible
+    else:
+        from mrta_opt.dynamic.registry import make_policy
+        from mrta_opt.dynamic.simulator import simulate
+
+        assert simulate(generate("paper-dynamic", k=3, seed=0), make_policy(method, params=params), seed=0).rounds >= 1
