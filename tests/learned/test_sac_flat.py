@@ -234,3 +234,21 @@ def test_configs_share_the_three_layer_budget_and_settings(name, paper):
             "critic_mode", "global_reward", "reward_scale", "dynamic_scale", "seed")
     assert {f: getattr(cfg, f) for f in same} == {f: getattr(ref, f) for f in same}
     assert cfg.n_max >= cfg.n_tasks[1] and cfg.m_max >= cfg.n_robots[1]
+
+
+def test_wrong_checkpoints_and_resume_states_are_one_line_errors(static_run, make_instance, tmp_path, tiny_config):
+    from learned.checkpoint import CheckpointError
+    from learned.plugin import DEFAULT_CHECKPOINT
+
+    with pytest.raises(CheckpointError, match="sac-flat checkpoint"):
+        solve("sac-flat", make_instance(n=6, m=2, seed=0), time_limit=1.0,
+              params={"checkpoint": str(DEFAULT_CHECKPOINT)})  # a three-layer checkpoint
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="not a readable torch checkpoint"):
+        fs.load(tmp_path / "junk.pt")
+    other = tiny_config(tmp_path / "other.toml", episodes=8, alpha=0.2, **FLAT)
+    with pytest.raises(CheckpointError, match="different config"):
+        from learned.baselines.flat_train import train
+        from learned.config import read_toml
+
+        train(fs.FlatConfig.from_dict(read_toml(other)), static_run, resume=True, progress=False)
