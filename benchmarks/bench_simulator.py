@@ -23,6 +23,12 @@ from mrta_opt.dynamic.scenario import random_scenario
 from mrta_opt.dynamic.simulator import simulate
 
 
+def _median(benchmark, fallback):
+    """The benchmark's median time (with ``--benchmark-disable`` there is none: ``fallback``, or NaN)."""
+    stats = benchmark.stats
+    return stats.stats.median if stats is not None else (fallback or float("nan"))
+
+
 def scenario(n: int = 200, m: int = 40, seed: int = 0):
     inst = random_scenario(np.random.default_rng(seed), n=n, m=m, k=3, interval=10.0)
     # tasks trickle in too, so rounds are triggered by releases as well as by robots
@@ -39,7 +45,7 @@ def test_events_per_second(benchmark, policy):
     simulate(inst, policy, seed=0)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     benchmark.extra_info.update(events=len(rec.events), rounds=rec.rounds,
-                                events_per_s_median=len(rec.events) / benchmark.stats.stats.median,
+                                events_per_s_median=len(rec.events) / _median(benchmark, wall),
                                 cpu_events_per_s=len(rec.events) / cpu,
                                 sim_events_per_s=len(rec.events) / (wall - sum(rec.latencies)),
                                 policy_share=sum(rec.latencies) / wall)
@@ -77,7 +83,7 @@ def test_simulator_events_per_second(benchmark, tasks_per_robot):
     rec = benchmark(simulate, inst, Replay(answers), seed=0)
     assert [e for e in rec.events if e["type"] != "round"] == [e for e in ref.events if e["type"] != "round"]
     benchmark.extra_info.update(events=len(rec.events), rounds=rec.rounds,
-                                events_per_s_median=len(rec.events) / benchmark.stats.stats.median)
+                                events_per_s_median=len(rec.events) / _median(benchmark, None))
 
 
 def test_auction_round_latency(benchmark):
