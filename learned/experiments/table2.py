@@ -244,6 +244,17 @@ def training_state(ckpt: Path) -> tuple[int, int] | None:
     return done, asked
 
 
+def training_note(ckpt: Path) -> str:
+    """What the training run asked (episodes, the Global layer's decode, the reward scale),
+    from its spec.json; '' without one."""
+    try:
+        cfg = json.loads((ckpt.parent / "spec.json").read_text(encoding="utf-8"))["config"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return ""
+    keys = ("episodes", "global_decode", "reward_scale", "dynamic_scale", "alpha")
+    return "trained: " + ", ".join(f"{k} {cfg[k]}" for k in keys if k in cfg)
+
+
 def _path_param(p: Path) -> str:
     """A checkpoint as the ``checkpoint`` param: relative to the repository when inside it."""
     p = p.resolve()
@@ -269,7 +280,9 @@ def learned_methods(spec: SetSpec, s: Settings, runs_dir: Path) -> list[tuple[st
                              f"seed{seed}"))
         notes = [] if spec.calibrated else [
             f"zero-shot: trained on paper-table2{'-dynamic' if spec.env == 'B' else ''}"]
-        out.append((arm, ms, "; ".join(notes + partial)))
+        if ms:
+            notes.append(training_note(ROOT / ms[0].params["checkpoint"]))
+        out.append((arm, ms, "; ".join(x for x in notes + partial if x)))
     return out
 
 
