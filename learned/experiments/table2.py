@@ -162,6 +162,9 @@ SETS = (
             "paper-dynamic (Env B shape: n 50, 15 robots arriving 2–3 per 30, at most 6 active)"),
 )
 LEARNED_ARMS = {"A": ("three-layer", "sac-flat", "two-stage"), "B": ("three-layer", "two-stage")}
+#: The nco rows: the committed policy (not trained for Table 2).
+NCO_NOTE = ("committed checkpoint learned/checkpoints/nco.pt, trained on paper-static, uniform, clustered, "
+            "limited-robots (n 20–100)")
 #: Extra params per learned arm (beside ``checkpoint``): the faithful decode is the default.
 LEARNED_PARAMS: dict[str, dict[str, Any]] = {}
 
@@ -556,6 +559,8 @@ def _row(label, group, m: Method, rs, refs_map, spec, train_seed, why, note) -> 
         params = _canon(m.params) if m.params else "§5.3 defaults"
         notes.append(f"{params}; " + ("every run finished its iteration budget" if not capped
                                       else f"{capped} runs stopped at the time limit"))
+    if m.solver == "nco":
+        notes.append(NCO_NOTE + ("" if spec.name == "paper-static" else ": not on this family"))
     if m.source == "full":
         notes.append("reports/full run")
     notes.append(f"{m.time_limit:g} s per {'solve' if spec.kind == 'static' else 'round'}")
@@ -667,7 +672,9 @@ def markdown(data) -> str:
          "for learned arms, solver seeds for GA / PSO). Gap = (reference − total) / |reference| against "
          "the set's reference (`mrta_opt.bench.gaps`: a proven optimum, else the column-generation "
          "upper bound); latency = median seconds per solve (static) or per allocation round "
-         "(episodes). Runs on 2 shared, loaded CPU cores.", ""]
+         "(episodes). Runs on 2 shared, loaded CPU cores.", "",
+         f"Rebuild (resumable: stored runs are kept, a rewritten checkpoint is rerun): `.venv/bin/python -m "
+         f"learned.experiments.table2 --budget {data['budget']} --out reports/paper`.", ""]
     cal = calibration_rows(data)
     meta = data["settings"].get("meta_params") or {}
     how = ("GA (1000 generations × 50), PSO (1000 iterations × 50) and the auction at the paper's §5.3 "
