@@ -146,6 +146,8 @@ class AuctionPolicy:
 
 
 _NONE = (None, None)
+# ndarray.all / .sum without their Python-level wrappers (the same reductions)
+_all, _sum = np.logical_and.reduce, np.add.reduce
 
 
 class NearestPolicy:
@@ -211,7 +213,7 @@ class NearestPolicy:
             sub = [robots[a] for a in fresh]
             lim = np.array([r.remaining for r in sub], float).reshape(len(sub), -1, 1) + CAPACITY_TOL
             xy = np.array([r.position for r in sub], float).reshape(-1, 2, 1)
-            far = np.where((dem_t <= lim).all(1), ((pos_t - xy) ** 2).sum(1), np.inf)
+            far = np.where(_all(dem_t <= lim, axis=1), _sum((pos_t - xy) ** 2, axis=1), np.inf)
             first = far.argmin(1).tolist()
         row_of = dict(zip(fresh, range(len(fresh))))
         free = [True] * len(tasks)
@@ -247,12 +249,12 @@ class NearestPolicy:
                 chosen = [tasks[j].id]
                 if self.tasks_per_robot > 1:
                     rem = np.asarray(r.remaining, float)[:, None] - dem_t[:, j, None]
-                    cand = np.flatnonzero(far[f] < np.inf)  # free and fitting (what is left fits in fewer)
+                    cand = (far[f] < np.inf).nonzero()[0]  # free and fitting (what is left fits in fewer)
                     while cand.size and len(chosen) < self.tasks_per_robot:
-                        cand = cand[(dem_t[:, cand] <= rem + CAPACITY_TOL).all(0)]
+                        cand = cand[_all(dem_t[:, cand] <= rem + CAPACITY_TOL, axis=0)]
                         if not cand.size:
                             break
-                        j = int(cand[((pos_t[:, cand] - pos_t[:, j, None]) ** 2).sum(0).argmin()])
+                        j = int(cand[_sum((pos_t[:, cand] - pos_t[:, j, None]) ** 2, axis=0).argmin()])
                         free[j] = False
                         far[:, j] = np.inf
                         taken.append(j)

@@ -69,6 +69,7 @@ from mrta_opt.instance import Instance
 PENDING, STANDBY, IDLE, BUSY, GONE = range(5)
 # task status
 UNRELEASED, OPEN, HELD, DONE = range(4)
+_all = np.logical_and.reduce  # ndarray.all without its Python-level wrapper
 # event kinds (heap payloads)
 _ROBOT_ARRIVAL, _TASK_RELEASE, _ARRIVE, _COMPLETE = range(4)
 
@@ -305,7 +306,7 @@ class Simulator:
             w = witness[i]
             if w >= 0 and ts[w] <= top:  # (a witness always fits: see _recheck_witness)
                 continue
-            ok = (self._scan <= np.array([*limits[i], top], float)[:, None]).all(0)
+            ok = _all(self._scan <= np.array([*limits[i], top], float)[:, None], axis=0)
             j = int(ok.argmax())
             if ok[j]:
                 witness[i] = j
