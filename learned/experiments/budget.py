@@ -81,20 +81,21 @@ TINY = Budget(
     note="CI smoke budget: 3 episodes, 2 seeds, 1 held-out instance, tiny networks and instances; "
          "numbers mean nothing, the pipeline is what is tested")
 
-#: What 2 shared cores afford in about 80 minutes with --jobs 2. Sized from throughput measured on
-#: this machine at 10:25 UTC with the batched trainer (envs_per_step = 8), one run beside a load
-#: of about 4: Env A 1.8-2.1 episodes/s (paper-table2, paper-idealized, limited-robots,
+#: What 2 shared cores afford in about 85 minutes with --jobs 2. Sized from throughput measured on
+#: this machine with the batched trainer (envs_per_step = 8): one run beside a load of about 4
+#: (10:25 UTC) made Env A 1.8-2.1 episodes/s (paper-table2, paper-idealized, limited-robots,
 #: paper-static; sac-flat and two-stage alike), Env B 0.5 (paper-dynamic) and 0.26
-#: (paper-table2-dynamic, 100 tasks). Fig. 7 gets 500 episodes so that its "drop after ~400
-#: epochs" can be looked for at all; Env B gets 40-50 episodes (each one has 10-30 allocation
-#: rounds, i.e. as many global decisions).
+#: (paper-table2-dynamic, 100 tasks); two runs at once (the queue, 10:28-10:36) made Env A
+#: 1.1-1.35 episodes/s each, so the first sizing (250 / Fig. 7 500 / Env B 40-50) was cut to
+#: this one at 10:40 before any run it changes had started. Env B episodes have 10-30
+#: allocation rounds each, i.e. as many global decisions.
 FULL = Budget(
     name="full", seeds=(0, 1, 2),
-    episodes={"table2-A": 250, "table2-B": 40, "fig6": 250, "fig7": 500, "fig9": 250, "fig10": 250, "fig8": 50},
-    default_episodes=250, finetune_episodes=125, curve_points=10, eval_instances=10, eval_instances_dynamic=5,
+    episodes={"table2-A": 250, "table2-B": 30, "fig6": 250, "fig7": 300, "fig9": 250, "fig10": 200, "fig8": 40},
+    default_episodes=250, finetune_episodes=100, curve_points=10, eval_instances=10, eval_instances_dynamic=5,
     optimum_time_limit=60.0,
-    note="sized to finish in about 80 minutes on 2 shared cores (--jobs 2): 250 episodes per Env A run "
-         "(Fig. 7: 500), 40-50 per Env B run, 125 of fine-tuning; the paper trains 1000 episodes")
+    note="sized to finish in about 85 minutes on 2 shared cores (--jobs 2): 200-300 episodes per Env A run, "
+         "30-40 per Env B run, 100 of fine-tuning; the paper trains 1000 episodes")
 
 #: The paper's budget (Table 1: 1000 episodes; seeds not stated). Not run here.
 PAPER = Budget(

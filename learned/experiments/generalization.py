@@ -153,7 +153,8 @@ def _figure(path: Path, named: dict[str, P.Arm], budget: Budget) -> None:
         ax.set_xlabel("training episodes on the target")
         ax.set_ylabel("final return (eq. 4)")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     fig.suptitle(f"Fig. 10: generalization from {SOURCE} (budget {budget.name}, {len(budget.seeds)} seeds)",
                  fontsize=10)
     fig.tight_layout()
