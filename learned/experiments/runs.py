@@ -242,12 +242,16 @@ def execute(run: Run, runs_dir: str | Path) -> dict[str, Any]:
     points = [0] if run.zero_point else []
     points += [*range(run.eval_every, run.episodes, run.eval_every), run.episodes]
     for ep in sorted(set(points)):
+        variants = [v for v in run.variants if (ep, v) not in have]
+        if not variants:
+            continue
+        if episodes_done(out) > ep:  # the run went past this point before it was evaluated
+            continue  # (a queue stopped mid-chunk): that curve point stays missing
         if episodes_done(out) < ep or not (out / "checkpoint.pt").is_file():
             _train_to(run, out, ep, init if episodes_done(out) == 0 and not (out / "resume.pt").is_file() else None)
         done = episodes_done(out)
         if done != ep:
             raise RuntimeError(f"{run.key}: trainer stopped at episode {done}, expected {ep}")
-        variants = [v for v in run.variants if (ep, v) not in have]
         for v in variants:
             te = time.perf_counter()
             metrics = heldout.evaluate(run.method, out / "checkpoint.pt", insts, dynamic=run.env == "dynamic",
