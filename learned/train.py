@@ -8,6 +8,13 @@ Dynamic (Env B, ``env = "dynamic"``): each episode is a simulator run on a fresh
 ``paper-dynamic`` instance; every round is one global decision, stored with its next
 round's state for the "td" critic (r + γ·V(next), target networks, τ).
 
+Batched: each step acts on ``envs_per_step`` episodes at once (one padded forward pass of the
+Global actor, one Individual Selection batch over all their robots, Env B simulators in
+lockstep), stores the transitions as tensors in preallocated buffers (:class:`TensorBuffer`),
+then takes ``updates_per_episode`` gradient steps per layer and episode (batch ``batch_size``).
+The update is compute-bound, so replayed samples per episode set the speed
+(benchmarks/bench_train.py, reports/learned/README.md).
+
 Outputs in ``out``: ``metrics.csv`` (``charts/…`` and ``losses/…`` per episode),
 ``eval.csv`` (held-out greedy return), ``curve.png``, ``checkpoint.pt`` (networks + config:
 what the plugin loads), ``resume.pt`` (optimisers, replay buffers, RNG states).
@@ -439,9 +446,11 @@ def _resume(path: Path, cfg: TrainConfig, nets, opts, gbuf, sbuf, rng, gen) -> t
         saved = TrainConfig.from_dict(json.loads(state["config"]), source=f"{path}:config")
     except (TypeError, ValueError) as exc:  # InputError included
         raise checkpoint.CheckpointError(f"{path}:config", str(exc)[:300]) from None
-    if saved.replace(episodes=cfg.episodes) != cfg:
+    # envs_per_step only groups the acting (a resume with another value differs from an
+    # uninterrupted run only in the order of its random draws)
+    if saved.replace(episodes=cfg.episodes, envs_per_step=cfg.envs_per_step) != cfg:
         raise checkpoint.CheckpointError(str(path), "was written with a different config "
-                                         "(only `episodes` may change on resume)")
+                                         "(only `episodes` and `envs_per_step` may change on resume)")
     if not isinstance(state["networks"], dict) or set(state["networks"]) != set(nets):
         raise checkpoint.CheckpointError(f"{path}:networks", f"expected the networks {sorted(nets)}")
     for name, sd in state["networks"].items():

@@ -119,3 +119,13 @@ def test_envs_per_step_keeps_the_replay_of_one_episode_steps(monkeypatch):
     # steps of 4 and 1 episodes: updates_per_episode x episodes gradient steps after each
     assert len(seen) == cfg.updates_per_episode * cfg.episodes
     assert seen[:8] == [4] * 8 and seen[8:] == [5] * 2  # global buffer size when they ran
+
+
+def test_resume_may_change_envs_per_step_only(tmp_path):
+    from mrta_opt.errors import InputError
+
+    train(TINY.replace(episodes=3), tmp_path / "r", progress=False)
+    train(TINY.replace(envs_per_step=1), tmp_path / "r", resume=True, progress=False)
+    assert checkpoint.load(tmp_path / "r" / "checkpoint.pt")[2] == 6
+    with pytest.raises(InputError, match="envs_per_step"):
+        train(TINY.replace(episodes=9, global_decode="pack"), tmp_path / "r", resume=True, progress=False)
