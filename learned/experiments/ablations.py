@@ -61,11 +61,18 @@ def arms_of(experiment: str) -> list[tuple[str, dict[str, Any]]]:
     return arms
 
 
+def variants_of(experiment: str, arm: str) -> tuple[str, ...]:
+    """Fig. 9: the Sequence layers; the global arm of Fig. 6-8 also with the packing decode
+    (a named variant, same checkpoints)."""
+    if experiment == "fig9":
+        return fig9_variants()
+    return ("default", "pack") if arm == GLOBAL else ("default",)
+
+
 def runs(budget: Budget, experiment: str) -> list[R.Run]:
     spec = SPECS[experiment]
-    variants = fig9_variants() if experiment == "fig9" else ("default",)
     return [R.make_run(budget, experiment, arm, seed, env=spec["env"], family=spec["family"], changes=changes,
-                       variants=variants)
+                       variants=variants_of(experiment, arm))
             for arm, changes in arms_of(experiment) for seed in budget.seeds]
 
 
@@ -120,6 +127,9 @@ def report(experiment: str, budget: Budget, out: Path) -> list[Claim]:
         arms = [P.Arm(GLOBAL, by_arm[GLOBAL], variant=v, label=labels[v]) for v in fig9_variants()]
     else:
         arms = [P.Arm(a, lst, label=LABELS[a]) for a, lst in by_arm.items()]
+        if GLOBAL in by_arm:
+            arms.append(P.Arm(GLOBAL, by_arm[GLOBAL], variant="pack",
+                              label=f"{LABELS[GLOBAL]}, packing decode (variant)"))
     P.load_arms(arms, budget.runs_dir)
     extra, hlines = [], None
     if experiment == "fig6":
@@ -144,17 +154,25 @@ def _arm(arms: list[P.Arm], name: str, variant: str = "default") -> P.Arm | None
     return next((a for a in arms if a.name == name and a.variant == variant), None)
 
 
-def _versus(c: Claim, arms, summary, csv, metric: str, higher: bool, budget: Budget, experiment: str) -> Claim:
-    g, s = _arm(arms, GLOBAL), _arm(arms, SELECTION)
+def _versus(c: Claim, arms, summary, csv, metric: str, higher: bool, budget: Budget, experiment: str,
+            variant: str = "default") -> Claim:
+    g, s = _arm(arms, GLOBAL, variant), _arm(arms, SELECTION)
     c.budget = _budget_text(budget, experiment)
-    if s is None:
-        c.ours = c.mean_pm(csv, summary, GLOBAL, "default", metric) + " (global); selection-only: mode missing"
-        c.reason = "the selection-only mode (global_layer = false) is not in this checkout"
+    name = "global" if variant == "default" else f"global ({variant} decode)"
+    if s is None or g is None:
+        c.reason = "an arm is missing (selection-only mode or this variant's evaluation)"
         return c
-    c.ours = (f"global {c.mean_pm(csv, summary, GLOBAL, 'default', metric)} vs selection-only "
+    c.ours = (f"{name} {c.mean_pm(csv, summary, GLOBAL, variant, metric)} vs selection-only "
               f"{c.mean_pm(csv, summary, SELECTION, 'default', metric)}")
     c.verdict, c.reason, _ = stats.compare(g.finals(metric), s.finals(metric), higher_is_better=higher)
     return c
+
+
+def _pack(c: Claim, arms, summary, csv, metric: str, higher: bool, budget: Budget, experiment: str) -> Claim:
+    """The same comparison with the global arm decoded by capacity-aware packing (a named
+    variant of the same checkpoints, not the paper's decode)."""
+    v = Claim(f"{c.id}-pack", c.figure, c.claim + " — packing decode (variant)", c.paper)
+    return _versus(v, arms, summary, csv, metric, higher, budget, experiment, variant="pack")
 
 
 def claims_fig6(arms, summary, budget, csv) -> list[Claim]:
@@ -164,6 +182,7 @@ def claims_fig6(arms, summary, budget, csv) -> list[Claim]:
     b = _versus(Claim("6b", "Fig. 6", "Global Allocation completes more tasks",
                       "all 20 tasks completed with global allocation"), arms, summary, csv, "tasks_done", True,
                 budget, "fig6")
+    a_pack = _pack(a, arms, summary, csv, "objective", True, budget, "fig6")
     c = Claim("6c", "Fig. 6", "Global Allocation reaches the optimum", "achieves the maximum overall return",
               budget=_budget_text(budget, "fig6"))
     g = _arm(arms, GLOBAL)
@@ -178,7 +197,7 @@ def claims_fig6(arms, summary, budget, csv) -> list[Claim]:
         c.reason = f"mean gap {100 * mean_gap:.1f} % (rule: ≤ 2 % reproduced, ≤ 10 % partly)"
     else:
         c.reason = "no global runs or no optimum"
-    return [a, b, c]
+    return [a, a_pack, b, c]
 
 
 def _drop(arm: P.Arm) -> list[float]:
@@ -194,13 +213,14 @@ def claims_fig7(arms, summary, budget, csv) -> list[Claim]:
     a = _versus(Claim("7a", "Fig. 7", "Global Allocation beats Individual Selection alone (final return, 6 robots)",
                       "global allocation consistently outperforms the baseline"),
                 arms, summary, csv, "objective", True, budget, "fig7")
+    a_pack = _pack(a, arms, summary, csv, "objective", True, budget, "fig7")
     b = Claim("7b", "Fig. 7", "Selection-only: tasks done drop sharply after ~400 epochs",
               "tasks completed by selection-only drop sharply after about 400 epochs",
               budget=_budget_text(budget, "fig7"))
     g, s = _arm(arms, GLOBAL), _arm(arms, SELECTION)
     if s is None or g is None:
         b.reason = "the selection-only mode is not in this checkout"
-        return [a, b]
+        return [a, a_pack, b]
     ds, dg = _drop(s), _drop(g)
     ms, ss, ns = stats.mean_std(ds)
     mg, _, _ = stats.mean_std(dg)
@@ -218,7 +238,7 @@ def claims_fig7(arms, summary, budget, csv) -> list[Claim]:
     else:
         b.verdict = stats.REFUTED if ms < 0.05 else stats.PARTLY
         b.reason = f"mean drop {100 * ms:.1f} % (rule: ≥ 10 % with CI above 0 and more than global)"
-    return [a, b]
+    return [a, a_pack, b]
 
 
 def claims_fig8(arms, summary, budget, csv) -> list[Claim]:
@@ -228,7 +248,7 @@ def claims_fig8(arms, summary, budget, csv) -> list[Claim]:
     b = _versus(Claim("8b", "Fig. 8", "Global Allocation deploys fewer robots",
                       "reduces the number of required robots, lowering overall cost"),
                 arms, summary, csv, "robots", False, budget, "fig8")
-    return [a, b]
+    return [a, _pack(a, arms, summary, csv, "objective", True, budget, "fig8"), b]
 
 
 def claims_fig9(arms, summary, budget, csv) -> list[Claim]:

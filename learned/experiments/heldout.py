@@ -28,9 +28,11 @@ from mrta_opt.generate import FAMILIES, generate
 from mrta_opt.instance import Instance
 
 METRICS = ("objective", "return", "dis_cost", "tasks_done", "robots", "cost_per_task")
-#: Sequence layers a three-layer checkpoint can be evaluated with ("default": its config's own,
-#: the pointer network where that is "auto" and its checkpoint exists; "none": pick order).
-VARIANTS = ("default", "pointer", "insertion", "none")
+#: How a three-layer checkpoint can be evaluated: "default" (its config's decode and Sequence
+#: layer: the pointer network where that is "auto" and its checkpoint exists), another Sequence
+#: layer ("pointer", "insertion", "none" = pick order), or "pack" (the capacity-aware packing
+#: decode of the Global layer, a named variant; the paper's is argmax of π).
+VARIANTS = ("default", "pointer", "insertion", "none", "pack")
 #: Methods whose checkpoints are three-layer checkpoints, loaded directly (the two-stage
 #: baseline is a three-layer configuration: learned/baselines/__init__.py).
 DIRECT = ("three-layer", "two-stage")
@@ -52,6 +54,8 @@ def three_layer_policy(checkpoint: str | Path, variant: str = "default"):
 
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
+    if variant == "pack":
+        return load_policy(checkpoint, decode="pack")
     return load_policy(checkpoint, sequencer="auto" if variant == "default" else variant)
 
 
