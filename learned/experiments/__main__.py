@@ -113,6 +113,28 @@ def _rates(rs: list[R.Run], runs_dir: str, walls: dict[str, float]) -> list[str]
     return [f"| {e} | {a} | {sum(v) / len(v):.2f} | {len(v)} |" for (e, a), v in acc.items()]
 
 
+NOTES = (
+    "- Table 2's learned arms: `table2-A/{three-layer,sac-flat,two-stage}` trained on `paper-table2` (Env A) and "
+    "`table2-B/{three-layer,two-stage}` on `paper-table2-dynamic` (Env B), from `learned/configs/paper-static.toml`, "
+    "`sac-flat.toml`, `two-stage.toml`, `paper-dynamic.toml`, `two-stage-dynamic.toml` with the family's sizes; "
+    "`learned/experiments/table2.py` evaluates their checkpoints beside the classical baselines (`table2.md`).",
+    "- Fig. 6-8: `global` (the three layers) against `selection-only` (`global_layer = false`: robots select in "
+    "turn from the shared task set). The global arm is evaluated with the paper's decode (argmax of π, the "
+    "checkpoint's `global_decode`) and, as a named variant of the same checkpoints, the capacity-aware packing "
+    "decode (`-pack` rows). Fig. 6's line is `milp` (the budget's `optimum_time_limit` per instance) on the "
+    "held-out instances; the legend says how many it proved optimal.",
+    "- Fig. 9: the allocation layers train on the eq. 13 reward, which does not involve the visiting order, so "
+    "both arms share the trained networks: each checkpoint is evaluated with the Sequence layer (pointer network; "
+    "insertion + 2-opt as a second line) and without it (pick order). Panel (a) is then identical by construction.",
+    "- Fig. 10: source `paper-static`, targets `paper-static-new-tasks` / `-new-robots` / `-new-both` "
+    "(mrta_opt/generate/paper.py); Env A, because an Env B episode costs 4-8 Env A episodes here (throughput "
+    "below) and Fig. 10 needs 7 runs per seed, so the robots' arrival frequency (Env B only) is not varied. "
+    "Zero-shot = the fine-tuning run's episode-0 point (the source's final networks on the target).",
+    "- Every curve point is the greedy policy on held-out instances (seeds 0..N-1 of the family; training uses "
+    "seeds >= 10^6), scored by the evaluator (Env A) or the simulator (Env B).",
+)
+
+
 def write_readme(out: Path, budget: B.Budget, only, rs: list[R.Run], status: dict[str, str], *, command: str,
                  train_wall: float | None, report_walls: dict[str, float]) -> None:
     walls = _run_walls(rs, budget.runs_dir)
@@ -122,6 +144,7 @@ def write_readme(out: Path, budget: B.Budget, only, rs: list[R.Run], status: dic
              "```bash", f".venv/bin/python -m learned.experiments all --budget {budget.name} -o {out} --jobs 2", "```",
              "", "`claims.md` has one row per claim with its verdict; each experiment's folder has its figure (PNG and "
              "PDF), `curves.csv`, `final.csv`, `summary.csv` and `table.md`.", "",
+             "## What each experiment is", "", *NOTES, "",
              "## Budget", "", f"**{budget.name}**: {budget.note}.", "",
              "| experiment | episodes per run | paper |", "|---|---|---|"]
     for e in B.EXPERIMENTS:
