@@ -520,7 +520,8 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
         write_atomic(out / "resume.pt", buf.getvalue())
         write_csv(out / "metrics.csv", METRICS, rows)
         write_csv(out / "eval.csv", EVAL_METRICS, evals)
-        plot(out / "curve.png", rows, evals, f"{cfg.env} ({cfg.family}), seed {cfg.seed}")
+        plot(out / "curve.png", rows, evals, f"{cfg.env} ({cfg.family}), seed {cfg.seed}: {episode} episodes in "
+             f"{wall:.0f} s (metrics.csv charts/wall_s); decode {cfg.global_decode}, rewards {cfg.reward_scale}")
         meta = {"command": command, "episodes_done": episode, "wall_s": round(wall, 1), "config": cfg.to_dict()}
         write_atomic(out / "run.json", json.dumps(meta, indent=1) + "\n")
 
