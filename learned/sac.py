@@ -116,10 +116,12 @@ class TensorBuffer:
         return self.gather(torch.as_tensor(idx, dtype=torch.long))
 
     def state_dict(self) -> dict:
-        """The filled rows only (resume files stay as small as the data)."""
+        """The filled rows only, each padded axis cut to its longest row (resume files stay
+        as small as the data)."""
         n = self.size
+        data = self.gather(torch.arange(n)) if n else {k: v[:0] for k, v in self.data.items()}
         return {"capacity": self.capacity, "next": self.next, "size": n,
-                "data": {k: v[:n].clone() for k, v in self.data.items()},
+                "data": {k: v.clone() for k, v in data.items()},
                 "lengths": {a: v[:n].clone() for a, v in self.lengths.items()}}
 
     def load_state_dict(self, state: Mapping) -> None:
@@ -131,7 +133,7 @@ class TensorBuffer:
         n = int(state["size"])
         for k, v in state["data"].items():
             self.data[k].zero_()
-            self.data[k][:n] = v
+            self.data[k][(slice(0, n), *[slice(0, d) for d in v.shape[1:]])] = v
         for a, v in state["lengths"].items():
             self.lengths[a].zero_()
             self.lengths[a][:n] = v
