@@ -229,6 +229,7 @@ def execute(run: Run, runs_dir: str | Path) -> dict[str, Any]:
     torch.set_num_threads(1)
     out = run.out(runs_dir)
     out.mkdir(parents=True, exist_ok=True)
+    run = _keep_chunking(run, out)
     write_atomic(out / "spec.json", json.dumps(spec_dict(run), indent=1) + "\n")
     if trainer_of(run.method) == "three-layer":
         write_atomic(out / "config.toml", to_toml(run.config))
@@ -264,6 +265,20 @@ def execute(run: Run, runs_dir: str | Path) -> dict[str, Any]:
             write_rows(out / "curve.csv", CURVE_COLUMNS, curve)
     return {"key": run.key, "episodes": run.episodes, "wall_s": time.perf_counter() - t0,
             "train_wall_s": _train_wall(out)}
+
+
+def _keep_chunking(run: Run, out: Path) -> Run:
+    """A run extended to more episodes (a larger budget) keeps the ``checkpoint_every`` it
+    started with: the trainers resume only under the same config (episodes aside)."""
+    import dataclasses
+
+    try:
+        before = json.loads((out / "spec.json").read_text(encoding="utf-8"))["config"]["checkpoint_every"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return run
+    if before == run.config.get("checkpoint_every"):
+        return run
+    return dataclasses.replace(run, config={**run.config, "checkpoint_every": before})
 
 
 def spec_dict(run: Run) -> dict[str, Any]:

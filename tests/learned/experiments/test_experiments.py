@@ -111,3 +111,19 @@ def test_verdict_rules():
     assert iv.diff == 2 and iv.lo < 2 < iv.hi
     m, s, n = stats.mean_std([1.0, math.nan, 3.0])
     assert (m, n) == (2.0, 2) and s == pytest.approx(math.sqrt(2))
+
+
+def test_a_finished_run_extends_to_a_larger_budget(tiny):
+    _, runs = tiny
+    budget = B.TINY.replace(runs_dir=str(runs))
+    arm = dict(family="limited-robots", changes={"global_layer": False})
+    done = R.make_run(budget, "fig7", "selection-only", 0, **arm)
+    before = R.read_rows(done.out(runs) / "curve.csv")
+    longer = R.make_run(budget, "fig7", "selection-only", 0, episodes=6, **arm)
+    assert longer.config["checkpoint_every"] != done.config["checkpoint_every"]  # the new budget's chunking ...
+    R.execute(longer, runs)
+    spec = json.loads((done.out(runs) / "spec.json").read_text())
+    assert spec["config"]["checkpoint_every"] == done.config["checkpoint_every"]  # ... the run keeps its own
+    rows = R.read_rows(done.out(runs) / "curve.csv")
+    assert rows[:len(before)] == before and int(rows[-1]["episode"]) == 6
+    assert R.episodes_done(done.out(runs)) == 6 and R.is_done(longer, runs)
