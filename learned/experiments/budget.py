@@ -81,21 +81,22 @@ TINY = Budget(
     note="CI smoke budget: 3 episodes, 2 seeds, 1 held-out instance, tiny networks and instances; "
          "numbers mean nothing, the pipeline is what is tested")
 
-#: What 2 shared cores afford in about 85 minutes with --jobs 2. Sized from throughput measured on
-#: this machine with the batched trainer (envs_per_step = 8): one run beside a load of about 4
-#: (10:25 UTC) made Env A 1.8-2.1 episodes/s (paper-table2, paper-idealized, limited-robots,
-#: paper-static; sac-flat and two-stage alike), Env B 0.5 (paper-dynamic) and 0.26
-#: (paper-table2-dynamic, 100 tasks); two runs at once (the queue, 10:28-10:36) made Env A
-#: 1.1-1.35 episodes/s each, so the first sizing (250 / Fig. 7 500 / Env B 40-50) was cut to
-#: this one at 10:40 before any run it changes had started. Env B episodes have 10-30
-#: allocation rounds each, i.e. as many global decisions.
+#: What 2 shared cores afforded between 10:28 and 12:05 UTC with --jobs 2, in two passes of one
+#: queue. Pass 1 was sized from throughput measured with the batched trainer (envs_per_step =
+#: 8): one run beside a load of about 4 made Env A 1.8-2.1 episodes/s, Env B 0.5 (paper-dynamic)
+#: and 0.26 (paper-table2-dynamic); two runs at once (10:28-10:36) made Env A 1.1-1.35 each, so
+#: the first sizing was cut (10:37) to Env A 200-300 episodes, Env B 30-40, fine-tuning 100.
+#: Pass 1 then ran faster than that (load fell), so at 10:58 the budget below extended, by
+#: resuming the finished runs (exactly as one longer run), Table 2's arms and Fig. 6, 7 and 9 to
+#: twice their episodes; Fig. 10 and Fig. 8 keep pass 1's. Fig. 7's 600 episodes let its "drop
+#: after ~400 epochs" be looked for. Env B episodes have 10-30 allocation rounds each.
 FULL = Budget(
     name="full", seeds=(0, 1, 2),
-    episodes={"table2-A": 250, "table2-B": 30, "fig6": 250, "fig7": 300, "fig9": 250, "fig10": 200, "fig8": 40},
+    episodes={"table2-A": 500, "table2-B": 60, "fig6": 500, "fig7": 600, "fig9": 500, "fig10": 200, "fig8": 40},
     default_episodes=250, finetune_episodes=100, curve_points=10, eval_instances=10, eval_instances_dynamic=5,
     optimum_time_limit=60.0,
-    note="sized to finish in about 85 minutes on 2 shared cores (--jobs 2): 200-300 episodes per Env A run, "
-         "30-40 per Env B run, 100 of fine-tuning; the paper trains 1000 episodes")
+    note="what 2 shared cores afforded in about 95 minutes (--jobs 2): 500-600 episodes per Env A run of "
+         "Table 2 and Fig. 6, 7, 9, 200 for Fig. 10 (fine-tuning 100), 40-60 per Env B run; the paper trains 1000")
 
 #: The paper's budget (Table 1: 1000 episodes; seeds not stated). Not run here.
 PAPER = Budget(
