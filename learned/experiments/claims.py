@@ -94,10 +94,10 @@ def _esc(text: str) -> str:
 def write(out: Path, claims: Sequence[Claim], *, header: str) -> None:
     """claims.md and claims.json in ``out``."""
     lines = [f"# The paper's claims, tested\n\n{header}\n\n{RULES}\n",
-             "| id | figure | claim | paper | ours | verdict | reason |", "|---|---|---|---|---|---|---|"]
+             "| id | figure | claim | paper | ours | verdict | reason | budget |", "|---|---|---|---|---|---|---|---|"]
     for c in claims:
         lines.append("| " + " | ".join(_esc(x) for x in (c.id, c.figure, c.claim, c.paper, c.ours, f"**{c.verdict}**",
-                                                          c.reason)) + " |")
+                                                          c.reason, c.budget)) + " |")
     counts: dict[str, int] = {}
     for c in claims:
         counts[c.verdict] = counts.get(c.verdict, 0) + 1
