@@ -536,7 +536,9 @@ def _build(s: Settings, plan, store, full_db: Path | None, unavailable, db: Path
                          f"m {s.sizes[spec.name][1]})", "instances": sorted(names),
                          "source": ("reports/full/results.sqlite (reused) + " if use_full else "") + _path_param(db),
                          "rows": rows})
-    return {"format": "mrta-table2/1", "budget": s.name,
+    from mrta_opt.bench.gaps import integrity_failures
+    failures = integrity_failures(store, own_runs, own_refs)
+    return {"format": "mrta-table2/1", "budget": s.name, "integrity_failures": failures,
             "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in s.__dict__.items()},
             "sets": sets_out, "paper": PAPER}
 
@@ -675,6 +677,10 @@ def markdown(data) -> str:
          "(episodes). Runs on 2 shared, loaded CPU cores.", "",
          f"Rebuild (resumable: stored runs are kept, a rewritten checkpoint is rerun): `.venv/bin/python -m "
          f"learned.experiments.table2 --budget {data['budget']} --out reports/paper`.", ""]
+    fails = data.get("integrity_failures") or []
+    L += [f"Integrity (`mrta_opt.bench.gaps.integrity_failures` over this table's store: infeasible plans, "
+          f"re-check mismatches, runs above a proven optimum or a bound): {len(fails)} failures."
+          + "".join(f"\n- {f}" for f in fails[:10]), ""]
     cal = calibration_rows(data)
     meta = data["settings"].get("meta_params") or {}
     how = ("GA (1000 generations × 50), PSO (1000 iterations × 50) and the auction at the paper's §5.3 "

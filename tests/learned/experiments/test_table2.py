@@ -57,6 +57,7 @@ def test_tiny_run_writes_every_table_file(tiny):
         for v in rows[m]["values"]:
             assert v["total"] == pytest.approx(v["return"] - v["dis"])
     assert rows_of(data, "paper-table2-dynamic")["auction"]["status"] == "ok"
+    assert data["integrity_failures"] == [] and "Integrity" in md
     # the csv carries the paper's figure beside ours on the calibrated set
     line = next(ln for ln in (out / "table2.csv").read_text().splitlines()
                 if ln.startswith("paper-table2,A,ga,ok") and ",total," in ln)
