@@ -59,6 +59,9 @@ FORMAT = "mrta-sac-flat/1"
 NETWORKS = ("actor", "critic", "mixer", "critic_target", "mixer_target")
 #: A kept task must fit by at least this margin (stricter than the evaluator's tolerance).
 FIT_TOL = 1e-9
+#: Largest ``hidden × max(state_dim, n_max × (m_max + 1))`` a config may ask for: the weights of
+#: one trunk or head layer (2**26 floats = 256 MiB; actor, critic and target each hold two).
+MAX_LAYER_WEIGHTS = 2**26
 
 
 @dataclass(frozen=True)
@@ -86,6 +89,10 @@ class FlatConfig(TrainConfig):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise InputError(name, f"expected an integer >= 1, got {v!r}")
+        size = self.hidden * max(self.state_dim, self.n_max * (self.m_max + 1))
+        if size > MAX_LAYER_WEIGHTS:
+            raise InputError("n_max", f"n_max = {self.n_max} tasks x m_max = {self.m_max} robots at hidden = "
+                                      f"{self.hidden} needs {size:,} weights per layer (at most {MAX_LAYER_WEIGHTS:,})")
         if self.n_tasks[1] > self.n_max or self.n_robots[1] > self.m_max:
             raise InputError("n_max", f"training sizes n <= {self.n_tasks[1]}, m <= {self.n_robots[1]} exceed "
                                       f"n_max = {self.n_max}, m_max = {self.m_max}")
@@ -166,6 +173,8 @@ def flat_state(cfg: FlatConfig, d: FlatDecision) -> tuple[torch.Tensor, torch.Te
     reason = too_large(cfg, d.n, d.m)
     if reason is not None:
         raise InputError("instance", reason)
+    if d.demand.shape[1] != cfg.k:
+        raise InputError("instance", f"K = {d.demand.shape[1]} resources, the checkpoint expects {cfg.k}")
     robots = np.zeros((cfg.m_max, cfg.robot_slot), np.float32)
     tasks = np.zeros((cfg.n_max, cfg.task_slot), np.float32)
     robots[:d.m, :-1], robots[:d.m, -1] = d.robot_feat, 1.0

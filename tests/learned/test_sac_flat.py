@@ -131,6 +131,34 @@ def test_config_checks_sizes_and_method():
         fs.FlatConfig.from_dict({"n_maxx": 3})
 
 
+def test_config_refuses_a_flat_state_too_large_to_build():
+    # n_max = 10**8 passed and `mrta train` was killed for memory building the networks
+    for kw in ({"n_max": 10**8}, {"m_max": 10**6}, {"n_max": 10_000, "m_max": 1_000}):
+        with pytest.raises(InputError) as exc:
+            tiny_cfg(**kw)
+        assert exc.value.field == "n_max" and "weights" in str(exc.value)
+    assert tiny_cfg(n_max=50, m_max=15, hidden=128).state_dim > 0  # the paper-dynamic sizes still fit
+
+
+def test_policy_refuses_a_scenario_with_another_k(static_run, tmp_path, capsys):
+    # a K = 2 scenario under a K = 3 checkpoint was a numpy broadcast traceback in mrta simulate
+    from mrta_opt.dynamic.registry import make_policy
+    from mrta_opt.dynamic.simulator import simulate
+
+    params = {"checkpoint": str(static_run / "checkpoint.pt")}
+    inst = generate("paper-dynamic", n=8, m=3, k=2, seed=0)
+    with pytest.raises(InputError, match="K = 2"):
+        simulate(inst, make_policy("sac-flat", params=params), seed=0)
+    with pytest.raises(InputError, match="K = 2"):
+        fs.FlatPolicy(fs.load(static_run / "checkpoint.pt")[1]["actor"], fs.load(static_run / "checkpoint.pt")[0]
+                      ).plan(generate("paper-static", n=8, m=3, k=2, seed=0))
+    inst.dump(tmp_path / "k2.json")
+    assert main(["simulate", "--policy", "sac-flat", "--params", json.dumps(params), str(tmp_path / "k2.json"),
+                 "-o", str(tmp_path / "rec.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "K = 2" in err[0] and not (tmp_path / "rec.json").exists()
+
+
 def test_tiny_train_writes_outputs_resumes_and_repeats(static_run, tmp_path, capsys, tiny_config):
     for name in ("checkpoint.pt", "resume.pt", "metrics.csv", "eval.csv", "curve.png", "run.json"):
         assert (static_run / name).is_file(), name
