@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from mrta_opt.dynamic.snapshot import Allocation, Snapshot
+from mrta_opt.errors import InputError
 from mrta_opt.evaluator import objective
 from mrta_opt.instance import Instance
 from learned.features import Scale, instance_features, robot_features, task_features
@@ -326,6 +327,8 @@ class ThreeLayerPolicy:
         allocable robots and open tasks go through the three layers; each robot's list is
         ordered from its current position."""
         robots_v, tasks_v = snapshot.robots, snapshot.tasks
+        if len(snapshot.resources) != self.k:
+            raise InputError("scenario", f"K = {len(snapshot.resources)} resources, the checkpoint expects {self.k}")
         scale = self.round_scale(snapshot)  # before the early return: the first round sets it
         if not robots_v or not tasks_v:
             return {}

@@ -92,6 +92,23 @@ def test_plugin_refuses_other_k(ckpt, make_instance):
         solve(ThreeLayerSolver(), make_instance(5, 2, k=2), time_limit=1, seed=0, params={"checkpoint": str(ckpt)})
 
 
+def test_dynamic_adapter_refuses_a_scenario_with_another_k(ckpt, tmp_path, capsys):
+    # a K = 2 scenario under a K = 3 checkpoint was a torch shape traceback in mrta simulate
+    import json
+
+    from mrta_opt.cli import main
+
+    inst = generate("paper-dynamic", n=8, m=3, k=2, seed=0)
+    with pytest.raises(InputError, match="K = 2"):
+        simulate(inst, load_policy(ckpt, sequencer="insertion"), seed=0)
+    inst.dump(tmp_path / "k2.json")
+    for policy in ("three-layer", "two-stage"):
+        assert main(["simulate", "--policy", policy, "--params", json.dumps({"checkpoint": str(ckpt)}),
+                     str(tmp_path / "k2.json"), "-o", str(tmp_path / "rec.json")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "K = 2" in err[0] and not (tmp_path / "rec.json").exists()
+
+
 def test_batched_sequencer_hook_is_used(ckpt, make_instance):
     class Reverse:
         calls = 0
