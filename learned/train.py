@@ -443,14 +443,17 @@ def _resume(path: Path, cfg: TrainConfig, nets, opts, gbuf, sbuf, rng, gen) -> t
     if missing:
         raise checkpoint.CheckpointError(f"{path}:{missing[0]}", "missing")
     try:
-        saved = TrainConfig.from_dict(json.loads(state["config"]), source=f"{path}:config")
+        # fields a state written before them lacks: what that run did (as checkpoint.load reads them)
+        saved = TrainConfig.from_dict({**checkpoint.LEGACY, **json.loads(state["config"])}, source=f"{path}:config")
     except (TypeError, ValueError) as exc:  # InputError included
         raise checkpoint.CheckpointError(f"{path}:config", str(exc)[:300]) from None
     # envs_per_step only groups the acting (a resume with another value differs from an
     # uninterrupted run only in the order of its random draws)
     if saved.replace(episodes=cfg.episodes, envs_per_step=cfg.envs_per_step) != cfg:
-        raise checkpoint.CheckpointError(str(path), "was written with a different config "
-                                         "(only `episodes` and `envs_per_step` may change on resume)")
+        there = [f"{k} = {v!r}" for k, v in saved.to_dict().items()
+                 if k not in ("episodes", "envs_per_step") and v != cfg.to_dict()[k]]
+        raise checkpoint.CheckpointError(str(path), f"was written with a different config ({', '.join(there[:4])} "
+                                         "there; only `episodes` and `envs_per_step` may change on resume)")
     if not isinstance(state["networks"], dict) or set(state["networks"]) != set(nets):
         raise checkpoint.CheckpointError(f"{path}:networks", f"expected the networks {sorted(nets)}")
     for name, sd in state["networks"].items():

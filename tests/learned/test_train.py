@@ -69,6 +69,29 @@ def test_resume_with_a_different_config_fails(tmp_path):
         train(TrainConfig.from_toml(other), out, resume=True, progress=False)
 
 
+def test_resume_state_from_before_the_new_fields_reads_them_as_it_was_trained(tmp_path):
+    # a resume.pt written before global_decode / dynamic_scale existed was read with the new
+    # defaults (argmax, episode), so resuming it with its own TOML silently switched the run's
+    # held-out decode (and Env B normalisers) mid-run; it is read as LEGACY, like checkpoint.pt
+    import json
+
+    from learned.config import TrainConfig
+    from learned.train import train
+
+    out = tmp_path / "run"
+    assert main(["train", "--config", str(write_cfg(tmp_path / "a.toml", 3)), "--out", str(out), "--quiet"]) == 0
+    state = torch.load(out / "resume.pt", weights_only=True)
+    old = json.loads(state["config"])
+    for key in checkpoint.LEGACY:
+        old.pop(key)
+    state["config"] = json.dumps(old)
+    torch.save(state, out / "resume.pt")
+    with pytest.raises(InputError, match="different config.*global_decode = 'pack'"):
+        train(TrainConfig.from_toml(write_cfg(tmp_path / "b.toml", 4)), out, resume=True, progress=False)
+    same = write_cfg(tmp_path / "c.toml", 4, extra='global_decode = "pack"\ndynamic_scale = "round"')
+    assert train(TrainConfig.from_toml(same), out, resume=True, progress=False)["started_at"] == 3
+
+
 def test_same_seed_same_training(tmp_path):
     cfg = write_cfg(tmp_path / "tiny.toml", episodes=3, eval_every=0)
     for name in ("a", "b"):
