@@ -4,7 +4,8 @@ the same instance stream (:func:`learned.episodes.sample_instance`), held-out se
 replay (:class:`learned.sac.TensorBuffer`), soft updates, CSV columns, curve and run.json.
 
 Acting is batched as in the three-layer trainer: ``envs_per_step`` (E) episodes run side by
-side and every decision step is one actor forward pass for all of them (static: one decision
+side (fewer where a step would cross a checkpoint or evaluation boundary, so a resumed run
+takes the same steps as one never interrupted: :func:`learned.train.steps`) and every decision step is one actor forward pass for all of them (static: one decision
 per episode; dynamic: the episodes' simulators advance in lockstep, one round each per
 step). Each training step then takes ``updates_per_episode × E`` gradient steps of
 ``batch_size`` each, so every episode is replayed as ``updates_per_episode × batch_size``
@@ -34,7 +35,7 @@ from learned.baselines import flat_sac as fs
 from learned.episodes import episode_scale, eval_instances, sample_instance
 from learned.sac import TensorBuffer, soft_update
 from learned.sequencing import training_sequencer
-from learned.train import plot, read_csv, write_csv
+from learned.train import plot, read_csv, steps, write_csv
 
 METRICS = ("episode", "charts/episode_return", "charts/global_reward", "charts/dis_cost", "charts/tasks_done",
            "charts/robots_used", "charts/rounds", "charts/entropy", "losses/global_critic", "losses/global_actor",
@@ -245,7 +246,7 @@ def train(cfg: fs.FlatConfig, out: str | Path, *, resume: bool = False, progress
     bar = tqdm(total=cfg.episodes, initial=start, disable=not progress, mininterval=5.0, file=sys.stderr)
     episode = start
     while episode < cfg.episodes:
-        count = min(cfg.envs_per_step, cfg.episodes - episode)
+        count = next(steps(episode, cfg))[1]  # never across a checkpoint or eval boundary: resume == one run
         batch_rows = batch_fn(nets, cfg, rng, gen, buf, sequencer, count)
         losses: dict[str, list[float]] = {}
         for _ in range(cfg.updates_per_episode * count):  # the replay of `count` one-episode steps

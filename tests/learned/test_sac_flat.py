@@ -177,6 +177,24 @@ def test_tiny_train_writes_outputs_resumes_and_repeats(static_run, tmp_path, cap
         assert all(torch.equal(a[k], b[k]) for k in a), name
 
 
+def test_chunked_training_equals_one_run_when_chunks_are_not_multiples_of_envs_per_step(tmp_path, tiny_config):
+    # steps of envs_per_step episodes ran across checkpoint/eval boundaries, so a run trained
+    # in chunks (learned.experiments) differed from one trained straight through, and its
+    # evaluations fell at episode 4 instead of 3; now steps stop at every boundary, as the
+    # three-layer trainer's (learned.train.steps)
+    cfg = tiny_config(tmp_path / "c.toml", episodes=6, checkpoint_every=3, eval_every=3, **FLAT)  # E = 4
+    assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "one"), "--quiet"]) == 0
+    assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "two"), "--quiet", "--episodes", "3"]) == 0
+    assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "two"), "--quiet", "--resume"]) == 0
+    _, one, _ = fs.load(tmp_path / "one" / "checkpoint.pt")
+    _, two, _ = fs.load(tmp_path / "two" / "checkpoint.pt")
+    for name in fs.NETWORKS:
+        a, b = one[name].state_dict(), two[name].state_dict()
+        assert all(torch.equal(a[k], b[k]) for k in a), name
+    evals = (tmp_path / "one" / "eval.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in evals] == [3, 6]
+
+
 def test_solver_plans_feasibly_and_repeats(static_run, make_instance):
     params = {"checkpoint": str(static_run / "checkpoint.pt")}
     for case in (dict(n=6, m=2, seed=1), dict(n=7, m=2, seed=2, return_to_start=True), dict(n=12, m=3, seed=3),
