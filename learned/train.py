@@ -443,8 +443,10 @@ def _resume(path: Path, cfg: TrainConfig, nets, opts, gbuf, sbuf, rng, gen) -> t
     if missing:
         raise checkpoint.CheckpointError(f"{path}:{missing[0]}", "missing")
     try:
-        # fields a state written before them lacks: what that run did (as checkpoint.load reads them)
-        saved = TrainConfig.from_dict({**checkpoint.LEGACY, **json.loads(state["config"])}, source=f"{path}:config")
+        # fields a state written before them lacks: what that run's training did (checkpoint.LEGACY,
+        # but its acting sampled k ~ π, the "argmax" decode's training; only its evaluation packed)
+        saved = TrainConfig.from_dict({**checkpoint.LEGACY, "global_decode": "argmax", **json.loads(state["config"])},
+                                      source=f"{path}:config")
     except (TypeError, ValueError) as exc:  # InputError included
         raise checkpoint.CheckpointError(f"{path}:config", str(exc)[:300]) from None
     # envs_per_step only groups the acting (a resume with another value differs from an

@@ -70,9 +70,10 @@ def test_resume_with_a_different_config_fails(tmp_path):
 
 
 def test_resume_state_from_before_the_new_fields_reads_them_as_it_was_trained(tmp_path):
-    # a resume.pt written before global_decode / dynamic_scale existed was read with the new
-    # defaults (argmax, episode), so resuming it with its own TOML silently switched the run's
-    # held-out decode (and Env B normalisers) mid-run; it is read as LEGACY, like checkpoint.pt
+    # a resume.pt written before dynamic_scale / global_decode existed was read with the new
+    # defaults, so resuming it with its own TOML silently switched the run's Env B normalisers
+    # (round -> episode) mid-run; it is read as what its training did: round normalisers, k ~ pi
+    # acting (the "argmax" decode's training), one episode per step
     import json
 
     from learned.config import TrainConfig
@@ -86,9 +87,12 @@ def test_resume_state_from_before_the_new_fields_reads_them_as_it_was_trained(tm
         old.pop(key)
     state["config"] = json.dumps(old)
     torch.save(state, out / "resume.pt")
-    with pytest.raises(InputError, match="different config.*global_decode = 'pack'"):
+    with pytest.raises(InputError, match="different config.*dynamic_scale = 'round'"):
         train(TrainConfig.from_toml(write_cfg(tmp_path / "b.toml", 4)), out, resume=True, progress=False)
-    same = write_cfg(tmp_path / "c.toml", 4, extra='global_decode = "pack"\ndynamic_scale = "round"')
+    with pytest.raises(InputError, match="different config.*global_decode = 'argmax'"):
+        train(TrainConfig.from_toml(write_cfg(tmp_path / "b.toml", 4, extra='global_decode = "pack"\n'
+                                              'dynamic_scale = "round"')), out, resume=True, progress=False)
+    same = write_cfg(tmp_path / "c.toml", 4, extra='dynamic_scale = "round"')
     assert train(TrainConfig.from_toml(same), out, resume=True, progress=False)["started_at"] == 3
 
 
