@@ -140,6 +140,12 @@ class TwoStageSolver(ThreeLayerSolver):
             return missing_checkpoint(self.name, self.default_checkpoint, self.train_config)
         return super().supports(instance, params)
 
+    def _plan(self, instance: Instance, seed: int, params: ThreeLayerParams, trace, time_limit: float):
+        if params.checkpoint and not Path(params.checkpoint).is_file():  # (not the three-layer message)
+            raise InputError("params.checkpoint", f"{params.checkpoint} not found; "
+                             + missing_checkpoint(self.name, self.default_checkpoint, self.train_config))
+        return super()._plan(instance, seed, params, trace, time_limit)
+
 
 def two_stage_policy(*, time_limit: float = 1.0, params: Any = None):
     """Simulator policy ``two-stage``: from ``learned/checkpoints/two-stage-dynamic.pt`` unless

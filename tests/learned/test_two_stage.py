@@ -69,6 +69,17 @@ def test_solver_without_a_checkpoint_names_the_command(make_instance, monkeypatc
         make_policy("two-stage")
 
 
+def test_a_named_checkpoint_that_is_missing_names_params_checkpoint_and_the_two_stage_config(make_instance,
+                                                                                            tmp_path):
+    # the message was the three-layer one: "checkpoint: ... not found; train one with
+    # `mrta train --config learned/configs/paper-static.toml`" (the wrong model to train)
+    with pytest.raises(InputError) as exc:
+        solve("two-stage", make_instance(n=6, m=2, seed=0), time_limit=1.0,
+              params={"checkpoint": str(tmp_path / "missing.pt")})
+    assert exc.value.field == "params.checkpoint" and "two-stage.toml" in str(exc.value)
+    assert "paper-static.toml" not in str(exc.value)
+
+
 def test_routes_run_in_pick_order(two_stage_run, make_instance):
     policy = load_policy(two_stage_run)  # sequencer "auto" follows the checkpoint's "none"
     assert isinstance(policy.sequencer, PickOrderSequencer) and policy.selection_distance and policy.use_position
