@@ -51,7 +51,8 @@ FieldSpec = tuple[tuple[int | str, ...], torch.dtype]
 
 
 class TensorBuffer:
-    """FIFO replay of at most ``capacity`` rows in preallocated tensors; uniform sampling.
+    """FIFO replay of at most ``capacity`` rows in tensors; uniform sampling. The tensors grow
+    (doubling, up to ``capacity`` rows) as rows arrive, so memory follows what is stored.
 
     ``spec`` names each field's per-row shape; a dim given as a string is a padded axis with
     maximum ``axes[name]`` (e.g. ``"N"`` tasks). Rows are stored zero/False-padded to the
@@ -64,11 +65,21 @@ class TensorBuffer:
         self.capacity = int(capacity)
         self.spec = dict(spec)
         self.axes = {a: int(v) for a, v in axes.items()}
-        self.data = {k: torch.zeros((self.capacity, *[self.axes[d] if isinstance(d, str) else d for d in shape]),
+        rows = min(self.capacity, 1024)
+        self.data = {k: torch.zeros((rows, *[self.axes[d] if isinstance(d, str) else d for d in shape]),
                                     dtype=dtype) for k, (shape, dtype) in self.spec.items()}
-        self.lengths = {a: torch.zeros(self.capacity, dtype=torch.long) for a in self.axes}
+        self.lengths = {a: torch.zeros(rows, dtype=torch.long) for a in self.axes}
         self.size = 0
         self.next = 0
+
+    def _reserve(self, rows: int) -> None:
+        """Room for ``min(rows, capacity)`` rows (the rows past the stored ones are zero)."""
+        have = next(iter(self.data.values())).shape[0]
+        if min(rows, self.capacity) <= have:
+            return
+        new = min(self.capacity, max(rows, 2 * have))
+        self.data = {k: torch.cat([v, v.new_zeros((new - have, *v.shape[1:]))]) for k, v in self.data.items()}
+        self.lengths = {a: torch.cat([v, v.new_zeros(new - have)]) for a, v in self.lengths.items()}
 
     def __len__(self) -> int:
         return self.size
@@ -84,6 +95,7 @@ class TensorBuffer:
             rows = {k: v[b - self.capacity:] for k, v in rows.items()}
             lengths = {a: (v[b - self.capacity:] if isinstance(v, torch.Tensor) else v) for a, v in lengths.items()}
             b = self.capacity
+        self._reserve(self.size + b)  # before the buffer is full, next == size: slots < size + b
         slots = (self.next + torch.arange(b)) % self.capacity
         for key, (shape, _) in self.spec.items():
             v = rows[key].detach()
@@ -131,6 +143,7 @@ class TensorBuffer:
             raise ValueError(f"buffer of capacity {state['capacity']} with fields {sorted(state['data'])}, "
                              f"expected {self.capacity} with {sorted(self.data)}")
         n = int(state["size"])
+        self._reserve(n)
         for k, v in state["data"].items():
             self.data[k].zero_()
             self.data[k][(slice(0, n), *[slice(0, d) for d in v.shape[1:]])] = v

@@ -172,6 +172,29 @@ def test_tensor_buffer_state_round_trip_and_list_buffer_state():
         TensorBuffer(9, SPEC, {"L": 4}).load_state_dict(buf.state_dict())
 
 
+def test_tensor_buffer_memory_follows_what_it_stores():
+    # the tensor buffer preallocated all `capacity` rows: buffer_size = 10**7 (which the list
+    # buffer before it held at no cost until filled) asked ~25 GB up front on the paper sizes
+    # and `mrta train` was killed; the rows now grow with the data, sampling unchanged
+    items = ragged_items(30)
+    big, small = TensorBuffer(10**7, SPEC, {"L": 4}), TensorBuffer(40, SPEC, {"L": 4})
+    assert sum(v.numel() for v in big.data.values()) < 10**5
+    for buf in (big, small):
+        add_items(buf, items[:5])
+        buf.add_batch({k: collate([{k: it[k]} for it in items[5:]])[k] for k in SPEC},
+                      {"L": torch.tensor([len(it["mask"]) for it in items[5:]])})
+    assert sum(v.numel() for v in big.data.values()) < 10**5 and len(big) == len(small) == 30
+    for _ in range(3):
+        a, b = big.sample(9, np.random.default_rng(5)), small.sample(9, np.random.default_rng(5))
+        assert all(torch.equal(a[k], b[k]) for k in SPEC)
+    restored = TensorBuffer(10**7, SPEC, {"L": 4})
+    restored.load_state_dict(big.state_dict())
+    assert torch.equal(restored.gather(torch.arange(30))["seq"], small.gather(torch.arange(30))["seq"])
+    full = TensorBuffer(6, SPEC, {"L": 4})  # growth stops at the capacity; FIFO as before
+    add_items(full, items[:9])
+    assert sorted(full.gather(torch.arange(6))["x"][:, 0].tolist()) == [3.0, 4.0, 5.0, 6.0, 7.0, 8.0]
+
+
 def test_collate_pads_with_zeros_and_false():
     out = collate([{"a": torch.ones(2, 3), "m": torch.ones(2, dtype=torch.bool)},
                    {"a": torch.ones(4, 3), "m": torch.ones(4, dtype=torch.bool)}])
