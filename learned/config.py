@@ -134,7 +134,8 @@ class TrainConfig:
         for name, lo, hi in (("alpha", 0.0, math.inf), ("tau", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)  # finite: alpha = inf made the first sampled action a traceback
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
-                raise InputError(name, f"expected a number in [{lo}, {hi}], got {v!r}")
+                where = f"in [{lo}, {hi}]" if math.isfinite(hi) else f">= {lo}"
+                raise InputError(name, f"expected a finite number {where}, got {v!r}")
         for name, lo in (("k", 1), ("batch_size", 1), ("buffer_size", 1), ("hidden", 2), ("episodes", 0),
                          ("selection_buffer_size", 1), ("updates_per_episode", 0), ("envs_per_step", 1),
                          ("n_samples", 1),
