@@ -19,6 +19,8 @@ SEQUENCERS = ("auto", "pointer", "insertion", "none")
 GLOBAL_DECODES = ("argmax", "sample", "pack")  # learned.global_allocation.DECODES
 REWARD_SCALES = ("max_reward", "none")
 DYNAMIC_SCALES = ("episode", "round")
+#: Largest ``hidden`` (its square, 2**26 weights, is one layer of 256 MiB).
+MAX_HIDDEN = 8192
 
 
 @dataclass(frozen=True)
@@ -144,6 +146,8 @@ class TrainConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise InputError(name, f"expected an integer >= {lo}, got {v!r}")
+        if self.hidden > MAX_HIDDEN:  # hidden x hidden weights per layer: 10**6 was an out-of-memory kill
+            raise InputError("hidden", f"expected an integer in [2, {MAX_HIDDEN}], got {self.hidden}")
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)

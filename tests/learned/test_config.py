@@ -27,3 +27,11 @@ def test_infinite_alpha_in_toml_is_one_line_and_writes_nothing(tmp_path, capsys)
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "alpha" in err and "Traceback" not in err
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_hidden_is_bounded():
+    # hidden = 10**6 (10**12 weights per layer) passed and `mrta train` was killed for memory
+    with pytest.raises(InputError) as exc:
+        TrainConfig(hidden=10**6)
+    assert exc.value.field == "hidden"
+    assert TrainConfig(hidden=8192).hidden == 8192
