@@ -107,15 +107,20 @@ def test_empty_file_is_one_error(tmp_path):
 
 def test_huge_config_is_refused_before_building_networks(tmp_path, monkeypatch):
     data = _saved(tmp_path)
-    data["config"]["hidden"] = 200_000  # 160 GB of weights if built; the file holds hidden = 16
+    data["config"]["hidden"] = 8192  # the largest the config takes: GBs of weights if built; the file holds 16
     torch.save(data, tmp_path / "huge.pt")
     built = []
     real = checkpoint.build_networks
     monkeypatch.setattr(checkpoint, "build_networks",
                         lambda cfg, seed=None: (built.append(torch.get_default_device()), real(cfg, seed))[1])
-    with pytest.raises(CheckpointError, match=r"shape \(16, .*\(200000, "):
+    with pytest.raises(CheckpointError, match=r"shape \(16, .*\(8192, "):
         checkpoint.load(tmp_path / "huge.pt")
     assert [d.type for d in built] == ["meta"]  # only shapes were built, never real weights
+    data["config"]["hidden"] = 200_000  # beyond the config's bound: refused before any network
+    torch.save(data, tmp_path / "huge.pt")
+    with pytest.raises(InputError, match="hidden"):
+        checkpoint.load(tmp_path / "huge.pt")
+    assert len(built) == 1
 
 
 def test_bad_resume_file_is_one_line(tmp_path, capsys):
