@@ -568,6 +568,7 @@ def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: i
         cfg = TrainConfig.from_dict({**cfg.to_dict(), **overrides}, source="--episodes/--seed")
     res = train(cfg, out, resume=resume, progress=progress, command=command)
     ev = res["last_eval"]
-    tail = f", held-out greedy objective {ev['eval/objective_greedy']:.2f}" if ev else ""
-    return (f"trained {res['episodes'] - res['started_at']} episodes ({res['started_at']} -> {res['episodes']}) "
+    tail = f", held-out greedy objective {float(ev['eval/objective_greedy']):.2f}" if ev else ""  # (from eval.csv: str)
+    end = max(res["episodes"], res["started_at"])  # a resumed run already past --episodes trains none
+    return (f"trained {end - res['started_at']} episodes ({res['started_at']} -> {end}) "
             f"in {res['wall_s']:.0f}s{tail} -> {out}/checkpoint.pt")

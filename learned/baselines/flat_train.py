@@ -280,8 +280,9 @@ def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: i
     cfg = fs.FlatConfig.from_dict(data, source=Path(config).name)
     res = train(cfg, out, resume=resume, progress=progress, command=command)
     ev = res["last_eval"]
-    tail = f", held-out greedy objective {ev['eval/objective_greedy']:.2f}" if ev else ""
-    done = res["episodes"] - res["started_at"]
+    tail = f", held-out greedy objective {float(ev['eval/objective_greedy']):.2f}" if ev else ""  # (eval.csv: str)
+    end = max(res["episodes"], res["started_at"])  # a resumed run already past --episodes trains none
+    done = end - res["started_at"]
     rate = f", {done / res['run_s']:.2f} episodes/s" if done and res["run_s"] > 0 else ""
-    return (f"trained sac-flat {done} episodes ({res['started_at']} -> {res['episodes']}) in {res['wall_s']:.0f}s"
+    return (f"trained sac-flat {done} episodes ({res['started_at']} -> {end}) in {res['wall_s']:.0f}s"
             f"{rate}{tail} -> {out}/checkpoint.pt")

@@ -195,6 +195,18 @@ def test_chunked_training_equals_one_run_when_chunks_are_not_multiples_of_envs_p
     assert [int(r.split(",")[0]) for r in evals] == [3, 6]
 
 
+def test_resuming_a_finished_run_says_so(tmp_path, capsys, tiny_config):
+    # the summary line formatted the held-out objective read back from eval.csv (a string): traceback
+    cfg = tiny_config(tmp_path / "f.toml", episodes=4, **FLAT)
+    out = tmp_path / "run"
+    assert main(["train", "--config", str(cfg), "-o", str(out), "--quiet"]) == 0
+    capsys.readouterr()
+    for episodes in ("4", "2"):
+        assert main(["train", "--config", str(cfg), "-o", str(out), "--quiet", "--resume", "--episodes", episodes]) == 0
+        line = capsys.readouterr().out
+        assert "trained sac-flat 0 episodes (4 -> 4)" in line and "held-out greedy objective" in line
+
+
 def test_solver_plans_feasibly_and_repeats(static_run, make_instance):
     params = {"checkpoint": str(static_run / "checkpoint.pt")}
     for case in (dict(n=6, m=2, seed=1), dict(n=7, m=2, seed=2, return_to_start=True), dict(n=12, m=3, seed=3),

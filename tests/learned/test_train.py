@@ -96,6 +96,22 @@ def test_resume_state_from_before_the_new_fields_reads_them_as_it_was_trained(tm
     assert train(TrainConfig.from_toml(same), out, resume=True, progress=False)["started_at"] == 3
 
 
+def test_resuming_a_finished_run_says_so(tmp_path, capsys):
+    # --resume on a run already at (or past) its episodes: the held-out objective read back
+    # from eval.csv is a string, and the summary line was a ValueError traceback
+    cfg = write_cfg(tmp_path / "tiny.toml", episodes=3)
+    out = tmp_path / "run"
+    assert main(["train", "--config", str(cfg), "--out", str(out), "--quiet"]) == 0
+    before = (out / "checkpoint.pt").read_bytes()
+    capsys.readouterr()
+    for episodes in ("3", "2"):
+        assert main(["train", "--config", str(cfg), "--out", str(out), "--resume", "--quiet",
+                     "--episodes", episodes]) == 0
+        line = capsys.readouterr().out
+        assert "trained 0 episodes (3 -> 3)" in line and "held-out greedy objective" in line
+    assert (out / "checkpoint.pt").read_bytes() == before
+
+
 def test_same_seed_same_training(tmp_path):
     cfg = write_cfg(tmp_path / "tiny.toml", episodes=3, eval_every=0)
     for name in ("a", "b"):
