@@ -81,22 +81,24 @@ TINY = Budget(
     note="CI smoke budget: 3 episodes, 2 seeds, 1 held-out instance, tiny networks and instances; "
          "numbers mean nothing, the pipeline is what is tested")
 
-#: What 2 shared cores afforded between 10:28 and 12:05 UTC with --jobs 2, in two passes of one
+#: What 2 shared cores afforded between 10:28 and 12:05 UTC with --jobs 2, in three passes of one
 #: queue. Pass 1 was sized from throughput measured with the batched trainer (envs_per_step =
 #: 8): one run beside a load of about 4 made Env A 1.8-2.1 episodes/s, Env B 0.5 (paper-dynamic)
 #: and 0.26 (paper-table2-dynamic); two runs at once (10:28-10:36) made Env A 1.1-1.35 each, so
 #: the first sizing was cut (10:37) to Env A 200-300 episodes, Env B 30-40, fine-tuning 100.
-#: Pass 1 then ran faster than that (load fell), so at 10:58 the budget below extended, by
-#: resuming the finished runs (exactly as one longer run), Table 2's arms and Fig. 6, 7 and 9 to
-#: twice their episodes; Fig. 10 and Fig. 8 keep pass 1's. Fig. 7's 600 episodes let its "drop
-#: after ~400 epochs" be looked for. Env B episodes have 10-30 allocation rounds each.
+#: Pass 1 then ran faster than that (the load fell and the simulator got faster), so pass 2
+#: (10:58) extended, by resuming the finished runs (exactly as one longer run), Table 2's arms
+#: and Fig. 6, 7 and 9 to twice their episodes, and pass 3 (11:20) Table 2's Env A arms and
+#: Fig. 6 to the paper's 1000 episodes, Env B's (table2-B, Fig. 8) to 100-120. Fig. 7's 600
+#: episodes let its "drop after ~400 epochs" be looked for; Fig. 10 keeps pass 1's 200 (+100
+#: fine-tuning). Env B episodes have 10-30 allocation rounds each.
 FULL = Budget(
     name="full", seeds=(0, 1, 2),
-    episodes={"table2-A": 500, "table2-B": 60, "fig6": 500, "fig7": 600, "fig9": 500, "fig10": 200, "fig8": 40},
+    episodes={"table2-A": 1000, "table2-B": 100, "fig6": 1000, "fig7": 600, "fig9": 500, "fig10": 200, "fig8": 120},
     default_episodes=250, finetune_episodes=100, curve_points=10, eval_instances=10, eval_instances_dynamic=5,
     optimum_time_limit=60.0,
-    note="what 2 shared cores afforded in about 95 minutes (--jobs 2): 500-600 episodes per Env A run of "
-         "Table 2 and Fig. 6, 7, 9, 200 for Fig. 10 (fine-tuning 100), 40-60 per Env B run; the paper trains 1000")
+    note="what 2 shared cores afforded in about 95 minutes (--jobs 2): Table 2's Env A arms and Fig. 6 the "
+         "paper's 1000 episodes, Fig. 7 600, Fig. 9 500, Fig. 10 200 (fine-tuning 100), Env B 100-120 per run")
 
 #: The paper's budget (Table 1: 1000 episodes; seeds not stated). Not run here.
 PAPER = Budget(
