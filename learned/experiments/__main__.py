@@ -65,6 +65,9 @@ def table2_claims(budget: B.Budget, out: Path, jobs: int) -> list[C.Claim]:
     for i, r in enumerate(rows, 1):
         c = C.from_dict(r)
         c.id, c.figure = c.id or f"T2.{i}", c.figure or "Table 2"
+        c.budget = c.budget or (f"budget {budget.name}: Env A arms {budget.episodes_of('table2-A')} episodes, Env B "
+                                f"{budget.episodes_of('table2-B')} (paper: 1000), {len(budget.seeds)} seeds; "
+                                "table2.md")
         out.append(c)
     return out
 
