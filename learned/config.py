@@ -176,5 +176,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         return tomllib.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(str(p), "no such file") from None
+    except OSError as exc:  # a directory, unreadable
+        raise InputError(str(p), f"cannot read it ({exc.strerror or type(exc).__name__})") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(str(p), f"malformed TOML: {exc}") from None

@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import shlex
 import sys
+from pathlib import Path
 
 from mrta_opt.errors import InputError
 
@@ -51,6 +52,12 @@ def run(args) -> int:
         trainer = found[method].load()
     except ImportError as exc:
         raise InputError("train", f"trainer {method!r} cannot be loaded ({exc})") from None
+    out = Path(args.out)
+    for p in (out, *out.parents):  # the run directory, or the first of its parents that exists
+        if p.exists():
+            if not p.is_dir():
+                raise InputError("--out", f"{p} exists and is not a directory")
+            break
     command = "mrta " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else "mrta train"
     print(trainer(config=args.config, out=args.out, resume=args.resume, steps=args.episodes, seed=args.seed,
                   progress=not args.quiet, command=command))
@@ -66,6 +73,8 @@ def _method(path: str) -> str | None:
         data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(str(path), "no such file") from None
+    except OSError as exc:  # a directory, unreadable
+        raise InputError(str(path), f"cannot read it ({exc.strerror or type(exc).__name__})") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(str(path), f"malformed TOML: {exc}") from None
     method = data.get("method")

@@ -35,3 +35,8 @@ def test_hidden_is_bounded():
         TrainConfig(hidden=10**6)
     assert exc.value.field == "hidden"
     assert TrainConfig(hidden=8192).hidden == 8192
+
+
+def test_a_config_path_that_is_a_directory_is_one_input_error(tmp_path):
+    with pytest.raises(InputError, match="cannot read"):
+        TrainConfig.from_toml(tmp_path)

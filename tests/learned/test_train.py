@@ -134,6 +134,21 @@ def test_bad_config_is_one_line(tmp_path, capsys):
     assert err.count("\n") == 0 and "bogus" in err
 
 
+def test_out_that_is_a_file_and_config_that_is_a_directory_are_one_line(tmp_path, capsys):
+    # -o naming a file (or a path under one) and --config naming a directory were
+    # FileExistsError / NotADirectoryError / IsADirectoryError tracebacks
+    cfg = write_cfg(tmp_path / "tiny.toml", episodes=1, eval_every=0)
+    (tmp_path / "afile").write_text("keep")
+    for out in (tmp_path / "afile", tmp_path / "afile" / "sub"):
+        assert main(["train", "--config", str(cfg), "--out", str(out), "--quiet"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and "--out" in err and "not a directory" in err
+    assert (tmp_path / "afile").read_text() == "keep"
+    assert main(["train", "--config", str(tmp_path), "--out", str(tmp_path / "r"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and str(tmp_path) in err and not (tmp_path / "r").exists()
+
+
 def test_missing_torch_is_one_line(tmp_path, monkeypatch, capsys):
     import importlib.util
 
