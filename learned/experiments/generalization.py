@@ -51,7 +51,8 @@ def _zero_shot(finetune: P.Arm, name: str) -> P.Arm:
 
 
 def first_match(arm: P.Arm, target: float) -> int | None:
-    """First curve episode (> 0) at which the mean over seeds reaches ``target``."""
+    """First curve episode at which the mean over seeds reaches ``target`` (0: the zero-shot
+    point already does)."""
     eps = sorted({int(r["episode"]) for c in arm.curves.values() for r in c})
     for e in eps:
         m, _, n = stats.mean_std(arm.at(e, "objective"))
@@ -93,7 +94,8 @@ def report(budget: Budget, out: Path) -> list[Claim]:
                 c.reason = "from-scratch training did not improve on its untrained start: no reference"
             else:
                 c.verdict = stats.REPRODUCED if share >= 0.7 else stats.PARTLY if share >= 0.5 else stats.REFUTED
-                c.reason = f"share {100 * share:.0f} % (rule: ≥ 70 % reproduced, ≥ 50 % partly)"
+                c.reason = (f"share {100 * share:.0f} % (rule: ≥ 70 % reproduced, ≥ 50 % partly); from scratch "
+                            f"gained {sm - s0:.1f} over its untrained start in {scratch_eps} episodes")
         else:
             c.reason = "missing runs"
         claims.append(c)
