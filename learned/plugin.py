@@ -41,8 +41,10 @@ class ThreeLayerParams:
     #: "greedy" (the Global layer's ``decode``, then argmax selection) or "sample" (best of
     #: n_samples drawn in both layers + the greedy plan, by eq. 4).
     mode: str = "greedy"
+    #: Samples drawn with mode "sample" (best of them and the greedy plan is kept).
     n_samples: int = 16
-    #: Checkpoint path; empty = the packaged paper-static checkpoint.
+    #: Checkpoint path; empty = the solver's packaged checkpoint (three-layer:
+    #: paper-static.pt; two-stage: two-stage.pt; three-layer-distance: paper-static-distance.pt).
     checkpoint: str = ""
     #: Sequence layer: "auto" (the checkpoint config's ``sequencer``; where that is "auto" too,
     #: the pointer network if its checkpoint exists, else insertion), "pointer", "insertion",
