@@ -106,6 +106,19 @@ def _run_walls(rs: list[R.Run], runs_dir: str) -> dict[str, float]:
     return out
 
 
+def _queue_span(log: Path) -> str:
+    """The training queue's passes and span, from its log (timestamps open every line)."""
+    try:
+        lines = [ln for ln in log.read_text(encoding="utf-8").splitlines() if ln[:4].isdigit()]
+    except OSError:
+        return "No training queue log."
+    starts = [ln.split()[0] for ln in lines if " queue: " in ln]
+    if not lines or not starts:
+        return "No training queue log."
+    return (f"Training queue (`{log.name}`): {len(starts)} invocations, first {starts[0]}, last line "
+            f"{lines[-1].split()[0]}.")
+
+
 def _rates(rs: list[R.Run], runs_dir: str, walls: dict[str, float]) -> list[str]:
     """Measured training throughput per experiment and arm (episodes / training wall s)."""
     acc: dict[tuple[str, str], list[float]] = {}
@@ -130,8 +143,9 @@ NOTES = (
     "both arms share the trained networks: each checkpoint is evaluated with the Sequence layer (pointer network; "
     "insertion + 2-opt as a second line) and without it (pick order). Panel (a) is then identical by construction.",
     "- Fig. 10: source `paper-static`, targets `paper-static-new-tasks` / `-new-robots` / `-new-both` "
-    "(mrta_opt/generate/paper.py); Env A, because an Env B episode costs 4-8 Env A episodes here (throughput "
-    "below) and Fig. 10 needs 7 runs per seed, so the robots' arrival frequency (Env B only) is not varied. "
+    "(mrta_opt/generate/paper.py); Env A, because an Env B episode cost 4-8 Env A episodes when this was decided "
+    "(10:25 UTC; 2-3 in the final runs' rates below, after the simulator got faster) and Fig. 10 needs 7 runs "
+    "per seed, so the robots' arrival frequency (Env B only) is not varied. "
     "Zero-shot = the fine-tuning run's episode-0 point (the source's final networks on the target).",
     "- Every curve point is the greedy policy on held-out instances (seeds 0..N-1 of the family; training uses "
     "seeds >= 10^6), scored by the evaluator (Env A) or the simulator (Env B).",
@@ -162,6 +176,7 @@ def write_readme(out: Path, budget: B.Budget, only, rs: list[R.Run], status: dic
               "other work; torch 1 thread per run, runs in parallel processes (`--jobs`).", ""]
     if train_wall is not None:
         lines.append(f"Training queue wall time in this invocation: {train_wall:.0f} s.")
+    lines.append(_queue_span(Path(budget.runs_dir) / "queue.log"))
     lines += ["Report build time per experiment (s): " + ", ".join(f"{k} {v:.0f}" for k, v in report_walls.items()),
               "", "Training throughput measured in these runs (episodes per second of a run's own training wall "
               "time, one torch thread, two runs at once beside other work on the 2 cores):", "",
