@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import gzip
 import io
 import json
 import math
@@ -47,6 +48,8 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
+
+from mrta_opt.io import write_atomic
 
 ROOT = Path(__file__).resolve().parents[2]
 FULL_DB = ROOT / "reports" / "full" / "results.sqlite"
@@ -365,6 +368,7 @@ def run(budget: Any, out_dir: str | Path, jobs: int = 1, *, runs_dir: str | Path
     runs_dir = Path(runs_dir) if runs_dir is not None else default_runs_dir(budget, s)
     full_db = Path(full_db) if full_db is not None else FULL_DB
     db = out / "table2.sqlite"
+    unpack_store(db)
     plan: list[tuple[SetSpec, list, list[Method], list[tuple[str, list[Method], str]]]] = []
     for spec in SETS:
         refs = _instances(spec, s)
@@ -403,7 +407,27 @@ def run(budget: Any, out_dir: str | Path, jobs: int = 1, *, runs_dir: str | Path
         data = _build(s, plan, store, full_db if s.reuse_full and full_db.is_file() else None, unavailable, db,
                       runs_dir)
     write_outputs(data, out)
+    pack_store(db)
     return data
+
+
+def unpack_store(db: Path) -> bool:
+    """The store travels in git as ``table2.sqlite.gz`` (its dynamic rows hold every episode's
+    events: 9 MB raw, 1.3 MB gzipped; the raw file is ignored): restore it when only the
+    archive is here, so a rebuild keeps the stored runs. Returns whether it did."""
+    gz = db.with_name(db.name + ".gz")
+    if db.exists() or not gz.is_file():
+        return False
+    with gzip.open(gz, "rb") as fh:
+        write_atomic(db, fh.read())
+    return True
+
+
+def pack_store(db: Path) -> None:
+    """Write ``table2.sqlite.gz`` beside the store (atomically; mtime 0, so the same store
+    gives the same bytes)."""
+    if db.is_file():
+        write_atomic(db.with_name(db.name + ".gz"), gzip.compress(db.read_bytes(), 9, mtime=0))
 
 
 def _copy_bounds(full_db: Path, store, shas: set[str]) -> None:

@@ -165,3 +165,21 @@ def test_bad_budget_is_an_input_error():
     from mrta_opt.errors import InputError
     with pytest.raises(InputError):
         table2.settings_for(None)
+
+
+def test_store_travels_gzipped_and_is_restored_only_when_missing(tmp_path):
+    from learned.experiments.table2 import pack_store, unpack_store
+
+    db = tmp_path / "table2.sqlite"
+    assert not unpack_store(db)  # neither file: nothing to do
+    db.write_bytes(b"SQLite format 3\x00" + bytes(range(256)) * 40)
+    pack_store(db)
+    gz = tmp_path / "table2.sqlite.gz"
+    first = gz.read_bytes()
+    pack_store(db)
+    assert gz.read_bytes() == first  # same store, same archive bytes
+    original = db.read_bytes()
+    db.write_bytes(b"newer working copy")
+    assert not unpack_store(db) and db.read_bytes() == b"newer working copy"  # never overwrites
+    db.unlink()
+    assert unpack_store(db) and db.read_bytes() == original
