@@ -9,7 +9,8 @@ latency (median seconds per static solve, per allocation round in an episode).
 
 Where the rows come from:
 
-- classical static rows: the benchmark runner into ``<out_dir>/table2.sqlite`` (every plan
+- classical static rows: the benchmark runner into ``<out_dir>/table2.sqlite`` (in git as
+  ``table2.sqlite.gz``, restored before a rebuild; every plan
   re-scored by the evaluator); with the ``paper`` budget the ``paper-static`` rows are the
   stored runs of ``reports/full/results.sqlite`` (10 s per solve, seed 0; GA and PSO at their
   §5.3 defaults, which finish their iteration budgets within it), not rerun;
