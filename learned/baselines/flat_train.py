@@ -5,7 +5,8 @@ replay (:class:`learned.sac.TensorBuffer`), soft updates, CSV columns, curve and
 
 Acting is batched as in the three-layer trainer: ``envs_per_step`` (E) episodes run side by
 side (fewer where a step would cross a checkpoint or evaluation boundary, so a resumed run
-takes the same steps as one never interrupted: :func:`learned.train.steps`) and every decision step is one actor forward pass for all of them (static: one decision
+takes the same steps as one never interrupted: :func:`learned.train.steps`) and every
+decision step is one actor forward pass for all of them (static: one decision
 per episode; dynamic: the episodes' simulators advance in lockstep, one round each per
 step). Each training step then takes ``updates_per_episode × E`` gradient steps of
 ``batch_size`` each, so every episode is replayed as ``updates_per_episode × batch_size``
