@@ -81,7 +81,7 @@ TINY = Budget(
     note="CI smoke budget: 3 episodes, 2 seeds, 1 held-out instance, tiny networks and instances; "
          "numbers mean nothing, the pipeline is what is tested")
 
-#: What 2 shared cores afforded between 10:28 and 12:05 UTC with --jobs 2, in three passes of one
+#: What 2 shared cores afforded between 10:28 and 12:15 UTC with --jobs 2, in four passes of one
 #: queue. Pass 1 was sized from throughput measured with the batched trainer (envs_per_step =
 #: 8): one run beside a load of about 4 made Env A 1.8-2.1 episodes/s, Env B 0.5 (paper-dynamic)
 #: and 0.26 (paper-table2-dynamic); two runs at once (10:28-10:36) made Env A 1.1-1.35 each, so
@@ -90,15 +90,16 @@ TINY = Budget(
 #: (10:58) extended, by resuming the finished runs (exactly as one longer run), Table 2's arms
 #: and Fig. 6, 7 and 9 to twice their episodes, and pass 3 (11:20) Table 2's Env A arms and
 #: Fig. 6 to the paper's 1000 episodes, Env B's (table2-B, Fig. 8) to 100-120. Fig. 7's 600
-#: episodes let its "drop after ~400 epochs" be looked for; Fig. 10 keeps pass 1's 200 (+100
-#: fine-tuning). Env B episodes have 10-30 allocation rounds each.
+#: episodes let its "drop after ~400 epochs" be looked for. Pass 4 (12:00) extended Fig. 10's
+#: source and from-scratch runs to 400 and, from the extended sources, redid its fine-tuning
+#: runs with 200 episodes. Env B episodes have 10-30 allocation rounds each.
 FULL = Budget(
     name="full", seeds=(0, 1, 2),
-    episodes={"table2-A": 1000, "table2-B": 100, "fig6": 1000, "fig7": 600, "fig9": 500, "fig10": 200, "fig8": 120},
-    default_episodes=250, finetune_episodes=100, curve_points=10, eval_instances=10, eval_instances_dynamic=5,
+    episodes={"table2-A": 1000, "table2-B": 100, "fig6": 1000, "fig7": 600, "fig9": 500, "fig10": 400, "fig8": 120},
+    default_episodes=250, finetune_episodes=200, curve_points=10, eval_instances=10, eval_instances_dynamic=5,
     optimum_time_limit=60.0,
-    note="what 2 shared cores afforded in about 95 minutes (--jobs 2): Table 2's Env A arms and Fig. 6 the "
-         "paper's 1000 episodes, Fig. 7 600, Fig. 9 500, Fig. 10 200 (fine-tuning 100), Env B 100-120 per run")
+    note="what 2 shared cores afforded in about 105 minutes (--jobs 2): Table 2's Env A arms and Fig. 6 the "
+         "paper's 1000 episodes, Fig. 7 600, Fig. 9 500, Fig. 10 400 (fine-tuning 200), Env B 100-120 per run")
 
 #: The paper's budget (Table 1: 1000 episodes; seeds not stated). Not run here.
 PAPER = Budget(
