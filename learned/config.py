@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
 from mrta_opt.errors import InputError
+from mrta_opt.io import read_toml  # noqa: F401  (learned.config.read_toml: the trainers' reader)
 
 ENVS = ("static", "dynamic")
 CRITIC_MODES = ("bandit", "td")
@@ -167,16 +167,3 @@ class TrainConfig:
 
     def replace(self, **changes: Any) -> TrainConfig:
         return dataclasses.replace(self, **changes)
-
-
-def read_toml(path: str | Path) -> dict[str, Any]:
-    """A TOML config file as a dict; a missing or malformed file is one InputError line."""
-    p = Path(path)
-    try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(str(p), "no such file") from None
-    except OSError as exc:  # a directory, unreadable
-        raise InputError(str(p), f"cannot read it ({exc.strerror or type(exc).__name__})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(str(p), f"malformed TOML: {exc}") from None

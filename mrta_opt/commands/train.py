@@ -66,16 +66,8 @@ def run(args) -> int:
 
 def _method(path: str) -> str | None:
     """The config's ``method`` (e.g. ``nco``), or None for the three-layer configs."""
-    import tomllib
-    from pathlib import Path
+    from mrta_opt.io import read_toml
 
-    try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(str(path), "no such file") from None
-    except OSError as exc:  # a directory, unreadable
-        raise InputError(str(path), f"cannot read it ({exc.strerror or type(exc).__name__})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(str(path), f"malformed TOML: {exc}") from None
+    data = read_toml(path)
     method = data.get("method")
     return method if isinstance(method, str) else None
