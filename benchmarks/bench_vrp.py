@@ -28,7 +28,7 @@ from mrta_opt.io import write_json
 from mrta_opt.solvers import registry
 from mrta_opt.vrplib_import import import_vrplib, read_vrplib_solution
 
-CVRPLIB = Path(__file__).resolve().parents[2] / "shared" / "data" / "cvrplib"
+CVRPLIB = Path(__file__).resolve().parents[1] / "instances" / "cvrplib" / "vrplib"
 CVRP_NAMES = ("A-n32-k5", "P-n50-k7", "E-n51-k5", "A-n80-k10")
 SOLVERS = ("ortools", "pyvrp")
 

@@ -28,7 +28,7 @@ from mrta_opt.solvers.exact_cpsat import CpSatSolver  # noqa: E402
 from mrta_opt.solvers.exact_milp import MilpSolver  # noqa: E402
 from tests.solvers.cvrp_helper import cvrp_instance  # noqa: E402
 
-CVRPLIB = ROOT.parent / "shared" / "data" / "cvrplib"
+CVRPLIB = ROOT / "instances" / "cvrplib" / "vrplib"
 CVRP_NAMES = ["P-n16-k8", "P-n19-k2", "P-n20-k2", "P-n21-k2", "P-n22-k2", "P-n22-k8", "E-n22-k4", "E-n23-k3"]
 SIZES = [(8, 3), (12, 3), (16, 4), (20, 5)]
 SOLVERS = {"milp": MilpSolver, "cpsat": CpSatSolver}

@@ -19,7 +19,7 @@ mrta generate --family uniform   --n 50  --m 10 --seeds 0-1 --out instances/mid
 mrta generate --family clustered --n 50  --m 10 --seeds 0-1 --out instances/mid
 mrta generate --family uniform   --n 100 --m 20 --seeds 0-1 --out instances/mid
 
-mrta import-vrplib ../shared/data/cvrplib/*.vrp --out-dir instances/cvrplib
+mrta import-vrplib instances/cvrplib/vrplib/*.vrp --out-dir instances/cvrplib
 
 mrta generate --family paper-static    --n 40 --m 8  --seeds 0-9 --out instances/paper-static
 mrta generate --family paper-idealized --n 20 --m 5 --k 4 --seeds 0-9 --out instances/paper-idealized

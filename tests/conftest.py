@@ -1,5 +1,6 @@
 """Shared fixtures: small random instances built without the generator (so solver tests do
-not depend on generator families), and a path to the shared CVRPLIB data."""
+not depend on generator families), and a path to the committed CVRPLIB sources
+(``instances/cvrplib/vrplib``: the tests read nothing outside the repository)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 from mrta_opt.instance import Instance
 
 ROOT = Path(__file__).resolve().parents[1]
-CVRPLIB = ROOT.parent / "shared" / "data" / "cvrplib"
+CVRPLIB = ROOT / "instances" / "cvrplib" / "vrplib"
 
 
 def random_instance(n: int, m: int, k: int = 3, seed: int = 0, *, return_to_start: bool = False,

@@ -1,4 +1,4 @@
-"""VRPLIB import: every shared CVRPLIB instance, scored on its published routes by the
+"""VRPLIB import: every committed CVRPLIB instance, scored on its published routes by the
 evaluator, gives exactly the published cost (checks nint rounding and the import)."""
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from tests.conftest import CVRPLIB
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = sorted(p.stem for p in CVRPLIB.glob("*.vrp"))
-#: README.md of the shared data: name -> (customers, vehicles, optimal cost).
+#: instances/cvrplib/vrplib/README.md: name -> (customers, vehicles, optimal cost).
 PUBLISHED = {
     "P-n16-k8": (15, 8, 450), "P-n19-k2": (18, 2, 212), "P-n20-k2": (19, 2, 216),
     "P-n21-k2": (20, 2, 211), "P-n22-k2": (21, 2, 216), "P-n22-k8": (21, 8, 603),
