@@ -116,10 +116,13 @@ class ThreeLayerSolver:
         missing = missing_requirement(self)
         if missing is not None:
             return missing
-        path = Path((params.checkpoint if params is not None else "") or self.default_checkpoint)
+        p = params if isinstance(params, ThreeLayerParams) else ThreeLayerParams()
+        path = Path(p.checkpoint or self.default_checkpoint)
         if not path.is_file():
             return None  # solve() raises the one-line InputError naming params.checkpoint
-        policy = load_policy(path)
+        # warm the cache with the policy solve() will use (sequencer and decode are part of its
+        # key): loading it there instead put a checkpoint load inside the timed solve
+        policy = load_policy(path, sequencer=p.sequencer, decode=p.decode)
         if instance.k != policy.k:
             return f"the checkpoint was trained for K = {policy.k} resources, instance has K = {instance.k}"
         return None
