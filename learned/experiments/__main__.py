@@ -40,60 +40,122 @@ def queue(budget: B.Budget, only: tuple[str, ...]) -> list[R.Run]:
 
 
 def parse_only(text: str | None) -> tuple[str, ...]:
-    if not text:
+    if text is None:
         return NAMES
     names = [x.strip() for x in text.split(",") if x.strip()]
+    if not names:
+        raise InputError("--only", f"expected a comma-separated subset of {','.join(NAMES)}, got {text!r} "
+                                   "(leave --only out for every experiment)")
     bad = [x for x in names if x not in NAMES]
     if bad or not names:
         raise InputError("--only", f"unknown experiment {bad[0] if bad else text!r} (known: {', '.join(NAMES)})")
     return tuple(n for n in NAMES if n in names)
 
 
-def table2_claims(budget: B.Budget, out: Path, jobs: int) -> list[C.Claim]:
-    """Table 2 through learned/experiments/table2.py (``run`` then ``claim_rows``)."""
+#: The file that marks a folder as a report of this command: ``-o`` must be new, empty or hold it
+#: (it wrote README.md and claims.md into any folder: ``-o .`` replaced a checkout's README).
+MARKER = ".learned-experiments.json"
+
+
+def check_folder(path: Path, flag: str) -> None:
+    """``path`` may be a folder or not exist yet; a file is an InputError naming ``flag``."""
+    if path.exists() and not path.is_dir():
+        raise InputError(flag, f"{path} is a file, expected a folder")
+
+
+def check_report_folder(out: Path, budget: B.Budget, partial: bool) -> None:
+    """``-o``: a new or empty folder, or a report of this command (its marker file) of the same
+    budget when a partial report (``--only``) merges into it."""
+    check_folder(out, "-o")
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    marker = out / MARKER
+    if not marker.is_file():
+        raise InputError("-o", f"{out} holds files this command did not make (no {MARKER}); name a new or empty "
+                               "folder")
+    try:
+        made = json.loads(marker.read_text(encoding="utf-8")).get("budget")
+    except (OSError, ValueError, AttributeError):
+        raise InputError("-o", f"{marker} is not this command's marker (expected JSON with a budget)") from None
+    if partial and made != budget.name:
+        raise InputError("-o", f"{out} is a report of budget {made!r}: a partial --budget {budget.name} report "
+                               "would mix budgets (name another folder or rebuild every experiment)")
+
+
+def write_marker(out: Path, budget: B.Budget) -> None:
+    write_atomic(out / MARKER, json.dumps({"made_by": "python -m learned.experiments", "budget": budget.name})
+                 + "\n")
+
+
+def table2_claims(budget: B.Budget, out: Path, jobs: int, from_tables: bool = False) -> list[C.Claim]:
+    """Table 2 through learned/experiments/table2.py (``run`` then ``claim_rows``; with
+    ``from_tables`` only ``claim_rows`` of the report's table2.json)."""
     try:
         from learned.experiments import table2
     except ImportError as exc:
         return [C.Claim("T2", "Table 2", "Table 2 comparison", "Table 2", reason=f"table2 module missing ({exc})")]
     try:
-        table2.run(budget, out, jobs, runs_dir=budget.runs_dir)
+        if not from_tables:
+            table2.run(budget, out, jobs, runs_dir=budget.runs_dir)
         rows = table2.claim_rows(out)
     except Exception as exc:  # reported as a row: the rest of the report still gets built
         return [C.Claim("T2", "Table 2", "Table 2 comparison", "Table 2",
                         reason=f"table2 failed: {type(exc).__name__}: {str(exc)[:200]}")]
-    out = []
+    claims: list[C.Claim] = []
     for i, r in enumerate(rows, 1):
         c = C.from_dict(r)
         c.id, c.figure = c.id or f"T2.{i}", c.figure or "Table 2"
         c.budget = c.budget or (f"budget {budget.name}: Env A arms {budget.episodes_of('table2-A')} episodes, Env B "
                                 f"{budget.episodes_of('table2-B')} (paper: 1000), {len(budget.seeds)} seeds; "
                                 "table2.md")
-        out.append(c)
-    return out
+        claims.append(c)
+    return claims
 
 
 def build_report(budget: B.Budget, out: Path, only: tuple[str, ...], jobs: int, *, command: str,
-                 train_wall: float | None) -> list[C.Claim]:
+                 train_wall: float | None, from_tables: bool = False) -> list[C.Claim]:
+    """The report of ``only`` in ``out``; a partial one (``only`` not every experiment) keeps the
+    other experiments' claims of the report already there. ``from_tables``: figures, tables and
+    claims from the report's own CSVs and table2.json (no training runs needed; README.md is
+    left as it is)."""
     out.mkdir(parents=True, exist_ok=True)
-    claims: list[C.Claim] = []
+    write_marker(out, budget)
+    old = C.read(out)
+    new: list[C.Claim] = []
     walls: dict[str, float] = {}
     for name in only:
         t0 = time.perf_counter()
         if name == "table2":
-            claims += table2_claims(budget, out, jobs)
+            rows = table2_claims(budget, out, jobs, from_tables)
         elif name == "fig10":
-            claims += generalization.report(budget, out)
+            rows = generalization.report(budget, out, _tables(out, name) if from_tables else None)
         else:
-            claims += ablations.report(name, budget, out)
+            rows = ablations.report(name, budget, out, _tables(out, name) if from_tables else None)
+        for c in rows:
+            c.experiment = name
+        new += rows
         walls[name] = time.perf_counter() - t0
-    rs = queue(budget, only)
+    claims = C.merge(old, new, only, NAMES) if set(only) != set(NAMES) else new
+    kept = len(claims) - len(new)
+    rs = queue(budget, NAMES)
     status = {r.key: R.status(r, budget.runs_dir) for r in rs}
+    runs_text = (f"Training runs: {sum(s == 'done' for s in status.values())} of {len(status)} done; details in "
+                 "README.md." if not from_tables else
+                 "Rebuilt from the report's own tables (curves.csv, final.csv, table2.json): the training runs "
+                 "are not in git; README.md describes them.")
     header = (f"Built by `{command}` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; budget "
-              f"**{budget.name}** ({budget.note}). Training runs: {sum(s == 'done' for s in status.values())} of "
-              f"{len(status)} done; details in README.md.")
-    C.write(out, claims, header=header)
-    write_readme(out, budget, only, rs, status, command=command, train_wall=train_wall, report_walls=walls)
+              f"**{budget.name}** ({budget.note}). {runs_text}"
+              + (f" {kept} rows of other experiments kept from the report already here." if kept else ""))
+    C.write(out, claims, header=header, smoke=budget.smoke)
+    if not from_tables:
+        write_readme(out, budget, only, rs, status, command=command, train_wall=train_wall, report_walls=walls)
     return claims
+
+
+def _tables(out: Path, name: str) -> Any:
+    from learned.experiments.report import Tables
+
+    return Tables.read(out / name)
 
 
 def _run_walls(rs: list[R.Run], runs_dir: str) -> dict[str, float]:
@@ -159,8 +221,9 @@ def write_readme(out: Path, budget: B.Budget, only, rs: list[R.Run], status: dic
              f"Built by `{command}` (UTC {time.strftime('%Y-%m-%d %H:%M', time.gmtime())}).", "",
              "Rebuild (resumable: finished runs and curve points are skipped):", "",
              "```bash", f".venv/bin/python -m learned.experiments all --budget {budget.name} -o {out} --jobs 2", "```",
-             "", "`claims.md` has one row per claim with its verdict; each experiment's folder has its figure (PNG and "
-             "PDF), `curves.csv`, `final.csv`, `summary.csv` and `table.md`.", "",
+             "", "`claims.md` opens with the verdict counts and has one short row per claim (its numbers, reason and "
+             "budget in `claims-detail.md`); each experiment's folder has its figure (PNG and PDF), `curves.csv`, "
+             "`final.csv`, `summary.csv` and `table.md`.", "",
              "## What each experiment is", "", *NOTES, "",
              "## Budget", "", f"**{budget.name}**: {budget.note}.", "",
              "| experiment | episodes per run | paper |", "|---|---|---|"]
@@ -193,24 +256,41 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m learned.experiments", description=__doc__.splitlines()[0])
     ap.add_argument("action", choices=("all", "train", "report"))
     ap.add_argument("--budget", default="tiny", help=f"one of {', '.join(B.BUDGETS)}")
-    ap.add_argument("-o", "--out", default="reports/paper", help="report folder")
+    ap.add_argument("-o", "--out", default=None,
+                    help="report folder: new, empty or an earlier report of this command (default: the budget's "
+                         "report_dir; tiny: runs/paper-tiny/report, full: reports/paper)")
     ap.add_argument("--jobs", type=int, default=1, help="runs trained at once (processes, 1 torch thread each)")
     ap.add_argument("--only", default=None, help=f"comma-separated subset of {','.join(NAMES)}")
     ap.add_argument("--runs", default=None, help="training runs folder (default: the budget's runs_dir)")
+    ap.add_argument("--from-tables", action="store_true",
+                    help="report only: rebuild figures and claims from the report's own CSVs and table2.json")
     args = ap.parse_args(argv)
     try:
         budget = B.get(args.budget)
-        if args.runs:
+        if args.runs is not None:
+            if not args.runs:
+                raise InputError("--runs", "expected a folder, got ''")
             budget = budget.replace(runs_dir=args.runs)
         only = parse_only(args.only)
         if args.jobs < 1:
             raise InputError("--jobs", f"expected an integer >= 1, got {args.jobs}")
+        if args.from_tables and args.action != "report":
+            raise InputError("--from-tables", f"only with the report action, got {args.action!r}")
+        out = Path(args.out if args.out is not None else budget.report_dir)
+        if args.out == "":
+            raise InputError("-o", "expected a folder, got ''")
+        check_folder(Path(budget.runs_dir), "--runs")
+        if args.action in ("all", "report"):
+            check_report_folder(out, budget, partial=set(only) != set(NAMES))
+            if args.from_tables and not (out / MARKER).is_file():
+                raise InputError("-o", f"--from-tables rebuilds an existing report; {out} has none")
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     command = "python -m learned.experiments " + " ".join(shlex.quote(a) for a in (argv if argv is not None
                                                                                   else sys.argv[1:]))
     train_wall = None
+    failed: list[str] = []
     if args.action in ("all", "train"):
         t0 = time.perf_counter()
         res = R.run_queue(queue(budget, only), budget.runs_dir, jobs=args.jobs,
@@ -219,11 +299,18 @@ def main(argv: list[str] | None = None) -> int:
         failed = [k for k, v in res.items() if not v.get("ok")]
         print(f"training queue: {len(res)} runs, {len(failed)} failed, {train_wall:.0f} s", file=sys.stderr)
     if args.action in ("all", "report"):
-        claims = build_report(budget, Path(args.out), only, args.jobs, command=command, train_wall=train_wall)
-        counts: dict[str, Any] = {}
-        for c in claims:
-            counts[c.verdict] = counts.get(c.verdict, 0) + 1
-        print(f"{args.out}/claims.md: {len(claims)} claims ({', '.join(f'{k} {v}' for k, v in counts.items())})")
+        try:
+            claims = build_report(budget, out, only, args.jobs, command=command, train_wall=train_wall,
+                                  from_tables=args.from_tables)
+        except InputError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        print(f"{out}/claims.md: {len(claims)} claims ("
+              f"{', '.join(f'{k} {v}' for k, v in C.counts(claims).items())})")
+    if failed:
+        print(f"error: {len(failed)} training runs failed: {', '.join(failed)} (details in "
+              f"{Path(budget.runs_dir) / 'queue.log'})", file=sys.stderr)
+        return 1
     return 0
 
 

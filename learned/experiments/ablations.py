@@ -112,8 +112,24 @@ def _budget_text(budget: Budget, experiment: str) -> str:
             f"{len(budget.seeds)} seeds")
 
 
-def report(experiment: str, budget: Budget, out: Path) -> list[Claim]:
-    """Tables and figure of one ablation in ``out/<experiment>/``; returns its claims."""
+def _optimum_from(d: Path) -> dict[str, Any]:
+    """Fig. 6's optimum row of a built report's summary.csv (``report --from-tables``)."""
+    import re
+
+    row = next((r for r in R.read_rows(d / "summary.csv") if r["arm"] == "optimum"), None)
+    if row is None:
+        raise FileNotFoundError(f"{d / 'summary.csv'} has no optimum row")
+    m = re.search(r"(\d+) of (\d+) proven", row.get("label", ""))
+    tasks = SPECS["fig6"]["family"]
+    from mrta_opt.generate import FAMILIES
+    return {"objective": float(row["objective_mean"]), "return": float(row["return_mean"]),
+            "dis_cost": float(row["dis_cost_mean"]), "proven": int(m.group(1)) if m else 0,
+            "instances": int(m.group(2)) if m else 0, "tasks": FAMILIES[tasks].n}
+
+
+def report(experiment: str, budget: Budget, out: Path, tables: P.Tables | None = None) -> list[Claim]:
+    """Tables and figure of one ablation in ``out/<experiment>/``; returns its claims.
+    ``tables``: rebuild from the report's own CSVs instead of the runs folder."""
     spec = SPECS[experiment]
     d = out / experiment
     rs = runs(budget, experiment)
@@ -130,10 +146,10 @@ def report(experiment: str, budget: Budget, out: Path) -> list[Claim]:
         if GLOBAL in by_arm:
             arms.append(P.Arm(GLOBAL, by_arm[GLOBAL], variant="pack",
                               label=f"{LABELS[GLOBAL]}, packing decode (variant)"))
-    P.load_arms(arms, budget.runs_dir)
+    P.load_arms(arms, tables or budget.runs_dir)
     extra, hlines = [], None
     if experiment == "fig6":
-        opt = optimum(budget, budget.runs_dir)
+        opt = _optimum_from(d) if tables is not None else optimum(budget, budget.runs_dir)
         extra.append({"arm": "optimum", "variant": "milp", "label": f"exact optimum (milp, {opt['proven']} of "
                       f"{opt['instances']} proven)", "seeds_with_data": 1, "seeds_done": 1, "episodes": 0,
                       "target_episodes": 0, "objective_mean": opt["objective"], "objective_std": 0.0,
@@ -193,8 +209,9 @@ def claims_fig6(arms, summary, budget, csv) -> list[Claim]:
         mean_gap = sum(gaps) / len(gaps)
         c.ours = (f"global {c.mean_pm(csv, summary, GLOBAL, 'default', 'objective')}; exact optimum "
                   f"{c.cite(csv, 'optimum', 'milp', 'objective_mean', o)}; mean gap {100 * mean_gap:.1f} %")
-        c.verdict = stats.REPRODUCED if mean_gap <= 0.02 else stats.PARTLY if mean_gap <= 0.10 else stats.REFUTED
-        c.reason = f"mean gap {100 * mean_gap:.1f} % (rule: ≤ 2 % reproduced, ≤ 10 % partly)"
+        c.verdict = (stats.REPRODUCED if mean_gap <= 0.02 else stats.INCONCLUSIVE if mean_gap <= 0.10
+                     else stats.REFUTED)
+        c.reason = f"mean gap {100 * mean_gap:.1f} % (rule: ≤ 2 % reproduced, ≤ 10 % inconclusive)"
     else:
         c.reason = "no global runs or no optimum"
     return [a, a_pack, b, c]
@@ -236,7 +253,7 @@ def claims_fig7(arms, summary, budget, csv) -> list[Claim]:
     elif ms >= 0.10 and iv.lo > 0 and ms > mg:
         b.verdict, b.reason = stats.REPRODUCED, f"mean drop {100 * ms:.1f} % ≥ 10 %, CI above 0, more than global"
     else:
-        b.verdict = stats.REFUTED if ms < 0.05 else stats.PARTLY
+        b.verdict = stats.REFUTED if ms < 0.05 else stats.INCONCLUSIVE
         b.reason = f"mean drop {100 * ms:.1f} % (rule: ≥ 10 % with CI above 0 and more than global)"
     return [a, a_pack, b]
 
@@ -275,9 +292,12 @@ def claims_fig9(arms, summary, budget, csv) -> list[Claim]:
                   f"{c.mean_pm(csv, summary, GLOBAL, 'none', metric)}")
         a_v, b_v = w.finals(metric), wo.finals(metric)
         if kind == "similar":
-            c.verdict, c.reason, _ = stats.similar(a_v, b_v)
-            c.reason += ("; identical by construction in Env A when both evaluate the same allocation"
-                         if a_v == b_v else "")
+            # both arms evaluate the same checkpoints' allocation (the Sequence layer only orders
+            # each robot's tasks): rewards − activation costs cannot differ, whatever the method does
+            _, text, _ = stats.similar(a_v, b_v)
+            c.verdict = stats.BY_CONSTRUCTION
+            c.reason = ("both arms evaluate the same allocation (same checkpoints; the Sequence layer only orders "
+                        f"each robot's tasks), so the return without movement cost is equal by construction ({text})")
         else:
             c.verdict, c.reason, _ = stats.compare_paired(a_v, b_v, higher_is_better=higher)
         rows.append(c)

@@ -46,10 +46,15 @@ class Budget:
     overrides: Mapping[str, Any] = field(default_factory=dict)
     #: Time limit (s) of the exact solver giving Fig. 6's optimum line, per instance.
     optimum_time_limit: float = 60.0
-    #: Where the training runs live: ``<runs_dir>/<experiment>/<arm>/seed<k>/``.
+    #: Where the training runs live: ``<runs_dir>/<experiment>/<arm>/seed<k>/``; every budget its
+    #: own (a tiny run resumed by the full budget failed: "written with a different config").
     runs_dir: str = "runs/paper"
+    #: The report folder ``-o`` defaults to (only ``full`` writes the committed reports/paper).
+    report_dir: str = "reports/paper"
     #: Shown in the report: what the budget is for.
     note: str = ""
+    #: A smoke budget tests the pipeline: claims.md prints its verdicts as "smoke: …", not results.
+    smoke: bool = False
 
     def episodes_of(self, experiment: str) -> int:
         return int(self.episodes.get(experiment, self.default_episodes))
@@ -77,7 +82,8 @@ TINY = Budget(
            "limited-robots": (8, 2), "paper-static": (8, 3), "paper-dynamic": (6, 3)},
     overrides={"hidden": 8, "batch_size": 2, "buffer_size": 16, "selection_buffer_size": 64,
                "updates_per_episode": 1},
-    optimum_time_limit=5.0,
+    optimum_time_limit=5.0, runs_dir="runs/paper-tiny", report_dir="runs/paper-tiny/report",
+    smoke=True,
     note="CI smoke budget: 3 episodes, 2 seeds, 1 held-out instance, tiny networks and instances; "
          "numbers mean nothing, the pipeline is what is tested")
 
@@ -104,7 +110,8 @@ FULL = Budget(
 #: The paper's budget (Table 1: 1000 episodes; seeds not stated). Not run here.
 PAPER = Budget(
     name="paper", seeds=(0, 1, 2, 3, 4), default_episodes=1000, finetune_episodes=300, curve_points=20,
-    eval_instances=10, eval_instances_dynamic=10, optimum_time_limit=600.0,
+    eval_instances=10, eval_instances_dynamic=10, optimum_time_limit=600.0, runs_dir="runs/paper-paper",
+    report_dir="runs/paper-paper/report",
     note="the paper's Table 1 (1000 episodes); documented, not run on this machine")
 
 BUDGETS = {b.name: b for b in (TINY, FULL, PAPER)}

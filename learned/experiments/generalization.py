@@ -61,16 +61,37 @@ def first_match(arm: P.Arm, target: float) -> int | None:
     return None
 
 
-def report(budget: Budget, out: Path) -> list[Claim]:
+def greedy_reference(budget: Budget) -> dict[str, dict[str, float]]:
+    """The ``greedy`` solver on each target's held-out instances (the ones the curves are
+    evaluated on): the bar a from-scratch reference must clear (stats.reference_ok)."""
+    from learned.experiments import heldout
+    from mrta_opt.solvers.run import solve
+
+    out = {}
+    for t, fam in TARGETS.items():
+        sizes = budget.sizes.get(fam)
+        vals = [solve("greedy", inst, time_limit=10.0, seed=0)[0].objective
+                for inst in heldout.instances(fam, budget.eval_instances, (sizes[0], sizes[1]) if sizes else None)]
+        m, sd, n = stats.mean_std(vals)
+        out[t] = {"objective_mean": m, "objective_std": sd, "instances": n}
+    return out
+
+
+def report(budget: Budget, out: Path, tables: P.Tables | None = None) -> list[Claim]:
     d = out / "fig10"
     rs = runs(budget)
     by_arm: dict[str, list[R.Run]] = {}
     for r in rs:
         by_arm.setdefault(r.arm, []).append(r)
-    arms = P.load_arms([P.Arm(a, lst) for a, lst in by_arm.items()], budget.runs_dir)
+    arms = P.load_arms([P.Arm(a, lst) for a, lst in by_arm.items()], tables or budget.runs_dir)
     named = {a.name: a for a in arms}
     zeros = [_zero_shot(named[f"finetune-{t}"], f"zeroshot-{t}") for t in TARGETS]
-    summary = P.write_tables(d, arms + zeros)
+    greedy = greedy_reference(budget)
+    extra = [{"arm": f"greedy-{t}", "variant": "greedy", "label": f"greedy solver ({TITLES[t]}, "
+              f"{g['instances']} held-out instances)", "seeds_with_data": 1, "seeds_done": 1, "episodes": 0,
+              "target_episodes": 0, "objective_mean": g["objective_mean"], "objective_std": g["objective_std"]}
+             for t, g in greedy.items()]
+    summary = P.write_tables(d, arms + zeros, extra_summary=extra)
     csv = "fig10/summary.csv"
     _figure(d / "fig10", named, budget)
     claims: list[Claim] = []
@@ -84,18 +105,14 @@ def report(budget: Budget, out: Path) -> list[Claim]:
         sm, _, sn = stats.mean_std(sc.finals("objective"))
         s0, _, _ = stats.mean_std(sc.at(0, "objective"))
         zm, _, zn = stats.mean_std(zs.finals("objective"))
+        g = summary.get((f"greedy-{t}", "greedy"), {}).get("objective_mean")
         if sn and zn:
             share = zm / sm if sm else math.nan
             c.ours = (f"zero-shot {c.mean_pm(csv, summary, f'zeroshot-{t}', 'default', 'objective')}, from scratch "
-                      f"{c.mean_pm(csv, summary, f'scratch-{t}', 'default', 'objective')} (untrained {s0:.1f}): "
+                      f"{c.mean_pm(csv, summary, f'scratch-{t}', 'default', 'objective')} (untrained {s0:.1f}; "
+                      f"greedy {c.cite(csv, f'greedy-{t}', 'greedy', 'objective_mean', float(g))}): "
                       f"share {100 * share:.0f} %")
-            if not (sm > s0) or sm <= 0:
-                c.verdict = stats.NOT_TESTABLE
-                c.reason = "from-scratch training did not improve on its untrained start: no reference"
-            else:
-                c.verdict = stats.REPRODUCED if share >= 0.7 else stats.PARTLY if share >= 0.5 else stats.REFUTED
-                c.reason = (f"share {100 * share:.0f} % (rule: ≥ 70 % reproduced, ≥ 50 % partly); from scratch "
-                            f"gained {sm - s0:.1f} over its untrained start in {scratch_eps} episodes")
+            c.verdict, c.reason = stats.share_verdict(zs.finals("objective"), sc.finals("objective"), g)
         else:
             c.reason = "missing runs"
         claims.append(c)
@@ -106,6 +123,14 @@ def report(budget: Budget, out: Path) -> list[Claim]:
         sm, _, sn = stats.mean_std(sc.finals("objective"))
         if not sn or not ft.curves or not any(ft.curves.values()):
             c.reason = "missing runs"
+            claims.append(c)
+            continue
+        g = summary.get((f"greedy-{t}", "greedy"), {}).get("objective_mean")
+        ok, bar = stats.reference_ok(sc.finals("objective"), g)
+        if not ok:
+            c.ours = (f"from scratch {c.mean_pm(csv, summary, f'scratch-{t}', 'default', 'objective')}, greedy "
+                      f"{c.cite(csv, f'greedy-{t}', 'greedy', 'objective_mean', float(g))}")
+            c.verdict, c.reason = stats.REFERENCE_NOT_TRAINED, bar
             claims.append(c)
             continue
         hit = first_match(ft, sm)
@@ -119,23 +144,19 @@ def report(budget: Budget, out: Path) -> list[Claim]:
             ratio = hit / scratch_eps
             c.ours = (f"matches from scratch ({ref}) after {hit} fine-tuning episodes = {100 * ratio:.0f} % of the "
                       f"from-scratch {scratch_eps}")
-            c.verdict = stats.REPRODUCED if ratio <= 0.3 else stats.PARTLY
-            c.reason = (f"{hit} episodes = {100 * ratio:.0f} % of from-scratch (rule: ≤ 30 % reproduced)"
+            c.verdict = stats.REPRODUCED if ratio <= 0.3 else stats.INCONCLUSIVE
+            c.reason = (f"{hit} episodes = {100 * ratio:.0f} % of from-scratch (rule: ≤ 30 % reproduced); {bar}"
                         + ("; zero-shot already matches" if hit == 0 else ""))
         claims.append(c)
     return claims
 
 
 def _figure(path: Path, named: dict[str, P.Arm], budget: Budget) -> None:
-    import io
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
-
-    from mrta_opt.io import write_atomic
 
     fig, axes = plt.subplots(1, len(TARGETS), figsize=(4.4 * len(TARGETS), 3.5), squeeze=False)
     for ax, t in zip(axes[0], TARGETS):
@@ -155,13 +176,6 @@ def _figure(path: Path, named: dict[str, P.Arm], budget: Budget) -> None:
         ax.set_xlabel("training episodes on the target")
         ax.set_ylabel("final return (eq. 4)")
         ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
     fig.suptitle(f"Fig. 10: generalization from {SOURCE} (budget {budget.name}, {len(budget.seeds)} seeds)",
                  fontsize=10)
-    fig.tight_layout()
-    for ext in ("png", "pdf"):
-        buf = io.BytesIO()
-        fig.savefig(buf, format=ext, dpi=110)
-        write_atomic(path.with_suffix(f".{ext}"), buf.getvalue())
-    plt.close(fig)
+    P.save_figure(fig, path, P.legend_below(fig, axes[0]))

@@ -57,8 +57,40 @@ class Arm:
         return self.label or (self.name if self.variant == "default" else f"{self.name} ({self.variant})")
 
 
-def load_arms(arms: Sequence[Arm], runs_dir: str | Path) -> list[Arm]:
-    return [a.load(runs_dir) for a in arms]
+@dataclass
+class Tables:
+    """A built report's own tables (``<experiment>/curves.csv`` and ``final.csv``): what
+    ``report --from-tables`` rebuilds the figures and claims from when the training runs are
+    not on this machine (runs/ is not in git)."""
+
+    curves: list[dict[str, str]]
+    finals: list[dict[str, str]]
+
+    @classmethod
+    def read(cls, folder: Path) -> Tables:
+        curves = R.read_rows(folder / "curves.csv")
+        if not curves:
+            from mrta_opt.errors import InputError
+            raise InputError(str(folder / "curves.csv"), "missing or empty: nothing to rebuild from")
+        return cls(curves, R.read_rows(folder / "final.csv"))
+
+    def fill(self, arm: Arm) -> Arm:
+        for r in arm.runs:
+            rows = [x for x in self.curves if x["arm"] == arm.name and x["variant"] == arm.variant
+                    and int(x["seed"]) == r.seed]
+            arm.curves[r.seed] = [{k: (float(v) if v not in ("", None) else math.nan) for k, v in x.items()
+                                   if k not in ("arm", "variant", "seed")} for x in rows]
+            st = next((x["status"] for x in self.finals if x["arm"] == arm.name and x["variant"] == arm.variant
+                       and int(x["seed"]) == r.seed), None)
+            arm.status[r.seed] = st or ("done" if rows else "missing")
+        return arm
+
+
+def load_arms(arms: Sequence[Arm], source: str | Path | Tables) -> list[Arm]:
+    """Each arm's curves from the runs folder ``source``, or from a report's :class:`Tables`."""
+    if isinstance(source, Tables):
+        return [source.fill(a) for a in arms]
+    return [a.load(source) for a in arms]
 
 
 # --------------------------------------------------------------------------- tables
@@ -158,16 +190,39 @@ def band_figure(path: Path, arms: Sequence[Arm], metrics: Sequence[str], title: 
         ax.set_xlabel("training episode")
         ax.set_title(METRIC_LABELS.get(metric, metric), fontsize=10)
         ax.grid(alpha=0.3)
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    if handles:
-        axes[0][0].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path, legend_below(fig, axes[0]))
+
+
+def legend_below(fig: Any, axes: Sequence[Any]) -> Any:
+    """One legend for every panel, under the panels (outside the axes: inside them it hid the
+    curves, and Fig. 7's ran off the image); returns it (None without labels)."""
+    seen: dict[str, Any] = {}
+    for ax in axes:
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(label, h)
     fig.tight_layout()
+    if not seen:
+        return None
+    return fig.legend(list(seen.values()), list(seen), loc="upper center", bbox_to_anchor=(0.5, 0.0),
+                      ncol=min(3, len(seen)), fontsize=7, frameon=False)
+
+
+def save_figure(fig: Any, path: Path, legend: Any = None) -> list[str]:
+    """``path`` .png and .pdf, cropped to what is drawn (the legend below the axes included)."""
+    import matplotlib.pyplot as plt
+
     names = []
+    # the figure's own artists (suptitle, the legend below the axes) all count in the tight box
+    assert legend is None or legend in fig.legends
     for ext in ("png", "pdf"):
         buf = io.BytesIO()
-        fig.savefig(buf, format=ext, dpi=110)
+        fig.savefig(buf, format=ext, dpi=110, bbox_inches="tight", metadata=_META[ext])
         write_atomic(path.with_suffix(f".{ext}"), buf.getvalue())
         names.append(path.with_suffix(f".{ext}").name)
     plt.close(fig)
     return names
+
+
+#: No creation date in the files: the same curves give the same bytes.
+_META: dict[str, dict[str, Any]] = {"png": {"Software": None}, "pdf": {"CreationDate": None}}

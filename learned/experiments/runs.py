@@ -24,12 +24,15 @@ import io
 import json
 import math
 import multiprocessing
+import os
+import shutil
 import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+from mrta_opt.bench.worker import watch_parent
 from mrta_opt.io import write_atomic
 from learned.experiments import heldout
 from learned.experiments.budget import Budget
@@ -221,14 +224,108 @@ def _train_to(run: Run, out: Path, episodes: int, init: Path | None) -> None:
                                      progress=False, command=f"learned.experiments {run.key}")
 
 
+class RunLocked(RuntimeError):
+    """Another process is training this run folder."""
+
+
+def _lock(out: Path) -> Any:
+    """An exclusive, non-blocking ``flock`` on ``<out>/train.lock`` (released when the process
+    dies, so a killed queue leaves no stale lock); a second trainer of the folder is refused."""
+    import fcntl
+
+    fh = open(out / LOCK, "a+", encoding="utf-8")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.seek(0)
+        holder = fh.read().strip() or "?"
+        fh.close()
+        raise RunLocked(f"{out}: another process (pid {holder}) is training this run ({out / LOCK} is locked)") \
+            from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"{os.getpid()}\n")
+    fh.flush()
+    return fh
+
+
+#: The run folder's lock file, the trainer's files a chunk rewrites (restored from the chunk's
+#: snapshot when the chunk was interrupted), the chunk journal and the snapshot's folder.
+LOCK = "train.lock"
+TRAINER_FILES = ("checkpoint.pt", "resume.pt", "metrics.csv", "eval.csv", "run.json", "curve.png")
+CHUNK = "chunk.json"
+SNAPSHOT = ".chunk-start"
+
+
+def _snapshot(out: Path) -> None:
+    """Hard links (copies where links fail) of the trainer's files as they are now, a
+    consistent state, in ``<out>/.chunk-start/``. The trainers replace their files by rename
+    (write_atomic), so a link keeps the old bytes however the chunk ends."""
+    new = out / (SNAPSHOT + ".new")
+    shutil.rmtree(new, ignore_errors=True)
+    new.mkdir()
+    for name in TRAINER_FILES:
+        src = out / name
+        if src.is_file():
+            try:
+                os.link(src, new / name)
+            except OSError:
+                shutil.copy2(src, new / name)
+    shutil.rmtree(out / SNAPSHOT, ignore_errors=True)
+    new.rename(out / SNAPSHOT)
+
+
+def _journal(out: Path, state: str, start: int, end: int) -> None:
+    write_atomic(out / CHUNK, json.dumps({"state": state, "from": start, "to": end}) + "\n")
+
+
+def repair(out: Path) -> str | None:
+    """Undo a chunk a kill interrupted: the trainer writes checkpoint.pt, resume.pt,
+    metrics.csv, eval.csv, curve.png and run.json one after another, so a kill between them
+    left e.g. resume.pt at the chunk's end but run.json at its start (every rerun then failed
+    "trainer stopped at episode 0, expected 3") or metrics.csv without the chunk's rows (lost
+    for good). The chunk journal says a chunk was running: its start state comes back from the
+    snapshot and the chunk is trained again (same seed, same resume state: the same chunk).
+    Returns what was done, or None."""
+    try:
+        j = json.loads((out / CHUNK).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(j, dict) or j.get("state") != "running":
+        return None
+    snap = out / SNAPSHOT
+    if not snap.is_dir():
+        raise RuntimeError(f"{out}: a chunk was interrupted ({CHUNK}) and its snapshot {snap} is gone")
+    for name in TRAINER_FILES:
+        live, kept = out / name, snap / name
+        if kept.is_file():
+            tmp = out / f".{name}.restore"
+            shutil.copy2(kept, tmp)
+            os.replace(tmp, live)
+        elif live.exists():
+            live.unlink()
+    _journal(out, "done", int(j.get("from", 0)), int(j.get("from", 0)))
+    return f"interrupted chunk {j.get('from')} -> {j.get('to')} undone: back to episode {j.get('from')}"
+
+
 def execute(run: Run, runs_dir: str | Path) -> dict[str, Any]:
     """Train ``run`` to its episode count in chunks, evaluating after each; returns a summary.
-    Already-done chunks and curve rows are skipped."""
+    Already-done chunks and curve rows are skipped. The run folder is locked while it trains
+    (:func:`_lock`) and a chunk a kill interrupted is undone first (:func:`repair`)."""
+    out = run.out(runs_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fh = _lock(out)
+    try:
+        return _execute(run, runs_dir, out)
+    finally:
+        fh.close()
+
+
+def _execute(run: Run, runs_dir: str | Path, out: Path) -> dict[str, Any]:
     import torch
 
     torch.set_num_threads(1)
-    out = run.out(runs_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    repaired = repair(out)
     run = _keep_chunking(run, out)
     write_atomic(out / "spec.json", json.dumps(spec_dict(run), indent=1) + "\n")
     if trainer_of(run.method) == "three-layer":
@@ -249,7 +346,11 @@ def execute(run: Run, runs_dir: str | Path) -> dict[str, Any]:
         if episodes_done(out) > ep:  # the run went past this point before it was evaluated
             continue  # (a queue stopped mid-chunk): that curve point stays missing
         if episodes_done(out) < ep or not (out / "checkpoint.pt").is_file():
-            _train_to(run, out, ep, init if episodes_done(out) == 0 and not (out / "resume.pt").is_file() else None)
+            start = episodes_done(out)
+            _snapshot(out)
+            _journal(out, "running", start, ep)
+            _train_to(run, out, ep, init if start == 0 and not (out / "resume.pt").is_file() else None)
+            _journal(out, "done", start, ep)
         done = episodes_done(out)
         if done != ep:
             raise RuntimeError(f"{run.key}: trainer stopped at episode {done}, expected {ep}")
@@ -264,7 +365,7 @@ def execute(run: Run, runs_dir: str | Path) -> dict[str, Any]:
             curve.sort(key=lambda r: (int(r["episode"]), str(r["variant"])))
             write_rows(out / "curve.csv", CURVE_COLUMNS, curve)
     return {"key": run.key, "episodes": run.episodes, "wall_s": time.perf_counter() - t0,
-            "train_wall_s": _train_wall(out)}
+            "train_wall_s": _train_wall(out), **({"repaired": repaired} if repaired else {})}
 
 
 def _keep_chunking(run: Run, out: Path) -> Run:
@@ -299,9 +400,13 @@ def _execute_logged(run: Run, runs_dir: str) -> dict[str, Any]:
 
 # --------------------------------------------------------------------------------- queue
 def run_queue(runs: Sequence[Run], runs_dir: str | Path, *, jobs: int = 1, log: Path | None = None,
-              echo: Callable[[str], None] | None = None) -> dict[str, dict[str, Any]]:
+              echo: Callable[[str], None] | None = None,
+              work: Callable[[Run, str], dict[str, Any]] | None = None) -> dict[str, dict[str, Any]]:
     """Run every run not yet done, ``jobs`` at a time, in the given order (a run waits for the
-    run its ``init`` names). Returns key -> summary (``ok``, ``wall_s`` or ``error``)."""
+    run its ``init`` names). Returns key -> summary (``ok``, ``wall_s`` or ``error``).
+    ``work``: what runs one run (default :func:`_execute_logged`; a module-level function, as
+    the pool pickles it)."""
+    work = work or _execute_logged
     runs_dir = str(runs_dir)
     keys = [r.key for r in runs]
     if len(set(keys)) != len(keys):
@@ -337,6 +442,8 @@ def run_queue(runs: Sequence[Run], runs_dir: str | Path, *, jobs: int = 1, log: 
     def finish(res: dict[str, Any]) -> None:
         results[res["key"]] = res
         if res.get("ok"):
+            if res.get("repaired"):
+                say(f"repaired {res['key']}: {res['repaired']}")
             say(f"done {res['key']}: {res['episodes']} episodes, train {res['train_wall_s']:.0f}s, "
                 f"total {res['wall_s']:.0f}s")
         else:
@@ -352,10 +459,13 @@ def run_queue(runs: Sequence[Run], runs_dir: str | Path, *, jobs: int = 1, log: 
                 finish({"ok": False, "key": r.key, "error": f"init run {r.init} failed"})
                 continue
             say(f"start {r.key}")
-            finish(_execute_logged(r, runs_dir))
+            finish(work(r, runs_dir))
         return results
     ctx = multiprocessing.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+    # the workers die with this process (mrta_opt.bench's pattern): a killed queue left them
+    # training, and a rerun then had two trainers on the same folders
+    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=watch_parent,
+                                initargs=(os.getpid(),)) as pool:
         running: dict[cf.Future, Run] = {}
         while pending or running:
             for r in list(pending):
@@ -368,7 +478,7 @@ def run_queue(runs: Sequence[Run], runs_dir: str | Path, *, jobs: int = 1, log: 
                 elif state:
                     pending.remove(r)
                     say(f"start {r.key}")
-                    running[pool.submit(_execute_logged, r, runs_dir)] = r
+                    running[pool.submit(work, r, runs_dir)] = r
             if not running:
                 break
             done, _ = cf.wait(list(running), return_when=cf.FIRST_COMPLETED)

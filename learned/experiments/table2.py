@@ -820,23 +820,23 @@ def interval(diffs: Sequence[float], level: float = 0.95) -> tuple[float, float,
 def verdict(mean: float, low: float, high: float, paper_sign: int) -> tuple[str, str]:
     """The rule for a claim "X − Y has sign ``paper_sign``" from the mean difference and its
     95 % interval (the rule of claims.md): reproduced when the interval lies wholly on the
-    paper's side of 0, refuted when wholly on the other side, partly when it contains 0."""
+    paper's side of 0, refuted when wholly on the other side, inconclusive when it contains 0."""
     side = "the paper's sign" if mean * paper_sign > 0 else "the opposite sign" if mean != 0 else "no difference"
     if (low > 0 or high < 0) and mean * paper_sign > 0:
         return "reproduced", "95 % interval wholly on the paper's side of 0"
     if low > 0 or high < 0:
         return "refuted", "95 % interval wholly on the other side of 0"
-    return "partly", f"95 % interval contains 0 (mean difference: {side})"
+    return "inconclusive", f"95 % interval contains 0 (mean difference: {side})"
 
 
 def absolute_verdict(ours: float, paper: float) -> tuple[str, str]:
-    """Reproduced within ±10 % of the paper's figure (the calibration's tolerance), partly
-    within ±25 %, refuted beyond."""
+    """Reproduced within ±10 % of the paper's figure (the calibration's tolerance),
+    inconclusive within ±25 %, refuted beyond."""
     err = ours / paper - 1.0
     if abs(err) <= 0.10:
         return "reproduced", f"{100 * err:+.1f} % from the paper's figure (within ±10 %)"
     if abs(err) <= 0.25:
-        return "partly", f"{100 * err:+.1f} % from the paper's figure (within ±25 %, beyond ±10 %)"
+        return "inconclusive", f"{100 * err:+.1f} % from the paper's figure (within ±25 %, beyond ±10 %)"
     return "refuted", f"{100 * err:+.1f} % from the paper's figure (beyond ±25 %)"
 
 
@@ -868,7 +868,13 @@ def _ours(r: Mapping[str, Any], metric: str) -> str:
 
 
 def compare_claim(data, claim: str, set_name: str, a: str, b: str, metric: str, paper_sign: int,
-                  paper_text: str) -> dict[str, Any]:
+                  paper_text: str, *, equivalence: float | None = None) -> dict[str, Any]:
+    """A claim "a − b has sign ``paper_sign``" (or, with ``equivalence``, "a matches b" within
+    ± that share of b's mean). The independent unit is the seed (training seed of a learned
+    arm, solver seed of GA / PSO): each seed's mean over the instances both rows ran is one
+    value (:func:`learned.experiments.stats.per_seed_compare`); the 10 instances are a fixed set."""
+    from learned.experiments import stats
+
     ra, rb = _find(data, set_name, a), _find(data, set_name, b)
     budget = data["budget"]
     missing = [x for x, r in ((a, ra), (b, rb)) if r is None or r.get("status") != "ok"]
@@ -876,16 +882,22 @@ def compare_claim(data, claim: str, set_name: str, a: str, b: str, metric: str, 
         why = "; ".join(f"{x}: {(_find(data, set_name, x) or {}).get('status', 'absent')}" for x in missing)
         return {"claim": claim, "paper": paper_text, "ours": f"— (budget {budget})", "verdict": "not testable",
                 "reason": f"no runs to compare ({why})"}
-    diffs = paired_diffs(ra["values"], rb["values"], metric,
-                         pair_seeds=ra.get("group") == rb.get("group") == "learned")
-    if not diffs:
+    assert ra is not None and rb is not None
+
+    def rows(r: Mapping[str, Any]) -> list[tuple[int, str, float]]:
+        return [(int(v["seed"]), str(v["instance"]), v[metric]) for v in r["values"] if v.get(metric) is not None]
+
+    v, why, iv, (ma, mb) = stats.per_seed_compare(rows(ra), rows(rb), higher_is_better=paper_sign > 0,
+                                                  equivalence=equivalence)
+    if iv is None and v == stats.NOT_TESTABLE and "no common instances" in why:
         return {"claim": claim, "paper": paper_text, "ours": f"— (budget {budget})", "verdict": "not testable",
                 "reason": "no common instances"}
-    mean, lo, hi = interval(diffs)
-    v, why = verdict(mean, lo, hi, paper_sign)
     name = dict(METRICS)[metric]
-    ours = (f"{a} {_ours(ra, metric)} vs {b} {_ours(rb, metric)}; {name} difference {mean:+.1f} "
-            f"[{lo:+.1f}, {hi:+.1f}] over {len(diffs)} pairs; budget {budget}")
+    diff = "" if iv is None else (f"; {name} difference of seed means {iv.diff:+.1f} [{iv.lo:+.1f}, {iv.hi:+.1f}] "
+                                  f"({'90' if equivalence is not None else '95'} % CI)")
+    ours = (f"{a} {_ours(ra, metric)} vs {b} {_ours(rb, metric)}; seed means {a} "
+            f"[{', '.join(f'{x:.1f}' for x in ma)}], {b} [{', '.join(f'{x:.1f}' for x in mb)}]{diff}; "
+            f"budget {budget}")
     return {"claim": claim, "paper": paper_text, "ours": ours, "verdict": v, "reason": why}
 
 
@@ -903,13 +915,19 @@ def absolute_claim(data, claim: str, set_name: str, env: str, method: str, metri
 
 def claim_rows(out_dir: str | Path) -> list[dict[str, Any]]:
     """claims.md rows from ``<out_dir>/table2.json``: keys claim, paper, ours, verdict, reason.
-    Comparisons: paired differences per (seed, instance), verdict by :func:`verdict`;
+    Comparisons: per-seed means (:func:`compare_claim`), "matches" by equivalence;
     absolute figures by :func:`absolute_verdict`."""
     from mrta_opt.io import read_json
     data = read_json(Path(out_dir) / "table2.json")
     P = PAPER
     rows = []
-    for b in ("pso", "ga", "auction", "sac-flat"):
+    from learned.experiments.stats import EQUIVALENCE_MARGIN
+    # the paper: "surpasses GA and matches PSO" (263.5 vs 261.0): an equivalence claim
+    rows.append(compare_claim(
+        data, f"Env A: three-layer matches pso in total return (Table 2; equivalence within "
+              f"±{100 * EQUIVALENCE_MARGIN:.0f} %)", "paper-table2", "three-layer", "pso", "total", +1,
+        f"{P['A']['three-layer']['total'][0]:g} vs {P['A']['pso']['total'][0]:g}", equivalence=EQUIVALENCE_MARGIN))
+    for b in ("ga", "auction", "sac-flat"):
         rows.append(compare_claim(
             data, f"Env A: three-layer beats {b} in total return (Table 2)", "paper-table2", "three-layer", b,
             "total", +1, f"{P['A']['three-layer']['total'][0]:g} vs {P['A'][b]['total'][0]:g}"))
