@@ -8,8 +8,8 @@ import math
 
 import pytest
 
-from learned.experiments import budget as B, runs as R, stats
-from learned.experiments.__main__ import main
+from learned.experiments import budget as B, claims as C, runs as R, stats
+from learned.experiments.__main__ import MARKER, main
 from learned.experiments.claims import check_cell
 
 FIGS = ("fig6", "fig7", "fig8", "fig9", "fig10")
@@ -66,17 +66,25 @@ def test_claims_rows_and_their_numbers(tiny):
         assert cid in ids, cid
     assert any(c["figure"] == "Table 2" for c in claims)
     md = (out / "claims.md").read_text()
-    verdicts = {stats.REPRODUCED, stats.PARTLY, stats.REFUTED, stats.NOT_TESTABLE}
+    detail = (out / "claims-detail.md").read_text()
     cited = 0
     for c in claims:
-        assert c["verdict"] in verdicts and c["reason"], c["id"]
+        assert c["verdict"] in stats.VERDICTS and c["reason"], c["id"]
         line = next(ln for ln in md.splitlines() if ln.startswith(f"| {c['id']} |"))
-        assert f"**{c['verdict']}**" in line
+        # a tiny (smoke) budget's verdict is never printed as a result
+        assert f"smoke: {c['verdict']}" in line and "**" not in line, line
+        assert len(line) < 300, line  # short rows: the numbers are in claims-detail.md
+        section = detail.split(f'<a id="{C.anchor(c["id"])}"></a>')[1].split("<a id=")[0]
+        assert f"verdict: smoke: {c['verdict']}" in section and c["reason"][:40] in section
         for chk in c["checks"]:
             assert check_cell(out, chk), (c["id"], chk)  # the CSV holds the number ...
-            assert chk["text"] in line, (c["id"], chk["text"])  # ... and claims.md prints it
+            assert chk["text"] in section, (c["id"], chk["text"])  # ... and claims-detail.md prints it
             cited += 1
     assert cited >= 20
+    # claims.md opens with the verdict counts; "partly" is gone
+    head = md.split("\n\n")[1]
+    assert head.startswith(f"**Verdicts ({len(claims)} claims): smoke run, not results:")
+    assert "partly" not in md and "partly" not in detail
     # the summary's mean is the mean of final.csv's per-seed values
     finals = [float(r["objective"]) for r in R.read_rows(out / "fig9" / "final.csv") if r["variant"] == "none"]
     row = next(r for r in R.read_rows(out / "fig9" / "summary.csv") if r["variant"] == "none")
@@ -91,11 +99,96 @@ def test_rerun_skips_what_is_done(tiny, tmp_path):
     assert "0 to do" in after and "start " not in after
 
 
-def test_bad_arguments_are_one_line_errors(capsys):
-    assert main(["all", "--budget", "huge"]) == 2
-    assert "--budget" in capsys.readouterr().err
-    assert main(["report", "--only", "fig11"]) == 2
-    assert "--only" in capsys.readouterr().err
+def _one_line_error(capsys, argv, field):
+    assert main(argv) == 2, argv
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("error: ") and field in err and "Traceback" not in err, err
+    return err
+
+
+def test_bad_arguments_are_one_line_errors(capsys, tmp_path):
+    _one_line_error(capsys, ["all", "--budget", "huge"], "--budget")
+    _one_line_error(capsys, ["report", "--only", "fig11"], "--only")
+    # --only '' meant every experiment
+    _one_line_error(capsys, ["report", "--only", "", "-o", str(tmp_path / "r")], "--only")
+    _one_line_error(capsys, ["report", "--only", " , ", "-o", str(tmp_path / "r")], "--only")
+    # a file as -o or --runs was a traceback
+    f = tmp_path / "file.txt"
+    f.write_text("keep\n")
+    _one_line_error(capsys, ["report", "--only", "fig9", "-o", str(f), "--runs", str(tmp_path / "runs")], "-o")
+    _one_line_error(capsys, ["train", "--only", "fig9", "--runs", str(f)], "--runs")
+    _one_line_error(capsys, ["report", "--only", "fig9", "-o", str(tmp_path / "r"), "--runs", str(f)], "--runs")
+    assert f.read_text() == "keep\n" and not (tmp_path / "r").exists()
+
+
+def test_report_refuses_a_folder_it_did_not_make(capsys, tmp_path, monkeypatch):
+    """`-o .` in a checkout replaced the project's README.md (and claims.md in any folder)."""
+    (tmp_path / "README.md").write_text("the project's readme\n")
+    (tmp_path / "claims.md").write_text("someone's claims\n")
+    monkeypatch.chdir(tmp_path)
+    for argv in (["report", "--only", "fig9", "-o", "."], ["all", "--only", "fig9", "-o", str(tmp_path)],
+                 ["report", "-o", "."]):
+        err = _one_line_error(capsys, argv + ["--runs", str(tmp_path / "runs")], "-o")
+        assert MARKER in err
+    assert (tmp_path / "README.md").read_text() == "the project's readme\n"
+    assert (tmp_path / "claims.md").read_text() == "someone's claims\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["README.md", "claims.md"]  # nothing trained either
+
+
+def test_tiny_budget_has_its_own_runs_and_report_folders(tmp_path, monkeypatch):
+    """-o defaulted to the committed reports/paper for every budget, and tiny and full shared
+    runs/paper (--budget tiny then --budget full: CheckpointError ... a different config)."""
+    assert B.TINY.runs_dir != B.FULL.runs_dir and B.TINY.runs_dir != B.PAPER.runs_dir
+    assert B.FULL.runs_dir == "runs/paper" and B.FULL.report_dir == "reports/paper"
+    assert not B.TINY.report_dir.startswith("reports/")
+    monkeypatch.chdir(tmp_path)
+    assert main(["report", "--budget", "tiny", "--only", "fig9"]) == 0
+    assert not (tmp_path / "reports").exists()
+    assert (tmp_path / B.TINY.report_dir / "claims.md").is_file()
+    assert (tmp_path / B.TINY.report_dir / MARKER).is_file()
+
+
+def test_a_partial_report_keeps_the_other_claims(tiny, capsys):
+    """`report --only fig9` cut claims.md from 29 claims to 4."""
+    out, runs = tiny
+    before = json.loads((out / "claims.json").read_text())
+    assert main(["report", "--budget", "tiny", "-o", str(out), "--runs", str(runs), "--only", "fig9"]) == 0
+    after = json.loads((out / "claims.json").read_text())
+    assert [c["id"] for c in after] == [c["id"] for c in before]
+    assert {c["experiment"] for c in after} == {"table2", "fig6", "fig7", "fig8", "fig9", "fig10"}
+    md = (out / "claims.md").read_text()
+    assert all(f"| {c['id']} |" in md for c in before)
+    assert f"**Verdicts ({len(before)} claims)" in md
+    # a partial report of another budget would mix budgets: refused
+    _one_line_error(capsys, ["report", "--budget", "full", "-o", str(out), "--runs", str(runs), "--only", "fig9"],
+                    "-o")
+
+
+def test_report_from_tables_rebuilds_the_same_claims(tiny, tmp_path):
+    import shutil
+
+    out, _ = tiny
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    readme = (copy / "README.md").read_text()
+    assert main(["report", "--budget", "tiny", "-o", str(copy), "--runs", str(tmp_path / "no-runs"),
+                 "--only", "table2,fig6,fig7,fig8,fig9,fig10", "--from-tables"]) == 0
+    a = {c["id"]: (c["verdict"], c["ours"]) for c in json.loads((out / "claims.json").read_text())}
+    b = {c["id"]: (c["verdict"], c["ours"]) for c in json.loads((copy / "claims.json").read_text())}
+    assert a == b
+    assert (copy / "README.md").read_text() == readme
+    for fig in FIGS:
+        assert (copy / fig / "curves.csv").read_text() == (out / fig / "curves.csv").read_text(), fig
+
+
+def test_failed_runs_make_the_queue_exit_non_zero(tmp_path, monkeypatch, capsys):
+    def boom(run, runs_dir):
+        raise RuntimeError("synthetic failure")
+
+    monkeypatch.setattr(R, "execute", boom)
+    assert main(["train", "--budget", "tiny", "--runs", str(tmp_path), "--only", "fig9"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("error: 2 training runs failed: fig9/global/seed0, fig9/global/seed1"), err
 
 
 def test_verdict_rules():

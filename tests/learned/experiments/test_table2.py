@@ -110,12 +110,12 @@ def test_rerun_reuses_the_store_and_reruns_rewritten_checkpoints(tiny):
 
 def test_verdict_rule():
     assert table2.verdict(5.0, 1.0, 9.0, +1)[0] == "reproduced"
-    assert table2.verdict(5.0, -1.0, 11.0, +1)[0] == "partly"
+    assert table2.verdict(5.0, -1.0, 11.0, +1)[0] == "inconclusive"
     assert table2.verdict(-5.0, -9.0, -1.0, +1)[0] == "refuted"
-    assert table2.verdict(-5.0, -11.0, 1.0, +1)[0] == "partly"
+    assert table2.verdict(-5.0, -11.0, 1.0, +1)[0] == "inconclusive"
     assert table2.verdict(-5.0, -9.0, -1.0, -1)[0] == "reproduced"
     assert table2.absolute_verdict(270.0, 263.5)[0] == "reproduced"
-    assert table2.absolute_verdict(210.0, 263.5)[0] == "partly"
+    assert table2.absolute_verdict(210.0, 263.5)[0] == "inconclusive"
     assert table2.absolute_verdict(130.0, 263.5)[0] == "refuted"
 
 
@@ -146,19 +146,28 @@ def test_claim_rows_on_synthetic_numbers(tmp_path):
     rows = {r["claim"]: r for r in table2.claim_rows(tmp_path)}
     assert all(set(r) == {"claim", "paper", "ours", "verdict", "reason"} for r in rows.values())
     v = {c.split(" (")[0]: r["verdict"] for c, r in rows.items()}
-    assert v["Env A: three-layer beats pso in total return"] == "reproduced"
-    assert v["Env A: three-layer beats ga in total return"] == "partly"
+    # "matches PSO": equivalence within ±5 %; ours is 10 % above: outside the margin
+    assert v["Env A: three-layer matches pso in total return"] == "refuted"
+    assert v["Env A: three-layer beats ga in total return"] == "inconclusive"
     assert v["Env A: three-layer beats auction in total return"] == "refuted"
     assert v["Env A: three-layer beats sac-flat in total return"] == "not testable"
     assert v["Env B: three-layer beats two-stage in total return"] == "reproduced"
     assert v["Env B: three-layer beats auction in total return"] == "reproduced"
     # 221 vs 263.5: within 25 %; 480.5 vs 484.7: within 10 %
     absolute = [r for c, r in rows.items() if "total return (Table 2:" in c]
-    assert [r["verdict"] for r in absolute] == ["partly", "reproduced"]
+    assert [r["verdict"] for r in absolute] == ["inconclusive", "reproduced"]
     assert "sac-flat: not trained" in rows["Env A: three-layer beats sac-flat in total return (Table 2)"]["reason"]
     # equal dis costs (same synthetic values): no difference, not the paper's sign
     dis = rows["Env B: two-stage has a higher dis cost than three-layer (Table 2)"]
-    assert dis["verdict"] == "partly" and dis["paper"] == "439.4 vs 316.5"
+    assert dis["verdict"] == "inconclusive" and dis["paper"] == "439.4 vs 316.5"
+    # the unit is the seed: 3 seed means, not 3 x 6 instance values
+    beats = rows["Env A: three-layer beats ga in total return (Table 2)"]
+    assert "seed means three-layer [" in beats["ours"] and "unit: training/solver seed" in beats["reason"]
+    # equivalence with pso reproduced when ours matches it
+    a_rows[1] = _row("pso", "baseline", _vals([b + 21 for b in base], seeds=(0, 1, 2)))
+    (tmp_path / "table2.json").write_text(json.dumps(data))
+    t21 = table2.claim_rows(tmp_path)[0]
+    assert t21["claim"].startswith("Env A: three-layer matches pso") and t21["verdict"] == "reproduced"
 
 
 def test_bad_budget_is_an_input_error():
