@@ -59,13 +59,16 @@ MARKER = ".learned-experiments.json"
 
 def check_folder(path: Path, flag: str) -> None:
     """``path`` may be a folder or not exist yet; a file is an InputError naming ``flag``."""
-    if path.exists() and not path.is_dir():
-        raise InputError(flag, f"{path} is a file, expected a folder")
+    for p in (path, *path.parents):
+        if p.exists():
+            if not p.is_dir():
+                raise InputError(flag, f"{p} is a file, expected a folder" + ("" if p == path else f" above {path}"))
+            break
 
 
 def check_report_folder(out: Path, budget: B.Budget, partial: bool) -> None:
     """``-o``: a new or empty folder, or a report of this command (its marker file) of the same
-    budget when a partial report (``--only``) merges into it."""
+    budget (a partial report, ``--only``, merges into it)."""
     check_folder(out, "-o")
     if not out.is_dir() or not any(out.iterdir()):
         return
@@ -77,9 +80,10 @@ def check_report_folder(out: Path, budget: B.Budget, partial: bool) -> None:
         made = json.loads(marker.read_text(encoding="utf-8")).get("budget")
     except (OSError, ValueError, AttributeError):
         raise InputError("-o", f"{marker} is not this command's marker (expected JSON with a budget)") from None
-    if partial and made != budget.name:
-        raise InputError("-o", f"{out} is a report of budget {made!r}: a partial --budget {budget.name} report "
-                               "would mix budgets (name another folder or rebuild every experiment)")
+    if made != budget.name:
+        what = "a partial report would mix budgets" if partial else "it would be replaced"
+        raise InputError("-o", f"{out} is a report of budget {made!r}, not {budget.name!r}: {what} (name another "
+                               "folder)")
 
 
 def write_marker(out: Path, budget: B.Budget) -> None:

@@ -117,6 +117,8 @@ def test_bad_arguments_are_one_line_errors(capsys, tmp_path):
     f.write_text("keep\n")
     _one_line_error(capsys, ["report", "--only", "fig9", "-o", str(f), "--runs", str(tmp_path / "runs")], "-o")
     _one_line_error(capsys, ["train", "--only", "fig9", "--runs", str(f)], "--runs")
+    _one_line_error(capsys, ["train", "--only", "fig9", "--runs", str(f / "sub")], "--runs")
+    _one_line_error(capsys, ["report", "--only", "fig9", "-o", str(f / "sub"), "--runs", str(tmp_path / "x")], "-o")
     _one_line_error(capsys, ["report", "--only", "fig9", "-o", str(tmp_path / "r"), "--runs", str(f)], "--runs")
     assert f.read_text() == "keep\n" and not (tmp_path / "r").exists()
 
@@ -159,9 +161,11 @@ def test_a_partial_report_keeps_the_other_claims(tiny, capsys):
     md = (out / "claims.md").read_text()
     assert all(f"| {c['id']} |" in md for c in before)
     assert f"**Verdicts ({len(before)} claims)" in md
-    # a partial report of another budget would mix budgets: refused
+    # another budget's report is neither mixed with (partial) nor replaced (every experiment)
     _one_line_error(capsys, ["report", "--budget", "full", "-o", str(out), "--runs", str(runs), "--only", "fig9"],
                     "-o")
+    _one_line_error(capsys, ["report", "--budget", "full", "-o", str(out), "--runs", str(runs)], "-o")
+    assert json.loads((out / "claims.json").read_text()) == after
 
 
 def test_report_from_tables_rebuilds_the_same_claims(tiny, tmp_path):
