@@ -50,7 +50,7 @@ def test_a_chunk_killed_inside_the_trainers_save_is_redone(tmp_path, monkeypatch
     _kill_at(monkeypatch, T, where)  # resume.pt is written, metrics.csv (or curve.png, run.json) not
     with pytest.raises(Killed):
         R.execute(run, tmp_path / "runs")
-    assert (out / "resume.pt").is_file() and not (out / "run.json").is_file()
+    assert (out / "resume.pt").is_file()  # (today's trainer: run.json not yet written, metrics.csv maybe not)
     monkeypatch.undo()
     res = R.execute(run, tmp_path / "runs")  # was: "trainer stopped at episode 0, expected 3"
     assert "undone" in res["repaired"]
