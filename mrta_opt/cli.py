@@ -11,7 +11,7 @@ import sys
 from mrta_opt.errors import InputError
 
 #: Subcommand modules, in the order ``mrta --help`` lists them.
-COMMANDS = ("demo", "solvers", "solve", "evaluate", "generate", "import_vrplib", "bench", "report",
+COMMANDS = ("demo", "solvers", "solve", "evaluate", "generate", "import_vrplib", "bench", "report", "compare",
             "simulate", "train")
 
 

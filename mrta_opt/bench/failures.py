@@ -40,11 +40,12 @@ class ErrorGroup:
         return f"{self.solver} on {shown} ({runs} run{'s' * (runs != 1)}): {self.headline}"
 
 
-def error_groups(runs: Iterable[Mapping[str, Any]]) -> list[ErrorGroup]:
-    """Runs with status 'error' grouped by (solver, headline), most frequent first."""
+def error_groups(runs: Iterable[Mapping[str, Any]], status: str = "error") -> list[ErrorGroup]:
+    """Runs with ``status`` ('error', or 'refused': the solver's reason) grouped by (solver,
+    headline), most frequent first."""
     groups: dict[tuple[str, str], list[str]] = {}
     for r in runs:
-        if r.get("status") != "error":
+        if r.get("status") != status:
             continue
         groups.setdefault((str(r["solver"]), headline(r.get("error"))), []).append(str(r["instance_name"]))
     out = [ErrorGroup(solver, head, tuple(names)) for (solver, head), names in groups.items()]
@@ -56,13 +57,20 @@ def error_lines(runs: Iterable[Mapping[str, Any]]) -> list[str]:
     return [f"solver error: {g.line()}" for g in error_groups(runs)]
 
 
-def stored_errors(store: Any, keys: Iterable[tuple] | None = None) -> list[dict[str, Any]]:
-    """Error rows of ``store`` (a :class:`~mrta_opt.bench.store.Store`), limited to the job keys
-    ``keys`` (:attr:`~mrta_opt.bench.jobs.Job.key`) when given: the errors of one ``mrta bench``
+def refusal_lines(runs: Iterable[Mapping[str, Any]]) -> list[str]:
+    """One line per distinct refusal reason (a solver declining an instance: not a failure,
+    but a reader must see why a solver has fewer runs)."""
+    return [f"refused: {g.line()}" for g in error_groups(runs, "refused")]
+
+
+def stored_errors(store: Any, keys: Iterable[tuple] | None = None, status: str = "error") -> list[dict[str, Any]]:
+    """Error rows (or ``status`` rows: 'refused') of ``store`` (a
+    :class:`~mrta_opt.bench.store.Store`), limited to the job keys ``keys``
+    (:attr:`~mrta_opt.bench.jobs.Job.key`) when given: the errors of one ``mrta bench``
     invocation, whether its jobs ran now or failed in an earlier run and were skipped."""
     wanted = None if keys is None else set(keys)
     cur = store.conn.execute("SELECT kind, instance_sha256, solver, params, seed, time_limit, instance_name, "
-                             "status, error FROM runs WHERE status = 'error' ORDER BY id")
+                             "status, error FROM runs WHERE status = ? ORDER BY id", (status,))
     out = []
     for row in cur:
         row = tuple(row)

@@ -21,6 +21,8 @@ from mrta_opt.io import read_json
 
 #: Files in an instance folder that are not instances.
 NON_INSTANCE_FILES = {"manifest.json", "best_known.json"}
+#: Seeds the results store holds (a signed 64-bit SQLite INTEGER).
+MAX_SEED = 2**63 - 1
 
 
 def canonical_json(obj: Any) -> str:
@@ -133,15 +135,34 @@ def _manifest_names(data: Any, where: Path) -> list[str]:
 def load_instances(paths: Sequence[str | os.PathLike]) -> list[InstanceRef]:
     refs = []
     for f, set_name in instance_files(paths):
+        try:
+            inst = Instance.load(f)
+        except InputError as exc:  # say which file: a folder may hold a stray non-instance JSON
+            where = str(f)
+            if exc.field.startswith(where):
+                raise
+            raise InputError(f"{where}: {exc.field}" if exc.field else where, exc.problem
+                             + (" (not an instance file? move it out of the instance folder or list the "
+                                "instances in a manifest.json)" if f.parent.is_dir() and exc.field == "format"
+                                else "")) from None
         # absolute, so best_known.json beside it is found whatever the report's working directory
-        refs.append(InstanceRef.from_instance(Instance.load(f), set_name=set_name, path=str(f.resolve())))
+        refs.append(InstanceRef.from_instance(inst, set_name=set_name, path=str(f.resolve())))
     return refs
+
+
+def check_seeds(seeds: Sequence[int], field: str = "--seeds") -> None:
+    """Every seed fits the store's integer: 0 <= seed <= 2**63 - 1."""
+    for seed in seeds:
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+            raise InputError(field, f"seed {seed} is out of range: seeds are integers from 0 to 2**63-1 "
+                             f"({MAX_SEED}), what the results store holds")
 
 
 def make_jobs(instances: Iterable[InstanceRef], solvers: Sequence[Any], seeds: Sequence[int],
               time_limit: float, params: Mapping[str, Mapping[str, Any]] | None = None) -> list[Job]:
     """Every (instance, solver, seed) job; ``params`` maps solver name -> overrides."""
     time_limit = fields.time_limit(time_limit, "--time-limit")
+    check_seeds([int(s) for s in seeds])
     params = params or {}
     jobs = []
     for ref in instances:

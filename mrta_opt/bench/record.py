@@ -49,6 +49,13 @@ class RunRecord(Mapping[str, Any]):
     integrity: str | None = None
     host: str | None = None
     created_at: str | None = None
+    # -- provenance (schema 2; None in rows stored before it: unknown)
+    code_commit: str | None = None
+    code_dirty: bool | None = None
+    code_tree: str | None = None
+    code_version: str | None = None
+    checkpoint_sha256: str | None = None
+    provenance: dict[str, Any] | None = None
     # -- added on the way to the report
     gap: float | None = None
     ref_kind: str | None = None

@@ -2,7 +2,13 @@
 with the evaluator in the parent and store one row per job, one transaction each.
 
 Killing the runner at any point loses at most the jobs in flight; running it again with the
-same arguments runs exactly the jobs without a row.
+same arguments runs exactly the jobs without a row (the claims the killed run left are cleared
+first).
+
+Every row records the code that made it and, for a learned solver, its checkpoint's hash
+(:mod:`mrta_opt.bench.provenance`). A stored row made by other code or with another checkpoint
+is stale: it is rerun (its row replaced) unless ``keep_stale``, and the summary says which.
+Rows stored before provenance was recorded (unknown) are kept and counted.
 """
 
 from __future__ import annotations
@@ -16,7 +22,8 @@ from typing import Any, Callable, Sequence
 
 from mrta_opt.bench.conditions import sweep_conditions
 from mrta_opt.bench.jobs import InstanceRef, Job
-from mrta_opt.bench.store import Store
+from mrta_opt.bench.provenance import code_version, describe, solver_provenance
+from mrta_opt.bench.store import Store, claim_lease
 from mrta_opt.bench.worker import Payload
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.instance import Instance
@@ -42,6 +49,12 @@ class RunSummary:
     claimed: int = 0
     integrity: list[str] = field(default_factory=list)
     elapsed: float = 0.0
+    #: One line per group of stale stored rows: "12 rows made by other code (commit abc): rerun".
+    stale: list[str] = field(default_factory=list)
+    #: Stored rows of these jobs made before provenance was recorded (kept: unknown code).
+    unknown: int = 0
+    #: Owners (host:pid) of the claims a killed run had left, cleared before this run.
+    reclaimed: list[str] = field(default_factory=list)
 
     @property
     def jobs_per_second(self) -> float:
@@ -56,18 +69,79 @@ class RunSummary:
                 + (f"; {self.claimed} jobs left to another run on this store that is running them"
                    if self.claimed else ""))
 
+    def notes(self) -> list[str]:
+        """What the run did with stale rows, unknown provenance and a killed run's claims."""
+        out = list(self.stale)
+        if self.unknown:
+            out.append(f"{self.unknown} row{'s' * (self.unknown != 1)} stored before code versions were recorded "
+                       "(provenance unknown): kept")
+        if self.reclaimed:
+            owners = sorted(set(self.reclaimed))
+            out.append(f"{len(self.reclaimed)} claim{'s' * (len(self.reclaimed) != 1)} left by a run that is gone "
+                       f"({', '.join(owners[:3])}{', ...' if len(owners) > 3 else ''}): cleared, its jobs run here")
+        return out
+
 
 def progress_enabled() -> bool:
     """A bar on an interactive terminal; quiet in CI and when stderr is a file or pipe."""
     return sys.stderr.isatty() and not os.environ.get("CI")
 
 
+def job_provenance(jobs: Sequence[Job], code: dict[str, Any] | None = None) -> dict[tuple, dict[str, Any]]:
+    """job key -> the provenance columns its row gets (code version, checkpoint hash)."""
+    code = code_version() if code is None else code
+    per_solver: dict[tuple[str, str], dict[str, Any]] = {}
+    out = {}
+    for j in jobs:
+        sk = (j.solver_name, j.params_json)
+        if sk not in per_solver:
+            prov = solver_provenance(j.solver, j.params) if j.kind == "static" else {}
+            per_solver[sk] = {"code_commit": code.get("commit"), "code_dirty": code.get("dirty"),
+                              "code_tree": code.get("tree"), "code_version": code.get("version"),
+                              "checkpoint_sha256": prov.get("checkpoint_sha256"), "provenance": prov or None}
+        out[j.key] = per_solver[sk]
+    return out
+
+
+def stale_rows(jobs: Sequence[Job], store: Store, expected: dict[tuple, dict[str, Any]]
+               ) -> tuple[dict[str, list[tuple]], int]:
+    """Stored rows of ``jobs`` made by other code or another checkpoint, grouped by what
+    differs ("other code (commit abc1234567)", "another checkpoint of nco (sha256 1a2b…)"),
+    and the number of stored rows of unknown provenance."""
+    stored = store.stored_provenance()
+    groups: dict[str, list[tuple]] = {}
+    unknown = 0
+    for key in dict.fromkeys(j.key for j in jobs):
+        if key not in stored:
+            continue
+        tree, commit, dirty, ckpt = stored[key]
+        want = expected[key]
+        if tree is None:
+            unknown += 1
+        elif tree != want["code_tree"]:
+            groups.setdefault(f"other code (commit {describe(commit, dirty, tree)})", []).append(key)
+        elif ckpt != want["checkpoint_sha256"]:
+            groups.setdefault(f"another checkpoint of {key[2]} (sha256 {(ckpt or 'none')[:12]})", []).append(key)
+    return groups, unknown
+
+
 def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool | None = None,
-             on_job: Callable[[str, Job], None] | None = None) -> RunSummary:
+             on_job: Callable[[str, Job], None] | None = None, keep_stale: bool = False,
+             code: dict[str, Any] | None = None) -> RunSummary:
     """``on_job(status, job)`` is called after each stored row (e.g. a
-    :class:`~mrta_opt.bench.progress.Heartbeat` off a terminal)."""
+    :class:`~mrta_opt.bench.progress.Heartbeat` off a terminal). ``keep_stale``: reuse stored
+    rows made by other code or another checkpoint instead of rerunning them. ``code``: the
+    code version to record (default: :func:`~mrta_opt.bench.provenance.code_version`)."""
     t0 = time.perf_counter()
     summary = RunSummary(total=len(jobs))
+    summary.reclaimed = store.purge_stale_claims()
+    expected = job_provenance(jobs, code)
+    stale, summary.unknown = stale_rows(jobs, store, expected)
+    for what, keys in stale.items():
+        summary.stale.append(f"{len(keys)} row{'s' * (len(keys) != 1)} made by {what}: "
+                             + ("kept (--keep-stale)" if keep_stale else "rerun"))
+    if stale and not keep_stale:
+        store.delete_runs(k for keys in stale.values() for k in keys)
     done = store.existing_keys()
     todo: list[Job] = []
     seen: set[tuple] = set()
@@ -86,7 +160,7 @@ def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool
             if store.has_run(j.key):
                 summary.skipped += 1
                 continue
-            if not store.claim(j.key, lease_s=3 * j.time_limit + 60):  # the executors' hard limit, and more
+            if not store.claim(j.key, lease_s=claim_lease(j.time_limit)):  # the executors' hard limit, and more
                 summary.claimed += 1
                 continue
             yield Payload(index=i, instance_sha256=j.instance.sha256, instance_text=j.instance.text,
@@ -105,7 +179,7 @@ def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool
             sha = job.instance.sha256
             if sha not in parsed:
                 parsed[sha] = job.instance.load()
-            row = result_row(job, parsed[sha], result)
+            row = {**result_row(job, parsed[sha], result), **expected[job.key]}
             stored = store.insert_run(row)
             summary.ran += 1
             if not stored:  # another bench on this store stored this job first: its row stands

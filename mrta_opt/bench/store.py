@@ -13,6 +13,11 @@ Every open runs ``PRAGMA quick_check`` and requires this schema's ``meta.schema_
 (a new, empty file gets it): a corrupt file, another tool's database or a store of another
 schema version is refused with one line rather than written to. ``readonly=True`` (reports)
 opens the file with SQLite's ``mode=ro``: nothing is created, converted or added.
+
+Schema 2 added the provenance columns (``code_commit``, ``code_dirty``, ``code_tree``,
+``code_version``, ``checkpoint_sha256``, ``provenance``; :mod:`mrta_opt.bench.provenance`). A
+schema-1 store is migrated when opened for writing (its rows keep NULL there: provenance
+unknown) and read as it is when opened read-only.
 """
 
 from __future__ import annotations
@@ -32,7 +37,12 @@ from mrta_opt.bench.jobs import InstanceRef
 from mrta_opt.errors import InputError
 from mrta_opt.instance import Instance
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: Older schema versions this one reads (read-only as they are; migrated when opened to write).
+MIGRATABLE = ("1",)
+#: Columns schema 2 added to ``runs`` (NULL in rows of a migrated schema-1 store).
+PROVENANCE_COLUMNS = (("code_commit", "TEXT"), ("code_dirty", "INTEGER"), ("code_tree", "TEXT"),
+                      ("code_version", "TEXT"), ("checkpoint_sha256", "TEXT"), ("provenance", "TEXT"))
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -52,6 +62,8 @@ CREATE TABLE IF NOT EXISTS runs (
     feasible INTEGER, optimal INTEGER, bound REAL, runtime REAL,
     trace TEXT, routes TEXT, metrics TEXT, versions TEXT,
     error TEXT, integrity TEXT, host TEXT, created_at TEXT NOT NULL,
+    code_commit TEXT, code_dirty INTEGER, code_tree TEXT, code_version TEXT, checkpoint_sha256 TEXT,
+    provenance TEXT,
     UNIQUE (kind, instance_sha256, solver, params, seed, time_limit)
 );
 CREATE TABLE IF NOT EXISTS bounds (
@@ -72,17 +84,37 @@ CREATE TABLE IF NOT EXISTS claims (
 RUN_COLUMNS = ("kind", "instance_sha256", "instance_name", "instance_set", "n", "m", "k", "solver",
                "params", "seed", "time_limit", "status", "objective", "reward", "activation_cost",
                "distance_cost", "feasible", "optimal", "bound", "runtime", "trace", "routes",
-               "metrics", "versions", "error", "integrity", "host")
-_JSON_COLUMNS = ("params", "trace", "routes", "metrics", "versions")
+               "metrics", "versions", "error", "integrity", "host", "code_commit", "code_dirty", "code_tree",
+               "code_version", "checkpoint_sha256", "provenance")
+_JSON_COLUMNS = ("params", "trace", "routes", "metrics", "versions", "provenance")
 
 
 def _now() -> str:
     return datetime.now(UTC).isoformat(timespec="microseconds")
 
 
-def _alive(owner: str) -> bool:
-    """Whether the ``host:pid`` owning a claim may still run: a process on another host is
-    taken to (its claim lapses with its lease); on this host, whether the pid exists."""
+def claim_lease(time_limit: float) -> float:
+    """Seconds a claim on a job of ``time_limit`` holds: past the executors' hard limit
+    (3 × limit + 30 s), so a live run's claim never lapses while its job may still run."""
+    return 3 * float(time_limit) + 60
+
+
+def _started_at(pid: int) -> float | None:
+    """When process ``pid`` started (Unix time), from /proc; None where that cannot be read."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as f:
+            ticks = int(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/stat", encoding="ascii") as f:
+            boot = next(int(line.split()[1]) for line in f if line.startswith("btime "))
+        return boot + ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, StopIteration):
+        return None
+
+
+def _alive(owner: str, claimed_at: float | None = None) -> bool:
+    """Whether the ``host:pid`` owning a claim (made at ``claimed_at``) may still run: a process
+    on another host is taken to (its claim lapses with its lease); on this host, whether the
+    pid exists and is the process that claimed (not a later one given the same pid)."""
     host, _, pid = owner.rpartition(":")
     if host != socket.gethostname() or not pid.isdigit():
         return True
@@ -92,6 +124,9 @@ def _alive(owner: str) -> bool:
         return False
     except PermissionError:
         return True
+    started = _started_at(int(pid))
+    if claimed_at is not None and started is not None and started > claimed_at + 2.0:
+        return False  # the pid was reused: the claimant is gone
     return True
 
 
@@ -121,8 +156,10 @@ class Store:
             self.conn.row_factory = sqlite3.Row
             self._check_intact()
             tables = self._tables()
+            #: the schema version of the file as opened (an older one is read as it is)
+            self.schema_version = str(SCHEMA_VERSION)
             if readonly or tables:  # an existing database must be a store of this schema
-                self._check_schema(tables)
+                self.schema_version = self._check_schema(tables)
             if not readonly:
                 try:  # a store made in WAL mode (before) moves to the rollback journal
                     self.conn.execute("PRAGMA journal_mode=DELETE")
@@ -130,6 +167,8 @@ class Store:
                     pass
                 self.conn.execute("PRAGMA synchronous=FULL")
                 self.conn.execute("PRAGMA foreign_keys=ON")
+                if self.schema_version != str(SCHEMA_VERSION):
+                    self._migrate()
                 self.conn.executescript(_SCHEMA)
                 self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
                                   (str(SCHEMA_VERSION),))
@@ -160,7 +199,24 @@ class Store:
     def _tables(self) -> set[str]:
         return {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
 
-    def _check_schema(self, tables: set[str]) -> None:
+    def _migrate(self) -> None:
+        """Schema 1 -> 2 in one transaction: the provenance columns, NULL (unknown) in old rows."""
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            have = {r[1] for r in self.conn.execute("PRAGMA table_info(runs)")}
+            for name, kind in PROVENANCE_COLUMNS:
+                if name not in have:
+                    self.conn.execute(f"ALTER TABLE runs ADD COLUMN {name} {kind}")
+            self.conn.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),))
+            self.conn.execute("INSERT OR REPLACE INTO meta VALUES ('migrated_from', ?)",
+                              (f"schema_version {self.schema_version} at {_now()}",))
+            self.conn.execute("COMMIT")
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
+        self.schema_version = str(SCHEMA_VERSION)
+
+    def _check_schema(self, tables: set[str]) -> str:
         version = None
         if "meta" in tables:
             try:
@@ -171,13 +227,14 @@ class Store:
         if version is None:
             raise InputError("--db", f"{self.path}: not an mrta-opt results store (no schema_version "
                              "in a meta table)")
-        if version != str(SCHEMA_VERSION):
+        if version != str(SCHEMA_VERSION) and version not in MIGRATABLE:
             raise InputError("--db", f"{self.path}: results store schema_version {version!r}; this "
                              f"mrta-opt reads schema_version {SCHEMA_VERSION!r}"[:300])
         missing = {"instances", "runs", "bounds"} - tables
         if missing:
             raise InputError("--db", f"{self.path}: not an mrta-opt results store (no table "
                              f"{', '.join(sorted(missing))})")
+        return str(version)
 
     def close(self) -> None:
         self.conn.close()
@@ -244,7 +301,7 @@ class Store:
         try:
             row = self.conn.execute(f"SELECT owner, claimed_at FROM claims WHERE {self._KEY_WHERE}",
                                     tuple(key)).fetchone()
-            if row is not None and row[0] != self.owner and now - row[1] < lease_s and _alive(row[0]):
+            if row is not None and row[0] != self.owner and now - row[1] < lease_s and _alive(row[0], row[1]):
                 self.conn.execute("ROLLBACK")
                 return False
             self.conn.execute("INSERT OR REPLACE INTO claims VALUES (?,?,?,?,?,?,?,?)",
@@ -254,6 +311,27 @@ class Store:
             self.conn.execute("ROLLBACK")
             raise
         return True
+
+    def purge_stale_claims(self) -> list[str]:
+        """Drop the claims no live run holds: a dead (or reused) pid on this host, or older than
+        the job's worst case (:func:`claim_lease`) wherever it ran; their owners, one per claim.
+        A killed ``mrta bench`` leaves its claims behind; the next run clears them first."""
+        now = time.time()
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            rows = self.conn.execute("SELECT rowid, owner, claimed_at, time_limit FROM claims").fetchall()
+            stale = [(rid, owner) for rid, owner, at, tl in rows
+                     if owner != self.owner and (now - at >= claim_lease(tl) or not _alive(owner, at))]
+            for rid, _ in stale:
+                self.conn.execute("DELETE FROM claims WHERE rowid = ?", (rid,))
+            self.conn.execute("COMMIT")
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
+        return [owner for _, owner in stale]
+
+    def claims(self) -> list[dict[str, Any]]:
+        return [dict(r) for r in self.conn.execute("SELECT * FROM claims ORDER BY claimed_at")]
 
     def release_claims(self) -> None:
         """Drop this process's claims (at the end of a run)."""
@@ -281,11 +359,11 @@ class Store:
         sql = "SELECT * FROM runs" + (" WHERE kind = ?" if kind else "") + " ORDER BY id"
         out = []
         for r in self.conn.execute(sql, (kind,) if kind else ()):
-            d = dict(r)
+            d = {c: None for c, _ in PROVENANCE_COLUMNS} | dict(r)  # a schema-1 store read as it is
             for c in _JSON_COLUMNS:
                 if d[c] is not None:
                     d[c] = json.loads(d[c])
-            for c in ("feasible", "optimal"):
+            for c in ("feasible", "optimal", "code_dirty"):
                 if d[c] is not None:
                     d[c] = bool(d[c])
             out.append(RunRecord.of(d))
@@ -325,6 +403,25 @@ class Store:
             return dict(zip(cols, self.pending_bounds[sha256]))
         row = self.conn.execute("SELECT * FROM bounds WHERE instance_sha256 = ?", (sha256,)).fetchone()
         return dict(row) if row else None
+
+    def stored_provenance(self) -> dict[tuple, tuple[str | None, str | None, bool | None, str | None]]:
+        """job key -> (code_tree, code_commit, code_dirty, checkpoint_sha256) of its stored row."""
+        cur = self.conn.execute("SELECT kind, instance_sha256, solver, params, seed, time_limit, code_tree, "
+                                "code_commit, code_dirty, checkpoint_sha256 FROM runs")
+        return {tuple(r[:6]): (r[6], r[7], None if r[8] is None else bool(r[8]), r[9]) for r in cur}
+
+    def delete_runs(self, keys: Iterable[tuple]) -> int:
+        """Drop the rows of these job keys (stale rows about to be rerun), one transaction."""
+        deleted = 0
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            for key in set(keys):
+                deleted += self.conn.execute(f"DELETE FROM runs WHERE {self._KEY_WHERE}", tuple(key)).rowcount
+            self.conn.execute("COMMIT")
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
+        return deleted
 
     def has_run(self, key: tuple) -> bool:
         """Whether a row with this job key is stored (by this or any other run)."""

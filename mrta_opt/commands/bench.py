@@ -16,7 +16,8 @@ EXAMPLES = """examples:
   mrta bench --instances instances/paper-dynamic --policies auction,rolling:greedy --time-limit 1
 
 Every (instance, solver, params, seed, time limit) job is stored once: rerunning the same
-command runs only the jobs without a row (resume after Ctrl-C). Before the sweep it prints the
+command runs only the jobs without a row (resume after Ctrl-C), and reruns the rows made by
+other code or with another checkpoint (--keep-stale keeps them). Before the sweep it prints the
 job count and a worst-case time; off a terminal, a progress line every ~30 s."""
 
 
@@ -45,6 +46,9 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=None, help="parallel jobs (default: CPU count)")
     p.add_argument("--address", default=None, help="Ray cluster address to join (with --executor ray)")
     p.add_argument("--retry-errors", action="store_true", help="rerun jobs whose solver raised")
+    p.add_argument("--keep-stale", action="store_true",
+                   help="reuse stored rows made by other code (another commit of mrta_opt/learned) or with "
+                        "another checkpoint instead of rerunning them (the default reruns them)")
     p.add_argument("--check", action="store_true",
                    help="exit 1 on a solver error, an infeasible plan, exact solvers disagreeing, or a run "
                         "beating a proven optimum")
@@ -148,6 +152,7 @@ def run(args) -> int:
     if not args.solvers and not args.policies:
         raise InputError("--solvers", "give --solvers and/or --policies")
     seeds = parse_seeds(args)
+    jobs_mod.check_seeds(seeds)
     params = parse_params(args.params)
     refs = jobs_mod.load_instances(args.instances)
     solvers = resolve_solvers(args.solvers) if args.solvers else []
@@ -174,9 +179,12 @@ def run(args) -> int:
                              workers=getattr(executor, "workers", 1), dynamic=dynamic)
             print(f"mrta bench: {plan}", file=sys.stderr)
             beat = None if args.quiet or progress_enabled() else Heartbeat(len(keys) - stored)
-            summary = run_jobs(todo, store, executor, progress=False if args.quiet else None, on_job=beat)
+            summary = run_jobs(todo, store, executor, progress=False if args.quiet else None, on_job=beat,
+                               keep_stale=args.keep_stale)
         finally:
             executor.close()
+        for note in summary.notes():
+            print(f"mrta bench: {note}", file=sys.stderr)
         print(f"mrta bench: {summary.line()} -> {args.db}")
         for line in summary.integrity[:20]:
             print(f"  integrity: {line}", file=sys.stderr)
@@ -190,6 +198,15 @@ def run(args) -> int:
                 print(f"  error: {g.line()}", file=sys.stderr)
             if len(groups) > 20:
                 print(f"  ... and {len(groups) - 20} more", file=sys.stderr)
+        refusals = error_groups(stored_errors(store, keys, status="refused"), "refused")
+        if refusals:
+            runs = sum(len(g.instances) for g in refusals)
+            print(f"mrta bench: {runs} job{'s' * (runs != 1)} refused by the solver ({len(refusals)} distinct "
+                  "reason(s); a refusal is not a failure):", file=sys.stderr)
+            for g in refusals[:20]:
+                print(f"  refused: {g.line()}", file=sys.stderr)
+            if len(refusals) > 20:
+                print(f"  ... and {len(refusals) - 20} more", file=sys.stderr)
         code = 0
         if args.check:
             from mrta_opt.bench.gaps import integrity_failures
