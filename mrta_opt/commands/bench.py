@@ -68,7 +68,16 @@ def parse_params(text: str | None) -> dict:
 
 
 def parse_seeds(args) -> list[int]:
-    return options.seeds(args, prog="mrta bench")
+    import re
+
+    from mrta_opt.bench.jobs import check_seeds
+
+    for flag, text in (("--seeds", args.seeds), ("--seed-list", getattr(args, "seed_list", None))):
+        # before parsing: a seed past the store's integer is refused, not expanded or noted
+        check_seeds([int(t) for t in re.findall(r"\d+", text or "")], flag)
+    seeds = options.seeds(args, prog="mrta bench")
+    check_seeds(seeds)
+    return seeds
 
 
 def check_params(params: dict, solvers: list, policies: list[str]) -> None:
@@ -152,7 +161,6 @@ def run(args) -> int:
     if not args.solvers and not args.policies:
         raise InputError("--solvers", "give --solvers and/or --policies")
     seeds = parse_seeds(args)
-    jobs_mod.check_seeds(seeds)
     params = parse_params(args.params)
     refs = jobs_mod.load_instances(args.instances)
     solvers = resolve_solvers(args.solvers) if args.solvers else []
