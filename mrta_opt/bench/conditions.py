@@ -150,6 +150,10 @@ def conditions_rows(runs: Sequence[dict[str, Any]], sweeps: Sequence[dict[str, A
             seeds[(r["kind"], r["instance_sha256"], r["solver"], str(r["params"]), r["time_limit"])].add(r["seed"])
         rows.append([f"seeds per job, {name}",
                      _grouped(((len(v), k[2]) for k, v in seeds.items()), str)])
+    rows.append(["code (runs.code_commit)", code_versions(runs)])
+    ckpts = checkpoints(runs)
+    if ckpts:
+        rows.append(["checkpoints (runs.checkpoint_sha256)", ckpts])
     covering = sweeps_of(runs, sweeps)
     used = [s for s in sweeps if s["id"] in covering]
     n_cov = sum(len(v) for v in covering.values())
@@ -177,6 +181,26 @@ def conditions_rows(runs: Sequence[dict[str, Any]], sweeps: Sequence[dict[str, A
         if pkg in KEY_PACKAGES:
             rows.append([pkg, version])
     return ["condition", "value"], rows
+
+
+def code_versions(runs: Sequence[dict[str, Any]]) -> str:
+    """The code versions that made ``runs``, most runs first: ``abc1234567 (50 runs); unknown
+    (made before code versions were recorded) (10 runs)``."""
+    from collections import Counter
+
+    from mrta_opt.bench.provenance import describe
+
+    c = Counter(describe(r.get("code_commit"), r.get("code_dirty"), r.get("code_tree")) for r in runs)
+    return "; ".join(f"{k} ({v} run{'s' * (v != 1)})" for k, v in c.most_common()) or NOT_RECORDED
+
+
+def checkpoints(runs: Sequence[dict[str, Any]]) -> str:
+    """``solver: sha256 1a2b3c4d5e6f (n runs)`` for the runs that loaded a checkpoint."""
+    by: dict[tuple[str, str], int] = defaultdict(int)
+    for r in runs:
+        if r.get("checkpoint_sha256"):
+            by[(r["solver"], r["checkpoint_sha256"][:12])] += 1
+    return "; ".join(f"{s}: sha256 {h} ({n} runs)" for (s, h), n in sorted(by.items()))
 
 
 def package_versions(runs: Sequence[dict[str, Any]], sweeps: Sequence[dict[str, Any]]) -> dict[str, str]:

@@ -296,15 +296,42 @@ def gap_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     return table
 
 
-def solver_order(rows: Sequence[Mapping[str, Any]]) -> list[str]:
-    """Solvers best first: by median gap over all their feasible runs (no gap: last)."""
+def _quality(per: dict[str, list[float]], label: str) -> tuple[bool, float, float]:
+    g = per[label]
+    return (not g, round(float(np.median(g)), 12) if g else 0.0, round(float(np.mean(g)), 12) if g else 0.0)
+
+
+def _gaps_and_times(rows: Sequence[Mapping[str, Any]]) -> tuple[dict[str, list[float]], dict[str, float]]:
     per: dict[str, list[float]] = defaultdict(list)
+    times: dict[str, list[float]] = defaultdict(list)
     for r in rows:
         per.setdefault(label_of(r), [])
         if r["gap"] is not None:
             per[label_of(r)].append(r["gap"])
-    return sorted(per, key=lambda s: (not per[s], float(np.median(per[s])) if per[s] else 0.0,
-                                      float(np.mean(per[s])) if per[s] else 0.0, s))
+        if r["status"] == "ok" and r.get("runtime") is not None:
+            times[label_of(r)].append(float(r["runtime"]))
+    return per, {s: float(np.median(times[s])) if times[s] else math.inf for s in per}
+
+
+def solver_order(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Solvers best first: by median gap over all their feasible runs, then mean gap (no gap:
+    last); solvers tied on both, the faster first (median wall time), then by name."""
+    per, time_of = _gaps_and_times(rows)
+    return sorted(per, key=lambda s: (*_quality(per, s), time_of[s], s))
+
+
+def solver_ranks(rows: Sequence[Mapping[str, Any]]) -> dict[str, int]:
+    """label -> rank in :func:`solver_order`, equal for solvers tied on median and mean gap
+    (1, 1, 1, 4, ...): a tie in quality is shown as one, time only orders the tied rows."""
+    per, _ = _gaps_and_times(rows)
+    out: dict[str, int] = {}
+    prev = None
+    for i, s in enumerate(solver_order(rows), 1):
+        q = _quality(per, s)
+        if q != prev:
+            rank, prev = i, q
+        out[s] = rank
+    return out
 
 
 def integrity_failures(store: Store, runs: Sequence[Mapping[str, Any]] | None = None,

@@ -60,8 +60,31 @@ def decision_points(rows: Sequence[Mapping[str, Any]], *, value: str = "gap", ti
         if r.get(value) is not None and r.get(time) is not None:
             groups[label_of(r)].append(r)
     return [{"solver": s, "median_gap": float(np.median([r[value] for r in rs])),
+             "p95_gap": float(np.percentile([r[value] for r in rs], 95)),
              "median_time": float(np.median([r[time] for r in rs])), "runs": len(rs)}
             for s, rs in sorted(groups.items())]
+
+
+#: A solver whose median wall time is at least this share of its time limit runs until the
+#: limit (an anytime solver): its decision time is better read as its time to 1 %.
+ANYTIME_SHARE = 0.8
+
+
+def anytime_targets(rows: Sequence[Mapping[str, Any]], target: float = 0.01) -> dict[str, tuple[float, float]]:
+    """label -> (median time to within ``target`` of the reference over the runs that got
+    there, share of runs that did), for the labels that use their whole time limit."""
+    groups: dict[str, list[Mapping[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if r["status"] == "ok" and r.get("runtime") is not None:
+            groups[label_of(r)].append(r)
+    out = {}
+    for s, rs in groups.items():
+        if float(np.median([r["runtime"] for r in rs])) < ANYTIME_SHARE * float(rs[0]["time_limit"]):
+            continue
+        ttt = [x for x in (time_to_target(r, target) for r in rs) if x is not None]
+        if ttt:
+            out[s] = (float(np.median(ttt)), len(ttt) / len(rs))
+    return out
 
 
 def pareto_front(points: Sequence[tuple[float, float]]) -> list[int]:

@@ -30,6 +30,14 @@ _LINESTYLES = ("-", "--", "-.", ":")
 _HATCHES = ("", "//", "..", "xx", "\\\\", "++")
 
 
+def plain(text: str) -> str:
+    """``text`` drawn as it is: control characters shown as ``\\xNN``, ``$`` not read as
+    mathtext (an instance name with two ``$`` would otherwise be parsed, or fail to)."""
+    from mrta_opt.bench.tables import clean
+
+    return clean(text).replace("$", r"\$")
+
+
 def solver_colours(solvers: Sequence[str]) -> dict[str, Any]:
     """A fixed colour per solver name (sorted, so the same solver gets the same colour in
     every figure of a report)."""
@@ -150,8 +158,15 @@ def gap_figure(rows: Sequence[Mapping[str, Any]], order: Sequence[str], styles: 
             for k in keys:
                 v = [100 * r[value] for r in rows if label_of(r) == s and r[by] == k and r.get(value) is not None]
                 med.append(float(np.median(v)) if v else np.nan)
-            ax2.bar(x + (i - (len(shown) - 1) / 2) * width, med, width, color=styles[s]["color"],
+            xs = x + (i - (len(shown) - 1) / 2) * width
+            ax2.bar(xs, med, width, color=styles[s]["color"],
                     hatch=styles[s].get("hatch", "") if hatch else None, edgecolor="white", linewidth=0.3, label=s)
+            zero = [k for k, v in enumerate(med) if v == v and abs(v) < 1e-9]
+            if zero:  # a 0 % bar has no height: a thick line at 0 shows the solver is there
+                ax2.hlines([0.0] * len(zero), xs[zero] - width * 0.45, xs[zero] + width * 0.45,
+                           colors=[styles[s]["color"]], linewidth=3.5, zorder=3)
+        lo, hi = ax2.get_ylim()
+        ax2.set_ylim(min(lo, -0.02 * max(hi, 1e-9)), hi)  # the 0 % lines clear of the axis
         ax2.set_xticks(x, [str(k) for k in keys], rotation=30 if len(keys) > 8 else 0, fontsize=8)
         ax2.set_xlabel(by_label)
         ax2.set_ylabel(f"median {what.split(' to ')[0]} (%)")
@@ -249,7 +264,7 @@ def anytime_figure(rows: Sequence[Mapping[str, Any]], styles: dict[str, dict[str
         log = _time_scale(ax, times, axis="x")
         ax.set_xlabel("time since solve start (s" + (", log scale)" if log else ")"))
         ax.set_ylabel("best objective so far (eq. 4)")
-        ax.set_title(f"Anytime curves on {instance_name}" + (f": {title}" if title else ""), fontsize=10)
+        ax.set_title(plain(f"Anytime curves on {instance_name}" + (f": {title}" if title else "")), fontsize=10)
         ax.grid(alpha=0.3, which="both")
         legend_outside(ax)
     return fig
@@ -264,12 +279,28 @@ def quality_latency_figure(points: Sequence[Mapping[str, Any]], styles: dict[str
                            base_of: dict[str, str], front: Sequence[int], *, title: str,
                            xlabel: str = "median decision time (s, log scale)",
                            ylabel: str = "median gap to reference (%)"):
-    """One point per solver variant (median gap against median decision time), the variants of
-    a solver joined by a thin line, and the Pareto front (no other point is both faster and
-    better) drawn as a black step line; front points, or all when few, carry their label."""
+    """One point per solver variant (median gap against median decision time), a whisker up to
+    its p95 gap (the tail), the variants of a solver joined by a thin line, and the Pareto front
+    (no other point is both faster and better) drawn as a black step line; front points, or all
+    when few, carry their label. A point with ``ttt1`` (an anytime solver: its median time to
+    within 1 % of the reference) gets a hollow marker there at 1 %, dotted to its point."""
     fig, ax = plt.subplots(figsize=(10, 5.8), layout="constrained")
     xs = [max(p["median_time"], 1e-5) for p in points]
     ys = [100 * p["median_gap"] for p in points]
+    for i, p in enumerate(points):
+        colour = styles[p["solver"]]["color"]
+        if p.get("p95_gap") is not None and 100 * p["p95_gap"] > ys[i]:
+            ax.plot([xs[i], xs[i]], [ys[i], 100 * p["p95_gap"]], "-", color=colour, lw=1.0, alpha=0.7, zorder=2)
+            ax.plot(xs[i], 100 * p["p95_gap"], "_", color=colour, ms=9, mew=1.5, zorder=2)
+        if p.get("ttt1") is not None:
+            tx = max(p["ttt1"], 1e-5)
+            ax.plot([tx, xs[i]], [min(1.0, ys[i]), ys[i]], ":", color=colour, lw=1.0, zorder=2)
+            ax.plot(tx, min(1.0, ys[i]), styles[p["solver"]]["marker"], ms=7, markerfacecolor="white",
+                    markeredgecolor=colour, markeredgewidth=1.4, zorder=3)
+    if any(p.get("p95_gap") is not None for p in points):
+        ax.plot([], [], "-", color="grey", lw=1.0, label="whisker: p95 gap")
+    if any(p.get("ttt1") is not None for p in points):
+        ax.plot([], [], "o", ms=7, markerfacecolor="white", markeredgecolor="grey", label="hollow: time to 1 %")
     bases: dict[str, list[int]] = {}
     for i, p in enumerate(points):
         bases.setdefault(base_of.get(p["solver"], p["solver"]), []).append(i)
@@ -291,7 +322,7 @@ def quality_latency_figure(points: Sequence[Mapping[str, Any]], styles: dict[str
     ax.set_xscale("log")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=11)
+    ax.set_title(plain(title), fontsize=11)
     ax.grid(alpha=0.3, which="both")
     legend_outside(ax)
     # front points first, so they get the best spots; the rest while there is room
@@ -351,12 +382,17 @@ def routes_plot(inst: Instance, runs: Sequence[Mapping[str, Any]], order: Sequen
 
 def routes_figure(inst: Instance, runs: Sequence[Mapping[str, Any]], order: Sequence[str], *, value: str = "gap",
                   what: str = "gap"):
-    """One map per solver of its plan on ``inst`` (robots squares, tasks dots sized by reward)."""
-    shown = []
+    """One map per distinct plan on ``inst`` (robots squares, tasks dots sized by reward),
+    titled with the solvers that found it: solvers with the same plan share one map."""
+    import json
+
+    maps: dict[str, tuple[list[str], Mapping[str, Any]]] = {}
     for s in order:
         mine = sorted((x for x in runs if label_of(x) == s and x["routes"] is not None), key=lambda x: x["seed"])
         if mine:
-            shown.append((s, mine[0]))
+            key = json.dumps(mine[0]["routes"], sort_keys=True)
+            maps.setdefault(key, ([], mine[0]))[0].append(s)
+    shown = [(", ".join(labels) + (" (same plan)" if len(labels) > 1 else ""), run) for labels, run in maps.values()]
     cols = min(3, max(1, len(shown)))
     rows_n = max(1, -(-len(shown) // cols))
     fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 4.0 * rows_n), squeeze=False,
@@ -379,14 +415,14 @@ def routes_figure(inst: Instance, runs: Sequence[Mapping[str, Any]], order: Sequ
             ax.plot(xy[:, 0], xy[:, 1], "-", color=colour, lw=1.4, zorder=3)
             ax.scatter(inst.task_pos[tasks, 0], inst.task_pos[tasks, 1], s=rsize[tasks], color=colour, zorder=3)
         gap_txt = f", {what} {100 * run[value]:.2f}%" if run.get(value) is not None else ""
-        ax.set_title(f"{s}: {run['objective']:.4g}{gap_txt}", fontsize=9)
+        ax.set_title(plain(f"{s}: {run['objective']:.4g}{gap_txt}"), fontsize=9, wrap=True)
         ax.set_aspect("equal", adjustable="datalim")
         ax.tick_params(labelsize=7)
         ax.set_xlabel("x (map units)", fontsize=7)
         ax.set_ylabel("y (map units)", fontsize=7)
     for ax in list(axes.flat)[len(shown):]:
         ax.axis("off")
-    fig.suptitle(f"Plans on {inst.name} (n={inst.n}, m={inst.m}); squares = robots, dot size = reward")
+    fig.suptitle(plain(f"Plans on {inst.name} (n={inst.n}, m={inst.m}); squares = robots, dot size = reward"))
     return fig
 
 
@@ -433,7 +469,7 @@ def timeline_figure(episodes: Sequence[tuple[str, Sequence[Mapping[str, Any]]]],
         ax.set_ylabel("robot")
         ax.grid(axis="x", alpha=0.3)
     axes[-1, 0].set_xlabel("simulated time (time units)")
-    fig.suptitle(f"Robot activity on {instance_name} (bar: deployed; dot: task completed; x: exhausted)",
+    fig.suptitle(plain(f"Robot activity on {instance_name} (bar: deployed; dot: task completed; x: exhausted)"),
                  fontsize=10)
     fig.tight_layout()
     return fig

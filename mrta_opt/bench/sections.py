@@ -18,9 +18,9 @@ import numpy as np
 
 from mrta_opt.bench.conditions import conditions_rows, package_versions
 from mrta_opt.bench.gaps import (Reference, close, distance_gap_table, gap, gap_table, integrity_failures,
-                                 published_distances, references, solver_order, with_gaps)
+                                 published_distances, references, solver_order, solver_ranks, with_gaps)
 from mrta_opt.bench.labels import label_of, variant_labels
-from mrta_opt.bench.latency import decision_points, latency_table, pareto_front
+from mrta_opt.bench.latency import anytime_targets, decision_points, latency_table, pareto_front
 from mrta_opt.bench.record import RunRecord
 from mrta_opt.bench.spread import seed_spread
 from mrta_opt.bench.store import Store
@@ -55,8 +55,13 @@ class SetData:
         return name if self.part[1] == 1 else f"{name} (part {self.part[0]} of {self.part[1]})"
 
     @property
+    def instance_shas(self) -> set[str]:
+        return {r.instance_sha256 for r in self.rows} | {r.instance_sha256 for r in self.episodes}
+
+    @property
     def title(self) -> str:
-        head = f"Set `{self.name}`" if self.name else "Instances without a set"
+        """Plain text (escape it for Markdown)."""
+        head = f"Set {self.name}" if self.name else "Instances without a set"
         if self.part[1] == 1:
             return head
         shown = ", ".join(self.instances[:4]) + (f" and {len(self.instances) - 4} more"
@@ -174,9 +179,11 @@ def _seeds(rows: Sequence[Mapping[str, Any]], label: str) -> int:
 
 
 def ranking_table(s: SetData) -> Table:
-    """Solvers best first by median gap over the set's instances each took; with several seeds,
-    the mean gap over seeds and its 95 % t interval."""
+    """Solvers best first by median gap over the set's instances each took (then mean gap; tied
+    solvers share a rank and the faster comes first); with several seeds, the mean gap over
+    seeds and its 95 % t interval."""
     spread = seed_spread(s.rows, key=label_of)
+    ranks = solver_ranks(s.rows)
     show_spread = bool(spread)
     head = ["rank", "solver", "time limit (s)", "median gap", "p95 gap"]
     kinds = ["int", "str", "num", "pct", "pct"]
@@ -186,12 +193,12 @@ def ranking_table(s: SetData) -> Table:
     head += ["solved to ref.", "feasible runs", "refused", "errors", "infeasible", "median time (s)"]
     kinds += ["pct", "int", "int", "int", "int", "num"]
     out = []
-    for i, label in enumerate(s.order, 1):
+    for label in s.order:
         rs = [r for r in s.rows if r["label"] == label]
         ran = [r for r in rs if r["status"] != "refused"]
         g = [r["gap"] for r in rs if r["gap"] is not None]
         times = [r["runtime"] for r in rs if r["status"] == "ok" and r["runtime"] is not None]
-        row = [i, label, s.time_limit_of.get(label), _median(g), _p95(g)]
+        row = [ranks[label], label, s.time_limit_of.get(label), _median(g), _p95(g)]
         if show_spread:
             sp = spread.get(label)
             row += [(sp[0], sp[1]) if sp else None, _seeds(s.rows, label)]
@@ -200,7 +207,8 @@ def ranking_table(s: SetData) -> Table:
                 _median(times)]
         out.append(tuple(row))
     return Table(f"{s.slug}-ranking", f"Ranking on {s.short}: best first, by median gap over the instances "
-                 "each solver took", tuple(head), tuple(kinds), tuple(out))
+                 "each solver took (then mean gap); tied solvers share a rank, the faster first", tuple(head),
+                 tuple(kinds), tuple(out))
 
 
 def gap_by_size_table(s: SetData) -> Table:
@@ -333,12 +341,15 @@ def episode_table(s: SetData, refs: dict[str, Reference]) -> Table:
                  "return to the static reference", tuple(head), tuple(kinds), tuple(out))
 
 
-def reference_table(data: ReportData) -> Table:
+def reference_table(data: ReportData, shas: set[str] | None = None) -> Table:
+    """The reference of every instance (of ``shas`` only, when given)."""
     head = ("instance", "set", "n", "m", "reference", "value", "source", "upper bound", "bound source",
             "ref. gap to bound")
     info = {r["instance_sha256"]: (r["instance_set"], r["n"], r["m"]) for r in data.runs}
     rows = []
     for ref in sorted(data.refs.values(), key=lambda r: (info.get(r.sha256, ("", 0, 0)), r.name)):
+        if shas is not None and ref.sha256 not in shas:
+            continue
         st, n, m = info.get(ref.sha256, ("?", None, None))
         bgap = gap(ref.bound, ref.value) if ref.bound is not None and ref.value is not None else None
         rows.append((ref.name, st, n, m, ref.kind + (" (disagreement)" if ref.disagreement else ""), ref.value,
@@ -365,6 +376,10 @@ def quality_points(s: SetData, refs: dict[str, Reference]) -> tuple[list[dict[st
     dynamic sets: an episode's gap to the static reference against its median round latency."""
     if s.rows:
         pts = decision_points(s.rows, value=s.quality)
+        if s.quality == "gap":  # anytime solvers: also their median time to within 1 % of the reference
+            to1 = anytime_targets(s.rows)
+            pts = [{**p, "ttt1": to1[p["solver"]][0], "ttt1_share": to1[p["solver"]][1]} if p["solver"] in to1
+                   else p for p in pts]
         what = ("median distance gap to the published optimum (%)" if s.quality == "dgap"
                 else "median gap to reference (%)")
         when = "median wall time per solve (s, log scale)"
@@ -380,9 +395,13 @@ def quality_points(s: SetData, refs: dict[str, Reference]) -> tuple[list[dict[st
 def quality_table(s: SetData, refs: dict[str, Reference]) -> Table:
     pts, front, what, when = quality_points(s, refs)
     on = set(front)
-    rows = tuple((p["solver"], p["median_time"], p["median_gap"], p["runs"], "yes" if i in on else "no")
+    rows = tuple((p["solver"], p["median_time"], p["median_gap"], p.get("p95_gap"), p.get("ttt1"),
+                  p.get("ttt1_share"), p["runs"], "yes" if i in on else "no")
                  for i, p in sorted(enumerate(pts), key=lambda ip: (ip[1]["median_time"], ip[1]["median_gap"])))
     return Table(f"{s.slug}-quality-latency", f"Quality against decision time on {s.short}: one point per "
-                 "solver; on the Pareto front when no other is both faster and better",
-                 ("solver", when.replace(", log scale", ""), what.replace(" (%)", ""), "runs", "Pareto front"),
-                 ("str", "num", "pct", "int", "str"), rows)
+                 "solver; on the Pareto front when no other is both faster and better; for solvers that use "
+                 "their whole time limit, the median time to within 1 % of the reference",
+                 ("solver", when.replace(", log scale", ""), what.replace(" (%)", ""),
+                  what.replace(" (%)", "").replace("median", "p95"), "to 1% (s, median)", "reached 1%", "runs",
+                  "Pareto front"),
+                 ("str", "num", "pct", "pct", "num", "pct", "int", "str"), rows)

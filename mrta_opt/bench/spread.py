@@ -9,19 +9,13 @@ import math
 from collections import defaultdict
 from typing import Any, Callable, Mapping, Sequence
 
-#: Two-sided 95 % Student-t quantiles t(0.975, df) for df = 1..30; beyond, the normal 1.96
-#: is within 4 % (df 30: 2.042).
-_T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
-         2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
-         2.052, 2.048, 2.045, 2.042)
-
-
 def t975(df: int) -> float:
+    """The two-sided 95 % Student-t quantile t(0.975, df) (scipy)."""
+    from scipy.stats import t
+
     if df < 1:
         raise ValueError("df must be >= 1")
-    if df <= len(_T975):
-        return _T975[df - 1]
-    return 2.021 if df <= 40 else 2.000 if df <= 60 else 1.980 if df <= 120 else 1.960
+    return float(t.ppf(0.975, df))
 
 
 def t_interval(values: Sequence[float]) -> tuple[float, float] | None:

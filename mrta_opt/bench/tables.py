@@ -16,6 +16,27 @@ from typing import Any, Sequence
 
 KINDS = ("str", "int", "num", "num6", "pct", "ci")
 DASH = "–"
+#: Characters Markdown would read as markup (or HTML) inside a line of text.
+_MD_SPECIAL = set("\\`*_[]<>|&#~!$")
+
+
+def clean(text: Any) -> str:
+    """``text`` on one line with every control character (NUL, newline, tab, ...) shown as
+    ``\\xNN`` / ``\\uNNNN``: names from instance files go into headings, tables and captions."""
+    out = []
+    for ch in str(text):
+        o = ord(ch)
+        if o < 32 or 0x7F <= o < 0xA0 or o in (0x2028, 0x2029):
+            out.append(f"\\x{o:02x}" if o < 256 else f"\\u{o:04x}")
+        else:
+            out.append(ch)
+    return "".join(out)
+
+
+def md_escape(text: Any) -> str:
+    """``text`` as literal Markdown: :func:`clean`, then every markup character backslash-escaped
+    (so ``<script>``, ``**`` or a newline followed by ``#`` in a name stays text)."""
+    return "".join("\\" + ch if ch in _MD_SPECIAL else ch for ch in clean(text))
 
 
 @dataclass(frozen=True)
@@ -55,17 +76,17 @@ def fmt(value: Any, kind: str) -> str:
 
 # ---------------------------------------------------------------- text renderings
 def markdown(t: Table) -> str:
-    lines = ["| " + " | ".join(t.head) + " |",
+    lines = ["| " + " | ".join(md_escape(h) for h in t.head) + " |",
              "|" + "|".join("---" if k == "str" else "---:" for k in t.kinds) + "|"]
-    lines += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in t.formatted()]
+    lines += ["| " + " | ".join(md_escape(c) for c in r) + " |" for r in t.formatted()]
     return "\n".join(lines)
 
 
 def html_table(t: Table) -> str:
     """Text columns left-aligned (class ``l``), numbers right-aligned."""
     cls = [' class="l"' if k == "str" else "" for k in t.kinds]
-    h = "".join(f"<th{c}>{html.escape(x)}</th>" for c, x in zip(cls, t.head))
-    b = "".join("<tr>" + "".join(f"<td{c}>{html.escape(x)}</td>" for c, x in zip(cls, r)) + "</tr>"
+    h = "".join(f"<th{c}>{html.escape(clean(x))}</th>" for c, x in zip(cls, t.head))
+    b = "".join("<tr>" + "".join(f"<td{c}>{html.escape(clean(x))}</td>" for c, x in zip(cls, r)) + "</tr>"
                 for r in t.formatted())
     return f"<table><thead><tr>{h}</tr></thead><tbody>{b}</tbody></table>"
 
@@ -125,7 +146,7 @@ _LATEX = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"
 
 
 def latex_escape(s: str) -> str:
-    return "".join(_LATEX.get(c, c) for c in s)
+    return "".join(_LATEX.get(c, c) for c in clean(s))
 
 
 def latex_bytes(t: Table, label_prefix: str = "tab:") -> bytes:
