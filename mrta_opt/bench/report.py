@@ -205,6 +205,11 @@ class _Page:
         self.body: list[str] = []
         self.toc: list[tuple[int, str, str]] = []  # (level, anchor, text)
         self.embedded = 0  # PNG bytes embedded in the HTML so far
+        self.toc_at = (0, 0)  # where the contents go in (md, body): see contents_here
+
+    def contents_here(self) -> None:
+        """Put the table of contents here (after the summary: the answer comes first)."""
+        self.toc_at = (len(self.md), len(self.body))
 
     def heading(self, level: int, text: str, anchor: str) -> None:
         self.toc.append((level, anchor, text))
@@ -282,9 +287,11 @@ class _Page:
         """(report.md text, index.html text) of this page under ``title`` (plain) with the
         Markdown lines ``lead`` before the contents."""
         toc_md, toc_html = self.contents() if toc else ([], "")
-        md = [f"# {md_escape(title)}", ""] + [line + "  " for line in lead] + [""] + toc_md + self.md
+        at_md, at_body = self.toc_at
+        md = ([f"# {md_escape(title)}", ""] + [line + "  " for line in lead] + [""] + self.md[:at_md] + toc_md
+              + self.md[at_md:])
         body = ([f"<h1>{html.escape(clean(title))}</h1>"] + [f"<p>{_md_inline(line)}</p>" for line in lead]
-                + [toc_html] + self.body)
+                + self.body[:at_body] + [toc_html] + self.body[at_body:])
         doc = ("<!doctype html><html><head><meta charset='utf-8'><title>" + html.escape(clean(title)) +
                "</title><style>" + _CSS + "</style></head><body>" + "\n".join(body) + "</body></html>\n")
         return {"md": "\n".join(md).encode(), "html": doc.encode()}
@@ -317,6 +324,8 @@ def winner_lines(s: SetData, rank_table: Table) -> list[str]:
                 f" (p95 {tables.fmt(best['p95 gap'], 'pct')}), solved to the reference "
                 f"{tables.fmt(best['solved to ref.'], 'pct')}, median time "
                 f"{tables.fmt(best['median time (s)'], 'num')} s")
+        if best["refused"]:
+            line += f" (over the instances it took: it refused {best['refused']} run(s))"
         if tied:
             line += (f"; tied on gap with {', '.join(md_escape(t) for t in tied)}, and the fastest of them")
         out.append(line)
@@ -401,6 +410,12 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
             f"**{len(data.failures)}**; solver errors: **{len(errors)}**; refusal reasons: **{len(refusals)}**."]
     page = _Page()
     page.heading(2, "Summary", "summary")
+    problems = data.failures + errors
+    if problems:  # a ranking over infeasible plans or crashed runs is no answer: say so first
+        page.items([f"**{len(data.failures)} integrity failure(s), {len(errors)} solver error(s)**: the results "
+                    "below are not to be trusted until they are fixed (all of them under Integrity)"]
+                   + [md_escape(x) for x in problems[:5]] + ([f"... and {len(problems) - 5} more"]
+                                                             if len(problems) > 5 else []), bad=True)
     for s, ts, figs in built:
         page.heading(3, md_escape(s.title), f"summary-{s.slug}")
         by_key = {t.key: t for t in ts}
@@ -419,6 +434,7 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
         if split:
             page.link("All tables and figures of this set: ", f"set {s.short}", f"set-{s.slug}")
 
+    page.contents_here()
     page.heading(2, "Definitions", "definitions")
     for line in _definitions(data):
         page.para(line)

@@ -28,7 +28,8 @@ def test_report_files_ranking_and_self_contained_html(tmp_path, make_instance, c
     assert "index.html" in capsys.readouterr().out
     names = sorted(p.name for p in out.iterdir())
     figs = ["t-anytime", "t-gap", "t-latency", "t-quality-latency", "t-routes"]
-    tabs = ["conditions", "packages", "references", "t-gap-by-size", "t-latency", "t-quality-latency", "t-ranking"]
+    tabs = ["conditions", "packages", "references", "t-gap-by-size", "t-headline", "t-latency", "t-quality-latency",
+            "t-ranking"]
     assert names == sorted(["index.html", "report.md"] + [f + e for f in figs for e in (".png", ".pdf")]
                            + [t + e for t in tabs for e in (".csv", ".tex")])
     for png in out.glob("*.png"):
@@ -36,7 +37,18 @@ def test_report_files_ranking_and_self_contained_html(tmp_path, make_instance, c
     for pdf in out.glob("*.pdf"):
         assert pdf.read_bytes()[:5] == b"%PDF-"
     md = (out / "report.md").read_text()
-    assert "Integrity failures: **0**" in md and "proven: 3" in md
+    assert "integrity failures: **0**" in md and "proven: 3" in md
+    # the answer first: the summary (winner, headline table, Pareto figure) before definitions and conditions
+    assert md.index("## Summary") < md.index("## Definitions") < md.index("## Conditions") < md.index("\n## Set t")
+    summary = md.split("## Summary")[1].split("## Definitions")[0]
+    # test-refuse ties at 0 % on the one instance it took and is fastest: the line says what it refused
+    assert "**1 s**: **test-refuse**" in summary and "it refused 2 run(s)" in summary
+    assert "tied on gap with test-greedy, test-fake-exact" in summary or \
+        "tied on gap with test-fake-exact, test-greedy" in summary
+    assert "](t-quality-latency.png)" in summary and "*Headline on t: best first*" in summary
+    # the refusal's reason is in the report, not only in the store
+    refusals = md.split("## Refusals")[1].split("<a id=")[0]
+    assert "refused: test-refuse on" in refusals and r"n=6 \> 5" in refusals  # ">" escaped in Markdown
     ranking = md.split("### Ranking on t")[1].split("<a id=")[0]
     ranked = re.findall(r"^\| \d+ \| ([\w-]+) \|", ranking, flags=re.M)
     # the greedy plan is what FakeExact "proves", so the empty plan must rank last
@@ -46,7 +58,9 @@ def test_report_files_ranking_and_self_contained_html(tmp_path, make_instance, c
     for f in figs:  # every figure shown, and its PDF linked
         assert "![" in md and f"]({f}.png)" in md and f"({f}.pdf)" in md
     page = (out / "index.html").read_text()
-    assert page.count("data:image/png;base64,") == len(figs)
+    assert page.count("data:image/png;base64,") == len(figs) + 1  # the Pareto figure in the summary too
+    # the summary is the first thing on the page (the contents come after it)
+    assert page.index("<h2") == page.index('<h2 id="summary">') < page.index("<nav>")
     assert not re.search(r"""src=["'](?!data:)""", page)  # nothing loaded from outside the file
     # rewriting replaces the folder whole (stale files go) and leaves no temp folders behind
     from mrta_opt.bench.report import write_dir
@@ -62,8 +76,10 @@ def test_report_puts_integrity_failures_on_top(tmp_path, make_instance):
     from mrta_opt.bench.report import write_report
     out = write_report(db, tmp_path / "rep", bounds=False)
     md = (out / "report.md").read_text()
-    head, _, rest = md.partition("## Set `t`")
-    assert rest and "Integrity failures: **" in head and "Integrity failures: **0**" not in head
+    head, _, rest = md.partition("\n## Set t")
+    summary = head.split("## Summary")[1].split("## Definitions")[0]
+    assert "integrity failure(s)" in summary and "test-cheat" in summary
+    assert rest and "integrity failures: **" in head and "integrity failures: **0**" not in head
     assert "test-cheat" in head and "infeasible plan" in head
     assert main(["report", "--db", str(tmp_path / "none.sqlite"), "--out", str(tmp_path / "o")]) == 2
 
@@ -115,11 +131,18 @@ def test_ranks_spreads_figures_and_table_files_are_per_set(tmp_path, make_instan
     db = _two_set_store(tmp_path, make_instance)
     out = write_report(db, tmp_path / "rep", bounds=False)
     md = (out / "report.md").read_text()
-    # one section per set (set b split in two: its third instance ran other jobs), each ranked alone
-    for anchor in ("set-a", "set-b-1", "set-b-2", "conditions", "integrity", "references", "packages"):
-        assert f"](#{anchor})" in md.split("## Conditions")[0]  # in the table of contents
-    assert "## Set `b`, part 2 of 2:" in md
-    a, b1, b2 = _section(md, "set-a"), _section(md, "set-b-1"), _section(md, "set-b-2")
+    # one page per set (set b split in two: its third instance ran other jobs), each ranked alone;
+    # the index holds the summaries and links them
+    contents = md.split("## Contents")[1].split("## Definitions")[0]
+    for anchor in ("summary-a", "summary-b-1", "summary-b-2", "conditions", "integrity", "refusals", "packages"):
+        assert f"](#{anchor})" in contents
+    for stem in ("set-a", "set-b-1", "set-b-2"):
+        assert f"]({stem}.md)" in md and f"]({stem}.html)" in md
+    assert "### Ranking on" not in md and "## References per instance" not in md
+    pages = {stem: (out / f"{stem}.md").read_text() for stem in ("set-a", "set-b-1", "set-b-2")}
+    assert "## Set b, part 2 of 2:" in pages["set-b-2"]
+    a, b1, b2 = (_section(pages[k], k) for k in ("set-a", "set-b-1", "set-b-2"))
+    assert "### References per instance" in a and "](index.html)" not in a
     assert _ranks(a, "### Ranking on a") == [("1", "test-fake-exact"), ("2", "test-empty")]
     assert _ranks(b1, "### Ranking on b (part 1 of 2)") == [("1", "test-greedy"), ("2", "test-empty")]
     assert _ranks(b2, "### Ranking on b (part 2 of 2)") == [("1", "test-greedy")]
@@ -141,20 +164,27 @@ def test_ranks_spreads_figures_and_table_files_are_per_set(tmp_path, make_instan
     assert cond["seeds per job, a"] == "2 (test-empty, test-fake-exact)"
     assert cond["time limit per solve or round (s), b"] == "1 (test-empty, test-greedy); 2 (test-greedy)"
     page = (out / "index.html").read_text()
-    assert '<nav>' in page and 'href="#set-b-2"' in page and 'id="set-b-2"' in page
+    assert '<nav>' in page and 'href="set-b-2.html"' in page and 'id="set-b-2"' not in page
+    assert 'id="set-b-2"' in (out / "set-b-2.html").read_text() and 'href="index.html"' in (
+        out / "set-b-2.html").read_text()
     assert "Conditions" in page and "CPU model" in page
     _every_table_is_written_as_csv_and_latex(db, out)
 
 
 def _every_table_is_written_as_csv_and_latex(db, out):
-    from mrta_opt.bench.report import collect, set_tables
+    from mrta_opt.bench.report import collect, headline_table, set_tables
     from mrta_opt.bench.sections import conditions_table, packages_table, reference_table
-    from mrta_opt.bench.tables import csv_head
+    from mrta_opt.bench.tables import Table, csv_head
 
     with Store(db, readonly=True) as st:
         data = collect(st, bounds=False)
     tables = [t for s in data.sets for t in set_tables(s, data)]
-    tables += [conditions_table(data), packages_table(data), reference_table(data)]
+    for s in data.sets:
+        by = {t.key: t for t in set_tables(s, data)}
+        tables.append(headline_table(s, by[f"{s.slug}-ranking"], by[f"{s.slug}-quality-latency"]))
+        refs = reference_table(data, s.instance_shas)
+        tables.append(Table(f"{s.slug}-references", "", refs.head, refs.kinds, refs.rows))
+    tables += [conditions_table(data), packages_table(data)]
     files = {p.name: p.read_bytes() for p in out.iterdir()}
     assert sorted(n for n in files if n.endswith((".csv", ".tex"))) == sorted(
         f"{t.key}.{e}" for t in tables for e in ("csv", "tex"))
