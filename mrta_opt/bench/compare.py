@@ -109,10 +109,11 @@ def compare(db_a: str, db_b: str, *, sets: Sequence[str] | None = None, max_gap_
 
 def table(cmp: Comparison, time_floor: float = 0.01) -> Table:
     rows = tuple((c.set_name, c.solver, c.instances, c.gap_a, c.gap_b,
-                  None if c.gap_change is None else c.gap_change / 100, c.time_a, c.time_b, c.time_ratio(time_floor),
+                  None if c.gap_change is None else f"{c.gap_change:+.2f} pp", c.time_a, c.time_b,
+                  c.time_ratio(time_floor),
                   {"A": "only in A", "B": "only in B"}.get(c.only, ""))
                  for c in cmp.changes)
     return Table("compare", "Change from A to B per set and solver (over the instances both ran)",
-                 ("set", "solver", "instances", "median gap A", "median gap B", "change (pp)", "median time A (s)",
+                 ("set", "solver", "instances", "median gap A", "median gap B", "gap change", "median time A (s)",
                   "median time B (s)", "time B/A", "note"),
-                 ("str", "str", "int", "pct", "pct", "pct", "num", "num", "num", "str"), rows)
+                 ("str", "str", "int", "pct", "pct", "str", "num", "num", "num", "str"), rows)

@@ -181,8 +181,12 @@ def run(args) -> int:
         executor = make_executor(args.executor, args.workers, args.address)
         try:
             keys = {j.key for j in todo}
-            stored = len(keys & store.existing_keys())
-            dynamic = len({j.key for j in todo if j.kind == "dynamic"} - store.existing_keys())
+            stale_keys: set[tuple] = set()
+            if not args.keep_stale:  # rows made by other code are about to be rerun: not "stored"
+                from mrta_opt.bench.runner import job_provenance, stale_rows
+                stale_keys = {k for ks in stale_rows(todo, store, job_provenance(todo))[0].values() for k in ks}
+            stored = len((keys & store.existing_keys()) - stale_keys)
+            dynamic = len({j.key for j in todo if j.kind == "dynamic"} - (store.existing_keys() - stale_keys))
             plan = plan_line(total=len(keys), stored=stored, time_limit=args.time_limit,
                              workers=getattr(executor, "workers", 1), dynamic=dynamic)
             print(f"mrta bench: {plan}", file=sys.stderr)
