@@ -40,15 +40,31 @@ class ErrorGroup:
         return f"{self.solver} on {shown} ({runs} run{'s' * (runs != 1)}): {self.headline}"
 
 
+def refusal_reason(r: Mapping[str, Any]) -> str:
+    """A refusal's reason without the ``solver: S does not support INSTANCE:`` prefix (the
+    group's line names the solver and the instances)."""
+    head = headline(r.get("error"))
+    prefix = f"solver: {r['solver']} does not support {r['instance_name']}: "
+    return head[len(prefix):] if head.startswith(prefix) else head
+
+
 def error_groups(runs: Iterable[Mapping[str, Any]], status: str = "error") -> list[ErrorGroup]:
     """Runs with ``status`` ('error', or 'refused': the solver's reason) grouped by (solver,
-    headline), most frequent first."""
+    headline), most frequent first. Refusals whose reasons differ only in their numbers (``this
+    instance has n = 15`` / ``n = 20``) are one group, its line the first reason after "e.g."."""
+    import re
+
     groups: dict[tuple[str, str], list[str]] = {}
+    heads: dict[tuple[str, str], list[str]] = {}
     for r in runs:
         if r.get("status") != status:
             continue
-        groups.setdefault((str(r["solver"]), headline(r.get("error"))), []).append(str(r["instance_name"]))
-    out = [ErrorGroup(solver, head, tuple(names)) for (solver, head), names in groups.items()]
+        head = refusal_reason(r) if status == "refused" else headline(r.get("error"))
+        key = (str(r["solver"]), re.sub(r"\d+(\.\d+)?", "#", head) if status == "refused" else head)
+        groups.setdefault(key, []).append(str(r["instance_name"]))
+        heads.setdefault(key, []).append(head)
+    out = [ErrorGroup(solver, heads[(solver, k)][0] if len(set(heads[(solver, k)])) == 1
+                      else f"e.g. {heads[(solver, k)][0]}", tuple(names)) for (solver, k), names in groups.items()]
     return sorted(out, key=lambda g: -len(g.instances))
 
 

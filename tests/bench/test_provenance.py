@@ -230,4 +230,16 @@ def test_refusal_reasons_are_listed_after_the_run(tmp_path, capsys, make_instanc
                  "--quiet", "--time-limit", "0.2", "--db", str(tmp_path / "r.sqlite")]) == 0
     err = capsys.readouterr().err
     assert "1 job refused by the solver" in err
-    assert f"  refused: {RefusingSolver.name} on rand-n7-m2-k3-s1 (1 run): " in err and "n=7 > 5" in err
+    assert f"  refused: {RefusingSolver.name} on rand-n7-m2-k3-s1 (1 run): n=7 > 5" in err
+
+
+def test_refusals_differing_only_in_numbers_are_one_line():
+    from mrta_opt.bench.failures import refusal_lines
+
+    def row(solver, name, n):
+        return {"status": "refused", "solver": solver, "instance_name": name,
+                "error": f"solver: {solver} does not support {name}: limited to n <= 8 tasks (this instance has n = {n})"}
+
+    lines = refusal_lines([row("bf", "a", 15), row("bf", "b", 20), row("bf", "c", 15), row("milp", "a", 15)])
+    assert lines == ["refused: bf on a, b, c (3 runs): e.g. limited to n <= 8 tasks (this instance has n = 15)",
+                     "refused: milp on a (1 run): limited to n <= 8 tasks (this instance has n = 15)"]
