@@ -408,6 +408,10 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
             f"{len(data.refs)} instances in {len({s.name for s in data.sets})} set(s), {len(data.runs)} runs "
             f"({', '.join(f'{k} {v}' for k, v in sorted(n_status.items()))}); integrity failures: "
             f"**{len(data.failures)}**; solver errors: **{len(errors)}**; refusal reasons: **{len(refusals)}**."]
+    codes = {(r.get("code_tree"), r.get("code_commit")) for r in data.runs}
+    if len(codes) > 1:  # rows from several versions of the code side by side: say so up front
+        lead.append(f"**The runs were made by {len(codes)} versions of the code** (one of them may be unknown: "
+                    "stored before code versions were recorded); see the code row under Conditions.")
     page = _Page()
     page.heading(2, "Summary", "summary")
     problems = data.failures + errors

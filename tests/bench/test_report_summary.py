@@ -121,3 +121,16 @@ def test_names_from_the_store_are_escaped(tmp_path, make_instance):
     rows = [ln for ln in md.splitlines() if ln.startswith("| ") and "script" in ln]
     assert rows and all(ln.count(" | ") == rows[0].count(" | ") for ln in rows)  # no cell split by "|"
     json.dumps(md)  # plain text throughout
+
+
+def test_a_report_over_several_code_versions_says_so_up_front(tmp_path, make_instance):
+    refs = [InstanceRef.from_instance(make_instance(4, 2, seed=0), set_name="t")]
+    db = tmp_path / "r.sqlite"
+    with Store(db) as st:
+        for solver, commit in ((GreedyTestSolver(), "a"), (EmptySolver(), "b")):
+            run_jobs(make_jobs(refs, [solver], [0], 1.0), st, InlineExecutor(), progress=False,
+                     code={"commit": commit * 40, "dirty": False, "tree": commit, "version": "0"})
+    md = (write_report(db, tmp_path / "rep", bounds=False) / "report.md").read_text()
+    head = md.split("## Summary")[0]
+    assert "**The runs were made by 2 versions of the code**" in head
+    assert "| code (runs.code\\_commit) | aaaaaaaaaa (1 run); bbbbbbbbbb (1 run) |" in md
