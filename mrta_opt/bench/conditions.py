@@ -106,7 +106,13 @@ def sweep_conditions(jobs: Sequence[Any], executor: Any) -> dict[str, Any]:
             "time_limits": sorted({float(j.time_limit) for j in jobs}),
             "seeds": sorted({int(j.seed) for j in jobs}), "solvers": sorted(solvers),
             "solver_threads": solver_threads([solvers[s] for s in sorted(solvers)], overrides),
-            "machine": machine(), "packages": packages()}
+            "machine": machine(), "packages": packages(), "code": _code()}
+
+
+def _code() -> dict[str, Any]:
+    from mrta_opt.bench.provenance import code_version
+
+    return code_version()
 
 
 # ---------------------------------------------------------------- reading back

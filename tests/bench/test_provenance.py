@@ -243,3 +243,19 @@ def test_refusals_differing_only_in_numbers_are_one_line():
     lines = refusal_lines([row("bf", "a", 15), row("bf", "b", 20), row("bf", "c", 15), row("milp", "a", 15)])
     assert lines == ["refused: bf on a, b, c (3 runs): e.g. limited to n <= 8 tasks (this instance has n = 15)",
                      "refused: milp on a (1 run): limited to n <= 8 tasks (this instance has n = 15)"]
+
+
+def test_a_claim_whose_pid_now_belongs_to_a_later_process_is_stale():
+    import os
+    import socket
+
+    from mrta_opt.bench.store import _alive, _started_at
+
+    parent = os.getppid()  # alive, and started before this test
+    started = _started_at(parent)
+    assert started is not None and started <= time.time()
+    owner = f"{socket.gethostname()}:{parent}"
+    assert _alive(owner, time.time())  # claimed while it ran: its claim
+    assert not _alive(owner, started - 3600)  # claimed an hour before it started: a reused pid
+    assert not _alive(f"{socket.gethostname()}:999999", time.time())  # no such process
+    assert _alive("elsewhere:1", 0.0)  # another host: only its lease ends it
