@@ -16,7 +16,8 @@ EXAMPLES = """examples:
   mrta bench --instances instances/paper-dynamic --policies auction,rolling:greedy --time-limit 1
 
 Every (instance, solver, params, seed, time limit) job is stored once: rerunning the same
-command runs only the jobs without a row (resume after Ctrl-C). Before the sweep it prints the
+command runs only the jobs without a row (resume after Ctrl-C), and reruns the rows made by
+other code or with another checkpoint (--keep-stale keeps them). Before the sweep it prints the
 job count and a worst-case time; off a terminal, a progress line every ~30 s."""
 
 
@@ -45,6 +46,9 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=None, help="parallel jobs (default: CPU count)")
     p.add_argument("--address", default=None, help="Ray cluster address to join (with --executor ray)")
     p.add_argument("--retry-errors", action="store_true", help="rerun jobs whose solver raised")
+    p.add_argument("--keep-stale", action="store_true",
+                   help="reuse stored rows made by other code (another commit of mrta_opt/learned) or with "
+                        "another checkpoint instead of rerunning them (the default reruns them)")
     p.add_argument("--check", action="store_true",
                    help="exit 1 on a solver error, an infeasible plan, exact solvers disagreeing, or a run "
                         "beating a proven optimum")
@@ -64,7 +68,16 @@ def parse_params(text: str | None) -> dict:
 
 
 def parse_seeds(args) -> list[int]:
-    return options.seeds(args, prog="mrta bench")
+    import re
+
+    from mrta_opt.bench.jobs import check_seeds
+
+    for flag, text in (("--seeds", args.seeds), ("--seed-list", getattr(args, "seed_list", None))):
+        # before parsing: a seed past the store's integer is refused, not expanded or noted
+        check_seeds([int(t) for t in re.findall(r"\d+", text or "")], flag)
+    seeds = options.seeds(args, prog="mrta bench")
+    check_seeds(seeds)
+    return seeds
 
 
 def check_params(params: dict, solvers: list, policies: list[str]) -> None:
@@ -168,15 +181,22 @@ def run(args) -> int:
         executor = make_executor(args.executor, args.workers, args.address)
         try:
             keys = {j.key for j in todo}
-            stored = len(keys & store.existing_keys())
-            dynamic = len({j.key for j in todo if j.kind == "dynamic"} - store.existing_keys())
+            stale_keys: set[tuple] = set()
+            if not args.keep_stale:  # rows made by other code are about to be rerun: not "stored"
+                from mrta_opt.bench.runner import job_provenance, stale_rows
+                stale_keys = {k for ks in stale_rows(todo, store, job_provenance(todo))[0].values() for k in ks}
+            stored = len((keys & store.existing_keys()) - stale_keys)
+            dynamic = len({j.key for j in todo if j.kind == "dynamic"} - (store.existing_keys() - stale_keys))
             plan = plan_line(total=len(keys), stored=stored, time_limit=args.time_limit,
                              workers=getattr(executor, "workers", 1), dynamic=dynamic)
             print(f"mrta bench: {plan}", file=sys.stderr)
             beat = None if args.quiet or progress_enabled() else Heartbeat(len(keys) - stored)
-            summary = run_jobs(todo, store, executor, progress=False if args.quiet else None, on_job=beat)
+            summary = run_jobs(todo, store, executor, progress=False if args.quiet else None, on_job=beat,
+                               keep_stale=args.keep_stale)
         finally:
             executor.close()
+        for note in summary.notes():
+            print(f"mrta bench: {note}", file=sys.stderr)
         print(f"mrta bench: {summary.line()} -> {args.db}")
         for line in summary.integrity[:20]:
             print(f"  integrity: {line}", file=sys.stderr)
@@ -190,6 +210,15 @@ def run(args) -> int:
                 print(f"  error: {g.line()}", file=sys.stderr)
             if len(groups) > 20:
                 print(f"  ... and {len(groups) - 20} more", file=sys.stderr)
+        refusals = error_groups(stored_errors(store, keys, status="refused"), "refused")
+        if refusals:
+            runs = sum(len(g.instances) for g in refusals)
+            print(f"mrta bench: {runs} job{'s' * (runs != 1)} refused by the solver ({len(refusals)} distinct "
+                  "reason(s); a refusal is not a failure):", file=sys.stderr)
+            for g in refusals[:20]:
+                print(f"  refused: {g.line()}", file=sys.stderr)
+            if len(refusals) > 20:
+                print(f"  ... and {len(refusals) - 20} more", file=sys.stderr)
         code = 0
         if args.check:
             from mrta_opt.bench.gaps import integrity_failures
