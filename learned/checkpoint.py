@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import io
+import warnings
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -87,6 +88,14 @@ def _why(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {lines[0][:160]}" if lines else type(exc).__name__
 
 
+def torch_load(path: str | Path) -> Any:
+    """``torch.load(path, weights_only=True)`` on the CPU without torch's warnings (a plain
+    pickle file printed "Detected pickle protocol 4 ..." before the one-line error)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return torch.load(path, map_location="cpu", weights_only=True)
+
+
 def load_file(path: str | Path) -> Any:
     """``torch.load(weights_only=True)`` of ``path``; any failure is one CheckpointError."""
     p = Path(path)
@@ -95,7 +104,7 @@ def load_file(path: str | Path) -> Any:
     if p.stat().st_size == 0:
         raise CheckpointError(str(p), "empty file (0 bytes), not a torch checkpoint")
     try:
-        return torch.load(p, map_location="cpu", weights_only=True)
+        return torch_load(p)
     except Exception as exc:  # torch raises many types here; none of them should escape as a traceback
         raise CheckpointError(str(p), f"not a readable torch checkpoint ({_why(exc)})") from None
 

@@ -10,7 +10,9 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from mrta_opt.errors import InputError
+from mrta_opt.generate.common import MAP_SIZE
 from mrta_opt.io import read_toml  # noqa: F401  (learned.config.read_toml: the trainers' reader)
+from mrta_opt.limits import MAX_RESOURCES, MAX_ROBOTS, MAX_TASKS
 
 ENVS = ("static", "dynamic")
 CRITIC_MODES = ("bandit", "td")
@@ -21,6 +23,15 @@ REWARD_SCALES = ("max_reward", "none")
 DYNAMIC_SCALES = ("episode", "round")
 #: Largest ``hidden`` (its square, 2**26 weights, is one layer of 256 MiB).
 MAX_HIDDEN = 8192
+#: Largest replay buffers (both layers together, at capacity, with the config's largest
+#: instance): 8 GiB. ``n_tasks = [8, 10**9]`` asked for 256 GB before the first episode.
+MAX_REPLAY_BYTES = 8 * 2**30
+#: Upper bounds of the integer settings (checked before anything is built); the size ranges
+#: are mrta_opt.limits' instance limits.
+BOUNDS = {"k": MAX_RESOURCES, "batch_size": 2**20, "buffer_size": 10**8, "hidden": MAX_HIDDEN,
+          "episodes": 10**9, "selection_buffer_size": 10**9, "updates_per_episode": 10**6, "envs_per_step": 4096,
+          "n_samples": 10**5, "seed": 2**63 - 1, "threads": 256, "checkpoint_every": 10**9, "eval_every": 10**9,
+          "eval_instances": 1000}
 
 
 @dataclass(frozen=True)
@@ -31,8 +42,9 @@ class TrainConfig:
     env: str = "static"
     #: Generator family episodes are drawn from (mrta_opt.generate).
     family: str = "paper-static"
-    #: Table 1: map_size 20 x 20.
-    map_size: float = 20.0
+    #: Table 1: map_size 20 x 20. A record, not a setting: the generator families draw on their
+    #: own 20 x 20 map (mrta_opt.generate), so any other value is refused.
+    map_size: float = MAP_SIZE
     #: Inclusive ranges of task / robot counts per training episode; K resources.
     n_tasks: tuple[int, int] = (30, 50)
     n_robots: tuple[int, int] = (8, 10)
@@ -113,41 +125,50 @@ class TrainConfig:
     eval_instances: int = 5
 
     def __post_init__(self) -> None:
-        for name in ("n_tasks", "n_robots"):
-            v = tuple(getattr(self, name))
-            if len(v) != 2 or not all(isinstance(x, int) for x in v) or not 1 <= v[0] <= v[1]:
-                raise InputError(name, f"expected [low, high] integers with 1 <= low <= high, got {list(v)}")
-            object.__setattr__(self, name, v)
+        for name, hi in (("n_tasks", MAX_TASKS), ("n_robots", MAX_ROBOTS)):
+            v = getattr(self, name)
+            ints = isinstance(v, (list, tuple)) and all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+            if not ints or len(v) != 2 or not 1 <= v[0] <= v[1] <= hi:
+                raise InputError(name, f"expected [low, high] integers with 1 <= low <= high <= {hi}, got {v!r}"[:200])
+            object.__setattr__(self, name, tuple(v))
         checks = {"env": ENVS, "critic_mode": CRITIC_MODES, "global_reward": GLOBAL_REWARDS,
                   "sequencer": SEQUENCERS, "reward_scale": REWARD_SCALES,
                   "global_decode": GLOBAL_DECODES, "dynamic_scale": DYNAMIC_SCALES, "optimizer": ("adam",),
                   "activation": ("gelu",)}
         for name, allowed in checks.items():
             if getattr(self, name) not in allowed:
-                raise InputError(name, f"expected one of {list(allowed)}, got {getattr(self, name)!r}")
-        for name in ("actor_lr", "critic_lr", "mixer_lr", "selection_actor_lr", "selection_critic_lr",
-                     "map_size"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise InputError(name, f"expected a positive number, got {v!r}")
+                raise InputError(name, f"expected one of {list(allowed)}, got {getattr(self, name)!r}"[:200])
+        if not isinstance(self.family, str):
+            raise InputError("family", f"expected a generator family name, got {self.family!r}"[:200])
+        for name in ("actor_lr", "critic_lr", "mixer_lr", "selection_actor_lr", "selection_critic_lr", "map_size"):
+            v = getattr(self, name)  # (a bool is an int to Python: actor_lr = true was a learning rate of 1)
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InputError(name, f"expected a positive number, got {v!r}"[:200])
+        if self.map_size != MAP_SIZE:
+            raise InputError("map_size", f"the training families' map is {MAP_SIZE:g} x {MAP_SIZE:g} "
+                                         f"(mrta_opt.generate); map_size only records it, got {self.map_size!r}")
         for name in ("use_position", "allow_stop", "selection_distance", "global_layer"):
             if not isinstance(getattr(self, name), bool):
-                raise InputError(name, f"expected true or false, got {getattr(self, name)!r}")
+                raise InputError(name, f"expected true or false, got {getattr(self, name)!r}"[:200])
         for name, lo, hi in (("alpha", 0.0, math.inf), ("tau", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)  # finite: alpha = inf made the first sampled action a traceback
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
                 where = f"in [{lo}, {hi}]" if math.isfinite(hi) else f">= {lo}"
-                raise InputError(name, f"expected a finite number {where}, got {v!r}")
+                raise InputError(name, f"expected a finite number {where}, got {v!r}"[:200])
         for name, lo in (("k", 1), ("batch_size", 1), ("buffer_size", 1), ("hidden", 2), ("episodes", 0),
                          ("selection_buffer_size", 1), ("updates_per_episode", 0), ("envs_per_step", 1),
                          ("n_samples", 1),
                          ("seed", 0), ("threads", 1), ("checkpoint_every", 1), ("eval_every", 0),
                          ("eval_instances", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-                raise InputError(name, f"expected an integer >= {lo}, got {v!r}")
-        if self.hidden > MAX_HIDDEN:  # hidden x hidden weights per layer: 10**6 was an out-of-memory kill
-            raise InputError("hidden", f"expected an integer in [2, {MAX_HIDDEN}], got {self.hidden}")
+            v, hi = getattr(self, name), BOUNDS[name]
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise InputError(name, f"expected an integer in [{lo}, {hi}], got {v!r}"[:200])
+        need = replay_bytes(self)
+        if need > MAX_REPLAY_BYTES:
+            raise InputError("buffer_size", f"the replay buffers would take {need / 2**30:.1f} GiB at capacity "
+                             f"(buffer_size = {self.buffer_size}, selection_buffer_size = {self.selection_buffer_size}"
+                             f", n_tasks up to {self.n_tasks[1]}, n_robots up to {self.n_robots[1]}); "
+                             f"at most {MAX_REPLAY_BYTES / 2**30:.0f} GiB")
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -167,3 +188,17 @@ class TrainConfig:
 
     def replace(self, **changes: Any) -> TrainConfig:
         return dataclasses.replace(self, **changes)
+
+
+def replay_bytes(cfg: TrainConfig) -> int:
+    """Bytes of both replay buffers at capacity (learned.train.buffers' layout: float32, int64
+    and bool fields padded to the largest instance)."""
+    from learned.features import robot_dim, task_dim
+
+    n, m, k = cfg.n_tasks[1], cfg.n_robots[1], cfg.k
+    fr, ft = robot_dim(k, cfg.use_position), task_dim(k, cfg.use_position)
+    global_row = 2 * (4 * m * fr + m + 4 * n * ft + n) + 8 * n + 4 + 4
+    width = k + 1 + (2 if cfg.selection_distance else 0)
+    selection_row = 4 * (2 * k + 2 + n * width) + 2 * n + 8 + 3 + (20 if cfg.selection_distance else 0)
+    lengths = 8 * 4  # one int64 length per padded axis and row
+    return cfg.buffer_size * (global_row + lengths) + cfg.selection_buffer_size * (selection_row + 8)

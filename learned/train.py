@@ -26,7 +26,6 @@ import csv
 import io
 import json
 import statistics
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,12 +33,11 @@ from typing import Any
 
 import numpy as np
 import torch
-from tqdm import tqdm
 
 from mrta_opt.dynamic.simulator import Simulator
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.io import write_atomic
-from learned import checkpoint
+from learned import checkpoint, runfolder
 from learned.config import TrainConfig
 from learned.episodes import (Decision, Stacked, episode_scale, eval_instances, sample_instance,
                               snapshot_decision, stack, static_decision)
@@ -48,6 +46,7 @@ from learned.features import robot_dim, task_dim
 from learned.global_allocation import decode
 from learned.individual_selection import SelectionState, picks_of, run_selection
 from learned.policy import Pools, ThreeLayerPolicy, batch_pools, batch_selection_state
+from learned.progress import Progress
 from learned.sac import (TensorBuffer, global_actor_loss, global_critic_loss, selection_actor_loss,
                          selection_critic_loss, soft_update)
 from learned.selection_only import select_sequentially
@@ -373,10 +372,9 @@ def write_csv(path: Path, columns, rows: list[dict[str, Any]]) -> None:
 
 
 def read_csv(path: Path, upto: int) -> list[dict[str, Any]]:
-    if not path.is_file():
-        return []
-    with path.open(newline="", encoding="utf-8") as fh:
-        return [r for r in csv.DictReader(fh) if int(r["episode"]) < upto]
+    """The complete rows of an episode log with ``episode < upto`` (a cut-off or malformed row,
+    e.g. a hand-edited or truncated file, is left out instead of failing the resume)."""
+    return list(runfolder.read_rows(path, "episode", upto))
 
 
 def plot(out: Path, rows: list[dict[str, Any]], evals: list[dict[str, Any]], title: str) -> None:
@@ -480,11 +478,23 @@ def _resume(path: Path, cfg: TrainConfig, nets, opts, gbuf, sbuf, rng, gen) -> t
 
 
 def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
-          command: str = "", init: str | Path | None = None) -> dict[str, Any]:
+          command: str = "", init: str | Path | None = None, require_resume: bool = False,
+          stop: runfolder.StopRequest | None = None) -> dict[str, Any]:
     """Train ``cfg`` into ``out``. ``init``: a checkpoint whose networks a fresh run starts from
     (few-shot fine-tuning, learned.experiments.generalization; optimisers and buffers start
-    empty; ignored when the run resumes)."""
+    empty; ignored when the run resumes).
+
+    A fresh run (``resume`` false) refuses a folder that already holds a run. ``resume``
+    continues from ``out/resume.pt`` when there is one, else starts at episode 0 (what the
+    experiment harness's first chunk relies on) unless ``require_resume`` (``mrta train
+    --resume``: then a missing resume.pt is refused). ``stop`` (entered): a signal it caught
+    ends the run at the next step, after writing the resume state; the result's
+    ``interrupted`` then names the signal."""
     out = Path(out)
+    if not resume:
+        runfolder.check_fresh(out)
+    elif require_resume:
+        runfolder.check_resumable(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
     # --- seeding: every random draw comes from these two generators
@@ -533,7 +543,8 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
     # --- the loop
     t0 = time.perf_counter() - wall0
     wall = wall0
-    bar = tqdm(initial=start, total=cfg.episodes, disable=not progress, mininterval=5.0, file=sys.stderr)
+    bar = Progress(cfg.episodes, start, unit="episode", label="mrta train", enabled=progress)
+    done, interrupted = start, None
     for episode, count in steps(start, cfg):
         stats = step_fn(nets, cfg, rng, gen, gbuf, sbuf, sequencer, count)
         losses: dict[str, list[float]] = {}
@@ -545,28 +556,41 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
         for x, st in enumerate(stats):  # one row per episode; the step's losses on each
             rows.append({"episode": episode + x, **st, **{k: statistics.fmean(v) for k, v in losses.items()},
                          "charts/wall_s": round(wall, 2)})
-        bar.update(count)
         if cfg.eval_every and (done % cfg.eval_every == 0 or done == cfg.episodes):
             evals.append({"episode": done, **run_eval(nets, cfg, held_out)})
-            bar.set_postfix(eval=f"{evals[-1]['eval/objective_greedy']:.1f}")
-        if done % cfg.checkpoint_every == 0 or done == cfg.episodes:
+        bar.update(count, **{"return": statistics.fmean(r["charts/episode_return"] for r in stats),
+                             "eval": evals[-1]["eval/objective_greedy"] if evals else None})
+        saved = done % cfg.checkpoint_every == 0 or done == cfg.episodes
+        if saved:
             save_all(done)
+        if stop:  # a signal: keep the work (resume state at this episode) and stop
+            if not saved:
+                save_all(done)
+            interrupted = stop.name
+            break
     bar.close()
     if start >= cfg.episodes and not (out / "checkpoint.pt").is_file():
         save_all(start)
-    return {"episodes": cfg.episodes, "started_at": start, "wall_s": wall,
-            "last_eval": evals[-1] if evals else None}
+    return {"episodes": cfg.episodes, "started_at": start, "wall_s": wall, "done": done,
+            "last_eval": evals[-1] if evals else None, "interrupted": interrupted}
 
 
 def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
-              command: str) -> str:
+              command: str, overrides: dict[str, Any] | None = None, guard: bool = False) -> str | tuple[str, int]:
     """``mrta train`` for the three-layer configs (entry point ``three-layer`` of the
-    ``mrta_opt.trainers`` group); returns the summary line."""
+    ``mrta_opt.trainers`` group); returns the summary line, or ``(line, exit status)`` when a
+    signal stopped the run. ``overrides``: ``--set`` fields; ``guard`` (the command): a
+    ``--resume`` without resume.pt is refused and SIGINT / SIGTERM save a resume point."""
     cfg = TrainConfig.from_toml(config)
-    overrides = {k: v for k, v in (("episodes", steps), ("seed", seed)) if v is not None}
     if overrides:
-        cfg = TrainConfig.from_dict({**cfg.to_dict(), **overrides}, source="--episodes/--seed")
-    res = train(cfg, out, resume=resume, progress=progress, command=command)
+        cfg = TrainConfig.from_dict({**cfg.to_dict(), **overrides}, source="--set")
+    flags = {k: v for k, v in (("episodes", steps), ("seed", seed)) if v is not None}
+    if flags:
+        cfg = TrainConfig.from_dict({**cfg.to_dict(), **flags}, source="--episodes/--seed")
+    with runfolder.StopRequest(enabled=guard) as stop:
+        res = train(cfg, out, resume=resume, progress=progress, command=command, require_resume=guard, stop=stop)
+    if res["interrupted"]:
+        return runfolder.interrupted_line(stop, "episode", res["done"], Path(out)), stop.exit_status
     ev = res["last_eval"]
     tail = f", held-out greedy objective {float(ev['eval/objective_greedy']):.2f}" if ev else ""  # (from eval.csv: str)
     end = max(res["episodes"], res["started_at"])  # a resumed run already past --episodes trains none

@@ -33,9 +33,10 @@ def read_json(path: str | os.PathLike) -> Any:
     return loads(read_text(path), source=str(path))
 
 
-def read_text(path: str | os.PathLike) -> str:
+def read_text(path: str | os.PathLike, what: str = "a JSON file") -> str:
     """A UTF-8 file's text; a missing, unreadable, binary or over-large file (more than
-    :func:`mrta_opt.limits.max_input_bytes`) raises :class:`InputError`."""
+    :func:`mrta_opt.limits.max_input_bytes`) raises :class:`InputError` (``what`` the file
+    should have been, for a directory's message)."""
     from mrta_opt.limits import ENV_MAX_INPUT_BYTES, max_input_bytes, size_text
 
     p = Path(path)
@@ -53,7 +54,7 @@ def read_text(path: str | os.PathLike) -> str:
     except FileNotFoundError:
         raise InputError(str(p), "no such file") from None
     except IsADirectoryError:
-        raise InputError(str(p), "is a directory, expected a JSON file") from None
+        raise InputError(str(p), f"is a directory, expected {what}") from None
     except UnicodeDecodeError as exc:
         raise InputError(str(p), f"not UTF-8 text ({exc.reason})") from None
     except OSError as exc:  # permissions, not-a-directory on the way, ...: still bad input
@@ -213,15 +214,12 @@ def finite_or_none(x: float | None) -> float | None:
 
 
 def read_toml(path: str | os.PathLike) -> dict[str, Any]:
-    """A TOML file as a dict; a missing, unreadable or malformed file is one InputError line."""
+    """A TOML file as a dict; a missing, unreadable, over-large (:func:`read_text`'s cap:
+    ``--config /dev/zero`` read forever) or malformed file is one InputError line."""
     import tomllib
 
     p = Path(path)
     try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(str(p), "no such file") from None
-    except OSError as exc:  # a directory, unreadable
-        raise InputError(str(p), f"cannot read it ({exc.strerror or type(exc).__name__})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        return tomllib.loads(read_text(p, what="a TOML file"))
+    except tomllib.TOMLDecodeError as exc:
         raise InputError(str(p), f"malformed TOML: {exc}") from None

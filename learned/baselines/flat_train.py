@@ -21,20 +21,20 @@ from __future__ import annotations
 import io
 import json
 import statistics
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from tqdm import tqdm
 
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.io import write_atomic
+from learned import runfolder
 from learned.baselines import flat_sac as fs
 from learned.episodes import episode_scale, eval_instances, sample_instance
 from learned.sac import TensorBuffer, soft_update
+from learned.progress import Progress
 from learned.sequencing import training_sequencer
 from learned.train import plot, read_csv, steps, write_csv
 
@@ -208,8 +208,15 @@ def _crossed(before: int, now: int, every: int, last: int) -> bool:
 
 
 def train(cfg: fs.FlatConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
-          command: str = "") -> dict[str, Any]:
+          command: str = "", require_resume: bool = False, stop: runfolder.StopRequest | None = None
+          ) -> dict[str, Any]:
+    """Train ``cfg`` into ``out`` (``resume``, ``require_resume``, ``stop``: as
+    :func:`learned.train.train`)."""
     out = Path(out)
+    if not resume:
+        runfolder.check_fresh(out)
+    elif require_resume:
+        runfolder.check_resumable(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
     rng = np.random.default_rng(cfg.seed)
@@ -244,8 +251,8 @@ def train(cfg: fs.FlatConfig, out: str | Path, *, resume: bool = False, progress
         write_atomic(out / "run.json", json.dumps(meta, indent=1) + "\n")
 
     t0, wall_start = time.perf_counter() - wall, wall
-    bar = tqdm(total=cfg.episodes, initial=start, disable=not progress, mininterval=5.0, file=sys.stderr)
-    episode = start
+    bar = Progress(cfg.episodes, start, unit="episode", label="mrta train sac-flat", enabled=progress)
+    episode, interrupted = start, None
     while episode < cfg.episodes:
         count = next(steps(episode, cfg))[1]  # never across a checkpoint or eval boundary: resume == one run
         batch_rows = batch_fn(nets, cfg, rng, gen, buf, sequencer, count)
@@ -258,28 +265,43 @@ def train(cfg: fs.FlatConfig, out: str | Path, *, resume: bool = False, progress
         for x, r in enumerate(batch_rows):
             rows.append({"episode": episode + x, **r, **mean, "charts/wall_s": round(wall, 2)})
         before, episode = episode, episode + count
-        bar.update(count)
         if cfg.eval_every and _crossed(before, episode, cfg.eval_every, cfg.episodes):
             evals.append({"episode": episode, **run_eval(nets, cfg, held_out, sequencer)})
-            bar.set_postfix(eval=f"{evals[-1]['eval/objective_greedy']:.1f}")
-        if _crossed(before, episode, cfg.checkpoint_every, cfg.episodes):
+        bar.update(count, **{"return": statistics.fmean(r["charts/episode_return"] for r in batch_rows),
+                             "eval": evals[-1]["eval/objective_greedy"] if evals else None})
+        saved = _crossed(before, episode, cfg.checkpoint_every, cfg.episodes)
+        if saved:
             save_all(episode)
+        if stop:  # a signal: keep the work (resume state at this episode) and stop
+            if not saved:
+                save_all(episode)
+            interrupted = stop.name
+            break
     bar.close()
     if start >= cfg.episodes and not (out / "checkpoint.pt").is_file():
         save_all(start)
     return {"episodes": cfg.episodes, "started_at": start, "wall_s": wall, "run_s": wall - wall_start,
-            "last_eval": evals[-1] if evals else None}
+            "done": episode, "last_eval": evals[-1] if evals else None, "interrupted": interrupted}
 
 
 def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
-              command: str) -> str:
-    """``mrta train`` for ``method = "sac-flat"`` configs; returns the summary line."""
+              command: str, overrides: dict[str, Any] | None = None, guard: bool = False) -> str | tuple[str, int]:
+    """``mrta train`` for ``method = "sac-flat"`` configs; returns the summary line, or ``(line,
+    exit status)`` when a signal stopped the run (``overrides``, ``guard``: as
+    :func:`learned.train.cli_train`)."""
     from learned.config import read_toml
 
     data = read_toml(config)
-    data.update({k: v for k, v in (("episodes", steps), ("seed", seed)) if v is not None})
     cfg = fs.FlatConfig.from_dict(data, source=Path(config).name)
-    res = train(cfg, out, resume=resume, progress=progress, command=command)
+    if overrides:
+        cfg = fs.FlatConfig.from_dict({**cfg.to_dict(), **overrides}, source="--set")
+    flags = {k: v for k, v in (("episodes", steps), ("seed", seed)) if v is not None}
+    if flags:
+        cfg = fs.FlatConfig.from_dict({**cfg.to_dict(), **flags}, source="--episodes/--seed")
+    with runfolder.StopRequest(enabled=guard) as stop:
+        res = train(cfg, out, resume=resume, progress=progress, command=command, require_resume=guard, stop=stop)
+    if res["interrupted"]:
+        return runfolder.interrupted_line(stop, "episode", res["done"], Path(out)), stop.exit_status
     ev = res["last_eval"]
     tail = f", held-out greedy objective {float(ev['eval/objective_greedy']):.2f}" if ev else ""  # (eval.csv: str)
     end = max(res["episodes"], res["started_at"])  # a resumed run already past --episodes trains none

@@ -121,6 +121,30 @@ def sac_flat_policy(*, time_limit: float = 1.0, params: Any = None):
 
 
 # ----------------------------------------------------------------------------- two-stage
+#: What makes a three-layer checkpoint a two-stage one (learned/configs/two-stage*.toml):
+#: positions in the Global layer, the distance-aware sequential selection, no Sequence layer.
+TWO_STAGE = {"use_position": True, "selection_distance": True, "sequencer": "none", "global_layer": True}
+
+
+def not_two_stage(path: str | Path) -> str | None:
+    """Why the checkpoint at ``path`` is not a two-stage one (its recorded config), else None."""
+    p = Path(path)
+    return _not_two_stage(str(p.resolve()), p.stat().st_mtime_ns) if p.is_file() else None
+
+
+@functools.lru_cache(maxsize=8)
+def _not_two_stage(path: str, mtime: int) -> str | None:
+    from learned.checkpoint import read
+
+    cfg = {"global_layer": True, **read(path)["config"]}  # (checkpoints from before global_layer: True)
+    wrong = [f"{k} = {cfg.get(k)!r}" for k, v in TWO_STAGE.items() if cfg.get(k) != v]
+    if not wrong:
+        return None
+    return (f"{path} is not a two-stage checkpoint (its config has {', '.join(wrong)}; a two-stage one has "
+            f"{', '.join(f'{k} = {v!r}' for k, v in TWO_STAGE.items())}: train it with `mrta train --config "
+            "learned/configs/two-stage.toml`)")
+
+
 class TwoStageSolver(ThreeLayerSolver):
     """The two-stage RL baseline (paper §5.3 (5)): the three-layer machinery trained with
     ``learned/configs/two-stage.toml`` (positions in the Global layer's attributes, a
@@ -138,12 +162,16 @@ class TwoStageSolver(ThreeLayerSolver):
         given = params.checkpoint if params is not None else ""
         if not given and missing_requirement(self) is None and not self.default_checkpoint.is_file():
             return missing_checkpoint(self.name, self.default_checkpoint, self.train_config)
-        return super().supports(instance, params)
+        reason = super().supports(instance, params)
+        return reason if reason is not None else not_two_stage(given or self.default_checkpoint)
 
     def _plan(self, instance: Instance, seed: int, params: ThreeLayerParams, trace, time_limit: float):
         if params.checkpoint and not Path(params.checkpoint).is_file():  # (not the three-layer message)
             raise InputError("params.checkpoint", f"{params.checkpoint} not found; "
                              + missing_checkpoint(self.name, self.default_checkpoint, self.train_config))
+        wrong = not_two_stage(params.checkpoint or self.default_checkpoint)
+        if wrong is not None:  # a three-layer checkpoint ran silently as "two-stage"
+            raise InputError("params.checkpoint", wrong)
         return super()._plan(instance, seed, params, trace, time_limit)
 
 
@@ -155,6 +183,9 @@ def two_stage_policy(*, time_limit: float = 1.0, params: Any = None):
     if not path.is_file():
         raise InputError("params.checkpoint", f"{path} not found" if p.checkpoint else
                          missing_checkpoint("two-stage", path, "two-stage-dynamic"))
+    wrong = not_two_stage(path)
+    if wrong is not None:
+        raise InputError("params.checkpoint", wrong.replace("two-stage.toml", "two-stage-dynamic.toml"))
     return load_policy(path, sequencer=p.sequencer)
 
 

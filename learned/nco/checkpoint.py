@@ -13,6 +13,7 @@ import torch
 
 from mrta_opt.errors import InputError
 from mrta_opt.io import write_atomic
+from learned.checkpoint import torch_load
 from learned.nco.config import NcoConfig
 from learned.nco.model import NcoModel
 
@@ -45,7 +46,7 @@ def read(path: str | Path) -> dict[str, Any]:
     if p.stat().st_size == 0:
         raise CheckpointError(str(p), "empty file, not a checkpoint")
     try:
-        data = torch.load(p, map_location="cpu", weights_only=True)
+        data = torch_load(p)
     except Exception as exc:  # noqa: BLE001 -- torch raises many types for a bad file; all are one line
         first = (str(exc).splitlines() or [""])[0][:160]
         raise CheckpointError(str(p), f"not a readable torch checkpoint ({type(exc).__name__}: {first})") from None

@@ -15,7 +15,6 @@ uninterrupted one would. The run directory holds ``resume.pt`` (model + optimize
 
 from __future__ import annotations
 
-import csv
 import io
 import json
 import time
@@ -30,11 +29,14 @@ from mrta_opt.evaluator import objective
 from mrta_opt.generate import generate
 from mrta_opt.instance import Instance
 from mrta_opt.io import write_atomic, write_json
+from learned import runfolder
+from learned.checkpoint import torch_load
 from learned.nco import checkpoint
 from learned.nco.config import NcoConfig
 from learned.nco.features import encode
 from learned.nco.model import param_groups
 from learned.nco.rollout import make_batch, rollout
+from learned.progress import Progress
 
 TRAIN_SEED0 = 10**6
 #: validation instances (seeds 100-102: disjoint from training and from the committed seeds 0-9)
@@ -104,31 +106,40 @@ def greedy_objectives(model, insts: list[Instance]) -> list[float]:
     return vals
 
 
-def _rows(path: Path) -> list[dict[str, str]]:
-    return list(csv.DictReader(path.open())) if path.is_file() else []
+#: the run's CSV logs, keyed by their first column
+LOGS = ("metrics.csv", "validation.csv")
+VALIDATION_FIELDS = ("step", "instances", "wall_s", "objective", "greedy_solver", "gap_to_greedy_pct",
+                     "median_gap_pct")
+
+
+def _rows(path: Path, upto: int | None = None) -> list[dict[str, str]]:
+    """The complete rows of a log (``step <= upto``); a cut-off last row is left out."""
+    return runfolder.read_rows(path, "step", None if upto is None else upto + 1)
 
 
 def _truncate_csv(path: Path, step: int) -> None:
-    if not path.is_file():
-        return
-    lines = path.read_text().splitlines()
-    keep = lines[:1] + [ln for ln in lines[1:] if ln and int(ln.split(",", 1)[0]) <= step]
-    write_atomic(path, "\n".join(keep) + "\n")
+    runfolder.truncate_rows(path, "step", step)
 
 
 def _append_csv(path: Path, fields: tuple[str, ...], row: dict[str, Any]) -> None:
-    new = not path.is_file()
-    with path.open("a", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields)
-        if new:
-            w.writeheader()
-        w.writerow({k: row.get(k, "") for k in fields})
+    runfolder.append_row(path, fields, row)
+
+
+def _same_network(saved: NcoConfig, cfg: NcoConfig, where: str) -> None:
+    for key in ("dim", "layers", "heads", "ff"):
+        if getattr(saved, key) != getattr(cfg, key):
+            raise InputError(f"{where}:config.{key}", f"run has {getattr(saved, key)}, config says {getattr(cfg, key)}")
 
 
 def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
-          max_wall_s: float | None = None, log=print) -> dict[str, Any]:
-    """Train (or continue) the run in ``out``; returns a summary."""
+          max_wall_s: float | None = None, log=print, config_path: str | Path | None = None,
+          stop: runfolder.StopRequest | None = None) -> dict[str, Any]:
+    """Train (or continue) the run in ``out``; returns a summary. ``config_path``: the TOML the
+    config came from (never overwritten by the run's ``config.toml``); ``stop``: as
+    :func:`learned.train.train` (the resume state is written at the step it stops after)."""
     out = Path(out)
+    if not resume:
+        runfolder.check_fresh(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
     model = checkpoint.build(cfg, seed=cfg.seed)
@@ -137,15 +148,16 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
     if resume and not (out / "resume.pt").is_file() and (out / "last.pt").is_file():
         # a warm restart from the last weights alone (what the repository keeps of a run: its
         # resume.pt with Adam's moments is over the size budget); the optimizer starts afresh
-        _, last, data = checkpoint.load(out / "last.pt")
+        saved, last, data = checkpoint.load(out / "last.pt")
+        _same_network(saved, cfg, str(out / "last.pt"))
         model.load_state_dict(last.state_dict())
         step = data["step"]
-        rows = [r for r in _rows(out / "metrics.csv") if int(r["step"]) <= step]
+        rows = _rows(out / "metrics.csv", step)
         wall, seen = (float(rows[-1]["wall_s"]), int(rows[-1]["instances"])) if rows else (0.0, 0)
-        vrows = [r for r in _rows(out / "validation.csv") if int(r["step"]) <= step]
+        vrows = _rows(out / "validation.csv", step)
         ref = [abs(float(r["greedy_solver"])) for r in vrows]
         best = max((float(r["objective"]) / g for r, g in zip(vrows, ref) if g), default=float("-inf"))
-        for name in ("metrics.csv", "validation.csv"):
+        for name in LOGS:
             _truncate_csv(out / name, step)
         log(f"warm restart from {out / 'last.pt'} at step {step} (no resume.pt: fresh optimizer state)")
     elif resume:
@@ -155,16 +167,16 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
         for group, lr in zip(opt.param_groups, (cfg.lr, cfg.scalar_lr)):  # the config's rates, not the saved ones
             group["lr"] = lr
         step, wall, seen, best = state["step"], state["wall_s"], state["instances"], state["best"]
-        for name in ("metrics.csv", "validation.csv"):  # rows logged after the resume point are redone
+        for name in LOGS:  # rows logged after the resume point are redone, a cut-off last row dropped
             _truncate_csv(out / name, step)
-    elif (out / "resume.pt").exists():
-        raise InputError("--out", f"{out} already holds a run (resume.pt); pass --resume or another --out")
-    (out / "config.toml").write_text(_toml(cfg))
+    if not runfolder.keep_input(out / "config.toml", config_path):  # (--config DIR/config.toml -o DIR)
+        write_atomic(out / "config.toml", _toml(cfg))
     val = validation_set(cfg.validation_seeds)
     ref = _reference(out, val)
     t0 = time.perf_counter() - wall
     start = step
-    bar = _bar(progress, cfg.steps, step)
+    bar = Progress(cfg.steps, step, unit="step", label="mrta train nco", enabled=progress)
+    interrupted = None
     while step < cfg.steps:
         if max_wall_s is not None and time.perf_counter() - t0 - wall >= max_wall_s and step > start:
             break
@@ -188,16 +200,13 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
             **info, "step": step, "instances": seen, "wall_s": round(time.perf_counter() - t0, 2),
             "value": round(float(res.value.mean()), 5), "loss": round(float(loss.detach()), 6),
             "instances_per_s": round(len(insts) / dt, 2)})
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix(n=info["n"], m=info["m"], value=f"{float(res.value.mean()):.3f}")
+        bar.update(1, value=round(float(res.value.mean()), 3))
         if step % cfg.eval_every == 0 or step == cfg.steps:
             model.eval()
             vals = greedy_objectives(model, val)
             gaps = [100.0 * (r - v) / abs(r) if r else 0.0 for v, r in zip(vals, ref)]
             score = float(np.mean(vals) / np.mean(np.abs(ref)))
-            _append_csv(out / "validation.csv", ("step", "instances", "wall_s", "objective", "greedy_solver",
-                                                  "gap_to_greedy_pct", "median_gap_pct"),
+            _append_csv(out / "validation.csv", VALIDATION_FIELDS,
                         {"step": step, "instances": seen, "wall_s": round(time.perf_counter() - t0, 1),
                          "objective": round(float(np.mean(vals)), 3), "greedy_solver": round(float(np.mean(ref)), 3),
                          "gap_to_greedy_pct": round(float(np.mean(gaps)), 3),
@@ -212,11 +221,13 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
                 f"mean gap {np.mean(gaps):+.2f} %), {seen} instances, {time.perf_counter() - t0:.0f} s")
         if step % cfg.checkpoint_every == 0 or step == cfg.steps:
             _save_resume(out, cfg, model, opt, step, time.perf_counter() - t0, seen, best)
+        if stop:  # a signal: the resume state below is this step's (a step's draws depend on (seed, step) only)
+            interrupted = stop.name
+            break
     _save_resume(out, cfg, model, opt, step, time.perf_counter() - t0, seen, best)
-    if bar is not None:
-        bar.close()
+    bar.close()
     return {"steps": step, "started_at": start, "instances": seen, "wall_s": time.perf_counter() - t0,
-            "best_validation": best}
+            "best_validation": best, "interrupted": interrupted}
 
 
 def _save_resume(out: Path, cfg: NcoConfig, model, opt, step: int, wall: float, seen: int, best: float) -> None:
@@ -232,15 +243,13 @@ def _read_resume(path: Path, cfg: NcoConfig) -> dict[str, Any]:
     if not path.is_file():
         raise InputError("--resume", f"{path} not found")
     try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
+        state = torch_load(path)
     except Exception as exc:  # noqa: BLE001 -- any unreadable file is one line
         raise InputError(str(path), f"not a readable resume file ({type(exc).__name__})") from None
     if not isinstance(state, dict) or state.get("format") != checkpoint.FORMAT + "+resume":
         raise InputError(str(path), "not an nco resume file")
     saved = NcoConfig.from_dict(state.get("config", {}), source=f"{path}:config")
-    for key in ("dim", "layers", "heads", "ff"):
-        if getattr(saved, key) != getattr(cfg, key):
-            raise InputError(f"{path}:config.{key}", f"run has {getattr(saved, key)}, config says {getattr(cfg, key)}")
+    _same_network(saved, cfg, str(path))
     # shapes and finiteness checked through the checkpoint loader's rules
     probe = checkpoint.build(cfg)
     for key, t in probe.state_dict().items():
@@ -257,21 +266,13 @@ def _toml(cfg: NcoConfig) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _bar(progress: bool, total: int, start: int):
-    if not progress:
-        return None
-    from tqdm import tqdm
-    return tqdm(total=total, initial=start, unit="step", dynamic_ncols=True)
-
-
 def _curve(out: Path) -> None:
     """``curve.png``: training value and the validation gap to the greedy solver, against instances seen."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = list(csv.DictReader((out / "metrics.csv").open()))
-    vrows = list(csv.DictReader((out / "validation.csv").open())) if (out / "validation.csv").is_file() else []
+    rows, vrows = _rows(out / "metrics.csv"), _rows(out / "validation.csv")
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
     x = np.array([float(r["instances"]) for r in rows])
     y = np.array([float(r["value"]) for r in rows])
@@ -293,13 +294,24 @@ def _curve(out: Path) -> None:
 
 
 def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
-              command: str) -> str:
+              command: str, overrides: dict[str, Any] | None = None, guard: bool = False) -> str | tuple[str, int]:
     """``mrta train`` for ``method = "nco"`` configs (entry point ``nco`` of the
-    ``mrta_opt.trainers`` group); ``--episodes`` sets the step count. Returns the summary line."""
+    ``mrta_opt.trainers`` group); ``--episodes`` sets the step count. Returns the summary line,
+    or ``(line, exit status)`` when a signal stopped the run (``overrides``, ``guard``: as
+    :func:`learned.train.cli_train`; a ``--resume`` needs resume.pt or last.pt either way)."""
     cfg = NcoConfig.from_toml(config)
-    overrides = {k: v for k, v in (("steps", steps), ("seed", seed)) if v is not None}
     if overrides:
-        cfg = NcoConfig.from_dict({**cfg.to_dict(), **overrides}, source="--episodes/--seed")
-    res = train(cfg, out, resume=resume, progress=progress)
+        cfg = NcoConfig.from_dict({**cfg.to_dict(), **overrides}, source="--set")
+    flags = {k: v for k, v in (("steps", steps), ("seed", seed)) if v is not None}
+    if flags:
+        cfg = NcoConfig.from_dict({**cfg.to_dict(), **flags}, source="--episodes/--seed")
+    if resume:
+        runfolder.check_resumable(Path(out), alternatives=("last.pt",))
+    with runfolder.StopRequest(enabled=guard) as stop:
+        res = train(cfg, out, resume=resume, progress=progress, config_path=config, stop=stop)
+    if res["interrupted"]:
+        return runfolder.interrupted_line(stop, "step", res["steps"], Path(out)), stop.exit_status
+    best = Path(out) / "checkpoint.pt"
+    where = best if best.is_file() else f"{Path(out) / 'last.pt'} (no checkpoint.pt: no validation has run yet)"
     return (f"trained {res['steps'] - res['started_at']} steps ({res['started_at']} -> {res['steps']}), "
-            f"{res['instances']} instances in {res['wall_s']:.0f}s -> {out}/checkpoint.pt")
+            f"{res['instances']} instances in {res['wall_s']:.0f}s -> {where}")

@@ -32,24 +32,24 @@ config; resume with ``--resume``), ``scalars.csv`` (``charts/avg_length``, ``los
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import io
 import json
 import math
 import sys
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
-from tqdm import tqdm
 
+from learned import runfolder
+from learned.checkpoint import load_file, torch_load
+from learned.progress import Progress
 from learned.sequence.pointer import (PointerConfig, SequencePolicy, build, check_state,
                                       config_from_dict, path_length, save_policy)
 from mrta_opt.errors import InputError
-from mrta_opt.io import write_atomic
+from mrta_opt.io import read_toml, write_atomic
 
 TRAIN_FORMAT = "mrta-sequence-train/1"
 SCALARS = ["step", "n", "charts/avg_length", "charts/val_length_n20", "losses/actor",
@@ -127,8 +127,7 @@ class TrainConfig:
 
     @classmethod
     def load(cls, path: str | Path) -> TrainConfig:
-        with open(path, "rb") as fh:
-            return cls.from_dict(tomllib.load(fh))
+        return cls.from_dict(read_toml(path))  # (size-capped: --config /dev/zero is one line)
 
 
 # Fields that may change between a run and its resumption without invalidating the state
@@ -163,7 +162,7 @@ def load_training(path: Path, cfg: TrainConfig, actor, critic, actor_opt, critic
     Raises InputError naming the field if the stored config differs from ``cfg`` in anything
     but :data:`RESUMABLE`, or if a tensor's shape does not match.
     """
-    data = torch.load(path, map_location="cpu", weights_only=True)
+    data = load_file(path)  # (one CheckpointError line for a missing or unreadable file)
     if not isinstance(data, dict) or data.get("format") != TRAIN_FORMAT:
         raise InputError(str(path), f"not a {TRAIN_FORMAT} checkpoint")
     stored, wanted = data["config"], cfg.to_dict()
@@ -185,8 +184,7 @@ def plot_curve(csv_path: Path, png_path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    with open(csv_path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    rows = runfolder.read_rows(csv_path, "step")
     steps = [int(r["step"]) for r in rows]
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
     val = [(int(r["step"]), float(r["charts/val_length_n20"])) for r in rows
@@ -220,21 +218,26 @@ def load_init(path: str | Path, actor) -> int:
     ``actor`` (fine-tuning start); the network configs must match. Returns the step it had."""
     policy = SequencePolicy.load(path, expected=actor.config)
     actor.load_state_dict(policy.network.state_dict())
-    data = torch.load(path, map_location="cpu", weights_only=True)
+    data = torch_load(path)
     return int(data.get("step", 0))
 
 
 def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: str | Path | None = None,
           command: str | None = None, progress: bool = True, plot: bool = True,
-          init: str | Path | None = None) -> dict:
+          init: str | Path | None = None, stop: runfolder.StopRequest | None = None) -> dict:
     """Run (or resume) training; return a summary dict (also stored next to ``export``).
 
     ``init``: start the actor from this exported policy instead of the seed's random weights
-    (a fresh run otherwise: new optimizer state, step 0; ignored with ``resume``).
+    (a fresh run otherwise: new optimizer state, step 0; ignored with ``resume``). A fresh run
+    refuses a folder that already holds one (it used to delete its scalars.csv).
 
     ``plot=False`` skips ``curve.png`` (matplotlib is the slowest part of a tiny run).
+    ``stop``: as :func:`learned.train.train` (the checkpoint is written at the step it stops
+    after; the summary's ``interrupted`` names the signal).
     """
     out = Path(out)
+    if not resume:
+        runfolder.check_fresh(out)
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path, csv_path = out / "checkpoint.pt", out / "scalars.csv"
     torch.set_num_threads(cfg.threads)
@@ -255,17 +258,12 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
         if not ckpt_path.is_file():
             raise InputError(str(ckpt_path), "no checkpoint to resume from")
         step = load_training(ckpt_path, cfg, actor, critic, actor_opt, critic_opt, gen)
-    elif csv_path.exists():
-        csv_path.unlink()
-    new_csv = not csv_path.exists()
-    fh = open(csv_path, "a", newline="")
-    writer = csv.DictWriter(fh, fieldnames=SCALARS)
-    if new_csv:
-        writer.writeheader()
+        runfolder.truncate_rows(csv_path, "step", step)  # rows after the checkpoint are redone
 
     closed = cfg.return_to_start
     t0 = time.monotonic()
-    bar = tqdm(total=cfg.steps, initial=step, disable=not progress, desc="sequence", dynamic_ncols=True)
+    bar = Progress(cfg.steps, step, unit="step", label="sequence", enabled=progress)
+    interrupted = None
     while step < cfg.steps:
         if cfg.time_budget_s and time.monotonic() - t0 > cfg.time_budget_s:
             break
@@ -311,7 +309,6 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
             torch.nn.utils.clip_grad_norm_(critic.parameters(), cfg.grad_clip)
             critic_opt.step()
         step += 1
-        bar.update(1)
 
         val = ""
         if step % cfg.val_every == 0 or step == cfg.steps:
@@ -319,9 +316,9 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
             with torch.inference_mode():
                 greedy, _ = actor(val_start, val_locs, decode="greedy")
                 val = float(path_length(val_start, val_locs, greedy, closed).mean()) * cfg.map_size
-            bar.set_postfix(val_n20=f"{val:.3f}")
+        bar.update(1, val_n20=None if val == "" else round(val, 3))
         if step % cfg.log_every == 0 or val != "":
-            writer.writerow({"step": step, "n": n,
+            runfolder.append_row(csv_path, SCALARS, {"step": step, "n": n,
                              "charts/avg_length": f"{float(length.mean()) * cfg.map_size:.5f}",
                              "charts/val_length_n20": "" if val == "" else f"{val:.5f}",
                              "losses/actor": f"{actor_loss.item():.6g}",
@@ -330,17 +327,18 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
                              "charts/lr": f"{lr_at(cfg.actor_lr, cfg, step - 1):.3g}",
                              "charts/grad_norm": f"{float(grad_norm):.4g}",
                              "charts/elapsed_s": f"{time.monotonic() - t0:.1f}"})
-            fh.flush()
         if step % cfg.checkpoint_every == 0:
             save_training(ckpt_path, cfg, step, actor, critic, actor_opt, critic_opt, gen)
+        if stop:
+            interrupted = stop.name
+            break
     bar.close()
-    fh.close()
     save_training(ckpt_path, cfg, step, actor, critic, actor_opt, critic_opt, gen)
     if plot:
         plot_curve(csv_path, out / "curve.png")
 
     summary = {"command": command, "step": step, "wall_s_this_invocation": round(time.monotonic() - t0, 1),
-               "resumed": resume, "config": cfg.to_dict(), "run_dir": str(out)}
+               "resumed": resume, "config": cfg.to_dict(), "run_dir": str(out), "interrupted": interrupted}
     if init_step is not None:
         summary["init"] = {"policy": str(init), "step": init_step}
     if export is not None:
@@ -362,13 +360,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--time-budget-s", type=float, default=None, help="override config time_budget_s")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
+    try:
+        return _main(args, argv)
+    except InputError as exc:  # bad input: one line, exit 2
+        print(f"python -m learned.sequence.train: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
     cfg = TrainConfig.load(args.config)
     overrides = {k: v for k, v in (("steps", args.steps), ("time_budget_s", args.time_budget_s)) if v is not None}
     cfg = dataclasses.replace(cfg, **overrides)
     command = "python -m learned.sequence.train " + " ".join(sys.argv[1:] if argv is None else argv)
-    summary = train(cfg, args.out, resume=args.resume, export=args.export, command=command,
-                    progress=not args.no_progress, init=args.init)
+    with runfolder.StopRequest() as stop:
+        summary = train(cfg, args.out, resume=args.resume, export=args.export, command=command,
+                        progress=not args.no_progress, init=args.init, stop=stop)
     print(json.dumps({k: summary[k] for k in ("step", "wall_s_this_invocation", "run_dir")}))
+    if summary["interrupted"]:
+        again = " ".join([*(sys.argv[1:] if argv is None else argv), *([] if args.resume else ["--resume"])])
+        print(f"{runfolder.interrupted_line(stop, 'step', summary['step'], Path(args.out), 'checkpoint.pt')}; "
+              f"resume with python -m learned.sequence.train {again}", file=sys.stderr)
+        return stop.exit_status
     return 0
 
 

@@ -12,7 +12,10 @@ from mrta_opt.errors import InputError
 
 EXAMPLES = """examples:
   mrta train --config learned/configs/paper-static.toml -o runs/static
-  mrta train --config learned/configs/paper-static.toml -o runs/static --resume --episodes 2000"""
+  mrta train --config learned/configs/paper-static.toml -o runs/static --resume --episodes 2000
+  mrta train --config learned/configs/paper-static.toml -o runs/small --set hidden=64 --set 'n_tasks=[10, 20]'
+
+Ctrl-C (SIGINT) or SIGTERM stops at the next step boundary after saving resume.pt, and says how to resume."""
 
 
 def register(sub) -> None:
@@ -27,6 +30,9 @@ def register(sub) -> None:
     p.add_argument("--episodes", type=int, default=None,
                    help="override the config's episode count (nco: its step count)")
     p.add_argument("--seed", type=int, default=None, help="override the config's seed")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="override one config field (repeatable); VALUE is a TOML value (64, 1e-4, true, "
+                        "[10, 20], \"dynamic\"; a bare word is a string), checked like the file's")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -58,10 +64,53 @@ def run(args) -> int:
             if not p.is_dir():
                 raise InputError("--out", f"{p} exists and is not a directory")
             break
+    overrides = parse_overrides(args.overrides)
     command = "mrta " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else "mrta train"
-    print(trainer(config=args.config, out=args.out, resume=args.resume, steps=args.episodes, seed=args.seed,
-                  progress=not args.quiet, command=command))
+    # guard: refuse to replace a run or to --resume nothing, never rewrite the input config,
+    # and turn SIGINT / SIGTERM into a saved resume point (library callers leave these off)
+    res = trainer(config=args.config, out=args.out, resume=args.resume, steps=args.episodes, seed=args.seed,
+                  progress=not args.quiet, command=command, overrides=overrides, guard=True)
+    if isinstance(res, tuple):  # (what to say, exit status): the run was interrupted
+        line, status = res
+        print(f"mrta: {line}; resume with {resume_command(args)}", file=sys.stderr)
+        return int(status)
+    print(res)
     return 0
+
+
+def resume_command(args) -> str:
+    """The ``mrta train`` line that continues this run (its config, -o, overrides and --resume)."""
+    words = ["mrta", "train", "--config", args.config, "-o", args.out, "--resume"]
+    for flag, value in (("--episodes", args.episodes), ("--seed", args.seed)):
+        if value is not None:
+            words += [flag, str(value)]
+    for item in args.overrides:
+        words += ["--set", item]
+    return " ".join(shlex.quote(w) for w in words)
+
+
+def parse_overrides(items: list[str]) -> dict[str, object]:
+    """``--set key=value`` arguments as a dict; VALUE is parsed as a TOML value, a bare word
+    that is not one (``env=dynamic``) as a string. Unknown keys are the trainer's config's to
+    refuse (naming them)."""
+    import re
+    import tomllib
+
+    out: dict[str, object] = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        key = key.strip()
+        if not eq or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", key):
+            raise InputError("--set", f"expected KEY=VALUE with a config field name as KEY, got {item!r}"[:200])
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            if not re.fullmatch(r"[A-Za-z0-9_.+-]+", text.strip()):
+                raise InputError(f"--set {key}", f"not a TOML value: {text!r} (quote strings: "
+                                                 f"{key}='\"...\"')"[:200]) from None
+            value = text.strip()
+        out[key] = value
+    return out
 
 
 def _method(path: str) -> str | None:
