@@ -163,7 +163,9 @@ class TwoStageSolver(ThreeLayerSolver):
         if not given and missing_requirement(self) is None and not self.default_checkpoint.is_file():
             return missing_checkpoint(self.name, self.default_checkpoint, self.train_config)
         reason = super().supports(instance, params)
-        return reason if reason is not None else not_two_stage(given or self.default_checkpoint)
+        if reason is None and not given:  # (a checkpoint the user named: solve() raises naming params.checkpoint)
+            reason = not_two_stage(self.default_checkpoint)
+        return reason
 
     def _plan(self, instance: Instance, seed: int, params: ThreeLayerParams, trace, time_limit: float):
         if params.checkpoint and not Path(params.checkpoint).is_file():  # (not the three-layer message)

@@ -150,3 +150,21 @@ def test_sequence_policy_file_is_checked_before_it_is_built(tmp_path):
         torch.save(data, tmp_path / "bad.pt")
         with pytest.raises(InputError, match=match):
             SequencePolicy.load(tmp_path / "bad.pt")
+
+
+def test_a_plain_pickle_is_one_error_without_torch_warnings(tmp_path):
+    # torch.load(weights_only=True) of a plain pickle warned "Detected pickle protocol 4 ..."
+    # (printed before the one-line error) and then refused it
+    import pickle
+    import warnings
+
+    from learned.nco import checkpoint as nco_checkpoint
+
+    path = tmp_path / "old.pt"
+    path.write_bytes(pickle.dumps({"format": checkpoint.FORMAT, "config": {}}, protocol=4))
+    for load in (checkpoint.load, nco_checkpoint.load):
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            with pytest.raises(InputError, match="not a readable torch checkpoint"):
+                load(path)
+        assert [str(w.message)[:60] for w in seen] == []

@@ -227,3 +227,124 @@ def test_resume_from_last_weights_alone_is_a_warm_restart(tmp_path):
     assert [int(r.split(",")[0]) for r in rows[1:]] == [1, 2, 3, 4]
     after = torch.load(tmp_path / "r" / "last.pt", weights_only=True)["model"]
     assert any(not torch.equal(before[k], after[k]) for k in before)
+
+
+def _tiny(steps, **changes):
+    data = dict(__import__("tomllib").loads(TINY.format(steps=steps)))
+    return NcoConfig.from_dict({**data, **changes})
+
+
+def _quiet(*_):
+    return None
+
+
+def test_a_cut_off_last_log_row_is_dropped_on_resume(tmp_path):
+    # a run killed mid-append left "1" (the start of a row) as metrics.csv's last line: the
+    # resume kept it (its step 1 <= 2) and the curve's float(None) made every --resume a TypeError
+    from learned.nco.train import METRICS, train
+
+    run = tmp_path / "r"
+    train(_tiny(2), run, progress=False, log=_quiet)
+    with (run / "metrics.csv").open("a") as fh:
+        fh.write("1")
+    with (run / "validation.csv").open("a") as fh:
+        fh.write("2,8,4.")
+    train(_tiny(4), run, resume=True, progress=False, log=_quiet)
+    lines = (run / "metrics.csv").read_text().splitlines()
+    assert [int(ln.split(",")[0]) for ln in lines[1:]] == [1, 2, 3, 4]
+    assert all(len(ln.split(",")) == len(METRICS) for ln in lines)
+    assert [int(ln.split(",")[0]) for ln in (run / "validation.csv").read_text().splitlines()[1:]] == [2, 4]
+
+
+def test_a_fresh_run_over_old_logs_is_refused(tmp_path):
+    # without resume.pt (deleted, or a run that never reached its first checkpoint) a fresh run
+    # appended its rows to the old metrics.csv
+    from learned.nco.train import train
+
+    run = tmp_path / "r"
+    train(_tiny(2), run, progress=False, log=_quiet)
+    for name in ("resume.pt", "last.pt", "checkpoint.pt"):
+        (run / name).unlink()
+    before = (run / "metrics.csv").read_bytes()
+    with pytest.raises(InputError, match="already holds a run.*--resume") as exc:
+        train(_tiny(2), run, progress=False, log=_quiet)
+    assert exc.value.field == "-o" and (run / "metrics.csv").read_bytes() == before
+
+
+def test_a_warm_restart_with_another_network_size_is_one_line(tmp_path):
+    # checkpoint.load(last.pt) built last.pt's network, then load_state_dict into the config's:
+    # a RuntimeError traceback (size mismatch) instead of one line
+    from learned.nco.train import train
+
+    run = tmp_path / "r"
+    train(_tiny(2), run, progress=False, log=_quiet)
+    (run / "resume.pt").unlink()
+    with pytest.raises(InputError) as exc:
+        train(_tiny(4, dim=32, ff=64), run, resume=True, progress=False, log=_quiet)
+    assert exc.value.field.endswith("last.pt:config.dim")
+
+
+def test_the_cli_never_rewrites_its_input_config_and_names_what_it_wrote(tmp_path, capsys):
+    # --config DIR/config.toml -o DIR replaced the user's file (comments and all) with the
+    # run's copy; --episodes 0 said "-> DIR/checkpoint.pt", a file it never wrote
+    from mrta_opt.cli import main
+
+    run = tmp_path / "r"
+    run.mkdir()
+    text = "# my settings\n" + TINY.format(steps=2)
+    (run / "config.toml").write_text(text)
+    assert main(["train", "--config", str(run / "config.toml"), "-o", str(run), "--quiet", "--episodes", "0"]) == 0
+    out = capsys.readouterr().out
+    assert (run / "config.toml").read_text() == text
+    assert not (run / "checkpoint.pt").exists() and "checkpoint.pt" not in out.replace("no checkpoint.pt", "")
+    assert f"{run / 'last.pt'}" in out and (run / "last.pt").is_file()
+
+
+def test_resume_with_nothing_to_resume_is_one_line(tmp_path, capsys):
+    from mrta_opt.cli import main
+
+    cfg = tmp_path / "nco.toml"
+    cfg.write_text(TINY.format(steps=2))
+    for run in (tmp_path / "missing", tmp_path / "empty"):
+        if run.name == "empty":
+            run.mkdir()
+        assert main(["train", "--config", str(cfg), "-o", str(run), "--resume", "--quiet"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and "--resume" in err and "nothing to resume" in err
+
+
+def test_a_signal_stops_at_the_step_with_its_resume_state(tmp_path, capsys, monkeypatch):
+    import os
+    import signal
+
+    from mrta_opt.cli import main
+    from learned.nco import train as nco_train
+
+    cfg = tmp_path / "nco.toml"
+    cfg.write_text(TINY.format(steps=4).replace("checkpoint_every = 1", "checkpoint_every = 4"))
+    assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "straight"), "--quiet"]) == 0
+    real, calls = nco_train.draw, []
+
+    def draw_then_signal(*args):
+        calls.append(1)
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+        return real(*args)
+
+    def not_caught(*_):
+        raise AssertionError("SIGINT reached the test: the trainer did not catch it")
+
+    monkeypatch.setattr(nco_train, "draw", draw_then_signal)
+    old = signal.signal(signal.SIGINT, not_caught)
+    try:
+        capsys.readouterr()
+        assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "cut"), "--quiet"]) == 130
+    finally:
+        signal.signal(signal.SIGINT, old)
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "interrupted (SIGINT) at step 2" in err and "--resume" in err
+    monkeypatch.setattr(nco_train, "draw", real)
+    assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "cut"), "--quiet", "--resume"]) == 0
+    sa = torch.load(tmp_path / "straight" / "last.pt", weights_only=True)["model"]
+    sb = torch.load(tmp_path / "cut" / "last.pt", weights_only=True)["model"]
+    assert all(torch.equal(sa[k], sb[k]) for k in sa)  # resumed == uninterrupted

@@ -218,3 +218,34 @@ def test_leave_one_out_baseline_and_fine_tuning_start(tmp_path):
     with pytest.raises(InputError):  # another network shape cannot be a starting point
         train(dataclasses.replace(cfg, network=PointerConfig(hidden=8, critic_process=1)), tmp_path / "g",
               progress=False, plot=False, init=tmp_path / "s.pt")
+
+
+def test_resume_redoes_the_rows_after_its_checkpoint_once(tmp_path):
+    # rows logged after the last checkpoint (a run killed between checkpoints, here after
+    # step 3's row and part-way through step 4's) were kept and logged again by the resumed
+    # run: scalars.csv held steps 1 2 3 3 4 with a merged half row
+    cfg = dataclasses.replace(TINY, checkpoint_every=2)
+    run = tmp_path / "k"
+    train(dataclasses.replace(cfg, steps=2), run, progress=False, plot=False)  # checkpoint at step 2
+    with open(run / "scalars.csv", "a", newline="") as fh:
+        fh.write("3,999,1.0,,0.1,,1,0.001,1,0.1\r\n4,9,1.")
+    train(cfg, run, resume=True, progress=False, plot=False)
+    with open(run / "scalars.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [int(r["step"]) for r in rows] == [1, 2, 3, 4] and rows[2]["n"] != "999"
+
+
+def test_a_fresh_run_never_replaces_one(tmp_path, capsys):
+    # a fresh run in a folder holding one deleted its scalars.csv and trained over its checkpoint
+    from learned.sequence.train import main
+
+    train(TINY, tmp_path / "r", progress=False, plot=False)
+    before = (tmp_path / "r" / "checkpoint.pt").read_bytes()
+    with pytest.raises(InputError, match="already holds a run"):
+        train(TINY, tmp_path / "r", progress=False, plot=False)
+    cfg = tmp_path / "s.toml"
+    cfg.write_text("steps = 2\nbatch = 4\nn_max = 4\n[network]\nhidden = 8\n")
+    assert main(["--config", str(cfg), "--out", str(tmp_path / "r"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "-o" in err and "--resume" in err
+    assert (tmp_path / "r" / "checkpoint.pt").read_bytes() == before

@@ -138,3 +138,27 @@ def test_committed_baseline_configs_train_and_run(tmp_path, name, kind):
         from mrta_opt.dynamic.simulator import simulate
 
         assert simulate(generate("paper-dynamic", k=3, seed=0), make_policy(method, params=params), seed=0).rounds >= 1
+
+
+def test_a_three_layer_checkpoint_is_not_run_as_two_stage(tmp_path, tiny_config, make_instance):
+    # `two-stage` with a three-layer checkpoint solved silently with the three-layer policy
+    from mrta_opt.dynamic.registry import make_policy
+
+    cfg = tiny_config(tmp_path / "tiny.toml", episodes=1, eval_every=0, checkpoint_every=1)
+    assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "run"), "--quiet"]) == 0
+    ck = str(tmp_path / "run" / "checkpoint.pt")
+    with pytest.raises(InputError, match="not a two-stage checkpoint.*use_position = False") as exc:
+        solve("two-stage", make_instance(n=6, m=2, seed=0), time_limit=1.0, params={"checkpoint": ck})
+    assert exc.value.field == "params.checkpoint"
+    with pytest.raises(InputError, match="two-stage-dynamic.toml") as exc:
+        make_policy("two-stage", params={"checkpoint": ck})
+    assert exc.value.field == "params.checkpoint"
+    assert solve("three-layer", make_instance(n=6, m=2, seed=0), time_limit=1.0,
+                 params={"checkpoint": ck})[0].objective is not None
+
+
+def test_the_two_stage_checkpoint_is_accepted(two_stage_run, make_instance):
+    from learned.baselines.plugin import not_two_stage
+
+    assert not_two_stage(two_stage_run) is None
+    solve("two-stage", make_instance(n=6, m=2, seed=0), time_limit=1.0, params={"checkpoint": str(two_stage_run)})
