@@ -563,7 +563,7 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
         saved = done % cfg.checkpoint_every == 0 or done == cfg.episodes
         if saved:
             save_all(done)
-        if stop:  # a signal: keep the work (resume state at this episode) and stop
+        if stop and done < cfg.episodes:  # a signal: keep the work (resume state at this episode) and stop
             if not saved:
                 save_all(done)
             interrupted = stop.name

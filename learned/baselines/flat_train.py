@@ -272,7 +272,7 @@ def train(cfg: fs.FlatConfig, out: str | Path, *, resume: bool = False, progress
         saved = _crossed(before, episode, cfg.checkpoint_every, cfg.episodes)
         if saved:
             save_all(episode)
-        if stop:  # a signal: keep the work (resume state at this episode) and stop
+        if stop and episode < cfg.episodes:  # a signal: keep the work (resume state at this episode) and stop
             if not saved:
                 save_all(episode)
             interrupted = stop.name

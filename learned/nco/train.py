@@ -221,7 +221,7 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
                 f"mean gap {np.mean(gaps):+.2f} %), {seen} instances, {time.perf_counter() - t0:.0f} s")
         if step % cfg.checkpoint_every == 0 or step == cfg.steps:
             _save_resume(out, cfg, model, opt, step, time.perf_counter() - t0, seen, best)
-        if stop:  # a signal: the resume state below is this step's (a step's draws depend on (seed, step) only)
+        if stop and step < cfg.steps:  # the resume state below is this step's (its draws depend on (seed, step) only)
             interrupted = stop.name
             break
     _save_resume(out, cfg, model, opt, step, time.perf_counter() - t0, seen, best)

@@ -329,7 +329,7 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
                              "charts/elapsed_s": f"{time.monotonic() - t0:.1f}"})
         if step % cfg.checkpoint_every == 0:
             save_training(ckpt_path, cfg, step, actor, critic, actor_opt, critic_opt, gen)
-        if stop:
+        if stop and step < cfg.steps:
             interrupted = stop.name
             break
     bar.close()

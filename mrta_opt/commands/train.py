@@ -26,14 +26,17 @@ def register(sub) -> None:
     p.add_argument("--config", required=True, help="TOML training config (e.g. learned/configs/paper-static.toml)")
     p.add_argument("-o", "--out", required=True, metavar="DIR",
                    help="run directory (checkpoint, metrics.csv, curve.png)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from its resume.pt")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in --out from its resume.pt (without --resume, a folder that holds a "
+                        "run is refused; with it, one with nothing to resume is)")
     p.add_argument("--episodes", type=int, default=None,
                    help="override the config's episode count (nco: its step count)")
     p.add_argument("--seed", type=int, default=None, help="override the config's seed")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="override one config field (repeatable); VALUE is a TOML value (64, 1e-4, true, "
                         "[10, 20], \"dynamic\"; a bare word is a string), checked like the file's")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress (a labelled bar on a terminal, else a heartbeat line a minute)")
     p.set_defaults(func=run)
 
 
