@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from mrta_opt.errors import InputError
-from mrta_opt.instance import Instance
+from mrta_opt.instance import MAX_MAGNITUDE, Instance
 from mrta_opt.limits import check_size
 
 
@@ -47,6 +47,34 @@ def _read(path: Path, what: str) -> Any:
             else vrplib.read_solution(path)
     except (RuntimeError, ValueError, IndexError, KeyError, TypeError) as exc:
         raise InputError(str(path), f"not a readable VRPLIB {what} ({exc})") from None
+
+
+def _dimension(data: dict, p: Path) -> int:
+    """DIMENSION, the number of nodes (depot included) every node section must list."""
+    if "dimension" not in data:
+        raise InputError("DIMENSION", f"missing in {p.name}")
+    try:
+        dim = int(data["dimension"])
+    except (TypeError, ValueError):
+        dim = 0
+    if dim < 1 or str(data["dimension"]).strip() != str(dim):
+        raise InputError("DIMENSION", f"{p.name}: expected a positive integer, got {data['dimension']!r}"[:200])
+    return dim
+
+
+def _check_magnitudes(coords: np.ndarray, demand: np.ndarray, capacity: float) -> None:
+    """Every number within the instance format's limit, checked here so the error names the
+    VRPLIB section (a coordinate of 1e300 would otherwise overflow the legs into an infinite reward)."""
+    limit = f"beyond the limit of {MAX_MAGNITUDE:g} on magnitudes (FORMATS.md)"
+    for section, arr in (("NODE_COORD_SECTION", coords), ("DEMAND_SECTION", demand)):
+        bad = np.flatnonzero(~np.isfinite(arr).all(-1) if arr.ndim > 1 else ~np.isfinite(arr))
+        if len(bad):
+            raise InputError(section, f"node {int(bad[0]) + 1}: NaN or infinity is not allowed")
+        big = np.flatnonzero((np.abs(arr) > MAX_MAGNITUDE).any(-1) if arr.ndim > 1 else np.abs(arr) > MAX_MAGNITUDE)
+        if len(big):
+            raise InputError(section, f"node {int(big[0]) + 1}: {np.abs(arr[big[0]]).max():g} is {limit}")
+    if not (np.isfinite(capacity) and abs(capacity) <= MAX_MAGNITUDE):
+        raise InputError("CAPACITY", f"{capacity:g} is {limit}")
 
 
 def _vehicles(name: str, data: dict) -> int:
@@ -91,8 +119,17 @@ def import_vrplib(path: str | os.PathLike, *, name: str | None = None) -> Instan
     coords = np.asarray(data["node_coord"], dtype=float)
     demand = np.asarray(data["demand"], dtype=float)
     capacity = float(np.asarray(data["capacity"]).reshape(-1)[0])
+    dim = _dimension(data, p)
+    # a truncated file (a section cut short) must not import as a smaller instance
+    for section, rows in (("NODE_COORD_SECTION", len(coords)), ("DEMAND_SECTION", len(demand))):
+        if rows != dim:
+            raise InputError("DIMENSION", f"{p.name}: DIMENSION is {dim} but {section} has {rows} nodes "
+                             "(a truncated or inconsistent file)")
     if coords.ndim != 2 or coords.shape[1] != 2 or len(demand) != len(coords):
         raise InputError("NODE_COORD_SECTION", f"expected {len(demand)} 2-D coordinates, got shape {coords.shape}")
+    if not 0 <= depot < dim:
+        raise InputError("DEPOT_SECTION", f"depot node {depot + 1} is not one of the {dim} nodes")
+    _check_magnitudes(coords, demand, capacity)
     # Positions must lie on the [0, W] x [0, H] map: shift by the minimum only if it is
     # negative (distances are unchanged by a shift, so optima are too).
     coords = coords - np.minimum(coords.min(0), 0.0)
@@ -101,6 +138,10 @@ def import_vrplib(path: str | os.PathLike, *, name: str | None = None) -> Instan
     customers = [i for i in range(len(coords)) if i != depot]
     d = np.floor(np.sqrt(((coords[:, None] - coords[None]) ** 2).sum(-1)) + 0.5)
     reward = reward_bound(d, depot, k) + 1.0
+    if reward > MAX_MAGNITUDE:  # name the cause, not the derived field (tasks[0].reward)
+        raise InputError("NODE_COORD_SECTION", f"{p.name}: the coordinates span too far: the full-service "
+                         f"reward R = {reward:g} (module docstring) is beyond the limit of {MAX_MAGNITUDE:g} "
+                         "on magnitudes (FORMATS.md)")
     n = len(customers)
     return Instance(
         name=name, resources=("load",),

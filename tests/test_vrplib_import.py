@@ -154,3 +154,34 @@ def test_cli_import_to_stdout_and_file(tmp_path):
     done = subprocess.run([sys.executable, "-m", "mrta_opt", "import-vrplib", str(src), "-o", str(target)],
                           capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0 and target.read_text() == out.stdout
+
+
+def test_truncated_node_sections_are_refused_naming_dimension(tmp_path):
+    # a file cut short (or edited) used to import silently as a smaller instance
+    src = (CVRPLIB / "E-n22-k4.vrp").read_text().splitlines()
+    cut_coords = [ln for ln in src if not ln.startswith(("21 ", "22 ")) or len(ln.split()) != 3]
+    path = tmp_path / "E-n22-k4.vrp"
+    path.write_text("\n".join(cut_coords) + "\n")
+    with pytest.raises(InputError, match=r"^DIMENSION: .*DIMENSION is 22 but NODE_COORD_SECTION has 20 nodes"):
+        import_vrplib(path)
+    cut_demand = [ln for ln in src if not ln.startswith(("21 ", "22 ")) or len(ln.split()) != 2]
+    path.write_text("\n".join(cut_demand) + "\n")
+    with pytest.raises(InputError, match=r"^DIMENSION: .*DIMENSION is 22 but DEMAND_SECTION has 20 nodes"):
+        import_vrplib(path)
+    path.write_text(VRP.replace("DIMENSION : 4\n", ""))
+    with pytest.raises(InputError, match=r"^DIMENSION: missing"):
+        import_vrplib(path)
+
+
+def test_huge_coordinate_names_the_node_section_not_the_reward(tmp_path):
+    path = tmp_path / "neg-n3-k2.vrp"
+    path.write_text(VRP.replace("2 0 4\n", "2 1e300 4\n"))
+    with pytest.raises(InputError, match=r"^NODE_COORD_SECTION: node 2: 1e\+300 is beyond the limit"):
+        import_vrplib(path)
+    path.write_text(VRP.replace("2 0 4\n", "2 1e11 4\n"))  # each within the limit, R beyond it
+    with pytest.raises(InputError, match=r"^NODE_COORD_SECTION: .*reward R = .* is beyond the limit"):
+        import_vrplib(path)
+    out = subprocess.run([sys.executable, "-m", "mrta_opt", "import-vrplib", str(path), "-o", str(tmp_path / "x.json")],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "NODE_COORD_SECTION" in out.stderr
+    assert not (tmp_path / "x.json").exists()
