@@ -178,7 +178,7 @@ def test_huge_coordinate_names_the_node_section_not_the_reward(tmp_path):
     path.write_text(VRP.replace("2 0 4\n", "2 1e300 4\n"))
     with pytest.raises(InputError, match=r"^NODE_COORD_SECTION: node 2: 1e\+300 is beyond the limit"):
         import_vrplib(path)
-    path.write_text(VRP.replace("2 0 4\n", "2 1e11 4\n"))  # each within the limit, R beyond it
+    path.write_text(VRP.replace("2 0 4\n", "2 4e11 4\n"))  # each within the limit, R beyond it
     with pytest.raises(InputError, match=r"^NODE_COORD_SECTION: .*reward R = .* is beyond the limit"):
         import_vrplib(path)
     out = subprocess.run([sys.executable, "-m", "mrta_opt", "import-vrplib", str(path), "-o", str(tmp_path / "x.json")],
