@@ -229,6 +229,51 @@ def test_generate_set_writes_files_and_manifest(tmp_path):
     assert (out / "manifest.json").read_bytes() == before
 
 
+#: A child `mrta generate` that waits for its sibling, then is slow between reading the manifest
+#: and writing it back (a pause before its first instance file), so without a lock both read
+#: the same manifest and the second write loses the first's entries.
+_SLOW_GENERATE = """
+import sys, time
+from pathlib import Path
+import mrta_opt.generate as g
+from mrta_opt.cli import main
+me, other, seeds, out = sys.argv[1:5]
+Path(me).touch()
+while not Path(other).exists():
+    time.sleep(0.01)
+real, paused = g.write_atomic, []
+def slow(*a, **k):
+    if not paused:
+        paused.append(1)
+        time.sleep(1.5)
+    return real(*a, **k)
+g.write_atomic = slow
+sys.exit(main(["generate", "--family", "uniform", "--n", "4", "--m", "2", "--seeds", seeds, "-o", out]))
+"""
+
+
+def test_concurrent_generate_into_one_folder_keeps_every_manifest_entry(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "set"
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    a, b = tmp_path / "a.ready", tmp_path / "b.ready"
+    procs = [subprocess.Popen([sys.executable, "-c", _SLOW_GENERATE, str(me), str(other), seeds, str(out)],
+                              env=env, stderr=subprocess.PIPE, text=True)
+             for me, other, seeds in ((a, b, "0-9"), (b, a, "10-19"))]
+    for p in procs:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    manifest = json.loads((out / "manifest.json").read_text())
+    files = sorted(p.name for p in out.glob("*.json") if p.name != "manifest.json")
+    assert len(files) == 20
+    assert sorted(e["file"] for e in manifest["instances"]) == files
+    assert sorted(s for c in manifest["parameters"] for s in c["seeds"]) == list(range(20))
+    assert sorted(p.name for p in out.iterdir()) == sorted(files + ["manifest.json"])  # no lock or temp files left
+
+
 def test_generate_set_bad_arguments_write_nothing(tmp_path):
     out = tmp_path / "set"
     with pytest.raises(InputError):

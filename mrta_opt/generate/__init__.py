@@ -7,10 +7,11 @@ all atomically. Same arguments give byte-identical files.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 from pathlib import Path
-from typing import Any, Callable, Iterable, NamedTuple
+from typing import Any, Callable, Iterable, Iterator, NamedTuple
 
 from mrta_opt.errors import InputError
 from mrta_opt.generate import basic, paper
@@ -143,27 +144,50 @@ def generate_set(family: str, n: int | None, m: int | None, k: int | None, seeds
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InputError(str(out), "exists and is not a directory")
-    manifest_path = out / "manifest.json"
-    manifest = {"format": MANIFEST_FORMAT, "family": family, "parameters": [], "instances": []}
-    if manifest_path.exists():
-        old = read_json(manifest_path)
-        if not isinstance(old, dict) or old.get("format") != MANIFEST_FORMAT:
-            raise InputError(str(manifest_path), f"not an {MANIFEST_FORMAT} manifest")
-        manifest = old
-    call = {"family": family, "n": n, "m": m, "k": k, "seeds": seeds,
-            "options": as_dict(make_options(f.options, options))}
-    if call not in manifest["parameters"]:
-        manifest["parameters"].append(call)
-    families = sorted({p["family"] for p in manifest["parameters"]})
-    manifest["family"] = families[0] if len(families) == 1 else families
-    entries = {e["file"]: e for e in manifest["instances"]}
-    for seed, inst in zip(seeds, instances):
-        text = dumps(inst.to_dict())
-        file = f"{inst.name}.json"
-        write_atomic(out / file, text)
-        entries[file] = {"file": file, "sha256": _sha256(text), "name": inst.name, "family": family,
-                         "seed": seed, "n": inst.n, "m": inst.m, "k": inst.k}
-    manifest["instances"] = sorted(entries.values(),
-                                   key=lambda e: (e["family"], e["n"], e["m"], e["k"], e["seed"]))
-    write_json(manifest_path, manifest)
+    with folder_lock(out):  # read-modify-write of manifest.json: concurrent calls must not lose entries
+        manifest_path = out / "manifest.json"
+        manifest = {"format": MANIFEST_FORMAT, "family": family, "parameters": [], "instances": []}
+        if manifest_path.exists():
+            old = read_json(manifest_path)
+            if not isinstance(old, dict) or old.get("format") != MANIFEST_FORMAT:
+                raise InputError(str(manifest_path), f"not an {MANIFEST_FORMAT} manifest")
+            manifest = old
+        call = {"family": family, "n": n, "m": m, "k": k, "seeds": seeds,
+                "options": as_dict(make_options(f.options, options))}
+        if call not in manifest["parameters"]:
+            manifest["parameters"].append(call)
+        families = sorted({p["family"] for p in manifest["parameters"]})
+        manifest["family"] = families[0] if len(families) == 1 else families
+        entries = {e["file"]: e for e in manifest["instances"]}
+        for seed, inst in zip(seeds, instances):
+            text = dumps(inst.to_dict())
+            file = f"{inst.name}.json"
+            write_atomic(out / file, text)
+            entries[file] = {"file": file, "sha256": _sha256(text), "name": inst.name, "family": family,
+                             "seed": seed, "n": inst.n, "m": inst.m, "k": inst.k}
+        manifest["instances"] = sorted(entries.values(),
+                                       key=lambda e: (e["family"], e["n"], e["m"], e["k"], e["seed"]))
+        write_json(manifest_path, manifest)
     return manifest
+
+
+@contextlib.contextmanager
+def folder_lock(folder: Path) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on ``folder`` itself (made if missing) for the block, so two
+    ``mrta generate`` runs into one folder update its manifest one after the other. The folder,
+    not a lock file in it, is locked, so the set holds only its instances and manifest."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError as exc:
+        raise InputError(str(folder), f"cannot write here ({exc.strerror or exc})") from None
+    try:
+        try:
+            import fcntl
+        except ImportError:  # no flock (Windows): concurrent runs into one folder are not guarded
+            fcntl = None  # type: ignore[assignment]
+        if fcntl is not None:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing the descriptor releases the lock
