@@ -4,8 +4,10 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import importlib.util
+import os
 import sys
 
 from mrta_opt.errors import InputError
@@ -62,11 +64,55 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: errno values that mean "this output cannot be written" rather than a missing input.
+_WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG, errno.EACCES, errno.EPERM,
+                           errno.EIO, errno.ENAMETOOLONG})
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for an OSError that escaped a command (disk full mid-run, permission denied):
+    ``PATH: cannot write (No space left on device)``."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    name = exc.filename if exc.filename is not None else exc.filename2
+    where = f"{os.fsdecode(name) if isinstance(name, bytes) else name}: " if name is not None else ""
+    line = f"{where}cannot write ({reason})" if exc.errno in _WRITE_ERRNOS else f"{where}{reason}"
+    return line.encode("utf-8", "backslashreplace").decode("utf-8")  # a non-UTF-8 name prints too
+
+
+def _sqlite_disk_error(exc: BaseException) -> str | None:
+    """The message of a SQLite error that means the store cannot be written (disk full,
+    read-only, cannot open), else None: other database errors are bugs and stay tracebacks."""
+    if type(exc).__module__ != "sqlite3":
+        return None
+    text = str(exc)
+    words = ("full", "readonly", "read-only", "unable to open", "disk i/o", "out of memory")
+    return text if any(w in text.lower() for w in words) else None
+
+
+def _quiet_stdout() -> None:
+    """Drop what is left in stdout's buffer (it cannot be written), so the exit is quiet."""
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
-        return int(args.func(args) or 0)
+        status = int(args.func(args) or 0)
+        try:  # `mrta solve ... > /dev/full`: the output is lost, say so here (not at exit)
+            sys.stdout.flush()
+        except OSError as exc:
+            if isinstance(exc, BrokenPipeError):
+                raise
+            exc.filename = exc.filename or "<stdout>"
+            raise
+        return status
     except InputError as exc:
         print(f"mrta: error: {exc}", file=sys.stderr)
         return 2
@@ -75,13 +121,22 @@ def main(argv: list[str] | None = None) -> int:
               f"need the learned extra: pip install -c constraints.txt -e '.[learned]')", file=sys.stderr)
         return 2
     except BrokenPipeError:  # `mrta ... | head`: the reader is gone, nothing left to say
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
     except KeyboardInterrupt:
         print("mrta: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # disk full, permission denied, ... in any command: one line, exit 2
+        _quiet_stdout()
+        print(f"mrta: error: {os_error_line(exc)}", file=sys.stderr)
+        return 2
+    except Exception as exc:
+        line = _sqlite_disk_error(exc)
+        if line is None:
+            raise
+        _quiet_stdout()
+        print(f"mrta: error: results store: cannot write ({line})", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

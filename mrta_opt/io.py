@@ -87,6 +87,10 @@ def dumps(obj: Any) -> str:
     return json.dumps(obj, indent=2, allow_nan=False) + "\n"
 
 
+#: Prefix of :func:`write_atomic`'s temporary files (in the target's folder, ending ``.tmp``).
+TEMP_PREFIX = ".mrta-"
+
+
 def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
     """Write ``data`` to ``path`` so readers see either the old file or the whole new one.
 
@@ -112,7 +116,9 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
         return
     try:  # an unusable output path is an argument error (one line, exit 2), not a crash
         p.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+        # a short temp name: ".{name}.XXXXXXXX.tmp" of a legal 245-byte name would pass the
+        # 255-byte limit on a file name
+        fd, tmp = tempfile.mkstemp(prefix=TEMP_PREFIX, suffix=".tmp", dir=p.parent)
     except OSError as exc:
         raise InputError(str(p), f"cannot write here ({exc.strerror or exc})") from None
     try:
@@ -123,11 +129,13 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
             # mkstemp makes 0600 files; give the result the permissions a plain open() would
             os.fchmod(fh.fileno(), 0o666 & ~_umask())
         os.replace(tmp, p)
-    except BaseException:
-        try:
+    except BaseException as exc:
+        try:  # nothing half-written: the target keeps its old content (or stays absent)
             os.unlink(tmp)
-        except FileNotFoundError:
+        except OSError:
             pass
+        if isinstance(exc, OSError):  # disk full, quota, read-only file system, I/O error
+            raise InputError(str(p), f"cannot write ({exc.strerror or exc})") from None
         raise
 
 

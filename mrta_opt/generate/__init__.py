@@ -159,15 +159,26 @@ def generate_set(family: str, n: int | None, m: int | None, k: int | None, seeds
         families = sorted({p["family"] for p in manifest["parameters"]})
         manifest["family"] = families[0] if len(families) == 1 else families
         entries = {e["file"]: e for e in manifest["instances"]}
-        for seed, inst in zip(seeds, instances):
-            text = dumps(inst.to_dict())
-            file = f"{inst.name}.json"
-            write_atomic(out / file, text)
-            entries[file] = {"file": file, "sha256": _sha256(text), "name": inst.name, "family": family,
-                             "seed": seed, "n": inst.n, "m": inst.m, "k": inst.k}
-        manifest["instances"] = sorted(entries.values(),
-                                       key=lambda e: (e["family"], e["n"], e["m"], e["k"], e["seed"]))
-        write_json(manifest_path, manifest)
+        created: list[Path] = []
+        try:
+            for seed, inst in zip(seeds, instances):
+                text = dumps(inst.to_dict())
+                file = f"{inst.name}.json"
+                if not (out / file).exists():
+                    created.append(out / file)
+                write_atomic(out / file, text)
+                entries[file] = {"file": file, "sha256": _sha256(text), "name": inst.name, "family": family,
+                                 "seed": seed, "n": inst.n, "m": inst.m, "k": inst.k}
+            manifest["instances"] = sorted(entries.values(),
+                                           key=lambda e: (e["family"], e["n"], e["m"], e["k"], e["seed"]))
+            write_json(manifest_path, manifest)
+        except BaseException:  # disk full half-way: no instance files the manifest does not list
+            for f in created:
+                try:
+                    f.unlink()
+                except OSError:
+                    pass
+            raise
     return manifest
 
 
