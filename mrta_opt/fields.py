@@ -17,8 +17,13 @@ from mrta_opt.errors import InputError
 
 
 def is_number(x: Any) -> bool:
-    """A finite int or float (not a bool)."""
-    return not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x)
+    """A finite int or float (not a bool); an int beyond every float (``10**400``) is not."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:
+        return False
 
 
 def number(x: Any, where: str, *, nonneg: bool = False, positive: bool = False) -> float:
@@ -30,7 +35,8 @@ def number(x: Any, where: str, *, nonneg: bool = False, positive: bool = False) 
     except OverflowError:  # an int beyond any float (10**400)
         raise InputError(where, f"number out of range (about 10^{int(abs(x).bit_length() * 0.30103)})") from None
     if not math.isfinite(v):
-        raise InputError(where, "NaN or infinity is not allowed")
+        raise InputError(where, "NaN or infinity is not allowed (a number beyond the float range, such as "
+                                "1e400, reads as infinity)")
     if nonneg and v < 0:
         raise InputError(where, f"negative value {v}")
     if positive and v <= 0:
@@ -51,6 +57,14 @@ def integer(x: Any, where: str, *, low: int | None = None, high: int | None = No
                 else f">= {low}" if low is not None else f"<= {high}")
         raise InputError(where, f"expected an integer {want}, got {value}")
     return value
+
+
+def json_integer(x: Any, where: str, *, low: int | None = None, high: int | None = None) -> int:
+    """An integer field of a JSON document, read as JSON Schema reads ``"integer"``: a whole
+    number written ``2.0`` is the integer 2 (``2.5``, ``true`` and ``"2"`` are not integers)."""
+    if isinstance(x, float) and math.isfinite(x) and x.is_integer():
+        x = int(x)
+    return integer(x, where, low=low, high=high)
 
 
 def seed(x: Any, where: str = "seed") -> int:
@@ -75,6 +89,42 @@ def time_limit(x: Any, where: str = "time_limit") -> float:
     if not (0 < v <= MAX_TIME_LIMIT):  # also refuses NaN
         raise InputError(where, f"expected a number of seconds in (0, {MAX_TIME_LIMIT:g}], got {x!r}"[:200])
     return v
+
+
+def unicode_text(x: str, where: str) -> str:
+    """``x`` if it is Unicode text: a lone surrogate (JSON ``"\\udc80"``, or a non-UTF-8 file
+    name decoded with ``surrogateescape``) cannot be written as UTF-8, so a name or id holding
+    one would crash every later print, database row or file name built from it."""
+    try:
+        x.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        bad = x[exc.start]
+        raise InputError(where, f"{ascii(x)[:80]} holds a lone surrogate {ascii(bad)[1:-1]} at position "
+                         f"{exc.start}: not Unicode text (write the character itself, or a surrogate pair)") from None
+    return x
+
+
+def file_name(path: Any, where: str | None = None) -> None:
+    """InputError naming ``path`` (as :func:`os.fsencode` gives its bytes) when its name is
+    not UTF-8: such names are refused, not skipped (a set silently losing a file is worse)."""
+    import os
+
+    text = os.fspath(path)
+    if isinstance(text, bytes):
+        try:
+            text.decode("utf-8")
+            return
+        except UnicodeDecodeError:
+            pass
+    else:
+        try:
+            text.encode("utf-8")
+            return
+        except UnicodeEncodeError:
+            pass
+    shown = repr(os.fsencode(path))
+    raise InputError(where or shown, f"{shown if where else 'file name'} is not UTF-8; rename the file "
+                     "(every name the toolkit records or prints must be Unicode text)")
 
 
 def require(obj: Mapping, key: str, where: str) -> Any:

@@ -17,8 +17,9 @@ from typing import Any, Mapping
 import numpy as np
 
 from mrta_opt.errors import InputError
-from mrta_opt.fields import document as _document, known_keys as _known_keys, number as _number
-from mrta_opt.fields import optional as _optional, require as _require
+from mrta_opt.fields import document as _document, json_integer as _json_integer, known_keys as _known_keys
+from mrta_opt.fields import number as _number
+from mrta_opt.fields import optional as _optional, require as _require, unicode_text as _unicode_text
 from mrta_opt.io import finite_or_none, read_json, write_json
 from mrta_opt.limits import check_size
 from mrta_opt.routes.distance import ROUNDINGS, legs
@@ -205,6 +206,11 @@ class Instance:
 def _validate_arrays(inst: Instance) -> None:
     if not isinstance(inst.name, str):
         raise InputError("name", "expected a string")
+    _unicode_text(inst.name, "name")
+    for i, r in enumerate(inst.resources):
+        if not isinstance(r, str):
+            raise InputError(f"resources[{i}]", "expected a string")
+        _unicode_text(r, f"resources[{i}]")
     if len(set(inst.resources)) != len(inst.resources):
         raise InputError("resources", "duplicate resource names")
     for what, ids in (("robots", inst.robot_ids), ("tasks", inst.task_ids)):
@@ -212,6 +218,7 @@ def _validate_arrays(inst: Instance) -> None:
         for i, x in enumerate(ids):
             if not isinstance(x, str) or not x:
                 raise InputError(f"{what}[{i}].id", "expected a non-empty string")
+            _unicode_text(x, f"{what}[{i}].id")
             if x in seen:
                 raise InputError(f"{what}[{i}].id", f"duplicate id {x!r} (also {what}[{seen[x]}])")
             seen[x] = i
@@ -314,8 +321,11 @@ def _parse(data: Any) -> Instance:
     horizon = data.get("horizon")
     horizon = None if horizon is None else _number(horizon, "horizon", nonneg=True)
     mar = data.get("max_active_robots")
-    if mar is not None and (isinstance(mar, bool) or not isinstance(mar, int) or mar < 1):
-        raise InputError("max_active_robots", "expected null or an integer >= 1")
+    if mar is not None:
+        try:
+            mar = _json_integer(mar, "max_active_robots", low=1)
+        except InputError:
+            raise InputError("max_active_robots", f"expected null or an integer >= 1, got {mar!r}"[:200]) from None
 
     def rows(key: str) -> list[dict]:
         items = _require(data, key, "")

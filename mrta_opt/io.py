@@ -7,6 +7,7 @@ import json
 import math
 import os
 import stat
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -38,7 +39,10 @@ def read_text(path: str | os.PathLike) -> str:
     :func:`mrta_opt.limits.max_input_bytes`) raises :class:`InputError`."""
     from mrta_opt.limits import ENV_MAX_INPUT_BYTES, max_input_bytes, size_text
 
+    from mrta_opt.fields import file_name
+
     p = Path(path)
+    file_name(p)
     cap = max_input_bytes()
     too_big = f"larger than the input limit of {size_text(cap)} (set {ENV_MAX_INPUT_BYTES} to raise it)"
     try:
@@ -60,12 +64,16 @@ def read_text(path: str | os.PathLike) -> str:
         raise InputError(str(p), f"cannot read ({exc.strerror or exc})") from None
 
 
-def _int(text: str) -> int:
-    # Python refuses int() of more than 4300 digits with a ValueError; any number that long is
-    # far outside every field's range anyway
-    if len(text.lstrip("-")) > 300:
-        raise InputError("", f"integer of {len(text.lstrip('-'))} digits is out of range")
-    return int(text)
+def _int(text: str) -> int | float:
+    # An integer beyond every float reads as infinity, as a float literal such as 1e400 does, so
+    # the field that holds it is named (``tasks[0].reward: NaN or infinity is not allowed``) and
+    # an extension holding one is ignored like any extension; Python's int() would also refuse
+    # more than 4300 digits with a ValueError, so long texts are never converted
+    digits = len(text.lstrip("-"))
+    value = int(text) if digits <= 400 else None
+    if value is None or abs(value) > sys.float_info.max:
+        return -math.inf if text.startswith("-") else math.inf
+    return value
 
 
 def loads(text: str, source: str = "<json>") -> Any:
@@ -99,7 +107,10 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
     process's descriptor: renaming over them would replace the device, pipe or ``/dev`` link
     with a regular file (as root, even ``/dev/null``).
     """
+    from mrta_opt.fields import file_name
+
     p = Path(path)
+    file_name(p)
     mode = "wb" if isinstance(data, bytes) else "w"
     if p.is_dir():
         raise InputError(str(p), "is a directory, expected a file path")

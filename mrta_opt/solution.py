@@ -88,8 +88,11 @@ class Solution:
             raise InputError("routes", "expected an object mapping robot id to a list of task ids")
         parsed: dict[str, tuple[str, ...]] = {}
         for rid, ts in routes.items():
+            fields.unicode_text(rid, f"routes.{ascii(rid)[1:-1]}")
             if not isinstance(ts, list) or not all(isinstance(t, str) for t in ts):
                 raise InputError(f"routes.{rid}", "expected a list of task ids (strings)")
+            for i, t in enumerate(ts):
+                fields.unicode_text(t, f"routes.{rid}[{i}]")
             parsed[rid] = tuple(ts)
 
         def num(key: str, default: float | None = 0.0) -> float | None:
@@ -97,7 +100,7 @@ class Solution:
             return None if v is None else fields.number(v, key)
 
         seed = data.get("seed")
-        seed = None if seed is None else fields.integer(seed, "seed")
+        seed = None if seed is None else fields.json_integer(seed, "seed", low=0)  # as FORMATS.md: >= 0
         trace = data.get("trace", [])
         if not isinstance(trace, list) or not all(
                 isinstance(p, list) and len(p) == 2 and all(fields.is_number(x) for x in p) for p in trace):
@@ -111,6 +114,7 @@ class Solution:
         for key in ("instance", "solver"):
             if not isinstance(data.get(key, ""), str):
                 raise InputError(key, "expected a string")
+            fields.unicode_text(data.get(key, ""), key)
         return cls(instance=data.get("instance", ""), solver=data.get("solver", ""), routes=parsed,
                    objective=num("objective"), reward=num("reward"),
                    activation_cost=num("activation_cost"), distance_cost=num("distance_cost"),

@@ -169,7 +169,7 @@ def test_episode_record_fields_are_named(key, value):
     good = {"format": "mrta-episode/1", "instance": "x", "policy": "auction", "seed": 0, "noise_std": 0.0,
             "return": 1.0, "reward": 2.0, "activation_cost": 1.0, "distance_cost": 0.0, "distance": 0.0,
             "tasks_completed": 1, "tasks_total": 1, "robots_deployed": 1, "robots_total": 1, "rounds": 1,
-            "end_reason": "done", "end_time": 3.0}
+            "end_reason": "all_tasks_done", "end_time": 3.0}
     assert EpisodeRecord.from_dict(good).return_ == 1.0
     with pytest.raises(InputError) as exc:
         EpisodeRecord.from_dict({**good, key: value})

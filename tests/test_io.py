@@ -137,17 +137,24 @@ def test_vrplib_plain_name_still_imports(tmp_path):
 
 
 # ---------------------------------------------------------------- 16: JSON that crashes the parser
-@pytest.mark.parametrize("text, words", [
-    ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
-    ('{"reward": ' + "7" * 5000 + "}", "5000 digits"),
-    ('{"reward": 1' + "0" * 400 + "}", "401 digits"),
-])
-def test_json_that_breaks_the_parser_is_one_line(tmp_path, capsys, text, words):
+def test_json_that_breaks_the_parser_is_one_line(tmp_path, capsys):
     f = tmp_path / "bad.json"
-    f.write_text(text)
-    with pytest.raises(InputError, match=words):
-        loads(text)
-    bad(capsys, "solve", f, "--solver", "greedy", "-o", tmp_path / "s.json", words=(str(f), words))
+    f.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(InputError, match="nested too deeply"):
+        loads(f.read_text())
+    bad(capsys, "solve", f, "--solver", "greedy", "-o", tmp_path / "s.json", words=(str(f), "nested too deeply"))
+    assert not (tmp_path / "s.json").exists()
+
+
+@pytest.mark.parametrize("number_text", ["7" * 5000, "1" + "0" * 400, "-" + "9" * 310, "1e400"])
+def test_numbers_beyond_the_float_range_name_their_field(tmp_path, capsys, number_text):
+    # an integer of 5000 digits once crashed int(); one beyond every float now reads as
+    # infinity, like 1e400, so the field holding it is named
+    assert loads('{"x": ' + number_text + "}")["x"] in (float("inf"), float("-inf"))
+    f = tmp_path / "big.json"
+    f.write_text(TINY.read_text().replace('"reward": 8.0', '"reward": ' + number_text))
+    bad(capsys, "solve", f, "--solver", "greedy", "-o", tmp_path / "s.json",
+        words=("tasks[1].reward", "NaN or infinity", "beyond the float range"))
     assert not (tmp_path / "s.json").exists()
 
 

@@ -22,13 +22,23 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from mrta_opt.errors import InputError
-from mrta_opt.fields import document, integer, is_number, number, require
-from mrta_opt.fields import seed as check_seed
+from mrta_opt.fields import document, is_number, json_integer, known_keys, number, require, unicode_text
 from mrta_opt.instance import Instance
 from mrta_opt.io import dumps, finite_or_none, loads, read_json, read_text, write_atomic
 from mrta_opt.tolerances import RECHECK_TOL, gap
 
 FORMAT = "mrta-episode/1"
+#: The fields FORMATS.md defines; any other key (bar ``x-``/``x_`` extensions) is an error.
+FIELDS = ("format", "instance", "policy", "seed", "noise_std", "return", "reward", "activation_cost",
+          "distance_cost", "distance", "tasks_completed", "tasks_total", "robots_deployed", "robots_total",
+          "rounds", "end_reason", "end_time", "latency_s", "round_latencies_s", "bound", "gap", "events",
+          "events_path")
+LATENCY_FIELDS = ("p50", "p95", "max", "mean")
+#: How an episode ends (:mod:`mrta_opt.dynamic.simulator`); a record is of an ended episode.
+END_REASONS = ("all_tasks_done", "no_robots", "no_progress", "horizon")
+#: The ``type`` of every event the simulator logs (FORMATS.md, Episode record).
+EVENT_TYPES = ("robot_arrival", "task_release", "round", "assign", "deploy", "depart", "arrive", "complete",
+               "exhausted", "finish", "retire", "drop", "return", "end")
 
 
 def latency_stats(latencies: Sequence[float]) -> dict[str, float | None]:
@@ -94,34 +104,49 @@ class EpisodeRecord:
     @classmethod
     def from_dict(cls, data: Any, *, base: str | os.PathLike | None = None) -> EpisodeRecord:
         data = document(data, FORMAT)
+        known_keys(data, FIELDS, "")
+        if "events_path" in data and not isinstance(data["events_path"], str):
+            raise InputError("events_path", f"expected a file name, got {data['events_path']!r}"[:200])
         if "events" in data:
             evs = data["events"]
+            where = "events"
         elif "events_path" in data:
-            p = Path(data["events_path"])
+            p = Path(unicode_text(data["events_path"], "events_path"))
             evs = read_jsonl(p if p.is_absolute() or base is None else Path(base) / p)
+            where = str(p)
         else:
             evs = []
-        if not isinstance(evs, list) or not all(isinstance(e, dict) for e in evs):
+            where = "events"
+        if not isinstance(evs, list):
             raise InputError("events", "expected a list of event objects")
+        for k, ev in enumerate(evs):
+            _check_event(ev, f"{where}[{k}]" if where == "events" else f"{where}:{k + 1}")
         num = lambda key: number(require(data, key, ""), key)  # noqa: E731
-        count = lambda key: integer(require(data, key, ""), key, low=0)  # noqa: E731
+        count = lambda key: json_integer(require(data, key, ""), key, low=0)  # noqa: E731
 
         def text(key: str) -> str:
             v = require(data, key, "")
             if not isinstance(v, str):
                 raise InputError(key, f"expected a string, got {v!r}"[:200])
-            return v
+            return unicode_text(v, key)
 
         lat = data.get("round_latencies_s", [])
         if not isinstance(lat, list):
             raise InputError("round_latencies_s", "expected a list of seconds")
-        return cls(instance=text("instance"), policy=text("policy"), seed=check_seed(require(data, "seed", "")),
+        _check_latency_summary(data.get("latency_s"))
+        if data.get("gap") is not None:
+            number(data["gap"], "gap")  # derived from bound and return; checked, not kept
+        end_reason = text("end_reason")
+        if end_reason not in END_REASONS:
+            raise InputError("end_reason", f"expected one of {', '.join(END_REASONS)}, got {end_reason!r}"[:200])
+        return cls(instance=text("instance"), policy=text("policy"),
+                   seed=json_integer(require(data, "seed", ""), "seed", low=0),
                    noise_std=num("noise_std"), return_=num("return"), reward=num("reward"),
                    activation_cost=num("activation_cost"), distance_cost=num("distance_cost"),
                    distance=num("distance"), tasks_completed=count("tasks_completed"),
                    tasks_total=count("tasks_total"), robots_deployed=count("robots_deployed"),
                    robots_total=count("robots_total"), rounds=count("rounds"),
-                   end_reason=text("end_reason"), end_time=num("end_time"),
+                   end_reason=end_reason, end_time=num("end_time"),
                    latencies=tuple(number(x, f"round_latencies_s[{i}]", nonneg=True) for i, x in enumerate(lat)),
                    events=tuple(evs),
                    bound=None if data.get("bound") is None else number(data["bound"], "bound"))
@@ -149,6 +174,30 @@ class EpisodeRecord:
                 f"tasks {self.tasks_completed}/{self.tasks_total}, robots {self.robots_deployed}/"
                 f"{self.robots_total}, {self.rounds} rounds, latency {lat_s}; ended by "
                 f"{self.end_reason} at t={self.end_time:.6g}")
+
+
+def _check_event(ev: Any, where: str) -> None:
+    """An event object with a ``time`` >= 0 and a known ``type`` (its other fields depend on
+    the type; replay compares them with the re-simulation)."""
+    if not isinstance(ev, dict):
+        raise InputError(where, "expected an event object")
+    number(require(ev, "time", f"{where}."), f"{where}.time", nonneg=True)
+    typ = require(ev, "type", f"{where}.")
+    if typ not in EVENT_TYPES:
+        raise InputError(f"{where}.type", f"unknown event type {typ!r}"[:120] + f" (known: {', '.join(EVENT_TYPES)})")
+
+
+def _check_latency_summary(summary: Any) -> None:
+    """``latency_s`` (derived from ``round_latencies_s``; checked, not kept): p50/p95/max/mean
+    seconds >= 0 or null."""
+    if summary is None:
+        return
+    if not isinstance(summary, dict):
+        raise InputError("latency_s", "expected an object with p50, p95, max and mean")
+    known_keys(summary, LATENCY_FIELDS, "latency_s.")
+    for key in LATENCY_FIELDS:
+        if summary.get(key) is not None:
+            number(summary[key], f"latency_s.{key}", nonneg=True)
 
 
 def write_jsonl(path: str | os.PathLike, events: Iterable[dict[str, Any]]) -> None:
