@@ -22,7 +22,9 @@ is the instance's robot i, slot j its task j):
 ``scale`` is the instance's largest reward or activation cost, so rewards and costs share
 a unit. Action: ``MultiDiscrete([max_robots + 1] * max_tasks)``: for task slot j, 0 = leave
 it, i = give it to robot slot i − 1 (the Global Allocation output of paper eq. 7 with a
-"none" choice). Entries for masked tasks or non-allocable robots are ignored (treated as 0);
+"none" choice). An action outside that space (another shape, a fraction, a choice beyond the
+robot slots) raises :class:`~mrta_opt.errors.InputError` naming it; inside it, entries for
+masked tasks or non-allocable robots are ignored (treated as 0);
 ``info["action_mask"]`` ``[max_tasks, max_robots + 1]`` marks the choices that are open and
 fit the robot's remaining resources. Each robot's tasks are ordered by ``sequencer``
 (default: cheapest insertion). Reward = change of the episode return (eq. 4) during the
@@ -53,7 +55,9 @@ from mrta_opt.dynamic.simulator import BUSY, DONE, GONE, HELD, IDLE, OPEN, PENDI
 from mrta_opt.dynamic.snapshot import Snapshot
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import CAPACITY_TOL
+from mrta_opt.fields import integer, number
 from mrta_opt.instance import Instance
+from mrta_opt.limits import MAX_RESOURCES, MAX_ROBOTS, MAX_TASKS
 
 ENV_ID = "mrta/Dynamic-v0"
 Sequencer = Callable[[Snapshot, Any, Sequence[Any]], list]
@@ -67,24 +71,38 @@ class DynamicAllocationEnv(gymnasium.Env):
                  max_robots: int = 8, max_tasks: int = 32, num_resources: int | None = None,
                  sequencer: Sequencer = cheapest_insertion_order, noise_std: float = 0.0,
                  render_mode: str | None = None):
+        # sizes first, each named: numpy and gymnasium would fail later with messages of their own
+        max_robots = integer(max_robots, "max_robots", low=1, high=MAX_ROBOTS)
+        max_tasks = integer(max_tasks, "max_tasks", low=1, high=MAX_TASKS)
+        if num_resources is not None:
+            num_resources = integer(num_resources, "num_resources", low=0, high=MAX_RESOURCES)
+        noise_std = number(noise_std, "noise_std", nonneg=True)
+        if not callable(sequencer):
+            raise InputError("sequencer", f"expected a function (snapshot, robot, tasks) -> ordered tasks, "
+                             f"got {type(sequencer).__name__}")
+        if generator is not None and not callable(generator):
+            raise InputError("generator", f"expected a function rng -> Instance, got {type(generator).__name__}")
         if instances is not None and generator is not None:
             raise InputError("instances", "give either a fixed list of instances or a generator, not both")
         if instances is not None:
             instances = list(instances)
             if not instances:
                 raise InputError("instances", "empty list")
+            for i, inst in enumerate(instances):
+                if not isinstance(inst, Instance):
+                    raise InputError(f"instances[{i}]", f"expected an Instance, got {type(inst).__name__}")
         elif generator is None:
-            # default: random scenarios that fill the padded maxima
-            n, m = max_tasks, max_robots
-            generator = lambda rng: random_scenario(rng, n=n, m=m, k=num_resources or 3)  # noqa: E731
+            # default: random scenarios that fill the padded maxima (K = 0 is a legal K)
+            n, m, k_default = max_tasks, max_robots, 3 if num_resources is None else num_resources
+            generator = lambda rng: random_scenario(rng, n=n, m=m, k=k_default)  # noqa: E731
         self.instances, self.generator = instances, generator
-        self.max_robots, self.max_tasks = int(max_robots), int(max_tasks)
+        self.max_robots, self.max_tasks = max_robots, max_tasks
         self.k = int(num_resources if num_resources is not None
                      else instances[0].k if instances is not None else 3)
         for inst in instances or ():
             self._check(inst)
         self.sequencer = sequencer
-        self.noise_std = float(noise_std)
+        self.noise_std = noise_std
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InputError("render_mode", f"expected None or one of {self.metadata['render_modes']}, "
                                             f"got {render_mode!r}")
@@ -129,9 +147,10 @@ class DynamicAllocationEnv(gymnasium.Env):
     def step(self, action):
         if self.sim is None:
             raise InputError("step", "call reset() first")
+        action = self._checked(action)
         before = self.sim.episode_return
         if self.snapshot is not None:
-            self.snapshot = self.sim.step(self._allocation(np.asarray(action)))
+            self.snapshot = self.sim.step(self._allocation(action))
         reward = float(self.sim.episode_return - before)
         terminated = self.snapshot is None
         return self._obs(), reward, terminated, False, self._info()
@@ -163,12 +182,34 @@ class DynamicAllocationEnv(gymnasium.Env):
         return mask
 
     # -------------------------------------------------------------- helpers
+    def _checked(self, action: Any) -> np.ndarray:
+        """``action`` as an int array if it lies in :attr:`action_space`, else InputError: an
+        action of another shape, a fraction or a choice beyond the robot slots is a bug in the
+        agent, never to be reinterpreted (truncated, rounded or dropped) silently."""
+        space = f"MultiDiscrete([{self.max_robots + 1}] * {self.max_tasks})"
+        try:
+            a = np.asarray(action)
+        except (TypeError, ValueError) as exc:  # ragged nested lists
+            raise InputError("action", f"expected {self.max_tasks} integers (the action space is {space}), "
+                             f"got {type(action).__name__} ({exc})"[:300]) from None
+        if a.shape != (self.max_tasks,):
+            raise InputError("action", f"expected shape ({self.max_tasks},) (the action space is {space}), "
+                             f"got shape {a.shape}")
+        if a.dtype == bool or not np.issubdtype(a.dtype, np.integer):
+            raise InputError("action", f"expected integers (the action space is {space}), got dtype {a.dtype}")
+        off = np.flatnonzero((a < 0) | (a > self.max_robots))
+        if len(off):
+            j = int(off[0])
+            raise InputError(f"action[{j}]", f"{int(a[j])} is outside 0..{self.max_robots} (0 = leave task "
+                             f"slot {j}, i = robot slot i - 1; the action space is {space})")
+        return a.astype(np.int64)
+
     def _allocation(self, action: np.ndarray) -> dict[str, list[str]]:
         snap = self.snapshot
         robots = {r.index: r for r in snap.robots}
         tasks = {t.index: t for t in snap.tasks}
         chosen: dict[int, list] = {}
-        for j, a in enumerate(action.reshape(-1)[: self.max_tasks].tolist()):
+        for j, a in enumerate(action.tolist()):
             i = int(a) - 1
             if j in tasks and i in robots:
                 chosen.setdefault(i, []).append(tasks[j])

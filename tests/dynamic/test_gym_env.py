@@ -136,3 +136,51 @@ def test_rgb_array_render_returns_frames_that_follow_the_episode(make_instance):
 
 def test_check_env_with_render():
     check_env(gymnasium.make(ENV_ID, max_robots=4, max_tasks=8, render_mode="rgb_array").unwrapped)
+
+
+# ------------------------------------------------ arguments and actions outside the spaces
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(max_robots=0), "max_robots"), (dict(max_robots=-1), "max_robots"), (dict(max_robots="3"), "max_robots"),
+    (dict(max_robots=True), "max_robots"), (dict(max_tasks=0), "max_tasks"), (dict(max_tasks=2.5), "max_tasks"),
+    (dict(max_tasks=10**9), "max_tasks"), (dict(num_resources=-2), "num_resources"),
+    (dict(num_resources=65), "num_resources"), (dict(noise_std=-1.0), "noise_std"),
+    (dict(noise_std=float("nan")), "noise_std"), (dict(sequencer=None), "sequencer"),
+    (dict(generator=3), "generator"), (dict(instances=[1]), "instances[0]"),
+])
+def test_bad_constructor_arguments_are_one_clear_error_naming_the_argument(kwargs, field):
+    # before: numpy/gymnasium errors ("negative dimensions are not allowed", a ufunc type error,
+    # a 33 GiB MemoryError) or none at all
+    with pytest.raises(ValueError) as info:
+        DynamicAllocationEnv(**kwargs)
+    assert isinstance(info.value, InputError) and info.value.field == field, info.value
+
+
+def test_zero_resources_is_a_working_env():
+    # num_resources=0 used to draw K = 3 scenarios and refuse them ("3 resources, the env has 0")
+    env = DynamicAllocationEnv(max_robots=3, max_tasks=5, num_resources=0)
+    obs, info = env.reset(seed=0)
+    assert env.instance.k == 0 and obs["robots"].shape == (3, 9) and obs["tasks"].shape == (5, 6)
+    check_env(env, skip_render_check=True)
+
+
+@pytest.mark.parametrize("action, field, words", [
+    ([4, 0, 0, 0, 0], "action[0]", "outside 0..3"),
+    ([0, -1, 0, 0, 0], "action[1]", "outside 0..3"),
+    ([0, 0, 0, 0, 0, 1], "action", "shape (5,)"),
+    ([0, 0], "action", "shape (5,)"),
+    ([[1, 0, 0, 0, 0]], "action", "shape (5,)"),
+    ([0.5, 0, 0, 0, 0], "action", "integers"),
+    (["1", "0", "0", "0", "0"], "action", "integers"),
+    ([[1], [0, 0]], "action", "integers"),
+])
+def test_actions_outside_the_action_space_are_refused(action, field, words):
+    # before: reinterpreted silently (truncated to max_tasks, fractions floored, 4 or -1 ignored)
+    env = DynamicAllocationEnv(max_robots=3, max_tasks=5)
+    env.reset(seed=0)
+    events = len(env.sim.events)
+    with pytest.raises(InputError) as info:
+        env.step(action)
+    assert info.value.field == field and words in str(info.value)
+    assert len(env.sim.events) == events  # the episode did not move
+    assert env.action_space.contains(np.zeros(5, np.int64))
+    env.step(np.zeros(5, np.int64))  # a legal action still works
