@@ -236,13 +236,22 @@ def import_set(paths: list[str | os.PathLike], out_dir: str | os.PathLike) -> di
         texts[f"{inst.name}.json"] = text
         entries.append({"file": f"{inst.name}.json", "sha256": hashlib.sha256(text.encode()).hexdigest(),
                         "name": inst.name, "source": Path(path).name, "n": inst.n, "m": inst.m, "k": inst.k})
-    for file, text in texts.items():
-        write_atomic(out / file, text)
-    if best:
-        write_json(out / "best_known.json", best)
     manifest = {"format": "mrta-manifest/1", "family": "cvrplib",
                 "parameters": [{"source": "VRPLIB import (mrta_opt.vrplib_import)",
                                 "files": [e["source"] for e in entries]}],
                 "instances": entries}
-    write_json(out / "manifest.json", manifest)
+    created = [out / f for f in [*texts, "best_known.json", "manifest.json"] if not (out / f).exists()]
+    try:
+        for file, text in texts.items():
+            write_atomic(out / file, text)
+        if best:
+            write_json(out / "best_known.json", best)
+        write_json(out / "manifest.json", manifest)
+    except BaseException:  # disk full half-way: remove what this call added, so no set lacks its manifest
+        for f in created:
+            try:
+                f.unlink()
+            except OSError:
+                pass
+        raise
     return manifest

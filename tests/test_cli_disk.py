@@ -84,6 +84,39 @@ def test_simulate_record_on_a_full_disk(capsys, tmp_path, full_disk):
     assert leftovers(tmp_path) == []
 
 
+def test_events_jsonl_is_removed_when_its_record_cannot_be_written(capsys, tmp_path, monkeypatch):
+    real, calls = os.fsync, []
+
+    def full_on_second(fd):  # the event log fits, the record after it does not
+        calls.append(fd)
+        if len(calls) > 1:
+            _disk_full()
+        real(fd)
+
+    monkeypatch.setattr(os, "fsync", full_on_second)
+    bad(capsys, "simulate", TINY, "--policy", "nearest", "-o", tmp_path / "rec.json", "--events-jsonl",
+        words=["rec.json", f"cannot write ({FULL})"])
+    assert leftovers(tmp_path) == []
+
+
+def test_import_vrplib_set_on_a_full_disk_leaves_nothing(capsys, tmp_path, monkeypatch):
+    from tests.conftest import CVRPLIB
+
+    real, calls = os.fsync, []
+
+    def full_after_two(fd):
+        calls.append(fd)
+        if len(calls) > 2:
+            _disk_full()
+        real(fd)
+
+    monkeypatch.setattr(os, "fsync", full_after_two)
+    out = tmp_path / "set"
+    bad(capsys, "import-vrplib", CVRPLIB / "P-n16-k8.vrp", CVRPLIB / "P-n19-k2.vrp", CVRPLIB / "E-n22-k4.vrp",
+        "--out-dir", out, words=[f"cannot write ({FULL})"])
+    assert not out.exists() or leftovers(out) == []
+
+
 def test_stdout_on_a_full_disk_is_one_line():
     if not os.path.exists("/dev/full"):
         pytest.skip("no /dev/full here")

@@ -156,8 +156,14 @@ class EpisodeRecord:
         p = Path(path)
         if jsonl:
             ev_path = p.with_name(p.stem + ".events.jsonl")
+            fresh = not ev_path.exists()
             write_jsonl(ev_path, self.events)
-            write_atomic(p, dumps(self.to_dict(events_path=ev_path.name)))
+            try:
+                write_atomic(p, dumps(self.to_dict(events_path=ev_path.name)))
+            except BaseException:  # the record could not be written: no event log without it
+                if fresh:
+                    ev_path.unlink(missing_ok=True)
+                raise
         else:
             write_atomic(p, dumps(self.to_dict()))
 
