@@ -22,8 +22,8 @@ DATA = HERE.parent
 BIG_FLOAT, BIG_INT = "__1e400__", "__BIGINT__"  # placeholders for numbers no Python float can hold
 
 
-def text_of(doc: Any) -> str:
-    text = json.dumps(doc, indent=1)  # ensure_ascii: a lone surrogate is written as a \\udXXX escape
+def text_of(doc: Any, indent: int | None = 1) -> str:
+    text = json.dumps(doc, indent=indent)  # ensure_ascii: a lone surrogate is written as a \\udXXX escape
     return text.replace(f'"{BIG_FLOAT}"', "1e400").replace(f'"{BIG_INT}"', "1" + "0" * 400) + "\n"
 
 
@@ -185,10 +185,13 @@ def solution_docs(base: dict) -> dict[str, dict[str, Any]]:
     return {"good": good, "bad": bad, "reader-only": {}}
 
 
-def episode_docs(base: dict) -> dict[str, dict[str, Any]]:
+def episode_docs(full: dict) -> dict[str, dict[str, Any]]:
+    # the variants carry the log's first events only: loading checks each event, replay
+    # (not loading) checks the log against the scenario
+    base = {**full, "events": full["events"][:6]}
     no_events = {k: v for k, v in base.items() if k != "events"}
     good = {
-        "nearest-tiny": base, "no-events": no_events,
+        "nearest-tiny": full, "no-events": no_events,
         "events-path": {**no_events, "events_path": "events-path.events.jsonl"},
         "seed-2.0": {**base, "seed": 2.0}, "counts-whole-floats": {**base, "rounds": float(base["rounds"])},
         "bound-and-gap": {**base, "bound": base["return"] + 1.0, "gap": 0.5},
@@ -264,7 +267,8 @@ def main() -> None:
             folder = HERE / fmt / verdict
             folder.mkdir(parents=True, exist_ok=True)
             for name, doc in named.items():
-                (folder / f"{name}.json").write_text(text_of(doc))
+                # episode records on one line each: their event logs would be hundreds of lines
+                (folder / f"{name}.json").write_text(text_of(doc, None if fmt == "episode" else 1))
     for name, text in not_json(json.dumps(inst, indent=1)).items():
         (HERE / "instance" / "bad" / f"{name}.json").write_text(text)
     (HERE / "episode" / "good" / "events-path.events.jsonl").write_text(
