@@ -89,29 +89,62 @@ def _sqlite_disk_error(exc: BaseException) -> str | None:
     return text if any(w in text.lower() for w in words) else None
 
 
-def _quiet_stdout() -> None:
-    """Drop what is left in stdout's buffer (it cannot be written), so the exit is quiet."""
+def _quiet_stdout() -> bool:
+    """Flush stdout; when that fails, drop what is left in its buffer (it cannot be written) so
+    the exit is quiet, and say so (True: stdout is the file that could not be written)."""
     try:
         sys.stdout.flush()
+        return False
     except (OSError, ValueError):
         try:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         except (OSError, ValueError):
             pass
+        return True
+
+
+class _NamedStdout:
+    """``sys.stdout`` for the length of :func:`main`, so an OSError in writing it (``> /dev/full``)
+    names ``<stdout>`` in the one-line error; everything else goes to the real stream."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+
+    def _named(self, call, *args):
+        try:
+            return call(*args)
+        except OSError as exc:
+            if exc.filename is None and not isinstance(exc, BrokenPipeError):
+                exc.filename = "<stdout>"
+            raise
+
+    def write(self, text: str) -> int:
+        return self._named(self._stream.write, text)
+
+    def flush(self) -> None:
+        self._named(self._stream.flush)
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
 
 
 def main(argv: list[str] | None = None) -> int:
+    stdout = sys.stdout
+    if stdout is not None:
+        sys.stdout = _NamedStdout(stdout)  # type: ignore[assignment]
+    try:
+        return _main(argv)
+    finally:
+        if isinstance(sys.stdout, _NamedStdout):
+            sys.stdout = stdout
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
         status = int(args.func(args) or 0)
-        try:  # `mrta solve ... > /dev/full`: the output is lost, say so here (not at exit)
-            sys.stdout.flush()
-        except OSError as exc:
-            if isinstance(exc, BrokenPipeError):
-                raise
-            exc.filename = exc.filename or "<stdout>"
-            raise
+        sys.stdout.flush()  # `mrta solve ... > /dev/full`: the output is lost, say so here (not at exit)
         return status
     except InputError as exc:
         print(f"mrta: error: {exc}", file=sys.stderr)
@@ -127,7 +160,8 @@ def main(argv: list[str] | None = None) -> int:
         print("mrta: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:  # disk full, permission denied, ... in any command: one line, exit 2
-        _quiet_stdout()
+        if _quiet_stdout() and exc.filename is None and exc.filename2 is None:
+            exc.filename = "<stdout>"
         print(f"mrta: error: {os_error_line(exc)}", file=sys.stderr)
         return 2
     except Exception as exc:

@@ -124,7 +124,7 @@ def test_stdout_on_a_full_disk_is_one_line():
         done = subprocess.run([sys.executable, "-m", "mrta_opt", "solve", str(TINY), "--solver", "greedy",
                                "--time-limit", "1"], stdout=full, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     assert done.returncode == 2, done.stderr
-    assert done.stderr == f"mrta: error: cannot write ({FULL})\n"
+    assert done.stderr == f"mrta: error: <stdout>: cannot write ({FULL})\n"
 
 
 def test_bench_store_filling_mid_run_is_one_line(capsys, tmp_path, monkeypatch):
