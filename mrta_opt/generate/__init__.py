@@ -8,6 +8,7 @@ all atomically. Same arguments give byte-identical files.
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import os
 from pathlib import Path
@@ -198,7 +199,11 @@ def folder_lock(folder: Path) -> Iterator[None]:
         except ImportError:  # no flock (Windows): concurrent runs into one folder are not guarded
             fcntl = None  # type: ignore[assignment]
         if fcntl is not None:
-            fcntl.flock(fd, fcntl.LOCK_EX)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX)
+            except OSError as exc:  # a file system without flock (some network mounts): unguarded
+                if exc.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.EINVAL):
+                    raise
         yield
     finally:
         os.close(fd)  # closing the descriptor releases the lock
