@@ -7,6 +7,7 @@ import json
 import math
 import os
 import stat
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -39,7 +40,10 @@ def read_text(path: str | os.PathLike, what: str = "a JSON file") -> str:
     should have been, for a directory's message)."""
     from mrta_opt.limits import ENV_MAX_INPUT_BYTES, max_input_bytes, size_text
 
+    from mrta_opt.fields import file_name
+
     p = Path(path)
+    file_name(p)
     cap = max_input_bytes()
     too_big = f"larger than the input limit of {size_text(cap)} (set {ENV_MAX_INPUT_BYTES} to raise it)"
     try:
@@ -61,12 +65,16 @@ def read_text(path: str | os.PathLike, what: str = "a JSON file") -> str:
         raise InputError(str(p), f"cannot read ({exc.strerror or exc})") from None
 
 
-def _int(text: str) -> int:
-    # Python refuses int() of more than 4300 digits with a ValueError; any number that long is
-    # far outside every field's range anyway
-    if len(text.lstrip("-")) > 300:
-        raise InputError("", f"integer of {len(text.lstrip('-'))} digits is out of range")
-    return int(text)
+def _int(text: str) -> int | float:
+    # An integer beyond every float reads as infinity, as a float literal such as 1e400 does, so
+    # the field that holds it is named (``tasks[0].reward: NaN or infinity is not allowed``) and
+    # an extension holding one is ignored like any extension; Python's int() would also refuse
+    # more than 4300 digits with a ValueError, so long texts are never converted
+    digits = len(text.lstrip("-"))
+    value = int(text) if digits <= 400 else None
+    if value is None or abs(value) > sys.float_info.max:
+        return -math.inf if text.startswith("-") else math.inf
+    return value
 
 
 def loads(text: str, source: str = "<json>") -> Any:
@@ -88,6 +96,10 @@ def dumps(obj: Any) -> str:
     return json.dumps(obj, indent=2, allow_nan=False) + "\n"
 
 
+#: Prefix of :func:`write_atomic`'s temporary files (in the target's folder, ending ``.tmp``).
+TEMP_PREFIX = ".mrta-"
+
+
 def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
     """Write ``data`` to ``path`` so readers see either the old file or the whole new one.
 
@@ -96,7 +108,10 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
     process's descriptor: renaming over them would replace the device, pipe or ``/dev`` link
     with a regular file (as root, even ``/dev/null``).
     """
+    from mrta_opt.fields import file_name
+
     p = Path(path)
+    file_name(p)
     mode = "wb" if isinstance(data, bytes) else "w"
     if p.is_dir():
         raise InputError(str(p), "is a directory, expected a file path")
@@ -113,7 +128,9 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
         return
     try:  # an unusable output path is an argument error (one line, exit 2), not a crash
         p.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+        # a short temp name: ".{name}.XXXXXXXX.tmp" of a legal 245-byte name would pass the
+        # 255-byte limit on a file name
+        fd, tmp = tempfile.mkstemp(prefix=TEMP_PREFIX, suffix=".tmp", dir=p.parent)
     except OSError as exc:
         raise InputError(str(p), f"cannot write here ({exc.strerror or exc})") from None
     try:
@@ -124,11 +141,13 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> None:
             # mkstemp makes 0600 files; give the result the permissions a plain open() would
             os.fchmod(fh.fileno(), 0o666 & ~_umask())
         os.replace(tmp, p)
-    except BaseException:
-        try:
+    except BaseException as exc:
+        try:  # nothing half-written: the target keeps its old content (or stays absent)
             os.unlink(tmp)
-        except FileNotFoundError:
+        except OSError:
             pass
+        if isinstance(exc, OSError):  # disk full, quota, read-only file system, I/O error
+            raise InputError(str(p), f"cannot write ({exc.strerror or exc})") from None
         raise
 
 
