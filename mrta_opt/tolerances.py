@@ -1,8 +1,10 @@
 """Every numeric tolerance of the toolkit, with what it guards, and the comparisons built on
-them: one meaning of "equal objectives" (:func:`close`, :func:`exceeds`) and of "gap"
-(:func:`gap`) for solutions, episodes and reports alike."""
+them: one meaning of "equal objectives" (:func:`close`, :func:`exceeds`), of "gap"
+(:func:`gap`) and of "proven optimal" (:func:`proven`) for solutions, episodes and reports alike."""
 
 from __future__ import annotations
+
+import math
 
 #: Capacity slack tolerated for float demands (absolute, per resource): the evaluator, the
 #: heuristics and the dynamic policies all accept a load up to capacity + CAPACITY_TOL.
@@ -39,3 +41,14 @@ def gap(reference: float, value: float) -> float:
     if abs(diff) <= REL_TOL * max(1.0, abs(reference)):
         return 0.0
     return diff / max(abs(reference), 1e-9)
+
+
+def proven(bound: float | None, value: float) -> bool:
+    """The one optimality rule: a plan worth ``value`` may be reported optimal only when a proven
+    upper ``bound`` is no more than :data:`REL_TOL` above it. A solver's gap tolerance
+    (``rel_gap``, ``mip_rel_gap``, ...) may stop its search early, but never certifies what it
+    did not prove, and the bound it reports stays the proven one (never the incumbent). (A
+    bound *below* ``value`` is a broken proof, not a gap: the bench reports it as such.)"""
+    if bound is None or not math.isfinite(bound) or not math.isfinite(value):
+        return False
+    return not exceeds(bound, value)

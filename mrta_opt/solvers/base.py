@@ -20,6 +20,7 @@ from mrta_opt.errors import InputError
 from mrta_opt.evaluator import IndexRoutes, objective
 from mrta_opt.fields import typed
 from mrta_opt.instance import Instance
+from mrta_opt.tolerances import proven
 
 
 @dataclass(frozen=True)
@@ -28,7 +29,9 @@ class SolveResult:
 
     ``routes``: one tuple of task indices per robot (length m). ``trace``: anytime
     ``(seconds, objective)`` pairs, non-decreasing in both. ``bound``: a proven upper bound on
-    the optimum (None if the solver has none). ``optimal``: the solver proved optimality.
+    the optimum (None if the solver has none). ``optimal``: the solver proved optimality, i.e.
+    ``bound`` equals the plan's objective within tolerance (:func:`mrta_opt.tolerances.proven`;
+    :meth:`Trace.result` and the runner enforce it).
     """
 
     routes: tuple[tuple[int, ...], ...]
@@ -129,6 +132,11 @@ class Trace:
         return False
 
     def result(self, **kw: Any) -> SolveResult:
+        """The best plan as a :class:`SolveResult`; a claimed ``optimal`` stands only when the
+        ``bound`` proves it (:func:`mrta_opt.tolerances.proven`), so a solver stopped by a gap
+        tolerance reports its proven bound and no proof."""
+        if kw.get("optimal"):
+            kw["optimal"] = proven(kw.get("bound"), self.best_value)
         return SolveResult(routes=self.best_routes, trace=tuple(self.points), **kw)
 
 

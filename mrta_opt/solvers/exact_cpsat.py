@@ -11,7 +11,10 @@ CP-SAT needs integer coefficients: the instance goes through the toolkit's one i
 (:func:`mrta_opt.solvers.scaling.scale_instance`, as for OR-Tools and PyVRP). When rewards,
 activation costs and distance_cost × legs are integers (VRPLIB ``nint`` data) the model is
 exact; otherwise they are scaled by ``params.scale`` and rounded. The reported bound then adds
-the worst-case rounding error, so it stays an upper bound on the true float optimum; a
+the worst-case rounding error (over the model's terms, :func:`_model_slack`), so it stays an
+upper bound on the true float optimum, and CP-SAT's OPTIMAL is reported optimal only when that
+bound meets the plan within the proof tolerance (:func:`mrta_opt.tolerances.proven`; not so
+for an objective near 0 on float data, whose slack is then above 1e-6); a
 :class:`~mrta_opt.solvers.scaling.ScalingWarning` is raised when that error exceeds
 ``precision_tol`` (relative to the total reward). Fractional demands round up and capacities
 down, so every plan the model allows fits in floats too.
@@ -40,6 +43,7 @@ from mrta_opt.solvers.base import SolveResult, Trace, exact_size_refusal, make_p
 from mrta_opt.solvers.incumbent import open_exact
 from mrta_opt.solvers.scaling import scale_instance
 from mrta_opt.solvers.symmetry import can_serve, canonical_order, pair_fits, robot_classes
+from mrta_opt.tolerances import proven
 
 #: A timer stops the search this × the time limit + HARD_SLACK seconds after the solve started.
 HARD_FACTOR = 1.05
@@ -120,6 +124,7 @@ class CpSatSolver:
         demand, capacity = sc.demand, sc.capacity  # demands rounded up, capacities down
         serve = can_serve(instance)
         pairs = pair_fits(instance)
+        rounding = min(rounding, _model_slack(instance, sc, serve, pairs))
 
         model = cp_model.CpModel()
         v = {}          # (i, j) -> serves
@@ -206,10 +211,16 @@ class CpSatSolver:
             # integer objective: floor the bound before adding the rounding slack back
             bound = min(bound, (math.floor(bound_int + 1e-9) + rounding) / scale)
         bound = max(bound, trace.best_value)
-        info = {"status": solver.StatusName(status), "scale": scale, "exact_scaling": exact,
+        # OPTIMAL is CP-SAT's proof for the scaled model; the float optimum is proven only when
+        # the bound (rounding slack included) meets the incumbent (tolerances.proven)
+        optimal = proven(bound, trace.best_value)
+        said = solver.StatusName(status)
+        if status == cp_model.OPTIMAL and not optimal:
+            said = "OPTIMAL for the scaled model; the rounding slack leaves a gap"
+        info = {"status": said, "scale": scale, "exact_scaling": exact,
                 "rounding_error_bound": rounding / scale, "wall_time": solver.WallTime(),
                 "branches": solver.NumBranches()}
-        return trace.result(optimal=status == cp_model.OPTIMAL, bound=bound, info=info)
+        return trace.result(optimal=optimal, bound=bound, info=info)
 
     @staticmethod
     def _hint(model, instance, routes, v, u, arcs) -> None:
@@ -226,3 +237,21 @@ class CpSatSolver:
             model.AddHint(ui, bool(routes[i]))
         for key, lit in arcs.items():
             model.AddHint(lit, key in arc_on)
+
+
+def _model_slack(instance: Instance, sc, serve: np.ndarray, pairs: np.ndarray) -> float:
+    """How much more than its scaled objective / scale a plan of this model can truly be worth
+    (scaled units): the scaler's worst case (:attr:`~mrta_opt.solvers.scaling.ScaledInstance.money_error`)
+    counted one way only (rewards rounded down, costs rounded up) and over the terms present
+    (tasks some robot can serve, robots that can serve one, legs between them); a model with
+    nothing to serve has no slack at all."""
+    if not serve.any():
+        return 0.0
+    dc, scale = instance.distance_cost, sc.scale
+    tasks, robots = serve.any(0), serve.any(1)
+    up_st = (sc.start_task - scale * dc * instance.robot_task_dist)[serve]  # leg cost rounded up
+    up_tt = (sc.task_task - scale * dc * instance.task_task_dist)[pairs.any(0)]
+    up_leg = max(0.0, float(up_st.max(initial=0.0)), float(up_tt.max(initial=0.0)))
+    down_rew = np.maximum(0.0, scale * instance.reward - sc.reward)[tasks].sum()  # reward rounded down
+    up_act = np.maximum(0.0, sc.activation - scale * instance.activation_cost)[robots].sum()
+    return float((tasks.sum() + robots.sum()) * up_leg + down_rew + up_act)

@@ -13,6 +13,7 @@ import highspy
 import numpy as np
 
 from mrta_opt.solvers.base import SolveResult, Trace
+from mrta_opt.tolerances import proven
 
 if TYPE_CHECKING:
     from mrta_opt.solvers.exact_milp import MilpParams
@@ -28,6 +29,18 @@ HARD_SLACK = 0.25
 
 #: info["status"] of a run whose HiGHS call was abandoned at the hard stop.
 ABANDONED = "HiGHS abandoned at the hard time limit"
+#: info["status"] of a run HiGHS ended at ``mip_rel_gap`` / ``mip_abs_gap`` above the proof tolerance.
+GAP_LIMIT = "Gap limit reached (mip_rel_gap / mip_abs_gap): optimality not proven"
+
+
+def verdict(h, status, bound: float, trace: Trace) -> tuple[bool, str]:
+    """(optimal, info status) of a finished HiGHS run: optimal only when ``bound`` proves the
+    incumbent (:func:`mrta_opt.tolerances.proven`); HiGHS's own "Optimal" means within its MIP
+    gaps, which the params may set loose."""
+    optimal = proven(bound, trace.best_value)
+    if status == highspy.HighsModelStatus.kOptimal and not optimal:
+        return False, GAP_LIMIT
+    return optimal, h.modelStatusToString(status)
 
 
 class Model:
@@ -139,6 +152,7 @@ def finish(h, trace: Trace, status, info, routes, extra: dict) -> SolveResult:
     bound = float(info.mip_dual_bound)
     bound = min(total, bound) if math.isfinite(bound) else total
     bound = max(bound, trace.best_value)
-    return trace.result(optimal=status == highspy.HighsModelStatus.kOptimal, bound=bound, info={
-        "status": h.modelStatusToString(status), "mip_gap": float(info.mip_gap),
+    optimal, said = verdict(h, status, bound, trace)
+    return trace.result(optimal=optimal, bound=bound, info={
+        "status": said, "mip_gap": float(info.mip_gap),
         "nodes": int(info.mip_node_count), **extra})

@@ -24,6 +24,7 @@ from mrta_opt.solvers import milp_highs as hi
 from mrta_opt.solvers.base import SolveResult
 from mrta_opt.solvers.route_enum import enumerate_columns
 from mrta_opt.solvers.symmetry import robot_classes
+from mrta_opt.tolerances import gap, proven
 
 
 def solve_routes(instance, p, trace, time_limit, seed) -> SolveResult:
@@ -119,8 +120,12 @@ def solve_routes(instance, p, trace, time_limit, seed) -> SolveResult:
     keep = np.union1d(keep, np.asarray(best_sel, dtype=np.int64))
     extra["kept_columns"] = int(len(keep))
     if lp_bound <= lb + max(p.mip_abs_gap, p.mip_rel_gap * abs(lb)):
-        return trace.result(optimal=True, bound=max(lb, lp_bound),
-                            info={"status": "Optimal", "mip_gap": 0.0, "nodes": 0, **extra})
+        # the LP closes the gap tolerance; a proof only when it meets the incumbent (tolerances.proven)
+        bound = max(lb, min(lp_bound, float(instance.reward.sum())))
+        optimal = proven(bound, trace.best_value)
+        return trace.result(optimal=optimal, bound=bound, info={
+            "status": "Optimal" if optimal else hi.GAP_LIMIT, "mip_gap": gap(bound, lb),
+            "nodes": 0, **extra})
     if trace.elapsed() >= time_limit:
         bound = max(min(lp_bound, float(instance.reward.sum())), trace.best_value)
         return trace.result(optimal=False, bound=bound,
@@ -138,8 +143,9 @@ def solve_routes(instance, p, trace, time_limit, seed) -> SolveResult:
     bound = float(info.mip_dual_bound)
     bound = min(lp_bound, max(bound, lb)) if math.isfinite(bound) else lp_bound
     bound = max(min(bound, float(instance.reward.sum())), trace.best_value)
-    return trace.result(optimal=status == highspy.HighsModelStatus.kOptimal, bound=bound, info={
-        "status": h.modelStatusToString(status), "mip_gap": float(info.mip_gap),
+    optimal, said = hi.verdict(h, status, bound, trace)
+    return trace.result(optimal=optimal, bound=bound, info={
+        "status": said, "mip_gap": float(info.mip_gap),
         "nodes": int(info.mip_node_count), **extra})
 
 def _as_columns(routes, classes, masks, klass) -> list[int] | None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Any
 
@@ -12,6 +13,7 @@ from mrta_opt.routes.validate import warm_start
 from mrta_opt.solution import Solution
 from mrta_opt.solvers import registry
 from mrta_opt.solvers.base import Solver, SolveResult, Unsupported, make_params, normalise_routes, refusal
+from mrta_opt.tolerances import proven
 
 
 def solve(solver: str | Solver[Any], instance: Instance, *, time_limit: float = 10.0, seed: int = 0,
@@ -19,7 +21,9 @@ def solve(solver: str | Solver[Any], instance: Instance, *, time_limit: float = 
     """Solve ``instance``; the returned Solution's scores come from the evaluator alone.
 
     ``params``: None, a mapping of overrides or a ``params_type`` instance; the solver gets
-    the instance, and ``supports`` sees it too (a ``max_tasks`` override counts at the gate)."""
+    the instance, and ``supports`` sees it too (a ``max_tasks`` override counts at the gate).
+    A claimed optimum whose bound lies above the evaluated objective beyond tolerance
+    (:func:`mrta_opt.tolerances.proven`) is withdrawn, in the Solution and the returned result."""
     s = registry.get(solver) if isinstance(solver, str) else solver
     time_limit = fields.time_limit(time_limit)
     seed = fields.seed(seed)
@@ -34,6 +38,10 @@ def solve(solver: str | Solver[Any], instance: Instance, *, time_limit: float = 
     runtime = time.perf_counter() - t0
     routes = normalise_routes(instance, result.routes)
     ev = evaluate_indices(instance, routes)
+    if result.optimal and result.bound is not None and not proven(result.bound, ev.objective):
+        # the one optimality rule, whatever the solver: a bound above the plan proves no optimum
+        result = dataclasses.replace(result, optimal=False, info={**result.info, "uncertified": (
+            f"bound {result.bound:.9g} is above the objective {ev.objective:.9g}: optimality not proven")})
     named = {instance.robot_ids[i]: [instance.task_ids[j] for j in r] for i, r in enumerate(routes)}
     sol = Solution.from_evaluation(instance=instance.name, solver=s.name, routes=named, evaluation=ev,
                                    runtime_s=runtime, optimal=result.optimal and ev.feasible,

@@ -30,6 +30,18 @@ def _value(inst, res) -> float:
     return ev.objective
 
 
+def _certified(name: str, res, value: float) -> None:
+    """``res`` proves ``value`` optimal, or (CP-SAT on float data) proves the scaled model with
+    only its rounding slack left: near an objective of 0 that slack is above the 1e-6 proof
+    tolerance (tolerances.proven), so it must not claim a proof."""
+    if name == "cpsat" and not res.optimal and not res.info["exact_scaling"]:
+        assert res.info["status"].startswith("OPTIMAL for the scaled model"), res.info
+        assert res.bound - value <= 2 * res.info["rounding_error_bound"] + 1e-12, res.info
+        assert res.bound - value > 1e-6 * max(1.0, abs(value)), res.info
+    else:
+        assert res.optimal, (name, res.info)
+
+
 def _all_exact(inst, time_limit=30.0) -> dict[str, float]:
     out = {}
     with warnings.catch_warnings():
@@ -39,8 +51,8 @@ def _all_exact(inst, time_limit=30.0) -> dict[str, float]:
                 "milp-arcs": (MilpSolver(), {"formulation": "arcs"})}
         for name, (solver, params) in runs.items():
             res = solver.solve(inst, time_limit=time_limit, seed=0, params=params)
-            assert res.optimal, (name, res.info)
             value = _value(inst, res)
+            _certified(name, res, value)
             assert res.bound is not None and res.bound >= value - 1e-6 * max(1, abs(value)), name
             out[name] = value
     return out
@@ -81,7 +93,7 @@ def test_property_exact_equals_brute_force(n, m, k, seed, rts, ident):
         warnings.simplefilter("ignore", RuntimeWarning)
         for solver in (MilpSolver(), CpSatSolver()):
             res = solver.solve(inst, time_limit=20, seed=seed)
-            assert res.optimal
+            _certified(solver.name, res, _value(inst, res))
             assert _value(inst, res) == pytest.approx(ref, rel=REL, abs=1e-6)
 
 

@@ -9,9 +9,14 @@ generation's Lagrangian bound (valid even when a node is cut short), branching a
 (iteration budget, so runs repeat), integral node LPs, and a MIP over every elementary
 column generated so far (at the root, then every ``mip_every`` nodes). The branching candidate
 is chosen by strong branching on the restricted master (LP of each child over the columns at
-hand, no pricing; the largest product of the two losses). Optimal when the best
-open bound is within ``max(abs_gap, rel_gap·|incumbent|)`` of the incumbent; at the time limit
-it returns the incumbent, the best open bound and the gap (``info``).
+hand, no pricing; the largest product of the two losses). A node whose bound is within
+``max(abs_gap, rel_gap·|incumbent|)`` of the incumbent is not explored further (nor is any
+node once the best open bound is); its bound still counts: the reported ``bound`` is the
+largest bound of every node left unexplored (open, unresolved or closed by the gap), never
+the incumbent, and the run is optimal only when that bound equals the incumbent within the
+project's tolerance (:func:`mrta_opt.tolerances.proven`), so a loose gap stops the search
+early without claiming a proof. At the time limit it returns the incumbent, that bound and
+the gap (``info``).
 
 Ignored like the evaluator ignores them (a dynamic scenario is solved as its static
 relaxation): arrival/release/service times, speed, horizon, ``max_active_robots``.
@@ -29,17 +34,21 @@ import numpy as np
 from mrta_opt.evaluator import IndexRoutes, evaluate_indices
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.colgen import completion, ng
 from mrta_opt.solvers.colgen.branching import candidates, root
 from mrta_opt.solvers.colgen.cg import ColgenParams, Pool, big_m, seed_routes, solve_node, trivial_bound
+from mrta_opt.solvers.colgen.deadline import Interrupted
 from mrta_opt.solvers.colgen.master import Master, pack
 from mrta_opt.solvers.colgen.pricing import Pricer
 from mrta_opt.solvers.colgen.problem import classes_of, plan_of
+from mrta_opt.tolerances import proven
 
 
 @dataclass(frozen=True)
 class BnpParams(ColgenParams):
-    #: Relative / absolute gap at which the incumbent is declared optimal (the project's
-    #: "equal objectives" tolerance is 1e-6 relative, so a proof here is one there too).
+    #: Relative / absolute gap at which a node (and the search, once every open node) is closed
+    #: without exploring it. Above the project's "equal objectives" tolerance (1e-6 relative) the
+    #: search stops early with its proven bound and ``optimal`` false.
     rel_gap: float = 1e-7
     abs_gap: float = 1e-6
     #: Run PyVRP for a warm start when the time limit gives it at least ``pyvrp_min_s``.
@@ -58,11 +67,16 @@ class BnpParams(ColgenParams):
     strong_candidates: int = 4
     #: supports() refuses more tasks than this.
     max_tasks: int = 200
+    #: supports() also refuses when the pricing's tables (ng transitions, one class's completion
+    #: DP) would need more than this many MiB (they grow as n² · 2^ng_size and n · q_max · K).
+    max_table_mib: float = 1024.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if not (0 <= self.rel_gap < 1 and self.abs_gap >= 0):
             raise ValueError("gaps must be >= 0 (relative < 1)")
+        if not self.max_table_mib > 0:
+            raise ValueError("max_table_mib must be > 0")
         if min(self.pyvrp_iterations, self.mip_every, self.max_tasks, self.strong_candidates) < 1:
             raise ValueError("pyvrp_iterations, mip_every, strong_candidates and max_tasks must be >= 1")
         if not (0 <= self.pyvrp_share < 1 and 0 < self.mip_share <= 1):
@@ -90,6 +104,14 @@ class BnpSolver:
         p = params or BnpParams()
         if instance.n > p.max_tasks:
             return f"bnp is limited to n <= {p.max_tasks} tasks (got n = {instance.n}; params.max_tasks)"
+        n = instance.n
+        ng_mib = ng.table_bytes(n, p.ng_size) / 2 ** 20
+        dp_mib = max((completion.table_bytes(n, instance.k, c.max_tasks) for c in classes_of(instance)),
+                     default=0) / 2 ** 20
+        if ng_mib + dp_mib > p.max_table_mib:
+            return (f"bnp's pricing tables would need about {ng_mib + dp_mib:.0f} MiB for n = {n} (ng "
+                    f"transitions {ng_mib:.0f} MiB, completion DP {dp_mib:.0f} MiB), above params.max_table_mib "
+                    f"= {p.max_table_mib:g}")
         return None
 
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
@@ -106,9 +128,15 @@ class BnpSolver:
         trace.offer(normalise_routes(instance, ()), 0.0)  # idle robots: worth 0, if nothing was better
         classes = classes_of(instance)
         counts = [c.count for c in classes]
-        pricer = Pricer(instance, classes, p.ng_size)
-        pool = Pool()
-        pool.add(seed_routes(instance, classes, trace.best_routes))
+        try:
+            pricer = Pricer(instance, classes, p.ng_size, deadline)
+            pool = Pool()
+            pool.add(seed_routes(instance, classes, trace.best_routes, deadline))
+        except Interrupted:  # not set up in time: the incumbent and the trivial bound
+            bound = max(trivial_bound(instance, classes), trace.best_value)
+            return trace.result(optimal=proven(bound, trace.best_value), bound=bound, info={
+                "status": "time limit", "nodes": 0, "open_nodes": 1, "columns": 0, "root_bound": None,
+                "root_seconds": None, "gap": (bound - trace.best_value) / max(abs(trace.best_value), 1e-9)})
         tol = lambda: max(p.abs_gap, p.rel_gap * abs(trace.best_value))  # noqa: E731
         integral = _integral(instance)
         # with integral plan values a bound rounds down, and a node is done once it cannot hold a
@@ -119,6 +147,7 @@ class BnpSolver:
         tick = 0
         heapq.heappush(heap, (-np.inf, tick, root(counts)))
         unresolved: list[float] = []
+        gap_closed: list[float] = []  # bounds of nodes closed by the gap tolerance (maybe above the incumbent)
         nodes, root_bound, root_time, last_mip = 0, None, None, -1
         status = "optimal"
         while heap:
@@ -127,7 +156,8 @@ class BnpSolver:
                 break
             _, _, node = heapq.heappop(heap)
             if node.bound <= trace.best_value + tol():
-                heap.clear()  # best bound first: every open node is at most this
+                # best bound first: every open node is at most this; their bounds stay in the bound
+                gap_closed.append(node.bound)
                 break
             res = solve_node(instance, classes, pricer, pool, node, p, deadline, prune_at=prune_at(), seed=seed)
             res.bound = cap(res.bound)
@@ -144,6 +174,7 @@ class BnpSolver:
                 status = "label limit"
                 continue
             if res.bound <= trace.best_value + tol():
+                gap_closed.append(res.bound)
                 continue
             lp = res.lp
             if lp is None:  # no LP solved (cannot happen once a node is not stopped): keep its bound
@@ -158,6 +189,7 @@ class BnpSolver:
                 last_mip = nodes
                 self._mip(instance, classes, pool, counts, p, trace, deadline, seed)
                 if res.bound <= trace.best_value + tol():
+                    gap_closed.append(res.bound)
                     continue
             cands = (candidates(node, res.master.routes, lp.x, n, res.bound, p.strong_candidates)
                      if res.converged else [])
@@ -171,13 +203,16 @@ class BnpSolver:
                 heapq.heappush(heap, (-kid.bound, tick, kid))
         open_bounds = [-b for b, _, _ in heap] + unresolved
         best = trace.best_value
-        bound = max([best, *open_bounds]) if open_bounds else best
-        bound = min(bound, trivial_bound(instance, classes)) if open_bounds else bound
+        left = open_bounds + gap_closed  # every node not explored to the end
+        bound = max([best, *left]) if left else best
+        bound = min(bound, trivial_bound(instance, classes)) if left else bound
         bound = max(cap(bound), best)
-        optimal = not open_bounds and status == "optimal"
+        optimal = proven(bound, best)
+        if not optimal and status == "optimal":
+            status = "gap limit"  # closed by rel_gap / abs_gap above the proof tolerance
         gap = (bound - best) / max(abs(best), 1e-9) if bound > best else 0.0
         return trace.result(optimal=optimal, bound=float(bound), info={
-            "status": status if not optimal else "optimal", "nodes": nodes, "open_nodes": len(open_bounds),
+            "status": "optimal" if optimal else status, "nodes": nodes, "open_nodes": len(open_bounds),
             "columns": len(pool.routes), "root_bound": root_bound, "root_seconds": root_time, "gap": gap})
 
     @staticmethod

@@ -20,6 +20,7 @@ import numpy as np
 
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.colgen.branching import Node, root
+from mrta_opt.solvers.colgen.deadline import Interrupted, check
 from mrta_opt.solvers.colgen.master import LpSolution, Master
 from mrta_opt.solvers.colgen.pricing import Pricer
 from mrta_opt.solvers.colgen.problem import RobotClass, Route, classes_of, make_route
@@ -81,10 +82,13 @@ class NodeResult:
     added: int = 0
 
 
-def seed_routes(instance: Instance, classes: list[RobotClass], plan=None) -> list[Route]:
-    """Starting columns: every single-task route worth something, and the routes of ``plan``."""
+def seed_routes(instance: Instance, classes: list[RobotClass], plan=None,
+                deadline: float = float("inf")) -> list[Route]:
+    """Starting columns: every single-task route worth something, and the routes of ``plan``
+    (:class:`~.deadline.Interrupted` past ``deadline``, checked per class)."""
     out = []
     for cls in classes:
+        check(deadline)
         for j in np.flatnonzero(cls.fits):
             r = make_route(instance, cls, (j,))
             if r.value > 0:
@@ -207,11 +211,15 @@ def colgen_bound(instance: Instance, *, time_limit: float = 60.0, params: Colgen
     if instance.n == 0 or instance.m == 0:
         return BoundResult(0.0, True, 0.0, 0.0, 0, 0, 0)
     classes = classes_of(instance)
-    pricer = Pricer(instance, classes, p.ng_size)
-    pool = Pool()
-    pool.add(seed_routes(instance, classes, plan))
+    deadline = t0 + time_limit
+    try:
+        pricer = Pricer(instance, classes, p.ng_size, deadline)
+        pool = Pool()
+        pool.add(seed_routes(instance, classes, plan, deadline))
+    except Interrupted:  # not even set up in time: the trivial bound
+        return BoundResult(trivial_bound(instance, classes), False, None, time.perf_counter() - t0, 0, 0, 0)
     node = root([c.count for c in classes])
-    res = solve_node(instance, classes, pricer, pool, node, p, t0 + time_limit, seed=seed, fleet=fleet)
+    res = solve_node(instance, classes, pricer, pool, node, p, deadline, seed=seed, fleet=fleet)
     value = min(res.bound, trivial_bound(instance, classes))
     lp_value = res.lp.value if res.lp is not None and res.lp.optimal else None
     return BoundResult(value, res.converged, lp_value, time.perf_counter() - t0, res.rounds,

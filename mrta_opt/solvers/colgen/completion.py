@@ -23,18 +23,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from mrta_opt.solvers.colgen.deadline import check
+
 THETA = 0.75
 UNITS_PER_TASK = 4  # B = UNITS_PER_TASK * q_max / (1 - THETA)
 
 
 class Completion:
     def __init__(self, arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, demand: np.ndarray,
-                 cap: np.ndarray, qmax: int):
+                 cap: np.ndarray, qmax: int, deadline: float = float("inf")):
         """``arc [n, n]`` profit of moving a -> b (prize of b included; -inf if not allowed),
-        ``end [n]`` profit of ending at a."""
+        ``end [n]`` profit of ending at a. Raises :class:`~.deadline.Interrupted` past ``deadline``."""
         n, k = demand.shape
         self.qmax = max(1, int(qmax))
-        self.units = int(np.ceil(UNITS_PER_TASK * self.qmax / (1 - THETA)))
+        self.units = units_of(self.qmax)
         scales = [np.zeros(k)]  # count only
         for kk in range(k):
             if cap[kk] > 0 and np.any(demand[allowed, kk] > 0):
@@ -46,7 +48,7 @@ class Completion:
         self.count_share = count_share
         a = demand @ self.scale.T + count_share[None, :] / self.qmax  # [n, R]
         w = np.floor(self.units * a + 1e-9).astype(np.int64)  # >= UNITS_PER_TASK
-        self.g = _dp(arc, end, allowed, w, self.units)  # [R, units + 1, n]
+        self.g = _dp(arc, end, allowed, w, self.units, deadline)  # [R, units + 1, n]
         self.knap = _Knapsack(arc, end, allowed, demand, cap, self.qmax)
 
     def remaining(self, load: np.ndarray, count) -> np.ndarray:
@@ -99,8 +101,21 @@ class _Knapsack:
         return out + self.end
 
 
-def _dp(arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, w: np.ndarray, units: int) -> np.ndarray:
-    """``g [R, units + 1, n]`` for integer weights ``w [n, R] >= 1`` (all R programmes at once)."""
+def units_of(qmax: int) -> int:
+    """Capacity units ``B`` of the walk DP of a class whose routes hold at most ``qmax`` tasks."""
+    return int(np.ceil(UNITS_PER_TASK * max(1, int(qmax)) / (1 - THETA)))
+
+
+def table_bytes(n: int, k: int, qmax: int) -> int:
+    """Bytes of the walk DP's table ``g`` for ``n`` tasks, ``k`` resources and ``qmax`` (its
+    largest array; one step's temporary is ``[R, n, n]``)."""
+    return 8 * (k + 1) * (units_of(qmax) + 1 + n) * n
+
+
+def _dp(arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, w: np.ndarray, units: int,
+        deadline: float = float("inf")) -> np.ndarray:
+    """``g [R, units + 1, n]`` for integer weights ``w [n, R] >= 1`` (all R programmes at once);
+    :class:`~.deadline.Interrupted` past ``deadline`` (checked at every unit)."""
     n, nr = w.shape
     g = np.empty((nr, units + 1, n))
     nxt = np.flatnonzero(allowed)
@@ -111,6 +126,7 @@ def _dp(arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, w: np.ndarray, un
         g[:] = end[None, None, :]
         return g
     for u in range(units + 1):
+        check(deadline)
         ok = wn <= u  # [R, n']
         prev = np.where(ok, g[rr, np.maximum(u - wn, 0), nxt[None, :]], -np.inf)  # [R, n']
         g[:, u] = np.maximum(end[None, :], (sub[None, :, :] + prev[:, None, :]).max(2))

@@ -15,7 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mrta_opt.solvers.colgen.deadline import check
+
 MAX_SIZE = 8  # masks are uint8
+#: Transition-table cells computed per step (bounds the temporary memory).
+CHUNK_CELLS = 4_000_000
 
 
 @dataclass(frozen=True)
@@ -26,7 +30,15 @@ class NgTables:
     trans: np.ndarray  # [n, n, 2**size] uint8: memory at b after a -> b, from memory at a
 
 
-def ng_tables(dist: np.ndarray, size: int) -> NgTables:
+def table_bytes(n: int, size: int) -> int:
+    """Bytes :func:`ng_tables` holds for ``n`` tasks: the ``[n, n, 2**size]`` uint8 transitions
+    and the ``[n, n, size]`` int64 and int8 arrays they are built from."""
+    size = max(1, min(int(size), max(n, 1), MAX_SIZE))
+    return n * n * (2 ** size + 9 * size)
+
+
+def ng_tables(dist: np.ndarray, size: int, deadline: float = float("inf")) -> NgTables:
+    """The tables for ``size``-neighbourhoods; :class:`~.deadline.Interrupted` past ``deadline``."""
     n = len(dist)
     size = max(1, min(int(size), n, MAX_SIZE))
     d = np.asarray(dist, dtype=float).copy()
@@ -39,5 +51,11 @@ def ng_tables(dist: np.ndarray, size: int) -> NgTables:
     q = pos[:, neighbours].transpose(1, 0, 2)  # pos[b, N[a, s]] -> [a, b, s]
     contrib = np.where(q >= 0, np.left_shift(1, np.maximum(q, 0).astype(np.int64)), 0)
     bits = ((np.arange(2 ** size)[:, None] >> np.arange(size)) & 1).astype(np.int64)  # [M, s]
-    trans = (contrib.reshape(n * n, size) @ bits.T).reshape(n, n, 2 ** size) | 1
-    return NgTables(size, neighbours, pos, trans.astype(np.uint8))
+    trans = np.empty((n, n, 2 ** size), dtype=np.uint8)
+    rows_per = max(1, CHUNK_CELLS // max(1, n * 2 ** size))
+    for a0 in range(0, n, rows_per):
+        check(deadline)
+        a1 = min(n, a0 + rows_per)
+        part = contrib[a0:a1].reshape((a1 - a0) * n, size) @ bits.T
+        trans[a0:a1] = (part.reshape(a1 - a0, n, 2 ** size) | 1).astype(np.uint8)
+    return NgTables(size, neighbours, pos, trans)

@@ -18,6 +18,7 @@ import numpy as np
 
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.colgen.completion import Completion
+from mrta_opt.solvers.colgen.deadline import Interrupted
 from mrta_opt.solvers.colgen.labels import SearchResult, search
 from mrta_opt.solvers.colgen.master import Master
 from mrta_opt.solvers.colgen.ng import ng_tables
@@ -41,11 +42,13 @@ class PricingOutcome:
 
 
 class Pricer:
-    def __init__(self, instance: Instance, classes: list[RobotClass], ng_size: int):
+    def __init__(self, instance: Instance, classes: list[RobotClass], ng_size: int,
+                 deadline: float = float("inf")):
+        """Raises :class:`~.deadline.Interrupted` when the ng tables are not built by ``deadline``."""
         self.instance = instance
         self.classes = classes
         self.n = instance.n
-        self.ng = ng_tables(instance.task_task_dist, ng_size)
+        self.ng = ng_tables(instance.task_task_dist, ng_size, deadline)
         dc = instance.distance_cost
         self.leg = dc * instance.task_task_dist
         np.fill_diagonal(self.leg, np.inf)
@@ -98,7 +101,9 @@ class Pricer:
               max_columns: int, deadline: float, max_labels: int, use_completion: bool = True,
               tol: float = 1e-9) -> PricingOutcome | None:
         """Price every class (cheapest, by labels last time, first: a deadline then cuts the
-        dearest); None if an exact search was stopped (deadline or label limit)."""
+        dearest); None if an exact search was stopped (deadline or label limit): an exact round
+        proves its bound only when every class finished. A heuristic round stopped by the
+        deadline returns the routes found so far."""
         inst = self.instance
         sigma = y[self.n:self.n + len(self.classes)]
         routes: list[Route] = []
@@ -109,11 +114,20 @@ class Pricer:
             c = cls.index
             if node.class_hi[c] == 0:  # then class_lo[c] == 0 too: the class contributes nothing
                 continue
+            if time.perf_counter() > deadline:
+                if exact:
+                    return None
+                break
             d = self.data(cls, y, master, node)
             floor = min(0.0, float(sigma[c]))
             collect = float(sigma[c]) + tol * (1.0 + abs(float(sigma[c])))
-            comp = (Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks)
-                    if use_completion else None)
+            try:
+                comp = (Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, deadline)
+                        if use_completion else None)
+            except Interrupted:
+                if exact:
+                    return None
+                break
             res: SearchResult = search(
                 d.start, d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, self.ng, comp,
                 floor=floor if exact else collect, collect_above=collect, max_columns=max_columns,
@@ -127,6 +141,4 @@ class Pricer:
             best[c] = res.best
             for tasks, _ in res.routes:
                 routes.append(make_route(inst, cls, tasks))
-            if time.perf_counter() > deadline and exact:
-                return None
         return PricingOutcome(routes, upper if exact else None, best, labels)
