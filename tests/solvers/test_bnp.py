@@ -4,6 +4,7 @@ K = 1 with closed routes, warm starts, time-limited results and parameter checks
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 
@@ -97,3 +98,59 @@ def test_empty_instances():
     inst = random_instance(0, 2)
     sol, res = _bnp(inst)
     assert res.optimal and sol.objective == 0.0
+
+
+# --- a gap tolerance stops the search but never certifies it (tolerances.proven)
+
+@pytest.mark.parametrize("params", [{"abs_gap": 1e300}, {"rel_gap": 0.5}, {"rel_gap": 0.05}])
+def test_a_gap_tolerance_keeps_the_proven_bound(params):
+    inst = random_instance(10, 3, k=2, seed=12, identical_robots=True)  # greedy 23.92, optimum 29.46
+    milp, mres = solve("milp", inst, time_limit=LIMIT)
+    assert mres.optimal
+    sol, res = _bnp(inst, **params)
+    assert res.bound >= milp.objective - 1e-6  # the proven bound, never the incumbent
+    assert sol.objective < milp.objective - 1e-3  # the gap closed on a worse plan ...
+    assert not res.optimal and not sol.optimal and res.info["status"] == "gap limit"  # ... which is no proof
+    assert res.info["gap"] == pytest.approx((res.bound - sol.objective) / abs(sol.objective))
+
+
+#: The optimum of paper-static s0, proved by bnp and milp (reports/bnp/table.md).
+PAPER_S0 = 275.2317688671299
+
+
+@pytest.mark.slow  # about 20 s on a loaded 2-core box
+def test_paper_static_s0_with_a_5_percent_gap_reports_its_proven_bound():
+    inst = Instance.load(ROOT / "instances" / "paper-static" / "paper-static-n40-m8-k3-s0.json")
+    sol, res = solve("bnp", inst, time_limit=LIMIT, params={"rel_gap": 0.05})
+    assert res.bound >= PAPER_S0 - 1e-6
+    if sol.optimal:
+        assert sol.objective == pytest.approx(PAPER_S0, abs=1e-6)
+    else:
+        assert res.bound > sol.objective + 1e-6 and res.info["status"] == "gap limit"
+
+
+# --- the time limit holds at every size bnp accepts (issue: 8.8-10.8 s on 1-2 s at n = 200)
+
+def test_time_limit_holds_at_n200():
+    from mrta_opt.generate import generate
+
+    inst = generate("uniform", n=200, m=20, k=3, seed=0)
+    assert BnpSolver().supports(inst) is None  # within the default max_tasks
+    limit = 2.0
+    t0 = time.perf_counter()
+    sol, res = solve("bnp", inst, time_limit=limit, seed=0)
+    assert time.perf_counter() - t0 <= 1.1 * limit + 0.5  # the contract of tests/test_time_limit.py
+    assert sol.feasible and not res.optimal and res.bound >= sol.objective
+
+
+def test_supports_refuses_pricing_tables_too_large():
+    from mrta_opt.generate import generate
+
+    inst = generate("uniform", n=200, m=20, k=3, seed=0)
+    reason = BnpSolver().supports(inst, BnpParams(max_table_mib=1.0))
+    assert reason is not None and "params.max_table_mib" in reason and "MiB" in reason
+    # n = 2 000 (max_tasks raised) took 40 s and 16 GB: refused at the default table budget
+    big = generate("uniform", n=2000, m=20, k=3, seed=0)
+    assert "max_table_mib" in BnpSolver().supports(big, BnpParams(max_tasks=5000))
+    with pytest.raises(InputError, match="max_table_mib"):
+        solve("bnp", random_instance(4, 2), time_limit=1, params={"max_table_mib": 0})

@@ -164,3 +164,72 @@ def test_converges_after_another_highs_user_fixed_the_thread_count():
     solve("milp", inst, time_limit=30)
     b = colgen_bound(inst, time_limit=300)
     assert b.converged and b.value == pytest.approx(solve("brute-force", inst, time_limit=30)[0].objective)
+
+
+# --- deadlines: every long step of a pricing round stops, and an interrupted round proves nothing
+
+def test_long_steps_stop_at_the_deadline():
+    from mrta_opt.solvers.colgen.deadline import Interrupted
+
+    inst = random_instance(10, 2, k=2, seed=3)
+    cls = classes_of(inst)[0]
+    pricer = Pricer(inst, [cls], ng_size=8)
+    master = Master(inst.n, [1], [0], None, [], 1e6)
+    d = pricer.data(cls, np.zeros(master.nrow), master, root([1]))
+    past = -1.0  # a perf_counter reading long gone
+    with pytest.raises(Interrupted):
+        Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, past)
+    with pytest.raises(Interrupted):
+        ng_tables(inst.task_task_dist, 8, past)
+    with pytest.raises(Interrupted):
+        Pricer(inst, [cls], ng_size=8, deadline=past)
+    # a bound computation that cannot even set up in time returns the trivial bound
+    b = colgen_bound(inst, time_limit=1e-9)
+    assert not b.converged and b.value >= float(inst.reward[classes_of(inst)[0].fits].sum()) - 1e-9
+
+
+def test_an_interrupted_pricing_round_keeps_the_last_completed_bound(monkeypatch):
+    from mrta_opt.solvers.colgen import pricing
+    from mrta_opt.solvers.colgen.cg import Pool, seed_routes, solve_node
+    from mrta_opt.solvers.colgen.deadline import Interrupted
+
+    inst = random_instance(12, 3, k=2, seed=12, identical_robots=True)
+    opt = solve("milp", inst, time_limit=120)[0].objective
+    classes = classes_of(inst)
+    node = root([c.count for c in classes])
+    p = ColgenParams(beam=1, columns_per_class=1)  # weak heuristic pricing: several exact rounds
+
+    def run(pricer):
+        pool = Pool()
+        pool.add(seed_routes(inst, classes))
+        log: list = []
+        return solve_node(inst, classes, pricer, pool, node, p, np.inf, log=log), log
+
+    full, log = run(Pricer(inst, classes, p.ng_size))
+    assert len(log) >= 3
+    calls = {"exact": 0}
+    real = pricing.Completion
+
+    class Stops(real):  # the completion DP of the third exact round hits the deadline
+        def __init__(self, *a, **kw):
+            super().__init__(*a, **kw)
+            if calls["exact"] == 3:
+                raise Interrupted
+
+    class Counting(Pricer):
+        def price(self, y, master, node, *, exact, **kw):
+            calls["exact"] += exact
+            return super().price(y, master, node, exact=exact, **kw)
+
+    monkeypatch.setattr(pricing, "Completion", Stops)
+    cut, cut_log = run(Counting(inst, classes, p.ng_size))
+    assert len(cut_log) == 2 and cut.stopped == "labels" and not cut.converged
+    # the best bound of the two rounds that finished, not a later (lower) one
+    assert cut.bound == pytest.approx(min(x[3] for x in log[:2])) and cut.bound > full.bound + 1e-6
+    assert cut.bound >= full.bound - 1e-9 and cut.bound >= opt - 1e-6
+    # a heuristic round cut short returns what it found instead of nothing
+    master = full.master
+    y = full.lp.duals
+    out = Counting(inst, classes, p.ng_size).price(y, master, node, exact=False, beam=3, max_columns=5,
+                                                  deadline=np.inf, max_labels=10**6)
+    assert out is not None and out.upper is None

@@ -18,6 +18,7 @@ from mrta_opt.solvers.exact_cpsat import CpSatSolver
 from mrta_opt.solvers.exact_milp import MilpSolver
 from mrta_opt.solvers.run import solve
 from mrta_opt.solvers.scaling import ScalingWarning
+from mrta_opt.tolerances import proven
 from tests.conftest import random_instance
 from tests.solvers.cvrp_helper import cvrp_instance
 
@@ -358,3 +359,96 @@ def test_route_enumeration_domination_pass_is_timed(monkeypatch):
     monkeypatch.setattr(route_enum, "np", Np())
     with pytest.raises(route_enum.TooManyStates, match="domination"):
         route_enum.enumerate_columns(inst, 0, 10**6, deadline=10.0)
+
+
+# --- the one optimality rule (tolerances.proven): a gap tolerance stops a search, never proves it
+
+#: Greedy's plan (1.39) is far below the optimum (4.29): a loose gap closes the search on it.
+GAP_CASE = dict(n=8, m=3, k=3, seed=1, return_to_start=True)
+#: One where the route LP is not integral (milp's routes formulation stopped at 27.39 < 29.46).
+GAP_CASES = {"n8": GAP_CASE, "n10": dict(n=10, m=3, k=2, seed=12, identical_robots=True)}
+
+
+def _gap_params() -> list:
+    """(solver, params) for every registered solver with a gap parameter, each set loose
+    (relative ones to 0.5, absolute ones to 1e300), and each MILP formulation."""
+    import dataclasses
+
+    out = []
+    for name in registry.names():
+        try:
+            s = registry.get(name)
+        except Exception:  # a plugin whose dependencies are missing here has no gap to test
+            continue
+        fields = {f.name for f in dataclasses.fields(s.params_type)}
+        loose = {f: (0.5 if "rel" in f else 1e300) for f in fields if "gap" in f}
+        if not loose:
+            continue
+        if "pyvrp" in fields:
+            loose["pyvrp"] = False
+        variants = [{"formulation": f} for f in ("routes", "arcs")] if "formulation" in fields else [{}]
+        out += [pytest.param(name, {**loose, **v}, id=f"{name}-{'-'.join(map(str, v.values())) or 'default'}")
+                for v in variants]
+    return out
+
+
+def test_every_exact_solver_with_a_gap_parameter_is_tested():
+    names = {p.values[0] for p in _gap_params()}
+    assert {"milp", "bnp"} <= names
+
+
+@pytest.mark.parametrize("case", GAP_CASES)
+@pytest.mark.parametrize("name,params", _gap_params())
+def test_a_loose_gap_never_certifies(name, params, case):
+    inst = random_instance(**GAP_CASES[case])
+    opt = _value(inst, BruteForceSolver().solve(inst, time_limit=10, seed=0, params={"max_tasks": 10}))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sol, res = solve(name, inst, time_limit=60, seed=0, params=params)
+    assert sol.feasible and res.bound is not None
+    assert res.bound >= opt - 1e-6 * max(1.0, abs(opt)), "the reported bound must stay a proven bound"
+    if res.optimal or sol.optimal:
+        assert res.optimal and sol.optimal
+        assert proven(res.bound, sol.objective) and sol.objective == pytest.approx(opt, abs=1e-6)
+    else:
+        assert res.bound > sol.objective + 1e-6
+
+
+def test_proven_is_the_rule():
+    assert proven(10.0, 10.0) and proven(10.0 + 5e-6, 10.0) and proven(1e-6, 0.0)
+    assert not proven(10.0 + 2e-5, 10.0) and not proven(2e-6, 0.0)
+    assert not proven(None, 1.0) and not proven(float("inf"), 1.0) and not proven(float("nan"), 1.0)
+    assert proven(9.0, 10.0)  # a bound below the plan is a broken proof (the bench reports it), not a gap
+
+
+class _Boaster:
+    """Claims its greedy plan optimal with a bound far above it."""
+
+    name = "test-boaster"
+    description = "claims optimality it did not prove"
+    params_type = BruteForceSolver.params_type
+    warm_start = False
+    deterministic = True
+
+    def supports(self, instance, params=None):
+        return None
+
+    def solve(self, instance, *, time_limit, seed, params=None, initial=None):
+        from mrta_opt.solvers.base import SolveResult
+        from mrta_opt.solvers.greedy import greedy_plan
+
+        routes = tuple(tuple(r) for r in greedy_plan(instance, time.perf_counter() + time_limit))
+        return SolveResult(routes=routes, optimal=True, bound=objective(instance, routes) + 1.0)
+
+
+def test_runner_and_trace_withdraw_an_unproven_claim():
+    from mrta_opt.solvers.base import Trace
+
+    inst = random_instance(**GAP_CASE)
+    sol, res = solve(_Boaster(), inst, time_limit=5, seed=0)
+    assert not sol.optimal and not res.optimal and "not proven" in res.info["uncertified"]
+    trace = Trace(inst)
+    trace.offer(tuple(() for _ in range(inst.m)), 0.0)
+    assert not trace.result(optimal=True, bound=1.0).optimal
+    assert not trace.result(optimal=True, bound=None).optimal
+    assert trace.result(optimal=True, bound=0.0).optimal

@@ -142,8 +142,8 @@ def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h
                 le = _le(pk[a0:r1 - 1] if packed else None, pa, h, load[a0:r1 - 1], la, mem[a0:r1 - 1], ma)
                 le &= np.arange(a0, r1 - 1)[None, :] < np.arange(r0, r1)[:, None]
                 out[r0:r1] |= le.any(1)
-        if time.perf_counter() > deadline:
-            break
+            if time.perf_counter() > deadline:  # unchecked labels stay: more labels, none lost
+                return out
     return out
 
 
@@ -178,8 +178,8 @@ def _dominated_ranked(node, prof, pk, s_node, s_prof, s_pk, packer: _Packer, dea
             cols = dom[:int(crank[rr[-1]]) - 1]
             if len(cols):
                 out[a0 + rr] = ((((cand[rr][:, None] | h) - cols[None, :]) & h) == h).any(1)
-        if time.perf_counter() > deadline:
-            break
+            if time.perf_counter() > deadline:  # unchecked labels stay: more labels, none lost
+                return out
     return out
 
 
@@ -231,6 +231,9 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
             keep = promise >= thresh - 1e-9 * (1.0 + abs(thresh))
             node, prof, load, mem, parent, promise = (node[keep], prof[keep], load[keep], mem[keep],
                                                       parent[keep], promise[keep])
+        if time.perf_counter() > deadline:  # (nothing of this level is collected yet: a clean stop)
+            stopped = "deadline"
+            break
         # 2. dominance: by stored labels of earlier levels and by labels of this level
         if len(node):
             order = np.lexsort((-prof, node))
@@ -245,6 +248,9 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
             node, prof, load, mem, parent = node[keep], prof[keep], load[keep], mem[keep], parent[keep]
             pk = pk[keep] if pk is not None else None
             promise = promise[keep] if promise is not None else None
+        if time.perf_counter() > deadline:
+            stopped = "deadline"
+            break
         # 3. routes ending here
         if len(node):
             routes = prof + end[node]
@@ -271,6 +277,9 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         levels.append((node, parent))
         if len(s_node) + len(node) > max_labels and beam is None:
             stopped = "labels"
+            break
+        if time.perf_counter() > deadline:  # the levels so far are whole: routes can be read back
+            stopped = "deadline"
             break
         # store (sorted by node, profit down) for dominance of later levels
         s_node = np.concatenate([s_node, node])
