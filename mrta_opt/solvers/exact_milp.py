@@ -34,7 +34,8 @@ from mrta_opt.solvers.route_enum import TooManyStates
 class MilpParams:
     #: HiGHS threads (None: HiGHS's own default).
     threads: int | None = None
-    #: Relative / absolute MIP gap at which HiGHS stops and declares optimality.
+    #: Relative / absolute MIP gap at which HiGHS stops; the run is optimal only when its bound
+    #: meets the plan within 1e-6 relative (tolerances.proven), so a looser gap gives no proof.
     mip_rel_gap: float = 1e-7
     mip_abs_gap: float = 1e-6
     #: Order identical robots (used ones first, by smallest task served).
