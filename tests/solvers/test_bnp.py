@@ -114,6 +114,16 @@ def test_a_gap_tolerance_keeps_the_proven_bound(params):
     assert res.info["gap"] == pytest.approx((res.bound - sol.objective) / abs(sol.objective))
 
 
+def test_tiny_n6_s0_with_an_unbounded_abs_gap():
+    """The reported case: abs_gap = 1e300 marked greedy's 15.04 optimal; cpsat proves 20.49."""
+    inst = Instance.load(ROOT / "instances" / "tiny" / "uniform-n6-m2-k3-s0.json")
+    opt, ores = solve("brute-force", inst, time_limit=LIMIT)
+    assert ores.optimal and opt.objective == pytest.approx(20.4895, abs=1e-4)
+    sol, res = _bnp(inst, abs_gap=1e300)  # no PyVRP: greedy's 15.04 is the incumbent
+    assert sol.objective == pytest.approx(15.0423, abs=1e-4)
+    assert not sol.optimal and res.bound >= opt.objective - 1e-6
+
+
 #: The optimum of paper-static s0, proved by bnp and milp (reports/bnp/table.md).
 PAPER_S0 = 275.2317688671299
 
