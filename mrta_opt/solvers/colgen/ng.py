@@ -31,14 +31,15 @@ class NgTables:
 
 
 def table_bytes(n: int, size: int) -> int:
-    """Bytes :func:`ng_tables` holds for ``n`` tasks: the ``[n, n, 2**size]`` uint8 transitions
-    and the ``[n, n, size]`` int64 and int8 arrays they are built from."""
+    """Bytes :func:`ng_tables` holds for ``n`` tasks: the ``[n, n, 2**size]`` uint8 transitions,
+    the ``[n, n, size]`` int8 and uint8 arrays they are built from and the ``[n, n]`` positions."""
     size = max(1, min(int(size), max(n, 1), MAX_SIZE))
-    return n * n * (2 ** size + 9 * size)
+    return n * n * (2 ** size + 2 * size + 1)
 
 
 def ng_tables(dist: np.ndarray, size: int, deadline: float = float("inf")) -> NgTables:
     """The tables for ``size``-neighbourhoods; :class:`~.deadline.Interrupted` past ``deadline``."""
+    check(deadline)
     n = len(dist)
     size = max(1, min(int(size), n, MAX_SIZE))
     d = np.asarray(dist, dtype=float).copy()
@@ -49,13 +50,20 @@ def ng_tables(dist: np.ndarray, size: int, deadline: float = float("inf")) -> Ng
     pos[rows, neighbours.ravel()] = np.tile(np.arange(size, dtype=np.int8), n)
     # q[a, b, s] = position in N(b) of the s-th neighbour of a (or -1)
     q = pos[:, neighbours].transpose(1, 0, 2)  # pos[b, N[a, s]] -> [a, b, s]
-    contrib = np.where(q >= 0, np.left_shift(1, np.maximum(q, 0).astype(np.int64)), 0)
-    bits = ((np.arange(2 ** size)[:, None] >> np.arange(size)) & 1).astype(np.int64)  # [M, s]
-    trans = np.empty((n, n, 2 ** size), dtype=np.uint8)
-    rows_per = max(1, CHUNK_CELLS // max(1, n * 2 ** size))
+    check(deadline)
+    # the s-th neighbour of a, as a bit of b's memory; for every memory mask of a, the OR of its
+    # bits' images, built mask by mask (mask = a smaller mask plus its lowest bit)
+    contrib = np.where(q >= 0, np.left_shift(1, np.maximum(q, 0)), 0).astype(np.uint8)  # [a, b, s]
+    masks = 2 ** size
+    trans = np.empty((n, n, masks), dtype=np.uint8)
+    rows_per = max(1, CHUNK_CELLS // max(1, n * masks))
     for a0 in range(0, n, rows_per):
         check(deadline)
         a1 = min(n, a0 + rows_per)
-        part = contrib[a0:a1].reshape((a1 - a0) * n, size) @ bits.T
-        trans[a0:a1] = (part.reshape(a1 - a0, n, 2 ** size) | 1).astype(np.uint8)
+        part = np.empty((masks, a1 - a0, n), dtype=np.uint8)
+        part[0] = 1  # the task itself is always remembered
+        for mk in range(1, masks):
+            low = (mk & -mk).bit_length() - 1
+            np.bitwise_or(part[mk & (mk - 1)], contrib[a0:a1, :, low], out=part[mk])
+        trans[a0:a1] = part.transpose(1, 2, 0)
     return NgTables(size, neighbours, pos, trans)
