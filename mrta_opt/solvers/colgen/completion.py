@@ -107,8 +107,8 @@ def units_of(qmax: int) -> int:
 
 
 def table_bytes(n: int, k: int, qmax: int) -> int:
-    """Bytes of the walk DP's table ``g`` for ``n`` tasks, ``k`` resources and ``qmax`` (its
-    largest array; one step's temporary is ``[R, n, n]``)."""
+    """Bytes the walk DP holds for ``n`` tasks, ``k`` resources and ``qmax``: its table ``g``
+    ``[R, units + 1, n]`` and one step's ``[R, n, n]`` temporary (R <= k + 1 programmes)."""
     return 8 * (k + 1) * (units_of(qmax) + 1 + n) * n
 
 
