@@ -102,11 +102,12 @@ def test_dynamic_adapter_refuses_a_scenario_with_another_k(ckpt, tmp_path, capsy
     with pytest.raises(InputError, match="K = 2"):
         simulate(inst, load_policy(ckpt, sequencer="insertion"), seed=0)
     inst.dump(tmp_path / "k2.json")
-    for policy in ("three-layer", "two-stage"):
+    # three-layer reaches the K check; two-stage refuses a three-layer checkpoint before it
+    for policy, says in (("three-layer", "K = 2"), ("two-stage", "not a two-stage checkpoint")):
         assert main(["simulate", "--policy", policy, "--params", json.dumps({"checkpoint": str(ckpt)}),
                      str(tmp_path / "k2.json"), "-o", str(tmp_path / "rec.json")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and "K = 2" in err[0] and not (tmp_path / "rec.json").exists()
+        assert len(err) == 1 and says in err[0] and not (tmp_path / "rec.json").exists()
 
 
 def test_batched_sequencer_hook_is_used(ckpt, make_instance):
