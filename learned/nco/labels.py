@@ -246,11 +246,13 @@ def _lock(out: Path) -> Any:
 
 
 def _meta(out: Path, teacher: Teacher, workers: int, count: int) -> None:
-    from mrta_opt.io import write_json
+    from mrta_opt.io import read_json, write_json
 
     path = out / META
-    meta = json.loads(path.read_text()) if path.is_file() else {"format": FORMAT, "draw": DRAW.to_dict(),
-                                                                 "label_seed0": LABEL_SEED0, "sessions": []}
+    meta: Any = read_json(path) if path.is_file() else {"format": FORMAT, "draw": DRAW.to_dict(),
+                                                         "label_seed0": LABEL_SEED0, "sessions": []}
+    if not isinstance(meta, dict) or not isinstance(meta.get("sessions"), list):
+        raise InputError(str(path), "expected a label folder's meta.json (an object with 'sessions')")
     if meta.get("format") != FORMAT:
         raise InputError(f"{path}.format", f"expected {FORMAT!r}, got {meta.get('format')!r}")
     if meta.get("draw") != DRAW.to_dict() or meta.get("label_seed0") != LABEL_SEED0:
@@ -273,8 +275,8 @@ def make(out: str | Path, count: int, *, workers: int = 1, teacher: Teacher = Te
     out.mkdir(parents=True, exist_ok=True)
     lock = _lock(out)
     try:
-        _meta(out, teacher, workers, count)
         have = {r["seed"] for r in read_records(out / LABELS, repair=True)}
+        _meta(out, teacher, workers, count)
         todo = [i for i in range(count) if label_seed(i) not in have]
         log(f"labels: {len(have)} present, {len(todo)} to make in {out} ({workers} worker(s))", flush=True)
         stats = {"written": 0, "skipped": count - len(todo), "failed": 0}
@@ -403,7 +405,10 @@ def stats(path: str | Path) -> str:
                  f"({3600 * len(recs) / max(teacher_s, 1e-9):.0f} per worker-hour)")
     meta_path = (Path(path) / META) if Path(path).is_dir() else None
     if meta_path is not None and meta_path.is_file():
-        sessions = json.loads(meta_path.read_text()).get("sessions", [])
+        from mrta_opt.io import read_json
+
+        meta = read_json(meta_path)
+        sessions = meta.get("sessions", []) if isinstance(meta, dict) else []
         starts = [s["started"] for s in sessions] + [math.inf]
         for j, s in enumerate(sessions):
             ats = [r["at"] for r in recs if starts[j] <= r.get("at", -1) < starts[j + 1]]
