@@ -420,14 +420,17 @@ def stats(path: str | Path) -> str:
     return "\n".join(lines)
 
 
-def export(path: str | Path, dest: str | Path) -> int:
-    """Write the records of ``path`` sorted by seed (duplicates: the first) as gzipped JSONL with
-    no timestamp in the gzip header (same records, same bytes); returns the count."""
+def export(paths: str | Path | Sequence[str | Path], dest: str | Path) -> int:
+    """Write the records of ``paths`` (label folders, ``.jsonl`` or ``.jsonl.gz``; a seed in several:
+    the first path's record) sorted by seed as gzipped JSONL with no timestamp in the gzip header
+    (same records, same bytes); returns the count. ``dest`` may be one of ``paths`` (it is read
+    first): that is how a committed label file grows."""
     from mrta_opt.io import write_atomic
 
     seen: dict[int, dict[str, Any]] = {}
-    for rec in _records_of(path):
-        seen.setdefault(rec["seed"], rec)
+    for path in [paths] if isinstance(paths, (str, Path)) else paths:
+        for rec in _records_of(path):
+            seen.setdefault(rec["seed"], rec)
     text = "".join(json.dumps(seen[s], separators=(",", ":"), allow_nan=False) + "\n" for s in sorted(seen))
     write_atomic(dest, gzip.compress(text.encode("utf-8"), compresslevel=9, mtime=0))
     return len(seen)
@@ -447,9 +450,8 @@ def main(argv: list[str] | None = None) -> int:
     mk.add_argument("--exact-limit", type=float, default=d.exact_limit, help="milp's time limit, seconds")
     st = sub.add_parser("stats", help="counts by family/size/source, mean objective, labels per hour")
     st.add_argument("path")
-    ex = sub.add_parser("export", help="sorted, gzipped JSONL of a label folder (the committed form)")
-    ex.add_argument("path")
-    ex.add_argument("dest")
+    ex = sub.add_parser("export", help="sorted, gzipped JSONL of label folders/files (the committed form)")
+    ex.add_argument("path", nargs="+", help="label folders, .jsonl or .jsonl.gz files, then the destination")
     args = ap.parse_args(argv)
     try:
         if args.action == "make":
@@ -461,7 +463,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.action == "stats":
             print(stats(args.path))
             return 0
-        print(f"labels: {export(args.path, args.dest)} records -> {args.dest}")
+        if len(args.path) < 2:
+            raise InputError("export", "expected one or more sources, then the destination .jsonl.gz")
+        *srcs, dest = args.path
+        print(f"labels: {export(srcs, dest)} records -> {dest}")
         return 0
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)

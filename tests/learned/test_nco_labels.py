@@ -201,6 +201,16 @@ def test_export_is_sorted_reproducible_and_loadable(tmp_path, three):
     seeds = [json.loads(x)["seed"] for x in gzip.decompress(a.read_bytes()).splitlines()]
     assert seeds == sorted(seeds)
     assert [r["seed"] for _, _, r in L.load_labels(a)] == seeds
+    # growing a committed file: a folder with one more label merged into it, in place
+    more = tmp_path / "more"
+    more.mkdir()
+    extra = L.solve_label(L.spec(7), FAST)
+    inst = L.instance_of(L.spec(7))
+    rec = {**L.spec(7), **extra, "objective": evaluate_indices(inst, extra["routes"]).objective, "at": 0.0}
+    (more / L.LABELS).write_text(json.dumps(rec) + "\n")
+    assert L.main(["export", str(more), str(a), str(a)]) == 0
+    assert [r["seed"] for _, _, r in L.load_labels(a)] == seeds + [L.label_seed(7)]
+    assert L.main(["export", str(a)]) == 2
 
 
 def test_stats_and_cli(three, tmp_path, capsys):
