@@ -25,6 +25,6 @@ mrta generate --family paper-static    --n 40 --m 8  --seeds 0-9 --out instances
 mrta generate --family paper-idealized --n 20 --m 5 --k 4 --seeds 0-9 --out instances/paper-idealized
 mrta generate --family limited-robots  --n 50 --m 6  --seeds 0-9 --out instances/limited-robots
 mrta generate --family paper-dynamic   --n 50 --m 15 --seeds 0-9 --out instances/paper-dynamic
-# calibrated to the paper's Table 2 (benchmarks/calibrate_table2.py; instances/README.md)
+# calibrated to the paper's Table 2 (scripts/calibrate_table2.py; instances/README.md)
 mrta generate --family paper-table2         --n 20  --m 12 --seeds 0-9 --out instances/paper-table2
 mrta generate --family paper-table2-dynamic --n 100 --m 15 --seeds 0-9 --out instances/paper-table2-dynamic

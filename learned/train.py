@@ -481,7 +481,7 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
           command: str = "", init: str | Path | None = None, require_resume: bool = False,
           stop: runfolder.StopRequest | None = None) -> dict[str, Any]:
     """Train ``cfg`` into ``out``. ``init``: a checkpoint whose networks a fresh run starts from
-    (few-shot fine-tuning, learned.experiments.generalization; optimisers and buffers start
+    (few-shot fine-tuning, paper.generalization; optimisers and buffers start
     empty; ignored when the run resumes).
 
     A fresh run (``resume`` false) refuses a folder that already holds a run. ``resume``

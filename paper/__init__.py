@@ -2,12 +2,12 @@
 §5.1 (Fig. 6–9) and the generalization study of §5.2 (Fig. 10), trained by one resumable
 queue and reported with one claims table.
 
-    .venv/bin/python -m learned.experiments all --budget full -o reports/paper --jobs 2
+    .venv/bin/python -m paper all --budget full -o reports/paper --jobs 2
 
-Modules: :mod:`~learned.experiments.budget` (named budgets), :mod:`~learned.experiments.runs`
-(the training queue), :mod:`~learned.experiments.heldout` (held-out metrics of a checkpoint),
-:mod:`~learned.experiments.ablations`, :mod:`~learned.experiments.generalization`,
-:mod:`~learned.experiments.table2` (Table 2), :mod:`~learned.experiments.report` (tables and
-figures), :mod:`~learned.experiments.stats` (verdict rules), :mod:`~learned.experiments.claims`
+Modules: :mod:`~paper.budget` (named budgets), :mod:`~paper.runs`
+(the training queue), :mod:`~paper.heldout` (held-out metrics of a checkpoint),
+:mod:`~paper.ablations`, :mod:`~paper.generalization`,
+:mod:`~paper.table2` (Table 2), :mod:`~paper.report` (tables and
+figures), :mod:`~paper.stats` (verdict rules), :mod:`~paper.claims`
 (claims.md).
 """

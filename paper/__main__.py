@@ -1,10 +1,13 @@
-"""``python -m learned.experiments {all,train,report} --budget NAME -o DIR [--jobs N] [--only LIST]
-[--runs DIR]``: the paper's experiments (Table 2's learned arms, Fig. 6–10) as one command.
+"""``python -m paper {all,train,report} --budget NAME -o DIR [--jobs N] [--only LIST]
+[--runs DIR] [--root DIR]``: the paper's experiments (Table 2's learned arms, Fig. 6–10) as one
+command, run from a checkout (``paper`` is not installed with ``mrta_opt`` / ``learned``).
 
 ``train`` runs the training queue (resumable; runs in ``--runs``, default the budget's
 ``runs_dir``, log in ``<runs>/queue.log``); ``report`` builds ``-o`` (figures, per-experiment
 CSV and markdown tables, README.md, claims.md) from whatever runs exist, partial runs
-reported as partial; ``all`` does both.
+reported as partial; ``all`` does both. Every path is handed in: ``-o``, ``--runs`` and
+``--root`` (the checkout whose ``instances/`` and ``reports/full`` Table 2 reads; default the
+current directory); relative ones are relative to the current directory.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from typing import Any
 
 from mrta_opt.errors import InputError
 from mrta_opt.io import write_atomic
-from learned.experiments import ablations, budget as B, claims as C, generalization, runs as R
+from paper import ablations, budget as B, claims as C, generalization, runs as R
 
 #: --only names, in queue order (Table 2's arms first, Env B's Fig. 8 last).
 NAMES = ("table2", "fig6", "fig7", "fig9", "fig10", "fig8")
@@ -54,7 +57,7 @@ def parse_only(text: str | None) -> tuple[str, ...]:
 
 #: The file that marks a folder as a report of this command: ``-o`` must be new, empty or hold it
 #: (it wrote README.md and claims.md into any folder: ``-o .`` replaced a checkout's README).
-MARKER = ".learned-experiments.json"
+MARKER = ".learned-experiments.json"  # its name from before the move to paper/: old reports stay ours
 
 
 def check_folder(path: Path, flag: str) -> None:
@@ -87,20 +90,21 @@ def check_report_folder(out: Path, budget: B.Budget, partial: bool) -> None:
 
 
 def write_marker(out: Path, budget: B.Budget) -> None:
-    write_atomic(out / MARKER, json.dumps({"made_by": "python -m learned.experiments", "budget": budget.name})
+    write_atomic(out / MARKER, json.dumps({"made_by": "python -m paper", "budget": budget.name})
                  + "\n")
 
 
-def table2_claims(budget: B.Budget, out: Path, jobs: int, from_tables: bool = False) -> list[C.Claim]:
-    """Table 2 through learned/experiments/table2.py (``run`` then ``claim_rows``; with
+def table2_claims(budget: B.Budget, out: Path, jobs: int, from_tables: bool = False, root: Path = Path(".")
+                  ) -> list[C.Claim]:
+    """Table 2 through :mod:`paper.table2` (``run`` then ``claim_rows``; with
     ``from_tables`` only ``claim_rows`` of the report's table2.json)."""
     try:
-        from learned.experiments import table2
+        from paper import table2
     except ImportError as exc:
         return [C.Claim("T2", "Table 2", "Table 2 comparison", "Table 2", reason=f"table2 module missing ({exc})")]
     try:
         if not from_tables:
-            table2.run(budget, out, jobs, runs_dir=budget.runs_dir)
+            table2.run(budget, out, jobs, runs_dir=budget.runs_dir, root=root)
         rows = table2.claim_rows(out)
     except Exception as exc:  # reported as a row: the rest of the report still gets built
         return [C.Claim("T2", "Table 2", "Table 2 comparison", "Table 2",
@@ -117,7 +121,7 @@ def table2_claims(budget: B.Budget, out: Path, jobs: int, from_tables: bool = Fa
 
 
 def build_report(budget: B.Budget, out: Path, only: tuple[str, ...], jobs: int, *, command: str,
-                 train_wall: float | None, from_tables: bool = False) -> list[C.Claim]:
+                 train_wall: float | None, from_tables: bool = False, root: Path = Path(".")) -> list[C.Claim]:
     """The report of ``only`` in ``out``; a partial one (``only`` not every experiment) keeps the
     other experiments' claims of the report already there. ``from_tables``: figures, tables and
     claims from the report's own CSVs and table2.json (no training runs needed; README.md is
@@ -130,7 +134,7 @@ def build_report(budget: B.Budget, out: Path, only: tuple[str, ...], jobs: int, 
     for name in only:
         t0 = time.perf_counter()
         if name == "table2":
-            rows = table2_claims(budget, out, jobs, from_tables)
+            rows = table2_claims(budget, out, jobs, from_tables, root)
         elif name == "fig10":
             rows = generalization.report(budget, out, _tables(out, name) if from_tables else None)
         else:
@@ -157,7 +161,7 @@ def build_report(budget: B.Budget, out: Path, only: tuple[str, ...], jobs: int, 
 
 
 def _tables(out: Path, name: str) -> Any:
-    from learned.experiments.report import Tables
+    from paper.report import Tables
 
     return Tables.read(out / name)
 
@@ -199,7 +203,7 @@ NOTES = (
     "- Table 2's learned arms: `table2-A/{three-layer,sac-flat,two-stage}` trained on `paper-table2` (Env A) and "
     "`table2-B/{three-layer,two-stage}` on `paper-table2-dynamic` (Env B), from `learned/configs/paper-static.toml`, "
     "`sac-flat.toml`, `two-stage.toml`, `paper-dynamic.toml`, `two-stage-dynamic.toml` with the family's sizes; "
-    "`learned/experiments/table2.py` evaluates their checkpoints beside the classical baselines (`table2.md`).",
+    "`paper/table2/` evaluates their checkpoints beside the classical baselines (`table2.md`).",
     "- Fig. 6-8: `global` (the three layers) against `selection-only` (`global_layer = false`: robots select in "
     "turn from the shared task set). The global arm is evaluated with the paper's decode (argmax of π, the "
     "checkpoint's `global_decode`) and, as a named variant of the same checkpoints, the capacity-aware packing "
@@ -224,7 +228,7 @@ def write_readme(out: Path, budget: B.Budget, only, rs: list[R.Run], status: dic
     lines = ["# The paper's experiments, reproduced on this machine", "",
              f"Built by `{command}` (UTC {time.strftime('%Y-%m-%d %H:%M', time.gmtime())}).", "",
              "Rebuild (resumable: finished runs and curve points are skipped):", "",
-             "```bash", f".venv/bin/python -m learned.experiments all --budget {budget.name} -o {out} --jobs 2", "```",
+             "```bash", f".venv/bin/python -m paper all --budget {budget.name} -o {out} --jobs 2", "```",
              "", "`claims.md` opens with the verdict counts and has one short row per claim (its numbers, reason and "
              "budget in `claims-detail.md`); each experiment's folder has its figure (PNG and PDF), `curves.csv`, "
              "`final.csv`, `summary.csv` and `table.md`.", "",
@@ -257,7 +261,7 @@ def write_readme(out: Path, budget: B.Budget, only, rs: list[R.Run], status: dic
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m learned.experiments", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m paper", description=__doc__.splitlines()[0])
     ap.add_argument("action", choices=("all", "train", "report"))
     ap.add_argument("--budget", default="tiny", help=f"one of {', '.join(B.BUDGETS)}")
     ap.add_argument("-o", "--out", default=None,
@@ -266,6 +270,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=1, help="runs trained at once (processes, 1 torch thread each)")
     ap.add_argument("--only", default=None, help=f"comma-separated subset of {','.join(NAMES)}")
     ap.add_argument("--runs", default=None, help="training runs folder (default: the budget's runs_dir)")
+    ap.add_argument("--root", default=".",
+                    help="the checkout Table 2 reads instances/ and reports/full from (default: the current directory)")
     ap.add_argument("--from-tables", action="store_true",
                     help="report only: rebuild figures and claims from the report's own CSVs and table2.json")
     args = ap.parse_args(argv)
@@ -284,6 +290,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.out == "":
             raise InputError("-o", "expected a folder, got ''")
         check_folder(Path(budget.runs_dir), "--runs")
+        if not args.root or not Path(args.root).is_dir():
+            raise InputError("--root", f"expected the checkout's folder, got {args.root!r}"
+                             + ("" if not args.root else " (not a folder)"))
         if args.action in ("all", "report"):
             check_report_folder(out, budget, partial=set(only) != set(NAMES))
             if args.from_tables and not (out / MARKER).is_file():
@@ -291,7 +300,7 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    command = "python -m learned.experiments " + " ".join(shlex.quote(a) for a in (argv if argv is not None
+    command = "python -m paper " + " ".join(shlex.quote(a) for a in (argv if argv is not None
                                                                                   else sys.argv[1:]))
     train_wall = None
     failed: list[str] = []
@@ -305,7 +314,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.action in ("all", "report"):
         try:
             claims = build_report(budget, out, only, args.jobs, command=command, train_wall=train_wall,
-                                  from_tables=args.from_tables)
+                                  from_tables=args.from_tables, root=Path(args.root))
         except InputError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2

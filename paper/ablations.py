@@ -1,5 +1,5 @@
 """The ablations of §5.1 (Fig. 6–9), each one command:
-``python -m learned.experiments all --only fig6`` (or fig7, fig8, fig9).
+``python -m paper all --only fig6`` (or fig7, fig8, fig9).
 
 - Fig. 6 (``paper-idealized``, Env A): Global Allocation + Individual Selection (``global``)
   against Individual Selection alone (``selection-only``: ``global_layer = false``, robots
@@ -23,9 +23,9 @@ from pathlib import Path
 from typing import Any
 
 from mrta_opt.io import write_atomic
-from learned.experiments import heldout, report as P, runs as R, stats
-from learned.experiments.budget import Budget
-from learned.experiments.claims import Claim
+from paper import heldout, report as P, runs as R, stats
+from paper.budget import Budget
+from paper.claims import Claim
 
 GLOBAL, SELECTION = "global", "selection-only"
 SPECS = {

@@ -3,7 +3,7 @@ over training seeds, the budget), the verdict and the rule's reason.
 
 Each row also lists the CSV cells its numbers come from (``checks``: file, arm, variant,
 column, value), written to ``claims.json``; the CI test reads those CSVs back and compares.
-Verdict rules: :mod:`learned.experiments.stats` (the header of claims.md repeats them).
+Verdict rules: :mod:`paper.stats` (the header of claims.md repeats them).
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from mrta_opt.io import write_atomic
-from learned.experiments import runs as R, stats
+from paper import runs as R, stats
 
-RULES = """Verdict rules (learned/experiments/stats.py). The independent unit is the training seed: one value per
+RULES = """Verdict rules (paper/stats.py). The independent unit is the training seed: one value per
 seed (a run's final held-out evaluation; in Table 2 each seed's mean over the common instances), mean ± sample
 std over seeds.
 

@@ -21,9 +21,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from learned.experiments import report as P, runs as R, stats
-from learned.experiments.budget import Budget
-from learned.experiments.claims import Claim
+from paper import report as P, runs as R, stats
+from paper.budget import Budget
+from paper.claims import Claim
 
 SOURCE = "paper-static"
 TARGETS = {"new-tasks": "paper-static-new-tasks", "new-robots": "paper-static-new-robots",
@@ -64,7 +64,7 @@ def first_match(arm: P.Arm, target: float) -> int | None:
 def greedy_reference(budget: Budget) -> dict[str, dict[str, float]]:
     """The ``greedy`` solver on each target's held-out instances (the ones the curves are
     evaluated on): the bar a from-scratch reference must clear (stats.reference_ok)."""
-    from learned.experiments import heldout
+    from paper import heldout
     from mrta_opt.solvers.run import solve
 
     out = {}

@@ -18,7 +18,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from mrta_opt.io import write_atomic
-from learned.experiments import heldout, runs as R, stats
+from paper import heldout, runs as R, stats
 
 METRIC_LABELS = {"objective": "final return (eq. 4)", "return": "return without movement cost",
                  "dis_cost": "movement (distance) cost", "tasks_done": "tasks done", "robots": "robots deployed",

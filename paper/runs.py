@@ -5,7 +5,7 @@ held-out instances along the way.
 A run trains in chunks of ``eval_every`` episodes, each chunk a resume of the one before (the
 trainers' resume state holds optimisers, replay buffers and RNG states, so chunking does not
 change the run), and after every chunk (and at episode 0) evaluates its checkpoint
-(:mod:`learned.experiments.heldout`) into ``curve.csv``: one row per (episode, variant).
+(:mod:`paper.heldout`) into ``curve.csv``: one row per (episode, variant).
 Resumable and skip-if-done: ``run.json``'s ``episodes_done`` and the rows already in
 ``curve.csv`` say what is left. ``--jobs N`` runs N runs at once in spawned processes, each
 with one torch thread; a run whose ``init`` names another run (few-shot fine-tuning) waits
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import csv
+import importlib.resources
 import io
 import json
 import math
@@ -34,10 +35,11 @@ from typing import Any, Callable, Mapping, Sequence
 
 from mrta_opt.bench.worker import watch_parent
 from mrta_opt.io import write_atomic
-from learned.experiments import heldout
-from learned.experiments.budget import Budget
+from paper import heldout
+from paper.budget import Budget
 
-CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+#: The base configs: package data of ``learned`` (learned/configs/*.toml), wherever it is installed.
+CONFIGS = Path(str(importlib.resources.files("learned") / "configs"))
 #: (method, env) -> the base config every run of that method starts from.
 BASE_CONFIGS = {("three-layer", "static"): "paper-static.toml", ("three-layer", "dynamic"): "paper-dynamic.toml",
                 ("sac-flat", "static"): "sac-flat.toml", ("sac-flat", "dynamic"): "sac-flat-dynamic.toml",
@@ -214,14 +216,14 @@ def _train_to(run: Run, out: Path, episodes: int, init: Path | None) -> None:
 
         tc = TrainConfig.from_dict({k: v for k, v in cfg.items() if k != "method"}, source=f"{run.key}:config")
         kwargs: dict[str, Any] = {"init": init} if init is not None else {}
-        train(tc, out, resume=True, progress=False, command=f"learned.experiments {run.key}", **kwargs)
+        train(tc, out, resume=True, progress=False, command=f"paper {run.key}", **kwargs)
         return
     path = out / "config.toml"
     write_atomic(path, to_toml(cfg))
     if init is not None:
         raise ValueError(f"{run.key}: warm start (init) is implemented for three-layer only")
     _trainer(trainer_of(run.method))(config=str(path), out=str(out), resume=True, steps=episodes, seed=None,
-                                     progress=False, command=f"learned.experiments {run.key}")
+                                     progress=False, command=f"paper {run.key}")
 
 
 class RunLocked(RuntimeError):
@@ -511,7 +513,7 @@ def status(run: Run, runs_dir: str | Path) -> str:
 
 
 # ---------------------------------------------------------------------- Table 2's arms
-#: Table 2's learned arms (H6's learned/experiments/table2.py evaluates their checkpoints).
+#: Table 2's learned arms (H6's paper/table2/ evaluates their checkpoints).
 TABLE2_ARMS = {"table2-A": ("static", "paper-table2", ("three-layer", "sac-flat", "two-stage")),
                "table2-B": ("dynamic", "paper-table2-dynamic", ("three-layer", "two-stage"))}
 

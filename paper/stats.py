@@ -16,6 +16,8 @@ Every verdict follows from the numbers by one of these rules (stated in claims.m
 - :func:`per_seed_compare`: arms measured on instances × seeds (Table 2): each seed's mean over
   the common instances is one value (the seed is the independent unit; the instances are a
   fixed set), then :func:`compare` (or a one-sample interval against an arm with one seed).
+- :func:`absolute_verdict`: a figure within ±10 % of the paper's: reproduced; within ±25 %:
+  inconclusive; beyond: refuted (Table 2's absolute claims).
 - :func:`share`: mean(A) / mean(B) with a delta-method 95 % interval (Welch degrees of freedom).
 - :data:`BY_CONSTRUCTION`: both arms share the measured quantity, so it cannot differ.
 - Fewer than 2 seeds on either side: *not testable*.
@@ -52,12 +54,29 @@ def clean(values: Sequence[float]) -> list[float]:
     return [float(v) for v in values if v is not None and not math.isnan(float(v))]
 
 
-def mean_std(values: Sequence[float]) -> tuple[float, float, int]:
-    """Mean, sample standard deviation (0 for one value) and count; NaN mean when empty."""
+#: ``ddof`` of Table 2's spreads (see :func:`mean_std`).
+TABLE2_DDOF = 0
+
+
+def mean_std(values: Sequence[float], *, ddof: int = 1) -> tuple[float, float, int]:
+    """Mean, standard deviation (0 for one value) and count; NaN mean when empty.
+
+    The one meaning of "std" in the paper's reports: the standard deviation of the values
+    handed in, with ``ddof`` 1 (sample std, the default) where the values are replicates
+    (training seeds: the ± bands of Fig. 6–10, ``summary.csv``'s ``*_std``, claims.md's
+    "mean ± std (n seeds)"), and ``ddof`` 0 (population std, :data:`TABLE2_DDOF`) for Table 2's
+    "mean ± std over every run of a row" (instances × seeds) and its "seeds ±" (over the
+    per-seed means), as in the paper's Table 2 and the calibration table (instances/README.md).
+    Both are the meanings the committed reports use; the intervals and verdicts below never use
+    the population std."""
+    if ddof not in (0, 1):
+        raise ValueError(f"ddof: expected 0 or 1, got {ddof!r}")
     v = clean(values)
     if not v:
         return math.nan, math.nan, 0
-    return statistics.fmean(v), statistics.stdev(v) if len(v) > 1 else 0.0, len(v)
+    if len(v) == 1:
+        return v[0], 0.0, 1
+    return statistics.fmean(v), statistics.stdev(v) if ddof == 1 else statistics.pstdev(v), len(v)
 
 
 def pm(values: Sequence[float], digits: int = 1) -> str:
@@ -198,6 +217,17 @@ def per_seed_compare(a: Sequence[tuple[int, str, float]], b: Sequence[tuple[int,
     iv = paired([sign * (x - one) for x in many])
     v, why = side_verdict(iv, higher_is_better)
     return v, f"{why}; {len(many)} seed means against the single-seed arm's value, {unit}", iv, (ma, mb)
+
+
+def absolute_verdict(ours: float, paper: float) -> tuple[str, str]:
+    """A figure against the paper's (Table 2's absolute claims): reproduced within ±10 % of the
+    paper's figure (the calibration's tolerance), inconclusive within ±25 %, refuted beyond."""
+    err = ours / paper - 1.0
+    if abs(err) <= 0.10:
+        return REPRODUCED, f"{100 * err:+.1f} % from the paper's figure (within ±10 %)"
+    if abs(err) <= 0.25:
+        return INCONCLUSIVE, f"{100 * err:+.1f} % from the paper's figure (within ±25 %, beyond ±10 %)"
+    return REFUTED, f"{100 * err:+.1f} % from the paper's figure (beyond ±25 %)"
 
 
 def share(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float] | None:

@@ -11,7 +11,7 @@
 Every result is appended to ``reports/bnp/raw.jsonl`` as it finishes (keyed by part,
 instance and limit), so a rerun resumes and ``--table-only`` just rewrites the table.
 
-    nohup .venv/bin/python benchmarks/bnp_table.py --part all > /tmp/bnp_table.log 2>&1 &
+    nohup .venv/bin/python scripts/bnp_table.py --part all > /tmp/bnp_table.log 2>&1 &
 """
 
 from __future__ import annotations
@@ -134,7 +134,7 @@ def _gap(bound: float, value: float | None) -> float | None:
 
 def table(cache: dict, root_limit: float, limit: float) -> str:
     lines = ["# Column generation and branch-and-price (issue 12)", "",
-             "Made by `benchmarks/bnp_table.py` (raw rows: `raw.jsonl`). Measured on a 2-core machine shared "
+             "Made by `scripts/bnp_table.py` (raw rows: `raw.jsonl`). Measured on a 2-core machine shared "
              "with other jobs (load average at each row's end in `raw.jsonl`; typically 3–7), so wall times are "
              "upper estimates of what an idle machine gives.", ""]
     roots = sorted((r for (part, _, lim), r in cache.items() if part == "root" and lim == root_limit),

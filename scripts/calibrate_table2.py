@@ -23,8 +23,8 @@ reward, activation and distance cost with paper-dynamic's arrivals and moves ``n
 supply, arrival interval and the active limit; only if that misses 5 % do the reward and
 activation ratios join the knobs.
 
-    .venv/bin/python benchmarks/calibrate_table2.py search --log reports/calibration/table2-search.jsonl
-    .venv/bin/python benchmarks/calibrate_table2.py verify          # the committed defaults, seeds 0-9
+    .venv/bin/python scripts/calibrate_table2.py search --log reports/calibration/table2-search.jsonl
+    .venv/bin/python scripts/calibrate_table2.py verify          # the committed defaults, seeds 0-9
 
 Both print a table; ``search`` appends every evaluated point to ``--log`` (JSON Lines).
 """

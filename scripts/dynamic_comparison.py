@@ -7,7 +7,7 @@ robots deployed, tasks completed, decision latency p50/p95 (pooled over all roun
 policy's episodes) and gap to the bound. Episodes are appended to ``<out>.episodes.jsonl``
 as they finish, so a rerun resumes; ``--rebound`` recomputes only the bounds.
 
-    .venv/bin/python benchmarks/dynamic_comparison.py --time-limit 1 > /tmp/dyn.log 2>&1 &
+    .venv/bin/python scripts/dynamic_comparison.py --time-limit 1 > /tmp/dyn.log 2>&1 &
 
 Runs one episode at a time: the rolling policies' latency is their solver's wall time.
 """

@@ -20,7 +20,7 @@ $MRTA bench --quiet --instances $SMALLCV --solvers milp,cpsat,pyvrp,ortools,ga,p
 # exact solvers on mid + CVRPLIB for proven bounds (they refuse what is too large)
 $MRTA bench --quiet --instances instances/mid $CV --solvers milp,cpsat --n-seeds 1 --time-limit 20 --db $DB
 $MRTA bench --quiet --instances instances/paper-static --solvers bnp --n-seeds 1 --time-limit 10 --db $DB
-source benchmarks/learned_jobs.sh  # the learned policy (also rerun alone by learned_rows.sh)
+source scripts/learned_jobs.sh  # the learned policy (also rerun alone by learned_rows.sh)
 $MRTA bench --quiet --instances instances/paper-dynamic --policies auction,rolling:greedy,rolling:pyvrp,rolling:ortools,rolling:ga --n-seeds 1 --time-limit 1 --db $DB
 # one report over everything, and one per instance set (a ranking is only fair within a set)
 $MRTA report --db $DB --out reports/full/report --title "mrta-opt: all committed sets"

@@ -15,7 +15,7 @@ with con:
     n = con.execute("DELETE FROM runs WHERE solver LIKE 'three-layer%'").rowcount
 print(f"deleted {n} old three-layer rows")
 PY
-source benchmarks/learned_jobs.sh
+source scripts/learned_jobs.sh
 $MRTA report --db $DB --out reports/full/report --title "mrta-opt: all committed sets"
 for set in paper-static paper-dynamic; do
   $MRTA report --db $DB --set $set --out reports/full/$set --title "mrta-opt: instances/$set"

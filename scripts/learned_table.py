@@ -2,7 +2,7 @@
 the stored runs of ``reports/full/results.sqlite`` (10 held-out instances per set), written as
 ``reports/learned/comparison.md``.
 
-    .venv/bin/python benchmarks/learned_table.py [--db reports/full/results.sqlite] [--out FILE]
+    .venv/bin/python scripts/learned_table.py [--db reports/full/results.sqlite] [--out FILE]
 
 Static (paper-static): eq. 4 objective, return (rewards − activation costs), dis cost, tasks
 served, and median wall time per solve. Dynamic (paper-dynamic): episode return, dis cost,
@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     con = sqlite3.connect(f"file:{args.db}?mode=ro", uri=True)
     lines = ["# The learned policy next to the runner's solvers (paper scenarios)", "",
-             f"From `{args.db}` by `benchmarks/learned_table.py`; means over the stored runs (one per "
+             f"From `{args.db}` by `scripts/learned_table.py`; means over the stored runs (one per "
              "instance: seeds 0–9 of each family). Static objective = eq. 4 (rewards − activation − "
              "distance), return = rewards − activation costs, all recomputed by the evaluator.", "",
              "## paper-static (n = 40 tasks, m = 8 robots, K = 3; all robots at t = 0)", "",

@@ -2,7 +2,7 @@
 CVRPLIB distance gap, paper-dynamic episodes, latency. Writes ``reports/learned/nco/eval.md``
 and ``eval.json``.
 
-    .venv/bin/python benchmarks/nco_eval.py [--checkpoint learned/checkpoints/nco.pt] [--quick]
+    .venv/bin/python scripts/nco_eval.py [--checkpoint learned/checkpoints/nco.pt] [--quick]
 
 Best known = the best feasible objective any solver reached in ``reports/full/results.sqlite``
 (committed sets), else ``pyvrp`` at 10 s computed here (generated generalisation sets,

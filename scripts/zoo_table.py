@@ -1,11 +1,11 @@
 """Issue table for the solver zoo: objective and gap to the best known per instance, solver and
-time limit (median over seeds), from a results store filled by benchmarks/full_comparison.sh.
+time limit (median over seeds), from a results store filled by scripts/full_comparison.sh.
 
 CVRPLIB instances report the distance gap to the published optimum (their forced-service rewards
 would dilute an objective gap); the other instances the objective gap to the best value any run
 or best_known.json reached (DESIGN.md: gap = (reference − value) / |reference|).
 
-    python benchmarks/zoo_table.py reports/full/results.sqlite > reports/solver-zoo/table.md
+    python scripts/zoo_table.py reports/full/results.sqlite > reports/solver-zoo/table.md
 """
 
 from __future__ import annotations

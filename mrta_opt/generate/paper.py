@@ -122,7 +122,7 @@ def paper_dynamic(rng, name, n, m, k, o: DynamicOptions):
 
 
 # ------------------------------------------------------------------ Table 2 calibration
-# The knobs below were chosen by benchmarks/calibrate_table2.py so that the project's GA, PSO
+# The knobs below were chosen by scripts/calibrate_table2.py so that the project's GA, PSO
 # and auction (their §5.3 defaults, untouched) land near the paper's Table 2 figures; the
 # search and its residuals are in instances/README.md ("paper-table2").
 
@@ -270,7 +270,7 @@ def paper_idealized(rng, name, n, m, k, o: IdealizedOptions):
 # robots, their appearance frequency and carried resources are modified". Env A has no
 # arrivals, so the robots' change here is their resources only (the Env B change of arrival
 # frequency is not modelled: Fig. 10 is run on Env A on this machine, see
-# learned/experiments/generalization.py).
+# paper/generalization.py).
 
 
 @dataclass(frozen=True)

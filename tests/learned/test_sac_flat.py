@@ -179,7 +179,7 @@ def test_tiny_train_writes_outputs_resumes_and_repeats(static_run, tmp_path, cap
 
 def test_chunked_training_equals_one_run_when_chunks_are_not_multiples_of_envs_per_step(tmp_path, tiny_config):
     # steps of envs_per_step episodes ran across checkpoint/eval boundaries, so a run trained
-    # in chunks (learned.experiments) differed from one trained straight through, and its
+    # in chunks (the paper harness, paper/runs.py) differed from one trained straight through, and its
     # evaluations fell at episode 4 instead of 3; now steps stop at every boundary, as the
     # three-layer trainer's (learned.train.steps)
     cfg = tiny_config(tmp_path / "c.toml", episodes=6, checkpoint_every=3, eval_every=3, **FLAT)  # E = 4

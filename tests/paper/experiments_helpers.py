@@ -10,7 +10,7 @@ def sleepy(run, runs_dir):
 
 
 def main(runs_dir: str) -> None:
-    from learned.experiments import budget as B, runs as R
+    from paper import budget as B, runs as R
 
     budget = B.TINY.replace(runs_dir=runs_dir)
     rs = [R.make_run(budget, "fig9", "global", s, family="paper-static") for s in (0, 1)]

@@ -1,4 +1,4 @@
-"""Every experiment of the paper end to end on the tiny budget (`python -m learned.experiments all
+"""Every experiment of the paper end to end on the tiny budget (`python -m paper all
 --budget tiny`): the training queue (2 processes), the report's files, one claims row per claim,
 and the numbers of claims.md equal to the CSV cells they come from. Plus the verdict rules
 and the queue's skip-if-done on small synthetic inputs."""
@@ -8,9 +8,9 @@ import math
 
 import pytest
 
-from learned.experiments import budget as B, claims as C, runs as R, stats
-from learned.experiments.__main__ import MARKER, main
-from learned.experiments.claims import check_cell
+from paper import budget as B, claims as C, runs as R, stats
+from paper.__main__ import MARKER, main
+from paper.claims import check_cell
 
 FIGS = ("fig6", "fig7", "fig8", "fig9", "fig10")
 CLAIM_IDS = ("6a", "6b", "6c", "7a", "7b", "8a", "8b", "9a", "9b", "9c", "9d", "10a", "10b", "10c", "10d", "10e",
@@ -32,9 +32,9 @@ def test_every_experiment_writes_its_files(tiny):
             assert (out / fig / name).stat().st_size > 0, f"{fig}/{name}"
         assert (out / fig / f"{fig}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     readme = (out / "README.md").read_text()
-    assert "python -m learned.experiments all --budget tiny" in readme and "## Runs" in readme
+    assert "python -m paper all --budget tiny" in readme and "## Runs" in readme
     assert (runs / "queue.log").read_text().count("done ") >= 30
-    # Table 2's learned arms trained in the layout table2.py reads
+    # Table 2's learned arms trained in the layout paper/table2 reads
     for arm in ("table2-A/three-layer", "table2-A/sac-flat", "table2-A/two-stage", "table2-B/three-layer",
                 "table2-B/two-stage"):
         for seed in B.TINY.seeds:
@@ -44,7 +44,7 @@ def test_every_experiment_writes_its_files(tiny):
 
 def test_every_run_is_done_with_its_curve(tiny):
     _, runs = tiny
-    from learned.experiments.__main__ import NAMES, queue
+    from paper.__main__ import NAMES, queue
 
     budget = B.TINY.replace(runs_dir=str(runs))
     for r in queue(budget, NAMES):
@@ -121,6 +121,32 @@ def test_bad_arguments_are_one_line_errors(capsys, tmp_path):
     _one_line_error(capsys, ["report", "--only", "fig9", "-o", str(f / "sub"), "--runs", str(tmp_path / "x")], "-o")
     _one_line_error(capsys, ["report", "--only", "fig9", "-o", str(tmp_path / "r"), "--runs", str(f)], "--runs")
     assert f.read_text() == "keep\n" and not (tmp_path / "r").exists()
+    # --root: the checkout Table 2 reads, handed in (it was found from table2.py's place)
+    _one_line_error(capsys, ["report", "--only", "fig9", "-o", str(tmp_path / "r"), "--root", str(f)], "--root")
+    _one_line_error(capsys, ["report", "--only", "fig9", "-o", str(tmp_path / "r"), "--root", ""], "--root")
+    assert not (tmp_path / "r").exists()
+
+
+def _python_m(module, *args, cwd):
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=120)
+
+
+def test_python_m_paper_runs_from_the_checkout_and_the_old_name_forwards(tmp_path):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    p = _python_m("paper", "report", "--budget", "huge", cwd=root)
+    assert p.returncode == 2 and p.stderr == "error: --budget: unknown budget 'huge' (known: tiny, full, paper)\n"
+    old = _python_m("learned.experiments", "report", "--budget", "huge", cwd=root)
+    assert old.returncode == 2
+    assert old.stderr.splitlines() == ["learned.experiments is deprecated: run `python -m paper` from the checkout "
+                                       "(same arguments)", p.stderr.strip()]
 
 
 def test_report_refuses_a_folder_it_did_not_make(capsys, tmp_path, monkeypatch):

@@ -14,7 +14,7 @@ import pytest
 
 pytest.importorskip("torch")
 
-from learned.experiments import budget as B, runs as R  # noqa: E402
+from paper import budget as B, runs as R  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 

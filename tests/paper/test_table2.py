@@ -1,4 +1,4 @@
-"""Table 2 (learned.experiments.table2): the tiny run end to end, "not trained" rows, the
+"""Table 2 (paper.table2): the tiny run end to end, "not trained" rows, the
 learned path with a real checkpoint, and the claims' verdict rule on synthetic numbers."""
 
 import json
@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from learned.experiments import table2
+from paper import table2
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +33,7 @@ def tiny(tmp_path_factory):
     d.mkdir(parents=True)
     shutil.copy(ROOT / "learned" / "checkpoints" / "paper-dynamic.pt", d / "checkpoint.pt")
     (d / "spec.json").write_text(json.dumps({"config": {"episodes": 3}}))
-    data = table2.run("tiny", out, runs_dir=runs)
+    data = table2.run("tiny", out, runs_dir=runs, root=ROOT)
     return out, data
 
 
@@ -102,21 +102,62 @@ def test_rerun_reuses_the_store_and_reruns_rewritten_checkpoints(tiny):
     ga, tl = created("ga"), created("three-layer")
     ckpt = out / "runs" / "table2-A" / "three-layer" / "seed0" / "checkpoint.pt"
     os.utime(ckpt)  # retrained in place: its stored runs are stale
-    again = table2.run("tiny", out, runs_dir=out / "runs")
+    again = table2.run("tiny", out, runs_dir=out / "runs", root=ROOT)
     assert created("ga") == ga  # not rerun
     assert len(created("three-layer")) == len(tl) and min(created("three-layer")) > max(tl)
     assert rows_of(again, "paper-table2")["ga"]["total"] == rows_of(data, "paper-table2")["ga"]["total"]
 
 
-def test_verdict_rule():
-    assert table2.verdict(5.0, 1.0, 9.0, +1)[0] == "reproduced"
-    assert table2.verdict(5.0, -1.0, 11.0, +1)[0] == "inconclusive"
-    assert table2.verdict(-5.0, -9.0, -1.0, +1)[0] == "refuted"
-    assert table2.verdict(-5.0, -11.0, 1.0, +1)[0] == "inconclusive"
-    assert table2.verdict(-5.0, -9.0, -1.0, -1)[0] == "reproduced"
-    assert table2.absolute_verdict(270.0, 263.5)[0] == "reproduced"
-    assert table2.absolute_verdict(210.0, 263.5)[0] == "inconclusive"
-    assert table2.absolute_verdict(130.0, 263.5)[0] == "refuted"
+def test_absolute_verdict_rule_is_the_harness_one():
+    from paper import stats
+
+    assert stats.absolute_verdict(270.0, 263.5)[0] == "reproduced"
+    assert stats.absolute_verdict(210.0, 263.5)[0] == "inconclusive"
+    assert stats.absolute_verdict(130.0, 263.5)[0] == "refuted"
+    # one interval and verdict rule: Table 2 restates none of its own (it had interval / verdict)
+    for name in ("interval", "verdict", "absolute_verdict", "paired_diffs"):
+        assert not any(hasattr(m, name) for m in _table2_modules()), name
+
+
+def _table2_modules():
+    import importlib
+    import pkgutil
+
+    return [table2] + [importlib.import_module(f"paper.table2.{m.name}") for m in pkgutil.iter_modules(table2.__path__)]
+
+
+def test_table2_std_is_the_stats_std_at_ddof_0():
+    """Table 2's "± std" and "seeds ±" are paper.stats.mean_std's population std (the meaning
+    the committed table2.md and claims.md use), not a restated one."""
+    import statistics
+
+    from paper import stats
+
+    vals = _vals([200.0, 210.0, 190.0], seeds=(0, 1))
+    s = table2.summarise(vals)
+    xs = [v["total"] for v in vals]
+    assert s["total"]["std"] == stats.mean_std(xs, ddof=stats.TABLE2_DDOF)[1] == statistics.pstdev(xs)
+    assert s["total"]["seed_std"] == statistics.pstdev([200.0, 201.0])
+    assert stats.mean_std([1.0, 3.0])[1] == statistics.stdev([1.0, 3.0])  # seeds' replicates: sample std
+    with pytest.raises(ValueError):
+        stats.mean_std([1.0, 3.0], ddof=2)
+
+
+def test_no_path_is_derived_from_a_modules_place():
+    """Every path is handed in (``-o``, ``--runs``, ``--root``): table2 read reports/ and
+    instances/ through Path(__file__).parents[2], which breaks outside a checkout."""
+    src = ROOT / "paper"
+    offenders = [str(p.relative_to(ROOT)) for p in src.rglob("*.py") if "__file__" in p.read_text(encoding="utf-8")]
+    assert offenders == []
+
+
+def test_paths_are_relative_to_the_root_handed_in(tmp_path):
+    from paper.table2 import arms
+
+    s = table2.settings_for("tiny")
+    assert arms.default_runs_dir(object(), s, tmp_path) == tmp_path / "runs" / "tiny"
+    assert arms.path_param(tmp_path / "runs" / "x.pt", tmp_path.resolve()) == str(Path("runs") / "x.pt")
+    assert arms.path_param(Path("/elsewhere/x.pt"), tmp_path.resolve()) == "/elsewhere/x.pt"
 
 
 def _row(method, group, values):
@@ -177,7 +218,7 @@ def test_bad_budget_is_an_input_error():
 
 
 def test_store_travels_gzipped_and_is_restored_only_when_missing(tmp_path):
-    from learned.experiments.table2 import pack_store, unpack_store
+    from paper.table2 import pack_store, unpack_store
 
     db = tmp_path / "table2.sqlite"
     assert not unpack_store(db)  # neither file: nothing to do

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from learned.experiments import stats
+from paper import stats
 
 
 def test_old_rules_say_inconclusive_not_partly():
@@ -90,7 +90,7 @@ def test_zero_shot_share_rule_and_reference_bar():
 
 
 def test_fig9a_is_not_testable_by_construction():
-    from learned.experiments import ablations, budget as B, report as P
+    from paper import ablations, budget as B, report as P
 
     runs = ablations.runs(B.TINY, "fig9")
     seq = ablations.fig9_variants()[0]
@@ -113,7 +113,7 @@ def test_figure_legend_sits_below_the_axes():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from learned.experiments import report as P
+    from paper import report as P
 
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.4), squeeze=False)
     for ax in axes[0]:
