@@ -38,8 +38,9 @@ def solve(solver: str | Solver[Any], instance: Instance, *, time_limit: float = 
     runtime = time.perf_counter() - t0
     routes = normalise_routes(instance, result.routes)
     ev = evaluate_indices(instance, routes)
-    if result.optimal and result.bound is not None and not proven(result.bound, ev.objective):
+    if result.optimal and ev.feasible and result.bound is not None and not proven(result.bound, ev.objective):
         # the one optimality rule, whatever the solver: a bound above the plan proves no optimum
+        # (an infeasible plan keeps its claim, so the bench flags it as 'claimed optimal but infeasible')
         result = dataclasses.replace(result, optimal=False, info={**result.info, "uncertified": (
             f"bound {result.bound:.9g} is above the objective {ev.objective:.9g}: optimality not proven")})
     named = {instance.robot_ids[i]: [instance.task_ids[j] for j in r] for i, r in enumerate(routes)}
