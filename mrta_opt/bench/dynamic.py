@@ -3,7 +3,7 @@
 per (scenario, policy, seed), stored as ``kind = 'dynamic'`` rows.
 
 The worker simulates and sends back the event log; the parent replays it
-(:func:`mrta_opt.dynamic.record.replay`) and stores the replayed return, so an episode's score
+(:func:`mrta_opt.dynamic.replay.replay`) and stores the replayed return, so an episode's score
 comes from the instance and the simulator's rules, never from the policy's own bookkeeping.
 """
 
@@ -47,7 +47,7 @@ def run_episode(inst: Instance, policy: str, *, seed: int, time_limit: float,
 
 def episode_row(inst: Instance, result: dict[str, Any]) -> dict[str, Any]:
     """Parent side: the store columns of a finished episode, re-scored by replaying its log."""
-    from mrta_opt.dynamic.record import replay
+    from mrta_opt.dynamic.replay import replay
 
     metrics = result.get("metrics") or {}
     problems = []

@@ -149,11 +149,11 @@ def _solver_object(target: str):
 
 def run(args) -> int:
     from mrta_opt.bench import jobs as jobs_mod
-    from mrta_opt.bench.executors import make_executor
     from mrta_opt.bench.failures import error_groups, stored_errors
     from mrta_opt.bench.progress import Heartbeat, plan_line
-    from mrta_opt.bench.runner import progress_enabled, run_jobs
+    from mrta_opt.bench.runner import progress_enabled
     from mrta_opt.bench.store import Store
+    from mrta_opt.bench.sweep import run_bench
 
     fields.time_limit(args.time_limit, "--time-limit")
     if args.workers is not None and args.workers < 1:
@@ -166,35 +166,29 @@ def run(args) -> int:
     solvers = resolve_solvers(args.solvers) if args.solvers else []
     policies = [p.strip() for p in args.policies.split(",") if p.strip()] if args.policies else []
     check_params(params, solvers, policies)
-    todo = []
-    if solvers:
-        todo += jobs_mod.make_jobs(refs, solvers, seeds, args.time_limit, params)
-    if policies:
-        from mrta_opt.bench.dynamic import make_episode_jobs
-        todo += make_episode_jobs(refs, policies, seeds, args.time_limit, params)
     if args.report:  # a report folder that would swallow the store is refused before the sweep
         from mrta_opt.bench.report import check_report_dir
         check_report_dir(args.report, args.db)
+    keys: set[tuple] = set()
+
+    def start(todo, store, executor):  # the plan line before the sweep; the heartbeat during it
+        keys.update(j.key for j in todo)
+        stale_keys: set[tuple] = set()
+        if not args.keep_stale:  # rows made by other code are about to be rerun: not "stored"
+            from mrta_opt.bench.runner import job_provenance, stale_rows
+            stale_keys = {k for ks in stale_rows(todo, store, job_provenance(todo))[0].values() for k in ks}
+        stored = len((keys & store.existing_keys()) - stale_keys)
+        dynamic = len({j.key for j in todo if j.kind == "dynamic"} - (store.existing_keys() - stale_keys))
+        plan = plan_line(total=len(keys), stored=stored, time_limit=args.time_limit,
+                         workers=getattr(executor, "workers", 1), dynamic=dynamic)
+        print(f"mrta bench: {plan}", file=sys.stderr)
+        return None if args.quiet or progress_enabled() else Heartbeat(len(keys) - stored)
+
+    summary = run_bench(refs, solvers, policies=policies, seeds=seeds, time_limit=args.time_limit, db=args.db,
+                        params=params, workers=args.workers, executor=args.executor, address=args.address,
+                        progress=False if args.quiet else None, retry_errors=args.retry_errors,
+                        keep_stale=args.keep_stale, on_start=start)
     with Store(args.db) as store:
-        if args.retry_errors:
-            store.delete_errors(j.key for j in todo)  # this run's jobs only
-        executor = make_executor(args.executor, args.workers, args.address)
-        try:
-            keys = {j.key for j in todo}
-            stale_keys: set[tuple] = set()
-            if not args.keep_stale:  # rows made by other code are about to be rerun: not "stored"
-                from mrta_opt.bench.runner import job_provenance, stale_rows
-                stale_keys = {k for ks in stale_rows(todo, store, job_provenance(todo))[0].values() for k in ks}
-            stored = len((keys & store.existing_keys()) - stale_keys)
-            dynamic = len({j.key for j in todo if j.kind == "dynamic"} - (store.existing_keys() - stale_keys))
-            plan = plan_line(total=len(keys), stored=stored, time_limit=args.time_limit,
-                             workers=getattr(executor, "workers", 1), dynamic=dynamic)
-            print(f"mrta bench: {plan}", file=sys.stderr)
-            beat = None if args.quiet or progress_enabled() else Heartbeat(len(keys) - stored)
-            summary = run_jobs(todo, store, executor, progress=False if args.quiet else None, on_job=beat,
-                               keep_stale=args.keep_stale)
-        finally:
-            executor.close()
         for note in summary.notes():
             print(f"mrta bench: {note}", file=sys.stderr)
         print(f"mrta bench: {summary.line()} -> {args.db}")

@@ -43,7 +43,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from mrta_opt.dynamic.record import EpisodeRecord, ReplayMismatch, replay_record
+    from mrta_opt.dynamic.record import EpisodeRecord
+    from mrta_opt.dynamic.replay import ReplayMismatch, replay_record
 
     from mrta_opt.commands.options import load_instance
 

@@ -7,6 +7,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from mrta_opt import plugins
 from mrta_opt.errors import InputError
 
 
@@ -42,25 +43,20 @@ def register(sub) -> None:
 
 #: entry-point group through which packages offer trainers (``learned`` registers
 #: ``three-layer`` and ``nco``); a config's ``method`` names one, three-layer by default
-TRAINERS = "mrta_opt.trainers"
+TRAINERS = plugins.TRAINERS
 
 
 def run(args) -> int:
-    from importlib.metadata import entry_points
-
     if importlib.util.find_spec("torch") is None:
         raise InputError("train", "needs torch; install the learned extra: "
                                   "pip install -c constraints.txt -e '.[learned]'")
     method = _method(args.config) or "three-layer"
-    found = {ep.name: ep for ep in entry_points(group=TRAINERS)}
+    found = plugins.entry_points(TRAINERS)
     if method not in found:
         known = (", ".join(sorted(found))
                  or "none: install the learned extra (pip install -c constraints.txt -e '.[learned]')")
         raise InputError(f"{args.config}:method", f"no trainer {method!r} (known: {known})")
-    try:
-        trainer = found[method].load()
-    except ImportError as exc:
-        raise InputError("train", f"trainer {method!r} cannot be loaded ({exc})") from None
+    trainer = plugins.load(found[method], kind="trainer", name=method, field="train")
     out = Path(args.out)
     for p in (out, *out.parents):  # the run directory, or the first of its parents that exists
         if p.exists():

@@ -5,7 +5,8 @@
 """
 
 from mrta_opt.dynamic.policies import AuctionPolicy, NearestPolicy, Policy, RollingResolve, StaticPlanPolicy
-from mrta_opt.dynamic.record import EpisodeRecord, replay
+from mrta_opt.dynamic.record import EpisodeRecord
+from mrta_opt.dynamic.replay import replay
 from mrta_opt.dynamic.registry import make_policy
 from mrta_opt.dynamic.simulator import AllocationError, Simulator, simulate
 from mrta_opt.dynamic.snapshot import Snapshot

@@ -12,14 +12,12 @@ factory may name the modules it needs in ``requires`` and what to install in ``r
 
 from __future__ import annotations
 
-import importlib
-from importlib.metadata import entry_points
-from typing import Any, Callable
+from typing import Any
 
-from mrta_opt import fields
+from mrta_opt import fields, plugins
 from mrta_opt.errors import InputError
 
-ENTRY_POINT_GROUP = "mrta_opt.policies"
+ENTRY_POINT_GROUP = plugins.POLICIES
 ROLLING = "rolling:"
 
 #: name -> "module:factory", imported lazily.
@@ -31,18 +29,13 @@ BUILTIN: dict[str, str] = {
 
 def _catalogue() -> dict[str, str]:
     cat = dict(BUILTIN)
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        cat.setdefault(ep.name, ep.value)
+    for name, target in plugins.entry_points(ENTRY_POINT_GROUP).items():
+        cat.setdefault(name, target)
     return cat
 
 
 def names() -> list[str]:
     return [f"{ROLLING}SOLVER[:K]", *_catalogue()]
-
-
-def _load(target: str) -> Callable[..., Any]:
-    module, _, attr = target.partition(":")
-    return getattr(importlib.import_module(module), attr)
 
 
 def make_policy(spec: str, *, time_limit: float = 1.0, params: Any = None):
@@ -63,10 +56,7 @@ def make_policy(spec: str, *, time_limit: float = 1.0, params: Any = None):
     cat = _catalogue()
     if spec not in cat:
         raise InputError("policy", f"unknown policy {spec!r} (known: {', '.join(names())})")
-    try:
-        factory = _load(cat[spec])
-    except ImportError as exc:
-        raise InputError("policy", f"policy {spec!r} is not available here: {exc}") from None
+    factory = plugins.load(cat[spec], kind="policy", name=spec)
     from mrta_opt.solvers.registry import missing_requirement
 
     missing = missing_requirement(factory)

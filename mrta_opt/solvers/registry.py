@@ -6,15 +6,14 @@
 from __future__ import annotations
 
 import functools
-import importlib
 import importlib.util
 from dataclasses import dataclass
-from importlib.metadata import entry_points
 
+from mrta_opt import plugins
 from mrta_opt.errors import InputError
 from mrta_opt.solvers.base import Solver
 
-ENTRY_POINT_GROUP = "mrta_opt.solvers"
+ENTRY_POINT_GROUP = plugins.SOLVERS
 
 #: name -> "module:Class" (imported lazily, so listing solvers stays cheap).
 BUILTIN: dict[str, str] = {
@@ -43,7 +42,7 @@ class SolverInfo:
 def _plugins() -> tuple[tuple[str, str], ...]:
     """(name, target) of the installed entry points, read once per process (scanning the
     installed distributions costs ~10 ms, and every solve looks its solver up)."""
-    return tuple((ep.name, ep.value) for ep in entry_points(group=ENTRY_POINT_GROUP))
+    return tuple(plugins.entry_points(ENTRY_POINT_GROUP).items())
 
 
 def _catalogue() -> dict[str, SolverInfo]:
@@ -74,20 +73,12 @@ def missing_requirement(obj: object) -> str | None:
     return None
 
 
-def _load_class(target: str) -> type:
-    module, _, attr = target.partition(":")
-    return getattr(importlib.import_module(module), attr)
-
-
 def get(name: str) -> Solver:
     """A fresh solver object by registered name; raises InputError for unknown names."""
     cat = _catalogue()
     if name not in cat:
         raise InputError("solver", f"unknown solver {name!r} (known: {', '.join(cat)})")
-    try:
-        cls = _load_class(cat[name].target)
-    except ImportError as exc:
-        raise InputError("solver", f"solver {name!r} is not available here: {exc}") from None
+    cls = plugins.load(cat[name].target, kind="solver", name=name)
     missing = missing_requirement(cls)
     if missing is not None:
         raise InputError("solver", f"solver {name!r} {missing}")
@@ -99,7 +90,7 @@ def describe() -> list[tuple[str, str]]:
     rows = []
     for name, info in _catalogue().items():
         try:
-            cls = _load_class(info.target)
+            cls = plugins.load_target(info.target)
             missing = missing_requirement(cls)
             rows.append((name, cls.description if missing is None else f"{cls.description} [{missing}]"))
         except ImportError as exc:

@@ -14,7 +14,7 @@ from gymnasium.utils.env_checker import check_env
 import mrta_opt.dynamic.gym_env  # noqa: F401  (registers mrta/Dynamic-v0)
 from mrta_opt.dynamic.gym_env import ENV_ID, DynamicAllocationEnv
 from mrta_opt.dynamic.policies import nearest_neighbour_order
-from mrta_opt.dynamic.record import replay
+from mrta_opt.dynamic.replay import replay
 from mrta_opt.dynamic.scenario import staggered_arrivals
 from mrta_opt.errors import InputError
 

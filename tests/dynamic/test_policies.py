@@ -10,7 +10,7 @@ import pytest
 
 from mrta_opt.dynamic.policies import (AuctionPolicy, NearestPolicy, RollingResolve, cheapest_insertion_order,
                                        nearest_neighbour_order)
-from mrta_opt.dynamic.record import replay
+from mrta_opt.dynamic.replay import replay
 from mrta_opt.dynamic.registry import make_policy
 from mrta_opt.dynamic.residual import residual_instance
 from mrta_opt.dynamic.scenario import staggered_arrivals

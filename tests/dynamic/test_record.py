@@ -8,7 +8,8 @@ import pytest
 
 from mrta_opt.cli import main
 from mrta_opt.dynamic.policies import AuctionPolicy, NearestPolicy, StaticPlanPolicy
-from mrta_opt.dynamic.record import EpisodeRecord, ReplayMismatch, latency_stats, read_jsonl, replay, replay_record
+from mrta_opt.dynamic.record import EpisodeRecord, latency_stats, read_jsonl
+from mrta_opt.dynamic.replay import ReplayMismatch, replay, replay_record
 from mrta_opt.dynamic.scenario import staggered_arrivals
 from mrta_opt.dynamic.simulator import simulate
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mrta_opt.dynamic.policies import NearestPolicy, StaticPlanPolicy
-from mrta_opt.dynamic.record import replay
+from mrta_opt.dynamic.replay import replay
 from mrta_opt.dynamic.scenario import staggered_arrivals
 from mrta_opt.dynamic.simulator import AllocationError, Simulator, simulate
 from mrta_opt.errors import InputError
