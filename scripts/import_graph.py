@@ -105,8 +105,9 @@ def arrows(known: dict[str, Path]) -> list[Arrow]:
             for target in targets:
                 while target and target not in known:  # `import mrta_opt.x.y` of a name inside a module
                     target = target.rpartition(".")[0]
-                if target.startswith(PACKAGE) and target != name:
-                    found.append(Arrow(name, target, node.lineno, lazy))
+                arrow = Arrow(name, target, node.lineno, lazy)
+                if target.startswith(PACKAGE) and target != name and arrow not in found:
+                    found.append(arrow)
     return found
 
 

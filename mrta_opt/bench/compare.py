@@ -65,7 +65,7 @@ def _per_solver(db: str, sets: Sequence[str] | None) -> tuple[dict[tuple[str, st
                 cell["gaps"].append(r.gap)
             if r.status == "ok" and r.runtime is not None:
                 cell["times"].append(r.runtime)
-    commits = Counter(describe(r.get("code_commit"), r.get("code_dirty"), r.get("code_tree")) for r in data.runs)
+    commits = Counter(describe(r.code_commit, r.code_dirty, r.code_tree) for r in data.runs)
     return out, [f"{c} ({n} runs)" for c, n in commits.most_common()]
 
 

@@ -63,8 +63,8 @@ def _best_known_file(path: str) -> dict[str, Any]:
     return data if isinstance(data, dict) else {}
 
 
-def _feasible_static(runs: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    return [r for r in runs if r["kind"] == "static" and r["status"] == "ok" and r["feasible"]]
+def _feasible_static(runs: Iterable[RunRecord]) -> list[RunRecord]:
+    return [r for r in runs if r.kind == "static" and r.status == "ok" and r.feasible]
 
 
 def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
@@ -74,31 +74,31 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
     relaxation bound (within ``bound_budget_s`` in all) and the column-generation bound
     (``colgen_limit_s`` per instance, ``colgen_budget_s`` in all) for instances without a
     proven optimum; cached ones are used either way."""
-    runs = store.runs() if runs is None else runs
-    by_inst: dict[str, list[dict]] = defaultdict(list)
+    runs = store.runs() if runs is None else [RunRecord.of(r) for r in runs]
+    by_inst: dict[str, list[RunRecord]] = defaultdict(list)
     for r in _feasible_static(runs):
-        by_inst[r["instance_sha256"]].append(r)
+        by_inst[r.instance_sha256].append(r)
     files: dict[str, dict] = {}
     out: dict[str, Reference] = {}
     deadline = time.perf_counter() + bound_budget_s
     colgen_deadline = time.perf_counter() + colgen_budget_s
     for sha, info in store.instance_rows().items():
         rs = by_inst.get(sha, [])
-        proofs = [r for r in rs if r["optimal"]]
+        proofs = [r for r in rs if r.optimal]
         disagreement = _disagreement(proofs)
-        exact = {s: [r for r in proofs if r["solver"] == s] for s in EXACT_SOLVERS}
+        exact = {s: [r for r in proofs if r.solver == s] for s in EXACT_SOLVERS}
         ref: Reference | None = None
         if disagreement is None and proofs:
-            best = max(proofs, key=lambda r: r["objective"])
+            best = max(proofs, key=lambda r: r.objective)
             kind = "certified" if all(exact.values()) else "proven"
-            src = "+".join(sorted({r["solver"] for r in proofs}))
-            ref = Reference(sha, info["name"], kind, best["objective"], f"optimum proved by {src}")
+            src = "+".join(sorted({r.solver for r in proofs}))
+            ref = Reference(sha, info["name"], kind, best.objective, f"optimum proved by {src}")
         if ref is None:
             folder = str(Path(info["path"]).parent)
             if folder not in files:
                 files[folder] = _best_known_file(info["path"])
             entry = files[folder].get(info["name"])
-            cands = [(r["objective"], f"run {r['solver']} seed {r['seed']}") for r in rs]
+            cands = [(r.objective, f"run {r.solver} seed {r.seed}") for r in rs]
             if isinstance(entry, dict) and isinstance(entry.get("objective"), (int, float)):
                 # first, so that a run only matching the published value does not hide its source
                 cands.insert(0, (float(entry["objective"]), f"best_known.json ({entry.get('source', '?')})"))
@@ -114,7 +114,7 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
         bound, bound_src = None, ""
         if ref is None or ref.kind == "best-known":
             # the tightest upper bound known: solvers' own proven bounds, the relaxation bound
-            cands = [(r["bound"], f"bound proved by {r['solver']}") for r in rs if r["bound"] is not None]
+            cands = [(r.bound, f"bound proved by {r.solver}") for r in rs if r.bound is not None]
             if bounds:
                 rb = cached_bound(store, sha, allow_compute=time.perf_counter() < deadline)
                 if rb is not None:
@@ -148,15 +148,15 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
     return out
 
 
-def _disagreement(proofs: Sequence[Mapping[str, Any]]) -> str | None:
+def _disagreement(proofs: Sequence[RunRecord]) -> str | None:
     if not proofs:
         return None
-    hi = max(proofs, key=lambda r: r["objective"])
-    lo = min(proofs, key=lambda r: r["objective"])
-    if close(hi["objective"], lo["objective"]):
+    hi = max(proofs, key=lambda r: r.objective)
+    lo = min(proofs, key=lambda r: r.objective)
+    if close(hi.objective, lo.objective):
         return None
-    return (f"proven optima disagree: {hi['solver']} {hi['objective']:.9g} vs "
-            f"{lo['solver']} {lo['objective']:.9g}")
+    return (f"proven optima disagree: {hi.solver} {hi.objective:.9g} vs "
+            f"{lo.solver} {lo.objective:.9g}")
 
 
 def cached_bound(store: Store, sha256: str, *, allow_compute: bool = True) -> float | None:
@@ -338,19 +338,19 @@ def integrity_failures(store: Store, runs: Sequence[Mapping[str, Any]] | None = 
                        refs: dict[str, Reference] | None = None) -> list[str]:
     """What must never happen: infeasible plans, re-check mismatches, proven optima that
     disagree, and any run (or best_known.json entry) beating a proven optimum."""
-    runs = store.runs() if runs is None else runs
+    runs = store.runs() if runs is None else [RunRecord.of(r) for r in runs]
     refs = references(store, runs, bounds=False) if refs is None else refs
     out = []
     for r in runs:
-        where = f"{r['instance_name']} / {r['solver']} / seed {r['seed']}"
-        if r["status"] == "ok" and r["feasible"] is False:
+        where = f"{r.instance_name} / {r.solver} / seed {r.seed}"
+        if r.status == "ok" and r.feasible is False:
             out.append(f"{where}: infeasible plan")
-        elif r["integrity"]:
-            out.append(f"{where}: {r['integrity']}")
-    feasible: dict[str, list[dict]] = defaultdict(list)
+        elif r.integrity:
+            out.append(f"{where}: {r.integrity}")
+    feasible: dict[str, list[RunRecord]] = defaultdict(list)
     for r in _feasible_static(runs):
-        feasible[r["instance_sha256"]].append(r)
-    proofs = {sha: [r for r in rs if r["optimal"]] for sha, rs in feasible.items()}
+        feasible[r.instance_sha256].append(r)
+    proofs = {sha: [r for r in rs if r.optimal] for sha, rs in feasible.items()}
     proofs = {sha: ps for sha, ps in proofs.items() if ps}
     for sha, ref in refs.items():
         if ref.disagreement:
@@ -358,46 +358,46 @@ def integrity_failures(store: Store, runs: Sequence[Mapping[str, Any]] | None = 
         ps = proofs.get(sha)
         if not ps or ref.disagreement:
             continue
-        opt = max(p["objective"] for p in ps)
+        opt = max(p.objective for p in ps)
         for r in feasible[sha]:
-            if exceeds(r["objective"], opt):
-                out.append(f"{ref.name}: {r['solver']} seed {r['seed']} objective {r['objective']:.9g} "
+            if exceeds(r.objective, opt):
+                out.append(f"{ref.name}: {r.solver} seed {r.seed} objective {r.objective:.9g} "
                            f"beats the proven optimum {opt:.9g}")
     for rs in feasible.values():  # a proven upper bound caps every feasible plan
-        bounded = [r for r in rs if r["bound"] is not None]
+        bounded = [r for r in rs if r.bound is not None]
         if not bounded:
             continue
-        for b in sorted({r["bound"] for r in bounded}):
-            above = [r for r in rs if exceeds(r["objective"], b)]
+        for b in sorted({r.bound for r in bounded}):
+            above = [r for r in rs if exceeds(r.objective, b)]
             if not above:
                 break  # looser bounds are not beaten either
-            claim = next(r for r in bounded if r["bound"] == b)
-            best = max(above, key=lambda r: r["objective"])
-            out.append(f"{claim['instance_name']}: the bound {b:.9g} proved by {claim['solver']} seed "
-                       f"{claim['seed']} is below {len(above)} feasible plan(s), best {best['solver']} "
-                       f"{best['objective']:.9g}")
+            claim = next(r for r in bounded if r.bound == b)
+            best = max(above, key=lambda r: r.objective)
+            out.append(f"{claim.instance_name}: the bound {b:.9g} proved by {claim.solver} seed "
+                       f"{claim.seed} is below {len(above)} feasible plan(s), best {best.solver} "
+                       f"{best.objective:.9g}")
     for sha, ref in refs.items():  # the column-generation bound caps every plan and episode
         if ref.kind != "colgen bound" or ref.value is None:
             continue
-        above = [r for r in runs if r["instance_sha256"] == sha and r["status"] == "ok" and r["feasible"]
-                 and exceeds(r["objective"], ref.value)]
+        above = [r for r in runs if r.instance_sha256 == sha and r.status == "ok" and r.feasible
+                 and exceeds(r.objective, ref.value)]
         if above:
-            best = max(above, key=lambda r: r["objective"])
+            best = max(above, key=lambda r: r.objective)
             out.append(f"{ref.name}: the upper bound {ref.value:.9g} ({ref.source}) is below {len(above)} "
-                       f"feasible plan(s) or episode(s), best {best['solver']} {best['objective']:.9g}")
+                       f"feasible plan(s) or episode(s), best {best.solver} {best.objective:.9g}")
     for r in runs:  # the static optimum bounds every episode's return (DESIGN.md, noise off)
-        ps = proofs.get(r["instance_sha256"])
-        ref = refs.get(r["instance_sha256"])
-        if r["kind"] == "dynamic" and r["status"] == "ok" and r["feasible"] and ps and ref and not ref.disagreement:
-            opt = max(p["objective"] for p in ps)
-            if exceeds(r["objective"], opt):
-                out.append(f"{r['instance_name']}: episode of {r['solver']} seed {r['seed']} returns "
-                           f"{r['objective']:.9g}, above the static optimum {opt:.9g}")
+        ps = proofs.get(r.instance_sha256)
+        ref = refs.get(r.instance_sha256)
+        if r.kind == "dynamic" and r.status == "ok" and r.feasible and ps and ref and not ref.disagreement:
+            opt = max(p.objective for p in ps)
+            if exceeds(r.objective, opt):
+                out.append(f"{r.instance_name}: episode of {r.solver} seed {r.seed} returns "
+                           f"{r.objective:.9g}, above the static optimum {opt:.9g}")
     for sha, info in store.instance_rows().items():
         if sha not in proofs or refs.get(sha) is None or refs[sha].disagreement:
             continue
         entry = _best_known_file(info["path"]).get(info["name"])
-        opt = max(p["objective"] for p in proofs[sha])
+        opt = max(p.objective for p in proofs[sha])
         if isinstance(entry, dict) and isinstance(entry.get("objective"), (int, float)) \
                 and exceeds(float(entry["objective"]), opt):
             out.append(f"{info['name']}: best_known.json {entry['objective']} beats the proven optimum {opt:.9g}")

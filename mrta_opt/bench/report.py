@@ -78,9 +78,9 @@ def showcase_instance(s: SetData) -> str | None:
     solvers: dict[str, set] = {}
     size: dict[str, int] = {}
     for r in s.rows:
-        if r["status"] == "ok" and r["feasible"]:
-            solvers.setdefault(r["instance_sha256"], set()).add(r["solver"])
-            size[r["instance_sha256"]] = r["n"]
+        if r.status == "ok" and r.feasible:
+            solvers.setdefault(r.instance_sha256, set()).add(r.solver)
+            size[r.instance_sha256] = r.n
     if not solvers:
         return None
     most = max(len(v) for v in solvers.values())
@@ -99,12 +99,12 @@ def routes_instance(s: SetData) -> str | None:
     plans: dict[str, dict[str, tuple[int, str, float]]] = {}
     size: dict[str, int] = {}
     for r in s.rows:
-        if r["status"] == "ok" and r["feasible"] and r["routes"] is not None and label_of(r) in best:
-            mine = plans.setdefault(r["instance_sha256"], {})
-            cand = (r["seed"], json.dumps(r["routes"], sort_keys=True), float(r["objective"]))
+        if r.status == "ok" and r.feasible and r.routes is not None and label_of(r) in best:
+            mine = plans.setdefault(r.instance_sha256, {})
+            cand = (r.seed, json.dumps(r.routes, sort_keys=True), float(r.objective))
             if label_of(r) not in mine or cand[0] < mine[label_of(r)][0]:
                 mine[label_of(r)] = cand
-            size[r["instance_sha256"]] = r["n"]
+            size[r.instance_sha256] = r.n
     if not plans:
         return None
     most = max(len(v) for v in plans.values())
@@ -147,13 +147,13 @@ def set_figures(store: Store, data: ReportData, s: SetData) -> list[Figure]:
                     "Pareto front dashed",
                     plots.encode(plots.quality_latency_figure(pts, styles, s.base_of, front, xlabel=when, ylabel=what,
                                                               title=f"Quality vs decision time on {s.short}"))))
-    if s.quality == "dgap" and any(r["dgap"] is not None for r in s.rows):
+    if s.quality == "dgap" and any(r.dgap is not None for r in s.rows):
         out.append((f"{s.slug}-distance-gap", f"Distance gap to the published optimum on {s.short}, per solver "
                     "and instance (runs serving every task; lower is better)",
                     plots.encode(plots.gap_figure(s.rows, s.order, styles, groups, value="dgap",
                                                   what="distance gap to published optimum",
                                                   by="instance_name", by_label="instance"))))
-    elif any(r["gap"] is not None for r in s.rows):
+    elif any(r.gap is not None for r in s.rows):
         out.append((f"{s.slug}-gap", f"Optimality gap by solver and size on {s.short} (lower is better)",
                     plots.encode(plots.gap_figure(s.rows, s.order, styles, groups))))
     if s.latency:
@@ -162,26 +162,26 @@ def set_figures(store: Store, data: ReportData, s: SetData) -> list[Figure]:
     sha = showcase_instance(s)
     if sha is not None:
         ref = data.refs.get(sha)
-        rs = [r for r in s.rows if r["instance_sha256"] == sha]
+        rs = [r for r in s.rows if r.instance_sha256 == sha]
         name = rs[0]["instance_name"]
         out.append((f"{s.slug}-anytime", f"Anytime curves on {name}",
                     plots.encode(plots.anytime_figure(rs, styles, groups, name, ref.value if ref else None))))
     sha = routes_instance(s)
     if sha is not None:
-        rs = [r for r in s.rows if r["instance_sha256"] == sha]
+        rs = [r for r in s.rows if r.instance_sha256 == sha]
         name = rs[0]["instance_name"]
-        ok = [r for r in rs if r["status"] == "ok" and r["feasible"]]
+        ok = [r for r in rs if r.status == "ok" and r.feasible]
         out.append((f"{s.slug}-routes", f"Plans on {name}, where the solvers' plans differ most: one map per "
                     "distinct plan (each solver's best-ranked variant; solvers with the same plan share a map)",
                     plots.encode(plots.routes_figure(store.instance(sha), ok, best_variants(s), value=s.quality,
                                                      what="distance gap" if s.quality == "dgap" else "gap"))))
-    logged = [r for r in s.episodes if r["status"] == "ok" and (r["metrics"] or {}).get("events")]
+    logged = [r for r in s.episodes if r.status == "ok" and (r.metrics or {}).get("events")]
     if logged:
-        first = min(logged, key=lambda r: r["instance_name"])["instance_sha256"]
-        eps = sorted((r for r in logged if r["instance_sha256"] == first), key=lambda r: (label_of(r), r["seed"]))
+        first = min(logged, key=lambda r: r.instance_name).instance_sha256
+        eps = sorted((r for r in logged if r.instance_sha256 == first), key=lambda r: (label_of(r), r.seed))
         seen: dict[str, list] = {}
         for r in eps:
-            seen.setdefault(label_of(r), r["metrics"]["events"])  # one episode per policy
+            seen.setdefault(label_of(r), r.metrics["events"])  # one episode per policy
         out.append((f"{s.slug}-timeline", f"Robots' activity in one episode per policy on {eps[0]['instance_name']}",
                     plots.encode(plots.timeline_figure(list(seen.items()), eps[0]["instance_name"]))))
     return out
@@ -393,7 +393,7 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
     tables, figures and references."""
     from mrta_opt.bench.failures import error_lines, refusal_lines
 
-    n_status = Counter(r["status"] for r in data.runs)
+    n_status = Counter(r.status for r in data.runs)
     when = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     errors = error_lines(data.runs)
     refusals = refusal_lines(data.runs)
@@ -408,7 +408,7 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
             f"{len(data.refs)} instances in {len({s.name for s in data.sets})} set(s), {len(data.runs)} runs "
             f"({', '.join(f'{k} {v}' for k, v in sorted(n_status.items()))}); integrity failures: "
             f"**{len(data.failures)}**; solver errors: **{len(errors)}**; refusal reasons: **{len(refusals)}**."]
-    codes = {(r.get("code_tree"), r.get("code_commit")) for r in data.runs}
+    codes = {(r.code_tree, r.code_commit) for r in data.runs}
     if len(codes) > 1:  # rows from several versions of the code side by side: say so up front
         lead.append(f"**The runs were made by {len(codes)} versions of the code** (one of them may be unknown: "
                     "stored before code versions were recorded); see the code row under Conditions.")

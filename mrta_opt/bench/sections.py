@@ -12,7 +12,7 @@ import json
 import re
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -72,18 +72,18 @@ class SetData:
 @dataclass
 class ReportData:
     db: str
-    runs: list[dict[str, Any]]
+    runs: list[RunRecord]
     refs: dict[str, Reference]
     failures: list[str]
     sets: list[SetData]
     sweeps: list[dict[str, Any]]
 
     @property
-    def rows(self) -> list[dict[str, Any]]:
+    def rows(self) -> list[RunRecord]:
         return [r for s in self.sets for r in s.rows]
 
     @property
-    def episodes(self) -> list[dict[str, Any]]:
+    def episodes(self) -> list[RunRecord]:
         return [r for s in self.sets for r in s.episodes]
 
 
@@ -91,44 +91,44 @@ def slug(name: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", name.lower()).strip("-") or "unnamed"
 
 
-def _dgap(row: Mapping[str, Any], published: dict[str, tuple[float, float]]) -> float | None:
+def _dgap(row: RunRecord, published: dict[str, tuple[float, float]]) -> float | None:
     """(distance − published) / published for a run serving what the published solution serves."""
-    pub = published.get(row["instance_sha256"])
-    if pub is None or row["status"] != "ok" or not row["feasible"] or row.get("distance_cost") is None:
+    pub = published.get(row.instance_sha256)
+    if pub is None or row.status != "ok" or not row.feasible or row.distance_cost is None:
         return None
     dist, reward = pub
-    return (row["distance_cost"] - dist) / dist if close(row["reward"], reward) else None
+    return (row.distance_cost - dist) / dist if close(row.reward, reward) else None
 
 
-def _set_order(runs: Sequence[Mapping[str, Any]]) -> list[str]:
+def _set_order(runs: Sequence[RunRecord]) -> list[str]:
     """Static sets first, smallest (median task count) first; then dynamic-only sets."""
-    by: dict[str, list[dict]] = defaultdict(list)
+    by: dict[str, list[RunRecord]] = defaultdict(list)
     for r in runs:
-        by[r["instance_set"]].append(r)
-    return sorted(by, key=lambda s: (all(r["kind"] == "dynamic" for r in by[s]),
-                                     float(np.median([r["n"] for r in by[s]])), s))
+        by[r.instance_set].append(r)
+    return sorted(by, key=lambda s: (all(r.kind == "dynamic" for r in by[s]),
+                                     float(np.median([r.n for r in by[s]])), s))
 
 
-def instance_groups(runs: Sequence[Mapping[str, Any]]) -> list[list[dict[str, Any]]]:
+def instance_groups(runs: Sequence[RunRecord]) -> list[list[RunRecord]]:
     """The runs of one set split by the jobs their instance ran (solver, params, time limit;
     refusals and errors count as ran): a set whose larger instances ran heuristics at 1/5/30 s
     and whose smaller ones ran everything at 20 s is two comparisons, not one. Smallest first."""
     jobs: dict[str, set] = defaultdict(set)
     for r in runs:
-        jobs[r["instance_sha256"]].add((r["kind"], r["solver"], json.dumps(r["params"] or {}, sort_keys=True),
-                                        r["time_limit"]))
+        jobs[r.instance_sha256].add((r.kind, r.solver, json.dumps(r.params or {}, sort_keys=True),
+                                        r.time_limit))
     groups: dict[frozenset, set] = defaultdict(set)
     for sha, key in jobs.items():
         groups[frozenset(key)].add(sha)
-    parts = [[r for r in runs if r["instance_sha256"] in shas] for shas in groups.values()]
-    return sorted(parts, key=lambda rs: (float(np.median([r["n"] for r in rs])), min(r["instance_name"] for r in rs)))
+    parts = [[r for r in runs if r.instance_sha256 in shas] for shas in groups.values()]
+    return sorted(parts, key=lambda rs: (float(np.median([r.n for r in rs])), min(r.instance_name for r in rs)))
 
 
-def set_data(name: str, runs: Sequence[Mapping[str, Any]], refs: dict[str, Reference],
+def set_data(name: str, runs: Sequence[RunRecord], refs: dict[str, Reference],
              published: dict[str, tuple[float, float]], part: tuple[int, int] = (1, 1)) -> SetData:
     rows = [r.with_(dgap=_dgap(r, published)) for r in variant_labels(with_gaps(runs, refs))]
-    episodes = variant_labels(r for r in runs if r["kind"] == "dynamic")
-    static_shas = {r["instance_sha256"] for r in rows}
+    episodes = variant_labels(r for r in runs if r.kind == "dynamic")
+    static_shas = {r.instance_sha256 for r in rows}
     quality = "dgap" if static_shas and static_shas <= set(published) else "gap"
     return SetData(name=name, slug=slug(name) + (f"-{part[0]}" if part[1] > 1 else ""), rows=rows,
                    episodes=episodes, order=solver_order(rows),
@@ -136,23 +136,23 @@ def set_data(name: str, runs: Sequence[Mapping[str, Any]], refs: dict[str, Refer
                    distance_gaps=distance_gap_table(rows, published), quality=quality,
                    base_of={r.label: r.solver for r in rows + episodes},
                    time_limit_of={r.label: r.time_limit for r in rows + episodes}, part=part,
-                   instances=sorted({r["instance_name"] for r in runs}))
+                   instances=sorted({r.instance_name for r in runs}))
 
 
 def collect(store: Store, *, bounds: bool = True, sets: Sequence[str] | None = None) -> ReportData:
     """Everything a report shows; ``sets`` limits it to runs on those instance sets (the
     references still use every stored run, so a best-known value is the best anywhere)."""
     all_runs = store.runs()
-    runs = all_runs if not sets else [r for r in all_runs if r["instance_set"] in sets]
+    runs = all_runs if not sets else [r for r in all_runs if r.instance_set in sets]
     if sets and not runs:
         raise InputError("--set", f"no runs on instance set(s) {', '.join(sets)} in {store.path}")
     refs = references(store, all_runs, bounds=bounds)
-    shas = {r["instance_sha256"] for r in runs}
+    shas = {r.instance_sha256 for r in runs}
     refs = {sha: ref for sha, ref in refs.items() if sha in shas}
     published = published_distances(store)
-    by_set: dict[str, list[dict]] = defaultdict(list)
+    by_set: dict[str, list[RunRecord]] = defaultdict(list)
     for r in runs:
-        by_set[r["instance_set"]].append(r)
+        by_set[r.instance_set].append(r)
     sections = []
     for name in _set_order(runs):
         parts = instance_groups(by_set[name])
@@ -170,11 +170,11 @@ def _p95(xs: Sequence[float]) -> float | None:
     return float(np.percentile(xs, 95)) if len(xs) else None
 
 
-def _seeds(rows: Sequence[Mapping[str, Any]], label: str) -> int:
+def _seeds(rows: Sequence[RunRecord], label: str) -> int:
     per: dict[tuple, set] = defaultdict(set)
     for r in rows:
-        if r["label"] == label:
-            per[r["instance_sha256"]].add(r["seed"])
+        if r.label == label:
+            per[r.instance_sha256].add(r.seed)
     return max((len(v) for v in per.values()), default=0)
 
 
@@ -194,16 +194,16 @@ def ranking_table(s: SetData) -> Table:
     kinds += ["pct", "int", "int", "int", "int", "num"]
     out = []
     for label in s.order:
-        rs = [r for r in s.rows if r["label"] == label]
-        ran = [r for r in rs if r["status"] != "refused"]
-        g = [r["gap"] for r in rs if r["gap"] is not None]
-        times = [r["runtime"] for r in rs if r["status"] == "ok" and r["runtime"] is not None]
+        rs = [r for r in s.rows if r.label == label]
+        ran = [r for r in rs if r.status != "refused"]
+        g = [r.gap for r in rs if r.gap is not None]
+        times = [r.runtime for r in rs if r.status == "ok" and r.runtime is not None]
         row = [ranks[label], label, s.time_limit_of.get(label), _median(g), _p95(g)]
         if show_spread:
             sp = spread.get(label)
             row += [(sp[0], sp[1]) if sp else None, _seeds(s.rows, label)]
         row += [sum(x <= 1e-6 for x in g) / len(ran) if ran else None, len(g), len(rs) - len(ran),
-                sum(r["status"] == "error" for r in rs), sum(r["status"] == "ok" and not r["feasible"] for r in rs),
+                sum(r.status == "error" for r in rs), sum(r.status == "ok" and not r.feasible for r in rs),
                 _median(times)]
         out.append(tuple(row))
     return Table(f"{s.slug}-ranking", f"Ranking on {s.short}: best first, by median gap over the instances "
@@ -263,11 +263,11 @@ def distance_ranking_table(s: SetData) -> Table:
     per: dict[str, list[float]] = defaultdict(list)
     partial: Counter = Counter()
     for r in s.rows:
-        if r["status"] == "ok" and r["feasible"]:
-            if r["dgap"] is not None:
-                per[r["label"]].append(r["dgap"])
+        if r.status == "ok" and r.feasible:
+            if r.dgap is not None:
+                per[r.label].append(r.dgap)
             else:
-                partial[r["label"]] += 1
+                partial[r.label] += 1
     labels = sorted(set(per) | set(partial), key=lambda x: (not per[x], _median(per[x]) or 0.0, x))
     head = ["rank", "solver", "median distance gap", "p95 distance gap"]
     kinds = ["int", "str", "pct", "pct"]
@@ -287,15 +287,15 @@ def distance_ranking_table(s: SetData) -> Table:
                  tuple(head), tuple(kinds), tuple(out))
 
 
-def episode_gap(r: Mapping[str, Any], refs: dict[str, Reference]) -> float | None:
-    ref = refs.get(r["instance_sha256"])
-    if ref is None or ref.value is None or r["status"] != "ok" or not r["feasible"]:
+def episode_gap(r: RunRecord, refs: dict[str, Reference]) -> float | None:
+    ref = refs.get(r.instance_sha256)
+    if ref is None or ref.value is None or r.status != "ok" or not r.feasible:
         return None
-    return gap(ref.value, r["objective"])
+    return gap(ref.value, r.objective)
 
 
-def episode_round_latency(r: Mapping[str, Any]) -> float | None:
-    lat = (r.get("metrics") or {}).get("round_latencies_s") or []
+def episode_round_latency(r: RunRecord) -> float | None:
+    lat = (r.metrics or {}).get("round_latencies_s") or []
     return float(np.median(lat)) if lat else None
 
 
@@ -303,15 +303,15 @@ def episode_table(s: SetData, refs: dict[str, Reference]) -> Table:
     """Policies best first by median gap of their episodes' return to the static reference."""
     groups: dict[tuple[str, int], list[dict]] = defaultdict(list)
     for r in s.episodes:
-        if r["status"] == "ok":
-            groups[(label_of(r), r["n"])].append(r)
+        if r.status == "ok":
+            groups[(label_of(r), r.n)].append(r)
     by_policy: dict[str, list[float]] = defaultdict(list)
     for r in s.episodes:
         g = episode_gap(r, refs)
         if g is not None:
             by_policy[label_of(r)].append(g)
     rank = {p: i for i, p in enumerate(sorted(by_policy, key=lambda p: (_median(by_policy[p]), p)))}
-    spread = seed_spread([{**r, "gap": episode_gap(r, refs)} for r in s.episodes], key=label_of)
+    spread = seed_spread([r.with_(gap=episode_gap(r, refs)) for r in s.episodes], key=label_of)
     head = ["policy", "n", "episodes", "mean return", "median gap to static ref.", "reference kinds"]
     kinds = ["str", "int", "int", "num", "pct", "str"]
     if spread:
@@ -321,15 +321,15 @@ def episode_table(s: SetData, refs: dict[str, Reference]) -> Table:
     kinds += ["num", "num", "num", "num"]
     out = []
     for (pol, n), rs in sorted(groups.items(), key=lambda kv: (kv[0][1], rank.get(kv[0][0], 99), kv[0][0])):
-        lat = [x for r in rs for x in (r["metrics"] or {}).get("round_latencies_s", [])]
-        done = [d for d in ((r["metrics"] or {}).get("tasks_completed") for r in rs) if d is not None]
+        lat = [x for r in rs for x in (r.metrics or {}).get("round_latencies_s", [])]
+        done = [d for d in ((r.metrics or {}).get("tasks_completed") for r in rs) if d is not None]
         gaps, kinds_c = [], Counter()
         for r in rs:
             g = episode_gap(r, refs)
             if g is not None:
                 gaps.append(g)
-                kinds_c[refs[r["instance_sha256"]].kind] += 1
-        row = [pol, n, len(rs), float(np.mean([r["objective"] for r in rs])), _median(gaps),
+                kinds_c[refs[r.instance_sha256].kind] += 1
+        row = [pol, n, len(rs), float(np.mean([r.objective for r in rs])), _median(gaps),
                ", ".join(f"{k} {v}" for k, v in sorted(kinds_c.items())) or None]
         if spread:
             sp = spread.get(pol)
@@ -345,7 +345,7 @@ def reference_table(data: ReportData, shas: set[str] | None = None) -> Table:
     """The reference of every instance (of ``shas`` only, when given)."""
     head = ("instance", "set", "n", "m", "reference", "value", "source", "upper bound", "bound source",
             "ref. gap to bound")
-    info = {r["instance_sha256"]: (r["instance_set"], r["n"], r["m"]) for r in data.runs}
+    info = {r.instance_sha256: (r.instance_set, r.n, r.m) for r in data.runs}
     rows = []
     for ref in sorted(data.refs.values(), key=lambda r: (info.get(r.sha256, ("", 0, 0)), r.name)):
         if shas is not None and ref.sha256 not in shas:
