@@ -150,10 +150,10 @@ class TrainConfig:
         for name in ("use_position", "allow_stop", "selection_distance", "global_layer"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(name, f"expected true or false, got {getattr(self, name)!r}"[:200])
-        for name, lo, hi in (("alpha", 0.0, math.inf), ("tau", 0.0, 1.0), ("gamma", 0.0, 1.0)):
+        for name, low, high in (("alpha", 0.0, math.inf), ("tau", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)  # finite: alpha = inf made the first sampled action a traceback
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
-                where = f"in [{lo}, {hi}]" if math.isfinite(hi) else f">= {lo}"
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and low <= v <= high):
+                where = f"in [{low}, {high}]" if math.isfinite(high) else f">= {low}"
                 raise InputError(name, f"expected a finite number {where}, got {v!r}"[:200])
         for name, lo in (("k", 1), ("batch_size", 1), ("buffer_size", 1), ("hidden", 2), ("episodes", 0),
                          ("selection_buffer_size", 1), ("updates_per_episode", 0), ("envs_per_step", 1),

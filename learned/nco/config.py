@@ -92,11 +92,11 @@ class NcoConfig:
         if not ks or any(isinstance(x, bool) or not isinstance(x, int) or not 1 <= x <= 4 for x in ks):
             raise InputError("k_values", f"expected a non-empty list of integers in [1, 4], got {list(ks)}")
         object.__setattr__(self, "k_values", ks)
-        for name, lo, hi in (("closed_share", 0.0, 1.0), ("residual_share", 0.0, 1.0), ("lr", 1e-8, 1.0),
-                             ("scalar_lr", 1e-8, 1.0), ("grad_clip", 1e-6, 1e6)):
+        for name, low, high in (("closed_share", 0.0, 1.0), ("residual_share", 0.0, 1.0), ("lr", 1e-8, 1.0),
+                                ("scalar_lr", 1e-8, 1.0), ("grad_clip", 1e-6, 1e6)):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
-                raise InputError(name, f"expected a number in [{lo}, {hi}], got {v!r}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not low <= v <= high:
+                raise InputError(name, f"expected a number in [{low}, {high}], got {v!r}")
         if not isinstance(self.augment, bool):
             raise InputError("augment", "expected true or false")
 

@@ -78,7 +78,7 @@ def draw(cfg: NcoConfig, step: int) -> tuple[list[Instance], dict[str, Any]]:
     if closed:
         insts = [i.replace(return_to_start=True) for i in insts]
     transforms = rng.integers(8, size=batch).tolist() if cfg.augment else [0] * batch
-    deployed = [None] * batch
+    deployed: list[Any] = [None] * batch
     if cfg.residual_share > 0:  # drawn after everything above, so residual_share = 0 runs are unchanged
         for b in range(batch):
             if rng.random() < cfg.residual_share:

@@ -310,17 +310,17 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
             critic_opt.step()
         step += 1
 
-        val = ""
+        val: float | None = None
         if step % cfg.val_every == 0 or step == cfg.steps:
             actor.eval()
             with torch.inference_mode():
                 greedy, _ = actor(val_start, val_locs, decode="greedy")
                 val = float(path_length(val_start, val_locs, greedy, closed).mean()) * cfg.map_size
-        bar.update(1, val_n20=None if val == "" else round(val, 3))
-        if step % cfg.log_every == 0 or val != "":
+        bar.update(1, val_n20=None if val is None else round(val, 3))
+        if step % cfg.log_every == 0 or val is not None:
             runfolder.append_row(csv_path, SCALARS, {"step": step, "n": n,
                              "charts/avg_length": f"{float(length.mean()) * cfg.map_size:.5f}",
-                             "charts/val_length_n20": "" if val == "" else f"{val:.5f}",
+                             "charts/val_length_n20": "" if val is None else f"{val:.5f}",
                              "losses/actor": f"{actor_loss.item():.6g}",
                              "losses/critic": "" if critic_loss is None else f"{critic_loss.item():.6g}",
                              "charts/entropy": f"{entropy.mean().item():.4g}",

@@ -99,7 +99,8 @@ def routes_instance(s: SetData) -> str | None:
     plans: dict[str, dict[str, tuple[int, str, float]]] = {}
     size: dict[str, int] = {}
     for r in s.rows:
-        if r.status == "ok" and r.feasible and r.routes is not None and label_of(r) in best:
+        if (r.status == "ok" and r.feasible and r.routes is not None and r.objective is not None
+                and label_of(r) in best):
             mine = plans.setdefault(r.instance_sha256, {})
             cand = (r.seed, json.dumps(r.routes, sort_keys=True), float(r.objective))
             if label_of(r) not in mine or cand[0] < mine[label_of(r)][0]:
@@ -163,13 +164,13 @@ def set_figures(store: Store, data: ReportData, s: SetData) -> list[Figure]:
     if sha is not None:
         ref = data.refs.get(sha)
         rs = [r for r in s.rows if r.instance_sha256 == sha]
-        name = rs[0]["instance_name"]
+        name = rs[0].instance_name
         out.append((f"{s.slug}-anytime", f"Anytime curves on {name}",
                     plots.encode(plots.anytime_figure(rs, styles, groups, name, ref.value if ref else None))))
     sha = routes_instance(s)
     if sha is not None:
         rs = [r for r in s.rows if r.instance_sha256 == sha]
-        name = rs[0]["instance_name"]
+        name = rs[0].instance_name
         ok = [r for r in rs if r.status == "ok" and r.feasible]
         out.append((f"{s.slug}-routes", f"Plans on {name}, where the solvers' plans differ most: one map per "
                     "distinct plan (each solver's best-ranked variant; solvers with the same plan share a map)",
@@ -181,9 +182,9 @@ def set_figures(store: Store, data: ReportData, s: SetData) -> list[Figure]:
         eps = sorted((r for r in logged if r.instance_sha256 == first), key=lambda r: (label_of(r), r.seed))
         seen: dict[str, list] = {}
         for r in eps:
-            seen.setdefault(label_of(r), r.metrics["events"])  # one episode per policy
-        out.append((f"{s.slug}-timeline", f"Robots' activity in one episode per policy on {eps[0]['instance_name']}",
-                    plots.encode(plots.timeline_figure(list(seen.items()), eps[0]["instance_name"]))))
+            seen.setdefault(label_of(r), (r.metrics or {})["events"])  # one episode per policy
+        out.append((f"{s.slug}-timeline", f"Robots' activity in one episode per policy on {eps[0].instance_name}",
+                    plots.encode(plots.timeline_figure(list(seen.items()), eps[0].instance_name))))
     return out
 
 

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import sys
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 from mrta_opt import fields
 from mrta_opt.commands import options
 from mrta_opt.errors import InputError
 from mrta_opt.io import loads
+
+if TYPE_CHECKING:
+    from mrta_opt.bench.jobs import Job
 
 EXAMPLES = """examples:
   mrta bench --instances instances/tiny --solvers greedy,ortools --n-seeds 3 --time-limit 2 --db r.sqlite
@@ -171,7 +175,8 @@ def run(args) -> int:
         check_report_dir(args.report, args.db)
     keys: set[tuple] = set()
 
-    def start(todo, store, executor):  # the plan line before the sweep; the heartbeat during it
+    def start(todo: Sequence[Job], store: Store, executor: Any) -> Callable[[str, Job], None] | None:
+        # the plan line before the sweep; the heartbeat during it
         keys.update(j.key for j in todo)
         stale_keys: set[tuple] = set()
         if not args.keep_stale:  # rows made by other code are about to be rerun: not "stored"
