@@ -67,3 +67,23 @@ def test_unimportable_policy_plugin(monkeypatch):
     monkeypatch.setitem(policy_registry.BUILTIN, "gone", "no_such_module_xyz:Policy")
     with pytest.raises(InputError, match="policy 'gone' is not available here: No module named"):
         policy_registry.make_policy("gone")
+
+
+def test_trainer_that_fails_to_import_is_one_line(monkeypatch, tmp_path):
+    import argparse
+    import importlib.util
+
+    from mrta_opt.commands import train
+
+    if importlib.util.find_spec("torch") is None:
+        pytest.skip("mrta train refuses before any plugin is read without torch")
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('method = "broken"\n', encoding="utf-8")
+    real = plugins.entry_points
+    monkeypatch.setattr(plugins, "entry_points", lambda group: {"broken": "no_such_module_xyz:cli_train"}
+                        if group == plugins.TRAINERS else real(group))
+    args = argparse.Namespace(config=str(cfg), out=str(tmp_path / "run"))
+    with pytest.raises(InputError) as info:
+        train.run(args)
+    assert (info.value.field, info.value.problem) == (
+        "train", "trainer 'broken' is not available here: No module named 'no_such_module_xyz'")
