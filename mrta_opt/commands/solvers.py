@@ -1,5 +1,6 @@
 """``mrta solvers``: list registered solvers, or one solver's parameters (``--params NAME``)."""
 
+from mrta_opt import plugins
 from mrta_opt.errors import InputError
 from mrta_opt.solvers import registry
 
@@ -33,10 +34,7 @@ def _params(name: str) -> int:
     cat = registry.names()
     if name not in cat:
         raise InputError("--params", f"unknown solver {name!r} (known: {', '.join(cat)})")
-    try:
-        cls = registry._load_class(registry._catalogue()[name].target)
-    except ImportError as exc:
-        raise InputError("--params", f"solver {name!r} is not available here: {exc}") from None
+    cls = plugins.load(registry._catalogue()[name].target, kind="solver", name=name, field="--params")
     docs = field_docs(cls.params_type)
     print(f"{name}: {cls.description}")
     doc = (cls.params_type.__doc__ or "").strip()
