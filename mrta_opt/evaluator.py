@@ -14,6 +14,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from mrta_opt.instance import Instance
+from mrta_opt.routes.distance import paired_legs
 from mrta_opt.tolerances import CAPACITY_TOL
 
 IndexRoutes = Sequence[Sequence[int]]
@@ -83,10 +84,19 @@ def route_length(instance: Instance, robot: int, tasks: Sequence[int]) -> float:
     if len(tasks) == 0:
         return 0.0
     t = np.asarray(tasks, dtype=np.intp)
-    length = instance.robot_task_dist[robot, t[0]] + instance.task_task_dist[t[:-1], t[1:]].sum()
+    length = instance.robot_task_dist[robot, t[0]] + _task_legs(instance, t).sum()
     if instance.return_to_start:
         length += instance.robot_task_dist[robot, t[-1]]
     return float(length)
+
+
+def _task_legs(instance: Instance, t: np.ndarray) -> np.ndarray:
+    """The legs between consecutive tasks of ``t``: from the instance's ``[n, n]`` table when
+    it exists, else computed for these pairs alone (the same values bit for bit), so scoring a
+    plan of a 10 000-task instance does not build an 800 MB table."""
+    if "task_task_dist" in vars(instance):
+        return instance.task_task_dist[t[:-1], t[1:]]
+    return paired_legs(instance.task_pos[t[:-1]], instance.task_pos[t[1:]], instance.distance_rounding)
 
 
 def route_value(instance: Instance, robot: int, tasks: Sequence[int]) -> float:

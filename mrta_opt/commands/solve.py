@@ -1,8 +1,11 @@
 """``mrta solve``: run one solver on one instance and write ``mrta-solution/1``."""
 
 
+import sys
+
 from mrta_opt.errors import InputError
 from mrta_opt.io import dumps, loads, refuse_overwrite
+from mrta_opt.solvers.deadline import stop_message
 from mrta_opt.solvers.run import solve
 
 
@@ -39,7 +42,10 @@ def run(args) -> int:
     params = loads(args.params, source="--params") if args.params else None
     if params is not None and not isinstance(params, dict):
         raise InputError("--params", "expected a JSON object")
-    sol, _ = solve(args.solver, inst, time_limit=args.time_limit, seed=args.seed, params=params)
+    sol, result = solve(args.solver, inst, time_limit=args.time_limit, seed=args.seed, params=params)
+    note = stop_message(sol.solver, result.info)
+    if note:
+        print(note, file=sys.stderr)
     if args.output:
         sol.dump(args.output)
         status = "optimal" if sol.optimal else ("feasible" if sol.feasible else "INFEASIBLE")

@@ -20,12 +20,57 @@ def leg(a: Sequence[float], b: Sequence[float], rounding: str = "none") -> float
     return math.floor(d + 0.5) if rounding == "nint" else d
 
 
-def legs(a: ArrayLike, b: ArrayLike, rounding: str = "none") -> np.ndarray:
-    """``[len(a), len(b)]`` leg lengths between the points ``a [p, 2]`` and ``b [q, 2]``."""
+#: Rows of a :func:`legs` table computed per block, so the temporaries stay ``block × len(b)``.
+LEG_BLOCK = 512
+
+
+def legs(a: ArrayLike, b: ArrayLike, rounding: str = "none", out: np.ndarray | None = None) -> np.ndarray:
+    """``[len(a), len(b)]`` leg lengths between the points ``a [p, 2]`` and ``b [q, 2]``
+    (written into ``out``, a float64 ``[p, q]`` array or view, when given).
+
+    Each entry is ``sqrt(dx * dx + dy * dy)``, the same floating-point operations as
+    :func:`leg`; rows are filled in blocks of :data:`LEG_BLOCK` with in-place operations, so
+    a 10 000 × 10 000 table needs its 800 MB and a few MB beside it (a broadcast
+    ``[p, q, 2]`` temporary took 1.6 GB more)."""
     a = np.asarray(a, dtype=float).reshape(-1, 2)
     b = np.asarray(b, dtype=float).reshape(-1, 2)
-    d = np.sqrt(((a[:, None, :] - b[None, :, :]) ** 2).sum(-1))
-    return np.floor(d + 0.5) if rounding == "nint" else d
+    if out is None:
+        out = np.empty((len(a), len(b)))
+    elif out.shape != (len(a), len(b)):
+        raise ValueError(f"out must have shape {(len(a), len(b))}, got {out.shape}")
+    bx, by = b[:, 0], b[:, 1]
+    tmp = np.empty((min(LEG_BLOCK, len(a)), len(b)))
+    for lo in range(0, len(a), LEG_BLOCK):
+        blk = a[lo:lo + LEG_BLOCK]
+        d, t = out[lo:lo + len(blk)], tmp[:len(blk)]
+        np.subtract(blk[:, 0:1], bx[None, :], out=d)
+        np.multiply(d, d, out=d)
+        np.subtract(blk[:, 1:2], by[None, :], out=t)
+        np.multiply(t, t, out=t)
+        np.add(d, t, out=d)
+        np.sqrt(d, out=d)
+        if rounding == "nint":
+            np.add(d, 0.5, out=d)
+            np.floor(d, out=d)
+    return out
+
+
+def paired_legs(a: ArrayLike, b: ArrayLike, rounding: str = "none") -> np.ndarray:
+    """``[p]`` leg lengths from each point of ``a [p, 2]`` to the point of ``b [p, 2]`` in the
+    same row: entry ``i`` equals ``legs(a, b, rounding)[i, i]`` bit for bit (the same
+    operations), without the ``[p, p]`` table."""
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    d = a[:, 0] - b[:, 0]
+    d *= d
+    t = a[:, 1] - b[:, 1]
+    t *= t
+    d += t
+    np.sqrt(d, out=d)
+    if rounding == "nint":
+        d += 0.5
+        np.floor(d, out=d)
+    return d
 
 
 def point_path(points: ArrayLike, start: ArrayLike, end: ArrayLike | None = None,

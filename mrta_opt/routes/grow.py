@@ -3,17 +3,21 @@
 from __future__ import annotations
 
 import math
+import time
 from typing import Callable, Iterable, Sequence
 
 from mrta_opt.routes.kit import RouteKit
 from mrta_opt.tolerances import EPS
+
+#: Candidates scanned between two deadline checks.
+CHECK_EVERY = 256
 
 
 def grow_route(kit: RouteKit, robot: int, route: Sequence[int], candidates: Iterable[int], *,
                load: Sequence[float] | None = None,
                extra_gain: Callable[[int], float | None] | None = None,
                on_pick: Callable[[int], None] | None = None,
-               lookahead: int = 3) -> tuple[list[int], float, list[int]]:
+               lookahead: int = 3, deadline: float = math.inf) -> tuple[list[int], float, list[int]]:
     """Grow ``route`` by repeatedly inserting the candidate of best marginal value
     (``reward - distance_cost * added length`` plus ``extra_gain(c)``; None rules c out),
     negative values included, so that chains of tasks that only pay together are found; it
@@ -21,6 +25,8 @@ def grow_route(kit: RouteKit, robot: int, route: Sequence[int], candidates: Iter
 
     Returns (route at the best prefix, its summed gain, tasks picked in that prefix, in
     order); the empty prefix (gain 0) when nothing helps. ``on_pick(c)`` is told each pick.
+    Past ``deadline`` (a ``time.perf_counter()`` value) it stops growing and returns the best
+    prefix so far (checked every :data:`CHECK_EVERY` candidates).
     """
     route = list(route)
     load = list(load) if load is not None else kit.load(route)
@@ -31,7 +37,9 @@ def grow_route(kit: RouteKit, robot: int, route: Sequence[int], candidates: Iter
     since = 0
     while pool:
         bg, pick = -math.inf, None
-        for c in pool:
+        for x, c in enumerate(pool):
+            if not x % CHECK_EVERY and time.perf_counter() >= deadline:
+                return best[0], best_total, best[1]
             if not kit.fits_with(robot, load, c):
                 continue
             extra = 0.0

@@ -8,12 +8,18 @@ inner loops), :func:`insertion_costs` (every candidate at once, numpy) and
 
 from __future__ import annotations
 
+import math
+import time
 from typing import Sequence
 
 import numpy as np
 
 #: Up to this many tasks the plain O(L^3) cheapest insertion beats the incremental one.
 SMALL_INSERTION = 20
+
+
+class DeadlineReached(Exception):
+    """:func:`cheapest_order` passed its deadline before ordering every task."""
 
 
 def best_position(d: list[list[float]], start: int, end: int, route: Sequence[int],
@@ -43,9 +49,13 @@ def insertion_costs(c: np.ndarray, path: Sequence[int], cand: np.ndarray) -> tup
     return extra.min(0), extra.argmin(0)
 
 
-def cheapest_order(d: list[list[float]], start: int, end: int, tasks: Sequence[int]) -> list[int]:
+def cheapest_order(d: list[list[float]], start: int, end: int, tasks: Sequence[int],
+                   deadline: float = math.inf) -> list[int]:
     """Order ``tasks`` by global cheapest insertion: repeatedly insert the task whose best
-    insertion adds the least length (ties: lower task index). O(|tasks|^2) updates."""
+    insertion adds the least length (ties: lower task index). O(|tasks|^2) updates. Raises
+    :class:`DeadlineReached` when ``deadline`` (a ``time.perf_counter()`` value) passes first
+    (checked once per insertion of the incremental version, for more than
+    :data:`SMALL_INSERTION` tasks)."""
     todo = sorted(set(int(j) for j in tasks))
     if len(todo) <= 1:
         return todo
@@ -55,6 +65,8 @@ def cheapest_order(d: list[list[float]], start: int, end: int, tasks: Sequence[i
     nxt_of = {start: end}
     best = {j: (d[start][j] + d[j][end] - d[start][end], start) for j in todo}
     while best:
+        if deadline < math.inf and time.perf_counter() >= deadline:
+            raise DeadlineReached
         j = min(best, key=lambda t: (best[t][0], t))
         _, a = best.pop(j)
         b = nxt_of[a]

@@ -7,13 +7,17 @@ paths share the same fixed-endpoint code (:mod:`mrta_opt.routes.insertion`, ``tw
 ``or_opt``). ``ends`` (closed routes only) puts robot ``i``'s end at another point, node
 ``n + m + 1 + i``: a deployed robot of a dynamic episode returns to its original start.
 
-Distances are held as nested Python lists: the inner loops index single entries, where lists
-beat numpy scalars by a wide margin.
+Distances (``dist``) are rows made on first use (:class:`LazyRows`), each a ``memoryview``
+of a float64 array: the inner loops index single entries, ``dist[a][b]``, which such a row
+answers as fast as a nested Python list (faster on large tables, where a list's float objects
+are scattered) at a quarter of the memory, and only rows that are read are made. The old
+nested lists of the whole table took 3 GB and most of a 2 s limit at n = 10 000.
 """
 
 from __future__ import annotations
 
-from typing import Sequence
+import math
+from typing import Sequence, cast
 
 import numpy as np
 
@@ -28,11 +32,16 @@ from mrta_opt.tolerances import CAPACITY_TOL, EPS
 
 def node_distances(instance: Instance, ends: np.ndarray | None = None) -> np.ndarray:
     """Leg lengths between the nodes described above (the sink row and column are 0; task ->
-    start entries are the return legs, used by closed paths only)."""
+    start entries are the return legs, used by closed paths only), as one dense array: the
+    integer engines' models need it; :class:`RouteKit` builds only the rows it reads
+    (:class:`LazyRows`, the same values)."""
     n, m = instance.n, instance.m
     extra = 0 if ends is None else m
     d = np.zeros((n + m + 1 + extra, n + m + 1 + extra))
-    d[:n, :n] = instance.task_task_dist
+    if "task_task_dist" in vars(instance):  # already computed: copy, do not compute again
+        d[:n, :n] = instance.task_task_dist
+    else:
+        legs(instance.task_pos, instance.task_pos, instance.distance_rounding, out=d[:n, :n])
     d[n:n + m, :n] = instance.robot_task_dist
     d[:n, n:n + m] = instance.robot_task_dist.T
     if ends is not None:
@@ -43,6 +52,60 @@ def node_distances(instance: Instance, ends: np.ndarray | None = None) -> np.nda
     return d
 
 
+class LazyRows(dict):
+    """Rows of :func:`node_distances` made on first use: ``rows[a][b]`` is its entry (a, b),
+    bit for bit (each entry is the same ``sqrt(dx * dx + dy * dy)``; ``(-x)² == x²``).
+
+    A row is a read-only ``memoryview`` of one float64 array, which indexes like a list (as
+    fast as one) at 8 bytes an entry. Memory grows with the rows read: a plan touching a few
+    hundred nodes of a 10 000-task instance costs a few hundred rows, not the 800 MB table
+    (whose construction alone took seconds); a search reading every row ends at the table's
+    size and no more. A dict subclass, so a hit costs one dict lookup."""
+
+    def __init__(self, instance: Instance, ends: np.ndarray | None = None):
+        super().__init__()
+        n, m = instance.n, instance.m
+        self._n, self._m = n, m
+        self._size = n + m + 1 + (0 if ends is None else m)
+        self._rounding = instance.distance_rounding
+        pts = np.vstack([instance.task_pos.reshape(-1, 2), instance.robot_pos.reshape(-1, 2)])
+        self._x, self._y = np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1])
+        self._ends = None if ends is None else np.asarray(ends, dtype=float).reshape(-1, 2)
+
+    def _legs(self, x: float, y: float, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        d = x - px
+        d *= d
+        t = y - py
+        t *= t
+        d += t
+        np.sqrt(d, out=d)
+        if self._rounding == "nint":
+            d += 0.5
+            np.floor(d, out=d)
+        return d
+
+    def __missing__(self, a: int) -> memoryview:
+        n, m = self._n, self._m
+        row = np.zeros(self._size)
+        if 0 <= a < n + m:
+            x, y = float(self._x[a]), float(self._y[a])
+            if a < n:  # task: every task, every start (the return legs), the sink stays 0
+                row[:n + m] = self._legs(x, y, self._x, self._y)
+                if self._ends is not None:
+                    row[n + m + 1:] = self._legs(x, y, self._ends[:, 0], self._ends[:, 1])
+            else:  # a start: the tasks only (start -> start and -> sink are 0)
+                row[:n] = self._legs(x, y, self._x[:n], self._y[:n])
+                if self._ends is not None:
+                    i = a - n
+                    row[n + m + 1 + i] = self._legs(x, y, self._ends[i:i + 1, 0], self._ends[i:i + 1, 1])[0]
+        elif not 0 <= a < self._size:
+            raise IndexError(f"node {a} out of range (0..{self._size - 1})")
+        row.flags.writeable = False
+        out = row.data  # a read-only memoryview: the flag is set above
+        self[a] = out
+        return out
+
+
 class RouteKit:
     """Distances, rewards and capacities of one instance in the form the heuristics use."""
 
@@ -51,9 +114,9 @@ class RouteKit:
         self.instance = instance
         self.n, self.m, self.k = n, m, instance.k
         self.closed = bool(instance.return_to_start)
-        d = node_distances(instance, ends if self.closed else None)
-        self.dist_np = d
-        self.dist: list[list[float]] = d.tolist()
+        self._ends_xy = ends if self.closed else None
+        # rows index like lists (see the module docstring); typed as such for the primitives
+        self.dist: list[list[float]] = cast("list[list[float]]", LazyRows(instance, self._ends_xy))
         self.sink = n + m
         self._ends = ends is not None and self.closed
         self.dc = float(instance.distance_cost)
@@ -64,6 +127,11 @@ class RouteKit:
         self.demand: list[list[float]] = instance.demand.tolist()
         self.cap: list[list[float]] = self.cap_np.tolist()
         self.inv_cap: list[list[float]] = [[1.0 / max(c, EPS) for c in row] for row in self.cap]
+
+    @property
+    def dist_np(self) -> np.ndarray:
+        """The whole table as one array (built on each call: O((n + m)²) memory)."""
+        return node_distances(self.instance, self._ends_xy)
 
     # ----------------------------------------------------------------- endpoints
     def start(self, robot: int) -> int:
@@ -192,6 +260,7 @@ class RouteKit:
         """:func:`mrta_opt.routes.polish.polish` on ``robot``'s path."""
         return polish(self.dist, self.n + robot, self.end(robot), route)
 
-    def cheapest_insertion(self, robot: int, tasks: Sequence[int]) -> list[int]:
-        """Order ``tasks`` for ``robot`` by global cheapest insertion (ties: lower task index)."""
-        return cheapest_order(self.dist, self.n + robot, self.end(robot), tasks)
+    def cheapest_insertion(self, robot: int, tasks: Sequence[int], deadline: float = math.inf) -> list[int]:
+        """Order ``tasks`` for ``robot`` by global cheapest insertion (ties: lower task index);
+        :class:`~mrta_opt.routes.insertion.DeadlineReached` past ``deadline``."""
+        return cheapest_order(self.dist, self.n + robot, self.end(robot), tasks, deadline)

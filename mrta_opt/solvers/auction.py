@@ -23,6 +23,7 @@ from typing import ClassVar, Sequence
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.deadline import fallback_plan, finish
 from mrta_opt.routes.kit import RouteKit
 from mrta_opt.routes.search.driver import LocalSearch
 from mrta_opt.tolerances import EPS
@@ -84,8 +85,10 @@ class AuctionSolver:
         deadline = trace.start + time_limit
         kit = RouteKit(instance)
         trace.offer(normalise_routes(instance, ()))
+        fallback = fallback_plan(kit, trace, time_limit)
         routes, awarded = sell(kit, deadline=deadline)
         trace.offer(routes)
         if p.local_search and time.perf_counter() < deadline:
             trace.offer(LocalSearch(kit).run(routes, deadline=deadline))
-        return trace.result(info={"awarded": tuple(awarded)})
+        late = len(awarded) < kit.n or time.perf_counter() >= deadline
+        return trace.result(info={"awarded": tuple(awarded), **finish(trace, late, fallback)})

@@ -39,6 +39,7 @@ import numpy as np
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.deadline import fallback_plan, finish
 from mrta_opt.routes.kit import RouteKit
 from mrta_opt.routes.search.driver import LocalSearch
 
@@ -141,19 +142,25 @@ class CbbaSolver:
         else:
             neighbours = [sorted({(i - 1) % m, (i + 1) % m} - {i}) for i in range(m)]
 
+        fallback = fallback_plan(kit, trace, time_limit)
         bundle: list[list[int]] = [[] for _ in range(m)]
         path: list[list[int]] = [[] for _ in range(m)]
         y = np.zeros((m, n))
         z = np.full((m, n), -1, dtype=np.int64)
         s = np.zeros((m, m))
-        rounds, converged = 0, False
+        rounds, converged, cut = 0, False, False
         while rounds < p.max_rounds and time.perf_counter() < deadline:
             rounds += 1
             before = (y.copy(), z.copy(), [list(b) for b in bundle])
             for i in range(m):
-                self._build(kit, i, bundle[i], path[i], y[i], z[i], limit,
-                            kit.act[i] if first_charge else charge[i], first_charge)
-            self._consensus(i_count=m, neighbours=neighbours, y=y, z=z, s=s, t=float(rounds))
+                if self._build(kit, i, bundle[i], path[i], y[i], z[i], limit,
+                               kit.act[i] if first_charge else charge[i], first_charge, deadline):
+                    cut = True
+                    break
+            if cut or self._consensus(i_count=m, neighbours=neighbours, y=y, z=z, s=s, t=float(rounds),
+                                      deadline=deadline):
+                cut = True  # a round cut short: the paths built so far are resolved below
+                break
             for i in range(m):
                 self._release(i, bundle[i], path, y[i], z[i])
             unchanged = (np.array_equal(before[0], y) and np.array_equal(before[1], z)
@@ -169,8 +176,9 @@ class CbbaSolver:
         if p.local_search and time.perf_counter() < deadline:
             trace.offer(LocalSearch(kit).run(routes, deadline=deadline))
         winners = tuple(int(w) for w in z[0])
+        late = cut or (not converged and rounds < p.max_rounds) or time.perf_counter() >= deadline
         return trace.result(info={"rounds": rounds, "converged": converged, "conflicts": conflicts,
-                                  "winners": winners})
+                                  "winners": winners, **finish(trace, late, fallback)})
 
     @staticmethod
     def _charges(instance: Instance, limit: int, mode: str) -> list[float]:
@@ -186,7 +194,10 @@ class CbbaSolver:
 
     @staticmethod
     def _build(kit: RouteKit, i: int, bundle: list[int], path: list[int], yi: np.ndarray,
-               zi: np.ndarray, limit: int, charge: float, first_charge: bool) -> None:
+               zi: np.ndarray, limit: int, charge: float, first_charge: bool,
+               deadline: float = math.inf) -> bool:
+        """Grow robot ``i``'s bundle; True when ``deadline`` cut it short (what it holds stays
+        consistent: every task added has its bid and winner set)."""
         load = kit.load(bundle)
         y_list, z_list = yi.tolist(), zi.tolist()
         last_bid = y_list[bundle[-1]] if bundle else math.inf
@@ -194,6 +205,8 @@ class CbbaSolver:
             best, pick = -math.inf, None
             extra = charge if (not first_charge or not bundle) else 0.0
             for j in range(kit.n):
+                if not j % 512 and time.perf_counter() >= deadline:
+                    return True
                 if z_list[j] == i or not kit.fits_with(i, load, j):
                     continue
                 ins, pos = kit.best_insertion(i, path, j)
@@ -203,7 +216,7 @@ class CbbaSolver:
                 if bid > best:
                     best, pick = bid, (j, pos)
             if pick is None:
-                return
+                return False
             j, pos = pick
             bundle.append(j)
             path.insert(pos, j)
@@ -211,16 +224,20 @@ class CbbaSolver:
             yi[j], zi[j] = best, i
             last_bid = best
             load = [a + b for a, b in zip(load, kit.demand[j])]
+        return False
 
     @staticmethod
     def _consensus(*, i_count: int, neighbours: list[list[int]], y: np.ndarray, z: np.ndarray,
-                   s: np.ndarray, t: float) -> None:
+                   s: np.ndarray, t: float, deadline: float = math.inf) -> bool:
+        """True when ``deadline`` cut the exchange short (some messages unread)."""
         # Synchronous: everyone hears what the others held at the end of bundle construction.
         y0, z0, s0 = y.copy(), z.copy(), s.copy()
         for i in range(i_count):
             s0[i, i] = t  # a robot's own information is always current
         for i in range(i_count):
             for k in neighbours[i]:
+                if time.perf_counter() >= deadline:
+                    return True
                 yk, zk, sk = y0[k].tolist(), z0[k].tolist(), s0[k]
                 si = s[i].copy()
                 si[i] = t
@@ -237,6 +254,7 @@ class CbbaSolver:
                 new[k] = t
             new[i] = t
             s[i] = new
+        return False
 
     @staticmethod
     def _release(i: int, bundle: list[int], path: list[list[int]], yi: np.ndarray,

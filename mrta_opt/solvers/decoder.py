@@ -148,7 +148,8 @@ class Decoder:
 
     def fitness_many(self, population: np.ndarray, deadline: float | None = None) -> np.ndarray:
         """Fitness of each row of ``population [P, n]``; rows left when ``deadline`` (a
-        ``time.perf_counter()`` value) passes are ``-inf`` (real fitness is never below 0).
+        ``time.perf_counter()`` value) passes are ``-inf`` (real fitness is never below 0); it
+        is checked before each route built, as one row of a large instance may take seconds.
 
         Vectorised grouping: one-hot masks of all rows are bit-packed at once and each
         robot's packed mask is its cache key, so a cache hit costs a bytes slice and a dict
@@ -192,6 +193,8 @@ class Decoder:
                     rkey = (i, packed[base + i * width: base + (i + 1) * width])
                     hit = routes.get(rkey)
                     if hit is None:
+                        if deadline is not None and time.perf_counter() > deadline:
+                            return out  # this row unfinished: it stays -inf with the rest
                         hit = routes[rkey] = self.robot_route(i, np.flatnonzero(onehot[p, i]).tolist())
                     v += hit[1]
                 fitness[key] = v

@@ -28,6 +28,7 @@ from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.fields import integer
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.deadline import fallback_plan, finish
 from mrta_opt.solvers.decoder import Decoder
 from mrta_opt.routes.search.driver import LocalSearch
 
@@ -86,6 +87,7 @@ class GaSolver:
         if n == 0:
             return trace.result(info={"generations": 0, "evaluations": 0})
 
+        fallback = fallback_plan(dec.kit, trace, time_limit)
         pop = rng.integers(0, m + 1, size=(size, n), dtype=np.int16)
         if initial is not None:  # a feasible plan: the runner checked it (routes.validate)
             start = normalise_routes(instance, initial)
@@ -119,9 +121,14 @@ class GaSolver:
             gen += 1
         info = {"generations": gen, "evaluations": evaluations, "route_builds": dec.route_builds,
                 "initial_best": initial_best}
+        late = gen < p.generations
+        if late:
+            info.update(finish(trace, late, fallback))  # before the polish, which then starts from it
         if p.local_search and trace.elapsed() < time_limit:
             polished = LocalSearch(dec.kit).run(trace.best_routes, deadline=deadline)
             trace.offer(polished)
+        late = late or trace.elapsed() >= time_limit
+        info.update(finish(trace, late, None))
         return trace.result(info=info)
 
 

@@ -27,6 +27,7 @@ from typing import Any, ClassVar
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.deadline import fallback_plan, finish
 from mrta_opt.routes.grow import grow_route
 from mrta_opt.routes.kit import RouteKit
 from mrta_opt.routes.search.driver import LocalSearch
@@ -58,6 +59,8 @@ def greedy_construct(kit: RouteKit, routes: IndexRoutes, *, bundles: bool = True
         for i in range(m):
             if not routes[i]:
                 continue
+            if time.perf_counter() >= deadline:
+                return routes  # a step cut short: the plan so far (feasible) stands
             cache = ins_cache[i]
             for j in todo:
                 if not kit.fits_with(i, loads[i], j):
@@ -74,8 +77,12 @@ def greedy_construct(kit: RouteKit, routes: IndexRoutes, *, bundles: bool = True
                     continue
                 b = bundle_cache.get(i)
                 if b is None:
+                    if time.perf_counter() >= deadline:
+                        return routes
                     explored: list[int] = []
-                    route, gain, _ = grow_route(kit, i, [], unserved, on_pick=explored.append)
+                    route, gain, _ = grow_route(kit, i, [], unserved, on_pick=explored.append, deadline=deadline)
+                    if time.perf_counter() >= deadline:
+                        return routes  # that growth may be cut short: neither cache nor apply it
                     b = bundle_cache[i] = (route, gain - kit.act[i], set(explored))
                 route, value, picked = b
                 if route and value > EPS and value / len(route) > best_rate:
@@ -132,10 +139,12 @@ class GreedySolver:
         start = normalise_routes(instance, initial or ())  # feasible: checked by the runner
         trace.offer(normalise_routes(instance, ()))
         trace.offer(start)
+        fallback = fallback_plan(kit, trace, time_limit)
         routes = greedy_construct(kit, start, bundles=p.bundles, deadline=deadline)
         trace.offer(routes)
         constructed = sum(kit.value(i, r) for i, r in enumerate(routes))
         if p.local_search and time.perf_counter() < deadline:
             routes = LocalSearch(kit).run(routes, deadline=deadline)
             trace.offer(routes)
-        return trace.result(info={"constructed_value": constructed})
+        late = time.perf_counter() >= deadline
+        return trace.result(info={"constructed_value": constructed, **finish(trace, late, fallback)})

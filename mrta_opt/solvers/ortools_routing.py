@@ -31,7 +31,8 @@ from mrta_opt.evaluator import IndexRoutes, objective
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.routes.insertion import insertion_costs
-from mrta_opt.routes.kit import node_distances
+from mrta_opt.routes.kit import RouteKit, node_distances
+from mrta_opt.solvers.deadline import fallback_plan, finish, lift, lower, model_cap, model_tasks, restrict
 from mrta_opt.tolerances import CAPACITY_TOL
 from mrta_opt.solvers.scaling import MONEY_SCALE, drop_unprofitable, scale_instance
 
@@ -63,6 +64,10 @@ class OrToolsParams:
     lns_time_limit_ms: int = 10
     #: Stop after this many solutions (a deterministic budget; None = time limit only).
     solution_limit: int | None = None
+    #: Most tasks the model holds; the time limit caps it further
+    #: (:func:`mrta_opt.solvers.deadline.model_cap`). Above the cap the model holds the fallback
+    #: first plan's tasks and the most promising others; the rest stay unserved.
+    max_model_tasks: int = 2000
 
     def __post_init__(self) -> None:
         if self.first_solution != "NONE" and not hasattr(
@@ -72,6 +77,8 @@ class OrToolsParams:
             raise ValueError(f"unknown metaheuristic {self.metaheuristic!r}")
         if self.solution_limit is not None and self.solution_limit < 1:
             raise ValueError("solution_limit must be >= 1 or None")
+        if self.max_model_tasks < 1:
+            raise ValueError("max_model_tasks must be >= 1")
 
 
 class OrToolsSolver:
@@ -99,6 +106,29 @@ class OrToolsSolver:
         if instance.n == 0 or instance.m == 0:
             trace.offer(normalise_routes(instance, ()))
             return trace.result(info={"status": "empty"})
+        fallback = fallback_plan(RouteKit(instance), trace, time_limit)
+        cap = model_cap(time_limit, p.max_model_tasks)
+        if instance.n <= cap:
+            info = self._solve_model(instance, p, trace, time_limit, initial)
+        else:  # the model holds `cap` tasks (its build alone outran the limit at n = 2 000)
+            keep = model_tasks(instance, fallback, cap)
+            sub = restrict(instance, keep)
+            sub_trace = Trace(sub, start=t0)
+            if initial is not None:
+                trace.offer(normalise_routes(instance, initial))
+            info = self._solve_model(sub, p, sub_trace, time_limit,
+                                     None if initial is None else lower(keep, initial), lower(keep, fallback))
+            trace.offer(lift(keep, sub_trace.best_routes))
+            info["model_tasks"] = len(keep)
+        late = time.perf_counter() >= t0 + time_limit or info["status"] == "ROUTING_FAIL_TIMEOUT"
+        return trace.result(info={**info, **finish(trace, late, fallback)})
+
+    def _solve_model(self, instance: Instance, p: OrToolsParams, trace: Trace, time_limit: float,
+                     initial: IndexRoutes | None, extra_start: list[list[int]] | None = None) -> dict:
+        """Build and solve the model of ``instance`` (maybe a capped one), offering plans to
+        ``trace``; the ``info`` of the run. ``extra_start``: one more candidate start plan."""
+        t0 = trace.start
+        deadline = t0 + time_limit
         sc = scale_instance(instance, p.scale)
         n, m = instance.n, instance.m
         start = [n + i for i in range(m)]
@@ -164,7 +194,9 @@ class OrToolsSolver:
                                            deadline=t0 + _START_SHARE * time_limit))
         if initial is not None and _fits_scaled(sc.demand, sc.capacity, initial):
             starts.append([list(r) for r in initial])
-        if p.first_solution != "NONE":
+        if extra_start is not None and _fits_scaled(sc.demand, sc.capacity, extra_start):
+            starts.append([list(r) for r in extra_start])
+        if p.first_solution != "NONE" and time.perf_counter() < t0 + 0.5 * time_limit:
             fp = pywrapcp.DefaultRoutingSearchParameters()
             fp.CopyFrom(sp)
             fp.first_solution_strategy = getattr(routing_enums_pb2.FirstSolutionStrategy, p.first_solution)
@@ -179,6 +211,8 @@ class OrToolsSolver:
         remaining = time_limit * (1 - _HEADROOM_SHARE) - _HEADROOM_S - (time.perf_counter() - t0)
         sp.time_limit.FromMilliseconds(max(1, int(remaining * 1000)))
         assignment = None
+        if remaining <= 0 or time.perf_counter() >= deadline:  # the build took the time
+            return {"status": "ROUTING_FAIL_TIMEOUT", "scale": sc.scale, "money_error_bound": sc.money_error}
         if start_plan is not None:
             first = routing.ReadAssignmentFromRoutes(start_plan, True)
             if first is not None:
@@ -188,8 +222,8 @@ class OrToolsSolver:
         status = routing.status()
         if assignment is not None:
             trace.offer(drop_unprofitable(instance, _routes_from(routing, manager, assignment, m)))
-        return trace.result(info={"status": routing_enums_pb2.RoutingSearchStatus.Value.Name(status),
-                                  "scale": sc.scale, "money_error_bound": sc.money_error})
+        return {"status": routing_enums_pb2.RoutingSearchStatus.Value.Name(status),
+                "scale": sc.scale, "money_error_bound": sc.money_error}
 
 
 def _routes_from(routing, manager, assignment, m: int) -> list[list[int]]:
@@ -280,6 +314,8 @@ def insertion_routes(instance: Instance, demand: np.ndarray | None = None,
             if g[j] > best[0] + 1e-12:
                 best = (float(g[j]), i, j)
         if best[1] >= 0:
+            if deadline is not None and time.perf_counter() > deadline:
+                break  # the plan so far is feasible
             _, i, j = best
             routes[i].insert(int(table[i][1][j]), j)
             served[j] = True

@@ -29,6 +29,7 @@ from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.fields import integer
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.solvers.deadline import fallback_plan, finish
 from mrta_opt.solvers.decoder import Decoder
 from mrta_opt.solvers.ga import MAX_GENERATIONS, MAX_POPULATION, MAX_ROBOTS, _evaluate
 from mrta_opt.routes.search.driver import LocalSearch
@@ -86,6 +87,7 @@ class PsoSolver:
         hi = np.nextafter(top, 0.0)
         vmax = p.vmax * top
 
+        fallback = fallback_plan(dec.kit, trace, time_limit)
         x = rng.uniform(0.0, top, size=(size, n))
         v = rng.uniform(-vmax, vmax, size=(size, n))
         if initial is not None:  # a feasible plan: the runner checked it (routes.validate)
@@ -120,8 +122,13 @@ class PsoSolver:
             it += 1
         info = {"iterations": it, "evaluations": evaluations, "route_builds": dec.route_builds,
                 "initial_best": initial_best}
+        late = it < p.iterations
+        if late:
+            info.update(finish(trace, late, fallback))  # before the polish, which then starts from it
         if p.local_search and time.perf_counter() < deadline:
             trace.offer(LocalSearch(dec.kit).run(trace.best_routes, deadline=deadline))
+        late = late or time.perf_counter() >= deadline
+        info.update(finish(trace, late, None))
         return trace.result(info=info)
 
 

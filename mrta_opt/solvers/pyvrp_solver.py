@@ -27,6 +27,8 @@ from pyvrp.solve import SolveParams, solve
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.routes.kit import RouteKit
+from mrta_opt.solvers.deadline import fallback_plan, finish, lift, lower, model_cap, model_tasks, restrict
 from mrta_opt.solvers.scaling import MONEY_SCALE, ScaledInstance, drop_unprofitable, scale_instance
 
 #: Seconds kept back from the time limit for the exhaustive search on the last new best.
@@ -50,12 +52,18 @@ class PyVrpParams:
     max_iterations: int | None = None
     #: Stop after this many iterations without a new best (deterministic; None = never).
     no_improvement: int | None = None
+    #: Most tasks the model holds; the time limit caps it further
+    #: (:func:`mrta_opt.solvers.deadline.model_cap`). Above the cap the model holds the fallback
+    #: first plan's tasks and the most promising others; the rest stay unserved.
+    max_model_tasks: int = 2000
 
     def __post_init__(self) -> None:
         for name in ("max_iterations", "no_improvement"):
             v = getattr(self, name)
             if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
                 raise ValueError(f"{name} must be a positive integer or None")
+        if self.max_model_tasks < 1:
+            raise ValueError("max_model_tasks must be >= 1")
 
 
 class _Stop:
@@ -185,6 +193,27 @@ class PyVrpSolver:
         if instance.n == 0 or instance.m == 0:
             trace.offer(normalise_routes(instance, ()))
             return trace.result(info={"status": "empty"})
+        fallback = fallback_plan(RouteKit(instance), trace, time_limit)
+        cap = model_cap(time_limit, p.max_model_tasks)
+        if instance.n <= cap:
+            info = self._solve_model(instance, p, trace, time_limit, seed, initial)
+        else:  # the model holds `cap` tasks (its build alone outran the limit at n = 2 000)
+            keep = model_tasks(instance, fallback, cap)
+            sub = restrict(instance, keep)
+            sub_trace = Trace(sub, start=t0)
+            start = normalise_routes(instance, initial if initial is not None else fallback)
+            trace.offer(start)
+            info = self._solve_model(sub, p, sub_trace, time_limit, seed, lower(keep, start))
+            trace.offer(lift(keep, sub_trace.best_routes))
+            info["model_tasks"] = len(keep)
+        late = time.perf_counter() >= t0 + time_limit or info["iterations"] == 0
+        return trace.result(info={**info, **finish(trace, late, fallback)})
+
+    def _solve_model(self, instance: Instance, p: PyVrpParams, trace: Trace, time_limit: float, seed: int,
+                     initial: IndexRoutes | None) -> dict:
+        """Build and solve the model of ``instance`` (maybe a capped one), offering plans to
+        ``trace``; the ``info`` of the run."""
+        t0 = trace.start
         data, sc, groups = problem_data(instance, p.scale)
         init = None
         if initial is not None:
@@ -200,11 +229,11 @@ class PyVrpSolver:
                     params=sp, initial_solution=init)
         if res.best.is_feasible():
             trace.offer(drop_unprofitable(instance, routes_of(instance, groups, res.best)))
-        return trace.result(info={"iterations": res.num_iterations, "scale": sc.scale,
-                                  "penalty_factor": f, "pyvrp_feasible": bool(res.best.is_feasible()),
-                                  "money_error_bound": sc.money_error,
-                                  "pyvrp_cost": int(res.best.distance_cost() + res.best.fixed_vehicle_cost()
-                                                    + res.best.uncollected_prizes())})
+        return {"iterations": res.num_iterations, "scale": sc.scale,
+                "penalty_factor": f, "pyvrp_feasible": bool(res.best.is_feasible()),
+                "money_error_bound": sc.money_error,
+                "pyvrp_cost": int(res.best.distance_cost() + res.best.fixed_vehicle_cost()
+                                  + res.best.uncollected_prizes())}
 
 
 def _pyvrp_solution(instance: Instance, data: ProblemData, groups: list[list[int]],

@@ -18,7 +18,7 @@ def grow(s: SearchState) -> bool:
         if not free:
             break
         new, gain, _ = grow_route(kit, i, s.routes[i], free, load=s.loads[i],
-                                  lookahead=s.params.lookahead)
+                                  lookahead=s.params.lookahead, deadline=s.deadline)
         if gain > EPS:
             changed |= s.commit({i: new})
     return changed

@@ -5,6 +5,7 @@ result if the route is worth more. Dropped tasks become unserved (others may pic
 
 from __future__ import annotations
 
+from mrta_opt.routes.insertion import DeadlineReached
 from mrta_opt.routes.search.state import SearchState
 from mrta_opt.tolerances import EPS
 
@@ -16,12 +17,20 @@ def reselect(s: SearchState) -> bool:
         rb = s.routes[b]
         if not rb or s.late():
             continue
-        extra = [u for u in range(kit.n) if s.owner[u] < 0
-                 and kit.fits_with(b, [0.0] * kit.k, u)
-                 and kit.reward[u] - kit.dc * kit.best_insertion(b, rb, u)[0] > 0.0]
+        extra, empty = [], [0.0] * kit.k
+        for u in range(kit.n):
+            if not u % 256 and s.late():
+                return changed
+            if (s.owner[u] < 0 and kit.fits_with(b, empty, u)
+                    and kit.reward[u] - kit.dc * kit.best_insertion(b, rb, u)[0] > 0.0):
+                extra.append(u)
         if not extra:
             continue
-        new = kit.drop_to_fit(b, kit.cheapest_insertion(b, rb + extra))
+        try:
+            ordered = kit.cheapest_insertion(b, rb + extra, deadline=s.deadline)
+        except DeadlineReached:
+            return changed
+        new = kit.drop_to_fit(b, ordered)
         new = kit.prune(b, kit.polish(b, new))
         if kit.value(b, new) > s.vals[b] + EPS:
             changed |= s.commit({b: new})

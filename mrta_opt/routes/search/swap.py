@@ -32,6 +32,8 @@ def swap(s: SearchState) -> bool:
         for u in range(kit.n):
             if s.owner[j] != a:
                 break  # j has moved by an earlier swap
+            if not u % 256 and s.late():
+                return changed
             if u == j:
                 continue
             b = s.owner[u]
