@@ -16,6 +16,7 @@ from mrta_opt.errors import InputError
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params
+from mrta_opt.solvers.deadline import stop_info
 from mrta_opt.solvers.registry import missing_requirement
 
 CHECKPOINTS = Path(__file__).resolve().parent / "checkpoints"
@@ -141,6 +142,7 @@ class ThreeLayerSolver:
         p = make_params(ThreeLayerParams, params)
         trace = Trace(instance)
         info = self._plan(instance, seed, p, trace, time_limit)
+        info.update(stop_info(trace, trace.elapsed() >= time_limit))
         result = trace.result()
         return SolveResult(routes=result.routes, trace=result.trace, info=info)
 
@@ -163,6 +165,7 @@ class ThreeLayerLSSolver(ThreeLayerSolver):
         # the local search is deterministic; it stops at a local optimum or at the time limit
         polished = improve(RouteKit(instance), trace.best_routes, deadline=trace.start + time_limit)
         trace.offer(polished)
+        info.update(stop_info(trace, trace.elapsed() >= time_limit))
         result = trace.result()
         return SolveResult(routes=result.routes, trace=result.trace, info=info)
 

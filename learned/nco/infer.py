@@ -11,6 +11,7 @@ decoder's; tests/learned/test_nco.py checks it).
 from __future__ import annotations
 
 import math
+import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Sequence
@@ -66,10 +67,14 @@ def encode_many(model: NcoModel, instance: Instance, transforms: Sequence[int],
 
 def decode(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which: np.ndarray,
            sample: np.ndarray, first: np.ndarray | None = None,
-           rng: np.random.Generator | None = None) -> list[list[list[int]]]:
+           rng: np.random.Generator | None = None, deadline: float | None = None) -> list[list[list[int]]]:
     """Decode ``len(which)`` rollouts; rollout a uses projection row ``which[a]``, samples its
     moves when ``sample[a]`` (else argmax), and takes the first move ``first[a]`` (a flat index
-    into robots × (tasks ∪ {end})) when given and >= 0. Returns index routes per rollout."""
+    into robots × (tasks ∪ {end})) when given and >= 0. Returns index routes per rollout.
+
+    Past ``deadline`` (a ``time.perf_counter()`` value, checked before each step; a step of a
+    1 000-task instance took 50 ms) the rollouts stop where they are: their routes so far are
+    feasible (capacity and each task once hold after every step) but unfinished."""
     A = len(which)
     n, m = enc.task.shape[0], enc.robot.shape[0]
     d = pre["q_robot"].shape[-1]
@@ -127,6 +132,8 @@ def decode(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which
     any_sample = bool(sample.any())
     step = 0
     while True:
+        if deadline is not None and time.perf_counter() >= deadline:
+            break
         ended |= ~fit.any(-1)
         live = ~ended.all(-1)
         if not live.any():

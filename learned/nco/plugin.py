@@ -20,7 +20,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from mrta_opt.errors import InputError
-from mrta_opt.evaluator import IndexRoutes, objective
+from mrta_opt.evaluator import IndexRoutes, objective, route_value
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params
 
@@ -29,6 +29,9 @@ CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "nco.pt"
 #: bare install lists nco as needing the learned extra and naming it is a one-line error)
 REQUIRES = ("torch",)
 LEARNED_EXTRA = "needs the learned extra (pip install -c constraints.txt -e '.[learned]')"
+#: Encoder seconds per task² and augmentation (full attention: 1.8 s at n = 1 000 on the shared
+#: 2-core box); above half the time left, :func:`plan` does not start it.
+ENCODE_S_PER_TASK2 = 2e-6
 #: bounds on the inference params (rollouts per solve stay below a few thousand)
 MAX_AUGMENT, MAX_STARTS, MAX_SAMPLES = 8, 64, 1024
 
@@ -77,12 +80,23 @@ def _load(path: str, mtime: int):
     return model, weights
 
 
+def encode_estimate(instance: Instance, params: NcoParams) -> float:
+    """Seconds the encoder is expected to take (:data:`ENCODE_S_PER_TASK2` × augmentations × n²)."""
+    return ENCODE_S_PER_TASK2 * params.augment * float(instance.n) ** 2
+
+
 def plan(instance: Instance, params: NcoParams, seed: int, deadline: float | None = None,
-         deployed: np.ndarray | None = None) -> tuple[list[list[int]], dict[str, Any]]:
-    """The best plan (by the evaluator) over the rollouts ``params`` asks for."""
+         deployed: np.ndarray | None = None) -> tuple[list[list[int]] | None, dict[str, Any]]:
+    """The best plan (by the evaluator) over the rollouts ``params`` asks for; ``None`` when
+    the encoder (full attention, which cannot stop half-way) is expected to outrun half the
+    time to ``deadline`` (:func:`encode_estimate`); ``info["stopped"] = "time_limit"`` when the
+    deadline cut the decoding (unfinished rollouts lose their robots that are not worth their
+    cost)."""
     from learned.nco.infer import decode, encode_many
 
     model, weights = load(params.checkpoint)
+    if deadline is not None and encode_estimate(instance, params) > 0.5 * (deadline - time.perf_counter()):
+        return None, {"rollouts": 0, "stopped": "time_limit", "skipped": "encoder would outrun the time limit"}
     transforms = list(range(params.augment))
     enc, pre = encode_many(model, instance, transforms, deployed=deployed)
     A = len(transforms)
@@ -101,15 +115,25 @@ def plan(instance: Instance, params: NcoParams, seed: int, deadline: float | Non
         per = np.repeat(np.arange(A), params.samples)
         for chunk in np.array_split(per, max(1, len(per) // 64)):  # deadline checked between chunks
             groups.append((chunk, np.ones(len(chunk), bool), np.full(len(chunk), -1)))
+    late = False
     for gi, (w_idx, s, f) in enumerate(groups):
         if gi > 0 and deadline is not None and time.perf_counter() >= deadline:
+            late = True
             break
-        for routes in decode(enc, pre, weights, which=w_idx, sample=s, first=f, rng=rng):
+        decoded = decode(enc, pre, weights, which=w_idx, sample=s, first=f, rng=rng, deadline=deadline)
+        cut = deadline is not None and time.perf_counter() >= deadline
+        late |= cut
+        for routes in decoded:
+            if cut:  # maybe unfinished: a robot that has not earned its activation yet goes home
+                routes = [r if r and route_value(instance, i, r) > 0.0 else [] for i, r in enumerate(routes)]
             rollouts += 1
             v = objective(instance, routes)
             if v > best_value + 1e-9:
                 best, best_value = routes, v
-    return best, {"rollouts": rollouts, "policy_objective": float(best_value)}
+    info: dict[str, Any] = {"rollouts": rollouts, "policy_objective": float(best_value)}
+    if late:
+        info["stopped"] = "time_limit"
+    return best, info
 
 
 def _first_moves(enc, pre, weights, count: int) -> np.ndarray:
@@ -131,6 +155,8 @@ class NcoSolver:
     deterministic: ClassVar[bool] = True
     requires: ClassVar[tuple[str, ...]] = REQUIRES
     requires_hint: ClassVar[str] = LEARNED_EXTRA
+    #: whether ``_polish`` runs the local search after the policy
+    polishes: ClassVar[bool] = False
 
     def supports(self, instance: Instance, params: NcoParams | None = None) -> str | None:
         from mrta_opt.solvers.registry import missing_requirement
@@ -150,12 +176,28 @@ class NcoSolver:
 
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
               initial: IndexRoutes | None = None) -> SolveResult:
+        from mrta_opt.routes.first_plan import first_plan
+        from mrta_opt.routes.kit import RouteKit
+        from mrta_opt.solvers.base import normalise_routes
+        from mrta_opt.solvers.deadline import finish
+
         p = make_params(NcoParams, params)
         trace = Trace(instance)
-        routes, info = plan(instance, p, seed, deadline=trace.start + time_limit)
-        trace.offer(routes)
+        deadline = trace.start + time_limit
+        routes, info = plan(instance, p, seed, deadline=deadline)
+        late = "stopped" in info
+        if routes is not None:
+            trace.offer(routes)
+        else:  # not even started: the empty plan, and the cheap first plan below
+            trace.offer(normalise_routes(instance, ()))
         info = {**info, "augment": p.augment, "starts": p.starts, "samples": p.samples}
+        if late:  # the cheap first plan in the time left (half of it when a polish follows)
+            now = time.perf_counter()
+            share = 0.5 if self.polishes else 1.0
+            trace.offer(first_plan(RouteKit(instance), deadline=now + (deadline - now) * share))
         self._polish(instance, trace, time_limit)
+        late = late or time.perf_counter() >= deadline
+        info.update(finish(trace, late, None))
         result = trace.result()
         return SolveResult(routes=result.routes, trace=result.trace, info=info)
 
@@ -168,6 +210,7 @@ class NcoLSSolver(NcoSolver):
     description: ClassVar[str] = "nco policy, then the toolkit's local search polish"
     #: the polish stops at a local optimum or at the time limit
     deterministic: ClassVar[bool] = False
+    polishes: ClassVar[bool] = True
 
     def _polish(self, instance: Instance, trace: Trace, time_limit: float) -> None:
         from mrta_opt.routes.kit import RouteKit

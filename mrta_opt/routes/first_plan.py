@@ -1,14 +1,13 @@
 """A first feasible plan fast enough for the largest legal instance: the heuristics' fallback
 when their own construction cannot finish inside the time limit.
 
-Rounds of *cheapest append*, all robots at once in numpy: in each round every robot still
-growing takes the free task that fits its remaining capacity and adds the most value at the end
-of its route, ``reward - distance_cost * (d[last][j] + d[j][end] - d[last][end])``, if that is
-above EPS. Robots are served in order of that value (ties: lower robot index); one whose task
-was just taken by a better robot takes its next best instead (each robot keeps as many
-candidates as there are robots, so one always remains). Each round reads one distance row per
-growing robot, so memory stays O((n + m) · m) and a round costs O(n · m). Every round ends with
-a feasible plan, so the deadline may stop it at any round; finally each route is pruned
+Rounds of *cheapest append*: in each round every robot still growing (in index order) takes
+the free task that fits its remaining capacity and adds the most value at the end of its route,
+``reward - distance_cost * (d[last][j] + d[j][end] - d[last][end])`` (one numpy pass over the
+tasks; ties: the lower task index), if that is above EPS; else it stops growing. Each step
+reads one distance row, so memory stays O((n + m) · (routes' length)) and a round costs
+O(n · m) in numpy (a few ms at n = 10 000, m = 100). Every step leaves a feasible plan, so the
+deadline may stop it anywhere (checked every 32 robots); finally each route is pruned
 (:meth:`~mrta_opt.routes.kit.RouteKit.prune`) and dropped when it is not worth its activation
 cost. Deterministic for a given instance.
 """
@@ -43,39 +42,31 @@ def first_plan(kit: RouteKit, deadline: float = math.inf) -> list[list[int]]:
     else:
         back = np.zeros((m, n))
     last = [kit.start(i) for i in range(m)]
-    close = np.array([kit.dist[kit.start(i)][kit.end(i)] for i in range(m)])  # d[last][end]
+    close = [kit.dist[kit.start(i)][kit.end(i)] for i in range(m)]  # d[last][end]
+    columns = [np.ascontiguousarray(demand[:, kk]) for kk in range(demand.shape[1])]
     growing = list(range(m))
     dc = kit.dc
     while growing and free.any() and time.perf_counter() < deadline:
-        act = np.array(growing)
-        rows = np.stack([np.asarray(kit.dist[last[i]])[:n] for i in growing])
-        gain = reward[None, :] - dc * (rows + back[act] - close[act][:, None])
-        ok = np.broadcast_to(free, gain.shape).copy()
-        for kk in range(demand.shape[1]):
-            ok &= demand[None, :, kk] <= room[act, kk][:, None]
-        gain[~ok] = -np.inf
-        top = min(n, len(growing))
-        cand = np.argpartition(-gain, top - 1, axis=1)[:, :top] if top < n else np.tile(np.arange(n), (len(act), 1))
-        cg = np.take_along_axis(gain, cand, axis=1)
-        best = cg.max(axis=1)
         still: list[int] = []
-        for r in sorted(range(len(act)), key=lambda r: (-best[r], growing[r])):
-            i = growing[r]
-            if not best[r] > EPS:
+        for x, i in enumerate(growing):
+            if x and not x % 32 and time.perf_counter() >= deadline:
+                still += growing[x:]
+                break
+            gain = reward - dc * (np.asarray(kit.dist[last[i]])[:n] + back[i] - close[i])
+            ok = free.copy()
+            for kk, col in enumerate(columns):
+                ok &= col <= room[i, kk]
+            gain = np.where(ok, gain, -np.inf)
+            j = int(np.argmax(gain))  # ties: the lower task index
+            if not gain[j] > EPS:
                 continue  # nothing worth adding: this robot is done
-            for c in np.lexsort((cand[r], -cg[r])).tolist():
-                j = int(cand[r, c])
-                if not cg[r, c] > EPS:
-                    break
-                if free[j]:
-                    free[j] = False
-                    routes[i].append(j)
-                    room[i] -= demand[j]
-                    last[i] = j
-                    close[i] = kit.dist[j][kit.end(i)]
-                    break
+            free[j] = False
+            routes[i].append(j)
+            room[i] -= demand[j]
+            last[i] = j
+            close[i] = kit.dist[j][kit.end(i)]
             still.append(i)
-        growing = sorted(still)
+        growing = still
     out: list[list[int]] = []
     for i, route in enumerate(routes):
         route = kit.prune(i, route) if route else route

@@ -256,9 +256,10 @@ class RouteKit:
         j = route[pos]
         return d[prev][j] + d[j][nxt] - d[prev][nxt]
 
-    def polish(self, robot: int, route: Sequence[int]) -> list[int]:
-        """:func:`mrta_opt.routes.polish.polish` on ``robot``'s path."""
-        return polish(self.dist, self.n + robot, self.end(robot), route)
+    def polish(self, robot: int, route: Sequence[int], deadline: float = math.inf) -> list[int]:
+        """:func:`mrta_opt.routes.polish.polish` on ``robot``'s path (``DeadlineReached`` past
+        ``deadline``)."""
+        return polish(self.dist, self.n + robot, self.end(robot), route, deadline)
 
     def cheapest_insertion(self, robot: int, tasks: Sequence[int], deadline: float = math.inf) -> list[int]:
         """Order ``tasks`` for ``robot`` by global cheapest insertion (ties: lower task index);

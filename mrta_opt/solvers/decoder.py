@@ -24,6 +24,7 @@ and whole-vector fitness is cached by the vector's bytes: GA/PSO populations rev
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Sequence
 
@@ -31,6 +32,7 @@ import numpy as np
 
 from mrta_opt.instance import Instance
 from mrta_opt.routes.exact_order import exact_order
+from mrta_opt.routes.insertion import DeadlineReached
 from mrta_opt.routes.kit import RouteKit
 from mrta_opt.routes.polish import EXACT_ORDER
 from mrta_opt.tolerances import EPS
@@ -56,8 +58,11 @@ class Decoder:
         self.route_builds = 0  # cache misses, for diagnostics
 
     # ------------------------------------------------------------------ robots
-    def robot_route(self, robot: int, tasks: Sequence[int]) -> tuple[tuple[int, ...], float]:
-        """(route, value) decoded for ``robot`` given its allocated ``tasks`` (any order)."""
+    def robot_route(self, robot: int, tasks: Sequence[int],
+                    deadline: float = math.inf) -> tuple[tuple[int, ...], float]:
+        """(route, value) decoded for ``robot`` given its allocated ``tasks`` (any order);
+        :class:`~mrta_opt.routes.insertion.DeadlineReached` (and nothing cached) when
+        ``deadline`` passes during the build (one build of a 100-task set took over a second)."""
         key = (robot, tuple(sorted(tasks)))
         hit = self._routes.get(key)
         if hit is not None:
@@ -65,7 +70,7 @@ class Decoder:
         if len(self._routes) > CACHE_LIMIT:
             self._routes.clear()
         self.route_builds += 1
-        out = self._build(robot, key[1])
+        out = self._build(robot, key[1], deadline)
         self._routes[key] = out
         return out
 
@@ -82,7 +87,7 @@ class Decoder:
                 self._packed.clear()
                 self._fitness.clear()
 
-    def _build(self, robot: int, tasks: tuple[int, ...]) -> tuple[tuple[int, ...], float]:
+    def _build(self, robot: int, tasks: tuple[int, ...], deadline: float = math.inf) -> tuple[tuple[int, ...], float]:
         if not tasks:
             return (), 0.0
         kit = self.kit
@@ -94,13 +99,13 @@ class Decoder:
         if self.polish and len(route) <= EXACT_ORDER:
             route = exact_order(*kit.path(robot), route)  # at least as short as insertion + polish
         else:
-            route = kit.cheapest_insertion(robot, route)
+            route = kit.cheapest_insertion(robot, route, deadline)
             if self.polish:
-                route = kit.polish(robot, route)
+                route = kit.polish(robot, route, deadline)
         if self.prune and route:
             pruned = kit.prune(robot, route)
             if len(pruned) < len(route):
-                route = kit.polish(robot, pruned) if self.polish else pruned
+                route = kit.polish(robot, pruned, deadline) if self.polish else pruned
         value = kit.value(robot, route)
         if value <= 0.0:
             return (), 0.0
@@ -193,9 +198,12 @@ class Decoder:
                     rkey = (i, packed[base + i * width: base + (i + 1) * width])
                     hit = routes.get(rkey)
                     if hit is None:
-                        if deadline is not None and time.perf_counter() > deadline:
+                        try:
+                            hit = self.robot_route(i, np.flatnonzero(onehot[p, i]).tolist(),
+                                                   math.inf if deadline is None else deadline)
+                        except DeadlineReached:
                             return out  # this row unfinished: it stays -inf with the rest
-                        hit = routes[rkey] = self.robot_route(i, np.flatnonzero(onehot[p, i]).tolist())
+                        routes[rkey] = hit
                     v += hit[1]
                 fitness[key] = v
             out[p] = v

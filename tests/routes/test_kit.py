@@ -95,3 +95,37 @@ def test_first_plan_with_shared_depots_serves_many_robots():
     inst = inst.replace(robot_pos=np.repeat(inst.robot_pos[:1], 8, axis=0))
     plan = first_plan(RouteKit(inst))
     assert feasible(inst, plan) and sum(1 for r in plan if r) >= 2
+
+
+def test_polish_and_ordering_past_the_deadline_raise_and_leave_nothing_behind():
+    from mrta_opt.routes.insertion import DeadlineReached, cheapest_order
+    from mrta_opt.routes.polish import polish
+    from mrta_opt.solvers.decoder import Decoder
+
+    inst = generate("uniform", n=60, m=2, k=3, seed=0)
+    kit = RouteKit(inst)
+    d, s, e = kit.path(0)
+    tasks = list(range(30))
+    past = time.perf_counter() - 1.0
+    with pytest.raises(DeadlineReached):
+        cheapest_order(d, s, e, tasks, deadline=past)
+    order = cheapest_order(d, s, e, tasks)
+    with pytest.raises(DeadlineReached):
+        polish(d, s, e, order, deadline=past)
+    assert polish(d, s, e, order, deadline=time.perf_counter() + 3600) == polish(d, s, e, order)
+    dec = Decoder(inst)
+    with pytest.raises(DeadlineReached):
+        dec.robot_route(0, tasks, deadline=past)
+    assert dec._routes == {}  # a build cut short is not cached
+    assert dec.robot_route(0, tasks) == Decoder(inst).robot_route(0, tasks)
+
+
+def test_local_search_cut_by_the_deadline_returns_a_feasible_plan():
+    from mrta_opt.routes.search.driver import LocalSearch
+
+    inst = generate("uniform", n=2000, m=40, k=3, seed=0)
+    kit = RouteKit(inst)
+    start = first_plan(kit, deadline=time.perf_counter() + 0.2)
+    t0 = time.perf_counter()
+    out = LocalSearch(kit).run(start, deadline=t0 + 0.3)
+    assert feasible(inst, out) and objective(inst, out) >= objective(inst, start) - 1e-9

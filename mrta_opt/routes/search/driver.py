@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
+from mrta_opt.routes.insertion import DeadlineReached
 from mrta_opt.routes.kit import RouteKit
 from mrta_opt.routes.search.add import add
 from mrta_opt.routes.search.close_route import close_route
@@ -49,14 +50,17 @@ class LocalSearch:
         optional = ((p.grow, grow), (True, relocate), (p.swap, swap), (p.eject, eject),
                     (p.reselect, reselect), (p.open_robot, open_robot), (p.close_route, close_route))
         moves = [drop, add] + [move for on, move in optional if on]
-        for _ in range(p.max_passes):
-            changed = s.polish_dirty()
-            for move in moves:
-                if s.late():
+        try:
+            for _ in range(p.max_passes):
+                changed = s.polish_dirty()
+                for move in moves:
+                    if s.late():
+                        break
+                    changed |= move(s)
+                if not changed or s.late():
                     break
-                changed |= move(s)
-            if not changed or s.late():
-                break
+        except DeadlineReached:  # a polish or an ordering cut short: nothing half-applied
+            pass
         return [list(r) for r in s.routes]
 
 

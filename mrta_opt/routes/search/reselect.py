@@ -31,7 +31,7 @@ def reselect(s: SearchState) -> bool:
         except DeadlineReached:
             return changed
         new = kit.drop_to_fit(b, ordered)
-        new = kit.prune(b, kit.polish(b, new))
+        new = kit.prune(b, kit.polish(b, new, s.deadline))
         if kit.value(b, new) > s.vals[b] + EPS:
             changed |= s.commit({b: new})
     return changed

@@ -53,7 +53,7 @@ class SearchState:
         """Apply new routes for some robots if the total strictly improves."""
         kit = self.kit
         if polish:
-            changes = {i: kit.polish(i, r) for i, r in changes.items()}
+            changes = {i: kit.polish(i, r, self.deadline) for i, r in changes.items()}
         new_vals = {i: kit.value(i, r) for i, r in changes.items()}
         if sum(new_vals.values()) <= sum(self.vals[i] for i in changes) + EPS:
             return False
@@ -76,7 +76,7 @@ class SearchState:
         for i in sorted(self.dirty):
             r = self.routes[i]
             if len(r) >= 2:
-                new = self.kit.polish(i, r)
+                new = self.kit.polish(i, r, self.deadline)
                 if new != r:
                     self.routes[i] = new
                     self.vals[i] = self.kit.value(i, new)
