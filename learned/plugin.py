@@ -8,6 +8,7 @@ The default checkpoint is ``learned/checkpoints/paper-static.pt`` (made by ``mrt
 from __future__ import annotations
 
 import functools
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -15,7 +16,7 @@ from typing import Any, ClassVar
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
-from mrta_opt.solvers.base import SolveResult, Trace, make_params
+from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.solvers.deadline import stop_info
 from mrta_opt.solvers.registry import missing_requirement
 
@@ -101,6 +102,17 @@ def _load(path: str, mtime: int, sequencer: str, decode: str = "auto"):
     return policy
 
 
+#: Seconds per task² of the policy's first candidate (selection over robots × tasks; 2.6 s at
+#: n = 2 000, m = 40 on the shared 2-core box under load, ~45 s at n = 10 000): above half the
+#: time left, the solvers do not start it and return the cheap first plan instead.
+SELECT_S_PER_TASK2 = 6.5e-7
+
+
+def select_estimate(instance: Instance) -> float:
+    """Seconds the policy's first candidate is expected to take (:data:`SELECT_S_PER_TASK2` × n²)."""
+    return SELECT_S_PER_TASK2 * float(instance.n) ** 2
+
+
 class ThreeLayerSolver:
     name: ClassVar[str] = "three-layer"
     description: ClassVar[str] = "paper's three-layer RL policy (global allocation, selection, sequence)"
@@ -108,6 +120,8 @@ class ThreeLayerSolver:
     warm_start: ClassVar[bool] = False
     #: Greedy decoding (and sampling from ``seed``) repeats exactly.
     deterministic: ClassVar[bool] = True
+    #: share of the time left the fallback first plan may take (see :func:`select_estimate`)
+    fallback_share: ClassVar[float] = 1.0
     #: checkpoint used when params.checkpoint is empty
     default_checkpoint: ClassVar[Path] = DEFAULT_CHECKPOINT
     requires: ClassVar[tuple[str, ...]] = REQUIRES
@@ -131,18 +145,29 @@ class ThreeLayerSolver:
                              decode=params.decode)
         if instance.k != policy.k:
             raise InputError("instance", f"K = {instance.k} resources, the checkpoint expects {policy.k}")
-        plan = policy.plan(instance, mode=params.mode, n_samples=params.n_samples, seed=seed,
-                           deadline=trace.start + time_limit)
+        info: dict[str, Any] = {"mode": params.mode, "sequencer": type(policy.sequencer).__name__,
+                                "decode": policy.global_decode}
+        deadline = trace.start + time_limit
+        left = deadline - time.perf_counter()
+        if select_estimate(instance) > 0.5 * left:
+            # the policy's first candidate cannot stop half-way: do not start it; the cheap
+            # first plan instead (half the time left when a local search follows)
+            from mrta_opt.routes.first_plan import first_plan
+            from mrta_opt.routes.kit import RouteKit
+
+            trace.offer(normalise_routes(instance, ()))
+            trace.offer(first_plan(RouteKit(instance), deadline=time.perf_counter() + left * self.fallback_share))
+            return {**info, "stopped": "time_limit", "skipped": "the policy would outrun the time limit"}
+        plan = policy.plan(instance, mode=params.mode, n_samples=params.n_samples, seed=seed, deadline=deadline)
         trace.offer(plan.routes)
-        return {"mode": params.mode, "sequencer": type(policy.sequencer).__name__, "decode": policy.global_decode,
-                "policy_objective": plan.value}
+        return {**info, "policy_objective": plan.value}
 
     def solve(self, instance: Instance, *, time_limit: float, seed: int,
               params: ThreeLayerParams | None = None, initial: IndexRoutes | None = None) -> SolveResult:
         p = make_params(ThreeLayerParams, params)
         trace = Trace(instance)
         info = self._plan(instance, seed, p, trace, time_limit)
-        info.update(stop_info(trace, trace.elapsed() >= time_limit))
+        info.update(stop_info(trace, "stopped" in info or trace.elapsed() >= time_limit))
         result = trace.result()
         return SolveResult(routes=result.routes, trace=result.trace, info=info)
 
@@ -153,6 +178,7 @@ class ThreeLayerLSSolver(ThreeLayerSolver):
     #: the polish stops at a local optimum or at the time limit: runs repeat exactly only when
     #: the local optimum comes first (the contract test gives it a non-binding limit)
     deterministic: ClassVar[bool] = False
+    fallback_share: ClassVar[float] = 0.5
 
     def solve(self, instance: Instance, *, time_limit: float, seed: int,
               params: ThreeLayerParams | None = None, initial: IndexRoutes | None = None) -> SolveResult:
@@ -165,7 +191,7 @@ class ThreeLayerLSSolver(ThreeLayerSolver):
         # the local search is deterministic; it stops at a local optimum or at the time limit
         polished = improve(RouteKit(instance), trace.best_routes, deadline=trace.start + time_limit)
         trace.offer(polished)
-        info.update(stop_info(trace, trace.elapsed() >= time_limit))
+        info.update(stop_info(trace, "stopped" in info or trace.elapsed() >= time_limit))
         result = trace.result()
         return SolveResult(routes=result.routes, trace=result.trace, info=info)
 
