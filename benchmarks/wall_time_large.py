@@ -5,7 +5,7 @@ Writes ``reports/wall-time/large.json`` and the section "Large instances" of
 ``reports/wall-time/table.md`` (beside the rows of ``wall_time_table.py``, which it keeps).
 
     nice python benchmarks/wall_time_large.py [--out reports/wall-time] [--limits 2,10]
-        [--sizes n1000,n10000] [--solvers all] [--render-only]
+        [--sizes n1000,n10000] [--solvers all] [--render-only] [--merge]
 
 Every cell runs in its own child process, one at a time: it generates the instance, makes one
 warm-up solve on a tiny instance (imports, checkpoint loads), then times the
@@ -99,7 +99,8 @@ def render(rows: list[dict], limits: list[float], sizes: list[str], meta: dict) 
     solvers = list(dict.fromkeys(r["solver"] for r in rows))
     head = [f"{s} @ {limit:g} s" for limit in limits for s in sizes]
     lines = [MARKER, "", "## Large instances (n = 1 000 and 10 000)", "",
-             f"Made by `nice python benchmarks/wall_time_large.py` ({meta['date']}, commit `{meta['commit']}`), "
+             f"Made by `nice python benchmarks/wall_time_large.py` ({meta['date']}, commit "
+             f"`{'`, `'.join(sorted({r.get('commit', meta['commit']) for r in rows}))}`), "
              f"{meta['machine']}; **the machine is shared and was loaded** (load average before "
              f"{meta['load_before']}, after {meta['load_after']}). Instances: uniform n 1 000, m 20 and "
              "n 10 000, m 100, K 3 (generated, seed 0). One child process per cell, one at a time: the cell "
@@ -142,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", default=",".join(SIZES))
     ap.add_argument("--solvers", default="all")
     ap.add_argument("--render-only", action="store_true", help="rewrite table.md from large.json")
+    ap.add_argument("--merge", action="store_true", help="keep large.json's other cells (rerun some solvers)")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--size", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--limit", type=float, default=None, help=argparse.SUPPRESS)
@@ -164,14 +166,22 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
-    if args.render_only:
+    if args.render_only or args.merge:
         saved = json.loads((out / "large.json").read_text())
-        meta, rows, solvers = saved["meta"], saved["rows"], []
+        rows = saved["rows"]
+        if args.render_only:
+            meta, solvers = saved["meta"], []
+        else:
+            meta["merged_with"] = saved["meta"]["commit"]
     for s in solvers:
         for size in sizes:
             for limit in limits:
-                row = run_cell(s, size, limit)
-                rows.append(row)
+                row = {**run_cell(s, size, limit), "commit": commit}
+                at = [x for x, r in enumerate(rows) if (r["solver"], r["instance"], r["limit"]) == (s, size, limit)]
+                if at:
+                    rows[at[0]] = row
+                else:
+                    rows.append(row)
                 log(f"{s} {size} @ {limit:g} s: {_cell(row)}")
                 meta["load_after"] = _load()
                 # written after every cell, so a run stopped half-way keeps what it measured

@@ -7,10 +7,11 @@ paths share the same fixed-endpoint code (:mod:`mrta_opt.routes.insertion`, ``tw
 ``or_opt``). ``ends`` (closed routes only) puts robot ``i``'s end at another point, node
 ``n + m + 1 + i``: a deployed robot of a dynamic episode returns to its original start.
 
-Distances (``dist``) are rows made on first use (:class:`LazyRows`), each a ``memoryview``
-of a float64 array: the inner loops index single entries, ``dist[a][b]``, which such a row
-answers as fast as a nested Python list (faster on large tables, where a list's float objects
-are scattered) at a quarter of the memory, and only rows that are read are made. The old
+Distances (``dist``) are rows that are ``memoryview`` objects of float64 arrays: the inner
+loops index single entries, ``dist[a][b]``, which such a row answers about as fast as a nested
+Python list (faster on large tables, where a list's float objects are scattered) at a quarter
+of the memory. Up to :data:`DENSE_ENTRIES` entries the kit holds the whole table; above, rows
+are made on first use (:class:`LazyRows`), so only rows that are read cost anything. The old
 nested lists of the whole table took 3 GB and most of a 2 s limit at n = 10 000.
 """
 
@@ -50,6 +51,12 @@ def node_distances(instance: Instance, ends: np.ndarray | None = None) -> np.nda
         d[np.arange(n, n + m), np.arange(n + m + 1, n + 2 * m + 1)] = [
             legs(instance.robot_pos[i], ends[i], rounding)[0, 0] for i in range(m)]
     return d
+
+
+#: Up to this many table entries (32 MB) the kit holds the whole table, as a plain list of
+#: row memoryviews: a list index is faster than a dict subclass's lookup (the search ran 25 %
+#: slower on lazy rows at n = 100). Above it, :class:`LazyRows`.
+DENSE_ENTRIES = 4_000_000
 
 
 class LazyRows(dict):
@@ -116,7 +123,13 @@ class RouteKit:
         self.closed = bool(instance.return_to_start)
         self._ends_xy = ends if self.closed else None
         # rows index like lists (see the module docstring); typed as such for the primitives
-        self.dist: list[list[float]] = cast("list[list[float]]", LazyRows(instance, self._ends_xy))
+        nodes = n + m + 1 + (m if self._ends_xy is not None else 0)
+        if nodes * nodes <= DENSE_ENTRIES:  # small: the whole table, a plain list of rows
+            table = node_distances(instance, self._ends_xy)
+            table.flags.writeable = False
+            self.dist = cast("list[list[float]]", [row.data for row in table])
+        else:
+            self.dist = cast("list[list[float]]", LazyRows(instance, self._ends_xy))
         self.sink = n + m
         self._ends = ends is not None and self.closed
         self.dc = float(instance.distance_cost)

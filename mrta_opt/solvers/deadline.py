@@ -30,8 +30,12 @@ from mrta_opt.routes.first_plan import first_plan
 from mrta_opt.routes.kit import RouteKit
 from mrta_opt.solvers.base import Trace
 
-#: Share of the time limit the fallback first plan may take at most.
-FIRST_PLAN_SHARE = 0.25
+#: Share of the time limit the fallback first plan may take at most. It finishes in
+#: milliseconds up to a few hundred tasks; only where it cannot finish in this share (n in the
+#: thousands) does the share bind, and there the solvers' own work is cut by the deadline
+#: anyway (at n = 10 000, 10 s, the whole first plan, 3.8 s, beat every heuristic's own result
+#: made with 7.5 s).
+FIRST_PLAN_SHARE = 0.5
 
 
 def fallback_plan(kit: RouteKit, trace: Trace, time_limit: float) -> list[list[int]]:

@@ -121,6 +121,8 @@ class OrToolsSolver:
             trace.offer(lift(keep, sub_trace.best_routes))
             info["model_tasks"] = len(keep)
         late = time.perf_counter() >= t0 + time_limit or info["status"] == "ROUTING_FAIL_TIMEOUT"
+        if p.solution_limit is None:  # a run bounded by time alone: the fallback competes
+            trace.offer(fallback)
         return trace.result(info={**info, **finish(trace, late, fallback)})
 
     def _solve_model(self, instance: Instance, p: OrToolsParams, trace: Trace, time_limit: float,

@@ -207,6 +207,8 @@ class PyVrpSolver:
             trace.offer(lift(keep, sub_trace.best_routes))
             info["model_tasks"] = len(keep)
         late = time.perf_counter() >= t0 + time_limit or info["iterations"] == 0
+        if p.max_iterations is None and p.no_improvement is None:  # bounded by time alone
+            trace.offer(fallback)
         return trace.result(info={**info, **finish(trace, late, fallback)})
 
     def _solve_model(self, instance: Instance, p: PyVrpParams, trace: Trace, time_limit: float, seed: int,

@@ -15,7 +15,7 @@ from mrta_opt.generate import generate
 from mrta_opt.instance import Instance
 from mrta_opt.routes.distance import legs, paired_legs
 from mrta_opt.routes.first_plan import first_plan
-from mrta_opt.routes.kit import RouteKit, node_distances
+from mrta_opt.routes.kit import DENSE_ENTRIES, LazyRows, RouteKit, node_distances
 from mrta_opt.routes.validate import feasible
 
 
@@ -43,9 +43,11 @@ def test_block_legs_equal_the_broadcast_table_bit_for_bit(rounding):
 def test_lazy_rows_equal_the_dense_table(closed, rounding, with_ends):
     inst = generate("uniform", n=37, m=5, k=3, seed=3).replace(return_to_start=closed, distance_rounding=rounding)
     ends = np.random.default_rng(0).uniform(0, 20, (5, 2)) if with_ends else None
-    kit = RouteKit(inst, ends)
+    kit = RouteKit(inst, ends)  # small: the whole table
+    lazy = LazyRows(inst, ends if closed else None)  # what a large instance's kit holds
     dense = node_distances(inst, ends if closed else None)
     assert np.array_equal(np.array([list(kit.dist[a]) for a in range(len(dense))]), dense)
+    assert np.array_equal(np.array([list(lazy[a]) for a in range(len(dense))]), dense)
     old = np.zeros_like(dense)  # the old construction, from the instance's own tables
     n, m = inst.n, inst.m
     old[:n, :n], old[n:n + m, :n], old[:n, n:n + m] = inst.task_task_dist, inst.robot_task_dist, inst.robot_task_dist.T
@@ -55,6 +57,7 @@ def test_lazy_rows_equal_the_dense_table(closed, rounding, with_ends):
 def test_kit_of_a_large_instance_builds_no_table():
     inst = generate("uniform", n=3000, m=30, k=3, seed=0)
     kit = RouteKit(inst)
+    assert 3031 ** 2 > DENSE_ENTRIES and isinstance(kit.dist, LazyRows)
     assert len(kit.dist) == 0  # old: 9 million floats in nested lists before the first step
     assert kit.dist[5][7] == legs(inst.task_pos[5], inst.task_pos[7])[0, 0]
     assert len(kit.dist) == 1
