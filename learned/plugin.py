@@ -147,20 +147,26 @@ class ThreeLayerSolver:
             raise InputError("instance", f"K = {instance.k} resources, the checkpoint expects {policy.k}")
         info: dict[str, Any] = {"mode": params.mode, "sequencer": type(policy.sequencer).__name__,
                                 "decode": policy.global_decode}
+        from mrta_opt.routes.first_plan import first_plan
+        from mrta_opt.routes.kit import RouteKit
+        from mrta_opt.solvers.deadline import fallback_plan
+
         deadline = trace.start + time_limit
         left = deadline - time.perf_counter()
         if select_estimate(instance) > 0.5 * left:
             # the policy's first candidate cannot stop half-way: do not start it; the cheap
             # first plan instead (half the time left when a local search follows)
-            from mrta_opt.routes.first_plan import first_plan
-            from mrta_opt.routes.kit import RouteKit
-
             trace.offer(normalise_routes(instance, ()))
             trace.offer(first_plan(RouteKit(instance), deadline=time.perf_counter() + left * self.fallback_share))
             return {**info, "stopped": "time_limit", "skipped": "the policy would outrun the time limit"}
+        fallback = fallback_plan(RouteKit(instance), trace, time_limit)
         plan = policy.plan(instance, mode=params.mode, n_samples=params.n_samples, seed=seed, deadline=deadline)
         trace.offer(plan.routes)
-        return {**info, "policy_objective": plan.value}
+        info["policy_objective"] = plan.value
+        if time.perf_counter() >= deadline:  # the policy ran late: the fallback competes
+            trace.offer(fallback)
+            info["stopped"] = "time_limit"
+        return info
 
     def solve(self, instance: Instance, *, time_limit: float, seed: int,
               params: ThreeLayerParams | None = None, initial: IndexRoutes | None = None) -> SolveResult:

@@ -179,22 +179,27 @@ class NcoSolver:
         from mrta_opt.routes.first_plan import first_plan
         from mrta_opt.routes.kit import RouteKit
         from mrta_opt.solvers.base import normalise_routes
-        from mrta_opt.solvers.deadline import finish
+        from mrta_opt.solvers.deadline import fallback_plan, finish
 
         p = make_params(NcoParams, params)
         trace = Trace(instance)
         deadline = trace.start + time_limit
+        kit = RouteKit(instance)
+        fallback = None
+        if encode_estimate(instance, p) <= 0.5 * time_limit:  # the policy runs: a fallback first
+            fallback = fallback_plan(kit, trace, time_limit)
         routes, info = plan(instance, p, seed, deadline=deadline)
         late = "stopped" in info
+        trace.offer(normalise_routes(instance, ()))
         if routes is not None:
             trace.offer(routes)
-        else:  # not even started: the empty plan, and the cheap first plan below
-            trace.offer(normalise_routes(instance, ()))
         info = {**info, "augment": p.augment, "starts": p.starts, "samples": p.samples}
-        if late:  # the cheap first plan in the time left (half of it when a polish follows)
+        if late and fallback is not None:  # decoding cut short, or not started after the fallback
+            trace.offer(fallback)
+        elif late:  # not started: the cheap first plan in the time left (half if a polish follows)
             now = time.perf_counter()
             share = 0.5 if self.polishes else 1.0
-            trace.offer(first_plan(RouteKit(instance), deadline=now + (deadline - now) * share))
+            trace.offer(first_plan(kit, deadline=now + (deadline - now) * share))
         self._polish(instance, trace, time_limit)
         late = late or time.perf_counter() >= deadline
         info.update(finish(trace, late, None))
