@@ -168,6 +168,8 @@ class Decoder:
         if m == 0 or self.kit.n == 0:
             out[:] = 0.0
             return out
+        if deadline is not None and time.perf_counter() > deadline:
+            return out  # not even the masks below (half a second at n = 10 000, m = 100)
         rows = max(1, ONEHOT_BYTES // (m * self.kit.n))  # the one-hot masks below are [rows, m, n]
         if size > rows:
             for lo in range(0, size, rows):
