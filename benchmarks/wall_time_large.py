@@ -1,6 +1,8 @@
 """Wall time, peak memory and objective of every registered solver on large legal instances:
 uniform n = 1 000, m = 20 and n = 10 000, m = 100 (generated, seed 0), at 2 s and 10 s limits
 (the break-it pass found the heuristics taking 11-25 s and 5-7 GB there for a 2 s limit).
+``--merge`` re-runs some solvers and keeps large.json's other cells; ``--render-only`` rewrites
+the section from large.json; ``wall_time_table.py`` keeps the section when it rewrites the rest.
 Writes ``reports/wall-time/large.json`` and the section "Large instances" of
 ``reports/wall-time/table.md`` (beside the rows of ``wall_time_table.py``, which it keeps).
 
@@ -110,7 +112,10 @@ def render(rows: list[dict], limits: list[float], sizes: list[str], meta: dict) 
              f"{PROMISE[0]:g} × limit + {PROMISE[1]:g} s; \"empty at deadline\" = the solver said it ran out "
              "of time before any plan (`info.empty_at_deadline`). Before the fix (break-it pass, n 10 000 "
              "at 2 s): greedy, auction, cbba, ga, pso and ortools took 11-25 s and 5-7 GB and returned "
-             "objective 0; nco and nco+ls were still running at 150 s.", "",
+             "objective 0; nco and nco+ls were still running at 150 s; three-layer found 79 244 at n 10 000 "
+             "but took about 45 s for 2 s (measured here before the fix). For scale: the fallback first plan "
+             "(`mrta_opt/routes/first_plan.py`) scores 7 828 at n 1 000 and 87 979 at n 10 000 when it runs "
+             "to the end (0.1 s and 4-6 s here); the cells that show exactly these values returned it.", "",
              "| solver | " + " | ".join(head) + " |", "|---|" + "---:|" * len(head)]
     for s in solvers:
         lines.append(f"| {s} | " + " | ".join(_cell(by.get((s, z, limit))) for limit in limits for z in sizes)
@@ -120,7 +125,14 @@ def render(rows: list[dict], limits: list[float], sizes: list[str], meta: dict) 
     lines += ["", f"Runs over the promise: {len(over)} of {ran} that ran"
               + ("" if not over else ": " + ", ".join(
                   f"{r['solver']} {r['instance']} @ {r['limit']:g} s = {r['wall']:.1f} s" for r in over)), ""]
-    errors = [r for r in rows if r["status"] in ("error", "killed", "refused")]
+    refused: dict[str, str] = {}
+    for r in rows:
+        if r["status"] == "refused":
+            why = r.get("error", "").split(": ", 2)[-1].replace(str(ROOT) + "/", "")
+            refused.setdefault(r["solver"], why.split("; make one")[0].split(" (this instance")[0])
+    if refused:
+        lines += ["Refused (every cell): " + "; ".join(f"{s}: {why}" for s, why in refused.items()) + ".", ""]
+    errors = [r for r in rows if r["status"] in ("error", "killed")]
     if errors:
         lines += ["Not run to the end:", ""]
         lines += [f"- {r['solver']} {r['instance']} @ {r['limit']:g} s: {r['status']}: {r.get('error', '')}"

@@ -242,7 +242,11 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "cells.json", json.dumps({"meta": meta, "conditions": conditions, "exact": exact},
                                                 indent=1) + "\n")
-    write_atomic(out / "table.md", render(conditions, exact, limits, meta) + "\n")
+    # keep the section wall_time_large.py writes below its marker (large instances)
+    old = (out / "table.md").read_text() if (out / "table.md").exists() else ""
+    marker = "<!-- wall_time_large.py: everything below is rewritten by it -->"
+    kept = "\n" + old[old.index(marker):] if marker in old else ""
+    write_atomic(out / "table.md", render(conditions, exact, limits, meta) + "\n" + kept)
     log(f"wrote {out / 'table.md'}")
     return 0
 
