@@ -1,5 +1,5 @@
 """Writes the contract corpus beside this file (run from the repository root:
-``python tests/data/contract/make_corpus.py``); tests/test_contract.py reads the files.
+``python tests/data/contract/make_corpus.py``); tests/test_format_contract.py reads the files.
 
 ``{instance,solution,episode}/{good,bad,reader-only}/NAME.json``: ``good`` documents must pass
 both the JSON Schema and the loader, ``bad`` ones must fail both, and ``reader-only`` ones
