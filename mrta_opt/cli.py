@@ -15,6 +15,8 @@ from mrta_opt.errors import InputError
 #: Subcommand modules, in the order ``mrta --help`` lists them.
 COMMANDS = ("demo", "solvers", "solve", "evaluate", "generate", "import_vrplib", "bench", "report", "compare",
             "simulate", "train")
+#: Commands from the extras branch (plot, export), after the core ones.
+COMMANDS += ("plot", "export")
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):

@@ -1,12 +1,12 @@
 """The learned baselines as ``mrta_opt`` solvers and simulator policies (entry points
 ``sac-flat`` and ``two-stage`` in ``mrta_opt.solvers`` and ``mrta_opt.policies``).
 
-Neither ships a trained checkpoint: the default ones are ``learned/checkpoints/sac-flat.pt``,
-``sac-flat-dynamic.pt``, ``two-stage.pt`` and ``two-stage-dynamic.pt`` when present (made
-by ``mrta train --config learned/configs/NAME.toml -o runs/NAME``, then copied there);
-``params.checkpoint`` names any other. Without one, the solver refuses every instance with
-the command that makes it (so ``--solvers all`` skips it), and the policy factory says the
-same in one line.
+The default checkpoints are ``learned/checkpoints/sac-flat.pt``, ``sac-flat-dynamic.pt``,
+``two-stage.pt`` and ``two-stage-dynamic.pt`` (made by ``mrta train --config
+learned/configs/NAME.toml -o runs/NAME``, then copied there; the committed ones are
+time-boxed, short runs: their sidecar ``.json`` says how short); ``params.checkpoint`` names
+any other. Without one, the solver refuses every instance with the command that makes it (so
+``--solvers all`` skips it), and the policy factory says the same in one line.
 """
 
 from __future__ import annotations

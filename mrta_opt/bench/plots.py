@@ -21,6 +21,7 @@ import numpy as np  # noqa: E402
 
 from mrta_opt.bench.labels import label_of  # noqa: E402
 from mrta_opt.instance import Instance  # noqa: E402
+from mrta_opt.plotting import draw_plan, style_map_axes  # noqa: E402
 
 
 #: Series per axes before a figure is split into facets.
@@ -397,29 +398,11 @@ def routes_figure(inst: Instance, runs: Sequence[Mapping[str, Any]], order: Sequ
     rows_n = max(1, -(-len(shown) // cols))
     fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 4.0 * rows_n), squeeze=False,
                              layout="constrained")
-    robot_cmap = plt.get_cmap("tab20")
-    rsize = 20 + 80 * (inst.reward / max(1e-9, float(inst.reward.max()))) if inst.n else []
     for ax, (s, run) in zip(axes.flat, shown):
-        ax.scatter(inst.task_pos[:, 0], inst.task_pos[:, 1], s=rsize, c="lightgrey", edgecolors="grey",
-                   zorder=2)
-        for i, rid in enumerate(inst.robot_ids):
-            tasks = [inst.task_index(t) for t in run["routes"].get(rid, [])]
-            colour = robot_cmap(i % 20)
-            ax.scatter(*inst.robot_pos[i], marker="s", s=45, color=colour, edgecolors="black", zorder=4)
-            if not tasks:
-                continue
-            path = [inst.robot_pos[i]] + [inst.task_pos[j] for j in tasks]
-            if inst.return_to_start:
-                path.append(inst.robot_pos[i])
-            xy = np.array(path)
-            ax.plot(xy[:, 0], xy[:, 1], "-", color=colour, lw=1.4, zorder=3)
-            ax.scatter(inst.task_pos[tasks, 0], inst.task_pos[tasks, 1], s=rsize[tasks], color=colour, zorder=3)
+        draw_plan(ax, inst, run["routes"])
         gap_txt = f", {what} {100 * run[value]:.2f}%" if run.get(value) is not None else ""
         ax.set_title(plain(f"{s}: {run['objective']:.4g}{gap_txt}"), fontsize=9, wrap=True)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.tick_params(labelsize=7)
-        ax.set_xlabel("x (map units)", fontsize=7)
-        ax.set_ylabel("y (map units)", fontsize=7)
+        style_map_axes(ax)
     for ax in list(axes.flat)[len(shown):]:
         ax.axis("off")
     fig.suptitle(plain(f"Plans on {inst.name} (n={inst.n}, m={inst.m}); squares = robots, dot size = reward"))

@@ -28,6 +28,9 @@ def register(sub) -> None:
                    help="JSON object of solver parameter overrides (fields: mrta solvers --params NAME)")
     p.add_argument("-o", "--out", "--output", dest="output", default=None, metavar="PATH",
                    help="write the solution here (default: stdout)")
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="the back-end's own log on stderr (solvers with a `log` parameter: ortools, pyvrp, "
+                        "milp, cpsat); the same as --params '{\"log\": true}'")
     p.set_defaults(func=run)
 
 
@@ -42,6 +45,8 @@ def run(args) -> int:
     params = loads(args.params, source="--params") if args.params else None
     if params is not None and not isinstance(params, dict):
         raise InputError("--params", "expected a JSON object")
+    if args.verbose:
+        params = verbose_params(args.solver, params)
     sol, result = solve(args.solver, inst, time_limit=args.time_limit, seed=args.seed, params=params)
     note = stop_message(sol.solver, result.info)
     if note:
@@ -53,3 +58,18 @@ def run(args) -> int:
     else:
         print(dumps(sol.to_dict()), end="")
     return 0 if sol.feasible else 1
+
+
+def verbose_params(solver: str, params: dict | None) -> dict | None:
+    """``params`` with ``log = true`` where the solver has that field (one note on stderr where not)."""
+    import dataclasses
+    import sys
+
+    from mrta_opt.solvers import registry
+
+    ptype = registry.get(solver).params_type
+    if ptype is not None and dataclasses.is_dataclass(ptype) and "log" in {f.name for f in dataclasses.fields(ptype)}:
+        return {"log": True, **(params or {})}
+    print(f"mrta solve: --verbose: {solver} has no back-end log (solvers with one: ortools, pyvrp, milp, cpsat)",
+          file=sys.stderr)
+    return params

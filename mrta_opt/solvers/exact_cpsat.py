@@ -39,6 +39,7 @@ from ortools.sat.python import cp_model
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.routes.arcs import follow_arcs
+from mrta_opt.solvers import backend_log
 from mrta_opt.solvers.base import SolveResult, Trace, exact_size_refusal, make_params
 from mrta_opt.solvers.incumbent import open_exact
 from mrta_opt.solvers.scaling import scale_instance
@@ -71,6 +72,8 @@ class CpSatParams:
     deterministic_time: float | None = None
     #: Hint (and start from) the greedy solver's plan: never return less than greedy.
     greedy_start: bool = True
+    #: CP-SAT's own search log (``log_search_progress``) on stderr.
+    log: bool = False
 
     def __post_init__(self) -> None:
         if self.deterministic_time is not None and not self.deterministic_time > 0:
@@ -191,7 +194,10 @@ class CpSatSolver:
         if p.deterministic_time is not None:
             solver.parameters.interleave_search = True
             solver.parameters.max_deterministic_time = float(p.deterministic_time)
-        solver.parameters.log_search_progress = False
+        solver.parameters.log_search_progress = bool(p.log)
+        solver.parameters.log_to_stdout = False  # the log (if any) goes to the callback: stderr
+        if p.log:
+            solver.log_callback = backend_log.stderr_line
         watchdog = threading.Timer(max(0.0, t0 + HARD_FACTOR * time_limit + HARD_SLACK - time.perf_counter()),
                                    solver.StopSearch)
         watchdog.daemon = True

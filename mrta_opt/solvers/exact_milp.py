@@ -62,6 +62,8 @@ class MilpParams:
     #: fewer than ``presolve_min_time``, HiGHS runs without presolve.
     probing_min_time: float = 60.0
     presolve_min_time: float = 15.0
+    #: HiGHS's own log (``output_flag``; through its logging callback, not the console) on stderr.
+    log: bool = False
 
     def __post_init__(self) -> None:
         if self.threads is not None and not 1 <= self.threads <= 1024:

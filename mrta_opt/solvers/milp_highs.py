@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import highspy
 import numpy as np
 
+from mrta_opt.solvers import backend_log
 from mrta_opt.solvers.base import SolveResult, Trace
 from mrta_opt.tolerances import proven
 
@@ -91,7 +92,8 @@ def highs(p: MilpParams, seed: int):
     # option can be set, which prints the licence banner to stdout; solvers never print,
     # and no callbacks are used here, so build the core object and silence it first
     h = highspy._core._Highs()
-    h.setOptionValue("output_flag", False)
+    h.setOptionValue("output_flag", bool(p.log))
+    h.setOptionValue("log_to_console", False)  # the log (p.log) reaches stderr through execute's callback
     if p.threads is not None:
         h.setOptionValue("threads", int(p.threads))
     h.setOptionValue("random_seed", int(seed) % (2**31))
@@ -112,11 +114,16 @@ def execute(h, trace: Trace, time_limit: float, p: MilpParams) -> bool:
     stop = threading.Event()
 
     def interrupt(kind, message, data_out, data_in, user_data) -> None:
+        if kind == highspy.cb.HighsCallbackType.kCallbackLogging:
+            backend_log.stderr_text(message)
+            return
         if data_in is not None and (stop.is_set() or time.perf_counter() > hard):
             data_in.user_interrupt = True
 
     h.setCallback(interrupt, None)
     h.startCallback(highspy.cb.HighsCallbackType.kCallbackMipInterrupt)
+    if p.log:
+        h.startCallback(highspy.cb.HighsCallbackType.kCallbackLogging)
     # the thread keeps h (and the callback) alive if it is abandoned
     worker = threading.Thread(target=h.run, name="mrta-milp-highs", daemon=True)
     worker.start()

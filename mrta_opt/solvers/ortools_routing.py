@@ -29,6 +29,7 @@ from ortools.util.optional_boolean_pb2 import BOOL_TRUE
 
 from mrta_opt.evaluator import IndexRoutes, objective
 from mrta_opt.instance import Instance
+from mrta_opt.solvers import backend_log
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.routes.insertion import insertion_costs
 from mrta_opt.routes.kit import RouteKit, node_distances
@@ -68,6 +69,8 @@ class OrToolsParams:
     #: (:func:`mrta_opt.solvers.deadline.model_cap`). Above the cap the model holds the fallback
     #: first plan's tasks and the most promising others; the rest stay unserved.
     max_model_tasks: int = 2000
+    #: OR-Tools' own search log (``log_search``) on stderr.
+    log: bool = False
 
     def __post_init__(self) -> None:
         if self.first_solution != "NONE" and not hasattr(
@@ -185,7 +188,9 @@ class OrToolsSolver:
             sp.local_search_operators.use_full_path_lns = BOOL_TRUE
         if p.solution_limit is not None:
             sp.solution_limit = p.solution_limit
-        sp.log_search = False
+        sp.log_search = bool(p.log)
+        if p.log:  # the log is absl INFO lines: let them reach stderr
+            backend_log.absl_info_to_stderr()
         sp.lns_time_limit.FromMilliseconds(p.lns_time_limit_ms)
         sp.time_limit.FromMilliseconds(max(1, int(time_limit * 1000)))
         routing.CloseModelWithParameters(sp)

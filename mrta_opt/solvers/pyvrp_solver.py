@@ -26,6 +26,7 @@ from pyvrp.solve import SolveParams, solve
 
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
+from mrta_opt.solvers import backend_log
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.routes.kit import RouteKit
 from mrta_opt.solvers.deadline import fallback_plan, finish, lift, lower, model_cap, model_tasks, restrict
@@ -56,6 +57,8 @@ class PyVrpParams:
     #: (:func:`mrta_opt.solvers.deadline.model_cap`). Above the cap the model holds the fallback
     #: first plan's tasks and the most promising others; the rest stay unserved.
     max_model_tasks: int = 2000
+    #: PyVRP's own progress display (``solve(display=True)``) on stderr.
+    log: bool = False
 
     def __post_init__(self) -> None:
         for name in ("max_iterations", "no_improvement"):
@@ -227,8 +230,9 @@ class PyVrpSolver:
         penalty = PenaltyParams(min_penalty=_PENALTY.min_penalty * f, max_penalty=_PENALTY.max_penalty * f)
         sp = SolveParams(ils=IteratedLocalSearchParams(callbacks=_TraceCallbacks(instance, groups, trace)),
                          penalty=penalty)
-        res = solve(data, stop, seed=int(seed) % (2**32), collect_stats=False, display=False,
-                    params=sp, initial_solution=init)
+        with backend_log.logger_to_stderr("pyvrp.ProgressPrinter", p.log):
+            res = solve(data, stop, seed=int(seed) % (2**32), collect_stats=False, display=p.log,
+                        params=sp, initial_solution=init)
         if res.best.is_feasible():
             trace.offer(drop_unprofitable(instance, routes_of(instance, groups, res.best)))
         return {"iterations": res.num_iterations, "scale": sc.scale,
