@@ -87,13 +87,19 @@ def anytime_targets(rows: Sequence[Mapping[str, Any]], target: float = 0.01) -> 
     return out
 
 
-def pareto_front(points: Sequence[tuple[float, float]]) -> list[int]:
-    """Indices of the (time, gap) points no other point beats on both (less or equal time and
-    gap, less on one), by increasing time; of identical points only the first."""
-    order = sorted(range(len(points)), key=lambda i: (points[i][0], points[i][1], i))
-    front, best = [], float("inf")
-    for i in order:
-        if points[i][1] < best:
-            front.append(i)
-            best = points[i][1]
-    return front
+def pareto_front(points: Sequence[Sequence[float]]) -> list[int]:
+    """Indices of the points no other point dominates, by increasing time (the first coordinate).
+
+    A point is ``(time, gap)`` or ``(time, gap, tail, ...)``: every coordinate is minimised, and
+    a point is dominated when another is less or equal in every coordinate and less in one. With
+    a tail (the p95 gap), a solver that is fast and optimal at the median but far off in one run
+    in twenty no longer pushes a solver that is never off from the front. Of identical points
+    only the first is kept."""
+    pts = [tuple(float(v) for v in q) for q in points]
+
+    def dominates(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+        return all(x <= y for x, y in zip(a, b)) and any(x < y for x, y in zip(a, b))
+
+    front = [i for i, q in enumerate(pts)
+             if not any(dominates(r, q) or (r == q and j < i) for j, r in enumerate(pts) if j != i)]
+    return sorted(front, key=lambda i: (pts[i], i))

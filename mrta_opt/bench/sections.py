@@ -388,7 +388,9 @@ def quality_points(s: SetData, refs: dict[str, Reference]) -> tuple[list[dict[st
         pts = decision_points(eps, value="gap", time="round")
         what = "median gap of the return to the static reference (%)"
         when = "median decision time per allocation round (s, log scale)"
-    front = pareto_front([(max(p["median_time"], 1e-5), p["median_gap"]) for p in pts])
+    # the front minimises time, the median gap and, where known, the tail (p95 gap)
+    front = pareto_front([(max(p["median_time"], 1e-5), p["median_gap"])
+                          + ((p["p95_gap"],) if p.get("p95_gap") is not None else ()) for p in pts])
     return pts, front, what, when
 
 

@@ -66,6 +66,14 @@ def test_pareto_front_keeps_only_undominated_points():
     assert pareto_front([]) == []
 
 
+def test_pareto_front_counts_the_tail():
+    # greedy: optimal at the median, far off at the p95; milp: never off but slower. On (time,
+    # median) alone greedy dominates milp; with the tail both are on the front.
+    greedy, milp, slow_bad = (0.001, 0.0, 0.22), (0.03, 0.0, 0.0), (0.5, 0.0, 0.3)
+    assert pareto_front([g[:2] for g in (greedy, milp, slow_bad)]) == [0]
+    assert pareto_front([greedy, milp, slow_bad]) == [0, 1]
+
+
 def test_quality_latency_figure_draws_the_front_and_labels_points():
     points = [{"solver": s, "median_time": t, "median_gap": g, "runs": 3}
               for s, t, g in (("fast", 0.001, 0.3), ("slow", 10.0, 0.0), ("bad", 5.0, 0.5), ("ga (1 s)", 1.0, 0.1))]
