@@ -1,6 +1,9 @@
 """``python -m learned.experiments {all,train,report} --budget NAME -o DIR [--jobs N] [--only LIST]
 [--runs DIR]``: the paper's experiments (Table 2's learned arms, Fig. 6–10) as one command.
 
+``python -m learned.experiments ceiling [-o DIR]`` recomputes the distance-blind ceiling
+(:mod:`learned.experiments.ceiling`: ``ceiling.csv``, ``ceiling-length.csv``, table2.md's section).
+
 ``train`` runs the training queue (resumable; runs in ``--runs``, default the budget's
 ``runs_dir``, log in ``<runs>/queue.log``); ``report`` builds ``-o`` (figures, per-experiment
 CSV and markdown tables, README.md, claims.md) from whatever runs exist, partial runs
@@ -101,6 +104,9 @@ def table2_claims(budget: B.Budget, out: Path, jobs: int, from_tables: bool = Fa
     try:
         if not from_tables:
             table2.run(budget, out, jobs, runs_dir=budget.runs_dir)
+        elif (out / "table2.json").is_file():  # table2.md from its own table (and ceiling.csv)
+            from mrta_opt.io import read_json
+            write_atomic(out / "table2.md", table2.markdown(read_json(out / "table2.json"), out) + "\n")
         rows = table2.claim_rows(out)
     except Exception as exc:  # reported as a row: the rest of the report still gets built
         return [C.Claim("T2", "Table 2", "Table 2 comparison", "Table 2",
@@ -113,6 +119,10 @@ def table2_claims(budget: B.Budget, out: Path, jobs: int, from_tables: bool = Fa
                                 f"{budget.episodes_of('table2-B')} (paper: 1000), {len(budget.seeds)} seeds; "
                                 "table2.md")
         claims.append(c)
+    from learned.experiments import ceiling
+    row = ceiling.claim_row(out)  # the distance-blind ceiling (issue 21), from ceiling.csv when present
+    if row is not None:
+        claims.append(C.from_dict(row))
     return claims
 
 
@@ -257,6 +267,10 @@ def write_readme(out: Path, budget: B.Budget, only, rs: list[R.Run], status: dic
 
 
 def main(argv: list[str] | None = None) -> int:
+    args_in = sys.argv[1:] if argv is None else argv
+    if args_in[:1] == ["ceiling"]:  # the distance-blind ceiling: no training, no budget
+        from learned.experiments import ceiling
+        return ceiling.main(args_in[1:])
     ap = argparse.ArgumentParser(prog="python -m learned.experiments", description=__doc__.splitlines()[0])
     ap.add_argument("action", choices=("all", "train", "report"))
     ap.add_argument("--budget", default="tiny", help=f"one of {', '.join(B.BUDGETS)}")

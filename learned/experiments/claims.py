@@ -46,6 +46,10 @@ std over seeds.
 - *Few-shot* (Fig. 10 (d–f)): the first fine-tuning curve point whose mean reaches the from-scratch final mean;
   reproduced if within 30 % of the from-scratch episodes (paper: 200–300 of 1000), inconclusive if later within
   the fine-tuning budget, refuted if not within budget.
+- *Distance-blind ceiling* (new; T2.ceiling, no training): the best distance-blind allocation's eq. 4 score
+  (learned/experiments/ceiling.py) bounds in expectation every allocator that never sees positions; the unit is
+  the instance: 95 % t interval of its mean over the family's instances wholly below the paper's figure:
+  **refuted**; wholly above: **reproduced**; else **inconclusive**.
 - Missing runs, modes or fewer than 2 seeds: **not testable**.
 - A smoke budget (`tiny`) runs the pipeline only: its verdicts are printed as `smoke: …`, never as results.
 """

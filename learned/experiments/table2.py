@@ -689,7 +689,9 @@ def calibration_rows(data) -> list[dict[str, Any]]:
     return out
 
 
-def markdown(data) -> str:
+def markdown(data, out: Path | None = None) -> str:
+    """table2.md from ``data`` (table2.json); with ``out``, the distance-blind ceiling section
+    (:mod:`learned.experiments.ceiling`, from ``out/ceiling.csv``) follows paper-table2's table."""
     L = ["# Table 2, reproduced and extended", "",
          f"Built by `learned.experiments.table2.run` (budget `{data['budget']}`). Total return = the "
          "eq. 4 objective (rewards − activation − distance cost, recomputed by the evaluator / the "
@@ -752,6 +754,9 @@ def markdown(data) -> str:
             L.append(f"| {r['method']} | {r.get('runs', '')} | {_fmt(r.get('total'))} | {_fmt(r.get('return'))} | "
                      f"{_fmt(r.get('dis'))} | {gap} | {lat} | {r.get('note', '')} |")
         L.append("")
+        if st["set"] == "paper-table2" and out is not None:
+            from learned.experiments import ceiling
+            L += ceiling.markdown(Path(out))
     return "\n".join(L)
 
 
@@ -800,7 +805,7 @@ def tex(data) -> str:
 def write_outputs(data, out: Path) -> None:
     from mrta_opt.io import write_atomic
     write_atomic(out / "table2.json", json.dumps(data, indent=1, allow_nan=False))
-    write_atomic(out / "table2.md", markdown(data) + "\n")
+    write_atomic(out / "table2.md", markdown(data, out) + "\n")
     write_atomic(out / "table2.csv", csv_text(data))
     write_atomic(out / "table2.tex", tex(data))
 
