@@ -225,12 +225,12 @@ def best_distance_blind_allocation(instance: Instance, lengths: PathLengths | No
     p = params or CeilingParams()
     lengths = lengths if lengths is not None else path_lengths_for(instance, p)
     mdl, x, y = _allocation_model(instance)
-    bound = _cardinality_bound(instance)
+    most = _cardinality_bound(instance)
     k_top = len(lengths.mean) - 1
-    if bound.max(initial=0) > k_top:
-        raise ValueError(f"L(k) is estimated up to k = {k_top}, but a robot may hold {int(bound.max())} tasks")
+    if most.max(initial=0) > k_top:
+        raise ValueError(f"L(k) is estimated up to k = {k_top}, but a robot may hold {int(most.max())} tasks")
     for i in range(instance.m):
-        z = [mdl.col(-instance.distance_cost * lengths(k)) for k in range(int(bound[i]) + 1)]
+        z = [mdl.col(-instance.distance_cost * lengths(k)) for k in range(int(most[i]) + 1)]
         mdl.row([(c, 1.0) for c in z], 1.0, 1.0)
         mdl.row([(int(x[i, j]), 1.0) for j in range(instance.n)] + [(c, -float(k)) for k, c in enumerate(z)], 0.0, 0.0)
     values, obj, status, bound = _solve(mdl, p)
@@ -240,7 +240,7 @@ def best_distance_blind_allocation(instance: Instance, lengths: PathLengths | No
 # ------------------------------------------------------------------ ordering and scoring
 def ordered_routes(instance: Instance, sets: Sequence[Sequence[int]]) -> list[list[int]]:
     """Every robot's tasks in their shortest order (open or closed as the instance says)."""
-    routes = []
+    routes: list[list[int]] = []
     for i, s in enumerate(sets):
         t = np.asarray(s, dtype=np.intp)
         if len(t) == 0:
@@ -335,8 +335,8 @@ def references(store_path: Path) -> dict[str, Reference]:
     with tempfile.TemporaryDirectory() as tmp:
         db = Path(tmp) / "store.sqlite"
         if store_path.suffix == ".gz":
-            with gzip.open(store_path, "rb") as fh, open(db, "wb") as out:
-                shutil.copyfileobj(fh, out)
+            with gzip.open(store_path, "rb") as fh, open(db, "wb") as raw:
+                shutil.copyfileobj(fh, raw)
         else:
             shutil.copyfile(store_path, db)
         with Store(db, readonly=True) as store:
@@ -506,11 +506,25 @@ def markdown(out: Path) -> list[str]:
         first = [r for r in rows if r["family"] == fam][0]
         L += [f"### `{fam}` (n {int(first['n'])}, m {int(first['m'])}; {s[0]['instances']} instances, "
               f"{s[0]['proven']} with a proven optimum)", "",
-              "| quantity | mean | 95 % interval (t, instances) | median | % of reference |", "|---|---|---|---|---|"]
+              "| quantity | instances | mean | 95 % interval (t, instances) | median | % of reference |",
+              "|---|---|---|---|---|---|"]
         for x in s:
             pct = "—" if x["pct"] is None else f"{x['pct']:.1f} %"
-            L.append(f"| {x['label']} | {x['mean']:.1f} | {x['low']:.1f} … {x['high']:.1f} | {x['median']:.1f} | "
-                     f"{pct} |")
+            L.append(f"| {x['label']} | {x['count']} | {x['mean']:.1f} | {x['low']:.1f} … {x['high']:.1f} | "
+                     f"{x['median']:.1f} | {pct} |")
+        fr = [r for r in rows if r["family"] == fam]
+        opt13 = sum(r.get("eq13_status") == "Optimal" for r in fr)
+        optb = sum(r.get("blind_status") == "Optimal" for r in fr)
+        gaps = [r["eq13_bound"] - r["eq13_reward"] for r in fr
+                if r.get("eq13_status") != "Optimal" and r.get("eq13_bound") is not None]
+        best_n = sum(r.get("eq13_best_case") is not None for r in fr)
+        L += ["", f"HiGHS proved the eq.-13 optimum on {opt13} of {len(fr)} instances"
+                  + (f" (else its incumbent at the time limit, on average {statistics.fmean(gaps):.2f} below its "
+                     "eq.-13 bound: near-optimal, not proven)" if gaps else "")
+                  + f", the distance-blind model's optimum on {optb} of {len(fr)}; the best case among eq.-13 ties "
+                    f"was computed on {best_n} of {len(fr)}"
+                  + (" (it needs a proven eq.-13 optimum and every feasible task set per robot enumerated)"
+                     if best_n < len(fr) else "") + "."]
         if fam == "paper-table2":
             blind = next((x for x in s if x["key"] == "blind"), None)
             neutral = next((x for x in s if x["key"] == "eq13_neutral"), None)
@@ -581,12 +595,12 @@ def run(out: Path, p: CeilingParams, families: Sequence[str] | None = None, echo
     if families:  # a partial run keeps the other families' rows
         done = {r["family"] for r in rows}
         rows = [r for r in read_csv(out / "ceiling.csv") if r["family"] not in done] + rows
-        for r in read_csv(out / "ceiling-length.csv"):
-            if r["family"] not in done:
-                kept = lengths.setdefault(r["family"], PathLengths(np.zeros(0), np.zeros(0), int(r["samples"]),
-                                                                   r["closed"] == "True"))
-                lengths[r["family"]] = PathLengths(np.append(kept.mean, r["L_mean"]), np.append(kept.se, r["L_se"]),
-                                                   kept.samples, kept.closed)
+        for lr in read_csv(out / "ceiling-length.csv"):
+            if lr["family"] not in done:
+                kept = lengths.setdefault(lr["family"], PathLengths(np.zeros(0), np.zeros(0), int(lr["samples"]),
+                                                                    lr["closed"] == "True"))
+                lengths[lr["family"]] = PathLengths(np.append(kept.mean, lr["L_mean"]),
+                                                    np.append(kept.se, lr["L_se"]), kept.samples, kept.closed)
         order = [f for f, _, _ in FAMILIES]
         rows.sort(key=lambda r: order.index(r["family"]) if r["family"] in order else len(order))
         lengths = dict(sorted(lengths.items(), key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order)))

@@ -131,7 +131,7 @@ def test_claim_row_and_markdown_from_ceiling_csv(tmp_path, blind, verdict):
     assert row is not None and row["verdict"] == verdict and row["id"] == "T2.ceiling"
     text = "\n".join(C.markdown(tmp_path))
     assert "## The distance-blind ceiling" in text and "L(2) = 18.00 ± 0.40" in text
-    assert f"| exact optimum | {281.5:.1f} |" in text
+    assert f"| exact optimum | 4 | {281.5:.1f} |" in text
 
 
 def test_no_ceiling_csv_no_section(tmp_path):
