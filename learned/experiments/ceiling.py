@@ -77,6 +77,10 @@ class CeilingParams:
     #: grid and an absolute gap below 0.01 proves the eq.-13 optimum exactly.
     mip_rel_gap: float = 0.0
     mip_abs_gap: float = 1e-3
+    #: L(k) is estimated by Held–Karp up to this k (cost 2^k per sample); beyond it the model
+    #: uses L(k_cap), a lower bound (L is nondecreasing), so the model's value stays an upper
+    #: bound in expectation, and its allocation is exactly optimal when no robot holds more.
+    k_cap: int = 12
 
     def __post_init__(self) -> None:
         if self.samples < 2:
@@ -131,12 +135,19 @@ def _sets(values: np.ndarray, x: np.ndarray) -> tuple[tuple[int, ...], ...]:
     return tuple(tuple(int(j) for j in np.flatnonzero(values[x[i]] > 0.5)) for i in range(x.shape[0]))
 
 
-def eq13_optimal_allocation(instance: Instance, params: CeilingParams | None = None) -> Allocation:
+def eq13_optimal_allocation(instance: Instance, params: CeilingParams | None = None,
+                            sets: TaskSets | None = None) -> Allocation:
     """An allocation maximising the training reward of eq. 12–13, ``Σ_i (Σ_{j∈a_i} r_j − c_i)``
     over used robots, subject to capacity in every resource and each task at most once (a MILP
     on HiGHS, :class:`mrta_opt.solvers.milp_highs.Model`). Of the many optima, the one HiGHS
-    returns (seeded, deterministic): the *neutral* tie-break."""
+    returns (seeded, deterministic): the *neutral* tie-break. With ``sets``
+    (:func:`task_sets`), the same problem as set packing over them (a far tighter LP; the
+    families' MILPs then prove their optimum in seconds)."""
     p = params or CeilingParams()
+    if sets is not None and len(sets.v13):
+        out = sets.packing(instance, sets.v13, p)
+        if out is not None:
+            return out
     mdl, x, _ = _allocation_model(instance)
     values, obj, status, bound = _solve(mdl, p)
     return Allocation(_sets(values, x), obj, status, bound)
@@ -172,7 +183,8 @@ class PathLengths:
     closed: bool
 
     def __call__(self, k: int) -> float:
-        return float(self.mean[k])
+        """L(k); beyond the estimated range L(k_max), a lower bound (L is nondecreasing)."""
+        return float(self.mean[min(k, len(self.mean) - 1)])
 
 
 def expected_path_lengths(width: float, height: float, k_max: int, *, closed: bool = False, rounding: str = "none",
@@ -199,13 +211,13 @@ def expected_path_lengths(width: float, height: float, k_max: int, *, closed: bo
 
 def path_lengths_for(instance: Instance, p: CeilingParams | None = None, k_max: int | None = None) -> PathLengths:
     p = p or CeilingParams()
-    k = min(max_tasks(instance) if k_max is None else k_max, held_karp.MAX_TASKS)
+    k = min(max_tasks(instance) if k_max is None else k_max, p.k_cap, held_karp.MAX_TASKS)
     return expected_path_lengths(instance.width, instance.height, k, closed=instance.return_to_start,
                                  rounding=instance.distance_rounding, samples=p.samples, seed=p.seed)
 
 
 def best_distance_blind_allocation(instance: Instance, lengths: PathLengths | None = None,
-                                   params: CeilingParams | None = None) -> Allocation:
+                                   params: CeilingParams | None = None, sets: TaskSets | None = None) -> Allocation:
     """The best allocation, in expectation, of an allocator that never sees a position.
 
     Definition. A position-blind allocator sees demands, rewards, capacities, activation costs
@@ -221,14 +233,19 @@ def best_distance_blind_allocation(instance: Instance, lengths: PathLengths | No
     the eq.-13 model plus cardinality indicators ``z_ik``, ``Σ_k z_ik = 1``, ``Σ_j x_ij = Σ_k k
     z_ik``, cost ``distance_cost · L(k)`` on ``z_ik``). Its realised eq. 4 score on one
     instance can lie above or below that expectation; the family mean of the realised scores
-    estimates it. ``milp_value`` is the model's expected value."""
+    estimates it. ``milp_value`` is the model's expected value. With ``sets``
+    (:func:`task_sets`) the same problem is solved as set packing (value ``v13 −
+    distance_cost · L(|S|)`` per task set)."""
     p = params or CeilingParams()
     lengths = lengths if lengths is not None else path_lengths_for(instance, p)
+    k_top = len(lengths.mean) - 1
+    if sets is not None and len(sets.v13):
+        size = np.minimum(sets.size, k_top)
+        out = sets.packing(instance, sets.v13 - instance.distance_cost * lengths.mean[size], p)
+        if out is not None:
+            return out
     mdl, x, y = _allocation_model(instance)
     most = _cardinality_bound(instance)
-    k_top = len(lengths.mean) - 1
-    if most.max(initial=0) > k_top:
-        raise ValueError(f"L(k) is estimated up to k = {k_top}, but a robot may hold {int(most.max())} tasks")
     for i in range(instance.m):
         z = [mdl.col(-instance.distance_cost * lengths(k)) for k in range(int(most[i]) + 1)]
         mdl.row([(c, 1.0) for c in z], 1.0, 1.0)
@@ -265,12 +282,51 @@ def eq13_value(instance: Instance, sets: Sequence[Sequence[int]]) -> float:
     return float(sum(instance.reward[list(s)].sum() - instance.activation_cost[i] for i, s in enumerate(sets) if s))
 
 
-def eq13_best_case(instance: Instance, target: float, params: CeilingParams | None = None) -> Allocation | None:
-    """The eq.-13-optimal allocation of highest eq. 4 (lexicographic second stage): set packing
-    over every capacity-feasible task set per robot class, with its shortest path
-    (:func:`mrta_opt.solvers.route_enum.enumerate_columns` on the instance at distance cost 0,
-    so no set is dropped as dominated), maximising eq. 4 subject to eq. 13 >= ``target`` − 1e-6.
-    None when the enumeration exceeds ``max_states`` or ``enumeration_time``."""
+@dataclass(frozen=True)
+class TaskSets:
+    """Every capacity-feasible task set of every robot class with a positive eq.-13 value:
+    ``member [c, n]``, ``v13 [c]`` (rewards − activation cost), ``length [c]`` (its shortest
+    path, Held–Karp), ``klass [c]`` and the classes (:func:`~mrta_opt.solvers.symmetry.robot_classes`)."""
+
+    member: np.ndarray
+    v13: np.ndarray
+    length: np.ndarray
+    klass: np.ndarray
+    classes: list[list[int]]
+
+    @property
+    def size(self) -> np.ndarray:
+        return self.member.sum(1)
+
+    def packing(self, instance: Instance, value: np.ndarray, p: CeilingParams, at_least: float | None = None
+                ) -> Allocation | None:
+        """max Σ value_c z_c over packings (each task at most once, at most |class| sets per
+        class; ``at_least``: and Σ v13_c z_c >= it − 1e-6), on HiGHS
+        (:func:`mrta_opt.solvers.milp_routes._packing`). None when HiGHS finds no solution."""
+        limit = np.array([len(c) for c in self.classes], dtype=float)
+        mp = MilpParams(threads=1, mip_rel_gap=p.mip_rel_gap, mip_abs_gap=p.mip_abs_gap)
+        h = _packing(mp, p.seed, value, self.member, self.klass, limit, integer=True)
+        if at_least is not None:
+            h.addRow(at_least - 1e-6, highspy.kHighsInf, len(self.v13), np.arange(len(self.v13), dtype=np.int32),
+                     self.v13)
+        h.setOptionValue("time_limit", float(p.time_limit))
+        h.run()
+        status = h.modelStatusToString(h.getModelStatus())
+        info = h.getInfo()
+        if info.primal_solution_status != 2:
+            return None
+        chosen = np.flatnonzero(np.asarray(h.getSolution().col_value) > 0.5)
+        sets: list[tuple[int, ...]] = [() for _ in range(instance.m)]
+        free = [list(c) for c in self.classes]
+        for col in chosen:
+            sets[free[self.klass[col]].pop(0)] = tuple(int(j) for j in np.flatnonzero(self.member[col]))
+        return Allocation(tuple(sets), float(info.objective_function_value), status, float(info.mip_dual_bound))
+
+
+def task_sets(instance: Instance, params: CeilingParams | None = None) -> TaskSets | None:
+    """:class:`TaskSets` by :func:`mrta_opt.solvers.route_enum.enumerate_columns` on the
+    instance at distance cost 0 (so no set is dropped as dominated; the orders are still the
+    shortest); None beyond ``max_states`` states or ``enumeration_time`` seconds."""
     p = params or CeilingParams()
     flat = instance.replace(distance_cost=0.0)
     classes = robot_classes(instance)
@@ -282,34 +338,41 @@ def eq13_best_case(instance: Instance, target: float, params: CeilingParams | No
             cols = enumerate_columns(flat, cls[0], budget, deadline)
             budget -= cols.states
             for c in range(len(cols.masks)):
-                route = cols.order(c, instance.n)
                 masks.append(int(cols.masks[c]))
                 v13.append(float(cols.value[c]))
-                length.append(float(_route_length(instance, cls[0], route)))
+                length.append(float(_route_length(instance, cls[0], cols.order(c, instance.n))))
                 klass.append(q)
     except TooManyStates:
         return None
-    if not masks:
-        return Allocation(tuple(() for _ in range(instance.m)), 0.0, "Optimal")
     mk = np.array(masks, dtype=np.int64)
-    member = ((mk[:, None] >> np.arange(instance.n)) & 1).astype(bool)
-    v13a, lena, kl = np.array(v13), np.array(length), np.array(klass, dtype=np.int64)
-    value = v13a - instance.distance_cost * lena
-    limit = np.array([len(c) for c in classes], dtype=float)
-    mp = MilpParams(threads=1, mip_rel_gap=p.mip_rel_gap, mip_abs_gap=p.mip_abs_gap)
-    h = _packing(mp, p.seed, value, member, kl, limit, integer=True)
-    h.addRow(target - 1e-6, highspy.kHighsInf, len(v13a), np.arange(len(v13a), dtype=np.int32), v13a)
-    h.setOptionValue("time_limit", float(p.time_limit))
-    h.run()
-    status = h.modelStatusToString(h.getModelStatus())
-    if h.getInfo().primal_solution_status != 2:
+    member = ((mk[:, None] >> np.arange(instance.n)) & 1).astype(bool).reshape(len(mk), instance.n)
+    return TaskSets(member, np.array(v13), np.array(length), np.array(klass, dtype=np.int64), classes)
+
+
+def eq13_worst_case(instance: Instance, target: float, params: CeilingParams | None = None,
+                    sets: TaskSets | None = None) -> Allocation | None:
+    """The eq.-13-optimal allocation of lowest eq. 4 (as :func:`eq13_best_case`, minimising):
+    with the best case it brackets every tie-break, HiGHS's included. ``milp_value`` is minus
+    its eq. 4."""
+    p = params or CeilingParams()
+    ts = sets if sets is not None else task_sets(instance, p)
+    if ts is None or len(ts.v13) == 0:
         return None
-    chosen = np.flatnonzero(np.asarray(h.getSolution().col_value) > 0.5)
-    sets: list[tuple[int, ...]] = [() for _ in range(instance.m)]
-    free = [list(c) for c in classes]
-    for col in chosen:
-        sets[free[kl[col]].pop(0)] = tuple(int(j) for j in np.flatnonzero(member[col]))
-    return Allocation(tuple(sets), float(h.getInfo().objective_function_value), status)
+    return ts.packing(instance, -(ts.v13 - instance.distance_cost * ts.length), p, at_least=target)
+
+
+def eq13_best_case(instance: Instance, target: float, params: CeilingParams | None = None,
+                   sets: TaskSets | None = None) -> Allocation | None:
+    """The eq.-13-optimal allocation of highest eq. 4 (lexicographic second stage): set packing
+    over :func:`task_sets` with their shortest paths, maximising eq. 4 subject to eq. 13 >=
+    ``target`` − 1e-6. None when the task sets are too many to enumerate."""
+    p = params or CeilingParams()
+    ts = sets if sets is not None else task_sets(instance, p)
+    if ts is None:
+        return None
+    if len(ts.v13) == 0:
+        return Allocation(tuple(() for _ in range(instance.m)), 0.0, "Optimal", 0.0)
+    return ts.packing(instance, ts.v13 - instance.distance_cost * ts.length, p, at_least=target)
 
 
 def _route_length(instance: Instance, robot: int, route: Sequence[int]) -> float:
@@ -356,8 +419,8 @@ def references(store_path: Path) -> dict[str, Reference]:
 
 # ------------------------------------------------------------------ the family table
 COLUMNS = ("family", "instance", "n", "m", "eq13_reward", "eq13_bound", "eq13_status", "eq13_neutral",
-           "eq13_best_case", "blind_expected", "blind_status", "blind", "reference_kind", "optimum", "best_known",
-           "upper_bound")
+           "eq13_best_case", "eq13_worst_case", "blind_expected", "blind_status", "blind", "blind_largest_set",
+           "k_cap", "reference_kind", "optimum", "best_known", "upper_bound")
 
 
 def ceiling_rows(family: str, folder: Path, store: Path, p: CeilingParams,
@@ -375,20 +438,25 @@ def ceiling_rows(family: str, folder: Path, store: Path, p: CeilingParams,
     rows = []
     for inst in insts:
         t0 = time.perf_counter()
-        a13 = eq13_optimal_allocation(inst, p)
-        best = eq13_best_case(inst, a13.milp_value, p) if a13.status == "Optimal" else None
-        blind = best_distance_blind_allocation(inst, lengths, p)
+        ts = task_sets(inst, p)
+        a13 = eq13_optimal_allocation(inst, p, ts)
+        best = eq13_best_case(inst, a13.milp_value, p, ts) if a13.status == "Optimal" and ts is not None else None
+        worst = eq13_worst_case(inst, a13.milp_value, p, ts) if best is not None else None
+        blind = best_distance_blind_allocation(inst, lengths, p, ts)
         ref = refs.get(inst.name)
         rows.append({
             "family": family, "instance": inst.name, "n": inst.n, "m": inst.m,
             "eq13_reward": a13.milp_value, "eq13_bound": a13.bound, "eq13_status": a13.status,
             "eq13_neutral": score(inst, a13.sets), "blind_status": blind.status,
             "eq13_best_case": None if best is None else score(inst, best.sets),
+            "eq13_worst_case": None if worst is None else score(inst, worst.sets),
             "blind_expected": blind.milp_value, "blind": score(inst, blind.sets),
+            "blind_largest_set": max(len(x) for x in blind.sets), "k_cap": len(lengths.mean) - 1,
             "reference_kind": ref.kind if ref else "none", "optimum": ref.optimum if ref else None,
             "best_known": ref.best_known if ref else None, "upper_bound": ref.upper if ref else None})
-        if best is not None and not math.isclose(eq13_value(inst, best.sets), a13.milp_value, abs_tol=1e-5):
-            raise RuntimeError(f"{inst.name}: best-case stage lost eq.-13 optimality")
+        for tie in (best, worst):
+            if tie is not None and not math.isclose(eq13_value(inst, tie.sets), a13.milp_value, abs_tol=1e-5):
+                raise RuntimeError(f"{inst.name}: a tie-break stage lost eq.-13 optimality")
         echo(f"  {inst.name}: {rows[-1]} ({time.perf_counter() - t0:.1f} s)")
     return rows, lengths
 
@@ -405,7 +473,7 @@ def write_csvs(out: Path, rows: Sequence[Mapping[str, Any]], lengths: Mapping[st
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
     for r in rows:
-        w.writerow([_cell(r[c]) for c in COLUMNS])
+        w.writerow([_cell(r.get(c)) for c in COLUMNS])
     write_atomic(out / "ceiling.csv", buf.getvalue())
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -451,6 +519,7 @@ def summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
         proven = sum(r.get("optimum") is not None for r in rs)
         for key, label in (("eq13_neutral", "eq.-13-optimal allocation, optimal order (HiGHS's tie-break)"),
                            ("eq13_best_case", "eq.-13-optimal allocation, best eq. 4 among the ties, optimal order"),
+                           ("eq13_worst_case", "eq.-13-optimal allocation, worst eq. 4 among the ties, optimal order"),
                            ("blind", "best distance-blind allocation, optimal order (realised)"),
                            ("blind_expected", "best distance-blind allocation: its expected value (the MILP's)"),
                            ("best_known", "best known plan (stored runs)"),
@@ -525,6 +594,15 @@ def markdown(out: Path) -> list[str]:
                     f"was computed on {best_n} of {len(fr)}"
                   + (" (it needs a proven eq.-13 optimum and every feasible task set per robot enumerated)"
                      if best_n < len(fr) else "") + "."]
+        caps = [(r.get("blind_largest_set"), r.get("k_cap")) for r in fr if r.get("k_cap") is not None]
+        if caps and any(c[0] is not None for c in caps):
+            largest = max(c[0] for c in caps if c[0] is not None)
+            cap = int(min(c[1] for c in caps))
+            L += ["", f"L(k) is estimated up to k = {cap} (Held–Karp per sample); larger sets are priced at L({cap}), "
+                      f"a lower bound, so the model's expected value is an upper bound; the distance-blind "
+                      f"allocations hold at most {int(largest)} tasks per robot"
+                      + (", so they are exactly optimal." if largest <= cap else
+                         ": where more, the model's value is an upper bound and its allocation need not be optimal.")]
         if fam == "paper-table2":
             blind = next((x for x in s if x["key"] == "blind"), None)
             neutral = next((x for x in s if x["key"] == "eq13_neutral"), None)
@@ -619,6 +697,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--samples", type=int, default=CeilingParams.samples, help="Monte Carlo samples of L(k)")
     ap.add_argument("--seed", type=int, default=CeilingParams.seed)
     ap.add_argument("--time-limit", type=float, default=CeilingParams.time_limit, help="seconds per HiGHS MILP")
+    ap.add_argument("--enumeration-time", type=float, default=CeilingParams.enumeration_time,
+                    help="seconds for enumerating every robot's feasible task sets (beyond: the x/y model)")
     ap.add_argument("--family", default=None, help="one of " + ", ".join(f for f, _, _ in FAMILIES)
                     + " (default: all; a partial run keeps the other families' rows of ceiling.csv)")
     args = ap.parse_args(argv)
@@ -633,7 +713,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise InputError("--family", f"unknown family {args.family!r} (known: {', '.join(names)})")
         if not args.time_limit > 0:
             raise InputError("--time-limit", f"expected seconds > 0, got {args.time_limit}")
-        rows = run(out, CeilingParams(samples=args.samples, seed=args.seed, time_limit=args.time_limit),
+        rows = run(out, CeilingParams(samples=args.samples, seed=args.seed, time_limit=args.time_limit,
+                                      enumeration_time=args.enumeration_time),
                    [args.family] if args.family else None, echo=lambda s: print(s, file=sys.stderr, flush=True))
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -143,3 +143,23 @@ def test_cli_bad_family_is_one_line(tmp_path):
                           "nope"], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 2
     assert out.stderr.strip() == "error: --family: unknown family 'nope' (known: paper-table2, paper-static)"
+
+
+@pytest.mark.parametrize("path", TINY, ids=lambda p: p.name)
+def test_task_set_models_match_the_assignment_models(path):
+    inst = Instance.load(path)
+    ts = C.task_sets(inst, P)
+    assert ts is not None
+    L = C.path_lengths_for(inst, P)
+    a, a_sets = C.eq13_optimal_allocation(inst, P), C.eq13_optimal_allocation(inst, P, ts)
+    assert math.isclose(a.milp_value, a_sets.milp_value, abs_tol=1e-5)
+    b, b_sets = C.best_distance_blind_allocation(inst, L, P), C.best_distance_blind_allocation(inst, L, P, ts)
+    assert math.isclose(b.milp_value, b_sets.milp_value, abs_tol=1e-5)
+    worst, best = C.eq13_worst_case(inst, a.milp_value, P, ts), C.eq13_best_case(inst, a.milp_value, P, ts)
+    assert worst is not None and best is not None
+    assert C.score(inst, worst.sets) <= C.score(inst, a_sets.sets) + 1e-6 <= C.score(inst, best.sets) + 2e-6
+
+
+def test_lengths_beyond_the_cap_are_the_last_estimate():
+    L = C.expected_path_lengths(20.0, 20.0, 3, samples=20, seed=0)
+    assert L(5) == L(3) and L(2) < L(3)
