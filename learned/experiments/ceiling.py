@@ -433,7 +433,8 @@ def ceiling_rows(family: str, folder: Path, store: Path, p: CeilingParams,
         raise InputError(str(folder), f"instances on different maps / route rules: {sorted(shapes)}")
     t0 = time.perf_counter()
     lengths = path_lengths_for(insts[0], p, k_max)
-    echo(f"{family}: L(0..{k_max}) from {p.samples} samples in {time.perf_counter() - t0:.0f} s")
+    echo(f"{family}: L(0..{len(lengths.mean) - 1}) from {p.samples} samples in {time.perf_counter() - t0:.0f} s "
+         f"(a robot may hold up to {k_max} tasks)")
     refs = references(store)
     rows = []
     for inst in insts:
@@ -643,10 +644,11 @@ def claim_row(out: Path) -> dict[str, Any] | None:
         verdict = "reproduced"
     else:
         verdict = "inconclusive"
-    best = s.get("eq13_best_case")
-    ours = (f"paper-table2 ({len(rows)} instances): eq.-13-optimal allocation, optimal order {neutral['mean']:.1f} "
-            f"({neutral['pct']:.1f} % of the optimum)"
-            + (f", best case among its ties {best['mean']:.1f} ({best['pct']:.1f} %)" if best else "")
+    best, worst = s.get("eq13_best_case"), s.get("eq13_worst_case")
+    ours = (f"paper-table2 ({len(rows)} instances): eq.-13-optimal allocation, optimal order, HiGHS's tie-break "
+            f"{neutral['mean']:.1f} ({neutral['pct']:.1f} % of the optimum)"
+            + (f", over all its ties {worst['mean']:.1f} … {best['mean']:.1f} ({worst['pct']:.1f} … "
+               f"{best['pct']:.1f} %)" if best and worst else "")
             + f"; best distance-blind allocation {blind['mean']:.1f} ({blind['pct']:.1f} %; 95 % interval "
               f"{blind['low']:.1f} … {blind['high']:.1f}); optimum {ref['mean']:.1f}")
     return {"id": "T2.ceiling", "figure": "Table 2", "experiment": "table2",
