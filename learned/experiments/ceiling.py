@@ -599,11 +599,14 @@ def markdown(out: Path) -> list[str]:
         if caps and any(c[0] is not None for c in caps):
             largest = max(c[0] for c in caps if c[0] is not None)
             cap = int(min(c[1] for c in caps))
-            L += ["", f"L(k) is estimated up to k = {cap} (Held–Karp per sample); larger sets are priced at L({cap}), "
-                      f"a lower bound, so the model's expected value is an upper bound; the distance-blind "
-                      f"allocations hold at most {int(largest)} tasks per robot"
-                      + (", so they are exactly optimal." if largest <= cap else
-                         ": where more, the model's value is an upper bound and its allocation need not be optimal.")]
+            L += ["", f"L(k) is estimated up to k = {cap} (Held–Karp per sample); larger sets would be priced at "
+                      f"L({cap}), a lower bound (an optimistic model); the distance-blind allocations hold at most "
+                      f"{int(largest)} tasks per robot"
+                      + (", so the cap does not bind." if largest <= cap else ", so the cap binds on some.")
+                      + ("" if optb == len(fr) else
+                         " Where HiGHS stopped at its time limit, both MILPs' allocations are incumbents, not proven "
+                         "optima: the figures then understate the ceilings (the eq.-13 ones by at most the gap "
+                         "above in eq. 13 terms; the distance-blind one by an unknown amount).")]
         if fam == "paper-table2":
             blind = next((x for x in s if x["key"] == "blind"), None)
             neutral = next((x for x in s if x["key"] == "eq13_neutral"), None)
