@@ -595,9 +595,10 @@ def markdown(out: Path) -> list[str]:
                     f"was computed on {best_n} of {len(fr)}"
                   + (" (it needs a proven eq.-13 optimum and every feasible task set per robot enumerated)"
                      if best_n < len(fr) else "") + "."]
-        caps = [(r.get("blind_largest_set"), r.get("k_cap")) for r in fr if r.get("k_cap") is not None]
-        if caps and any(c[0] is not None for c in caps):
-            largest = max(c[0] for c in caps if c[0] is not None)
+        caps = [(float(r["blind_largest_set"]), float(r["k_cap"])) for r in fr
+                if r.get("k_cap") is not None and r.get("blind_largest_set") is not None]
+        if caps:
+            largest = max(c[0] for c in caps)
             cap = int(min(c[1] for c in caps))
             L += ["", f"L(k) is estimated up to k = {cap} (Held–Karp per sample); larger sets would be priced at "
                       f"L({cap}), a lower bound (an optimistic model); the distance-blind allocations hold at most "
