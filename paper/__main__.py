@@ -8,6 +8,9 @@ CSV and markdown tables, README.md, claims.md) from whatever runs exist, partial
 reported as partial; ``all`` does both. Every path is handed in: ``-o``, ``--runs`` and
 ``--root`` (the checkout whose ``instances/`` and ``reports/full`` Table 2 reads; default the
 current directory); relative ones are relative to the current directory.
+
+``python -m paper ceiling [-o DIR] [--root DIR]`` recomputes the distance-blind ceiling
+(:mod:`paper.ceiling`: ``ceiling.csv``, ``ceiling-length.csv``, table2.md's section).
 """
 
 from __future__ import annotations
@@ -105,6 +108,10 @@ def table2_claims(budget: B.Budget, out: Path, jobs: int, from_tables: bool = Fa
     try:
         if not from_tables:
             table2.run(budget, out, jobs, runs_dir=budget.runs_dir, root=root)
+        elif (out / "table2.json").is_file():  # table2.md from its own table (and ceiling.csv)
+            from mrta_opt.io import read_json
+            from paper.table2 import render
+            write_atomic(out / "table2.md", render.markdown(read_json(out / "table2.json"), out) + "\n")
         rows = table2.claim_rows(out)
     except Exception as exc:  # reported as a row: the rest of the report still gets built
         return [C.Claim("T2", "Table 2", "Table 2 comparison", "Table 2",
@@ -117,6 +124,10 @@ def table2_claims(budget: B.Budget, out: Path, jobs: int, from_tables: bool = Fa
                                 f"{budget.episodes_of('table2-B')} (paper: 1000), {len(budget.seeds)} seeds; "
                                 "table2.md")
         claims.append(c)
+    from paper import ceiling
+    row = ceiling.claim_row(out)  # the distance-blind ceiling (issue 21), from ceiling.csv when present
+    if row is not None:
+        claims.append(C.from_dict(row))
     return claims
 
 
@@ -261,6 +272,10 @@ def write_readme(out: Path, budget: B.Budget, only, rs: list[R.Run], status: dic
 
 
 def main(argv: list[str] | None = None) -> int:
+    args_in = sys.argv[1:] if argv is None else argv
+    if args_in[:1] == ["ceiling"]:  # the distance-blind ceiling: no training, no budget
+        from paper import ceiling
+        return ceiling.main(args_in[1:])
     ap = argparse.ArgumentParser(prog="python -m paper", description=__doc__.splitlines()[0])
     ap.add_argument("action", choices=("all", "train", "report"))
     ap.add_argument("--budget", default="tiny", help=f"one of {', '.join(B.BUDGETS)}")
