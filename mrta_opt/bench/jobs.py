@@ -135,6 +135,7 @@ def _manifest_names(data: Any, where: Path) -> list[str]:
 def load_instances(paths: Sequence[str | os.PathLike]) -> list[InstanceRef]:
     refs = []
     for f, set_name in instance_files(paths):
+        fields.file_name(f)  # a non-UTF-8 name is refused by its bytes before it is printed anywhere
         try:
             inst = Instance.load(f)
         except InputError as exc:  # say which file: a folder may hold a stray non-instance JSON
