@@ -21,13 +21,16 @@ def check_time_limit(solver, make_instance) -> None:
     assert evaluate_indices(inst, res.routes).feasible
 
 
-def brute_force_hits(solver, make_instance, time_limit: float) -> int:
-    """On how many of 10 tiny instances ``solver`` finds the optimum (never beating it)."""
+def brute_force_hits(solver, make_instance, params: dict, time_limit: float = 60.0) -> int:
+    """On how many of 10 tiny instances ``solver`` finds the optimum (never beating it).
+
+    Quality is asserted under a solution or iteration budget (``params``), never under a
+    wall-clock limit: ``time_limit`` is only a generous cap, so a loaded machine cannot fail it."""
     hits = 0
     for seed in range(10):
         inst = make_instance(5 + seed % 3, 2 + seed % 2, seed=100 + seed, return_to_start=seed % 2 == 1)
         opt = objective(inst, BruteForceSolver().solve(inst, time_limit=10, seed=0).routes)
-        got = objective(inst, solver.solve(inst, time_limit=time_limit, seed=0).routes)
+        got = objective(inst, solver.solve(inst, time_limit=time_limit, seed=0, params=params).routes)
         assert got <= opt + 1e-6
         hits += got >= opt - 1e-6
     return hits

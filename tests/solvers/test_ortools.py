@@ -68,7 +68,7 @@ def test_time_limit_honoured(make_instance):
 
 
 def test_mostly_matches_brute_force_on_tiny_instances(make_instance):
-    hits = brute_force_hits(SOLVER, make_instance, time_limit=0.5)
+    hits = brute_force_hits(SOLVER, make_instance, params={"solution_limit": 100})
     assert hits >= 8, f"optimum found on {hits}/10 tiny instances"
 
 
@@ -80,11 +80,12 @@ def test_degenerate_instances(make_instance):
     check_degenerate(SOLVER, make_instance)
 
 
-@pytest.mark.parametrize("name,limit", [
-    ("P-n16-k8", 1.0), pytest.param("A-n32-k5", 5.0, marks=pytest.mark.slow)])
-def test_cvrplib_within_five_percent(cvrplib_dir, name, limit):
+@pytest.mark.parametrize("name,solutions", [
+    ("P-n16-k8", 300), pytest.param("A-n32-k5", 1500, marks=pytest.mark.slow)])
+def test_cvrplib_within_five_percent(cvrplib_dir, name, solutions):
+    # a solution budget, not a wall-clock limit: the same search on a loaded machine (120 s is a cap)
     inst = import_vrplib(cvrplib_dir / f"{name}.vrp")
     _, best = read_vrplib_solution(cvrplib_dir / f"{name}.sol")
-    ev = evaluate_indices(inst, SOLVER.solve(inst, time_limit=limit, seed=0).routes)
+    ev = evaluate_indices(inst, SOLVER.solve(inst, time_limit=120, seed=0, params={"solution_limit": solutions}).routes)
     assert ev.feasible and ev.tasks_served == inst.n
     assert ev.distance <= best * 1.05

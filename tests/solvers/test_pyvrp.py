@@ -51,7 +51,7 @@ def test_time_limit_honoured(make_instance):
 
 
 def test_matches_brute_force_on_tiny_instances(make_instance):
-    hits = brute_force_hits(SOLVER, make_instance, time_limit=0.2)
+    hits = brute_force_hits(SOLVER, make_instance, params={"max_iterations": 500})
     assert hits >= 9, f"optimum found on {hits}/10 tiny instances"
 
 
@@ -63,11 +63,12 @@ def test_degenerate_instances(make_instance):
     check_degenerate(SOLVER, make_instance)
 
 
-@pytest.mark.parametrize("name,limit", [("P-n16-k8", 1.0), ("A-n32-k5", 3.0)])
-def test_cvrplib_near_optimum(cvrplib_dir, name, limit):
+@pytest.mark.parametrize("name,iterations", [("P-n16-k8", 2000), ("A-n32-k5", 5000)])
+def test_cvrplib_near_optimum(cvrplib_dir, name, iterations):
+    # an iteration budget, not a wall-clock limit: the same search on a loaded machine (120 s is a cap)
     inst = import_vrplib(cvrplib_dir / f"{name}.vrp")
     _, best = read_vrplib_solution(cvrplib_dir / f"{name}.sol")
-    ev = evaluate_indices(inst, SOLVER.solve(inst, time_limit=limit, seed=0).routes)
+    ev = evaluate_indices(inst, SOLVER.solve(inst, time_limit=120, seed=0, params={"max_iterations": iterations}).routes)
     assert ev.feasible and ev.tasks_served == inst.n
     assert ev.distance <= best * 1.005
 
