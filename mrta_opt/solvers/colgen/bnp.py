@@ -129,7 +129,7 @@ class BnpSolver:
         classes = classes_of(instance)
         counts = [c.count for c in classes]
         try:
-            pricer = Pricer(instance, classes, p.ng_size, deadline)
+            pricer = Pricer(instance, classes, p.ng_size, deadline, p.pricing)
             pool = Pool()
             pool.add(seed_routes(instance, classes, trace.best_routes, deadline))
         except Interrupted:  # not set up in time: the incumbent and the trivial bound

@@ -40,6 +40,9 @@ class ColgenParams:
     max_labels: int = 3_000_000
     #: Column generation stops when the Lagrangian bound is within this (relative) of the LP.
     cg_tol: float = 1e-7
+    #: The labelling's implementation: "numba" (compiled hot loops) or "numpy" (the reference);
+    #: both price the same columns.
+    pricing: str = "numpy"
 
     def __post_init__(self) -> None:
         if not 1 <= self.ng_size <= 8:
@@ -50,6 +53,8 @@ class ColgenParams:
             raise ValueError("beam, columns_per_class and max_labels must be >= 1")
         if not 0 <= self.cg_tol < 1:
             raise ValueError("cg_tol must be in [0, 1)")
+        if self.pricing not in ("numba", "numpy"):
+            raise ValueError('pricing must be "numba" or "numpy"')
 
 
 @dataclass
@@ -213,7 +218,7 @@ def colgen_bound(instance: Instance, *, time_limit: float = 60.0, params: Colgen
     classes = classes_of(instance)
     deadline = t0 + time_limit
     try:
-        pricer = Pricer(instance, classes, p.ng_size, deadline)
+        pricer = Pricer(instance, classes, p.ng_size, deadline, p.pricing)
         pool = Pool()
         pool.add(seed_routes(instance, classes, plan, deadline))
     except Interrupted:  # not even set up in time: the trivial bound

@@ -50,6 +50,26 @@ class Completion:
         w = np.floor(self.units * a + 1e-9).astype(np.int64)  # >= UNITS_PER_TASK
         self.g = _dp(arc, end, allowed, w, self.units, deadline)  # [R, units + 1, n]
         self.knap = _Knapsack(arc, end, allowed, demand, cap, self.qmax)
+        self._jit: tuple | None = None
+
+    def jit_tables(self) -> tuple:
+        """The tables of :func:`.labels_jit.completion_bound` (built once)."""
+        if self._jit is None:
+            nr, k = self.scale.shape
+            res_of = np.array([int(np.flatnonzero(s)[0]) if np.any(s) else -1 for s in self.scale], dtype=np.int64)
+            scale = np.array([self.scale[r, res_of[r]] if res_of[r] >= 0 else 0.0 for r in range(nr)])
+            cs_q = self.count_share / self.qmax
+            kn = self.knap
+            lens = np.array([len(t[2]) for t in kn.tables], dtype=np.int64)
+            width = int(lens.max()) + 1 if len(lens) else 1
+            cw = np.zeros((len(kn.tables), width))
+            cv = np.zeros((len(kn.tables), width))
+            ratio = np.zeros((len(kn.tables), width))
+            for r, (w, v, q) in enumerate(kn.tables):
+                cw[r, :len(w)], cv[r, :len(v)], ratio[r, :len(q)] = w, v, q
+            self._jit = (res_of, scale, cs_q, self.units, np.ascontiguousarray(self.g), kn.cap, cw, cv, ratio, lens,
+                         kn.end)
+        return self._jit
 
     def remaining(self, load: np.ndarray, count) -> np.ndarray:
         """``[L, R]`` units left for labels with ``load [L, K]`` and ``count`` tasks (scalar or [L])."""

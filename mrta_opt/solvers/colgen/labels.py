@@ -183,17 +183,55 @@ def _dominated_ranked(node, prof, pk, s_node, s_prof, s_pk, packer: _Packer, dea
     return out
 
 
+BACKENDS = ("numpy", "numba")
+#: Candidate x dominator pairs one compiled dominance call may test (between deadline checks).
+JIT_PAIRS = 20_000_000
+
+
+def _dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline):
+    """:func:`_dominated` by the compiled kernel, one task (or a slice of its labels) per call."""
+    out = np.zeros(len(node), dtype=bool)
+    if len(node) == 0:
+        return out
+    bounds = np.flatnonzero(np.diff(node)) + 1
+    starts = np.concatenate([[0], bounds])
+    stops = np.concatenate([bounds, [len(node)]])
+    lo = np.searchsorted(s_node, node[starts], side="left")
+    hi = np.searchsorted(s_node, node[starts], side="right")
+    load = np.ascontiguousarray(load, dtype=float)
+    s_load = np.ascontiguousarray(s_load, dtype=float)
+    for a0, a1, s0, s1 in zip(starts.tolist(), stops.tolist(), lo.tolist(), hi.tolist()):
+        rows = max(1, JIT_PAIRS // max(1, (s1 - s0) + (a1 - a0)))
+        for r0 in range(a0, a1, rows):
+            jit.dominated_rows(out, r0, min(a1, r0 + rows), a0, s0, s1, prof, load, mem, s_prof, s_load, s_mem)
+            if time.perf_counter() > deadline:  # unchecked labels stay: more labels, none lost
+                return out
+    return out
+
+
+def _jit_bound(jit, completion: Completion, node, load, level) -> np.ndarray:
+    """``completion.bound(node, load, level)`` by the compiled kernel (same values)."""
+    t = completion.jit_tables()
+    return jit.completion_bound(node, np.ascontiguousarray(load, dtype=float), float(level), *t)
+
+
 def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndarray,
            demand: np.ndarray, cap: np.ndarray, qmax: int, ng: NgTables,
            completion: Completion | None, *, floor: float, collect_above: float, max_columns: int,
            beam: int | None = None, deadline: float = float("inf"),
-           max_labels: int = 3_000_000) -> SearchResult:
+           max_labels: int = 3_000_000, backend: str = "numpy") -> SearchResult:
     """The best routes of one class.
 
     ``start [n]``: profit of the first move to task j (route constant, leg, prize of j);
     ``arc [n, n]``: profit of a -> b (prize of b minus the leg); ``end [n]``: profit of ending
     at a; -inf marks a forbidden move. Routes worth more than ``collect_above`` are returned
-    (the best ``max_columns``)."""
+    (the best ``max_columns``). ``backend`` "numba" runs the hot loops compiled
+    (:mod:`.labels_jit`): the same labels and routes as "numpy", the reference."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}")
+    jit = None
+    if backend == "numba":
+        from mrta_opt.solvers.colgen import labels_jit as jit  # numba is imported on first use only
     n, k = demand.shape
     capt = cap + CAPACITY_TOL
     first = np.flatnonzero(allowed & np.isfinite(start) & np.all(demand <= capt, axis=1))
@@ -210,7 +248,8 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
     s_load = np.zeros((0, k))
     s_mem = np.zeros(0, dtype=np.uint8)
     packer = _Packer(demand, cap, ng.size)
-    s_pk = np.zeros(0, dtype=np.int64) if packer.ok else None
+    packed = packer.ok and jit is None  # (the compiled dominance compares fields directly)
+    s_pk = np.zeros(0, dtype=np.int64) if packed else None
     pk = None
     created = 0
     stopped = ""
@@ -227,7 +266,8 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         thresh = max(floor, best if PRUNE_AT_BEST else top.kth())
         promise = None
         if completion is not None:
-            promise = prof + completion.bound(node, load, level)
+            promise = prof + (completion.bound(node, load, level) if jit is None
+                              else _jit_bound(jit, completion, node, load, level))
             keep = promise >= thresh - 1e-9 * (1.0 + abs(thresh))
             node, prof, load, mem, parent, promise = (node[keep], prof[keep], load[keep], mem[keep],
                                                       parent[keep], promise[keep])
@@ -239,9 +279,12 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
             order = np.lexsort((-prof, node))
             node, prof, load, mem, parent = node[order], prof[order], load[order], mem[order], parent[order]
             promise = promise[order] if promise is not None else None
-            pk = packer.pack(load, mem) if packer.ok else None
-            dom = (_dominated_ranked(node, prof, pk, s_node, s_prof, s_pk, packer, deadline)
-                   if pk is not None else None)
+            pk = packer.pack(load, mem) if packed else None
+            dom = (_dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline)
+                   if jit is not None else None)
+            if dom is None:
+                dom = (_dominated_ranked(node, prof, pk, s_node, s_prof, s_pk, packer, deadline)
+                       if pk is not None else None)
             if dom is None:
                 dom = _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, packer.h, deadline)
             keep = ~dom
@@ -296,6 +339,17 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         nxt_node, nxt_prof, nxt_load, nxt_mem, nxt_par = [], [], [], [], []
         per = max(1, CHUNK_PAIRS // max(1, n * k))
         for c0 in range(0, len(node), per):
+            if jit is not None:
+                nn, pp, ll, mmm, par = jit.extend(c0, min(len(node), c0 + per), node, prof, load, mem, arc_ok,
+                                                  fin_arc, ng.pos, ng.trans, demand, capt)
+                nxt_node.append(nn)
+                nxt_prof.append(pp)
+                nxt_load.append(ll)
+                nxt_mem.append(mmm)
+                nxt_par.append(par)
+                if time.perf_counter() > deadline:
+                    break
+                continue
             c = slice(c0, c0 + per)
             nd, mm = node[c], mem[c]
             ok = arc_ok[nd]

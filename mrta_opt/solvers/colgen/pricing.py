@@ -19,7 +19,7 @@ import numpy as np
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.colgen.completion import Completion
 from mrta_opt.solvers.colgen.deadline import Interrupted
-from mrta_opt.solvers.colgen.labels import SearchResult, search
+from mrta_opt.solvers.colgen.labels import BACKENDS, SearchResult, search
 from mrta_opt.solvers.colgen.master import Master
 from mrta_opt.solvers.colgen.ng import ng_tables
 from mrta_opt.solvers.colgen.problem import RobotClass, Route, make_route
@@ -43,8 +43,12 @@ class PricingOutcome:
 
 class Pricer:
     def __init__(self, instance: Instance, classes: list[RobotClass], ng_size: int,
-                 deadline: float = float("inf")):
-        """Raises :class:`~.deadline.Interrupted` when the ng tables are not built by ``deadline``."""
+                 deadline: float = float("inf"), backend: str = "numpy"):
+        """Raises :class:`~.deadline.Interrupted` when the ng tables are not built by ``deadline``.
+        ``backend``: the labelling's implementation (:data:`.labels.BACKENDS`; same columns)."""
+        if backend not in BACKENDS:
+            raise ValueError(f"pricing backend must be one of {BACKENDS}")
+        self.backend = backend
         self.instance = instance
         self.classes = classes
         self.n = instance.n
@@ -131,7 +135,7 @@ class Pricer:
             res: SearchResult = search(
                 d.start, d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, self.ng, comp,
                 floor=floor if exact else collect, collect_above=collect, max_columns=max_columns,
-                beam=None if exact else beam, deadline=deadline, max_labels=max_labels)
+                beam=None if exact else beam, deadline=deadline, max_labels=max_labels, backend=self.backend)
             labels += res.labels
             if exact:
                 self.cost[c] = res.labels

@@ -1,0 +1,166 @@
+"""Compiled (numba) kernels of the labelling's hot loops: dominance, extension and the
+completion bound. Each computes exactly what the numpy code of :mod:`.labels` and
+:mod:`.completion` computes (same labels, same order, same floating-point operations), one
+label at a time instead of one level at a time, so dominance stops at the first dominator.
+
+numba is imported when this module is (on the first ``pricing = "numba"`` search, never by
+``import mrta_opt``), and the kernels are compiled on their first call, cached on disk
+(``cache=True``) for later processes. They do not read the clock (nopython mode has none):
+the callers in :mod:`.labels` hand them bounded slices and check the deadline in between.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from mrta_opt.evaluator import CAPACITY_TOL
+
+_TOL = float(CAPACITY_TOL)
+
+
+@njit(cache=True, nogil=True)
+def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_mem):  # pragma: no cover
+    """For new labels ``r0 <= i < r1`` of one task (its labels start at ``a0``, sorted by profit
+    down; its stored labels are ``s0:s1``, also profit down): ``out[i]`` = some stored label with
+    profit ≥ that of i, or a new label before i, has load ≤ in every resource and memory ⊆."""
+    kk = load.shape[1]
+    for i in range(r0, r1):
+        p = prof[i]
+        ma = ~mem[i]
+        hit = False
+        for s in range(s0, s1):
+            if s_prof[s] < p:
+                break
+            if (s_mem[s] & ma) != 0:
+                continue
+            ok = True
+            for r in range(kk):
+                if not s_load[s, r] <= load[i, r] + _TOL:
+                    ok = False
+                    break
+            if ok:
+                hit = True
+                break
+        if not hit:
+            for t in range(a0, i):
+                if (mem[t] & ma) != 0:
+                    continue
+                ok = True
+                for r in range(kk):
+                    if not load[t, r] <= load[i, r] + _TOL:
+                        ok = False
+                        break
+                if ok:
+                    hit = True
+                    break
+        out[i] = hit
+
+
+@njit(cache=True, nogil=True)
+def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, capt):  # pragma: no cover
+    """Every feasible (label, next task) of labels ``c0:c1``, in label order then task order
+    (numpy's ``nonzero`` order): next task, profit, load, memory and parent."""
+    n, kk = demand.shape
+    cnt = 0
+    for li in range(c0, c1):
+        a = node[li]
+        mm = mem[li]
+        for j in range(n):
+            if not arc_ok[a, j]:
+                continue
+            pj = pos[a, j]
+            if pj >= 0 and ((mm >> pj) & 1) == 1:
+                continue
+            ok = True
+            for r in range(kk):
+                if not load[li, r] + demand[j, r] <= capt[r]:
+                    ok = False
+                    break
+            if ok:
+                cnt += 1
+    o_node = np.empty(cnt, dtype=np.int64)
+    o_prof = np.empty(cnt)
+    o_load = np.empty((cnt, kk))
+    o_mem = np.empty(cnt, dtype=np.uint8)
+    o_par = np.empty(cnt, dtype=np.int64)
+    q = 0
+    for li in range(c0, c1):
+        a = node[li]
+        mm = mem[li]
+        for j in range(n):
+            if not arc_ok[a, j]:
+                continue
+            pj = pos[a, j]
+            if pj >= 0 and ((mm >> pj) & 1) == 1:
+                continue
+            ok = True
+            for r in range(kk):
+                if not load[li, r] + demand[j, r] <= capt[r]:
+                    ok = False
+                    break
+            if not ok:
+                continue
+            o_node[q] = j
+            o_prof[q] = prof[li] + fin_arc[a, j]
+            for r in range(kk):
+                o_load[q, r] = load[li, r] + demand[j, r]
+            o_mem[q] = trans[a, j, mm]
+            o_par[q] = li
+            q += 1
+    return o_node, o_prof, o_load, o_mem, o_par
+
+
+@njit(cache=True, nogil=True)
+def completion_bound(node, load, count, res_of, scale, cs_q, units, g, kcap, cw, cv, ratio, lens,
+                     kend):  # pragma: no cover
+    """:meth:`.completion.Completion.bound` label by label (``res_of[r]``: the resource of walk
+    programme r, -1 for the count alone; the knapsack tables padded to ``lens``)."""
+    nl = len(node)
+    nr = g.shape[0]
+    nk = load.shape[1]
+    out = np.empty(nl)
+    for i in range(nl):
+        best = np.inf
+        for r in range(nr):
+            kr = res_of[r]
+            if kr >= 0:
+                used = load[i, kr] * scale[r] + count * cs_q[r]
+            else:
+                used = 0.0 + count * cs_q[r]
+            rem_f = np.floor(units * (1.0 - used) + 1e-7)
+            rem = np.int64(rem_f)
+            if rem > units:
+                rem = units
+            if rem < 0:
+                v = -np.inf
+            else:
+                v = g[r, rem, node[i]]
+            if v < best:
+                best = v
+        kn = np.inf
+        for r in range(nk + 1):
+            left = kcap[r] - load[i, r] if r < nk else kcap[r] - count
+            c = max(left, 0.0) + 1e-9
+            ln = lens[r]
+            lo = 0  # searchsorted(cw[:ln + 1], c, "right"): entries <= c
+            hi = ln + 1
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if cw[r, mid] <= c:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            ix = lo
+            whole = cv[r, ix - 1]
+            part = 0.0
+            if ln > 0 and ix < ln + 1:
+                part = (c - cw[r, ix - 1]) * ratio[r, min(ix - 1, ln - 1)]
+                if not np.isfinite(part):
+                    part = 0.0
+            val = whole + max(part, 0.0)
+            if val < kn:
+                kn = val
+        kn = kn + kend
+        out[i] = best if best < kn else kn
+    return out
