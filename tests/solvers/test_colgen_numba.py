@@ -66,7 +66,7 @@ def test_numba_labelling_gives_the_numpy_labels(n, k, seed, rts, frac):
 
 @pytest.mark.parametrize("n,k,seed,rts,frac", PROBLEMS[::2])
 def test_numba_pricing_prices_the_numpy_columns(n, k, seed, rts, frac):
-    for inst, pricer, master, y, classes in _problems(n, k, seed, rts, frac):
+    for _, pricer, master, y, classes in _problems(n, k, seed, rts, frac):
         outs = []
         for b in ("numpy", "numba"):
             pricer.backend = b

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -229,7 +230,7 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
     (:mod:`.labels_jit`): the same labels and routes as "numpy", the reference."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}")
-    jit = None
+    jit: Any = None
     if backend == "numba":
         from mrta_opt.solvers.colgen import labels_jit as jit  # numba is imported on first use only
     n, k = demand.shape
