@@ -41,8 +41,9 @@ class ColgenParams:
     #: Column generation stops when the Lagrangian bound is within this (relative) of the LP.
     cg_tol: float = 1e-7
     #: The labelling's implementation: "numba" (compiled hot loops) or "numpy" (the reference);
-    #: both price the same columns.
-    pricing: str = "numpy"
+    #: both price the same columns ("numba" runs on numpy while its kernels are not loaded and
+    #: the time limit is short: :data:`.labels.JIT_MIN_S`).
+    pricing: str = "numba"
 
     def __post_init__(self) -> None:
         if not 1 <= self.ng_size <= 8:

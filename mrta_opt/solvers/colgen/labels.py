@@ -189,6 +189,27 @@ BACKENDS = ("numpy", "numba")
 JIT_PAIRS = 20_000_000
 
 
+#: Without the compiled kernels loaded in this process, "numba" runs only where the deadline
+#: leaves this many seconds (a cold compile takes seconds; then it runs on numpy: same labels).
+JIT_MIN_S = 30.0
+
+
+def usable_backend(backend: str, deadline: float) -> str:
+    """``backend``, or "numpy" when it is "numba" and compiling / loading the kernels now
+    could eat a short time limit (otherwise they are loaded here, before the search)."""
+    if backend != "numba":
+        return backend
+    import sys
+    jit = sys.modules.get("mrta_opt.solvers.colgen.labels_jit")
+    if jit is not None and jit.WARM:
+        return backend
+    if deadline - time.perf_counter() < JIT_MIN_S:
+        return "numpy"
+    from mrta_opt.solvers.colgen import labels_jit
+    labels_jit.warm()
+    return backend
+
+
 def _dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline):
     """:func:`_dominated` by the compiled kernel, one task (or a slice of its labels) per call."""
     out = np.zeros(len(node), dtype=bool)
@@ -233,6 +254,8 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
     jit: Any = None
     if backend == "numba":
         from mrta_opt.solvers.colgen import labels_jit as jit  # numba is imported on first use only
+        demand, start, end = (np.ascontiguousarray(a, dtype=float) for a in (demand, start, end))
+        arc = np.ascontiguousarray(arc, dtype=float)
     n, k = demand.shape
     capt = cap + CAPACITY_TOL
     first = np.flatnonzero(allowed & np.isfinite(start) & np.all(demand <= capt, axis=1))

@@ -19,7 +19,7 @@ import numpy as np
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.colgen.completion import Completion
 from mrta_opt.solvers.colgen.deadline import Interrupted
-from mrta_opt.solvers.colgen.labels import BACKENDS, SearchResult, search
+from mrta_opt.solvers.colgen.labels import BACKENDS, SearchResult, search, usable_backend
 from mrta_opt.solvers.colgen.master import Master
 from mrta_opt.solvers.colgen.ng import ng_tables
 from mrta_opt.solvers.colgen.problem import RobotClass, Route, make_route
@@ -48,7 +48,7 @@ class Pricer:
         ``backend``: the labelling's implementation (:data:`.labels.BACKENDS`; same columns)."""
         if backend not in BACKENDS:
             raise ValueError(f"pricing backend must be one of {BACKENDS}")
-        self.backend = backend
+        self.backend = usable_backend(backend, deadline)
         self.instance = instance
         self.classes = classes
         self.n = instance.n
