@@ -97,3 +97,18 @@ def test_pricing_param_is_checked():
         ColgenParams(pricing="cuda")
     with pytest.raises(ValueError, match="backend"):
         Pricer(random_instance(4, 1), classes_of(random_instance(4, 1)), 4, backend="cuda")
+
+
+def test_numba_is_not_loaded_for_a_short_time_limit(monkeypatch):
+    """A cold compile must not eat a short time limit (the 1.1 x limit + 0.5 s contract): not
+    loaded and under JIT_MIN_S left, "numba" prices on numpy (the same columns)."""
+    import time
+
+    from mrta_opt.solvers.colgen.labels import JIT_MIN_S, usable_backend
+
+    monkeypatch.setattr(labels_jit, "WARM", False)
+    monkeypatch.setattr(labels_jit, "warm", lambda: pytest.fail("loaded under a short limit"))
+    assert usable_backend("numba", time.perf_counter() + JIT_MIN_S / 2) == "numpy"
+    assert usable_backend("numpy", float("inf")) == "numpy"
+    monkeypatch.setattr(labels_jit, "WARM", True)
+    assert usable_backend("numba", time.perf_counter() + 1.0) == "numba"
