@@ -50,6 +50,8 @@ def test_numba_labelling_gives_the_numpy_labels(n, k, seed, rts, frac):
         for cls in classes:
             d = pricer.data(cls, y, master, root([c.count for c in classes]))
             comp = Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks)
+            comp_nb = Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, backend="numba")
+            assert np.array_equal(comp.g, comp_nb.g)  # the walk DP table
             rng = np.random.default_rng(seed)
             load = rng.integers(0, 4, (50, inst.k)).astype(float)
             nodes = rng.integers(0, inst.n, 50)

@@ -21,6 +21,8 @@ that pass it; every elementary route does, so the result still bounds the elemen
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from mrta_opt.solvers.colgen.deadline import check
@@ -31,7 +33,7 @@ UNITS_PER_TASK = 4  # B = UNITS_PER_TASK * q_max / (1 - THETA)
 
 class Completion:
     def __init__(self, arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, demand: np.ndarray,
-                 cap: np.ndarray, qmax: int, deadline: float = float("inf")):
+                 cap: np.ndarray, qmax: int, deadline: float = float("inf"), backend: str = "numpy"):
         """``arc [n, n]`` profit of moving a -> b (prize of b included; -inf if not allowed),
         ``end [n]`` profit of ending at a. Raises :class:`~.deadline.Interrupted` past ``deadline``."""
         n, k = demand.shape
@@ -48,7 +50,10 @@ class Completion:
         self.count_share = count_share
         a = demand @ self.scale.T + count_share[None, :] / self.qmax  # [n, R]
         w = np.floor(self.units * a + 1e-9).astype(np.int64)  # >= UNITS_PER_TASK
-        self.g = _dp(arc, end, allowed, w, self.units, deadline)  # [R, units + 1, n]
+        jit: Any = None
+        if backend == "numba":
+            from mrta_opt.solvers.colgen import labels_jit as jit
+        self.g = _dp(arc, end, allowed, w, self.units, deadline, jit)  # [R, units + 1, n]
         self.knap = _Knapsack(arc, end, allowed, demand, cap, self.qmax)
         self._jit: tuple | None = None
 
@@ -133,9 +138,10 @@ def table_bytes(n: int, k: int, qmax: int) -> int:
 
 
 def _dp(arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, w: np.ndarray, units: int,
-        deadline: float = float("inf")) -> np.ndarray:
+        deadline: float = float("inf"), jit: Any = None) -> np.ndarray:
     """``g [R, units + 1, n]`` for integer weights ``w [n, R] >= 1`` (all R programmes at once);
-    :class:`~.deadline.Interrupted` past ``deadline`` (checked at every unit)."""
+    :class:`~.deadline.Interrupted` past ``deadline`` (checked at every unit). ``jit``: the
+    :mod:`.labels_jit` module, to run each unit compiled (same table)."""
     n, nr = w.shape
     g = np.empty((nr, units + 1, n))
     nxt = np.flatnonzero(allowed)
@@ -144,6 +150,13 @@ def _dp(arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, w: np.ndarray, un
     rr = np.arange(nr)[:, None]
     if len(nxt) == 0:
         g[:] = end[None, None, :]
+        return g
+    if jit is not None:
+        sub, nxt, wn = np.ascontiguousarray(sub, dtype=float), nxt.astype(np.int64), np.ascontiguousarray(wn)
+        end = np.ascontiguousarray(end, dtype=float)
+        for u in range(units + 1):
+            check(deadline)
+            jit.dp_unit(g, u, sub, nxt, wn, end)
         return g
     for u in range(units + 1):
         check(deadline)

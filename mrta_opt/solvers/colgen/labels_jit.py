@@ -185,7 +185,28 @@ def warm() -> None:
     np.fill_diagonal(arc, -np.inf)
     start, end, allowed = 5.0 - pos, np.zeros(3), np.ones(3, dtype=bool)
     demand, cap = np.array([[1.0], [1.0], [2.0]]), np.array([3.0])
-    comp = Completion(arc, end, allowed, demand, cap, 3)
+    comp = Completion(arc, end, allowed, demand, cap, 3, backend="numba")
     search(start, arc, end, allowed, demand, cap, 3, ng_tables(dist, 2), comp, floor=0.0, collect_above=0.0,
            max_columns=2, backend="numba")
     WARM = True
+
+
+@njit(cache=True, nogil=True)
+def dp_unit(g, u, sub, nxt, wn, end):  # pragma: no cover
+    """Unit ``u`` of :func:`.completion._dp`: ``g[r, u, a] = max(end[a], max_b sub[a, b] +
+    g[r, u − wn[r, b], nxt[b]])`` over the allowed next tasks b with ``wn[r, b] <= u``."""
+    nr, _, n = g.shape
+    nb = len(nxt)
+    prev = np.empty(nb)
+    for r in range(nr):
+        for b in range(nb):
+            w = wn[r, b]
+            prev[b] = g[r, u - w, nxt[b]] if w <= u else -np.inf
+        for a in range(n):
+            best = -np.inf
+            for b in range(nb):
+                v = sub[a, b] + prev[b]
+                if v > best:
+                    best = v
+            e = end[a]
+            g[r, u, a] = e if e >= best else best

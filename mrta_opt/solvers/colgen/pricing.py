@@ -126,7 +126,8 @@ class Pricer:
             floor = min(0.0, float(sigma[c]))
             collect = float(sigma[c]) + tol * (1.0 + abs(float(sigma[c])))
             try:
-                comp = (Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, deadline)
+                comp = (Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, deadline,
+                                   self.backend)
                         if use_completion else None)
             except Interrupted:
                 if exact:
