@@ -21,7 +21,7 @@ def root_problem(n: int, m: int, k: int = 3, seed: int = 0, rounds: int = 8):
     inst = generate("uniform", n=n, m=m, k=k, seed=seed)
     classes = classes_of(inst)
     p = ColgenParams()
-    pricer = Pricer(inst, classes, p.ng_size)
+    pricer = Pricer(inst, classes, p.ng_size, backend="numba")  # (the same columns as numpy, sooner)
     pool = Pool()
     pool.add(seed_routes(inst, classes))
     node = root([c.count for c in classes])
