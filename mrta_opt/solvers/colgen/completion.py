@@ -21,6 +21,8 @@ that pass it; every elementary route does, so the result still bounds the elemen
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from mrta_opt.solvers.colgen.deadline import check
@@ -31,7 +33,7 @@ UNITS_PER_TASK = 4  # B = UNITS_PER_TASK * q_max / (1 - THETA)
 
 class Completion:
     def __init__(self, arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, demand: np.ndarray,
-                 cap: np.ndarray, qmax: int, deadline: float = float("inf")):
+                 cap: np.ndarray, qmax: int, deadline: float = float("inf"), backend: str = "numpy"):
         """``arc [n, n]`` profit of moving a -> b (prize of b included; -inf if not allowed),
         ``end [n]`` profit of ending at a. Raises :class:`~.deadline.Interrupted` past ``deadline``."""
         n, k = demand.shape
@@ -48,8 +50,31 @@ class Completion:
         self.count_share = count_share
         a = demand @ self.scale.T + count_share[None, :] / self.qmax  # [n, R]
         w = np.floor(self.units * a + 1e-9).astype(np.int64)  # >= UNITS_PER_TASK
-        self.g = _dp(arc, end, allowed, w, self.units, deadline)  # [R, units + 1, n]
+        jit: Any = None
+        if backend == "numba":
+            from mrta_opt.solvers.colgen import labels_jit as jit
+        self.g = _dp(arc, end, allowed, w, self.units, deadline, jit)  # [R, units + 1, n]
         self.knap = _Knapsack(arc, end, allowed, demand, cap, self.qmax)
+        self._jit: tuple | None = None
+
+    def jit_tables(self) -> tuple:
+        """The tables of :func:`.labels_jit.completion_bound` (built once)."""
+        if self._jit is None:
+            nr, k = self.scale.shape
+            res_of = np.array([int(np.flatnonzero(s)[0]) if np.any(s) else -1 for s in self.scale], dtype=np.int64)
+            scale = np.array([self.scale[r, res_of[r]] if res_of[r] >= 0 else 0.0 for r in range(nr)])
+            cs_q = self.count_share / self.qmax
+            kn = self.knap
+            lens = np.array([len(t[2]) for t in kn.tables], dtype=np.int64)
+            width = int(lens.max()) + 1 if len(lens) else 1
+            cw = np.zeros((len(kn.tables), width))
+            cv = np.zeros((len(kn.tables), width))
+            ratio = np.zeros((len(kn.tables), width))
+            for r, (w, v, q) in enumerate(kn.tables):
+                cw[r, :len(w)], cv[r, :len(v)], ratio[r, :len(q)] = w, v, q
+            self._jit = (res_of, scale, cs_q, self.units, np.ascontiguousarray(self.g), kn.cap, cw, cv, ratio, lens,
+                         kn.end)
+        return self._jit
 
     def remaining(self, load: np.ndarray, count) -> np.ndarray:
         """``[L, R]`` units left for labels with ``load [L, K]`` and ``count`` tasks (scalar or [L])."""
@@ -113,9 +138,10 @@ def table_bytes(n: int, k: int, qmax: int) -> int:
 
 
 def _dp(arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, w: np.ndarray, units: int,
-        deadline: float = float("inf")) -> np.ndarray:
+        deadline: float = float("inf"), jit: Any = None) -> np.ndarray:
     """``g [R, units + 1, n]`` for integer weights ``w [n, R] >= 1`` (all R programmes at once);
-    :class:`~.deadline.Interrupted` past ``deadline`` (checked at every unit)."""
+    :class:`~.deadline.Interrupted` past ``deadline`` (checked at every unit). ``jit``: the
+    :mod:`.labels_jit` module, to run each unit compiled (same table)."""
     n, nr = w.shape
     g = np.empty((nr, units + 1, n))
     nxt = np.flatnonzero(allowed)
@@ -124,6 +150,13 @@ def _dp(arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, w: np.ndarray, un
     rr = np.arange(nr)[:, None]
     if len(nxt) == 0:
         g[:] = end[None, None, :]
+        return g
+    if jit is not None:
+        sub, nxt, wn = np.ascontiguousarray(sub, dtype=float), nxt.astype(np.int64), np.ascontiguousarray(wn)
+        end = np.ascontiguousarray(end, dtype=float)
+        for u in range(units + 1):
+            check(deadline)
+            jit.dp_unit(g, u, sub, nxt, wn, end)
         return g
     for u in range(units + 1):
         check(deadline)
