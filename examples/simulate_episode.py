@@ -13,7 +13,8 @@ import tempfile
 from pathlib import Path
 
 from mrta_opt.dynamic.bound import upper_bound
-from mrta_opt.dynamic.record import EpisodeRecord, replay_record
+from mrta_opt.dynamic.record import EpisodeRecord
+from mrta_opt.dynamic.replay import replay_record
 from mrta_opt.dynamic.registry import make_policy
 from mrta_opt.dynamic.simulator import simulate
 from mrta_opt.generate import generate

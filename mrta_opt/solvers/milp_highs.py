@@ -95,6 +95,12 @@ def highs(p: MilpParams, seed: int):
     h.setOptionValue("output_flag", bool(p.log))
     h.setOptionValue("log_to_console", False)  # the log (p.log) reaches stderr through execute's callback
     if p.threads is not None:
+        # HiGHS keeps one thread scheduler per process, sized by the first parallel solve (another
+        # library's, e.g. cvxpy's, included); a later solve asking another count fails before it
+        # starts ("Option 'threads' ... scheduler has already been initialized"): rebuild it
+        core = highspy._core._Highs
+        if core.getThreadSchedulerNumThreads() not in (0, int(p.threads)):
+            core.resetGlobalScheduler(True)
         h.setOptionValue("threads", int(p.threads))
     h.setOptionValue("random_seed", int(seed) % (2**31))
     h.setOptionValue("mip_rel_gap", float(p.mip_rel_gap))

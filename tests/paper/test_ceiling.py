@@ -163,3 +163,17 @@ def test_task_set_models_match_the_assignment_models(path):
 def test_lengths_beyond_the_cap_are_the_last_estimate():
     L = C.expected_path_lengths(20.0, 20.0, 3, samples=20, seed=0)
     assert L(5) == L(3) and L(2) < L(3)
+
+
+def test_a_highs_scheduler_sized_by_another_library_does_not_stop_the_milp():
+    # HiGHS keeps one thread scheduler per process, sized by the first parallel solve: after cvxpy's
+    # HiGHS (the relaxation bound) a model asking threads = 1 failed before it started ("Not Set"),
+    # which is how these tests failed after the bench tests in one pytest process. A fresh process
+    # fixes the order.
+    code = ("from mrta_opt.generate import generate; from mrta_opt.instance import Instance; "
+            "from mrta_opt.solvers.bound import upper_bound; from paper import ceiling as C; "
+            "upper_bound(generate('uniform', n=12, m=3, k=3, seed=0)); "
+            "inst = Instance.load('instances/tiny/uniform-n6-m2-k3-s0.json'); "
+            "print(C.eq13_optimal_allocation(inst, C.CeilingParams(samples=50, time_limit=30.0)).status)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0 and out.stdout.strip() == "Optimal", out.stderr[-500:]
