@@ -106,10 +106,11 @@ def test_numba_is_not_loaded_for_a_short_time_limit(monkeypatch):
     loaded and under JIT_MIN_S left, "numba" prices on numpy (the same columns)."""
     import time
 
+    from mrta_opt.solvers.colgen import labels
     from mrta_opt.solvers.colgen.labels import JIT_MIN_S, usable_backend
 
     monkeypatch.setattr(labels_jit, "WARM", False)
-    monkeypatch.setattr(labels_jit, "warm", lambda: pytest.fail("loaded under a short limit"))
+    monkeypatch.setattr(labels, "warm_jit", lambda: pytest.fail("loaded under a short limit"))
     assert usable_backend("numba", time.perf_counter() + JIT_MIN_S / 2) == "numpy"
     assert usable_backend("numpy", float("inf")) == "numpy"
     monkeypatch.setattr(labels_jit, "WARM", True)

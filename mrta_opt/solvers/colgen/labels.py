@@ -206,8 +206,27 @@ def usable_backend(backend: str, deadline: float) -> str:
     if deadline - time.perf_counter() < JIT_MIN_S:
         return "numpy"
     from mrta_opt.solvers.colgen import labels_jit
-    labels_jit.warm()
+    if not labels_jit.WARM:
+        warm_jit()
+        labels_jit.WARM = True
     return backend
+
+
+def warm_jit() -> None:
+    """Price a three-task problem with the compiled kernels, so that every kernel is compiled (or
+    loaded from numba's cache) for the argument types the labelling passes (``labels_jit.WARM``
+    records it; the kernels module imports nothing of the labelling)."""
+    from mrta_opt.solvers.colgen.ng import ng_tables
+
+    pos = np.array([0.0, 1.0, 3.0])
+    dist = np.abs(pos[:, None] - pos[None, :])
+    arc = 5.0 - dist
+    np.fill_diagonal(arc, -np.inf)
+    start, end, allowed = 5.0 - pos, np.zeros(3), np.ones(3, dtype=bool)
+    demand, cap = np.array([[1.0], [1.0], [2.0]]), np.array([3.0])
+    comp = Completion(arc, end, allowed, demand, cap, 3, backend="numba")
+    search(start, arc, end, allowed, demand, cap, 3, ng_tables(dist, 2), comp, floor=0.0, collect_above=0.0,
+           max_columns=2, backend="numba")
 
 
 def _dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline):

@@ -169,28 +169,6 @@ def completion_bound(node, load, count, res_of, scale, cs_q, units, g, kcap, cw,
 WARM = False
 
 
-def warm() -> None:
-    """Compile (or load from the cache) every kernel for the argument types the labelling passes,
-    by pricing a three-task problem."""
-    global WARM
-    if WARM:
-        return
-    from mrta_opt.solvers.colgen.completion import Completion
-    from mrta_opt.solvers.colgen.labels import search
-    from mrta_opt.solvers.colgen.ng import ng_tables
-
-    pos = np.array([0.0, 1.0, 3.0])
-    dist = np.abs(pos[:, None] - pos[None, :])
-    arc = 5.0 - dist
-    np.fill_diagonal(arc, -np.inf)
-    start, end, allowed = 5.0 - pos, np.zeros(3), np.ones(3, dtype=bool)
-    demand, cap = np.array([[1.0], [1.0], [2.0]]), np.array([3.0])
-    comp = Completion(arc, end, allowed, demand, cap, 3, backend="numba")
-    search(start, arc, end, allowed, demand, cap, 3, ng_tables(dist, 2), comp, floor=0.0, collect_above=0.0,
-           max_columns=2, backend="numba")
-    WARM = True
-
-
 @njit(cache=True, nogil=True)
 def dp_unit(g, u, sub, nxt, wn, end):  # pragma: no cover
     """Unit ``u`` of :func:`.completion._dp`: ``g[r, u, a] = max(end[a], max_b sub[a, b] +
