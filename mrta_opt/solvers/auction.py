@@ -23,6 +23,7 @@ from typing import ClassVar, Sequence
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.budget import MaxRuntime
 from mrta_opt.solvers.deadline import fallback_plan, finish
 from mrta_opt.routes.kit import RouteKit
 from mrta_opt.routes.search.driver import LocalSearch
@@ -81,14 +82,15 @@ class AuctionSolver:
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params: AuctionParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         p: AuctionParams = make_params(AuctionParams, params)
-        trace = Trace(instance)
-        deadline = trace.start + time_limit
+        budget = MaxRuntime(time_limit)
+        trace = Trace(instance, start=budget.start)
+        deadline = budget.deadline
         kit = RouteKit(instance)
         trace.offer(normalise_routes(instance, ()))
-        fallback = fallback_plan(kit, trace, time_limit)
+        fallback = fallback_plan(kit, budget)
         routes, awarded = sell(kit, deadline=deadline)
         trace.offer(routes)
-        if p.local_search and time.perf_counter() < deadline:
+        if p.local_search and not budget.expired():
             trace.offer(LocalSearch(kit).run(routes, deadline=deadline))
-        late = len(awarded) < kit.n or time.perf_counter() >= deadline
+        late = len(awarded) < kit.n or budget.expired()
         return trace.result(info={"awarded": tuple(awarded), **finish(trace, late, fallback)})

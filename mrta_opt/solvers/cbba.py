@@ -39,6 +39,7 @@ import numpy as np
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.budget import MaxRuntime
 from mrta_opt.solvers.deadline import fallback_plan, finish
 from mrta_opt.routes.kit import RouteKit
 from mrta_opt.routes.search.driver import LocalSearch
@@ -127,8 +128,9 @@ class CbbaSolver:
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params: CbbaParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         p: CbbaParams = make_params(CbbaParams, params)
-        trace = Trace(instance)
-        deadline = trace.start + time_limit
+        budget = MaxRuntime(time_limit)
+        trace = Trace(instance, start=budget.start)
+        deadline = budget.deadline
         kit = RouteKit(instance)
         n, m = kit.n, kit.m
         trace.offer(normalise_routes(instance, ()))
@@ -142,14 +144,14 @@ class CbbaSolver:
         else:
             neighbours = [sorted({(i - 1) % m, (i + 1) % m} - {i}) for i in range(m)]
 
-        fallback = fallback_plan(kit, trace, time_limit)
+        fallback = fallback_plan(kit, budget)
         bundle: list[list[int]] = [[] for _ in range(m)]
         path: list[list[int]] = [[] for _ in range(m)]
         y = np.zeros((m, n))
         z = np.full((m, n), -1, dtype=np.int64)
         s = np.zeros((m, m))
         rounds, converged, cut = 0, False, False
-        while rounds < p.max_rounds and time.perf_counter() < deadline:
+        while rounds < p.max_rounds and not budget.expired():
             rounds += 1
             before = (y.copy(), z.copy(), [list(b) for b in bundle])
             for i in range(m):
@@ -173,10 +175,10 @@ class CbbaSolver:
         conflicts = len(claimed) - len(set(claimed))
         routes = self._resolve(kit, path)
         trace.offer(routes)
-        if p.local_search and time.perf_counter() < deadline:
+        if p.local_search and not budget.expired():
             trace.offer(LocalSearch(kit).run(routes, deadline=deadline))
         winners = tuple(int(w) for w in z[0])
-        late = cut or (not converged and rounds < p.max_rounds) or time.perf_counter() >= deadline
+        late = cut or (not converged and rounds < p.max_rounds) or budget.expired()
         return trace.result(info={"rounds": rounds, "converged": converged, "conflicts": conflicts,
                                   "winners": winners, **finish(trace, late, fallback)})
 

@@ -20,11 +20,11 @@ tasks and the most promising others; the tasks left out stay unserved.
 from __future__ import annotations
 
 import math
-import time
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from mrta_opt.budget import MaxRuntime
 from mrta_opt.instance import Instance
 from mrta_opt.routes.first_plan import first_plan
 from mrta_opt.routes.kit import RouteKit
@@ -38,9 +38,13 @@ from mrta_opt.solvers.base import Trace
 FIRST_PLAN_SHARE = 0.5
 
 
-def fallback_plan(kit: RouteKit, trace: Trace, time_limit: float) -> list[list[int]]:
-    """:func:`first_plan` stopped at ``FIRST_PLAN_SHARE`` of the limit (counted from now)."""
-    return first_plan(kit, deadline=min(trace.start + time_limit, time.perf_counter() + FIRST_PLAN_SHARE * time_limit))
+def fallback_plan(kit: RouteKit, budget: MaxRuntime | Trace, time_limit: float | None = None) -> list[list[int]]:
+    """:func:`first_plan` stopped at ``FIRST_PLAN_SHARE`` of the limit (counted from now, never
+    past the deadline). ``budget`` is the solver's :class:`~mrta_opt.budget.MaxRuntime`; the
+    first form, ``fallback_plan(kit, trace, time_limit)``, still works for plugins."""
+    if not isinstance(budget, MaxRuntime):
+        budget = MaxRuntime(time_limit, start=budget.start)  # type: ignore[arg-type]
+    return first_plan(kit, deadline=budget.child(FIRST_PLAN_SHARE).deadline)
 
 
 def finish(trace: Trace, late: bool, fallback: list[list[int]] | None) -> dict[str, Any]:

@@ -22,7 +22,7 @@ down, so every plan the model allows fits in floats too.
 Budget: the search is hinted with the greedy solver's plan (or ``initial``, when better),
 which is also the first incumbent, so the result is never worse than greedy; CP-SAT gets what
 is left of the time limit after the model is built, and a timer calls ``StopSearch`` at the
-hard stop (``HARD_FACTOR`` × limit + ``HARD_SLACK``) should it overrun.
+hard stop (:data:`mrta_opt.budget.HARD_STOP`) should it overrun.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from typing import ClassVar
 import numpy as np
 from ortools.sat.python import cp_model
 
+from mrta_opt.budget import HARD_STOP, MaxRuntime
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.routes.arcs import follow_arcs
@@ -45,10 +46,6 @@ from mrta_opt.solvers.incumbent import open_exact
 from mrta_opt.solvers.scaling import scale_instance
 from mrta_opt.solvers.symmetry import can_serve, canonical_order, pair_fits, robot_classes
 from mrta_opt.tolerances import proven
-
-#: A timer stops the search this × the time limit + HARD_SLACK seconds after the solve started.
-HARD_FACTOR = 1.05
-HARD_SLACK = 0.25
 
 
 @dataclass(frozen=True)
@@ -112,10 +109,10 @@ class CpSatSolver:
 
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params: CpSatParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
-        t0 = time.perf_counter()
+        budget = MaxRuntime(time_limit)
         p = make_params(CpSatParams, params)
-        trace = Trace(instance, start=t0)
-        done = open_exact(trace, initial, p.greedy_start, time_limit)
+        trace = Trace(instance, start=budget.start)
+        done = open_exact(trace, initial, p.greedy_start, budget)
         if done is not None:
             return done
         n, m = instance.n, instance.m
@@ -186,7 +183,7 @@ class CpSatSolver:
             return follow_arcs(m, n, arcs, value)
 
         solver = cp_model.CpSolver()
-        solver.parameters.max_time_in_seconds = max(0.01, time_limit - (time.perf_counter() - t0))
+        solver.parameters.max_time_in_seconds = max(0.01, budget.remaining())
         if p.num_workers is not None:
             solver.parameters.num_workers = p.num_workers
         solver.parameters.random_seed = int(seed) % (2**31)
@@ -198,7 +195,7 @@ class CpSatSolver:
         solver.parameters.log_to_stdout = False  # the log (if any) goes to the callback: stderr
         if p.log:
             solver.log_callback = backend_log.stderr_line
-        watchdog = threading.Timer(max(0.0, t0 + HARD_FACTOR * time_limit + HARD_SLACK - time.perf_counter()),
+        watchdog = threading.Timer(max(0.0, budget.hard_stop(HARD_STOP) - time.perf_counter()),
                                    solver.StopSearch)
         watchdog.daemon = True
         watchdog.start()

@@ -28,6 +28,7 @@ from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.fields import integer
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.budget import MaxRuntime
 from mrta_opt.solvers.deadline import fallback_plan, finish
 from mrta_opt.solvers.decoder import Decoder
 from mrta_opt.routes.search.driver import LocalSearch
@@ -78,8 +79,9 @@ class GaSolver:
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params: GaParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         p: GaParams = make_params(GaParams, params)
-        trace = Trace(instance)
-        deadline = trace.start + time_limit
+        budget = MaxRuntime(time_limit)
+        trace = Trace(instance, start=budget.start)
+        deadline = budget.deadline
         rng = np.random.default_rng(seed)
         dec = Decoder(instance)
         n, m, size = instance.n, instance.m, p.population
@@ -87,7 +89,7 @@ class GaSolver:
         if n == 0:
             return trace.result(info={"generations": 0, "evaluations": 0})
 
-        fallback = fallback_plan(dec.kit, trace, time_limit)
+        fallback = fallback_plan(dec.kit, budget)
         pop = rng.integers(0, m + 1, size=(size, n), dtype=np.int16)
         if initial is not None:  # a feasible plan: the runner checked it (routes.validate)
             start = normalise_routes(instance, initial)
@@ -101,7 +103,7 @@ class GaSolver:
         n_elite = min(size, max(1, round(p.elite * size))) if p.elite > 0 else 0
         n_child = size - n_elite
         gen = 0
-        while gen < p.generations and done == size and trace.elapsed() < time_limit:
+        while gen < p.generations and done == size and not budget.expired():
             order = np.argsort(-fit, kind="stable")
             elites = pop[order[:n_elite]]
             # tournament: the fittest of `tournament` uniform draws (lowest index on ties)
@@ -124,10 +126,10 @@ class GaSolver:
         late = gen < p.generations
         if late:
             info.update(finish(trace, late, fallback))  # before the polish, which then starts from it
-        if p.local_search and trace.elapsed() < time_limit:
+        if p.local_search and not budget.expired():
             polished = LocalSearch(dec.kit).run(trace.best_routes, deadline=deadline)
             trace.offer(polished)
-        late = late or trace.elapsed() >= time_limit
+        late = late or budget.expired()
         info.update(finish(trace, late, None))
         return trace.result(info=info)
 

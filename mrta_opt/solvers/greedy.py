@@ -27,6 +27,7 @@ from typing import Any, ClassVar
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.budget import MaxRuntime
 from mrta_opt.solvers.deadline import fallback_plan, finish
 from mrta_opt.routes.grow import grow_route
 from mrta_opt.routes.kit import RouteKit
@@ -133,18 +134,19 @@ class GreedySolver:
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params: GreedyParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         p: GreedyParams = make_params(GreedyParams, params)
-        trace = Trace(instance)
-        deadline = trace.start + time_limit
+        budget = MaxRuntime(time_limit)
+        trace = Trace(instance, start=budget.start)
+        deadline = budget.deadline
         kit = RouteKit(instance)
         start = normalise_routes(instance, initial or ())  # feasible: checked by the runner
         trace.offer(normalise_routes(instance, ()))
         trace.offer(start)
-        fallback = fallback_plan(kit, trace, time_limit)
+        fallback = fallback_plan(kit, budget)
         routes = greedy_construct(kit, start, bundles=p.bundles, deadline=deadline)
         trace.offer(routes)
         constructed = sum(kit.value(i, r) for i, r in enumerate(routes))
-        if p.local_search and time.perf_counter() < deadline:
+        if p.local_search and not budget.expired():
             routes = LocalSearch(kit).run(routes, deadline=deadline)
             trace.offer(routes)
-        late = time.perf_counter() >= deadline
+        late = budget.expired()
         return trace.result(info={"constructed_value": constructed, **finish(trace, late, fallback)})

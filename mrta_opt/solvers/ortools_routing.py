@@ -33,12 +33,11 @@ from mrta_opt.solvers import backend_log
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.routes.insertion import insertion_costs
 from mrta_opt.routes.kit import RouteKit, node_distances
+from mrta_opt.budget import ORTOOLS_HEADROOM, MaxRuntime
 from mrta_opt.solvers.deadline import fallback_plan, finish, lift, lower, model_cap, model_tasks, restrict
 from mrta_opt.tolerances import CAPACITY_TOL
 from mrta_opt.solvers.scaling import MONEY_SCALE, drop_unprofitable, scale_instance
 
-#: Share of the time limit (plus a fixed part, seconds) kept back for model build and read-out.
-_HEADROOM_SHARE, _HEADROOM_S = 0.03, 0.05
 #: Share of the time limit each constructive start may take at most.
 _START_SHARE = 0.1
 #: First tasks tried (best single-task gain first) when growing a bundle for an idle robot.
@@ -104,36 +103,34 @@ class OrToolsSolver:
               initial: IndexRoutes | None = None) -> SolveResult:
         # ``seed`` is unused: OR-Tools routing has no random seed (see ``deterministic``).
         p = make_params(OrToolsParams, params)
-        trace = Trace(instance)
-        t0 = trace.start
+        budget = MaxRuntime(time_limit)
+        trace = Trace(instance, start=budget.start)
         if instance.n == 0 or instance.m == 0:
             trace.offer(normalise_routes(instance, ()))
             return trace.result(info={"status": "empty"})
-        fallback = fallback_plan(RouteKit(instance), trace, time_limit)
+        fallback = fallback_plan(RouteKit(instance), budget)
         cap = model_cap(time_limit, p.max_model_tasks)
         if instance.n <= cap:
-            info = self._solve_model(instance, p, trace, time_limit, initial)
+            info = self._solve_model(instance, p, trace, budget, initial)
         else:  # the model holds `cap` tasks (its build alone outran the limit at n = 2 000)
             keep = model_tasks(instance, fallback, cap)
             sub = restrict(instance, keep)
-            sub_trace = Trace(sub, start=t0)
+            sub_trace = Trace(sub, start=budget.start)
             if initial is not None:
                 trace.offer(normalise_routes(instance, initial))
-            info = self._solve_model(sub, p, sub_trace, time_limit,
+            info = self._solve_model(sub, p, sub_trace, budget,
                                      None if initial is None else lower(keep, initial), lower(keep, fallback))
             trace.offer(lift(keep, sub_trace.best_routes))
             info["model_tasks"] = len(keep)
-        late = time.perf_counter() >= t0 + time_limit or info["status"] == "ROUTING_FAIL_TIMEOUT"
+        late = budget.expired() or info["status"] == "ROUTING_FAIL_TIMEOUT"
         if p.solution_limit is None:  # a run bounded by time alone: the fallback competes
             trace.offer(fallback)
         return trace.result(info={**info, **finish(trace, late, fallback)})
 
-    def _solve_model(self, instance: Instance, p: OrToolsParams, trace: Trace, time_limit: float,
+    def _solve_model(self, instance: Instance, p: OrToolsParams, trace: Trace, budget: MaxRuntime,
                      initial: IndexRoutes | None, extra_start: list[list[int]] | None = None) -> dict:
         """Build and solve the model of ``instance`` (maybe a capped one), offering plans to
         ``trace``; the ``info`` of the run. ``extra_start``: one more candidate start plan."""
-        t0 = trace.start
-        deadline = t0 + time_limit
         sc = scale_instance(instance, p.scale)
         n, m = instance.n, instance.m
         start = [n + i for i in range(m)]
@@ -192,33 +189,33 @@ class OrToolsSolver:
         if p.log:  # the log is absl INFO lines: let them reach stderr
             backend_log.absl_info_to_stderr()
         sp.lns_time_limit.FromMilliseconds(p.lns_time_limit_ms)
-        sp.time_limit.FromMilliseconds(max(1, int(time_limit * 1000)))
+        sp.time_limit.FromMilliseconds(max(1, int(budget.time_limit * 1000)))
         routing.CloseModelWithParameters(sp)
         # Candidate starts, best by the float objective: ours, the caller's, OR-Tools' own.
         starts: list[list[list[int]]] = []
         if p.insertion_start:
             starts.append(insertion_routes(instance, sc.demand, sc.capacity,
-                                           deadline=t0 + _START_SHARE * time_limit))
+                                           deadline=budget.at(_START_SHARE)))
         if initial is not None and _fits_scaled(sc.demand, sc.capacity, initial):
             starts.append([list(r) for r in initial])
         if extra_start is not None and _fits_scaled(sc.demand, sc.capacity, extra_start):
             starts.append([list(r) for r in extra_start])
-        if p.first_solution != "NONE" and time.perf_counter() < t0 + 0.5 * time_limit:
+        if p.first_solution != "NONE" and time.perf_counter() < budget.at(0.5):
             fp = pywrapcp.DefaultRoutingSearchParameters()
             fp.CopyFrom(sp)
             fp.first_solution_strategy = getattr(routing_enums_pb2.FirstSolutionStrategy, p.first_solution)
             fp.solution_limit = 1
-            fp.time_limit.FromMilliseconds(max(1, int(1000 * _START_SHARE * time_limit)))
+            fp.time_limit.FromMilliseconds(max(1, int(1000 * budget.share(_START_SHARE))))
             first = routing.SolveWithParameters(fp)
             if first is not None:
                 starts.append(_routes_from(routing, manager, first, m))
         for plan in starts:
             trace.offer(drop_unprofitable(instance, plan))
         start_plan = max(starts, key=lambda r: objective(instance, r)) if starts else None
-        remaining = time_limit * (1 - _HEADROOM_SHARE) - _HEADROOM_S - (time.perf_counter() - t0)
+        remaining = budget.kept_back(ORTOOLS_HEADROOM).remaining()
         sp.time_limit.FromMilliseconds(max(1, int(remaining * 1000)))
         assignment = None
-        if remaining <= 0 or time.perf_counter() >= deadline:  # the build took the time
+        if remaining <= 0 or budget.expired():  # the build took the time
             return {"status": "ROUTING_FAIL_TIMEOUT", "scale": sc.scale, "money_error_bound": sc.money_error}
         if start_plan is not None:
             first = routing.ReadAssignmentFromRoutes(start_plan, True)

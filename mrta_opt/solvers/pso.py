@@ -18,7 +18,6 @@ taught, so PSO never returns less than it); an infeasible one is ignored.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -29,6 +28,7 @@ from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.fields import integer
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
+from mrta_opt.budget import MaxRuntime
 from mrta_opt.solvers.deadline import fallback_plan, finish
 from mrta_opt.solvers.decoder import Decoder
 from mrta_opt.solvers.ga import MAX_GENERATIONS, MAX_POPULATION, MAX_ROBOTS, _evaluate
@@ -75,8 +75,9 @@ class PsoSolver:
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params: PsoParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         p: PsoParams = make_params(PsoParams, params)
-        trace = Trace(instance)
-        deadline = trace.start + time_limit
+        budget = MaxRuntime(time_limit)
+        trace = Trace(instance, start=budget.start)
+        deadline = budget.deadline
         rng = np.random.default_rng(seed)
         dec = Decoder(instance)
         n, m, size = instance.n, instance.m, p.swarm
@@ -87,7 +88,7 @@ class PsoSolver:
         hi = np.nextafter(top, 0.0)
         vmax = p.vmax * top
 
-        fallback = fallback_plan(dec.kit, trace, time_limit)
+        fallback = fallback_plan(dec.kit, budget)
         x = rng.uniform(0.0, top, size=(size, n))
         v = rng.uniform(-vmax, vmax, size=(size, n))
         if initial is not None:  # a feasible plan: the runner checked it (routes.validate)
@@ -104,7 +105,7 @@ class PsoSolver:
             trace.offer(dec.decode(_alloc(gbest)))
         initial_best = gbest_fit
         it = 0
-        while it < p.iterations and done == size and time.perf_counter() < deadline:
+        while it < p.iterations and done == size and not budget.expired():
             r1, r2 = rng.random((size, n)), rng.random((size, n))
             v = p.w * v + p.c1 * r1 * (pbest - x) + p.c2 * r2 * (gbest - x)
             np.clip(v, -vmax, vmax, out=v)
@@ -125,9 +126,9 @@ class PsoSolver:
         late = it < p.iterations
         if late:
             info.update(finish(trace, late, fallback))  # before the polish, which then starts from it
-        if p.local_search and time.perf_counter() < deadline:
+        if p.local_search and not budget.expired():
             trace.offer(LocalSearch(dec.kit).run(trace.best_routes, deadline=deadline))
-        late = late or time.perf_counter() >= deadline
+        late = late or budget.expired()
         info.update(finish(trace, late, None))
         return trace.result(info=info)
 

@@ -14,7 +14,6 @@ minimisation. Money terms are integers scaled by ``scale`` (:mod:`mrta_opt.solve
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -29,11 +28,10 @@ from mrta_opt.instance import Instance
 from mrta_opt.solvers import backend_log
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.routes.kit import RouteKit
+from mrta_opt.budget import PYVRP_HEADROOM, MaxIterations, MaxRuntime, MultipleCriteria, NoImprovement
 from mrta_opt.solvers.deadline import fallback_plan, finish, lift, lower, model_cap, model_tasks, restrict
 from mrta_opt.solvers.scaling import MONEY_SCALE, ScaledInstance, drop_unprofitable, scale_instance
 
-#: Seconds kept back from the time limit for the exhaustive search on the last new best.
-_HEADROOM_SHARE, _HEADROOM_S = 0.03, 0.03
 #: PyVRP's default penalty bounds are per unit of excess load against unscaled distances.
 _PENALTY = PenaltyParams()
 #: Money terms (legs, rewards, activation costs) up to this size are the range PyVRP's default
@@ -67,24 +65,6 @@ class PyVrpParams:
                 raise ValueError(f"{name} must be a positive integer or None")
         if self.max_model_tasks < 1:
             raise ValueError("max_model_tasks must be >= 1")
-
-
-class _Stop:
-    """Deadline plus optional iteration budgets; PyVRP calls it once per iteration."""
-
-    def __init__(self, deadline: float, max_iterations: int | None, no_improvement: int | None):
-        self.deadline, self.max_iterations, self.no_improvement = deadline, max_iterations, no_improvement
-        self.iterations, self.stale, self.best = 0, 0, None
-
-    def __call__(self, best_cost: int) -> bool:
-        self.iterations += 1
-        if self.best is None or best_cost < self.best:
-            self.best, self.stale = best_cost, 0
-        else:
-            self.stale += 1
-        return (time.perf_counter() >= self.deadline
-                or (self.max_iterations is not None and self.iterations > self.max_iterations)
-                or (self.no_improvement is not None and self.stale >= self.no_improvement))
 
 
 class _TraceCallbacks(IteratedLocalSearchCallbacks):
@@ -191,40 +171,41 @@ class PyVrpSolver:
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params: PyVrpParams | None = None,
               initial: IndexRoutes | None = None) -> SolveResult:
         p = make_params(PyVrpParams, params)
-        trace = Trace(instance)
-        t0 = trace.start
+        budget = MaxRuntime(time_limit)
+        trace = Trace(instance, start=budget.start)
         if instance.n == 0 or instance.m == 0:
             trace.offer(normalise_routes(instance, ()))
             return trace.result(info={"status": "empty"})
-        fallback = fallback_plan(RouteKit(instance), trace, time_limit)
+        fallback = fallback_plan(RouteKit(instance), budget)
         cap = model_cap(time_limit, p.max_model_tasks)
         if instance.n <= cap:
-            info = self._solve_model(instance, p, trace, time_limit, seed, initial)
+            info = self._solve_model(instance, p, trace, budget, seed, initial)
         else:  # the model holds `cap` tasks (its build alone outran the limit at n = 2 000)
             keep = model_tasks(instance, fallback, cap)
             sub = restrict(instance, keep)
-            sub_trace = Trace(sub, start=t0)
+            sub_trace = Trace(sub, start=budget.start)
             start = normalise_routes(instance, initial if initial is not None else fallback)
             trace.offer(start)
-            info = self._solve_model(sub, p, sub_trace, time_limit, seed, lower(keep, start))
+            info = self._solve_model(sub, p, sub_trace, budget, seed, lower(keep, start))
             trace.offer(lift(keep, sub_trace.best_routes))
             info["model_tasks"] = len(keep)
-        late = time.perf_counter() >= t0 + time_limit or info["iterations"] == 0
+        late = budget.expired() or info["iterations"] == 0
         if p.max_iterations is None and p.no_improvement is None:  # bounded by time alone
             trace.offer(fallback)
         return trace.result(info={**info, **finish(trace, late, fallback)})
 
-    def _solve_model(self, instance: Instance, p: PyVrpParams, trace: Trace, time_limit: float, seed: int,
+    def _solve_model(self, instance: Instance, p: PyVrpParams, trace: Trace, budget: MaxRuntime, seed: int,
                      initial: IndexRoutes | None) -> dict:
         """Build and solve the model of ``instance`` (maybe a capped one), offering plans to
         ``trace``; the ``info`` of the run."""
-        t0 = trace.start
         data, sc, groups = problem_data(instance, p.scale)
         init = None
         if initial is not None:
             init = _pyvrp_solution(instance, data, groups, initial)
-        stop = _Stop(t0 + time_limit * (1 - _HEADROOM_SHARE) - _HEADROOM_S, p.max_iterations,
-                     p.no_improvement)
+        # PyVRP calls the stop once per iteration with its best cost so far
+        stop = MultipleCriteria([budget.kept_back(PYVRP_HEADROOM)]
+                                + ([] if p.max_iterations is None else [MaxIterations(p.max_iterations)])
+                                + ([] if p.no_improvement is None else [NoImprovement(p.no_improvement)]))
         # Keep PyVRP's load penalties in proportion to the scaled distances.
         f = sc.scale * money_factor(instance)
         penalty = PenaltyParams(min_penalty=_PENALTY.min_penalty * f, max_penalty=_PENALTY.max_penalty * f)
