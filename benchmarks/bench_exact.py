@@ -17,7 +17,7 @@ from mrta_opt.generate import generate
 from mrta_opt.solvers.bound import upper_bound
 from mrta_opt.solvers.brute_force import BruteForceSolver
 from mrta_opt.solvers.exact_cpsat import CpSatSolver
-from mrta_opt.solvers.exact_milp import MilpSolver
+from mrta_opt.solvers.milp import MilpSolver
 
 
 @pytest.mark.parametrize("solver,n,m", [

@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 from mrta_opt.evaluator import evaluate_indices  # noqa: E402
 from mrta_opt.generate import generate  # noqa: E402
 from mrta_opt.solvers.exact_cpsat import CpSatSolver  # noqa: E402
-from mrta_opt.solvers.exact_milp import MilpSolver  # noqa: E402
+from mrta_opt.solvers.milp import MilpSolver  # noqa: E402
 from tests.solvers.cvrp_helper import cvrp_instance  # noqa: E402
 
 CVRPLIB = ROOT / "instances" / "cvrplib" / "vrplib"

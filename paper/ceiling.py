@@ -48,9 +48,9 @@ from mrta_opt.instance import Instance
 from mrta_opt.io import write_atomic
 from mrta_opt.routes import held_karp
 from mrta_opt.routes.distance import legs
-from mrta_opt.solvers import milp_highs as hi
-from mrta_opt.solvers.exact_milp import MilpParams
-from mrta_opt.solvers.milp_routes import _packing
+from mrta_opt.solvers.milp import MilpParams
+from mrta_opt.solvers.milp import highs as hi
+from mrta_opt.solvers.milp.packing import packing_model
 from mrta_opt.solvers.route_enum import TooManyStates, enumerate_columns
 from mrta_opt.solvers.symmetry import robot_classes
 from mrta_opt.tolerances import CAPACITY_TOL
@@ -138,7 +138,7 @@ def eq13_optimal_allocation(instance: Instance, params: CeilingParams | None = N
                             sets: TaskSets | None = None) -> Allocation:
     """An allocation maximising the training reward of eq. 12–13, ``Σ_i (Σ_{j∈a_i} r_j − c_i)``
     over used robots, subject to capacity in every resource and each task at most once (a MILP
-    on HiGHS, :class:`mrta_opt.solvers.milp_highs.Model`). Of the many optima, the one HiGHS
+    on HiGHS, :class:`mrta_opt.solvers.milp.highs.Model`). Of the many optima, the one HiGHS
     returns (seeded, deterministic): the *neutral* tie-break. With ``sets``
     (:func:`task_sets`), the same problem as set packing over them (a far tighter LP; the
     families' MILPs then prove their optimum in seconds)."""
@@ -301,10 +301,10 @@ class TaskSets:
                 ) -> Allocation | None:
         """max Σ value_c z_c over packings (each task at most once, at most |class| sets per
         class; ``at_least``: and Σ v13_c z_c >= it − 1e-6), on HiGHS
-        (:func:`mrta_opt.solvers.milp_routes._packing`). None when HiGHS finds no solution."""
+        (:func:`mrta_opt.solvers.milp.packing.packing_model`). None when HiGHS finds no solution."""
         limit = np.array([len(c) for c in self.classes], dtype=float)
         mp = MilpParams(threads=1, mip_rel_gap=p.mip_rel_gap, mip_abs_gap=p.mip_abs_gap)
-        h = _packing(mp, p.seed, value, self.member, self.klass, limit, integer=True)
+        h = packing_model(mp, p.seed, value, self.member, self.klass, limit, integer=True)
         if at_least is not None:
             h.addRow(at_least - 1e-6, highspy.kHighsInf, len(self.v13), np.arange(len(self.v13), dtype=np.int32),
                      self.v13)

@@ -59,6 +59,11 @@ class MaxRuntime:
         now = time.perf_counter()
         return MaxRuntime._span(now, min(fraction * self.time_limit, self.deadline - now))
 
+    def rest(self, fraction: float) -> MaxRuntime:
+        """This budget cut to ``fraction`` of what is left from now (same start)."""
+        elapsed = time.perf_counter() - self.start
+        return MaxRuntime._span(self.start, min(self.time_limit, elapsed + fraction * (self.time_limit - elapsed)))
+
     def kept_back(self, rule: Headroom) -> MaxRuntime:
         """This budget less the headroom ``rule`` keeps back (same start, earlier deadline)."""
         return MaxRuntime._span(self.start, rule.usable(self.time_limit))

@@ -17,7 +17,7 @@ ENTRY_POINT_GROUP = plugins.SOLVERS
 
 #: name -> "module:Class" (imported lazily, so listing solvers stays cheap).
 BUILTIN: dict[str, str] = {
-    "milp": "mrta_opt.solvers.exact_milp:MilpSolver",
+    "milp": "mrta_opt.solvers.milp:MilpSolver",
     "bnp": "mrta_opt.solvers.colgen.bnp:BnpSolver",
     "cpsat": "mrta_opt.solvers.exact_cpsat:CpSatSolver",
     "brute-force": "mrta_opt.solvers.brute_force:BruteForceSolver",

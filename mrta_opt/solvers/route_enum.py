@@ -2,7 +2,7 @@
 
 Level-wise Held–Karp in numpy: a state is (subset, last task) with the shortest path from the
 robot's start through the subset ending there; level L+1 extends level L by one task that
-still fits. Used by the set-packing formulation of :mod:`mrta_opt.solvers.exact_milp`,
+still fits. Used by the set-packing formulation of :mod:`mrta_opt.solvers.milp`,
 where each surviving subset is one column. The work is the number of states, so callers cap
 it (``max_states``) and fall back to the arc formulation beyond.
 """

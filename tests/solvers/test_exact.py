@@ -15,7 +15,7 @@ from mrta_opt.evaluator import evaluate_indices, objective
 from mrta_opt.solvers import registry
 from mrta_opt.solvers.brute_force import BruteForceSolver
 from mrta_opt.solvers.exact_cpsat import CpSatSolver
-from mrta_opt.solvers.exact_milp import MilpSolver
+from mrta_opt.solvers.milp import MilpSolver
 from mrta_opt.solvers.run import solve
 from mrta_opt.solvers.scaling import ScalingWarning
 from mrta_opt.tolerances import proven
@@ -300,7 +300,7 @@ class _StuckHighs:
 def test_milp_abandons_highs_stuck_past_its_limit(monkeypatch):
     import threading
 
-    from mrta_opt.solvers import milp_highs
+    from mrta_opt.solvers.milp import highs as milp_highs
     release = threading.Event()
     made = []
     real_highs = milp_highs.highs
@@ -327,12 +327,13 @@ def test_milp_abandons_highs_stuck_past_its_limit(monkeypatch):
 
 
 def test_milp_switches_probing_off_when_the_budget_is_short():
-    from mrta_opt.solvers import exact_milp, milp_highs
+    from mrta_opt.budget import MaxRuntime
+    from mrta_opt.solvers.milp import MilpParams
+    from mrta_opt.solvers.milp import highs as milp_highs
     inst = random_instance(8, 2, seed=3)
-    p = exact_milp.MilpParams(probing_min_time=100.0, presolve_min_time=0.0)
+    p = MilpParams(probing_min_time=100.0, presolve_min_time=0.0)
     h = milp_highs.highs(p, 0)
-    from mrta_opt.solvers.base import Trace
-    assert milp_highs.execute(h, Trace(inst), 50.0, p)  # 50 s left < 100 s
+    assert milp_highs.execute(h, MaxRuntime(50.0), p)  # 50 s left < 100 s
     assert h.getOptionValue("presolve_rule_off")[1] == milp_highs.PROBING_RULES
     assert h.getOptionValue("presolve")[1] == "choose"
     with pytest.raises(Exception, match="presolve_min_time"):

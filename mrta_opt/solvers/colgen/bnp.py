@@ -1,6 +1,6 @@
 """``bnp``: certified exact branch-and-price over routes (HiGHS master, labelling pricing).
 
-The set-packing model of :mod:`mrta_opt.solvers.exact_milp` (one column per route of a class
+The set-packing model of :mod:`mrta_opt.solvers.milp` (one column per route of a class
 of identical robots, each task at most once, at most |class| routes per class), with the
 columns priced by :mod:`.cg` instead of enumerated, so it reaches instances whose task sets
 cannot be listed. Nodes are taken best bound first; each node's bound is its column

@@ -19,6 +19,7 @@ import highspy
 import numpy as np
 
 from mrta_opt.solvers.colgen.problem import Route
+from mrta_opt.solvers.milp.highs import new_highs
 
 INF = highspy.kHighsInf
 
@@ -40,17 +41,6 @@ class LpSolution:
     duals: np.ndarray  # one per row, sign-clipped to a valid Lagrangian multiplier
     x: np.ndarray  # one per route column (artificials left out)
     artificial: float  # total value of the artificial columns
-
-
-def new_highs(seed: int):
-    """A silent HiGHS object (the public constructor prints a banner before options apply).
-
-    The ``threads`` option is left alone: HiGHS fixes its thread scheduler at the first solve
-    in a process and refuses (kError) any later object asking for another count."""
-    h = highspy._core._Highs()
-    h.setOptionValue("output_flag", False)
-    h.setOptionValue("random_seed", int(seed) % (2 ** 31))
-    return h
 
 
 class Master:

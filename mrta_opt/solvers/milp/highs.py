@@ -1,5 +1,6 @@
-"""HiGHS for the MILP models (:mod:`.milp_routes`, :mod:`.milp_arcs`): a silenced instance with
-the run's options, a run bounded by the time limit (presolve or probing off when time is short,
+"""HiGHS for the MILP models (:mod:`.packing`, :mod:`.arcs`) and the column generation's
+master (:mod:`mrta_opt.solvers.colgen.master`): the one silent constructor (:func:`new_highs`),
+an instance with the MILP run's options, a run bounded by the time limit (presolve or probing off when time is short,
 a MIP-interrupt callback and an abandonable thread at the hard stop), and the result."""
 
 from __future__ import annotations
@@ -13,19 +14,16 @@ import highspy
 import numpy as np
 
 from mrta_opt.solvers import backend_log
+from mrta_opt.budget import HARD_STOP, MaxRuntime
 from mrta_opt.solvers.base import SolveResult, Trace
 from mrta_opt.tolerances import proven
 
 if TYPE_CHECKING:
-    from mrta_opt.solvers.exact_milp import MilpParams
+    from mrta_opt.solvers.milp.solver import MilpParams
 
 #: HiGHS presolve rules ``presolve_rule_off`` switches off when little time is left: probing
 #: (bit 15) and dual-fixing probing (bit 20), the rules that check the time limit least often.
 PROBING_RULES = (1 << 15) | (1 << 20)
-#: The hard stop, after which a HiGHS run that has not returned is abandoned: this × the
-#: time limit + HARD_SLACK seconds after the solve started (the promise is ≤ 1.1 × + 0.5 s).
-HARD_FACTOR = 1.05
-HARD_SLACK = 0.25
 
 
 #: info["status"] of a run whose HiGHS call was abandoned at the hard stop.
@@ -87,36 +85,45 @@ class Model:
 
 
 
-def highs(p: MilpParams, seed: int):
-    # the public highspy.Highs constructor calls a HiGHS method (enableCallbacks) before any
-    # option can be set, which prints the licence banner to stdout; solvers never print,
-    # and no callbacks are used here, so build the core object and silence it first
-    h = highspy._core._Highs()
-    h.setOptionValue("output_flag", bool(p.log))
-    h.setOptionValue("log_to_console", False)  # the log (p.log) reaches stderr through execute's callback
-    if p.threads is not None:
-        # HiGHS keeps one thread scheduler per process, sized by the first parallel solve (another
-        # library's, e.g. cvxpy's, included); a later solve asking another count fails before it
-        # starts ("Option 'threads' ... scheduler has already been initialized"): rebuild it
-        core = highspy._core._Highs
-        if core.getThreadSchedulerNumThreads() not in (0, int(p.threads)):
+def new_highs(seed: int, *, log: bool = False, threads: int | None = None):
+    """A silent HiGHS object with ``random_seed`` set: every HiGHS model of mrta_opt starts here.
+
+    The public ``highspy.Highs`` constructor calls a HiGHS method (``enableCallbacks``) before
+    any option can be set, which prints the licence banner to stdout; solvers never print, so
+    the core object is built and silenced first. ``log``: HiGHS's log on (it reaches stderr
+    through a logging callback, never the console). ``threads``: None leaves HiGHS's option
+    alone (HiGHS fixes its thread scheduler at the first parallel solve in a process and
+    refuses a later object asking another count, so a count given here rebuilds it)."""
+    h = highspy._core._Highs()  # noqa: SLF001  # the one place: see above
+    h.setOptionValue("output_flag", bool(log))
+    h.setOptionValue("log_to_console", False)
+    if threads is not None:
+        core = highspy._core._Highs  # noqa: SLF001
+        if core.getThreadSchedulerNumThreads() not in (0, int(threads)):
             core.resetGlobalScheduler(True)
-        h.setOptionValue("threads", int(p.threads))
+        h.setOptionValue("threads", int(threads))
     h.setOptionValue("random_seed", int(seed) % (2**31))
+    return h
+
+
+def highs(p: MilpParams, seed: int):
+    """A HiGHS object with the MILP run's options (``params.log``, ``threads``, the MIP gaps)."""
+    h = new_highs(seed, log=p.log, threads=p.threads)
     h.setOptionValue("mip_rel_gap", float(p.mip_rel_gap))
     h.setOptionValue("mip_abs_gap", float(p.mip_abs_gap))
     return h
 
-def execute(h, trace: Trace, time_limit: float, p: MilpParams) -> bool:
-    """``h.run()`` within what is left of the time limit; False if it was abandoned at the
-    hard stop (then ``h`` must not be touched again: HiGHS may still be running)."""
-    left = time_limit - trace.elapsed()
+def execute(h, budget: MaxRuntime, p: MilpParams) -> bool:
+    """``h.run()`` within what is left of ``budget``; False if it was abandoned at the hard
+    stop (:data:`mrta_opt.budget.HARD_STOP`; then ``h`` must not be touched again: HiGHS may
+    still be running)."""
+    left = budget.remaining()
     if left < p.presolve_min_time:
         h.setOptionValue("presolve", "off")
     elif left < p.probing_min_time:
         h.setOptionValue("presolve_rule_off", PROBING_RULES)
     h.setOptionValue("time_limit", max(0.01, left))
-    hard = trace.start + HARD_FACTOR * time_limit + HARD_SLACK
+    hard = budget.hard_stop(HARD_STOP)
     stop = threading.Event()
 
     def interrupt(kind, message, data_out, data_in, user_data) -> None:
@@ -139,15 +146,15 @@ def execute(h, trace: Trace, time_limit: float, p: MilpParams) -> bool:
         return False
     return True
 
-def run(h, trace: Trace, time_limit: float, start: np.ndarray | None, p: MilpParams):
-    """Run HiGHS within what is left of the time limit; (status, info, col values or None).
+def run(h, budget: MaxRuntime, start: np.ndarray | None, p: MilpParams):
+    """Run HiGHS within what is left of ``budget``; (status, info, col values or None).
     status is None when the run was abandoned at the hard stop."""
     if start is not None:
         sol = highspy.HighsSolution()
         sol.col_value = list(start)
         sol.value_valid = True
         h.setSolution(sol)
-    if not execute(h, trace, time_limit, p):
+    if not execute(h, budget, p):
         return None, None, None
     status, info = h.getModelStatus(), h.getInfo()
     values = np.asarray(h.getSolution().col_value) if info.primal_solution_status == 2 else None

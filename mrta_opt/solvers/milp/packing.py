@@ -20,22 +20,23 @@ import math
 import highspy
 import numpy as np
 
-from mrta_opt.solvers import milp_highs as hi
+from mrta_opt.budget import MaxRuntime
+from mrta_opt.solvers.milp import highs as hi
 from mrta_opt.solvers.base import SolveResult
 from mrta_opt.solvers.route_enum import enumerate_columns
 from mrta_opt.solvers.symmetry import robot_classes
 from mrta_opt.tolerances import gap, proven
 
 
-def solve_routes(instance, p, trace, time_limit, seed) -> SolveResult:
+def solve_routes(instance, p, trace, budget: MaxRuntime, seed) -> SolveResult:
     n, m = instance.n, instance.m
     classes = robot_classes(instance)
-    budget = p.max_states
-    deadline = trace.start + p.enumeration_time_share * time_limit
+    states = p.max_states
+    deadline = budget.at(p.enumeration_time_share)
     cols_of = []
     for cls in classes:
-        cols = enumerate_columns(instance, cls[0], budget, deadline)
-        budget -= cols.states
+        cols = enumerate_columns(instance, cls[0], states, deadline)
+        states -= cols.states
         cols_of.append(cols)
     value = np.concatenate([c.value for c in cols_of])
     masks = np.concatenate([c.masks for c in cols_of])
@@ -63,8 +64,8 @@ def solve_routes(instance, p, trace, time_limit, seed) -> SolveResult:
     nrow = n + len(limit)
     active = np.argsort(-value, kind="stable")[:p.lp_batch]
     while True:
-        h = _packing(p, seed, value[active], member[active], klass[active], limit, integer=False)
-        finished = hi.execute(h, trace, time_limit, p)
+        h = packing_model(p, seed, value[active], member[active], klass[active], limit, integer=False)
+        finished = hi.execute(h, budget, p)
         duals = np.asarray(h.getSolution().row_dual) if finished else np.zeros(0)
         if len(duals) != nrow:
             duals = np.zeros(nrow)
@@ -74,7 +75,7 @@ def solve_routes(instance, p, trace, time_limit, seed) -> SolveResult:
         pi, sigma = duals[:n], duals[n:]
         rc = value - member @ pi - sigma[klass]
         if not finished or h.getModelStatus() != highspy.HighsModelStatus.kOptimal \
-                or trace.elapsed() >= time_limit:
+                or budget.expired():
             break
         rc_new = rc.copy()
         rc_new[active] = -np.inf
@@ -100,15 +101,14 @@ def solve_routes(instance, p, trace, time_limit, seed) -> SolveResult:
     lb = max(best_val, trace.best_value)
     tol = 1e-7 * (1.0 + abs(lb))
     keep = np.flatnonzero(rc >= lb - lp_bound - tol)
-    out_of_time = trace.elapsed() >= time_limit
+    out_of_time = budget.expired()
     if len(keep) > p.restricted_columns and not out_of_time:
         # greedy was too weak to fix many columns: a short MIP over the columns of best
         # reduced cost usually finds a near-optimal plan, which then fixes most of the rest
         top = np.union1d(np.argsort(-rc, kind="stable")[:p.restricted_columns],
                          np.asarray(best_sel, dtype=np.int64))
-        hr = _packing(p, seed, value[top], member[top], klass[top], limit, integer=True)
-        budget = trace.start + min(time_limit, trace.elapsed() + 0.25 * (time_limit - trace.elapsed()))
-        _, _, vals = hi.run(hr, trace, budget - trace.start, np.isin(top, best_sel).astype(float), p)
+        hr = packing_model(p, seed, value[top], member[top], klass[top], limit, integer=True)
+        _, _, vals = hi.run(hr, budget.rest(0.25), np.isin(top, best_sel).astype(float), p)
         if vals is not None:
             chosen = top[np.flatnonzero(vals > 0.5)]
             if value[chosen].sum() > best_val:
@@ -126,13 +126,13 @@ def solve_routes(instance, p, trace, time_limit, seed) -> SolveResult:
         return trace.result(optimal=optimal, bound=bound, info={
             "status": "Optimal" if optimal else hi.GAP_LIMIT, "mip_gap": gap(bound, lb),
             "nodes": 0, **extra})
-    if trace.elapsed() >= time_limit:
+    if budget.expired():
         bound = max(min(lp_bound, float(instance.reward.sum())), trace.best_value)
         return trace.result(optimal=False, bound=bound,
                             info={"status": "Time limit reached", "nodes": 0, **extra})
-    h = _packing(p, seed, value[keep], member[keep], klass[keep], limit, integer=True)
+    h = packing_model(p, seed, value[keep], member[keep], klass[keep], limit, integer=True)
     start = np.isin(keep, best_sel).astype(float)
-    status, info, values = hi.run(h, trace, time_limit, start, p)
+    status, info, values = hi.run(h, budget, start, p)
     if status is None:
         bound = max(min(lp_bound, float(instance.reward.sum())), trace.best_value)
         return trace.result(optimal=False, bound=bound, info={"status": hi.ABANDONED, "nodes": 0, **extra})
@@ -177,7 +177,7 @@ def _greedy(order, masks, klass, value, limit) -> tuple[list[int], float]:
         total += float(value[k])
     return sel, total
 
-def _packing(p, seed, value, member, klass, limit, *, integer: bool) -> highspy.Highs:
+def packing_model(p, seed, value, member, klass, limit, *, integer: bool) -> highspy.Highs:
     """Set packing: each task in at most one column, at most |class| columns per class."""
     n = member.shape[1]
     h = hi.highs(p, seed)

@@ -24,13 +24,14 @@ import math
 import numpy as np
 
 from mrta_opt.routes.arcs import follow_arcs
-from mrta_opt.solvers import milp_highs as hi
+from mrta_opt.budget import MaxRuntime
+from mrta_opt.solvers.milp import highs as hi
 from mrta_opt.solvers.base import SolveResult
 from mrta_opt.solvers.symmetry import (can_serve, canonical_order, max_tasks_per_robot, pair_fits,
                                        robot_classes)
 
 
-def solve_arcs(instance, p, trace, time_limit, seed) -> SolveResult:
+def solve_arcs(instance, p, trace, budget: MaxRuntime, seed) -> SolveResult:
     n, m = instance.n, instance.m
     dc = instance.distance_cost
     rt, tt = instance.robot_task_dist, instance.task_task_dist
@@ -94,7 +95,7 @@ def solve_arcs(instance, p, trace, time_limit, seed) -> SolveResult:
                         mod.row([(y[cur, j], 1)] + earlier, -math.inf, 0)
 
     extra = {"formulation": "arcs", "columns": len(mod.cost), "rows": len(mod.row_lo)}
-    if trace.elapsed() >= time_limit:  # building the model used up the budget
+    if budget.expired():  # building the model used up the budget
         return hi.finish(None, trace, None, None, None, extra)
     h = hi.highs(p, seed)
     mod.to_highs(h)
@@ -104,7 +105,7 @@ def solve_arcs(instance, p, trace, time_limit, seed) -> SolveResult:
         if p.symmetry_breaking:
             init = canonical_order(instance, init)
         start = _start(instance, init, len(mod.cost), y, u, x, f)
-    status, info, values = hi.run(h, trace, time_limit, start, p)
+    status, info, values = hi.run(h, budget, start, p)
     routes = None if values is None else follow_arcs(m, n, x, lambda c: values[c] > 0.5)
     return hi.finish(h, trace, status, info, routes, extra)
 
