@@ -19,6 +19,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Iterable, Iterator
 
 from mrta_opt.bench.worker import Payload, run_payload, watch_parent
+from mrta_opt.budget import KILL, Overrun
 from mrta_opt.errors import InputError
 
 Result = dict[str, Any]
@@ -51,14 +52,15 @@ class LocalExecutor:
     by name. A worker that dies (segfault, OOM kill) breaks the pool: the pool is rebuilt and
     the jobs that were in flight are retried one at a time, so only the culprit is recorded as
     an error. A job still running ``hard_factor × time_limit + hard_slack`` seconds after it
-    started (a solver ignoring its budget) has its worker killed and is recorded as an error.
+    started (a solver ignoring its budget; the defaults are :data:`mrta_opt.budget.KILL`) has its
+    worker killed and is recorded as an error.
     Workers exit when this process dies (:func:`~mrta_opt.bench.worker.watch_parent`); while
     :meth:`run` runs in the main thread, SIGTERM ends it as ``SystemExit(143)``, and a run
     that ends by an exception (or is abandoned) kills its workers first."""
 
     name = "local"
 
-    def __init__(self, workers: int | None = None, *, hard_factor: float = 3.0, hard_slack: float = 30.0):
+    def __init__(self, workers: int | None = None, *, hard_factor: float = KILL.factor, hard_slack: float = KILL.slack):
         self.workers = max(1, int(workers or os.cpu_count() or 1))
         self.hard_factor = hard_factor
         self.hard_slack = hard_slack
@@ -80,7 +82,7 @@ class LocalExecutor:
             proc.kill()
 
     def _limit(self, p: Payload) -> float:
-        return self.hard_factor * p.time_limit + self.hard_slack
+        return Overrun(self.hard_factor, self.hard_slack).allowed(p.time_limit)
 
     def _timed_out(self, p: Payload) -> Result:
         return _died(p, f"still running after {self._limit(p):g} s (time limit {p.time_limit:g} s); "
@@ -189,7 +191,7 @@ class RayExecutor:
     name = "ray"
 
     def __init__(self, workers: int | None = None, address: str | None = None, *,
-                 hard_factor: float = 3.0, hard_slack: float = 30.0):
+                 hard_factor: float = KILL.factor, hard_slack: float = KILL.slack):
         self.hard_factor = hard_factor
         self.hard_slack = hard_slack
         try:
@@ -209,7 +211,7 @@ class RayExecutor:
         self._remote = ray.remote(num_cpus=1, max_retries=0)(run_payload)
 
     def _limit(self, p: Payload) -> float:
-        return self.hard_factor * p.time_limit + self.hard_slack
+        return Overrun(self.hard_factor, self.hard_slack).allowed(p.time_limit)
 
     def run(self, payloads: Iterable[Payload]) -> Iterator[tuple[Payload, Result]]:
         ray = self._ray

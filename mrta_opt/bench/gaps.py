@@ -32,6 +32,7 @@ import numpy as np
 from mrta_opt.bench.labels import label_of
 from mrta_opt.bench.record import RunRecord
 from mrta_opt.bench.store import Store
+from mrta_opt.budget import MaxRuntime
 from mrta_opt.io import read_json
 from mrta_opt.tolerances import REL_TOL, close, exceeds, gap  # noqa: F401 (the one definition; sections uses them from here)
 
@@ -80,8 +81,8 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
         by_inst[r.instance_sha256].append(r)
     files: dict[str, dict] = {}
     out: dict[str, Reference] = {}
-    deadline = time.perf_counter() + bound_budget_s
-    colgen_deadline = time.perf_counter() + colgen_budget_s
+    bound_budget = MaxRuntime(bound_budget_s, where="bound_budget_s", empty_ok=True)
+    colgen_budget = MaxRuntime(colgen_budget_s, where="colgen_budget_s", empty_ok=True)
     for sha, info in store.instance_rows().items():
         rs = by_inst.get(sha, [])
         proofs = [r for r in rs if r.optimal]
@@ -116,15 +117,15 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
             # the tightest upper bound known: solvers' own proven bounds, the relaxation bound
             cands = [(r.bound, f"bound proved by {r.solver}") for r in rs if r.bound is not None]
             if bounds:
-                rb = cached_bound(store, sha, allow_compute=time.perf_counter() < deadline)
+                rb = cached_bound(store, sha, allow_compute=not bound_budget.expired())
                 if rb is not None:
                     cands.append((rb, "relaxation upper bound"))
             if cands:
                 bound, bound_src = min(cands, key=lambda c: c[0])
         if ref is None or ref.kind == "best-known":
-            left = colgen_deadline - time.perf_counter()
+            left = colgen_budget.remaining()
             cg = cached_colgen_bound(store, sha, allow_compute=bounds and left > 0,
-                                     time_limit=min(colgen_limit_s, max(left, 0.0)))
+                                     time_limit=min(colgen_limit_s, left))
             if cg is not None:
                 value, how = cg
                 src = f"column-generation bound ({how})"

@@ -25,13 +25,10 @@ from mrta_opt.bench.jobs import InstanceRef, Job
 from mrta_opt.bench.provenance import code_version, describe, solver_provenance
 from mrta_opt.bench.store import Store, claim_lease
 from mrta_opt.bench.worker import Payload
+from mrta_opt.budget import PROMISE
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.instance import Instance
 from mrta_opt.tolerances import RECHECK_TOL, close, exceeds
-#: A run whose solver took longer than this × its time limit + OVERRUN_SLACK seconds gets an
-#: integrity note (its result was not obtained within the budget it is compared at).
-OVERRUN_FACTOR = 1.1
-OVERRUN_SLACK = 0.5
 
 
 @dataclass
@@ -246,9 +243,11 @@ def result_row(job: Job, inst: Instance, result: dict[str, Any]) -> dict[str, An
     if not ev.feasible:
         problems.append("infeasible: " + "; ".join(v.message for v in ev.violations[:3]))
     runtime = result.get("runtime")
-    if isinstance(runtime, (int, float)) and runtime > OVERRUN_FACTOR * job.time_limit + OVERRUN_SLACK:
+    # a run past the promise gets an integrity note: its result was not obtained within the
+    # budget it is compared at
+    if isinstance(runtime, (int, float)) and PROMISE.exceeded(runtime, job.time_limit):
         problems.append(f"runtime {runtime:.2f} s overran the time limit {job.time_limit:g} s "
-                        f"(more than {OVERRUN_FACTOR:g} × limit + {OVERRUN_SLACK:g} s)")
+                        f"(more than {PROMISE.text()})")
     row.update(objective=ev.objective, reward=ev.reward, activation_cost=ev.activation_cost,
                distance_cost=ev.distance_cost, feasible=ev.feasible, optimal=optimal, bound=bound,
                runtime=result.get("runtime"), trace=result.get("trace") or [], routes=named,

@@ -34,6 +34,7 @@ from typing import Any, Iterable, Mapping
 
 from mrta_opt.bench.record import RunRecord
 from mrta_opt.bench.jobs import InstanceRef
+from mrta_opt.budget import LEASE
 from mrta_opt.errors import InputError
 from mrta_opt.instance import Instance
 
@@ -94,9 +95,9 @@ def _now() -> str:
 
 
 def claim_lease(time_limit: float) -> float:
-    """Seconds a claim on a job of ``time_limit`` holds: past the executors' hard limit
-    (3 × limit + 30 s), so a live run's claim never lapses while its job may still run."""
-    return 3 * float(time_limit) + 60
+    """Seconds a claim on a job of ``time_limit`` holds (:data:`mrta_opt.budget.LEASE`): past
+    the executors' hard limit, so a live run's claim never lapses while its job may still run."""
+    return LEASE.allowed(float(time_limit))
 
 
 def _started_at(pid: int) -> float | None:

@@ -20,8 +20,9 @@ from __future__ import annotations
 from mrta_opt.budget.criteria import MultipleCriteria
 from mrta_opt.budget.improvement import NoImprovement
 from mrta_opt.budget.iterations import MaxIterations
-from mrta_opt.budget.overrun import HARD_STOP, KILL, ORTOOLS_HEADROOM, PROMISE, PYVRP_HEADROOM, Headroom, Overrun
+from mrta_opt.budget.overrun import (HARD_STOP, KILL, LEASE, ORTOOLS_HEADROOM, PROMISE, PYVRP_HEADROOM, Headroom,
+                                     Overrun)
 from mrta_opt.budget.runtime import MaxRuntime
 
-__all__ = ["HARD_STOP", "KILL", "ORTOOLS_HEADROOM", "PROMISE", "PYVRP_HEADROOM", "Headroom", "MaxIterations",
+__all__ = ["HARD_STOP", "KILL", "LEASE", "ORTOOLS_HEADROOM", "PROMISE", "PYVRP_HEADROOM", "Headroom", "MaxIterations",
            "MaxRuntime", "MultipleCriteria", "NoImprovement", "Overrun"]

@@ -50,6 +50,9 @@ HARD_STOP = Overrun(1.05, 0.25)
 #: When a bench executor kills a job that is still running (the defaults of
 #: ``hard_factor``/``hard_slack`` in :mod:`mrta_opt.bench.executors`; the run is then an error).
 KILL = Overrun(3.0, 30.0)
+#: How long a bench claim on a job holds: past :data:`KILL`, so a live run's claim never
+#: lapses while its job may still run (``mrta_opt.bench.store.claim_lease``).
+LEASE = Overrun(KILL.factor, KILL.slack + 30.0)
 #: What OR-Tools keeps back for building the model and reading the routes out.
 ORTOOLS_HEADROOM = Headroom(0.03, 0.05)
 #: What PyVRP keeps back for its exhaustive search on the last new best.

@@ -13,12 +13,19 @@ class MaxRuntime:
 
     ``deadline`` is ``start + time_limit``; ``expired()`` is True from the deadline on. A
     share of the limit is ``at(share)`` (an absolute time counted from the start) or
-    ``child(share)`` (a budget counted from now, never past this one's deadline)."""
+    ``child(share)`` (a budget counted from now, never past this one's deadline).
+
+    ``time_limit`` must lie in (0, 86 400] s (:func:`mrta_opt.fields.time_limit`;
+    :class:`~mrta_opt.errors.InputError` naming ``where`` otherwise); ``empty_ok`` also takes 0."""
 
     __slots__ = ("time_limit", "start", "deadline")
 
-    def __init__(self, time_limit: float, *, start: float | None = None, where: str = "time_limit"):
-        self.time_limit = fields.time_limit(time_limit, where)
+    def __init__(self, time_limit: float, *, start: float | None = None, where: str = "time_limit",
+                 empty_ok: bool = False):
+        if empty_ok and fields.number(time_limit, where, nonneg=True) == 0:
+            self.time_limit = 0.0  # a budget of nothing: expired from the start
+        else:
+            self.time_limit = fields.time_limit(time_limit, where)
         self.start = time.perf_counter() if start is None else float(start)
         self.deadline = self.start + self.time_limit
 

@@ -25,12 +25,12 @@ relaxation): arrival/release/service times, speed, horizon, ``max_active_robots`
 from __future__ import annotations
 
 import heapq
-import time
 from dataclasses import dataclass, replace
 from typing import ClassVar
 
 import numpy as np
 
+from mrta_opt.budget import MaxRuntime
 from mrta_opt.evaluator import IndexRoutes, evaluate_indices
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
@@ -116,15 +116,15 @@ class BnpSolver:
 
     def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
               initial: IndexRoutes | None = None) -> SolveResult:
-        t0 = time.perf_counter()
+        budget = MaxRuntime(time_limit)
         p = make_params(BnpParams, params)
-        trace = Trace(instance, start=t0)
-        deadline = t0 + time_limit
+        trace = Trace(instance, start=budget.start)
+        deadline = budget.deadline
         n, m = instance.n, instance.m
         if n == 0 or m == 0:
             trace.offer(normalise_routes(instance, ()), 0.0)
             return trace.result(optimal=True, bound=0.0, info={"status": "trivial", "nodes": 0})
-        self._incumbents(instance, p, trace, time_limit, seed, initial)
+        self._incumbents(instance, p, trace, budget, seed, initial)
         trace.offer(normalise_routes(instance, ()), 0.0)  # idle robots: worth 0, if nothing was better
         classes = classes_of(instance)
         counts = [c.count for c in classes]
@@ -151,7 +151,7 @@ class BnpSolver:
         nodes, root_bound, root_time, last_mip = 0, None, None, -1
         status = "optimal"
         while heap:
-            if time.perf_counter() >= deadline:
+            if budget.expired():
                 status = "time limit"
                 break
             _, _, node = heapq.heappop(heap)
@@ -187,13 +187,13 @@ class BnpSolver:
                 continue
             if res.converged and (nodes == 1 or nodes - last_mip >= p.mip_every):
                 last_mip = nodes
-                self._mip(instance, classes, pool, counts, p, trace, deadline, seed)
+                self._mip(instance, classes, pool, counts, p, trace, budget, seed)
                 if res.bound <= trace.best_value + tol():
                     gap_closed.append(res.bound)
                     continue
             cands = (candidates(node, res.master.routes, lp.x, n, res.bound, p.strong_candidates)
                      if res.converged else [])
-            kids = self._strong(instance, pool, cands, lp.value, seed, deadline) if cands else None
+            kids = self._strong(instance, pool, cands, lp.value, seed, budget) if cands else None
             if kids is None:
                 unresolved.append(res.bound)
                 status = "unresolved node"
@@ -216,35 +216,34 @@ class BnpSolver:
             "columns": len(pool.routes), "root_bound": root_bound, "root_seconds": root_time, "gap": gap})
 
     @staticmethod
-    def _incumbents(instance, p: BnpParams, trace: Trace, time_limit: float, seed: int, initial) -> None:
+    def _incumbents(instance, p: BnpParams, trace: Trace, budget: MaxRuntime, seed: int, initial) -> None:
         from mrta_opt.solvers.greedy import GreedySolver
 
         if initial is not None:
             init = normalise_routes(instance, initial)
             if evaluate_indices(instance, init).feasible:
                 trace.offer(init)
-        left = time_limit - trace.elapsed()
-        res = GreedySolver().solve(instance, time_limit=max(0.01, min(0.25 * time_limit, left)), seed=seed,
+        res = GreedySolver().solve(instance, time_limit=max(0.01, budget.child(0.25).time_limit), seed=seed,
                                    initial=trace.best_routes)
         if evaluate_indices(instance, res.routes).feasible:
             trace.offer(normalise_routes(instance, res.routes))
-        budget = min(p.pyvrp_share * time_limit, time_limit - trace.elapsed())
-        if p.pyvrp and budget >= p.pyvrp_min_s:
+        share = budget.child(p.pyvrp_share).time_limit
+        if p.pyvrp and share >= p.pyvrp_min_s:
             from mrta_opt.solvers.pyvrp_solver import PyVrpSolver
 
             from mrta_opt.solvers.pyvrp_solver import PyVrpParams
 
-            res = PyVrpSolver().solve(instance, time_limit=budget, seed=seed,
+            res = PyVrpSolver().solve(instance, time_limit=share, seed=seed,
                                       params=PyVrpParams(max_iterations=p.pyvrp_iterations),
                                       initial=trace.best_routes)
             if evaluate_indices(instance, res.routes).feasible:
                 trace.offer(normalise_routes(instance, res.routes))
 
     @staticmethod
-    def _strong(instance, pool: Pool, cands, lp_value: float, seed: int, deadline: float):
+    def _strong(instance, pool: Pool, cands, lp_value: float, seed: int, budget: MaxRuntime):
         """The candidate whose two children lose most LP value over the columns at hand
         (product of the losses): strong branching without pricing."""
-        if len(cands) == 1 or time.perf_counter() > deadline:
+        if len(cands) == 1 or budget.expired():
             return cands[0]
         n, big = instance.n, big_m(instance)
         eps = 1e-6 * max(1.0, abs(lp_value))
@@ -254,15 +253,15 @@ class BnpSolver:
             for kid in pair:
                 m = Master(n, list(kid.class_hi), list(kid.class_lo), None, list(kid.rows), big, seed)
                 m.add([r for r in pool.routes if kid.allows(r, n)])
-                sol = m.solve(max(0.01, deadline - time.perf_counter()))
+                sol = m.solve(max(0.01, budget.remaining()))
                 loss.append(max(lp_value - sol.value, eps) if sol.optimal else eps)
             if loss[0] * loss[1] > best:
                 best, pick = loss[0] * loss[1], pair
         return pick
 
     @staticmethod
-    def _mip(instance, classes, pool: Pool, counts, p: BnpParams, trace: Trace, deadline: float, seed: int) -> None:
-        left = deadline - time.perf_counter()
+    def _mip(instance, classes, pool: Pool, counts, p: BnpParams, trace: Trace, budget: MaxRuntime, seed: int) -> None:
+        left = budget.remaining()
         if left <= 0.05:
             return
         cls_of = {i: c.index for c in classes for i in c.robots}

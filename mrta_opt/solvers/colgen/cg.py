@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mrta_opt.budget import MaxRuntime
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.colgen.branching import Node, root
 from mrta_opt.solvers.colgen.deadline import Interrupted, check
@@ -212,21 +213,21 @@ def colgen_bound(instance: Instance, *, time_limit: float = 60.0, params: Colgen
     Timing fields of a dynamic scenario are ignored (:mod:`.problem`), so for those it bounds
     the static relaxation. Stopped at ``time_limit``, it returns the best Lagrangian bound met
     (or the trivial bound when no exact pricing finished)."""
-    t0 = time.perf_counter()
+    budget = MaxRuntime(time_limit, empty_ok=True)
     p = params or ColgenParams()
     if instance.n == 0 or instance.m == 0:
         return BoundResult(0.0, True, 0.0, 0.0, 0, 0, 0)
     classes = classes_of(instance)
-    deadline = t0 + time_limit
+    deadline = budget.deadline
     try:
         pricer = Pricer(instance, classes, p.ng_size, deadline, p.pricing)
         pool = Pool()
         pool.add(seed_routes(instance, classes, plan, deadline))
     except Interrupted:  # not even set up in time: the trivial bound
-        return BoundResult(trivial_bound(instance, classes), False, None, time.perf_counter() - t0, 0, 0, 0)
+        return BoundResult(trivial_bound(instance, classes), False, None, budget.elapsed(), 0, 0, 0)
     node = root([c.count for c in classes])
     res = solve_node(instance, classes, pricer, pool, node, p, deadline, seed=seed, fleet=fleet)
     value = min(res.bound, trivial_bound(instance, classes))
     lp_value = res.lp.value if res.lp is not None and res.lp.optimal else None
-    return BoundResult(value, res.converged, lp_value, time.perf_counter() - t0, res.rounds,
+    return BoundResult(value, res.converged, lp_value, budget.elapsed(), res.rounds,
                        res.exact_rounds, len(pool.routes))

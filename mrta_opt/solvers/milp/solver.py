@@ -8,9 +8,9 @@ Budget: both start from the greedy solver's plan (HiGHS ``setSolution``), so the
 never worse than greedy, and stop at the time limit. HiGHS checks its ``time_limit`` only at
 some points of its presolve (probing, on the arc model, ran 20–40 s past a 2 s limit on a
 loaded machine), so with little time left probing or the whole presolve is switched off, a
-MIP-interrupt callback stops HiGHS once the hard stop (:data:`mrta_opt.budget.HARD_STOP`) has passed, and HiGHS runs in a thread that is abandoned (still
-interrupted at its next check) if it has not returned by then: the run returns its
-incumbent.
+MIP-interrupt callback stops HiGHS once the hard stop (:data:`mrta_opt.budget.HARD_STOP`)
+has passed, and HiGHS runs in a thread that is abandoned (still interrupted at its next
+check) if it has not returned by then: the run returns its incumbent.
 """
 
 from __future__ import annotations
