@@ -22,7 +22,7 @@ TINY = Path(__file__).parent / "data" / "tiny.json"
 HINT = "needs the learned extra (pip install -c constraints.txt -e '.[learned]')"
 #: the paper's policy (learned.plugin); every plugin from learned/ may be marked, no built-in is
 LEARNED = [n for n in registry.names() if n.startswith("three-layer")]
-FROM_LEARNED = {n for n, info in registry._catalogue().items() if info.target.startswith("learned.")}
+FROM_LEARNED = {n for n, info in registry.catalogue().items() if info.target.startswith("learned.")}
 pytestmark = pytest.mark.skipif(not LEARNED, reason="the learned plugin's entry points are not installed")
 
 NO_TORCH = ("import sys; sys.modules['torch'] = None\n"

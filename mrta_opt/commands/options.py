@@ -25,7 +25,7 @@ def add_seeds(p: argparse.ArgumentParser, *, default: str = "0", legacy_list: bo
     g.add_argument("--n-seeds", type=int, default=None, metavar="N", help="seeds 0..N-1 (instead of --seeds)")
     if legacy_list:
         g.add_argument("--seed-list", default=None, help=argparse.SUPPRESS)
-    p.set_defaults(_seeds_default=default)
+    p.set_defaults(seeds_default=default)
 
 
 def seeds(args: argparse.Namespace, *, prog: str = "mrta") -> list[int]:
@@ -45,7 +45,7 @@ def seeds(args: argparse.Namespace, *, prog: str = "mrta") -> list[int]:
         except InputError as exc:
             raise InputError("--seed-list", exc.problem) from None
     if args.seeds is None:
-        return parse_seeds(args._seeds_default)
+        return parse_seeds(args.seeds_default)
     text = args.seeds.strip()
     if text.isdigit() and int(text) > 0 and getattr(args, "_seeds_note", False):
         print(f"{prog}: --seeds {text} is seed {text} alone (as in generate); for seeds 0-{int(text) - 1} "

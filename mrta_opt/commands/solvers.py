@@ -34,7 +34,7 @@ def _params(name: str) -> int:
     cat = registry.names()
     if name not in cat:
         raise InputError("--params", f"unknown solver {name!r} (known: {', '.join(cat)})")
-    cls = plugins.load(registry._catalogue()[name].target, kind="solver", name=name, field="--params")
+    cls = plugins.load(registry.catalogue()[name].target, kind="solver", name=name, field="--params")
     docs = field_docs(cls.params_type)
     print(f"{name}: {cls.description}")
     doc = (cls.params_type.__doc__ or "").strip()

@@ -100,7 +100,7 @@ def idealized_witness(*, n: int | None = None, m: int | None = None, k: int | No
     check_sizes(n, m, k, seed)
     opts = make_options(paper.IdealizedOptions, options)
     rng = family_rng("paper-idealized", n, m, k, seed)
-    return paper._idealized(rng, instance_name("paper-idealized", n, m, k, seed), n, m, k, opts)[1]
+    return paper.idealized_with_witness(rng, instance_name("paper-idealized", n, m, k, seed), n, m, k, opts)[1]
 
 
 def parse_seeds(text: str) -> list[int]:

@@ -226,7 +226,8 @@ class IdealizedOptions:
                 ("general_reward_low", "general_reward_high"))
 
 
-def _idealized(rng, name, n, m, k, o: IdealizedOptions):
+def idealized_with_witness(rng, name, n, m, k, o: IdealizedOptions):
+    """(the paper-idealized instance, its constructed full-service plan as index routes)."""
     if m != k + 1:
         raise InputError("m", f"paper-idealized needs m = k + 1 (k specialists + 1 generalist), got m={m}, k={k}")
     if n < m:
@@ -262,7 +263,7 @@ def paper_idealized(rng, name, n, m, k, o: IdealizedOptions):
     optimal: PyVRP (2 s) served all 20 tasks on seeds 0–9; with rewards 15–22 it left one
     task on 2 of 10 seeds. Not proven optimal per instance.
     :func:`mrta_opt.generate.idealized_witness` returns the constructed full-service plan."""
-    return _idealized(rng, name, n, m, k, o)[0]
+    return idealized_with_witness(rng, name, n, m, k, o)[0]
 
 
 # ------------------------------------------------------------ Fig. 10 target scenarios

@@ -37,7 +37,7 @@ def first_plan(kit: RouteKit, deadline: float = math.inf) -> list[list[int]]:
     free = np.ones(n, dtype=bool)
     # back[i, j]: the leg from task j to robot i's end (0 for open routes, which end at the sink)
     if kit.closed:
-        ends = kit._ends_xy if kit._ends_xy is not None else inst.robot_pos
+        ends = kit.ends_xy if kit.ends_xy is not None else inst.robot_pos
         back = legs(ends, inst.task_pos, inst.distance_rounding)
     else:
         back = np.zeros((m, n))

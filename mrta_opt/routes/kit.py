@@ -121,15 +121,15 @@ class RouteKit:
         self.instance = instance
         self.n, self.m, self.k = n, m, instance.k
         self.closed = bool(instance.return_to_start)
-        self._ends_xy = ends if self.closed else None
+        self.ends_xy = ends if self.closed else None
         # rows index like lists (see the module docstring); typed as such for the primitives
-        nodes = n + m + 1 + (m if self._ends_xy is not None else 0)
+        nodes = n + m + 1 + (m if self.ends_xy is not None else 0)
         if nodes * nodes <= DENSE_ENTRIES:  # small: the whole table, a plain list of rows
-            table = node_distances(instance, self._ends_xy)
+            table = node_distances(instance, self.ends_xy)
             table.flags.writeable = False
             self.dist = cast("list[list[float]]", [row.data for row in table])
         else:
-            self.dist = cast("list[list[float]]", LazyRows(instance, self._ends_xy))
+            self.dist = cast("list[list[float]]", LazyRows(instance, self.ends_xy))
         self.sink = n + m
         self._ends = ends is not None and self.closed
         self.dc = float(instance.distance_cost)
@@ -144,7 +144,7 @@ class RouteKit:
     @property
     def dist_np(self) -> np.ndarray:
         """The whole table as one array (built on each call: O((n + m)²) memory)."""
-        return node_distances(self.instance, self._ends_xy)
+        return node_distances(self.instance, self.ends_xy)
 
     # ----------------------------------------------------------------- endpoints
     def start(self, robot: int) -> int:

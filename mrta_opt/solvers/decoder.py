@@ -151,6 +151,12 @@ class Decoder:
         self._fitness[key] = v
         return v
 
+    def fitness_within(self, population: np.ndarray, deadline: float) -> tuple[np.ndarray, int]:
+        """(:meth:`fitness_many` of ``population`` stopped at ``deadline``, the rows done):
+        the evaluation step of the GA and PSO."""
+        fit = self.fitness_many(population, deadline=deadline)
+        return fit, int(np.isfinite(fit).sum())
+
     def fitness_many(self, population: np.ndarray, deadline: float | None = None) -> np.ndarray:
         """Fitness of each row of ``population [P, n]``; rows left when ``deadline`` (a
         ``time.perf_counter()`` value) passes are ``-inf`` (real fitness is never below 0); it

@@ -96,7 +96,7 @@ class GaSolver:
             dec.remember(start)  # so individual 0 scores what the plan is worth
             trace.offer(start)
             pop[0] = dec.encode(start)
-        fit, done = _evaluate(dec, pop, deadline)
+        fit, done = dec.fitness_within(pop, deadline)
         evaluations = done
         best_fit = _record(dec, pop[:done], fit[:done], -math.inf, trace)
         initial_best = best_fit
@@ -115,7 +115,7 @@ class GaSolver:
             mutate = rng.random((n_child, n)) < p.mutation
             children[mutate] = rng.integers(0, m + 1, size=int(mutate.sum()), dtype=np.int16)
             pop = np.concatenate([elites, children])
-            fit, done = _evaluate(dec, pop, deadline)
+            fit, done = dec.fitness_within(pop, deadline)
             evaluations += done
             best_fit = _record(dec, pop[:done], fit[:done], best_fit, trace)
             if done < size:
@@ -132,12 +132,6 @@ class GaSolver:
         late = late or budget.expired()
         info.update(finish(trace, late, None))
         return trace.result(info=info)
-
-
-def _evaluate(dec: Decoder, pop: np.ndarray, deadline: float) -> tuple[np.ndarray, int]:
-    """Fitness of each row, stopping early at the deadline; returns (fitness, rows done)."""
-    fit = dec.fitness_many(pop, deadline=deadline)
-    return fit, int(np.isfinite(fit).sum())
 
 
 def _record(dec: Decoder, pop: np.ndarray, fit: np.ndarray, best_fit: float, trace: Trace) -> float:

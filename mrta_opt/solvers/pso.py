@@ -31,7 +31,7 @@ from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_rou
 from mrta_opt.budget import MaxRuntime
 from mrta_opt.solvers.deadline import fallback_plan, finish
 from mrta_opt.solvers.decoder import Decoder
-from mrta_opt.solvers.ga import MAX_GENERATIONS, MAX_POPULATION, MAX_ROBOTS, _evaluate
+from mrta_opt.solvers.ga import MAX_GENERATIONS, MAX_POPULATION, MAX_ROBOTS
 from mrta_opt.routes.search.driver import LocalSearch
 
 
@@ -96,7 +96,7 @@ class PsoSolver:
             dec.remember(start)  # so particle 0 scores what the plan is worth
             trace.offer(start)
             x[0] = dec.encode(start) + 0.5
-        fit, done = _evaluate(dec, _alloc(x), deadline)
+        fit, done = dec.fitness_within(_alloc(x), deadline)
         evaluations = done
         pbest, pbest_fit = x.copy(), fit.copy()
         g = int(np.argmax(fit))
@@ -110,7 +110,7 @@ class PsoSolver:
             v = p.w * v + p.c1 * r1 * (pbest - x) + p.c2 * r2 * (gbest - x)
             np.clip(v, -vmax, vmax, out=v)
             x = np.clip(x + v, 0.0, hi)
-            fit, done = _evaluate(dec, _alloc(x), deadline)
+            fit, done = dec.fitness_within(_alloc(x), deadline)
             evaluations += done
             better = fit > pbest_fit
             pbest[better], pbest_fit[better] = x[better], fit[better]

@@ -45,7 +45,8 @@ def _plugins() -> tuple[tuple[str, str], ...]:
     return tuple(plugins.entry_points(ENTRY_POINT_GROUP).items())
 
 
-def _catalogue() -> dict[str, SolverInfo]:
+def catalogue() -> dict[str, SolverInfo]:
+    """Every registered solver by name: the built-ins, then the plugins' entry points."""
     cat = {n: SolverInfo(n, t, True) for n, t in BUILTIN.items()}
     for name, target in _plugins():
         cat.setdefault(name, SolverInfo(name, target, False))
@@ -53,7 +54,7 @@ def _catalogue() -> dict[str, SolverInfo]:
 
 
 def names() -> list[str]:
-    return list(_catalogue())
+    return list(catalogue())
 
 
 def missing_requirement(obj: object) -> str | None:
@@ -75,7 +76,7 @@ def missing_requirement(obj: object) -> str | None:
 
 def get(name: str) -> Solver:
     """A fresh solver object by registered name; raises InputError for unknown names."""
-    cat = _catalogue()
+    cat = catalogue()
     if name not in cat:
         raise InputError("solver", f"unknown solver {name!r} (known: {', '.join(cat)})")
     cls = plugins.load(cat[name].target, kind="solver", name=name)
@@ -88,7 +89,7 @@ def get(name: str) -> Solver:
 def describe() -> list[tuple[str, str]]:
     """(name, one-line description) for every registered solver; unavailable ones say why."""
     rows = []
-    for name, info in _catalogue().items():
+    for name, info in catalogue().items():
         try:
             cls = plugins.load_target(info.target)
             missing = missing_requirement(cls)
