@@ -75,6 +75,6 @@ class MaxRuntime:
         """This budget less the headroom ``rule`` keeps back (same start, earlier deadline)."""
         return MaxRuntime._span(self.start, rule.usable(self.time_limit))
 
-    def hard_stop(self, rule: Overrun) -> float:
-        """The time (``perf_counter``) past which ``rule`` stops or abandons the run."""
-        return self.start + rule.allowed(self.time_limit)
+    def hard_stop(self, rule: Overrun) -> MaxRuntime:
+        """The budget past whose deadline ``rule`` stops or abandons the run (same start)."""
+        return MaxRuntime._span(self.start, rule.allowed(self.time_limit))

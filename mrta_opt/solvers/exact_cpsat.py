@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -195,7 +194,7 @@ class CpSatSolver:
         solver.parameters.log_to_stdout = False  # the log (if any) goes to the callback: stderr
         if p.log:
             solver.log_callback = backend_log.stderr_line
-        watchdog = threading.Timer(max(0.0, budget.hard_stop(HARD_STOP) - time.perf_counter()),
+        watchdog = threading.Timer(budget.hard_stop(HARD_STOP).remaining(),
                                    solver.StopSearch)
         watchdog.daemon = True
         watchdog.start()

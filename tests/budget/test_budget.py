@@ -35,7 +35,8 @@ def test_deadline_and_shares_are_counted_from_the_start():
     assert b.deadline == 110.0
     assert b.at(0.5) == 105.0 and b.at(0.0) == 100.0
     assert b.share(0.25) == 2.5
-    assert b.hard_stop(HARD_STOP) == 100.0 + 1.05 * 10.0 + 0.25
+    hard = b.hard_stop(HARD_STOP)
+    assert hard.start == 100.0 and hard.deadline == 100.0 + (1.05 * 10.0 + 0.25)
     kept = b.kept_back(Headroom(0.1, 0.5))
     assert kept.start == 100.0 and kept.time_limit == pytest.approx(8.5) and kept.deadline == pytest.approx(108.5)
 

@@ -8,6 +8,7 @@ import time
 
 import pytest
 
+from mrta_opt.budget import PROMISE
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.instance import Instance
@@ -149,7 +150,7 @@ def test_time_limit_holds_at_n200():
     limit = 2.0
     t0 = time.perf_counter()
     sol, res = solve("bnp", inst, time_limit=limit, seed=0)
-    assert time.perf_counter() - t0 <= 1.1 * limit + 0.5  # the contract of tests/test_time_limit.py
+    assert time.perf_counter() - t0 <= PROMISE.allowed(limit)  # the solver contract
     assert sol.feasible and not res.optimal and res.bound >= sol.objective
 
 

@@ -21,6 +21,7 @@ import time
 
 import pytest
 
+from mrta_opt.budget import PROMISE
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.solvers import registry
@@ -28,7 +29,7 @@ from mrta_opt.solvers.base import Unsupported, make_params, refusal
 from mrta_opt.solvers.run import solve
 
 LIMIT = 0.5
-SLACK = lambda limit: limit * 1.1 + 0.5  # noqa: E731
+SLACK = PROMISE.allowed  # the contract's 1.1 x limit + 0.5 s (mrta_opt/budget/overrun.py)
 #: Short settings for the repeated (determinism) runs; default params run on the tiny cases.
 SHORT = {"ga": {"generations": 30}, "pso": {"iterations": 30}}
 #: Budgets under which solvers that are not reproducible under a wall clock must be.

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mrta_opt.budget import PROMISE
 from mrta_opt.cli import main
 from mrta_opt.generate import generate
 from mrta_opt.routes.validate import feasible
@@ -19,7 +20,7 @@ from mrta_opt.solvers.base import Trace
 from mrta_opt.solvers.deadline import model_cap, model_tasks, restrict, stop_info, stop_message
 from mrta_opt.solvers.run import solve
 
-SLACK = lambda limit: limit * 1.1 + 0.5  # noqa: E731
+SLACK = PROMISE.allowed  # the contract's 1.1 x limit + 0.5 s (mrta_opt/budget/overrun.py)
 HEURISTICS = ["greedy", "auction", "cbba", "ga", "pso", "ortools", "pyvrp"]
 
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 from typing import TYPE_CHECKING
 
 import highspy
@@ -130,7 +129,7 @@ def execute(h, budget: MaxRuntime, p: MilpParams) -> bool:
         if kind == highspy.cb.HighsCallbackType.kCallbackLogging:
             backend_log.stderr_text(message)
             return
-        if data_in is not None and (stop.is_set() or time.perf_counter() > hard):
+        if data_in is not None and (stop.is_set() or hard.expired()):
             data_in.user_interrupt = True
 
     h.setCallback(interrupt, None)
@@ -140,7 +139,7 @@ def execute(h, budget: MaxRuntime, p: MilpParams) -> bool:
     # the thread keeps h (and the callback) alive if it is abandoned
     worker = threading.Thread(target=h.run, name="mrta-milp-highs", daemon=True)
     worker.start()
-    worker.join(max(0.0, hard - time.perf_counter()))
+    worker.join(hard.remaining())
     if worker.is_alive():
         stop.set()  # HiGHS stops at its next interrupt check; its result is not waited for
         return False
