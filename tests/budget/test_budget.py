@@ -116,3 +116,16 @@ def test_the_pyvrp_iteration_budget_is_what_pyvrp_runs():
     inst = random_instance(8, 2, seed=1)
     res = registry.get("pyvrp").solve(inst, time_limit=600.0, seed=0, params={"max_iterations": 37})
     assert res.info["iterations"] == 37 and "stopped" not in res.info
+
+
+def test_fallback_plan_takes_the_budget_or_the_first_form():
+    from mrta_opt.routes.kit import RouteKit
+    from mrta_opt.solvers.base import Trace
+    from mrta_opt.solvers.deadline import fallback_plan
+    inst = random_instance(10, 3, seed=2)
+    kit = RouteKit(inst)
+    new = fallback_plan(kit, MaxRuntime(600.0))
+    old = fallback_plan(kit, Trace(inst), 600.0)  # a plugin written before the budget
+    assert new == old and any(new)
+    # a spent budget gives the plan first_plan makes by its deadline: still a list per robot
+    assert len(fallback_plan(kit, MaxRuntime(1.0, start=time.perf_counter() - 5.0))) == inst.m
