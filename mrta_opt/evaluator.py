@@ -14,7 +14,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from mrta_opt.instance import Instance
-from mrta_opt.routes.distance import paired_legs
+from mrta_opt.distance import paired_legs
 from mrta_opt.tolerances import CAPACITY_TOL
 
 IndexRoutes = Sequence[Sequence[int]]

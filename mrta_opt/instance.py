@@ -22,7 +22,7 @@ from mrta_opt.fields import number as _number
 from mrta_opt.fields import optional as _optional, require as _require, unicode_text as _unicode_text
 from mrta_opt.io import finite_or_none, read_json, write_json
 from mrta_opt.limits import check_size
-from mrta_opt.routes.distance import ROUNDINGS, legs
+from mrta_opt.distance import ROUNDINGS, legs
 
 FORMAT = "mrta-instance/1"
 #: The fields FORMATS.md defines, per object; any other key (bar ``x-``/``x_`` extensions) is an error.

@@ -47,7 +47,7 @@ from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.instance import Instance
 from mrta_opt.io import write_atomic
 from mrta_opt.routes import held_karp
-from mrta_opt.routes.distance import legs
+from mrta_opt.distance import legs
 from mrta_opt.solvers.milp import MilpParams
 from mrta_opt.solvers.milp import highs as hi
 from mrta_opt.solvers.milp.packing import packing_model

@@ -1,7 +1,7 @@
 """The import graph of ``mrta_opt``: import circles and upward arrows between its layers.
 
 Layers, bottom up (../shared/DESIGN.md, README): the model (instance, solution, evaluator, io,
-fields, errors, limits, tolerances, generate, vrplib_import) -> routes -> solvers -> dynamic ->
+fields, errors, limits, tolerances, distance, budget, generate, vrplib_import) -> routes -> solvers -> dynamic ->
 bench -> commands and the CLI. Nothing low imports anything high.
 
 An import is *module-level* when it runs as the module is imported (the module body, a class

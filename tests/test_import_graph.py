@@ -18,15 +18,7 @@ sys.modules["import_graph"] = graph
 _spec.loader.exec_module(graph)
 
 #: (importer, imported) -> why it stays. Module-level imports.
-ALLOWED_UPWARD: dict[tuple[str, str], str] = {
-    ("mrta_opt.evaluator", "mrta_opt.routes.distance"):
-        "the evaluator scores the legs a plan uses with the one distance rule (routes/distance.py imports "
-        "nothing of mrta_opt: a leaf), so it needs no n x n table at n = 10 000; same move as below.",
-    ("mrta_opt.instance", "mrta_opt.routes.distance"):
-        "the one distance rule (routes/distance.py imports nothing of mrta_opt: a leaf); the instance's "
-        "distance tables use it. Moving it into the model layer (mrta_opt/distance.py, routes/distance.py "
-        "re-exporting) waits until no one has routes/ in flight",
-}
+ALLOWED_UPWARD: dict[tuple[str, str], str] = {}
 #: Lazy imports (inside a function) that point upward.
 ALLOWED_LAZY_UPWARD: dict[tuple[str, str], str] = {}
 #: Import circles (each a sorted tuple of module names), module-level or lazy.

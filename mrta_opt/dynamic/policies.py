@@ -27,7 +27,7 @@ from mrta_opt.dynamic.residual import allocation_from_routes, residual_instance,
 from mrta_opt.dynamic.snapshot import Allocation, RobotView, Snapshot
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import fits
-from mrta_opt.routes.distance import point_path
+from mrta_opt.distance import point_path
 from mrta_opt.routes.insertion import best_position
 from mrta_opt.routes.kit import RouteKit
 from mrta_opt.solvers.auction import sell

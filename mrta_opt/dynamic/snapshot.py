@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
-from mrta_opt.routes.distance import leg
+from mrta_opt.distance import leg
 
 #: A policy's answer: robot id -> ordered task ids (robots left out get nothing this round).
 Allocation = Mapping[str, Sequence[str]]
@@ -238,7 +238,7 @@ class Snapshot:
             raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def leg(self, a: Sequence[float], b: Sequence[float]) -> float:
-        return leg(a, b, self.distance_rounding)  # the instance's rule (mrta_opt.routes.distance)
+        return leg(a, b, self.distance_rounding)  # the instance's rule (mrta_opt.distance)
 
     def robot(self, robot_id: str) -> RobotView:
         for r in self.robots:

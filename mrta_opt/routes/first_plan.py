@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from mrta_opt.routes.distance import legs
+from mrta_opt.distance import legs
 from mrta_opt.routes.kit import RouteKit
 from mrta_opt.tolerances import EPS
 

@@ -23,7 +23,7 @@ from typing import Sequence, cast
 import numpy as np
 
 from mrta_opt.instance import Instance
-from mrta_opt.routes.distance import legs
+from mrta_opt.distance import legs
 from mrta_opt.routes.exact_order import path_length
 from mrta_opt.routes.insertion import best_position, cheapest_order
 from mrta_opt.routes.polish import polish

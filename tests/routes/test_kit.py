@@ -13,7 +13,7 @@ import pytest
 from mrta_opt.evaluator import objective, route_length
 from mrta_opt.generate import generate
 from mrta_opt.instance import Instance
-from mrta_opt.routes.distance import legs, paired_legs
+from mrta_opt.distance import legs, paired_legs
 from mrta_opt.routes.first_plan import first_plan
 from mrta_opt.routes.kit import DENSE_ENTRIES, LazyRows, RouteKit, node_distances
 from mrta_opt.routes.validate import feasible

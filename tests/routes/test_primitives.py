@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mrta_opt.routes import held_karp
-from mrta_opt.routes.distance import leg, legs, point_path
+from mrta_opt.distance import leg, legs, point_path
 from mrta_opt.routes.exact_order import path_length
 from mrta_opt.routes.kit import RouteKit
 
