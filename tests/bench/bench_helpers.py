@@ -7,6 +7,7 @@ import os
 import time
 from dataclasses import dataclass
 
+from mrta_opt.budget import PROMISE
 from mrta_opt.evaluator import fits, route_value
 from mrta_opt.solvers.base import SolveResult, Trace, empty_routes
 
@@ -134,5 +135,5 @@ class OverrunSolver(GreedyTestSolver):
     name = "test-overrun"
 
     def solve(self, instance, *, time_limit, seed, params=None, initial=None):
-        time.sleep(1.1 * time_limit + 0.8)
+        time.sleep(PROMISE.allowed(time_limit) + 0.3)  # past the promise, short of the kill
         return super().solve(instance, time_limit=time_limit, seed=seed)

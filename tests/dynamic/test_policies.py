@@ -8,6 +8,7 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
+from mrta_opt.budget import PROMISE
 from mrta_opt.dynamic.policies import (AuctionPolicy, NearestPolicy, RollingResolve, cheapest_insertion_order,
                                        nearest_neighbour_order)
 from mrta_opt.dynamic.replay import replay
@@ -89,7 +90,7 @@ def test_rolling_resolve_with_registered_solvers(make_instance, name):
     inst = staggered_arrivals(make_instance(12, 4, seed=1), interval=3.0, batch=(2, 2))
     rec = simulate(inst, make_policy(f"rolling:{name}", time_limit=0.3), seed=0)
     assert rec.tasks_completed > 0 and rec.return_ > 0
-    assert max(rec.latencies) <= 0.3 * 1.1 + 0.5 + 0.5  # solver budget + residual/evaluation overhead
+    assert max(rec.latencies) <= PROMISE.allowed(0.3) + 0.5  # solver budget + residual/evaluation overhead
     assert replay(inst, rec.events).return_ == pytest.approx(rec.return_)
 
 

@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 
+from mrta_opt.budget import PROMISE
 from mrta_opt.evaluator import evaluate_indices, objective
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.brute_force import BruteForceSolver
@@ -17,7 +18,7 @@ def check_time_limit(solver, make_instance) -> None:
     inst = make_instance(60, 10, seed=9)
     t0 = time.perf_counter()
     res = solver.solve(inst, time_limit=1.0, seed=0)
-    assert time.perf_counter() - t0 <= 1.0 * 1.1 + 0.5
+    assert time.perf_counter() - t0 <= PROMISE.allowed(1.0)
     assert evaluate_indices(inst, res.routes).feasible
 
 

@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mrta_opt.budget import PROMISE
 from mrta_opt.evaluator import evaluate_indices, objective
 from mrta_opt.solvers import registry
 from mrta_opt.solvers.brute_force import BruteForceSolver
@@ -146,7 +147,7 @@ def test_time_limit_honoured_with_valid_bound(name, params):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         sol, res = solve(name, inst, time_limit=limit, seed=0, params=params)
-    assert time.perf_counter() - t0 <= limit * 1.1 + 0.5 + 1.0  # + model building in Python
+    assert time.perf_counter() - t0 <= PROMISE.allowed(limit) + 1.0  # + model building in Python
     assert sol.feasible
     assert res.bound is not None and res.bound >= sol.objective - 1e-6
     # the bound is an upper bound on the optimum that milp proves
