@@ -32,6 +32,11 @@ ROOT = Path(__file__).resolve().parent.parent
 STORE = ROOT / "reports" / "full" / "results.sqlite"
 MODES = {"greedy": ("nco", {}), "x8": ("nco", {"augment": 8}), "x8+starts8": ("nco", {"augment": 8, "starts": 8}),
          "ls": ("nco+ls", {})}
+#: equal wall time: PyVRP at a short limit beside ``nco+ls`` (×8, 8 starts, sampled rollouts until
+#: its decode share of the limit is spent) at the same limit
+LIMITS = (0.02, 0.05, 0.1)
+TIMED = {**{f"pyvrp@{t}": ("pyvrp", {}, t) for t in LIMITS},
+         **{f"nco+ls@{t}": ("nco+ls", {"augment": 8, "starts": 8, "samples": 64}, t) for t in LIMITS}}
 
 
 def best_known(names: list[str]) -> dict[str, float]:
@@ -71,6 +76,11 @@ def run_static(sets: dict[str, list[Instance]], ck: str, reference: dict[str, fl
                                                  for r in inst.robot_ids])
                     row["distance"] = ev.distance
                     row["served"] = ev.tasks_served
+            for mode, (solver, params, limit) in TIMED.items():
+                extra = {"checkpoint": ck} if solver.startswith("nco") else {}
+                t = time.perf_counter()
+                sol, _ = solve(solver, inst, time_limit=limit, seed=0, params={**params, **extra})
+                row[mode], row[f"{mode}_s"] = sol.objective, time.perf_counter() - t
             t = time.perf_counter()
             g, _ = solve("greedy", inst, time_limit=30.0, seed=0)
             row["greedy_solver"], row["greedy_solver_s"] = g.objective, time.perf_counter() - t
@@ -122,6 +132,16 @@ def summarise(rows: dict, dyn: dict, cvrp: dict) -> str:
         lines.append(f"| {s} | {len(rs)} | {med('greedy')} | {med('x8')} | {med('x8+starts8')} | {med('ls')} | "
                      f"{med('greedy_solver')} | {ms('greedy_s')} | {ms('x8_s')} | {ms('x8+starts8_s')} | {ms('ls_s')} | "
                      f"{ms('greedy_solver_s')} |")
+    lines += ["", "## Equal wall time: `nco+ls` against PyVRP at the same limit", "",
+              "Median gap (max) and median wall time of one solve, per limit.", "",
+              "| set | " + " | ".join(f"PyVRP {t} s | `nco+ls` {t} s" for t in LIMITS) + " |",
+              "|---|" + "---|---|" * len(LIMITS)]
+    for s, rs in sets.items():
+        def cell(key, rs=rs):
+            g = [gap(r[key], r["best_known"]) for r in rs if r["best_known"] is not None and key in r]
+            t = [r[f"{key}_s"] for r in rs if f"{key}_s" in r]
+            return f"{statistics.median(g):.2f} ({max(g):.2f}), {1e3 * statistics.median(t):.0f} ms" if g else "–"
+        lines.append(f"| {s} | " + " | ".join(f"{cell(f'pyvrp@{t}')} | {cell(f'nco+ls@{t}')}" for t in LIMITS) + " |")
     if cvrp:
         lines += ["", "## CVRPLIB: distance gap to the published optimum", "",
                   "| instance | served (greedy) | nco greedy | ×8 | ×8+starts | nco+ls |", "|---|---|---|---|---|---|"]

@@ -1,4 +1,5 @@
-"""``nco`` checkpoints (``mrta-nco/1``): the config dict, the model's state dict, the step and
+"""``nco`` checkpoints (``mrta-nco/2``: the fleet-aware decoder; ``mrta-nco/1`` files, of the
+decoder that saw only its own robot, are refused with one line): the config dict, the model's state dict, the step and
 the validation figures; read back with ``torch.load(weights_only=True)`` and checked —
 format, config (sizes bounded before anything is built), every tensor's type, shape and
 finiteness — so a bad file is one :class:`CheckpointError` line, never a torch traceback."""
@@ -17,7 +18,9 @@ from learned.checkpoint import torch_load
 from learned.nco.config import NcoConfig
 from learned.nco.model import NcoModel
 
-FORMAT = "mrta-nco/1"
+FORMAT = "mrta-nco/2"
+#: formats this reader names but no longer loads
+RETIRED = {"mrta-nco/1": "the decoder before the fleet state and the distance scale (retrain it)"}
 
 
 class CheckpointError(InputError):
@@ -32,7 +35,8 @@ def build(cfg: NcoConfig, seed: int | None = None) -> NcoModel:
 
 
 def save(path: str | Path, cfg: NcoConfig, model: NcoModel, step: int, extra: Mapping[str, Any] | None = None) -> None:
-    data = {"format": FORMAT, "config": cfg.to_dict(), "step": int(step), "model": model.state_dict(),
+    state = {k: v.detach().cpu() for k, v in model.state_dict().items()}  # loadable without the GPU it trained on
+    data = {"format": FORMAT, "config": cfg.to_dict(), "step": int(step), "model": state,
             **(dict(extra) if extra else {})}
     buf = io.BytesIO()
     torch.save(data, buf)
@@ -50,6 +54,8 @@ def read(path: str | Path) -> dict[str, Any]:
     except Exception as exc:  # noqa: BLE001 -- torch raises many types for a bad file; all are one line
         first = (str(exc).splitlines() or [""])[0][:160]
         raise CheckpointError(str(p), f"not a readable torch checkpoint ({type(exc).__name__}: {first})") from None
+    if isinstance(data, dict) and data.get("format") in RETIRED:
+        raise CheckpointError(str(p), f"format {data['format']!r} is retired: {RETIRED[data['format']]}")
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         got = data.get("format") if isinstance(data, dict) else type(data).__name__
         raise CheckpointError(str(p), f"expected format {FORMAT!r}, got {got!r}")
@@ -61,6 +67,11 @@ def read(path: str | Path) -> dict[str, Any]:
     if not isinstance(data["model"], dict):
         raise CheckpointError(f"{p}:model", "expected a state dict")
     return data
+
+
+def config_of(path: str | Path) -> NcoConfig:
+    """The config a checkpoint was trained with (checked, nothing built)."""
+    return NcoConfig.from_dict(read(path)["config"], source=f"{path}:config")
 
 
 def load(path: str | Path) -> tuple[NcoConfig, NcoModel, dict[str, Any]]:

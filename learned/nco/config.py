@@ -15,6 +15,8 @@ from mrta_opt.errors import InputError
 METHOD = "nco"
 #: families training instances are drawn from (mrta_opt.generate)
 FAMILIES = ("paper-static", "uniform", "clustered", "limited-robots")
+OBJECTIVES = ("reinforce", "clone")
+DEVICES = ("auto", "cpu", "cuda")
 #: upper bounds on the network's size, checked before any network is built
 MAX_DIM, MAX_LAYERS, MAX_FF, MAX_HEADS = 1024, 12, 8192, 64
 
@@ -60,6 +62,23 @@ class NcoConfig:
     validation_seeds: int = 3
     seed: int = 0
     threads: int = 1
+    #: what a step optimises: "reinforce" (POMO shared baseline over ``rollouts`` sampled plans)
+    #: or "clone" (behaviour cloning: teacher forcing on the plans of ``labels``)
+    objective: str = "reinforce"
+    #: cloning: the label file or folder (learned.nco.labels), labels per step (each under a random
+    #: isometry when ``augment``, robots randomly reordered when ``permute_robots``), labels held out
+    labels: str = ""
+    clone_batch: int = 32
+    permute_robots: bool = True
+    label_holdout: int = 256
+    #: a checkpoint whose weights a fresh run starts from (fine-tuning a cloned policy); "" = random
+    init: str = ""
+    #: REINFORCE: at least this many instances per step, whatever ``batch_cells`` gives
+    min_batch: int = 1
+    #: PyVRP's iteration budget for the validation set's reference plans (0: no PyVRP reference)
+    validation_pyvrp_iterations: int = 1000
+    #: "auto" (cuda when torch sees a GPU, else cpu), "cpu" or "cuda"
+    device: str = "auto"
 
     def __post_init__(self) -> None:
         if self.method != METHOD:
@@ -67,13 +86,14 @@ class NcoConfig:
         for name, hi in (("dim", MAX_DIM), ("layers", MAX_LAYERS), ("heads", MAX_HEADS), ("ff", MAX_FF),
                          ("rollouts", 1024), ("batch_cells", 1 << 24), ("max_batch", 4096),
                          ("steps", 10**9), ("eval_every", 10**9), ("checkpoint_every", 10**9),
-                         ("validation_seeds", 100),
+                         ("validation_seeds", 100), ("clone_batch", 4096), ("label_holdout", 10**6),
+                         ("min_batch", 4096), ("validation_pyvrp_iterations", 10**6),
                          ("seed", 2**31 - 1), ("threads", 256)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not (0 <= v <= hi):
                 raise InputError(name, f"expected an integer in [0, {hi}], got {v!r}")
         for name in ("dim", "layers", "heads", "ff", "rollouts", "batch_cells", "max_batch", "threads",
-                     "eval_every", "checkpoint_every", "validation_seeds"):
+                     "eval_every", "checkpoint_every", "validation_seeds", "clone_batch", "min_batch"):
             if getattr(self, name) < 1:
                 raise InputError(name, f"expected an integer >= 1, got {getattr(self, name)!r}")
         if self.dim % self.heads:
@@ -97,8 +117,17 @@ class NcoConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not low <= v <= high:
                 raise InputError(name, f"expected a number in [{low}, {high}], got {v!r}")
-        if not isinstance(self.augment, bool):
-            raise InputError("augment", "expected true or false")
+        for name in ("augment", "permute_robots"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(name, "expected true or false")
+        for name, allowed in (("objective", OBJECTIVES), ("device", DEVICES)):
+            if getattr(self, name) not in allowed:
+                raise InputError(name, f"expected one of {list(allowed)}, got {getattr(self, name)!r}")
+        for name in ("labels", "init"):
+            if not isinstance(getattr(self, name), str):
+                raise InputError(name, "expected a path (a string)")
+        if self.objective == "clone" and not self.labels:
+            raise InputError("labels", "objective = \"clone\" needs a label file or folder")
 
     def to_dict(self) -> dict[str, Any]:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}

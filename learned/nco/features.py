@@ -7,7 +7,9 @@ arrival or release, else 1). K is padded to :data:`K_MAX` with zero demand and u
 
 Distances are the instance's own (``robot_task_dist`` / ``task_task_dist``, which honour
 ``distance_rounding``), converted to value units, so the reward the model is trained on is
-exactly eq. 4 / V.
+exactly eq. 4 / V. Distance also has its own scale, apart from its price: leg lengths / S
+(``len_rt``, ``len_tt``, in [0, √2] on any map) and the unit price as ``log(1 + c·S/V)`` in the
+node features, so CVRPLIB maps and cost-heavy families stay in the range training saw.
 """
 
 from __future__ import annotations
@@ -42,6 +44,8 @@ class Encoded:
     activation: np.ndarray  # [m] / V
     leg_rt: np.ndarray     # [m, n] distance cost of robot start -> task, / V
     leg_tt: np.ndarray     # [n, n] distance cost task -> task, / V
+    len_rt: np.ndarray     # [m, n] leg length robot start -> task, / S
+    len_tt: np.ndarray     # [n, n] leg length task -> task, / S
     closed: bool           # return_to_start
     value_scale: float     # V
 
@@ -73,7 +77,7 @@ def encode(instance: Instance, *, deployed: np.ndarray | None = None, transform:
              float(instance.release_time.max(initial=0.0))]
     t_scale = max(times) if max(times) > 0 else 1.0
     dscale = instance.distance_cost * s / value
-    glob = np.array([dscale, float(instance.return_to_start)])
+    glob = np.array([np.log1p(dscale), float(instance.return_to_start)])
     tpos = _isometry(instance.task_pos / s, instance.width / s, instance.height / s, transform)
     rpos = _isometry(instance.robot_pos / s, instance.width / s, instance.height / s, transform)
     flag = np.zeros(m) if deployed is None else np.asarray(deployed, dtype=float)
@@ -87,6 +91,7 @@ def encode(instance: Instance, *, deployed: np.ndarray | None = None, transform:
     return Encoded(task=f32(task), robot=f32(robot), demand=f32(demand), capacity=f32(capacity),
                    reward=f32(instance.reward / value), activation=f32(instance.activation_cost / value),
                    leg_rt=f32(instance.robot_task_dist * c), leg_tt=f32(instance.task_task_dist * c),
+                   len_rt=f32(instance.robot_task_dist / s), len_tt=f32(instance.task_task_dist / s),
                    closed=bool(instance.return_to_start), value_scale=value)
 
 

@@ -1,11 +1,10 @@
 """Inference: the encoder once in torch (one thread), then the decoder in numpy with cached
 projections, for A rollouts of one instance at a time (A = augmentations × starts × samples).
 
-The decoder is the torch one (:mod:`learned.nco.model`) computed incrementally: each robot's
-glimpse scores change only when that robot moves, so they are cached as exponentials with the
-running sums of the glimpse; a served task is subtracted from every robot's sums, and only the
-moving robot's row is recomputed. float64 throughout (greedy decisions match the torch
-decoder's; tests/learned/test_nco.py checks it).
+The decoder is the torch one (:mod:`learned.nco.model`, the state and terms of
+:mod:`learned.nco.construct`) in float64: the per-instance projections are computed once, and
+every step recomputes each robot's query, since the fleet state in it changes with every move
+(greedy decisions match the torch decoder's; tests/learned/test_nco.py checks it).
 """
 
 from __future__ import annotations
@@ -21,8 +20,8 @@ import torch
 
 from mrta_opt.instance import Instance
 from learned.nco.features import Encoded, encode
+from learned.nco.construct import FIT_TOL
 from learned.nco.model import CLIP, NcoModel
-from learned.nco.rollout import FIT_TOL
 
 
 @contextmanager
@@ -37,7 +36,7 @@ def torch_threads(n: int):
 
 @dataclass(frozen=True)
 class DecoderWeights:
-    w_state: np.ndarray  # [d, K+1]
+    w_state: np.ndarray  # [d, STATE_DIM]
     b_state: np.ndarray  # [d]
     w_out: np.ndarray    # [d, d]
     k_end: np.ndarray    # [d]
@@ -65,6 +64,93 @@ def encode_many(model: NcoModel, instance: Instance, transforms: Sequence[int],
     return encs[0], {k: v.double().numpy() for k, v in pre.items()}
 
 
+def fleet_state(rem: np.ndarray, used: np.ndarray, ended: np.ndarray) -> np.ndarray:
+    """numpy twin of :func:`learned.nco.construct.fleet_state` (no padding: every robot is real)."""
+    m = rem.shape[1]
+    live = (~ended).astype(np.float64)[..., None]
+    count = live.sum(1, keepdims=True) - live
+    mean = ((rem * live).sum(1, keepdims=True) - rem * live) / np.maximum(count, 1.0)
+    big = np.where(live > 0, rem, -1.0)
+    if m > 1:
+        order = np.argsort(-big, axis=1, kind="stable")
+        top1 = np.take_along_axis(big, order[:, :1], 1)
+        top2 = np.take_along_axis(big, order[:, 1:2], 1)
+        other = np.where(np.arange(m)[None, :, None] == order[:, :1], top2, top1)
+    else:
+        other = np.full_like(big, -1.0)
+    share = count / max(m - 1.0, 1.0)
+    return np.concatenate([rem, used.astype(np.float64)[..., None], mean, np.maximum(other, 0.0), share], axis=-1)
+
+
+def move_terms(reward: np.ndarray, leg: np.ndarray, act: np.ndarray, ret_change: np.ndarray,
+               length: np.ndarray, fit: np.ndarray) -> np.ndarray:
+    """numpy twin of :func:`learned.nco.construct.move_terms`, ``[A, m, n, N_TERMS]``."""
+    m = fit.shape[1]
+    fitf = fit.astype(np.float64)
+    others_fit = (fitf.sum(1, keepdims=True) - fitf) / max(m - 1.0, 1.0)
+    far = np.where(fit, length, np.inf)
+    if m > 1:
+        part = np.partition(far, 1, axis=1)
+        lo1, lo2 = part[:, :1], part[:, 1:2]
+        arg = far.argmin(1)[:, None]
+        alt = np.where(np.arange(m)[None, :, None] == arg, lo2, lo1)
+    else:
+        alt = far
+    with np.errstate(invalid="ignore"):
+        closer = np.where(np.isfinite(alt), alt - length, 1.0)
+    closer = np.clip(closer, -1.0, 1.0)
+    return np.stack([np.broadcast_to(reward[None, None, :], leg.shape), leg, np.broadcast_to(act[..., None], leg.shape),
+                     ret_change, length, others_fit, closer], axis=-1)
+
+
+class _Step:
+    """The decoder's logits for A rollouts of one instance (numpy twin of
+    :meth:`learned.nco.construct.Construction.logits`)."""
+
+    def __init__(self, enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, which: np.ndarray):
+        A = len(which)
+        n, m = enc.task.shape[0], enc.robot.shape[0]
+        d = pre["q_robot"].shape[-1]
+        H = w.heads
+        self.n, self.m, self.d, self.H, self.dh, self.w = n, m, d, H, d // H, w
+        self.qR, self.qN = pre["q_robot"][which], pre["q_node"][which]
+        self.Kg_t = pre["k_glimpse"][which].reshape(A, n, H, d // H).transpose(0, 2, 3, 1)   # [A, H, dh, n]
+        self.Vg = pre["v_glimpse"][which].reshape(A, n, H, d // H).transpose(0, 2, 1, 3)     # [A, H, n, dh]
+        self.Kl_t = np.ascontiguousarray(pre["k_logit"][which].transpose(0, 2, 1))          # [A, d, n]
+        self.reward = enc.reward.astype(np.float64)
+        self.act0 = enc.activation.astype(np.float64)
+        self.legs = np.concatenate([enc.leg_tt, enc.leg_rt], axis=0).astype(np.float64)  # [n+m, n]
+        self.lens = np.concatenate([enc.len_tt, enc.len_rt], axis=0).astype(np.float64)
+        self.leg_rt = enc.leg_rt.astype(np.float64)
+        self.closed = float(enc.closed)
+        self.w_out_t = np.ascontiguousarray(w.w_out.T)
+
+    def logits(self, cur: np.ndarray, rem: np.ndarray, used: np.ndarray, ended: np.ndarray,
+               fit: np.ndarray) -> np.ndarray:
+        """``[A, m, n + 1]`` clipped logits, -inf where illegal (last column: end)."""
+        n, m, d, H, dh, w = self.n, self.m, self.d, self.H, self.dh, self.w
+        A = cur.shape[0]
+        aa = np.arange(A)[:, None]
+        state = fleet_state(rem, used, ended)
+        q = self.qR + self.qN[aa, cur] + state @ w.w_state.T + w.b_state                 # [A, m, d]
+        sc = (q.reshape(A, m, H, dh).transpose(0, 2, 1, 3) @ self.Kg_t) / math.sqrt(dh)  # [A, H, m, n]
+        gmask = (fit | ~fit.any(-1, keepdims=True))[:, None]
+        sc = np.where(gmask, sc, -np.inf)
+        att = np.exp(sc - sc.max(-1, keepdims=True))
+        att /= att.sum(-1, keepdims=True)
+        glimpse = (att @ self.Vg).transpose(0, 2, 1, 3).reshape(A, m, d) @ self.w_out_t   # [A, m, d]
+        leg, length = self.legs[cur], self.lens[cur]                                     # [A, m, n]
+        ret_cur = np.where(cur < n, self.leg_rt[np.arange(m)[None, :], np.minimum(cur, n - 1)], 0.0)
+        act = self.act0[None, :] * ~used
+        ret_change = self.closed * (self.leg_rt[None] - ret_cur[..., None])
+        terms = move_terms(self.reward, leg, act, ret_change, length, fit)
+        u = np.matmul(glimpse, self.Kl_t) / math.sqrt(d) + terms @ w.terms                # [A, m, n]
+        u_end = glimpse @ w.k_end / math.sqrt(d) + w.b_end
+        uu = CLIP * np.tanh(np.concatenate([u, u_end[..., None]], axis=-1) / CLIP)
+        mask = np.concatenate([fit, ~ended[..., None]], axis=-1)
+        return np.where(mask, uu, -np.inf)
+
+
 def decode(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which: np.ndarray,
            sample: np.ndarray, first: np.ndarray | None = None,
            rng: np.random.Generator | None = None, deadline: float | None = None) -> list[list[list[int]]]:
@@ -72,115 +158,50 @@ def decode(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which
     moves when ``sample[a]`` (else argmax), and takes the first move ``first[a]`` (a flat index
     into robots × (tasks ∪ {end})) when given and >= 0. Returns index routes per rollout.
 
-    Past ``deadline`` (a ``time.perf_counter()`` value, checked before each step; a step of a
-    1 000-task instance took 50 ms) the rollouts stop where they are: their routes so far are
-    feasible (capacity and each task once hold after every step) but unfinished."""
+    Past ``deadline`` (a ``time.perf_counter()`` value, checked before each step) the rollouts
+    stop where they are: their routes so far are feasible (capacity and each task once hold
+    after every step) but unfinished."""
     A = len(which)
     n, m = enc.task.shape[0], enc.robot.shape[0]
-    d = pre["q_robot"].shape[-1]
-    H = w.heads
-    dh = d // H
-    qR, qN = pre["q_robot"][which], pre["q_node"][which]
-    Kg = pre["k_glimpse"][which].reshape(A, n, H, dh).transpose(0, 2, 1, 3)     # [A, H, n, dh]
-    Vg = pre["v_glimpse"][which].reshape(A, n, H, dh).transpose(0, 2, 1, 3)
-    Kl = pre["k_logit"][which]                                                    # [A, n, d]
     demand = enc.demand.astype(np.float64)
-    reward = enc.reward.astype(np.float64)
-    act0 = enc.activation.astype(np.float64)
-    legs = np.concatenate([enc.leg_tt, enc.leg_rt], axis=0).astype(np.float64)   # [n+m, n]
-    leg_rt = enc.leg_rt.astype(np.float64)
-    closed = float(enc.closed)
-    tw = w.terms
+    step_logits = _Step(enc, pre, w, which)
     aa = np.arange(A)
-
     served = np.zeros((A, n), bool)
     rem = np.broadcast_to(enc.capacity.astype(np.float64), (A, m, enc.capacity.shape[1])).copy()
     cur = np.broadcast_to(np.arange(m) + n, (A, m)).copy()
     used = np.zeros((A, m), bool)
     ended = np.zeros((A, m), bool)
-    fit = np.broadcast_to((demand[None, :, :] <= rem[0][:, None, :] + FIT_TOL).all(-1), (A, m, n)).copy()
-    E = np.empty((A, m, H, n))
-    U = np.empty((A, m, H, dh))
-    S = np.empty((A, m, H))
-    routes = [[[] for _ in range(m)] for _ in range(A)]
-
-    def refresh(a: np.ndarray, r: np.ndarray) -> None:
-        """Recompute the cached glimpse of robots ``r`` of rollouts ``a`` (after they moved)."""
-        state = np.concatenate([rem[a, r], used[a, r, None].astype(np.float64)], axis=-1)
-        q = qR[a, r] + qN[a, cur[a, r]] + state @ w.w_state.T + w.b_state            # [P, d]
-        sc = np.einsum("phc,phnc->phn", q.reshape(-1, H, dh), Kg[a]) / math.sqrt(dh)
-        e = np.exp(sc - sc.max(-1, keepdims=True))
-        E[a, r] = e
-        ef = e * fit[a, r][:, None, :]
-        U[a, r] = np.einsum("phn,phnc->phc", ef, Vg[a])
-        S[a, r] = ef.sum(-1)
-
-    base = tw[0] * reward[None, :] + tw[3] * closed * leg_rt                        # [m, n] fixed part
-    T = np.empty((A, m, n))                                                      # move terms per robot
-
-    def terms(a: np.ndarray, r: np.ndarray) -> None:
-        c = cur[a, r]
-        ret = np.where(c < n, leg_rt[r, np.minimum(c, n - 1)], 0.0)
-        T[a, r] = base[r] + tw[1] * legs[c] + (tw[2] * act0[r] * ~used[a, r] - tw[3] * closed * ret)[:, None]
-
-    pa, pr = np.repeat(aa, m), np.tile(np.arange(m), A)
-    refresh(pa, pr)
-    terms(pa, pr)
-    scale = 1.0 / math.sqrt(d)
-    w_out_t = np.ascontiguousarray(w.w_out.T)
-    Kl_t = np.ascontiguousarray(Kl.transpose(0, 2, 1))                            # [A, d, n]
-    any_sample = bool(sample.any())
+    routes: list[list[list[int]]] = [[[] for _ in range(m)] for _ in range(A)]
+    any_sample = bool(sample.any()) and rng is not None
     step = 0
     while True:
         if deadline is not None and time.perf_counter() >= deadline:
             break
+        fit = (demand[None, None, :, :] <= rem[:, :, None, :] + FIT_TOL).all(-1)
+        fit &= ~served[:, None, :] & ~ended[..., None]
         ended |= ~fit.any(-1)
         live = ~ended.all(-1)
         if not live.any():
             break
-        glimpse = (U / np.where(S > 0, S, 1.0)[..., None]).reshape(A, m, d) @ w_out_t
-        u = np.matmul(glimpse, Kl_t) * scale + T                                    # [A, m, n]
-        u_end = glimpse @ w.k_end * scale + w.b_end                                  # [A, m]
-        if any_sample:  # the clipped logits; argmax alone needs no clipping (tanh is monotone)
-            u = CLIP * np.tanh(u / CLIP)
-            u_end = CLIP * np.tanh(u_end / CLIP)
-        u = np.where(fit, u, -np.inf).reshape(A, m * n)
-        u_end = np.where(ended, -np.inf, u_end)
-        if any_sample and rng is not None:
+        u = step_logits.logits(cur, rem, used, ended, fit).reshape(A, m * (n + 1))
+        if any_sample:
             u = u + rng.gumbel(size=u.shape) * sample[:, None]
-            u_end = u_end + rng.gumbel(size=u_end.shape) * sample[:, None]
-        bt, be = u.argmax(-1), u_end.argmax(-1)
-        take_end = u_end[aa, be] > u[aa, bt]
-        r = np.where(take_end, be, bt // n)
-        j = np.where(take_end, n, bt % n)
+        a = u.argmax(-1)
         if step == 0 and first is not None:
-            r = np.where(first >= 0, first // (n + 1), r)
-            j = np.where(first >= 0, first % (n + 1), j)
+            a = np.where(first >= 0, first, a)
         step += 1
-        ia = aa[live]
-        r, j = r[live], j[live]
+        r, j = a // (n + 1), a % (n + 1)
+        ia, r, j = aa[live], r[live], j[live]
         is_end = j == n
-        if is_end.any():
-            ended[ia[is_end], r[is_end]] = True
-            fit[ia[is_end], r[is_end]] = False
+        ended[ia[is_end], r[is_end]] = True
         t = ~is_end
-        if t.any():
-            a, rr, jj = ia[t], r[t], j[t]
-            for x, y, z in zip(a.tolist(), rr.tolist(), jj.tolist()):
-                routes[x][y].append(z)
-            served[a, jj] = True
-            rem[a, rr] -= demand[jj]
-            used[a, rr] = True
-            cur[a, rr] = jj
-            # every robot that could take the served task drops it from its glimpse sums
-            f = fit[a, :, jj]                                                        # [P, m]
-            e = E[a, :, :, jj] * f[:, :, None]                                       # [P, m, H]
-            U[a] -= e[..., None] * Vg[a, :, jj][:, None, :, :]
-            S[a] -= e
-            fit[a, :, jj] = False
-            fit[a, rr] &= (demand[None, :, :] <= rem[a, rr][:, None, :] + FIT_TOL).all(-1)
-            refresh(a, rr)
-            terms(a, rr)
+        for x, y, z in zip(ia[t].tolist(), r[t].tolist(), j[t].tolist()):
+            routes[x][y].append(z)
+        a_t, r_t, j_t = ia[t], r[t], j[t]
+        served[a_t, j_t] = True
+        rem[a_t, r_t] -= demand[j_t]
+        used[a_t, r_t] = True
+        cur[a_t, r_t] = j_t
     return routes
 
 
@@ -188,25 +209,11 @@ def first_logits(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights) ->
     """Step-0 logits ``[A, m·(n+1)]`` of every projection row (masked moves are -inf)."""
     A = pre["q_robot"].shape[0]
     n, m = enc.task.shape[0], enc.robot.shape[0]
-    d, H = pre["q_robot"].shape[-1], w.heads
-    dh = d // H
     demand, cap = enc.demand.astype(np.float64), enc.capacity.astype(np.float64)
-    fit = (demand[None, :, :] <= cap[:, None, :] + FIT_TOL).all(-1)                 # [m, n]
-    state = np.concatenate([cap, np.zeros((m, 1))], axis=-1)
-    q = pre["q_robot"] + pre["q_node"][:, n:] + state @ w.w_state.T + w.b_state       # [A, m, d]
-    Kg = pre["k_glimpse"].reshape(A, n, H, dh)
-    Vg = pre["v_glimpse"].reshape(A, n, H, dh)
-    sc = np.einsum("amhc,anhc->amhn", q.reshape(A, m, H, dh), Kg) / math.sqrt(dh)
-    sc = np.where((fit | ~fit.any(-1, keepdims=True))[None, :, None, :], sc, -np.inf)
-    att = np.exp(sc - sc.max(-1, keepdims=True))
-    att /= att.sum(-1, keepdims=True)
-    glimpse = np.einsum("amhn,anhc->amhc", att, Vg).reshape(A, m, d) @ w.w_out.T
-    legs = enc.leg_rt.astype(np.float64)
-    u = np.einsum("amd,and->amn", glimpse, pre["k_logit"]) / math.sqrt(d)
-    u += w.terms[0] * enc.reward + w.terms[1] * legs + w.terms[2] * enc.activation[:, None] \
-        + w.terms[3] * float(enc.closed) * legs
-    u_end = glimpse @ w.k_end / math.sqrt(d) + w.b_end
-    logits = CLIP * np.tanh(np.concatenate([u, u_end[..., None]], axis=-1) / CLIP)
+    fit = np.broadcast_to((demand[None, :, :] <= cap[:, None, :] + FIT_TOL).all(-1), (A, m, n)).copy()
     ended = ~fit.any(-1)
-    mask = np.concatenate([fit & ~ended[:, None], ~ended[:, None]], axis=-1)
-    return np.where(mask[None], logits, -np.inf).reshape(A, -1)
+    fit &= ~ended[..., None]
+    cur = np.broadcast_to(np.arange(m) + n, (A, m)).copy()
+    rem = np.broadcast_to(cap, (A,) + cap.shape).copy()
+    u = _Step(enc, pre, w, np.arange(A)).logits(cur, rem, np.zeros((A, m), bool), ended, fit)
+    return u.reshape(A, -1)

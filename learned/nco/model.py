@@ -7,12 +7,17 @@ layer carries task↔task self-attention and robot↔task cross-attention (and r
 
 Decoder, one step per construction move: for every robot a query from its own embedding,
 the embedding of the node it stands at (its start or its last task), the graph embedding and
-its state (remaining capacity per resource, whether it is deployed); a masked multi-head
-glimpse over the tasks it can still take; then single-head compatibilities with every task
-and with an "end" key, plus learned weights on the move's own terms (the task's reward, the
-leg's distance cost, the activation cost a first task triggers, the return leg's change on
-closed routes), clipped with C·tanh(·/C). One softmax over robots × (tasks ∪ {end}) picks
+its state — its remaining capacity per resource and whether it is deployed, **and the fleet's**:
+the mean and the largest remaining capacity of the other robots still live, and their share —
+so the choice of robot is coordinated (as HCVRP decoders see every vehicle); a masked
+multi-head glimpse over the tasks it can still take; then single-head compatibilities with
+every task and with an "end" key, plus learned weights on the move's own terms
+(:data:`TERMS`), clipped with C·tanh(·/C). One softmax over robots × (tasks ∪ {end}) picks
 the move (a 2-D pointer, as 2D-Ptr does for heterogeneous fleets).
+
+Padded batches (instances of different sizes in one batch, as behaviour cloning needs) carry
+``task_mask`` / ``robot_mask``: padded nodes are no keys of the encoder's attention and are left
+out of the graph mean, so a real node's embedding is the same padded or not.
 """
 
 from __future__ import annotations
@@ -26,8 +31,15 @@ from learned.nco.features import K_MAX, ROBOT_DIM, TASK_DIM
 
 #: logit clipping C (Kool et al. 2019)
 CLIP = 10.0
-#: number of move terms with a learned weight: reward, leg cost, activation, return change
-N_TERMS = 4
+#: the move terms with a learned weight, in order: the task's reward, the leg's distance cost,
+#: the activation cost a first task triggers, the return leg's change on closed routes (all in
+#: value units), the leg's length / map size, the share of the other live robots that could
+#: take the task, and how much closer the nearest of them stands (clip((alt − own) / S, ±1)).
+TERMS = ("reward", "leg_cost", "activation", "return_change", "leg_length", "others_fit", "closer_by")
+N_TERMS = len(TERMS)
+#: the query's state: own remaining capacity (K_MAX) and deployed flag, the other live robots'
+#: mean and largest remaining capacity (K_MAX each) and their share of the fleet
+STATE_DIM = 3 * K_MAX + 2
 
 
 class Encoder(nn.Module):
@@ -39,10 +51,12 @@ class Encoder(nn.Module):
                                            batch_first=True, norm_first=False)
         self.layers = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
 
-    def forward(self, task: torch.Tensor, robot: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """``task [B, n, TASK_DIM]``, ``robot [B, m, ROBOT_DIM]`` → ``h_t [B, n, d]``, ``h_r [B, m, d]``."""
+    def forward(self, task: torch.Tensor, robot: torch.Tensor,
+                pad: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """``task [B, n, TASK_DIM]``, ``robot [B, m, ROBOT_DIM]`` → ``h_t [B, n, d]``, ``h_r [B, m, d]``;
+        ``pad [B, n + m]``: True at padded nodes (never attended to)."""
         n = task.shape[1]
-        h = self.layers(torch.cat([self.task_in(task), self.robot_in(robot)], dim=1))
+        h = self.layers(torch.cat([self.task_in(task), self.robot_in(robot)], dim=1), src_key_padding_mask=pad)
         return h[:, :n], h[:, n:]
 
 
@@ -53,21 +67,28 @@ class Decoder(nn.Module):
         self.q_robot = nn.Linear(dim, dim, bias=False)
         self.q_node = nn.Linear(dim, dim, bias=False)
         self.q_graph = nn.Linear(dim, dim, bias=False)
-        self.q_state = nn.Linear(K_MAX + 1, dim)
+        self.q_state = nn.Linear(STATE_DIM, dim)
         self.k_glimpse = nn.Linear(dim, dim, bias=False)
         self.v_glimpse = nn.Linear(dim, dim, bias=False)
         self.out = nn.Linear(dim, dim, bias=False)
         self.k_logit = nn.Linear(dim, dim, bias=False)
         self.k_end = nn.Parameter(torch.zeros(dim))
         self.b_end = nn.Parameter(torch.tensor(-1.0))
-        # initial weights make the untrained policy lean toward the best immediate move and
-        # away from ending a robot early (m end moves compete with n task moves every step)
-        self.terms = nn.Parameter(torch.tensor([2.0, -2.0, -2.0, -2.0]))
+        # initial weights make the untrained policy lean toward the best immediate move, the
+        # nearest task and the tasks no other robot stands closer to, and away from ending a
+        # robot early (m end moves compete with n task moves every step)
+        self.terms = nn.Parameter(torch.tensor([2.0, -2.0, -2.0, -2.0, -4.0, 0.0, 1.0]))
 
-    def precompute(self, h_t: torch.Tensor, h_r: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Per-instance projections, computed once per encoding (``[B, ...]``)."""
+    def precompute(self, h_t: torch.Tensor, h_r: torch.Tensor,
+                   real: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """Per-instance projections, computed once per encoding (``[B, ...]``); ``real [B, n + m]``:
+        the nodes that are not padding (the graph embedding is their mean)."""
         nodes = torch.cat([h_t, h_r], dim=1)  # node index: tasks 0..n-1, robot starts n..n+m-1
-        graph = nodes.mean(dim=1)
+        if real is None:
+            graph = nodes.mean(dim=1)
+        else:
+            w = real.to(nodes.dtype)[..., None]
+            graph = (nodes * w).sum(1) / w.sum(1).clamp(min=1.0)
         return {"q_robot": self.q_robot(h_r) + self.q_graph(graph)[:, None, :],
                 "q_node": self.q_node(nodes), "k_glimpse": self.k_glimpse(h_t),
                 "v_glimpse": self.v_glimpse(h_t), "k_logit": self.k_logit(h_t)}
@@ -85,7 +106,7 @@ class Decoder(nn.Module):
                fit: torch.Tensor, terms: torch.Tensor, open_end: torch.Tensor) -> torch.Tensor:
         """Logits ``[B, N, m, n + 1]`` (last column: end) for N rollouts of each of B instances
         (``lay`` from :meth:`prepare`). ``cur [B, N, m]`` node index each robot stands at,
-        ``state [B, N, m, K_MAX + 1]``, ``fit [B, N, m, n]`` feasible moves, ``terms [B, N, m,
+        ``state [B, N, m, STATE_DIM]``, ``fit [B, N, m, n]`` feasible moves, ``terms [B, N, m,
         n, N_TERMS]``, ``open_end [B, N, m]`` robots that may still end. Masked entries are -inf.
         The N·m robot queries of an instance are one batch of rows against its keys."""
         b, N, m = cur.shape

@@ -1,4 +1,11 @@
-"""``nco`` training: REINFORCE with a POMO shared baseline.
+"""``nco`` training: REINFORCE with a POMO shared baseline, or behaviour cloning
+(``objective = "clone"``, :mod:`learned.nco.clone`), on the device the config names (a GPU
+when ``device = "auto"`` and torch sees one; CPU otherwise).
+
+Cloning steps draw ``clone_batch`` labels (:meth:`learned.nco.clone.Data.step`) and take one Adam
+step on the teacher-forced loss. A fresh run may start from another run's weights (``init``:
+fine-tuning a cloned policy with the shared baseline, ``rollouts`` >= 32 and ``min_batch``
+instances per step).
 
 Every step draws a batch of instances of one size (family, n, m, K and open/closed routes drawn
 per step; seeds from 10**6 up, disjoint from every committed set and from the validation
@@ -43,24 +50,42 @@ TRAIN_SEED0 = 10**6
 VALIDATION = (("paper-static", 40, 8), ("uniform", 50, 10), ("clustered", 50, 10), ("limited-robots", 50, 6))
 VALIDATION_SEED0 = 100
 METRICS = ("step", "instances", "wall_s", "family", "n", "m", "k", "closed", "batch", "value", "loss",
-           "instances_per_s")
+           "instances_per_s", "accuracy", "epoch")
 
 
 def validation_set(seeds: int = 3) -> list[Instance]:
     return [generate(f, n=n, m=m, seed=VALIDATION_SEED0 + s) for f, n, m in VALIDATION for s in range(seeds)]
 
 
-def _reference(out: Path, insts: list[Instance]) -> list[float]:
-    """The ``greedy`` solver's objective on the validation set (cached in the run directory)."""
+def _reference(out: Path, insts: list[Instance], iterations: int = 1000) -> dict[str, list[float]]:
+    """The ``greedy`` solver's objective and PyVRP's (a deterministic budget of ``iterations``,
+    as the labels' teacher; none when 0) on the validation set, cached in the run directory (a
+    cache without PyVRP's, or with another budget, is completed)."""
     path = out / "validation_reference.json"
+    names = [i.name for i in insts]
+    ref: dict = {}
     if path.is_file():
         ref = json.loads(path.read_text())
-        if ref.get("names") == [i.name for i in insts]:
-            return ref["greedy"]
+        if ref.get("names") != names:
+            ref = {}
     from mrta_opt.solvers.run import solve
-    vals = [float(solve("greedy", i, time_limit=30.0, seed=0)[0].objective) for i in insts]
-    write_json(path, {"names": [i.name for i in insts], "greedy": vals})
-    return vals
+    if "greedy" not in ref:
+        ref["greedy"] = [float(solve("greedy", i, time_limit=30.0, seed=0)[0].objective) for i in insts]
+    if iterations and (ref.get("pyvrp_iterations") != iterations or "pyvrp" not in ref):
+        ref["pyvrp"] = [float(solve("pyvrp", i, time_limit=120.0, seed=0,
+                                    params={"max_iterations": iterations})[0].objective) for i in insts]
+        ref["pyvrp_iterations"] = iterations
+    write_json(path, {"names": names, **{k: v for k, v in ref.items() if k != "names"}})
+    return ref
+
+
+def device_of(name: str) -> torch.device:
+    """The torch device of a config's ``device`` ("auto": cuda when available)."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise InputError("device", "cuda asked for, but torch sees no GPU")
+    return torch.device(name)
 
 
 def draw(cfg: NcoConfig, step: int) -> tuple[list[Instance], dict[str, Any]]:
@@ -72,7 +97,7 @@ def draw(cfg: NcoConfig, step: int) -> tuple[list[Instance], dict[str, Any]]:
     m = int(np.clip(round(n / ratio), cfg.n_robots[0], cfg.n_robots[1]))
     k = int(cfg.k_values[int(rng.integers(len(cfg.k_values)))])
     closed = bool(rng.random() < cfg.closed_share)
-    batch = int(np.clip(cfg.batch_cells // (cfg.rollouts * n * m), 1, cfg.max_batch))
+    batch = int(np.clip(cfg.batch_cells // (cfg.rollouts * n * m), min(cfg.min_batch, cfg.max_batch), cfg.max_batch))
     base = TRAIN_SEED0 + (cfg.seed * 10**7 + step) * cfg.max_batch
     insts = [generate(family, n=n, m=m, k=k, seed=base + i) for i in range(batch)]
     if closed:
@@ -96,12 +121,12 @@ def _as_residual(inst: Instance, rng: np.random.Generator) -> tuple[Instance, np
                         capacity=inst.capacity * left), dep.astype(float)
 
 
-def greedy_objectives(model, insts: list[Instance]) -> list[float]:
+def greedy_objectives(model, insts: list[Instance], device: torch.device | str = "cpu") -> list[float]:
     """Objective (by the evaluator) of the model's greedy plan for each instance."""
     vals = []
     with torch.no_grad():
         for inst in insts:
-            out = rollout(model, make_batch([encode(inst)]), 1, greedy=True, distinct_first=False)
+            out = rollout(model, make_batch([encode(inst)]).to(device), 1, greedy=True, distinct_first=False)
             vals.append(objective(inst, out.routes(0, 0, inst.m)))
     return vals
 
@@ -109,7 +134,8 @@ def greedy_objectives(model, insts: list[Instance]) -> list[float]:
 #: the run's CSV logs, keyed by their first column
 LOGS = ("metrics.csv", "validation.csv")
 VALIDATION_FIELDS = ("step", "instances", "wall_s", "objective", "greedy_solver", "gap_to_greedy_pct",
-                     "median_gap_pct")
+                     "median_gap_pct", "pyvrp", "gap_to_pyvrp_pct", "median_gap_to_pyvrp_pct", "holdout_loss",
+                     "holdout_accuracy")
 
 
 def _rows(path: Path, upto: int | None = None) -> list[dict[str, str]]:
@@ -142,7 +168,14 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
         runfolder.check_fresh(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
+    dev = device_of(cfg.device)
     model = checkpoint.build(cfg, seed=cfg.seed)
+    if cfg.init and not resume:
+        _, start_from, _ = checkpoint.load(cfg.init)
+        _same_network(checkpoint.config_of(cfg.init), cfg, cfg.init)
+        model.load_state_dict(start_from.state_dict())
+        log(f"weights from {cfg.init}")
+    model.to(dev)
     opt = torch.optim.Adam(param_groups(model, cfg.lr, cfg.scalar_lr))
     step, wall, seen, best = 0, 0.0, 0, float("-inf")
     if resume and not (out / "resume.pt").is_file() and (out / "last.pt").is_file():
@@ -172,7 +205,14 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
     if not runfolder.keep_input(out / "config.toml", config_path):  # (--config DIR/config.toml -o DIR)
         write_atomic(out / "config.toml", _toml(cfg))
     val = validation_set(cfg.validation_seeds)
-    ref = _reference(out, val)
+    refs = _reference(out, val, cfg.validation_pyvrp_iterations)
+    ref, ref_pyvrp = refs["greedy"], refs.get("pyvrp") if cfg.validation_pyvrp_iterations else None
+    data = None
+    if cfg.objective == "clone":
+        from learned.nco import clone
+        data = clone.Data(clone.read(cfg.labels), cfg.label_holdout, cfg.clone_batch, cfg.seed)
+        log(f"{len(data.train)} training labels, {len(data.holdout)} held out, "
+            f"{data.batches_per_epoch()} steps per epoch")
     t0 = time.perf_counter() - wall
     start = step
     bar = Progress(cfg.steps, step, unit="step", label="mrta train nco", enabled=progress)
@@ -180,45 +220,60 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
     while step < cfg.steps:
         if max_wall_s is not None and time.perf_counter() - t0 - wall >= max_wall_s and step > start:
             break
-        insts, info = draw(cfg, step)
-        batch = make_batch([encode(i, transform=t, deployed=d)
-                            for i, t, d in zip(insts, info["transforms"], info["deployed"])])
-        gen = torch.Generator().manual_seed(int(cfg.seed) * 1_000_003 + step)
         model.train()
         ts = time.perf_counter()
-        res = rollout(model, batch, cfg.rollouts, generator=gen)
-        adv = res.value - res.value.mean(dim=1, keepdim=True)
-        loss = -(adv.detach() * res.logp).mean()
+        if data is not None:
+            encs, plans, info = clone.step_rows(cfg, data, step)
+            forced = clone.teacher_forced(model, encs, plans, dev)
+            loss, value, accuracy = forced.loss, float(forced.value.mean()), round(forced.accuracy, 4)
+        else:
+            insts, info = draw(cfg, step)
+            batch = make_batch([encode(i, transform=t, deployed=d)
+                                for i, t, d in zip(insts, info["transforms"], info["deployed"])]).to(dev)
+            gen = torch.Generator(device=dev).manual_seed(int(cfg.seed) * 1_000_003 + step)
+            res = rollout(model, batch, cfg.rollouts, generator=gen)
+            adv = res.value - res.value.mean(dim=1, keepdim=True)
+            loss = -(adv.detach() * res.logp).mean()
+            value, accuracy = float(res.value.mean()), ""
         opt.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
         opt.step()
         step += 1
-        seen += len(insts)
+        seen += int(info["batch"])
         dt = time.perf_counter() - ts
         _append_csv(out / "metrics.csv", METRICS, {
             **info, "step": step, "instances": seen, "wall_s": round(time.perf_counter() - t0, 2),
-            "value": round(float(res.value.mean()), 5), "loss": round(float(loss.detach()), 6),
-            "instances_per_s": round(len(insts) / dt, 2)})
-        bar.update(1, value=round(float(res.value.mean()), 3))
+            "value": round(value, 5), "loss": round(float(loss.detach()), 6),
+            "instances_per_s": round(int(info["batch"]) / dt, 2), "accuracy": accuracy})
+        bar.update(1, **({"loss": round(float(loss.detach()), 3)} if data is not None else {"value": round(value, 3)}))
         if step % cfg.eval_every == 0 or step == cfg.steps:
             model.eval()
-            vals = greedy_objectives(model, val)
+            vals = greedy_objectives(model, val, dev)
             gaps = [100.0 * (r - v) / abs(r) if r else 0.0 for v, r in zip(vals, ref)]
+            pgaps = [100.0 * (r - v) / abs(r) if r else 0.0 for v, r in zip(vals, ref_pyvrp or [])] or [float("nan")]
+            held = clone.holdout_metrics(model, data.holdout, dev) if data is not None and data.holdout else {}
             score = float(np.mean(vals) / np.mean(np.abs(ref)))
             _append_csv(out / "validation.csv", VALIDATION_FIELDS,
                         {"step": step, "instances": seen, "wall_s": round(time.perf_counter() - t0, 1),
                          "objective": round(float(np.mean(vals)), 3), "greedy_solver": round(float(np.mean(ref)), 3),
                          "gap_to_greedy_pct": round(float(np.mean(gaps)), 3),
-                         "median_gap_pct": round(float(np.median(gaps)), 3)})
+                         "median_gap_pct": round(float(np.median(gaps)), 3),
+                         "pyvrp": round(float(np.mean(ref_pyvrp)), 3) if ref_pyvrp else "",
+                         "gap_to_pyvrp_pct": round(float(np.mean(pgaps)), 3) if ref_pyvrp else "",
+                         "median_gap_to_pyvrp_pct": round(float(np.median(pgaps)), 3) if ref_pyvrp else "",
+                         **{k: round(v, 5) for k, v in held.items()}})
             if score > best:
                 best = score
                 checkpoint.save(out / "checkpoint.pt", cfg, model, step,
                                 {"validation": {"step": step, "objective": float(np.mean(vals)),
-                                                "gap_to_greedy_pct": float(np.mean(gaps))}})
+                                                "gap_to_greedy_pct": float(np.mean(gaps)),
+                                                "median_gap_to_pyvrp_pct": float(np.median(pgaps))}})
             _curve(out)
             log(f"step {step}: validation objective {np.mean(vals):.2f} (greedy solver {np.mean(ref):.2f}, "
-                f"mean gap {np.mean(gaps):+.2f} %), {seen} instances, {time.perf_counter() - t0:.0f} s")
+                f"mean gap {np.mean(gaps):+.2f} %; median gap to PyVRP {np.median(pgaps):.2f} %)"
+                + (f", held-out labels: loss {held['holdout_loss']:.3f}, accuracy {held['holdout_accuracy']:.3f}"
+                   if held else "") + f", {seen} instances, {time.perf_counter() - t0:.0f} s")
         if step % cfg.checkpoint_every == 0 or step == cfg.steps:
             _save_resume(out, cfg, model, opt, step, time.perf_counter() - t0, seen, best)
         if stop and step < cfg.steps:  # the resume state below is this step's (its draws depend on (seed, step) only)
@@ -275,16 +330,23 @@ def _curve(out: Path) -> None:
     rows, vrows = _rows(out / "metrics.csv"), _rows(out / "validation.csv")
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
     x = np.array([float(r["instances"]) for r in rows])
-    y = np.array([float(r["value"]) for r in rows])
+    key = "accuracy" if rows and rows[-1].get("accuracy") else "value"
+    y = np.array([float(r[key]) for r in rows])
     w = max(1, len(y) // 50)
     if len(y) >= w:
         a.plot(x[w - 1:], np.convolve(y, np.ones(w) / w, mode="valid"))
-    a.set(xlabel="training instances seen", ylabel="mean rollout value (eq. 4 / V)",
-          title="nco training: sampled rollouts (moving mean)")
+    a.set(xlabel="training instances seen",
+          ylabel="label-move accuracy" if key == "accuracy" else "mean rollout value (eq. 4 / V)",
+          title="nco training (moving mean)")
     if vrows:
-        b.plot([float(r["instances"]) for r in vrows], [float(r["gap_to_greedy_pct"]) for r in vrows], marker=".")
+        xs = [float(r["instances"]) for r in vrows]
+        b.plot(xs, [float(r["gap_to_greedy_pct"]) for r in vrows], marker=".", label="mean gap to the greedy solver")
+        pv = [(x, float(r["median_gap_to_pyvrp_pct"])) for x, r in zip(xs, vrows) if r.get("median_gap_to_pyvrp_pct")]
+        if pv:
+            b.plot(*zip(*pv), marker=".", label="median gap to PyVRP")
         b.axhline(0.0, color="grey", lw=0.8)
-    b.set(xlabel="training instances seen", ylabel="gap to the greedy solver (%)",
+        b.legend(fontsize=8)
+    b.set(xlabel="training instances seen", ylabel="gap (%)",
           title="nco validation: greedy decode on the held-out instances")
     fig.tight_layout()
     buf = io.BytesIO()

@@ -16,7 +16,7 @@ from learned.nco.infer import DecoderWeights, decode, encode_many
 from learned.nco.plugin import NcoParams, NcoSolver, plan
 from learned.nco.rollout import make_batch, rollout
 
-SMALL = NcoConfig(dim=32, layers=2, heads=4, ff=64)
+SMALL = NcoConfig(dim=32, layers=2, heads=4, ff=64, validation_pyvrp_iterations=10)
 
 
 def cases():
