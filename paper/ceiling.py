@@ -42,6 +42,7 @@ from typing import Any, Mapping, Sequence
 import highspy
 import numpy as np
 
+from mrta_opt.bench.spread import t975
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.instance import Instance
@@ -529,19 +530,11 @@ def summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
             if not vals:
                 continue
             mean = statistics.fmean(vals)
-            half = _t95(len(vals)) * statistics.stdev(vals) / math.sqrt(len(vals)) if len(vals) > 1 else math.nan
+            half = t975(len(vals) - 1) * statistics.stdev(vals) / math.sqrt(len(vals)) if len(vals) > 1 else math.nan
             out.append({"family": fam, "key": key, "label": label, "count": len(vals), "mean": mean,
                         "median": statistics.median(vals), "low": mean - half, "high": mean + half,
                         "pct": statistics.fmean(pct) if pct else None, "proven": proven, "instances": len(rs)})
     return out
-
-
-def _t95(n: int) -> float:
-    """Two-sided 95 % Student t quantile with n − 1 degrees of freedom (table; n >= 2)."""
-    table = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228,
-             11: 2.201, 12: 2.179, 13: 2.160, 14: 2.145, 15: 2.131, 19: 2.093, 29: 2.045}
-    df = n - 1
-    return table.get(df) or table[max(k for k in table if k <= df)] if df < 30 else 1.96
 
 
 def markdown(out: Path) -> list[str]:
