@@ -183,3 +183,22 @@ def test_generate_options_reach_the_manifest(capsys, tmp_path):
     (call,) = manifest["parameters"]
     assert call["options"]["supply"] == 0.5 and call["seeds"] == [0, 2] and (call["n"], call["m"]) == (50, 6)
     assert [e["seed"] for e in manifest["instances"]] == [0, 2]
+
+
+def test_out_dash_means_stdout_and_writes_no_file(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    inst = ROOT / "instances" / "tiny"
+    path = sorted(p for p in inst.glob("*.json") if p.name not in ("manifest.json", "best_known.json"))[0]
+    assert main(["solve", str(path), "--solver", "greedy", "-o", "-"]) == 0
+    assert json.loads(capsys.readouterr().out)["format"].startswith("mrta-solution")
+    vrp = ROOT / "instances" / "cvrplib" / "vrplib" / "P-n16-k8.vrp"
+    assert main(["import-vrplib", str(vrp), "-o", "-"]) == 0
+    assert json.loads(capsys.readouterr().out)["format"].startswith("mrta-instance")
+    assert not (tmp_path / "-").exists()
+
+
+def test_simulate_refuses_out_dash_in_one_line(capsys):
+    scen = sorted((ROOT / "instances" / "paper-dynamic").glob("paper-dynamic-*.json"))[0]
+    assert main(["simulate", str(scen), "--policy", "greedy", "-o", "-"]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "Traceback" not in err

@@ -19,7 +19,7 @@ def register(sub) -> None:
                                    "optima carry over.", epilog=EXAMPLES)
     p.add_argument("files", nargs="+", metavar="FILE.vrp")
     p.add_argument("-o", "--out", "--output", dest="output", default=None, metavar="PATH",
-                   help="write the one instance here (default: stdout)")
+                   help="write the one instance here (default, or '-': stdout)")
     p.add_argument("--out-dir", default=None,
                    help="import every FILE into this directory with manifest.json and, from .sol files "
                         "beside them, best_known.json")
@@ -28,6 +28,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    if args.output == "-":  # stdout, as without -o
+        args.output = None
     if args.out_dir:
         if args.output or args.name:
             raise InputError("--out-dir", "cannot be combined with -o/--name")

@@ -51,6 +51,8 @@ def run(args) -> int:
     from mrta_opt.fields import time_limit
 
     time_limit(args.time_limit, "--time-limit")
+    if args.output == "-":
+        raise InputError("--out", "an episode record goes to a file (its summary is what stdout shows); give a path")
     inst = load_instance(args.scenario, what="scenario")
     inputs = {"scenario": args.scenario, "--replay record": args.replay}
     refuse_overwrite(args.output, inputs)

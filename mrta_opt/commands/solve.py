@@ -27,7 +27,7 @@ def register(sub) -> None:
     p.add_argument("--params", default=None,
                    help="JSON object of solver parameter overrides (fields: mrta solvers --params NAME)")
     p.add_argument("-o", "--out", "--output", dest="output", default=None, metavar="PATH",
-                   help="write the solution here (default: stdout)")
+                   help="write the solution here (default, or '-': stdout)")
     p.add_argument("-v", "--verbose", action="store_true",
                    help="the back-end's own log on stderr (solvers with a `log` parameter: ortools, pyvrp, "
                         "milp, cpsat); the same as --params '{\"log\": true}'")
@@ -40,6 +40,8 @@ def run(args) -> int:
     from mrta_opt.fields import time_limit
 
     time_limit(args.time_limit, "--time-limit")
+    if args.output == "-":  # stdout, as without -o
+        args.output = None
     inst = load_instance(args.instance)
     refuse_overwrite(args.output, {"instance": args.instance})
     params = loads(args.params, source="--params") if args.params else None
