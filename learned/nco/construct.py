@@ -115,8 +115,8 @@ def move_terms(reward: torch.Tensor, leg: torch.Tensor, act: torch.Tensor, ret_c
         low = far.topk(2, dim=1, largest=False)
         alt = torch.where(torch.arange(m, device=leg.device)[None, :, None] == low.indices[:, :1],
                           low.values[:, 1:2].expand_as(far), low.values[:, :1].expand_as(far))
-    else:
-        alt = far
+    else:  # no other robot: as if none could take the task
+        alt = torch.full_like(far, float("inf"))
     closer = torch.where(torch.isfinite(alt), alt - length, torch.ones_like(length)).clamp(-1.0, 1.0)
     return torch.stack([reward[:, None, :].expand_as(leg), leg, act[:, :, None].expand_as(leg), ret_change,
                         length, others_fit, closer], dim=-1)

@@ -65,42 +65,43 @@ def encode_many(model: NcoModel, instance: Instance, transforms: Sequence[int],
 
 
 def fleet_state(rem: np.ndarray, used: np.ndarray, ended: np.ndarray) -> np.ndarray:
-    """numpy twin of :func:`learned.nco.construct.fleet_state` (no padding: every robot is real)."""
+    """numpy twin of :func:`learned.nco.construct.fleet_state` (no padding: every robot is real).
+    The largest of the others is the second largest for the largest robot, else the largest
+    (tie-safe: with two equal maxima both values are the same)."""
     m = rem.shape[1]
-    live = (~ended).astype(np.float64)[..., None]
-    count = live.sum(1, keepdims=True) - live
-    mean = ((rem * live).sum(1, keepdims=True) - rem * live) / np.maximum(count, 1.0)
-    big = np.where(live > 0, rem, -1.0)
+    live = (~ended)[..., None]
+    livef = live.astype(np.float64)
+    count = livef.sum(1, keepdims=True) - livef
+    lr = rem * livef
+    mean = (lr.sum(1, keepdims=True) - lr) / np.maximum(count, 1.0)
     if m > 1:
-        order = np.argsort(-big, axis=1, kind="stable")
-        top1 = np.take_along_axis(big, order[:, :1], 1)
-        top2 = np.take_along_axis(big, order[:, 1:2], 1)
-        other = np.where(np.arange(m)[None, :, None] == order[:, :1], top2, top1)
+        big = np.where(live, rem, -1.0)
+        top = np.sort(big, axis=1)
+        top1, top2 = top[:, -1:], top[:, -2:-1]
+        other = np.maximum(np.where(big == top1, top2, top1), 0.0)
     else:
-        other = np.full_like(big, -1.0)
-    share = count / max(m - 1.0, 1.0)
-    return np.concatenate([rem, used.astype(np.float64)[..., None], mean, np.maximum(other, 0.0), share], axis=-1)
+        other = np.zeros_like(rem)
+    return np.concatenate([rem, used[..., None], mean, other, count / max(m - 1.0, 1.0)], axis=-1)
 
 
-def move_terms(reward: np.ndarray, leg: np.ndarray, act: np.ndarray, ret_change: np.ndarray,
-               length: np.ndarray, fit: np.ndarray) -> np.ndarray:
-    """numpy twin of :func:`learned.nco.construct.move_terms`, ``[A, m, n, N_TERMS]``."""
+def fleet_terms(length: np.ndarray, fit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """numpy twin of the last two terms of :func:`learned.nco.construct.move_terms`: the share
+    of the other live robots that could take each task, and how much closer the nearest of
+    them stands (clip((alt − own) / S, ±1); 1 when none could)."""
     m = fit.shape[1]
     fitf = fit.astype(np.float64)
     others_fit = (fitf.sum(1, keepdims=True) - fitf) / max(m - 1.0, 1.0)
-    far = np.where(fit, length, np.inf)
     if m > 1:
+        far = np.where(fit, length, np.inf)
         part = np.partition(far, 1, axis=1)
         lo1, lo2 = part[:, :1], part[:, 1:2]
-        arg = far.argmin(1)[:, None]
-        alt = np.where(np.arange(m)[None, :, None] == arg, lo2, lo1)
+        alt = np.where(far == lo1, lo2, lo1)
+        with np.errstate(invalid="ignore"):
+            closer = np.where(np.isfinite(alt), alt - length, 1.0)
+        closer = np.clip(closer, -1.0, 1.0)
     else:
-        alt = far
-    with np.errstate(invalid="ignore"):
-        closer = np.where(np.isfinite(alt), alt - length, 1.0)
-    closer = np.clip(closer, -1.0, 1.0)
-    return np.stack([np.broadcast_to(reward[None, None, :], leg.shape), leg, np.broadcast_to(act[..., None], leg.shape),
-                     ret_change, length, others_fit, closer], axis=-1)
+        closer = np.ones_like(length)
+    return others_fit, closer
 
 
 class _Step:
@@ -124,6 +125,10 @@ class _Step:
         self.leg_rt = enc.leg_rt.astype(np.float64)
         self.closed = float(enc.closed)
         self.w_out_t = np.ascontiguousarray(w.w_out.T)
+        self.robots = np.arange(m)[None, :]
+        self.scale = 1.0 / math.sqrt(d)
+        # the terms that do not change while a rollout runs: reward, and the closed routes' return leg
+        self.base = w.terms[0] * self.reward[None, :] + w.terms[3] * self.closed * self.leg_rt   # [m, n]
 
     def logits(self, cur: np.ndarray, rem: np.ndarray, used: np.ndarray, ended: np.ndarray,
                fit: np.ndarray) -> np.ndarray:
@@ -131,7 +136,7 @@ class _Step:
         n, m, d, H, dh, w = self.n, self.m, self.d, self.H, self.dh, self.w
         A = cur.shape[0]
         aa = np.arange(A)[:, None]
-        state = fleet_state(rem, used, ended)
+        state = fleet_state(rem, used.astype(np.float64), ended)
         q = self.qR + self.qN[aa, cur] + state @ w.w_state.T + w.b_state                 # [A, m, d]
         sc = (q.reshape(A, m, H, dh).transpose(0, 2, 1, 3) @ self.Kg_t) / math.sqrt(dh)  # [A, H, m, n]
         gmask = (fit | ~fit.any(-1, keepdims=True))[:, None]
@@ -140,11 +145,12 @@ class _Step:
         att /= att.sum(-1, keepdims=True)
         glimpse = (att @ self.Vg).transpose(0, 2, 1, 3).reshape(A, m, d) @ self.w_out_t   # [A, m, d]
         leg, length = self.legs[cur], self.lens[cur]                                     # [A, m, n]
-        ret_cur = np.where(cur < n, self.leg_rt[np.arange(m)[None, :], np.minimum(cur, n - 1)], 0.0)
-        act = self.act0[None, :] * ~used
-        ret_change = self.closed * (self.leg_rt[None] - ret_cur[..., None])
-        terms = move_terms(self.reward, leg, act, ret_change, length, fit)
-        u = np.matmul(glimpse, self.Kl_t) / math.sqrt(d) + terms @ w.terms                # [A, m, n]
+        tw = w.terms
+        ret_cur = np.where(cur < n, self.leg_rt[self.robots, np.minimum(cur, n - 1)], 0.0)
+        others_fit, closer = fleet_terms(length, fit)
+        u = np.matmul(glimpse, self.Kl_t) * self.scale + self.base + tw[1] * leg + tw[4] * length \
+            + tw[5] * others_fit + tw[6] * closer
+        u += (tw[2] * self.act0[None, :] * ~used - tw[3] * self.closed * ret_cur)[..., None]
         u_end = glimpse @ w.k_end / math.sqrt(d) + w.b_end
         uu = CLIP * np.tanh(np.concatenate([u, u_end[..., None]], axis=-1) / CLIP)
         mask = np.concatenate([fit, ~ended[..., None]], axis=-1)
