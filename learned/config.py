@@ -3,16 +3,14 @@ the defaults (marked "Table 1"). Other fields are this implementation's choices.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, Mapping
 
 from mrta_opt.errors import InputError
 from mrta_opt.generate.common import MAP_SIZE
 from mrta_opt.io import read_toml  # noqa: F401  (learned.config.read_toml: the trainers' reader)
 from mrta_opt.limits import MAX_RESOURCES, MAX_ROBOTS, MAX_TASKS
+from learned.kit.config import ConfigBase
 
 ENVS = ("static", "dynamic")
 CRITIC_MODES = ("bandit", "td")
@@ -35,8 +33,9 @@ BOUNDS = {"k": MAX_RESOURCES, "batch_size": 2**20, "buffer_size": 10**8, "hidden
 
 
 @dataclass(frozen=True)
-class TrainConfig:
-    """Everything a training run depends on (and what a checkpoint records)."""
+class TrainConfig(ConfigBase):
+    """Everything a three-layer training run depends on (and what a checkpoint records);
+    ``to_dict`` / ``from_dict`` / ``from_toml`` / ``replace`` from :class:`learned.kit.config.ConfigBase`."""
 
     #: "static" (Env A: one allocation round per episode) or "dynamic" (Env B: simulator rounds).
     env: str = "static"
@@ -169,25 +168,6 @@ class TrainConfig:
                              f"(buffer_size = {self.buffer_size}, selection_buffer_size = {self.selection_buffer_size}"
                              f", n_tasks up to {self.n_tasks[1]}, n_robots up to {self.n_robots[1]}); "
                              f"at most {MAX_REPLAY_BYTES / 2**30:.0f} GiB")
-
-    def to_dict(self) -> dict[str, Any]:
-        d = dataclasses.asdict(self)
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any], source: str = "config") -> TrainConfig:
-        known = {f.name for f in dataclasses.fields(cls)}
-        for key in data:
-            if key not in known:
-                raise InputError(f"{source}.{key}", f"unknown setting (known: {', '.join(sorted(known))})")
-        return cls(**dict(data))
-
-    @classmethod
-    def from_toml(cls, path: str | Path) -> TrainConfig:
-        return cls.from_dict(read_toml(path), source=Path(path).name)
-
-    def replace(self, **changes: Any) -> TrainConfig:
-        return dataclasses.replace(self, **changes)
 
 
 def replay_bytes(cfg: TrainConfig) -> int:

@@ -38,7 +38,6 @@ Inference (the ``sac-flat`` solver and policy) takes the argmax action per task.
 from __future__ import annotations
 
 import dataclasses
-import io
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -48,9 +47,9 @@ import torch
 from torch import nn
 
 from mrta_opt.errors import InputError
-from mrta_opt.io import write_atomic
 from learned.config import TrainConfig
 from learned.global_allocation import SATM
+from learned.kit import checkpoint as kit_checkpoint
 from learned.nets import Embedding, entropy, masked_logits
 
 Batch = dict[str, torch.Tensor]
@@ -319,37 +318,18 @@ def actor_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig) -> 
 
 # ------------------------------------------------------------------------ checkpoints
 def save(path: str | Path, cfg: FlatConfig, nets: Mapping[str, nn.Module], episode: int) -> None:
-    buf = io.BytesIO()
-    torch.save({"format": FORMAT, "config": cfg.to_dict(), "episode": int(episode),
-                "networks": {n: nets[n].state_dict() for n in NETWORKS}}, buf)
-    write_atomic(path, buf.getvalue())
+    kit_checkpoint.save(path, {"format": FORMAT, "config": cfg.to_dict(), "episode": int(episode),
+                               "networks": {n: nets[n].state_dict() for n in NETWORKS}})
 
 
 def load(path: str | Path) -> tuple[FlatConfig, dict[str, nn.Module], int]:
     """``(config, networks, episode)``; a file that is not a sac-flat checkpoint, or whose
     tensors do not match its config, is one CheckpointError line."""
-    from learned.checkpoint import CheckpointError, check_state, load_file
-
-    data = load_file(path)
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        got = data.get("format") if isinstance(data, dict) else type(data).__name__
-        raise CheckpointError(str(path), f"expected format {FORMAT!r} (a sac-flat checkpoint), got {got!r}"[:300])
-    for key, kind in (("config", dict), ("networks", dict), ("episode", int)):
-        if not isinstance(data.get(key), kind) or isinstance(data.get(key), bool):
-            raise CheckpointError(f"{path}:{key}", f"missing or not a {kind.__name__}")
-    try:
-        cfg = FlatConfig.from_dict(data["config"], source=f"{path}:config")
-    except InputError as exc:
-        raise CheckpointError(f"{path}:config", str(exc)[:300]) from None
-    with torch.device("meta"):  # shapes the config implies, nothing allocated
-        shapes = build_networks(cfg)
-    for name in NETWORKS:
-        if name not in data["networks"]:
-            raise CheckpointError(f"{path}:networks.{name}", "missing")
-        check_state(shapes[name], data["networks"][name], f"{path}:networks.{name}")
-    nets = build_networks(cfg)
-    for name in NETWORKS:
-        nets[name].load_state_dict(data["networks"][name])
+    data = kit_checkpoint.read(path, FORMAT, {"config": dict, "networks": dict, "episode": int},
+                               what="a sac-flat checkpoint")
+    cfg = kit_checkpoint.parse_config(lambda: FlatConfig.from_dict(data["config"], source=f"{path}:config"),
+                                      f"{path}:config")
+    nets = kit_checkpoint.load_networks(lambda: build_networks(cfg), data["networks"], NETWORKS, f"{path}:networks")
     return cfg, nets, int(data["episode"])
 
 

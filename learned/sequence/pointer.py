@@ -247,24 +247,15 @@ def build(config: PointerConfig, seed: int) -> tuple[PointerNetwork, Critic]:
 
 
 def check_state(module: nn.Module, state: dict, what: str) -> None:
-    """Load ``state`` into ``module``; a missing/extra key or shape mismatch raises InputError."""
+    """Check ``state`` against ``module`` (:func:`learned.kit.checkpoint.check_state`: keys,
+    dtypes, shapes, finiteness; a CheckpointError naming the first difference) and load it,
+    unless ``module`` lives on the ``meta`` device (a shape check only, see SequencePolicy.load)."""
+    from learned.kit.checkpoint import check_state as check
+
+    check(module, state, what)
     own = module.state_dict()
-    missing = sorted(set(own) - set(state))
-    extra = sorted(set(state) - set(own))
-    if missing or extra:
-        raise InputError(what, f"parameter names do not match the config (missing {missing[:3]}, "
-                               f"unexpected {extra[:3]})")
-    for key, value in own.items():
-        got = state[key]
-        if not isinstance(got, torch.Tensor) or tuple(got.shape) != tuple(value.shape):
-            shape = tuple(got.shape) if isinstance(got, torch.Tensor) else type(got).__name__
-            raise InputError(what, f"{key} has shape {shape}, the config needs {tuple(value.shape)}")
-        if got.dtype != value.dtype:
-            raise InputError(what, f"{key} has dtype {got.dtype}, the network needs {value.dtype}")
-        if got.is_floating_point() and not bool(torch.isfinite(got).all()):
-            raise InputError(what, f"{key} holds NaN or infinite weights")
     if own and next(iter(own.values())).is_meta:
-        return  # a shape check only (see SequencePolicy.load)
+        return
     module.load_state_dict(state)
 
 
@@ -291,29 +282,20 @@ class SequencePolicy:
     @classmethod
     def load(cls, path: str | Path, *, expected: PointerConfig | None = None) -> SequencePolicy:
         """Read a policy file written by :func:`save_policy`; mismatches raise InputError."""
+        from learned.kit.checkpoint import read
+
         path = Path(path)
-        if not path.is_file():
-            raise InputError(str(path), "no such checkpoint file")
-        try:
-            data = torch.load(path, map_location="cpu", weights_only=True)
-        except Exception as exc:  # torch raises several unrelated types for a corrupt/foreign file
-            raise InputError(str(path), f"not a readable torch checkpoint ({exc})") from None
-        if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
-            raise InputError(str(path), f"not a {CHECKPOINT_FORMAT} file")
-        for key, kind in (("network", dict), ("actor", dict), ("map_size", (int, float)),
-                          ("return_to_start", bool)):
-            if not isinstance(data.get(key), kind):
-                raise InputError(f"{path}:{key}", f"missing or of the wrong type ({type(data.get(key)).__name__})")
+        data = read(path, CHECKPOINT_FORMAT, {"network": dict, "actor": dict, "map_size": (int, float),
+                                              "return_to_start": bool}, what="a sequence policy file")
         config = config_from_dict(data["network"], str(path))
         if expected is not None and expected != config:
             diff = {f: (getattr(config, f), getattr(expected, f))
                     for f in config.__dataclass_fields__ if getattr(config, f) != getattr(expected, f)}
             raise InputError(str(path), f"network config differs from the expected one "
                                         f"(field: (checkpoint, expected)) {diff}")
-        with torch.device("meta"):  # the shapes the config implies, nothing allocated yet
-            check_state(PointerNetwork(config), data["actor"], str(path))
-        network = PointerNetwork(config)
-        check_state(network, data["actor"], str(path))
+        from learned.kit.checkpoint import load_networks
+
+        network = load_networks(lambda: {"actor": PointerNetwork(config)}, data, ("actor",), f"{path}:")["actor"]
         return cls(network, map_size=data["map_size"], return_to_start=data["return_to_start"])
 
     def _weights(self) -> dict:

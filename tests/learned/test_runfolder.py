@@ -1,4 +1,4 @@
-"""learned.runfolder: CSV rows written whole and read back without a cut-off row; the folder
+"""learned.kit.runfolder: CSV rows written whole and read back without a cut-off row; the folder
 checks; the stop request."""
 
 import errno
@@ -8,7 +8,7 @@ import signal
 import pytest
 
 from mrta_opt.errors import InputError
-from learned import runfolder
+from learned.kit import runfolder
 
 FIELDS = ("step", "value", "note")
 

@@ -133,7 +133,7 @@ def test_mismatched_checkpoints_are_rejected(tmp_path):
     data = torch.load(tmp_path / "bad.pt", weights_only=True)
     data["actor"]["pointer.v"] = torch.zeros(17)
     torch.save(data, tmp_path / "bad.pt")
-    with pytest.raises(InputError, match=r"pointer\.v has shape \(17,\)"):
+    with pytest.raises(InputError, match=r"actor\.pointer\.v: shape \(17,\)"):
         SequencePolicy.load(tmp_path / "bad.pt")
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(InputError, match="junk.pt"):

@@ -1,0 +1,14 @@
+"""What every learned method shares (issue 22): a method is its networks, its acting and its
+losses on this kit.
+
+- :mod:`learned.kit.checkpoint` — the one checkpoint reader and the one ``CheckpointError``;
+- :mod:`learned.kit.config` — the config base (TOML / dict round trip, unknown keys refused);
+- :mod:`learned.kit.runfolder` — the run folder (checks, CSV logs, ``run.json``, stop request);
+- :mod:`learned.kit.curve` — ``curve.png``;
+- :mod:`learned.kit.loop` — the one training loop (seed, build, resume, act, update, evaluate,
+  checkpoint, the CLI summary) and the one resume state;
+- :mod:`learned.kit.solver` — a policy as a solver (and its "+ls" variant) and as a simulator policy;
+- :mod:`learned.kit.registry` — the registry of methods (config type, trainer, solvers, policies).
+
+Nothing is imported here, so the torch-free pieces (runfolder, config) stay torch-free.
+"""
