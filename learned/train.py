@@ -15,6 +15,9 @@ then takes ``updates_per_episode`` gradient steps per layer and episode (batch `
 The update is compute-bound, so replayed samples per episode set the speed
 (benchmarks/bench_train.py, reports/learned/README.md).
 
+The loop itself (steps, evaluation, checkpoints, resume, the summary) is the kit's
+(:class:`learned.kit.loop.Loop`); this module is the method's part (:class:`ThreeLayerLoop`).
+
 Outputs in ``out``: ``metrics.csv`` (``charts/…`` and ``losses/…`` per episode),
 ``eval.csv`` (held-out greedy return), ``curve.png``, ``checkpoint.pt`` (networks + config:
 what the plugin loads), ``resume.pt`` (optimisers, replay buffers, RNG states).
@@ -22,11 +25,7 @@ what the plugin loads), ``resume.pt`` (optimisers, replay buffers, RNG states).
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import statistics
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,8 +35,10 @@ import torch
 
 from mrta_opt.dynamic.simulator import Simulator
 from mrta_opt.evaluator import evaluate_indices
-from mrta_opt.io import write_atomic
-from learned import checkpoint, runfolder
+from learned import checkpoint
+from learned.kit import runfolder
+from learned.kit.curve import Panel
+from learned.kit.loop import EVAL_METRICS, Loop, cli, steps  # noqa: F401 (learned.train.steps: the old path)
 from learned.config import TrainConfig
 from learned.episodes import (Decision, Stacked, episode_scale, eval_instances, sample_instance,
                               snapshot_decision, stack, static_decision)
@@ -46,7 +47,6 @@ from learned.features import robot_dim, task_dim
 from learned.global_allocation import decode
 from learned.individual_selection import SelectionState, picks_of, run_selection
 from learned.policy import Pools, ThreeLayerPolicy, batch_pools, batch_selection_state
-from learned.progress import Progress
 from learned.sac import (TensorBuffer, global_actor_loss, global_critic_loss, selection_actor_loss,
                          selection_critic_loss, soft_update)
 from learned.selection_only import select_sequentially
@@ -56,7 +56,6 @@ METRICS = ("episode", "charts/episode_return", "charts/global_reward", "charts/d
            "charts/robots_used", "charts/rounds", "charts/entropy", "charts/selection_entropy",
            "losses/global_critic", "losses/global_actor", "losses/selection_critic", "losses/selection_actor",
            "charts/wall_s")
-EVAL_METRICS = ("episode", "eval/objective_greedy", "eval/dis_cost_greedy", "eval/tasks_done_greedy")
 
 
 def buffers(cfg: TrainConfig) -> tuple[TensorBuffer, TensorBuffer]:
@@ -362,127 +361,76 @@ def run_eval(nets, cfg: TrainConfig, instances) -> dict[str, float]:
     return res
 
 
-def write_csv(path: Path, columns, rows: list[dict[str, Any]]) -> None:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(columns), extrasaction="ignore")
-    w.writeheader()
-    for r in rows:
-        w.writerow({c: r.get(c, "") for c in columns})
-    write_atomic(path, buf.getvalue())
+PANELS = (Panel("episode return (eq. 4)", "charts/episode_return", evals="eval/objective_greedy",
+                 eval_label="held-out greedy (eq. 4)"),
+          Panel("global reward (eq. 13, or eq. 4 if so configured)", "charts/global_reward"),
+          Panel("global critic loss", "losses/global_critic"))
 
 
-def read_csv(path: Path, upto: int) -> list[dict[str, Any]]:
-    """The complete rows of an episode log with ``episode < upto`` (a cut-off or malformed row,
-    e.g. a hand-edited or truncated file, is left out instead of failing the resume)."""
-    return list(runfolder.read_rows(path, "episode", upto))
+class ThreeLayerLoop(Loop):
+    """The three-layer method on the kit's loop: both allocation layers act on ``count``
+    episodes (:func:`static_step` / :func:`dynamic_step`), :func:`update` trains them."""
 
+    method = "three-layer"
+    metrics = METRICS
+    panels = PANELS
 
-def plot(out: Path, rows: list[dict[str, Any]], evals: list[dict[str, Any]], title: str) -> None:
-    import matplotlib
+    def build(self) -> None:
+        cfg = self.cfg
+        # --- networks and optimisers (Adam; Table 1 learning rates)
+        self.nets = nets = checkpoint.build_networks(cfg, seed=cfg.seed)
+        self.opts = {
+            "actor": torch.optim.Adam(nets["actor"].parameters(), lr=cfg.actor_lr),
+            "critic": torch.optim.Adam([{"params": nets["critic"].parameters(), "lr": cfg.critic_lr},
+                                        {"params": nets["mixer"].parameters(), "lr": cfg.mixer_lr}]),
+            "selector": torch.optim.Adam(nets["selector"].parameters(), lr=cfg.selection_actor_lr),
+            "selection_critic": torch.optim.Adam(nets["selection_critic"].parameters(), lr=cfg.selection_critic_lr),
+        }
+        gbuf, sbuf = buffers(cfg)
+        self.buffers = {"global_buffer": gbuf, "selection_buffer": sbuf}
+        self.held_out = eval_instances(cfg) if cfg.eval_every else []
+        # the Sequence layer scores eq. 4 (logged; the Global reward with global_reward = "eq4"):
+        # cheapest insertion, or pick order with sequencer = "none"
+        self.sequencer = training_sequencer(cfg.sequencer)
+        self.step_fn = dynamic_step if cfg.env == "dynamic" else static_step
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    def series(rs, key):
-        pts = [(int(r["episode"]), float(r[key])) for r in rs if r.get(key) not in ("", None)]
-        return np.array(pts).reshape(-1, 2)
-
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
-    for ax, key, label in ((axes[0], "charts/episode_return", "episode return (eq. 4)"),
-                           (axes[1], "charts/global_reward", "global reward (eq. 13, or eq. 4 if so configured)"),
-                           (axes[2], "losses/global_critic", "global critic loss")):
-        s = series(rows, key)
-        if len(s):
-            ax.plot(s[:, 0], s[:, 1], alpha=0.3, lw=0.8, label=label)
-            w = max(1, min(50, len(s) // 10))
-            if len(s) >= w:
-                ax.plot(s[w - 1:, 0], np.convolve(s[:, 1], np.ones(w) / w, "valid"), lw=2, label=f"{w}-episode mean")
-        ax.set_xlabel("episode")
-        ax.set_title(label)
-    e = series(evals, "eval/objective_greedy")
-    if len(e):
-        axes[0].plot(e[:, 0], e[:, 1], "o-", color="k", label="held-out greedy (eq. 4)")
-    for ax in axes:
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    write_atomic(out, buf.getvalue())
-
-
-def steps(start: int, cfg: TrainConfig):
-    """``(first episode, episode count)`` of each training step from ``start``: at most
-    ``envs_per_step`` episodes, never across a checkpoint or evaluation boundary, so a run
-    resumed from a checkpoint takes the same steps as one never interrupted."""
-    ep = start
-    while ep < cfg.episodes:
-        end = min(ep + cfg.envs_per_step, cfg.episodes)
-        for every in (cfg.checkpoint_every, cfg.eval_every):
-            if every:
-                end = min(end, (ep // every + 1) * every)
-        yield ep, end - ep
-        ep = end
-
-
-#: What resume.pt holds (written by train's save_all).
-RESUME_KEYS = ("config", "episode", "wall_s", "networks", "optimizers", "global_buffer", "selection_buffer",
-               "rng", "torch_rng")
-
-
-def _resume(path: Path, cfg: TrainConfig, nets, opts, gbuf, sbuf, rng, gen) -> tuple[int, float]:
-    """Restore a run from resume.pt; a file that is not one is a CheckpointError (one line)."""
-    state = checkpoint.load_file(path)
-    if not isinstance(state, dict):
-        raise checkpoint.CheckpointError(str(path), f"expected a resume state, got {type(state).__name__}")
-    missing = [k for k in RESUME_KEYS if k not in state]
-    if missing:
-        raise checkpoint.CheckpointError(f"{path}:{missing[0]}", "missing")
-    try:
+    def saved_config(self, data: dict[str, Any], where: str) -> TrainConfig:
         # fields a state written before them lacks: what that run's training did (checkpoint.LEGACY,
         # but its acting sampled k ~ π, the "argmax" decode's training; only its evaluation packed)
-        saved = TrainConfig.from_dict({**checkpoint.LEGACY, "global_decode": "argmax", **json.loads(state["config"])},
-                                      source=f"{path}:config")
-    except (TypeError, ValueError) as exc:  # InputError included
-        raise checkpoint.CheckpointError(f"{path}:config", str(exc)[:300]) from None
-    # envs_per_step only groups the acting (a resume with another value differs from an
-    # uninterrupted run only in the order of its random draws)
-    if saved.replace(episodes=cfg.episodes, envs_per_step=cfg.envs_per_step) != cfg:
-        there = [f"{k} = {v!r}" for k, v in saved.to_dict().items()
-                 if k not in ("episodes", "envs_per_step") and v != cfg.to_dict()[k]]
-        raise checkpoint.CheckpointError(str(path), f"was written with a different config ({', '.join(there[:4])} "
-                                         "there; only `episodes` and `envs_per_step` may change on resume)")
-    if not isinstance(state["networks"], dict) or set(state["networks"]) != set(nets):
-        raise checkpoint.CheckpointError(f"{path}:networks", f"expected the networks {sorted(nets)}")
-    for name, sd in state["networks"].items():
-        checkpoint.check_state(nets[name], sd, f"{path}:networks.{name}")
-    episode, wall = state["episode"], state["wall_s"]
-    if isinstance(episode, bool) or not isinstance(episode, int) or episode < 0:
-        raise checkpoint.CheckpointError(f"{path}:episode", f"expected an integer >= 0, got {episode!r}"[:200])
-    if isinstance(wall, bool) or not isinstance(wall, (int, float)) or not 0 <= wall < float("inf"):
-        raise checkpoint.CheckpointError(f"{path}:wall_s", f"expected seconds >= 0, got {wall!r}"[:200])
-    try:
-        for name, sd in state["networks"].items():
-            nets[name].load_state_dict(sd)
-        for name, sd in state["optimizers"].items():
-            opts[name].load_state_dict(sd)
-        gbuf.load_state_dict(state["global_buffer"])
-        sbuf.load_state_dict(state["selection_buffer"])
-        rng.bit_generator.state = json.loads(state["rng"])
-        gen.set_state(state["torch_rng"])
-    except Exception as exc:  # optimiser, buffer or RNG state of the wrong form
-        raise checkpoint.CheckpointError(str(path), f"cannot resume from it ({checkpoint._why(exc)})") from None
-    return episode, float(wall)
+        return TrainConfig.from_dict({**checkpoint.LEGACY, "global_decode": "argmax", **data}, source=where)
+
+    def warm_start(self, init: str | Path) -> None:
+        """The networks of another run (shapes checked against the config); optimisers and
+        buffers start empty (few-shot fine-tuning, paper.generalization)."""
+        for name, net in checkpoint.load(init, expected=self.cfg)[1].items():
+            self.nets[name].load_state_dict(net.state_dict())
+
+    def act(self, first: int, count: int) -> list[dict[str, Any]]:
+        gbuf, sbuf = self.buffers["global_buffer"], self.buffers["selection_buffer"]
+        return self.step_fn(self.nets, self.cfg, self.rng, self.gen, gbuf, sbuf, self.sequencer, count)
+
+    def update(self) -> dict[str, float]:
+        return update(self.nets, self.opts, self.buffers["global_buffer"], self.buffers["selection_buffer"],
+                      self.cfg, self.rng)
+
+    def evaluate(self) -> dict[str, Any]:
+        return run_eval(self.nets, self.cfg, self.held_out)
+
+    def save_checkpoint(self, done: int) -> None:
+        checkpoint.save(self.out / "checkpoint.pt", self.cfg, self.nets, done)
+
+    def curve_title(self, done: int) -> str:
+        cfg = self.cfg
+        return (f"{cfg.env} ({cfg.family}), seed {cfg.seed}: {done} episodes in {self.wall:.0f} s (metrics.csv "
+                f"charts/wall_s); decode {cfg.global_decode}, rewards {cfg.reward_scale}")
 
 
 def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
           command: str = "", init: str | Path | None = None, require_resume: bool = False,
           stop: runfolder.StopRequest | None = None) -> dict[str, Any]:
-    """Train ``cfg`` into ``out``. ``init``: a checkpoint whose networks a fresh run starts from
-    (few-shot fine-tuning, paper.generalization; optimisers and buffers start
-    empty; ignored when the run resumes).
+    """Train ``cfg`` into ``out`` (:class:`ThreeLayerLoop` on :class:`learned.kit.loop.Loop`).
+    ``init``: a checkpoint whose networks a fresh run starts from (few-shot fine-tuning,
+    paper.generalization; optimisers and buffers start empty; ignored when the run resumes).
 
     A fresh run (``resume`` false) refuses a folder that already holds a run. ``resume``
     continues from ``out/resume.pt`` when there is one, else starts at episode 0 (what the
@@ -490,109 +438,13 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, progress: 
     --resume``: then a missing resume.pt is refused). ``stop`` (entered): a signal it caught
     ends the run at the next step, after writing the resume state; the result's
     ``interrupted`` then names the signal."""
-    out = Path(out)
-    if not resume:
-        runfolder.check_fresh(out)
-    elif require_resume:
-        runfolder.check_resumable(out)
-    out.mkdir(parents=True, exist_ok=True)
-    torch.set_num_threads(cfg.threads)
-    # --- seeding: every random draw comes from these two generators
-    rng = np.random.default_rng(cfg.seed)
-    gen = torch.Generator().manual_seed(cfg.seed)
-    # --- networks and optimisers (Adam; Table 1 learning rates)
-    nets = checkpoint.build_networks(cfg, seed=cfg.seed)
-    opts = {
-        "actor": torch.optim.Adam(nets["actor"].parameters(), lr=cfg.actor_lr),
-        "critic": torch.optim.Adam([{"params": nets["critic"].parameters(), "lr": cfg.critic_lr},
-                                    {"params": nets["mixer"].parameters(), "lr": cfg.mixer_lr}]),
-        "selector": torch.optim.Adam(nets["selector"].parameters(), lr=cfg.selection_actor_lr),
-        "selection_critic": torch.optim.Adam(nets["selection_critic"].parameters(), lr=cfg.selection_critic_lr),
-    }
-    gbuf, sbuf = buffers(cfg)
-    start, wall0 = 0, 0.0
-    if resume and (out / "resume.pt").is_file():
-        start, wall0 = _resume(out / "resume.pt", cfg, nets, opts, gbuf, sbuf, rng, gen)
-    elif init is not None:  # warm start: the networks of another run (shapes checked against cfg)
-        for name, net in checkpoint.load(init, expected=cfg)[1].items():
-            nets[name].load_state_dict(net.state_dict())
-    rows = read_csv(out / "metrics.csv", start) if start else []
-    evals = read_csv(out / "eval.csv", start + 1) if start else []
-    held_out = eval_instances(cfg) if cfg.eval_every else []
-    # the Sequence layer scores eq. 4 (logged; the Global reward with global_reward = "eq4"):
-    # cheapest insertion, or pick order with sequencer = "none"
-    sequencer = training_sequencer(cfg.sequencer)
-    step_fn = dynamic_step if cfg.env == "dynamic" else static_step
-
-    def save_all(episode: int) -> None:
-        checkpoint.save(out / "checkpoint.pt", cfg, nets, episode)
-        buf = io.BytesIO()
-        torch.save({"config": json.dumps(cfg.to_dict()), "episode": episode, "wall_s": wall,
-                    "networks": {k: v.state_dict() for k, v in nets.items()},
-                    "optimizers": {k: v.state_dict() for k, v in opts.items()},
-                    "global_buffer": gbuf.state_dict(), "selection_buffer": sbuf.state_dict(),
-                    "rng": json.dumps(rng.bit_generator.state), "torch_rng": gen.get_state()}, buf)
-        write_atomic(out / "resume.pt", buf.getvalue())
-        write_csv(out / "metrics.csv", METRICS, rows)
-        write_csv(out / "eval.csv", EVAL_METRICS, evals)
-        plot(out / "curve.png", rows, evals, f"{cfg.env} ({cfg.family}), seed {cfg.seed}: {episode} episodes in "
-             f"{wall:.0f} s (metrics.csv charts/wall_s); decode {cfg.global_decode}, rewards {cfg.reward_scale}")
-        meta = {"command": command, "episodes_done": episode, "wall_s": round(wall, 1), "config": cfg.to_dict()}
-        write_atomic(out / "run.json", json.dumps(meta, indent=1) + "\n")
-
-    # --- the loop
-    t0 = time.perf_counter() - wall0
-    wall = wall0
-    bar = Progress(cfg.episodes, start, unit="episode", label="mrta train", enabled=progress)
-    done, interrupted = start, None
-    for episode, count in steps(start, cfg):
-        stats = step_fn(nets, cfg, rng, gen, gbuf, sbuf, sequencer, count)
-        losses: dict[str, list[float]] = {}
-        for _ in range(cfg.updates_per_episode * count):  # the replay of `count` one-episode steps
-            for key, v in update(nets, opts, gbuf, sbuf, cfg, rng).items():
-                losses.setdefault(key, []).append(v)
-        wall = time.perf_counter() - t0
-        done = episode + count
-        for x, st in enumerate(stats):  # one row per episode; the step's losses on each
-            rows.append({"episode": episode + x, **st, **{k: statistics.fmean(v) for k, v in losses.items()},
-                         "charts/wall_s": round(wall, 2)})
-        if cfg.eval_every and (done % cfg.eval_every == 0 or done == cfg.episodes):
-            evals.append({"episode": done, **run_eval(nets, cfg, held_out)})
-        bar.update(count, **{"return": statistics.fmean(r["charts/episode_return"] for r in stats),
-                             "eval": evals[-1]["eval/objective_greedy"] if evals else None})
-        saved = done % cfg.checkpoint_every == 0 or done == cfg.episodes
-        if saved:
-            save_all(done)
-        if stop and done < cfg.episodes:  # a signal: keep the work (resume state at this episode) and stop
-            if not saved:
-                save_all(done)
-            interrupted = stop.name
-            break
-    bar.close()
-    if start >= cfg.episodes and not (out / "checkpoint.pt").is_file():
-        save_all(start)
-    return {"episodes": cfg.episodes, "started_at": start, "wall_s": wall, "done": done,
-            "last_eval": evals[-1] if evals else None, "interrupted": interrupted}
+    return ThreeLayerLoop(cfg, out, resume=resume, progress=progress, command=command, init=init,
+                          require_resume=require_resume, stop=stop).run()
 
 
-def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
+def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,  # noqa: F811
               command: str, overrides: dict[str, Any] | None = None, guard: bool = False) -> str | tuple[str, int]:
     """``mrta train`` for the three-layer configs (entry point ``three-layer`` of the
-    ``mrta_opt.trainers`` group); returns the summary line, or ``(line, exit status)`` when a
-    signal stopped the run. ``overrides``: ``--set`` fields; ``guard`` (the command): a
-    ``--resume`` without resume.pt is refused and SIGINT / SIGTERM save a resume point."""
-    cfg = TrainConfig.from_toml(config)
-    if overrides:
-        cfg = TrainConfig.from_dict({**cfg.to_dict(), **overrides}, source="--set")
-    flags = {k: v for k, v in (("episodes", steps), ("seed", seed)) if v is not None}
-    if flags:
-        cfg = TrainConfig.from_dict({**cfg.to_dict(), **flags}, source="--episodes/--seed")
-    with runfolder.StopRequest(enabled=guard) as stop:
-        res = train(cfg, out, resume=resume, progress=progress, command=command, require_resume=guard, stop=stop)
-    if res["interrupted"]:
-        return runfolder.interrupted_line(stop, "episode", res["done"], Path(out)), stop.exit_status
-    ev = res["last_eval"]
-    tail = f", held-out greedy objective {float(ev['eval/objective_greedy']):.2f}" if ev else ""  # (from eval.csv: str)
-    end = max(res["episodes"], res["started_at"])  # a resumed run already past --episodes trains none
-    return (f"trained {end - res['started_at']} episodes ({res['started_at']} -> {end}) "
-            f"in {res['wall_s']:.0f}s{tail} -> {out}/checkpoint.pt")
+    ``mrta_opt.trainers`` group; :func:`learned.kit.loop.cli`)."""
+    return cli(ThreeLayerLoop, TrainConfig, config=config, out=out, resume=resume, steps=steps, seed=seed,
+               progress=progress, command=command, overrides=overrides, guard=guard)

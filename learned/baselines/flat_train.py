@@ -5,7 +5,7 @@ replay (:class:`learned.sac.TensorBuffer`), soft updates, CSV columns, curve and
 
 Acting is batched as in the three-layer trainer: ``envs_per_step`` (E) episodes run side by
 side (fewer where a step would cross a checkpoint or evaluation boundary, so a resumed run
-takes the same steps as one never interrupted: :func:`learned.train.steps`) and every
+takes the same steps as one never interrupted: :func:`learned.kit.loop.steps`) and every
 decision step is one actor forward pass for all of them (static: one decision
 per episode; dynamic: the episodes' simulators advance in lockstep, one round each per
 step). Each training step then takes ``updates_per_episode × E`` gradient steps of
@@ -18,30 +18,24 @@ Outputs in ``out``: ``metrics.csv``, ``eval.csv``, ``curve.png``, ``checkpoint.p
 
 from __future__ import annotations
 
-import io
-import json
 import statistics
-import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
 from mrta_opt.evaluator import evaluate_indices
-from mrta_opt.io import write_atomic
-from learned import runfolder
 from learned.baselines import flat_sac as fs
 from learned.episodes import episode_scale, eval_instances, sample_instance
+from learned.kit import runfolder
+from learned.kit.loop import EVAL_METRICS, Loop, cli  # noqa: F401 (flat_train.EVAL_METRICS: the old path)
 from learned.sac import TensorBuffer, soft_update
-from learned.progress import Progress
 from learned.sequencing import training_sequencer
-from learned.train import plot, read_csv, steps, write_csv
+from learned.train import PANELS
 
 METRICS = ("episode", "charts/episode_return", "charts/global_reward", "charts/dis_cost", "charts/tasks_done",
            "charts/robots_used", "charts/rounds", "charts/entropy", "losses/global_critic", "losses/global_actor",
            "charts/wall_s")
-EVAL_METRICS = ("episode", "eval/objective_greedy", "eval/dis_cost_greedy", "eval/tasks_done_greedy")
 
 
 def make_buffer(cfg: fs.FlatConfig) -> TensorBuffer:
@@ -172,39 +166,40 @@ def held_out_instances(cfg: fs.FlatConfig) -> list:
             for s, i in enumerate(insts)]
 
 
-RESUME_KEYS = ("config", "episode", "wall_s", "networks", "optimizers", "buffer", "rng", "torch_rng")
+class SacFlatLoop(Loop):
+    """The sac-flat method on the kit's loop: one actor forward pass for ``count`` episodes
+    (:func:`static_batch` / :func:`dynamic_batch`), :func:`update` trains actor and critic."""
 
+    method = "sac-flat"
+    label = "mrta train sac-flat"
+    metrics = METRICS
+    panels = PANELS
 
-def _resume(path: Path, cfg, nets, opts, buf, rng, gen) -> tuple[int, float]:
-    from learned.checkpoint import CheckpointError, _why, load_file
+    def build(self) -> None:
+        cfg = self.cfg
+        self.nets = nets = fs.build_networks(cfg, seed=cfg.seed)
+        self.opts = {"actor": torch.optim.Adam(nets["actor"].parameters(), lr=cfg.actor_lr),
+                     "critic": torch.optim.Adam([{"params": nets["critic"].parameters(), "lr": cfg.critic_lr},
+                                                 {"params": nets["mixer"].parameters(), "lr": cfg.mixer_lr}])}
+        self.buffers = {"buffer": make_buffer(cfg)}
+        self.held_out = held_out_instances(cfg) if cfg.eval_every else []
+        self.sequencer = training_sequencer(cfg.sequencer)
+        self.batch_fn = dynamic_batch if cfg.env == "dynamic" else static_batch
 
-    state = load_file(path)
-    if not isinstance(state, dict) or any(k not in state for k in RESUME_KEYS):
-        raise CheckpointError(str(path), f"not a sac-flat resume state (keys {', '.join(RESUME_KEYS)})")
-    try:
-        saved = fs.FlatConfig.from_dict(json.loads(state["config"]), source=f"{path}:config")
-    except (TypeError, ValueError) as exc:
-        raise CheckpointError(f"{path}:config", str(exc)[:300]) from None
-    if saved.replace(episodes=cfg.episodes) != cfg:
-        raise CheckpointError(str(path), "was written with a different config (only `episodes` may change on resume)")
-    try:
-        for name, sd in state["networks"].items():
-            nets[name].load_state_dict(sd)
-        for name, sd in state["optimizers"].items():
-            opts[name].load_state_dict(sd)
-        buf.load_state_dict(state["buffer"])
-        rng.bit_generator.state = json.loads(state["rng"])
-        gen.set_state(state["torch_rng"])
-        episode, wall = int(state["episode"]), float(state["wall_s"])
-    except Exception as exc:  # any state of the wrong form: one line, not a traceback
-        raise CheckpointError(str(path), f"cannot resume from it ({_why(exc)})") from None
-    return episode, wall
+    def act(self, first: int, count: int) -> list[dict[str, Any]]:
+        return self.batch_fn(self.nets, self.cfg, self.rng, self.gen, self.buffers["buffer"], self.sequencer, count)
 
+    def update(self) -> dict[str, float]:
+        return update(self.nets, self.opts, self.buffers["buffer"], self.cfg, self.rng)
 
-def _crossed(before: int, now: int, every: int, last: int) -> bool:
-    """Whether a batch that took the episode count from ``before`` to ``now`` passed a multiple
-    of ``every`` (or ended the run)."""
-    return now // every > before // every or now == last
+    def evaluate(self) -> dict[str, Any]:
+        return run_eval(self.nets, self.cfg, self.held_out, self.sequencer)
+
+    def save_checkpoint(self, done: int) -> None:
+        fs.save(self.out / "checkpoint.pt", self.cfg, self.nets, done)
+
+    def curve_title(self, done: int) -> str:
+        return f"sac-flat {self.cfg.env} ({self.cfg.family}), seed {self.cfg.seed}"
 
 
 def train(cfg: fs.FlatConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
@@ -212,100 +207,12 @@ def train(cfg: fs.FlatConfig, out: str | Path, *, resume: bool = False, progress
           ) -> dict[str, Any]:
     """Train ``cfg`` into ``out`` (``resume``, ``require_resume``, ``stop``: as
     :func:`learned.train.train`)."""
-    out = Path(out)
-    if not resume:
-        runfolder.check_fresh(out)
-    elif require_resume:
-        runfolder.check_resumable(out)
-    out.mkdir(parents=True, exist_ok=True)
-    torch.set_num_threads(cfg.threads)
-    rng = np.random.default_rng(cfg.seed)
-    gen = torch.Generator().manual_seed(cfg.seed)
-    nets = fs.build_networks(cfg, seed=cfg.seed)
-    opts = {"actor": torch.optim.Adam(nets["actor"].parameters(), lr=cfg.actor_lr),
-            "critic": torch.optim.Adam([{"params": nets["critic"].parameters(), "lr": cfg.critic_lr},
-                                        {"params": nets["mixer"].parameters(), "lr": cfg.mixer_lr}])}
-    buf = make_buffer(cfg)
-    start, wall = 0, 0.0
-    if resume and (out / "resume.pt").is_file():
-        start, wall = _resume(out / "resume.pt", cfg, nets, opts, buf, rng, gen)
-    rows = read_csv(out / "metrics.csv", start) if start else []
-    evals = read_csv(out / "eval.csv", start + 1) if start else []
-    held_out = held_out_instances(cfg) if cfg.eval_every else []
-    sequencer = training_sequencer(cfg.sequencer)
-    batch_fn = dynamic_batch if cfg.env == "dynamic" else static_batch
-
-    def save_all(episode: int) -> None:
-        fs.save(out / "checkpoint.pt", cfg, nets, episode)
-        b = io.BytesIO()
-        torch.save({"config": json.dumps(cfg.to_dict()), "episode": episode, "wall_s": wall,
-                    "networks": {k: v.state_dict() for k, v in nets.items()},
-                    "optimizers": {k: v.state_dict() for k, v in opts.items()}, "buffer": buf.state_dict(),
-                    "rng": json.dumps(rng.bit_generator.state), "torch_rng": gen.get_state()}, b)
-        write_atomic(out / "resume.pt", b.getvalue())
-        write_csv(out / "metrics.csv", METRICS, rows)
-        write_csv(out / "eval.csv", EVAL_METRICS, evals)
-        plot(out / "curve.png", rows, evals, f"sac-flat {cfg.env} ({cfg.family}), seed {cfg.seed}")
-        meta = {"command": command, "method": "sac-flat", "episodes_done": episode, "wall_s": round(wall, 1),
-                "config": cfg.to_dict()}
-        write_atomic(out / "run.json", json.dumps(meta, indent=1) + "\n")
-
-    t0, wall_start = time.perf_counter() - wall, wall
-    bar = Progress(cfg.episodes, start, unit="episode", label="mrta train sac-flat", enabled=progress)
-    episode, interrupted = start, None
-    while episode < cfg.episodes:
-        count = next(steps(episode, cfg))[1]  # never across a checkpoint or eval boundary: resume == one run
-        batch_rows = batch_fn(nets, cfg, rng, gen, buf, sequencer, count)
-        losses: dict[str, list[float]] = {}
-        for _ in range(cfg.updates_per_episode * count):  # the replay of `count` one-episode steps
-            for key, v in update(nets, opts, buf, cfg, rng).items():
-                losses.setdefault(key, []).append(v)
-        mean = {k: statistics.fmean(v) for k, v in losses.items()}
-        wall = time.perf_counter() - t0
-        for x, r in enumerate(batch_rows):
-            rows.append({"episode": episode + x, **r, **mean, "charts/wall_s": round(wall, 2)})
-        before, episode = episode, episode + count
-        if cfg.eval_every and _crossed(before, episode, cfg.eval_every, cfg.episodes):
-            evals.append({"episode": episode, **run_eval(nets, cfg, held_out, sequencer)})
-        bar.update(count, **{"return": statistics.fmean(r["charts/episode_return"] for r in batch_rows),
-                             "eval": evals[-1]["eval/objective_greedy"] if evals else None})
-        saved = _crossed(before, episode, cfg.checkpoint_every, cfg.episodes)
-        if saved:
-            save_all(episode)
-        if stop and episode < cfg.episodes:  # a signal: keep the work (resume state at this episode) and stop
-            if not saved:
-                save_all(episode)
-            interrupted = stop.name
-            break
-    bar.close()
-    if start >= cfg.episodes and not (out / "checkpoint.pt").is_file():
-        save_all(start)
-    return {"episodes": cfg.episodes, "started_at": start, "wall_s": wall, "run_s": wall - wall_start,
-            "done": episode, "last_eval": evals[-1] if evals else None, "interrupted": interrupted}
+    return SacFlatLoop(cfg, out, resume=resume, progress=progress, command=command, require_resume=require_resume,
+                       stop=stop).run()
 
 
 def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
               command: str, overrides: dict[str, Any] | None = None, guard: bool = False) -> str | tuple[str, int]:
-    """``mrta train`` for ``method = "sac-flat"`` configs; returns the summary line, or ``(line,
-    exit status)`` when a signal stopped the run (``overrides``, ``guard``: as
-    :func:`learned.train.cli_train`)."""
-    from learned.config import read_toml
-
-    data = read_toml(config)
-    cfg = fs.FlatConfig.from_dict(data, source=Path(config).name)
-    if overrides:
-        cfg = fs.FlatConfig.from_dict({**cfg.to_dict(), **overrides}, source="--set")
-    flags = {k: v for k, v in (("episodes", steps), ("seed", seed)) if v is not None}
-    if flags:
-        cfg = fs.FlatConfig.from_dict({**cfg.to_dict(), **flags}, source="--episodes/--seed")
-    with runfolder.StopRequest(enabled=guard) as stop:
-        res = train(cfg, out, resume=resume, progress=progress, command=command, require_resume=guard, stop=stop)
-    if res["interrupted"]:
-        return runfolder.interrupted_line(stop, "episode", res["done"], Path(out)), stop.exit_status
-    ev = res["last_eval"]
-    tail = f", held-out greedy objective {float(ev['eval/objective_greedy']):.2f}" if ev else ""  # (eval.csv: str)
-    end = max(res["episodes"], res["started_at"])  # a resumed run already past --episodes trains none
-    done = end - res["started_at"]
-    rate = f", {done / res['run_s']:.2f} episodes/s" if done and res["run_s"] > 0 else ""
-    return (f"trained sac-flat {done} episodes ({res['started_at']} -> {end}) in {res['wall_s']:.0f}s"
-            f"{rate}{tail} -> {out}/checkpoint.pt")
+    """``mrta train`` for ``method = "sac-flat"`` configs (:func:`learned.kit.loop.cli`)."""
+    return cli(SacFlatLoop, fs.FlatConfig, config=config, out=out, resume=resume, steps=steps, seed=seed,
+               progress=progress, command=command, overrides=overrides, guard=guard, label="sac-flat ")

@@ -39,9 +39,12 @@ def _metrics(out):
     return [{k: v for k, v in r.items() if "wall" not in k} for r in R.read_rows(out / "metrics.csv")]
 
 
-@pytest.mark.parametrize("where", ["write_csv", "plot"], ids=["before-metrics.csv", "before-run.json"])
+@pytest.mark.parametrize("where", ["runfolder.write_csv", "loop.plot"], ids=["before-metrics.csv", "before-run.json"])
 def test_a_chunk_killed_inside_the_trainers_save_is_redone(tmp_path, monkeypatch, where):
-    import learned.train as T
+    import importlib
+
+    module, _, where = where.rpartition(".")
+    T = importlib.import_module(f"learned.kit.{module}")
 
     ref_run = _run(tmp_path / "ref")
     R.execute(ref_run, tmp_path / "ref")  # uninterrupted
