@@ -33,25 +33,25 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import io
 import json
 import math
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, ClassVar, Iterator
 
 import torch
 
-from learned import runfolder
-from learned.checkpoint import load_file, torch_load
-from learned.progress import Progress
-from learned.sequence.pointer import (PointerConfig, SequencePolicy, build, check_state,
-                                      config_from_dict, path_length, save_policy)
+from learned.kit import runfolder
+from learned.kit.checkpoint import torch_load
+from learned.kit.config import ConfigBase
+from learned.kit.curve import Panel, plot
+from learned.kit.loop import Loop
+from learned.sequence.pointer import PointerConfig, SequencePolicy, build, config_from_dict, path_length, save_policy
 from mrta_opt.errors import InputError
-from mrta_opt.io import read_toml, write_atomic
+from mrta_opt.io import write_atomic
 
-TRAIN_FORMAT = "mrta-sequence-train/1"
 SCALARS = ["step", "n", "charts/avg_length", "charts/val_length_n20", "losses/actor",
            "losses/critic", "charts/entropy", "charts/lr", "charts/grad_norm", "charts/elapsed_s"]
 
@@ -60,8 +60,11 @@ BASELINES = ("critic", "greedy", "samples")
 
 
 @dataclass(frozen=True)
-class TrainConfig:
-    """Training settings. Paper values (Table 1) where it gives them; others from Bello et al."""
+class SequenceConfig(ConfigBase):
+    """Training settings of the pointer network (:class:`learned.kit.config.ConfigBase`). Paper
+    values (Table 1) where it gives them; others from Bello et al."""
+
+    nested: ClassVar = {"network": config_from_dict}
 
     network: PointerConfig = field(default_factory=PointerConfig)
     seed: int = 0
@@ -112,28 +115,19 @@ class TrainConfig:
             if getattr(self, name) < 1:
                 raise InputError(name, f"must be >= 1, got {getattr(self, name)}")
 
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
     @classmethod
-    def from_dict(cls, data: dict) -> TrainConfig:
-        data = dict(data)
-        net = config_from_dict(data.pop("network", {}), "network")
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise InputError("config", f"unknown training config fields {unknown}")
-        return cls(network=net, **data)
+    def load(cls, path: str | Path) -> SequenceConfig:
+        return cls.from_toml(path)
 
-    @classmethod
-    def load(cls, path: str | Path) -> TrainConfig:
-        return cls.from_dict(read_toml(path))  # (size-capped: --config /dev/zero is one line)
+
+#: The old name (the three-layer config is :class:`learned.config.TrainConfig`).
+TrainConfig = SequenceConfig
 
 
 # Fields that may change between a run and its resumption without invalidating the state
 # (changing entropy_coef turns the resumption into fine-tuning; the CSV keeps the history).
-RESUMABLE = {"steps", "time_budget_s", "log_every", "val_every", "checkpoint_every", "threads",
-             "entropy_coef"}  # a loss weight: changing it on resume is fine-tuning
+RESUMABLE = ("steps", "time_budget_s", "log_every", "val_every", "checkpoint_every", "threads",
+             "entropy_coef")  # a loss weight: changing it on resume is fine-tuning
 
 
 def sample_batch(gen: torch.Generator, batch: int, n: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -141,76 +135,21 @@ def sample_batch(gen: torch.Generator, batch: int, n: int) -> tuple[torch.Tensor
     return torch.rand(batch, 2, generator=gen), torch.rand(batch, n, 2, generator=gen)
 
 
-def lr_at(base: float, cfg: TrainConfig, step: int) -> float:
+def lr_at(base: float, cfg: SequenceConfig, step: int) -> float:
     return base * cfg.lr_decay ** (step // cfg.lr_decay_every)
 
 
-def save_training(path: Path, cfg: TrainConfig, step: int, actor, critic, actor_opt, critic_opt,
-                  gen: torch.Generator) -> None:
-    buf = io.BytesIO()
-    torch.save({"format": TRAIN_FORMAT, "config": cfg.to_dict(), "step": step,
-                "actor": actor.state_dict(), "critic": critic.state_dict(),
-                "actor_opt": actor_opt.state_dict(), "critic_opt": critic_opt.state_dict(),
-                "generator": gen.get_state()}, buf)
-    write_atomic(path, buf.getvalue())
-
-
-def load_training(path: Path, cfg: TrainConfig, actor, critic, actor_opt, critic_opt,
-                  gen: torch.Generator) -> int:
-    """Restore a training checkpoint into the given objects; return its step.
-
-    Raises InputError naming the field if the stored config differs from ``cfg`` in anything
-    but :data:`RESUMABLE`, or if a tensor's shape does not match.
-    """
-    data = load_file(path)  # (one CheckpointError line for a missing or unreadable file)
-    if not isinstance(data, dict) or data.get("format") != TRAIN_FORMAT:
-        raise InputError(str(path), f"not a {TRAIN_FORMAT} checkpoint")
-    stored, wanted = data["config"], cfg.to_dict()
-    diff = sorted(k for k in wanted if k not in RESUMABLE and stored.get(k) != wanted[k])
-    if diff:
-        raise InputError(str(path), "checkpoint config differs in " + ", ".join(
-            f"{k} (checkpoint {stored.get(k)!r}, config {wanted[k]!r})" for k in diff))
-    check_state(actor, data["actor"], f"{path}: actor")
-    check_state(critic, data["critic"], f"{path}: critic")
-    actor_opt.load_state_dict(data["actor_opt"])
-    critic_opt.load_state_dict(data["critic_opt"])
-    gen.set_state(data["generator"])
-    return int(data["step"])
-
-
 def plot_curve(csv_path: Path, png_path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """``curve.png`` of a run's ``scalars.csv`` (:func:`learned.kit.curve.plot`)."""
     rows = runfolder.read_rows(csv_path, "step")
-    steps = [int(r["step"]) for r in rows]
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
-    val = [(int(r["step"]), float(r["charts/val_length_n20"])) for r in rows
-           if r["charts/val_length_n20"]]
-    axes[0].plot(steps, [float(r["charts/avg_length"]) / math.sqrt(max(int(r["n"]), 1))
-                         for r in rows], lw=0.6)
-    axes[0].set_title("sampled length / sqrt(n) (map units)")
-    if val:
-        axes[1].plot(*zip(*val), marker=".")
-    axes[1].set_title("greedy length, fixed n=20 validation set (map units)")
-    critic = [(int(r["step"]), float(r["losses/critic"])) for r in rows if r["losses/critic"]]
-    if critic:
-        axes[2].plot(*zip(*critic), lw=0.6)
-        axes[2].set_yscale("log")
-        axes[2].set_title("losses/critic (MSE)")
-    else:
-        axes[2].plot(steps, [float(r["losses/actor"]) for r in rows], lw=0.6)
-        axes[2].set_title("losses/actor")
-    for ax in axes:
-        ax.set_xlabel("step")
-    # tight_layout costs seconds on this box; fixed margins do.
-    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.15, top=0.9, wspace=0.25)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    write_atomic(png_path, buf.getvalue())
+    critic = any(r["losses/critic"] for r in rows)
+    panels = (Panel("sampled length / sqrt(n) (map units)",
+                    lambda r: float(r["charts/avg_length"]) / math.sqrt(max(int(r["n"]), 1)), smooth=False),
+              Panel("greedy length, fixed n=20 validation set (map units)", "charts/val_length_n20", smooth=False,
+                    marker="."),
+              Panel("losses/critic (MSE)", "losses/critic", smooth=False, log=True) if critic else
+              Panel("losses/actor", "losses/actor", smooth=False))
+    plot(png_path, rows, panels, x="step", width=13 / 3)
 
 
 def load_init(path: str | Path, actor) -> int:
@@ -222,52 +161,61 @@ def load_init(path: str | Path, actor) -> int:
     return int(data.get("step", 0))
 
 
-def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: str | Path | None = None,
-          command: str | None = None, progress: bool = True, plot: bool = True,
-          init: str | Path | None = None, stop: runfolder.StopRequest | None = None) -> dict:
-    """Run (or resume) training; return a summary dict (also stored next to ``export``).
+class SequenceLoop(Loop):
+    """REINFORCE on the kit's loop: one step is one batch of one size n (:meth:`train_step`
+    replaces act + update: no replay); a row every ``log_every`` steps and at each validation;
+    ``checkpoint.pt`` is the resume state (the inference file is ``--export``'s)."""
 
-    ``init``: start the actor from this exported policy instead of the seed's random weights
-    (a fresh run otherwise: new optimizer state, step 0; ignored with ``resume``). A fresh run
-    refuses a folder that already holds one (it used to delete its scalars.csv).
+    method = "sequence"
+    unit = "step"
+    total_field = "steps"
+    label = "sequence"
+    metrics = tuple(SCALARS)
+    eval_metrics = ()
+    metrics_file = "scalars.csv"
+    state_file = "checkpoint.pt"
+    resumable = RESUMABLE
+    key_offset = 1
 
-    ``plot=False`` skips ``curve.png`` (matplotlib is the slowest part of a tiny run).
-    ``stop``: as :func:`learned.train.train` (the checkpoint is written at the step it stops
-    after; the summary's ``interrupted`` names the signal).
-    """
-    out = Path(out)
-    if not resume:
-        runfolder.check_fresh(out)
-    out.mkdir(parents=True, exist_ok=True)
-    ckpt_path, csv_path = out / "checkpoint.pt", out / "scalars.csv"
-    torch.set_num_threads(cfg.threads)
+    def seed(self) -> None:
+        # parameters from cfg.seed (pointer.build, forked RNG), data and actions from one generator
+        self.rng = None
+        self.gen = torch.Generator().manual_seed(self.cfg.seed + 1)
 
-    # Seeding: parameters from cfg.seed, data/actions from one generator (no global RNG).
-    actor, critic = build(cfg.network, cfg.seed)
-    actor_opt = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr)
-    critic_opt = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr)
-    gen = torch.Generator().manual_seed(cfg.seed + 1)
-    val_gen = torch.Generator().manual_seed(10_007 + cfg.seed)
-    val_start, val_locs = sample_batch(val_gen, cfg.val_instances, 20)
+    def build(self) -> None:
+        cfg = self.cfg
+        self.actor, self.critic = build(cfg.network, cfg.seed)
+        self.nets = {"actor": self.actor, "critic": self.critic}
+        self.opts = {"actor": torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr),
+                     "critic": torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr)}
+        val_gen = torch.Generator().manual_seed(10_007 + cfg.seed)
+        self.val_start, self.val_locs = sample_batch(val_gen, cfg.val_instances, 20)
+        self.init_step: int | None = None
+        self.clock0 = time.monotonic()
 
-    step = 0
-    init_step = None
-    if init is not None and not resume:
-        init_step = load_init(init, actor)
-    if resume:
-        if not ckpt_path.is_file():
-            raise InputError(str(ckpt_path), "no checkpoint to resume from")
-        step = load_training(ckpt_path, cfg, actor, critic, actor_opt, critic_opt, gen)
-        runfolder.truncate_rows(csv_path, "step", step)  # rows after the checkpoint are redone
+    def warm_start(self, init: str | Path) -> None:
+        self.init_step = load_init(init, self.actor)
 
-    closed = cfg.return_to_start
-    t0 = time.monotonic()
-    bar = Progress(cfg.steps, step, unit="step", label="sequence", enabled=progress)
-    interrupted = None
-    while step < cfg.steps:
-        if cfg.time_budget_s and time.monotonic() - t0 > cfg.time_budget_s:
-            break
-        for opt, base in ((actor_opt, cfg.actor_lr), (critic_opt, cfg.critic_lr)):
+    def chunks(self, start: int) -> Iterator[tuple[int, int]]:
+        return ((step, 1) for step in range(start, self.cfg.steps))
+
+    def out_of_time(self) -> bool:
+        return bool(self.cfg.time_budget_s) and time.monotonic() - self.clock0 > self.cfg.time_budget_s
+
+    def checkpoint_due(self, done: int) -> bool:
+        return done % self.cfg.checkpoint_every == 0
+
+    def save_checkpoint(self, done: int) -> None:
+        return None  # checkpoint.pt is the resume state itself
+
+    def progress_metrics(self, rows: list[dict[str, Any]]) -> dict[str, Any]:
+        val = rows[-1]["charts/val_length_n20"] if rows else ""
+        return {"val_n20": round(float(val), 3) if val else None}
+
+    def train_step(self, first: int, count: int) -> list[dict[str, Any]]:
+        cfg, actor, critic, gen = self.cfg, self.actor, self.critic, self.gen
+        step = first
+        for opt, base in ((self.opts["actor"], cfg.actor_lr), (self.opts["critic"], cfg.critic_lr)):
             for group in opt.param_groups:
                 group["lr"] = lr_at(base, cfg, step)
         n = int(torch.randint(cfg.n_min, cfg.n_max + 1, (1,), generator=gen))
@@ -275,10 +223,10 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
         if cfg.baseline == "samples":  # rows i*S .. i*S+S-1 are instance i
             start = start.repeat_interleave(cfg.samples, 0)
             locs = locs.repeat_interleave(cfg.samples, 0)
+        closed = cfg.return_to_start
 
         actor.train()
-        actions, log_prob, entropy = actor(start, locs, decode="sample", generator=gen,
-                                           return_entropy=True)
+        actions, log_prob, entropy = actor(start, locs, decode="sample", generator=gen, return_entropy=True)
         length = path_length(start, locs, actions, closed)
 
         critic_loss = None
@@ -299,52 +247,65 @@ def train(cfg: TrainConfig, out: str | Path, *, resume: bool = False, export: st
         if cfg.entropy_coef:
             actor_loss = actor_loss - cfg.entropy_coef * entropy.mean()
 
-        actor_opt.zero_grad()
+        self.opts["actor"].zero_grad()
         actor_loss.backward()
         grad_norm = torch.nn.utils.clip_grad_norm_(actor.parameters(), cfg.grad_clip)
-        actor_opt.step()
+        self.opts["actor"].step()
         if critic_loss is not None:
-            critic_opt.zero_grad()
+            self.opts["critic"].zero_grad()
             critic_loss.backward()
             torch.nn.utils.clip_grad_norm_(critic.parameters(), cfg.grad_clip)
-            critic_opt.step()
+            self.opts["critic"].step()
         step += 1
+        self.wall = time.perf_counter() - self.t0
 
         val: float | None = None
         if step % cfg.val_every == 0 or step == cfg.steps:
             actor.eval()
             with torch.inference_mode():
-                greedy, _ = actor(val_start, val_locs, decode="greedy")
-                val = float(path_length(val_start, val_locs, greedy, closed).mean()) * cfg.map_size
-        bar.update(1, val_n20=None if val is None else round(val, 3))
-        if step % cfg.log_every == 0 or val is not None:
-            runfolder.append_row(csv_path, SCALARS, {"step": step, "n": n,
-                             "charts/avg_length": f"{float(length.mean()) * cfg.map_size:.5f}",
-                             "charts/val_length_n20": "" if val is None else f"{val:.5f}",
-                             "losses/actor": f"{actor_loss.item():.6g}",
-                             "losses/critic": "" if critic_loss is None else f"{critic_loss.item():.6g}",
-                             "charts/entropy": f"{entropy.mean().item():.4g}",
-                             "charts/lr": f"{lr_at(cfg.actor_lr, cfg, step - 1):.3g}",
-                             "charts/grad_norm": f"{float(grad_norm):.4g}",
-                             "charts/elapsed_s": f"{time.monotonic() - t0:.1f}"})
-        if step % cfg.checkpoint_every == 0:
-            save_training(ckpt_path, cfg, step, actor, critic, actor_opt, critic_opt, gen)
-        if stop and step < cfg.steps:
-            interrupted = stop.name
-            break
-    bar.close()
-    save_training(ckpt_path, cfg, step, actor, critic, actor_opt, critic_opt, gen)
-    if plot:
-        plot_curve(csv_path, out / "curve.png")
+                greedy, _ = actor(self.val_start, self.val_locs, decode="greedy")
+                val = float(path_length(self.val_start, self.val_locs, greedy, closed).mean()) * cfg.map_size
+        if not (step % cfg.log_every == 0 or val is not None):
+            return []
+        return [{"step": step, "n": n, "charts/avg_length": f"{float(length.mean()) * cfg.map_size:.5f}",
+                 "charts/val_length_n20": "" if val is None else f"{val:.5f}",
+                 "losses/actor": f"{actor_loss.item():.6g}",
+                 "losses/critic": "" if critic_loss is None else f"{critic_loss.item():.6g}",
+                 "charts/entropy": f"{entropy.mean().item():.4g}",
+                 "charts/lr": f"{lr_at(cfg.actor_lr, cfg, step - 1):.3g}",
+                 "charts/grad_norm": f"{float(grad_norm):.4g}",
+                 "charts/elapsed_s": f"{time.monotonic() - self.clock0:.1f}"}]
 
-    summary = {"command": command, "step": step, "wall_s_this_invocation": round(time.monotonic() - t0, 1),
-               "resumed": resume, "config": cfg.to_dict(), "run_dir": str(out), "interrupted": interrupted}
-    if init_step is not None:
-        summary["init"] = {"policy": str(init), "step": init_step}
+
+def train(cfg: SequenceConfig, out: str | Path, *, resume: bool = False, export: str | Path | None = None,
+          command: str | None = None, progress: bool = True, plot: bool = True,
+          init: str | Path | None = None, stop: runfolder.StopRequest | None = None) -> dict:
+    """Run (or resume) training (:class:`SequenceLoop`); return a summary dict (also stored next
+    to ``export``).
+
+    ``init``: start the actor from this exported policy instead of the seed's random weights
+    (a fresh run otherwise: new optimizer state, step 0; ignored with ``resume``). A fresh run
+    refuses a folder that already holds one (it used to delete its scalars.csv); ``resume``
+    needs its checkpoint.pt.
+
+    ``plot=False`` skips ``curve.png`` (matplotlib is the slowest part of a tiny run).
+    ``stop``: as :func:`learned.train.train` (the checkpoint is written at the step it stops
+    after; the summary's ``interrupted`` names the signal).
+    """
+    out = Path(out)
+    loop = SequenceLoop(cfg, out, resume=resume, progress=progress, command=command or "",
+                        init=None if resume else init, require_resume=resume, stop=stop)
+    res = loop.run()
+    if plot:
+        plot_curve(out / "scalars.csv", out / "curve.png")
+    summary = {"command": command, "step": res["done"], "wall_s_this_invocation": round(res["run_s"], 1),
+               "resumed": resume, "config": cfg.to_dict(), "run_dir": str(out), "interrupted": res["interrupted"]}
+    if loop.init_step is not None:
+        summary["init"] = {"policy": str(init), "step": loop.init_step}
     if export is not None:
         export = Path(export)
-        save_policy(export, actor, map_size=cfg.map_size, return_to_start=cfg.return_to_start,
-                    extra={"step": step})
+        save_policy(export, loop.actor, map_size=cfg.map_size, return_to_start=cfg.return_to_start,
+                    extra={"step": res["done"]})
         write_atomic(export.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
     return summary
 
@@ -368,7 +329,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
-    cfg = TrainConfig.load(args.config)
+    cfg = SequenceConfig.load(args.config)
     overrides = {k: v for k, v in (("steps", args.steps), ("time_budget_s", args.time_budget_s)) if v is not None}
     cfg = dataclasses.replace(cfg, **overrides)
     command = "python -m learned.sequence.train " + " ".join(sys.argv[1:] if argv is None else argv)
