@@ -1,5 +1,6 @@
 """The learned policy as ``mrta_opt`` solvers (entry points ``three-layer`` and
-``three-layer+ls``): one static instance = one allocation round through the three layers.
+``three-layer+ls``): one static instance = one allocation round through the three layers, on
+the kit's adapter (:mod:`learned.kit.solver`).
 
 The default checkpoint is ``learned/checkpoints/paper-static.pt`` (made by ``mrta train
 --config learned/configs/paper-static.toml``); ``params.checkpoint`` picks another one.
@@ -7,26 +8,18 @@ The default checkpoint is ``learned/checkpoints/paper-static.pt`` (made by ``mrt
 
 from __future__ import annotations
 
-import functools
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
 from mrta_opt.errors import InputError
-from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
-from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
-from mrta_opt.solvers.deadline import stop_info
 from mrta_opt.solvers.registry import missing_requirement
+from learned.kit.solver import (LEARNED_EXTRA, REQUIRES, PolicySolver, cached_loader,  # noqa: F401 (old paths)
+                                simulator_policy)
 
 CHECKPOINTS = Path(__file__).resolve().parent / "checkpoints"
 DEFAULT_CHECKPOINT = CHECKPOINTS / "paper-static.pt"
-#: What the policy imports only when it runs, and what to install when it is missing: the
-#: registries read both (``requires``/``requires_hint``), so without torch ``mrta solvers`` says
-#: so, ``--solvers all`` skips these solvers and naming one is a one-line error.
-REQUIRES = ("torch",)
-LEARNED_EXTRA = "needs the learned extra (pip install -c constraints.txt -e '.[learned]')"
 
 
 def _require_torch(field: str) -> None:
@@ -78,11 +71,10 @@ def load_policy(path: str | Path = DEFAULT_CHECKPOINT, *, sequencer: str = "auto
         raise InputError("checkpoint", f"{p} not found; train one with `mrta train --config "
                                        f"learned/configs/paper-static.toml --out runs/NAME` and copy its "
                                        f"checkpoint.pt there (or pass params.checkpoint)")
-    return _load(str(p.resolve()), p.stat().st_mtime_ns, sequencer, decode)
+    return _load(p, sequencer, decode)
 
 
-@functools.lru_cache(maxsize=8)
-def _load(path: str, mtime: int, sequencer: str, decode: str = "auto"):
+def _build(path: str, sequencer: str, decode: str = "auto"):
     from learned import checkpoint
     from learned.policy import ThreeLayerPolicy
     from learned.sequencing import default_sequencer
@@ -102,6 +94,8 @@ def _load(path: str, mtime: int, sequencer: str, decode: str = "auto"):
     return policy
 
 
+_load = cached_loader(_build)
+
 #: Seconds per task² of the policy's first candidate (selection over robots × tasks; 2.6 s at
 #: n = 2 000, m = 40 on the shared 2-core box under load, ~45 s at n = 10 000): above half the
 #: time left, the solvers do not start it and return the cheap first plan instead.
@@ -113,72 +107,29 @@ def select_estimate(instance: Instance) -> float:
     return SELECT_S_PER_TASK2 * float(instance.n) ** 2
 
 
-class ThreeLayerSolver:
+class ThreeLayerSolver(PolicySolver):
+    """The three layers on one static instance (:class:`learned.kit.solver.PolicySolver`)."""
+
     name: ClassVar[str] = "three-layer"
     description: ClassVar[str] = "paper's three-layer RL policy (global allocation, selection, sequence)"
     params_type: ClassVar[type[ThreeLayerParams]] = ThreeLayerParams
-    warm_start: ClassVar[bool] = False
-    #: Greedy decoding (and sampling from ``seed``) repeats exactly.
-    deterministic: ClassVar[bool] = True
-    #: share of the time left the fallback first plan may take (see :func:`select_estimate`)
-    fallback_share: ClassVar[float] = 1.0
-    #: checkpoint used when params.checkpoint is empty
+    #: checkpoint used when params.checkpoint is empty (shipped with the package)
     default_checkpoint: ClassVar[Path] = DEFAULT_CHECKPOINT
-    requires: ClassVar[tuple[str, ...]] = REQUIRES
-    requires_hint: ClassVar[str] = LEARNED_EXTRA
+    train_config: ClassVar[str | None] = "paper-static"
+    ships_checkpoint: ClassVar[bool] = True
 
-    def supports(self, instance: Instance, params: ThreeLayerParams | None = None) -> str | None:
-        missing = missing_requirement(self)
-        if missing is not None:
-            return missing
-        p = params if isinstance(params, ThreeLayerParams) else ThreeLayerParams()
-        path = Path(p.checkpoint or self.default_checkpoint)
-        if not path.is_file():
-            return None  # solve() raises the one-line InputError naming params.checkpoint
-        # warm the cache with the policy solve() will use (sequencer and decode are part of its
-        # key): loading it there instead put a checkpoint load inside the timed solve
-        policy = load_policy(path, sequencer=p.sequencer, decode=p.decode)
-        if instance.k != policy.k:
-            return f"the checkpoint was trained for K = {policy.k} resources, instance has K = {instance.k}"
-        return None
+    def load(self, path: Path, params: ThreeLayerParams):
+        return load_policy(path, sequencer=params.sequencer, decode=params.decode)
 
-    def _plan(self, instance: Instance, seed: int, params: ThreeLayerParams, trace: Trace,
-              time_limit: float) -> dict[str, Any]:
-        policy = load_policy(params.checkpoint or self.default_checkpoint, sequencer=params.sequencer,
-                             decode=params.decode)
-        if instance.k != policy.k:
-            raise InputError("instance", f"K = {instance.k} resources, the checkpoint expects {policy.k}")
-        info: dict[str, Any] = {"mode": params.mode, "sequencer": type(policy.sequencer).__name__,
-                                "decode": policy.global_decode}
-        from mrta_opt.routes.first_plan import first_plan
-        from mrta_opt.routes.kit import RouteKit
-        from mrta_opt.solvers.deadline import fallback_plan
+    def estimate(self, instance: Instance, params: ThreeLayerParams) -> float:
+        return select_estimate(instance)
 
-        deadline = trace.start + time_limit
-        left = deadline - time.perf_counter()
-        if select_estimate(instance) > 0.5 * left:
-            # the policy's first candidate cannot stop half-way: do not start it; the cheap
-            # first plan instead (half the time left when a local search follows)
-            trace.offer(normalise_routes(instance, ()))
-            trace.offer(first_plan(RouteKit(instance), deadline=time.perf_counter() + left * self.fallback_share))
-            return {**info, "stopped": "time_limit", "skipped": "the policy would outrun the time limit"}
-        fallback = fallback_plan(RouteKit(instance), trace, time_limit)
+    def describe(self, policy, params: ThreeLayerParams) -> dict[str, Any]:
+        return {"mode": params.mode, "sequencer": type(policy.sequencer).__name__, "decode": policy.global_decode}
+
+    def plan(self, instance: Instance, policy, params: ThreeLayerParams, seed: int, deadline: float):
         plan = policy.plan(instance, mode=params.mode, n_samples=params.n_samples, seed=seed, deadline=deadline)
-        trace.offer(plan.routes)
-        info["policy_objective"] = plan.value
-        if time.perf_counter() >= deadline:  # the policy ran late: the fallback competes
-            trace.offer(fallback)
-            info["stopped"] = "time_limit"
-        return info
-
-    def solve(self, instance: Instance, *, time_limit: float, seed: int,
-              params: ThreeLayerParams | None = None, initial: IndexRoutes | None = None) -> SolveResult:
-        p = make_params(ThreeLayerParams, params)
-        trace = Trace(instance)
-        info = self._plan(instance, seed, p, trace, time_limit)
-        info.update(stop_info(trace, "stopped" in info or trace.elapsed() >= time_limit))
-        result = trace.result()
-        return SolveResult(routes=result.routes, trace=result.trace, info=info)
+        return plan.routes, {"policy_objective": plan.value}
 
 
 class ThreeLayerLSSolver(ThreeLayerSolver):
@@ -187,35 +138,14 @@ class ThreeLayerLSSolver(ThreeLayerSolver):
     #: the polish stops at a local optimum or at the time limit: runs repeat exactly only when
     #: the local optimum comes first (the contract test gives it a non-binding limit)
     deterministic: ClassVar[bool] = False
-    fallback_share: ClassVar[float] = 0.5
-
-    def solve(self, instance: Instance, *, time_limit: float, seed: int,
-              params: ThreeLayerParams | None = None, initial: IndexRoutes | None = None) -> SolveResult:
-        from mrta_opt.routes.kit import RouteKit
-        from mrta_opt.routes.search.driver import improve
-
-        p = make_params(ThreeLayerParams, params)
-        trace = Trace(instance)
-        info = self._plan(instance, seed, p, trace, time_limit)
-        # the local search is deterministic; it stops at a local optimum or at the time limit
-        polished = improve(RouteKit(instance), trace.best_routes, deadline=trace.start + time_limit)
-        trace.offer(polished)
-        info.update(stop_info(trace, "stopped" in info or trace.elapsed() >= time_limit))
-        result = trace.result()
-        return SolveResult(routes=result.routes, trace=result.trace, info=info)
+    polishes: ClassVar[bool] = True
 
 
 DYNAMIC_CHECKPOINT = CHECKPOINTS / "paper-dynamic.pt"
-
-
-def dynamic_policy(*, time_limit: float = 1.0, params: Any = None):
-    """Factory for the simulator's policy registry (entry point ``three-layer`` in the
-    ``mrta_opt.policies`` group): the three layers on each allocation round, from the
-    ``paper-dynamic`` checkpoint unless ``params.checkpoint`` names another. The policy needs no
-    time budget (one forward pass per round); ``time_limit`` is accepted for the contract."""
-    _require_torch("policy")
-    p = make_params(ThreeLayerParams, params)
-    return load_policy(p.checkpoint or DYNAMIC_CHECKPOINT, sequencer=p.sequencer, decode=p.decode)
+#: Factory for the simulator's policy registry (entry point ``three-layer`` in the
+#: ``mrta_opt.policies`` group): the three layers on each allocation round, from the
+#: ``paper-dynamic`` checkpoint unless ``params.checkpoint`` names another.
+dynamic_policy = simulator_policy(ThreeLayerSolver, lambda: DYNAMIC_CHECKPOINT, "paper-dynamic")
 
 
 # ---------------------------------------------------------------- the distance-aware variant
@@ -233,15 +163,10 @@ class ThreeLayerDistanceSolver(ThreeLayerSolver):
     description: ClassVar[str] = ("three-layer RL policy, variant: positions in the global layer, "
                                   "distance-aware selection (not the paper's setting)")
     default_checkpoint: ClassVar[Path] = DISTANCE_CHECKPOINT
+    train_config: ClassVar[str | None] = "paper-static-distance"
 
 
-def dynamic_distance_policy(*, time_limit: float = 1.0, params: Any = None):
-    """Simulator policy ``three-layer-distance``: :func:`dynamic_policy` with the
-    ``paper-dynamic-distance`` checkpoint (learned/configs/paper-dynamic-distance.toml)."""
-    _require_torch("policy")
-    p = make_params(ThreeLayerParams, params)
-    return load_policy(p.checkpoint or DYNAMIC_DISTANCE_CHECKPOINT, sequencer=p.sequencer, decode=p.decode)
-
-
-for _factory in (dynamic_policy, dynamic_distance_policy):  # read by mrta_opt.dynamic.registry
-    _factory.requires, _factory.requires_hint = REQUIRES, LEARNED_EXTRA
+#: Simulator policy ``three-layer-distance``: :data:`dynamic_policy` with the
+#: ``paper-dynamic-distance`` checkpoint (learned/configs/paper-dynamic-distance.toml).
+dynamic_distance_policy = simulator_policy(ThreeLayerDistanceSolver, lambda: DYNAMIC_DISTANCE_CHECKPOINT,
+                                           "paper-dynamic-distance")

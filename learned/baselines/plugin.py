@@ -11,26 +11,18 @@ any other. Without one, the solver refuses every instance with the command that 
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
 from mrta_opt.errors import InputError
-from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
-from mrta_opt.solvers.base import SolveResult, Trace, make_params
 from mrta_opt.solvers.registry import missing_requirement
-from learned.plugin import CHECKPOINTS, LEARNED_EXTRA, REQUIRES, ThreeLayerParams, ThreeLayerSolver, load_policy
+from learned.kit.solver import (LEARNED_EXTRA, PolicySolver, cached_loader, missing_checkpoint,  # noqa: F401
+                                simulator_policy)
+from learned.plugin import CHECKPOINTS, ThreeLayerSolver
 
 SEQUENCER_CHOICES = ("auto", "pointer", "insertion", "none")
-
-
-def missing_checkpoint(name: str, path: Path, config: str) -> str:
-    """The one line that says a default checkpoint is absent and which command makes it."""
-    return (f"no trained {name} checkpoint at {path}; make one with `mrta train --config learned/configs/"
-            f"{config}.toml -o runs/{config}` and pass params.checkpoint=runs/{config}/checkpoint.pt "
-            f"(or copy it to {path})")
 
 
 # ------------------------------------------------------------------------------ sac-flat
@@ -55,11 +47,10 @@ def load_flat(path: str | Path, sequencer: str = "auto"):
     p = Path(path)
     if not p.is_file():
         raise InputError("params.checkpoint", f"{p} not found")
-    return _load_flat(str(p.resolve()), p.stat().st_mtime_ns, sequencer)
+    return _load_flat(p, sequencer)
 
 
-@functools.lru_cache(maxsize=8)
-def _load_flat(path: str, mtime: int, sequencer: str):
+def _build_flat(path: str, sequencer: str):
     from learned.baselines.flat_sac import FlatPolicy, load
     from learned.sequencing import default_sequencer
 
@@ -67,57 +58,36 @@ def _load_flat(path: str, mtime: int, sequencer: str):
     return FlatPolicy(nets["actor"], cfg, default_sequencer(cfg.sequencer if sequencer == "auto" else sequencer))
 
 
-class SacFlatSolver:
+_load_flat = cached_loader(_build_flat)
+
+
+class SacFlatSolver(PolicySolver):
     name: ClassVar[str] = "sac-flat"
     description: ClassVar[str] = ("flat discrete SAC baseline (paper §5.3 (3)): one state vector, M + 1 "
                                   "actions per task, argmax at inference")
     params_type: ClassVar[type[SacFlatParams]] = SacFlatParams
-    warm_start: ClassVar[bool] = False
     deterministic: ClassVar[bool] = True  # argmax decode, deterministic sequencers
     default_checkpoint: ClassVar[Path] = CHECKPOINTS / "sac-flat.pt"
-    train_config: ClassVar[str] = "sac-flat"
-    requires: ClassVar[tuple[str, ...]] = REQUIRES
-    requires_hint: ClassVar[str] = LEARNED_EXTRA
+    train_config: ClassVar[str | None] = "sac-flat"
 
-    def supports(self, instance: Instance, params: SacFlatParams | None = None) -> str | None:
-        missing = missing_requirement(self)
-        if missing is not None:
-            return missing
-        given = params.checkpoint if params is not None else ""
-        path = Path(given or self.default_checkpoint)
-        if not path.is_file():
-            # a path the user named: solve() raises the one-line error naming params.checkpoint
-            return None if given else missing_checkpoint(self.name, path, self.train_config)
+    def load(self, path: Path, params: SacFlatParams):
+        return load_flat(path, params.sequencer)
+
+    def check(self, instance: Instance, policy, params: SacFlatParams) -> str | None:
         from learned.baselines.flat_sac import too_large
 
-        policy = load_flat(path)
-        if instance.k != policy.k:
-            return f"the checkpoint was trained for K = {policy.k} resources, instance has K = {instance.k}"
-        return too_large(policy.cfg, instance.n, instance.m)
+        return super().check(instance, policy, params) or too_large(policy.cfg, instance.n, instance.m)
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int,
-              params: SacFlatParams | None = None, initial: IndexRoutes | None = None) -> SolveResult:
-        p = make_params(SacFlatParams, params)
-        policy = load_flat(p.checkpoint or self.default_checkpoint, p.sequencer)
-        reason = self.supports(instance, p)
-        if reason is not None:
-            raise InputError("instance", reason)
-        trace = Trace(instance)
-        trace.offer(policy.plan(instance))
-        result = trace.result()
-        return SolveResult(routes=result.routes, trace=result.trace,
-                           info={"sequencer": type(policy.sequencer).__name__})
+    def describe(self, policy, params: SacFlatParams) -> dict[str, Any]:
+        return {"sequencer": type(policy.sequencer).__name__}
+
+    def plan(self, instance: Instance, policy, params: SacFlatParams, seed: int, deadline: float):
+        return policy.plan(instance), {}
 
 
-def sac_flat_policy(*, time_limit: float = 1.0, params: Any = None):
-    """Simulator policy ``sac-flat``: the flat actor on every round, from
-    ``learned/checkpoints/sac-flat-dynamic.pt`` unless ``params.checkpoint`` names another."""
-    p = make_params(SacFlatParams, params)
-    path = Path(p.checkpoint or CHECKPOINTS / "sac-flat-dynamic.pt")
-    if not path.is_file():
-        raise InputError("params.checkpoint", f"{path} not found" if p.checkpoint else
-                         missing_checkpoint("sac-flat", path, "sac-flat-dynamic"))
-    return load_flat(path, p.sequencer)
+#: Simulator policy ``sac-flat``: the flat actor on every round, from
+#: ``learned/checkpoints/sac-flat-dynamic.pt`` unless ``params.checkpoint`` names another.
+sac_flat_policy = simulator_policy(SacFlatSolver, lambda: CHECKPOINTS / "sac-flat-dynamic.pt", "sac-flat-dynamic")
 
 
 # ----------------------------------------------------------------------------- two-stage
@@ -126,14 +96,14 @@ def sac_flat_policy(*, time_limit: float = 1.0, params: Any = None):
 TWO_STAGE = {"use_position": True, "selection_distance": True, "sequencer": "none", "global_layer": True}
 
 
-def not_two_stage(path: str | Path) -> str | None:
-    """Why the checkpoint at ``path`` is not a two-stage one (its recorded config), else None."""
+def not_two_stage(path: str | Path, config: str = "two-stage") -> str | None:
+    """Why the checkpoint at ``path`` is not a two-stage one (its recorded config), else None
+    (``config``: the training config the message names)."""
     p = Path(path)
-    return _not_two_stage(str(p.resolve()), p.stat().st_mtime_ns) if p.is_file() else None
+    return _not_two_stage(p, config) if p.is_file() else None
 
 
-@functools.lru_cache(maxsize=8)
-def _not_two_stage(path: str, mtime: int) -> str | None:
+def _check_two_stage(path: str, config: str) -> str | None:
     from learned.checkpoint import read
 
     cfg = {"global_layer": True, **read(path)["config"]}  # (checkpoints from before global_layer: True)
@@ -142,7 +112,10 @@ def _not_two_stage(path: str, mtime: int) -> str | None:
         return None
     return (f"{path} is not a two-stage checkpoint (its config has {', '.join(wrong)}; a two-stage one has "
             f"{', '.join(f'{k} = {v!r}' for k, v in TWO_STAGE.items())}: train it with `mrta train --config "
-            "learned/configs/two-stage.toml`)")
+            f"learned/configs/{config}.toml`)")
+
+
+_not_two_stage = cached_loader(_check_two_stage)
 
 
 class TwoStageSolver(ThreeLayerSolver):
@@ -156,40 +129,13 @@ class TwoStageSolver(ThreeLayerSolver):
     description: ClassVar[str] = ("two-stage RL baseline (paper §5.3 (5)): attention matching on attributes + "
                                   "positions, sequential distance-aware selection, no sequence layer")
     default_checkpoint: ClassVar[Path] = CHECKPOINTS / "two-stage.pt"
-    train_config: ClassVar[str] = "two-stage"
+    train_config: ClassVar[str | None] = "two-stage"
+    ships_checkpoint: ClassVar[bool] = False
 
-    def supports(self, instance: Instance, params: ThreeLayerParams | None = None) -> str | None:
-        given = params.checkpoint if params is not None else ""
-        if not given and missing_requirement(self) is None and not self.default_checkpoint.is_file():
-            return missing_checkpoint(self.name, self.default_checkpoint, self.train_config)
-        reason = super().supports(instance, params)
-        if reason is None and not given:  # (a checkpoint the user named: solve() raises naming params.checkpoint)
-            reason = not_two_stage(self.default_checkpoint)
-        return reason
-
-    def _plan(self, instance: Instance, seed: int, params: ThreeLayerParams, trace, time_limit: float):
-        if params.checkpoint and not Path(params.checkpoint).is_file():  # (not the three-layer message)
-            raise InputError("params.checkpoint", f"{params.checkpoint} not found; "
-                             + missing_checkpoint(self.name, self.default_checkpoint, self.train_config))
-        wrong = not_two_stage(params.checkpoint or self.default_checkpoint)
-        if wrong is not None:  # a three-layer checkpoint ran silently as "two-stage"
-            raise InputError("params.checkpoint", wrong)
-        return super()._plan(instance, seed, params, trace, time_limit)
+    def refuse(self, path: Path) -> str | None:  # a three-layer checkpoint ran silently as "two-stage"
+        return not_two_stage(path, self.train_config or "two-stage")
 
 
-def two_stage_policy(*, time_limit: float = 1.0, params: Any = None):
-    """Simulator policy ``two-stage``: from ``learned/checkpoints/two-stage-dynamic.pt`` unless
-    ``params.checkpoint`` names another (learned/configs/two-stage-dynamic.toml makes it)."""
-    p = make_params(ThreeLayerParams, params)
-    path = Path(p.checkpoint or CHECKPOINTS / "two-stage-dynamic.pt")
-    if not path.is_file():
-        raise InputError("params.checkpoint", f"{path} not found" if p.checkpoint else
-                         missing_checkpoint("two-stage", path, "two-stage-dynamic"))
-    wrong = not_two_stage(path)
-    if wrong is not None:
-        raise InputError("params.checkpoint", wrong.replace("two-stage.toml", "two-stage-dynamic.toml"))
-    return load_policy(path, sequencer=p.sequencer)
-
-
-for _factory in (sac_flat_policy, two_stage_policy):  # read by mrta_opt.dynamic.registry
-    _factory.requires, _factory.requires_hint = REQUIRES, LEARNED_EXTRA
+#: Simulator policy ``two-stage``: from ``learned/checkpoints/two-stage-dynamic.pt`` unless
+#: ``params.checkpoint`` names another (learned/configs/two-stage-dynamic.toml makes it).
+two_stage_policy = simulator_policy(TwoStageSolver, lambda: CHECKPOINTS / "two-stage-dynamic.pt", "two-stage-dynamic")
