@@ -47,7 +47,7 @@ from learned.kit import runfolder
 from learned.kit.checkpoint import torch_load
 from learned.kit.config import ConfigBase
 from learned.kit.curve import Panel, plot
-from learned.kit.loop import Loop
+from learned.kit.loop import Loop, cli
 from learned.sequence.pointer import PointerConfig, SequencePolicy, build, config_from_dict, path_length, save_policy
 from mrta_opt.errors import InputError
 from mrta_opt.io import write_atomic
@@ -65,6 +65,9 @@ class SequenceConfig(ConfigBase):
     values (Table 1) where it gives them; others from Bello et al."""
 
     nested: ClassVar = {"network": config_from_dict}
+
+    #: selects this trainer in ``mrta train`` (learned.methods: ``sequence``)
+    method: str = "sequence"
 
     network: PointerConfig = field(default_factory=PointerConfig)
     seed: int = 0
@@ -104,6 +107,8 @@ class SequenceConfig(ConfigBase):
     checkpoint_every: int = 500
 
     def __post_init__(self) -> None:
+        if self.method != "sequence":
+            raise InputError("method", f"expected 'sequence', got {self.method!r}")
         if not 1 <= self.n_min <= self.n_max:
             raise InputError("n_min", f"need 1 <= n_min <= n_max, got {self.n_min}, {self.n_max}")
         if self.baseline not in BASELINES:
@@ -308,6 +313,14 @@ def train(cfg: SequenceConfig, out: str | Path, *, resume: bool = False, export:
                     extra={"step": res["done"]})
         write_atomic(export.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
+              command: str, overrides: dict[str, Any] | None = None, guard: bool = False) -> str | tuple[str, int]:
+    """``mrta train`` for ``method = "sequence"`` configs (:func:`learned.kit.loop.cli`;
+    ``--episodes`` sets the step count). The inference file is this module's ``--export``."""
+    return cli(SequenceLoop, SequenceConfig, config=config, out=out, resume=resume, steps=steps, seed=seed,
+               progress=progress, command=command, overrides=overrides, guard=guard, label="sequence ")
 
 
 def main(argv: list[str] | None = None) -> int:
