@@ -185,9 +185,10 @@ def global_soft_value(actor: AllocationActor, critic: AllocationCritic, mixer: S
 
 
 def global_critic_loss(critic: AllocationCritic, mixer: SATM, batch: Batch, *, gamma: float = 0.98,
-                       alpha: float = 0.05, targets: tuple[AllocationActor, AllocationCritic, SATM] | None = None
-                       ) -> torch.Tensor:
-    """Eq. 10. ``targets`` = (actor, target critic, target mixer) switches on "td" mode."""
+                       alpha: float = 0.05, targets: tuple[AllocationActor, AllocationCritic, SATM] | None = None,
+                       diag: dict[str, float] | None = None) -> torch.Tensor:
+    """Eq. 10. ``targets`` = (actor, target critic, target mixer) switches on "td" mode.
+    ``diag`` (a dict) receives the critic's R² on the batch (:mod:`learned.kit.diagnostics`)."""
     q, ctx = critic(batch["robots"], batch["tasks"])
     q_k = q.gather(-1, batch["action"].unsqueeze(-1)).squeeze(-1)  # [B, N]
     pred = mixer(q_k, ctx, batch["task_mask"])
@@ -200,7 +201,17 @@ def global_critic_loss(critic: AllocationCritic, mixer: SATM, batch: Batch, *, g
             # a next state with no open task or no allocable robot has value 0
             live = batch["next_task_mask"].any(-1) & batch["next_robot_mask"].any(-1)
             y = y + gamma * (1.0 - batch["done"]) * torch.where(live, v, torch.zeros_like(v))
+    if diag is not None:
+        _r2(diag, y, pred)
     return 0.5 * ((y - pred) ** 2).mean()
+
+
+def _r2(diag: dict[str, float], y: torch.Tensor, pred: torch.Tensor) -> None:
+    from learned.kit.diagnostics import R2, explained_variance
+
+    r2 = explained_variance(y, pred)
+    if r2 is not None:
+        diag[R2] = r2
 
 
 def global_actor_loss(actor: AllocationActor, critic: AllocationCritic, mixer: SATM, batch: Batch, *,

@@ -36,7 +36,8 @@ import torch
 from mrta_opt.dynamic.simulator import Simulator
 from mrta_opt.evaluator import evaluate_indices
 from learned import checkpoint
-from learned.kit import runfolder
+from learned.kit import diagnostics, runfolder
+from learned.kit.diagnostics import episode_means, policy_stats
 from learned.kit.curve import Panel
 from learned.kit.loop import EVAL_METRICS, Loop, cli, steps  # noqa: F401 (learned.train.steps: the old path)
 from learned.config import TrainConfig
@@ -44,7 +45,7 @@ from learned.episodes import (Decision, Stacked, episode_scale, eval_instances, 
                               snapshot_decision, stack, static_decision)
 from learned.evaluate import evaluate_static
 from learned.features import robot_dim, task_dim
-from learned.global_allocation import decode
+from learned.global_allocation import allocation_mask, decode
 from learned.individual_selection import SelectionState, picks_of, run_selection
 from learned.policy import Pools, ThreeLayerPolicy, batch_pools, batch_selection_state
 from learned.sac import (TensorBuffer, global_actor_loss, global_critic_loss, selection_actor_loss,
@@ -55,7 +56,7 @@ from learned.sequencing import training_sequencer
 METRICS = ("episode", "charts/episode_return", "charts/global_reward", "charts/dis_cost", "charts/tasks_done",
            "charts/robots_used", "charts/rounds", "charts/entropy", "charts/selection_entropy",
            "losses/global_critic", "losses/global_actor", "losses/selection_critic", "losses/selection_actor",
-           "charts/wall_s")
+           *diagnostics.COLUMNS, "charts/wall_s")
 
 
 def buffers(cfg: TrainConfig) -> tuple[TensorBuffer, TensorBuffer]:
@@ -92,15 +93,21 @@ class Acted:
     transitions: dict[str, torch.Tensor]
     pool_size: torch.Tensor
     pool: torch.Tensor
+    #: the Global layer's π per decision (:func:`learned.kit.diagnostics.policy_stats`: Σ entropy
+    #: / log M, Σ top-π, count over its tasks); None without the Global layer
+    policy: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
 
 
 @torch.no_grad()
-def allocate(nets, st: Stacked, cfg: TrainConfig, gen: torch.Generator) -> torch.Tensor:
+def allocate(nets, st: Stacked, cfg: TrainConfig, gen: torch.Generator, stats: list | None = None) -> torch.Tensor:
     """The Global Allocation step for ``E`` decisions at once: one padded forward pass of the
     actor, then the training decode of π (k ~ π per task; "pack": :func:`pack_sample` per
-    decision) -> ``assign [E, N]`` (padded tasks get robot 0; they are in no pool)."""
+    decision) -> ``assign [E, N]`` (padded tasks get robot 0; they are in no pool). ``stats``
+    (a list) receives :func:`learned.kit.diagnostics.policy_stats` of π per decision."""
     logits = nets["actor"](st.robots, st.tasks, st.robot_mask, st.task_mask)  # [E, N, M]
     probs = torch.softmax(logits, -1)
+    if stats is not None:
+        stats.append(policy_stats(probs, allocation_mask(st.robot_mask, st.task_mask)))
     e, n, m = probs.shape
     if cfg.global_decode != "pack":
         out = torch.multinomial(probs.reshape(e * n, m), 1, generator=gen).view(e, n)
@@ -138,7 +145,8 @@ def act(nets, decisions: list[Decision], cfg: TrainConfig, gen: torch.Generator)
                                 record=True)
         return st, Acted(torch.zeros(st.task_mask.shape, dtype=torch.long), t.selected, t.reward, t.transitions,
                          t.pool_size, t.pool)
-    assign = allocate(nets, st, cfg, gen)
+    stats: list = []
+    assign = allocate(nets, st, cfg, gen, stats)
     pools, state, actions, running, trans = select(nets, st, assign, cfg, gen)
     e, m = st.robots.shape[:2]
     p = state.available.shape[1]
@@ -151,7 +159,7 @@ def act(nets, decisions: list[Decision], cfg: TrainConfig, gen: torch.Generator)
     table = pools.task.tolist()
     slots = picks_of(actions, running, p)
     selected = [[[table[b * m + i][x] for x in slots[b * m + i]] for i in range(int(st.m[b]))] for b in range(e)]
-    return st, Acted(assign, selected, reward, trans, pools.size, state.pool)
+    return st, Acted(assign, selected, reward, trans, pools.size, state.pool, stats[0])
 
 
 def add_selection(sbuf: TensorBuffer, acted: Acted, st: Stacked, cfg: TrainConfig) -> None:
@@ -175,12 +183,14 @@ def update(nets, opts, gbuf: TensorBuffer, sbuf: TensorBuffer, cfg: TrainConfig,
     if len(gbuf) >= cfg.batch_size:
         batch = gbuf.sample(cfg.batch_size, rng)
         targets = (nets["actor"], nets["critic_target"], nets["mixer_target"]) if cfg.critic_mode == "td" else None
+        diag: dict[str, float] = {}
         loss = global_critic_loss(nets["critic"], nets["mixer"], batch, gamma=cfg.gamma, alpha=cfg.alpha,
-                                  targets=targets)
+                                  targets=targets, diag=diag)
         opts["critic"].zero_grad()
         loss.backward()
         opts["critic"].step()
         out["losses/global_critic"] = loss.item()
+        out.update(diag)  # the critic's R² on the batch
         a_loss, h = global_actor_loss(nets["actor"], nets["critic"], nets["mixer"], batch, alpha=cfg.alpha)
         opts["actor"].zero_grad()
         a_loss.backward()
@@ -242,7 +252,9 @@ def static_step(nets, cfg: TrainConfig, rng, gen, gbuf: TensorBuffer, sbuf: Tens
             raw[b] -= ev.distance_cost
         out.append({"charts/episode_return": ev.objective, "charts/global_reward": float(raw[b]),
                     "charts/dis_cost": ev.distance_cost, "charts/tasks_done": ev.tasks_served,
-                    "charts/robots_used": ev.robots_used, "charts/rounds": 1})
+                    "charts/robots_used": ev.robots_used, "charts/rounds": 1,
+                    **(episode_means(*(float(v[b]) for v in acted.policy[:2]), int(acted.policy[2][b]))
+                       if acted.policy is not None else {})})
     if cfg.global_layer:  # (selection only: no Global transitions)
         gbuf.add_batch({"robots": st.robots, "robot_mask": st.robot_mask, "tasks": st.tasks,
                         "task_mask": st.task_mask, "action": acted.assign,
@@ -262,11 +274,16 @@ def dynamic_step(nets, cfg: TrainConfig, rng, gen, gbuf: TensorBuffer, sbuf: Ten
     snaps = [sim.reset() for sim in sims]
     scales = [episode_scale(s, cfg) if s is not None else None for s in snaps]
     totals = [0.0] * count
+    sums = [[0.0, 0.0, 0] for _ in range(count)]  # the episode's Global π statistics (diagnostics)
     pending: dict[int, dict[str, torch.Tensor]] = {}
     while any(s is not None for s in snaps):
         live = [b for b in range(count) if snaps[b] is not None]
         ds = [snapshot_decision(snaps[b], cfg, scales[b]) for b in live]
         st, acted = act(nets, ds, cfg, gen)
+        if acted.policy is not None:
+            for x, b in enumerate(live):
+                for i, v in enumerate(acted.policy):
+                    sums[b][i] += v[x].item()
         waiting = [x for x, b in enumerate(live) if b in pending]
         if waiting:  # the previous rounds' transitions now have their next states
             _add_global(gbuf, [pending.pop(live[x]) for x in waiting], st, waiting, cfg)
@@ -305,7 +322,8 @@ def dynamic_step(nets, cfg: TrainConfig, rng, gen, gbuf: TensorBuffer, sbuf: Ten
         m = sim.metrics()
         out.append({"charts/episode_return": m["return"], "charts/global_reward": totals[b],
                     "charts/dis_cost": m["distance_cost"], "charts/tasks_done": m["tasks_completed"],
-                    "charts/robots_used": m["robots_deployed"], "charts/rounds": m["rounds"]})
+                    "charts/robots_used": m["robots_deployed"], "charts/rounds": m["rounds"],
+                    **episode_means(sums[b][0], sums[b][1], int(sums[b][2]))})
     return out
 
 
@@ -364,7 +382,8 @@ def run_eval(nets, cfg: TrainConfig, instances) -> dict[str, float]:
 PANELS = (Panel("episode return (eq. 4)", "charts/episode_return", evals="eval/objective_greedy",
                  eval_label="held-out greedy (eq. 4)"),
           Panel("global reward (eq. 13, or eq. 4 if so configured)", "charts/global_reward"),
-          Panel("global critic loss", "losses/global_critic"))
+          Panel("global critic loss", "losses/global_critic"),
+          Panel("diagnostics: global entropy / log M, top-π, critic R²", diagnostics.COLUMNS))
 
 
 class ThreeLayerLoop(Loop):
@@ -418,6 +437,9 @@ class ThreeLayerLoop(Loop):
 
     def save_checkpoint(self, done: int) -> None:
         checkpoint.save(self.out / "checkpoint.pt", self.cfg, self.nets, done)
+
+    def summary_extra(self, res: dict[str, Any]) -> str:
+        return diagnostics.summary(res["last_rows"])
 
     def curve_title(self, done: int) -> str:
         cfg = self.cfg

@@ -289,8 +289,10 @@ def soft_value(actor: FlatActor, critic: FlatCritic, mixer: SATM, state, valid, 
     return mixer(v, ctx, task_mask(state, cfg))
 
 
-def critic_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig) -> torch.Tensor:
-    """Eq. 10: ½·mean (y − SATM(Q(s, a)))²; "td" mode bootstraps from the target networks."""
+def critic_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig,
+                diag: dict[str, float] | None = None) -> torch.Tensor:
+    """Eq. 10: ½·mean (y − SATM(Q(s, a)))²; "td" mode bootstraps from the target networks.
+    ``diag`` (a dict) receives the critic's R² on the batch (:mod:`learned.kit.diagnostics`)."""
     q, ctx = nets["critic"](batch["state"])
     pred = nets["mixer"](q.gather(-1, batch["action"].unsqueeze(-1)).squeeze(-1), ctx, task_mask(batch["state"], cfg))
     y = batch["reward"]
@@ -299,6 +301,12 @@ def critic_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig) ->
             v = soft_value(nets["actor"], nets["critic_target"], nets["mixer_target"], batch["next_state"],
                            batch["next_valid"], cfg, cfg.alpha)
             y = y + cfg.gamma * (1.0 - batch["done"]) * v
+    if diag is not None:
+        from learned.kit.diagnostics import R2, explained_variance
+
+        r2 = explained_variance(y, pred)
+        if r2 is not None:
+            diag[R2] = r2
     return 0.5 * ((y - pred) ** 2).mean()
 
 
@@ -346,9 +354,14 @@ def round_decision(snap, scale=None) -> FlatDecision:
 
 @torch.no_grad()
 def act(actor: FlatActor, states: torch.Tensor, valid: torch.Tensor, *, greedy: bool,
-        generator: torch.Generator | None = None) -> torch.Tensor:
-    """Actions ``[B, N]`` for flat states ``[B, D]``: argmax per task, or sampled from π."""
+        generator: torch.Generator | None = None, stats: list | None = None) -> torch.Tensor:
+    """Actions ``[B, N]`` for flat states ``[B, D]``: argmax per task, or sampled from π.
+    ``stats`` (a list) receives :func:`learned.kit.diagnostics.policy_stats` of π per state."""
     logits = actor(states, valid)
+    if stats is not None:
+        from learned.kit.diagnostics import policy_stats
+
+        stats.append(policy_stats(torch.softmax(logits, -1), valid))
     if greedy:
         return logits.argmax(-1)
     b, n, a = logits.shape

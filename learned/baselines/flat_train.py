@@ -27,7 +27,8 @@ import torch
 from mrta_opt.evaluator import evaluate_indices
 from learned.baselines import flat_sac as fs
 from learned.episodes import episode_scale, eval_instances, sample_instance
-from learned.kit import runfolder
+from learned.kit import diagnostics, runfolder
+from learned.kit.diagnostics import episode_means
 from learned.kit.loop import EVAL_METRICS, Loop, cli  # noqa: F401 (flat_train.EVAL_METRICS: the old path)
 from learned.sac import TensorBuffer, soft_update
 from learned.sequencing import training_sequencer
@@ -35,7 +36,7 @@ from learned.train import PANELS
 
 METRICS = ("episode", "charts/episode_return", "charts/global_reward", "charts/dis_cost", "charts/tasks_done",
            "charts/robots_used", "charts/rounds", "charts/entropy", "losses/global_critic", "losses/global_actor",
-           "charts/wall_s")
+           *diagnostics.COLUMNS, "charts/wall_s")
 
 
 def make_buffer(cfg: fs.FlatConfig) -> TensorBuffer:
@@ -57,16 +58,19 @@ def static_batch(nets, cfg, rng, gen, buf, sequencer, count: int) -> list[dict[s
     insts = [sample_instance(cfg, rng) for _ in range(count)]
     decs = [fs.instance_decision(inst) for inst in insts]
     states, valid = _stack(cfg, decs)
-    actions = fs.act(nets["actor"], states, valid, greedy=False, generator=gen)
+    stats: list = []
+    actions = fs.act(nets["actor"], states, valid, greedy=False, generator=gen, stats=stats)
+    ratio, top, decided = stats[0]
     rows, rewards = [], []
-    for inst, d, a in zip(insts, decs, actions):
+    for b, (inst, d, a) in enumerate(zip(insts, decs, actions)):
         routes = fs.sequence(sequencer, d, fs.repair(d, a.tolist()))
         ev = evaluate_indices(inst, routes)
         r = fs.reward_of(cfg, d, routes)
         rewards.append(r)
         rows.append({"charts/episode_return": ev.objective, "charts/global_reward": r * d.value_scale,
                      "charts/dis_cost": ev.distance_cost, "charts/tasks_done": ev.tasks_served,
-                     "charts/robots_used": ev.robots_used, "charts/rounds": 1})
+                     "charts/robots_used": ev.robots_used, "charts/rounds": 1,
+                     **episode_means(float(ratio[b]), float(top[b]), int(decided[b]))})
     item = {"state": states, "valid": valid, "action": actions, "reward": torch.tensor(rewards),
             "done": torch.ones(count)}
     if cfg.critic_mode == "td":
@@ -85,6 +89,7 @@ def dynamic_batch(nets, cfg, rng, gen, buf, sequencer, count: int) -> list[dict[
     scales = [episode_scale(s, cfg) if s is not None else None for s in snaps]
     pending: list[dict | None] = [None] * count
     totals = [0.0] * count
+    sums = [[0.0, 0.0, 0] for _ in range(count)]  # the episode's policy statistics (diagnostics)
     done: list[dict[str, torch.Tensor]] = []
     while any(s is not None for s in snaps):
         live = [e for e in range(count) if snaps[e] is not None]
@@ -93,8 +98,11 @@ def dynamic_batch(nets, cfg, rng, gen, buf, sequencer, count: int) -> list[dict[
         for x, e in enumerate(live):
             if pending[e] is not None:
                 done.append({**pending[e], "next_state": states[x], "next_valid": valid[x], "done": torch.tensor(0.0)})
-        actions = fs.act(nets["actor"], states, valid, greedy=False, generator=gen)
+        stats: list = []
+        actions = fs.act(nets["actor"], states, valid, greedy=False, generator=gen, stats=stats)
         for x, e in enumerate(live):
+            for i, v in enumerate(stats[0]):
+                sums[e][i] += v[x].item()
             d, snap = decs[x], snaps[e]
             routes = fs.sequence(sequencer, d, fs.repair(d, actions[x].tolist()))
             r = fs.reward_of(cfg, d, routes)
@@ -109,11 +117,12 @@ def dynamic_batch(nets, cfg, rng, gen, buf, sequencer, count: int) -> list[dict[
     if done:
         buf.add_batch({key: torch.stack([t[key] for t in done]) for key in buf.spec}, {})
     rows = []
-    for sim, total in zip(sims, totals):
+    for sim, total, (ratio, top, n) in zip(sims, totals, sums):
         m = sim.metrics()
         rows.append({"charts/episode_return": m["return"], "charts/global_reward": total,
                      "charts/dis_cost": m["distance_cost"], "charts/tasks_done": m["tasks_completed"],
-                     "charts/robots_used": m["robots_deployed"], "charts/rounds": m["rounds"]})
+                     "charts/robots_used": m["robots_deployed"], "charts/rounds": m["rounds"],
+                     **episode_means(ratio, top, int(n))})
     return rows
 
 
@@ -122,7 +131,8 @@ def update(nets, opts, buf, cfg, rng) -> dict[str, float]:
     if len(buf) < cfg.batch_size:
         return {}
     batch = buf.sample(cfg.batch_size, rng)
-    loss = fs.critic_loss(nets, batch, cfg)
+    diag: dict[str, float] = {}
+    loss = fs.critic_loss(nets, batch, cfg, diag)
     opts["critic"].zero_grad()
     loss.backward()
     opts["critic"].step()
@@ -133,7 +143,8 @@ def update(nets, opts, buf, cfg, rng) -> dict[str, float]:
     if cfg.critic_mode == "td":
         soft_update(nets["critic_target"], nets["critic"], cfg.tau)
         soft_update(nets["mixer_target"], nets["mixer"], cfg.tau)
-    return {"losses/global_critic": loss.item(), "losses/global_actor": a_loss.item(), "charts/entropy": h.item()}
+    return {"losses/global_critic": loss.item(), "losses/global_actor": a_loss.item(), "charts/entropy": h.item(),
+            **diag}
 
 
 def run_eval(nets, cfg, instances, sequencer) -> dict[str, float]:
@@ -197,6 +208,9 @@ class SacFlatLoop(Loop):
 
     def save_checkpoint(self, done: int) -> None:
         fs.save(self.out / "checkpoint.pt", self.cfg, self.nets, done)
+
+    def summary_extra(self, res: dict[str, Any]) -> str:
+        return diagnostics.summary(res["last_rows"])
 
     def curve_title(self, done: int) -> str:
         return f"sac-flat {self.cfg.env} ({self.cfg.family}), seed {self.cfg.seed}"

@@ -17,12 +17,12 @@ Row = Mapping[str, Any]
 
 @dataclass(frozen=True)
 class Panel:
-    """One subplot: ``value`` (a column, or a function of a row; empty cells are skipped),
-    smoothed by a moving mean when ``smooth``; ``evals`` overlays that column of the eval
-    rows; ``log`` a log y axis."""
+    """One subplot: ``value`` (a column, a tuple of columns drawn as one line each, or a
+    function of a row; empty cells are skipped), smoothed by a moving mean when ``smooth``;
+    ``evals`` overlays that column of the eval rows; ``log`` a log y axis."""
 
     title: str
-    value: str | Callable[[Row], float | None]
+    value: str | tuple[str, ...] | Callable[[Row], float | None]
     smooth: bool = True
     evals: str | None = None
     eval_label: str = "held-out"
@@ -53,6 +53,18 @@ def plot(path: Path, rows: Sequence[Row], panels: Sequence[Panel], *, title: str
 
     fig, axes = plt.subplots(1, len(panels), figsize=(width * len(panels), 4), squeeze=False)
     for ax, panel in zip(axes[0], panels):
+        if isinstance(panel.value, tuple):  # several columns: one smoothed line each
+            for key in panel.value:
+                s = _series(rows, x, key)
+                if len(s):
+                    w = max(1, min(50, len(s) // 10))
+                    ax.plot(s[w - 1:, 0], np.convolve(s[:, 1], np.ones(w) / w, "valid"), lw=1.5,
+                            label=f"{key.split('/')[-1]} ({w}-{x} mean)")
+            ax.set_xlabel(x)
+            ax.set_title(panel.title, fontsize=9)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
+            continue
         s = _series(rows, x, panel.value)
         if len(s):
             if panel.smooth:
