@@ -383,7 +383,8 @@ PANELS = (Panel("episode return (eq. 4)", "charts/episode_return", evals="eval/o
                  eval_label="held-out greedy (eq. 4)"),
           Panel("global reward (eq. 13, or eq. 4 if so configured)", "charts/global_reward"),
           Panel("global critic loss", "losses/global_critic"),
-          Panel("diagnostics: global entropy / log M, top-π, critic R²", diagnostics.COLUMNS))
+          Panel("diagnostics: global entropy / log M, top-π, critic R² (axis cut at -1)", diagnostics.COLUMNS,
+                ylim=(-1.0, 1.05)))
 
 
 class ThreeLayerLoop(Loop):

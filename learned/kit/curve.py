@@ -28,6 +28,8 @@ class Panel:
     eval_label: str = "held-out"
     log: bool = False
     marker: str | None = None
+    #: y-axis limits (None: matplotlib's)
+    ylim: tuple[float, float] | None = None
 
 
 def _series(rows: Sequence[Row], x: str, value: str | Callable[[Row], float | None]) -> np.ndarray:
@@ -62,6 +64,8 @@ def plot(path: Path, rows: Sequence[Row], panels: Sequence[Panel], *, title: str
                             label=f"{key.split('/')[-1]} ({w}-{x} mean)")
             ax.set_xlabel(x)
             ax.set_title(panel.title, fontsize=9)
+            if panel.ylim:
+                ax.set_ylim(*panel.ylim)
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=8)
             continue
@@ -79,6 +83,8 @@ def plot(path: Path, rows: Sequence[Row], panels: Sequence[Panel], *, title: str
                 ax.plot(e[:, 0], e[:, 1], "o-", color="k", label=panel.eval_label)
         if panel.log and len(s) and (s[:, 1] > 0).all():
             ax.set_yscale("log")
+        if panel.ylim:
+            ax.set_ylim(*panel.ylim)
         ax.set_xlabel(x)
         ax.set_title(panel.title, fontsize=9)
         if ax.get_legend_handles_labels()[0]:
