@@ -8,7 +8,9 @@ losses on this kit.
 - :mod:`learned.kit.loop` — the one training loop (seed, build, resume, act, update, evaluate,
   checkpoint, the CLI summary) and the one resume state;
 - :mod:`learned.kit.solver` — a policy as a solver (and its "+ls" variant) and as a simulator policy;
-- :mod:`learned.kit.registry` — the registry of methods (config type, trainer, solvers, policies).
+- :mod:`learned.kit.diagnostics` — the training diagnostics (entropy / log M, top-π, critic R²).
+
+The registry of methods (config type, trainer, loop, solvers, policies) is :mod:`learned.methods`.
 
 Nothing is imported here, so the torch-free pieces (runfolder, config) stay torch-free.
 """

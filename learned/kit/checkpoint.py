@@ -81,7 +81,7 @@ def read(path: str | Path, fmt: str | None, fields: Mapping[str, type | tuple[ty
         if not isinstance(v, kind) or (isinstance(v, bool) and kind is not bool):
             name = kind.__name__ if isinstance(kind, type) else "/".join(k.__name__ for k in kind)
             raise CheckpointError(f"{p}:{key}", f"expected {name}, got {type(v).__name__}")
-        if key in ("episode", "step") and v < 0:
+        if key in ("episode", "step") and isinstance(v, int) and v < 0:
             raise CheckpointError(f"{p}:{key}", f"expected an integer >= 0, got {v}")
     return data
 

@@ -246,7 +246,8 @@ class Loop:
         self.save_checkpoint(done)
         ckpt.save(out / self.state_file, self.state(done))
         runfolder.write_csv(out / self.metrics_file, self.metrics, self.rows)
-        if self.eval_metrics and getattr(self.cfg, "eval_every", 0):
+        evaluates: int = getattr(self.cfg, "eval_every", 0)
+        if self.eval_metrics and evaluates:
             runfolder.write_csv(out / "eval.csv", self.eval_metrics, self.evals)
         if self.plot and self.panels:
             plot(out / "curve.png", self.rows, self.panels, title=self.curve_title(done), x=self.metrics[0],
