@@ -48,8 +48,8 @@ from learned.features import robot_dim, task_dim
 from learned.global_allocation import allocation_mask, decode
 from learned.individual_selection import SelectionState, picks_of, run_selection
 from learned.policy import Pools, ThreeLayerPolicy, batch_pools, batch_selection_state
-from learned.sac import (TensorBuffer, global_actor_loss, global_critic_loss, selection_actor_loss,
-                         selection_critic_loss, soft_update)
+from learned.kit.replay import TensorBuffer, soft_update
+from learned.sac import global_actor_loss, global_critic_loss, selection_actor_loss, selection_critic_loss
 from learned.selection_only import select_sequentially
 from learned.sequencing import training_sequencer
 

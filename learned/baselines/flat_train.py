@@ -30,7 +30,7 @@ from learned.episodes import episode_scale, eval_instances, sample_instance
 from learned.kit import diagnostics, runfolder
 from learned.kit.diagnostics import episode_means
 from learned.kit.loop import EVAL_METRICS, Loop, cli  # noqa: F401 (flat_train.EVAL_METRICS: the old path)
-from learned.sac import TensorBuffer, soft_update
+from learned.kit.replay import TensorBuffer, soft_update
 from learned.sequencing import training_sequencer
 from learned.train import PANELS
 

@@ -5,6 +5,7 @@ losses on this kit.
 - :mod:`learned.kit.config` — the config base (TOML / dict round trip, unknown keys refused);
 - :mod:`learned.kit.runfolder` — the run folder (checks, CSV logs, ``run.json``, stop request);
 - :mod:`learned.kit.curve` — ``curve.png``;
+- :mod:`learned.kit.replay` — the replay buffer and the soft target update;
 - :mod:`learned.kit.loop` — the one training loop (seed, build, resume, act, update, evaluate,
   checkpoint, the CLI summary) and the one resume state;
 - :mod:`learned.kit.solver` — a policy as a solver (and its "+ls" variant) and as a simulator policy;
