@@ -63,12 +63,15 @@ def save(path: str | Path, data: Mapping[str, Any]) -> None:
 
 
 def read(path: str | Path, fmt: str | None, fields: Mapping[str, type | tuple[type, ...]],
-         what: str = "") -> dict[str, Any]:
+         what: str = "", retired: Mapping[str, str] | None = None) -> dict[str, Any]:
     """Load ``path`` and check its top level: a dict whose ``format`` is ``fmt`` (None: no
     format key) and whose ``fields`` have their types (bools are not ints; an ``episode`` or
-    ``step`` is ``>= 0``). ``what`` names the kind in the format error (``"a sac-flat checkpoint"``)."""
+    ``step`` is ``>= 0``). ``what`` names the kind in the format error (``"a sac-flat checkpoint"``);
+    ``retired``: formats no longer loaded, each with why (one line naming it)."""
     p = Path(path)
     data = load_file(p)
+    if retired and isinstance(data, dict) and data.get("format") in retired:
+        raise CheckpointError(str(p), f"format {data['format']!r} is retired: {retired[data['format']]}")
     if fmt is not None and (not isinstance(data, dict) or data.get("format") != fmt):
         got = data.get("format") if isinstance(data, dict) else type(data).__name__
         raise CheckpointError(str(p), f"expected format {fmt!r}{f' ({what})' if what else ''}, got {got!r}"[:300])

@@ -11,7 +11,6 @@ The packaged checkpoint is ``learned/checkpoints/nco.pt``; ``params.checkpoint``
 
 from __future__ import annotations
 
-import functools
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,15 +19,12 @@ from typing import Any, ClassVar
 import numpy as np
 
 from mrta_opt.errors import InputError
-from mrta_opt.evaluator import IndexRoutes, objective, route_value
+from mrta_opt.evaluator import objective, route_value
 from mrta_opt.instance import Instance
-from mrta_opt.solvers.base import SolveResult, Trace, make_params
+from mrta_opt.solvers.base import make_params
+from learned.kit.solver import LEARNED_EXTRA, REQUIRES, PolicySolver, cached_loader
 
 CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "nco.pt"
-#: what the policy imports only when it runs (read by the solver and policy registries, so a
-#: bare install lists nco as needing the learned extra and naming it is a one-line error)
-REQUIRES = ("torch",)
-LEARNED_EXTRA = "needs the learned extra (pip install -c constraints.txt -e '.[learned]')"
 #: Encoder seconds per task² and augmentation (full attention: 1.8 s at n = 1 000 on the shared
 #: 2-core box); above half the time left, :func:`plan` does not start it.
 ENCODE_S_PER_TASK2 = 2e-6
@@ -62,11 +58,10 @@ def load(path: str | Path = ""):
     if not p.is_file():
         raise InputError("params.checkpoint", f"{p} not found; train one with `mrta train --config "
                                               f"learned/configs/nco.toml --out runs/nco`")
-    return _load(str(p.resolve()), p.stat().st_mtime_ns)
+    return _load(p)
 
 
-@functools.lru_cache(maxsize=4)
-def _load(path: str, mtime: int):
+def _build(path: str):
     from learned.nco import checkpoint
     from learned.nco.infer import DecoderWeights, decode, encode_many
     from mrta_opt.generate import generate
@@ -78,6 +73,9 @@ def _load(path: str, mtime: int):
     enc, pre = encode_many(model, inst, [0])
     decode(enc, pre, weights, which=np.zeros(1, int), sample=np.zeros(1, bool))
     return model, weights
+
+
+_load = cached_loader(_build, maxsize=4)
 
 
 def encode_estimate(instance: Instance, params: NcoParams) -> float:
@@ -146,68 +144,37 @@ def _first_moves(enc, pre, weights, count: int) -> np.ndarray:
     return np.where(legal, order, -1)
 
 
-class NcoSolver:
+class NcoSolver(PolicySolver):
+    """``plan`` on the kit's solver adapter (:class:`learned.kit.solver.PolicySolver`: the
+    policy loaded and warmed in ``supports``, the fallback plan, the time limit, the polish)."""
+
     name: ClassVar[str] = "nco"
     description: ClassVar[str] = ("neural construction policy: attention encoder, robot x task pointer "
                                   "decoder, POMO-trained (learned/nco)")
     params_type: ClassVar[type] = NcoParams
-    warm_start: ClassVar[bool] = False
     deterministic: ClassVar[bool] = True
-    requires: ClassVar[tuple[str, ...]] = REQUIRES
-    requires_hint: ClassVar[str] = LEARNED_EXTRA
-    #: whether ``_polish`` runs the local search after the policy
-    polishes: ClassVar[bool] = False
+    default_checkpoint: ClassVar[Path] = CHECKPOINT
+    train_config: ClassVar[str | None] = "nco"
+    ships_checkpoint: ClassVar[bool] = True
+    #: the empty plan competes (a rollout's plan never scores below it)
+    empty_first: ClassVar[bool] = True
 
-    def supports(self, instance: Instance, params: NcoParams | None = None) -> str | None:
-        from mrta_opt.solvers.registry import missing_requirement
+    def load(self, path: Path, params: NcoParams):
+        return load(str(path))
 
-        missing = missing_requirement(self)
-        if missing is not None:
-            return missing
+    def check(self, instance: Instance, policy, params: NcoParams) -> str | None:
         from learned.nco.features import supports
 
-        why = supports(instance)
-        path = Path((params.checkpoint if params is not None else "") or CHECKPOINT)
-        if why is None and path.is_file():
-            # load (and warm up) the policy here, before the solve's clock starts, as the
-            # three-layer plugin does; a missing checkpoint is solve()'s one-line error
-            load(str(path))
-        return why
+        return supports(instance)
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
-        from mrta_opt.routes.first_plan import first_plan
-        from mrta_opt.routes.kit import RouteKit
-        from mrta_opt.solvers.base import normalise_routes
-        from mrta_opt.solvers.deadline import fallback_plan, finish
+    def estimate(self, instance: Instance, params: NcoParams) -> float:
+        return encode_estimate(instance, params)
 
-        p = make_params(NcoParams, params)
-        trace = Trace(instance)
-        deadline = trace.start + time_limit
-        kit = RouteKit(instance)
-        fallback = None
-        if encode_estimate(instance, p) <= 0.5 * time_limit:  # the policy runs: a fallback first
-            fallback = fallback_plan(kit, trace, time_limit)
-        routes, info = plan(instance, p, seed, deadline=deadline)
-        late = "stopped" in info
-        trace.offer(normalise_routes(instance, ()))
-        if routes is not None:
-            trace.offer(routes)
-        info = {**info, "augment": p.augment, "starts": p.starts, "samples": p.samples}
-        if late and fallback is not None:  # decoding cut short, or not started after the fallback
-            trace.offer(fallback)
-        elif late:  # not started: the cheap first plan in the time left (half if a polish follows)
-            now = time.perf_counter()
-            share = 0.5 if self.polishes else 1.0
-            trace.offer(first_plan(kit, deadline=now + (deadline - now) * share))
-        self._polish(instance, trace, time_limit)
-        late = late or time.perf_counter() >= deadline
-        info.update(finish(trace, late, None))
-        result = trace.result()
-        return SolveResult(routes=result.routes, trace=result.trace, info=info)
+    def describe(self, policy, params: NcoParams) -> dict[str, Any]:
+        return {"augment": params.augment, "starts": params.starts, "samples": params.samples}
 
-    def _polish(self, instance: Instance, trace: Trace, time_limit: float) -> None:
-        return None
+    def plan(self, instance: Instance, policy, params: NcoParams, seed: int, deadline: float):
+        return plan(instance, params, seed, deadline=deadline)
 
 
 class NcoLSSolver(NcoSolver):
@@ -216,12 +183,6 @@ class NcoLSSolver(NcoSolver):
     #: the polish stops at a local optimum or at the time limit
     deterministic: ClassVar[bool] = False
     polishes: ClassVar[bool] = True
-
-    def _polish(self, instance: Instance, trace: Trace, time_limit: float) -> None:
-        from mrta_opt.routes.kit import RouteKit
-        from mrta_opt.routes.search.driver import improve
-
-        trace.offer(improve(RouteKit(instance), trace.best_routes, deadline=trace.start + time_limit))
 
 
 class NcoPolicy:
