@@ -38,7 +38,6 @@ Inference (the ``sac-flat`` solver and policy) takes the argmax action per task.
 from __future__ import annotations
 
 import dataclasses
-import io
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -48,9 +47,9 @@ import torch
 from torch import nn
 
 from mrta_opt.errors import InputError
-from mrta_opt.io import write_atomic
 from learned.config import TrainConfig
 from learned.global_allocation import SATM
+from learned.kit import checkpoint as kit_checkpoint
 from learned.nets import Embedding, entropy, masked_logits
 
 Batch = dict[str, torch.Tensor]
@@ -290,8 +289,10 @@ def soft_value(actor: FlatActor, critic: FlatCritic, mixer: SATM, state, valid, 
     return mixer(v, ctx, task_mask(state, cfg))
 
 
-def critic_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig) -> torch.Tensor:
-    """Eq. 10: ½·mean (y − SATM(Q(s, a)))²; "td" mode bootstraps from the target networks."""
+def critic_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig,
+                diag: dict[str, float] | None = None) -> torch.Tensor:
+    """Eq. 10: ½·mean (y − SATM(Q(s, a)))²; "td" mode bootstraps from the target networks.
+    ``diag`` (a dict) receives the critic's R² on the batch (:mod:`learned.kit.diagnostics`)."""
     q, ctx = nets["critic"](batch["state"])
     pred = nets["mixer"](q.gather(-1, batch["action"].unsqueeze(-1)).squeeze(-1), ctx, task_mask(batch["state"], cfg))
     y = batch["reward"]
@@ -300,6 +301,12 @@ def critic_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig) ->
             v = soft_value(nets["actor"], nets["critic_target"], nets["mixer_target"], batch["next_state"],
                            batch["next_valid"], cfg, cfg.alpha)
             y = y + cfg.gamma * (1.0 - batch["done"]) * v
+    if diag is not None:
+        from learned.kit.diagnostics import R2, explained_variance
+
+        r2 = explained_variance(y, pred)
+        if r2 is not None:
+            diag[R2] = r2
     return 0.5 * ((y - pred) ** 2).mean()
 
 
@@ -319,37 +326,18 @@ def actor_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig) -> 
 
 # ------------------------------------------------------------------------ checkpoints
 def save(path: str | Path, cfg: FlatConfig, nets: Mapping[str, nn.Module], episode: int) -> None:
-    buf = io.BytesIO()
-    torch.save({"format": FORMAT, "config": cfg.to_dict(), "episode": int(episode),
-                "networks": {n: nets[n].state_dict() for n in NETWORKS}}, buf)
-    write_atomic(path, buf.getvalue())
+    kit_checkpoint.save(path, {"format": FORMAT, "config": cfg.to_dict(), "episode": int(episode),
+                               "networks": {n: nets[n].state_dict() for n in NETWORKS}})
 
 
 def load(path: str | Path) -> tuple[FlatConfig, dict[str, nn.Module], int]:
     """``(config, networks, episode)``; a file that is not a sac-flat checkpoint, or whose
     tensors do not match its config, is one CheckpointError line."""
-    from learned.checkpoint import CheckpointError, check_state, load_file
-
-    data = load_file(path)
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        got = data.get("format") if isinstance(data, dict) else type(data).__name__
-        raise CheckpointError(str(path), f"expected format {FORMAT!r} (a sac-flat checkpoint), got {got!r}"[:300])
-    for key, kind in (("config", dict), ("networks", dict), ("episode", int)):
-        if not isinstance(data.get(key), kind) or isinstance(data.get(key), bool):
-            raise CheckpointError(f"{path}:{key}", f"missing or not a {kind.__name__}")
-    try:
-        cfg = FlatConfig.from_dict(data["config"], source=f"{path}:config")
-    except InputError as exc:
-        raise CheckpointError(f"{path}:config", str(exc)[:300]) from None
-    with torch.device("meta"):  # shapes the config implies, nothing allocated
-        shapes = build_networks(cfg)
-    for name in NETWORKS:
-        if name not in data["networks"]:
-            raise CheckpointError(f"{path}:networks.{name}", "missing")
-        check_state(shapes[name], data["networks"][name], f"{path}:networks.{name}")
-    nets = build_networks(cfg)
-    for name in NETWORKS:
-        nets[name].load_state_dict(data["networks"][name])
+    data = kit_checkpoint.read(path, FORMAT, {"config": dict, "networks": dict, "episode": int},
+                               what="a sac-flat checkpoint")
+    cfg = kit_checkpoint.parse_config(lambda: FlatConfig.from_dict(data["config"], source=f"{path}:config"),
+                                      f"{path}:config")
+    nets = kit_checkpoint.load_networks(lambda: build_networks(cfg), data["networks"], NETWORKS, f"{path}:networks")
     return cfg, nets, int(data["episode"])
 
 
@@ -366,9 +354,14 @@ def round_decision(snap, scale=None) -> FlatDecision:
 
 @torch.no_grad()
 def act(actor: FlatActor, states: torch.Tensor, valid: torch.Tensor, *, greedy: bool,
-        generator: torch.Generator | None = None) -> torch.Tensor:
-    """Actions ``[B, N]`` for flat states ``[B, D]``: argmax per task, or sampled from π."""
+        generator: torch.Generator | None = None, stats: list | None = None) -> torch.Tensor:
+    """Actions ``[B, N]`` for flat states ``[B, D]``: argmax per task, or sampled from π.
+    ``stats`` (a list) receives :func:`learned.kit.diagnostics.policy_stats` of π per state."""
     logits = actor(states, valid)
+    if stats is not None:
+        from learned.kit.diagnostics import policy_stats
+
+        stats.append(policy_stats(torch.softmax(logits, -1), valid))
     if greedy:
         return logits.argmax(-1)
     b, n, a = logits.shape
