@@ -75,10 +75,11 @@ METHODS: dict[str, Method] = {m.name: m for m in (
            total_field="steps", split=2, metrics="scalars.csv",
            description="the Sequence layer's pointer network (REINFORCE); the three-layer solvers' sequencer"),
     Method("nco", "learned.nco.config:NcoConfig", "learned.nco.train:cli_train", None,
-           solvers=("nco", "nco+ls"), policies=("nco",), configs=("nco", "nco-stage1"),
+           solvers=("nco", "nco+ls"), policies=("nco",), configs=("nco", "nco-stage1", "nco-clone", "nco-finetune"),
            tiny={"method": "nco", "dim": 16, "layers": 1, "heads": 2, "ff": 32, "n_tasks": [6, 9],
                  "n_robots": [2, 3], "batch_cells": 1024, "max_batch": 4, "rollouts": 4, "steps": 4,
-                 "eval_every": 2, "checkpoint_every": 1, "validation_seeds": 1},
+                 "eval_every": 2, "checkpoint_every": 1, "validation_seeds": 1,
+                 "validation_pyvrp_iterations": 10},
            total_field="steps", split=2,
            description="neural construction: attention encoder, robot x task pointer decoder, POMO"),
 )}

@@ -136,10 +136,10 @@ def teacher_forced(model: NcoModel, encoded: list[Encoded], plans: list[list[lis
     route = torch.full((bsz, m, longest + 1), n, dtype=torch.long)      # n = end after the last task
     length = torch.zeros(bsz, m, dtype=torch.long)
     for b, p in enumerate(plans):
-        for r, tasks in enumerate(p):
+        for robot, tasks in enumerate(p):
             if tasks:
-                route[b, r, :len(tasks)] = torch.tensor(tasks)
-            length[b, r] = len(tasks)
+                route[b, robot, :len(tasks)] = torch.tensor(tasks)
+            length[b, robot] = len(tasks)
     route, length = route.to(dev), length.to(dev)
     has_route = length > 0
     ptr = torch.zeros(bsz, m, dtype=torch.long, device=dev)

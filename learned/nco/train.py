@@ -38,7 +38,7 @@ from mrta_opt.instance import Instance
 from mrta_opt.io import write_atomic, write_json
 from learned import runfolder
 from learned.checkpoint import torch_load
-from learned.nco import checkpoint
+from learned.nco import checkpoint, clone
 from learned.nco.config import NcoConfig
 from learned.nco.features import encode
 from learned.nco.model import param_groups
@@ -207,12 +207,11 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
     val = validation_set(cfg.validation_seeds)
     refs = _reference(out, val, cfg.validation_pyvrp_iterations)
     ref, ref_pyvrp = refs["greedy"], refs.get("pyvrp") if cfg.validation_pyvrp_iterations else None
-    data = None
+    labels: clone.Data | None = None
     if cfg.objective == "clone":
-        from learned.nco import clone
-        data = clone.Data(clone.read(cfg.labels), cfg.label_holdout, cfg.clone_batch, cfg.seed)
-        log(f"{len(data.train)} training labels, {len(data.holdout)} held out, "
-            f"{data.batches_per_epoch()} steps per epoch")
+        labels = clone.Data(clone.read(cfg.labels), cfg.label_holdout, cfg.clone_batch, cfg.seed)
+        log(f"{len(labels.train)} training labels, {len(labels.holdout)} held out, "
+            f"{labels.batches_per_epoch()} steps per epoch")
     t0 = time.perf_counter() - wall
     start = step
     bar = Progress(cfg.steps, step, unit="step", label="mrta train nco", enabled=progress)
@@ -222,10 +221,11 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
             break
         model.train()
         ts = time.perf_counter()
-        if data is not None:
-            encs, plans, info = clone.step_rows(cfg, data, step)
+        if labels is not None:
+            encs, plans, info = clone.step_rows(cfg, labels, step)
             forced = clone.teacher_forced(model, encs, plans, dev)
-            loss, value, accuracy = forced.loss, float(forced.value.mean()), round(forced.accuracy, 4)
+            accuracy: float | str = round(forced.accuracy, 4)
+            loss, value = forced.loss, float(forced.value.mean())
         else:
             insts, info = draw(cfg, step)
             batch = make_batch([encode(i, transform=t, deployed=d)
@@ -246,13 +246,14 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
             **info, "step": step, "instances": seen, "wall_s": round(time.perf_counter() - t0, 2),
             "value": round(value, 5), "loss": round(float(loss.detach()), 6),
             "instances_per_s": round(int(info["batch"]) / dt, 2), "accuracy": accuracy})
-        bar.update(1, **({"loss": round(float(loss.detach()), 3)} if data is not None else {"value": round(value, 3)}))
+        shown = {"loss": round(float(loss.detach()), 3)} if labels is not None else {"value": round(value, 3)}
+        bar.update(1, **shown)
         if step % cfg.eval_every == 0 or step == cfg.steps:
             model.eval()
             vals = greedy_objectives(model, val, dev)
             gaps = [100.0 * (r - v) / abs(r) if r else 0.0 for v, r in zip(vals, ref)]
             pgaps = [100.0 * (r - v) / abs(r) if r else 0.0 for v, r in zip(vals, ref_pyvrp or [])] or [float("nan")]
-            held = clone.holdout_metrics(model, data.holdout, dev) if data is not None and data.holdout else {}
+            held = clone.holdout_metrics(model, labels.holdout, dev) if labels is not None and labels.holdout else {}
             score = float(np.mean(vals) / np.mean(np.abs(ref)))
             _append_csv(out / "validation.csv", VALIDATION_FIELDS,
                         {"step": step, "instances": seen, "wall_s": round(time.perf_counter() - t0, 1),
