@@ -1,4 +1,4 @@
-"""An upper bound on any policy's episode return: the static problem with arrival times ignored.
+"""An upper bound on any policy's episode return: the static relaxation, and a time-aware bound.
 
 Why it bounds (DESIGN.md): each robot's completed tasks, in the order served, form a static
 route from its start that fits its capacity, and the robot paid at least that route's
@@ -17,6 +17,18 @@ ones of this module — the smallest wins: ``pooled-lp`` (:func:`aggregate_lp_bo
 the fleet's capacity pooled and activation costs kept) and ``trivial`` (every task that fits
 some robot alone, worth its reward minus distance_cost × its shortest possible incoming leg).
 A bound below a feasible static value is wrong; it is ignored with a warning.
+
+``colgen-timed`` (with a horizon; :func:`time_aware_bound`): the same column generation over the
+dynamic instance itself with time put back (:mod:`mrta_opt.solvers.colgen.timing` derives
+both additions from the simulator's semantics): robot classes split by arrival time; a time
+resource per route (a robot cannot depart before its arrival or for a task before the task's
+release, travels at ``speed``, earns a reward only when the service ends by the horizon); and,
+with ``max_active_robots = M``, the row Σ (travel + service time of each route) ≤ ∫_0^H
+min(M, robots arrived by t) dt (at most M robots are active at once, and a robot is active
+throughout its work). Every robot's completed tasks satisfy both, so the bound still holds
+for every policy (noise off) — but it bounds episodes, not static plans: it can be below the
+static optimum, so it is checked against an episode's return (the online auction's), not a
+static plan's. :func:`upper_bound` takes the smaller of the two bounds.
 """
 
 from __future__ import annotations
@@ -36,7 +48,8 @@ EXACT = ("brute-force", "cpsat", "milp")
 class Bound:
     value: float
     #: "optimum" (proven static optimum), "bound" (an exact solver's proven bound), "colgen"
-    #: (column generation), "relaxation" (mrta_opt.solvers.bound), "pooled-lp" or "trivial".
+    #: (column generation), "relaxation" (mrta_opt.solvers.bound), "pooled-lp", "trivial", or
+    #: "colgen-timed" (the time-aware column generation: an episode bound only).
     kind: str
     source: str
 
@@ -108,14 +121,53 @@ def aggregate_lp_bound(instance: Instance) -> float:
     return float(-res.fun) + 1e-7 * max(1.0, float(np.abs(instance.reward).sum()))
 
 
+def episode_value(instance: Instance) -> float:
+    """The return of one online-auction episode on ``instance`` (a value every episode bound
+    must reach)."""
+    from mrta_opt.dynamic.policies import AuctionPolicy
+    from mrta_opt.dynamic.simulator import simulate
+
+    return float(simulate(instance, AuctionPolicy()).return_)
+
+
+def time_aware_bound(instance: Instance, *, time_limit: float = 30.0, seed: int = 0) -> Bound | None:
+    """The ``colgen-timed`` bound (module docstring), None without a horizon (time restricts
+    nothing then) or when it is not credible (below an episode's return: warned)."""
+    from mrta_opt.solvers.colgen.cg import colgen_bound
+
+    if instance.horizon is None or instance.n == 0 or instance.m == 0:
+        return None
+    cg = colgen_bound(instance, time_limit=time_limit, seed=seed, timed=True)
+    source = "time-aware column generation" + ("" if cg.converged else " (stopped: Lagrangian bound)")
+    if not cg.converged and cg.exact_rounds == 0:
+        source = "time-aware column generation (stopped before an exact pricing: trivial bound)"
+    if not _credible(cg.value, max(0.0, episode_value(instance)), source):
+        return None
+    return Bound(float(cg.value), "colgen-timed", source)
+
+
 def upper_bound(instance: Instance, *, time_limit: float = 30.0, seed: int = 0,
-                exact: tuple[str, ...] = EXACT, exact_max_tasks: int = 20, colgen: bool = True) -> Bound:
+                exact: tuple[str, ...] = EXACT, exact_max_tasks: int = 20, colgen: bool = True,
+                timed: bool = True) -> Bound:
     """The best bound available within ``time_limit`` seconds per exact solver tried (and for
-    the column generation, when ``colgen``).
+    the column generation, when ``colgen``; and again for the time-aware one, when ``timed``
+    and ``colgen`` and the instance has a horizon): the smallest valid one.
 
     Exact solvers are tried only up to ``exact_max_tasks`` tasks: above that they rarely
     prove anything in a time a simulation run can afford.
     """
+    best = static_bound(instance, time_limit=time_limit, seed=seed, exact=exact, exact_max_tasks=exact_max_tasks,
+                        colgen=colgen)
+    if timed and colgen:
+        tb = time_aware_bound(instance, time_limit=time_limit, seed=seed)
+        if tb is not None and tb.value < best.value:
+            return tb
+    return best
+
+
+def static_bound(instance: Instance, *, time_limit: float = 30.0, seed: int = 0,
+                 exact: tuple[str, ...] = EXACT, exact_max_tasks: int = 20, colgen: bool = True) -> Bound:
+    """The best bound of the static relaxation (:func:`upper_bound` without the time-aware one)."""
     from mrta_opt.solvers import registry
     from mrta_opt.solvers.bound import upper_bound as relaxation_bound
     from mrta_opt.solvers.colgen.cg import colgen_bound

@@ -24,6 +24,7 @@ from mrta_opt.solvers.colgen.deadline import Interrupted, check
 from mrta_opt.solvers.colgen.master import LpSolution, Master
 from mrta_opt.solvers.colgen.pricing import Pricer
 from mrta_opt.solvers.colgen.problem import RobotClass, Route, classes_of, make_route
+from mrta_opt.solvers.colgen.timing import Timing
 
 
 @dataclass(frozen=True)
@@ -89,20 +90,21 @@ class NodeResult:
 
 
 def seed_routes(instance: Instance, classes: list[RobotClass], plan=None,
-                deadline: float = float("inf")) -> list[Route]:
+                deadline: float = float("inf"), timing: Timing | None = None) -> list[Route]:
     """Starting columns: every single-task route worth something, and the routes of ``plan``
-    (:class:`~.deadline.Interrupted` past ``deadline``, checked per class)."""
+    (:class:`~.deadline.Interrupted` past ``deadline``, checked per class); with ``timing``
+    only routes a robot of the class can complete by the horizon."""
     out = []
     for cls in classes:
         check(deadline)
         for j in np.flatnonzero(cls.fits):
             r = make_route(instance, cls, (j,))
-            if r.value > 0:
+            if r.value > 0 and (timing is None or timing.feasible(cls.robots[0], r.tasks)):
                 out.append(r)
     if plan is not None:
         cls_of = {i: c for c in classes for i in c.robots}
         for i, tasks in enumerate(plan):
-            if len(tasks):
+            if len(tasks) and (timing is None or timing.feasible(i, tasks)):
                 out.append(make_route(instance, cls_of[i], tasks))
     return out
 
@@ -113,9 +115,11 @@ def big_m(instance: Instance) -> float:
 
 def solve_node(instance: Instance, classes: list[RobotClass], pricer: Pricer, pool: Pool, node: Node,
                p: ColgenParams, deadline: float, *, prune_at: float = -np.inf, fleet: int | None = None,
-               seed: int = 0, log: list | None = None) -> NodeResult:
+               seed: int = 0, log: list | None = None, time_row=None) -> NodeResult:
+    """``time_row``: (A, D) of the master's active-time row (:class:`.master.Master`)."""
     n = instance.n
-    master = Master(n, list(node.class_hi), list(node.class_lo), fleet, list(node.rows), big_m(instance), seed)
+    master = Master(n, list(node.class_hi), list(node.class_lo), fleet, list(node.rows), big_m(instance), seed,
+                    time_row=time_row)
     master.add([r for r in pool.routes if node.allows(r, n)])
     in_master = {(r.klass, r.tasks) for r in master.routes}
     best_l = node.bound
@@ -193,16 +197,17 @@ class BoundResult:
     columns: int
 
 
-def trivial_bound(instance: Instance, classes: list[RobotClass]) -> float:
-    """Every task that fits some robot, at its full reward (all costs are >= 0)."""
+def trivial_bound(instance: Instance, classes: list[RobotClass], timing: Timing | None = None) -> float:
+    """Every task that fits some robot (and, with ``timing``, that it can complete first by the
+    horizon), at its full reward (all costs are >= 0)."""
     fits = np.zeros(instance.n, dtype=bool)
     for c in classes:
-        fits |= c.fits
+        fits |= c.fits & (timing.first(c.robots[0]) <= timing.horizon if timing is not None else True)
     return float(instance.reward[fits].sum())
 
 
 def colgen_bound(instance: Instance, *, time_limit: float = 60.0, params: ColgenParams | None = None,
-                 plan=None, seed: int = 0, fleet: int | None = None) -> BoundResult:
+                 plan=None, seed: int = 0, fleet: int | None = None, timed: bool = False) -> BoundResult:
     """The column-generation (root LP over ng-routes) upper bound of the static problem.
 
     ``plan`` (index routes) seeds the columns; ``fleet`` adds the row "at most ``fleet`` routes
@@ -210,23 +215,30 @@ def colgen_bound(instance: Instance, *, time_limit: float = 60.0, params: Colgen
     robots active at the same time in an episode, which a static plan does not have).
 
     Timing fields of a dynamic scenario are ignored (:mod:`.problem`), so for those it bounds
-    the static relaxation. Stopped at ``time_limit``, it returns the best Lagrangian bound met
-    (or the trivial bound when no exact pricing finished)."""
+    the static relaxation; with ``timed`` (and a horizon) they are not: the time resource and
+    the active-time row of :mod:`.timing` make it a bound on every episode's return, not on the
+    static problem (it can be below the static optimum). Stopped at ``time_limit``, it returns
+    the best Lagrangian bound met (or the trivial bound when no exact pricing finished)."""
     t0 = time.perf_counter()
     p = params or ColgenParams()
     if instance.n == 0 or instance.m == 0:
         return BoundResult(0.0, True, 0.0, 0.0, 0, 0, 0)
-    classes = classes_of(instance)
+    timing = Timing.of(instance) if timed else None
+    classes = classes_of(instance, by_arrival=timing is not None)
+    time_row = None
+    if timing is not None and timing.active_cap is not None:
+        robot = {c.index: c.robots[0] for c in classes}
+        time_row = (timing.active_cap, lambda r: timing.duration(robot[r.klass], r.tasks))
     deadline = t0 + time_limit
     try:
-        pricer = Pricer(instance, classes, p.ng_size, deadline, p.pricing)
+        pricer = Pricer(instance, classes, p.ng_size, deadline, p.pricing, timing=timing)
         pool = Pool()
-        pool.add(seed_routes(instance, classes, plan, deadline))
+        pool.add(seed_routes(instance, classes, plan, deadline, timing))
     except Interrupted:  # not even set up in time: the trivial bound
-        return BoundResult(trivial_bound(instance, classes), False, None, time.perf_counter() - t0, 0, 0, 0)
+        return BoundResult(trivial_bound(instance, classes, timing), False, None, time.perf_counter() - t0, 0, 0, 0)
     node = root([c.count for c in classes])
-    res = solve_node(instance, classes, pricer, pool, node, p, deadline, seed=seed, fleet=fleet)
-    value = min(res.bound, trivial_bound(instance, classes))
+    res = solve_node(instance, classes, pricer, pool, node, p, deadline, seed=seed, fleet=fleet, time_row=time_row)
+    value = min(res.bound, trivial_bound(instance, classes, timing))
     lp_value = res.lp.value if res.lp is not None and res.lp.optimal else None
     return BoundResult(value, res.converged, lp_value, time.perf_counter() - t0, res.rounds,
                        res.exact_rounds, len(pool.routes))

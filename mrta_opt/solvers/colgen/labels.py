@@ -11,6 +11,11 @@ most ``q_max`` levels), all labels of a level at once in numpy. A new label is d
   resource, memory ⊆ (so every extension of it is also an extension of the other, at least
   as profitable). Skipping a dominance check only keeps more labels, never loses a route.
 
+With ``timing`` (:class:`.timing.ClassTiming`, the time-aware episode bound) a label also
+carries T, the earliest completion time of its last task: ``T' = max(T, r_j) + leg/v + σ_j``
+on an extension, which must stay ≤ the horizon; dominance then also asks T ≤ (the extension
+is non-decreasing in T, so the dominator's extensions stay feasible and no later).
+
 With ``beam`` set (heuristic pricing) only the ``beam`` most promising labels per task and
 level survive. Every label also ends a route (the end term adds the return leg of closed
 routes). The exact search (no beam, not stopped) proves ``upper``: no route of the class is
@@ -28,6 +33,7 @@ import numpy as np
 from mrta_opt.evaluator import CAPACITY_TOL
 from mrta_opt.solvers.colgen.completion import Completion
 from mrta_opt.solvers.colgen.ng import NgTables
+from mrta_opt.solvers.colgen.timing import ClassTiming
 
 #: Candidate (label, task) pairs handled per numpy step.
 CHUNK_PAIRS = 1_500_000
@@ -115,9 +121,9 @@ def _le(pk_b, pk_a, h, load_b, load_a, mem_b, mem_a):
     return ok
 
 
-def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h, deadline):
+def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h, deadline, tm=None, s_tm=None):
     """Which new labels (sorted by task, then profit down) are dominated by a stored label or
-    by a new label before them at the same task."""
+    by a new label before them at the same task (with ``tm``: also no later in time)."""
     out = np.zeros(len(node), dtype=bool)
     if len(node) == 0:
         return out
@@ -138,10 +144,14 @@ def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h
             if top > s0:
                 le = _le(s_pk[s0:top] if packed else None, pa, h, s_load[s0:top], la, s_mem[s0:top], ma)
                 le &= s_prof[None, s0:top] >= prof[r0:r1, None]
+                if tm is not None:
+                    le &= s_tm[None, s0:top] <= tm[r0:r1, None]
                 out[r0:r1] |= le.any(1)
             if r1 - 1 > a0:  # new labels before each row (profit >= by the order)
                 le = _le(pk[a0:r1 - 1] if packed else None, pa, h, load[a0:r1 - 1], la, mem[a0:r1 - 1], ma)
                 le &= np.arange(a0, r1 - 1)[None, :] < np.arange(r0, r1)[:, None]
+                if tm is not None:
+                    le &= tm[None, a0:r1 - 1] <= tm[r0:r1, None]
                 out[r0:r1] |= le.any(1)
             if time.perf_counter() > deadline:  # unchecked labels stay: more labels, none lost
                 return out
@@ -225,11 +235,12 @@ def warm_jit() -> None:
     start, end, allowed = 5.0 - pos, np.zeros(3), np.ones(3, dtype=bool)
     demand, cap = np.array([[1.0], [1.0], [2.0]]), np.array([3.0])
     comp = Completion(arc, end, allowed, demand, cap, 3, backend="numba")
-    search(start, arc, end, allowed, demand, cap, 3, ng_tables(dist, 2), comp, floor=0.0, collect_above=0.0,
-           max_columns=2, backend="numba")
+    for timing in (None, ClassTiming(pos.copy(), dist, np.zeros(3), np.zeros(3), 10.0)):
+        search(start, arc, end, allowed, demand, cap, 3, ng_tables(dist, 2), comp, floor=0.0, collect_above=0.0,
+               max_columns=2, backend="numba", timing=timing)
 
 
-def _dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline):
+def _dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline, tm, s_tm, timed):
     """:func:`_dominated` by the compiled kernel, one task (or a slice of its labels) per call."""
     out = np.zeros(len(node), dtype=bool)
     if len(node) == 0:
@@ -244,7 +255,8 @@ def _dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, de
     for a0, a1, s0, s1 in zip(starts.tolist(), stops.tolist(), lo.tolist(), hi.tolist()):
         rows = max(1, JIT_PAIRS // max(1, (s1 - s0) + (a1 - a0)))
         for r0 in range(a0, a1, rows):
-            jit.dominated_rows(out, r0, min(a1, r0 + rows), a0, s0, s1, prof, load, mem, s_prof, s_load, s_mem)
+            jit.dominated_rows(out, r0, min(a1, r0 + rows), a0, s0, s1, prof, load, mem, s_prof, s_load, s_mem,
+                               timed, tm, s_tm)
             if time.perf_counter() > deadline:  # unchecked labels stay: more labels, none lost
                 return out
     return out
@@ -260,14 +272,15 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
            demand: np.ndarray, cap: np.ndarray, qmax: int, ng: NgTables,
            completion: Completion | None, *, floor: float, collect_above: float, max_columns: int,
            beam: int | None = None, deadline: float = float("inf"),
-           max_labels: int = 3_000_000, backend: str = "numpy") -> SearchResult:
+           max_labels: int = 3_000_000, backend: str = "numpy", timing: ClassTiming | None = None) -> SearchResult:
     """The best routes of one class.
 
     ``start [n]``: profit of the first move to task j (route constant, leg, prize of j);
     ``arc [n, n]``: profit of a -> b (prize of b minus the leg); ``end [n]``: profit of ending
     at a; -inf marks a forbidden move. Routes worth more than ``collect_above`` are returned
     (the best ``max_columns``). ``backend`` "numba" runs the hot loops compiled
-    (:mod:`.labels_jit`): the same labels and routes as "numpy", the reference."""
+    (:mod:`.labels_jit`): the same labels and routes as "numpy", the reference. ``timing``: the
+    time resource (module docstring)."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}")
     jit: Any = None
@@ -277,7 +290,17 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         arc = np.ascontiguousarray(arc, dtype=float)
     n, k = demand.shape
     capt = cap + CAPACITY_TOL
-    first = np.flatnonzero(allowed & np.isfinite(start) & np.all(demand <= capt, axis=1))
+    timed = timing is not None
+    if timed:
+        t_first, t_rel, t_svc = (np.ascontiguousarray(a, dtype=float) for a in (timing.first, timing.release,
+                                                                                  timing.service))
+        t_leg, hz = np.ascontiguousarray(timing.leg, dtype=float), float(timing.horizon)
+        first = np.flatnonzero(allowed & np.isfinite(start) & np.all(demand <= capt, axis=1) & (t_first <= hz))
+        tm = t_first[first]
+    else:  # (the kernels take the time arrays all the same; they are not read)
+        t_rel, t_svc, t_leg, hz = np.zeros(n), np.zeros(n), np.zeros((1, 1)), np.inf
+        first = np.flatnonzero(allowed & np.isfinite(start) & np.all(demand <= capt, axis=1))
+        tm = np.zeros(len(first))
     node = first.astype(np.int64)
     prof = start[first].astype(float)
     load = demand[first].astype(float)
@@ -290,8 +313,10 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
     s_prof = np.zeros(0)
     s_load = np.zeros((0, k))
     s_mem = np.zeros(0, dtype=np.uint8)
+    s_tm = np.zeros(0)
     packer = _Packer(demand, cap, ng.size)
-    packed = packer.ok and jit is None  # (the compiled dominance compares fields directly)
+    # (the compiled dominance compares fields directly; time is a float, never packed)
+    packed = packer.ok and jit is None and not timed
     s_pk = np.zeros(0, dtype=np.int64) if packed else None
     pk = None
     created = 0
@@ -312,8 +337,8 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
             promise = prof + (completion.bound(node, load, level) if jit is None
                               else _jit_bound(jit, completion, node, load, level))
             keep = promise >= thresh - 1e-9 * (1.0 + abs(thresh))
-            node, prof, load, mem, parent, promise = (node[keep], prof[keep], load[keep], mem[keep],
-                                                      parent[keep], promise[keep])
+            node, prof, load, mem, parent, promise, tm = (node[keep], prof[keep], load[keep], mem[keep],
+                                                          parent[keep], promise[keep], tm[keep])
         if time.perf_counter() > deadline:  # (nothing of this level is collected yet: a clean stop)
             stopped = "deadline"
             break
@@ -321,17 +346,21 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         if len(node):
             order = np.lexsort((-prof, node))
             node, prof, load, mem, parent = node[order], prof[order], load[order], mem[order], parent[order]
+            tm = tm[order]
             promise = promise[order] if promise is not None else None
             pk = packer.pack(load, mem) if packed else None
-            dom = (_dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline)
+            dom = (_dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline, tm, s_tm,
+                                  timed)
                    if jit is not None else None)
             if dom is None:
                 dom = (_dominated_ranked(node, prof, pk, s_node, s_prof, s_pk, packer, deadline)
                        if pk is not None else None)
             if dom is None:
-                dom = _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, packer.h, deadline)
+                dom = _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, packer.h, deadline,
+                                 tm if timed else None, s_tm if timed else None)
             keep = ~dom
             node, prof, load, mem, parent = node[keep], prof[keep], load[keep], mem[keep], parent[keep]
+            tm = tm[keep]
             pk = pk[keep] if pk is not None else None
             promise = promise[keep] if promise is not None else None
         if time.perf_counter() > deadline:
@@ -351,6 +380,7 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
             keep = order[np.arange(len(order)) - seg < beam]
             keep.sort()
             node, prof, load, mem, parent = node[keep], prof[keep], load[keep], mem[keep], parent[keep]
+            tm = tm[keep]
             pk = pk[keep] if pk is not None else None
             # the collected routes index the level before the beam: re-map them
             remap = np.full(len(order), -1, dtype=np.int64)
@@ -372,20 +402,23 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         s_prof = np.concatenate([s_prof, prof])
         s_load = np.concatenate([s_load, load])
         s_mem = np.concatenate([s_mem, mem])
+        s_tm = np.concatenate([s_tm, tm])
         order = np.lexsort((-s_prof, s_node))
         if s_pk is not None:
             s_pk = np.concatenate([s_pk, pk if pk is not None else packer.pack(load, mem)])[order]
-        s_node, s_prof, s_load, s_mem = s_node[order], s_prof[order], s_load[order], s_mem[order]
+        s_node, s_prof, s_load, s_mem, s_tm = s_node[order], s_prof[order], s_load[order], s_mem[order], s_tm[order]
         if level >= qmax:
             break
         # 5. extend every label by every task it may visit next
-        nxt_node, nxt_prof, nxt_load, nxt_mem, nxt_par = [], [], [], [], []
+        nxt_node, nxt_prof, nxt_load, nxt_mem, nxt_par, nxt_tm = [], [], [], [], [], []
         per = max(1, CHUNK_PAIRS // max(1, n * k))
         for c0 in range(0, len(node), per):
             if jit is not None:
-                nn, pp, ll, mmm, par = jit.extend(c0, min(len(node), c0 + per), node, prof, load, mem, arc_ok,
-                                                  fin_arc, ng.pos, ng.trans, demand, capt)
+                nn, pp, ll, mmm, par, tt = jit.extend(c0, min(len(node), c0 + per), node, prof, load, mem, arc_ok,
+                                                      fin_arc, ng.pos, ng.trans, demand, capt, timed, tm, t_rel,
+                                                      t_leg, t_svc, hz)
                 nxt_node.append(nn)
+                nxt_tm.append(tt)
                 nxt_prof.append(pp)
                 nxt_load.append(ll)
                 nxt_mem.append(mmm)
@@ -400,7 +433,11 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
             seen = (pos >= 0) & (((mm[:, None] >> np.maximum(pos, 0).astype(np.uint8)) & 1) == 1)
             ok &= ~seen
             ok &= np.all(load[c][:, None, :] + demand[None, :, :] <= capt, axis=2)
+            if timed:
+                t_new = np.maximum(tm[c][:, None], t_rel[None, :]) + t_leg[nd] + t_svc[None, :]
+                ok &= t_new <= hz
             li, j = np.nonzero(ok)
+            nxt_tm.append(t_new[li, j] if timed else np.zeros(len(li)))
             nxt_node.append(j.astype(np.int64))
             nxt_prof.append(prof[c][li] + fin_arc[nd[li], j])
             nxt_load.append(load[c][li] + demand[j])
@@ -415,6 +452,7 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         load = np.concatenate(nxt_load)
         mem = np.concatenate(nxt_mem)
         parent = np.concatenate(nxt_par)
+        tm = np.concatenate(nxt_tm)
         level += 1
     routes = []
     for p, lv, ix in sorted(zip(top.prof.tolist(), top.lvl.tolist(), top.idx.tolist()), reverse=True):

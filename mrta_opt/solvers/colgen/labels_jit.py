@@ -20,10 +20,12 @@ _TOL = float(CAPACITY_TOL)
 
 
 @njit(cache=True, nogil=True)
-def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_mem):  # pragma: no cover
+def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_mem, timed, tm,
+                   s_tm):  # pragma: no cover
     """For new labels ``r0 <= i < r1`` of one task (its labels start at ``a0``, sorted by profit
     down; its stored labels are ``s0:s1``, also profit down): ``out[i]`` = some stored label with
-    profit ≥ that of i, or a new label before i, has load ≤ in every resource and memory ⊆."""
+    profit ≥ that of i, or a new label before i, has load ≤ in every resource and memory ⊆
+    (and, when ``timed``, time T ≤)."""
     kk = load.shape[1]
     for i in range(r0, r1):
         p = prof[i]
@@ -33,6 +35,8 @@ def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_m
             if s_prof[s] < p:
                 break
             if (s_mem[s] & ma) != 0:
+                continue
+            if timed and not s_tm[s] <= tm[i]:
                 continue
             ok = True
             for r in range(kk):
@@ -46,6 +50,8 @@ def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_m
             for t in range(a0, i):
                 if (mem[t] & ma) != 0:
                     continue
+                if timed and not tm[t] <= tm[i]:
+                    continue
                 ok = True
                 for r in range(kk):
                     if not load[t, r] <= load[i, r] + _TOL:
@@ -58,9 +64,11 @@ def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_m
 
 
 @njit(cache=True, nogil=True)
-def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, capt):  # pragma: no cover
+def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, capt, timed, tm, t_rel, t_leg,
+           t_svc, hz):  # pragma: no cover
     """Every feasible (label, next task) of labels ``c0:c1``, in label order then task order
-    (numpy's ``nonzero`` order): next task, profit, load, memory and parent."""
+    (numpy's ``nonzero`` order): next task, profit, load, memory, parent and time T (when
+    ``timed``: ``T' = max(T, t_rel[j]) + t_leg[a, j] + t_svc[j]`` must be ≤ ``hz``; else 0)."""
     n, kk = demand.shape
     cnt = 0
     for li in range(c0, c1):
@@ -77,6 +85,10 @@ def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, c
                 if not load[li, r] + demand[j, r] <= capt[r]:
                     ok = False
                     break
+            if ok and timed:
+                t0 = tm[li] if tm[li] >= t_rel[j] else t_rel[j]
+                if not t0 + t_leg[a, j] + t_svc[j] <= hz:
+                    ok = False
             if ok:
                 cnt += 1
     o_node = np.empty(cnt, dtype=np.int64)
@@ -84,6 +96,7 @@ def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, c
     o_load = np.empty((cnt, kk))
     o_mem = np.empty(cnt, dtype=np.uint8)
     o_par = np.empty(cnt, dtype=np.int64)
+    o_tm = np.zeros(cnt)
     q = 0
     for li in range(c0, c1):
         a = node[li]
@@ -99,16 +112,23 @@ def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, c
                 if not load[li, r] + demand[j, r] <= capt[r]:
                     ok = False
                     break
+            t_new = 0.0
+            if ok and timed:
+                t0 = tm[li] if tm[li] >= t_rel[j] else t_rel[j]
+                t_new = t0 + t_leg[a, j] + t_svc[j]
+                if not t_new <= hz:
+                    ok = False
             if not ok:
                 continue
             o_node[q] = j
+            o_tm[q] = t_new
             o_prof[q] = prof[li] + fin_arc[a, j]
             for r in range(kk):
                 o_load[q, r] = load[li, r] + demand[j, r]
             o_mem[q] = trans[a, j, mm]
             o_par[q] = li
             q += 1
-    return o_node, o_prof, o_load, o_mem, o_par
+    return o_node, o_prof, o_load, o_mem, o_par, o_tm
 
 
 @njit(cache=True, nogil=True)

@@ -1,7 +1,8 @@
 """The restricted master on HiGHS (highspy): set packing over the generated routes.
 
 Rows, in order: one per task (Σ visits ≤ 1), one per robot class (lo_c ≤ Σ its routes ≤
-count_c, lo_c = 0 unless a branch raised it), optionally one fleet row (Σ routes ≤ M), then
+count_c, lo_c = 0 unless a branch raised it), optionally one fleet row (Σ routes ≤ M),
+optionally one active-time row (Σ D_r x_r ≤ A: :mod:`.timing`, the time-aware episode bound), then
 one row per branching constraint "class c visits task j" or "class c uses arc a → b"
 (Σ ≥ 1). Each of those rows, and each class row whose lower bound a branch raised, has an
 artificial column (objective −BIG), so the LP is always feasible; a solution using an
@@ -14,6 +15,7 @@ added incrementally; duals follow HiGHS's convention for a maximisation (≥ 0 o
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import highspy
 import numpy as np
@@ -55,7 +57,9 @@ def new_highs(seed: int):
 
 class Master:
     def __init__(self, n: int, counts: list[int], class_lo: list[int], fleet: int | None,
-                 rows: list[RowSpec], big: float, seed: int = 0):
+                 rows: list[RowSpec], big: float, seed: int = 0,
+                 time_row: tuple[float, Callable[[Route], float]] | None = None):
+        """``time_row``: (A, D) for the row Σ D(route) x_route ≤ A."""
         self.n, self.nc = n, len(counts)
         self.counts = np.asarray(counts, dtype=float)
         self.class_lo = np.asarray(class_lo, dtype=float)
@@ -63,10 +67,13 @@ class Master:
         self.rows = list(rows)
         self.big = float(big)
         self.fleet_row = n + self.nc if fleet is not None else None
-        self.extra0 = n + self.nc + (fleet is not None)
+        self.time_cap, self.duration = time_row if time_row is not None else (None, None)
+        self.time_row = n + self.nc + (fleet is not None) if time_row is not None else None
+        self.extra0 = n + self.nc + (fleet is not None) + (time_row is not None)
         fleet_lo, fleet_hi = ([-INF], [float(fleet)]) if fleet is not None else ([], [])
-        lo = np.concatenate([np.full(n, -INF), self.class_lo, fleet_lo, np.ones(len(rows))])
-        hi = np.concatenate([np.ones(n), self.counts, fleet_hi, np.full(len(rows), INF)])
+        time_lo, time_hi = ([-INF], [float(self.time_cap)]) if time_row is not None else ([], [])
+        lo = np.concatenate([np.full(n, -INF), self.class_lo, fleet_lo, time_lo, np.ones(len(rows))])
+        hi = np.concatenate([np.ones(n), self.counts, fleet_hi, time_hi, np.full(len(rows), INF)])
         self.lo, self.hi = lo, hi
         self.nrow = len(lo)
         h = new_highs(seed)
@@ -94,6 +101,8 @@ class Master:
         coef[self.n + route.klass] = 1.0
         if self.fleet_row is not None:
             coef[self.fleet_row] = 1.0
+        if self.time_row is not None and self.duration is not None:
+            coef[self.time_row] = float(self.duration(route))
         if self.rows:
             for j in route.tasks:
                 q = self._by_class.get((route.klass, j, -1, "task"))
@@ -151,6 +160,8 @@ class Master:
         y[:self.n] = np.maximum(y[:self.n], 0.0)
         if self.fleet_row is not None:
             y[self.fleet_row] = max(y[self.fleet_row], 0.0)
+        if self.time_row is not None:
+            y[self.time_row] = max(y[self.time_row], 0.0)
         y[self.extra0:] = np.minimum(y[self.extra0:], 0.0)
         return y
 
@@ -160,6 +171,8 @@ class Master:
         total = float(y[:self.n].sum())
         if self.fleet_row is not None and self.fleet is not None:
             total += float(y[self.fleet_row]) * self.fleet
+        if self.time_row is not None and self.time_cap is not None:
+            total += float(y[self.time_row]) * self.time_cap
         extra = y[self.extra0:]
         total += float(extra.sum())  # rhs 1 on every branching row
         total += float(np.maximum(0.0, -self.big - extra).sum())  # artificials (ub 1)

@@ -7,6 +7,10 @@ uses this arc" rows), and the route pays its activation cost and μ once. Those 
 the arc profits the labelling algorithm (:mod:`.labels`) maximises; tasks and arcs a node
 forbids get −inf. Distances are the instance's own (``robot_task_dist``/``task_task_dist``,
 rounding included), and the end term is the return leg only when ``return_to_start``.
+
+With ``timing`` (:mod:`.timing`, the time-aware episode bound) the labelling also carries the
+time resource, and the dual μ of the master's active-time row costs μ·(travel + service time)
+per move.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from mrta_opt.solvers.colgen.labels import BACKENDS, SearchResult, search, usabl
 from mrta_opt.solvers.colgen.master import Master
 from mrta_opt.solvers.colgen.ng import ng_tables
 from mrta_opt.solvers.colgen.problem import RobotClass, Route, make_route
+from mrta_opt.solvers.colgen.timing import ClassTiming, Timing
 
 
 @dataclass(frozen=True)
@@ -31,6 +36,7 @@ class ClassPricing:
     arc: np.ndarray
     end: np.ndarray
     allowed: np.ndarray
+    timing: ClassTiming | None = None
 
 
 @dataclass(frozen=True)
@@ -43,9 +49,10 @@ class PricingOutcome:
 
 class Pricer:
     def __init__(self, instance: Instance, classes: list[RobotClass], ng_size: int,
-                 deadline: float = float("inf"), backend: str = "numpy"):
+                 deadline: float = float("inf"), backend: str = "numpy", timing: Timing | None = None):
         """Raises :class:`~.deadline.Interrupted` when the ng tables are not built by ``deadline``.
-        ``backend``: the labelling's implementation (:data:`.labels.BACKENDS`; same columns)."""
+        ``backend``: the labelling's implementation (:data:`.labels.BACKENDS`; same columns).
+        ``timing``: the time resource of each class (its robots share one arrival time)."""
         if backend not in BACKENDS:
             raise ValueError(f"pricing backend must be one of {BACKENDS}")
         self.backend = usable_backend(backend, deadline)
@@ -57,6 +64,9 @@ class Pricer:
         self.leg = dc * instance.task_task_dist
         np.fill_diagonal(self.leg, np.inf)
         self.cost = np.zeros(len(classes))  # labels of each class's last exact search
+        self.timing = timing
+        self.class_timing = ([timing.for_class(c.robots[0]) for c in classes] if timing is not None
+                             else [None] * len(classes))
 
     def data(self, cls: RobotClass, y: np.ndarray, master: Master, node) -> ClassPricing:
         inst, n, c = self.instance, self.n, cls.index
@@ -97,9 +107,14 @@ class Pricer:
                 end[a] = -np.inf
             else:
                 arc[a, b] = -np.inf
+        mu = float(y[master.time_row]) if master.time_row is not None else 0.0
+        if mu != 0.0 and self.timing is not None:  # the active-time row: μ per unit of travel and service
+            tim = self.timing
+            arc = arc - mu * (tim.leg + tim.service[None, :])
+            start = start - mu * (tim.start_leg[cls.robots[0]] + tim.service)
         arc[:, ~allowed] = -np.inf
         start = np.where(allowed, start, -np.inf)
-        return ClassPricing(start, arc, end, allowed)
+        return ClassPricing(start, arc, end, allowed, self.class_timing[c])
 
     def price(self, y: np.ndarray, master: Master, node, *, exact: bool, beam: int | None,
               max_columns: int, deadline: float, max_labels: int, use_completion: bool = True,
@@ -136,7 +151,8 @@ class Pricer:
             res: SearchResult = search(
                 d.start, d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, self.ng, comp,
                 floor=floor if exact else collect, collect_above=collect, max_columns=max_columns,
-                beam=None if exact else beam, deadline=deadline, max_labels=max_labels, backend=self.backend)
+                beam=None if exact else beam, deadline=deadline, max_labels=max_labels, backend=self.backend,
+                timing=d.timing)
             labels += res.labels
             if exact:
                 self.cost[c] = res.labels

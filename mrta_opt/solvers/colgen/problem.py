@@ -9,7 +9,9 @@ route: the return leg to the start when routes are closed, nothing when they are
 Fields of the instance that this static model ignores, as the evaluator does: arrival and
 release times, service times, speed, horizon and ``max_active_robots`` (a limit on robots
 active *at the same time* in an episode, not on robots used by a static plan). A bound of
-this model is therefore a bound of the static relaxation of a dynamic scenario.
+this model is therefore a bound of the static relaxation of a dynamic scenario. (The
+time-aware episode bound adds time back: :mod:`.timing`, with classes split by arrival time,
+``classes_of(instance, by_arrival=True)``.)
 """
 
 from __future__ import annotations
@@ -40,9 +42,20 @@ class RobotClass:
         return len(self.robots)
 
 
-def classes_of(instance: Instance) -> list[RobotClass]:
+def classes_of(instance: Instance, *, by_arrival: bool = False) -> list[RobotClass]:
+    """The robot classes; with ``by_arrival`` robots arriving at different times are in different
+    classes (the time-aware bound's routes depend on the arrival)."""
+    groups = robot_classes(instance)
+    if by_arrival:
+        split = []
+        for g in groups:
+            at: dict[float, list[int]] = {}
+            for i in g:
+                at.setdefault(float(instance.arrival_time[i]), []).append(i)
+            split.extend(at.values())
+        groups = sorted(split, key=lambda g: g[0])
     out = []
-    for q, robots in enumerate(robot_classes(instance)):
+    for q, robots in enumerate(groups):
         i = robots[0]
         cap = instance.capacity[i]
         fits = np.all(instance.demand <= cap + CAPACITY_TOL, axis=1)
