@@ -115,3 +115,44 @@ def test_numba_is_not_loaded_for_a_short_time_limit(monkeypatch):
     assert usable_backend("numpy", float("inf")) == "numpy"
     monkeypatch.setattr(labels_jit, "WARM", True)
     assert usable_backend("numba", time.perf_counter() + 1.0) == "numba"
+
+
+@pytest.mark.parametrize("n,k,seed,rts,frac", PROBLEMS[1::2])
+def test_numba_labelling_with_the_time_resource_gives_the_numpy_labels(n, k, seed, rts, frac):
+    # the time-aware episode bound's pricing: classes by arrival, a horizon that binds, release
+    # and service times, and a dual on the active-time row
+    from mrta_opt.dynamic.scenario import staggered_arrivals
+    from mrta_opt.solvers.colgen.timing import Timing
+
+    base = random_instance(n, 4, k=k, seed=seed, return_to_start=rts, size=10.0)
+    rng = np.random.default_rng(seed)
+    inst = staggered_arrivals(base, interval=6.0, batch=(1, 2), seed=seed, max_active_robots=2, horizon=25.0)
+    inst = inst.replace(release_time=rng.choice([0.0, 4.0, 9.0], n), service_time=rng.choice([0.0, 0.5, 1.0], n))
+    timing = Timing.of(inst)
+    classes = classes_of(inst, by_arrival=True)
+    robot = {c.index: c.robots[0] for c in classes}
+    master = Master(inst.n, [c.count for c in classes], [0] * len(classes), None, [], 1e6,
+                    time_row=(timing.active_cap, lambda r: timing.duration(robot[r.klass], r.tasks)))
+    pricer = Pricer(inst, classes, ng_size=min(8, n // 2), timing=timing)
+    node = root([c.count for c in classes])
+    for _ in range(3):
+        y = np.zeros(master.nrow)
+        y[:inst.n] = rng.uniform(0, 0.8, inst.n) * inst.reward
+        y[inst.n:inst.n + len(classes)] = rng.uniform(-2, 2, len(classes))
+        y[master.time_row] = rng.uniform(0, 0.3)
+        cut = 0
+        for cls in classes:
+            d = pricer.data(cls, y, master, node)
+            comp = Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks)
+            for beam in (None, 3):
+                out = [search(d.start, d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, pricer.ng,
+                              comp, floor=-1.0, collect_above=-1.0, max_columns=15, beam=beam, backend=b,
+                              timing=d.timing) for b in ("numpy", "numba")]
+                assert out[0] == out[1]
+                free = search(d.start, d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, pricer.ng,
+                              comp, floor=-1.0, collect_above=-1.0, max_columns=15, beam=beam)
+                assert out[0].best <= free.best + 1e-9  # time only removes routes
+                cut += out[0].labels < free.labels
+                for tasks, _ in out[0].routes:
+                    assert timing.feasible(cls.robots[0], tasks)
+        assert cut  # the horizon binds somewhere
