@@ -9,7 +9,12 @@ Reference per instance (DESIGN.md "Gaps and latency"), first that applies:
                computed once per instance and cached in the store's ``bounds`` table under
                ``sha256 + ":colgen"``. A gap to it is an upper bound on the true gap. For a
                dynamic scenario it bounds the static relaxation, hence every episode's return
-               (:mod:`mrta_opt.dynamic.bound`). Instances left when ``colgen_budget_s`` is spent
+               (:mod:`mrta_opt.dynamic.bound`); on a dynamic scenario with a horizon that only
+               episodes ran on, the time-aware one (``colgen-timed``: the same column generation
+               with arrivals, releases, speed, horizon and the active-robot limit put back,
+               :mod:`mrta_opt.solvers.colgen.timing`; cached under ``sha256 + ":colgen-timed"``)
+               when it is smaller: it bounds episodes, not static plans. Instances left when
+               ``colgen_budget_s`` is spent
                keep the next kind (and get it on the next report: the cache persists);
 ``best-known`` the best feasible objective over all stored runs and ``best_known.json``;
 ``bound``      the tightest upper bound: a solver's proven bound or the relaxation bound
@@ -39,6 +44,8 @@ EXACT_SOLVERS = ("milp", "cpsat")
 REFERENCE_KINDS = ("certified", "proven", "colgen bound", "best-known", "bound", "none")
 #: Key suffix of cached column-generation bounds in the ``bounds`` table.
 COLGEN_KEY = ":colgen"
+#: ... and of the time-aware (episode) column-generation bounds.
+COLGEN_TIMED_KEY = ":colgen-timed"
 
 
 @dataclass(frozen=True)
@@ -78,6 +85,9 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
     by_inst: dict[str, list[RunRecord]] = defaultdict(list)
     for r in _feasible_static(runs):
         by_inst[r.instance_sha256].append(r)
+    # the time-aware bound is a reference only where every run is an episode
+    episodes_only = ({r.instance_sha256 for r in runs if r.kind == "dynamic"}
+                     - {r.instance_sha256 for r in runs if r.kind != "dynamic"})
     files: dict[str, dict] = {}
     out: dict[str, Reference] = {}
     deadline = time.perf_counter() + bound_budget_s
@@ -125,6 +135,13 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
             left = colgen_deadline - time.perf_counter()
             cg = cached_colgen_bound(store, sha, allow_compute=bounds and left > 0,
                                      time_limit=min(colgen_limit_s, max(left, 0.0)))
+            timed = None
+            if sha in episodes_only:
+                left = colgen_deadline - time.perf_counter()
+                timed = cached_colgen_bound(store, sha, allow_compute=bounds and left > 0,
+                                            time_limit=min(colgen_limit_s, max(left, 0.0)), timed=True)
+            if cg is None or (timed is not None and timed[0] < cg[0]):
+                cg = timed
             if cg is not None:
                 value, how = cg
                 src = f"column-generation bound ({how})"
@@ -182,14 +199,16 @@ def cached_bound(store: Store, sha256: str, *, allow_compute: bool = True) -> fl
 
 
 def cached_colgen_bound(store: Store, sha256: str, *, allow_compute: bool = True,
-                        time_limit: float = 60.0) -> tuple[float, str] | None:
+                        time_limit: float = 60.0, timed: bool = False) -> tuple[float, str] | None:
     """(value, how) of the column-generation bound from the ``bounds`` table (key
     ``sha256 + COLGEN_KEY``), computing it on first use within ``time_limit`` seconds (again
     when it was stopped at a limit this call exceeds by half). A run that finished no exact
-    pricing has no bound to offer (None, recorded)."""
+    pricing has no bound to offer (None, recorded). ``timed``: the time-aware episode bound
+    instead (key ``sha256 + COLGEN_TIMED_KEY``; None for an instance without a horizon, and
+    for one below an online-auction episode's return, which would be wrong)."""
     from mrta_opt.solvers.colgen.cg import colgen_bound
 
-    key = sha256 + COLGEN_KEY
+    key = sha256 + (COLGEN_TIMED_KEY if timed else COLGEN_KEY)
     row = store.bound(key)
     if row is not None and row["method"] == "colgen-stopped" and allow_compute and time_limit > 1.5 * row["runtime"]:
         row = None  # stopped at a shorter limit than this call allows: try again
@@ -197,12 +216,24 @@ def cached_colgen_bound(store: Store, sha256: str, *, allow_compute: bool = True
         if row["value"] is None:
             return None
         state = "LP optimum" if row["method"] == "colgen" else "Lagrangian bound, column generation stopped"
-        return float(row["value"]), f"{state}, {row['runtime']:.0f} s"
+        return float(row["value"]), ("time-aware, " if timed else "") + f"{state}, {row['runtime']:.0f} s"
     if not allow_compute or time_limit <= 0:
         return None
     t0 = time.perf_counter()
     try:
-        b = colgen_bound(store.instance(sha256), time_limit=time_limit)
+        inst = store.instance(sha256)
+        if timed and inst.horizon is None:  # time restricts nothing: the static bound is the one
+            store.put_bound(key, None, "colgen", 0.0, "no horizon")
+            return None
+        b = colgen_bound(inst, time_limit=time_limit, timed=timed)
+        if timed:
+            from mrta_opt.dynamic.bound import episode_value
+
+            floor = episode_value(inst)
+            if exceeds(floor, b.value):
+                store.put_bound(key, None, "colgen", time.perf_counter() - t0,
+                                f"below an online-auction episode's return {floor:.9g}: {b.value:.9g}")
+                return None
     except Exception as exc:  # a failing bound must not stop the report; it is recorded instead
         store.put_bound(key, None, "colgen", time.perf_counter() - t0, f"{type(exc).__name__}: {exc}")
         return None
@@ -211,7 +242,7 @@ def cached_colgen_bound(store: Store, sha256: str, *, allow_compute: bool = True
                         f"no exact pricing finished within {time_limit:g} s")
         return None
     store.put_bound(key, b.value, "colgen" if b.converged else "colgen-stopped", b.seconds)
-    return cached_colgen_bound(store, sha256, allow_compute=False)
+    return cached_colgen_bound(store, sha256, allow_compute=False, timed=timed)
 
 
 def with_gaps(runs: Sequence[Mapping[str, Any]], refs: dict[str, Reference]) -> list[RunRecord]:

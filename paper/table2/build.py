@@ -186,11 +186,13 @@ def _reference_row(spec: SetSpec, shas, refs_map, runs) -> dict[str, Any]:
     kinds: dict[str, int] = defaultdict(int)
     sources: set[str] = set()
     total, ret, dis = [], [], []
+    timed = 0
     for sha in shas:
         ref = refs_map.get(sha)
         if ref is None or ref.value is None:
             continue
         kinds[ref.kind] += 1
+        timed += "time-aware" in ref.source
         sources.add(re.sub(r"[;(].*", "", ref.source).strip())
         total.append(ref.value)
         if ref.kind in ("certified", "proven"):
@@ -209,7 +211,10 @@ def _reference_row(spec: SetSpec, shas, refs_map, runs) -> dict[str, Any]:
            + f" ({'; '.join(sorted(sources))})"
            + ("; no column-generation bound within its time limit on these (no exact pricing round finished)"
               if "bound" in kinds else "")
-           + ("; the static relaxation (arrivals ignored) bounds every episode" if spec.kind == "dynamic" else ""),
+           + (("; the static relaxation (arrivals ignored)" + (f", or on {timed} the time-aware column generation "
+                                                                 "(arrivals, horizon, active-robot limit kept),"
+                                                                 if timed else "")
+               + " bounds every episode") if spec.kind == "dynamic" else ""),
            "total": {**mean_and_std(total), "seed_std": None}}
     if len(ret) == len(total):
         row["return"] = {**mean_and_std(ret), "seed_std": None}

@@ -49,13 +49,13 @@ def pack_store(db: Path) -> None:
 
 
 def copy_bounds(full_db: Path, store, shas: set[str]) -> None:
-    """The reused sets' cached bounds (relaxation, column generation) into this store, so its
+    """The reused sets' cached bounds (relaxation, column generation, time-aware) into this store, so its
     references do not recompute them."""
-    from mrta_opt.bench.gaps import COLGEN_KEY
+    from mrta_opt.bench.gaps import COLGEN_KEY, COLGEN_TIMED_KEY
     from mrta_opt.bench.store import Store
     with Store(full_db, readonly=True) as full:
         for sha in shas:
-            for key in (sha, sha + COLGEN_KEY):
+            for key in (sha, sha + COLGEN_KEY, sha + COLGEN_TIMED_KEY):
                 row = full.bound(key)
                 if row is not None and store.bound(key) is None:
                     store.put_bound(key, row["value"], row["method"], row["runtime"], row["error"])

@@ -207,3 +207,36 @@ def test_published_optimum_outranks_bounds_and_a_matched_bound_proves(tmp_path, 
     assert (r1.kind, r1.value) == ("proven", pytest.approx(opt[1])) and "column-generation bound" in r1.source
     db.add(1, "greedy", opt[1] - 2.0)  # a worse plan does not change it
     assert references(db.st)[db.refs[1].sha256].kind == "proven"
+
+
+def test_time_aware_bound_is_the_reference_of_an_episodes_only_instance(tmp_path):
+    from mrta_opt.dynamic.policies import AuctionPolicy
+    from mrta_opt.dynamic.scenario import staggered_arrivals
+    from mrta_opt.dynamic.simulator import simulate
+    from mrta_opt.solvers.colgen.cg import colgen_bound
+    from tests.conftest import random_instance
+
+    # seed 2: the horizon and the one-at-a-time limit bind (the time-aware bound is lower)
+    inst = staggered_arrivals(random_instance(10, 4, seed=2), interval=12.0, batch=(1, 2), seed=2,
+                              max_active_robots=2, horizon=30.0)
+    st = Store(tmp_path / "r.sqlite")
+    ref = InstanceRef.from_instance(inst, set_name="t", path="")
+    st.add_instance(ref)
+    ret = simulate(inst, AuctionPolicy()).return_
+
+    def add(kind, solver, objective):
+        st.insert_run({"kind": kind, "instance_sha256": ref.sha256, "instance_name": ref.name,
+                       "instance_set": "t", "n": ref.n, "m": ref.m, "k": ref.k, "solver": solver, "params": "{}",
+                       "seed": 0, "time_limit": 1.0, "status": "ok", "objective": objective, "feasible": True,
+                       "optimal": False, "runtime": 1.0, "trace": [[1.0, objective]], "routes": {}})
+
+    add("dynamic", "auction", ret)
+    r = references(st)[ref.sha256]
+    static = colgen_bound(inst, time_limit=60).value
+    assert r.kind == "colgen bound" and "time-aware" in r.source
+    assert ret - 1e-9 <= r.value < static - 1e-6
+    assert st.bound(ref.sha256 + ":colgen-timed")["method"] == "colgen"  # cached
+    assert not integrity_failures(st)
+    add("static", "greedy", 1.0)  # a static plan on it: the static bound is the reference again
+    r = references(st)[ref.sha256]
+    assert "time-aware" not in r.source and r.value == pytest.approx(static)
