@@ -301,12 +301,20 @@ class NearestPolicy:
 
 
 class StaticPlanPolicy:
-    """Gives each robot its list of a fixed plan the first time the robot is allocable."""
+    """Gives each robot its list of a fixed plan the first time the robot is allocable.
+
+    With ``leave``, a deployed robot that is allocable again (its list done) is made to leave:
+    it is given one open task that does not fit what it has left, so it is exhausted before
+    departing (no distance, no reward; the task goes back to the pool) and frees its active
+    slot for the queue (with ``max_active_robots`` an idle robot that some task still fits
+    would otherwise hold it). So a plan runs as an episode when the fleet limit allows.
+    """
 
     name = "static-plan"
 
-    def __init__(self, routes: Mapping[str, Sequence[str]]):
+    def __init__(self, routes: Mapping[str, Sequence[str]], *, leave: bool = False):
         self.routes = {r: list(ts) for r, ts in routes.items()}
+        self.leave = bool(leave)
         self.reset(0)
 
     def reset(self, seed: int) -> None:
@@ -321,7 +329,17 @@ class StaticPlanPolicy:
             out[r.id] = [t for t in self.routes[r.id] if t in open_ids]
             open_ids.difference_update(out[r.id])
             self._given.add(r.id)
-        return {r: ts for r, ts in out.items() if ts}
+        out = {r: ts for r, ts in out.items() if ts}
+        if self.leave:
+            for r in snapshot.robots:
+                if r.id in out or not r.deployed:
+                    continue
+                t = next((t for t in snapshot.tasks if t.id in open_ids
+                          and any(d > x + CAPACITY_TOL for d, x in zip(t.demand, r.remaining))), None)
+                if t is not None:
+                    out[r.id] = [t.id]
+                    open_ids.discard(t.id)
+        return out
 
 
 # ---------------------------------------------------------------- sequencers

@@ -25,25 +25,6 @@ def _scenario(seed: int, n: int = 10, m: int = 4, horizon: float = 30.0, limit: 
                               max_active_robots=limit, horizon=horizon)
 
 
-class _PlanThenLeave(StaticPlanPolicy):
-    """A static plan, each robot's list given when it is first allocable; a robot done with its
-    list is made to leave (given an open task that does not fit it: it is exhausted at once),
-    so that its active slot frees for the next robot."""
-
-    def allocate(self, snapshot):
-        out = super().allocate(snapshot)
-        taken = {t for ts in out.values() for t in ts}
-        for r in snapshot.robots:
-            if r.id in out or not r.deployed:
-                continue
-            for t in snapshot.tasks:
-                if t.id not in taken and any(d > x + 1e-6 for d, x in zip(t.demand, r.remaining)):
-                    out[r.id] = [t.id]
-                    taken.add(t.id)
-                    break
-        return out
-
-
 def _plans(n: int, m: int):
     """Every plan: each task to one robot or none, each robot's tasks in every order."""
     for owner in itertools.product(range(-1, m), repeat=n):
@@ -55,7 +36,7 @@ def _best_plan_episode(inst: Instance) -> float:
     best = 0.0
     for plan in _plans(inst.n, inst.m):
         routes = {inst.robot_ids[i]: [inst.task_ids[j] for j in r] for i, r in enumerate(plan) if r}
-        best = max(best, simulate(inst, _PlanThenLeave(routes)).return_)
+        best = max(best, simulate(inst, StaticPlanPolicy(routes, leave=True)).return_)
     return best
 
 
@@ -152,3 +133,17 @@ def test_timed_pricing_is_the_same_with_numba(seed):
     vals = [colgen_bound(inst, time_limit=120, timed=True, params=ColgenParams(pricing=b))
             for b in ("numpy", "numba")]
     assert (vals[0].value, vals[0].columns, vals[0].rounds) == (vals[1].value, vals[1].columns, vals[1].rounds)
+
+
+def test_a_plan_policy_that_leaves_frees_the_active_slot():
+    # one robot active at a time: without leaving, the first robot (a task still fits it) holds
+    # the slot and the second never deploys; T2 fits nobody (it is what a robot leaves by)
+    inst = _line([50.0, 50.0], [0.0, 0.0], [42.0, 58.0, 50.0], [20.0, 20.0, 5.0], horizon=40.0, limit=1)
+    inst = inst.replace(demand=np.array([[1.0], [1.0], [20.0]]))
+    routes = {"A0": ["T0"], "A1": ["T1"]}
+    stay = simulate(inst, StaticPlanPolicy(routes))
+    assert stay.tasks_completed == 1 and stay.robots_deployed == 1
+    leave = simulate(inst, StaticPlanPolicy(routes, leave=True))
+    assert leave.tasks_completed == 2 and leave.robots_deployed == 2
+    assert leave.return_ == pytest.approx(2 * (20.0 - 8.0 - 1.0))
+    assert leave.return_ <= colgen_bound(inst, time_limit=30, timed=True).value + TOL
