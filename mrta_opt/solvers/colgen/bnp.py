@@ -18,6 +18,12 @@ project's tolerance (:func:`mrta_opt.tolerances.proven`), so a loose gap stops t
 early without claiming a proof. At the time limit it returns the incumbent, that bound and
 the gap (``info``).
 
+Subset-row cuts (``cut_rounds`` > 0; :mod:`.cuts`, limited memory): at the root, after the
+column generation converged on a fractional LP, up to ``cut_rounds`` rounds of separation
+(at most ``cuts_per_round`` violated 3-row cuts each, :data:`.cuts.MAX_CUTS` in all) and column
+generation again; the cuts stay in every node's master (they are valid for every plan). The
+root bound is the smallest bound met, with or without them.
+
 Ignored like the evaluator ignores them (a dynamic scenario is solved as its static
 relaxation): arrival/release/service times, speed, horizon, ``max_active_robots``.
 """
@@ -36,7 +42,8 @@ from mrta_opt.instance import Instance
 from mrta_opt.solvers.base import SolveResult, Trace, make_params, normalise_routes
 from mrta_opt.solvers.colgen import completion, ng
 from mrta_opt.solvers.colgen.branching import candidates, root
-from mrta_opt.solvers.colgen.cg import ColgenParams, Pool, big_m, seed_routes, solve_node, trivial_bound
+from mrta_opt.solvers.colgen.cg import ColgenParams, NodeResult, Pool, big_m, seed_routes, solve_node, trivial_bound
+from mrta_opt.solvers.colgen.cuts import MAX_CUTS, SubsetRow, separate
 from mrta_opt.solvers.colgen.deadline import Interrupted
 from mrta_opt.solvers.colgen.master import Master, pack
 from mrta_opt.solvers.colgen.pricing import Pricer
@@ -70,9 +77,15 @@ class BnpParams(ColgenParams):
     #: supports() also refuses when the pricing's tables (ng transitions, one class's completion
     #: DP) would need more than this many MiB (they grow as n² · 2^ng_size and n · q_max · K).
     max_table_mib: float = 1024.0
+    #: Rounds of subset-row cut separation at the root (0: no cuts).
+    cut_rounds: int = 0
+    #: Violated subset-row cuts added per round at most.
+    cuts_per_round: int = 16
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.cut_rounds < 0 or self.cuts_per_round < 1:
+            raise ValueError("cut_rounds must be >= 0 and cuts_per_round >= 1")
         if not (0 <= self.rel_gap < 1 and self.abs_gap >= 0):
             raise ValueError("gaps must be >= 0 (relative < 1)")
         if not self.max_table_mib > 0:
@@ -150,6 +163,8 @@ class BnpSolver:
         gap_closed: list[float] = []  # bounds of nodes closed by the gap tolerance (maybe above the incumbent)
         nodes, root_bound, root_time, last_mip = 0, None, None, -1
         status = "optimal"
+        cuts: list[SubsetRow] = []
+        cut_info = {"cuts": 0, "cut_rounds": 0, "root_bound_before_cuts": None}
         while heap:
             if time.perf_counter() >= deadline:
                 status = "time limit"
@@ -159,7 +174,12 @@ class BnpSolver:
                 # best bound first: every open node is at most this; their bounds stay in the bound
                 gap_closed.append(node.bound)
                 break
-            res = solve_node(instance, classes, pricer, pool, node, p, deadline, prune_at=prune_at(), seed=seed)
+            res = solve_node(instance, classes, pricer, pool, node, p, deadline, prune_at=prune_at(), seed=seed,
+                             cuts=cuts)
+            if nodes == 0 and p.cut_rounds:
+                cut_info["root_bound_before_cuts"] = min(res.bound, trivial_bound(instance, classes))
+                res = self._root_cuts(instance, classes, pricer, pool, node, p, deadline, prune_at, seed, res,
+                                      cuts, cut_info)
             res.bound = cap(res.bound)
             nodes += 1
             if root_bound is None:
@@ -193,7 +213,7 @@ class BnpSolver:
                     continue
             cands = (candidates(node, res.master.routes, lp.x, n, res.bound, p.strong_candidates)
                      if res.converged else [])
-            kids = self._strong(instance, pool, cands, lp.value, seed, deadline) if cands else None
+            kids = self._strong(instance, pool, cands, lp.value, seed, deadline, cuts) if cands else None
             if kids is None:
                 unresolved.append(res.bound)
                 status = "unresolved node"
@@ -213,7 +233,30 @@ class BnpSolver:
         gap = (bound - best) / max(abs(best), 1e-9) if bound > best else 0.0
         return trace.result(optimal=optimal, bound=float(bound), info={
             "status": "optimal" if optimal else status, "nodes": nodes, "open_nodes": len(open_bounds),
-            "columns": len(pool.routes), "root_bound": root_bound, "root_seconds": root_time, "gap": gap})
+            "columns": len(pool.routes), "root_bound": root_bound, "root_seconds": root_time, "gap": gap,
+            **(cut_info if p.cut_rounds else {})})
+
+    @staticmethod
+    def _root_cuts(instance, classes, pricer, pool: Pool, node, p: BnpParams, deadline: float, prune_at, seed: int,
+                   res: NodeResult, cuts: list[SubsetRow], info: dict) -> NodeResult:
+        """Separate subset-row cuts at the converged root LP and price again, round after round
+        (``cuts`` grows in place). The result keeps the smallest bound met."""
+        for _ in range(p.cut_rounds):
+            if not res.converged or res.lp is None or time.perf_counter() > deadline:
+                break
+            room = min(p.cuts_per_round, MAX_CUTS - len(cuts))
+            if room <= 0 or np.all(np.abs(res.lp.x - np.round(res.lp.x)) <= 1e-6):
+                break
+            new = separate([r.tasks for r in res.master.routes], res.lp.x, instance.n, max_cuts=room, known=cuts)
+            if not new:
+                break
+            cuts.extend(new)
+            info["cuts"], info["cut_rounds"] = len(cuts), info["cut_rounds"] + 1
+            nxt = solve_node(instance, classes, pricer, pool, node, p, deadline, prune_at=prune_at(), seed=seed,
+                             cuts=cuts)
+            nxt.bound = min(nxt.bound, res.bound)  # (both bound the root)
+            res = nxt
+        return res
 
     @staticmethod
     def _incumbents(instance, p: BnpParams, trace: Trace, time_limit: float, seed: int, initial) -> None:
@@ -241,7 +284,7 @@ class BnpSolver:
                 trace.offer(normalise_routes(instance, res.routes))
 
     @staticmethod
-    def _strong(instance, pool: Pool, cands, lp_value: float, seed: int, deadline: float):
+    def _strong(instance, pool: Pool, cands, lp_value: float, seed: int, deadline: float, cuts=()):
         """The candidate whose two children lose most LP value over the columns at hand
         (product of the losses): strong branching without pricing."""
         if len(cands) == 1 or time.perf_counter() > deadline:
@@ -252,7 +295,7 @@ class BnpSolver:
         for pair in cands:
             loss = []
             for kid in pair:
-                m = Master(n, list(kid.class_hi), list(kid.class_lo), None, list(kid.rows), big, seed)
+                m = Master(n, list(kid.class_hi), list(kid.class_lo), None, list(kid.rows), big, seed, cuts=cuts)
                 m.add([r for r in pool.routes if kid.allows(r, n)])
                 sol = m.solve(max(0.01, deadline - time.perf_counter()))
                 loss.append(max(lp_value - sol.value, eps) if sol.optimal else eps)

@@ -115,11 +115,12 @@ def big_m(instance: Instance) -> float:
 
 def solve_node(instance: Instance, classes: list[RobotClass], pricer: Pricer, pool: Pool, node: Node,
                p: ColgenParams, deadline: float, *, prune_at: float = -np.inf, fleet: int | None = None,
-               seed: int = 0, log: list | None = None, time_row=None) -> NodeResult:
-    """``time_row``: (A, D) of the master's active-time row (:class:`.master.Master`)."""
+               seed: int = 0, log: list | None = None, time_row=None, cuts=()) -> NodeResult:
+    """``time_row``: (A, D) of the master's active-time row, ``cuts``: its subset-row cuts
+    (:class:`.master.Master`)."""
     n = instance.n
     master = Master(n, list(node.class_hi), list(node.class_lo), fleet, list(node.rows), big_m(instance), seed,
-                    time_row=time_row)
+                    time_row=time_row, cuts=cuts)
     master.add([r for r in pool.routes if node.allows(r, n)])
     in_master = {(r.klass, r.tasks) for r in master.routes}
     best_l = node.bound

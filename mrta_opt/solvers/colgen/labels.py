@@ -16,6 +16,11 @@ carries T, the earliest completion time of its last task: ``T' = max(T, r_j) + l
 on an extension, which must stay ≤ the horizon; dominance then also asks T ≤ (the extension
 is non-decreasing in T, so the dominator's extensions stay feasible and no later).
 
+With ``cuts`` (:class:`.cuts.CutTables`, subset-row cuts at the root of ``bnp``) a label also
+carries the cuts' state bits; an extension pays the duals of the cuts it completes, and a
+label dominates only with its profit minus the duals of the cuts it has open and the other
+not (:mod:`.cuts`).
+
 With ``beam`` set (heuristic pricing) only the ``beam`` most promising labels per task and
 level survive. Every label also ends a route (the end term adds the return leg of closed
 routes). The exact search (no beam, not stopped) proves ``upper``: no route of the class is
@@ -32,6 +37,7 @@ import numpy as np
 
 from mrta_opt.evaluator import CAPACITY_TOL
 from mrta_opt.solvers.colgen.completion import Completion
+from mrta_opt.solvers.colgen.cuts import CutTables, penalty
 from mrta_opt.solvers.colgen.ng import NgTables
 from mrta_opt.solvers.colgen.timing import ClassTiming
 
@@ -121,9 +127,11 @@ def _le(pk_b, pk_a, h, load_b, load_a, mem_b, mem_a):
     return ok
 
 
-def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h, deadline, tm=None, s_tm=None):
+def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h, deadline, tm=None, s_tm=None,
+               st=None, s_st=None, sigma=None):
     """Which new labels (sorted by task, then profit down) are dominated by a stored label or
-    by a new label before them at the same task (with ``tm``: also no later in time)."""
+    by a new label before them at the same task (with ``tm``: also no later in time; with
+    ``st``: profit minus the duals of the cuts open in the dominator only still ≥)."""
     out = np.zeros(len(node), dtype=bool)
     if len(node) == 0:
         return out
@@ -146,12 +154,18 @@ def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h
                 le &= s_prof[None, s0:top] >= prof[r0:r1, None]
                 if tm is not None:
                     le &= s_tm[None, s0:top] <= tm[r0:r1, None]
+                if st is not None:
+                    pen = penalty(s_st[None, s0:top] & ~st[r0:r1, None], sigma)
+                    le &= s_prof[None, s0:top] - pen >= prof[r0:r1, None]
                 out[r0:r1] |= le.any(1)
             if r1 - 1 > a0:  # new labels before each row (profit >= by the order)
                 le = _le(pk[a0:r1 - 1] if packed else None, pa, h, load[a0:r1 - 1], la, mem[a0:r1 - 1], ma)
                 le &= np.arange(a0, r1 - 1)[None, :] < np.arange(r0, r1)[:, None]
                 if tm is not None:
                     le &= tm[None, a0:r1 - 1] <= tm[r0:r1, None]
+                if st is not None:
+                    pen = penalty(st[None, a0:r1 - 1] & ~st[r0:r1, None], sigma)
+                    le &= prof[None, a0:r1 - 1] - pen >= prof[r0:r1, None]
                 out[r0:r1] |= le.any(1)
             if time.perf_counter() > deadline:  # unchecked labels stay: more labels, none lost
                 return out
@@ -235,12 +249,17 @@ def warm_jit() -> None:
     start, end, allowed = 5.0 - pos, np.zeros(3), np.ones(3, dtype=bool)
     demand, cap = np.array([[1.0], [1.0], [2.0]]), np.array([3.0])
     comp = Completion(arc, end, allowed, demand, cap, 3, backend="numba")
+    from mrta_opt.solvers.colgen.cuts import SubsetRow
+
+    cuts = CutTables.of([SubsetRow((0, 1, 2), frozenset((0, 1, 2)))], np.array([0.5]), 3)
     for timing in (None, ClassTiming(pos.copy(), dist, np.zeros(3), np.zeros(3), 10.0)):
-        search(start, arc, end, allowed, demand, cap, 3, ng_tables(dist, 2), comp, floor=0.0, collect_above=0.0,
-               max_columns=2, backend="numba", timing=timing)
+        for cut in (None, cuts):
+            search(start, arc, end, allowed, demand, cap, 3, ng_tables(dist, 2), comp, floor=0.0, collect_above=0.0,
+                   max_columns=2, backend="numba", timing=timing, cuts=cut)
 
 
-def _dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline, tm, s_tm, timed):
+def _dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline, tm, s_tm, timed, st, s_st,
+                   sigma):
     """:func:`_dominated` by the compiled kernel, one task (or a slice of its labels) per call."""
     out = np.zeros(len(node), dtype=bool)
     if len(node) == 0:
@@ -256,7 +275,7 @@ def _dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, de
         rows = max(1, JIT_PAIRS // max(1, (s1 - s0) + (a1 - a0)))
         for r0 in range(a0, a1, rows):
             jit.dominated_rows(out, r0, min(a1, r0 + rows), a0, s0, s1, prof, load, mem, s_prof, s_load, s_mem,
-                               timed, tm, s_tm)
+                               timed, tm, s_tm, st, s_st, sigma)
             if time.perf_counter() > deadline:  # unchecked labels stay: more labels, none lost
                 return out
     return out
@@ -272,7 +291,8 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
            demand: np.ndarray, cap: np.ndarray, qmax: int, ng: NgTables,
            completion: Completion | None, *, floor: float, collect_above: float, max_columns: int,
            beam: int | None = None, deadline: float = float("inf"),
-           max_labels: int = 3_000_000, backend: str = "numpy", timing: ClassTiming | None = None) -> SearchResult:
+           max_labels: int = 3_000_000, backend: str = "numpy", timing: ClassTiming | None = None,
+           cuts: CutTables | None = None) -> SearchResult:
     """The best routes of one class.
 
     ``start [n]``: profit of the first move to task j (route constant, leg, prize of j);
@@ -280,7 +300,7 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
     at a; -inf marks a forbidden move. Routes worth more than ``collect_above`` are returned
     (the best ``max_columns``). ``backend`` "numba" runs the hot loops compiled
     (:mod:`.labels_jit`): the same labels and routes as "numpy", the reference. ``timing``: the
-    time resource (module docstring)."""
+    time resource, ``cuts``: the subset-row cuts' state and duals (module docstring)."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}")
     jit: Any = None
@@ -301,6 +321,11 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         t_rel, t_svc, t_leg, hz = np.zeros(n), np.zeros(n), np.zeros((1, 1)), np.inf
         first = np.flatnonzero(allowed & np.isfinite(start) & np.all(demand <= capt, axis=1))
         tm = np.zeros(len(first))
+    if cuts is not None and len(cuts.sigma) == 0:
+        cuts = None
+    ct = cuts if cuts is not None else CutTables.empty(n)
+    c_hit, c_keep, c_sig = ct.hit, ct.keep, ct.sigma
+    st = c_hit[first].copy()  # (the first visit opens the cuts of its task)
     node = first.astype(np.int64)
     prof = start[first].astype(float)
     load = demand[first].astype(float)
@@ -314,9 +339,10 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
     s_load = np.zeros((0, k))
     s_mem = np.zeros(0, dtype=np.uint8)
     s_tm = np.zeros(0)
+    s_st = np.zeros(0, dtype=np.uint64)
     packer = _Packer(demand, cap, ng.size)
-    # (the compiled dominance compares fields directly; time is a float, never packed)
-    packed = packer.ok and jit is None and not timed
+    # (the compiled dominance compares fields directly; time and cut duals are floats, never packed)
+    packed = packer.ok and jit is None and not timed and cuts is None
     s_pk = np.zeros(0, dtype=np.int64) if packed else None
     pk = None
     created = 0
@@ -337,8 +363,8 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
             promise = prof + (completion.bound(node, load, level) if jit is None
                               else _jit_bound(jit, completion, node, load, level))
             keep = promise >= thresh - 1e-9 * (1.0 + abs(thresh))
-            node, prof, load, mem, parent, promise, tm = (node[keep], prof[keep], load[keep], mem[keep],
-                                                          parent[keep], promise[keep], tm[keep])
+            node, prof, load, mem, parent, promise, tm, st = (node[keep], prof[keep], load[keep], mem[keep],
+                                                              parent[keep], promise[keep], tm[keep], st[keep])
         if time.perf_counter() > deadline:  # (nothing of this level is collected yet: a clean stop)
             stopped = "deadline"
             break
@@ -346,21 +372,22 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         if len(node):
             order = np.lexsort((-prof, node))
             node, prof, load, mem, parent = node[order], prof[order], load[order], mem[order], parent[order]
-            tm = tm[order]
+            tm, st = tm[order], st[order]
             promise = promise[order] if promise is not None else None
             pk = packer.pack(load, mem) if packed else None
             dom = (_dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline, tm, s_tm,
-                                  timed)
+                                  timed, st, s_st, c_sig)
                    if jit is not None else None)
             if dom is None:
                 dom = (_dominated_ranked(node, prof, pk, s_node, s_prof, s_pk, packer, deadline)
                        if pk is not None else None)
             if dom is None:
                 dom = _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, packer.h, deadline,
-                                 tm if timed else None, s_tm if timed else None)
+                                 tm if timed else None, s_tm if timed else None,
+                                 st if cuts is not None else None, s_st if cuts is not None else None, c_sig)
             keep = ~dom
             node, prof, load, mem, parent = node[keep], prof[keep], load[keep], mem[keep], parent[keep]
-            tm = tm[keep]
+            tm, st = tm[keep], st[keep]
             pk = pk[keep] if pk is not None else None
             promise = promise[keep] if promise is not None else None
         if time.perf_counter() > deadline:
@@ -380,7 +407,7 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
             keep = order[np.arange(len(order)) - seg < beam]
             keep.sort()
             node, prof, load, mem, parent = node[keep], prof[keep], load[keep], mem[keep], parent[keep]
-            tm = tm[keep]
+            tm, st = tm[keep], st[keep]
             pk = pk[keep] if pk is not None else None
             # the collected routes index the level before the beam: re-map them
             remap = np.full(len(order), -1, dtype=np.int64)
@@ -403,22 +430,25 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         s_load = np.concatenate([s_load, load])
         s_mem = np.concatenate([s_mem, mem])
         s_tm = np.concatenate([s_tm, tm])
+        s_st = np.concatenate([s_st, st])
         order = np.lexsort((-s_prof, s_node))
         if s_pk is not None:
             s_pk = np.concatenate([s_pk, pk if pk is not None else packer.pack(load, mem)])[order]
         s_node, s_prof, s_load, s_mem, s_tm = s_node[order], s_prof[order], s_load[order], s_mem[order], s_tm[order]
+        s_st = s_st[order]
         if level >= qmax:
             break
         # 5. extend every label by every task it may visit next
-        nxt_node, nxt_prof, nxt_load, nxt_mem, nxt_par, nxt_tm = [], [], [], [], [], []
+        nxt_node, nxt_prof, nxt_load, nxt_mem, nxt_par, nxt_tm, nxt_st = [], [], [], [], [], [], []
         per = max(1, CHUNK_PAIRS // max(1, n * k))
         for c0 in range(0, len(node), per):
             if jit is not None:
-                nn, pp, ll, mmm, par, tt = jit.extend(c0, min(len(node), c0 + per), node, prof, load, mem, arc_ok,
-                                                      fin_arc, ng.pos, ng.trans, demand, capt, timed, tm, t_rel,
-                                                      t_leg, t_svc, hz)
+                nn, pp, ll, mmm, par, tt, ss = jit.extend(c0, min(len(node), c0 + per), node, prof, load, mem,
+                                                          arc_ok, fin_arc, ng.pos, ng.trans, demand, capt, timed, tm,
+                                                          t_rel, t_leg, t_svc, hz, st, c_hit, c_keep, c_sig)
                 nxt_node.append(nn)
                 nxt_tm.append(tt)
+                nxt_st.append(ss)
                 nxt_prof.append(pp)
                 nxt_load.append(ll)
                 nxt_mem.append(mmm)
@@ -439,7 +469,14 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
             li, j = np.nonzero(ok)
             nxt_tm.append(t_new[li, j] if timed else np.zeros(len(li)))
             nxt_node.append(j.astype(np.int64))
-            nxt_prof.append(prof[c][li] + fin_arc[nd[li], j])
+            if cuts is not None:
+                s_new = st[c][li] & c_keep[j]  # (memory left: the bit is forgotten)
+                hits = s_new & c_hit[j]
+                nxt_prof.append((prof[c][li] + fin_arc[nd[li], j]) - penalty(hits, c_sig))
+                nxt_st.append(s_new ^ c_hit[j])
+            else:
+                nxt_prof.append(prof[c][li] + fin_arc[nd[li], j])
+                nxt_st.append(np.zeros(len(li), dtype=np.uint64))
             nxt_load.append(load[c][li] + demand[j])
             nxt_mem.append(ng.trans[nd[li], j, mm[li]])
             nxt_par.append(li + c0)
@@ -453,6 +490,7 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         mem = np.concatenate(nxt_mem)
         parent = np.concatenate(nxt_par)
         tm = np.concatenate(nxt_tm)
+        st = np.concatenate(nxt_st)
         level += 1
     routes = []
     for p, lv, ix in sorted(zip(top.prof.tolist(), top.lvl.tolist(), top.idx.tolist()), reverse=True):

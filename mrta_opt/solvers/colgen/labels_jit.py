@@ -20,13 +20,25 @@ _TOL = float(CAPACITY_TOL)
 
 
 @njit(cache=True, nogil=True)
+def _penalty(bits, sigma):  # pragma: no cover
+    """Σ σ_c over the set bits of ``bits``, in cut order (:func:`.cuts.penalty`)."""
+    out = 0.0
+    for c in range(len(sigma)):
+        if (bits >> np.uint64(c)) & np.uint64(1):
+            out += sigma[c]
+    return out
+
+
+@njit(cache=True, nogil=True)
 def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_mem, timed, tm,
-                   s_tm):  # pragma: no cover
+                   s_tm, st, s_st, sigma):  # pragma: no cover
     """For new labels ``r0 <= i < r1`` of one task (its labels start at ``a0``, sorted by profit
     down; its stored labels are ``s0:s1``, also profit down): ``out[i]`` = some stored label with
     profit ≥ that of i, or a new label before i, has load ≤ in every resource and memory ⊆
-    (and, when ``timed``, time T ≤)."""
+    (and, when ``timed``, time T ≤; with cuts (``sigma`` not empty), profit minus the duals of
+    the cuts open in the dominator only still ≥)."""
     kk = load.shape[1]
+    nc = len(sigma)
     for i in range(r0, r1):
         p = prof[i]
         ma = ~mem[i]
@@ -37,6 +49,8 @@ def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_m
             if (s_mem[s] & ma) != 0:
                 continue
             if timed and not s_tm[s] <= tm[i]:
+                continue
+            if nc > 0 and not s_prof[s] - _penalty(s_st[s] & ~st[i], sigma) >= p:
                 continue
             ok = True
             for r in range(kk):
@@ -52,6 +66,8 @@ def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_m
                     continue
                 if timed and not tm[t] <= tm[i]:
                     continue
+                if nc > 0 and not prof[t] - _penalty(st[t] & ~st[i], sigma) >= p:
+                    continue
                 ok = True
                 for r in range(kk):
                     if not load[t, r] <= load[i, r] + _TOL:
@@ -65,10 +81,13 @@ def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_m
 
 @njit(cache=True, nogil=True)
 def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, capt, timed, tm, t_rel, t_leg,
-           t_svc, hz):  # pragma: no cover
+           t_svc, hz, st, c_hit, c_keep, c_sig):  # pragma: no cover
     """Every feasible (label, next task) of labels ``c0:c1``, in label order then task order
     (numpy's ``nonzero`` order): next task, profit, load, memory, parent and time T (when
-    ``timed``: ``T' = max(T, t_rel[j]) + t_leg[a, j] + t_svc[j]`` must be ≤ ``hz``; else 0)."""
+    ``timed``: ``T' = max(T, t_rel[j]) + t_leg[a, j] + t_svc[j]`` must be ≤ ``hz``; else 0) and
+    the cuts' state (with cuts: forgotten outside their memory, toggled on their tasks, the
+    duals of the completed ones paid)."""
+    nc = len(c_sig)
     n, kk = demand.shape
     cnt = 0
     for li in range(c0, c1):
@@ -97,6 +116,7 @@ def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, c
     o_mem = np.empty(cnt, dtype=np.uint8)
     o_par = np.empty(cnt, dtype=np.int64)
     o_tm = np.zeros(cnt)
+    o_st = np.zeros(cnt, dtype=np.uint64)
     q = 0
     for li in range(c0, c1):
         a = node[li]
@@ -122,13 +142,18 @@ def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, c
                 continue
             o_node[q] = j
             o_tm[q] = t_new
-            o_prof[q] = prof[li] + fin_arc[a, j]
+            if nc > 0:
+                s_new = st[li] & c_keep[j]
+                o_prof[q] = (prof[li] + fin_arc[a, j]) - _penalty(s_new & c_hit[j], c_sig)
+                o_st[q] = s_new ^ c_hit[j]
+            else:
+                o_prof[q] = prof[li] + fin_arc[a, j]
             for r in range(kk):
                 o_load[q, r] = load[li, r] + demand[j, r]
             o_mem[q] = trans[a, j, mm]
             o_par[q] = li
             q += 1
-    return o_node, o_prof, o_load, o_mem, o_par, o_tm
+    return o_node, o_prof, o_load, o_mem, o_par, o_tm, o_st
 
 
 @njit(cache=True, nogil=True)

@@ -4,7 +4,8 @@ Rows, in order: one per task (Σ visits ≤ 1), one per robot class (lo_c ≤ Σ
 count_c, lo_c = 0 unless a branch raised it), optionally one fleet row (Σ routes ≤ M),
 optionally one active-time row (Σ D_r x_r ≤ A: :mod:`.timing`, the time-aware episode bound), then
 one row per branching constraint "class c visits task j" or "class c uses arc a → b"
-(Σ ≥ 1). Each of those rows, and each class row whose lower bound a branch raised, has an
+(Σ ≥ 1), then one row per subset-row cut (Σ α_r x_r ≤ 1, :mod:`.cuts`). Each branching row,
+and each class row whose lower bound a branch raised, has an
 artificial column (objective −BIG), so the LP is always feasible; a solution using an
 artificial is worth less than any plan, which prunes the node. (In the Lagrangian bound a
 class's artificial is one more "route" of reduced profit −BIG ≤ the class's ``upper``.) Columns are
@@ -15,11 +16,12 @@ added incrementally; duals follow HiGHS's convention for a maximisation (≥ 0 o
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Sequence
 
 import highspy
 import numpy as np
 
+from mrta_opt.solvers.colgen.cuts import SubsetRow
 from mrta_opt.solvers.colgen.problem import Route
 
 INF = highspy.kHighsInf
@@ -58,8 +60,9 @@ def new_highs(seed: int):
 class Master:
     def __init__(self, n: int, counts: list[int], class_lo: list[int], fleet: int | None,
                  rows: list[RowSpec], big: float, seed: int = 0,
-                 time_row: tuple[float, Callable[[Route], float]] | None = None):
-        """``time_row``: (A, D) for the row Σ D(route) x_route ≤ A."""
+                 time_row: tuple[float, Callable[[Route], float]] | None = None,
+                 cuts: Sequence[SubsetRow] = ()):
+        """``time_row``: (A, D) for the row Σ D(route) x_route ≤ A; ``cuts``: subset-row cuts."""
         self.n, self.nc = n, len(counts)
         self.counts = np.asarray(counts, dtype=float)
         self.class_lo = np.asarray(class_lo, dtype=float)
@@ -70,10 +73,14 @@ class Master:
         self.time_cap, self.duration = time_row if time_row is not None else (None, None)
         self.time_row = n + self.nc + (fleet is not None) if time_row is not None else None
         self.extra0 = n + self.nc + (fleet is not None) + (time_row is not None)
+        self.cuts = list(cuts)
+        self.cut0 = self.extra0 + len(rows)
         fleet_lo, fleet_hi = ([-INF], [float(fleet)]) if fleet is not None else ([], [])
         time_lo, time_hi = ([-INF], [float(self.time_cap)]) if time_row is not None else ([], [])
-        lo = np.concatenate([np.full(n, -INF), self.class_lo, fleet_lo, time_lo, np.ones(len(rows))])
-        hi = np.concatenate([np.ones(n), self.counts, fleet_hi, time_hi, np.full(len(rows), INF)])
+        lo = np.concatenate([np.full(n, -INF), self.class_lo, fleet_lo, time_lo, np.ones(len(rows)),
+                             np.full(len(self.cuts), -INF)])
+        hi = np.concatenate([np.ones(n), self.counts, fleet_hi, time_hi, np.full(len(rows), INF),
+                             np.ones(len(self.cuts))])
         self.lo, self.hi = lo, hi
         self.nrow = len(lo)
         h = new_highs(seed)
@@ -82,7 +89,7 @@ class Master:
         h.addRows(self.nrow, lo, hi, 0, np.zeros(self.nrow, dtype=np.int32), np.array([], dtype=np.int32),
                   np.array([]))
         # artificial columns first: one per branching row (ub 1) and per raised class row (ub lo_c)
-        art_rows = np.concatenate([np.arange(self.extra0, self.nrow), n + np.flatnonzero(self.class_lo > 0)])
+        art_rows = np.concatenate([np.arange(self.extra0, self.cut0), n + np.flatnonzero(self.class_lo > 0)])
         art_ub = np.concatenate([np.ones(len(rows)), self.class_lo[self.class_lo > 0]])
         self.n_art = len(art_rows)
         if self.n_art:
@@ -112,6 +119,10 @@ class Master:
                 q = self._by_class.get((route.klass, a, b, "arc"))
                 if q is not None:
                     coef[self.extra0 + q] = coef.get(self.extra0 + q, 0.0) + 1.0
+        for c, cut in enumerate(self.cuts):
+            alpha = cut.coefficient(route.tasks)
+            if alpha:
+                coef[self.cut0 + c] = float(alpha)
         idx = np.fromiter(coef.keys(), dtype=np.int32, count=len(coef))
         order = np.argsort(idx)
         return idx[order], np.fromiter(coef.values(), dtype=float, count=len(coef))[order]
@@ -162,7 +173,8 @@ class Master:
             y[self.fleet_row] = max(y[self.fleet_row], 0.0)
         if self.time_row is not None:
             y[self.time_row] = max(y[self.time_row], 0.0)
-        y[self.extra0:] = np.minimum(y[self.extra0:], 0.0)
+        y[self.extra0:self.cut0] = np.minimum(y[self.extra0:self.cut0], 0.0)
+        y[self.cut0:] = np.maximum(y[self.cut0:], 0.0)
         return y
 
     def lagrangian(self, y: np.ndarray, upper: np.ndarray) -> float:
@@ -173,8 +185,9 @@ class Master:
             total += float(y[self.fleet_row]) * self.fleet
         if self.time_row is not None and self.time_cap is not None:
             total += float(y[self.time_row]) * self.time_cap
-        extra = y[self.extra0:]
+        extra = y[self.extra0:self.cut0]
         total += float(extra.sum())  # rhs 1 on every branching row
+        total += float(y[self.cut0:].sum())  # ... and on every cut
         total += float(np.maximum(0.0, -self.big - extra).sum())  # artificials (ub 1)
         contrib = np.where(upper > 0, self.counts * upper, self.class_lo * upper)
         return total + float(contrib.sum())

@@ -10,7 +10,7 @@ rounding included), and the end term is the return leg only when ``return_to_sta
 
 With ``timing`` (:mod:`.timing`, the time-aware episode bound) the labelling also carries the
 time resource, and the dual μ of the master's active-time row costs μ·(travel + service time)
-per move.
+per move; the duals of subset-row cuts (:mod:`.cuts`) go to the labelling with the cuts' tables.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import numpy as np
 
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.colgen.completion import Completion
+from mrta_opt.solvers.colgen.cuts import CutTables
 from mrta_opt.solvers.colgen.deadline import Interrupted
 from mrta_opt.solvers.colgen.labels import BACKENDS, SearchResult, search, usable_backend
 from mrta_opt.solvers.colgen.master import Master
@@ -37,6 +38,7 @@ class ClassPricing:
     end: np.ndarray
     allowed: np.ndarray
     timing: ClassTiming | None = None
+    cuts: CutTables | None = None
 
 
 @dataclass(frozen=True)
@@ -114,7 +116,9 @@ class Pricer:
             start = start - mu * (tim.start_leg[cls.robots[0]] + tim.service)
         arc[:, ~allowed] = -np.inf
         start = np.where(allowed, start, -np.inf)
-        return ClassPricing(start, arc, end, allowed, self.class_timing[c])
+        cuts = (CutTables.of(master.cuts, y[master.cut0:master.cut0 + len(master.cuts)], n)
+                if master.cuts else None)
+        return ClassPricing(start, arc, end, allowed, self.class_timing[c], cuts)
 
     def price(self, y: np.ndarray, master: Master, node, *, exact: bool, beam: int | None,
               max_columns: int, deadline: float, max_labels: int, use_completion: bool = True,
@@ -152,7 +156,7 @@ class Pricer:
                 d.start, d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, self.ng, comp,
                 floor=floor if exact else collect, collect_above=collect, max_columns=max_columns,
                 beam=None if exact else beam, deadline=deadline, max_labels=max_labels, backend=self.backend,
-                timing=d.timing)
+                timing=d.timing, cuts=d.cuts)
             labels += res.labels
             if exact:
                 self.cost[c] = res.labels
