@@ -2,12 +2,12 @@
 the time-aware one (``colgen-timed``), and a feasible episode that follows a good static plan
 (a measurement, not a test).
 
-    python benchmarks/episode_bound.py LIMIT_S PYVRP_ITERATIONS INSTANCE.json...   (one JSON line each)
+    python benchmarks/episode_bound.py LIMIT_S PYVRP_ITERATIONS [--timed-only] INSTANCE.json...   (one JSON line each)
 
 Per instance: ``static`` / ``timed`` = (bound, converged, exact pricing rounds, seconds) of
 :func:`mrta_opt.solvers.colgen.cg.colgen_bound` on the static relaxation / with ``timed=True``;
 ``plan`` = eq. 4 of PyVRP's plan of the static relaxation (``PYVRP_ITERATIONS`` iterations, seed
-0; 0 skips it) and ``plan_episode`` = the return of the episode that follows it
+0; 0 skips it; ``--timed-only`` skips ``static``) and ``plan_episode`` = the return of the episode that follows it
 (:class:`~mrta_opt.dynamic.policies.StaticPlanPolicy` with ``leave``): a policy's return, so
 every valid episode bound is at least that.
 """
@@ -29,10 +29,13 @@ from mrta_opt.solvers.run import solve
 
 def main(argv: list[str]) -> None:
     limit, iterations, paths = float(argv[0]), int(argv[1]), argv[2:]
+    kinds = (("static", False), ("timed", True))
+    if paths and paths[0] == "--timed-only":
+        kinds, paths = kinds[1:], paths[1:]
     for path in paths:
         inst = Instance.load(path)
         out: dict = {"instance": inst.name, "limit_s": limit}
-        for key, timed in (("static", False), ("timed", True)):
+        for key, timed in kinds:
             t0 = time.perf_counter()
             b = colgen_bound(inst if timed else static_relaxation(inst), time_limit=limit, timed=timed)
             out[key] = [round(b.value, 4), b.converged, b.exact_rounds, round(time.perf_counter() - t0, 1)]
