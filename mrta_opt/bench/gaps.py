@@ -132,14 +132,15 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
             if cands:
                 bound, bound_src = min(cands, key=lambda c: c[0])
         if ref is None or ref.kind == "best-known":
-            left = colgen_deadline - time.perf_counter()
-            cg = cached_colgen_bound(store, sha, allow_compute=bounds and left > 0,
-                                     time_limit=min(colgen_limit_s, max(left, 0.0)))
             timed = None
-            if sha in episodes_only:
+            if sha in episodes_only:  # first: its LP is at most the static one's
                 left = colgen_deadline - time.perf_counter()
                 timed = cached_colgen_bound(store, sha, allow_compute=bounds and left > 0,
                                             time_limit=min(colgen_limit_s, max(left, 0.0)), timed=True)
+            left = colgen_deadline - time.perf_counter()
+            # the static one is computed only without a time-aware bound (a cached one is used either way)
+            cg = cached_colgen_bound(store, sha, allow_compute=bounds and left > 0 and timed is None,
+                                     time_limit=min(colgen_limit_s, max(left, 0.0)))
             if cg is None or (timed is not None and timed[0] < cg[0]):
                 cg = timed
             if cg is not None:

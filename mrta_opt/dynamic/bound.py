@@ -29,6 +29,12 @@ throughout its work). Every robot's completed tasks satisfy both, so the bound s
 for every policy (noise off) — but it bounds episodes, not static plans: it can be below the
 static optimum, so it is checked against an episode's return (the online auction's), not a
 static plan's. :func:`upper_bound` takes the smaller of the two bounds.
+
+Where it does not help: on ``paper-dynamic`` and ``paper-table2-dynamic`` (horizon 330, routes
+of a few dozen time units, 6 active of 15) neither addition binds and it equals the static
+bound; there an episode that follows a good static plan (``StaticPlanPolicy(leave=True)``)
+earns exactly that plan's value (``benchmarks/episode_bound.py``), so no valid episode bound
+can be much below the static optimum on those sets: what is left is the static LP's gap.
 """
 
 from __future__ import annotations
