@@ -164,7 +164,7 @@ class BnpSolver:
         nodes, root_bound, root_time, last_mip = 0, None, None, -1
         status = "optimal"
         cuts: list[SubsetRow] = []
-        cut_info = {"cuts": 0, "cut_rounds": 0, "root_bound_before_cuts": None}
+        cut_info: dict[str, float | None] = {"cuts": 0, "cut_rounds": 0, "root_bound_before_cuts": None}
         while heap:
             if time.perf_counter() >= deadline:
                 status = "time limit"

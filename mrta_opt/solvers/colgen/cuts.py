@@ -121,7 +121,8 @@ def separate(routes: Sequence[Sequence[int]], x: np.ndarray, n: int, *, max_cuts
         cnt = sub[:, block[:, 0]] + sub[:, block[:, 1]] + sub[:, block[:, 2]]
         lhs = xs @ (cnt // 2)
         for t in np.flatnonzero(lhs > 1.0 + eps):
-            found.append((float(lhs[t]), tuple(int(tasks[i]) for i in block[t])))
+            a, b, c = (int(tasks[i]) for i in block[t])
+            found.append((float(lhs[t]), (a, b, c)))
     known_sets = {c.tasks for c in known}
     found.sort(key=lambda f: (-f[0], f[1]))
     used: dict[int, int] = {}

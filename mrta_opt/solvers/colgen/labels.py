@@ -311,7 +311,7 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
     n, k = demand.shape
     capt = cap + CAPACITY_TOL
     timed = timing is not None
-    if timed:
+    if timing is not None:
         t_first, t_rel, t_svc = (np.ascontiguousarray(a, dtype=float) for a in (timing.first, timing.release,
                                                                                   timing.service))
         t_leg, hz = np.ascontiguousarray(timing.leg, dtype=float), float(timing.horizon)

@@ -70,13 +70,14 @@ class Master:
         self.rows = list(rows)
         self.big = float(big)
         self.fleet_row = n + self.nc if fleet is not None else None
-        self.time_cap, self.duration = time_row if time_row is not None else (None, None)
+        self.time_cap: float | None = time_row[0] if time_row is not None else None
+        self.duration: Callable[[Route], float] | None = time_row[1] if time_row is not None else None
         self.time_row = n + self.nc + (fleet is not None) if time_row is not None else None
         self.extra0 = n + self.nc + (fleet is not None) + (time_row is not None)
         self.cuts = list(cuts)
         self.cut0 = self.extra0 + len(rows)
         fleet_lo, fleet_hi = ([-INF], [float(fleet)]) if fleet is not None else ([], [])
-        time_lo, time_hi = ([-INF], [float(self.time_cap)]) if time_row is not None else ([], [])
+        time_lo, time_hi = ([-INF], [float(time_row[0])]) if time_row is not None else ([], [])
         lo = np.concatenate([np.full(n, -INF), self.class_lo, fleet_lo, time_lo, np.ones(len(rows)),
                              np.full(len(self.cuts), -INF)])
         hi = np.concatenate([np.ones(n), self.counts, fleet_hi, time_hi, np.full(len(rows), INF),

@@ -47,7 +47,7 @@ def classes_of(instance: Instance, *, by_arrival: bool = False) -> list[RobotCla
     classes (the time-aware bound's routes depend on the arrival)."""
     groups = robot_classes(instance)
     if by_arrival:
-        split = []
+        split: list[list[int]] = []
         for g in groups:
             at: dict[float, list[int]] = {}
             for i in g:
