@@ -32,11 +32,12 @@ ROOT = Path(__file__).resolve().parent.parent
 STORE = ROOT / "reports" / "full" / "results.sqlite"
 MODES = {"greedy": ("nco", {}), "x8": ("nco", {"augment": 8}), "x8+starts8": ("nco", {"augment": 8, "starts": 8}),
          "ls": ("nco+ls", {})}
-#: equal wall time: PyVRP at a short limit beside ``nco+ls`` (×8, 8 starts, sampled rollouts until
-#: its decode share of the limit is spent) at the same limit
+#: equal wall time: PyVRP at a short limit beside ``nco+ls`` at the same limit (its greedy rollout,
+#: then the local search for the rest; with ×8 and more rollouts the decoder's half of a 0.1 s
+#: limit cut the rollouts unfinished: 25-34 % gaps in a trial run)
 LIMITS = (0.02, 0.05, 0.1)
 TIMED = {**{f"pyvrp@{t}": ("pyvrp", {}, t) for t in LIMITS},
-         **{f"nco+ls@{t}": ("nco+ls", {"augment": 8, "starts": 8, "samples": 64}, t) for t in LIMITS}}
+         **{f"nco+ls@{t}": ("nco+ls", {}, t) for t in LIMITS}}
 
 
 def best_known(names: list[str]) -> dict[str, float]:

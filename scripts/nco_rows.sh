@@ -19,10 +19,10 @@ grep -iE 'nco' scripts/learned_jobs.sh | grep -v '^#' > /tmp/nco_jobs.$$
 source /tmp/nco_jobs.$$ && rm -f /tmp/nco_jobs.$$
 for tl in 0.02 0.05 0.1; do
   $MRTA bench --quiet --instances instances/paper-static instances/mid --solvers pyvrp --n-seeds 1 --time-limit $tl --db $DB
-  $MRTA bench --quiet --instances instances/paper-static instances/mid --solvers nco+ls \
-    --params '{"nco+ls": {"augment": 8, "starts": 8, "samples": 64}}' --n-seeds 1 --time-limit $tl --db $DB
+  $MRTA bench --quiet --instances instances/paper-static instances/mid --solvers nco+ls --n-seeds 1 --time-limit $tl --db $DB
 done
 $MRTA report --db $DB --out reports/full/report --title "mrta-opt: all committed sets"
 for set in tiny small mid cvrplib paper-static paper-dynamic; do
   $MRTA report --db $DB --set $set --out reports/full/$set --title "mrta-opt: instances/$set"
 done
+$PY scripts/learned_table.py

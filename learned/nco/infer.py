@@ -131,8 +131,9 @@ class _Step:
         self.base = w.terms[0] * self.reward[None, :] + w.terms[3] * self.closed * self.leg_rt   # [m, n]
 
     def logits(self, cur: np.ndarray, rem: np.ndarray, used: np.ndarray, ended: np.ndarray,
-               fit: np.ndarray) -> np.ndarray:
-        """``[A, m, n + 1]`` clipped logits, -inf where illegal (last column: end)."""
+               fit: np.ndarray, clip: bool = True) -> np.ndarray:
+        """``[A, m, n + 1]`` logits, -inf where illegal (last column: end); clipped C·tanh(·/C)
+        unless ``clip`` is False (argmax needs no clipping: tanh is monotone)."""
         n, m, d, H, dh, w = self.n, self.m, self.d, self.H, self.dh, self.w
         A = cur.shape[0]
         aa = np.arange(A)[:, None]
@@ -152,7 +153,9 @@ class _Step:
             + tw[5] * others_fit + tw[6] * closer
         u += (tw[2] * self.act0[None, :] * ~used - tw[3] * self.closed * ret_cur)[..., None]
         u_end = glimpse @ w.k_end / math.sqrt(d) + w.b_end
-        uu = CLIP * np.tanh(np.concatenate([u, u_end[..., None]], axis=-1) / CLIP)
+        uu = np.concatenate([u, u_end[..., None]], axis=-1)
+        if clip:
+            uu = CLIP * np.tanh(uu / CLIP)
         mask = np.concatenate([fit, ~ended[..., None]], axis=-1)
         return np.where(mask, uu, -np.inf)
 
@@ -189,7 +192,7 @@ def decode(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which
         live = ~ended.all(-1)
         if not live.any():
             break
-        u = step_logits.logits(cur, rem, used, ended, fit).reshape(A, m * (n + 1))
+        u = step_logits.logits(cur, rem, used, ended, fit, clip=any_sample).reshape(A, m * (n + 1))
         if any_sample:
             u = u + rng.gumbel(size=u.shape) * sample[:, None]
         a = u.argmax(-1)
