@@ -23,6 +23,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("reinforce")
     ap.add_argument("clone")
+    ap.add_argument("--finetune", default=None, help="a fine-tuning run's validation.csv, drawn from --finetune-at")
+    ap.add_argument("--finetune-at", type=float, default=0.0, help="instances the cloned weights it started from had seen")
     ap.add_argument("-o", "--out", required=True)
     args = ap.parse_args()
     import matplotlib
@@ -38,6 +40,13 @@ def main() -> None:
     pv = [(float(r["instances"]), float(r["median_gap_to_pyvrp_pct"])) for r in bc if r.get("median_gap_to_pyvrp_pct")]
     if pv:
         ax.plot(*zip(*pv), marker=".", ls="--", label="behaviour cloning: gap to PyVRP (1000 it.)")
+    if args.finetune:
+        ft = rows(args.finetune)
+        ax.plot([args.finetune_at + float(r["instances"]) for r in ft], [float(r["median_gap_pct"]) for r in ft],
+                marker=".", label="fine-tuning from the cloned weights: gap to the greedy solver")
+        ax.plot([args.finetune_at + float(r["instances"]) for r in ft],
+                [float(r["median_gap_to_pyvrp_pct"]) for r in ft], marker=".", ls="--",
+                label="fine-tuning: gap to PyVRP")
     ax.axhline(0.0, color="grey", lw=0.8)
     ax.set(xlabel="training instances seen (cloning: label passes)", ylabel="median gap (%)",
            title="nco validation, greedy decode (12 held-out instances)")
