@@ -8,13 +8,7 @@ cd "$(dirname "$0")/.."
 DB=${DB:-reports/full/results.sqlite}
 MRTA=${MRTA:-.venv/bin/mrta}
 PY=${PY:-.venv/bin/python}
-$PY - "$DB" <<'PY'
-import sqlite3, sys
-con = sqlite3.connect(sys.argv[1])
-with con:
-    n = con.execute("DELETE FROM runs WHERE solver LIKE 'three-layer%'").rowcount
-print(f"deleted {n} old three-layer rows")
-PY
+$PY scripts/delete_rows.py "$DB" 'three-layer%'
 source scripts/learned_jobs.sh
 $MRTA report --db $DB --out reports/full/report --title "mrta-opt: all committed sets"
 for set in paper-static paper-dynamic; do

@@ -8,13 +8,7 @@ cd "$(dirname "$0")/.."
 DB=${DB:-reports/full/results.sqlite}
 MRTA=${MRTA:-.venv/bin/mrta}
 PY=${PY:-.venv/bin/python}
-$PY - "$DB" <<'PY'
-import sqlite3, sys
-con = sqlite3.connect(sys.argv[1])
-with con:
-    n = con.execute("DELETE FROM runs WHERE solver LIKE 'nco%'").rowcount
-print(f"deleted {n} old nco rows")
-PY
+$PY scripts/delete_rows.py "$DB" 'nco%'
 grep -iE 'nco' scripts/learned_jobs.sh | grep -v '^#' > /tmp/nco_jobs.$$
 source /tmp/nco_jobs.$$ && rm -f /tmp/nco_jobs.$$
 for tl in 0.02 0.05 0.1; do
