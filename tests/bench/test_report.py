@@ -41,10 +41,15 @@ def test_report_files_ranking_and_self_contained_html(tmp_path, make_instance, c
     # the answer first: the summary (winner, headline table, Pareto figure) before definitions and conditions
     assert md.index("## Summary") < md.index("## Definitions") < md.index("## Conditions") < md.index("\n## Set t")
     summary = md.split("## Summary")[1].split("## Definitions")[0]
-    # test-refuse ties at 0 % on the one instance it took and is fastest: the line says what it refused
-    assert "**1 s**: **test-refuse**" in summary and "it refused 2 run(s)" in summary
-    assert "tied on gap with test-greedy, test-fake-exact" in summary or \
-        "tied on gap with test-fake-exact, test-greedy" in summary
+    # three solvers tie at 0 %; the fastest of them leads, and which one that is depends on the
+    # machine's timing, so the test checks the rule, not the name: the lead is one of the tied,
+    # the line names the other two, and a lead that refused runs says so
+    lead = re.search(r"\*\*1 s\*\*: \*\*([\w-]+)\*\*", summary).group(1)
+    tied = {"test-greedy", "test-fake-exact", "test-refuse"}
+    assert lead in tied
+    a, b = sorted(tied - {lead})
+    assert f"tied on gap with {a}, {b}" in summary or f"tied on gap with {b}, {a}" in summary
+    assert ("it refused 2 run(s)" in summary) == (lead == "test-refuse")
     assert "](t-quality-latency.png)" in summary and "*Headline on t: best first*" in summary
     # the refusal's reason is in the report, not only in the store
     refusals = md.split("## Refusals")[1].split("<a id=")[0]
