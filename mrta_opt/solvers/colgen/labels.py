@@ -127,6 +127,12 @@ def _le(pk_b, pk_a, h, load_b, load_a, mem_b, mem_a):
     return ok
 
 
+def _task_runs(node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Start and stop of each run of equal tasks in ``node`` (labels sorted by task; not empty)."""
+    bounds = np.flatnonzero(np.diff(node)) + 1
+    return np.concatenate([[0], bounds]), np.concatenate([bounds, [len(node)]])
+
+
 def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h, deadline, tm=None, s_tm=None,
                st=None, s_st=None, sigma=None):
     """Which new labels (sorted by task, then profit down) are dominated by a stored label or
@@ -135,9 +141,7 @@ def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h
     out = np.zeros(len(node), dtype=bool)
     if len(node) == 0:
         return out
-    bounds = np.flatnonzero(np.diff(node)) + 1
-    starts = np.concatenate([[0], bounds])
-    stops = np.concatenate([bounds, [len(node)]])
+    starts, stops = _task_runs(node)
     packed = pk is not None
     for a0, a1 in zip(starts.tolist(), stops.tolist()):
         j = node[a0]
@@ -264,9 +268,7 @@ def _dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, de
     out = np.zeros(len(node), dtype=bool)
     if len(node) == 0:
         return out
-    bounds = np.flatnonzero(np.diff(node)) + 1
-    starts = np.concatenate([[0], bounds])
-    stops = np.concatenate([bounds, [len(node)]])
+    starts, stops = _task_runs(node)
     lo = np.searchsorted(s_node, node[starts], side="left")
     hi = np.searchsorted(s_node, node[starts], side="right")
     load = np.ascontiguousarray(load, dtype=float)

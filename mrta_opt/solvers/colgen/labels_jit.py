@@ -30,6 +30,22 @@ def _penalty(bits, sigma):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
+def _dominates(p_d, load_d, mem_d, tm_d, st_d, p, load_i, ma, tm_i, st_i, timed, sigma):  # pragma: no cover
+    """Whether the label (``*_d``) dominates label i (profit ``p``, load row, ``ma`` = ~memory,
+    time, cut state), its profit already known to be ≥ (stored labels) or sorted before."""
+    if (mem_d & ma) != 0:
+        return False
+    if timed and not tm_d <= tm_i:
+        return False
+    if len(sigma) > 0 and not p_d - _penalty(st_d & ~st_i, sigma) >= p:
+        return False
+    for r in range(len(load_i)):
+        if not load_d[r] <= load_i[r] + _TOL:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
 def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_mem, timed, tm,
                    s_tm, st, s_st, sigma):  # pragma: no cover
     """For new labels ``r0 <= i < r1`` of one task (its labels start at ``a0``, sorted by profit
@@ -37,8 +53,6 @@ def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_m
     profit ≥ that of i, or a new label before i, has load ≤ in every resource and memory ⊆
     (and, when ``timed``, time T ≤; with cuts (``sigma`` not empty), profit minus the duals of
     the cuts open in the dominator only still ≥)."""
-    kk = load.shape[1]
-    nc = len(sigma)
     for i in range(r0, r1):
         p = prof[i]
         ma = ~mem[i]
@@ -46,37 +60,30 @@ def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_m
         for s in range(s0, s1):
             if s_prof[s] < p:
                 break
-            if (s_mem[s] & ma) != 0:
-                continue
-            if timed and not s_tm[s] <= tm[i]:
-                continue
-            if nc > 0 and not s_prof[s] - _penalty(s_st[s] & ~st[i], sigma) >= p:
-                continue
-            ok = True
-            for r in range(kk):
-                if not s_load[s, r] <= load[i, r] + _TOL:
-                    ok = False
-                    break
-            if ok:
+            if _dominates(s_prof[s], s_load[s], s_mem[s], s_tm[s], s_st[s], p, load[i], ma, tm[i], st[i], timed,
+                          sigma):
                 hit = True
                 break
         if not hit:
             for t in range(a0, i):
-                if (mem[t] & ma) != 0:
-                    continue
-                if timed and not tm[t] <= tm[i]:
-                    continue
-                if nc > 0 and not prof[t] - _penalty(st[t] & ~st[i], sigma) >= p:
-                    continue
-                ok = True
-                for r in range(kk):
-                    if not load[t, r] <= load[i, r] + _TOL:
-                        ok = False
-                        break
-                if ok:
+                if _dominates(prof[t], load[t], mem[t], tm[t], st[t], p, load[i], ma, tm[i], st[i], timed, sigma):
                     hit = True
                     break
         out[i] = hit
+
+
+@njit(cache=True, nogil=True)
+def _arrival(li, a, j, load, demand, capt, timed, tm, t_rel, t_leg, t_svc, hz):  # pragma: no cover
+    """The time T' of extending label ``li`` (at node ``a``) by task ``j`` (0 when not
+    ``timed``), or -1 when the capacity or the horizon forbids it."""
+    for r in range(demand.shape[1]):
+        if not load[li, r] + demand[j, r] <= capt[r]:
+            return -1.0
+    if not timed:
+        return 0.0
+    t0 = tm[li] if tm[li] >= t_rel[j] else t_rel[j]
+    t_new = t0 + t_leg[a, j] + t_svc[j]
+    return t_new if t_new <= hz else -1.0
 
 
 @njit(cache=True, nogil=True)
@@ -99,16 +106,7 @@ def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, c
             pj = pos[a, j]
             if pj >= 0 and ((mm >> pj) & 1) == 1:
                 continue
-            ok = True
-            for r in range(kk):
-                if not load[li, r] + demand[j, r] <= capt[r]:
-                    ok = False
-                    break
-            if ok and timed:
-                t0 = tm[li] if tm[li] >= t_rel[j] else t_rel[j]
-                if not t0 + t_leg[a, j] + t_svc[j] <= hz:
-                    ok = False
-            if ok:
+            if _arrival(li, a, j, load, demand, capt, timed, tm, t_rel, t_leg, t_svc, hz) >= 0.0:
                 cnt += 1
     o_node = np.empty(cnt, dtype=np.int64)
     o_prof = np.empty(cnt)
@@ -127,18 +125,8 @@ def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, c
             pj = pos[a, j]
             if pj >= 0 and ((mm >> pj) & 1) == 1:
                 continue
-            ok = True
-            for r in range(kk):
-                if not load[li, r] + demand[j, r] <= capt[r]:
-                    ok = False
-                    break
-            t_new = 0.0
-            if ok and timed:
-                t0 = tm[li] if tm[li] >= t_rel[j] else t_rel[j]
-                t_new = t0 + t_leg[a, j] + t_svc[j]
-                if not t_new <= hz:
-                    ok = False
-            if not ok:
+            t_new = _arrival(li, a, j, load, demand, capt, timed, tm, t_rel, t_leg, t_svc, hz)
+            if t_new < 0.0:
                 continue
             o_node[q] = j
             o_tm[q] = t_new
