@@ -7,7 +7,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -15,6 +14,7 @@ import pytest
 pytest.importorskip("torch")
 
 from paper import budget as B, runs as R  # noqa: E402
+from tests.pool_workers import all_gone, reap, wait_for_workers  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 
@@ -80,25 +80,6 @@ def test_a_second_trainer_of_a_run_folder_is_refused(tmp_path):
     R._lock(out).close()  # released with its holder
 
 
-def _children(pid):
-    out = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            out.append(int(stat.parent.name))
-    return out
-
-
-def _alive(pid):
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
 def test_the_queues_workers_die_with_it(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
@@ -106,23 +87,9 @@ def test_the_queues_workers_die_with_it(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     workers: list[int] = []
     try:
-        deadline = time.monotonic() + 120
-        while len(workers) < 2:
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, "no pool workers appeared"
-            workers = [c for c in _children(proc.pid) if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
-            time.sleep(0.2)
-        time.sleep(1.0)  # past their initializer, inside the (600 s) work
+        workers = wait_for_workers(proc, 2, 120, "pool workers")
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=60)
-        deadline = time.monotonic() + 30
-        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert not any(_alive(w) for w in workers), "a training worker outlived the queue"
+        assert all_gone(workers), "a training worker outlived the queue"
     finally:
-        for w in workers:
-            if _alive(w):
-                os.kill(w, signal.SIGKILL)
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        reap(workers, proc)
