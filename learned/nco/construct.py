@@ -152,8 +152,7 @@ class Construction:
         """Recompute the open moves and end robots with none; True when every rollout is done."""
         fit = (self.demand[:, None, :, :] <= self.remaining[:, :, None, :] + FIT_TOL).all(-1)
         self.fit = fit & ~self.served[:, None, :] & ~self.ended[:, :, None]
-        self.ended = self.ended | ~self.fit.any(-1)
-        self.fit = self.fit & ~self.ended[:, :, None]
+        self.ended = self.ended | ~self.fit.any(-1)  # (their rows of fit are empty already)
         self.done = self.ended.all(-1)
         return bool(self.done.all())
 
