@@ -10,6 +10,7 @@ Layout (``mrta-three-layer/1``): ``{"format", "config": TrainConfig.to_dict(), "
 from __future__ import annotations
 
 import copy
+import math
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -44,6 +45,23 @@ def dims(cfg: TrainConfig) -> dict[str, int]:
     return d
 
 
+class Temperature(nn.Module):
+    """The Global layer's learned α (``target_entropy`` > 0): one parameter, log α."""
+
+    def __init__(self, alpha: float):
+        super().__init__()
+        self.log_alpha = nn.Parameter(torch.tensor(float(math.log(max(alpha, 1e-8)))))
+
+    def forward(self) -> torch.Tensor:
+        return self.log_alpha.exp()
+
+
+def network_names(cfg: TrainConfig) -> tuple[str, ...]:
+    """The networks a checkpoint of ``cfg`` holds: :data:`NETWORKS`, plus ``temperature`` when α
+    is tuned (``target_entropy`` > 0)."""
+    return NETWORKS + (("temperature",) if cfg.target_entropy > 0 else ())
+
+
 def build_networks(cfg: TrainConfig, seed: int | None = None) -> dict[str, nn.Module]:
     """All networks of both allocation layers; targets start as copies of their sources."""
     with torch.random.fork_rng():  # seeded initial weights without leaking into global RNG state
@@ -55,6 +73,8 @@ def build_networks(cfg: TrainConfig, seed: int | None = None) -> dict[str, nn.Mo
     nets["selection_target"] = copy.deepcopy(nets["selection_critic"])
     for name in ("critic_target", "mixer_target", "selection_target"):
         nets[name].requires_grad_(False)
+    if cfg.target_entropy > 0:
+        nets["temperature"] = Temperature(cfg.alpha)
     return nets
 
 
@@ -71,7 +91,7 @@ def _fresh(cfg: TrainConfig) -> dict[str, nn.Module]:
 
 def save(path: str | Path, cfg: TrainConfig, nets: Mapping[str, nn.Module], episode: int) -> None:
     kit_checkpoint.save(path, {"format": FORMAT, "config": cfg.to_dict(), "dims": dims(cfg), "episode": int(episode),
-                               "networks": {name: nets[name].state_dict() for name in NETWORKS}})
+                               "networks": {name: nets[name].state_dict() for name in network_names(cfg)}})
 
 
 def read(path: str | Path) -> dict[str, Any]:
@@ -92,5 +112,5 @@ def load(path: str | Path, expected: TrainConfig | None = None
             if getattr(expected, key) != getattr(cfg, key):
                 raise CheckpointError(f"{path}:config.{key}", f"checkpoint has {getattr(cfg, key)!r}, "
                                                               f"expected {getattr(expected, key)!r}")
-    nets = load_networks(lambda: build_networks(cfg), data["networks"], NETWORKS, f"{path}:networks")
+    nets = load_networks(lambda: build_networks(cfg), data["networks"], network_names(cfg), f"{path}:networks")
     return cfg, nets, int(data["episode"])

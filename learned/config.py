@@ -28,7 +28,8 @@ MAX_REPLAY_BYTES = 8 * 2**30
 #: are mrta_opt.limits' instance limits.
 BOUNDS = {"k": MAX_RESOURCES, "batch_size": 2**20, "buffer_size": 10**8, "hidden": MAX_HIDDEN,
           "episodes": 10**9, "selection_buffer_size": 10**9, "updates_per_episode": 10**6, "envs_per_step": 4096,
-          "n_samples": 10**5, "seed": 2**63 - 1, "threads": 256, "checkpoint_every": 10**9, "eval_every": 10**9,
+          "n_samples": 10**5, "seed": 2**63 - 1, "instance_seed": 2**63 - 1, "threads": 256,
+          "checkpoint_every": 10**9, "eval_every": 10**9,
           "eval_instances": 1000}
 
 
@@ -115,6 +116,24 @@ class TrainConfig(ConfigBase):
     global_layer: bool = True
     #: Best-of-N sample count for sampling inference.
     n_samples: int = 16
+    #: SATM's task tokens also carry the robot each task went to (the critic's embedding of the
+    #: assigned robot added to the task's; the π-expected robot in the actor's loss and the soft
+    #: values). Off: the tokens are the task context alone (the paper's text). Issue 21's
+    #: "strongest reading".
+    mixer_robot_tokens: bool = False
+    #: The Global layer's α tuned to a target entropy (SAC's automatic temperature, in its
+    #: discrete form): the mean per-task entropy of π is driven to ``target_entropy`` × log M
+    #: (M: the decision's allocable robots); α starts at ``alpha``. 0: α fixed (Table 1).
+    #: Individual Selection keeps the fixed ``alpha``.
+    target_entropy: float = 0.0
+    #: Learning rate of log α when it is tuned (``target_entropy`` > 0): far above the actors'
+    #: so α can move within a 1000-episode run (about 4 000 updates).
+    alpha_lr: float = 3e-3
+    #: -1: every episode a fresh instance (seeds >= 1e6). >= 0: every episode is the family's
+    #: instance of this seed (at the sizes drawn from the ranges: the held-out instance when
+    #: they are the family's own), i.e. training on the evaluated scenario, as the paper's
+    #: training curves do (per-instance training).
+    instance_seed: int = -1
     seed: int = 0
     #: torch CPU threads for training (1 avoids oversubscription on small shared machines).
     threads: int = 1
@@ -139,17 +158,19 @@ class TrainConfig(ConfigBase):
                 raise InputError(name, f"expected one of {list(allowed)}, got {getattr(self, name)!r}"[:200])
         if not isinstance(self.family, str):
             raise InputError("family", f"expected a generator family name, got {self.family!r}"[:200])
-        for name in ("actor_lr", "critic_lr", "mixer_lr", "selection_actor_lr", "selection_critic_lr", "map_size"):
+        for name in ("actor_lr", "critic_lr", "mixer_lr", "selection_actor_lr", "selection_critic_lr", "alpha_lr",
+                     "map_size"):
             v = getattr(self, name)  # (a bool is an int to Python: actor_lr = true was a learning rate of 1)
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(name, f"expected a positive number, got {v!r}"[:200])
         if self.map_size != MAP_SIZE:
             raise InputError("map_size", f"the training families' map is {MAP_SIZE:g} x {MAP_SIZE:g} "
                                          f"(mrta_opt.generate); map_size only records it, got {self.map_size!r}")
-        for name in ("use_position", "allow_stop", "selection_distance", "global_layer"):
+        for name in ("use_position", "allow_stop", "selection_distance", "global_layer", "mixer_robot_tokens"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(name, f"expected true or false, got {getattr(self, name)!r}"[:200])
-        for name, low, high in (("alpha", 0.0, math.inf), ("tau", 0.0, 1.0), ("gamma", 0.0, 1.0)):
+        for name, low, high in (("alpha", 0.0, math.inf), ("tau", 0.0, 1.0), ("gamma", 0.0, 1.0),
+                                ("target_entropy", 0.0, 1.0)):
             v = getattr(self, name)  # finite: alpha = inf made the first sampled action a traceback
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and low <= v <= high):
                 where = f"in [{low}, {high}]" if math.isfinite(high) else f">= {low}"
@@ -157,7 +178,7 @@ class TrainConfig(ConfigBase):
         for name, lo in (("k", 1), ("batch_size", 1), ("buffer_size", 1), ("hidden", 2), ("episodes", 0),
                          ("selection_buffer_size", 1), ("updates_per_episode", 0), ("envs_per_step", 1),
                          ("n_samples", 1),
-                         ("seed", 0), ("threads", 1), ("checkpoint_every", 1), ("eval_every", 0),
+                         ("seed", 0), ("instance_seed", -1), ("threads", 1), ("checkpoint_every", 1), ("eval_every", 0),
                          ("eval_instances", 1)):
             v, hi = getattr(self, name), BOUNDS[name]
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:

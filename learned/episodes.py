@@ -27,10 +27,13 @@ TRAIN_SEED_BASE = 1_000_000
 
 
 def sample_instance(cfg: TrainConfig, rng: np.random.Generator) -> Instance:
-    """A fresh training instance of ``cfg.family`` with n, m drawn uniformly from the ranges."""
+    """A fresh training instance of ``cfg.family`` with n, m drawn uniformly from the ranges
+    (``instance_seed`` >= 0: always that seed's instance)."""
     n = int(rng.integers(cfg.n_tasks[0], cfg.n_tasks[1] + 1))
     m = int(rng.integers(cfg.n_robots[0], cfg.n_robots[1] + 1))
     seed = TRAIN_SEED_BASE + int(rng.integers(0, 2**31))
+    if cfg.instance_seed >= 0:  # per-instance training: the evaluated scenario, every episode
+        seed = cfg.instance_seed
     return generate(cfg.family, n=n, m=m, k=cfg.k, seed=seed)
 
 

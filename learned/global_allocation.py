@@ -51,9 +51,24 @@ class AllocationCritic(nn.Module):
 
         Eq. 8 is a plain dot product; the 1/√d factor (as in eq. 6) only rescales the
         initial values and keeps early targets and predictions on the same order."""
-        e_p = self.f_p(tasks)
-        q = torch.einsum("bnd,bmd->bnm", e_p, self.f_o(robots)) * self.scale
+        q, e_p, _ = self.embed(robots, tasks)
         return q, e_p
+
+    def embed(self, robots: torch.Tensor, tasks: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``(Q [B, N, M], E^p [B, N, d], robot embeddings E^o [B, M, d])``."""
+        e_p, e_o = self.f_p(tasks), self.f_o(robots)
+        return torch.einsum("bnd,bmd->bnm", e_p, e_o) * self.scale, e_p, e_o
+
+
+def robot_context(e_p: torch.Tensor, e_o: torch.Tensor, *, action: torch.Tensor | None = None,
+                  probs: torch.Tensor | None = None) -> torch.Tensor:
+    """SATM tokens that carry the robot each task went to (``mixer_robot_tokens``): the task's
+    embedding plus its robot's, ``E^p_j + E^o_{k_j}`` for the taken ``action [B, N]``, or the
+    π-expected robot ``E^p_j + Σ_i π(i|j) E^o_i`` for ``probs [B, N, M]``."""
+    if action is not None:
+        return e_p + torch.gather(e_o, 1, action.unsqueeze(-1).expand(-1, -1, e_o.shape[-1]))
+    assert probs is not None
+    return e_p + torch.einsum("bnm,bmd->bnd", probs, e_o)
 
 
 class SATM(nn.Module):

@@ -170,7 +170,7 @@ class ThreeLayerPolicy:
     def __init__(self, actor: AllocationActor, selector: SelectionActor, *, k: int, use_position: bool,
                  allow_stop: bool, sequencer: Sequencer | None = None, name: str = "three-layer",
                  threads: int | None = 1, selection_distance: bool = False, global_decode: str = "argmax",
-                 dynamic_scale: str = "episode", global_layer: bool = True):
+                 dynamic_scale: str = "episode", global_layer: bool = True, round_samples: int = 0):
         self.actor = actor.eval()
         self.selector = selector.eval()
         self.k = int(k)
@@ -186,6 +186,9 @@ class ThreeLayerPolicy:
         #: False: no Global layer, the Individual Selection alone over the shared pool
         #: (ablation global_layer = false; learned.selection_only)
         self.global_layer = bool(global_layer)
+        #: Env B rounds: 0 = one candidate (the greedy decode); N > 0 = best of the greedy one and N
+        #: drawn in both layers, by the round's eq.-4 value (:func:`round_value`)
+        self.round_samples = int(round_samples)
         self._episode: tuple[Scale, int] | None = None  # (scale, last round seen) in "episode" mode
         self.sequencer = sequencer or InsertionSequencer()
         self.name = name
@@ -336,10 +339,41 @@ class ThreeLayerPolicy:
         starts = np.array([r.position for r in robots_v], float).reshape(-1, 2)
         space = snapshot_space(snapshot, scale) if self.selection_distance else None
         gen = torch.Generator().manual_seed(self.seed * 1_000_003 + snapshot.round)  # "sample" decode only
+        txy = snapshot.task_positions()
         with torch_threads(self.threads):
-            selected = self.select(rf, tf, mode="greedy", space=space, generator=gen)[0]
-            routes = self.order_all(starts, snapshot.task_positions(), selected, snapshot.distance_rounding)
+            if self.round_samples <= 0:
+                selected = self.select(rf, tf, mode="greedy", space=space, generator=gen)[0]
+                routes = self.order_all(starts, txy, selected, snapshot.distance_rounding)
+            else:  # best of the greedy candidate (first: it wins ties) and round_samples draws
+                best = None
+                for selected in self.select(rf, tf, mode="sample", n_samples=self.round_samples, space=space,
+                                            generator=gen):
+                    cand = self.order_all(starts, txy, selected, snapshot.distance_rounding)
+                    v = round_value(snapshot, cand)
+                    if best is None or v > best[0] + 1e-9:
+                        best = (v, cand)
+                assert best is not None
+                routes = best[1]
         return {robots_v[i].id: [tasks_v[j].id for j in route] for i, route in enumerate(routes) if route}
+
+
+def round_value(snapshot: Snapshot, routes: Sequence[Sequence[int]]) -> float:
+    """Eq. 4 of one round's plan as the snapshot sees it: per robot with a route (indices into
+    ``snapshot.tasks``, robot i = ``snapshot.robots[i]``), its tasks' rewards, minus its
+    activation cost unless deployed, minus the distance cost of the path from where it stands
+    (back to its start with ``return_to_start``)."""
+    txy = snapshot.task_positions()
+    total = 0.0
+    for robot, route in zip(snapshot.robots, routes):
+        if not route:
+            continue
+        pts = [robot.position, *(tuple(txy[j]) for j in route)]
+        if snapshot.return_to_start:
+            pts.append(robot.start)
+        length = sum(snapshot.leg(a, b) for a, b in zip(pts[:-1], pts[1:]))
+        total += (sum(snapshot.tasks[j].reward for j in route) - (0.0 if robot.deployed else robot.activation_cost)
+                  - snapshot.distance_cost * length)
+    return total
 
 
 def snapshot_scale(snapshot: Snapshot) -> Scale:

@@ -10,6 +10,8 @@ Global Allocation (paper eq. 9–10):
   allocation round per episode, so there is no next state) and y = r + γ(1−done)·V'(next)
   in "td" mode (dynamic Env B: several rounds), where V' is the target critic and target
   mixer applied to Σ_a π(a|s')·(Q'(s', a) − α log π(a|s')).
+- temperature (``target_entropy`` > 0): J(α) = α·(H(π) − H̄), H̄ = target × log M per task,
+  minimised over log α (SAC's automatic α, Haarnoja et al. 2018b; discrete form).
 Individual Selection: a per-robot MDP (one pick per step), ordinary discrete SAC with a
 target critic: y = r + γ(1−done)·Σ_a π(a|s')(Q'(s', a) − α log π(a|s')).
 
@@ -21,7 +23,7 @@ from __future__ import annotations
 
 import torch
 
-from learned.global_allocation import SATM, AllocationActor, AllocationCritic, allocation_mask
+from learned.global_allocation import SATM, AllocationActor, AllocationCritic, allocation_mask, robot_context
 from learned.individual_selection import (SelectionActor, SelectionCritic, SelectionState,
                                           selection_mask)
 from learned.kit.replay import Batch, TensorBuffer, collate, soft_update  # noqa: F401 (learned.sac.*: old paths)
@@ -30,29 +32,36 @@ from learned.nets import entropy
 
 # --------------------------------------------------------------------------- replay
 def global_soft_value(actor: AllocationActor, critic: AllocationCritic, mixer: SATM, robots, tasks,
-                      robot_mask, task_mask, alpha: float) -> torch.Tensor:
-    """SATM(Σ_a π(a|s)·(Q(s, a) − α log π(a|s))) ``[B]`` (the soft state value)."""
+                      robot_mask, task_mask, alpha: float, robot_tokens: bool = False) -> torch.Tensor:
+    """SATM(Σ_a π(a|s)·(Q(s, a) − α log π(a|s))) ``[B]`` (the soft state value); with
+    ``robot_tokens`` SATM's tokens carry the π-expected robot (:func:`robot_context`)."""
     logp = torch.log_softmax(actor(robots, tasks, robot_mask, task_mask), -1)
-    q, ctx = critic(robots, tasks)
+    q, ctx, e_o = critic.embed(robots, tasks)
     valid = allocation_mask(robot_mask, task_mask)
-    v = (logp.exp() * (q - alpha * logp)).masked_fill(~valid, 0.0).sum(-1)
+    p = logp.exp().masked_fill(~valid, 0.0)
+    v = (p * (q - alpha * logp)).masked_fill(~valid, 0.0).sum(-1)
+    if robot_tokens:
+        ctx = robot_context(ctx, e_o, probs=p)
     return mixer(v, ctx, task_mask)
 
 
 def global_critic_loss(critic: AllocationCritic, mixer: SATM, batch: Batch, *, gamma: float = 0.98,
                        alpha: float = 0.05, targets: tuple[AllocationActor, AllocationCritic, SATM] | None = None,
-                       diag: dict[str, float] | None = None) -> torch.Tensor:
+                       diag: dict[str, float] | None = None, robot_tokens: bool = False) -> torch.Tensor:
     """Eq. 10. ``targets`` = (actor, target critic, target mixer) switches on "td" mode.
-    ``diag`` (a dict) receives the critic's R² on the batch (:mod:`learned.kit.diagnostics`)."""
-    q, ctx = critic(batch["robots"], batch["tasks"])
+    ``diag`` (a dict) receives the critic's R² on the batch (:mod:`learned.kit.diagnostics`).
+    ``robot_tokens``: SATM's tokens carry the robot each task went to (:func:`robot_context`)."""
+    q, ctx, e_o = critic.embed(batch["robots"], batch["tasks"])
     q_k = q.gather(-1, batch["action"].unsqueeze(-1)).squeeze(-1)  # [B, N]
+    if robot_tokens:
+        ctx = robot_context(ctx, e_o, action=batch["action"])
     pred = mixer(q_k, ctx, batch["task_mask"])
     y = batch["reward"]
     if targets is not None:
         actor, t_critic, t_mixer = targets
         with torch.no_grad():
             v = global_soft_value(actor, t_critic, t_mixer, batch["next_robots"], batch["next_tasks"],
-                                  batch["next_robot_mask"], batch["next_task_mask"], alpha)
+                                  batch["next_robot_mask"], batch["next_task_mask"], alpha, robot_tokens)
             # a next state with no open task or no allocable robot has value 0
             live = batch["next_task_mask"].any(-1) & batch["next_robot_mask"].any(-1)
             y = y + gamma * (1.0 - batch["done"]) * torch.where(live, v, torch.zeros_like(v))
@@ -70,14 +79,18 @@ def _r2(diag: dict[str, float], y: torch.Tensor, pred: torch.Tensor) -> None:
 
 
 def global_actor_loss(actor: AllocationActor, critic: AllocationCritic, mixer: SATM, batch: Batch, *,
-                      alpha: float) -> tuple[torch.Tensor, torch.Tensor]:
+                      alpha: float, robot_tokens: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
     """Eq. 9 -> (loss, mean entropy per task). Critic values are held fixed; gradients
-    reach the actor through π (and SATM's input), never the critic's parameters."""
+    reach the actor through π (and SATM's input), never the critic's parameters. With
+    ``robot_tokens`` SATM's weights see the π-expected robot of each task (π held fixed
+    there, as the weights are)."""
     logits = actor(batch["robots"], batch["tasks"], batch["robot_mask"], batch["task_mask"])
     logp = torch.log_softmax(logits, -1)
     valid = allocation_mask(batch["robot_mask"], batch["task_mask"])
     with torch.no_grad():  # SATM's weights depend on the (fixed) context only: no gradient through them
-        q, ctx = critic(batch["robots"], batch["tasks"])
+        q, ctx, e_o = critic.embed(batch["robots"], batch["tasks"])
+        if robot_tokens:
+            ctx = robot_context(ctx, e_o, probs=logp.exp().masked_fill(~valid, 0.0))
         w, b = mixer.weights(ctx, batch["task_mask"])
     expected_q = (logp.exp() * q).masked_fill(~valid, 0.0).sum(-1)  # [B, N]
     h = entropy(logp, valid).masked_fill(~batch["task_mask"], 0.0)  # [B, N]
@@ -123,3 +136,14 @@ def selection_actor_loss(actor: SelectionActor, critic: SelectionCritic, batch: 
     p = logp.exp()
     loss = (p * (alpha * logp - q)).masked_fill(~mask, 0.0).sum(-1).mean()
     return loss, entropy(logp, mask).mean()
+
+
+def temperature_loss(log_alpha: torch.Tensor, entropy_per_task: torch.Tensor, batch: Batch, target: float
+                     ) -> torch.Tensor:
+    """J(α) = α·(H − H̄) with H the batch's mean per-task entropy of π (held fixed) and H̄ =
+    ``target`` × the mean over real tasks of log M (M: the decision's allocable robots): α
+    grows while π is below the target entropy and shrinks above it."""
+    m = batch["robot_mask"].sum(-1).clamp(min=1).float()  # [B]
+    n = batch["task_mask"].sum(-1).float()
+    goal = target * (torch.log(m) * n).sum() / n.sum().clamp(min=1)
+    return log_alpha.exp() * (entropy_per_task.detach() - goal)

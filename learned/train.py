@@ -49,14 +49,15 @@ from learned.global_allocation import allocation_mask, decode
 from learned.individual_selection import SelectionState, picks_of, run_selection
 from learned.policy import Pools, ThreeLayerPolicy, batch_pools, batch_selection_state
 from learned.kit.replay import TensorBuffer, soft_update
-from learned.sac import global_actor_loss, global_critic_loss, selection_actor_loss, selection_critic_loss
+from learned.sac import (global_actor_loss, global_critic_loss, selection_actor_loss, selection_critic_loss,
+                         temperature_loss)
 from learned.selection_only import select_sequentially
 from learned.sequencing import training_sequencer
 
 METRICS = ("episode", "charts/episode_return", "charts/global_reward", "charts/dis_cost", "charts/tasks_done",
            "charts/robots_used", "charts/rounds", "charts/entropy", "charts/selection_entropy",
            "losses/global_critic", "losses/global_actor", "losses/selection_critic", "losses/selection_actor",
-           *diagnostics.COLUMNS, "charts/wall_s")
+           *diagnostics.COLUMNS, "charts/global_alpha", "charts/wall_s")
 
 
 def buffers(cfg: TrainConfig) -> tuple[TensorBuffer, TensorBuffer]:
@@ -184,18 +185,27 @@ def update(nets, opts, gbuf: TensorBuffer, sbuf: TensorBuffer, cfg: TrainConfig,
         batch = gbuf.sample(cfg.batch_size, rng)
         targets = (nets["actor"], nets["critic_target"], nets["mixer_target"]) if cfg.critic_mode == "td" else None
         diag: dict[str, float] = {}
-        loss = global_critic_loss(nets["critic"], nets["mixer"], batch, gamma=cfg.gamma, alpha=cfg.alpha,
-                                  targets=targets, diag=diag)
+        tokens = cfg.mixer_robot_tokens
+        alpha = float(nets["temperature"]().item()) if "temperature" in nets else cfg.alpha
+        loss = global_critic_loss(nets["critic"], nets["mixer"], batch, gamma=cfg.gamma, alpha=alpha,
+                                  targets=targets, diag=diag, robot_tokens=tokens)
         opts["critic"].zero_grad()
         loss.backward()
         opts["critic"].step()
         out["losses/global_critic"] = loss.item()
         out.update(diag)  # the critic's R² on the batch
-        a_loss, h = global_actor_loss(nets["actor"], nets["critic"], nets["mixer"], batch, alpha=cfg.alpha)
+        a_loss, h = global_actor_loss(nets["actor"], nets["critic"], nets["mixer"], batch, alpha=alpha,
+                                      robot_tokens=tokens)
         opts["actor"].zero_grad()
         a_loss.backward()
         opts["actor"].step()
         out["losses/global_actor"], out["charts/entropy"] = a_loss.item(), h.item()
+        if "temperature" in nets:  # α toward the target entropy (learned.sac.temperature_loss)
+            t_loss = temperature_loss(nets["temperature"].log_alpha, h, batch, cfg.target_entropy)
+            opts["temperature"].zero_grad()
+            t_loss.backward()
+            opts["temperature"].step()
+        out["charts/global_alpha"] = alpha
         if cfg.critic_mode == "td":
             soft_update(nets["critic_target"], nets["critic"], cfg.tau)
             soft_update(nets["mixer_target"], nets["mixer"], cfg.tau)
@@ -406,6 +416,8 @@ class ThreeLayerLoop(Loop):
             "selector": torch.optim.Adam(nets["selector"].parameters(), lr=cfg.selection_actor_lr),
             "selection_critic": torch.optim.Adam(nets["selection_critic"].parameters(), lr=cfg.selection_critic_lr),
         }
+        if "temperature" in nets:
+            self.opts["temperature"] = torch.optim.Adam(nets["temperature"].parameters(), lr=cfg.alpha_lr)
         gbuf, sbuf = buffers(cfg)
         self.buffers = {"global_buffer": gbuf, "selection_buffer": sbuf}
         self.held_out = eval_instances(cfg) if cfg.eval_every else []

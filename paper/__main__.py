@@ -9,6 +9,9 @@ reported as partial; ``all`` does both. Every path is handed in: ``-o``, ``--run
 ``--root`` (the checkout whose ``instances/`` and ``reports/full`` Table 2 reads; default the
 current directory); relative ones are relative to the current directory.
 
+``python -m paper readings {train,report} --budget NAME`` trains and evaluates the paper's
+readings as named variants (:mod:`paper.readings`).
+
 ``python -m paper ceiling [-o DIR] [--root DIR]`` recomputes the distance-blind ceiling
 (:mod:`paper.ceiling`: ``ceiling.csv``, ``ceiling-length.csv``, table2.md's section).
 """
@@ -56,6 +59,26 @@ def parse_only(text: str | None) -> tuple[str, ...]:
     if bad or not names:
         raise InputError("--only", f"unknown experiment {bad[0] if bad else text!r} (known: {', '.join(NAMES)})")
     return tuple(n for n in NAMES if n in names)
+
+
+def parse_arms(text: str | None, runs: list[R.Run]) -> tuple[str, ...] | None:
+    """``--arms``: run-key prefixes (``experiment[/arm[/seedK]]``); each must match a run of the
+    queue ``--only`` gives."""
+    if text is None:
+        return None
+    prefixes = tuple(x.strip().rstrip("/") for x in text.split(",") if x.strip())
+    if not prefixes:
+        raise InputError("--arms", f"expected comma-separated run-key prefixes, got {text!r}")
+    for p in prefixes:
+        if not any(r.key == p or r.key.startswith(p + "/") for r in runs):
+            raise InputError("--arms", f"{p!r} matches no run of the queue (e.g. {runs[0].key if runs else '-'})")
+    return prefixes
+
+
+def filter_arms(runs: list[R.Run], arms: tuple[str, ...] | None) -> list[R.Run]:
+    if arms is None:
+        return runs
+    return [r for r in runs if any(r.key == p or r.key.startswith(p + "/") for p in arms)]
 
 
 #: The file that marks a folder as a report of this command: ``-o`` must be new, empty or hold it
@@ -128,6 +151,8 @@ def table2_claims(budget: B.Budget, out: Path, jobs: int, from_tables: bool = Fa
     row = ceiling.claim_row(out)  # the distance-blind ceiling (issue 21), from ceiling.csv when present
     if row is not None:
         claims.append(C.from_dict(row))
+    from paper import readings
+    claims += [C.from_dict(r) for r in readings.claim_rows(out)]  # the readings (issue 21), from readings.csv
     return claims
 
 
@@ -276,6 +301,9 @@ def main(argv: list[str] | None = None) -> int:
     if args_in[:1] == ["ceiling"]:  # the distance-blind ceiling: no training, no budget
         from paper import ceiling
         return ceiling.main(args_in[1:])
+    if args_in[:1] == ["readings"]:  # the paper's readings as trained variants (paper/readings.py)
+        from paper import readings
+        return readings.main(args_in[1:])
     ap = argparse.ArgumentParser(prog="python -m paper", description=__doc__.splitlines()[0])
     ap.add_argument("action", choices=("all", "train", "report"))
     ap.add_argument("--budget", default="tiny", help=f"one of {', '.join(B.BUDGETS)}")
@@ -284,6 +312,8 @@ def main(argv: list[str] | None = None) -> int:
                          "report_dir; tiny: runs/paper-tiny/report, full: reports/paper)")
     ap.add_argument("--jobs", type=int, default=1, help="runs trained at once (processes, 1 torch thread each)")
     ap.add_argument("--only", default=None, help=f"comma-separated subset of {','.join(NAMES)}")
+    ap.add_argument("--arms", default=None,
+                    help="comma-separated run-key prefixes kept from the queue (e.g. table2-B,fig8/global)")
     ap.add_argument("--runs", default=None, help="training runs folder (default: the budget's runs_dir)")
     ap.add_argument("--root", default=".",
                     help="the checkout Table 2 reads instances/ and reports/full from (default: the current directory)")
@@ -297,6 +327,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise InputError("--runs", "expected a folder, got ''")
             budget = budget.replace(runs_dir=args.runs)
         only = parse_only(args.only)
+        arms = parse_arms(args.arms, queue(budget, only))
         if args.jobs < 1:
             raise InputError("--jobs", f"expected an integer >= 1, got {args.jobs}")
         if args.from_tables and args.action != "report":
@@ -321,7 +352,7 @@ def main(argv: list[str] | None = None) -> int:
     failed: list[str] = []
     if args.action in ("all", "train"):
         t0 = time.perf_counter()
-        res = R.run_queue(queue(budget, only), budget.runs_dir, jobs=args.jobs,
+        res = R.run_queue(filter_arms(queue(budget, only), arms), budget.runs_dir, jobs=args.jobs,
                           log=Path(budget.runs_dir) / "queue.log", echo=lambda s: print(s, file=sys.stderr, flush=True))
         train_wall = time.perf_counter() - t0
         failed = [k for k, v in res.items() if not v.get("ok")]

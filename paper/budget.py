@@ -78,8 +78,8 @@ TINY = Budget(
     name="tiny", seeds=(0, 1), default_episodes=3, finetune_episodes=2, curve_points=1, zero_point=False,
     eval_instances=1,
     eval_instances_dynamic=1,
-    sizes={"paper-table2": (6, 3), "paper-table2-dynamic": (6, 3), "paper-idealized": (10, 5),
-           "limited-robots": (8, 2), "paper-static": (8, 3), "paper-dynamic": (6, 3)},
+    sizes={"paper-table2": (6, 3), "paper-table2-dynamic": (6, 3), "paper-table2-tied": (6, 3),
+           "paper-idealized": (10, 5), "limited-robots": (8, 2), "paper-static": (8, 3), "paper-dynamic": (6, 3)},
     overrides={"hidden": 8, "batch_size": 2, "buffer_size": 16, "selection_buffer_size": 64,
                "updates_per_episode": 1},
     optimum_time_limit=5.0, runs_dir="runs/paper-tiny", report_dir="runs/paper-tiny/report",
@@ -114,7 +114,16 @@ PAPER = Budget(
     report_dir="runs/paper-paper/report",
     note="the paper's Table 1 (1000 episodes); documented, not run on this machine")
 
-BUDGETS = {b.name: b for b in (TINY, FULL, PAPER)}
+#: Issue 21's Env B at the paper's 1000 episodes: Table 2's Env B arms and Fig. 8's (run with
+#: ``--only table2,fig8 --arms table2-B,fig8``); the rest as ``full``. Its own runs and report
+#: folders, so the committed ``full`` report is not mixed with it.
+ENVB = FULL.replace(
+    name="envb", episodes={**FULL.episodes, "table2-B": 1000, "fig8": 1000},
+    runs_dir="runs/paper-envb", report_dir="reports/paper-envb",
+    note="Env B at the paper's 1000 episodes (Table 2's Env B arms, Fig. 8), 3 seeds, 5 held-out episodes; "
+         "resumable, trained in the background on 2 shared cores")
+
+BUDGETS = {b.name: b for b in (TINY, FULL, ENVB, PAPER)}
 
 
 def get(name: str) -> Budget:

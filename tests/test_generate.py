@@ -315,3 +315,33 @@ def test_committed_sets_sizes():
     assert all(i.n <= 10 for i in tiny)
     total = sum(p.stat().st_size for p in INSTANCES.rglob("*") if p.is_file())
     assert total < 5_000_000
+
+
+def test_paper_table2_tied_puts_each_type_in_its_region():
+    """paper-table2-tied: a task of type k (its dominant resource) and a robot rich in k lie in
+    region k, a disc of radius `spread` on a ring about the map centre; the rest is paper-table2."""
+    o = FAMILIES["paper-table2-tied"].options()
+    inst = generate("paper-table2-tied", seed=3)
+    ref = generate("paper-table2", seed=3)
+    assert (inst.n, inst.m, inst.k) == (ref.n, ref.m, ref.k) and inst.is_static
+    assert inst.distance_cost == ref.distance_cost
+    k = inst.k
+    angle = 2 * np.pi * np.arange(k) / k
+    centres = 10.0 + o.ring * np.stack([np.cos(angle), np.sin(angle)], 1)
+    kind = inst.demand.argmax(1)  # dominant demand >= 3 > off-type demand <= 2
+    d_task = np.linalg.norm(inst.task_pos - centres[kind], axis=1)
+    assert (d_task <= o.spread + 0.01).all()
+    d_robot = np.linalg.norm(inst.robot_pos - centres[np.arange(inst.m) % k], axis=1)
+    assert (d_robot <= o.spread + 0.01).all()
+    # other regions are far: every task is nearer its own centre than any other
+    others = np.linalg.norm(inst.task_pos[:, None] - centres[None], axis=2)
+    assert (others.argmin(1) == kind).all()
+    assert generate("paper-table2-tied", seed=3).to_dict() == inst.to_dict()
+
+
+@pytest.mark.parametrize("kwargs,field", [({"ring": 9.0}, "options.ring"), ({"spread": 0.0}, "options.spread"),
+                                          ({"ring": -1.0}, "options.ring")])
+def test_paper_table2_tied_bad_knobs(kwargs, field):
+    with pytest.raises(InputError) as e:
+        generate("paper-table2-tied", seed=0, **kwargs)
+    assert e.value.field == field

@@ -201,6 +201,47 @@ def paper_table2(rng, name, n, m, k, o: Table2Options):
     return _calibrated(rng, name, n, m, k, o)
 
 
+@dataclass(frozen=True)
+class TiedOptions(Table2Options):
+    """paper-table2 with task type tied to location (issue 21: the one reading of the paper's
+    scenario under which a distance-blind allocation can come near the optimum): the map's
+    K regions are discs of radius ``spread`` around K centres evenly spaced on a circle of
+    radius ``ring`` about the map centre; a task of type k lies in region k, and a robot rich in
+    resource k (robot i is rich in ``i mod K``) starts there too. Scales, demands, capacities
+    and rewards are paper-table2's."""
+
+    ring: float = 6.0
+    spread: float = 2.5
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        positive(self, "ring", "spread")
+        if self.ring + self.spread > MAP_SIZE / 2:
+            raise InputError("options.ring", f"ring + spread must stay on the {MAP_SIZE:g} x {MAP_SIZE:g} map "
+                                     f"(at most {MAP_SIZE / 2:g}), got {self.ring:g} + {self.spread:g}")
+
+
+def _region_points(rng, kinds: np.ndarray, k: int, o: TiedOptions) -> np.ndarray:
+    """Uniform points in the disc of each row's region (``kinds [count]`` in 0..K-1)."""
+    angle = 2 * np.pi * np.arange(k) / k
+    centres = MAP_SIZE / 2 + o.ring * np.stack([np.cos(angle), np.sin(angle)], 1)
+    r = o.spread * np.sqrt(rng.uniform(0.0, 1.0, size=len(kinds)))
+    t = rng.uniform(0.0, 2 * np.pi, size=len(kinds))
+    return centres[kinds] + np.stack([r * np.cos(t), r * np.sin(t)], 1)
+
+
+def paper_table2_tied(rng, name, n, m, k, o: TiedOptions):
+    """paper-table2 with location tied to type (:class:`TiedOptions`): tasks of type k and the
+    robots rich in resource k share region k, so matching attributes is also matching places."""
+    demand, kind = dominant_demand(rng, n, k, high=(o.dominant_low, o.dominant_high), low=(0, o.off_high))
+    reward = rng.uniform(o.reward_low, o.reward_high, size=n) + o.reward_per_unit * demand.sum(1)
+    cap = scaled_capacity(specialist_weights(rng, m, k, rich=o.rich), demand, o.supply)
+    return build(name, robot_pos=_region_points(rng, np.arange(m) % k, k, o), capacity=cap,
+                 activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
+                 task_pos=_region_points(rng, kind, k, o), demand=demand, reward=reward,
+                 distance_cost=o.distance_cost)
+
+
 def paper_table2_dynamic(rng, name, n, m, k, o: Table2DynamicOptions):
     """Env B calibrated to Table 2: paper-dynamic's arrivals (groups every ``interval``, at
     most ``max_active`` at once) with its scales and sizes set so that the online auction

@@ -61,7 +61,8 @@ def calibration_rows(data) -> list[dict[str, Any]]:
 
 def markdown(data, out: Path | None = None) -> str:
     """table2.md from ``data`` (table2.json); with ``out``, the distance-blind ceiling section
-    (:mod:`paper.ceiling`, from ``out/ceiling.csv``) follows paper-table2's table."""
+    (:mod:`paper.ceiling`, from ``out/ceiling.csv``) and the trained readings (:mod:`paper.readings`,
+    from ``out/readings.csv``) follow paper-table2's table."""
     L = ["# Table 2, reproduced and extended", "",
          f"Built by `paper.table2.run` (budget `{data['budget']}`). Total return = the "
          "eq. 4 objective (rewards − activation − distance cost, recomputed by the evaluator / the "
@@ -125,8 +126,9 @@ def markdown(data, out: Path | None = None) -> str:
                      f"{fmt(r.get('dis'))} | {gap} | {lat} | {r.get('note', '')} |")
         L.append("")
         if st["set"] == "paper-table2" and out is not None:
-            from paper import ceiling
+            from paper import ceiling, readings
             L += ceiling.markdown(Path(out))
+            L += readings.markdown(Path(out))  # the readings as trained variants, when readings.csv exists
     return "\n".join(L)
 
 

@@ -142,7 +142,7 @@ def test_python_m_paper_runs_from_the_checkout_and_the_old_name_forwards(tmp_pat
 
     root = Path(__file__).resolve().parents[2]
     p = _python_m("paper", "report", "--budget", "huge", cwd=root)
-    assert p.returncode == 2 and p.stderr == "error: --budget: unknown budget 'huge' (known: tiny, full, paper)\n"
+    assert p.returncode == 2 and p.stderr == "error: --budget: unknown budget 'huge' (known: tiny, full, envb, paper)\n"
     old = _python_m("learned.experiments", "report", "--budget", "huge", cwd=root)
     assert old.returncode == 2
     assert old.stderr.splitlines() == ["learned.experiments is deprecated: run `python -m paper` from the checkout "

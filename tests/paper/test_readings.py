@@ -1,0 +1,96 @@
+"""paper/readings.py: the readings train, evaluate and report end to end on the tiny budget; the
+verdict rule gives each verdict on synthetic seed totals; `python -m paper train --arms`."""
+
+import json
+
+import pytest
+
+pytest.importorskip("torch")
+
+from paper import readings as RD, stats  # noqa: E402
+from paper.__main__ import main  # noqa: E402
+
+ARMS = "paper,strongest,per-instance-s0,tied"
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    root = tmp_path_factory.mktemp("readings")
+    runs, out = root / "runs", root / "report"
+    assert main(["readings", "train", "--budget", "tiny", "--runs", str(runs), "--only", ARMS]) == 0
+    assert main(["readings", "report", "--budget", "tiny", "--runs", str(runs), "-o", str(out), "--only", ARMS]) == 0
+    return runs, out
+
+
+def test_every_reading_trains_with_its_config(tiny):
+    runs, _ = tiny
+    spec = json.loads((runs / "readings" / "strongest" / "seed0" / "spec.json").read_text())["config"]
+    assert spec["env"] == "dynamic" and spec["family"] == "paper-table2"
+    for key, value in RD.STRONGEST.items():
+        assert spec[key] == value, key
+    tied = json.loads((runs / "readings" / "tied" / "seed1" / "spec.json").read_text())["config"]
+    assert tied["family"] == "paper-table2-tied" and tied["env"] == "static"
+    one = json.loads((runs / "readings" / "per-instance-s0" / "seed0" / "spec.json").read_text())["config"]
+    assert one["instance_seed"] == 0
+    assert not (runs / "readings" / "multi-round").exists()  # --only left it out
+
+
+def test_report_rows_and_references(tiny):
+    _, out = tiny
+    rows = RD.read_csv(out / "readings.csv")
+    got = {(r["arm"], r["variant"], int(r["seed"])) for r in rows}
+    for arm in ARMS.split(","):
+        decodes = RD.BY_ARM[arm].decodes
+        assert {(arm, d, s) for d in decodes for s in (0, 1)} <= got, arm
+    assert all(r["instances"] == 1 for r in rows)
+    refs = json.loads((out / "readings-references.json").read_text())
+    assert set(refs) == {"paper-table2", "paper-table2-tied"}
+    assert "blind" in refs["paper-table2"] and "blind" not in refs["paper-table2-tied"]
+    for ref in refs.values():  # no allocation beats the proven optimum
+        assert ref["eq13_neutral"] <= ref["optimum"] + 1e-6
+    md = (out / "readings.md").read_text()
+    assert "| strongest | best-of-16 | paper-table2 | 2 |" in md and "per-instance" in md
+    # a report of one reading keeps the others' rows
+    runs = tiny[0]
+    assert main(["readings", "report", "--budget", "tiny", "--runs", str(runs), "-o", str(out), "--only",
+                 "tied"]) == 0
+    again = {(r["arm"], r["variant"], int(r["seed"])) for r in RD.read_csv(out / "readings.csv")}
+    assert again == got
+
+
+def test_claim_rows_cite_the_best_of_n_decode(tiny):
+    _, out = tiny
+    claims = RD.claim_rows(out)
+    assert {c["id"] for c in claims} == {f"R.{a}" for a in ("paper", "strongest", "per-instance", "tied")}
+    assert all(c["verdict"] in stats.VERDICTS for c in claims)
+
+
+@pytest.mark.parametrize("totals,verdict", [([100.0, 110.0, 105.0], stats.REFUTED),
+                                            ([300.0, 310.0, 305.0], stats.REPRODUCED),
+                                            ([200.0, 330.0, 260.0], stats.INCONCLUSIVE),
+                                            ([263.5], stats.NOT_TESTABLE)])
+def test_verdict_rule_gives_each_verdict(totals, verdict):
+    assert RD.verdict(totals)[0] == verdict
+
+
+def test_bad_arguments_are_one_line(capsys):
+    for argv, field in ((["readings", "train", "--only", "nope"], "--only"),
+                        (["readings", "train", "--budget", "nope"], "--budget"),
+                        (["readings", "report", "--jobs", "0"], "--jobs")):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and field in err[0], err
+
+
+def test_arms_filter_keeps_the_named_runs_only(capsys):
+    from paper import __main__ as M, budget as B
+
+    b = B.get("envb")
+    q = M.queue(b, ("table2", "fig8"))
+    kept = M.filter_arms(q, M.parse_arms("table2-B/three-layer,fig8/selection-only", q))
+    assert [r.key for r in kept] == [f"table2-B/three-layer/seed{s}" for s in (0, 1, 2)] + \
+        [f"fig8/selection-only/seed{s}" for s in (0, 1, 2)]
+    assert all(r.episodes == 1000 for r in kept)
+    assert main(["train", "--budget", "tiny", "--only", "fig8", "--arms", "table2-B"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--arms" in err[0]
