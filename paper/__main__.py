@@ -12,6 +12,9 @@ current directory); relative ones are relative to the current directory.
 ``python -m paper readings {train,report} --budget NAME`` trains and evaluates the paper's
 readings as named variants (:mod:`paper.readings`).
 
+``python -m paper envb [-o DIR] [--budget envb]`` evaluates the Env B runs at the paper's budget
+(:mod:`paper.envb`).
+
 ``python -m paper ceiling [-o DIR] [--root DIR]`` recomputes the distance-blind ceiling
 (:mod:`paper.ceiling`: ``ceiling.csv``, ``ceiling-length.csv``, table2.md's section).
 """
@@ -304,6 +307,9 @@ def main(argv: list[str] | None = None) -> int:
     if args_in[:1] == ["readings"]:  # the paper's readings as trained variants (paper/readings.py)
         from paper import readings
         return readings.main(args_in[1:])
+    if args_in[:1] == ["envb"]:  # Env B at the paper's 1000 episodes, evaluated (paper/envb.py)
+        from paper import envb
+        return envb.main(args_in[1:])
     ap = argparse.ArgumentParser(prog="python -m paper", description=__doc__.splitlines()[0])
     ap.add_argument("action", choices=("all", "train", "report"))
     ap.add_argument("--budget", default="tiny", help=f"one of {', '.join(B.BUDGETS)}")

@@ -94,3 +94,25 @@ def test_arms_filter_keeps_the_named_runs_only(capsys):
     assert main(["train", "--budget", "tiny", "--only", "fig8", "--arms", "table2-B"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--arms" in err[0]
+
+
+def test_envb_report_evaluates_finished_runs_and_lists_the_rest(tmp_path):
+    from paper import envb
+
+    runs, out = tmp_path / "runs", tmp_path / "out"
+    assert main(["train", "--budget", "tiny", "--runs", str(runs), "--only", "table2,fig8",
+                 "--arms", "table2-B/three-layer,fig8/selection-only/seed0"]) == 0
+    assert envb.main(["--budget", "tiny", "--runs", str(runs), "-o", str(out), "--instances", "1",
+                      "--table2", ""]) == 0
+    rows = list(__import__("csv").DictReader((out / "envb.csv").read_text().splitlines()))
+    assert {(r["experiment"], r["arm"], r["seed"]) for r in rows} == {
+        ("table2-B", "three-layer", "0"), ("table2-B", "three-layer", "1"), ("fig8", "selection-only", "0")}
+    md = (out / "envb.md").read_text()
+    assert "| table2-B | three-layer | paper-table2-dynamic | 2 |" in md and "484.7 ± 40.6" in md
+    assert "table2-B/two-stage/seed0: 0 of 3 episodes" in md  # listed, not evaluated
+    # cached: a second report does not re-evaluate (same numbers, cache file beside the checkpoint)
+    assert (runs / "table2-B" / "three-layer" / "seed0" / "envb-eval.json").is_file()
+    assert envb.main(["--budget", "tiny", "--runs", str(runs), "-o", str(out), "--instances", "1",
+                      "--table2", ""]) == 0
+    assert list(__import__("csv").DictReader((out / "envb.csv").read_text().splitlines())) == rows
+    assert envb.main(["--budget", "tiny", "--instances", "0"]) == 2
