@@ -19,7 +19,6 @@ import argparse
 import csv
 import io
 import json
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -116,7 +115,8 @@ def markdown(rows: Sequence[Mapping[str, Any]], pending: Sequence[str], refs: Ma
     if refs:
         parts = []
         if "auction" in refs:
-            parts.append(f"calibrated online auction {refs['auction']:.1f} (paper: {PAPER['B']['auction']['total'][0]:g})")
+            paper_auction = PAPER["B"]["auction"]["total"][0]
+            parts.append(f"calibrated online auction {refs['auction']:.1f} (paper: {paper_auction:g})")
         if "best rolling" in refs:
             parts.append(f"best rolling re-solve ({refs['best rolling name']}) {refs['best rolling']:.1f}")
         if "upper bound" in refs:
