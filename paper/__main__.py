@@ -36,7 +36,7 @@ from mrta_opt.io import write_atomic
 from paper import ablations, budget as B, claims as C, generalization, runs as R
 
 #: --only names, in queue order (Table 2's arms first, Env B's Fig. 8 last).
-NAMES = ("table2", "fig6", "fig7", "fig9", "fig10", "fig8")
+NAMES = ("table2", "fig6", "fig7", "fig9", "fig10", "fig8", "fig10-B")
 
 
 def queue(budget: B.Budget, only: tuple[str, ...]) -> list[R.Run]:
@@ -44,8 +44,8 @@ def queue(budget: B.Budget, only: tuple[str, ...]) -> list[R.Run]:
     for name in only:
         if name == "table2":
             out += R.table2_runs(budget)
-        elif name == "fig10":
-            out += generalization.runs(budget)
+        elif name in generalization.SPECS:
+            out += generalization.runs(budget, name)
         else:
             out += ablations.runs(budget, name)
     return out
@@ -174,8 +174,8 @@ def build_report(budget: B.Budget, out: Path, only: tuple[str, ...], jobs: int, 
         t0 = time.perf_counter()
         if name == "table2":
             rows = table2_claims(budget, out, jobs, from_tables, root)
-        elif name == "fig10":
-            rows = generalization.report(budget, out, _tables(out, name) if from_tables else None)
+        elif name in generalization.SPECS:
+            rows = generalization.report(budget, out, _tables(out, name) if from_tables else None, name)
         else:
             rows = ablations.report(name, budget, out, _tables(out, name) if from_tables else None)
         for c in rows:
@@ -256,6 +256,9 @@ NOTES = (
     "(10:25 UTC; 2-3 in the final runs' rates below, after the simulator got faster) and Fig. 10 needs 7 runs "
     "per seed, so the robots' arrival frequency (Env B only) is not varied. "
     "Zero-shot = the fine-tuning run's episode-0 point (the source's final networks on the target).",
+    "- Fig. 10 in Env B (`fig10-B`, as the paper runs it): source `paper-dynamic`, targets "
+    "`paper-dynamic-new-tasks` / `-new-robots` (resources replaced and the robots' appearance frequency doubled: "
+    "a group every 15 time units instead of 30) / `-new-both`; reference bar `rolling:greedy` episodes.",
     "- Every curve point is the greedy policy on held-out instances (seeds 0..N-1 of the family; training uses "
     "seeds >= 10^6), scored by the evaluator (Env A) or the simulator (Env B).",
 )

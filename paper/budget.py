@@ -18,7 +18,7 @@ from typing import Any, Mapping
 from mrta_opt.errors import InputError
 
 #: Experiments that train (the training queue's order: Table 2's arms first, Env B last).
-EXPERIMENTS = ("table2-A", "table2-B", "fig6", "fig7", "fig9", "fig10", "fig8")
+EXPERIMENTS = ("table2-A", "table2-B", "fig6", "fig7", "fig9", "fig10", "fig8", "fig10-B")
 
 
 @dataclass(frozen=True)
@@ -115,10 +115,11 @@ PAPER = Budget(
     note="the paper's Table 1 (1000 episodes); documented, not run on this machine")
 
 #: Issue 21's Env B at the paper's 1000 episodes: Table 2's Env B arms and Fig. 8's (run with
-#: ``--only table2,fig8 --arms table2-B,fig8``); the rest as ``full``. Its own runs and report
+#: ``--only table2,fig8 --arms table2-B,fig8``) and Fig. 10 in Env B (``--only fig10-B``, fine-tuning
+#: 300 episodes); the rest as ``full``. Its own runs and report
 #: folders, so the committed ``full`` report is not mixed with it.
 ENVB = FULL.replace(
-    name="envb", episodes={**FULL.episodes, "table2-B": 1000, "fig8": 1000},
+    name="envb", episodes={**FULL.episodes, "table2-B": 1000, "fig8": 1000, "fig10-B": 1000}, finetune_episodes=300,
     runs_dir="runs/paper-envb", report_dir="reports/paper-envb",
     note="Env B at the paper's 1000 episodes (Table 2's Env B arms, Fig. 8), 3 seeds, 5 held-out episodes; "
          "resumable, trained in the background on 2 shared cores")

@@ -69,3 +69,32 @@ def test_targets_are_deterministic_and_take_options():
     with pytest.raises(InputError) as info:
         generate("paper-static-new-robots", seed=0, clusters=-1)
     assert info.value.field == "options.clusters"
+
+
+DYNAMIC_TARGETS = ("paper-dynamic-new-tasks", "paper-dynamic-new-robots", "paper-dynamic-new-both")
+
+
+def _interval(inst):
+    return float(np.diff(np.unique(inst.arrival_time)).min())
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_env_b_targets_change_tasks_resources_and_arrival_frequency(seed):
+    """Fig. 10 in Env B: new tasks as in Env A; new robots are balanced, hold less, and appear twice
+    as often (a group every 15 time units instead of 30); the source's other rules are kept."""
+    src = generate("paper-dynamic", seed=seed)
+    tasks, robots, both = (generate(f, seed=seed) for f in DYNAMIC_TARGETS)
+    for inst in (tasks, robots, both):
+        assert (inst.n, inst.m, inst.k) == (src.n, src.m, src.k) and not inst.is_static
+        assert inst.max_active_robots == src.max_active_robots and inst.distance_cost == src.distance_cost
+    assert _interval(src) == 30.0 and _interval(tasks) == 30.0
+    assert _interval(robots) == 15.0 and _interval(both) == 15.0
+    for inst in (tasks, both):
+        top, off = _task_shape(inst)
+        assert top.min() >= 4 and top.max() <= 8 and off.max() <= 3
+    top, off = _task_shape(robots)
+    assert top.max() <= 6 and off.max() <= 2  # the source's tasks
+    # the source's robots are specialists (one rich resource); the new ones balanced
+    spread = lambda inst: float(np.mean(inst.capacity.max(1) / np.maximum(inst.capacity.min(1), 1)))  # noqa: E731
+    assert spread(robots) < spread(src)
+    assert robots.capacity.sum() / robots.demand.sum() < src.capacity.sum() / src.demand.sum()

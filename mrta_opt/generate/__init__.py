@@ -69,6 +69,16 @@ FAMILIES: dict[str, Family] = {
     "paper-static-new-both": Family(paper.paper_static_shifted,
                                     "paper Fig. 10 target: paper-static, tasks and robots both replaced",
                                     40, 8, 3, paper.NewBothOptions),
+    # Fig. 10 in Env B: paper-dynamic with its tasks / robots (resources and arrival frequency) / both replaced
+    "paper-dynamic-new-tasks": Family(paper.paper_dynamic_shifted,
+                                      "paper Fig. 10 Env B target: paper-dynamic, tasks with larger demands, clustered",
+                                      50, 15, 3, paper.DynamicNewTasksOptions),
+    "paper-dynamic-new-robots": Family(paper.paper_dynamic_shifted,
+                                       "paper Fig. 10 Env B target: paper-dynamic, balanced robots holding less, "
+                                       "arriving twice as often", 50, 15, 3, paper.DynamicNewRobotsOptions),
+    "paper-dynamic-new-both": Family(paper.paper_dynamic_shifted,
+                                     "paper Fig. 10 Env B target: paper-dynamic, tasks and robots both replaced",
+                                     50, 15, 3, paper.DynamicNewBothOptions),
 }
 
 

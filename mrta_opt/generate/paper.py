@@ -310,9 +310,8 @@ def paper_idealized(rng, name, n, m, k, o: IdealizedOptions):
 # ------------------------------------------------------------ Fig. 10 target scenarios
 # §5.2: "for the new task set, each task's resource demand and position are adjusted; for new
 # robots, their appearance frequency and carried resources are modified". Env A has no
-# arrivals, so the robots' change here is their resources only (the Env B change of arrival
-# frequency is not modelled: Fig. 10 is run on Env A on this machine, see
-# paper/generalization.py).
+# arrivals, so its robots' change is their resources only; the Env B targets
+# (paper-dynamic-new-*) also change the robots' appearance frequency (paper/generalization.py).
 
 
 @dataclass(frozen=True)
@@ -364,18 +363,84 @@ class NewBothOptions(NewTasksOptions):
     supply: float = NEW_ROBOTS["supply"]
 
 
-def paper_static_shifted(rng, name, n, m, k, o: ShiftOptions):
-    """paper-static with the Fig. 10 replacements its options name (see :class:`ShiftOptions`)."""
+#: Fig. 10 in Env B, "replaced robots": the new robots' resources as NEW_ROBOTS and their
+#: appearance frequency doubled (a group every 15 time units instead of 30).
+NEW_ARRIVALS = dict(interval=15.0)
+
+
+@dataclass(frozen=True)
+class DynamicShiftOptions(DynamicOptions):
+    """paper-dynamic (Env B's source scenario) with its tasks and/or robots replaced, as
+    :class:`ShiftOptions` does for paper-static; the robots' change also includes their
+    appearance frequency (``interval``, paper-dynamic: 30), as §5.2 describes."""
+
+    dominant_low: int = 3
+    dominant_high: int = 6
+    off_high: int = 2
+    clusters: int = 0
+    spread: float = 2.5
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        nonneg(self, "off_high", "clusters", "spread")
+        positive(self, "dominant_low")
+        ordered(self, ("dominant_low", "dominant_high"))
+
+
+@dataclass(frozen=True)
+class DynamicNewTasksOptions(DynamicShiftOptions):
+    dominant_low: int = NEW_TASKS["dominant_low"]
+    dominant_high: int = NEW_TASKS["dominant_high"]
+    off_high: int = NEW_TASKS["off_high"]
+    clusters: int = NEW_TASKS["clusters"]
+
+
+@dataclass(frozen=True)
+class DynamicNewRobotsOptions(DynamicShiftOptions):
+    rich: float = NEW_ROBOTS["rich"]
+    supply: float = DynamicOptions.supply * NEW_ROBOTS["supply"] / StaticOptions.supply
+    interval: float = NEW_ARRIVALS["interval"]
+
+
+@dataclass(frozen=True)
+class DynamicNewBothOptions(DynamicNewTasksOptions):
+    rich: float = NEW_ROBOTS["rich"]
+    supply: float = DynamicOptions.supply * NEW_ROBOTS["supply"] / StaticOptions.supply
+    interval: float = NEW_ARRIVALS["interval"]
+
+
+def _shifted_tasks(rng, n, k, o):
+    """Demands, rewards and positions of the Fig. 10 task replacement (``o``: a shift options)."""
     demand, _ = dominant_demand(rng, n, k, high=(o.dominant_low, o.dominant_high), low=(0, o.off_high))
     reward = rng.uniform(o.reward_low, o.reward_high, size=n) + o.reward_per_unit * demand.sum(1)
+    return demand, reward
+
+
+def _shifted_positions(rng, n, o):
+    if not o.clusters:
+        return positions(rng, n)
+    centres = rng.uniform(2.0, MAP_SIZE - 2.0, size=(o.clusters, 2))
+    return np.clip(centres[rng.integers(0, o.clusters, size=n)] + rng.normal(0.0, o.spread, size=(n, 2)),
+                   0.0, MAP_SIZE)
+
+
+def paper_dynamic_shifted(rng, name, n, m, k, o: DynamicShiftOptions):
+    """paper-dynamic with the Fig. 10 replacements its options name (:class:`DynamicShiftOptions`)."""
+    demand, reward = _shifted_tasks(rng, n, k, o)
     cap = scaled_capacity(specialist_weights(rng, m, k, rich=o.rich), demand, o.supply)
     robot_pos = positions(rng, m)
-    if o.clusters:
-        centres = rng.uniform(2.0, MAP_SIZE - 2.0, size=(o.clusters, 2))
-        task_pos = np.clip(centres[rng.integers(0, o.clusters, size=n)] + rng.normal(0.0, o.spread, size=(n, 2)),
-                           0.0, MAP_SIZE)
-    else:
-        task_pos = positions(rng, n)
+    task_pos = _shifted_positions(rng, n, o)
+    return build(name, robot_pos=robot_pos, capacity=cap,
+                 activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
+                 task_pos=task_pos, demand=demand, reward=reward, **_arrivals(rng, n, m, o))
+
+
+def paper_static_shifted(rng, name, n, m, k, o: ShiftOptions):
+    """paper-static with the Fig. 10 replacements its options name (see :class:`ShiftOptions`)."""
+    demand, reward = _shifted_tasks(rng, n, k, o)
+    cap = scaled_capacity(specialist_weights(rng, m, k, rich=o.rich), demand, o.supply)
+    robot_pos = positions(rng, m)
+    task_pos = _shifted_positions(rng, n, o)
     return build(name, robot_pos=robot_pos, capacity=cap,
                  activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
                  task_pos=task_pos, demand=demand, reward=reward)

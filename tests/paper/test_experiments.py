@@ -12,9 +12,9 @@ from paper import budget as B, claims as C, runs as R, stats
 from paper.__main__ import MARKER, main
 from paper.claims import check_cell
 
-FIGS = ("fig6", "fig7", "fig8", "fig9", "fig10")
+FIGS = ("fig6", "fig7", "fig8", "fig9", "fig10", "fig10-B")
 CLAIM_IDS = ("6a", "6b", "6c", "7a", "7b", "8a", "8b", "9a", "9b", "9c", "9d", "10a", "10b", "10c", "10d", "10e",
-             "10f")
+             "10f", "10Ba", "10Bb", "10Bc", "10Bd", "10Be", "10Bf")
 
 
 @pytest.fixture(scope="module")
@@ -183,7 +183,7 @@ def test_a_partial_report_keeps_the_other_claims(tiny, capsys):
     assert main(["report", "--budget", "tiny", "-o", str(out), "--runs", str(runs), "--only", "fig9"]) == 0
     after = json.loads((out / "claims.json").read_text())
     assert [c["id"] for c in after] == [c["id"] for c in before]
-    assert {c["experiment"] for c in after} == {"table2", "fig6", "fig7", "fig8", "fig9", "fig10"}
+    assert {c["experiment"] for c in after} == {"table2", "fig6", "fig7", "fig8", "fig9", "fig10", "fig10-B"}
     md = (out / "claims.md").read_text()
     assert all(f"| {c['id']} |" in md for c in before)
     assert f"**Verdicts ({len(before)} claims)" in md
@@ -202,7 +202,7 @@ def test_report_from_tables_rebuilds_the_same_claims(tiny, tmp_path):
     shutil.copytree(out, copy)
     readme = (copy / "README.md").read_text()
     assert main(["report", "--budget", "tiny", "-o", str(copy), "--runs", str(tmp_path / "no-runs"),
-                 "--only", "table2,fig6,fig7,fig8,fig9,fig10", "--from-tables"]) == 0
+                 "--only", "table2,fig6,fig7,fig8,fig9,fig10,fig10-B", "--from-tables"]) == 0
     a = {c["id"]: (c["verdict"], c["ours"]) for c in json.loads((out / "claims.json").read_text())}
     b = {c["id"]: (c["verdict"], c["ours"]) for c in json.loads((copy / "claims.json").read_text())}
     assert a == b
