@@ -16,8 +16,6 @@ its checkpoint (``envb-eval.json``, keyed by the checkpoint's episode count).
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 import sys
 import time
@@ -128,12 +126,7 @@ def markdown(rows: Sequence[Mapping[str, Any]], pending: Sequence[str], refs: Ma
 
 
 def write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (f"{r[k]:.4f}" if isinstance(r[k], float) else r[k]) for k in COLUMNS})
-    write_atomic(path, buf.getvalue())
+    R.write_rows(path, COLUMNS, rows)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

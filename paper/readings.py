@@ -38,8 +38,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import csv
-import io
 import json
 import math
 import statistics
@@ -235,21 +233,14 @@ def evaluate_all(budget: B.Budget, arms: Sequence[str] | None = None, echo=lambd
 
 
 def write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (f"{r[k]:.4f}" if isinstance(r[k], float) else r[k]) for k in COLUMNS})
-    write_atomic(path, buf.getvalue())
+    R.write_rows(path, COLUMNS, rows)
 
 
 def read_csv(path: Path) -> list[dict[str, Any]]:
     if not path.is_file():
         return []
-    out = []
-    for r in csv.DictReader(path.read_text(encoding="utf-8").splitlines()):
-        out.append({k: (v if k in ("arm", "variant", "family") else float(v)) for k, v in r.items()})
-    return out
+    return [{k: (v if k in ("arm", "variant", "family") else float(v) if v != "" else math.nan) for k, v in r.items()}
+            for r in R.read_rows(path)]
 
 
 # ------------------------------------------------------------------ summary, markdown, claims

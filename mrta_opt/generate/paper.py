@@ -315,14 +315,11 @@ def paper_idealized(rng, name, n, m, k, o: IdealizedOptions):
 
 
 @dataclass(frozen=True)
-class ShiftOptions(StaticOptions):
-    """paper-static (the source scenario) with its tasks and/or its robots replaced.
-
-    Tasks: each task's dominant demand is ``dominant_low``–``dominant_high`` units (paper-static:
-    3–6) and ``0``–``off_high`` of each other resource (2), at positions in ``clusters``
-    Gaussian clusters of standard deviation ``spread`` (0 clusters: uniform, as paper-static).
-    Robots: the capacity weight of a robot's rich resource is ``rich`` (paper-static: 2.5,
-    specialists; 1.0: balanced generalists) and the fleet holds ``supply`` of the demand."""
+class _TaskShift:
+    """The Fig. 10 task replacement's knobs: each task's dominant demand is
+    ``dominant_low``–``dominant_high`` units (paper-static: 3–6) and ``0``–``off_high`` of each
+    other resource (2), at positions in ``clusters`` Gaussian clusters of standard deviation
+    ``spread`` (0 clusters: uniform, as the source)."""
 
     dominant_low: int = 3
     dominant_high: int = 6
@@ -330,11 +327,23 @@ class ShiftOptions(StaticOptions):
     clusters: int = 0
     spread: float = 2.5
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def _check_shift(self) -> None:
         nonneg(self, "off_high", "clusters", "spread")
         positive(self, "dominant_low")
         ordered(self, ("dominant_low", "dominant_high"))
+
+
+@dataclass(frozen=True)
+class ShiftOptions(StaticOptions, _TaskShift):
+    """paper-static (the source scenario) with its tasks and/or its robots replaced.
+
+    Tasks: :class:`_TaskShift`. Robots: the capacity weight of a robot's rich resource is
+    ``rich`` (paper-static: 2.5, specialists; 1.0: balanced generalists) and the fleet holds
+    ``supply`` of the demand."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self._check_shift()
 
 
 #: Fig. 10 "replaced tasks": larger dominant demands (4–8, up to 3 units off-type), clustered.
@@ -369,22 +378,14 @@ NEW_ARRIVALS = dict(interval=15.0)
 
 
 @dataclass(frozen=True)
-class DynamicShiftOptions(DynamicOptions):
+class DynamicShiftOptions(DynamicOptions, _TaskShift):
     """paper-dynamic (Env B's source scenario) with its tasks and/or robots replaced, as
     :class:`ShiftOptions` does for paper-static; the robots' change also includes their
     appearance frequency (``interval``, paper-dynamic: 30), as §5.2 describes."""
 
-    dominant_low: int = 3
-    dominant_high: int = 6
-    off_high: int = 2
-    clusters: int = 0
-    spread: float = 2.5
-
     def __post_init__(self) -> None:
         super().__post_init__()
-        nonneg(self, "off_high", "clusters", "spread")
-        positive(self, "dominant_low")
-        ordered(self, ("dominant_low", "dominant_high"))
+        self._check_shift()
 
 
 @dataclass(frozen=True)
