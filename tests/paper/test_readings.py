@@ -116,3 +116,26 @@ def test_envb_report_evaluates_finished_runs_and_lists_the_rest(tmp_path):
                       "--table2", ""]) == 0
     assert list(__import__("csv").DictReader((out / "envb.csv").read_text().splitlines())) == rows
     assert envb.main(["--budget", "tiny", "--instances", "0"]) == 2
+
+
+def test_the_committed_reading_configs_are_the_harness_runs():
+    """learned/configs/reading-*.toml are what `python -m paper readings train --budget full` runs
+    (apart from seed and the checkpoint / evaluation cadence), so neither drifts from the other."""
+    from pathlib import Path
+
+    from learned.config import TrainConfig
+    from paper import budget as B
+
+    configs = Path(__file__).resolve().parents[2] / "learned" / "configs"
+    cadence = ("seed", "threads", "checkpoint_every", "eval_every")
+    seen = set()
+    for run in RD.runs(B.get("full")):
+        name = "per-instance" if run.arm.startswith("per-instance-") else run.arm
+        want = {k: v for k, v in TrainConfig.from_dict(dict(run.config)).to_dict().items() if k not in cadence}
+        got = {k: v for k, v in TrainConfig.from_toml(configs / f"reading-{name}.toml").to_dict().items()
+               if k not in cadence}
+        if name == "per-instance":
+            want.pop("instance_seed"), got.pop("instance_seed")
+        assert got == want, name
+        seen.add(name)
+    assert {p.stem[len("reading-"):] for p in configs.glob("reading-*.toml")} == seen
