@@ -18,18 +18,22 @@ Row = Mapping[str, Any]
 @dataclass(frozen=True)
 class Panel:
     """One subplot: ``value`` (a column, a tuple of columns drawn as one line each, or a
-    function of a row; empty cells are skipped), smoothed by a moving mean when ``smooth``;
-    ``evals`` overlays that column of the eval rows; ``log`` a log y axis."""
+    function of a row; empty cells are skipped; None: no training series), smoothed by a
+    moving mean when ``smooth``; ``evals`` overlays that column of the eval rows (a tuple:
+    one line per column, labelled by ``eval_label``'s entries); ``log`` a log y axis."""
 
     title: str
-    value: str | tuple[str, ...] | Callable[[Row], float | None]
+    value: str | tuple[str, ...] | Callable[[Row], float | None] | None
     smooth: bool = True
-    evals: str | None = None
-    eval_label: str = "held-out"
+    evals: str | tuple[str, ...] | None = None
+    eval_label: str | tuple[str, ...] = "held-out"
     log: bool = False
     marker: str | None = None
     #: y-axis limits (None: matplotlib's)
     ylim: tuple[float, float] | None = None
+    #: the y axis's label, and a horizontal reference line (e.g. 0 for a gap)
+    ylabel: str = ""
+    hline: float | None = None
 
 
 def _series(rows: Sequence[Row], x: str, value: str | Callable[[Row], float | None]) -> np.ndarray:
@@ -69,7 +73,7 @@ def plot(path: Path, rows: Sequence[Row], panels: Sequence[Panel], *, title: str
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=8)
             continue
-        s = _series(rows, x, panel.value)
+        s = _series(rows, x, panel.value) if panel.value is not None else np.zeros((0, 2))
         if len(s):
             if panel.smooth:
                 ax.plot(s[:, 0], s[:, 1], alpha=0.3, lw=0.8, label=panel.title)
@@ -77,10 +81,20 @@ def plot(path: Path, rows: Sequence[Row], panels: Sequence[Panel], *, title: str
                 ax.plot(s[w - 1:, 0], np.convolve(s[:, 1], np.ones(w) / w, "valid"), lw=2, label=f"{w}-{x} mean")
             else:
                 ax.plot(s[:, 0], s[:, 1], lw=0.8, marker=panel.marker, label=panel.title)
-        if panel.evals:
+        if isinstance(panel.evals, str):
             e = _series(evals, x, panel.evals)
             if len(e):
                 ax.plot(e[:, 0], e[:, 1], "o-", color="k", label=panel.eval_label)
+        elif panel.evals:
+            names = panel.eval_label if isinstance(panel.eval_label, tuple) else panel.evals
+            for key, name in zip(panel.evals, names):
+                e = _series(evals, x, key)
+                if len(e):
+                    ax.plot(e[:, 0], e[:, 1], marker=".", label=name)
+        if panel.hline is not None:
+            ax.axhline(panel.hline, color="grey", lw=0.8)
+        if panel.ylabel:
+            ax.set_ylabel(panel.ylabel)
         if panel.log and len(s) and (s[:, 1] > 0).all():
             ax.set_yscale("log")
         if panel.ylim:

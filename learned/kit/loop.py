@@ -1,5 +1,5 @@
 """The one training loop every learned method runs on (three-layer, sac-flat, the sequence
-pointer network; nco keeps its own until it is ported): seed, build, resume, act, update,
+pointer network, nco): seed, build, resume, act, update,
 evaluate, checkpoint, and the CLI summary. A method subclasses :class:`Loop` and writes what
 is its own — its networks and optimisers (:meth:`Loop.build`), acting on ``count`` episodes
 (:meth:`Loop.act`), one gradient step (:meth:`Loop.update`), a held-out evaluation
@@ -10,13 +10,16 @@ and the loop does the rest the same way for all:
   evaluation boundary (:func:`steps`), so a resumed run takes the same steps as one never
   interrupted; ``updates_per_episode × count`` gradient steps after each; one metrics row per
   episode with the step's mean losses on it;
-- **evaluation** every ``eval_every`` episodes and at the end (``eval.csv``); **checkpoint**
+- **evaluation** every ``eval_every`` episodes and at the end (``eval.csv``, or the method's
+  :attr:`Loop.eval_file`); **checkpoint**
   every ``checkpoint_every`` and at the end: ``checkpoint.pt``, ``resume.pt`` (networks,
   optimisers, replay buffers, both RNG states), ``metrics.csv``, ``eval.csv``, ``curve.png``
   and ``run.json``, each written atomically (:mod:`learned.kit.runfolder`);
 - **resume**: one routine (:meth:`Loop.restore`) with one strictness: the saved config must
   equal the run's except in :attr:`Loop.resumable`; every network state is checked
-  (:func:`learned.kit.checkpoint.check_state`); anything malformed is one CheckpointError;
+  (:func:`learned.kit.checkpoint.check_state`); anything malformed is one CheckpointError.
+  A method may read an older layout of its own (:meth:`Loop.upgrade`), and continue without
+  a resume state from what it keeps instead (:meth:`Loop.restart`: nco's last weights);
 - **stop**: SIGINT / SIGTERM (:class:`~learned.kit.runfolder.StopRequest`) end the run at the
   next step after writing the resume state;
 - **summary**: :func:`summary_line`, what ``mrta train`` prints.
@@ -83,22 +86,31 @@ class Loop:
     metrics: ClassVar[tuple[str, ...]] = ()
     eval_metrics: ClassVar[tuple[str, ...]] = EVAL_METRICS
     metrics_file: ClassVar[str] = "metrics.csv"
+    #: the evaluations' file and its row key (the count done when it ran)
+    eval_file: ClassVar[str] = "eval.csv"
+    eval_key: ClassVar[str] = "episode"
     #: the resume state's file, and the inference checkpoint's
     state_file: ClassVar[str] = "resume.pt"
     checkpoint_file: ClassVar[str] = "checkpoint.pt"
+    #: files ``--resume`` also continues from when the resume state is absent (:meth:`restart`)
+    restart_files: ClassVar[tuple[str, ...]] = ()
     #: config fields a resume may change (they do not change what the finished run computes)
     resumable: ClassVar[tuple[str, ...]] = ("episodes", "envs_per_step")
     #: a row's key is the episode it logs (0-based: ``key_offset`` 0) or the step after it (1)
     key_offset: ClassVar[int] = 0
-    #: the curve's panels (one per logged quantity)
-    panels: ClassVar[tuple[Panel, ...]] = ()
+    #: the curve's panels (one per logged quantity) and its x axis (a metrics column; None: the row key)
+    panels: tuple[Panel, ...] = ()  # (a method may set its own per run: nco's depend on the objective)
+    curve_x: ClassVar[str | None] = None
 
     def __init__(self, cfg: Any, out: str | Path, *, resume: bool = False, progress: bool = True,
                  command: str = "", init: str | Path | None = None, require_resume: bool = False,
-                 stop: runfolder.StopRequest | None = None, plot: bool = True):
+                 stop: runfolder.StopRequest | None = None, plot: bool = True,
+                 config_path: str | Path | None = None):
         self.cfg, self.out = cfg, Path(out)
         self.resume, self.require_resume, self.init = resume, require_resume, init
         self.progress, self.command, self.stop, self.plot = progress, command, stop, plot
+        #: the TOML the config came from (``mrta train --config``), when there is one
+        self.config_path = config_path
         self.nets: dict[str, torch.nn.Module] = {}
         self.opts: dict[str, torch.optim.Optimizer] = {}
         self.buffers: dict[str, Any] = {}
@@ -141,12 +153,30 @@ class Loop:
     def warm_start(self, init: str | Path) -> None:
         raise InputError("init", f"{self.method or 'this method'} has no warm start")
 
+    def upgrade(self, state: dict[str, Any], path: Path) -> dict[str, Any]:
+        """A resume state of an older layout of this method's, in the kit's (identity by default)."""
+        return state
+
+    def begin(self, start: int) -> None:
+        """After the resume (or the warm start), before the first step from ``start``: what only
+        a run that goes ahead needs (its data, its reference values). Nothing by default."""
+
+    def restart(self) -> tuple[int, float] | None:
+        """A ``--resume`` without a resume state: ``(step, wall seconds)`` continued from what
+        the method keeps instead (one of :attr:`restart_files`), or None (a fresh run)."""
+        return None
+
     def curve_title(self, done: int) -> str:
         return f"{self.method} {getattr(self.cfg, 'env', '')}, seed {self.cfg.seed}: {done} {self.unit}s"
 
     def summary_extra(self, res: dict[str, Any]) -> str:
         """What the CLI summary adds after the evaluation (training diagnostics)."""
         return ""
+
+    def summary(self, res: dict[str, Any], label: str = "") -> str:
+        """What ``mrta train`` prints after the run (:func:`summary_line`)."""
+        return summary_line(res, self.out, label=label, unit=self.unit, total_field=self.total_field,
+                            extra=self.summary_extra(res))
 
     def progress_metrics(self, rows: list[dict[str, Any]]) -> dict[str, Any]:
         key = "charts/episode_return"
@@ -201,6 +231,7 @@ class Loop:
         state = ckpt.load_file(path)
         if not isinstance(state, dict):
             raise ckpt.CheckpointError(str(path), f"expected a resume state, got {type(state).__name__}")
+        state = self.upgrade(state, path)
         keys = ("config", "episode", "wall_s", "networks", "optimizers", *self.buffers, "rng", "torch_rng")
         missing = [k for k in keys if k not in state]
         if missing:
@@ -248,10 +279,10 @@ class Loop:
         runfolder.write_csv(out / self.metrics_file, self.metrics, self.rows)
         evaluates: int = getattr(self.cfg, "eval_every", 0)
         if self.eval_metrics and evaluates:
-            runfolder.write_csv(out / "eval.csv", self.eval_metrics, self.evals)
+            runfolder.write_csv(out / self.eval_file, self.eval_metrics, self.evals)
         if self.plot and self.panels:
-            plot(out / "curve.png", self.rows, self.panels, title=self.curve_title(done), x=self.metrics[0],
-                 evals=self.evals)
+            plot(out / "curve.png", self.rows, self.panels, title=self.curve_title(done),
+                 x=self.curve_x or self.metrics[0], evals=self.evals)
         runfolder.write_run_json(out, {"command": self.command, "method": self.method, f"{self.unit}s_done": done,
                                        "wall_s": round(self.wall, 1), "config": self.cfg.to_dict()})
 
@@ -260,7 +291,7 @@ class Loop:
         if not self.resume:
             runfolder.check_fresh(out)
         elif self.require_resume:
-            runfolder.check_resumable(out, self.state_file)
+            runfolder.check_resumable(out, self.state_file, self.restart_files)
         out.mkdir(parents=True, exist_ok=True)
         torch.set_num_threads(self.cfg.threads)
         self.seed()
@@ -268,11 +299,14 @@ class Loop:
         start, wall0 = 0, 0.0
         if self.resume and (out / self.state_file).is_file():
             start, wall0 = self.restore(out / self.state_file)
+        elif self.resume and (restarted := self.restart()) is not None:
+            start, wall0 = restarted
         elif self.init is not None:
             self.warm_start(self.init)
+        self.begin(start)
         if start:  # the logs the resume point covers (later rows are redone)
             self.rows = list(runfolder.read_rows(out / self.metrics_file, self.metrics[0], start + self.key_offset))
-            self.evals = list(runfolder.read_rows(out / "eval.csv", "episode", start + 1))
+            self.evals = list(runfolder.read_rows(out / self.eval_file, self.eval_key, start + 1))
         self.t0, self.wall = time.perf_counter() - wall0, wall0
         bar = Progress(self.total, start, unit=self.unit, label=self.label, enabled=self.progress)
         done, saved, interrupted = start, start, None
@@ -283,7 +317,7 @@ class Loop:
             done = first + count
             self.rows.extend(rows)
             if self.eval_due(done):
-                self.evals.append({"episode": done, **self.evaluate()})
+                self.evals.append({self.eval_key: done, **self.evaluate()})
             bar.update(count, **self.progress_metrics(rows))
             if self.checkpoint_due(done):
                 self.save_all(done)
@@ -326,9 +360,9 @@ def cli(loop: type[Loop], config_type: Any, *, config: str, out: str, resume: bo
     if flags:
         cfg = config_type.from_dict({**cfg.to_dict(), **flags}, source="--episodes/--seed")
     with runfolder.StopRequest(enabled=guard) as stop:
-        run = loop(cfg, out, resume=resume, progress=progress, command=command, require_resume=guard, stop=stop)
+        run = loop(cfg, out, resume=resume, progress=progress, command=command, require_resume=guard, stop=stop,
+                   config_path=config)
         res = run.run()
     if res["interrupted"]:
         return runfolder.interrupted_line(stop, loop.unit, res["done"], Path(out), loop.state_file), stop.exit_status
-    return summary_line(res, out, label=label, unit=loop.unit, total_field=loop.total_field,
-                        extra=run.summary_extra(res))
+    return run.summary(res, label)
