@@ -44,8 +44,9 @@ class Method:
     tiny: Mapping[str, Any] = field(default_factory=dict)
     total_field: str = "episodes"
     split: int = 3
-    #: the metrics file and its row key
+    #: the metrics file, and the held-out evaluations' (both keyed by the ``total_field`` unit)
     metrics: str = "metrics.csv"
+    evals: str = "eval.csv"
     #: what it is, in one line
     description: str = ""
 
@@ -74,13 +75,13 @@ METHODS: dict[str, Method] = {m.name: m for m in (
                  "n_min": 2, "n_max": 6, "log_every": 1, "val_every": 2, "val_instances": 4, "checkpoint_every": 2},
            total_field="steps", split=2, metrics="scalars.csv",
            description="the Sequence layer's pointer network (REINFORCE); the three-layer solvers' sequencer"),
-    Method("nco", "learned.nco.config:NcoConfig", "learned.nco.train:cli_train", None,
+    Method("nco", "learned.nco.config:NcoConfig", "learned.nco.train:cli_train", "learned.nco.train:NcoLoop",
            solvers=("nco", "nco+ls"), policies=("nco",), configs=("nco", "nco-stage1", "nco-clone", "nco-finetune"),
            tiny={"method": "nco", "dim": 16, "layers": 1, "heads": 2, "ff": 32, "n_tasks": [6, 9],
                  "n_robots": [2, 3], "batch_cells": 1024, "max_batch": 4, "rollouts": 4, "steps": 4,
                  "eval_every": 2, "checkpoint_every": 1, "validation_seeds": 1,
                  "validation_pyvrp_iterations": 10},
-           total_field="steps", split=2,
+           total_field="steps", split=2, evals="validation.csv",
            description="neural construction: attention encoder, robot x task pointer decoder, POMO"),
 )}
 

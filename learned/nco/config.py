@@ -1,16 +1,16 @@
 """The ``nco`` training configuration: one frozen dataclass, loadable from TOML
-(``learned/configs/nco.toml``). Defaults are this implementation's choices, after Kool et al.
-(2019) and Kwon et al. (2020) scaled to a 2-core CPU (see NCO notes in the closing notes)."""
+(``learned/configs/nco.toml``), on the kit's config base (:class:`learned.kit.config.ConfigBase`).
+Defaults are this implementation's choices, after Kool et al. (2019) and Kwon et al. (2020)
+scaled to a 2-core CPU (see NCO notes in the closing notes)."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Mapping
 
 from mrta_opt.errors import InputError
+from learned.kit.config import ConfigBase
 
 METHOD = "nco"
 #: families training instances are drawn from (mrta_opt.generate)
@@ -22,7 +22,7 @@ MAX_DIM, MAX_LAYERS, MAX_FF, MAX_HEADS = 1024, 12, 8192, 64
 
 
 @dataclass(frozen=True)
-class NcoConfig:
+class NcoConfig(ConfigBase):
     #: selects this trainer in ``mrta train`` (the three-layer configs have no ``method``)
     method: str = METHOD
     #: network: embedding size d, encoder layers, attention heads, feed-forward width
@@ -129,24 +129,12 @@ class NcoConfig:
         if self.objective == "clone" and not self.labels:
             raise InputError("labels", "objective = \"clone\" needs a label file or folder")
 
-    def to_dict(self) -> dict[str, Any]:
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}
-
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], source: str = "config") -> NcoConfig:
+        """:meth:`ConfigBase.from_dict`, with a non-table and a constructor's TypeError as one line."""
         if not isinstance(data, Mapping):
             raise InputError(source, "expected a table of settings")
-        known = {f.name for f in dataclasses.fields(cls)}
-        for key in data:
-            if key not in known:
-                raise InputError(f"{source}.{key}", f"unknown setting (known: {', '.join(sorted(known))})")
         try:
-            return cls(**dict(data))
+            return super().from_dict(data, source)
         except TypeError as exc:
             raise InputError(source, str(exc)) from None
-
-    @classmethod
-    def from_toml(cls, path: str | Path) -> NcoConfig:
-        from learned.config import read_toml
-
-        return cls.from_dict(read_toml(path), source=Path(path).name)

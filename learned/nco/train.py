@@ -1,6 +1,7 @@
-"""``nco`` training: REINFORCE with a POMO shared baseline, or behaviour cloning
-(``objective = "clone"``, :mod:`learned.nco.clone`), on the device the config names (a GPU
-when ``device = "auto"`` and torch sees one; CPU otherwise).
+"""``nco`` training on the kit's loop (:class:`NcoLoop` on :class:`learned.kit.loop.Loop`):
+REINFORCE with a POMO shared baseline, or behaviour cloning (``objective = "clone"``,
+:mod:`learned.nco.clone`), on the device the config names (a GPU when ``device = "auto"`` and
+torch sees one; CPU otherwise).
 
 Cloning steps draw ``clone_batch`` labels (:meth:`learned.nco.clone.Data.step`) and take one Adam
 step on the teacher-forced loss. A fresh run may start from another run's weights (``init``:
@@ -15,18 +16,21 @@ plans per instance with distinct first moves, and takes one Adam step on
 log-probability is included, an approximation for the without-replacement first draws).
 
 A step's randomness depends only on ``(seed, step)``, so a resumed run continues exactly as an
-uninterrupted one would. The run directory holds ``resume.pt`` (model + optimizer + step),
-``last.pt``, ``checkpoint.pt`` (the best on validation so far), ``metrics.csv``,
-``validation.csv``, ``curve.png`` and ``config.toml``.
+uninterrupted one would. The run directory holds the kit's ``resume.pt`` (model, optimizer,
+the step, the instances seen and the best validation score; the layout before the kit's,
+``mrta-nco/2+resume``, is still read), ``last.pt`` (the weights at the last checkpoint: what
+``--resume`` continues from when there is no resume.pt, with a fresh optimizer),
+``checkpoint.pt`` (the best on validation so far), ``metrics.csv`` (one row a step),
+``validation.csv``, ``curve.png``, ``run.json`` and ``config.toml``.
 """
 
 from __future__ import annotations
 
-import io
 import json
+import math
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 import torch
@@ -36,14 +40,15 @@ from mrta_opt.evaluator import objective
 from mrta_opt.generate import generate
 from mrta_opt.instance import Instance
 from mrta_opt.io import write_atomic, write_json
-from learned import runfolder
-from learned.checkpoint import torch_load
+from learned.kit import checkpoint as kit_checkpoint
+from learned.kit import runfolder
+from learned.kit.curve import Panel
+from learned.kit.loop import RESUME_FORMAT, Loop, cli
 from learned.nco import checkpoint, clone
 from learned.nco.config import NcoConfig
 from learned.nco.features import encode
 from learned.nco.model import param_groups
 from learned.nco.rollout import make_batch, rollout
-from learned.progress import Progress
 
 TRAIN_SEED0 = 10**6
 #: validation instances (seeds 100-102: disjoint from training and from the committed seeds 0-9)
@@ -131,24 +136,15 @@ def greedy_objectives(model, insts: list[Instance], device: torch.device | str =
     return vals
 
 
-#: the run's CSV logs, keyed by their first column
-LOGS = ("metrics.csv", "validation.csv")
 VALIDATION_FIELDS = ("step", "instances", "wall_s", "objective", "greedy_solver", "gap_to_greedy_pct",
                      "median_gap_pct", "pyvrp", "gap_to_pyvrp_pct", "median_gap_to_pyvrp_pct", "holdout_loss",
                      "holdout_accuracy")
-
-
-def _rows(path: Path, upto: int | None = None) -> list[dict[str, str]]:
-    """The complete rows of a log (``step <= upto``); a cut-off last row is left out."""
-    return runfolder.read_rows(path, "step", None if upto is None else upto + 1)
-
-
-def _truncate_csv(path: Path, step: int) -> None:
-    runfolder.truncate_rows(path, "step", step)
-
-
-def _append_csv(path: Path, fields: tuple[str, ...], row: dict[str, Any]) -> None:
-    runfolder.append_row(path, fields, row)
+#: config fields a resume may change: they do not change a step's draws or its update
+#: (``lr`` / ``scalar_lr``: a resumed run takes the config's rates, what a schedule by hand needs)
+RESUMABLE = ("steps", "threads", "device", "eval_every", "checkpoint_every", "lr", "scalar_lr", "init",
+             "validation_pyvrp_iterations")
+#: the resume state's layout before the kit's (read, never written)
+OLD_RESUME_FORMAT = checkpoint.FORMAT + "+resume"
 
 
 def _same_network(saved: NcoConfig, cfg: NcoConfig, where: str) -> None:
@@ -157,79 +153,159 @@ def _same_network(saved: NcoConfig, cfg: NcoConfig, where: str) -> None:
             raise InputError(f"{where}:config.{key}", f"run has {getattr(saved, key)}, config says {getattr(cfg, key)}")
 
 
-def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
-          max_wall_s: float | None = None, log=print, config_path: str | Path | None = None,
-          stop: runfolder.StopRequest | None = None) -> dict[str, Any]:
-    """Train (or continue) the run in ``out``; returns a summary. ``config_path``: the TOML the
-    config came from (never overwritten by the run's ``config.toml``); ``stop``: as
-    :func:`learned.train.train` (the resume state is written at the step it stops after)."""
-    out = Path(out)
-    if not resume:
-        runfolder.check_fresh(out)
-    out.mkdir(parents=True, exist_ok=True)
-    torch.set_num_threads(cfg.threads)
-    dev = device_of(cfg.device)
-    model = checkpoint.build(cfg, seed=cfg.seed)
-    if cfg.init and not resume:
-        _, start_from, _ = checkpoint.load(cfg.init)
-        _same_network(checkpoint.config_of(cfg.init), cfg, cfg.init)
-        model.load_state_dict(start_from.state_dict())
-        log(f"weights from {cfg.init}")
-    model.to(dev)
-    opt = torch.optim.Adam(param_groups(model, cfg.lr, cfg.scalar_lr))
-    step, wall, seen, best = 0, 0.0, 0, float("-inf")
-    if resume and not (out / "resume.pt").is_file() and (out / "last.pt").is_file():
-        # a warm restart from the last weights alone (what the repository keeps of a run: its
-        # resume.pt with Adam's moments is over the size budget); the optimizer starts afresh
-        saved, last, data = checkpoint.load(out / "last.pt")
-        _same_network(saved, cfg, str(out / "last.pt"))
-        model.load_state_dict(last.state_dict())
+def _toml(cfg: NcoConfig) -> str:
+    return "".join(f"{k} = {json.dumps(v)}\n" for k, v in cfg.to_dict().items())
+
+
+class Tally:
+    """What a run counts besides its step: the training instances seen and the best validation
+    score so far (a resume state's ``tally``)."""
+
+    def __init__(self) -> None:
+        self.seen, self.best = 0, float("-inf")
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"instances": self.seen, "best": float(self.best)}
+
+    def load_state_dict(self, state: Any) -> None:
+        seen, best = state["instances"], state["best"]
+        if isinstance(seen, bool) or not isinstance(seen, int) or seen < 0:
+            raise ValueError(f"tally.instances: expected an integer >= 0, got {seen!r}")
+        if isinstance(best, bool) or not isinstance(best, (int, float)) or math.isnan(best):
+            raise ValueError(f"tally.best: expected a number, got {best!r}")
+        self.seen, self.best = seen, float(best)
+
+
+class NcoLoop(Loop):
+    """nco on the kit's loop: one step is one gradient step on one batch (:meth:`train_step`
+    replaces act + update: no replay); a metrics row each step, a validation row every
+    ``eval_every`` steps (``validation.csv``), the resume state every ``checkpoint_every``.
+    ``last.pt`` is the inference file of each checkpoint, ``checkpoint.pt`` the best on
+    validation. ``log`` takes the run's messages (the validation lines); ``max_wall_s`` ends
+    the run after that many seconds of this invocation (at least one step)."""
+
+    method = "nco"
+    unit = "step"
+    total_field = "steps"
+    label = "mrta train nco"
+    metrics = METRICS
+    eval_metrics = VALIDATION_FIELDS
+    eval_file = "validation.csv"
+    eval_key = "step"
+    checkpoint_file = "last.pt"
+    restart_files = ("last.pt",)
+    resumable = RESUMABLE
+    key_offset = 1
+    curve_x = "instances"
+
+    def __init__(self, cfg: NcoConfig, out: str | Path, *, log: Any = print, max_wall_s: float | None = None,
+                 **kwargs: Any):
+        super().__init__(cfg, out, **kwargs)
+        if self.init is None and cfg.init:
+            self.init = cfg.init
+        self.log, self.max_wall_s = log, max_wall_s
+        self.step, self.ran = 0, 0
+
+    # ------------------------------------------------------------------------ set-up
+    def seed(self) -> None:
+        # the weights from cfg.seed (checkpoint.build, forked RNG); every draw from (seed, step)
+        self.rng = None
+        self.gen = torch.Generator().manual_seed(self.cfg.seed)
+
+    def build(self) -> None:
+        cfg = self.cfg
+        self.dev = device_of(cfg.device)
+        self.model = checkpoint.build(cfg, seed=cfg.seed).to(self.dev)
+        self.nets = {"model": self.model}
+        self.opts = {"model": torch.optim.Adam(param_groups(self.model, cfg.lr, cfg.scalar_lr))}
+        self.tally = Tally()
+        self.buffers = {"tally": self.tally}
+        clone_run = cfg.objective == "clone"
+        self.panels = (
+            Panel("label-move accuracy" if clone_run else "mean rollout value (eq. 4 / V)",
+                  "accuracy" if clone_run else "value"),
+            Panel("validation: greedy decode on the held-out instances", None, evals=(
+                "gap_to_greedy_pct", "median_gap_to_pyvrp_pct"), eval_label=(
+                "mean gap to the greedy solver", "median gap to PyVRP"), ylabel="gap (%)", hline=0.0))
+
+    def warm_start(self, init: str | Path) -> None:
+        _, start_from, _ = checkpoint.load(init)
+        _same_network(checkpoint.config_of(init), self.cfg, str(init))
+        self.model.load_state_dict(start_from.state_dict())
+        self.log(f"weights from {init}")
+
+    def upgrade(self, state: dict[str, Any], path: Path) -> dict[str, Any]:
+        """A resume state of the layout before the kit's (``mrta-nco/2+resume``), in the kit's."""
+        if state.get("format") != OLD_RESUME_FORMAT:
+            return state
+        for key in ("config", "step", "wall_s", "instances", "best", "model", "optimizer"):
+            if key not in state:
+                raise kit_checkpoint.CheckpointError(f"{path}:{key}", "missing (not an nco resume state)")
+        return {"format": RESUME_FORMAT, "config": json.dumps(state["config"]), "episode": state["step"],
+                "wall_s": state["wall_s"], "networks": {"model": state["model"]},
+                "optimizers": {"model": state["optimizer"]},
+                "tally": {"instances": state["instances"], "best": state["best"]},
+                "rng": json.dumps(None), "torch_rng": self.gen.get_state()}
+
+    def restart(self) -> tuple[int, float] | None:
+        """A warm restart from ``last.pt`` alone (what the repository keeps of a run: its
+        resume.pt with Adam's moments is over the size budget): the weights and the step, the
+        counts from the logs; the optimizer starts afresh."""
+        last = self.out / "last.pt"
+        if not last.is_file():
+            return None
+        saved, weights, data = checkpoint.load(last)
+        _same_network(saved, self.cfg, str(last))
+        self.model.load_state_dict(weights.state_dict())
         step = data["step"]
-        rows = _rows(out / "metrics.csv", step)
-        wall, seen = (float(rows[-1]["wall_s"]), int(rows[-1]["instances"])) if rows else (0.0, 0)
-        vrows = _rows(out / "validation.csv", step)
+        rows = runfolder.read_rows(self.out / self.metrics_file, "step", step + 1)
+        wall, self.tally.seen = (float(rows[-1]["wall_s"]), int(rows[-1]["instances"])) if rows else (0.0, 0)
+        vrows = runfolder.read_rows(self.out / self.eval_file, "step", step + 1)
         ref = [abs(float(r["greedy_solver"])) for r in vrows]
-        best = max((float(r["objective"]) / g for r, g in zip(vrows, ref) if g), default=float("-inf"))
-        for name in LOGS:
-            _truncate_csv(out / name, step)
-        log(f"warm restart from {out / 'last.pt'} at step {step} (no resume.pt: fresh optimizer state)")
-    elif resume:
-        state = _read_resume(out / "resume.pt", cfg)
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        for group, lr in zip(opt.param_groups, (cfg.lr, cfg.scalar_lr)):  # the config's rates, not the saved ones
-            group["lr"] = lr
-        step, wall, seen, best = state["step"], state["wall_s"], state["instances"], state["best"]
-        for name in LOGS:  # rows logged after the resume point are redone, a cut-off last row dropped
-            _truncate_csv(out / name, step)
-    if not runfolder.keep_input(out / "config.toml", config_path):  # (--config DIR/config.toml -o DIR)
-        write_atomic(out / "config.toml", _toml(cfg))
-    val = validation_set(cfg.validation_seeds)
-    refs = _reference(out, val, cfg.validation_pyvrp_iterations)
-    ref, ref_pyvrp = refs["greedy"], refs.get("pyvrp") if cfg.validation_pyvrp_iterations else None
-    labels: clone.Data | None = None
-    if cfg.objective == "clone":
-        labels = clone.Data(clone.read(cfg.labels), cfg.label_holdout, cfg.clone_batch, cfg.seed)
-        log(f"{len(labels.train)} training labels, {len(labels.holdout)} held out, "
-            f"{labels.batches_per_epoch()} steps per epoch")
-    t0 = time.perf_counter() - wall
-    start = step
-    bar = Progress(cfg.steps, step, unit="step", label="mrta train nco", enabled=progress)
-    interrupted = None
-    while step < cfg.steps:
-        if max_wall_s is not None and time.perf_counter() - t0 - wall >= max_wall_s and step > start:
-            break
+        self.tally.best = max((float(r["objective"]) / g for r, g in zip(vrows, ref) if g), default=float("-inf"))
+        self.log(f"warm restart from {last} at step {step} (no resume.pt: fresh optimizer state)")
+        return step, wall
+
+    def begin(self, start: int) -> None:
+        cfg, out = self.cfg, self.out
+        self.step = start
+        for group, lr in zip(self.opts["model"].param_groups, (cfg.lr, cfg.scalar_lr)):
+            group["lr"] = lr  # the config's rates, not a resume state's
+        if not runfolder.keep_input(out / "config.toml", self.config_path):  # (--config DIR/config.toml -o DIR)
+            write_atomic(out / "config.toml", _toml(cfg))
+        self.val = validation_set(cfg.validation_seeds)
+        refs = _reference(out, self.val, cfg.validation_pyvrp_iterations)
+        self.ref = refs["greedy"]
+        self.ref_pyvrp = refs.get("pyvrp") if cfg.validation_pyvrp_iterations else None
+        self.labels: clone.Data | None = None
+        if cfg.objective == "clone":
+            self.labels = clone.Data(clone.read(cfg.labels), cfg.label_holdout, cfg.clone_batch, cfg.seed)
+            self.log(f"{len(self.labels.train)} training labels, {len(self.labels.holdout)} held out, "
+                     f"{self.labels.batches_per_epoch()} steps per epoch")
+        self.clock0 = time.perf_counter()
+
+    # ------------------------------------------------------------------------ the steps
+    def chunks(self, start: int) -> Iterator[tuple[int, int]]:
+        return ((step, 1) for step in range(start, self.cfg.steps))
+
+    def out_of_time(self) -> bool:
+        return (self.max_wall_s is not None and self.ran > 0
+                and time.perf_counter() - self.clock0 >= self.max_wall_s)
+
+    def train_step(self, first: int, count: int) -> list[dict[str, Any]]:
+        cfg, model, dev, opt = self.cfg, self.model, self.dev, self.opts["model"]
+        step = first
         model.train()
         ts = time.perf_counter()
-        if labels is not None:
-            encs, plans, info = clone.step_rows(cfg, labels, step)
+        if self.labels is not None:
+            encs, plans, info = clone.step_rows(cfg, self.labels, step)
             forced = clone.teacher_forced(model, encs, plans, dev)
             accuracy: float | str = round(forced.accuracy, 4)
             loss, value = forced.loss, float(forced.value.mean())
         else:
             insts, info = draw(cfg, step)
             batch = make_batch([encode(i, transform=t, deployed=d)
-                                for i, t, d in zip(insts, info["transforms"], info["deployed"])]).to(dev)
+                                for i, t, d in zip(insts, info.pop("transforms"), info.pop("deployed"))]).to(dev)
             gen = torch.Generator(device=dev).manual_seed(int(cfg.seed) * 1_000_003 + step)
             res = rollout(model, batch, cfg.rollouts, generator=gen)
             adv = res.value - res.value.mean(dim=1, keepdim=True)
@@ -239,142 +315,83 @@ def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bo
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
         opt.step()
-        step += 1
-        seen += int(info["batch"])
+        self.step = step = step + 1
+        self.ran += 1
+        self.tally.seen += int(info["batch"])
         dt = time.perf_counter() - ts
-        _append_csv(out / "metrics.csv", METRICS, {
-            **info, "step": step, "instances": seen, "wall_s": round(time.perf_counter() - t0, 2),
-            "value": round(value, 5), "loss": round(float(loss.detach()), 6),
-            "instances_per_s": round(int(info["batch"]) / dt, 2), "accuracy": accuracy})
-        shown = {"loss": round(float(loss.detach()), 3)} if labels is not None else {"value": round(value, 3)}
-        bar.update(1, **shown)
-        if step % cfg.eval_every == 0 or step == cfg.steps:
-            model.eval()
-            vals = greedy_objectives(model, val, dev)
-            gaps = [100.0 * (r - v) / abs(r) if r else 0.0 for v, r in zip(vals, ref)]
-            pgaps = [100.0 * (r - v) / abs(r) if r else 0.0 for v, r in zip(vals, ref_pyvrp or [])] or [float("nan")]
-            held = clone.holdout_metrics(model, labels.holdout, dev) if labels is not None and labels.holdout else {}
-            score = float(np.mean(vals) / np.mean(np.abs(ref)))
-            _append_csv(out / "validation.csv", VALIDATION_FIELDS,
-                        {"step": step, "instances": seen, "wall_s": round(time.perf_counter() - t0, 1),
-                         "objective": round(float(np.mean(vals)), 3), "greedy_solver": round(float(np.mean(ref)), 3),
-                         "gap_to_greedy_pct": round(float(np.mean(gaps)), 3),
-                         "median_gap_pct": round(float(np.median(gaps)), 3),
-                         "pyvrp": round(float(np.mean(ref_pyvrp)), 3) if ref_pyvrp else "",
-                         "gap_to_pyvrp_pct": round(float(np.mean(pgaps)), 3) if ref_pyvrp else "",
-                         "median_gap_to_pyvrp_pct": round(float(np.median(pgaps)), 3) if ref_pyvrp else "",
-                         **{k: round(v, 5) for k, v in held.items()}})
-            if score > best:
-                best = score
-                checkpoint.save(out / "checkpoint.pt", cfg, model, step,
-                                {"validation": {"step": step, "objective": float(np.mean(vals)),
-                                                "gap_to_greedy_pct": float(np.mean(gaps)),
-                                                "median_gap_to_pyvrp_pct": float(np.median(pgaps))}})
-            _curve(out)
-            log(f"step {step}: validation objective {np.mean(vals):.2f} (greedy solver {np.mean(ref):.2f}, "
-                f"mean gap {np.mean(gaps):+.2f} %; median gap to PyVRP {np.median(pgaps):.2f} %)"
-                + (f", held-out labels: loss {held['holdout_loss']:.3f}, accuracy {held['holdout_accuracy']:.3f}"
-                   if held else "") + f", {seen} instances, {time.perf_counter() - t0:.0f} s")
-        if step % cfg.checkpoint_every == 0 or step == cfg.steps:
-            _save_resume(out, cfg, model, opt, step, time.perf_counter() - t0, seen, best)
-        if stop and step < cfg.steps:  # the resume state below is this step's (its draws depend on (seed, step) only)
-            interrupted = stop.name
-            break
-    _save_resume(out, cfg, model, opt, step, time.perf_counter() - t0, seen, best)
-    bar.close()
-    return {"steps": step, "started_at": start, "instances": seen, "wall_s": time.perf_counter() - t0,
-            "best_validation": best, "interrupted": interrupted}
+        self.wall = time.perf_counter() - self.t0
+        self.loss, self.value = float(loss.detach()), value
+        return [{**info, "step": step, "instances": self.tally.seen, "wall_s": round(self.wall, 2),
+                 "value": round(value, 5), "loss": round(self.loss, 6),
+                 "instances_per_s": round(int(info["batch"]) / dt, 2), "accuracy": accuracy}]
+
+    def progress_metrics(self, rows: list[dict[str, Any]]) -> dict[str, Any]:
+        return {"loss": round(self.loss, 3)} if self.labels is not None else {"value": round(self.value, 3)}
+
+    def evaluate(self) -> dict[str, Any]:
+        """Greedy decoding on the validation set against the greedy solver (and PyVRP); a new
+        best score writes ``checkpoint.pt``."""
+        model, ref, ref_pyvrp, step, seen = self.model, self.ref, self.ref_pyvrp, self.step, self.tally.seen
+        model.eval()
+        vals = greedy_objectives(model, self.val, self.dev)
+        gaps = [100.0 * (r - v) / abs(r) if r else 0.0 for v, r in zip(vals, ref)]
+        pgaps = [100.0 * (r - v) / abs(r) if r else 0.0 for v, r in zip(vals, ref_pyvrp or [])] or [float("nan")]
+        labels = self.labels
+        held = clone.holdout_metrics(model, labels.holdout, self.dev) if labels is not None and labels.holdout else {}
+        score = float(np.mean(vals) / np.mean(np.abs(ref)))
+        wall = time.perf_counter() - self.t0
+        row = {"instances": seen, "wall_s": round(wall, 1),
+               "objective": round(float(np.mean(vals)), 3), "greedy_solver": round(float(np.mean(ref)), 3),
+               "gap_to_greedy_pct": round(float(np.mean(gaps)), 3),
+               "median_gap_pct": round(float(np.median(gaps)), 3),
+               "pyvrp": round(float(np.mean(ref_pyvrp)), 3) if ref_pyvrp else "",
+               "gap_to_pyvrp_pct": round(float(np.mean(pgaps)), 3) if ref_pyvrp else "",
+               "median_gap_to_pyvrp_pct": round(float(np.median(pgaps)), 3) if ref_pyvrp else "",
+               **{k: round(v, 5) for k, v in held.items()}}
+        if score > self.tally.best:
+            self.tally.best = score
+            checkpoint.save(self.out / "checkpoint.pt", self.cfg, model, step,
+                            {"validation": {"step": step, "objective": float(np.mean(vals)),
+                                            "gap_to_greedy_pct": float(np.mean(gaps)),
+                                            "median_gap_to_pyvrp_pct": float(np.median(pgaps))}})
+        self.log(f"step {step}: validation objective {np.mean(vals):.2f} (greedy solver {np.mean(ref):.2f}, "
+                 f"mean gap {np.mean(gaps):+.2f} %; median gap to PyVRP {np.median(pgaps):.2f} %)"
+                 + (f", held-out labels: loss {held['holdout_loss']:.3f}, accuracy {held['holdout_accuracy']:.3f}"
+                    if held else "") + f", {seen} instances, {wall:.0f} s")
+        return row
+
+    def save_checkpoint(self, done: int) -> None:
+        checkpoint.save(self.out / "last.pt", self.cfg, self.model, done)
+
+    def curve_title(self, done: int) -> str:
+        return f"nco ({self.cfg.objective}), seed {self.cfg.seed}: {done} steps, {self.tally.seen} instances"
+
+    def summary(self, res: dict[str, Any], label: str = "") -> str:
+        best = self.out / "checkpoint.pt"
+        why = "no validation has beaten the run's best yet" if self.evals else "no validation has run yet"
+        where = best if best.is_file() else f"{self.out / 'last.pt'} (no checkpoint.pt: {why})"
+        return (f"trained {res['done'] - res['started_at']} steps ({res['started_at']} -> {res['done']}), "
+                f"{self.tally.seen} instances in {res['wall_s']:.0f}s -> {where}")
 
 
-def _save_resume(out: Path, cfg: NcoConfig, model, opt, step: int, wall: float, seen: int, best: float) -> None:
-    buf = io.BytesIO()
-    torch.save({"format": checkpoint.FORMAT + "+resume", "config": cfg.to_dict(), "step": step,
-                "wall_s": float(wall), "instances": seen, "best": float(best), "model": model.state_dict(),
-                "optimizer": opt.state_dict()}, buf)
-    write_atomic(out / "resume.pt", buf.getvalue())
-    checkpoint.save(out / "last.pt", cfg, model, step)
-
-
-def _read_resume(path: Path, cfg: NcoConfig) -> dict[str, Any]:
-    if not path.is_file():
-        raise InputError("--resume", f"{path} not found")
-    try:
-        state = torch_load(path)
-    except Exception as exc:  # noqa: BLE001 -- any unreadable file is one line
-        raise InputError(str(path), f"not a readable resume file ({type(exc).__name__})") from None
-    if not isinstance(state, dict) or state.get("format") != checkpoint.FORMAT + "+resume":
-        raise InputError(str(path), "not an nco resume file")
-    saved = NcoConfig.from_dict(state.get("config", {}), source=f"{path}:config")
-    _same_network(saved, cfg, str(path))
-    # shapes and finiteness checked through the checkpoint loader's rules
-    probe = checkpoint.build(cfg)
-    for key, t in probe.state_dict().items():
-        v = state.get("model", {}).get(key)
-        if not isinstance(v, torch.Tensor) or tuple(v.shape) != tuple(t.shape):
-            raise InputError(f"{path}:model.{key}", "missing or of the wrong shape")
-    return state
-
-
-def _toml(cfg: NcoConfig) -> str:
-    lines = []
-    for k, v in cfg.to_dict().items():
-        lines.append(f"{k} = {json.dumps(v)}")
-    return "\n".join(lines) + "\n"
-
-
-def _curve(out: Path) -> None:
-    """``curve.png``: training value and the validation gap to the greedy solver, against instances seen."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows, vrows = _rows(out / "metrics.csv"), _rows(out / "validation.csv")
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
-    x = np.array([float(r["instances"]) for r in rows])
-    key = "accuracy" if rows and rows[-1].get("accuracy") else "value"
-    y = np.array([float(r[key]) for r in rows])
-    w = max(1, len(y) // 50)
-    if len(y) >= w:
-        a.plot(x[w - 1:], np.convolve(y, np.ones(w) / w, mode="valid"))
-    a.set(xlabel="training instances seen",
-          ylabel="label-move accuracy" if key == "accuracy" else "mean rollout value (eq. 4 / V)",
-          title="nco training (moving mean)")
-    if vrows:
-        xs = [float(r["instances"]) for r in vrows]
-        b.plot(xs, [float(r["gap_to_greedy_pct"]) for r in vrows], marker=".", label="mean gap to the greedy solver")
-        pv = [(x, float(r["median_gap_to_pyvrp_pct"])) for x, r in zip(xs, vrows) if r.get("median_gap_to_pyvrp_pct")]
-        if pv:
-            b.plot(*zip(*pv), marker=".", label="median gap to PyVRP")
-        b.axhline(0.0, color="grey", lw=0.8)
-        b.legend(fontsize=8)
-    b.set(xlabel="training instances seen", ylabel="gap (%)",
-          title="nco validation: greedy decode on the held-out instances")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    write_atomic(out / "curve.png", buf.getvalue())
+def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
+          max_wall_s: float | None = None, log: Any = print, config_path: str | Path | None = None,
+          stop: runfolder.StopRequest | None = None) -> dict[str, Any]:
+    """Train (or continue: ``resume``) the run in ``out`` (:class:`NcoLoop`); returns a summary.
+    ``config_path``: the TOML the config came from (never overwritten by the run's
+    ``config.toml``); ``stop``: as :class:`learned.kit.loop.Loop` (the resume state is written
+    at the step it stops after)."""
+    loop = NcoLoop(cfg, out, resume=resume, progress=progress, log=log, max_wall_s=max_wall_s,
+                   config_path=config_path, stop=stop)
+    res = loop.run()
+    return {"steps": res["done"], "started_at": res["started_at"], "instances": loop.tally.seen,
+            "wall_s": res["wall_s"], "best_validation": loop.tally.best, "interrupted": res["interrupted"]}
 
 
 def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
               command: str, overrides: dict[str, Any] | None = None, guard: bool = False) -> str | tuple[str, int]:
     """``mrta train`` for ``method = "nco"`` configs (entry point ``nco`` of the
-    ``mrta_opt.trainers`` group); ``--episodes`` sets the step count. Returns the summary line,
-    or ``(line, exit status)`` when a signal stopped the run (``overrides``, ``guard``: as
-    :func:`learned.train.cli_train`; a ``--resume`` needs resume.pt or last.pt either way)."""
-    cfg = NcoConfig.from_toml(config)
-    if overrides:
-        cfg = NcoConfig.from_dict({**cfg.to_dict(), **overrides}, source="--set")
-    flags = {k: v for k, v in (("steps", steps), ("seed", seed)) if v is not None}
-    if flags:
-        cfg = NcoConfig.from_dict({**cfg.to_dict(), **flags}, source="--episodes/--seed")
-    if resume:
-        runfolder.check_resumable(Path(out), alternatives=("last.pt",))
-    with runfolder.StopRequest(enabled=guard) as stop:
-        res = train(cfg, out, resume=resume, progress=progress, config_path=config, stop=stop)
-    if res["interrupted"]:
-        return runfolder.interrupted_line(stop, "step", res["steps"], Path(out)), stop.exit_status
-    best = Path(out) / "checkpoint.pt"
-    where = best if best.is_file() else f"{Path(out) / 'last.pt'} (no checkpoint.pt: no validation has run yet)"
-    return (f"trained {res['steps'] - res['started_at']} steps ({res['started_at']} -> {res['steps']}), "
-            f"{res['instances']} instances in {res['wall_s']:.0f}s -> {where}")
+    ``mrta_opt.trainers`` group, :func:`learned.kit.loop.cli`); ``--episodes`` sets the step
+    count; a ``--resume`` needs resume.pt or last.pt."""
+    return cli(NcoLoop, NcoConfig, config=config, out=out, resume=resume, steps=steps, seed=seed, progress=progress,
+               command=command, overrides=overrides, guard=guard)

@@ -1,7 +1,7 @@
 """The contract every registered learned method keeps (learned/methods.py), as
 tests/solvers/test_contract.py is the one of every solver: its tiny config trains a few
 episodes through its ``mrta train`` function; a run stopped part-way and resumed writes the
-same metrics.csv rows (wall-clock columns aside) and eval.csv as one never interrupted, and
+same metrics.csv rows (wall-clock columns aside) and eval.csv (nco: validation.csv) as one never interrupted, and
 the same checkpoint; each of its solvers passes the solver contract on the checkpoint it made
 (feasible, timely, traced, same routes for the same seed, never above the enumerated
 optimum); each of its simulator policies runs an episode on it. The registry agrees with the
@@ -94,7 +94,7 @@ def test_trains_and_resumes_exactly(runs, name):
     key = "step" if m.total_field == "steps" else "episode"
     a, b = rows(straight / m.metrics, key), rows(chunked / m.metrics, key)
     assert len(a) >= 2 and a == b, "a resumed run logged other rows than one never interrupted"
-    assert rows(straight / "eval.csv", "episode") == rows(chunked / "eval.csv", "episode")
+    assert rows(straight / m.evals, key) == rows(chunked / m.evals, key)
     for r in a:  # logged numbers are finite (empty cells: not measured at that row; words: labels)
         for k, v in r.items():
             try:
