@@ -1,5 +1,5 @@
-"""The run folder every trainer writes (three-layer, sac-flat, sequence on
-:mod:`learned.kit.loop`; nco): the checks before a run starts, the CSV logs, ``run.json``, and
+"""The run folder every trainer on :mod:`learned.kit.loop` writes (three-layer, sac-flat,
+sequence, nco): the checks before a run starts, the CSV logs, ``run.json``, and
 the stop request of SIGINT / SIGTERM. What a run folder holds: ``checkpoint.pt`` (what the
 solver loads), ``resume.pt`` (what ``--resume`` continues from), ``metrics.csv`` (one row per
 episode or logged step), ``eval.csv`` (held-out evaluations), ``curve.png`` and ``run.json``
@@ -14,10 +14,8 @@ episode or logged step), ``eval.csv`` (held-out evaluations), ``curve.png`` and 
 - :func:`write_csv` / :func:`write_run_json` — a whole log, or the run's record, written atomically
   (the paper harness snapshots a run folder with hard links, so files are replaced, never
   appended to in place, by the kit's loop).
-- :func:`append_row` / :func:`read_rows` / :func:`truncate_rows` — CSV rows written whole (one
-  write, flushed and fsynced; a failed write is cut back off) and read back without a cut-off
-  last row, so a run stopped mid-write (killed, disk full) resumes with the rows its resume
-  point covers.
+- :func:`read_rows` — a log's complete rows read back (a cut-off or malformed row is left
+  out), so a run resumes with the rows its resume point covers.
 - :class:`StopRequest` — SIGINT / SIGTERM ask the loop to stop at its next safe point, where it
   writes its resume state; :func:`interrupted_line` is what the trainer then returns.
 
@@ -37,8 +35,8 @@ from typing import Any, Iterable, Mapping, Sequence
 from mrta_opt.errors import InputError
 from mrta_opt.io import write_atomic
 
-__all__ = ["RUN_FILES", "StopRequest", "append_row", "check_fresh", "check_resumable", "interrupted_line",
-           "keep_input", "read_rows", "row_text", "truncate_rows", "write_csv", "write_run_json"]
+__all__ = ["RUN_FILES", "StopRequest", "check_fresh", "check_resumable", "interrupted_line", "keep_input",
+           "read_rows", "write_csv", "write_run_json"]
 
 #: Files that say a folder holds a run (any trainer's).
 RUN_FILES = ("resume.pt", "checkpoint.pt", "last.pt", "metrics.csv", "eval.csv", "validation.csv", "scalars.csv",
@@ -77,39 +75,6 @@ def keep_input(path: Path, config: str | os.PathLike | None) -> bool:
 
 
 # ---------------------------------------------------------------------------------- CSV logs
-def row_text(fields: Sequence[str], row: Mapping[str, Any], header: bool = False) -> str:
-    """One CSV row (``csv`` module dialect, ``\\r\\n`` line ends), after the header if asked."""
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(fields), extrasaction="ignore")
-    if header:
-        w.writeheader()
-    w.writerow({k: row.get(k, "") for k in fields})
-    return buf.getvalue()
-
-
-def append_row(path: Path, fields: Sequence[str], row: Mapping[str, Any]) -> None:
-    """Append one row whole: a new file (header and row) is written atomically; an existing one
-    gets the row in one ``write``, flushed and fsynced. A write that fails part-way (disk
-    full) is cut back off, so the file never ends in a partial row."""
-    if not path.is_file() or path.stat().st_size == 0:
-        write_atomic(path, row_text(fields, row, header=True))
-        return
-    data = row_text(fields, row).encode("utf-8")
-    fd = os.open(path, os.O_WRONLY | os.O_APPEND)
-    try:
-        size = os.fstat(fd).st_size
-        try:
-            view = memoryview(data)
-            while view:
-                view = view[os.write(fd, view):]
-            os.fsync(fd)
-        except OSError:
-            os.ftruncate(fd, size)
-            raise
-    finally:
-        os.close(fd)
-
-
 def write_csv(path: Path, fields: Sequence[str], rows: Iterable[Mapping[str, Any]]) -> None:
     """A whole CSV log (header and ``rows``; a column a row lacks is empty), written atomically."""
     buf = io.StringIO()
@@ -163,25 +128,6 @@ def read_rows(path: Path, key: str, below: int | None = None) -> list[dict[str, 
         if v is not None and (below is None or v < below):
             out.append(dict(zip(header, next(csv.reader([line])))))
     return out
-
-
-def truncate_rows(path: Path, key: str, upto: int) -> None:
-    """Cut a CSV log back to the complete rows whose ``key`` is ``<= upto`` (what a resume point
-    covers): later rows are redone by the resumed run, a cut-off or malformed row is dropped.
-    The file is rewritten atomically, and only when that changes it."""
-    if not path.is_file():
-        return
-    raw = path.read_bytes().decode("utf-8", errors="replace")
-    lines = _complete_lines(path)
-    if not lines:
-        keep: list[str] = []
-    else:
-        header = next(csv.reader([lines[0]]), [])
-        at = header.index(key) if key in header else 0
-        keep = lines[:1] + [ln for ln in lines[1:] if (v := _good(ln, len(header), at)) is not None and v <= upto]
-    text = "".join(keep)
-    if text != raw:
-        write_atomic(path, text)
 
 
 # ------------------------------------------------------------------------------- stop request

@@ -1,7 +1,6 @@
-"""learned.kit.runfolder: CSV rows written whole and read back without a cut-off row; the folder
-checks; the stop request."""
+"""learned.kit.runfolder: CSV logs read back without a cut-off row; the folder checks; the stop
+request."""
 
-import errno
 import os
 import signal
 
@@ -13,40 +12,16 @@ from learned.kit import runfolder
 FIELDS = ("step", "value", "note")
 
 
-def test_rows_are_appended_whole_and_a_failed_write_is_cut_back(tmp_path, monkeypatch):
-    # disk full part-way through a row left a partial line that the next row was merged into
+def test_a_cut_off_or_malformed_row_is_not_read(tmp_path):
+    # a run killed mid-write (or an older trainer's appended log) left a partial last row
     path = tmp_path / "m.csv"
-    runfolder.append_row(path, FIELDS, {"step": 1, "value": 0.5, "note": "a, b"})
-    runfolder.append_row(path, FIELDS, {"step": 2, "value": 0.25})
-    before = path.read_bytes()
-    real = os.write
-
-    def half_then_full(fd, data):
-        real(fd, bytes(data[: len(data) // 2]))
-        raise OSError(errno.ENOSPC, "No space left on device")
-
-    monkeypatch.setattr(os, "write", half_then_full)
-    with pytest.raises(OSError):
-        runfolder.append_row(path, FIELDS, {"step": 3, "value": 0.125})
-    monkeypatch.setattr(os, "write", real)
-    assert path.read_bytes() == before
-    runfolder.append_row(path, FIELDS, {"step": 3, "value": 0.125})
-    assert [r["step"] for r in runfolder.read_rows(path, "step")] == ["1", "2", "3"]
-    assert runfolder.read_rows(path, "step")[0]["note"] == "a, b"
-
-
-def test_a_cut_off_or_malformed_row_is_not_read_and_is_truncated_away(tmp_path):
-    path = tmp_path / "m.csv"
-    for s in (1, 2, 3):
-        runfolder.append_row(path, FIELDS, {"step": s, "value": s / 10})
+    runfolder.write_csv(path, FIELDS, [{"step": s, "value": s / 10, "note": "a, b" if s == 1 else ""}
+                                       for s in (1, 2, 3)])
     with path.open("a", newline="") as fh:
         fh.write("x,y,z\r\n4,0.4")  # a malformed row, then one cut off mid-write
     assert [r["step"] for r in runfolder.read_rows(path, "step")] == ["1", "2", "3"]
     assert [r["step"] for r in runfolder.read_rows(path, "step", below=3)] == ["1", "2"]
-    runfolder.truncate_rows(path, "step", 2)
-    assert path.read_text().splitlines() == ["step,value,note", "1,0.1,", "2,0.2,"]
-    runfolder.truncate_rows(tmp_path / "absent.csv", "step", 2)  # nothing to do
-    assert not (tmp_path / "absent.csv").exists()
+    assert runfolder.read_rows(path, "step")[0]["note"] == "a, b"
     assert runfolder.read_rows(tmp_path / "absent.csv", "step") == []
 
 
