@@ -10,9 +10,10 @@ first plan is expected to take (:meth:`PolicySolver.estimate`) and how it plans
 - ``supports`` loads (and warms) the policy with the params ``solve`` will use, before the
   solve's clock starts; a missing default checkpoint is a refusal naming the command that
   makes it (``missing_hint``), a missing named one is ``solve``'s one-line error;
-- ``solve`` keeps the time limit: a policy expected to outrun half the time left is not
-  started (the empty plan, then the cheap first plan), otherwise a fallback first plan is
-  made first and competes when the policy runs late; the evaluator scores every plan;
+- ``solve`` keeps the time limit, asking its budget (:class:`mrta_opt.budget.MaxRuntime`,
+  no clock arithmetic here): a policy expected to outrun half the time left is not started
+  (the empty plan, then the cheap first plan), otherwise a fallback first plan is made first
+  and competes when the policy runs late; the evaluator scores every plan;
 - the "+ls" variant is the same class with ``polishes = True``: the toolkit's local search
   then polishes the best plan up to the deadline (``deterministic`` false: it stops at a local
   optimum or at the limit).
@@ -23,10 +24,10 @@ This module does not import torch (the registries import it to list solvers).
 from __future__ import annotations
 
 import functools
-import time
 from pathlib import Path
 from typing import Any, Callable, ClassVar
 
+from mrta_opt.budget import MaxRuntime
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import IndexRoutes
 from mrta_opt.instance import Instance
@@ -99,7 +100,7 @@ class PolicySolver:
     def plan(self, instance: Instance, policy: Any, params: Any, seed: int, deadline: float
              ) -> tuple[IndexRoutes | None, dict[str, Any]]:
         """The policy's plan (None: not made) and what to report of it (``stopped`` when the
-        deadline cut it)."""
+        deadline cut it). ``deadline``: the budget's (a ``time.perf_counter()`` value)."""
         raise NotImplementedError
 
     def check(self, instance: Instance, policy: Any, params: Any) -> str | None:
@@ -169,38 +170,37 @@ class PolicySolver:
         from mrta_opt.solvers.deadline import fallback_plan
 
         p = make_params(self.params_type, params)
-        trace = Trace(instance)
+        budget = MaxRuntime(time_limit)
+        trace = Trace(instance, start=budget.start)
         policy = self.policy_for(p)
         reason = self.check(instance, policy, p)
         if reason is not None:
             raise InputError("instance", reason)
         info = self.describe(policy, p)
-        deadline = trace.start + time_limit
-        left = deadline - time.perf_counter()
         share = 0.5 if self.polishes else 1.0  # of the time left the cheap first plan may take
         if self.empty_first:
             trace.offer(normalise_routes(instance, ()))
-        if self.estimate(instance, p) > 0.5 * left:
+        if self.estimate(instance, p) > 0.5 * budget.remaining():
             # the policy's first plan cannot stop half-way: do not start it; the cheap first
             # plan instead (half the time left when a local search follows)
             trace.offer(normalise_routes(instance, ()))
-            trace.offer(first_plan(RouteKit(instance), deadline=time.perf_counter() + left * share))
+            trace.offer(first_plan(RouteKit(instance), deadline=budget.rest(share).deadline))
             info.update(stopped="time_limit", skipped="the policy would outrun the time limit")
         else:
-            fallback = fallback_plan(RouteKit(instance), trace, time_limit)
-            routes, extra = self.plan(instance, policy, p, seed, deadline)
+            fallback = fallback_plan(RouteKit(instance), budget)
+            routes, extra = self.plan(instance, policy, p, seed, budget.deadline)
             if routes is not None:
                 trace.offer(routes)
             info.update(extra)
-            if routes is None or "stopped" in extra or time.perf_counter() >= deadline:
+            if routes is None or "stopped" in extra or budget.expired():
                 trace.offer(fallback)  # the policy ran late: the fallback competes
                 info["stopped"] = "time_limit"
         if self.polishes:
             from mrta_opt.routes.search.driver import improve
 
             # the local search is deterministic; it stops at a local optimum or at the time limit
-            trace.offer(improve(RouteKit(instance), trace.best_routes, deadline=deadline))
-        info.update(stop_info(trace, "stopped" in info or trace.elapsed() >= time_limit))
+            trace.offer(improve(RouteKit(instance), trace.best_routes, deadline=budget.deadline))
+        info.update(stop_info(trace, "stopped" in info or budget.expired()))
         result = trace.result()
         return SolveResult(routes=result.routes, trace=result.trace, info=info)
 
