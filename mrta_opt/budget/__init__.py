@@ -8,6 +8,8 @@
 - :class:`MaxIterations`: an iteration, generation or solution limit.
 - :class:`NoImprovement`: stop after so many calls without a better value.
 - :class:`MultipleCriteria`: stop when any of them says so.
+- :class:`Interrupted` (:mod:`.interrupt`): what a long step raises past its deadline
+  (``interrupt.check(deadline)``), so the caller drops its partial result.
 
 Each is validated once, where it is made (:class:`mrta_opt.errors.InputError` naming the
 field), and each is a stopping criterion: ``criterion(value=None) -> bool``, True once the
@@ -19,10 +21,11 @@ from __future__ import annotations
 
 from mrta_opt.budget.criteria import MultipleCriteria
 from mrta_opt.budget.improvement import NoImprovement
+from mrta_opt.budget.interrupt import Interrupted
 from mrta_opt.budget.iterations import MaxIterations
 from mrta_opt.budget.overrun import (HARD_STOP, KILL, LEASE, ORTOOLS_HEADROOM, PROMISE, PYVRP_HEADROOM, Headroom,
                                      Overrun)
 from mrta_opt.budget.runtime import MaxRuntime
 
-__all__ = ["HARD_STOP", "KILL", "LEASE", "ORTOOLS_HEADROOM", "PROMISE", "PYVRP_HEADROOM", "Headroom", "MaxIterations",
-           "MaxRuntime", "MultipleCriteria", "NoImprovement", "Overrun"]
+__all__ = ["HARD_STOP", "KILL", "LEASE", "ORTOOLS_HEADROOM", "PROMISE", "PYVRP_HEADROOM", "Headroom", "Interrupted",
+           "MaxIterations", "MaxRuntime", "MultipleCriteria", "NoImprovement", "Overrun"]

@@ -169,7 +169,7 @@ def test_converges_after_another_highs_user_fixed_the_thread_count():
 # --- deadlines: every long step of a pricing round stops, and an interrupted round proves nothing
 
 def test_long_steps_stop_at_the_deadline():
-    from mrta_opt.solvers.colgen.deadline import Interrupted
+    from mrta_opt.budget.interrupt import Interrupted
 
     inst = random_instance(10, 2, k=2, seed=3)
     cls = classes_of(inst)[0]
@@ -191,7 +191,7 @@ def test_long_steps_stop_at_the_deadline():
 def test_an_interrupted_pricing_round_keeps_the_last_completed_bound(monkeypatch):
     from mrta_opt.solvers.colgen import pricing
     from mrta_opt.solvers.colgen.cg import Pool, seed_routes, solve_node
-    from mrta_opt.solvers.colgen.deadline import Interrupted
+    from mrta_opt.budget.interrupt import Interrupted
 
     inst = random_instance(12, 3, k=2, seed=12, identical_robots=True)
     opt = solve("milp", inst, time_limit=120)[0].objective

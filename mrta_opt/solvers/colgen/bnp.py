@@ -45,7 +45,7 @@ from mrta_opt.solvers.colgen import completion, ng
 from mrta_opt.solvers.colgen.branching import candidates, root
 from mrta_opt.solvers.colgen.cg import ColgenParams, NodeResult, Pool, big_m, seed_routes, solve_node, trivial_bound
 from mrta_opt.solvers.colgen.cuts import MAX_CUTS, SubsetRow, separate
-from mrta_opt.solvers.colgen.deadline import Interrupted
+from mrta_opt.budget.interrupt import Interrupted
 from mrta_opt.solvers.colgen.master import Master, pack
 from mrta_opt.solvers.colgen.pricing import Pricer
 from mrta_opt.solvers.colgen.problem import classes_of, plan_of

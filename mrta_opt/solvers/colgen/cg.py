@@ -21,7 +21,7 @@ import numpy as np
 from mrta_opt.budget import MaxRuntime
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.colgen.branching import Node, root
-from mrta_opt.solvers.colgen.deadline import Interrupted, check
+from mrta_opt.budget.interrupt import Interrupted, check
 from mrta_opt.solvers.colgen.master import LpSolution, Master
 from mrta_opt.solvers.colgen.pricing import Pricer
 from mrta_opt.solvers.colgen.problem import RobotClass, Route, classes_of, make_route
@@ -93,7 +93,7 @@ class NodeResult:
 def seed_routes(instance: Instance, classes: list[RobotClass], plan=None,
                 deadline: float = float("inf"), timing: Timing | None = None) -> list[Route]:
     """Starting columns: every single-task route worth something, and the routes of ``plan``
-    (:class:`~.deadline.Interrupted` past ``deadline``, checked per class); with ``timing``
+    (:class:`~mrta_opt.budget.interrupt.Interrupted` past ``deadline``, checked per class); with ``timing``
     only routes a robot of the class can complete by the horizon."""
     out = []
     for cls in classes:

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from mrta_opt.solvers.colgen.deadline import check
+from mrta_opt.budget.interrupt import check
 
 THETA = 0.75
 UNITS_PER_TASK = 4  # B = UNITS_PER_TASK * q_max / (1 - THETA)
@@ -35,7 +35,7 @@ class Completion:
     def __init__(self, arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, demand: np.ndarray,
                  cap: np.ndarray, qmax: int, deadline: float = float("inf"), backend: str = "numpy"):
         """``arc [n, n]`` profit of moving a -> b (prize of b included; -inf if not allowed),
-        ``end [n]`` profit of ending at a. Raises :class:`~.deadline.Interrupted` past ``deadline``."""
+        ``end [n]`` profit of ending at a. Raises :class:`~mrta_opt.budget.interrupt.Interrupted` past ``deadline``."""
         n, k = demand.shape
         self.qmax = max(1, int(qmax))
         self.units = units_of(self.qmax)
@@ -140,7 +140,7 @@ def table_bytes(n: int, k: int, qmax: int) -> int:
 def _dp(arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, w: np.ndarray, units: int,
         deadline: float = float("inf"), jit: Any = None) -> np.ndarray:
     """``g [R, units + 1, n]`` for integer weights ``w [n, R] >= 1`` (all R programmes at once);
-    :class:`~.deadline.Interrupted` past ``deadline`` (checked at every unit). ``jit``: the
+    :class:`~mrta_opt.budget.interrupt.Interrupted` past ``deadline`` (checked at every unit). ``jit``: the
     :mod:`.labels_jit` module, to run each unit compiled (same table)."""
     n, nr = w.shape
     g = np.empty((nr, units + 1, n))

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrta_opt.solvers.colgen.deadline import check
+from mrta_opt.budget.interrupt import check
 
 MAX_SIZE = 8  # masks are uint8
 #: Transition-table cells computed per step (bounds the temporary memory).
@@ -38,7 +38,7 @@ def table_bytes(n: int, size: int) -> int:
 
 
 def ng_tables(dist: np.ndarray, size: int, deadline: float = float("inf")) -> NgTables:
-    """The tables for ``size``-neighbourhoods; :class:`~.deadline.Interrupted` past ``deadline``."""
+    """The tables for ``size``-neighbourhoods; :class:`~mrta_opt.budget.interrupt.Interrupted` past ``deadline``."""
     check(deadline)
     n = len(dist)
     size = max(1, min(int(size), n, MAX_SIZE))

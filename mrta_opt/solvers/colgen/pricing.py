@@ -23,7 +23,7 @@ import numpy as np
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.colgen.completion import Completion
 from mrta_opt.solvers.colgen.cuts import CutTables
-from mrta_opt.solvers.colgen.deadline import Interrupted
+from mrta_opt.budget.interrupt import Interrupted
 from mrta_opt.solvers.colgen.labels import BACKENDS, SearchResult, search, usable_backend
 from mrta_opt.solvers.colgen.master import Master
 from mrta_opt.solvers.colgen.ng import ng_tables
@@ -52,7 +52,7 @@ class PricingOutcome:
 class Pricer:
     def __init__(self, instance: Instance, classes: list[RobotClass], ng_size: int,
                  deadline: float = float("inf"), backend: str = "numpy", timing: Timing | None = None):
-        """Raises :class:`~.deadline.Interrupted` when the ng tables are not built by ``deadline``.
+        """Raises :class:`~mrta_opt.budget.interrupt.Interrupted` when the ng tables are not built by ``deadline``.
         ``backend``: the labelling's implementation (:data:`.labels.BACKENDS`; same columns).
         ``timing``: the time resource of each class (its robots share one arrival time)."""
         if backend not in BACKENDS:
