@@ -282,7 +282,7 @@ class Loop:
             runfolder.write_csv(out / self.eval_file, self.eval_metrics, self.evals)
         if self.plot and self.panels:
             plot(out / "curve.png", self.rows, self.panels, title=self.curve_title(done),
-                 x=self.curve_x or self.metrics[0], evals=self.evals)
+                 x=self.curve_x or self.metrics[0], evals=self.evals, unit=self.unit)
         runfolder.write_run_json(out, {"command": self.command, "method": self.method, f"{self.unit}s_done": done,
                                        "wall_s": round(self.wall, 1), "config": self.cfg.to_dict()})
 
