@@ -62,6 +62,8 @@ STRONGEST = {"global_reward": "eq4", "use_position": True, "mixer_robot_tokens":
              "global_decode": "sample"}
 STATIC_DECODES = ("argmax", "sample", f"best-of-{N_SAMPLES}")
 DYNAMIC_DECODES = ("argmax", f"best-of-{N_SAMPLES}")
+#: The variant suffix of a per-instance run scored on the held-out instances instead of its own.
+HELD_OUT = " (held-out)"
 COLUMNS = ("arm", "variant", "family", "seed", "instances", "total", "return", "dis_cost", "optimum", "eval_s")
 
 
@@ -218,17 +220,20 @@ def evaluate_all(budget: B.Budget, arms: Sequence[str] | None = None, echo=lambd
             echo(f"{run.key}: not finished, left out")
             continue
         r = BY_ARM[run.arm]
-        insts = instances_of(r, budget)
-        opt = optimum(insts, Path(budget.runs_dir) / EXPERIMENT / f"optimum-{r.family}.json")
-        for decode in r.decodes:
-            t0 = time.perf_counter()
-            m = evaluate(r, ckpt, decode, insts)
-            vals = [opt[i.name] for i in insts if i.name in opt]
-            rows.append({"arm": run.arm, "variant": decode, "family": r.family, "seed": run.seed,
-                         "instances": len(insts), **m,
-                         "optimum": statistics.fmean(vals) if len(vals) == len(insts) else math.nan,
-                         "eval_s": time.perf_counter() - t0})
-            echo(f"{run.key} {decode}: total {m['total']:.1f} ({rows[-1]['eval_s']:.0f} s)")
+        sets = [("", instances_of(r, budget))]
+        if r.instance is not None:  # beside its own instance, the held-out set (generalization)
+            sets.append((HELD_OUT, instances_of(BY_ARM["paper"], budget)))
+        for suffix, insts in sets:
+            opt = optimum(insts, Path(budget.runs_dir) / EXPERIMENT / f"optimum-{r.family}.json")
+            for decode in r.decodes:
+                t0 = time.perf_counter()
+                m = evaluate(r, ckpt, decode, insts)
+                vals = [opt[i.name] for i in insts if i.name in opt]
+                rows.append({"arm": run.arm, "variant": decode + suffix, "family": r.family, "seed": run.seed,
+                             "instances": len(insts), **m,
+                             "optimum": statistics.fmean(vals) if len(vals) == len(insts) else math.nan,
+                             "eval_s": time.perf_counter() - t0})
+                echo(f"{run.key} {decode + suffix}: total {m['total']:.1f} ({rows[-1]['eval_s']:.0f} s)")
     return rows
 
 
@@ -309,7 +314,7 @@ def markdown(out: Path) -> list[str]:
         L.append(f"\nReferences on {fam} (the held-out instances, means): " + "; ".join(parts) + ".")
     L += ["", "Readings: " + "; ".join(f"**{r.arm}**: {r.title}" for r in READINGS if not r.arm.startswith("per-"))
           + f"; **per-instance**: trained on held-out instance i itself (i = {', '.join(map(str, PER_INSTANCE))}), "
-          "scored on it."]
+          f"scored on it (rows '{HELD_OUT.strip()}': the same checkpoints on all the held-out instances)."]
     return L
 
 

@@ -42,7 +42,9 @@ def test_report_rows_and_references(tiny):
     for arm in ARMS.split(","):
         decodes = RD.BY_ARM[arm].decodes
         assert {(arm, d, s) for d in decodes for s in (0, 1)} <= got, arm
-    assert all(r["instances"] == 1 for r in rows)
+    assert all(r["instances"] == 1 for r in rows)  # (tiny: one held-out instance)
+    held = [r for r in rows if r["variant"].endswith(RD.HELD_OUT)]
+    assert {r["arm"] for r in held} == {"per-instance-s0"} and len(held) == 2 * len(RD.STATIC_DECODES)
     refs = json.loads((out / "readings-references.json").read_text())
     assert set(refs) == {"paper-table2", "paper-table2-tied"}
     assert "blind" in refs["paper-table2"] and "blind" not in refs["paper-table2-tied"]
