@@ -117,9 +117,9 @@ class TrainConfig(ConfigBase):
     #: Best-of-N sample count for sampling inference.
     n_samples: int = 16
     #: SATM's task tokens also carry the robot each task went to (the critic's embedding of the
-    #: assigned robot added to the task's; the π-expected robot in the actor's loss and the soft
-    #: values). Off: the tokens are the task context alone (the paper's text). Issue 21's
-    #: "strongest reading".
+    #: assigned robot added to the task's: the replayed action in the critic's and the actor's
+    #: loss, π's most probable robot in a next state's soft value). Off: the tokens are the task
+    #: context alone (the paper's text). Issue 21's "strongest reading".
     mixer_robot_tokens: bool = False
     #: The Global layer's α tuned to a target entropy (SAC's automatic temperature, in its
     #: discrete form): the mean per-task entropy of π is driven to ``target_entropy`` × log M
@@ -183,6 +183,9 @@ class TrainConfig(ConfigBase):
             v, hi = getattr(self, name), BOUNDS[name]
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
                 raise InputError(name, f"expected an integer in [{lo}, {hi}], got {v!r}"[:200])
+        if self.target_entropy > 0 and self.alpha <= 0:
+            raise InputError("alpha", "a tuned α (target_entropy > 0) starts at alpha, which must be > 0, got "
+                                      f"{self.alpha!r}")
         need = replay_bytes(self)
         if need > MAX_REPLAY_BYTES:
             raise InputError("buffer_size", f"the replay buffers would take {need / 2**30:.1f} GiB at capacity "

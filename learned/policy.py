@@ -360,17 +360,19 @@ class ThreeLayerPolicy:
 def round_value(snapshot: Snapshot, routes: Sequence[Sequence[int]]) -> float:
     """Eq. 4 of one round's plan as the snapshot sees it: per robot with a route (indices into
     ``snapshot.tasks``, robot i = ``snapshot.robots[i]``), its tasks' rewards, minus its
-    activation cost unless deployed, minus the distance cost of the path from where it stands
-    (back to its start with ``return_to_start``)."""
+    activation cost unless deployed, minus the distance cost of the path from where it stands.
+    With ``return_to_start`` the path ends at the robot's start, less the leg home from where it
+    stands, which the simulator charges whether or not the robot is routed (0 for a robot still
+    at its start)."""
     txy = snapshot.task_positions()
     total = 0.0
     for robot, route in zip(snapshot.robots, routes):
         if not route:
             continue
         pts = [robot.position, *(tuple(txy[j]) for j in route)]
-        if snapshot.return_to_start:
-            pts.append(robot.start)
         length = sum(snapshot.leg(a, b) for a, b in zip(pts[:-1], pts[1:]))
+        if snapshot.return_to_start:  # the way home is charged either way: count only the change
+            length += snapshot.leg(pts[-1], robot.start) - snapshot.leg(robot.position, robot.start)
         total += (sum(snapshot.tasks[j].reward for j in route) - (0.0 if robot.deployed else robot.activation_cost)
                   - snapshot.distance_cost * length)
     return total

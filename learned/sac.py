@@ -34,14 +34,16 @@ from learned.nets import entropy
 def global_soft_value(actor: AllocationActor, critic: AllocationCritic, mixer: SATM, robots, tasks,
                       robot_mask, task_mask, alpha: float, robot_tokens: bool = False) -> torch.Tensor:
     """SATM(Σ_a π(a|s)·(Q(s, a) − α log π(a|s))) ``[B]`` (the soft state value); with
-    ``robot_tokens`` SATM's tokens carry the π-expected robot (:func:`robot_context`)."""
-    logp = torch.log_softmax(actor(robots, tasks, robot_mask, task_mask), -1)
+    ``robot_tokens`` SATM's tokens carry each task's most probable robot under π (a one-hot
+    token, like the taken actions the mixer is trained on; :func:`robot_context`)."""
+    logits = actor(robots, tasks, robot_mask, task_mask)
+    logp = torch.log_softmax(logits, -1)
     q, ctx, e_o = critic.embed(robots, tasks)
     valid = allocation_mask(robot_mask, task_mask)
     p = logp.exp().masked_fill(~valid, 0.0)
     v = (p * (q - alpha * logp)).masked_fill(~valid, 0.0).sum(-1)
     if robot_tokens:
-        ctx = robot_context(ctx, e_o, probs=p)
+        ctx = robot_context(ctx, e_o, action=logits.argmax(-1))
     return mixer(v, ctx, task_mask)
 
 
@@ -82,15 +84,15 @@ def global_actor_loss(actor: AllocationActor, critic: AllocationCritic, mixer: S
                       alpha: float, robot_tokens: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
     """Eq. 9 -> (loss, mean entropy per task). Critic values are held fixed; gradients
     reach the actor through π (and SATM's input), never the critic's parameters. With
-    ``robot_tokens`` SATM's weights see the π-expected robot of each task (π held fixed
-    there, as the weights are)."""
+    ``robot_tokens`` SATM's weights see the robot each task went to in the replayed
+    transition (the tokens the critic loss trains the mixer on)."""
     logits = actor(batch["robots"], batch["tasks"], batch["robot_mask"], batch["task_mask"])
     logp = torch.log_softmax(logits, -1)
     valid = allocation_mask(batch["robot_mask"], batch["task_mask"])
     with torch.no_grad():  # SATM's weights depend on the (fixed) context only: no gradient through them
         q, ctx, e_o = critic.embed(batch["robots"], batch["tasks"])
         if robot_tokens:
-            ctx = robot_context(ctx, e_o, probs=logp.exp().masked_fill(~valid, 0.0))
+            ctx = robot_context(ctx, e_o, action=batch["action"])
         w, b = mixer.weights(ctx, batch["task_mask"])
     expected_q = (logp.exp() * q).masked_fill(~valid, 0.0).sum(-1)  # [B, N]
     h = entropy(logp, valid).masked_fill(~batch["task_mask"], 0.0)  # [B, N]

@@ -435,7 +435,8 @@ class ThreeLayerLoop(Loop):
         """The networks of another run (shapes checked against the config); optimisers and
         buffers start empty (few-shot fine-tuning, paper.generalization)."""
         for name, net in checkpoint.load(init, expected=self.cfg)[1].items():
-            self.nets[name].load_state_dict(net.state_dict())
+            if name in self.nets:  # (a tuned α of the init run is not carried into a fixed-α run)
+                self.nets[name].load_state_dict(net.state_dict())
 
     def act(self, first: int, count: int) -> list[dict[str, Any]]:
         gbuf, sbuf = self.buffers["global_buffer"], self.buffers["selection_buffer"]

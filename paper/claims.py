@@ -50,9 +50,10 @@ std over seeds.
   (paper/ceiling.py) bounds in expectation every allocator that never sees positions; the unit is
   the instance: 95 % t interval of its mean over the family's instances wholly below the paper's figure:
   **refuted**; wholly above: **reproduced**; else **inconclusive**.
-- *A reading reaches the paper's figure* (new; R.*, paper/readings.py): each training seed's mean total return over
-  the held-out instances (best-of-16 decode) is one value; 95 % t interval of their mean wholly below 263.5:
-  **refuted**; wholly above: **reproduced**; else **inconclusive**.
+- *A reading reaches the paper's figure* (new; R.*, paper/readings.py): each training seed's share of the proven
+  optimum on the reading's own instances (best-of-16 decode) is one value, the paper's being 263.5 / 278.4 (our
+  calibrated family's mean optimum); non-inferiority with the 5 % margin: the 95 % t interval of the mean share
+  wholly ≥ 95 % of the paper's: **reproduced**; wholly below it: **refuted**; else **inconclusive**.
 - Missing runs, modes or fewer than 2 seeds: **not testable**.
 - A smoke budget (`tiny`) runs the pipeline only: its verdicts are printed as `smoke: …`, never as results.
 """

@@ -11,7 +11,7 @@ decodes of its checkpoint:
   ``best-of-16`` (the greedy plan and 16 draws in both layers, the best by eq. 4).
 - ``multi-round``: Env A through the simulator (``env = "dynamic"`` on paper-table2's
   instances: leftover tasks are re-allocated as robots come free, §3 "multiple allocations may
-  occur"); TD critic. Decodes ``argmax`` and ``best-of-16`` (per round, by the round's eq. 4).
+  occur"); TD critic. Decodes as above, per round (best-of-16 by the round's eq. 4).
 - ``per-instance-s<i>``: trained on the evaluated scenario itself (every episode is held-out
   instance i, as the paper's training curves are per scenario); evaluated on that instance
   (its curve still shows the ten held-out instances: generalization beside it).
@@ -61,7 +61,7 @@ N_SAMPLES = 16
 STRONGEST = {"global_reward": "eq4", "use_position": True, "mixer_robot_tokens": True, "target_entropy": 0.3,
              "global_decode": "sample"}
 STATIC_DECODES = ("argmax", "sample", f"best-of-{N_SAMPLES}")
-DYNAMIC_DECODES = ("argmax", f"best-of-{N_SAMPLES}")
+DYNAMIC_DECODES = STATIC_DECODES  # (per round: one draw k ~ π, or the best of the greedy plan and N draws)
 #: The variant suffix of a per-instance run scored on the held-out instances instead of its own.
 HELD_OUT = " (held-out)"
 COLUMNS = ("arm", "variant", "family", "seed", "instances", "total", "return", "dis_cost", "optimum", "eval_s")
@@ -173,7 +173,7 @@ def optimum(insts: Sequence[Any], cache: Path, time_limit: float = 120.0) -> dic
     data = json.loads(cache.read_text()) if cache.is_file() else {}
     changed = False
     for inst in insts:
-        if inst.name in data:
+        if data.get(inst.name, {}).get("optimal"):
             continue
         sol, _ = solve("milp", inst, time_limit=time_limit, seed=0)
         data[inst.name] = {"objective": sol.objective, "optimal": bool(sol.optimal)}
@@ -221,8 +221,10 @@ def evaluate_all(budget: B.Budget, arms: Sequence[str] | None = None, echo=lambd
             continue
         r = BY_ARM[run.arm]
         sets = [("", instances_of(r, budget))]
-        if r.instance is not None:  # beside its own instance, the held-out set (generalization)
-            sets.append((HELD_OUT, instances_of(BY_ARM["paper"], budget)))
+        if r.instance is not None:  # beside its own instance, the other held-out ones (generalization)
+            others = [i for i in instances_of(BY_ARM["paper"], budget) if not i.name.endswith(f"-s{r.instance}")]
+            if others:
+                sets.append((HELD_OUT, others))
         for suffix, insts in sets:
             opt = optimum(insts, Path(budget.runs_dir) / EXPERIMENT / f"optimum-{r.family}.json")
             for decode in r.decodes:
@@ -250,44 +252,61 @@ def read_csv(path: Path) -> list[dict[str, Any]]:
 
 # ------------------------------------------------------------------ summary, markdown, claims
 def summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """Per (arm, variant): the seeds' totals (each a mean over the instances), their mean and
-    sample std, the optimum and the share of it. Per-instance arms are pooled over their
-    instances as ``per-instance`` (one value per seed: the mean over the instances)."""
-    groups: dict[tuple[str, str], dict[int, list[tuple[float, float]]]] = {}
+    """Per (arm, variant): each seed's total (its mean over the instances) and its share of the
+    optimum on the same instances; their means and sample stds. Per-instance arms are pooled as
+    ``per-instance`` (a seed's value: its mean over the instances), only over the seeds every
+    per-instance arm finished (a seed short of one would mix other instances and optima)."""
+    groups: dict[tuple[str, str], dict[int, dict[str, tuple[float, float]]]] = {}
     for r in rows:
         arm = "per-instance" if r["arm"].startswith("per-instance-") else r["arm"]
-        groups.setdefault((arm, r["variant"]), {}).setdefault(int(r["seed"]), []).append((r["total"], r["optimum"]))
+        groups.setdefault((arm, r["variant"]), {}).setdefault(int(r["seed"]), {})[r["arm"]] = (r["total"],
+                                                                                             r["optimum"])
     out = []
     for (arm, variant), by_seed in groups.items():
-        totals = [statistics.fmean(t for t, _ in v) for v in by_seed.values()]
-        opts = [statistics.fmean(o for _, o in v) for v in by_seed.values()]
+        if arm == "per-instance":
+            by_seed = {s: v for s, v in by_seed.items() if len(v) == len(PER_INSTANCE)}
+            if not by_seed:
+                continue
+        totals = [statistics.fmean(t for t, _ in v.values()) for v in by_seed.values()]
+        opts = [statistics.fmean(o for _, o in v.values()) for v in by_seed.values()]
+        shares = [t / o if o and not math.isnan(o) else math.nan for t, o in zip(totals, opts)]
         mean, std, n = stats.mean_std(totals)
         opt = statistics.fmean(opts)
         out.append({"arm": arm, "variant": variant, "seeds": n, "total_mean": mean, "total_std": std,
-                    "seed_totals": totals, "optimum": opt, "pct": 100.0 * mean / opt if opt else math.nan,
+                    "seed_totals": totals, "seed_shares": shares, "optimum": opt,
+                    "pct": 100.0 * mean / opt if opt else math.nan,
                     "family": TIED if arm.startswith("tied") else FAMILY})
     order = {r.arm: i for i, r in enumerate(READINGS)}
     order["per-instance"] = order["per-instance-s0"]
     return sorted(out, key=lambda s: (order.get(s["arm"], 99), s["variant"]))
 
 
-def verdict(totals: Sequence[float], paper: float = PAPER_TOTAL) -> tuple[str, str]:
-    """The reading reaches the paper's total? One-sample 95 % t interval of the seed totals
-    against ``paper``: wholly below: refuted; wholly above: reproduced; else inconclusive;
+#: The paper's Table 2 figure as a share of our calibrated family's mean proven optimum
+#: (paper-table2 seeds 0–9: 278.4): what a reading must reach on its own instances.
+PAPER_SHARE = PAPER_TOTAL / 278.4
+
+
+def verdict(shares: Sequence[float], target: float = PAPER_SHARE,
+            margin: float = stats.EQUIVALENCE_MARGIN) -> tuple[str, str]:
+    """Does the reading reach the paper's score? Each seed's share of the optimum on its own
+    instances is one value (the families' optima differ, so shares, not totals, are compared);
+    non-inferiority with the equivalence margin: the 95 % t interval of their mean wholly at
+    or above (1 − margin) × target: reproduced; wholly below it: refuted; else inconclusive;
     fewer than 2 seeds: not testable."""
     from mrta_opt.bench.spread import t975
 
-    vals = stats.clean(totals)
+    vals = stats.clean(shares)
     if len(vals) < 2:
         return stats.NOT_TESTABLE, f"{len(vals)} seed(s) finished"
     mean, std, n = stats.mean_std(vals)
     half = t975(n - 1) * std / math.sqrt(n)
-    lo, hi = mean - half, mean + half
-    text = f"95 % t interval over {n} seeds {lo:.1f} … {hi:.1f} against {paper:g}"
-    if hi < paper:
-        return stats.REFUTED, text
-    if lo > paper:
+    lo, hi, bar = mean - half, mean + half, (1 - margin) * target
+    text = (f"95 % t interval over {n} seeds of the share of the optimum {100 * lo:.1f} … {100 * hi:.1f} % against "
+            f"{100 * bar:.1f} % ({100 * (1 - margin):.0f} % of the paper's {100 * target:.1f} %)")
+    if lo >= bar:
         return stats.REPRODUCED, text
+    if hi < bar:
+        return stats.REFUTED, text
     return stats.INCONCLUSIVE, text
 
 
@@ -324,8 +343,9 @@ def _references(out: Path) -> dict[str, dict[str, float]]:
 
 
 def claim_rows(out: Path) -> list[dict[str, Any]]:
-    """claims.md rows: per reading (its best-of-16 decode, the strongest of its decodes by
-    construction of best-of-N), does it reach the paper's 263.5 on its family?"""
+    """claims.md rows: per reading, with its best-of-16 decode (the paper's sampled decode, the
+    best of the greedy plan and 16 draws kept), does it reach the paper's score (as a share of
+    the optimum, :func:`verdict`) on its family?"""
     rows = read_csv(out / "readings.csv")
     if not rows:
         return []
@@ -333,13 +353,14 @@ def claim_rows(out: Path) -> list[dict[str, Any]]:
     for s in summary(rows):
         if s["variant"] != f"best-of-{N_SAMPLES}":
             continue
-        v, why = verdict(s["seed_totals"])
+        v, why = verdict(s["seed_shares"])
         claims.append({
             "id": f"R.{s['arm']}", "figure": "Table 2", "experiment": "table2",
             "claim": f"Env A: three-layer reaches {PAPER_TOTAL:g} under the reading '{s['arm']}'",
             "paper": f"{PAPER_TOTAL:g} (Table 2, Env A)",
             "ours": f"{s['family']}: {s['total_mean']:.1f} ± {s['total_std']:.1f} over {s['seeds']} seeds, best-of-"
-                    f"{N_SAMPLES} ({s['pct']:.1f} % of the optimum {s['optimum']:.1f})",
+                    f"{N_SAMPLES} ({s['pct']:.1f} % of the optimum {s['optimum']:.1f}; the paper: "
+                    f"{100 * PAPER_SHARE:.1f} %)",
             "verdict": v, "reason": why + " (readings.csv; paper/readings.py)",
             "budget": "1000 episodes per run (paper: 1000); readings.md"})
     return claims
@@ -357,7 +378,8 @@ def report(budget: B.Budget, out: Path, arms: Sequence[str] | None = None, echo=
         insts = instances_of(reading, budget)
         opt = optimum(insts, Path(budget.runs_dir) / EXPERIMENT / f"optimum-{fam}.json")
         ceil = ceilings(insts, Path(budget.runs_dir) / EXPERIMENT / f"ceilings-{fam}.json", blind=fam == FAMILY)
-        ref = {"optimum": statistics.fmean(opt[i.name] for i in insts),
+        ref = {"optimum": statistics.fmean(opt[i.name] for i in insts) if all(i.name in opt for i in insts)
+               else math.nan,
                "eq13_neutral": statistics.fmean(ceil[i.name]["eq13_neutral"] for i in insts)}
         if fam == FAMILY:
             ref["blind"] = statistics.fmean(ceil[i.name]["blind"] for i in insts)

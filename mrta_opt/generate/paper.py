@@ -334,7 +334,7 @@ class _TaskShift:
 
 
 @dataclass(frozen=True)
-class ShiftOptions(StaticOptions, _TaskShift):
+class ShiftOptions(_TaskShift, StaticOptions):
     """paper-static (the source scenario) with its tasks and/or its robots replaced.
 
     Tasks: :class:`_TaskShift`. Robots: the capacity weight of a robot's rich resource is
@@ -378,7 +378,7 @@ NEW_ARRIVALS = dict(interval=15.0)
 
 
 @dataclass(frozen=True)
-class DynamicShiftOptions(DynamicOptions, _TaskShift):
+class DynamicShiftOptions(_TaskShift, DynamicOptions):
     """paper-dynamic (Env B's source scenario) with its tasks and/or robots replaced, as
     :class:`ShiftOptions` does for paper-static; the robots' change also includes their
     appearance frequency (``interval``, paper-dynamic: 30), as §5.2 describes."""

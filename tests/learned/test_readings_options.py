@@ -160,3 +160,21 @@ def test_best_of_n_per_round_never_scores_a_round_below_its_greedy_candidate(tmp
     assert v_best >= v_greedy - 1e-9
     # a whole episode runs, and the same seed repeats it
     assert simulate(inst, best, seed=3).return_ == simulate(inst, best, seed=3).return_
+
+
+def test_round_value_with_return_to_start_counts_only_the_change_of_the_way_home():
+    """A deployed robot away from its start pays its way home whether or not it is routed (the
+    simulator charges it when the robot leaves), so a route is charged only the extra distance."""
+    import dataclasses
+
+    from mrta_opt.distance import leg
+
+    inst = generate("paper-table2", n=6, m=2, seed=1)
+    snap = Simulator(inst, seed=0).reset()
+    r0 = dataclasses.replace(snap.robots[0], deployed=True, position=(3.0, 4.0), start=(10.0, 10.0))
+    snap = dataclasses.replace(snap, robots=(r0, *snap.robots[1:]), return_to_start=True, source=None)
+    task = snap.tasks[2]
+    home = leg(r0.position, r0.start)
+    extra = leg(r0.position, task.position) + leg(task.position, r0.start) - home
+    assert round_value(snap, [[2], []]) == pytest.approx(task.reward - snap.distance_cost * extra)
+    assert round_value(snap, [[], []]) == 0.0

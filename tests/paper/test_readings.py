@@ -42,9 +42,8 @@ def test_report_rows_and_references(tiny):
     for arm in ARMS.split(","):
         decodes = RD.BY_ARM[arm].decodes
         assert {(arm, d, s) for d in decodes for s in (0, 1)} <= got, arm
-    assert all(r["instances"] == 1 for r in rows)  # (tiny: one held-out instance)
-    held = [r for r in rows if r["variant"].endswith(RD.HELD_OUT)]
-    assert {r["arm"] for r in held} == {"per-instance-s0"} and len(held) == 2 * len(RD.STATIC_DECODES)
+    assert all(r["instances"] == 1 for r in rows)  # (tiny: one held-out instance, the per-instance run's own)
+    assert not any(r["variant"].endswith(RD.HELD_OUT) for r in rows)  # no other held-out instance to score on
     refs = json.loads((out / "readings-references.json").read_text())
     assert set(refs) == {"paper-table2", "paper-table2-tied"}
     assert "blind" in refs["paper-table2"] and "blind" not in refs["paper-table2-tied"]
@@ -60,19 +59,37 @@ def test_report_rows_and_references(tiny):
     assert again == got
 
 
+def test_per_instance_runs_are_also_scored_on_the_other_held_out_instances(tiny):
+    from paper import budget as B
+
+    runs, _ = tiny
+    budget = B.TINY.replace(runs_dir=str(runs), eval_instances=3)
+    rows = RD.evaluate_all(budget, ["per-instance-s0"])
+    own = [r for r in rows if not r["variant"].endswith(RD.HELD_OUT)]
+    held = [r for r in rows if r["variant"].endswith(RD.HELD_OUT)]
+    assert {r["instances"] for r in own} == {1} and {r["instances"] for r in held} == {2}  # seeds 1, 2: not 0
+    assert {r["variant"] for r in held} == {d + RD.HELD_OUT for d in RD.STATIC_DECODES}
+    assert len(held) == len(RD.STATIC_DECODES) * 2  # two training seeds
+
+
 def test_claim_rows_cite_the_best_of_n_decode(tiny):
     _, out = tiny
     claims = RD.claim_rows(out)
-    assert {c["id"] for c in claims} == {f"R.{a}" for a in ("paper", "strongest", "per-instance", "tied")}
+    # per-instance pools a seed only when every per-instance arm has it: only s0 was trained here
+    assert {c["id"] for c in claims} == {f"R.{a}" for a in ("paper", "strongest", "tied")}
     assert all(c["verdict"] in stats.VERDICTS for c in claims)
 
 
-@pytest.mark.parametrize("totals,verdict", [([100.0, 110.0, 105.0], stats.REFUTED),
-                                            ([300.0, 310.0, 305.0], stats.REPRODUCED),
-                                            ([200.0, 330.0, 260.0], stats.INCONCLUSIVE),
-                                            ([263.5], stats.NOT_TESTABLE)])
-def test_verdict_rule_gives_each_verdict(totals, verdict):
-    assert RD.verdict(totals)[0] == verdict
+@pytest.mark.parametrize("shares,verdict", [([0.30, 0.35, 0.32], stats.REFUTED),
+                                            ([0.95, 0.96, 0.97], stats.REPRODUCED),
+                                            ([0.93, 0.95, 0.94], stats.REPRODUCED),  # below the paper's, non-inferior
+                                            ([0.60, 1.00, 0.90], stats.INCONCLUSIVE),
+                                            ([0.95], stats.NOT_TESTABLE)])
+def test_verdict_rule_gives_each_verdict(shares, verdict):
+    """Non-inferiority of the seeds' share of the optimum against 95 % of the paper's share
+    (263.5 / 278.4): a reading exactly at the paper's score can be reproduced."""
+    assert RD.verdict(shares)[0] == verdict
+    assert RD.verdict([RD.PAPER_SHARE] * 3)[0] == stats.REPRODUCED
 
 
 def test_bad_arguments_are_one_line(capsys):
