@@ -97,13 +97,17 @@ BY_ARM = {r.arm: r for r in READINGS}
 
 def runs(budget: B.Budget, arms: Sequence[str] | None = None) -> list[R.Run]:
     """The training runs of ``arms`` (default every reading), every budget seed."""
+    def run(r: Reading, seed: int) -> R.Run:
+        return R.make_run(budget, EXPERIMENT, r.arm, seed, env=r.env, family=r.family, changes=dict(r.changes),
+                          episodes=budget.episodes_of("table2-A"))
+
     out = []
     for r in READINGS:
-        if arms is not None and r.arm not in arms:
-            continue
-        for seed in budget.seeds:
-            out.append(R.make_run(budget, EXPERIMENT, r.arm, seed, env=r.env, family=r.family,
-                                  changes=dict(r.changes), episodes=budget.episodes_of("table2-A")))
+        if (arms is None or r.arm in arms) and r.instance is None:
+            out += [run(r, seed) for seed in budget.seeds]
+        elif r.arm == f"per-instance-s{PER_INSTANCE[0]}":  # seed-major: a seed is complete (pooled) sooner
+            out += [run(BY_ARM[f"per-instance-s{i}"], seed) for seed in budget.seeds for i in PER_INSTANCE
+                    if arms is None or f"per-instance-s{i}" in arms]
     return out
 
 
