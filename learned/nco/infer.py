@@ -1,10 +1,16 @@
-"""Inference: the encoder once in torch (one thread), then the decoder in numpy with cached
-projections, for A rollouts of one instance at a time (A = augmentations × starts × samples).
+"""Inference: the encoder once in torch (one thread), then the decoder without torch, in
+float64, for A rollouts of one instance at a time (A = augmentations × starts × samples).
 
 The decoder is the torch one (:mod:`learned.nco.model`, the state and terms of
-:mod:`learned.nco.construct`) in float64: the per-instance projections are computed once, and
-every step recomputes each robot's query, since the fleet state in it changes with every move
-(greedy decisions match the torch decoder's; tests/learned/test_nco.py checks it).
+:mod:`learned.nco.construct`): the per-instance projections are computed once, and every step
+recomputes each robot's query, since the fleet state in it changes with every move. Two
+engines take the same decisions (greedy decisions match the torch decoder's;
+tests/learned/test_nco.py checks both): ``"numba"`` (the default), the compiled step loop of
+:mod:`learned.nco.decode_jit`, one rollout and one robot at a time, and ``"numpy"``, the
+reference, whole ``[A, m, n]`` arrays per step (:class:`_Step`, :func:`decode_numpy`). Moves
+whose logits are equal in exact arithmetic (interchangeable robots; two robots whose one open
+task is the same) go to the lowest index in the compiled loop, where the reference's BLAS
+rounding (~1e-15) picks one.
 """
 
 from __future__ import annotations
@@ -160,16 +166,127 @@ class _Step:
         return np.where(mask, uu, -np.inf)
 
 
+ENGINES = ("numba", "numpy")
+#: a deadline is checked between runs of the compiled step loop; a run's step count doubles
+#: while one run takes less than this many seconds
+CHUNK_S = 1e-3
+
+
 def decode(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which: np.ndarray,
            sample: np.ndarray, first: np.ndarray | None = None,
-           rng: np.random.Generator | None = None, deadline: float | None = None) -> list[list[list[int]]]:
+           rng: np.random.Generator | None = None, deadline: float | None = None,
+           engine: str = "numba") -> list[list[list[int]]]:
     """Decode ``len(which)`` rollouts; rollout a uses projection row ``which[a]``, samples its
     moves when ``sample[a]`` (else argmax), and takes the first move ``first[a]`` (a flat index
     into robots × (tasks ∪ {end})) when given and >= 0. Returns index routes per rollout.
 
-    Past ``deadline`` (a ``time.perf_counter()`` value, checked before each step) the rollouts
-    stop where they are: their routes so far are feasible (capacity and each task once hold
-    after every step) but unfinished."""
+    Past ``deadline`` (a ``time.perf_counter()`` value, checked before each step when sampling,
+    else between runs of steps of at most ~:data:`CHUNK_S` seconds) the rollouts stop where they
+    are: their routes so far are feasible (capacity and each task once hold after every step)
+    but unfinished. ``engine``: ``"numba"`` (the compiled loop of :mod:`learned.nco.decode_jit`)
+    or ``"numpy"`` (the reference, :func:`decode_numpy`); both take the same decisions."""
+    if engine == "numpy":
+        return decode_numpy(enc, pre, w, which=which, sample=sample, first=first, rng=rng, deadline=deadline)
+    if engine != "numba":
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    from learned.nco import decode_jit
+
+    A = len(which)
+    n, m = enc.task.shape[0], enc.robot.shape[0]
+    c = jit_consts(enc, pre, w)
+    demand = c["demand"]
+    served = np.zeros((A, n), bool)
+    rem = np.broadcast_to(enc.capacity.astype(np.float64), (A, m, enc.capacity.shape[1])).copy()
+    cur = np.broadcast_to(np.arange(m, dtype=np.int64) + n, (A, m)).copy()
+    used = np.zeros((A, m), bool)
+    ended = np.zeros((A, m), bool)
+    fit = np.zeros((A, m, n), bool)
+    route = np.zeros((A, m, n), np.int64)
+    route_len = np.zeros((A, m), np.int64)
+    any_sample = bool(np.any(sample)) and rng is not None
+    which = np.ascontiguousarray(which, dtype=np.int64)
+    sample = np.ascontiguousarray(sample, dtype=np.bool_)
+    first = np.full(A, -1, np.int64) if first is None else np.ascontiguousarray(first, dtype=np.int64)
+    no_noise = np.zeros((0, m * (n + 1)))
+    consts = (demand, any_sample, c["q_robot"], c["q_node"], c["w_state_t"], c["b_state"], c["kg_t"], c["vg"],
+              c["wk"], c["e_end"], c["b_end"], c["base"], c["legs"], c["lens"], c["leg_rt"], c["act0"], c["tw"],
+              c["closed"], c["heads"])
+    state = (served, rem, cur, used, ended, fit, route, route_len)
+    step = 0
+    if any_sample:
+        while deadline is None or time.perf_counter() < deadline:
+            if decode_jit.update(served, rem, ended, fit, demand) == 0:
+                break
+            noise = rng.gumbel(size=(A, m * (n + 1)))
+            decode_jit.run(1, step, noise, sample, first, which, *state, *consts)
+            step += 1
+    elif deadline is None:
+        _, done = decode_jit.run(n + m + 1, 0, no_noise, sample, first, which, *state, *consts)
+        assert done
+    else:
+        chunk = 1
+        while time.perf_counter() < deadline:
+            t0 = time.perf_counter()
+            steps, done = decode_jit.run(chunk, step, no_noise, sample, first, which, *state, *consts)
+            step += steps
+            if done:
+                break
+            if time.perf_counter() - t0 < CHUNK_S:
+                chunk *= 2
+    return [[route[a, r, :route_len[a, r]].tolist() for r in range(m)] for a in range(A)]
+
+
+def jit_consts(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights) -> dict:
+    """The compiled decoder's per-encoding arrays (float64, C order; the reference's
+    :class:`_Step` terms, with the glimpse's output projection folded into the logit keys:
+    ``wk = w_outᵀ · k_logitᵀ [T, d, n]`` and ``e_end = w_outᵀ · k_end``)."""
+    from learned.nco import decode_jit
+
+    T, n, d = pre["k_glimpse"].shape
+    H = w.heads
+    f = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
+    w_out_t = f(w.w_out.T)
+    leg_rt = f(enc.leg_rt)
+    closed = float(enc.closed)
+    return {"demand": f(enc.demand), "q_robot": f(pre["q_robot"]), "q_node": f(pre["q_node"]),
+            "w_state_t": f(w.w_state.T), "b_state": f(w.b_state),
+            "kg_t": f(pre["k_glimpse"].reshape(T, n, H, d // H).transpose(0, 2, 3, 1)),
+            "vg": f(pre["v_glimpse"].reshape(T, n, H, d // H).transpose(0, 2, 1, 3)),
+            "wk": decode_jit.fold_out(f(pre["k_logit"]), f(w.w_out)), "e_end": f(w_out_t @ w.k_end),
+            "b_end": float(w.b_end),
+            "base": f(w.terms[0] * enc.reward.astype(np.float64)[None, :] + w.terms[3] * closed * leg_rt),
+            "legs": f(np.concatenate([enc.leg_tt, enc.leg_rt], axis=0)),
+            "lens": f(np.concatenate([enc.len_tt, enc.len_rt], axis=0)), "leg_rt": leg_rt,
+            "act0": f(enc.activation), "tw": f(w.terms), "closed": closed, "heads": int(H)}
+
+
+def first_logits(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, engine: str = "numba") -> np.ndarray:
+    """Step-0 logits ``[A, m·(n+1)]`` of every projection row (masked moves are -inf)."""
+    if engine == "numpy":
+        return first_logits_numpy(enc, pre, w)
+    if engine != "numba":
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    from learned.nco import decode_jit
+
+    A = pre["q_robot"].shape[0]
+    n, m = enc.task.shape[0], enc.robot.shape[0]
+    c = jit_consts(enc, pre, w)
+    out = np.empty((A, m * (n + 1)))
+    rem = np.broadcast_to(enc.capacity.astype(np.float64), (A, m, enc.capacity.shape[1])).copy()
+    cur = np.broadcast_to(np.arange(m, dtype=np.int64) + n, (A, m)).copy()
+    decode_jit.first_logits(out, np.arange(A, dtype=np.int64), np.zeros((A, n), bool), rem, cur,
+                            np.zeros((A, m), bool), np.zeros((A, m), bool), np.zeros((A, m, n), bool), c["demand"],
+                            c["q_robot"], c["q_node"], c["w_state_t"], c["b_state"], c["kg_t"], c["vg"], c["wk"],
+                            c["e_end"], c["b_end"], c["base"], c["legs"], c["lens"], c["leg_rt"], c["act0"], c["tw"],
+                            c["closed"], c["heads"])
+    return out
+
+
+def decode_numpy(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which: np.ndarray,
+           sample: np.ndarray, first: np.ndarray | None = None,
+           rng: np.random.Generator | None = None, deadline: float | None = None) -> list[list[list[int]]]:
+    """The numpy reference of :func:`decode` (whole ``[A, m, n]`` arrays per step; the deadline
+    is checked before each step)."""
     A = len(which)
     n, m = enc.task.shape[0], enc.robot.shape[0]
     demand = enc.demand.astype(np.float64)
@@ -214,8 +331,9 @@ def decode(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which
     return routes
 
 
-def first_logits(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights) -> np.ndarray:
-    """Step-0 logits ``[A, m·(n+1)]`` of every projection row (masked moves are -inf)."""
+
+def first_logits_numpy(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights) -> np.ndarray:
+    """The numpy reference of :func:`first_logits`."""
     A = pre["q_robot"].shape[0]
     n, m = enc.task.shape[0], enc.robot.shape[0]
     demand, cap = enc.demand.astype(np.float64), enc.capacity.astype(np.float64)

@@ -63,15 +63,19 @@ def load(path: str | Path = ""):
 
 def _build(path: str):
     from learned.nco import checkpoint
-    from learned.nco.infer import DecoderWeights, decode, encode_many
+    from learned.nco.infer import DecoderWeights, decode, encode_many, first_logits
     from mrta_opt.generate import generate
 
     _, model, _ = checkpoint.load(path)
     weights = DecoderWeights.of(model)
-    # warm-up: torch's first forward pays one-off set-up; pay it at load, not in the first solve
+    # warm-up: torch's first forward and the compiled decoder's first calls (compilation, or
+    # reading numba's disk cache) pay one-off set-up; pay it at load, not in the first solve
     inst = generate("uniform", n=8, m=3, seed=0)
     enc, pre = encode_many(model, inst, [0])
     decode(enc, pre, weights, which=np.zeros(1, int), sample=np.zeros(1, bool))
+    decode(enc, pre, weights, which=np.zeros(1, int), sample=np.zeros(1, bool), deadline=time.perf_counter() + 60.0)
+    decode(enc, pre, weights, which=np.zeros(1, int), sample=np.ones(1, bool), rng=np.random.default_rng(0))
+    first_logits(enc, pre, weights)
     return model, weights
 
 

@@ -1,6 +1,7 @@
-"""nco: the torch reward is eq. 4, the numpy decoder is the torch decoder, masks hold every
+"""nco: the torch reward is eq. 4, the numpy decoder is the torch decoder and the compiled one the numpy one, masks hold every
 resource, training runs / resumes / repeats, checkpoints and params are checked."""
 
+import time
 
 import numpy as np
 import pytest
@@ -12,8 +13,8 @@ from mrta_opt.generate import generate
 from learned.nco import checkpoint
 from learned.nco.config import NcoConfig
 from learned.nco.features import DIHEDRAL, encode, supports
-from learned.nco.infer import DecoderWeights, decode, encode_many
-from learned.nco.plugin import NcoParams, NcoSolver, plan
+from learned.nco.infer import ENGINES, DecoderWeights, decode, encode_many, first_logits
+from learned.nco.plugin import CHECKPOINT, NcoParams, NcoSolver, plan
 from learned.nco.rollout import make_batch, rollout
 
 SMALL = NcoConfig(dim=32, layers=2, heads=4, ff=64, validation_pyvrp_iterations=10)
@@ -39,14 +40,75 @@ def test_torch_reward_is_the_evaluators_objective(inst):
             assert out.value[b, i].item() * enc.value_scale == pytest.approx(ev.objective, rel=1e-4, abs=1e-3)
 
 
+@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("inst", list(cases()), ids=lambda i: i.name)
-def test_numpy_decoder_matches_torch_greedy(inst):
+def test_numpy_decoder_matches_torch_greedy(inst, engine):
     model = checkpoint.build(SMALL, seed=1).eval()
     with torch.no_grad():
         ref = rollout(model, make_batch([encode(inst)]), 1, greedy=True, distinct_first=False).routes(0, 0, inst.m)
     enc, pre = encode_many(model, inst, [0])
-    got = decode(enc, pre, DecoderWeights.of(model), which=np.zeros(1, int), sample=np.zeros(1, bool))[0]
+    got = decode(enc, pre, DecoderWeights.of(model), which=np.zeros(1, int), sample=np.zeros(1, bool),
+                 engine=engine)[0]
     assert got == ref
+
+
+def _models():
+    yield "small", checkpoint.build(SMALL, seed=1).eval()
+    if CHECKPOINT.is_file():
+        yield "packaged", checkpoint.load(CHECKPOINT)[1]
+
+
+@pytest.mark.parametrize("inst", list(cases()) + [generate("paper-static", n=40, m=8, seed=11)], ids=lambda i: i.name)
+def test_compiled_decoder_takes_the_numpy_references_decisions(inst):
+    """Greedy ×8, multi-start, seeded sampling (mixed with greedy rows) and the deadline's
+    chunked loop: the same routes from both engines, and step-0 logits to float64 rounding."""
+    for _, model in _models():
+        w = DecoderWeights.of(model)
+        enc, pre = encode_many(model, inst, list(range(8)))
+        fa, fb = first_logits(enc, pre, w), first_logits(enc, pre, w, engine="numpy")
+        np.testing.assert_array_equal(np.isfinite(fa), np.isfinite(fb))
+        np.testing.assert_allclose(fa[np.isfinite(fa)], fb[np.isfinite(fb)], rtol=0, atol=1e-12)
+        order = np.argsort(-fb, axis=-1, kind="stable")[:, :4]
+        runs = [dict(which=np.arange(8), sample=np.zeros(8, bool)),
+                dict(which=np.repeat(np.arange(8), 3), sample=np.zeros(24, bool), first=order[:, 1:].reshape(-1)),
+                dict(which=np.arange(12) % 8, sample=np.arange(12) % 3 > 0, seed=5),
+                dict(which=np.arange(8), sample=np.zeros(8, bool), deadline=time.perf_counter() + 3600)]
+        for kw in runs:
+            seed = kw.pop("seed", None)
+            got = {e: decode(enc, pre, w, **kw, rng=None if seed is None else np.random.default_rng(seed), engine=e)
+                   for e in ENGINES}
+            assert got["numba"] == got["numpy"]
+            assert all(evaluate_indices(inst, r).feasible for r in got["numba"])
+
+
+def test_compiled_decoder_breaks_exact_ties_by_the_lowest_index():
+    """Interchangeable robots (same start, capacity, cost, and embeddings: torch's float32
+    encoder may round identical rows apart, so they are made equal here) score every move
+    alike, bit for bit, and the first of them moves (np.argmax on equal values)."""
+    base = generate("uniform", n=10, m=3, seed=8)
+    inst = base.replace(robot_pos=np.repeat(base.robot_pos[:1], 3, axis=0),
+                        capacity=np.repeat(base.capacity[:1], 3, axis=0),
+                        activation_cost=np.repeat(base.activation_cost[:1], 3))
+    model = checkpoint.build(SMALL, seed=1).eval()
+    enc, pre = encode_many(model, inst, [0])
+    pre["q_robot"][:, 1:] = pre["q_robot"][:, :1]
+    pre["q_node"][:, inst.n + 1:] = pre["q_node"][:, inst.n:inst.n + 1]
+    w = DecoderWeights.of(model)
+    u = first_logits(enc, pre, w).reshape(3, inst.n + 1)
+    np.testing.assert_array_equal(u[0], u[1])
+    np.testing.assert_array_equal(u[0], u[2])
+    best = int(u.reshape(-1).argmax())
+    assert best < inst.n  # the first robot's, a task
+    routes = decode(enc, pre, w, which=np.zeros(1, int), sample=np.zeros(1, bool))[0]
+    assert routes[0][:1] == [best]
+
+
+def test_decode_refuses_an_unknown_engine():
+    model = checkpoint.build(SMALL, seed=1).eval()
+    inst = generate("uniform", n=5, m=2, seed=0)
+    enc, pre = encode_many(model, inst, [0])
+    with pytest.raises(ValueError, match="engine"):
+        decode(enc, pre, DecoderWeights.of(model), which=np.zeros(1, int), sample=np.zeros(1, bool), engine="gpu")
 
 
 def test_distinct_first_moves_are_distinct():
