@@ -77,7 +77,13 @@ def main() -> int:
     print(f"{len(common)} instances, {cells} (instance, mode) cells, {rollouts} rollouts compared: "
           f"{len(diff)} differ")
     for name, mode in diff:
-        print(f"  differs: {name} {mode}")
+        a, b = ref[name][mode], res[name].get(mode)
+        if mode == "solver" or b is None:
+            print(f"  differs: {name} {mode}")
+            continue
+        n_diff = sum(x != y for x, y in zip(a["rollouts"], b["rollouts"]))
+        best = "the same" if a["objective"] == b["objective"] else f"{a['objective']} -> {b['objective']}"
+        print(f"  differs: {name} {mode}: {n_diff}/{len(a['rollouts'])} rollouts; best objective {best}")
     return 1 if diff else 0
 
 
