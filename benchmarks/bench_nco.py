@@ -2,10 +2,11 @@
 
     .venv/bin/python -m pytest benchmarks/bench_nco.py --benchmark-json=nco.json
 
-Latency: one solve (encoder in torch on one thread + the numpy decoder + the evaluator's
-choice of the best rollout) with learned/checkpoints/nco.pt, on ``paper-static`` n = 40,
-m = 8 (greedy and ×8) and on uniform n = 100, m = 20. Targets (issue 10): greedy <= 10 ms at
-n = 40, m = 8; ×8 <= 50 ms. Training: instances per second of one training step at the
+Latency: one solve (encoder in torch on one thread + the compiled decoder of
+learned/nco/decode_jit.py + the evaluator's choice of the best rollout) with
+learned/checkpoints/nco.pt, on ``paper-static`` n = 40, m = 8 (greedy and ×8) and on uniform
+n = 100, m = 20. Targets (issues 10, 19): greedy <= 10 ms median at n = 40, m = 8; ×8 <= 50 ms.
+benchmarks/nco_latency.py times the committed paper-static s0–s9 against an earlier decoder. Training: instances per second of one training step at the
 sizes of learned/configs/nco.toml (mean over a fixed list of steps), of one fine-tuning step
 (learned/configs/nco-finetune.toml: 32 rollouts, at least 8 instances) and of one behaviour-cloning
 step (32 committed labels of mixed sizes, teacher-forced, augmented).
