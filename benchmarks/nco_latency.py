@@ -1,8 +1,9 @@
 """Median wall time of one ``nco`` solve (``learned.nco.plugin.plan``: features, the torch
 encoder on one thread, the decoder, the evaluator's pick) on ``instances/paper-static``
-s0–s9 (n = 40, m = 8), greedy and ×8, with the committed checkpoint.
+s0–s9 (n = 40, m = 8), greedy and ×8 (``--modes``: also ×8 with 8 starts, ×8 with 8 samples
+each), with the committed checkpoint.
 
-    .venv/bin/python benchmarks/nco_latency.py [--repeats 5] [--baseline main]
+    .venv/bin/python benchmarks/nco_latency.py [--repeats 5] [--baseline main] [--modes greedy x8]
 
 ``--baseline REV`` also times the decoder of ``learned/nco/infer.py`` at git revision REV,
 interleaved with the current one solve by solve in this process (so both see the same machine
@@ -27,7 +28,8 @@ from mrta_opt.instance import Instance
 from learned.nco import infer, plugin
 
 ROOT = Path(__file__).resolve().parents[1]
-MODES = {"greedy": plugin.NcoParams(), "x8": plugin.NcoParams(augment=8)}
+MODES = {"greedy": plugin.NcoParams(), "x8": plugin.NcoParams(augment=8),
+         "x8+starts8": plugin.NcoParams(augment=8, starts=8), "x8+samples8": plugin.NcoParams(augment=8, samples=8)}
 SWAPPED = ("decode", "encode_many", "first_logits")
 
 
@@ -54,6 +56,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="passes over the 10 instances per mode")
     ap.add_argument("--baseline", help="git revision whose learned/nco/infer.py is timed beside this one")
+    ap.add_argument("--modes", nargs="*", choices=list(MODES), default=["greedy", "x8"])
     args = ap.parse_args()
     torch.set_num_threads(1)
     insts = [Instance.load(p) for p in sorted((ROOT / "instances" / "paper-static").glob("paper-static-*.json"))]
@@ -63,7 +66,8 @@ def main() -> int:
         variants = {"baseline": infer_at(args.baseline), **variants}
     plugin.load("")
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}, {os.cpu_count()} CPUs")
-    for mode, params in MODES.items():
+    for mode in args.modes:
+        params = MODES[mode]
         times: dict[str, list[float]] = {v: [] for v in variants}
         for v, mod in variants.items():  # warm-up (and compilation) outside the timing
             use(mod)
