@@ -66,7 +66,7 @@ def update(served, rem, ended, fit, demand):  # pragma: no cover
 def rollout_logits(a, row, out, clip, rem, used, ended, fit, cur, qR, qN, w_state_t, b_state, kg_t, vg, wk,
                    e_end, b_end, base, legs, lens, leg_rt, act0, tw, closed, heads):  # pragma: no cover
     """``out [m·(n+1)]``: the logits of rollout ``a`` (projection row ``row``), -inf where
-    illegal, ``C·tanh(·/C)`` when ``clip``; the reference's ``_Step.logits`` for one rollout."""
+    illegal, ``C·tanh(·/C)`` when ``clip``; the reference's ``NumpyStep.logits`` for one rollout."""
     m, n = fit.shape[1], fit.shape[2]
     K = rem.shape[2]
     d = qR.shape[2]

@@ -7,7 +7,7 @@ recomputes each robot's query, since the fleet state in it changes with every mo
 engines take the same decisions (greedy decisions match the torch decoder's;
 tests/learned/test_nco.py checks both): ``"numba"`` (the default), the compiled step loop of
 :mod:`learned.nco.decode_jit`, one rollout and one robot at a time, and ``"numpy"``, the
-reference, whole ``[A, m, n]`` arrays per step (:class:`_Step`, :func:`decode_numpy`). Moves
+reference, whole ``[A, m, n]`` arrays per step (:class:`NumpyStep`, :func:`decode_numpy`). Moves
 whose logits are equal in exact arithmetic (interchangeable robots; two robots whose one open
 task is the same) go to the lowest index in the compiled loop, where the reference's BLAS
 rounding (~1e-15) picks one.
@@ -110,7 +110,7 @@ def fleet_terms(length: np.ndarray, fit: np.ndarray) -> tuple[np.ndarray, np.nda
     return others_fit, closer
 
 
-class _Step:
+class NumpyStep:
     """The decoder's logits for A rollouts of one instance (numpy twin of
     :meth:`learned.nco.construct.Construction.logits`)."""
 
@@ -238,7 +238,7 @@ def decode(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which
 
 def jit_consts(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights) -> dict:
     """The compiled decoder's per-encoding arrays (float64, C order; the reference's
-    :class:`_Step` terms, with the glimpse's output projection folded into the logit keys:
+    :class:`NumpyStep` terms, with the glimpse's output projection folded into the logit keys:
     ``wk = w_outᵀ · k_logitᵀ [T, d, n]`` and ``e_end = w_outᵀ · k_end``)."""
     from learned.nco import decode_jit
 
@@ -290,7 +290,7 @@ def decode_numpy(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *,
     A = len(which)
     n, m = enc.task.shape[0], enc.robot.shape[0]
     demand = enc.demand.astype(np.float64)
-    step_logits = _Step(enc, pre, w, which)
+    step_logits = NumpyStep(enc, pre, w, which)
     aa = np.arange(A)
     served = np.zeros((A, n), bool)
     rem = np.broadcast_to(enc.capacity.astype(np.float64), (A, m, enc.capacity.shape[1])).copy()
@@ -342,5 +342,5 @@ def first_logits_numpy(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeigh
     fit &= ~ended[..., None]
     cur = np.broadcast_to(np.arange(m) + n, (A, m)).copy()
     rem = np.broadcast_to(cap, (A,) + cap.shape).copy()
-    u = _Step(enc, pre, w, np.arange(A)).logits(cur, rem, np.zeros((A, m), bool), ended, fit)
+    u = NumpyStep(enc, pre, w, np.arange(A)).logits(cur, rem, np.zeros((A, m), bool), ended, fit)
     return u.reshape(A, -1)
