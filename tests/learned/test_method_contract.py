@@ -19,6 +19,8 @@ import pytest
 import tests.solvers.test_contract as contract
 from learned.kit.runfolder import read_rows
 from learned.methods import METHODS, Method, load
+from mrta_opt.solvers import registry
+from mrta_opt.solvers.base import make_params, refusal
 from mrta_opt.solvers.run import solve
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -115,6 +117,10 @@ def test_its_solvers_keep_the_solver_contract_on_its_checkpoint(runs, make_insta
         ckpt = runs[m.name][0] / "last.pt"
     inst = make_instance(**{**contract.TINY, **contract.SMALL}[case])
     limit = 5.0 if solver.endswith("+ls") else contract.LIMIT  # (+ls: a limit its local optimum comes first)
+    # the policy's load (checkpoint read, torch's and numba's first calls of the process: ~1 s on
+    # the shared box) is supports()'s, before the clock, as tests/solvers/test_contract.py's _run has it
+    s = registry.get(solver)
+    assert refusal(s, inst, make_params(s.params_type, {"checkpoint": str(ckpt)})) is None
     got = []
     for seed in (0, 0, 3):
         t0 = time.perf_counter()
