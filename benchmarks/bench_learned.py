@@ -17,12 +17,12 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from mrta_opt.generate import generate  # noqa: E402
-from learned import checkpoint  # noqa: E402
-from learned.config import TrainConfig  # noqa: E402
-from learned.features import instance_features  # noqa: E402
-from learned.plugin import DEFAULT_CHECKPOINT, load_policy  # noqa: E402
-from learned.policy import ThreeLayerPolicy  # noqa: E402
-from learned.sequencing import default_sequencer  # noqa: E402
+from learned.three_layer import checkpoint  # noqa: E402
+from learned.three_layer.config import TrainConfig  # noqa: E402
+from learned.three_layer.features import instance_features  # noqa: E402
+from learned.three_layer.plugin import DEFAULT_CHECKPOINT, load_policy  # noqa: E402
+from learned.three_layer.policy import ThreeLayerPolicy  # noqa: E402
+from learned.three_layer.sequencing import default_sequencer  # noqa: E402
 
 N, M = 50, 10
 SEEDS = (0, 1, 2)
@@ -72,7 +72,7 @@ def test_global_layer(benchmark, policy, instances):
 
     @torch.inference_mode()
     def forward():
-        from learned.global_allocation import greedy_decode
+        from learned.three_layer.global_allocation import greedy_decode
 
         logits = pol.actor(r[None], t[None], torch.ones(1, M, dtype=torch.bool), torch.ones(1, N, dtype=torch.bool))[0]
         return greedy_decode(torch.softmax(logits, -1), t[:, :pol.k], r[:, :pol.k])

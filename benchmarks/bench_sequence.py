@@ -13,7 +13,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from learned.sequence.pointer import PointerConfig, SequencePolicy, build  # noqa: E402
+from learned.three_layer.sequence.pointer import PointerConfig, SequencePolicy, build  # noqa: E402
 
 CHECKPOINT = Path(__file__).resolve().parents[1] / "learned" / "checkpoints" / "sequence.pt"
 

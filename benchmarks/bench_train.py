@@ -1,4 +1,4 @@
-"""Training throughput of the three-layer trainer (learned.train): episodes per second on
+"""Training throughput of the three-layer trainer (learned.three_layer.train): episodes per second on
 ``paper-static`` (Env A) and ``paper-dynamic`` (Env B), this tree against another checkout
 (the trainer before batching, e.g. ``git worktree add /tmp/old 7e39353``) in the same
 conditions: the runs alternate old/new, so the machine's load falls on both alike.
@@ -31,8 +31,8 @@ from pathlib import Path
 RUN = r"""
 import csv, json, sys, tempfile, time
 import torch
-from learned.config import TrainConfig
-from learned.train import train
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.train import train
 cfg_path, episodes, warmup, over, keep = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), json.loads(sys.argv[4]), sys.argv[5]
 cfg = TrainConfig.from_toml(cfg_path)
 fields = {"episodes": episodes, "checkpoint_every": episodes, "eval_every": 0, "threads": 1, **over}
@@ -66,8 +66,8 @@ def held_out(checkpoint: Path, env: str, seeds: int) -> dict:
     """Greedy objective of a trained checkpoint on held-out seeds 0..seeds-1, scored by this
     tree's policy and evaluator under each Global decode (old checkpoints load as "pack")."""
     from mrta_opt.generate import generate
-    from learned.evaluate import evaluate_dynamic, evaluate_static
-    from learned.plugin import load_policy
+    from learned.three_layer.evaluate import evaluate_dynamic, evaluate_static
+    from learned.three_layer.plugin import load_policy
 
     family = "paper-static" if env == "static" else "paper-dynamic"
     insts = [generate(family, seed=s) for s in range(seeds)]

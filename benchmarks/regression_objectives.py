@@ -129,7 +129,7 @@ def _sequencer_orders() -> dict:
     """The learned policy's classical sequencer on seeded point sets (a pure function)."""
     import numpy as np
 
-    from learned.sequencing import InsertionSequencer
+    from learned.three_layer.sequencing import InsertionSequencer
 
     rng = np.random.default_rng(0)
     seq = InsertionSequencer()

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import torch
 
-from learned.config import TrainConfig
-from learned.train import train
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.train import train
 from mrta_opt import evaluate, solve
 from mrta_opt.generate import generate
 

@@ -52,7 +52,8 @@ class Method:
 
 
 METHODS: dict[str, Method] = {m.name: m for m in (
-    Method("three-layer", "learned.config:TrainConfig", "learned.train:cli_train", "learned.train:ThreeLayerLoop",
+    Method("three-layer", "learned.three_layer.config:TrainConfig", "learned.three_layer.train:cli_train",
+           "learned.three_layer.train:ThreeLayerLoop",
            solvers=("three-layer", "three-layer+ls", "three-layer-distance"),
            policies=("three-layer", "three-layer-distance"),
            configs=("paper-static", "paper-dynamic", "paper-static-distance", "paper-dynamic-distance",
@@ -60,7 +61,8 @@ METHODS: dict[str, Method] = {m.name: m for m in (
                     "reading-multi-round", "reading-tied", "reading-per-instance", "reading-tied-strongest"),
            tiny=TINY_EPISODES,
            description="the paper's three layers: Global Allocation, Individual Selection (SAC), Sequence"),
-    Method("two-stage", "learned.config:TrainConfig", "learned.train:cli_train", "learned.train:ThreeLayerLoop",
+    Method("two-stage", "learned.three_layer.config:TrainConfig", "learned.three_layer.train:cli_train",
+           "learned.three_layer.train:ThreeLayerLoop",
            solvers=("two-stage",), policies=("two-stage",), configs=("two-stage", "two-stage-dynamic"),
            tiny={**TINY_EPISODES, "global_reward": "eq4", "use_position": True, "allow_stop": True,
                  "selection_distance": True, "sequencer": "none"},
@@ -70,8 +72,9 @@ METHODS: dict[str, Method] = {m.name: m for m in (
            configs=("sac-flat", "sac-flat-dynamic"),
            tiny={**TINY_EPISODES, "method": "sac-flat", "n_max": 16, "m_max": 5},
            description="flat discrete SAC, one state vector and M + 1 actions per task: the paper's §5.3 (3)"),
-    Method("sequence", "learned.sequence.train:SequenceConfig", "learned.sequence.train:cli_train",
-           "learned.sequence.train:SequenceLoop", configs=("sequence", "sequence-finetune"),
+    Method("sequence", "learned.three_layer.sequence.train:SequenceConfig",
+           "learned.three_layer.sequence.train:cli_train", "learned.three_layer.sequence.train:SequenceLoop",
+           configs=("sequence", "sequence-finetune"),
            tiny={"method": "sequence", "network": {"hidden": 16, "critic_process": 1}, "steps": 6, "batch": 8,
                  "n_min": 2, "n_max": 6, "log_every": 1, "val_every": 2, "val_instances": 4, "checkpoint_every": 2},
            total_field="steps", split=2, metrics="scalars.csv",

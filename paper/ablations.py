@@ -41,13 +41,13 @@ LABELS = {GLOBAL: "Global Allocation + Individual Selection", SELECTION: "Indivi
 
 
 def has_field(name: str) -> bool:
-    from learned.config import TrainConfig
+    from learned.three_layer.config import TrainConfig
 
     return name in TrainConfig.__dataclass_fields__
 
 
 def fig9_variants() -> tuple[str, ...]:
-    from learned.sequencing import POINTER_CHECKPOINT
+    from learned.three_layer.sequencing import POINTER_CHECKPOINT
 
     return ("pointer", "insertion", "none") if POINTER_CHECKPOINT.is_file() else ("insertion", "none")
 

@@ -1,7 +1,7 @@
 """Held-out evaluation of one checkpoint: the metrics every figure and claim reads.
 
 Instances: seeds ``0..count-1`` of the family (training draws seeds >= 1e6,
-:data:`learned.episodes.TRAIN_SEED_BASE`), at the budget's sizes. Env A: one plan per
+:data:`learned.three_layer.episodes.TRAIN_SEED_BASE`), at the budget's sizes. Env A: one plan per
 instance (greedy decoding), scored by the evaluator; Env B: one simulator episode per
 instance (seed = the instance's seed). Metrics, means over the instances:
 
@@ -50,7 +50,7 @@ def instances(family: str, count: int, sizes: tuple[int, int] | None = None) -> 
 
 def three_layer_policy(checkpoint: str | Path, variant: str = "default"):
     """The three-layer policy of ``checkpoint`` with the Sequence layer ``variant``."""
-    from learned.plugin import load_policy
+    from learned.three_layer.plugin import load_policy
 
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")

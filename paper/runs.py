@@ -11,7 +11,7 @@ Resumable and skip-if-done: ``run.json``'s ``episodes_done`` and the rows alread
 with one torch thread; a run whose ``init`` names another run (few-shot fine-tuning) waits
 for that run to finish.
 
-Trainers: ``three-layer`` through :func:`learned.train.train` (so ``init`` can warm-start its
+Trainers: ``three-layer`` through :func:`learned.three_layer.train.train` (so ``init`` can warm-start its
 networks), every other method through its ``mrta_opt.trainers`` entry point with the run's
 ``config.toml`` (what ``mrta train --config`` would do).
 """
@@ -91,7 +91,7 @@ class Run:
 
 
 def read_base(method: str, env: str) -> dict[str, Any]:
-    from learned.config import read_toml
+    from learned.three_layer.config import read_toml
 
     name = BASE_CONFIGS.get((method, env))
     if name is None:
@@ -105,7 +105,7 @@ def make_run(budget: Budget, experiment: str, arm: str, seed: int, *, method: st
              init: str | None = None, meta: Mapping[str, Any] | None = None, zero_point: bool | None = None) -> Run:
     """A run of ``method`` on ``family`` from its base config, sized by ``budget``; ``changes``
     are the arm's own config fields (e.g. ``global_layer = false``)."""
-    from learned.config import TrainConfig
+    from learned.three_layer.config import TrainConfig
     from mrta_opt.generate import FAMILIES
 
     base = read_base(method, env)
@@ -211,8 +211,8 @@ def _trainer(method: str) -> Callable[..., str]:
 def _train_to(run: Run, out: Path, episodes: int, init: Path | None) -> None:
     cfg = {**run.config, "episodes": episodes}
     if trainer_of(run.method) == "three-layer":
-        from learned.config import TrainConfig
-        from learned.train import train
+        from learned.three_layer.config import TrainConfig
+        from learned.three_layer.train import train
 
         tc = TrainConfig.from_dict({k: v for k, v in cfg.items() if k != "method"}, source=f"{run.key}:config")
         kwargs: dict[str, Any] = {"init": init} if init is not None else {}

@@ -7,15 +7,15 @@ cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
 OUT=reports/learned
 for ck in paper-static paper-static-spatial paper-static-distance; do
-  $PY -m learned.evaluate learned/checkpoints/$ck.pt --seeds 0-9 -o $OUT/$ck-eval.json > /dev/null
+  $PY -m learned.three_layer.evaluate learned/checkpoints/$ck.pt --seeds 0-9 -o $OUT/$ck-eval.json > /dev/null
 done
-$PY -m learned.evaluate learned/checkpoints/paper-static.pt --seeds 0-9 --sequencer insertion \
+$PY -m learned.three_layer.evaluate learned/checkpoints/paper-static.pt --seeds 0-9 --sequencer insertion \
     -o $OUT/paper-static-insertion-eval.json > /dev/null
 for ck in paper-dynamic paper-dynamic-distance; do
-  $PY -m learned.evaluate learned/checkpoints/$ck.pt --family paper-dynamic --dynamic --seeds 0-9 \
+  $PY -m learned.three_layer.evaluate learned/checkpoints/$ck.pt --family paper-dynamic --dynamic --seeds 0-9 \
       -o $OUT/$ck-eval.json > /dev/null
 done
-$PY -m learned.sequence.evaluate --checkpoint learned/checkpoints/sequence.pt --sizes 5,10,15,20 \
+$PY -m learned.three_layer.sequence.evaluate --checkpoint learned/checkpoints/sequence.pt --sizes 5,10,15,20 \
     --instances 200 --out $OUT/sequence_eval_table.md
 $PY - <<'PY'
 import json

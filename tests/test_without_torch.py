@@ -20,7 +20,7 @@ from tests.cli_checks import expect_bad_input as bad
 ROOT = Path(__file__).resolve().parents[1]
 TINY = Path(__file__).parent / "data" / "tiny.json"
 HINT = "needs the learned extra (pip install -c constraints.txt -e '.[learned]')"
-#: the paper's policy (learned.plugin); every plugin from learned/ may be marked, no built-in is
+#: the paper's policy (learned.three_layer.plugin); every plugin from learned/ may be marked, no built-in is
 LEARNED = [n for n in registry.names() if n.startswith("three-layer")]
 FROM_LEARNED = {n for n, info in registry.catalogue().items() if info.target.startswith("learned.")}
 pytestmark = pytest.mark.skipif(not LEARNED, reason="the learned plugin's entry points are not installed")
@@ -73,7 +73,7 @@ def test_bench_all_skips_the_learned_solvers(tmp_path):
 
 
 def test_supports_and_factories_refuse_with_the_hint(monkeypatch):
-    from learned import plugin
+    from learned.three_layer import plugin
     from mrta_opt.errors import InputError
     from mrta_opt.instance import Instance
 

@@ -12,14 +12,14 @@ Reading (this module's choices where the paper is silent):
   map size ``[2]``, availability (1 = a real, allocable robot). Task slot ``[K + 4]``: demand /
   fleet max capacity ``[K]``, reward / value scale, position / map size ``[2]``, availability
   (1 = a real open task). The same normalisers as the three-layer features
-  (:mod:`learned.features` with positions on).
+  (:mod:`learned.three_layer.features` with positions on).
 - **Actor**: an MLP on the whole vector (eq. 5's embedding as the trunk, GELU, a linear head)
   giving per task logits over ``M + 1`` actions: 0 = no allocation, ``i + 1`` = robot ``i``.
   Masks: padding tasks can only take 0; a robot slot is valid for a task iff the robot is real
   and the task alone fits its remaining resources (eq. 2); 0 is always valid.
 - **Critic**: an MLP on the same vector gives ``Q [n_max, M + 1]``; the per-task values of the
   chosen actions are combined by the same SATM mixer as the three-layer Global layer
-  (:class:`learned.global_allocation.SATM`, its context an embedding of each task's slot),
+  (:class:`learned.three_layer.global_allocation.SATM`, its context an embedding of each task's slot),
   since the paper says "the same basic RL model". Losses are eq. 9–10 with the exact
   discrete-SAC expectation over π (:func:`critic_loss`, :func:`actor_loss`); "bandit"
   (y = r, static: one decision per episode) or "td" (y = r + γ·V'(s'), target critic and
@@ -47,10 +47,10 @@ import torch
 from torch import nn
 
 from mrta_opt.errors import InputError
-from learned.config import TrainConfig
-from learned.global_allocation import SATM
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.global_allocation import SATM
 from learned.kit import checkpoint as kit_checkpoint
-from learned.nets import Embedding, entropy, masked_logits
+from learned.kit.nets import Embedding, entropy, masked_logits
 
 Batch = dict[str, torch.Tensor]
 
@@ -65,7 +65,7 @@ MAX_LAYER_WEIGHTS = 2**26
 
 @dataclass(frozen=True)
 class FlatConfig(TrainConfig):
-    """The three-layer :class:`~learned.config.TrainConfig` (same fields, same meanings, same
+    """The three-layer :class:`~learned.three_layer.config.TrainConfig` (same fields, same meanings, same
     Table 1 defaults; ``envs_per_step`` episodes acted together, ``reward_scale``) plus the
     flat state's maxima. Fields of the
     Individual Selection and the three-layer variants (``selection_*``, ``allow_stop``,
@@ -113,7 +113,7 @@ class FlatConfig(TrainConfig):
 @dataclass(frozen=True)
 class FlatDecision:
     """One allocation decision in raw units plus the normalised features (from
-    :mod:`learned.features` with positions): ``robot_feat [m, K + 4]``, ``task_feat
+    :mod:`learned.three_layer.features` with positions): ``robot_feat [m, K + 4]``, ``task_feat
     [n, K + 3]``, ``remaining [m, K]``, ``demand [n, K]``, ``reward [n]``, ``start [m, 2]``,
     ``task_xy [n, 2]``; ``value_scale`` (what rewards are divided by), ``distance_cost``."""
 
@@ -139,7 +139,7 @@ class FlatDecision:
 
 def instance_decision(inst) -> FlatDecision:
     """The decision of a static instance at t = 0."""
-    from learned.features import instance_features
+    from learned.three_layer.features import instance_features
 
     rf, tf, scale = instance_features(inst, True)
     return FlatDecision(rf, tf, np.asarray(inst.capacity, float), np.asarray(inst.demand, float),
@@ -150,7 +150,7 @@ def instance_decision(inst) -> FlatDecision:
 
 def snapshot_decision(snap, robot_feat: np.ndarray, task_feat: np.ndarray, value_scale: float) -> FlatDecision:
     """The decision of one dynamic round, from the features the three-layer policy computes
-    for it (:func:`learned.policy.snapshot_features` with positions)."""
+    for it (:func:`learned.three_layer.policy.snapshot_features` with positions)."""
     k = len(snap.resources)
     return FlatDecision(robot_feat, task_feat, np.array([r.remaining for r in snap.robots], float).reshape(-1, k),
                         np.array([t.demand for t in snap.tasks], float).reshape(-1, k),
@@ -344,9 +344,9 @@ def load(path: str | Path) -> tuple[FlatConfig, dict[str, nn.Module], int]:
 # -------------------------------------------------------------------------- inference
 def round_decision(snap, scale=None) -> FlatDecision:
     """A dynamic round as a decision, features as the three-layer policy computes them:
-    normalised by ``scale`` (the episode's, :func:`learned.episodes.episode_scale`, with
+    normalised by ``scale`` (the episode's, :func:`learned.three_layer.episodes.episode_scale`, with
     ``dynamic_scale = "episode"``) or, when None, by the round's own maxima."""
-    from learned.policy import snapshot_features, snapshot_scale
+    from learned.three_layer.policy import snapshot_features, snapshot_scale
 
     rf, tf = snapshot_features(snap, True, scale)
     return snapshot_decision(snap, rf, tf, (scale or snapshot_scale(snap)).value)
@@ -377,7 +377,7 @@ class FlatPolicy:
     name = "sac-flat"
 
     def __init__(self, actor: FlatActor, cfg: FlatConfig, sequencer=None):
-        from learned.sequencing import training_sequencer
+        from learned.three_layer.sequencing import training_sequencer
 
         self.actor = actor.eval()
         self.cfg = cfg
@@ -401,11 +401,11 @@ class FlatPolicy:
         """One dynamic round. A round with more open tasks or allocable robots than the flat
         state holds is cut to the ``n_max`` highest-reward tasks and the first ``m_max`` robots
         (the rest wait for a later round)."""
-        from learned.policy import torch_threads
+        from learned.three_layer.policy import torch_threads
 
         if not snapshot.robots or not snapshot.tasks:
             return {}
-        from learned.episodes import episode_scale
+        from learned.three_layer.episodes import episode_scale
 
         snap = _fit(snapshot, self.cfg)
         if self.scale is None:

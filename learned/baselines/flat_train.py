@@ -1,7 +1,7 @@
 """Train the flat discrete SAC baseline (``mrta train`` with ``method = "sac-flat"``; entry
 point ``sac-flat`` of ``mrta_opt.trainers``). The three-layer trainer's machinery and outputs:
-the same instance stream (:func:`learned.episodes.sample_instance`), held-out seeds,
-replay (:class:`learned.sac.TensorBuffer`), soft updates, CSV columns, curve and run.json.
+the same instance stream (:func:`learned.three_layer.episodes.sample_instance`), held-out seeds,
+replay (:class:`learned.three_layer.sac.TensorBuffer`), soft updates, CSV columns, curve and run.json.
 
 Acting is batched as in the three-layer trainer: ``envs_per_step`` (E) episodes run side by
 side (fewer where a step would cross a checkpoint or evaluation boundary, so a resumed run
@@ -26,13 +26,13 @@ import torch
 
 from mrta_opt.evaluator import evaluate_indices
 from learned.baselines import flat_sac as fs
-from learned.episodes import episode_scale, eval_instances, sample_instance
+from learned.three_layer.episodes import episode_scale, eval_instances, sample_instance
 from learned.kit import diagnostics, runfolder
 from learned.kit.diagnostics import episode_means
 from learned.kit.loop import EVAL_METRICS, Loop, cli  # noqa: F401 (flat_train.EVAL_METRICS: the old path)
 from learned.kit.replay import TensorBuffer, soft_update
-from learned.sequencing import training_sequencer
-from learned.train import PANELS
+from learned.three_layer.sequencing import training_sequencer
+from learned.three_layer.train import PANELS
 
 METRICS = ("episode", "charts/episode_return", "charts/global_reward", "charts/dis_cost", "charts/tasks_done",
            "charts/robots_used", "charts/rounds", "charts/entropy", "losses/global_critic", "losses/global_actor",
@@ -165,7 +165,7 @@ def run_eval(nets, cfg, instances, sequencer) -> dict[str, float]:
 
 
 def held_out_instances(cfg: fs.FlatConfig) -> list:
-    """The three-layer trainer's held-out instances (:func:`learned.episodes.eval_instances`:
+    """The three-layer trainer's held-out instances (:func:`learned.three_layer.episodes.eval_instances`:
     the family's default sizes, seeds 0..eval_instances-1) where they fit the flat state;
     otherwise the same seeds at sizes cut to ``n_max`` / ``m_max``."""
     insts = eval_instances(cfg)
@@ -220,7 +220,7 @@ def train(cfg: fs.FlatConfig, out: str | Path, *, resume: bool = False, progress
           command: str = "", require_resume: bool = False, stop: runfolder.StopRequest | None = None
           ) -> dict[str, Any]:
     """Train ``cfg`` into ``out`` (``resume``, ``require_resume``, ``stop``: as
-    :func:`learned.train.train`)."""
+    :func:`learned.three_layer.train.train`)."""
     return SacFlatLoop(cfg, out, resume=resume, progress=progress, command=command, require_resume=require_resume,
                        stop=stop).run()
 

@@ -20,7 +20,7 @@ from mrta_opt.instance import Instance
 from mrta_opt.solvers.registry import missing_requirement
 from learned.kit.solver import (LEARNED_EXTRA, PolicySolver, cached_loader, missing_checkpoint,  # noqa: F401
                                 simulator_policy)
-from learned.plugin import CHECKPOINTS, ThreeLayerSolver
+from learned.three_layer.plugin import CHECKPOINTS, ThreeLayerSolver
 
 SEQUENCER_CHOICES = ("auto", "pointer", "insertion", "none")
 
@@ -52,7 +52,7 @@ def load_flat(path: str | Path, sequencer: str = "auto"):
 
 def _build_flat(path: str, sequencer: str):
     from learned.baselines.flat_sac import FlatPolicy, load
-    from learned.sequencing import default_sequencer
+    from learned.three_layer.sequencing import default_sequencer
 
     cfg, nets, _ = load(path)
     return FlatPolicy(nets["actor"], cfg, default_sequencer(cfg.sequencer if sequencer == "auto" else sequencer))
@@ -104,7 +104,7 @@ def not_two_stage(path: str | Path, config: str = "two-stage") -> str | None:
 
 
 def _check_two_stage(path: str, config: str) -> str | None:
-    from learned.checkpoint import read
+    from learned.three_layer.checkpoint import read
 
     cfg = {"global_layer": True, **read(path)["config"]}  # (checkpoints from before global_layer: True)
     wrong = [f"{k} = {cfg.get(k)!r}" for k, v in TWO_STAGE.items() if cfg.get(k) != v]

@@ -9,7 +9,10 @@ losses on this kit.
 - :mod:`learned.kit.loop` — the one training loop (seed, build, resume, act, update, evaluate,
   checkpoint, the CLI summary) and the one resume state;
 - :mod:`learned.kit.solver` — a policy as a solver (and its "+ls" variant) and as a simulator policy;
-- :mod:`learned.kit.diagnostics` — the training diagnostics (entropy / log M, top-π, critic R²).
+- :mod:`learned.kit.diagnostics` — the training diagnostics (entropy / log M, top-π, critic R²);
+- :mod:`learned.kit.nets` — network pieces (the embedding MLP, masked logits, categorical entropy);
+- :mod:`learned.kit.progress` — what a training run says while it runs (bar or heartbeat lines);
+- :mod:`learned.kit.provenance` — the checkpoint a learned solver's stored runs record.
 
 The registry of methods (config type, trainer, loop, solvers, policies) is :mod:`learned.methods`.
 

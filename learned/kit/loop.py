@@ -41,7 +41,7 @@ from mrta_opt.errors import InputError
 from learned.kit import checkpoint as ckpt
 from learned.kit import runfolder
 from learned.kit.curve import Panel, plot
-from learned.progress import Progress
+from learned.kit.progress import Progress
 
 EVAL_METRICS = ("episode", "eval/objective_greedy", "eval/dis_cost_greedy", "eval/tasks_done_greedy")
 #: The resume state's layout (``resume.pt``); files written before the key are read the same.

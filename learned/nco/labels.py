@@ -23,7 +23,7 @@ everything that rebuilds the instance: ``generate(family, n=, m=, k=, seed=)`` t
 - committed instance sets use seeds 0-9, held-out evaluation seeds ``0..count-1`` (a handful),
   the ``nco`` validation set seeds ``100 .. 100 + validation_seeds - 1`` (at most 199);
 - both trainers draw seeds ``>= 10**6`` (``learned.nco.train.TRAIN_SEED0``,
-  ``learned.episodes.TRAIN_SEED_BASE``). Seeds from ``10**9`` up would not be safe: ``nco``
+  ``learned.three_layer.episodes.TRAIN_SEED_BASE``). Seeds from ``10**9`` up would not be safe: ``nco``
   training seeds are ``10**6 + (seed * 10**7 + step) * max_batch + j``, which reach 10**9 for
   config ``seed = 2`` already.
 

@@ -4,9 +4,9 @@ import pytest
 import torch
 
 from mrta_opt.errors import InputError
-from learned import checkpoint
-from learned.checkpoint import CheckpointError
-from learned.config import TrainConfig
+from learned.three_layer import checkpoint
+from learned.three_layer.checkpoint import CheckpointError
+from learned.three_layer.config import TrainConfig
 
 
 def test_round_trip(tmp_path):
@@ -139,8 +139,8 @@ def test_bad_resume_file_is_one_line(tmp_path, capsys):
 
 
 def test_sequence_policy_file_is_checked_before_it_is_built(tmp_path):
-    from learned.sequence.pointer import CHECKPOINT_FORMAT, SequencePolicy
-    from learned.plugin import CHECKPOINTS
+    from learned.three_layer.sequence.pointer import CHECKPOINT_FORMAT, SequencePolicy
+    from learned.three_layer.plugin import CHECKPOINTS
     good = torch.load(CHECKPOINTS / "sequence.pt", weights_only=True)
     assert good["format"] == CHECKPOINT_FORMAT
     huge = {**good, "network": {**good["network"], "hidden": 200_000}}

@@ -1,4 +1,4 @@
-"""learned.config.TrainConfig: every field checked at construction (one InputError naming it)."""
+"""learned.three_layer.config.TrainConfig: every field checked at construction (one InputError naming it)."""
 
 import math
 
@@ -6,7 +6,7 @@ import pytest
 
 from mrta_opt.cli import main
 from mrta_opt.errors import InputError
-from learned.config import TrainConfig
+from learned.three_layer.config import TrainConfig
 
 
 @pytest.mark.parametrize("field, value", [("alpha", math.inf), ("alpha", True), ("tau", True), ("gamma", False),

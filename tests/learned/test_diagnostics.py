@@ -36,10 +36,10 @@ def test_a_deterministic_policy_has_entropy_zero_and_top_pi_one():
 
 
 def test_the_three_layer_acting_reports_ratio_one_for_a_uniform_actor():
-    from learned import checkpoint
-    from learned.config import TrainConfig
-    from learned.episodes import static_decision
-    from learned.train import act
+    from learned.three_layer import checkpoint
+    from learned.three_layer.config import TrainConfig
+    from learned.three_layer.episodes import static_decision
+    from learned.three_layer.train import act
     from mrta_opt.generate import generate
 
     cfg = TrainConfig(hidden=16)

@@ -2,7 +2,7 @@
 
 import torch
 
-from learned.global_allocation import SATM, AllocationActor, AllocationCritic, allocation_mask
+from learned.three_layer.global_allocation import SATM, AllocationActor, AllocationCritic, allocation_mask
 
 FR, FT, H = 5, 4, 16
 

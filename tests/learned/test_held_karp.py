@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from learned.sequence.held_karp import held_karp, path_length
+from learned.three_layer.sequence.held_karp import held_karp, path_length
 from mrta_opt.errors import InputError
 
 
@@ -49,7 +49,7 @@ def test_edge_cases():
 
 
 def test_baselines_are_permutations_and_never_beat_the_optimum():
-    from learned.sequence.evaluate import evaluate, markdown, nearest_neighbour, two_opt
+    from learned.three_layer.sequence.evaluate import evaluate, markdown, nearest_neighbour, two_opt
 
     rng = np.random.default_rng(5)
     for closed in (False, True):

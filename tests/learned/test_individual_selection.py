@@ -3,10 +3,10 @@
 import torch
 
 from mrta_opt.evaluator import evaluate_indices
-from learned.global_allocation import AllocationActor
-from learned.individual_selection import (SelectionActor, SelectionState, fitting, rollout,
-                                          selection_mask, step)
-from learned.policy import ThreeLayerPolicy
+from learned.three_layer.global_allocation import AllocationActor
+from learned.three_layer.individual_selection import (SelectionActor, SelectionState, fitting, rollout,
+                                                      selection_mask, step)
+from learned.three_layer.policy import ThreeLayerPolicy
 
 
 def small_state():

@@ -14,7 +14,7 @@ from mrta_opt.generate import generate
 from mrta_opt.solvers.run import solve
 from learned.nco.infer import decode, encode_many
 from learned.nco.plugin import NcoParams, encode_estimate, load, plan
-from learned.plugin import select_estimate
+from learned.three_layer.plugin import select_estimate
 
 SLACK = lambda limit: limit * 1.1 + 0.5  # noqa: E731
 

@@ -114,7 +114,7 @@ def _committed_seeds() -> set[int]:
 
 
 def test_label_seeds_are_disjoint_from_committed_validation_and_training_seeds():
-    from learned.episodes import TRAIN_SEED_BASE
+    from learned.three_layer.episodes import TRAIN_SEED_BASE
     from paper.budget import BUDGETS
     from learned.nco.config import NcoConfig
     from learned.nco.train import TRAIN_SEED0, VALIDATION_SEED0, draw

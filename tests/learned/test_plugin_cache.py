@@ -5,7 +5,7 @@ import pytest
 
 pytest.importorskip("torch")
 
-from learned import checkpoint, plugin  # noqa: E402
+from learned.three_layer import checkpoint, plugin  # noqa: E402
 from mrta_opt.generate import generate  # noqa: E402
 
 

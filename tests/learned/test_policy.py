@@ -11,11 +11,11 @@ from mrta_opt.dynamic.simulator import simulate
 from mrta_opt.errors import InputError
 from mrta_opt.generate import generate
 from mrta_opt.solvers.run import solve
-from learned import checkpoint
-from learned.config import TrainConfig
-from learned.global_allocation import greedy_decode
-from learned.plugin import ThreeLayerLSSolver, ThreeLayerSolver, load_policy
-from learned.sequencing import InsertionSequencer, Sequencer
+from learned.three_layer import checkpoint
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.global_allocation import greedy_decode
+from learned.three_layer.plugin import ThreeLayerLSSolver, ThreeLayerSolver, load_policy
+from learned.three_layer.sequencing import InsertionSequencer, Sequencer
 
 
 @pytest.fixture(scope="module")
@@ -165,7 +165,7 @@ def test_sequence_layer_runs_under_the_policy_thread_count(ckpt, make_instance):
 def test_distance_variant_is_registered_with_its_own_checkpoints(make_instance):
     from mrta_opt.dynamic.registry import make_policy
     from mrta_opt.solvers import registry
-    from learned.plugin import DISTANCE_CHECKPOINT, DYNAMIC_DISTANCE_CHECKPOINT, ThreeLayerDistanceSolver
+    from learned.three_layer.plugin import DISTANCE_CHECKPOINT, DYNAMIC_DISTANCE_CHECKPOINT, ThreeLayerDistanceSolver
 
     assert isinstance(registry.get("three-layer-distance"), ThreeLayerDistanceSolver)
     inst = make_instance(14, 3, seed=2)
@@ -180,7 +180,7 @@ def test_distance_variant_is_registered_with_its_own_checkpoints(make_instance):
 
 def test_n_samples_is_bounded_and_sampling_stops_at_the_deadline(ckpt, make_instance):
     # issue 15 item 10: n_samples = 10^6 ran 56 s on a 1 s limit
-    from learned import plugin, policy as policy_mod
+    from learned.three_layer import plugin, policy as policy_mod
 
     with pytest.raises(InputError, match="params.n_samples"):
         solve(ThreeLayerSolver(), make_instance(5, 2), time_limit=1, seed=0,

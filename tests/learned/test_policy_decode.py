@@ -11,14 +11,14 @@ from mrta_opt.dynamic.simulator import Simulator, simulate
 from mrta_opt.errors import InputError
 from mrta_opt.generate import generate
 from mrta_opt.solvers.run import solve
-from learned import checkpoint
-from learned import train as train_mod
-from learned.config import TrainConfig
-from learned.features import instance_features
-from learned.global_allocation import decode, greedy_decode, pack_sample
-from learned.plugin import ThreeLayerSolver, load_policy
-from learned.policy import ThreeLayerPolicy, pools_of
-from learned.train import train
+from learned.three_layer import checkpoint
+from learned.three_layer import train as train_mod
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.features import instance_features
+from learned.three_layer.global_allocation import decode, greedy_decode, pack_sample
+from learned.three_layer.plugin import ThreeLayerSolver, load_policy
+from learned.three_layer.policy import ThreeLayerPolicy, pools_of
+from learned.three_layer.train import train
 
 TINY = TrainConfig(episodes=4, n_tasks=(8, 10), n_robots=(3, 4), batch_size=4, buffer_size=20,
                    selection_buffer_size=200, updates_per_episode=1, hidden=16, eval_every=0, eval_instances=1,
@@ -162,7 +162,7 @@ def test_dynamic_policy_keeps_the_first_rounds_scale():
     simulate(inst, pol, seed=0)
     assert len(scales) > 2 and all(s is scales[0][1] for _, s in scales)
     first = Simulator(inst, seed=0).reset()
-    from learned.episodes import episode_scale
+    from learned.three_layer.episodes import episode_scale
 
     want = episode_scale(first, TrainConfig())
     assert np.array_equal(scales[0][1].capacity, want.capacity) and scales[0][1].value == want.value
@@ -182,7 +182,7 @@ def test_reward_scale_sets_the_units_the_critics_learn(tmp_path, scale):
     with open(tmp_path / scale / "metrics.csv", newline="") as fh:
         raw = torch.tensor([float(r["charts/global_reward"]) for r in csv.DictReader(fh)], dtype=torch.float64)
     rng = np.random.default_rng(cfg.seed)  # the instances of the two episodes, as train drew them
-    from learned.episodes import sample_instance, static_decision
+    from learned.three_layer.episodes import sample_instance, static_decision
 
     vs = torch.tensor([static_decision(sample_instance(cfg, rng), cfg).value_scale for _ in range(2)],
                       dtype=torch.float64)

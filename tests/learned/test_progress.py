@@ -1,8 +1,8 @@
-"""learned.progress: a labelled bar on a terminal, heartbeat lines (no ``\\r`` frames) elsewhere."""
+"""learned.kit.progress: a labelled bar on a terminal, heartbeat lines (no ``\\r`` frames) elsewhere."""
 
 import io
 
-from learned.progress import Progress
+from learned.kit.progress import Progress
 
 
 class Clock:

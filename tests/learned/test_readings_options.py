@@ -13,13 +13,13 @@ from mrta_opt.dynamic.simulator import Simulator, simulate
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.generate import generate
-from learned import checkpoint
-from learned.config import TrainConfig
-from learned.episodes import sample_instance
-from learned.global_allocation import SATM, AllocationCritic, robot_context
-from learned.policy import round_value
-from learned.sac import collate, global_actor_loss, global_critic_loss, temperature_loss
-from learned.train import train
+from learned.three_layer import checkpoint
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.episodes import sample_instance
+from learned.three_layer.global_allocation import SATM, AllocationCritic, robot_context
+from learned.three_layer.policy import round_value
+from learned.three_layer.sac import collate, global_actor_loss, global_critic_loss, temperature_loss
+from learned.three_layer.train import train
 
 SMALL = dict(n_tasks=(8, 8), n_robots=(3, 3), batch_size=4, buffer_size=32, selection_buffer_size=200, hidden=16,
              updates_per_episode=2, eval_every=0, checkpoint_every=4, envs_per_step=2)
@@ -76,7 +76,7 @@ def test_robot_tokens_let_the_mixer_see_who_got_each_task():
     # the losses run with the tokens, and the actor's gradient still reaches only the actor
     loss = global_critic_loss(critic, mixer, batch, robot_tokens=True)
     assert torch.isfinite(loss)
-    from learned.global_allocation import AllocationActor
+    from learned.three_layer.global_allocation import AllocationActor
     actor = AllocationActor(5, 4, 16)
     a_loss, h = global_actor_loss(actor, critic, mixer, batch, alpha=0.05, robot_tokens=True)
     a_loss.backward()
@@ -145,7 +145,7 @@ def test_best_of_n_per_round_never_scores_a_round_below_its_greedy_candidate(tmp
     cfg = TrainConfig(**{**SMALL, "n_tasks": (10, 10), "n_robots": (4, 4)}, env="dynamic", family="paper-table2",
                       critic_mode="td", episodes=4, seed=0)
     train(cfg, tmp_path / "run", progress=False)
-    from learned.plugin import load_policy
+    from learned.three_layer.plugin import load_policy
     greedy = load_policy(tmp_path / "run" / "checkpoint.pt", decode="argmax")
     best = copy.copy(greedy)
     best.round_samples = 8

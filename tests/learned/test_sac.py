@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import torch
 
-from learned.global_allocation import SATM, AllocationActor, AllocationCritic
-from learned.individual_selection import SelectionActor, SelectionCritic
-from learned.sac import (TensorBuffer, collate, global_actor_loss, global_critic_loss, selection_actor_loss,
-                         selection_critic_loss, soft_update)
+from learned.three_layer.global_allocation import SATM, AllocationActor, AllocationCritic
+from learned.three_layer.individual_selection import SelectionActor, SelectionCritic
+from learned.three_layer.sac import (TensorBuffer, collate, global_actor_loss, global_critic_loss, selection_actor_loss,
+                                     selection_critic_loss, soft_update)
 
 FR, FT, H = 5, 4, 16
 

@@ -15,7 +15,7 @@ from mrta_opt.solvers.base import Unsupported
 from mrta_opt.solvers.run import solve
 from learned.baselines import flat_sac as fs
 from learned.baselines.flat_train import make_buffer, static_batch
-from learned.sequencing import InsertionSequencer
+from learned.three_layer.sequencing import InsertionSequencer
 
 FLAT = {"method": "sac-flat", "n_max": 16, "m_max": 5, "envs_per_step": 4, "buffer_size": 40,
         "selection_buffer_size": None}
@@ -181,7 +181,7 @@ def test_chunked_training_equals_one_run_when_chunks_are_not_multiples_of_envs_p
     # steps of envs_per_step episodes ran across checkpoint/eval boundaries, so a run trained
     # in chunks (the paper harness, paper/runs.py) differed from one trained straight through, and its
     # evaluations fell at episode 4 instead of 3; now steps stop at every boundary, as the
-    # three-layer trainer's (learned.train.steps)
+    # three-layer trainer's (learned.three_layer.train.steps)
     cfg = tiny_config(tmp_path / "c.toml", episodes=6, checkpoint_every=3, eval_every=3, **FLAT)  # E = 4
     assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "one"), "--quiet"]) == 0
     assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "two"), "--quiet", "--episodes", "3"]) == 0
@@ -282,7 +282,7 @@ def test_dynamic_train_and_policy(tmp_path, tiny_config):
 def test_configs_share_the_three_layer_budget_and_settings(name, paper):
     from pathlib import Path
 
-    from learned.config import TrainConfig, read_toml
+    from learned.three_layer.config import TrainConfig, read_toml
 
     configs = Path(__file__).resolve().parents[2] / "learned" / "configs"
     cfg = fs.FlatConfig.from_dict(read_toml(configs / f"{name}.toml"))
@@ -295,8 +295,8 @@ def test_configs_share_the_three_layer_budget_and_settings(name, paper):
 
 
 def test_wrong_checkpoints_and_resume_states_are_one_line_errors(static_run, make_instance, tmp_path, tiny_config):
-    from learned.checkpoint import CheckpointError
-    from learned.plugin import DEFAULT_CHECKPOINT
+    from learned.three_layer.checkpoint import CheckpointError
+    from learned.three_layer.plugin import DEFAULT_CHECKPOINT
 
     with pytest.raises(CheckpointError, match="sac-flat checkpoint"):
         solve("sac-flat", make_instance(n=6, m=2, seed=0), time_limit=1.0,
@@ -307,6 +307,6 @@ def test_wrong_checkpoints_and_resume_states_are_one_line_errors(static_run, mak
     other = tiny_config(tmp_path / "other.toml", episodes=8, alpha=0.2, **FLAT)
     with pytest.raises(CheckpointError, match="different config"):
         from learned.baselines.flat_train import train
-        from learned.config import read_toml
+        from learned.three_layer.config import read_toml
 
         train(fs.FlatConfig.from_dict(read_toml(other)), static_run, resume=True, progress=False)

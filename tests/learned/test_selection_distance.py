@@ -10,14 +10,14 @@ from mrta_opt.cli import main
 from mrta_opt.dynamic.simulator import simulate
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.generate import generate
-from learned import checkpoint
-from learned.config import TrainConfig
-from learned.individual_selection import (SelectionActor, SelectionCritic, SelectionState, key_dim,
-                                          key_inputs, rollout, step)
-from learned.policy import ThreeLayerPolicy, pools_of, selection_state
-from learned.sac import selection_actor_loss, selection_critic_loss
-from learned.train import buffers, round_reward
-from learned.episodes import static_decision
+from learned.three_layer import checkpoint
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.individual_selection import (SelectionActor, SelectionCritic, SelectionState, key_dim,
+                                                      key_inputs, rollout, step)
+from learned.three_layer.policy import ThreeLayerPolicy, pools_of, selection_state
+from learned.three_layer.sac import selection_actor_loss, selection_critic_loss
+from learned.three_layer.train import buffers, round_reward
+from learned.three_layer.episodes import static_decision
 
 
 def spatial_state():

@@ -1,4 +1,4 @@
-"""Individual Selection alone (ablation global_layer = false; learned.selection_only): robots
+"""Individual Selection alone (ablation global_layer = false; learned.three_layer.selection_only): robots
 take turns over one shared pool, so no task reaches two robots, each robot's picks fit, and a
 robot stops only when nothing left fits it."""
 
@@ -8,10 +8,10 @@ import torch
 
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.generate import generate
-from learned import checkpoint
-from learned.config import TrainConfig
-from learned.features import instance_features
-from learned.selection_only import sequential_selection
+from learned.three_layer import checkpoint
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.features import instance_features
+from learned.three_layer.selection_only import sequential_selection
 
 
 @pytest.fixture(scope="module")
@@ -64,9 +64,9 @@ def test_copies_are_independent_and_sampling_is_seeded(selector):
 
 
 def test_batched_turns_match_one_decision_at_a_time_and_record_transitions(selector):
-    from learned.config import TrainConfig
-    from learned.episodes import stack, static_decision
-    from learned.selection_only import select_sequentially
+    from learned.three_layer.config import TrainConfig
+    from learned.three_layer.episodes import stack, static_decision
+    from learned.three_layer.selection_only import select_sequentially
 
     cfg = TrainConfig(hidden=16)
     insts = [generate("paper-static", n=n, m=m, k=3, seed=s) for s, (n, m) in enumerate([(12, 3), (9, 4), (15, 2)])]
@@ -95,7 +95,7 @@ def test_training_without_the_global_layer_trains_only_selection(tmp_path, tiny_
     import csv
 
     from mrta_opt.cli import main
-    from learned.plugin import load_policy
+    from learned.three_layer.plugin import load_policy
 
     cfg_path = tiny_config(tmp_path / "tiny.toml", env=env, family=family, critic_mode=critic, global_layer=False)
     assert main(["train", "--config", str(cfg_path), "-o", str(tmp_path / "run"), "--quiet"]) == 0
@@ -120,7 +120,7 @@ def test_training_without_the_global_layer_trains_only_selection(tmp_path, tiny_
 
 
 def test_checkpoints_without_the_field_keep_the_global_layer():
-    from learned.plugin import DEFAULT_CHECKPOINT, load_policy
+    from learned.three_layer.plugin import DEFAULT_CHECKPOINT, load_policy
 
     assert "global_layer" not in checkpoint.read(DEFAULT_CHECKPOINT)["config"]
     assert load_policy(DEFAULT_CHECKPOINT).global_layer is True

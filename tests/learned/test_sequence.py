@@ -9,9 +9,9 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from learned.sequence.pointer import (PointerConfig, PointerNetwork, SequencePolicy, build,  # noqa: E402
-                                      path_length, save_policy)
-from learned.sequence.train import TrainConfig, train  # noqa: E402
+from learned.three_layer.sequence.pointer import (PointerConfig, PointerNetwork, SequencePolicy, build,  # noqa: E402
+                                                  path_length, save_policy)
+from learned.three_layer.sequence.train import TrainConfig, train  # noqa: E402
 from mrta_opt.errors import InputError  # noqa: E402
 
 pytestmark = pytest.mark.torch
@@ -188,7 +188,7 @@ def test_committed_checkpoint_beats_random_order():
     # Random order is ~110 % above the optimum at n = 10 (reports/learned/sequence_eval.md); a
     # trained policy must be far below it. (The committed one is still above nearest
     # neighbour, so that stronger bar is reported, not asserted.)
-    from learned.sequence.evaluate import instances
+    from learned.three_layer.sequence.evaluate import instances
 
     policy = SequencePolicy.load(COMMITTED)
     assert policy.network.config.hidden >= 128
@@ -237,7 +237,7 @@ def test_resume_redoes_the_rows_after_its_checkpoint_once(tmp_path):
 
 def test_a_fresh_run_never_replaces_one(tmp_path, capsys):
     # a fresh run in a folder holding one deleted its scalars.csv and trained over its checkpoint
-    from learned.sequence.train import main
+    from learned.three_layer.sequence.train import main
 
     train(TINY, tmp_path / "r", progress=False, plot=False)
     before = (tmp_path / "r" / "checkpoint.pt").read_bytes()

@@ -1,13 +1,13 @@
-"""The classical Sequence layer (learned.sequencing.InsertionSequencer) measures legs by the
+"""The classical Sequence layer (learned.three_layer.sequencing.InsertionSequencer) measures legs by the
 instance's rounding rule, through mrta_opt.routes."""
 
 from types import SimpleNamespace
 
 import numpy as np
 
-from learned.policy import ThreeLayerPolicy
-from learned.sequence.held_karp import path_length
-from learned.sequencing import InsertionSequencer
+from learned.three_layer.policy import ThreeLayerPolicy
+from learned.three_layer.sequence.held_karp import path_length
+from learned.three_layer.sequencing import InsertionSequencer
 
 START = np.array([3.0, 4.0])
 #: Four tasks whose cheapest-insertion order differs between Euclidean and nint legs.

@@ -7,7 +7,7 @@ import torch
 
 from mrta_opt.cli import main
 from mrta_opt.errors import InputError
-from learned import checkpoint
+from learned.three_layer import checkpoint
 
 TINY = """
 episodes = {episodes}
@@ -63,8 +63,8 @@ def test_resume_with_a_different_config_fails(tmp_path):
     assert main(["train", "--config", str(write_cfg(tmp_path / "a.toml", 3)), "--out", str(out), "--quiet"]) == 0
     other = write_cfg(tmp_path / "b.toml", 3, extra="alpha = 0.2")
     with pytest.raises(InputError, match="different config"):
-        from learned.config import TrainConfig
-        from learned.train import train
+        from learned.three_layer.config import TrainConfig
+        from learned.three_layer.train import train
 
         train(TrainConfig.from_toml(other), out, resume=True, progress=False)
 
@@ -76,8 +76,8 @@ def test_resume_state_from_before_the_new_fields_reads_them_as_it_was_trained(tm
     # acting (the "argmax" decode's training), one episode per step
     import json
 
-    from learned.config import TrainConfig
-    from learned.train import train
+    from learned.three_layer.config import TrainConfig
+    from learned.three_layer.train import train
 
     out = tmp_path / "run"
     assert main(["train", "--config", str(write_cfg(tmp_path / "a.toml", 3)), "--out", str(out), "--quiet"]) == 0

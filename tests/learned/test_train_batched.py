@@ -7,12 +7,12 @@ import pytest
 import torch
 
 from mrta_opt.generate import generate
-from learned import checkpoint
-from learned.config import TrainConfig
-from learned.episodes import stack, static_decision
-from learned.individual_selection import picks_of, rollout, run_selection
-from learned.policy import batch_pools, batch_selection_state, pools_of, selection_state
-from learned.train import act, round_reward, steps, train
+from learned.three_layer import checkpoint
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.episodes import stack, static_decision
+from learned.three_layer.individual_selection import picks_of, rollout, run_selection
+from learned.three_layer.policy import batch_pools, batch_selection_state, pools_of, selection_state
+from learned.three_layer.train import act, round_reward, steps, train
 
 TINY = TrainConfig(episodes=6, n_tasks=(8, 10), n_robots=(3, 4), batch_size=4, buffer_size=20,
                    selection_buffer_size=200, updates_per_episode=2, hidden=16, eval_every=0, eval_instances=1,
@@ -106,7 +106,7 @@ def test_resume_equals_an_uninterrupted_run(tmp_path, env):
 
 
 def test_envs_per_step_keeps_the_replay_of_one_episode_steps(monkeypatch):
-    from learned import train as train_mod
+    from learned.three_layer import train as train_mod
 
     seen = []
     real = train_mod.update

@@ -3,9 +3,9 @@
 import pytest
 import torch
 
-from learned import checkpoint
-from learned.config import TrainConfig
-from learned.train import train
+from learned.three_layer import checkpoint
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.train import train
 
 TINY = dict(episodes=2, n_tasks=(6, 6), n_robots=(3, 3), batch_size=2, buffer_size=8, selection_buffer_size=32,
             updates_per_episode=1, hidden=8, eval_every=0, checkpoint_every=2)

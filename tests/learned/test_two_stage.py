@@ -13,10 +13,10 @@ from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.generate import generate
 from mrta_opt.solvers.base import Unsupported
 from mrta_opt.solvers.run import solve
-from learned.config import TrainConfig
-from learned.plugin import load_policy
-from learned.sequencing import (InsertionSequencer, PickOrderSequencer, default_sequencer,
-                                training_sequencer)
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.plugin import load_policy
+from learned.three_layer.sequencing import (InsertionSequencer, PickOrderSequencer, default_sequencer,
+                                            training_sequencer)
 
 CONFIGS = Path(__file__).resolve().parents[2] / "learned" / "configs"
 
@@ -111,8 +111,8 @@ def test_cli_solve_and_simulate(two_stage_run, tmp_path, make_instance):
 
 
 def test_training_scores_pick_order_when_there_is_no_sequence_layer():
-    from learned import checkpoint
-    from learned.train import make_policy
+    from learned.three_layer import checkpoint
+    from learned.three_layer.train import make_policy
 
     cfg = TrainConfig(hidden=16, sequencer="none", selection_distance=True, use_position=True)
     nets = checkpoint.build_networks(cfg, seed=0)

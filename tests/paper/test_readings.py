@@ -123,7 +123,7 @@ def test_the_committed_reading_configs_are_the_harness_runs():
     (apart from seed and the checkpoint / evaluation cadence), so neither drifts from the other."""
     from pathlib import Path
 
-    from learned.config import TrainConfig
+    from learned.three_layer.config import TrainConfig
     from paper import budget as B
 
     configs = Path(__file__).resolve().parents[2] / "learned" / "configs"

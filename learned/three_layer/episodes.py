@@ -18,9 +18,9 @@ import torch
 from mrta_opt.dynamic.snapshot import Snapshot
 from mrta_opt.generate import generate
 from mrta_opt.instance import Instance
-from learned.config import TrainConfig
-from learned.features import Scale, instance_features
-from learned.policy import Space, snapshot_features, snapshot_scale, snapshot_space
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.features import Scale, instance_features
+from learned.three_layer.policy import Space, snapshot_features, snapshot_scale, snapshot_space
 
 #: Training instances use seeds >= this; evaluation uses seeds 0, 1, ...
 TRAIN_SEED_BASE = 1_000_000

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from mrta_opt.errors import InputError
 from mrta_opt.generate.common import MAP_SIZE
-from mrta_opt.io import read_toml  # noqa: F401  (learned.config.read_toml: the trainers' reader)
+from mrta_opt.io import read_toml  # noqa: F401  (learned.three_layer.config.read_toml: the trainers' reader)
 from mrta_opt.limits import MAX_RESOURCES, MAX_ROBOTS, MAX_TASKS
 from learned.kit.config import ConfigBase
 
@@ -16,7 +16,7 @@ ENVS = ("static", "dynamic")
 CRITIC_MODES = ("bandit", "td")
 GLOBAL_REWARDS = ("eq13", "eq4")
 SEQUENCERS = ("auto", "pointer", "insertion", "none")
-GLOBAL_DECODES = ("argmax", "sample", "pack")  # learned.global_allocation.DECODES
+GLOBAL_DECODES = ("argmax", "sample", "pack")  # learned.three_layer.global_allocation.DECODES
 REWARD_SCALES = ("max_reward", "none")
 DYNAMIC_SCALES = ("episode", "round")
 #: Largest ``hidden`` (its square, 2**26 weights, is one layer of 256 MiB).
@@ -88,7 +88,7 @@ class TrainConfig(ConfigBase):
     #: robot activation cost, whichever is larger; features use it either way), "none" keeps
     #: them unscaled (the paper's α on raw eq. 12/13 rewards).
     reward_scale: str = "max_reward"
-    #: Global layer decode (learned.global_allocation.DECODES): "argmax" (the paper: sample
+    #: Global layer decode (learned.three_layer.global_allocation.DECODES): "argmax" (the paper: sample
     #: k ~ π in training, argmax of π at greedy inference), "sample" (greedy inference draws
     #: from π too), "pack" (capacity-aware packing in training and inference; a variant).
     #: Checkpoints written before this field load as "pack" (what they were evaluated with).
@@ -104,14 +104,14 @@ class TrainConfig(ConfigBase):
     allow_stop: bool = False
     #: Individual Selection sees the leg from the robot's current position to each pool task
     #: and each pick is charged that leg's distance cost (an extension: eq. 12 has no
-    #: distance term; see learned.individual_selection).
+    #: distance term; see learned.three_layer.individual_selection).
     selection_distance: bool = False
     #: Sequence layer at evaluation: pointer network, cheapest insertion, pointer if present
     #: ("auto"), or "none" (no Sequence layer: routes in pick order; training scores its eq.-4
     #: reward in pick order too; the two-stage baseline and the Fig. 9 ablation).
     sequencer: str = "auto"
     #: Global Allocation on (the paper). False: the Individual Selection alone, robots one after
-    #: another over the shared pool (ablation Fig. 6-8; learned.selection_only); only the
+    #: another over the shared pool (ablation Fig. 6-8; learned.three_layer.selection_only); only the
     #: selection networks train. Checkpoints written before this field load as True.
     global_layer: bool = True
     #: Best-of-N sample count for sampling inference.
@@ -192,9 +192,9 @@ class TrainConfig(ConfigBase):
 
 
 def replay_bytes(cfg: TrainConfig) -> int:
-    """Bytes of both replay buffers at capacity (learned.train.buffers' layout: float32, int64
+    """Bytes of both replay buffers at capacity (learned.three_layer.train.buffers' layout: float32, int64
     and bool fields padded to the largest instance)."""
-    from learned.features import robot_dim, task_dim
+    from learned.three_layer.features import robot_dim, task_dim
 
     n, m, k = cfg.n_tasks[1], cfg.n_robots[1], cfg.k
     fr, ft = robot_dim(k, cfg.use_position), task_dim(k, cfg.use_position)

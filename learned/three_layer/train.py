@@ -35,24 +35,24 @@ import torch
 
 from mrta_opt.dynamic.simulator import Simulator
 from mrta_opt.evaluator import evaluate_indices
-from learned import checkpoint
+from learned.three_layer import checkpoint
 from learned.kit import diagnostics, runfolder
 from learned.kit.diagnostics import episode_means, policy_stats
 from learned.kit.curve import Panel
-from learned.kit.loop import EVAL_METRICS, Loop, cli, steps  # noqa: F401 (learned.train.steps: the old path)
-from learned.config import TrainConfig
-from learned.episodes import (Decision, Stacked, episode_scale, eval_instances, sample_instance,
-                              snapshot_decision, stack, static_decision)
-from learned.evaluate import evaluate_static
-from learned.features import robot_dim, task_dim
-from learned.global_allocation import allocation_mask, decode
-from learned.individual_selection import SelectionState, picks_of, run_selection
-from learned.policy import Pools, ThreeLayerPolicy, batch_pools, batch_selection_state
+from learned.kit.loop import EVAL_METRICS, Loop, cli, steps  # noqa: F401 (learned.three_layer.train.steps: the old path)
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.episodes import (Decision, Stacked, episode_scale, eval_instances, sample_instance,
+                                          snapshot_decision, stack, static_decision)
+from learned.three_layer.evaluate import evaluate_static
+from learned.three_layer.features import robot_dim, task_dim
+from learned.three_layer.global_allocation import allocation_mask, decode
+from learned.three_layer.individual_selection import SelectionState, picks_of, run_selection
+from learned.three_layer.policy import Pools, ThreeLayerPolicy, batch_pools, batch_selection_state
 from learned.kit.replay import TensorBuffer, soft_update
-from learned.sac import (global_actor_loss, global_critic_loss, selection_actor_loss, selection_critic_loss,
-                         temperature_loss)
-from learned.selection_only import select_sequentially
-from learned.sequencing import training_sequencer
+from learned.three_layer.sac import (global_actor_loss, global_critic_loss, selection_actor_loss, selection_critic_loss,
+                                     temperature_loss)
+from learned.three_layer.selection_only import select_sequentially
+from learned.three_layer.sequencing import training_sequencer
 
 METRICS = ("episode", "charts/episode_return", "charts/global_reward", "charts/dis_cost", "charts/tasks_done",
            "charts/robots_used", "charts/rounds", "charts/entropy", "charts/selection_entropy",
@@ -125,7 +125,7 @@ def allocate(nets, st: Stacked, cfg: TrainConfig, gen: torch.Generator, stats: l
 def select(nets, st: Stacked, assign: torch.Tensor, cfg: TrainConfig, gen: torch.Generator
            ) -> tuple[Pools, SelectionState, torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
     """The Individual Selection step: every robot of every decision selects from its pool in
-    one batch (:func:`~learned.individual_selection.run_selection`, sampled, recorded)."""
+    one batch (:func:`~learned.three_layer.individual_selection.run_selection`, sampled, recorded)."""
     m = st.robots.shape[1]
     pools = batch_pools(assign, st.task_mask, m)
     state = batch_selection_state(st.robots, st.tasks, pools, cfg.k, st.robot_xy, st.task_xy, st.dist_weight)
@@ -138,7 +138,7 @@ def act(nets, decisions: list[Decision], cfg: TrainConfig, gen: torch.Generator)
     """Both allocation layers on ``E`` decisions: stack, :func:`allocate`, :func:`select`, and
     the eq.-13 reward of each decision as one tensor expression. Without the Global layer
     (``global_layer = false``) the robots select in turn from the shared pool instead
-    (:func:`~learned.selection_only.select_sequentially`; ``assign`` is then all zeros and
+    (:func:`~learned.three_layer.selection_only.select_sequentially`; ``assign`` is then all zeros and
     never stored)."""
     st = stack(decisions)
     if not cfg.global_layer:
@@ -200,7 +200,7 @@ def update(nets, opts, gbuf: TensorBuffer, sbuf: TensorBuffer, cfg: TrainConfig,
         a_loss.backward()
         opts["actor"].step()
         out["losses/global_actor"], out["charts/entropy"] = a_loss.item(), h.item()
-        if "temperature" in nets:  # α toward the target entropy (learned.sac.temperature_loss)
+        if "temperature" in nets:  # α toward the target entropy (learned.three_layer.sac.temperature_loss)
             t_loss = temperature_loss(nets["temperature"].log_alpha, h, batch, cfg.target_entropy)
             opts["temperature"].zero_grad()
             t_loss.backward()

@@ -1,7 +1,7 @@
 """Evaluate a trained policy on held-out static instances: eq. 4 return, distance cost,
 tasks done, and per-decision latency (greedy and best-of-N), all scored by the evaluator.
 
-``python -m learned.evaluate CHECKPOINT [--seeds 0-9] [--family paper-static] [--samples 16]
+``python -m learned.three_layer.evaluate CHECKPOINT [--seeds 0-9] [--family paper-static] [--samples 16]
 [--dynamic]`` prints a JSON summary (means over the seeds per mode, and per-instance rows).
 """
 
@@ -19,7 +19,7 @@ from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.generate import generate, parse_seeds
 from mrta_opt.instance import Instance
 from mrta_opt.io import write_atomic
-from learned.policy import ThreeLayerPolicy
+from learned.three_layer.policy import ThreeLayerPolicy
 
 
 def evaluate_static(policy: ThreeLayerPolicy, instances: Sequence[Instance], *, mode: str = "greedy",
@@ -66,9 +66,9 @@ def evaluate_dynamic(policy: ThreeLayerPolicy, instances: Sequence[Instance], *,
 
 
 def main(argv: list[str] | None = None) -> int:
-    from learned.plugin import load_policy
+    from learned.three_layer.plugin import load_policy
 
-    ap = argparse.ArgumentParser(prog="python -m learned.evaluate", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m learned.three_layer.evaluate", description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint")
     ap.add_argument("--family", default="paper-static")
     ap.add_argument("--seeds", default="0-9")

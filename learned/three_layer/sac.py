@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import torch
 
-from learned.global_allocation import SATM, AllocationActor, AllocationCritic, allocation_mask, robot_context
-from learned.individual_selection import (SelectionActor, SelectionCritic, SelectionState,
-                                          selection_mask)
-from learned.kit.replay import Batch, TensorBuffer, collate, soft_update  # noqa: F401 (learned.sac.*: old paths)
-from learned.nets import entropy
+from learned.three_layer.global_allocation import (SATM, AllocationActor, AllocationCritic, allocation_mask,
+                                                   robot_context)
+from learned.three_layer.individual_selection import (SelectionActor, SelectionCritic, SelectionState,
+                                                      selection_mask)
+from learned.kit.replay import Batch, TensorBuffer, collate, soft_update  # noqa: F401 (learned.three_layer.sac.*: old paths)
+from learned.kit.nets import entropy
 
 
 # --------------------------------------------------------------------------- replay

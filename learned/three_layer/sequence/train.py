@@ -2,7 +2,7 @@
 
 Reads top to bottom like a CleanRL script: config → seeding → networks → loop → logging.
 
-    python -m learned.sequence.train --config learned/configs/sequence.toml \
+    python -m learned.three_layer.sequence.train --config learned/configs/sequence.toml \
         --out runs/sequence/main --export learned/checkpoints/sequence.pt [--resume]
 
 Data: every step draws one size n uniform in [n_min, n_max] and ``batch`` instances of a robot
@@ -48,7 +48,8 @@ from learned.kit.checkpoint import torch_load
 from learned.kit.config import ConfigBase
 from learned.kit.curve import Panel, plot
 from learned.kit.loop import Loop, cli
-from learned.sequence.pointer import PointerConfig, SequencePolicy, build, config_from_dict, path_length, save_policy
+from learned.three_layer.sequence.pointer import (PointerConfig, SequencePolicy, build, config_from_dict, path_length,
+                                                  save_policy)
 from mrta_opt.errors import InputError
 from mrta_opt.io import write_atomic
 
@@ -125,7 +126,7 @@ class SequenceConfig(ConfigBase):
         return cls.from_toml(path)
 
 
-#: The old name (the three-layer config is :class:`learned.config.TrainConfig`).
+#: The old name (the three-layer config is :class:`learned.three_layer.config.TrainConfig`).
 TrainConfig = SequenceConfig
 
 
@@ -294,7 +295,7 @@ def train(cfg: SequenceConfig, out: str | Path, *, resume: bool = False, export:
     needs its checkpoint.pt.
 
     ``plot=False`` skips ``curve.png`` (matplotlib is the slowest part of a tiny run).
-    ``stop``: as :func:`learned.train.train` (the checkpoint is written at the step it stops
+    ``stop``: as :func:`learned.three_layer.train.train` (the checkpoint is written at the step it stops
     after; the summary's ``interrupted`` names the signal).
     """
     out = Path(out)
@@ -324,7 +325,8 @@ def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: i
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m learned.sequence.train", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m learned.three_layer.sequence.train",
+                                     description=__doc__.split("\n")[0])
     parser.add_argument("--config", default="learned/configs/sequence.toml")
     parser.add_argument("--out", default="runs/sequence/main", help="run directory (checkpoint, CSV, PNG)")
     parser.add_argument("--export", default=None, help="write the inference policy file here")
@@ -337,7 +339,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _main(args, argv)
     except InputError as exc:  # bad input: one line, exit 2
-        print(f"python -m learned.sequence.train: error: {exc}", file=sys.stderr)
+        print(f"python -m learned.three_layer.sequence.train: error: {exc}", file=sys.stderr)
         return 2
 
 
@@ -345,7 +347,7 @@ def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
     cfg = SequenceConfig.load(args.config)
     overrides = {k: v for k, v in (("steps", args.steps), ("time_budget_s", args.time_budget_s)) if v is not None}
     cfg = dataclasses.replace(cfg, **overrides)
-    command = "python -m learned.sequence.train " + " ".join(sys.argv[1:] if argv is None else argv)
+    command = "python -m learned.three_layer.sequence.train " + " ".join(sys.argv[1:] if argv is None else argv)
     with runfolder.StopRequest() as stop:
         summary = train(cfg, args.out, resume=args.resume, export=args.export, command=command,
                         progress=not args.no_progress, init=args.init, stop=stop)
@@ -353,7 +355,7 @@ def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
     if summary["interrupted"]:
         again = " ".join([*(sys.argv[1:] if argv is None else argv), *([] if args.resume else ["--resume"])])
         print(f"{runfolder.interrupted_line(stop, 'step', summary['step'], Path(args.out), 'checkpoint.pt')}; "
-              f"resume with python -m learned.sequence.train {again}", file=sys.stderr)
+              f"resume with python -m learned.three_layer.sequence.train {again}", file=sys.stderr)
         return stop.exit_status
     return 0
 

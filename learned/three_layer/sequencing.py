@@ -1,8 +1,8 @@
 """The Sequence layer's interface as the upper layers use it, and a classical fallback.
 
-:class:`Sequencer` is what :class:`learned.policy.ThreeLayerPolicy` needs from the paper's
+:class:`Sequencer` is what :class:`learned.three_layer.policy.ThreeLayerPolicy` needs from the paper's
 §4.3 layer: an order for a robot's selected tasks. The pointer network in
-:mod:`learned.sequence` implements it; :class:`InsertionSequencer` (cheapest insertion
+:mod:`learned.three_layer.sequence` implements it; :class:`InsertionSequencer` (cheapest insertion
 followed by 2-opt, open path from the start) stands in when that checkpoint is absent.
 :class:`PickOrderSequencer` (``sequencer = "none"``) is no Sequence layer at all: tasks run
 in the order the upper layers picked them (paper Fig. 9 "directly executing the tasks
@@ -22,7 +22,7 @@ from mrta_opt.routes.insertion import cheapest_order
 from mrta_opt.routes.two_opt import two_opt
 
 #: Where the Sequence layer's trained checkpoint lives.
-POINTER_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "sequence.pt"
+POINTER_CHECKPOINT = Path(__file__).resolve().parents[1] / "checkpoints" / "sequence.pt"
 
 
 @runtime_checkable
@@ -36,7 +36,7 @@ class Sequencer(Protocol):
 
         A sequencer may also offer ``order_many(starts [R, 2], task_xys: list of [p_r, 2])
         -> list of permutations`` (greedy, one batched call for all robots of a round);
-        :class:`learned.policy.ThreeLayerPolicy` uses it when present."""
+        :class:`learned.three_layer.policy.ThreeLayerPolicy` uses it when present."""
 
 
 class InsertionSequencer:
@@ -85,6 +85,6 @@ def default_sequencer(kind: str = "auto") -> Sequencer:
         return InsertionSequencer()
     if not available:
         raise InputError("sequencer", f"pointer-network checkpoint {POINTER_CHECKPOINT} not found")
-    from learned.sequence.pointer import SequencePolicy  # lazy: the other layers do not need it
+    from learned.three_layer.sequence.pointer import SequencePolicy  # lazy: the other layers do not need it
 
     return SequencePolicy.load(POINTER_CHECKPOINT)

@@ -2,7 +2,7 @@
 from its candidate pool, its state updated after every pick (A^{t+1} = A^t − demand).
 
 State of one selecting robot (a :class:`SelectionState`, batched over ``B`` robots):
-``remaining [B, K]`` (normalised like :mod:`learned.features`), ``cost [B]`` (normalised
+``remaining [B, K]`` (normalised like :mod:`learned.three_layer.features`), ``cost [B]`` (normalised
 activation cost), ``active [B]`` (already paid c_i: deployed, or has picked a task),
 ``pool [B, P, Ft]`` (task features of its pool, padded), ``available [B, P]`` (still in the
 pool and not padding). Actions are ``0..P-1`` (a pool slot) and ``P`` = stop.
@@ -27,7 +27,7 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
-from learned.nets import Embedding, masked_logits
+from learned.kit.nets import Embedding, masked_logits
 
 FIT_TOL = 1e-6
 

@@ -1,13 +1,13 @@
 """Gap of the sequence layer against exact open-path optima (Held–Karp).
 
-    python -m learned.sequence.evaluate --checkpoint learned/checkpoints/sequence.pt \
+    python -m learned.three_layer.sequence.evaluate --checkpoint learned/checkpoints/sequence.pt \
         --sizes 5,10,15,20 --instances 200 --out reports/learned/sequence_eval.md
 
 Instances: robot start and n tasks uniform on the map (the training distribution), drawn
 from ``np.random.default_rng([seed, n])`` so every size has its own fixed set. Optima are
 cached (``--cache``) because n = 20 costs seconds per instance. Gap = length / optimum − 1,
 averaged over instances. Baselines: random order, nearest neighbour, nearest neighbour +
-2-opt, and cheapest insertion + 2-opt (:class:`learned.sequencing.InsertionSequencer`, the
+2-opt, and cheapest insertion + 2-opt (:class:`learned.three_layer.sequencing.InsertionSequencer`, the
 three-layer policy's fallback when no pointer checkpoint exists). The policy rows: greedy
 decoding; best of ``--samples`` sampled orders plus the greedy one (what
 ``SequencePolicy.order(mode="sample")`` returns); greedy followed by 2-opt.
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from learned.sequence.held_karp import held_karp, path_length
+from learned.three_layer.sequence.held_karp import held_karp, path_length
 from mrta_opt.errors import InputError
 from mrta_opt.io import write_atomic
 from mrta_opt.routes.distance import point_path
@@ -93,7 +93,7 @@ def evaluate(checkpoint: str | Path | None, sizes: list[int], count: int, seed: 
     """One row per size: mean lengths and mean gaps (fractions) of every method."""
     policy = None
     if checkpoint is not None:
-        from learned.sequence.pointer import SequencePolicy
+        from learned.three_layer.sequence.pointer import SequencePolicy
 
         policy = SequencePolicy.load(checkpoint)
         closed = policy.return_to_start if closed is None else closed
@@ -114,7 +114,7 @@ def evaluate(checkpoint: str | Path | None, sizes: list[int], count: int, seed: 
                            for s, t in zip(starts, tasks)],
         }
         if not closed:  # the three-layer policy's fallback sequencer (open paths only)
-            from learned.sequencing import InsertionSequencer
+            from learned.three_layer.sequencing import InsertionSequencer
 
             ins = InsertionSequencer()
             methods["insertion + 2-opt"] = [path_length(s, t, ins.order(s, t), closed)
@@ -153,7 +153,7 @@ def markdown(rows: list[dict], command: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m learned.sequence.evaluate",
+    parser = argparse.ArgumentParser(prog="python -m learned.three_layer.sequence.evaluate",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--checkpoint", default="learned/checkpoints/sequence.pt",
                         help="policy file; 'none' evaluates the baselines only")
@@ -170,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
         raise InputError("--sizes", f"expected comma-separated integers, got {args.sizes!r}") from None
     ckpt = None if args.checkpoint == "none" else args.checkpoint
     rows = evaluate(ckpt, sizes, args.instances, args.seed, args.samples, Path(args.cache))
-    command = "python -m learned.sequence.evaluate " + " ".join(sys.argv[1:] if argv is None else argv)
+    command = "python -m learned.three_layer.sequence.evaluate " + " ".join(sys.argv[1:] if argv is None else argv)
     text = markdown(rows, command)
     if args.out:
         write_atomic(args.out, text)

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from learned.nets import Embedding, masked_logits
+from learned.kit.nets import Embedding, masked_logits
 
 
 def allocation_mask(robot_mask: torch.Tensor, task_mask: torch.Tensor) -> torch.Tensor:

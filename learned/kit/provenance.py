@@ -6,7 +6,7 @@ process before the sweep (:func:`mrta_opt.bench.provenance.solver_provenance`) a
 checkpoint. A plugin implements it as::
 
     def provenance(self, params):
-        from learned.provenance import checkpoint_provenance
+        from learned.kit.provenance import checkpoint_provenance
         return checkpoint_provenance(params.checkpoint if params is not None else "", self.default_checkpoint)
 
 (Until a plugin does, the runner reads ``params.checkpoint`` and the solver's

@@ -18,7 +18,7 @@ from mrta_opt.solvers.registry import missing_requirement
 from learned.kit.solver import (LEARNED_EXTRA, REQUIRES, PolicySolver, cached_loader,  # noqa: F401 (old paths)
                                 simulator_policy)
 
-CHECKPOINTS = Path(__file__).resolve().parent / "checkpoints"
+CHECKPOINTS = Path(__file__).resolve().parents[1] / "checkpoints"  # learned/checkpoints
 DEFAULT_CHECKPOINT = CHECKPOINTS / "paper-static.pt"
 
 
@@ -64,7 +64,7 @@ class ThreeLayerParams:
 
 
 def load_policy(path: str | Path = DEFAULT_CHECKPOINT, *, sequencer: str = "auto", decode: str = "auto"):
-    """A :class:`~learned.policy.ThreeLayerPolicy` from a checkpoint (cached per file version)."""
+    """A :class:`~learned.three_layer.policy.ThreeLayerPolicy` from a checkpoint (cached per file version)."""
     _require_torch("three-layer")
     p = Path(path) if str(path) else DEFAULT_CHECKPOINT
     if not p.is_file():
@@ -75,9 +75,9 @@ def load_policy(path: str | Path = DEFAULT_CHECKPOINT, *, sequencer: str = "auto
 
 
 def _build(path: str, sequencer: str, decode: str = "auto"):
-    from learned import checkpoint
-    from learned.policy import ThreeLayerPolicy
-    from learned.sequencing import default_sequencer
+    from learned.three_layer import checkpoint
+    from learned.three_layer.policy import ThreeLayerPolicy
+    from learned.three_layer.sequencing import default_sequencer
 
     from mrta_opt.generate import generate
 
@@ -156,7 +156,7 @@ DYNAMIC_DISTANCE_CHECKPOINT = CHECKPOINTS / "paper-dynamic-distance.pt"
 class ThreeLayerDistanceSolver(ThreeLayerSolver):
     """The same three layers trained with learned/configs/paper-static-distance.toml: the
     Global layer also sees positions and is rewarded with eq. 4, and Individual Selection
-    sees and pays each leg (learned.individual_selection). Not the paper's setting, so it is
+    sees and pays each leg (learned.three_layer.individual_selection). Not the paper's setting, so it is
     reported under its own name next to ``three-layer``."""
 
     name: ClassVar[str] = "three-layer-distance"

@@ -4,7 +4,7 @@ sequential selection strategy without prior global allocation").
 No Global layer and no candidate pools: the robots take turns, one after another in the
 order they are given (instance order for a static instance, the snapshot's order in a
 dynamic round), and each runs the Individual Selection
-(:func:`learned.individual_selection.run_selection`) over the shared pool of every task no
+(:func:`learned.three_layer.individual_selection.run_selection`) over the shared pool of every task no
 earlier robot took, picking until nothing fits (or, with ``allow_stop``, until it chooses
 "stop"). The picked tasks leave the shared pool, so no task reaches two robots. Each robot's
 list is in pick order, as with the three layers.
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import torch
 
-from learned.individual_selection import SelectionActor, SelectionState, picks_of, run_selection
+from learned.three_layer.individual_selection import SelectionActor, SelectionState, picks_of, run_selection
 
 
 @dataclass(frozen=True)
@@ -29,7 +29,7 @@ class Turns:
     ``selected`` (per decision, per robot, task indices in pick order), ``reward [E]`` (eq. 13
     in the features' units: Σ over robots that picked of (Σ r_j − c_i)), and, when recorded,
     the selection ``transitions`` as tensors (``row`` = robot slot ``e·M + i``, as
-    :func:`learned.individual_selection.run_selection` rows; the pool is ``pool[row]``),
+    :func:`learned.three_layer.individual_selection.run_selection` rows; the pool is ``pool[row]``),
     ``pool [E·M, P, W]`` (each robot's shared pool at its turn) and ``pool_size [E·M]``."""
 
     selected: list[list[list[int]]]
@@ -44,7 +44,7 @@ def select_sequentially(selector: SelectionActor, st, k: int, *, greedy: bool, a
     """Turns of every robot over its decision's shared pool. ``st`` holds ``robots [E, M, Fr]``,
     ``tasks [E, N, Ft]``, ``task_mask [E, N]``, ``m [E]`` and, for a distance-aware selection
     layer, ``robot_xy [E, M, 2]``, ``task_xy [E, N, 2]``, ``dist_weight [E]`` (else None)
-    — a :class:`learned.episodes.Stacked`."""
+    — a :class:`learned.three_layer.episodes.Stacked`."""
     e, m_max = st.robots.shape[:2]
     spatial = st.robot_xy is not None
     width = k + 1 + (2 if spatial else 0)
@@ -112,7 +112,7 @@ def sequential_selection(selector: SelectionActor, robots: torch.Tensor, tasks: 
                          generator: torch.Generator | None = None, space=None
                          ) -> list[list[list[int]]]:
     """One decision, ``robots [m, Fr]``, ``tasks [n, Ft]`` (``space``: the
-    :class:`learned.policy.Space` of a distance-aware selection layer, else None) -> per copy,
+    :class:`learned.three_layer.policy.Space` of a distance-aware selection layer, else None) -> per copy,
     per robot, the task indices it selected in pick order (``copies`` independent draws when
     sampling; the inference side of :func:`select_sequentially`)."""
     m, n = len(robots), len(tasks)

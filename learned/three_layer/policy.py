@@ -2,7 +2,7 @@
 Selection → Sequence layer → routes (paper Fig. 1). Batch-free CPU inference: one instance
 (or one dynamic snapshot) at a time; best-of-N sampling runs its N samples as one batch.
 
-Shapes: robot features ``[m, Fr]``, task features ``[n, Ft]`` (:mod:`learned.features`);
+Shapes: robot features ``[m, Fr]``, task features ``[n, Ft]`` (:mod:`learned.three_layer.features`);
 an assignment is ``[n]`` robot indices (Global layer); a selection is, per robot, the task
 indices it keeps (Individual layer); routes are those lists in visiting order.
 """
@@ -21,11 +21,11 @@ from mrta_opt.dynamic.snapshot import Allocation, Snapshot
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import objective
 from mrta_opt.instance import Instance
-from learned.features import Scale, instance_features, robot_features, task_features
-from learned.global_allocation import DECODES, AllocationActor, decode, pack_sample
-from learned.individual_selection import SelectionActor, SelectionState, rollout
-from learned.selection_only import sequential_selection
-from learned.sequencing import InsertionSequencer, Sequencer
+from learned.three_layer.features import Scale, instance_features, robot_features, task_features
+from learned.three_layer.global_allocation import DECODES, AllocationActor, decode, pack_sample
+from learned.three_layer.individual_selection import SelectionActor, SelectionState, rollout
+from learned.three_layer.selection_only import sequential_selection
+from learned.three_layer.sequencing import InsertionSequencer, Sequencer
 
 MODES = ("greedy", "sample")
 #: Best-of-N sampling draws its samples in batches of at most this many (bounded memory, and
@@ -179,12 +179,12 @@ class ThreeLayerPolicy:
         self.selection_distance = bool(selection_distance)
         if global_decode not in DECODES:
             raise ValueError(f"global_decode must be one of {DECODES}, got {global_decode!r}")
-        #: the Global layer's decode (learned.global_allocation.DECODES)
+        #: the Global layer's decode (learned.three_layer.global_allocation.DECODES)
         self.global_decode = global_decode
         #: Env B normalisers: "episode" (the episode's first round's, kept) or "round"
         self.dynamic_scale = dynamic_scale
         #: False: no Global layer, the Individual Selection alone over the shared pool
-        #: (ablation global_layer = false; learned.selection_only)
+        #: (ablation global_layer = false; learned.three_layer.selection_only)
         self.global_layer = bool(global_layer)
         #: Env B rounds: 0 = one candidate (the greedy decode); N > 0 = best of the greedy one and N
         #: drawn in both layers, by the round's eq.-4 value (:func:`round_value`)
@@ -205,7 +205,7 @@ class ThreeLayerPolicy:
         ``n_samples`` drawn in both layers (from π, §4.1; "pack": :func:`pack_sample`).
         ``space`` is required by a distance-aware selection layer and ignored otherwise.
         Without the Global layer (``global_layer`` False) the robots select in turn from the
-        shared pool (:func:`~learned.selection_only.sequential_selection`): the greedy
+        shared pool (:func:`~learned.three_layer.selection_only.sequential_selection`): the greedy
         candidate, plus ``n_samples`` sampled ones."""
         if not self.selection_distance:
             space = None

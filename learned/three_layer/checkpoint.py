@@ -17,14 +17,14 @@ from typing import Any, Mapping
 import torch
 from torch import nn
 
-from learned.config import TrainConfig
-from learned.features import robot_dim, task_dim
-from learned.global_allocation import SATM, AllocationActor, AllocationCritic
-from learned.individual_selection import SelectionActor, SelectionCritic, key_dim
+from learned.three_layer.config import TrainConfig
+from learned.three_layer.features import robot_dim, task_dim
+from learned.three_layer.global_allocation import SATM, AllocationActor, AllocationCritic
+from learned.three_layer.individual_selection import SelectionActor, SelectionCritic, key_dim
 from learned.kit import checkpoint as kit_checkpoint
 from learned.kit.checkpoint import (CheckpointError, check_state, load_file, load_networks,  # noqa: F401 (old paths)
                                     torch_load)
-from learned.kit.checkpoint import why as _why  # noqa: F401 (learned.checkpoint._why: the old path)
+from learned.kit.checkpoint import why as _why  # noqa: F401 (learned.three_layer.checkpoint._why: the old path)
 
 FORMAT = "mrta-three-layer/1"
 NETWORKS = ("actor", "critic", "mixer", "critic_target", "mixer_target", "selector", "selection_critic",
