@@ -34,7 +34,7 @@ METRICS = ("objective", "return", "dis_cost", "tasks_done", "robots", "cost_per_
 #: decode of the Global layer, a named variant; the paper's is argmax of π).
 VARIANTS = ("default", "pointer", "insertion", "none", "pack")
 #: Methods whose checkpoints are three-layer checkpoints, loaded directly (the two-stage
-#: baseline is a three-layer configuration: learned/baselines/__init__.py).
+#: baseline is a three-layer configuration: learned/two_stage/__init__.py).
 DIRECT = ("three-layer", "two-stage")
 
 
@@ -61,7 +61,7 @@ def three_layer_policy(checkpoint: str | Path, variant: str = "default"):
 
 #: Where a method's solver / simulator policy lives when the installed entry points predate it
 #: (an editable install not yet refreshed).
-FALLBACK = {"sac-flat": ("learned.baselines.plugin:SacFlatSolver", "learned.baselines.plugin:sac_flat_policy")}
+FALLBACK = {"sac-flat": ("learned.sac_flat.plugin:SacFlatSolver", "learned.sac_flat.plugin:sac_flat_policy")}
 
 
 def _load(target: str):

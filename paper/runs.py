@@ -45,9 +45,9 @@ BASE_CONFIGS = {("three-layer", "static"): "paper-static.toml", ("three-layer", 
                 ("sac-flat", "static"): "sac-flat.toml", ("sac-flat", "dynamic"): "sac-flat-dynamic.toml",
                 ("two-stage", "static"): "two-stage.toml", ("two-stage", "dynamic"): "two-stage-dynamic.toml"}
 #: Trainers not (yet) in the installed entry points.
-FALLBACK_TRAINERS = {"sac-flat": "learned.baselines.flat_train:cli_train"}
+FALLBACK_TRAINERS = {"sac-flat": "learned.sac_flat.train:cli_train"}
 #: Methods trained by another method's trainer (two-stage is a configuration of the three-layer
-#: machinery: learned/baselines/__init__.py).
+#: machinery: learned/two_stage/__init__.py).
 TRAINER_OF = {"two-stage": "three-layer"}
 
 

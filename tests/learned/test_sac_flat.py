@@ -1,4 +1,4 @@
-"""The flat discrete SAC baseline (learned.baselines): state and masks, the repair rule, losses,
+"""The flat discrete SAC baseline (learned.sac_flat): state and masks, the repair rule, losses,
 `mrta train` on a tiny budget, and the `sac-flat` solver and policy on its checkpoint."""
 
 import json
@@ -13,8 +13,8 @@ from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.generate import generate
 from mrta_opt.solvers.base import Unsupported
 from mrta_opt.solvers.run import solve
-from learned.baselines import flat_sac as fs
-from learned.baselines.flat_train import make_buffer, static_batch
+from learned.sac_flat import sac as fs
+from learned.sac_flat.train import make_buffer, static_batch
 from learned.three_layer.sequencing import InsertionSequencer
 
 FLAT = {"method": "sac-flat", "n_max": 16, "m_max": 5, "envs_per_step": 4, "buffer_size": 40,
@@ -240,7 +240,7 @@ def test_solver_refuses_what_it_cannot_hold(static_run, make_instance, tmp_path,
 
 
 def test_solver_without_a_checkpoint_names_the_command(make_instance, monkeypatch, tmp_path):
-    from learned.baselines.plugin import SacFlatSolver
+    from learned.sac_flat.plugin import SacFlatSolver
 
     monkeypatch.setattr(SacFlatSolver, "default_checkpoint", tmp_path / "none.pt")
     with pytest.raises(Unsupported, match="mrta train --config learned/configs/sac-flat.toml"):
@@ -306,7 +306,7 @@ def test_wrong_checkpoints_and_resume_states_are_one_line_errors(static_run, mak
         fs.load(tmp_path / "junk.pt")
     other = tiny_config(tmp_path / "other.toml", episodes=8, alpha=0.2, **FLAT)
     with pytest.raises(CheckpointError, match="different config"):
-        from learned.baselines.flat_train import train
+        from learned.sac_flat.train import train
         from learned.three_layer.config import read_toml
 
         train(fs.FlatConfig.from_dict(read_toml(other)), static_run, resume=True, progress=False)

@@ -13,7 +13,7 @@ from mrta_opt.cli import main
 FLAT = {"method": "sac-flat", "n_max": 16, "m_max": 5, "buffer_size": 40, "selection_buffer_size": None}
 METHODS = {"three-layer": {}, "sac-flat": FLAT}
 #: the function each trainer calls once per training step (patched to send a signal mid-run)
-STEP = {"three-layer": ("learned.three_layer.train", "static_step"), "sac-flat": ("learned.baselines.flat_train", "static_batch")}
+STEP = {"three-layer": ("learned.three_layer.train", "static_step"), "sac-flat": ("learned.sac_flat.train", "static_batch")}
 
 
 def _rows(path):

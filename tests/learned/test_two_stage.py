@@ -57,14 +57,14 @@ def test_configs_are_the_two_stage_reading(name, env):
 
 
 def test_solver_without_a_checkpoint_names_the_command(make_instance, monkeypatch, tmp_path):
-    from learned.baselines.plugin import TwoStageSolver
+    from learned.two_stage.plugin import TwoStageSolver
 
     monkeypatch.setattr(TwoStageSolver, "default_checkpoint", tmp_path / "two-stage.pt")
     with pytest.raises(Unsupported, match="mrta train --config learned/configs/two-stage.toml"):
         solve("two-stage", make_instance(n=6, m=2, seed=0), time_limit=1.0)
     from mrta_opt.dynamic.registry import make_policy
 
-    monkeypatch.setattr("learned.baselines.plugin.CHECKPOINTS", tmp_path)
+    monkeypatch.setattr("learned.two_stage.plugin.CHECKPOINTS", tmp_path)
     with pytest.raises(InputError, match="two-stage-dynamic.toml"):
         make_policy("two-stage")
 
@@ -158,7 +158,7 @@ def test_a_three_layer_checkpoint_is_not_run_as_two_stage(tmp_path, tiny_config,
 
 
 def test_the_two_stage_checkpoint_is_accepted(two_stage_run, make_instance):
-    from learned.baselines.plugin import not_two_stage
+    from learned.two_stage.plugin import not_two_stage
 
     assert not_two_stage(two_stage_run) is None
     solve("two-stage", make_instance(n=6, m=2, seed=0), time_limit=1.0, params={"checkpoint": str(two_stage_run)})

@@ -1,7 +1,7 @@
 """Train the flat discrete SAC baseline (``mrta train`` with ``method = "sac-flat"``; entry
 point ``sac-flat`` of ``mrta_opt.trainers``). The three-layer trainer's machinery and outputs:
 the same instance stream (:func:`learned.three_layer.episodes.sample_instance`), held-out seeds,
-replay (:class:`learned.three_layer.sac.TensorBuffer`), soft updates, CSV columns, curve and run.json.
+replay (:class:`learned.kit.replay.TensorBuffer`), soft updates, CSV columns, curve and run.json.
 
 Acting is batched as in the three-layer trainer: ``envs_per_step`` (E) episodes run side by
 side (fewer where a step would cross a checkpoint or evaluation boundary, so a resumed run
@@ -25,11 +25,11 @@ from typing import Any
 import torch
 
 from mrta_opt.evaluator import evaluate_indices
-from learned.baselines import flat_sac as fs
+from learned.sac_flat import sac as fs
 from learned.three_layer.episodes import episode_scale, eval_instances, sample_instance
 from learned.kit import diagnostics, runfolder
 from learned.kit.diagnostics import episode_means
-from learned.kit.loop import EVAL_METRICS, Loop, cli  # noqa: F401 (flat_train.EVAL_METRICS: the old path)
+from learned.kit.loop import EVAL_METRICS, Loop, cli  # noqa: F401 (sac_flat.train.EVAL_METRICS: an old path)
 from learned.kit.replay import TensorBuffer, soft_update
 from learned.three_layer.sequencing import training_sequencer
 from learned.three_layer.train import PANELS
