@@ -118,7 +118,7 @@ def test_data_batches_depend_on_the_step_alone():
 @pytest.fixture(scope="module")
 def label_file(tmp_path_factory) -> Path:
     """The first committed labels of the smallest size, as a .jsonl (the loader regenerates them)."""
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]
     recs = [r for r in L.read_records(root / "learned/labels/nco-labels.jsonl.gz") if r["n"] <= 24][:8]
     assert len(recs) == 8
     out = tmp_path_factory.mktemp("clone") / "labels.jsonl"
@@ -187,7 +187,7 @@ def test_a_first_generation_checkpoint_is_refused_in_one_line(tmp_path):
 
 @pytest.mark.parametrize("name", ["nco-stage1", "nco", "nco-clone", "nco-finetune"])
 def test_the_committed_nco_configs_load(name):
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]
     cfg = NcoConfig.from_toml(root / "learned" / "configs" / f"{name}.toml")
     if cfg.objective == "clone":
         assert (root / cfg.labels).is_file()

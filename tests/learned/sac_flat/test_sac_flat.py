@@ -284,7 +284,7 @@ def test_configs_share_the_three_layer_budget_and_settings(name, paper):
 
     from learned.three_layer.config import TrainConfig, read_toml
 
-    configs = Path(__file__).resolve().parents[2] / "learned" / "configs"
+    configs = Path(__file__).resolve().parents[3] / "learned" / "configs"
     cfg = fs.FlatConfig.from_dict(read_toml(configs / f"{name}.toml"))
     ref = TrainConfig.from_toml(configs / f"{paper}.toml")
     same = ("env", "family", "n_tasks", "n_robots", "k", "episodes", "updates_per_episode", "envs_per_step",

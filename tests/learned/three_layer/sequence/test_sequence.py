@@ -15,7 +15,7 @@ from learned.three_layer.sequence.train import TrainConfig, train  # noqa: E402
 from mrta_opt.errors import InputError  # noqa: E402
 
 pytestmark = pytest.mark.torch
-COMMITTED = Path(__file__).resolve().parents[2] / "learned" / "checkpoints" / "sequence.pt"
+COMMITTED = Path(__file__).resolve().parents[4] / "learned" / "checkpoints" / "sequence.pt"
 TINY = TrainConfig(network=PointerConfig(hidden=16, critic_process=1), steps=4, batch=8, n_min=2,
                    n_max=6, log_every=1, val_every=2, val_instances=4, checkpoint_every=2,
                    actor_lr=1e-3, critic_lr=1e-3)

@@ -18,7 +18,7 @@ from mrta_opt.generate import generate
 from mrta_opt.io import read_toml
 from learned.nco import labels as L
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 #: a budget no test machine runs into: every record is the deterministic ``pyvrp@20it`` one
 FAST = L.Teacher(iterations=20, time_limit=600.0, exact_max_n=0)
 QUIET = {"log": lambda *a, **k: None}

@@ -18,7 +18,7 @@ from learned.three_layer.plugin import load_policy
 from learned.three_layer.sequencing import (InsertionSequencer, PickOrderSequencer, default_sequencer,
                                             training_sequencer)
 
-CONFIGS = Path(__file__).resolve().parents[2] / "learned" / "configs"
+CONFIGS = Path(__file__).resolve().parents[3] / "learned" / "configs"
 
 TWO_STAGE = {"eval_every": 0, "global_reward": "eq4", "use_position": True, "allow_stop": True,
              "selection_distance": True, "sequencer": "none"}

@@ -124,7 +124,7 @@ def test_huge_config_is_refused_before_building_networks(tmp_path, monkeypatch):
 
 
 def test_bad_resume_file_is_one_line(tmp_path, capsys):
-    from tests.learned.test_train import write_cfg
+    from tests.learned.three_layer.test_train import write_cfg
     from tests.cli_checks import expect_bad_input
     cfg = write_cfg(tmp_path / "tiny.toml", episodes=1, eval_every=0)
     out = tmp_path / "run"
