@@ -1,7 +1,7 @@
 """Held-out evaluation of one checkpoint: the metrics every figure and claim reads.
 
 Instances: seeds ``0..count-1`` of the family (training draws seeds >= 1e6,
-:data:`learned.episodes.TRAIN_SEED_BASE`), at the budget's sizes. Env A: one plan per
+:data:`learned.three_layer.episodes.TRAIN_SEED_BASE`), at the budget's sizes. Env A: one plan per
 instance (greedy decoding), scored by the evaluator; Env B: one simulator episode per
 instance (seed = the instance's seed). Metrics, means over the instances:
 
@@ -34,7 +34,7 @@ METRICS = ("objective", "return", "dis_cost", "tasks_done", "robots", "cost_per_
 #: decode of the Global layer, a named variant; the paper's is argmax of π).
 VARIANTS = ("default", "pointer", "insertion", "none", "pack")
 #: Methods whose checkpoints are three-layer checkpoints, loaded directly (the two-stage
-#: baseline is a three-layer configuration: learned/baselines/__init__.py).
+#: baseline is a three-layer configuration: learned/two_stage/__init__.py).
 DIRECT = ("three-layer", "two-stage")
 
 
@@ -50,7 +50,7 @@ def instances(family: str, count: int, sizes: tuple[int, int] | None = None) -> 
 
 def three_layer_policy(checkpoint: str | Path, variant: str = "default"):
     """The three-layer policy of ``checkpoint`` with the Sequence layer ``variant``."""
-    from learned.plugin import load_policy
+    from learned.three_layer.plugin import load_policy
 
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
@@ -61,7 +61,7 @@ def three_layer_policy(checkpoint: str | Path, variant: str = "default"):
 
 #: Where a method's solver / simulator policy lives when the installed entry points predate it
 #: (an editable install not yet refreshed).
-FALLBACK = {"sac-flat": ("learned.baselines.plugin:SacFlatSolver", "learned.baselines.plugin:sac_flat_policy")}
+FALLBACK = {"sac-flat": ("learned.sac_flat.plugin:SacFlatSolver", "learned.sac_flat.plugin:sac_flat_policy")}
 
 
 def _load(target: str):
