@@ -132,7 +132,7 @@ def instances_of(r: Reading, budget: B.Budget) -> list[Any]:
 
 
 def _policy(checkpoint: Path, decode: str, dynamic: bool):
-    from learned.plugin import load_policy
+    from learned.three_layer.plugin import load_policy
 
     if decode == "argmax":
         return load_policy(checkpoint, decode="argmax")
