@@ -7,8 +7,8 @@ learned/nco/decode_jit.py + the evaluator's choice of the best rollout) with
 learned/checkpoints/nco.pt, on ``paper-static`` n = 40, m = 8 (greedy and ×8) and on uniform
 n = 100, m = 20. Targets (issues 10, 19): greedy <= 10 ms median at n = 40, m = 8; ×8 <= 50 ms.
 benchmarks/nco_latency.py times the committed paper-static s0–s9 against an earlier decoder. Training: instances per second of one training step at the
-sizes of learned/configs/nco.toml (mean over a fixed list of steps), of one fine-tuning step
-(learned/configs/nco-finetune.toml: 32 rollouts, at least 8 instances) and of one behaviour-cloning
+sizes of learned/configs/nco/nco.toml (mean over a fixed list of steps), of one fine-tuning step
+(learned/configs/nco/nco-finetune.toml: 32 rollouts, at least 8 instances) and of one behaviour-cloning
 step (32 committed labels of mixed sizes, teacher-forced, augmented).
 """
 
@@ -63,7 +63,7 @@ def test_nco_solve_latency(benchmark, case, mode):
 
 @pytest.mark.parametrize("config", ["nco", "nco-finetune"])
 def test_nco_training_throughput(benchmark, config):
-    cfg = NcoConfig.from_toml(ROOT / "learned" / "configs" / f"{config}.toml")
+    cfg = NcoConfig.from_toml(ROOT / "learned" / "configs" / "nco" / f"{config}.toml")
     model = checkpoint.build(cfg, seed=0)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     steps = [draw(cfg, s) for s in range(6)]
@@ -88,7 +88,7 @@ def test_nco_cloning_throughput(benchmark):
     from learned.nco import clone
     from learned.nco.labels import instance_of, read_records
 
-    cfg = NcoConfig.from_toml(ROOT / "learned" / "configs" / "nco-clone.toml")
+    cfg = NcoConfig.from_toml(ROOT / "learned" / "configs" / "nco" / "nco-clone.toml")
     recs = read_records(ROOT / cfg.labels)[:96]
     labels = [clone.Label(instance_of(r), tuple(tuple(x) for x in r["routes"]), None, r["seed"], r["objective"])
               for r in recs]  # (residual rounds read as fresh ones: the throughput is the same)

@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     new, old = Path(__file__).resolve().parents[1], Path(args.old).resolve()
     variants = {"base": {}, **json.loads(args.variants)}
-    configs = {"static": "learned/configs/paper-static.toml", "dynamic": "learned/configs/paper-dynamic.toml"}
+    configs = {"static": "learned/configs/three_layer/paper-static.toml", "dynamic": "learned/configs/three_layer/paper-dynamic.toml"}
     results: list[dict] = []
     for env in args.envs.split(","):
         episodes = args.episodes if env == "static" else max(8, args.episodes // 4)

@@ -4,7 +4,8 @@ Needs the learned extra (torch): pip install -c constraints.txt -e '.[learned]'.
     python examples/train_tiny_policy.py --out /tmp/train             # 40 episodes on small instances
     python examples/train_tiny_policy.py --tiny --out /tmp/train      # 4 episodes (the test)
 
-The real runs use the committed configs: mrta train --config learned/configs/paper-static.toml -o runs/static.
+The real runs use the committed configs:
+mrta train --config learned/configs/three_layer/paper-static.toml -o runs/static.
 Writes the config, the run folder (checkpoint.pt, metrics.csv, curve.png) and a solution under --out.
 """
 

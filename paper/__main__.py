@@ -240,8 +240,9 @@ def _rates(rs: list[R.Run], runs_dir: str, walls: dict[str, float]) -> list[str]
 
 NOTES = (
     "- Table 2's learned arms: `table2-A/{three-layer,sac-flat,two-stage}` trained on `paper-table2` (Env A) and "
-    "`table2-B/{three-layer,two-stage}` on `paper-table2-dynamic` (Env B), from `learned/configs/paper-static.toml`, "
-    "`sac-flat.toml`, `two-stage.toml`, `paper-dynamic.toml`, `two-stage-dynamic.toml` with the family's sizes; "
+    "`table2-B/{three-layer,two-stage}` on `paper-table2-dynamic` (Env B), from "
+    "`learned/configs/three_layer/paper-static.toml`, `sac_flat/sac-flat.toml`, `two_stage/two-stage.toml`, "
+    "`three_layer/paper-dynamic.toml`, `two_stage/two-stage-dynamic.toml` with the family's sizes; "
     "`paper/table2/` evaluates their checkpoints beside the classical baselines (`table2.md`).",
     "- Fig. 6-8: `global` (the three layers) against `selection-only` (`global_layer = false`: robots select in "
     "turn from the shared task set). The global arm is evaluated with the paper's decode (argmax of π, the "

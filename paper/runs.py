@@ -38,8 +38,16 @@ from mrta_opt.io import write_atomic
 from paper import heldout
 from paper.budget import Budget
 
-#: The base configs: package data of ``learned`` (learned/configs/*.toml), wherever it is installed.
+#: The base configs: package data of ``learned`` (learned/configs/<method>/*.toml), wherever it is installed.
 CONFIGS = Path(str(importlib.resources.files("learned") / "configs"))
+
+
+def base_config_path(name: str) -> Path:
+    """``name`` (e.g. ``paper-static.toml``) in its method's folder under :data:`CONFIGS`."""
+    hits = sorted(CONFIGS.glob(f"*/{name}"))
+    if len(hits) != 1:
+        raise KeyError(f"{len(hits)} base configs named {name} under {CONFIGS}")
+    return hits[0]
 #: (method, env) -> the base config every run of that method starts from.
 BASE_CONFIGS = {("three-layer", "static"): "paper-static.toml", ("three-layer", "dynamic"): "paper-dynamic.toml",
                 ("sac-flat", "static"): "sac-flat.toml", ("sac-flat", "dynamic"): "sac-flat-dynamic.toml",
@@ -96,7 +104,7 @@ def read_base(method: str, env: str) -> dict[str, Any]:
     name = BASE_CONFIGS.get((method, env))
     if name is None:
         raise KeyError(f"no base config for method {method!r} in env {env!r}")
-    return read_toml(CONFIGS / name)
+    return read_toml(base_config_path(name))
 
 
 def make_run(budget: Budget, experiment: str, arm: str, seed: int, *, method: str = "three-layer",
@@ -530,4 +538,9 @@ def table2_runs(budget: Budget, methods_available: Callable[[str, str], bool] | 
 
 def base_exists(method: str, env: str) -> bool:
     name = BASE_CONFIGS.get((method, env))
-    return name is not None and (CONFIGS / name).is_file()
+    if name is None:
+        return False
+    try:
+        return base_config_path(name).is_file()
+    except KeyError:
+        return False

@@ -14,7 +14,7 @@ stage() {  # config, out, extra --set flags...
     "$py" -m mrta_opt train --config "$cfg" -o "$out" "$@"
   fi
 }
-stage learned/configs/nco-clone.toml "$runs/nco-clone" --set clone_batch=256 --set lr=6e-4 --set eval_every=100 --set steps=6000
-stage learned/configs/nco-finetune.toml "$runs/nco-finetune" --set "init=\"$runs/nco-clone/checkpoint.pt\"" \
+stage learned/configs/nco/nco-clone.toml "$runs/nco-clone" --set clone_batch=256 --set lr=6e-4 --set eval_every=100 --set steps=6000
+stage learned/configs/nco/nco-finetune.toml "$runs/nco-finetune" --set "init=\"$runs/nco-clone/checkpoint.pt\"" \
   --set batch_cells=2097152 --set min_batch=32 --set steps=3000
 echo "best weights: $runs/nco-finetune/checkpoint.pt (cloned: $runs/nco-clone/checkpoint.pt)"

@@ -56,3 +56,24 @@ class ConfigBase:
         """``field = value`` of ``other`` for the fields it differs from this one in, ``allowed`` aside."""
         mine, theirs = self.to_dict(), other.to_dict()
         return [f"{k} = {theirs.get(k)!r}" for k in mine if k not in allowed and mine[k] != theirs.get(k)]
+
+
+#: The committed training configs: ``learned/configs/<method folder>/<stem>.toml``.
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+def config_path(stem: str) -> Path:
+    """The committed config named ``stem`` (e.g. ``"paper-static"``), in its method's folder."""
+    hits = sorted(CONFIGS.glob(f"*/{stem}.toml"))
+    if len(hits) != 1:
+        raise KeyError(f"config {stem!r}: {len(hits)} files named {stem}.toml under {CONFIGS}")
+    return hits[0]
+
+
+def config_hint(stem: str) -> str:
+    """``learned/configs/<folder>/<stem>.toml``: the path a message tells a user to train with."""
+    try:
+        return f"learned/configs/{config_path(stem).parent.name}/{stem}.toml"
+    except KeyError:
+        return f"learned/configs/{stem}.toml"
+

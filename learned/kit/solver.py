@@ -62,8 +62,10 @@ def cached_loader(build: Callable[..., Any], maxsize: int = 8) -> Callable[..., 
 
 def missing_checkpoint(name: str, path: Path, config: str) -> str:
     """The one line that says a default checkpoint is absent and which command makes it."""
-    return (f"no trained {name} checkpoint at {path}; make one with `mrta train --config learned/configs/"
-            f"{config}.toml -o runs/{config}` and pass params.checkpoint=runs/{config}/checkpoint.pt "
+    from learned.kit.config import config_hint
+
+    return (f"no trained {name} checkpoint at {path}; make one with `mrta train --config {config_hint(config)}"
+            f" -o runs/{config}` and pass params.checkpoint=runs/{config}/checkpoint.pt "
             f"(or copy it to {path})")
 
 
@@ -81,7 +83,7 @@ class PolicySolver:
     requires_hint: ClassVar[str] = LEARNED_EXTRA
     #: the checkpoint used when ``params.checkpoint`` is empty
     default_checkpoint: ClassVar[Path] = Path()
-    #: the config (``learned/configs/NAME.toml``) that makes the default checkpoint: the
+    #: the config (``learned/configs/<method>/NAME.toml``) that makes the default checkpoint: the
     #: messages for a missing checkpoint name it
     train_config: ClassVar[str | None] = None
     #: the default checkpoint ships with the package: a missing one is solve()'s error, not a

@@ -1,5 +1,5 @@
 """The ``nco`` training configuration: one frozen dataclass, loadable from TOML
-(``learned/configs/nco.toml``), on the kit's config base (:class:`learned.kit.config.ConfigBase`).
+(``learned/configs/nco/nco.toml``), on the kit's config base (:class:`learned.kit.config.ConfigBase`).
 Defaults are this implementation's choices, after Kool et al. (2019) and Kwon et al. (2020)
 scaled to a 2-core CPU (see NCO notes in the closing notes)."""
 

@@ -9,7 +9,7 @@ record)``. This module never imports torch (nor does anything it imports), so la
 a torch-free process.
 
 **Instances.** Label ``i`` is drawn like a training step of the ``nco`` trainer
-(``learned/nco/train.py`` ``draw`` under ``learned/configs/nco.toml``, see :data:`DRAW`): a family
+(``learned/nco/train.py`` ``draw`` under ``learned/configs/nco/nco.toml``, see :data:`DRAW`): a family
 uniformly from the four training families, ``n`` uniform in 20..100, ``m = clip(round(n / r),
 4, 20)`` with ``r ~ U(2.5, 8)``, ``K`` from ``(3, 3, 3, 3, 2, 1)``, closed routes with probability
 0.15 and a dynamic round's residual look (about a third of the robots deployed: activation cost 0,
@@ -82,7 +82,7 @@ N_BINS = (20, 40, 60, 80, 101)
 
 @dataclass(frozen=True)
 class Draw:
-    """What label instances look like: ``learned/configs/nco.toml``'s training draw (tested)."""
+    """What label instances look like: ``learned/configs/nco/nco.toml``'s training draw (tested)."""
 
     families: tuple[str, ...] = ("paper-static", "uniform", "clustered", "limited-robots")
     n_tasks: tuple[int, int] = (20, 100)

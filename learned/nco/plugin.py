@@ -57,7 +57,7 @@ def load(path: str | Path = ""):
     p = Path(path) if str(path) else CHECKPOINT
     if not p.is_file():
         raise InputError("params.checkpoint", f"{p} not found; train one with `mrta train --config "
-                                              f"learned/configs/nco.toml --out runs/nco`")
+                                              f"learned/configs/nco/nco.toml --out runs/nco`")
     return _load(p)
 
 

@@ -3,7 +3,7 @@
 the kit's adapter (:mod:`learned.kit.solver`).
 
 The default checkpoint is ``learned/checkpoints/paper-static.pt`` (made by ``mrta train
---config learned/configs/paper-static.toml``); ``params.checkpoint`` picks another one.
+--config learned/configs/three_layer/paper-static.toml``); ``params.checkpoint`` picks another one.
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ def load_policy(path: str | Path = DEFAULT_CHECKPOINT, *, sequencer: str = "auto
     p = Path(path) if str(path) else DEFAULT_CHECKPOINT
     if not p.is_file():
         raise InputError("checkpoint", f"{p} not found; train one with `mrta train --config "
-                                       f"learned/configs/paper-static.toml --out runs/NAME` and copy its "
+                                       f"learned/configs/three_layer/paper-static.toml --out runs/NAME` and copy its "
                                        f"checkpoint.pt there (or pass params.checkpoint)")
     return _load(p, sequencer, decode)
 
@@ -154,7 +154,7 @@ DYNAMIC_DISTANCE_CHECKPOINT = CHECKPOINTS / "paper-dynamic-distance.pt"
 
 
 class ThreeLayerDistanceSolver(ThreeLayerSolver):
-    """The same three layers trained with learned/configs/paper-static-distance.toml: the
+    """The same three layers trained with learned/configs/three_layer/paper-static-distance.toml: the
     Global layer also sees positions and is rewarded with eq. 4, and Individual Selection
     sees and pays each leg (learned.three_layer.individual_selection). Not the paper's setting, so it is
     reported under its own name next to ``three-layer``."""
@@ -167,6 +167,6 @@ class ThreeLayerDistanceSolver(ThreeLayerSolver):
 
 
 #: Simulator policy ``three-layer-distance``: :data:`dynamic_policy` with the
-#: ``paper-dynamic-distance`` checkpoint (learned/configs/paper-dynamic-distance.toml).
+#: ``paper-dynamic-distance`` checkpoint (learned/configs/three_layer/paper-dynamic-distance.toml).
 dynamic_distance_policy = simulator_policy(ThreeLayerDistanceSolver, lambda: DYNAMIC_DISTANCE_CHECKPOINT,
                                            "paper-dynamic-distance")

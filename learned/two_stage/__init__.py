@@ -3,7 +3,7 @@ into robot and task attributes, combining intrinsic and spatial information. Dur
 selection, tasks are chosen sequentially using a seq2seq-like approach." Reference [11] is not
 specified further, so it is read as a configuration of the three-layer machinery (no code of its
 own), trained by the ordinary three-layer trainer with the paper configs' budget
-(``learned/configs/two-stage.toml`` for Env A, ``two-stage-dynamic.toml`` for Env B):
+(``learned/configs/two_stage/two-stage.toml`` for Env A, ``two-stage-dynamic.toml`` for Env B):
 
 - stage 1, attention matching with coordinates folded in: the Global layer with positions in
   the robot and task features (``use_position = true``), rewarded with eq. 4;

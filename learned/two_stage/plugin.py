@@ -15,10 +15,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import ClassVar
 
+from learned.kit.config import config_hint
 from learned.kit.solver import cached_loader, simulator_policy
 from learned.three_layer.plugin import CHECKPOINTS, ThreeLayerSolver
 
-#: What makes a three-layer checkpoint a two-stage one (learned/configs/two-stage*.toml):
+#: What makes a three-layer checkpoint a two-stage one (learned/configs/two_stage/two-stage*.toml):
 #: positions in the Global layer, the distance-aware sequential selection, no Sequence layer.
 TWO_STAGE = {"use_position": True, "selection_distance": True, "sequencer": "none", "global_layer": True}
 
@@ -39,7 +40,7 @@ def _check_two_stage(path: str, config: str) -> str | None:
         return None
     return (f"{path} is not a two-stage checkpoint (its config has {', '.join(wrong)}; a two-stage one has "
             f"{', '.join(f'{k} = {v!r}' for k, v in TWO_STAGE.items())}: train it with `mrta train --config "
-            f"learned/configs/{config}.toml`)")
+            f"{config_hint(config)}`)")
 
 
 _not_two_stage = cached_loader(_check_two_stage)
@@ -47,7 +48,7 @@ _not_two_stage = cached_loader(_check_two_stage)
 
 class TwoStageSolver(ThreeLayerSolver):
     """The two-stage RL baseline (paper §5.3 (5)): the three-layer machinery trained with
-    ``learned/configs/two-stage.toml`` (positions in the Global layer's attributes, a
+    ``learned/configs/two_stage/two-stage.toml`` (positions in the Global layer's attributes, a
     distance-aware sequential Individual Selection, no Sequence layer: routes in pick order,
     because the checkpoint's config says ``sequencer = "none"`` and ``params.sequencer =
     "auto"`` follows it). See :mod:`learned.two_stage`."""
@@ -64,5 +65,5 @@ class TwoStageSolver(ThreeLayerSolver):
 
 
 #: Simulator policy ``two-stage``: from ``learned/checkpoints/two-stage-dynamic.pt`` unless
-#: ``params.checkpoint`` names another (learned/configs/two-stage-dynamic.toml makes it).
+#: ``params.checkpoint`` names another (learned/configs/two_stage/two-stage-dynamic.toml makes it).
 two_stage_policy = simulator_policy(TwoStageSolver, lambda: CHECKPOINTS / "two-stage-dynamic.pt", "two-stage-dynamic")

@@ -12,9 +12,10 @@ from mrta_opt.errors import InputError
 
 
 EXAMPLES = """examples:
-  mrta train --config learned/configs/paper-static.toml -o runs/static
-  mrta train --config learned/configs/paper-static.toml -o runs/static --resume --episodes 2000
-  mrta train --config learned/configs/paper-static.toml -o runs/small --set hidden=64 --set 'n_tasks=[10, 20]'
+  mrta train --config learned/configs/three_layer/paper-static.toml -o runs/static
+  mrta train --config learned/configs/three_layer/paper-static.toml -o runs/static --resume --episodes 2000
+  mrta train --config learned/configs/three_layer/paper-static.toml -o runs/small --set hidden=64 \\
+      --set 'n_tasks=[10, 20]'
 
 Ctrl-C (SIGINT) or SIGTERM stops at the next step boundary after saving resume.pt, and says how to resume."""
 
@@ -24,7 +25,8 @@ def register(sub) -> None:
                        description="Train the learned policy from a TOML config (needs the learned extra: pip "
                                    "install -c constraints.txt -e '.[learned]'); writes checkpoint.pt, "
                                    "metrics.csv and curve.png, resumable from resume.pt.", epilog=EXAMPLES)
-    p.add_argument("--config", required=True, help="TOML training config (e.g. learned/configs/paper-static.toml)")
+    p.add_argument("--config", required=True,
+                   help="TOML training config (e.g. learned/configs/three_layer/paper-static.toml)")
     p.add_argument("-o", "--out", required=True, metavar="DIR",
                    help="run directory (checkpoint, metrics.csv, curve.png)")
     p.add_argument("--resume", action="store_true",
@@ -50,6 +52,7 @@ def run(args) -> int:
     if importlib.util.find_spec("torch") is None:
         raise InputError("train", "needs torch; install the learned extra: "
                                   "pip install -c constraints.txt -e '.[learned]'")
+    args.config = moved_config(args.config)
     method = _method(args.config) or "three-layer"
     found = plugins.entry_points(TRAINERS)
     if method not in found:
@@ -75,6 +78,20 @@ def run(args) -> int:
         return int(status)
     print(res)
     return 0
+
+
+def moved_config(path: str) -> str:
+    """A committed config named by its path from before the per-method folders
+    (``learned/configs/NAME.toml``, now ``learned/configs/<method>/NAME.toml``): the one file of
+    that name one folder down, said on stderr; any other path as given."""
+    p = Path(path)
+    if p.exists() or p.parent.name != "configs" or p.suffix != ".toml" or not p.parent.is_dir():
+        return path
+    hits = sorted(p.parent.glob(f"*/{p.name}"))
+    if len(hits) != 1:
+        return path
+    print(f"mrta: {path} moved to {hits[0]} (configs are in one folder per method)", file=sys.stderr)
+    return str(hits[0])
 
 
 def resume_command(args) -> str:

@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 import tests.solvers.test_contract as contract
+from learned.kit.config import config_path
 from learned.kit.runfolder import read_rows
 from learned.methods import METHODS, Method, load
 from mrta_opt.solvers import registry
@@ -72,7 +73,7 @@ def test_the_registry_names_real_objects_and_configs():
 
             assert issubclass(load(m.loop), Loop)
         for stem in m.configs:
-            data = tomllib.loads((ROOT / "learned" / "configs" / f"{stem}.toml").read_text())
+            data = tomllib.loads(config_path(stem).read_text())
             load(m.config).from_dict(data, source=stem)  # every config of the method reads as its config
 
 
@@ -147,3 +148,27 @@ def test_its_policies_run_a_simulator_episode_on_its_checkpoint(runs, policy):
     a = simulate(inst, make_policy(policy, params={"checkpoint": str(ckpt)}), seed=0)
     b = simulate(inst, make_policy(policy, params={"checkpoint": str(ckpt)}), seed=0)
     assert a.rounds >= 1 and a.return_ == b.return_
+
+
+def test_configs_live_in_one_folder_per_method_and_old_paths_still_train(tmp_path, capsys):
+    """learned/configs/<method>/: every registered config is found by its stem (one file of that
+    name), every file belongs to a method, and `mrta train --config learned/configs/NAME.toml`
+    (the path before the folders) trains the moved file, saying where it went."""
+    from learned.kit.config import CONFIGS
+    from mrta_opt.cli import main
+
+    stems = {s for m in METHODS.values() for s in m.configs}
+    files = sorted(CONFIGS.glob("*/*.toml"))
+    assert not list(CONFIGS.glob("*.toml"))
+    assert {f.stem for f in files} == stems and len(files) == len(stems)
+    for stem in stems:
+        assert config_path(stem).parent.parent == CONFIGS
+    old = ROOT / "learned" / "configs" / "paper-static.toml"
+    assert not old.exists()
+    out = tmp_path / "run"
+    assert main(["train", "--config", str(old), "-o", str(out), "--episodes", "1", "--quiet", "--set", "hidden=8",
+                 "--set", "n_tasks=[6, 6]", "--set", "n_robots=[2, 2]", "--set", "batch_size=2",
+                 "--set", "eval_every=0", "--set", "envs_per_step=1"]) == 0
+    err = capsys.readouterr().err
+    assert "moved to" in err and "three_layer/paper-static.toml" in err
+    assert (out / "checkpoint.pt").is_file()

@@ -138,14 +138,14 @@ def test_envb_report_evaluates_finished_runs_and_lists_the_rest(tmp_path):
 
 
 def test_the_committed_reading_configs_are_the_harness_runs():
-    """learned/configs/reading-*.toml are what `python -m paper readings train --budget full` runs
+    """learned/configs/three_layer/reading-*.toml are what `python -m paper readings train --budget full` runs
     (apart from seed and the checkpoint / evaluation cadence), so neither drifts from the other."""
     from pathlib import Path
 
     from learned.three_layer.config import TrainConfig
     from paper import budget as B
 
-    configs = Path(__file__).resolve().parents[2] / "learned" / "configs"
+    configs = Path(__file__).resolve().parents[2] / "learned" / "configs" / "three_layer"
     cadence = ("seed", "threads", "checkpoint_every", "eval_every")
     seen = set()
     for run in RD.runs(B.get("full")):

@@ -2,7 +2,7 @@
 
 Reads top to bottom like a CleanRL script: config → seeding → networks → loop → logging.
 
-    python -m learned.three_layer.sequence.train --config learned/configs/sequence.toml \
+    python -m learned.three_layer.sequence.train --config learned/configs/sequence/sequence.toml \
         --out runs/sequence/main --export learned/checkpoints/sequence.pt [--resume]
 
 Data: every step draws one size n uniform in [n_min, n_max] and ``batch`` instances of a robot
@@ -327,7 +327,7 @@ def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: i
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m learned.three_layer.sequence.train",
                                      description=__doc__.split("\n")[0])
-    parser.add_argument("--config", default="learned/configs/sequence.toml")
+    parser.add_argument("--config", default="learned/configs/sequence/sequence.toml")
     parser.add_argument("--out", default="runs/sequence/main", help="run directory (checkpoint, CSV, PNG)")
     parser.add_argument("--export", default=None, help="write the inference policy file here")
     parser.add_argument("--resume", action="store_true")

@@ -188,6 +188,6 @@ def test_a_first_generation_checkpoint_is_refused_in_one_line(tmp_path):
 @pytest.mark.parametrize("name", ["nco-stage1", "nco", "nco-clone", "nco-finetune"])
 def test_the_committed_nco_configs_load(name):
     root = Path(__file__).resolve().parents[3]
-    cfg = NcoConfig.from_toml(root / "learned" / "configs" / f"{name}.toml")
+    cfg = NcoConfig.from_toml(root / "learned" / "configs" / "nco" / f"{name}.toml")
     if cfg.objective == "clone":
         assert (root / cfg.labels).is_file()

@@ -141,7 +141,7 @@ def test_label_seeds_are_disjoint_from_committed_validation_and_training_seeds()
 
 
 def test_draw_is_the_nco_training_draw():
-    toml = read_toml(ROOT / "learned" / "configs" / "nco.toml")
+    toml = read_toml(ROOT / "learned" / "configs" / "nco" / "nco.toml")
     for key, value in L.DRAW.to_dict().items():
         assert toml[key] == value, key
     specs = [L.spec(i) for i in range(400)]

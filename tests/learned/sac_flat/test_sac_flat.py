@@ -243,7 +243,7 @@ def test_solver_without_a_checkpoint_names_the_command(make_instance, monkeypatc
     from learned.sac_flat.plugin import SacFlatSolver
 
     monkeypatch.setattr(SacFlatSolver, "default_checkpoint", tmp_path / "none.pt")
-    with pytest.raises(Unsupported, match="mrta train --config learned/configs/sac-flat.toml"):
+    with pytest.raises(Unsupported, match="mrta train --config learned/configs/sac_flat/sac-flat.toml"):
         solve("sac-flat", make_instance(n=6, m=2, seed=0), time_limit=1.0)
     with pytest.raises(InputError, match="params.checkpoint"):
         solve("sac-flat", make_instance(n=6, m=2, seed=0), time_limit=1.0,
@@ -285,8 +285,8 @@ def test_configs_share_the_three_layer_budget_and_settings(name, paper):
     from learned.three_layer.config import TrainConfig, read_toml
 
     configs = Path(__file__).resolve().parents[3] / "learned" / "configs"
-    cfg = fs.FlatConfig.from_dict(read_toml(configs / f"{name}.toml"))
-    ref = TrainConfig.from_toml(configs / f"{paper}.toml")
+    cfg = fs.FlatConfig.from_dict(read_toml(configs / "sac_flat" / f"{name}.toml"))
+    ref = TrainConfig.from_toml(configs / "three_layer" / f"{paper}.toml")
     same = ("env", "family", "n_tasks", "n_robots", "k", "episodes", "updates_per_episode", "envs_per_step",
             "batch_size", "buffer_size", "alpha", "tau", "gamma", "hidden", "actor_lr", "critic_lr", "mixer_lr",
             "critic_mode", "global_reward", "reward_scale", "dynamic_scale", "seed")

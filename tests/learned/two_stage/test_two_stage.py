@@ -45,8 +45,9 @@ def test_pick_order_sequencer_keeps_the_order():
 
 @pytest.mark.parametrize("name, env", [("two-stage", "static"), ("two-stage-dynamic", "dynamic")])
 def test_configs_are_the_two_stage_reading(name, env):
-    cfg = TrainConfig.from_toml(CONFIGS / f"{name}.toml")
-    paper = TrainConfig.from_toml(CONFIGS / ("paper-static.toml" if env == "static" else "paper-dynamic.toml"))
+    cfg = TrainConfig.from_toml(CONFIGS / "two_stage" / f"{name}.toml")
+    paper = TrainConfig.from_toml(CONFIGS / "three_layer" / ("paper-static.toml" if env == "static"
+                                                              else "paper-dynamic.toml"))
     assert (cfg.env, cfg.use_position, cfg.selection_distance, cfg.allow_stop, cfg.sequencer, cfg.global_reward) \
         == (env, True, True, True, "none", "eq4")
     assert cfg.global_layer
@@ -60,7 +61,7 @@ def test_solver_without_a_checkpoint_names_the_command(make_instance, monkeypatc
     from learned.two_stage.plugin import TwoStageSolver
 
     monkeypatch.setattr(TwoStageSolver, "default_checkpoint", tmp_path / "two-stage.pt")
-    with pytest.raises(Unsupported, match="mrta train --config learned/configs/two-stage.toml"):
+    with pytest.raises(Unsupported, match="mrta train --config learned/configs/two_stage/two-stage.toml"):
         solve("two-stage", make_instance(n=6, m=2, seed=0), time_limit=1.0)
     from mrta_opt.dynamic.registry import make_policy
 
@@ -72,7 +73,7 @@ def test_solver_without_a_checkpoint_names_the_command(make_instance, monkeypatc
 def test_a_named_checkpoint_that_is_missing_names_params_checkpoint_and_the_two_stage_config(make_instance,
                                                                                             tmp_path):
     # the message was the three-layer one: "checkpoint: ... not found; train one with
-    # `mrta train --config learned/configs/paper-static.toml`" (the wrong model to train)
+    # `mrta train --config learned/configs/three_layer/paper-static.toml`" (the wrong model to train)
     with pytest.raises(InputError) as exc:
         solve("two-stage", make_instance(n=6, m=2, seed=0), time_limit=1.0,
               params={"checkpoint": str(tmp_path / "missing.pt")})
@@ -125,7 +126,8 @@ def test_training_scores_pick_order_when_there_is_no_sequence_layer():
                                         ("sac-flat", "solver"), ("sac-flat-dynamic", "policy")])
 def test_committed_baseline_configs_train_and_run(tmp_path, name, kind):
     out = tmp_path / "run"
-    assert main(["train", "--config", str(CONFIGS / f"{name}.toml"), "-o", str(out), "--episodes", "1",
+    folder = "sac_flat" if name.startswith("sac-flat") else "two_stage"
+    assert main(["train", "--config", str(CONFIGS / folder / f"{name}.toml"), "-o", str(out), "--episodes", "1",
                  "--quiet"]) == 0
     params = {"checkpoint": str(out / "checkpoint.pt")}
     method = name.removesuffix("-dynamic")
