@@ -6,6 +6,8 @@ losses on this kit.
 - :mod:`learned.kit.runfolder` — the run folder (checks, CSV logs, ``run.json``, stop request);
 - :mod:`learned.kit.curve` — ``curve.png``;
 - :mod:`learned.kit.replay` — the replay buffer and the soft target update;
+- :mod:`learned.kit.lockstep` — E simulators stepped in lockstep, transitions held until their
+  next state (or the end) is known;
 - :mod:`learned.kit.loop` — the one training loop (seed, build, resume, act, update, evaluate,
   checkpoint, the CLI summary) and the one resume state;
 - :mod:`learned.kit.solver` — a policy as a solver (and its "+ls" variant) and as a simulator policy;

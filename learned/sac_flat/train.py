@@ -29,6 +29,7 @@ from learned.sac_flat import sac as fs
 from learned.three_layer.episodes import episode_scale, eval_instances, sample_instance
 from learned.kit import diagnostics, runfolder
 from learned.kit.diagnostics import episode_means
+from learned.kit.lockstep import Lockstep, Round
 from learned.kit.loop import EVAL_METRICS, Loop, cli  # noqa: F401 (sac_flat.train.EVAL_METRICS: an old path)
 from learned.kit.replay import TensorBuffer, soft_update
 from learned.three_layer.sequencing import training_sequencer
@@ -80,50 +81,52 @@ def static_batch(nets, cfg, rng, gen, buf, sequencer, count: int) -> list[dict[s
 
 
 def dynamic_batch(nets, cfg, rng, gen, buf, sequencer, count: int) -> list[dict[str, float]]:
-    """``count`` simulator episodes in lockstep: each step, one forward pass for every live
-    episode's round; a round's transition is stored once its next round (or the end) is known."""
+    """``count`` simulator episodes in lockstep (:class:`learned.kit.lockstep.Lockstep`): each
+    step, one forward pass for every live episode's round; a round's transition is stored once
+    its next round (or the end) is known, all of them at the end of the step (those completed
+    by a next round in round order, then the last one of every episode in episode order)."""
     from mrta_opt.dynamic.simulator import Simulator
 
-    sims = [Simulator(sample_instance(cfg, rng), seed=int(rng.integers(0, 2**31))) for _ in range(count)]
-    snaps = [s.reset() for s in sims]
-    scales = [episode_scale(s, cfg) if s is not None else None for s in snaps]
-    pending: list[dict | None] = [None] * count
+    sims = Lockstep([Simulator(sample_instance(cfg, rng), seed=int(rng.integers(0, 2**31))) for _ in range(count)])
+    scales = [episode_scale(s, cfg) if s is not None else None for s in sims.first]
     totals = [0.0] * count
     sums = [[0.0, 0.0, 0] for _ in range(count)]  # the episode's policy statistics (diagnostics)
     done: list[dict[str, torch.Tensor]] = []
-    while any(s is not None for s in snaps):
-        live = [e for e in range(count) if snaps[e] is not None]
-        decs = [fs.round_decision(snaps[e], scales[e]) for e in live]
+    last: dict[int, dict[str, torch.Tensor]] = {}  # episode -> its final transition
+
+    def act_round(live: list[int], snaps: list) -> Round:
+        decs = [fs.round_decision(snap, scales[e]) for e, snap in zip(live, snaps)]
         states, valid = _stack(cfg, decs)
-        for x, e in enumerate(live):
-            if pending[e] is not None:
-                done.append({**pending[e], "next_state": states[x], "next_valid": valid[x], "done": torch.tensor(0.0)})
         stats: list = []
         actions = fs.act(nets["actor"], states, valid, greedy=False, generator=gen, stats=stats)
-        for x, e in enumerate(live):
+        allocs, pending = [], []
+        for x, (e, snap) in enumerate(zip(live, snaps)):
             for i, v in enumerate(stats[0]):
                 sums[e][i] += v[x].item()
-            d, snap = decs[x], snaps[e]
+            d = decs[x]
             routes = fs.sequence(sequencer, d, fs.repair(d, actions[x].tolist()))
             r = fs.reward_of(cfg, d, routes)
             totals[e] += r * d.value_scale
-            pending[e] = {"state": states[x], "valid": valid[x], "action": actions[x], "reward": torch.tensor(r)}
-            alloc = {snap.robots[i].id: [snap.tasks[j].id for j in route] for i, route in enumerate(routes) if route}
-            snaps[e] = sims[e].step(alloc)
-    for p in pending:
-        if p is not None:
-            done.append({**p, "next_state": torch.zeros_like(p["state"]), "next_valid": torch.zeros_like(p["valid"]),
-                         "done": torch.tensor(1.0)})
+            pending.append({"state": states[x], "valid": valid[x], "action": actions[x], "reward": torch.tensor(r)})
+            allocs.append({snap.robots[i].id: [snap.tasks[j].id for j in route] for i, route in enumerate(routes)
+                           if route})
+        return Round(allocs, pending, (states, valid))
+
+    def complete(items: list, nxt: tuple[torch.Tensor, torch.Tensor], rows: list[int]) -> None:
+        done.extend({**p, "next_state": nxt[0][x], "next_valid": nxt[1][x], "done": torch.tensor(0.0)}
+                    for p, x in zip(items, rows))
+
+    metrics = sims.run(act_round, complete, lambda episodes, items: last.update(zip(episodes, items)))
+    for e in sorted(last):
+        p = last[e]
+        done.append({**p, "next_state": torch.zeros_like(p["state"]), "next_valid": torch.zeros_like(p["valid"]),
+                     "done": torch.tensor(1.0)})
     if done:
         buf.add_batch({key: torch.stack([t[key] for t in done]) for key in buf.spec}, {})
-    rows = []
-    for sim, total, (ratio, top, n) in zip(sims, totals, sums):
-        m = sim.metrics()
-        rows.append({"charts/episode_return": m["return"], "charts/global_reward": total,
-                     "charts/dis_cost": m["distance_cost"], "charts/tasks_done": m["tasks_completed"],
-                     "charts/robots_used": m["robots_deployed"], "charts/rounds": m["rounds"],
-                     **episode_means(ratio, top, int(n))})
-    return rows
+    return [{"charts/episode_return": m["return"], "charts/global_reward": total,
+             "charts/dis_cost": m["distance_cost"], "charts/tasks_done": m["tasks_completed"],
+             "charts/robots_used": m["robots_deployed"], "charts/rounds": m["rounds"],
+             **episode_means(ratio, top, int(n))} for m, total, (ratio, top, n) in zip(metrics, totals, sums)]
 
 
 def update(nets, opts, buf, cfg, rng) -> dict[str, float]:

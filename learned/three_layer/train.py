@@ -39,6 +39,7 @@ from learned.three_layer import checkpoint
 from learned.kit import diagnostics, runfolder
 from learned.kit.diagnostics import episode_means, policy_stats
 from learned.kit.curve import Panel
+from learned.kit.lockstep import Lockstep, Round
 from learned.kit.loop import EVAL_METRICS, Loop, cli, steps  # noqa: F401 (learned.three_layer.train.steps: the old path)
 from learned.three_layer.config import TrainConfig
 from learned.three_layer.episodes import (Decision, Stacked, episode_scale, eval_instances, sample_instance,
@@ -277,30 +278,24 @@ def static_step(nets, cfg: TrainConfig, rng, gen, gbuf: TensorBuffer, sbuf: Tens
 
 def dynamic_step(nets, cfg: TrainConfig, rng, gen, gbuf: TensorBuffer, sbuf: TensorBuffer, sequencer,
                  count: int) -> list[dict[str, float]]:
-    """``count`` simulator episodes in lockstep: each round, one :func:`act` for every episode
-    still running; a round's global transition is stored once its next state is known."""
+    """``count`` simulator episodes in lockstep (:class:`learned.kit.lockstep.Lockstep`): each
+    round, one :func:`act` for every episode still running; a round's global transition is
+    stored once its next state is known (the next round's stacked decision, or terminal)."""
     insts = [sample_instance(cfg, rng) for _ in range(count)]
-    sims = [Simulator(inst, seed=int(rng.integers(0, 2**31))) for inst in insts]
-    snaps = [sim.reset() for sim in sims]
-    scales = [episode_scale(s, cfg) if s is not None else None for s in snaps]
+    sims = Lockstep([Simulator(inst, seed=int(rng.integers(0, 2**31))) for inst in insts])
+    scales = [episode_scale(s, cfg) if s is not None else None for s in sims.first]
     totals = [0.0] * count
     sums = [[0.0, 0.0, 0] for _ in range(count)]  # the episode's Global π statistics (diagnostics)
-    pending: dict[int, dict[str, torch.Tensor]] = {}
-    while any(s is not None for s in snaps):
-        live = [b for b in range(count) if snaps[b] is not None]
-        ds = [snapshot_decision(snaps[b], cfg, scales[b]) for b in live]
-        st, acted = act(nets, ds, cfg, gen)
+
+    def act_round(live: list[int], snaps: list) -> Round:
+        st, acted = act(nets, [snapshot_decision(snap, cfg, scales[b]) for b, snap in zip(live, snaps)], cfg, gen)
         if acted.policy is not None:
             for x, b in enumerate(live):
                 for i, v in enumerate(acted.policy):
                     sums[b][i] += v[x].item()
-        waiting = [x for x, b in enumerate(live) if b in pending]
-        if waiting:  # the previous rounds' transitions now have their next states
-            _add_global(gbuf, [pending.pop(live[x]) for x in waiting], st, waiting, cfg)
         raw = acted.reward.double() * st.value_scale.double()
         allocs = []
-        for x, b in enumerate(live):
-            snap = snaps[b]
+        for x, (b, snap) in enumerate(zip(live, snaps)):
             txy = snap.task_positions()
             alloc, dist = {}, 0.0
             for i, sel in enumerate(acted.selected[x]):
@@ -315,26 +310,19 @@ def dynamic_step(nets, cfg: TrainConfig, rng, gen, gbuf: TensorBuffer, sbuf: Ten
             totals[b] += float(raw[x])
             allocs.append(alloc)
         rewards = critic_reward(raw, st.value_scale.double(), cfg).float()
-        for x, b in enumerate(live if cfg.global_layer else ()):  # (selection only: no Global transitions)
-            nb, mb = int(st.n[x]), int(st.m[x])
-            pending[b] = {"robots": st.robots[x, :mb], "tasks": st.tasks[x, :nb], "action": acted.assign[x, :nb],
-                          "reward": rewards[x]}
+        pending = None
+        if cfg.global_layer:  # (selection only: no Global transitions)
+            pending = [{"robots": st.robots[x, :int(st.m[x])], "tasks": st.tasks[x, :int(st.n[x])],
+                        "action": acted.assign[x, :int(st.n[x])], "reward": rewards[x]} for x in range(len(live))]
         add_selection(sbuf, acted, st, cfg)
-        ended = []
-        for x, b in enumerate(live):
-            snaps[b] = sims[b].step(allocs[x])
-            if snaps[b] is None and b in pending:
-                ended.append(pending.pop(b))
-        if ended:
-            _add_global(gbuf, ended, None, [], cfg)
-    out = []
-    for b, sim in enumerate(sims):
-        m = sim.metrics()
-        out.append({"charts/episode_return": m["return"], "charts/global_reward": totals[b],
-                    "charts/dis_cost": m["distance_cost"], "charts/tasks_done": m["tasks_completed"],
-                    "charts/robots_used": m["robots_deployed"], "charts/rounds": m["rounds"],
-                    **episode_means(sums[b][0], sums[b][1], int(sums[b][2]))})
-    return out
+        return Round(allocs, pending, st)
+
+    metrics = sims.run(act_round, complete=lambda items, st, rows: _add_global(gbuf, items, st, rows, cfg),
+                       terminal=lambda _episodes, items: _add_global(gbuf, items, None, [], cfg))
+    return [{"charts/episode_return": m["return"], "charts/global_reward": totals[b],
+             "charts/dis_cost": m["distance_cost"], "charts/tasks_done": m["tasks_completed"],
+             "charts/robots_used": m["robots_deployed"], "charts/rounds": m["rounds"],
+             **episode_means(sums[b][0], sums[b][1], int(sums[b][2]))} for b, m in enumerate(metrics)]
 
 
 def _add_global(gbuf: TensorBuffer, items: list[dict[str, torch.Tensor]], nxt: Stacked | None,
