@@ -18,6 +18,7 @@ import torch
 from mrta_opt.dynamic.snapshot import Snapshot
 from mrta_opt.generate import generate
 from mrta_opt.instance import Instance
+from learned.three_layer.acting import Stacked, stack  # noqa: F401 (their old home: learned.three_layer.episodes)
 from learned.three_layer.config import TrainConfig
 from learned.three_layer.features import Scale, instance_features
 from learned.three_layer.policy import Space, snapshot_features, snapshot_scale, snapshot_space
@@ -92,38 +93,3 @@ def reward_unit(cfg: TrainConfig, value_scale: float) -> float:
     """Factor from normalised rewards (features' units) to the units the critics learn:
     1 for ``reward_scale = "max_reward"``, the value scale for ``"none"`` (raw rewards)."""
     return float(value_scale) if cfg.reward_scale == "none" else 1.0
-
-
-@dataclass(frozen=True)
-class Stacked:
-    """``E`` decisions zero/False-padded into one batch: ``robots [E, M, Fr]``, ``robot_mask``,
-    ``tasks [E, N, Ft]``, ``task_mask``, ``n [E]``, ``m [E]``, ``value_scale [E]``; positions for a
-    distance-aware selection (``robot_xy [E, M, 2]``, ``task_xy [E, N, 2]``, ``dist_weight [E]``)."""
-
-    robots: torch.Tensor
-    robot_mask: torch.Tensor
-    tasks: torch.Tensor
-    task_mask: torch.Tensor
-    n: torch.Tensor
-    m: torch.Tensor
-    value_scale: torch.Tensor
-    robot_xy: torch.Tensor | None = None
-    task_xy: torch.Tensor | None = None
-    dist_weight: torch.Tensor | None = None
-
-
-def _pad(ts: list[torch.Tensor]) -> torch.Tensor:
-    return torch.nn.utils.rnn.pad_sequence(ts, batch_first=True)
-
-
-def stack(decisions: list[Decision]) -> Stacked:
-    n = torch.tensor([len(d.tasks) for d in decisions])
-    m = torch.tensor([len(d.robots) for d in decisions])
-    xy: dict[str, torch.Tensor | None] = {"robot_xy": None, "task_xy": None, "dist_weight": None}
-    if decisions[0].space is not None:
-        xy = {"robot_xy": _pad([d.space.robot_xy for d in decisions]),
-              "task_xy": _pad([d.space.task_xy for d in decisions]),
-              "dist_weight": torch.tensor([d.space.dist_weight for d in decisions], dtype=torch.float32)}
-    return Stacked(robots=_pad([d.robots for d in decisions]), robot_mask=torch.arange(int(m.max()))[None] < m[:, None],
-                   tasks=_pad([d.tasks for d in decisions]), task_mask=torch.arange(int(n.max()))[None] < n[:, None],
-                   n=n, m=m, value_scale=torch.tensor([d.value_scale for d in decisions], dtype=torch.float32), **xy)

@@ -1,6 +1,7 @@
 """The three-layer policy at inference: Global Allocation → candidate pools → Individual
 Selection → Sequence layer → routes (paper Fig. 1). Batch-free CPU inference: one instance
-(or one dynamic snapshot) at a time; best-of-N sampling runs its N samples as one batch.
+(or one dynamic snapshot) at a time, through the forward training acts with
+(:func:`learned.three_layer.acting.forward`); best-of-N sampling runs its N samples as one batch.
 
 Shapes: robot features ``[m, Fr]``, task features ``[n, Ft]`` (:mod:`learned.three_layer.features`);
 an assignment is ``[n]`` robot indices (Global layer); a selection is, per robot, the task
@@ -21,10 +22,11 @@ from mrta_opt.dynamic.snapshot import Allocation, Snapshot
 from mrta_opt.errors import InputError
 from mrta_opt.evaluator import objective
 from mrta_opt.instance import Instance
+from learned.three_layer.acting import Pools, batch_pools, batch_selection_state  # noqa: F401 (their old home)
+from learned.three_layer.acting import forward, single
 from learned.three_layer.features import Scale, instance_features, robot_features, task_features
-from learned.three_layer.global_allocation import DECODES, AllocationActor, decode, pack_sample
-from learned.three_layer.individual_selection import SelectionActor, SelectionState, rollout
-from learned.three_layer.selection_only import sequential_selection
+from learned.three_layer.global_allocation import DECODES, AllocationActor
+from learned.three_layer.individual_selection import SelectionActor, SelectionState
 from learned.three_layer.sequencing import InsertionSequencer, Sequencer
 
 MODES = ("greedy", "sample")
@@ -51,7 +53,8 @@ def torch_threads(n: int | None):
 
 
 def pools_of(assign: np.ndarray, m: int) -> list[list[int]]:
-    """Candidate pools C_i = {j | k_j = i} from an assignment ``[n]``."""
+    """Candidate pools C_i = {j | k_j = i} from an assignment ``[n]`` (the one-decision form of
+    :func:`~learned.three_layer.acting.batch_pools`, which the forward uses)."""
     pools: list[list[int]] = [[] for _ in range(m)]
     for j, i in enumerate(np.asarray(assign).tolist()):
         pools[int(i)].append(j)
@@ -83,7 +86,9 @@ def selection_state(robots: torch.Tensor, tasks: torch.Tensor, pools: Sequence[S
 
     With ``space`` (distance-aware variant) the pool also carries the tasks' positions
     (``[R, P, K + 3]``) and the state the robots' positions; ``robot_rows [R]`` says which
-    robot of ``space.robot_xy`` each row is (default: row r is robot r)."""
+    robot of ``space.robot_xy`` each row is (default: row r is robot r). The list form of
+    :func:`~learned.three_layer.acting.batch_selection_state` (which the forward uses): the
+    reference the batched one is checked against."""
     r = len(pools)
     p = max(1, max((len(x) for x in pools), default=0))
     width = k + 1 + (2 if space is not None else 0)
@@ -103,56 +108,6 @@ def selection_state(robots: torch.Tensor, tasks: torch.Tensor, pools: Sequence[S
     return SelectionState(remaining=robots[:, :k].clone(), cost=robots[:, k].clone(),
                           active=robots[:, k + 1] > 0.5, pool=pool, available=available,
                           position=position, dist_weight=weight)
-
-
-@dataclass(frozen=True)
-class Pools:
-    """Candidate pools of ``E`` decisions as one selection batch (row ``e·M + i`` = robot i of
-    decision e): ``task [E·M, P]`` the task index in each pool slot (−1: padding; slots in
-    increasing task order, as :func:`pools_of`) and ``size [E·M]`` each pool's length."""
-
-    task: torch.Tensor
-    size: torch.Tensor
-
-
-def batch_pools(assign: torch.Tensor, task_mask: torch.Tensor, m: int) -> Pools:
-    """Pools of a batch of assignments ``assign [E, N]`` (robot index per task; padded tasks,
-    ``task_mask`` False, belong to no pool) over ``m`` robot slots per decision."""
-    e, n = assign.shape
-    dec, task = torch.nonzero(task_mask, as_tuple=True)  # decision-major, task order
-    row = dec * m + assign[dec, task]
-    row, order = torch.sort(row, stable=True)
-    task = task[order]
-    size = torch.bincount(row, minlength=e * m)
-    start = torch.cumsum(size, 0) - size
-    slot = torch.arange(len(row)) - start[row]
-    table = torch.full((e * m, max(1, int(size.max())) if len(row) else 1), -1, dtype=torch.long)
-    table[row, slot] = task
-    return Pools(table, size)
-
-
-def batch_selection_state(robots: torch.Tensor, tasks: torch.Tensor, pools: Pools, k: int,
-                          robot_xy: torch.Tensor | None = None, task_xy: torch.Tensor | None = None,
-                          dist_weight: torch.Tensor | None = None) -> SelectionState:
-    """:func:`selection_state` for ``E`` decisions at once: ``robots [E, M, Fr]``, ``tasks [E, N, Ft]``
-    -> one row per robot slot (``E·M`` rows; padded robots have empty pools). The
-    distance-aware variant also takes ``robot_xy [E, M, 2]``, ``task_xy [E, N, 2]`` and
-    ``dist_weight [E]``."""
-    e, m = robots.shape[:2]
-    real = pools.task >= 0
-    dec = torch.arange(e).repeat_interleave(m)[:, None].expand_as(pools.task)
-    idx = pools.task.clamp(min=0)
-    pool = tasks[dec, idx, :k + 1]
-    if robot_xy is not None:
-        pool = torch.cat([pool, task_xy[dec, idx]], -1)
-    pool = pool * real.unsqueeze(-1)
-    flat = robots.reshape(e * m, -1)
-    position = weight = None
-    if robot_xy is not None:
-        position = robot_xy.reshape(e * m, 2).clone()
-        weight = dist_weight.repeat_interleave(m)
-    return SelectionState(remaining=flat[:, :k].clone(), cost=flat[:, k].clone(), active=flat[:, k + 1] > 0.5,
-                          pool=pool, available=real, position=position, dist_weight=weight)
 
 
 @dataclass
@@ -199,14 +154,16 @@ class ThreeLayerPolicy:
     @torch.inference_mode()
     def select(self, robots: np.ndarray, tasks: np.ndarray, *, mode: str = "greedy", n_samples: int = 16,
                generator: torch.Generator | None = None, space: Space | None = None) -> list[list[list[int]]]:
-        """Candidates, each a per-robot list of selected task indices. Greedy: one candidate
-        (the Global layer's decode of π, ``global_decode``: argmax per task, one draw, or the
-        capacity-aware packing; then argmax selection). Sample: the greedy one plus
-        ``n_samples`` drawn in both layers (from π, §4.1; "pack": :func:`pack_sample`).
+        """Candidates, each a per-robot list of selected task indices, from the one three-layer
+        forward (:func:`learned.three_layer.acting.forward` on this one decision). Greedy: one
+        candidate (the Global layer's decode of π, ``global_decode``: argmax per task, one draw,
+        or the capacity-aware packing; then argmax selection). Sample: the greedy one plus
+        ``n_samples`` drawn in both layers (from π, §4.1; "pack": the sampled packing,
+        :func:`~learned.three_layer.global_allocation.pack_sample`).
         ``space`` is required by a distance-aware selection layer and ignored otherwise.
         Without the Global layer (``global_layer`` False) the robots select in turn from the
-        shared pool (:func:`~learned.three_layer.selection_only.sequential_selection`): the greedy
-        candidate, plus ``n_samples`` sampled ones."""
+        shared pool (:mod:`learned.three_layer.selection_only`): the greedy candidate, plus
+        ``n_samples`` sampled ones."""
         if not self.selection_distance:
             space = None
         elif space is None:
@@ -216,38 +173,10 @@ class ThreeLayerPolicy:
         m, n = len(rb), len(tb)
         if n == 0 or m == 0:
             return [[[] for _ in range(m)]]
-        if not self.global_layer:
-            kw = {"allow_stop": self.allow_stop, "space": space}
-            out = sequential_selection(self.selector, rb, tb, self.k, greedy=True, **kw)
-            if mode == "sample":
-                out += sequential_selection(self.selector, rb, tb, self.k, copies=n_samples, greedy=False,
-                                            generator=generator, **kw)
-            return out
-        logits = self.actor(rb[None], tb[None], torch.ones(1, m, dtype=torch.bool),
-                            torch.ones(1, n, dtype=torch.bool))[0]  # [n, m]
-        probs = torch.softmax(logits, -1)
-        demand, capacity = tb[:, :self.k], rb[:, :self.k]
-        assigns = [decode(probs, self.global_decode, demand=demand, capacity=capacity, sample=False,
-                          generator=generator)]
-        if mode == "sample" and self.global_decode == "pack":
-            assigns += [pack_sample(probs, demand, capacity, generator) for _ in range(n_samples)]
-        elif mode == "sample":
-            sampled = torch.multinomial(probs, n_samples, replacement=True, generator=generator)  # [n, N]
-            assigns += list(sampled.T)
-        pools = [pools_of(a.numpy(), m) for a in assigns]
-        rows = [p for ps in pools for p in ps]
-        state = selection_state(rb.repeat(len(assigns), 1), tb, rows, self.k, space,
-                                [r % m for r in range(len(rows))])
-        greedy = np.zeros(len(rows), dtype=bool)
-        greedy[:m] = True  # the first candidate is greedy in both layers
-        picks_g, _ = rollout(self.selector, state, greedy=True, allow_stop=self.allow_stop)
-        picks = picks_g
-        if mode == "sample":
-            picks_s, _ = rollout(self.selector, state, greedy=False, allow_stop=self.allow_stop,
-                                 generator=generator)
-            picks = [picks_g[r] if greedy[r] else picks_s[r] for r in range(len(rows))]
-        return [[[rows[c * m + i][s] for s in picks[c * m + i]] for i in range(m)]
-                for c in range(len(assigns))]
+        acted = forward(self.actor, self.selector, single(rb, tb, space), k=self.k, allow_stop=self.allow_stop,
+                        global_layer=self.global_layer, global_decode=self.global_decode,
+                        decode="best_of" if mode == "sample" else "greedy", samples=n_samples, generator=generator)
+        return acted.candidates(0)
 
     # ---------------------------------------------------------------- sequence layer
     def order(self, start: np.ndarray, task_xy: np.ndarray, tasks: list[int], mode: str,

@@ -10,8 +10,9 @@ earlier robot took, picking until nothing fits (or, with ``allow_stop``, until i
 list is in pick order, as with the three layers.
 
 Batched over ``E`` decisions (training's stacked episodes, or best-of-N copies of one
-decision): at turn ``i`` the ``i``-th robot of every decision that has one selects, all in
-one batch, each from its own decision's shared pool.
+decision, both through :func:`learned.three_layer.acting.forward`): at turn ``i`` the ``i``-th
+robot of every decision that has one selects, all in one batch, each from its own decision's
+shared pool.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ def select_sequentially(selector: SelectionActor, st, k: int, *, greedy: bool, a
     """Turns of every robot over its decision's shared pool. ``st`` holds ``robots [E, M, Fr]``,
     ``tasks [E, N, Ft]``, ``task_mask [E, N]``, ``m [E]`` and, for a distance-aware selection
     layer, ``robot_xy [E, M, 2]``, ``task_xy [E, N, 2]``, ``dist_weight [E]`` (else None)
-    — a :class:`learned.three_layer.episodes.Stacked`."""
+    — a :class:`learned.three_layer.acting.Stacked`."""
     e, m_max = st.robots.shape[:2]
     spatial = st.robot_xy is not None
     width = k + 1 + (2 if spatial else 0)
@@ -92,36 +93,3 @@ def select_sequentially(selector: SelectionActor, st, k: int, *, greedy: bool, a
             parts.append(trans)
     transitions = {key: torch.cat([q[key] for q in parts]) for key in parts[0]} if parts else {}
     return Turns(selected, reward, transitions, pool_all, size_all)
-
-
-@dataclass(frozen=True)
-class _Copies:
-    """One decision repeated ``E`` times, in the layout :func:`select_sequentially` reads."""
-
-    robots: torch.Tensor
-    tasks: torch.Tensor
-    task_mask: torch.Tensor
-    m: torch.Tensor
-    robot_xy: torch.Tensor | None
-    task_xy: torch.Tensor | None
-    dist_weight: torch.Tensor | None
-
-
-def sequential_selection(selector: SelectionActor, robots: torch.Tensor, tasks: torch.Tensor, k: int, *,
-                         copies: int = 1, greedy: bool = True, allow_stop: bool = False,
-                         generator: torch.Generator | None = None, space=None
-                         ) -> list[list[list[int]]]:
-    """One decision, ``robots [m, Fr]``, ``tasks [n, Ft]`` (``space``: the
-    :class:`learned.three_layer.policy.Space` of a distance-aware selection layer, else None) -> per copy,
-    per robot, the task indices it selected in pick order (``copies`` independent draws when
-    sampling; the inference side of :func:`select_sequentially`)."""
-    m, n = len(robots), len(tasks)
-    if m == 0 or n == 0:
-        return [[[] for _ in range(m)] for _ in range(copies)]
-    rep = lambda t: t.unsqueeze(0).expand(copies, *t.shape)  # noqa: E731
-    batch = _Copies(rep(robots), rep(tasks), torch.ones(copies, n, dtype=torch.bool), torch.full((copies,), m),
-                    rep(space.robot_xy) if space is not None else None,
-                    rep(space.task_xy) if space is not None else None,
-                    torch.full((copies,), float(space.dist_weight)) if space is not None else None)
-    return select_sequentially(selector, batch, k, greedy=greedy, allow_stop=allow_stop,
-                               generator=generator).selected

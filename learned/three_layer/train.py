@@ -26,7 +26,6 @@ what the plugin loads), ``resume.pt`` (optimisers, replay buffers, RNG states).
 from __future__ import annotations
 
 import statistics
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -37,22 +36,20 @@ from mrta_opt.dynamic.simulator import Simulator
 from mrta_opt.evaluator import evaluate_indices
 from learned.three_layer import checkpoint
 from learned.kit import diagnostics, runfolder
-from learned.kit.diagnostics import episode_means, policy_stats
+from learned.kit.diagnostics import episode_means
 from learned.kit.curve import Panel
 from learned.kit.lockstep import Lockstep, Round
 from learned.kit.loop import EVAL_METRICS, Loop, cli, steps  # noqa: F401 (learned.three_layer.train.steps: the old path)
 from learned.three_layer.config import TrainConfig
-from learned.three_layer.episodes import (Decision, Stacked, episode_scale, eval_instances, sample_instance,
-                                          snapshot_decision, stack, static_decision)
+from learned.three_layer.acting import Acted, Stacked, forward, stack
+from learned.three_layer.episodes import Decision, episode_scale, eval_instances, sample_instance, snapshot_decision, \
+    static_decision
 from learned.three_layer.evaluate import evaluate_static
 from learned.three_layer.features import robot_dim, task_dim
-from learned.three_layer.global_allocation import allocation_mask, decode
-from learned.three_layer.individual_selection import SelectionState, picks_of, run_selection
-from learned.three_layer.policy import Pools, ThreeLayerPolicy, batch_pools, batch_selection_state
+from learned.three_layer.policy import ThreeLayerPolicy
 from learned.kit.replay import TensorBuffer, soft_update
 from learned.three_layer.sac import (global_actor_loss, global_critic_loss, selection_actor_loss, selection_critic_loss,
                                      temperature_loss)
-from learned.three_layer.selection_only import select_sequentially
 from learned.three_layer.sequencing import training_sequencer
 
 METRICS = ("episode", "charts/episode_return", "charts/global_reward", "charts/dis_cost", "charts/tasks_done",
@@ -81,87 +78,16 @@ def buffers(cfg: TrainConfig) -> tuple[TensorBuffer, TensorBuffer]:
             TensorBuffer(cfg.selection_buffer_size, sel, {"P": n}))
 
 
-@dataclass
-class Acted:
-    """What acting on ``E`` stacked decisions produced: ``assign [E, N]`` (robot per task),
-    ``selected`` (per decision, per robot, task indices in pick order), ``reward [E]`` (eq. 13 in
-    the features' units: Σ over robots that selected tasks of (Σ r_j − c_i); the
-    distance-aware selection's leg charges are not part of it) and the Individual Selection
-    ``transitions`` (tensors, one row per pick or stop; ``row`` = robot slot e·M + i)."""
-
-    assign: torch.Tensor
-    selected: list[list[list[int]]]
-    reward: torch.Tensor
-    transitions: dict[str, torch.Tensor]
-    pool_size: torch.Tensor
-    pool: torch.Tensor
-    #: the Global layer's π per decision (:func:`learned.kit.diagnostics.policy_stats`: Σ entropy
-    #: / log M, Σ top-π, count over its tasks); None without the Global layer
-    policy: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
-
-
-@torch.no_grad()
-def allocate(nets, st: Stacked, cfg: TrainConfig, gen: torch.Generator, stats: list | None = None) -> torch.Tensor:
-    """The Global Allocation step for ``E`` decisions at once: one padded forward pass of the
-    actor, then the training decode of π (k ~ π per task; "pack": :func:`pack_sample` per
-    decision) -> ``assign [E, N]`` (padded tasks get robot 0; they are in no pool). ``stats``
-    (a list) receives :func:`learned.kit.diagnostics.policy_stats` of π per decision."""
-    logits = nets["actor"](st.robots, st.tasks, st.robot_mask, st.task_mask)  # [E, N, M]
-    probs = torch.softmax(logits, -1)
-    if stats is not None:
-        stats.append(policy_stats(probs, allocation_mask(st.robot_mask, st.task_mask)))
-    e, n, m = probs.shape
-    if cfg.global_decode != "pack":
-        out = torch.multinomial(probs.reshape(e * n, m), 1, generator=gen).view(e, n)
-        return out.masked_fill(~st.task_mask, 0)
-    out = torch.zeros(e, n, dtype=torch.long)
-    for b in range(e):
-        nb, mb = int(st.n[b]), int(st.m[b])
-        out[b, :nb] = decode(probs[b, :nb, :mb], "pack", demand=st.tasks[b, :nb, :cfg.k],
-                             capacity=st.robots[b, :mb, :cfg.k], sample=True, generator=gen)
-    return out
-
-
-@torch.no_grad()
-def select(nets, st: Stacked, assign: torch.Tensor, cfg: TrainConfig, gen: torch.Generator
-           ) -> tuple[Pools, SelectionState, torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
-    """The Individual Selection step: every robot of every decision selects from its pool in
-    one batch (:func:`~learned.three_layer.individual_selection.run_selection`, sampled, recorded)."""
-    m = st.robots.shape[1]
-    pools = batch_pools(assign, st.task_mask, m)
-    state = batch_selection_state(st.robots, st.tasks, pools, cfg.k, st.robot_xy, st.task_xy, st.dist_weight)
-    actions, running, trans = run_selection(nets["selector"], state, greedy=False, allow_stop=cfg.allow_stop,
-                                            generator=gen, record=True)
-    return pools, state, actions, running, trans or {}
-
-
 def act(nets, decisions: list[Decision], cfg: TrainConfig, gen: torch.Generator) -> tuple[Stacked, Acted]:
-    """Both allocation layers on ``E`` decisions: stack, :func:`allocate`, :func:`select`, and
-    the eq.-13 reward of each decision as one tensor expression. Without the Global layer
-    (``global_layer = false``) the robots select in turn from the shared pool instead
-    (:func:`~learned.three_layer.selection_only.select_sequentially`; ``assign`` is then all zeros and
-    never stored)."""
+    """Both allocation layers on ``E`` decisions: stack them, then the one three-layer forward
+    (:func:`learned.three_layer.acting.forward`) with one drawn candidate each, transitions
+    recorded (the Global decode ``global_decode``: k ~ π per task, or sampled packing with
+    "pack"; without the Global layer the robots select in turn from the shared pool, and
+    ``assign`` is all zeros and never stored)."""
     st = stack(decisions)
-    if not cfg.global_layer:
-        t = select_sequentially(nets["selector"], st, cfg.k, greedy=False, allow_stop=cfg.allow_stop, generator=gen,
-                                record=True)
-        return st, Acted(torch.zeros(st.task_mask.shape, dtype=torch.long), t.selected, t.reward, t.transitions,
-                         t.pool_size, t.pool)
-    stats: list = []
-    assign = allocate(nets, st, cfg, gen, stats)
-    pools, state, actions, running, trans = select(nets, st, assign, cfg, gen)
-    e, m = st.robots.shape[:2]
-    p = state.available.shape[1]
-    picked = torch.zeros(e * m, p + 1, dtype=torch.bool)
-    t_idx, r_idx = torch.nonzero(running, as_tuple=True)
-    picked[r_idx, actions[t_idx, r_idx]] = True
-    picked = picked[:, :p]
-    per_robot = (state.pool[..., cfg.k] * picked).sum(-1) - state.cost * picked.any(-1)
-    reward = per_robot.view(e, m).sum(-1)
-    table = pools.task.tolist()
-    slots = picks_of(actions, running, p)
-    selected = [[[table[b * m + i][x] for x in slots[b * m + i]] for i in range(int(st.m[b]))] for b in range(e)]
-    return st, Acted(assign, selected, reward, trans, pools.size, state.pool, stats[0])
+    return st, forward(nets["actor"], nets["selector"], st, k=cfg.k, allow_stop=cfg.allow_stop,
+                       global_layer=cfg.global_layer, global_decode=cfg.global_decode, decode="sample",
+                       generator=gen, record=True)
 
 
 def add_selection(sbuf: TensorBuffer, acted: Acted, st: Stacked, cfg: TrainConfig) -> None:

@@ -115,11 +115,14 @@ def test_old_checkpoints_load_as_pack_and_round(tmp_path, make_instance):
 
 
 def test_pack_training_uses_the_packing_decode(tmp_path, monkeypatch):
-    calls = []
-    real = train_mod.decode
-    monkeypatch.setattr(train_mod, "decode", lambda *a, **kw: calls.append(kw) or real(*a, **kw))
+    from learned.three_layer import acting
+
+    calls, greedy = [], []
+    real, real_greedy = acting.pack_sample, acting.global_decode_of
+    monkeypatch.setattr(acting, "pack_sample", lambda *a, **kw: calls.append(kw) or real(*a, **kw))
+    monkeypatch.setattr(acting, "global_decode_of", lambda *a, **kw: greedy.append(kw) or real_greedy(*a, **kw))
     train(TINY.replace(global_decode="pack"), tmp_path / "pack", progress=False)
-    assert calls and all(kw["sample"] for kw in calls)
+    assert calls and not greedy  # the sampled packing, never the greedy decode (eval_every = 0)
     assert checkpoint.load(tmp_path / "pack" / "checkpoint.pt")[0].global_decode == "pack"
     calls.clear()
     train(TINY, tmp_path / "argmax", progress=False)

@@ -11,7 +11,13 @@ from mrta_opt.generate import generate
 from learned.three_layer import checkpoint
 from learned.three_layer.config import TrainConfig
 from learned.three_layer.features import instance_features
-from learned.three_layer.selection_only import sequential_selection
+from learned.three_layer.acting import forward, single
+
+
+def sequential_selection(selector, robots, tasks, k, *, copies=1, greedy=True, generator=None):
+    """One decision's turns through the one forward (no Global layer): per copy, per robot."""
+    return forward(None, selector, single(robots, tasks), k=k, allow_stop=False, global_layer=False,
+                   decode="greedy" if greedy else "sample", samples=copies, generator=generator).selected
 
 
 @pytest.fixture(scope="module")
