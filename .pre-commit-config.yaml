@@ -9,6 +9,11 @@ repos:
         entry: .venv/bin/ruff check --force-exclude
         language: system
         types: [python]
+      - id: ruff-format
+        name: ruff format --check (pyproject.toml [tool.ruff.format]; `ruff format .` fixes it)
+        entry: .venv/bin/ruff format --check --force-exclude
+        language: system
+        types: [python]
       - id: mypy
         name: mypy (pyproject.toml [tool.mypy]; the whole configured tree, not just the staged files)
         entry: .venv/bin/mypy

@@ -20,10 +20,17 @@ from mrta_opt.solvers.exact_cpsat import CpSatSolver
 from mrta_opt.solvers.milp import MilpSolver
 
 
-@pytest.mark.parametrize("solver,n,m", [
-    (BruteForceSolver(), 8, 3), (MilpSolver(), 12, 3), (MilpSolver(), 20, 5), (CpSatSolver(), 8, 3),
-    (CpSatSolver(), 12, 3),
-], ids=lambda x: getattr(x, "name", str(x)))
+@pytest.mark.parametrize(
+    "solver,n,m",
+    [
+        (BruteForceSolver(), 8, 3),
+        (MilpSolver(), 12, 3),
+        (MilpSolver(), 20, 5),
+        (CpSatSolver(), 8, 3),
+        (CpSatSolver(), 12, 3),
+    ],
+    ids=lambda x: getattr(x, "name", str(x)),
+)
 def test_exact_solve(benchmark, solver, n, m):
     inst = generate("uniform", n=n, m=m, seed=0)
 

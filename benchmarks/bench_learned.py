@@ -36,8 +36,14 @@ def policy(request):
         return load_policy(path), str(path.name)
     cfg = TrainConfig(allow_stop=False)
     nets = checkpoint.build_networks(cfg, seed=0)
-    return ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=cfg.use_position,
-                            allow_stop=cfg.allow_stop, sequencer=default_sequencer()), "untrained"
+    return ThreeLayerPolicy(
+        nets["actor"],
+        nets["selector"],
+        k=cfg.k,
+        use_position=cfg.use_position,
+        allow_stop=cfg.allow_stop,
+        sequencer=default_sequencer(),
+    ), "untrained"
 
 
 @pytest.fixture(scope="module")
@@ -46,8 +52,15 @@ def instances():
 
 
 def _info(benchmark, policy, name, plans):
-    benchmark.extra_info.update({"checkpoint": name, "sequencer": type(policy.sequencer).__name__,
-                                 "n": N, "m": M, "objective_per_seed": [round(p.value, 3) for p in plans]})
+    benchmark.extra_info.update(
+        {
+            "checkpoint": name,
+            "sequencer": type(policy.sequencer).__name__,
+            "n": N,
+            "m": M,
+            "objective_per_seed": [round(p.value, 3) for p in plans],
+        }
+    )
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -60,8 +73,9 @@ def test_greedy_round(benchmark, policy, instances, seed):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_best_of_16_round(benchmark, policy, instances, seed):
     pol, name = policy
-    plan = benchmark.pedantic(pol.plan, args=(instances[seed],), kwargs={"mode": "sample", "n_samples": 16},
-                              rounds=10, iterations=1)
+    plan = benchmark.pedantic(
+        pol.plan, args=(instances[seed],), kwargs={"mode": "sample", "n_samples": 16}, rounds=10, iterations=1
+    )
     _info(benchmark, pol, name, [plan])
 
 
@@ -75,6 +89,6 @@ def test_global_layer(benchmark, policy, instances):
         from learned.three_layer.global_allocation import greedy_decode
 
         logits = pol.actor(r[None], t[None], torch.ones(1, M, dtype=torch.bool), torch.ones(1, N, dtype=torch.bool))[0]
-        return greedy_decode(torch.softmax(logits, -1), t[:, :pol.k], r[:, :pol.k])
+        return greedy_decode(torch.softmax(logits, -1), t[:, : pol.k], r[:, : pol.k])
 
     assert benchmark(forward).shape == (N,)

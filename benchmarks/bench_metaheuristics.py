@@ -30,11 +30,19 @@ def random_instance(n: int, m: int, k: int, seed: int, size: float = 20.0) -> In
     pos = rng.uniform(0, size, size=(m, 2))
     act = rng.uniform(2, 8, size=m).round(2)
     return Instance(
-        name=f"bench-n{n}-m{m}-k{k}-s{seed}", resources=tuple(f"r{x}" for x in range(k)),
-        width=size, height=size, robot_ids=tuple(f"A{i}" for i in range(m)), robot_pos=pos,
-        capacity=cap, activation_cost=act, task_ids=tuple(f"T{j}" for j in range(n)),
-        task_pos=rng.uniform(0, size, size=(n, 2)), demand=rng.integers(0, 4, size=(n, k)).astype(float),
-        reward=rng.uniform(3, 15, size=n).round(2))
+        name=f"bench-n{n}-m{m}-k{k}-s{seed}",
+        resources=tuple(f"r{x}" for x in range(k)),
+        width=size,
+        height=size,
+        robot_ids=tuple(f"A{i}" for i in range(m)),
+        robot_pos=pos,
+        capacity=cap,
+        activation_cost=act,
+        task_ids=tuple(f"T{j}" for j in range(n)),
+        task_pos=rng.uniform(0, size, size=(n, 2)),
+        demand=rng.integers(0, 4, size=(n, k)).astype(float),
+        reward=rng.uniform(3, 15, size=n).round(2),
+    )
 
 
 @pytest.mark.parametrize("name", ["ga", "pso", "greedy", "auction", "cbba"])

@@ -73,8 +73,12 @@ def test_nco_training_throughput(benchmark, config):
         insts, info = steps[state["i"] % len(steps)]
         state["i"] += 1
         state["instances"] += len(insts)
-        res = rollout(model, make_batch([encode(i, transform=t) for i, t in zip(insts, info["transforms"])]),
-                      cfg.rollouts, generator=torch.Generator().manual_seed(0))
+        res = rollout(
+            model,
+            make_batch([encode(i, transform=t) for i, t in zip(insts, info["transforms"])]),
+            cfg.rollouts,
+            generator=torch.Generator().manual_seed(0),
+        )
         loss = -((res.value - res.value.mean(1, keepdim=True)).detach() * res.logp).mean()
         opt.zero_grad()
         loss.backward()
@@ -90,8 +94,9 @@ def test_nco_cloning_throughput(benchmark):
 
     cfg = NcoConfig.from_toml(ROOT / "learned" / "configs" / "nco" / "nco-clone.toml")
     recs = read_records(ROOT / cfg.labels)[:96]
-    labels = [clone.Label(instance_of(r), tuple(tuple(x) for x in r["routes"]), None, r["seed"], r["objective"])
-              for r in recs]  # (residual rounds read as fresh ones: the throughput is the same)
+    labels = [
+        clone.Label(instance_of(r), tuple(tuple(x) for x in r["routes"]), None, r["seed"], r["objective"]) for r in recs
+    ]  # (residual rounds read as fresh ones: the throughput is the same)
     data = clone.Data(labels, 0, cfg.clone_batch, cfg.seed)
     model = checkpoint.build(cfg, seed=0)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)

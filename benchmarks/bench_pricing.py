@@ -42,10 +42,21 @@ def test_exact_pricing_round(benchmark, n, m, backend):
 
     def run():
         pricer.cost[:] = 0  # the same class order every round
-        out["r"] = pricer.price(y, master, node, exact=True, beam=None, max_columns=20,
-                                deadline=time.perf_counter() + DEADLINE_S, max_labels=3_000_000)
+        out["r"] = pricer.price(
+            y,
+            master,
+            node,
+            exact=True,
+            beam=None,
+            max_columns=20,
+            deadline=time.perf_counter() + DEADLINE_S,
+            max_labels=3_000_000,
+        )
 
     benchmark.pedantic(run, rounds=1, iterations=1)
     r = out["r"]
-    benchmark.extra_info.update(finished=r is not None, labels=None if r is None else r.labels,
-                                upper=None if r is None else [float(v) for v in r.upper])
+    benchmark.extra_info.update(
+        finished=r is not None,
+        labels=None if r is None else r.labels,
+        upper=None if r is None else [float(v) for v in r.upper],
+    )

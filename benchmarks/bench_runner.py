@@ -51,11 +51,20 @@ class EmptySolver:
 def _tiny(seed: int) -> Instance:
     rng = np.random.default_rng(seed)
     n, m, k = 6, 2, 3
-    return Instance(name=f"bench-tiny-{seed}", resources=tuple(f"r{x}" for x in range(k)), width=20.0,
-                    height=20.0, robot_ids=("A0", "A1"), robot_pos=rng.uniform(0, 20, (m, 2)),
-                    capacity=rng.integers(3, 11, (m, k)).astype(float), activation_cost=np.full(m, 3.0),
-                    task_ids=tuple(f"T{j}" for j in range(n)), task_pos=rng.uniform(0, 20, (n, 2)),
-                    demand=rng.integers(0, 4, (n, k)).astype(float), reward=rng.uniform(3, 15, n))
+    return Instance(
+        name=f"bench-tiny-{seed}",
+        resources=tuple(f"r{x}" for x in range(k)),
+        width=20.0,
+        height=20.0,
+        robot_ids=("A0", "A1"),
+        robot_pos=rng.uniform(0, 20, (m, 2)),
+        capacity=rng.integers(3, 11, (m, k)).astype(float),
+        activation_cost=np.full(m, 3.0),
+        task_ids=tuple(f"T{j}" for j in range(n)),
+        task_pos=rng.uniform(0, 20, (n, 2)),
+        demand=rng.integers(0, 4, (n, k)).astype(float),
+        reward=rng.uniform(3, 15, n),
+    )
 
 
 def _jobs():

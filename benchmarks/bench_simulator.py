@@ -36,19 +36,23 @@ def scenario(n: int = 200, m: int = 40, seed: int = 0):
     return inst.replace(release_time=release, service_time=np.full(n, 0.5))
 
 
-@pytest.mark.parametrize("policy", [NearestPolicy(tasks_per_robot=1), NearestPolicy(tasks_per_robot=5)],
-                         ids=["nearest-1", "nearest-5"])
+@pytest.mark.parametrize(
+    "policy", [NearestPolicy(tasks_per_robot=1), NearestPolicy(tasks_per_robot=5)], ids=["nearest-1", "nearest-5"]
+)
 def test_events_per_second(benchmark, policy):
     inst = scenario()
     rec = benchmark(simulate, inst, policy, seed=0)
     t0, c0 = time.perf_counter(), time.process_time()
     simulate(inst, policy, seed=0)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    benchmark.extra_info.update(events=len(rec.events), rounds=rec.rounds,
-                                events_per_s_median=len(rec.events) / _median(benchmark, wall),
-                                cpu_events_per_s=len(rec.events) / cpu,
-                                sim_events_per_s=len(rec.events) / (wall - sum(rec.latencies)),
-                                policy_share=sum(rec.latencies) / wall)
+    benchmark.extra_info.update(
+        events=len(rec.events),
+        rounds=rec.rounds,
+        events_per_s_median=len(rec.events) / _median(benchmark, wall),
+        cpu_events_per_s=len(rec.events) / cpu,
+        sim_events_per_s=len(rec.events) / (wall - sum(rec.latencies)),
+        policy_share=sum(rec.latencies) / wall,
+    )
     assert rec.tasks_completed > 0
 
 
@@ -82,12 +86,17 @@ def test_simulator_events_per_second(benchmark, tasks_per_robot):
     ref = simulate(inst, Recorder(), seed=0)
     rec = benchmark(simulate, inst, Replay(answers), seed=0)
     assert [e for e in rec.events if e["type"] != "round"] == [e for e in ref.events if e["type"] != "round"]
-    benchmark.extra_info.update(events=len(rec.events), rounds=rec.rounds,
-                                events_per_s_median=len(rec.events) / _median(benchmark, None))
+    benchmark.extra_info.update(
+        events=len(rec.events), rounds=rec.rounds, events_per_s_median=len(rec.events) / _median(benchmark, None)
+    )
 
 
 def test_auction_round_latency(benchmark):
     inst = scenario()
     rec = benchmark.pedantic(simulate, args=(inst, AuctionPolicy()), kwargs={"seed": 0}, rounds=3)
-    benchmark.extra_info.update(events=len(rec.events), rounds=rec.rounds,
-                                latency_p50_ms=1e3 * rec.latency["p50"], latency_p95_ms=1e3 * rec.latency["p95"])
+    benchmark.extra_info.update(
+        events=len(rec.events),
+        rounds=rec.rounds,
+        latency_p50_ms=1e3 * rec.latency["p50"],
+        latency_p95_ms=1e3 * rec.latency["p95"],
+    )

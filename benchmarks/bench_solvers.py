@@ -20,8 +20,12 @@ from mrta_opt.solvers.run import solve
 
 ROOT = Path(__file__).resolve().parents[1] / "instances"
 #: (label, instance file): one per size, n = 6, 12, 20, 50.
-SIZES = (("n6", "tiny/uniform-n6-m2-k3-s0.json"), ("n12", "small/uniform-n12-m3-k3-s0.json"),
-         ("n20", "small/uniform-n20-m5-k3-s0.json"), ("n50", "mid/uniform-n50-m10-k3-s0.json"))
+SIZES = (
+    ("n6", "tiny/uniform-n6-m2-k3-s0.json"),
+    ("n12", "small/uniform-n12-m3-k3-s0.json"),
+    ("n20", "small/uniform-n20-m5-k3-s0.json"),
+    ("n50", "mid/uniform-n50-m10-k3-s0.json"),
+)
 TIME_LIMIT = 2.0
 
 
@@ -48,10 +52,10 @@ def test_solve_latency(benchmark, solver, size, path):
     if reason is not None:
         pytest.skip(f"{solver} refuses {size}: {reason}")
     try:
-        sol, _ = benchmark.pedantic(solve, args=(s, inst), kwargs={"time_limit": TIME_LIMIT, "seed": 0},
-                                    rounds=3, iterations=1)
+        sol, _ = benchmark.pedantic(
+            solve, args=(s, inst), kwargs={"time_limit": TIME_LIMIT, "seed": 0}, rounds=3, iterations=1
+        )
     except InputError as exc:  # e.g. a plugin without its checkpoint
         pytest.skip(f"{solver} cannot run here: {exc}")
     assert sol.feasible
-    benchmark.extra_info.update(n=inst.n, m=inst.m, time_limit=TIME_LIMIT, objective=sol.objective,
-                                optimal=sol.optimal)
+    benchmark.extra_info.update(n=inst.n, m=inst.m, time_limit=TIME_LIMIT, objective=sol.objective, optimal=sol.optimal)

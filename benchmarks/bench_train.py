@@ -83,15 +83,24 @@ def run_one(tree: Path, config: str, episodes: int, warmup: int, over: dict, kee
     env = {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": "1"}
     before = uptime()
     t0 = time.time()
-    proc = subprocess.run([sys.executable, "-c", RUN, config, str(episodes), str(warmup), json.dumps(over),
-                           keep], cwd=tree, env=env, capture_output=True, text=True,
-                          timeout=timeout)
+    proc = subprocess.run(
+        [sys.executable, "-c", RUN, config, str(episodes), str(warmup), json.dumps(over), keep],
+        cwd=tree,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
     line = [x for x in proc.stdout.splitlines() if x.startswith("RESULT ")]
     if proc.returncode != 0 or not line:
         raise SystemExit(f"run in {tree} failed:\n{proc.stderr[-2000:]}")
-    res = json.loads(line[-1][len("RESULT "):])
-    return {**res, "uptime_before": before, "uptime_after": uptime(), "started": time.strftime(
-        "%H:%M:%S", time.gmtime(t0))}
+    res = json.loads(line[-1][len("RESULT ") :])
+    return {
+        **res,
+        "uptime_before": before,
+        "uptime_after": uptime(),
+        "started": time.strftime("%H:%M:%S", time.gmtime(t0)),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -101,8 +110,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--envs", default="static,dynamic")
     ap.add_argument("--episodes", type=int, default=160, help="static episodes per run (dynamic: a quarter)")
     ap.add_argument("--warmup", type=int, default=64)
-    ap.add_argument("--variants", default='{"E8": {"envs_per_step": 8}}',
-                    help="JSON {name: {config field: value}} run on this tree; 'base' (the config) always runs")
+    ap.add_argument(
+        "--variants",
+        default='{"E8": {"envs_per_step": 8}}',
+        help="JSON {name: {config field: value}} run on this tree; 'base' (the config) always runs",
+    )
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--learn", action="store_true", help="held-out greedy objective of each run's checkpoint")
     ap.add_argument("--seeds", type=int, default=10, help="held-out seeds for --learn")
@@ -111,7 +123,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     new, old = Path(__file__).resolve().parents[1], Path(args.old).resolve()
     variants = {"base": {}, **json.loads(args.variants)}
-    configs = {"static": "learned/configs/three_layer/paper-static.toml", "dynamic": "learned/configs/three_layer/paper-dynamic.toml"}
+    configs = {
+        "static": "learned/configs/three_layer/paper-static.toml",
+        "dynamic": "learned/configs/three_layer/paper-dynamic.toml",
+    }
     results: list[dict] = []
     for env in args.envs.split(","):
         episodes = args.episodes if env == "static" else max(8, args.episodes // 4)
@@ -124,17 +139,26 @@ def main(argv: list[str] | None = None) -> int:
                 if keep:
                     res["held_out_greedy_objective"] = held_out(Path(keep) / "checkpoint.pt", env, args.seeds)
                     shutil.rmtree(keep, ignore_errors=True)
-                row = {"env": env, "code": tag, "tree": str(tree), "overrides": over, "repeat": rep,
-                       "warmup_episodes": warmup, **res}
+                row = {
+                    "env": env,
+                    "code": tag,
+                    "tree": str(tree),
+                    "overrides": over,
+                    "repeat": rep,
+                    "warmup_episodes": warmup,
+                    **res,
+                }
                 results.append(row)
                 print(json.dumps(row), flush=True)
     if args.output and Path(args.output).is_file():  # keep an earlier call's runs of other envs or trees
         done = {(r["env"], r["code"]) for r in results}
-        kept = [r for r in json.loads(Path(args.output).read_text(encoding="utf-8"))["runs"]
-                if (r["env"], r["code"]) not in done]
+        kept = [
+            r
+            for r in json.loads(Path(args.output).read_text(encoding="utf-8"))["runs"]
+            if (r["env"], r["code"]) not in done
+        ]
         results = kept + results
-    out = {"machine": {"cpus": os.cpu_count(), "note": "shared machine; see uptime per run"},
-           "runs": results}
+    out = {"machine": {"cpus": os.cpu_count(), "note": "shared machine; see uptime per run"}, "runs": results}
     text = json.dumps(out, indent=1) + "\n"
     if args.output:
         Path(args.output).write_text(text, encoding="utf-8")

@@ -50,10 +50,20 @@ def _cvrp_rows(solver: str, limits, seeds, names=CVRP_NAMES):
                 # A plan leaving a customer out is not a CVRP solution: count it as missing.
                 dists.append(ev.distance if ev.feasible and ev.tasks_served == inst.n else float("inf"))
             med = statistics.median(dists)
-            rows.append({"part": "cvrplib", "solver": solver, "instance": name, "limit_s": limit,
-                         "distances": dists, "median_distance": med, "optimum": best,
-                         "median_gap": (med - best) / best, "max_wall_s": max(walls),
-                         "median_cpu_s": statistics.median(cpus)})
+            rows.append(
+                {
+                    "part": "cvrplib",
+                    "solver": solver,
+                    "instance": name,
+                    "limit_s": limit,
+                    "distances": dists,
+                    "median_distance": med,
+                    "optimum": best,
+                    "median_gap": (med - best) / best,
+                    "max_wall_s": max(walls),
+                    "median_cpu_s": statistics.median(cpus),
+                }
+            )
             print(_fmt(rows[-1]), flush=True)
     return rows
 
@@ -74,21 +84,34 @@ def _random_rows(solver: str, limits, seeds, instance_seeds=(0, 1, 2)):
                 cpus.append(time.process_time() - c0)
                 ev = evaluate_indices(inst, res.routes)
                 vals.append(ev.objective if ev.feasible else float("-inf"))
-            rows.append({"part": "random", "solver": solver, "instance": inst.name, "limit_s": limit,
-                         "objectives": vals, "median_objective": statistics.median(vals),
-                         "max_wall_s": max(walls), "median_cpu_s": statistics.median(cpus)})
+            rows.append(
+                {
+                    "part": "random",
+                    "solver": solver,
+                    "instance": inst.name,
+                    "limit_s": limit,
+                    "objectives": vals,
+                    "median_objective": statistics.median(vals),
+                    "max_wall_s": max(walls),
+                    "median_cpu_s": statistics.median(cpus),
+                }
+            )
             print(_fmt(rows[-1]), flush=True)
     return rows
 
 
 def _fmt(row: dict) -> str:
     if row["part"] == "cvrplib":
-        return (f"{row['solver']:8s} {row['instance']:10s} {row['limit_s']:>5g}s  median {row['median_distance']:g} "
-                f"(opt {row['optimum']:g}, gap {100 * row['median_gap']:.2f}%)  runs {row['distances']}  "
-                f"max wall {row['max_wall_s']:.2f}s cpu {row['median_cpu_s']:.2f}s")
-    return (f"{row['solver']:8s} {row['instance']:24s} {row['limit_s']:>5g}s  median objective "
-            f"{row['median_objective']:.3f}  runs {[round(v, 3) for v in row['objectives']]}  "
-            f"max wall {row['max_wall_s']:.2f}s cpu {row['median_cpu_s']:.2f}s")
+        return (
+            f"{row['solver']:8s} {row['instance']:10s} {row['limit_s']:>5g}s  median {row['median_distance']:g} "
+            f"(opt {row['optimum']:g}, gap {100 * row['median_gap']:.2f}%)  runs {row['distances']}  "
+            f"max wall {row['max_wall_s']:.2f}s cpu {row['median_cpu_s']:.2f}s"
+        )
+    return (
+        f"{row['solver']:8s} {row['instance']:24s} {row['limit_s']:>5g}s  median objective "
+        f"{row['median_objective']:.3f}  runs {[round(v, 3) for v in row['objectives']]}  "
+        f"max wall {row['max_wall_s']:.2f}s cpu {row['median_cpu_s']:.2f}s"
+    )
 
 
 def main(argv=None) -> int:
@@ -107,8 +130,7 @@ def main(argv=None) -> int:
             rows += _random_rows(solver, args.limits, args.seeds)
     if args.out is not None:
         clean = lambda v: None if isinstance(v, float) and v in (float("inf"), float("-inf")) else v  # noqa: E731
-        rows = [{k: [clean(x) for x in v] if isinstance(v, list) else clean(v) for k, v in r.items()}
-                for r in rows]
+        rows = [{k: [clean(x) for x in v] if isinstance(v, list) else clean(v) for k, v in r.items()} for r in rows]
         write_json(args.out, {"format": "mrta-bench-vrp/1", "rows": rows})
     return 0
 

@@ -41,10 +41,19 @@ def run_one(solver: str, inst, time_limit: float, params=None) -> dict:
         res = SOLVERS[solver]().solve(inst, time_limit=time_limit, seed=0, params=params)
     secs = time.perf_counter() - t0
     ev = evaluate_indices(inst, res.routes)
-    return {"solver": solver, "instance": inst.name, "seconds": round(secs, 3), "optimal": res.optimal,
-            "objective": ev.objective, "distance": ev.distance, "served": ev.tasks_served, "n": inst.n,
-            "bound": res.bound, "feasible": ev.feasible,
-            "info": {k: v for k, v in res.info.items() if isinstance(v, (int, float, str, bool))}}
+    return {
+        "solver": solver,
+        "instance": inst.name,
+        "seconds": round(secs, 3),
+        "optimal": res.optimal,
+        "objective": ev.objective,
+        "distance": ev.distance,
+        "served": ev.tasks_served,
+        "n": inst.n,
+        "bound": res.bound,
+        "feasible": ev.feasible,
+        "info": {k: v for k, v in res.info.items() if isinstance(v, (int, float, str, bool))},
+    }
 
 
 def part_b(log, time_limit: float, seeds: int, solvers) -> None:
@@ -66,40 +75,72 @@ def part_sym(log, time_limit: float) -> None:
     for name in ("P-n16-k8", "P-n22-k8"):
         inst, cost = cvrp_instance(CVRPLIB / f"{name}.vrp")
         for sym in (True, False):
-            log({"part": "sym", "published": cost, "symmetry_breaking": sym,
-                 **run_one("cpsat", inst, time_limit, {"symmetry_breaking": sym})})
-            log({"part": "sym", "published": cost, "symmetry_breaking": sym, "variant": "milp-arcs",
-                 **run_one("milp", inst, time_limit, {"symmetry_breaking": sym, "formulation": "arcs"})})
+            log(
+                {
+                    "part": "sym",
+                    "published": cost,
+                    "symmetry_breaking": sym,
+                    **run_one("cpsat", inst, time_limit, {"symmetry_breaking": sym}),
+                }
+            )
+            log(
+                {
+                    "part": "sym",
+                    "published": cost,
+                    "symmetry_breaking": sym,
+                    "variant": "milp-arcs",
+                    **run_one("milp", inst, time_limit, {"symmetry_breaking": sym, "formulation": "arcs"}),
+                }
+            )
 
 
 def report(rows: list[dict]) -> str:
     out = []
     a = [r for r in rows if r["part"] == "a"]
     if a:
-        out += ["## (a) CVRPLIB, exact optimum vs published", "",
-                "| instance | n | published | solver | distance | served | optimal | seconds |",
-                "|---|---|---|---|---|---|---|---|"]
-        out += [f"| {r['instance']} | {r['n']} | {r['published']} | {r['solver']} | {r['distance']:.0f} | "
-                f"{r['served']}/{r['n']} | {r['optimal']} | {r['seconds']:.2f} |" for r in a]
+        out += [
+            "## (a) CVRPLIB, exact optimum vs published",
+            "",
+            "| instance | n | published | solver | distance | served | optimal | seconds |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        out += [
+            f"| {r['instance']} | {r['n']} | {r['published']} | {r['solver']} | {r['distance']:.0f} | "
+            f"{r['served']}/{r['n']} | {r['optimal']} | {r['seconds']:.2f} |"
+            for r in a
+        ]
         out.append("")
     b = [r for r in rows if r["part"] == "b"]
     if b:
-        out += ["## (b) uniform, K=3: seconds to proven optimality", "",
-                "| size | solver | proven | median s | max s |", "|---|---|---|---|---|"]
+        out += [
+            "## (b) uniform, K=3: seconds to proven optimality",
+            "",
+            "| size | solver | proven | median s | max s |",
+            "|---|---|---|---|---|",
+        ]
         for size in dict.fromkeys(r["size"] for r in b):
             for solver in SOLVERS:
                 rs = [r for r in b if r["size"] == size and r["solver"] == solver]
                 if rs:
                     secs = [r["seconds"] for r in rs]
-                    out.append(f"| {size} | {solver} | {sum(r['optimal'] for r in rs)}/{len(rs)} | "
-                               f"{statistics.median(secs):.2f} | {max(secs):.2f} |")
+                    out.append(
+                        f"| {size} | {solver} | {sum(r['optimal'] for r in rs)}/{len(rs)} | "
+                        f"{statistics.median(secs):.2f} | {max(secs):.2f} |"
+                    )
         out.append("")
     s = [r for r in rows if r["part"] == "sym"]
     if s:
-        out += ["## identical-robot symmetry breaking", "",
-                "| instance | solver | symmetry breaking | optimal | distance | seconds |", "|---|---|---|---|---|---|"]
-        out += [f"| {r['instance']} | {r.get('variant', r['solver'])} | {r['symmetry_breaking']} | {r['optimal']} | "
-                f"{r['distance']:.0f} | {r['seconds']:.2f} |" for r in s]
+        out += [
+            "## identical-robot symmetry breaking",
+            "",
+            "| instance | solver | symmetry breaking | optimal | distance | seconds |",
+            "|---|---|---|---|---|---|",
+        ]
+        out += [
+            f"| {r['instance']} | {r.get('variant', r['solver'])} | {r['symmetry_breaking']} | {r['optimal']} | "
+            f"{r['distance']:.0f} | {r['seconds']:.2f} |"
+            for r in s
+        ]
     return "\n".join(out)
 
 
@@ -126,9 +167,11 @@ def main() -> None:
 
     for part in args.parts.split(","):
         solvers = args.solvers.split(",")
-        {"a": lambda solvers=solvers: part_a(log, args.time_limit_a, solvers),
-         "b": lambda solvers=solvers: part_b(log, args.time_limit_b, args.seeds, solvers),
-         "sym": lambda: part_sym(log, args.time_limit_sym)}[part]()
+        {
+            "a": lambda solvers=solvers: part_a(log, args.time_limit_a, solvers),
+            "b": lambda solvers=solvers: part_b(log, args.time_limit_b, args.seeds, solvers),
+            "sym": lambda: part_sym(log, args.time_limit_sym),
+        }[part]()
     print(report(rows))
 
 

@@ -28,15 +28,20 @@ from mrta_opt.instance import Instance
 from learned.nco import infer, plugin
 
 ROOT = Path(__file__).resolve().parents[1]
-MODES = {"greedy": plugin.NcoParams(), "x8": plugin.NcoParams(augment=8),
-         "x8+starts8": plugin.NcoParams(augment=8, starts=8), "x8+samples8": plugin.NcoParams(augment=8, samples=8)}
+MODES = {
+    "greedy": plugin.NcoParams(),
+    "x8": plugin.NcoParams(augment=8),
+    "x8+starts8": plugin.NcoParams(augment=8, starts=8),
+    "x8+samples8": plugin.NcoParams(augment=8, samples=8),
+}
 SWAPPED = ("decode", "encode_many", "first_logits")
 
 
 def infer_at(rev: str):
     """``learned/nco/infer.py`` of git revision ``rev``, loaded as a module of its own."""
-    src = subprocess.run(["git", "show", f"{rev}:learned/nco/infer.py"], cwd=ROOT, check=True,
-                         capture_output=True, text=True).stdout
+    src = subprocess.run(
+        ["git", "show", f"{rev}:learned/nco/infer.py"], cwd=ROOT, check=True, capture_output=True, text=True
+    ).stdout
     path = Path(tempfile.mkdtemp()) / "infer_baseline.py"
     path.write_text(src)
     spec = importlib.util.spec_from_file_location("learned.nco._infer_baseline", path)

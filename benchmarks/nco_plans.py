@@ -24,14 +24,22 @@ from learned.nco import infer, plugin
 
 ROOT = Path(__file__).resolve().parents[1]
 SETS = ("paper-static", "mid", "small", "tiny", "limited-robots", "cvrplib")
-MODES = {"greedy": plugin.NcoParams(), "x8": plugin.NcoParams(augment=8),
-         "x8+starts8": plugin.NcoParams(augment=8, starts=8), "samples16": plugin.NcoParams(samples=16),
-         "x8+samples8": plugin.NcoParams(augment=8, samples=8)}
+MODES = {
+    "greedy": plugin.NcoParams(),
+    "x8": plugin.NcoParams(augment=8),
+    "x8+starts8": plugin.NcoParams(augment=8, starts=8),
+    "samples16": plugin.NcoParams(samples=16),
+    "x8+samples8": plugin.NcoParams(augment=8, samples=8),
+}
 
 
 def instances(sets: list[str]) -> list[Instance]:
-    return [Instance.load(p) for s in sets for p in sorted((ROOT / "instances" / s).glob("*.json"))
-            if p.name not in ("manifest.json", "best_known.json")]
+    return [
+        Instance.load(p)
+        for s in sets
+        for p in sorted((ROOT / "instances" / s).glob("*.json"))
+        if p.name not in ("manifest.json", "best_known.json")
+    ]
 
 
 def record(inst: Instance) -> dict:
@@ -69,13 +77,11 @@ def main() -> int:
     if not args.compare:
         return 0
     ref = json.loads(Path(args.compare).read_text())
-    diff = [(name, mode) for name in ref if name in res for mode in ref[name]
-            if ref[name][mode] != res[name].get(mode)]
+    diff = [(name, mode) for name in ref if name in res for mode in ref[name] if ref[name][mode] != res[name].get(mode)]
     common = [name for name in ref if name in res]
     cells = sum(len(ref[name]) for name in common)
     rollouts = sum(len(ref[name][m]["rollouts"]) for name in common for m in MODES)
-    print(f"{len(common)} instances, {cells} (instance, mode) cells, {rollouts} rollouts compared: "
-          f"{len(diff)} differ")
+    print(f"{len(common)} instances, {cells} (instance, mode) cells, {rollouts} rollouts compared: {len(diff)} differ")
     for name, mode in diff:
         a, b = ref[name][mode], res[name].get(mode)
         if mode == "solver" or b is None:

@@ -30,8 +30,28 @@ def audit(inst, model, w, T: int = 8, starts: int = 8):
     first = np.concatenate([np.full(T, -1), first_moves[:, 1:].reshape(-1)])
     A, n, m = len(which), enc.task.shape[0], enc.robot.shape[0]
     c = infer.jit_consts(enc, pre, w)
-    consts = [c[k] for k in ("q_robot", "q_node", "w_state_t", "b_state", "kg_t", "vg", "wk", "e_end", "b_end", "base",
-                             "legs", "lens", "leg_rt", "act0", "tw", "closed", "heads")]
+    consts = [
+        c[k]
+        for k in (
+            "q_robot",
+            "q_node",
+            "w_state_t",
+            "b_state",
+            "kg_t",
+            "vg",
+            "wk",
+            "e_end",
+            "b_end",
+            "base",
+            "legs",
+            "lens",
+            "leg_rt",
+            "act0",
+            "tw",
+            "closed",
+            "heads",
+        )
+    ]
     demand = enc.demand.astype(np.float64)
     ref = infer.NumpyStep(enc, pre, w, which)
     served = np.zeros((A, n), bool)
@@ -86,8 +106,10 @@ def main() -> None:
         dis += out
         where[inst.name] += len(out)
     print(f"{len(insts)} instances, {total} argmax decisions; largest |logit difference| {worst:.2e}")
-    print(f"{len(dis)} disagree; reference's margin between the two moves at most "
-          f"{max((x for x, _ in dis), default=0.0):.2e}, compiled margin at most {max((y for _, y in dis), default=0.0):.2e}")
+    print(
+        f"{len(dis)} disagree; reference's margin between the two moves at most "
+        f"{max((x for x, _ in dis), default=0.0):.2e}, compiled margin at most {max((y for _, y in dis), default=0.0):.2e}"
+    )
     print({k: c for k, c in where.items() if c})
 
 

@@ -1,6 +1,6 @@
 """Root bound and time of the column generation, numpy vs numba pricing (a measurement, not a test).
 
-    python benchmarks/pricing_root.py LIMIT_S BACKEND INSTANCE.json...   (one JSON line per instance)
+python benchmarks/pricing_root.py LIMIT_S BACKEND INSTANCE.json...   (one JSON line per instance)
 """
 
 from __future__ import annotations
@@ -19,9 +19,23 @@ def main(argv: list[str]) -> None:
         inst = Instance.load(path)
         t0 = time.perf_counter()
         res = colgen_bound(inst, time_limit=limit, params=ColgenParams(pricing=backend))
-        print(json.dumps({"instance": path, "backend": backend, "limit_s": limit, "bound": res.value,
-                          "converged": res.converged, "lp": res.lp_value, "seconds": round(time.perf_counter() - t0, 2),
-                          "rounds": res.rounds, "exact_rounds": res.exact_rounds, "columns": res.columns}), flush=True)
+        print(
+            json.dumps(
+                {
+                    "instance": path,
+                    "backend": backend,
+                    "limit_s": limit,
+                    "bound": res.value,
+                    "converged": res.converged,
+                    "lp": res.lp_value,
+                    "seconds": round(time.perf_counter() - t0, 2),
+                    "rounds": res.rounds,
+                    "exact_rounds": res.exact_rounds,
+                    "columns": res.columns,
+                }
+            ),
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

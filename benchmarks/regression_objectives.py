@@ -69,8 +69,9 @@ EPISODES = [
 
 def _instances(name: str) -> list[Path]:
     """The instance files of a committed set (not its manifest.json or best_known.json)."""
-    return sorted(p for p in (ROOT / "instances" / name).glob("*.json")
-                  if p.name not in ("manifest.json", "best_known.json"))
+    return sorted(
+        p for p in (ROOT / "instances" / name).glob("*.json") if p.name not in ("manifest.json", "best_known.json")
+    )
 
 
 def _solver_runs(sets: set[str], only: set[str] | None, log) -> dict:
@@ -96,11 +97,15 @@ def _solver_runs(sets: set[str], only: set[str] | None, log) -> dict:
                     sol, res = solve(solver, inst, time_limit=LIMIT, seed=seed, params=params)
                     wall = time.perf_counter() - t0
                     key = f"{label}|{set_name}/{path.stem}|seed{seed}"
-                    out[key] = {"objective": sol.objective, "optimal": bool(sol.optimal),
-                                "feasible": bool(sol.feasible),
-                                "routes": [list(map(int, r)) for r in res.routes],
-                                "exact": label.startswith("exact:"), "wall_s": round(wall, 3),
-                                "limit_reached": wall >= 0.9 * LIMIT}
+                    out[key] = {
+                        "objective": sol.objective,
+                        "optimal": bool(sol.optimal),
+                        "feasible": bool(sol.feasible),
+                        "routes": [list(map(int, r)) for r in res.routes],
+                        "exact": label.startswith("exact:"),
+                        "wall_s": round(wall, 3),
+                        "limit_reached": wall >= 0.9 * LIMIT,
+                    }
                     log(f"{key}: {sol.objective!r} ({wall:.2f} s)")
     return out
 
@@ -117,9 +122,14 @@ def _episodes(only: set[str] | None, log) -> dict:
             inst = Instance.load(path).replace(**changes)
             rec = simulate(inst, make_policy(spec, time_limit=limit), seed=0)
             key = f"episode:{label}|paper-dynamic/{path.stem}|seed0"
-            m = {"return": rec.return_, "reward": rec.reward, "distance": rec.distance,
-                 "tasks_completed": rec.tasks_completed, "robots_deployed": rec.robots_deployed,
-                 "rounds": rec.rounds}
+            m = {
+                "return": rec.return_,
+                "reward": rec.reward,
+                "distance": rec.distance,
+                "tasks_completed": rec.tasks_completed,
+                "robots_deployed": rec.robots_deployed,
+                "rounds": rec.rounds,
+            }
             out[key] = {"objective": rec.return_, "metrics": m, "exact": False}
             log(f"{key}: {rec.return_!r}")
     return out
@@ -138,8 +148,7 @@ def _sequencer_orders() -> dict:
         p = int(rng.integers(1, 14))
         start = rng.uniform(0, 100, 2)
         pts = rng.uniform(0, 100, (p, 2))
-        out[f"sequencer:insertion|case{case}"] = {"order": [int(x) for x in seq.order(start, pts)],
-                                                 "exact": False}
+        out[f"sequencer:insertion|case{case}"] = {"order": [int(x) for x in seq.order(start, pts)], "exact": False}
     return out
 
 
@@ -158,8 +167,11 @@ def compare(base: dict, new: dict) -> list[str]:
             diffs.append(f"{key}: reached the wall-time limit (not comparable)")
             continue
         if b["exact"]:
-            if b["optimal"] and a["optimal"] and not math.isclose(a["objective"], b["objective"],
-                                                                  rel_tol=0, abs_tol=1e-6):
+            if (
+                b["optimal"]
+                and a["optimal"]
+                and not math.isclose(a["objective"], b["objective"], rel_tol=0, abs_tol=1e-6)
+            ):
                 diffs.append(f"{key}: optimum {b['objective']!r} -> {a['objective']!r}")
             elif b["optimal"] != a["optimal"]:
                 diffs.append(f"{key}: optimal {b['optimal']} -> {a['optimal']}")

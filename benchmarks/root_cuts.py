@@ -38,11 +38,25 @@ def main(argv: list[str]) -> None:
         before, t1 = min(res.bound, trivial_bound(inst, classes)), time.perf_counter() - t0
         cuts: list = []
         info = {"cuts": 0, "cut_rounds": 0}
-        res = BnpSolver.root_cuts(inst, classes, pricer, pool, node, p, deadline, lambda: -float("inf"), 0, res,
-                                   cuts, info)
-        print(json.dumps({"instance": inst.name, "limit_s": limit, "bound": before, "seconds": round(t1, 1),
-                          "bound_cuts": min(res.bound, before), "seconds_cuts": round(time.perf_counter() - t0, 1),
-                          "converged": res.converged, **info, "load_1min": round(os.getloadavg()[0], 2)}), flush=True)
+        res = BnpSolver.root_cuts(
+            inst, classes, pricer, pool, node, p, deadline, lambda: -float("inf"), 0, res, cuts, info
+        )
+        print(
+            json.dumps(
+                {
+                    "instance": inst.name,
+                    "limit_s": limit,
+                    "bound": before,
+                    "seconds": round(t1, 1),
+                    "bound_cuts": min(res.bound, before),
+                    "seconds_cuts": round(time.perf_counter() - t0, 1),
+                    "converged": res.converged,
+                    **info,
+                    "load_1min": round(os.getloadavg()[0], 2),
+                }
+            ),
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

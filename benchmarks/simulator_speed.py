@@ -53,8 +53,10 @@ def worker(episodes: int) -> dict:
                 return answers[-1]
 
         simulate(inst, Recorder(), seed=0)
-        for kind, make in (("whole", lambda policy=policy: policy),
-                           ("replay", lambda answers=answers: Replay(answers))):
+        for kind, make in (
+            ("whole", lambda policy=policy: policy),
+            ("replay", lambda answers=answers: Replay(answers)),
+        ):
             wall, cpu, share = [], [], []
             for _ in range(episodes):
                 p = make()
@@ -63,8 +65,13 @@ def worker(episodes: int) -> dict:
                 cpu.append(time.process_time() - c0)
                 wall.append(time.perf_counter() - t0)
                 share.append(sum(rec.latencies) / wall[-1])
-            out[f"nearest-{k}/{kind}"] = {"events": len(rec.events), "rounds": rec.rounds,
-                                          "wall_s": wall, "cpu_s": cpu, "policy_share": share}
+            out[f"nearest-{k}/{kind}"] = {
+                "events": len(rec.events),
+                "rounds": rec.rounds,
+                "wall_s": wall,
+                "cpu_s": cpu,
+                "policy_share": share,
+            }
     return out
 
 
@@ -75,21 +82,30 @@ def summary(runs: list[dict]) -> dict:
         events = runs[0][case]["events"]
         wall = [w for r in runs for w in r[case]["wall_s"]]
         cpu = [c for r in runs for c in r[case]["cpu_s"]]
-        out[case] = {"events": events, "rounds": runs[0][case]["rounds"], "episodes": len(wall),
-                     "events_per_s_wall_median": round(events / statistics.median(wall)),
-                     "events_per_s_wall_best": round(events / min(wall)),
-                     "events_per_s_cpu_median": round(events / statistics.median(cpu)),
-                     "events_per_s_cpu_best": round(events / min(cpu))}
+        out[case] = {
+            "events": events,
+            "rounds": runs[0][case]["rounds"],
+            "episodes": len(wall),
+            "events_per_s_wall_median": round(events / statistics.median(wall)),
+            "events_per_s_wall_best": round(events / min(wall)),
+            "events_per_s_cpu_median": round(events / statistics.median(cpu)),
+            "events_per_s_cpu_best": round(events / min(cpu)),
+        }
         if case.endswith("/whole"):
-            out[case]["policy_share_median"] = round(statistics.median(
-                s for r in runs for s in r[case]["policy_share"]), 3)
+            out[case]["policy_share_median"] = round(
+                statistics.median(s for r in runs for s in r[case]["policy_share"]), 3
+            )
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--checkout", action="append", metavar="LABEL=PATH",
-                    help="a checkout to time (its mrta_opt goes first on PYTHONPATH); default: this one")
+    ap.add_argument(
+        "--checkout",
+        action="append",
+        metavar="LABEL=PATH",
+        help="a checkout to time (its mrta_opt goes first on PYTHONPATH); default: this one",
+    )
     ap.add_argument("--turns", type=int, default=4, help="turns per checkout (default 4)")
     ap.add_argument("--episodes", type=int, default=9, help="episodes per case and turn (default 9)")
     ap.add_argument("--out", type=Path, help="write the summary JSON here (atomically)")
@@ -102,26 +118,39 @@ def main(argv: list[str] | None = None) -> int:
     for spec in args.checkout or [f"this={HERE.parent}"]:
         label, sep, path = spec.partition("=")
         if not sep or not label or not Path(path, "mrta_opt").is_dir():
-            print(f"error: --checkout: expected LABEL=PATH to a checkout holding mrta_opt/, got {spec!r}",
-                  file=sys.stderr)
+            print(
+                f"error: --checkout: expected LABEL=PATH to a checkout holding mrta_opt/, got {spec!r}", file=sys.stderr
+            )
             return 2
         checkouts.append((label, str(Path(path).resolve())))
     load_before, runs = os.getloadavg(), {label: [] for label, _ in checkouts}
     for _ in range(args.turns):
         for label, path in checkouts:
             env = {**os.environ, "PYTHONPATH": path}
-            done = subprocess.run([sys.executable, __file__, "--worker", "--episodes", str(args.episodes)],
-                                  env=env, cwd=path, check=True, capture_output=True, text=True)
+            done = subprocess.run(
+                [sys.executable, __file__, "--worker", "--episodes", str(args.episodes)],
+                env=env,
+                cwd=path,
+                check=True,
+                capture_output=True,
+                text=True,
+            )
             runs[label].append(json.loads(done.stdout))
     result = {
         "benchmark": "benchmarks/simulator_speed.py (the scenario and policies of benchmarks/bench_simulator.py)",
         "event": "one entry of EpisodeRecord.events (round events included); events/s = events / episode time",
-        "machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0],
-                    "load_average_before": [round(x, 2) for x in load_before],
-                    "load_average_after": [round(x, 2) for x in os.getloadavg()]},
-        "turns": args.turns, "episodes_per_turn": args.episodes,
-        "checkouts": {label: {"path": path, "package": runs[label][0]["package"], **summary(runs[label])}
-                      for label, path in checkouts},
+        "machine": {
+            "cpus": os.cpu_count(),
+            "python": sys.version.split()[0],
+            "load_average_before": [round(x, 2) for x in load_before],
+            "load_average_after": [round(x, 2) for x in os.getloadavg()],
+        },
+        "turns": args.turns,
+        "episodes_per_turn": args.episodes,
+        "checkouts": {
+            label: {"path": path, "package": runs[label][0]["package"], **summary(runs[label])}
+            for label, path in checkouts
+        },
     }
     text = json.dumps(result, indent=1) + "\n"
     if args.out:

@@ -54,9 +54,15 @@ def child(solver: str, size: str, limit: float) -> None:
     t0 = time.perf_counter()
     try:
         sol, res = solve(solver, inst, time_limit=limit, seed=0)
-        row.update(status="ok", objective=sol.objective, feasible=sol.feasible, runtime=sol.runtime_s,
-                   served=sum(len(r) for r in res.routes),
-                   stopped=res.info.get("stopped"), empty_at_deadline=bool(res.info.get("empty_at_deadline")))
+        row.update(
+            status="ok",
+            objective=sol.objective,
+            feasible=sol.feasible,
+            runtime=sol.runtime_s,
+            served=sum(len(r) for r in res.routes),
+            stopped=res.info.get("stopped"),
+            empty_at_deadline=bool(res.info.get("empty_at_deadline")),
+        )
     except InputError as exc:
         row.update(status="refused", error=str(exc)[:200])
     except Exception as exc:  # noqa: BLE001 - recorded, the table goes on
@@ -75,11 +81,21 @@ def run_cell(solver: str, size: str, limit: float) -> dict:
         rows = [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
         if rows:
             return rows[-1]
-        return {"solver": solver, "instance": size, "limit": limit, "status": "error",
-                "error": (out.stderr.strip().splitlines() or ["child died"])[-1][:200]}
+        return {
+            "solver": solver,
+            "instance": size,
+            "limit": limit,
+            "status": "error",
+            "error": (out.stderr.strip().splitlines() or ["child died"])[-1][:200],
+        }
     except subprocess.TimeoutExpired:
-        return {"solver": solver, "instance": size, "limit": limit, "status": "killed",
-                "error": f"child killed after {timeout:.0f} s"}
+        return {
+            "solver": solver,
+            "instance": size,
+            "limit": limit,
+            "status": "killed",
+            "error": f"child killed after {timeout:.0f} s",
+        }
 
 
 def _over(row: dict) -> bool:
@@ -93,38 +109,51 @@ def _cell(row: dict | None) -> str:
         return row["status"]
     flag = " empty at deadline" if row.get("empty_at_deadline") else ""
     over = " **over**" if _over(row) else ""
-    return (f"{row['wall']:.2f} s{over}, {row['maxrss_mb']:.0f} MB, {row['objective']:.0f}{flag}")
+    return f"{row['wall']:.2f} s{over}, {row['maxrss_mb']:.0f} MB, {row['objective']:.0f}{flag}"
 
 
 def render(rows: list[dict], limits: list[float], sizes: list[str], meta: dict) -> str:
     by = {(r["solver"], r["instance"], r["limit"]): r for r in rows}
     solvers = list(dict.fromkeys(r["solver"] for r in rows))
     head = [f"{s} @ {limit:g} s" for limit in limits for s in sizes]
-    lines = [MARKER, "", "## Large instances (n = 1 000 and 10 000)", "",
-             f"Made by `nice python benchmarks/wall_time_large.py` ({meta['date']}, commit "
-             f"`{'`, `'.join(sorted({r.get('commit', meta['commit']) for r in rows}))}`), "
-             f"{meta['machine']}; **the machine is shared and was loaded** (load average before "
-             f"{meta['load_before']}, after {meta['load_after']}). Instances: uniform n 1 000, m 20 and "
-             "n 10 000, m 100, K 3 (generated, seed 0). One child process per cell, one at a time: the cell "
-             "is wall time of `mrta_opt.solvers.run.solve` (supports(), the solve, the evaluator), the "
-             "process's peak resident memory (imports, instance and solve; torch alone is about 250 MB "
-             "for the learned solvers) and the objective; **over** = above "
-             f"{PROMISE[0]:g} × limit + {PROMISE[1]:g} s; \"empty at deadline\" = the solver said it ran out "
-             "of time before any plan (`info.empty_at_deadline`). Before the fix (break-it pass, n 10 000 "
-             "at 2 s): greedy, auction, cbba, ga, pso and ortools took 11-25 s and 5-7 GB and returned "
-             "objective 0; nco and nco+ls were still running at 150 s; three-layer found 79 244 at n 10 000 "
-             "but took about 45 s for 2 s (measured here before the fix). For scale: the fallback first plan "
-             "(`mrta_opt/routes/first_plan.py`) scores 7 828 at n 1 000 and 87 979 at n 10 000 when it runs "
-             "to the end (0.1 s and 4-6 s here); the cells that show exactly these values returned it.", "",
-             "| solver | " + " | ".join(head) + " |", "|---|" + "---:|" * len(head)]
+    lines = [
+        MARKER,
+        "",
+        "## Large instances (n = 1 000 and 10 000)",
+        "",
+        f"Made by `nice python benchmarks/wall_time_large.py` ({meta['date']}, commit "
+        f"`{'`, `'.join(sorted({r.get('commit', meta['commit']) for r in rows}))}`), "
+        f"{meta['machine']}; **the machine is shared and was loaded** (load average before "
+        f"{meta['load_before']}, after {meta['load_after']}). Instances: uniform n 1 000, m 20 and "
+        "n 10 000, m 100, K 3 (generated, seed 0). One child process per cell, one at a time: the cell "
+        "is wall time of `mrta_opt.solvers.run.solve` (supports(), the solve, the evaluator), the "
+        "process's peak resident memory (imports, instance and solve; torch alone is about 250 MB "
+        "for the learned solvers) and the objective; **over** = above "
+        f'{PROMISE[0]:g} × limit + {PROMISE[1]:g} s; "empty at deadline" = the solver said it ran out '
+        "of time before any plan (`info.empty_at_deadline`). Before the fix (break-it pass, n 10 000 "
+        "at 2 s): greedy, auction, cbba, ga, pso and ortools took 11-25 s and 5-7 GB and returned "
+        "objective 0; nco and nco+ls were still running at 150 s; three-layer found 79 244 at n 10 000 "
+        "but took about 45 s for 2 s (measured here before the fix). For scale: the fallback first plan "
+        "(`mrta_opt/routes/first_plan.py`) scores 7 828 at n 1 000 and 87 979 at n 10 000 when it runs "
+        "to the end (0.1 s and 4-6 s here); the cells that show exactly these values returned it.",
+        "",
+        "| solver | " + " | ".join(head) + " |",
+        "|---|" + "---:|" * len(head),
+    ]
     for s in solvers:
-        lines.append(f"| {s} | " + " | ".join(_cell(by.get((s, z, limit))) for limit in limits for z in sizes)
-                     + " |")
+        lines.append(f"| {s} | " + " | ".join(_cell(by.get((s, z, limit))) for limit in limits for z in sizes) + " |")
     over = [r for r in rows if _over(r)]
     ran = sum(r["status"] == "ok" for r in rows)
-    lines += ["", f"Runs over the promise: {len(over)} of {ran} that ran"
-              + ("" if not over else ": " + ", ".join(
-                  f"{r['solver']} {r['instance']} @ {r['limit']:g} s = {r['wall']:.1f} s" for r in over)), ""]
+    lines += [
+        "",
+        f"Runs over the promise: {len(over)} of {ran} that ran"
+        + (
+            ""
+            if not over
+            else ": " + ", ".join(f"{r['solver']} {r['instance']} @ {r['limit']:g} s = {r['wall']:.1f} s" for r in over)
+        ),
+        "",
+    ]
     refused: dict[str, str] = {}
     for r in rows:
         if r["status"] == "refused":
@@ -135,8 +164,9 @@ def render(rows: list[dict], limits: list[float], sizes: list[str], meta: dict) 
     errors = [r for r in rows if r["status"] in ("error", "killed")]
     if errors:
         lines += ["Not run to the end:", ""]
-        lines += [f"- {r['solver']} {r['instance']} @ {r['limit']:g} s: {r['status']}: {r.get('error', '')}"
-                  for r in errors]
+        lines += [
+            f"- {r['solver']} {r['instance']} @ {r['limit']:g} s: {r['status']}: {r.get('error', '')}" for r in errors
+        ]
         lines.append("")
     return "\n".join(lines)
 
@@ -171,10 +201,16 @@ def main(argv: list[str] | None = None) -> int:
     limits = [float(x) for x in args.limits.split(",")]
     sizes = args.sizes.split(",")
     solvers = available_solvers() if args.solvers == "all" else args.solvers.split(",")
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                            cwd=ROOT).stdout.strip() or "?"
-    meta = {"date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"), "commit": commit, "load_before": _load(),
-            "machine": f"{os.cpu_count()} CPU cores, {platform.machine()}, Python {platform.python_version()}"}
+    commit = (
+        subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
+        or "?"
+    )
+    meta = {
+        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "commit": commit,
+        "load_before": _load(),
+        "machine": f"{os.cpu_count()} CPU cores, {platform.machine()}, Python {platform.python_version()}",
+    }
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []

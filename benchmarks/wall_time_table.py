@@ -68,8 +68,13 @@ def child(solver: str, cells: list[tuple[str, float]], root: Path) -> None:
         t0 = time.perf_counter()
         try:
             sol, res = solve(solver, inst, time_limit=limit, seed=0)
-            row.update(status="ok", objective=sol.objective, optimal=sol.optimal, runtime=sol.runtime_s,
-                       solver_status=str(res.info.get("status", "")))
+            row.update(
+                status="ok",
+                objective=sol.objective,
+                optimal=sol.optimal,
+                runtime=sol.runtime_s,
+                solver_status=str(res.info.get("status", "")),
+            )
         except InputError as exc:
             row.update(status="refused", error=str(exc)[:200])
         except Exception as exc:  # noqa: BLE001 - recorded, the table goes on
@@ -80,8 +85,16 @@ def child(solver: str, cells: list[tuple[str, float]], root: Path) -> None:
 
 def run_child(solver: str, cells: list[tuple[str, float]], src: Path, log) -> list[dict]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")])}
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", solver, "--root", str(src),
-           "--cells", json.dumps(cells)]
+    cmd = [
+        sys.executable,
+        str(Path(__file__).resolve()),
+        "--child",
+        solver,
+        "--root",
+        str(src),
+        "--cells",
+        json.dumps(cells),
+    ]
     timeout = sum(3 * limit + 30 for _, limit in cells) + 60
     t0 = time.perf_counter()
     try:
@@ -91,12 +104,18 @@ def run_child(solver: str, cells: list[tuple[str, float]], src: Path, log) -> li
         text = exc.stdout.decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
         killed = True
     rows = [json.loads(line) for line in text.splitlines() if line.startswith("{")]
-    for name, limit in cells[len(rows):]:
-        rows.append({"solver": solver, "instance": name, "limit": limit,
-                     "status": "killed" if killed else "error", "wall": None,
-                     "error": f"child killed after {timeout:.0f} s" if killed else "child died"})
-    log(f"{solver}: {len(cells)} cells in {time.perf_counter() - t0:.0f} s"
-        + (" (killed)" if killed else ""))
+    for name, limit in cells[len(rows) :]:
+        rows.append(
+            {
+                "solver": solver,
+                "instance": name,
+                "limit": limit,
+                "status": "killed" if killed else "error",
+                "wall": None,
+                "error": f"child killed after {timeout:.0f} s" if killed else "child died",
+            }
+        )
+    log(f"{solver}: {len(cells)} cells in {time.perf_counter() - t0:.0f} s" + (" (killed)" if killed else ""))
     return rows
 
 
@@ -147,31 +166,48 @@ def render(conditions: list[dict], exact: list[dict], limits: list[float], meta:
     for cond in conditions:
         rows = {(r["solver"], r["instance"], r["limit"]): r for r in cond["rows"]}
         solvers = list(dict.fromkeys(r["solver"] for r in cond["rows"]))
-        lines += [f"## {cond['title']}", "",
-                  f"Load average before {cond['load_before']}, after {cond['load_after']}.", ""]
+        lines += [
+            f"## {cond['title']}",
+            "",
+            f"Load average before {cond['load_before']}, after {cond['load_after']}.",
+            "",
+        ]
         head = [f"{s} @ {limit:g} s" for limit in limits for s in SIZES]
         lines += ["| solver | " + " | ".join(head) + " |", "|---|" + "---:|" * len(head)]
         for s in solvers:
             cells = [_cell(rows.get((s, size, limit))) for limit in limits for size in SIZES]
             lines.append(f"| {s} | " + " | ".join(cells) + " |")
         over = [r for r in cond["rows"] if _over(r)]
-        lines += ["", f"Runs over the promise: {len(over)} of "
-                      f"{sum(r['status'] == 'ok' for r in cond['rows'])} that ran"
-                      + ("" if not over else ": " + ", ".join(
-                          f"{r['solver']} {r['instance']} @ {r['limit']:g} s = {r['wall']:.1f} s" for r in over)),
-                  ""]
+        lines += [
+            "",
+            f"Runs over the promise: {len(over)} of "
+            f"{sum(r['status'] == 'ok' for r in cond['rows'])} that ran"
+            + (
+                ""
+                if not over
+                else ": "
+                + ", ".join(f"{r['solver']} {r['instance']} @ {r['limit']:g} s = {r['wall']:.1f} s" for r in over)
+            ),
+            "",
+        ]
     if exact:
-        lines += ["## milp and cpsat on paper-static (n 40, m 8, K 3)", "",
-                  "Wall time (s) and objective per source tree; greedy's objective for reference "
-                  "(an exact run that cannot prove should never return less).", "",
-                  "| source | solver | limit | seed | wall s | objective | status | greedy |",
-                  "|---|---|---:|---:|---:|---:|---|---:|"]
+        lines += [
+            "## milp and cpsat on paper-static (n 40, m 8, K 3)",
+            "",
+            "Wall time (s) and objective per source tree; greedy's objective for reference "
+            "(an exact run that cannot prove should never return less).",
+            "",
+            "| source | solver | limit | seed | wall s | objective | status | greedy |",
+            "|---|---|---:|---:|---:|---:|---|---:|",
+        ]
         for r in exact:
             obj = f"{r['objective']:.2f}" if r.get("objective") is not None else r["status"]
             wall = f"{r['wall']:.2f}" if r.get("wall") is not None else "—"
-            lines.append(f"| {r['source']} | {r['solver']} | {r['limit']:g} | {r['instance'][14:]} | {wall}"
-                         f"{' **over**' if _over(r) else ''} | {obj} | {r.get('solver_status', '')} | "
-                         f"{r.get('greedy', float('nan')):.2f} |")
+            lines.append(
+                f"| {r['source']} | {r['solver']} | {r['limit']:g} | {r['instance'][14:]} | {wall}"
+                f"{' **over**' if _over(r) else ''} | {obj} | {r.get('solver_status', '')} | "
+                f"{r.get('greedy', float('nan')):.2f} |"
+            )
         lines.append("")
     return "\n".join(lines)
 
@@ -182,8 +218,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--limits", default="2,10")
     ap.add_argument("--solvers", default="all")
     ap.add_argument("--no-busy", action="store_true", help="skip the two-busy-processes condition")
-    ap.add_argument("--compare", action="append", default=[], metavar="LABEL=SRC",
-                    help="milp/cpsat on paper-static with this source tree on PYTHONPATH (repeatable)")
+    ap.add_argument(
+        "--compare",
+        action="append",
+        default=[],
+        metavar="LABEL=SRC",
+        help="milp/cpsat on paper-static with this source tree on PYTHONPATH (repeatable)",
+    )
     ap.add_argument("--exact-seeds", default="0,1,2")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--cells", default=None, help=argparse.SUPPRESS)
@@ -200,16 +241,25 @@ def main(argv: list[str] | None = None) -> int:
     limits = [float(x) for x in args.limits.split(",")]
     solvers = available_solvers() if args.solvers == "all" else args.solvers.split(",")
     cells = [(size, limit) for limit in limits for size in SIZES]
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                            cwd=ROOT).stdout.strip() or "?"
-    meta = {"date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"), "commit": commit,
-            "machine": f"{os.cpu_count()} CPU cores, {platform.machine()}, Python {platform.python_version()}"}
+    commit = (
+        subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
+        or "?"
+    )
+    meta = {
+        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "commit": commit,
+        "machine": f"{os.cpu_count()} CPU cores, {platform.machine()}, Python {platform.python_version()}",
+    }
     conditions = []
-    for busy in ([0] if args.no_busy else [0, 2]):
+    for busy in [0] if args.no_busy else [0, 2]:
         procs = _busy(busy)
         try:
-            cond = {"title": "As the machine is (shared)" if not busy else "With two busy processes beside it",
-                    "busy": busy, "load_before": _load(), "rows": []}
+            cond = {
+                "title": "As the machine is (shared)" if not busy else "With two busy processes beside it",
+                "busy": busy,
+                "load_before": _load(),
+                "rows": [],
+            }
             log(f"condition: {cond['title']} (load {cond['load_before']})")
             for s in solvers:
                 cond["rows"] += run_child(s, cells, ROOT, log)
@@ -228,24 +278,30 @@ def main(argv: list[str] | None = None) -> int:
         for seed in seeds:
             inst = _instance(f"paper-static-s{seed}", ROOT)
             from mrta_opt.evaluator import objective
+
             greedy[f"paper-static-s{seed}"] = objective(inst, GreedySolver().solve(inst, time_limit=60, seed=0).routes)
         for spec in args.compare:
             label, _, src = spec.partition("=")
             log(f"exact: {label} ({src})")
             for s in ("milp", "cpsat"):
-                rows = run_child(s, [(f"paper-static-s{seed}", limit) for limit in limits for seed in seeds],
-                                 Path(src).resolve(), log)
+                rows = run_child(
+                    s,
+                    [(f"paper-static-s{seed}", limit) for limit in limits for seed in seeds],
+                    Path(src).resolve(),
+                    log,
+                )
                 for r in rows:
                     r["source"], r["greedy"] = label, greedy[r["instance"]]
                 exact += rows
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    write_atomic(out / "cells.json", json.dumps({"meta": meta, "conditions": conditions, "exact": exact},
-                                                indent=1) + "\n")
+    write_atomic(
+        out / "cells.json", json.dumps({"meta": meta, "conditions": conditions, "exact": exact}, indent=1) + "\n"
+    )
     # keep the section wall_time_large.py writes below its marker (large instances)
     old = (out / "table.md").read_text() if (out / "table.md").exists() else ""
     marker = "<!-- wall_time_large.py: everything below is rewritten by it -->"
-    kept = "\n" + old[old.index(marker):] if marker in old else ""
+    kept = "\n" + old[old.index(marker) :] if marker in old else ""
     write_atomic(out / "table.md", render(conditions, exact, limits, meta) + "\n" + kept)
     log(f"wrote {out / 'table.md'}")
     return 0

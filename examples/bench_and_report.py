@@ -22,8 +22,12 @@ ROOT = Path(__file__).resolve().parents[1]
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 parser.add_argument("--instances", default=str(ROOT / "instances" / "tiny"), help="instance folder")
 parser.add_argument("--out", help="folder for results.sqlite and report/ (default: a new temporary folder)")
-parser.add_argument("--tiny", action="store_true", default=bool(os.environ.get("MRTA_EXAMPLES_TINY")),
-                    help="tiny budget (also: MRTA_EXAMPLES_TINY=1)")
+parser.add_argument(
+    "--tiny",
+    action="store_true",
+    default=bool(os.environ.get("MRTA_EXAMPLES_TINY")),
+    help="tiny budget (also: MRTA_EXAMPLES_TINY=1)",
+)
 args = parser.parse_args()
 out = Path(args.out or tempfile.mkdtemp(prefix="mrta-bench-"))
 out.mkdir(parents=True, exist_ok=True)
@@ -36,8 +40,13 @@ instances = files[:3] if args.tiny else [args.instances]
 # 2. The sweep: every (instance, solver, seed) job not yet in the store, run in this process.
 #    Cheap solvers only: greedy and the auction are constructive, brute force proves tiny optima.
 solvers = ["greedy", "auction", "brute-force"]
-summary = run_bench(instances, solvers, seeds=range(1 if args.tiny else 3), time_limit=1.0 if args.tiny else 2.0,
-                    db=out / "results.sqlite")
+summary = run_bench(
+    instances,
+    solvers,
+    seeds=range(1 if args.tiny else 3),
+    time_limit=1.0 if args.tiny else 2.0,
+    db=out / "results.sqlite",
+)
 print(summary.line())
 
 # 3. The report: ranking by median gap, gaps by size, anytime curves, route maps.

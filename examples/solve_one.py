@@ -18,8 +18,12 @@ from mrta_opt.generate import generate
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 parser.add_argument("--instance", help="an mrta-instance/1 file (default: generate one)")
 parser.add_argument("--out", help="folder for the solutions (default: a new temporary folder)")
-parser.add_argument("--tiny", action="store_true", default=bool(os.environ.get("MRTA_EXAMPLES_TINY")),
-                    help="tiny budget (also: MRTA_EXAMPLES_TINY=1)")
+parser.add_argument(
+    "--tiny",
+    action="store_true",
+    default=bool(os.environ.get("MRTA_EXAMPLES_TINY")),
+    help="tiny budget (also: MRTA_EXAMPLES_TINY=1)",
+)
 args = parser.parse_args()
 out = Path(args.out or tempfile.mkdtemp(prefix="mrta-solve-one-"))
 out.mkdir(parents=True, exist_ok=True)
@@ -49,9 +53,10 @@ for name, params in runs.items():
 print(f"{'solver':10} {'objective':>10} {'reward':>9} {'distance':>9} {'tasks':>6} {'robots':>6} feasible")
 for name, sol in solutions.items():
     ev = evaluate(inst, sol.routes)
-    print(f"{name:10} {ev.objective:10.3f} {ev.reward:9.3f} {ev.distance_cost:9.3f} "
-          f"{ev.tasks_served:>3}/{inst.n:<2} {ev.robots_used:>3}/{inst.m:<2} {ev.feasible}")
+    print(
+        f"{name:10} {ev.objective:10.3f} {ev.reward:9.3f} {ev.distance_cost:9.3f} "
+        f"{ev.tasks_served:>3}/{inst.n:<2} {ev.robots_used:>3}/{inst.m:<2} {ev.feasible}"
+    )
 
 best = max(solutions, key=lambda s: solutions[s].objective)
-print(f"best: {best}; files in {out} (draw it: mrta plot {out / 'instance.json'} {out / (best + '.json')} "
-      f"-o plan.png)")
+print(f"best: {best}; files in {out} (draw it: mrta plot {out / 'instance.json'} {out / (best + '.json')} -o plan.png)")

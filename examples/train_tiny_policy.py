@@ -23,8 +23,12 @@ from mrta_opt.generate import generate
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 parser.add_argument("--out", help="folder for the run and its solution (default: a new temporary folder)")
-parser.add_argument("--tiny", action="store_true", default=bool(os.environ.get("MRTA_EXAMPLES_TINY")),
-                    help="tiny budget (also: MRTA_EXAMPLES_TINY=1)")
+parser.add_argument(
+    "--tiny",
+    action="store_true",
+    default=bool(os.environ.get("MRTA_EXAMPLES_TINY")),
+    help="tiny budget (also: MRTA_EXAMPLES_TINY=1)",
+)
 args = parser.parse_args()
 out = Path(args.out or tempfile.mkdtemp(prefix="mrta-train-"))
 out.mkdir(parents=True, exist_ok=True)
@@ -32,13 +36,27 @@ torch.set_num_threads(1)  # small networks: one thread is faster (and reproducib
 
 # 1. A config: the paper's static setting (Table 1 values are TrainConfig's defaults) on small
 #    instances with small networks and buffers. learned/configs/*.toml hold the real ones.
-cfg = TrainConfig.from_dict({
-    "env": "static", "family": "paper-static", "n_tasks": [8, 10], "n_robots": [3, 4], "k": 3,
-    "hidden": 16, "batch_size": 4, "buffer_size": 20, "selection_buffer_size": 200,
-    "episodes": 4 if args.tiny else 40, "updates_per_episode": 2, "envs_per_step": 2,
-    "eval_every": 4 if args.tiny else 20, "eval_instances": 1, "checkpoint_every": 4 if args.tiny else 20,
-    "seed": 0,
-}, source="train_tiny_policy.py")
+cfg = TrainConfig.from_dict(
+    {
+        "env": "static",
+        "family": "paper-static",
+        "n_tasks": [8, 10],
+        "n_robots": [3, 4],
+        "k": 3,
+        "hidden": 16,
+        "batch_size": 4,
+        "buffer_size": 20,
+        "selection_buffer_size": 200,
+        "episodes": 4 if args.tiny else 40,
+        "updates_per_episode": 2,
+        "envs_per_step": 2,
+        "eval_every": 4 if args.tiny else 20,
+        "eval_instances": 1,
+        "checkpoint_every": 4 if args.tiny else 20,
+        "seed": 0,
+    },
+    source="train_tiny_policy.py",
+)
 run = out / "run"
 
 # 2. Train: checkpoint.pt, resume.pt (continue with resume=True), metrics.csv, eval.csv, curve.png.

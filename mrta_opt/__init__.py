@@ -39,6 +39,7 @@ def __getattr__(name: str):
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
 
+
 from mrta_opt import gym_register as _gym_register  # noqa: E402  (registers mrta/Dynamic-v0, lazily)
 
 _gym_register.install()

@@ -13,8 +13,19 @@ import sys
 from mrta_opt.errors import InputError
 
 #: Subcommand modules, in the order ``mrta --help`` lists them.
-COMMANDS = ("demo", "solvers", "solve", "evaluate", "generate", "import_vrplib", "bench", "report", "compare",
-            "simulate", "train")
+COMMANDS = (
+    "demo",
+    "solvers",
+    "solve",
+    "evaluate",
+    "generate",
+    "import_vrplib",
+    "bench",
+    "report",
+    "compare",
+    "simulate",
+    "train",
+)
 #: Commands from the extras branch (plot, export), after the core ones.
 COMMANDS += ("plot", "export")
 
@@ -33,8 +44,9 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
             if any(ln.startswith("  ") or ln.endswith(":") for ln in lines):
                 out.append("\n".join(indent + ln for ln in lines))
             else:
-                out.append(textwrap.fill(" ".join(para.split()), width, initial_indent=indent,
-                                         subsequent_indent=indent))
+                out.append(
+                    textwrap.fill(" ".join(para.split()), width, initial_indent=indent, subsequent_indent=indent)
+                )
         return "\n\n".join(out)
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
@@ -55,8 +67,9 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     from mrta_opt import __version__
 
-    parser = _Parser(prog="mrta", description="Multi-robot task allocation toolkit. "
-                                              "`mrta COMMAND --help` describes each command.")
+    parser = _Parser(
+        prog="mrta", description="Multi-robot task allocation toolkit. `mrta COMMAND --help` describes each command."
+    )
     parser.add_argument("--version", action="version", version=f"mrta-opt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
     for name in COMMANDS:
@@ -67,8 +80,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: errno values that mean "this output cannot be written" rather than a missing input.
-_WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG, errno.EACCES, errno.EPERM,
-                           errno.EIO, errno.ENAMETOOLONG})
+_WRITE_ERRNOS = frozenset(
+    {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG, errno.EACCES, errno.EPERM, errno.EIO, errno.ENAMETOOLONG}
+)
 
 
 def os_error_line(exc: OSError) -> str:
@@ -152,8 +166,11 @@ def _main(argv: list[str] | None) -> int:
         print(f"mrta: error: {exc}", file=sys.stderr)
         return 2
     except ImportError as exc:  # a missing optional package: one line, not a traceback
-        print(f"mrta: error: {exc} (a package this needs is not installed here; the learned solvers "
-              f"need the learned extra: pip install -c constraints.txt -e '.[learned]')", file=sys.stderr)
+        print(
+            f"mrta: error: {exc} (a package this needs is not installed here; the learned solvers "
+            f"need the learned extra: pip install -c constraints.txt -e '.[learned]')",
+            file=sys.stderr,
+        )
         return 2
     except BrokenPipeError:  # `mrta ... | head`: the reader is gone, nothing left to say
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

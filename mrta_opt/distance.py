@@ -41,8 +41,8 @@ def legs(a: ArrayLike, b: ArrayLike, rounding: str = "none", out: np.ndarray | N
     bx, by = b[:, 0], b[:, 1]
     tmp = np.empty((min(LEG_BLOCK, len(a)), len(b)))
     for lo in range(0, len(a), LEG_BLOCK):
-        blk = a[lo:lo + LEG_BLOCK]
-        d, t = out[lo:lo + len(blk)], tmp[:len(blk)]
+        blk = a[lo : lo + LEG_BLOCK]
+        d, t = out[lo : lo + len(blk)], tmp[: len(blk)]
         np.subtract(blk[:, 0:1], bx[None, :], out=d)
         np.multiply(d, d, out=d)
         np.subtract(blk[:, 1:2], by[None, :], out=t)
@@ -73,8 +73,9 @@ def paired_legs(a: ArrayLike, b: ArrayLike, rounding: str = "none") -> np.ndarra
     return d
 
 
-def point_path(points: ArrayLike, start: ArrayLike, end: ArrayLike | None = None,
-               rounding: str = "none") -> tuple[list[list[float]], int, int]:
+def point_path(
+    points: ArrayLike, start: ArrayLike, end: ArrayLike | None = None, rounding: str = "none"
+) -> tuple[list[list[float]], int, int]:
     """Node distances for a path over ``points`` without an instance: nodes ``0..p-1`` are the
     points, ``p`` the start and ``p + 1`` the end (``end=None``: an open path, whose end is a
     sink at distance 0 from every node). Returns (distances, start node, end node)."""

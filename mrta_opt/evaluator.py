@@ -65,15 +65,26 @@ class Evaluation:
 
     def to_dict(self) -> dict:
         return {
-            "objective": self.objective, "reward": self.reward,
-            "activation_cost": self.activation_cost, "distance_cost": self.distance_cost,
-            "distance": self.distance, "tasks_served": self.tasks_served,
-            "robots_used": self.robots_used, "feasible": self.feasible,
+            "objective": self.objective,
+            "reward": self.reward,
+            "activation_cost": self.activation_cost,
+            "distance_cost": self.distance_cost,
+            "distance": self.distance,
+            "tasks_served": self.tasks_served,
+            "robots_used": self.robots_used,
+            "feasible": self.feasible,
             "violations": [{k: v for k, v in vars(x).items() if v is not None} for x in self.violations],
             "per_robot": [
-                {"robot": r.robot, "tasks": list(r.tasks), "reward": r.reward,
-                 "activation_cost": r.activation_cost, "distance": r.distance,
-                 "distance_cost": r.distance_cost, "value": r.value, "load": list(r.load)}
+                {
+                    "robot": r.robot,
+                    "tasks": list(r.tasks),
+                    "reward": r.reward,
+                    "activation_cost": r.activation_cost,
+                    "distance": r.distance,
+                    "distance_cost": r.distance_cost,
+                    "value": r.value,
+                    "load": list(r.load),
+                }
                 for r in self.per_robot
             ],
         }
@@ -104,8 +115,11 @@ def route_value(instance: Instance, robot: int, tasks: Sequence[int]) -> float:
     if len(tasks) == 0:
         return 0.0
     t = np.asarray(tasks, dtype=np.intp)
-    return float(instance.reward[t].sum() - instance.activation_cost[robot]
-                 - instance.distance_cost * route_length(instance, robot, tasks))
+    return float(
+        instance.reward[t].sum()
+        - instance.activation_cost[robot]
+        - instance.distance_cost * route_length(instance, robot, tasks)
+    )
 
 
 def objective(instance: Instance, routes: IndexRoutes) -> float:
@@ -140,13 +154,19 @@ def evaluate(instance: Instance, routes: Mapping[str, Sequence[str]]) -> Evaluat
         idx: list[int] = []
         for pos, tid in enumerate(tids):
             if tid not in instance.task_indices:
-                violations.append(Violation("unknown_task", f"routes.{rid}[{pos}]: unknown task id {tid!r}",
-                                            robot=rid, task=tid))
+                violations.append(
+                    Violation("unknown_task", f"routes.{rid}[{pos}]: unknown task id {tid!r}", robot=rid, task=tid)
+                )
                 continue
             if tid in seen:
-                violations.append(Violation(
-                    "duplicate_task", f"routes.{rid}[{pos}]: task {tid!r} already served by {seen[tid]}",
-                    robot=rid, task=tid))
+                violations.append(
+                    Violation(
+                        "duplicate_task",
+                        f"routes.{rid}[{pos}]: task {tid!r} already served by {seen[tid]}",
+                        robot=rid,
+                        task=tid,
+                    )
+                )
             seen.setdefault(tid, rid)
             idx.append(instance.task_index(tid))
         if not idx:
@@ -154,21 +174,39 @@ def evaluate(instance: Instance, routes: Mapping[str, Sequence[str]]) -> Evaluat
         load = instance.demand[idx].sum(0)
         for kk in np.flatnonzero(load > instance.capacity[i] + CAPACITY_TOL):
             excess = float(load[kk] - instance.capacity[i, kk])
-            violations.append(Violation(
-                "capacity", f"routes.{rid}: capacity of resource {instance.resources[kk]!r} exceeded by "
-                f"{excess:g} ({load[kk]:g} > {instance.capacity[i, kk]:g})",
-                robot=rid, resource=instance.resources[kk], excess=excess))
+            violations.append(
+                Violation(
+                    "capacity",
+                    f"routes.{rid}: capacity of resource {instance.resources[kk]!r} exceeded by "
+                    f"{excess:g} ({load[kk]:g} > {instance.capacity[i, kk]:g})",
+                    robot=rid,
+                    resource=instance.resources[kk],
+                    excess=excess,
+                )
+            )
         dist = route_length(instance, i, idx)
-        per_robot.append(RobotBreakdown(
-            robot=rid, tasks=tuple(instance.task_ids[j] for j in idx),
-            reward=float(instance.reward[idx].sum()), activation_cost=float(instance.activation_cost[i]),
-            distance=dist, distance_cost=float(instance.distance_cost * dist),
-            load=tuple(float(x) for x in load)))
+        per_robot.append(
+            RobotBreakdown(
+                robot=rid,
+                tasks=tuple(instance.task_ids[j] for j in idx),
+                reward=float(instance.reward[idx].sum()),
+                activation_cost=float(instance.activation_cost[i]),
+                distance=dist,
+                distance_cost=float(instance.distance_cost * dist),
+                load=tuple(float(x) for x in load),
+            )
+        )
     reward = sum(r.reward for r in per_robot)
     act = sum(r.activation_cost for r in per_robot)
     dcost = sum(r.distance_cost for r in per_robot)
     return Evaluation(
-        objective=float(reward - act - dcost), reward=float(reward), activation_cost=float(act),
-        distance_cost=float(dcost), distance=float(sum(r.distance for r in per_robot)),
-        tasks_served=sum(len(r.tasks) for r in per_robot), robots_used=len(per_robot),
-        violations=tuple(violations), per_robot=tuple(per_robot))
+        objective=float(reward - act - dcost),
+        reward=float(reward),
+        activation_cost=float(act),
+        distance_cost=float(dcost),
+        distance=float(sum(r.distance for r in per_robot)),
+        tasks_served=sum(len(r.tasks) for r in per_robot),
+        robots_used=len(per_robot),
+        violations=tuple(violations),
+        per_robot=tuple(per_robot),
+    )

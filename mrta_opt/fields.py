@@ -35,8 +35,9 @@ def number(x: Any, where: str, *, nonneg: bool = False, positive: bool = False) 
     except OverflowError:  # an int beyond any float (10**400)
         raise InputError(where, f"number out of range (about 10^{int(abs(x).bit_length() * 0.30103)})") from None
     if not math.isfinite(v):
-        raise InputError(where, "NaN or infinity is not allowed (a number beyond the float range, such as "
-                                "1e400, reads as infinity)")
+        raise InputError(
+            where, "NaN or infinity is not allowed (a number beyond the float range, such as 1e400, reads as infinity)"
+        )
     if nonneg and v < 0:
         raise InputError(where, f"negative value {v}")
     if positive and v <= 0:
@@ -53,8 +54,13 @@ def integer(x: Any, where: str, *, low: int | None = None, high: int | None = No
     if value is None:
         raise InputError(where, f"expected an integer, got {type(x).__name__} {x!r}"[:200])
     if (low is not None and value < low) or (high is not None and value > high):
-        want = (f"in [{low}, {high}]" if low is not None and high is not None
-                else f">= {low}" if low is not None else f"<= {high}")
+        want = (
+            f"in [{low}, {high}]"
+            if low is not None and high is not None
+            else f">= {low}"
+            if low is not None
+            else f"<= {high}"
+        )
         raise InputError(where, f"expected an integer {want}, got {value}")
     return value
 
@@ -99,8 +105,11 @@ def unicode_text(x: str, where: str) -> str:
         x.encode("utf-8")
     except UnicodeEncodeError as exc:
         bad = x[exc.start]
-        raise InputError(where, f"{ascii(x)[:80]} holds a lone surrogate {ascii(bad)[1:-1]} at position "
-                         f"{exc.start}: not Unicode text (write the character itself, or a surrogate pair)") from None
+        raise InputError(
+            where,
+            f"{ascii(x)[:80]} holds a lone surrogate {ascii(bad)[1:-1]} at position "
+            f"{exc.start}: not Unicode text (write the character itself, or a surrogate pair)",
+        ) from None
     return x
 
 
@@ -123,8 +132,11 @@ def file_name(path: Any, where: str | None = None) -> None:
         except UnicodeEncodeError:
             pass
     shown = repr(os.fsencode(path))
-    raise InputError(where or shown, f"{shown if where else 'file name'} is not UTF-8; rename the file "
-                     "(every name the toolkit records or prints must be Unicode text)")
+    raise InputError(
+        where or shown,
+        f"{shown if where else 'file name'} is not UTF-8; rename the file "
+        "(every name the toolkit records or prints must be Unicode text)",
+    )
 
 
 def require(obj: Mapping, key: str, where: str) -> Any:
@@ -195,8 +207,7 @@ def known_keys(obj: Mapping, allowed: Collection[str], where: str) -> None:
     """Refuse a key of ``obj`` that is neither one of ``allowed`` nor an extension
     (:data:`EXTENSION_PREFIXES`), so a misspelt optional field (``"activation_cst"``) is an
     error instead of silently taking its default. ``where`` as for :func:`require`."""
-    unknown = [k for k in obj if k not in allowed
-               and not (isinstance(k, str) and k.startswith(EXTENSION_PREFIXES))]
+    unknown = [k for k in obj if k not in allowed and not (isinstance(k, str) and k.startswith(EXTENSION_PREFIXES))]
     if not unknown:
         return
     name = lambda k: str(k)[:60] if str(k).isprintable() else repr(str(k))[:60]  # noqa: E731  one line
@@ -208,5 +219,6 @@ def known_keys(obj: Mapping, allowed: Collection[str], where: str) -> None:
     hint = difflib.get_close_matches(str(unknown[0])[:100], sorted(allowed), n=1)
     hint_s = f"; did you mean {hint[0]!r}?" if hint else ""
     prefixes = " or ".join(repr(p) for p in EXTENSION_PREFIXES)
-    raise InputError(f"{where}{first}", f"unknown field{more}{hint_s} (extensions must start with "
-                     f"{prefixes}; see FORMATS.md)")
+    raise InputError(
+        f"{where}{first}", f"unknown field{more}{hint_s} (extensions must start with {prefixes}; see FORMATS.md)"
+    )

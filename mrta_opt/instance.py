@@ -26,8 +26,20 @@ from mrta_opt.distance import ROUNDINGS, legs
 
 FORMAT = "mrta-instance/1"
 #: The fields FORMATS.md defines, per object; any other key (bar ``x-``/``x_`` extensions) is an error.
-FIELDS = ("format", "name", "resources", "map", "distance_cost", "distance_rounding", "return_to_start",
-          "speed", "horizon", "max_active_robots", "robots", "tasks")
+FIELDS = (
+    "format",
+    "name",
+    "resources",
+    "map",
+    "distance_cost",
+    "distance_rounding",
+    "return_to_start",
+    "speed",
+    "horizon",
+    "max_active_robots",
+    "robots",
+    "tasks",
+)
 MAP_FIELDS = ("width", "height")
 ROBOT_FIELDS = ("id", "position", "capacity", "activation_cost", "arrival_time")
 TASK_FIELDS = ("id", "position", "demand", "reward", "release_time", "service_time")
@@ -87,8 +99,14 @@ class Instance:
             if getattr(self, name) is None:
                 set_(name, np.zeros(default_len))
         shapes = {
-            "robot_pos": (m, 2), "capacity": (m, k), "activation_cost": (m,), "arrival_time": (m,),
-            "task_pos": (n, 2), "demand": (n, k), "reward": (n,), "release_time": (n,),
+            "robot_pos": (m, 2),
+            "capacity": (m, k),
+            "activation_cost": (m,),
+            "arrival_time": (m,),
+            "task_pos": (n, 2),
+            "demand": (n, k),
+            "reward": (n,),
+            "release_time": (n,),
             "service_time": (n,),
         }
         for name, shape in shapes.items():
@@ -96,7 +114,8 @@ class Instance:
             # Same rank but other shape (e.g. a transposed [K, m] capacity) is an error, not a
             # silent reshape; other ranks (flat lists) are reshaped when the size fits.
             fits = np.size(getattr(self, name)) == math.prod(shape) and (
-                len(given) != len(shape) or tuple(given) == shape)
+                len(given) != len(shape) or tuple(given) == shape
+            )
             arr = np.asarray(getattr(self, name), dtype=float).reshape(shape) if fits else None
             if arr is None:
                 raise InputError(name, f"expected shape {shape}, got {np.shape(getattr(self, name))}")
@@ -124,8 +143,12 @@ class Instance:
     @property
     def is_static(self) -> bool:
         """All robots and tasks present at t = 0 and no horizon/fleet limit."""
-        return (not self.arrival_time.any() and not self.release_time.any()
-                and self.horizon is None and self.max_active_robots is None)
+        return (
+            not self.arrival_time.any()
+            and not self.release_time.any()
+            and self.horizon is None
+            and self.max_active_robots is None
+        )
 
     # -------------------------------------------------------------- distances
     @cached_property
@@ -176,15 +199,24 @@ class Instance:
             "horizon": finite_or_none(self.horizon),
             "max_active_robots": self.max_active_robots,
             "robots": [
-                {"id": rid, "position": vec(self.robot_pos[i]), "capacity": vec(self.capacity[i]),
-                 "activation_cost": float(self.activation_cost[i]),
-                 "arrival_time": float(self.arrival_time[i])}
+                {
+                    "id": rid,
+                    "position": vec(self.robot_pos[i]),
+                    "capacity": vec(self.capacity[i]),
+                    "activation_cost": float(self.activation_cost[i]),
+                    "arrival_time": float(self.arrival_time[i]),
+                }
                 for i, rid in enumerate(self.robot_ids)
             ],
             "tasks": [
-                {"id": tid, "position": vec(self.task_pos[j]), "demand": vec(self.demand[j]),
-                 "reward": float(self.reward[j]), "release_time": float(self.release_time[j]),
-                 "service_time": float(self.service_time[j])}
+                {
+                    "id": tid,
+                    "position": vec(self.task_pos[j]),
+                    "demand": vec(self.demand[j]),
+                    "reward": float(self.reward[j]),
+                    "release_time": float(self.release_time[j]),
+                    "service_time": float(self.service_time[j]),
+                }
                 for j, tid in enumerate(self.task_ids)
             ],
         }
@@ -235,13 +267,20 @@ def _validate_arrays(inst: Instance) -> None:
     if inst.horizon is not None and not (math.isfinite(inst.horizon) and inst.horizon >= 0):
         raise InputError("horizon", "expected null or a finite number >= 0")
     if inst.max_active_robots is not None and (
-            isinstance(inst.max_active_robots, bool) or not isinstance(inst.max_active_robots, int)
-            or inst.max_active_robots < 1):
+        isinstance(inst.max_active_robots, bool)
+        or not isinstance(inst.max_active_robots, int)
+        or inst.max_active_robots < 1
+    ):
         raise InputError("max_active_robots", "expected null or an integer >= 1")
-    checks = (("robots", "capacity", inst.capacity), ("robots", "activation_cost", inst.activation_cost),
-              ("robots", "arrival_time", inst.arrival_time), ("tasks", "demand", inst.demand),
-              ("tasks", "reward", inst.reward), ("tasks", "release_time", inst.release_time),
-              ("tasks", "service_time", inst.service_time))
+    checks = (
+        ("robots", "capacity", inst.capacity),
+        ("robots", "activation_cost", inst.activation_cost),
+        ("robots", "arrival_time", inst.arrival_time),
+        ("tasks", "demand", inst.demand),
+        ("tasks", "reward", inst.reward),
+        ("tasks", "release_time", inst.release_time),
+        ("tasks", "service_time", inst.service_time),
+    )
     for what, name, arr in checks:
         bad = np.argwhere(arr < 0)
         if len(bad):
@@ -252,8 +291,9 @@ def _validate_arrays(inst: Instance) -> None:
         off = np.flatnonzero((pos[:, 0] < 0) | (pos[:, 0] > inst.width) | (pos[:, 1] < 0) | (pos[:, 1] > inst.height))
         if len(off):
             i = int(off[0])
-            raise InputError(f"{what}[{i}].position",
-                             f"{pos[i].tolist()} is off the map [0, {inst.width}] x [0, {inst.height}]")
+            raise InputError(
+                f"{what}[{i}].position", f"{pos[i].tolist()} is off the map [0, {inst.width}] x [0, {inst.height}]"
+            )
     _check_magnitudes(inst)
 
 
@@ -261,18 +301,28 @@ def _check_magnitudes(inst: Instance) -> None:
     """Every number within :data:`MAX_MAGNITUDE` (and the speed at least :data:`MIN_SPEED`):
     finite values such as a reward of 1e308 would overflow later, in sums or integer scaling."""
     limit = f"beyond the limit of {MAX_MAGNITUDE:g} on magnitudes (FORMATS.md)"
-    for name, value in (("map.width", inst.width), ("map.height", inst.height),
-                        ("distance_cost", inst.distance_cost), ("speed", inst.speed),
-                        ("horizon", inst.horizon)):
+    for name, value in (
+        ("map.width", inst.width),
+        ("map.height", inst.height),
+        ("distance_cost", inst.distance_cost),
+        ("speed", inst.speed),
+        ("horizon", inst.horizon),
+    ):
         if value is not None and abs(value) > MAX_MAGNITUDE:
             raise InputError(name, f"{value:g} is {limit}")
     if inst.speed < MIN_SPEED:
         raise InputError("speed", f"{inst.speed:g} is below the smallest speed {MIN_SPEED:g} (FORMATS.md)")
-    arrays = (("robots", "position", inst.robot_pos), ("robots", "capacity", inst.capacity),
-              ("robots", "activation_cost", inst.activation_cost), ("robots", "arrival_time", inst.arrival_time),
-              ("tasks", "position", inst.task_pos), ("tasks", "demand", inst.demand),
-              ("tasks", "reward", inst.reward), ("tasks", "release_time", inst.release_time),
-              ("tasks", "service_time", inst.service_time))
+    arrays = (
+        ("robots", "position", inst.robot_pos),
+        ("robots", "capacity", inst.capacity),
+        ("robots", "activation_cost", inst.activation_cost),
+        ("robots", "arrival_time", inst.arrival_time),
+        ("tasks", "position", inst.task_pos),
+        ("tasks", "demand", inst.demand),
+        ("tasks", "reward", inst.reward),
+        ("tasks", "release_time", inst.release_time),
+        ("tasks", "service_time", inst.service_time),
+    )
     for what, name, arr in arrays:
         big = np.argwhere(np.abs(arr) > MAX_MAGNITUDE)
         if len(big):
@@ -360,15 +410,25 @@ def _parse(data: Any) -> Instance:
         svc.append(_number(_optional(t, "service_time", 0.0), f"{w}service_time", nonneg=True))
     m, n = len(r_ids), len(t_ids)
     return Instance(
-        name=name, resources=tuple(resources), width=width, height=height,
-        robot_ids=tuple(r_ids), robot_pos=np.array(r_pos, dtype=float).reshape(m, 2),
+        name=name,
+        resources=tuple(resources),
+        width=width,
+        height=height,
+        robot_ids=tuple(r_ids),
+        robot_pos=np.array(r_pos, dtype=float).reshape(m, 2),
         capacity=np.array(cap, dtype=float).reshape(m, k),
-        activation_cost=np.array(act, dtype=float), arrival_time=np.array(arr, dtype=float),
-        task_ids=tuple(t_ids), task_pos=np.array(t_pos, dtype=float).reshape(n, 2),
-        demand=np.array(dem, dtype=float).reshape(n, k), reward=np.array(rew, dtype=float),
-        release_time=np.array(rel, dtype=float), service_time=np.array(svc, dtype=float),
+        activation_cost=np.array(act, dtype=float),
+        arrival_time=np.array(arr, dtype=float),
+        task_ids=tuple(t_ids),
+        task_pos=np.array(t_pos, dtype=float).reshape(n, 2),
+        demand=np.array(dem, dtype=float).reshape(n, k),
+        reward=np.array(rew, dtype=float),
+        release_time=np.array(rel, dtype=float),
+        service_time=np.array(svc, dtype=float),
         distance_cost=_number(_optional(data, "distance_cost", 1.0), "distance_cost", nonneg=True),
-        distance_rounding=rounding, return_to_start=rts,
+        distance_rounding=rounding,
+        return_to_start=rts,
         speed=_number(_optional(data, "speed", 1.0), "speed", positive=True),
-        horizon=horizon, max_active_robots=mar,
+        horizon=horizon,
+        max_active_robots=mar,
     )

@@ -79,8 +79,7 @@ def _int(text: str) -> int | float:
 
 def loads(text: str, source: str = "<json>") -> Any:
     try:
-        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys,
-                          parse_int=_int)
+        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys, parse_int=_int)
     except json.JSONDecodeError as exc:
         raise InputError(source, f"malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
     except InputError as exc:
@@ -181,7 +180,7 @@ def _write_fd(p: Path, fd: int, data: bytes) -> None:
     try:
         view = memoryview(data)
         while view:
-            view = view[os.write(fd, view):]
+            view = view[os.write(fd, view) :]
     except OSError as exc:  # /dev/full, a closed pipe, a closed descriptor
         raise InputError(str(p), f"cannot write ({exc.strerror or exc})") from None
 
@@ -195,8 +194,9 @@ def _write_in_place(p: Path, data: bytes) -> None:
         raise InputError(str(p), f"cannot write ({exc.strerror or exc})") from None
 
 
-def refuse_overwrite(output: str | os.PathLike | None, inputs: dict[str, str | os.PathLike | None],
-                     flag: str = "-o") -> None:
+def refuse_overwrite(
+    output: str | os.PathLike | None, inputs: dict[str, str | os.PathLike | None], flag: str = "-o"
+) -> None:
     """InputError when ``output`` is one of the ``inputs`` (name -> path) as a regular file:
     writing the result there would destroy what was read."""
     if output is None:

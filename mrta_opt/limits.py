@@ -42,8 +42,6 @@ def size_text(nbytes: int) -> str:
 
 def check_size(n: int, m: int, k: int, where: str = "") -> None:
     """InputError when an instance has more tasks, robots or resources than the limits."""
-    for field, count, limit in (("tasks", n, MAX_TASKS), ("robots", m, MAX_ROBOTS),
-                                ("resources", k, MAX_RESOURCES)):
+    for field, count, limit in (("tasks", n, MAX_TASKS), ("robots", m, MAX_ROBOTS), ("resources", k, MAX_RESOURCES)):
         if count > limit:
-            raise InputError(f"{where}{field}", f"{count} {field}, more than the limit of {limit} "
-                             "(mrta_opt/limits.py)")
+            raise InputError(f"{where}{field}", f"{count} {field}, more than the limit of {limit} (mrta_opt/limits.py)")

@@ -26,8 +26,7 @@ def draw_plan(ax, inst: Instance, routes: Mapping[str, Sequence[str]] | None) ->
     square in its colour at its start, each route a line from there (back there when the
     instance returns to start). Axes: equal aspect, map-unit labels; the title is the caller's."""
     rsize = 20 + 80 * (inst.reward / max(1e-9, float(inst.reward.max()))) if inst.n else np.zeros(0)
-    ax.scatter(inst.task_pos[:, 0], inst.task_pos[:, 1], s=rsize, c="lightgrey", edgecolors="grey",
-               zorder=2)
+    ax.scatter(inst.task_pos[:, 0], inst.task_pos[:, 1], s=rsize, c="lightgrey", edgecolors="grey", zorder=2)
     for i, rid in enumerate(inst.robot_ids):
         tasks = [inst.task_index(t) for t in (routes or {}).get(rid, [])]
         colour = robot_colour(i)

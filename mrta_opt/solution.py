@@ -20,8 +20,23 @@ from mrta_opt.tolerances import gap
 FORMAT = "mrta-solution/1"
 #: The fields FORMATS.md defines (``gap`` is written when there is a bound, and is derived from
 #: it on reading); any other key (bar ``x-``/``x_`` extensions) is an error.
-FIELDS = ("format", "instance", "solver", "routes", "objective", "reward", "activation_cost",
-          "distance_cost", "runtime_s", "optimal", "bound", "feasible", "seed", "gap", "trace")
+FIELDS = (
+    "format",
+    "instance",
+    "solver",
+    "routes",
+    "objective",
+    "reward",
+    "activation_cost",
+    "distance_cost",
+    "runtime_s",
+    "optimal",
+    "bound",
+    "feasible",
+    "seed",
+    "gap",
+    "trace",
+)
 
 
 @dataclass(frozen=True)
@@ -48,26 +63,48 @@ class Solution:
         return gap(self.bound, self.objective)
 
     @classmethod
-    def from_evaluation(cls, *, instance: str, solver: str, routes: Mapping[str, Sequence[str]],
-                        evaluation: Evaluation, runtime_s: float, optimal: bool = False,
-                        bound: float | None = None, seed: int | None = None,
-                        trace: Sequence[tuple[float, float]] = ()) -> Solution:
-        return cls(instance=instance, solver=solver,
-                   routes={r: tuple(ts) for r, ts in routes.items()},
-                   objective=evaluation.objective, reward=evaluation.reward,
-                   activation_cost=evaluation.activation_cost,
-                   distance_cost=evaluation.distance_cost, runtime_s=float(runtime_s),
-                   optimal=bool(optimal), bound=finite_or_none(bound),
-                   feasible=evaluation.feasible, seed=seed,
-                   trace=tuple((float(t), float(v)) for t, v in trace))
+    def from_evaluation(
+        cls,
+        *,
+        instance: str,
+        solver: str,
+        routes: Mapping[str, Sequence[str]],
+        evaluation: Evaluation,
+        runtime_s: float,
+        optimal: bool = False,
+        bound: float | None = None,
+        seed: int | None = None,
+        trace: Sequence[tuple[float, float]] = (),
+    ) -> Solution:
+        return cls(
+            instance=instance,
+            solver=solver,
+            routes={r: tuple(ts) for r, ts in routes.items()},
+            objective=evaluation.objective,
+            reward=evaluation.reward,
+            activation_cost=evaluation.activation_cost,
+            distance_cost=evaluation.distance_cost,
+            runtime_s=float(runtime_s),
+            optimal=bool(optimal),
+            bound=finite_or_none(bound),
+            feasible=evaluation.feasible,
+            seed=seed,
+            trace=tuple((float(t), float(v)) for t, v in trace),
+        )
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {
-            "format": FORMAT, "instance": self.instance, "solver": self.solver,
+            "format": FORMAT,
+            "instance": self.instance,
+            "solver": self.solver,
             "routes": {r: list(ts) for r, ts in self.routes.items()},
-            "objective": self.objective, "reward": self.reward,
-            "activation_cost": self.activation_cost, "distance_cost": self.distance_cost,
-            "runtime_s": self.runtime_s, "optimal": self.optimal, "bound": finite_or_none(self.bound),
+            "objective": self.objective,
+            "reward": self.reward,
+            "activation_cost": self.activation_cost,
+            "distance_cost": self.distance_cost,
+            "runtime_s": self.runtime_s,
+            "optimal": self.optimal,
+            "bound": finite_or_none(self.bound),
         }
         if self.feasible is not None:
             d["feasible"] = self.feasible
@@ -103,7 +140,8 @@ class Solution:
         seed = None if seed is None else fields.json_integer(seed, "seed", low=0)  # as FORMATS.md: >= 0
         trace = data.get("trace", [])
         if not isinstance(trace, list) or not all(
-                isinstance(p, list) and len(p) == 2 and all(fields.is_number(x) for x in p) for p in trace):
+            isinstance(p, list) and len(p) == 2 and all(fields.is_number(x) for x in p) for p in trace
+        ):
             raise InputError("trace", "expected a list of [seconds, objective] pairs of finite numbers")
         if data.get("gap") is not None:
             fields.number(data["gap"], "gap")  # derived from bound and objective; checked, not kept
@@ -115,12 +153,21 @@ class Solution:
             if not isinstance(data.get(key, ""), str):
                 raise InputError(key, "expected a string")
             fields.unicode_text(data.get(key, ""), key)
-        return cls(instance=data.get("instance", ""), solver=data.get("solver", ""), routes=parsed,
-                   objective=num("objective"), reward=num("reward"),
-                   activation_cost=num("activation_cost"), distance_cost=num("distance_cost"),
-                   runtime_s=num("runtime_s"), optimal=bool(data.get("optimal", False)),
-                   bound=num("bound", None), feasible=data.get("feasible"), seed=seed,
-                   trace=tuple((float(a), float(b)) for a, b in trace))
+        return cls(
+            instance=data.get("instance", ""),
+            solver=data.get("solver", ""),
+            routes=parsed,
+            objective=num("objective"),
+            reward=num("reward"),
+            activation_cost=num("activation_cost"),
+            distance_cost=num("distance_cost"),
+            runtime_s=num("runtime_s"),
+            optimal=bool(data.get("optimal", False)),
+            bound=num("bound", None),
+            feasible=data.get("feasible"),
+            seed=seed,
+            trace=tuple((float(a), float(b)) for a, b in trace),
+        )
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Solution:

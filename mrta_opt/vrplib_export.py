@@ -28,8 +28,13 @@ from mrta_opt.instance import Instance
 
 def is_cvrp(inst: Instance) -> bool:
     """One depot shared by every robot, closed routes, one resource, no activation cost."""
-    return (inst.m > 0 and inst.k == 1 and inst.return_to_start and not np.any(inst.activation_cost)
-            and bool(np.all(inst.robot_pos == inst.robot_pos[0])))
+    return (
+        inst.m > 0
+        and inst.k == 1
+        and inst.return_to_start
+        and not np.any(inst.activation_cost)
+        and bool(np.all(inst.robot_pos == inst.robot_pos[0]))
+    )
 
 
 def _number(x: float) -> int | float:
@@ -57,8 +62,10 @@ def solution_text(inst: Instance, routes, *, source: str = "") -> tuple[str, Eva
     if ev.violations:
         v = ev.violations[0]
         more = f" (and {len(ev.violations) - 1} more)" if len(ev.violations) > 1 else ""
-        raise InputError(f"{source or 'solution'}: {v.message.split(': ', 1)[0]}",
-                         f"{v.message.split(': ', 1)[-1]}{more}; only a feasible plan exports")
+        raise InputError(
+            f"{source or 'solution'}: {v.message.split(': ', 1)[0]}",
+            f"{v.message.split(': ', 1)[-1]}{more}; only a feasible plan exports",
+        )
     robots, numbered = vrplib_routes(inst, routes)
     cvrp = is_cvrp(inst)
     cost = _number(ev.distance_cost if cvrp else ev.objective)
@@ -67,12 +74,15 @@ def solution_text(inst: Instance, routes, *, source: str = "") -> tuple[str, Eva
         vrplib.write_solution(path, numbered, data={"Cost": cost})
         body = path.read_text(encoding="utf-8")
     unserved = inst.n - ev.tasks_served
-    head = [f"# mrta-opt plan of {inst.name or 'an instance'}: customer c = task c-1 of its tasks list "
-            f"(1 = {inst.task_ids[0] if inst.n else '-'}), depot 0 not written",
-            "# Cost: the evaluator's distance cost (a CVRP instance: one depot, closed routes)" if cvrp else
-            f"# Cost: the plan's objective (eq. 4, maximised; distance cost {ev.distance_cost:.6g}): "
-            "not a CVRP instance",
-            "# robots: " + (", ".join(f"route {r + 1} = {rid}" for r, rid in enumerate(robots)) or "none used")]
+    head = [
+        f"# mrta-opt plan of {inst.name or 'an instance'}: customer c = task c-1 of its tasks list "
+        f"(1 = {inst.task_ids[0] if inst.n else '-'}), depot 0 not written",
+        "# Cost: the evaluator's distance cost (a CVRP instance: one depot, closed routes)"
+        if cvrp
+        else f"# Cost: the plan's objective (eq. 4, maximised; distance cost {ev.distance_cost:.6g}): "
+        "not a CVRP instance",
+        "# robots: " + (", ".join(f"route {r + 1} = {rid}" for r, rid in enumerate(robots)) or "none used"),
+    ]
     if unserved:
         head.append(f"# {unserved} of {inst.n} tasks not served")
     return "\n".join(head) + "\n" + body, ev

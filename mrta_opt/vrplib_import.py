@@ -40,11 +40,13 @@ def _read(path: Path, what: str) -> Any:
 
     cap = max_input_bytes()
     if path.stat().st_size > cap:
-        raise InputError(str(path), f"larger than the input limit of {size_text(cap)} "
-                         f"(set {ENV_MAX_INPUT_BYTES} to raise it)")
+        raise InputError(
+            str(path), f"larger than the input limit of {size_text(cap)} (set {ENV_MAX_INPUT_BYTES} to raise it)"
+        )
     try:
-        return vrplib.read_instance(path, compute_edge_weights=False) if what == "instance" \
-            else vrplib.read_solution(path)
+        return (
+            vrplib.read_instance(path, compute_edge_weights=False) if what == "instance" else vrplib.read_solution(path)
+        )
     except (RuntimeError, ValueError, IndexError, KeyError, TypeError) as exc:
         raise InputError(str(path), f"not a readable VRPLIB {what} ({exc})") from None
 
@@ -84,8 +86,11 @@ def _vehicles(name: str, data: dict) -> int:
     if match is None and "vehicles" in data:
         return int(data["vehicles"])
     if match is None:
-        raise InputError("name", f"cannot tell the number of vehicles of {name!r} (no -k<N> in the "
-                         "name, no 'No of trucks' in COMMENT, no VEHICLES field)")
+        raise InputError(
+            "name",
+            f"cannot tell the number of vehicles of {name!r} (no -k<N> in the "
+            "name, no 'No of trucks' in COMMENT, no VEHICLES field)",
+        )
     k = int(match.group(1))
     if k < 1:
         raise InputError("name", f"{name!r} has {k} vehicles")
@@ -123,8 +128,10 @@ def import_vrplib(path: str | os.PathLike, *, name: str | None = None) -> Instan
     # a truncated file (a section cut short) must not import as a smaller instance
     for section, rows in (("NODE_COORD_SECTION", len(coords)), ("DEMAND_SECTION", len(demand))):
         if rows != dim:
-            raise InputError("DIMENSION", f"{p.name}: DIMENSION is {dim} but {section} has {rows} nodes "
-                             "(a truncated or inconsistent file)")
+            raise InputError(
+                "DIMENSION",
+                f"{p.name}: DIMENSION is {dim} but {section} has {rows} nodes (a truncated or inconsistent file)",
+            )
     if coords.ndim != 2 or coords.shape[1] != 2 or len(demand) != len(coords):
         raise InputError("NODE_COORD_SECTION", f"expected {len(demand)} 2-D coordinates, got shape {coords.shape}")
     if not 0 <= depot < dim:
@@ -139,18 +146,30 @@ def import_vrplib(path: str | os.PathLike, *, name: str | None = None) -> Instan
     d = np.floor(np.sqrt(((coords[:, None] - coords[None]) ** 2).sum(-1)) + 0.5)
     reward = reward_bound(d, depot, k) + 1.0
     if reward > MAX_MAGNITUDE:  # name the cause, not the derived field (tasks[0].reward)
-        raise InputError("NODE_COORD_SECTION", f"{p.name}: the coordinates span too far: the full-service "
-                         f"reward R = {reward:g} (module docstring) is beyond the limit of {MAX_MAGNITUDE:g} "
-                         "on magnitudes (FORMATS.md)")
+        raise InputError(
+            "NODE_COORD_SECTION",
+            f"{p.name}: the coordinates span too far: the full-service "
+            f"reward R = {reward:g} (module docstring) is beyond the limit of {MAX_MAGNITUDE:g} "
+            "on magnitudes (FORMATS.md)",
+        )
     n = len(customers)
     return Instance(
-        name=name, resources=("load",),
-        width=max(float(coords[:, 0].max()), 1.0), height=max(float(coords[:, 1].max()), 1.0),
-        robot_ids=tuple(f"A{i}" for i in range(k)), robot_pos=np.repeat(coords[[depot]], k, axis=0),
-        capacity=np.full((k, 1), capacity), activation_cost=np.zeros(k),
-        task_ids=tuple(f"T{j}" for j in range(n)), task_pos=coords[customers],
-        demand=demand[customers].reshape(n, 1), reward=np.full(n, reward),
-        distance_rounding="nint", return_to_start=True, speed=1.0)
+        name=name,
+        resources=("load",),
+        width=max(float(coords[:, 0].max()), 1.0),
+        height=max(float(coords[:, 1].max()), 1.0),
+        robot_ids=tuple(f"A{i}" for i in range(k)),
+        robot_pos=np.repeat(coords[[depot]], k, axis=0),
+        capacity=np.full((k, 1), capacity),
+        activation_cost=np.zeros(k),
+        task_ids=tuple(f"T{j}" for j in range(n)),
+        task_pos=coords[customers],
+        demand=demand[customers].reshape(n, 1),
+        reward=np.full(n, reward),
+        distance_rounding="nint",
+        return_to_start=True,
+        speed=1.0,
+    )
 
 
 def read_vrplib_solution(path: str | os.PathLike) -> tuple[list[list[int]], float]:
@@ -203,8 +222,10 @@ def _check_file_name(name: str, out: Path, source: str | os.PathLike) -> None:
         if target.parent != base:
             bad = "resolves outside the output folder"
     if bad is not None:
-        raise InputError("NAME", f"{source}: instance name {name!r} {bad}; it names the output "
-                         "file, so it must be a plain file name"[:300])
+        raise InputError(
+            "NAME",
+            f"{source}: instance name {name!r} {bad}; it names the output file, so it must be a plain file name"[:300],
+        )
 
 
 def import_set(paths: list[str | os.PathLike], out_dir: str | os.PathLike) -> dict[str, Any]:
@@ -228,18 +249,35 @@ def import_set(paths: list[str | os.PathLike], out_dir: str | os.PathLike) -> di
             routes, cost = read_vrplib_solution(sol)
             ev = evaluate(inst, solution_plan(inst, routes))
             if not ev.feasible or ev.tasks_served != inst.n or abs(ev.distance - cost) > 1e-9:
-                raise InputError(str(sol), f"published routes do not check out (feasible={ev.feasible}, "
-                                 f"served {ev.tasks_served}/{inst.n}, distance {ev.distance:g} vs Cost {cost:g})")
-            best[inst.name] = {"objective": ev.objective, "source": "CVRPLIB published optimum",
-                               "distance": ev.distance}
+                raise InputError(
+                    str(sol),
+                    f"published routes do not check out (feasible={ev.feasible}, "
+                    f"served {ev.tasks_served}/{inst.n}, distance {ev.distance:g} vs Cost {cost:g})",
+                )
+            best[inst.name] = {
+                "objective": ev.objective,
+                "source": "CVRPLIB published optimum",
+                "distance": ev.distance,
+            }
         text = dumps(inst.to_dict())
         texts[f"{inst.name}.json"] = text
-        entries.append({"file": f"{inst.name}.json", "sha256": hashlib.sha256(text.encode()).hexdigest(),
-                        "name": inst.name, "source": Path(path).name, "n": inst.n, "m": inst.m, "k": inst.k})
-    manifest = {"format": "mrta-manifest/1", "family": "cvrplib",
-                "parameters": [{"source": "VRPLIB import (mrta_opt.vrplib_import)",
-                                "files": [e["source"] for e in entries]}],
-                "instances": entries}
+        entries.append(
+            {
+                "file": f"{inst.name}.json",
+                "sha256": hashlib.sha256(text.encode()).hexdigest(),
+                "name": inst.name,
+                "source": Path(path).name,
+                "n": inst.n,
+                "m": inst.m,
+                "k": inst.k,
+            }
+        )
+    manifest = {
+        "format": "mrta-manifest/1",
+        "family": "cvrplib",
+        "parameters": [{"source": "VRPLIB import (mrta_opt.vrplib_import)", "files": [e["source"] for e in entries]}],
+        "instances": entries,
+    }
     created = [out / f for f in [*texts, "best_known.json", "manifest.json"] if not (out / f).exists()]
     try:
         for file, text in texts.items():

@@ -56,8 +56,11 @@ def parse_only(text: str | None) -> tuple[str, ...]:
         return NAMES
     names = [x.strip() for x in text.split(",") if x.strip()]
     if not names:
-        raise InputError("--only", f"expected a comma-separated subset of {','.join(NAMES)}, got {text!r} "
-                                   "(leave --only out for every experiment)")
+        raise InputError(
+            "--only",
+            f"expected a comma-separated subset of {','.join(NAMES)}, got {text!r} "
+            "(leave --only out for every experiment)",
+        )
     bad = [x for x in names if x not in NAMES]
     if bad or not names:
         raise InputError("--only", f"unknown experiment {bad[0] if bad else text!r} (known: {', '.join(NAMES)})")
@@ -106,25 +109,25 @@ def check_report_folder(out: Path, budget: B.Budget, partial: bool) -> None:
         return
     marker = out / MARKER
     if not marker.is_file():
-        raise InputError("-o", f"{out} holds files this command did not make (no {MARKER}); name a new or empty "
-                               "folder")
+        raise InputError("-o", f"{out} holds files this command did not make (no {MARKER}); name a new or empty folder")
     try:
         made = json.loads(marker.read_text(encoding="utf-8")).get("budget")
     except (OSError, ValueError, AttributeError):
         raise InputError("-o", f"{marker} is not this command's marker (expected JSON with a budget)") from None
     if made != budget.name:
         what = "a partial report would mix budgets" if partial else "it would be replaced"
-        raise InputError("-o", f"{out} is a report of budget {made!r}, not {budget.name!r}: {what} (name another "
-                               "folder)")
+        raise InputError(
+            "-o", f"{out} is a report of budget {made!r}, not {budget.name!r}: {what} (name another folder)"
+        )
 
 
 def write_marker(out: Path, budget: B.Budget) -> None:
-    write_atomic(out / MARKER, json.dumps({"made_by": "python -m paper", "budget": budget.name})
-                 + "\n")
+    write_atomic(out / MARKER, json.dumps({"made_by": "python -m paper", "budget": budget.name}) + "\n")
 
 
-def table2_claims(budget: B.Budget, out: Path, jobs: int, from_tables: bool = False, root: Path = Path(".")
-                  ) -> list[C.Claim]:
+def table2_claims(
+    budget: B.Budget, out: Path, jobs: int, from_tables: bool = False, root: Path = Path(".")
+) -> list[C.Claim]:
     """Table 2 through :mod:`paper.table2` (``run`` then ``claim_rows``; with
     ``from_tables`` only ``claim_rows`` of the report's table2.json)."""
     try:
@@ -137,30 +140,51 @@ def table2_claims(budget: B.Budget, out: Path, jobs: int, from_tables: bool = Fa
         elif (out / "table2.json").is_file():  # table2.md from its own table (and ceiling.csv)
             from mrta_opt.io import read_json
             from paper.table2 import render
+
             write_atomic(out / "table2.md", render.markdown(read_json(out / "table2.json"), out) + "\n")
         rows = table2.claim_rows(out)
     except Exception as exc:  # reported as a row: the rest of the report still gets built
-        return [C.Claim("T2", "Table 2", "Table 2 comparison", "Table 2",
-                        reason=f"table2 failed: {type(exc).__name__}: {str(exc)[:200]}")]
+        return [
+            C.Claim(
+                "T2",
+                "Table 2",
+                "Table 2 comparison",
+                "Table 2",
+                reason=f"table2 failed: {type(exc).__name__}: {str(exc)[:200]}",
+            )
+        ]
     claims: list[C.Claim] = []
     for i, r in enumerate(rows, 1):
         c = C.from_dict(r)
         c.id, c.figure = c.id or f"T2.{i}", c.figure or "Table 2"
-        c.budget = c.budget or (f"budget {budget.name}: Env A arms {budget.episodes_of('table2-A')} episodes, Env B "
-                                f"{budget.episodes_of('table2-B')} (paper: 1000), {len(budget.seeds)} seeds; "
-                                "table2.md")
+        c.budget = c.budget or (
+            f"budget {budget.name}: Env A arms {budget.episodes_of('table2-A')} episodes, Env B "
+            f"{budget.episodes_of('table2-B')} (paper: 1000), {len(budget.seeds)} seeds; "
+            "table2.md"
+        )
         claims.append(c)
     from paper import ceiling
+
     row = ceiling.claim_row(out)  # the distance-blind ceiling (issue 21), from ceiling.csv when present
     if row is not None:
         claims.append(C.from_dict(row))
     from paper import readings
+
     claims += [C.from_dict(r) for r in readings.claim_rows(out)]  # the readings (issue 21), from readings.csv
     return claims
 
 
-def build_report(budget: B.Budget, out: Path, only: tuple[str, ...], jobs: int, *, command: str,
-                 train_wall: float | None, from_tables: bool = False, root: Path = Path(".")) -> list[C.Claim]:
+def build_report(
+    budget: B.Budget,
+    out: Path,
+    only: tuple[str, ...],
+    jobs: int,
+    *,
+    command: str,
+    train_wall: float | None,
+    from_tables: bool = False,
+    root: Path = Path("."),
+) -> list[C.Claim]:
     """The report of ``only`` in ``out``; a partial one (``only`` not every experiment) keeps the
     other experiments' claims of the report already there. ``from_tables``: figures, tables and
     claims from the report's own CSVs and table2.json (no training runs needed; README.md is
@@ -186,13 +210,17 @@ def build_report(budget: B.Budget, out: Path, only: tuple[str, ...], jobs: int, 
     kept = len(claims) - len(new)
     rs = queue(budget, NAMES)
     status = {r.key: R.status(r, budget.runs_dir) for r in rs}
-    runs_text = (f"Training runs: {sum(s == 'done' for s in status.values())} of {len(status)} done; details in "
-                 "README.md." if not from_tables else
-                 "Rebuilt from the report's own tables (curves.csv, final.csv, table2.json): the training runs "
-                 "are not in git; README.md describes them.")
-    header = (f"Built by `{command}` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; budget "
-              f"**{budget.name}** ({budget.note}). {runs_text}"
-              + (f" {kept} rows of other experiments kept from the report already here." if kept else ""))
+    runs_text = (
+        f"Training runs: {sum(s == 'done' for s in status.values())} of {len(status)} done; details in README.md."
+        if not from_tables
+        else "Rebuilt from the report's own tables (curves.csv, final.csv, table2.json): the training runs "
+        "are not in git; README.md describes them."
+    )
+    header = (
+        f"Built by `{command}` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; budget "
+        f"**{budget.name}** ({budget.note}). {runs_text}"
+        + (f" {kept} rows of other experiments kept from the report already here." if kept else "")
+    )
     C.write(out, claims, header=header, smoke=budget.smoke)
     if not from_tables:
         write_readme(out, budget, only, rs, status, command=command, train_wall=train_wall, report_walls=walls)
@@ -224,8 +252,10 @@ def _queue_span(log: Path) -> str:
     starts = [ln.split()[0] for ln in lines if " queue: " in ln]
     if not lines or not starts:
         return "No training queue log."
-    return (f"Training queue (`{log.name}`): {len(starts)} invocations, first {starts[0]}, last line "
-            f"{lines[-1].split()[0]}.")
+    return (
+        f"Training queue (`{log.name}`): {len(starts)} invocations, first {starts[0]}, last line "
+        f"{lines[-1].split()[0]}."
+    )
 
 
 def _rates(rs: list[R.Run], runs_dir: str, walls: dict[str, float]) -> list[str]:
@@ -265,38 +295,78 @@ NOTES = (
 )
 
 
-def write_readme(out: Path, budget: B.Budget, only, rs: list[R.Run], status: dict[str, str], *, command: str,
-                 train_wall: float | None, report_walls: dict[str, float]) -> None:
+def write_readme(
+    out: Path,
+    budget: B.Budget,
+    only,
+    rs: list[R.Run],
+    status: dict[str, str],
+    *,
+    command: str,
+    train_wall: float | None,
+    report_walls: dict[str, float],
+) -> None:
     walls = _run_walls(rs, budget.runs_dir)
-    lines = ["# The paper's experiments, reproduced on this machine", "",
-             f"Built by `{command}` (UTC {time.strftime('%Y-%m-%d %H:%M', time.gmtime())}).", "",
-             "Rebuild (resumable: finished runs and curve points are skipped):", "",
-             "```bash", f".venv/bin/python -m paper all --budget {budget.name} -o {out} --jobs 2", "```",
-             "", "`claims.md` opens with the verdict counts and has one short row per claim (its numbers, reason and "
-             "budget in `claims-detail.md`); each experiment's folder has its figure (PNG and PDF), `curves.csv`, "
-             "`final.csv`, `summary.csv` and `table.md`.", "",
-             "## What each experiment is", "", *NOTES, "",
-             "## Budget", "", f"**{budget.name}**: {budget.note}.", "",
-             "| experiment | episodes per run | paper |", "|---|---|---|"]
+    lines = [
+        "# The paper's experiments, reproduced on this machine",
+        "",
+        f"Built by `{command}` (UTC {time.strftime('%Y-%m-%d %H:%M', time.gmtime())}).",
+        "",
+        "Rebuild (resumable: finished runs and curve points are skipped):",
+        "",
+        "```bash",
+        f".venv/bin/python -m paper all --budget {budget.name} -o {out} --jobs 2",
+        "```",
+        "",
+        "`claims.md` opens with the verdict counts and has one short row per claim (its numbers, reason and "
+        "budget in `claims-detail.md`); each experiment's folder has its figure (PNG and PDF), `curves.csv`, "
+        "`final.csv`, `summary.csv` and `table.md`.",
+        "",
+        "## What each experiment is",
+        "",
+        *NOTES,
+        "",
+        "## Budget",
+        "",
+        f"**{budget.name}**: {budget.note}.",
+        "",
+        "| experiment | episodes per run | paper |",
+        "|---|---|---|",
+    ]
     for e in B.EXPERIMENTS:
         lines.append(f"| {e} | {budget.episodes_of(e)} | 1000 |")
-    lines += [f"| fig10 fine-tuning | {budget.finetune_episodes} | 200–300 |", "",
-              f"Training seeds per arm: {list(budget.seeds)}; held-out instances: seeds 0–"
-              f"{budget.eval_instances - 1} of each family (Env A), 0–{budget.eval_instances_dynamic - 1} (Env B); "
-              f"curve points every episodes/{budget.curve_points}; sizes: "
-              f"{dict(budget.sizes) or 'the families own'}; config overrides: {dict(budget.overrides) or 'none'}.", "",
-              "## Machine", "",
-              f"{platform.platform()}, Python {platform.python_version()}, {os.cpu_count()} CPU cores shared with "
-              "other work; torch 1 thread per run, runs in parallel processes (`--jobs`).", ""]
+    lines += [
+        f"| fig10 fine-tuning | {budget.finetune_episodes} | 200–300 |",
+        "",
+        f"Training seeds per arm: {list(budget.seeds)}; held-out instances: seeds 0–"
+        f"{budget.eval_instances - 1} of each family (Env A), 0–{budget.eval_instances_dynamic - 1} (Env B); "
+        f"curve points every episodes/{budget.curve_points}; sizes: "
+        f"{dict(budget.sizes) or 'the families own'}; config overrides: {dict(budget.overrides) or 'none'}.",
+        "",
+        "## Machine",
+        "",
+        f"{platform.platform()}, Python {platform.python_version()}, {os.cpu_count()} CPU cores shared with "
+        "other work; torch 1 thread per run, runs in parallel processes (`--jobs`).",
+        "",
+    ]
     if train_wall is not None:
         lines.append(f"Training queue wall time in this invocation: {train_wall:.0f} s.")
     lines.append(_queue_span(Path(budget.runs_dir) / "queue.log"))
-    lines += ["Report build time per experiment (s): " + ", ".join(f"{k} {v:.0f}" for k, v in report_walls.items()),
-              "", "Training throughput measured in these runs (episodes per second of a run's own training wall "
-              "time, one torch thread, two runs at once beside other work on the 2 cores):", "",
-              "| experiment | arm (family, env) | episodes/s | runs |", "|---|---|---|---|",
-              *_rates(rs, budget.runs_dir, walls),
-              "", "## Runs", "", "| run | status | training wall s |", "|---|---|---|"]
+    lines += [
+        "Report build time per experiment (s): " + ", ".join(f"{k} {v:.0f}" for k, v in report_walls.items()),
+        "",
+        "Training throughput measured in these runs (episodes per second of a run's own training wall "
+        "time, one torch thread, two runs at once beside other work on the 2 cores):",
+        "",
+        "| experiment | arm (family, env) | episodes/s | runs |",
+        "|---|---|---|---|",
+        *_rates(rs, budget.runs_dir, walls),
+        "",
+        "## Runs",
+        "",
+        "| run | status | training wall s |",
+        "|---|---|---|",
+    ]
     for r in rs:
         w = walls.get(r.key)
         lines.append(f"| {r.key} | {status[r.key]} | {'' if w is None else f'{w:.0f}'} |")
@@ -307,28 +377,42 @@ def main(argv: list[str] | None = None) -> int:
     args_in = sys.argv[1:] if argv is None else argv
     if args_in[:1] == ["ceiling"]:  # the distance-blind ceiling: no training, no budget
         from paper import ceiling
+
         return ceiling.main(args_in[1:])
     if args_in[:1] == ["readings"]:  # the paper's readings as trained variants (paper/readings.py)
         from paper import readings
+
         return readings.main(args_in[1:])
     if args_in[:1] == ["envb"]:  # Env B at the paper's 1000 episodes, evaluated (paper/envb.py)
         from paper import envb
+
         return envb.main(args_in[1:])
     ap = argparse.ArgumentParser(prog="python -m paper", description=__doc__.splitlines()[0])
     ap.add_argument("action", choices=("all", "train", "report"))
     ap.add_argument("--budget", default="tiny", help=f"one of {', '.join(B.BUDGETS)}")
-    ap.add_argument("-o", "--out", default=None,
-                    help="report folder: new, empty or an earlier report of this command (default: the budget's "
-                         "report_dir; tiny: runs/paper-tiny/report, full: reports/paper)")
+    ap.add_argument(
+        "-o",
+        "--out",
+        default=None,
+        help="report folder: new, empty or an earlier report of this command (default: the budget's "
+        "report_dir; tiny: runs/paper-tiny/report, full: reports/paper)",
+    )
     ap.add_argument("--jobs", type=int, default=1, help="runs trained at once (processes, 1 torch thread each)")
     ap.add_argument("--only", default=None, help=f"comma-separated subset of {','.join(NAMES)}")
-    ap.add_argument("--arms", default=None,
-                    help="comma-separated run-key prefixes kept from the queue (e.g. table2-B,fig8/global)")
+    ap.add_argument(
+        "--arms", default=None, help="comma-separated run-key prefixes kept from the queue (e.g. table2-B,fig8/global)"
+    )
     ap.add_argument("--runs", default=None, help="training runs folder (default: the budget's runs_dir)")
-    ap.add_argument("--root", default=".",
-                    help="the checkout Table 2 reads instances/ and reports/full from (default: the current directory)")
-    ap.add_argument("--from-tables", action="store_true",
-                    help="report only: rebuild figures and claims from the report's own CSVs and table2.json")
+    ap.add_argument(
+        "--root",
+        default=".",
+        help="the checkout Table 2 reads instances/ and reports/full from (default: the current directory)",
+    )
+    ap.add_argument(
+        "--from-tables",
+        action="store_true",
+        help="report only: rebuild figures and claims from the report's own CSVs and table2.json",
+    )
     args = ap.parse_args(argv)
     try:
         budget = B.get(args.budget)
@@ -347,8 +431,10 @@ def main(argv: list[str] | None = None) -> int:
             raise InputError("-o", "expected a folder, got ''")
         check_folder(Path(budget.runs_dir), "--runs")
         if not args.root or not Path(args.root).is_dir():
-            raise InputError("--root", f"expected the checkout's folder, got {args.root!r}"
-                             + ("" if not args.root else " (not a folder)"))
+            raise InputError(
+                "--root",
+                f"expected the checkout's folder, got {args.root!r}" + ("" if not args.root else " (not a folder)"),
+            )
         if args.action in ("all", "report"):
             check_report_folder(out, budget, partial=set(only) != set(NAMES))
             if args.from_tables and not (out / MARKER).is_file():
@@ -356,29 +442,43 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    command = "python -m paper " + " ".join(shlex.quote(a) for a in (argv if argv is not None
-                                                                                  else sys.argv[1:]))
+    command = "python -m paper " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     train_wall = None
     failed: list[str] = []
     if args.action in ("all", "train"):
         t0 = time.perf_counter()
-        res = R.run_queue(filter_arms(queue(budget, only), arms), budget.runs_dir, jobs=args.jobs,
-                          log=Path(budget.runs_dir) / "queue.log", echo=lambda s: print(s, file=sys.stderr, flush=True))
+        res = R.run_queue(
+            filter_arms(queue(budget, only), arms),
+            budget.runs_dir,
+            jobs=args.jobs,
+            log=Path(budget.runs_dir) / "queue.log",
+            echo=lambda s: print(s, file=sys.stderr, flush=True),
+        )
         train_wall = time.perf_counter() - t0
         failed = [k for k, v in res.items() if not v.get("ok")]
         print(f"training queue: {len(res)} runs, {len(failed)} failed, {train_wall:.0f} s", file=sys.stderr)
     if args.action in ("all", "report"):
         try:
-            claims = build_report(budget, out, only, args.jobs, command=command, train_wall=train_wall,
-                                  from_tables=args.from_tables, root=Path(args.root))
+            claims = build_report(
+                budget,
+                out,
+                only,
+                args.jobs,
+                command=command,
+                train_wall=train_wall,
+                from_tables=args.from_tables,
+                root=Path(args.root),
+            )
         except InputError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
-        print(f"{out}/claims.md: {len(claims)} claims ("
-              f"{', '.join(f'{k} {v}' for k, v in C.counts(claims).items())})")
+        print(f"{out}/claims.md: {len(claims)} claims ({', '.join(f'{k} {v}' for k, v in C.counts(claims).items())})")
     if failed:
-        print(f"error: {len(failed)} training runs failed: {', '.join(failed)} (details in "
-              f"{Path(budget.runs_dir) / 'queue.log'})", file=sys.stderr)
+        print(
+            f"error: {len(failed)} training runs failed: {', '.join(failed)} (details in "
+            f"{Path(budget.runs_dir) / 'queue.log'})",
+            file=sys.stderr,
+        )
         return 1
     return 0
 

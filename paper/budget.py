@@ -75,17 +75,31 @@ class Budget:
 
 #: CI: every experiment end to end in well under two minutes on 2 cores.
 TINY = Budget(
-    name="tiny", seeds=(0, 1), default_episodes=3, finetune_episodes=2, curve_points=1, zero_point=False,
+    name="tiny",
+    seeds=(0, 1),
+    default_episodes=3,
+    finetune_episodes=2,
+    curve_points=1,
+    zero_point=False,
     eval_instances=1,
     eval_instances_dynamic=1,
-    sizes={"paper-table2": (6, 3), "paper-table2-dynamic": (6, 3), "paper-table2-tied": (6, 3),
-           "paper-idealized": (10, 5), "limited-robots": (8, 2), "paper-static": (8, 3), "paper-dynamic": (6, 3)},
-    overrides={"hidden": 8, "batch_size": 2, "buffer_size": 16, "selection_buffer_size": 64,
-               "updates_per_episode": 1},
-    optimum_time_limit=5.0, runs_dir="runs/paper-tiny", report_dir="runs/paper-tiny/report",
+    sizes={
+        "paper-table2": (6, 3),
+        "paper-table2-dynamic": (6, 3),
+        "paper-table2-tied": (6, 3),
+        "paper-idealized": (10, 5),
+        "limited-robots": (8, 2),
+        "paper-static": (8, 3),
+        "paper-dynamic": (6, 3),
+    },
+    overrides={"hidden": 8, "batch_size": 2, "buffer_size": 16, "selection_buffer_size": 64, "updates_per_episode": 1},
+    optimum_time_limit=5.0,
+    runs_dir="runs/paper-tiny",
+    report_dir="runs/paper-tiny/report",
     smoke=True,
     note="CI smoke budget: 3 episodes, 2 seeds, 1 held-out instance, tiny networks and instances; "
-         "numbers mean nothing, the pipeline is what is tested")
+    "numbers mean nothing, the pipeline is what is tested",
+)
 
 #: What 2 shared cores afforded between 10:28 and 12:15 UTC with --jobs 2, in four passes of one
 #: queue. Pass 1 was sized from throughput measured with the batched trainer (envs_per_step =
@@ -100,29 +114,47 @@ TINY = Budget(
 #: source and from-scratch runs to 400 and, from the extended sources, redid its fine-tuning
 #: runs with 200 episodes. Env B episodes have 10-30 allocation rounds each.
 FULL = Budget(
-    name="full", seeds=(0, 1, 2),
+    name="full",
+    seeds=(0, 1, 2),
     episodes={"table2-A": 1000, "table2-B": 100, "fig6": 1000, "fig7": 600, "fig9": 500, "fig10": 400, "fig8": 120},
-    default_episodes=250, finetune_episodes=200, curve_points=10, eval_instances=10, eval_instances_dynamic=5,
+    default_episodes=250,
+    finetune_episodes=200,
+    curve_points=10,
+    eval_instances=10,
+    eval_instances_dynamic=5,
     optimum_time_limit=60.0,
     note="what 2 shared cores afforded in about 105 minutes (--jobs 2): Table 2's Env A arms and Fig. 6 the "
-         "paper's 1000 episodes, Fig. 7 600, Fig. 9 500, Fig. 10 400 (fine-tuning 200), Env B 100-120 per run")
+    "paper's 1000 episodes, Fig. 7 600, Fig. 9 500, Fig. 10 400 (fine-tuning 200), Env B 100-120 per run",
+)
 
 #: The paper's budget (Table 1: 1000 episodes; seeds not stated). Not run here.
 PAPER = Budget(
-    name="paper", seeds=(0, 1, 2, 3, 4), default_episodes=1000, finetune_episodes=300, curve_points=20,
-    eval_instances=10, eval_instances_dynamic=10, optimum_time_limit=600.0, runs_dir="runs/paper-paper",
+    name="paper",
+    seeds=(0, 1, 2, 3, 4),
+    default_episodes=1000,
+    finetune_episodes=300,
+    curve_points=20,
+    eval_instances=10,
+    eval_instances_dynamic=10,
+    optimum_time_limit=600.0,
+    runs_dir="runs/paper-paper",
     report_dir="runs/paper-paper/report",
-    note="the paper's Table 1 (1000 episodes); documented, not run on this machine")
+    note="the paper's Table 1 (1000 episodes); documented, not run on this machine",
+)
 
 #: Issue 21's Env B at the paper's 1000 episodes: Table 2's Env B arms and Fig. 8's (run with
 #: ``--only table2,fig8 --arms table2-B,fig8``) and Fig. 10 in Env B (``--only fig10-B``, fine-tuning
 #: 300 episodes); the rest as ``full``. Its own runs and report
 #: folders, so the committed ``full`` report is not mixed with it.
 ENVB = FULL.replace(
-    name="envb", episodes={**FULL.episodes, "table2-B": 1000, "fig8": 1000, "fig10-B": 1000}, finetune_episodes=300,
-    runs_dir="runs/paper-envb", report_dir="reports/paper-envb",
+    name="envb",
+    episodes={**FULL.episodes, "table2-B": 1000, "fig8": 1000, "fig10-B": 1000},
+    finetune_episodes=300,
+    runs_dir="runs/paper-envb",
+    report_dir="reports/paper-envb",
     note="Env B at the paper's 1000 episodes (Table 2's Env B arms, Fig. 8), 3 seeds, 5 held-out episodes; "
-         "resumable, trained in the background on 2 shared cores")
+    "resumable, trained in the background on 2 shared cores",
+)
 
 BUDGETS = {b.name: b for b in (TINY, FULL, ENVB, PAPER)}
 

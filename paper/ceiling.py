@@ -57,8 +57,10 @@ from mrta_opt.solvers.symmetry import robot_classes
 from mrta_opt.tolerances import CAPACITY_TOL
 
 #: The families the report covers: (name, instance folder, store holding its references).
-FAMILIES = (("paper-table2", "instances/paper-table2", "reports/paper/table2.sqlite.gz"),
-            ("paper-static", "instances/paper-static", "reports/full/results.sqlite"))
+FAMILIES = (
+    ("paper-table2", "instances/paper-table2", "reports/paper/table2.sqlite.gz"),
+    ("paper-static", "instances/paper-static", "reports/full/results.sqlite"),
+)
 #: The paper's Table 2 Env A total return of the three-layer policy (paper-table2 is calibrated to it).
 PAPER_TOTAL = 263.5
 
@@ -110,8 +112,12 @@ def _solve(model: hi.Model, p: CeilingParams) -> tuple[np.ndarray, float, str, f
     if h.getInfo().primal_solution_status != 2:
         raise RuntimeError(f"HiGHS found no allocation ({status})")
     info = h.getInfo()
-    return np.asarray(h.getSolution().col_value), float(info.objective_function_value), status, \
-        float(info.mip_dual_bound)
+    return (
+        np.asarray(h.getSolution().col_value),
+        float(info.objective_function_value),
+        status,
+        float(info.mip_dual_bound),
+    )
 
 
 def _allocation_model(instance: Instance) -> tuple[hi.Model, np.ndarray, np.ndarray]:
@@ -135,8 +141,9 @@ def _sets(values: np.ndarray, x: np.ndarray) -> tuple[tuple[int, ...], ...]:
     return tuple(tuple(int(j) for j in np.flatnonzero(values[x[i]] > 0.5)) for i in range(x.shape[0]))
 
 
-def eq13_optimal_allocation(instance: Instance, params: CeilingParams | None = None,
-                            sets: TaskSets | None = None) -> Allocation:
+def eq13_optimal_allocation(
+    instance: Instance, params: CeilingParams | None = None, sets: TaskSets | None = None
+) -> Allocation:
     """An allocation maximising the training reward of eq. 12–13, ``Σ_i (Σ_{j∈a_i} r_j − c_i)``
     over used robots, subject to capacity in every resource and each task at most once (a MILP
     on HiGHS, :class:`mrta_opt.solvers.milp.highs.Model`). Of the many optima, the one HiGHS
@@ -187,8 +194,16 @@ class PathLengths:
         return float(self.mean[min(k, len(self.mean) - 1)])
 
 
-def expected_path_lengths(width: float, height: float, k_max: int, *, closed: bool = False, rounding: str = "none",
-                          samples: int = 2000, seed: int = 0) -> PathLengths:
+def expected_path_lengths(
+    width: float,
+    height: float,
+    k_max: int,
+    *,
+    closed: bool = False,
+    rounding: str = "none",
+    samples: int = 2000,
+    seed: int = 0,
+) -> PathLengths:
     """Monte Carlo estimate of L(0..k_max). Each sample draws a start and ``k_max`` tasks
     uniformly on the map (``np.random.default_rng(seed)``), runs Held–Karp once and reads the
     shortest path through its first k tasks for every k, so L is estimated on common samples
@@ -212,12 +227,23 @@ def expected_path_lengths(width: float, height: float, k_max: int, *, closed: bo
 def path_lengths_for(instance: Instance, p: CeilingParams | None = None, k_max: int | None = None) -> PathLengths:
     p = p or CeilingParams()
     k = min(max_tasks(instance) if k_max is None else k_max, p.k_cap, held_karp.MAX_TASKS)
-    return expected_path_lengths(instance.width, instance.height, k, closed=instance.return_to_start,
-                                 rounding=instance.distance_rounding, samples=p.samples, seed=p.seed)
+    return expected_path_lengths(
+        instance.width,
+        instance.height,
+        k,
+        closed=instance.return_to_start,
+        rounding=instance.distance_rounding,
+        samples=p.samples,
+        seed=p.seed,
+    )
 
 
-def best_distance_blind_allocation(instance: Instance, lengths: PathLengths | None = None,
-                                   params: CeilingParams | None = None, sets: TaskSets | None = None) -> Allocation:
+def best_distance_blind_allocation(
+    instance: Instance,
+    lengths: PathLengths | None = None,
+    params: CeilingParams | None = None,
+    sets: TaskSets | None = None,
+) -> Allocation:
     """The best allocation, in expectation, of an allocator that never sees a position.
 
     Definition. A position-blind allocator sees demands, rewards, capacities, activation costs
@@ -263,8 +289,9 @@ def ordered_routes(instance: Instance, sets: Sequence[Sequence[int]]) -> list[li
         if len(t) == 0:
             routes.append([])
             continue
-        seq = held_karp.shortest_path(instance.robot_task_dist[i, t], instance.task_task_dist[np.ix_(t, t)],
-                                      closed=instance.return_to_start)
+        seq = held_karp.shortest_path(
+            instance.robot_task_dist[i, t], instance.task_task_dist[np.ix_(t, t)], closed=instance.return_to_start
+        )
         routes.append([int(t[q]) for q in seq])
     return routes
 
@@ -298,8 +325,9 @@ class TaskSets:
     def size(self) -> np.ndarray:
         return self.member.sum(1)
 
-    def packing(self, instance: Instance, value: np.ndarray, p: CeilingParams, at_least: float | None = None
-                ) -> Allocation | None:
+    def packing(
+        self, instance: Instance, value: np.ndarray, p: CeilingParams, at_least: float | None = None
+    ) -> Allocation | None:
         """max Σ value_c z_c over packings (each task at most once, at most |class| sets per
         class; ``at_least``: and Σ v13_c z_c >= it − 1e-6), on HiGHS
         (:func:`mrta_opt.solvers.milp.packing.packing_model`). None when HiGHS finds no solution."""
@@ -307,8 +335,9 @@ class TaskSets:
         mp = MilpParams(threads=1, mip_rel_gap=p.mip_rel_gap, mip_abs_gap=p.mip_abs_gap)
         h = packing_model(mp, p.seed, value, self.member, self.klass, limit, integer=True)
         if at_least is not None:
-            h.addRow(at_least - 1e-6, highspy.kHighsInf, len(self.v13), np.arange(len(self.v13), dtype=np.int32),
-                     self.v13)
+            h.addRow(
+                at_least - 1e-6, highspy.kHighsInf, len(self.v13), np.arange(len(self.v13), dtype=np.int32), self.v13
+            )
         h.setOptionValue("time_limit", float(p.time_limit))
         h.run()
         status = h.modelStatusToString(h.getModelStatus())
@@ -349,8 +378,9 @@ def task_sets(instance: Instance, params: CeilingParams | None = None) -> TaskSe
     return TaskSets(member, np.array(v13), np.array(length), np.array(klass, dtype=np.int64), classes)
 
 
-def eq13_worst_case(instance: Instance, target: float, params: CeilingParams | None = None,
-                    sets: TaskSets | None = None) -> Allocation | None:
+def eq13_worst_case(
+    instance: Instance, target: float, params: CeilingParams | None = None, sets: TaskSets | None = None
+) -> Allocation | None:
     """The eq.-13-optimal allocation of lowest eq. 4 (as :func:`eq13_best_case`, minimising):
     with the best case it brackets every tie-break, HiGHS's included. ``milp_value`` is minus
     its eq. 4."""
@@ -361,8 +391,9 @@ def eq13_worst_case(instance: Instance, target: float, params: CeilingParams | N
     return ts.packing(instance, -(ts.v13 - instance.distance_cost * ts.length), p, at_least=target)
 
 
-def eq13_best_case(instance: Instance, target: float, params: CeilingParams | None = None,
-                   sets: TaskSets | None = None) -> Allocation | None:
+def eq13_best_case(
+    instance: Instance, target: float, params: CeilingParams | None = None, sets: TaskSets | None = None
+) -> Allocation | None:
     """The eq.-13-optimal allocation of highest eq. 4 (lexicographic second stage): set packing
     over :func:`task_sets` with their shortest paths, maximising eq. 4 subject to eq. 13 >=
     ``target`` − 1e-6. None when the task sets are too many to enumerate."""
@@ -377,6 +408,7 @@ def eq13_best_case(instance: Instance, target: float, params: CeilingParams | No
 
 def _route_length(instance: Instance, robot: int, route: Sequence[int]) -> float:
     from mrta_opt.evaluator import route_length
+
     return route_length(instance, robot, route)
 
 
@@ -412,19 +444,39 @@ def references(store_path: Path) -> dict[str, Reference]:
     out = {}
     for sha, ref in refs.items():
         proven = ref.kind in ("certified", "proven")
-        out[ref.name] = Reference(ref.kind, ref.value if proven else None, best.get(sha),
-                                  ref.value if ref.value is not None else None)
+        out[ref.name] = Reference(
+            ref.kind, ref.value if proven else None, best.get(sha), ref.value if ref.value is not None else None
+        )
     return out
 
 
 # ------------------------------------------------------------------ the family table
-COLUMNS = ("family", "instance", "n", "m", "eq13_reward", "eq13_bound", "eq13_status", "eq13_neutral",
-           "eq13_best_case", "eq13_worst_case", "blind_expected", "blind_status", "blind", "blind_largest_set",
-           "k_cap", "reference_kind", "optimum", "best_known", "upper_bound")
+COLUMNS = (
+    "family",
+    "instance",
+    "n",
+    "m",
+    "eq13_reward",
+    "eq13_bound",
+    "eq13_status",
+    "eq13_neutral",
+    "eq13_best_case",
+    "eq13_worst_case",
+    "blind_expected",
+    "blind_status",
+    "blind",
+    "blind_largest_set",
+    "k_cap",
+    "reference_kind",
+    "optimum",
+    "best_known",
+    "upper_bound",
+)
 
 
-def ceiling_rows(family: str, folder: Path, store: Path, p: CeilingParams,
-                 echo=lambda s: None) -> tuple[list[dict[str, Any]], PathLengths]:
+def ceiling_rows(
+    family: str, folder: Path, store: Path, p: CeilingParams, echo=lambda s: None
+) -> tuple[list[dict[str, Any]], PathLengths]:
     files = sorted(f for f in folder.glob("*.json") if f.name not in ("manifest.json", "best_known.json"))
     insts = [Instance.load(f) for f in files]
     k_max = max(max_tasks(i) for i in insts)
@@ -433,8 +485,10 @@ def ceiling_rows(family: str, folder: Path, store: Path, p: CeilingParams,
         raise InputError(str(folder), f"instances on different maps / route rules: {sorted(shapes)}")
     t0 = time.perf_counter()
     lengths = path_lengths_for(insts[0], p, k_max)
-    echo(f"{family}: L(0..{len(lengths.mean) - 1}) from {p.samples} samples in {time.perf_counter() - t0:.0f} s "
-         f"(a robot may hold up to {k_max} tasks)")
+    echo(
+        f"{family}: L(0..{len(lengths.mean) - 1}) from {p.samples} samples in {time.perf_counter() - t0:.0f} s "
+        f"(a robot may hold up to {k_max} tasks)"
+    )
     refs = references(store)
     rows = []
     for inst in insts:
@@ -445,16 +499,29 @@ def ceiling_rows(family: str, folder: Path, store: Path, p: CeilingParams,
         worst = eq13_worst_case(inst, a13.milp_value, p, ts) if best is not None else None
         blind = best_distance_blind_allocation(inst, lengths, p, ts)
         ref = refs.get(inst.name)
-        rows.append({
-            "family": family, "instance": inst.name, "n": inst.n, "m": inst.m,
-            "eq13_reward": a13.milp_value, "eq13_bound": a13.bound, "eq13_status": a13.status,
-            "eq13_neutral": score(inst, a13.sets), "blind_status": blind.status,
-            "eq13_best_case": None if best is None else score(inst, best.sets),
-            "eq13_worst_case": None if worst is None else score(inst, worst.sets),
-            "blind_expected": blind.milp_value, "blind": score(inst, blind.sets),
-            "blind_largest_set": max(len(x) for x in blind.sets), "k_cap": len(lengths.mean) - 1,
-            "reference_kind": ref.kind if ref else "none", "optimum": ref.optimum if ref else None,
-            "best_known": ref.best_known if ref else None, "upper_bound": ref.upper if ref else None})
+        rows.append(
+            {
+                "family": family,
+                "instance": inst.name,
+                "n": inst.n,
+                "m": inst.m,
+                "eq13_reward": a13.milp_value,
+                "eq13_bound": a13.bound,
+                "eq13_status": a13.status,
+                "eq13_neutral": score(inst, a13.sets),
+                "blind_status": blind.status,
+                "eq13_best_case": None if best is None else score(inst, best.sets),
+                "eq13_worst_case": None if worst is None else score(inst, worst.sets),
+                "blind_expected": blind.milp_value,
+                "blind": score(inst, blind.sets),
+                "blind_largest_set": max(len(x) for x in blind.sets),
+                "k_cap": len(lengths.mean) - 1,
+                "reference_kind": ref.kind if ref else "none",
+                "optimum": ref.optimum if ref else None,
+                "best_known": ref.best_known if ref else None,
+                "upper_bound": ref.upper if ref else None,
+            }
+        )
         for tie in (best, worst):
             if tie is not None and not math.isclose(eq13_value(inst, tie.sets), a13.milp_value, abs_tol=1e-5):
                 raise RuntimeError(f"{inst.name}: a tie-break stage lost eq.-13 optimality")
@@ -468,8 +535,9 @@ def _cell(v: Any) -> str:
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
-def write_csvs(out: Path, rows: Sequence[Mapping[str, Any]], lengths: Mapping[str, PathLengths], p: CeilingParams
-               ) -> None:
+def write_csvs(
+    out: Path, rows: Sequence[Mapping[str, Any]], lengths: Mapping[str, PathLengths], p: CeilingParams
+) -> None:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
@@ -518,22 +586,37 @@ def summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     for fam in dict.fromkeys(r["family"] for r in rows):
         rs = [r for r in rows if r["family"] == fam]
         proven = sum(r.get("optimum") is not None for r in rs)
-        for key, label in (("eq13_neutral", "eq.-13-optimal allocation, optimal order (HiGHS's tie-break)"),
-                           ("eq13_best_case", "eq.-13-optimal allocation, best eq. 4 among the ties, optimal order"),
-                           ("eq13_worst_case", "eq.-13-optimal allocation, worst eq. 4 among the ties, optimal order"),
-                           ("blind", "best distance-blind allocation, optimal order (realised)"),
-                           ("blind_expected", "best distance-blind allocation: its expected value (the MILP's)"),
-                           ("best_known", "best known plan (stored runs)"),
-                           ("optimum", "exact optimum"), ("upper_bound", "reference (optimum, else upper bound)")):
+        for key, label in (
+            ("eq13_neutral", "eq.-13-optimal allocation, optimal order (HiGHS's tie-break)"),
+            ("eq13_best_case", "eq.-13-optimal allocation, best eq. 4 among the ties, optimal order"),
+            ("eq13_worst_case", "eq.-13-optimal allocation, worst eq. 4 among the ties, optimal order"),
+            ("blind", "best distance-blind allocation, optimal order (realised)"),
+            ("blind_expected", "best distance-blind allocation: its expected value (the MILP's)"),
+            ("best_known", "best known plan (stored runs)"),
+            ("optimum", "exact optimum"),
+            ("upper_bound", "reference (optimum, else upper bound)"),
+        ):
             vals = [r[key] for r in rs if r.get(key) is not None]
             pct = [100.0 * r[key] / _reference_of(r) for r in rs if r.get(key) is not None and _reference_of(r)]
             if not vals:
                 continue
             mean = statistics.fmean(vals)
             half = t975(len(vals) - 1) * statistics.stdev(vals) / math.sqrt(len(vals)) if len(vals) > 1 else math.nan
-            out.append({"family": fam, "key": key, "label": label, "count": len(vals), "mean": mean,
-                        "median": statistics.median(vals), "low": mean - half, "high": mean + half,
-                        "pct": statistics.fmean(pct) if pct else None, "proven": proven, "instances": len(rs)})
+            out.append(
+                {
+                    "family": fam,
+                    "key": key,
+                    "label": label,
+                    "count": len(vals),
+                    "mean": mean,
+                    "median": statistics.median(vals),
+                    "low": mean - half,
+                    "high": mean + half,
+                    "pct": statistics.fmean(pct) if pct else None,
+                    "proven": proven,
+                    "instances": len(rs),
+                }
+            )
     return out
 
 
@@ -543,21 +626,24 @@ def markdown(out: Path) -> list[str]:
     if not rows:
         return []
     lengths = read_csv(out / "ceiling-length.csv")
-    L = ["## The distance-blind ceiling (issue 21)", "",
-         "Eq. 12–13, the reward the Global Allocation and Individual Selection layers train on, and their inputs "
-         "never involve positions; only the Sequence layer orders each robot's tasks spatially. Two ceilings of "
-         "such allocations, each with every robot's tasks in their optimal order (Held–Karp; open routes) and "
-         "scored by the evaluator (eq. 4): (1) the allocation that maximises eq. 13 exactly (a MILP on HiGHS), "
-         "read two ways, as HiGHS returns it (its tie-break knows nothing of positions) and as the best eq. 4 "
-         "among all eq.-13-optimal allocations (a second, lexicographic stage that does use positions: an upper "
-         "reading); (2) the best distance-blind allocation: positions are independent uniform draws, independent "
-         "of demands, rewards, capacities and costs (mrta_opt/generate/paper.py), so no position-blind allocator "
-         "has a higher expected eq. 4 than the one maximising Σ (rewards − activation − distance_cost · L(|tasks|)), "
-         "L(k) the expected shortest path from a random start through k random tasks on the map "
-         "(`paper/ceiling.py`, docstrings). % = mean over instances of value / reference, the "
-         "reference being the exact optimum, else the column-generation upper bound (then the % is a lower "
-         "bound of the share of the optimum). Rebuild: `python -m paper.ceiling -o reports/paper`.",
-         ""]
+    L = [
+        "## The distance-blind ceiling (issue 21)",
+        "",
+        "Eq. 12–13, the reward the Global Allocation and Individual Selection layers train on, and their inputs "
+        "never involve positions; only the Sequence layer orders each robot's tasks spatially. Two ceilings of "
+        "such allocations, each with every robot's tasks in their optimal order (Held–Karp; open routes) and "
+        "scored by the evaluator (eq. 4): (1) the allocation that maximises eq. 13 exactly (a MILP on HiGHS), "
+        "read two ways, as HiGHS returns it (its tie-break knows nothing of positions) and as the best eq. 4 "
+        "among all eq.-13-optimal allocations (a second, lexicographic stage that does use positions: an upper "
+        "reading); (2) the best distance-blind allocation: positions are independent uniform draws, independent "
+        "of demands, rewards, capacities and costs (mrta_opt/generate/paper.py), so no position-blind allocator "
+        "has a higher expected eq. 4 than the one maximising Σ (rewards − activation − distance_cost · L(|tasks|)), "
+        "L(k) the expected shortest path from a random start through k random tasks on the map "
+        "(`paper/ceiling.py`, docstrings). % = mean over instances of value / reference, the "
+        "reference being the exact optimum, else the column-generation upper bound (then the % is a lower "
+        "bound of the share of the optimum). Rebuild: `python -m paper.ceiling -o reports/paper`.",
+        "",
+    ]
     fam_lengths: dict[Any, list[dict[str, Any]]] = {}
     for r in lengths:
         fam_lengths.setdefault(r["family"], []).append(r)
@@ -566,54 +652,89 @@ def markdown(out: Path) -> list[str]:
         if not s:
             continue
         first = [r for r in rows if r["family"] == fam][0]
-        L += [f"### `{fam}` (n {int(first['n'])}, m {int(first['m'])}; {s[0]['instances']} instances, "
-              f"{s[0]['proven']} with a proven optimum)", "",
-              "| quantity | instances | mean | 95 % interval (t, instances) | median | % of reference |",
-              "|---|---|---|---|---|---|"]
+        L += [
+            f"### `{fam}` (n {int(first['n'])}, m {int(first['m'])}; {s[0]['instances']} instances, "
+            f"{s[0]['proven']} with a proven optimum)",
+            "",
+            "| quantity | instances | mean | 95 % interval (t, instances) | median | % of reference |",
+            "|---|---|---|---|---|---|",
+        ]
         for x in s:
             pct = "—" if x["pct"] is None else f"{x['pct']:.1f} %"
-            L.append(f"| {x['label']} | {x['count']} | {x['mean']:.1f} | {x['low']:.1f} … {x['high']:.1f} | "
-                     f"{x['median']:.1f} | {pct} |")
+            L.append(
+                f"| {x['label']} | {x['count']} | {x['mean']:.1f} | {x['low']:.1f} … {x['high']:.1f} | "
+                f"{x['median']:.1f} | {pct} |"
+            )
         fr = [r for r in rows if r["family"] == fam]
         opt13 = sum(r.get("eq13_status") == "Optimal" for r in fr)
         optb = sum(r.get("blind_status") == "Optimal" for r in fr)
-        gaps = [r["eq13_bound"] - r["eq13_reward"] for r in fr
-                if r.get("eq13_status") != "Optimal" and r.get("eq13_bound") is not None]
+        gaps = [
+            r["eq13_bound"] - r["eq13_reward"]
+            for r in fr
+            if r.get("eq13_status") != "Optimal" and r.get("eq13_bound") is not None
+        ]
         best_n = sum(r.get("eq13_best_case") is not None for r in fr)
-        L += ["", f"HiGHS proved the eq.-13 optimum on {opt13} of {len(fr)} instances"
-                  + (f" (else its incumbent at the time limit, on average {statistics.fmean(gaps):.2f} below its "
-                     "eq.-13 bound: near-optimal, not proven)" if gaps else "")
-                  + f", the distance-blind model's optimum on {optb} of {len(fr)}; the best case among eq.-13 ties "
-                    f"was computed on {best_n} of {len(fr)}"
-                  + (" (it needs a proven eq.-13 optimum and every feasible task set per robot enumerated)"
-                     if best_n < len(fr) else "") + "."]
-        caps = [(float(r["blind_largest_set"]), float(r["k_cap"])) for r in fr
-                if r.get("k_cap") is not None and r.get("blind_largest_set") is not None]
+        L += [
+            "",
+            f"HiGHS proved the eq.-13 optimum on {opt13} of {len(fr)} instances"
+            + (
+                f" (else its incumbent at the time limit, on average {statistics.fmean(gaps):.2f} below its "
+                "eq.-13 bound: near-optimal, not proven)"
+                if gaps
+                else ""
+            )
+            + f", the distance-blind model's optimum on {optb} of {len(fr)}; the best case among eq.-13 ties "
+            f"was computed on {best_n} of {len(fr)}"
+            + (
+                " (it needs a proven eq.-13 optimum and every feasible task set per robot enumerated)"
+                if best_n < len(fr)
+                else ""
+            )
+            + ".",
+        ]
+        caps = [
+            (float(r["blind_largest_set"]), float(r["k_cap"]))
+            for r in fr
+            if r.get("k_cap") is not None and r.get("blind_largest_set") is not None
+        ]
         if caps:
             largest = max(c[0] for c in caps)
             cap = int(min(c[1] for c in caps))
-            L += ["", f"L(k) is estimated up to k = {cap} (Held–Karp per sample); larger sets would be priced at "
-                      f"L({cap}), a lower bound (an optimistic model); the distance-blind allocations hold at most "
-                      f"{int(largest)} tasks per robot"
-                      + (", so the cap does not bind." if largest <= cap else ", so the cap binds on some.")
-                      + ("" if optb == len(fr) else
-                         " Where HiGHS stopped at its time limit, both MILPs' allocations are incumbents, not proven "
-                         "optima: the figures then understate the ceilings (the eq.-13 ones by at most the gap "
-                         "above in eq. 13 terms; the distance-blind one by an unknown amount).")]
+            L += [
+                "",
+                f"L(k) is estimated up to k = {cap} (Held–Karp per sample); larger sets would be priced at "
+                f"L({cap}), a lower bound (an optimistic model); the distance-blind allocations hold at most "
+                f"{int(largest)} tasks per robot"
+                + (", so the cap does not bind." if largest <= cap else ", so the cap binds on some.")
+                + (
+                    ""
+                    if optb == len(fr)
+                    else " Where HiGHS stopped at its time limit, both MILPs' allocations are incumbents, not proven "
+                    "optima: the figures then understate the ceilings (the eq.-13 ones by at most the gap "
+                    "above in eq. 13 terms; the distance-blind one by an unknown amount)."
+                ),
+            ]
         if fam == "paper-table2":
             blind = next((x for x in s if x["key"] == "blind"), None)
             neutral = next((x for x in s if x["key"] == "eq13_neutral"), None)
             if blind and neutral:
-                L += ["", f"Against the paper's three-layer total return on Table 2 Env A ({PAPER_TOTAL:g}, the "
-                          f"scenario this family is calibrated to): the eq.-13-optimal allocation reaches "
-                          f"{100 * neutral['mean'] / PAPER_TOTAL:.1f} %, the best distance-blind allocation "
-                          f"{100 * blind['mean'] / PAPER_TOTAL:.1f} % (its 95 % interval {blind['low']:.1f} … "
-                          f"{blind['high']:.1f})."]
+                L += [
+                    "",
+                    f"Against the paper's three-layer total return on Table 2 Env A ({PAPER_TOTAL:g}, the "
+                    f"scenario this family is calibrated to): the eq.-13-optimal allocation reaches "
+                    f"{100 * neutral['mean'] / PAPER_TOTAL:.1f} %, the best distance-blind allocation "
+                    f"{100 * blind['mean'] / PAPER_TOTAL:.1f} % (its 95 % interval {blind['low']:.1f} … "
+                    f"{blind['high']:.1f}).",
+                ]
         ls = fam_lengths.get(fam, [])
         if ls:
-            L += ["", f"L(k), {int(ls[0]['samples'])} Monte Carlo samples (seed {int(ls[0]['seed'])}), mean ± "
-                      "standard error: " + ", ".join(f"L({int(r['k'])}) = {r['L_mean']:.2f} ± {r['L_se']:.2f}"
-                                                     for r in ls[1:]) + "."]
+            L += [
+                "",
+                f"L(k), {int(ls[0]['samples'])} Monte Carlo samples (seed {int(ls[0]['seed'])}), mean ± "
+                "standard error: "
+                + ", ".join(f"L({int(r['k'])}) = {r['L_mean']:.2f} ± {r['L_se']:.2f}" for r in ls[1:])
+                + ".",
+            ]
         L.append("")
     return L
 
@@ -641,25 +762,36 @@ def claim_row(out: Path) -> dict[str, Any] | None:
     else:
         verdict = "inconclusive"
     best, worst = s.get("eq13_best_case"), s.get("eq13_worst_case")
-    ours = (f"paper-table2 ({len(rows)} instances): eq.-13-optimal allocation, optimal order, HiGHS's tie-break "
-            f"{neutral['mean']:.1f} ({neutral['pct']:.1f} % of the optimum)"
-            + (f", over all its ties {worst['mean']:.1f} … {best['mean']:.1f} ({worst['pct']:.1f} … "
-               f"{best['pct']:.1f} %)" if best and worst else "")
-            + f"; best distance-blind allocation {blind['mean']:.1f} ({blind['pct']:.1f} %; 95 % interval "
-              f"{blind['low']:.1f} … {blind['high']:.1f}); optimum {ref['mean']:.1f}")
-    return {"id": "T2.ceiling", "figure": "Table 2", "experiment": "table2",
-            "claim": f"Env A: the distance-blind ceiling (allocations from the paper's inputs can reach "
-                     f"{PAPER_TOTAL:g})",
-            "paper": f"{PAPER_TOTAL:g} (three-layer, Table 2 Env A)", "ours": ours, "verdict": verdict,
-            "reason": f"95 % t interval over instances of the best distance-blind allocation's eq. 4 "
-                      f"({blind['low']:.1f} … {blind['high']:.1f}) against {PAPER_TOTAL:g}; no allocator that never "
-                      "sees positions has a higher expected score on this family (table2.md, ceiling section)",
-            "budget": f"computed, no training: ceiling.csv, ceiling-length.csv "
-                      f"({int(read_csv(out / 'ceiling-length.csv')[0]['samples'])} L(k) samples)"}
+    ours = (
+        f"paper-table2 ({len(rows)} instances): eq.-13-optimal allocation, optimal order, HiGHS's tie-break "
+        f"{neutral['mean']:.1f} ({neutral['pct']:.1f} % of the optimum)"
+        + (
+            f", over all its ties {worst['mean']:.1f} … {best['mean']:.1f} ({worst['pct']:.1f} … {best['pct']:.1f} %)"
+            if best and worst
+            else ""
+        )
+        + f"; best distance-blind allocation {blind['mean']:.1f} ({blind['pct']:.1f} %; 95 % interval "
+        f"{blind['low']:.1f} … {blind['high']:.1f}); optimum {ref['mean']:.1f}"
+    )
+    return {
+        "id": "T2.ceiling",
+        "figure": "Table 2",
+        "experiment": "table2",
+        "claim": f"Env A: the distance-blind ceiling (allocations from the paper's inputs can reach {PAPER_TOTAL:g})",
+        "paper": f"{PAPER_TOTAL:g} (three-layer, Table 2 Env A)",
+        "ours": ours,
+        "verdict": verdict,
+        "reason": f"95 % t interval over instances of the best distance-blind allocation's eq. 4 "
+        f"({blind['low']:.1f} … {blind['high']:.1f}) against {PAPER_TOTAL:g}; no allocator that never "
+        "sees positions has a higher expected score on this family (table2.md, ceiling section)",
+        "budget": f"computed, no training: ceiling.csv, ceiling-length.csv "
+        f"({int(read_csv(out / 'ceiling-length.csv')[0]['samples'])} L(k) samples)",
+    }
 
 
-def run(out: Path, p: CeilingParams, families: Sequence[str] | None = None, echo=lambda s: None,
-        root: Path = Path(".")) -> list[dict]:
+def run(
+    out: Path, p: CeilingParams, families: Sequence[str] | None = None, echo=lambda s: None, root: Path = Path(".")
+) -> list[dict]:
     """``ceiling.csv`` / ``ceiling-length.csv`` in ``out`` (instances and stores read under ``root``)."""
     rows: list[dict[str, Any]] = []
     lengths: dict[str, PathLengths] = {}
@@ -675,10 +807,12 @@ def run(out: Path, p: CeilingParams, families: Sequence[str] | None = None, echo
         rows = [r for r in read_csv(out / "ceiling.csv") if r["family"] not in done] + rows
         for lr in read_csv(out / "ceiling-length.csv"):
             if lr["family"] not in done:
-                kept = lengths.setdefault(lr["family"], PathLengths(np.zeros(0), np.zeros(0), int(lr["samples"]),
-                                                                    lr["closed"] == "True"))
-                lengths[lr["family"]] = PathLengths(np.append(kept.mean, lr["L_mean"]),
-                                                    np.append(kept.se, lr["L_se"]), kept.samples, kept.closed)
+                kept = lengths.setdefault(
+                    lr["family"], PathLengths(np.zeros(0), np.zeros(0), int(lr["samples"]), lr["closed"] == "True")
+                )
+                lengths[lr["family"]] = PathLengths(
+                    np.append(kept.mean, lr["L_mean"]), np.append(kept.se, lr["L_se"]), kept.samples, kept.closed
+                )
         order = [f for f, _, _ in FAMILIES]
         rows.sort(key=lambda r: order.index(r["family"]) if r["family"] in order else len(order))
         lengths = dict(sorted(lengths.items(), key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order)))
@@ -687,6 +821,7 @@ def run(out: Path, p: CeilingParams, families: Sequence[str] | None = None, echo
     if table2_json.is_file():  # table2.md's generator appends the ceiling section
         from mrta_opt.io import read_json
         from paper.table2 import render
+
         write_atomic(out / "table2.md", render.markdown(read_json(table2_json), out) + "\n")
     return rows
 
@@ -698,10 +833,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--samples", type=int, default=CeilingParams.samples, help="Monte Carlo samples of L(k)")
     ap.add_argument("--seed", type=int, default=CeilingParams.seed)
     ap.add_argument("--time-limit", type=float, default=CeilingParams.time_limit, help="seconds per HiGHS MILP")
-    ap.add_argument("--enumeration-time", type=float, default=CeilingParams.enumeration_time,
-                    help="seconds for enumerating every robot's feasible task sets (beyond: the x/y model)")
-    ap.add_argument("--family", default=None, help="one of " + ", ".join(f for f, _, _ in FAMILIES)
-                    + " (default: all; a partial run keeps the other families' rows of ceiling.csv)")
+    ap.add_argument(
+        "--enumeration-time",
+        type=float,
+        default=CeilingParams.enumeration_time,
+        help="seconds for enumerating every robot's feasible task sets (beyond: the x/y model)",
+    )
+    ap.add_argument(
+        "--family",
+        default=None,
+        help="one of "
+        + ", ".join(f for f, _, _ in FAMILIES)
+        + " (default: all; a partial run keeps the other families' rows of ceiling.csv)",
+    )
     args = ap.parse_args(argv)
     try:
         if args.samples < 2:
@@ -714,10 +858,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise InputError("--family", f"unknown family {args.family!r} (known: {', '.join(names)})")
         if not args.time_limit > 0:
             raise InputError("--time-limit", f"expected seconds > 0, got {args.time_limit}")
-        rows = run(out, CeilingParams(samples=args.samples, seed=args.seed, time_limit=args.time_limit,
-                                      enumeration_time=args.enumeration_time),
-                   [args.family] if args.family else None, echo=lambda s: print(s, file=sys.stderr, flush=True),
-                   root=Path(args.root))
+        rows = run(
+            out,
+            CeilingParams(
+                samples=args.samples, seed=args.seed, time_limit=args.time_limit, enumeration_time=args.enumeration_time
+            ),
+            [args.family] if args.family else None,
+            echo=lambda s: print(s, file=sys.stderr, flush=True),
+            root=Path(args.root),
+        )
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

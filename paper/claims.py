@@ -75,12 +75,20 @@ class Claim:
 
     def cite(self, csv: str, arm: str, variant: str, column: str, value: float, digits: int = 1) -> str:
         """Record a CSV cell this claim's text uses; returns it formatted for the text."""
-        self.checks.append({"csv": csv, "arm": arm, "variant": variant, "column": column, "value": value,
-                            "text": f"{value:.{digits}f}"})
+        self.checks.append(
+            {
+                "csv": csv,
+                "arm": arm,
+                "variant": variant,
+                "column": column,
+                "value": value,
+                "text": f"{value:.{digits}f}",
+            }
+        )
         return f"{value:.{digits}f}"
 
     def mean_pm(self, csv: str, summary: Mapping, arm: str, variant: str, metric: str, digits: int = 1) -> str:
-        """"mean ± std (n seeds)" of ``metric`` from a summary.csv row, cited."""
+        """ "mean ± std (n seeds)" of ``metric`` from a summary.csv row, cited."""
         row = summary.get((arm, variant))
         if row is None or _nan(row.get(f"{metric}_mean")):
             return "n/a"
@@ -89,9 +97,18 @@ class Claim:
         return f"{m} ± {s} (n={row['seeds_with_data']}, {row['episodes']} ep.)"
 
     def to_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "figure": self.figure, "claim": self.claim, "paper": self.paper, "ours": self.ours,
-                "verdict": self.verdict, "reason": self.reason, "budget": self.budget, "checks": self.checks,
-                "experiment": self.experiment or experiment_of(self.id)}
+        return {
+            "id": self.id,
+            "figure": self.figure,
+            "claim": self.claim,
+            "paper": self.paper,
+            "ours": self.ours,
+            "verdict": self.verdict,
+            "reason": self.reason,
+            "budget": self.budget,
+            "checks": self.checks,
+            "experiment": self.experiment or experiment_of(self.id),
+        }
 
 
 def _nan(v: Any) -> bool:
@@ -147,18 +164,42 @@ def write(out: Path, claims: Sequence[Claim], *, header: str, smoke: bool = Fals
     tally = ", ".join(f"{k} {v}" for k, v in n.items()) or "none"
     if smoke:
         tally = f"smoke run, not results: {tally}"
-    lines = [f"# The paper's claims, tested\n\n**Verdicts ({len(claims)} claims): {tally}.**\n\n{header}\n",
-             "Each row's numbers, reason and budget: [claims-detail.md](claims-detail.md).\n", RULES,
-             "| id | figure | claim | verdict | detail |", "|---|---|---|---|---|"]
+    lines = [
+        f"# The paper's claims, tested\n\n**Verdicts ({len(claims)} claims): {tally}.**\n\n{header}\n",
+        "Each row's numbers, reason and budget: [claims-detail.md](claims-detail.md).\n",
+        RULES,
+        "| id | figure | claim | verdict | detail |",
+        "|---|---|---|---|---|",
+    ]
     for c in claims:
-        lines.append("| " + " | ".join(_esc(x) for x in (c.id, c.figure, c.claim, shown(c.verdict, smoke),
-                                                          f"[{c.id}](claims-detail.md#{anchor(c.id)})")) + " |")
+        lines.append(
+            "| "
+            + " | ".join(
+                _esc(x)
+                for x in (
+                    c.id,
+                    c.figure,
+                    c.claim,
+                    shown(c.verdict, smoke),
+                    f"[{c.id}](claims-detail.md#{anchor(c.id)})",
+                )
+            )
+            + " |"
+        )
     write_atomic(out / "claims.md", "\n".join(lines) + "\n")
     detail = [f"# The paper's claims: detail\n\n{header}\n\nVerdict rules: [claims.md](claims.md).\n"]
     for c in claims:
-        detail += [f'<a id="{anchor(c.id)}"></a>', f"## {c.id} — {c.figure}: {_esc(c.claim)}", "",
-                   f"- verdict: {shown(c.verdict, smoke)}", f"- paper: {_esc(c.paper)}", f"- ours: {_esc(c.ours)}",
-                   f"- reason: {_esc(c.reason)}", f"- budget: {_esc(c.budget)}", ""]
+        detail += [
+            f'<a id="{anchor(c.id)}"></a>',
+            f"## {c.id} — {c.figure}: {_esc(c.claim)}",
+            "",
+            f"- verdict: {shown(c.verdict, smoke)}",
+            f"- paper: {_esc(c.paper)}",
+            f"- ours: {_esc(c.ours)}",
+            f"- reason: {_esc(c.reason)}",
+            f"- budget: {_esc(c.budget)}",
+            "",
+        ]
     write_atomic(out / "claims-detail.md", "\n".join(detail))
     write_atomic(out / "claims.json", json.dumps([c.to_dict() for c in claims], indent=1) + "\n")
 

@@ -51,8 +51,14 @@ def _eval(run: R.Run, budget: B.Budget, count: int) -> dict[str, Any] | None:
     sizes = budget.sizes.get(fam)
     t0 = time.perf_counter()
     m = heldout.evaluate(run.method, ckpt, heldout.instances(fam, count, sizes), dynamic=True)
-    data = {"episodes": done, "instances": count, "total": m["objective"], "return": m["return"],
-            "dis_cost": m["dis_cost"], "eval_s": time.perf_counter() - t0}
+    data = {
+        "episodes": done,
+        "instances": count,
+        "total": m["objective"],
+        "return": m["return"],
+        "dis_cost": m["dis_cost"],
+        "eval_s": time.perf_counter() - t0,
+    }
     write_atomic(cache, json.dumps(data, indent=1) + "\n")
     return data
 
@@ -65,8 +71,15 @@ def evaluate_all(budget: B.Budget, count: int = 10, echo=lambda s: None) -> tupl
         if ev is None:
             pending.append(f"{run.key}: {R.episodes_done(run.out(budget.runs_dir))} of {run.episodes} episodes")
             continue
-        rows.append({"experiment": run.experiment, "arm": run.arm, "seed": run.seed, "family": run.config["family"],
-                     **{k: ev[k] for k in ("episodes", "instances", "total", "return", "dis_cost", "eval_s")}})
+        rows.append(
+            {
+                "experiment": run.experiment,
+                "arm": run.arm,
+                "seed": run.seed,
+                "family": run.config["family"],
+                **{k: ev[k] for k in ("episodes", "instances", "total", "return", "dis_cost", "eval_s")},
+            }
+        )
         echo(f"{run.key}: total {ev['total']:.1f}")
     return rows, pending
 
@@ -93,23 +106,31 @@ def baselines(table2_json: Path | None) -> dict[str, float]:
     return out
 
 
-def markdown(rows: Sequence[Mapping[str, Any]], pending: Sequence[str], refs: Mapping[str, Any],
-             budget: B.Budget) -> str:
-    L = ["# Env B at the paper's 1000 episodes (issue 21)", "",
-         f"Budget `{budget.name}`: {budget.episodes_of('table2-B')} episodes per run, seeds "
-         f"{', '.join(map(str, budget.seeds))}. Each finished run's final checkpoint plays one simulator episode on "
-         "each of its family's held-out instances (seeds 0–9); a seed's value is its mean over them, the table "
-         "gives mean ± sample std over seeds (`paper/envb.py`).", "",
-         "| experiment | arm | family | seeds | total return | return | dis cost | paper total |",
-         "|---|---|---|---|---|---|---|---|"]
+def markdown(
+    rows: Sequence[Mapping[str, Any]], pending: Sequence[str], refs: Mapping[str, Any], budget: B.Budget
+) -> str:
+    L = [
+        "# Env B at the paper's 1000 episodes (issue 21)",
+        "",
+        f"Budget `{budget.name}`: {budget.episodes_of('table2-B')} episodes per run, seeds "
+        f"{', '.join(map(str, budget.seeds))}. Each finished run's final checkpoint plays one simulator episode on "
+        "each of its family's held-out instances (seeds 0–9); a seed's value is its mean over them, the table "
+        "gives mean ± sample std over seeds (`paper/envb.py`).",
+        "",
+        "| experiment | arm | family | seeds | total return | return | dis cost | paper total |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
     for r in rows:
         groups.setdefault((r["experiment"], r["arm"]), []).append(r)
     for (exp, arm), rs in groups.items():
         cells = [stats.pm([float(r[k]) for r in rs]) for k in ("total", "return", "dis_cost")]
         p = PAPER_B.get((exp, arm), {}).get("total")
-        L.append(f"| {exp} | {arm} | {rs[0]['family']} | {len(rs)} | " + " | ".join(cells)
-                 + f" | {f'{p[0]:g} ± {p[1]:g}' if p else '—'} |")
+        L.append(
+            f"| {exp} | {arm} | {rs[0]['family']} | {len(rs)} | "
+            + " | ".join(cells)
+            + f" | {f'{p[0]:g} ± {p[1]:g}' if p else '—'} |"
+        )
     if refs:
         parts = []
         if "auction" in refs:
@@ -150,8 +171,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows, pending = evaluate_all(budget, args.instances, lambda s: print(s, file=sys.stderr, flush=True))
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "envb.csv", rows)
-    write_atomic(out / "envb.md", markdown(rows, pending, baselines(Path(args.table2) if args.table2 else None),
-                                           budget))
+    write_atomic(
+        out / "envb.md", markdown(rows, pending, baselines(Path(args.table2) if args.table2 else None), budget)
+    )
     print(f"{out}/envb.md: {len(rows)} runs evaluated, {len(pending)} not finished")
     return 0
 

@@ -32,6 +32,7 @@ from paper import report as P, runs as R, stats
 from paper.budget import Budget
 from paper.claims import Claim
 
+
 @dataclass(frozen=True)
 class Spec:
     experiment: str
@@ -45,12 +46,30 @@ class Spec:
 
 
 SPECS = {
-    "fig10": Spec("fig10", "static", "paper-static",
-                  {"new-tasks": "paper-static-new-tasks", "new-robots": "paper-static-new-robots",
-                   "new-both": "paper-static-new-both"}, "10", "greedy"),
-    "fig10-B": Spec("fig10-B", "dynamic", "paper-dynamic",
-                    {"new-tasks": "paper-dynamic-new-tasks", "new-robots": "paper-dynamic-new-robots",
-                     "new-both": "paper-dynamic-new-both"}, "10B", "rolling:greedy"),
+    "fig10": Spec(
+        "fig10",
+        "static",
+        "paper-static",
+        {
+            "new-tasks": "paper-static-new-tasks",
+            "new-robots": "paper-static-new-robots",
+            "new-both": "paper-static-new-both",
+        },
+        "10",
+        "greedy",
+    ),
+    "fig10-B": Spec(
+        "fig10-B",
+        "dynamic",
+        "paper-dynamic",
+        {
+            "new-tasks": "paper-dynamic-new-tasks",
+            "new-robots": "paper-dynamic-new-robots",
+            "new-both": "paper-dynamic-new-both",
+        },
+        "10B",
+        "rolling:greedy",
+    ),
 }
 SOURCE = SPECS["fig10"].source
 TARGETS = SPECS["fig10"].targets
@@ -62,17 +81,28 @@ def runs(budget: Budget, experiment: str = "fig10") -> list[R.Run]:
     e = sp.experiment
     out = [R.make_run(budget, e, "source", s, env=sp.env, family=sp.source) for s in budget.seeds]
     for t, fam in sp.targets.items():
-        out += [R.make_run(budget, e, f"scratch-{t}", s, env=sp.env, family=fam, zero_point=True)
-                for s in budget.seeds]
+        out += [R.make_run(budget, e, f"scratch-{t}", s, env=sp.env, family=fam, zero_point=True) for s in budget.seeds]
     for t, fam in sp.targets.items():
-        out += [R.make_run(budget, e, f"finetune-{t}", s, env=sp.env, family=fam, episodes=budget.finetune_episodes,
-                           init=f"{e}/source/seed{s}", meta={"source": sp.source}, zero_point=True)
-                for s in budget.seeds]
+        out += [
+            R.make_run(
+                budget,
+                e,
+                f"finetune-{t}",
+                s,
+                env=sp.env,
+                family=fam,
+                episodes=budget.finetune_episodes,
+                init=f"{e}/source/seed{s}",
+                meta={"source": sp.source},
+                zero_point=True,
+            )
+            for s in budget.seeds
+        ]
     return out
 
 
 def _zero_shot(finetune: P.Arm, name: str) -> P.Arm:
-    z = P.Arm(name, finetune.runs, label=f"zero-shot ({name[len('zeroshot-'):]})")
+    z = P.Arm(name, finetune.runs, label=f"zero-shot ({name[len('zeroshot-') :]})")
     for seed, c in finetune.curves.items():
         z.curves[seed] = [r for r in c if int(r["episode"]) == 0]
         z.status[seed] = "done" if z.curves[seed] else "missing"
@@ -106,8 +136,10 @@ def greedy_reference(budget: Budget, experiment: str = "fig10") -> dict[str, dic
             from mrta_opt.dynamic import registry
             from mrta_opt.dynamic.simulator import simulate
 
-            vals = [simulate(inst, registry.make_policy(sp.reference, time_limit=1.0), seed=i).return_
-                    for i, inst in enumerate(insts)]
+            vals = [
+                simulate(inst, registry.make_policy(sp.reference, time_limit=1.0), seed=i).return_
+                for i, inst in enumerate(insts)
+            ]
         else:
             from mrta_opt.solvers.run import solve
 
@@ -129,43 +161,65 @@ def report(budget: Budget, out: Path, tables: P.Tables | None = None, experiment
     zeros = [_zero_shot(named[f"finetune-{t}"], f"zeroshot-{t}") for t in sp.targets]
     greedy = greedy_reference(budget, experiment)
     ref_label = "greedy solver" if sp.env == "static" else f"{sp.reference} policy"
-    extra = [{"arm": f"greedy-{t}", "variant": "greedy", "label": f"{ref_label} ({TITLES[t]}, "
-              f"{g['instances']} held-out instances)", "seeds_with_data": 1, "seeds_done": 1, "episodes": 0,
-              "target_episodes": 0, "objective_mean": g["objective_mean"], "objective_std": g["objective_std"]}
-             for t, g in greedy.items()]
+    extra = [
+        {
+            "arm": f"greedy-{t}",
+            "variant": "greedy",
+            "label": f"{ref_label} ({TITLES[t]}, {g['instances']} held-out instances)",
+            "seeds_with_data": 1,
+            "seeds_done": 1,
+            "episodes": 0,
+            "target_episodes": 0,
+            "objective_mean": g["objective_mean"],
+            "objective_std": g["objective_std"],
+        }
+        for t, g in greedy.items()
+    ]
     summary = P.write_tables(d, arms + zeros, extra_summary=extra)
     csv = f"{experiment}/summary.csv"
     _figure(d / experiment, named, budget, sp)
     claims: list[Claim] = []
     scratch_eps = budget.episodes_of(experiment)
-    bt = (f"budget {budget.name}: source and from-scratch {scratch_eps} episodes, fine-tuning "
-          f"{budget.finetune_episodes} (paper: 1000 and 200–300), {len(budget.seeds)} seeds; "
-          f"Env {'B' if sp.env == 'dynamic' else 'A'}")
+    bt = (
+        f"budget {budget.name}: source and from-scratch {scratch_eps} episodes, fine-tuning "
+        f"{budget.finetune_episodes} (paper: 1000 and 200–300), {len(budget.seeds)} seeds; "
+        f"Env {'B' if sp.env == 'dynamic' else 'A'}"
+    )
     env_title = " in Env B" if sp.env == "dynamic" else ""
     for i, t in enumerate(sp.targets):
         sc, ft, zs = named[f"scratch-{t}"], named[f"finetune-{t}"], zeros[i]
-        c = Claim(f"{sp.prefix}{'abc'[i]}", "Fig. 10", f"Zero-shot reaches ≈ 80 % of from-scratch ({TITLES[t]}"
-                  f"{env_title})",
-                  "≈ 80 % of 1000-epoch from-scratch training", budget=bt)
+        c = Claim(
+            f"{sp.prefix}{'abc'[i]}",
+            "Fig. 10",
+            f"Zero-shot reaches ≈ 80 % of from-scratch ({TITLES[t]}{env_title})",
+            "≈ 80 % of 1000-epoch from-scratch training",
+            budget=bt,
+        )
         sm, _, sn = stats.mean_std(sc.finals("objective"))
         s0, _, _ = stats.mean_std(sc.at(0, "objective"))
         zm, _, zn = stats.mean_std(zs.finals("objective"))
         g = summary.get((f"greedy-{t}", "greedy"), {}).get("objective_mean")
         if sn and zn:
             share = zm / sm if sm else math.nan
-            c.ours = (f"zero-shot {c.mean_pm(csv, summary, f'zeroshot-{t}', 'default', 'objective')}, from scratch "
-                      f"{c.mean_pm(csv, summary, f'scratch-{t}', 'default', 'objective')} (untrained {s0:.1f}; "
-                      f"{sp.reference} {c.cite(csv, f'greedy-{t}', 'greedy', 'objective_mean', float(g))}): "
-                      f"share {100 * share:.0f} %")
+            c.ours = (
+                f"zero-shot {c.mean_pm(csv, summary, f'zeroshot-{t}', 'default', 'objective')}, from scratch "
+                f"{c.mean_pm(csv, summary, f'scratch-{t}', 'default', 'objective')} (untrained {s0:.1f}; "
+                f"{sp.reference} {c.cite(csv, f'greedy-{t}', 'greedy', 'objective_mean', float(g))}): "
+                f"share {100 * share:.0f} %"
+            )
             c.verdict, c.reason = stats.share_verdict(zs.finals("objective"), sc.finals("objective"), g)
         else:
             c.reason = "missing runs"
         claims.append(c)
     for i, t in enumerate(sp.targets):
         sc, ft = named[f"scratch-{t}"], named[f"finetune-{t}"]
-        c = Claim(f"{sp.prefix}{'def'[i]}", "Fig. 10", f"Few-shot fine-tuning matches from-scratch within 200–300 of "
-                  f"1000 epochs ({TITLES[t]}{env_title})", "200 epochs (tasks or robots replaced), 300 (both)",
-                  budget=bt)
+        c = Claim(
+            f"{sp.prefix}{'def'[i]}",
+            "Fig. 10",
+            f"Few-shot fine-tuning matches from-scratch within 200–300 of 1000 epochs ({TITLES[t]}{env_title})",
+            "200 epochs (tasks or robots replaced), 300 (both)",
+            budget=bt,
+        )
         sm, _, sn = stats.mean_std(sc.finals("objective"))
         if not sn or not ft.curves or not any(ft.curves.values()):
             c.reason = "missing runs"
@@ -174,8 +228,10 @@ def report(budget: Budget, out: Path, tables: P.Tables | None = None, experiment
         g = summary.get((f"greedy-{t}", "greedy"), {}).get("objective_mean")
         ok, bar = stats.reference_ok(sc.finals("objective"), g)
         if not ok:
-            c.ours = (f"from scratch {c.mean_pm(csv, summary, f'scratch-{t}', 'default', 'objective')}, {sp.reference} "
-                      f"{c.cite(csv, f'greedy-{t}', 'greedy', 'objective_mean', float(g))}")
+            c.ours = (
+                f"from scratch {c.mean_pm(csv, summary, f'scratch-{t}', 'default', 'objective')}, {sp.reference} "
+                f"{c.cite(csv, f'greedy-{t}', 'greedy', 'objective_mean', float(g))}"
+            )
             c.verdict, c.reason = stats.REFERENCE_NOT_TRAINED, bar
             claims.append(c)
             continue
@@ -183,16 +239,21 @@ def report(budget: Budget, out: Path, tables: P.Tables | None = None, experiment
         ref = c.mean_pm(csv, summary, f"scratch-{t}", "default", "objective")
         last = max(int(r["episode"]) for cv in ft.curves.values() for r in cv)
         if hit is None:
-            c.ours = (f"fine-tuned {c.mean_pm(csv, summary, f'finetune-{t}', 'default', 'objective')} after "
-                      f"{last} episodes, from scratch {ref}: not within budget")
+            c.ours = (
+                f"fine-tuned {c.mean_pm(csv, summary, f'finetune-{t}', 'default', 'objective')} after "
+                f"{last} episodes, from scratch {ref}: not within budget"
+            )
             c.verdict, c.reason = stats.REFUTED, f"not reached within the {last} fine-tuning episodes run"
         else:
             ratio = hit / scratch_eps
-            c.ours = (f"matches from scratch ({ref}) after {hit} fine-tuning episodes = {100 * ratio:.0f} % of the "
-                      f"from-scratch {scratch_eps}")
+            c.ours = (
+                f"matches from scratch ({ref}) after {hit} fine-tuning episodes = {100 * ratio:.0f} % of the "
+                f"from-scratch {scratch_eps}"
+            )
             c.verdict = stats.REPRODUCED if ratio <= 0.3 else stats.INCONCLUSIVE
-            c.reason = (f"{hit} episodes = {100 * ratio:.0f} % of from-scratch (rule: ≤ 30 % reproduced); {bar}"
-                        + ("; zero-shot already matches" if hit == 0 else ""))
+            c.reason = f"{hit} episodes = {100 * ratio:.0f} % of from-scratch (rule: ≤ 30 % reproduced); {bar}" + (
+                "; zero-shot already matches" if hit == 0 else ""
+            )
         claims.append(c)
     return claims
 
@@ -213,7 +274,7 @@ def _figure(path: Path, named: dict[str, P.Arm], budget: Budget, sp: Spec) -> No
                 continue
             ms = np.array([stats.mean_std(a.at(e, "objective"))[0] for e in eps])
             ss = np.array([stats.mean_std(a.at(e, "objective"))[1] for e in eps])
-            line, = ax.plot(eps, ms, marker="o", ms=3, label=label)
+            (line,) = ax.plot(eps, ms, marker="o", ms=3, label=label)
             ax.fill_between(eps, ms - ss, ms + ss, alpha=0.2, color=line.get_color())
         z = stats.mean_std(named[f"finetune-{t}"].at(0, "objective"))[0]
         if not math.isnan(z):
@@ -222,7 +283,9 @@ def _figure(path: Path, named: dict[str, P.Arm], budget: Budget, sp: Spec) -> No
         ax.set_xlabel("training episodes on the target")
         ax.set_ylabel("final return (eq. 4)")
         ax.grid(alpha=0.3)
-    fig.suptitle(f"Fig. 10: generalization from {sp.source} (Env {'B' if sp.env == 'dynamic' else 'A'}, budget "
-                 f"{budget.name}, {len(budget.seeds)} seeds)",
-                 fontsize=10)
+    fig.suptitle(
+        f"Fig. 10: generalization from {sp.source} (Env {'B' if sp.env == 'dynamic' else 'A'}, budget "
+        f"{budget.name}, {len(budget.seeds)} seeds)",
+        fontsize=10,
+    )
     P.save_figure(fig, path, P.legend_below(fig, axes[0]))

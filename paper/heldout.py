@@ -89,12 +89,25 @@ def _dynamic_policy(method: str, checkpoint: str | Path, time_limit: float):
 
 
 def _row(objective: float, reward: float, activation: float, dis: float, tasks: int, robots: int) -> dict[str, float]:
-    return {"objective": objective, "return": reward - activation, "dis_cost": dis, "tasks_done": float(tasks),
-            "robots": float(robots), "cost_per_task": dis / tasks if tasks else math.nan}
+    return {
+        "objective": objective,
+        "return": reward - activation,
+        "dis_cost": dis,
+        "tasks_done": float(tasks),
+        "robots": float(robots),
+        "cost_per_task": dis / tasks if tasks else math.nan,
+    }
 
 
-def evaluate(method: str, checkpoint: str | Path, insts: Sequence[Instance], *, dynamic: bool,
-             variant: str = "default", time_limit: float = 60.0) -> dict[str, float]:
+def evaluate(
+    method: str,
+    checkpoint: str | Path,
+    insts: Sequence[Instance],
+    *,
+    dynamic: bool,
+    variant: str = "default",
+    time_limit: float = 60.0,
+) -> dict[str, float]:
     """Means of :data:`METRICS` over ``insts`` (plus ``instances``), the plans checked feasible."""
     from mrta_opt.evaluator import evaluate as score, evaluate_indices
 
@@ -109,8 +122,9 @@ def evaluate(method: str, checkpoint: str | Path, insts: Sequence[Instance], *, 
             if not direct:
                 policy = _dynamic_policy(method, checkpoint, time_limit)
             r = simulate(inst, policy, seed=seed)
-            rows.append(_row(r.return_, r.reward, r.activation_cost, r.distance_cost, r.tasks_completed,
-                             r.robots_deployed))
+            rows.append(
+                _row(r.return_, r.reward, r.activation_cost, r.distance_cost, r.tasks_completed, r.robots_deployed)
+            )
             continue
         if direct:
             ev = evaluate_indices(inst, policy.plan(inst, mode="greedy").routes)
@@ -121,8 +135,9 @@ def evaluate(method: str, checkpoint: str | Path, insts: Sequence[Instance], *, 
             ev = score(inst, sol.routes)
         if not ev.feasible:
             raise AssertionError(f"{method} on {inst.name}: infeasible plan ({ev.violations[0].message})")
-        rows.append(_row(ev.objective, ev.reward, ev.activation_cost, ev.distance_cost, ev.tasks_served,
-                         ev.robots_used))
+        rows.append(
+            _row(ev.objective, ev.reward, ev.activation_cost, ev.distance_cost, ev.tasks_served, ev.robots_used)
+        )
     out: dict[str, Any] = {"instances": len(rows)}
     for key in METRICS:
         vals = [r[key] for r in rows if not math.isnan(r[key])]

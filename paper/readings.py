@@ -58,8 +58,13 @@ PER_INSTANCE = (0, 1, 2)
 #: Best-of-N's sample count in the named decodes.
 N_SAMPLES = 16
 #: The strongest reading's config fields (beside env = "dynamic").
-STRONGEST = {"global_reward": "eq4", "use_position": True, "mixer_robot_tokens": True, "target_entropy": 0.3,
-             "global_decode": "sample"}
+STRONGEST = {
+    "global_reward": "eq4",
+    "use_position": True,
+    "mixer_robot_tokens": True,
+    "target_entropy": 0.3,
+    "global_decode": "sample",
+}
 STATIC_DECODES = ("argmax", "sample", f"best-of-{N_SAMPLES}")
 DYNAMIC_DECODES = STATIC_DECODES  # (per round: one draw k ~ π, or the best of the greedy plan and N draws)
 #: The variant suffix of a per-instance run scored on the held-out instances instead of its own.
@@ -84,12 +89,21 @@ class Reading:
 
 READINGS = (  # (the training queue's order)
     Reading("paper", "one round per episode, fresh instances, eq. 13, α fixed", "static", FAMILY),
-    Reading("strongest", "multi-round, eq.-4 R_i, positions, robot-carrying SATM tokens, tuned α, sampled "
-            "best-of-16", "dynamic", FAMILY, STRONGEST),
+    Reading(
+        "strongest",
+        "multi-round, eq.-4 R_i, positions, robot-carrying SATM tokens, tuned α, sampled best-of-16",
+        "dynamic",
+        FAMILY,
+        STRONGEST,
+    ),
     Reading("multi-round", "Env A through the simulator (leftover tasks re-allocated)", "dynamic", FAMILY),
     Reading("tied", "the paper's reading on the location-tied family", "static", TIED),
-    *(Reading(f"per-instance-s{i}", f"trained on held-out instance {i} itself", "static", FAMILY,
-              {"instance_seed": i}, i) for i in PER_INSTANCE),
+    *(
+        Reading(
+            f"per-instance-s{i}", f"trained on held-out instance {i} itself", "static", FAMILY, {"instance_seed": i}, i
+        )
+        for i in PER_INSTANCE
+    ),
     Reading("tied-strongest", "the strongest reading on the location-tied family", "dynamic", TIED, STRONGEST),
 )
 BY_ARM = {r.arm: r for r in READINGS}
@@ -97,17 +111,30 @@ BY_ARM = {r.arm: r for r in READINGS}
 
 def runs(budget: B.Budget, arms: Sequence[str] | None = None) -> list[R.Run]:
     """The training runs of ``arms`` (default every reading), every budget seed."""
+
     def run(r: Reading, seed: int) -> R.Run:
-        return R.make_run(budget, EXPERIMENT, r.arm, seed, env=r.env, family=r.family, changes=dict(r.changes),
-                          episodes=budget.episodes_of("table2-A"))
+        return R.make_run(
+            budget,
+            EXPERIMENT,
+            r.arm,
+            seed,
+            env=r.env,
+            family=r.family,
+            changes=dict(r.changes),
+            episodes=budget.episodes_of("table2-A"),
+        )
 
     out = []
     for r in READINGS:
         if (arms is None or r.arm in arms) and r.instance is None:
             out += [run(r, seed) for seed in budget.seeds]
         elif r.arm == f"per-instance-s{PER_INSTANCE[0]}":  # seed-major: a seed is complete (pooled) sooner
-            out += [run(BY_ARM[f"per-instance-s{i}"], seed) for seed in budget.seeds for i in PER_INSTANCE
-                    if arms is None or f"per-instance-s{i}" in arms]
+            out += [
+                run(BY_ARM[f"per-instance-s{i}"], seed)
+                for seed in budget.seeds
+                for i in PER_INSTANCE
+                if arms is None or f"per-instance-s{i}" in arms
+            ]
     return out
 
 
@@ -127,7 +154,7 @@ def instances_of(r: Reading, budget: B.Budget) -> list[Any]:
 
     sizes = budget.sizes.get(r.family)
     if r.instance is not None:
-        return heldout.instances(r.family, r.instance + 1, sizes)[r.instance:]
+        return heldout.instances(r.family, r.instance + 1, sizes)[r.instance :]
     return heldout.instances(r.family, budget.eval_instances, sizes)
 
 
@@ -235,10 +262,18 @@ def evaluate_all(budget: B.Budget, arms: Sequence[str] | None = None, echo=lambd
                 t0 = time.perf_counter()
                 m = evaluate(r, ckpt, decode, insts)
                 vals = [opt[i.name] for i in insts if i.name in opt]
-                rows.append({"arm": run.arm, "variant": decode + suffix, "family": r.family, "seed": run.seed,
-                             "instances": len(insts), **m,
-                             "optimum": statistics.fmean(vals) if len(vals) == len(insts) else math.nan,
-                             "eval_s": time.perf_counter() - t0})
+                rows.append(
+                    {
+                        "arm": run.arm,
+                        "variant": decode + suffix,
+                        "family": r.family,
+                        "seed": run.seed,
+                        "instances": len(insts),
+                        **m,
+                        "optimum": statistics.fmean(vals) if len(vals) == len(insts) else math.nan,
+                        "eval_s": time.perf_counter() - t0,
+                    }
+                )
                 echo(f"{run.key} {decode + suffix}: total {m['total']:.1f} ({rows[-1]['eval_s']:.0f} s)")
     return rows
 
@@ -250,8 +285,10 @@ def write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
 def read_csv(path: Path) -> list[dict[str, Any]]:
     if not path.is_file():
         return []
-    return [{k: (v if k in ("arm", "variant", "family") else float(v) if v != "" else math.nan) for k, v in r.items()}
-            for r in R.read_rows(path)]
+    return [
+        {k: (v if k in ("arm", "variant", "family") else float(v) if v != "" else math.nan) for k, v in r.items()}
+        for r in R.read_rows(path)
+    ]
 
 
 # ------------------------------------------------------------------ summary, markdown, claims
@@ -263,8 +300,7 @@ def summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     groups: dict[tuple[str, str], dict[int, dict[str, tuple[float, float]]]] = {}
     for r in rows:
         arm = "per-instance" if r["arm"].startswith("per-instance-") else r["arm"]
-        groups.setdefault((arm, r["variant"]), {}).setdefault(int(r["seed"]), {})[r["arm"]] = (r["total"],
-                                                                                             r["optimum"])
+        groups.setdefault((arm, r["variant"]), {}).setdefault(int(r["seed"]), {})[r["arm"]] = (r["total"], r["optimum"])
     out = []
     for (arm, variant), by_seed in groups.items():
         if arm == "per-instance":
@@ -276,10 +312,20 @@ def summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
         shares = [t / o if o and not math.isnan(o) else math.nan for t, o in zip(totals, opts)]
         mean, std, n = stats.mean_std(totals)
         opt = statistics.fmean(opts)
-        out.append({"arm": arm, "variant": variant, "seeds": n, "total_mean": mean, "total_std": std,
-                    "seed_totals": totals, "seed_shares": shares, "optimum": opt,
-                    "pct": 100.0 * mean / opt if opt else math.nan,
-                    "family": TIED if arm.startswith("tied") else FAMILY})
+        out.append(
+            {
+                "arm": arm,
+                "variant": variant,
+                "seeds": n,
+                "total_mean": mean,
+                "total_std": std,
+                "seed_totals": totals,
+                "seed_shares": shares,
+                "optimum": opt,
+                "pct": 100.0 * mean / opt if opt else math.nan,
+                "family": TIED if arm.startswith("tied") else FAMILY,
+            }
+        )
     order = {r.arm: i for i, r in enumerate(READINGS)}
     order["per-instance"] = order["per-instance-s0"]
     return sorted(out, key=lambda s: (order.get(s["arm"], 99), s["variant"]))
@@ -290,8 +336,9 @@ def summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 PAPER_SHARE = PAPER_TOTAL / 278.4
 
 
-def verdict(shares: Sequence[float], target: float = PAPER_SHARE,
-            margin: float = stats.EQUIVALENCE_MARGIN) -> tuple[str, str]:
+def verdict(
+    shares: Sequence[float], target: float = PAPER_SHARE, margin: float = stats.EQUIVALENCE_MARGIN
+) -> tuple[str, str]:
     """Does the reading reach the paper's score? Each seed's share of the optimum on its own
     instances is one value (the families' optima differ, so shares, not totals, are compared);
     non-inferiority with the equivalence margin: the 95 % t interval of their mean wholly at
@@ -305,8 +352,10 @@ def verdict(shares: Sequence[float], target: float = PAPER_SHARE,
     mean, std, n = stats.mean_std(vals)
     half = t975(n - 1) * std / math.sqrt(n)
     lo, hi, bar = mean - half, mean + half, (1 - margin) * target
-    text = (f"95 % t interval over {n} seeds of the share of the optimum {100 * lo:.1f} … {100 * hi:.1f} % against "
-            f"{100 * bar:.1f} % ({100 * (1 - margin):.0f} % of the paper's {100 * target:.1f} %)")
+    text = (
+        f"95 % t interval over {n} seeds of the share of the optimum {100 * lo:.1f} … {100 * hi:.1f} % against "
+        f"{100 * bar:.1f} % ({100 * (1 - margin):.0f} % of the paper's {100 * target:.1f} %)"
+    )
     if lo >= bar:
         return stats.REPRODUCED, text
     if hi < bar:
@@ -320,24 +369,35 @@ def markdown(out: Path) -> list[str]:
     if not rows:
         return []
     refs = _references(out)
-    L = ["", "### The readings as trained variants (issue 21)", "",
-         "Three-layer runs under each reading of what the paper leaves open (`paper/readings.py`), "
-         f"{int(max(r['seed'] for r in rows)) + 1} training seeds each; total return (eq. 4) = each seed's mean over "
-         "the held-out instances, then mean ± std over seeds. Optimum: `milp`, proven on every instance. Ceilings: "
-         "allocations chosen without positions, ordered optimally (`paper/ceiling.py`).", "",
-         "| reading | decode | family | seeds | total return | % of optimum | optimum | paper |",
-         "|---|---|---|---|---|---|---|---|"]
+    L = [
+        "",
+        "### The readings as trained variants (issue 21)",
+        "",
+        "Three-layer runs under each reading of what the paper leaves open (`paper/readings.py`), "
+        f"{int(max(r['seed'] for r in rows)) + 1} training seeds each; total return (eq. 4) = each seed's mean over "
+        "the held-out instances, then mean ± std over seeds. Optimum: `milp`, proven on every instance. Ceilings: "
+        "allocations chosen without positions, ordered optimally (`paper/ceiling.py`).",
+        "",
+        "| reading | decode | family | seeds | total return | % of optimum | optimum | paper |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for s in summary(rows):
-        L.append(f"| {s['arm']} | {s['variant']} | {s['family']} | {s['seeds']} | {s['total_mean']:.1f} ± "
-                 f"{s['total_std']:.1f} | {s['pct']:.1f} % | {s['optimum']:.1f} | {PAPER_TOTAL:g} |")
+        L.append(
+            f"| {s['arm']} | {s['variant']} | {s['family']} | {s['seeds']} | {s['total_mean']:.1f} ± "
+            f"{s['total_std']:.1f} | {s['pct']:.1f} % | {s['optimum']:.1f} | {PAPER_TOTAL:g} |"
+        )
     for fam, ref in refs.items():
         parts = [f"optimum {ref['optimum']:.1f}", f"eq.-13-optimal allocation {ref['eq13_neutral']:.1f}"]
         if "blind" in ref:
             parts.append(f"best distance-blind allocation {ref['blind']:.1f}")
         L.append(f"\nReferences on {fam} (the held-out instances, means): " + "; ".join(parts) + ".")
-    L += ["", "Readings: " + "; ".join(f"**{r.arm}**: {r.title}" for r in READINGS if not r.arm.startswith("per-"))
-          + f"; **per-instance**: trained on held-out instance i itself (i = {', '.join(map(str, PER_INSTANCE))}), "
-          f"scored on it (rows '{HELD_OUT.strip()}': the same checkpoints on all the held-out instances)."]
+    L += [
+        "",
+        "Readings: "
+        + "; ".join(f"**{r.arm}**: {r.title}" for r in READINGS if not r.arm.startswith("per-"))
+        + f"; **per-instance**: trained on held-out instance i itself (i = {', '.join(map(str, PER_INSTANCE))}), "
+        f"scored on it (rows '{HELD_OUT.strip()}': the same checkpoints on all the held-out instances).",
+    ]
     return L
 
 
@@ -358,15 +418,21 @@ def claim_rows(out: Path) -> list[dict[str, Any]]:
         if s["variant"] != f"best-of-{N_SAMPLES}":
             continue
         v, why = verdict(s["seed_shares"])
-        claims.append({
-            "id": f"R.{s['arm']}", "figure": "Table 2", "experiment": "table2",
-            "claim": f"Env A: three-layer reaches {PAPER_TOTAL:g} under the reading '{s['arm']}'",
-            "paper": f"{PAPER_TOTAL:g} (Table 2, Env A)",
-            "ours": f"{s['family']}: {s['total_mean']:.1f} ± {s['total_std']:.1f} over {s['seeds']} seeds, best-of-"
-                    f"{N_SAMPLES} ({s['pct']:.1f} % of the optimum {s['optimum']:.1f}; the paper: "
-                    f"{100 * PAPER_SHARE:.1f} %)",
-            "verdict": v, "reason": why + " (readings.csv; paper/readings.py)",
-            "budget": "1000 episodes per run (paper: 1000); readings.md"})
+        claims.append(
+            {
+                "id": f"R.{s['arm']}",
+                "figure": "Table 2",
+                "experiment": "table2",
+                "claim": f"Env A: three-layer reaches {PAPER_TOTAL:g} under the reading '{s['arm']}'",
+                "paper": f"{PAPER_TOTAL:g} (Table 2, Env A)",
+                "ours": f"{s['family']}: {s['total_mean']:.1f} ± {s['total_std']:.1f} over {s['seeds']} seeds, best-of-"
+                f"{N_SAMPLES} ({s['pct']:.1f} % of the optimum {s['optimum']:.1f}; the paper: "
+                f"{100 * PAPER_SHARE:.1f} %)",
+                "verdict": v,
+                "reason": why + " (readings.csv; paper/readings.py)",
+                "budget": "1000 episodes per run (paper: 1000); readings.md",
+            }
+        )
     return claims
 
 
@@ -382,9 +448,10 @@ def report(budget: B.Budget, out: Path, arms: Sequence[str] | None = None, echo=
         insts = instances_of(reading, budget)
         opt = optimum(insts, Path(budget.runs_dir) / EXPERIMENT / f"optimum-{fam}.json")
         ceil = ceilings(insts, Path(budget.runs_dir) / EXPERIMENT / f"ceilings-{fam}.json", blind=fam == FAMILY)
-        ref = {"optimum": statistics.fmean(opt[i.name] for i in insts) if all(i.name in opt for i in insts)
-               else math.nan,
-               "eq13_neutral": statistics.fmean(ceil[i.name]["eq13_neutral"] for i in insts)}
+        ref = {
+            "optimum": statistics.fmean(opt[i.name] for i in insts) if all(i.name in opt for i in insts) else math.nan,
+            "eq13_neutral": statistics.fmean(ceil[i.name]["eq13_neutral"] for i in insts),
+        }
         if fam == FAMILY:
             ref["blind"] = statistics.fmean(ceil[i.name]["blind"] for i in insts)
         refs[fam] = ref
@@ -415,8 +482,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     say = lambda s: print(s, file=sys.stderr, flush=True)  # noqa: E731
     if args.action == "train":
-        res = R.run_queue(runs(budget, arms), budget.runs_dir, jobs=args.jobs,
-                          log=Path(budget.runs_dir) / "readings-queue.log", echo=say)
+        res = R.run_queue(
+            runs(budget, arms),
+            budget.runs_dir,
+            jobs=args.jobs,
+            log=Path(budget.runs_dir) / "readings-queue.log",
+            echo=say,
+        )
         failed = [k for k, v in res.items() if not v.get("ok")]
         if failed:
             say(f"error: {len(failed)} training runs failed: {', '.join(failed)}")

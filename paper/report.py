@@ -20,9 +20,14 @@ import numpy as np
 from mrta_opt.io import write_atomic
 from paper import heldout, runs as R, stats
 
-METRIC_LABELS = {"objective": "final return (eq. 4)", "return": "return without movement cost",
-                 "dis_cost": "movement (distance) cost", "tasks_done": "tasks done", "robots": "robots deployed",
-                 "cost_per_task": "movement cost per executed task"}
+METRIC_LABELS = {
+    "objective": "final return (eq. 4)",
+    "return": "return without movement cost",
+    "dis_cost": "movement (distance) cost",
+    "tasks_done": "tasks done",
+    "robots": "robots deployed",
+    "cost_per_task": "movement cost per executed task",
+}
 
 
 @dataclass
@@ -71,17 +76,33 @@ class Tables:
         curves = R.read_rows(folder / "curves.csv")
         if not curves:
             from mrta_opt.errors import InputError
+
             raise InputError(str(folder / "curves.csv"), "missing or empty: nothing to rebuild from")
         return cls(curves, R.read_rows(folder / "final.csv"))
 
     def fill(self, arm: Arm) -> Arm:
         for r in arm.runs:
-            rows = [x for x in self.curves if x["arm"] == arm.name and x["variant"] == arm.variant
-                    and int(x["seed"]) == r.seed]
-            arm.curves[r.seed] = [{k: (float(v) if v not in ("", None) else math.nan) for k, v in x.items()
-                                   if k not in ("arm", "variant", "seed")} for x in rows]
-            st = next((x["status"] for x in self.finals if x["arm"] == arm.name and x["variant"] == arm.variant
-                       and int(x["seed"]) == r.seed), None)
+            rows = [
+                x
+                for x in self.curves
+                if x["arm"] == arm.name and x["variant"] == arm.variant and int(x["seed"]) == r.seed
+            ]
+            arm.curves[r.seed] = [
+                {
+                    k: (float(v) if v not in ("", None) else math.nan)
+                    for k, v in x.items()
+                    if k not in ("arm", "variant", "seed")
+                }
+                for x in rows
+            ]
+            st = next(
+                (
+                    x["status"]
+                    for x in self.finals
+                    if x["arm"] == arm.name and x["variant"] == arm.variant and int(x["seed"]) == r.seed
+                ),
+                None,
+            )
             arm.status[r.seed] = st or ("done" if rows else "missing")
         return arm
 
@@ -104,21 +125,27 @@ def write_tables(out: Path, arms: Sequence[Arm], *, extra_summary: Sequence[Mapp
             for r in a.curves[seed]:
                 curve_rows.append({"arm": a.name, "variant": a.variant, "seed": seed, **r})
             f = a.final(seed)
-            final_rows.append({"arm": a.name, "variant": a.variant, "seed": seed, "status": a.status[seed],
-                               **(f or {})})
-        row: dict[str, Any] = {"arm": a.name, "variant": a.variant, "label": a.title,
-                               "seeds_with_data": len(a.finals("objective")),
-                               "seeds_done": sum(1 for s in a.status.values() if s == "done"),
-                               "episodes": min((int(f["episode"]) for s in a.curves if (f := a.final(s))), default=0),
-                               "target_episodes": a.runs[0].episodes if a.runs else 0}
+            final_rows.append(
+                {"arm": a.name, "variant": a.variant, "seed": seed, "status": a.status[seed], **(f or {})}
+            )
+        row: dict[str, Any] = {
+            "arm": a.name,
+            "variant": a.variant,
+            "label": a.title,
+            "seeds_with_data": len(a.finals("objective")),
+            "seeds_done": sum(1 for s in a.status.values() if s == "done"),
+            "episodes": min((int(f["episode"]) for s in a.curves if (f := a.final(s))), default=0),
+            "target_episodes": a.runs[0].episodes if a.runs else 0,
+        }
         for m in heldout.METRICS:
             mean, sd, _ = stats.mean_std(a.finals(m))
             row[f"{m}_mean"], row[f"{m}_std"] = mean, sd
         summary[(a.name, a.variant)] = row
     cols = ("arm", "variant", "seed", "episode", *heldout.METRICS, "instances", "train_wall_s", "eval_s")
     R.write_rows(out / "curves.csv", cols, curve_rows)
-    R.write_rows(out / "final.csv", ("arm", "variant", "seed", "status", "episode", *heldout.METRICS,
-                                     "train_wall_s"), final_rows)
+    R.write_rows(
+        out / "final.csv", ("arm", "variant", "seed", "status", "episode", *heldout.METRICS, "train_wall_s"), final_rows
+    )
     scols = ["arm", "variant", "label", "seeds_with_data", "seeds_done", "episodes", "target_episodes"]
     scols += [f"{m}_{s}" for m in heldout.METRICS for s in ("mean", "std")]
     rows = list(summary.values()) + list(extra_summary)
@@ -140,16 +167,31 @@ def _as_read(row: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def markdown_table(rows: Sequence[Mapping[str, Any]]) -> str:
-    head = ("arm", "seeds (done)", "episodes", "final return", "return", "dis cost", "tasks done", "robots",
-            "cost / task")
+    head = (
+        "arm",
+        "seeds (done)",
+        "episodes",
+        "final return",
+        "return",
+        "dis cost",
+        "tasks done",
+        "robots",
+        "cost / task",
+    )
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
-        cells = [r.get("label") or r["arm"], f"{r.get('seeds_with_data', '')} ({r.get('seeds_done', '')})",
-                 f"{r.get('episodes', '')} / {r.get('target_episodes', '')}"]
+        cells = [
+            r.get("label") or r["arm"],
+            f"{r.get('seeds_with_data', '')} ({r.get('seeds_done', '')})",
+            f"{r.get('episodes', '')} / {r.get('target_episodes', '')}",
+        ]
         for m in heldout.METRICS:
             mean, sd = r.get(f"{m}_mean"), r.get(f"{m}_std")
-            cells.append("n/a" if mean is None or (isinstance(mean, float) and math.isnan(mean))
-                         else f"{float(R.fmt(mean)):.2f} ± {float(R.fmt(sd)):.2f}")
+            cells.append(
+                "n/a"
+                if mean is None or (isinstance(mean, float) and math.isnan(mean))
+                else f"{float(R.fmt(mean)):.2f} ± {float(R.fmt(sd)):.2f}"
+            )
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -160,8 +202,14 @@ def cell(summary: Mapping, arm: str, variant: str, column: str) -> float:
 
 
 # -------------------------------------------------------------------------- figures
-def band_figure(path: Path, arms: Sequence[Arm], metrics: Sequence[str], title: str, *,
-                hlines: Mapping[str, tuple[float, str]] | None = None) -> list[str]:
+def band_figure(
+    path: Path,
+    arms: Sequence[Arm],
+    metrics: Sequence[str],
+    title: str,
+    *,
+    hlines: Mapping[str, tuple[float, str]] | None = None,
+) -> list[str]:
     """One panel per metric: per arm the mean over seeds at each episode and a ± std band.
     ``hlines``: metric -> (value, label) drawn as a dashed line (e.g. the exact optimum).
     Writes ``path`` .png and .pdf; returns their names."""
@@ -182,7 +230,7 @@ def band_figure(path: Path, arms: Sequence[Arm], metrics: Sequence[str], title: 
                 mean.append(m)
                 sd.append(s)
             mean_a, sd_a = np.array(mean), np.array(sd)
-            line, = ax.plot(eps, mean_a, marker="o", ms=3, label=f"{a.title} (n={len(a.finals(metric))})")
+            (line,) = ax.plot(eps, mean_a, marker="o", ms=3, label=f"{a.title} (n={len(a.finals(metric))})")
             ax.fill_between(eps, mean_a - sd_a, mean_a + sd_a, alpha=0.2, color=line.get_color())
         if hlines and metric in hlines:
             v, label = hlines[metric]
@@ -204,8 +252,15 @@ def legend_below(fig: Any, axes: Sequence[Any]) -> Any:
     fig.tight_layout()
     if not seen:
         return None
-    return fig.legend(list(seen.values()), list(seen), loc="upper center", bbox_to_anchor=(0.5, 0.0),
-                      ncol=min(3, len(seen)), fontsize=7, frameon=False)
+    return fig.legend(
+        list(seen.values()),
+        list(seen),
+        loc="upper center",
+        bbox_to_anchor=(0.5, 0.0),
+        ncol=min(3, len(seen)),
+        fontsize=7,
+        frameon=False,
+    )
 
 
 def save_figure(fig: Any, path: Path, legend: Any = None) -> list[str]:

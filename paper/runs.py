@@ -48,10 +48,17 @@ def base_config_path(name: str) -> Path:
     if len(hits) != 1:
         raise KeyError(f"{len(hits)} base configs named {name} under {CONFIGS}")
     return hits[0]
+
+
 #: (method, env) -> the base config every run of that method starts from.
-BASE_CONFIGS = {("three-layer", "static"): "paper-static.toml", ("three-layer", "dynamic"): "paper-dynamic.toml",
-                ("sac-flat", "static"): "sac-flat.toml", ("sac-flat", "dynamic"): "sac-flat-dynamic.toml",
-                ("two-stage", "static"): "two-stage.toml", ("two-stage", "dynamic"): "two-stage-dynamic.toml"}
+BASE_CONFIGS = {
+    ("three-layer", "static"): "paper-static.toml",
+    ("three-layer", "dynamic"): "paper-dynamic.toml",
+    ("sac-flat", "static"): "sac-flat.toml",
+    ("sac-flat", "dynamic"): "sac-flat-dynamic.toml",
+    ("two-stage", "static"): "two-stage.toml",
+    ("two-stage", "dynamic"): "two-stage-dynamic.toml",
+}
 #: Trainers not (yet) in the installed entry points.
 FALLBACK_TRAINERS = {"sac-flat": "learned.sac_flat.train:cli_train"}
 #: Methods trained by another method's trainer (two-stage is a configuration of the three-layer
@@ -61,6 +68,8 @@ TRAINER_OF = {"two-stage": "three-layer"}
 
 def trainer_of(method: str) -> str:
     return TRAINER_OF.get(method, method)
+
+
 CURVE_COLUMNS = ("episode", "variant", "instances", *heldout.METRICS, "train_wall_s", "eval_s")
 
 
@@ -107,10 +116,23 @@ def read_base(method: str, env: str) -> dict[str, Any]:
     return read_toml(base_config_path(name))
 
 
-def make_run(budget: Budget, experiment: str, arm: str, seed: int, *, method: str = "three-layer",
-             env: str = "static", family: str, changes: Mapping[str, Any] | None = None,
-             episodes: int | None = None, eval_family: str | None = None, variants: Sequence[str] = ("default",),
-             init: str | None = None, meta: Mapping[str, Any] | None = None, zero_point: bool | None = None) -> Run:
+def make_run(
+    budget: Budget,
+    experiment: str,
+    arm: str,
+    seed: int,
+    *,
+    method: str = "three-layer",
+    env: str = "static",
+    family: str,
+    changes: Mapping[str, Any] | None = None,
+    episodes: int | None = None,
+    eval_family: str | None = None,
+    variants: Sequence[str] = ("default",),
+    init: str | None = None,
+    meta: Mapping[str, Any] | None = None,
+    zero_point: bool | None = None,
+) -> Run:
     """A run of ``method`` on ``family`` from its base config, sized by ``budget``; ``changes``
     are the arm's own config fields (e.g. ``global_layer = false``)."""
     from learned.three_layer.config import TrainConfig
@@ -120,8 +142,17 @@ def make_run(budget: Budget, experiment: str, arm: str, seed: int, *, method: st
     episodes = budget.episodes_of(experiment) if episodes is None else episodes
     every = budget.eval_every(episodes)
     n, m = budget.sizes.get(family, (FAMILIES[family].n, FAMILIES[family].m))
-    cfg: dict[str, Any] = {**base, "family": family, "n_tasks": [n, n], "n_robots": [m, m], "k": FAMILIES[family].k,
-                           "episodes": episodes, "seed": seed, "eval_every": 0, "checkpoint_every": every}
+    cfg: dict[str, Any] = {
+        **base,
+        "family": family,
+        "n_tasks": [n, n],
+        "n_robots": [m, m],
+        "k": FAMILIES[family].k,
+        "episodes": episodes,
+        "seed": seed,
+        "eval_every": 0,
+        "checkpoint_every": every,
+    }
     if "n_max" in base:  # the flat SAC's state holds at most n_max tasks x m_max robots
         cfg["n_max"], cfg["m_max"] = n, m
     three_layer = trainer_of(method) == "three-layer"
@@ -132,16 +163,28 @@ def make_run(budget: Budget, experiment: str, arm: str, seed: int, *, method: st
         cfg["threads"] = 1
     ef = eval_family or family
     dynamic = env == "dynamic"
-    return Run(experiment=experiment, arm=arm, seed=seed, method=method, env=env, config=cfg, eval_family=ef,
-               eval_sizes=tuple(budget.sizes[ef]) if ef in budget.sizes else None,
-               eval_count=budget.eval_instances_dynamic if dynamic else budget.eval_instances,
-               eval_every=every, variants=tuple(variants), init=init, meta=dict(meta or {}),
-               zero_point=budget.zero_point if zero_point is None else zero_point)
+    return Run(
+        experiment=experiment,
+        arm=arm,
+        seed=seed,
+        method=method,
+        env=env,
+        config=cfg,
+        eval_family=ef,
+        eval_sizes=tuple(budget.sizes[ef]) if ef in budget.sizes else None,
+        eval_count=budget.eval_instances_dynamic if dynamic else budget.eval_instances,
+        eval_every=every,
+        variants=tuple(variants),
+        init=init,
+        meta=dict(meta or {}),
+        zero_point=budget.zero_point if zero_point is None else zero_point,
+    )
 
 
 # ------------------------------------------------------------------------------- files
 def to_toml(data: Mapping[str, Any]) -> str:
     """Flat TOML (scalars and lists of scalars) of a config dict."""
+
     def value(v: Any) -> str:
         if isinstance(v, bool):
             return "true" if v else "false"
@@ -154,6 +197,7 @@ def to_toml(data: Mapping[str, Any]) -> str:
         if isinstance(v, (list, tuple)):
             return "[" + ", ".join(value(x) for x in v) + "]"
         raise ValueError(f"cannot write {type(v).__name__} to TOML")
+
     return "".join(f"{k} = {value(v)}\n" for k, v in data.items())
 
 
@@ -230,8 +274,15 @@ def _train_to(run: Run, out: Path, episodes: int, init: Path | None) -> None:
     write_atomic(path, to_toml(cfg))
     if init is not None:
         raise ValueError(f"{run.key}: warm start (init) is implemented for three-layer only")
-    _trainer(trainer_of(run.method))(config=str(path), out=str(out), resume=True, steps=episodes, seed=None,
-                                     progress=False, command=f"paper {run.key}")
+    _trainer(trainer_of(run.method))(
+        config=str(path),
+        out=str(out),
+        resume=True,
+        steps=episodes,
+        seed=None,
+        progress=False,
+        command=f"paper {run.key}",
+    )
 
 
 class RunLocked(RuntimeError):
@@ -250,8 +301,9 @@ def _lock(out: Path) -> Any:
         fh.seek(0)
         holder = fh.read().strip() or "?"
         fh.close()
-        raise RunLocked(f"{out}: another process (pid {holder}) is training this run ({out / LOCK} is locked)") \
-            from None
+        raise RunLocked(
+            f"{out}: another process (pid {holder}) is training this run ({out / LOCK} is locked)"
+        ) from None
     fh.seek(0)
     fh.truncate()
     fh.write(f"{os.getpid()}\n")
@@ -366,16 +418,29 @@ def _execute(run: Run, runs_dir: str | Path, out: Path) -> dict[str, Any]:
             raise RuntimeError(f"{run.key}: trainer stopped at episode {done}, expected {ep}")
         for v in variants:
             te = time.perf_counter()
-            metrics = heldout.evaluate(run.method, out / "checkpoint.pt", insts, dynamic=run.env == "dynamic",
-                                       variant=v)
-            curve.append({"episode": ep, "variant": v, **metrics, "train_wall_s": _train_wall(out),
-                          "eval_s": time.perf_counter() - te})
+            metrics = heldout.evaluate(
+                run.method, out / "checkpoint.pt", insts, dynamic=run.env == "dynamic", variant=v
+            )
+            curve.append(
+                {
+                    "episode": ep,
+                    "variant": v,
+                    **metrics,
+                    "train_wall_s": _train_wall(out),
+                    "eval_s": time.perf_counter() - te,
+                }
+            )
             have.add((ep, v))
         if variants:
             curve.sort(key=lambda r: (int(r["episode"]), str(r["variant"])))
             write_rows(out / "curve.csv", CURVE_COLUMNS, curve)
-    return {"key": run.key, "episodes": run.episodes, "wall_s": time.perf_counter() - t0,
-            "train_wall_s": _train_wall(out), **({"repaired": repaired} if repaired else {})}
+    return {
+        "key": run.key,
+        "episodes": run.episodes,
+        "wall_s": time.perf_counter() - t0,
+        "train_wall_s": _train_wall(out),
+        **({"repaired": repaired} if repaired else {}),
+    }
 
 
 def _keep_chunking(run: Run, out: Path) -> Run:
@@ -393,25 +458,46 @@ def _keep_chunking(run: Run, out: Path) -> Run:
 
 
 def spec_dict(run: Run) -> dict[str, Any]:
-    return {"experiment": run.experiment, "arm": run.arm, "seed": run.seed, "method": run.method, "env": run.env,
-            "config": dict(run.config), "eval_family": run.eval_family,
-            "eval_sizes": list(run.eval_sizes) if run.eval_sizes else None, "eval_count": run.eval_count,
-            "eval_every": run.eval_every, "variants": list(run.variants), "init": run.init, "meta": dict(run.meta),
-            "zero_point": run.zero_point}
+    return {
+        "experiment": run.experiment,
+        "arm": run.arm,
+        "seed": run.seed,
+        "method": run.method,
+        "env": run.env,
+        "config": dict(run.config),
+        "eval_family": run.eval_family,
+        "eval_sizes": list(run.eval_sizes) if run.eval_sizes else None,
+        "eval_count": run.eval_count,
+        "eval_every": run.eval_every,
+        "variants": list(run.variants),
+        "init": run.init,
+        "meta": dict(run.meta),
+        "zero_point": run.zero_point,
+    }
 
 
 def _execute_logged(run: Run, runs_dir: str) -> dict[str, Any]:
     try:
         return {"ok": True, **execute(run, runs_dir)}
     except Exception as exc:  # a failed run is logged and reported missing; the queue goes on
-        return {"ok": False, "key": run.key, "error": f"{type(exc).__name__}: {exc}",
-                "traceback": traceback.format_exc(limit=6)}
+        return {
+            "ok": False,
+            "key": run.key,
+            "error": f"{type(exc).__name__}: {exc}",
+            "traceback": traceback.format_exc(limit=6),
+        }
 
 
 # --------------------------------------------------------------------------------- queue
-def run_queue(runs: Sequence[Run], runs_dir: str | Path, *, jobs: int = 1, log: Path | None = None,
-              echo: Callable[[str], None] | None = None,
-              work: Callable[[Run, str], dict[str, Any]] | None = None) -> dict[str, dict[str, Any]]:
+def run_queue(
+    runs: Sequence[Run],
+    runs_dir: str | Path,
+    *,
+    jobs: int = 1,
+    log: Path | None = None,
+    echo: Callable[[str], None] | None = None,
+    work: Callable[[Run, str], dict[str, Any]] | None = None,
+) -> dict[str, dict[str, Any]]:
     """Run every run not yet done, ``jobs`` at a time, in the given order (a run waits for the
     run its ``init`` names). Returns key -> summary (``ok``, ``wall_s`` or ``error``).
     ``work``: what runs one run (default :func:`_execute_logged`; a module-level function, as
@@ -454,8 +540,10 @@ def run_queue(runs: Sequence[Run], runs_dir: str | Path, *, jobs: int = 1, log: 
         if res.get("ok"):
             if res.get("repaired"):
                 say(f"repaired {res['key']}: {res['repaired']}")
-            say(f"done {res['key']}: {res['episodes']} episodes, train {res['train_wall_s']:.0f}s, "
-                f"total {res['wall_s']:.0f}s")
+            say(
+                f"done {res['key']}: {res['episodes']} episodes, train {res['train_wall_s']:.0f}s, "
+                f"total {res['wall_s']:.0f}s"
+            )
         else:
             say(f"FAILED {res['key']}: {res['error']}\n{res.get('traceback', '')}")
 
@@ -474,8 +562,9 @@ def run_queue(runs: Sequence[Run], runs_dir: str | Path, *, jobs: int = 1, log: 
     ctx = multiprocessing.get_context("spawn")
     # the workers die with this process (mrta_opt.bench's pattern): a killed queue left them
     # training, and a rerun then had two trainers on the same folders
-    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=watch_parent,
-                                initargs=(os.getpid(),)) as pool:
+    with cf.ProcessPoolExecutor(
+        max_workers=jobs, mp_context=ctx, initializer=watch_parent, initargs=(os.getpid(),)
+    ) as pool:
         running: dict[cf.Future, Run] = {}
         while pending or running:
             for r in list(pending):
@@ -522,8 +611,10 @@ def status(run: Run, runs_dir: str | Path) -> str:
 
 # ---------------------------------------------------------------------- Table 2's arms
 #: Table 2's learned arms (H6's paper/table2/ evaluates their checkpoints).
-TABLE2_ARMS = {"table2-A": ("static", "paper-table2", ("three-layer", "sac-flat", "two-stage")),
-               "table2-B": ("dynamic", "paper-table2-dynamic", ("three-layer", "two-stage"))}
+TABLE2_ARMS = {
+    "table2-A": ("static", "paper-table2", ("three-layer", "sac-flat", "two-stage")),
+    "table2-B": ("dynamic", "paper-table2-dynamic", ("three-layer", "two-stage")),
+}
 
 
 def table2_runs(budget: Budget, methods_available: Callable[[str, str], bool] | None = None) -> list[Run]:
@@ -531,9 +622,13 @@ def table2_runs(budget: Budget, methods_available: Callable[[str, str], bool] | 
     ``table2-B/{three-layer,two-stage}`` on paper-table2-dynamic (Env B), every budget seed;
     methods whose base config does not exist (yet) are left out."""
     ok = methods_available or base_exists
-    return [make_run(budget, exp, method, seed, method=method, env=env, family=family)
-            for exp, (env, family, methods) in TABLE2_ARMS.items() for method in methods if ok(method, env)
-            for seed in budget.seeds]
+    return [
+        make_run(budget, exp, method, seed, method=method, env=env, family=family)
+        for exp, (env, family, methods) in TABLE2_ARMS.items()
+        for method in methods
+        if ok(method, env)
+        for seed in budget.seeds
+    ]
 
 
 def base_exists(method: str, env: str) -> bool:

@@ -108,7 +108,7 @@ def welch(a: Sequence[float], b: Sequence[float], level: float = 0.95) -> Interv
     se = math.sqrt(va + vb)
     if se == 0:
         return Interval(diff, diff, diff, len(a), len(b))
-    df = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1))
+    df = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
     t = float(sps.t.ppf(0.5 + level / 2, df))
     return Interval(diff, diff - t * se, diff + t * se, len(a), len(b))
 
@@ -142,8 +142,9 @@ def compare(a: Sequence[float], b: Sequence[float], higher_is_better: bool = Tru
     return (*side_verdict(iv, higher_is_better), iv)
 
 
-def compare_paired(a: Sequence[float], b: Sequence[float],
-                   higher_is_better: bool = True) -> tuple[str, str, Interval | None]:
+def compare_paired(
+    a: Sequence[float], b: Sequence[float], higher_is_better: bool = True
+) -> tuple[str, str, Interval | None]:
     iv = paired([x - y for x, y in zip(a, b)]) if len(a) == len(b) else None
     return (*side_verdict(iv, higher_is_better), iv)
 
@@ -162,8 +163,9 @@ def similar(a: Sequence[float], b: Sequence[float], tol: float = 0.05) -> tuple[
     return INCONCLUSIVE, f"{text}: straddles ±{100 * tol:.0f} %", iv
 
 
-def equivalent(a: Sequence[float], b: Sequence[float], margin: float = EQUIVALENCE_MARGIN
-               ) -> tuple[str, str, Interval | None]:
+def equivalent(
+    a: Sequence[float], b: Sequence[float], margin: float = EQUIVALENCE_MARGIN
+) -> tuple[str, str, Interval | None]:
     """Claim: A matches B. Equivalence within ± ``margin`` × |mean(B)| by the 90 % Welch
     interval of mean(A) − mean(B) (TOST at 5 %)."""
     a, b = clean(a), clean(b)
@@ -193,9 +195,13 @@ def seed_means(values: Sequence[tuple[int, str, float]], instances: set[str] | N
     return {k: statistics.fmean(v) for k, v in sorted(acc.items())}
 
 
-def per_seed_compare(a: Sequence[tuple[int, str, float]], b: Sequence[tuple[int, str, float]],
-                     higher_is_better: bool = True, *, equivalence: float | None = None
-                     ) -> tuple[str, str, Interval | None, tuple[list[float], list[float]]]:
+def per_seed_compare(
+    a: Sequence[tuple[int, str, float]],
+    b: Sequence[tuple[int, str, float]],
+    higher_is_better: bool = True,
+    *,
+    equivalence: float | None = None,
+) -> tuple[str, str, Interval | None, tuple[list[float], list[float]]]:
     """A vs B measured on instances × seeds: one value per seed (its mean over the instances both
     arms have), then :func:`compare` (``equivalence``: :func:`equivalent` with that margin). An
     arm with a single seed (a deterministic solver) is a fixed value: one-sample interval of
@@ -241,18 +247,23 @@ def share(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float] 
         return None
     r = ma / mb
     va, vb = statistics.variance(a) / len(a), statistics.variance(b) / len(b)
-    ta, tb = va / mb ** 2, r ** 2 * vb / mb ** 2  # var(a/mb) and var(r · b/mb)
+    ta, tb = va / mb**2, r**2 * vb / mb**2  # var(a/mb) and var(r · b/mb)
     se = math.sqrt(ta + tb)
     if se == 0:
         return r, r, r
-    den = (ta ** 2 / (len(a) - 1) if ta else 0.0) + (tb ** 2 / (len(b) - 1) if tb else 0.0)
+    den = (ta**2 / (len(a) - 1) if ta else 0.0) + (tb**2 / (len(b) - 1) if tb else 0.0)
     df = (ta + tb) ** 2 / den if den else float(len(a) + len(b) - 2)
     t = float(sps.t.ppf(0.975, df))
     return r, r - t * se, r + t * se
 
 
-def share_verdict(zero_shot: Sequence[float], scratch: Sequence[float], reference: float | None,
-                  line: float = SHARE_LINE, bar: float = REFERENCE_BAR) -> tuple[str, str]:
+def share_verdict(
+    zero_shot: Sequence[float],
+    scratch: Sequence[float],
+    reference: float | None,
+    line: float = SHARE_LINE,
+    bar: float = REFERENCE_BAR,
+) -> tuple[str, str]:
     """Fig. 10's zero-shot claim: the share zero-shot / from-scratch is at least ``line``.
     The from-scratch mean must clear ``bar`` × the reference (the greedy solver's mean on the
     same instances) and be > 0, else :data:`REFERENCE_NOT_TRAINED`; the share's 95 % interval

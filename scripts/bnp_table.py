@@ -43,8 +43,11 @@ def best_known(set_name: str, name: str) -> tuple[float | None, str]:
     best, src = None, "none"
     if STORE.is_file():
         con = sqlite3.connect(f"file:{STORE}?mode=ro", uri=True)
-        row = con.execute("SELECT MAX(objective) FROM runs WHERE kind = 'static' AND status = 'ok' AND feasible = 1 "
-                          "AND instance_name = ?", (name,)).fetchone()
+        row = con.execute(
+            "SELECT MAX(objective) FROM runs WHERE kind = 'static' AND status = 'ok' AND feasible = 1 "
+            "AND instance_name = ?",
+            (name,),
+        ).fetchone()
         con.close()
         if row and row[0] is not None:
             best, src = float(row[0]), "results.sqlite"
@@ -67,8 +70,12 @@ def done(raw: Path) -> dict[tuple, dict]:
 
 
 def conditions() -> dict:
-    return {"cores": os.cpu_count(), "load_1min": round(os.getloadavg()[0], 2), "python": platform.python_version(),
-            "when": time.strftime("%Y-%m-%d %H:%M:%S")}
+    return {
+        "cores": os.cpu_count(),
+        "load_1min": round(os.getloadavg()[0], 2),
+        "python": platform.python_version(),
+        "when": time.strftime("%Y-%m-%d %H:%M:%S"),
+    }
 
 
 def run_root(files: list[Path], limit: float, raw: Path, cache: dict) -> None:
@@ -82,10 +89,23 @@ def run_root(files: list[Path], limit: float, raw: Path, cache: dict) -> None:
         inst = Instance.load(f)
         b = colgen_bound(inst, time_limit=limit)
         best, src = best_known(f.parent.name, inst.name)
-        row = {"part": "root", "instance": f.stem, "set": f.parent.name, "limit": limit, "n": inst.n, "m": inst.m,
-               "bound": b.value, "converged": b.converged, "seconds": b.seconds, "rounds": b.rounds,
-               "exact_rounds": b.exact_rounds, "columns": b.columns, "best_known": best, "best_source": src,
-               "conditions": conditions()}
+        row = {
+            "part": "root",
+            "instance": f.stem,
+            "set": f.parent.name,
+            "limit": limit,
+            "n": inst.n,
+            "m": inst.m,
+            "bound": b.value,
+            "converged": b.converged,
+            "seconds": b.seconds,
+            "rounds": b.rounds,
+            "exact_rounds": b.exact_rounds,
+            "columns": b.columns,
+            "best_known": best,
+            "best_source": src,
+            "conditions": conditions(),
+        }
         print(json.dumps(row), file=sys.stderr, flush=True)
         with raw.open("a") as fh:
             fh.write(json.dumps(row) + "\n")
@@ -106,9 +126,22 @@ def run_bnp(files: list[Path], limit: float, raw: Path, cache: dict) -> None:
         wall = time.perf_counter() - t0
         best, src = best_known(f.parent.name, inst.name)
         info = {k: res.info.get(k) for k in ("status", "nodes", "open_nodes", "columns", "root_bound", "root_seconds")}
-        row = {"part": "bnp", "instance": f.stem, "set": f.parent.name, "limit": limit, "n": inst.n, "m": inst.m,
-               "optimal": bool(sol.optimal), "objective": sol.objective, "bound": res.bound, "wall": wall,
-               "best_known": best, "best_source": src, **info, "conditions": conditions()}
+        row = {
+            "part": "bnp",
+            "instance": f.stem,
+            "set": f.parent.name,
+            "limit": limit,
+            "n": inst.n,
+            "m": inst.m,
+            "optimal": bool(sol.optimal),
+            "objective": sol.objective,
+            "bound": res.bound,
+            "wall": wall,
+            "best_known": best,
+            "best_source": src,
+            **info,
+            "conditions": conditions(),
+        }
         print(json.dumps(row), file=sys.stderr, flush=True)
         with raw.open("a") as fh:
             fh.write(json.dumps(row) + "\n")
@@ -133,20 +166,31 @@ def _gap(bound: float, value: float | None) -> float | None:
 
 
 def table(cache: dict, root_limit: float, limit: float) -> str:
-    lines = ["# Column generation and branch-and-price (issue 12)", "",
-             "Made by `scripts/bnp_table.py` (raw rows: `raw.jsonl`). Measured on a 2-core machine shared "
-             "with other jobs (load average at each row's end in `raw.jsonl`; typically 3–7), so wall times are "
-             "upper estimates of what an idle machine gives.", ""]
-    roots = sorted((r for (part, _, lim), r in cache.items() if part == "root" and lim == root_limit),
-                   key=lambda r: (r["set"] != "paper-static", r["set"], r["n"], r["instance"]))
+    lines = [
+        "# Column generation and branch-and-price (issue 12)",
+        "",
+        "Made by `scripts/bnp_table.py` (raw rows: `raw.jsonl`). Measured on a 2-core machine shared "
+        "with other jobs (load average at each row's end in `raw.jsonl`; typically 3–7), so wall times are "
+        "upper estimates of what an idle machine gives.",
+        "",
+    ]
+    roots = sorted(
+        (r for (part, _, lim), r in cache.items() if part == "root" and lim == root_limit),
+        key=lambda r: (r["set"] != "paper-static", r["set"], r["n"], r["instance"]),
+    )
     if roots:
-        lines += [f"## Root bound (column generation over ng-routes, ng = 8; limit {root_limit:g} s)", "",
-                  "Gap = (bound − best) / best. *stored*: the best feasible run in `reports/full/results.sqlite` "
-                  "(the issue's best known); *with bnp*: the better of that and the plan of `bnp` below. Stopped "
-                  "at the limit, the bound is the best Lagrangian bound of an exact pricing round, or the trivial "
-                  "bound (all rewards) when none finished.", "",
-                  "| set | instance | n | m | bound | converged | best stored | gap | best with bnp | gap | "
-                  "root time (s) | exact rounds |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        lines += [
+            f"## Root bound (column generation over ng-routes, ng = 8; limit {root_limit:g} s)",
+            "",
+            "Gap = (bound − best) / best. *stored*: the best feasible run in `reports/full/results.sqlite` "
+            "(the issue's best known); *with bnp*: the better of that and the plan of `bnp` below. Stopped "
+            "at the limit, the bound is the best Lagrangian bound of an exact pricing round, or the trivial "
+            "bound (all rewards) when none finished.",
+            "",
+            "| set | instance | n | m | bound | converged | best stored | gap | best with bnp | gap | "
+            "root time (s) | exact rounds |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
         found = {}  # best bnp plan (any limit): feasible, so a best known value too
         for (part, _, _lim), r in cache.items():
             if part == "bnp":
@@ -154,60 +198,89 @@ def table(cache: dict, root_limit: float, limit: float) -> str:
         per_set: dict[str, list] = {}
         for r in roots:
             stored = r["best_known"]
-            best = max(x for x in (stored, found.get(r["instance"])) if x is not None) \
-                if stored is not None or r["instance"] in found else None
+            best = (
+                max(x for x in (stored, found.get(r["instance"])) if x is not None)
+                if stored is not None or r["instance"] in found
+                else None
+            )
             g0, g = _gap(r["bound"], stored), _gap(r["bound"], best)
             per_set.setdefault(r["set"], []).append((g0, g, r["seconds"], r["converged"]))
             state = "yes" if r["converged"] else "no (Lagrangian)" if r["exact_rounds"] else "no (trivial)"
-            lines.append(f"| {r['set']} | {r['instance']} | {r['n']} | {r['m']} | {r['bound']:.4f} | {state} | "
-                         f"{_num(stored)} | {_pct(g0)} | {_num(best)} | {_pct(g)} | {r['seconds']:.1f} | "
-                         f"{r['exact_rounds']} |")
-        lines += ["", "| set | instances | converged | median gap (stored) | max | median gap (with bnp) | max | "
-                  "median root time (s) | max (s) |", "|---|---|---|---|---|---|---|---|---|"]
+            lines.append(
+                f"| {r['set']} | {r['instance']} | {r['n']} | {r['m']} | {r['bound']:.4f} | {state} | "
+                f"{_num(stored)} | {_pct(g0)} | {_num(best)} | {_pct(g)} | {r['seconds']:.1f} | "
+                f"{r['exact_rounds']} |"
+            )
+        lines += [
+            "",
+            "| set | instances | converged | median gap (stored) | max | median gap (with bnp) | max | "
+            "median root time (s) | max (s) |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
         for s, rows in per_set.items():
             g0 = [x[0] for x in rows if x[0] is not None]
             g1 = [x[1] for x in rows if x[1] is not None]
             secs = [x[2] for x in rows]
             med = lambda v: _pct(float(np.median(v)) if v else None)  # noqa: E731
-            lines.append(f"| {s} | {len(rows)} | {sum(x[3] for x in rows)} | {med(g0)} | "
-                         f"{_pct(max(g0) if g0 else None)} | {med(g1)} | {_pct(max(g1) if g1 else None)} | "
-                         f"{np.median(secs):.1f} | {max(secs):.1f} |")
+            lines.append(
+                f"| {s} | {len(rows)} | {sum(x[3] for x in rows)} | {med(g0)} | "
+                f"{_pct(max(g0) if g0 else None)} | {med(g1)} | {_pct(max(g1) if g1 else None)} | "
+                f"{np.median(secs):.1f} | {max(secs):.1f} |"
+            )
         lines.append("")
     bnps = [r for (part, _, lim), r in sorted(cache.items()) if part == "bnp" and lim == limit]
     if bnps:
-        lines += [f"## Branch-and-price `bnp` (limit {limit:g} s, seed 0, warm start greedy + pyvrp)", "",
-                  "Gap = (bound − objective) / objective. On CVRPLIB the objective is n·R − distance (forced "
-                  "service through large rewards), so bound − objective is the distance still unproven, in "
-                  "distance units (the published optima are a few hundred).", "",
-                  "| set | instance | n | m | proved | objective | best known | bound | gap | wall (s) | nodes | "
-                  "root bound | root (s) |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        lines += [
+            f"## Branch-and-price `bnp` (limit {limit:g} s, seed 0, warm start greedy + pyvrp)",
+            "",
+            "Gap = (bound − objective) / objective. On CVRPLIB the objective is n·R − distance (forced "
+            "service through large rewards), so bound − objective is the distance still unproven, in "
+            "distance units (the published optima are a few hundred).",
+            "",
+            "| set | instance | n | m | proved | objective | best known | bound | gap | wall (s) | nodes | "
+            "root bound | root (s) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
         per_set = {}
         for r in sorted(bnps, key=lambda r: (r["set"], r["n"], r["instance"])):
             g = _gap(r["bound"], r["objective"])
             per_set.setdefault(r["set"], []).append(r)
-            lines.append(f"| {r['set']} | {r['instance']} | {r['n']} | {r['m']} | {'yes' if r['optimal'] else 'no'} | "
-                         f"{r['objective']:.4f} | {_num(r['best_known'])} | "
-                         f"{r['bound']:.4f} | {_pct(g)} | {r['wall']:.1f} | {r['nodes']} | "
-                         f"{_num(r['root_bound'])} | {_num(r['root_seconds'], 1)} |")
-        lines += ["", "| set | instances | proved | median wall of the proved (s) | median wall, all (s) | "
-                  "median gap left |", "|---|---|---|---|---|---|"]
+            lines.append(
+                f"| {r['set']} | {r['instance']} | {r['n']} | {r['m']} | {'yes' if r['optimal'] else 'no'} | "
+                f"{r['objective']:.4f} | {_num(r['best_known'])} | "
+                f"{r['bound']:.4f} | {_pct(g)} | {r['wall']:.1f} | {r['nodes']} | "
+                f"{_num(r['root_bound'])} | {_num(r['root_seconds'], 1)} |"
+            )
+        lines += [
+            "",
+            "| set | instances | proved | median wall of the proved (s) | median wall, all (s) | median gap left |",
+            "|---|---|---|---|---|---|",
+        ]
         for s, rows in per_set.items():
             ok = [r["wall"] for r in rows if r["optimal"]]
             gaps = [_gap(r["bound"], r["objective"]) for r in rows]
-            lines.append(f"| {s} | {len(rows)} | {len(ok)} | {np.median(ok):.1f} | "
-                         if ok else f"| {s} | {len(rows)} | 0 | – | ")
+            lines.append(
+                f"| {s} | {len(rows)} | {len(ok)} | {np.median(ok):.1f} | " if ok else f"| {s} | {len(rows)} | 0 | – | "
+            )
             lines[-1] += f"{np.median([r['wall'] for r in rows]):.1f} | {_pct(float(np.median(gaps)))} |"
         lines.append("")
-    longer = sorted((r for (part, _, lim), r in cache.items() if part == "bnp" and lim > limit),
-                    key=lambda r: (r["limit"], r["set"], r["n"], r["instance"]))
+    longer = sorted(
+        (r for (part, _, lim), r in cache.items() if part == "bnp" and lim > limit),
+        key=lambda r: (r["limit"], r["set"], r["n"], r["instance"]),
+    )
     if longer:
-        lines += ["## Longer limits for the instances left open", "",
-                  "| limit (s) | instance | proved | objective | bound | gap | wall (s) | nodes |",
-                  "|---|---|---|---|---|---|---|---|"]
+        lines += [
+            "## Longer limits for the instances left open",
+            "",
+            "| limit (s) | instance | proved | objective | bound | gap | wall (s) | nodes |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
         for r in longer:
-            lines.append(f"| {r['limit']:g} | {r['instance']} | {'yes' if r['optimal'] else 'no'} | "
-                         f"{r['objective']:.4f} | {r['bound']:.4f} | {_pct(_gap(r['bound'], r['objective']))} | "
-                         f"{r['wall']:.1f} | {r['nodes']} |")
+            lines.append(
+                f"| {r['limit']:g} | {r['instance']} | {'yes' if r['optimal'] else 'no'} | "
+                f"{r['objective']:.4f} | {r['bound']:.4f} | {_pct(_gap(r['bound'], r['objective']))} | "
+                f"{r['wall']:.1f} | {r['nodes']} |"
+            )
         lines.append("")
     return "\n".join(lines)
 
@@ -227,8 +300,12 @@ def main(argv=None) -> int:
     pick = lambda fs: [f for f in fs if only is None or f.stem in only]  # noqa: E731
     if not args.table_only:
         if args.part in ("root", "all"):
-            run_root(pick([f for s in ROOT_SETS for f in instance_files(ROOT / "instances" / s)]),
-                     args.root_limit, raw, cache)
+            run_root(
+                pick([f for s in ROOT_SETS for f in instance_files(ROOT / "instances" / s)]),
+                args.root_limit,
+                raw,
+                cache,
+            )
         if args.part in ("bnp", "all"):
             from mrta_opt.instance import Instance
 

@@ -57,10 +57,14 @@ def overrides(point: dict, scale: float = 1.0) -> dict:
     """Generator options of a search point, all rewards and costs multiplied by ``scale``."""
     rho, alpha = point["rho"] * scale, point["alpha"] * scale
     o = {k: v for k, v in point.items() if k not in ("n", "m", "rho", "alpha")}
-    o.update(reward_low=round(BASE_REWARD[0] * rho, 4), reward_high=round(BASE_REWARD[1] * rho, 4),
-             reward_per_unit=round(BASE_REWARD[2] * rho, 4),
-             activation_low=round(BASE_ACTIVATION[0] * alpha, 4),
-             activation_high=round(BASE_ACTIVATION[1] * alpha, 4), distance_cost=round(scale, 4))
+    o.update(
+        reward_low=round(BASE_REWARD[0] * rho, 4),
+        reward_high=round(BASE_REWARD[1] * rho, 4),
+        reward_per_unit=round(BASE_REWARD[2] * rho, 4),
+        activation_low=round(BASE_ACTIVATION[0] * alpha, 4),
+        activation_high=round(BASE_ACTIVATION[1] * alpha, 4),
+        distance_cost=round(scale, 4),
+    )
     return o
 
 
@@ -126,8 +130,7 @@ def table(ours: dict, target: dict, spread: dict | None = None) -> str:
 
 
 # ------------------------------------------------------------------------ search
-STATIC_START = dict(n=40, m=8, supply=0.9, rich=2.5, rho=1.0, alpha=1.0, dominant_low=3, dominant_high=6,
-                    off_high=2)
+STATIC_START = dict(n=40, m=8, supply=0.9, rich=2.5, rho=1.0, alpha=1.0, dominant_low=3, dominant_high=6, off_high=2)
 STATIC_GRID = {
     "n": [20, 25, 30, 40, 50, 60],
     "m": [4, 6, 8, 10, 12],
@@ -142,13 +145,15 @@ STATIC_GRID = {
 def fine_grid(p: dict) -> dict:
     """Neighbours of a coarse optimum: ±1–3 tasks and robots, ±10–25 % on the real knobs."""
     near = lambda v, fs: sorted({round(v * f, 4) for f in fs})  # noqa: E731
-    return {"n": sorted({max(4, p["n"] + d) for d in (-4, -2, 2, 4)}),
-            "m": sorted({max(2, p["m"] + d) for d in (-3, -2, -1, 1, 2, 3)}),
-            "supply": near(p["supply"], (0.8, 0.9, 1.1, 1.25)),
-            "rho": near(p["rho"], (0.8, 0.9, 1.1, 1.25)),
-            "alpha": near(p["alpha"], (0.6, 0.8, 1.25, 1.6)),
-            "rich": near(p["rich"], (0.8, 1.25)),
-            "dominant_high": [v for v in (5, 7) if v >= p["dominant_low"]]}
+    return {
+        "n": sorted({max(4, p["n"] + d) for d in (-4, -2, 2, 4)}),
+        "m": sorted({max(2, p["m"] + d) for d in (-3, -2, -1, 1, 2, 3)}),
+        "supply": near(p["supply"], (0.8, 0.9, 1.1, 1.25)),
+        "rho": near(p["rho"], (0.8, 0.9, 1.1, 1.25)),
+        "alpha": near(p["alpha"], (0.6, 0.8, 1.25, 1.6)),
+        "rich": near(p["rich"], (0.8, 1.25)),
+        "dominant_high": [v for v in (5, 7) if v >= p["dominant_low"]],
+    }
 
 
 #: Env B: paper-dynamic's arrivals; the reward, activation and distance ratios start at the
@@ -209,10 +214,15 @@ class Evaluator:
             t0 = time.perf_counter()
             ours = run_static(point["n"], point["m"], overrides(point), seeds)
             c, res = best_scale(ours, STATIC_TARGET)
-            self.cache[key] = {"stage": stage, "seeds": len(seeds), "point": point, "scale": c,
-                               "residual": res,
-                               "ours_at_scale": {s: [c * x for x in v] for s, v in ours.items()},
-                               "seconds": round(time.perf_counter() - t0, 2)}
+            self.cache[key] = {
+                "stage": stage,
+                "seeds": len(seeds),
+                "point": point,
+                "scale": c,
+                "residual": res,
+                "ours_at_scale": {s: [c * x for x in v] for s, v in ours.items()},
+                "seconds": round(time.perf_counter() - t0, 2),
+            }
             self.log.write(self.cache[key])
         return self.cache[key]
 
@@ -222,10 +232,15 @@ class Evaluator:
             t0 = time.perf_counter()
             ours = run_dynamic(point["n"], point["m"], overrides(point), seeds)
             c, res = best_scale(ours, DYNAMIC_TARGET)
-            self.cache[key] = {"stage": stage, "seeds": len(seeds), "point": point, "scale": c,
-                               "residual": res,
-                               "ours_at_scale": {s: [c * x for x in v] for s, v in ours.items()},
-                               "seconds": round(time.perf_counter() - t0, 2)}
+            self.cache[key] = {
+                "stage": stage,
+                "seeds": len(seeds),
+                "point": point,
+                "scale": c,
+                "residual": res,
+                "ours_at_scale": {s: [c * x for x in v] for s, v in ours.items()},
+                "seconds": round(time.perf_counter() - t0, 2),
+            }
             self.log.write(self.cache[key])
         return self.cache[key]
 
@@ -242,22 +257,33 @@ def search(args) -> None:
         if args.coarse_point:
             point = json.loads(args.coarse_point)
         else:
-            point, _ = coordinate_search(lambda p: ev.static(p, range(args.seeds), "static-coarse"),
-                                         STATIC_START, STATIC_GRID, share(0.35))
-        point, _ = coordinate_search(lambda p: ev.static(p, range(args.final_seeds), "static-fine"),
-                                     point, fine_grid(point), share(0.75), passes=2)
+            point, _ = coordinate_search(
+                lambda p: ev.static(p, range(args.seeds), "static-coarse"), STATIC_START, STATIC_GRID, share(0.35)
+            )
+        point, _ = coordinate_search(
+            lambda p: ev.static(p, range(args.final_seeds), "static-fine"),
+            point,
+            fine_grid(point),
+            share(0.75),
+            passes=2,
+        )
     score = ev.static(point, range(args.final_seeds), "static-fine")
     log.write({**score, "stage": "static-best"})
 
     # Env B: first with Env A's reward : activation : distance ratios (only the unit moves),
     # then, if that misses 10 %, with free ratios too
-    base = {**{k: point[k] for k in ("rho", "alpha", "rich", "dominant_low", "dominant_high", "off_high")},
-            **DYNAMIC_START}
+    base = {
+        **{k: point[k] for k in ("rho", "alpha", "rich", "dominant_low", "dominant_high", "off_high")},
+        **DYNAMIC_START,
+    }
     dyn = lambda p: ev.dynamic(p, range(args.final_seeds), "dynamic")  # noqa: E731
     dpoint, dscore = coordinate_search(dyn, base, DYNAMIC_GRID, share(0.6))
     if dscore["residual"] > 0.05:
-        grid = dict(DYNAMIC_GRID, rho=[round(point["rho"] * f, 4) for f in (0.8, 1.25, 1.6, 2.0, 2.5, 3.0)],
-                    alpha=[round(point["alpha"] * f, 4) for f in (0.5, 0.8, 1.25, 2.0)])
+        grid = dict(
+            DYNAMIC_GRID,
+            rho=[round(point["rho"] * f, 4) for f in (0.8, 1.25, 1.6, 2.0, 2.5, 3.0)],
+            alpha=[round(point["alpha"] * f, 4) for f in (0.5, 0.8, 1.25, 2.0)],
+        )
         dpoint, dscore = coordinate_search(dyn, dpoint, grid, t_end)
     log.write({**dscore, "stage": "dynamic-best"})
     print("\nstatic:", json.dumps(point), "scale", round(score["scale"], 4))
@@ -271,14 +297,18 @@ def search(args) -> None:
 def verify(args) -> None:
     """The committed families' defaults on seeds 0..seeds-1: the calibration table."""
     seeds = range(args.seeds)
-    for family, collect, target in (("paper-table2", collect_static, STATIC_TARGET),
-                                    ("paper-table2-dynamic", collect_dynamic, DYNAMIC_TARGET)):
+    for family, collect, target in (
+        ("paper-table2", collect_static, STATIC_TARGET),
+        ("paper-table2-dynamic", collect_dynamic, DYNAMIC_TARGET),
+    ):
         f = FAMILIES[family]
         values = collect(f.n, f.m, {}, seeds)
         ours = means(values)
         spread = {s: tuple(np.std(v, axis=0).tolist()) for s, v in values.items()}
-        print(f"\n{family} (n {f.n}, m {f.m}), instance seeds 0-{args.seeds - 1}, solver seed 0: "
-              f"largest relative error {100 * residual(ours, target):.1f} %")
+        print(
+            f"\n{family} (n {f.n}, m {f.m}), instance seeds 0-{args.seeds - 1}, solver seed 0: "
+            f"largest relative error {100 * residual(ours, target):.1f} %"
+        )
         print(table(ours, target, spread))
         total = {s: np.mean([r - d for r, d in v]) for s, v in values.items()}
         print("total return (return − dis cost): " + ", ".join(f"{s} {t:.1f}" for s, t in total.items()))

@@ -35,8 +35,10 @@ POLICIES = "rolling:ortools,rolling:pyvrp,rolling:ga,rolling:auction,auction"
 def load_instances(folder: Path, limit: int) -> list[Instance]:
     files = sorted(p for p in folder.glob("*.json") if p.name != "manifest.json")
     if not files:
-        sys.exit(f"no instances in {folder} (make them with: mrta generate --family paper-dynamic "
-                 f"--n 50 --m 15 --seeds 0-9 --out {folder})")
+        sys.exit(
+            f"no instances in {folder} (make them with: mrta generate --family paper-dynamic "
+            f"--n 50 --m 15 --seeds 0-9 --out {folder})"
+        )
     return [Instance.load(p) for p in files[:limit]]
 
 
@@ -59,16 +61,21 @@ def run_episodes(instances, policies, time_limit, path: Path) -> list[dict]:
                 if (inst.name, spec, time_limit) in done:
                     continue
                 t0 = time.perf_counter()
-                rec = simulate(inst, make_policy(spec, time_limit=time_limit), seed=episode_seed(inst),
-                               policy_name=spec)
+                rec = simulate(
+                    inst, make_policy(spec, time_limit=time_limit), seed=episode_seed(inst), policy_name=spec
+                )
                 row = {k: v for k, v in rec.to_dict(events=False).items()}
                 row.update(time_limit=time_limit, wall_s=time.perf_counter() - t0)
                 rows.append(row)
                 fh.write(json.dumps(row) + "\n")
                 fh.flush()
-                print(f"{inst.name} {spec}: return {rec.return_:.2f}, tasks {rec.tasks_completed}/"
-                      f"{rec.tasks_total}, robots {rec.robots_deployed}, rounds {rec.rounds}, "
-                      f"wall {row['wall_s']:.1f}s", file=sys.stderr, flush=True)
+                print(
+                    f"{inst.name} {spec}: return {rec.return_:.2f}, tasks {rec.tasks_completed}/"
+                    f"{rec.tasks_total}, robots {rec.robots_deployed}, rounds {rec.rounds}, "
+                    f"wall {row['wall_s']:.1f}s",
+                    file=sys.stderr,
+                    flush=True,
+                )
     return rows
 
 
@@ -109,38 +116,54 @@ def summarise(rows, bnds, policies, ref=None) -> tuple[list[dict], str]:
     out = []
     kinds = sorted({b["kind"] for b in bnds.values()})
     ref = ref or {}
-    lines = ["| policy | return | robots deployed | tasks completed | rounds | latency p50 (ms) | "
-             "latency p95 (ms) | gap to bound | gap to best static plan |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| policy | return | robots deployed | tasks completed | rounds | latency p50 (ms) | "
+        "latency p95 (ms) | gap to bound | gap to best static plan |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for spec in policies:
         rs = [r for r in rows if r["policy"] == spec and r["instance"] in bnds]
         if not rs:
             continue
         ret = np.array([r["return"] for r in rs])
-        gaps = np.array([(bnds[r["instance"]]["value"] - r["return"]) / abs(bnds[r["instance"]]["value"])
-                         for r in rs])
+        gaps = np.array([(bnds[r["instance"]]["value"] - r["return"]) / abs(bnds[r["instance"]]["value"]) for r in rs])
         lat = np.concatenate([r["round_latencies_s"] for r in rs]) if rs else np.zeros(0)
-        s = {"policy": spec, "episodes": len(rs), "return_mean": float(ret.mean()), "return_std": float(ret.std()),
-             "robots_deployed_mean": float(np.mean([r["robots_deployed"] for r in rs])),
-             "tasks_completed_mean": float(np.mean([r["tasks_completed"] for r in rs])),
-             "rounds_mean": float(np.mean([r["rounds"] for r in rs])),
-             "latency_p50_ms": float(1e3 * np.percentile(lat, 50)), "latency_p95_ms": float(1e3 * np.percentile(lat, 95)),
-             "gap_mean": float(gaps.mean()), "gap_std": float(gaps.std())}
-        rg = np.array([(ref[r["instance"]] - r["return"]) / abs(ref[r["instance"]]) for r in rs
-                       if r["instance"] in ref])
+        s = {
+            "policy": spec,
+            "episodes": len(rs),
+            "return_mean": float(ret.mean()),
+            "return_std": float(ret.std()),
+            "robots_deployed_mean": float(np.mean([r["robots_deployed"] for r in rs])),
+            "tasks_completed_mean": float(np.mean([r["tasks_completed"] for r in rs])),
+            "rounds_mean": float(np.mean([r["rounds"] for r in rs])),
+            "latency_p50_ms": float(1e3 * np.percentile(lat, 50)),
+            "latency_p95_ms": float(1e3 * np.percentile(lat, 95)),
+            "gap_mean": float(gaps.mean()),
+            "gap_std": float(gaps.std()),
+        }
+        rg = np.array(
+            [(ref[r["instance"]] - r["return"]) / abs(ref[r["instance"]]) for r in rs if r["instance"] in ref]
+        )
         s["static_gap_mean"] = float(rg.mean()) if len(rg) else None
         s["static_gap_std"] = float(rg.std()) if len(rg) else None
         out.append(s)
-        lines.append(f"| {spec} | {s['return_mean']:.1f} ± {s['return_std']:.1f} | {s['robots_deployed_mean']:.1f} | "
-                     f"{s['tasks_completed_mean']:.1f} / {rs[0]['tasks_total']} | {s['rounds_mean']:.1f} | "
-                     f"{s['latency_p50_ms']:.1f} | {s['latency_p95_ms']:.1f} | "
-                     f"{100 * s['gap_mean']:.1f}% ± {100 * s['gap_std']:.1f} | "
-                     + ("n/a |" if s["static_gap_mean"] is None else
-                        f"{100 * s['static_gap_mean']:.1f}% ± {100 * s['static_gap_std']:.1f} |"))
+        lines.append(
+            f"| {spec} | {s['return_mean']:.1f} ± {s['return_std']:.1f} | {s['robots_deployed_mean']:.1f} | "
+            f"{s['tasks_completed_mean']:.1f} / {rs[0]['tasks_total']} | {s['rounds_mean']:.1f} | "
+            f"{s['latency_p50_ms']:.1f} | {s['latency_p95_ms']:.1f} | "
+            f"{100 * s['gap_mean']:.1f}% ± {100 * s['gap_std']:.1f} | "
+            + (
+                "n/a |"
+                if s["static_gap_mean"] is None
+                else f"{100 * s['static_gap_mean']:.1f}% ± {100 * s['static_gap_std']:.1f} |"
+            )
+        )
     b = np.array([v["value"] for v in bnds.values()])
     lines.append("")
-    lines.append(f"{len(bnds)} instances; upper bound kinds: {', '.join(kinds)}; mean bound {b.mean():.1f}. "
-                 f"Mean ± std over instances (one episode each, seed = instance seed).")
+    lines.append(
+        f"{len(bnds)} instances; upper bound kinds: {', '.join(kinds)}; mean bound {b.mean():.1f}. "
+        f"Mean ± std over instances (one episode each, seed = instance seed)."
+    )
     if ref:
         r = np.array(list(ref.values()))
         lines.append(f"Best static plan found (arrival times ignored; a value, not a bound): mean {r.mean():.1f}.")
@@ -157,22 +180,36 @@ def main(argv=None) -> int:
     ap.add_argument("--rebound", action="store_true", help="recompute the upper bounds")
     ap.add_argument("--exact", default="", help="exact solvers to try for the bound (e.g. cpsat)")
     ap.add_argument("--bound-time-limit", type=float, default=60.0)
-    ap.add_argument("--static-ref", default="pyvrp,ortools",
-                    help="solvers whose best static plan (arrival times ignored) is a reference value")
+    ap.add_argument(
+        "--static-ref",
+        default="pyvrp,ortools",
+        help="solvers whose best static plan (arrival times ignored) is a reference value",
+    )
     ap.add_argument("--static-time-limit", type=float, default=10.0)
     a = ap.parse_args(argv)
     policies = [p for p in a.policies.split(",") if p]
     instances = load_instances(a.instances, a.limit)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     rows = run_episodes(instances, policies, a.time_limit, a.out.with_suffix(".episodes.jsonl"))
-    bnds = bounds(instances, a.out.with_suffix(".bounds.json"), a.rebound,
-                  tuple(x for x in a.exact.split(",") if x), a.bound_time_limit)
+    bnds = bounds(
+        instances,
+        a.out.with_suffix(".bounds.json"),
+        a.rebound,
+        tuple(x for x in a.exact.split(",") if x),
+        a.bound_time_limit,
+    )
     rows = [r for r in rows if r["time_limit"] == a.time_limit]
-    ref = static_reference(instances, a.out.with_suffix(".static.json"),
-                           tuple(x for x in a.static_ref.split(",") if x), a.static_time_limit)
+    ref = static_reference(
+        instances,
+        a.out.with_suffix(".static.json"),
+        tuple(x for x in a.static_ref.split(",") if x),
+        a.static_time_limit,
+    )
     summary, table = summarise(rows, bnds, policies, ref)
-    write_atomic(a.out.with_suffix(".json"), dumps({"time_limit": a.time_limit, "summary": summary,
-                                                     "bounds": bnds, "static_reference": ref}))
+    write_atomic(
+        a.out.with_suffix(".json"),
+        dumps({"time_limit": a.time_limit, "summary": summary, "bounds": bnds, "static_reference": ref}),
+    )
     write_atomic(a.out.with_suffix(".md"), table)
     print(table)
     return 0

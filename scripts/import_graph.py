@@ -67,7 +67,8 @@ def modules(root: Path = ROOT) -> dict[str, Path]:
 
 def _is_type_checking(test: ast.expr) -> bool:
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
 
 
 def _imports(node: ast.AST, lazy: bool) -> Iterator[tuple[ast.Import | ast.ImportFrom, bool]]:
@@ -162,8 +163,10 @@ def report(found: list[Arrow], title: str) -> list[str]:
     lines += [f"    {' <-> '.join(c)}" for c in cycles]
     up = upward(found)
     lines.append(f"  upward arrows: {len(up)}")
-    lines += [f"    {a.source} ({LAYER_NAMES[layer(a.source)]}) -> {a.target} ({LAYER_NAMES[layer(a.target)]})"
-              f"  line {a.line}" for a in sorted(up)]
+    lines += [
+        f"    {a.source} ({LAYER_NAMES[layer(a.source)]}) -> {a.target} ({LAYER_NAMES[layer(a.target)]})  line {a.line}"
+        for a in sorted(up)
+    ]
     return lines
 
 

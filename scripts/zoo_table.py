@@ -61,14 +61,18 @@ def main(db: str) -> None:
                     g = (best[sha] - v) / abs(best[sha])
                     row.append(f"{v:.1f} ({100 * g:.2f} %)")
                 summary[(s, t, sha in published)].append(g)
-        ref = (f"published distance {published[sha][0]:.0f}" if sha in published
-               else f"best known {best[sha]:.1f}")
+        ref = f"published distance {published[sha][0]:.0f}" if sha in published else f"best known {best[sha]:.1f}"
         print(f"| {name} | {n} | {m} | {ref} | " + " | ".join(row) + " |")
     print()
     print("Median gap over instances (mid: objective gap; CVRPLIB: distance gap):")
     print()
-    print("| solver | " + " | ".join(f"mid {int(t)} s" for t in LIMITS) + " | "
-          + " | ".join(f"CVRPLIB {int(t)} s" for t in LIMITS) + " |")
+    print(
+        "| solver | "
+        + " | ".join(f"mid {int(t)} s" for t in LIMITS)
+        + " | "
+        + " | ".join(f"CVRPLIB {int(t)} s" for t in LIMITS)
+        + " |"
+    )
     print("|---|" + "---|" * (2 * len(LIMITS)))
     for s in SOLVERS:
         vals = [summary.get((s, t, cv)) for cv in (False, True) for t in LIMITS]

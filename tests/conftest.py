@@ -15,8 +15,16 @@ ROOT = Path(__file__).resolve().parents[1]
 CVRPLIB = ROOT / "instances" / "cvrplib" / "vrplib"
 
 
-def random_instance(n: int, m: int, k: int = 3, seed: int = 0, *, return_to_start: bool = False,
-                    identical_robots: bool = False, size: float = 20.0) -> Instance:
+def random_instance(
+    n: int,
+    m: int,
+    k: int = 3,
+    seed: int = 0,
+    *,
+    return_to_start: bool = False,
+    identical_robots: bool = False,
+    size: float = 20.0,
+) -> Instance:
     """A random static instance: most but not all tasks worth serving."""
     rng = np.random.default_rng(seed)
     cap = rng.integers(3, 11, size=(m, k)).astype(float)
@@ -27,11 +35,20 @@ def random_instance(n: int, m: int, k: int = 3, seed: int = 0, *, return_to_star
         pos[:] = pos[0]
         act[:] = act[0]
     return Instance(
-        name=f"rand-n{n}-m{m}-k{k}-s{seed}", resources=tuple(f"r{x}" for x in range(k)),
-        width=size, height=size, robot_ids=tuple(f"A{i}" for i in range(m)), robot_pos=pos,
-        capacity=cap, activation_cost=act, task_ids=tuple(f"T{j}" for j in range(n)),
-        task_pos=rng.uniform(0, size, size=(n, 2)), demand=rng.integers(0, 4, size=(n, k)).astype(float),
-        reward=rng.uniform(3, 15, size=n).round(2), return_to_start=return_to_start)
+        name=f"rand-n{n}-m{m}-k{k}-s{seed}",
+        resources=tuple(f"r{x}" for x in range(k)),
+        width=size,
+        height=size,
+        robot_ids=tuple(f"A{i}" for i in range(m)),
+        robot_pos=pos,
+        capacity=cap,
+        activation_cost=act,
+        task_ids=tuple(f"T{j}" for j in range(n)),
+        task_pos=rng.uniform(0, size, size=(n, 2)),
+        demand=rng.integers(0, 4, size=(n, k)).astype(float),
+        reward=rng.uniform(3, 15, size=n).round(2),
+        return_to_start=return_to_start,
+    )
 
 
 @pytest.fixture

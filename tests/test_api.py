@@ -27,8 +27,14 @@ def test_readme_python_api_runs(tmp_path):
     for i, code in enumerate(blocks):  # as a script file, as a user would paste it (no __main__ guard)
         script = tmp_path / f"block{i}.py"
         script.write_text(code)
-        proc = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True,
-                              timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
+        proc = subprocess.run(
+            [sys.executable, str(script)],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env={**os.environ, "MPLBACKEND": "Agg"},
+        )
         assert proc.returncode == 0, (i, proc.stderr)
         outs.append(proc.stdout.splitlines())
     assert outs[0][0].endswith(" True")  # objective, feasible
@@ -37,12 +43,14 @@ def test_readme_python_api_runs(tmp_path):
 
 
 def test_import_mrta_opt_stays_light():
-    code = ("import sys, mrta_opt\n"
-            "heavy = [m for m in ('mrta_opt.solvers.run', 'mrta_opt.bench.runner', 'mrta_opt.dynamic.simulator',"
-            " 'gymnasium', 'matplotlib', 'torch') if m in sys.modules]\n"
-            "assert not heavy, heavy\n"
-            "from mrta_opt import solve, run_bench, write_report\n"
-            "assert callable(solve) and callable(run_bench) and callable(write_report)\n"
-            "assert {'solve', 'run_bench', 'write_report'} <= set(dir(mrta_opt))\n")
+    code = (
+        "import sys, mrta_opt\n"
+        "heavy = [m for m in ('mrta_opt.solvers.run', 'mrta_opt.bench.runner', 'mrta_opt.dynamic.simulator',"
+        " 'gymnasium', 'matplotlib', 'torch') if m in sys.modules]\n"
+        "assert not heavy, heavy\n"
+        "from mrta_opt import solve, run_bench, write_report\n"
+        "assert callable(solve) and callable(run_bench) and callable(write_report)\n"
+        "assert {'solve', 'run_bench', 'write_report'} <= set(dir(mrta_opt))\n"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr

@@ -24,8 +24,9 @@ BAD = DATA / "bad"
 
 
 def mrta(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mrta_opt", *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "mrta_opt", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=120
+    )
 
 
 def assert_bad_input(proc: subprocess.CompletedProcess, *words: str) -> None:
@@ -57,8 +58,9 @@ def test_generate_solve_evaluate(tmp_path):
     solver = _exact_solver()
     if solver is None:  # no exact solver module yet: evaluate an empty plan instead
         sol = tmp_path / "sol.json"
-        sol.write_text(json.dumps({"format": "mrta-solution/1", "instance": "x", "solver": "hand",
-                                   "routes": {}, "objective": 0.0}))
+        sol.write_text(
+            json.dumps({"format": "mrta-solution/1", "instance": "x", "solver": "hand", "routes": {}, "objective": 0.0})
+        )
     else:
         sol = tmp_path / "sol.json"
         done = mrta("solve", inst, "--solver", solver, "--time-limit", "20", "-o", sol)
@@ -86,20 +88,30 @@ def test_solvers_lists_the_builtins():
         assert name in listed
 
 
-@pytest.mark.parametrize("file, words", [
-    ("wrong_format.json", ["format"]), ("missing_format.json", ["format", "missing"]),
-    ("negative_capacity.json", ["robots[1].capacity[0]"]), ("ragged_demand.json", ["tasks[2].demand"]),
-    ("duplicate_task_id.json", ["duplicate"]), ("non_numeric_reward.json", ["tasks[0].reward"]),
-    ("off_map.json", ["off the map"]), ("k_mismatch.json", ["capacity"]),
-    ("nan_literal.json", ["NaN"]), ("malformed.json", ["malformed JSON"]),
-])
+@pytest.mark.parametrize(
+    "file, words",
+    [
+        ("wrong_format.json", ["format"]),
+        ("missing_format.json", ["format", "missing"]),
+        ("negative_capacity.json", ["robots[1].capacity[0]"]),
+        ("ragged_demand.json", ["tasks[2].demand"]),
+        ("duplicate_task_id.json", ["duplicate"]),
+        ("non_numeric_reward.json", ["tasks[0].reward"]),
+        ("off_map.json", ["off the map"]),
+        ("k_mismatch.json", ["capacity"]),
+        ("nan_literal.json", ["NaN"]),
+        ("malformed.json", ["malformed JSON"]),
+    ],
+)
 def test_bad_instance_files(capsys, file, words):
     main_bad_input(capsys, "evaluate", BAD / file, DATA / "tiny_solution.json", words=words)
 
 
 def test_bad_instance_file_subprocess():
-    assert_bad_input(mrta("evaluate", BAD / "ragged_demand.json", DATA / "tiny_solution.json"),
-                     "tasks[2].demand: expected 2 values, got 1")
+    assert_bad_input(
+        mrta("evaluate", BAD / "ragged_demand.json", DATA / "tiny_solution.json"),
+        "tasks[2].demand: expected 2 values, got 1",
+    )
 
 
 def test_bad_instance_leaves_no_solution_file(tmp_path):
@@ -111,13 +123,16 @@ def test_bad_instance_leaves_no_solution_file(tmp_path):
     assert target.read_text() == "old\n"
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--solver", "no-such-solver"], ["unknown solver"]),
-    (["--solver", "greedy", "--params", "{not json"], ["--params"]),
-    (["--solver", "greedy", "--params", "[1]"], ["--params", "JSON object"]),
-    (["--solver", "greedy", "--time-limit", "0"], ["--time-limit"]),
-    (["--solver", "greedy", "--time-limit", "abc"], ["--time-limit"]),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--solver", "no-such-solver"], ["unknown solver"]),
+        (["--solver", "greedy", "--params", "{not json"], ["--params"]),
+        (["--solver", "greedy", "--params", "[1]"], ["--params", "JSON object"]),
+        (["--solver", "greedy", "--time-limit", "0"], ["--time-limit"]),
+        (["--solver", "greedy", "--time-limit", "abc"], ["--time-limit"]),
+    ],
+)
 def test_bad_solve_arguments(capsys, tmp_path, args, words):
     target = tmp_path / "out.json"
     main_bad_input(capsys, "solve", DATA / "tiny.json", *args, "-o", target, words=words)
@@ -129,14 +144,20 @@ def test_missing_files(capsys):
     main_bad_input(capsys, "evaluate", DATA / "tiny.json", DATA / "tiny.json", words=["format"])
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--family", "nope"], ["--family"]), (["--family", "uniform", "--n", "-1"], ["n"]),
-    (["--family", "uniform", "--m", "0"], ["m"]), (["--family", "uniform", "--n", "200000"], ["n"]),
-    (["--family", "uniform", "--k", "x"], ["--k"]), (["--family", "uniform", "--seeds", "5-2"], ["--seeds"]),
-    (["--family", "uniform", "--option", "supply"], ["--option"]),
-    (["--family", "uniform", "--option", "supply=-2"], ["options.supply"]),
-    (["--family", "paper-idealized", "--m", "6"], ["m = k + 1"]),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--family", "nope"], ["--family"]),
+        (["--family", "uniform", "--n", "-1"], ["n"]),
+        (["--family", "uniform", "--m", "0"], ["m"]),
+        (["--family", "uniform", "--n", "200000"], ["n"]),
+        (["--family", "uniform", "--k", "x"], ["--k"]),
+        (["--family", "uniform", "--seeds", "5-2"], ["--seeds"]),
+        (["--family", "uniform", "--option", "supply"], ["--option"]),
+        (["--family", "uniform", "--option", "supply=-2"], ["options.supply"]),
+        (["--family", "paper-idealized", "--m", "6"], ["m = k + 1"]),
+    ],
+)
 def test_bad_generate_arguments(capsys, tmp_path, args, words):
     out = tmp_path / "set"
     main_bad_input(capsys, "generate", *args, "--out", out, words=words)
@@ -167,18 +188,40 @@ def test_argparse_errors_are_one_line(capsys):
 def test_unwritable_output_path(capsys, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    main_bad_input(capsys, "solve", DATA / "tiny.json", "--solver", "greedy", "--time-limit", "1",
-                   "-o", blocker / "sol.json", words=["cannot write here"])
-    main_bad_input(capsys, "solve", DATA / "tiny.json", "--solver", "greedy", "--time-limit", "1",
-                   "-o", tmp_path, words=["is a directory"])
+    main_bad_input(
+        capsys,
+        "solve",
+        DATA / "tiny.json",
+        "--solver",
+        "greedy",
+        "--time-limit",
+        "1",
+        "-o",
+        blocker / "sol.json",
+        words=["cannot write here"],
+    )
+    main_bad_input(
+        capsys,
+        "solve",
+        DATA / "tiny.json",
+        "--solver",
+        "greedy",
+        "--time-limit",
+        "1",
+        "-o",
+        tmp_path,
+        words=["is a directory"],
+    )
     main_bad_input(capsys, "generate", "--family", "uniform", "--out", blocker, words=["not a directory"])
     assert blocker.read_text() == "x"
 
 
 def test_generate_options_reach_the_manifest(capsys, tmp_path):
     out = tmp_path / "set"
-    assert main(["generate", "--family", "limited-robots", "--seeds", "0,2", "--option", "supply=0.5",
-                 "--out", str(out)]) == 0
+    assert (
+        main(["generate", "--family", "limited-robots", "--seeds", "0,2", "--option", "supply=0.5", "--out", str(out)])
+        == 0
+    )
     manifest = json.loads((out / "manifest.json").read_text())
     (call,) = manifest["parameters"]
     assert call["options"]["supply"] == 0.5 and call["seeds"] == [0, 2] and (call["n"], call["m"]) == (50, 6)

@@ -54,8 +54,18 @@ def test_write_atomic_on_a_full_disk_keeps_the_old_file_and_leaves_no_temp(tmp_p
 
 def test_solve_on_a_full_disk(capsys, tmp_path, full_disk):
     out = tmp_path / "sol.json"
-    bad(capsys, "solve", TINY, "--solver", "greedy", "--time-limit", "1", "-o", out,
-        words=[str(out), f"cannot write ({FULL})"])
+    bad(
+        capsys,
+        "solve",
+        TINY,
+        "--solver",
+        "greedy",
+        "--time-limit",
+        "1",
+        "-o",
+        out,
+        words=[str(out), f"cannot write ({FULL})"],
+    )
     assert leftovers(tmp_path) == []
 
 
@@ -71,16 +81,28 @@ def test_generate_on_a_full_disk_leaves_no_unlisted_instances(capsys, tmp_path, 
             _disk_full()
 
     monkeypatch.setattr(os, "fsync", full_after_one)
-    bad(capsys, "generate", "--family", "uniform", "--n", "4", "--m", "2", "--seeds", "1-3", "-o", out,
-        words=[f"cannot write ({FULL})"])
+    bad(
+        capsys,
+        "generate",
+        "--family",
+        "uniform",
+        "--n",
+        "4",
+        "--m",
+        "2",
+        "--seeds",
+        "1-3",
+        "-o",
+        out,
+        words=[f"cannot write ({FULL})"],
+    )
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # manifest and files as they were
 
 
 def test_simulate_record_on_a_full_disk(capsys, tmp_path, full_disk):
     out = tmp_path / "rec.json"
     bad(capsys, "simulate", TINY, "--policy", "nearest", "-o", out, words=[str(out), f"cannot write ({FULL})"])
-    bad(capsys, "simulate", TINY, "--policy", "nearest", "-o", out, "--events-jsonl",
-        words=[f"cannot write ({FULL})"])
+    bad(capsys, "simulate", TINY, "--policy", "nearest", "-o", out, "--events-jsonl", words=[f"cannot write ({FULL})"])
     assert leftovers(tmp_path) == []
 
 
@@ -94,8 +116,17 @@ def test_events_jsonl_is_removed_when_its_record_cannot_be_written(capsys, tmp_p
         real(fd)
 
     monkeypatch.setattr(os, "fsync", full_on_second)
-    bad(capsys, "simulate", TINY, "--policy", "nearest", "-o", tmp_path / "rec.json", "--events-jsonl",
-        words=["rec.json", f"cannot write ({FULL})"])
+    bad(
+        capsys,
+        "simulate",
+        TINY,
+        "--policy",
+        "nearest",
+        "-o",
+        tmp_path / "rec.json",
+        "--events-jsonl",
+        words=["rec.json", f"cannot write ({FULL})"],
+    )
     assert leftovers(tmp_path) == []
 
 
@@ -112,8 +143,16 @@ def test_import_vrplib_set_on_a_full_disk_leaves_nothing(capsys, tmp_path, monke
 
     monkeypatch.setattr(os, "fsync", full_after_two)
     out = tmp_path / "set"
-    bad(capsys, "import-vrplib", CVRPLIB / "P-n16-k8.vrp", CVRPLIB / "P-n19-k2.vrp", CVRPLIB / "E-n22-k4.vrp",
-        "--out-dir", out, words=[f"cannot write ({FULL})"])
+    bad(
+        capsys,
+        "import-vrplib",
+        CVRPLIB / "P-n16-k8.vrp",
+        CVRPLIB / "P-n19-k2.vrp",
+        CVRPLIB / "E-n22-k4.vrp",
+        "--out-dir",
+        out,
+        words=[f"cannot write ({FULL})"],
+    )
     assert not out.exists() or leftovers(out) == []
 
 
@@ -121,8 +160,13 @@ def test_stdout_on_a_full_disk_is_one_line():
     if not os.path.exists("/dev/full"):
         pytest.skip("no /dev/full here")
     with open("/dev/full", "w") as full:
-        done = subprocess.run([sys.executable, "-m", "mrta_opt", "solve", str(TINY), "--solver", "greedy",
-                               "--time-limit", "1"], stdout=full, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        done = subprocess.run(
+            [sys.executable, "-m", "mrta_opt", "solve", str(TINY), "--solver", "greedy", "--time-limit", "1"],
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=ROOT,
+        )
     assert done.returncode == 2, done.stderr
     assert done.stderr == f"mrta: error: <stdout>: cannot write ({FULL})\n"
 
@@ -137,13 +181,31 @@ def test_bench_store_filling_mid_run_is_one_line(capsys, tmp_path, monkeypatch):
 
     monkeypatch.setattr(sqlite3, "connect", small_disk)
     capsys.readouterr()
-    code = main(["bench", "--instances", str(ROOT / "instances" / "small"), "--solvers", "greedy", "--seeds", "0-1",
-                 "--time-limit", "0.2", "--executor", "inline", "--db", str(tmp_path / "r.sqlite"), "--quiet"])
+    code = main(
+        [
+            "bench",
+            "--instances",
+            str(ROOT / "instances" / "small"),
+            "--solvers",
+            "greedy",
+            "--seeds",
+            "0-1",
+            "--time-limit",
+            "0.2",
+            "--executor",
+            "inline",
+            "--db",
+            str(tmp_path / "r.sqlite"),
+            "--quiet",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2, err
     # the bench's own progress line first, then the one error line (no chained tracebacks)
-    assert "Traceback" not in err and err.splitlines()[-1] == \
-        "mrta: error: results store: cannot write (database or disk is full)", err
+    assert (
+        "Traceback" not in err
+        and err.splitlines()[-1] == "mrta: error: results store: cannot write (database or disk is full)"
+    ), err
     assert sum(ln.startswith("mrta: error") for ln in err.splitlines()) == 1, err
 
 
@@ -159,16 +221,31 @@ def test_any_command_os_error_is_one_line(capsys, monkeypatch, command):
         raise OSError(errno.ENOSPC, FULL, "/data/out/thing")
 
     monkeypatch.setattr(module, "run", run)
-    parser_args = {"report": ["--db", "x", "-o", "y"], "train": ["--config", "c", "-o", "d"],
-                   "bench": ["--instances", "x"], "solve": ["x", "--solver", "greedy"],
-                   "generate": ["--family", "uniform", "-o", "d"], "simulate": ["x"]}[command]
+    parser_args = {
+        "report": ["--db", "x", "-o", "y"],
+        "train": ["--config", "c", "-o", "d"],
+        "bench": ["--instances", "x"],
+        "solve": ["x", "--solver", "greedy"],
+        "generate": ["--family", "uniform", "-o", "d"],
+        "simulate": ["x"],
+    }[command]
     bad(capsys, command, *parser_args, words=[f"/data/out/thing: cannot write ({FULL})"])
 
 
 def test_permission_denied_on_a_path_under_proc(capsys):
     # root writes anywhere chmod allows; /proc refuses even root
-    bad(capsys, "solve", TINY, "--solver", "greedy", "--time-limit", "1", "-o", "/proc/mrta-test/sol.json",
-        words=["/proc/mrta-test/sol.json", "cannot write"])
+    bad(
+        capsys,
+        "solve",
+        TINY,
+        "--solver",
+        "greedy",
+        "--time-limit",
+        "1",
+        "-o",
+        "/proc/mrta-test/sol.json",
+        words=["/proc/mrta-test/sol.json", "cannot write"],
+    )
 
 
 def test_a_legal_245_byte_output_name_is_written(tmp_path):

@@ -55,8 +55,20 @@ def test_seeds_mean_the_same_in_generate_bench_and_demo(tmp_path, capsys):
     assert main(["generate", "--family", "uniform", "--n", "5", "--m", "2", "--n-seeds", "2", "--out", str(out2)]) == 0
     assert [e["seed"] for e in json.loads((out2 / "manifest.json").read_text())["instances"]] == [0, 1]
     db = tmp_path / "r.sqlite"
-    common = ["bench", "--instances", str(TINY), "--solvers", "greedy", "--time-limit", "0.2", "--executor", "inline",
-              "--quiet", "--db", str(db)]
+    common = [
+        "bench",
+        "--instances",
+        str(TINY),
+        "--solvers",
+        "greedy",
+        "--time-limit",
+        "0.2",
+        "--executor",
+        "inline",
+        "--quiet",
+        "--db",
+        str(db),
+    ]
     assert main([*common, "--seeds", "3"]) == 0
     assert "--n-seeds 3" in capsys.readouterr().err  # the note for the old meaning
     assert main([*common, "--n-seeds", "2"]) == 0
@@ -78,8 +90,27 @@ def test_out_is_accepted_wherever_output_is_written(tmp_path, capsys):
     assert main(["simulate", str(TINY), "--policy", "nearest", "--out", str(record)]) == 0
     assert json.loads(record.read_text())["format"] == "mrta-episode/1"
     report = tmp_path / "rep"
-    assert main(["bench", "--instances", str(TINY), "--solvers", "greedy", "--time-limit", "0.2", "--executor",
-                 "inline", "--quiet", "--db", str(tmp_path / "r.sqlite"), "-o", str(report)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--instances",
+                str(TINY),
+                "--solvers",
+                "greedy",
+                "--time-limit",
+                "0.2",
+                "--executor",
+                "inline",
+                "--quiet",
+                "--db",
+                str(tmp_path / "r.sqlite"),
+                "-o",
+                str(report),
+            ]
+        )
+        == 0
+    )
     assert (report / "report.md").is_file()
 
 

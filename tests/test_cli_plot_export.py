@@ -109,8 +109,9 @@ def test_export_round_trips_a_published_cvrplib_optimum(tmp_path, name, capfd):
     assert ev.feasible and ev.distance_cost == cost
     ipath, spath, out = tmp_path / "inst.json", tmp_path / "sol.json", tmp_path / f"{name}.sol"
     inst.dump(ipath)
-    Solution.from_evaluation(instance=inst.name, solver="published", routes=plan, evaluation=ev,
-                             runtime_s=0.0).dump(spath)
+    Solution.from_evaluation(instance=inst.name, solver="published", routes=plan, evaluation=ev, runtime_s=0.0).dump(
+        spath
+    )
     assert main(["export", "--sol", str(spath), str(ipath), "-o", str(out)]) == 0
     assert read_vrplib_solution(out) == (routes, cost)
     assert vrplib.read_solution(out) == vrplib.read_solution(sol_file)  # what any VRPLIB reader sees
@@ -123,10 +124,13 @@ def test_export_committed_instance_json(tmp_path):
     routes, cost = read_vrplib_solution(CVRPLIB / "P-n16-k8.sol")
     plan = solution_plan(inst, routes)
     spath, out = tmp_path / "sol.json", tmp_path / "out.sol"
-    Solution.from_evaluation(instance=inst.name, solver="published", routes=plan,
-                             evaluation=evaluate(inst, plan), runtime_s=0.0).dump(spath)
-    assert main(["export", "--sol", str(spath), str(ROOT / "instances" / "cvrplib" / "P-n16-k8.json"),
-                 "-o", str(out)]) == 0
+    Solution.from_evaluation(
+        instance=inst.name, solver="published", routes=plan, evaluation=evaluate(inst, plan), runtime_s=0.0
+    ).dump(spath)
+    assert (
+        main(["export", "--sol", str(spath), str(ROOT / "instances" / "cvrplib" / "P-n16-k8.json"), "-o", str(out)])
+        == 0
+    )
     assert read_vrplib_solution(out) == (routes, cost)
 
 

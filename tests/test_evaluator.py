@@ -108,7 +108,12 @@ def test_every_violation_listed_at_once(tiny):
     # A1 gets T0 (already A0's), T1, T2: demand [5, 3] > [2, 2] on both resources.
     ev = evaluate(tiny, {"A0": ["T0", "T9"], "A1": ["T0", "T1", "T2"], "B": []})
     assert sorted(v.kind for v in ev.violations) == [
-        "capacity", "capacity", "duplicate_task", "unknown_robot", "unknown_task"]
+        "capacity",
+        "capacity",
+        "duplicate_task",
+        "unknown_robot",
+        "unknown_task",
+    ]
     assert len(ev.to_dict()["violations"]) == 5
 
 
@@ -127,8 +132,14 @@ def _random_feasible_plan(inst: Instance, rng: np.random.Generator) -> list[list
     return routes
 
 
-cases = st.tuples(st.integers(0, 9), st.integers(1, 4), st.integers(1, 3), st.integers(0, 10_000),
-                  st.booleans(), st.sampled_from(["none", "nint"]))
+cases = st.tuples(
+    st.integers(0, 9),
+    st.integers(1, 4),
+    st.integers(1, 3),
+    st.integers(0, 10_000),
+    st.booleans(),
+    st.sampled_from(["none", "nint"]),
+)
 
 
 def _case(n, m, k, seed, closed, rounding):
@@ -147,8 +158,9 @@ def test_objective_is_reward_minus_costs(case):
     assert math.isclose(ev.objective, objective(inst, routes), abs_tol=1e-9)
     served = [j for r in routes for j in r]
     assert math.isclose(ev.reward, inst.reward[served].sum(), abs_tol=1e-9)
-    assert math.isclose(ev.activation_cost, sum(inst.activation_cost[i] for i, r in enumerate(routes) if r),
-                        abs_tol=1e-9)
+    assert math.isclose(
+        ev.activation_cost, sum(inst.activation_cost[i] for i, r in enumerate(routes) if r), abs_tol=1e-9
+    )
     assert ev.tasks_served == len(served)
 
 
@@ -159,9 +171,12 @@ def test_relabelling_robots_keeps_the_objective(case):
     routes = _random_feasible_plan(inst, rng)
     perm = rng.permutation(inst.m)  # new robot p is old robot perm[p]
     relabelled = inst.replace(
-        robot_ids=tuple(inst.robot_ids[i] for i in perm), robot_pos=inst.robot_pos[perm],
-        capacity=inst.capacity[perm], activation_cost=inst.activation_cost[perm],
-        arrival_time=inst.arrival_time[perm])
+        robot_ids=tuple(inst.robot_ids[i] for i in perm),
+        robot_pos=inst.robot_pos[perm],
+        capacity=inst.capacity[perm],
+        activation_cost=inst.activation_cost[perm],
+        arrival_time=inst.arrival_time[perm],
+    )
     new_routes = [routes[i] for i in perm]
     a, b = evaluate_indices(inst, routes), evaluate_indices(relabelled, new_routes)
     assert b.feasible and math.isclose(a.objective, b.objective, abs_tol=1e-9)

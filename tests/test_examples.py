@@ -18,10 +18,19 @@ EXAMPLES = ROOT / "examples"
 def run_example(name: str, tmp_path, *extra: str) -> tuple[str, object]:
     out, cwd = tmp_path / "out", tmp_path / "cwd"
     cwd.mkdir()
-    env = {**os.environ, "MPLBACKEND": "Agg",
-           "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
-    proc = subprocess.run([sys.executable, str(EXAMPLES / name), "--tiny", "--out", str(out), *extra], cwd=cwd,
-                          env=env, capture_output=True, text=True, timeout=600)
+    env = {
+        **os.environ,
+        "MPLBACKEND": "Agg",
+        "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
+    }
+    proc = subprocess.run(
+        [sys.executable, str(EXAMPLES / name), "--tiny", "--out", str(out), *extra],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert list(cwd.iterdir()) == [], "the example wrote outside --out"
     return proc.stdout, out
@@ -47,8 +56,11 @@ def test_simulate_episode(tmp_path):
     stdout, out = run_example("simulate_episode.py", tmp_path)
     assert "events of" in stdout and ": identical" in stdout
     assert len([ln for ln in stdout.splitlines() if "gap to the" in ln]) == 3
-    assert {p.name for p in out.glob("episode-*.json")} == {"episode-rolling_greedy.json",
-                                                            "episode-rolling_greedy_1.json", "episode-auction.json"}
+    assert {p.name for p in out.glob("episode-*.json")} == {
+        "episode-rolling_greedy.json",
+        "episode-rolling_greedy_1.json",
+        "episode-auction.json",
+    }
 
 
 @pytest.mark.torch
@@ -76,13 +88,24 @@ def test_tutorial_notebook_is_valid_and_its_cells_run_in_order(tmp_path):
         "ns = {'__name__': '__main__'}\n"
         "for i, cell in enumerate(c for c in nb['cells'] if c['cell_type'] == 'code'):\n"
         "    exec(compile(''.join(cell['source']), f'<cell {i}>', 'exec'), ns)\n"
-        "print('cells done:', i + 1)\n")
+        "print('cells done:', i + 1)\n"
+    )
     cwd = tmp_path / "cwd"
     cwd.mkdir()
-    env = {**os.environ, "MPLBACKEND": "Agg", "MRTA_EXAMPLES_TINY": "1",
-           "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
-    proc = subprocess.run([sys.executable, str(runner), str(EXAMPLES / "tutorial.ipynb")], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=600)
+    env = {
+        **os.environ,
+        "MPLBACKEND": "Agg",
+        "MRTA_EXAMPLES_TINY": "1",
+        "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
+    }
+    proc = subprocess.run(
+        [sys.executable, str(runner), str(EXAMPLES / "tutorial.ipynb")],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     n_code = sum(c["cell_type"] == "code" for c in nb["cells"])
     assert f"cells done: {n_code}" in proc.stdout

@@ -25,8 +25,11 @@ jsonschema = pytest.importorskip("jsonschema")
 
 ROOT = Path(__file__).resolve().parents[1]
 CORPUS = Path(__file__).parent / "data" / "contract"
-FORMATS = {"instance": ("mrta-instance-1", Instance.load), "solution": ("mrta-solution-1", Solution.load),
-           "episode": ("mrta-episode-1", EpisodeRecord.load)}
+FORMATS = {
+    "instance": ("mrta-instance-1", Instance.load),
+    "solution": ("mrta-solution-1", Solution.load),
+    "episode": ("mrta-episode-1", EpisodeRecord.load),
+}
 VERDICTS = {"good": (True, True), "bad": (False, False), "reader-only": (True, False)}
 
 
@@ -69,8 +72,9 @@ def loader_accepts(fmt: str, path: Path) -> bool:
     return True
 
 
-CASES = sorted((fmt, verdict, p.name) for fmt in FORMATS for verdict in VERDICTS
-               for p in (CORPUS / fmt / verdict).glob("*.json"))
+CASES = sorted(
+    (fmt, verdict, p.name) for fmt in FORMATS for verdict in VERDICTS for p in (CORPUS / fmt / verdict).glob("*.json")
+)
 
 
 def test_the_corpus_is_there():
@@ -89,9 +93,11 @@ def test_schema_and_loader_agree(fmt, verdict, name):
 def test_reader_only_checks_are_the_ones_the_schemas_name():
     names = {p.stem for p in (CORPUS / "instance" / "reader-only").glob("*.json")}
     described = SCHEMAS["instance"].schema["description"]
-    for words, prefix in (("one value per resource", ("capacity-length", "demand-length")),
-                          ("ids are unique", ("robot-ids-duplicate", "task-ids-duplicate")),
-                          ("positions lie on the map", ("position-off-the-map",))):
+    for words, prefix in (
+        ("one value per resource", ("capacity-length", "demand-length")),
+        ("ids are unique", ("robot-ids-duplicate", "task-ids-duplicate")),
+        ("positions lie on the map", ("position-off-the-map",)),
+    ):
         assert words in described
         assert any(n.startswith(prefix) for n in names)
     assert not list((CORPUS / "solution" / "reader-only").glob("*.json"))  # none: the schema says it all
@@ -104,7 +110,10 @@ def test_schema_enums_and_limits_are_the_loaders():
     assert episode["events"]["items"]["properties"]["type"]["enum"] == list(EVENT_TYPES)
     inst = SCHEMAS["instance"].schema["properties"]
     assert (inst["resources"]["maxItems"], inst["robots"]["maxItems"], inst["tasks"]["maxItems"]) == (
-        MAX_RESOURCES, MAX_ROBOTS, MAX_TASKS)
+        MAX_RESOURCES,
+        MAX_ROBOTS,
+        MAX_TASKS,
+    )
 
 
 def test_the_simulator_logs_only_known_event_types_and_end_reasons():

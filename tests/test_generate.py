@@ -116,19 +116,31 @@ def test_paper_table2_families_are_paper_static_and_dynamic_with_knobs():
     assert times[0] == 0 and not b.is_static and b.max_active_robots is not None
     assert np.all((counts[:-1] >= 2) & (counts[:-1] <= 3))
     # every knob reaches the instance: demand shape, distance cost, scales
-    c = generate("paper-table2", seed=0, dominant_low=5, dominant_high=5, off_high=0, distance_cost=0.5,
-                 reward_low=1.0, reward_high=1.0, reward_per_unit=0.0)
+    c = generate(
+        "paper-table2",
+        seed=0,
+        dominant_low=5,
+        dominant_high=5,
+        off_high=0,
+        distance_cost=0.5,
+        reward_low=1.0,
+        reward_high=1.0,
+        reward_per_unit=0.0,
+    )
     assert np.all(c.demand.max(1) == 5) and np.all(c.demand.sum(1) == 5)
     assert c.distance_cost == 0.5 and np.all(c.reward == 1.0)
     assert generate("paper-table2", seed=0).to_dict() == a.to_dict()  # same seed, same instance
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    (dict(dominant_low=4, dominant_high=3), "options.dominant_low"),
-    (dict(dominant_low=0), "options.dominant_low"),
-    (dict(distance_cost=-1.0), "options.distance_cost"),
-    (dict(off_high=-1), "options.off_high"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(dominant_low=4, dominant_high=3), "options.dominant_low"),
+        (dict(dominant_low=0), "options.dominant_low"),
+        (dict(distance_cost=-1.0), "options.distance_cost"),
+        (dict(off_high=-1), "options.off_high"),
+    ],
+)
 def test_paper_table2_bad_knobs(kwargs, field):
     for family in ("paper-table2", "paper-table2-dynamic"):
         with pytest.raises(InputError) as info:
@@ -168,18 +180,21 @@ def test_empty_and_single_task():
     assert generate("clustered", n=1, m=1, k=1, seed=0).n == 1
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    (dict(family="nope", n=5, m=2), "family"),
-    (dict(family="uniform", n=-1, m=2), "n"),
-    (dict(family="uniform", n=5, m=0), "m"),
-    (dict(family="uniform", n=5, m=2, k=0), "k"),
-    (dict(family="uniform", n=100_001, m=2), "n"),
-    (dict(family="uniform", n=5.5, m=2), "n"),
-    (dict(family="uniform", n=5, m=2, supply=0), "options.supply"),
-    (dict(family="uniform", n=5, m=2, colour=1), "options.colour"),
-    (dict(family="paper-dynamic", group_min=3, group_max=2), "options.group_max"),
-    (dict(family="clustered", clusters=1.5), "options.clusters"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(family="nope", n=5, m=2), "family"),
+        (dict(family="uniform", n=-1, m=2), "n"),
+        (dict(family="uniform", n=5, m=0), "m"),
+        (dict(family="uniform", n=5, m=2, k=0), "k"),
+        (dict(family="uniform", n=100_001, m=2), "n"),
+        (dict(family="uniform", n=5.5, m=2), "n"),
+        (dict(family="uniform", n=5, m=2, supply=0), "options.supply"),
+        (dict(family="uniform", n=5, m=2, colour=1), "options.colour"),
+        (dict(family="paper-dynamic", group_min=3, group_max=2), "options.group_max"),
+        (dict(family="clustered", clusters=1.5), "options.clusters"),
+    ],
+)
 def test_bad_arguments(kwargs, field):
     family = kwargs.pop("family")
     with pytest.raises(InputError) as info:
@@ -196,8 +211,7 @@ def test_options_change_the_instance():
     assert generate("clustered", n=20, m=4, seed=0, clusters=2.0).n == 20  # integral float is fine
 
 
-@pytest.mark.parametrize("text, seeds", [("0-3", [0, 1, 2, 3]), ("5", [5]), ("0,2,5", [0, 2, 5]),
-                                         ("0-1,7", [0, 1, 7])])
+@pytest.mark.parametrize("text, seeds", [("0-3", [0, 1, 2, 3]), ("5", [5]), ("0,2,5", [0, 2, 5]), ("0-1,7", [0, 1, 7])])
 def test_parse_seeds(text, seeds):
     assert parse_seeds(text) == seeds
 
@@ -216,8 +230,12 @@ def test_generate_set_writes_files_and_manifest(tmp_path):
     assert manifest["format"] == "mrta-manifest/1"
     assert manifest["family"] == ["clustered", "uniform"] and len(manifest["parameters"]) == 2
     files = sorted(p.name for p in out.iterdir())
-    assert files == ["clustered-n7-m2-k3-s0.json", "manifest.json", "uniform-n6-m2-k3-s0.json",
-                     "uniform-n6-m2-k3-s1.json"]
+    assert files == [
+        "clustered-n7-m2-k3-s0.json",
+        "manifest.json",
+        "uniform-n6-m2-k3-s0.json",
+        "uniform-n6-m2-k3-s1.json",
+    ]
     for e in manifest["instances"]:
         text = (out / e["file"]).read_text()
         assert hashlib.sha256(text.encode()).hexdigest() == e["sha256"]
@@ -260,9 +278,15 @@ def test_concurrent_generate_into_one_folder_keeps_every_manifest_entry(tmp_path
     out = tmp_path / "set"
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     a, b = tmp_path / "a.ready", tmp_path / "b.ready"
-    procs = [subprocess.Popen([sys.executable, "-c", _SLOW_GENERATE, str(me), str(other), seeds, str(out)],
-                              env=env, stderr=subprocess.PIPE, text=True)
-             for me, other, seeds in ((a, b, "0-9"), (b, a, "10-19"))]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _SLOW_GENERATE, str(me), str(other), seeds, str(out)],
+            env=env,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for me, other, seeds in ((a, b, "0-9"), (b, a, "10-19"))
+    ]
     for p in procs:
         _, err = p.communicate(timeout=300)
         assert p.returncode == 0, err
@@ -284,8 +308,17 @@ def test_generate_set_bad_arguments_write_nothing(tmp_path):
 
 
 # ------------------------------------------------------------ committed instance sets
-SETS = ["tiny", "small", "mid", "paper-static", "paper-idealized", "limited-robots", "paper-dynamic",
-        "paper-table2", "paper-table2-dynamic"]
+SETS = [
+    "tiny",
+    "small",
+    "mid",
+    "paper-static",
+    "paper-idealized",
+    "limited-robots",
+    "paper-dynamic",
+    "paper-table2",
+    "paper-table2-dynamic",
+]
 
 
 @pytest.mark.parametrize("name", SETS + ["cvrplib"])
@@ -309,8 +342,17 @@ def test_committed_set_regenerates_byte_identically(name):
 
 def test_committed_sets_sizes():
     count = {n: len(json.loads((INSTANCES / n / "manifest.json").read_text())["instances"]) for n in SETS}
-    assert count == {"tiny": 10, "small": 10, "mid": 8, "paper-static": 10, "paper-idealized": 10,
-                     "limited-robots": 10, "paper-dynamic": 10, "paper-table2": 10, "paper-table2-dynamic": 10}
+    assert count == {
+        "tiny": 10,
+        "small": 10,
+        "mid": 8,
+        "paper-static": 10,
+        "paper-idealized": 10,
+        "limited-robots": 10,
+        "paper-dynamic": 10,
+        "paper-table2": 10,
+        "paper-table2-dynamic": 10,
+    }
     tiny = [Instance.load(p) for p in (INSTANCES / "tiny").glob("*-s*.json")]
     assert all(i.n <= 10 for i in tiny)
     total = sum(p.stat().st_size for p in INSTANCES.rglob("*") if p.is_file())
@@ -339,8 +381,10 @@ def test_paper_table2_tied_puts_each_type_in_its_region():
     assert generate("paper-table2-tied", seed=3).to_dict() == inst.to_dict()
 
 
-@pytest.mark.parametrize("kwargs,field", [({"ring": 9.0}, "options.ring"), ({"spread": 0.0}, "options.spread"),
-                                          ({"ring": -1.0}, "options.ring")])
+@pytest.mark.parametrize(
+    "kwargs,field",
+    [({"ring": 9.0}, "options.ring"), ({"spread": 0.0}, "options.spread"), ({"ring": -1.0}, "options.ring")],
+)
 def test_paper_table2_tied_bad_knobs(kwargs, field):
     with pytest.raises(InputError) as e:
         generate("paper-table2-tied", seed=0, **kwargs)

@@ -55,8 +55,7 @@ def test_allow_lists_hold_only_what_remains(arrows):
 
 def test_record_and_replay_are_apart(arrows):
     # regression: dynamic.record imported the simulator (in replay()), which imports record
-    assert not any(a.source == "mrta_opt.dynamic.record" and a.target == "mrta_opt.dynamic.simulator"
-                   for a in arrows)
+    assert not any(a.source == "mrta_opt.dynamic.record" and a.target == "mrta_opt.dynamic.simulator" for a in arrows)
 
 
 def _write(root: Path, files: dict[str, str]) -> None:
@@ -67,22 +66,28 @@ def _write(root: Path, files: dict[str, str]) -> None:
 
 
 def test_the_checker_finds_circles_and_upward_arrows(tmp_path):
-    _write(tmp_path, {
-        "mrta_opt/__init__.py": "",
-        "mrta_opt/instance.py": "from mrta_opt.bench import store\n",          # upward, module level
-        "mrta_opt/evaluator.py": "def f():\n    from mrta_opt.solvers import base\n",  # upward, lazy
-        "mrta_opt/bench/__init__.py": "",
-        "mrta_opt/bench/store.py": "from . import record\n",                     # relative
-        "mrta_opt/bench/record.py": "import mrta_opt.bench.store\n",             # circle store <-> record
-        "mrta_opt/solvers/__init__.py": "",
-        "mrta_opt/solvers/base.py": ("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
-                                     "    from mrta_opt.commands import x\n"),    # never runs: not counted
-        "mrta_opt/commands/__init__.py": "",
-        "mrta_opt/commands/x.py": "from mrta_opt.instance import *\n",
-    })
+    _write(
+        tmp_path,
+        {
+            "mrta_opt/__init__.py": "",
+            "mrta_opt/instance.py": "from mrta_opt.bench import store\n",  # upward, module level
+            "mrta_opt/evaluator.py": "def f():\n    from mrta_opt.solvers import base\n",  # upward, lazy
+            "mrta_opt/bench/__init__.py": "",
+            "mrta_opt/bench/store.py": "from . import record\n",  # relative
+            "mrta_opt/bench/record.py": "import mrta_opt.bench.store\n",  # circle store <-> record
+            "mrta_opt/solvers/__init__.py": "",
+            "mrta_opt/solvers/base.py": (
+                "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from mrta_opt.commands import x\n"
+            ),  # never runs: not counted
+            "mrta_opt/commands/__init__.py": "",
+            "mrta_opt/commands/x.py": "from mrta_opt.instance import *\n",
+        },
+    )
     found = graph.arrows(graph.modules(tmp_path))
     eager = [a for a in found if not a.lazy]
     assert graph.circles(eager) == [["mrta_opt.bench.record", "mrta_opt.bench.store"]]
     assert {(a.source, a.target, a.lazy) for a in graph.upward(found)} == {
-        ("mrta_opt.instance", "mrta_opt.bench.store", False), ("mrta_opt.evaluator", "mrta_opt.solvers.base", True)}
+        ("mrta_opt.instance", "mrta_opt.bench.store", False),
+        ("mrta_opt.evaluator", "mrta_opt.solvers.base", True),
+    }
     assert not any(a.source == "mrta_opt.solvers.base" for a in found)

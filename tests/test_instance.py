@@ -36,16 +36,19 @@ def test_tiny_fixture_loads():
     assert inst.is_static
 
 
-@pytest.mark.parametrize("file, field, words", [
-    ("wrong_format.json", "format", "mrta-instance/2"),
-    ("missing_format.json", "format", "missing"),
-    ("negative_capacity.json", "robots[1].capacity[0]", "negative"),
-    ("ragged_demand.json", "tasks[2].demand", "expected 2 values, got 1"),
-    ("duplicate_task_id.json", "tasks[1].id", "duplicate"),
-    ("non_numeric_reward.json", "tasks[0].reward", "expected a number"),
-    ("off_map.json", "tasks[3].position", "off the map"),
-    ("k_mismatch.json", "robots[0].capacity", "expected 3 values, got 2"),
-])
+@pytest.mark.parametrize(
+    "file, field, words",
+    [
+        ("wrong_format.json", "format", "mrta-instance/2"),
+        ("missing_format.json", "format", "missing"),
+        ("negative_capacity.json", "robots[1].capacity[0]", "negative"),
+        ("ragged_demand.json", "tasks[2].demand", "expected 2 values, got 1"),
+        ("duplicate_task_id.json", "tasks[1].id", "duplicate"),
+        ("non_numeric_reward.json", "tasks[0].reward", "expected a number"),
+        ("off_map.json", "tasks[3].position", "off the map"),
+        ("k_mismatch.json", "robots[0].capacity", "expected 3 values, got 2"),
+    ],
+)
 def test_bad_files_name_the_field(file, field, words):
     with pytest.raises(InputError) as info:
         Instance.load(BAD / file)
@@ -85,9 +88,15 @@ def test_nan_in_arrays_rejected_by_constructor():
         inst.replace(reward=np.array([1.0, np.nan, 2.0, 3.0]))
 
 
-@pytest.mark.parametrize("where, key", [
-    (("robots", 0), "activation_cost"), (("tasks", 2), "reward"), (("tasks", 0), "service_time"),
-    (("robots", 1), "arrival_time")])
+@pytest.mark.parametrize(
+    "where, key",
+    [
+        (("robots", 0), "activation_cost"),
+        (("tasks", 2), "reward"),
+        (("tasks", 0), "service_time"),
+        (("robots", 1), "arrival_time"),
+    ],
+)
 def test_negative_scalars(tiny, where, key):
     tiny[where[0]][where[1]][key] = -0.5
     err = _error(tiny)
@@ -125,18 +134,21 @@ def test_duplicate_robot_id(tiny):
     assert err.field == "robots[1].id" and "'A0'" in str(err)
 
 
-@pytest.mark.parametrize("mutate, field", [
-    (lambda d: d["tasks"][0].__setitem__("demand", "2,1"), "tasks[0].demand"),
-    (lambda d: d["robots"][0].__setitem__("capacity", [5, True]), "robots[0].capacity[1]"),
-    (lambda d: d.__setitem__("distance_cost", "1"), "distance_cost"),
-    (lambda d: d["map"].__setitem__("width", None), "map.width"),
-    (lambda d: d.__setitem__("return_to_start", "yes"), "return_to_start"),
-    (lambda d: d.__setitem__("max_active_robots", 2.5), "max_active_robots"),
-    (lambda d: d.__setitem__("distance_rounding", "ceil"), "distance_rounding"),
-    (lambda d: d["tasks"][1].__setitem__("id", 7), "tasks[1].id"),
-    (lambda d: d["tasks"].__setitem__(0, []), "tasks[0]"),
-    (lambda d: d.__setitem__("resources", "r0,r1"), "resources"),
-])
+@pytest.mark.parametrize(
+    "mutate, field",
+    [
+        (lambda d: d["tasks"][0].__setitem__("demand", "2,1"), "tasks[0].demand"),
+        (lambda d: d["robots"][0].__setitem__("capacity", [5, True]), "robots[0].capacity[1]"),
+        (lambda d: d.__setitem__("distance_cost", "1"), "distance_cost"),
+        (lambda d: d["map"].__setitem__("width", None), "map.width"),
+        (lambda d: d.__setitem__("return_to_start", "yes"), "return_to_start"),
+        (lambda d: d.__setitem__("max_active_robots", 2.5), "max_active_robots"),
+        (lambda d: d.__setitem__("distance_rounding", "ceil"), "distance_rounding"),
+        (lambda d: d["tasks"][1].__setitem__("id", 7), "tasks[1].id"),
+        (lambda d: d["tasks"].__setitem__(0, []), "tasks[0]"),
+        (lambda d: d.__setitem__("resources", "r0,r1"), "resources"),
+    ],
+)
 def test_non_numeric_and_wrong_types(tiny, mutate, field):
     mutate(tiny)
     assert _error(tiny).field == field
@@ -187,11 +199,16 @@ def test_arrays_are_read_only():
 
 
 # ------------------------------------------------------ unknown fields, extensions
-@pytest.mark.parametrize("where, key, hint", [
-    ((), "distance_cst", "distance_cost"), (("map",), "widht", "width"),
-    (("robots", 1), "activation_cst", "activation_cost"), (("tasks", 2), "rewrd", "reward"),
-    (("tasks", 0), "priority", None),
-])
+@pytest.mark.parametrize(
+    "where, key, hint",
+    [
+        ((), "distance_cst", "distance_cost"),
+        (("map",), "widht", "width"),
+        (("robots", 1), "activation_cst", "activation_cost"),
+        (("tasks", 2), "rewrd", "reward"),
+        (("tasks", 0), "priority", None),
+    ],
+)
 def test_unknown_fields_are_errors_naming_them(tiny, where, key, hint):
     # issue 15 item 15: a misspelt optional field silently took its default ("optimal" at cost 0)
     obj = tiny
@@ -228,8 +245,16 @@ def test_misspelt_activation_cost_is_refused_by_solve(tmp_path, tiny, capsys):
     path = tmp_path / "typo.json"
     path.write_text(json.dumps(tiny))
     out = tmp_path / "sol.json"
-    expect_bad_input(capsys, "solve", "--solver", "greedy", path, "-o", out,
-                     words=("robots[0].activation_cst", "unknown field", "activation_cost"))
+    expect_bad_input(
+        capsys,
+        "solve",
+        "--solver",
+        "greedy",
+        path,
+        "-o",
+        out,
+        words=("robots[0].activation_cst", "unknown field", "activation_cost"),
+    )
     assert not out.exists()
 
 
@@ -247,18 +272,26 @@ def test_formats_md_documents_every_field_the_parser_takes():
 
 
 # --------------------------------------------------------------------- magnitudes
-@pytest.mark.parametrize("mutate, field", [
-    (lambda d: [t.__setitem__("reward", 1e308) for t in d["tasks"]], "tasks[0].reward"),
-    (lambda d: d["robots"][0].__setitem__("capacity", [1e30, 1]), "robots[0].capacity[0]"),
-    (lambda d: (d.__setitem__("map", {"width": 1e308, "height": 1e308}),
-                d["robots"][0].__setitem__("position", [1e308, 1e308])), "map.width"),
-    (lambda d: d["tasks"][2].__setitem__("demand", [0, 2e12]), "tasks[2].demand[1]"),
-    (lambda d: d["robots"][1].__setitem__("activation_cost", 1e13), "robots[1].activation_cost"),
-    (lambda d: d.__setitem__("distance_cost", 1e13), "distance_cost"),
-    (lambda d: d.__setitem__("speed", 1e-300), "speed"),
-    (lambda d: d.__setitem__("horizon", 1e300), "horizon"),
-    (lambda d: d["tasks"][1].__setitem__("release_time", 1e13), "tasks[1].release_time"),
-])
+@pytest.mark.parametrize(
+    "mutate, field",
+    [
+        (lambda d: [t.__setitem__("reward", 1e308) for t in d["tasks"]], "tasks[0].reward"),
+        (lambda d: d["robots"][0].__setitem__("capacity", [1e30, 1]), "robots[0].capacity[0]"),
+        (
+            lambda d: (
+                d.__setitem__("map", {"width": 1e308, "height": 1e308}),
+                d["robots"][0].__setitem__("position", [1e308, 1e308]),
+            ),
+            "map.width",
+        ),
+        (lambda d: d["tasks"][2].__setitem__("demand", [0, 2e12]), "tasks[2].demand[1]"),
+        (lambda d: d["robots"][1].__setitem__("activation_cost", 1e13), "robots[1].activation_cost"),
+        (lambda d: d.__setitem__("distance_cost", 1e13), "distance_cost"),
+        (lambda d: d.__setitem__("speed", 1e-300), "speed"),
+        (lambda d: d.__setitem__("horizon", 1e300), "horizon"),
+        (lambda d: d["tasks"][1].__setitem__("release_time", 1e13), "tasks[1].release_time"),
+    ],
+)
 def test_magnitudes_beyond_the_limit_are_refused(tiny, mutate, field):
     # issue 15 item 16: finite values that overflow later (in sums, or OR-Tools' int64 cast)
     mutate(tiny)
@@ -285,8 +318,12 @@ def test_capacity_1e30_is_one_line_exit_2_not_an_ortools_abort(tmp_path, tiny):
     tiny["robots"][0]["capacity"] = [1e30, 1e30]
     path = tmp_path / "cap.json"
     path.write_text(json.dumps(tiny))
-    proc = subprocess.run([sys.executable, "-m", "mrta_opt", "solve", "--solver", "ortools", "--time-limit",
-                           "1", str(path)], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "mrta_opt", "solve", "--solver", "ortools", "--time-limit", "1", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2, proc.stderr[-500:]
     assert proc.stderr.count("\n") == 1 and "robots[0].capacity[0]" in proc.stderr
 
@@ -314,15 +351,28 @@ def instances(draw) -> Instance:
 
     dynamic = draw(st.booleans())
     return Instance(
-        name=draw(st.text(max_size=8)), resources=tuple(f"res{x}" for x in range(k)), width=w, height=h,
-        robot_ids=tuple(f"A{i}" for i in range(m)), robot_pos=pos(m), capacity=arr((m, k)),
-        activation_cost=arr((m,)), task_ids=tuple(f"T{j}" for j in range(n)), task_pos=pos(n),
-        demand=arr((n, k)), reward=arr((n,)), arrival_time=arr((m,)), release_time=arr((n,)),
-        service_time=arr((n,)), distance_cost=draw(_num),
-        distance_rounding=draw(st.sampled_from(["none", "nint"])), return_to_start=draw(st.booleans()),
+        name=draw(st.text(max_size=8)),
+        resources=tuple(f"res{x}" for x in range(k)),
+        width=w,
+        height=h,
+        robot_ids=tuple(f"A{i}" for i in range(m)),
+        robot_pos=pos(m),
+        capacity=arr((m, k)),
+        activation_cost=arr((m,)),
+        task_ids=tuple(f"T{j}" for j in range(n)),
+        task_pos=pos(n),
+        demand=arr((n, k)),
+        reward=arr((n,)),
+        arrival_time=arr((m,)),
+        release_time=arr((n,)),
+        service_time=arr((n,)),
+        distance_cost=draw(_num),
+        distance_rounding=draw(st.sampled_from(["none", "nint"])),
+        return_to_start=draw(st.booleans()),
         speed=draw(st.floats(min_value=0.01, max_value=100.0)),
         horizon=draw(st.one_of(st.none(), _num)) if dynamic else None,
-        max_active_robots=draw(st.one_of(st.none(), st.integers(1, 5))) if dynamic else None)
+        max_active_robots=draw(st.one_of(st.none(), st.integers(1, 5))) if dynamic else None,
+    )
 
 
 @settings(max_examples=60, deadline=None)
@@ -330,11 +380,34 @@ def instances(draw) -> Instance:
 def test_json_round_trip_is_lossless(inst):
     text = dumps(inst.to_dict())
     again = Instance.from_dict(loads(text))
-    for name in ("robot_pos", "capacity", "activation_cost", "arrival_time", "task_pos", "demand",
-                 "reward", "release_time", "service_time", "robot_task_dist", "task_task_dist"):
+    for name in (
+        "robot_pos",
+        "capacity",
+        "activation_cost",
+        "arrival_time",
+        "task_pos",
+        "demand",
+        "reward",
+        "release_time",
+        "service_time",
+        "robot_task_dist",
+        "task_task_dist",
+    ):
         np.testing.assert_array_equal(getattr(again, name), getattr(inst, name), err_msg=name)
-    for name in ("name", "resources", "robot_ids", "task_ids", "width", "height", "distance_cost",
-                 "distance_rounding", "return_to_start", "speed", "horizon", "max_active_robots"):
+    for name in (
+        "name",
+        "resources",
+        "robot_ids",
+        "task_ids",
+        "width",
+        "height",
+        "distance_cost",
+        "distance_rounding",
+        "return_to_start",
+        "speed",
+        "horizon",
+        "max_active_robots",
+    ):
         assert getattr(again, name) == getattr(inst, name), name
     assert dumps(again.to_dict()) == text
 

@@ -40,8 +40,18 @@ def test_write_atomic_into_dev_full_is_one_line(tmp_path, capsys):
         pytest.skip("no /dev/full here")
     link = tmp_path / "full.json"
     link.symlink_to("/dev/full")
-    bad(capsys, "solve", TINY, "--solver", "greedy", "--time-limit", "0.2", "-o", link,
-        words=(str(link), "cannot write"))
+    bad(
+        capsys,
+        "solve",
+        TINY,
+        "--solver",
+        "greedy",
+        "--time-limit",
+        "0.2",
+        "-o",
+        link,
+        words=(str(link), "cannot write"),
+    )
     assert link.is_symlink()
 
 
@@ -75,8 +85,7 @@ def test_output_to_a_descriptor_on_a_regular_file_writes_that_file(tmp_path):
     out.write_text("kept\n")
     code = f"from mrta_opt.io import write_atomic; write_atomic({str(link)!r}, 'appended\\n')"
     with open(out, "a") as fh:  # as a shell's >> opens it
-        proc = subprocess.run([sys.executable, "-c", code], stdout=fh, stderr=subprocess.PIPE, text=True,
-                              timeout=60)
+        proc = subprocess.run([sys.executable, "-c", code], stdout=fh, stderr=subprocess.PIPE, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert out.read_text() == "kept\nappended\n" and link.is_symlink()
 
@@ -90,12 +99,29 @@ def test_output_naming_the_input_is_refused(tmp_path, capsys):
     before = inst.read_bytes()
     bad(capsys, "solve", inst, "--solver", "greedy", "--time-limit", "0.2", "-o", inst, words=("-o", "instance"))
     bad(capsys, "solve", inst, "--solver", "greedy", "--time-limit", "0.2", "-o", alias, words=("-o", "instance"))
-    bad(capsys, "simulate", inst, "--policy", "nearest", "-o", tmp_path / "sub" / ".." / "inst.json",
-        words=("-o", "scenario"))
+    bad(
+        capsys,
+        "simulate",
+        inst,
+        "--policy",
+        "nearest",
+        "-o",
+        tmp_path / "sub" / ".." / "inst.json",
+        words=("-o", "scenario"),
+    )
     events = tmp_path / "rec.events.jsonl"
     os.link(inst, events)
-    bad(capsys, "simulate", inst, "--policy", "nearest", "--events-jsonl", "-o", tmp_path / "rec.json",
-        words=("--events-jsonl", "scenario"))
+    bad(
+        capsys,
+        "simulate",
+        inst,
+        "--policy",
+        "nearest",
+        "--events-jsonl",
+        "-o",
+        tmp_path / "rec.json",
+        words=("--events-jsonl", "scenario"),
+    )
     assert inst.read_bytes() == before and not (tmp_path / "rec.json").exists()
 
 
@@ -109,15 +135,23 @@ def test_import_vrplib_output_naming_its_input_is_refused(tmp_path, capsys):
 
 # ---------------------------------------------------------------- 6: NAME of a .vrp file
 def _vrp(name: str) -> str:
-    return (f"NAME : {name}\nTYPE : CVRP\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : EUC_2D\nCAPACITY : 10\n"
-            "NODE_COORD_SECTION\n1 0 0\n2 3 4\n3 6 8\nDEMAND_SECTION\n1 0\n2 4\n3 5\n"
-            "DEPOT_SECTION\n1\n-1\nEOF\n")
+    return (
+        f"NAME : {name}\nTYPE : CVRP\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : EUC_2D\nCAPACITY : 10\n"
+        "NODE_COORD_SECTION\n1 0 0\n2 3 4\n3 6 8\nDEMAND_SECTION\n1 0\n2 4\n3 5\n"
+        "DEPOT_SECTION\n1\n-1\nEOF\n"
+    )
 
 
-@pytest.mark.parametrize("name, why", [
-    ("../../escaped-k1", "separator"), ("{tmp}/absolute-k1", "separator"), ("..-k1", "'..'"),
-    ("sub\\\\dir-k1", "separator"), (".hidden-k1", "hidden"),
-])
+@pytest.mark.parametrize(
+    "name, why",
+    [
+        ("../../escaped-k1", "separator"),
+        ("{tmp}/absolute-k1", "separator"),
+        ("..-k1", "'..'"),
+        ("sub\\\\dir-k1", "separator"),
+        (".hidden-k1", "hidden"),
+    ],
+)
 def test_vrplib_name_cannot_leave_the_out_dir(tmp_path, capsys, name, why):
     vrp = tmp_path / "in" / "x.vrp"
     vrp.parent.mkdir()
@@ -153,8 +187,16 @@ def test_numbers_beyond_the_float_range_name_their_field(tmp_path, capsys, numbe
     assert loads('{"x": ' + number_text + "}")["x"] in (float("inf"), float("-inf"))
     f = tmp_path / "big.json"
     f.write_text(TINY.read_text().replace('"reward": 8.0', '"reward": ' + number_text))
-    bad(capsys, "solve", f, "--solver", "greedy", "-o", tmp_path / "s.json",
-        words=("tasks[1].reward", "NaN or infinity", "beyond the float range"))
+    bad(
+        capsys,
+        "solve",
+        f,
+        "--solver",
+        "greedy",
+        "-o",
+        tmp_path / "s.json",
+        words=("tasks[1].reward", "NaN or infinity", "beyond the float range"),
+    )
     assert not (tmp_path / "s.json").exists()
 
 
@@ -197,11 +239,13 @@ def test_instances_beyond_the_size_limits_are_refused_at_load(tmp_path, capsys):
 def test_the_generator_stops_at_the_load_limits_and_its_largest_instance_loads(tmp_path, capsys):
     from mrta_opt.cli import main
 
-    bad(capsys, "generate", "--family", "uniform", "--n", MAX_TASKS + 1, "--m", 2, "--out", tmp_path / "x",
-        words=("n",))
+    bad(
+        capsys, "generate", "--family", "uniform", "--n", MAX_TASKS + 1, "--m", 2, "--out", tmp_path / "x", words=("n",)
+    )
     out = tmp_path / "big"
-    assert main(["generate", "--family", "uniform", "--n", str(MAX_TASKS), "--m", str(MAX_ROBOTS),
-                 "--out", str(out)]) == 0
+    assert (
+        main(["generate", "--family", "uniform", "--n", str(MAX_TASKS), "--m", str(MAX_ROBOTS), "--out", str(out)]) == 0
+    )
     (f,) = [p for p in out.glob("*.json") if p.name != "manifest.json"]
     inst = Instance.load(f)
     assert (inst.n, inst.m) == (MAX_TASKS, MAX_ROBOTS)

@@ -38,8 +38,13 @@ def test_load_target():
     assert plugins.load_target("mrta_opt.plugins:load.__name__") == "load"
 
 
-@pytest.mark.parametrize("target, why", [("no_such_module_xyz:Thing", "No module named 'no_such_module_xyz'"),
-                                        ("mrta_opt.plugins:NoSuchThing", "NoSuchThing")])
+@pytest.mark.parametrize(
+    "target, why",
+    [
+        ("no_such_module_xyz:Thing", "No module named 'no_such_module_xyz'"),
+        ("mrta_opt.plugins:NoSuchThing", "NoSuchThing"),
+    ],
+)
 def test_load_failure_is_one_line(target, why):
     with pytest.raises(InputError) as info:
         plugins.load(target, kind="solver", name="x")
@@ -53,8 +58,11 @@ def test_solver_target_naming_no_class_is_an_input_error(monkeypatch):
     monkeypatch.setitem(solver_registry.BUILTIN, "broken", "mrta_opt.solvers.greedy:NoSuchSolver")
     with pytest.raises(InputError, match="solver 'broken' is not available here: .*NoSuchSolver"):
         solver_registry.get("broken")
-    assert ("broken", "(unavailable: mrta_opt.solvers.greedy:NoSuchSolver: module 'mrta_opt.solvers.greedy' "
-            "has no attribute 'NoSuchSolver')") in solver_registry.describe()
+    assert (
+        "broken",
+        "(unavailable: mrta_opt.solvers.greedy:NoSuchSolver: module 'mrta_opt.solvers.greedy' "
+        "has no attribute 'NoSuchSolver')",
+    ) in solver_registry.describe()
 
 
 def test_policy_target_naming_no_factory_is_an_input_error(monkeypatch):
@@ -80,10 +88,15 @@ def test_trainer_that_fails_to_import_is_one_line(monkeypatch, tmp_path):
     cfg = tmp_path / "c.toml"
     cfg.write_text('method = "broken"\n', encoding="utf-8")
     real = plugins.entry_points
-    monkeypatch.setattr(plugins, "entry_points", lambda group: {"broken": "no_such_module_xyz:cli_train"}
-                        if group == plugins.TRAINERS else real(group))
+    monkeypatch.setattr(
+        plugins,
+        "entry_points",
+        lambda group: {"broken": "no_such_module_xyz:cli_train"} if group == plugins.TRAINERS else real(group),
+    )
     args = argparse.Namespace(config=str(cfg), out=str(tmp_path / "run"))
     with pytest.raises(InputError) as info:
         train.run(args)
     assert (info.value.field, info.value.problem) == (
-        "train", "trainer 'broken' is not available here: No module named 'no_such_module_xyz'")
+        "train",
+        "trainer 'broken' is not available here: No module named 'no_such_module_xyz'",
+    )

@@ -34,8 +34,12 @@ INSTANCE, SOLUTION, EPISODE = (validator(n) for n in ("mrta-instance-1", "mrta-s
 
 
 def committed(fmt: str) -> list[Path]:
-    files = [p for base in (ROOT / "instances", DATA) for p in sorted(base.rglob("*.json"))
-             if "bad" not in p.relative_to(base).parts]
+    files = [
+        p
+        for base in (ROOT / "instances", DATA)
+        for p in sorted(base.rglob("*.json"))
+        if "bad" not in p.relative_to(base).parts
+    ]
     out = []
     for p in files:
         data = json.loads(p.read_text())
@@ -67,8 +71,9 @@ def test_committed_and_written_solutions_validate(tmp_path):
         sol.dump(out)
         doc = json.loads(out.read_text())
         assert errors(SOLUTION, doc) == [], doc
-    bounded = Solution.from_dict({"format": "mrta-solution/1", "routes": {"A0": ["T0"]}, "objective": 5.0,
-                                  "bound": 6.0, "optimal": False}).to_dict()
+    bounded = Solution.from_dict(
+        {"format": "mrta-solution/1", "routes": {"A0": ["T0"]}, "objective": 5.0, "bound": 6.0, "optimal": False}
+    ).to_dict()
     assert "gap" in bounded and errors(SOLUTION, bounded) == []
 
 
@@ -137,8 +142,9 @@ def test_solution_unknown_field_and_extension():
     Solution.from_dict({**base, "x-run": "abc"})
 
 
-@pytest.mark.parametrize("file", ["wrong_format.json", "missing_format.json", "negative_capacity.json",
-                                  "non_numeric_reward.json"])
+@pytest.mark.parametrize(
+    "file", ["wrong_format.json", "missing_format.json", "negative_capacity.json", "non_numeric_reward.json"]
+)
 def test_bad_files_the_schema_can_see_fail_both(file):
     doc = json.loads((DATA / "bad" / file).read_text())
     assert errors(INSTANCE, doc)

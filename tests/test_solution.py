@@ -21,9 +21,16 @@ def written() -> dict:
     """A solution as the toolkit writes it, every optional field present."""
     inst = Instance.load(DATA / "tiny.json")
     routes = {"A0": ["T0", "T1"], "A1": []}
-    sol = Solution.from_evaluation(instance=inst.name, solver="hand", routes=routes,
-                                   evaluation=evaluate(inst, routes), runtime_s=0.5, bound=100.0,
-                                   seed=3, trace=[(0.1, 5.0)])
+    sol = Solution.from_evaluation(
+        instance=inst.name,
+        solver="hand",
+        routes=routes,
+        evaluation=evaluate(inst, routes),
+        runtime_s=0.5,
+        bound=100.0,
+        seed=3,
+        trace=[(0.1, 5.0)],
+    )
     data = loads(dumps(sol.to_dict()))
     assert {"feasible", "seed", "gap", "trace"} <= set(data)
     return data
@@ -34,8 +41,7 @@ def test_written_solutions_load_back(written):
     assert dumps(again.to_dict()) == dumps(written)
 
 
-@pytest.mark.parametrize("key, hint", [("objectve", "objective"), ("runtime", "runtime_s"),
-                                       ("notes", None)])
+@pytest.mark.parametrize("key, hint", [("objectve", "objective"), ("runtime", "runtime_s"), ("notes", None)])
 def test_unknown_solution_fields_are_errors(written, key, hint):
     # issue 15 item 15: a misspelt field was silently ignored (read as its default)
     written[key] = 1.0

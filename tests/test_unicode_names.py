@@ -30,12 +30,15 @@ def _with(tmp_path: Path, name: str, edit) -> Path:
     return path
 
 
-@pytest.mark.parametrize("edit, field", [
-    (lambda d: d.update(name="bad\udc80"), "name"),
-    (lambda d: d["tasks"][0].update(id="t\udc80"), "tasks[0].id"),
-    (lambda d: d["robots"][1].update(id="\ud800A"), "robots[1].id"),
-    (lambda d: d.update(resources=["r0", "r\udfff"]), "resources[1]"),
-])
+@pytest.mark.parametrize(
+    "edit, field",
+    [
+        (lambda d: d.update(name="bad\udc80"), "name"),
+        (lambda d: d["tasks"][0].update(id="t\udc80"), "tasks[0].id"),
+        (lambda d: d["robots"][1].update(id="\ud800A"), "robots[1].id"),
+        (lambda d: d.update(resources=["r0", "r\udfff"]), "resources[1]"),
+    ],
+)
 def test_lone_surrogates_in_names_and_ids_are_refused_naming_the_field(tmp_path, edit, field):
     path = _with(tmp_path, "s.json", edit)
     assert "\\ud" in path.read_text()
@@ -60,7 +63,7 @@ def test_real_unicode_and_surrogate_pairs_are_fine(tmp_path):
     text = TINY.read_text().replace('"tiny-hand"', '"Z\\u00fcrich \\ud83d\\ude00"').replace('"T0"', '"T\\u2603"')
     path.write_text(text)
     inst = Instance.load(path)
-    assert inst.name == "Zürich \U0001F600" and inst.task_ids[0] == "T☃"
+    assert inst.name == "Zürich \U0001f600" and inst.task_ids[0] == "T☃"
 
 
 def test_simulate_refuses_a_lone_surrogate_name(capsys, tmp_path):
@@ -75,8 +78,22 @@ def test_bench_refuses_a_lone_surrogate_instance_with_one_line(capsys, tmp_path)
     folder.mkdir()
     _with(folder, "s.json", lambda d: d["tasks"][0].update(id="t\udc80"))
     db = tmp_path / "r.sqlite"
-    bad(capsys, "bench", "--instances", folder, "--solvers", "greedy", "--executor", "inline", "--quiet",
-        "--time-limit", "0.2", "--db", db, words=["tasks[0].id", "lone surrogate"])
+    bad(
+        capsys,
+        "bench",
+        "--instances",
+        folder,
+        "--solvers",
+        "greedy",
+        "--executor",
+        "inline",
+        "--quiet",
+        "--time-limit",
+        "0.2",
+        "--db",
+        db,
+        words=["tasks[0].id", "lone surrogate"],
+    )
     assert not db.exists()
 
 
@@ -102,8 +119,22 @@ def test_bench_refuses_a_folder_holding_a_non_utf8_file_name(capsys, tmp_path):
     with open(os.path.join(os.fsencode(folder), NON_UTF8), "wb") as fh:
         fh.write(TINY.read_bytes())
     db = tmp_path / "r.sqlite"
-    bad(capsys, "bench", "--instances", folder, "--solvers", "greedy", "--executor", "inline", "--quiet",
-        "--time-limit", "0.2", "--db", db, words=[r"\xff\xfe-set.json", "file name is not UTF-8"])
+    bad(
+        capsys,
+        "bench",
+        "--instances",
+        folder,
+        "--solvers",
+        "greedy",
+        "--executor",
+        "inline",
+        "--quiet",
+        "--time-limit",
+        "0.2",
+        "--db",
+        db,
+        words=[r"\xff\xfe-set.json", "file name is not UTF-8"],
+    )
     assert not db.exists()
 
 
@@ -112,4 +143,3 @@ def test_simulate_refuses_a_non_utf8_scenario_name(capsys, tmp_path):
     with open(raw, "wb") as fh:
         fh.write(TINY.read_bytes())
     bad(capsys, "simulate", os.fsdecode(raw), words=[r"\xff\xfe-set.json", "not UTF-8"])
-

@@ -22,10 +22,18 @@ ROOT = Path(__file__).resolve().parents[1]
 NAMES = sorted(p.stem for p in CVRPLIB.glob("*.vrp"))
 #: instances/cvrplib/vrplib/README.md: name -> (customers, vehicles, optimal cost).
 PUBLISHED = {
-    "P-n16-k8": (15, 8, 450), "P-n19-k2": (18, 2, 212), "P-n20-k2": (19, 2, 216),
-    "P-n21-k2": (20, 2, 211), "P-n22-k2": (21, 2, 216), "P-n22-k8": (21, 8, 603),
-    "E-n22-k4": (21, 4, 375), "E-n23-k3": (22, 3, 569), "A-n32-k5": (31, 5, 784),
-    "P-n50-k7": (49, 7, 554), "E-n51-k5": (50, 5, 521), "A-n80-k10": (79, 10, 1763),
+    "P-n16-k8": (15, 8, 450),
+    "P-n19-k2": (18, 2, 212),
+    "P-n20-k2": (19, 2, 216),
+    "P-n21-k2": (20, 2, 211),
+    "P-n22-k2": (21, 2, 216),
+    "P-n22-k8": (21, 8, 603),
+    "E-n22-k4": (21, 4, 375),
+    "E-n23-k3": (22, 3, 569),
+    "A-n32-k5": (31, 5, 784),
+    "P-n50-k7": (49, 7, 554),
+    "E-n51-k5": (50, 5, 521),
+    "A-n80-k10": (79, 10, 1763),
 }
 
 
@@ -71,8 +79,11 @@ def test_committed_set_and_best_known():
         assert committed == dumps(import_vrplib(CVRPLIB / f"{name}.vrp").to_dict())
         inst = Instance.load(d / f"{name}.json")
         _, _, cost = PUBLISHED[name]
-        assert best[name] == {"objective": inst.n * inst.reward[0] - cost,
-                              "source": "CVRPLIB published optimum", "distance": cost}
+        assert best[name] == {
+            "objective": inst.n * inst.reward[0] - cost,
+            "source": "CVRPLIB published optimum",
+            "distance": cost,
+        }
 
 
 VRP = """NAME : neg-n3-k2
@@ -113,8 +124,9 @@ def test_negative_coordinates_are_shifted(tmp_path):
 
 def test_vehicles_from_comment(tmp_path):
     path = tmp_path / "noname.vrp"
-    path.write_text(VRP.replace("NAME : neg-n3-k2", "NAME : noname").replace(
-        "(hand made)", "(hand made, No of trucks: 3)"))
+    path.write_text(
+        VRP.replace("NAME : neg-n3-k2", "NAME : noname").replace("(hand made)", "(hand made, No of trucks: 3)")
+    )
     assert import_vrplib(path).m == 3
     path.write_text(VRP.replace("NAME : neg-n3-k2", "NAME : noname"))
     with pytest.raises(InputError, match="number of vehicles"):
@@ -146,13 +158,18 @@ def test_solution_plan_checks_sizes():
 
 def test_cli_import_to_stdout_and_file(tmp_path):
     src = CVRPLIB / "P-n16-k8.vrp"
-    out = subprocess.run([sys.executable, "-m", "mrta_opt", "import-vrplib", str(src)],
-                         capture_output=True, text=True, cwd=ROOT)
+    out = subprocess.run(
+        [sys.executable, "-m", "mrta_opt", "import-vrplib", str(src)], capture_output=True, text=True, cwd=ROOT
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout == dumps(import_vrplib(src).to_dict())
     target = tmp_path / "p.json"
-    done = subprocess.run([sys.executable, "-m", "mrta_opt", "import-vrplib", str(src), "-o", str(target)],
-                          capture_output=True, text=True, cwd=ROOT)
+    done = subprocess.run(
+        [sys.executable, "-m", "mrta_opt", "import-vrplib", str(src), "-o", str(target)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert done.returncode == 0 and target.read_text() == out.stdout
 
 
@@ -181,7 +198,11 @@ def test_huge_coordinate_names_the_node_section_not_the_reward(tmp_path):
     path.write_text(VRP.replace("2 0 4\n", "2 4e11 4\n"))  # each within the limit, R beyond it
     with pytest.raises(InputError, match=r"^NODE_COORD_SECTION: .*reward R = .* is beyond the limit"):
         import_vrplib(path)
-    out = subprocess.run([sys.executable, "-m", "mrta_opt", "import-vrplib", str(path), "-o", str(tmp_path / "x.json")],
-                         capture_output=True, text=True, cwd=ROOT)
+    out = subprocess.run(
+        [sys.executable, "-m", "mrta_opt", "import-vrplib", str(path), "-o", str(tmp_path / "x.json")],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "NODE_COORD_SECTION" in out.stderr
     assert not (tmp_path / "x.json").exists()

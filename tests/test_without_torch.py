@@ -25,14 +25,13 @@ LEARNED = [n for n in registry.names() if n.startswith("three-layer")]
 FROM_LEARNED = {n for n, info in registry.catalogue().items() if info.target.startswith("learned.")}
 pytestmark = pytest.mark.skipif(not LEARNED, reason="the learned plugin's entry points are not installed")
 
-NO_TORCH = ("import sys; sys.modules['torch'] = None\n"
-            "from mrta_opt.cli import main\n"
-            "sys.exit(main(sys.argv[1:]))\n")
+NO_TORCH = "import sys; sys.modules['torch'] = None\nfrom mrta_opt.cli import main\nsys.exit(main(sys.argv[1:]))\n"
 
 
 def mrta_without_torch(*args) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", NO_TORCH, *map(str, args)], capture_output=True, text=True,
-                          cwd=ROOT, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-c", NO_TORCH, *map(str, args)], capture_output=True, text=True, cwd=ROOT, timeout=300
+    )
 
 
 def one_line_error(proc: subprocess.CompletedProcess, *words: str) -> None:
@@ -55,15 +54,29 @@ def test_solve_and_simulate_with_a_learned_solver_are_one_line(tmp_path):
     one_line_error(mrta_without_torch("solve", TINY, "--solver", "three-layer", "-o", out), "three-layer", HINT)
     one_line_error(mrta_without_torch("simulate", TINY, "--policy", "three-layer"), "three-layer", HINT)
     one_line_error(mrta_without_torch("simulate", TINY, "--policy", "rolling:three-layer"), HINT)
-    one_line_error(mrta_without_torch("bench", "--instances", TINY, "--solvers", "three-layer", "--db",
-                                      tmp_path / "r.sqlite"), HINT)
+    one_line_error(
+        mrta_without_torch("bench", "--instances", TINY, "--solvers", "three-layer", "--db", tmp_path / "r.sqlite"),
+        HINT,
+    )
     assert not out.exists() and not (tmp_path / "r.sqlite").exists()
 
 
 def test_bench_all_skips_the_learned_solvers(tmp_path):
     db = tmp_path / "r.sqlite"
-    proc = mrta_without_torch("bench", "--instances", TINY, "--solvers", "all", "--time-limit", "0.5",
-                              "--executor", "inline", "--quiet", "--db", db)
+    proc = mrta_without_torch(
+        "bench",
+        "--instances",
+        TINY,
+        "--solvers",
+        "all",
+        "--time-limit",
+        "0.5",
+        "--executor",
+        "inline",
+        "--quiet",
+        "--db",
+        db,
+    )
     assert proc.returncode == 0, proc.stderr
     for name in LEARNED:
         assert f"--solvers all skips solver {name!r} {HINT}" in proc.stderr

@@ -8,13 +8,15 @@ import sys
 
 
 def main(argv: list[str] | None = None) -> int:
-    print("learned.experiments is deprecated: run `python -m paper` from the checkout (same arguments)",
-          file=sys.stderr)
+    print(
+        "learned.experiments is deprecated: run `python -m paper` from the checkout (same arguments)", file=sys.stderr
+    )
     try:
         harness = importlib.import_module("paper.__main__")
     except ImportError:
-        print("error: the paper harness (paper/) is not importable here: run from the repository's root",
-              file=sys.stderr)
+        print(
+            "error: the paper harness (paper/) is not importable here: run from the repository's root", file=sys.stderr
+        )
         return 2
     return int(harness.main(argv))
 

@@ -62,8 +62,13 @@ def save(path: str | Path, data: Mapping[str, Any]) -> None:
     write_atomic(path, buf.getvalue())
 
 
-def read(path: str | Path, fmt: str | None, fields: Mapping[str, type | tuple[type, ...]],
-         what: str = "", retired: Mapping[str, str] | None = None) -> dict[str, Any]:
+def read(
+    path: str | Path,
+    fmt: str | None,
+    fields: Mapping[str, type | tuple[type, ...]],
+    what: str = "",
+    retired: Mapping[str, str] | None = None,
+) -> dict[str, Any]:
     """Load ``path`` and check its top level: a dict whose ``format`` is ``fmt`` (None: no
     format key) and whose ``fields`` have their types (bools are not ints; an ``episode`` or
     ``step`` is ``>= 0``). ``what`` names the kind in the format error (``"a sac-flat checkpoint"``);
@@ -107,14 +112,16 @@ def check_state(module: nn.Module, state: Any, where: str) -> None:
         if v.dtype != t.dtype:
             raise CheckpointError(f"{where}.{key}", f"dtype {v.dtype} in the checkpoint, {t.dtype} expected")
         if tuple(v.shape) != tuple(t.shape):
-            raise CheckpointError(f"{where}.{key}", f"shape {tuple(v.shape)} in the checkpoint, "
-                                                    f"{tuple(t.shape)} expected by the config")
+            raise CheckpointError(
+                f"{where}.{key}", f"shape {tuple(v.shape)} in the checkpoint, {tuple(t.shape)} expected by the config"
+            )
         if v.is_floating_point() and not bool(torch.isfinite(v).all()):
             raise CheckpointError(f"{where}.{key}", "NaN or infinite weights")
 
 
-def load_networks(build: Callable[[], Mapping[str, nn.Module]], states: Any, names: Iterable[str],
-                  where: str) -> dict[str, nn.Module]:
+def load_networks(
+    build: Callable[[], Mapping[str, nn.Module]], states: Any, names: Iterable[str], where: str
+) -> dict[str, nn.Module]:
     """The networks ``build()`` makes, with ``states[name]`` loaded for each of ``names``:
     every state is checked against networks built on the ``meta`` device first, then the real
     ones are built and loaded (``where``: the file and the key of the states, for the error's

@@ -76,4 +76,3 @@ def config_hint(stem: str) -> str:
         return f"learned/configs/{config_path(stem).parent.name}/{stem}.toml"
     except KeyError:
         return f"learned/configs/{stem}.toml"
-

@@ -49,8 +49,17 @@ def _series(rows: Sequence[Row], x: str, value: str | Callable[[Row], float | No
     return np.array(pts, dtype=float).reshape(-1, 2)
 
 
-def plot(path: Path, rows: Sequence[Row], panels: Sequence[Panel], *, title: str = "", x: str = "episode",
-         evals: Sequence[Row] = (), width: float = 5.0, unit: str | None = None) -> None:
+def plot(
+    path: Path,
+    rows: Sequence[Row],
+    panels: Sequence[Panel],
+    *,
+    title: str = "",
+    x: str = "episode",
+    evals: Sequence[Row] = (),
+    width: float = 5.0,
+    unit: str | None = None,
+) -> None:
     """Draw ``panels`` of ``rows`` (x axis: column ``x``; ``unit``: what one row is, for the
     moving mean's label, ``x`` when None) into ``path`` (PNG, atomically)."""
     unit = unit or x
@@ -66,8 +75,12 @@ def plot(path: Path, rows: Sequence[Row], panels: Sequence[Panel], *, title: str
                 s = _series(rows, x, key)
                 if len(s):
                     w = max(1, min(50, len(s) // 10))
-                    ax.plot(s[w - 1:, 0], np.convolve(s[:, 1], np.ones(w) / w, "valid"), lw=1.5,
-                            label=f"{key.split('/')[-1]} ({w}-{unit} mean)")
+                    ax.plot(
+                        s[w - 1 :, 0],
+                        np.convolve(s[:, 1], np.ones(w) / w, "valid"),
+                        lw=1.5,
+                        label=f"{key.split('/')[-1]} ({w}-{unit} mean)",
+                    )
             ax.set_xlabel(x)
             ax.set_title(panel.title, fontsize=9)
             if panel.ylim:
@@ -80,7 +93,7 @@ def plot(path: Path, rows: Sequence[Row], panels: Sequence[Panel], *, title: str
             if panel.smooth:
                 ax.plot(s[:, 0], s[:, 1], alpha=0.3, lw=0.8, label=panel.title)
                 w = max(1, min(50, len(s) // 10))
-                ax.plot(s[w - 1:, 0], np.convolve(s[:, 1], np.ones(w) / w, "valid"), lw=2, label=f"{w}-{unit} mean")
+                ax.plot(s[w - 1 :, 0], np.convolve(s[:, 1], np.ones(w) / w, "valid"), lw=2, label=f"{w}-{unit} mean")
             else:
                 ax.plot(s[:, 0], s[:, 1], lw=0.8, marker=panel.marker, label=panel.title)
         if isinstance(panel.evals, str):

@@ -25,8 +25,9 @@ COLUMNS = (ENTROPY, TOP, R2)
 
 
 @torch.no_grad()
-def policy_stats(probs: torch.Tensor, valid: torch.Tensor, real: torch.Tensor | None = None
-                 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def policy_stats(
+    probs: torch.Tensor, valid: torch.Tensor, real: torch.Tensor | None = None
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """``(Σ entropy / log #valid, Σ top-π, count)`` per row of ``probs [B, N, A]`` (``valid
     [B, N, A]``: the actions a decision may take; ``real [B, N]``: the decisions that count,
     all by default) over its decisions with at least two valid actions."""

@@ -52,8 +52,7 @@ class Lockstep:
         #: each episode's first snapshot (None: the episode has no round)
         self.first: list[Snapshot | None] = [sim.reset() for sim in self.sims]
 
-    def run(self, act: Act, complete: Complete | None = None, terminal: Terminal | None = None
-            ) -> list[dict[str, Any]]:
+    def run(self, act: Act, complete: Complete | None = None, terminal: Terminal | None = None) -> list[dict[str, Any]]:
         """Every round of every live episode, one ``act`` call a round; returns the episodes'
         ``Simulator.metrics()``. Per round: ``act``; the held transitions of the episodes that
         have this round, to ``complete`` (one call, in round order); the new ones held; every

@@ -102,10 +102,20 @@ class Loop:
     panels: tuple[Panel, ...] = ()  # (a method may set its own per run: nco's depend on the objective)
     curve_x: ClassVar[str | None] = None
 
-    def __init__(self, cfg: Any, out: str | Path, *, resume: bool = False, progress: bool = True,
-                 command: str = "", init: str | Path | None = None, require_resume: bool = False,
-                 stop: runfolder.StopRequest | None = None, plot: bool = True,
-                 config_path: str | Path | None = None):
+    def __init__(
+        self,
+        cfg: Any,
+        out: str | Path,
+        *,
+        resume: bool = False,
+        progress: bool = True,
+        command: str = "",
+        init: str | Path | None = None,
+        require_resume: bool = False,
+        stop: runfolder.StopRequest | None = None,
+        plot: bool = True,
+        config_path: str | Path | None = None,
+    ):
         self.cfg, self.out = cfg, Path(out)
         self.resume, self.require_resume, self.init = resume, require_resume, init
         self.progress, self.command, self.stop, self.plot = progress, command, stop, plot
@@ -175,8 +185,9 @@ class Loop:
 
     def summary(self, res: dict[str, Any], label: str = "") -> str:
         """What ``mrta train`` prints after the run (:func:`summary_line`)."""
-        return summary_line(res, self.out, label=label, unit=self.unit, total_field=self.total_field,
-                            extra=self.summary_extra(res))
+        return summary_line(
+            res, self.out, label=label, unit=self.unit, total_field=self.total_field, extra=self.summary_extra(res)
+        )
 
     def progress_metrics(self, rows: list[dict[str, Any]]) -> dict[str, Any]:
         key = "charts/episode_return"
@@ -202,8 +213,9 @@ class Loop:
                 losses.setdefault(key, []).append(v)
         mean = {k: _mean(v) for k, v in losses.items()}
         self.wall = time.perf_counter() - self.t0
-        return [{self.metrics[0]: first + x, **r, **mean, "charts/wall_s": round(self.wall, 2)}
-                for x, r in enumerate(acted)]
+        return [
+            {self.metrics[0]: first + x, **r, **mean, "charts/wall_s": round(self.wall, 2)} for x, r in enumerate(acted)
+        ]
 
     def eval_due(self, done: int) -> bool:
         every = getattr(self.cfg, "eval_every", 0)
@@ -218,12 +230,17 @@ class Loop:
 
     def state(self, done: int) -> dict[str, Any]:
         """The resume state at ``done``: everything the next step depends on."""
-        return {"format": RESUME_FORMAT, "config": json.dumps(self.cfg.to_dict()), "episode": done,
-                "wall_s": self.wall, "networks": {k: v.state_dict() for k, v in self.nets.items()},
-                "optimizers": {k: v.state_dict() for k, v in self.opts.items()},
-                **{k: b.state_dict() for k, b in self.buffers.items()},
-                "rng": json.dumps(self.rng.bit_generator.state if self.rng is not None else None),
-                "torch_rng": self.gen.get_state()}
+        return {
+            "format": RESUME_FORMAT,
+            "config": json.dumps(self.cfg.to_dict()),
+            "episode": done,
+            "wall_s": self.wall,
+            "networks": {k: v.state_dict() for k, v in self.nets.items()},
+            "optimizers": {k: v.state_dict() for k, v in self.opts.items()},
+            **{k: b.state_dict() for k, b in self.buffers.items()},
+            "rng": json.dumps(self.rng.bit_generator.state if self.rng is not None else None),
+            "torch_rng": self.gen.get_state(),
+        }
 
     def restore(self, path: Path) -> tuple[int, float]:
         """Load the resume state at ``path`` into this run; ``(episode, wall seconds)``. A file
@@ -243,8 +260,10 @@ class Loop:
         there = self.cfg.changed(saved, self.resumable)
         if there:
             may = " and ".join(f"`{k}`" for k in self.resumable[:2]) + (", ..." if len(self.resumable) > 2 else "")
-            raise ckpt.CheckpointError(str(path), f"was written with a different config ({', '.join(there[:4])} "
-                                                  f"there; only {may} may change on resume)")
+            raise ckpt.CheckpointError(
+                str(path),
+                f"was written with a different config ({', '.join(there[:4])} there; only {may} may change on resume)",
+            )
         if not isinstance(state["networks"], dict) or set(state["networks"]) != set(self.nets):
             raise ckpt.CheckpointError(f"{path}:networks", f"expected the networks {sorted(self.nets)}")
         for name, sd in state["networks"].items():
@@ -281,10 +300,25 @@ class Loop:
         if self.eval_metrics and evaluates:
             runfolder.write_csv(out / self.eval_file, self.eval_metrics, self.evals)
         if self.plot and self.panels:
-            plot(out / "curve.png", self.rows, self.panels, title=self.curve_title(done),
-                 x=self.curve_x or self.metrics[0], evals=self.evals, unit=self.unit)
-        runfolder.write_run_json(out, {"command": self.command, "method": self.method, f"{self.unit}s_done": done,
-                                       "wall_s": round(self.wall, 1), "config": self.cfg.to_dict()})
+            plot(
+                out / "curve.png",
+                self.rows,
+                self.panels,
+                title=self.curve_title(done),
+                x=self.curve_x or self.metrics[0],
+                evals=self.evals,
+                unit=self.unit,
+            )
+        runfolder.write_run_json(
+            out,
+            {
+                "command": self.command,
+                "method": self.method,
+                f"{self.unit}s_done": done,
+                "wall_s": round(self.wall, 1),
+                "config": self.cfg.to_dict(),
+            },
+        )
 
     def run(self) -> dict[str, Any]:
         out = self.out
@@ -328,13 +362,27 @@ class Loop:
         bar.close()
         if saved != done or not (out / self.checkpoint_file).is_file():
             self.save_all(done)
-        return {self.total_field: self.total, "started_at": start, "wall_s": self.wall,
-                "run_s": self.wall - wall0, "done": done, "last_eval": self.evals[-1] if self.evals else None,
-                "interrupted": interrupted, "last_rows": self.rows[-50:]}
+        return {
+            self.total_field: self.total,
+            "started_at": start,
+            "wall_s": self.wall,
+            "run_s": self.wall - wall0,
+            "done": done,
+            "last_eval": self.evals[-1] if self.evals else None,
+            "interrupted": interrupted,
+            "last_rows": self.rows[-50:],
+        }
 
 
-def summary_line(res: dict[str, Any], out: str | Path, *, label: str = "", unit: str = "episode",
-                 total_field: str = "episodes", extra: str = "") -> str:
+def summary_line(
+    res: dict[str, Any],
+    out: str | Path,
+    *,
+    label: str = "",
+    unit: str = "episode",
+    total_field: str = "episodes",
+    extra: str = "",
+) -> str:
     """What ``mrta train`` prints after a run: ``trained 40 episodes (0 -> 40) in 12s, 3.3
     episodes/s, held-out greedy objective 212.40 -> runs/x/checkpoint.pt``."""
     end = max(res[total_field], res["started_at"])  # a resumed run already past --episodes trains none
@@ -342,13 +390,27 @@ def summary_line(res: dict[str, Any], out: str | Path, *, label: str = "", unit:
     rate = f", {done / res['run_s']:.2f} {unit}s/s" if done and res["run_s"] > 0 else ""
     ev = res["last_eval"]
     tail = f", held-out greedy objective {float(ev['eval/objective_greedy']):.2f}" if ev else ""  # (eval.csv: str)
-    return (f"trained {label}{done} {unit}s ({res['started_at']} -> {end}) in {res['wall_s']:.0f}s"
-            f"{rate}{tail}{extra} -> {out}/checkpoint.pt")
+    return (
+        f"trained {label}{done} {unit}s ({res['started_at']} -> {end}) in {res['wall_s']:.0f}s"
+        f"{rate}{tail}{extra} -> {out}/checkpoint.pt"
+    )
 
 
-def cli(loop: type[Loop], config_type: Any, *, config: str, out: str, resume: bool, steps: int | None,
-        seed: int | None, progress: bool, command: str, overrides: dict[str, Any] | None = None,
-        guard: bool = False, label: str = "") -> str | tuple[str, int]:
+def cli(
+    loop: type[Loop],
+    config_type: Any,
+    *,
+    config: str,
+    out: str,
+    resume: bool,
+    steps: int | None,
+    seed: int | None,
+    progress: bool,
+    command: str,
+    overrides: dict[str, Any] | None = None,
+    guard: bool = False,
+    label: str = "",
+) -> str | tuple[str, int]:
     """``mrta train`` for a method on this loop (the entry points of ``mrta_opt.trainers``):
     the config from TOML, ``--set`` overrides, ``--episodes`` / ``--seed``; returns the summary
     line, or ``(line, exit status)`` when a signal stopped the run. ``guard`` (the command): a
@@ -360,8 +422,16 @@ def cli(loop: type[Loop], config_type: Any, *, config: str, out: str, resume: bo
     if flags:
         cfg = config_type.from_dict({**cfg.to_dict(), **flags}, source="--episodes/--seed")
     with runfolder.StopRequest(enabled=guard) as stop:
-        run = loop(cfg, out, resume=resume, progress=progress, command=command, require_resume=guard, stop=stop,
-                   config_path=config)
+        run = loop(
+            cfg,
+            out,
+            resume=resume,
+            progress=progress,
+            command=command,
+            require_resume=guard,
+            stop=stop,
+            config_path=config,
+        )
         res = run.run()
     if res["interrupted"]:
         return runfolder.interrupted_line(stop, loop.unit, res["done"], Path(out), loop.state_file), stop.exit_status

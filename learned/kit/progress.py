@@ -30,9 +30,18 @@ class Progress:
     """``update(count, **metrics)`` after each training step; ``close()`` at the end. Silent
     when ``enabled`` is false. ``unit`` is singular (``episode``, ``step``)."""
 
-    def __init__(self, total: int, initial: int = 0, *, unit: str = "episode", label: str = "mrta train",
-                 enabled: bool = True, stream: TextIO | None = None, every_s: float = EVERY_S,
-                 clock: Callable[[], float] = time.monotonic):
+    def __init__(
+        self,
+        total: int,
+        initial: int = 0,
+        *,
+        unit: str = "episode",
+        label: str = "mrta train",
+        enabled: bool = True,
+        stream: TextIO | None = None,
+        every_s: float = EVERY_S,
+        clock: Callable[[], float] = time.monotonic,
+    ):
         self.total, self.done, self.initial = total, initial, initial
         self.unit, self.label, self.every_s, self.clock = unit, label, every_s, clock
         self.stream = stream if stream is not None else sys.stderr
@@ -43,8 +52,15 @@ class Progress:
         if self.enabled and _is_terminal(self.stream):
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, initial=initial, unit=unit, desc=label, file=self.stream,
-                            mininterval=1.0, dynamic_ncols=True)
+            self.bar = tqdm(
+                total=total,
+                initial=initial,
+                unit=unit,
+                desc=label,
+                file=self.stream,
+                mininterval=1.0,
+                dynamic_ncols=True,
+            )
 
     def update(self, count: int = 1, **metrics: Any) -> None:
         self.done += count
@@ -67,8 +83,9 @@ class Progress:
         ran = self.done - self.initial
         left = f", ~{duration(elapsed / ran * (self.total - self.done))} left" if ran > 0 else ""
         extra = ", ".join(f"{k} {_fmt(v)}" for k, v in self.metrics.items())
-        return (f"{self.label}: {self.done}/{self.total} {self.unit}s, {duration(elapsed)} elapsed{left}"
-                + (f" ({extra})" if extra else ""))
+        return f"{self.label}: {self.done}/{self.total} {self.unit}s, {duration(elapsed)} elapsed{left}" + (
+            f" ({extra})" if extra else ""
+        )
 
     def close(self) -> None:
         if self.bar is not None:

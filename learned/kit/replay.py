@@ -49,8 +49,10 @@ class TensorBuffer:
         self.spec = dict(spec)
         self.axes = {a: int(v) for a, v in axes.items()}
         rows = min(self.capacity, 1024)
-        self.data = {k: torch.zeros((rows, *[self.axes[d] if isinstance(d, str) else d for d in shape]),
-                                    dtype=dtype) for k, (shape, dtype) in self.spec.items()}
+        self.data = {
+            k: torch.zeros((rows, *[self.axes[d] if isinstance(d, str) else d for d in shape]), dtype=dtype)
+            for k, (shape, dtype) in self.spec.items()
+        }
         self.lengths = {a: torch.zeros(rows, dtype=torch.long) for a in self.axes}
         self.size = 0
         self.next = 0
@@ -75,8 +77,8 @@ class TensorBuffer:
         if b == 0:
             return
         if b > self.capacity:  # only the newest `capacity` rows would survive
-            rows = {k: v[b - self.capacity:] for k, v in rows.items()}
-            lengths = {a: (v[b - self.capacity:] if isinstance(v, torch.Tensor) else v) for a, v in lengths.items()}
+            rows = {k: v[b - self.capacity :] for k, v in rows.items()}
+            lengths = {a: (v[b - self.capacity :] if isinstance(v, torch.Tensor) else v) for a, v in lengths.items()}
             b = self.capacity
         self._reserve(self.size + b)  # before the buffer is full, next == size: slots < size + b
         slots = (self.next + torch.arange(b)) % self.capacity
@@ -115,16 +117,22 @@ class TensorBuffer:
         as small as the data)."""
         n = self.size
         data = self.gather(torch.arange(n)) if n else {k: v[:0] for k, v in self.data.items()}
-        return {"capacity": self.capacity, "next": self.next, "size": n,
-                "data": {k: v.clone() for k, v in data.items()},
-                "lengths": {a: v[:n].clone() for a, v in self.lengths.items()}}
+        return {
+            "capacity": self.capacity,
+            "next": self.next,
+            "size": n,
+            "data": {k: v.clone() for k, v in data.items()},
+            "lengths": {a: v[:n].clone() for a, v in self.lengths.items()},
+        }
 
     def load_state_dict(self, state: Mapping) -> None:
         if "items" in state:  # a list buffer's state (resume.pt written before this buffer)
             return self._load_items(int(state["capacity"]), int(state["next"]), list(state["items"]))
         if int(state["capacity"]) != self.capacity or set(state["data"]) != set(self.data):
-            raise ValueError(f"buffer of capacity {state['capacity']} with fields {sorted(state['data'])}, "
-                             f"expected {self.capacity} with {sorted(self.data)}")
+            raise ValueError(
+                f"buffer of capacity {state['capacity']} with fields {sorted(state['data'])}, "
+                f"expected {self.capacity} with {sorted(self.data)}"
+            )
         n = int(state["size"])
         self._reserve(n)
         for k, v in state["data"].items():

@@ -35,20 +35,39 @@ from typing import Any, Iterable, Mapping, Sequence
 from mrta_opt.errors import InputError
 from mrta_opt.io import write_atomic
 
-__all__ = ["RUN_FILES", "StopRequest", "check_fresh", "check_resumable", "interrupted_line", "keep_input",
-           "read_rows", "write_csv", "write_run_json"]
+__all__ = [
+    "RUN_FILES",
+    "StopRequest",
+    "check_fresh",
+    "check_resumable",
+    "interrupted_line",
+    "keep_input",
+    "read_rows",
+    "write_csv",
+    "write_run_json",
+]
 
 #: Files that say a folder holds a run (any trainer's).
-RUN_FILES = ("resume.pt", "checkpoint.pt", "last.pt", "metrics.csv", "eval.csv", "validation.csv", "scalars.csv",
-             "run.json")
+RUN_FILES = (
+    "resume.pt",
+    "checkpoint.pt",
+    "last.pt",
+    "metrics.csv",
+    "eval.csv",
+    "validation.csv",
+    "scalars.csv",
+    "run.json",
+)
 
 
 def check_fresh(out: Path, files: Iterable[str] = RUN_FILES) -> None:
     """InputError when ``out`` already holds a run (one of ``files``): a fresh run would replace it."""
     held = [name for name in files if (out / name).exists()]
     if held:
-        raise InputError("-o", f"{out} already holds a run ({', '.join(held[:3])}); pass --resume to continue it, "
-                               "or choose another -o")
+        raise InputError(
+            "-o",
+            f"{out} already holds a run ({', '.join(held[:3])}); pass --resume to continue it, or choose another -o",
+        )
 
 
 def check_resumable(out: Path, marker: str = "resume.pt", alternatives: Sequence[str] = ()) -> None:

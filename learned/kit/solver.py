@@ -64,9 +64,11 @@ def missing_checkpoint(name: str, path: Path, config: str) -> str:
     """The one line that says a default checkpoint is absent and which command makes it."""
     from learned.kit.config import config_hint
 
-    return (f"no trained {name} checkpoint at {path}; make one with `mrta train --config {config_hint(config)}"
-            f" -o runs/{config}` and pass params.checkpoint=runs/{config}/checkpoint.pt "
-            f"(or copy it to {path})")
+    return (
+        f"no trained {name} checkpoint at {path}; make one with `mrta train --config {config_hint(config)}"
+        f" -o runs/{config}` and pass params.checkpoint=runs/{config}/checkpoint.pt "
+        f"(or copy it to {path})"
+    )
 
 
 class PolicySolver:
@@ -99,8 +101,9 @@ class PolicySolver:
         """The policy of the checkpoint at ``path`` for ``params`` (cached: :func:`cached_loader`)."""
         raise NotImplementedError
 
-    def plan(self, instance: Instance, policy: Any, params: Any, seed: int, deadline: float
-             ) -> tuple[IndexRoutes | None, dict[str, Any]]:
+    def plan(
+        self, instance: Instance, policy: Any, params: Any, seed: int, deadline: float
+    ) -> tuple[IndexRoutes | None, dict[str, Any]]:
         """The policy's plan (None: not made) and what to report of it (``stopped`` when the
         deadline cut it). ``deadline``: the budget's (a ``time.perf_counter()`` value)."""
         raise NotImplementedError
@@ -165,8 +168,15 @@ class PolicySolver:
         # loading it there instead put a checkpoint load inside the timed solve
         return self.check(instance, self.load(path, p), p)
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: Any = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self,
+        instance: Instance,
+        *,
+        time_limit: float,
+        seed: int,
+        params: Any = None,
+        initial: IndexRoutes | None = None,
+    ) -> SolveResult:
         from mrta_opt.routes.first_plan import first_plan
         from mrta_opt.routes.kit import RouteKit
         from mrta_opt.solvers.deadline import fallback_plan
@@ -207,8 +217,9 @@ class PolicySolver:
         return SolveResult(routes=result.routes, trace=result.trace, info=info)
 
 
-def simulator_policy(solver: type[PolicySolver], default: Callable[[], Path], train_config: str | None = None
-                     ) -> Callable[..., Any]:
+def simulator_policy(
+    solver: type[PolicySolver], default: Callable[[], Path], train_config: str | None = None
+) -> Callable[..., Any]:
     """The simulator policy factory (``mrta_opt.policies``: ``(*, time_limit, params)``) of a
     solver's policy, from the checkpoint ``default()`` (looked up at each call) unless
     ``params.checkpoint`` names another; ``train_config`` makes that default. The policy needs

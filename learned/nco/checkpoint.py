@@ -31,8 +31,16 @@ def build(cfg: NcoConfig, seed: int | None = None) -> NcoModel:
 
 def save(path: str | Path, cfg: NcoConfig, model: NcoModel, step: int, extra: Mapping[str, Any] | None = None) -> None:
     state = {k: v.detach().cpu() for k, v in model.state_dict().items()}  # loadable without the GPU it trained on
-    kit_checkpoint.save(path, {"format": FORMAT, "config": cfg.to_dict(), "step": int(step), "model": state,
-                               **(dict(extra) if extra else {})})
+    kit_checkpoint.save(
+        path,
+        {
+            "format": FORMAT,
+            "config": cfg.to_dict(),
+            "step": int(step),
+            "model": state,
+            **(dict(extra) if extra else {}),
+        },
+    )
 
 
 def read(path: str | Path) -> dict[str, Any]:

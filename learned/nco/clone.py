@@ -57,8 +57,10 @@ def read(path: str | Path) -> list[Label]:
     """The labels of ``path`` (folder, ``.jsonl`` or ``.jsonl.gz``), sorted by seed."""
     from learned.nco.labels import deployed, load_labels
 
-    out = [Label(inst, tuple(tuple(r) for r in routes), deployed(rec), int(rec["seed"]), float(rec["objective"]))
-           for inst, routes, rec in load_labels(path)]
+    out = [
+        Label(inst, tuple(tuple(r) for r in routes), deployed(rec), int(rec["seed"]), float(rec["objective"]))
+        for inst, routes, rec in load_labels(path)
+    ]
     if not out:
         raise InputError("labels", f"{path} holds no labels")
     return sorted(out, key=lambda lab: lab.seed)
@@ -66,8 +68,14 @@ def read(path: str | Path) -> list[Label]:
 
 def permute(enc: Encoded, perm: np.ndarray) -> Encoded:
     """``enc`` with its robots reordered: new robot ``i`` is old robot ``perm[i]``."""
-    return dataclasses.replace(enc, robot=enc.robot[perm], capacity=enc.capacity[perm],
-                               activation=enc.activation[perm], leg_rt=enc.leg_rt[perm], len_rt=enc.len_rt[perm])
+    return dataclasses.replace(
+        enc,
+        robot=enc.robot[perm],
+        capacity=enc.capacity[perm],
+        activation=enc.activation[perm],
+        leg_rt=enc.leg_rt[perm],
+        len_rt=enc.len_rt[perm],
+    )
 
 
 class Data:
@@ -76,8 +84,8 @@ class Data:
     def __init__(self, labels: list[Label], holdout: int, batch: int, seed: int):
         if holdout >= len(labels):
             raise InputError("label_holdout", f"{holdout} held out of {len(labels)} labels leaves none to train on")
-        self.train = labels[:len(labels) - holdout]
-        self.holdout = labels[len(labels) - holdout:]
+        self.train = labels[: len(labels) - holdout]
+        self.holdout = labels[len(labels) - holdout :]
         self.batch, self.seed = min(batch, len(self.train)), seed
         self._epoch: tuple[int, list[np.ndarray]] | None = None
 
@@ -91,9 +99,9 @@ class Data:
             out: list[np.ndarray] = []
             group = 8 * self.batch
             for g in range(0, len(order), group):
-                chunk = order[g:g + group]
+                chunk = order[g : g + group]
                 chunk = chunk[np.argsort(size[chunk], kind="stable")]
-                out.extend(chunk[i:i + self.batch] for i in range(0, len(chunk), self.batch))
+                out.extend(chunk[i : i + self.batch] for i in range(0, len(chunk), self.batch))
             perm = np.random.default_rng([self.seed, epoch, 0xBA7]).permutation(len(out))
             self._epoch = (epoch, [out[i] for i in perm])
         return self._epoch[1]
@@ -105,8 +113,9 @@ class Data:
         return [self.train[i] for i in self._batches(epoch)[step % per]], epoch
 
 
-def augmented(labels: list[Label], rng: np.random.Generator, augment: bool,
-              permute_robots: bool) -> tuple[list[Encoded], list[list[list[int]]]]:
+def augmented(
+    labels: list[Label], rng: np.random.Generator, augment: bool, permute_robots: bool
+) -> tuple[list[Encoded], list[list[list[int]]]]:
     """Features and routes of ``labels``, each under a random isometry and robot order."""
     encs, plans = [], []
     for lab in labels:
@@ -120,25 +129,26 @@ def augmented(labels: list[Label], rng: np.random.Generator, augment: bool,
 
 @dataclass
 class Forced:
-    loss: torch.Tensor      # mean over the label moves of -log Σ π(label moves)
-    accuracy: float         # share of steps where the policy's argmax is a label move
+    loss: torch.Tensor  # mean over the label moves of -log Σ π(label moves)
+    accuracy: float  # share of steps where the policy's argmax is a label move
     moves: int
-    value: torch.Tensor     # [B] eq. 4 / V of the replayed plans (equals the labels')
+    value: torch.Tensor  # [B] eq. 4 / V of the replayed plans (equals the labels')
 
 
-def teacher_forced(model: NcoModel, encoded: list[Encoded], plans: list[list[list[int]]],
-                   device: torch.device | str = "cpu") -> Forced:
+def teacher_forced(
+    model: NcoModel, encoded: list[Encoded], plans: list[list[list[int]]], device: torch.device | str = "cpu"
+) -> Forced:
     """Replay ``plans`` in the canonical order (module docstring) and score the policy on it."""
     batch = make_batch(encoded).to(device)
     bsz, n, m = batch.sizes
     dev = batch.task.device
     longest = max(1, max(len(r) for p in plans for r in p))
-    route = torch.full((bsz, m, longest + 1), n, dtype=torch.long)      # n = end after the last task
+    route = torch.full((bsz, m, longest + 1), n, dtype=torch.long)  # n = end after the last task
     length = torch.zeros(bsz, m, dtype=torch.long)
     for b, p in enumerate(plans):
         for robot, tasks in enumerate(p):
             if tasks:
-                route[b, robot, :len(tasks)] = torch.tensor(tasks)
+                route[b, robot, : len(tasks)] = torch.tensor(tasks)
             length[b, robot] = len(tasks)
     route, length = route.to(dev), length.to(dev)
     has_route = length > 0
@@ -150,21 +160,21 @@ def teacher_forced(model: NcoModel, encoded: list[Encoded], plans: list[list[lis
     for _ in range(n + m + 1):
         if c.update():
             break
-        logits = c.logits()                                                         # [B, m(n+1)]
+        logits = c.logits()  # [B, m(n+1)]
         live = ~c.ended
-        nxt = route.gather(2, ptr.clamp(max=longest)[..., None])[..., 0]              # [B, m] task or n (end)
-        out = c.used & live                                                         # the robot out on its route
+        nxt = route.gather(2, ptr.clamp(max=longest)[..., None])[..., 0]  # [B, m] task or n (end)
+        out = c.used & live  # the robot out on its route
         between = ~out.any(-1, keepdim=True)
-        unbuilt = has_route & (ptr == 0) & live                                     # label routes not started
+        unbuilt = has_route & (ptr == 0) & live  # label routes not started
         left = unbuilt.any(-1, keepdim=True)
-        offer = live & (out | (between & left & unbuilt) | (between & ~left))    # ~left: every live robot ends
+        offer = live & (out | (between & left & unbuilt) | (between & ~left))  # ~left: every live robot ends
         target = torch.zeros(bsz, m, n + 1, dtype=torch.bool, device=dev)
         target[rows[:, None].expand(-1, m)[offer], arange_m[None, :].expand(bsz, -1)[offer], nxt[offer]] = True
         target = target.view(bsz, -1) & torch.isfinite(logits)
         act = ~c.done
         if bool((act & ~target.any(-1)).any()):
             raise InputError("labels", "a label plan is not a sequence of legal moves (inconsistent label)")
-        safe = torch.where(act[:, None], target, torch.ones_like(target))          # done rows: loss 0, no NaN
+        safe = torch.where(act[:, None], target, torch.ones_like(target))  # done rows: loss 0, no NaN
         lse_all = torch.logsumexp(logits, -1)
         lse_t = torch.logsumexp(logits.masked_fill(~safe, float("-inf")), -1)
         losses.append(torch.where(act, lse_all - lse_t, torch.zeros((), device=dev)))
@@ -179,14 +189,15 @@ def teacher_forced(model: NcoModel, encoded: list[Encoded], plans: list[list[lis
     return Forced(loss=loss, accuracy=hits / max(moves, 1), moves=moves, value=c.finish())
 
 
-def holdout_metrics(model: NcoModel, labels: list[Label], device: torch.device | str,
-                    batch: int = 64) -> dict[str, float]:
+def holdout_metrics(
+    model: NcoModel, labels: list[Label], device: torch.device | str, batch: int = 64
+) -> dict[str, float]:
     """Teacher-forced loss and move accuracy on held-out labels (no augmentation)."""
     rng = np.random.default_rng(0)
     loss, acc, moves = 0.0, 0.0, 0
     with torch.no_grad():
         for i in range(0, len(labels), batch):
-            part = sorted(labels[i:i + batch], key=lambda lab: (lab.instance.n, lab.instance.m))
+            part = sorted(labels[i : i + batch], key=lambda lab: (lab.instance.n, lab.instance.m))
             encs, plans = augmented(part, rng, False, False)
             f = teacher_forced(model, encs, plans, device)
             loss += float(f.loss) * f.moves
@@ -200,7 +211,13 @@ def step_rows(cfg: Any, data: Data, step: int) -> tuple[list[Encoded], list[list
     labels, epoch = data.step(step)
     rng = np.random.default_rng([cfg.seed, step, 0xC10])
     encs, plans = augmented(labels, rng, cfg.augment, cfg.permute_robots)
-    info = {"family": "labels", "n": max(lab.instance.n for lab in labels), "m": max(lab.instance.m for lab in labels),
-            "k": max(lab.instance.k for lab in labels), "closed": sum(lab.instance.return_to_start for lab in labels),
-            "batch": len(labels), "epoch": epoch}
+    info = {
+        "family": "labels",
+        "n": max(lab.instance.n for lab in labels),
+        "m": max(lab.instance.m for lab in labels),
+        "k": max(lab.instance.k for lab in labels),
+        "closed": sum(lab.instance.return_to_start for lab in labels),
+        "batch": len(labels),
+        "epoch": epoch,
+    }
     return encs, plans, info

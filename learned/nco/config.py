@@ -83,25 +83,54 @@ class NcoConfig(ConfigBase):
     def __post_init__(self) -> None:
         if self.method != METHOD:
             raise InputError("method", f"expected {METHOD!r}, got {self.method!r}")
-        for name, hi in (("dim", MAX_DIM), ("layers", MAX_LAYERS), ("heads", MAX_HEADS), ("ff", MAX_FF),
-                         ("rollouts", 1024), ("batch_cells", 1 << 24), ("max_batch", 4096),
-                         ("steps", 10**9), ("eval_every", 10**9), ("checkpoint_every", 10**9),
-                         ("validation_seeds", 100), ("clone_batch", 4096), ("label_holdout", 10**6),
-                         ("min_batch", 4096), ("validation_pyvrp_iterations", 10**6),
-                         ("seed", 2**31 - 1), ("threads", 256)):
+        for name, hi in (
+            ("dim", MAX_DIM),
+            ("layers", MAX_LAYERS),
+            ("heads", MAX_HEADS),
+            ("ff", MAX_FF),
+            ("rollouts", 1024),
+            ("batch_cells", 1 << 24),
+            ("max_batch", 4096),
+            ("steps", 10**9),
+            ("eval_every", 10**9),
+            ("checkpoint_every", 10**9),
+            ("validation_seeds", 100),
+            ("clone_batch", 4096),
+            ("label_holdout", 10**6),
+            ("min_batch", 4096),
+            ("validation_pyvrp_iterations", 10**6),
+            ("seed", 2**31 - 1),
+            ("threads", 256),
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not (0 <= v <= hi):
                 raise InputError(name, f"expected an integer in [0, {hi}], got {v!r}")
-        for name in ("dim", "layers", "heads", "ff", "rollouts", "batch_cells", "max_batch", "threads",
-                     "eval_every", "checkpoint_every", "validation_seeds", "clone_batch", "min_batch"):
+        for name in (
+            "dim",
+            "layers",
+            "heads",
+            "ff",
+            "rollouts",
+            "batch_cells",
+            "max_batch",
+            "threads",
+            "eval_every",
+            "checkpoint_every",
+            "validation_seeds",
+            "clone_batch",
+            "min_batch",
+        ):
             if getattr(self, name) < 1:
                 raise InputError(name, f"expected an integer >= 1, got {getattr(self, name)!r}")
         if self.dim % self.heads:
             raise InputError("heads", f"dim {self.dim} is not a multiple of heads {self.heads}")
         for name, lo, hi in (("n_tasks", 1, 10000), ("n_robots", 1, 1000)):
             v = tuple(getattr(self, name))
-            if len(v) != 2 or not all(isinstance(x, int) and not isinstance(x, bool) for x in v) \
-                    or not lo <= v[0] <= v[1] <= hi:
+            if (
+                len(v) != 2
+                or not all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+                or not lo <= v[0] <= v[1] <= hi
+            ):
                 raise InputError(name, f"expected [low, high] integers with {lo} <= low <= high <= {hi}, got {list(v)}")
             object.__setattr__(self, name, v)
         fams = tuple(self.families)
@@ -112,8 +141,13 @@ class NcoConfig(ConfigBase):
         if not ks or any(isinstance(x, bool) or not isinstance(x, int) or not 1 <= x <= 4 for x in ks):
             raise InputError("k_values", f"expected a non-empty list of integers in [1, 4], got {list(ks)}")
         object.__setattr__(self, "k_values", ks)
-        for name, low, high in (("closed_share", 0.0, 1.0), ("residual_share", 0.0, 1.0), ("lr", 1e-8, 1.0),
-                                ("scalar_lr", 1e-8, 1.0), ("grad_clip", 1e-6, 1e6)):
+        for name, low, high in (
+            ("closed_share", 0.0, 1.0),
+            ("residual_share", 0.0, 1.0),
+            ("lr", 1e-8, 1.0),
+            ("scalar_lr", 1e-8, 1.0),
+            ("grad_clip", 1e-6, 1e6),
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not low <= v <= high:
                 raise InputError(name, f"expected a number in [{low}, {high}], got {v!r}")
@@ -127,7 +161,7 @@ class NcoConfig(ConfigBase):
             if not isinstance(getattr(self, name), str):
                 raise InputError(name, "expected a path (a string)")
         if self.objective == "clone" and not self.labels:
-            raise InputError("labels", "objective = \"clone\" needs a label file or folder")
+            raise InputError("labels", 'objective = "clone" needs a label file or folder')
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], source: str = "config") -> NcoConfig:

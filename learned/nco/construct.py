@@ -35,18 +35,18 @@ PAD_DEMAND, PAD_CAPACITY = 2.0, -1.0
 
 @dataclass
 class Batch:
-    task: torch.Tensor      # [B, n, TASK_DIM]
-    robot: torch.Tensor     # [B, m, ROBOT_DIM]
-    demand: torch.Tensor    # [B, n, K]
+    task: torch.Tensor  # [B, n, TASK_DIM]
+    robot: torch.Tensor  # [B, m, ROBOT_DIM]
+    demand: torch.Tensor  # [B, n, K]
     capacity: torch.Tensor  # [B, m, K]
-    reward: torch.Tensor    # [B, n]
+    reward: torch.Tensor  # [B, n]
     activation: torch.Tensor  # [B, m]
-    legs: torch.Tensor      # [B, n + m, n] cost from node (task or robot start) to task
-    leg_rt: torch.Tensor    # [B, m, n]
-    lens: torch.Tensor      # [B, n + m, n] length / S from node to task
-    closed: torch.Tensor    # [B] bool
-    real: torch.Tensor      # [B, n + m] bool: not padding
-    m_real: torch.Tensor    # [B] robots that are not padding
+    legs: torch.Tensor  # [B, n + m, n] cost from node (task or robot start) to task
+    leg_rt: torch.Tensor  # [B, m, n]
+    lens: torch.Tensor  # [B, n + m, n] length / S from node to task
+    closed: torch.Tensor  # [B] bool
+    real: torch.Tensor  # [B, n + m] bool: not padding
+    m_real: torch.Tensor  # [B] robots that are not padding
 
     @property
     def sizes(self) -> tuple[int, int, int]:
@@ -73,29 +73,41 @@ def make_batch(encoded: Sequence[Encoded]) -> Batch:
 
     leg_rt, leg_tt = stack("leg_rt", (m, n)), stack("leg_tt", (n, n))
     len_rt, len_tt = stack("len_rt", (m, n)), stack("len_tt", (n, n))
-    real = torch.from_numpy(np.stack([np.concatenate([np.arange(n) < e.task.shape[0], np.arange(m) < e.robot.shape[0]])
-                                      for e in encoded]))
+    real = torch.from_numpy(
+        np.stack([np.concatenate([np.arange(n) < e.task.shape[0], np.arange(m) < e.robot.shape[0]]) for e in encoded])
+    )
     tdim, rdim = encoded[0].task.shape[1], encoded[0].robot.shape[1]
-    return Batch(task=stack("task", (n, tdim)), robot=stack("robot", (m, rdim)),
-                 demand=stack("demand", (n, k), PAD_DEMAND), capacity=stack("capacity", (m, k), PAD_CAPACITY),
-                 reward=stack("reward", (n,)), activation=stack("activation", (m,)),
-                 legs=torch.cat([leg_tt, leg_rt], dim=1), leg_rt=leg_rt, lens=torch.cat([len_tt, len_rt], dim=1),
-                 closed=torch.tensor([e.closed for e in encoded]), real=real,
-                 m_real=torch.tensor([e.robot.shape[0] for e in encoded]))
+    return Batch(
+        task=stack("task", (n, tdim)),
+        robot=stack("robot", (m, rdim)),
+        demand=stack("demand", (n, k), PAD_DEMAND),
+        capacity=stack("capacity", (m, k), PAD_CAPACITY),
+        reward=stack("reward", (n,)),
+        activation=stack("activation", (m,)),
+        legs=torch.cat([leg_tt, leg_rt], dim=1),
+        leg_rt=leg_rt,
+        lens=torch.cat([len_tt, len_rt], dim=1),
+        closed=torch.tensor([e.closed for e in encoded]),
+        real=real,
+        m_real=torch.tensor([e.robot.shape[0] for e in encoded]),
+    )
 
 
 def fleet_state(remaining: torch.Tensor, used: torch.Tensor, ended: torch.Tensor, m_real: torch.Tensor) -> torch.Tensor:
     """``[R, m, STATE_DIM]``: own remaining capacity and deployed flag, the other live robots'
     mean and largest remaining capacity, and their share of the other real robots."""
-    live = (~ended).to(remaining.dtype)[..., None]                                # [R, m, 1]
-    count = live.sum(1, keepdim=True) - live                                      # other live robots
+    live = (~ended).to(remaining.dtype)[..., None]  # [R, m, 1]
+    count = live.sum(1, keepdim=True) - live  # other live robots
     mean = ((remaining * live).sum(1, keepdim=True) - remaining * live) / count.clamp(min=1.0)
     big = torch.where(live > 0, remaining, torch.full_like(remaining, -1.0))
     if remaining.shape[1] > 1:
         top = big.topk(2, dim=1)
         first = top.values[:, :1].expand_as(big)
-        other = torch.where(torch.arange(big.shape[1], device=big.device)[None, :, None] == top.indices[:, :1],
-                            top.values[:, 1:2].expand_as(big), first)
+        other = torch.where(
+            torch.arange(big.shape[1], device=big.device)[None, :, None] == top.indices[:, :1],
+            top.values[:, 1:2].expand_as(big),
+            first,
+        )
     else:
         other = torch.full_like(big, -1.0)
     other = other.clamp(min=0.0)
@@ -103,8 +115,15 @@ def fleet_state(remaining: torch.Tensor, used: torch.Tensor, ended: torch.Tensor
     return torch.cat([remaining, used.to(remaining.dtype)[..., None], mean, other, share], dim=-1)
 
 
-def move_terms(reward: torch.Tensor, leg: torch.Tensor, act: torch.Tensor, ret_change: torch.Tensor,
-               length: torch.Tensor, fit: torch.Tensor, m_real: torch.Tensor) -> torch.Tensor:
+def move_terms(
+    reward: torch.Tensor,
+    leg: torch.Tensor,
+    act: torch.Tensor,
+    ret_change: torch.Tensor,
+    length: torch.Tensor,
+    fit: torch.Tensor,
+    m_real: torch.Tensor,
+) -> torch.Tensor:
     """``[R, m, n, N_TERMS]`` in :data:`learned.nco.model.TERMS` order. ``leg``, ``length``
     ``[R, m, n]`` from each robot's node, ``act [R, m]``, ``ret_change [R, m, n]``, ``fit [R, m, n]``."""
     m = fit.shape[1]
@@ -113,13 +132,26 @@ def move_terms(reward: torch.Tensor, leg: torch.Tensor, act: torch.Tensor, ret_c
     far = torch.where(fit, length, torch.full_like(length, float("inf")))
     if m > 1:
         low = far.topk(2, dim=1, largest=False)
-        alt = torch.where(torch.arange(m, device=leg.device)[None, :, None] == low.indices[:, :1],
-                          low.values[:, 1:2].expand_as(far), low.values[:, :1].expand_as(far))
+        alt = torch.where(
+            torch.arange(m, device=leg.device)[None, :, None] == low.indices[:, :1],
+            low.values[:, 1:2].expand_as(far),
+            low.values[:, :1].expand_as(far),
+        )
     else:  # no other robot: as if none could take the task
         alt = torch.full_like(far, float("inf"))
     closer = torch.where(torch.isfinite(alt), alt - length, torch.ones_like(length)).clamp(-1.0, 1.0)
-    return torch.stack([reward[:, None, :].expand_as(leg), leg, act[:, :, None].expand_as(leg), ret_change,
-                        length, others_fit, closer], dim=-1)
+    return torch.stack(
+        [
+            reward[:, None, :].expand_as(leg),
+            leg,
+            act[:, :, None].expand_as(leg),
+            ret_change,
+            length,
+            others_fit,
+            closer,
+        ],
+        dim=-1,
+    )
 
 
 class Construction:
@@ -161,21 +193,27 @@ class Construction:
         n, m, N, bsz = self.n, self.m, self.N, self.bsz
         R = bsz * N
         cur = self.cur
-        leg = self.legs.gather(1, cur[:, :, None].expand(-1, -1, n))                 # [R, m, n]
+        leg = self.legs.gather(1, cur[:, :, None].expand(-1, -1, n))  # [R, m, n]
         length = self.lens.gather(1, cur[:, :, None].expand(-1, -1, n))
         at_task = cur < n
-        ret_cur = torch.where(at_task, self.leg_rt.gather(2, cur.clamp(max=n - 1)[:, :, None])[..., 0],
-                              torch.zeros((), device=cur.device))
+        ret_cur = torch.where(
+            at_task, self.leg_rt.gather(2, cur.clamp(max=n - 1)[:, :, None])[..., 0], torch.zeros((), device=cur.device)
+        )
         self._leg = leg
         self._act = self.activation * (~self.used).float()
         ret_change = self.closed.float()[:, None, None] * (self.leg_rt - ret_cur[:, :, None])
         terms = move_terms(self.reward, leg, self._act, ret_change, length, self.fit, self.m_real)
         state = fleet_state(self.remaining, self.used, self.ended, self.m_real)
-        u = self.model.decoder.logits(self.lay, cur.view(bsz, N, m), state.view(bsz, N, m, -1),
-                                      self.fit.view(bsz, N, m, n), terms.view(bsz, N, m, n, -1),
-                                      (~self.ended).view(bsz, N, m))
+        u = self.model.decoder.logits(
+            self.lay,
+            cur.view(bsz, N, m),
+            state.view(bsz, N, m, -1),
+            self.fit.view(bsz, N, m, n),
+            terms.view(bsz, N, m, n, -1),
+            (~self.ended).view(bsz, N, m),
+        )
         flat = u.reshape(R, m * (n + 1))
-        return torch.where(self.done[:, None], torch.zeros_like(flat), flat)     # dummy row for done rollouts
+        return torch.where(self.done[:, None], torch.zeros_like(flat), flat)  # dummy row for done rollouts
 
     def apply(self, a: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Take flat move ``a [R]`` in every live rollout (call :meth:`logits` first); returns

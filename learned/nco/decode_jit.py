@@ -63,8 +63,34 @@ def update(served, rem, ended, fit, demand):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def rollout_logits(a, row, out, clip, rem, used, ended, fit, cur, qR, qN, w_state_t, b_state, kg_t, vg, wk,
-                   e_end, b_end, base, legs, lens, leg_rt, act0, tw, closed, heads):  # pragma: no cover
+def rollout_logits(
+    a,
+    row,
+    out,
+    clip,
+    rem,
+    used,
+    ended,
+    fit,
+    cur,
+    qR,
+    qN,
+    w_state_t,
+    b_state,
+    kg_t,
+    vg,
+    wk,
+    e_end,
+    b_end,
+    base,
+    legs,
+    lens,
+    leg_rt,
+    act0,
+    tw,
+    closed,
+    heads,
+):  # pragma: no cover
     """``out [m·(n+1)]``: the logits of rollout ``a`` (projection row ``row``), -inf where
     illegal, ``C·tanh(·/C)`` when ``clip``; the reference's ``NumpyStep.logits`` for one rollout."""
     m, n = fit.shape[1], fit.shape[2]
@@ -181,8 +207,7 @@ def rollout_logits(a, row, out, clip, rem, used, ended, fit, cur, qR, qN, w_stat
             length = lens[c, j]
             closer = alt - length if np.isfinite(alt) else 1.0
             closer = min(max(closer, -1.0), 1.0)
-            u = ut[j] * scale + base[r, j] + tw[1] * legs[c, j] + tw[4] * length + tw[5] * others_fit \
-                + tw[6] * closer
+            u = ut[j] * scale + base[r, j] + tw[1] * legs[c, j] + tw[4] * length + tw[5] * others_fit + tw[6] * closer
             u += rowterm
             out[o0 + j] = _CLIP * math.tanh(u / _CLIP) if clip else u
         ue = u_end / sqrt_d + b_end
@@ -190,9 +215,41 @@ def rollout_logits(a, row, out, clip, rem, used, ended, fit, cur, qR, qN, w_stat
 
 
 @njit(cache=True, nogil=True)
-def run(max_steps, step0, noise, sample, first, which, served, rem, cur, used, ended, fit, route, route_len,
-        demand, clip, qR, qN, w_state_t, b_state, kg_t, vg, wk, e_end, b_end, base, legs, lens, leg_rt, act0, tw,
-        closed, heads):  # pragma: no cover
+def run(
+    max_steps,
+    step0,
+    noise,
+    sample,
+    first,
+    which,
+    served,
+    rem,
+    cur,
+    used,
+    ended,
+    fit,
+    route,
+    route_len,
+    demand,
+    clip,
+    qR,
+    qN,
+    w_state_t,
+    b_state,
+    kg_t,
+    vg,
+    wk,
+    e_end,
+    b_end,
+    base,
+    legs,
+    lens,
+    leg_rt,
+    act0,
+    tw,
+    closed,
+    heads,
+):  # pragma: no cover
     """Up to ``max_steps`` steps of every rollout (the reference's ``decode`` loop body; step
     numbers start at ``step0``: the first move ``first[a] >= 0`` replaces step 0's argmax),
     moves appended to ``route [A, m, n]`` / ``route_len [A, m]``; ``noise [A, m·(n+1)]``
@@ -218,8 +275,34 @@ def run(max_steps, step0, noise, sample, first, which, served, rem, cur, used, e
         for a in range(A):
             if not livea[a]:
                 continue
-            rollout_logits(a, which[a], u, clip, rem, used, ended, fit, cur, qR, qN, w_state_t, b_state, kg_t, vg,
-                           wk, e_end, b_end, base, legs, lens, leg_rt, act0, tw, closed, heads)
+            rollout_logits(
+                a,
+                which[a],
+                u,
+                clip,
+                rem,
+                used,
+                ended,
+                fit,
+                cur,
+                qR,
+                qN,
+                w_state_t,
+                b_state,
+                kg_t,
+                vg,
+                wk,
+                e_end,
+                b_end,
+                base,
+                legs,
+                lens,
+                leg_rt,
+                act0,
+                tw,
+                closed,
+                heads,
+            )
             if noisy:
                 f = 1.0 if sample[a] else 0.0
                 for i in range(M):
@@ -245,13 +328,65 @@ def run(max_steps, step0, noise, sample, first, which, served, rem, cur, used, e
 
 
 @njit(cache=True, nogil=True)
-def first_logits(out, which, served, rem, cur, used, ended, fit, demand, qR, qN, w_state_t, b_state, kg_t, vg, wk,
-                 e_end, b_end, base, legs, lens, leg_rt, act0, tw, closed, heads):  # pragma: no cover
+def first_logits(
+    out,
+    which,
+    served,
+    rem,
+    cur,
+    used,
+    ended,
+    fit,
+    demand,
+    qR,
+    qN,
+    w_state_t,
+    b_state,
+    kg_t,
+    vg,
+    wk,
+    e_end,
+    b_end,
+    base,
+    legs,
+    lens,
+    leg_rt,
+    act0,
+    tw,
+    closed,
+    heads,
+):  # pragma: no cover
     """``out [A, m·(n+1)]``: the clipped logits of the state given (step 0 of each row)."""
     update(served, rem, ended, fit, demand)
     for a in range(out.shape[0]):
-        rollout_logits(a, which[a], out[a], True, rem, used, ended, fit, cur, qR, qN, w_state_t, b_state, kg_t, vg,
-                       wk, e_end, b_end, base, legs, lens, leg_rt, act0, tw, closed, heads)
+        rollout_logits(
+            a,
+            which[a],
+            out[a],
+            True,
+            rem,
+            used,
+            ended,
+            fit,
+            cur,
+            qR,
+            qN,
+            w_state_t,
+            b_state,
+            kg_t,
+            vg,
+            wk,
+            e_end,
+            b_end,
+            base,
+            legs,
+            lens,
+            leg_rt,
+            act0,
+            tw,
+            closed,
+            heads,
+        )
 
 
 @njit(cache=True, nogil=True)

@@ -28,26 +28,34 @@ TASK_DIM = 2 + K_MAX + 1 + 1 + 2
 ROBOT_DIM = 2 + K_MAX + 1 + 1 + 1 + 2
 
 #: the 8 isometries of the plane used for augmentation (POMO): (swap x/y, flip x, flip y)
-DIHEDRAL = ((False, False, False), (True, False, False), (False, True, False), (False, False, True),
-            (False, True, True), (True, True, False), (True, False, True), (True, True, True))
+DIHEDRAL = (
+    (False, False, False),
+    (True, False, False),
+    (False, True, False),
+    (False, False, True),
+    (False, True, True),
+    (True, True, False),
+    (True, False, True),
+    (True, True, True),
+)
 
 
 @dataclass(frozen=True)
 class Encoded:
     """One instance as arrays (float32): model inputs and the reward terms in value units."""
 
-    task: np.ndarray       # [n, TASK_DIM]
-    robot: np.ndarray      # [m, ROBOT_DIM]
-    demand: np.ndarray     # [n, K_MAX] / fleet max
-    capacity: np.ndarray   # [m, K_MAX] / fleet max
-    reward: np.ndarray     # [n] / V
+    task: np.ndarray  # [n, TASK_DIM]
+    robot: np.ndarray  # [m, ROBOT_DIM]
+    demand: np.ndarray  # [n, K_MAX] / fleet max
+    capacity: np.ndarray  # [m, K_MAX] / fleet max
+    reward: np.ndarray  # [n] / V
     activation: np.ndarray  # [m] / V
-    leg_rt: np.ndarray     # [m, n] distance cost of robot start -> task, / V
-    leg_tt: np.ndarray     # [n, n] distance cost task -> task, / V
-    len_rt: np.ndarray     # [m, n] leg length robot start -> task, / S
-    len_tt: np.ndarray     # [n, n] leg length task -> task, / S
-    closed: bool           # return_to_start
-    value_scale: float     # V
+    leg_rt: np.ndarray  # [m, n] distance cost of robot start -> task, / V
+    leg_tt: np.ndarray  # [n, n] distance cost task -> task, / V
+    len_rt: np.ndarray  # [m, n] leg length robot start -> task, / S
+    len_tt: np.ndarray  # [n, n] leg length task -> task, / S
+    closed: bool  # return_to_start
+    value_scale: float  # V
 
 
 def supports(instance: Instance) -> str | None:
@@ -73,26 +81,54 @@ def encode(instance: Instance, *, deployed: np.ndarray | None = None, transform:
     demand[:, :k] = instance.demand / fleet
     capacity = np.ones((m, K_MAX))
     capacity[:, :k] = instance.capacity / fleet
-    times = [instance.horizon or 0.0, float(instance.arrival_time.max(initial=0.0)),
-             float(instance.release_time.max(initial=0.0))]
+    times = [
+        instance.horizon or 0.0,
+        float(instance.arrival_time.max(initial=0.0)),
+        float(instance.release_time.max(initial=0.0)),
+    ]
     t_scale = max(times) if max(times) > 0 else 1.0
     dscale = instance.distance_cost * s / value
     glob = np.array([np.log1p(dscale), float(instance.return_to_start)])
     tpos = _isometry(instance.task_pos / s, instance.width / s, instance.height / s, transform)
     rpos = _isometry(instance.robot_pos / s, instance.width / s, instance.height / s, transform)
     flag = np.zeros(m) if deployed is None else np.asarray(deployed, dtype=float)
-    task = np.concatenate([tpos, demand, (instance.reward / value)[:, None],
-                           (instance.release_time / t_scale)[:, None], np.tile(glob, (n, 1))], axis=1)
-    robot = np.concatenate([rpos, capacity, (instance.activation_cost / value)[:, None],
-                            (instance.arrival_time / t_scale)[:, None], flag[:, None],
-                            np.tile(glob, (m, 1))], axis=1)
+    task = np.concatenate(
+        [
+            tpos,
+            demand,
+            (instance.reward / value)[:, None],
+            (instance.release_time / t_scale)[:, None],
+            np.tile(glob, (n, 1)),
+        ],
+        axis=1,
+    )
+    robot = np.concatenate(
+        [
+            rpos,
+            capacity,
+            (instance.activation_cost / value)[:, None],
+            (instance.arrival_time / t_scale)[:, None],
+            flag[:, None],
+            np.tile(glob, (m, 1)),
+        ],
+        axis=1,
+    )
     c = instance.distance_cost / value
     f32 = lambda a: np.ascontiguousarray(a, dtype=np.float32)  # noqa: E731
-    return Encoded(task=f32(task), robot=f32(robot), demand=f32(demand), capacity=f32(capacity),
-                   reward=f32(instance.reward / value), activation=f32(instance.activation_cost / value),
-                   leg_rt=f32(instance.robot_task_dist * c), leg_tt=f32(instance.task_task_dist * c),
-                   len_rt=f32(instance.robot_task_dist / s), len_tt=f32(instance.task_task_dist / s),
-                   closed=bool(instance.return_to_start), value_scale=value)
+    return Encoded(
+        task=f32(task),
+        robot=f32(robot),
+        demand=f32(demand),
+        capacity=f32(capacity),
+        reward=f32(instance.reward / value),
+        activation=f32(instance.activation_cost / value),
+        leg_rt=f32(instance.robot_task_dist * c),
+        leg_tt=f32(instance.task_task_dist * c),
+        len_rt=f32(instance.robot_task_dist / s),
+        len_tt=f32(instance.task_task_dist / s),
+        closed=bool(instance.return_to_start),
+        value_scale=value,
+    )
 
 
 def _isometry(p: np.ndarray, w: float, h: float, transform: int) -> np.ndarray:

@@ -44,22 +44,30 @@ def torch_threads(n: int):
 class DecoderWeights:
     w_state: np.ndarray  # [d, STATE_DIM]
     b_state: np.ndarray  # [d]
-    w_out: np.ndarray    # [d, d]
-    k_end: np.ndarray    # [d]
+    w_out: np.ndarray  # [d, d]
+    k_end: np.ndarray  # [d]
     b_end: float
-    terms: np.ndarray    # [4]
+    terms: np.ndarray  # [4]
     heads: int
 
     @classmethod
     def of(cls, model: NcoModel) -> DecoderWeights:
         dec = model.decoder
         f = lambda t: t.detach().double().numpy().copy()  # noqa: E731
-        return cls(f(dec.q_state.weight), f(dec.q_state.bias), f(dec.out.weight), f(dec.k_end),
-                   float(dec.b_end.detach()), f(dec.terms), dec.heads)
+        return cls(
+            f(dec.q_state.weight),
+            f(dec.q_state.bias),
+            f(dec.out.weight),
+            f(dec.k_end),
+            float(dec.b_end.detach()),
+            f(dec.terms),
+            dec.heads,
+        )
 
 
-def encode_many(model: NcoModel, instance: Instance, transforms: Sequence[int],
-                deployed: np.ndarray | None = None) -> tuple[Encoded, dict[str, np.ndarray]]:
+def encode_many(
+    model: NcoModel, instance: Instance, transforms: Sequence[int], deployed: np.ndarray | None = None
+) -> tuple[Encoded, dict[str, np.ndarray]]:
     """Features (transform 0) and the decoder's per-instance projections for each transform, ``[A, ...]``."""
     encs = [encode(instance, deployed=deployed, transform=t) for t in transforms]
     with torch.no_grad(), torch_threads(1):
@@ -121,9 +129,9 @@ class NumpyStep:
         H = w.heads
         self.n, self.m, self.d, self.H, self.dh, self.w = n, m, d, H, d // H, w
         self.qR, self.qN = pre["q_robot"][which], pre["q_node"][which]
-        self.Kg_t = pre["k_glimpse"][which].reshape(A, n, H, d // H).transpose(0, 2, 3, 1)   # [A, H, dh, n]
-        self.Vg = pre["v_glimpse"][which].reshape(A, n, H, d // H).transpose(0, 2, 1, 3)     # [A, H, n, dh]
-        self.Kl_t = np.ascontiguousarray(pre["k_logit"][which].transpose(0, 2, 1))          # [A, d, n]
+        self.Kg_t = pre["k_glimpse"][which].reshape(A, n, H, d // H).transpose(0, 2, 3, 1)  # [A, H, dh, n]
+        self.Vg = pre["v_glimpse"][which].reshape(A, n, H, d // H).transpose(0, 2, 1, 3)  # [A, H, n, dh]
+        self.Kl_t = np.ascontiguousarray(pre["k_logit"][which].transpose(0, 2, 1))  # [A, d, n]
         self.reward = enc.reward.astype(np.float64)
         self.act0 = enc.activation.astype(np.float64)
         self.legs = np.concatenate([enc.leg_tt, enc.leg_rt], axis=0).astype(np.float64)  # [n+m, n]
@@ -134,29 +142,36 @@ class NumpyStep:
         self.robots = np.arange(m)[None, :]
         self.scale = 1.0 / math.sqrt(d)
         # the terms that do not change while a rollout runs: reward, and the closed routes' return leg
-        self.base = w.terms[0] * self.reward[None, :] + w.terms[3] * self.closed * self.leg_rt   # [m, n]
+        self.base = w.terms[0] * self.reward[None, :] + w.terms[3] * self.closed * self.leg_rt  # [m, n]
 
-    def logits(self, cur: np.ndarray, rem: np.ndarray, used: np.ndarray, ended: np.ndarray,
-               fit: np.ndarray, clip: bool = True) -> np.ndarray:
+    def logits(
+        self, cur: np.ndarray, rem: np.ndarray, used: np.ndarray, ended: np.ndarray, fit: np.ndarray, clip: bool = True
+    ) -> np.ndarray:
         """``[A, m, n + 1]`` logits, -inf where illegal (last column: end); clipped C·tanh(·/C)
         unless ``clip`` is False (argmax needs no clipping: tanh is monotone)."""
         n, m, d, H, dh, w = self.n, self.m, self.d, self.H, self.dh, self.w
         A = cur.shape[0]
         aa = np.arange(A)[:, None]
         state = fleet_state(rem, used.astype(np.float64), ended)
-        q = self.qR + self.qN[aa, cur] + state @ w.w_state.T + w.b_state                 # [A, m, d]
+        q = self.qR + self.qN[aa, cur] + state @ w.w_state.T + w.b_state  # [A, m, d]
         sc = (q.reshape(A, m, H, dh).transpose(0, 2, 1, 3) @ self.Kg_t) / math.sqrt(dh)  # [A, H, m, n]
         gmask = (fit | ~fit.any(-1, keepdims=True))[:, None]
         sc = np.where(gmask, sc, -np.inf)
         att = np.exp(sc - sc.max(-1, keepdims=True))
         att /= att.sum(-1, keepdims=True)
-        glimpse = (att @ self.Vg).transpose(0, 2, 1, 3).reshape(A, m, d) @ self.w_out_t   # [A, m, d]
-        leg, length = self.legs[cur], self.lens[cur]                                     # [A, m, n]
+        glimpse = (att @ self.Vg).transpose(0, 2, 1, 3).reshape(A, m, d) @ self.w_out_t  # [A, m, d]
+        leg, length = self.legs[cur], self.lens[cur]  # [A, m, n]
         tw = w.terms
         ret_cur = np.where(cur < n, self.leg_rt[self.robots, np.minimum(cur, n - 1)], 0.0)
         others_fit, closer = fleet_terms(length, fit)
-        u = np.matmul(glimpse, self.Kl_t) * self.scale + self.base + tw[1] * leg + tw[4] * length \
-            + tw[5] * others_fit + tw[6] * closer
+        u = (
+            np.matmul(glimpse, self.Kl_t) * self.scale
+            + self.base
+            + tw[1] * leg
+            + tw[4] * length
+            + tw[5] * others_fit
+            + tw[6] * closer
+        )
         u += (tw[2] * self.act0[None, :] * ~used - tw[3] * self.closed * ret_cur)[..., None]
         u_end = glimpse @ w.k_end / math.sqrt(d) + w.b_end
         uu = np.concatenate([u, u_end[..., None]], axis=-1)
@@ -172,10 +187,18 @@ ENGINES = ("numba", "numpy")
 CHUNK_S = 1e-3
 
 
-def decode(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which: np.ndarray,
-           sample: np.ndarray, first: np.ndarray | None = None,
-           rng: np.random.Generator | None = None, deadline: float | None = None,
-           engine: str = "numba") -> list[list[list[int]]]:
+def decode(
+    enc: Encoded,
+    pre: dict[str, np.ndarray],
+    w: DecoderWeights,
+    *,
+    which: np.ndarray,
+    sample: np.ndarray,
+    first: np.ndarray | None = None,
+    rng: np.random.Generator | None = None,
+    deadline: float | None = None,
+    engine: str = "numba",
+) -> list[list[list[int]]]:
     """Decode ``len(which)`` rollouts; rollout a uses projection row ``which[a]``, samples its
     moves when ``sample[a]`` (else argmax), and takes the first move ``first[a]`` (a flat index
     into robots × (tasks ∪ {end})) when given and >= 0. Returns index routes per rollout.
@@ -208,9 +231,27 @@ def decode(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which
     sample = np.ascontiguousarray(sample, dtype=np.bool_)
     first = np.full(A, -1, np.int64) if first is None else np.ascontiguousarray(first, dtype=np.int64)
     no_noise = np.zeros((0, m * (n + 1)))
-    consts = (demand, any_sample, c["q_robot"], c["q_node"], c["w_state_t"], c["b_state"], c["kg_t"], c["vg"],
-              c["wk"], c["e_end"], c["b_end"], c["base"], c["legs"], c["lens"], c["leg_rt"], c["act0"], c["tw"],
-              c["closed"], c["heads"])
+    consts = (
+        demand,
+        any_sample,
+        c["q_robot"],
+        c["q_node"],
+        c["w_state_t"],
+        c["b_state"],
+        c["kg_t"],
+        c["vg"],
+        c["wk"],
+        c["e_end"],
+        c["b_end"],
+        c["base"],
+        c["legs"],
+        c["lens"],
+        c["leg_rt"],
+        c["act0"],
+        c["tw"],
+        c["closed"],
+        c["heads"],
+    )
     state = (served, rem, cur, used, ended, fit, route, route_len)
     step = 0
     if any_sample:
@@ -233,7 +274,7 @@ def decode(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which
                 break
             if time.perf_counter() - t0 < CHUNK_S:
                 chunk *= 2
-    return [[route[a, r, :route_len[a, r]].tolist() for r in range(m)] for a in range(A)]
+    return [[route[a, r, : route_len[a, r]].tolist() for r in range(m)] for a in range(A)]
 
 
 def jit_consts(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights) -> dict:
@@ -248,16 +289,26 @@ def jit_consts(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights) -> d
     w_out_t = f(w.w_out.T)
     leg_rt = f(enc.leg_rt)
     closed = float(enc.closed)
-    return {"demand": f(enc.demand), "q_robot": f(pre["q_robot"]), "q_node": f(pre["q_node"]),
-            "w_state_t": f(w.w_state.T), "b_state": f(w.b_state),
-            "kg_t": f(pre["k_glimpse"].reshape(T, n, H, d // H).transpose(0, 2, 3, 1)),
-            "vg": f(pre["v_glimpse"].reshape(T, n, H, d // H).transpose(0, 2, 1, 3)),
-            "wk": decode_jit.fold_out(f(pre["k_logit"]), f(w.w_out)), "e_end": f(w_out_t @ w.k_end),
-            "b_end": float(w.b_end),
-            "base": f(w.terms[0] * enc.reward.astype(np.float64)[None, :] + w.terms[3] * closed * leg_rt),
-            "legs": f(np.concatenate([enc.leg_tt, enc.leg_rt], axis=0)),
-            "lens": f(np.concatenate([enc.len_tt, enc.len_rt], axis=0)), "leg_rt": leg_rt,
-            "act0": f(enc.activation), "tw": f(w.terms), "closed": closed, "heads": int(H)}
+    return {
+        "demand": f(enc.demand),
+        "q_robot": f(pre["q_robot"]),
+        "q_node": f(pre["q_node"]),
+        "w_state_t": f(w.w_state.T),
+        "b_state": f(w.b_state),
+        "kg_t": f(pre["k_glimpse"].reshape(T, n, H, d // H).transpose(0, 2, 3, 1)),
+        "vg": f(pre["v_glimpse"].reshape(T, n, H, d // H).transpose(0, 2, 1, 3)),
+        "wk": decode_jit.fold_out(f(pre["k_logit"]), f(w.w_out)),
+        "e_end": f(w_out_t @ w.k_end),
+        "b_end": float(w.b_end),
+        "base": f(w.terms[0] * enc.reward.astype(np.float64)[None, :] + w.terms[3] * closed * leg_rt),
+        "legs": f(np.concatenate([enc.leg_tt, enc.leg_rt], axis=0)),
+        "lens": f(np.concatenate([enc.len_tt, enc.len_rt], axis=0)),
+        "leg_rt": leg_rt,
+        "act0": f(enc.activation),
+        "tw": f(w.terms),
+        "closed": closed,
+        "heads": int(H),
+    }
 
 
 def first_logits(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, engine: str = "numba") -> np.ndarray:
@@ -274,17 +325,48 @@ def first_logits(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, en
     out = np.empty((A, m * (n + 1)))
     rem = np.broadcast_to(enc.capacity.astype(np.float64), (A, m, enc.capacity.shape[1])).copy()
     cur = np.broadcast_to(np.arange(m, dtype=np.int64) + n, (A, m)).copy()
-    decode_jit.first_logits(out, np.arange(A, dtype=np.int64), np.zeros((A, n), bool), rem, cur,
-                            np.zeros((A, m), bool), np.zeros((A, m), bool), np.zeros((A, m, n), bool), c["demand"],
-                            c["q_robot"], c["q_node"], c["w_state_t"], c["b_state"], c["kg_t"], c["vg"], c["wk"],
-                            c["e_end"], c["b_end"], c["base"], c["legs"], c["lens"], c["leg_rt"], c["act0"], c["tw"],
-                            c["closed"], c["heads"])
+    decode_jit.first_logits(
+        out,
+        np.arange(A, dtype=np.int64),
+        np.zeros((A, n), bool),
+        rem,
+        cur,
+        np.zeros((A, m), bool),
+        np.zeros((A, m), bool),
+        np.zeros((A, m, n), bool),
+        c["demand"],
+        c["q_robot"],
+        c["q_node"],
+        c["w_state_t"],
+        c["b_state"],
+        c["kg_t"],
+        c["vg"],
+        c["wk"],
+        c["e_end"],
+        c["b_end"],
+        c["base"],
+        c["legs"],
+        c["lens"],
+        c["leg_rt"],
+        c["act0"],
+        c["tw"],
+        c["closed"],
+        c["heads"],
+    )
     return out
 
 
-def decode_numpy(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *, which: np.ndarray,
-           sample: np.ndarray, first: np.ndarray | None = None,
-           rng: np.random.Generator | None = None, deadline: float | None = None) -> list[list[list[int]]]:
+def decode_numpy(
+    enc: Encoded,
+    pre: dict[str, np.ndarray],
+    w: DecoderWeights,
+    *,
+    which: np.ndarray,
+    sample: np.ndarray,
+    first: np.ndarray | None = None,
+    rng: np.random.Generator | None = None,
+    deadline: float | None = None,
+) -> list[list[list[int]]]:
     """The numpy reference of :func:`decode` (whole ``[A, m, n]`` arrays per step; the deadline
     is checked before each step)."""
     A = len(which)
@@ -329,7 +411,6 @@ def decode_numpy(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, *,
         used[a_t, r_t] = True
         cur[a_t, r_t] = j_t
     return routes
-
 
 
 def first_logits_numpy(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights) -> np.ndarray:

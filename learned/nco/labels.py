@@ -114,8 +114,7 @@ class Teacher:
                 raise InputError(f"--{name.replace('_', '-')}", f"expected an integer >= {lo}, got {v!r}")
         for name in ("time_limit", "exact_limit"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                    or not 0 < v <= 86_400:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not 0 < v <= 86_400:
                 raise InputError(f"--{name.replace('_', '-')}", f"expected seconds in (0, 86400], got {v!r}")
 
 
@@ -176,6 +175,7 @@ def deployed(record: dict[str, Any]) -> np.ndarray:
 
 # --- the teacher (runs in a worker process) --------------------------------------------------------
 
+
 def _init_worker(parent_pid: int) -> None:
     from mrta_opt.bench.worker import watch_parent
 
@@ -188,8 +188,9 @@ def solve_label(sp: dict[str, Any], teacher: Teacher) -> dict[str, Any]:
 
     inst = instance_of(sp)
     t0 = time.perf_counter()
-    sol, res = solve("pyvrp", inst, time_limit=teacher.time_limit, seed=0,
-                     params={"max_iterations": teacher.iterations})
+    sol, res = solve(
+        "pyvrp", inst, time_limit=teacher.time_limit, seed=0, params={"max_iterations": teacher.iterations}
+    )
     its = int(res.info.get("iterations", 0))
     routes = _index_routes(inst, sol.routes)
     # PyVRP counts the stopping call as an iteration: a full budget reads iterations + 1 or so
@@ -206,6 +207,7 @@ def _index_routes(inst: Instance, named: Mapping[str, Sequence[str]]) -> list[li
 
 
 # --- the label folder ---------------------------------------------------------------------------
+
 
 def read_records(path: Path, *, repair: bool = False) -> list[dict[str, Any]]:
     """The records of a ``labels.jsonl`` (or ``.jsonl.gz``). A last line without its newline
@@ -249,21 +251,32 @@ def _meta(out: Path, teacher: Teacher, workers: int, count: int) -> None:
     from mrta_opt.io import read_json, write_json
 
     path = out / META
-    meta: Any = read_json(path) if path.is_file() else {"format": FORMAT, "draw": DRAW.to_dict(),
-                                                         "label_seed0": LABEL_SEED0, "sessions": []}
+    meta: Any = (
+        read_json(path)
+        if path.is_file()
+        else {"format": FORMAT, "draw": DRAW.to_dict(), "label_seed0": LABEL_SEED0, "sessions": []}
+    )
     if not isinstance(meta, dict) or not isinstance(meta.get("sessions"), list):
         raise InputError(str(path), "expected a label folder's meta.json (an object with 'sessions')")
     if meta.get("format") != FORMAT:
         raise InputError(f"{path}.format", f"expected {FORMAT!r}, got {meta.get('format')!r}")
     if meta.get("draw") != DRAW.to_dict() or meta.get("label_seed0") != LABEL_SEED0:
         raise InputError(f"{path}.draw", "written with another draw; use a new --out folder")
-    meta["sessions"].append({"started": round(time.time(), 1), "pid": os.getpid(), "workers": workers,
-                             "count": count, "teacher": dataclasses.asdict(teacher)})
+    meta["sessions"].append(
+        {
+            "started": round(time.time(), 1),
+            "pid": os.getpid(),
+            "workers": workers,
+            "count": count,
+            "teacher": dataclasses.asdict(teacher),
+        }
+    )
     write_json(path, meta)
 
 
-def make(out: str | Path, count: int, *, workers: int = 1, teacher: Teacher = Teacher(),
-         log: Any = print) -> dict[str, Any]:
+def make(
+    out: str | Path, count: int, *, workers: int = 1, teacher: Teacher = Teacher(), log: Any = print
+) -> dict[str, Any]:
     """Make labels ``0 .. count-1`` in ``out`` (those missing); returns ``{written, skipped, failed}``."""
     out = Path(out)
     if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= MAX_LABELS:
@@ -297,9 +310,12 @@ def _run(out: Path, todo: list[int], workers: int, teacher: Teacher, stats: dict
     t0 = time.time()
     pending: dict[Future, dict[str, Any]] = {}
     queue = iter(todo)
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                             initializer=_init_worker, initargs=(os.getpid(),)) as pool, \
-            (out / LABELS).open("a", encoding="utf-8") as fh:
+    with (
+        ProcessPoolExecutor(
+            workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker, initargs=(os.getpid(),)
+        ) as pool,
+        (out / LABELS).open("a", encoding="utf-8") as fh,
+    ):
         try:
             while True:
                 while len(pending) < 2 * workers:
@@ -321,11 +337,24 @@ def _run(out: Path, todo: list[int], workers: int, teacher: Teacher, stats: dict
                             raise InputError("routes", f"infeasible plan: {ev.violations[0].message}")
                     except Exception as exc:  # one bad instance must not end a night's run
                         stats["failed"] += 1
-                        log(f"labels: seed {sp['seed']} failed: {type(exc).__name__}: {exc}", file=sys.stderr,
-                            flush=True)
+                        log(
+                            f"labels: seed {sp['seed']} failed: {type(exc).__name__}: {exc}",
+                            file=sys.stderr,
+                            flush=True,
+                        )
                         continue
-                    _append(fh, {**sp, "routes": got["routes"], "objective": ev.objective, "source": got["source"],
-                                 "iterations": got["iterations"], "time": got["time"], "at": round(time.time(), 1)})
+                    _append(
+                        fh,
+                        {
+                            **sp,
+                            "routes": got["routes"],
+                            "objective": ev.objective,
+                            "source": got["source"],
+                            "iterations": got["iterations"],
+                            "time": got["time"],
+                            "at": round(time.time(), 1),
+                        },
+                    )
                     stats["written"] += 1
                     if stats["written"] % 10 == 0:
                         rate = stats["written"] / max(1e-9, time.time() - t0) * 3600
@@ -337,6 +366,7 @@ def _run(out: Path, todo: list[int], workers: int, teacher: Teacher, stats: dict
 
 
 # --- reading labels -----------------------------------------------------------------------------
+
 
 def _records_of(path: str | Path) -> list[dict[str, Any]]:
     p = Path(path)
@@ -385,8 +415,10 @@ def stats(path: str | Path) -> str:
         lines.append(f"by {title}:")
         for g in sorted(groups):
             rs = groups[g]
-            lines.append(f"  {g!s:<18} {len(rs):>7}  mean objective {sum(r['objective'] for r in rs) / len(rs):9.2f}"
-                         f"  mean time {sum(r['time'] for r in rs) / len(rs):6.2f} s")
+            lines.append(
+                f"  {g!s:<18} {len(rs):>7}  mean objective {sum(r['objective'] for r in rs) / len(rs):9.2f}"
+                f"  mean time {sum(r['time'] for r in rs) / len(rs):6.2f} s"
+            )
 
     def nbin(r: dict[str, Any]) -> str:
         lo = max(b for b in N_BINS if b <= r["n"]) if r["n"] >= N_BINS[0] else 0
@@ -397,12 +429,17 @@ def stats(path: str | Path) -> str:
     table("size", nbin)
     table("K", lambda r: f"k {r['k']}")
     table("source", lambda r: r["source"])
-    kinds = Counter(("closed" if r["options"].get("return_to_start") else "open")
-                    + (" residual" if r["options"].get("residual") else "") for r in recs)
+    kinds = Counter(
+        ("closed" if r["options"].get("return_to_start") else "open")
+        + (" residual" if r["options"].get("residual") else "")
+        for r in recs
+    )
     lines.append("route kinds: " + ", ".join(f"{k} {v}" for k, v in sorted(kinds.items())))
     teacher_s = sum(r["time"] for r in recs)
-    lines.append(f"teacher time: {teacher_s / 3600:.2f} h in all, {teacher_s / len(recs):.2f} s per label "
-                 f"({3600 * len(recs) / max(teacher_s, 1e-9):.0f} per worker-hour)")
+    lines.append(
+        f"teacher time: {teacher_s / 3600:.2f} h in all, {teacher_s / len(recs):.2f} s per label "
+        f"({3600 * len(recs) / max(teacher_s, 1e-9):.0f} per worker-hour)"
+    )
     meta_path = (Path(path) / META) if Path(path).is_dir() else None
     if meta_path is not None and meta_path.is_file():
         from mrta_opt.io import read_json
@@ -414,9 +451,11 @@ def stats(path: str | Path) -> str:
             ats = [r["at"] for r in recs if starts[j] <= r.get("at", -1) < starts[j + 1]]
             if ats:
                 hours = max(max(ats) - s["started"], 1e-9) / 3600
-                lines.append(f"session {j + 1} ({s['workers']} worker(s), started "
-                             f"{time.strftime('%Y-%m-%d %H:%M', time.gmtime(s['started']))} UTC): {len(ats)} labels,"
-                             f" {len(ats) / hours:.0f} per hour")
+                lines.append(
+                    f"session {j + 1} ({s['workers']} worker(s), started "
+                    f"{time.strftime('%Y-%m-%d %H:%M', time.gmtime(s['started']))} UTC): {len(ats)} labels,"
+                    f" {len(ats) / hours:.0f} per hour"
+                )
     return "\n".join(lines)
 
 
@@ -455,8 +494,12 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         if args.action == "make":
-            teacher = Teacher(iterations=args.iterations, time_limit=args.time_limit,
-                              exact_max_n=args.exact_max_n, exact_limit=args.exact_limit)
+            teacher = Teacher(
+                iterations=args.iterations,
+                time_limit=args.time_limit,
+                exact_max_n=args.exact_max_n,
+                exact_limit=args.exact_limit,
+            )
             res = make(args.out, args.count, workers=args.workers, teacher=teacher)
             print(f"labels: {res['written']} written, {res['skipped']} already present, {res['failed']} failed")
             return 1 if res["failed"] else 0

@@ -47,12 +47,14 @@ class Encoder(nn.Module):
         super().__init__()
         self.task_in = nn.Linear(TASK_DIM, dim)
         self.robot_in = nn.Linear(ROBOT_DIM, dim)
-        layer = nn.TransformerEncoderLayer(dim, heads, ff, dropout=0.0, activation="relu",
-                                           batch_first=True, norm_first=False)
+        layer = nn.TransformerEncoderLayer(
+            dim, heads, ff, dropout=0.0, activation="relu", batch_first=True, norm_first=False
+        )
         self.layers = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
 
-    def forward(self, task: torch.Tensor, robot: torch.Tensor,
-                pad: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(
+        self, task: torch.Tensor, robot: torch.Tensor, pad: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """``task [B, n, TASK_DIM]``, ``robot [B, m, ROBOT_DIM]`` → ``h_t [B, n, d]``, ``h_r [B, m, d]``;
         ``pad [B, n + m]``: True at padded nodes (never attended to)."""
         n = task.shape[1]
@@ -79,8 +81,9 @@ class Decoder(nn.Module):
         # robot early (m end moves compete with n task moves every step)
         self.terms = nn.Parameter(torch.tensor([2.0, -2.0, -2.0, -2.0, -4.0, 0.0, 1.0]))
 
-    def precompute(self, h_t: torch.Tensor, h_r: torch.Tensor,
-                   real: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+    def precompute(
+        self, h_t: torch.Tensor, h_r: torch.Tensor, real: torch.Tensor | None = None
+    ) -> dict[str, torch.Tensor]:
         """Per-instance projections, computed once per encoding (``[B, ...]``); ``real [B, n + m]``:
         the nodes that are not padding (the graph embedding is their mean)."""
         nodes = torch.cat([h_t, h_r], dim=1)  # node index: tasks 0..n-1, robot starts n..n+m-1
@@ -89,21 +92,35 @@ class Decoder(nn.Module):
         else:
             w = real.to(nodes.dtype)[..., None]
             graph = (nodes * w).sum(1) / w.sum(1).clamp(min=1.0)
-        return {"q_robot": self.q_robot(h_r) + self.q_graph(graph)[:, None, :],
-                "q_node": self.q_node(nodes), "k_glimpse": self.k_glimpse(h_t),
-                "v_glimpse": self.v_glimpse(h_t), "k_logit": self.k_logit(h_t)}
+        return {
+            "q_robot": self.q_robot(h_r) + self.q_graph(graph)[:, None, :],
+            "q_node": self.q_node(nodes),
+            "k_glimpse": self.k_glimpse(h_t),
+            "v_glimpse": self.v_glimpse(h_t),
+            "k_logit": self.k_logit(h_t),
+        }
 
     def prepare(self, pre: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """The projections laid out for :meth:`logits` (keys transposed once, not every step)."""
         b, n, d = pre["k_glimpse"].shape
         h = self.heads
-        return {"q_robot": pre["q_robot"], "q_node": pre["q_node"],
-                "k_t": pre["k_glimpse"].view(b, n, h, d // h).permute(0, 2, 3, 1).contiguous(),  # [B, H, dh, n]
-                "v": pre["v_glimpse"].view(b, n, h, d // h).transpose(1, 2).contiguous(),        # [B, H, n, dh]
-                "kl_t": pre["k_logit"].transpose(1, 2).contiguous()}                             # [B, d, n]
+        return {
+            "q_robot": pre["q_robot"],
+            "q_node": pre["q_node"],
+            "k_t": pre["k_glimpse"].view(b, n, h, d // h).permute(0, 2, 3, 1).contiguous(),  # [B, H, dh, n]
+            "v": pre["v_glimpse"].view(b, n, h, d // h).transpose(1, 2).contiguous(),  # [B, H, n, dh]
+            "kl_t": pre["k_logit"].transpose(1, 2).contiguous(),
+        }  # [B, d, n]
 
-    def logits(self, lay: dict[str, torch.Tensor], cur: torch.Tensor, state: torch.Tensor,
-               fit: torch.Tensor, terms: torch.Tensor, open_end: torch.Tensor) -> torch.Tensor:
+    def logits(
+        self,
+        lay: dict[str, torch.Tensor],
+        cur: torch.Tensor,
+        state: torch.Tensor,
+        fit: torch.Tensor,
+        terms: torch.Tensor,
+        open_end: torch.Tensor,
+    ) -> torch.Tensor:
         """Logits ``[B, N, m, n + 1]`` (last column: end) for N rollouts of each of B instances
         (``lay`` from :meth:`prepare`). ``cur [B, N, m]`` node index each robot stands at,
         ``state [B, N, m, STATE_DIM]``, ``fit [B, N, m, n]`` feasible moves, ``terms [B, N, m,
@@ -114,13 +131,13 @@ class Decoder(nn.Module):
         d, h = self.dim, self.heads
         rows = N * m
         node_q = lay["q_node"].gather(1, cur.reshape(b, rows, 1).expand(-1, -1, d)).view(b, N, m, d)
-        q = lay["q_robot"][:, None] + node_q + self.q_state(state)                     # [B, N, m, d]
-        qh = q.reshape(b, rows, h, d // h).transpose(1, 2)                              # [B, H, rows, dh]
-        score = (qh @ lay["k_t"]) / math.sqrt(d // h)                                  # [B, H, rows, n]
+        q = lay["q_robot"][:, None] + node_q + self.q_state(state)  # [B, N, m, d]
+        qh = q.reshape(b, rows, h, d // h).transpose(1, 2)  # [B, H, rows, dh]
+        score = (qh @ lay["k_t"]) / math.sqrt(d // h)  # [B, H, rows, n]
         f = fit.reshape(b, 1, rows, n)
-        gmask = f | ~f.any(-1, keepdim=True)                                          # rows with no move: attend to all
+        gmask = f | ~f.any(-1, keepdim=True)  # rows with no move: attend to all
         att = torch.softmax(score.masked_fill(~gmask, float("-inf")), dim=-1)
-        glimpse = self.out((att @ lay["v"]).transpose(1, 2).reshape(b, rows, d))        # [B, rows, d]
+        glimpse = self.out((att @ lay["v"]).transpose(1, 2).reshape(b, rows, d))  # [B, rows, d]
         u_task = (glimpse @ lay["kl_t"]).view(b, N, m, n) / math.sqrt(d)
         u_task = u_task + (terms * self.terms).sum(-1)
         u_end = ((glimpse @ self.k_end) / math.sqrt(d) + self.b_end).view(b, N, m)
@@ -142,5 +159,7 @@ def param_groups(model: NcoModel, lr: float, scalar_lr: float) -> list[dict]:
     """Adam groups: the decoder's scalar weights apart from the rest."""
     scalars = [model.decoder.terms, model.decoder.b_end]
     ids = {id(p) for p in scalars}
-    return [{"params": [p for p in model.parameters() if id(p) not in ids], "lr": lr},
-            {"params": scalars, "lr": scalar_lr}]
+    return [
+        {"params": [p for p in model.parameters() if id(p) not in ids], "lr": lr},
+        {"params": scalars, "lr": scalar_lr},
+    ]

@@ -56,8 +56,10 @@ def load(path: str | Path = ""):
     """``(model, decoder weights)`` of a checkpoint, cached per file version."""
     p = Path(path) if str(path) else CHECKPOINT
     if not p.is_file():
-        raise InputError("params.checkpoint", f"{p} not found; train one with `mrta train --config "
-                                              f"learned/configs/nco/nco.toml --out runs/nco`")
+        raise InputError(
+            "params.checkpoint",
+            f"{p} not found; train one with `mrta train --config learned/configs/nco/nco.toml --out runs/nco`",
+        )
     return _load(p)
 
 
@@ -87,8 +89,9 @@ def encode_estimate(instance: Instance, params: NcoParams) -> float:
     return ENCODE_S_PER_TASK2 * params.augment * float(instance.n) ** 2
 
 
-def plan(instance: Instance, params: NcoParams, seed: int, deadline: float | None = None,
-         deployed: np.ndarray | None = None) -> tuple[list[list[int]] | None, dict[str, Any]]:
+def plan(
+    instance: Instance, params: NcoParams, seed: int, deadline: float | None = None, deployed: np.ndarray | None = None
+) -> tuple[list[list[int]] | None, dict[str, Any]]:
     """The best plan (by the evaluator) over the rollouts ``params`` asks for; ``None`` when
     the encoder (full attention, which cannot stop half-way) is expected to outrun half the
     time to ``deadline`` (:func:`encode_estimate`); ``info["stopped"] = "time_limit"`` when the
@@ -142,7 +145,7 @@ def _first_moves(enc, pre, weights, count: int) -> np.ndarray:
     """``[A, count]`` the most likely distinct first moves per isometry (greedy step 0 logits)."""
     from learned.nco.infer import first_logits
 
-    logits = first_logits(enc, pre, weights)                                     # [A, m*(n+1)]
+    logits = first_logits(enc, pre, weights)  # [A, m*(n+1)]
     order = np.argsort(-logits, axis=-1, kind="stable")[:, :count]
     legal = np.isfinite(np.take_along_axis(logits, order, -1))
     return np.where(legal, order, -1)
@@ -153,8 +156,9 @@ class NcoSolver(PolicySolver):
     policy loaded and warmed in ``supports``, the fallback plan, the time limit, the polish)."""
 
     name: ClassVar[str] = "nco"
-    description: ClassVar[str] = ("neural construction policy: attention encoder, robot x task pointer "
-                                  "decoder, POMO-trained (learned/nco)")
+    description: ClassVar[str] = (
+        "neural construction policy: attention encoder, robot x task pointer decoder, POMO-trained (learned/nco)"
+    )
     params_type: ClassVar[type] = NcoParams
     deterministic: ClassVar[bool] = True
     default_checkpoint: ClassVar[Path] = CHECKPOINT

@@ -16,12 +16,12 @@ __all__ = ["FIT_TOL", "Batch", "Rollouts", "make_batch", "rollout"]
 
 @dataclass
 class Rollouts:
-    value: torch.Tensor     # [B, N] eq. 4 / V
-    logp: torch.Tensor      # [B, N] summed log-probabilities of the moves taken
-    robot: torch.Tensor     # [steps, B, N] robot of each move (-1: no move)
-    task: torch.Tensor      # [steps, B, N] task of each move (n: end, -1: no move)
+    value: torch.Tensor  # [B, N] eq. 4 / V
+    logp: torch.Tensor  # [B, N] summed log-probabilities of the moves taken
+    robot: torch.Tensor  # [steps, B, N] robot of each move (-1: no move)
+    task: torch.Tensor  # [steps, B, N] task of each move (n: end, -1: no move)
 
-    n: int = 0              # task count (the end move's index)
+    n: int = 0  # task count (the end move's index)
 
     def routes(self, b: int, i: int, m: int) -> list[list[int]]:
         """Index routes of rollout ``i`` of instance ``b``."""
@@ -32,8 +32,15 @@ class Rollouts:
         return out
 
 
-def rollout(model: NcoModel, batch: Batch, n_rollouts: int, *, greedy: bool = False,
-            distinct_first: bool = True, generator: torch.Generator | None = None) -> Rollouts:
+def rollout(
+    model: NcoModel,
+    batch: Batch,
+    n_rollouts: int,
+    *,
+    greedy: bool = False,
+    distinct_first: bool = True,
+    generator: torch.Generator | None = None,
+) -> Rollouts:
     """Construct ``n_rollouts`` plans per instance. Moves are sampled from the policy
     (``greedy``: argmax); with ``distinct_first`` the N first moves of an instance are distinct
     (POMO's multi-start: sampled without replacement by Gumbel top-k, or the top N when greedy).

@@ -54,8 +54,22 @@ TRAIN_SEED0 = 10**6
 #: validation instances (seeds 100-102: disjoint from training and from the committed seeds 0-9)
 VALIDATION = (("paper-static", 40, 8), ("uniform", 50, 10), ("clustered", 50, 10), ("limited-robots", 50, 6))
 VALIDATION_SEED0 = 100
-METRICS = ("step", "instances", "wall_s", "family", "n", "m", "k", "closed", "batch", "value", "loss",
-           "instances_per_s", "accuracy", "epoch")
+METRICS = (
+    "step",
+    "instances",
+    "wall_s",
+    "family",
+    "n",
+    "m",
+    "k",
+    "closed",
+    "batch",
+    "value",
+    "loss",
+    "instances_per_s",
+    "accuracy",
+    "epoch",
+)
 
 
 def validation_set(seeds: int = 3) -> list[Instance]:
@@ -74,11 +88,14 @@ def _reference(out: Path, insts: list[Instance], iterations: int = 1000) -> dict
         if ref.get("names") != names:
             ref = {}
     from mrta_opt.solvers.run import solve
+
     if "greedy" not in ref:
         ref["greedy"] = [float(solve("greedy", i, time_limit=30.0, seed=0)[0].objective) for i in insts]
     if iterations and (ref.get("pyvrp_iterations") != iterations or "pyvrp" not in ref):
-        ref["pyvrp"] = [float(solve("pyvrp", i, time_limit=120.0, seed=0,
-                                    params={"max_iterations": iterations})[0].objective) for i in insts]
+        ref["pyvrp"] = [
+            float(solve("pyvrp", i, time_limit=120.0, seed=0, params={"max_iterations": iterations})[0].objective)
+            for i in insts
+        ]
         ref["pyvrp_iterations"] = iterations
     write_json(path, {"names": names, **{k: v for k, v in ref.items() if k != "names"}})
     return ref
@@ -113,8 +130,16 @@ def draw(cfg: NcoConfig, step: int) -> tuple[list[Instance], dict[str, Any]]:
         for b in range(batch):
             if rng.random() < cfg.residual_share:
                 insts[b], deployed[b] = _as_residual(insts[b], rng)
-    return insts, {"family": family, "n": n, "m": m, "k": k, "closed": int(closed), "batch": batch,
-                   "transforms": transforms, "deployed": deployed}
+    return insts, {
+        "family": family,
+        "n": n,
+        "m": m,
+        "k": k,
+        "closed": int(closed),
+        "batch": batch,
+        "transforms": transforms,
+        "deployed": deployed,
+    }
 
 
 def _as_residual(inst: Instance, rng: np.random.Generator) -> tuple[Instance, np.ndarray]:
@@ -122,8 +147,9 @@ def _as_residual(inst: Instance, rng: np.random.Generator) -> tuple[Instance, np
     activation cost and used part of their capacity."""
     dep = rng.random(inst.m) < 0.35
     left = np.where(dep[:, None], rng.uniform(0.2, 1.0, size=(inst.m, 1)), 1.0)
-    return inst.replace(activation_cost=np.where(dep, 0.0, inst.activation_cost),
-                        capacity=inst.capacity * left), dep.astype(float)
+    return inst.replace(
+        activation_cost=np.where(dep, 0.0, inst.activation_cost), capacity=inst.capacity * left
+    ), dep.astype(float)
 
 
 def greedy_objectives(model, insts: list[Instance], device: torch.device | str = "cpu") -> list[float]:
@@ -136,13 +162,33 @@ def greedy_objectives(model, insts: list[Instance], device: torch.device | str =
     return vals
 
 
-VALIDATION_FIELDS = ("step", "instances", "wall_s", "objective", "greedy_solver", "gap_to_greedy_pct",
-                     "median_gap_pct", "pyvrp", "gap_to_pyvrp_pct", "median_gap_to_pyvrp_pct", "holdout_loss",
-                     "holdout_accuracy")
+VALIDATION_FIELDS = (
+    "step",
+    "instances",
+    "wall_s",
+    "objective",
+    "greedy_solver",
+    "gap_to_greedy_pct",
+    "median_gap_pct",
+    "pyvrp",
+    "gap_to_pyvrp_pct",
+    "median_gap_to_pyvrp_pct",
+    "holdout_loss",
+    "holdout_accuracy",
+)
 #: config fields a resume may change: they do not change a step's draws or its update
 #: (``lr`` / ``scalar_lr``: a resumed run takes the config's rates, what a schedule by hand needs)
-RESUMABLE = ("steps", "threads", "device", "eval_every", "checkpoint_every", "lr", "scalar_lr", "init",
-             "validation_pyvrp_iterations")
+RESUMABLE = (
+    "steps",
+    "threads",
+    "device",
+    "eval_every",
+    "checkpoint_every",
+    "lr",
+    "scalar_lr",
+    "init",
+    "validation_pyvrp_iterations",
+)
 #: the resume state's layout before the kit's (read, never written)
 OLD_RESUME_FORMAT = checkpoint.FORMAT + "+resume"
 
@@ -198,8 +244,9 @@ class NcoLoop(Loop):
     key_offset = 1
     curve_x = "instances"
 
-    def __init__(self, cfg: NcoConfig, out: str | Path, *, log: Any = print, max_wall_s: float | None = None,
-                 **kwargs: Any):
+    def __init__(
+        self, cfg: NcoConfig, out: str | Path, *, log: Any = print, max_wall_s: float | None = None, **kwargs: Any
+    ):
         super().__init__(cfg, out, **kwargs)
         if self.init is None and cfg.init:
             self.init = cfg.init
@@ -222,11 +269,19 @@ class NcoLoop(Loop):
         self.buffers = {"tally": self.tally}
         clone_run = cfg.objective == "clone"
         self.panels = (
-            Panel("label-move accuracy" if clone_run else "mean rollout value (eq. 4 / V)",
-                  "accuracy" if clone_run else "value"),
-            Panel("validation: greedy decode on the held-out instances", None, evals=(
-                "gap_to_greedy_pct", "median_gap_to_pyvrp_pct"), eval_label=(
-                "mean gap to the greedy solver", "median gap to PyVRP"), ylabel="gap (%)", hline=0.0))
+            Panel(
+                "label-move accuracy" if clone_run else "mean rollout value (eq. 4 / V)",
+                "accuracy" if clone_run else "value",
+            ),
+            Panel(
+                "validation: greedy decode on the held-out instances",
+                None,
+                evals=("gap_to_greedy_pct", "median_gap_to_pyvrp_pct"),
+                eval_label=("mean gap to the greedy solver", "median gap to PyVRP"),
+                ylabel="gap (%)",
+                hline=0.0,
+            ),
+        )
 
     def warm_start(self, init: str | Path) -> None:
         _, start_from, _ = checkpoint.load(init)
@@ -241,11 +296,17 @@ class NcoLoop(Loop):
         for key in ("config", "step", "wall_s", "instances", "best", "model", "optimizer"):
             if key not in state:
                 raise kit_checkpoint.CheckpointError(f"{path}:{key}", "missing (not an nco resume state)")
-        return {"format": RESUME_FORMAT, "config": json.dumps(state["config"]), "episode": state["step"],
-                "wall_s": state["wall_s"], "networks": {"model": state["model"]},
-                "optimizers": {"model": state["optimizer"]},
-                "tally": {"instances": state["instances"], "best": state["best"]},
-                "rng": json.dumps(None), "torch_rng": self.gen.get_state()}
+        return {
+            "format": RESUME_FORMAT,
+            "config": json.dumps(state["config"]),
+            "episode": state["step"],
+            "wall_s": state["wall_s"],
+            "networks": {"model": state["model"]},
+            "optimizers": {"model": state["optimizer"]},
+            "tally": {"instances": state["instances"], "best": state["best"]},
+            "rng": json.dumps(None),
+            "torch_rng": self.gen.get_state(),
+        }
 
     def restart(self) -> tuple[int, float] | None:
         """A warm restart from ``last.pt`` alone (what the repository keeps of a run: its
@@ -280,8 +341,10 @@ class NcoLoop(Loop):
         self.labels: clone.Data | None = None
         if cfg.objective == "clone":
             self.labels = clone.Data(clone.read(cfg.labels), cfg.label_holdout, cfg.clone_batch, cfg.seed)
-            self.log(f"{len(self.labels.train)} training labels, {len(self.labels.holdout)} held out, "
-                     f"{self.labels.batches_per_epoch()} steps per epoch")
+            self.log(
+                f"{len(self.labels.train)} training labels, {len(self.labels.holdout)} held out, "
+                f"{self.labels.batches_per_epoch()} steps per epoch"
+            )
         self.clock0 = time.perf_counter()
 
     # ------------------------------------------------------------------------ the steps
@@ -289,8 +352,7 @@ class NcoLoop(Loop):
         return ((step, 1) for step in range(start, self.cfg.steps))
 
     def out_of_time(self) -> bool:
-        return (self.max_wall_s is not None and self.ran > 0
-                and time.perf_counter() - self.clock0 >= self.max_wall_s)
+        return self.max_wall_s is not None and self.ran > 0 and time.perf_counter() - self.clock0 >= self.max_wall_s
 
     def train_step(self, first: int, count: int) -> list[dict[str, Any]]:
         cfg, model, dev, opt = self.cfg, self.model, self.dev, self.opts["model"]
@@ -304,8 +366,12 @@ class NcoLoop(Loop):
             loss, value = forced.loss, float(forced.value.mean())
         else:
             insts, info = draw(cfg, step)
-            batch = make_batch([encode(i, transform=t, deployed=d)
-                                for i, t, d in zip(insts, info.pop("transforms"), info.pop("deployed"))]).to(dev)
+            batch = make_batch(
+                [
+                    encode(i, transform=t, deployed=d)
+                    for i, t, d in zip(insts, info.pop("transforms"), info.pop("deployed"))
+                ]
+            ).to(dev)
             gen = torch.Generator(device=dev).manual_seed(int(cfg.seed) * 1_000_003 + step)
             res = rollout(model, batch, cfg.rollouts, generator=gen)
             adv = res.value - res.value.mean(dim=1, keepdim=True)
@@ -321,9 +387,18 @@ class NcoLoop(Loop):
         dt = time.perf_counter() - ts
         self.wall = time.perf_counter() - self.t0
         self.loss, self.value = float(loss.detach()), value
-        return [{**info, "step": step, "instances": self.tally.seen, "wall_s": round(self.wall, 2),
-                 "value": round(value, 5), "loss": round(self.loss, 6),
-                 "instances_per_s": round(int(info["batch"]) / dt, 2), "accuracy": accuracy}]
+        return [
+            {
+                **info,
+                "step": step,
+                "instances": self.tally.seen,
+                "wall_s": round(self.wall, 2),
+                "value": round(value, 5),
+                "loss": round(self.loss, 6),
+                "instances_per_s": round(int(info["batch"]) / dt, 2),
+                "accuracy": accuracy,
+            }
+        ]
 
     def progress_metrics(self, rows: list[dict[str, Any]]) -> dict[str, Any]:
         return {"loss": round(self.loss, 3)} if self.labels is not None else {"value": round(self.value, 3)}
@@ -340,24 +415,44 @@ class NcoLoop(Loop):
         held = clone.holdout_metrics(model, labels.holdout, self.dev) if labels is not None and labels.holdout else {}
         score = float(np.mean(vals) / np.mean(np.abs(ref)))
         wall = time.perf_counter() - self.t0
-        row = {"instances": seen, "wall_s": round(wall, 1),
-               "objective": round(float(np.mean(vals)), 3), "greedy_solver": round(float(np.mean(ref)), 3),
-               "gap_to_greedy_pct": round(float(np.mean(gaps)), 3),
-               "median_gap_pct": round(float(np.median(gaps)), 3),
-               "pyvrp": round(float(np.mean(ref_pyvrp)), 3) if ref_pyvrp else "",
-               "gap_to_pyvrp_pct": round(float(np.mean(pgaps)), 3) if ref_pyvrp else "",
-               "median_gap_to_pyvrp_pct": round(float(np.median(pgaps)), 3) if ref_pyvrp else "",
-               **{k: round(v, 5) for k, v in held.items()}}
+        row = {
+            "instances": seen,
+            "wall_s": round(wall, 1),
+            "objective": round(float(np.mean(vals)), 3),
+            "greedy_solver": round(float(np.mean(ref)), 3),
+            "gap_to_greedy_pct": round(float(np.mean(gaps)), 3),
+            "median_gap_pct": round(float(np.median(gaps)), 3),
+            "pyvrp": round(float(np.mean(ref_pyvrp)), 3) if ref_pyvrp else "",
+            "gap_to_pyvrp_pct": round(float(np.mean(pgaps)), 3) if ref_pyvrp else "",
+            "median_gap_to_pyvrp_pct": round(float(np.median(pgaps)), 3) if ref_pyvrp else "",
+            **{k: round(v, 5) for k, v in held.items()},
+        }
         if score > self.tally.best:
             self.tally.best = score
-            checkpoint.save(self.out / "checkpoint.pt", self.cfg, model, step,
-                            {"validation": {"step": step, "objective": float(np.mean(vals)),
-                                            "gap_to_greedy_pct": float(np.mean(gaps)),
-                                            "median_gap_to_pyvrp_pct": float(np.median(pgaps))}})
-        self.log(f"step {step}: validation objective {np.mean(vals):.2f} (greedy solver {np.mean(ref):.2f}, "
-                 f"mean gap {np.mean(gaps):+.2f} %; median gap to PyVRP {np.median(pgaps):.2f} %)"
-                 + (f", held-out labels: loss {held['holdout_loss']:.3f}, accuracy {held['holdout_accuracy']:.3f}"
-                    if held else "") + f", {seen} instances, {wall:.0f} s")
+            checkpoint.save(
+                self.out / "checkpoint.pt",
+                self.cfg,
+                model,
+                step,
+                {
+                    "validation": {
+                        "step": step,
+                        "objective": float(np.mean(vals)),
+                        "gap_to_greedy_pct": float(np.mean(gaps)),
+                        "median_gap_to_pyvrp_pct": float(np.median(pgaps)),
+                    }
+                },
+            )
+        self.log(
+            f"step {step}: validation objective {np.mean(vals):.2f} (greedy solver {np.mean(ref):.2f}, "
+            f"mean gap {np.mean(gaps):+.2f} %; median gap to PyVRP {np.median(pgaps):.2f} %)"
+            + (
+                f", held-out labels: loss {held['holdout_loss']:.3f}, accuracy {held['holdout_accuracy']:.3f}"
+                if held
+                else ""
+            )
+            + f", {seen} instances, {wall:.0f} s"
+        )
         return row
 
     def save_checkpoint(self, done: int) -> None:
@@ -370,28 +465,66 @@ class NcoLoop(Loop):
         best = self.out / "checkpoint.pt"
         why = "no validation has beaten the run's best yet" if self.evals else "no validation has run yet"
         where = best if best.is_file() else f"{self.out / 'last.pt'} (no checkpoint.pt: {why})"
-        return (f"trained {res['done'] - res['started_at']} steps ({res['started_at']} -> {res['done']}), "
-                f"{self.tally.seen} instances in {res['wall_s']:.0f}s -> {where}")
+        return (
+            f"trained {res['done'] - res['started_at']} steps ({res['started_at']} -> {res['done']}), "
+            f"{self.tally.seen} instances in {res['wall_s']:.0f}s -> {where}"
+        )
 
 
-def train(cfg: NcoConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
-          max_wall_s: float | None = None, log: Any = print, config_path: str | Path | None = None,
-          stop: runfolder.StopRequest | None = None) -> dict[str, Any]:
+def train(
+    cfg: NcoConfig,
+    out: str | Path,
+    *,
+    resume: bool = False,
+    progress: bool = True,
+    max_wall_s: float | None = None,
+    log: Any = print,
+    config_path: str | Path | None = None,
+    stop: runfolder.StopRequest | None = None,
+) -> dict[str, Any]:
     """Train (or continue: ``resume``) the run in ``out`` (:class:`NcoLoop`); returns a summary.
     ``config_path``: the TOML the config came from (never overwritten by the run's
     ``config.toml``); ``stop``: as :class:`learned.kit.loop.Loop` (the resume state is written
     at the step it stops after)."""
-    loop = NcoLoop(cfg, out, resume=resume, progress=progress, log=log, max_wall_s=max_wall_s,
-                   config_path=config_path, stop=stop)
+    loop = NcoLoop(
+        cfg, out, resume=resume, progress=progress, log=log, max_wall_s=max_wall_s, config_path=config_path, stop=stop
+    )
     res = loop.run()
-    return {"steps": res["done"], "started_at": res["started_at"], "instances": loop.tally.seen,
-            "wall_s": res["wall_s"], "best_validation": loop.tally.best, "interrupted": res["interrupted"]}
+    return {
+        "steps": res["done"],
+        "started_at": res["started_at"],
+        "instances": loop.tally.seen,
+        "wall_s": res["wall_s"],
+        "best_validation": loop.tally.best,
+        "interrupted": res["interrupted"],
+    }
 
 
-def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
-              command: str, overrides: dict[str, Any] | None = None, guard: bool = False) -> str | tuple[str, int]:
+def cli_train(
+    *,
+    config: str,
+    out: str,
+    resume: bool,
+    steps: int | None,
+    seed: int | None,
+    progress: bool,
+    command: str,
+    overrides: dict[str, Any] | None = None,
+    guard: bool = False,
+) -> str | tuple[str, int]:
     """``mrta train`` for ``method = "nco"`` configs (entry point ``nco`` of the
     ``mrta_opt.trainers`` group, :func:`learned.kit.loop.cli`); ``--episodes`` sets the step
     count; a ``--resume`` needs resume.pt or last.pt."""
-    return cli(NcoLoop, NcoConfig, config=config, out=out, resume=resume, steps=steps, seed=seed, progress=progress,
-               command=command, overrides=overrides, guard=guard)
+    return cli(
+        NcoLoop,
+        NcoConfig,
+        config=config,
+        out=out,
+        resume=resume,
+        steps=steps,
+        seed=seed,
+        progress=progress,
+        command=command,
+        overrides=overrides,
+        guard=guard,
+    )

@@ -19,8 +19,13 @@ from typing import Any, ClassVar
 from mrta_opt.errors import InputError
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.registry import missing_requirement
-from learned.kit.solver import (LEARNED_EXTRA, PolicySolver, cached_loader, missing_checkpoint,  # noqa: F401
-                                simulator_policy)
+from learned.kit.solver import (
+    LEARNED_EXTRA,
+    PolicySolver,
+    cached_loader,
+    missing_checkpoint,  # noqa: F401
+    simulator_policy,
+)
 from learned.three_layer.plugin import CHECKPOINTS
 
 SEQUENCER_CHOICES = ("auto", "pointer", "insertion", "none")
@@ -36,8 +41,9 @@ class SacFlatParams:
 
     def __post_init__(self) -> None:
         if self.sequencer not in SEQUENCER_CHOICES:
-            raise InputError("params.sequencer", f"expected one of {', '.join(SEQUENCER_CHOICES)}, "
-                                                 f"got {self.sequencer!r}")
+            raise InputError(
+                "params.sequencer", f"expected one of {', '.join(SEQUENCER_CHOICES)}, got {self.sequencer!r}"
+            )
 
 
 def load_flat(path: str | Path, sequencer: str = "auto"):
@@ -63,8 +69,9 @@ _load_flat = cached_loader(_build_flat)
 
 class SacFlatSolver(PolicySolver):
     name: ClassVar[str] = "sac-flat"
-    description: ClassVar[str] = ("flat discrete SAC baseline (paper §5.3 (3)): one state vector, M + 1 "
-                                  "actions per task, argmax at inference")
+    description: ClassVar[str] = (
+        "flat discrete SAC baseline (paper §5.3 (3)): one state vector, M + 1 actions per task, argmax at inference"
+    )
     params_type: ClassVar[type[SacFlatParams]] = SacFlatParams
     deterministic: ClassVar[bool] = True  # argmax decode, deterministic sequencers
     default_checkpoint: ClassVar[Path] = CHECKPOINTS / "sac-flat.pt"

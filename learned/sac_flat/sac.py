@@ -90,11 +90,17 @@ class FlatConfig(TrainConfig):
                 raise InputError(name, f"expected an integer >= 1, got {v!r}")
         size = self.hidden * max(self.state_dim, self.n_max * (self.m_max + 1))
         if size > MAX_LAYER_WEIGHTS:
-            raise InputError("n_max", f"n_max = {self.n_max} tasks x m_max = {self.m_max} robots at hidden = "
-                                      f"{self.hidden} needs {size:,} weights per layer (at most {MAX_LAYER_WEIGHTS:,})")
+            raise InputError(
+                "n_max",
+                f"n_max = {self.n_max} tasks x m_max = {self.m_max} robots at hidden = "
+                f"{self.hidden} needs {size:,} weights per layer (at most {MAX_LAYER_WEIGHTS:,})",
+            )
         if self.n_tasks[1] > self.n_max or self.n_robots[1] > self.m_max:
-            raise InputError("n_max", f"training sizes n <= {self.n_tasks[1]}, m <= {self.n_robots[1]} exceed "
-                                      f"n_max = {self.n_max}, m_max = {self.m_max}")
+            raise InputError(
+                "n_max",
+                f"training sizes n <= {self.n_tasks[1]}, m <= {self.n_robots[1]} exceed "
+                f"n_max = {self.n_max}, m_max = {self.m_max}",
+            )
 
     @property
     def robot_slot(self) -> int:
@@ -142,28 +148,45 @@ def instance_decision(inst) -> FlatDecision:
     from learned.three_layer.features import instance_features
 
     rf, tf, scale = instance_features(inst, True)
-    return FlatDecision(rf, tf, np.asarray(inst.capacity, float), np.asarray(inst.demand, float),
-                        np.asarray(inst.reward, float), np.asarray(inst.robot_pos, float),
-                        np.asarray(inst.task_pos, float), scale.value, float(inst.distance_cost),
-                        inst.distance_rounding)
+    return FlatDecision(
+        rf,
+        tf,
+        np.asarray(inst.capacity, float),
+        np.asarray(inst.demand, float),
+        np.asarray(inst.reward, float),
+        np.asarray(inst.robot_pos, float),
+        np.asarray(inst.task_pos, float),
+        scale.value,
+        float(inst.distance_cost),
+        inst.distance_rounding,
+    )
 
 
 def snapshot_decision(snap, robot_feat: np.ndarray, task_feat: np.ndarray, value_scale: float) -> FlatDecision:
     """The decision of one dynamic round, from the features the three-layer policy computes
     for it (:func:`learned.three_layer.policy.snapshot_features` with positions)."""
     k = len(snap.resources)
-    return FlatDecision(robot_feat, task_feat, np.array([r.remaining for r in snap.robots], float).reshape(-1, k),
-                        np.array([t.demand for t in snap.tasks], float).reshape(-1, k),
-                        np.array([t.reward for t in snap.tasks], float),
-                        np.array([r.position for r in snap.robots], float).reshape(-1, 2),
-                        snap.task_positions(), float(value_scale), float(snap.distance_cost), snap.distance_rounding)
+    return FlatDecision(
+        robot_feat,
+        task_feat,
+        np.array([r.remaining for r in snap.robots], float).reshape(-1, k),
+        np.array([t.demand for t in snap.tasks], float).reshape(-1, k),
+        np.array([t.reward for t in snap.tasks], float),
+        np.array([r.position for r in snap.robots], float).reshape(-1, 2),
+        snap.task_positions(),
+        float(value_scale),
+        float(snap.distance_cost),
+        snap.distance_rounding,
+    )
 
 
 def too_large(cfg: FlatConfig, n: int, m: int) -> str | None:
     """Why a decision of ``n`` tasks and ``m`` robots does not fit the flat state, or None."""
     if n > cfg.n_max or m > cfg.m_max:
-        return (f"sac-flat's state holds at most n_max = {cfg.n_max} tasks and m_max = {cfg.m_max} robots "
-                f"(checkpoint config); got n = {n}, m = {m}")
+        return (
+            f"sac-flat's state holds at most n_max = {cfg.n_max} tasks and m_max = {cfg.m_max} robots "
+            f"(checkpoint config); got n = {n}, m = {m}"
+        )
     return None
 
 
@@ -176,12 +199,12 @@ def flat_state(cfg: FlatConfig, d: FlatDecision) -> tuple[torch.Tensor, torch.Te
         raise InputError("instance", f"K = {d.demand.shape[1]} resources, the checkpoint expects {cfg.k}")
     robots = np.zeros((cfg.m_max, cfg.robot_slot), np.float32)
     tasks = np.zeros((cfg.n_max, cfg.task_slot), np.float32)
-    robots[:d.m, :-1], robots[:d.m, -1] = d.robot_feat, 1.0
-    tasks[:d.n, :-1], tasks[:d.n, -1] = d.task_feat, 1.0
+    robots[: d.m, :-1], robots[: d.m, -1] = d.robot_feat, 1.0
+    tasks[: d.n, :-1], tasks[: d.n, -1] = d.task_feat, 1.0
     valid = np.zeros((cfg.n_max, cfg.m_max + 1), bool)
     valid[:, 0] = True
     if d.n and d.m:
-        valid[:d.n, 1:d.m + 1] = (d.demand[:, None, :] <= d.remaining[None, :, :] + FIT_TOL).all(-1)
+        valid[: d.n, 1 : d.m + 1] = (d.demand[:, None, :] <= d.remaining[None, :, :] + FIT_TOL).all(-1)
     return torch.as_tensor(np.concatenate([robots.ravel(), tasks.ravel()])), torch.as_tensor(valid)
 
 
@@ -202,8 +225,10 @@ def repair(d: FlatDecision, action: Sequence[int]) -> list[list[int]]:
 def sequence(sequencer, d: FlatDecision, kept: list[list[int]]) -> list[list[int]]:
     """Each robot's kept tasks in the Sequence layer's order, from its start."""
     kw = {"rounding": d.rounding} if getattr(sequencer, "uses_rounding", False) else {}
-    return [sel if len(sel) <= 1 else [sel[x] for x in sequencer.order(d.start[i], d.task_xy[sel], **kw)]
-            for i, sel in enumerate(kept)]
+    return [
+        sel if len(sel) <= 1 else [sel[x] for x in sequencer.order(d.start[i], d.task_xy[sel], **kw)]
+        for i, sel in enumerate(kept)
+    ]
 
 
 def path_length(d: FlatDecision, routes: list[list[int]]) -> float:
@@ -280,8 +305,9 @@ def build_networks(cfg: FlatConfig, seed: int | None = None) -> dict[str, nn.Mod
 
 
 # ---------------------------------------------------------------------------- losses
-def soft_value(actor: FlatActor, critic: FlatCritic, mixer: SATM, state, valid, cfg: FlatConfig,
-               alpha: float) -> torch.Tensor:
+def soft_value(
+    actor: FlatActor, critic: FlatCritic, mixer: SATM, state, valid, cfg: FlatConfig, alpha: float
+) -> torch.Tensor:
     """SATM(Σ_a π(a|s)·(Q(s, a) − α log π(a|s))) ``[B]``."""
     logp = torch.log_softmax(actor(state, valid), -1)
     q, ctx = critic(state)
@@ -289,8 +315,9 @@ def soft_value(actor: FlatActor, critic: FlatCritic, mixer: SATM, state, valid, 
     return mixer(v, ctx, task_mask(state, cfg))
 
 
-def critic_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig,
-                diag: dict[str, float] | None = None) -> torch.Tensor:
+def critic_loss(
+    nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig, diag: dict[str, float] | None = None
+) -> torch.Tensor:
     """Eq. 10: ½·mean (y − SATM(Q(s, a)))²; "td" mode bootstraps from the target networks.
     ``diag`` (a dict) receives the critic's R² on the batch (:mod:`learned.kit.diagnostics`)."""
     q, ctx = nets["critic"](batch["state"])
@@ -298,8 +325,15 @@ def critic_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig,
     y = batch["reward"]
     if cfg.critic_mode == "td":
         with torch.no_grad():
-            v = soft_value(nets["actor"], nets["critic_target"], nets["mixer_target"], batch["next_state"],
-                           batch["next_valid"], cfg, cfg.alpha)
+            v = soft_value(
+                nets["actor"],
+                nets["critic_target"],
+                nets["mixer_target"],
+                batch["next_state"],
+                batch["next_valid"],
+                cfg,
+                cfg.alpha,
+            )
             y = y + cfg.gamma * (1.0 - batch["done"]) * v
     if diag is not None:
         from learned.kit.diagnostics import R2, explained_variance
@@ -326,17 +360,26 @@ def actor_loss(nets: Mapping[str, nn.Module], batch: Batch, cfg: FlatConfig) -> 
 
 # ------------------------------------------------------------------------ checkpoints
 def save(path: str | Path, cfg: FlatConfig, nets: Mapping[str, nn.Module], episode: int) -> None:
-    kit_checkpoint.save(path, {"format": FORMAT, "config": cfg.to_dict(), "episode": int(episode),
-                               "networks": {n: nets[n].state_dict() for n in NETWORKS}})
+    kit_checkpoint.save(
+        path,
+        {
+            "format": FORMAT,
+            "config": cfg.to_dict(),
+            "episode": int(episode),
+            "networks": {n: nets[n].state_dict() for n in NETWORKS},
+        },
+    )
 
 
 def load(path: str | Path) -> tuple[FlatConfig, dict[str, nn.Module], int]:
     """``(config, networks, episode)``; a file that is not a sac-flat checkpoint, or whose
     tensors do not match its config, is one CheckpointError line."""
-    data = kit_checkpoint.read(path, FORMAT, {"config": dict, "networks": dict, "episode": int},
-                               what="a sac-flat checkpoint")
-    cfg = kit_checkpoint.parse_config(lambda: FlatConfig.from_dict(data["config"], source=f"{path}:config"),
-                                      f"{path}:config")
+    data = kit_checkpoint.read(
+        path, FORMAT, {"config": dict, "networks": dict, "episode": int}, what="a sac-flat checkpoint"
+    )
+    cfg = kit_checkpoint.parse_config(
+        lambda: FlatConfig.from_dict(data["config"], source=f"{path}:config"), f"{path}:config"
+    )
     nets = kit_checkpoint.load_networks(lambda: build_networks(cfg), data["networks"], NETWORKS, f"{path}:networks")
     return cfg, nets, int(data["episode"])
 
@@ -353,8 +396,15 @@ def round_decision(snap, scale=None) -> FlatDecision:
 
 
 @torch.no_grad()
-def act(actor: FlatActor, states: torch.Tensor, valid: torch.Tensor, *, greedy: bool,
-        generator: torch.Generator | None = None, stats: list | None = None) -> torch.Tensor:
+def act(
+    actor: FlatActor,
+    states: torch.Tensor,
+    valid: torch.Tensor,
+    *,
+    greedy: bool,
+    generator: torch.Generator | None = None,
+    stats: list | None = None,
+) -> torch.Tensor:
     """Actions ``[B, N]`` for flat states ``[B, D]``: argmax per task, or sampled from π.
     ``stats`` (a list) receives :func:`learned.kit.diagnostics.policy_stats` of π per state."""
     logits = actor(states, valid)
@@ -418,5 +468,5 @@ class FlatPolicy:
 def _fit(snapshot, cfg: FlatConfig):
     if len(snapshot.tasks) <= cfg.n_max and len(snapshot.robots) <= cfg.m_max:
         return snapshot
-    tasks = sorted(snapshot.tasks, key=lambda t: -t.reward)[:cfg.n_max]
-    return dataclasses.replace(snapshot, robots=snapshot.robots[:cfg.m_max], tasks=tuple(tasks))
+    tasks = sorted(snapshot.tasks, key=lambda t: -t.reward)[: cfg.n_max]
+    return dataclasses.replace(snapshot, robots=snapshot.robots[: cfg.m_max], tasks=tuple(tasks))

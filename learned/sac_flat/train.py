@@ -35,15 +35,31 @@ from learned.kit.replay import TensorBuffer, soft_update
 from learned.three_layer.sequencing import training_sequencer
 from learned.three_layer.train import PANELS
 
-METRICS = ("episode", "charts/episode_return", "charts/global_reward", "charts/dis_cost", "charts/tasks_done",
-           "charts/robots_used", "charts/rounds", "charts/entropy", "losses/global_critic", "losses/global_actor",
-           *diagnostics.COLUMNS, "charts/wall_s")
+METRICS = (
+    "episode",
+    "charts/episode_return",
+    "charts/global_reward",
+    "charts/dis_cost",
+    "charts/tasks_done",
+    "charts/robots_used",
+    "charts/rounds",
+    "charts/entropy",
+    "losses/global_critic",
+    "losses/global_actor",
+    *diagnostics.COLUMNS,
+    "charts/wall_s",
+)
 
 
 def make_buffer(cfg: fs.FlatConfig) -> TensorBuffer:
     n, a = cfg.n_max, cfg.m_max + 1
-    spec = {"state": ((cfg.state_dim,), torch.float32), "valid": ((n, a), torch.bool),
-            "action": ((n,), torch.long), "reward": ((), torch.float32), "done": ((), torch.float32)}
+    spec = {
+        "state": ((cfg.state_dim,), torch.float32),
+        "valid": ((n, a), torch.bool),
+        "action": ((n,), torch.long),
+        "reward": ((), torch.float32),
+        "done": ((), torch.float32),
+    }
     if cfg.critic_mode == "td":
         spec.update({"next_state": ((cfg.state_dim,), torch.float32), "next_valid": ((n, a), torch.bool)})
     return TensorBuffer(cfg.buffer_size, spec, {})
@@ -68,12 +84,24 @@ def static_batch(nets, cfg, rng, gen, buf, sequencer, count: int) -> list[dict[s
         ev = evaluate_indices(inst, routes)
         r = fs.reward_of(cfg, d, routes)
         rewards.append(r)
-        rows.append({"charts/episode_return": ev.objective, "charts/global_reward": r * d.value_scale,
-                     "charts/dis_cost": ev.distance_cost, "charts/tasks_done": ev.tasks_served,
-                     "charts/robots_used": ev.robots_used, "charts/rounds": 1,
-                     **episode_means(float(ratio[b]), float(top[b]), int(decided[b]))})
-    item = {"state": states, "valid": valid, "action": actions, "reward": torch.tensor(rewards),
-            "done": torch.ones(count)}
+        rows.append(
+            {
+                "charts/episode_return": ev.objective,
+                "charts/global_reward": r * d.value_scale,
+                "charts/dis_cost": ev.distance_cost,
+                "charts/tasks_done": ev.tasks_served,
+                "charts/robots_used": ev.robots_used,
+                "charts/rounds": 1,
+                **episode_means(float(ratio[b]), float(top[b]), int(decided[b])),
+            }
+        )
+    item = {
+        "state": states,
+        "valid": valid,
+        "action": actions,
+        "reward": torch.tensor(rewards),
+        "done": torch.ones(count),
+    }
     if cfg.critic_mode == "td":
         item.update({"next_state": torch.zeros_like(states), "next_valid": torch.zeros_like(valid)})
     buf.add_batch(item, {})
@@ -108,25 +136,42 @@ def dynamic_batch(nets, cfg, rng, gen, buf, sequencer, count: int) -> list[dict[
             r = fs.reward_of(cfg, d, routes)
             totals[e] += r * d.value_scale
             pending.append({"state": states[x], "valid": valid[x], "action": actions[x], "reward": torch.tensor(r)})
-            allocs.append({snap.robots[i].id: [snap.tasks[j].id for j in route] for i, route in enumerate(routes)
-                           if route})
+            allocs.append(
+                {snap.robots[i].id: [snap.tasks[j].id for j in route] for i, route in enumerate(routes) if route}
+            )
         return Round(allocs, pending, (states, valid))
 
     def complete(items: list, nxt: tuple[torch.Tensor, torch.Tensor], rows: list[int]) -> None:
-        done.extend({**p, "next_state": nxt[0][x], "next_valid": nxt[1][x], "done": torch.tensor(0.0)}
-                    for p, x in zip(items, rows))
+        done.extend(
+            {**p, "next_state": nxt[0][x], "next_valid": nxt[1][x], "done": torch.tensor(0.0)}
+            for p, x in zip(items, rows)
+        )
 
     metrics = sims.run(act_round, complete, lambda episodes, items: last.update(zip(episodes, items)))
     for e in sorted(last):
         p = last[e]
-        done.append({**p, "next_state": torch.zeros_like(p["state"]), "next_valid": torch.zeros_like(p["valid"]),
-                     "done": torch.tensor(1.0)})
+        done.append(
+            {
+                **p,
+                "next_state": torch.zeros_like(p["state"]),
+                "next_valid": torch.zeros_like(p["valid"]),
+                "done": torch.tensor(1.0),
+            }
+        )
     if done:
         buf.add_batch({key: torch.stack([t[key] for t in done]) for key in buf.spec}, {})
-    return [{"charts/episode_return": m["return"], "charts/global_reward": total,
-             "charts/dis_cost": m["distance_cost"], "charts/tasks_done": m["tasks_completed"],
-             "charts/robots_used": m["robots_deployed"], "charts/rounds": m["rounds"],
-             **episode_means(ratio, top, int(n))} for m, total, (ratio, top, n) in zip(metrics, totals, sums)]
+    return [
+        {
+            "charts/episode_return": m["return"],
+            "charts/global_reward": total,
+            "charts/dis_cost": m["distance_cost"],
+            "charts/tasks_done": m["tasks_completed"],
+            "charts/robots_used": m["robots_deployed"],
+            "charts/rounds": m["rounds"],
+            **episode_means(ratio, top, int(n)),
+        }
+        for m, total, (ratio, top, n) in zip(metrics, totals, sums)
+    ]
 
 
 def update(nets, opts, buf, cfg, rng) -> dict[str, float]:
@@ -146,8 +191,12 @@ def update(nets, opts, buf, cfg, rng) -> dict[str, float]:
     if cfg.critic_mode == "td":
         soft_update(nets["critic_target"], nets["critic"], cfg.tau)
         soft_update(nets["mixer_target"], nets["mixer"], cfg.tau)
-    return {"losses/global_critic": loss.item(), "losses/global_actor": a_loss.item(), "charts/entropy": h.item(),
-            **diag}
+    return {
+        "losses/global_critic": loss.item(),
+        "losses/global_actor": a_loss.item(),
+        "charts/entropy": h.item(),
+        **diag,
+    }
 
 
 def run_eval(nets, cfg, instances, sequencer) -> dict[str, float]:
@@ -163,8 +212,10 @@ def run_eval(nets, cfg, instances, sequencer) -> dict[str, float]:
             vals = [(e.objective, e.distance_cost, e.tasks_served) for e in evs]
     finally:
         nets["actor"].train()
-    return {key: statistics.fmean(v[x] for v in vals)
-            for x, key in enumerate(("eval/objective_greedy", "eval/dis_cost_greedy", "eval/tasks_done_greedy"))}
+    return {
+        key: statistics.fmean(v[x] for v in vals)
+        for x, key in enumerate(("eval/objective_greedy", "eval/dis_cost_greedy", "eval/tasks_done_greedy"))
+    }
 
 
 def held_out_instances(cfg: fs.FlatConfig) -> list:
@@ -176,8 +227,9 @@ def held_out_instances(cfg: fs.FlatConfig) -> list:
         return insts
     from mrta_opt.generate import generate
 
-    return [generate(cfg.family, n=min(i.n, cfg.n_max), m=min(i.m, cfg.m_max), k=cfg.k, seed=s)
-            for s, i in enumerate(insts)]
+    return [
+        generate(cfg.family, n=min(i.n, cfg.n_max), m=min(i.m, cfg.m_max), k=cfg.k, seed=s) for s, i in enumerate(insts)
+    ]
 
 
 class SacFlatLoop(Loop):
@@ -192,9 +244,15 @@ class SacFlatLoop(Loop):
     def build(self) -> None:
         cfg = self.cfg
         self.nets = nets = fs.build_networks(cfg, seed=cfg.seed)
-        self.opts = {"actor": torch.optim.Adam(nets["actor"].parameters(), lr=cfg.actor_lr),
-                     "critic": torch.optim.Adam([{"params": nets["critic"].parameters(), "lr": cfg.critic_lr},
-                                                 {"params": nets["mixer"].parameters(), "lr": cfg.mixer_lr}])}
+        self.opts = {
+            "actor": torch.optim.Adam(nets["actor"].parameters(), lr=cfg.actor_lr),
+            "critic": torch.optim.Adam(
+                [
+                    {"params": nets["critic"].parameters(), "lr": cfg.critic_lr},
+                    {"params": nets["mixer"].parameters(), "lr": cfg.mixer_lr},
+                ]
+            ),
+        }
         self.buffers = {"buffer": make_buffer(cfg)}
         self.held_out = held_out_instances(cfg) if cfg.eval_every else []
         self.sequencer = training_sequencer(cfg.sequencer)
@@ -219,17 +277,47 @@ class SacFlatLoop(Loop):
         return f"sac-flat {self.cfg.env} ({self.cfg.family}), seed {self.cfg.seed}"
 
 
-def train(cfg: fs.FlatConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
-          command: str = "", require_resume: bool = False, stop: runfolder.StopRequest | None = None
-          ) -> dict[str, Any]:
+def train(
+    cfg: fs.FlatConfig,
+    out: str | Path,
+    *,
+    resume: bool = False,
+    progress: bool = True,
+    command: str = "",
+    require_resume: bool = False,
+    stop: runfolder.StopRequest | None = None,
+) -> dict[str, Any]:
     """Train ``cfg`` into ``out`` (``resume``, ``require_resume``, ``stop``: as
     :func:`learned.three_layer.train.train`)."""
-    return SacFlatLoop(cfg, out, resume=resume, progress=progress, command=command, require_resume=require_resume,
-                       stop=stop).run()
+    return SacFlatLoop(
+        cfg, out, resume=resume, progress=progress, command=command, require_resume=require_resume, stop=stop
+    ).run()
 
 
-def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
-              command: str, overrides: dict[str, Any] | None = None, guard: bool = False) -> str | tuple[str, int]:
+def cli_train(
+    *,
+    config: str,
+    out: str,
+    resume: bool,
+    steps: int | None,
+    seed: int | None,
+    progress: bool,
+    command: str,
+    overrides: dict[str, Any] | None = None,
+    guard: bool = False,
+) -> str | tuple[str, int]:
     """``mrta train`` for ``method = "sac-flat"`` configs (:func:`learned.kit.loop.cli`)."""
-    return cli(SacFlatLoop, fs.FlatConfig, config=config, out=out, resume=resume, steps=steps, seed=seed,
-               progress=progress, command=command, overrides=overrides, guard=guard, label="sac-flat ")
+    return cli(
+        SacFlatLoop,
+        fs.FlatConfig,
+        config=config,
+        out=out,
+        resume=resume,
+        steps=steps,
+        seed=seed,
+        progress=progress,
+        command=command,
+        overrides=overrides,
+        guard=guard,
+        label="sac-flat ",
+    )

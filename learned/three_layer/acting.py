@@ -58,6 +58,7 @@ class Stacked:
         """Each decision ``times`` times in a row (decision-major)."""
         if times == 1:
             return self
+
         def rep(t: Any) -> Any:
             return None if t is None else t.repeat_interleave(times, 0)
 
@@ -74,12 +75,21 @@ def stack(decisions: Sequence[Any]) -> Stacked:
     m = torch.tensor([len(d.robots) for d in decisions])
     xy: dict[str, torch.Tensor | None] = {"robot_xy": None, "task_xy": None, "dist_weight": None}
     if decisions[0].space is not None:
-        xy = {"robot_xy": _pad([d.space.robot_xy for d in decisions]),
-              "task_xy": _pad([d.space.task_xy for d in decisions]),
-              "dist_weight": torch.tensor([d.space.dist_weight for d in decisions], dtype=torch.float32)}
-    return Stacked(robots=_pad([d.robots for d in decisions]), robot_mask=torch.arange(int(m.max()))[None] < m[:, None],
-                   tasks=_pad([d.tasks for d in decisions]), task_mask=torch.arange(int(n.max()))[None] < n[:, None],
-                   n=n, m=m, value_scale=torch.tensor([d.value_scale for d in decisions], dtype=torch.float32), **xy)
+        xy = {
+            "robot_xy": _pad([d.space.robot_xy for d in decisions]),
+            "task_xy": _pad([d.space.task_xy for d in decisions]),
+            "dist_weight": torch.tensor([d.space.dist_weight for d in decisions], dtype=torch.float32),
+        }
+    return Stacked(
+        robots=_pad([d.robots for d in decisions]),
+        robot_mask=torch.arange(int(m.max()))[None] < m[:, None],
+        tasks=_pad([d.tasks for d in decisions]),
+        task_mask=torch.arange(int(n.max()))[None] < n[:, None],
+        n=n,
+        m=m,
+        value_scale=torch.tensor([d.value_scale for d in decisions], dtype=torch.float32),
+        **xy,
+    )
 
 
 def single(robots: torch.Tensor, tasks: torch.Tensor, space: Any = None) -> Stacked:
@@ -88,11 +98,21 @@ def single(robots: torch.Tensor, tasks: torch.Tensor, space: Any = None) -> Stac
     m, n = len(robots), len(tasks)
     xy: dict[str, torch.Tensor | None] = {}
     if space is not None:
-        xy = {"robot_xy": space.robot_xy[None], "task_xy": space.task_xy[None],
-              "dist_weight": torch.tensor([space.dist_weight], dtype=torch.float32)}
-    return Stacked(robots=robots[None], robot_mask=torch.ones(1, m, dtype=torch.bool), tasks=tasks[None],
-                   task_mask=torch.ones(1, n, dtype=torch.bool), n=torch.tensor([n]), m=torch.tensor([m]),
-                   value_scale=torch.ones(1), **xy)
+        xy = {
+            "robot_xy": space.robot_xy[None],
+            "task_xy": space.task_xy[None],
+            "dist_weight": torch.tensor([space.dist_weight], dtype=torch.float32),
+        }
+    return Stacked(
+        robots=robots[None],
+        robot_mask=torch.ones(1, m, dtype=torch.bool),
+        tasks=tasks[None],
+        task_mask=torch.ones(1, n, dtype=torch.bool),
+        n=torch.tensor([n]),
+        m=torch.tensor([m]),
+        value_scale=torch.ones(1),
+        **xy,
+    )
 
 
 @dataclass(frozen=True)
@@ -122,9 +142,15 @@ def batch_pools(assign: torch.Tensor, task_mask: torch.Tensor, m: int) -> Pools:
     return Pools(table, size)
 
 
-def batch_selection_state(robots: torch.Tensor, tasks: torch.Tensor, pools: Pools, k: int,
-                          robot_xy: torch.Tensor | None = None, task_xy: torch.Tensor | None = None,
-                          dist_weight: torch.Tensor | None = None) -> SelectionState:
+def batch_selection_state(
+    robots: torch.Tensor,
+    tasks: torch.Tensor,
+    pools: Pools,
+    k: int,
+    robot_xy: torch.Tensor | None = None,
+    task_xy: torch.Tensor | None = None,
+    dist_weight: torch.Tensor | None = None,
+) -> SelectionState:
     """The selection state of ``E`` decisions: ``robots [E, M, Fr]``, ``tasks [E, N, Ft]`` -> one
     row per robot slot (``E·M`` rows; padded robots have empty pools) with ``pool [E·M, P, K + 1]``
     (demand and reward columns: selection matches on attributes). The distance-aware variant
@@ -134,7 +160,7 @@ def batch_selection_state(robots: torch.Tensor, tasks: torch.Tensor, pools: Pool
     real = pools.task >= 0
     dec = torch.arange(e).repeat_interleave(m)[:, None].expand_as(pools.task)
     idx = pools.task.clamp(min=0)
-    pool = tasks[dec, idx, :k + 1]
+    pool = tasks[dec, idx, : k + 1]
     if robot_xy is not None:
         assert task_xy is not None and dist_weight is not None
         pool = torch.cat([pool, task_xy[dec, idx]], -1)
@@ -145,8 +171,15 @@ def batch_selection_state(robots: torch.Tensor, tasks: torch.Tensor, pools: Pool
         assert dist_weight is not None
         position = robot_xy.reshape(e * m, 2).clone()
         weight = dist_weight.repeat_interleave(m)
-    return SelectionState(remaining=flat[:, :k].clone(), cost=flat[:, k].clone(), active=flat[:, k + 1] > 0.5,
-                          pool=pool, available=real, position=position, dist_weight=weight)
+    return SelectionState(
+        remaining=flat[:, :k].clone(),
+        cost=flat[:, k].clone(),
+        active=flat[:, k + 1] > 0.5,
+        pool=pool,
+        available=real,
+        position=position,
+        dist_weight=weight,
+    )
 
 
 @dataclass(frozen=True)
@@ -174,13 +207,24 @@ class Acted:
     def candidates(self, e: int) -> list[list[list[int]]]:
         """Decision ``e``'s candidates (the greedy one first under ``"best_of"``)."""
         c = self.per_decision
-        return self.selected[e * c:(e + 1) * c]
+        return self.selected[e * c : (e + 1) * c]
 
 
 @torch.no_grad()
-def forward(actor, selector, st: Stacked, *, k: int, allow_stop: bool, global_layer: bool = True,
-            global_decode: str = "argmax", decode: str = "greedy", samples: int = 1,
-            generator: torch.Generator | None = None, record: bool = False) -> Acted:
+def forward(
+    actor,
+    selector,
+    st: Stacked,
+    *,
+    k: int,
+    allow_stop: bool,
+    global_layer: bool = True,
+    global_decode: str = "argmax",
+    decode: str = "greedy",
+    samples: int = 1,
+    generator: torch.Generator | None = None,
+    record: bool = False,
+) -> Acted:
     """Both allocation layers on the decisions of ``st`` (see the module): ``decode`` one of
     :data:`DECODE_TYPES`, ``samples`` the drawn candidates a decision ("sample", "best_of");
     ``global_decode`` the Global layer's decode
@@ -201,12 +245,13 @@ def forward(actor, selector, st: Stacked, *, k: int, allow_stop: bool, global_la
     probs = torch.softmax(logits, -1)
     stats = policy_stats(probs, allocation_mask(st.robot_mask, st.task_mask)) if record else None
     assign = torch.zeros(e, per, n, dtype=torch.long)
-    demand = lambda b: st.tasks[b, :int(st.n[b]), :k]  # noqa: E731
-    capacity = lambda b: st.robots[b, :int(st.m[b]), :k]  # noqa: E731
+    demand = lambda b: st.tasks[b, : int(st.n[b]), :k]  # noqa: E731
+    capacity = lambda b: st.robots[b, : int(st.m[b]), :k]  # noqa: E731
     for b in range(e if greedy else 0):
         nb, mb = int(st.n[b]), int(st.m[b])
-        assign[b, 0, :nb] = global_decode_of(probs[b, :nb, :mb], global_decode, demand=demand(b),
-                                             capacity=capacity(b), sample=False, generator=generator)
+        assign[b, 0, :nb] = global_decode_of(
+            probs[b, :nb, :mb], global_decode, demand=demand(b), capacity=capacity(b), sample=False, generator=generator
+        )
     if drawn and global_decode == "pack":
         for b in range(e):
             nb, mb = int(st.n[b]), int(st.m[b])
@@ -214,7 +259,7 @@ def forward(actor, selector, st: Stacked, *, k: int, allow_stop: bool, global_la
                 assign[b, int(greedy) + s, :nb] = pack_sample(probs[b, :nb, :mb], demand(b), capacity(b), generator)
     elif drawn:  # k ~ π per task (one draw with replacement = one without: the same stream)
         out = torch.multinomial(probs.reshape(e * n, m), drawn, replacement=True, generator=generator)
-        assign[:, int(greedy):] = out.view(e, n, drawn).transpose(1, 2).masked_fill(~st.task_mask[:, None, :], 0)
+        assign[:, int(greedy) :] = out.view(e, n, drawn).transpose(1, 2).masked_fill(~st.task_mask[:, None, :], 0)
     assign = assign.view(e * per, n)
     cand = st.repeat(per)
     pools = batch_pools(assign, cand.task_mask, m)
@@ -225,8 +270,9 @@ def forward(actor, selector, st: Stacked, *, k: int, allow_stop: bool, global_la
         runs["greedy"] = run_selection(selector, state, greedy=True, allow_stop=allow_stop)[:2]
     trans = None
     if drawn:
-        actions, running, trans = run_selection(selector, state, greedy=False, allow_stop=allow_stop,
-                                                generator=generator, record=record)
+        actions, running, trans = run_selection(
+            selector, state, greedy=False, allow_stop=allow_stop, generator=generator, record=record
+        )
         runs["drawn"] = (actions, running)
     slots = {key: picks_of(a, r, p) for key, (a, r) in runs.items()}
     if greedy and drawn:  # the greedy candidates' rows from the greedy run, the others from the drawn one
@@ -235,8 +281,9 @@ def forward(actor, selector, st: Stacked, *, k: int, allow_stop: bool, global_la
     else:
         merged = slots["greedy" if greedy else "drawn"]
     table = pools.task.tolist()
-    selected = [[[table[c * m + i][x] for x in merged[c * m + i]] for i in range(int(cand.m[c]))]
-                for c in range(e * per)]
+    selected = [
+        [[table[c * m + i][x] for x in merged[c * m + i]] for i in range(int(cand.m[c]))] for c in range(e * per)
+    ]
     if not record:
         return Acted(per, selected, assign)
     actions, running = runs["drawn"]
@@ -245,12 +292,19 @@ def forward(actor, selector, st: Stacked, *, k: int, allow_stop: bool, global_la
     picked[r_idx, actions[t_idx, r_idx]] = True
     picked = picked[:, :p]
     per_robot = (state.pool[..., k] * picked).sum(-1) - state.cost * picked.any(-1)
-    return Acted(per, selected, assign, per_robot.view(e * per, m).sum(-1), trans or {}, pools.size, state.pool,
-                 stats)
+    return Acted(per, selected, assign, per_robot.view(e * per, m).sum(-1), trans or {}, pools.size, state.pool, stats)
 
 
-def _turns(selector, st: Stacked, k: int, allow_stop: bool, greedy: bool, drawn: int,
-           generator: torch.Generator | None, record: bool) -> Acted:
+def _turns(
+    selector,
+    st: Stacked,
+    k: int,
+    allow_stop: bool,
+    greedy: bool,
+    drawn: int,
+    generator: torch.Generator | None,
+    record: bool,
+) -> Acted:
     """:func:`forward` without the Global layer: the greedy turns of every decision (one batch),
     then ``drawn`` drawn turns of each (one batch of the decisions repeated)."""
     e = len(st.m)
@@ -262,10 +316,11 @@ def _turns(selector, st: Stacked, k: int, allow_stop: bool, greedy: bool, drawn:
             picks[b].append(g.selected[b])
     t = None
     if drawn:
-        t = select_sequentially(selector, st.repeat(drawn), k, greedy=False, allow_stop=allow_stop,
-                                generator=generator, record=record)
+        t = select_sequentially(
+            selector, st.repeat(drawn), k, greedy=False, allow_stop=allow_stop, generator=generator, record=record
+        )
         for b in range(e):
-            picks[b] += t.selected[b * drawn:(b + 1) * drawn]
+            picks[b] += t.selected[b * drawn : (b + 1) * drawn]
     assign = torch.zeros(e * per, st.task_mask.shape[1], dtype=torch.long)
     selected = [c for b in picks for c in b]
     if not record:

@@ -22,13 +22,26 @@ from learned.three_layer.features import robot_dim, task_dim
 from learned.three_layer.global_allocation import SATM, AllocationActor, AllocationCritic
 from learned.three_layer.individual_selection import SelectionActor, SelectionCritic, key_dim
 from learned.kit import checkpoint as kit_checkpoint
-from learned.kit.checkpoint import (CheckpointError, check_state, load_file, load_networks,  # noqa: F401 (old paths)
-                                    torch_load)
+from learned.kit.checkpoint import (  # noqa: F401 (old paths)
+    CheckpointError,
+    check_state,
+    load_file,
+    load_networks,
+    torch_load,
+)
 from learned.kit.checkpoint import why as _why  # noqa: F401 (learned.three_layer.checkpoint._why: the old path)
 
 FORMAT = "mrta-three-layer/1"
-NETWORKS = ("actor", "critic", "mixer", "critic_target", "mixer_target", "selector", "selection_critic",
-            "selection_target")
+NETWORKS = (
+    "actor",
+    "critic",
+    "mixer",
+    "critic_target",
+    "mixer_target",
+    "selector",
+    "selection_critic",
+    "selection_target",
+)
 
 
 #: Config fields a checkpoint written before them lacks, read as what that checkpoint did:
@@ -38,8 +51,12 @@ LEGACY = {"global_decode": "pack", "dynamic_scale": "round", "envs_per_step": 1}
 
 
 def dims(cfg: TrainConfig) -> dict[str, int]:
-    d = {"k": cfg.k, "robot_dim": robot_dim(cfg.k, cfg.use_position),
-         "task_dim": task_dim(cfg.k, cfg.use_position), "state_dim": robot_dim(cfg.k, False)}
+    d = {
+        "k": cfg.k,
+        "robot_dim": robot_dim(cfg.k, cfg.use_position),
+        "task_dim": task_dim(cfg.k, cfg.use_position),
+        "state_dim": robot_dim(cfg.k, False),
+    }
     if cfg.selection_distance:  # (absent from files written before the variant existed)
         d["key_dim"] = key_dim(cfg.k, True)
     return d
@@ -90,8 +107,16 @@ def _fresh(cfg: TrainConfig) -> dict[str, nn.Module]:
 
 
 def save(path: str | Path, cfg: TrainConfig, nets: Mapping[str, nn.Module], episode: int) -> None:
-    kit_checkpoint.save(path, {"format": FORMAT, "config": cfg.to_dict(), "dims": dims(cfg), "episode": int(episode),
-                               "networks": {name: nets[name].state_dict() for name in network_names(cfg)}})
+    kit_checkpoint.save(
+        path,
+        {
+            "format": FORMAT,
+            "config": cfg.to_dict(),
+            "dims": dims(cfg),
+            "episode": int(episode),
+            "networks": {name: nets[name].state_dict() for name in network_names(cfg)},
+        },
+    )
 
 
 def read(path: str | Path) -> dict[str, Any]:
@@ -99,8 +124,7 @@ def read(path: str | Path) -> dict[str, Any]:
     return kit_checkpoint.read(path, FORMAT, {"config": dict, "dims": dict, "networks": dict, "episode": int})
 
 
-def load(path: str | Path, expected: TrainConfig | None = None
-         ) -> tuple[TrainConfig, dict[str, nn.Module], int]:
+def load(path: str | Path, expected: TrainConfig | None = None) -> tuple[TrainConfig, dict[str, nn.Module], int]:
     """``(config, networks, episode)``. With ``expected``, the checkpoint's network shape
     (k, hidden, use_position, selection_distance) must equal it."""
     data = read(path)
@@ -110,7 +134,8 @@ def load(path: str | Path, expected: TrainConfig | None = None
     if expected is not None:
         for key in ("k", "hidden", "use_position", "selection_distance"):
             if getattr(expected, key) != getattr(cfg, key):
-                raise CheckpointError(f"{path}:config.{key}", f"checkpoint has {getattr(cfg, key)!r}, "
-                                                              f"expected {getattr(expected, key)!r}")
+                raise CheckpointError(
+                    f"{path}:config.{key}", f"checkpoint has {getattr(cfg, key)!r}, expected {getattr(expected, key)!r}"
+                )
     nets = load_networks(lambda: build_networks(cfg), data["networks"], network_names(cfg), f"{path}:networks")
     return cfg, nets, int(data["episode"])

@@ -26,11 +26,23 @@ MAX_HIDDEN = 8192
 MAX_REPLAY_BYTES = 8 * 2**30
 #: Upper bounds of the integer settings (checked before anything is built); the size ranges
 #: are mrta_opt.limits' instance limits.
-BOUNDS = {"k": MAX_RESOURCES, "batch_size": 2**20, "buffer_size": 10**8, "hidden": MAX_HIDDEN,
-          "episodes": 10**9, "selection_buffer_size": 10**9, "updates_per_episode": 10**6, "envs_per_step": 4096,
-          "n_samples": 10**5, "seed": 2**63 - 1, "instance_seed": 2**63 - 1, "threads": 256,
-          "checkpoint_every": 10**9, "eval_every": 10**9,
-          "eval_instances": 1000}
+BOUNDS = {
+    "k": MAX_RESOURCES,
+    "batch_size": 2**20,
+    "buffer_size": 10**8,
+    "hidden": MAX_HIDDEN,
+    "episodes": 10**9,
+    "selection_buffer_size": 10**9,
+    "updates_per_episode": 10**6,
+    "envs_per_step": 4096,
+    "n_samples": 10**5,
+    "seed": 2**63 - 1,
+    "instance_seed": 2**63 - 1,
+    "threads": 256,
+    "checkpoint_every": 10**9,
+    "eval_every": 10**9,
+    "eval_instances": 1000,
+}
 
 
 @dataclass(frozen=True)
@@ -149,49 +161,86 @@ class TrainConfig(ConfigBase):
             if not ints or len(v) != 2 or not 1 <= v[0] <= v[1] <= hi:
                 raise InputError(name, f"expected [low, high] integers with 1 <= low <= high <= {hi}, got {v!r}"[:200])
             object.__setattr__(self, name, tuple(v))
-        checks = {"env": ENVS, "critic_mode": CRITIC_MODES, "global_reward": GLOBAL_REWARDS,
-                  "sequencer": SEQUENCERS, "reward_scale": REWARD_SCALES,
-                  "global_decode": GLOBAL_DECODES, "dynamic_scale": DYNAMIC_SCALES, "optimizer": ("adam",),
-                  "activation": ("gelu",)}
+        checks = {
+            "env": ENVS,
+            "critic_mode": CRITIC_MODES,
+            "global_reward": GLOBAL_REWARDS,
+            "sequencer": SEQUENCERS,
+            "reward_scale": REWARD_SCALES,
+            "global_decode": GLOBAL_DECODES,
+            "dynamic_scale": DYNAMIC_SCALES,
+            "optimizer": ("adam",),
+            "activation": ("gelu",),
+        }
         for name, allowed in checks.items():
             if getattr(self, name) not in allowed:
                 raise InputError(name, f"expected one of {list(allowed)}, got {getattr(self, name)!r}"[:200])
         if not isinstance(self.family, str):
             raise InputError("family", f"expected a generator family name, got {self.family!r}"[:200])
-        for name in ("actor_lr", "critic_lr", "mixer_lr", "selection_actor_lr", "selection_critic_lr", "alpha_lr",
-                     "map_size"):
+        for name in (
+            "actor_lr",
+            "critic_lr",
+            "mixer_lr",
+            "selection_actor_lr",
+            "selection_critic_lr",
+            "alpha_lr",
+            "map_size",
+        ):
             v = getattr(self, name)  # (a bool is an int to Python: actor_lr = true was a learning rate of 1)
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(name, f"expected a positive number, got {v!r}"[:200])
         if self.map_size != MAP_SIZE:
-            raise InputError("map_size", f"the training families' map is {MAP_SIZE:g} x {MAP_SIZE:g} "
-                                         f"(mrta_opt.generate); map_size only records it, got {self.map_size!r}")
+            raise InputError(
+                "map_size",
+                f"the training families' map is {MAP_SIZE:g} x {MAP_SIZE:g} "
+                f"(mrta_opt.generate); map_size only records it, got {self.map_size!r}",
+            )
         for name in ("use_position", "allow_stop", "selection_distance", "global_layer", "mixer_robot_tokens"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(name, f"expected true or false, got {getattr(self, name)!r}"[:200])
-        for name, low, high in (("alpha", 0.0, math.inf), ("tau", 0.0, 1.0), ("gamma", 0.0, 1.0),
-                                ("target_entropy", 0.0, 1.0)):
+        for name, low, high in (
+            ("alpha", 0.0, math.inf),
+            ("tau", 0.0, 1.0),
+            ("gamma", 0.0, 1.0),
+            ("target_entropy", 0.0, 1.0),
+        ):
             v = getattr(self, name)  # finite: alpha = inf made the first sampled action a traceback
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and low <= v <= high):
                 where = f"in [{low}, {high}]" if math.isfinite(high) else f">= {low}"
                 raise InputError(name, f"expected a finite number {where}, got {v!r}"[:200])
-        for name, lo in (("k", 1), ("batch_size", 1), ("buffer_size", 1), ("hidden", 2), ("episodes", 0),
-                         ("selection_buffer_size", 1), ("updates_per_episode", 0), ("envs_per_step", 1),
-                         ("n_samples", 1),
-                         ("seed", 0), ("instance_seed", -1), ("threads", 1), ("checkpoint_every", 1), ("eval_every", 0),
-                         ("eval_instances", 1)):
+        for name, lo in (
+            ("k", 1),
+            ("batch_size", 1),
+            ("buffer_size", 1),
+            ("hidden", 2),
+            ("episodes", 0),
+            ("selection_buffer_size", 1),
+            ("updates_per_episode", 0),
+            ("envs_per_step", 1),
+            ("n_samples", 1),
+            ("seed", 0),
+            ("instance_seed", -1),
+            ("threads", 1),
+            ("checkpoint_every", 1),
+            ("eval_every", 0),
+            ("eval_instances", 1),
+        ):
             v, hi = getattr(self, name), BOUNDS[name]
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
                 raise InputError(name, f"expected an integer in [{lo}, {hi}], got {v!r}"[:200])
         if self.target_entropy > 0 and self.alpha <= 0:
-            raise InputError("alpha", "a tuned α (target_entropy > 0) starts at alpha, which must be > 0, got "
-                                      f"{self.alpha!r}")
+            raise InputError(
+                "alpha", f"a tuned α (target_entropy > 0) starts at alpha, which must be > 0, got {self.alpha!r}"
+            )
         need = replay_bytes(self)
         if need > MAX_REPLAY_BYTES:
-            raise InputError("buffer_size", f"the replay buffers would take {need / 2**30:.1f} GiB at capacity "
-                             f"(buffer_size = {self.buffer_size}, selection_buffer_size = {self.selection_buffer_size}"
-                             f", n_tasks up to {self.n_tasks[1]}, n_robots up to {self.n_robots[1]}); "
-                             f"at most {MAX_REPLAY_BYTES / 2**30:.0f} GiB")
+            raise InputError(
+                "buffer_size",
+                f"the replay buffers would take {need / 2**30:.1f} GiB at capacity "
+                f"(buffer_size = {self.buffer_size}, selection_buffer_size = {self.selection_buffer_size}"
+                f", n_tasks up to {self.n_tasks[1]}, n_robots up to {self.n_robots[1]}); "
+                f"at most {MAX_REPLAY_BYTES / 2**30:.0f} GiB",
+            )
 
 
 def replay_bytes(cfg: TrainConfig) -> int:

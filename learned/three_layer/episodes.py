@@ -59,15 +59,18 @@ class Decision:
 
     def item(self, prefix: str = "") -> dict[str, torch.Tensor]:
         """Buffer fields: robots, robot_mask, tasks, task_mask (all rows real, all robots allocable)."""
-        return {f"{prefix}robots": self.robots, f"{prefix}robot_mask": torch.ones(len(self.robots), dtype=torch.bool),
-                f"{prefix}tasks": self.tasks, f"{prefix}task_mask": torch.ones(len(self.tasks), dtype=torch.bool)}
+        return {
+            f"{prefix}robots": self.robots,
+            f"{prefix}robot_mask": torch.ones(len(self.robots), dtype=torch.bool),
+            f"{prefix}tasks": self.tasks,
+            f"{prefix}task_mask": torch.ones(len(self.tasks), dtype=torch.bool),
+        }
 
 
 def static_decision(inst: Instance, cfg: TrainConfig) -> Decision:
     robots, tasks, scale = instance_features(inst, cfg.use_position)
     space = Space.of(inst.robot_pos, inst.task_pos, inst.distance_cost, scale) if cfg.selection_distance else None
-    return Decision(torch.as_tensor(robots), torch.as_tensor(tasks), scale.value, inst.robot_ids, inst.task_ids,
-                    space)
+    return Decision(torch.as_tensor(robots), torch.as_tensor(tasks), scale.value, inst.robot_ids, inst.task_ids, space)
 
 
 def episode_scale(first: Snapshot, cfg: TrainConfig) -> Scale | None:
@@ -84,9 +87,14 @@ def snapshot_decision(snap: Snapshot, cfg: TrainConfig, scale: Scale | None = No
         value = max([t.reward for t in snap.tasks] + [r.activation_cost for r in snap.robots] + [1e-12])
     else:
         value = scale.value
-    return Decision(torch.as_tensor(robots), torch.as_tensor(tasks), float(value),
-                    tuple(r.id for r in snap.robots), tuple(t.id for t in snap.tasks),
-                    snapshot_space(snap, scale) if cfg.selection_distance else None)
+    return Decision(
+        torch.as_tensor(robots),
+        torch.as_tensor(tasks),
+        float(value),
+        tuple(r.id for r in snap.robots),
+        tuple(t.id for t in snap.tasks),
+        snapshot_space(snap, scale) if cfg.selection_distance else None,
+    )
 
 
 def reward_unit(cfg: TrainConfig, value_scale: float) -> float:

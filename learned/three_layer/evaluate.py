@@ -22,8 +22,9 @@ from mrta_opt.io import write_atomic
 from learned.three_layer.policy import ThreeLayerPolicy
 
 
-def evaluate_static(policy: ThreeLayerPolicy, instances: Sequence[Instance], *, mode: str = "greedy",
-                    n_samples: int = 16, seed: int = 0) -> dict:
+def evaluate_static(
+    policy: ThreeLayerPolicy, instances: Sequence[Instance], *, mode: str = "greedy", n_samples: int = 16, seed: int = 0
+) -> dict:
     """Means over ``instances`` plus per-instance rows; latency = wall time of ``plan``."""
     rows = []
     for inst in instances:
@@ -33,17 +34,35 @@ def evaluate_static(policy: ThreeLayerPolicy, instances: Sequence[Instance], *, 
         ev = evaluate_indices(inst, plan.routes)
         if not ev.feasible:
             raise AssertionError(f"{inst.name}: infeasible plan: {ev.violations[0].message}")
-        rows.append({"instance": inst.name, "objective": ev.objective, "return": ev.reward - ev.activation_cost,
-                     "dis_cost": ev.distance_cost, "tasks_done": ev.tasks_served, "tasks": inst.n,
-                     "robots_used": ev.robots_used, "latency_s": dt})
+        rows.append(
+            {
+                "instance": inst.name,
+                "objective": ev.objective,
+                "return": ev.reward - ev.activation_cost,
+                "dis_cost": ev.distance_cost,
+                "tasks_done": ev.tasks_served,
+                "tasks": inst.n,
+                "robots_used": ev.robots_used,
+                "latency_s": dt,
+            }
+        )
     mean = lambda key: statistics.fmean(r[key] for r in rows)  # noqa: E731
     std = lambda key: statistics.pstdev(r[key] for r in rows)  # noqa: E731
     lat = sorted(r["latency_s"] for r in rows)
-    return {"mode": mode, "n_samples": n_samples if mode == "sample" else 1, "instances": len(rows),
-            "objective_mean": mean("objective"), "objective_std": std("objective"),
-            "return_mean": mean("return"), "dis_cost_mean": mean("dis_cost"),
-            "tasks_done_mean": mean("tasks_done"), "robots_used_mean": mean("robots_used"),
-            "latency_p50_s": lat[len(lat) // 2], "latency_max_s": lat[-1], "rows": rows}
+    return {
+        "mode": mode,
+        "n_samples": n_samples if mode == "sample" else 1,
+        "instances": len(rows),
+        "objective_mean": mean("objective"),
+        "objective_std": std("objective"),
+        "return_mean": mean("return"),
+        "dis_cost_mean": mean("dis_cost"),
+        "tasks_done_mean": mean("tasks_done"),
+        "robots_used_mean": mean("robots_used"),
+        "latency_p50_s": lat[len(lat) // 2],
+        "latency_max_s": lat[-1],
+        "rows": rows,
+    }
 
 
 def evaluate_dynamic(policy: ThreeLayerPolicy, instances: Sequence[Instance], *, seed: int = 0) -> dict:
@@ -53,16 +72,34 @@ def evaluate_dynamic(policy: ThreeLayerPolicy, instances: Sequence[Instance], *,
 
     recs = [simulate(inst, policy, seed=seed) for inst in instances]
     lat = sorted(x for r in recs for x in r.latencies)
-    rows = [{"instance": r.instance, "objective": r.return_, "return": r.reward - r.activation_cost,
-             "dis_cost": r.distance_cost, "tasks_done": r.tasks_completed, "tasks": r.tasks_total,
-             "robots_used": r.robots_deployed, "rounds": r.rounds} for r in recs]
+    rows = [
+        {
+            "instance": r.instance,
+            "objective": r.return_,
+            "return": r.reward - r.activation_cost,
+            "dis_cost": r.distance_cost,
+            "tasks_done": r.tasks_completed,
+            "tasks": r.tasks_total,
+            "robots_used": r.robots_deployed,
+            "rounds": r.rounds,
+        }
+        for r in recs
+    ]
     mean = lambda key: statistics.fmean(r[key] for r in rows)  # noqa: E731
-    return {"mode": "greedy", "instances": len(rows), "objective_mean": mean("objective"),
-            "objective_std": statistics.pstdev(r["objective"] for r in rows), "return_mean": mean("return"),
-            "dis_cost_mean": mean("dis_cost"), "tasks_done_mean": mean("tasks_done"),
-            "robots_used_mean": mean("robots_used"), "rounds_mean": mean("rounds"),
-            "latency_p50_s": lat[len(lat) // 2] if lat else None, "latency_max_s": lat[-1] if lat else None,
-            "rows": rows}
+    return {
+        "mode": "greedy",
+        "instances": len(rows),
+        "objective_mean": mean("objective"),
+        "objective_std": statistics.pstdev(r["objective"] for r in rows),
+        "return_mean": mean("return"),
+        "dis_cost_mean": mean("dis_cost"),
+        "tasks_done_mean": mean("tasks_done"),
+        "robots_used_mean": mean("robots_used"),
+        "rounds_mean": mean("rounds"),
+        "latency_p50_s": lat[len(lat) // 2] if lat else None,
+        "latency_max_s": lat[-1] if lat else None,
+        "rows": rows,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -81,8 +118,12 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     policy = load_policy(args.checkpoint, sequencer=args.sequencer)
     insts = [generate(args.family, seed=s) for s in parse_seeds(args.seeds)]
-    out = {"checkpoint": args.checkpoint, "family": args.family, "seeds": args.seeds,
-           "sequencer": type(policy.sequencer).__name__}
+    out = {
+        "checkpoint": args.checkpoint,
+        "family": args.family,
+        "seeds": args.seeds,
+        "sequencer": type(policy.sequencer).__name__,
+    }
     if args.dynamic:
         out["greedy"] = evaluate_dynamic(policy, insts)
     else:

@@ -32,12 +32,14 @@ class Scale:
     size: float
 
     @classmethod
-    def of(cls, capacity: np.ndarray, reward: np.ndarray, activation_cost: np.ndarray,
-           width: float, height: float) -> Scale:
+    def of(
+        cls, capacity: np.ndarray, reward: np.ndarray, activation_cost: np.ndarray, width: float, height: float
+    ) -> Scale:
         cap = np.asarray(capacity, dtype=float).reshape(-1, np.shape(capacity)[-1]).max(0, initial=0.0)
         value = max(float(np.max(reward, initial=0.0)), float(np.max(activation_cost, initial=0.0)))
-        return cls(capacity=np.where(cap > 0, cap, 1.0), value=value if value > 0 else 1.0,
-                   size=float(max(width, height)))
+        return cls(
+            capacity=np.where(cap > 0, cap, 1.0), value=value if value > 0 else 1.0, size=float(max(width, height))
+        )
 
     @classmethod
     def of_instance(cls, inst: Instance) -> Scale:
@@ -52,23 +54,35 @@ def task_dim(k: int, use_position: bool) -> int:
     return k + 1 + (2 if use_position else 0)
 
 
-def robot_features(remaining: np.ndarray, activation_cost: np.ndarray, deployed: np.ndarray,
-                   position: np.ndarray, scale: Scale, use_position: bool) -> np.ndarray:
+def robot_features(
+    remaining: np.ndarray,
+    activation_cost: np.ndarray,
+    deployed: np.ndarray,
+    position: np.ndarray,
+    scale: Scale,
+    use_position: bool,
+) -> np.ndarray:
     """``remaining [m, K]``, ``activation_cost [m]``, ``deployed [m]``, ``position [m, 2]``
     -> ``[m, robot_dim]`` float32."""
     dep = np.asarray(deployed, dtype=float).reshape(-1, 1)
-    parts = [np.asarray(remaining, dtype=float) / scale.capacity,
-             np.asarray(activation_cost, dtype=float).reshape(-1, 1) / scale.value * (1.0 - dep), dep]
+    parts = [
+        np.asarray(remaining, dtype=float) / scale.capacity,
+        np.asarray(activation_cost, dtype=float).reshape(-1, 1) / scale.value * (1.0 - dep),
+        dep,
+    ]
     if use_position:
         parts.append(np.asarray(position, dtype=float) / scale.size)
     return np.concatenate(parts, axis=1).astype(np.float32)
 
 
-def task_features(demand: np.ndarray, reward: np.ndarray, position: np.ndarray, scale: Scale,
-                  use_position: bool) -> np.ndarray:
+def task_features(
+    demand: np.ndarray, reward: np.ndarray, position: np.ndarray, scale: Scale, use_position: bool
+) -> np.ndarray:
     """``demand [n, K]``, ``reward [n]``, ``position [n, 2]`` -> ``[n, task_dim]`` float32."""
-    parts = [np.asarray(demand, dtype=float) / scale.capacity,
-             np.asarray(reward, dtype=float).reshape(-1, 1) / scale.value]
+    parts = [
+        np.asarray(demand, dtype=float) / scale.capacity,
+        np.asarray(reward, dtype=float).reshape(-1, 1) / scale.value,
+    ]
     if use_position:
         parts.append(np.asarray(position, dtype=float) / scale.size)
     return np.concatenate(parts, axis=1).astype(np.float32)
@@ -77,7 +91,6 @@ def task_features(demand: np.ndarray, reward: np.ndarray, position: np.ndarray, 
 def instance_features(inst: Instance, use_position: bool) -> tuple[np.ndarray, np.ndarray, Scale]:
     """Features of a static instance at t = 0 (every robot allocable, none deployed)."""
     scale = Scale.of_instance(inst)
-    robots = robot_features(inst.capacity, inst.activation_cost, np.zeros(inst.m), inst.robot_pos,
-                            scale, use_position)
+    robots = robot_features(inst.capacity, inst.activation_cost, np.zeros(inst.m), inst.robot_pos, scale, use_position)
     tasks = task_features(inst.demand, inst.reward, inst.task_pos, scale, use_position)
     return robots, tasks, scale

@@ -30,8 +30,9 @@ class AllocationActor(nn.Module):
         self.f_t = Embedding(task_dim, hidden)
         self.scale = 1.0 / math.sqrt(hidden)
 
-    def forward(self, robots: torch.Tensor, tasks: torch.Tensor, robot_mask: torch.Tensor,
-                task_mask: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, robots: torch.Tensor, tasks: torch.Tensor, robot_mask: torch.Tensor, task_mask: torch.Tensor
+    ) -> torch.Tensor:
         """Masked logits ``[B, N, M]`` (``NEG`` at non-allocable robots and padding)."""
         score = torch.einsum("bnd,bmd->bnm", self.f_t(tasks), self.f_a(robots)) * self.scale
         return masked_logits(score, allocation_mask(robot_mask, task_mask))
@@ -60,8 +61,9 @@ class AllocationCritic(nn.Module):
         return torch.einsum("bnd,bmd->bnm", e_p, e_o) * self.scale, e_p, e_o
 
 
-def robot_context(e_p: torch.Tensor, e_o: torch.Tensor, *, action: torch.Tensor | None = None,
-                  probs: torch.Tensor | None = None) -> torch.Tensor:
+def robot_context(
+    e_p: torch.Tensor, e_o: torch.Tensor, *, action: torch.Tensor | None = None, probs: torch.Tensor | None = None
+) -> torch.Tensor:
     """SATM tokens that carry the robot each task went to (``mixer_robot_tokens``): the task's
     embedding plus its robot's, ``E^p_j + E^o_{k_j}`` for the taken ``action [B, N]``, or the
     π-expected robot ``E^p_j + Σ_i π(i|j) E^o_i`` for ``probs [B, N, M]``."""
@@ -146,8 +148,9 @@ def greedy_decode(probs: torch.Tensor, demand: torch.Tensor, capacity: torch.Ten
 DECODES = ("argmax", "sample", "pack")
 
 
-def pack_sample(probs: torch.Tensor, demand: torch.Tensor, capacity: torch.Tensor,
-                generator: torch.Generator | None = None) -> torch.Tensor:
+def pack_sample(
+    probs: torch.Tensor, demand: torch.Tensor, capacity: torch.Tensor, generator: torch.Generator | None = None
+) -> torch.Tensor:
     """The stochastic form of :func:`greedy_decode`: tasks in the same order (decreasing top
     probability), each drawn from π restricted to the robots whose pool still has room for it
     (renormalised; from all of π when it fits none). ``probs [n, M]`` -> ``[n]``; the uniform
@@ -171,8 +174,15 @@ def pack_sample(probs: torch.Tensor, demand: torch.Tensor, capacity: torch.Tenso
     return torch.as_tensor(out)
 
 
-def decode(probs: torch.Tensor, mode: str, *, demand: torch.Tensor, capacity: torch.Tensor, sample: bool,
-           generator: torch.Generator | None = None) -> torch.Tensor:
+def decode(
+    probs: torch.Tensor,
+    mode: str,
+    *,
+    demand: torch.Tensor,
+    capacity: torch.Tensor,
+    sample: bool,
+    generator: torch.Generator | None = None,
+) -> torch.Tensor:
     """One assignment ``[n]`` from π ``probs [n, M]`` (one decision) under ``mode`` (one of
     :data:`DECODES`). ``sample`` False is the greedy-inference decode, True a draw (training,
     best-of-N candidates); ``demand [n, K]`` and ``capacity [M, K]`` are read by "pack" only."""

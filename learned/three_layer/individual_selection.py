@@ -50,7 +50,7 @@ def key_dim(k: int, distance: bool) -> int:
 def legs(s: SelectionState) -> torch.Tensor:
     """``[B, P]`` map-normalised distance from each robot's current position to its pool tasks."""
     k = s.remaining.shape[-1]
-    return torch.linalg.vector_norm(s.pool[..., k + 1:k + 3] - s.position[:, None, :], dim=-1)
+    return torch.linalg.vector_norm(s.pool[..., k + 1 : k + 3] - s.position[:, None, :], dim=-1)
 
 
 def key_inputs(s: SelectionState) -> torch.Tensor:
@@ -58,9 +58,9 @@ def key_inputs(s: SelectionState) -> torch.Tensor:
     current position and its cost (relative features, so they change after every pick)."""
     k = s.remaining.shape[-1]
     if s.position is None:
-        return s.pool[..., :k + 1]
+        return s.pool[..., : k + 1]
     leg = legs(s)
-    return torch.cat([s.pool[..., :k + 1], leg.unsqueeze(-1), (leg * s.dist_weight[:, None]).unsqueeze(-1)], -1)
+    return torch.cat([s.pool[..., : k + 1], leg.unsqueeze(-1), (leg * s.dist_weight[:, None]).unsqueeze(-1)], -1)
 
 
 def state_vector(s: SelectionState) -> torch.Tensor:
@@ -99,12 +99,18 @@ def step(s: SelectionState, action: torch.Tensor) -> tuple[SelectionState, torch
     position = s.position
     if position is not None:
         reward = reward - pickf * s.dist_weight * legs(s)[rows, slot]
-        position = torch.where(pick[:, None], task[:, k + 1:k + 3], position)
+        position = torch.where(pick[:, None], task[:, k + 1 : k + 3], position)
     available = s.available.clone()
     available[rows[pick], slot[pick]] = False
-    nxt = SelectionState(remaining=s.remaining - pickf[:, None] * task[:, :k], cost=s.cost,
-                         active=s.active | pick, pool=s.pool, available=available,
-                         position=position, dist_weight=s.dist_weight)
+    nxt = SelectionState(
+        remaining=s.remaining - pickf[:, None] * task[:, :k],
+        cost=s.cost,
+        active=s.active | pick,
+        pool=s.pool,
+        available=available,
+        position=position,
+        dist_weight=s.dist_weight,
+    )
     done = ~pick | ~fitting(nxt).any(-1)
     return nxt, reward, done
 
@@ -160,9 +166,15 @@ class SelectionCritic(nn.Module):
         return torch.cat([q, self.stop(u)], -1)
 
 
-def run_selection(actor: SelectionActor, s: SelectionState, *, greedy: bool, allow_stop: bool,
-                  generator: torch.Generator | None = None, record: bool = False
-                  ) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor] | None]:
+def run_selection(
+    actor: SelectionActor,
+    s: SelectionState,
+    *,
+    greedy: bool,
+    allow_stop: bool,
+    generator: torch.Generator | None = None,
+    record: bool = False,
+) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor] | None]:
     """Run every robot's selection to the end (robots are independent: pools are disjoint),
     all rows of ``s`` in one batch per step.
 
@@ -190,13 +202,23 @@ def run_selection(actor: SelectionActor, s: SelectionState, *, greedy: bool, all
         if record:
             rows = torch.nonzero(running).flatten()
             a = action[rows]
-            part = {"row": rows, "remaining": s.remaining[rows], "cost": s.cost[rows], "active": s.active[rows],
-                    "available": s.available[rows], "action": torch.where(a < p, a, torch.full_like(a, -1)),
-                    "reward": reward[rows], "next_remaining": nxt.remaining[rows], "next_active": nxt.active[rows],
-                    "next_available": nxt.available[rows], "done": done[rows].float()}
+            part = {
+                "row": rows,
+                "remaining": s.remaining[rows],
+                "cost": s.cost[rows],
+                "active": s.active[rows],
+                "available": s.available[rows],
+                "action": torch.where(a < p, a, torch.full_like(a, -1)),
+                "reward": reward[rows],
+                "next_remaining": nxt.remaining[rows],
+                "next_active": nxt.active[rows],
+                "next_available": nxt.available[rows],
+                "done": done[rows].float(),
+            }
             if spatial:
-                part.update(position=s.position[rows], next_position=nxt.position[rows],
-                            dist_weight=s.dist_weight[rows])
+                part.update(
+                    position=s.position[rows], next_position=nxt.position[rows], dist_weight=s.dist_weight[rows]
+                )
             parts.append(part)
         running = running & ~done
         s = nxt
@@ -204,7 +226,7 @@ def run_selection(actor: SelectionActor, s: SelectionState, *, greedy: bool, all
     run_t = torch.stack(runs) if runs else torch.zeros(0, b, dtype=torch.bool)
     trans = None
     if record:
-        trans = ({k: torch.cat([q[k] for q in parts]) for k in parts[0]} if parts else {})
+        trans = {k: torch.cat([q[k] for q in parts]) for k in parts[0]} if parts else {}
     return act_t, run_t, trans
 
 
@@ -217,14 +239,21 @@ def picks_of(actions: torch.Tensor, running: torch.Tensor, p: int) -> list[list[
     return out
 
 
-def rollout(actor: SelectionActor, s: SelectionState, *, greedy: bool, allow_stop: bool,
-            generator: torch.Generator | None = None, record: bool = False
-            ) -> tuple[list[list[int]], list[dict[str, torch.Tensor]]]:
+def rollout(
+    actor: SelectionActor,
+    s: SelectionState,
+    *,
+    greedy: bool,
+    allow_stop: bool,
+    generator: torch.Generator | None = None,
+    record: bool = False,
+) -> tuple[list[list[int]], list[dict[str, torch.Tensor]]]:
     """:func:`run_selection` as lists: the picked pool slots per robot in pick order, and (if
     ``record``) one transition dict per step of every still-selecting robot (with its pool)."""
     p = s.available.shape[1]
-    actions, running, trans = run_selection(actor, s, greedy=greedy, allow_stop=allow_stop,
-                                            generator=generator, record=record)
+    actions, running, trans = run_selection(
+        actor, s, greedy=greedy, allow_stop=allow_stop, generator=generator, record=record
+    )
     transitions: list[dict[str, torch.Tensor]] = []
     if trans:
         rows = trans.pop("row")

@@ -15,8 +15,13 @@ from typing import Any, ClassVar
 from mrta_opt.errors import InputError
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.registry import missing_requirement
-from learned.kit.solver import (LEARNED_EXTRA, REQUIRES, PolicySolver, cached_loader,  # noqa: F401 (old paths)
-                                simulator_policy)
+from learned.kit.solver import (  # noqa: F401 (old paths)
+    LEARNED_EXTRA,
+    REQUIRES,
+    PolicySolver,
+    cached_loader,
+    simulator_policy,
+)
 
 CHECKPOINTS = Path(__file__).resolve().parents[1] / "checkpoints"  # learned/checkpoints
 DEFAULT_CHECKPOINT = CHECKPOINTS / "paper-static.pt"
@@ -54,8 +59,11 @@ class ThreeLayerParams:
     def __post_init__(self) -> None:
         if self.mode not in ("greedy", "sample"):
             raise InputError("params.mode", f"expected 'greedy' or 'sample', got {self.mode!r}")
-        if isinstance(self.n_samples, bool) or not isinstance(self.n_samples, int) \
-                or not 1 <= self.n_samples <= MAX_SAMPLES:
+        if (
+            isinstance(self.n_samples, bool)
+            or not isinstance(self.n_samples, int)
+            or not 1 <= self.n_samples <= MAX_SAMPLES
+        ):
             raise InputError("params.n_samples", f"expected an integer in [1, {MAX_SAMPLES}], got {self.n_samples!r}")
         if self.sequencer not in ("auto", "pointer", "insertion", "none"):
             raise InputError("params.sequencer", f"expected auto, pointer, insertion or none, got {self.sequencer!r}")
@@ -68,9 +76,12 @@ def load_policy(path: str | Path = DEFAULT_CHECKPOINT, *, sequencer: str = "auto
     _require_torch("three-layer")
     p = Path(path) if str(path) else DEFAULT_CHECKPOINT
     if not p.is_file():
-        raise InputError("checkpoint", f"{p} not found; train one with `mrta train --config "
-                                       f"learned/configs/three_layer/paper-static.toml --out runs/NAME` and copy its "
-                                       f"checkpoint.pt there (or pass params.checkpoint)")
+        raise InputError(
+            "checkpoint",
+            f"{p} not found; train one with `mrta train --config "
+            f"learned/configs/three_layer/paper-static.toml --out runs/NAME` and copy its "
+            f"checkpoint.pt there (or pass params.checkpoint)",
+        )
     return _load(p, sequencer, decode)
 
 
@@ -82,12 +93,18 @@ def _build(path: str, sequencer: str, decode: str = "auto"):
     from mrta_opt.generate import generate
 
     cfg, nets, _ = checkpoint.load(path)
-    policy = ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=cfg.use_position,
-                              allow_stop=cfg.allow_stop,
-                              sequencer=default_sequencer(cfg.sequencer if sequencer == "auto" else sequencer),
-                              selection_distance=cfg.selection_distance,
-                              global_decode=cfg.global_decode if decode == "auto" else decode,
-                              dynamic_scale=cfg.dynamic_scale, global_layer=cfg.global_layer)
+    policy = ThreeLayerPolicy(
+        nets["actor"],
+        nets["selector"],
+        k=cfg.k,
+        use_position=cfg.use_position,
+        allow_stop=cfg.allow_stop,
+        sequencer=default_sequencer(cfg.sequencer if sequencer == "auto" else sequencer),
+        selection_distance=cfg.selection_distance,
+        global_decode=cfg.global_decode if decode == "auto" else decode,
+        dynamic_scale=cfg.dynamic_scale,
+        global_layer=cfg.global_layer,
+    )
     # Warm-up: torch's first forward through each module costs ~0.5 s (lazy kernel set-up);
     # pay it here, with the load, so the first solve is timed like every later one.
     policy.plan(generate("uniform", n=8, m=3, k=cfg.k, seed=0))
@@ -160,13 +177,16 @@ class ThreeLayerDistanceSolver(ThreeLayerSolver):
     reported under its own name next to ``three-layer``."""
 
     name: ClassVar[str] = "three-layer-distance"
-    description: ClassVar[str] = ("three-layer RL policy, variant: positions in the global layer, "
-                                  "distance-aware selection (not the paper's setting)")
+    description: ClassVar[str] = (
+        "three-layer RL policy, variant: positions in the global layer, "
+        "distance-aware selection (not the paper's setting)"
+    )
     default_checkpoint: ClassVar[Path] = DISTANCE_CHECKPOINT
     train_config: ClassVar[str | None] = "paper-static-distance"
 
 
 #: Simulator policy ``three-layer-distance``: :data:`dynamic_policy` with the
 #: ``paper-dynamic-distance`` checkpoint (learned/configs/three_layer/paper-dynamic-distance.toml).
-dynamic_distance_policy = simulator_policy(ThreeLayerDistanceSolver, lambda: DYNAMIC_DISTANCE_CHECKPOINT,
-                                           "paper-dynamic-distance")
+dynamic_distance_policy = simulator_policy(
+    ThreeLayerDistanceSolver, lambda: DYNAMIC_DISTANCE_CHECKPOINT, "paper-dynamic-distance"
+)

@@ -73,14 +73,21 @@ class Space:
 
     @classmethod
     def of(cls, robot_xy: np.ndarray, task_xy: np.ndarray, distance_cost: float, scale: Scale) -> Space:
-        return cls(torch.as_tensor(np.asarray(robot_xy, float).reshape(-1, 2) / scale.size, dtype=torch.float32),
-                   torch.as_tensor(np.asarray(task_xy, float).reshape(-1, 2) / scale.size, dtype=torch.float32),
-                   float(distance_cost) * scale.size / scale.value)
+        return cls(
+            torch.as_tensor(np.asarray(robot_xy, float).reshape(-1, 2) / scale.size, dtype=torch.float32),
+            torch.as_tensor(np.asarray(task_xy, float).reshape(-1, 2) / scale.size, dtype=torch.float32),
+            float(distance_cost) * scale.size / scale.value,
+        )
 
 
-def selection_state(robots: torch.Tensor, tasks: torch.Tensor, pools: Sequence[Sequence[int]],
-                    k: int, space: Space | None = None, robot_rows: Sequence[int] | None = None
-                    ) -> SelectionState:
+def selection_state(
+    robots: torch.Tensor,
+    tasks: torch.Tensor,
+    pools: Sequence[Sequence[int]],
+    k: int,
+    space: Space | None = None,
+    robot_rows: Sequence[int] | None = None,
+) -> SelectionState:
     """One row per pool: ``robots [R, Fr]`` (row r's robot), ``tasks [n, Ft]`` -> state with
     ``pool [R, P, K + 1]`` (demand and reward columns: selection matches on attributes).
 
@@ -96,18 +103,24 @@ def selection_state(robots: torch.Tensor, tasks: torch.Tensor, pools: Sequence[S
     available = torch.zeros(r, p, dtype=torch.bool)
     for row, idx in enumerate(pools):
         if idx:
-            pool[row, :len(idx), :k + 1] = tasks[list(idx), :k + 1]
+            pool[row, : len(idx), : k + 1] = tasks[list(idx), : k + 1]
             if space is not None:
-                pool[row, :len(idx), k + 1:] = space.task_xy[list(idx)]
-            available[row, :len(idx)] = True
+                pool[row, : len(idx), k + 1 :] = space.task_xy[list(idx)]
+            available[row, : len(idx)] = True
     position = weight = None
     if space is not None:
         rows = list(range(r)) if robot_rows is None else list(robot_rows)
         position = space.robot_xy[rows].clone()
         weight = torch.full((r,), space.dist_weight)
-    return SelectionState(remaining=robots[:, :k].clone(), cost=robots[:, k].clone(),
-                          active=robots[:, k + 1] > 0.5, pool=pool, available=available,
-                          position=position, dist_weight=weight)
+    return SelectionState(
+        remaining=robots[:, :k].clone(),
+        cost=robots[:, k].clone(),
+        active=robots[:, k + 1] > 0.5,
+        pool=pool,
+        available=available,
+        position=position,
+        dist_weight=weight,
+    )
 
 
 @dataclass
@@ -122,10 +135,23 @@ class Plan:
 class ThreeLayerPolicy:
     """Inference wrapper around the trained actors and a :class:`Sequencer`."""
 
-    def __init__(self, actor: AllocationActor, selector: SelectionActor, *, k: int, use_position: bool,
-                 allow_stop: bool, sequencer: Sequencer | None = None, name: str = "three-layer",
-                 threads: int | None = 1, selection_distance: bool = False, global_decode: str = "argmax",
-                 dynamic_scale: str = "episode", global_layer: bool = True, round_samples: int = 0):
+    def __init__(
+        self,
+        actor: AllocationActor,
+        selector: SelectionActor,
+        *,
+        k: int,
+        use_position: bool,
+        allow_stop: bool,
+        sequencer: Sequencer | None = None,
+        name: str = "three-layer",
+        threads: int | None = 1,
+        selection_distance: bool = False,
+        global_decode: str = "argmax",
+        dynamic_scale: str = "episode",
+        global_layer: bool = True,
+        round_samples: int = 0,
+    ):
         self.actor = actor.eval()
         self.selector = selector.eval()
         self.k = int(k)
@@ -152,8 +178,16 @@ class ThreeLayerPolicy:
 
     # ------------------------------------------------------------ two upper layers
     @torch.inference_mode()
-    def select(self, robots: np.ndarray, tasks: np.ndarray, *, mode: str = "greedy", n_samples: int = 16,
-               generator: torch.Generator | None = None, space: Space | None = None) -> list[list[list[int]]]:
+    def select(
+        self,
+        robots: np.ndarray,
+        tasks: np.ndarray,
+        *,
+        mode: str = "greedy",
+        n_samples: int = 16,
+        generator: torch.Generator | None = None,
+        space: Space | None = None,
+    ) -> list[list[list[int]]]:
         """Candidates, each a per-robot list of selected task indices, from the one three-layer
         forward (:func:`learned.three_layer.acting.forward` on this one decision). Greedy: one
         candidate (the Global layer's decode of π, ``global_decode``: argmax per task, one draw,
@@ -173,22 +207,33 @@ class ThreeLayerPolicy:
         m, n = len(rb), len(tb)
         if n == 0 or m == 0:
             return [[[] for _ in range(m)]]
-        acted = forward(self.actor, self.selector, single(rb, tb, space), k=self.k, allow_stop=self.allow_stop,
-                        global_layer=self.global_layer, global_decode=self.global_decode,
-                        decode="best_of" if mode == "sample" else "greedy", samples=n_samples, generator=generator)
+        acted = forward(
+            self.actor,
+            self.selector,
+            single(rb, tb, space),
+            k=self.k,
+            allow_stop=self.allow_stop,
+            global_layer=self.global_layer,
+            global_decode=self.global_decode,
+            decode="best_of" if mode == "sample" else "greedy",
+            samples=n_samples,
+            generator=generator,
+        )
         return acted.candidates(0)
 
     # ---------------------------------------------------------------- sequence layer
-    def order(self, start: np.ndarray, task_xy: np.ndarray, tasks: list[int], mode: str,
-              rounding: str = "none") -> list[int]:
+    def order(
+        self, start: np.ndarray, task_xy: np.ndarray, tasks: list[int], mode: str, rounding: str = "none"
+    ) -> list[int]:
         if len(tasks) <= 1:
             return list(tasks)
         kw = {"rounding": rounding} if getattr(self.sequencer, "uses_rounding", False) else {}
         o = self.sequencer.order(start, task_xy[tasks], mode=mode, **kw)
         return [tasks[x] for x in o]
 
-    def order_all(self, starts: np.ndarray, task_xy: np.ndarray, selected: list[list[int]],
-                  rounding: str = "none") -> list[list[int]]:
+    def order_all(
+        self, starts: np.ndarray, task_xy: np.ndarray, selected: list[list[int]], rounding: str = "none"
+    ) -> list[list[int]]:
         """Every robot's route. A sequencer may offer ``order_many(starts [R, 2], [task_xy_r])``
         (one batched call, e.g. a pointer network decoding all robots at once); otherwise
         one ``order`` call per robot with two or more tasks (legs rounded by ``rounding``
@@ -205,8 +250,9 @@ class ThreeLayerPolicy:
             routes[i] = self.order(starts[i], task_xy, selected[i], "greedy", rounding)
         return routes
 
-    def plan(self, inst: Instance, *, mode: str = "greedy", n_samples: int = 16, seed: int = 0,
-             deadline: float | None = None) -> Plan:
+    def plan(
+        self, inst: Instance, *, mode: str = "greedy", n_samples: int = 16, seed: int = 0, deadline: float | None = None
+    ) -> Plan:
         """Routes for a static instance; best-of-N by the evaluator's eq. 4 when sampling.
         Past ``deadline`` (a ``time.perf_counter()`` value) no further batch of samples is
         drawn and no further candidate ordered: the best so far is returned (the greedy
@@ -214,8 +260,7 @@ class ThreeLayerPolicy:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}")
         robots, tasks, scale = instance_features(inst, self.use_position)
-        space = (Space.of(inst.robot_pos, inst.task_pos, inst.distance_cost, scale)
-                 if self.selection_distance else None)
+        space = Space.of(inst.robot_pos, inst.task_pos, inst.distance_cost, scale) if self.selection_distance else None
         gen = torch.Generator().manual_seed(int(seed))
         best: Plan | None = None
         late = lambda: deadline is not None and time.perf_counter() > deadline  # noqa: E731
@@ -223,8 +268,7 @@ class ThreeLayerPolicy:
             drawn = 0
             while best is None or (mode == "sample" and drawn < n_samples and not late()):
                 batch = min(SAMPLE_BATCH, n_samples - drawn) if mode == "sample" else 0
-                candidates = self.select(robots, tasks, mode=mode, n_samples=batch, generator=gen,
-                                         space=space)
+                candidates = self.select(robots, tasks, mode=mode, n_samples=batch, generator=gen, space=space)
                 if best is not None:
                     candidates = candidates[1:]  # each batch repeats the greedy candidate
                 drawn += batch
@@ -275,8 +319,9 @@ class ThreeLayerPolicy:
                 routes = self.order_all(starts, txy, selected, snapshot.distance_rounding)
             else:  # best of the greedy candidate (first: it wins ties) and round_samples draws
                 best = None
-                for selected in self.select(rf, tf, mode="sample", n_samples=self.round_samples, space=space,
-                                            generator=gen):
+                for selected in self.select(
+                    rf, tf, mode="sample", n_samples=self.round_samples, space=space, generator=gen
+                ):
                     cand = self.order_all(starts, txy, selected, snapshot.distance_rounding)
                     v = round_value(snapshot, cand)
                     if best is None or v > best[0] + 1e-9:
@@ -302,8 +347,11 @@ def round_value(snapshot: Snapshot, routes: Sequence[Sequence[int]]) -> float:
         length = sum(snapshot.leg(a, b) for a, b in zip(pts[:-1], pts[1:]))
         if snapshot.return_to_start:  # the way home is charged either way: count only the change
             length += snapshot.leg(pts[-1], robot.start) - snapshot.leg(robot.position, robot.start)
-        total += (sum(snapshot.tasks[j].reward for j in route) - (0.0 if robot.deployed else robot.activation_cost)
-                  - snapshot.distance_cost * length)
+        total += (
+            sum(snapshot.tasks[j].reward for j in route)
+            - (0.0 if robot.deployed else robot.activation_cost)
+            - snapshot.distance_cost * length
+        )
     return total
 
 
@@ -322,12 +370,17 @@ def snapshot_scale(snapshot: Snapshot) -> Scale:
 def snapshot_space(snapshot: Snapshot, scale: Scale | None = None) -> Space:
     """Positions of a dynamic round for the distance-aware selection (robots where they are
     now); ``scale`` None: this round's :func:`snapshot_scale`."""
-    return Space.of(np.array([r.position for r in snapshot.robots], float), snapshot.task_positions(),
-                    snapshot.distance_cost, scale or snapshot_scale(snapshot))
+    return Space.of(
+        np.array([r.position for r in snapshot.robots], float),
+        snapshot.task_positions(),
+        snapshot.distance_cost,
+        scale or snapshot_scale(snapshot),
+    )
 
 
-def snapshot_features(snapshot: Snapshot, use_position: bool, scale: Scale | None = None
-                      ) -> tuple[np.ndarray, np.ndarray]:
+def snapshot_features(
+    snapshot: Snapshot, use_position: bool, scale: Scale | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Features of a dynamic round: robots = allocable robots (remaining resources; a deployed
     robot's activation cost is sunk), tasks = open tasks. Normalised by ``scale`` (None: this
     round's :func:`snapshot_scale`)."""
@@ -336,9 +389,15 @@ def snapshot_features(snapshot: Snapshot, use_position: bool, scale: Scale | Non
     rew = np.array([t.reward for t in tv], float)
     act = np.array([r.activation_cost for r in rv], float)
     scale = scale or snapshot_scale(snapshot)
-    robots = robot_features(np.array([r.remaining for r in rv], float).reshape(-1, k), act,
-                            np.array([r.deployed for r in rv], float),
-                            np.array([r.position for r in rv], float).reshape(-1, 2), scale, use_position)
-    tasks = task_features(np.array([t.demand for t in tv], float).reshape(-1, k), rew,
-                          snapshot.task_positions(), scale, use_position)
+    robots = robot_features(
+        np.array([r.remaining for r in rv], float).reshape(-1, k),
+        act,
+        np.array([r.deployed for r in rv], float),
+        np.array([r.position for r in rv], float).reshape(-1, 2),
+        scale,
+        use_position,
+    )
+    tasks = task_features(
+        np.array([t.demand for t in tv], float).reshape(-1, k), rew, snapshot.task_positions(), scale, use_position
+    )
     return robots, tasks

@@ -23,17 +23,30 @@ from __future__ import annotations
 
 import torch
 
-from learned.three_layer.global_allocation import (SATM, AllocationActor, AllocationCritic, allocation_mask,
-                                                   robot_context)
-from learned.three_layer.individual_selection import (SelectionActor, SelectionCritic, SelectionState,
-                                                      selection_mask)
+from learned.three_layer.global_allocation import (
+    SATM,
+    AllocationActor,
+    AllocationCritic,
+    allocation_mask,
+    robot_context,
+)
+from learned.three_layer.individual_selection import SelectionActor, SelectionCritic, SelectionState, selection_mask
 from learned.kit.replay import Batch, TensorBuffer, collate, soft_update  # noqa: F401 (learned.three_layer.sac.*: old paths)
 from learned.kit.nets import entropy
 
 
 # --------------------------------------------------------------------------- replay
-def global_soft_value(actor: AllocationActor, critic: AllocationCritic, mixer: SATM, robots, tasks,
-                      robot_mask, task_mask, alpha: float, robot_tokens: bool = False) -> torch.Tensor:
+def global_soft_value(
+    actor: AllocationActor,
+    critic: AllocationCritic,
+    mixer: SATM,
+    robots,
+    tasks,
+    robot_mask,
+    task_mask,
+    alpha: float,
+    robot_tokens: bool = False,
+) -> torch.Tensor:
     """SATM(Σ_a π(a|s)·(Q(s, a) − α log π(a|s))) ``[B]`` (the soft state value); with
     ``robot_tokens`` SATM's tokens carry each task's most probable robot under π (a one-hot
     token, like the taken actions the mixer is trained on; :func:`robot_context`)."""
@@ -48,9 +61,17 @@ def global_soft_value(actor: AllocationActor, critic: AllocationCritic, mixer: S
     return mixer(v, ctx, task_mask)
 
 
-def global_critic_loss(critic: AllocationCritic, mixer: SATM, batch: Batch, *, gamma: float = 0.98,
-                       alpha: float = 0.05, targets: tuple[AllocationActor, AllocationCritic, SATM] | None = None,
-                       diag: dict[str, float] | None = None, robot_tokens: bool = False) -> torch.Tensor:
+def global_critic_loss(
+    critic: AllocationCritic,
+    mixer: SATM,
+    batch: Batch,
+    *,
+    gamma: float = 0.98,
+    alpha: float = 0.05,
+    targets: tuple[AllocationActor, AllocationCritic, SATM] | None = None,
+    diag: dict[str, float] | None = None,
+    robot_tokens: bool = False,
+) -> torch.Tensor:
     """Eq. 10. ``targets`` = (actor, target critic, target mixer) switches on "td" mode.
     ``diag`` (a dict) receives the critic's R² on the batch (:mod:`learned.kit.diagnostics`).
     ``robot_tokens``: SATM's tokens carry the robot each task went to (:func:`robot_context`)."""
@@ -63,8 +84,17 @@ def global_critic_loss(critic: AllocationCritic, mixer: SATM, batch: Batch, *, g
     if targets is not None:
         actor, t_critic, t_mixer = targets
         with torch.no_grad():
-            v = global_soft_value(actor, t_critic, t_mixer, batch["next_robots"], batch["next_tasks"],
-                                  batch["next_robot_mask"], batch["next_task_mask"], alpha, robot_tokens)
+            v = global_soft_value(
+                actor,
+                t_critic,
+                t_mixer,
+                batch["next_robots"],
+                batch["next_tasks"],
+                batch["next_robot_mask"],
+                batch["next_task_mask"],
+                alpha,
+                robot_tokens,
+            )
             # a next state with no open task or no allocable robot has value 0
             live = batch["next_task_mask"].any(-1) & batch["next_robot_mask"].any(-1)
             y = y + gamma * (1.0 - batch["done"]) * torch.where(live, v, torch.zeros_like(v))
@@ -81,8 +111,15 @@ def _r2(diag: dict[str, float], y: torch.Tensor, pred: torch.Tensor) -> None:
         diag[R2] = r2
 
 
-def global_actor_loss(actor: AllocationActor, critic: AllocationCritic, mixer: SATM, batch: Batch, *,
-                      alpha: float, robot_tokens: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+def global_actor_loss(
+    actor: AllocationActor,
+    critic: AllocationCritic,
+    mixer: SATM,
+    batch: Batch,
+    *,
+    alpha: float,
+    robot_tokens: bool = False,
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Eq. 9 -> (loss, mean entropy per task). Critic values are held fixed; gradients
     reach the actor through π (and SATM's input), never the critic's parameters. With
     ``robot_tokens`` SATM's weights see the robot each task went to in the replayed
@@ -104,10 +141,18 @@ def global_actor_loss(actor: AllocationActor, critic: AllocationCritic, mixer: S
 # --------------------------------------------------------------- selection layer
 def _states(batch: Batch) -> tuple[SelectionState, SelectionState]:
     w = batch.get("dist_weight")  # distance-aware variant only
-    now = SelectionState(batch["remaining"], batch["cost"], batch["active"], batch["pool"], batch["available"],
-                         batch.get("position"), w)
-    nxt = SelectionState(batch["next_remaining"], batch["cost"], batch["next_active"], batch["pool"],
-                         batch["next_available"], batch.get("next_position"), w)
+    now = SelectionState(
+        batch["remaining"], batch["cost"], batch["active"], batch["pool"], batch["available"], batch.get("position"), w
+    )
+    nxt = SelectionState(
+        batch["next_remaining"],
+        batch["cost"],
+        batch["next_active"],
+        batch["pool"],
+        batch["next_available"],
+        batch.get("next_position"),
+        w,
+    )
     return now, nxt
 
 
@@ -117,8 +162,16 @@ def _actions(batch: Batch) -> torch.Tensor:
     return torch.where(a < 0, torch.full_like(a, p), a)  # -1 (stop) -> column P
 
 
-def selection_critic_loss(critic: SelectionCritic, target: SelectionCritic, actor: SelectionActor,
-                          batch: Batch, *, gamma: float, alpha: float, allow_stop: bool) -> torch.Tensor:
+def selection_critic_loss(
+    critic: SelectionCritic,
+    target: SelectionCritic,
+    actor: SelectionActor,
+    batch: Batch,
+    *,
+    gamma: float,
+    alpha: float,
+    allow_stop: bool,
+) -> torch.Tensor:
     s, s2 = _states(batch)
     q = critic(s).gather(-1, _actions(batch).unsqueeze(-1)).squeeze(-1)
     with torch.no_grad():
@@ -129,8 +182,9 @@ def selection_critic_loss(critic: SelectionCritic, target: SelectionCritic, acto
     return 0.5 * ((q - y) ** 2).mean()
 
 
-def selection_actor_loss(actor: SelectionActor, critic: SelectionCritic, batch: Batch, *, alpha: float,
-                         allow_stop: bool) -> tuple[torch.Tensor, torch.Tensor]:
+def selection_actor_loss(
+    actor: SelectionActor, critic: SelectionCritic, batch: Batch, *, alpha: float, allow_stop: bool
+) -> tuple[torch.Tensor, torch.Tensor]:
     s, _ = _states(batch)
     mask = selection_mask(s, allow_stop)
     logp = torch.log_softmax(actor(s, allow_stop), -1)
@@ -141,8 +195,9 @@ def selection_actor_loss(actor: SelectionActor, critic: SelectionCritic, batch: 
     return loss, entropy(logp, mask).mean()
 
 
-def temperature_loss(log_alpha: torch.Tensor, entropy_per_task: torch.Tensor, batch: Batch, target: float
-                     ) -> torch.Tensor:
+def temperature_loss(
+    log_alpha: torch.Tensor, entropy_per_task: torch.Tensor, batch: Batch, target: float
+) -> torch.Tensor:
     """J(α) = α·(H − H̄) with H the batch's mean per-task entropy of π (held fixed) and H̄ =
     ``target`` × the mean over real tasks of log M (M: the decision's allocable robots): α
     grows while π is below the target entropy and shrinks above it."""

@@ -40,8 +40,16 @@ class Turns:
     pool_size: torch.Tensor
 
 
-def select_sequentially(selector: SelectionActor, st, k: int, *, greedy: bool, allow_stop: bool,
-                        generator: torch.Generator | None = None, record: bool = False) -> Turns:
+def select_sequentially(
+    selector: SelectionActor,
+    st,
+    k: int,
+    *,
+    greedy: bool,
+    allow_stop: bool,
+    generator: torch.Generator | None = None,
+    record: bool = False,
+) -> Turns:
     """Turns of every robot over its decision's shared pool. ``st`` holds ``robots [E, M, Fr]``,
     ``tasks [E, N, Ft]``, ``task_mask [E, N]``, ``m [E]`` and, for a distance-aware selection
     layer, ``robot_xy [E, M, 2]``, ``task_xy [E, N, 2]``, ``dist_weight [E]`` (else None)
@@ -65,17 +73,23 @@ def select_sequentially(selector: SelectionActor, st, k: int, *, greedy: bool, a
         # pool slots: the free tasks in task order, then padding
         order = torch.argsort((~free[rows]).to(torch.int8), dim=1, stable=True)[:, :p]
         real = torch.arange(p)[None] < size[:, None]
-        pool = st.tasks[rows[:, None], order, :k + 1]
+        pool = st.tasks[rows[:, None], order, : k + 1]
         if spatial:
             pool = torch.cat([pool, st.task_xy[rows[:, None], order]], -1)
         pool = pool * real.unsqueeze(-1)
         robot = st.robots[rows, i]
-        state = SelectionState(remaining=robot[:, :k].clone(), cost=robot[:, k].clone(), active=robot[:, k + 1] > 0.5,
-                               pool=pool, available=real,
-                               position=st.robot_xy[rows, i].clone() if spatial else None,
-                               dist_weight=st.dist_weight[rows] if spatial else None)
-        actions, running, trans = run_selection(selector, state, greedy=greedy, allow_stop=allow_stop,
-                                                generator=generator, record=record)
+        state = SelectionState(
+            remaining=robot[:, :k].clone(),
+            cost=robot[:, k].clone(),
+            active=robot[:, k + 1] > 0.5,
+            pool=pool,
+            available=real,
+            position=st.robot_xy[rows, i].clone() if spatial else None,
+            dist_weight=st.dist_weight[rows] if spatial else None,
+        )
+        actions, running, trans = run_selection(
+            selector, state, greedy=greedy, allow_stop=allow_stop, generator=generator, record=record
+        )
         slot = rows * m_max + i
         pool_all[slot, :p] = pool
         size_all[slot] = size

@@ -27,8 +27,7 @@ POINTER_CHECKPOINT = Path(__file__).resolve().parents[1] / "checkpoints" / "sequ
 
 @runtime_checkable
 class Sequencer(Protocol):
-    def order(self, start_xy: np.ndarray, task_xy: np.ndarray, mode: str = "greedy",
-              n_samples: int = 16) -> list[int]:
+    def order(self, start_xy: np.ndarray, task_xy: np.ndarray, mode: str = "greedy", n_samples: int = 16) -> list[int]:
         """``start_xy [2]``, ``task_xy [p, 2]`` -> a permutation of ``range(p)``.
 
         A sequencer that measures legs may take ``rounding=`` (the instance's
@@ -47,8 +46,14 @@ class InsertionSequencer:
     name = "insertion"
     uses_rounding = True
 
-    def order(self, start_xy: np.ndarray, task_xy: np.ndarray, mode: str = "greedy",
-              n_samples: int = 16, rounding: str = "none") -> list[int]:
+    def order(
+        self,
+        start_xy: np.ndarray,
+        task_xy: np.ndarray,
+        mode: str = "greedy",
+        n_samples: int = 16,
+        rounding: str = "none",
+    ) -> list[int]:
         d, start, end = point_path(task_xy, start_xy, None, rounding)
         return two_opt(d, start, end, cheapest_order(d, start, end, range(start)))  # tasks: 0..start-1
 
@@ -60,8 +65,7 @@ class PickOrderSequencer:
     name = "none"
     uses_rounding = False
 
-    def order(self, start_xy: np.ndarray, task_xy: np.ndarray, mode: str = "greedy",
-              n_samples: int = 16) -> list[int]:
+    def order(self, start_xy: np.ndarray, task_xy: np.ndarray, mode: str = "greedy", n_samples: int = 16) -> list[int]:
         return list(range(len(task_xy)))
 
 

@@ -38,9 +38,11 @@ def _check_two_stage(path: str, config: str) -> str | None:
     wrong = [f"{k} = {cfg.get(k)!r}" for k, v in TWO_STAGE.items() if cfg.get(k) != v]
     if not wrong:
         return None
-    return (f"{path} is not a two-stage checkpoint (its config has {', '.join(wrong)}; a two-stage one has "
-            f"{', '.join(f'{k} = {v!r}' for k, v in TWO_STAGE.items())}: train it with `mrta train --config "
-            f"{config_hint(config)}`)")
+    return (
+        f"{path} is not a two-stage checkpoint (its config has {', '.join(wrong)}; a two-stage one has "
+        f"{', '.join(f'{k} = {v!r}' for k, v in TWO_STAGE.items())}: train it with `mrta train --config "
+        f"{config_hint(config)}`)"
+    )
 
 
 _not_two_stage = cached_loader(_check_two_stage)
@@ -54,8 +56,10 @@ class TwoStageSolver(ThreeLayerSolver):
     "auto"`` follows it). See :mod:`learned.two_stage`."""
 
     name: ClassVar[str] = "two-stage"
-    description: ClassVar[str] = ("two-stage RL baseline (paper §5.3 (5)): attention matching on attributes + "
-                                  "positions, sequential distance-aware selection, no sequence layer")
+    description: ClassVar[str] = (
+        "two-stage RL baseline (paper §5.3 (5)): attention matching on attributes + "
+        "positions, sequential distance-aware selection, no sequence layer"
+    )
     default_checkpoint: ClassVar[Path] = CHECKPOINTS / "two-stage.pt"
     train_config: ClassVar[str | None] = "two-stage"
     ships_checkpoint: ClassVar[bool] = False

@@ -19,8 +19,15 @@ from typing import Any
 
 CHROMIUM = os.environ.get("MRTA_CHROMIUM", "/usr/bin/chromium")
 #: Headless and quiet: no GPU, no sandbox (root in a container), no calls home.
-ARGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run")
+ARGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+)
 #: The first screen: a laptop-sized window.
 WIDTH, HEIGHT = 1280, 900
 
@@ -82,7 +89,8 @@ def local(url: str, base: str) -> bool:
 def broken_images(page) -> list[str]:
     """The images that did not load (naturalWidth 0), by their src (cut to 80 characters)."""
     return page.eval_on_selector_all(
-        "img", "els => els.filter(e => !(e.complete && e.naturalWidth > 0)).map(e => e.src.slice(0, 80))")
+        "img", "els => els.filter(e => !(e.complete && e.naturalWidth > 0)).map(e => e.src.slice(0, 80))"
+    )
 
 
 def screenshot(folder: str | os.PathLike, out: str | os.PathLike, *, full_page: bool = False) -> list[str]:

@@ -46,16 +46,29 @@ class Comparison:
     out: Path
 
 
-def run_comparison(instance_dirs: Sequence[Path], solvers: Sequence[str], *, time_limit: float, seeds: Sequence[int],
-                   db: Path, out: Path, workers: int | None = None, executor: str = "local",
-                   fresh: bool = True, title: str = "mrta-opt comparison", bounds: bool = False,
-                   log=print) -> Comparison:
+def run_comparison(
+    instance_dirs: Sequence[Path],
+    solvers: Sequence[str],
+    *,
+    time_limit: float,
+    seeds: Sequence[int],
+    db: Path,
+    out: Path,
+    workers: int | None = None,
+    executor: str = "local",
+    fresh: bool = True,
+    title: str = "mrta-opt comparison",
+    bounds: bool = False,
+    log=print,
+) -> Comparison:
     refs = load_instances(list(instance_dirs))
     jobs = make_jobs(refs, list(solvers), list(seeds), time_limit)
     ex = make_executor(executor, workers)
-    log(f"{len(refs)} instances × {len(solvers)} solvers × {len(seeds)} seeds = {len(jobs)} jobs at "
+    log(
+        f"{len(refs)} instances × {len(solvers)} solvers × {len(seeds)} seeds = {len(jobs)} jobs at "
         f"{time_limit:g} s on {ex.workers} workers: at most ~{len(jobs) * time_limit / ex.workers:.0f} s "
-        f"of solver time ({', '.join(solvers)})")
+        f"of solver time ({', '.join(solvers)})"
+    )
     if fresh:
         for suffix in ("", "-journal", "-wal", "-shm"):
             Path(str(db) + suffix).unlink(missing_ok=True)
@@ -66,8 +79,7 @@ def run_comparison(instance_dirs: Sequence[Path], solvers: Sequence[str], *, tim
             write_dir(out, render(store, data, title), db)
     finally:
         ex.close()
-    return Comparison(summary=summary, failures=data.failures, ranking=ranking_text(data),
-                      gaps=gap_text(data), out=out)
+    return Comparison(summary=summary, failures=data.failures, ranking=ranking_text(data), gaps=gap_text(data), out=out)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -86,8 +98,16 @@ def main(argv: list[str] | None = None) -> int:
             raise InputError("--solvers", "no solver is available")
         out = Path(args.out)
         db = Path(args.db) if args.db else out.parent / f"{out.name}-results.sqlite"
-        res = run_comparison(dirs, solvers, time_limit=args.time_limit, seeds=[0], db=db, out=out,
-                             workers=args.workers, title="mrta-opt CI comparison")
+        res = run_comparison(
+            dirs,
+            solvers,
+            time_limit=args.time_limit,
+            seeds=[0],
+            db=db,
+            out=out,
+            workers=args.workers,
+            title="mrta-opt CI comparison",
+        )
     except InputError as exc:
         print(f"mrta ci: error: {exc}", file=sys.stderr)
         return 2

@@ -73,8 +73,15 @@ def _median(xs: list[float]) -> float | None:
     return float(np.median(xs)) if xs else None
 
 
-def compare(db_a: str, db_b: str, *, sets: Sequence[str] | None = None, max_gap_increase: float | None = None,
-            max_time_ratio: float | None = None, time_floor: float = 0.01) -> Comparison:
+def compare(
+    db_a: str,
+    db_b: str,
+    *,
+    sets: Sequence[str] | None = None,
+    max_gap_increase: float | None = None,
+    max_time_ratio: float | None = None,
+    time_floor: float = 0.01,
+) -> Comparison:
     a, commits_a = _per_solver(db_a, sets)
     b, commits_b = _per_solver(db_b, sets)
     changes = []
@@ -83,9 +90,18 @@ def compare(db_a: str, db_b: str, *, sets: Sequence[str] | None = None, max_gap_
             side = a if key in a else b
             gaps = [g for c in side[key].values() for g in c["gaps"]]
             times = [t for c in side[key].values() for t in c["times"]]
-            changes.append(Change(key[0], key[1], len(side[key]), _median(gaps) if key in a else None,
-                                  None if key in a else _median(gaps), _median(times) if key in a else None,
-                                  None if key in a else _median(times), only="A" if key in a else "B"))
+            changes.append(
+                Change(
+                    key[0],
+                    key[1],
+                    len(side[key]),
+                    _median(gaps) if key in a else None,
+                    None if key in a else _median(gaps),
+                    _median(times) if key in a else None,
+                    None if key in a else _median(times),
+                    only="A" if key in a else "B",
+                )
+            )
             continue
         common = sorted(set(a[key]) & set(b[key]))
         ga = [g for i in common for g in a[key][i]["gaps"]]
@@ -98,22 +114,50 @@ def compare(db_a: str, db_b: str, *, sets: Sequence[str] | None = None, max_gap_
         where = f"{c.set_name or '(no set)'} / {c.solver}"
         dg = c.gap_change
         if max_gap_increase is not None and dg is not None and dg > max_gap_increase + 1e-9:
-            out.failures.append(f"{where}: median gap {100 * c.gap_a:.2f}% -> {100 * c.gap_b:.2f}% "  # type: ignore[operator]
-                                f"(+{dg:.2f} pp > --max-gap-increase {max_gap_increase:g})")
+            out.failures.append(
+                f"{where}: median gap {100 * c.gap_a:.2f}% -> {100 * c.gap_b:.2f}% "  # type: ignore[operator]
+                f"(+{dg:.2f} pp > --max-gap-increase {max_gap_increase:g})"
+            )
         ratio = c.time_ratio(time_floor)
         if max_time_ratio is not None and ratio is not None and ratio > max_time_ratio:
-            out.failures.append(f"{where}: median time {c.time_a:.3g} s -> {c.time_b:.3g} s "
-                                f"(x{ratio:.2f} > --max-time-ratio {max_time_ratio:g})")
+            out.failures.append(
+                f"{where}: median time {c.time_a:.3g} s -> {c.time_b:.3g} s "
+                f"(x{ratio:.2f} > --max-time-ratio {max_time_ratio:g})"
+            )
     return out
 
 
 def table(cmp: Comparison, time_floor: float = 0.01) -> Table:
-    rows = tuple((c.set_name, c.solver, c.instances, c.gap_a, c.gap_b,
-                  None if c.gap_change is None else f"{c.gap_change:+.2f} pp", c.time_a, c.time_b,
-                  c.time_ratio(time_floor),
-                  {"A": "only in A", "B": "only in B"}.get(c.only, ""))
-                 for c in cmp.changes)
-    return Table("compare", "Change from A to B per set and solver (over the instances both ran)",
-                 ("set", "solver", "instances", "median gap A", "median gap B", "gap change", "median time A (s)",
-                  "median time B (s)", "time B/A", "note"),
-                 ("str", "str", "int", "pct", "pct", "str", "num", "num", "num", "str"), rows)
+    rows = tuple(
+        (
+            c.set_name,
+            c.solver,
+            c.instances,
+            c.gap_a,
+            c.gap_b,
+            None if c.gap_change is None else f"{c.gap_change:+.2f} pp",
+            c.time_a,
+            c.time_b,
+            c.time_ratio(time_floor),
+            {"A": "only in A", "B": "only in B"}.get(c.only, ""),
+        )
+        for c in cmp.changes
+    )
+    return Table(
+        "compare",
+        "Change from A to B per set and solver (over the instances both ran)",
+        (
+            "set",
+            "solver",
+            "instances",
+            "median gap A",
+            "median gap B",
+            "gap change",
+            "median time A (s)",
+            "median time B (s)",
+            "time B/A",
+            "note",
+        ),
+        ("str", "str", "int", "pct", "pct", "str", "num", "num", "num", "str"),
+        rows,
+    )

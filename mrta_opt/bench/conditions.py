@@ -19,8 +19,7 @@ from importlib.metadata import distributions
 from typing import Any, Iterable, Sequence
 
 #: Environment variables that set the thread pools of numeric libraries.
-THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS",
-              "RAYON_NUM_THREADS")
+THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS", "RAYON_NUM_THREADS")
 #: Params fields that set a solver's own thread count.
 THREAD_FIELDS = ("threads", "num_workers", "num_threads")
 #: Packages shown in the Conditions block itself (every package goes in packages.csv).
@@ -60,10 +59,16 @@ def machine() -> dict[str, Any]:
         usable = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
         usable = os.cpu_count()
-    return {"node": platform.node(), "os": platform.platform(), "cpu_model": cpu_model(),
-            "logical_cpus": os.cpu_count(), "physical_cores": physical_cores(), "usable_cpus": usable,
-            "python": f"{platform.python_version()} ({platform.python_implementation()})",
-            "thread_env": {k: os.environ[k] for k in THREAD_ENV if k in os.environ}}
+    return {
+        "node": platform.node(),
+        "os": platform.platform(),
+        "cpu_model": cpu_model(),
+        "logical_cpus": os.cpu_count(),
+        "physical_cores": physical_cores(),
+        "usable_cpus": usable,
+        "python": f"{platform.python_version()} ({platform.python_implementation()})",
+        "thread_env": {k: os.environ[k] for k in THREAD_ENV if k in os.environ},
+    }
 
 
 def packages() -> dict[str, str]:
@@ -101,12 +106,19 @@ def sweep_conditions(jobs: Sequence[Any], executor: Any) -> dict[str, Any]:
     """What ``sweeps.conditions`` holds for a run of ``jobs`` on ``executor``."""
     solvers = {j.solver_name: j.solver for j in jobs}
     overrides = {j.solver_name: dict(j.params) for j in jobs if j.params}
-    return {"argv": list(sys.argv), "executor": getattr(executor, "name", type(executor).__name__),
-            "workers": getattr(executor, "workers", None), "jobs": len(jobs),
-            "time_limits": sorted({float(j.time_limit) for j in jobs}),
-            "seeds": sorted({int(j.seed) for j in jobs}), "solvers": sorted(solvers),
-            "solver_threads": solver_threads([solvers[s] for s in sorted(solvers)], overrides),
-            "machine": machine(), "packages": packages(), "code": _code()}
+    return {
+        "argv": list(sys.argv),
+        "executor": getattr(executor, "name", type(executor).__name__),
+        "workers": getattr(executor, "workers", None),
+        "jobs": len(jobs),
+        "time_limits": sorted({float(j.time_limit) for j in jobs}),
+        "seeds": sorted({int(j.seed) for j in jobs}),
+        "solvers": sorted(solvers),
+        "solver_threads": solver_threads([solvers[s] for s in sorted(solvers)], overrides),
+        "machine": machine(),
+        "packages": packages(),
+        "code": _code(),
+    }
 
 
 def _code() -> dict[str, Any]:
@@ -141,21 +153,25 @@ def _grouped(pairs: Iterable[tuple[Any, str]], fmt) -> str:
     return "; ".join(f"{fmt(k)} ({', '.join(sorted(v))})" for k, v in sorted(by.items())) or "–"
 
 
-def conditions_rows(runs: Sequence[dict[str, Any]], sweeps: Sequence[dict[str, Any]],
-                    sets: Sequence[str]) -> tuple[list[str], list[list[str]]]:
+def conditions_rows(
+    runs: Sequence[dict[str, Any]], sweeps: Sequence[dict[str, Any]], sets: Sequence[str]
+) -> tuple[list[str], list[list[str]]]:
     """The Conditions block: (condition, value) rows over ``runs``."""
     rows: list[list[str]] = []
     for name in sets:
         rs = [r for r in runs if r["instance_set"] == name]
         if not rs:
             continue
-        rows.append([f"time limit per solve or round (s), {name}",
-                     _grouped(((r["time_limit"], r["solver"]) for r in rs), lambda t: f"{t:g}")])
+        rows.append(
+            [
+                f"time limit per solve or round (s), {name}",
+                _grouped(((r["time_limit"], r["solver"]) for r in rs), lambda t: f"{t:g}"),
+            ]
+        )
         seeds: dict[tuple, set] = defaultdict(set)
         for r in rs:
             seeds[(r["kind"], r["instance_sha256"], r["solver"], str(r["params"]), r["time_limit"])].add(r["seed"])
-        rows.append([f"seeds per job, {name}",
-                     _grouped(((len(v), k[2]) for k, v in seeds.items()), str)])
+        rows.append([f"seeds per job, {name}", _grouped(((len(v), k[2]) for k, v in seeds.items()), str)])
     rows.append(["code (runs.code_commit)", code_versions(runs)])
     ckpts = checkpoints(runs)
     if ckpts:
@@ -163,24 +179,48 @@ def conditions_rows(runs: Sequence[dict[str, Any]], sweeps: Sequence[dict[str, A
     covering = sweeps_of(runs, sweeps)
     used = [s for s in sweeps if s["id"] in covering]
     n_cov = sum(len(v) for v in covering.values())
-    rows.append(["runs with recorded conditions",
-                 f"{n_cov} of {len(runs)} ({len(used)} sweep(s))" if used
-                 else f"0 of {len(runs)}: this store predates run metadata; " + NOT_RECORDED])
+    rows.append(
+        [
+            "runs with recorded conditions",
+            f"{n_cov} of {len(runs)} ({len(used)} sweep(s))"
+            if used
+            else f"0 of {len(runs)}: this store predates run metadata; " + NOT_RECORDED,
+        ]
+    )
     cond = [s["conditions"] for s in used]
     mach = [c.get("machine") or {} for c in cond]
     rows.append(["executor, workers", _join(f"{c.get('executor')}, {c.get('workers')} workers" for c in cond)])
     hosts = {str(r["host"]).rsplit(":", 1)[0] for r in runs if r.get("host")}
     rows.append(["host (runs.host)", ", ".join(sorted(hosts)) or NOT_RECORDED])
     rows.append(["CPU model", _join(str(m.get("cpu_model")) for m in mach)])
-    rows.append(["cores (logical / physical / usable)",
-                 _join(f"{m.get('logical_cpus')} / {m.get('physical_cores') or '?'} / {m.get('usable_cpus')}"
-                       for m in mach)])
-    rows.append(["thread environment", _join(", ".join(f"{k}={v}" for k, v in sorted(m.get("thread_env", {}).items()))
-                                             or "no thread variable set" for m in mach)])
-    rows.append(["solver threads", _join("; ".join(f"{s}: " + ", ".join(f"{k}={'library default' if v is None else v}"
-                                                                   for k, v in t.items())
-                                                   for s, t in sorted((c.get("solver_threads") or {}).items()))
-                                         or "no solver with a thread setting" for c in cond)])
+    rows.append(
+        [
+            "cores (logical / physical / usable)",
+            _join(f"{m.get('logical_cpus')} / {m.get('physical_cores') or '?'} / {m.get('usable_cpus')}" for m in mach),
+        ]
+    )
+    rows.append(
+        [
+            "thread environment",
+            _join(
+                ", ".join(f"{k}={v}" for k, v in sorted(m.get("thread_env", {}).items())) or "no thread variable set"
+                for m in mach
+            ),
+        ]
+    )
+    rows.append(
+        [
+            "solver threads",
+            _join(
+                "; ".join(
+                    f"{s}: " + ", ".join(f"{k}={'library default' if v is None else v}" for k, v in t.items())
+                    for s, t in sorted((c.get("solver_threads") or {}).items())
+                )
+                or "no solver with a thread setting"
+                for c in cond
+            ),
+        ]
+    )
     rows.append(["OS", _join(str(m.get("os")) for m in mach)])
     rows.append(["Python", _join(str(m.get("python")) for m in mach)])
     for pkg, version in package_versions(runs, sweeps).items():

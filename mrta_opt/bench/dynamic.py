@@ -18,20 +18,30 @@ from mrta_opt.instance import Instance
 from mrta_opt.tolerances import close
 
 
-def make_episode_jobs(instances: Sequence[InstanceRef], policies: Sequence[str], seeds: Sequence[int],
-                      time_limit: float, params: Mapping[str, Mapping[str, Any]] | None = None) -> list[Job]:
+def make_episode_jobs(
+    instances: Sequence[InstanceRef],
+    policies: Sequence[str],
+    seeds: Sequence[int],
+    time_limit: float,
+    params: Mapping[str, Mapping[str, Any]] | None = None,
+) -> list[Job]:
     """Every (scenario, policy, seed) episode; ``time_limit`` is per allocation round."""
     from mrta_opt.dynamic.registry import make_policy
 
     params = params or {}
     for p in policies:  # unknown names fail here, once, not in every worker
         make_policy(p, time_limit=time_limit, params=params.get(p))
-    return [Job(instance=ref, solver=p, seed=int(s), time_limit=float(time_limit), params=params.get(p),
-                kind="dynamic") for ref in instances for p in policies for s in seeds]
+    return [
+        Job(instance=ref, solver=p, seed=int(s), time_limit=float(time_limit), params=params.get(p), kind="dynamic")
+        for ref in instances
+        for p in policies
+        for s in seeds
+    ]
 
 
-def run_episode(inst: Instance, policy: str, *, seed: int, time_limit: float,
-                params: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def run_episode(
+    inst: Instance, policy: str, *, seed: int, time_limit: float, params: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
     """Worker side: simulate one episode; returns its metrics and the event log."""
     from mrta_opt.dynamic.registry import make_policy
     from mrta_opt.dynamic.simulator import simulate
@@ -66,6 +76,17 @@ def episode_row(inst: Instance, result: dict[str, Any]) -> dict[str, Any]:
         problems.append(f"event log breaks the rules: {exc}")
     # keep the log with the row: the report's timeline is drawn from it
     metrics = {**metrics, "events": list(result.get("events") or [])}
-    return {"objective": value, "reward": reward, "activation_cost": act, "distance_cost": dist,
-            "feasible": feasible, "optimal": False, "bound": None, "runtime": result.get("runtime"),
-            "trace": [], "routes": None, "metrics": metrics, "integrity": "; ".join(problems) or None}
+    return {
+        "objective": value,
+        "reward": reward,
+        "activation_cost": act,
+        "distance_cost": dist,
+        "feasible": feasible,
+        "optimal": False,
+        "bound": None,
+        "runtime": result.get("runtime"),
+        "trace": [],
+        "routes": None,
+        "metrics": metrics,
+        "integrity": "; ".join(problems) or None,
+    }

@@ -71,8 +71,9 @@ class LocalExecutor:
     def _new_pool(self) -> ProcessPoolExecutor:
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
-        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx,
-                                         initializer=watch_parent, initargs=(os.getpid(),))
+        self._pool = ProcessPoolExecutor(
+            max_workers=self.workers, mp_context=self._ctx, initializer=watch_parent, initargs=(os.getpid(),)
+        )
         return self._pool
 
     def _kill_workers(self) -> None:
@@ -85,8 +86,11 @@ class LocalExecutor:
         return Overrun(self.hard_factor, self.hard_slack).allowed(p.time_limit)
 
     def _timed_out(self, p: Payload) -> Result:
-        return _died(p, f"still running after {self._limit(p):g} s (time limit {p.time_limit:g} s); "
-                        "worker killed", "hard time limit exceeded")
+        return _died(
+            p,
+            f"still running after {self._limit(p):g} s (time limit {p.time_limit:g} s); worker killed",
+            "hard time limit exceeded",
+        )
 
     def run(self, payloads: Iterable[Payload]) -> Iterator[tuple[Payload, Result]]:
         main = threading.current_thread() is threading.main_thread()
@@ -190,8 +194,14 @@ class RayExecutor:
 
     name = "ray"
 
-    def __init__(self, workers: int | None = None, address: str | None = None, *,
-                 hard_factor: float = KILL.factor, hard_slack: float = KILL.slack):
+    def __init__(
+        self,
+        workers: int | None = None,
+        address: str | None = None,
+        *,
+        hard_factor: float = KILL.factor,
+        hard_slack: float = KILL.slack,
+    ):
         self.hard_factor = hard_factor
         self.hard_slack = hard_slack
         try:
@@ -238,14 +248,20 @@ class RayExecutor:
                 except ray.exceptions.RayError as exc:  # worker crash or lost node: that job only
                     yield p, _died(p, f"{type(exc).__name__}: {str(exc)[:1000]}", "ray task failed")
             now = time.monotonic()
-            for ref in list(inflight)[:self.workers]:
+            for ref in list(inflight)[: self.workers]:
                 started.setdefault(ref, now)
             for ref in [r for r, t in started.items() if now - t > self._limit(inflight[r])]:
                 p = inflight.pop(ref)
                 del started[ref]
                 ray.cancel(ref, force=True)  # kills the worker process running it
-                yield p, _died(p, f"still running after {self._limit(p):g} s (time limit {p.time_limit:g} s); "
-                                  "ray task cancelled", "hard time limit exceeded")
+                yield (
+                    p,
+                    _died(
+                        p,
+                        f"still running after {self._limit(p):g} s (time limit {p.time_limit:g} s); ray task cancelled",
+                        "hard time limit exceeded",
+                    ),
+                )
 
     def close(self) -> None:
         if self._started:

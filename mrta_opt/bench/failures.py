@@ -21,7 +21,8 @@ def headline(error: str | None) -> str:
     if not lines:
         return "(no message)"
     if lines[0].startswith("Traceback (most recent call last)") or lines[-1].split(":", 1)[0].endswith(
-            ("Error", "Exception", "Interrupt", "Exit")):
+        ("Error", "Exception", "Interrupt", "Exit")
+    ):
         return lines[-1]
     return lines[0]
 
@@ -34,8 +35,9 @@ class ErrorGroup:
 
     def line(self) -> str:
         names = list(dict.fromkeys(self.instances))
-        shown = ", ".join(names[:SHOWN_INSTANCES]) + (f" and {len(names) - SHOWN_INSTANCES} more"
-                                                      if len(names) > SHOWN_INSTANCES else "")
+        shown = ", ".join(names[:SHOWN_INSTANCES]) + (
+            f" and {len(names) - SHOWN_INSTANCES} more" if len(names) > SHOWN_INSTANCES else ""
+        )
         runs = len(self.instances)
         return f"{self.solver} on {shown} ({runs} run{'s' * (runs != 1)}): {self.headline}"
 
@@ -45,7 +47,7 @@ def refusal_reason(r: Mapping[str, Any]) -> str:
     group's line names the solver and the instances)."""
     head = headline(r.get("error"))
     prefix = f"solver: {r['solver']} does not support {r['instance_name']}: "
-    return head[len(prefix):] if head.startswith(prefix) else head
+    return head[len(prefix) :] if head.startswith(prefix) else head
 
 
 def error_groups(runs: Iterable[Mapping[str, Any]], status: str = "error") -> list[ErrorGroup]:
@@ -63,8 +65,14 @@ def error_groups(runs: Iterable[Mapping[str, Any]], status: str = "error") -> li
         key = (str(r["solver"]), re.sub(r"\d+(\.\d+)?", "#", head) if status == "refused" else head)
         groups.setdefault(key, []).append(str(r["instance_name"]))
         heads.setdefault(key, []).append(head)
-    out = [ErrorGroup(solver, heads[(solver, k)][0] if len(set(heads[(solver, k)])) == 1
-                      else f"e.g. {heads[(solver, k)][0]}", tuple(names)) for (solver, k), names in groups.items()]
+    out = [
+        ErrorGroup(
+            solver,
+            heads[(solver, k)][0] if len(set(heads[(solver, k)])) == 1 else f"e.g. {heads[(solver, k)][0]}",
+            tuple(names),
+        )
+        for (solver, k), names in groups.items()
+    ]
     return sorted(out, key=lambda g: -len(g.instances))
 
 
@@ -85,12 +93,14 @@ def stored_errors(store: Any, keys: Iterable[tuple] | None = None, status: str =
     (:attr:`~mrta_opt.bench.jobs.Job.key`) when given: the errors of one ``mrta bench``
     invocation, whether its jobs ran now or failed in an earlier run and were skipped."""
     wanted = None if keys is None else set(keys)
-    cur = store.conn.execute("SELECT kind, instance_sha256, solver, params, seed, time_limit, instance_name, "
-                             "status, error FROM runs WHERE status = ? ORDER BY id", (status,))
+    cur = store.conn.execute(
+        "SELECT kind, instance_sha256, solver, params, seed, time_limit, instance_name, "
+        "status, error FROM runs WHERE status = ? ORDER BY id",
+        (status,),
+    )
     out = []
     for row in cur:
         row = tuple(row)
         if wanted is None or row[:6] in wanted:
-            out.append({"solver": row[2], "instance_name": row[6], "seed": row[4], "status": row[7],
-                        "error": row[8]})
+            out.append({"solver": row[2], "instance_name": row[6], "seed": row[4], "status": row[7], "error": row[8]})
     return out

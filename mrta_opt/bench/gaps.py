@@ -75,9 +75,15 @@ def _feasible_static(runs: Iterable[RunRecord]) -> list[RunRecord]:
     return [r for r in runs if r.kind == "static" and r.status == "ok" and r.feasible]
 
 
-def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
-               bounds: bool = True, bound_budget_s: float = 60.0, colgen_budget_s: float = 900.0,
-               colgen_limit_s: float = 120.0) -> dict[str, Reference]:
+def references(
+    store: Store,
+    runs: Sequence[Mapping[str, Any]] | None = None,
+    *,
+    bounds: bool = True,
+    bound_budget_s: float = 60.0,
+    colgen_budget_s: float = 900.0,
+    colgen_limit_s: float = 120.0,
+) -> dict[str, Reference]:
     """The reference for every instance in the store. ``bounds``: compute (and cache) the
     relaxation bound (within ``bound_budget_s`` in all) and the column-generation bound
     (``colgen_limit_s`` per instance, ``colgen_budget_s`` in all) for instances without a
@@ -87,8 +93,9 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
     for r in _feasible_static(runs):
         by_inst[r.instance_sha256].append(r)
     # the time-aware bound is a reference only where every run is an episode
-    episodes_only = ({r.instance_sha256 for r in runs if r.kind == "dynamic"}
-                     - {r.instance_sha256 for r in runs if r.kind != "dynamic"})
+    episodes_only = {r.instance_sha256 for r in runs if r.kind == "dynamic"} - {
+        r.instance_sha256 for r in runs if r.kind != "dynamic"
+    }
     files: dict[str, dict] = {}
     out: dict[str, Reference] = {}
     bound_budget = MaxRuntime(bound_budget_s, where="bound_budget_s", empty_ok=True)
@@ -117,8 +124,11 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
                 top = max(c[0] for c in cands)
                 value, src = next(c for c in cands if close(c[0], top))
                 value = top
-                published = (isinstance(entry, dict) and "optimum" in str(entry.get("source", "")).lower()
-                             and close(float(entry["objective"]), top))
+                published = (
+                    isinstance(entry, dict)
+                    and "optimum" in str(entry.get("source", "")).lower()
+                    and close(float(entry["objective"]), top)
+                )
                 # a published optimum (CVRPLIB) is a proof from the literature: it outranks any bound
                 kind = "proven" if published else "best-known"
                 ref = Reference(sha, info["name"], kind, value, src, disagreement=disagreement)
@@ -136,12 +146,14 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
             timed = None
             if sha in episodes_only:  # first: its LP is at most the static one's
                 left = colgen_budget.remaining()
-                timed = cached_colgen_bound(store, sha, allow_compute=bounds and left > 0,
-                                            time_limit=min(colgen_limit_s, left), timed=True)
+                timed = cached_colgen_bound(
+                    store, sha, allow_compute=bounds and left > 0, time_limit=min(colgen_limit_s, left), timed=True
+                )
             left = colgen_budget.remaining()
             # the static one is computed only without a time-aware bound (a cached one is used either way)
-            cg = cached_colgen_bound(store, sha, allow_compute=bounds and left > 0 and timed is None,
-                                     time_limit=min(colgen_limit_s, left))
+            cg = cached_colgen_bound(
+                store, sha, allow_compute=bounds and left > 0 and timed is None, time_limit=min(colgen_limit_s, left)
+            )
             if cg is None or (timed is not None and timed[0] < cg[0]):
                 cg = timed
             if cg is not None:
@@ -151,8 +163,14 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
                     value, src = bound, f"{bound_src} (below the column-generation bound {cg[0]:.6g})"
                 if ref is not None and close(ref.value, value):
                     # the best known plan reaches the bound: it is optimal, and the bound proves it
-                    ref = Reference(sha, info["name"], "proven", ref.value,
-                                    f"{ref.source}, matching the {src}", disagreement=disagreement)
+                    ref = Reference(
+                        sha,
+                        info["name"],
+                        "proven",
+                        ref.value,
+                        f"{ref.source}, matching the {src}",
+                        disagreement=disagreement,
+                    )
                 else:
                     if ref is not None:
                         src += f"; best known {ref.value:.6g} ({ref.source})"
@@ -160,10 +178,12 @@ def references(store: Store, runs: Sequence[Mapping[str, Any]] | None = None, *,
                 if bound is None or value < bound:
                     bound, bound_src = value, "column-generation bound"
         if ref is None:
-            ref = (Reference(sha, info["name"], "bound", bound, bound_src)
-                   if bound is not None else Reference(sha, info["name"], "none", None, "no feasible run"))
-        out[sha] = Reference(ref.sha256, ref.name, ref.kind, ref.value, ref.source, bound, ref.disagreement,
-                             bound_src)
+            ref = (
+                Reference(sha, info["name"], "bound", bound, bound_src)
+                if bound is not None
+                else Reference(sha, info["name"], "none", None, "no feasible run")
+            )
+        out[sha] = Reference(ref.sha256, ref.name, ref.kind, ref.value, ref.source, bound, ref.disagreement, bound_src)
     return out
 
 
@@ -174,8 +194,7 @@ def _disagreement(proofs: Sequence[RunRecord]) -> str | None:
     lo = min(proofs, key=lambda r: r.objective)
     if close(hi.objective, lo.objective):
         return None
-    return (f"proven optima disagree: {hi.solver} {hi.objective:.9g} vs "
-            f"{lo.solver} {lo.objective:.9g}")
+    return f"proven optima disagree: {hi.solver} {hi.objective:.9g} vs {lo.solver} {lo.objective:.9g}"
 
 
 def cached_bound(store: Store, sha256: str, *, allow_compute: bool = True) -> float | None:
@@ -200,8 +219,9 @@ def cached_bound(store: Store, sha256: str, *, allow_compute: bool = True) -> fl
         return None
 
 
-def cached_colgen_bound(store: Store, sha256: str, *, allow_compute: bool = True,
-                        time_limit: float = 60.0, timed: bool = False) -> tuple[float, str] | None:
+def cached_colgen_bound(
+    store: Store, sha256: str, *, allow_compute: bool = True, time_limit: float = 60.0, timed: bool = False
+) -> tuple[float, str] | None:
     """(value, how) of the column-generation bound from the ``bounds`` table (key
     ``sha256 + COLGEN_KEY``), computing it on first use within ``time_limit`` seconds (again
     when it was stopped at a limit this call exceeds by half). A run that finished no exact
@@ -233,15 +253,19 @@ def cached_colgen_bound(store: Store, sha256: str, *, allow_compute: bool = True
 
             floor = episode_value(inst)
             if exceeds(floor, b.value):
-                store.put_bound(key, None, "colgen", time.perf_counter() - t0,
-                                f"below an online-auction episode's return {floor:.9g}: {b.value:.9g}")
+                store.put_bound(
+                    key,
+                    None,
+                    "colgen",
+                    time.perf_counter() - t0,
+                    f"below an online-auction episode's return {floor:.9g}: {b.value:.9g}",
+                )
                 return None
     except Exception as exc:  # a failing bound must not stop the report; it is recorded instead
         store.put_bound(key, None, "colgen", time.perf_counter() - t0, f"{type(exc).__name__}: {exc}")
         return None
     if not b.converged and b.exact_rounds == 0:  # no Lagrangian bound yet: only the trivial one
-        store.put_bound(key, None, "colgen-stopped", b.seconds,
-                        f"no exact pricing finished within {time_limit:g} s")
+        store.put_bound(key, None, "colgen-stopped", b.seconds, f"no exact pricing finished within {time_limit:g} s")
         return None
     store.put_bound(key, b.value, "colgen" if b.converged else "colgen-stopped", b.seconds)
     return cached_colgen_bound(store, sha256, allow_compute=False, timed=timed)
@@ -273,14 +297,19 @@ def published_distances(store: Store) -> dict[str, tuple[float, float]]:
         if folder not in files:
             files[folder] = _best_known_file(info["path"])
         entry = files[folder].get(info["name"])
-        if isinstance(entry, dict) and isinstance(entry.get("distance"), (int, float)) \
-                and isinstance(entry.get("objective"), (int, float)) and entry["distance"] > 0:
+        if (
+            isinstance(entry, dict)
+            and isinstance(entry.get("distance"), (int, float))
+            and isinstance(entry.get("objective"), (int, float))
+            and entry["distance"] > 0
+        ):
             out[sha] = (float(entry["distance"]), float(entry["objective"]) + float(entry["distance"]))
     return out
 
 
-def distance_gap_table(rows: Sequence[Mapping[str, Any]], published: dict[str, tuple[float, float]]
-                       ) -> list[dict[str, Any]]:
+def distance_gap_table(
+    rows: Sequence[Mapping[str, Any]], published: dict[str, tuple[float, float]]
+) -> list[dict[str, Any]]:
     """Per (instance, solver): median over seeds of (distance − published) / published, for runs
     that serve every task (same reward as the published solution); others count as 'partial'."""
     groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
@@ -293,10 +322,17 @@ def distance_gap_table(rows: Sequence[Mapping[str, Any]], published: dict[str, t
         full = [r for r in rs if close(r["reward"], reward)]
         # distance_cost / instance distance_cost factor; CVRPLIB imports use factor 1
         gaps = [(r["distance_cost"] - dist) / dist for r in full]
-        out.append({"instance": name, "solver": solver, "published": dist, "runs": len(rs),
-                    "partial": len(rs) - len(full),
-                    "median_distance": float(np.median([r["distance_cost"] for r in full])) if full else None,
-                    "median_gap": float(np.median(gaps)) if gaps else None})
+        out.append(
+            {
+                "instance": name,
+                "solver": solver,
+                "published": dist,
+                "runs": len(rs),
+                "partial": len(rs) - len(full),
+                "median_distance": float(np.median([r["distance_cost"] for r in full])) if full else None,
+                "median_gap": float(np.median(gaps)) if gaps else None,
+            }
+        )
     return out
 
 
@@ -317,15 +353,22 @@ def gap_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
         kinds = defaultdict(int)
         for r in ran:
             kinds[r["ref_kind"]] += 1
-        table.append({
-            "solver": solver, "n": n, "jobs": len(rs), "refused": len(rs) - len(ran),
-            "errors": sum(r["status"] == "error" for r in rs),
-            "infeasible": sum(r["status"] == "ok" and not r["feasible"] for r in rs),
-            "median_gap": _pct(gaps, 50), "p95_gap": _pct(gaps, 95),
-            "solved": (sum(g is not None and g <= REL_TOL for g in (r["gap"] for r in ran)) / len(ran)
-                       if ran else None),
-            "ref_kinds": dict(kinds),
-        })
+        table.append(
+            {
+                "solver": solver,
+                "n": n,
+                "jobs": len(rs),
+                "refused": len(rs) - len(ran),
+                "errors": sum(r["status"] == "error" for r in rs),
+                "infeasible": sum(r["status"] == "ok" and not r["feasible"] for r in rs),
+                "median_gap": _pct(gaps, 50),
+                "p95_gap": _pct(gaps, 95),
+                "solved": (
+                    sum(g is not None and g <= REL_TOL for g in (r["gap"] for r in ran)) / len(ran) if ran else None
+                ),
+                "ref_kinds": dict(kinds),
+            }
+        )
     return table
 
 
@@ -367,8 +410,9 @@ def solver_ranks(rows: Sequence[Mapping[str, Any]]) -> dict[str, int]:
     return out
 
 
-def integrity_failures(store: Store, runs: Sequence[Mapping[str, Any]] | None = None,
-                       refs: dict[str, Reference] | None = None) -> list[str]:
+def integrity_failures(
+    store: Store, runs: Sequence[Mapping[str, Any]] | None = None, refs: dict[str, Reference] | None = None
+) -> list[str]:
     """What must never happen: infeasible plans, re-check mismatches, proven optima that
     disagree, and any run (or best_known.json entry) beating a proven optimum."""
     runs = store.runs() if runs is None else [RunRecord.of(r) for r in runs]
@@ -394,8 +438,10 @@ def integrity_failures(store: Store, runs: Sequence[Mapping[str, Any]] | None = 
         opt = max(p.objective for p in ps)
         for r in feasible[sha]:
             if exceeds(r.objective, opt):
-                out.append(f"{ref.name}: {r.solver} seed {r.seed} objective {r.objective:.9g} "
-                           f"beats the proven optimum {opt:.9g}")
+                out.append(
+                    f"{ref.name}: {r.solver} seed {r.seed} objective {r.objective:.9g} "
+                    f"beats the proven optimum {opt:.9g}"
+                )
     for rs in feasible.values():  # a proven upper bound caps every feasible plan
         bounded = [r for r in rs if r.bound is not None]
         if not bounded:
@@ -406,32 +452,44 @@ def integrity_failures(store: Store, runs: Sequence[Mapping[str, Any]] | None = 
                 break  # looser bounds are not beaten either
             claim = next(r for r in bounded if r.bound == b)
             best = max(above, key=lambda r: r.objective)
-            out.append(f"{claim.instance_name}: the bound {b:.9g} proved by {claim.solver} seed "
-                       f"{claim.seed} is below {len(above)} feasible plan(s), best {best.solver} "
-                       f"{best.objective:.9g}")
+            out.append(
+                f"{claim.instance_name}: the bound {b:.9g} proved by {claim.solver} seed "
+                f"{claim.seed} is below {len(above)} feasible plan(s), best {best.solver} "
+                f"{best.objective:.9g}"
+            )
     for sha, ref in refs.items():  # the column-generation bound caps every plan and episode
         if ref.kind != "colgen bound" or ref.value is None:
             continue
-        above = [r for r in runs if r.instance_sha256 == sha and r.status == "ok" and r.feasible
-                 and exceeds(r.objective, ref.value)]
+        above = [
+            r
+            for r in runs
+            if r.instance_sha256 == sha and r.status == "ok" and r.feasible and exceeds(r.objective, ref.value)
+        ]
         if above:
             best = max(above, key=lambda r: r.objective)
-            out.append(f"{ref.name}: the upper bound {ref.value:.9g} ({ref.source}) is below {len(above)} "
-                       f"feasible plan(s) or episode(s), best {best.solver} {best.objective:.9g}")
+            out.append(
+                f"{ref.name}: the upper bound {ref.value:.9g} ({ref.source}) is below {len(above)} "
+                f"feasible plan(s) or episode(s), best {best.solver} {best.objective:.9g}"
+            )
     for r in runs:  # the static optimum bounds every episode's return (DESIGN.md, noise off)
         ps = proofs.get(r.instance_sha256)
         ref = refs.get(r.instance_sha256)
         if r.kind == "dynamic" and r.status == "ok" and r.feasible and ps and ref and not ref.disagreement:
             opt = max(p.objective for p in ps)
             if exceeds(r.objective, opt):
-                out.append(f"{r.instance_name}: episode of {r.solver} seed {r.seed} returns "
-                           f"{r.objective:.9g}, above the static optimum {opt:.9g}")
+                out.append(
+                    f"{r.instance_name}: episode of {r.solver} seed {r.seed} returns "
+                    f"{r.objective:.9g}, above the static optimum {opt:.9g}"
+                )
     for sha, info in store.instance_rows().items():
         if sha not in proofs or refs.get(sha) is None or refs[sha].disagreement:
             continue
         entry = _best_known_file(info["path"]).get(info["name"])
         opt = max(p.objective for p in proofs[sha])
-        if isinstance(entry, dict) and isinstance(entry.get("objective"), (int, float)) \
-                and exceeds(float(entry["objective"]), opt):
+        if (
+            isinstance(entry, dict)
+            and isinstance(entry.get("objective"), (int, float))
+            and exceeds(float(entry["objective"]), opt)
+        ):
             out.append(f"{info['name']}: best_known.json {entry['objective']} beats the proven optimum {opt:.9g}")
     return out

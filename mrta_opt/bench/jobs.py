@@ -45,8 +45,16 @@ class InstanceRef:
     @classmethod
     def from_instance(cls, inst: Instance, *, set_name: str = "", path: str = "") -> InstanceRef:
         text = canonical_json(inst.to_dict())
-        return cls(sha256=hashlib.sha256(text.encode()).hexdigest(), name=inst.name or Path(path).stem,
-                   set_name=set_name, path=path, n=inst.n, m=inst.m, k=inst.k, text=text)
+        return cls(
+            sha256=hashlib.sha256(text.encode()).hexdigest(),
+            name=inst.name or Path(path).stem,
+            set_name=set_name,
+            path=path,
+            n=inst.n,
+            m=inst.m,
+            k=inst.k,
+            text=text,
+        )
 
     def load(self) -> Instance:
         return Instance.from_dict(json.loads(self.text))
@@ -75,8 +83,14 @@ class Job:
     @property
     def key(self) -> tuple[str, str, str, str, int, float]:
         """The store's UNIQUE key: a job with this key is never run or stored twice."""
-        return (self.kind, self.instance.sha256, self.solver_name, self.params_json, int(self.seed),
-                float(self.time_limit))
+        return (
+            self.kind,
+            self.instance.sha256,
+            self.solver_name,
+            self.params_json,
+            int(self.seed),
+            float(self.time_limit),
+        )
 
 
 def instance_files(paths: Sequence[str | os.PathLike]) -> list[tuple[Path, str]]:
@@ -142,10 +156,16 @@ def load_instances(paths: Sequence[str | os.PathLike]) -> list[InstanceRef]:
             where = str(f)
             if exc.field.startswith(where):
                 raise
-            raise InputError(f"{where}: {exc.field}" if exc.field else where, exc.problem
-                             + (" (not an instance file? move it out of the instance folder or list the "
-                                "instances in a manifest.json)" if f.parent.is_dir() and exc.field == "format"
-                                else "")) from None
+            raise InputError(
+                f"{where}: {exc.field}" if exc.field else where,
+                exc.problem
+                + (
+                    " (not an instance file? move it out of the instance folder or list the "
+                    "instances in a manifest.json)"
+                    if f.parent.is_dir() and exc.field == "format"
+                    else ""
+                ),
+            ) from None
         # absolute, so best_known.json beside it is found whatever the report's working directory
         refs.append(InstanceRef.from_instance(inst, set_name=set_name, path=str(f.resolve())))
     return refs
@@ -155,12 +175,20 @@ def check_seeds(seeds: Sequence[int], field: str = "--seeds") -> None:
     """Every seed fits the store's integer: 0 <= seed <= 2**63 - 1."""
     for seed in seeds:
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
-            raise InputError(field, f"seed {seed} is out of range: seeds are integers from 0 to 2**63-1 "
-                             f"({MAX_SEED}), what the results store holds")
+            raise InputError(
+                field,
+                f"seed {seed} is out of range: seeds are integers from 0 to 2**63-1 "
+                f"({MAX_SEED}), what the results store holds",
+            )
 
 
-def make_jobs(instances: Iterable[InstanceRef], solvers: Sequence[Any], seeds: Sequence[int],
-              time_limit: float, params: Mapping[str, Mapping[str, Any]] | None = None) -> list[Job]:
+def make_jobs(
+    instances: Iterable[InstanceRef],
+    solvers: Sequence[Any],
+    seeds: Sequence[int],
+    time_limit: float,
+    params: Mapping[str, Mapping[str, Any]] | None = None,
+) -> list[Job]:
     """Every (instance, solver, seed) job; ``params`` maps solver name -> overrides."""
     time_limit = fields.time_limit(time_limit, "--time-limit")
     check_seeds([int(s) for s in seeds])
@@ -170,6 +198,7 @@ def make_jobs(instances: Iterable[InstanceRef], solvers: Sequence[Any], seeds: S
         for s in solvers:
             name = s if isinstance(s, str) else s.name
             for seed in seeds:
-                jobs.append(Job(instance=ref, solver=s, seed=int(seed), time_limit=float(time_limit),
-                                params=params.get(name)))
+                jobs.append(
+                    Job(instance=ref, solver=s, seed=int(seed), time_limit=float(time_limit), params=params.get(name))
+                )
     return jobs

@@ -56,8 +56,9 @@ def readable_params(params: Mapping[str, Any] | None) -> list[str]:
     return out
 
 
-def variant_label(solver: str, params: Mapping[str, Any] | None, time_limit: float, *,
-                  show_params: bool, show_time: bool) -> str:
+def variant_label(
+    solver: str, params: Mapping[str, Any] | None, time_limit: float, *, show_params: bool, show_time: bool
+) -> str:
     parts = (readable_params(params) if show_params else []) + ([f"{time_limit:g} s"] if show_time else [])
     return f"{solver} ({', '.join(parts)})" if parts else solver
 
@@ -74,8 +75,7 @@ def variant_labels(rows: Iterable[Mapping[str, Any]]) -> list[RunRecord]:
         multi_params = len({p for p, _ in vs}) > 1
         multi_tl = len({t for _, t in vs}) > 1
         for p, t in vs:
-            labels[(base, p, t)] = variant_label(base, json.loads(p), t, show_params=multi_params,
-                                                 show_time=multi_tl)
+            labels[(base, p, t)] = variant_label(base, json.loads(p), t, show_params=multi_params, show_time=multi_tl)
         # two parameter sets that read alike must still be told apart
         seen: dict[str, list[tuple]] = {}
         for key in [(base, p, t) for p, t in vs]:
@@ -84,5 +84,6 @@ def variant_labels(rows: Iterable[Mapping[str, Any]]) -> list[RunRecord]:
             if len(keys) > 1:
                 for key in keys:
                     labels[key] = f"{lab} {key[1]}"
-    return [r.with_(label=labels[(r.solver, json.dumps(r.params or {}, sort_keys=True), r.time_limit)])
-            for r in records]
+    return [
+        r.with_(label=labels[(r.solver, json.dumps(r.params or {}, sort_keys=True), r.time_limit)]) for r in records
+    ]

@@ -39,9 +39,14 @@ def latency_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     table = []
     for (solver, n), rs in sorted(groups.items()):
         times = np.array([r["runtime"] for r in rs], dtype=float)
-        entry: dict[str, Any] = {"solver": solver, "n": n, "runs": len(rs),
-                                 "p50": float(np.percentile(times, 50)), "p95": float(np.percentile(times, 95)),
-                                 "max": float(times.max())}
+        entry: dict[str, Any] = {
+            "solver": solver,
+            "n": n,
+            "runs": len(rs),
+            "p50": float(np.percentile(times, 50)),
+            "p95": float(np.percentile(times, 95)),
+            "max": float(times.max()),
+        }
         for target in TARGETS:
             ttt = [x for x in (time_to_target(r, target) for r in rs) if x is not None]
             pct = int(round(target * 100))
@@ -51,18 +56,25 @@ def latency_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     return table
 
 
-def decision_points(rows: Sequence[Mapping[str, Any]], *, value: str = "gap", time: str = "runtime"
-                    ) -> list[dict[str, Any]]:
+def decision_points(
+    rows: Sequence[Mapping[str, Any]], *, value: str = "gap", time: str = "runtime"
+) -> list[dict[str, Any]]:
     """Per solver: median ``value`` (a gap) against median ``time`` (seconds to decide) over its
     runs that have both, for the quality-versus-latency figure; ``runs`` counts them."""
     groups: dict[str, list[Mapping[str, Any]]] = defaultdict(list)
     for r in rows:
         if r.get(value) is not None and r.get(time) is not None:
             groups[label_of(r)].append(r)
-    return [{"solver": s, "median_gap": float(np.median([r[value] for r in rs])),
-             "p95_gap": float(np.percentile([r[value] for r in rs], 95)),
-             "median_time": float(np.median([r[time] for r in rs])), "runs": len(rs)}
-            for s, rs in sorted(groups.items())]
+    return [
+        {
+            "solver": s,
+            "median_gap": float(np.median([r[value] for r in rs])),
+            "p95_gap": float(np.percentile([r[value] for r in rs], 95)),
+            "median_time": float(np.median([r[time] for r in rs])),
+            "runs": len(rs),
+        }
+        for s, rs in sorted(groups.items())
+    ]
 
 
 #: A solver whose median wall time is at least this share of its time limit runs until the
@@ -100,6 +112,9 @@ def pareto_front(points: Sequence[Sequence[float]]) -> list[int]:
     def dominates(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
         return all(x <= y for x, y in zip(a, b)) and any(x < y for x, y in zip(a, b))
 
-    front = [i for i, q in enumerate(pts)
-             if not any(dominates(r, q) or (r == q and j < i) for j, r in enumerate(pts) if j != i)]
+    front = [
+        i
+        for i, q in enumerate(pts)
+        if not any(dominates(r, q) or (r == q and j < i) for j, r in enumerate(pts) if j != i)
+    ]
     return sorted(front, key=lambda i: (pts[i], i))

@@ -55,13 +55,18 @@ def solver_styles(order: Sequence[str], base_of: dict[str, str]) -> dict[str, di
         base = base_of.get(s, s)
         i = seen.get(base, 0)
         seen[base] = i + 1
-        out[s] = {"color": colours[base], "marker": _MARKERS[i % len(_MARKERS)],
-                  "linestyle": _LINESTYLES[i % len(_LINESTYLES)], "hatch": _HATCHES[i % len(_HATCHES)]}
+        out[s] = {
+            "color": colours[base],
+            "marker": _MARKERS[i % len(_MARKERS)],
+            "linestyle": _LINESTYLES[i % len(_LINESTYLES)],
+            "hatch": _HATCHES[i % len(_HATCHES)],
+        }
     return out
 
 
-def facets(order: Sequence[str], time_limit_of: dict[str, float] | None = None,
-           max_series: int = MAX_SERIES) -> list[tuple[str, list[str]]]:
+def facets(
+    order: Sequence[str], time_limit_of: dict[str, float] | None = None, max_series: int = MAX_SERIES
+) -> list[tuple[str, list[str]]]:
     """Split ``order`` into (title, labels) groups of at most ``max_series``: by time limit when
     the labels run at several, then into balanced chunks in rank order."""
     order = list(order)
@@ -76,20 +81,32 @@ def facets(order: Sequence[str], time_limit_of: dict[str, float] | None = None,
         k = max(1, -(-len(labels) // max_series))
         size = -(-len(labels) // k)
         for c in range(k):
-            chunk = labels[c * size:(c + 1) * size]
+            chunk = labels[c * size : (c + 1) * size]
             if chunk and k == 1:
                 out.append((title, chunk))
             elif chunk:  # ranks in the set's ranking where the group is the whole order
-                out.append((f"{title}, part {c + 1} of {k}" if title else
-                            f"ranks {c * size + 1}-{c * size + len(chunk)}", chunk))
+                out.append(
+                    (
+                        f"{title}, part {c + 1} of {k}" if title else f"ranks {c * size + 1}-{c * size + len(chunk)}",
+                        chunk,
+                    )
+                )
     return out
 
 
 def legend_outside(ax, **kw) -> None:
     handles, labels = ax.get_legend_handles_labels()
     if handles:
-        ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False,
-                  borderaxespad=0.0, **kw)
+        ax.legend(
+            handles,
+            labels,
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+            fontsize=8,
+            frameon=False,
+            borderaxespad=0.0,
+            **kw,
+        )
 
 
 def integer_axis(axis, values: Sequence[int]) -> None:
@@ -127,9 +144,17 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
-def gap_figure(rows: Sequence[Mapping[str, Any]], order: Sequence[str], styles: dict[str, dict[str, Any]],
-               groups: Sequence[tuple[str, list[str]]], *, value: str = "gap",
-               what: str = "optimality gap to reference", by: str = "n", by_label: str = "tasks n"):
+def gap_figure(
+    rows: Sequence[Mapping[str, Any]],
+    order: Sequence[str],
+    styles: dict[str, dict[str, Any]],
+    groups: Sequence[tuple[str, list[str]]],
+    *,
+    value: str = "gap",
+    what: str = "optimality gap to reference",
+    by: str = "n",
+    by_label: str = "tasks n",
+):
     """Per facet, left: the distribution of ``row[value]`` per solver (best on top); right: its
     median per ``by`` (task count, or instance)."""
     per = {s: [100 * r[value] for r in rows if label_of(r) == s and r.get(value) is not None] for s in order}
@@ -137,12 +162,23 @@ def gap_figure(rows: Sequence[Mapping[str, Any]], order: Sequence[str], styles: 
     groups = [(t, g) for t, g in groups if g] or [("", [])]
     keys = sorted({r[by] for r in rows if r.get(value) is not None})
     heights = [max(2.4, 0.32 * len(g) + 1.3) for _, g in groups]
-    fig, axes = plt.subplots(len(groups), 2, figsize=(13, sum(heights)), squeeze=False, layout="constrained",
-                             gridspec_kw={"width_ratios": [1, 1.3], "height_ratios": heights})
+    fig, axes = plt.subplots(
+        len(groups),
+        2,
+        figsize=(13, sum(heights)),
+        squeeze=False,
+        layout="constrained",
+        gridspec_kw={"width_ratios": [1, 1.3], "height_ratios": heights},
+    )
     for (title, shown), (ax1, ax2) in zip(groups, axes):
         if shown:
-            bp = ax1.boxplot([per[s] for s in reversed(shown)], orientation="horizontal", patch_artist=True,
-                             widths=0.6, medianprops={"color": "black", "linewidth": 1.5})
+            bp = ax1.boxplot(
+                [per[s] for s in reversed(shown)],
+                orientation="horizontal",
+                patch_artist=True,
+                widths=0.6,
+                medianprops={"color": "black", "linewidth": 1.5},
+            )
             ax1.set_yticks(range(1, len(shown) + 1), list(reversed(shown)), fontsize=8)
             for patch, s in zip(bp["boxes"], reversed(shown)):
                 patch.set_facecolor(styles[s]["color"])
@@ -160,12 +196,26 @@ def gap_figure(rows: Sequence[Mapping[str, Any]], order: Sequence[str], styles: 
                 v = [100 * r[value] for r in rows if label_of(r) == s and r[by] == k and r.get(value) is not None]
                 med.append(float(np.median(v)) if v else np.nan)
             xs = x + (i - (len(shown) - 1) / 2) * width
-            ax2.bar(xs, med, width, color=styles[s]["color"],
-                    hatch=styles[s].get("hatch", "") if hatch else None, edgecolor="white", linewidth=0.3, label=s)
+            ax2.bar(
+                xs,
+                med,
+                width,
+                color=styles[s]["color"],
+                hatch=styles[s].get("hatch", "") if hatch else None,
+                edgecolor="white",
+                linewidth=0.3,
+                label=s,
+            )
             zero = [k for k, v in enumerate(med) if v == v and abs(v) < 1e-9]
             if zero:  # a 0 % bar has no height: a thick line at 0 shows the solver is there
-                ax2.hlines([0.0] * len(zero), xs[zero] - width * 0.45, xs[zero] + width * 0.45,
-                           colors=[styles[s]["color"]], linewidth=3.5, zorder=3)
+                ax2.hlines(
+                    [0.0] * len(zero),
+                    xs[zero] - width * 0.45,
+                    xs[zero] + width * 0.45,
+                    colors=[styles[s]["color"]],
+                    linewidth=3.5,
+                    zorder=3,
+                )
         lo, hi = ax2.get_ylim()
         ax2.set_ylim(min(lo, -0.02 * max(hi, 1e-9)), hi)  # the 0 % lines clear of the axis
         ax2.set_xticks(x, [str(k) for k in keys], rotation=30 if len(keys) > 8 else 0, fontsize=8)
@@ -186,15 +236,17 @@ def gap_plot(rows, order, colours) -> bytes:
 def _grid(n: int, width: float = 6.2, height: float = 3.8):
     cols = 1 if n == 1 else 2
     rows_n = -(-n // cols)
-    fig, axes = plt.subplots(rows_n, cols, figsize=(width * cols + 2.5, height * rows_n), squeeze=False,
-                             layout="constrained")
+    fig, axes = plt.subplots(
+        rows_n, cols, figsize=(width * cols + 2.5, height * rows_n), squeeze=False, layout="constrained"
+    )
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     return fig, list(axes.flat)[:n]
 
 
-def latency_figure(table: Sequence[Mapping[str, Any]], styles: dict[str, dict[str, Any]],
-                   groups: Sequence[tuple[str, list[str]]]):
+def latency_figure(
+    table: Sequence[Mapping[str, Any]], styles: dict[str, dict[str, Any]], groups: Sequence[tuple[str, list[str]]]
+):
     """Median wall time per solve vs task count (log scale), whiskers to p95; one axes per facet."""
     fig, axes = _grid(len(groups))
     sizes = sorted({e["n"] for e in table})
@@ -207,8 +259,17 @@ def latency_figure(table: Sequence[Mapping[str, Any]], styles: dict[str, dict[st
             p50 = np.array([max(e["p50"], 1e-6) for e in rs])
             p95 = np.array([max(e["p95"], 1e-6) for e in rs])
             st = styles[s]
-            ax.errorbar(n, p50, yerr=[np.zeros_like(p50), np.maximum(p95 - p50, 0)], marker=st["marker"],
-                        linestyle=st["linestyle"], capsize=3, color=st["color"], label=s, ms=4)
+            ax.errorbar(
+                n,
+                p50,
+                yerr=[np.zeros_like(p50), np.maximum(p95 - p50, 0)],
+                marker=st["marker"],
+                linestyle=st["linestyle"],
+                capsize=3,
+                color=st["color"],
+                label=s,
+                ms=4,
+            )
         _time_scale(ax, [max(e[k], 1e-6) for e in table if e["solver"] in labels for k in ("p50", "p95")])
         integer_axis(ax.xaxis, sizes)
         ax.set_xlabel("tasks n")
@@ -235,15 +296,21 @@ def latency_plot(table, order, colours) -> bytes:
     return _png(latency_figure(table, styles, facets(order)))
 
 
-def anytime_figure(rows: Sequence[Mapping[str, Any]], styles: dict[str, dict[str, Any]],
-                   groups: Sequence[tuple[str, list[str]]], instance_name: str, reference: float | None):
+def anytime_figure(
+    rows: Sequence[Mapping[str, Any]],
+    styles: dict[str, dict[str, Any]],
+    groups: Sequence[tuple[str, list[str]]],
+    instance_name: str,
+    reference: float | None,
+):
     """Best objective so far vs time for each solver on one instance (lowest seed)."""
     fig, axes = _grid(len(groups))
     for ax, (title, labels) in zip(axes, groups):
         times: list[float] = []
         for s in labels:
-            rs = sorted((r for r in rows if label_of(r) == s and r["status"] == "ok" and r["feasible"]),
-                        key=lambda r: r["seed"])
+            rs = sorted(
+                (r for r in rows if label_of(r) == s and r["status"] == "ok" and r["feasible"]), key=lambda r: r["seed"]
+            )
             if not rs:
                 continue
             r = rs[0]
@@ -276,10 +343,16 @@ def anytime_plot(rows, order, colours, instance_name, reference) -> bytes:
     return _png(anytime_figure(rows, styles, facets(order), instance_name, reference))
 
 
-def quality_latency_figure(points: Sequence[Mapping[str, Any]], styles: dict[str, dict[str, Any]],
-                           base_of: dict[str, str], front: Sequence[int], *, title: str,
-                           xlabel: str = "median decision time (s, log scale)",
-                           ylabel: str = "median gap to reference (%)"):
+def quality_latency_figure(
+    points: Sequence[Mapping[str, Any]],
+    styles: dict[str, dict[str, Any]],
+    base_of: dict[str, str],
+    front: Sequence[int],
+    *,
+    title: str,
+    xlabel: str = "median decision time (s, log scale)",
+    ylabel: str = "median gap to reference (%)",
+):
     """One point per solver variant (median gap against median decision time), a whisker up to
     its p95 gap (the tail), the variants of a solver joined by a thin line, and the Pareto front
     (no other point is both faster and better) drawn as a black step line; front points, or all
@@ -296,8 +369,16 @@ def quality_latency_figure(points: Sequence[Mapping[str, Any]], styles: dict[str
         if p.get("ttt1") is not None:
             tx = max(p["ttt1"], 1e-5)
             ax.plot([tx, xs[i]], [min(1.0, ys[i]), ys[i]], ":", color=colour, lw=1.0, zorder=2)
-            ax.plot(tx, min(1.0, ys[i]), styles[p["solver"]]["marker"], ms=7, markerfacecolor="white",
-                    markeredgecolor=colour, markeredgewidth=1.4, zorder=3)
+            ax.plot(
+                tx,
+                min(1.0, ys[i]),
+                styles[p["solver"]]["marker"],
+                ms=7,
+                markerfacecolor="white",
+                markeredgecolor=colour,
+                markeredgewidth=1.4,
+                zorder=3,
+            )
     if any(p.get("p95_gap") is not None for p in points):
         ax.plot([], [], "-", color="grey", lw=1.0, label="whisker: p95 gap")
     if any(p.get("ttt1") is not None for p in points):
@@ -311,8 +392,15 @@ def quality_latency_figure(points: Sequence[Mapping[str, Any]], styles: dict[str
         if len(idx) > 1:
             ax.plot([xs[i] for i in idx], [ys[i] for i in idx], "-", color=colour, lw=0.8, alpha=0.5)
         for i in idx:
-            ax.plot(xs[i], ys[i], styles[points[i]["solver"]]["marker"], color=colour, ms=7,
-                    markeredgecolor="black", markeredgewidth=0.4)
+            ax.plot(
+                xs[i],
+                ys[i],
+                styles[points[i]["solver"]]["marker"],
+                color=colour,
+                ms=7,
+                markeredgecolor="black",
+                markeredgewidth=0.4,
+            )
         # the legend names the solver by its colour; the marker tells its variants apart
         ax.plot([], [], "o", color=colour, ms=7, markeredgecolor="black", markeredgewidth=0.4, label=base)
     if front:
@@ -328,13 +416,17 @@ def quality_latency_figure(points: Sequence[Mapping[str, Any]], styles: dict[str
     legend_outside(ax)
     # front points first, so they get the best spots; the rest while there is room
     order = list(front) + [i for i in range(len(points)) if i not in set(front)]
-    _place_labels(ax, [(xs[i], ys[i], points[i]["solver"], i in set(front)) for i in order],
-                  limit=len(front) if len(points) > 30 else None)
+    _place_labels(
+        ax,
+        [(xs[i], ys[i], points[i]["solver"], i in set(front)) for i in order],
+        limit=len(front) if len(points) > 30 else None,
+    )
     return fig
 
 
-def _place_labels(ax, items: Sequence[tuple[float, float, str, bool]], limit: int | None = None,
-                  fontsize: float = 7.5) -> None:
+def _place_labels(
+    ax, items: Sequence[tuple[float, float, str, bool]], limit: int | None = None, fontsize: float = 7.5
+) -> None:
     """Label points without overlapping each other or the markers: each label takes the free
     spot nearest its point among a ring of offsets; with none free, the first ``limit`` labels
     (all when None) take the spot overlapping least and the others are left out."""
@@ -350,8 +442,10 @@ def _place_labels(ax, items: Sequence[tuple[float, float, str, bool]], limit: in
     offsets = [(dx, dy) for dy in (3, -11, 12, -20, 22, -30, 32, -40) for dx in (7, -7)] + [(0, 16), (0, -24)]
 
     def overlap(box) -> float:
-        return sum(max(0.0, min(box[2], b[2]) - max(box[0], b[0])) * max(0.0, min(box[3], b[3]) - max(box[1], b[1]))
-                   for b in taken)
+        return sum(
+            max(0.0, min(box[2], b[2]) - max(box[0], b[0])) * max(0.0, min(box[3], b[3]) - max(box[1], b[1]))
+            for b in taken
+        )
 
     for k, (x, y, text, on_front) in enumerate(items):
         X, Y = ax.transData.transform((x, y))
@@ -371,9 +465,17 @@ def _place_labels(ax, items: Sequence[tuple[float, float, str, bool]], limit: in
             continue
         _, dx, dy, box = best
         taken.append(box)
-        ax.annotate(text, (x, y), textcoords="offset pixels", xytext=(dx, dy), fontsize=fontsize,
-                    ha="left" if dx >= 0 else "right", va="bottom",
-                    color="black" if on_front else "#555555", fontweight="bold" if on_front else "normal")
+        ax.annotate(
+            text,
+            (x, y),
+            textcoords="offset pixels",
+            xytext=(dx, dy),
+            fontsize=fontsize,
+            ha="left" if dx >= 0 else "right",
+            va="bottom",
+            color="black" if on_front else "#555555",
+            fontweight="bold" if on_front else "normal",
+        )
 
 
 def routes_plot(inst: Instance, runs: Sequence[Mapping[str, Any]], order: Sequence[str]) -> bytes:
@@ -381,8 +483,9 @@ def routes_plot(inst: Instance, runs: Sequence[Mapping[str, Any]], order: Sequen
     return _png(routes_figure(inst, runs, order))
 
 
-def routes_figure(inst: Instance, runs: Sequence[Mapping[str, Any]], order: Sequence[str], *, value: str = "gap",
-                  what: str = "gap"):
+def routes_figure(
+    inst: Instance, runs: Sequence[Mapping[str, Any]], order: Sequence[str], *, value: str = "gap", what: str = "gap"
+):
     """One map per distinct plan on ``inst`` (robots squares, tasks dots sized by reward),
     titled with the solvers that found it: solvers with the same plan share one map."""
     import json
@@ -396,18 +499,16 @@ def routes_figure(inst: Instance, runs: Sequence[Mapping[str, Any]], order: Sequ
     shown = [(", ".join(labels) + (" (same plan)" if len(labels) > 1 else ""), run) for labels, run in maps.values()]
     cols = min(3, max(1, len(shown)))
     rows_n = max(1, -(-len(shown) // cols))
-    fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 4.0 * rows_n), squeeze=False,
-                             layout="constrained")
+    fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 4.0 * rows_n), squeeze=False, layout="constrained")
     for ax, (s, run) in zip(axes.flat, shown):
         draw_plan(ax, inst, run["routes"])
         gap_txt = f", {what} {100 * run[value]:.2f}%" if run.get(value) is not None else ""
         ax.set_title(plain(f"{s}: {run['objective']:.4g}{gap_txt}"), fontsize=9, wrap=True)
         style_map_axes(ax)
-    for ax in list(axes.flat)[len(shown):]:
+    for ax in list(axes.flat)[len(shown) :]:
         ax.axis("off")
     fig.suptitle(plain(f"Plans on {inst.name} (n={inst.n}, m={inst.m}); squares = robots, dot size = reward"))
     return fig
-
 
 
 def timeline_plot(episodes: Sequence[tuple[str, Sequence[Mapping[str, Any]]]], instance_name: str) -> bytes:
@@ -419,8 +520,7 @@ def timeline_figure(episodes: Sequence[tuple[str, Sequence[Mapping[str, Any]]]],
     """Robots' activity over one episode per policy: a bar from deployment to retirement
     (or the episode's end), a dot per completed task, a cross where a robot ran out of
     resources. ``episodes``: (policy, event log) pairs (mrta_opt.dynamic.record events)."""
-    fig, axes = plt.subplots(len(episodes), 1, figsize=(10, 1.2 + 2.2 * len(episodes)), squeeze=False,
-                             sharex=True)
+    fig, axes = plt.subplots(len(episodes), 1, figsize=(10, 1.2 + 2.2 * len(episodes)), squeeze=False, sharex=True)
     for ax, (policy, events) in zip(axes[:, 0], episodes):
         end = max((float(e.get("time", 0.0)) for e in events), default=0.0)
         start: dict[str, float] = {}
@@ -452,7 +552,8 @@ def timeline_figure(episodes: Sequence[tuple[str, Sequence[Mapping[str, Any]]]],
         ax.set_ylabel("robot")
         ax.grid(axis="x", alpha=0.3)
     axes[-1, 0].set_xlabel("simulated time (time units)")
-    fig.suptitle(plain(f"Robot activity on {instance_name} (bar: deployed; dot: task completed; x: exhausted)"),
-                 fontsize=10)
+    fig.suptitle(
+        plain(f"Robot activity on {instance_name} (bar: deployed; dot: task completed; x: exhausted)"), fontsize=10
+    )
     fig.tight_layout()
     return fig

@@ -28,8 +28,10 @@ def plan_line(*, total: int, stored: int, time_limit: float, workers: int, dynam
     static = todo - dynamic
     parts = []
     if static > 0:
-        parts.append(f"at most ~{_duration(static * time_limit / max(1, workers))} of solver time "
-                     f"({static} solves × {time_limit:g} s / {workers} worker{'s' * (workers != 1)})")
+        parts.append(
+            f"at most ~{_duration(static * time_limit / max(1, workers))} of solver time "
+            f"({static} solves × {time_limit:g} s / {workers} worker{'s' * (workers != 1)})"
+        )
     if dynamic > 0:
         parts.append(f"{dynamic} dynamic episodes at {time_limit:g} s per round (not estimated)")
     return f"{head}: " + "; ".join(parts)
@@ -49,9 +51,17 @@ class Heartbeat:
     ``every_jobs`` jobs and at least ``min_gap_s`` seconds. The last job prints nothing (the
     run's summary line follows)."""
 
-    def __init__(self, total: int, *, every_s: float = EVERY_S, every_jobs: int | None = None,
-                 min_gap_s: float = MIN_GAP_S, prefix: str = "mrta bench", stream: TextIO | None = None,
-                 clock: Callable[[], float] = time.monotonic):
+    def __init__(
+        self,
+        total: int,
+        *,
+        every_s: float = EVERY_S,
+        every_jobs: int | None = None,
+        min_gap_s: float = MIN_GAP_S,
+        prefix: str = "mrta bench",
+        stream: TextIO | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ):
         self.total = total
         self.every_s = every_s
         self.min_gap_s = min_gap_s
@@ -67,13 +77,17 @@ class Heartbeat:
         self.errors += status == "error"
         now = self.clock()
         since = now - self.last
-        if self.done >= self.total or not (since >= self.every_s or (
-                self.done - self.last_done >= self.every_jobs and since >= self.min_gap_s)):
+        if self.done >= self.total or not (
+            since >= self.every_s or (self.done - self.last_done >= self.every_jobs and since >= self.min_gap_s)
+        ):
             return
         self.last, self.last_done = now, self.done
         elapsed = now - self.start
         left = elapsed / self.done * (self.total - self.done)
         errs = f" ({self.errors} error{'s' * (self.errors != 1)})" if self.errors else ""
-        print(f"{self.prefix}: {self.done}/{self.total} jobs done{errs}, {_duration(elapsed)} elapsed, "
-              f"~{_duration(left)} left",
-              file=self.stream or sys.stderr, flush=True)
+        print(
+            f"{self.prefix}: {self.done}/{self.total} jobs done{errs}, {_duration(elapsed)} elapsed, "
+            f"~{_duration(left)} left",
+            file=self.stream or sys.stderr,
+            flush=True,
+        )

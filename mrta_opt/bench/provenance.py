@@ -72,13 +72,18 @@ def code_version(package_dir: str | None = None) -> dict[str, Any]:
     ident = ";".join(trees)
     if dirty:  # the uncommitted changes are part of the code: hash the diff and untracked files
         h = hashlib.sha256((_git(["diff", "HEAD", "--", *folders], root) or "").encode())
-        for name in sorted((_git(["ls-files", "--others", "--exclude-standard", "--", *folders], root)
-                            or "").splitlines()):
+        for name in sorted(
+            (_git(["ls-files", "--others", "--exclude-standard", "--", *folders], root) or "").splitlines()
+        ):
             h.update(name.encode())
             h.update(file_sha256(root / name).encode())
         ident += f";changes={h.hexdigest()[:16]}"
-    return {"commit": commit.strip(), "dirty": dirty, "tree": hashlib.sha256(ident.encode()).hexdigest()[:16],
-            "version": ver}
+    return {
+        "commit": commit.strip(),
+        "dirty": dirty,
+        "tree": hashlib.sha256(ident.encode()).hexdigest()[:16],
+        "version": ver,
+    }
 
 
 def short(commit: str | None) -> str:
@@ -118,8 +123,10 @@ def checkpoint_provenance(path: str | Path | None) -> dict[str, Any]:
         st = p.resolve().stat()
     except OSError:
         return {"checkpoint": str(p), "checkpoint_sha256": None}
-    return {"checkpoint": str(p), "checkpoint_sha256": _file_sha256_cached(str(p.resolve()), st.st_mtime_ns,
-                                                                          st.st_size)}
+    return {
+        "checkpoint": str(p),
+        "checkpoint_sha256": _file_sha256_cached(str(p.resolve()), st.st_mtime_ns, st.st_size),
+    }
 
 
 def _default_checkpoint(solver: Any) -> Any:

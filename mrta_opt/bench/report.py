@@ -27,16 +27,37 @@ from typing import Any, Sequence
 from mrta_opt.bench import plots, tables
 from mrta_opt.bench.gaps import REFERENCE_KINDS
 from mrta_opt.bench.labels import label_of, variant_labels  # noqa: F401  (variant_labels re-exported)
-from mrta_opt.bench.sections import (ReportData, SetData, collect, conditions_table, distance_gap_table_of,
-                                     distance_ranking_table, episode_table, gap_by_size_table,
-                                     latency_table_of, packages_table, quality_points, quality_table,
-                                     ranking_table, reference_table)
+from mrta_opt.bench.sections import (
+    ReportData,
+    SetData,
+    collect,
+    conditions_table,
+    distance_gap_table_of,
+    distance_ranking_table,
+    episode_table,
+    gap_by_size_table,
+    latency_table_of,
+    packages_table,
+    quality_points,
+    quality_table,
+    ranking_table,
+    reference_table,
+)
 from mrta_opt.bench.store import Store
 from mrta_opt.bench.tables import Table, clean, md_escape
 from mrta_opt.errors import InputError
 
-__all__ = ["ReportData", "SetData", "collect", "render", "write_report", "ranking_text", "gap_text",
-           "variant_labels", "write_dir"]
+__all__ = [
+    "ReportData",
+    "SetData",
+    "collect",
+    "render",
+    "write_report",
+    "ranking_text",
+    "gap_text",
+    "variant_labels",
+    "write_dir",
+]
 
 
 # ---------------------------------------------------------------- tables
@@ -99,8 +120,7 @@ def routes_instance(s: SetData) -> str | None:
     plans: dict[str, dict[str, tuple[int, str, float]]] = {}
     size: dict[str, int] = {}
     for r in s.rows:
-        if (r.status == "ok" and r.feasible and r.routes is not None and r.objective is not None
-                and label_of(r) in best):
+        if r.status == "ok" and r.feasible and r.routes is not None and r.objective is not None and label_of(r) in best:
             mine = plans.setdefault(r.instance_sha256, {})
             cand = (r.seed, json.dumps(r.routes, sort_keys=True), float(r.objective))
             if label_of(r) not in mine or cand[0] < mine[label_of(r)][0]:
@@ -142,40 +162,94 @@ def set_figures(store: Store, data: ReportData, s: SetData) -> list[Figure]:
     out: list[Figure] = []
     pts, front, what, when = quality_points(s, data.refs)
     if pts:
-        out.append((f"{s.slug}-quality-latency",
-                    f"Quality against decision time on {s.short}: one point per solver (its median), the whisker up to "
-                    "its p95 gap, hollow: median time to within 1 % for solvers that use their whole time limit; the "
-                    "Pareto front dashed",
-                    plots.encode(plots.quality_latency_figure(pts, styles, s.base_of, front, xlabel=when, ylabel=what,
-                                                              title=f"Quality vs decision time on {s.short}"))))
+        out.append(
+            (
+                f"{s.slug}-quality-latency",
+                f"Quality against decision time on {s.short}: one point per solver (its median), the whisker up to "
+                "its p95 gap, hollow: median time to within 1 % for solvers that use their whole time limit; the "
+                "Pareto front dashed",
+                plots.encode(
+                    plots.quality_latency_figure(
+                        pts,
+                        styles,
+                        s.base_of,
+                        front,
+                        xlabel=when,
+                        ylabel=what,
+                        title=f"Quality vs decision time on {s.short}",
+                    )
+                ),
+            )
+        )
     if s.quality == "dgap" and any(r.dgap is not None for r in s.rows):
-        out.append((f"{s.slug}-distance-gap", f"Distance gap to the published optimum on {s.short}, per solver "
-                    "and instance (runs serving every task; lower is better)",
-                    plots.encode(plots.gap_figure(s.rows, s.order, styles, groups, value="dgap",
-                                                  what="distance gap to published optimum",
-                                                  by="instance_name", by_label="instance"))))
+        out.append(
+            (
+                f"{s.slug}-distance-gap",
+                f"Distance gap to the published optimum on {s.short}, per solver "
+                "and instance (runs serving every task; lower is better)",
+                plots.encode(
+                    plots.gap_figure(
+                        s.rows,
+                        s.order,
+                        styles,
+                        groups,
+                        value="dgap",
+                        what="distance gap to published optimum",
+                        by="instance_name",
+                        by_label="instance",
+                    )
+                ),
+            )
+        )
     elif any(r.gap is not None for r in s.rows):
-        out.append((f"{s.slug}-gap", f"Optimality gap by solver and size on {s.short} (lower is better)",
-                    plots.encode(plots.gap_figure(s.rows, s.order, styles, groups))))
+        out.append(
+            (
+                f"{s.slug}-gap",
+                f"Optimality gap by solver and size on {s.short} (lower is better)",
+                plots.encode(plots.gap_figure(s.rows, s.order, styles, groups)),
+            )
+        )
     if s.latency:
-        out.append((f"{s.slug}-latency", f"Wall time per solve against task count on {s.short} (log scale)",
-                    plots.encode(plots.latency_figure(s.latency, styles, groups))))
+        out.append(
+            (
+                f"{s.slug}-latency",
+                f"Wall time per solve against task count on {s.short} (log scale)",
+                plots.encode(plots.latency_figure(s.latency, styles, groups)),
+            )
+        )
     sha = showcase_instance(s)
     if sha is not None:
         ref = data.refs.get(sha)
         rs = [r for r in s.rows if r.instance_sha256 == sha]
         name = rs[0].instance_name
-        out.append((f"{s.slug}-anytime", f"Anytime curves on {name}",
-                    plots.encode(plots.anytime_figure(rs, styles, groups, name, ref.value if ref else None))))
+        out.append(
+            (
+                f"{s.slug}-anytime",
+                f"Anytime curves on {name}",
+                plots.encode(plots.anytime_figure(rs, styles, groups, name, ref.value if ref else None)),
+            )
+        )
     sha = routes_instance(s)
     if sha is not None:
         rs = [r for r in s.rows if r.instance_sha256 == sha]
         name = rs[0].instance_name
         ok = [r for r in rs if r.status == "ok" and r.feasible]
-        out.append((f"{s.slug}-routes", f"Plans on {name}, where the solvers' plans differ most: one map per "
-                    "distinct plan (each solver's best-ranked variant; solvers with the same plan share a map)",
-                    plots.encode(plots.routes_figure(store.instance(sha), ok, best_variants(s), value=s.quality,
-                                                     what="distance gap" if s.quality == "dgap" else "gap"))))
+        out.append(
+            (
+                f"{s.slug}-routes",
+                f"Plans on {name}, where the solvers' plans differ most: one map per "
+                "distinct plan (each solver's best-ranked variant; solvers with the same plan share a map)",
+                plots.encode(
+                    plots.routes_figure(
+                        store.instance(sha),
+                        ok,
+                        best_variants(s),
+                        value=s.quality,
+                        what="distance gap" if s.quality == "dgap" else "gap",
+                    )
+                ),
+            )
+        )
     logged = [r for r in s.episodes if r.status == "ok" and (r.metrics or {}).get("events")]
     if logged:
         first = min(logged, key=lambda r: r.instance_name).instance_sha256
@@ -183,8 +257,13 @@ def set_figures(store: Store, data: ReportData, s: SetData) -> list[Figure]:
         seen: dict[str, list] = {}
         for r in eps:
             seen.setdefault(label_of(r), (r.metrics or {})["events"])  # one episode per policy
-        out.append((f"{s.slug}-timeline", f"Robots' activity in one episode per policy on {eps[0].instance_name}",
-                    plots.encode(plots.timeline_figure(list(seen.items()), eps[0].instance_name))))
+        out.append(
+            (
+                f"{s.slug}-timeline",
+                f"Robots' activity in one episode per policy on {eps[0].instance_name}",
+                plots.encode(plots.timeline_figure(list(seen.items()), eps[0].instance_name)),
+            )
+        )
     return out
 
 
@@ -231,23 +310,34 @@ class _Page:
         ``html_stem.html`` from HTML); ``before``/``after`` are Markdown, ``text`` plain."""
         target = html_stem or stem
         self.md += [f"{before}[{md_escape(text)}]({stem}.md) ([HTML]({target}.html)){after}", ""]
-        self.body.append(f'<p>{_md_inline(before)}<a href="{target}.html">{html.escape(clean(text))}</a>'
-                         f'{_md_inline(after)}</p>')
+        self.body.append(
+            f'<p>{_md_inline(before)}<a href="{target}.html">{html.escape(clean(text))}</a>{_md_inline(after)}</p>'
+        )
 
     def files(self, entries: Sequence[tuple[Sequence[str], str]]) -> None:
         """One item per (file names, plain description), each name linked."""
-        self.md += ["- " + ", ".join(f"[`{n}`]({n})" for n in names) + f": {md_escape(what)}"
-                    for names, what in entries] + [""]
-        self.body.append('<ul class="ok">' + "".join(
-            "<li>" + ", ".join(f'<a href="{n}"><code>{n}</code></a>' for n in names)
-            + f": {html.escape(clean(what))}</li>" for names, what in entries) + "</ul>")
+        self.md += [
+            "- " + ", ".join(f"[`{n}`]({n})" for n in names) + f": {md_escape(what)}" for names, what in entries
+        ] + [""]
+        self.body.append(
+            '<ul class="ok">'
+            + "".join(
+                "<li>"
+                + ", ".join(f'<a href="{n}"><code>{n}</code></a>' for n in names)
+                + f": {html.escape(clean(what))}</li>"
+                for names, what in entries
+            )
+            + "</ul>"
+        )
 
     def table(self, t: Table, caption: bool = True) -> None:
         files = f"[CSV]({t.key}.csv), [LaTeX]({t.key}.tex)"
         if caption:
             self.md += [f"*{md_escape(t.title)}* ({files})", ""]
-            self.body.append(f'<p class="cap">{html.escape(clean(t.title))} (<a href="{t.key}.csv">CSV</a>, '
-                             f'<a href="{t.key}.tex">LaTeX</a>)</p>')
+            self.body.append(
+                f'<p class="cap">{html.escape(clean(t.title))} (<a href="{t.key}.csv">CSV</a>, '
+                f'<a href="{t.key}.tex">LaTeX</a>)</p>'
+            )
         self.md += [tables.markdown(t), ""]
         self.body.append(f'<div class="scroll">{tables.html_table(t)}</div>')
 
@@ -257,15 +347,20 @@ class _Page:
         # figures are embedded (a self-contained page) until EMBED_BUDGET bytes; later ones link
         # the PNG written beside the page, so a long report stays a few MiB
         self.embedded += len(enc["png"])
-        uri = ("data:image/png;base64," + base64.b64encode(enc["png"]).decode()
-               if self.embedded <= EMBED_BUDGET else f"{stem}.png")
+        uri = (
+            "data:image/png;base64," + base64.b64encode(enc["png"]).decode()
+            if self.embedded <= EMBED_BUDGET
+            else f"{stem}.png"
+        )
         text = html.escape(clean(caption))
-        self.body.append(f'<figure><img src="{uri}" alt="{text}"><figcaption>'
-                         f'{text} (<a href="{stem}.pdf">PDF</a>)</figcaption></figure>')
+        self.body.append(
+            f'<figure><img src="{uri}" alt="{text}"><figcaption>'
+            f'{text} (<a href="{stem}.pdf">PDF</a>)</figcaption></figure>'
+        )
 
     def contents(self) -> tuple[list[str], str]:
         md = ["## Contents", ""]
-        h = ['<nav><h2>Contents</h2><ul>']
+        h = ["<nav><h2>Contents</h2><ul>"]
         for level, anchor, text in self.toc:
             if level > 3:
                 continue
@@ -289,12 +384,30 @@ class _Page:
         Markdown lines ``lead`` before the contents."""
         toc_md, toc_html = self.contents() if toc else ([], "")
         at_md, at_body = self.toc_at
-        md = ([f"# {md_escape(title)}", ""] + [line + "  " for line in lead] + [""] + self.md[:at_md] + toc_md
-              + self.md[at_md:])
-        body = ([f"<h1>{html.escape(clean(title))}</h1>"] + [f"<p>{_md_inline(line)}</p>" for line in lead]
-                + self.body[:at_body] + [toc_html] + self.body[at_body:])
-        doc = ("<!doctype html><html><head><meta charset='utf-8'><title>" + html.escape(clean(title)) +
-               "</title><style>" + _CSS + "</style></head><body>" + "\n".join(body) + "</body></html>\n")
+        md = (
+            [f"# {md_escape(title)}", ""]
+            + [line + "  " for line in lead]
+            + [""]
+            + self.md[:at_md]
+            + toc_md
+            + self.md[at_md:]
+        )
+        body = (
+            [f"<h1>{html.escape(clean(title))}</h1>"]
+            + [f"<p>{_md_inline(line)}</p>" for line in lead]
+            + self.body[:at_body]
+            + [toc_html]
+            + self.body[at_body:]
+        )
+        doc = (
+            "<!doctype html><html><head><meta charset='utf-8'><title>"
+            + html.escape(clean(title))
+            + "</title><style>"
+            + _CSS
+            + "</style></head><body>"
+            + "\n".join(body)
+            + "</body></html>\n"
+        )
         return {"md": "\n".join(md).encode(), "html": doc.encode()}
 
 
@@ -321,14 +434,16 @@ def winner_lines(s: SetData, rank_table: Table) -> list[str]:
         best = rs[0]
         tied = [r["solver"] for r in rs[1:] if r["rank"] == best["rank"]]
         budget = f"{limit:g} s" if limit is not None else "any time limit"
-        line = (f"**{budget}**: **{md_escape(best['solver'])}**, median gap {tables.fmt(best['median gap'], 'pct')}"
-                f" (p95 {tables.fmt(best['p95 gap'], 'pct')}), solved to the reference "
-                f"{tables.fmt(best['solved to ref.'], 'pct')}, median time "
-                f"{tables.fmt(best['median time (s)'], 'num')} s")
+        line = (
+            f"**{budget}**: **{md_escape(best['solver'])}**, median gap {tables.fmt(best['median gap'], 'pct')}"
+            f" (p95 {tables.fmt(best['p95 gap'], 'pct')}), solved to the reference "
+            f"{tables.fmt(best['solved to ref.'], 'pct')}, median time "
+            f"{tables.fmt(best['median time (s)'], 'num')} s"
+        )
         if best["refused"]:
             line += f" (over the instances it took: it refused {best['refused']} run(s))"
         if tied:
-            line += (f"; tied on gap with {', '.join(md_escape(t) for t in tied)}, and the fastest of them")
+            line += f"; tied on gap with {', '.join(md_escape(t) for t in tied)}, and the fastest of them"
         out.append(line)
     return out
 
@@ -343,22 +458,47 @@ def headline_table(s: SetData, rank_table: Table, quality: Table) -> Table:
         firsts.setdefault(r["time limit (s)"], r["solver"])
     keep = set(firsts.values()) | front
     shown = [r for i, r in enumerate(rows) if r["solver"] in keep or i < HEADLINE_ROWS]
-    head = ("rank", "solver", "time limit (s)", "median gap", "p95 gap", "solved to ref.", "median time (s)",
-            "Pareto front")
-    out = tuple((r["rank"], r["solver"], r["time limit (s)"], r["median gap"], r["p95 gap"], r["solved to ref."],
-                 r["median time (s)"], "yes" if r["solver"] in front else "no") for r in shown)
+    head = (
+        "rank",
+        "solver",
+        "time limit (s)",
+        "median gap",
+        "p95 gap",
+        "solved to ref.",
+        "median time (s)",
+        "Pareto front",
+    )
+    out = tuple(
+        (
+            r["rank"],
+            r["solver"],
+            r["time limit (s)"],
+            r["median gap"],
+            r["p95 gap"],
+            r["solved to ref."],
+            r["median time (s)"],
+            "yes" if r["solver"] in front else "no",
+        )
+        for r in shown
+    )
     more = len(rows) - len(shown)
-    return Table(f"{s.slug}-headline", f"Headline on {s.short}: best first" +
-                 (f" ({more} more solvers in the full ranking)" if more > 0 else ""), head,
-                 ("int", "str", "num", "pct", "pct", "pct", "num", "str"), out)
+    return Table(
+        f"{s.slug}-headline",
+        f"Headline on {s.short}: best first" + (f" ({more} more solvers in the full ranking)" if more > 0 else ""),
+        head,
+        ("int", "str", "num", "pct", "pct", "pct", "num", "str"),
+        out,
+    )
 
 
 # ---------------------------------------------------------------- pages
 def _set_section(page: _Page, s: SetData, ts: list[Table], figs: list[Figure], level: int) -> None:
     n_inst = len(s.instances)
     within = "this part of the set (its instances ran other jobs than the rest)" if s.part[1] > 1 else "this set"
-    page.para(f"{n_inst} instances, {len(s.rows)} static runs, {len(s.episodes)} episodes; "
-              f"{len(s.order) or len({r['solver'] for r in s.episodes})} solver variants ranked within {within}.")
+    page.para(
+        f"{n_inst} instances, {len(s.rows)} static runs, {len(s.episodes)} episodes; "
+        f"{len(s.order) or len({r['solver'] for r in s.episodes})} solver variants ranked within {within}."
+    )
     qvl = [f for f in figs if f[0].endswith("-quality-latency")]
     for t in ts:
         page.heading(level, md_escape(t.title.split(": ")[0]), t.key)
@@ -375,16 +515,18 @@ def _set_section(page: _Page, s: SetData, ts: list[Table], figs: list[Figure], l
 def _definitions(data: ReportData) -> list[str]:
     kinds = reference_counts(data)
     kinds_line = ", ".join(f"{k}: {kinds[k]}" for k in REFERENCE_KINDS if kinds[k]) or "no instances"
-    return [f"Reference per instance: {kinds_line}. Gap = (reference − objective) / |reference|; "
-            "certified = both exact solvers proved the same optimum; proven = one solver proved it; "
-            "colgen bound = no proof: the column-generation upper bound (so the gap bounds the true gap); "
-            "best-known = best feasible stored run or best\\_known.json; bound = relaxation upper bound.",
-            "Each instance set has its own section: ranks, gaps and spreads are computed within the set. "
-            "Solvers are ranked by median gap, then mean gap; solvers tied on both share a rank and the faster "
-            "(median wall time) is listed first. Spread across seeds: the 95 % Student-t interval of the "
-            "per-seed mean gap, where a solver ran several seeds. Quality against decision time: the whisker "
-            "reaches the p95 gap; a hollow marker is the median time to within 1 % of the reference of a solver "
-            "that uses its whole time limit (an anytime solver)."]
+    return [
+        f"Reference per instance: {kinds_line}. Gap = (reference − objective) / |reference|; "
+        "certified = both exact solvers proved the same optimum; proven = one solver proved it; "
+        "colgen bound = no proof: the column-generation upper bound (so the gap bounds the true gap); "
+        "best-known = best feasible stored run or best\\_known.json; bound = relaxation upper bound.",
+        "Each instance set has its own section: ranks, gaps and spreads are computed within the set. "
+        "Solvers are ranked by median gap, then mean gap; solvers tied on both share a rank and the faster "
+        "(median wall time) is listed first. Spread across seeds: the 95 % Student-t interval of the "
+        "per-seed mean gap, where a solver ran several seeds. Quality against decision time: the whisker "
+        "reaches the p95 gap; a hollow marker is the median time to within 1 % of the reference of a solver "
+        "that uses its whole time limit (an anytime solver).",
+    ]
 
 
 def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
@@ -405,22 +547,31 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
         built.append((s, ts, set_figures(store, data, s)))
     all_tables: list[Table] = [t for _, ts, _ in built for t in ts]
     figures: list[Figure] = [f for _, _, figs in built for f in figs]
-    lead = [f"Results store: {md_escape(data.db)}; generated {when}.",
-            f"{len(data.refs)} instances in {len({s.name for s in data.sets})} set(s), {len(data.runs)} runs "
-            f"({', '.join(f'{k} {v}' for k, v in sorted(n_status.items()))}); integrity failures: "
-            f"**{len(data.failures)}**; solver errors: **{len(errors)}**; refusal reasons: **{len(refusals)}**."]
+    lead = [
+        f"Results store: {md_escape(data.db)}; generated {when}.",
+        f"{len(data.refs)} instances in {len({s.name for s in data.sets})} set(s), {len(data.runs)} runs "
+        f"({', '.join(f'{k} {v}' for k, v in sorted(n_status.items()))}); integrity failures: "
+        f"**{len(data.failures)}**; solver errors: **{len(errors)}**; refusal reasons: **{len(refusals)}**.",
+    ]
     codes = {(r.code_tree, r.code_commit) for r in data.runs}
     if len(codes) > 1:  # rows from several versions of the code side by side: say so up front
-        lead.append(f"**The runs were made by {len(codes)} versions of the code** (one of them may be unknown: "
-                    "stored before code versions were recorded); see the code row under Conditions.")
+        lead.append(
+            f"**The runs were made by {len(codes)} versions of the code** (one of them may be unknown: "
+            "stored before code versions were recorded); see the code row under Conditions."
+        )
     page = _Page()
     page.heading(2, "Summary", "summary")
     problems = data.failures + errors
     if problems:  # a ranking over infeasible plans or crashed runs is no answer: say so first
-        page.items([f"**{len(data.failures)} integrity failure(s), {len(errors)} solver error(s)**: the results "
-                    "below are not to be trusted until they are fixed (all of them under Integrity)"]
-                   + [md_escape(x) for x in problems[:5]] + ([f"... and {len(problems) - 5} more"]
-                                                             if len(problems) > 5 else []), bad=True)
+        page.items(
+            [
+                f"**{len(data.failures)} integrity failure(s), {len(errors)} solver error(s)**: the results "
+                "below are not to be trusted until they are fixed (all of them under Integrity)"
+            ]
+            + [md_escape(x) for x in problems[:5]]
+            + ([f"... and {len(problems) - 5} more"] if len(problems) > 5 else []),
+            bad=True,
+        )
     for s, ts, figs in built:
         page.heading(3, md_escape(s.title), f"summary-{s.slug}")
         by_key = {t.key: t for t in ts}
@@ -448,12 +599,16 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
     page.heading(2, "Conditions", "conditions")
     page.table(cond)
     page.heading(2, "Integrity", "integrity")
-    page.items([md_escape(x) for x in data.failures + errors]
-               or ["none: every plan feasible, exact solvers agree, no run beats a proven optimum, no solver raised"],
-               bad=bool(data.failures or errors))
+    page.items(
+        [md_escape(x) for x in data.failures + errors]
+        or ["none: every plan feasible, exact solvers agree, no run beats a proven optimum, no solver raised"],
+        bad=bool(data.failures or errors),
+    )
     page.heading(2, "Refusals", "refusals")
-    page.para("A solver may decline an instance (too large for it, another resource count than it was trained for): "
-              "not a failure, but it explains why a solver has fewer runs. Each distinct reason:")
+    page.para(
+        "A solver may decline an instance (too large for it, another resource count than it was trained for): "
+        "not a failure, but it explains why a solver has fewer runs. Each distinct reason:"
+    )
     page.items([md_escape(x) for x in refusals] or ["none: every solver took every instance"])
 
     out: dict[str, bytes] = {}
@@ -461,16 +616,21 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
     if split:
         page.heading(2, "Sets", "sets")
         for s, _, _ in built:
-            page.link("", s.short, f"set-{s.slug}",
-                      f": {len(s.instances)} instances, {len(s.rows)} static runs, {len(s.episodes)} episodes")
+            page.link(
+                "",
+                s.short,
+                f"set-{s.slug}",
+                f": {len(s.instances)} instances, {len(s.rows)} static runs, {len(s.episodes)} episodes",
+            )
         for s, ts, figs in built:
             sub = _Page()
             sub.link("Back to the ", "summary and conditions", "report", html_stem="index")
             sub.heading(2, md_escape(s.title), f"set-{s.slug}")
             _set_section(sub, s, ts, figs, 3)
             mine = reference_table(data, s.instance_shas)
-            mine = Table(f"{s.slug}-references", f"Reference per instance of {s.short}", mine.head, mine.kinds,
-                         mine.rows)
+            mine = Table(
+                f"{s.slug}-references", f"Reference per instance of {s.short}", mine.head, mine.kinds, mine.rows
+            )
             all_tables.append(mine)
             sub.heading(3, "References per instance", f"{s.slug}-references")
             sub.table(mine)
@@ -488,8 +648,10 @@ def render(store: Store, data: ReportData, title: str) -> dict[str, bytes]:
     page.heading(2, "Package versions", "packages")
     page.table(pkgs)
     page.heading(2, "Files", "files")
-    page.para("Every table as CSV (raw numbers: percentages in %, an interval as mean and half-width "
-              "columns, an empty cell where there is no value) and LaTeX (booktabs); every figure as PNG and PDF:")
+    page.para(
+        "Every table as CSV (raw numbers: percentages in %, an interval as mean and half-width "
+        "columns, an empty cell where there is no value) and LaTeX (booktabs); every figure as PNG and PDF:"
+    )
     entries: list[tuple[Sequence[str], str]] = []
     if split:
         entries += [([f"set-{s.slug}.md", f"set-{s.slug}.html"], f"the page of set {s.short}") for s in data.sets]
@@ -565,8 +727,7 @@ def report_target(out: str | os.PathLike) -> Path:
     return path.resolve() if path.is_symlink() else path
 
 
-def check_report_dir(out: str | os.PathLike, db: str | os.PathLike | None = None,
-                     extra: Sequence[str] = ()) -> None:
+def check_report_dir(out: str | os.PathLike, db: str | os.PathLike | None = None, extra: Sequence[str] = ()) -> None:
     """InputError unless ``out`` is free, an empty folder or an earlier report: ``report.md``
     and nothing but regular files it links to, ``REPORT_FILES`` or names in ``extra`` (what
     is about to be written); always when the results store ``db`` lies inside ``out``."""
@@ -574,8 +735,9 @@ def check_report_dir(out: str | os.PathLike, db: str | os.PathLike | None = None
     if db is not None:
         store = Path(os.path.abspath(db)).resolve()
         if store == target or target in store.parents:
-            raise InputError(str(out), f"holds the results store {db}: the report would replace it; "
-                             "choose another --out")
+            raise InputError(
+                str(out), f"holds the results store {db}: the report would replace it; choose another --out"
+            )
     if target.exists() and not target.is_dir():
         raise InputError(str(out), "exists and is not a directory")
     if not target.is_dir():
@@ -584,14 +746,18 @@ def check_report_dir(out: str | os.PathLike, db: str | os.PathLike | None = None
     if not entries:
         return
     if not (target / "report.md").is_file():
-        raise InputError(str(out), "is a folder that holds no earlier report (no report.md); "
-                         "choose a new or empty folder")
+        raise InputError(
+            str(out), "is a folder that holds no earlier report (no report.md); choose a new or empty folder"
+        )
     known = set(REPORT_FILES) | set(extra) | _linked_files(target / "report.md")
     foreign = sorted(e.name for e in entries if e.is_symlink() or not e.is_file() or e.name not in known)
     if foreign:
-        raise InputError(str(out), f"holds files the report does not write ({', '.join(foreign[:3])}"
-                         f"{', ...' if len(foreign) > 3 else ''}), which replacing it would delete; "
-                         "choose a new or empty folder")
+        raise InputError(
+            str(out),
+            f"holds files the report does not write ({', '.join(foreign[:3])}"
+            f"{', ...' if len(foreign) > 3 else ''}), which replacing it would delete; "
+            "choose a new or empty folder",
+        )
 
 
 def write_dir(out: Path, files: dict[str, bytes], db: str | os.PathLike | None = None) -> None:
@@ -627,8 +793,14 @@ def write_dir(out: Path, files: dict[str, bytes], db: str | os.PathLike | None =
         raise
 
 
-def write_report(db: str | os.PathLike, out: str | os.PathLike, *, title: str = "mrta-opt benchmark report",
-                 bounds: bool = True, sets: Sequence[str] | None = None) -> Path:
+def write_report(
+    db: str | os.PathLike,
+    out: str | os.PathLike,
+    *,
+    title: str = "mrta-opt benchmark report",
+    bounds: bool = True,
+    sets: Sequence[str] | None = None,
+) -> Path:
     """Read the store read-only (it must be an mrta-opt store of this schema) and write the
     report; relaxation bounds computed on the way are then cached in the store when it is
     writable, and simply not cached when it is not."""

@@ -58,24 +58,32 @@ class RunSummary:
         return self.ran / self.elapsed if self.elapsed > 0 else math.nan
 
     def line(self) -> str:
-        return (f"{self.total} jobs: {self.skipped} already stored, {self.ran} run in {self.elapsed:.1f}s "
-                f"({self.ok} ok, {self.refused} refused, {self.errors} errors, {self.infeasible} infeasible, "
-                f"{len(self.integrity)} integrity failures)"
-                + (f"; {self.not_stored} results not stored: another run on this store stored those jobs first"
-                   if self.not_stored else "")
-                + (f"; {self.claimed} jobs left to another run on this store that is running them"
-                   if self.claimed else ""))
+        return (
+            f"{self.total} jobs: {self.skipped} already stored, {self.ran} run in {self.elapsed:.1f}s "
+            f"({self.ok} ok, {self.refused} refused, {self.errors} errors, {self.infeasible} infeasible, "
+            f"{len(self.integrity)} integrity failures)"
+            + (
+                f"; {self.not_stored} results not stored: another run on this store stored those jobs first"
+                if self.not_stored
+                else ""
+            )
+            + (f"; {self.claimed} jobs left to another run on this store that is running them" if self.claimed else "")
+        )
 
     def notes(self) -> list[str]:
         """What the run did with stale rows, unknown provenance and a killed run's claims."""
         out = list(self.stale)
         if self.unknown:
-            out.append(f"{self.unknown} row{'s' * (self.unknown != 1)} stored before code versions were recorded "
-                       "(provenance unknown): kept")
+            out.append(
+                f"{self.unknown} row{'s' * (self.unknown != 1)} stored before code versions were recorded "
+                "(provenance unknown): kept"
+            )
         if self.reclaimed:
             owners = sorted(set(self.reclaimed))
-            out.append(f"{len(self.reclaimed)} claim{'s' * (len(self.reclaimed) != 1)} left by a run that is gone "
-                       f"({', '.join(owners[:3])}{', ...' if len(owners) > 3 else ''}): cleared, its jobs run here")
+            out.append(
+                f"{len(self.reclaimed)} claim{'s' * (len(self.reclaimed) != 1)} left by a run that is gone "
+                f"({', '.join(owners[:3])}{', ...' if len(owners) > 3 else ''}): cleared, its jobs run here"
+            )
         return out
 
 
@@ -93,15 +101,21 @@ def job_provenance(jobs: Sequence[Job], code: dict[str, Any] | None = None) -> d
         sk = (j.solver_name, j.params_json)
         if sk not in per_solver:
             prov = solver_provenance(j.solver, j.params) if j.kind == "static" else {}
-            per_solver[sk] = {"code_commit": code.get("commit"), "code_dirty": code.get("dirty"),
-                              "code_tree": code.get("tree"), "code_version": code.get("version"),
-                              "checkpoint_sha256": prov.get("checkpoint_sha256"), "provenance": prov or None}
+            per_solver[sk] = {
+                "code_commit": code.get("commit"),
+                "code_dirty": code.get("dirty"),
+                "code_tree": code.get("tree"),
+                "code_version": code.get("version"),
+                "checkpoint_sha256": prov.get("checkpoint_sha256"),
+                "provenance": prov or None,
+            }
         out[j.key] = per_solver[sk]
     return out
 
 
-def stale_rows(jobs: Sequence[Job], store: Store, expected: dict[tuple, dict[str, Any]]
-               ) -> tuple[dict[str, list[tuple]], int]:
+def stale_rows(
+    jobs: Sequence[Job], store: Store, expected: dict[tuple, dict[str, Any]]
+) -> tuple[dict[str, list[tuple]], int]:
     """Stored rows of ``jobs`` made by other code or another checkpoint, grouped by what
     differs ("other code (commit abc1234567)", "another checkpoint of nco (sha256 1a2b…)"),
     and the number of stored rows of unknown provenance."""
@@ -122,9 +136,16 @@ def stale_rows(jobs: Sequence[Job], store: Store, expected: dict[tuple, dict[str
     return groups, unknown
 
 
-def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool | None = None,
-             on_job: Callable[[str, Job], None] | None = None, keep_stale: bool = False,
-             code: dict[str, Any] | None = None) -> RunSummary:
+def run_jobs(
+    jobs: Sequence[Job],
+    store: Store,
+    executor: Any,
+    *,
+    progress: bool | None = None,
+    on_job: Callable[[str, Job], None] | None = None,
+    keep_stale: bool = False,
+    code: dict[str, Any] | None = None,
+) -> RunSummary:
     """``on_job(status, job)`` is called after each stored row (e.g. a
     :class:`~mrta_opt.bench.progress.Heartbeat` off a terminal). ``keep_stale``: reuse stored
     rows made by other code or another checkpoint instead of rerunning them. ``code``: the
@@ -135,8 +156,10 @@ def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool
     expected = job_provenance(jobs, code)
     stale, summary.unknown = stale_rows(jobs, store, expected)
     for what, keys in stale.items():
-        summary.stale.append(f"{len(keys)} row{'s' * (len(keys) != 1)} made by {what}: "
-                             + ("kept (--keep-stale)" if keep_stale else "rerun"))
+        summary.stale.append(
+            f"{len(keys)} row{'s' * (len(keys) != 1)} made by {what}: "
+            + ("kept (--keep-stale)" if keep_stale else "rerun")
+        )
     if stale and not keep_stale:
         store.delete_runs(k for keys in stale.values() for k in keys)
     done = store.existing_keys()
@@ -160,13 +183,21 @@ def run_jobs(jobs: Sequence[Job], store: Store, executor: Any, *, progress: bool
             if not store.claim(j.key, lease_s=claim_lease(j.time_limit)):  # the executors' hard limit, and more
                 summary.claimed += 1
                 continue
-            yield Payload(index=i, instance_sha256=j.instance.sha256, instance_text=j.instance.text,
-                          solver=j.solver, params=dict(j.params) if j.params else None, seed=j.seed,
-                          time_limit=j.time_limit, kind=j.kind)
+            yield Payload(
+                index=i,
+                instance_sha256=j.instance.sha256,
+                instance_text=j.instance.text,
+                solver=j.solver,
+                params=dict(j.params) if j.params else None,
+                seed=j.seed,
+                time_limit=j.time_limit,
+                kind=j.kind,
+            )
 
     bar = None
     if progress if progress is not None else progress_enabled():
         from tqdm import tqdm
+
         bar = tqdm(total=len(todo), unit="job", desc="mrta bench", dynamic_ncols=True)
     # the machine, threads, packages and workers these rows ran under (the report's Conditions)
     sweep = store.begin_sweep(sweep_conditions(todo, executor)) if todo else None
@@ -210,16 +241,27 @@ def result_row(job: Job, inst: Instance, result: dict[str, Any]) -> dict[str, An
     """The store row for one finished job; re-scores an 'ok' plan with the evaluator."""
     ref: InstanceRef = job.instance
     row: dict[str, Any] = {
-        "kind": job.kind, "instance_sha256": ref.sha256, "instance_name": ref.name,
-        "instance_set": ref.set_name, "n": ref.n, "m": ref.m, "k": ref.k, "solver": job.solver_name,
-        "params": job.params_json, "seed": int(job.seed), "time_limit": float(job.time_limit),
-        "status": result["status"], "versions": result.get("versions"), "host": result.get("host"),
+        "kind": job.kind,
+        "instance_sha256": ref.sha256,
+        "instance_name": ref.name,
+        "instance_set": ref.set_name,
+        "n": ref.n,
+        "m": ref.m,
+        "k": ref.k,
+        "solver": job.solver_name,
+        "params": job.params_json,
+        "seed": int(job.seed),
+        "time_limit": float(job.time_limit),
+        "status": result["status"],
+        "versions": result.get("versions"),
+        "host": result.get("host"),
         "error": result.get("error"),
     }
     if result["status"] != "ok":
         return row
     if job.kind == "dynamic":
         from mrta_opt.bench.dynamic import episode_row
+
         row.update(episode_row(inst, result))
         return row
     problems: list[str] = []
@@ -246,12 +288,23 @@ def result_row(job: Job, inst: Instance, result: dict[str, Any]) -> dict[str, An
     # a run past the promise gets an integrity note: its result was not obtained within the
     # budget it is compared at
     if isinstance(runtime, (int, float)) and PROMISE.exceeded(runtime, job.time_limit):
-        problems.append(f"runtime {runtime:.2f} s overran the time limit {job.time_limit:g} s "
-                        f"(more than {PROMISE.text()})")
-    row.update(objective=ev.objective, reward=ev.reward, activation_cost=ev.activation_cost,
-               distance_cost=ev.distance_cost, feasible=ev.feasible, optimal=optimal, bound=bound,
-               runtime=result.get("runtime"), trace=result.get("trace") or [], routes=named,
-               metrics=result.get("metrics"), integrity="; ".join(problems) or None)
+        problems.append(
+            f"runtime {runtime:.2f} s overran the time limit {job.time_limit:g} s (more than {PROMISE.text()})"
+        )
+    row.update(
+        objective=ev.objective,
+        reward=ev.reward,
+        activation_cost=ev.activation_cost,
+        distance_cost=ev.distance_cost,
+        feasible=ev.feasible,
+        optimal=optimal,
+        bound=bound,
+        runtime=result.get("runtime"),
+        trace=result.get("trace") or [],
+        routes=named,
+        metrics=result.get("metrics"),
+        integrity="; ".join(problems) or None,
+    )
     return row
 
 
@@ -268,4 +321,3 @@ def available_solvers() -> list[str]:
             continue
         out.append(name)
     return out
-

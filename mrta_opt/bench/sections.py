@@ -17,8 +17,19 @@ from typing import Any, Sequence
 import numpy as np
 
 from mrta_opt.bench.conditions import conditions_rows, package_versions
-from mrta_opt.bench.gaps import (Reference, close, distance_gap_table, gap, gap_table, integrity_failures,
-                                 published_distances, references, solver_order, solver_ranks, with_gaps)
+from mrta_opt.bench.gaps import (
+    Reference,
+    close,
+    distance_gap_table,
+    gap,
+    gap_table,
+    integrity_failures,
+    published_distances,
+    references,
+    solver_order,
+    solver_ranks,
+    with_gaps,
+)
 from mrta_opt.bench.labels import label_of, variant_labels
 from mrta_opt.bench.latency import anytime_targets, decision_points, latency_table, pareto_front
 from mrta_opt.bench.record import RunRecord
@@ -64,8 +75,9 @@ class SetData:
         head = f"Set {self.name}" if self.name else "Instances without a set"
         if self.part[1] == 1:
             return head
-        shown = ", ".join(self.instances[:4]) + (f" and {len(self.instances) - 4} more"
-                                                 if len(self.instances) > 4 else "")
+        shown = ", ".join(self.instances[:4]) + (
+            f" and {len(self.instances) - 4} more" if len(self.instances) > 4 else ""
+        )
         return f"{head}, part {self.part[0]} of {self.part[1]}: {shown}"
 
 
@@ -105,8 +117,9 @@ def _set_order(runs: Sequence[RunRecord]) -> list[str]:
     by: dict[str, list[RunRecord]] = defaultdict(list)
     for r in runs:
         by[r.instance_set].append(r)
-    return sorted(by, key=lambda s: (all(r.kind == "dynamic" for r in by[s]),
-                                     float(np.median([r.n for r in by[s]])), s))
+    return sorted(
+        by, key=lambda s: (all(r.kind == "dynamic" for r in by[s]), float(np.median([r.n for r in by[s]])), s)
+    )
 
 
 def instance_groups(runs: Sequence[RunRecord]) -> list[list[RunRecord]]:
@@ -115,8 +128,7 @@ def instance_groups(runs: Sequence[RunRecord]) -> list[list[RunRecord]]:
     and whose smaller ones ran everything at 20 s is two comparisons, not one. Smallest first."""
     jobs: dict[str, set] = defaultdict(set)
     for r in runs:
-        jobs[r.instance_sha256].add((r.kind, r.solver, json.dumps(r.params or {}, sort_keys=True),
-                                        r.time_limit))
+        jobs[r.instance_sha256].add((r.kind, r.solver, json.dumps(r.params or {}, sort_keys=True), r.time_limit))
     groups: dict[frozenset, set] = defaultdict(set)
     for sha, key in jobs.items():
         groups[frozenset(key)].add(sha)
@@ -124,19 +136,32 @@ def instance_groups(runs: Sequence[RunRecord]) -> list[list[RunRecord]]:
     return sorted(parts, key=lambda rs: (float(np.median([r.n for r in rs])), min(r.instance_name for r in rs)))
 
 
-def set_data(name: str, runs: Sequence[RunRecord], refs: dict[str, Reference],
-             published: dict[str, tuple[float, float]], part: tuple[int, int] = (1, 1)) -> SetData:
+def set_data(
+    name: str,
+    runs: Sequence[RunRecord],
+    refs: dict[str, Reference],
+    published: dict[str, tuple[float, float]],
+    part: tuple[int, int] = (1, 1),
+) -> SetData:
     rows = [r.with_(dgap=_dgap(r, published)) for r in variant_labels(with_gaps(runs, refs))]
     episodes = variant_labels(r for r in runs if r.kind == "dynamic")
     static_shas = {r.instance_sha256 for r in rows}
     quality = "dgap" if static_shas and static_shas <= set(published) else "gap"
-    return SetData(name=name, slug=slug(name) + (f"-{part[0]}" if part[1] > 1 else ""), rows=rows,
-                   episodes=episodes, order=solver_order(rows),
-                   gaps=gap_table(rows), latency=latency_table(rows),
-                   distance_gaps=distance_gap_table(rows, published), quality=quality,
-                   base_of={r.label: r.solver for r in rows + episodes},
-                   time_limit_of={r.label: r.time_limit for r in rows + episodes}, part=part,
-                   instances=sorted({r.instance_name for r in runs}))
+    return SetData(
+        name=name,
+        slug=slug(name) + (f"-{part[0]}" if part[1] > 1 else ""),
+        rows=rows,
+        episodes=episodes,
+        order=solver_order(rows),
+        gaps=gap_table(rows),
+        latency=latency_table(rows),
+        distance_gaps=distance_gap_table(rows, published),
+        quality=quality,
+        base_of={r.label: r.solver for r in rows + episodes},
+        time_limit_of={r.label: r.time_limit for r in rows + episodes},
+        part=part,
+        instances=sorted({r.instance_name for r in runs}),
+    )
 
 
 def collect(store: Store, *, bounds: bool = True, sets: Sequence[str] | None = None) -> ReportData:
@@ -157,8 +182,14 @@ def collect(store: Store, *, bounds: bool = True, sets: Sequence[str] | None = N
     for name in _set_order(runs):
         parts = instance_groups(by_set[name])
         sections += [set_data(name, rs, refs, published, (i, len(parts))) for i, rs in enumerate(parts, 1)]
-    return ReportData(db=str(store.path), runs=runs, refs=refs, failures=integrity_failures(store, runs, refs),
-                      sets=sections, sweeps=store.sweeps())
+    return ReportData(
+        db=str(store.path),
+        runs=runs,
+        refs=refs,
+        failures=integrity_failures(store, runs, refs),
+        sets=sections,
+        sweeps=store.sweeps(),
+    )
 
 
 # ---------------------------------------------------------------- tables
@@ -202,13 +233,23 @@ def ranking_table(s: SetData) -> Table:
         if show_spread:
             sp = spread.get(label)
             row += [(sp[0], sp[1]) if sp else None, _seeds(s.rows, label)]
-        row += [sum(x <= 1e-6 for x in g) / len(ran) if ran else None, len(g), len(rs) - len(ran),
-                sum(r.status == "error" for r in rs), sum(r.status == "ok" and not r.feasible for r in rs),
-                _median(times)]
+        row += [
+            sum(x <= 1e-6 for x in g) / len(ran) if ran else None,
+            len(g),
+            len(rs) - len(ran),
+            sum(r.status == "error" for r in rs),
+            sum(r.status == "ok" and not r.feasible for r in rs),
+            _median(times),
+        ]
         out.append(tuple(row))
-    return Table(f"{s.slug}-ranking", f"Ranking on {s.short}: best first, by median gap over the instances "
-                 "each solver took (then mean gap); tied solvers share a rank, the faster first", tuple(head),
-                 tuple(kinds), tuple(out))
+    return Table(
+        f"{s.slug}-ranking",
+        f"Ranking on {s.short}: best first, by median gap over the instances "
+        "each solver took (then mean gap); tied solvers share a rank, the faster first",
+        tuple(head),
+        tuple(kinds),
+        tuple(out),
+    )
 
 
 def gap_by_size_table(s: SetData) -> Table:
@@ -227,34 +268,73 @@ def gap_by_size_table(s: SetData) -> Table:
         if spread:
             sp = spread.get((e["solver"], e["n"]))
             row.append((sp[0], sp[1]) if sp else None)
-        row += [e["solved"], e["refused"], e["errors"], e["infeasible"],
-                ", ".join(f"{k} {v}" for k, v in sorted(e["ref_kinds"].items())) or None]
+        row += [
+            e["solved"],
+            e["refused"],
+            e["errors"],
+            e["infeasible"],
+            ", ".join(f"{k} {v}" for k, v in sorted(e["ref_kinds"].items())) or None,
+        ]
         out.append(tuple(row))
-    return Table(f"{s.slug}-gap-by-size", f"Gap by solver and size on {s.short}", tuple(head), tuple(kinds),
-                 tuple(out))
+    return Table(f"{s.slug}-gap-by-size", f"Gap by solver and size on {s.short}", tuple(head), tuple(kinds), tuple(out))
 
 
 def latency_table_of(s: SetData) -> Table:
     rank = {x: i for i, x in enumerate(s.order)}
-    head = ("solver", "n", "runs", "p50 (s)", "p95 (s)", "max (s)", "to 5% (s, median)", "reached 5%",
-            "to 1% (s, median)", "reached 1%")
+    head = (
+        "solver",
+        "n",
+        "runs",
+        "p50 (s)",
+        "p95 (s)",
+        "max (s)",
+        "to 5% (s, median)",
+        "reached 5%",
+        "to 1% (s, median)",
+        "reached 1%",
+    )
     kinds = ("str", "int", "int", "num", "num", "num", "num", "pct", "num", "pct")
-    rows = tuple((e["solver"], e["n"], e["runs"], e["p50"], e["p95"], e["max"], e["ttt5_median"], e["ttt5_share"],
-                  e["ttt1_median"], e["ttt1_share"])
-                 for e in sorted(s.latency, key=lambda e: (e["n"], rank.get(e["solver"], 99))))
+    rows = tuple(
+        (
+            e["solver"],
+            e["n"],
+            e["runs"],
+            e["p50"],
+            e["p95"],
+            e["max"],
+            e["ttt5_median"],
+            e["ttt5_share"],
+            e["ttt1_median"],
+            e["ttt1_share"],
+        )
+        for e in sorted(s.latency, key=lambda e: (e["n"], rank.get(e["solver"], 99)))
+    )
     return Table(f"{s.slug}-latency", f"Wall time per solve and time to target on {s.short}", head, kinds, rows)
 
 
 def distance_gap_table_of(s: SetData) -> Table:
     rank = {x: i for i, x in enumerate(s.order)}
-    head = ("instance", "solver", "published optimum", "median distance", "median distance gap", "runs",
-            "runs not serving every task")
-    rows = tuple((e["instance"], e["solver"], e["published"], e["median_distance"], e["median_gap"], e["runs"],
-                  e["partial"])
-                 for e in sorted(s.distance_gaps, key=lambda e: (e["instance"], rank.get(e["solver"], 99))))
-    return Table(f"{s.slug}-distance-gap", f"Distance gap to published optima on {s.short}: CVRPLIB; forced "
-                 "service, so the objective gap is diluted by the rewards", head,
-                 ("str", "str", "num6", "num6", "pct", "int", "int"), rows)
+    head = (
+        "instance",
+        "solver",
+        "published optimum",
+        "median distance",
+        "median distance gap",
+        "runs",
+        "runs not serving every task",
+    )
+    rows = tuple(
+        (e["instance"], e["solver"], e["published"], e["median_distance"], e["median_gap"], e["runs"], e["partial"])
+        for e in sorted(s.distance_gaps, key=lambda e: (e["instance"], rank.get(e["solver"], 99)))
+    )
+    return Table(
+        f"{s.slug}-distance-gap",
+        f"Distance gap to published optima on {s.short}: CVRPLIB; forced "
+        "service, so the objective gap is diluted by the rewards",
+        head,
+        ("str", "str", "num6", "num6", "pct", "int", "int"),
+        rows,
+    )
 
 
 def distance_ranking_table(s: SetData) -> Table:
@@ -283,8 +363,13 @@ def distance_ranking_table(s: SetData) -> Table:
             sp = spread.get(label)
             row.append((sp[0], sp[1]) if sp else None)
         out.append(tuple(row + [len(per[label]), partial[label]]))
-    return Table(f"{s.slug}-distance-ranking", f"Ranking by distance gap to the published optima on {s.short}",
-                 tuple(head), tuple(kinds), tuple(out))
+    return Table(
+        f"{s.slug}-distance-ranking",
+        f"Ranking by distance gap to the published optima on {s.short}",
+        tuple(head),
+        tuple(kinds),
+        tuple(out),
+    )
 
 
 def episode_gap(r: RunRecord, refs: dict[str, Reference]) -> float | None:
@@ -329,22 +414,47 @@ def episode_table(s: SetData, refs: dict[str, Reference]) -> Table:
             if g is not None:
                 gaps.append(g)
                 kinds_c[refs[r.instance_sha256].kind] += 1
-        row = [pol, n, len(rs), float(np.mean([r.objective for r in rs])), _median(gaps),
-               ", ".join(f"{k} {v}" for k, v in sorted(kinds_c.items())) or None]
+        row = [
+            pol,
+            n,
+            len(rs),
+            float(np.mean([r.objective for r in rs])),
+            _median(gaps),
+            ", ".join(f"{k} {v}" for k, v in sorted(kinds_c.items())) or None,
+        ]
         if spread:
             sp = spread.get(pol)
             row.append((sp[0], sp[1]) if sp else None)
-        row += [float(np.mean(done)) if done else None, float(np.percentile(lat, 50)) if lat else None,
-                float(np.percentile(lat, 95)) if lat else None, max(lat) if lat else None]
+        row += [
+            float(np.mean(done)) if done else None,
+            float(np.percentile(lat, 50)) if lat else None,
+            float(np.percentile(lat, 95)) if lat else None,
+            max(lat) if lat else None,
+        ]
         out.append(tuple(row))
-    return Table(f"{s.slug}-episodes", f"Dynamic episodes on {s.short}: best first by median gap of the "
-                 "return to the static reference", tuple(head), tuple(kinds), tuple(out))
+    return Table(
+        f"{s.slug}-episodes",
+        f"Dynamic episodes on {s.short}: best first by median gap of the return to the static reference",
+        tuple(head),
+        tuple(kinds),
+        tuple(out),
+    )
 
 
 def reference_table(data: ReportData, shas: set[str] | None = None) -> Table:
     """The reference of every instance (of ``shas`` only, when given)."""
-    head = ("instance", "set", "n", "m", "reference", "value", "source", "upper bound", "bound source",
-            "ref. gap to bound")
+    head = (
+        "instance",
+        "set",
+        "n",
+        "m",
+        "reference",
+        "value",
+        "source",
+        "upper bound",
+        "bound source",
+        "ref. gap to bound",
+    )
     info = {r.instance_sha256: (r.instance_set, r.n, r.m) for r in data.runs}
     rows = []
     for ref in sorted(data.refs.values(), key=lambda r: (info.get(r.sha256, ("", 0, 0)), r.name)):
@@ -352,22 +462,45 @@ def reference_table(data: ReportData, shas: set[str] | None = None) -> Table:
             continue
         st, n, m = info.get(ref.sha256, ("?", None, None))
         bgap = gap(ref.bound, ref.value) if ref.bound is not None and ref.value is not None else None
-        rows.append((ref.name, st, n, m, ref.kind + (" (disagreement)" if ref.disagreement else ""), ref.value,
-                     ref.source, ref.bound, ref.bound_source or None, bgap))
-    return Table("references", "Reference per instance", head,
-                 ("str", "str", "int", "int", "str", "num6", "str", "num6", "str", "pct"), tuple(rows))
+        rows.append(
+            (
+                ref.name,
+                st,
+                n,
+                m,
+                ref.kind + (" (disagreement)" if ref.disagreement else ""),
+                ref.value,
+                ref.source,
+                ref.bound,
+                ref.bound_source or None,
+                bgap,
+            )
+        )
+    return Table(
+        "references",
+        "Reference per instance",
+        head,
+        ("str", "str", "int", "int", "str", "num6", "str", "num6", "str", "pct"),
+        tuple(rows),
+    )
 
 
 def conditions_table(data: ReportData) -> Table:
     head, rows = conditions_rows(data.runs, data.sweeps, list(dict.fromkeys(s.name for s in data.sets)))
-    return Table("conditions", "Conditions the runs were made under", tuple(head), ("str", "str"),
-                 tuple(tuple(r) for r in rows))
+    return Table(
+        "conditions", "Conditions the runs were made under", tuple(head), ("str", "str"), tuple(tuple(r) for r in rows)
+    )
 
 
 def packages_table(data: ReportData) -> Table:
     rows = tuple(package_versions(data.runs, data.sweeps).items())
-    return Table("packages", "Package versions (runs.versions and the sweeps' records)", ("package", "version"),
-                 ("str", "str"), rows)
+    return Table(
+        "packages",
+        "Package versions (runs.versions and the sweeps' records)",
+        ("package", "version"),
+        ("str", "str"),
+        rows,
+    )
 
 
 def quality_points(s: SetData, refs: dict[str, Reference]) -> tuple[list[dict[str, Any]], list[int], str, str]:
@@ -378,10 +511,13 @@ def quality_points(s: SetData, refs: dict[str, Reference]) -> tuple[list[dict[st
         pts = decision_points(s.rows, value=s.quality)
         if s.quality == "gap":  # anytime solvers: also their median time to within 1 % of the reference
             to1 = anytime_targets(s.rows)
-            pts = [{**p, "ttt1": to1[p["solver"]][0], "ttt1_share": to1[p["solver"]][1]} if p["solver"] in to1
-                   else p for p in pts]
-        what = ("median distance gap to the published optimum (%)" if s.quality == "dgap"
-                else "median gap to reference (%)")
+            pts = [
+                {**p, "ttt1": to1[p["solver"]][0], "ttt1_share": to1[p["solver"]][1]} if p["solver"] in to1 else p
+                for p in pts
+            ]
+        what = (
+            "median distance gap to the published optimum (%)" if s.quality == "dgap" else "median gap to reference (%)"
+        )
         when = "median wall time per solve (s, log scale)"
     else:
         eps = [{**r, "gap": episode_gap(r, refs), "round": episode_round_latency(r)} for r in s.episodes]
@@ -389,21 +525,46 @@ def quality_points(s: SetData, refs: dict[str, Reference]) -> tuple[list[dict[st
         what = "median gap of the return to the static reference (%)"
         when = "median decision time per allocation round (s, log scale)"
     # the front minimises time, the median gap and, where known, the tail (p95 gap)
-    front = pareto_front([(max(p["median_time"], 1e-5), p["median_gap"])
-                          + ((p["p95_gap"],) if p.get("p95_gap") is not None else ()) for p in pts])
+    front = pareto_front(
+        [
+            (max(p["median_time"], 1e-5), p["median_gap"]) + ((p["p95_gap"],) if p.get("p95_gap") is not None else ())
+            for p in pts
+        ]
+    )
     return pts, front, what, when
 
 
 def quality_table(s: SetData, refs: dict[str, Reference]) -> Table:
     pts, front, what, when = quality_points(s, refs)
     on = set(front)
-    rows = tuple((p["solver"], p["median_time"], p["median_gap"], p.get("p95_gap"), p.get("ttt1"),
-                  p.get("ttt1_share"), p["runs"], "yes" if i in on else "no")
-                 for i, p in sorted(enumerate(pts), key=lambda ip: (ip[1]["median_time"], ip[1]["median_gap"])))
-    return Table(f"{s.slug}-quality-latency", f"Quality against decision time on {s.short}: one point per "
-                 "solver; on the Pareto front when no other is both faster and better; for solvers that use "
-                 "their whole time limit, the median time to within 1 % of the reference",
-                 ("solver", when.replace(", log scale", ""), what.replace(" (%)", ""),
-                  what.replace(" (%)", "").replace("median", "p95"), "to 1% (s, median)", "reached 1%", "runs",
-                  "Pareto front"),
-                 ("str", "num", "pct", "pct", "num", "pct", "int", "str"), rows)
+    rows = tuple(
+        (
+            p["solver"],
+            p["median_time"],
+            p["median_gap"],
+            p.get("p95_gap"),
+            p.get("ttt1"),
+            p.get("ttt1_share"),
+            p["runs"],
+            "yes" if i in on else "no",
+        )
+        for i, p in sorted(enumerate(pts), key=lambda ip: (ip[1]["median_time"], ip[1]["median_gap"]))
+    )
+    return Table(
+        f"{s.slug}-quality-latency",
+        f"Quality against decision time on {s.short}: one point per "
+        "solver; on the Pareto front when no other is both faster and better; for solvers that use "
+        "their whole time limit, the median time to within 1 % of the reference",
+        (
+            "solver",
+            when.replace(", log scale", ""),
+            what.replace(" (%)", ""),
+            what.replace(" (%)", "").replace("median", "p95"),
+            "to 1% (s, median)",
+            "reached 1%",
+            "runs",
+            "Pareto front",
+        ),
+        ("str", "num", "pct", "pct", "num", "pct", "int", "str"),
+        rows,
+    )

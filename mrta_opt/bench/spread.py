@@ -9,6 +9,7 @@ import math
 from collections import defaultdict
 from typing import Any, Callable, Mapping, Sequence
 
+
 def t975(df: int) -> float:
     """The two-sided 95 % Student-t quantile t(0.975, df) (scipy)."""
     from scipy.stats import t
@@ -28,8 +29,9 @@ def t_interval(values: Sequence[float]) -> tuple[float, float] | None:
     return mean, t975(k - 1) * sd / math.sqrt(k)
 
 
-def seed_spread(rows: Sequence[Mapping[str, Any]], key: Callable[[Mapping[str, Any]], Any],
-                value: str = "gap") -> dict[Any, tuple[float, float, int]]:
+def seed_spread(
+    rows: Sequence[Mapping[str, Any]], key: Callable[[Mapping[str, Any]], Any], value: str = "gap"
+) -> dict[Any, tuple[float, float, int]]:
     """key -> (mean over seeds, 95 % half-width, seeds) of the per-seed mean of ``row[value]``,
     for keys with at least two seeds. Only instances every seed of the key has a value on are
     averaged, so a seed is not scored on an easier subset."""

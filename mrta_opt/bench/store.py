@@ -42,8 +42,14 @@ SCHEMA_VERSION = 2
 #: Older schema versions this one reads (read-only as they are; migrated when opened to write).
 MIGRATABLE = ("1",)
 #: Columns schema 2 added to ``runs`` (NULL in rows of a migrated schema-1 store).
-PROVENANCE_COLUMNS = (("code_commit", "TEXT"), ("code_dirty", "INTEGER"), ("code_tree", "TEXT"),
-                      ("code_version", "TEXT"), ("checkpoint_sha256", "TEXT"), ("provenance", "TEXT"))
+PROVENANCE_COLUMNS = (
+    ("code_commit", "TEXT"),
+    ("code_dirty", "INTEGER"),
+    ("code_tree", "TEXT"),
+    ("code_version", "TEXT"),
+    ("checkpoint_sha256", "TEXT"),
+    ("provenance", "TEXT"),
+)
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -82,11 +88,41 @@ CREATE TABLE IF NOT EXISTS claims (
 """
 
 #: Columns of ``runs`` a caller may set (id and created_at are the store's).
-RUN_COLUMNS = ("kind", "instance_sha256", "instance_name", "instance_set", "n", "m", "k", "solver",
-               "params", "seed", "time_limit", "status", "objective", "reward", "activation_cost",
-               "distance_cost", "feasible", "optimal", "bound", "runtime", "trace", "routes",
-               "metrics", "versions", "error", "integrity", "host", "code_commit", "code_dirty", "code_tree",
-               "code_version", "checkpoint_sha256", "provenance")
+RUN_COLUMNS = (
+    "kind",
+    "instance_sha256",
+    "instance_name",
+    "instance_set",
+    "n",
+    "m",
+    "k",
+    "solver",
+    "params",
+    "seed",
+    "time_limit",
+    "status",
+    "objective",
+    "reward",
+    "activation_cost",
+    "distance_cost",
+    "feasible",
+    "optimal",
+    "bound",
+    "runtime",
+    "trace",
+    "routes",
+    "metrics",
+    "versions",
+    "error",
+    "integrity",
+    "host",
+    "code_commit",
+    "code_dirty",
+    "code_tree",
+    "code_version",
+    "checkpoint_sha256",
+    "provenance",
+)
 _JSON_COLUMNS = ("params", "trace", "routes", "metrics", "versions", "provenance")
 
 
@@ -171,8 +207,7 @@ class Store:
                 if self.schema_version != str(SCHEMA_VERSION):
                     self._migrate()
                 self.conn.executescript(_SCHEMA)
-                self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
-                                  (str(SCHEMA_VERSION),))
+                self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
         except InputError:
             self.conn.close()
             raise
@@ -194,8 +229,11 @@ class Store:
                 raise  # not a database at all, locked, I/O: handled by the caller
             problems = [str(exc)]
         if problems != ["ok"]:
-            raise InputError("--db", f"{self.path}: corrupt results store (quick_check: "
-                             f"{'; '.join(problems)[:200]}); restore it from a copy")
+            raise InputError(
+                "--db",
+                f"{self.path}: corrupt results store (quick_check: "
+                f"{'; '.join(problems)[:200]}); restore it from a copy",
+            )
 
     def _tables(self) -> set[str]:
         return {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
@@ -209,8 +247,10 @@ class Store:
                 if name not in have:
                     self.conn.execute(f"ALTER TABLE runs ADD COLUMN {name} {kind}")
             self.conn.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),))
-            self.conn.execute("INSERT OR REPLACE INTO meta VALUES ('migrated_from', ?)",
-                              (f"schema_version {self.schema_version} at {_now()}",))
+            self.conn.execute(
+                "INSERT OR REPLACE INTO meta VALUES ('migrated_from', ?)",
+                (f"schema_version {self.schema_version} at {_now()}",),
+            )
             self.conn.execute("COMMIT")
         except BaseException:
             self.conn.execute("ROLLBACK")
@@ -226,15 +266,18 @@ class Store:
                 row = None
             version = None if row is None else str(row[0])
         if version is None:
-            raise InputError("--db", f"{self.path}: not an mrta-opt results store (no schema_version "
-                             "in a meta table)")
+            raise InputError("--db", f"{self.path}: not an mrta-opt results store (no schema_version in a meta table)")
         if version != str(SCHEMA_VERSION) and version not in MIGRATABLE:
-            raise InputError("--db", f"{self.path}: results store schema_version {version!r}; this "
-                             f"mrta-opt reads schema_version {SCHEMA_VERSION!r}"[:300])
+            raise InputError(
+                "--db",
+                f"{self.path}: results store schema_version {version!r}; this "
+                f"mrta-opt reads schema_version {SCHEMA_VERSION!r}"[:300],
+            )
         missing = {"instances", "runs", "bounds"} - tables
         if missing:
-            raise InputError("--db", f"{self.path}: not an mrta-opt results store (no table "
-                             f"{', '.join(sorted(missing))})")
+            raise InputError(
+                "--db", f"{self.path}: not an mrta-opt results store (no table {', '.join(sorted(missing))})"
+            )
         return str(version)
 
     def close(self) -> None:
@@ -248,8 +291,10 @@ class Store:
 
     # ------------------------------------------------------------ writing
     def add_instance(self, ref: InstanceRef) -> None:
-        self.conn.execute("INSERT OR IGNORE INTO instances VALUES (?,?,?,?,?,?,?,?)",
-                          (ref.sha256, ref.name, ref.set_name, ref.path, ref.n, ref.m, ref.k, ref.text))
+        self.conn.execute(
+            "INSERT OR IGNORE INTO instances VALUES (?,?,?,?,?,?,?,?)",
+            (ref.sha256, ref.name, ref.set_name, ref.path, ref.n, ref.m, ref.k, ref.text),
+        )
 
     def insert_run(self, row: Mapping[str, Any]) -> bool:
         """Store one job's row in its own transaction; False if its key is already stored."""
@@ -257,10 +302,16 @@ class Store:
         if unknown:
             raise KeyError(f"unknown run columns: {sorted(unknown)}")
         cols = [c for c in RUN_COLUMNS if c in row]
-        vals = [json.dumps(row[c], allow_nan=False) if c in _JSON_COLUMNS and not isinstance(row[c], str)
-                and row[c] is not None else row[c] for c in cols]
-        sql = (f"INSERT INTO runs ({', '.join(cols)}, created_at) VALUES ({', '.join('?' * len(cols))}, ?) "
-               "ON CONFLICT DO NOTHING")
+        vals = [
+            json.dumps(row[c], allow_nan=False)
+            if c in _JSON_COLUMNS and not isinstance(row[c], str) and row[c] is not None
+            else row[c]
+            for c in cols
+        ]
+        sql = (
+            f"INSERT INTO runs ({', '.join(cols)}, created_at) VALUES ({', '.join('?' * len(cols))}, ?) "
+            "ON CONFLICT DO NOTHING"
+        )
         self.conn.execute("BEGIN IMMEDIATE")
         try:
             cur = self.conn.execute(sql, (*vals, _now()))
@@ -273,8 +324,10 @@ class Store:
     def delete_errors(self, keys: Iterable[tuple]) -> int:
         """Drop the error rows of these job keys (this run's jobs), so the run retries them;
         failures recorded by other runs (other solvers, seeds, sets) stay."""
-        sql = ("DELETE FROM runs WHERE status = 'error' AND kind = ? AND instance_sha256 = ? "
-               "AND solver = ? AND params = ? AND seed = ? AND time_limit = ?")
+        sql = (
+            "DELETE FROM runs WHERE status = 'error' AND kind = ? AND instance_sha256 = ? "
+            "AND solver = ? AND params = ? AND seed = ? AND time_limit = ?"
+        )
         deleted = 0
         self.conn.execute("BEGIN IMMEDIATE")
         try:
@@ -300,13 +353,13 @@ class Store:
         now = time.time()
         self.conn.execute("BEGIN IMMEDIATE")
         try:
-            row = self.conn.execute(f"SELECT owner, claimed_at FROM claims WHERE {self._KEY_WHERE}",
-                                    tuple(key)).fetchone()
+            row = self.conn.execute(
+                f"SELECT owner, claimed_at FROM claims WHERE {self._KEY_WHERE}", tuple(key)
+            ).fetchone()
             if row is not None and row[0] != self.owner and now - row[1] < lease_s and _alive(row[0], row[1]):
                 self.conn.execute("ROLLBACK")
                 return False
-            self.conn.execute("INSERT OR REPLACE INTO claims VALUES (?,?,?,?,?,?,?,?)",
-                              (*key, self.owner, now))
+            self.conn.execute("INSERT OR REPLACE INTO claims VALUES (?,?,?,?,?,?,?,?)", (*key, self.owner, now))
             self.conn.execute("COMMIT")
         except BaseException:
             self.conn.execute("ROLLBACK")
@@ -321,8 +374,11 @@ class Store:
         self.conn.execute("BEGIN IMMEDIATE")
         try:
             rows = self.conn.execute("SELECT rowid, owner, claimed_at, time_limit FROM claims").fetchall()
-            stale = [(rid, owner) for rid, owner, at, tl in rows
-                     if owner != self.owner and (now - at >= claim_lease(tl) or not _alive(owner, at))]
+            stale = [
+                (rid, owner)
+                for rid, owner, at, tl in rows
+                if owner != self.owner and (now - at >= claim_lease(tl) or not _alive(owner, at))
+            ]
             for rid, _ in stale:
                 self.conn.execute("DELETE FROM claims WHERE rowid = ?", (rid,))
             self.conn.execute("COMMIT")
@@ -338,8 +394,9 @@ class Store:
         """Drop this process's claims (at the end of a run)."""
         self.conn.execute("DELETE FROM claims WHERE owner = ?", (self.owner,))
 
-    def put_bound(self, sha256: str, value: float | None, method: str, runtime: float,
-                  error: str | None = None) -> None:
+    def put_bound(
+        self, sha256: str, value: float | None, method: str, runtime: float, error: str | None = None
+    ) -> None:
         """Cache a relaxation bound; a read-only store keeps it in ``pending_bounds``."""
         row = (sha256, value, method, runtime, error, _now())
         if self.readonly:
@@ -373,8 +430,10 @@ class Store:
     def begin_sweep(self, conditions: Mapping[str, Any]) -> int:
         """Record the conditions of a sweep about to store runs (mrta_opt.bench.conditions);
         its runs are the rows created until :meth:`end_sweep`."""
-        cur = self.conn.execute("INSERT INTO sweeps (started_at, conditions) VALUES (?, ?)",
-                                (_now(), json.dumps(conditions, allow_nan=False, default=str)))
+        cur = self.conn.execute(
+            "INSERT INTO sweeps (started_at, conditions) VALUES (?, ?)",
+            (_now(), json.dumps(conditions, allow_nan=False, default=str)),
+        )
         return int(cur.lastrowid)
 
     def end_sweep(self, sweep_id: int) -> None:
@@ -407,8 +466,10 @@ class Store:
 
     def stored_provenance(self) -> dict[tuple, tuple[str | None, str | None, bool | None, str | None]]:
         """job key -> (code_tree, code_commit, code_dirty, checkpoint_sha256) of its stored row."""
-        cur = self.conn.execute("SELECT kind, instance_sha256, solver, params, seed, time_limit, code_tree, "
-                                "code_commit, code_dirty, checkpoint_sha256 FROM runs")
+        cur = self.conn.execute(
+            "SELECT kind, instance_sha256, solver, params, seed, time_limit, code_tree, "
+            "code_commit, code_dirty, checkpoint_sha256 FROM runs"
+        )
         return {tuple(r[:6]): (r[6], r[7], None if r[8] is None else bool(r[8]), r[9]) for r in cur}
 
     def delete_runs(self, keys: Iterable[tuple]) -> int:
@@ -426,6 +487,11 @@ class Store:
 
     def has_run(self, key: tuple) -> bool:
         """Whether a row with this job key is stored (by this or any other run)."""
-        return self.conn.execute(
-            "SELECT 1 FROM runs WHERE kind = ? AND instance_sha256 = ? AND solver = ? AND params = ? "
-            "AND seed = ? AND time_limit = ? LIMIT 1", tuple(key)).fetchone() is not None
+        return (
+            self.conn.execute(
+                "SELECT 1 FROM runs WHERE kind = ? AND instance_sha256 = ? AND solver = ? AND params = ? "
+                "AND seed = ? AND time_limit = ? LIMIT 1",
+                tuple(key),
+            ).fetchone()
+            is not None
+        )

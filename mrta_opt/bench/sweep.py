@@ -18,13 +18,23 @@ from mrta_opt.errors import InputError
 from mrta_opt.instance import Instance
 
 
-def run_bench(instances: Iterable[str | os.PathLike | Instance | InstanceRef], solvers: Sequence[Any], *,
-              seeds: Iterable[int] = (0,), time_limit: float = 5.0, db: str | os.PathLike = "results.sqlite",
-              params: Mapping[str, Mapping[str, Any]] | None = None, workers: int | None = None,
-              executor: str = "inline", progress: bool | None = False, policies: Sequence[str] = (),
-              address: str | None = None, retry_errors: bool = False, keep_stale: bool = False,
-              on_start: Callable[[Sequence[Job], Store, Any], Callable[[str, Job], None] | None] | None = None,
-              ) -> RunSummary:
+def run_bench(
+    instances: Iterable[str | os.PathLike | Instance | InstanceRef],
+    solvers: Sequence[Any],
+    *,
+    seeds: Iterable[int] = (0,),
+    time_limit: float = 5.0,
+    db: str | os.PathLike = "results.sqlite",
+    params: Mapping[str, Mapping[str, Any]] | None = None,
+    workers: int | None = None,
+    executor: str = "inline",
+    progress: bool | None = False,
+    policies: Sequence[str] = (),
+    address: str | None = None,
+    retry_errors: bool = False,
+    keep_stale: bool = False,
+    on_start: Callable[[Sequence[Job], Store, Any], Callable[[str, Job], None] | None] | None = None,
+) -> RunSummary:
     """Run every (instance, solver, seed) job that ``db`` has no row for and store its row.
 
     ``instances``: folders (``manifest.json`` or ``*.json``), files, or :class:`Instance`
@@ -41,15 +51,31 @@ def run_bench(instances: Iterable[str | os.PathLike | Instance | InstanceRef], s
     :meth:`mrta_opt.bench.store.Store.runs`, or write the report with
     :func:`mrta_opt.bench.report.write_report`."""
     jobs = bench_jobs(  # every refusal before the store file is made
-        instances, solvers, seeds=seeds, time_limit=time_limit, params=params, policies=policies)
+        instances, solvers, seeds=seeds, time_limit=time_limit, params=params, policies=policies
+    )
     with Store(db) as store:
-        return _sweep(jobs, store, executor=executor, workers=workers, address=address, progress=progress,
-                      retry_errors=retry_errors, keep_stale=keep_stale, on_start=on_start)
+        return _sweep(
+            jobs,
+            store,
+            executor=executor,
+            workers=workers,
+            address=address,
+            progress=progress,
+            retry_errors=retry_errors,
+            keep_stale=keep_stale,
+            on_start=on_start,
+        )
 
 
-def bench_jobs(instances: Iterable[str | os.PathLike | Instance | InstanceRef], solvers: Sequence[Any], *,
-               seeds: Iterable[int] = (0,), time_limit: float = 5.0,
-               params: Mapping[str, Mapping[str, Any]] | None = None, policies: Sequence[str] = ()) -> list[Job]:
+def bench_jobs(
+    instances: Iterable[str | os.PathLike | Instance | InstanceRef],
+    solvers: Sequence[Any],
+    *,
+    seeds: Iterable[int] = (0,),
+    time_limit: float = 5.0,
+    params: Mapping[str, Mapping[str, Any]] | None = None,
+    policies: Sequence[str] = (),
+) -> list[Job]:
     """The jobs :func:`run_bench` runs (its arguments of the same names); unknown names, bad
     seeds or limits raise :class:`~mrta_opt.errors.InputError` here, before any job runs."""
     from mrta_opt.solvers import registry
@@ -76,13 +102,23 @@ def bench_jobs(instances: Iterable[str | os.PathLike | Instance | InstanceRef], 
     jobs = make_jobs(refs, list(solvers), seed_list, float(time_limit), params) if solvers else []
     if policies:
         from mrta_opt.bench.dynamic import make_episode_jobs
+
         jobs += make_episode_jobs(refs, list(policies), seed_list, float(time_limit), params)
     return jobs
 
 
-def _sweep(jobs: list[Job], store: Store, *, executor: str, workers: int | None, address: str | None,
-           progress: bool | None, retry_errors: bool, keep_stale: bool,
-           on_start: Callable[[Sequence[Job], Store, Any], Callable[[str, Job], None] | None] | None) -> RunSummary:
+def _sweep(
+    jobs: list[Job],
+    store: Store,
+    *,
+    executor: str,
+    workers: int | None,
+    address: str | None,
+    progress: bool | None,
+    retry_errors: bool,
+    keep_stale: bool,
+    on_start: Callable[[Sequence[Job], Store, Any], Callable[[str, Job], None] | None] | None,
+) -> RunSummary:
     from mrta_opt.bench.executors import make_executor
     from mrta_opt.bench.runner import run_jobs
 

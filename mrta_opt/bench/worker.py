@@ -88,8 +88,7 @@ def _instance(sha256: str, text: str) -> Instance:
 
 def run_payload(p: Payload) -> dict[str, Any]:
     """Run one job; solver refusals and exceptions become a result, never a worker crash."""
-    base = {"index": p.index, "versions": package_versions(),
-            "host": f"{platform.node()}:{os.getpid()}"}
+    base = {"index": p.index, "versions": package_versions(), "host": f"{platform.node()}:{os.getpid()}"}
     try:
         inst = _instance(p.instance_sha256, p.instance_text)
         if p.kind == "dynamic":
@@ -98,19 +97,27 @@ def run_payload(p: Payload) -> dict[str, Any]:
     except Unsupported as exc:
         return {**base, "status": "refused", "error": str(exc)}
     except Exception as exc:  # a solver bug must not take the run down: record it instead
-        return {**base, "status": "error",
-                "error": "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))[-4000:]}
+        return {
+            **base,
+            "status": "error",
+            "error": "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))[-4000:],
+        }
 
 
 def _run_static(inst: Instance, p: Payload) -> dict[str, Any]:
     sol, raw = solve(p.solver, inst, time_limit=p.time_limit, seed=p.seed, params=p.params)
-    return {"status": "ok", "routes": [list(r) for r in normalise_routes(inst, raw.routes)],
-            "objective": sol.objective, "optimal": bool(raw.optimal),
-            "bound": finite_or_none(raw.bound), "runtime": sol.runtime_s,
-            "trace": [[float(t), float(v)] for t, v in sol.trace]}
+    return {
+        "status": "ok",
+        "routes": [list(r) for r in normalise_routes(inst, raw.routes)],
+        "objective": sol.objective,
+        "optimal": bool(raw.optimal),
+        "bound": finite_or_none(raw.bound),
+        "runtime": sol.runtime_s,
+        "trace": [[float(t), float(v)] for t, v in sol.trace],
+    }
 
 
 def _run_episode(inst: Instance, p: Payload) -> dict[str, Any]:
     from mrta_opt.bench.dynamic import run_episode
-    return {"status": "ok", **run_episode(inst, p.solver, seed=p.seed, time_limit=p.time_limit,
-                                          params=p.params)}
+
+    return {"status": "ok", **run_episode(inst, p.solver, seed=p.seed, time_limit=p.time_limit, params=p.params)}

@@ -23,9 +23,21 @@ from mrta_opt.budget.criteria import MultipleCriteria
 from mrta_opt.budget.improvement import NoImprovement
 from mrta_opt.budget.interrupt import Interrupted
 from mrta_opt.budget.iterations import MaxIterations
-from mrta_opt.budget.overrun import (HARD_STOP, KILL, LEASE, ORTOOLS_HEADROOM, PROMISE, PYVRP_HEADROOM, Headroom,
-                                     Overrun)
+from mrta_opt.budget.overrun import HARD_STOP, KILL, LEASE, ORTOOLS_HEADROOM, PROMISE, PYVRP_HEADROOM, Headroom, Overrun
 from mrta_opt.budget.runtime import MaxRuntime
 
-__all__ = ["HARD_STOP", "KILL", "LEASE", "ORTOOLS_HEADROOM", "PROMISE", "PYVRP_HEADROOM", "Headroom", "Interrupted",
-           "MaxIterations", "MaxRuntime", "MultipleCriteria", "NoImprovement", "Overrun"]
+__all__ = [
+    "HARD_STOP",
+    "KILL",
+    "LEASE",
+    "ORTOOLS_HEADROOM",
+    "PROMISE",
+    "PYVRP_HEADROOM",
+    "Headroom",
+    "Interrupted",
+    "MaxIterations",
+    "MaxRuntime",
+    "MultipleCriteria",
+    "NoImprovement",
+    "Overrun",
+]

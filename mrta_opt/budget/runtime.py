@@ -20,8 +20,9 @@ class MaxRuntime:
 
     __slots__ = ("time_limit", "start", "deadline")
 
-    def __init__(self, time_limit: float, *, start: float | None = None, where: str = "time_limit",
-                 empty_ok: bool = False):
+    def __init__(
+        self, time_limit: float, *, start: float | None = None, where: str = "time_limit", empty_ok: bool = False
+    ):
         if empty_ok and fields.number(time_limit, where, nonneg=True) == 0:
             self.time_limit = 0.0  # a budget of nothing: expired from the start
         else:

@@ -26,38 +26,71 @@ job count and a worst-case time; off a terminal, a progress line every ~30 s."""
 
 
 def register(sub) -> None:
-    p = sub.add_parser("bench", help="run solvers (or dynamic policies) on instance sets into a results DB",
-                       description="Run every (instance, solver, seed) job into a SQLite results store "
-                                   "(resumable), then print a summary and every distinct error.",
-                       epilog=EXAMPLES)
-    p.add_argument("--instances", nargs="+", required=True, metavar="PATH",
-                   help="instance folders (manifest.json or *.json) and/or files")
-    p.add_argument("--solvers", default=None,
-                   help="comma-separated registered solver names (or module:Class of an unregistered "
-                        "solver), or 'all' (every available registered one)")
-    p.add_argument("--policies", default=None,
-                   help="dynamic runs: comma-separated policies (e.g. rolling:greedy,auction)")
+    p = sub.add_parser(
+        "bench",
+        help="run solvers (or dynamic policies) on instance sets into a results DB",
+        description="Run every (instance, solver, seed) job into a SQLite results store "
+        "(resumable), then print a summary and every distinct error.",
+        epilog=EXAMPLES,
+    )
+    p.add_argument(
+        "--instances",
+        nargs="+",
+        required=True,
+        metavar="PATH",
+        help="instance folders (manifest.json or *.json) and/or files",
+    )
+    p.add_argument(
+        "--solvers",
+        default=None,
+        help="comma-separated registered solver names (or module:Class of an unregistered "
+        "solver), or 'all' (every available registered one)",
+    )
+    p.add_argument(
+        "--policies", default=None, help="dynamic runs: comma-separated policies (e.g. rolling:greedy,auction)"
+    )
     options.add_seeds(p, default="0", legacy_list=True)
     p.set_defaults(_seeds_note=True)  # --seeds N meant 0..N-1 here before it meant seed N
-    p.add_argument("--time-limit", type=float, default=5.0,
-                   help="seconds per solve (dynamic episodes: per allocation round)")
-    p.add_argument("--params", default=None,
-                   help='JSON object: solver name -> parameter overrides, e.g. {"ga": {"population": 100}} '
-                        "(fields: mrta solvers --params NAME)")
+    p.add_argument(
+        "--time-limit", type=float, default=5.0, help="seconds per solve (dynamic episodes: per allocation round)"
+    )
+    p.add_argument(
+        "--params",
+        default=None,
+        help='JSON object: solver name -> parameter overrides, e.g. {"ga": {"population": 100}} '
+        "(fields: mrta solvers --params NAME)",
+    )
     p.add_argument("--db", default="results.sqlite", help="results store")
-    p.add_argument("--executor", default="local", choices=("local", "ray", "inline"),
-                   help="local process pool, a Ray cluster, or this process")
+    p.add_argument(
+        "--executor",
+        default="local",
+        choices=("local", "ray", "inline"),
+        help="local process pool, a Ray cluster, or this process",
+    )
     p.add_argument("--workers", type=int, default=None, help="parallel jobs (default: CPU count)")
     p.add_argument("--address", default=None, help="Ray cluster address to join (with --executor ray)")
     p.add_argument("--retry-errors", action="store_true", help="rerun jobs whose solver raised")
-    p.add_argument("--keep-stale", action="store_true",
-                   help="reuse stored rows made by other code (another commit of mrta_opt/learned) or with "
-                        "another checkpoint instead of rerunning them (the default reruns them)")
-    p.add_argument("--check", action="store_true",
-                   help="exit 1 on a solver error, an infeasible plan, exact solvers disagreeing, or a run "
-                        "beating a proven optimum")
-    p.add_argument("-o", "--out", "--report", dest="report", default=None, metavar="DIR",
-                   help="also write the report (as mrta report --out DIR) to DIR")
+    p.add_argument(
+        "--keep-stale",
+        action="store_true",
+        help="reuse stored rows made by other code (another commit of mrta_opt/learned) or with "
+        "another checkpoint instead of rerunning them (the default reruns them)",
+    )
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="exit 1 on a solver error, an infeasible plan, exact solvers disagreeing, or a run "
+        "beating a proven optimum",
+    )
+    p.add_argument(
+        "-o",
+        "--out",
+        "--report",
+        dest="report",
+        default=None,
+        metavar="DIR",
+        help="also write the report (as mrta report --out DIR) to DIR",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
     p.set_defaults(func=run)
 
@@ -101,8 +134,9 @@ def check_params(params: dict, solvers: list, policies: list[str]) -> None:
         try:
             make_params(solver.params_type, overrides)
         except InputError as exc:
-            raise InputError(f"params.{name}" + (exc.field[len("params"):] if exc.field.startswith("params")
-                                                 else ""), exc.problem) from None
+            raise InputError(
+                f"params.{name}" + (exc.field[len("params") :] if exc.field.startswith("params") else ""), exc.problem
+            ) from None
 
 
 def resolve_solvers(spec: str) -> list:
@@ -145,8 +179,11 @@ def _solver_object(target: str):
         solver = cls()
     except TypeError as exc:  # not a class, or one that needs arguments
         raise InputError("--solvers", f"{target!r} is not a solver class ({exc})") from None
-    if not (isinstance(getattr(solver, "name", None), str) and callable(getattr(solver, "solve", None))
-            and callable(getattr(solver, "supports", None))):
+    if not (
+        isinstance(getattr(solver, "name", None), str)
+        and callable(getattr(solver, "solve", None))
+        and callable(getattr(solver, "supports", None))
+    ):
         raise InputError("--solvers", f"{target!r} is not a solver (needs name, supports() and solve())")
     return solver
 
@@ -172,6 +209,7 @@ def run(args) -> int:
     check_params(params, solvers, policies)
     if args.report:  # a report folder that would swallow the store is refused before the sweep
         from mrta_opt.bench.report import check_report_dir
+
         check_report_dir(args.report, args.db)
     keys: set[tuple] = set()
 
@@ -181,18 +219,36 @@ def run(args) -> int:
         stale_keys: set[tuple] = set()
         if not args.keep_stale:  # rows made by other code are about to be rerun: not "stored"
             from mrta_opt.bench.runner import job_provenance, stale_rows
+
             stale_keys = {k for ks in stale_rows(todo, store, job_provenance(todo))[0].values() for k in ks}
         stored = len((keys & store.existing_keys()) - stale_keys)
         dynamic = len({j.key for j in todo if j.kind == "dynamic"} - (store.existing_keys() - stale_keys))
-        plan = plan_line(total=len(keys), stored=stored, time_limit=args.time_limit,
-                         workers=getattr(executor, "workers", 1), dynamic=dynamic)
+        plan = plan_line(
+            total=len(keys),
+            stored=stored,
+            time_limit=args.time_limit,
+            workers=getattr(executor, "workers", 1),
+            dynamic=dynamic,
+        )
         print(f"mrta bench: {plan}", file=sys.stderr)
         return None if args.quiet or progress_enabled() else Heartbeat(len(keys) - stored)
 
-    summary = run_bench(refs, solvers, policies=policies, seeds=seeds, time_limit=args.time_limit, db=args.db,
-                        params=params, workers=args.workers, executor=args.executor, address=args.address,
-                        progress=False if args.quiet else None, retry_errors=args.retry_errors,
-                        keep_stale=args.keep_stale, on_start=start)
+    summary = run_bench(
+        refs,
+        solvers,
+        policies=policies,
+        seeds=seeds,
+        time_limit=args.time_limit,
+        db=args.db,
+        params=params,
+        workers=args.workers,
+        executor=args.executor,
+        address=args.address,
+        progress=False if args.quiet else None,
+        retry_errors=args.retry_errors,
+        keep_stale=args.keep_stale,
+        on_start=start,
+    )
     with Store(args.db) as store:
         for note in summary.notes():
             print(f"mrta bench: {note}", file=sys.stderr)
@@ -203,8 +259,11 @@ def run(args) -> int:
         groups = error_groups(stored_errors(store, keys))
         if groups:
             runs = sum(len(g.instances) for g in groups)
-            print(f"mrta bench: {runs} job{'s' * (runs != 1)} raised an error ({len(groups)} distinct; full "
-                  f"tracebacks in the store's runs.error; --retry-errors reruns them):", file=sys.stderr)
+            print(
+                f"mrta bench: {runs} job{'s' * (runs != 1)} raised an error ({len(groups)} distinct; full "
+                f"tracebacks in the store's runs.error; --retry-errors reruns them):",
+                file=sys.stderr,
+            )
             for g in groups[:20]:
                 print(f"  error: {g.line()}", file=sys.stderr)
             if len(groups) > 20:
@@ -212,8 +271,11 @@ def run(args) -> int:
         refusals = error_groups(stored_errors(store, keys, status="refused"), "refused")
         if refusals:
             runs = sum(len(g.instances) for g in refusals)
-            print(f"mrta bench: {runs} job{'s' * (runs != 1)} refused by the solver ({len(refusals)} distinct "
-                  "reason(s); a refusal is not a failure):", file=sys.stderr)
+            print(
+                f"mrta bench: {runs} job{'s' * (runs != 1)} refused by the solver ({len(refusals)} distinct "
+                "reason(s); a refusal is not a failure):",
+                file=sys.stderr,
+            )
             for g in refusals[:20]:
                 print(f"  refused: {g.line()}", file=sys.stderr)
             if len(refusals) > 20:
@@ -221,6 +283,7 @@ def run(args) -> int:
         code = 0
         if args.check:
             from mrta_opt.bench.gaps import integrity_failures
+
             failures = integrity_failures(store)
             for f in failures:
                 print(f"  CHECK FAILED: {f}", file=sys.stderr)
@@ -229,6 +292,7 @@ def run(args) -> int:
             code = 1 if failures or groups else 0
     if args.report:
         from mrta_opt.bench.report import write_report
+
         out = write_report(args.db, args.report)
         print(f"mrta bench: report -> {out}")
     return code

@@ -12,19 +12,38 @@ is past them (each listed), 2 on bad input."""
 
 
 def register(sub) -> None:
-    p = sub.add_parser("compare", help="compare two results stores (gap and time per solver and set)",
-                       description="Print, per instance set and solver variant, the median gap and median wall "
-                                   "time in a baseline store A and a candidate store B over the instances both "
-                                   "ran, and the change; exit 1 when a change is past --max-gap-increase or "
-                                   "--max-time-ratio.", epilog=EXAMPLES)
+    p = sub.add_parser(
+        "compare",
+        help="compare two results stores (gap and time per solver and set)",
+        description="Print, per instance set and solver variant, the median gap and median wall "
+        "time in a baseline store A and a candidate store B over the instances both "
+        "ran, and the change; exit 1 when a change is past --max-gap-increase or "
+        "--max-time-ratio.",
+        epilog=EXAMPLES,
+    )
     p.add_argument("baseline", metavar="A.sqlite", help="baseline results store")
     p.add_argument("candidate", metavar="B.sqlite", help="candidate results store")
-    p.add_argument("--max-gap-increase", type=float, default=None, metavar="PP",
-                   help="fail when a median gap grows by more than PP percentage points (e.g. 0.5)")
-    p.add_argument("--max-time-ratio", type=float, default=None, metavar="R",
-                   help="fail when a median time grows more than R-fold (e.g. 2)")
-    p.add_argument("--time-floor", type=float, default=0.01, metavar="S",
-                   help="times below S seconds count as S in the time ratio (timer noise)")
+    p.add_argument(
+        "--max-gap-increase",
+        type=float,
+        default=None,
+        metavar="PP",
+        help="fail when a median gap grows by more than PP percentage points (e.g. 0.5)",
+    )
+    p.add_argument(
+        "--max-time-ratio",
+        type=float,
+        default=None,
+        metavar="R",
+        help="fail when a median time grows more than R-fold (e.g. 2)",
+    )
+    p.add_argument(
+        "--time-floor",
+        type=float,
+        default=0.01,
+        metavar="S",
+        help="times below S seconds count as S in the time ratio (timer noise)",
+    )
     p.add_argument("--set", action="append", default=None, metavar="NAME", help="only this set (repeatable)")
     p.set_defaults(func=run)
 
@@ -36,13 +55,22 @@ def run(args) -> int:
     from mrta_opt.bench.compare import compare, table
     from mrta_opt.errors import InputError
 
-    limits = (("--max-gap-increase", args.max_gap_increase, 0.0), ("--max-time-ratio", args.max_time_ratio, 1.0),
-              ("--time-floor", args.time_floor, 0.0))
+    limits = (
+        ("--max-gap-increase", args.max_gap_increase, 0.0),
+        ("--max-time-ratio", args.max_time_ratio, 1.0),
+        ("--time-floor", args.time_floor, 0.0),
+    )
     for name, v, lo in limits:
         if v is not None and (not math.isfinite(v) or v < lo):
             raise InputError(name, f"expected a finite number >= {lo:g}, got {v!r}")
-    cmp = compare(args.baseline, args.candidate, sets=args.set, max_gap_increase=args.max_gap_increase,
-                  max_time_ratio=args.max_time_ratio, time_floor=args.time_floor)
+    cmp = compare(
+        args.baseline,
+        args.candidate,
+        sets=args.set,
+        max_gap_increase=args.max_gap_increase,
+        max_time_ratio=args.max_time_ratio,
+        time_floor=args.time_floor,
+    )
     print(f"A: {args.baseline}: code {'; '.join(cmp.commits_a) or 'no runs'}")
     print(f"B: {args.candidate}: code {'; '.join(cmp.commits_b) or 'no runs'}")
     print(tables.text(table(cmp, args.time_floor)))

@@ -17,18 +17,25 @@ EXAMPLES = """examples:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("demo", help="compare solvers on the bundled tiny set and write a report",
-                       description="The README's main job: compare solvers on the bundled tiny set (certified "
-                                   "optima), print the ranking and gaps, and write results.sqlite and "
-                                   "report/ under the output folder.", epilog=EXAMPLES)
+    p = sub.add_parser(
+        "demo",
+        help="compare solvers on the bundled tiny set and write a report",
+        description="The README's main job: compare solvers on the bundled tiny set (certified "
+        "optima), print the ranking and gaps, and write results.sqlite and "
+        "report/ under the output folder.",
+        epilog=EXAMPLES,
+    )
     p.add_argument("-o", "--out", default="mrta-demo", metavar="DIR", help="folder for results.sqlite and report/")
     p.add_argument("--instances", default=None, help="instance folder (default: the bundled instances/tiny)")
     p.add_argument("--time-limit", type=float, default=1.0, help="seconds per solve")
     options.add_seeds(p, default="0")
     p.add_argument("--workers", type=int, default=None, help="parallel jobs (default: CPU count)")
     p.add_argument("--solvers", default=None, help=f"comma-separated (default: {','.join(DEMO_SOLVERS)})")
-    p.add_argument("--check", action="store_true",
-                   help="exit 1 on integrity failures (the CI comparison, python -m mrta_opt.bench.ci, always does)")
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="exit 1 on integrity failures (the CI comparison, python -m mrta_opt.bench.ci, always does)",
+    )
     p.set_defaults(func=run)
 
 
@@ -49,10 +56,17 @@ def run(args) -> int:
     if missing:
         print(f"mrta demo: skipping unavailable solvers: {', '.join(missing)}")
     out = Path(args.out)
-    res = run_comparison([inst_dir], solvers, time_limit=args.time_limit, seeds=options.seeds(args),
-                         db=out / "results.sqlite",
-                         out=out / "report", workers=args.workers, title="mrta-opt demo: solvers on the tiny set",
-                         log=lambda s: print(f"mrta demo: {s}"))
+    res = run_comparison(
+        [inst_dir],
+        solvers,
+        time_limit=args.time_limit,
+        seeds=options.seeds(args),
+        db=out / "results.sqlite",
+        out=out / "report",
+        workers=args.workers,
+        title="mrta-opt demo: solvers on the tiny set",
+        log=lambda s: print(f"mrta demo: {s}"),
+    )
     print(f"mrta demo: {res.summary.line()}")
     print()
     print(res.ranking)

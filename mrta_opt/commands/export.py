@@ -25,8 +25,9 @@ says which. Comment lines start with '#', which VRPLIB readers skip."""
 
 
 def register(sub) -> None:
-    p = sub.add_parser("export", help="write a solution as a VRPLIB .sol file",
-                       description=DESCRIPTION, epilog=EXAMPLES)
+    p = sub.add_parser(
+        "export", help="write a solution as a VRPLIB .sol file", description=DESCRIPTION, epilog=EXAMPLES
+    )
     p.add_argument("instance", help="mrta-instance/1 JSON file the solution is for")
     p.add_argument("--sol", required=True, metavar="SOLUTION", help="mrta-solution/1 JSON file")
     p.add_argument("-o", "--out", dest="output", required=True, metavar="PATH", help="the .sol file ('-': stdout)")
@@ -44,13 +45,17 @@ def run(args) -> int:
     inst = load_instance(args.instance)
     sol = Solution.load(args.sol)
     if sol.instance and inst.name and sol.instance != inst.name:
-        raise InputError("--sol", f"{args.sol} is a solution of instance {sol.instance!r}, but {args.instance} "
-                                  f"is {inst.name!r}")
+        raise InputError(
+            "--sol", f"{args.sol} is a solution of instance {sol.instance!r}, but {args.instance} is {inst.name!r}"
+        )
     if args.output == "-":
         text, _ = solution_text(inst, sol.routes, source=args.sol)
         sys.stdout.write(text)
         return 0
     ev = write_solution(args.output, inst, sol.routes, source=args.sol)
-    print(f"exported {sol.solver}'s plan of {inst.name}: {ev.robots_used} routes, {ev.tasks_served}/{inst.n} "
-          f"tasks -> {args.output}", file=sys.stderr)
+    print(
+        f"exported {sol.solver}'s plan of {inst.name}: {ev.robots_used} routes, {ev.tasks_served}/{inst.n} "
+        f"tasks -> {args.output}",
+        file=sys.stderr,
+    )
     return 0

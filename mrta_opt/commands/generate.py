@@ -18,17 +18,25 @@ the same family, sizes, options and seed always give the same instance."""
 
 
 def register(sub) -> None:
-    p = sub.add_parser("generate", help="generate instances of a named family",
-                       description="Write one mrta-instance/1 JSON per seed plus manifest.json.\n\nfamilies:\n"
-                                   + "\n".join(f"  {k}: {f.description}" for k, f in FAMILIES.items()),
-                       epilog=EXAMPLES)
+    p = sub.add_parser(
+        "generate",
+        help="generate instances of a named family",
+        description="Write one mrta-instance/1 JSON per seed plus manifest.json.\n\nfamilies:\n"
+        + "\n".join(f"  {k}: {f.description}" for k, f in FAMILIES.items()),
+        epilog=EXAMPLES,
+    )
     p.add_argument("--family", required=True, help=f"one of: {', '.join(FAMILIES)}")
     p.add_argument("--n", type=str, default=None, help="tasks (default: the family's)")
     p.add_argument("--m", type=str, default=None, help="robots (default: the family's)")
     p.add_argument("--k", type=str, default=None, help="resources (default: the family's, 3 or 4)")
     cli_options.add_seeds(p, default="0")
-    p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
-                   help="family option override, VALUE as JSON (repeatable), e.g. supply=0.5")
+    p.add_argument(
+        "--option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="family option override, VALUE as JSON (repeatable), e.g. supply=0.5",
+    )
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=run)
 
@@ -52,8 +60,11 @@ def run(args) -> int:
             raise InputError("--option", f"expected KEY=VALUE, got {item!r}")
         options[key] = loads(value, source=f"--option {key}")
     seeds = cli_options.seeds(args)
-    manifest = generate_set(args.family, _int(args.n, "--n"), _int(args.m, "--m"), _int(args.k, "--k"),
-                            seeds, args.out, **options)
-    print(f"{args.family}: wrote {len(seeds)} instances; {args.out} now holds {len(manifest['instances'])}",
-          file=sys.stderr)
+    manifest = generate_set(
+        args.family, _int(args.n, "--n"), _int(args.m, "--m"), _int(args.k, "--k"), seeds, args.out, **options
+    )
+    print(
+        f"{args.family}: wrote {len(seeds)} instances; {args.out} now holds {len(manifest['instances'])}",
+        file=sys.stderr,
+    )
     return 0

@@ -13,16 +13,30 @@ EXAMPLES = """examples:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("import-vrplib", help="convert VRPLIB CVRP files to mrta-instance/1 JSON",
-                       description="Convert VRPLIB CVRP files (.vrp) to mrta-instance/1: one depot, closed "
-                                   "routes, forced service, K = 1, legs rounded as TSPLIB EUC_2D, so published "
-                                   "optima carry over.", epilog=EXAMPLES)
+    p = sub.add_parser(
+        "import-vrplib",
+        help="convert VRPLIB CVRP files to mrta-instance/1 JSON",
+        description="Convert VRPLIB CVRP files (.vrp) to mrta-instance/1: one depot, closed "
+        "routes, forced service, K = 1, legs rounded as TSPLIB EUC_2D, so published "
+        "optima carry over.",
+        epilog=EXAMPLES,
+    )
     p.add_argument("files", nargs="+", metavar="FILE.vrp")
-    p.add_argument("-o", "--out", "--output", dest="output", default=None, metavar="PATH",
-                   help="write the one instance here (default, or '-': stdout)")
-    p.add_argument("--out-dir", default=None,
-                   help="import every FILE into this directory with manifest.json and, from .sol files "
-                        "beside them, best_known.json")
+    p.add_argument(
+        "-o",
+        "--out",
+        "--output",
+        dest="output",
+        default=None,
+        metavar="PATH",
+        help="write the one instance here (default, or '-': stdout)",
+    )
+    p.add_argument(
+        "--out-dir",
+        default=None,
+        help="import every FILE into this directory with manifest.json and, from .sol files "
+        "beside them, best_known.json",
+    )
     p.add_argument("--name", default=None, help="instance name (default: the file's NAME)")
     p.set_defaults(func=run)
 
@@ -42,8 +56,11 @@ def run(args) -> int:
     inst = import_vrplib(args.files[0], name=args.name)
     if args.output:
         inst.dump(args.output)
-        print(f"imported {inst.name}: {inst.n} tasks, {inst.m} robots, K = {inst.k}, "
-              f"distance_rounding {inst.distance_rounding} -> {args.output}", file=sys.stderr)
+        print(
+            f"imported {inst.name}: {inst.n} tasks, {inst.m} robots, K = {inst.k}, "
+            f"distance_rounding {inst.distance_rounding} -> {args.output}",
+            file=sys.stderr,
+        )
     else:
         print(dumps(inst.to_dict()), end="")
     return 0

@@ -48,13 +48,23 @@ def seeds(args: argparse.Namespace, *, prog: str = "mrta") -> list[int]:
         return parse_seeds(args.seeds_default)
     text = args.seeds.strip()
     if text.isdigit() and int(text) > 0 and getattr(args, "_seeds_note", False):
-        print(f"{prog}: --seeds {text} is seed {text} alone (as in generate); for seeds 0-{int(text) - 1} "
-              f"use --n-seeds {text}", file=sys.stderr)
+        print(
+            f"{prog}: --seeds {text} is seed {text} alone (as in generate); for seeds 0-{int(text) - 1} "
+            f"use --n-seeds {text}",
+            file=sys.stderr,
+        )
     return parse_seeds(text)
 
 
-def add_out(p: argparse.ArgumentParser, *, dest: str = "output", required: bool = False, default: str | None = None,
-            help: str, legacy: tuple[str, ...] = ()) -> None:
+def add_out(
+    p: argparse.ArgumentParser,
+    *,
+    dest: str = "output",
+    required: bool = False,
+    default: str | None = None,
+    help: str,
+    legacy: tuple[str, ...] = (),
+) -> None:
     """``-o/--out PATH`` (plus any older spelling in ``legacy``, e.g. ``--output``)."""
     p.add_argument("-o", "--out", *legacy, dest=dest, required=required, default=default, metavar="PATH", help=help)
 
@@ -66,6 +76,9 @@ def load_instance(path: str, *, what: str = "instance"):
     from mrta_opt.instance import Instance
 
     if Path(path).suffix.lower() in (".vrp", ".sol"):
-        raise InputError(what, f"{path} is a VRPLIB file, not mrta-instance/1 JSON; convert it first: "
-                               f"mrta import-vrplib {path} -o {Path(path).stem}.json")
+        raise InputError(
+            what,
+            f"{path} is a VRPLIB file, not mrta-instance/1 JSON; convert it first: "
+            f"mrta import-vrplib {path} -o {Path(path).stem}.json",
+        )
     return Instance.load(path)

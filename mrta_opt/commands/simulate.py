@@ -15,30 +15,53 @@ EXAMPLES = """examples:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("simulate", help="run a dynamic episode (robots and tasks arriving over time)",
-                       description="Run one dynamic episode (robots and tasks arriving over time, one allocation "
-                                   "round per event) of a policy on a scenario, print its return, and write "
-                                   "the mrta-episode/1 record.", epilog=EXAMPLES)
+    p = sub.add_parser(
+        "simulate",
+        help="run a dynamic episode (robots and tasks arriving over time)",
+        description="Run one dynamic episode (robots and tasks arriving over time, one allocation "
+        "round per event) of a policy on a scenario, print its return, and write "
+        "the mrta-episode/1 record.",
+        epilog=EXAMPLES,
+    )
     p.add_argument("scenario", help="mrta-instance/1 JSON file (arrival/release times, horizon, fleet limit)")
-    p.add_argument("--policy", default="auction",
-                   help="rolling:SOLVER (re-solve each round with a registered solver; rolling:SOLVER:K "
-                        "hands out only the first K tasks of each route) or a named online policy: "
-                        "auction, nearest, or a plugin")
+    p.add_argument(
+        "--policy",
+        default="auction",
+        help="rolling:SOLVER (re-solve each round with a registered solver; rolling:SOLVER:K "
+        "hands out only the first K tasks of each route) or a named online policy: "
+        "auction, nearest, or a plugin",
+    )
     p.add_argument("--time-limit", type=float, default=1.0, help="seconds per round for rolling:SOLVER")
     p.add_argument("--params", default=None, help="JSON object of solver/policy parameter overrides")
     p.add_argument("--seed", type=int, default=0, help="the episode's seed (consumption noise, policies)")
-    p.add_argument("--noise-std", type=float, default=0.0,
-                   help="relative std of actual resource consumption (0: exact demands)")
-    p.add_argument("--bound", action="store_true",
-                   help="also compute the static upper bound (arrival times ignored) and the gap")
-    p.add_argument("-o", "--out", "--output", dest="output", default=None, metavar="PATH",
-                   help="write the episode record (mrta-episode/1 JSON) here")
-    p.add_argument("--events-jsonl", action="store_true",
-                   help="write the event log as <record>.events.jsonl beside the record instead of inline")
-    p.add_argument("--replay", default=None, metavar="RECORD",
-                   help="instead of simulating, re-simulate RECORD's logged allocations on the scenario "
-                        "and compare every event and total with the record: exit 0 when all match, "
-                        "1 on a mismatch (the first differing event and field is printed)")
+    p.add_argument(
+        "--noise-std", type=float, default=0.0, help="relative std of actual resource consumption (0: exact demands)"
+    )
+    p.add_argument(
+        "--bound", action="store_true", help="also compute the static upper bound (arrival times ignored) and the gap"
+    )
+    p.add_argument(
+        "-o",
+        "--out",
+        "--output",
+        dest="output",
+        default=None,
+        metavar="PATH",
+        help="write the episode record (mrta-episode/1 JSON) here",
+    )
+    p.add_argument(
+        "--events-jsonl",
+        action="store_true",
+        help="write the event log as <record>.events.jsonl beside the record instead of inline",
+    )
+    p.add_argument(
+        "--replay",
+        default=None,
+        metavar="RECORD",
+        help="instead of simulating, re-simulate RECORD's logged allocations on the scenario "
+        "and compare every event and total with the record: exit 0 when all match, "
+        "1 on a mismatch (the first differing event and field is printed)",
+    )
     p.set_defaults(func=run)
 
 
@@ -66,8 +89,10 @@ def run(args) -> int:
         except ReplayMismatch as exc:
             print(f"replayed {len(rec.events)} events: MISMATCH at {exc}")
             return 1
-        print(f"replayed {len(rec.events)} events: every event and total matches the re-simulation; "
-              f"return {res.return_:.6g}, tasks {res.tasks_completed}, robots {res.robots_deployed}")
+        print(
+            f"replayed {len(rec.events)} events: every event and total matches the re-simulation; "
+            f"return {res.return_:.6g}, tasks {res.tasks_completed}, robots {res.robots_deployed}"
+        )
         return 0
     from dataclasses import replace
 

@@ -1,6 +1,5 @@
 """``mrta solve``: run one solver on one instance and write ``mrta-solution/1``."""
 
-
 import sys
 
 from mrta_opt.errors import InputError
@@ -16,21 +15,37 @@ EXAMPLES = """examples:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("solve", help="solve an instance with a registered solver",
-                       description="Run one registered solver (see `mrta solvers`) on one mrta-instance/1 file "
-                                   "and write its mrta-solution/1, scored by the evaluator; exit 1 if the "
-                                   "plan is infeasible.", epilog=EXAMPLES)
+    p = sub.add_parser(
+        "solve",
+        help="solve an instance with a registered solver",
+        description="Run one registered solver (see `mrta solvers`) on one mrta-instance/1 file "
+        "and write its mrta-solution/1, scored by the evaluator; exit 1 if the "
+        "plan is infeasible.",
+        epilog=EXAMPLES,
+    )
     p.add_argument("instance", help="mrta-instance/1 JSON file")
     p.add_argument("--solver", required=True, help="registered solver name (see `mrta solvers`)")
     p.add_argument("--time-limit", type=float, default=10.0, help="seconds")
     p.add_argument("--seed", type=int, default=0, help="the run's seed (solvers with randomness)")
-    p.add_argument("--params", default=None,
-                   help="JSON object of solver parameter overrides (fields: mrta solvers --params NAME)")
-    p.add_argument("-o", "--out", "--output", dest="output", default=None, metavar="PATH",
-                   help="write the solution here (default, or '-': stdout)")
-    p.add_argument("-v", "--verbose", action="store_true",
-                   help="the back-end's own log on stderr (solvers with a `log` parameter: ortools, pyvrp, "
-                        "milp, cpsat); the same as --params '{\"log\": true}'")
+    p.add_argument(
+        "--params", default=None, help="JSON object of solver parameter overrides (fields: mrta solvers --params NAME)"
+    )
+    p.add_argument(
+        "-o",
+        "--out",
+        "--output",
+        dest="output",
+        default=None,
+        metavar="PATH",
+        help="write the solution here (default, or '-': stdout)",
+    )
+    p.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        help="the back-end's own log on stderr (solvers with a `log` parameter: ortools, pyvrp, "
+        "milp, cpsat); the same as --params '{\"log\": true}'",
+    )
     p.set_defaults(func=run)
 
 
@@ -72,6 +87,8 @@ def verbose_params(solver: str, params: dict | None) -> dict | None:
     ptype = registry.get(solver).params_type
     if ptype is not None and dataclasses.is_dataclass(ptype) and "log" in {f.name for f in dataclasses.fields(ptype)}:
         return {"log": True, **(params or {})}
-    print(f"mrta solve: --verbose: {solver} has no back-end log (solvers with one: ortools, pyvrp, milp, cpsat)",
-          file=sys.stderr)
+    print(
+        f"mrta solve: --verbose: {solver} has no back-end log (solvers with one: ortools, pyvrp, milp, cpsat)",
+        file=sys.stderr,
+    )
     return params

@@ -10,11 +10,19 @@ EXAMPLES = """examples:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("solvers", help="list registered solvers with one-line descriptions",
-                       description="List the registered solvers (built-ins and plugins) with one line each; "
-                                   "those that cannot run here say what to install.", epilog=EXAMPLES)
-    p.add_argument("--params", default=None, metavar="NAME",
-                   help="print the parameters of solver NAME: field, type, default and meaning")
+    p = sub.add_parser(
+        "solvers",
+        help="list registered solvers with one-line descriptions",
+        description="List the registered solvers (built-ins and plugins) with one line each; "
+        "those that cannot run here say what to install.",
+        epilog=EXAMPLES,
+    )
+    p.add_argument(
+        "--params",
+        default=None,
+        metavar="NAME",
+        help="print the parameters of solver NAME: field, type, default and meaning",
+    )
     p.set_defaults(func=run)
 
 
@@ -39,8 +47,10 @@ def _params(name: str) -> int:
     print(f"{name}: {cls.description}")
     doc = (cls.params_type.__doc__ or "").strip()
     auto = doc.startswith(cls.params_type.__name__ + "(")  # the dataclass's generated signature
-    print(f"parameters ({cls.params_type.__name__}; override with --params JSON)"
-          + (f": {' '.join(doc.split())}" if doc and not auto else ""))
+    print(
+        f"parameters ({cls.params_type.__name__}; override with --params JSON)"
+        + (f": {' '.join(doc.split())}" if doc and not auto else "")
+    )
     if not docs:
         print("  (none)")
         return 0

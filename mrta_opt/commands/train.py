@@ -21,25 +21,44 @@ Ctrl-C (SIGINT) or SIGTERM stops at the next step boundary after saving resume.p
 
 
 def register(sub) -> None:
-    p = sub.add_parser("train", help="train the three-layer RL policy (needs torch)",
-                       description="Train the learned policy from a TOML config (needs the learned extra: pip "
-                                   "install -c constraints.txt -e '.[learned]'); writes checkpoint.pt, "
-                                   "metrics.csv and curve.png, resumable from resume.pt.", epilog=EXAMPLES)
-    p.add_argument("--config", required=True,
-                   help="TOML training config (e.g. learned/configs/three_layer/paper-static.toml)")
-    p.add_argument("-o", "--out", required=True, metavar="DIR",
-                   help="run directory (checkpoint, metrics.csv, curve.png)")
-    p.add_argument("--resume", action="store_true",
-                   help="continue the run in --out from its resume.pt (without --resume, a folder that holds a "
-                        "run is refused; with it, one with nothing to resume is)")
-    p.add_argument("--episodes", type=int, default=None,
-                   help="override the config's episode count (nco: its step count)")
+    p = sub.add_parser(
+        "train",
+        help="train the three-layer RL policy (needs torch)",
+        description="Train the learned policy from a TOML config (needs the learned extra: pip "
+        "install -c constraints.txt -e '.[learned]'); writes checkpoint.pt, "
+        "metrics.csv and curve.png, resumable from resume.pt.",
+        epilog=EXAMPLES,
+    )
+    p.add_argument(
+        "--config", required=True, help="TOML training config (e.g. learned/configs/three_layer/paper-static.toml)"
+    )
+    p.add_argument(
+        "-o", "--out", required=True, metavar="DIR", help="run directory (checkpoint, metrics.csv, curve.png)"
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out from its resume.pt (without --resume, a folder that holds a "
+        "run is refused; with it, one with nothing to resume is)",
+    )
+    p.add_argument(
+        "--episodes", type=int, default=None, help="override the config's episode count (nco: its step count)"
+    )
     p.add_argument("--seed", type=int, default=None, help="override the config's seed")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
-                   help="override one config field (repeatable); VALUE is a TOML value (64, 1e-4, true, "
-                        "[10, 20], \"dynamic\"; a bare word is a string), checked like the file's")
-    p.add_argument("--quiet", action="store_true",
-                   help="no progress (a labelled bar on a terminal, else a heartbeat line a minute)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        dest="overrides",
+        help="override one config field (repeatable); VALUE is a TOML value (64, 1e-4, true, "
+        '[10, 20], "dynamic"; a bare word is a string), checked like the file\'s',
+    )
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress (a labelled bar on a terminal, else a heartbeat line a minute)",
+    )
     p.set_defaults(func=run)
 
 
@@ -50,14 +69,17 @@ TRAINERS = plugins.TRAINERS
 
 def run(args) -> int:
     if importlib.util.find_spec("torch") is None:
-        raise InputError("train", "needs torch; install the learned extra: "
-                                  "pip install -c constraints.txt -e '.[learned]'")
+        raise InputError(
+            "train", "needs torch; install the learned extra: pip install -c constraints.txt -e '.[learned]'"
+        )
     args.config = moved_config(args.config)
     method = _method(args.config) or "three-layer"
     found = plugins.entry_points(TRAINERS)
     if method not in found:
-        known = (", ".join(sorted(found))
-                 or "none: install the learned extra (pip install -c constraints.txt -e '.[learned]')")
+        known = (
+            ", ".join(sorted(found))
+            or "none: install the learned extra (pip install -c constraints.txt -e '.[learned]')"
+        )
         raise InputError(f"{args.config}:method", f"no trainer {method!r} (known: {known})")
     trainer = plugins.load(found[method], kind="trainer", name=method, field="train")
     out = Path(args.out)
@@ -70,8 +92,17 @@ def run(args) -> int:
     command = "mrta " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else "mrta train"
     # guard: refuse to replace a run or to --resume nothing, never rewrite the input config,
     # and turn SIGINT / SIGTERM into a saved resume point (library callers leave these off)
-    res = trainer(config=args.config, out=args.out, resume=args.resume, steps=args.episodes, seed=args.seed,
-                  progress=not args.quiet, command=command, overrides=overrides, guard=True)
+    res = trainer(
+        config=args.config,
+        out=args.out,
+        resume=args.resume,
+        steps=args.episodes,
+        seed=args.seed,
+        progress=not args.quiet,
+        command=command,
+        overrides=overrides,
+        guard=True,
+    )
     if isinstance(res, tuple):  # (what to say, exit status): the run was interrupted
         line, status = res
         print(f"mrta: {line}; resume with {resume_command(args)}", file=sys.stderr)
@@ -122,8 +153,9 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
             value = tomllib.loads(f"v = {text.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             if not re.fullmatch(r"[A-Za-z0-9_.+-]+", text.strip()):
-                raise InputError(f"--set {key}", f"not a TOML value: {text!r} (quote strings: "
-                                                 f"{key}='\"...\"')"[:200]) from None
+                raise InputError(
+                    f"--set {key}", f"not a TOML value: {text!r} (quote strings: {key}='\"...\"')"[:200]
+                ) from None
             value = text.strip()
         out[key] = value
     return out

@@ -11,6 +11,17 @@ from mrta_opt.dynamic.registry import make_policy
 from mrta_opt.dynamic.simulator import AllocationError, Simulator, simulate
 from mrta_opt.dynamic.snapshot import Snapshot
 
-__all__ = ["AllocationError", "AuctionPolicy", "EpisodeRecord", "NearestPolicy", "Policy",
-           "RollingResolve", "Simulator", "Snapshot", "StaticPlanPolicy", "make_policy", "replay",
-           "simulate"]
+__all__ = [
+    "AllocationError",
+    "AuctionPolicy",
+    "EpisodeRecord",
+    "NearestPolicy",
+    "Policy",
+    "RollingResolve",
+    "Simulator",
+    "Snapshot",
+    "StaticPlanPolicy",
+    "make_policy",
+    "replay",
+    "simulate",
+]

@@ -62,8 +62,9 @@ class Bound:
 
 def static_relaxation(instance: Instance) -> Instance:
     """The same instance with everything present at t = 0, no horizon and no fleet limit."""
-    return instance.replace(arrival_time=np.zeros(instance.m), release_time=np.zeros(instance.n),
-                            horizon=None, max_active_robots=None)
+    return instance.replace(
+        arrival_time=np.zeros(instance.m), release_time=np.zeros(instance.n), horizon=None, max_active_robots=None
+    )
 
 
 def _shortest_incoming(instance: Instance) -> np.ndarray:
@@ -96,8 +97,11 @@ def feasible_value(static: Instance) -> float:
 def _credible(value: float, floor: float, source: str) -> bool:
     if value >= floor - 1e-6 * max(1.0, abs(floor)):
         return True
-    warnings.warn(f"{source} reported the upper bound {value:.6g} below a feasible value "
-                  f"{floor:.6g}; ignoring it", RuntimeWarning, stacklevel=3)
+    warnings.warn(
+        f"{source} reported the upper bound {value:.6g} below a feasible value {floor:.6g}; ignoring it",
+        RuntimeWarning,
+        stacklevel=3,
+    )
     return False
 
 
@@ -113,14 +117,14 @@ def aggregate_lp_bound(instance: Instance) -> float:
     n, m = instance.n, instance.m
     if n == 0 or m == 0:
         return 0.0
-    fits_any = np.any(np.all(instance.demand[:, None, :] <= instance.capacity[None, :, :] + CAPACITY_TOL, axis=2),
-                      axis=1)
+    fits_any = np.any(
+        np.all(instance.demand[:, None, :] <= instance.capacity[None, :, :] + CAPACITY_TOL, axis=2), axis=1
+    )
     value = instance.reward - instance.distance_cost * _shortest_incoming(instance)
     c = np.concatenate([-np.where(fits_any, value, 0.0), instance.activation_cost])
     a_ub = np.hstack([instance.demand.T, -instance.capacity.T])
     ub = np.concatenate([fits_any.astype(float), np.ones(m)])
-    res = linprog(c, A_ub=a_ub, b_ub=np.zeros(instance.k), bounds=list(zip(np.zeros(n + m), ub)),
-                  method="highs")
+    res = linprog(c, A_ub=a_ub, b_ub=np.zeros(instance.k), bounds=list(zip(np.zeros(n + m), ub)), method="highs")
     if res.status != 0:
         return trivial_bound(instance)
     # the LP optimum is exact up to solver tolerance; pad by it so the bound stays a bound
@@ -152,9 +156,16 @@ def time_aware_bound(instance: Instance, *, time_limit: float = 30.0, seed: int 
     return Bound(float(cg.value), "colgen-timed", source)
 
 
-def upper_bound(instance: Instance, *, time_limit: float = 30.0, seed: int = 0,
-                exact: tuple[str, ...] = EXACT, exact_max_tasks: int = 20, colgen: bool = True,
-                timed: bool = True) -> Bound:
+def upper_bound(
+    instance: Instance,
+    *,
+    time_limit: float = 30.0,
+    seed: int = 0,
+    exact: tuple[str, ...] = EXACT,
+    exact_max_tasks: int = 20,
+    colgen: bool = True,
+    timed: bool = True,
+) -> Bound:
     """The best bound available within ``time_limit`` seconds per exact solver tried (and for
     the column generation, when ``colgen``; and again for the time-aware one, when ``timed``
     and ``colgen`` and the instance has a horizon): the smallest valid one.
@@ -162,8 +173,9 @@ def upper_bound(instance: Instance, *, time_limit: float = 30.0, seed: int = 0,
     Exact solvers are tried only up to ``exact_max_tasks`` tasks: above that they rarely
     prove anything in a time a simulation run can afford.
     """
-    best = static_bound(instance, time_limit=time_limit, seed=seed, exact=exact, exact_max_tasks=exact_max_tasks,
-                        colgen=colgen)
+    best = static_bound(
+        instance, time_limit=time_limit, seed=seed, exact=exact, exact_max_tasks=exact_max_tasks, colgen=colgen
+    )
     if timed and colgen:
         tb = time_aware_bound(instance, time_limit=time_limit, seed=seed)
         if tb is not None and tb.value < best.value:
@@ -171,8 +183,15 @@ def upper_bound(instance: Instance, *, time_limit: float = 30.0, seed: int = 0,
     return best
 
 
-def static_bound(instance: Instance, *, time_limit: float = 30.0, seed: int = 0,
-                 exact: tuple[str, ...] = EXACT, exact_max_tasks: int = 20, colgen: bool = True) -> Bound:
+def static_bound(
+    instance: Instance,
+    *,
+    time_limit: float = 30.0,
+    seed: int = 0,
+    exact: tuple[str, ...] = EXACT,
+    exact_max_tasks: int = 20,
+    colgen: bool = True,
+) -> Bound:
     """The best bound of the static relaxation (:func:`upper_bound` without the time-aware one)."""
     from mrta_opt.solvers import registry
     from mrta_opt.solvers.bound import upper_bound as relaxation_bound
@@ -200,8 +219,7 @@ def static_bound(instance: Instance, *, time_limit: float = 30.0, seed: int = 0,
             consider(sol.bound, "bound", name)
     if colgen:
         cg = colgen_bound(static, time_limit=time_limit, seed=seed)
-        consider(cg.value, "colgen", "column generation" + ("" if cg.converged else
-                                                              " (stopped: Lagrangian bound)"))
+        consider(cg.value, "colgen", "column generation" + ("" if cg.converged else " (stopped: Lagrangian bound)"))
     value = relaxation_bound(static)
     consider(float(getattr(value, "value", value)), "relaxation", "mrta_opt.solvers.bound")
     consider(aggregate_lp_bound(static), "pooled-lp", "pooled-lp")

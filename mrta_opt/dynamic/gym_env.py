@@ -66,11 +66,18 @@ Sequencer = Callable[[Snapshot, Any, Sequence[Any]], list]
 class DynamicAllocationEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, instances: Sequence[Instance] | None = None,
-                 generator: Callable[[np.random.Generator], Instance] | None = None, *,
-                 max_robots: int = 8, max_tasks: int = 32, num_resources: int | None = None,
-                 sequencer: Sequencer = cheapest_insertion_order, noise_std: float = 0.0,
-                 render_mode: str | None = None):
+    def __init__(
+        self,
+        instances: Sequence[Instance] | None = None,
+        generator: Callable[[np.random.Generator], Instance] | None = None,
+        *,
+        max_robots: int = 8,
+        max_tasks: int = 32,
+        num_resources: int | None = None,
+        sequencer: Sequencer = cheapest_insertion_order,
+        noise_std: float = 0.0,
+        render_mode: str | None = None,
+    ):
         # sizes first, each named: numpy and gymnasium would fail later with messages of their own
         max_robots = integer(max_robots, "max_robots", low=1, high=MAX_ROBOTS)
         max_tasks = integer(max_tasks, "max_tasks", low=1, high=MAX_TASKS)
@@ -78,8 +85,10 @@ class DynamicAllocationEnv(gymnasium.Env):
             num_resources = integer(num_resources, "num_resources", low=0, high=MAX_RESOURCES)
         noise_std = number(noise_std, "noise_std", nonneg=True)
         if not callable(sequencer):
-            raise InputError("sequencer", f"expected a function (snapshot, robot, tasks) -> ordered tasks, "
-                             f"got {type(sequencer).__name__}")
+            raise InputError(
+                "sequencer",
+                f"expected a function (snapshot, robot, tasks) -> ordered tasks, got {type(sequencer).__name__}",
+            )
         if generator is not None and not callable(generator):
             raise InputError("generator", f"expected a function rng -> Instance, got {type(generator).__name__}")
         if instances is not None and generator is not None:
@@ -97,24 +106,26 @@ class DynamicAllocationEnv(gymnasium.Env):
             generator = lambda rng: random_scenario(rng, n=n, m=m, k=k_default)  # noqa: E731
         self.instances, self.generator = instances, generator
         self.max_robots, self.max_tasks = max_robots, max_tasks
-        self.k = int(num_resources if num_resources is not None
-                     else instances[0].k if instances is not None else 3)
+        self.k = int(num_resources if num_resources is not None else instances[0].k if instances is not None else 3)
         for inst in instances or ():
             self._check(inst)
         self.sequencer = sequencer
         self.noise_std = noise_std
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InputError("render_mode", f"expected None or one of {self.metadata['render_modes']}, "
-                                            f"got {render_mode!r}")
+            raise InputError(
+                "render_mode", f"expected None or one of {self.metadata['render_modes']}, got {render_mode!r}"
+            )
         self.render_mode = render_mode
         k = self.k
-        self.observation_space = spaces.Dict({
-            "robots": spaces.Box(0.0, 1.0, (self.max_robots, 3 + k + 6), np.float32),
-            "robot_mask": spaces.MultiBinary(self.max_robots),
-            "tasks": spaces.Box(0.0, 1.0, (self.max_tasks, 2 + k + 4), np.float32),
-            "task_mask": spaces.MultiBinary(self.max_tasks),
-            "time": spaces.Box(0.0, np.finfo(np.float32).max, (1,), np.float32),
-        })
+        self.observation_space = spaces.Dict(
+            {
+                "robots": spaces.Box(0.0, 1.0, (self.max_robots, 3 + k + 6), np.float32),
+                "robot_mask": spaces.MultiBinary(self.max_robots),
+                "tasks": spaces.Box(0.0, 1.0, (self.max_tasks, 2 + k + 4), np.float32),
+                "task_mask": spaces.MultiBinary(self.max_tasks),
+                "time": spaces.Box(0.0, np.finfo(np.float32).max, (1,), np.float32),
+            }
+        )
         self.action_space = spaces.MultiDiscrete(np.full(self.max_tasks, self.max_robots + 1))
         self.sim: Simulator | None = None
         self.snapshot: Snapshot | None = None
@@ -123,8 +134,11 @@ class DynamicAllocationEnv(gymnasium.Env):
         if inst.k != self.k:
             raise InputError("instance", f"{inst.name}: {inst.k} resources, the env has {self.k}")
         if inst.m > self.max_robots or inst.n > self.max_tasks:
-            raise InputError("instance", f"{inst.name}: {inst.m} robots / {inst.n} tasks exceed "
-                             f"max_robots={self.max_robots} / max_tasks={self.max_tasks}")
+            raise InputError(
+                "instance",
+                f"{inst.name}: {inst.m} robots / {inst.n} tasks exceed "
+                f"max_robots={self.max_robots} / max_tasks={self.max_tasks}",
+            )
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -138,8 +152,7 @@ class DynamicAllocationEnv(gymnasium.Env):
         self._check(inst)
         self.instance = inst
         self._cap_scale = np.maximum(inst.capacity.max(0) if inst.m else np.ones(self.k), 1e-9)
-        self._scale = max(float(inst.reward.max(initial=0.0)),
-                          float(inst.activation_cost.max(initial=0.0)), 1e-9)
+        self._scale = max(float(inst.reward.max(initial=0.0)), float(inst.activation_cost.max(initial=0.0)), 1e-9)
         self.sim = Simulator(inst, seed=int(self.np_random.integers(2**31 - 1)), noise_std=self.noise_std)
         self.snapshot = self.sim.reset()
         return self._obs(), self._info()
@@ -190,18 +203,25 @@ class DynamicAllocationEnv(gymnasium.Env):
         try:
             a = np.asarray(action)
         except (TypeError, ValueError) as exc:  # ragged nested lists
-            raise InputError("action", f"expected {self.max_tasks} integers (the action space is {space}), "
-                             f"got {type(action).__name__} ({exc})"[:300]) from None
+            raise InputError(
+                "action",
+                f"expected {self.max_tasks} integers (the action space is {space}), "
+                f"got {type(action).__name__} ({exc})"[:300],
+            ) from None
         if a.shape != (self.max_tasks,):
-            raise InputError("action", f"expected shape ({self.max_tasks},) (the action space is {space}), "
-                             f"got shape {a.shape}")
+            raise InputError(
+                "action", f"expected shape ({self.max_tasks},) (the action space is {space}), got shape {a.shape}"
+            )
         if a.dtype == bool or not np.issubdtype(a.dtype, np.integer):
             raise InputError("action", f"expected integers (the action space is {space}), got dtype {a.dtype}")
         off = np.flatnonzero((a < 0) | (a > self.max_robots))
         if len(off):
             j = int(off[0])
-            raise InputError(f"action[{j}]", f"{int(a[j])} is outside 0..{self.max_robots} (0 = leave task "
-                             f"slot {j}, i = robot slot i - 1; the action space is {space})")
+            raise InputError(
+                f"action[{j}]",
+                f"{int(a[j])} is outside 0..{self.max_robots} (0 = leave task "
+                f"slot {j}, i = robot slot i - 1; the action space is {space})",
+            )
         return a.astype(np.int64)
 
     def _allocation(self, action: np.ndarray) -> dict[str, list[str]]:
@@ -225,10 +245,16 @@ class DynamicAllocationEnv(gymnasium.Env):
             if r.status in (PENDING, GONE):
                 continue
             robots[i, 0], robots[i, 1] = r.position[0] / inst.width, r.position[1] / inst.height
-            robots[i, 2:2 + k] = np.asarray(r.remaining) / self._cap_scale
+            robots[i, 2 : 2 + k] = np.asarray(r.remaining) / self._cap_scale
             robots[i, 2 + k] = inst.activation_cost[i] / self._scale
-            robots[i, 3 + k:] = (i in allocable, r.status == STANDBY, r.deployed, r.status == BUSY,
-                                 True, r.status == IDLE)
+            robots[i, 3 + k :] = (
+                i in allocable,
+                r.status == STANDBY,
+                r.deployed,
+                r.status == BUSY,
+                True,
+                r.status == IDLE,
+            )
             rmask[i] = i in allocable
         tasks = np.zeros((self.max_tasks, 2 + k + 4), np.float32)
         tmask = np.zeros(self.max_tasks, np.int8)
@@ -239,21 +265,31 @@ class DynamicAllocationEnv(gymnasium.Env):
             tasks[:n, 0] = inst.task_pos[:, 0] / inst.width
             tasks[:n, 1] = inst.task_pos[:, 1] / inst.height
             # a demand above every robot's capacity is unservable anyway: clip it to 1
-            tasks[:n, 2:2 + k] = np.minimum(inst.demand / self._cap_scale, 1.0)
+            tasks[:n, 2 : 2 + k] = np.minimum(inst.demand / self._cap_scale, 1.0)
             tasks[:n, 2 + k] = inst.reward / self._scale
             tasks[:n, 3 + k] = status == OPEN
             tasks[:n, 4 + k] = status == HELD
             tasks[:n, 5 + k] = status == DONE
             tasks[:n][~seen] = 0.0
             tmask[:n] = (status == OPEN) & (self.snapshot is not None)
-        return {"robots": robots, "robot_mask": rmask, "tasks": tasks, "task_mask": tmask,
-                "time": np.array([sim.time], np.float32)}
+        return {
+            "robots": robots,
+            "robot_mask": rmask,
+            "tasks": tasks,
+            "task_mask": tmask,
+            "time": np.array([sim.time], np.float32),
+        }
 
     def _info(self) -> dict[str, Any]:
         sim = self.sim
-        return {"time": sim.time, "round": sim.rounds, "episode_return": sim.episode_return,
-                "end_reason": sim.end_reason, "action_mask": self.action_masks(),
-                "instance": self.instance.name}
+        return {
+            "time": sim.time,
+            "round": sim.rounds,
+            "episode_return": sim.episode_return,
+            "end_reason": sim.end_reason,
+            "action_mask": self.action_masks(),
+            "instance": self.instance.name,
+        }
 
 
 if ENV_ID not in gymnasium.registry:

@@ -63,8 +63,7 @@ class RollingResolve:
     to what still fits; with ``commit=None`` that is nearly always empty.
     """
 
-    def __init__(self, solver: str | Solver, time_limit: float = 1.0, params: Any = None,
-                 commit: int | None = None):
+    def __init__(self, solver: str | Solver, time_limit: float = 1.0, params: Any = None, commit: int | None = None):
         if commit is not None:
             integer(commit, "commit", low=1)
         self.solver = registry.get(solver) if isinstance(solver, str) else solver
@@ -95,14 +94,20 @@ class RollingResolve:
                 routes[i] = kept
             initial = routes if any(routes) else None
             self.warm_starts += initial is not None
-        sol, result = solve(self.solver, inst, time_limit=self.time_limit,
-                            seed=self.seed + snapshot.round, params=self.params, initial=initial)
+        sol, result = solve(
+            self.solver,
+            inst,
+            time_limit=self.time_limit,
+            seed=self.seed + snapshot.round,
+            params=self.params,
+            initial=initial,
+        )
         self.last_solution = sol
         plan = allocation_from_routes(inst, normalise_routes(inst, result.routes))
         if self.commit is None:
             self._previous = plan
             return plan
-        self._previous = {r: ts[self.commit:] for r, ts in plan.items() if len(ts) > self.commit}
+        self._previous = {r: ts[self.commit :] for r, ts in plan.items() if len(ts) > self.commit}
         return {r: ts[: self.commit] for r, ts in plan.items()}
 
 
@@ -137,8 +142,7 @@ class AuctionPolicy:
             routes, _ = sell(kit, robots, charge_activation=False)
             # with return_to_start the way back from where the robot stands was due anyway
             back = [kit.dc * kit.dist[kit.start(i)][kit.end(i)] if kit.closed else 0.0 for i in range(inst.m)]
-            net = {i: kit.value(i, r) + back[i] for i, r in enumerate(routes)
-                   if r and not snapshot.robots[i].deployed}
+            net = {i: kit.value(i, r) + back[i] for i, r in enumerate(routes) if r and not snapshot.robots[i].deployed}
             losing = [i for i, v in net.items() if v <= 0]
             if not losing:
                 return allocation_from_routes(inst, routes)
@@ -161,8 +165,7 @@ class NearestPolicy:
         unknown = set(params) - {"tasks_per_robot"}
         if unknown:
             raise InputError(f"params.{sorted(unknown)[0]}", "unknown parameter for nearest (known: tasks_per_robot)")
-        self.tasks_per_robot = integer(params.get("tasks_per_robot", tasks_per_robot),
-                                       "params.tasks_per_robot", low=1)
+        self.tasks_per_robot = integer(params.get("tasks_per_robot", tasks_per_robot), "params.tasks_per_robot", low=1)
 
         self._memo: tuple | None = None  # see allocate
 
@@ -334,8 +337,14 @@ class StaticPlanPolicy:
             for r in snapshot.robots:
                 if r.id in out or not r.deployed:
                     continue
-                t = next((t for t in snapshot.tasks if t.id in open_ids
-                          and any(d > x + CAPACITY_TOL for d, x in zip(t.demand, r.remaining))), None)
+                t = next(
+                    (
+                        t
+                        for t in snapshot.tasks
+                        if t.id in open_ids and any(d > x + CAPACITY_TOL for d, x in zip(t.demand, r.remaining))
+                    ),
+                    None,
+                )
                 if t is not None:
                     out[r.id] = [t.id]
                     open_ids.discard(t.id)
@@ -346,8 +355,12 @@ class StaticPlanPolicy:
 def cheapest_insertion_order(snapshot: Snapshot, robot: RobotView, tasks: Sequence) -> list[str]:
     """Order ``tasks`` (TaskViews) for ``robot``: insert by decreasing reward at the cheapest place."""
     tasks = sorted(tasks, key=lambda t: (-t.reward, t.index))
-    d, start, end = point_path([t.position for t in tasks], robot.position,
-                               robot.start if snapshot.return_to_start else None, snapshot.distance_rounding)
+    d, start, end = point_path(
+        [t.position for t in tasks],
+        robot.position,
+        robot.start if snapshot.return_to_start else None,
+        snapshot.distance_rounding,
+    )
     route: list[int] = []
     for j in range(len(tasks)):
         route.insert(best_position(d, start, end, route, j)[1], j)

@@ -25,16 +25,51 @@ from mrta_opt.tolerances import gap
 
 FORMAT = "mrta-episode/1"
 #: The fields FORMATS.md defines; any other key (bar ``x-``/``x_`` extensions) is an error.
-FIELDS = ("format", "instance", "policy", "seed", "noise_std", "return", "reward", "activation_cost",
-          "distance_cost", "distance", "tasks_completed", "tasks_total", "robots_deployed", "robots_total",
-          "rounds", "end_reason", "end_time", "latency_s", "round_latencies_s", "bound", "gap", "events",
-          "events_path")
+FIELDS = (
+    "format",
+    "instance",
+    "policy",
+    "seed",
+    "noise_std",
+    "return",
+    "reward",
+    "activation_cost",
+    "distance_cost",
+    "distance",
+    "tasks_completed",
+    "tasks_total",
+    "robots_deployed",
+    "robots_total",
+    "rounds",
+    "end_reason",
+    "end_time",
+    "latency_s",
+    "round_latencies_s",
+    "bound",
+    "gap",
+    "events",
+    "events_path",
+)
 LATENCY_FIELDS = ("p50", "p95", "max", "mean")
 #: How an episode ends (:mod:`mrta_opt.dynamic.simulator`); a record is of an ended episode.
 END_REASONS = ("all_tasks_done", "no_robots", "no_progress", "horizon")
 #: The ``type`` of every event the simulator logs (FORMATS.md, Episode record).
-EVENT_TYPES = ("robot_arrival", "task_release", "round", "assign", "deploy", "depart", "arrive", "complete",
-               "exhausted", "finish", "retire", "drop", "return", "end")
+EVENT_TYPES = (
+    "robot_arrival",
+    "task_release",
+    "round",
+    "assign",
+    "deploy",
+    "depart",
+    "arrive",
+    "complete",
+    "exhausted",
+    "finish",
+    "retire",
+    "drop",
+    "return",
+    "end",
+)
 
 
 def latency_stats(latencies: Sequence[float]) -> dict[str, float | None]:
@@ -42,8 +77,12 @@ def latency_stats(latencies: Sequence[float]) -> dict[str, float | None]:
     if not len(latencies):
         return {"p50": None, "p95": None, "max": None, "mean": None}
     a = np.asarray(latencies, float)
-    return {"p50": float(np.percentile(a, 50)), "p95": float(np.percentile(a, 95)),
-            "max": float(a.max()), "mean": float(a.mean())}
+    return {
+        "p50": float(np.percentile(a, 50)),
+        "p95": float(np.percentile(a, 95)),
+        "max": float(a.max()),
+        "mean": float(a.mean()),
+    }
 
 
 @dataclass(frozen=True)
@@ -81,15 +120,27 @@ class EpisodeRecord:
 
     def to_dict(self, *, events: bool = True, events_path: str | None = None) -> dict[str, Any]:
         d: dict[str, Any] = {
-            "format": FORMAT, "instance": self.instance, "policy": self.policy, "seed": self.seed,
-            "noise_std": self.noise_std, "return": self.return_, "reward": self.reward,
-            "activation_cost": self.activation_cost, "distance_cost": self.distance_cost,
-            "distance": self.distance, "tasks_completed": self.tasks_completed,
-            "tasks_total": self.tasks_total, "robots_deployed": self.robots_deployed,
-            "robots_total": self.robots_total, "rounds": self.rounds,
-            "end_reason": self.end_reason, "end_time": self.end_time,
-            "latency_s": self.latency, "round_latencies_s": list(self.latencies),
-            "bound": finite_or_none(self.bound), "gap": self.gap,
+            "format": FORMAT,
+            "instance": self.instance,
+            "policy": self.policy,
+            "seed": self.seed,
+            "noise_std": self.noise_std,
+            "return": self.return_,
+            "reward": self.reward,
+            "activation_cost": self.activation_cost,
+            "distance_cost": self.distance_cost,
+            "distance": self.distance,
+            "tasks_completed": self.tasks_completed,
+            "tasks_total": self.tasks_total,
+            "robots_deployed": self.robots_deployed,
+            "robots_total": self.robots_total,
+            "rounds": self.rounds,
+            "end_reason": self.end_reason,
+            "end_time": self.end_time,
+            "latency_s": self.latency,
+            "round_latencies_s": list(self.latencies),
+            "bound": finite_or_none(self.bound),
+            "gap": self.gap,
         }
         if events_path is not None:
             d["events_path"] = events_path
@@ -135,17 +186,27 @@ class EpisodeRecord:
         end_reason = text("end_reason")
         if end_reason not in END_REASONS:
             raise InputError("end_reason", f"expected one of {', '.join(END_REASONS)}, got {end_reason!r}"[:200])
-        return cls(instance=text("instance"), policy=text("policy"),
-                   seed=json_integer(require(data, "seed", ""), "seed", low=0),
-                   noise_std=num("noise_std"), return_=num("return"), reward=num("reward"),
-                   activation_cost=num("activation_cost"), distance_cost=num("distance_cost"),
-                   distance=num("distance"), tasks_completed=count("tasks_completed"),
-                   tasks_total=count("tasks_total"), robots_deployed=count("robots_deployed"),
-                   robots_total=count("robots_total"), rounds=count("rounds"),
-                   end_reason=end_reason, end_time=num("end_time"),
-                   latencies=tuple(number(x, f"round_latencies_s[{i}]", nonneg=True) for i, x in enumerate(lat)),
-                   events=tuple(evs),
-                   bound=None if data.get("bound") is None else number(data["bound"], "bound"))
+        return cls(
+            instance=text("instance"),
+            policy=text("policy"),
+            seed=json_integer(require(data, "seed", ""), "seed", low=0),
+            noise_std=num("noise_std"),
+            return_=num("return"),
+            reward=num("reward"),
+            activation_cost=num("activation_cost"),
+            distance_cost=num("distance_cost"),
+            distance=num("distance"),
+            tasks_completed=count("tasks_completed"),
+            tasks_total=count("tasks_total"),
+            robots_deployed=count("robots_deployed"),
+            robots_total=count("robots_total"),
+            rounds=count("rounds"),
+            end_reason=end_reason,
+            end_time=num("end_time"),
+            latencies=tuple(number(x, f"round_latencies_s[{i}]", nonneg=True) for i, x in enumerate(lat)),
+            events=tuple(evs),
+            bound=None if data.get("bound") is None else number(data["bound"], "bound"),
+        )
 
     def dump(self, path: str | os.PathLike, *, jsonl: bool = False) -> None:
         """Write the record atomically; with ``jsonl`` the log goes to ``<stem>.events.jsonl`` beside it."""
@@ -171,11 +232,13 @@ class EpisodeRecord:
         lat = self.latency
         lat_s = "n/a" if lat["p50"] is None else f"p50 {lat['p50'] * 1e3:.1f} ms, p95 {lat['p95'] * 1e3:.1f} ms"
         b = "" if self.bound is None else f", bound {self.bound:.6g}"
-        return (f"{self.policy} on {self.instance}: return {self.return_:.6g} (reward {self.reward:.6g}"
-                f" - activation {self.activation_cost:.6g} - distance {self.distance_cost:.6g}){b}; "
-                f"tasks {self.tasks_completed}/{self.tasks_total}, robots {self.robots_deployed}/"
-                f"{self.robots_total}, {self.rounds} rounds, latency {lat_s}; ended by "
-                f"{self.end_reason} at t={self.end_time:.6g}")
+        return (
+            f"{self.policy} on {self.instance}: return {self.return_:.6g} (reward {self.reward:.6g}"
+            f" - activation {self.activation_cost:.6g} - distance {self.distance_cost:.6g}){b}; "
+            f"tasks {self.tasks_completed}/{self.tasks_total}, robots {self.robots_deployed}/"
+            f"{self.robots_total}, {self.rounds} rounds, latency {lat_s}; ended by "
+            f"{self.end_reason} at t={self.end_time:.6g}"
+        )
 
 
 def _check_event(ev: Any, where: str) -> None:

@@ -46,13 +46,12 @@ def make_policy(spec: str, *, time_limit: float = 1.0, params: Any = None):
     if spec.startswith(ROLLING):
         from mrta_opt.dynamic.policies import RollingResolve
 
-        solver, _, commit = spec[len(ROLLING):].partition(":")
+        solver, _, commit = spec[len(ROLLING) :].partition(":")
         if not solver:
             raise InputError("policy", "rolling: needs a solver name, e.g. rolling:ortools")
         if commit and not commit.isdigit():
             raise InputError("policy", f"rolling:{solver}:K needs an integer K >= 1, got {commit!r}")
-        return RollingResolve(solver, time_limit=time_limit, params=params,
-                              commit=int(commit) if commit else None)
+        return RollingResolve(solver, time_limit=time_limit, params=params, commit=int(commit) if commit else None)
     cat = _catalogue()
     if spec not in cat:
         raise InputError("policy", f"unknown policy {spec!r} (known: {', '.join(names())})")

@@ -29,9 +29,11 @@ def frame(sim: Simulator, *, size: tuple[int, int] = SIZE) -> np.ndarray:
     ax = fig.add_axes((0.08, 0.08, 0.66, 0.82))
     status = sim.t_status
     pos = inst.task_pos
-    for st, style in ((DONE, dict(marker="x", c="0.55", s=30, label="done")),
-                      (OPEN, dict(marker="o", facecolors="none", edgecolors="tab:blue", s=40, label="open")),
-                      (HELD, dict(marker="o", c="tab:orange", s=40, label="held"))):
+    for st, style in (
+        (DONE, dict(marker="x", c="0.55", s=30, label="done")),
+        (OPEN, dict(marker="o", facecolors="none", edgecolors="tab:blue", s=40, label="open")),
+        (HELD, dict(marker="o", c="tab:orange", s=40, label="held")),
+    ):
         sel = status == st
         if sel.any():
             ax.scatter(pos[sel, 0], pos[sel, 1], zorder=2, **style)
@@ -47,17 +49,28 @@ def frame(sim: Simulator, *, size: tuple[int, int] = SIZE) -> np.ndarray:
             ys = [y] + [float(pos[j, 1]) for j in queue]
             ax.plot(xs, ys, "-", color=colours[i], lw=1.2, alpha=0.8, zorder=1)
         gone = r.status == GONE
-        ax.scatter([x], [y], marker="s", s=70, c=colours[i], edgecolors="k", alpha=0.3 if gone else 1.0, zorder=3,
-                   label=f"{inst.robot_ids[i]} ({_ROBOT_STATE.get(r.status, '?')})")
+        ax.scatter(
+            [x],
+            [y],
+            marker="s",
+            s=70,
+            c=colours[i],
+            edgecolors="k",
+            alpha=0.3 if gone else 1.0,
+            zorder=3,
+            label=f"{inst.robot_ids[i]} ({_ROBOT_STATE.get(r.status, '?')})",
+        )
     ax.set_xlim(0, inst.width)
     ax.set_ylim(0, inst.height)
     ax.set_aspect("equal", adjustable="box")
-    ax.set_title(f"t = {sim.time:.1f}   round {sim.rounds}   return {sim.episode_return:.1f}   "
-                 f"tasks done {int((status == DONE).sum())}/{inst.n}", fontsize=10)
+    ax.set_title(
+        f"t = {sim.time:.1f}   round {sim.rounds}   return {sim.episode_return:.1f}   "
+        f"tasks done {int((status == DONE).sum())}/{inst.n}",
+        fontsize=10,
+    )
     handles, labels = ax.get_legend_handles_labels()
     if handles:
-        ax.legend(handles[:16], labels[:16], loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8,
-                  frameon=False)
+        ax.legend(handles[:16], labels[:16], loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
     canvas.draw()
     rgb = np.asarray(canvas.buffer_rgba())[..., :3].copy()
     fig.clear()

@@ -51,6 +51,7 @@ def _short(x: Any) -> str:
 def _first_diff(logged: Any, resim: Any, where: str) -> tuple[str, str] | None:
     """The first place where the logged value differs from the re-simulated one, as
     ``(field path, problem)``; None when they agree (numbers within :data:`~mrta_opt.tolerances.RECHECK_TOL`)."""
+
     def says() -> str:
         return f"record says {_short(logged)}, re-simulation gives {_short(resim)}"
 
@@ -81,14 +82,16 @@ def _first_diff(logged: Any, resim: Any, where: str) -> tuple[str, str] | None:
         return None if type(logged) is type(resim) and logged == resim else (where, says())
     if isinstance(resim, (int, float)):
         if not isinstance(logged, (int, float)) or not math.isclose(
-                float(logged), float(resim), rel_tol=RECHECK_TOL, abs_tol=RECHECK_TOL):
+            float(logged), float(resim), rel_tol=RECHECK_TOL, abs_tol=RECHECK_TOL
+        ):
             return where, says()
         return None
     return None if logged == resim else (where, says())
 
 
-def _first_event_diff(logged: Sequence[Any], resim: Sequence[dict[str, Any]],
-                      *, complete: bool) -> tuple[str, str] | None:
+def _first_event_diff(
+    logged: Sequence[Any], resim: Sequence[dict[str, Any]], *, complete: bool
+) -> tuple[str, str] | None:
     """First difference between the logged events and the re-simulated ones; with
     ``complete`` the re-simulation has ended, so a length difference counts too."""
     for k, (a, b) in enumerate(zip(logged, resim)):
@@ -96,11 +99,16 @@ def _first_event_diff(logged: Sequence[Any], resim: Sequence[dict[str, Any]],
         if d is not None:
             return d
     if complete and len(logged) > len(resim):
-        return (f"events[{len(resim)}]", f"the re-simulated episode has ended before this event "
-                f"(record has {len(logged)} events, re-simulation {len(resim)})")
+        return (
+            f"events[{len(resim)}]",
+            f"the re-simulated episode has ended before this event "
+            f"(record has {len(logged)} events, re-simulation {len(resim)})",
+        )
     if len(logged) < len(resim):
-        return (f"events[{len(logged)}]", f"missing from the record (re-simulation gives a "
-                f"{resim[len(logged)].get('type')!r} event)")
+        return (
+            f"events[{len(logged)}]",
+            f"missing from the record (re-simulation gives a {resim[len(logged)].get('type')!r} event)",
+        )
     return None
 
 
@@ -124,8 +132,9 @@ def _rounds(events: Sequence[Any]) -> list[tuple[int, dict[str, Any], dict[str, 
     return rounds
 
 
-def replay(instance: Instance, events: Sequence[dict[str, Any]], *, seed: int = 0,
-           noise_std: float = 0.0) -> ReplayResult:
+def replay(
+    instance: Instance, events: Sequence[dict[str, Any]], *, seed: int = 0, noise_std: float = 0.0
+) -> ReplayResult:
     """Re-simulate the log's allocations on ``instance`` and check the log against the result.
 
     Every round's allocation (its ``assign`` events) is handed to a fresh
@@ -148,22 +157,34 @@ def replay(instance: Instance, events: Sequence[dict[str, Any]], *, seed: int = 
             d = _first_event_diff(logged, sim.events, complete=False)
             if d is not None:  # the log went astray before this round
                 raise ReplayMismatch(*d) from None
-            rid = next((r for r in where if exc.field == f"allocation.{r}"
-                        or exc.field.startswith(f"allocation.{r}[")), None)
+            rid = next(
+                (r for r in where if exc.field == f"allocation.{r}" or exc.field.startswith(f"allocation.{r}[")), None
+            )
             at = f"events[{where[rid]}]" if rid is not None else f"events[{k_round}]"
             raise ReplayMismatch(at, f"the simulator refuses this assignment ({exc})") from None
     d = _first_event_diff(logged, sim.events, complete=sim.ended)
     if d is not None:
         raise ReplayMismatch(*d)
     if not sim.ended:  # every logged round applied, yet the episode goes on: log cut short
-        raise ReplayMismatch(f"events[{len(logged)}]", "missing from the record: the re-simulated "
-                             "episode holds another allocation round here")
+        raise ReplayMismatch(
+            f"events[{len(logged)}]",
+            "missing from the record: the re-simulated episode holds another allocation round here",
+        )
     m = sim.metrics()
-    return ReplayResult(return_=m["return"], reward=m["reward"], activation_cost=m["activation_cost"],
-                        distance=m["distance"], distance_cost=m["distance_cost"],
-                        tasks_completed=m["tasks_completed"], robots_deployed=m["robots_deployed"],
-                        rounds=m["rounds"], end_reason=sim.end_reason or "", end_time=sim.time,
-                        events=tuple(sim.events), latencies=tuple(sim.latencies))
+    return ReplayResult(
+        return_=m["return"],
+        reward=m["reward"],
+        activation_cost=m["activation_cost"],
+        distance=m["distance"],
+        distance_cost=m["distance_cost"],
+        tasks_completed=m["tasks_completed"],
+        robots_deployed=m["robots_deployed"],
+        rounds=m["rounds"],
+        end_reason=sim.end_reason or "",
+        end_time=sim.time,
+        events=tuple(sim.events),
+        latencies=tuple(sim.latencies),
+    )
 
 
 def replay_record(instance: Instance, record: EpisodeRecord) -> ReplayResult:
@@ -171,14 +192,18 @@ def replay_record(instance: Instance, record: EpisodeRecord) -> ReplayResult:
     record checked against the re-simulation (:class:`ReplayMismatch` names the first that differs)."""
     res = replay(instance, record.events, seed=record.seed, noise_std=record.noise_std)
     totals = (
-        ("return", record.return_, res.return_), ("reward", record.reward, res.reward),
+        ("return", record.return_, res.return_),
+        ("reward", record.reward, res.reward),
         ("activation_cost", record.activation_cost, res.activation_cost),
-        ("distance_cost", record.distance_cost, res.distance_cost), ("distance", record.distance, res.distance),
+        ("distance_cost", record.distance_cost, res.distance_cost),
+        ("distance", record.distance, res.distance),
         ("tasks_completed", record.tasks_completed, res.tasks_completed),
         ("tasks_total", record.tasks_total, instance.n),
         ("robots_deployed", record.robots_deployed, res.robots_deployed),
-        ("robots_total", record.robots_total, instance.m), ("rounds", record.rounds, res.rounds),
-        ("end_reason", record.end_reason, res.end_reason), ("end_time", record.end_time, res.end_time),
+        ("robots_total", record.robots_total, instance.m),
+        ("rounds", record.rounds, res.rounds),
+        ("end_reason", record.end_reason, res.end_reason),
+        ("end_time", record.end_time, res.end_time),
         ("round_latencies_s", list(record.latencies), list(res.latencies)),
     )
     for name, logged, resim in totals:

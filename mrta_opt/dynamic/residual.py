@@ -25,8 +25,10 @@ def residual_instance(snap: Snapshot) -> Instance:
     k = len(snap.resources)
     rs, ts = snap.robots, snap.tasks
     return Instance(
-        name=f"{snap.instance_name or 'episode'}@round{snap.round}", resources=snap.resources,
-        width=snap.width, height=snap.height,
+        name=f"{snap.instance_name or 'episode'}@round{snap.round}",
+        resources=snap.resources,
+        width=snap.width,
+        height=snap.height,
         robot_ids=tuple(r.id for r in rs),
         robot_pos=np.array([r.position for r in rs], float).reshape(len(rs), 2),
         capacity=np.array([r.remaining for r in rs], float).reshape(len(rs), k),
@@ -36,14 +38,16 @@ def residual_instance(snap: Snapshot) -> Instance:
         demand=np.array([t.demand for t in ts], float).reshape(len(ts), k),
         reward=np.array([t.reward for t in ts], float),
         service_time=np.array([t.service_time for t in ts], float),
-        distance_cost=snap.distance_cost, distance_rounding=snap.distance_rounding,
-        return_to_start=snap.return_to_start, speed=snap.speed)
+        distance_cost=snap.distance_cost,
+        distance_rounding=snap.distance_rounding,
+        return_to_start=snap.return_to_start,
+        speed=snap.speed,
+    )
 
 
 def allocation_from_routes(residual: Instance, routes) -> dict[str, list[str]]:
     """Index routes on ``residual`` -> ``{robot_id: [task_id, ...]}`` (non-empty routes only)."""
-    return {residual.robot_ids[i]: [residual.task_ids[j] for j in r]
-            for i, r in enumerate(routes) if len(r)}
+    return {residual.robot_ids[i]: [residual.task_ids[j] for j in r] for i, r in enumerate(routes) if len(r)}
 
 
 def routes_from_allocation(residual: Instance, allocation: Allocation) -> list[list[int]]:
@@ -51,6 +55,5 @@ def routes_from_allocation(residual: Instance, allocation: Allocation) -> list[l
     out: list[list[int]] = [[] for _ in range(residual.m)]
     for rid, tids in allocation.items():
         if rid in residual.robot_indices:
-            out[residual.robot_index(rid)] = [residual.task_index(t) for t in tids
-                                              if t in residual.task_indices]
+            out[residual.robot_index(rid)] = [residual.task_index(t) for t in tids if t in residual.task_indices]
     return out

@@ -103,16 +103,32 @@ class Simulator:
         self._capacity = [tuple(c) for c in instance.capacity.tolist()]
         self._activation = instance.activation_cost.tolist()
         # the scenario's rules, the same in every snapshot
-        self._rules = {"resources": instance.resources, "width": instance.width, "height": instance.height,
-                       "distance_cost": instance.distance_cost, "distance_rounding": instance.distance_rounding,
-                       "return_to_start": instance.return_to_start, "speed": instance.speed,
-                       "horizon": instance.horizon, "instance_name": instance.name}
+        self._rules = {
+            "resources": instance.resources,
+            "width": instance.width,
+            "height": instance.height,
+            "distance_cost": instance.distance_cost,
+            "distance_rounding": instance.distance_rounding,
+            "return_to_start": instance.return_to_start,
+            "speed": instance.speed,
+            "horizon": instance.horizon,
+            "instance_name": instance.name,
+        }
         # task views never change: build them once
         self._task_views = tuple(
-            _record(TaskView, {"id": tid, "index": j, "position": self._task_xy_[j],
-                               "demand": tuple(self._demand[j]), "reward": self._reward[j],
-                               "service_time": self._service[j]})
-            for j, tid in enumerate(instance.task_ids))
+            _record(
+                TaskView,
+                {
+                    "id": tid,
+                    "index": j,
+                    "position": self._task_xy_[j],
+                    "demand": tuple(self._demand[j]),
+                    "reward": self._reward[j],
+                    "service_time": self._service[j],
+                },
+            )
+            for j, tid in enumerate(instance.task_ids)
+        )
         # ... and their arrays, which each snapshot's task_arrays() gathers from by index
         self._task_table = SnapshotSource.table_of(instance.task_pos, instance.demand, instance.reward)
         self._places = (self._robot_xy, self._task_xy_)
@@ -190,23 +206,40 @@ class Simulator:
         return self.reward - self.activation - self.instance.distance_cost * self.distance
 
     def metrics(self) -> dict[str, Any]:
-        return {"return": self.episode_return, "reward": self.reward,
-                "activation_cost": self.activation,
-                "distance_cost": self.instance.distance_cost * self.distance,
-                "distance": self.distance, "tasks_completed": self.tasks_done,
-                "robots_deployed": self.robots_deployed, "rounds": self.rounds}
+        return {
+            "return": self.episode_return,
+            "reward": self.reward,
+            "activation_cost": self.activation,
+            "distance_cost": self.instance.distance_cost * self.distance,
+            "distance": self.distance,
+            "tasks_completed": self.tasks_done,
+            "robots_deployed": self.robots_deployed,
+            "rounds": self.rounds,
+        }
 
     def record(self, policy: str = "") -> EpisodeRecord:
         """The :class:`~mrta_opt.dynamic.record.EpisodeRecord` of the (ended) episode."""
         m = self.metrics()
         return EpisodeRecord(
-            instance=self.instance.name, policy=policy, seed=self.seed, noise_std=self.noise_std,
-            return_=m["return"], reward=m["reward"], activation_cost=m["activation_cost"],
-            distance_cost=m["distance_cost"], distance=m["distance"],
-            tasks_completed=m["tasks_completed"], tasks_total=self.instance.n,
-            robots_deployed=m["robots_deployed"], robots_total=self.instance.m,
-            rounds=m["rounds"], end_reason=self.end_reason or "running", end_time=self.time,
-            latencies=tuple(self.latencies), events=tuple(self.events))
+            instance=self.instance.name,
+            policy=policy,
+            seed=self.seed,
+            noise_std=self.noise_std,
+            return_=m["return"],
+            reward=m["reward"],
+            activation_cost=m["activation_cost"],
+            distance_cost=m["distance_cost"],
+            distance=m["distance"],
+            tasks_completed=m["tasks_completed"],
+            tasks_total=self.instance.n,
+            robots_deployed=m["robots_deployed"],
+            robots_total=self.instance.m,
+            rounds=m["rounds"],
+            end_reason=self.end_reason or "running",
+            end_time=self.time,
+            latencies=tuple(self.latencies),
+            events=tuple(self.events),
+        )
 
     # ------------------------------------------------------------------- loop
     def step(self, allocation: Allocation, *, latency_s: float | None = None) -> Snapshot | None:
@@ -326,8 +359,13 @@ class Simulator:
     def robot_state(self, i: int) -> RobotState:
         """Robot ``i`` now, read-only: status, position (along its current leg), remaining
         resources, whether it has deployed, its queued tasks."""
-        return RobotState(status=self.r_status[i], position=self._position(i), remaining=tuple(self.r_remaining[i]),
-                          deployed=bool(self.r_deployed[i]), queue=tuple(self.r_queue[i]))
+        return RobotState(
+            status=self.r_status[i],
+            position=self._position(i),
+            remaining=tuple(self.r_remaining[i]),
+            deployed=bool(self.r_deployed[i]),
+            queue=tuple(self.r_queue[i]),
+        )
 
     def _position(self, i: int) -> tuple[float, float]:
         leg = self.r_leg[i]
@@ -380,11 +418,24 @@ class Simulator:
         # the busy robots as they are now; their views are made if the snapshot's busy is read
         busy = list(map(self._busy_rows.__getitem__, busy_robots))
         values = self._rules.copy()
-        values.update(round=self.rounds, time=now, robots=robots, tasks=tasks, queued=queued,
-                      source=SnapshotSource(self._task_table, tasks, tuple(open_), (now, busy, self._places)))
+        values.update(
+            round=self.rounds,
+            time=now,
+            robots=robots,
+            tasks=tasks,
+            queued=queued,
+            source=SnapshotSource(self._task_table, tasks, tuple(open_), (now, busy, self._places)),
+        )
         self._round_event = len(self.events)
-        self.events.append({"time": now, "type": "round", "round": self.rounds,
-                            "robots": [rids[i] for i in allocable], "tasks": len(tasks)})
+        self.events.append(
+            {
+                "time": now,
+                "type": "round",
+                "round": self.rounds,
+                "robots": [rids[i] for i in allocable],
+                "tasks": len(tasks),
+            }
+        )
         self.rounds += 1
         return _record(Snapshot, values)
 
@@ -392,18 +443,27 @@ class Simulator:
         """Robot i's view as an allocable robot, kept until it is next assigned: a standby or
         idle robot does not move, consume or deploy."""
         node = self.r_node[i]
-        view = self._robot_views[i] = _record(RobotView, {
-            "id": self.instance.robot_ids[i], "index": i,
-            "position": self._robot_xy[i] if node < 0 else self._task_xy_[node], "start": self._robot_xy[i],
-            "remaining": self._remaining_t[i], "capacity": self._capacity[i],
-            "activation_cost": self._activation[i], "deployed": self.r_deployed[i]})
+        view = self._robot_views[i] = _record(
+            RobotView,
+            {
+                "id": self.instance.robot_ids[i],
+                "index": i,
+                "position": self._robot_xy[i] if node < 0 else self._task_xy_[node],
+                "start": self._robot_xy[i],
+                "remaining": self._remaining_t[i],
+                "capacity": self._capacity[i],
+                "activation_cost": self._activation[i],
+                "deployed": self.r_deployed[i],
+            },
+        )
         return view
 
     def _validate(self, snap: Snapshot, allocation: Allocation) -> list[tuple[int, list[int]]]:
         inst = self.instance
         if type(allocation) is not dict and not isinstance(allocation, Mapping):
-            raise AllocationError("allocation", f"expected a mapping robot id -> task ids, "
-                                  f"got {type(allocation).__name__}")
+            raise AllocationError(
+                "allocation", f"expected a mapping robot id -> task ids, got {type(allocation).__name__}"
+            )
         if not allocation:
             return []
         allocable = {r.id for r in snap.robots}
@@ -417,22 +477,24 @@ class Simulator:
             if rid not in allocable:
                 status = self.r_status[inst.robot_index(rid)]
                 state = {PENDING: "not arrived yet", BUSY: "busy", GONE: "gone"}.get(
-                    status, "not allocable (queued behind the active-robot limit)")
+                    status, "not allocable (queued behind the active-robot limit)"
+                )
                 raise AllocationError(f"allocation.{rid}", f"robot is {state} in round {snap.round}")
-            if type(tids) is not list and type(tids) is not tuple and (
-                    isinstance(tids, (str, bytes)) or not isinstance(tids, Sequence)):
+            if (
+                type(tids) is not list
+                and type(tids) is not tuple
+                and (isinstance(tids, (str, bytes)) or not isinstance(tids, Sequence))
+            ):
                 raise AllocationError(f"allocation.{rid}", "expected a list of task ids")
             idx = []
             for pos, tid in enumerate(tids):
                 if not isinstance(tid, str) or tid not in task_index:
                     raise AllocationError(f"allocation.{rid}[{pos}]", f"unknown task id {tid!r}")
                 if tid in seen:
-                    raise AllocationError(f"allocation.{rid}[{pos}]",
-                                          f"task {tid!r} given twice (also to {seen[tid]})")
+                    raise AllocationError(f"allocation.{rid}[{pos}]", f"task {tid!r} given twice (also to {seen[tid]})")
                 j = task_index[tid]
                 if ts[j] != OPEN:
-                    why = {UNRELEASED: "not released yet", HELD: "already allocated",
-                           DONE: "already completed"}[ts[j]]
+                    why = {UNRELEASED: "not released yet", HELD: "already allocated", DONE: "already completed"}[ts[j]]
                     raise AllocationError(f"allocation.{rid}[{pos}]", f"task {tid!r} is {why}")
                 seen[tid] = rid
                 idx.append(j)
@@ -478,8 +540,15 @@ class Simulator:
         node = self.r_node[i]
         leg = float(self._rt[i, j] if node < 0 else self._tt[node, j])
         self.distance += leg
-        self.events.append({"time": self.time, "type": "depart", "robot": self.instance.robot_ids[i],
-                            "task": self.instance.task_ids[j], "distance": leg})
+        self.events.append(
+            {
+                "time": self.time,
+                "type": "depart",
+                "robot": self.instance.robot_ids[i],
+                "task": self.instance.task_ids[j],
+                "distance": leg,
+            }
+        )
         arrive = self.time + leg / self.instance.speed
         self.r_leg[i] = leg_ = (self.time, arrive, node)
         self.r_node[i] = j
@@ -490,8 +559,14 @@ class Simulator:
         j = self.r_queue[i][0]
         self.r_leg[i] = None
         self._busy_rows[i] = (self.instance.robot_ids[i], i, j, None, self._remaining_t[i], self._queue_ids[i])
-        self.events.append({"time": self.time, "type": "arrive", "robot": self.instance.robot_ids[i],
-                            "task": self.instance.task_ids[j]})
+        self.events.append(
+            {
+                "time": self.time,
+                "type": "arrive",
+                "robot": self.instance.robot_ids[i],
+                "task": self.instance.task_ids[j],
+            }
+        )
         if self._service[j] > 0:
             self._push(self.time + self._service[j], _COMPLETE, i)
         else:
@@ -519,8 +594,16 @@ class Simulator:
         self._ts_array[j] = DONE
         self.tasks_done += 1
         self.reward += self._reward[j]
-        self.events.append({"time": self.time, "type": "complete", "robot": inst.robot_ids[i],
-                            "task": inst.task_ids[j], "reward": self._reward[j], "consumed": list(used)})
+        self.events.append(
+            {
+                "time": self.time,
+                "type": "complete",
+                "robot": inst.robot_ids[i],
+                "task": inst.task_ids[j],
+                "reward": self._reward[j],
+                "consumed": list(used),
+            }
+        )
         self._start_next(i)
 
     def _finish(self, i: int) -> None:
@@ -543,8 +626,9 @@ class Simulator:
             self._ts_array[t] = OPEN
             insort(self._open, t)
             self.t_holder[t] = -1
-        self._log("exhausted", robot=inst.robot_ids[i], task=inst.task_ids[j],
-                  returned=[inst.task_ids[t] for t in back])
+        self._log(
+            "exhausted", robot=inst.robot_ids[i], task=inst.task_ids[j], returned=[inst.task_ids[t] for t in back]
+        )
         self.r_queue[i] = []
         self._queue_ids[i] = ()
         self.r_remaining[i] = [0.0] * inst.k
@@ -579,8 +663,9 @@ class Simulator:
         self._log("return", robot=self.instance.robot_ids[i], distance=leg)
 
 
-def simulate(instance: Instance, policy: Any, *, seed: int = 0, noise_std: float = 0.0,
-             policy_name: str | None = None) -> EpisodeRecord:
+def simulate(
+    instance: Instance, policy: Any, *, seed: int = 0, noise_std: float = 0.0, policy_name: str | None = None
+) -> EpisodeRecord:
     """Run one episode of ``policy`` on ``instance`` and return its record.
 
     ``policy`` has ``allocate(snapshot) -> {robot_id: [task_id, ...]}`` and optionally

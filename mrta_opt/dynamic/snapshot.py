@@ -138,8 +138,13 @@ class SnapshotSource:
 
     __slots__ = ("table", "tasks", "open", "busy", "_arrays")
 
-    def __init__(self, table: np.ndarray, tasks: tuple[TaskView, ...], open_: tuple[int, ...],
-                 busy: tuple[float, list, tuple] | None = None):
+    def __init__(
+        self,
+        table: np.ndarray,
+        tasks: tuple[TaskView, ...],
+        open_: tuple[int, ...],
+        busy: tuple[float, list, tuple] | None = None,
+    ):
         self.table = table
         #: The snapshot's ``tasks`` (a snapshot with other tasks reads its records instead).
         self.tasks = tasks
@@ -150,8 +155,9 @@ class SnapshotSource:
     @staticmethod
     def table_of(position: np.ndarray, demand: np.ndarray, reward: np.ndarray) -> np.ndarray:
         """The ``table`` of an instance's tasks."""
-        return _frozen(np.vstack([np.asarray(position, float).T, np.asarray(demand, float).T,
-                                  np.asarray(reward, float)[None]]))
+        return _frozen(
+            np.vstack([np.asarray(position, float).T, np.asarray(demand, float).T, np.asarray(reward, float)[None]])
+        )
 
     def arrays(self) -> TaskArrays:
         if self._arrays is None:
@@ -170,8 +176,9 @@ class SnapshotSource:
                 a = robot_xy[i] if frm < 0 else task_xy[frm]
                 f = (now - t0) / (t1 - t0)
                 here = (a[0] + f * (here[0] - a[0]), a[1] + f * (here[1] - a[1]))
-            views.append(record(BusyView, {"id": rid, "index": i, "position": here, "remaining": remaining,
-                                           "tasks": tasks}))
+            views.append(
+                record(BusyView, {"id": rid, "index": i, "position": here, "remaining": remaining, "tasks": tasks})
+            )
         return tuple(views)
 
 
@@ -183,8 +190,9 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 def _plain_record(cls) -> bool:
     """A frozen dataclass whose instances are just their field dict (no slots, no
     ``__post_init__``, every field an ``__init__`` argument)."""
-    return not (hasattr(cls, "__slots__") or hasattr(cls, "__post_init__")
-                or not all(f.init for f in dataclasses.fields(cls)))
+    return not (
+        hasattr(cls, "__slots__") or hasattr(cls, "__post_init__") or not all(f.init for f in dataclasses.fields(cls))
+    )
 
 
 def record(cls, values: dict[str, Any]):
@@ -227,6 +235,7 @@ class Snapshot:
     source: Any = field(default=None, compare=False, repr=False)
 
     if not TYPE_CHECKING:  # (hidden from mypy, which would take every attribute as existing)
+
         def __getattr__(self, name: str) -> Any:
             # only reached for an attribute missing from the instance: a simulator's snapshot
             # makes its busy views on their first read
@@ -260,6 +269,7 @@ class Snapshot:
 
 
 if not all(map(_plain_record, (RobotView, TaskView, BusyView, Snapshot))):
+
     def record(cls, values: dict[str, Any]):  # noqa: F811 (a record changed shape: the plain constructor)
         if cls is Snapshot and "busy" not in values:
             values = {**values, "busy": values["source"].busy_views()}

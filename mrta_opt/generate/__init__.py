@@ -35,50 +35,111 @@ class Family(NamedTuple):
 
 #: name -> (function, one-line description, default n, default m, default k, options dataclass)
 FAMILIES: dict[str, Family] = {
-    "uniform": Family(basic.uniform, "robots and tasks uniform on a 20x20 map", 20, 5, 3,
-                      basic.UniformOptions),
-    "clustered": Family(basic.clustered, "tasks in Gaussian clusters, robots uniform", 20, 5, 3,
-                        basic.ClusteredOptions),
-    "paper-static": Family(paper.paper_static, "paper Env A: heterogeneous fleet, all robots at t=0",
-                           40, 8, 3, paper.StaticOptions),
-    "paper-idealized": Family(paper.paper_idealized,
-                              "paper §5.1: 4 specialists + 1 generalist, 20 tasks, full service feasible",
-                              20, 5, 4, paper.IdealizedOptions),
-    "limited-robots": Family(paper.limited_robots,
-                             "paper §5.1: 6 robots, 50 tasks, demand ~3x fleet capacity", 50, 6, 3,
-                             paper.LimitedOptions),
-    "paper-dynamic": Family(paper.paper_dynamic,
-                            "paper Env B: 50 tasks, 2-3 robots join every 30 time units", 50, 15, 3,
-                            paper.DynamicOptions),
-    "paper-table2": Family(paper.paper_table2,
-                           "paper Env A calibrated to Table 2 (GA/PSO/auction return and dis cost)",
-                           20, 12, 3, paper.Table2Options),
-    "paper-table2-tied": Family(paper.paper_table2_tied,
-                                "paper-table2 with task type tied to location (robots rich in a type start there)",
-                                20, 12, 3, paper.TiedOptions),
-    "paper-table2-dynamic": Family(paper.paper_table2_dynamic,
-                                   "paper Env B calibrated to Table 2 (online auction return and dis cost)",
-                                   100, 15, 3, paper.Table2DynamicOptions),
+    "uniform": Family(basic.uniform, "robots and tasks uniform on a 20x20 map", 20, 5, 3, basic.UniformOptions),
+    "clustered": Family(
+        basic.clustered, "tasks in Gaussian clusters, robots uniform", 20, 5, 3, basic.ClusteredOptions
+    ),
+    "paper-static": Family(
+        paper.paper_static, "paper Env A: heterogeneous fleet, all robots at t=0", 40, 8, 3, paper.StaticOptions
+    ),
+    "paper-idealized": Family(
+        paper.paper_idealized,
+        "paper §5.1: 4 specialists + 1 generalist, 20 tasks, full service feasible",
+        20,
+        5,
+        4,
+        paper.IdealizedOptions,
+    ),
+    "limited-robots": Family(
+        paper.limited_robots,
+        "paper §5.1: 6 robots, 50 tasks, demand ~3x fleet capacity",
+        50,
+        6,
+        3,
+        paper.LimitedOptions,
+    ),
+    "paper-dynamic": Family(
+        paper.paper_dynamic,
+        "paper Env B: 50 tasks, 2-3 robots join every 30 time units",
+        50,
+        15,
+        3,
+        paper.DynamicOptions,
+    ),
+    "paper-table2": Family(
+        paper.paper_table2,
+        "paper Env A calibrated to Table 2 (GA/PSO/auction return and dis cost)",
+        20,
+        12,
+        3,
+        paper.Table2Options,
+    ),
+    "paper-table2-tied": Family(
+        paper.paper_table2_tied,
+        "paper-table2 with task type tied to location (robots rich in a type start there)",
+        20,
+        12,
+        3,
+        paper.TiedOptions,
+    ),
+    "paper-table2-dynamic": Family(
+        paper.paper_table2_dynamic,
+        "paper Env B calibrated to Table 2 (online auction return and dis cost)",
+        100,
+        15,
+        3,
+        paper.Table2DynamicOptions,
+    ),
     # Fig. 10 targets: paper-static with its tasks / robots / both replaced (paper.ShiftOptions)
-    "paper-static-new-tasks": Family(paper.paper_static_shifted,
-                                     "paper Fig. 10 target: paper-static, tasks with larger demands, clustered",
-                                     40, 8, 3, paper.NewTasksOptions),
-    "paper-static-new-robots": Family(paper.paper_static_shifted,
-                                      "paper Fig. 10 target: paper-static, balanced robots holding less",
-                                      40, 8, 3, paper.NewRobotsOptions),
-    "paper-static-new-both": Family(paper.paper_static_shifted,
-                                    "paper Fig. 10 target: paper-static, tasks and robots both replaced",
-                                    40, 8, 3, paper.NewBothOptions),
+    "paper-static-new-tasks": Family(
+        paper.paper_static_shifted,
+        "paper Fig. 10 target: paper-static, tasks with larger demands, clustered",
+        40,
+        8,
+        3,
+        paper.NewTasksOptions,
+    ),
+    "paper-static-new-robots": Family(
+        paper.paper_static_shifted,
+        "paper Fig. 10 target: paper-static, balanced robots holding less",
+        40,
+        8,
+        3,
+        paper.NewRobotsOptions,
+    ),
+    "paper-static-new-both": Family(
+        paper.paper_static_shifted,
+        "paper Fig. 10 target: paper-static, tasks and robots both replaced",
+        40,
+        8,
+        3,
+        paper.NewBothOptions,
+    ),
     # Fig. 10 in Env B: paper-dynamic with its tasks / robots (resources and arrival frequency) / both replaced
-    "paper-dynamic-new-tasks": Family(paper.paper_dynamic_shifted,
-                                      "paper Fig. 10 Env B target: paper-dynamic, tasks with larger demands, clustered",
-                                      50, 15, 3, paper.DynamicNewTasksOptions),
-    "paper-dynamic-new-robots": Family(paper.paper_dynamic_shifted,
-                                       "paper Fig. 10 Env B target: paper-dynamic, balanced robots holding less, "
-                                       "arriving twice as often", 50, 15, 3, paper.DynamicNewRobotsOptions),
-    "paper-dynamic-new-both": Family(paper.paper_dynamic_shifted,
-                                     "paper Fig. 10 Env B target: paper-dynamic, tasks and robots both replaced",
-                                     50, 15, 3, paper.DynamicNewBothOptions),
+    "paper-dynamic-new-tasks": Family(
+        paper.paper_dynamic_shifted,
+        "paper Fig. 10 Env B target: paper-dynamic, tasks with larger demands, clustered",
+        50,
+        15,
+        3,
+        paper.DynamicNewTasksOptions,
+    ),
+    "paper-dynamic-new-robots": Family(
+        paper.paper_dynamic_shifted,
+        "paper Fig. 10 Env B target: paper-dynamic, balanced robots holding less, arriving twice as often",
+        50,
+        15,
+        3,
+        paper.DynamicNewRobotsOptions,
+    ),
+    "paper-dynamic-new-both": Family(
+        paper.paper_dynamic_shifted,
+        "paper Fig. 10 Env B target: paper-dynamic, tasks and robots both replaced",
+        50,
+        15,
+        3,
+        paper.DynamicNewBothOptions,
+    ),
 }
 
 
@@ -93,8 +154,9 @@ def _sizes(family: str, n: int | None, m: int | None, k: int | None) -> tuple[in
     return (f.n if n is None else n, f.m if m is None else m, f.k if k is None else k)
 
 
-def generate(family: str, *, n: int | None = None, m: int | None = None, k: int | None = None,
-             seed: int, **options: Any) -> Instance:
+def generate(
+    family: str, *, n: int | None = None, m: int | None = None, k: int | None = None, seed: int, **options: Any
+) -> Instance:
     """One instance of ``family``. ``n``/``m``/``k`` default to the family's sizes (k = 3
     everywhere except paper-idealized, k = 4); ``options`` override the family's options
     dataclass (unknown names raise InputError)."""
@@ -106,8 +168,9 @@ def generate(family: str, *, n: int | None = None, m: int | None = None, k: int 
     return f.function(rng, instance_name(family, n, m, k, seed), int(n), int(m), int(k), opts)
 
 
-def idealized_witness(*, n: int | None = None, m: int | None = None, k: int | None = None,
-                      seed: int, **options: Any) -> list[list[int]]:
+def idealized_witness(
+    *, n: int | None = None, m: int | None = None, k: int | None = None, seed: int, **options: Any
+) -> list[list[int]]:
     """The constructed full-service plan of ``generate("paper-idealized", ...)`` (index routes)."""
     n, m, k = _sizes("paper-idealized", n, m, k)
     check_sizes(n, m, k, seed)
@@ -141,8 +204,15 @@ def _sha256(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def generate_set(family: str, n: int | None, m: int | None, k: int | None, seeds: Iterable[int],
-                 out_dir: str | os.PathLike, **options: Any) -> dict[str, Any]:
+def generate_set(
+    family: str,
+    n: int | None,
+    m: int | None,
+    k: int | None,
+    seeds: Iterable[int],
+    out_dir: str | os.PathLike,
+    **options: Any,
+) -> dict[str, Any]:
     """Write ``<name>.json`` for every seed and (re)write ``out_dir/manifest.json``.
 
     An existing manifest in ``out_dir`` is extended, so a set may hold several sizes or
@@ -166,8 +236,14 @@ def generate_set(family: str, n: int | None, m: int | None, k: int | None, seeds
             if not isinstance(old, dict) or old.get("format") != MANIFEST_FORMAT:
                 raise InputError(str(manifest_path), f"not an {MANIFEST_FORMAT} manifest")
             manifest = old
-        call = {"family": family, "n": n, "m": m, "k": k, "seeds": seeds,
-                "options": as_dict(make_options(f.options, options))}
+        call = {
+            "family": family,
+            "n": n,
+            "m": m,
+            "k": k,
+            "seeds": seeds,
+            "options": as_dict(make_options(f.options, options)),
+        }
         if call not in manifest["parameters"]:
             manifest["parameters"].append(call)
         families = sorted({p["family"] for p in manifest["parameters"]})
@@ -181,10 +257,19 @@ def generate_set(family: str, n: int | None, m: int | None, k: int | None, seeds
                 if not (out / file).exists():
                     created.append(out / file)
                 write_atomic(out / file, text)
-                entries[file] = {"file": file, "sha256": _sha256(text), "name": inst.name, "family": family,
-                                 "seed": seed, "n": inst.n, "m": inst.m, "k": inst.k}
-            manifest["instances"] = sorted(entries.values(),
-                                           key=lambda e: (e["family"], e["n"], e["m"], e["k"], e["seed"]))
+                entries[file] = {
+                    "file": file,
+                    "sha256": _sha256(text),
+                    "name": inst.name,
+                    "family": family,
+                    "seed": seed,
+                    "n": inst.n,
+                    "m": inst.m,
+                    "k": inst.k,
+                }
+            manifest["instances"] = sorted(
+                entries.values(), key=lambda e: (e["family"], e["n"], e["m"], e["k"], e["seed"])
+            )
             write_json(manifest_path, manifest)
         except BaseException:  # disk full half-way: no instance files the manifest does not list
             for f in created:

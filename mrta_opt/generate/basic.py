@@ -51,14 +51,19 @@ class ClusteredOptions(UniformOptions):
         positive(self, "spread")
 
 
-def _common(rng: np.random.Generator, name: str, n: int, m: int, k: int, o: UniformOptions,
-            task_pos: np.ndarray):
+def _common(rng: np.random.Generator, name: str, n: int, m: int, k: int, o: UniformOptions, task_pos: np.ndarray):
     demand = uniform_demand(rng, n, k, 0, o.demand_max)
     reward = rng.uniform(o.reward_low, o.reward_high, size=n) + o.reward_per_unit * demand.sum(1)
     weights = rng.uniform(0.6, 1.4, size=(m, k))
-    return build(name, robot_pos=positions(rng, m), capacity=scaled_capacity(weights, demand, o.supply),
-                 activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
-                 task_pos=task_pos, demand=demand, reward=reward)
+    return build(
+        name,
+        robot_pos=positions(rng, m),
+        capacity=scaled_capacity(weights, demand, o.supply),
+        activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
+        task_pos=task_pos,
+        demand=demand,
+        reward=reward,
+    )
 
 
 def uniform(rng: np.random.Generator, name: str, n: int, m: int, k: int, o: UniformOptions):

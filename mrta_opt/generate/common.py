@@ -30,8 +30,12 @@ def family_rng(family: str, n: int, m: int, k: int, seed: int) -> np.random.Gene
 
 
 def check_sizes(n: int, m: int, k: int, seed: int) -> None:
-    for name, value, lo, hi in (("n", n, 0, MAX_TASKS), ("m", m, 1, MAX_ROBOTS),
-                                ("k", k, 1, MAX_RESOURCES), ("seed", seed, 0, 2**63 - 1)):
+    for name, value, lo, hi in (
+        ("n", n, 0, MAX_TASKS),
+        ("m", m, 1, MAX_ROBOTS),
+        ("k", k, 1, MAX_RESOURCES),
+        ("seed", seed, 0, 2**63 - 1),
+    ):
         integer(value, name, low=lo, high=hi)
 
 
@@ -54,8 +58,9 @@ def uniform_demand(rng: np.random.Generator, n: int, k: int, low: int = 0, high:
     return d
 
 
-def dominant_demand(rng: np.random.Generator, n: int, k: int, *, high: tuple[int, int] = (3, 6),
-                    low: tuple[int, int] = (0, 2)) -> tuple[np.ndarray, np.ndarray]:
+def dominant_demand(
+    rng: np.random.Generator, n: int, k: int, *, high: tuple[int, int] = (3, 6), low: tuple[int, int] = (0, 2)
+) -> tuple[np.ndarray, np.ndarray]:
     """Demands where each task needs mostly one resource type; returns (demand, type [n])."""
     kind = rng.integers(0, k, size=n)
     d = rng.integers(low[0], low[1] + 1, size=(n, k)).astype(float)
@@ -74,24 +79,48 @@ def positions(rng: np.random.Generator, count: int, size: float = MAP_SIZE) -> n
     return rng.uniform(0.0, size, size=(count, 2))
 
 
-def build(name: str, *, robot_pos, capacity, activation_cost, task_pos, demand, reward,
-          arrival_time=None, release_time=None, service_time=None, horizon=None,
-          max_active_robots=None, size: float = MAP_SIZE, return_to_start: bool = False,
-          distance_cost: float = 1.0) -> Instance:
+def build(
+    name: str,
+    *,
+    robot_pos,
+    capacity,
+    activation_cost,
+    task_pos,
+    demand,
+    reward,
+    arrival_time=None,
+    release_time=None,
+    service_time=None,
+    horizon=None,
+    max_active_robots=None,
+    size: float = MAP_SIZE,
+    return_to_start: bool = False,
+    distance_cost: float = 1.0,
+) -> Instance:
     """Round every generated number (JSON stability) and assemble a validated Instance."""
     r = lambda a: None if a is None else np.round(np.asarray(a, dtype=float), DECIMALS)  # noqa: E731
     m, n, k = len(robot_pos), len(task_pos), capacity.shape[1]
     return Instance(
-        name=name, resources=tuple(f"r{x}" for x in range(k)), width=size, height=size,
+        name=name,
+        resources=tuple(f"r{x}" for x in range(k)),
+        width=size,
+        height=size,
         robot_ids=tuple(f"A{i}" for i in range(m)),
         robot_pos=np.clip(r(robot_pos), 0.0, size).reshape(m, 2),
-        capacity=np.round(capacity).reshape(m, k), activation_cost=r(activation_cost),
+        capacity=np.round(capacity).reshape(m, k),
+        activation_cost=r(activation_cost),
         task_ids=tuple(f"T{j}" for j in range(n)),
         task_pos=np.clip(r(task_pos), 0.0, size).reshape(n, 2),
-        demand=np.round(demand).reshape(n, k), reward=r(reward),
-        arrival_time=r(arrival_time), release_time=r(release_time), service_time=r(service_time),
-        horizon=None if horizon is None else float(horizon), max_active_robots=max_active_robots,
-        return_to_start=return_to_start, distance_cost=float(distance_cost))
+        demand=np.round(demand).reshape(n, k),
+        reward=r(reward),
+        arrival_time=r(arrival_time),
+        release_time=r(release_time),
+        service_time=r(service_time),
+        horizon=None if horizon is None else float(horizon),
+        max_active_robots=max_active_robots,
+        return_to_start=return_to_start,
+        distance_cost=float(distance_cost),
+    )
 
 
 def instance_name(family: str, n: int, m: int, k: int, seed: int) -> str:

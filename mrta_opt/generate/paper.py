@@ -23,8 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mrta_opt.errors import InputError
-from mrta_opt.generate.common import (MAP_SIZE, build, dominant_demand, positions, scaled_capacity,
-                                      specialist_weights)
+from mrta_opt.generate.common import MAP_SIZE, build, dominant_demand, positions, scaled_capacity, specialist_weights
 from mrta_opt.generate.options import nonneg, ordered, positive
 
 
@@ -50,9 +49,16 @@ def _heterogeneous(rng, name, n, m, k, o: StaticOptions, **extra):
     demand, _ = dominant_demand(rng, n, k)
     reward = rng.uniform(o.reward_low, o.reward_high, size=n) + o.reward_per_unit * demand.sum(1)
     cap = scaled_capacity(specialist_weights(rng, m, k, rich=o.rich), demand, o.supply)
-    return build(name, robot_pos=positions(rng, m), capacity=cap,
-                 activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
-                 task_pos=positions(rng, n), demand=demand, reward=reward, **extra)
+    return build(
+        name,
+        robot_pos=positions(rng, m),
+        capacity=cap,
+        activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
+        task_pos=positions(rng, n),
+        demand=demand,
+        reward=reward,
+        **extra,
+    )
 
 
 def paper_static(rng, name, n, m, k, o: StaticOptions):
@@ -110,8 +116,12 @@ def _arrivals(rng, n, m, o: DynamicOptions) -> dict:
     horizon = o.horizon or max(300.0, float(arrival[-1]) + 150.0)
     if horizon < arrival[-1]:
         raise InputError("options.horizon", f"{horizon} is before the last robot arrives ({arrival[-1]})")
-    return dict(arrival_time=arrival, horizon=horizon, max_active_robots=o.max_active or None,
-                service_time=np.full(n, o.service_time))
+    return dict(
+        arrival_time=arrival,
+        horizon=horizon,
+        max_active_robots=o.max_active or None,
+        service_time=np.full(n, o.service_time),
+    )
 
 
 def paper_dynamic(rng, name, n, m, k, o: DynamicOptions):
@@ -188,10 +198,17 @@ def _calibrated(rng, name, n, m, k, o, **extra):
     demand, _ = dominant_demand(rng, n, k, high=(o.dominant_low, o.dominant_high), low=(0, o.off_high))
     reward = rng.uniform(o.reward_low, o.reward_high, size=n) + o.reward_per_unit * demand.sum(1)
     cap = scaled_capacity(specialist_weights(rng, m, k, rich=o.rich), demand, o.supply)
-    return build(name, robot_pos=positions(rng, m), capacity=cap,
-                 activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
-                 task_pos=positions(rng, n), demand=demand, reward=reward,
-                 distance_cost=o.distance_cost, **extra)
+    return build(
+        name,
+        robot_pos=positions(rng, m),
+        capacity=cap,
+        activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
+        task_pos=positions(rng, n),
+        demand=demand,
+        reward=reward,
+        distance_cost=o.distance_cost,
+        **extra,
+    )
 
 
 def paper_table2(rng, name, n, m, k, o: Table2Options):
@@ -217,8 +234,11 @@ class TiedOptions(Table2Options):
         super().__post_init__()
         positive(self, "ring", "spread")
         if self.ring + self.spread > MAP_SIZE / 2:
-            raise InputError("options.ring", f"ring + spread must stay on the {MAP_SIZE:g} x {MAP_SIZE:g} map "
-                                     f"(at most {MAP_SIZE / 2:g}), got {self.ring:g} + {self.spread:g}")
+            raise InputError(
+                "options.ring",
+                f"ring + spread must stay on the {MAP_SIZE:g} x {MAP_SIZE:g} map "
+                f"(at most {MAP_SIZE / 2:g}), got {self.ring:g} + {self.spread:g}",
+            )
 
 
 def _region_points(rng, kinds: np.ndarray, k: int, o: TiedOptions) -> np.ndarray:
@@ -236,10 +256,16 @@ def paper_table2_tied(rng, name, n, m, k, o: TiedOptions):
     demand, kind = dominant_demand(rng, n, k, high=(o.dominant_low, o.dominant_high), low=(0, o.off_high))
     reward = rng.uniform(o.reward_low, o.reward_high, size=n) + o.reward_per_unit * demand.sum(1)
     cap = scaled_capacity(specialist_weights(rng, m, k, rich=o.rich), demand, o.supply)
-    return build(name, robot_pos=_region_points(rng, np.arange(m) % k, k, o), capacity=cap,
-                 activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
-                 task_pos=_region_points(rng, kind, k, o), demand=demand, reward=reward,
-                 distance_cost=o.distance_cost)
+    return build(
+        name,
+        robot_pos=_region_points(rng, np.arange(m) % k, k, o),
+        capacity=cap,
+        activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
+        task_pos=_region_points(rng, kind, k, o),
+        demand=demand,
+        reward=reward,
+        distance_cost=o.distance_cost,
+    )
 
 
 def paper_table2_dynamic(rng, name, n, m, k, o: Table2DynamicOptions):
@@ -261,10 +287,17 @@ class IdealizedOptions:
     slack: float = 4.0
 
     def __post_init__(self) -> None:
-        nonneg(self, "specialist_reward_low", "specialist_reward_high", "general_reward_low",
-               "general_reward_high", "slack")
-        ordered(self, ("specialist_reward_low", "specialist_reward_high"),
-                ("general_reward_low", "general_reward_high"))
+        nonneg(
+            self,
+            "specialist_reward_low",
+            "specialist_reward_high",
+            "general_reward_low",
+            "general_reward_high",
+            "slack",
+        )
+        ordered(
+            self, ("specialist_reward_low", "specialist_reward_high"), ("general_reward_low", "general_reward_high")
+        )
 
 
 def idealized_with_witness(rng, name, n, m, k, o: IdealizedOptions):
@@ -279,16 +312,26 @@ def idealized_with_witness(rng, name, n, m, k, o: IdealizedOptions):
     spec = owner < k
     demand[np.flatnonzero(spec), owner[spec]] = rng.integers(4, 8, size=int(spec.sum()))
     demand[~spec] = rng.integers(3, 6, size=(n_general, k))  # broadly high demands
-    reward = np.where(spec, rng.uniform(o.specialist_reward_low, o.specialist_reward_high, size=n),
-                      rng.uniform(o.general_reward_low, o.general_reward_high, size=n))
+    reward = np.where(
+        spec,
+        rng.uniform(o.specialist_reward_low, o.specialist_reward_high, size=n),
+        rng.uniform(o.general_reward_low, o.general_reward_high, size=n),
+    )
     cap = np.stack([demand[owner == i].sum(0) for i in range(m)])  # exactly covers the witness
     for i in range(k):
         off = np.arange(k) != i
         cap[i, off] += o.slack
     act = np.concatenate([rng.uniform(3.0, 6.0, size=k), rng.uniform(5.0, 8.0, size=1)])
     order = rng.permutation(n)  # task ids must not reveal the partition
-    inst = build(name, robot_pos=positions(rng, m), capacity=cap, activation_cost=act,
-                 task_pos=positions(rng, n), demand=demand[order], reward=reward[order])
+    inst = build(
+        name,
+        robot_pos=positions(rng, m),
+        capacity=cap,
+        activation_cost=act,
+        task_pos=positions(rng, n),
+        demand=demand[order],
+        reward=reward[order],
+    )
     witness = [[int(j) for j in np.flatnonzero(owner[order] == i)] for i in range(m)]
     return inst, witness
 
@@ -421,8 +464,7 @@ def _shifted_positions(rng, n, o):
     if not o.clusters:
         return positions(rng, n)
     centres = rng.uniform(2.0, MAP_SIZE - 2.0, size=(o.clusters, 2))
-    return np.clip(centres[rng.integers(0, o.clusters, size=n)] + rng.normal(0.0, o.spread, size=(n, 2)),
-                   0.0, MAP_SIZE)
+    return np.clip(centres[rng.integers(0, o.clusters, size=n)] + rng.normal(0.0, o.spread, size=(n, 2)), 0.0, MAP_SIZE)
 
 
 def paper_dynamic_shifted(rng, name, n, m, k, o: DynamicShiftOptions):
@@ -431,9 +473,16 @@ def paper_dynamic_shifted(rng, name, n, m, k, o: DynamicShiftOptions):
     cap = scaled_capacity(specialist_weights(rng, m, k, rich=o.rich), demand, o.supply)
     robot_pos = positions(rng, m)
     task_pos = _shifted_positions(rng, n, o)
-    return build(name, robot_pos=robot_pos, capacity=cap,
-                 activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
-                 task_pos=task_pos, demand=demand, reward=reward, **_arrivals(rng, n, m, o))
+    return build(
+        name,
+        robot_pos=robot_pos,
+        capacity=cap,
+        activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
+        task_pos=task_pos,
+        demand=demand,
+        reward=reward,
+        **_arrivals(rng, n, m, o),
+    )
 
 
 def paper_static_shifted(rng, name, n, m, k, o: ShiftOptions):
@@ -442,6 +491,12 @@ def paper_static_shifted(rng, name, n, m, k, o: ShiftOptions):
     cap = scaled_capacity(specialist_weights(rng, m, k, rich=o.rich), demand, o.supply)
     robot_pos = positions(rng, m)
     task_pos = _shifted_positions(rng, n, o)
-    return build(name, robot_pos=robot_pos, capacity=cap,
-                 activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
-                 task_pos=task_pos, demand=demand, reward=reward)
+    return build(
+        name,
+        robot_pos=robot_pos,
+        capacity=cap,
+        activation_cost=rng.uniform(o.activation_low, o.activation_high, size=m),
+        task_pos=task_pos,
+        demand=demand,
+        reward=reward,
+    )

@@ -13,11 +13,18 @@ from mrta_opt.tolerances import EPS
 CHECK_EVERY = 256
 
 
-def grow_route(kit: RouteKit, robot: int, route: Sequence[int], candidates: Iterable[int], *,
-               load: Sequence[float] | None = None,
-               extra_gain: Callable[[int], float | None] | None = None,
-               on_pick: Callable[[int], None] | None = None,
-               lookahead: int = 3, deadline: float = math.inf) -> tuple[list[int], float, list[int]]:
+def grow_route(
+    kit: RouteKit,
+    robot: int,
+    route: Sequence[int],
+    candidates: Iterable[int],
+    *,
+    load: Sequence[float] | None = None,
+    extra_gain: Callable[[int], float | None] | None = None,
+    on_pick: Callable[[int], None] | None = None,
+    lookahead: int = 3,
+    deadline: float = math.inf,
+) -> tuple[list[int], float, list[int]]:
     """Grow ``route`` by repeatedly inserting the candidate of best marginal value
     (``reward - distance_cost * added length`` plus ``extra_gain(c)``; None rules c out),
     negative values included, so that chains of tasks that only pay together are found; it

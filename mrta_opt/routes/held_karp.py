@@ -45,11 +45,11 @@ def table(start_leg: np.ndarray, dist: np.ndarray) -> np.ndarray:
     width = int(np.diff(bounds).max())
     acc_buf, tmp_buf = np.empty(width, dtype), np.empty(width, dtype)
     for k in range(2, n + 1):
-        layer = masks[by_size[bounds[k]:bounds[k + 1]]]
+        layer = masks[by_size[bounds[k] : bounds[k + 1]]]
         for j in range(n):
             with_j = layer[(layer >> j) & 1 == 1]
             prev = with_j ^ (1 << j)
-            acc, tmp = acc_buf[:len(prev)], tmp_buf[:len(prev)]
+            acc, tmp = acc_buf[: len(prev)], tmp_buf[: len(prev)]
             acc.fill(np.inf)
             for i in range(n):
                 # dp[i, S∖{j}] is +inf when i is not in S∖{j}, so such i never win the min.

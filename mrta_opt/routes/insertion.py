@@ -22,8 +22,7 @@ class DeadlineReached(Exception):
     """:func:`cheapest_order` passed its deadline before ordering every task."""
 
 
-def best_position(d: list[list[float]], start: int, end: int, route: Sequence[int],
-                  task: int) -> tuple[float, int]:
+def best_position(d: list[list[float]], start: int, end: int, route: Sequence[int], task: int) -> tuple[float, int]:
     """(added length, position) of the cheapest place for ``task`` in ``route``
     (ties: the earliest position)."""
     dt = d[task]
@@ -49,8 +48,9 @@ def insertion_costs(c: np.ndarray, path: Sequence[int], cand: np.ndarray) -> tup
     return extra.min(0), extra.argmin(0)
 
 
-def cheapest_order(d: list[list[float]], start: int, end: int, tasks: Sequence[int],
-                   deadline: float = math.inf) -> list[int]:
+def cheapest_order(
+    d: list[list[float]], start: int, end: int, tasks: Sequence[int], deadline: float = math.inf
+) -> list[int]:
     """Order ``tasks`` by global cheapest insertion: repeatedly insert the task whose best
     insertion adds the least length (ties: lower task index). O(|tasks|^2) updates. Raises
     :class:`DeadlineReached` when ``deadline`` (a ``time.perf_counter()`` value) passes first

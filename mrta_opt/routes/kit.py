@@ -43,13 +43,14 @@ def node_distances(instance: Instance, ends: np.ndarray | None = None) -> np.nda
         d[:n, :n] = instance.task_task_dist
     else:
         legs(instance.task_pos, instance.task_pos, instance.distance_rounding, out=d[:n, :n])
-    d[n:n + m, :n] = instance.robot_task_dist
-    d[:n, n:n + m] = instance.robot_task_dist.T
+    d[n : n + m, :n] = instance.robot_task_dist
+    d[:n, n : n + m] = instance.robot_task_dist.T
     if ends is not None:
         rounding = instance.distance_rounding
-        d[:n, n + m + 1:] = legs(instance.task_pos, ends, rounding)
+        d[:n, n + m + 1 :] = legs(instance.task_pos, ends, rounding)
         d[np.arange(n, n + m), np.arange(n + m + 1, n + 2 * m + 1)] = [
-            legs(instance.robot_pos[i], ends[i], rounding)[0, 0] for i in range(m)]
+            legs(instance.robot_pos[i], ends[i], rounding)[0, 0] for i in range(m)
+        ]
     return d
 
 
@@ -97,14 +98,14 @@ class LazyRows(dict):
         if 0 <= a < n + m:
             x, y = float(self._x[a]), float(self._y[a])
             if a < n:  # task: every task, every start (the return legs), the sink stays 0
-                row[:n + m] = self._legs(x, y, self._x, self._y)
+                row[: n + m] = self._legs(x, y, self._x, self._y)
                 if self._ends is not None:
-                    row[n + m + 1:] = self._legs(x, y, self._ends[:, 0], self._ends[:, 1])
+                    row[n + m + 1 :] = self._legs(x, y, self._ends[:, 0], self._ends[:, 1])
             else:  # a start: the tasks only (start -> start and -> sink are 0)
                 row[:n] = self._legs(x, y, self._x[:n], self._y[:n])
                 if self._ends is not None:
                     i = a - n
-                    row[n + m + 1 + i] = self._legs(x, y, self._ends[i:i + 1, 0], self._ends[i:i + 1, 1])[0]
+                    row[n + m + 1 + i] = self._legs(x, y, self._ends[i : i + 1, 0], self._ends[i : i + 1, 1])[0]
         elif not 0 <= a < self._size:
             raise IndexError(f"node {a} out of range (0..{self._size - 1})")
         row.flags.writeable = False
@@ -214,8 +215,9 @@ class RouteKit:
             route.pop(nets.index(worst))
         return route
 
-    def drop_to_fit(self, robot: int, route: list[int], load: Sequence[float] | None = None,
-                    keep: int = -1) -> list[int]:
+    def drop_to_fit(
+        self, robot: int, route: list[int], load: Sequence[float] | None = None, keep: int = -1
+    ) -> list[int]:
         """``route`` without the tasks that must go for it to fit the robot's capacity.
 
         Worst value per unit of overloaded resource goes first: tasks whose net (see

@@ -10,8 +10,9 @@ from mrta_opt.routes.insertion import DeadlineReached
 from mrta_opt.tolerances import EPS
 
 
-def or_opt(d: list[list[float]], start: int, end: int, route: Sequence[int],
-           max_segment: int = 3, deadline: float = math.inf) -> list[int]:
+def or_opt(
+    d: list[list[float]], start: int, end: int, route: Sequence[int], max_segment: int = 3, deadline: float = math.inf
+) -> list[int]:
     """First-improvement or-opt: move a segment of 1..max_segment tasks elsewhere in the
     route, forwards or reversed; :class:`~mrta_opt.routes.insertion.DeadlineReached` when
     ``deadline`` (a ``time.perf_counter()`` value, checked once per segment start) passes first."""
@@ -30,8 +31,8 @@ def or_opt(d: list[list[float]], start: int, end: int, route: Sequence[int],
                 gain = d[p][f] + d[last][q] - d[p][q]
                 if gain <= EPS:
                     continue
-                rest = path[:i] + path[i + s:]
-                seg = path[i:i + s]
+                rest = path[:i] + path[i + s :]
+                seg = path[i : i + s]
                 for k in range(len(rest) - 1):
                     if k == i - 1:
                         continue  # its old place
@@ -40,11 +41,11 @@ def or_opt(d: list[list[float]], start: int, end: int, route: Sequence[int],
                     fwd = d[x][f] + d[last][y] - dxy
                     rev = d[x][last] + d[f][y] - dxy
                     if fwd - gain < -EPS and fwd <= rev:
-                        path = rest[:k + 1] + seg + rest[k + 1:]
+                        path = rest[: k + 1] + seg + rest[k + 1 :]
                         improved = True
                         break
                     if rev - gain < -EPS:
-                        path = rest[:k + 1] + seg[::-1] + rest[k + 1:]
+                        path = rest[: k + 1] + seg[::-1] + rest[k + 1 :]
                         improved = True
                         break
                 if improved:

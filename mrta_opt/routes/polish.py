@@ -14,8 +14,7 @@ from mrta_opt.tolerances import EPS
 EXACT_ORDER = 4
 
 
-def polish(d: list[list[float]], start: int, end: int, route: Sequence[int],
-           deadline: float = math.inf) -> list[int]:
+def polish(d: list[list[float]], start: int, end: int, route: Sequence[int], deadline: float = math.inf) -> list[int]:
     """Exact order for routes of up to ``EXACT_ORDER`` tasks, else 2-opt and or-opt
     alternately until neither shortens the path; past ``deadline`` (a ``time.perf_counter()``
     value) :class:`~mrta_opt.routes.insertion.DeadlineReached` (one or-opt pass of a 100-task

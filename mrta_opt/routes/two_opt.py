@@ -10,8 +10,7 @@ from mrta_opt.routes.insertion import DeadlineReached
 from mrta_opt.tolerances import EPS
 
 
-def two_opt(d: list[list[float]], start: int, end: int, route: Sequence[int],
-            deadline: float = math.inf) -> list[int]:
+def two_opt(d: list[list[float]], start: int, end: int, route: Sequence[int], deadline: float = math.inf) -> list[int]:
     """First-improvement 2-opt of ``route`` between the ``start`` and ``end`` nodes;
     :class:`~mrta_opt.routes.insertion.DeadlineReached` when ``deadline`` (a
     ``time.perf_counter()`` value, checked once per first position) passes first."""
@@ -29,7 +28,7 @@ def two_opt(d: list[list[float]], start: int, end: int, route: Sequence[int],
             for j in range(i + 1, last + 1):
                 c, e = path[j], path[j + 1]
                 if d[a][c] + d[b][e] - dab - d[c][e] < -EPS:
-                    path[i:j + 1] = path[i:j + 1][::-1]
+                    path[i : j + 1] = path[i : j + 1][::-1]
                     improved = True
                     b = path[i]
                     dab = d[a][b]

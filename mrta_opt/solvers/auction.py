@@ -36,8 +36,9 @@ class AuctionParams:
     local_search: bool = False
 
 
-def sell(kit: RouteKit, robots: Sequence[int] | None = None, *, charge_activation: bool = True,
-         deadline: float = math.inf) -> tuple[list[list[int]], list[tuple[int, int]]]:
+def sell(
+    kit: RouteKit, robots: Sequence[int] | None = None, *, charge_activation: bool = True, deadline: float = math.inf
+) -> tuple[list[list[int]], list[tuple[int, int]]]:
     """One auction over all tasks, by decreasing reward (ties: lower index): each goes to the
     bidder (``robots``; default all) whose cheapest insertion earns the most, less its activation
     cost while its route is empty when ``charge_activation``; no bid above EPS, no sale (ties:
@@ -79,8 +80,15 @@ class AuctionSolver:
     def supports(self, instance: Instance, params: AuctionParams | None = None) -> str | None:
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: AuctionParams | None = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self,
+        instance: Instance,
+        *,
+        time_limit: float,
+        seed: int,
+        params: AuctionParams | None = None,
+        initial: IndexRoutes | None = None,
+    ) -> SolveResult:
         p: AuctionParams = make_params(AuctionParams, params)
         budget = MaxRuntime(time_limit)
         trace = Trace(instance, start=budget.start)

@@ -44,6 +44,7 @@ def logger_to_stderr(name: str, enabled: bool) -> Iterator[None]:
         logger.removeHandler(handler)
         logger.propagate, logger.level = saved
 
+
 def absl_info_to_stderr() -> None:
     """Let OR-Tools' C++ INFO lines (absl logging: the routing ``log_search`` log) reach stderr.
 

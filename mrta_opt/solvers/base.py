@@ -64,8 +64,15 @@ class Solver(Protocol[P]):
         """None when the solver can take ``instance`` with ``params`` (None: the defaults),
         else the reason it refuses."""
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: P | None = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self,
+        instance: Instance,
+        *,
+        time_limit: float,
+        seed: int,
+        params: P | None = None,
+        initial: IndexRoutes | None = None,
+    ) -> SolveResult:
         """The plan within ``time_limit`` seconds; ``params`` is a ``params_type`` instance and
         ``initial`` (warm-start solvers only) a feasible plan of ``instance``."""
 
@@ -97,8 +104,9 @@ def make_params(params_type: type[P], params: P | Mapping[str, Any] | None) -> P
     known = {f.name: f for f in dataclasses.fields(params_type)}  # type: ignore[arg-type]  # a dataclass
     for key in params:
         if key not in known:
-            raise InputError(f"params.{key}", f"unknown parameter for {params_type.__name__} "
-                             f"(known: {', '.join(known)})")
+            raise InputError(
+                f"params.{key}", f"unknown parameter for {params_type.__name__} (known: {', '.join(known)})"
+            )
     values = {key: typed(v, known[key].type, f"params.{key}") for key, v in params.items()}
     try:
         return params_type(**values)
@@ -157,6 +165,5 @@ def exact_size_refusal(name: str, instance: Instance, max_tasks: int, max_arcs: 
     if instance.n > max_tasks:
         return f"{name} is an exact method limited to n <= {max_tasks} tasks (got n = {instance.n})"
     if arcs > max_arcs:
-        return (f"{name} model would have m·(n+1)² = {arcs} arc variables, above the limit "
-                f"{max_arcs} (params.max_arcs)")
+        return f"{name} model would have m·(n+1)² = {arcs} arc variables, above the limit {max_arcs} (params.max_arcs)"
     return None

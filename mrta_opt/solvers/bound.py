@@ -59,7 +59,7 @@ def lp_relaxation(instance: Instance) -> RelaxationBound:
     pairs[:, idx, idx] = False
     # p[i, j]: shortest leg into j from another task j' that i can carry together with j
     into = np.where(pairs, instance.task_task_dist[None, :, :], np.inf).min(axis=1)
-    alone = ~np.isfinite(into)          # j can only be i's single task
+    alone = ~np.isfinite(into)  # j can only be i's single task
     into = np.where(alone, 0.0, into)
     start = instance.robot_task_dist
     dc = instance.distance_cost
@@ -72,21 +72,26 @@ def lp_relaxation(instance: Instance) -> RelaxationBound:
     length = cp.Variable(m, nonneg=True)
     u_col = cp.reshape(u, (m, 1), order="C")
     cons = [
-        u <= 1, y <= serve, cp.sum(y, axis=0) <= 1, y <= u_col @ np.ones((1, n)),
+        u <= 1,
+        y <= serve,
+        cp.sum(y, axis=0) <= 1,
+        y <= u_col @ np.ones((1, n)),
         y @ instance.demand <= cp.multiply(instance.capacity, u_col @ np.ones((1, instance.k))),
-        f <= y, last <= y, cp.sum(f, axis=1) == u, cp.sum(last, axis=1) == u,
+        f <= y,
+        last <= y,
+        cp.sum(f, axis=1) == u,
+        cp.sum(last, axis=1) == u,
     ]
     if alone.any():
         # a task with no possible neighbour is first and last of its route whenever served
-        cons += [cp.multiply(alone.astype(float), y - f) <= 0,
-                 cp.multiply(alone.astype(float), y - last) <= 0]
+        cons += [cp.multiply(alone.astype(float), y - f) <= 0, cp.multiply(alone.astype(float), y - last) <= 0]
     back = cp.sum(cp.multiply(start, last), axis=1) if closed else 0
     lead = cp.sum(cp.multiply(start, f), axis=1)
     cons += [
         length >= lead + cp.sum(cp.multiply(into, y - f), axis=1) + back,
         length >= cp.sum(cp.multiply(into, y - last), axis=1) + back + (lead if closed else 0),
     ]
-    obj = (cp.sum(y @ instance.reward) - instance.activation_cost @ u - dc * cp.sum(length))
+    obj = cp.sum(y @ instance.reward) - instance.activation_cost @ u - dc * cp.sum(length)
     prob = cp.Problem(cp.Maximize(obj), cons)
     with _stdout_silenced():
         prob.solve(solver=cp.HIGHS, output_flag=False)
@@ -98,9 +103,13 @@ def lp_relaxation(instance: Instance) -> RelaxationBound:
         value = float(prob.value)
         value += SAFETY * max(1.0, abs(value))
     value = max(value, 0.0)
-    return RelaxationBound(value, np.asarray(y.value if y.value is not None else np.zeros((m, n))),
-                           np.asarray(u.value if u.value is not None else np.zeros(m)),
-                           str(prob.status), time.perf_counter() - t0)
+    return RelaxationBound(
+        value,
+        np.asarray(y.value if y.value is not None else np.zeros((m, n))),
+        np.asarray(u.value if u.value is not None else np.zeros(m)),
+        str(prob.status),
+        time.perf_counter() - t0,
+    )
 
 
 def upper_bound(instance: Instance) -> float:

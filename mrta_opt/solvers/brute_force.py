@@ -47,12 +47,21 @@ class BruteForceSolver:
     def supports(self, instance: Instance, params: BruteForceParams | None = None) -> str | None:
         p = params or BruteForceParams()
         if instance.n > p.max_tasks:
-            return (f"brute-force enumerates every plan and is limited to n <= {p.max_tasks} tasks "
-                    f"(this instance has n = {instance.n}); use milp or cpsat")
+            return (
+                f"brute-force enumerates every plan and is limited to n <= {p.max_tasks} tasks "
+                f"(this instance has n = {instance.n}); use milp or cpsat"
+            )
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: BruteForceParams | None = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self,
+        instance: Instance,
+        *,
+        time_limit: float,
+        seed: int,
+        params: BruteForceParams | None = None,
+        initial: IndexRoutes | None = None,
+    ) -> SolveResult:
         p = make_params(BruteForceParams, params)
         reason = self.supports(instance, p)
         if reason is not None:
@@ -101,8 +110,13 @@ class BruteForceSolver:
         for i in range(m - 1, -1, -1):
             subset = int(choices[i][mask])
             if subset:
-                routes[i] = held_karp.order(tables[tuple(instance.robot_pos[i])], instance.task_task_dist,
-                                            instance.robot_task_dist[i], subset, instance.return_to_start)
+                routes[i] = held_karp.order(
+                    tables[tuple(instance.robot_pos[i])],
+                    instance.task_task_dist,
+                    instance.robot_task_dist[i],
+                    subset,
+                    instance.return_to_start,
+                )
             mask ^= subset
         trace.offer(routes)
         return trace.result(optimal=True, bound=value, info={"method": "enumeration", "dp_value": value})

@@ -75,8 +75,7 @@ def _better(bid: float, robot: int, y: float, z: int) -> bool:
     return bid > y or (bid == y and z >= 0 and robot < z)
 
 
-def decide(i: int, k: int, zk: int, yk: float, zi: int, yi: float,
-           sk: np.ndarray, si: np.ndarray) -> int:
+def decide(i: int, k: int, zk: int, yk: float, zi: int, yi: float, sk: np.ndarray, si: np.ndarray) -> int:
     """CBBA decision rule (Choi et al. 2009, Table 1) for receiver i hearing sender k about
     one task: sender's view (zk, yk), receiver's (zi, yi), timestamps sk / si (per robot)."""
     if zk == k:
@@ -125,8 +124,15 @@ class CbbaSolver:
     def supports(self, instance: Instance, params: CbbaParams | None = None) -> str | None:
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: CbbaParams | None = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self,
+        instance: Instance,
+        *,
+        time_limit: float,
+        seed: int,
+        params: CbbaParams | None = None,
+        initial: IndexRoutes | None = None,
+    ) -> SolveResult:
         p: CbbaParams = make_params(CbbaParams, params)
         budget = MaxRuntime(time_limit)
         trace = Trace(instance, start=budget.start)
@@ -155,18 +161,28 @@ class CbbaSolver:
             rounds += 1
             before = (y.copy(), z.copy(), [list(b) for b in bundle])
             for i in range(m):
-                if self._build(kit, i, bundle[i], path[i], y[i], z[i], limit,
-                               kit.act[i] if first_charge else charge[i], first_charge, deadline):
+                if self._build(
+                    kit,
+                    i,
+                    bundle[i],
+                    path[i],
+                    y[i],
+                    z[i],
+                    limit,
+                    kit.act[i] if first_charge else charge[i],
+                    first_charge,
+                    deadline,
+                ):
                     cut = True
                     break
-            if cut or self._consensus(i_count=m, neighbours=neighbours, y=y, z=z, s=s, t=float(rounds),
-                                      deadline=deadline):
+            if cut or self._consensus(
+                i_count=m, neighbours=neighbours, y=y, z=z, s=s, t=float(rounds), deadline=deadline
+            ):
                 cut = True  # a round cut short: the paths built so far are resolved below
                 break
             for i in range(m):
                 self._release(i, bundle[i], path, y[i], z[i])
-            unchanged = (np.array_equal(before[0], y) and np.array_equal(before[1], z)
-                         and before[2] == bundle)
+            unchanged = np.array_equal(before[0], y) and np.array_equal(before[1], z) and before[2] == bundle
             agreed = bool((z == z[0]).all() and (y == y[0]).all())
             if unchanged and agreed:
                 converged = True
@@ -179,8 +195,15 @@ class CbbaSolver:
             trace.offer(LocalSearch(kit).run(routes, deadline=deadline))
         winners = tuple(int(w) for w in z[0])
         late = cut or (not converged and rounds < p.max_rounds) or budget.expired()
-        return trace.result(info={"rounds": rounds, "converged": converged, "conflicts": conflicts,
-                                  "winners": winners, **finish(trace, late, fallback)})
+        return trace.result(
+            info={
+                "rounds": rounds,
+                "converged": converged,
+                "conflicts": conflicts,
+                "winners": winners,
+                **finish(trace, late, fallback),
+            }
+        )
 
     @staticmethod
     def _charges(instance: Instance, limit: int, mode: str) -> list[float]:
@@ -195,9 +218,18 @@ class CbbaSolver:
         return out
 
     @staticmethod
-    def _build(kit: RouteKit, i: int, bundle: list[int], path: list[int], yi: np.ndarray,
-               zi: np.ndarray, limit: int, charge: float, first_charge: bool,
-               deadline: float = math.inf) -> bool:
+    def _build(
+        kit: RouteKit,
+        i: int,
+        bundle: list[int],
+        path: list[int],
+        yi: np.ndarray,
+        zi: np.ndarray,
+        limit: int,
+        charge: float,
+        first_charge: bool,
+        deadline: float = math.inf,
+    ) -> bool:
         """Grow robot ``i``'s bundle; True when ``deadline`` cut it short (what it holds stays
         consistent: every task added has its bid and winner set)."""
         load = kit.load(bundle)
@@ -229,8 +261,16 @@ class CbbaSolver:
         return False
 
     @staticmethod
-    def _consensus(*, i_count: int, neighbours: list[list[int]], y: np.ndarray, z: np.ndarray,
-                   s: np.ndarray, t: float, deadline: float = math.inf) -> bool:
+    def _consensus(
+        *,
+        i_count: int,
+        neighbours: list[list[int]],
+        y: np.ndarray,
+        z: np.ndarray,
+        s: np.ndarray,
+        t: float,
+        deadline: float = math.inf,
+    ) -> bool:
         """True when ``deadline`` cut the exchange short (some messages unread)."""
         # Synchronous: everyone hears what the others held at the end of bundle construction.
         y0, z0, s0 = y.copy(), z.copy(), s.copy()
@@ -259,12 +299,11 @@ class CbbaSolver:
         return False
 
     @staticmethod
-    def _release(i: int, bundle: list[int], path: list[list[int]], yi: np.ndarray,
-                 zi: np.ndarray) -> None:
+    def _release(i: int, bundle: list[int], path: list[list[int]], yi: np.ndarray, zi: np.ndarray) -> None:
         """Drop the first outbid task and everything added after it."""
         for pos, j in enumerate(bundle):
             if zi[j] != i:
-                for later in bundle[pos + 1:]:
+                for later in bundle[pos + 1 :]:
                     if zi[later] == i:
                         yi[later], zi[later] = 0.0, -1
                 keep = set(bundle[:pos])

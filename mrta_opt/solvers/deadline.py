@@ -96,7 +96,7 @@ def model_tasks(instance: Instance, first: Sequence[Sequence[int]], cap: int) ->
     if len(served) < cap:
         value = instance.reward - instance.distance_cost * instance.robot_task_dist.min(axis=0)
         order = np.lexsort((np.arange(instance.n), -value))
-        rest = order[~chosen[order]][:cap - len(served)]
+        rest = order[~chosen[order]][: cap - len(served)]
         chosen[rest] = True
     return np.flatnonzero(chosen)
 
@@ -104,9 +104,14 @@ def model_tasks(instance: Instance, first: Sequence[Sequence[int]], cap: int) ->
 def restrict(instance: Instance, keep: np.ndarray) -> Instance:
     """``instance`` with only the tasks ``keep`` (ascending indices); task ``t`` of the result
     is task ``keep[t]`` of ``instance``."""
-    return instance.replace(task_ids=tuple(instance.task_ids[j] for j in keep), task_pos=instance.task_pos[keep],
-                            demand=instance.demand[keep], reward=instance.reward[keep],
-                            release_time=instance.release_time[keep], service_time=instance.service_time[keep])
+    return instance.replace(
+        task_ids=tuple(instance.task_ids[j] for j in keep),
+        task_pos=instance.task_pos[keep],
+        demand=instance.demand[keep],
+        reward=instance.reward[keep],
+        release_time=instance.release_time[keep],
+        service_time=instance.service_time[keep],
+    )
 
 
 def lift(keep: np.ndarray, routes: Sequence[Sequence[int]]) -> list[list[int]]:

@@ -46,8 +46,7 @@ ONEHOT_BYTES = 64 * 2**20
 class Decoder:
     """Decode allocation vectors of one instance into feasible index routes."""
 
-    def __init__(self, instance: Instance, *, polish: bool = True, prune: bool = True,
-                 kit: RouteKit | None = None):
+    def __init__(self, instance: Instance, *, polish: bool = True, prune: bool = True, kit: RouteKit | None = None):
         self.instance = instance
         self.kit = kit if kit is not None else RouteKit(instance)
         self.polish = polish
@@ -58,8 +57,9 @@ class Decoder:
         self.route_builds = 0  # cache misses, for diagnostics
 
     # ------------------------------------------------------------------ robots
-    def robot_route(self, robot: int, tasks: Sequence[int],
-                    deadline: float = math.inf) -> tuple[tuple[int, ...], float]:
+    def robot_route(
+        self, robot: int, tasks: Sequence[int], deadline: float = math.inf
+    ) -> tuple[tuple[int, ...], float]:
         """(route, value) decoded for ``robot`` given its allocated ``tasks`` (any order);
         :class:`~mrta_opt.routes.insertion.DeadlineReached` (and nothing cached) when
         ``deadline`` passes during the build (one build of a 100-task set took over a second)."""
@@ -181,7 +181,7 @@ class Decoder:
             for lo in range(0, size, rows):
                 if deadline is not None and time.perf_counter() > deadline:
                     break
-                out[lo:lo + rows] = self.fitness_many(pop[lo:lo + rows], deadline)
+                out[lo : lo + rows] = self.fitness_many(pop[lo : lo + rows], deadline)
             return out
         onehot = pop[:, None, :] == np.arange(1, m + 1, dtype=np.int16)[None, :, None]
         width = (self.kit.n + 7) // 8
@@ -203,12 +203,13 @@ class Decoder:
                 for i in range(m):
                     if not used[p][i]:
                         continue
-                    rkey = (i, packed[base + i * width: base + (i + 1) * width])
+                    rkey = (i, packed[base + i * width : base + (i + 1) * width])
                     hit = routes.get(rkey)
                     if hit is None:
                         try:
-                            hit = self.robot_route(i, np.flatnonzero(onehot[p, i]).tolist(),
-                                                   math.inf if deadline is None else deadline)
+                            hit = self.robot_route(
+                                i, np.flatnonzero(onehot[p, i]).tolist(), math.inf if deadline is None else deadline
+                            )
                         except DeadlineReached:
                             return out  # this row unfinished: it stays -inf with the rest
                         routes[rkey] = hit

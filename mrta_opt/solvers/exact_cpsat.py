@@ -106,8 +106,15 @@ class CpSatSolver:
         p = params or CpSatParams()
         return exact_size_refusal("cpsat", instance, p.max_tasks, p.max_arcs)
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: CpSatParams | None = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self,
+        instance: Instance,
+        *,
+        time_limit: float,
+        seed: int,
+        params: CpSatParams | None = None,
+        initial: IndexRoutes | None = None,
+    ) -> SolveResult:
         budget = MaxRuntime(time_limit)
         p = make_params(CpSatParams, params)
         trace = Trace(instance, start=budget.start)
@@ -126,9 +133,9 @@ class CpSatSolver:
         rounding = min(rounding, _model_slack(instance, sc, serve, pairs))
 
         model = cp_model.CpModel()
-        v = {}          # (i, j) -> serves
-        u = []          # robot used
-        arcs = {}       # (i, a, b) -> literal, a/b = -1 for the depot
+        v = {}  # (i, j) -> serves
+        u = []  # robot used
+        arcs = {}  # (i, a, b) -> literal, a/b = -1 for the depot
         obj = []
         for i in range(m):
             ui = model.NewBoolVar(f"u{i}")
@@ -194,8 +201,7 @@ class CpSatSolver:
         solver.parameters.log_to_stdout = False  # the log (if any) goes to the callback: stderr
         if p.log:
             solver.log_callback = backend_log.stderr_line
-        watchdog = threading.Timer(budget.hard_stop(HARD_STOP).remaining(),
-                                   solver.StopSearch)
+        watchdog = threading.Timer(budget.hard_stop(HARD_STOP).remaining(), solver.StopSearch)
         watchdog.daemon = True
         watchdog.start()
         try:
@@ -219,9 +225,14 @@ class CpSatSolver:
         said = solver.StatusName(status)
         if status == cp_model.OPTIMAL and not optimal:
             said = "OPTIMAL for the scaled model; the rounding slack leaves a gap"
-        info = {"status": said, "scale": scale, "exact_scaling": exact,
-                "rounding_error_bound": rounding / scale, "wall_time": solver.WallTime(),
-                "branches": solver.NumBranches()}
+        info = {
+            "status": said,
+            "scale": scale,
+            "exact_scaling": exact,
+            "rounding_error_bound": rounding / scale,
+            "wall_time": solver.WallTime(),
+            "branches": solver.NumBranches(),
+        }
         return trace.result(optimal=optimal, bound=bound, info=info)
 
     @staticmethod

@@ -76,8 +76,15 @@ class GaSolver:
             return f"at most {MAX_ROBOTS} robots (int16 genes)"
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: GaParams | None = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self,
+        instance: Instance,
+        *,
+        time_limit: float,
+        seed: int,
+        params: GaParams | None = None,
+        initial: IndexRoutes | None = None,
+    ) -> SolveResult:
         p: GaParams = make_params(GaParams, params)
         budget = MaxRuntime(time_limit)
         trace = Trace(instance, start=budget.start)
@@ -121,8 +128,12 @@ class GaSolver:
             if done < size:
                 break  # out of time mid-generation
             gen += 1
-        info = {"generations": gen, "evaluations": evaluations, "route_builds": dec.route_builds,
-                "initial_best": initial_best}
+        info = {
+            "generations": gen,
+            "evaluations": evaluations,
+            "route_builds": dec.route_builds,
+            "initial_best": initial_best,
+        }
         late = gen < p.generations
         if late:
             info.update(finish(trace, late, fallback))  # before the polish, which then starts from it

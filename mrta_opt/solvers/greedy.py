@@ -43,8 +43,9 @@ class GreedyParams:
     bundles: bool = True
 
 
-def greedy_construct(kit: RouteKit, routes: IndexRoutes, *, bundles: bool = True,
-                     deadline: float = float("inf")) -> list[list[int]]:
+def greedy_construct(
+    kit: RouteKit, routes: IndexRoutes, *, bundles: bool = True, deadline: float = float("inf")
+) -> list[list[int]]:
     """The construction described in the module docstring."""
     m = kit.m
     routes = [list(r) for r in routes] + [[] for _ in range(m - len(routes))]
@@ -131,8 +132,15 @@ class GreedySolver:
     def supports(self, instance: Instance, params: GreedyParams | None = None) -> str | None:
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: GreedyParams | None = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self,
+        instance: Instance,
+        *,
+        time_limit: float,
+        seed: int,
+        params: GreedyParams | None = None,
+        initial: IndexRoutes | None = None,
+    ) -> SolveResult:
         p: GreedyParams = make_params(GreedyParams, params)
         budget = MaxRuntime(time_limit)
         trace = Trace(instance, start=budget.start)

@@ -9,8 +9,7 @@ from mrta_opt.solvers.base import SolveResult, Trace, empty_routes
 from mrta_opt.solvers.greedy import greedy_plan
 
 
-def open_exact(trace: Trace, initial: IndexRoutes | None, greedy_start: bool,
-               budget: MaxRuntime) -> SolveResult | None:
+def open_exact(trace: Trace, initial: IndexRoutes | None, greedy_start: bool, budget: MaxRuntime) -> SolveResult | None:
     """The result for an instance without tasks or robots, else None after offering the
     incumbents (``initial`` is feasible: the runner checked it; greedy never runs past the
     deadline of ``budget``) to ``trace``."""

@@ -72,8 +72,7 @@ class OrToolsParams:
     log: bool = False
 
     def __post_init__(self) -> None:
-        if self.first_solution != "NONE" and not hasattr(
-                routing_enums_pb2.FirstSolutionStrategy, self.first_solution):
+        if self.first_solution != "NONE" and not hasattr(routing_enums_pb2.FirstSolutionStrategy, self.first_solution):
             raise ValueError(f"unknown first_solution {self.first_solution!r}")
         if not hasattr(routing_enums_pb2.LocalSearchMetaheuristic, self.metaheuristic):
             raise ValueError(f"unknown metaheuristic {self.metaheuristic!r}")
@@ -99,8 +98,15 @@ class OrToolsSolver:
         # every static solver); there is nothing it cannot represent.
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: OrToolsParams | None = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self,
+        instance: Instance,
+        *,
+        time_limit: float,
+        seed: int,
+        params: OrToolsParams | None = None,
+        initial: IndexRoutes | None = None,
+    ) -> SolveResult:
         # ``seed`` is unused: OR-Tools routing has no random seed (see ``deterministic``).
         p = make_params(OrToolsParams, params)
         budget = MaxRuntime(time_limit)
@@ -118,8 +124,9 @@ class OrToolsSolver:
             sub_trace = Trace(sub, start=budget.start)
             if initial is not None:
                 trace.offer(normalise_routes(instance, initial))
-            info = self._solve_model(sub, p, sub_trace, budget,
-                                     None if initial is None else lower(keep, initial), lower(keep, fallback))
+            info = self._solve_model(
+                sub, p, sub_trace, budget, None if initial is None else lower(keep, initial), lower(keep, fallback)
+            )
             trace.offer(lift(keep, sub_trace.best_routes))
             info["model_tasks"] = len(keep)
         late = budget.expired() or info["status"] == "ROUTING_FAIL_TIMEOUT"
@@ -127,8 +134,15 @@ class OrToolsSolver:
             trace.offer(fallback)
         return trace.result(info={**info, **finish(trace, late, fallback)})
 
-    def _solve_model(self, instance: Instance, p: OrToolsParams, trace: Trace, budget: MaxRuntime,
-                     initial: IndexRoutes | None, extra_start: list[list[int]] | None = None) -> dict:
+    def _solve_model(
+        self,
+        instance: Instance,
+        p: OrToolsParams,
+        trace: Trace,
+        budget: MaxRuntime,
+        initial: IndexRoutes | None,
+        extra_start: list[list[int]] | None = None,
+    ) -> dict:
         """Build and solve the model of ``instance`` (maybe a capped one), offering plans to
         ``trace``; the ``info`` of the run. ``extra_start``: one more candidate start plan."""
         sc = scale_instance(instance, p.scale)
@@ -141,9 +155,9 @@ class OrToolsSolver:
 
         cost = np.zeros((num_nodes, num_nodes), dtype=np.int64)
         cost[:n, :n] = sc.task_task
-        cost[n:n + m, :n] = sc.start_task
+        cost[n : n + m, :n] = sc.start_task
         if instance.return_to_start:
-            cost[:n, n:n + m] = sc.start_task.T
+            cost[:n, n : n + m] = sc.start_task.T
         # Open routes: every arc into the dummy end is free (zeros already).
         arc = routing.RegisterTransitMatrix(cost.tolist())
         routing.SetArcCostEvaluatorOfAllVehicles(arc)
@@ -151,8 +165,7 @@ class OrToolsSolver:
             dem = np.zeros(num_nodes, dtype=np.int64)
             dem[:n] = sc.demand[:, kk]
             cb = routing.RegisterUnaryTransitVector(dem.tolist())
-            routing.AddDimensionWithVehicleCapacity(cb, 0, [int(c) for c in sc.capacity[:, kk]], True,
-                                                    f"resource{kk}")
+            routing.AddDimensionWithVehicleCapacity(cb, 0, [int(c) for c in sc.capacity[:, kk]], True, f"resource{kk}")
         for j in range(n):
             routing.AddDisjunction([manager.NodeToIndex(j)], int(sc.reward[j]))
         for i in range(m):
@@ -194,8 +207,7 @@ class OrToolsSolver:
         # Candidate starts, best by the float objective: ours, the caller's, OR-Tools' own.
         starts: list[list[list[int]]] = []
         if p.insertion_start:
-            starts.append(insertion_routes(instance, sc.demand, sc.capacity,
-                                           deadline=budget.at(_START_SHARE)))
+            starts.append(insertion_routes(instance, sc.demand, sc.capacity, deadline=budget.at(_START_SHARE)))
         if initial is not None and _fits_scaled(sc.demand, sc.capacity, initial):
             starts.append([list(r) for r in initial])
         if extra_start is not None and _fits_scaled(sc.demand, sc.capacity, extra_start):
@@ -226,8 +238,11 @@ class OrToolsSolver:
         status = routing.status()
         if assignment is not None:
             trace.offer(drop_unprofitable(instance, _routes_from(routing, manager, assignment, m)))
-        return {"status": routing_enums_pb2.RoutingSearchStatus.Value.Name(status),
-                "scale": sc.scale, "money_error_bound": sc.money_error}
+        return {
+            "status": routing_enums_pb2.RoutingSearchStatus.Value.Name(status),
+            "scale": sc.scale,
+            "money_error_bound": sc.money_error,
+        }
 
 
 def _routes_from(routing, manager, assignment, m: int) -> list[list[int]]:
@@ -247,8 +262,12 @@ def _fits_scaled(demand: np.ndarray, capacity: np.ndarray, routes: IndexRoutes) 
 
 
 # ----------------------------------------------------------------- constructive
-def insertion_routes(instance: Instance, demand: np.ndarray | None = None,
-                     capacity: np.ndarray | None = None, deadline: float | None = None) -> list[list[int]]:
+def insertion_routes(
+    instance: Instance,
+    demand: np.ndarray | None = None,
+    capacity: np.ndarray | None = None,
+    deadline: float | None = None,
+) -> list[list[int]]:
     """Cheapest-insertion plan that opens robots with whole bundles of tasks.
 
     Tasks go, best gain first, into already-open routes (gain = reward - added distance cost).
@@ -306,7 +325,7 @@ def insertion_routes(instance: Instance, demand: np.ndarray | None = None,
                 break
         # Insertion never reorders earlier tasks, so the route after k insertions is the
         # final route restricted to the first k tasks inserted.
-        keep = set(order[:best_prefix[1]])
+        keep = set(order[: best_prefix[1]])
         return best_prefix[0], [t for t in route if t in keep]
 
     table = {}  # open robot -> (gain[n], pos[n])
@@ -351,4 +370,3 @@ def insertion_routes(instance: Instance, demand: np.ndarray | None = None,
             table[r][0][tasks] = -np.inf
         table[i] = gains(i, routes[i], ~served, load[i])
     return routes
-

@@ -53,8 +53,9 @@ class PsoParams:
         integer(self.swarm, "params.swarm", low=1, high=MAX_POPULATION)
         for name in ("w", "c1", "c2"):
             if not math.isfinite(getattr(self, name)) or abs(getattr(self, name)) > 1e6:
-                raise InputError(f"params.{name}",
-                                 f"must be a finite number in [-1e6, 1e6], got {getattr(self, name)!r}")
+                raise InputError(
+                    f"params.{name}", f"must be a finite number in [-1e6, 1e6], got {getattr(self, name)!r}"
+                )
         if not 0 < self.vmax <= 1e6:
             raise InputError("params.vmax", f"must lie in (0, 1e6], got {self.vmax!r}")
 
@@ -72,8 +73,15 @@ class PsoSolver:
             return f"at most {MAX_ROBOTS} robots (int16 allocations)"
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: PsoParams | None = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self,
+        instance: Instance,
+        *,
+        time_limit: float,
+        seed: int,
+        params: PsoParams | None = None,
+        initial: IndexRoutes | None = None,
+    ) -> SolveResult:
         p: PsoParams = make_params(PsoParams, params)
         budget = MaxRuntime(time_limit)
         trace = Trace(instance, start=budget.start)
@@ -121,8 +129,12 @@ class PsoSolver:
             if done < size:
                 break  # out of time mid-iteration
             it += 1
-        info = {"iterations": it, "evaluations": evaluations, "route_builds": dec.route_builds,
-                "initial_best": initial_best}
+        info = {
+            "iterations": it,
+            "evaluations": evaluations,
+            "route_builds": dec.route_builds,
+            "initial_best": initial_best,
+        }
         late = it < p.iterations
         if late:
             info.update(finish(trace, late, fallback))  # before the polish, which then starts from it

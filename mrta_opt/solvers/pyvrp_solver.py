@@ -87,8 +87,11 @@ class _TraceCallbacks(IteratedLocalSearchCallbacks):
 def money_factor(instance: Instance) -> float:
     """How far the instance's largest money term lies beyond :data:`MONEY_RANGE` (at least 1)."""
     legs = max(float(instance.robot_task_dist.max(initial=0.0)), float(instance.task_task_dist.max(initial=0.0)))
-    biggest = max(float(instance.reward.max(initial=0.0)), float(instance.activation_cost.max(initial=0.0)),
-                  instance.distance_cost * legs)
+    biggest = max(
+        float(instance.reward.max(initial=0.0)),
+        float(instance.activation_cost.max(initial=0.0)),
+        instance.distance_cost * legs,
+    )
     return max(1.0, biggest / MONEY_RANGE)
 
 
@@ -98,8 +101,7 @@ def robot_groups(instance: Instance, sc: ScaledInstance) -> list[list[int]]:
     iterations per second on CVRPLIB's k identical trucks as one type than as k types."""
     groups: dict[tuple, list[int]] = {}
     for i in range(instance.m):
-        key = (tuple(instance.robot_pos[i]), tuple(sc.capacity[i]), int(sc.activation[i]),
-               tuple(sc.start_task[i]))
+        key = (tuple(instance.robot_pos[i]), tuple(sc.capacity[i]), int(sc.activation[i]), tuple(sc.start_task[i]))
         groups.setdefault(key, []).append(i)
     return list(groups.values())
 
@@ -143,12 +145,20 @@ def problem_data(instance: Instance, scale: float = MONEY_SCALE):
         dist[G, :] = max(int(dist.max()), 1) * 10
         dist[G, G] = 0
     depots = [Depot(location=g) for g in range(nd)]
-    clients = [Client(location=nd + j, delivery=[int(x) for x in sc.demand[j]],
-                      prize=int(sc.reward[j]), required=False) for j in range(n)]
-    vehicles = [VehicleType(num_available=len(members), capacity=[int(x) for x in sc.capacity[members[0]]],
-                            start_depot=g, end_depot=g if closed else G,
-                            fixed_cost=int(sc.activation[members[0]]))
-                for g, members in enumerate(groups)]
+    clients = [
+        Client(location=nd + j, delivery=[int(x) for x in sc.demand[j]], prize=int(sc.reward[j]), required=False)
+        for j in range(n)
+    ]
+    vehicles = [
+        VehicleType(
+            num_available=len(members),
+            capacity=[int(x) for x in sc.capacity[members[0]]],
+            start_depot=g,
+            end_depot=g if closed else G,
+            fixed_cost=int(sc.activation[members[0]]),
+        )
+        for g, members in enumerate(groups)
+    ]
     data = ProblemData(locs, clients, depots, vehicles, [dist], [np.zeros_like(dist)])
     return data, sc, groups
 
@@ -168,8 +178,15 @@ class PyVrpSolver:
         # every static solver); there is nothing it cannot represent.
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: PyVrpParams | None = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self,
+        instance: Instance,
+        *,
+        time_limit: float,
+        seed: int,
+        params: PyVrpParams | None = None,
+        initial: IndexRoutes | None = None,
+    ) -> SolveResult:
         p = make_params(PyVrpParams, params)
         budget = MaxRuntime(time_limit)
         trace = Trace(instance, start=budget.start)
@@ -194,8 +211,15 @@ class PyVrpSolver:
             trace.offer(fallback)
         return trace.result(info={**info, **finish(trace, late, fallback)})
 
-    def _solve_model(self, instance: Instance, p: PyVrpParams, trace: Trace, budget: MaxRuntime, seed: int,
-                     initial: IndexRoutes | None) -> dict:
+    def _solve_model(
+        self,
+        instance: Instance,
+        p: PyVrpParams,
+        trace: Trace,
+        budget: MaxRuntime,
+        seed: int,
+        initial: IndexRoutes | None,
+    ) -> dict:
         """Build and solve the model of ``instance`` (maybe a capped one), offering plans to
         ``trace``; the ``info`` of the run."""
         data, sc, groups = problem_data(instance, p.scale)
@@ -203,28 +227,40 @@ class PyVrpSolver:
         if initial is not None:
             init = _pyvrp_solution(instance, data, groups, initial)
         # PyVRP calls the stop once per iteration with its best cost so far
-        stop = MultipleCriteria([budget.kept_back(PYVRP_HEADROOM)]
-                                + ([] if p.max_iterations is None else [MaxIterations(p.max_iterations)])
-                                + ([] if p.no_improvement is None else [NoImprovement(p.no_improvement)]))
+        stop = MultipleCriteria(
+            [budget.kept_back(PYVRP_HEADROOM)]
+            + ([] if p.max_iterations is None else [MaxIterations(p.max_iterations)])
+            + ([] if p.no_improvement is None else [NoImprovement(p.no_improvement)])
+        )
         # Keep PyVRP's load penalties in proportion to the scaled distances.
         f = sc.scale * money_factor(instance)
         penalty = PenaltyParams(min_penalty=_PENALTY.min_penalty * f, max_penalty=_PENALTY.max_penalty * f)
-        sp = SolveParams(ils=IteratedLocalSearchParams(callbacks=_TraceCallbacks(instance, groups, trace)),
-                         penalty=penalty)
+        sp = SolveParams(
+            ils=IteratedLocalSearchParams(callbacks=_TraceCallbacks(instance, groups, trace)), penalty=penalty
+        )
         with backend_log.logger_to_stderr("pyvrp.ProgressPrinter", p.log):
-            res = solve(data, stop, seed=int(seed) % (2**32), collect_stats=False, display=p.log,
-                        params=sp, initial_solution=init)
+            res = solve(
+                data,
+                stop,
+                seed=int(seed) % (2**32),
+                collect_stats=False,
+                display=p.log,
+                params=sp,
+                initial_solution=init,
+            )
         if res.best.is_feasible():
             trace.offer(drop_unprofitable(instance, routes_of(instance, groups, res.best)))
-        return {"iterations": res.num_iterations, "scale": sc.scale,
-                "penalty_factor": f, "pyvrp_feasible": bool(res.best.is_feasible()),
-                "money_error_bound": sc.money_error,
-                "pyvrp_cost": int(res.best.distance_cost() + res.best.fixed_vehicle_cost()
-                                  + res.best.uncollected_prizes())}
+        return {
+            "iterations": res.num_iterations,
+            "scale": sc.scale,
+            "penalty_factor": f,
+            "pyvrp_feasible": bool(res.best.is_feasible()),
+            "money_error_bound": sc.money_error,
+            "pyvrp_cost": int(res.best.distance_cost() + res.best.fixed_vehicle_cost() + res.best.uncollected_prizes()),
+        }
 
 
-def _pyvrp_solution(instance: Instance, data: ProblemData, groups: list[list[int]],
-                    routes: IndexRoutes) -> Solution:
+def _pyvrp_solution(instance: Instance, data: ProblemData, groups: list[list[int]], routes: IndexRoutes) -> Solution:
     plan = normalise_routes(instance, routes)  # a valid plan: checked by the runner
     type_of = {i: g for g, members in enumerate(groups) for i in members}
     return Solution(data, [Route(data, list(r), type_of[i]) for i, r in enumerate(plan) if r])

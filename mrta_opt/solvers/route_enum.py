@@ -47,8 +47,7 @@ class Columns:
         return seq[::-1]
 
 
-def enumerate_columns(instance: Instance, robot: int, max_states: int,
-                      deadline: float | None = None) -> Columns:
+def enumerate_columns(instance: Instance, robot: int, max_states: int, deadline: float | None = None) -> Columns:
     """Every capacity-feasible subset of ``robot`` with a positive, non-dominated value.
 
     Raises :class:`TooManyStates` beyond ``max_states`` states or past ``deadline``
@@ -60,7 +59,7 @@ def enumerate_columns(instance: Instance, robot: int, max_states: int,
     dist = instance.task_task_dist
     ok = np.all(dem <= cap, axis=1)
     ends = np.flatnonzero(ok)
-    masks = (np.int64(1) << ends.astype(np.int64))
+    masks = np.int64(1) << ends.astype(np.int64)
     cost = start[ends].astype(float)
     load = dem[ends]
     prev = np.full(len(ends), -1, dtype=np.int64)
@@ -71,8 +70,14 @@ def enumerate_columns(instance: Instance, robot: int, max_states: int,
     while len(masks):
         key = masks * n + ends
         order = np.argsort(key, kind="stable")
-        key, masks, ends, cost, load, prev = (key[order], masks[order], ends[order], cost[order],
-                                              load[order], prev[order])
+        key, masks, ends, cost, load, prev = (
+            key[order],
+            masks[order],
+            ends[order],
+            cost[order],
+            load[order],
+            prev[order],
+        )
         levels.append((key, cost, prev))
         closed = cost + (start[ends] if instance.return_to_start else 0.0)
         # best ending per subset
@@ -119,8 +124,7 @@ def enumerate_columns(instance: Instance, robot: int, max_states: int,
     length = np.concatenate(all_len)
     closing = np.concatenate(all_end)
     member = ((masks[:, None] >> np.arange(n)) & 1).astype(bool)
-    value = (member * instance.reward).sum(1) - instance.activation_cost[robot] \
-        - instance.distance_cost * length
+    value = (member * instance.reward).sum(1) - instance.activation_cost[robot] - instance.distance_cost * length
     # a subset is dominated when dropping one of its tasks is at least as good (the dropped task
     # just stays unserved), and a non-positive subset is dominated by leaving the robot idle
     keep = value > 1e-12

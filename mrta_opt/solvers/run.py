@@ -16,8 +16,15 @@ from mrta_opt.solvers.base import Solver, SolveResult, Unsupported, make_params,
 from mrta_opt.tolerances import proven
 
 
-def solve(solver: str | Solver[Any], instance: Instance, *, time_limit: float = 10.0, seed: int = 0,
-          params: Any = None, initial: IndexRoutes | None = None) -> tuple[Solution, SolveResult]:
+def solve(
+    solver: str | Solver[Any],
+    instance: Instance,
+    *,
+    time_limit: float = 10.0,
+    seed: int = 0,
+    params: Any = None,
+    initial: IndexRoutes | None = None,
+) -> tuple[Solution, SolveResult]:
     """Solve ``instance``; the returned Solution's scores come from the evaluator alone.
 
     ``params``: None, a mapping of overrides or a ``params_type`` instance; the solver gets
@@ -41,10 +48,26 @@ def solve(solver: str | Solver[Any], instance: Instance, *, time_limit: float = 
     if result.optimal and ev.feasible and result.bound is not None and not proven(result.bound, ev.objective):
         # the one optimality rule, whatever the solver: a bound above the plan proves no optimum
         # (an infeasible plan keeps its claim, so the bench flags it as 'claimed optimal but infeasible')
-        result = dataclasses.replace(result, optimal=False, info={**result.info, "uncertified": (
-            f"bound {result.bound:.9g} is above the objective {ev.objective:.9g}: optimality not proven")})
+        result = dataclasses.replace(
+            result,
+            optimal=False,
+            info={
+                **result.info,
+                "uncertified": (
+                    f"bound {result.bound:.9g} is above the objective {ev.objective:.9g}: optimality not proven"
+                ),
+            },
+        )
     named = {instance.robot_ids[i]: [instance.task_ids[j] for j in r] for i, r in enumerate(routes)}
-    sol = Solution.from_evaluation(instance=instance.name, solver=s.name, routes=named, evaluation=ev,
-                                   runtime_s=runtime, optimal=result.optimal and ev.feasible,
-                                   bound=result.bound, seed=seed, trace=result.trace)
+    sol = Solution.from_evaluation(
+        instance=instance.name,
+        solver=s.name,
+        routes=named,
+        evaluation=ev,
+        runtime_s=runtime,
+        optimal=result.optimal and ev.feasible,
+        bound=result.bound,
+        seed=seed,
+        trace=result.trace,
+    )
     return sol, result

@@ -68,8 +68,11 @@ def _int64(y: np.ndarray, field, scale: float) -> np.ndarray:
     big = np.argwhere(~(np.abs(y) <= INT64_MAX))  # NaN and inf too
     if len(big):
         at = tuple(int(x) for x in big[0])
-        raise InputError(field(at), f"scaled by {scale:g} for the integer engine it is {float(y[at]):.3g}, "
-                         f"beyond int64 ({INT64_MAX:.3g}); use a smaller scale or smaller values")
+        raise InputError(
+            field(at),
+            f"scaled by {scale:g} for the integer engine it is {float(y[at]):.3g}, "
+            f"beyond int64 ({INT64_MAX:.3g}); use a smaller scale or smaller values",
+        )
     return y.astype(np.int64)
 
 
@@ -99,15 +102,15 @@ def _exact_scale(values: list[np.ndarray], scale: float) -> float:
     """
     f = 1.0
     while f < scale:
-        if all(np.all(np.abs(v * f - np.rint(v * f)) <= INTEGRAL_TOL * np.maximum(1.0, np.abs(v * f)))
-               for v in values):
+        if all(np.all(np.abs(v * f - np.rint(v * f)) <= INTEGRAL_TOL * np.maximum(1.0, np.abs(v * f))) for v in values):
             return f
         f *= 10.0
     return float(scale)
 
 
-def scale_instance(instance: Instance, scale: float = MONEY_SCALE, tol: float = MONEY_TOL, *,
-                   exact: bool = True) -> ScaledInstance:
+def scale_instance(
+    instance: Instance, scale: float = MONEY_SCALE, tol: float = MONEY_TOL, *, exact: bool = True
+) -> ScaledInstance:
     """Integer terms of ``instance``; warns (:class:`ScalingWarning`) when precision is lost.
 
     ``scale`` is the factor for money terms; with ``exact`` a smaller power of ten is used
@@ -118,35 +121,50 @@ def scale_instance(instance: Instance, scale: float = MONEY_SCALE, tol: float = 
     m, n, k = instance.m, instance.n, instance.k
     dc = instance.distance_cost
     if exact:
-        scale = _exact_scale([dc * instance.robot_task_dist, dc * instance.task_task_dist,
-                              instance.activation_cost, instance.reward], scale)
-    start_task, e_st = _round_money(dc * instance.robot_task_dist, scale,
-                                    lambda a: f"distance_cost x leg robots[{a[0]}] - tasks[{a[1]}]")
-    task_task, e_tt = _round_money(dc * instance.task_task_dist, scale,
-                                   lambda a: f"distance_cost x leg tasks[{a[0]}] - tasks[{a[1]}]")
-    activation, e_act = _round_money(instance.activation_cost, scale,
-                                     lambda a: f"robots[{a[0]}].activation_cost")
+        scale = _exact_scale(
+            [dc * instance.robot_task_dist, dc * instance.task_task_dist, instance.activation_cost, instance.reward],
+            scale,
+        )
+    start_task, e_st = _round_money(
+        dc * instance.robot_task_dist, scale, lambda a: f"distance_cost x leg robots[{a[0]}] - tasks[{a[1]}]"
+    )
+    task_task, e_tt = _round_money(
+        dc * instance.task_task_dist, scale, lambda a: f"distance_cost x leg tasks[{a[0]}] - tasks[{a[1]}]"
+    )
+    activation, e_act = _round_money(instance.activation_cost, scale, lambda a: f"robots[{a[0]}].activation_cost")
     reward_s = np.asarray(instance.reward) * scale
     reward = _int64(np.rint(reward_s), lambda a: f"tasks[{a[0]}].reward", scale)
     # every plan's integer objective must fit too: at most n + m legs, every reward and activation
-    worst = ((n + m) * float(max(np.abs(start_task).max(initial=0), np.abs(task_task).max(initial=0)))
-             + float(np.abs(reward).sum(dtype=float)) + float(np.abs(activation).sum(dtype=float)))
+    worst = (
+        (n + m) * float(max(np.abs(start_task).max(initial=0), np.abs(task_task).max(initial=0)))
+        + float(np.abs(reward).sum(dtype=float))
+        + float(np.abs(activation).sum(dtype=float))
+    )
     if worst > INT64_MAX:
-        raise InputError("instance", f"scaled by {scale:g} for the integer engine a plan's terms could sum "
-                         f"to {worst:.3g}, beyond int64 ({INT64_MAX:.3g}); use a smaller scale or smaller values")
+        raise InputError(
+            "instance",
+            f"scaled by {scale:g} for the integer engine a plan's terms could sum "
+            f"to {worst:.3g}, beyond int64 ({INT64_MAX:.3g}); use a smaller scale or smaller values",
+        )
     # A plan has at most n + m legs, each rounded independently, plus its rewards and activations.
-    money_error = ((n + m) * max(e_st, e_tt)
-                   + float(np.abs(reward - reward_s).sum()) / scale + m * e_act)
+    money_error = (n + m) * max(e_st, e_tt) + float(np.abs(reward - reward_s).sum()) / scale + m * e_act
     ref = max(float(instance.reward.sum()), 1.0 / scale)
     if money_error > tol * ref:
         warnings.warn(
             f"integer scaling by {scale:g} may change the best plan of {instance.name or 'the instance'}: "
             f"objective error up to {money_error:.3g} ({money_error / ref:.2%} of the total reward); "
-            "use a larger scale", ScalingWarning, stacklevel=2)
+            "use a larger scale",
+            ScalingWarning,
+            stacklevel=2,
+        )
     biggest = max(int(np.abs(a).max(initial=0)) for a in (start_task, task_task, activation, reward))
     if biggest > MAX_INT:
-        warnings.warn(f"integer scaling by {scale:g} gives terms up to {biggest}, beyond {MAX_INT}; "
-                      "the engine may overflow — use a smaller scale", ScalingWarning, stacklevel=2)
+        warnings.warn(
+            f"integer scaling by {scale:g} gives terms up to {biggest}, beyond {MAX_INT}; "
+            "the engine may overflow — use a smaller scale",
+            ScalingWarning,
+            stacklevel=2,
+        )
 
     demand = np.zeros((n, k), dtype=np.int64)
     capacity = np.zeros((m, k), dtype=np.int64)
@@ -162,19 +180,34 @@ def scale_instance(instance: Instance, scale: float = MONEY_SCALE, tol: float = 
         dd = _int64(dd, lambda a, kk=kk: f"tasks[{a[0]}].demand[{kk}]", f)
         cc = _int64(cc, lambda a, kk=kk: f"robots[{a[0]}].capacity[{kk}]", f)
         if float(dd.sum(dtype=float)) > INT64_MAX:
-            raise InputError(f"resources[{kk}]", f"{res!r}: the demands scaled by {f} sum past int64 "
-                             f"({INT64_MAX:.3g}); use smaller values")
+            raise InputError(
+                f"resources[{kk}]",
+                f"{res!r}: the demands scaled by {f} sum past int64 ({INT64_MAX:.3g}); use smaller values",
+            )
         if np.any(np.abs(dd - d * f) > INTEGRAL_TOL * np.maximum(1.0, d * f)) or np.any(
-                np.abs(cc - c * f) > INTEGRAL_TOL * np.maximum(1.0, c * f)):
+            np.abs(cc - c * f) > INTEGRAL_TOL * np.maximum(1.0, c * f)
+        ):
             lossy.append(instance.resources[kk])
         demand[:, kk], capacity[:, kk] = dd, cc
     if lossy:
-        warnings.warn(f"demands/capacities of resources {lossy} are not integral at factor "
-                      f"{MAX_DEMAND_SCALE}; demands were rounded up and capacities down, so some "
-                      "feasible plans are excluded", ScalingWarning, stacklevel=2)
-    return ScaledInstance(scale=float(scale), start_task=start_task, task_task=task_task,
-                          activation=activation, reward=reward, demand=demand, capacity=capacity,
-                          demand_scale=dscale, money_error=money_error)
+        warnings.warn(
+            f"demands/capacities of resources {lossy} are not integral at factor "
+            f"{MAX_DEMAND_SCALE}; demands were rounded up and capacities down, so some "
+            "feasible plans are excluded",
+            ScalingWarning,
+            stacklevel=2,
+        )
+    return ScaledInstance(
+        scale=float(scale),
+        start_task=start_task,
+        task_task=task_task,
+        activation=activation,
+        reward=reward,
+        demand=demand,
+        capacity=capacity,
+        demand_scale=dscale,
+        money_error=money_error,
+    )
 
 
 def drop_unprofitable(instance: Instance, routes: Sequence[Sequence[int]]) -> tuple[tuple[int, ...], ...]:

@@ -18,8 +18,7 @@ def robot_classes(instance: Instance) -> list[list[int]]:
     """Robots grouped by identical (start, capacity, activation cost), in index order."""
     groups: dict[tuple, list[int]] = {}
     for i in range(instance.m):
-        key = (tuple(instance.robot_pos[i]), tuple(instance.capacity[i]),
-               float(instance.activation_cost[i]))
+        key = (tuple(instance.robot_pos[i]), tuple(instance.capacity[i]), float(instance.activation_cost[i]))
         groups.setdefault(key, []).append(i)
     return sorted(groups.values(), key=lambda g: g[0])
 
@@ -43,8 +42,7 @@ def max_tasks_per_robot(instance: Instance) -> np.ndarray:
         for kk in range(instance.k):
             d = np.sort(instance.demand[:, kk])
             cum = np.cumsum(d)
-            out[i] = min(out[i], int(np.searchsorted(cum, instance.capacity[i, kk] + CAPACITY_TOL,
-                                                     side="right")))
+            out[i] = min(out[i], int(np.searchsorted(cum, instance.capacity[i, kk] + CAPACITY_TOL, side="right")))
     return out
 
 

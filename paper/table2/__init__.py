@@ -49,5 +49,16 @@ from paper.table2.runner import run
 from paper.table2.spec import PAPER, PAPER_SETTINGS, SETS, TINY_SETTINGS, Settings, settings_for
 from paper.table2.store import pack_store, unpack_store
 
-__all__ = ["PAPER", "PAPER_SETTINGS", "SETS", "TINY_SETTINGS", "Settings", "claim_rows", "pack_store", "run",
-           "settings_for", "summarise", "unpack_store"]
+__all__ = [
+    "PAPER",
+    "PAPER_SETTINGS",
+    "SETS",
+    "TINY_SETTINGS",
+    "Settings",
+    "claim_rows",
+    "pack_store",
+    "run",
+    "settings_for",
+    "summarise",
+    "unpack_store",
+]

@@ -17,9 +17,11 @@ from paper.table2 import claim_rows, run
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m paper.table2", description=__doc__.splitlines()[0])
     ap.add_argument("--budget", default="paper")
-    ap.add_argument("--root", default=".",
-                    help="the checkout the table is built in: its instances/ and reports/full (default: the current "
-                         "directory)")
+    ap.add_argument(
+        "--root",
+        default=".",
+        help="the checkout the table is built in: its instances/ and reports/full (default: the current directory)",
+    )
     ap.add_argument("--out", default=None, help="report folder (default: <root>/reports/paper)")
     ap.add_argument("--runs-dir", default=None)
     ap.add_argument("--jobs", type=int, default=1)

@@ -26,15 +26,25 @@ def classical_methods(spec: SetSpec, s: Settings) -> list[Method]:
     if spec.kind == "static":
         if reuse:  # reports/full: 10 s per solve, seed 0, §5.3 defaults
             for name in (*s.static_solvers, *s.exact):
-                out.append(Method(name, name, {}, 10.0, (0,), "exact" if name in s.exact else "baseline",
-                                  "full"))
-            out.append(Method("three-layer (committed paper-static.pt)", "three-layer", {}, 10.0, (0,), "learned",
-                              "full", "the checkpoint committed before this issue (packing decode)"))
+                out.append(Method(name, name, {}, 10.0, (0,), "exact" if name in s.exact else "baseline", "full"))
+            out.append(
+                Method(
+                    "three-layer (committed paper-static.pt)",
+                    "three-layer",
+                    {},
+                    10.0,
+                    (0,),
+                    "learned",
+                    "full",
+                    "the checkpoint committed before this issue (packing decode)",
+                )
+            )
             return out
         for name in s.static_solvers:
             if name in ("ga", "pso"):
-                out.append(Method(name, name, dict(s.meta_params.get(name, {})), s.meta_limit, s.meta_seeds,
-                                  "baseline"))
+                out.append(
+                    Method(name, name, dict(s.meta_params.get(name, {})), s.meta_limit, s.meta_seeds, "baseline")
+                )
             elif name in ("ortools", "pyvrp"):
                 out.append(Method(name, name, {}, s.static_limit, (0,), "baseline"))
             else:
@@ -43,11 +53,30 @@ def classical_methods(spec: SetSpec, s: Settings) -> list[Method]:
         return out
     full_dyn = ("auction", "nco", "rolling:ga", "rolling:greedy", "rolling:ortools", "rolling:pyvrp")
     for name in s.dynamic_policies:
-        out.append(Method(name, name, {}, 1.0 if reuse else s.round_limit, (0,), "baseline",
-                          "full" if reuse and name in full_dyn else "own"))
+        out.append(
+            Method(
+                name,
+                name,
+                {},
+                1.0 if reuse else s.round_limit,
+                (0,),
+                "baseline",
+                "full" if reuse and name in full_dyn else "own",
+            )
+        )
     if reuse:
-        out.append(Method("three-layer (committed paper-dynamic.pt)", "three-layer", {}, 1.0, (0,), "learned",
-                          "full", "the checkpoint committed before this issue"))
+        out.append(
+            Method(
+                "three-layer (committed paper-dynamic.pt)",
+                "three-layer",
+                {},
+                1.0,
+                (0,),
+                "learned",
+                "full",
+                "the checkpoint committed before this issue",
+            )
+        )
     return out
 
 
@@ -111,11 +140,21 @@ def learned_methods(spec: SetSpec, s: Settings, runs_dir: Path, root: Path) -> l
             if state is not None and state[0] < state[1]:
                 partial.append(f"seed{seed} still training ({state[0]} of {state[1]} episodes): not evaluated")
                 continue
-            ms.append(Method(arm, arm, {**LEARNED_PARAMS.get(arm, {}), "checkpoint": path_param(p, root)},
-                             s.quick_limit if spec.kind == "static" else s.round_limit, (0,), "learned", "own",
-                             f"seed{seed}"))
-        notes = [] if spec.calibrated else [
-            f"zero-shot: trained on paper-table2{'-dynamic' if spec.env == 'B' else ''}"]
+            ms.append(
+                Method(
+                    arm,
+                    arm,
+                    {**LEARNED_PARAMS.get(arm, {}), "checkpoint": path_param(p, root)},
+                    s.quick_limit if spec.kind == "static" else s.round_limit,
+                    (0,),
+                    "learned",
+                    "own",
+                    f"seed{seed}",
+                )
+            )
+        notes = (
+            [] if spec.calibrated else [f"zero-shot: trained on paper-table2{'-dynamic' if spec.env == 'B' else ''}"]
+        )
         if ms:
             notes.append(training_note(root / ms[0].params["checkpoint"]))
         out.append((arm, ms, "; ".join(x for x in notes + partial if x)))

@@ -16,6 +16,7 @@ from paper.table2.spec import NCO_NOTE, PAPER, Method, SetSpec, Settings, canon
 
 def _values(r, refs, spec: SetSpec, train_seed: int | None) -> dict[str, Any]:
     from mrta_opt.bench.gaps import gap
+
     ref = refs.get(r.instance_sha256)
     g = None
     if ref is not None and ref.value is not None and r.status == "ok" and r.feasible:
@@ -25,10 +26,18 @@ def _values(r, refs, spec: SetSpec, train_seed: int | None) -> dict[str, Any]:
         latency = float(statistics.median(lat)) if lat else None
     else:
         latency = r.runtime
-    return {"instance": r.instance_name, "seed": r.seed if train_seed is None else train_seed,
-            "total": r.objective, "return": r.reward - r.activation_cost, "dis": r.distance_cost,
-            "gap": g, "ref_kind": ref.kind if ref else "none", "latency": latency, "runtime": r.runtime,
-            "time_limit": r.time_limit}
+    return {
+        "instance": r.instance_name,
+        "seed": r.seed if train_seed is None else train_seed,
+        "total": r.objective,
+        "return": r.reward - r.activation_cost,
+        "dis": r.distance_cost,
+        "gap": g,
+        "ref_kind": ref.kind if ref else "none",
+        "latency": latency,
+        "runtime": r.runtime,
+        "time_limit": r.time_limit,
+    }
 
 
 def mean_and_std(xs: Sequence[float]) -> dict[str, float | None]:
@@ -40,8 +49,11 @@ def mean_and_std(xs: Sequence[float]) -> dict[str, float | None]:
 
 def summarise(values: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """Means, stds (over runs) and seed stds (over per-seed means) of one row's runs."""
-    out: dict[str, Any] = {"runs": len(values), "seeds": sorted({v["seed"] for v in values}),
-                           "instances": len({v["instance"] for v in values})}
+    out: dict[str, Any] = {
+        "runs": len(values),
+        "seeds": sorted({v["seed"] for v in values}),
+        "instances": len({v["instance"] for v in values}),
+    }
     for key in ("total", "return", "dis", "gap"):
         xs = [v[key] for v in values if v[key] is not None]
         st = mean_and_std(xs)
@@ -49,8 +61,11 @@ def summarise(values: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         for v in values:
             if v[key] is not None:
                 per_seed[v["seed"]].append(v[key])
-        st["seed_std"] = (stats.mean_std([statistics.fmean(x) for x in per_seed.values()],
-                                         ddof=stats.TABLE2_DDOF)[1] if len(per_seed) > 1 else None)
+        st["seed_std"] = (
+            stats.mean_std([statistics.fmean(x) for x in per_seed.values()], ddof=stats.TABLE2_DDOF)[1]
+            if len(per_seed) > 1
+            else None
+        )
         out[key] = st
     lat = [v["latency"] for v in values if v["latency"] is not None]
     out["latency_s"] = float(statistics.median(lat)) if lat else None
@@ -61,8 +76,9 @@ def summarise(values: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def table(s: Settings, plan, store, full_db: Path | None, unavailable, db: Path, runs_dir: Path,
-          root: Path) -> dict[str, Any]:
+def table(
+    s: Settings, plan, store, full_db: Path | None, unavailable, db: Path, runs_dir: Path, root: Path
+) -> dict[str, Any]:
     """table2.json's data: per set of ``plan`` one row per method, its reference and bound rows;
     paths in notes relative to ``root``."""
     from mrta_opt.bench.gaps import references, cached_colgen_bound
@@ -72,11 +88,18 @@ def table(s: Settings, plan, store, full_db: Path | None, unavailable, db: Path,
     if s.colgen_limit > 0:  # the cheap relaxation bound of every instance first (references()
         # spends one budget on both, and the column generation would use it up)
         from mrta_opt.bench.gaps import cached_bound
+
         for _spec, refs, _, _ in plan:
             for ref in refs:
                 cached_bound(store, ref.sha256)
-    own_refs = references(store, own_runs, bounds=s.colgen_limit > 0, colgen_limit_s=s.colgen_limit,
-                          colgen_budget_s=s.colgen_budget, bound_budget_s=60.0 if s.colgen_limit > 0 else 0.0)
+    own_refs = references(
+        store,
+        own_runs,
+        bounds=s.colgen_limit > 0,
+        colgen_limit_s=s.colgen_limit,
+        colgen_budget_s=s.colgen_budget,
+        bound_budget_s=60.0 if s.colgen_limit > 0 else 0.0,
+    )
     full_runs, full_refs = [], {}
     if full_db is not None:
         with Store(full_db, readonly=True) as full:
@@ -97,8 +120,14 @@ def table(s: Settings, plan, store, full_db: Path | None, unavailable, db: Path,
         for arm, ms, note in learned:
             if not ms:
                 where = f"no finished checkpoint under {path_param(runs_dir / f'table2-{spec.env}' / arm, root)}"
-                rows.append({"method": arm, "group": "learned", "status": "not trained",
-                             "note": "; ".join(x for x in (where, note) if x)})
+                rows.append(
+                    {
+                        "method": arm,
+                        "group": "learned",
+                        "status": "not trained",
+                        "note": "; ".join(x for x in (where, note) if x),
+                    }
+                )
                 continue
             vals, errors, whys = [], [], []
             for m in ms:
@@ -113,9 +142,16 @@ def table(s: Settings, plan, store, full_db: Path | None, unavailable, db: Path,
                     else:
                         errors.append(r)
             label = arm + ("" if spec.calibrated else " (Table 2 checkpoints)")
-            rows.append(_finish(label, "learned", vals, errors, whys,
-                                "; ".join(x for x in (note, f"training seeds {', '.join(m.note[4:] for m in ms)}")
-                                          if x)))
+            rows.append(
+                _finish(
+                    label,
+                    "learned",
+                    vals,
+                    errors,
+                    whys,
+                    "; ".join(x for x in (note, f"training seeds {', '.join(m.note[4:] for m in ms)}") if x),
+                )
+            )
         rows.append(_reference_row(spec, shas, refs_map, full_runs if use_full else own_runs))
         if spec.kind == "static" and not use_full:
             cg = []
@@ -124,29 +160,58 @@ def table(s: Settings, plan, store, full_db: Path | None, unavailable, db: Path,
                 if b is not None:
                     cg.append(b[0])
             if cg:
-                rows.append({"method": "colgen bound", "group": "exact", "status": "ok",
-                             "note": f"column-generation upper bound on {len(cg)}/{len(shas)} instances "
-                                     f"(≤ {s.colgen_limit:g} s each)",
-                             "runs": len(cg), "total": {**mean_and_std(cg), "seed_std": None}})
-        sets_out.append({"set": spec.name, "kind": spec.kind, "env": spec.env, "calibrated": spec.calibrated,
-                         "title": spec.title if spec.name not in s.sizes else
-                         f"{spec.name} (budget {s.name}: generated instances, n {s.sizes[spec.name][0]}, "
-                         f"m {s.sizes[spec.name][1]})", "instances": sorted(names),
-                         "source": ("reports/full/results.sqlite (reused) + " if use_full else "")
-                         + path_param(db, root),
-                         "rows": rows})
+                rows.append(
+                    {
+                        "method": "colgen bound",
+                        "group": "exact",
+                        "status": "ok",
+                        "note": f"column-generation upper bound on {len(cg)}/{len(shas)} instances "
+                        f"(≤ {s.colgen_limit:g} s each)",
+                        "runs": len(cg),
+                        "total": {**mean_and_std(cg), "seed_std": None},
+                    }
+                )
+        sets_out.append(
+            {
+                "set": spec.name,
+                "kind": spec.kind,
+                "env": spec.env,
+                "calibrated": spec.calibrated,
+                "title": spec.title
+                if spec.name not in s.sizes
+                else f"{spec.name} (budget {s.name}: generated instances, n {s.sizes[spec.name][0]}, "
+                f"m {s.sizes[spec.name][1]})",
+                "instances": sorted(names),
+                "source": ("reports/full/results.sqlite (reused) + " if use_full else "") + path_param(db, root),
+                "rows": rows,
+            }
+        )
     from mrta_opt.bench.gaps import integrity_failures
+
     failures = integrity_failures(store, own_runs, own_refs)
-    return {"format": "mrta-table2/1", "budget": s.name, "integrity_failures": failures,
-            "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in s.__dict__.items()},
-            "sets": sets_out, "paper": PAPER}
+    return {
+        "format": "mrta-table2/1",
+        "budget": s.name,
+        "integrity_failures": failures,
+        "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in s.__dict__.items()},
+        "sets": sets_out,
+        "paper": PAPER,
+    }
 
 
 def _select(pool, spec: SetSpec, names: set[str], m: Method) -> list:
     """The stored runs of method ``m`` on the chosen instances of ``spec``."""
-    return [r for r in pool if r.instance_set == spec.name and r.instance_name in names
-            and r.kind == spec.kind and r.solver == m.solver and canon(r.params) == canon(m.params)
-            and r.time_limit == m.time_limit and r.seed in m.seeds]
+    return [
+        r
+        for r in pool
+        if r.instance_set == spec.name
+        and r.instance_name in names
+        and r.kind == spec.kind
+        and r.solver == m.solver
+        and canon(r.params) == canon(m.params)
+        and r.time_limit == m.time_limit
+        and r.seed in m.seeds
+    ]
 
 
 def _row(label, group, m: Method, rs, refs_map, spec, train_seed, why, note) -> dict[str, Any]:
@@ -158,8 +223,10 @@ def _row(label, group, m: Method, rs, refs_map, spec, train_seed, why, note) -> 
     if m.solver in ("ga", "pso") and vals:
         capped = sum(1 for v in vals if v["runtime"] is not None and v["runtime"] > 0.9 * v["time_limit"])
         params = canon(m.params) if m.params else "§5.3 defaults"
-        notes.append(f"{params}; " + ("every run finished its iteration budget" if not capped
-                                      else f"{capped} runs stopped at the time limit"))
+        notes.append(
+            f"{params}; "
+            + ("every run finished its iteration budget" if not capped else f"{capped} runs stopped at the time limit")
+        )
     if m.solver == "nco":
         notes.append(NCO_NOTE + ("" if spec.name == "paper-static" else ": not on this family"))
     if m.source == "full":
@@ -170,8 +237,15 @@ def _row(label, group, m: Method, rs, refs_map, spec, train_seed, why, note) -> 
 
 def _finish(label, group, vals, errors, whys, note) -> dict[str, Any]:
     if not vals:
-        status = ("not available" if whys else "refused" if errors and all(e.status == "refused" for e in errors)
-                  else "failed" if errors else "not run")
+        status = (
+            "not available"
+            if whys
+            else "refused"
+            if errors and all(e.status == "refused" for e in errors)
+            else "failed"
+            if errors
+            else "not run"
+        )
         why = whys[0] if whys else (errors[0].error or errors[0].status) if errors else "no stored runs"
         return {"method": label, "group": group, "status": status, "note": f"{note}; {why}".strip("; ")}
     row = {"method": label, "group": group, "status": "ok", "note": note, **summarise(vals), "values": vals}
@@ -196,26 +270,52 @@ def _reference_row(spec: SetSpec, shas, refs_map, runs) -> dict[str, Any]:
         sources.add(re.sub(r"[;(].*", "", ref.source).strip())
         total.append(ref.value)
         if ref.kind in ("certified", "proven"):
-            best = [r for r in runs if r.instance_sha256 == sha and r.kind == "static" and r.status == "ok"
-                    and r.feasible and r.optimal]
+            best = [
+                r
+                for r in runs
+                if r.instance_sha256 == sha and r.kind == "static" and r.status == "ok" and r.feasible and r.optimal
+            ]
             if best:
                 b = max(best, key=lambda r: r.objective)
                 ret.append(b.reward - b.activation_cost)
                 dis.append(b.distance_cost)
     if not total:
         return {"method": "reference", "group": "exact", "status": "not run", "note": "no reference"}
-    label = ("exact optimum" if set(kinds) <= {"certified", "proven"} else
-             "upper bound" if set(kinds) <= {"colgen bound", "bound"} else "reference")
-    row = {"method": label, "group": "exact", "status": "ok", "runs": len(total), "ref_kinds": dict(kinds),
-           "note": ", ".join(f"{k}: {v}" for k, v in sorted(kinds.items()))
-           + f" ({'; '.join(sorted(sources))})"
-           + ("; no column-generation bound within its time limit on these (no exact pricing round finished)"
-              if "bound" in kinds else "")
-           + (("; the static relaxation (arrivals ignored)" + (f", or on {timed} the time-aware column generation "
-                                                                 "(arrivals, horizon, active-robot limit kept),"
-                                                                 if timed else "")
-               + " bounds every episode") if spec.kind == "dynamic" else ""),
-           "total": {**mean_and_std(total), "seed_std": None}}
+    label = (
+        "exact optimum"
+        if set(kinds) <= {"certified", "proven"}
+        else "upper bound"
+        if set(kinds) <= {"colgen bound", "bound"}
+        else "reference"
+    )
+    row = {
+        "method": label,
+        "group": "exact",
+        "status": "ok",
+        "runs": len(total),
+        "ref_kinds": dict(kinds),
+        "note": ", ".join(f"{k}: {v}" for k, v in sorted(kinds.items()))
+        + f" ({'; '.join(sorted(sources))})"
+        + (
+            "; no column-generation bound within its time limit on these (no exact pricing round finished)"
+            if "bound" in kinds
+            else ""
+        )
+        + (
+            (
+                "; the static relaxation (arrivals ignored)"
+                + (
+                    f", or on {timed} the time-aware column generation (arrivals, horizon, active-robot limit kept),"
+                    if timed
+                    else ""
+                )
+                + " bounds every episode"
+            )
+            if spec.kind == "dynamic"
+            else ""
+        ),
+        "total": {**mean_and_std(total), "seed_std": None},
+    }
     if len(ret) == len(total):
         row["return"] = {**mean_and_std(ret), "seed_std": None}
         row["dis"] = {**mean_and_std(dis), "seed_std": None}

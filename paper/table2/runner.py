@@ -13,11 +13,15 @@ def _instances(spec: SetSpec, s: Settings, root: Path):
     """The set's instances: the committed files under ``<root>/instances`` (first
     ``s.instances``), or generated ones of ``s.sizes[spec.name]`` (seeds 0..instances-1)."""
     from mrta_opt.bench.jobs import InstanceRef, load_instances
+
     if spec.name in s.sizes:
         from mrta_opt.generate import generate
+
         n, m = s.sizes[spec.name]
-        return [InstanceRef.from_instance(generate(spec.name, n=n, m=m, seed=k), set_name=spec.name)
-                for k in range(s.instances or 10)]
+        return [
+            InstanceRef.from_instance(generate(spec.name, n=n, m=m, seed=k), set_name=spec.name)
+            for k in range(s.instances or 10)
+        ]
     refs = load_instances([root / "instances" / spec.name])
     return refs[: s.instances] if s.instances else refs
 
@@ -25,12 +29,15 @@ def _instances(spec: SetSpec, s: Settings, root: Path):
 def _available(m: Method, kind: str) -> str | None:
     """None if the solver / policy loads here, else why not (one line)."""
     from mrta_opt.errors import InputError
+
     try:
         if kind == "static":
             from mrta_opt.solvers import registry
+
             registry.get(m.solver)
         else:
             from mrta_opt.dynamic.registry import make_policy
+
             make_policy(m.solver, time_limit=m.time_limit, params=dict(m.params) or None)
     except InputError as exc:
         return str(exc)
@@ -39,19 +46,38 @@ def _available(m: Method, kind: str) -> str | None:
 
 def _jobs(spec: SetSpec, refs, methods: Iterable[Method]):
     from mrta_opt.bench.jobs import Job
+
     kind = spec.kind
-    return [Job(instance=ref, solver=m.solver, seed=int(seed), time_limit=float(m.time_limit),
-                params=dict(m.params) or None, kind=kind)
-            for m in methods for ref in refs for seed in m.seeds]
+    return [
+        Job(
+            instance=ref,
+            solver=m.solver,
+            seed=int(seed),
+            time_limit=float(m.time_limit),
+            params=dict(m.params) or None,
+            kind=kind,
+        )
+        for m in methods
+        for ref in refs
+        for seed in m.seeds
+    ]
 
 
 def _log(msg: str) -> None:
     import sys
+
     print(f"table2: {msg}", file=sys.stderr, flush=True)
 
 
-def run(budget: Any, out_dir: str | Path, jobs: int = 1, *, runs_dir: str | Path | None = None,
-        full_db: str | Path | None = None, root: str | Path = ".") -> dict[str, Any]:
+def run(
+    budget: Any,
+    out_dir: str | Path,
+    jobs: int = 1,
+    *,
+    runs_dir: str | Path | None = None,
+    full_db: str | Path | None = None,
+    root: str | Path = ".",
+) -> dict[str, Any]:
     """Run what ``budget`` needs that the store lacks, then write the table files.
 
     ``root``: the checkout the table is built in (its ``instances/`` and ``reports/full``;
@@ -89,9 +115,12 @@ def run(budget: Any, out_dir: str | Path, jobs: int = 1, *, runs_dir: str | Path
                     # a classical solver is checked once by name; a learned arm with its checkpoint
                     key = (spec.kind, m.solver) if m.group != "learned" else (spec.kind, m.solver, canon(m.params))
                     if key not in checked:
-                        checked[key] = _available(m if m.group == "learned" else
-                                                  Method(m.label, m.solver, {}, m.time_limit, m.seeds, m.group),
-                                                  spec.kind)
+                        checked[key] = _available(
+                            m
+                            if m.group == "learned"
+                            else Method(m.label, m.solver, {}, m.time_limit, m.seeds, m.group),
+                            spec.kind,
+                        )
                     why = checked[key]
                     if why is not None:
                         unavailable[(spec.name, m.label + "|" + canon(m.params))] = why
@@ -108,8 +137,9 @@ def run(budget: Any, out_dir: str | Path, jobs: int = 1, *, runs_dir: str | Path
             ex.close()
         if s.reuse_full and full_db.is_file():
             S.copy_bounds(full_db, store, {ref.sha256 for spec, refs, _, _ in plan if spec.reused for ref in refs})
-        data = build.table(s, plan, store, full_db if s.reuse_full and full_db.is_file() else None, unavailable,
-                           db, runs_dir, root)
+        data = build.table(
+            s, plan, store, full_db if s.reuse_full and full_db.is_file() else None, unavailable, db, runs_dir, root
+        )
     render.write_outputs(data, out)
     S.pack_store(db)
     return data

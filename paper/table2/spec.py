@@ -24,11 +24,18 @@ PAPER: dict[str, dict[str, dict[str, tuple[float, float | None]]]] = {
     },
 }
 #: Table 2's column names for our methods.
-PAPER_NAMES = {"three-layer": "Our", "sac-flat": "SAC", "ga": "GA", "pso": "PSO", "auction": "Auction",
-               "two-stage": "Two-Stage"}
+PAPER_NAMES = {
+    "three-layer": "Our",
+    "sac-flat": "SAC",
+    "ga": "GA",
+    "pso": "PSO",
+    "auction": "Auction",
+    "two-stage": "Two-Stage",
+}
 #: The baselines the calibration fitted (instances/README.md): env -> methods.
 CALIBRATED = {"A": ("ga", "pso", "auction"), "B": ("auction",)}
 METRICS = (("total", "total return"), ("return", "return"), ("dis", "dis cost"))
+
 
 @dataclass(frozen=True)
 class Settings:
@@ -46,8 +53,17 @@ class Settings:
     #: solver -> params overrides for GA / PSO ({}: the §5.3 defaults)
     meta_params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     round_limit: float = 1.0
-    dynamic_policies: tuple[str, ...] = ("auction", "rolling:greedy", "rolling:auction", "rolling:cbba", "nco",
-                                         "rolling:ortools", "rolling:pyvrp", "rolling:ga", "rolling:pso")
+    dynamic_policies: tuple[str, ...] = (
+        "auction",
+        "rolling:greedy",
+        "rolling:auction",
+        "rolling:cbba",
+        "nco",
+        "rolling:ortools",
+        "rolling:pyvrp",
+        "rolling:ga",
+        "rolling:pso",
+    )
     static_solvers: tuple[str, ...] = ("ga", "pso", "auction", "cbba", "greedy", "nco", "ortools", "pyvrp")
     exact: tuple[str, ...] = ("milp", "cpsat", "bnp")
     exact_limit: float = 60.0
@@ -63,11 +79,22 @@ class Settings:
 
 PAPER_SETTINGS = Settings("paper")
 TINY_SETTINGS = Settings(
-    "tiny", instances=2, static_limit=0.3, quick_limit=2.0, meta_limit=5.0, meta_seeds=(0,),
-    meta_params={"ga": {"generations": 20}, "pso": {"iterations": 20}}, round_limit=0.1,
+    "tiny",
+    instances=2,
+    static_limit=0.3,
+    quick_limit=2.0,
+    meta_limit=5.0,
+    meta_seeds=(0,),
+    meta_params={"ga": {"generations": 20}, "pso": {"iterations": 20}},
+    round_limit=0.1,
     dynamic_policies=("auction", "rolling:greedy"),
-    static_solvers=("ga", "pso", "auction", "cbba", "greedy", "ortools", "pyvrp"), exact=("milp",),
-    exact_limit=2.0, colgen_limit=2.0, colgen_budget=10.0, reuse_full=False)
+    static_solvers=("ga", "pso", "auction", "cbba", "greedy", "ortools", "pyvrp"),
+    exact=("milp",),
+    exact_limit=2.0,
+    colgen_limit=2.0,
+    colgen_budget=10.0,
+    reuse_full=False,
+)
 
 
 def settings_for(budget: Any) -> Settings:
@@ -79,11 +106,13 @@ def settings_for(budget: Any) -> Settings:
     name = budget if isinstance(budget, str) else getattr(budget, "name", None)
     if not isinstance(name, str) or not name:
         from mrta_opt.errors import InputError
+
         raise InputError("budget", f"expected a budget name, got {budget!r}")
     if name != "tiny":
         return Settings(name)
-    sizes = {k: tuple(v) for k, v in dict(getattr(budget, "sizes", None) or {}).items()
-             if k in {spec.name for spec in SETS}}
+    sizes = {
+        k: tuple(v) for k, v in dict(getattr(budget, "sizes", None) or {}).items() if k in {spec.name for spec in SETS}
+    }
     return dataclasses.replace(TINY_SETTINGS, sizes=sizes)
 
 
@@ -98,18 +127,38 @@ class SetSpec:
 
 
 SETS = (
-    SetSpec("paper-table2", "static", "A", True, False,
-            "paper-table2 (Env A, calibrated to Table 2: n 20, m 12, K 3, all robots at t = 0)"),
-    SetSpec("paper-table2-dynamic", "dynamic", "B", True, False,
-            "paper-table2-dynamic (Env B, calibrated: n 100, 15 robots arriving 2–3 per 30, at most 6 active)"),
+    SetSpec(
+        "paper-table2",
+        "static",
+        "A",
+        True,
+        False,
+        "paper-table2 (Env A, calibrated to Table 2: n 20, m 12, K 3, all robots at t = 0)",
+    ),
+    SetSpec(
+        "paper-table2-dynamic",
+        "dynamic",
+        "B",
+        True,
+        False,
+        "paper-table2-dynamic (Env B, calibrated: n 100, 15 robots arriving 2–3 per 30, at most 6 active)",
+    ),
     SetSpec("paper-static", "static", "A", False, True, "paper-static (Env A shape: n 40, m 8, K 3)"),
-    SetSpec("paper-dynamic", "dynamic", "B", False, True,
-            "paper-dynamic (Env B shape: n 50, 15 robots arriving 2–3 per 30, at most 6 active)"),
+    SetSpec(
+        "paper-dynamic",
+        "dynamic",
+        "B",
+        False,
+        True,
+        "paper-dynamic (Env B shape: n 50, 15 robots arriving 2–3 per 30, at most 6 active)",
+    ),
 )
 LEARNED_ARMS = {"A": ("three-layer", "sac-flat", "two-stage"), "B": ("three-layer", "two-stage")}
 #: The nco rows: the committed policy (not trained for Table 2).
-NCO_NOTE = ("committed checkpoint learned/checkpoints/nco.pt, trained on paper-static, uniform, clustered, "
-            "limited-robots (n 20–100)")
+NCO_NOTE = (
+    "committed checkpoint learned/checkpoints/nco.pt, trained on paper-static, uniform, clustered, "
+    "limited-robots (n 20–100)"
+)
 #: Extra params per learned arm (beside ``checkpoint``): the faithful decode is the default.
 LEARNED_PARAMS: dict[str, dict[str, Any]] = {}
 

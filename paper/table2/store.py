@@ -16,6 +16,7 @@ def drop_stale(store, methods: Iterable[Method], kind: str, root: Path) -> int:
     written (a retrained checkpoint at the same path is a new policy: rerun it); a relative
     checkpoint is relative to ``root``."""
     from datetime import datetime, UTC
+
     n = 0
     for m in methods:
         p = Path(m.params["checkpoint"])
@@ -23,8 +24,10 @@ def drop_stale(store, methods: Iterable[Method], kind: str, root: Path) -> int:
         if not p.is_file():
             continue
         written = datetime.fromtimestamp(p.stat().st_mtime, UTC).isoformat(timespec="microseconds")
-        cur = store.conn.execute("DELETE FROM runs WHERE kind = ? AND solver = ? AND params = ? AND created_at < ?",
-                                 (kind, m.solver, canon(m.params), written))
+        cur = store.conn.execute(
+            "DELETE FROM runs WHERE kind = ? AND solver = ? AND params = ? AND created_at < ?",
+            (kind, m.solver, canon(m.params), written),
+        )
         n += cur.rowcount
     return n
 
@@ -53,6 +56,7 @@ def copy_bounds(full_db: Path, store, shas: set[str]) -> None:
     references do not recompute them."""
     from mrta_opt.bench.gaps import COLGEN_KEY, COLGEN_TIMED_KEY
     from mrta_opt.bench.store import Store
+
     with Store(full_db, readonly=True) as full:
         for sha in shas:
             for key in (sha, sha + COLGEN_KEY, sha + COLGEN_TIMED_KEY):

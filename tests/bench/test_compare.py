@@ -20,8 +20,13 @@ class WorseGreedy(EmptySolver):
 def _store(path, make_instance, solvers):
     refs = [InstanceRef.from_instance(make_instance(n, 2, seed=s), set_name="t") for n, s in ((4, 0), (6, 1))]
     with Store(path) as st:
-        run_jobs(make_jobs(refs, solvers, [0], 1.0), st, InlineExecutor(), progress=False,
-                 code={"commit": "c" * 40, "dirty": False, "tree": "t", "version": "0"})
+        run_jobs(
+            make_jobs(refs, solvers, [0], 1.0),
+            st,
+            InlineExecutor(),
+            progress=False,
+            code={"commit": "c" * 40, "dirty": False, "tree": "t", "version": "0"},
+        )
 
 
 def test_compare_fails_past_the_gap_threshold(tmp_path, make_instance, capsys):

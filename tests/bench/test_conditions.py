@@ -12,8 +12,12 @@ from mrta_opt.bench.store import Store
 def _store(db, make_instance):
     refs = [InstanceRef.from_instance(make_instance(5, 2, seed=s), set_name="t") for s in (0, 1)]
     with Store(db) as st:
-        run_jobs(make_jobs(refs, [GreedyTestSolver(), "milp"], [0, 1], 1.5, {"milp": {"threads": 1}}), st,
-                 InlineExecutor(), progress=False)
+        run_jobs(
+            make_jobs(refs, [GreedyTestSolver(), "milp"], [0, 1], 1.5, {"milp": {"threads": 1}}),
+            st,
+            InlineExecutor(),
+            progress=False,
+        )
         return st.runs(), st.sweeps()
 
 
@@ -66,8 +70,15 @@ def test_an_old_store_says_not_recorded_instead_of_guessing(tmp_path, make_insta
         runs, sweeps = st.runs(), st.sweeps()
     assert sweeps == []
     block = _block(runs, sweeps)
-    for key in ("CPU model", "cores (logical / physical / usable)", "executor, workers", "Python", "torch",
-                "solver threads", "thread environment"):
+    for key in (
+        "CPU model",
+        "cores (logical / physical / usable)",
+        "executor, workers",
+        "Python",
+        "torch",
+        "solver threads",
+        "thread environment",
+    ):
         assert block[key] == conditions.NOT_RECORDED, key
     assert block["numpy"] == runs[0]["versions"]["numpy"]  # what every row recorded still shows
     assert block["runs with recorded conditions"].startswith(f"0 of {len(runs)}")

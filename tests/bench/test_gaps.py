@@ -26,15 +26,30 @@ class DB:
             self.st.add_instance(ref)
             self.refs.append(ref)
 
-    def add(self, i, solver, objective, *, seed=0, optimal=False, feasible=True, status="ok",
-            trace=None, runtime=1.0):
+    def add(self, i, solver, objective, *, seed=0, optimal=False, feasible=True, status="ok", trace=None, runtime=1.0):
         ref = self.refs[i]
-        self.st.insert_run({
-            "kind": "static", "instance_sha256": ref.sha256, "instance_name": ref.name,
-            "instance_set": "t", "n": ref.n, "m": ref.m, "k": ref.k, "solver": solver, "params": "{}",
-            "seed": seed, "time_limit": 1.0, "status": status, "objective": objective,
-            "feasible": feasible if status == "ok" else None, "optimal": optimal, "runtime": runtime,
-            "trace": trace if trace is not None else [[runtime, objective]], "routes": {}})
+        self.st.insert_run(
+            {
+                "kind": "static",
+                "instance_sha256": ref.sha256,
+                "instance_name": ref.name,
+                "instance_set": "t",
+                "n": ref.n,
+                "m": ref.m,
+                "k": ref.k,
+                "solver": solver,
+                "params": "{}",
+                "seed": seed,
+                "time_limit": 1.0,
+                "status": status,
+                "objective": objective,
+                "feasible": feasible if status == "ok" else None,
+                "optimal": optimal,
+                "runtime": runtime,
+                "trace": trace if trace is not None else [[runtime, objective]],
+                "routes": {},
+            }
+        )
 
 
 def test_gap_formula():
@@ -96,8 +111,7 @@ def test_disagreement_and_beating_an_optimum_fail(tmp_path, make_instance):
 def test_best_known_file_and_bound_fallback(tmp_path, make_instance, monkeypatch):
     folder = tmp_path / "set"
     db = DB(tmp_path / "r.sqlite", make_instance, folder=folder)
-    (folder / "best_known.json").write_text(json.dumps(
-        {db.refs[0].name: {"objective": 12.0, "source": "published"}}))
+    (folder / "best_known.json").write_text(json.dumps({db.refs[0].name: {"objective": 12.0, "source": "published"}}))
     db.add(0, "greedy", 9.0)
     db.add(1, "greedy", 9.0, feasible=False)
     calls = []
@@ -144,7 +158,9 @@ def test_solver_bounds_cap_every_plan(tmp_path, make_instance):
     assert not integrity_failures(db.st)
     db.add(0, "ga", 9.7)  # above cpsat's proven bound: impossible
     fails = integrity_failures(db.st)
-    assert len(fails) == 1 and "the bound 9.5 proved by cpsat seed 0 is below 1 feasible plan(s), best ga 9.7" in fails[0]
+    assert (
+        len(fails) == 1 and "the bound 9.5 proved by cpsat seed 0 is below 1 feasible plan(s), best ga 9.7" in fails[0]
+    )
 
 
 def test_colgen_bound_is_the_reference_without_a_proof(tmp_path, make_instance):
@@ -196,8 +212,9 @@ def test_published_optimum_outranks_bounds_and_a_matched_bound_proves(tmp_path, 
     folder = tmp_path / "set"
     db = DB(tmp_path / "r.sqlite", make_instance, folder=folder)
     opt = [solve("brute-force", db.st.instance(r.sha256), time_limit=60)[0].objective for r in db.refs]
-    (folder / "best_known.json").write_text(json.dumps(
-        {db.refs[0].name: {"objective": opt[0], "source": "CVRPLIB published optimum"}}))
+    (folder / "best_known.json").write_text(
+        json.dumps({db.refs[0].name: {"objective": opt[0], "source": "CVRPLIB published optimum"}})
+    )
     db.add(0, "greedy", opt[0] - 1.0)
     db.add(1, "brute-force-copy", opt[1])  # the optimum found, but no run proved it
     refs = references(db.st)
@@ -217,18 +234,37 @@ def test_time_aware_bound_is_the_reference_of_an_episodes_only_instance(tmp_path
     from tests.conftest import random_instance
 
     # seed 2: the horizon and the one-at-a-time limit bind (the time-aware bound is lower)
-    inst = staggered_arrivals(random_instance(10, 4, seed=2), interval=12.0, batch=(1, 2), seed=2,
-                              max_active_robots=2, horizon=30.0)
+    inst = staggered_arrivals(
+        random_instance(10, 4, seed=2), interval=12.0, batch=(1, 2), seed=2, max_active_robots=2, horizon=30.0
+    )
     st = Store(tmp_path / "r.sqlite")
     ref = InstanceRef.from_instance(inst, set_name="t", path="")
     st.add_instance(ref)
     ret = simulate(inst, AuctionPolicy()).return_
 
     def add(kind, solver, objective):
-        st.insert_run({"kind": kind, "instance_sha256": ref.sha256, "instance_name": ref.name,
-                       "instance_set": "t", "n": ref.n, "m": ref.m, "k": ref.k, "solver": solver, "params": "{}",
-                       "seed": 0, "time_limit": 1.0, "status": "ok", "objective": objective, "feasible": True,
-                       "optimal": False, "runtime": 1.0, "trace": [[1.0, objective]], "routes": {}})
+        st.insert_run(
+            {
+                "kind": kind,
+                "instance_sha256": ref.sha256,
+                "instance_name": ref.name,
+                "instance_set": "t",
+                "n": ref.n,
+                "m": ref.m,
+                "k": ref.k,
+                "solver": solver,
+                "params": "{}",
+                "seed": 0,
+                "time_limit": 1.0,
+                "status": "ok",
+                "objective": objective,
+                "feasible": True,
+                "optimal": False,
+                "runtime": 1.0,
+                "trace": [[1.0, objective]],
+                "routes": {},
+            }
+        )
 
     add("dynamic", "auction", ret)
     r = references(st)[ref.sha256]

@@ -15,14 +15,27 @@ def _rows(*variants):
 
 
 def test_variant_labels_name_only_what_differs():
-    rows = _rows(("ga", {}, 1.0), ("ga", {}, 5.0), ("greedy", {}, 1.0),
-                 ("three-layer", {"mode": "sample", "n_samples": 16}, 10.0),
-                 ("three-layer", {"sequencer": "insertion"}, 10.0), ("three-layer", {}, 10.0),
-                 ("pso", {"pop_size": 50}, 5.0), ("pso", {}, 1.0))
+    rows = _rows(
+        ("ga", {}, 1.0),
+        ("ga", {}, 5.0),
+        ("greedy", {}, 1.0),
+        ("three-layer", {"mode": "sample", "n_samples": 16}, 10.0),
+        ("three-layer", {"sequencer": "insertion"}, 10.0),
+        ("three-layer", {}, 10.0),
+        ("pso", {"pop_size": 50}, 5.0),
+        ("pso", {}, 1.0),
+    )
     labelled = variant_labels(rows)
     assert [r["label"] for r in labelled] == [
-        "ga (1 s)", "ga (5 s)", "greedy", "three-layer (16 samples)", "three-layer (insertion sequencer)",
-        "three-layer", "pso (pop size 50, 5 s)", "pso (1 s)"]
+        "ga (1 s)",
+        "ga (5 s)",
+        "greedy",
+        "three-layer (16 samples)",
+        "three-layer (insertion sequencer)",
+        "three-layer",
+        "pso (pop size 50, 5 s)",
+        "pso (1 s)",
+    ]
     assert [r.solver for r in labelled] == [r["solver"] for r in rows]  # the registered name stays
     assert not any("{" in r.label for r in labelled)
 

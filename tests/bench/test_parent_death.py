@@ -18,9 +18,23 @@ pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="re
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_workers_exit_when_the_bench_parent_is_killed(tmp_path, make_instance, sig):
     make_instance(7, 2, seed=2).dump(tmp_path / "i" / "hang.json")  # test-hang sleeps 600 s on n = 7
-    cmd = [sys.executable, "-m", "mrta_opt", "bench", "--instances", str(tmp_path / "i"), "--solvers",
-           "bench_helpers:HangingSolver", "--time-limit", "100", "--db", str(tmp_path / "r.sqlite"),
-           "--workers", "1", "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "mrta_opt",
+        "bench",
+        "--instances",
+        str(tmp_path / "i"),
+        "--solvers",
+        "bench_helpers:HangingSolver",
+        "--time-limit",
+        "100",
+        "--db",
+        str(tmp_path / "r.sqlite"),
+        "--workers",
+        "1",
+        "--quiet",
+    ]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     workers: list[int] = []

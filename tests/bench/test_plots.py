@@ -14,8 +14,12 @@ def test_facets_keep_at_most_max_series_per_axes():
     assert plots.facets(order[:10]) == [("", order[:10])]
     tl = {s: (1.0 if i % 2 else 5.0) for i, s in enumerate(order)}
     by_tl = plots.facets(order, tl)
-    assert [t for t, _ in by_tl] == ["time limit 1 s, part 1 of 2", "time limit 1 s, part 2 of 2",
-                                     "time limit 5 s, part 1 of 2", "time limit 5 s, part 2 of 2"]
+    assert [t for t, _ in by_tl] == [
+        "time limit 1 s, part 1 of 2",
+        "time limit 1 s, part 2 of 2",
+        "time limit 5 s, part 1 of 2",
+        "time limit 5 s, part 2 of 2",
+    ]
     assert [t for t, _ in plots.facets(order[:14], tl)] == ["time limit 1 s", "time limit 5 s"]
     assert all(len(g) <= plots.MAX_SERIES for _, g in by_tl)
     assert all(tl[s] == 1.0 for s in by_tl[0][1])
@@ -29,8 +33,11 @@ def test_styles_colour_by_solver_and_mark_its_variants():
 
 
 def _latency(n_solvers):
-    return [{"solver": f"s{i}", "n": n, "p50": 0.01 * (i + 1) * n, "p95": 0.02 * (i + 1) * n}
-            for i in range(n_solvers) for n in (5, 10, 20)]
+    return [
+        {"solver": f"s{i}", "n": n, "p50": 0.01 * (i + 1) * n, "p95": 0.02 * (i + 1) * n}
+        for i in range(n_solvers)
+        for n in (5, 10, 20)
+    ]
 
 
 def test_latency_figure_facets_legends_outside_and_integer_ticks():
@@ -75,8 +82,10 @@ def test_pareto_front_counts_the_tail():
 
 
 def test_quality_latency_figure_draws_the_front_and_labels_points():
-    points = [{"solver": s, "median_time": t, "median_gap": g, "runs": 3}
-              for s, t, g in (("fast", 0.001, 0.3), ("slow", 10.0, 0.0), ("bad", 5.0, 0.5), ("ga (1 s)", 1.0, 0.1))]
+    points = [
+        {"solver": s, "median_time": t, "median_gap": g, "runs": 3}
+        for s, t, g in (("fast", 0.001, 0.3), ("slow", 10.0, 0.0), ("bad", 5.0, 0.5), ("ga (1 s)", 1.0, 0.1))
+    ]
     base = {"fast": "fast", "slow": "slow", "bad": "bad", "ga (1 s)": "ga"}
     front = pareto_front([(p["median_time"], p["median_gap"]) for p in points])
     assert [points[i]["solver"] for i in front] == ["fast", "ga (1 s)", "slow"]

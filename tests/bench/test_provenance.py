@@ -69,8 +69,9 @@ def test_rows_record_the_code_version(tmp_path, refs):
     with Store(tmp_path / "r.sqlite") as st:
         run_jobs(jobs, st, InlineExecutor(), progress=False, code=CODE_A)
         rows = st.runs()
-    assert [(r.code_commit, r.code_dirty, r.code_tree, r.code_version) for r in rows] == \
-        [("a" * 40, False, "tree-a", "0.1.0")] * 2
+    assert [(r.code_commit, r.code_dirty, r.code_tree, r.code_version) for r in rows] == [
+        ("a" * 40, False, "tree-a", "0.1.0")
+    ] * 2
     assert all(r.checkpoint_sha256 is None and r.provenance is None for r in rows)
 
 
@@ -120,16 +121,19 @@ def test_checkpoint_hash_recorded_and_a_changed_checkpoint_is_stale(tmp_path, re
         run_jobs(jobs, st, InlineExecutor(), progress=False, code=CODE_A)
         by = {r.solver: r for r in st.runs()}
         assert by["test-ckpt"].checkpoint_sha256 == hashlib.sha256(b"weights v1").hexdigest()
-        assert by["test-ckpt"].provenance == {"checkpoint": str(ckpt),
-                                              "checkpoint_sha256": hashlib.sha256(b"weights v1").hexdigest()}
+        assert by["test-ckpt"].provenance == {
+            "checkpoint": str(ckpt),
+            "checkpoint_sha256": hashlib.sha256(b"weights v1").hexdigest(),
+        }
         assert by["test-hook"].checkpoint_sha256 == "feed" * 16
         time.sleep(0.01)
         ckpt.write_bytes(b"weights v2, retrained")
         s = run_jobs(jobs, st, InlineExecutor(), progress=False, code=CODE_A)
         old = hashlib.sha256(b"weights v1").hexdigest()[:12]
         assert s.stale == [f"2 rows made by another checkpoint of test-ckpt (sha256 {old}): rerun"]
-        assert {r.checkpoint_sha256 for r in st.runs() if r.solver == "test-ckpt"} == \
-            {hashlib.sha256(b"weights v2, retrained").hexdigest()}
+        assert {r.checkpoint_sha256 for r in st.runs() if r.solver == "test-ckpt"} == {
+            hashlib.sha256(b"weights v2, retrained").hexdigest()
+        }
 
 
 def _schema1_store(path, ref):
@@ -141,11 +145,15 @@ def _schema1_store(path, ref):
     conn.executescript(ddl)
     assert "code_tree" not in {r[1] for r in conn.execute("PRAGMA table_info(runs)")}
     conn.execute("INSERT INTO meta VALUES ('schema_version', '1')")
-    conn.execute("INSERT INTO instances VALUES (?,?,?,?,?,?,?,?)",
-                 (ref.sha256, ref.name, "t", "", ref.n, ref.m, ref.k, ref.text))
-    conn.execute("INSERT INTO runs (kind, instance_sha256, instance_name, instance_set, n, m, k, solver, params, "
-                 "seed, time_limit, status, created_at) VALUES ('static', ?, ?, 't', ?, ?, ?, 'test-greedy', '{}', "
-                 "0, 1.0, 'refused', '2025-01-01T00:00:00+00:00')", (ref.sha256, ref.name, ref.n, ref.m, ref.k))
+    conn.execute(
+        "INSERT INTO instances VALUES (?,?,?,?,?,?,?,?)", (ref.sha256, ref.name, "t", "", ref.n, ref.m, ref.k, ref.text)
+    )
+    conn.execute(
+        "INSERT INTO runs (kind, instance_sha256, instance_name, instance_set, n, m, k, solver, params, "
+        "seed, time_limit, status, created_at) VALUES ('static', ?, ?, 't', ?, ?, ?, 'test-greedy', '{}', "
+        "0, 1.0, 'refused', '2025-01-01T00:00:00+00:00')",
+        (ref.sha256, ref.name, ref.n, ref.m, ref.k),
+    )
     conn.commit()
     conn.close()
 
@@ -165,15 +173,32 @@ def test_schema1_store_read_as_is_and_migrated_on_write(tmp_path, refs):
         assert s.unknown == 1 and s.ran == 1 and s.stale == []
         assert "1 row stored before code versions were recorded (provenance unknown): kept" in s.notes()
         assert sorted((r.seed, r.code_commit) for r in st.runs()) == [(0, None), (1, "a" * 40)]
-        assert st.conn.execute("SELECT value FROM meta WHERE key = 'migrated_from'").fetchone()[0].startswith(
-            "schema_version 1")
+        assert (
+            st.conn.execute("SELECT value FROM meta WHERE key = 'migrated_from'")
+            .fetchone()[0]
+            .startswith("schema_version 1")
+        )
 
 
 def test_bench_cli_says_which_rows_it_reruns(tmp_path, capsys, monkeypatch):
     """The stale-row demonstration: bench, the code changes (here: the recorded version), bench."""
     db = tmp_path / "r.sqlite"
-    args = ["bench", "--instances", str(TINY), "--solvers", "greedy", "--n-seeds", "2", "--time-limit", "0.2",
-            "--executor", "inline", "--quiet", "--db", str(db)]
+    args = [
+        "bench",
+        "--instances",
+        str(TINY),
+        "--solvers",
+        "greedy",
+        "--n-seeds",
+        "2",
+        "--time-limit",
+        "0.2",
+        "--executor",
+        "inline",
+        "--quiet",
+        "--db",
+        str(db),
+    ]
     monkeypatch.setattr("mrta_opt.bench.runner.code_version", lambda: CODE_A)
     assert main(args) == 0
     monkeypatch.setattr("mrta_opt.bench.runner.code_version", lambda: CODE_B)
@@ -195,8 +220,9 @@ def test_killed_runs_claims_are_cleared_and_its_jobs_run(tmp_path, refs):
     with Store(tmp_path / "r.sqlite") as st:
         now = time.time()
         st.conn.execute("INSERT INTO claims VALUES (?,?,?,?,?,?,?,?)", (*jobs[0].key, "gone-host:4242", now - 3600))
-        st.conn.execute("INSERT INTO claims VALUES (?,?,?,?,?,?,?,?)", (*other.key, f"{st.owner.split(':')[0]}:999999",
-                                                                         now))  # this host, dead pid
+        st.conn.execute(
+            "INSERT INTO claims VALUES (?,?,?,?,?,?,?,?)", (*other.key, f"{st.owner.split(':')[0]}:999999", now)
+        )  # this host, dead pid
         st.conn.execute("INSERT INTO claims VALUES (?,?,?,?,?,?,?,?)", (*jobs[1].key, "busy-host:1", now))
         s = run_jobs(jobs, st, InlineExecutor(), progress=False, code=CODE_A)
         assert sorted(s.reclaimed) == sorted(["gone-host:4242", f"{st.owner.split(':')[0]}:999999"])
@@ -208,8 +234,21 @@ def test_killed_runs_claims_are_cleared_and_its_jobs_run(tmp_path, refs):
 def test_seed_past_the_store_integer_is_refused(tmp_path, capsys):
     db = tmp_path / "r.sqlite"
     for spec in ("9223372036854775808", "0-9223372036854775808", "3,99999999999999999999"):
-        bad(capsys, "bench", "--instances", TINY, "--solvers", "greedy", "--seeds", spec, "--executor", "inline",
-            "--db", db, words=("--seeds", "2**63-1"))
+        bad(
+            capsys,
+            "bench",
+            "--instances",
+            TINY,
+            "--solvers",
+            "greedy",
+            "--seeds",
+            spec,
+            "--executor",
+            "inline",
+            "--db",
+            db,
+            words=("--seeds", "2**63-1"),
+        )
     assert not db.exists()
 
 
@@ -218,16 +257,44 @@ def test_non_instance_json_in_a_folder_is_refused_by_name(tmp_path, capsys):
     d.mkdir()
     shutil.copy(TINY, d / "a.json")
     (d / "notes.json").write_text(json.dumps({"hello": 1}))
-    bad(capsys, "bench", "--instances", d, "--solvers", "greedy", "--executor", "inline",
-        "--db", tmp_path / "r.sqlite", words=("notes.json", "format"))
+    bad(
+        capsys,
+        "bench",
+        "--instances",
+        d,
+        "--solvers",
+        "greedy",
+        "--executor",
+        "inline",
+        "--db",
+        tmp_path / "r.sqlite",
+        words=("notes.json", "format"),
+    )
 
 
 def test_refusal_reasons_are_listed_after_the_run(tmp_path, capsys, make_instance):
     d = tmp_path / "set"
     make_instance(7, 2, seed=1).dump(d / "big.json")
     make_instance(4, 2, seed=2).dump(d / "small.json")
-    assert main(["bench", "--instances", str(d), "--solvers", "bench_helpers:RefusingSolver", "--executor", "inline",
-                 "--quiet", "--time-limit", "0.2", "--db", str(tmp_path / "r.sqlite")]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--instances",
+                str(d),
+                "--solvers",
+                "bench_helpers:RefusingSolver",
+                "--executor",
+                "inline",
+                "--quiet",
+                "--time-limit",
+                "0.2",
+                "--db",
+                str(tmp_path / "r.sqlite"),
+            ]
+        )
+        == 0
+    )
     err = capsys.readouterr().err
     assert "1 job refused by the solver" in err
     assert f"  refused: {RefusingSolver.name} on rand-n7-m2-k3-s1 (1 run): n=7 > 5" in err
@@ -237,12 +304,18 @@ def test_refusals_differing_only_in_numbers_are_one_line():
     from mrta_opt.bench.failures import refusal_lines
 
     def row(solver, name, n):
-        return {"status": "refused", "solver": solver, "instance_name": name,
-                "error": f"solver: {solver} does not support {name}: limited to n <= 8 tasks (this instance has n = {n})"}
+        return {
+            "status": "refused",
+            "solver": solver,
+            "instance_name": name,
+            "error": f"solver: {solver} does not support {name}: limited to n <= 8 tasks (this instance has n = {n})",
+        }
 
     lines = refusal_lines([row("bf", "a", 15), row("bf", "b", 20), row("bf", "c", 15), row("milp", "a", 15)])
-    assert lines == ["refused: bf on a, b, c (3 runs): e.g. limited to n <= 8 tasks (this instance has n = 15)",
-                     "refused: milp on a (1 run): limited to n <= 8 tasks (this instance has n = 15)"]
+    assert lines == [
+        "refused: bf on a, b, c (3 runs): e.g. limited to n <= 8 tasks (this instance has n = 15)",
+        "refused: milp on a (1 run): limited to n <= 8 tasks (this instance has n = 15)",
+    ]
 
 
 def test_a_claim_whose_pid_now_belongs_to_a_later_process_is_stale():

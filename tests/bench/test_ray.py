@@ -19,16 +19,17 @@ ray = pytest.importorskip("ray")
 def local_ray():
     # Ray workers do not inherit this process's sys.path: point them at the test solvers.
     path = os.pathsep.join(p for p in (str(Path(__file__).parent), os.environ.get("PYTHONPATH")) if p)
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
-             runtime_env={"env_vars": {"PYTHONPATH": path}})
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": {"PYTHONPATH": path}})
     yield
     ray.shutdown()
 
 
 def _results(db):
     with Store(db) as st:
-        return {(r["instance_sha256"], r["solver"], r["seed"]): (r["status"], r["objective"], r["routes"])
-                for r in st.runs()}
+        return {
+            (r["instance_sha256"], r["solver"], r["seed"]): (r["status"], r["objective"], r["routes"])
+            for r in st.runs()
+        }
 
 
 def test_ray_matches_local_pool(tmp_path, make_instance, local_ray):

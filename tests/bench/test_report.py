@@ -14,8 +14,7 @@ from mrta_opt.cli import main
 
 
 def _bench(db, make_instance, solvers):
-    refs = [InstanceRef.from_instance(make_instance(n, 2, seed=s), set_name="t")
-            for n, s in ((4, 0), (6, 1), (8, 2))]
+    refs = [InstanceRef.from_instance(make_instance(n, 2, seed=s), set_name="t") for n, s in ((4, 0), (6, 1), (8, 2))]
     with Store(db) as st:
         run_jobs(make_jobs(refs, solvers, [0], 1.0), st, InlineExecutor(), progress=False)
 
@@ -28,10 +27,21 @@ def test_report_files_ranking_and_self_contained_html(tmp_path, make_instance, c
     assert "index.html" in capsys.readouterr().out
     names = sorted(p.name for p in out.iterdir())
     figs = ["t-anytime", "t-gap", "t-latency", "t-quality-latency", "t-routes"]
-    tabs = ["conditions", "packages", "references", "t-gap-by-size", "t-headline", "t-latency", "t-quality-latency",
-            "t-ranking"]
-    assert names == sorted(["index.html", "report.md"] + [f + e for f in figs for e in (".png", ".pdf")]
-                           + [t + e for t in tabs for e in (".csv", ".tex")])
+    tabs = [
+        "conditions",
+        "packages",
+        "references",
+        "t-gap-by-size",
+        "t-headline",
+        "t-latency",
+        "t-quality-latency",
+        "t-ranking",
+    ]
+    assert names == sorted(
+        ["index.html", "report.md"]
+        + [f + e for f in figs for e in (".png", ".pdf")]
+        + [t + e for t in tabs for e in (".csv", ".tex")]
+    )
     for png in out.glob("*.png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     for pdf in out.glob("*.pdf"):
@@ -69,6 +79,7 @@ def test_report_files_ranking_and_self_contained_html(tmp_path, make_instance, c
     assert not re.search(r"""src=["'](?!data:)""", page)  # nothing loaded from outside the file
     # rewriting replaces the folder whole (stale files go) and leaves no temp folders behind
     from mrta_opt.bench.report import write_dir
+
     write_dir(out, {"report.md": b"new"})
     assert sorted(p.name for p in out.iterdir()) == ["report.md"]
     assert (out / "report.md").read_bytes() == b"new"
@@ -79,6 +90,7 @@ def test_report_puts_integrity_failures_on_top(tmp_path, make_instance):
     db = tmp_path / "r.sqlite"
     _bench(db, make_instance, [GreedyTestSolver(), CheatingSolver()])
     from mrta_opt.bench.report import write_report
+
     out = write_report(db, tmp_path / "rep", bounds=False)
     md = (out / "report.md").read_text()
     head, _, rest = md.partition("\n## Set t")
@@ -105,8 +117,7 @@ def _two_set_store(tmp_path, make_instance):
     db = tmp_path / "r.sqlite"
     with Store(db) as st:
         run_jobs(make_jobs(a, [FakeExact(), EmptySolver()], [0, 1], 1.0), st, InlineExecutor(), progress=False)
-        run_jobs(make_jobs(b[:2], [GreedyTestSolver(), EmptySolver()], [0], 1.0), st, InlineExecutor(),
-                 progress=False)
+        run_jobs(make_jobs(b[:2], [GreedyTestSolver(), EmptySolver()], [0], 1.0), st, InlineExecutor(), progress=False)
         run_jobs(make_jobs(b[2:], [GreedyTestSolver()], [0], 2.0), st, InlineExecutor(), progress=False)
         greedy = {r["instance_name"]: r for r in st.runs() if r["solver"] == "test-greedy"}
     # the "published optimum" is greedy's own plan: its distance gap is 0
@@ -114,8 +125,11 @@ def _two_set_store(tmp_path, make_instance):
     for ref in b[:2]:
         r = greedy[ref.name]
         assert r["distance_cost"] > 0 and r["reward"] > 0  # a plan that serves tasks
-        best[ref.name] = {"objective": r["reward"] - r["distance_cost"], "distance": r["distance_cost"],
-                          "source": "test"}
+        best[ref.name] = {
+            "objective": r["reward"] - r["distance_cost"],
+            "distance": r["distance_cost"],
+            "source": "test",
+        }
     (folder / "best_known.json").write_text(json.dumps(best))
     return db
 
@@ -169,9 +183,11 @@ def test_ranks_spreads_figures_and_table_files_are_per_set(tmp_path, make_instan
     assert cond["seeds per job, a"] == "2 (test-empty, test-fake-exact)"
     assert cond["time limit per solve or round (s), b"] == "1 (test-empty, test-greedy); 2 (test-greedy)"
     page = (out / "index.html").read_text()
-    assert '<nav>' in page and 'href="set-b-2.html"' in page and 'id="set-b-2"' not in page
-    assert 'id="set-b-2"' in (out / "set-b-2.html").read_text() and 'href="index.html"' in (
-        out / "set-b-2.html").read_text()
+    assert "<nav>" in page and 'href="set-b-2.html"' in page and 'id="set-b-2"' not in page
+    assert (
+        'id="set-b-2"' in (out / "set-b-2.html").read_text()
+        and 'href="index.html"' in (out / "set-b-2.html").read_text()
+    )
     assert "Conditions" in page and "CPU model" in page
     _every_table_is_written_as_csv_and_latex(db, out)
 
@@ -192,7 +208,8 @@ def _every_table_is_written_as_csv_and_latex(db, out):
     tables += [conditions_table(data), packages_table(data)]
     files = {p.name: p.read_bytes() for p in out.iterdir()}
     assert sorted(n for n in files if n.endswith((".csv", ".tex"))) == sorted(
-        f"{t.key}.{e}" for t in tables for e in ("csv", "tex"))
+        f"{t.key}.{e}" for t in tables for e in ("csv", "tex")
+    )
     md = files["report.md"].decode()
     assert len(tables) >= 15
     for t in tables:
@@ -221,8 +238,9 @@ def _every_table_is_written_as_csv_and_latex(db, out):
 def test_demo_runs_from_any_directory(tmp_path, monkeypatch, capsys):
     # no instances/ here: the demo falls back to the repository's instances/tiny
     monkeypatch.chdir(tmp_path)
-    assert main(["demo", "--solvers", "brute-force,greedy,no-such-solver", "--time-limit", "0.5",
-                 "--workers", "1"]) == 0
+    assert (
+        main(["demo", "--solvers", "brute-force,greedy,no-such-solver", "--time-limit", "0.5", "--workers", "1"]) == 0
+    )
     out = capsys.readouterr().out
     assert "skipping unavailable solvers: no-such-solver" in out
     assert "median gap" in out and "brute-force" in out and "greedy" in out

@@ -21,8 +21,7 @@ if _WHY is not None:
 @pytest.fixture(scope="module")
 def demo_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo")
-    assert main(["demo", "-o", str(out), "--solvers", "greedy,auction", "--time-limit", "0.2",
-                 "--workers", "1"]) == 0
+    assert main(["demo", "-o", str(out), "--solvers", "greedy,auction", "--time-limit", "0.2", "--workers", "1"]) == 0
     return out / "report"
 
 
@@ -54,8 +53,7 @@ def test_demo_report_shows_ranking_and_figures_and_stays_local(demo_report, caps
 def test_the_request_collector_sees_an_outside_request(tmp_path):
     """The locality check can fail: a page that references a remote image is caught (the
     request is recorded even though this sandbox cannot reach it)."""
-    (tmp_path / "index.html").write_text("<html><body><h1>x</h1><img src='http://example.invalid/a.png'>"
-                                         "</body></html>")
+    (tmp_path / "index.html").write_text("<html><body><h1>x</h1><img src='http://example.invalid/a.png'></body></html>")
     with browser.open_report(tmp_path) as (page, requests, base):
         outside = [u for u in requests if not browser.local(u, base)]
         assert outside == ["http://example.invalid/a.png"]
@@ -69,8 +67,12 @@ def test_screenshot_script_writes_the_first_screen(demo_report, tmp_path):
     from tests.conftest import ROOT
 
     out = tmp_path / "shot.png"
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "screenshot_report.py"), str(demo_report),
-                           "-o", str(out)], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "screenshot_report.py"), str(demo_report), "-o", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     data = out.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n"

@@ -17,8 +17,21 @@ TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.json"
 
 
 def _bench(db, *extra):
-    return ["bench", "--instances", str(TINY), "--solvers", "greedy", "--time-limit", "0.2",
-            "--executor", "inline", "--quiet", "--db", str(db), *extra]
+    return [
+        "bench",
+        "--instances",
+        str(TINY),
+        "--solvers",
+        "greedy",
+        "--time-limit",
+        "0.2",
+        "--executor",
+        "inline",
+        "--quiet",
+        "--db",
+        str(db),
+        *extra,
+    ]
 
 
 @pytest.fixture
@@ -39,8 +52,16 @@ def test_report_refuses_an_out_folder_holding_its_db(tmp_path, store, capsys):
     other = tmp_path / "fresh"
     other.mkdir()
     (other / "r.sqlite").write_bytes(store.read_bytes())
-    bad(capsys, "report", "--db", other / "sub" / ".." / "r.sqlite", "--out", other, "--no-bounds",
-        words=("results store",))
+    bad(
+        capsys,
+        "report",
+        "--db",
+        other / "sub" / ".." / "r.sqlite",
+        "--out",
+        other,
+        "--no-bounds",
+        words=("results store",),
+    )
     assert (other / "r.sqlite").is_file()
 
 

@@ -20,23 +20,53 @@ from mrta_opt.bench.sections import SetData, quality_points
 from mrta_opt.bench.store import Store
 
 
-def _run(solver, sha, gap, runtime, *, n=5, routes=None, objective=1.0, seed=0, time_limit=1.0, trace=None,
-         ref_value=None):
-    return RunRecord(solver=solver, label=solver, instance_sha256=sha, instance_name=sha, n=n, seed=seed,
-                     time_limit=time_limit, status="ok", feasible=True, gap=gap, runtime=runtime,
-                     routes=routes or {"A0": []}, objective=objective, trace=trace or [], ref_value=ref_value)
+def _run(
+    solver, sha, gap, runtime, *, n=5, routes=None, objective=1.0, seed=0, time_limit=1.0, trace=None, ref_value=None
+):
+    return RunRecord(
+        solver=solver,
+        label=solver,
+        instance_sha256=sha,
+        instance_name=sha,
+        n=n,
+        seed=seed,
+        time_limit=time_limit,
+        status="ok",
+        feasible=True,
+        gap=gap,
+        runtime=runtime,
+        routes=routes or {"A0": []},
+        objective=objective,
+        trace=trace or [],
+        ref_value=ref_value,
+    )
 
 
 def _set(rows):
-    return SetData(name="t", slug="t", rows=rows, episodes=[], order=solver_order(rows), gaps=[], latency=[],
-                   distance_gaps=[], time_limit_of={r.label: r.time_limit for r in rows},
-                   base_of={r.label: r.solver for r in rows})
+    return SetData(
+        name="t",
+        slug="t",
+        rows=rows,
+        episodes=[],
+        order=solver_order(rows),
+        gaps=[],
+        latency=[],
+        distance_gaps=[],
+        time_limit_of={r.label: r.time_limit for r in rows},
+        base_of={r.label: r.solver for r in rows},
+    )
 
 
 def test_ties_share_a_rank_and_the_faster_comes_first():
     # before: ties broke by name, so "ga" ranked above "greedy" at the same 0 % and 800x the time
-    rows = [_run("ga", "x", 0.0, 8.0), _run("greedy", "x", 0.0, 0.01), _run("ga", "y", 0.0, 8.0),
-            _run("greedy", "y", 0.0, 0.01), _run("auction", "x", 0.1, 0.001), _run("auction", "y", 0.2, 0.001)]
+    rows = [
+        _run("ga", "x", 0.0, 8.0),
+        _run("greedy", "x", 0.0, 0.01),
+        _run("ga", "y", 0.0, 8.0),
+        _run("greedy", "y", 0.0, 0.01),
+        _run("auction", "x", 0.1, 0.001),
+        _run("auction", "y", 0.2, 0.001),
+    ]
     assert solver_order(rows) == ["greedy", "ga", "auction"]
     assert solver_ranks(rows) == {"greedy": 1, "ga": 1, "auction": 3}
 
@@ -58,8 +88,11 @@ def test_pareto_points_carry_the_tail_and_time_to_one_percent():
     ax = fig.axes[0]
     hollow = [ln for ln in ax.lines if ln.get_markerfacecolor() == "white" and len(ln.get_xdata()) == 1]
     assert [float(ln.get_xdata()[0]) for ln in hollow] == [0.2]
-    tails = [ln for ln in ax.lines if len(ln.get_ydata()) == 2
-             and [round(float(y), 9) for y in ln.get_ydata()] == [15.0, 28.5]]
+    tails = [
+        ln
+        for ln in ax.lines
+        if len(ln.get_ydata()) == 2 and [round(float(y), 9) for y in ln.get_ydata()] == [15.0, 28.5]
+    ]
     assert len(tails) == 1  # the whisker from the median to the p95 gap
     plots.plt.close(fig)
 
@@ -80,9 +113,11 @@ def test_zero_gap_bars_are_drawn():
 def test_route_maps_go_where_plans_differ_and_share_a_map_per_plan(make_instance):
     same = {"A0": ["T1"], "A1": []}
     rows = [_run(s, "big", 0.0, 0.1, n=9, routes=same) for s in ("milp", "cpsat", "greedy")]
-    rows += [_run("milp", "small", 0.0, 0.1, n=4, routes={"A0": ["T1"], "A1": []}, objective=3.0),
-             _run("cpsat", "small", 0.0, 0.1, n=4, routes={"A0": ["T1"], "A1": []}, objective=3.0),
-             _run("greedy", "small", 0.2, 0.1, n=4, routes={"A0": [], "A1": ["T0"]}, objective=2.0)]
+    rows += [
+        _run("milp", "small", 0.0, 0.1, n=4, routes={"A0": ["T1"], "A1": []}, objective=3.0),
+        _run("cpsat", "small", 0.0, 0.1, n=4, routes={"A0": ["T1"], "A1": []}, objective=3.0),
+        _run("greedy", "small", 0.2, 0.1, n=4, routes={"A0": [], "A1": ["T0"]}, objective=2.0),
+    ]
     s = _set(rows)
     assert routes_instance(s) == "small"  # before: the largest, "big", with three identical maps
     inst = make_instance(4, 2, seed=0)
@@ -94,10 +129,13 @@ def test_route_maps_go_where_plans_differ_and_share_a_map_per_plan(make_instance
 
 def test_conditions_show_the_code_versions():
     runs = [{"code_commit": "a" * 40, "code_dirty": False, "code_tree": "t"}] * 3
-    runs += [{"code_commit": "b" * 40, "code_dirty": True, "code_tree": "u"},
-             {"code_commit": None, "code_dirty": None, "code_tree": None}]
-    assert code_versions(runs) == ("aaaaaaaaaa (3 runs); bbbbbbbbbb+changes (1 run); "
-                                   "unknown (made before code versions were recorded) (1 run)")
+    runs += [
+        {"code_commit": "b" * 40, "code_dirty": True, "code_tree": "u"},
+        {"code_commit": None, "code_dirty": None, "code_tree": None},
+    ]
+    assert code_versions(runs) == (
+        "aaaaaaaaaa (3 runs); bbbbbbbbbb+changes (1 run); unknown (made before code versions were recorded) (1 run)"
+    )
 
 
 def test_names_from_the_store_are_escaped(tmp_path, make_instance):
@@ -106,8 +144,7 @@ def test_names_from_the_store_are_escaped(tmp_path, make_instance):
     ref = InstanceRef.from_instance(inst, set_name="<b>set</b>")
     db = tmp_path / "r.sqlite"
     with Store(db) as st:
-        run_jobs(make_jobs([ref], [GreedyTestSolver(), EmptySolver()], [0], 1.0), st, InlineExecutor(),
-                 progress=False)
+        run_jobs(make_jobs([ref], [GreedyTestSolver(), EmptySolver()], [0], 1.0), st, InlineExecutor(), progress=False)
     out = write_report(db, tmp_path / "rep", bounds=False)
     md = (out / "report.md").read_text()
     page = (out / "index.html").read_text()
@@ -128,8 +165,13 @@ def test_a_report_over_several_code_versions_says_so_up_front(tmp_path, make_ins
     db = tmp_path / "r.sqlite"
     with Store(db) as st:
         for solver, commit in ((GreedyTestSolver(), "a"), (EmptySolver(), "b")):
-            run_jobs(make_jobs(refs, [solver], [0], 1.0), st, InlineExecutor(), progress=False,
-                     code={"commit": commit * 40, "dirty": False, "tree": commit, "version": "0"})
+            run_jobs(
+                make_jobs(refs, [solver], [0], 1.0),
+                st,
+                InlineExecutor(),
+                progress=False,
+                code={"commit": commit * 40, "dirty": False, "tree": commit, "version": "0"},
+            )
     md = (write_report(db, tmp_path / "rep", bounds=False) / "report.md").read_text()
     head = md.split("## Summary")[0]
     assert "**The runs were made by 2 versions of the code**" in head

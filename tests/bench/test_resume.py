@@ -15,8 +15,10 @@ HERE = Path(__file__).resolve().parent
 def _rows(db):
     conn = sqlite3.connect(db)
     try:
-        return conn.execute("SELECT id, created_at, instance_sha256, solver, params, seed, time_limit, "
-                            "status, objective, routes FROM runs ORDER BY id").fetchall()
+        return conn.execute(
+            "SELECT id, created_at, instance_sha256, solver, params, seed, time_limit, "
+            "status, objective, routes FROM runs ORDER BY id"
+        ).fetchall()
     except sqlite3.OperationalError:  # table not created yet
         return []
     finally:
@@ -28,12 +30,26 @@ def test_sigkill_then_resume(tmp_path, make_instance):
     for i in range(6):
         make_instance(4 + i % 3, 2, seed=i).dump(d / f"i{i}.json")
     db = tmp_path / "r.sqlite"
-    cmd = [sys.executable, "-m", "mrta_opt", "bench", "--instances", str(d), "--solvers",
-           "bench_helpers:SlowSolver", "--n-seeds", "2", "--time-limit", "2", "--db", str(db),
-           "--workers", "1"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "mrta_opt",
+        "bench",
+        "--instances",
+        str(d),
+        "--solvers",
+        "bench_helpers:SlowSolver",
+        "--n-seeds",
+        "2",
+        "--time-limit",
+        "2",
+        "--db",
+        str(db),
+        "--workers",
+        "1",
+    ]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            start_new_session=True)
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.monotonic() + 60
     try:
         while len(_rows(db)) < 3:
@@ -52,7 +68,7 @@ def test_sigkill_then_resume(tmp_path, make_instance):
     assert len(after) == 12
     keys = [r[2:7] for r in after]
     assert len(set(keys)) == 12
-    assert after[:len(before)] == before  # ids, timestamps and results untouched
+    assert after[: len(before)] == before  # ids, timestamps and results untouched
     assert all(r[7] == "ok" and r[8] is not None and r[9] is not None for r in after)
     conn = sqlite3.connect(db)
     try:

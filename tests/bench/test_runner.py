@@ -4,8 +4,15 @@ import time
 
 import pytest
 
-from bench_helpers import (CheatingSolver, CrashingSolver, DyingSolver, EmptyExact, GreedyTestSolver, HangingSolver,
-                           RefusingSolver)
+from bench_helpers import (
+    CheatingSolver,
+    CrashingSolver,
+    DyingSolver,
+    EmptyExact,
+    GreedyTestSolver,
+    HangingSolver,
+    RefusingSolver,
+)
 from mrta_opt.bench.executors import InlineExecutor, LocalExecutor
 from mrta_opt.bench.jobs import InstanceRef, instance_files, load_instances, make_jobs
 from mrta_opt.bench.runner import run_jobs
@@ -16,8 +23,7 @@ from mrta_opt.evaluator import evaluate
 
 @pytest.fixture
 def refs(make_instance):
-    return [InstanceRef.from_instance(make_instance(n, 2, seed=s), set_name="t")
-            for n, s in ((4, 0), (5, 1), (7, 2))]
+    return [InstanceRef.from_instance(make_instance(n, 2, seed=s), set_name="t") for n, s in ((4, 0), (5, 1), (7, 2))]
 
 
 def test_inline_run_stores_rescored_rows(tmp_path, refs, make_instance):
@@ -91,8 +97,22 @@ def test_cli_bench_with_unregistered_solver_class(tmp_path, make_instance, capsy
     for i in range(2):
         make_instance(4, 2, seed=i).dump(d / f"i{i}.json")
     db = tmp_path / "r.sqlite"
-    argv = ["bench", "--instances", str(d), "--solvers", "bench_helpers:GreedyTestSolver",
-            "--n-seeds", "2", "--time-limit", "1", "--db", str(db), "--executor", "inline", "--check"]
+    argv = [
+        "bench",
+        "--instances",
+        str(d),
+        "--solvers",
+        "bench_helpers:GreedyTestSolver",
+        "--n-seeds",
+        "2",
+        "--time-limit",
+        "1",
+        "--db",
+        str(db),
+        "--executor",
+        "inline",
+        "--check",
+    ]
     assert main(argv) == 0
     assert "4 jobs: 0 already stored, 4 run" in capsys.readouterr().out
     assert main(argv) == 0
@@ -132,8 +152,19 @@ def test_dynamic_episodes_are_replayed_and_stored(tmp_path, make_instance):
 def test_cli_check_fails_on_an_infeasible_plan(tmp_path, make_instance, capsys):
     d = tmp_path / "set"
     make_instance(15, 2, seed=0).dump(d / "i0.json")
-    argv = ["bench", "--instances", str(d), "--solvers", "bench_helpers:GreedyTestSolver,bench_helpers:CheatingSolver",
-            "--time-limit", "1", "--db", str(tmp_path / "r.sqlite"), "--executor", "inline"]
+    argv = [
+        "bench",
+        "--instances",
+        str(d),
+        "--solvers",
+        "bench_helpers:GreedyTestSolver,bench_helpers:CheatingSolver",
+        "--time-limit",
+        "1",
+        "--db",
+        str(tmp_path / "r.sqlite"),
+        "--executor",
+        "inline",
+    ]
     assert main(argv) == 0  # without --check a bad plan is recorded, not fatal
     assert main(argv + ["--check"]) == 1
     assert "CHECK FAILED" in capsys.readouterr().err
@@ -174,6 +205,7 @@ class _RivalExecutor(InlineExecutor):
 
     def _rival_stores(self, job):
         from mrta_opt.bench.runner import result_row
+
         with Store(self.db) as other:
             other.add_instance(job.instance)
             other.insert_run(result_row(job, job.instance.load(), {"status": "error", "error": "rival"}))
@@ -196,7 +228,8 @@ def test_rows_another_bench_stored_first_are_reported_and_its_done_jobs_skipped(
     assert "1 results not stored: another run on this store stored those jobs first" in s.line()
     # one row per job; the rival's rows stand, this run's row for job 0 was not silently counted
     assert sorted((r["instance_name"], r["error"]) for r in rows) == sorted(
-        [(jobs[0].instance.name, "rival"), (jobs[1].instance.name, None), (jobs[2].instance.name, "rival")])
+        [(jobs[0].instance.name, "rival"), (jobs[1].instance.name, None), (jobs[2].instance.name, "rival")]
+    )
 
 
 def test_jobs_another_live_run_claimed_are_left_to_it_and_a_dead_runs_claims_lapse(tmp_path, refs):
@@ -225,6 +258,7 @@ def test_jobs_another_live_run_claimed_are_left_to_it_and_a_dead_runs_claims_lap
 def test_a_run_past_its_time_limit_gets_an_integrity_note(tmp_path, refs):
     # issue 15 item 7: milp ran 45 s on a 2 s limit and the row looked like any other
     from bench_helpers import OverrunSolver
+
     jobs = make_jobs(refs[:1], [OverrunSolver(), GreedyTestSolver()], [0], 0.2)
     with Store(tmp_path / "r.sqlite") as st:
         s = run_jobs(jobs, st, InlineExecutor(), progress=False)

@@ -5,14 +5,16 @@ from mrta_opt.bench.spread import seed_spread, t975, t_interval
 
 def test_t_interval_matches_the_textbook():
     mean, half = t_interval([1.0, 2.0, 3.0])  # sd 1, t(0.975, 2) = 4.303
-    assert mean == pytest.approx(2.0) and half == pytest.approx(4.303 / 3 ** 0.5, rel=1e-4)
+    assert mean == pytest.approx(2.0) and half == pytest.approx(4.303 / 3**0.5, rel=1e-4)
     assert t_interval([5.0]) is None
     assert t975(1) == pytest.approx(12.706, rel=1e-4) and t975(1000) == pytest.approx(1.962, rel=1e-3)
 
 
 def test_seed_spread_averages_per_seed_over_common_instances():
-    rows = [{"solver": "a", "seed": s, "instance_sha256": i, "gap": g}
-            for s, i, g in ((0, "x", 0.1), (0, "y", 0.3), (1, "x", 0.2), (1, "y", 0.4), (2, "x", 0.9))]
+    rows = [
+        {"solver": "a", "seed": s, "instance_sha256": i, "gap": g}
+        for s, i, g in ((0, "x", 0.1), (0, "y", 0.3), (1, "x", 0.2), (1, "y", 0.4), (2, "x", 0.9))
+    ]
     rows += [{"solver": "b", "seed": 0, "instance_sha256": "x", "gap": 0.5}]  # one seed: no spread
     out = seed_spread(rows, key=lambda r: r["solver"])
     assert set(out) == {"a"}

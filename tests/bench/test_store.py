@@ -12,11 +12,26 @@ from tests.cli_checks import expect_bad_input as bad
 
 def _row(ref, solver="s", seed=0, **kw):
     job = Job(instance=ref, solver=solver, seed=seed, time_limit=1.0, params=kw.pop("params", None))
-    base = {"kind": "static", "instance_sha256": ref.sha256, "instance_name": ref.name,
-            "instance_set": "t", "n": ref.n, "m": ref.m, "k": ref.k, "solver": job.solver_name,
-            "params": job.params_json, "seed": seed, "time_limit": 1.0, "status": "ok",
-            "objective": 1.5, "feasible": True, "optimal": False, "trace": [[0.1, 1.5]],
-            "routes": {"A0": ["T1"]}, "versions": {"numpy": "x"}}
+    base = {
+        "kind": "static",
+        "instance_sha256": ref.sha256,
+        "instance_name": ref.name,
+        "instance_set": "t",
+        "n": ref.n,
+        "m": ref.m,
+        "k": ref.k,
+        "solver": job.solver_name,
+        "params": job.params_json,
+        "seed": seed,
+        "time_limit": 1.0,
+        "status": "ok",
+        "objective": 1.5,
+        "feasible": True,
+        "optimal": False,
+        "trace": [[0.1, 1.5]],
+        "routes": {"A0": ["T1"]},
+        "versions": {"numpy": "x"},
+    }
     base.update(kw)
     return base
 
@@ -34,8 +49,10 @@ def test_unique_key_and_json_roundtrip(tmp_path, make_instance):
         assert [r["seed"] for r in rows] == [0, 1]
         assert rows[0]["objective"] == 1.5 and rows[0]["trace"] == [[0.1, 1.5]]
         assert rows[0]["routes"] == {"A0": ["T1"]} and rows[0]["feasible"] is True
-        assert st.existing_keys() == {("static", ref.sha256, "s", "{}", 0, 1.0),
-                                      ("static", ref.sha256, "s", "{}", 1, 1.0)}
+        assert st.existing_keys() == {
+            ("static", ref.sha256, "s", "{}", 0, 1.0),
+            ("static", ref.sha256, "s", "{}", 1, 1.0),
+        }
         assert st.instance(ref.sha256).to_dict() == make_instance(4, 2).to_dict()
     # the database itself refuses a duplicate key, whatever the writer does
     conn = sqlite3.connect(tmp_path / "r.sqlite")
@@ -66,6 +83,7 @@ def test_instance_sha_ignores_file_formatting(tmp_path, make_instance):
     inst.dump(tmp_path / "a.json")
     (tmp_path / "b.json").write_text(canonical_json(inst.to_dict()))
     from mrta_opt.bench.jobs import load_instances
+
     refs = load_instances([tmp_path / "a.json", tmp_path / "b.json"])
     assert refs[0].sha256 == refs[1].sha256
     assert refs[0].sha256 != InstanceRef.from_instance(make_instance(5, 2, seed=1)).sha256
@@ -88,8 +106,21 @@ TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.json"
 
 
 def _bench_args(db, solvers, *extra):
-    return ["bench", "--instances", str(TINY), "--solvers", solvers, "--time-limit", "0.2",
-            "--executor", "inline", "--quiet", "--db", str(db), *extra]
+    return [
+        "bench",
+        "--instances",
+        str(TINY),
+        "--solvers",
+        solvers,
+        "--time-limit",
+        "0.2",
+        "--executor",
+        "inline",
+        "--quiet",
+        "--db",
+        str(db),
+        *extra,
+    ]
 
 
 def test_retry_errors_only_deletes_own_jobs(tmp_path, capsys):
@@ -135,7 +166,7 @@ def _corrupt_store(path, make_instance) -> None:
     data = bytearray(path.read_bytes())
     page = 4096
     assert len(data) > 20 * page
-    data[10 * page:12 * page] = b"\x5a" * (2 * page)  # two pages in the middle of the runs table
+    data[10 * page : 12 * page] = b"\x5a" * (2 * page)  # two pages in the middle of the runs table
     path.write_bytes(bytes(data))
 
 

@@ -8,9 +8,13 @@ from mrta_opt.bench.tables import Table, csv_bytes, latex_bytes, markdown, text
 
 
 def _table():
-    return Table("set-x-ranking", "Ranking on x_1: 100% sure", ("rank", "solver", "median gap", "spread", "time (s)"),
-                 ("int", "str", "pct", "ci", "num"),
-                 ((1, "ga (1 s)", 0.0123, (0.02, 0.005), 0.5), (2, "a&b_c", None, None, 12345.678)))
+    return Table(
+        "set-x-ranking",
+        "Ranking on x_1: 100% sure",
+        ("rank", "solver", "median gap", "spread", "time (s)"),
+        ("int", "str", "pct", "ci", "num"),
+        ((1, "ga (1 s)", 0.0123, (0.02, 0.005), 0.5), (2, "a&b_c", None, None, 12345.678)),
+    )
 
 
 def test_csv_holds_raw_numbers_and_splits_intervals():

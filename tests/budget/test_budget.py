@@ -9,8 +9,20 @@ import time
 
 import pytest
 
-from mrta_opt.budget import (HARD_STOP, KILL, LEASE, ORTOOLS_HEADROOM, PROMISE, PYVRP_HEADROOM, Headroom,
-                             MaxIterations, MaxRuntime, MultipleCriteria, NoImprovement, Overrun)
+from mrta_opt.budget import (
+    HARD_STOP,
+    KILL,
+    LEASE,
+    ORTOOLS_HEADROOM,
+    PROMISE,
+    PYVRP_HEADROOM,
+    Headroom,
+    MaxIterations,
+    MaxRuntime,
+    MultipleCriteria,
+    NoImprovement,
+    Overrun,
+)
 from mrta_opt.errors import InputError
 from tests.conftest import random_instance
 
@@ -106,6 +118,7 @@ def test_the_overrun_rules_are_named_once():
 @pytest.mark.parametrize("name", ["greedy", "auction", "ga", "pso", "cbba", "ortools", "pyvrp", "milp", "cpsat"])
 def test_a_solver_called_directly_refuses_a_bad_limit(name):
     from mrta_opt.solvers import registry
+
     inst = random_instance(4, 2, seed=0)
     with pytest.raises(InputError, match="time_limit"):
         registry.get(name).solve(inst, time_limit=0.0, seed=0)
@@ -113,6 +126,7 @@ def test_a_solver_called_directly_refuses_a_bad_limit(name):
 
 def test_the_pyvrp_iteration_budget_is_what_pyvrp_runs():
     from mrta_opt.solvers import registry
+
     inst = random_instance(8, 2, seed=1)
     res = registry.get("pyvrp").solve(inst, time_limit=600.0, seed=0, params={"max_iterations": 37})
     assert res.info["iterations"] == 37 and "stopped" not in res.info
@@ -122,6 +136,7 @@ def test_fallback_plan_takes_the_budget_or_the_first_form():
     from mrta_opt.routes.kit import RouteKit
     from mrta_opt.solvers.base import Trace
     from mrta_opt.solvers.deadline import fallback_plan
+
     inst = random_instance(10, 3, seed=2)
     kit = RouteKit(inst)
     new = fallback_plan(kit, MaxRuntime(600.0))

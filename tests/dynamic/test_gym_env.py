@@ -48,8 +48,9 @@ def test_make_by_id_and_random_masked_rollout_to_termination():
         assert steps >= 1 and info["end_reason"] in ("all_tasks_done", "no_robots", "no_progress", "horizon")
         sim = env.unwrapped.sim
         assert total == pytest.approx(info["episode_return"])  # rewards sum to the episode return
-        assert replay(env.unwrapped.instance, sim.events, seed=sim.seed,
-                      noise_std=sim.noise_std).return_ == pytest.approx(total)
+        assert replay(
+            env.unwrapped.instance, sim.events, seed=sim.seed, noise_std=sim.noise_std
+        ).return_ == pytest.approx(total)
 
 
 def test_reset_seed_is_deterministic_and_fixed_instances(make_instance):
@@ -91,8 +92,13 @@ def test_instances_must_fit_the_padding(make_instance):
 
 # ------------------------------------------------ registration on `import mrta_opt`, rendering
 def _python(code: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                          cwd=Path(__file__).resolve().parents[2])
+    return subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=Path(__file__).resolve().parents[2],
+    )
 
 
 def test_import_mrta_opt_registers_the_env_without_importing_gymnasium_or_the_simulator():
@@ -104,7 +110,8 @@ def test_import_mrta_opt_registers_the_env_without_importing_gymnasium_or_the_si
         "assert 'mrta_opt.dynamic.simulator' not in sys.modules, 'registration imported the simulator'\n"
         "env = gymnasium.make('mrta/Dynamic-v0', max_robots=3, max_tasks=6)\n"
         "env.reset(seed=0)\n"
-        "print(type(env.unwrapped).__name__)\n")
+        "print(type(env.unwrapped).__name__)\n"
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "DynamicAllocationEnv"
     # gymnasium first, then mrta_opt: registered at once
@@ -113,9 +120,11 @@ def test_import_mrta_opt_registers_the_env_without_importing_gymnasium_or_the_si
 
 
 def test_import_mrta_opt_without_gymnasium_still_works():
-    proc = _python("import sys\nsys.modules['gymnasium'] = None\nimport mrta_opt\n"
-                   "from mrta_opt import Instance, evaluate\n"
-                   "try:\n    import gymnasium\nexcept ImportError:\n    print('no gymnasium')\n")
+    proc = _python(
+        "import sys\nsys.modules['gymnasium'] = None\nimport mrta_opt\n"
+        "from mrta_opt import Instance, evaluate\n"
+        "try:\n    import gymnasium\nexcept ImportError:\n    print('no gymnasium')\n"
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "no gymnasium"
 
@@ -139,14 +148,25 @@ def test_check_env_with_render():
 
 
 # ------------------------------------------------ arguments and actions outside the spaces
-@pytest.mark.parametrize("kwargs, field", [
-    (dict(max_robots=0), "max_robots"), (dict(max_robots=-1), "max_robots"), (dict(max_robots="3"), "max_robots"),
-    (dict(max_robots=True), "max_robots"), (dict(max_tasks=0), "max_tasks"), (dict(max_tasks=2.5), "max_tasks"),
-    (dict(max_tasks=10**9), "max_tasks"), (dict(num_resources=-2), "num_resources"),
-    (dict(num_resources=65), "num_resources"), (dict(noise_std=-1.0), "noise_std"),
-    (dict(noise_std=float("nan")), "noise_std"), (dict(sequencer=None), "sequencer"),
-    (dict(generator=3), "generator"), (dict(instances=[1]), "instances[0]"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(max_robots=0), "max_robots"),
+        (dict(max_robots=-1), "max_robots"),
+        (dict(max_robots="3"), "max_robots"),
+        (dict(max_robots=True), "max_robots"),
+        (dict(max_tasks=0), "max_tasks"),
+        (dict(max_tasks=2.5), "max_tasks"),
+        (dict(max_tasks=10**9), "max_tasks"),
+        (dict(num_resources=-2), "num_resources"),
+        (dict(num_resources=65), "num_resources"),
+        (dict(noise_std=-1.0), "noise_std"),
+        (dict(noise_std=float("nan")), "noise_std"),
+        (dict(sequencer=None), "sequencer"),
+        (dict(generator=3), "generator"),
+        (dict(instances=[1]), "instances[0]"),
+    ],
+)
 def test_bad_constructor_arguments_are_one_clear_error_naming_the_argument(kwargs, field):
     # before: numpy/gymnasium errors ("negative dimensions are not allowed", a ufunc type error,
     # a 33 GiB MemoryError) or none at all
@@ -163,16 +183,19 @@ def test_zero_resources_is_a_working_env():
     check_env(env, skip_render_check=True)
 
 
-@pytest.mark.parametrize("action, field, words", [
-    ([4, 0, 0, 0, 0], "action[0]", "outside 0..3"),
-    ([0, -1, 0, 0, 0], "action[1]", "outside 0..3"),
-    ([0, 0, 0, 0, 0, 1], "action", "shape (5,)"),
-    ([0, 0], "action", "shape (5,)"),
-    ([[1, 0, 0, 0, 0]], "action", "shape (5,)"),
-    ([0.5, 0, 0, 0, 0], "action", "integers"),
-    (["1", "0", "0", "0", "0"], "action", "integers"),
-    ([[1], [0, 0]], "action", "integers"),
-])
+@pytest.mark.parametrize(
+    "action, field, words",
+    [
+        ([4, 0, 0, 0, 0], "action[0]", "outside 0..3"),
+        ([0, -1, 0, 0, 0], "action[1]", "outside 0..3"),
+        ([0, 0, 0, 0, 0, 1], "action", "shape (5,)"),
+        ([0, 0], "action", "shape (5,)"),
+        ([[1, 0, 0, 0, 0]], "action", "shape (5,)"),
+        ([0.5, 0, 0, 0, 0], "action", "integers"),
+        (["1", "0", "0", "0", "0"], "action", "integers"),
+        ([[1], [0, 0]], "action", "integers"),
+    ],
+)
 def test_actions_outside_the_action_space_are_refused(action, field, words):
     # before: reinterpreted silently (truncated to max_tasks, fractions floored, 4 or -1 ignored)
     env = DynamicAllocationEnv(max_robots=3, max_tasks=5)

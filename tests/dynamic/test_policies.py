@@ -9,8 +9,13 @@ import numpy as np
 import pytest
 
 from mrta_opt.budget import PROMISE
-from mrta_opt.dynamic.policies import (AuctionPolicy, NearestPolicy, RollingResolve, cheapest_insertion_order,
-                                       nearest_neighbour_order)
+from mrta_opt.dynamic.policies import (
+    AuctionPolicy,
+    NearestPolicy,
+    RollingResolve,
+    cheapest_insertion_order,
+    nearest_neighbour_order,
+)
 from mrta_opt.dynamic.replay import replay
 from mrta_opt.dynamic.registry import make_policy
 from mrta_opt.dynamic.residual import residual_instance
@@ -58,8 +63,11 @@ class NearestFirstSolver:
 
 
 def test_residual_instance_from_a_snapshot():
-    inst = scenario([(0, 0, [5, 5], 3.0, 0.0), (9, 9, [4, 4], 2.0, 0.0)],
-                    [(1, 0, [2, 1], 8.0, 0.0), (5, 5, [1, 1], 6.0, 0.0), (7, 0, [1, 1], 6.0, 0.0)], k=2)
+    inst = scenario(
+        [(0, 0, [5, 5], 3.0, 0.0), (9, 9, [4, 4], 2.0, 0.0)],
+        [(1, 0, [2, 1], 8.0, 0.0), (5, 5, [1, 1], 6.0, 0.0), (7, 0, [1, 1], 6.0, 0.0)],
+        k=2,
+    )
     sim = Simulator(inst)
     sim.reset()
     snap = sim.step({"A0": ["T0"]})  # A0 finishes at (1, 0) with [3, 4] left
@@ -128,8 +136,12 @@ def test_sequencers_order_every_task_once():
 def test_policy_registry():
     assert isinstance(make_policy("auction"), AuctionPolicy)
     assert isinstance(make_policy("nearest"), NearestPolicy)
-    for bad, msg in [("rolling:", "needs a solver"), ("rolling:nope", "unknown solver"),
-                     ("nope", "unknown policy"), ("", "policy")]:
+    for bad, msg in [
+        ("rolling:", "needs a solver"),
+        ("rolling:nope", "unknown solver"),
+        ("nope", "unknown policy"),
+        ("", "policy"),
+    ]:
         with pytest.raises(InputError, match=msg):
             make_policy(bad)
     with pytest.raises(InputError, match="time_limit"):

@@ -18,8 +18,7 @@ from .conftest import scenario
 
 @pytest.fixture
 def episode(make_instance):
-    inst = staggered_arrivals(make_instance(24, 7, seed=9, return_to_start=True), interval=5.0,
-                              max_active_robots=3)
+    inst = staggered_arrivals(make_instance(24, 7, seed=9, return_to_start=True), interval=5.0, max_active_robots=3)
     inst = inst.replace(service_time=inst.service_time + 0.5)
     return inst, simulate(inst, AuctionPolicy(), seed=3)
 
@@ -33,7 +32,10 @@ def test_replay_rescores_to_the_same_return(make_instance, return_to_start, nois
         res = replay_record(inst, rec)
         assert res.return_ == pytest.approx(rec.return_, abs=1e-9) and res.events == rec.events
         assert (res.tasks_completed, res.robots_deployed, res.rounds) == (
-            rec.tasks_completed, rec.robots_deployed, rec.rounds)
+            rec.tasks_completed,
+            rec.robots_deployed,
+            rec.rounds,
+        )
         assert rec.return_ == pytest.approx(rec.reward - rec.activation_cost - rec.distance_cost)
 
 
@@ -57,13 +59,13 @@ def test_replay_rejects_a_tampered_log(episode):
     evs = [dict(e) for e in rec.events]
     departs = [k for k, e in enumerate(evs) if e["type"] == "depart"]
     with pytest.raises(ReplayMismatch, match=rf"events\[{departs[0]}\]"):
-        replay(inst, evs[: departs[0]] + evs[departs[0] + 1:])  # a robot teleports
+        replay(inst, evs[: departs[0]] + evs[departs[0] + 1 :])  # a robot teleports
     k = next(k for k, e in enumerate(evs) if e["type"] == "arrive")
-    early = evs[:k] + [dict(evs[k], time=evs[k]["time"] - 1.0)] + evs[k + 1:]
+    early = evs[:k] + [dict(evs[k], time=evs[k]["time"] - 1.0)] + evs[k + 1 :]
     with pytest.raises(ReplayMismatch, match=rf"events\[{k}\]\.time"):
         replay(inst, early)  # faster than the speed allows
     k = next(k for k, e in enumerate(evs) if e["type"] == "complete")
-    twice = evs[: k + 1] + [evs[k]] + evs[k + 1:]
+    twice = evs[: k + 1] + [evs[k]] + evs[k + 1 :]
     with pytest.raises(ReplayMismatch, match=rf"events\[{k + 1}\]"):
         replay(inst, twice)
     with pytest.raises(ReplayMismatch, match=rf"events\[{len(evs)}\].*ended"):
@@ -78,50 +80,85 @@ def _forged(tmp_path, inst, events):
     inst.dump(scen)
     reward = sum(e.get("reward", 0.0) for e in events if e["type"] == "complete")
     dist = sum(e.get("distance", 0.0) for e in events if e["type"] == "depart")
-    rec = EpisodeRecord(instance=inst.name, policy="forged", seed=0, noise_std=0.0, return_=reward - dist,
-                        reward=reward, activation_cost=0.0, distance_cost=dist, distance=dist,
-                        tasks_completed=sum(e["type"] == "complete" for e in events), tasks_total=inst.n,
-                        robots_deployed=1, robots_total=inst.m, rounds=1,
-                        end_reason=events[-1].get("reason", "no_progress"), end_time=events[-1]["time"],
-                        events=tuple(events))
+    rec = EpisodeRecord(
+        instance=inst.name,
+        policy="forged",
+        seed=0,
+        noise_std=0.0,
+        return_=reward - dist,
+        reward=reward,
+        activation_cost=0.0,
+        distance_cost=dist,
+        distance=dist,
+        tasks_completed=sum(e["type"] == "complete" for e in events),
+        tasks_total=inst.n,
+        robots_deployed=1,
+        robots_total=inst.m,
+        rounds=1,
+        end_reason=events[-1].get("reason", "no_progress"),
+        end_time=events[-1]["time"],
+        events=tuple(events),
+    )
     rec.dump(path)
     return scen, path
 
 
 def _head(robots):
     evs = [{"time": 0.0, "type": "robot_arrival", "robot": r} for r in robots]
-    return evs + [{"time": 0.0, "type": "task_release", "task": "T0"},
-                  {"time": 0.0, "type": "task_release", "task": "T1"},
-                  {"time": 0.0, "type": "round", "round": 0, "robots": ["A0"], "tasks": 2}]
+    return evs + [
+        {"time": 0.0, "type": "task_release", "task": "T0"},
+        {"time": 0.0, "type": "task_release", "task": "T1"},
+        {"time": 0.0, "type": "round", "round": 0, "robots": ["A0"], "tasks": 2},
+    ]
 
 
 def _trip(t0, task, leg, consumed):
-    return [{"time": t0, "type": "depart", "robot": "A0", "task": task, "distance": leg},
-            {"time": t0 + leg, "type": "arrive", "robot": "A0", "task": task},
-            {"time": t0 + leg, "type": "complete", "robot": "A0", "task": task, "reward": 5.0,
-             "consumed": consumed}]
+    return [
+        {"time": t0, "type": "depart", "robot": "A0", "task": task, "distance": leg},
+        {"time": t0 + leg, "type": "arrive", "robot": "A0", "task": task},
+        {"time": t0 + leg, "type": "complete", "robot": "A0", "task": task, "reward": 5.0, "consumed": consumed},
+    ]
 
 
 def test_replay_re_simulates_capacity_horizon_and_fleet_limit(tmp_path, capsys):
     # issue 15 item 12: a log that consumes nothing, runs past the horizon or deploys more
     # robots than the fleet limit was "match"ed, exit 0, because only its return was compared
-    start = [{"time": 0.0, "type": "assign", "robot": "A0", "tasks": ["T0", "T1"]},
-             {"time": 0.0, "type": "deploy", "robot": "A0", "cost": 0.0}]
+    start = [
+        {"time": 0.0, "type": "assign", "robot": "A0", "tasks": ["T0", "T1"]},
+        {"time": 0.0, "type": "deploy", "robot": "A0", "cost": 0.0},
+    ]
     robot = [(0, 0, [1], 0.0, 0.0)]
     tasks = [(1, 0, [1], 5.0, 0.0), (2, 0, [1], 5.0, 0.0)]
-    over_capacity = (scenario(robot, tasks), _head(["A0"]) + start + _trip(0.0, "T0", 1.0, [0.0])
-                     + _trip(1.0, "T1", 1.0, [0.0]) + [{"time": 2.0, "type": "retire", "robot": "A0"},
-                                                       {"time": 2.0, "type": "end", "reason": "all_tasks_done",
-                                                        "return": 8.0}], "events[8].consumed[0]")
-    past_horizon = (scenario([(0, 0, [2], 0.0, 0.0)], tasks, horizon=1.5),
-                    _head(["A0"]) + start + _trip(0.0, "T0", 1.0, [1.0]) + _trip(1.0, "T1", 1.0, [1.0])
-                    + [{"time": 2.0, "type": "retire", "robot": "A0"},
-                       {"time": 2.0, "type": "end", "reason": "all_tasks_done", "return": 8.0}],
-                    "events[10].time")
-    fleet = (scenario([(0, 0, [2], 0.0, 0.0), (0, 0, [2], 0.0, 0.0)], tasks, max_active_robots=1),
-             _head(["A0", "A1"]) + [start[0] | {"tasks": ["T0"]}, start[1],
-                                    {"time": 0.0, "type": "assign", "robot": "A1", "tasks": ["T1"]}],
-             "events[7]: the simulator refuses")
+    over_capacity = (
+        scenario(robot, tasks),
+        _head(["A0"])
+        + start
+        + _trip(0.0, "T0", 1.0, [0.0])
+        + _trip(1.0, "T1", 1.0, [0.0])
+        + [
+            {"time": 2.0, "type": "retire", "robot": "A0"},
+            {"time": 2.0, "type": "end", "reason": "all_tasks_done", "return": 8.0},
+        ],
+        "events[8].consumed[0]",
+    )
+    past_horizon = (
+        scenario([(0, 0, [2], 0.0, 0.0)], tasks, horizon=1.5),
+        _head(["A0"])
+        + start
+        + _trip(0.0, "T0", 1.0, [1.0])
+        + _trip(1.0, "T1", 1.0, [1.0])
+        + [
+            {"time": 2.0, "type": "retire", "robot": "A0"},
+            {"time": 2.0, "type": "end", "reason": "all_tasks_done", "return": 8.0},
+        ],
+        "events[10].time",
+    )
+    fleet = (
+        scenario([(0, 0, [2], 0.0, 0.0), (0, 0, [2], 0.0, 0.0)], tasks, max_active_robots=1),
+        _head(["A0", "A1"])
+        + [start[0] | {"tasks": ["T0"]}, start[1], {"time": 0.0, "type": "assign", "robot": "A1", "tasks": ["T1"]}],
+        "events[7]: the simulator refuses",
+    )
     for inst, evs, where in (over_capacity, past_horizon, fleet):
         scen, path = _forged(tmp_path, inst, evs)
         assert main(["simulate", str(scen), "--replay", str(path)]) == 1
@@ -133,16 +170,19 @@ def test_replay_re_simulates_capacity_horizon_and_fleet_limit(tmp_path, capsys):
         assert replay_record(inst, rec).return_ == rec.return_
 
 
-@pytest.mark.parametrize("edit, where", [
-    (lambda d, e: e("complete").update(reward=999.0), "reward"),
-    (lambda d, e: e("depart").update(distance=0.0), "distance"),
-    (lambda d, e: e("deploy").update(cost=0.0), "cost"),
-    (lambda d, e: e("complete").update(consumed=[0.0, 0.0, 0.0]), "consumed[0]"),
-    (lambda d, e: e("arrive").update(time=e("arrive")["time"] + 0.25), "time"),
-    (lambda d, e: d.update(tasks_completed=d["tasks_completed"] + 1), "tasks_completed"),
-    (lambda d, e: d.update(distance=d["distance"] + 1.0), "distance"),
-    (lambda d, e: d.update(end_reason="horizon"), "end_reason"),
-])
+@pytest.mark.parametrize(
+    "edit, where",
+    [
+        (lambda d, e: e("complete").update(reward=999.0), "reward"),
+        (lambda d, e: e("depart").update(distance=0.0), "distance"),
+        (lambda d, e: e("deploy").update(cost=0.0), "cost"),
+        (lambda d, e: e("complete").update(consumed=[0.0, 0.0, 0.0]), "consumed[0]"),
+        (lambda d, e: e("arrive").update(time=e("arrive")["time"] + 0.25), "time"),
+        (lambda d, e: d.update(tasks_completed=d["tasks_completed"] + 1), "tasks_completed"),
+        (lambda d, e: d.update(distance=d["distance"] + 1.0), "distance"),
+        (lambda d, e: d.update(end_reason="horizon"), "end_reason"),
+    ],
+)
 def test_cli_replay_names_the_first_edited_event_field_or_total(tmp_path, episode, capsys, edit, where):
     inst, rec = episode
     scen, path = tmp_path / "scenario.json", tmp_path / "record.json"
@@ -184,13 +224,16 @@ def test_cli_simulate_writes_a_record_and_replays(tmp_path, episode, capsys):
     assert (tmp_path / "out" / "record.events.jsonl").exists()
 
 
-@pytest.mark.parametrize("argv, msg", [
-    (["--policy", "nope"], "unknown policy"),
-    (["--policy", "rolling:nope"], "unknown solver"),
-    (["--policy", "rolling:greedy", "--time-limit", "-1"], "--time-limit"),
-    (["--noise-std", "-0.5"], "noise_std"),
-    (["--params", "[1]"], "--params"),
-])
+@pytest.mark.parametrize(
+    "argv, msg",
+    [
+        (["--policy", "nope"], "unknown policy"),
+        (["--policy", "rolling:nope"], "unknown solver"),
+        (["--policy", "rolling:greedy", "--time-limit", "-1"], "--time-limit"),
+        (["--noise-std", "-0.5"], "noise_std"),
+        (["--params", "[1]"], "--params"),
+    ],
+)
 def test_cli_bad_input_is_one_line_exit_2(tmp_path, episode, capsys, argv, msg):
     inst, _ = episode
     scen = tmp_path / "scenario.json"

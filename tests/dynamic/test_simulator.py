@@ -24,8 +24,9 @@ def types(events):
 
 def test_hand_checked_episode():
     # robot at the origin, tasks at (3,4) and (3,0): legs 5 then 4; service 1 at the first
-    inst = scenario([(0, 0, [5], 2.0, 0.0)], [(3, 4, [2], 10.0, 0.0, 1.0), (3, 0, [3], 7.0, 0.0)],
-                    distance_cost=0.5, speed=2.0)
+    inst = scenario(
+        [(0, 0, [5], 2.0, 0.0)], [(3, 4, [2], 10.0, 0.0, 1.0), (3, 0, [3], 7.0, 0.0)], distance_cost=0.5, speed=2.0
+    )
     sim = Simulator(inst)
     snap = sim.reset()
     assert snap.time == 0 and [r.id for r in snap.robots] == ["A0"] and len(snap.tasks) == 2
@@ -43,8 +44,7 @@ def test_hand_checked_episode():
 
 
 def test_robot_arrival_triggers_round_and_standby_is_not_allocable_before():
-    inst = scenario([(0, 0, [9], 1.0, 0.0), (10, 10, [9], 1.0, 5.0)],
-                    [(1, 0, [1], 5.0, 0.0), (10, 11, [1], 5.0, 0.0)])
+    inst = scenario([(0, 0, [9], 1.0, 0.0), (10, 10, [9], 1.0, 5.0)], [(1, 0, [1], 5.0, 0.0), (10, 11, [1], 5.0, 0.0)])
     sim = Simulator(inst)
     snap = sim.reset()
     assert [r.id for r in snap.robots] == ["A0"]
@@ -61,15 +61,22 @@ def test_robot_arrival_triggers_round_and_standby_is_not_allocable_before():
 
 
 def test_task_release_and_allocation_errors():
-    inst = scenario([(0, 0, [9], 0.0, 0.0), (5, 5, [9], 0.0, 0.0)],
-                    [(1, 0, [1], 5.0, 0.0), (2, 0, [1], 5.0, 3.0), (3, 0, [1], 5.0, 0.0)])
+    inst = scenario(
+        [(0, 0, [9], 0.0, 0.0), (5, 5, [9], 0.0, 0.0)],
+        [(1, 0, [1], 5.0, 0.0), (2, 0, [1], 5.0, 3.0), (3, 0, [1], 5.0, 0.0)],
+    )
     sim = Simulator(inst)
     snap = sim.reset()
     assert {t.id for t in snap.tasks} == {"T0", "T2"}
-    for bad, msg in [({"A9": ["T0"]}, "unknown robot"), ({"A0": ["T9"]}, "unknown task"),
-                     ({"A0": ["T1"]}, "not released"), ({"A0": ["T0"], "A1": ["T0"]}, "given twice"),
-                     ({"A0": ["T0", "T0"]}, "given twice"), ({"A0": "T0"}, "list of task ids"),
-                     (["A0"], "mapping")]:
+    for bad, msg in [
+        ({"A9": ["T0"]}, "unknown robot"),
+        ({"A0": ["T9"]}, "unknown task"),
+        ({"A0": ["T1"]}, "not released"),
+        ({"A0": ["T0"], "A1": ["T0"]}, "given twice"),
+        ({"A0": ["T0", "T0"]}, "given twice"),
+        ({"A0": "T0"}, "list of task ids"),
+        (["A0"], "mapping"),
+    ]:
         with pytest.raises(AllocationError, match=msg) as exc:
             sim.step(bad)
         assert isinstance(exc.value, InputError)
@@ -88,14 +95,12 @@ def test_task_release_and_allocation_errors():
 
 def test_exhaustion_returns_unexecuted_tasks_to_the_pool():
     # A0 can carry 3 units; its list needs 2 + 2: it serves T0, cannot cover T1 and leaves
-    inst = scenario([(0, 0, [3], 1.0, 0.0), (0, 5, [9], 1.0, 0.0)],
-                    [(1, 0, [2], 5.0, 0.0), (2, 0, [2], 6.0, 0.0)])
+    inst = scenario([(0, 0, [3], 1.0, 0.0), (0, 5, [9], 1.0, 0.0)], [(1, 0, [2], 5.0, 0.0), (2, 0, [2], 6.0, 0.0)])
     sim = Simulator(inst)
     sim.reset()
     snap = sim.step({"A0": ["T0", "T1"]})
     ex = [e for e in sim.events if e["type"] == "exhausted"]
-    assert ex == [{"time": pytest.approx(1.0), "type": "exhausted", "robot": "A0", "task": "T1",
-                   "returned": ["T1"]}]
+    assert ex == [{"time": pytest.approx(1.0), "type": "exhausted", "robot": "A0", "task": "T1", "returned": ["T1"]}]
     assert snap.time == pytest.approx(1.0) and [t.id for t in snap.tasks] == ["T1"]
     assert [r.id for r in snap.robots] == ["A1"]  # A0 left
     assert sim.step({"A1": ["T1"]}) is None
@@ -103,8 +108,11 @@ def test_exhaustion_returns_unexecuted_tasks_to_the_pool():
 
 
 def test_max_active_robots_gates_the_standby_queue():
-    inst = scenario([(0, 0, [1], 1.0, 0.0), (0, 0, [1], 1.0, 0.0)],
-                    [(1, 0, [1], 5.0, 0.0), (2, 0, [1], 5.0, 0.0)], max_active_robots=1)
+    inst = scenario(
+        [(0, 0, [1], 1.0, 0.0), (0, 0, [1], 1.0, 0.0)],
+        [(1, 0, [1], 5.0, 0.0), (2, 0, [1], 5.0, 0.0)],
+        max_active_robots=1,
+    )
     sim = Simulator(inst)
     snap = sim.reset()
     assert [r.id for r in snap.robots] == ["A0"] and snap.queued == 1
@@ -191,8 +199,9 @@ def test_deterministic_per_seed_with_noise(make_instance):
 
 def test_noise_can_exhaust_a_robot_mid_list(make_scenario):
     inst = make_scenario([(0, 0, [4], 0.0, 0.0)], [(1, 0, [2], 5.0, 0.0), (2, 0, [2], 5.0, 0.0)])
-    outcomes = {simulate(inst, StaticPlanPolicy({"A0": ["T0", "T1"]}), seed=s, noise_std=0.5).tasks_completed
-                for s in range(12)}
+    outcomes = {
+        simulate(inst, StaticPlanPolicy({"A0": ["T0", "T1"]}), seed=s, noise_std=0.5).tasks_completed for s in range(12)
+    }
     assert outcomes >= {1, 2}  # over-consumption sometimes, not always
     with pytest.raises(InputError, match="noise_std"):
         Simulator(inst, noise_std=-1.0)
@@ -212,8 +221,9 @@ def test_static_upper_bound_dominates_policies(make_instance):
         from mrta_opt.solvers.run import solve
 
         sol, _ = solve(b.source, inst.replace(arrival_time=np.zeros(inst.m)), time_limit=5.0)
-        assert simulate(inst.replace(arrival_time=np.zeros(inst.m)),
-                        StaticPlanPolicy(sol.routes)).return_ == pytest.approx(b.value)
+        assert simulate(
+            inst.replace(arrival_time=np.zeros(inst.m)), StaticPlanPolicy(sol.routes)
+        ).return_ == pytest.approx(b.value)
     assert not math.isnan(b.value)
 
 
@@ -257,9 +267,12 @@ def test_random_scenarios_replay_and_stay_below_the_bound(make_instance, seed):
     inst = inst.replace(
         arrival_time=np.sort(rng.uniform(0, 20, 5)) * (seed % 3 != 0),
         release_time=rng.uniform(0, 20, 15) * (seed % 4 != 0),
-        service_time=rng.uniform(0, 2, 15), speed=float(rng.uniform(0.5, 3)),
-        horizon=None if seed % 5 else 25.0, max_active_robots=None if seed % 2 else 2,
-        distance_rounding="nint" if seed % 6 == 1 else "none")
+        service_time=rng.uniform(0, 2, 15),
+        speed=float(rng.uniform(0.5, 3)),
+        horizon=None if seed % 5 else 25.0,
+        max_active_robots=None if seed % 2 else 2,
+        distance_rounding="nint" if seed % 6 == 1 else "none",
+    )
     bound = aggregate_lp_bound(static_relaxation(inst))
     for noise in (0.0, 0.3):
         for pol in (_RandomPolicy(seed), NearestPolicy(tasks_per_robot=1 + seed % 3)):
@@ -304,8 +317,11 @@ def _golden_cases():
 
     dyn = generate("paper-dynamic", n=30, m=9, seed=0)
     rnd = random_scenario(np.random.default_rng(1), n=30, m=8, max_active_robots=3)
-    rnd = rnd.replace(release_time=np.sort(np.random.default_rng(8).uniform(0, 60, size=30)).round(2),
-                      service_time=np.full(30, 1.0), horizon=90.0)
+    rnd = rnd.replace(
+        release_time=np.sort(np.random.default_rng(8).uniform(0, 60, size=30)).round(2),
+        service_time=np.full(30, 1.0),
+        horizon=90.0,
+    )
     return {
         "dynamic-auction": (dyn, AuctionPolicy(), 0, 0.0),
         "dynamic-nearest2-noise": (dyn, NearestPolicy(tasks_per_robot=2), 1, 0.2),
@@ -313,7 +329,12 @@ def _golden_cases():
         "releases-nearest2": (rnd, NearestPolicy(tasks_per_robot=2), 0, 0.0),
         "releases-auction-nint": (rnd.replace(distance_rounding="nint"), AuctionPolicy(), 0, 0.0),
         "releases-overfill-noise": (rnd, Overfill(), 3, 0.5),
-        "queue-drop-nearest4": (generate("paper-dynamic", n=20, m=12, seed=1), NearestPolicy(tasks_per_robot=4), 0, 0.0),
+        "queue-drop-nearest4": (
+            generate("paper-dynamic", n=20, m=12, seed=1),
+            NearestPolicy(tasks_per_robot=4),
+            0,
+            0.0,
+        ),
     }
 
 
@@ -329,8 +350,18 @@ GOLDEN = {
     "releases-overfill-noise": "aad2253abb55165c",
     "queue-drop-nearest4": "0eb8bc7abea701a5",
 }
-SCORES = ("return_", "reward", "activation_cost", "distance_cost", "distance", "tasks_completed",
-          "robots_deployed", "rounds", "end_reason", "end_time")
+SCORES = (
+    "return_",
+    "reward",
+    "activation_cost",
+    "distance_cost",
+    "distance",
+    "tasks_completed",
+    "robots_deployed",
+    "rounds",
+    "end_reason",
+    "end_time",
+)
 
 
 def _digest(rec) -> str:
@@ -380,8 +411,10 @@ def test_fit_scans_answer_their_definition():
             snap = sim.step(policy.allocate(snap))
     assert min(checked.values()) >= 50  # both answers, many times
     # the one task that fits A0 is held by A1 when A2's arrival opens a round
-    inst = scenario([(0, 0, [1], 0.0, 0.0), (0, 10, [9], 0.0, 0.0), (5, 5, [9], 0.0, 1.0)],
-                    [(10, 0, [1], 5.0, 0.0), (0, 1, [5], 5.0, 0.0)])
+    inst = scenario(
+        [(0, 0, [1], 0.0, 0.0), (0, 10, [9], 0.0, 0.0), (5, 5, [9], 0.0, 1.0)],
+        [(10, 0, [1], 5.0, 0.0), (0, 1, [5], 5.0, 0.0)],
+    )
     sim = Simulator(inst)
     sim.reset()
     assert sim.step({"A1": ["T0"]}).time == 1.0 and sim.t_status.tolist() == [2, 1]  # held, open

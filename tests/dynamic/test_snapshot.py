@@ -27,8 +27,10 @@ def _scenario(seed, n=40, m=9, grid=False):
     rng = np.random.default_rng(seed)
     inst = random_scenario(rng, n=n, m=m, interval=4.0)
     if grid:  # integer points on a small grid: many equal distances, so ties decide
-        inst = inst.replace(task_pos=rng.integers(0, 4, size=(n, 2)).astype(float),
-                            robot_pos=rng.integers(0, 4, size=(m, 2)).astype(float))
+        inst = inst.replace(
+            task_pos=rng.integers(0, 4, size=(n, 2)).astype(float),
+            robot_pos=rng.integers(0, 4, size=(m, 2)).astype(float),
+        )
     return inst.replace(release_time=np.sort(rng.uniform(0, 20, size=n)).round(1), service_time=np.full(n, 0.5))
 
 
@@ -115,8 +117,15 @@ def test_busy_views_are_the_robots_at_the_round_even_when_read_later():
         for i in range(inst.m):
             st = sim.robot_state(i)
             if st.status == BUSY:
-                want.append(BusyView(id=inst.robot_ids[i], index=i, position=st.position, remaining=st.remaining,
-                                     tasks=tuple(inst.task_ids[j] for j in st.queue)))
+                want.append(
+                    BusyView(
+                        id=inst.robot_ids[i],
+                        index=i,
+                        position=st.position,
+                        remaining=st.remaining,
+                        tasks=tuple(inst.task_ids[j] for j in st.queue),
+                    )
+                )
                 moving += st.position not in {tuple(p) for p in inst.task_pos.tolist()}
         twin = copy.copy(snap)  # copies made before the first read build the same views
         kept.append((snap, tuple(want), twin, pickle.loads(pickle.dumps(snap))))

@@ -21,8 +21,14 @@ TOL = 1e-6
 
 
 def _scenario(seed: int, n: int = 10, m: int = 4, horizon: float = 30.0, limit: int | None = 2) -> Instance:
-    return staggered_arrivals(random_instance(n, m, seed=seed), interval=12.0, batch=(1, 2), seed=seed,
-                              max_active_robots=limit, horizon=horizon)
+    return staggered_arrivals(
+        random_instance(n, m, seed=seed),
+        interval=12.0,
+        batch=(1, 2),
+        seed=seed,
+        max_active_robots=limit,
+        horizon=horizon,
+    )
 
 
 def _plans(n: int, m: int):
@@ -47,8 +53,13 @@ def test_timed_bound_is_above_every_policy_and_below_the_static_bound(seed):
     static = colgen_bound(static_relaxation(inst), time_limit=60)
     assert timed.converged and static.converged
     assert timed.value <= static.value + TOL
-    policies = [AuctionPolicy(), NearestPolicy(), RollingResolve("greedy"),
-                RollingResolve("pyvrp", params={"max_iterations": 200}), RollingResolve("milp", time_limit=30)]
+    policies = [
+        AuctionPolicy(),
+        NearestPolicy(),
+        RollingResolve("greedy"),
+        RollingResolve("pyvrp", params={"max_iterations": 200}),
+        RollingResolve("milp", time_limit=30),
+    ]
     for pol in policies:
         assert simulate(inst, pol).return_ <= timed.value + TOL, pol.name
     b = upper_bound(inst, time_limit=30)
@@ -70,12 +81,22 @@ def test_timed_bound_is_above_the_best_plan_following_episode(seed):
 def _line(robot_x, arrival, task_x, reward, *, horizon, limit=None, activation=1.0):
     m, n = len(robot_x), len(task_x)
     return Instance(
-        name="line", resources=("r",), width=100.0, height=1.0,
-        robot_ids=tuple(f"A{i}" for i in range(m)), robot_pos=np.array([[x, 0.0] for x in robot_x]),
-        capacity=np.full((m, 1), 10.0), activation_cost=np.full(m, activation),
-        task_ids=tuple(f"T{j}" for j in range(n)), task_pos=np.array([[x, 0.0] for x in task_x]),
-        demand=np.ones((n, 1)), reward=np.asarray(reward, float), arrival_time=np.asarray(arrival, float),
-        horizon=horizon, max_active_robots=limit)
+        name="line",
+        resources=("r",),
+        width=100.0,
+        height=1.0,
+        robot_ids=tuple(f"A{i}" for i in range(m)),
+        robot_pos=np.array([[x, 0.0] for x in robot_x]),
+        capacity=np.full((m, 1), 10.0),
+        activation_cost=np.full(m, activation),
+        task_ids=tuple(f"T{j}" for j in range(n)),
+        task_pos=np.array([[x, 0.0] for x in task_x]),
+        demand=np.ones((n, 1)),
+        reward=np.asarray(reward, float),
+        arrival_time=np.asarray(arrival, float),
+        horizon=horizon,
+        max_active_robots=limit,
+    )
 
 
 def test_a_late_robot_cannot_reach_a_far_task():
@@ -110,8 +131,9 @@ def test_release_times_delay_the_route():
     inst = _line([0.0], [0.0], [4.0], [10.0], horizon=10.0)
     inst = inst.replace(release_time=np.array([8.0]))
     assert colgen_bound(inst, time_limit=30, timed=True).value == pytest.approx(0.0)
-    assert colgen_bound(inst.replace(release_time=np.array([6.0])), time_limit=30, timed=True).value == \
-        pytest.approx(10.0 - 4.0 - 1.0)
+    assert colgen_bound(inst.replace(release_time=np.array([6.0])), time_limit=30, timed=True).value == pytest.approx(
+        10.0 - 4.0 - 1.0
+    )
 
 
 def test_active_time_integral():
@@ -123,15 +145,13 @@ def test_active_time_integral():
 def test_no_horizon_means_no_time_aware_bound():
     inst = _scenario(0, horizon=None)
     assert Timing.of(inst) is None and time_aware_bound(inst) is None
-    assert colgen_bound(inst, time_limit=30, timed=True).value == pytest.approx(
-        colgen_bound(inst, time_limit=30).value)
+    assert colgen_bound(inst, time_limit=30, timed=True).value == pytest.approx(colgen_bound(inst, time_limit=30).value)
 
 
 @pytest.mark.parametrize("seed", range(3))
 def test_timed_pricing_is_the_same_with_numba(seed):
     inst = _scenario(seed, n=12)
-    vals = [colgen_bound(inst, time_limit=120, timed=True, params=ColgenParams(pricing=b))
-            for b in ("numpy", "numba")]
+    vals = [colgen_bound(inst, time_limit=120, timed=True, params=ColgenParams(pricing=b)) for b in ("numpy", "numba")]
     assert (vals[0].value, vals[0].columns, vals[0].rounds) == (vals[1].value, vals[1].columns, vals[1].rounds)
 
 

@@ -13,9 +13,19 @@ def _one_thread():
 
 
 #: A training run small enough for a test: sizes, buffers and networks tiny.
-TINY_TRAINING = {"episodes": 4, "n_tasks": [8, 10], "n_robots": [3, 4], "batch_size": 4, "buffer_size": 20,
-                 "selection_buffer_size": 200, "updates_per_episode": 2, "hidden": 16, "eval_every": 4,
-                 "eval_instances": 1, "checkpoint_every": 4}
+TINY_TRAINING = {
+    "episodes": 4,
+    "n_tasks": [8, 10],
+    "n_robots": [3, 4],
+    "batch_size": 4,
+    "buffer_size": 20,
+    "selection_buffer_size": 200,
+    "updates_per_episode": 2,
+    "hidden": 16,
+    "eval_every": 4,
+    "eval_instances": 1,
+    "checkpoint_every": 4,
+}
 
 
 @pytest.fixture(scope="session")

@@ -11,9 +11,16 @@ import tests.solvers.test_contract as contract
 from mrta_opt.cli import main
 from mrta_opt.solvers.run import solve
 
-FIELDS = {"sac-flat": {"method": "sac-flat", "n_max": 40, "m_max": 6, "envs_per_step": 4, "episodes": 8},
-          "two-stage": {"global_reward": "eq4", "use_position": True, "allow_stop": True, "selection_distance": True,
-                        "sequencer": "none"}}
+FIELDS = {
+    "sac-flat": {"method": "sac-flat", "n_max": 40, "m_max": 6, "envs_per_step": 4, "episodes": 8},
+    "two-stage": {
+        "global_reward": "eq4",
+        "use_position": True,
+        "allow_stop": True,
+        "selection_distance": True,
+        "sequencer": "none",
+    },
+}
 CASES = {**contract.TINY, **contract.SMALL, "medium": contract.MEDIUM}
 
 

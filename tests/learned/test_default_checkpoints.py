@@ -18,8 +18,12 @@ torch = pytest.importorskip("torch")
 pytestmark = pytest.mark.torch
 
 CHECKPOINTS = ROOT / "learned" / "checkpoints"
-DEFAULTS = {"sac-flat": "mrta-sac-flat/1", "sac-flat-dynamic": "mrta-sac-flat/1",
-            "two-stage": "mrta-three-layer/1", "two-stage-dynamic": "mrta-three-layer/1"}
+DEFAULTS = {
+    "sac-flat": "mrta-sac-flat/1",
+    "sac-flat-dynamic": "mrta-sac-flat/1",
+    "two-stage": "mrta-three-layer/1",
+    "two-stage-dynamic": "mrta-three-layer/1",
+}
 
 
 @pytest.mark.parametrize("name", sorted(DEFAULTS))

@@ -24,12 +24,14 @@ def test_decode_stops_at_the_deadline_with_feasible_routes():
     model, weights = load("")
     enc, pre = encode_many(model, inst, [0])
     full = decode(enc, pre, weights, which=np.zeros(1, int), sample=np.zeros(1, bool))
-    none = decode(enc, pre, weights, which=np.zeros(1, int), sample=np.zeros(1, bool),
-                  deadline=time.perf_counter() - 1.0)
+    none = decode(
+        enc, pre, weights, which=np.zeros(1, int), sample=np.zeros(1, bool), deadline=time.perf_counter() - 1.0
+    )
     assert none == [[[] for _ in range(6)]]
     assert any(full[0]) and evaluate_indices(inst, full[0]).feasible
-    again = decode(enc, pre, weights, which=np.zeros(1, int), sample=np.zeros(1, bool),
-                   deadline=time.perf_counter() + 3600)
+    again = decode(
+        enc, pre, weights, which=np.zeros(1, int), sample=np.zeros(1, bool), deadline=time.perf_counter() + 3600
+    )
     assert again == full  # a deadline that does not bind changes nothing
 
 

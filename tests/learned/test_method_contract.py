@@ -32,16 +32,20 @@ def toml_text(data: dict) -> str:
     import json
 
     flat = "".join(f"{k} = {json.dumps(v)}\n" for k, v in data.items() if not isinstance(v, dict))
-    tables = "".join(f"\n[{k}]\n" + "".join(f"{kk} = {json.dumps(vv)}\n" for kk, vv in v.items())
-                     for k, v in data.items() if isinstance(v, dict))
+    tables = "".join(
+        f"\n[{k}]\n" + "".join(f"{kk} = {json.dumps(vv)}\n" for kk, vv in v.items())
+        for k, v in data.items()
+        if isinstance(v, dict)
+    )
     return flat + tables
 
 
 def train(method: Method, out: Path, total: int, *, resume: bool) -> str:
     cfg = out.parent / f"{out.name}.toml"
     cfg.write_text(toml_text(dict(method.tiny)))
-    res = load(method.trainer)(config=str(cfg), out=str(out), resume=resume, steps=total, seed=None,
-                               progress=False, command="test")
+    res = load(method.trainer)(
+        config=str(cfg), out=str(out), resume=resume, steps=total, seed=None, progress=False, command="test"
+    )
     assert isinstance(res, str), res
     return res
 
@@ -83,8 +87,9 @@ def test_the_registry_agrees_with_the_entry_points():
     trainers = project["mrta_opt.trainers"]
     learned = {n for n, t in solvers.items() if t.startswith("learned.")}
     assert learned == {s for m in METHODS.values() for s in m.solvers}
-    assert {n for n, t in policies.items() if t.startswith("learned.")} == {p for m in METHODS.values()
-                                                                            for p in m.policies}
+    assert {n for n, t in policies.items() if t.startswith("learned.")} == {
+        p for m in METHODS.values() for p in m.policies
+    }
     for m in METHODS.values():
         if m.name in trainers:
             assert trainers[m.name] == m.trainer
@@ -166,9 +171,33 @@ def test_configs_live_in_one_folder_per_method_and_old_paths_still_train(tmp_pat
     old = ROOT / "learned" / "configs" / "paper-static.toml"
     assert not old.exists()
     out = tmp_path / "run"
-    assert main(["train", "--config", str(old), "-o", str(out), "--episodes", "1", "--quiet", "--set", "hidden=8",
-                 "--set", "n_tasks=[6, 6]", "--set", "n_robots=[2, 2]", "--set", "batch_size=2",
-                 "--set", "eval_every=0", "--set", "envs_per_step=1"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--config",
+                str(old),
+                "-o",
+                str(out),
+                "--episodes",
+                "1",
+                "--quiet",
+                "--set",
+                "hidden=8",
+                "--set",
+                "n_tasks=[6, 6]",
+                "--set",
+                "n_robots=[2, 2]",
+                "--set",
+                "batch_size=2",
+                "--set",
+                "eval_every=0",
+                "--set",
+                "envs_per_step=1",
+            ]
+        )
+        == 0
+    )
     err = capsys.readouterr().err
     assert "moved to" in err and "three_layer/paper-static.toml" in err
     assert (out / "checkpoint.pt").is_file()

@@ -15,13 +15,28 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 
-_THREE_LAYER = ("checkpoint", "config", "episodes", "evaluate", "features", "global_allocation",
-                "individual_selection", "plugin", "policy", "sac", "selection_only", "sequencing", "train")
+_THREE_LAYER = (
+    "checkpoint",
+    "config",
+    "episodes",
+    "evaluate",
+    "features",
+    "global_allocation",
+    "individual_selection",
+    "plugin",
+    "policy",
+    "sac",
+    "selection_only",
+    "sequencing",
+    "train",
+)
 #: old module -> the module(s) it re-exports
 OLD: dict[str, tuple[str, ...]] = {
     **{f"learned.{m}": (f"learned.three_layer.{m}",) for m in _THREE_LAYER},
-    **{f"learned.sequence.{m}": (f"learned.three_layer.sequence.{m}",)
-       for m in ("evaluate", "held_karp", "pointer", "train")},
+    **{
+        f"learned.sequence.{m}": (f"learned.three_layer.sequence.{m}",)
+        for m in ("evaluate", "held_karp", "pointer", "train")
+    },
     **{f"learned.{m}": (f"learned.kit.{m}",) for m in ("nets", "progress", "provenance")},
     "learned.baselines.flat_sac": ("learned.sac_flat.sac",),
     "learned.baselines.flat_train": ("learned.sac_flat.train",),
@@ -31,11 +46,18 @@ OLD_PACKAGES = ("learned.sequence", "learned.baselines")
 
 #: The learned entry points of pyproject.toml before the move (an install made then names them).
 OLD_ENTRY_POINTS = (
-    "learned.plugin:ThreeLayerSolver", "learned.plugin:ThreeLayerLSSolver", "learned.plugin:ThreeLayerDistanceSolver",
-    "learned.baselines.plugin:SacFlatSolver", "learned.baselines.plugin:TwoStageSolver",
-    "learned.plugin:dynamic_policy", "learned.plugin:dynamic_distance_policy",
-    "learned.baselines.plugin:sac_flat_policy", "learned.baselines.plugin:two_stage_policy",
-    "learned.train:cli_train", "learned.baselines.flat_train:cli_train", "learned.sequence.train:cli_train",
+    "learned.plugin:ThreeLayerSolver",
+    "learned.plugin:ThreeLayerLSSolver",
+    "learned.plugin:ThreeLayerDistanceSolver",
+    "learned.baselines.plugin:SacFlatSolver",
+    "learned.baselines.plugin:TwoStageSolver",
+    "learned.plugin:dynamic_policy",
+    "learned.plugin:dynamic_distance_policy",
+    "learned.baselines.plugin:sac_flat_policy",
+    "learned.baselines.plugin:two_stage_policy",
+    "learned.train:cli_train",
+    "learned.baselines.flat_train:cli_train",
+    "learned.sequence.train:cli_train",
 )
 
 
@@ -53,14 +75,17 @@ def test_the_old_entry_points_load_the_new_objects():
 
     for target in OLD_ENTRY_POINTS:
         name = target.partition(":")[2]
-        assert any(load_target(target) is getattr(importlib.import_module(new), name, None)
-                   for new in OLD[target.partition(":")[0]]), target
+        assert any(
+            load_target(target) is getattr(importlib.import_module(new), name, None)
+            for new in OLD[target.partition(":")[0]]
+        ), target
 
 
 @pytest.mark.parametrize("module", ["learned.evaluate", "learned.sequence.evaluate", "learned.sequence.train"])
 def test_the_old_commands_run(module):
-    proc = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True, cwd=ROOT,
-                          timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", module, "--help"], capture_output=True, text=True, cwd=ROOT, timeout=120
+    )
     assert proc.returncode == 0 and "usage:" in proc.stdout, proc.stderr
 
 

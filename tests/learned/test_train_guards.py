@@ -13,7 +13,10 @@ from mrta_opt.cli import main
 FLAT = {"method": "sac-flat", "n_max": 16, "m_max": 5, "buffer_size": 40, "selection_buffer_size": None}
 METHODS = {"three-layer": {}, "sac-flat": FLAT}
 #: the function each trainer calls once per training step (patched to send a signal mid-run)
-STEP = {"three-layer": ("learned.three_layer.train", "static_step"), "sac-flat": ("learned.sac_flat.train", "static_batch")}
+STEP = {
+    "three-layer": ("learned.three_layer.train", "static_step"),
+    "sac-flat": ("learned.sac_flat.train", "static_batch"),
+}
 
 
 def _rows(path):
@@ -60,19 +63,24 @@ def test_resume_with_nothing_to_resume_is_refused(cfg, tmp_path, capsys, folder)
     assert main(["train", "--config", str(cfg), "-o", str(out), "--quiet", "--resume"]) == 2
     err = _one_line(capsys)
     assert "--resume" in err and "nothing to resume" in err
-    assert not out.exists() if folder == "missing" else sorted(p.name for p in out.iterdir()) == (
-        ["checkpoint.pt"] if folder == "checkpoint only" else [])
+    assert (
+        not out.exists()
+        if folder == "missing"
+        else sorted(p.name for p in out.iterdir()) == (["checkpoint.pt"] if folder == "checkpoint only" else [])
+    )
     if folder == "checkpoint only":
         assert (out / "checkpoint.pt").read_bytes() == b"the only copy"
 
 
-def test_a_signal_saves_a_resume_point_and_the_resumed_run_is_the_uninterrupted_one(method, tmp_path, tiny_config,
-                                                                                   capsys, monkeypatch):
+def test_a_signal_saves_a_resume_point_and_the_resumed_run_is_the_uninterrupted_one(
+    method, tmp_path, tiny_config, capsys, monkeypatch
+):
     # SIGTERM / Ctrl-C lost everything since the last checkpoint (every 100 episodes by default)
     import importlib
 
-    cfg = tiny_config(tmp_path / "c.toml", episodes=5, eval_every=0, checkpoint_every=5, envs_per_step=1,
-                      **METHODS[method])
+    cfg = tiny_config(
+        tmp_path / "c.toml", episodes=5, eval_every=0, checkpoint_every=5, envs_per_step=1, **METHODS[method]
+    )
     assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "straight"), "--quiet"]) == 0
     module, name = STEP[method]
     mod = importlib.import_module(module)
@@ -110,12 +118,34 @@ def test_set_overrides_config_fields_and_is_checked_like_the_file(cfg, tmp_path,
     import json
 
     out = tmp_path / "run"
-    assert main(["train", "--config", str(cfg), "-o", str(out), "--quiet", "--set", "hidden=8",
-                 "--set", "n_tasks=[6, 8]", "--set", "critic_mode=td"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--config",
+                str(cfg),
+                "-o",
+                str(out),
+                "--quiet",
+                "--set",
+                "hidden=8",
+                "--set",
+                "n_tasks=[6, 8]",
+                "--set",
+                "critic_mode=td",
+            ]
+        )
+        == 0
+    )
     got = json.loads((out / "run.json").read_text())["config"]
     assert (got["hidden"], got["n_tasks"], got["critic_mode"]) == (8, [6, 8], "td")
-    for item, field in (("bogus=1", "--set.bogus"), ("hidden=true", "hidden"), ("hidden", "--set"),
-                        ("alpha=[1,", "--set alpha"), ("n_tasks=5", "n_tasks")):
+    for item, field in (
+        ("bogus=1", "--set.bogus"),
+        ("hidden=true", "hidden"),
+        ("hidden", "--set"),
+        ("alpha=[1,", "--set alpha"),
+        ("n_tasks=5", "n_tasks"),
+    ):
         assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "bad"), "--quiet", "--set", item]) == 2
         err = _one_line(capsys)
         assert f"{field}:" in err, (item, err)

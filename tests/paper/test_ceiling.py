@@ -26,14 +26,26 @@ P = C.CeilingParams(samples=50, time_limit=30.0)
 def _hand() -> Instance:
     """2 robots, 4 tasks, 1 resource: robot A (capacity 5, cost 3), robot B (capacity 4, cost 1);
     tasks t0..t3 demand 3, 2, 2, 4 with rewards 6, 5, 4, 9."""
-    return Instance.from_dict({
-        "format": "mrta-instance/1", "name": "hand", "resources": ["r0"], "map": {"width": 10.0, "height": 10.0},
-        "distance_cost": 1.0, "return_to_start": False,
-        "robots": [{"id": "A", "position": [0, 0], "capacity": [5], "activation_cost": 3.0},
-                   {"id": "B", "position": [9, 9], "capacity": [4], "activation_cost": 1.0}],
-        "tasks": [{"id": f"t{j}", "position": pos, "demand": [d], "reward": r}
-                  for j, (pos, d, r) in enumerate([([1, 0], 3, 6.0), ([0, 1], 2, 5.0), ([8, 9], 2, 4.0),
-                                                   ([5, 5], 4, 9.0)])]})
+    return Instance.from_dict(
+        {
+            "format": "mrta-instance/1",
+            "name": "hand",
+            "resources": ["r0"],
+            "map": {"width": 10.0, "height": 10.0},
+            "distance_cost": 1.0,
+            "return_to_start": False,
+            "robots": [
+                {"id": "A", "position": [0, 0], "capacity": [5], "activation_cost": 3.0},
+                {"id": "B", "position": [9, 9], "capacity": [4], "activation_cost": 1.0},
+            ],
+            "tasks": [
+                {"id": f"t{j}", "position": pos, "demand": [d], "reward": r}
+                for j, (pos, d, r) in enumerate(
+                    [([1, 0], 3, 6.0), ([0, 1], 2, 5.0), ([8, 9], 2, 4.0), ([5, 5], 4, 9.0)]
+                )
+            ],
+        }
+    )
 
 
 def _brute_eq13(inst: Instance) -> float:
@@ -93,8 +105,11 @@ def test_distance_blind_objective_is_its_expected_value():
     inst = Instance.load(TINY[0])
     L = C.path_lengths_for(inst, P)
     b = C.best_distance_blind_allocation(inst, L, P)
-    expected = sum(inst.reward[list(s)].sum() - inst.activation_cost[i] - inst.distance_cost * L(len(s))
-                   for i, s in enumerate(b.sets) if s)
+    expected = sum(
+        inst.reward[list(s)].sum() - inst.activation_cost[i] - inst.distance_cost * L(len(s))
+        for i, s in enumerate(b.sets)
+        if s
+    )
     assert math.isclose(b.milp_value, expected, abs_tol=1e-6)
 
 
@@ -117,10 +132,27 @@ def test_ceiling_module_does_not_import_torch():
 
 
 def _rows(blind: float) -> list[dict]:
-    return [{"family": "paper-table2", "instance": f"i{s}", "n": 20, "m": 12, "eq13_reward": 500.0,
-             "eq13_bound": 500.0, "eq13_status": "Optimal", "eq13_neutral": 60.0 + s, "eq13_best_case": 270.0 + s,
-             "blind_expected": blind, "blind_status": "Optimal", "blind": blind + s, "reference_kind": "proven",
-             "optimum": 280.0 + s, "best_known": 280.0 + s, "upper_bound": 280.0 + s} for s in range(4)]
+    return [
+        {
+            "family": "paper-table2",
+            "instance": f"i{s}",
+            "n": 20,
+            "m": 12,
+            "eq13_reward": 500.0,
+            "eq13_bound": 500.0,
+            "eq13_status": "Optimal",
+            "eq13_neutral": 60.0 + s,
+            "eq13_best_case": 270.0 + s,
+            "blind_expected": blind,
+            "blind_status": "Optimal",
+            "blind": blind + s,
+            "reference_kind": "proven",
+            "optimum": 280.0 + s,
+            "best_known": 280.0 + s,
+            "upper_bound": 280.0 + s,
+        }
+        for s in range(4)
+    ]
 
 
 @pytest.mark.parametrize("blind, verdict", [(100.0, "refuted"), (400.0, "reproduced"), (262.0, "inconclusive")])
@@ -139,8 +171,12 @@ def test_no_ceiling_csv_no_section(tmp_path):
 
 
 def test_cli_bad_family_is_one_line(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "paper", "ceiling", "-o", str(tmp_path), "--family",
-                          "nope"], capture_output=True, text=True, cwd=ROOT)
+    out = subprocess.run(
+        [sys.executable, "-m", "paper", "ceiling", "-o", str(tmp_path), "--family", "nope"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert out.returncode == 2
     assert out.stderr.strip() == "error: --family: unknown family 'nope' (known: paper-table2, paper-static)"
 
@@ -170,10 +206,12 @@ def test_a_highs_scheduler_sized_by_another_library_does_not_stop_the_milp():
     # HiGHS (the relaxation bound) a model asking threads = 1 failed before it started ("Not Set"),
     # which is how these tests failed after the bench tests in one pytest process. A fresh process
     # fixes the order.
-    code = ("from mrta_opt.generate import generate; from mrta_opt.instance import Instance; "
-            "from mrta_opt.solvers.bound import upper_bound; from paper import ceiling as C; "
-            "upper_bound(generate('uniform', n=12, m=3, k=3, seed=0)); "
-            "inst = Instance.load('instances/tiny/uniform-n6-m2-k3-s0.json'); "
-            "print(C.eq13_optimal_allocation(inst, C.CeilingParams(samples=50, time_limit=30.0)).status)")
+    code = (
+        "from mrta_opt.generate import generate; from mrta_opt.instance import Instance; "
+        "from mrta_opt.solvers.bound import upper_bound; from paper import ceiling as C; "
+        "upper_bound(generate('uniform', n=12, m=3, k=3, seed=0)); "
+        "inst = Instance.load('instances/tiny/uniform-n6-m2-k3-s0.json'); "
+        "print(C.eq13_optimal_allocation(inst, C.CeilingParams(samples=50, time_limit=30.0)).status)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0 and out.stdout.strip() == "Optimal", out.stderr[-500:]

@@ -13,8 +13,31 @@ from paper.__main__ import MARKER, main
 from paper.claims import check_cell
 
 FIGS = ("fig6", "fig7", "fig8", "fig9", "fig10", "fig10-B")
-CLAIM_IDS = ("6a", "6b", "6c", "7a", "7b", "8a", "8b", "9a", "9b", "9c", "9d", "10a", "10b", "10c", "10d", "10e",
-             "10f", "10Ba", "10Bb", "10Bc", "10Bd", "10Be", "10Bf")
+CLAIM_IDS = (
+    "6a",
+    "6b",
+    "6c",
+    "7a",
+    "7b",
+    "8a",
+    "8b",
+    "9a",
+    "9b",
+    "9c",
+    "9d",
+    "10a",
+    "10b",
+    "10c",
+    "10d",
+    "10e",
+    "10f",
+    "10Ba",
+    "10Bb",
+    "10Bc",
+    "10Bd",
+    "10Be",
+    "10Bf",
+)
 
 
 @pytest.fixture(scope="module")
@@ -35,8 +58,13 @@ def test_every_experiment_writes_its_files(tiny):
     assert "python -m paper all --budget tiny" in readme and "## Runs" in readme
     assert (runs / "queue.log").read_text().count("done ") >= 30
     # Table 2's learned arms trained in the layout paper/table2 reads
-    for arm in ("table2-A/three-layer", "table2-A/sac-flat", "table2-A/two-stage", "table2-B/three-layer",
-                "table2-B/two-stage"):
+    for arm in (
+        "table2-A/three-layer",
+        "table2-A/sac-flat",
+        "table2-A/two-stage",
+        "table2-B/three-layer",
+        "table2-B/two-stage",
+    ):
         for seed in B.TINY.seeds:
             assert (runs / arm / f"seed{seed}" / "checkpoint.pt").is_file(), arm
     assert (out / "table2.md").is_file()
@@ -95,7 +123,7 @@ def test_rerun_skips_what_is_done(tiny, tmp_path):
     out, runs = tiny
     before = (runs / "queue.log").read_text()
     assert main(["train", "--budget", "tiny", "--runs", str(runs), "--only", "fig9,fig6"]) == 0
-    after = (runs / "queue.log").read_text()[len(before):]
+    after = (runs / "queue.log").read_text()[len(before) :]
     assert "0 to do" in after and "start " not in after
 
 
@@ -133,8 +161,9 @@ def _python_m(module, *args, cwd):
     import sys
 
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", module, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=120
+    )
 
 
 def test_python_m_paper_runs_from_the_checkout_and_the_old_name_forwards(tmp_path):
@@ -145,8 +174,10 @@ def test_python_m_paper_runs_from_the_checkout_and_the_old_name_forwards(tmp_pat
     assert p.returncode == 2 and p.stderr == "error: --budget: unknown budget 'huge' (known: tiny, full, envb, paper)\n"
     old = _python_m("learned.experiments", "report", "--budget", "huge", cwd=root)
     assert old.returncode == 2
-    assert old.stderr.splitlines() == ["learned.experiments is deprecated: run `python -m paper` from the checkout "
-                                       "(same arguments)", p.stderr.strip()]
+    assert old.stderr.splitlines() == [
+        "learned.experiments is deprecated: run `python -m paper` from the checkout (same arguments)",
+        p.stderr.strip(),
+    ]
 
 
 def test_report_refuses_a_folder_it_did_not_make(capsys, tmp_path, monkeypatch):
@@ -154,8 +185,11 @@ def test_report_refuses_a_folder_it_did_not_make(capsys, tmp_path, monkeypatch):
     (tmp_path / "README.md").write_text("the project's readme\n")
     (tmp_path / "claims.md").write_text("someone's claims\n")
     monkeypatch.chdir(tmp_path)
-    for argv in (["report", "--only", "fig9", "-o", "."], ["all", "--only", "fig9", "-o", str(tmp_path)],
-                 ["report", "-o", "."]):
+    for argv in (
+        ["report", "--only", "fig9", "-o", "."],
+        ["all", "--only", "fig9", "-o", str(tmp_path)],
+        ["report", "-o", "."],
+    ):
         err = _one_line_error(capsys, argv + ["--runs", str(tmp_path / "runs")], "-o")
         assert MARKER in err
     assert (tmp_path / "README.md").read_text() == "the project's readme\n"
@@ -188,8 +222,7 @@ def test_a_partial_report_keeps_the_other_claims(tiny, capsys):
     assert all(f"| {c['id']} |" in md for c in before)
     assert f"**Verdicts ({len(before)} claims)" in md
     # another budget's report is neither mixed with (partial) nor replaced (every experiment)
-    _one_line_error(capsys, ["report", "--budget", "full", "-o", str(out), "--runs", str(runs), "--only", "fig9"],
-                    "-o")
+    _one_line_error(capsys, ["report", "--budget", "full", "-o", str(out), "--runs", str(runs), "--only", "fig9"], "-o")
     _one_line_error(capsys, ["report", "--budget", "full", "-o", str(out), "--runs", str(runs)], "-o")
     assert json.loads((out / "claims.json").read_text()) == after
 
@@ -201,8 +234,23 @@ def test_report_from_tables_rebuilds_the_same_claims(tiny, tmp_path):
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
     readme = (copy / "README.md").read_text()
-    assert main(["report", "--budget", "tiny", "-o", str(copy), "--runs", str(tmp_path / "no-runs"),
-                 "--only", "table2,fig6,fig7,fig8,fig9,fig10,fig10-B", "--from-tables"]) == 0
+    assert (
+        main(
+            [
+                "report",
+                "--budget",
+                "tiny",
+                "-o",
+                str(copy),
+                "--runs",
+                str(tmp_path / "no-runs"),
+                "--only",
+                "table2,fig6,fig7,fig8,fig9,fig10,fig10-B",
+                "--from-tables",
+            ]
+        )
+        == 0
+    )
     a = {c["id"]: (c["verdict"], c["ours"]) for c in json.loads((out / "claims.json").read_text())}
     b = {c["id"]: (c["verdict"], c["ours"]) for c in json.loads((copy / "claims.json").read_text())}
     assert a == b
@@ -248,5 +296,5 @@ def test_a_finished_run_extends_to_a_larger_budget(tiny):
     spec = json.loads((done.out(runs) / "spec.json").read_text())
     assert spec["config"]["checkpoint_every"] == done.config["checkpoint_every"]  # ... the run keeps its own
     rows = R.read_rows(done.out(runs) / "curve.csv")
-    assert rows[:len(before)] == before and int(rows[-1]["episode"]) == 6
+    assert rows[: len(before)] == before and int(rows[-1]["episode"]) == 6
     assert R.episodes_done(done.out(runs)) == 6 and R.is_done(longer, runs)

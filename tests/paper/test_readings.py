@@ -53,8 +53,7 @@ def test_report_rows_and_references(tiny):
     assert "| strongest | best-of-16 | paper-table2 | 2 |" in md and "per-instance" in md
     # a report of one reading keeps the others' rows
     runs = tiny[0]
-    assert main(["readings", "report", "--budget", "tiny", "--runs", str(runs), "-o", str(out), "--only",
-                 "tied"]) == 0
+    assert main(["readings", "report", "--budget", "tiny", "--runs", str(runs), "-o", str(out), "--only", "tied"]) == 0
     again = {(r["arm"], r["variant"], int(r["seed"])) for r in RD.read_csv(out / "readings.csv")}
     assert again == got
 
@@ -80,11 +79,16 @@ def test_claim_rows_cite_the_best_of_n_decode(tiny):
     assert all(c["verdict"] in stats.VERDICTS for c in claims)
 
 
-@pytest.mark.parametrize("shares,verdict", [([0.30, 0.35, 0.32], stats.REFUTED),
-                                            ([0.95, 0.96, 0.97], stats.REPRODUCED),
-                                            ([0.93, 0.95, 0.94], stats.REPRODUCED),  # below the paper's, non-inferior
-                                            ([0.60, 1.00, 0.90], stats.INCONCLUSIVE),
-                                            ([0.95], stats.NOT_TESTABLE)])
+@pytest.mark.parametrize(
+    "shares,verdict",
+    [
+        ([0.30, 0.35, 0.32], stats.REFUTED),
+        ([0.95, 0.96, 0.97], stats.REPRODUCED),
+        ([0.93, 0.95, 0.94], stats.REPRODUCED),  # below the paper's, non-inferior
+        ([0.60, 1.00, 0.90], stats.INCONCLUSIVE),
+        ([0.95], stats.NOT_TESTABLE),
+    ],
+)
 def test_verdict_rule_gives_each_verdict(shares, verdict):
     """Non-inferiority of the seeds' share of the optimum against 95 % of the paper's share
     (263.5 / 278.4): a reading exactly at the paper's score can be reproduced."""
@@ -93,9 +97,11 @@ def test_verdict_rule_gives_each_verdict(shares, verdict):
 
 
 def test_bad_arguments_are_one_line(capsys):
-    for argv, field in ((["readings", "train", "--only", "nope"], "--only"),
-                        (["readings", "train", "--budget", "nope"], "--budget"),
-                        (["readings", "report", "--jobs", "0"], "--jobs")):
+    for argv, field in (
+        (["readings", "train", "--only", "nope"], "--only"),
+        (["readings", "train", "--budget", "nope"], "--budget"),
+        (["readings", "report", "--jobs", "0"], "--jobs"),
+    ):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and field in err[0], err
@@ -107,8 +113,9 @@ def test_arms_filter_keeps_the_named_runs_only(capsys):
     b = B.get("envb")
     q = M.queue(b, ("table2", "fig8"))
     kept = M.filter_arms(q, M.parse_arms("table2-B/three-layer,fig8/selection-only", q))
-    assert [r.key for r in kept] == [f"table2-B/three-layer/seed{s}" for s in (0, 1, 2)] + \
-        [f"fig8/selection-only/seed{s}" for s in (0, 1, 2)]
+    assert [r.key for r in kept] == [f"table2-B/three-layer/seed{s}" for s in (0, 1, 2)] + [
+        f"fig8/selection-only/seed{s}" for s in (0, 1, 2)
+    ]
     assert all(r.episodes == 1000 for r in kept)
     assert main(["train", "--budget", "tiny", "--only", "fig8", "--arms", "table2-B"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -119,20 +126,35 @@ def test_envb_report_evaluates_finished_runs_and_lists_the_rest(tmp_path):
     from paper import envb
 
     runs, out = tmp_path / "runs", tmp_path / "out"
-    assert main(["train", "--budget", "tiny", "--runs", str(runs), "--only", "table2,fig8",
-                 "--arms", "table2-B/three-layer,fig8/selection-only/seed0"]) == 0
-    assert envb.main(["--budget", "tiny", "--runs", str(runs), "-o", str(out), "--instances", "1",
-                      "--table2", ""]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--budget",
+                "tiny",
+                "--runs",
+                str(runs),
+                "--only",
+                "table2,fig8",
+                "--arms",
+                "table2-B/three-layer,fig8/selection-only/seed0",
+            ]
+        )
+        == 0
+    )
+    assert envb.main(["--budget", "tiny", "--runs", str(runs), "-o", str(out), "--instances", "1", "--table2", ""]) == 0
     rows = list(__import__("csv").DictReader((out / "envb.csv").read_text().splitlines()))
     assert {(r["experiment"], r["arm"], r["seed"]) for r in rows} == {
-        ("table2-B", "three-layer", "0"), ("table2-B", "three-layer", "1"), ("fig8", "selection-only", "0")}
+        ("table2-B", "three-layer", "0"),
+        ("table2-B", "three-layer", "1"),
+        ("fig8", "selection-only", "0"),
+    }
     md = (out / "envb.md").read_text()
     assert "| table2-B | three-layer | paper-table2-dynamic | 2 |" in md and "484.7 ± 40.6" in md
     assert "table2-B/two-stage/seed0: 0 of 3 episodes" in md  # listed, not evaluated
     # cached: a second report does not re-evaluate (same numbers, cache file beside the checkpoint)
     assert (runs / "table2-B" / "three-layer" / "seed0" / "envb-eval.json").is_file()
-    assert envb.main(["--budget", "tiny", "--runs", str(runs), "-o", str(out), "--instances", "1",
-                      "--table2", ""]) == 0
+    assert envb.main(["--budget", "tiny", "--runs", str(runs), "-o", str(out), "--instances", "1", "--table2", ""]) == 0
     assert list(__import__("csv").DictReader((out / "envb.csv").read_text().splitlines())) == rows
     assert envb.main(["--budget", "tiny", "--instances", "0"]) == 2
 
@@ -151,10 +173,13 @@ def test_the_committed_reading_configs_are_the_harness_runs():
     for run in RD.runs(B.get("full")):
         name = "per-instance" if run.arm.startswith("per-instance-") else run.arm
         want = {k: v for k, v in TrainConfig.from_dict(dict(run.config)).to_dict().items() if k not in cadence}
-        got = {k: v for k, v in TrainConfig.from_toml(configs / f"reading-{name}.toml").to_dict().items()
-               if k not in cadence}
+        got = {
+            k: v
+            for k, v in TrainConfig.from_toml(configs / f"reading-{name}.toml").to_dict().items()
+            if k not in cadence
+        }
         if name == "per-instance":
             want.pop("instance_seed"), got.pop("instance_seed")
         assert got == want, name
         seen.add(name)
-    assert {p.stem[len("reading-"):] for p in configs.glob("reading-*.toml")} == seen
+    assert {p.stem[len("reading-") :] for p in configs.glob("reading-*.toml")} == seen

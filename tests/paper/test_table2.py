@@ -48,8 +48,7 @@ def test_tiny_run_writes_every_table_file(tiny):
         assert (out / f"table2.{ext}").stat().st_size > 0
     md = (out / "table2.md").read_text()
     assert "## Calibration" in md and "Env A" in md and "paper-dynamic" in md
-    assert [s["set"] for s in data["sets"]] == ["paper-table2", "paper-table2-dynamic", "paper-static",
-                                               "paper-dynamic"]
+    assert [s["set"] for s in data["sets"]] == ["paper-table2", "paper-table2-dynamic", "paper-static", "paper-dynamic"]
     rows = rows_of(data, "paper-table2")
     for m in ("ga", "pso", "auction", "cbba", "greedy", "ortools", "pyvrp"):
         assert rows[m]["status"] == "ok" and rows[m]["runs"] == 2
@@ -59,8 +58,11 @@ def test_tiny_run_writes_every_table_file(tiny):
     assert rows_of(data, "paper-table2-dynamic")["auction"]["status"] == "ok"
     assert data["integrity_failures"] == [] and "Integrity" in md
     # the csv carries the paper's figure beside ours on the calibrated set
-    line = next(ln for ln in (out / "table2.csv").read_text().splitlines()
-                if ln.startswith("paper-table2,A,ga,ok") and ",total," in ln)
+    line = next(
+        ln
+        for ln in (out / "table2.csv").read_text().splitlines()
+        if ln.startswith("paper-table2,A,ga,ok") and ",total," in ln
+    )
     assert ",224.2,0.2," in line
 
 
@@ -89,13 +91,18 @@ def test_present_checkpoint_gives_learned_rows(tiny):
 def test_rerun_reuses_the_store_and_reruns_rewritten_checkpoints(tiny):
     import os
     import sqlite3
+
     out, data = tiny
 
     def created(solver):
         con = sqlite3.connect(out / "table2.sqlite")
         try:
-            return sorted(r[0] for r in con.execute(
-                "SELECT created_at FROM runs WHERE solver = ? AND instance_set = 'paper-table2'", (solver,)))
+            return sorted(
+                r[0]
+                for r in con.execute(
+                    "SELECT created_at FROM runs WHERE solver = ? AND instance_set = 'paper-table2'", (solver,)
+                )
+            )
         finally:
             con.close()
 
@@ -165,24 +172,42 @@ def _row(method, group, values):
 
 
 def _vals(xs, seeds=(0,)):
-    return [{"instance": f"i{i}", "seed": s, "total": x + s, "return": x + 100, "dis": 100.0 - i, "gap": None,
-             "ref_kind": "none", "latency": 0.1} for s in seeds for i, x in enumerate(xs)]
+    return [
+        {
+            "instance": f"i{i}",
+            "seed": s,
+            "total": x + s,
+            "return": x + 100,
+            "dis": 100.0 - i,
+            "gap": None,
+            "ref_kind": "none",
+            "latency": 0.1,
+        }
+        for s in seeds
+        for i, x in enumerate(xs)
+    ]
 
 
 def test_claim_rows_on_synthetic_numbers(tmp_path):
     base = [200.0, 210.0, 190.0, 220.0, 205.0, 195.0]
     noise = [3.0, -4.0, 5.0, -2.0, 4.0, -5.0]
     ours = _vals([b + 20 for b in base], seeds=(0, 1, 2))
-    a_rows = [_row("three-layer", "learned", ours),
-              _row("pso", "baseline", _vals(base)),  # ours clearly higher: reproduced
-              _row("ga", "baseline", _vals([b + 20 + n for b, n in zip(base, noise)])),  # a wash
-              _row("auction", "baseline", _vals([b + 40 for b in base])),  # clearly higher: refuted
-              {"method": "sac-flat", "group": "learned", "status": "not trained", "note": "no checkpoint"}]
-    b_rows = [_row("three-layer", "learned", _vals([480.0 + n for n in noise], seeds=(0, 1))),
-              _row("auction", "baseline", _vals([400.0] * 6)),
-              _row("two-stage", "learned", _vals([350.0] * 6, seeds=(0, 1)))]
-    data = {"budget": "synthetic", "sets": [
-        {"set": "paper-table2", "rows": a_rows}, {"set": "paper-table2-dynamic", "rows": b_rows}]}
+    a_rows = [
+        _row("three-layer", "learned", ours),
+        _row("pso", "baseline", _vals(base)),  # ours clearly higher: reproduced
+        _row("ga", "baseline", _vals([b + 20 + n for b, n in zip(base, noise)])),  # a wash
+        _row("auction", "baseline", _vals([b + 40 for b in base])),  # clearly higher: refuted
+        {"method": "sac-flat", "group": "learned", "status": "not trained", "note": "no checkpoint"},
+    ]
+    b_rows = [
+        _row("three-layer", "learned", _vals([480.0 + n for n in noise], seeds=(0, 1))),
+        _row("auction", "baseline", _vals([400.0] * 6)),
+        _row("two-stage", "learned", _vals([350.0] * 6, seeds=(0, 1))),
+    ]
+    data = {
+        "budget": "synthetic",
+        "sets": [{"set": "paper-table2", "rows": a_rows}, {"set": "paper-table2-dynamic", "rows": b_rows}],
+    }
     (tmp_path / "table2.json").write_text(json.dumps(data))
     rows = {r["claim"]: r for r in table2.claim_rows(tmp_path)}
     assert all(set(r) == {"claim", "paper", "ours", "verdict", "reason"} for r in rows.values())
@@ -213,6 +238,7 @@ def test_claim_rows_on_synthetic_numbers(tmp_path):
 
 def test_bad_budget_is_an_input_error():
     from mrta_opt.errors import InputError
+
     with pytest.raises(InputError):
         table2.settings_for(None)
 

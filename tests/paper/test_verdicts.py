@@ -95,8 +95,10 @@ def test_fig9a_is_not_testable_by_construction():
     runs = ablations.runs(B.TINY, "fig9")
     seq = ablations.fig9_variants()[0]
     arms = []
-    for variant, ret, obj in ((seq, (50.0, 51.0, 49.0), (40.0, 41.0, 39.0)), ("none", (50.0, 51.0, 49.0),
-                                                                             (30.0, 31.0, 29.0))):
+    for variant, ret, obj in (
+        (seq, (50.0, 51.0, 49.0), (40.0, 41.0, 39.0)),
+        ("none", (50.0, 51.0, 49.0), (30.0, 31.0, 29.0)),
+    ):
         a = P.Arm(ablations.GLOBAL, runs, variant=variant)
         for seed, (r, o) in enumerate(zip(ret, obj)):
             a.curves[seed] = [{"episode": 3.0, "return": r, "objective": o, "dis_cost": 10.0, "cost_per_task": 1.0}]

@@ -50,14 +50,18 @@ def test_lazy_rows_equal_the_dense_table(closed, rounding, with_ends):
     assert np.array_equal(np.array([list(lazy[a]) for a in range(len(dense))]), dense)
     old = np.zeros_like(dense)  # the old construction, from the instance's own tables
     n, m = inst.n, inst.m
-    old[:n, :n], old[n:n + m, :n], old[:n, n:n + m] = inst.task_task_dist, inst.robot_task_dist, inst.robot_task_dist.T
-    assert np.array_equal(dense[:n + m + 1, :n + m + 1], old[:n + m + 1, :n + m + 1])
+    old[:n, :n], old[n : n + m, :n], old[:n, n : n + m] = (
+        inst.task_task_dist,
+        inst.robot_task_dist,
+        inst.robot_task_dist.T,
+    )
+    assert np.array_equal(dense[: n + m + 1, : n + m + 1], old[: n + m + 1, : n + m + 1])
 
 
 def test_kit_of_a_large_instance_builds_no_table():
     inst = generate("uniform", n=3000, m=30, k=3, seed=0)
     kit = RouteKit(inst)
-    assert 3031 ** 2 > DENSE_ENTRIES and isinstance(kit.dist, LazyRows)
+    assert 3031**2 > DENSE_ENTRIES and isinstance(kit.dist, LazyRows)
     assert len(kit.dist) == 0  # old: 9 million floats in nested lists before the first step
     assert kit.dist[5][7] == legs(inst.task_pos[5], inst.task_pos[7])[0, 0]
     assert len(kit.dist) == 1

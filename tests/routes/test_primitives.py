@@ -19,8 +19,9 @@ def test_scalar_and_matrix_legs_agree_with_the_instance(make_instance, rounding)
     inst = make_instance(7, 3, seed=4).replace(distance_rounding=rounding)
     d = legs(inst.robot_pos, inst.task_pos, rounding)
     assert np.array_equal(d, inst.robot_task_dist)
-    assert all(leg(inst.robot_pos[i], inst.task_pos[j], rounding) == d[i, j]
-               for i in range(inst.m) for j in range(inst.n))
+    assert all(
+        leg(inst.robot_pos[i], inst.task_pos[j], rounding) == d[i, j] for i in range(inst.m) for j in range(inst.n)
+    )
     if rounding == "nint":
         assert np.array_equal(d, np.floor(d)) and leg((0, 0), (1.5, 0), "nint") == 2.0
 
@@ -51,4 +52,5 @@ def test_closed_routes_can_end_at_another_point(make_instance):
     out = inst.robot_task_dist[0, 0] + inst.task_task_dist[0, 3] + inst.task_task_dist[3, 1]
     assert kit.length(0, route) == pytest.approx(out + back)
     assert kit.best_insertion(0, [], 2)[0] == pytest.approx(
-        inst.robot_task_dist[0, 2] + legs(inst.task_pos[2], ends[0])[0, 0] - legs(inst.robot_pos[0], ends[0])[0, 0])
+        inst.robot_task_dist[0, 2] + legs(inst.task_pos[2], ends[0])[0, 0] - legs(inst.robot_pos[0], ends[0])[0, 0]
+    )

@@ -34,11 +34,19 @@ def test_close_route_move_empties_a_route_that_single_moves_cannot():
     # A1 serves two tasks just above A0's two; moving either alone saves A1 no distance, so no
     # single relocation pays, but moving both saves A1's activation and path.
     inst = Instance(
-        name="merge", resources=("r",), width=10.0, height=10.0, robot_ids=("A0", "A1"),
-        robot_pos=np.array([[0.0, 0.0], [0.0, 1.0]]), capacity=np.array([[5.0], [5.0]]),
-        activation_cost=np.array([4.0, 4.0]), task_ids=("T0", "T1", "U0", "U1"),
-        task_pos=np.array([[3.0, 0.0], [4.0, 0.0], [3.0, 1.0], [4.0, 1.0]]), demand=np.ones((4, 1)),
-        reward=np.full(4, 10.0))
+        name="merge",
+        resources=("r",),
+        width=10.0,
+        height=10.0,
+        robot_ids=("A0", "A1"),
+        robot_pos=np.array([[0.0, 0.0], [0.0, 1.0]]),
+        capacity=np.array([[5.0], [5.0]]),
+        activation_cost=np.array([4.0, 4.0]),
+        task_ids=("T0", "T1", "U0", "U1"),
+        task_pos=np.array([[3.0, 0.0], [4.0, 0.0], [3.0, 1.0], [4.0, 1.0]]),
+        demand=np.ones((4, 1)),
+        reward=np.full(4, 10.0),
+    )
     kit = RouteKit(inst)
     start = [[0, 1], [2, 3]]
     stalled = LocalSearch(kit, LocalSearchParams(close_route=False)).run(start)
@@ -54,8 +62,9 @@ def instance_and_routes(draw):
 
     n = draw(st.integers(1, 14))
     m = draw(st.integers(1, 4))
-    inst = random_instance(n, m, k=draw(st.integers(1, 3)), seed=draw(st.integers(0, 10_000)),
-                           return_to_start=draw(st.booleans()))
+    inst = random_instance(
+        n, m, k=draw(st.integers(1, 3)), seed=draw(st.integers(0, 10_000)), return_to_start=draw(st.booleans())
+    )
     alloc = np.array(draw(st.lists(st.integers(0, m), min_size=n, max_size=n)))
     # an unpolished, feasible start: decoder without 2-opt/or-opt and without pruning
     routes = Decoder(inst, polish=False, prune=False).decode(alloc)
@@ -86,10 +95,19 @@ def test_polish_route_never_lengthens_and_keeps_the_tasks(seed, n, closed):
 
 def test_polish_uncrosses_a_route():
     inst = Instance(
-        name="cross", resources=("r",), width=10.0, height=10.0, robot_ids=("A0",),
-        robot_pos=np.array([[0.0, 0.0]]), capacity=np.array([[9.0]]), activation_cost=np.array([0.0]),
-        task_ids=("a", "b", "c", "d"), task_pos=np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0], [4.0, 0.0]]),
-        demand=np.zeros((4, 1)), reward=np.full(4, 10.0))
+        name="cross",
+        resources=("r",),
+        width=10.0,
+        height=10.0,
+        robot_ids=("A0",),
+        robot_pos=np.array([[0.0, 0.0]]),
+        capacity=np.array([[9.0]]),
+        activation_cost=np.array([0.0]),
+        task_ids=("a", "b", "c", "d"),
+        task_pos=np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0], [4.0, 0.0]]),
+        demand=np.zeros((4, 1)),
+        reward=np.full(4, 10.0),
+    )
     kit = RouteKit(inst)
     assert kit.polish(0, [0, 2, 1, 3]) == [0, 1, 2, 3]
 
@@ -112,10 +130,19 @@ def test_reselect_trades_one_big_task_for_two_small_ones():
     # A0 (capacity 2) serves X (demand 2, reward 10); Y and Z (demand 1, reward 8 each) sit
     # next to it unserved. No single add, swap or relocation pays; re-choosing the route does.
     inst = Instance(
-        name="knapsack", resources=("r",), width=10.0, height=10.0, robot_ids=("A0",),
-        robot_pos=np.array([[0.0, 0.0]]), capacity=np.array([[2.0]]), activation_cost=np.array([1.0]),
-        task_ids=("X", "Y", "Z"), task_pos=np.array([[1.0, 0.0], [1.0, 0.5], [1.0, 1.0]]),
-        demand=np.array([[2.0], [1.0], [1.0]]), reward=np.array([10.0, 8.0, 8.0]))
+        name="knapsack",
+        resources=("r",),
+        width=10.0,
+        height=10.0,
+        robot_ids=("A0",),
+        robot_pos=np.array([[0.0, 0.0]]),
+        capacity=np.array([[2.0]]),
+        activation_cost=np.array([1.0]),
+        task_ids=("X", "Y", "Z"),
+        task_pos=np.array([[1.0, 0.0], [1.0, 0.5], [1.0, 1.0]]),
+        demand=np.array([[2.0], [1.0], [1.0]]),
+        reward=np.array([10.0, 8.0, 8.0]),
+    )
     kit = RouteKit(inst)
     start = [[0]]
     stalled = LocalSearch(kit, LocalSearchParams(reselect=False)).run(start)
@@ -130,11 +157,19 @@ def test_eject_moves_a_task_into_a_full_route_and_rehomes_the_ejected_one():
     # could take T1 for +5 but A0 would lose 6 (relocate: -1). Ejecting T1 for T2 and
     # re-homing T1 on A1 gains 4 - 6 + 5 = 3.
     inst = Instance(
-        name="eject", resources=("r",), width=10.0, height=10.0, robot_ids=("A0", "A1"),
-        robot_pos=np.array([[0.0, 0.0], [5.0, 0.0]]), capacity=np.array([[1.0], [2.0]]),
-        activation_cost=np.array([1.0, 1.0]), task_ids=("T1", "T2", "T3"),
-        task_pos=np.array([[2.0, 0.0], [0.0, 1.0], [6.0, 0.0]]), demand=np.ones((3, 1)),
-        reward=np.array([9.0, 6.0, 5.0]))
+        name="eject",
+        resources=("r",),
+        width=10.0,
+        height=10.0,
+        robot_ids=("A0", "A1"),
+        robot_pos=np.array([[0.0, 0.0], [5.0, 0.0]]),
+        capacity=np.array([[1.0], [2.0]]),
+        activation_cost=np.array([1.0, 1.0]),
+        task_ids=("T1", "T2", "T3"),
+        task_pos=np.array([[2.0, 0.0], [0.0, 1.0], [6.0, 0.0]]),
+        demand=np.ones((3, 1)),
+        reward=np.array([9.0, 6.0, 5.0]),
+    )
     kit = RouteKit(inst)
     start = [[0], [2]]
     stalled = LocalSearch(kit, LocalSearchParams(eject=False)).run(start)

@@ -11,14 +11,17 @@ from mrta_opt.solvers.greedy import GreedyParams
 from mrta_opt.solvers.run import solve
 
 
-@pytest.mark.parametrize("bad,field", [
-    ([[0, 0]], "initial[0]"),             # a task twice
-    ([[0], [0]], "initial[1]"),           # a task on two robots
-    ([[99]], "initial[0]"),               # out of range
-    ([[-1]], "initial[0]"),               # negative (would wrap around in numpy)
-    ([[1.0]], "initial[0]"),              # not an integer
-    ([[], [], [], []], "initial"),        # more routes than robots
-])
+@pytest.mark.parametrize(
+    "bad,field",
+    [
+        ([[0, 0]], "initial[0]"),  # a task twice
+        ([[0], [0]], "initial[1]"),  # a task on two robots
+        ([[99]], "initial[0]"),  # out of range
+        ([[-1]], "initial[0]"),  # negative (would wrap around in numpy)
+        ([[1.0]], "initial[0]"),  # not an integer
+        ([[], [], [], []], "initial"),  # more routes than robots
+    ],
+)
 def test_malformed_plans_are_one_input_error_naming_the_field(make_instance, bad, field):
     inst = make_instance(6, 3, seed=1)
     with pytest.raises(InputError) as err:

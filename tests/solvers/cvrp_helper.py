@@ -30,11 +30,20 @@ def cvrp_instance(path: Path) -> tuple[Instance, int]:
     legs = np.floor(np.sqrt(((pos[:, None] - pos[None]) ** 2).sum(-1)) + 0.5)
     reward = 10.0 * 2 * legs.max()
     inst = Instance(
-        name=path.stem, resources=("load",), width=float(width), height=float(height),
-        robot_ids=tuple(f"V{i}" for i in range(k)), robot_pos=np.repeat(pos[[depot]], k, axis=0),
-        capacity=np.full((k, 1), float(data["capacity"])), activation_cost=np.zeros(k),
-        task_ids=tuple(f"C{j}" for j in customers), task_pos=pos[customers],
-        demand=demand[customers, None], reward=np.full(len(customers), reward),
-        distance_rounding="nint", return_to_start=True)
+        name=path.stem,
+        resources=("load",),
+        width=float(width),
+        height=float(height),
+        robot_ids=tuple(f"V{i}" for i in range(k)),
+        robot_pos=np.repeat(pos[[depot]], k, axis=0),
+        capacity=np.full((k, 1), float(data["capacity"])),
+        activation_cost=np.zeros(k),
+        task_ids=tuple(f"C{j}" for j in customers),
+        task_pos=pos[customers],
+        demand=demand[customers, None],
+        reward=np.full(len(customers), reward),
+        distance_rounding="nint",
+        return_to_start=True,
+    )
     cost = int(vrplib.read_solution(str(path.with_suffix(".sol")))["cost"])
     return inst, cost

@@ -57,11 +57,21 @@ def line_instance(return_to_start: bool) -> Instance:
     alone is worth 2). Closed: every tour through the task at 10 costs 20 > 13 and the task at
     4 alone costs 8 > 6, so the empty plan (value 0) is optimal.
     """
-    return Instance(name="line", resources=("r",), width=20, height=20, robot_ids=("A",),
-                    robot_pos=np.array([[0.0, 0.0]]), capacity=np.array([[5.0]]),
-                    activation_cost=np.array([0.0]), task_ids=("T0", "T1"),
-                    task_pos=np.array([[10.0, 0.0], [4.0, 0.0]]), demand=np.array([[1.0], [1.0]]),
-                    reward=np.array([7.0, 6.0]), return_to_start=return_to_start)
+    return Instance(
+        name="line",
+        resources=("r",),
+        width=20,
+        height=20,
+        robot_ids=("A",),
+        robot_pos=np.array([[0.0, 0.0]]),
+        capacity=np.array([[5.0]]),
+        activation_cost=np.array([0.0]),
+        task_ids=("T0", "T1"),
+        task_pos=np.array([[10.0, 0.0], [4.0, 0.0]]),
+        demand=np.array([[1.0], [1.0]]),
+        reward=np.array([7.0, 6.0]),
+        return_to_start=return_to_start,
+    )
 
 
 def check_open_and_closed_routes(solver, time_limit: float) -> None:
@@ -73,9 +83,18 @@ def check_open_and_closed_routes(solver, time_limit: float) -> None:
 
 def check_every_capacity_dimension(solver, time_limit: float) -> None:
     # Plenty of resource 0 but room for one task in resource 1; rewards make all worth serving.
-    inst = Instance(name="k2", resources=("a", "b"), width=10, height=10, robot_ids=("A",),
-                    robot_pos=np.array([[5.0, 5.0]]), capacity=np.array([[10.0, 1.0]]),
-                    activation_cost=np.array([1.0]), task_ids=("T0", "T1", "T2"),
-                    task_pos=np.array([[5.0, 6.0], [6.0, 5.0], [4.0, 5.0]]),
-                    demand=np.array([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0]]), reward=np.array([20.0, 30.0, 25.0]))
+    inst = Instance(
+        name="k2",
+        resources=("a", "b"),
+        width=10,
+        height=10,
+        robot_ids=("A",),
+        robot_pos=np.array([[5.0, 5.0]]),
+        capacity=np.array([[10.0, 1.0]]),
+        activation_cost=np.array([1.0]),
+        task_ids=("T0", "T1", "T2"),
+        task_pos=np.array([[5.0, 6.0], [6.0, 5.0], [4.0, 5.0]]),
+        demand=np.array([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0]]),
+        reward=np.array([20.0, 30.0, 25.0]),
+    )
     assert solver.solve(inst, time_limit=time_limit, seed=0).routes == ((1,),)

@@ -46,8 +46,20 @@ def test_cli_verbose_keeps_stdout_for_the_solution(tmp_path, capfd):
     path = tmp_path / "inst.json"
     random_instance(8, 2, seed=5).dump(path)
     capfd.readouterr()
-    assert main(["solve", str(path), "--solver", "cpsat", "--verbose", "--params",
-                 '{"deterministic_time": 0.3, "greedy_start": false}']) == 0
+    assert (
+        main(
+            [
+                "solve",
+                str(path),
+                "--solver",
+                "cpsat",
+                "--verbose",
+                "--params",
+                '{"deterministic_time": 0.3, "greedy_start": false}',
+            ]
+        )
+        == 0
+    )
     out, err = capfd.readouterr()
     assert json.loads(out)["format"] == "mrta-solution/1"  # stdout: the solution alone
     assert "CP-SAT" in err
@@ -60,5 +72,6 @@ def test_cli_verbose_without_a_backend_log_says_so(tmp_path, capfd):
     assert main(["solve", str(path), "--solver", "greedy", "--verbose"]) == 0
     out, err = capfd.readouterr()
     assert json.loads(out)["solver"] == "greedy"
-    assert err.strip() == ("mrta solve: --verbose: greedy has no back-end log "
-                           "(solvers with one: ortools, pyvrp, milp, cpsat)")
+    assert err.strip() == (
+        "mrta solve: --verbose: greedy has no back-end log (solvers with one: ortools, pyvrp, milp, cpsat)"
+    )

@@ -29,8 +29,14 @@ def _bnp(inst, **params):
 
 #: (n, m, k, seed, return_to_start, identical robots); the ones marked need branching
 #: (their root LP is fractional: a bound above the optimum)
-CASES = [(10, 3, 2, 4, False, False), (10, 3, 2, 6, False, True), (10, 3, 2, 12, False, True),
-         (10, 3, 2, 30, False, True), (11, 3, 2, 5, True, False), (12, 4, 3, 8, True, False)]
+CASES = [
+    (10, 3, 2, 4, False, False),
+    (10, 3, 2, 6, False, True),
+    (10, 3, 2, 12, False, True),
+    (10, 3, 2, 30, False, True),
+    (11, 3, 2, 5, True, False),
+    (12, 4, 3, 8, True, False),
+]
 
 
 @pytest.mark.parametrize("n,m,k,seed,rts,ident", CASES)
@@ -103,6 +109,7 @@ def test_empty_instances():
 
 # --- a gap tolerance stops the search but never certifies it (tolerances.proven)
 
+
 @pytest.mark.parametrize("params", [{"abs_gap": 1e300}, {"rel_gap": 0.5}, {"rel_gap": 0.05}])
 def test_a_gap_tolerance_keeps_the_proven_bound(params):
     inst = random_instance(10, 3, k=2, seed=12, identical_robots=True)  # greedy 23.92, optimum 29.46
@@ -141,6 +148,7 @@ def test_paper_static_s0_with_a_5_percent_gap_reports_its_proven_bound():
 
 
 # --- the time limit holds at every size bnp accepts (issue: 8.8-10.8 s on 1-2 s at n = 200)
+
 
 def test_time_limit_holds_at_n200():
     from mrta_opt.generate import generate

@@ -28,8 +28,15 @@ def _variant(seed: int, n: int, m: int, k: int, rts: bool, ident: bool, nint: bo
 def test_bound_at_least_optimum_seeded_loop():
     gaps = []
     for seed in range(48):
-        inst = _variant(seed, n=3 + seed % 6, m=1 + seed % 4, k=1 + seed % 3, rts=seed % 2 == 1,
-                        ident=seed % 3 == 0, nint=seed % 4 >= 2)
+        inst = _variant(
+            seed,
+            n=3 + seed % 6,
+            m=1 + seed % 4,
+            k=1 + seed % 3,
+            rts=seed % 2 == 1,
+            ident=seed % 3 == 0,
+            nint=seed % 4 >= 2,
+        )
         opt = _optimum(inst)
         ub = upper_bound(inst)
         assert ub >= opt - 1e-9, (seed, ub, opt)
@@ -39,9 +46,16 @@ def test_bound_at_least_optimum_seeded_loop():
 
 
 @settings(max_examples=15, deadline=None)
-@given(n=st.integers(0, 7), m=st.integers(1, 3), k=st.integers(1, 3), seed=st.integers(0, 10**6),
-       rts=st.booleans(), ident=st.booleans(), nint=st.booleans(),
-       distance_cost=st.sampled_from([0.0, 0.5, 1.0, 3.0]))
+@given(
+    n=st.integers(0, 7),
+    m=st.integers(1, 3),
+    k=st.integers(1, 3),
+    seed=st.integers(0, 10**6),
+    rts=st.booleans(),
+    ident=st.booleans(),
+    nint=st.booleans(),
+    distance_cost=st.sampled_from([0.0, 0.5, 1.0, 3.0]),
+)
 def test_bound_valid_property(n, m, k, seed, rts, ident, nint, distance_cost):
     inst = _variant(seed, n, m, k, rts, ident, nint).replace(distance_cost=distance_cost)
     assert upper_bound(inst) >= _optimum(inst) - 1e-9

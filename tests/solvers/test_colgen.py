@@ -58,10 +58,9 @@ def test_exact_pricing_with_full_neighbourhoods_is_elementary_optimum():
     rng = np.random.default_rng(0)
     for _ in range(3):
         y = np.zeros(master.nrow)
-        y[:inst.n] = rng.uniform(0, 6, inst.n)
-        out = pricer.price(y, master, node, exact=True, beam=None, max_columns=5, deadline=np.inf,
-                           max_labels=10**6)
-        expect = _best_route(inst, 0, y[:inst.n])
+        y[: inst.n] = rng.uniform(0, 6, inst.n)
+        out = pricer.price(y, master, node, exact=True, beam=None, max_columns=5, deadline=np.inf, max_labels=10**6)
+        expect = _best_route(inst, 0, y[: inst.n])
         assert out.upper[0] == pytest.approx(max(expect, 0.0), abs=1e-9)
         if expect > 1e-9:
             assert out.best[0] == pytest.approx(expect, abs=1e-9)
@@ -74,7 +73,7 @@ def test_completion_bound_never_cuts_an_elementary_completion():
     pricer = Pricer(inst, [cls], ng_size=8)
     master = Master(inst.n, [1], [0], None, [], 1e6)
     y = np.zeros(master.nrow)
-    y[:inst.n] = np.random.default_rng(1).uniform(0, 4, inst.n)
+    y[: inst.n] = np.random.default_rng(1).uniform(0, 4, inst.n)
     d = pricer.data(cls, y, master, root([1]))
     comp = Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks)
     for size in range(1, inst.n + 1):
@@ -99,16 +98,21 @@ def test_lagrangian_bound_holds_at_any_multipliers():
     rng = np.random.default_rng(7)
     for scale in (0.0, 2.0, 8.0, 30.0):
         y = np.zeros(master.nrow)
-        y[:inst.n] = rng.uniform(0, scale, inst.n)
-        out = pricer.price(y, master, node, exact=True, beam=None, max_columns=5, deadline=np.inf,
-                           max_labels=10**6)
+        y[: inst.n] = rng.uniform(0, scale, inst.n)
+        out = pricer.price(y, master, node, exact=True, beam=None, max_columns=5, deadline=np.inf, max_labels=10**6)
         assert master.lagrangian(y, out.upper) >= opt - 1e-9
 
 
-@pytest.mark.parametrize("n,m,k,seed,rts,ident", [
-    (8, 3, 3, 0, False, False), (10, 3, 2, 4, False, False), (10, 4, 3, 6, True, True),
-    (11, 3, 1, 9, True, False), (12, 3, 2, 12, False, True),
-])
+@pytest.mark.parametrize(
+    "n,m,k,seed,rts,ident",
+    [
+        (8, 3, 3, 0, False, False),
+        (10, 3, 2, 4, False, False),
+        (10, 4, 3, 6, True, True),
+        (11, 3, 1, 9, True, False),
+        (12, 3, 2, 12, False, True),
+    ],
+)
 def test_colgen_bound_is_at_least_the_optimum(n, m, k, seed, rts, ident):
     inst = random_instance(n, m, k=k, seed=seed, return_to_start=rts, identical_robots=ident)
     sol, res = solve("milp", inst, time_limit=120)
@@ -141,10 +145,12 @@ def test_fleet_row_limits_the_routes():
 
 def test_dynamic_scenario_is_bounded_as_its_static_relaxation():
     inst = random_instance(9, 3, k=2, seed=4)
-    dyn = inst.replace(arrival_time=np.array([0.0, 30.0, 60.0]), release_time=np.linspace(0, 50, 9),
-                       horizon=200.0, max_active_robots=2)
+    dyn = inst.replace(
+        arrival_time=np.array([0.0, 30.0, 60.0]), release_time=np.linspace(0, 50, 9), horizon=200.0, max_active_robots=2
+    )
     assert colgen_bound(dyn, time_limit=300).value == pytest.approx(
-        colgen_bound(static_relaxation(dyn), time_limit=300).value, abs=1e-9)
+        colgen_bound(static_relaxation(dyn), time_limit=300).value, abs=1e-9
+    )
 
 
 def test_params_are_checked():
@@ -167,6 +173,7 @@ def test_converges_after_another_highs_user_fixed_the_thread_count():
 
 
 # --- deadlines: every long step of a pricing round stops, and an interrupted round proves nothing
+
 
 def test_long_steps_stop_at_the_deadline():
     from mrta_opt.budget.interrupt import Interrupted
@@ -230,6 +237,7 @@ def test_an_interrupted_pricing_round_keeps_the_last_completed_bound(monkeypatch
     # a heuristic round cut short returns what it found instead of nothing
     master = full.master
     y = full.lp.duals
-    out = Counting(inst, classes, p.ng_size).price(y, master, node, exact=False, beam=3, max_columns=5,
-                                                  deadline=np.inf, max_labels=10**6)
+    out = Counting(inst, classes, p.ng_size).price(
+        y, master, node, exact=False, beam=3, max_columns=5, deadline=np.inf, max_labels=10**6
+    )
     assert out is not None and out.upper is None

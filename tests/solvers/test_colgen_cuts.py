@@ -89,16 +89,33 @@ def test_numba_labelling_with_cuts_gives_the_numpy_labels(seed):
     node = root([c.count for c in classes])
     for _ in range(3):
         y = np.zeros(master.nrow)
-        y[:inst.n] = rng.uniform(0, 0.6, inst.n) * inst.reward
-        y[master.cut0:] = rng.uniform(0, 3, len(cuts))
+        y[: inst.n] = rng.uniform(0, 0.6, inst.n) * inst.reward
+        y[master.cut0 :] = rng.uniform(0, 3, len(cuts))
         for cls in classes:
             d = pricer.data(cls, y, master, node)
             assert isinstance(d.cuts, CutTables)
             comp = Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks)
             for beam in (None, 3):
-                out = [search(d.start, d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, pricer.ng,
-                              comp, floor=-1.0, collect_above=-1.0, max_columns=15, beam=beam, backend=b,
-                              cuts=d.cuts) for b in ("numpy", "numba")]
+                out = [
+                    search(
+                        d.start,
+                        d.arc,
+                        d.end,
+                        d.allowed,
+                        inst.demand,
+                        cls.capacity,
+                        cls.max_tasks,
+                        pricer.ng,
+                        comp,
+                        floor=-1.0,
+                        collect_above=-1.0,
+                        max_columns=15,
+                        beam=beam,
+                        backend=b,
+                        cuts=d.cuts,
+                    )
+                    for b in ("numpy", "numba")
+                ]
                 assert out[0] == out[1]
                 # each route's profit is its reduced cost in the master (cut duals included)
                 for tasks, prof in out[0].routes:

@@ -22,9 +22,16 @@ from mrta_opt.solvers.run import solve
 from tests.conftest import ROOT, random_instance
 
 #: (n, K, seed, return_to_start, fractional demands)
-PROBLEMS = [(8, 1, 0, False, False), (10, 2, 1, True, False), (12, 3, 2, False, False),
-            (14, 3, 3, True, False), (16, 2, 4, False, True), (18, 1, 5, True, False),
-            (20, 3, 6, False, False), (20, 3, 7, True, True)]
+PROBLEMS = [
+    (8, 1, 0, False, False),
+    (10, 2, 1, True, False),
+    (12, 3, 2, False, False),
+    (14, 3, 3, True, False),
+    (16, 2, 4, False, True),
+    (18, 1, 5, True, False),
+    (20, 3, 6, False, False),
+    (20, 3, 7, True, True),
+]
 
 
 def _problems(n, k, seed, rts, frac):
@@ -39,8 +46,8 @@ def _problems(n, k, seed, rts, frac):
     rng = np.random.default_rng(100 + seed)
     for _ in range(3):
         y = np.zeros(master.nrow)
-        y[:inst.n] = rng.uniform(0, 0.8, inst.n) * inst.reward
-        y[inst.n:inst.n + len(classes)] = rng.uniform(-2, 2, len(classes))
+        y[: inst.n] = rng.uniform(0, 0.8, inst.n) * inst.reward
+        y[inst.n : inst.n + len(classes)] = rng.uniform(-2, 2, len(classes))
         yield inst, pricer, master, y, classes
 
 
@@ -59,9 +66,25 @@ def test_numba_labelling_gives_the_numpy_labels(n, k, seed, rts, frac):
                 assert np.array_equal(comp.bound(nodes, load, level), _jit_bound(labels_jit, comp, nodes, load, level))
             for beam in (None, 3):
                 for use_comp in (comp, None):
-                    out = [search(d.start, d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks,
-                                  pricer.ng, use_comp, floor=-1.0, collect_above=-1.0, max_columns=15, beam=beam,
-                                  backend=b) for b in ("numpy", "numba")]
+                    out = [
+                        search(
+                            d.start,
+                            d.arc,
+                            d.end,
+                            d.allowed,
+                            inst.demand,
+                            cls.capacity,
+                            cls.max_tasks,
+                            pricer.ng,
+                            use_comp,
+                            floor=-1.0,
+                            collect_above=-1.0,
+                            max_columns=15,
+                            beam=beam,
+                            backend=b,
+                        )
+                        for b in ("numpy", "numba")
+                    ]
                     assert out[0] == out[1]  # best, upper, routes with their profits, labels, stopped
                     assert out[0].labels > len(classes)
 
@@ -73,17 +96,34 @@ def test_numba_pricing_prices_the_numpy_columns(n, k, seed, rts, frac):
         for b in ("numpy", "numba"):
             pricer.backend = b
             pricer.cost[:] = 0
-            outs.append(pricer.price(y, master, root([c.count for c in classes]), exact=True, beam=None,
-                                     max_columns=10, deadline=np.inf, max_labels=10**6))
+            outs.append(
+                pricer.price(
+                    y,
+                    master,
+                    root([c.count for c in classes]),
+                    exact=True,
+                    beam=None,
+                    max_columns=10,
+                    deadline=np.inf,
+                    max_labels=10**6,
+                )
+            )
         a, z = outs
         assert np.array_equal(a.upper, z.upper) and np.array_equal(a.best, z.best) and a.labels == z.labels
         assert [(r.klass, r.tasks) for r in a.routes] == [(r.klass, r.tasks) for r in z.routes]
         assert [master.reduced_cost(r, y) for r in a.routes] == [master.reduced_cost(r, y) for r in z.routes]
 
 
-@pytest.mark.parametrize("path", ["tiny/uniform-n8-m3-k3-s0.json", "tiny/uniform-n6-m2-k3-s1.json",
-                                  "small/uniform-n12-m3-k3-s0.json", "small/clustered-n15-m4-k3-s0.json",
-                                  "small/uniform-n20-m5-k3-s0.json"])
+@pytest.mark.parametrize(
+    "path",
+    [
+        "tiny/uniform-n8-m3-k3-s0.json",
+        "tiny/uniform-n6-m2-k3-s1.json",
+        "small/uniform-n12-m3-k3-s0.json",
+        "small/clustered-n15-m4-k3-s0.json",
+        "small/uniform-n20-m5-k3-s0.json",
+    ],
+)
 def test_bnp_optimum_is_the_same_with_either_pricing(path):
     inst = Instance.load(ROOT / "instances" / path)
     res = {}
@@ -131,26 +171,63 @@ def test_numba_labelling_with_the_time_resource_gives_the_numpy_labels(n, k, see
     timing = Timing.of(inst)
     classes = classes_of(inst, by_arrival=True)
     robot = {c.index: c.robots[0] for c in classes}
-    master = Master(inst.n, [c.count for c in classes], [0] * len(classes), None, [], 1e6,
-                    time_row=(timing.active_cap, lambda r: timing.duration(robot[r.klass], r.tasks)))
+    master = Master(
+        inst.n,
+        [c.count for c in classes],
+        [0] * len(classes),
+        None,
+        [],
+        1e6,
+        time_row=(timing.active_cap, lambda r: timing.duration(robot[r.klass], r.tasks)),
+    )
     pricer = Pricer(inst, classes, ng_size=min(8, n // 2), timing=timing)
     node = root([c.count for c in classes])
     for _ in range(3):
         y = np.zeros(master.nrow)
-        y[:inst.n] = rng.uniform(0, 0.8, inst.n) * inst.reward
-        y[inst.n:inst.n + len(classes)] = rng.uniform(-2, 2, len(classes))
+        y[: inst.n] = rng.uniform(0, 0.8, inst.n) * inst.reward
+        y[inst.n : inst.n + len(classes)] = rng.uniform(-2, 2, len(classes))
         y[master.time_row] = rng.uniform(0, 0.3)
         cut = 0
         for cls in classes:
             d = pricer.data(cls, y, master, node)
             comp = Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks)
             for beam in (None, 3):
-                out = [search(d.start, d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, pricer.ng,
-                              comp, floor=-1.0, collect_above=-1.0, max_columns=15, beam=beam, backend=b,
-                              timing=d.timing) for b in ("numpy", "numba")]
+                out = [
+                    search(
+                        d.start,
+                        d.arc,
+                        d.end,
+                        d.allowed,
+                        inst.demand,
+                        cls.capacity,
+                        cls.max_tasks,
+                        pricer.ng,
+                        comp,
+                        floor=-1.0,
+                        collect_above=-1.0,
+                        max_columns=15,
+                        beam=beam,
+                        backend=b,
+                        timing=d.timing,
+                    )
+                    for b in ("numpy", "numba")
+                ]
                 assert out[0] == out[1]
-                free = search(d.start, d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, pricer.ng,
-                              comp, floor=-1.0, collect_above=-1.0, max_columns=15, beam=beam)
+                free = search(
+                    d.start,
+                    d.arc,
+                    d.end,
+                    d.allowed,
+                    inst.demand,
+                    cls.capacity,
+                    cls.max_tasks,
+                    pricer.ng,
+                    comp,
+                    floor=-1.0,
+                    collect_above=-1.0,
+                    max_columns=15,
+                    beam=beam,
+                )
                 assert out[0].best <= free.best + 1e-9  # time only removes routes
                 cut += out[0].labels < free.labels
                 for tasks, _ in out[0].routes:

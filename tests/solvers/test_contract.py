@@ -33,10 +33,13 @@ SLACK = PROMISE.allowed  # the contract's 1.1 x limit + 0.5 s (mrta_opt/budget/o
 #: Short settings for the repeated (determinism) runs; default params run on the tiny cases.
 SHORT = {"ga": {"generations": 30}, "pso": {"iterations": 30}}
 #: Budgets under which solvers that are not reproducible under a wall clock must be.
-DETERMINISTIC_BUDGET = {"ortools": {"solution_limit": 100}, "cpsat": {"deterministic_time": 0.3},
-                        "pyvrp": {"max_iterations": 200},
-                        "three-layer+ls": {},  # its local search ends at a local optimum within 30 s
-                        "bnp": {}}  # proves these optima well within 30 s, then stops
+DETERMINISTIC_BUDGET = {
+    "ortools": {"solution_limit": 100},
+    "cpsat": {"deterministic_time": 0.3},
+    "pyvrp": {"max_iterations": 200},
+    "three-layer+ls": {},  # its local search ends at a local optimum within 30 s
+    "bnp": {},
+}  # proves these optima well within 30 s, then stops
 TINY = {"tiny-open": dict(n=6, m=2, seed=1), "tiny-closed": dict(n=7, m=2, seed=2, return_to_start=True)}
 SMALL = {"small-open": dict(n=12, m=3, seed=3), "small-closed": dict(n=16, m=4, seed=4, return_to_start=True)}
 MEDIUM = dict(n=40, m=6, seed=5)
@@ -94,8 +97,9 @@ def _optimum(instance) -> float:
         for size in range(1, n + 1):
             for sub in itertools.combinations(range(n), size):
                 if fits(instance, i, sub):
-                    table[frozenset(sub)] = max(0.0, max(route_value(instance, i, p)
-                                                         for p in itertools.permutations(sub)))
+                    table[frozenset(sub)] = max(
+                        0.0, max(route_value(instance, i, p) for p in itertools.permutations(sub))
+                    )
         best_sub.append(table)
     best = 0.0
     for assign in itertools.product(range(m + 1), repeat=n):
@@ -124,8 +128,10 @@ def test_feasible_timely_traced_and_deterministic(make_instance, name, case):
     cls = type(_solver(name))
     if not cls.deterministic:
         if name not in DETERMINISTIC_BUDGET:
-            pytest.skip(f"{name} declares deterministic = False and has no deterministic budget: "
-                        "feasibility and timing checked only")
+            pytest.skip(
+                f"{name} declares deterministic = False and has no deterministic budget: "
+                "feasibility and timing checked only"
+            )
         # reproducible only under its deterministic budget (the wall-clock cap must not bind)
         params, limit = DETERMINISTIC_BUDGET[name], 30.0
         first = _run(name, inst, "budget", params=params, limit=limit)

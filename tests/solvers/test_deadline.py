@@ -61,8 +61,13 @@ def test_mrta_solve_prints_one_line_for_an_empty_plan_at_the_deadline(capsys, tm
 
 def test_no_flag_when_the_limit_does_not_bind():
     inst = generate("uniform", n=12, m=3, k=3, seed=1)
-    for name, params in (("greedy", {}), ("auction", {}), ("cbba", {}), ("ga", {"generations": 5}),
-                         ("pso", {"iterations": 5})):
+    for name, params in (
+        ("greedy", {}),
+        ("auction", {}),
+        ("cbba", {}),
+        ("ga", {"generations": 5}),
+        ("pso", {"iterations": 5}),
+    ):
         _, res = solve(name, inst, time_limit=60.0, seed=0, params=params)
         assert "stopped" not in res.info and "empty_at_deadline" not in res.info, name
 
@@ -73,7 +78,8 @@ def test_stop_info_and_message():
     assert stop_info(trace, False) == {}
     assert stop_info(trace, True) == {"stopped": "time_limit", "empty_at_deadline": True}
     assert stop_message("ga", stop_info(trace, True)) == (
-        "ga: time limit reached before any plan; returning the empty plan")
+        "ga: time limit reached before any plan; returning the empty plan"
+    )
     trace.offer([[0], []], value=1.0)
     assert stop_info(trace, True) == {"stopped": "time_limit"}
     assert stop_message("ga", stop_info(trace, True)) is None

@@ -18,11 +18,20 @@ def line_instance(task_x, reward, demand, capacity, act=0.0, return_to_start=Fal
     """One robot at x = 0 and tasks on the x axis (hand-checkable distances)."""
     n = len(task_x)
     return Instance(
-        name="line", resources=("r",), width=100.0, height=10.0, robot_ids=("A0",),
-        robot_pos=np.array([[0.0, 0.0]]), capacity=np.array([[capacity]], dtype=float),
-        activation_cost=np.array([act]), task_ids=tuple(f"T{j}" for j in range(n)),
-        task_pos=np.array([[x, 0.0] for x in task_x]), demand=np.array(demand, dtype=float).reshape(n, 1),
-        reward=np.array(reward, dtype=float), return_to_start=return_to_start)
+        name="line",
+        resources=("r",),
+        width=100.0,
+        height=10.0,
+        robot_ids=("A0",),
+        robot_pos=np.array([[0.0, 0.0]]),
+        capacity=np.array([[capacity]], dtype=float),
+        activation_cost=np.array([act]),
+        task_ids=tuple(f"T{j}" for j in range(n)),
+        task_pos=np.array([[x, 0.0] for x in task_x]),
+        demand=np.array(demand, dtype=float).reshape(n, 1),
+        reward=np.array(reward, dtype=float),
+        return_to_start=return_to_start,
+    )
 
 
 @st.composite
@@ -31,8 +40,9 @@ def instance_and_allocation(draw):
 
     n = draw(st.integers(1, 14))
     m = draw(st.integers(1, 4))
-    inst = random_instance(n, m, k=draw(st.integers(1, 3)), seed=draw(st.integers(0, 10_000)),
-                           return_to_start=draw(st.booleans()))
+    inst = random_instance(
+        n, m, k=draw(st.integers(1, 3)), seed=draw(st.integers(0, 10_000)), return_to_start=draw(st.booleans())
+    )
     alloc = np.array(draw(st.lists(st.integers(0, m), min_size=n, max_size=n)))
     return inst, alloc
 

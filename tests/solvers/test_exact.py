@@ -48,9 +48,12 @@ def _all_exact(inst, time_limit=30.0) -> dict[str, float]:
     out = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        runs = {"brute-force": (BruteForceSolver(), None), "cpsat": (CpSatSolver(), None),
-                "milp-routes": (MilpSolver(), {"formulation": "routes"}),
-                "milp-arcs": (MilpSolver(), {"formulation": "arcs"})}
+        runs = {
+            "brute-force": (BruteForceSolver(), None),
+            "cpsat": (CpSatSolver(), None),
+            "milp-routes": (MilpSolver(), {"formulation": "routes"}),
+            "milp-arcs": (MilpSolver(), {"formulation": "arcs"}),
+        }
         for name, (solver, params) in runs.items():
             res = solver.solve(inst, time_limit=time_limit, seed=0, params=params)
             value = _value(inst, res)
@@ -61,9 +64,14 @@ def _all_exact(inst, time_limit=30.0) -> dict[str, float]:
 
 
 CASES = [  # n, m, k, seed, return_to_start, identical_robots
-    (5, 1, 1, 0, False, False), (6, 2, 2, 1, True, False), (7, 3, 3, 2, False, True),
-    (8, 3, 3, 3, True, True), (8, 2, 1, 4, False, False), (7, 4, 2, 5, False, True),
-    (8, 3, 3, 6, False, False), (6, 3, 3, 7, True, False),
+    (5, 1, 1, 0, False, False),
+    (6, 2, 2, 1, True, False),
+    (7, 3, 3, 2, False, True),
+    (8, 3, 3, 3, True, True),
+    (8, 2, 1, 4, False, False),
+    (7, 4, 2, 5, False, True),
+    (8, 3, 3, 6, False, False),
+    (6, 3, 3, 7, True, False),
 ]
 
 
@@ -86,8 +94,14 @@ def test_agree_with_nint_rounding_and_zero_rewards():
 
 
 @settings(max_examples=15, deadline=None)
-@given(n=st.integers(0, 7), m=st.integers(1, 3), k=st.integers(1, 3), seed=st.integers(0, 10_000),
-       rts=st.booleans(), ident=st.booleans())
+@given(
+    n=st.integers(0, 7),
+    m=st.integers(1, 3),
+    k=st.integers(1, 3),
+    seed=st.integers(0, 10_000),
+    rts=st.booleans(),
+    ident=st.booleans(),
+)
 def test_property_exact_equals_brute_force(n, m, k, seed, rts, ident):
     inst = random_instance(n, m, k=k, seed=seed, return_to_start=rts, identical_robots=ident)
     ref = _value(inst, BruteForceSolver().solve(inst, time_limit=10, seed=0))
@@ -101,15 +115,21 @@ def test_property_exact_equals_brute_force(n, m, k, seed, rts, ident):
 
 def test_brute_force_matches_naive_enumeration():
     import itertools
+
     inst = random_instance(5, 2, k=2, seed=3, return_to_start=True)
     best = 0.0
     for assign in itertools.product(range(3), repeat=5):
         groups = [[j for j in range(5) if assign[j] == i] for i in range(2)]
-        if any(inst.demand[g].sum(0).max(initial=0) > 0 and not np.all(
-                inst.demand[g].sum(0) <= inst.capacity[i]) for i, g in enumerate(groups)):
+        if any(
+            inst.demand[g].sum(0).max(initial=0) > 0 and not np.all(inst.demand[g].sum(0) <= inst.capacity[i])
+            for i, g in enumerate(groups)
+        ):
             continue
-        total = sum(max(objective(inst, [[]] * i + [list(p)]) for p in itertools.permutations(g))
-                    for i, g in enumerate(groups) if g)
+        total = sum(
+            max(objective(inst, [[]] * i + [list(p)]) for p in itertools.permutations(g))
+            for i, g in enumerate(groups)
+            if g
+        )
         best = max(best, total)
     res = BruteForceSolver().solve(inst, time_limit=5, seed=0)
     assert _value(inst, res) == pytest.approx(best, rel=1e-12, abs=1e-12)
@@ -195,9 +215,14 @@ def test_cpsat_scaling_warns_and_bound_stays_valid():
 
 def test_cpsat_exact_on_integer_data_without_warning():
     inst, _ = cvrp_instance(CVRP_DIR / "P-n16-k8.vrp")
-    small = inst.replace(task_ids=inst.task_ids[:7], task_pos=inst.task_pos[:7], demand=inst.demand[:7],
-                         reward=inst.reward[:7], release_time=inst.release_time[:7],
-                         service_time=inst.service_time[:7])
+    small = inst.replace(
+        task_ids=inst.task_ids[:7],
+        task_pos=inst.task_pos[:7],
+        demand=inst.demand[:7],
+        reward=inst.reward[:7],
+        release_time=inst.release_time[:7],
+        service_time=inst.service_time[:7],
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("error", ScalingWarning)
         res = CpSatSolver().solve(small, time_limit=20, seed=0)
@@ -219,10 +244,17 @@ def test_cvrplib_p_n16_k8_reproduced_by_milp():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("solver,name", [
-    ("milp", "P-n19-k2"), ("milp", "P-n20-k2"), ("milp", "P-n22-k8"), ("milp", "E-n22-k4"),
-    ("cpsat", "P-n16-k8"), ("cpsat", "P-n20-k2"),
-])
+@pytest.mark.parametrize(
+    "solver,name",
+    [
+        ("milp", "P-n19-k2"),
+        ("milp", "P-n20-k2"),
+        ("milp", "P-n22-k8"),
+        ("milp", "E-n22-k4"),
+        ("cpsat", "P-n16-k8"),
+        ("cpsat", "P-n20-k2"),
+    ],
+)
 def test_cvrplib_optimum_reproduced_slow(solver, name):
     inst, cost = cvrp_instance(CVRP_DIR / f"{name}.vrp")
     sol, res = solve(solver, inst, time_limit=300, seed=0)
@@ -233,6 +265,7 @@ def test_cvrplib_optimum_reproduced_slow(solver, name):
 
 def test_route_enumeration_budget_falls_back_to_arcs():
     from mrta_opt.solvers.base import Unsupported
+
     inst = random_instance(8, 2, seed=12)
     ref = _value(inst, BruteForceSolver().solve(inst, time_limit=5, seed=0))
     res = MilpSolver().solve(inst, time_limit=20, seed=0, params={"max_states": 10})
@@ -253,16 +286,21 @@ def test_infeasible_initial_plan_is_ignored():
 
 # --- budgets (issue 15 item 7, issue 12 item 4) -----------------------------------------------
 
+
 def _greedy_value(inst) -> float:
     from mrta_opt.solvers.greedy import GreedySolver
+
     return _value(inst, GreedySolver().solve(inst, time_limit=60, seed=0))
 
 
-@pytest.mark.parametrize("name,params,limit", [
-    ("milp", {"max_states": 10}, 0.5),            # arc fallback, far from proving in 0.5 s
-    ("milp", None, 0.2),
-    ("cpsat", {"deterministic_time": 1e-3}, 30),  # a deterministic budget: CP-SAT stops at once
-])
+@pytest.mark.parametrize(
+    "name,params,limit",
+    [
+        ("milp", {"max_states": 10}, 0.5),  # arc fallback, far from proving in 0.5 s
+        ("milp", None, 0.2),
+        ("cpsat", {"deterministic_time": 1e-3}, 30),  # a deterministic budget: CP-SAT stops at once
+    ],
+)
 def test_exact_run_out_of_budget_is_never_worse_than_greedy(name, params, limit):
     inst = random_instance(40, 8, seed=21)
     greedy = _greedy_value(inst)
@@ -302,6 +340,7 @@ def test_milp_abandons_highs_stuck_past_its_limit(monkeypatch):
     import threading
 
     from mrta_opt.solvers.milp import highs as milp_highs
+
     release = threading.Event()
     made = []
     real_highs = milp_highs.highs
@@ -316,7 +355,7 @@ def test_milp_abandons_highs_stuck_past_its_limit(monkeypatch):
         res = MilpSolver().solve(inst, time_limit=0.3, seed=0, params={"formulation": "arcs"})
         assert res.info["status"] == milp_highs.ABANDONED and not res.optimal
         assert _value(inst, res) >= _greedy_value(inst) - 1e-9  # the incumbent comes back
-        assert res.bound >= float(inst.reward.sum()) - 1e-9     # only the trivial bound is known
+        assert res.bound >= float(inst.reward.sum()) - 1e-9  # only the trivial bound is known
         h = made[-1]
         assert h.options["presolve"] == "off"  # 0.3 s left: no presolve at all
         # the callback asks HiGHS to stop at its next check
@@ -331,6 +370,7 @@ def test_milp_switches_probing_off_when_the_budget_is_short():
     from mrta_opt.budget import MaxRuntime
     from mrta_opt.solvers.milp import MilpParams
     from mrta_opt.solvers.milp import highs as milp_highs
+
     inst = random_instance(8, 2, seed=3)
     p = MilpParams(probing_min_time=100.0, presolve_min_time=0.0)
     h = milp_highs.highs(p, 0)
@@ -338,12 +378,12 @@ def test_milp_switches_probing_off_when_the_budget_is_short():
     assert h.getOptionValue("presolve_rule_off")[1] == milp_highs.PROBING_RULES
     assert h.getOptionValue("presolve")[1] == "choose"
     with pytest.raises(Exception, match="presolve_min_time"):
-        MilpSolver().solve(inst, time_limit=1, seed=0, params={"presolve_min_time": 100.0,
-                                                               "probing_min_time": 10.0})
+        MilpSolver().solve(inst, time_limit=1, seed=0, params={"presolve_min_time": 100.0, "probing_min_time": 10.0})
 
 
 def test_route_enumeration_domination_pass_is_timed(monkeypatch):
     from mrta_opt.solvers import route_enum
+
     inst = random_instance(12, 2, seed=5)
     clock = [0.0]
     monkeypatch.setattr(route_enum.time, "perf_counter", lambda: clock[0])
@@ -389,8 +429,10 @@ def _gap_params() -> list:
         if "pyvrp" in fields:
             loose["pyvrp"] = False
         variants = [{"formulation": f} for f in ("routes", "arcs")] if "formulation" in fields else [{}]
-        out += [pytest.param(name, {**loose, **v}, id=f"{name}-{'-'.join(map(str, v.values())) or 'default'}")
-                for v in variants]
+        out += [
+            pytest.param(name, {**loose, **v}, id=f"{name}-{'-'.join(map(str, v.values())) or 'default'}")
+            for v in variants
+        ]
     return out
 
 

@@ -24,8 +24,7 @@ def test_greedy_opens_an_idle_robot_with_a_seed_bundle():
     inst = cluster_instance()
     with_bundles = GreedySolver().solve(inst, time_limit=5, seed=0, params={"local_search": False})
     assert sorted(with_bundles.routes[1]) == [2, 3, 4]
-    single = GreedySolver().solve(inst, time_limit=5, seed=0,
-                                  params={"local_search": False, "bundles": False})
+    single = GreedySolver().solve(inst, time_limit=5, seed=0, params={"local_search": False, "bundles": False})
     assert single.routes[1] == ()  # one task at a time never pays A1's activation
     assert objective(inst, with_bundles.routes) > objective(inst, single.routes)
 
@@ -40,8 +39,7 @@ def test_greedy_local_search_does_not_worsen_the_construction(make_instance):
 def test_greedy_warm_start_keeps_the_initial_plan_as_a_floor(make_instance):
     inst = make_instance(20, 4, seed=5)
     initial = AuctionSolver().solve(inst, time_limit=5, seed=0).routes
-    res = GreedySolver().solve(inst, time_limit=5, seed=0, initial=initial,
-                               params={"local_search": False})
+    res = GreedySolver().solve(inst, time_limit=5, seed=0, initial=initial, params={"local_search": False})
     assert objective(inst, res.routes) >= objective(inst, initial) - 1e-9
     for r0, r1 in zip(initial, res.routes):
         assert set(r0) <= set(r1)  # construction only adds to the initial plan
@@ -52,10 +50,19 @@ def test_auction_follows_reward_order():
     # One robot with room for one task. T1 is near (net 9 - 1 = 8) and T0 far (net 10 - 5 = 5):
     # a net-profit greedy would take T1, the auction takes T0 because it is sold first.
     inst = Instance(
-        name="order", resources=("r",), width=10.0, height=10.0, robot_ids=("A0",),
-        robot_pos=np.array([[0.0, 0.0]]), capacity=np.array([[1.0]]), activation_cost=np.array([0.0]),
-        task_ids=("T0", "T1"), task_pos=np.array([[5.0, 0.0], [1.0, 0.0]]), demand=np.ones((2, 1)),
-        reward=np.array([10.0, 9.0]))
+        name="order",
+        resources=("r",),
+        width=10.0,
+        height=10.0,
+        robot_ids=("A0",),
+        robot_pos=np.array([[0.0, 0.0]]),
+        capacity=np.array([[1.0]]),
+        activation_cost=np.array([0.0]),
+        task_ids=("T0", "T1"),
+        task_pos=np.array([[5.0, 0.0], [1.0, 0.0]]),
+        demand=np.ones((2, 1)),
+        reward=np.array([10.0, 9.0]),
+    )
     res = AuctionSolver().solve(inst, time_limit=5, seed=0)
     assert res.routes == ((0,),)
     assert [t for t, _ in res.info["awarded"]] == [0, 1]

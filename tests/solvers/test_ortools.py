@@ -11,8 +11,14 @@ from mrta_opt.evaluator import evaluate_indices, objective
 from mrta_opt.instance import Instance
 from mrta_opt.solvers.ortools_routing import OrToolsSolver, insertion_routes
 from mrta_opt.vrplib_import import import_vrplib, read_vrplib_solution
-from tests.solvers.routing_checks import (brute_force_hits, check_degenerate, check_every_capacity_dimension,
-                                          check_open_and_closed_routes, check_time_limit, check_warm_start_kept)
+from tests.solvers.routing_checks import (
+    brute_force_hits,
+    check_degenerate,
+    check_every_capacity_dimension,
+    check_open_and_closed_routes,
+    check_time_limit,
+    check_warm_start_kept,
+)
 
 SOLVER = OrToolsSolver()
 
@@ -27,11 +33,20 @@ def test_every_capacity_dimension_is_respected():
 
 def test_insertion_start_opens_a_robot_for_a_bundle():
     # Activation 10: no single task (reward 6, 1 away) pays for the robot; three together do.
-    inst = Instance(name="bundle", resources=("r",), width=10, height=10, robot_ids=("A",),
-                    robot_pos=np.array([[5.0, 5.0]]), capacity=np.array([[3.0]]),
-                    activation_cost=np.array([10.0]), task_ids=("T0", "T1", "T2"),
-                    task_pos=np.array([[5.0, 6.0], [5.0, 7.0], [5.0, 8.0]]),
-                    demand=np.ones((3, 1)), reward=np.full(3, 6.0))
+    inst = Instance(
+        name="bundle",
+        resources=("r",),
+        width=10,
+        height=10,
+        robot_ids=("A",),
+        robot_pos=np.array([[5.0, 5.0]]),
+        capacity=np.array([[3.0]]),
+        activation_cost=np.array([10.0]),
+        task_ids=("T0", "T1", "T2"),
+        task_pos=np.array([[5.0, 6.0], [5.0, 7.0], [5.0, 8.0]]),
+        demand=np.ones((3, 1)),
+        reward=np.full(3, 6.0),
+    )
     plan = insertion_routes(inst)
     assert plan == [[0, 1, 2]]
     assert objective(inst, plan) == pytest.approx(18 - 10 - 3)
@@ -80,8 +95,7 @@ def test_degenerate_instances(make_instance):
     check_degenerate(SOLVER, make_instance)
 
 
-@pytest.mark.parametrize("name,solutions", [
-    ("P-n16-k8", 300), pytest.param("A-n32-k5", 1500, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("name,solutions", [("P-n16-k8", 300), pytest.param("A-n32-k5", 1500, marks=pytest.mark.slow)])
 def test_cvrplib_within_five_percent(cvrplib_dir, name, solutions):
     # a solution budget, not a wall-clock limit: the same search on a loaded machine (120 s is a cap)
     inst = import_vrplib(cvrplib_dir / f"{name}.vrp")

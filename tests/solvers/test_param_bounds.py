@@ -15,12 +15,20 @@ from mrta_opt.solvers.pso import PsoParams
 from tests.conftest import ROOT, random_instance
 
 
-@pytest.mark.parametrize("params_type,field,value", [
-    (GaParams, "population", 10**9), (GaParams, "population", 1), (GaParams, "generations", 10**12),
-    (GaParams, "tournament", 10**9), (GaParams, "mutation", 1.5),
-    (PsoParams, "swarm", 10**9), (PsoParams, "iterations", 10**12), (PsoParams, "vmax", 1e300),
-    (PsoParams, "w", float("nan")),
-])
+@pytest.mark.parametrize(
+    "params_type,field,value",
+    [
+        (GaParams, "population", 10**9),
+        (GaParams, "population", 1),
+        (GaParams, "generations", 10**12),
+        (GaParams, "tournament", 10**9),
+        (GaParams, "mutation", 1.5),
+        (PsoParams, "swarm", 10**9),
+        (PsoParams, "iterations", 10**12),
+        (PsoParams, "vmax", 1e300),
+        (PsoParams, "w", float("nan")),
+    ],
+)
 def test_size_parameters_are_bounded(params_type, field, value):
     with pytest.raises(InputError) as err:
         make_params(params_type, {field: value})
@@ -32,14 +40,29 @@ def test_largest_population_is_accepted():
     assert make_params(PsoParams, {"swarm": MAX_POPULATION}).swarm == MAX_POPULATION
 
 
-@pytest.mark.parametrize("solver,params,field", [
-    ("ga", '{"population": 1000000000}', "params.population"),
-    ("pso", '{"swarm": 1000000000}', "params.swarm"),
-])
+@pytest.mark.parametrize(
+    "solver,params,field",
+    [
+        ("ga", '{"population": 1000000000}', "params.population"),
+        ("pso", '{"swarm": 1000000000}', "params.swarm"),
+    ],
+)
 def test_cli_names_the_parameter(capsys, tmp_path, solver, params, field):
     inst = ROOT / "instances" / "tiny" / "uniform-n6-m2-k3-s0.json"
-    expect_bad_input(capsys, "solve", inst, "--solver", solver, "--time-limit", "1", "--params", params,
-                     "-o", tmp_path / "s.json", words=(field,))
+    expect_bad_input(
+        capsys,
+        "solve",
+        inst,
+        "--solver",
+        solver,
+        "--time-limit",
+        "1",
+        "--params",
+        params,
+        "-o",
+        tmp_path / "s.json",
+        words=(field,),
+    )
     assert not (tmp_path / "s.json").exists()
 
 

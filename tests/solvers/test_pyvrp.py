@@ -8,8 +8,14 @@ import pytest
 from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.solvers.pyvrp_solver import PyVrpSolver
 from mrta_opt.vrplib_import import import_vrplib, read_vrplib_solution
-from tests.solvers.routing_checks import (brute_force_hits, check_degenerate, check_every_capacity_dimension,
-                                          check_open_and_closed_routes, check_time_limit, check_warm_start_kept)
+from tests.solvers.routing_checks import (
+    brute_force_hits,
+    check_degenerate,
+    check_every_capacity_dimension,
+    check_open_and_closed_routes,
+    check_time_limit,
+    check_warm_start_kept,
+)
 
 SOLVER = PyVrpSolver()
 
@@ -42,8 +48,7 @@ def test_same_seed_same_routes(make_instance):
     assert a.routes == b.routes and a.info["iterations"] == 300
     # Under a time limit alone the trajectory is the same; a small case converges well inside it.
     small = make_instance(8, 3, seed=8)
-    assert (SOLVER.solve(small, time_limit=0.3, seed=1).routes
-            == SOLVER.solve(small, time_limit=0.3, seed=1).routes)
+    assert SOLVER.solve(small, time_limit=0.3, seed=1).routes == SOLVER.solve(small, time_limit=0.3, seed=1).routes
 
 
 def test_time_limit_honoured(make_instance):
@@ -68,7 +73,9 @@ def test_cvrplib_near_optimum(cvrplib_dir, name, iterations):
     # an iteration budget, not a wall-clock limit: the same search on a loaded machine (120 s is a cap)
     inst = import_vrplib(cvrplib_dir / f"{name}.vrp")
     _, best = read_vrplib_solution(cvrplib_dir / f"{name}.sol")
-    ev = evaluate_indices(inst, SOLVER.solve(inst, time_limit=120, seed=0, params={"max_iterations": iterations}).routes)
+    ev = evaluate_indices(
+        inst, SOLVER.solve(inst, time_limit=120, seed=0, params={"max_iterations": iterations}).routes
+    )
     assert ev.feasible and ev.tasks_served == inst.n
     assert ev.distance <= best * 1.005
 
@@ -78,8 +85,11 @@ def test_money_scaled_up_finds_the_same_plan_not_the_empty_one(make_instance, fa
     # every money term ×factor: the same best plan, worth ×factor (it used to come back empty,
     # silently, once the terms outgrew PyVRP's default load penalties)
     inst = make_instance(12, 3, seed=4)
-    big = inst.replace(reward=inst.reward * factor, activation_cost=inst.activation_cost * factor,
-                       distance_cost=inst.distance_cost * factor)
+    big = inst.replace(
+        reward=inst.reward * factor,
+        activation_cost=inst.activation_cost * factor,
+        distance_cost=inst.distance_cost * factor,
+    )
     budget = {"max_iterations": 300}
     small = SOLVER.solve(inst, time_limit=30, seed=0, params=budget)
     res = SOLVER.solve(big, time_limit=30, seed=0, params=budget)

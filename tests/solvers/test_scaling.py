@@ -25,8 +25,9 @@ def test_money_terms_scaled_and_rounded(make_instance):
 
 
 def test_exact_terms_use_the_smallest_exact_factor(make_instance):
-    inst = make_instance(6, 2).replace(distance_rounding="nint", reward=np.arange(6.0),
-                                       activation_cost=np.array([1.0, 2.0]))
+    inst = make_instance(6, 2).replace(
+        distance_rounding="nint", reward=np.arange(6.0), activation_cost=np.array([1.0, 2.0])
+    )
     sc = scale_instance(inst, 1000.0)
     assert sc.scale == 1.0 and sc.money_error == 0.0
     assert np.array_equal(sc.task_task, inst.task_task_dist.astype(np.int64))
@@ -41,8 +42,9 @@ def test_coarse_scale_warns(make_instance):
 
 def test_fractional_demands_get_their_own_factor(make_instance):
     inst = make_instance(4, 2, k=2)
-    inst = inst.replace(demand=np.array([[0.5, 1], [0.25, 2], [1.0, 0], [0.0, 3]]),
-                        capacity=np.array([[1.5, 4], [0.75, 2]]))
+    inst = inst.replace(
+        demand=np.array([[0.5, 1], [0.25, 2], [1.0, 0], [0.0, 3]]), capacity=np.array([[1.5, 4], [0.75, 2]])
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("error", ScalingWarning)
         sc = scale_instance(inst)
@@ -80,9 +82,13 @@ def test_drop_unprofitable_empties_only_losing_routes(make_instance):
 def _far(make_instance):
     """Valid (every number within the instance limit), yet a leg costs 1e12 x 1.4e12."""
     inst = make_instance(5, 2)
-    return inst.replace(width=1e12, height=1e12, distance_cost=1e12,
-                        robot_pos=inst.robot_pos * 1e12 / max(inst.width, inst.height),
-                        task_pos=inst.task_pos * 1e12 / max(inst.width, inst.height))
+    return inst.replace(
+        width=1e12,
+        height=1e12,
+        distance_cost=1e12,
+        robot_pos=inst.robot_pos * 1e12 / max(inst.width, inst.height),
+        task_pos=inst.task_pos * 1e12 / max(inst.width, inst.height),
+    )
 
 
 def test_terms_beyond_int64_are_refused_not_wrapped(make_instance):
@@ -125,10 +131,19 @@ def _fits_only_after_rounding():
     from mrta_opt.instance import Instance
 
     return Instance(
-        name="fractional", resources=("r",), width=10.0, height=10.0, robot_ids=("A0",),
-        robot_pos=np.array([[0.0, 0.0]]), capacity=np.array([[1.0]]), activation_cost=np.array([1.0]),
-        task_ids=("a", "b", "c"), task_pos=np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]),
-        demand=np.full((3, 1), 0.3333334), reward=np.full(3, 10.0))
+        name="fractional",
+        resources=("r",),
+        width=10.0,
+        height=10.0,
+        robot_ids=("A0",),
+        robot_pos=np.array([[0.0, 0.0]]),
+        capacity=np.array([[1.0]]),
+        activation_cost=np.array([1.0]),
+        task_ids=("a", "b", "c"),
+        task_pos=np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]),
+        demand=np.full((3, 1), 0.3333334),
+        reward=np.full(3, 10.0),
+    )
 
 
 @pytest.mark.parametrize("solver", ["cpsat", "ortools", "pyvrp"])

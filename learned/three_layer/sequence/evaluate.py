@@ -88,8 +88,15 @@ def policy_rows(policy, starts, tasks, samples: int, seed: int, closed: bool):
     return np.array(greedy), np.array(best), np.array(polished), float(np.median(ms))
 
 
-def evaluate(checkpoint: str | Path | None, sizes: list[int], count: int, seed: int = 2024,
-             samples: int = 16, cache: Path | None = None, closed: bool | None = None) -> list[dict]:
+def evaluate(
+    checkpoint: str | Path | None,
+    sizes: list[int],
+    count: int,
+    seed: int = 2024,
+    samples: int = 16,
+    cache: Path | None = None,
+    closed: bool | None = None,
+) -> list[dict]:
     """One row per size: mean lengths and mean gaps (fractions) of every method."""
     policy = None
     if checkpoint is not None:
@@ -108,17 +115,16 @@ def evaluate(checkpoint: str | Path | None, sizes: list[int], count: int, seed: 
         rng = np.random.default_rng([seed, n, 1])
         methods = {
             "random": [path_length(s, t, rng.permutation(n), closed) for s, t in zip(starts, tasks)],
-            "nearest neighbour": [path_length(s, t, nearest_neighbour(s, t), closed)
-                                  for s, t in zip(starts, tasks)],
-            "NN + 2-opt": [path_length(s, t, two_opt(s, t, nearest_neighbour(s, t), closed), closed)
-                           for s, t in zip(starts, tasks)],
+            "nearest neighbour": [path_length(s, t, nearest_neighbour(s, t), closed) for s, t in zip(starts, tasks)],
+            "NN + 2-opt": [
+                path_length(s, t, two_opt(s, t, nearest_neighbour(s, t), closed), closed) for s, t in zip(starts, tasks)
+            ],
         }
         if not closed:  # the three-layer policy's fallback sequencer (open paths only)
             from learned.three_layer.sequencing import InsertionSequencer
 
             ins = InsertionSequencer()
-            methods["insertion + 2-opt"] = [path_length(s, t, ins.order(s, t), closed)
-                                            for s, t in zip(starts, tasks)]
+            methods["insertion + 2-opt"] = [path_length(s, t, ins.order(s, t), closed) for s, t in zip(starts, tasks)]
         row = {"n": n, "instances": count, "closed": closed, "opt": float(opt.mean()), "hk_s": hk_s}
         if policy is not None:
             g, b, p, ms = policy_rows(policy, starts, tasks, samples, seed, closed)
@@ -138,25 +144,40 @@ def evaluate(checkpoint: str | Path | None, sizes: list[int], count: int, seed: 
 
 def markdown(rows: list[dict], command: str) -> str:
     closed = rows[0]["closed"]
-    methods = [k for k in rows[0] if k not in ("n", "instances", "closed", "opt", "hk_s", "greedy_ms")
-               and not k.endswith(" optimal")]
-    lines = [f"Mean gap to the Held–Karp optimum ({'closed' if closed else 'open'} path from the "
-             "robot start), length / optimum − 1; in brackets the share of instances solved to "
-             "optimality.", "", f"Command: `{command}`", "",
-             "| n | instances | mean optimum | " + " | ".join(methods) + " | greedy ms/call |",
-             "|---:|---:|---:|" + "---:|" * len(methods) + "---:|"]
+    methods = [
+        k
+        for k in rows[0]
+        if k not in ("n", "instances", "closed", "opt", "hk_s", "greedy_ms") and not k.endswith(" optimal")
+    ]
+    lines = [
+        f"Mean gap to the Held–Karp optimum ({'closed' if closed else 'open'} path from the "
+        "robot start), length / optimum − 1; in brackets the share of instances solved to "
+        "optimality.",
+        "",
+        f"Command: `{command}`",
+        "",
+        "| n | instances | mean optimum | " + " | ".join(methods) + " | greedy ms/call |",
+        "|---:|---:|---:|" + "---:|" * len(methods) + "---:|",
+    ]
     for r in rows:
         cells = [f"{100 * r[m]:.2f} % ({100 * r[m + ' optimal']:.0f} %)" for m in methods]
-        lines.append(f"| {r['n']} | {r['instances']} | {r['opt']:.3f} | " + " | ".join(cells)
-                     + f" | {r.get('greedy_ms', float('nan')):.2f} |")
+        lines.append(
+            f"| {r['n']} | {r['instances']} | {r['opt']:.3f} | "
+            + " | ".join(cells)
+            + f" | {r.get('greedy_ms', float('nan')):.2f} |"
+        )
     return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m learned.three_layer.sequence.evaluate",
-                                     description=__doc__.split("\n")[0])
-    parser.add_argument("--checkpoint", default="learned/checkpoints/sequence.pt",
-                        help="policy file; 'none' evaluates the baselines only")
+    parser = argparse.ArgumentParser(
+        prog="python -m learned.three_layer.sequence.evaluate", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument(
+        "--checkpoint",
+        default="learned/checkpoints/sequence.pt",
+        help="policy file; 'none' evaluates the baselines only",
+    )
     parser.add_argument("--sizes", default="5,10,15,20")
     parser.add_argument("--instances", type=int, default=200)
     parser.add_argument("--seed", type=int, default=2024)

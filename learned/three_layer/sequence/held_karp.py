@@ -18,8 +18,7 @@ MAX_TASKS = hk.MAX_TASKS
 
 def path_length(start_xy, task_xy, order, closed: bool = False, rounding: str = "none") -> float:
     """Length of start → tasks in ``order`` (→ start if ``closed``), float64."""
-    pts = np.vstack([np.asarray(start_xy, float).reshape(1, 2),
-                     np.asarray(task_xy, float).reshape(-1, 2)[list(order)]])
+    pts = np.vstack([np.asarray(start_xy, float).reshape(1, 2), np.asarray(task_xy, float).reshape(-1, 2)[list(order)]])
     if rounding != "none":
         steps = [legs(a, b, rounding)[0, 0] for a, b in zip(pts, [*pts[1:], pts[0]])]
         return float(sum(steps if closed and len(order) else steps[:-1]))

@@ -97,8 +97,7 @@ class Attention(nn.Module):
         return torch.tanh(ref_proj + self.w_q(query).unsqueeze(1)) @ self.v
 
 
-def glimpse(att: Attention, query: torch.Tensor, ref_proj: torch.Tensor,
-            avail: torch.Tensor) -> torch.Tensor:
+def glimpse(att: Attention, query: torch.Tensor, ref_proj: torch.Tensor, avail: torch.Tensor) -> torch.Tensor:
     """Bello's glimpse: attention-weighted sum of ``ref_proj`` over available entries. ``[B, H]``."""
     u = att(query, ref_proj).masked_fill(~avail, float("-inf"))
     return torch.einsum("bn,bnh->bh", torch.softmax(u, dim=-1), ref_proj)
@@ -139,9 +138,16 @@ class PointerNetwork(nn.Module):
         self.glimpses = nn.ModuleList(Attention(h) for _ in range(config.n_glimpses))
         self.pointer = Attention(h)
 
-    def forward(self, start: torch.Tensor, locs: torch.Tensor, lengths: torch.Tensor | None = None,
-                *, decode: str = "sample", generator: torch.Generator | None = None,
-                return_entropy: bool = False):
+    def forward(
+        self,
+        start: torch.Tensor,
+        locs: torch.Tensor,
+        lengths: torch.Tensor | None = None,
+        *,
+        decode: str = "sample",
+        generator: torch.Generator | None = None,
+        return_entropy: bool = False,
+    ):
         """Decode one order per row.
 
         start: ``[B, 2]``, locs: ``[B, N, 2]`` (normalised), lengths: ``[B]`` number of real tasks
@@ -207,8 +213,7 @@ class Critic(nn.Module):
         self.process = nn.ModuleList(Attention(h) for _ in range(config.critic_process))
         self.head = nn.Sequential(nn.Linear(h, h), nn.GELU(), nn.Linear(h, 1))
 
-    def forward(self, start: torch.Tensor, locs: torch.Tensor,
-                lengths: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(self, start: torch.Tensor, locs: torch.Tensor, lengths: torch.Tensor | None = None) -> torch.Tensor:
         x = torch.cat([start.unsqueeze(1), locs], dim=1)
         lens = None if lengths is None else lengths + 1
         _, ref, (q, _) = encode(self.embed, self.encoder, x, lens)
@@ -218,8 +223,7 @@ class Critic(nn.Module):
         return self.head(q).squeeze(-1)
 
 
-def path_length(start: torch.Tensor, locs: torch.Tensor, actions: torch.Tensor,
-                closed: bool = False) -> torch.Tensor:
+def path_length(start: torch.Tensor, locs: torch.Tensor, actions: torch.Tensor, closed: bool = False) -> torch.Tensor:
     """Length of start → tasks in ``actions`` order (→ start if ``closed``). ``[B]``.
 
     start: ``[B, 2]``, locs: ``[B, N, 2]``, actions: ``[B, N]`` with ``-1`` after the last task.
@@ -273,8 +277,7 @@ def config_from_dict(data: dict, what: str) -> PointerConfig:
 class SequencePolicy:
     """Inference API: orders one robot's tasks with a trained :class:`PointerNetwork`."""
 
-    def __init__(self, network: PointerNetwork, *, map_size: float = 20.0,
-                 return_to_start: bool = False):
+    def __init__(self, network: PointerNetwork, *, map_size: float = 20.0, return_to_start: bool = False):
         self.network = network.eval()
         self.map_size = float(map_size)
         self.return_to_start = bool(return_to_start)
@@ -285,14 +288,22 @@ class SequencePolicy:
         from learned.kit.checkpoint import read
 
         path = Path(path)
-        data = read(path, CHECKPOINT_FORMAT, {"network": dict, "actor": dict, "map_size": (int, float),
-                                              "return_to_start": bool}, what="a sequence policy file")
+        data = read(
+            path,
+            CHECKPOINT_FORMAT,
+            {"network": dict, "actor": dict, "map_size": (int, float), "return_to_start": bool},
+            what="a sequence policy file",
+        )
         config = config_from_dict(data["network"], str(path))
         if expected is not None and expected != config:
-            diff = {f: (getattr(config, f), getattr(expected, f))
-                    for f in config.__dataclass_fields__ if getattr(config, f) != getattr(expected, f)}
-            raise InputError(str(path), f"network config differs from the expected one "
-                                        f"(field: (checkpoint, expected)) {diff}")
+            diff = {
+                f: (getattr(config, f), getattr(expected, f))
+                for f in config.__dataclass_fields__
+                if getattr(config, f) != getattr(expected, f)
+            }
+            raise InputError(
+                str(path), f"network config differs from the expected one (field: (checkpoint, expected)) {diff}"
+            )
         from learned.kit.checkpoint import load_networks
 
         network = load_networks(lambda: {"actor": PointerNetwork(config)}, data, ("actor",), f"{path}:")["actor"]
@@ -309,9 +320,12 @@ class SequencePolicy:
             def att(a):
                 return a.w_q.weight.detach().numpy(), a.w_q.bias.detach().numpy(), a.v.detach().numpy()
 
-            self._np = {"w_hh": net.decoder.weight_hh.detach().numpy(),
-                        "enc_hh": net.encoder.weight_hh_l0.detach().numpy(),
-                        "glimpses": [att(g) for g in net.glimpses], "pointer": att(net.pointer)}
+            self._np = {
+                "w_hh": net.decoder.weight_hh.detach().numpy(),
+                "enc_hh": net.encoder.weight_hh_l0.detach().numpy(),
+                "glimpses": [att(g) for g in net.glimpses],
+                "pointer": att(net.pointer),
+            }
         return self._np
 
     def _greedy_one(self, start: torch.Tensor, locs: torch.Tensor) -> list[int]:
@@ -371,12 +385,12 @@ class SequencePolicy:
         n = max(len(xys[r]) for r in todo)
         locs = np.zeros((len(todo), n, 2), np.float32)
         for i, r in enumerate(todo):
-            locs[i, :len(xys[r])] = xys[r]
+            locs[i, : len(xys[r])] = xys[r]
         lengths = torch.tensor([len(xys[r]) for r in todo])
         start = torch.as_tensor(np.asarray(starts, np.float32).reshape(-1, 2)[todo]) / self.map_size
         actions, _ = self.network(start, torch.from_numpy(locs) / self.map_size, lengths, decode="greedy")
         for i, r in enumerate(todo):
-            out[r] = actions[i, :len(xys[r])].tolist()
+            out[r] = actions[i, : len(xys[r])].tolist()
         return out
 
     def length(self, start_xy, task_xy, order) -> float:
@@ -388,8 +402,15 @@ class SequencePolicy:
         return total
 
     @torch.inference_mode()
-    def order(self, start_xy, task_xy, mode: str = "greedy", n_samples: int = 16,
-              generator: torch.Generator | None = None, seed: int = 0) -> list[int]:
+    def order(
+        self,
+        start_xy,
+        task_xy,
+        mode: str = "greedy",
+        n_samples: int = 16,
+        generator: torch.Generator | None = None,
+        seed: int = 0,
+    ) -> list[int]:
         """Order of the tasks (indices into ``task_xy``).
 
         start_xy: ``[2]``, task_xy: ``[n, 2]`` in map units. ``mode="greedy"``: argmax decoding.
@@ -411,8 +432,9 @@ class SequencePolicy:
             raise InputError("n_samples", f"must be >= 1, got {n_samples}")
         if generator is None:
             generator = torch.Generator().manual_seed(seed)
-        sampled, _ = self.network(start.expand(n_samples, 2), locs.expand(n_samples, n, 2),
-                                  decode="sample", generator=generator)
+        sampled, _ = self.network(
+            start.expand(n_samples, 2), locs.expand(n_samples, n, 2), decode="sample", generator=generator
+        )
         candidates = [best] + sampled.tolist()
         lengths = [self.length(start_xy, task, o) for o in candidates]
         return candidates[int(np.argmin(lengths))]
@@ -421,20 +443,25 @@ class SequencePolicy:
 def _lstm_step(gates: np.ndarray, c: np.ndarray, hid: int):
     """One LSTM step from pre-activations ``[4H]`` (torch's gate order i, f, g, o)."""
     sig = 0.5 * (np.tanh(0.5 * gates) + 1.0)  # sigmoid without overflow warnings
-    c = sig[hid:2 * hid] * c + sig[:hid] * np.tanh(gates[2 * hid:3 * hid])
-    return sig[3 * hid:] * np.tanh(c), c
+    c = sig[hid : 2 * hid] * c + sig[:hid] * np.tanh(gates[2 * hid : 3 * hid])
+    return sig[3 * hid :] * np.tanh(c), c
 
 
-def save_policy(path: str | Path, actor: PointerNetwork, *, map_size: float, return_to_start: bool,
-                extra: dict | None = None) -> None:
+def save_policy(
+    path: str | Path, actor: PointerNetwork, *, map_size: float, return_to_start: bool, extra: dict | None = None
+) -> None:
     """Write the inference file (actor weights only, plain tensors) atomically."""
     import io
 
     from mrta_opt.io import write_atomic
 
-    data = {"format": CHECKPOINT_FORMAT, "network": dataclasses.asdict(actor.config),
-            "actor": {k: v.detach().clone() for k, v in actor.state_dict().items()},
-            "map_size": float(map_size), "return_to_start": bool(return_to_start)}
+    data = {
+        "format": CHECKPOINT_FORMAT,
+        "network": dataclasses.asdict(actor.config),
+        "actor": {k: v.detach().clone() for k, v in actor.state_dict().items()},
+        "map_size": float(map_size),
+        "return_to_start": bool(return_to_start),
+    }
     data.update(extra or {})
     buf = io.BytesIO()
     torch.save(data, buf)

@@ -48,13 +48,29 @@ from learned.kit.checkpoint import torch_load
 from learned.kit.config import ConfigBase
 from learned.kit.curve import Panel, plot
 from learned.kit.loop import Loop, cli
-from learned.three_layer.sequence.pointer import (PointerConfig, SequencePolicy, build, config_from_dict, path_length,
-                                                  save_policy)
+from learned.three_layer.sequence.pointer import (
+    PointerConfig,
+    SequencePolicy,
+    build,
+    config_from_dict,
+    path_length,
+    save_policy,
+)
 from mrta_opt.errors import InputError
 from mrta_opt.io import write_atomic
 
-SCALARS = ["step", "n", "charts/avg_length", "charts/val_length_n20", "losses/actor",
-           "losses/critic", "charts/entropy", "charts/lr", "charts/grad_norm", "charts/elapsed_s"]
+SCALARS = [
+    "step",
+    "n",
+    "charts/avg_length",
+    "charts/val_length_n20",
+    "losses/actor",
+    "losses/critic",
+    "charts/entropy",
+    "charts/lr",
+    "charts/grad_norm",
+    "charts/elapsed_s",
+]
 
 
 BASELINES = ("critic", "greedy", "samples")
@@ -116,8 +132,7 @@ class SequenceConfig(ConfigBase):
             raise InputError("baseline", f"expected one of {BASELINES}, got {self.baseline!r}")
         if self.baseline == "samples" and self.samples < 2:
             raise InputError("samples", f"the leave-one-out baseline needs >= 2 samples, got {self.samples}")
-        for name in ("steps", "batch", "threads", "log_every", "val_every", "checkpoint_every",
-                     "lr_decay_every"):
+        for name in ("steps", "batch", "threads", "log_every", "val_every", "checkpoint_every", "lr_decay_every"):
             if getattr(self, name) < 1:
                 raise InputError(name, f"must be >= 1, got {getattr(self, name)}")
 
@@ -132,8 +147,15 @@ TrainConfig = SequenceConfig
 
 # Fields that may change between a run and its resumption without invalidating the state
 # (changing entropy_coef turns the resumption into fine-tuning; the CSV keeps the history).
-RESUMABLE = ("steps", "time_budget_s", "log_every", "val_every", "checkpoint_every", "threads",
-             "entropy_coef")  # a loss weight: changing it on resume is fine-tuning
+RESUMABLE = (
+    "steps",
+    "time_budget_s",
+    "log_every",
+    "val_every",
+    "checkpoint_every",
+    "threads",
+    "entropy_coef",
+)  # a loss weight: changing it on resume is fine-tuning
 
 
 def sample_batch(gen: torch.Generator, batch: int, n: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -149,12 +171,19 @@ def plot_curve(csv_path: Path, png_path: Path) -> None:
     """``curve.png`` of a run's ``scalars.csv`` (:func:`learned.kit.curve.plot`)."""
     rows = runfolder.read_rows(csv_path, "step")
     critic = any(r["losses/critic"] for r in rows)
-    panels = (Panel("sampled length / sqrt(n) (map units)",
-                    lambda r: float(r["charts/avg_length"]) / math.sqrt(max(int(r["n"]), 1)), smooth=False),
-              Panel("greedy length, fixed n=20 validation set (map units)", "charts/val_length_n20", smooth=False,
-                    marker="."),
-              Panel("losses/critic (MSE)", "losses/critic", smooth=False, log=True) if critic else
-              Panel("losses/actor", "losses/actor", smooth=False))
+    panels = (
+        Panel(
+            "sampled length / sqrt(n) (map units)",
+            lambda r: float(r["charts/avg_length"]) / math.sqrt(max(int(r["n"]), 1)),
+            smooth=False,
+        ),
+        Panel(
+            "greedy length, fixed n=20 validation set (map units)", "charts/val_length_n20", smooth=False, marker="."
+        ),
+        Panel("losses/critic (MSE)", "losses/critic", smooth=False, log=True)
+        if critic
+        else Panel("losses/actor", "losses/actor", smooth=False),
+    )
     plot(png_path, rows, panels, x="step", width=13 / 3)
 
 
@@ -192,8 +221,10 @@ class SequenceLoop(Loop):
         cfg = self.cfg
         self.actor, self.critic = build(cfg.network, cfg.seed)
         self.nets = {"actor": self.actor, "critic": self.critic}
-        self.opts = {"actor": torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr),
-                     "critic": torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr)}
+        self.opts = {
+            "actor": torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr),
+            "critic": torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr),
+        }
         val_gen = torch.Generator().manual_seed(10_007 + cfg.seed)
         self.val_start, self.val_locs = sample_batch(val_gen, cfg.val_instances, 20)
         self.init_step: int | None = None
@@ -273,19 +304,34 @@ class SequenceLoop(Loop):
                 val = float(path_length(self.val_start, self.val_locs, greedy, closed).mean()) * cfg.map_size
         if not (step % cfg.log_every == 0 or val is not None):
             return []
-        return [{"step": step, "n": n, "charts/avg_length": f"{float(length.mean()) * cfg.map_size:.5f}",
-                 "charts/val_length_n20": "" if val is None else f"{val:.5f}",
-                 "losses/actor": f"{actor_loss.item():.6g}",
-                 "losses/critic": "" if critic_loss is None else f"{critic_loss.item():.6g}",
-                 "charts/entropy": f"{entropy.mean().item():.4g}",
-                 "charts/lr": f"{lr_at(cfg.actor_lr, cfg, step - 1):.3g}",
-                 "charts/grad_norm": f"{float(grad_norm):.4g}",
-                 "charts/elapsed_s": f"{time.monotonic() - self.clock0:.1f}"}]
+        return [
+            {
+                "step": step,
+                "n": n,
+                "charts/avg_length": f"{float(length.mean()) * cfg.map_size:.5f}",
+                "charts/val_length_n20": "" if val is None else f"{val:.5f}",
+                "losses/actor": f"{actor_loss.item():.6g}",
+                "losses/critic": "" if critic_loss is None else f"{critic_loss.item():.6g}",
+                "charts/entropy": f"{entropy.mean().item():.4g}",
+                "charts/lr": f"{lr_at(cfg.actor_lr, cfg, step - 1):.3g}",
+                "charts/grad_norm": f"{float(grad_norm):.4g}",
+                "charts/elapsed_s": f"{time.monotonic() - self.clock0:.1f}",
+            }
+        ]
 
 
-def train(cfg: SequenceConfig, out: str | Path, *, resume: bool = False, export: str | Path | None = None,
-          command: str | None = None, progress: bool = True, plot: bool = True,
-          init: str | Path | None = None, stop: runfolder.StopRequest | None = None) -> dict:
+def train(
+    cfg: SequenceConfig,
+    out: str | Path,
+    *,
+    resume: bool = False,
+    export: str | Path | None = None,
+    command: str | None = None,
+    progress: bool = True,
+    plot: bool = True,
+    init: str | Path | None = None,
+    stop: runfolder.StopRequest | None = None,
+) -> dict:
     """Run (or resume) training (:class:`SequenceLoop`); return a summary dict (also stored next
     to ``export``).
 
@@ -299,34 +345,73 @@ def train(cfg: SequenceConfig, out: str | Path, *, resume: bool = False, export:
     after; the summary's ``interrupted`` names the signal).
     """
     out = Path(out)
-    loop = SequenceLoop(cfg, out, resume=resume, progress=progress, command=command or "",
-                        init=None if resume else init, require_resume=resume, stop=stop)
+    loop = SequenceLoop(
+        cfg,
+        out,
+        resume=resume,
+        progress=progress,
+        command=command or "",
+        init=None if resume else init,
+        require_resume=resume,
+        stop=stop,
+    )
     res = loop.run()
     if plot:
         plot_curve(out / "scalars.csv", out / "curve.png")
-    summary = {"command": command, "step": res["done"], "wall_s_this_invocation": round(res["run_s"], 1),
-               "resumed": resume, "config": cfg.to_dict(), "run_dir": str(out), "interrupted": res["interrupted"]}
+    summary = {
+        "command": command,
+        "step": res["done"],
+        "wall_s_this_invocation": round(res["run_s"], 1),
+        "resumed": resume,
+        "config": cfg.to_dict(),
+        "run_dir": str(out),
+        "interrupted": res["interrupted"],
+    }
     if loop.init_step is not None:
         summary["init"] = {"policy": str(init), "step": loop.init_step}
     if export is not None:
         export = Path(export)
-        save_policy(export, loop.actor, map_size=cfg.map_size, return_to_start=cfg.return_to_start,
-                    extra={"step": res["done"]})
+        save_policy(
+            export, loop.actor, map_size=cfg.map_size, return_to_start=cfg.return_to_start, extra={"step": res["done"]}
+        )
         write_atomic(export.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
     return summary
 
 
-def cli_train(*, config: str, out: str, resume: bool, steps: int | None, seed: int | None, progress: bool,
-              command: str, overrides: dict[str, Any] | None = None, guard: bool = False) -> str | tuple[str, int]:
+def cli_train(
+    *,
+    config: str,
+    out: str,
+    resume: bool,
+    steps: int | None,
+    seed: int | None,
+    progress: bool,
+    command: str,
+    overrides: dict[str, Any] | None = None,
+    guard: bool = False,
+) -> str | tuple[str, int]:
     """``mrta train`` for ``method = "sequence"`` configs (:func:`learned.kit.loop.cli`;
     ``--episodes`` sets the step count). The inference file is this module's ``--export``."""
-    return cli(SequenceLoop, SequenceConfig, config=config, out=out, resume=resume, steps=steps, seed=seed,
-               progress=progress, command=command, overrides=overrides, guard=guard, label="sequence ")
+    return cli(
+        SequenceLoop,
+        SequenceConfig,
+        config=config,
+        out=out,
+        resume=resume,
+        steps=steps,
+        seed=seed,
+        progress=progress,
+        command=command,
+        overrides=overrides,
+        guard=guard,
+        label="sequence ",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m learned.three_layer.sequence.train",
-                                     description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m learned.three_layer.sequence.train", description=__doc__.split("\n")[0]
+    )
     parser.add_argument("--config", default="learned/configs/sequence/sequence.toml")
     parser.add_argument("--out", default="runs/sequence/main", help="run directory (checkpoint, CSV, PNG)")
     parser.add_argument("--export", default=None, help="write the inference policy file here")
@@ -349,13 +434,24 @@ def _main(args: argparse.Namespace, argv: list[str] | None) -> int:
     cfg = dataclasses.replace(cfg, **overrides)
     command = "python -m learned.three_layer.sequence.train " + " ".join(sys.argv[1:] if argv is None else argv)
     with runfolder.StopRequest() as stop:
-        summary = train(cfg, args.out, resume=args.resume, export=args.export, command=command,
-                        progress=not args.no_progress, init=args.init, stop=stop)
+        summary = train(
+            cfg,
+            args.out,
+            resume=args.resume,
+            export=args.export,
+            command=command,
+            progress=not args.no_progress,
+            init=args.init,
+            stop=stop,
+        )
     print(json.dumps({k: summary[k] for k in ("step", "wall_s_this_invocation", "run_dir")}))
     if summary["interrupted"]:
         again = " ".join([*(sys.argv[1:] if argv is None else argv), *([] if args.resume else ["--resume"])])
-        print(f"{runfolder.interrupted_line(stop, 'step', summary['step'], Path(args.out), 'checkpoint.pt')}; "
-              f"resume with python -m learned.three_layer.sequence.train {again}", file=sys.stderr)
+        print(
+            f"{runfolder.interrupted_line(stop, 'step', summary['step'], Path(args.out), 'checkpoint.pt')}; "
+            f"resume with python -m learned.three_layer.sequence.train {again}",
+            file=sys.stderr,
+        )
         return stop.exit_status
     return 0
 

@@ -47,8 +47,15 @@ class LocalSearch:
             raise ValueError("local search needs a feasible start (each task once, within capacity)")
         p = self.params
         s = SearchState(self.kit, p, routes, float("inf") if deadline is None else deadline)
-        optional = ((p.grow, grow), (True, relocate), (p.swap, swap), (p.eject, eject),
-                    (p.reselect, reselect), (p.open_robot, open_robot), (p.close_route, close_route))
+        optional = (
+            (p.grow, grow),
+            (True, relocate),
+            (p.swap, swap),
+            (p.eject, eject),
+            (p.reselect, reselect),
+            (p.open_robot, open_robot),
+            (p.close_route, close_route),
+        )
         moves = [drop, add] + [move for on, move in optional if on]
         try:
             for _ in range(p.max_passes):
@@ -64,7 +71,11 @@ class LocalSearch:
         return [list(r) for r in s.routes]
 
 
-def improve(kit: RouteKit, routes: Sequence[Sequence[int]], deadline: float | None = None,
-            params: LocalSearchParams | None = None) -> list[list[int]]:
+def improve(
+    kit: RouteKit,
+    routes: Sequence[Sequence[int]],
+    deadline: float | None = None,
+    params: LocalSearchParams | None = None,
+) -> list[list[int]]:
     """Convenience wrapper: ``LocalSearch(kit, params).run(routes, deadline)``."""
     return LocalSearch(kit, params).run(routes, deadline)

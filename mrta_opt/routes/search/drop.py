@@ -18,7 +18,7 @@ def drop(s: SearchState) -> bool:
         while pos < len(s.routes[i]):
             r = s.routes[i]
             if s.removal_delta(i, r, pos) > EPS:
-                if s.commit({i: r[:pos] + r[pos + 1:]}, polish=False):
+                if s.commit({i: r[:pos] + r[pos + 1 :]}, polish=False):
                     changed = True
                     continue
             pos += 1

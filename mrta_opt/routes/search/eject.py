@@ -27,7 +27,7 @@ def eject(s: SearchState) -> bool:
                 continue  # j alone is too big for b
             targets.append((*kit.best_insertion(b, rb, j), b))
         # only the routes where j is cheapest to insert: the move's cost is in the re-homing
-        for _, pos, b in sorted(targets)[:s.params.eject_targets]:
+        for _, pos, b in sorted(targets)[: s.params.eject_targets]:
             if s.owner[j] != a:
                 break  # j has moved
             rb = s.routes[b]

@@ -17,8 +17,9 @@ def grow(s: SearchState) -> bool:
         free = [j for j in range(kit.n) if s.owner[j] < 0]
         if not free:
             break
-        new, gain, _ = grow_route(kit, i, s.routes[i], free, load=s.loads[i],
-                                  lookahead=s.params.lookahead, deadline=s.deadline)
+        new, gain, _ = grow_route(
+            kit, i, s.routes[i], free, load=s.loads[i], lookahead=s.params.lookahead, deadline=s.deadline
+        )
         if gain > EPS:
             changed |= s.commit({i: new})
     return changed

@@ -35,13 +35,21 @@ def open_robot(s: SearchState) -> bool:
         if s.routes[i] or s.late():
             continue
         touched: dict[int, list[int]] = {}
-        new, gain, picked = grow_route(kit, i, [], range(kit.n), extra_gain=partial(_steal_gain, s, touched),
-                                       on_pick=partial(_steal, s, touched), lookahead=s.params.lookahead,
-                                       deadline=s.deadline)
+        new, gain, picked = grow_route(
+            kit,
+            i,
+            [],
+            range(kit.n),
+            extra_gain=partial(_steal_gain, s, touched),
+            on_pick=partial(_steal, s, touched),
+            lookahead=s.params.lookahead,
+            deadline=s.deadline,
+        )
         if new and gain - kit.act[i] > EPS:
             taken = set(picked)
-            changes = {src: [x for x in s.routes[src] if x not in taken]
-                       for src in {s.owner[c] for c in picked} if src >= 0}
+            changes = {
+                src: [x for x in s.routes[src] if x not in taken] for src in {s.owner[c] for c in picked} if src >= 0
+            }
             changes[i] = new
             changed |= s.commit(changes)
     return changed

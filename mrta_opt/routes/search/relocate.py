@@ -19,5 +19,5 @@ def relocate(s: SearchState) -> bool:
         if choice is not None:
             b, pos = choice
             rb = s.routes[b]
-            changed |= s.commit({a: ra[:pa] + ra[pa + 1:], b: rb[:pos] + [j] + rb[pos:]}, polish=False)
+            changed |= s.commit({a: ra[:pa] + ra[pa + 1 :], b: rb[:pos] + [j] + rb[pos:]}, polish=False)
     return changed

@@ -21,8 +21,11 @@ def reselect(s: SearchState) -> bool:
         for u in range(kit.n):
             if not u % 256 and s.late():
                 return changed
-            if (s.owner[u] < 0 and kit.fits_with(b, empty, u)
-                    and kit.reward[u] - kit.dc * kit.best_insertion(b, rb, u)[0] > 0.0):
+            if (
+                s.owner[u] < 0
+                and kit.fits_with(b, empty, u)
+                and kit.reward[u] - kit.dc * kit.best_insertion(b, rb, u)[0] > 0.0
+            ):
                 extra.append(u)
         if not extra:
             continue

@@ -32,8 +32,7 @@ class LocalSearchParams:
 class SearchState:
     """One plan under improvement (``routes`` feasible throughout)."""
 
-    def __init__(self, kit: RouteKit, params: LocalSearchParams, routes: Sequence[Sequence[int]],
-                 deadline: float):
+    def __init__(self, kit: RouteKit, params: LocalSearchParams, routes: Sequence[Sequence[int]], deadline: float):
         self.kit = kit
         self.params = params
         self.deadline = deadline
@@ -112,8 +111,9 @@ class SearchState:
                 best, choice = gain + delta, (i, pos)
         return choice
 
-    def best_rehome(self, changes: dict[int, list[int]], loads: dict[int, list[float]], task: int,
-                    skip: int = -1) -> tuple[float, tuple[int, int] | None]:
+    def best_rehome(
+        self, changes: dict[int, list[int]], loads: dict[int, list[float]], task: int, skip: int = -1
+    ) -> tuple[float, tuple[int, int] | None]:
         """(gain, (robot, position)) of the most valuable insertion of ``task`` into an active
         route other than ``skip``, routes and loads as ``changes``/``loads`` leave them
         (gain = reward - distance cost of the insertion; None when no gain is positive)."""

@@ -101,14 +101,20 @@ def _integral(instance: Instance) -> bool:
     """Whether every plan's value is an integer (integer rewards, activation costs, distance
     cost and legs, e.g. CVRPLIB imports with nint distances)."""
     isint = lambda a: bool(np.all(np.asarray(a) == np.round(a)))  # noqa: E731
-    return (isint(instance.reward) and isint(instance.activation_cost) and isint(instance.distance_cost)
-            and isint(instance.robot_task_dist) and isint(instance.task_task_dist))
+    return (
+        isint(instance.reward)
+        and isint(instance.activation_cost)
+        and isint(instance.distance_cost)
+        and isint(instance.robot_task_dist)
+        and isint(instance.task_task_dist)
+    )
 
 
 class BnpSolver:
     name: ClassVar[str] = "bnp"
-    description: ClassVar[str] = ("certified exact branch-and-price on HiGHS: route columns per robot class "
-                                  "priced by ng-route labelling")
+    description: ClassVar[str] = (
+        "certified exact branch-and-price on HiGHS: route columns per robot class priced by ng-route labelling"
+    )
     params_type: ClassVar[type] = BnpParams
     warm_start: ClassVar[bool] = True
     #: Same seed, same search; a wall-clock stop before the proof depends on machine speed.
@@ -119,17 +125,21 @@ class BnpSolver:
         if instance.n > p.max_tasks:
             return f"bnp is limited to n <= {p.max_tasks} tasks (got n = {instance.n}; params.max_tasks)"
         n = instance.n
-        ng_mib = ng.table_bytes(n, p.ng_size) / 2 ** 20
-        dp_mib = max((completion.table_bytes(n, instance.k, c.max_tasks) for c in classes_of(instance)),
-                     default=0) / 2 ** 20
+        ng_mib = ng.table_bytes(n, p.ng_size) / 2**20
+        dp_mib = (
+            max((completion.table_bytes(n, instance.k, c.max_tasks) for c in classes_of(instance)), default=0) / 2**20
+        )
         if ng_mib + dp_mib > p.max_table_mib:
-            return (f"bnp's pricing tables would need about {ng_mib + dp_mib:.0f} MiB for n = {n} (ng "
-                    f"transitions {ng_mib:.0f} MiB, completion DP {dp_mib:.0f} MiB), above params.max_table_mib "
-                    f"= {p.max_table_mib:g}")
+            return (
+                f"bnp's pricing tables would need about {ng_mib + dp_mib:.0f} MiB for n = {n} (ng "
+                f"transitions {ng_mib:.0f} MiB, completion DP {dp_mib:.0f} MiB), above params.max_table_mib "
+                f"= {p.max_table_mib:g}"
+            )
         return None
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params=None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self, instance: Instance, *, time_limit: float, seed: int, params=None, initial: IndexRoutes | None = None
+    ) -> SolveResult:
         budget = MaxRuntime(time_limit)
         p = make_params(BnpParams, params)
         trace = Trace(instance, start=budget.start)
@@ -148,9 +158,19 @@ class BnpSolver:
             pool.add(seed_routes(instance, classes, trace.best_routes, deadline))
         except Interrupted:  # not set up in time: the incumbent and the trivial bound
             bound = max(trivial_bound(instance, classes), trace.best_value)
-            return trace.result(optimal=proven(bound, trace.best_value), bound=bound, info={
-                "status": "time limit", "nodes": 0, "open_nodes": 1, "columns": 0, "root_bound": None,
-                "root_seconds": None, "gap": (bound - trace.best_value) / max(abs(trace.best_value), 1e-9)})
+            return trace.result(
+                optimal=proven(bound, trace.best_value),
+                bound=bound,
+                info={
+                    "status": "time limit",
+                    "nodes": 0,
+                    "open_nodes": 1,
+                    "columns": 0,
+                    "root_bound": None,
+                    "root_seconds": None,
+                    "gap": (bound - trace.best_value) / max(abs(trace.best_value), 1e-9),
+                },
+            )
         tol = lambda: max(p.abs_gap, p.rel_gap * abs(trace.best_value))  # noqa: E731
         integral = _integral(instance)
         # with integral plan values a bound rounds down, and a node is done once it cannot hold a
@@ -175,12 +195,14 @@ class BnpSolver:
                 # best bound first: every open node is at most this; their bounds stay in the bound
                 gap_closed.append(node.bound)
                 break
-            res = solve_node(instance, classes, pricer, pool, node, p, deadline, prune_at=prune_at(), seed=seed,
-                             cuts=cuts)
+            res = solve_node(
+                instance, classes, pricer, pool, node, p, deadline, prune_at=prune_at(), seed=seed, cuts=cuts
+            )
             if nodes == 0 and p.cut_rounds:
                 cut_info["root_bound_before_cuts"] = min(res.bound, trivial_bound(instance, classes))
-                res = self.root_cuts(instance, classes, pricer, pool, node, p, deadline, prune_at, seed, res,
-                                      cuts, cut_info)
+                res = self.root_cuts(
+                    instance, classes, pricer, pool, node, p, deadline, prune_at, seed, res, cuts, cut_info
+                )
             res.bound = cap(res.bound)
             nodes += 1
             if root_bound is None:
@@ -202,8 +224,12 @@ class BnpSolver:
                 unresolved.append(res.bound)
                 continue
             chosen = [r for r, v in zip(res.master.routes, lp.x) if v > 0.5]
-            if (res.converged and lp.artificial <= 1e-9 and np.all(np.abs(lp.x - np.round(lp.x)) <= 1e-6)
-                    and all(r.elementary for r in chosen)):
+            if (
+                res.converged
+                and lp.artificial <= 1e-9
+                and np.all(np.abs(lp.x - np.round(lp.x)) <= 1e-6)
+                and all(r.elementary for r in chosen)
+            ):
                 trace.offer(plan_of(instance, classes, chosen))  # the node's optimum
                 continue
             if res.converged and (nodes == 1 or nodes - last_mip >= p.mip_every):
@@ -212,8 +238,9 @@ class BnpSolver:
                 if res.bound <= trace.best_value + tol():
                     gap_closed.append(res.bound)
                     continue
-            cands = (candidates(node, res.master.routes, lp.x, n, res.bound, p.strong_candidates)
-                     if res.converged else [])
+            cands = (
+                candidates(node, res.master.routes, lp.x, n, res.bound, p.strong_candidates) if res.converged else []
+            )
             kids = self._strong(instance, pool, cands, lp.value, seed, budget, cuts) if cands else None
             if kids is None:
                 unresolved.append(res.bound)
@@ -232,14 +259,36 @@ class BnpSolver:
         if not optimal and status == "optimal":
             status = "gap limit"  # closed by rel_gap / abs_gap above the proof tolerance
         gap = (bound - best) / max(abs(best), 1e-9) if bound > best else 0.0
-        return trace.result(optimal=optimal, bound=float(bound), info={
-            "status": "optimal" if optimal else status, "nodes": nodes, "open_nodes": len(open_bounds),
-            "columns": len(pool.routes), "root_bound": root_bound, "root_seconds": root_time, "gap": gap,
-            **(cut_info if p.cut_rounds else {})})
+        return trace.result(
+            optimal=optimal,
+            bound=float(bound),
+            info={
+                "status": "optimal" if optimal else status,
+                "nodes": nodes,
+                "open_nodes": len(open_bounds),
+                "columns": len(pool.routes),
+                "root_bound": root_bound,
+                "root_seconds": root_time,
+                "gap": gap,
+                **(cut_info if p.cut_rounds else {}),
+            },
+        )
 
     @staticmethod
-    def root_cuts(instance, classes, pricer, pool: Pool, node, p: BnpParams, deadline: float, prune_at, seed: int,
-                   res: NodeResult, cuts: list[SubsetRow], info: dict) -> NodeResult:
+    def root_cuts(
+        instance,
+        classes,
+        pricer,
+        pool: Pool,
+        node,
+        p: BnpParams,
+        deadline: float,
+        prune_at,
+        seed: int,
+        res: NodeResult,
+        cuts: list[SubsetRow],
+        info: dict,
+    ) -> NodeResult:
         """Separate subset-row cuts at the converged root LP and price again, round after round
         (``cuts`` grows in place). The result keeps the smallest bound met."""
         for _ in range(p.cut_rounds):
@@ -253,8 +302,9 @@ class BnpSolver:
                 break
             cuts.extend(new)
             info["cuts"], info["cut_rounds"] = len(cuts), info["cut_rounds"] + 1
-            nxt = solve_node(instance, classes, pricer, pool, node, p, deadline, prune_at=prune_at(), seed=seed,
-                             cuts=cuts)
+            nxt = solve_node(
+                instance, classes, pricer, pool, node, p, deadline, prune_at=prune_at(), seed=seed, cuts=cuts
+            )
             nxt.bound = min(nxt.bound, res.bound)  # (both bound the root)
             res = nxt
         return res
@@ -267,8 +317,9 @@ class BnpSolver:
             init = normalise_routes(instance, initial)
             if evaluate_indices(instance, init).feasible:
                 trace.offer(init)
-        res = GreedySolver().solve(instance, time_limit=max(0.01, budget.child(0.25).time_limit), seed=seed,
-                                   initial=trace.best_routes)
+        res = GreedySolver().solve(
+            instance, time_limit=max(0.01, budget.child(0.25).time_limit), seed=seed, initial=trace.best_routes
+        )
         if evaluate_indices(instance, res.routes).feasible:
             trace.offer(normalise_routes(instance, res.routes))
         share = budget.child(p.pyvrp_share).time_limit
@@ -277,9 +328,13 @@ class BnpSolver:
 
             from mrta_opt.solvers.pyvrp_solver import PyVrpParams
 
-            res = PyVrpSolver().solve(instance, time_limit=share, seed=seed,
-                                      params=PyVrpParams(max_iterations=p.pyvrp_iterations),
-                                      initial=trace.best_routes)
+            res = PyVrpSolver().solve(
+                instance,
+                time_limit=share,
+                seed=seed,
+                params=PyVrpParams(max_iterations=p.pyvrp_iterations),
+                initial=trace.best_routes,
+            )
             if evaluate_indices(instance, res.routes).feasible:
                 trace.offer(normalise_routes(instance, res.routes))
 

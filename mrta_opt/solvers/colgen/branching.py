@@ -61,8 +61,9 @@ def _fractional(values: dict, limit: int) -> list:
     return keys[:limit]
 
 
-def candidates(node: Node, routes: list[Route], x: np.ndarray, n: int, bound: float,
-               per_kind: int = 1) -> list[list[Node]]:
+def candidates(
+    node: Node, routes: list[Route], x: np.ndarray, n: int, bound: float, per_kind: int = 1
+) -> list[list[Node]]:
     """Pairs of children of ``node`` from LP values ``x`` of ``routes``: the ``per_kind`` most
     fractional quantities of the first kind (1, 2, 3 of the module docstring) that has one,
     and of the next; [] if nothing is fractional."""
@@ -78,6 +79,7 @@ def candidates(node: Node, routes: list[Route], x: np.ndarray, n: int, bound: fl
             assign[r.klass, j] += v
         for a, b in r.arcs(n):
             flow[r.klass, a, b] += v
+
     def child(**changes: Any) -> Node:
         return replace(node, bound=bound, depth=node.depth + 1, **changes)
 
@@ -89,15 +91,26 @@ def candidates(node: Node, routes: list[Route], x: np.ndarray, n: int, bound: fl
         lo = list(node.class_lo)
         hi[c] = int(np.floor(s))
         lo[c] = int(np.ceil(s))
-        out.append([child(class_hi=tuple(hi), label=f"class {c} <= {hi[c]}"),
-                    child(class_lo=tuple(lo), label=f"class {c} >= {lo[c]}")])
+        out.append(
+            [
+                child(class_hi=tuple(hi), label=f"class {c} <= {hi[c]}"),
+                child(class_lo=tuple(lo), label=f"class {c} >= {lo[c]}"),
+            ]
+        )
     kinds += bool(out)
     before = len(out)
     for c, j in _fractional(assign, per_kind if kinds < 2 else 0):
         others = {(cc, j) for cc in range(nc) if cc != c}
-        out.append([child(forbid_task=node.forbid_task | {(c, j)}, label=f"class {c} not task {j}"),
-                    child(forbid_task=node.forbid_task | others,
-                            rows=node.rows + (RowSpec("task", c, j),), label=f"class {c} serves task {j}")])
+        out.append(
+            [
+                child(forbid_task=node.forbid_task | {(c, j)}, label=f"class {c} not task {j}"),
+                child(
+                    forbid_task=node.forbid_task | others,
+                    rows=node.rows + (RowSpec("task", c, j),),
+                    label=f"class {c} serves task {j}",
+                ),
+            ]
+        )
     kinds += len(out) > before
     for c, a, b in _fractional(flow, per_kind if kinds < 2 else 0):
         src, snk = n, n + 1
@@ -111,7 +124,15 @@ def candidates(node: Node, routes: list[Route], x: np.ndarray, n: int, bound: fl
         elif node.class_hi[c] == 1:
             forbid |= {(c, z, snk) for z in range(n) if z != a}
         tasks = {(cc, t) for t in (a, b) if t < n for cc in range(nc) if cc != c}
-        out.append([child(forbid_arc=node.forbid_arc | {(c, a, b)}, label=f"class {c} not arc {a}-{b}"),
-                    child(forbid_arc=node.forbid_arc | forbid, forbid_task=node.forbid_task | tasks,
-                            rows=node.rows + (RowSpec("arc", c, a, b),), label=f"class {c} uses arc {a}-{b}")])
+        out.append(
+            [
+                child(forbid_arc=node.forbid_arc | {(c, a, b)}, label=f"class {c} not arc {a}-{b}"),
+                child(
+                    forbid_arc=node.forbid_arc | forbid,
+                    forbid_task=node.forbid_task | tasks,
+                    rows=node.rows + (RowSpec("arc", c, a, b),),
+                    label=f"class {c} uses arc {a}-{b}",
+                ),
+            ]
+        )
     return out

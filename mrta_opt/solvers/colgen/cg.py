@@ -90,8 +90,13 @@ class NodeResult:
     added: int = 0
 
 
-def seed_routes(instance: Instance, classes: list[RobotClass], plan=None,
-                deadline: float = float("inf"), timing: Timing | None = None) -> list[Route]:
+def seed_routes(
+    instance: Instance,
+    classes: list[RobotClass],
+    plan=None,
+    deadline: float = float("inf"),
+    timing: Timing | None = None,
+) -> list[Route]:
     """Starting columns: every single-task route worth something, and the routes of ``plan``
     (:class:`~mrta_opt.budget.interrupt.Interrupted` past ``deadline``, checked per class); with ``timing``
     only routes a robot of the class can complete by the horizon."""
@@ -114,14 +119,36 @@ def big_m(instance: Instance) -> float:
     return 10.0 * (float(instance.reward.sum()) + 1.0)
 
 
-def solve_node(instance: Instance, classes: list[RobotClass], pricer: Pricer, pool: Pool, node: Node,
-               p: ColgenParams, deadline: float, *, prune_at: float = -np.inf, fleet: int | None = None,
-               seed: int = 0, log: list | None = None, time_row=None, cuts=()) -> NodeResult:
+def solve_node(
+    instance: Instance,
+    classes: list[RobotClass],
+    pricer: Pricer,
+    pool: Pool,
+    node: Node,
+    p: ColgenParams,
+    deadline: float,
+    *,
+    prune_at: float = -np.inf,
+    fleet: int | None = None,
+    seed: int = 0,
+    log: list | None = None,
+    time_row=None,
+    cuts=(),
+) -> NodeResult:
     """``time_row``: (A, D) of the master's active-time row, ``cuts``: its subset-row cuts
     (:class:`.master.Master`)."""
     n = instance.n
-    master = Master(n, list(node.class_hi), list(node.class_lo), fleet, list(node.rows), big_m(instance), seed,
-                    time_row=time_row, cuts=cuts)
+    master = Master(
+        n,
+        list(node.class_hi),
+        list(node.class_lo),
+        fleet,
+        list(node.rows),
+        big_m(instance),
+        seed,
+        time_row=time_row,
+        cuts=cuts,
+    )
     master.add([r for r in pool.routes if node.allows(r, n)])
     in_master = {(r.klass, r.tasks) for r in master.routes}
     best_l = node.bound
@@ -162,12 +189,14 @@ def solve_node(instance: Instance, classes: list[RobotClass], pricer: Pricer, po
         mc = p.columns_per_class
         # heuristic pricing at the smoothed duals
         y = master.clip(p.smoothing * centre + (1 - p.smoothing) * y_lp) if centre is not None else y_lp
-        heur = pricer.price(y, master, node, exact=False, beam=p.beam, max_columns=mc,
-                            deadline=deadline, max_labels=p.max_labels)
+        heur = pricer.price(
+            y, master, node, exact=False, beam=p.beam, max_columns=mc, deadline=deadline, max_labels=p.max_labels
+        )
         new = improving(heur.routes, y_lp) if heur is not None else []
         if not new:  # exact pricing at the LP duals: a Lagrangian bound, and the proof when empty
-            out = pricer.price(y_lp, master, node, exact=True, beam=None, max_columns=mc, deadline=deadline,
-                               max_labels=p.max_labels)
+            out = pricer.price(
+                y_lp, master, node, exact=True, beam=None, max_columns=mc, deadline=deadline, max_labels=p.max_labels
+            )
             if out is None or out.upper is None:
                 res.stopped = "deadline" if time.perf_counter() > deadline else "labels"
                 break
@@ -208,8 +237,16 @@ def trivial_bound(instance: Instance, classes: list[RobotClass], timing: Timing 
     return float(instance.reward[fits].sum())
 
 
-def colgen_bound(instance: Instance, *, time_limit: float = 60.0, params: ColgenParams | None = None,
-                 plan=None, seed: int = 0, fleet: int | None = None, timed: bool = False) -> BoundResult:
+def colgen_bound(
+    instance: Instance,
+    *,
+    time_limit: float = 60.0,
+    params: ColgenParams | None = None,
+    plan=None,
+    seed: int = 0,
+    fleet: int | None = None,
+    timed: bool = False,
+) -> BoundResult:
     """The column-generation (root LP over ng-routes) upper bound of the static problem.
 
     ``plan`` (index routes) seeds the columns; ``fleet`` adds the row "at most ``fleet`` routes
@@ -242,5 +279,4 @@ def colgen_bound(instance: Instance, *, time_limit: float = 60.0, params: Colgen
     res = solve_node(instance, classes, pricer, pool, node, p, deadline, seed=seed, fleet=fleet, time_row=time_row)
     value = min(res.bound, trivial_bound(instance, classes, timing))
     lp_value = res.lp.value if res.lp is not None and res.lp.optimal else None
-    return BoundResult(value, res.converged, lp_value, budget.elapsed(), res.rounds,
-                       res.exact_rounds, len(pool.routes))
+    return BoundResult(value, res.converged, lp_value, budget.elapsed(), res.rounds, res.exact_rounds, len(pool.routes))

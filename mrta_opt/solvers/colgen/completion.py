@@ -32,8 +32,17 @@ UNITS_PER_TASK = 4  # B = UNITS_PER_TASK * q_max / (1 - THETA)
 
 
 class Completion:
-    def __init__(self, arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, demand: np.ndarray,
-                 cap: np.ndarray, qmax: int, deadline: float = float("inf"), backend: str = "numpy"):
+    def __init__(
+        self,
+        arc: np.ndarray,
+        end: np.ndarray,
+        allowed: np.ndarray,
+        demand: np.ndarray,
+        cap: np.ndarray,
+        qmax: int,
+        deadline: float = float("inf"),
+        backend: str = "numpy",
+    ):
         """``arc [n, n]`` profit of moving a -> b (prize of b included; -inf if not allowed),
         ``end [n]`` profit of ending at a. Raises :class:`~mrta_opt.budget.interrupt.Interrupted` past ``deadline``."""
         n, k = demand.shape
@@ -71,9 +80,20 @@ class Completion:
             cv = np.zeros((len(kn.tables), width))
             ratio = np.zeros((len(kn.tables), width))
             for r, (w, v, q) in enumerate(kn.tables):
-                cw[r, :len(w)], cv[r, :len(v)], ratio[r, :len(q)] = w, v, q
-            self._jit = (res_of, scale, cs_q, self.units, np.ascontiguousarray(self.g), kn.cap, cw, cv, ratio, lens,
-                         kn.end)
+                cw[r, : len(w)], cv[r, : len(v)], ratio[r, : len(q)] = w, v, q
+            self._jit = (
+                res_of,
+                scale,
+                cs_q,
+                self.units,
+                np.ascontiguousarray(self.g),
+                kn.cap,
+                cw,
+                cv,
+                ratio,
+                lens,
+                kn.end,
+            )
         return self._jit
 
     def remaining(self, load: np.ndarray, count) -> np.ndarray:
@@ -119,8 +139,11 @@ class _Knapsack:
             c = np.maximum(left[:, r], 0.0) + 1e-9
             i = np.searchsorted(cw, c, side="right")  # items 0..i-2 fit whole
             whole = cv[i - 1]
-            part = np.where(i < len(cw), (c - cw[i - 1]) * ratio[np.minimum(i - 1, len(ratio) - 1)], 0.0) \
-                if len(ratio) else np.zeros(len(c))
+            part = (
+                np.where(i < len(cw), (c - cw[i - 1]) * ratio[np.minimum(i - 1, len(ratio) - 1)], 0.0)
+                if len(ratio)
+                else np.zeros(len(c))
+            )
             part = np.where(np.isfinite(part), part, 0.0)
             out = np.minimum(out, whole + np.maximum(part, 0.0))
         return out + self.end
@@ -137,8 +160,15 @@ def table_bytes(n: int, k: int, qmax: int) -> int:
     return 8 * (k + 1) * (units_of(qmax) + 1 + n) * n
 
 
-def _dp(arc: np.ndarray, end: np.ndarray, allowed: np.ndarray, w: np.ndarray, units: int,
-        deadline: float = float("inf"), jit: Any = None) -> np.ndarray:
+def _dp(
+    arc: np.ndarray,
+    end: np.ndarray,
+    allowed: np.ndarray,
+    w: np.ndarray,
+    units: int,
+    deadline: float = float("inf"),
+    jit: Any = None,
+) -> np.ndarray:
     """``g [R, units + 1, n]`` for integer weights ``w [n, R] >= 1`` (all R programmes at once);
     :class:`~mrta_opt.budget.interrupt.Interrupted` past ``deadline`` (checked at every unit). ``jit``: the
     :mod:`.labels_jit` module, to run each unit compiled (same table)."""

@@ -95,9 +95,17 @@ def penalty(bits: np.ndarray, sigma: np.ndarray) -> np.ndarray:
     return out
 
 
-def separate(routes: Sequence[Sequence[int]], x: np.ndarray, n: int, *, max_cuts: int = 20,
-             per_task: int = 3, known: Sequence[SubsetRow] = (), eps: float = 1e-6,
-             chunk: int = 20_000) -> list[SubsetRow]:
+def separate(
+    routes: Sequence[Sequence[int]],
+    x: np.ndarray,
+    n: int,
+    *,
+    max_cuts: int = 20,
+    per_task: int = 3,
+    known: Sequence[SubsetRow] = (),
+    eps: float = 1e-6,
+    chunk: int = 20_000,
+) -> list[SubsetRow]:
     """Violated 3-row subset-row cuts of the LP solution ``x`` over ``routes``: the most violated
     first (at most ``max_cuts``, each task in at most ``per_task`` of them, none of ``known``)."""
     support = [(r, float(v)) for r, v in zip(routes, x) if v > 1e-9 and len(r) >= 2]
@@ -148,5 +156,5 @@ def _memory(s: tuple[int, int, int], routes: Sequence[Sequence[int]]) -> set[int
     for r in routes:
         at = [q for q, j in enumerate(r) if j in s]
         if len(at) >= 2:
-            mem.update(r[at[0]:at[-1] + 1])
+            mem.update(r[at[0] : at[-1] + 1])
     return mem

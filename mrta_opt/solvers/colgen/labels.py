@@ -72,7 +72,7 @@ class _Top:
         self.lvl = np.concatenate([self.lvl, np.full(len(ok), lvl, dtype=np.int64)])
         self.idx = np.concatenate([self.idx, ok])
         if len(self.prof) > self.k:
-            keep = np.argpartition(-self.prof, self.k - 1)[:self.k]
+            keep = np.argpartition(-self.prof, self.k - 1)[: self.k]
             self.prof, self.lvl, self.idx = self.prof[keep], self.lvl[keep], self.idx[keep]
 
     def kth(self) -> float:
@@ -133,8 +133,25 @@ def _task_runs(node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate([[0], bounds]), np.concatenate([bounds, [len(node)]])
 
 
-def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h, deadline, tm=None, s_tm=None,
-               st=None, s_st=None, sigma=None):
+def _dominated(
+    node,
+    prof,
+    load,
+    mem,
+    pk,
+    s_node,
+    s_prof,
+    s_load,
+    s_mem,
+    s_pk,
+    h,
+    deadline,
+    tm=None,
+    s_tm=None,
+    st=None,
+    s_st=None,
+    sigma=None,
+):
     """Which new labels (sorted by task, then profit down) are dominated by a stored label or
     by a new label before them at the same task (with ``tm``: also no later in time; with
     ``st``: profit minus the duals of the cuts open in the dominator only still ≥)."""
@@ -163,13 +180,13 @@ def _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, h
                     le &= s_prof[None, s0:top] - pen >= prof[r0:r1, None]
                 out[r0:r1] |= le.any(1)
             if r1 - 1 > a0:  # new labels before each row (profit >= by the order)
-                le = _le(pk[a0:r1 - 1] if packed else None, pa, h, load[a0:r1 - 1], la, mem[a0:r1 - 1], ma)
+                le = _le(pk[a0 : r1 - 1] if packed else None, pa, h, load[a0 : r1 - 1], la, mem[a0 : r1 - 1], ma)
                 le &= np.arange(a0, r1 - 1)[None, :] < np.arange(r0, r1)[:, None]
                 if tm is not None:
-                    le &= tm[None, a0:r1 - 1] <= tm[r0:r1, None]
+                    le &= tm[None, a0 : r1 - 1] <= tm[r0:r1, None]
                 if st is not None:
-                    pen = penalty(st[None, a0:r1 - 1] & ~st[r0:r1, None], sigma)
-                    le &= prof[None, a0:r1 - 1] - pen >= prof[r0:r1, None]
+                    pen = penalty(st[None, a0 : r1 - 1] & ~st[r0:r1, None], sigma)
+                    le &= prof[None, a0 : r1 - 1] - pen >= prof[r0:r1, None]
                 out[r0:r1] |= le.any(1)
             if time.perf_counter() > deadline:  # unchecked labels stay: more labels, none lost
                 return out
@@ -198,13 +215,13 @@ def _dominated_ranked(node, prof, pk, s_node, s_prof, s_pk, packer: _Packer, dea
         rank = np.empty(len(order), dtype=np.int64)
         rank[order] = np.arange(1, len(order) + 1)
         dom = np.concatenate([s_pk[s0:s1], pk[a0:a1]])[order] | (np.arange(1, len(order) + 1, dtype=np.int64) << shift)
-        crank = rank[s1 - s0:]
+        crank = rank[s1 - s0 :]
         cand = pk[a0:a1] | ((crank - 1) << shift)
         corder = np.argsort(crank, kind="stable")
         rows = max(1, BLOCK // max(1, len(order)))
         for r0 in range(0, len(corder), rows):
-            rr = corder[r0:r0 + rows]
-            cols = dom[:int(crank[rr[-1]]) - 1]
+            rr = corder[r0 : r0 + rows]
+            cols = dom[: int(crank[rr[-1]]) - 1]
             if len(cols):
                 out[a0 + rr] = ((((cand[rr][:, None] | h) - cols[None, :]) & h) == h).any(1)
             if time.perf_counter() > deadline:  # unchecked labels stay: more labels, none lost
@@ -228,12 +245,14 @@ def usable_backend(backend: str, deadline: float) -> str:
     if backend != "numba":
         return backend
     import sys
+
     jit = sys.modules.get("mrta_opt.solvers.colgen.labels_jit")
     if jit is not None and jit.WARM:
         return backend
     if deadline - time.perf_counter() < JIT_MIN_S:
         return "numpy"
     from mrta_opt.solvers.colgen import labels_jit
+
     if not labels_jit.WARM:
         warm_jit()
         labels_jit.WARM = True
@@ -258,12 +277,28 @@ def warm_jit() -> None:
     cuts = CutTables.of([SubsetRow((0, 1, 2), frozenset((0, 1, 2)))], np.array([0.5]), 3)
     for timing in (None, ClassTiming(pos.copy(), dist, np.zeros(3), np.zeros(3), 10.0)):
         for cut in (None, cuts):
-            search(start, arc, end, allowed, demand, cap, 3, ng_tables(dist, 2), comp, floor=0.0, collect_above=0.0,
-                   max_columns=2, backend="numba", timing=timing, cuts=cut)
+            search(
+                start,
+                arc,
+                end,
+                allowed,
+                demand,
+                cap,
+                3,
+                ng_tables(dist, 2),
+                comp,
+                floor=0.0,
+                collect_above=0.0,
+                max_columns=2,
+                backend="numba",
+                timing=timing,
+                cuts=cut,
+            )
 
 
-def _dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline, tm, s_tm, timed, st, s_st,
-                   sigma):
+def _dominated_jit(
+    jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline, tm, s_tm, timed, st, s_st, sigma
+):
     """:func:`_dominated` by the compiled kernel, one task (or a slice of its labels) per call."""
     out = np.zeros(len(node), dtype=bool)
     if len(node) == 0:
@@ -276,8 +311,26 @@ def _dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, de
     for a0, a1, s0, s1 in zip(starts.tolist(), stops.tolist(), lo.tolist(), hi.tolist()):
         rows = max(1, JIT_PAIRS // max(1, (s1 - s0) + (a1 - a0)))
         for r0 in range(a0, a1, rows):
-            jit.dominated_rows(out, r0, min(a1, r0 + rows), a0, s0, s1, prof, load, mem, s_prof, s_load, s_mem,
-                               timed, tm, s_tm, st, s_st, sigma)
+            jit.dominated_rows(
+                out,
+                r0,
+                min(a1, r0 + rows),
+                a0,
+                s0,
+                s1,
+                prof,
+                load,
+                mem,
+                s_prof,
+                s_load,
+                s_mem,
+                timed,
+                tm,
+                s_tm,
+                st,
+                s_st,
+                sigma,
+            )
             if time.perf_counter() > deadline:  # unchecked labels stay: more labels, none lost
                 return out
     return out
@@ -289,12 +342,27 @@ def _jit_bound(jit, completion: Completion, node, load, level) -> np.ndarray:
     return jit.completion_bound(node, np.ascontiguousarray(load, dtype=float), float(level), *t)
 
 
-def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndarray,
-           demand: np.ndarray, cap: np.ndarray, qmax: int, ng: NgTables,
-           completion: Completion | None, *, floor: float, collect_above: float, max_columns: int,
-           beam: int | None = None, deadline: float = float("inf"),
-           max_labels: int = 3_000_000, backend: str = "numpy", timing: ClassTiming | None = None,
-           cuts: CutTables | None = None) -> SearchResult:
+def search(
+    start: np.ndarray,
+    arc: np.ndarray,
+    end: np.ndarray,
+    allowed: np.ndarray,
+    demand: np.ndarray,
+    cap: np.ndarray,
+    qmax: int,
+    ng: NgTables,
+    completion: Completion | None,
+    *,
+    floor: float,
+    collect_above: float,
+    max_columns: int,
+    beam: int | None = None,
+    deadline: float = float("inf"),
+    max_labels: int = 3_000_000,
+    backend: str = "numpy",
+    timing: ClassTiming | None = None,
+    cuts: CutTables | None = None,
+) -> SearchResult:
     """The best routes of one class.
 
     ``start [n]``: profit of the first move to task j (route constant, leg, prize of j);
@@ -308,14 +376,16 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
     jit: Any = None
     if backend == "numba":
         from mrta_opt.solvers.colgen import labels_jit as jit  # numba is imported on first use only
+
         demand, start, end = (np.ascontiguousarray(a, dtype=float) for a in (demand, start, end))
         arc = np.ascontiguousarray(arc, dtype=float)
     n, k = demand.shape
     capt = cap + CAPACITY_TOL
     timed = timing is not None
     if timing is not None:
-        t_first, t_rel, t_svc = (np.ascontiguousarray(a, dtype=float) for a in (timing.first, timing.release,
-                                                                                  timing.service))
+        t_first, t_rel, t_svc = (
+            np.ascontiguousarray(a, dtype=float) for a in (timing.first, timing.release, timing.service)
+        )
         t_leg, hz = np.ascontiguousarray(timing.leg, dtype=float), float(timing.horizon)
         first = np.flatnonzero(allowed & np.isfinite(start) & np.all(demand <= capt, axis=1) & (t_first <= hz))
         tm = t_first[first]
@@ -362,11 +432,20 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         thresh = max(floor, best if PRUNE_AT_BEST else top.kth())
         promise = None
         if completion is not None:
-            promise = prof + (completion.bound(node, load, level) if jit is None
-                              else _jit_bound(jit, completion, node, load, level))
+            promise = prof + (
+                completion.bound(node, load, level) if jit is None else _jit_bound(jit, completion, node, load, level)
+            )
             keep = promise >= thresh - 1e-9 * (1.0 + abs(thresh))
-            node, prof, load, mem, parent, promise, tm, st = (node[keep], prof[keep], load[keep], mem[keep],
-                                                              parent[keep], promise[keep], tm[keep], st[keep])
+            node, prof, load, mem, parent, promise, tm, st = (
+                node[keep],
+                prof[keep],
+                load[keep],
+                mem[keep],
+                parent[keep],
+                promise[keep],
+                tm[keep],
+                st[keep],
+            )
         if time.perf_counter() > deadline:  # (nothing of this level is collected yet: a clean stop)
             stopped = "deadline"
             break
@@ -377,16 +456,54 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
             tm, st = tm[order], st[order]
             promise = promise[order] if promise is not None else None
             pk = packer.pack(load, mem) if packed else None
-            dom = (_dominated_jit(jit, node, prof, load, mem, s_node, s_prof, s_load, s_mem, deadline, tm, s_tm,
-                                  timed, st, s_st, c_sig)
-                   if jit is not None else None)
+            dom = (
+                _dominated_jit(
+                    jit,
+                    node,
+                    prof,
+                    load,
+                    mem,
+                    s_node,
+                    s_prof,
+                    s_load,
+                    s_mem,
+                    deadline,
+                    tm,
+                    s_tm,
+                    timed,
+                    st,
+                    s_st,
+                    c_sig,
+                )
+                if jit is not None
+                else None
+            )
             if dom is None:
-                dom = (_dominated_ranked(node, prof, pk, s_node, s_prof, s_pk, packer, deadline)
-                       if pk is not None else None)
+                dom = (
+                    _dominated_ranked(node, prof, pk, s_node, s_prof, s_pk, packer, deadline)
+                    if pk is not None
+                    else None
+                )
             if dom is None:
-                dom = _dominated(node, prof, load, mem, pk, s_node, s_prof, s_load, s_mem, s_pk, packer.h, deadline,
-                                 tm if timed else None, s_tm if timed else None,
-                                 st if cuts is not None else None, s_st if cuts is not None else None, c_sig)
+                dom = _dominated(
+                    node,
+                    prof,
+                    load,
+                    mem,
+                    pk,
+                    s_node,
+                    s_prof,
+                    s_load,
+                    s_mem,
+                    s_pk,
+                    packer.h,
+                    deadline,
+                    tm if timed else None,
+                    s_tm if timed else None,
+                    st if cuts is not None else None,
+                    s_st if cuts is not None else None,
+                    c_sig,
+                )
             keep = ~dom
             node, prof, load, mem, parent = node[keep], prof[keep], load[keep], mem[keep], parent[keep]
             tm, st = tm[keep], st[keep]
@@ -445,9 +562,30 @@ def search(start: np.ndarray, arc: np.ndarray, end: np.ndarray, allowed: np.ndar
         per = max(1, CHUNK_PAIRS // max(1, n * k))
         for c0 in range(0, len(node), per):
             if jit is not None:
-                nn, pp, ll, mmm, par, tt, ss = jit.extend(c0, min(len(node), c0 + per), node, prof, load, mem,
-                                                          arc_ok, fin_arc, ng.pos, ng.trans, demand, capt, timed, tm,
-                                                          t_rel, t_leg, t_svc, hz, st, c_hit, c_keep, c_sig)
+                nn, pp, ll, mmm, par, tt, ss = jit.extend(
+                    c0,
+                    min(len(node), c0 + per),
+                    node,
+                    prof,
+                    load,
+                    mem,
+                    arc_ok,
+                    fin_arc,
+                    ng.pos,
+                    ng.trans,
+                    demand,
+                    capt,
+                    timed,
+                    tm,
+                    t_rel,
+                    t_leg,
+                    t_svc,
+                    hz,
+                    st,
+                    c_hit,
+                    c_keep,
+                    c_sig,
+                )
                 nxt_node.append(nn)
                 nxt_tm.append(tt)
                 nxt_st.append(ss)

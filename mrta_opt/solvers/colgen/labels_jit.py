@@ -46,8 +46,9 @@ def _dominates(p_d, load_d, mem_d, tm_d, st_d, p, load_i, ma, tm_i, st_i, timed,
 
 
 @njit(cache=True, nogil=True)
-def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_mem, timed, tm,
-                   s_tm, st, s_st, sigma):  # pragma: no cover
+def dominated_rows(
+    out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_mem, timed, tm, s_tm, st, s_st, sigma
+):  # pragma: no cover
     """For new labels ``r0 <= i < r1`` of one task (its labels start at ``a0``, sorted by profit
     down; its stored labels are ``s0:s1``, also profit down): ``out[i]`` = some stored label with
     profit ≥ that of i, or a new label before i, has load ≤ in every resource and memory ⊆
@@ -60,8 +61,7 @@ def dominated_rows(out, r0, r1, a0, s0, s1, prof, load, mem, s_prof, s_load, s_m
         for s in range(s0, s1):
             if s_prof[s] < p:
                 break
-            if _dominates(s_prof[s], s_load[s], s_mem[s], s_tm[s], s_st[s], p, load[i], ma, tm[i], st[i], timed,
-                          sigma):
+            if _dominates(s_prof[s], s_load[s], s_mem[s], s_tm[s], s_st[s], p, load[i], ma, tm[i], st[i], timed, sigma):
                 hit = True
                 break
         if not hit:
@@ -87,8 +87,30 @@ def _arrival(li, a, j, load, demand, capt, timed, tm, t_rel, t_leg, t_svc, hz): 
 
 
 @njit(cache=True, nogil=True)
-def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, capt, timed, tm, t_rel, t_leg,
-           t_svc, hz, st, c_hit, c_keep, c_sig):  # pragma: no cover
+def extend(
+    c0,
+    c1,
+    node,
+    prof,
+    load,
+    mem,
+    arc_ok,
+    fin_arc,
+    pos,
+    trans,
+    demand,
+    capt,
+    timed,
+    tm,
+    t_rel,
+    t_leg,
+    t_svc,
+    hz,
+    st,
+    c_hit,
+    c_keep,
+    c_sig,
+):  # pragma: no cover
     """Every feasible (label, next task) of labels ``c0:c1``, in label order then task order
     (numpy's ``nonzero`` order): next task, profit, load, memory, parent and time T (when
     ``timed``: ``T' = max(T, t_rel[j]) + t_leg[a, j] + t_svc[j]`` must be ≤ ``hz``; else 0) and
@@ -145,8 +167,9 @@ def extend(c0, c1, node, prof, load, mem, arc_ok, fin_arc, pos, trans, demand, c
 
 
 @njit(cache=True, nogil=True)
-def completion_bound(node, load, count, res_of, scale, cs_q, units, g, kcap, cw, cv, ratio, lens,
-                     kend):  # pragma: no cover
+def completion_bound(
+    node, load, count, res_of, scale, cs_q, units, g, kcap, cw, cv, ratio, lens, kend
+):  # pragma: no cover
     """:meth:`.completion.Completion.bound` label by label (``res_of[r]``: the resource of walk
     programme r, -1 for the count alone; the knapsack tables padded to ``lens``)."""
     nl = len(node)

@@ -48,10 +48,18 @@ class LpSolution:
 
 
 class Master:
-    def __init__(self, n: int, counts: list[int], class_lo: list[int], fleet: int | None,
-                 rows: list[RowSpec], big: float, seed: int = 0,
-                 time_row: tuple[float, Callable[[Route], float]] | None = None,
-                 cuts: Sequence[SubsetRow] = ()):
+    def __init__(
+        self,
+        n: int,
+        counts: list[int],
+        class_lo: list[int],
+        fleet: int | None,
+        rows: list[RowSpec],
+        big: float,
+        seed: int = 0,
+        time_row: tuple[float, Callable[[Route], float]] | None = None,
+        cuts: Sequence[SubsetRow] = (),
+    ):
         """``time_row``: (A, D) for the row Σ D(route) x_route ≤ A; ``cuts``: subset-row cuts."""
         self.n, self.nc = n, len(counts)
         self.counts = np.asarray(counts, dtype=float)
@@ -68,24 +76,33 @@ class Master:
         self.cut0 = self.extra0 + len(rows)
         fleet_lo, fleet_hi = ([-INF], [float(fleet)]) if fleet is not None else ([], [])
         time_lo, time_hi = ([-INF], [float(time_row[0])]) if time_row is not None else ([], [])
-        lo = np.concatenate([np.full(n, -INF), self.class_lo, fleet_lo, time_lo, np.ones(len(rows)),
-                             np.full(len(self.cuts), -INF)])
-        hi = np.concatenate([np.ones(n), self.counts, fleet_hi, time_hi, np.full(len(rows), INF),
-                             np.ones(len(self.cuts))])
+        lo = np.concatenate(
+            [np.full(n, -INF), self.class_lo, fleet_lo, time_lo, np.ones(len(rows)), np.full(len(self.cuts), -INF)]
+        )
+        hi = np.concatenate(
+            [np.ones(n), self.counts, fleet_hi, time_hi, np.full(len(rows), INF), np.ones(len(self.cuts))]
+        )
         self.lo, self.hi = lo, hi
         self.nrow = len(lo)
         h = new_highs(seed)
         h.setOptionValue("presolve", "off")
         h.changeObjectiveSense(highspy.ObjSense.kMaximize)
-        h.addRows(self.nrow, lo, hi, 0, np.zeros(self.nrow, dtype=np.int32), np.array([], dtype=np.int32),
-                  np.array([]))
+        h.addRows(self.nrow, lo, hi, 0, np.zeros(self.nrow, dtype=np.int32), np.array([], dtype=np.int32), np.array([]))
         # artificial columns first: one per branching row (ub 1) and per raised class row (ub lo_c)
         art_rows = np.concatenate([np.arange(self.extra0, self.cut0), n + np.flatnonzero(self.class_lo > 0)])
         art_ub = np.concatenate([np.ones(len(rows)), self.class_lo[self.class_lo > 0]])
         self.n_art = len(art_rows)
         if self.n_art:
-            h.addCols(self.n_art, np.full(self.n_art, -self.big), np.zeros(self.n_art), art_ub, self.n_art,
-                      np.arange(self.n_art, dtype=np.int32), art_rows.astype(np.int32), np.ones(self.n_art))
+            h.addCols(
+                self.n_art,
+                np.full(self.n_art, -self.big),
+                np.zeros(self.n_art),
+                art_ub,
+                self.n_art,
+                np.arange(self.n_art, dtype=np.int32),
+                art_rows.astype(np.int32),
+                np.ones(self.n_art),
+            )
         self.h = h
         self.routes: list[Route] = []
         self._by_class = {(r.klass, r.a, r.b, r.kind): q for q, r in enumerate(rows)}
@@ -134,8 +151,16 @@ class Master:
             index.extend(idx.tolist())
             value.extend(val.tolist())
         k = len(routes)
-        self.h.addCols(k, np.array([r.value for r in routes]), np.zeros(k), np.full(k, INF), len(index),
-                       np.array(starts, dtype=np.int32), np.array(index, dtype=np.int32), np.array(value))
+        self.h.addCols(
+            k,
+            np.array([r.value for r in routes]),
+            np.zeros(k),
+            np.full(k, INF),
+            len(index),
+            np.array(starts, dtype=np.int32),
+            np.array(index, dtype=np.int32),
+            np.array(value),
+        )
         self.routes.extend(routes)
 
     # --------------------------------------------------------------- solve
@@ -153,39 +178,46 @@ class Master:
             y = np.zeros(self.nrow)
             cols = np.zeros(self.n_art + len(self.routes))
         value = float(self.h.getInfo().objective_function_value) if ok else -np.inf
-        return LpSolution(ok, value, self.clip(y), cols[self.n_art:], float(cols[:self.n_art].sum()))
+        return LpSolution(ok, value, self.clip(y), cols[self.n_art :], float(cols[: self.n_art].sum()))
 
     def clip(self, y: np.ndarray) -> np.ndarray:
         """Duals with the sign a Lagrangian multiplier of each row needs (≥ 0 on ≤ rows, ≤ 0 on ≥ rows;
         class rows, kept as constraints of the Lagrangian subproblem, are left as they are)."""
         y = np.array(y, dtype=float)
-        y[:self.n] = np.maximum(y[:self.n], 0.0)
+        y[: self.n] = np.maximum(y[: self.n], 0.0)
         if self.fleet_row is not None:
             y[self.fleet_row] = max(y[self.fleet_row], 0.0)
         if self.time_row is not None:
             y[self.time_row] = max(y[self.time_row], 0.0)
-        y[self.extra0:self.cut0] = np.minimum(y[self.extra0:self.cut0], 0.0)
-        y[self.cut0:] = np.maximum(y[self.cut0:], 0.0)
+        y[self.extra0 : self.cut0] = np.minimum(y[self.extra0 : self.cut0], 0.0)
+        y[self.cut0 :] = np.maximum(y[self.cut0 :], 0.0)
         return y
 
     def lagrangian(self, y: np.ndarray, upper: np.ndarray) -> float:
         """Upper bound from multipliers ``y`` and ``upper[c]`` ≥ the best reduced profit (prizes r − y
         over all rows but the class rows) of any route of class c."""
-        total = float(y[:self.n].sum())
+        total = float(y[: self.n].sum())
         if self.fleet_row is not None and self.fleet is not None:
             total += float(y[self.fleet_row]) * self.fleet
         if self.time_row is not None and self.time_cap is not None:
             total += float(y[self.time_row]) * self.time_cap
-        extra = y[self.extra0:self.cut0]
+        extra = y[self.extra0 : self.cut0]
         total += float(extra.sum())  # rhs 1 on every branching row
-        total += float(y[self.cut0:].sum())  # ... and on every cut
+        total += float(y[self.cut0 :].sum())  # ... and on every cut
         total += float(np.maximum(0.0, -self.big - extra).sum())  # artificials (ub 1)
         contrib = np.where(upper > 0, self.counts * upper, self.class_lo * upper)
         return total + float(contrib.sum())
 
 
-def pack(routes: list[Route], n: int, counts: list[int], fleet: int | None, time_limit: float,
-         start: list[int] | None = None, seed: int = 0) -> tuple[list[int], float, bool]:
+def pack(
+    routes: list[Route],
+    n: int,
+    counts: list[int],
+    fleet: int | None,
+    time_limit: float,
+    start: list[int] | None = None,
+    seed: int = 0,
+) -> tuple[list[int], float, bool]:
     """Best packing of elementary ``routes`` as a MIP: (chosen indices, value, proved optimal)."""
     keep = [q for q, r in enumerate(routes) if r.elementary and r.value > 0]
     if not keep:
@@ -198,8 +230,9 @@ def pack(routes: list[Route], n: int, counts: list[int], fleet: int | None, time
     nc = len(counts)
     nrow = n + nc + (fleet is not None)
     hi = np.concatenate([np.ones(n), np.asarray(counts, dtype=float), [float(fleet)] if fleet is not None else []])
-    h.addRows(nrow, np.full(nrow, -INF), hi, 0, np.zeros(nrow, dtype=np.int32), np.array([], dtype=np.int32),
-              np.array([]))
+    h.addRows(
+        nrow, np.full(nrow, -INF), hi, 0, np.zeros(nrow, dtype=np.int32), np.array([], dtype=np.int32), np.array([])
+    )
     starts: list[int] = []
     index: list[int] = []
     for q in keep:
@@ -210,8 +243,16 @@ def pack(routes: list[Route], n: int, counts: list[int], fleet: int | None, time
         if fleet is not None:
             index.append(n + nc)
     k = len(keep)
-    h.addCols(k, np.array([routes[q].value for q in keep]), np.zeros(k), np.ones(k), len(index),
-              np.array(starts, dtype=np.int32), np.array(index, dtype=np.int32), np.ones(len(index)))
+    h.addCols(
+        k,
+        np.array([routes[q].value for q in keep]),
+        np.zeros(k),
+        np.ones(k),
+        len(index),
+        np.array(starts, dtype=np.int32),
+        np.array(index, dtype=np.int32),
+        np.ones(len(index)),
+    )
     h.changeColsIntegrality(k, np.arange(k, dtype=np.int32), np.array([highspy.HighsVarType.kInteger] * k))
     if start:
         pos = {q: i for i, q in enumerate(keep)}

@@ -34,7 +34,7 @@ def table_bytes(n: int, size: int) -> int:
     """Bytes :func:`ng_tables` holds for ``n`` tasks: the ``[n, n, 2**size]`` uint8 transitions,
     the ``[n, n, size]`` int8 and uint8 arrays they are built from and the ``[n, n]`` positions."""
     size = max(1, min(int(size), max(n, 1), MAX_SIZE))
-    return n * n * (2 ** size + 2 * size + 1)
+    return n * n * (2**size + 2 * size + 1)
 
 
 def ng_tables(dist: np.ndarray, size: int, deadline: float = float("inf")) -> NgTables:
@@ -54,7 +54,7 @@ def ng_tables(dist: np.ndarray, size: int, deadline: float = float("inf")) -> Ng
     # the s-th neighbour of a, as a bit of b's memory; for every memory mask of a, the OR of its
     # bits' images, built mask by mask (mask = a smaller mask plus its lowest bit)
     contrib = np.where(q >= 0, np.left_shift(1, np.maximum(q, 0)), 0).astype(np.uint8)  # [a, b, s]
-    masks = 2 ** size
+    masks = 2**size
     trans = np.empty((n, n, masks), dtype=np.uint8)
     rows_per = max(1, CHUNK_CELLS // max(1, n * masks))
     for a0 in range(0, n, rows_per):

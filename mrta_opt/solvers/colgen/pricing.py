@@ -50,8 +50,15 @@ class PricingOutcome:
 
 
 class Pricer:
-    def __init__(self, instance: Instance, classes: list[RobotClass], ng_size: int,
-                 deadline: float = float("inf"), backend: str = "numpy", timing: Timing | None = None):
+    def __init__(
+        self,
+        instance: Instance,
+        classes: list[RobotClass],
+        ng_size: int,
+        deadline: float = float("inf"),
+        backend: str = "numpy",
+        timing: Timing | None = None,
+    ):
         """Raises :class:`~mrta_opt.budget.interrupt.Interrupted` when the ng tables are not built by ``deadline``.
         ``backend``: the labelling's implementation (:data:`.labels.BACKENDS`; same columns).
         ``timing``: the time resource of each class (its robots share one arrival time)."""
@@ -67,8 +74,9 @@ class Pricer:
         np.fill_diagonal(self.leg, np.inf)
         self.cost = np.zeros(len(classes))  # labels of each class's last exact search
         self.timing = timing
-        self.class_timing = ([timing.for_class(c.robots[0]) for c in classes] if timing is not None
-                             else [None] * len(classes))
+        self.class_timing = (
+            [timing.for_class(c.robots[0]) for c in classes] if timing is not None else [None] * len(classes)
+        )
 
     def data(self, cls: RobotClass, y: np.ndarray, master: Master, node) -> ClassPricing:
         inst, n, c = self.instance, self.n, cls.index
@@ -116,19 +124,29 @@ class Pricer:
             start = start - mu * (tim.start_leg[cls.robots[0]] + tim.service)
         arc[:, ~allowed] = -np.inf
         start = np.where(allowed, start, -np.inf)
-        cuts = (CutTables.of(master.cuts, y[master.cut0:master.cut0 + len(master.cuts)], n)
-                if master.cuts else None)
+        cuts = CutTables.of(master.cuts, y[master.cut0 : master.cut0 + len(master.cuts)], n) if master.cuts else None
         return ClassPricing(start, arc, end, allowed, self.class_timing[c], cuts)
 
-    def price(self, y: np.ndarray, master: Master, node, *, exact: bool, beam: int | None,
-              max_columns: int, deadline: float, max_labels: int, use_completion: bool = True,
-              tol: float = 1e-9) -> PricingOutcome | None:
+    def price(
+        self,
+        y: np.ndarray,
+        master: Master,
+        node,
+        *,
+        exact: bool,
+        beam: int | None,
+        max_columns: int,
+        deadline: float,
+        max_labels: int,
+        use_completion: bool = True,
+        tol: float = 1e-9,
+    ) -> PricingOutcome | None:
         """Price every class (cheapest, by labels last time, first: a deadline then cuts the
         dearest); None if an exact search was stopped (deadline or label limit): an exact round
         proves its bound only when every class finished. A heuristic round stopped by the
         deadline returns the routes found so far."""
         inst = self.instance
-        sigma = y[self.n:self.n + len(self.classes)]
+        sigma = y[self.n : self.n + len(self.classes)]
         routes: list[Route] = []
         upper = np.zeros(len(self.classes))
         best = np.full(len(self.classes), -np.inf)
@@ -145,18 +163,37 @@ class Pricer:
             floor = min(0.0, float(sigma[c]))
             collect = float(sigma[c]) + tol * (1.0 + abs(float(sigma[c])))
             try:
-                comp = (Completion(d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, deadline,
-                                   self.backend)
-                        if use_completion else None)
+                comp = (
+                    Completion(
+                        d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, deadline, self.backend
+                    )
+                    if use_completion
+                    else None
+                )
             except Interrupted:
                 if exact:
                     return None
                 break
             res: SearchResult = search(
-                d.start, d.arc, d.end, d.allowed, inst.demand, cls.capacity, cls.max_tasks, self.ng, comp,
-                floor=floor if exact else collect, collect_above=collect, max_columns=max_columns,
-                beam=None if exact else beam, deadline=deadline, max_labels=max_labels, backend=self.backend,
-                timing=d.timing, cuts=d.cuts)
+                d.start,
+                d.arc,
+                d.end,
+                d.allowed,
+                inst.demand,
+                cls.capacity,
+                cls.max_tasks,
+                self.ng,
+                comp,
+                floor=floor if exact else collect,
+                collect_above=collect,
+                max_columns=max_columns,
+                beam=None if exact else beam,
+                deadline=deadline,
+                max_labels=max_labels,
+                backend=self.backend,
+                timing=d.timing,
+                cuts=d.cuts,
+            )
             labels += res.labels
             if exact:
                 self.cost[c] = res.labels

@@ -59,8 +59,17 @@ def classes_of(instance: Instance, *, by_arrival: bool = False) -> list[RobotCla
         i = robots[0]
         cap = instance.capacity[i]
         fits = np.all(instance.demand <= cap + CAPACITY_TOL, axis=1)
-        out.append(RobotClass(q, tuple(robots), cap, float(instance.activation_cost[i]),
-                              instance.robot_task_dist[i], fits, _max_tasks(instance.demand[fits], cap)))
+        out.append(
+            RobotClass(
+                q,
+                tuple(robots),
+                cap,
+                float(instance.activation_cost[i]),
+                instance.robot_task_dist[i],
+                fits,
+                _max_tasks(instance.demand[fits], cap),
+            )
+        )
     return out
 
 

@@ -76,9 +76,15 @@ class Timing:
         if instance.max_active_robots is not None:
             cap = active_time(np.asarray(instance.arrival_time, float), int(instance.max_active_robots), h)
             cap += PAD * max(1.0, cap)
-        return cls(h + PAD * max(1.0, abs(h)), np.asarray(instance.release_time, float),
-                   np.asarray(instance.service_time, float), np.asarray(instance.task_task_dist, float) / v,
-                   np.asarray(instance.robot_task_dist, float) / v, np.asarray(instance.arrival_time, float), cap)
+        return cls(
+            h + PAD * max(1.0, abs(h)),
+            np.asarray(instance.release_time, float),
+            np.asarray(instance.service_time, float),
+            np.asarray(instance.task_task_dist, float) / v,
+            np.asarray(instance.robot_task_dist, float) / v,
+            np.asarray(instance.arrival_time, float),
+            cap,
+        )
 
     def first(self, robot: int) -> np.ndarray:
         """``[n]`` T after serving each task first (the simulator's order of operations)."""

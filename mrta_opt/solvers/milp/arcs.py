@@ -27,8 +27,7 @@ from mrta_opt.routes.arcs import follow_arcs
 from mrta_opt.budget import MaxRuntime
 from mrta_opt.solvers.milp import highs as hi
 from mrta_opt.solvers.base import SolveResult
-from mrta_opt.solvers.symmetry import (can_serve, canonical_order, max_tasks_per_robot, pair_fits,
-                                       robot_classes)
+from mrta_opt.solvers.symmetry import can_serve, canonical_order, max_tasks_per_robot, pair_fits, robot_classes
 
 
 def solve_arcs(instance, p, trace, budget: MaxRuntime, seed) -> SolveResult:
@@ -41,7 +40,7 @@ def solve_arcs(instance, p, trace, budget: MaxRuntime, seed) -> SolveResult:
     mod = hi.Model()
     y: dict[tuple[int, int], int] = {}
     u: list[int] = []
-    x: dict[tuple[int, int, int], int] = {}   # -1 = start (as tail) / sink (as head)
+    x: dict[tuple[int, int, int], int] = {}  # -1 = start (as tail) / sink (as head)
     f: dict[tuple[int, int, int], int] = {}
     for i in range(m):
         u.append(mod.col(-instance.activation_cost[i]))
@@ -79,8 +78,12 @@ def solve_arcs(instance, p, trace, budget: MaxRuntime, seed) -> SolveResult:
         for kk in range(instance.k):
             d = instance.demand[tasks, kk]
             if d.sum() > instance.capacity[i, kk]:
-                mod.row([(y[i, j], instance.demand[j, kk]) for j in tasks if instance.demand[j, kk] > 0]
-                        + [(u[i], -instance.capacity[i, kk])], -math.inf, 0)
+                mod.row(
+                    [(y[i, j], instance.demand[j, kk]) for j in tasks if instance.demand[j, kk] > 0]
+                    + [(u[i], -instance.capacity[i, kk])],
+                    -math.inf,
+                    0,
+                )
     for j in range(n):
         cols = [(y[i, j], 1) for i in range(m) if (i, j) in y]
         if len(cols) > 1:
@@ -108,6 +111,7 @@ def solve_arcs(instance, p, trace, budget: MaxRuntime, seed) -> SolveResult:
     status, info, values = hi.run(h, budget, start, p)
     routes = None if values is None else follow_arcs(m, n, x, lambda c: values[c] > 0.5)
     return hi.finish(h, trace, status, info, routes, extra)
+
 
 def _start(instance, routes, ncol, y, u, x, f) -> np.ndarray | None:
     val = np.zeros(ncol)

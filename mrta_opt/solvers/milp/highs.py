@@ -71,17 +71,29 @@ class Model:
 
     def to_highs(self, h: highspy.Highs) -> None:
         nc = len(self.cost)
-        h.addCols(nc, np.array(self.cost), np.zeros(nc), np.array(self.upper), 0,
-                  np.array([], dtype=np.int32), np.array([], dtype=np.int32), np.array([]))
+        h.addCols(
+            nc,
+            np.array(self.cost),
+            np.zeros(nc),
+            np.array(self.upper),
+            0,
+            np.array([], dtype=np.int32),
+            np.array([], dtype=np.int32),
+            np.array([]),
+        )
         if self.integer:
             idx = np.array(self.integer, dtype=np.int32)
-            h.changeColsIntegrality(len(idx), idx,
-                                    np.array([highspy.HighsVarType.kInteger] * len(idx)))
-        h.addRows(len(self.row_lo), np.array(self.row_lo), np.array(self.row_hi), len(self.index),
-                  np.array(self.starts, dtype=np.int32), np.array(self.index, dtype=np.int32),
-                  np.array(self.value))
+            h.changeColsIntegrality(len(idx), idx, np.array([highspy.HighsVarType.kInteger] * len(idx)))
+        h.addRows(
+            len(self.row_lo),
+            np.array(self.row_lo),
+            np.array(self.row_hi),
+            len(self.index),
+            np.array(self.starts, dtype=np.int32),
+            np.array(self.index, dtype=np.int32),
+            np.array(self.value),
+        )
         h.changeObjectiveSense(highspy.ObjSense.kMaximize)
-
 
 
 def new_highs(seed: int, *, log: bool = False, threads: int | None = None):
@@ -111,6 +123,7 @@ def highs(p: MilpParams, seed: int):
     h.setOptionValue("mip_rel_gap", float(p.mip_rel_gap))
     h.setOptionValue("mip_abs_gap", float(p.mip_abs_gap))
     return h
+
 
 def execute(h, budget: MaxRuntime, p: MilpParams) -> bool:
     """``h.run()`` within what is left of ``budget``; False if it was abandoned at the hard
@@ -145,6 +158,7 @@ def execute(h, budget: MaxRuntime, p: MilpParams) -> bool:
         return False
     return True
 
+
 def run(h, budget: MaxRuntime, start: np.ndarray | None, p: MilpParams):
     """Run HiGHS within what is left of ``budget``; (status, info, col values or None).
     status is None when the run was abandoned at the hard stop."""
@@ -159,6 +173,7 @@ def run(h, budget: MaxRuntime, start: np.ndarray | None, p: MilpParams):
     values = np.asarray(h.getSolution().col_value) if info.primal_solution_status == 2 else None
     return status, info, values
 
+
 def finish(h, trace: Trace, status, info, routes, extra: dict) -> SolveResult:
     if routes is not None:
         trace.offer(routes)
@@ -166,12 +181,15 @@ def finish(h, trace: Trace, status, info, routes, extra: dict) -> SolveResult:
         trace.offer(tuple(() for _ in range(trace.instance.m)), 0.0)
     total = float(trace.instance.reward.sum())  # trivial bound: every cost is >= 0
     if status is None:
-        return trace.result(optimal=False, bound=max(total, trace.best_value),
-                            info={"status": ABANDONED, "nodes": 0, **extra})
+        return trace.result(
+            optimal=False, bound=max(total, trace.best_value), info={"status": ABANDONED, "nodes": 0, **extra}
+        )
     bound = float(info.mip_dual_bound)
     bound = min(total, bound) if math.isfinite(bound) else total
     bound = max(bound, trace.best_value)
     optimal, said = verdict(h, status, bound, trace)
-    return trace.result(optimal=optimal, bound=bound, info={
-        "status": said, "mip_gap": float(info.mip_gap),
-        "nodes": int(info.mip_node_count), **extra})
+    return trace.result(
+        optimal=optimal,
+        bound=bound,
+        info={"status": said, "mip_gap": float(info.mip_gap), "nodes": int(info.mip_node_count), **extra},
+    )

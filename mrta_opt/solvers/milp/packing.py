@@ -62,7 +62,7 @@ def solve_routes(instance, p, trace, budget: MaxRuntime, seed) -> SolveResult:
     #    dual_obj + (the n largest positive rc) is a valid bound at every iteration, and
     #    columns with very negative rc can be fixed to 0 below.
     nrow = n + len(limit)
-    active = np.argsort(-value, kind="stable")[:p.lp_batch]
+    active = np.argsort(-value, kind="stable")[: p.lp_batch]
     while True:
         h = packing_model(p, seed, value[active], member[active], klass[active], limit, integer=False)
         finished = hi.execute(h, budget, p)
@@ -74,15 +74,14 @@ def solve_routes(instance, p, trace, budget: MaxRuntime, seed) -> SolveResult:
         duals = np.maximum(duals, 0.0)
         pi, sigma = duals[:n], duals[n:]
         rc = value - member @ pi - sigma[klass]
-        if not finished or h.getModelStatus() != highspy.HighsModelStatus.kOptimal \
-                or budget.expired():
+        if not finished or h.getModelStatus() != highspy.HighsModelStatus.kOptimal or budget.expired():
             break
         rc_new = rc.copy()
         rc_new[active] = -np.inf
         new = np.flatnonzero(rc_new > 1e-9)
         if len(new) == 0:
             break
-        new = new[np.argsort(-rc_new[new], kind="stable")[:p.lp_batch]]
+        new = new[np.argsort(-rc_new[new], kind="stable")[: p.lp_batch]]
         active = np.concatenate([active, new])
     dual_obj = float(pi.sum() + sigma @ limit)
     pos = float(np.sort(np.maximum(rc, 0.0))[-n:].sum())
@@ -105,8 +104,7 @@ def solve_routes(instance, p, trace, budget: MaxRuntime, seed) -> SolveResult:
     if len(keep) > p.restricted_columns and not out_of_time:
         # greedy was too weak to fix many columns: a short MIP over the columns of best
         # reduced cost usually finds a near-optimal plan, which then fixes most of the rest
-        top = np.union1d(np.argsort(-rc, kind="stable")[:p.restricted_columns],
-                         np.asarray(best_sel, dtype=np.int64))
+        top = np.union1d(np.argsort(-rc, kind="stable")[: p.restricted_columns], np.asarray(best_sel, dtype=np.int64))
         hr = packing_model(p, seed, value[top], member[top], klass[top], limit, integer=True)
         _, _, vals = hi.run(hr, budget.rest(0.25), np.isin(top, best_sel).astype(float), p)
         if vals is not None:
@@ -123,13 +121,14 @@ def solve_routes(instance, p, trace, budget: MaxRuntime, seed) -> SolveResult:
         # the LP closes the gap tolerance; a proof only when it meets the incumbent (tolerances.proven)
         bound = max(lb, min(lp_bound, float(instance.reward.sum())))
         optimal = proven(bound, trace.best_value)
-        return trace.result(optimal=optimal, bound=bound, info={
-            "status": "Optimal" if optimal else hi.GAP_LIMIT, "mip_gap": gap(bound, lb),
-            "nodes": 0, **extra})
+        return trace.result(
+            optimal=optimal,
+            bound=bound,
+            info={"status": "Optimal" if optimal else hi.GAP_LIMIT, "mip_gap": gap(bound, lb), "nodes": 0, **extra},
+        )
     if budget.expired():
         bound = max(min(lp_bound, float(instance.reward.sum())), trace.best_value)
-        return trace.result(optimal=False, bound=bound,
-                            info={"status": "Time limit reached", "nodes": 0, **extra})
+        return trace.result(optimal=False, bound=bound, info={"status": "Time limit reached", "nodes": 0, **extra})
     h = packing_model(p, seed, value[keep], member[keep], klass[keep], limit, integer=True)
     start = np.isin(keep, best_sel).astype(float)
     status, info, values = hi.run(h, budget, start, p)
@@ -144,9 +143,12 @@ def solve_routes(instance, p, trace, budget: MaxRuntime, seed) -> SolveResult:
     bound = min(lp_bound, max(bound, lb)) if math.isfinite(bound) else lp_bound
     bound = max(min(bound, float(instance.reward.sum())), trace.best_value)
     optimal, said = hi.verdict(h, status, bound, trace)
-    return trace.result(optimal=optimal, bound=bound, info={
-        "status": said, "mip_gap": float(info.mip_gap),
-        "nodes": int(info.mip_node_count), **extra})
+    return trace.result(
+        optimal=optimal,
+        bound=bound,
+        info={"status": said, "mip_gap": float(info.mip_gap), "nodes": int(info.mip_node_count), **extra},
+    )
+
 
 def _as_columns(routes, classes, masks, klass) -> list[int] | None:
     """The column of each non-empty route (same task set, same robot class), or None
@@ -163,6 +165,7 @@ def _as_columns(routes, classes, masks, klass) -> list[int] | None:
         sel.append(int(hit[0]))
     return sel
 
+
 def _greedy(order, masks, klass, value, limit) -> tuple[list[int], float]:
     used, left, sel, total = 0, limit.copy(), [], 0.0
     for k in order:
@@ -177,6 +180,7 @@ def _greedy(order, masks, klass, value, limit) -> tuple[list[int], float]:
         total += float(value[k])
     return sel, total
 
+
 def packing_model(p, seed, value, member, klass, limit, *, integer: bool) -> highspy.Highs:
     """Set packing: each task in at most one column, at most |class| columns per class."""
     n = member.shape[1]
@@ -186,8 +190,15 @@ def packing_model(p, seed, value, member, klass, limit, *, integer: bool) -> hig
     h.setOptionValue("presolve", "off")
     nrow = n + len(limit)
     empty_i, empty_f = np.array([], dtype=np.int32), np.array([], dtype=float)
-    h.addRows(nrow, np.full(nrow, -highspy.kHighsInf), np.concatenate([np.ones(n), limit]), 0,
-              np.zeros(nrow, dtype=np.int32), empty_i, empty_f)
+    h.addRows(
+        nrow,
+        np.full(nrow, -highspy.kHighsInf),
+        np.concatenate([np.ones(n), limit]),
+        0,
+        np.zeros(nrow, dtype=np.int32),
+        empty_i,
+        empty_f,
+    )
     cols, tasks = np.nonzero(member)
     c_all = np.concatenate([cols, np.arange(len(value))])
     r_all = np.concatenate([tasks, n + klass])
@@ -195,8 +206,16 @@ def packing_model(p, seed, value, member, klass, limit, *, integer: bool) -> hig
     c_all, r_all = c_all[order], r_all[order]
     starts = np.searchsorted(c_all, np.arange(len(value))).astype(np.int32)
     upper = np.ones(len(value)) if integer else np.full(len(value), highspy.kHighsInf)
-    h.addCols(len(value), value.astype(float), np.zeros(len(value)), upper, len(r_all), starts,
-              r_all.astype(np.int32), np.ones(len(r_all)))
+    h.addCols(
+        len(value),
+        value.astype(float),
+        np.zeros(len(value)),
+        upper,
+        len(r_all),
+        starts,
+        r_all.astype(np.int32),
+        np.ones(len(r_all)),
+    )
     if integer:
         idx = np.arange(len(value), dtype=np.int32)
         h.changeColsIntegrality(len(idx), idx, np.array([highspy.HighsVarType.kInteger] * len(idx)))

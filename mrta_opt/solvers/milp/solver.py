@@ -77,8 +77,10 @@ class MilpParams:
 
 class MilpSolver:
     name: ClassVar[str] = "milp"
-    description: ClassVar[str] = ("certified exact MILP on HiGHS: task-set packing per robot class, "
-                                   "per-robot arc-flow model when the sets are too many")
+    description: ClassVar[str] = (
+        "certified exact MILP on HiGHS: task-set packing per robot class, "
+        "per-robot arc-flow model when the sets are too many"
+    )
     params_type: ClassVar[type[MilpParams]] = MilpParams
     warm_start: ClassVar[bool] = True
     #: HiGHS is deterministic for a seed: same routes whenever it ends before the limit.
@@ -88,8 +90,15 @@ class MilpSolver:
         p = params or MilpParams()
         return exact_size_refusal("milp", instance, p.max_tasks, p.max_arcs)
 
-    def solve(self, instance: Instance, *, time_limit: float, seed: int, params: MilpParams | None = None,
-              initial: IndexRoutes | None = None) -> SolveResult:
+    def solve(
+        self,
+        instance: Instance,
+        *,
+        time_limit: float,
+        seed: int,
+        params: MilpParams | None = None,
+        initial: IndexRoutes | None = None,
+    ) -> SolveResult:
         budget = MaxRuntime(time_limit)
         p = make_params(MilpParams, params)
         trace = Trace(instance, start=budget.start)

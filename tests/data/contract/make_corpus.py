@@ -40,27 +40,39 @@ def edit(base: dict, path: tuple, value: Any = None, *, delete: bool = False) ->
 
 
 def instance_docs(base: dict) -> dict[str, dict[str, Any]]:
-    minimal = {"format": "mrta-instance/1", "resources": ["r0"], "map": {"width": 1, "height": 1},
-               "robots": [{"id": "A", "position": [0, 0], "capacity": [1]}],
-               "tasks": [{"id": "T", "position": [1, 1], "demand": [1], "reward": 1}]}
+    minimal = {
+        "format": "mrta-instance/1",
+        "resources": ["r0"],
+        "map": {"width": 1, "height": 1},
+        "robots": [{"id": "A", "position": [0, 0], "capacity": [1]}],
+        "tasks": [{"id": "T", "position": [1, 1], "demand": [1], "reward": 1}],
+    }
     nulls = edit(base, ("name",), None)
     for key in ("distance_cost", "distance_rounding", "return_to_start", "speed", "horizon", "max_active_robots"):
         nulls[key] = None
     nulls["robots"][0].update(activation_cost=None, arrival_time=None)
     nulls["tasks"][0].update(release_time=None, service_time=None)
     good = {
-        "tiny": base, "minimal": minimal, "nulls": nulls,
+        "tiny": base,
+        "minimal": minimal,
+        "nulls": nulls,
         "no-robots-no-tasks": {**minimal, "robots": [], "tasks": []},
-        "extensions": {**edit(base, ("map", "x-unit"), "m"), "x-generator": {"tool": "t", "version": 2},
-                       "x_note": "\udc80 in an extension is never read"},
-        "unicode-names": edit(edit(base, ("name",), "Zürich ☃ \U0001F600"), ("tasks", 0, "id"), "T\U0001F600"),
+        "extensions": {
+            **edit(base, ("map", "x-unit"), "m"),
+            "x-generator": {"tool": "t", "version": 2},
+            "x_note": "\udc80 in an extension is never read",
+        },
+        "unicode-names": edit(edit(base, ("name",), "Zürich ☃ \U0001f600"), ("tasks", 0, "id"), "T\U0001f600"),
         "max-active-robots-2.0": edit(base, ("max_active_robots",), 2.0),
         "magnitude-at-limit": edit(edit(base, ("map", "width"), 1e12), ("tasks", 0, "reward"), 1e12),
         "dynamic": edit(edit(base, ("horizon",), 50.0), ("robots", 1, "arrival_time"), 5),
         "nint": edit(base, ("distance_rounding",), "nint"),
-        "resources-64": {**minimal, "resources": [f"r{i}" for i in range(64)],
-                         "robots": [{"id": "A", "position": [0, 0], "capacity": [1] * 64}],
-                         "tasks": [{"id": "T", "position": [1, 1], "demand": [1] * 64, "reward": 1}]},
+        "resources-64": {
+            **minimal,
+            "resources": [f"r{i}" for i in range(64)],
+            "robots": [{"id": "A", "position": [0, 0], "capacity": [1] * 64}],
+            "tasks": [{"id": "T", "position": [1, 1], "demand": [1] * 64, "reward": 1}],
+        },
     }
     bad = {
         "not-an-object": [base],
@@ -137,7 +149,8 @@ def instance_docs(base: dict) -> dict[str, dict[str, Any]]:
 
 def solution_docs(base: dict) -> dict[str, dict[str, Any]]:
     good = {
-        "tiny": base, "minimal": {"format": "mrta-solution/1", "routes": {}},
+        "tiny": base,
+        "minimal": {"format": "mrta-solution/1", "routes": {}},
         "seeded-with-trace": {**base, "seed": 3, "trace": [[0.1, 5], [0.5, 7.0]], "feasible": True},
         "seed-2.0": {**base, "seed": 2.0},
         "seed-null": {**base, "seed": None},
@@ -145,7 +158,7 @@ def solution_docs(base: dict) -> dict[str, dict[str, Any]]:
         "nulls": {**base, "objective": None, "reward": None, "bound": None, "feasible": None, "gap": None},
         "extension": {**base, "x-run": {"host": "h", "note": "\udc80 in an extension is never read"}},
         "largest-float": {**base, "objective": 1.7976931348623157e308},
-        "unicode-ids": {**base, "routes": {"A\U0001F600": ["T☃"]}, "instance": "Zürich"},
+        "unicode-ids": {**base, "routes": {"A\U0001f600": ["T☃"]}, "instance": "Zürich"},
     }
     bad = {
         "format-wrong": {**base, "format": "mrta-instance/1"},
@@ -191,9 +204,11 @@ def episode_docs(full: dict) -> dict[str, dict[str, Any]]:
     base = {**full, "events": full["events"][:6]}
     no_events = {k: v for k, v in base.items() if k != "events"}
     good = {
-        "nearest-tiny": full, "no-events": no_events,
+        "nearest-tiny": full,
+        "no-events": no_events,
         "events-path": {**no_events, "events_path": "events-path.events.jsonl"},
-        "seed-2.0": {**base, "seed": 2.0}, "counts-whole-floats": {**base, "rounds": float(base["rounds"])},
+        "seed-2.0": {**base, "seed": 2.0},
+        "counts-whole-floats": {**base, "rounds": float(base["rounds"])},
         "bound-and-gap": {**base, "bound": base["return"] + 1.0, "gap": 0.5},
         "latency-nulls": {**base, "latency_s": {"p50": None, "p95": None, "max": None, "mean": None}},
         "extensions": {**base, "x-host": "h", "latency_s": {**base["latency_s"], "x_unit": "s"}},
@@ -242,10 +257,12 @@ def episode_docs(full: dict) -> dict[str, dict[str, Any]]:
 
 def not_json(base_text: str) -> dict[str, str]:
     """Texts that are not JSON as FORMATS.md reads it: both sides refuse them before any schema."""
-    return {"json-nan-literal": base_text.replace('"speed": 1.0', '"speed": NaN'),
-            "json-infinity-literal": base_text.replace('"speed": 1.0', '"speed": Infinity'),
-            "json-repeated-key": base_text.replace('"speed": 1.0', '"speed": 1.0, "speed": 2.0'),
-            "json-truncated": base_text[: len(base_text) // 2]}
+    return {
+        "json-nan-literal": base_text.replace('"speed": 1.0', '"speed": NaN'),
+        "json-infinity-literal": base_text.replace('"speed": 1.0', '"speed": Infinity'),
+        "json-repeated-key": base_text.replace('"speed": 1.0', '"speed": 1.0, "speed": 2.0'),
+        "json-truncated": base_text[: len(base_text) // 2],
+    }
 
 
 def main() -> None:
@@ -260,8 +277,11 @@ def main() -> None:
     sol = json.loads((DATA / "tiny_solution.json").read_text())
     record = simulate(Instance.from_dict(inst), make_policy("nearest"), seed=0, policy_name="nearest")
     rec = json.loads(json.dumps(record.to_dict()))
-    for fmt, docs in (("instance", instance_docs(inst)), ("solution", solution_docs(sol)),
-                      ("episode", episode_docs(rec))):
+    for fmt, docs in (
+        ("instance", instance_docs(inst)),
+        ("solution", solution_docs(sol)),
+        ("episode", episode_docs(rec)),
+    ):
         shutil.rmtree(HERE / fmt, ignore_errors=True)
         for verdict, named in docs.items():
             folder = HERE / fmt / verdict
@@ -272,7 +292,8 @@ def main() -> None:
     for name, text in not_json(json.dumps(inst, indent=1)).items():
         (HERE / "instance" / "bad" / f"{name}.json").write_text(text)
     (HERE / "episode" / "good" / "events-path.events.jsonl").write_text(
-        "".join(json.dumps(e) + "\n" for e in rec["events"]))
+        "".join(json.dumps(e) + "\n" for e in rec["events"])
+    )
 
 
 if __name__ == "__main__":

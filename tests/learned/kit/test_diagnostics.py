@@ -14,10 +14,10 @@ from mrta_opt.cli import main  # noqa: E402
 
 def test_a_uniform_policy_has_entropy_ratio_one_and_top_pi_one_over_m():
     valid = torch.zeros(2, 3, 5, dtype=torch.bool)
-    valid[0, 0, :4] = True                      # M = 4
-    valid[0, 1, :2] = True                      # M = 2
-    valid[0, 2, :1] = True                      # one choice: not a decision
-    valid[1, :, :5] = True                      # M = 5 on every task
+    valid[0, 0, :4] = True  # M = 4
+    valid[0, 1, :2] = True  # M = 2
+    valid[0, 2, :1] = True  # one choice: not a decision
+    valid[1, :, :5] = True  # M = 5 on every task
     probs = valid.double() / valid.sum(-1, keepdim=True).clamp(min=1)
     ratio, top, count = policy_stats(probs, valid)
     assert count.tolist() == [2, 3]
@@ -73,9 +73,15 @@ def test_summary_means_the_last_rows():
     assert summary([{ENTROPY: ""}]) == ""
 
 
-@pytest.mark.parametrize("fields", [{}, {"env": "dynamic", "family": "paper-dynamic", "critic_mode": "td"},
-                                    {"method": "sac-flat", "n_max": 12, "m_max": 5}],
-                         ids=["three-layer", "three-layer-dynamic", "sac-flat"])
+@pytest.mark.parametrize(
+    "fields",
+    [
+        {},
+        {"env": "dynamic", "family": "paper-dynamic", "critic_mode": "td"},
+        {"method": "sac-flat", "n_max": 12, "m_max": 5},
+    ],
+    ids=["three-layer", "three-layer-dynamic", "sac-flat"],
+)
 def test_training_logs_the_diagnostics(tmp_path, tiny_config, capsys, fields):
     cfg = tiny_config(tmp_path / "tiny.toml", **{"episodes": 8, "envs_per_step": 2, **fields})
     assert main(["train", "--config", str(cfg), "-o", str(tmp_path / "run"), "--quiet"]) == 0

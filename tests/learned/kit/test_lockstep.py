@@ -34,8 +34,11 @@ def test_rounds_pending_and_terminal():
 
     def act(live, snaps):
         calls.append((live, snaps))
-        return Round([f"a{b}.{t}" for b, t in zip(live, snaps)], [(b, t) for b, t in zip(live, snaps)],
-                     next_state=[f"s{b}.{t}" for b, t in zip(live, snaps)])
+        return Round(
+            [f"a{b}.{t}" for b, t in zip(live, snaps)],
+            [(b, t) for b, t in zip(live, snaps)],
+            next_state=[f"s{b}.{t}" for b, t in zip(live, snaps)],
+        )
 
     def complete(items, nxt, rows):
         completed.append([(item, nxt[x]) for item, x in zip(items, rows)])

@@ -26,8 +26,10 @@ def test_heartbeat_lines_off_a_terminal():
         p.update(10, eval=312.44, skipped=None)
     p.close()
     lines = out.getvalue().splitlines()
-    assert lines == ["mrta train: 40/100 episodes, 60 s elapsed, ~3 min left (eval 312.4)",
-                     "mrta train: 60/100 episodes, 2 min elapsed, ~2 min left (eval 312.4)"]
+    assert lines == [
+        "mrta train: 40/100 episodes, 60 s elapsed, ~3 min left (eval 312.4)",
+        "mrta train: 60/100 episodes, 2 min elapsed, ~2 min left (eval 312.4)",
+    ]
     assert "\r" not in out.getvalue()
 
 

@@ -15,8 +15,9 @@ FIELDS = ("step", "value", "note")
 def test_a_cut_off_or_malformed_row_is_not_read(tmp_path):
     # a run killed mid-write (or an older trainer's appended log) left a partial last row
     path = tmp_path / "m.csv"
-    runfolder.write_csv(path, FIELDS, [{"step": s, "value": s / 10, "note": "a, b" if s == 1 else ""}
-                                       for s in (1, 2, 3)])
+    runfolder.write_csv(
+        path, FIELDS, [{"step": s, "value": s / 10, "note": "a, b" if s == 1 else ""} for s in (1, 2, 3)]
+    )
     with path.open("a", newline="") as fh:
         fh.write("x,y,z\r\n4,0.4")  # a malformed row, then one cut off mid-write
     assert [r["step"] for r in runfolder.read_rows(path, "step")] == ["1", "2", "3"]

@@ -47,8 +47,7 @@ def test_numpy_decoder_matches_torch_greedy(inst, engine):
     with torch.no_grad():
         ref = rollout(model, make_batch([encode(inst)]), 1, greedy=True, distinct_first=False).routes(0, 0, inst.m)
     enc, pre = encode_many(model, inst, [0])
-    got = decode(enc, pre, DecoderWeights.of(model), which=np.zeros(1, int), sample=np.zeros(1, bool),
-                 engine=engine)[0]
+    got = decode(enc, pre, DecoderWeights.of(model), which=np.zeros(1, int), sample=np.zeros(1, bool), engine=engine)[0]
     assert got == ref
 
 
@@ -69,14 +68,18 @@ def test_compiled_decoder_takes_the_numpy_references_decisions(inst):
         np.testing.assert_array_equal(np.isfinite(fa), np.isfinite(fb))
         np.testing.assert_allclose(fa[np.isfinite(fa)], fb[np.isfinite(fb)], rtol=0, atol=1e-12)
         order = np.argsort(-fb, axis=-1, kind="stable")[:, :4]
-        runs = [dict(which=np.arange(8), sample=np.zeros(8, bool)),
-                dict(which=np.repeat(np.arange(8), 3), sample=np.zeros(24, bool), first=order[:, 1:].reshape(-1)),
-                dict(which=np.arange(12) % 8, sample=np.arange(12) % 3 > 0, seed=5),
-                dict(which=np.arange(8), sample=np.zeros(8, bool), deadline=time.perf_counter() + 3600)]
+        runs = [
+            dict(which=np.arange(8), sample=np.zeros(8, bool)),
+            dict(which=np.repeat(np.arange(8), 3), sample=np.zeros(24, bool), first=order[:, 1:].reshape(-1)),
+            dict(which=np.arange(12) % 8, sample=np.arange(12) % 3 > 0, seed=5),
+            dict(which=np.arange(8), sample=np.zeros(8, bool), deadline=time.perf_counter() + 3600),
+        ]
         for kw in runs:
             seed = kw.pop("seed", None)
-            got = {e: decode(enc, pre, w, **kw, rng=None if seed is None else np.random.default_rng(seed), engine=e)
-                   for e in ENGINES}
+            got = {
+                e: decode(enc, pre, w, **kw, rng=None if seed is None else np.random.default_rng(seed), engine=e)
+                for e in ENGINES
+            }
             assert got["numba"] == got["numpy"]
             assert all(evaluate_indices(inst, r).feasible for r in got["numba"])
 
@@ -86,13 +89,15 @@ def test_compiled_decoder_breaks_exact_ties_by_the_lowest_index():
     encoder may round identical rows apart, so they are made equal here) score every move
     alike, bit for bit, and the first of them moves (np.argmax on equal values)."""
     base = generate("uniform", n=10, m=3, seed=8)
-    inst = base.replace(robot_pos=np.repeat(base.robot_pos[:1], 3, axis=0),
-                        capacity=np.repeat(base.capacity[:1], 3, axis=0),
-                        activation_cost=np.repeat(base.activation_cost[:1], 3))
+    inst = base.replace(
+        robot_pos=np.repeat(base.robot_pos[:1], 3, axis=0),
+        capacity=np.repeat(base.capacity[:1], 3, axis=0),
+        activation_cost=np.repeat(base.activation_cost[:1], 3),
+    )
     model = checkpoint.build(SMALL, seed=1).eval()
     enc, pre = encode_many(model, inst, [0])
     pre["q_robot"][:, 1:] = pre["q_robot"][:, :1]
-    pre["q_node"][:, inst.n + 1:] = pre["q_node"][:, inst.n:inst.n + 1]
+    pre["q_node"][:, inst.n + 1 :] = pre["q_node"][:, inst.n : inst.n + 1]
     w = DecoderWeights.of(model)
     u = first_logits(enc, pre, w).reshape(3, inst.n + 1)
     np.testing.assert_array_equal(u[0], u[1])
@@ -128,8 +133,9 @@ def test_isometries_keep_distances_and_change_positions():
         np.testing.assert_array_equal(e.leg_tt, base.leg_tt)
         pos = e.task[:, :2]
         d = np.sqrt(((pos[:, None] - pos[None]) ** 2).sum(-1))
-        np.testing.assert_allclose(d, np.sqrt(((base.task[:, None, :2] - base.task[None, :, :2]) ** 2).sum(-1)),
-                                   atol=1e-5)
+        np.testing.assert_allclose(
+            d, np.sqrt(((base.task[:, None, :2] - base.task[None, :, :2]) ** 2).sum(-1)), atol=1e-5
+        )
         seen.add(pos.round(5).tobytes())
     assert len(seen) == 8
 
@@ -191,7 +197,9 @@ def test_solver_modes_are_feasible_deterministic_and_best_of(tmp_path):
     assert evaluate_indices(inst, best).feasible
     assert objective(inst, best) >= objective(inst, greedy) - 1e-9  # the greedy rollout is among them
     res = NcoSolver().solve(inst, time_limit=30.0, seed=0, params={"checkpoint": ck})
-    assert [list(r) for r in res.routes] == greedy or objective(inst, res.routes) == pytest.approx(objective(inst, greedy))
+    assert [list(r) for r in res.routes] == greedy or objective(inst, res.routes) == pytest.approx(
+        objective(inst, greedy)
+    )
 
 
 @pytest.mark.parametrize("field,value", [("augment", 9), ("starts", 0), ("samples", 10**6), ("augment", True)])
@@ -268,8 +276,21 @@ def test_cli_solves_with_nco(tmp_path, capsys):
     ck = str(_save_tiny(tmp_path))
     inst = generate("uniform", n=10, m=3, seed=8)
     inst.dump(tmp_path / "i.json")
-    assert main(["solve", "--solver", "nco", "--params", f'{{"checkpoint": "{ck}", "augment": 8}}',
-                 str(tmp_path / "i.json"), "-o", str(tmp_path / "s.json")]) == 0
+    assert (
+        main(
+            [
+                "solve",
+                "--solver",
+                "nco",
+                "--params",
+                f'{{"checkpoint": "{ck}", "augment": 8}}',
+                str(tmp_path / "i.json"),
+                "-o",
+                str(tmp_path / "s.json"),
+            ]
+        )
+        == 0
+    )
     assert main(["evaluate", str(tmp_path / "i.json"), str(tmp_path / "s.json")]) == 0
     assert main(["solve", "--solver", "nco", "--params", '{"augment": 99}', str(tmp_path / "i.json")]) == 2
     assert "params.augment" in capsys.readouterr().err

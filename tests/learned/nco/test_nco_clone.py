@@ -41,9 +41,12 @@ def _greedy_label(inst) -> clone.Label:
     return _label(inst, routes)
 
 
-CASES = [generate("paper-static", n=12, m=4, seed=3), generate("uniform", n=10, m=3, k=2, seed=4),
-         generate("clustered", n=9, m=5, k=1, seed=5).replace(return_to_start=True),
-         generate("limited-robots", n=8, m=1, seed=6)]
+CASES = [
+    generate("paper-static", n=12, m=4, seed=3),
+    generate("uniform", n=10, m=3, k=2, seed=4),
+    generate("clustered", n=9, m=5, k=1, seed=5).replace(return_to_start=True),
+    generate("limited-robots", n=8, m=1, seed=6),
+]
 
 
 @pytest.mark.parametrize("permute", [False, True])
@@ -95,8 +98,9 @@ def test_numpy_decoder_matches_torch_with_the_fleet_state(inst):
         model.decoder.terms.copy_(torch.tensor([2.0, -2.0, -2.0, -2.0, -1.5, 1.0, 2.0]))
     deployed = (np.arange(inst.m) % 2).astype(float)
     with torch.no_grad():
-        ref = rollout(model, make_batch([encode(inst, deployed=deployed)]), 1, greedy=True,
-                      distinct_first=False).routes(0, 0, inst.m)
+        ref = rollout(
+            model, make_batch([encode(inst, deployed=deployed)]), 1, greedy=True, distinct_first=False
+        ).routes(0, 0, inst.m)
     enc, pre = encode_many(model, inst, [0], deployed=deployed)
     got = decode(enc, pre, DecoderWeights.of(model), which=np.zeros(1, int), sample=np.zeros(1, bool))[0]
     assert got == ref
@@ -127,14 +131,25 @@ def label_file(tmp_path_factory) -> Path:
 
 
 def test_cloning_runs_resume_exactly(tmp_path, label_file):
-    cfg = NcoConfig(**TINY, objective="clone", labels=str(label_file), label_holdout=2, clone_batch=3, steps=6,
-                    eval_every=3, checkpoint_every=2, validation_seeds=1, **REF)
+    cfg = NcoConfig(
+        **TINY,
+        objective="clone",
+        labels=str(label_file),
+        label_holdout=2,
+        clone_batch=3,
+        steps=6,
+        eval_every=3,
+        checkpoint_every=2,
+        validation_seeds=1,
+        **REF,
+    )
     quiet = {"progress": False, "log": lambda *a: None}
     train(cfg, tmp_path / "a", **quiet)
     train(NcoConfig.from_dict({**cfg.to_dict(), "steps": 4}), tmp_path / "b", **quiet)
     train(cfg, tmp_path / "b", resume=True, **quiet)
-    cols = lambda p: [(r.split(",")[0], r.split(",")[10], r.split(",")[12]) for r in  # noqa: E731
-                      (p / "metrics.csv").read_text().splitlines()]
+    cols = lambda p: [  # noqa: E731
+        (r.split(",")[0], r.split(",")[10], r.split(",")[12]) for r in (p / "metrics.csv").read_text().splitlines()
+    ]
     assert cols(tmp_path / "a") == cols(tmp_path / "b")
     rows = (tmp_path / "a" / "validation.csv").read_text().splitlines()
     head = rows[0].split(",")
@@ -146,23 +161,60 @@ def test_cloning_runs_resume_exactly(tmp_path, label_file):
 
 def test_fine_tuning_starts_from_the_given_weights(tmp_path, label_file):
     quiet = {"progress": False, "log": lambda *a: None}
-    base = NcoConfig(**TINY, objective="clone", labels=str(label_file), label_holdout=2, clone_batch=3, steps=2,
-                     eval_every=2, checkpoint_every=2, validation_seeds=1, **REF)
+    base = NcoConfig(
+        **TINY,
+        objective="clone",
+        labels=str(label_file),
+        label_holdout=2,
+        clone_batch=3,
+        steps=2,
+        eval_every=2,
+        checkpoint_every=2,
+        validation_seeds=1,
+        **REF,
+    )
     train(base, tmp_path / "clone", **quiet)
-    tune = NcoConfig(**TINY, init=str(tmp_path / "clone" / "last.pt"), steps=0, n_tasks=(8, 10), n_robots=(2, 3),
-                     rollouts=4, validation_seeds=1, **REF)
+    tune = NcoConfig(
+        **TINY,
+        init=str(tmp_path / "clone" / "last.pt"),
+        steps=0,
+        n_tasks=(8, 10),
+        n_robots=(2, 3),
+        rollouts=4,
+        validation_seeds=1,
+        **REF,
+    )
     train(tune, tmp_path / "tune", **quiet)
     a = checkpoint.load(tmp_path / "clone" / "last.pt")[1].state_dict()
     b = checkpoint.load(tmp_path / "tune" / "last.pt")[1].state_dict()
     assert all(torch.equal(a[k], b[k]) for k in a)
     with pytest.raises(InputError, match="dim"):
-        train(NcoConfig(dim=32, layers=1, heads=2, ff=32, init=str(tmp_path / "clone" / "last.pt"), steps=0,
-                        validation_seeds=1, **REF), tmp_path / "bad", **quiet)
+        train(
+            NcoConfig(
+                dim=32,
+                layers=1,
+                heads=2,
+                ff=32,
+                init=str(tmp_path / "clone" / "last.pt"),
+                steps=0,
+                validation_seeds=1,
+                **REF,
+            ),
+            tmp_path / "bad",
+            **quiet,
+        )
 
 
-@pytest.mark.parametrize("field,value,match", [
-    ("objective", "imitate", "objective"), ("device", "tpu", "device"), ("clone_batch", 0, "clone_batch"),
-    ("permute_robots", 1, "permute_robots"), ("min_batch", -1, "min_batch")])
+@pytest.mark.parametrize(
+    "field,value,match",
+    [
+        ("objective", "imitate", "objective"),
+        ("device", "tpu", "device"),
+        ("clone_batch", 0, "clone_batch"),
+        ("permute_robots", 1, "permute_robots"),
+        ("min_batch", -1, "min_batch"),
+    ],
+)
 def test_new_config_fields_are_checked(field, value, match):
     with pytest.raises(InputError, match=match):
         NcoConfig(**{field: value})
@@ -174,8 +226,12 @@ def test_a_cuda_device_without_a_gpu_is_one_line(tmp_path):
     if torch.cuda.is_available():
         pytest.skip("this machine has a GPU")
     with pytest.raises(InputError, match="device"):
-        train(NcoConfig(**TINY, device="cuda", steps=1, validation_seeds=1, **REF), tmp_path / "x", progress=False,
-              log=lambda *a: None)
+        train(
+            NcoConfig(**TINY, device="cuda", steps=1, validation_seeds=1, **REF),
+            tmp_path / "x",
+            progress=False,
+            log=lambda *a: None,
+        )
 
 
 def test_a_first_generation_checkpoint_is_refused_in_one_line(tmp_path):

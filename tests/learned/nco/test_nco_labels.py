@@ -79,7 +79,7 @@ def test_resume_adds_only_the_missing_and_drops_a_cut_off_line(tmp_path, three):
 
 def test_a_bad_middle_line_is_named(tmp_path, three):
     lines = _lines(three)
-    (tmp_path / L.LABELS).write_text(lines[0] + "\n{\"seed\": 5, oops\n" + lines[1] + "\n")
+    (tmp_path / L.LABELS).write_text(lines[0] + '\n{"seed": 5, oops\n' + lines[1] + "\n")
     with pytest.raises(InputError, match=r"labels.jsonl:2: not a label record"):
         L.read_records(tmp_path / L.LABELS)
 
@@ -176,7 +176,9 @@ def test_loader_regenerates_the_instances_and_checks_objectives(tmp_path, three)
     base = generate(sp["family"], n=sp["n"], m=sp["m"], k=sp["k"], seed=sp["seed"])
     robots = sp["options"]["residual"]["robots"]
     assert np.all(inst.activation_cost[robots] == 0)
-    assert np.allclose(inst.capacity[robots], base.capacity[robots] * np.array(sp["options"]["residual"]["left"])[:, None])
+    assert np.allclose(
+        inst.capacity[robots], base.capacity[robots] * np.array(sp["options"]["residual"]["left"])[:, None]
+    )
 
 
 def test_loader_refuses_a_wrong_objective_or_plan(tmp_path, three):
@@ -226,9 +228,11 @@ def test_stats_and_cli(three, tmp_path, capsys):
 
 
 def test_labels_never_import_torch():
-    code = ("import sys; from learned.nco import labels as L; "
-            "L.solve_label(L.spec(48), L.Teacher(iterations=5, time_limit=600.0, exact_max_n=100, exact_limit=0.5)); "
-            "L.instance_of(L.spec(1)); import mrta_opt.bench.worker; "
-            "assert 'torch' not in sys.modules, 'torch imported'")
+    code = (
+        "import sys; from learned.nco import labels as L; "
+        "L.solve_label(L.spec(48), L.Teacher(iterations=5, time_limit=600.0, exact_max_n=100, exact_limit=0.5)); "
+        "L.instance_of(L.spec(1)); import mrta_opt.bench.worker; "
+        "assert 'torch' not in sys.modules, 'torch imported'"
+    )
     assert L.spec(48)["n"] <= 100
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

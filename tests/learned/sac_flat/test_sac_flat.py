@@ -17,13 +17,20 @@ from learned.sac_flat import sac as fs
 from learned.sac_flat.train import make_buffer, static_batch
 from learned.three_layer.sequencing import InsertionSequencer
 
-FLAT = {"method": "sac-flat", "n_max": 16, "m_max": 5, "envs_per_step": 4, "buffer_size": 40,
-        "selection_buffer_size": None}
+FLAT = {
+    "method": "sac-flat",
+    "n_max": 16,
+    "m_max": 5,
+    "envs_per_step": 4,
+    "buffer_size": 40,
+    "selection_buffer_size": None,
+}
 
 
 def tiny_cfg(**kw) -> fs.FlatConfig:
-    base = dict(n_tasks=(8, 10), n_robots=(3, 4), n_max=16, m_max=5, hidden=16, batch_size=8, buffer_size=64,
-                envs_per_step=4)
+    base = dict(
+        n_tasks=(8, 10), n_robots=(3, 4), n_max=16, m_max=5, hidden=16, batch_size=8, buffer_size=64, envs_per_step=4
+    )
     return fs.FlatConfig(**{**base, **kw})
 
 
@@ -42,8 +49,8 @@ def test_state_layout_and_masks():
     d = fs.instance_decision(inst)
     state, valid = fs.flat_state(cfg, d)
     assert state.shape == (cfg.state_dim,) and cfg.state_dim == 5 * 8 + 16 * 7
-    robots = state[:5 * 8].view(5, 8)
-    tasks = state[5 * 8:].view(16, 7)
+    robots = state[: 5 * 8].view(5, 8)
+    tasks = state[5 * 8 :].view(16, 7)
     assert robots[:3, -1].tolist() == [1, 1, 1] and robots[3:].abs().sum() == 0  # availability, padding
     assert tasks[:9, -1].sum() == 9 and tasks[9:].abs().sum() == 0
     assert torch.allclose(tasks[:9, 3], torch.as_tensor(inst.reward / inst.reward.max(), dtype=torch.float32))
@@ -53,8 +60,13 @@ def test_state_layout_and_masks():
     assert valid[:9, 1:4].numpy().tolist() == fits.tolist()
     # sampled actions never leave the mask
     nets = fs.build_networks(cfg, seed=0)
-    acts = fs.act(nets["actor"], state.expand(200, -1), valid.expand(200, -1, -1), greedy=False,
-                  generator=torch.Generator().manual_seed(0))
+    acts = fs.act(
+        nets["actor"],
+        state.expand(200, -1),
+        valid.expand(200, -1, -1),
+        greedy=False,
+        generator=torch.Generator().manual_seed(0),
+    )
     assert valid.expand(200, -1, -1).gather(-1, acts.unsqueeze(-1)).all()
 
 
@@ -150,11 +162,25 @@ def test_policy_refuses_a_scenario_with_another_k(static_run, tmp_path, capsys):
     with pytest.raises(InputError, match="K = 2"):
         simulate(inst, make_policy("sac-flat", params=params), seed=0)
     with pytest.raises(InputError, match="K = 2"):
-        fs.FlatPolicy(fs.load(static_run / "checkpoint.pt")[1]["actor"], fs.load(static_run / "checkpoint.pt")[0]
-                      ).plan(generate("paper-static", n=8, m=3, k=2, seed=0))
+        fs.FlatPolicy(fs.load(static_run / "checkpoint.pt")[1]["actor"], fs.load(static_run / "checkpoint.pt")[0]).plan(
+            generate("paper-static", n=8, m=3, k=2, seed=0)
+        )
     inst.dump(tmp_path / "k2.json")
-    assert main(["simulate", "--policy", "sac-flat", "--params", json.dumps(params), str(tmp_path / "k2.json"),
-                 "-o", str(tmp_path / "rec.json")]) == 2
+    assert (
+        main(
+            [
+                "simulate",
+                "--policy",
+                "sac-flat",
+                "--params",
+                json.dumps(params),
+                str(tmp_path / "k2.json"),
+                "-o",
+                str(tmp_path / "rec.json"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "K = 2" in err[0] and not (tmp_path / "rec.json").exists()
 
@@ -209,8 +235,12 @@ def test_resuming_a_finished_run_says_so(tmp_path, capsys, tiny_config):
 
 def test_solver_plans_feasibly_and_repeats(static_run, make_instance):
     params = {"checkpoint": str(static_run / "checkpoint.pt")}
-    for case in (dict(n=6, m=2, seed=1), dict(n=7, m=2, seed=2, return_to_start=True), dict(n=12, m=3, seed=3),
-                 dict(n=16, m=4, seed=4)):
+    for case in (
+        dict(n=6, m=2, seed=1),
+        dict(n=7, m=2, seed=2, return_to_start=True),
+        dict(n=12, m=3, seed=3),
+        dict(n=16, m=4, seed=4),
+    ):
         inst = make_instance(**case)
         sol, res = solve("sac-flat", inst, time_limit=1.0, seed=0, params=params)
         ev = evaluate_indices(inst, res.routes)
@@ -233,8 +263,21 @@ def test_solver_refuses_what_it_cannot_hold(static_run, make_instance, tmp_path,
     big = make_instance(n=17, m=2, seed=0)
     path = tmp_path / "big.json"
     big.dump(path)
-    assert main(["solve", "--solver", "sac-flat", "--params", json.dumps(params), str(path),
-                 "-o", str(tmp_path / "sol.json")]) == 2
+    assert (
+        main(
+            [
+                "solve",
+                "--solver",
+                "sac-flat",
+                "--params",
+                json.dumps(params),
+                str(path),
+                "-o",
+                str(tmp_path / "sol.json"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "n_max = 16" in err[0] and not (tmp_path / "sol.json").exists()
 
@@ -246,16 +289,33 @@ def test_solver_without_a_checkpoint_names_the_command(make_instance, monkeypatc
     with pytest.raises(Unsupported, match="mrta train --config learned/configs/sac_flat/sac-flat.toml"):
         solve("sac-flat", make_instance(n=6, m=2, seed=0), time_limit=1.0)
     with pytest.raises(InputError, match="params.checkpoint"):
-        solve("sac-flat", make_instance(n=6, m=2, seed=0), time_limit=1.0,
-              params={"checkpoint": str(tmp_path / "missing.pt")})
+        solve(
+            "sac-flat",
+            make_instance(n=6, m=2, seed=0),
+            time_limit=1.0,
+            params={"checkpoint": str(tmp_path / "missing.pt")},
+        )
 
 
 def test_cli_solve_with_the_trained_checkpoint(static_run, make_instance, tmp_path):
     inst = make_instance(n=10, m=3, seed=7)
     inst.dump(tmp_path / "inst.json")
     params = json.dumps({"checkpoint": str(static_run / "checkpoint.pt")})
-    assert main(["solve", "--solver", "sac-flat", "--params", params, str(tmp_path / "inst.json"),
-                 "-o", str(tmp_path / "sol.json")]) == 0
+    assert (
+        main(
+            [
+                "solve",
+                "--solver",
+                "sac-flat",
+                "--params",
+                params,
+                str(tmp_path / "inst.json"),
+                "-o",
+                str(tmp_path / "sol.json"),
+            ]
+        )
+        == 0
+    )
     assert main(["evaluate", str(tmp_path / "inst.json"), str(tmp_path / "sol.json")]) == 0
 
 
@@ -287,9 +347,30 @@ def test_configs_share_the_three_layer_budget_and_settings(name, paper):
     configs = Path(__file__).resolve().parents[3] / "learned" / "configs"
     cfg = fs.FlatConfig.from_dict(read_toml(configs / "sac_flat" / f"{name}.toml"))
     ref = TrainConfig.from_toml(configs / "three_layer" / f"{paper}.toml")
-    same = ("env", "family", "n_tasks", "n_robots", "k", "episodes", "updates_per_episode", "envs_per_step",
-            "batch_size", "buffer_size", "alpha", "tau", "gamma", "hidden", "actor_lr", "critic_lr", "mixer_lr",
-            "critic_mode", "global_reward", "reward_scale", "dynamic_scale", "seed")
+    same = (
+        "env",
+        "family",
+        "n_tasks",
+        "n_robots",
+        "k",
+        "episodes",
+        "updates_per_episode",
+        "envs_per_step",
+        "batch_size",
+        "buffer_size",
+        "alpha",
+        "tau",
+        "gamma",
+        "hidden",
+        "actor_lr",
+        "critic_lr",
+        "mixer_lr",
+        "critic_mode",
+        "global_reward",
+        "reward_scale",
+        "dynamic_scale",
+        "seed",
+    )
     assert {f: getattr(cfg, f) for f in same} == {f: getattr(ref, f) for f in same}
     assert cfg.n_max >= cfg.n_tasks[1] and cfg.m_max >= cfg.n_robots[1]
 
@@ -299,8 +380,9 @@ def test_wrong_checkpoints_and_resume_states_are_one_line_errors(static_run, mak
     from learned.three_layer.plugin import DEFAULT_CHECKPOINT
 
     with pytest.raises(CheckpointError, match="sac-flat checkpoint"):
-        solve("sac-flat", make_instance(n=6, m=2, seed=0), time_limit=1.0,
-              params={"checkpoint": str(DEFAULT_CHECKPOINT)})  # a three-layer checkpoint
+        solve(
+            "sac-flat", make_instance(n=6, m=2, seed=0), time_limit=1.0, params={"checkpoint": str(DEFAULT_CHECKPOINT)}
+        )  # a three-layer checkpoint
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match="not a readable torch checkpoint"):
         fs.load(tmp_path / "junk.pt")

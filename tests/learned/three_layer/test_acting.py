@@ -29,8 +29,9 @@ def run(nets, st, seed=0, **kw):
     return forward(nets["actor"], nets["selector"], st, generator=torch.Generator().manual_seed(seed), **kw)
 
 
-@pytest.mark.parametrize("global_layer, global_decode", [(True, "argmax"), (True, "sample"), (True, "pack"),
-                                                         (False, "argmax")])
+@pytest.mark.parametrize(
+    "global_layer, global_decode", [(True, "argmax"), (True, "sample"), (True, "pack"), (False, "argmax")]
+)
 def test_candidates_per_decode(nets, global_layer, global_decode):
     st = stack(decisions())
     kw = {"global_layer": global_layer, "global_decode": global_decode}
@@ -62,8 +63,9 @@ def test_inference_is_the_forward(nets):
     d = decisions()[0]
     pol = ThreeLayerPolicy(nets["actor"], nets["selector"], k=3, use_position=False, allow_stop=False)
     for mode, decode in (("greedy", "greedy"), ("sample", "best_of")):
-        got = pol.select(d.robots.numpy(), d.tasks.numpy(), mode=mode, n_samples=5,
-                         generator=torch.Generator().manual_seed(4))
+        got = pol.select(
+            d.robots.numpy(), d.tasks.numpy(), mode=mode, n_samples=5, generator=torch.Generator().manual_seed(4)
+        )
         assert got == run(nets, single(d.robots, d.tasks), seed=4, decode=decode, samples=5).selected
 
 

@@ -66,6 +66,7 @@ def test_shape_mismatch_names_the_tensor(tmp_path):
 
 # --- crafted checkpoints (issue 15 item 17) ------------------------------------------------
 
+
 def _saved(tmp_path, **cfg):
     cfg = TrainConfig(hidden=16, **cfg)
     checkpoint.save(tmp_path / "good.pt", cfg, checkpoint.build_networks(cfg, seed=0), episode=3)
@@ -81,16 +82,21 @@ def _nan(data):
     data["networks"]["actor"][k] = torch.full_like(data["networks"]["actor"][k], float("nan"))
 
 
-@pytest.mark.parametrize("edit,match", [
-    (lambda d: d["networks"]["actor"].__setitem__(_first(d), "hello"), "expected a tensor, got str"),
-    (lambda d: d["networks"]["actor"].__setitem__(_first(d), d["networks"]["actor"][_first(d)].long()),
-     "dtype torch.int64"),
-    (_nan, "NaN or infinite"),
-    (lambda d: d.__setitem__("episode", "abc"), "episode: expected int"),
-    (lambda d: d.__setitem__("networks", [1, 2]), "networks: expected dict"),
-    (lambda d: d["networks"].__setitem__("actor", 5), "expected a state dict"),
-    (lambda d: d.__setitem__("config", "x"), "config: expected dict"),
-])
+@pytest.mark.parametrize(
+    "edit,match",
+    [
+        (lambda d: d["networks"]["actor"].__setitem__(_first(d), "hello"), "expected a tensor, got str"),
+        (
+            lambda d: d["networks"]["actor"].__setitem__(_first(d), d["networks"]["actor"][_first(d)].long()),
+            "dtype torch.int64",
+        ),
+        (_nan, "NaN or infinite"),
+        (lambda d: d.__setitem__("episode", "abc"), "episode: expected int"),
+        (lambda d: d.__setitem__("networks", [1, 2]), "networks: expected dict"),
+        (lambda d: d["networks"].__setitem__("actor", 5), "expected a state dict"),
+        (lambda d: d.__setitem__("config", "x"), "config: expected dict"),
+    ],
+)
 def test_crafted_entries_are_one_error(tmp_path, edit, match):
     data = _saved(tmp_path)
     edit(data)
@@ -111,8 +117,11 @@ def test_huge_config_is_refused_before_building_networks(tmp_path, monkeypatch):
     torch.save(data, tmp_path / "huge.pt")
     built = []
     real = checkpoint.build_networks
-    monkeypatch.setattr(checkpoint, "build_networks",
-                        lambda cfg, seed=None: (built.append(torch.get_default_device()), real(cfg, seed))[1])
+    monkeypatch.setattr(
+        checkpoint,
+        "build_networks",
+        lambda cfg, seed=None: (built.append(torch.get_default_device()), real(cfg, seed))[1],
+    )
     with pytest.raises(CheckpointError, match=r"shape \(16, .*\(8192, "):
         checkpoint.load(tmp_path / "huge.pt")
     assert [d.type for d in built] == ["meta"]  # only shapes were built, never real weights
@@ -126,27 +135,33 @@ def test_huge_config_is_refused_before_building_networks(tmp_path, monkeypatch):
 def test_bad_resume_file_is_one_line(tmp_path, capsys):
     from tests.learned.three_layer.test_train import write_cfg
     from tests.cli_checks import expect_bad_input
+
     cfg = write_cfg(tmp_path / "tiny.toml", episodes=1, eval_every=0)
     out = tmp_path / "run"
     out.mkdir()
     for content in (b"", b"\x00garbage" * 100):
         (out / "resume.pt").write_bytes(content)
-        expect_bad_input(capsys, "train", "--config", cfg, "--out", out, "--resume", "--quiet",
-                         words=("resume.pt",))
+        expect_bad_input(capsys, "train", "--config", cfg, "--out", out, "--resume", "--quiet", words=("resume.pt",))
     torch.save({"config": "{}", "episode": 1}, out / "resume.pt")
-    expect_bad_input(capsys, "train", "--config", cfg, "--out", out, "--resume", "--quiet",
-                     words=("resume.pt", "missing"))
+    expect_bad_input(
+        capsys, "train", "--config", cfg, "--out", out, "--resume", "--quiet", words=("resume.pt", "missing")
+    )
 
 
 def test_sequence_policy_file_is_checked_before_it_is_built(tmp_path):
     from learned.three_layer.sequence.pointer import CHECKPOINT_FORMAT, SequencePolicy
     from learned.three_layer.plugin import CHECKPOINTS
+
     good = torch.load(CHECKPOINTS / "sequence.pt", weights_only=True)
     assert good["format"] == CHECKPOINT_FORMAT
     huge = {**good, "network": {**good["network"], "hidden": 200_000}}
     nan = {**good, "actor": {k: v * float("nan") for k, v in good["actor"].items()}}
-    for data, match in ((huge, "shape"), (nan, "NaN"), ({**good, "network": {**good["network"], "hidden": "x"}},
-                                                        "network config"), ({"format": CHECKPOINT_FORMAT}, "network")):
+    for data, match in (
+        (huge, "shape"),
+        (nan, "NaN"),
+        ({**good, "network": {**good["network"], "hidden": "x"}}, "network config"),
+        ({"format": CHECKPOINT_FORMAT}, "network"),
+    ):
         torch.save(data, tmp_path / "bad.pt")
         with pytest.raises(InputError, match=match):
             SequencePolicy.load(tmp_path / "bad.pt")

@@ -9,8 +9,10 @@ from mrta_opt.errors import InputError
 from learned.three_layer.config import TrainConfig
 
 
-@pytest.mark.parametrize("field, value", [("alpha", math.inf), ("alpha", True), ("tau", True), ("gamma", False),
-                                          ("alpha", math.nan), ("tau", math.inf)])
+@pytest.mark.parametrize(
+    "field, value",
+    [("alpha", math.inf), ("alpha", True), ("tau", True), ("gamma", False), ("alpha", math.nan), ("tau", math.inf)],
+)
 def test_entropy_and_discount_coefficients_are_finite_numbers(field, value):
     # alpha = inf passed the check and the first sampled action raised a torch traceback;
     # alpha = true trained with alpha = 1
@@ -42,21 +44,24 @@ def test_a_config_path_that_is_a_directory_is_one_input_error(tmp_path):
         TrainConfig.from_toml(tmp_path)
 
 
-@pytest.mark.parametrize("field, value", [
-    ("n_tasks", 5),              # a scalar: TypeError ('int' object is not iterable)
-    ("n_robots", "8"),
-    ("n_tasks", [8, 10**9]),     # the replay buffers asked for 256 GB
-    ("n_robots", [2, 10**6]),
-    ("seed", 2**64),             # a traceback in torch.Generator.manual_seed
-    ("threads", 100000),
-    ("eval_instances", 10**9),   # generated 10**9 held-out instances: a hang
-    ("episodes", 10**12),
-    ("actor_lr", True),          # a bool passed as the number 1
-    ("critic_lr", False),
-    ("map_size", 40.0),          # validated, never used: the families' map is 20 x 20
-    ("buffer_size", 10**9),
-    ("family", 3),
-])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("n_tasks", 5),  # a scalar: TypeError ('int' object is not iterable)
+        ("n_robots", "8"),
+        ("n_tasks", [8, 10**9]),  # the replay buffers asked for 256 GB
+        ("n_robots", [2, 10**6]),
+        ("seed", 2**64),  # a traceback in torch.Generator.manual_seed
+        ("threads", 100000),
+        ("eval_instances", 10**9),  # generated 10**9 held-out instances: a hang
+        ("episodes", 10**12),
+        ("actor_lr", True),  # a bool passed as the number 1
+        ("critic_lr", False),
+        ("map_size", 40.0),  # validated, never used: the families' map is 20 x 20
+        ("buffer_size", 10**9),
+        ("family", 3),
+    ],
+)
 def test_training_config_is_bounded(field, value):
     with pytest.raises(InputError) as exc:
         TrainConfig(**{field: value})

@@ -4,17 +4,27 @@ import torch
 
 from mrta_opt.evaluator import evaluate_indices
 from learned.three_layer.global_allocation import AllocationActor
-from learned.three_layer.individual_selection import (SelectionActor, SelectionState, fitting, rollout,
-                                                      selection_mask, step)
+from learned.three_layer.individual_selection import (
+    SelectionActor,
+    SelectionState,
+    fitting,
+    rollout,
+    selection_mask,
+    step,
+)
 from learned.three_layer.policy import ThreeLayerPolicy
 
 
 def small_state():
     # K = 2; pool: task0 fits, task1 too big in resource 1, task2 fits, task3 padding
     pool = torch.tensor([[[0.2, 0.1, 0.5], [0.1, 0.9, 0.8], [0.3, 0.3, 0.4], [0.0, 0.0, 0.0]]])
-    return SelectionState(remaining=torch.tensor([[0.5, 0.5]]), cost=torch.tensor([0.3]),
-                          active=torch.tensor([False]), pool=pool,
-                          available=torch.tensor([[True, True, True, False]]))
+    return SelectionState(
+        remaining=torch.tensor([[0.5, 0.5]]),
+        cost=torch.tensor([0.3]),
+        active=torch.tensor([False]),
+        pool=pool,
+        available=torch.tensor([[True, True, True, False]]),
+    )
 
 
 def test_mask_is_a_function_of_state():
@@ -43,8 +53,13 @@ def test_rollout_never_exceeds_capacity():
     g = torch.Generator().manual_seed(3)
     b, p = 20, 12
     pool = torch.rand(b, p, 3, generator=g) * 0.5
-    s = SelectionState(torch.rand(b, 2, generator=g), torch.rand(b, generator=g), torch.zeros(b, dtype=torch.bool),
-                       pool, torch.rand(b, p, generator=g) > 0.2)
+    s = SelectionState(
+        torch.rand(b, 2, generator=g),
+        torch.rand(b, generator=g),
+        torch.zeros(b, dtype=torch.bool),
+        pool,
+        torch.rand(b, p, generator=g) > 0.2,
+    )
     for allow_stop in (True, False):
         picks, trans = rollout(actor, s, greedy=False, allow_stop=allow_stop, generator=g, record=True)
         for i, pk in enumerate(picks):
@@ -54,14 +69,14 @@ def test_rollout_never_exceeds_capacity():
                 left = [j for j in range(p) if bool(s.available[i, j]) and j not in pk]
                 used = pool[i, pk, :2].sum(0)
                 assert not any(torch.all(pool[i, j, :2] <= s.remaining[i] - used + 1e-6) for j in left)
-        assert len(trans) == sum(len(pk) for pk in picks) + (sum(
-            1 for t in trans if int(t["action"]) == -1))
+        assert len(trans) == sum(len(pk) for pk in picks) + (sum(1 for t in trans if int(t["action"]) == -1))
 
 
 def test_plans_pass_the_evaluator(make_instance):
     torch.manual_seed(1)
-    policy = ThreeLayerPolicy(AllocationActor(5, 4, 16), SelectionActor(5, 4, 16), k=3, use_position=False,
-                              allow_stop=False)
+    policy = ThreeLayerPolicy(
+        AllocationActor(5, 4, 16), SelectionActor(5, 4, 16), k=3, use_position=False, allow_stop=False
+    )
     for seed in range(3):
         inst = make_instance(25, 5, seed=seed)
         for mode in ("greedy", "sample"):

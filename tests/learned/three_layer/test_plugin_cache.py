@@ -9,8 +9,9 @@ from learned.three_layer import checkpoint, plugin  # noqa: E402
 from mrta_opt.generate import generate  # noqa: E402
 
 
-@pytest.mark.parametrize("params", [dict(decode="pack"), dict(sequencer="none"),
-                                    dict(decode="argmax", sequencer="insertion"), {}])
+@pytest.mark.parametrize(
+    "params", [dict(decode="pack"), dict(sequencer="none"), dict(decode="argmax", sequencer="insertion"), {}]
+)
 def test_supports_then_solve_loads_the_checkpoint_once(monkeypatch, params):
     loads = []
     real = checkpoint.load

@@ -56,8 +56,10 @@ def test_insertion_sequencer_is_a_good_permutation():
         order = seq.order(start, pts)
         assert sorted(order) == list(range(p))
         if p >= 2:
+
             def length(o, start=start, pts=pts):
                 return float(np.linalg.norm(np.diff(np.vstack([start, pts[list(o)]]), axis=0), axis=1).sum())
+
             best = min(length(o) for o in itertools.permutations(range(p)))
             assert length(order) <= 1.15 * best + 1e-9
 
@@ -74,8 +76,13 @@ def test_plugin_solves_via_runner(ckpt, make_instance):
     inst = make_instance(12, 3, seed=4)
     sol, res = solve(ThreeLayerSolver(), inst, time_limit=5, seed=0, params={"checkpoint": str(ckpt)})
     assert sol.feasible and sol.solver == "three-layer" and sol.objective == pytest.approx(res.info["policy_objective"])
-    sol_s, _ = solve(ThreeLayerSolver(), inst, time_limit=5, seed=0,
-                     params={"checkpoint": str(ckpt), "mode": "sample", "n_samples": 4})
+    sol_s, _ = solve(
+        ThreeLayerSolver(),
+        inst,
+        time_limit=5,
+        seed=0,
+        params={"checkpoint": str(ckpt), "mode": "sample", "n_samples": 4},
+    )
     assert sol_s.feasible and sol_s.objective >= sol.objective - 1e-9
     sol_ls, _ = solve(ThreeLayerLSSolver(), inst, time_limit=5, seed=0, params={"checkpoint": str(ckpt)})
     assert sol_ls.feasible and sol_ls.objective >= sol.objective - 1e-9
@@ -83,8 +90,13 @@ def test_plugin_solves_via_runner(ckpt, make_instance):
 
 def test_plugin_missing_checkpoint_is_a_clear_error(tmp_path, make_instance):
     with pytest.raises(InputError, match="not found.*mrta train"):
-        solve(ThreeLayerSolver(), make_instance(5, 2), time_limit=1, seed=0,
-              params={"checkpoint": str(tmp_path / "missing.pt")})
+        solve(
+            ThreeLayerSolver(),
+            make_instance(5, 2),
+            time_limit=1,
+            seed=0,
+            params={"checkpoint": str(tmp_path / "missing.pt")},
+        )
 
 
 def test_plugin_refuses_other_k(ckpt, make_instance):
@@ -104,8 +116,21 @@ def test_dynamic_adapter_refuses_a_scenario_with_another_k(ckpt, tmp_path, capsy
     inst.dump(tmp_path / "k2.json")
     # three-layer reaches the K check; two-stage refuses a three-layer checkpoint before it
     for policy, says in (("three-layer", "K = 2"), ("two-stage", "not a two-stage checkpoint")):
-        assert main(["simulate", "--policy", policy, "--params", json.dumps({"checkpoint": str(ckpt)}),
-                     str(tmp_path / "k2.json"), "-o", str(tmp_path / "rec.json")]) == 2
+        assert (
+            main(
+                [
+                    "simulate",
+                    "--policy",
+                    policy,
+                    "--params",
+                    json.dumps({"checkpoint": str(ckpt)}),
+                    str(tmp_path / "k2.json"),
+                    "-o",
+                    str(tmp_path / "rec.json"),
+                ]
+            )
+            == 2
+        )
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and says in err[0] and not (tmp_path / "rec.json").exists()
 
@@ -183,8 +208,13 @@ def test_n_samples_is_bounded_and_sampling_stops_at_the_deadline(ckpt, make_inst
     from learned.three_layer import plugin, policy as policy_mod
 
     with pytest.raises(InputError, match="params.n_samples"):
-        solve(ThreeLayerSolver(), make_instance(5, 2), time_limit=1, seed=0,
-              params={"checkpoint": str(ckpt), "mode": "sample", "n_samples": 10**6})
+        solve(
+            ThreeLayerSolver(),
+            make_instance(5, 2),
+            time_limit=1,
+            seed=0,
+            params={"checkpoint": str(ckpt), "mode": "sample", "n_samples": 10**6},
+        )
     assert plugin.ThreeLayerParams(mode="sample", n_samples=plugin.MAX_SAMPLES).n_samples == plugin.MAX_SAMPLES
     pol = load_policy(ckpt, sequencer="insertion")
     inst = make_instance(20, 4, seed=2)

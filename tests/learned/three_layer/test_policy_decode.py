@@ -20,9 +20,20 @@ from learned.three_layer.plugin import ThreeLayerSolver, load_policy
 from learned.three_layer.policy import ThreeLayerPolicy, pools_of
 from learned.three_layer.train import train
 
-TINY = TrainConfig(episodes=4, n_tasks=(8, 10), n_robots=(3, 4), batch_size=4, buffer_size=20,
-                   selection_buffer_size=200, updates_per_episode=1, hidden=16, eval_every=0, eval_instances=1,
-                   checkpoint_every=4, envs_per_step=2)
+TINY = TrainConfig(
+    episodes=4,
+    n_tasks=(8, 10),
+    n_robots=(3, 4),
+    batch_size=4,
+    buffer_size=20,
+    selection_buffer_size=200,
+    updates_per_episode=1,
+    hidden=16,
+    eval_every=0,
+    eval_instances=1,
+    checkpoint_every=4,
+    envs_per_step=2,
+)
 
 
 def probs_demand_capacity(seed=0, n=12, m=4):
@@ -35,10 +46,14 @@ def test_decode_modes():
     probs, dem, cap = probs_demand_capacity()
     assert torch.equal(decode(probs, "argmax", demand=dem, capacity=cap, sample=False), probs.argmax(-1))
     assert torch.equal(decode(probs, "pack", demand=dem, capacity=cap, sample=False), greedy_decode(probs, dem, cap))
-    draws = [decode(probs, "sample", demand=dem, capacity=cap, sample=False,
-                    generator=torch.Generator().manual_seed(s)) for s in range(6)]
-    assert torch.equal(draws[0], decode(probs, "argmax", demand=dem, capacity=cap, sample=True,
-                                        generator=torch.Generator().manual_seed(0)))  # same draw
+    draws = [
+        decode(probs, "sample", demand=dem, capacity=cap, sample=False, generator=torch.Generator().manual_seed(s))
+        for s in range(6)
+    ]
+    assert torch.equal(
+        draws[0],
+        decode(probs, "argmax", demand=dem, capacity=cap, sample=True, generator=torch.Generator().manual_seed(0)),
+    )  # same draw
     assert len({tuple(d.tolist()) for d in draws}) > 1
     with pytest.raises(ValueError, match="decode"):
         decode(probs, "bogus", demand=dem, capacity=cap, sample=False)
@@ -65,8 +80,9 @@ def test_pack_sample_fills_pools_within_capacity_and_varies():
 def tiny_policy(decode_mode, cfg=None):
     cfg = cfg or TrainConfig(hidden=16, allow_stop=False)
     nets = checkpoint.build_networks(cfg, seed=0)
-    return ThreeLayerPolicy(nets["actor"], nets["selector"], k=cfg.k, use_position=False, allow_stop=False,
-                            global_decode=decode_mode), nets
+    return ThreeLayerPolicy(
+        nets["actor"], nets["selector"], k=cfg.k, use_position=False, allow_stop=False, global_decode=decode_mode
+    ), nets
 
 
 def test_greedy_inference_uses_the_configured_decode(make_instance):
@@ -74,11 +90,18 @@ def test_greedy_inference_uses_the_configured_decode(make_instance):
     rf, tf, _ = instance_features(inst, False)
     for mode in ("argmax", "pack"):
         pol, nets = tiny_policy(mode)
-        logits = nets["actor"](torch.as_tensor(rf)[None], torch.as_tensor(tf)[None], torch.ones(1, 4, dtype=torch.bool),
-                               torch.ones(1, 16, dtype=torch.bool))[0]
+        logits = nets["actor"](
+            torch.as_tensor(rf)[None],
+            torch.as_tensor(tf)[None],
+            torch.ones(1, 4, dtype=torch.bool),
+            torch.ones(1, 16, dtype=torch.bool),
+        )[0]
         probs = torch.softmax(logits, -1)
-        want = probs.argmax(-1) if mode == "argmax" else greedy_decode(probs, torch.as_tensor(tf)[:, :3],
-                                                                      torch.as_tensor(rf)[:, :3])
+        want = (
+            probs.argmax(-1)
+            if mode == "argmax"
+            else greedy_decode(probs, torch.as_tensor(tf)[:, :3], torch.as_tensor(rf)[:, :3])
+        )
         pools = pools_of(want.numpy(), 4)
         sel = pol.select(rf, tf)[0]
         assert all(set(s) <= set(p) for s, p in zip(sel, pools))  # each robot picks from its decoded pool
@@ -96,22 +119,34 @@ def test_old_checkpoints_load_as_pack_and_round(tmp_path, make_instance):
         data["config"].pop(key)  # as written before these fields existed
     torch.save(data, tmp_path / "old.pt")
     old, _, _ = checkpoint.load(tmp_path / "old.pt")
-    assert (old.global_decode, old.dynamic_scale, old.envs_per_step, old.reward_scale) == \
-        ("pack", "round", 1, "max_reward")
+    assert (old.global_decode, old.dynamic_scale, old.envs_per_step, old.reward_scale) == (
+        "pack",
+        "round",
+        1,
+        "max_reward",
+    )
     assert checkpoint.load(tmp_path / "new.pt")[0].global_decode == "argmax"
     assert load_policy(tmp_path / "old.pt").global_decode == "pack"
     assert load_policy(tmp_path / "old.pt", decode="argmax").global_decode == "argmax"
     inst = make_instance(14, 3, seed=1)
-    sol, res = solve(ThreeLayerSolver(), inst, time_limit=5, seed=0,
-                     params={"checkpoint": str(tmp_path / "new.pt")})
+    sol, res = solve(ThreeLayerSolver(), inst, time_limit=5, seed=0, params={"checkpoint": str(tmp_path / "new.pt")})
     assert res.info["decode"] == "argmax" and sol.feasible
-    _, res = solve(ThreeLayerSolver(), inst, time_limit=5, seed=0,
-                   params={"checkpoint": str(tmp_path / "new.pt"), "decode": "pack", "mode": "sample",
-                           "n_samples": 3})
+    _, res = solve(
+        ThreeLayerSolver(),
+        inst,
+        time_limit=5,
+        seed=0,
+        params={"checkpoint": str(tmp_path / "new.pt"), "decode": "pack", "mode": "sample", "n_samples": 3},
+    )
     assert res.info["decode"] == "pack"
     with pytest.raises(InputError, match="params.decode"):
-        solve(ThreeLayerSolver(), inst, time_limit=5, seed=0, params={"checkpoint": str(tmp_path / "new.pt"),
-                                                                      "decode": "greedy"})
+        solve(
+            ThreeLayerSolver(),
+            inst,
+            time_limit=5,
+            seed=0,
+            params={"checkpoint": str(tmp_path / "new.pt"), "decode": "greedy"},
+        )
 
 
 def test_pack_training_uses_the_packing_decode(tmp_path, monkeypatch):
@@ -129,8 +164,9 @@ def test_pack_training_uses_the_packing_decode(tmp_path, monkeypatch):
     assert not calls  # k ~ π per task, one multinomial for the batch
 
 
-DYN = TINY.replace(env="dynamic", family="paper-dynamic", critic_mode="td", n_tasks=(12, 12), n_robots=(6, 6),
-                   episodes=2)
+DYN = TINY.replace(
+    env="dynamic", family="paper-dynamic", critic_mode="td", n_tasks=(12, 12), n_robots=(6, 6), episodes=2
+)
 
 
 @pytest.mark.parametrize("mode", ["episode", "round"])
@@ -187,8 +223,9 @@ def test_reward_scale_sets_the_units_the_critics_learn(tmp_path, scale):
     rng = np.random.default_rng(cfg.seed)  # the instances of the two episodes, as train drew them
     from learned.three_layer.episodes import sample_instance, static_decision
 
-    vs = torch.tensor([static_decision(sample_instance(cfg, rng), cfg).value_scale for _ in range(2)],
-                      dtype=torch.float64)
+    vs = torch.tensor(
+        [static_decision(sample_instance(cfg, rng), cfg).value_scale for _ in range(2)], dtype=torch.float64
+    )
     want = raw if scale == "none" else raw / vs
     assert torch.allclose(stored, want, rtol=1e-5, atol=1e-5)
     assert json.loads(state["config"])["reward_scale"] == scale

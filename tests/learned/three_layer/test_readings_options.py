@@ -21,8 +21,18 @@ from learned.three_layer.policy import round_value
 from learned.three_layer.sac import collate, global_actor_loss, global_critic_loss, temperature_loss
 from learned.three_layer.train import train
 
-SMALL = dict(n_tasks=(8, 8), n_robots=(3, 3), batch_size=4, buffer_size=32, selection_buffer_size=200, hidden=16,
-             updates_per_episode=2, eval_every=0, checkpoint_every=4, envs_per_step=2)
+SMALL = dict(
+    n_tasks=(8, 8),
+    n_robots=(3, 3),
+    batch_size=4,
+    buffer_size=32,
+    selection_buffer_size=200,
+    hidden=16,
+    updates_per_episode=2,
+    eval_every=0,
+    checkpoint_every=4,
+    envs_per_step=2,
+)
 
 
 def _batch(seed=0):
@@ -30,9 +40,16 @@ def _batch(seed=0):
     items = []
     for i in range(4):
         m, n = 3 + i % 2, 5
-        items.append({"robots": torch.rand(m, 5, generator=g), "robot_mask": torch.ones(m, dtype=torch.bool),
-                      "tasks": torch.rand(n, 4, generator=g), "task_mask": torch.ones(n, dtype=torch.bool),
-                      "action": torch.randint(0, m, (n,), generator=g), "reward": torch.rand((), generator=g)})
+        items.append(
+            {
+                "robots": torch.rand(m, 5, generator=g),
+                "robot_mask": torch.ones(m, dtype=torch.bool),
+                "tasks": torch.rand(n, 4, generator=g),
+                "task_mask": torch.ones(n, dtype=torch.bool),
+                "action": torch.randint(0, m, (n,), generator=g),
+                "reward": torch.rand((), generator=g),
+            }
+        )
     return collate(items)
 
 
@@ -77,6 +94,7 @@ def test_robot_tokens_let_the_mixer_see_who_got_each_task():
     loss = global_critic_loss(critic, mixer, batch, robot_tokens=True)
     assert torch.isfinite(loss)
     from learned.three_layer.global_allocation import AllocationActor
+
     actor = AllocationActor(5, 4, 16)
     a_loss, h = global_actor_loss(actor, critic, mixer, batch, alpha=0.05, robot_tokens=True)
     a_loss.backward()
@@ -92,6 +110,7 @@ def test_target_entropy_trains_alpha_and_the_checkpoint_holds_it(tmp_path):
     alpha = float(nets["temperature"]().item())
     assert alpha != pytest.approx(0.05, rel=1e-3)  # it moved
     import csv
+
     rows = list(csv.DictReader(open(tmp_path / "run" / "metrics.csv")))
     logged = [float(r["charts/global_alpha"]) for r in rows if r["charts/global_alpha"]]
     # π starts near uniform, above the target entropy: α falls from its start of 0.05
@@ -124,8 +143,7 @@ def test_instance_seed_trains_on_one_instance():
         with pytest.raises(InputError) as e:
             TrainConfig(instance_seed=bad)
         assert e.value.field == "instance_seed"
-    for name, bad in (("target_entropy", 1.5), ("target_entropy", -0.1), ("alpha_lr", 0.0),
-                      ("mixer_robot_tokens", 1)):
+    for name, bad in (("target_entropy", 1.5), ("target_entropy", -0.1), ("alpha_lr", 0.0), ("mixer_robot_tokens", 1)):
         with pytest.raises(InputError) as e:
             TrainConfig(**{name: bad})
         assert e.value.field == name
@@ -142,17 +160,25 @@ def test_round_value_is_the_evaluators_objective_on_a_first_round():
 
 
 def test_best_of_n_per_round_never_scores_a_round_below_its_greedy_candidate(tmp_path):
-    cfg = TrainConfig(**{**SMALL, "n_tasks": (10, 10), "n_robots": (4, 4)}, env="dynamic", family="paper-table2",
-                      critic_mode="td", episodes=4, seed=0)
+    cfg = TrainConfig(
+        **{**SMALL, "n_tasks": (10, 10), "n_robots": (4, 4)},
+        env="dynamic",
+        family="paper-table2",
+        critic_mode="td",
+        episodes=4,
+        seed=0,
+    )
     train(cfg, tmp_path / "run", progress=False)
     from learned.three_layer.plugin import load_policy
+
     greedy = load_policy(tmp_path / "run" / "checkpoint.pt", decode="argmax")
     best = copy.copy(greedy)
     best.round_samples = 8
     inst = generate("paper-table2", n=10, m=4, seed=7)
     snap = Simulator(inst, seed=0).reset()
-    ids = lambda alloc: [[{t.id: j for j, t in enumerate(snap.tasks)}[x] for x in alloc.get(r.id, [])]  # noqa: E731
-                         for r in snap.robots]
+    ids = lambda alloc: [  # noqa: E731
+        [{t.id: j for j, t in enumerate(snap.tasks)}[x] for x in alloc.get(r.id, [])] for r in snap.robots
+    ]
     greedy.reset(0)
     best.reset(0)
     v_greedy = round_value(snap, ids(greedy.allocate(snap)))

@@ -8,8 +8,15 @@ import torch
 
 from learned.three_layer.global_allocation import SATM, AllocationActor, AllocationCritic
 from learned.three_layer.individual_selection import SelectionActor, SelectionCritic
-from learned.three_layer.sac import (TensorBuffer, collate, global_actor_loss, global_critic_loss, selection_actor_loss,
-                                     selection_critic_loss, soft_update)
+from learned.three_layer.sac import (
+    TensorBuffer,
+    collate,
+    global_actor_loss,
+    global_critic_loss,
+    selection_actor_loss,
+    selection_critic_loss,
+    soft_update,
+)
 
 FR, FT, H = 5, 4, 16
 
@@ -19,12 +26,19 @@ def global_batch(b=8, seed=0, terminal=True):
     items = []
     for i in range(b):
         m, n = 3 + i % 3, 4 + i % 4
-        item = {"robots": torch.rand(m, FR, generator=g), "robot_mask": torch.ones(m, dtype=torch.bool),
-                "tasks": torch.rand(n, FT, generator=g), "task_mask": torch.ones(n, dtype=torch.bool),
-                "action": torch.randint(0, m, (n,), generator=g), "reward": torch.rand((), generator=g) * 5,
-                "next_robots": torch.rand(m, FR, generator=g), "next_robot_mask": torch.ones(m, dtype=torch.bool),
-                "next_tasks": torch.rand(2, FT, generator=g), "next_task_mask": torch.ones(2, dtype=torch.bool),
-                "done": torch.tensor(1.0 if terminal else 0.0)}
+        item = {
+            "robots": torch.rand(m, FR, generator=g),
+            "robot_mask": torch.ones(m, dtype=torch.bool),
+            "tasks": torch.rand(n, FT, generator=g),
+            "task_mask": torch.ones(n, dtype=torch.bool),
+            "action": torch.randint(0, m, (n,), generator=g),
+            "reward": torch.rand((), generator=g) * 5,
+            "next_robots": torch.rand(m, FR, generator=g),
+            "next_robot_mask": torch.ones(m, dtype=torch.bool),
+            "next_tasks": torch.rand(2, FT, generator=g),
+            "next_task_mask": torch.ones(2, dtype=torch.bool),
+            "done": torch.tensor(1.0 if terminal else 0.0),
+        }
         items.append(item)
     return collate(items)
 
@@ -36,11 +50,19 @@ def selection_batch(b=16, p=5, seed=0):
     action = torch.where((action >= 0) & ~avail.gather(1, action.clamp(min=0)[:, None])[:, 0], -1, action)
     nxt = avail.clone()
     nxt[torch.arange(b)[action >= 0], action[action >= 0]] = False
-    return {"remaining": torch.rand(b, 3, generator=g), "cost": torch.rand(b, generator=g),
-            "active": torch.zeros(b, dtype=torch.bool), "pool": torch.rand(b, p, 4, generator=g) * 0.3,
-            "available": avail, "action": action, "reward": torch.rand(b, generator=g),
-            "next_remaining": torch.rand(b, 3, generator=g), "next_active": action >= 0,
-            "next_available": nxt, "done": (action < 0).float()}
+    return {
+        "remaining": torch.rand(b, 3, generator=g),
+        "cost": torch.rand(b, generator=g),
+        "active": torch.zeros(b, dtype=torch.bool),
+        "pool": torch.rand(b, p, 4, generator=g) * 0.3,
+        "available": avail,
+        "action": action,
+        "reward": torch.rand(b, generator=g),
+        "next_remaining": torch.rand(b, 3, generator=g),
+        "next_active": action >= 0,
+        "next_available": nxt,
+        "done": (action < 0).float(),
+    }
 
 
 def train_steps(loss_fn, params, steps=15, lr=1e-3):
@@ -57,8 +79,9 @@ def test_global_critic_loss_decreases_bandit_and_td():
     torch.manual_seed(0)
     actor, critic, mixer = AllocationActor(FR, FT, H), AllocationCritic(FR, FT, H), SATM(H)
     batch = global_batch()
-    before, after = train_steps(lambda: global_critic_loss(critic, mixer, batch),
-                                list(critic.parameters()) + list(mixer.parameters()))
+    before, after = train_steps(
+        lambda: global_critic_loss(critic, mixer, batch), list(critic.parameters()) + list(mixer.parameters())
+    )
     assert after < before
     batch = global_batch(terminal=False)
     targets = (actor, copy.deepcopy(critic), copy.deepcopy(mixer))
@@ -73,8 +96,9 @@ def test_global_actor_loss_decreases_and_leaves_critic_alone():
     actor, critic, mixer = AllocationActor(FR, FT, H), AllocationCritic(FR, FT, H), SATM(H)
     batch = global_batch()
     critic_before = copy.deepcopy(critic.state_dict())
-    before, after = train_steps(lambda: global_actor_loss(actor, critic, mixer, batch, alpha=0.05)[0],
-                                actor.parameters())
+    before, after = train_steps(
+        lambda: global_actor_loss(actor, critic, mixer, batch, alpha=0.05)[0], actor.parameters()
+    )
     assert after < before
     assert all(torch.equal(critic_before[k], v) for k, v in critic.state_dict().items())
     _, h = global_actor_loss(actor, critic, mixer, batch, alpha=0.05)
@@ -86,11 +110,14 @@ def test_selection_losses_decrease():
     actor, critic = SelectionActor(5, 4, H), SelectionCritic(5, 4, H)
     target = copy.deepcopy(critic)
     batch = selection_batch()
-    before, after = train_steps(lambda: selection_critic_loss(critic, target, actor, batch, gamma=0.98, alpha=0.05,
-                                                              allow_stop=True), critic.parameters())
+    before, after = train_steps(
+        lambda: selection_critic_loss(critic, target, actor, batch, gamma=0.98, alpha=0.05, allow_stop=True),
+        critic.parameters(),
+    )
     assert after < before
-    before, after = train_steps(lambda: selection_actor_loss(actor, critic, batch, alpha=0.05, allow_stop=True)[0],
-                                actor.parameters())
+    before, after = train_steps(
+        lambda: selection_actor_loss(actor, critic, batch, alpha=0.05, allow_stop=True)[0], actor.parameters()
+    )
     assert after < before
 
 
@@ -106,8 +133,12 @@ def test_soft_update_moves_targets_by_tau():
     assert moved > 0
 
 
-SPEC = {"x": ((1,), torch.float32), "seq": (("L", 2), torch.float32), "mask": (("L",), torch.bool),
-        "a": ((), torch.long)}
+SPEC = {
+    "x": ((1,), torch.float32),
+    "seq": (("L", 2), torch.float32),
+    "mask": (("L",), torch.bool),
+    "a": ((), torch.long),
+}
 
 
 def ragged_items(count, seed=0):
@@ -115,8 +146,14 @@ def ragged_items(count, seed=0):
     out = []
     for i in range(count):
         n = 1 + i % 4
-        out.append({"x": torch.tensor([float(i)]), "seq": torch.rand(n, 2, generator=g),
-                    "mask": torch.ones(n, dtype=torch.bool), "a": torch.tensor(i % 3)})
+        out.append(
+            {
+                "x": torch.tensor([float(i)]),
+                "seq": torch.rand(n, 2, generator=g),
+                "mask": torch.ones(n, dtype=torch.bool),
+                "a": torch.tensor(i % 3),
+            }
+        )
     return out
 
 
@@ -161,13 +198,16 @@ def test_tensor_buffer_state_round_trip_and_list_buffer_state():
     other = TensorBuffer(8, SPEC, {"L": 4})
     other.load_state_dict(buf.state_dict())
     assert (len(other), other.next) == (len(buf), buf.next)
-    assert torch.equal(other.sample(16, np.random.default_rng(1))["seq"], buf.sample(16, np.random.default_rng(1))["seq"])
+    assert torch.equal(
+        other.sample(16, np.random.default_rng(1))["seq"], buf.sample(16, np.random.default_rng(1))["seq"]
+    )
     # the list buffer's state (resume.pt written before the tensor buffer): same rows, same order
     old = TensorBuffer(8, SPEC, {"L": 4})
     old.load_state_dict({"capacity": 8, "next": 4, "items": items[8:] + items[4:8]})
     assert old.next == 4 and len(old) == 8
-    assert torch.equal(old.gather(torch.arange(8))["x"], torch.tensor([[8.0], [9.0], [10.0], [11.0],
-                                                                         [4.0], [5.0], [6.0], [7.0]]))
+    assert torch.equal(
+        old.gather(torch.arange(8))["x"], torch.tensor([[8.0], [9.0], [10.0], [11.0], [4.0], [5.0], [6.0], [7.0]])
+    )
     with pytest.raises(ValueError, match="capacity"):
         TensorBuffer(9, SPEC, {"L": 4}).load_state_dict(buf.state_dict())
 
@@ -181,8 +221,10 @@ def test_tensor_buffer_memory_follows_what_it_stores():
     assert sum(v.numel() for v in big.data.values()) < 10**5
     for buf in (big, small):
         add_items(buf, items[:5])
-        buf.add_batch({k: collate([{k: it[k]} for it in items[5:]])[k] for k in SPEC},
-                      {"L": torch.tensor([len(it["mask"]) for it in items[5:]])})
+        buf.add_batch(
+            {k: collate([{k: it[k]} for it in items[5:]])[k] for k in SPEC},
+            {"L": torch.tensor([len(it["mask"]) for it in items[5:]])},
+        )
     assert sum(v.numel() for v in big.data.values()) < 10**5 and len(big) == len(small) == 30
     for _ in range(3):
         a, b = big.sample(9, np.random.default_rng(5)), small.sample(9, np.random.default_rng(5))
@@ -196,7 +238,11 @@ def test_tensor_buffer_memory_follows_what_it_stores():
 
 
 def test_collate_pads_with_zeros_and_false():
-    out = collate([{"a": torch.ones(2, 3), "m": torch.ones(2, dtype=torch.bool)},
-                   {"a": torch.ones(4, 3), "m": torch.ones(4, dtype=torch.bool)}])
+    out = collate(
+        [
+            {"a": torch.ones(2, 3), "m": torch.ones(2, dtype=torch.bool)},
+            {"a": torch.ones(4, 3), "m": torch.ones(4, dtype=torch.bool)},
+        ]
+    )
     assert out["a"].shape == (2, 4, 3) and out["a"][0, 2:].abs().sum() == 0
     assert out["m"].tolist() == [[True, True, False, False], [True] * 4]

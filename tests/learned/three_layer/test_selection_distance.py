@@ -12,8 +12,15 @@ from mrta_opt.evaluator import evaluate_indices
 from mrta_opt.generate import generate
 from learned.three_layer import checkpoint
 from learned.three_layer.config import TrainConfig
-from learned.three_layer.individual_selection import (SelectionActor, SelectionCritic, SelectionState, key_dim,
-                                                      key_inputs, rollout, step)
+from learned.three_layer.individual_selection import (
+    SelectionActor,
+    SelectionCritic,
+    SelectionState,
+    key_dim,
+    key_inputs,
+    rollout,
+    step,
+)
 from learned.three_layer.policy import ThreeLayerPolicy, pools_of, selection_state
 from learned.three_layer.sac import selection_actor_loss, selection_critic_loss
 from learned.three_layer.train import buffers, round_reward
@@ -23,10 +30,15 @@ from learned.three_layer.episodes import static_decision
 def spatial_state():
     # K = 1; pool columns: demand, reward, x, y. The robot stands at (0, 0); dist_weight 0.5.
     pool = torch.tensor([[[0.2, 0.6, 0.3, 0.4], [0.2, 0.9, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0]]])
-    return SelectionState(remaining=torch.tensor([[1.0]]), cost=torch.tensor([0.1]),
-                          active=torch.tensor([False]), pool=pool,
-                          available=torch.tensor([[True, True, False]]),
-                          position=torch.tensor([[0.0, 0.0]]), dist_weight=torch.tensor([0.5]))
+    return SelectionState(
+        remaining=torch.tensor([[1.0]]),
+        cost=torch.tensor([0.1]),
+        active=torch.tensor([False]),
+        pool=pool,
+        available=torch.tensor([[True, True, False]]),
+        position=torch.tensor([[0.0, 0.0]]),
+        dist_weight=torch.tensor([0.5]),
+    )
 
 
 def test_each_pick_pays_its_leg_and_moves_the_robot():
@@ -57,17 +69,27 @@ def test_rollout_transitions_train_both_selection_networks():
     g = torch.Generator().manual_seed(1)
     b, p = 6, 5
     pool = torch.cat([torch.rand(b, p, 2, generator=g) * 0.5, torch.rand(b, p, 2, generator=g)], -1)
-    s = SelectionState(torch.rand(b, 1, generator=g) + 0.2, torch.rand(b, generator=g) * 0.1,
-                       torch.zeros(b, dtype=torch.bool), pool, torch.ones(b, p, dtype=torch.bool),
-                       torch.rand(b, 2, generator=g), torch.full((b,), 0.3))
-    actor, critic, target = (SelectionActor(3, key_dim(1, True), 16), SelectionCritic(3, key_dim(1, True), 16),
-                             SelectionCritic(3, key_dim(1, True), 16))
+    s = SelectionState(
+        torch.rand(b, 1, generator=g) + 0.2,
+        torch.rand(b, generator=g) * 0.1,
+        torch.zeros(b, dtype=torch.bool),
+        pool,
+        torch.ones(b, p, dtype=torch.bool),
+        torch.rand(b, 2, generator=g),
+        torch.full((b,), 0.3),
+    )
+    actor, critic, target = (
+        SelectionActor(3, key_dim(1, True), 16),
+        SelectionCritic(3, key_dim(1, True), 16),
+        SelectionCritic(3, key_dim(1, True), 16),
+    )
     picks, trans = rollout(actor, s, greedy=False, allow_stop=True, generator=g, record=True)
     assert trans and all("position" in t and "next_position" in t for t in trans)
     _, buf = buffers(TrainConfig(k=1, selection_distance=True, selection_buffer_size=100, n_tasks=(p, p)))
     for t in trans:
         buf.add_batch({k: v.unsqueeze(0) for k, v in t.items()}, {"P": p})
     import numpy as np
+
     batch = buf.sample(8, np.random.default_rng(0))
     before = [q.detach().clone() for q in critic.parameters()]
     loss = selection_critic_loss(critic, target, actor, batch, gamma=0.98, alpha=0.05, allow_stop=True)
@@ -88,8 +110,7 @@ def test_eq13_global_reward_ignores_leg_charges():
     state = selection_state(d.robots, d.tasks, pools, cfg.k, d.space)
     picks, trans = rollout(nets["selector"], state, greedy=True, allow_stop=False, record=True)
     selected = [[pools[i][s] for s in picks[i]] for i in range(3)]
-    eq13 = sum(float(inst.reward[sel].sum()) - float(inst.activation_cost[i])
-               for i, sel in enumerate(selected) if sel)
+    eq13 = sum(float(inst.reward[sel].sum()) - float(inst.activation_cost[i]) for i, sel in enumerate(selected) if sel)
     assert abs(round_reward(d, selected, cfg.k) * d.value_scale - eq13) < 1e-3
     legs = sum(float(t["reward"]) for t in trans) * d.value_scale
     assert legs < eq13  # the selection's own rewards also paid the legs
@@ -98,8 +119,9 @@ def test_eq13_global_reward_ignores_leg_charges():
 def test_policy_needs_positions_and_plans_are_feasible(make_instance):
     cfg = TrainConfig(selection_distance=True, use_position=True, allow_stop=True, hidden=16)
     nets = checkpoint.build_networks(cfg, seed=0)
-    policy = ThreeLayerPolicy(nets["actor"], nets["selector"], k=3, use_position=True, allow_stop=True,
-                              selection_distance=True)
+    policy = ThreeLayerPolicy(
+        nets["actor"], nets["selector"], k=3, use_position=True, allow_stop=True, selection_distance=True
+    )
     with pytest.raises(ValueError, match="space"):
         policy.select(torch.zeros(2, 7).numpy(), torch.zeros(3, 6).numpy())
     for seed in range(2):
@@ -127,10 +149,12 @@ def test_checkpoint_records_the_variant(tmp_path):
 def test_tiny_distance_run(tmp_path, env):
     extra = 'env = "dynamic"\nfamily = "paper-dynamic"\ncritic_mode = "td"\n' if env == "dynamic" else ""
     cfg = tmp_path / "tiny.toml"
-    cfg.write_text(extra + "episodes = 4\nn_tasks = [8, 10]\nn_robots = [3, 4]\nbatch_size = 4\nbuffer_size = 20\n"
-                   "selection_buffer_size = 200\nupdates_per_episode = 2\nhidden = 16\neval_every = 4\n"
-                   "eval_instances = 1\ncheckpoint_every = 4\nuse_position = true\nglobal_reward = \"eq4\"\n"
-                   "allow_stop = true\nselection_distance = true\n")
+    cfg.write_text(
+        extra + "episodes = 4\nn_tasks = [8, 10]\nn_robots = [3, 4]\nbatch_size = 4\nbuffer_size = 20\n"
+        "selection_buffer_size = 200\nupdates_per_episode = 2\nhidden = 16\neval_every = 4\n"
+        'eval_instances = 1\ncheckpoint_every = 4\nuse_position = true\nglobal_reward = "eq4"\n'
+        "allow_stop = true\nselection_distance = true\n"
+    )
     assert main(["train", "--config", str(cfg), "--out", str(tmp_path / "run"), "--quiet"]) == 0
     got, _, ep = checkpoint.load(tmp_path / "run" / "checkpoint.pt")
     assert got.selection_distance and ep == 4

@@ -16,8 +16,17 @@ from learned.three_layer.acting import forward, single
 
 def sequential_selection(selector, robots, tasks, k, *, copies=1, greedy=True, generator=None):
     """One decision's turns through the one forward (no Global layer): per copy, per robot."""
-    return forward(None, selector, single(robots, tasks), k=k, allow_stop=False, global_layer=False,
-                   decode="greedy" if greedy else "sample", samples=copies, generator=generator).selected
+    return forward(
+        None,
+        selector,
+        single(robots, tasks),
+        k=k,
+        allow_stop=False,
+        global_layer=False,
+        decode="greedy" if greedy else "sample",
+        samples=copies,
+        generator=generator,
+    ).selected
 
 
 @pytest.fixture(scope="module")
@@ -60,8 +69,12 @@ def test_robots_choose_in_instance_order(selector):
 def test_copies_are_independent_and_sampling_is_seeded(selector):
     inst = generate("paper-static", n=30, m=6, k=3, seed=4)
     robots, tasks = _features(inst)
-    runs = [sequential_selection(selector, robots, tasks, 3, copies=5, greedy=False,
-                                 generator=torch.Generator().manual_seed(7)) for _ in range(2)]
+    runs = [
+        sequential_selection(
+            selector, robots, tasks, 3, copies=5, greedy=False, generator=torch.Generator().manual_seed(7)
+        )
+        for _ in range(2)
+    ]
     assert runs[0] == runs[1]  # same seed, same samples
     for sel in runs[0]:
         flat = [j for s in sel for j in s]
@@ -81,8 +94,9 @@ def test_batched_turns_match_one_decision_at_a_time_and_record_transitions(selec
     for b, inst in enumerate(insts):
         robots, tasks = _features(inst)
         assert turns.selected[b] == sequential_selection(selector, robots, tasks, 3)[0]
-        expected = sum(inst.reward[sel].sum() - inst.activation_cost[i] for i, sel in enumerate(turns.selected[b])
-                       if sel) / max(inst.reward.max(), inst.activation_cost.max())
+        expected = sum(
+            inst.reward[sel].sum() - inst.activation_cost[i] for i, sel in enumerate(turns.selected[b]) if sel
+        ) / max(inst.reward.max(), inst.activation_cost.max())
         assert float(turns.reward[b]) == pytest.approx(expected, rel=1e-5)
     tr = turns.transitions
     picks = sum(len(s) for sel in turns.selected for s in sel)
@@ -95,8 +109,9 @@ def test_batched_turns_match_one_decision_at_a_time_and_record_transitions(selec
     assert np.isfinite(tr["reward"].numpy()).all()
 
 
-@pytest.mark.parametrize("env, family, critic", [("static", "paper-static", "bandit"),
-                                                 ("dynamic", "paper-dynamic", "td")])
+@pytest.mark.parametrize(
+    "env, family, critic", [("static", "paper-static", "bandit"), ("dynamic", "paper-dynamic", "td")]
+)
 def test_training_without_the_global_layer_trains_only_selection(tmp_path, tiny_config, env, family, critic):
     import csv
 

@@ -90,8 +90,14 @@ def test_resume_state_from_before_the_new_fields_reads_them_as_it_was_trained(tm
     with pytest.raises(InputError, match="different config.*dynamic_scale = 'round'"):
         train(TrainConfig.from_toml(write_cfg(tmp_path / "b.toml", 4)), out, resume=True, progress=False)
     with pytest.raises(InputError, match="different config.*global_decode = 'argmax'"):
-        train(TrainConfig.from_toml(write_cfg(tmp_path / "b.toml", 4, extra='global_decode = "pack"\n'
-                                              'dynamic_scale = "round"')), out, resume=True, progress=False)
+        train(
+            TrainConfig.from_toml(
+                write_cfg(tmp_path / "b.toml", 4, extra='global_decode = "pack"\ndynamic_scale = "round"')
+            ),
+            out,
+            resume=True,
+            progress=False,
+        )
     same = write_cfg(tmp_path / "c.toml", 4, extra='dynamic_scale = "round"')
     assert train(TrainConfig.from_toml(same), out, resume=True, progress=False)["started_at"] == 3
 
@@ -105,8 +111,9 @@ def test_resuming_a_finished_run_says_so(tmp_path, capsys):
     before = (out / "checkpoint.pt").read_bytes()
     capsys.readouterr()
     for episodes in ("3", "2"):
-        assert main(["train", "--config", str(cfg), "--out", str(out), "--resume", "--quiet",
-                     "--episodes", episodes]) == 0
+        assert (
+            main(["train", "--config", str(cfg), "--out", str(out), "--resume", "--quiet", "--episodes", episodes]) == 0
+        )
         line = capsys.readouterr().out
         assert "trained 0 episodes (3 -> 3)" in line and "held-out greedy objective" in line
     assert (out / "checkpoint.pt").read_bytes() == before

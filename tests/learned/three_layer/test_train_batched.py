@@ -14,14 +14,24 @@ from learned.three_layer.individual_selection import picks_of, rollout, run_sele
 from learned.three_layer.policy import batch_pools, batch_selection_state, pools_of, selection_state
 from learned.three_layer.train import act, round_reward, steps, train
 
-TINY = TrainConfig(episodes=6, n_tasks=(8, 10), n_robots=(3, 4), batch_size=4, buffer_size=20,
-                   selection_buffer_size=200, updates_per_episode=2, hidden=16, eval_every=0, eval_instances=1,
-                   checkpoint_every=3, envs_per_step=2)
+TINY = TrainConfig(
+    episodes=6,
+    n_tasks=(8, 10),
+    n_robots=(3, 4),
+    batch_size=4,
+    buffer_size=20,
+    selection_buffer_size=200,
+    updates_per_episode=2,
+    hidden=16,
+    eval_every=0,
+    eval_instances=1,
+    checkpoint_every=3,
+    envs_per_step=2,
+)
 
 
 def decisions(cfg, sizes=((9, 3), (6, 4), (10, 2))):
-    return [static_decision(generate("paper-static", n=n, m=m, k=cfg.k, seed=s), cfg)
-            for s, (n, m) in enumerate(sizes)]
+    return [static_decision(generate("paper-static", n=n, m=m, k=cfg.k, seed=s), cfg) for s, (n, m) in enumerate(sizes)]
 
 
 def test_batch_pools_are_pools_of_each_decision():
@@ -31,9 +41,9 @@ def test_batch_pools_are_pools_of_each_decision():
     mask = torch.arange(7)[None] < n[:, None]
     pools = batch_pools(assign, mask, int(m.max()))
     for e in range(3):
-        want = pools_of(assign[e, :n[e]].numpy(), int(m.max()))
-        got = [[t for t in row if t >= 0] for row in pools.task[e * 4:(e + 1) * 4].tolist()]
-        assert got == want and pools.size[e * 4:(e + 1) * 4].tolist() == [len(p) for p in want]
+        want = pools_of(assign[e, : n[e]].numpy(), int(m.max()))
+        got = [[t for t in row if t >= 0] for row in pools.task[e * 4 : (e + 1) * 4].tolist()]
+        assert got == want and pools.size[e * 4 : (e + 1) * 4].tolist() == [len(p) for p in want]
 
 
 @pytest.mark.parametrize("distance", [False, True])
@@ -51,9 +61,13 @@ def test_one_batch_selects_what_each_decision_selects_alone(distance):
     slots = picks_of(actions, running, state.available.shape[1])
     table = pools.task.tolist()
     for e, d in enumerate(ds):
-        alone = pools_of(assign[e, :len(d.tasks)].numpy(), len(d.robots))
-        picks, _ = rollout(nets["selector"], selection_state(d.robots, d.tasks, alone, cfg.k, d.space),
-                           greedy=True, allow_stop=cfg.allow_stop)
+        alone = pools_of(assign[e, : len(d.tasks)].numpy(), len(d.robots))
+        picks, _ = rollout(
+            nets["selector"],
+            selection_state(d.robots, d.tasks, alone, cfg.k, d.space),
+            greedy=True,
+            allow_stop=cfg.allow_stop,
+        )
         want = [[alone[i][s] for s in picks[i]] for i in range(len(d.robots))]
         got = [[table[e * m + i][s] for s in slots[e * m + i]] for i in range(len(d.robots))]
         assert got == want
@@ -67,8 +81,9 @@ def test_act_rewards_are_eq13_and_transitions_cover_every_pick():
     assert acted.reward.shape == (3,)
     for e, d in enumerate(ds):
         assert float(acted.reward[e]) == pytest.approx(round_reward(d, acted.selected[e], cfg.k), abs=1e-5)
-        assert sorted(t for sel in acted.selected[e] for t in sel) == sorted(set(t for sel in acted.selected[e]
-                                                                                for t in sel))
+        assert sorted(t for sel in acted.selected[e] for t in sel) == sorted(
+            set(t for sel in acted.selected[e] for t in sel)
+        )
     tr = acted.transitions
     picks = int((tr["action"] >= 0).sum())
     assert picks == sum(len(sel) for sel_e in acted.selected for sel in sel_e)
@@ -91,8 +106,11 @@ def metrics(path):
 
 @pytest.mark.parametrize("env", ["static", "dynamic"])
 def test_resume_equals_an_uninterrupted_run(tmp_path, env):
-    cfg = TINY if env == "static" else TINY.replace(env="dynamic", family="paper-dynamic", critic_mode="td",
-                                                    n_tasks=(8, 8), n_robots=(4, 4))
+    cfg = (
+        TINY
+        if env == "static"
+        else TINY.replace(env="dynamic", family="paper-dynamic", critic_mode="td", n_tasks=(8, 8), n_robots=(4, 4))
+    )
     train(cfg, tmp_path / "straight", progress=False)
     train(cfg.replace(episodes=3), tmp_path / "resumed", progress=False)
     train(cfg, tmp_path / "resumed", resume=True, progress=False)

@@ -7,8 +7,18 @@ from learned.three_layer import checkpoint
 from learned.three_layer.config import TrainConfig
 from learned.three_layer.train import train
 
-TINY = dict(episodes=2, n_tasks=(6, 6), n_robots=(3, 3), batch_size=2, buffer_size=8, selection_buffer_size=32,
-            updates_per_episode=1, hidden=8, eval_every=0, checkpoint_every=2)
+TINY = dict(
+    episodes=2,
+    n_tasks=(6, 6),
+    n_robots=(3, 3),
+    batch_size=2,
+    buffer_size=8,
+    selection_buffer_size=32,
+    updates_per_episode=1,
+    hidden=8,
+    eval_every=0,
+    checkpoint_every=2,
+)
 
 
 def _same(a, b):
@@ -28,8 +38,13 @@ def test_init_warm_starts_a_fresh_run_and_is_ignored_on_resume(tmp_path):
     assert not _same(src_nets["actor"], checkpoint.load(tmp_path / "scratch" / "checkpoint.pt")[1]["actor"])
     # resuming continues the fine-tuned run (init is not applied again): the same networks as
     # fine-tuning the source for 2 episodes in one go
-    train(tgt.replace(episodes=2), tmp_path / "ft", resume=True, progress=False,
-          init=tmp_path / "scratch" / "checkpoint.pt")
+    train(
+        tgt.replace(episodes=2),
+        tmp_path / "ft",
+        resume=True,
+        progress=False,
+        init=tmp_path / "scratch" / "checkpoint.pt",
+    )
     train(tgt.replace(episodes=2), tmp_path / "ft2", progress=False, init=tmp_path / "src" / "checkpoint.pt")
     resumed, whole = (checkpoint.load(tmp_path / d / "checkpoint.pt") for d in ("ft", "ft2"))
     assert resumed[2] == whole[2] == 2
@@ -39,6 +54,10 @@ def test_init_warm_starts_a_fresh_run_and_is_ignored_on_resume(tmp_path):
 def test_init_with_other_network_shapes_is_refused(tmp_path):
     train(TrainConfig(seed=0, **TINY), tmp_path / "src", progress=False)
     with pytest.raises(checkpoint.CheckpointError) as info:
-        train(TrainConfig(seed=0, **{**TINY, "hidden": 16}), tmp_path / "ft", progress=False,
-              init=tmp_path / "src" / "checkpoint.pt")
+        train(
+            TrainConfig(seed=0, **{**TINY, "hidden": 16}),
+            tmp_path / "ft",
+            progress=False,
+            init=tmp_path / "src" / "checkpoint.pt",
+        )
     assert "hidden" in info.value.field

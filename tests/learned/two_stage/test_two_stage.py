@@ -15,13 +15,18 @@ from mrta_opt.solvers.base import Unsupported
 from mrta_opt.solvers.run import solve
 from learned.three_layer.config import TrainConfig
 from learned.three_layer.plugin import load_policy
-from learned.three_layer.sequencing import (InsertionSequencer, PickOrderSequencer, default_sequencer,
-                                            training_sequencer)
+from learned.three_layer.sequencing import InsertionSequencer, PickOrderSequencer, default_sequencer, training_sequencer
 
 CONFIGS = Path(__file__).resolve().parents[3] / "learned" / "configs"
 
-TWO_STAGE = {"eval_every": 0, "global_reward": "eq4", "use_position": True, "allow_stop": True,
-             "selection_distance": True, "sequencer": "none"}
+TWO_STAGE = {
+    "eval_every": 0,
+    "global_reward": "eq4",
+    "use_position": True,
+    "allow_stop": True,
+    "selection_distance": True,
+    "sequencer": "none",
+}
 
 
 @pytest.fixture(scope="module")
@@ -46,14 +51,34 @@ def test_pick_order_sequencer_keeps_the_order():
 @pytest.mark.parametrize("name, env", [("two-stage", "static"), ("two-stage-dynamic", "dynamic")])
 def test_configs_are_the_two_stage_reading(name, env):
     cfg = TrainConfig.from_toml(CONFIGS / "two_stage" / f"{name}.toml")
-    paper = TrainConfig.from_toml(CONFIGS / "three_layer" / ("paper-static.toml" if env == "static"
-                                                              else "paper-dynamic.toml"))
-    assert (cfg.env, cfg.use_position, cfg.selection_distance, cfg.allow_stop, cfg.sequencer, cfg.global_reward) \
-        == (env, True, True, True, "none", "eq4")
+    paper = TrainConfig.from_toml(
+        CONFIGS / "three_layer" / ("paper-static.toml" if env == "static" else "paper-dynamic.toml")
+    )
+    assert (cfg.env, cfg.use_position, cfg.selection_distance, cfg.allow_stop, cfg.sequencer, cfg.global_reward) == (
+        env,
+        True,
+        True,
+        True,
+        "none",
+        "eq4",
+    )
     assert cfg.global_layer
     # the same budget and Table 1 settings as the paper config of its environment
-    same = ("episodes", "updates_per_episode", "envs_per_step", "batch_size", "buffer_size", "alpha", "gamma",
-            "hidden", "family", "reward_scale", "global_decode", "dynamic_scale", "critic_mode")
+    same = (
+        "episodes",
+        "updates_per_episode",
+        "envs_per_step",
+        "batch_size",
+        "buffer_size",
+        "alpha",
+        "gamma",
+        "hidden",
+        "family",
+        "reward_scale",
+        "global_decode",
+        "dynamic_scale",
+        "critic_mode",
+    )
     assert all(getattr(cfg, f) == getattr(paper, f) for f in same)
 
 
@@ -70,13 +95,16 @@ def test_solver_without_a_checkpoint_names_the_command(make_instance, monkeypatc
         make_policy("two-stage")
 
 
-def test_a_named_checkpoint_that_is_missing_names_params_checkpoint_and_the_two_stage_config(make_instance,
-                                                                                            tmp_path):
+def test_a_named_checkpoint_that_is_missing_names_params_checkpoint_and_the_two_stage_config(make_instance, tmp_path):
     # the message was the three-layer one: "checkpoint: ... not found; train one with
     # `mrta train --config learned/configs/three_layer/paper-static.toml`" (the wrong model to train)
     with pytest.raises(InputError) as exc:
-        solve("two-stage", make_instance(n=6, m=2, seed=0), time_limit=1.0,
-              params={"checkpoint": str(tmp_path / "missing.pt")})
+        solve(
+            "two-stage",
+            make_instance(n=6, m=2, seed=0),
+            time_limit=1.0,
+            params={"checkpoint": str(tmp_path / "missing.pt")},
+        )
     assert exc.value.field == "params.checkpoint" and "two-stage.toml" in str(exc.value)
     assert "paper-static.toml" not in str(exc.value)
 
@@ -91,8 +119,9 @@ def test_routes_run_in_pick_order(two_stage_run, make_instance):
     assert [list(r) for r in res.routes] == plan.routes
     assert res.info["sequencer"] == "PickOrderSequencer"
     assert evaluate_indices(inst, res.routes).feasible and sol.objective == pytest.approx(plan.value)
-    _, reordered = solve("two-stage", inst, time_limit=1.0, seed=0,
-                         params={"checkpoint": str(two_stage_run), "sequencer": "insertion"})
+    _, reordered = solve(
+        "two-stage", inst, time_limit=1.0, seed=0, params={"checkpoint": str(two_stage_run), "sequencer": "insertion"}
+    )
     assert sorted(map(sorted, reordered.routes)) == sorted(map(sorted, res.routes))  # same sets, maybe reordered
 
 
@@ -100,14 +129,30 @@ def test_cli_solve_and_simulate(two_stage_run, tmp_path, make_instance):
     inst = make_instance(n=10, m=3, seed=8)
     inst.dump(tmp_path / "inst.json")
     params = json.dumps({"checkpoint": str(two_stage_run)})
-    assert main(["solve", "--solver", "two-stage", "--params", params, str(tmp_path / "inst.json"),
-                 "-o", str(tmp_path / "sol.json")]) == 0
+    assert (
+        main(
+            [
+                "solve",
+                "--solver",
+                "two-stage",
+                "--params",
+                params,
+                str(tmp_path / "inst.json"),
+                "-o",
+                str(tmp_path / "sol.json"),
+            ]
+        )
+        == 0
+    )
     assert main(["evaluate", str(tmp_path / "inst.json"), str(tmp_path / "sol.json")]) == 0
     from mrta_opt.dynamic.registry import make_policy
     from mrta_opt.dynamic.simulator import simulate
 
-    rec = simulate(generate("paper-dynamic", n=12, m=4, k=3, seed=0),
-                   make_policy("two-stage", params={"checkpoint": str(two_stage_run)}), seed=0)
+    rec = simulate(
+        generate("paper-dynamic", n=12, m=4, k=3, seed=0),
+        make_policy("two-stage", params={"checkpoint": str(two_stage_run)}),
+        seed=0,
+    )
     assert rec.rounds >= 1
 
 
@@ -122,13 +167,19 @@ def test_training_scores_pick_order_when_there_is_no_sequence_layer():
 
 
 # one episode of each committed config (~3-4 s each: mostly the held-out evaluation at the end)
-@pytest.mark.parametrize("name, kind", [("two-stage", "solver"), ("two-stage-dynamic", "policy"),
-                                        ("sac-flat", "solver"), ("sac-flat-dynamic", "policy")])
+@pytest.mark.parametrize(
+    "name, kind",
+    [("two-stage", "solver"), ("two-stage-dynamic", "policy"), ("sac-flat", "solver"), ("sac-flat-dynamic", "policy")],
+)
 def test_committed_baseline_configs_train_and_run(tmp_path, name, kind):
     out = tmp_path / "run"
     folder = "sac_flat" if name.startswith("sac-flat") else "two_stage"
-    assert main(["train", "--config", str(CONFIGS / folder / f"{name}.toml"), "-o", str(out), "--episodes", "1",
-                 "--quiet"]) == 0
+    assert (
+        main(
+            ["train", "--config", str(CONFIGS / folder / f"{name}.toml"), "-o", str(out), "--episodes", "1", "--quiet"]
+        )
+        == 0
+    )
     params = {"checkpoint": str(out / "checkpoint.pt")}
     method = name.removesuffix("-dynamic")
     if kind == "solver":
@@ -155,8 +206,10 @@ def test_a_three_layer_checkpoint_is_not_run_as_two_stage(tmp_path, tiny_config,
     with pytest.raises(InputError, match="two-stage-dynamic.toml") as exc:
         make_policy("two-stage", params={"checkpoint": ck})
     assert exc.value.field == "params.checkpoint"
-    assert solve("three-layer", make_instance(n=6, m=2, seed=0), time_limit=1.0,
-                 params={"checkpoint": ck})[0].objective is not None
+    assert (
+        solve("three-layer", make_instance(n=6, m=2, seed=0), time_limit=1.0, params={"checkpoint": ck})[0].objective
+        is not None
+    )
 
 
 def test_the_two_stage_checkpoint_is_accepted(two_stage_run, make_instance):

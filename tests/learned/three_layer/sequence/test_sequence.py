@@ -9,16 +9,32 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from learned.three_layer.sequence.pointer import (PointerConfig, PointerNetwork, SequencePolicy, build,  # noqa: E402
-                                                  path_length, save_policy)
+from learned.three_layer.sequence.pointer import (  # noqa: E402
+    PointerConfig,
+    PointerNetwork,
+    SequencePolicy,
+    build,
+    path_length,
+    save_policy,
+)
 from learned.three_layer.sequence.train import TrainConfig, train  # noqa: E402
 from mrta_opt.errors import InputError  # noqa: E402
 
 pytestmark = pytest.mark.torch
 COMMITTED = Path(__file__).resolve().parents[4] / "learned" / "checkpoints" / "sequence.pt"
-TINY = TrainConfig(network=PointerConfig(hidden=16, critic_process=1), steps=4, batch=8, n_min=2,
-                   n_max=6, log_every=1, val_every=2, val_instances=4, checkpoint_every=2,
-                   actor_lr=1e-3, critic_lr=1e-3)
+TINY = TrainConfig(
+    network=PointerConfig(hidden=16, critic_process=1),
+    steps=4,
+    batch=8,
+    n_min=2,
+    n_max=6,
+    log_every=1,
+    val_every=2,
+    val_instances=4,
+    checkpoint_every=2,
+    actor_lr=1e-3,
+    critic_lr=1e-3,
+)
 
 
 def params(module):
@@ -66,8 +82,7 @@ def test_tiny_training_writes_outputs_and_is_deterministic(tmp_path):
     a = train(TINY, tmp_path / "a", export=tmp_path / "a.pt", progress=False)
     assert torch.equal(rng_before, torch.get_rng_state())  # global RNG untouched
     train(TINY, tmp_path / "b", export=tmp_path / "b.pt", progress=False, plot=False)
-    train(dataclasses.replace(TINY, seed=1), tmp_path / "c", export=tmp_path / "c.pt", progress=False,
-          plot=False)
+    train(dataclasses.replace(TINY, seed=1), tmp_path / "c", export=tmp_path / "c.pt", progress=False, plot=False)
     assert a["step"] == 4
     for name in ("checkpoint.pt", "scalars.csv", "curve.png"):
         assert (tmp_path / "a" / name).stat().st_size > 0
@@ -85,11 +100,18 @@ def test_tiny_training_writes_outputs_and_is_deterministic(tmp_path):
 
 
 def test_resume_continues_exactly(tmp_path):
-    straight = train(dataclasses.replace(TINY, steps=6), tmp_path / "s", export=tmp_path / "s.pt",
-                     progress=False, plot=False)
+    straight = train(
+        dataclasses.replace(TINY, steps=6), tmp_path / "s", export=tmp_path / "s.pt", progress=False, plot=False
+    )
     train(TINY, tmp_path / "r", progress=False, plot=False)
-    resumed = train(dataclasses.replace(TINY, steps=6), tmp_path / "r", resume=True,
-                    export=tmp_path / "r.pt", progress=False, plot=False)
+    resumed = train(
+        dataclasses.replace(TINY, steps=6),
+        tmp_path / "r",
+        resume=True,
+        export=tmp_path / "r.pt",
+        progress=False,
+        plot=False,
+    )
     assert straight["step"] == resumed["step"] == 6
     with open(tmp_path / "r" / "scalars.csv") as fh:
         assert [int(r["step"]) for r in csv.DictReader(fh)] == [1, 2, 3, 4, 5, 6]
@@ -115,8 +137,7 @@ def test_entropy_is_that_of_the_masked_choices():
     actor, _ = build(PointerConfig(hidden=8, n_glimpses=0), seed=0)
     with torch.no_grad():
         actor.pointer.v.zero_()
-        _, _, ent = actor(torch.rand(2, 2), torch.rand(2, 4, 2), torch.tensor([4, 2]),
-                          return_entropy=True)
+        _, _, ent = actor(torch.rand(2, 2), torch.rand(2, 4, 2), torch.tensor([4, 2]), return_entropy=True)
     assert ent.tolist() == pytest.approx([np.log(24.0), np.log(2.0)], abs=1e-5)
 
 
@@ -140,8 +161,7 @@ def test_mismatched_checkpoints_are_rejected(tmp_path):
         SequencePolicy.load(tmp_path / "junk.pt")
 
 
-@pytest.mark.parametrize("config", [PointerConfig(hidden=16), PointerConfig(hidden=16, n_glimpses=2,
-                                                                           tanh_clip=0.0)])
+@pytest.mark.parametrize("config", [PointerConfig(hidden=16), PointerConfig(hidden=16, n_glimpses=2, tanh_clip=0.0)])
 def test_single_instance_greedy_matches_batched_decoder(config):
     actor, _ = build(config, seed=3)
     policy = SequencePolicy(actor)
@@ -149,13 +169,15 @@ def test_single_instance_greedy_matches_batched_decoder(config):
     for n in (2, 3, 7, 20):
         start, tasks = rng.random(2) * 20, rng.random((n, 2)) * 20
         with torch.no_grad():
-            batched, _ = actor(torch.tensor(start, dtype=torch.float32)[None] / 20,
-                               torch.tensor(tasks, dtype=torch.float32)[None] / 20, decode="greedy")
+            batched, _ = actor(
+                torch.tensor(start, dtype=torch.float32)[None] / 20,
+                torch.tensor(tasks, dtype=torch.float32)[None] / 20,
+                decode="greedy",
+            )
         assert policy.order(start, tasks) == batched[0].tolist()
 
 
-@pytest.mark.parametrize("config", [PointerConfig(hidden=16), PointerConfig(hidden=16, n_glimpses=1,
-                                                                           tanh_clip=10.0)])
+@pytest.mark.parametrize("config", [PointerConfig(hidden=16), PointerConfig(hidden=16, n_glimpses=1, tanh_clip=10.0)])
 def test_one_round_batched_over_robots_matches_per_robot_orders(config):
     actor, _ = build(config, seed=5)
     policy = SequencePolicy(actor)
@@ -175,8 +197,7 @@ def test_order_edge_cases_and_best_of_n(tmp_path):
     rng = np.random.default_rng(1)
     start, tasks = rng.random(2) * 20, rng.random((9, 2)) * 20
     greedy = policy.order(start, tasks)
-    best = policy.order(start, tasks, mode="sample", n_samples=16,
-                        generator=torch.Generator().manual_seed(3))
+    best = policy.order(start, tasks, mode="sample", n_samples=16, generator=torch.Generator().manual_seed(3))
     assert sorted(best) == list(range(9))
     assert policy.length(start, tasks, best) <= policy.length(start, tasks, greedy)
     with pytest.raises(InputError, match="mode"):
@@ -207,8 +228,14 @@ def test_leave_one_out_baseline_and_fine_tuning_start(tmp_path):
     assert [r["losses/critic"] for r in rows] == ["", ""] and all(r["losses/actor"] for r in rows)
     first = params(SequencePolicy.load(tmp_path / "s.pt").network)
     # --init: a fresh run (step 0) starting from those weights, not from the seed's
-    summary = train(dataclasses.replace(cfg, steps=1, seed=7), tmp_path / "f", export=tmp_path / "f.pt",
-                    progress=False, plot=False, init=tmp_path / "s.pt")
+    summary = train(
+        dataclasses.replace(cfg, steps=1, seed=7),
+        tmp_path / "f",
+        export=tmp_path / "f.pt",
+        progress=False,
+        plot=False,
+        init=tmp_path / "s.pt",
+    )
     assert summary["step"] == 1 and summary["init"]["step"] == 2
     tuned = params(SequencePolicy.load(tmp_path / "f.pt").network)
     seeded, _ = build(cfg.network, 7)
@@ -216,8 +243,13 @@ def test_leave_one_out_baseline_and_fine_tuning_start(tmp_path):
     with pytest.raises(InputError, match="samples"):
         dataclasses.replace(cfg, samples=1)
     with pytest.raises(InputError):  # another network shape cannot be a starting point
-        train(dataclasses.replace(cfg, network=PointerConfig(hidden=8, critic_process=1)), tmp_path / "g",
-              progress=False, plot=False, init=tmp_path / "s.pt")
+        train(
+            dataclasses.replace(cfg, network=PointerConfig(hidden=8, critic_process=1)),
+            tmp_path / "g",
+            progress=False,
+            plot=False,
+            init=tmp_path / "s.pt",
+        )
 
 
 def test_resume_redoes_the_rows_after_its_checkpoint_once(tmp_path):
