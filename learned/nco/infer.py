@@ -30,6 +30,33 @@ from learned.nco.construct import FIT_TOL
 from learned.nco.model import CLIP, NcoModel
 
 
+#: The compiled kernels' weight arguments, in their order (:mod:`learned.nco.decode_jit`).
+KERNEL_WEIGHTS = (
+    "q_robot",
+    "q_node",
+    "w_state_t",
+    "b_state",
+    "kg_t",
+    "vg",
+    "wk",
+    "e_end",
+    "b_end",
+    "base",
+    "legs",
+    "lens",
+    "leg_rt",
+    "act0",
+    "tw",
+    "closed",
+    "heads",
+)
+
+
+def kernel_weights(c: dict) -> tuple:
+    """``c``'s arrays named by :data:`KERNEL_WEIGHTS`, in that order."""
+    return tuple(c[k] for k in KERNEL_WEIGHTS)
+
+
 @contextmanager
 def torch_threads(n: int):
     old = torch.get_num_threads()
@@ -234,23 +261,7 @@ def decode(
     consts = (
         demand,
         any_sample,
-        c["q_robot"],
-        c["q_node"],
-        c["w_state_t"],
-        c["b_state"],
-        c["kg_t"],
-        c["vg"],
-        c["wk"],
-        c["e_end"],
-        c["b_end"],
-        c["base"],
-        c["legs"],
-        c["lens"],
-        c["leg_rt"],
-        c["act0"],
-        c["tw"],
-        c["closed"],
-        c["heads"],
+        *kernel_weights(c),
     )
     state = (served, rem, cur, used, ended, fit, route, route_len)
     step = 0
@@ -335,23 +346,7 @@ def first_logits(enc: Encoded, pre: dict[str, np.ndarray], w: DecoderWeights, en
         np.zeros((A, m), bool),
         np.zeros((A, m, n), bool),
         c["demand"],
-        c["q_robot"],
-        c["q_node"],
-        c["w_state_t"],
-        c["b_state"],
-        c["kg_t"],
-        c["vg"],
-        c["wk"],
-        c["e_end"],
-        c["b_end"],
-        c["base"],
-        c["legs"],
-        c["lens"],
-        c["leg_rt"],
-        c["act0"],
-        c["tw"],
-        c["closed"],
-        c["heads"],
+        *kernel_weights(c),
     )
     return out
 
